@@ -1,0 +1,42 @@
+# Two commands do all the set-up on a fresh machine: `make study` and `make test`.
+# Both create .venv and install into it when needed.
+PY      ?= python3
+VENV    ?= .venv
+VPY     := $(VENV)/bin/python
+VPIP    := $(VENV)/bin/pip
+STAMP   := $(VENV)/.installed-stamp
+JOBS    ?= 2
+
+.PHONY: install test study regen regen-check docs bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(VPY) || $(PY) -m venv $(VENV)
+	$(VPIP) install -q --upgrade pip setuptools wheel
+	# torch first, pinned: it takes the local CPU build; a looser requirement pulls CUDA wheels.
+	$(VPIP) install -q torch==2.13.0
+	$(VPIP) install -q -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(VENV)/bin/mcttool regen --check
+	$(VPY) -m pytest -n $(JOBS) --dist loadfile -q
+
+study: $(STAMP)
+	$(VENV)/bin/mcttool study paper
+
+regen: $(STAMP)
+	$(VENV)/bin/mcttool regen
+
+regen-check: $(STAMP)
+	$(VENV)/bin/mcttool regen --check
+
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -b html docs docs/_build/html
+
+bench: $(STAMP)
+	$(VPY) benchmarks/bench_plant.py
+
+clean:
+	rm -rf build dist *.egg-info docs/_build .pytest_cache
