@@ -1,0 +1,86 @@
+"""The planner's data: the shipped default fields, the training / held-out split, forecasters.
+
+The shipped default fields (``mcttool.ocean.load_default_field``, 30 days from 2017-09-07 00:00,
+10 min, 5 m bins) are split by whole days: days 0-20 train the DQN, days 21-28 are held out for
+evaluation. Training episodes end ``horizon_steps * T_p`` before day 21, so not even the forecast
+horizon of a training step reaches into the held-out days.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Callable
+
+import numpy as np
+
+from mcttool.planning.forecast import CachedForecaster, NoisyTruthForecaster, PersistenceForecaster
+from mcttool.planning.problem import PlanningSettings, SpeedField
+
+SHEARS = ("low", "high")
+SECONDS_PER_DAY = 86400.0
+TRAIN_DAYS = (0, 21)  # [first, last) day index used for training
+EVAL_DAYS = tuple(range(21, 29))  # held-out 24 h runs from 00:00 (the field ends 10 min before day 30)
+FORECASTERS = ("noisy_truth", "persistence", "gp")
+
+
+def speed_field_from_current_field(current_field, name: str) -> SpeedField:
+    """A :class:`SpeedField` of a ``CurrentField`` carrying the time of day of its first sample."""
+    sf = SpeedField.from_current_field(current_field, name=name)
+    t0 = np.datetime64(current_field.ds["time"].values[0], "s")
+    day = t0.astype("datetime64[D]")
+    offset = float((t0 - day) / np.timedelta64(1, "s"))
+    attrs = dict(sf.attrs)
+    attrs["clock_offset_s"] = offset
+    attrs["start_time"] = str(t0)
+    return SpeedField(sf.times_s, sf.depths, sf.speed, name=name, attrs=attrs)
+
+
+def load_default_speed_fields(shears=SHEARS) -> dict[str, SpeedField]:
+    """The shipped default fields as SpeedFields, keyed by shear ("low", "high")."""
+    from mcttool.ocean import load_default_field
+
+    return {s: speed_field_from_current_field(load_default_field(shear=s), name=f"{s} shear") for s in shears}
+
+
+def field_fingerprint(speed_field: SpeedField) -> str:
+    """SHA-256 of a field's axes and speeds (to record exactly which data trained a model)."""
+    h = hashlib.sha256()
+    for arr in (speed_field.times_s, speed_field.depths, np.round(speed_field.speed, 6)):
+        h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def training_window(settings: PlanningSettings, days=TRAIN_DAYS) -> tuple[float, float]:
+    """Time span of training episodes, s: the training days less the forecast horizon at the end."""
+    a, b = days
+    return a * SECONDS_PER_DAY, b * SECONDS_PER_DAY - settings.horizon_steps * settings.t_p_s
+
+
+def make_forecaster_factory(kind: str = "noisy_truth", noise_fraction: float = 0.05,
+                            seed: int = 0) -> Callable:
+    """Factory ``field -> forecaster`` for ``kind`` in {"noisy_truth", "persistence", "gp"}.
+
+    ``"gp"`` fits :class:`mcttool.ocean.gp.SpatioTemporalGP` when that module exists; otherwise it
+    raises a RuntimeError that says so.
+    """
+    if kind == "noisy_truth":
+        return lambda f: CachedForecaster(NoisyTruthForecaster(f, noise_fraction, seed))
+    if kind == "persistence":
+        return lambda f: CachedForecaster(PersistenceForecaster(f))
+    if kind == "gp":
+        from mcttool.planning.gp_adapter import gp_forecaster_factory
+
+        return gp_forecaster_factory(seed=seed)
+    raise ValueError(f"forecaster {kind!r} is not one of {FORECASTERS}")
+
+
+def default_training_episodes(settings: PlanningSettings = PlanningSettings(),
+                              forecaster: str = "noisy_truth", noise_fraction: float = 0.05,
+                              seed: int = 0, fields: dict[str, SpeedField] | None = None):
+    """Historical episodes on the training days of both shipped default fields."""
+    from mcttool.planning.env import HistoricalEpisodes
+
+    fields = fields or load_default_speed_fields()
+    window = training_window(settings)
+    return HistoricalEpisodes(list(fields.values()), settings, windows=[window] * len(fields),
+                              forecaster_factory=make_forecaster_factory(forecaster, noise_fraction, seed))

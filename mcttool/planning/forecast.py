@@ -1,0 +1,262 @@
+"""Forecasts of the current the planners see, behind one small protocol.
+
+Any object with ``forecast(t0_s, horizon_s, depths, dt_s=None, observed=None)`` returning something
+with ``times_s`` (n_t,), ``depths`` (n_z,), ``mean`` and ``std`` (n_t, n_z) is a forecaster:
+:class:`mcttool.ocean.gp.SpatioTemporalGP` is one. This module adds two honest baselines that
+need no fitted model:
+
+* :class:`PersistenceForecaster`: the last observed profile persists; its std is the empirical
+  std of the change over the same lag in the field's own past (before t0, nothing later).
+* :class:`NoisyTruthForecaster`: the true future plus seeded noise of a given fraction of the
+  speed, growing with the square root of the lead time (a standard baseline in the planning
+  literature: "perfect forecast degraded by x % error").
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from mcttool.planning.problem import SpeedField
+
+
+@dataclass(frozen=True)
+class Forecast:
+    """A forecast of the current speed on a (time, depth) grid.
+
+    Attributes
+    ----------
+    times_s : ndarray, shape (n_t,)
+        Forecast times, s (field time).
+    depths : ndarray, shape (n_z,)
+        Depths, m.
+    mean, std : ndarray, shape (n_t, n_z)
+        Mean and standard deviation of the speed, m/s.
+    """
+
+    times_s: np.ndarray
+    depths: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+
+
+class Forecaster(Protocol):
+    """Protocol of a current forecaster (see the module docstring)."""
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):  # pragma: no cover
+        ...
+
+
+def validate_forecast(forecast, name: str = "forecast") -> Forecast:
+    """Check a forecast-like object and return it as a :class:`Forecast` of float arrays.
+
+    Raises
+    ------
+    ValueError
+        Missing attributes, wrong shapes, NaN/inf, negative std, or non-increasing axes, each named.
+    """
+    for attr in ("times_s", "depths", "mean", "std"):
+        if not hasattr(forecast, attr):
+            raise ValueError(f"{name} has no attribute {attr!r} (need times_s, depths, mean, std)")
+    t = np.asarray(forecast.times_s, dtype=float)
+    z = np.asarray(forecast.depths, dtype=float)
+    mean = np.asarray(forecast.mean, dtype=float)
+    std = np.asarray(forecast.std, dtype=float)
+    if t.ndim != 1 or t.size < 1 or np.any(np.diff(t) <= 0):
+        raise ValueError(f"{name}.times_s must be 1-D, non-empty and strictly increasing, got shape {t.shape}")
+    if z.ndim != 1 or z.size < 1 or np.any(np.diff(z) <= 0):
+        raise ValueError(f"{name}.depths must be 1-D, non-empty and strictly increasing, got shape {z.shape}")
+    for label, arr in (("mean", mean), ("std", std)):
+        if arr.shape != (t.size, z.size):
+            raise ValueError(f"{name}.{label} has shape {arr.shape}, expected (n_t, n_z) = {(t.size, z.size)}")
+        n_bad = int((~np.isfinite(arr)).sum())
+        if n_bad:
+            raise ValueError(f"{name}.{label} has {n_bad} NaN/inf values")
+    if (std < 0).any():
+        raise ValueError(f"{name}.std has negative values (min {std.min():.3g} m/s)")
+    return Forecast(t, z, mean, std)
+
+
+def forecast_on(forecast, times_s, depths) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std of a (validated) forecast interpolated to ``times_s`` x ``depths``.
+
+    Times must lie within the forecast's times (1 s tolerance); depths are clipped to its range
+    only when they lie within half a grid cell of it, otherwise ValueError.
+    """
+    fc = validate_forecast(forecast)
+    t = np.asarray(times_s, dtype=float)
+    z = np.asarray(depths, dtype=float)
+    if t.min() < fc.times_s[0] - 1.0 or t.max() > fc.times_s[-1] + 1.0:
+        raise ValueError(
+            f"forecast covers {fc.times_s[0]:.0f}..{fc.times_s[-1]:.0f} s, "
+            f"the planner needs {t.min():.0f}..{t.max():.0f} s"
+        )
+    if z.min() < fc.depths[0] - 1e-6 or z.max() > fc.depths[-1] + 1e-6:
+        raise ValueError(
+            f"forecast covers depths {fc.depths[0]}..{fc.depths[-1]} m, "
+            f"the planner needs {z.min()}..{z.max()} m"
+        )
+    out = []
+    for arr in (fc.mean, fc.std):
+        if fc.times_s.size == 1:
+            by_t = np.repeat(arr, t.size, axis=0)
+        else:
+            by_t = np.stack([np.interp(t, fc.times_s, arr[:, j]) for j in range(fc.depths.size)], axis=1)
+        if fc.depths.size == 1:
+            out.append(np.repeat(by_t, z.size, axis=1))
+        else:
+            out.append(np.stack([np.interp(z, fc.depths, row) for row in by_t]))
+    return out[0], out[1]
+
+
+def _lead_times(t0_s: float, horizon_s: float, dt_s: float | None, default_dt: float) -> np.ndarray:
+    if not (math.isfinite(horizon_s) and horizon_s > 0):
+        raise ValueError(f"forecast horizon {horizon_s!r} s must be finite and > 0")
+    step = default_dt if dt_s is None else float(dt_s)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"forecast dt_s {dt_s!r} must be finite and > 0")
+    n = int(math.floor(horizon_s / step + 1e-9))
+    return t0_s + step * np.arange(0, n + 1)
+
+
+class PersistenceForecaster:
+    """Persistence: the profile observed at t0 holds over the horizon.
+
+    The std at lead L is the std of ``v(t + L) - v(t)`` over the field's samples before t0 (at
+    least ``min_history_s`` of them; if there is less past, the whole past available, and a floor
+    of ``min_std``), so the forecaster never looks into the future.
+
+    The persisted profile is the mean over the last ``smooth_s`` (an ADCP ensemble average: the
+    10-min samples carry turbulence that no forecast can predict).
+
+    Parameters
+    ----------
+    speed_field : SpeedField
+        The true field (only its past is used).
+    min_history_s : float
+        History used for the error statistics, s (1 day).
+    min_std : float
+        Floor of the std, m/s.
+    smooth_s : float
+        Averaging window of the observed profile, s (1 h).
+    """
+
+    name = "persistence"
+
+    def __init__(self, speed_field: SpeedField, min_history_s: float = 86400.0, min_std: float = 0.01,
+                 smooth_s: float = 3600.0):
+        self.field = speed_field
+        self.smooth_s = float(smooth_s)
+        self.min_history_s = float(min_history_s)
+        self.min_std = float(min_std)
+        self._dt = float(np.median(np.diff(speed_field.times_s)))
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None) -> Forecast:
+        """Forecast from ``t0_s`` over ``horizon_s`` at ``depths`` (see the class docstring)."""
+        z = np.asarray(depths, dtype=float)
+        times = _lead_times(float(t0_s), float(horizon_s), dt_s, self._dt)
+        now = self.field.mean_speed([t0_s], z, self.smooth_s, centred=False)[0]
+        mean = np.repeat(now[None, :], times.size, axis=0)
+        std = np.full_like(mean, self.min_std)
+        t_past = self.field.times_s[self.field.times_s <= t0_s + 1e-6]
+        t_past = t_past[t_past >= t0_s - self.min_history_s - 1e-6]
+        for i, lead in enumerate(times - t0_s):
+            if lead <= 0:
+                continue
+            starts = t_past[t_past + lead <= t0_s + 1e-6]
+            if starts.size >= 2:
+                diff = (self.field.mean_speed(starts + lead, z, self.smooth_s, centred=False)
+                        - self.field.mean_speed(starts, z, self.smooth_s, centred=False))
+                std[i] = np.maximum(np.sqrt(np.mean(diff**2, axis=0)), self.min_std)
+        return Forecast(times, z, mean, std)
+
+
+class NoisyTruthForecaster:
+    """The true future plus seeded multiplicative noise: ``v (1 + f sqrt(L / T_ref) e)``.
+
+    ``v`` is the true speed averaged over ``smooth_s`` (centred for the leads > 0; the value at
+    lead 0 is the mean over the past ``smooth_s``, what the turbine has measured): the 10-min
+    samples carry turbulence (std ~0.23 m/s in the default fields) that no forecast predicts.
+
+    ``e`` is standard normal, drawn from a generator seeded by (seed, t0) so the same question
+    always gets the same answer. It is one draw per forecast, constant along the lead times and
+    correlated in depth with a Gaussian correlation of length ``depth_corr_m`` (forecast errors of
+    a current profile are smooth in depth and persist over the horizon, as the jet's meanders
+    that cause them do). The reported std is ``f sqrt(L / T_ref) v``.
+
+    Parameters
+    ----------
+    speed_field : SpeedField
+        The true field.
+    noise_fraction : float
+        f, the relative error at lead T_ref (e.g. 0.05 for 5 %).
+    seed : int
+        Seed of the noise.
+    t_ref_s : float
+        Reference lead time, s (1 h).
+    depth_corr_m : float
+        Correlation length of the error in depth, m (50).
+    smooth_s : float
+        Averaging window of the truth, s (1 h).
+    """
+
+    name = "noisy_truth"
+
+    def __init__(self, speed_field: SpeedField, noise_fraction: float = 0.05, seed: int = 0,
+                 t_ref_s: float = 3600.0, depth_corr_m: float = 50.0, smooth_s: float = 3600.0):
+        if not (math.isfinite(depth_corr_m) and depth_corr_m > 0):
+            raise ValueError(f"depth_corr_m {depth_corr_m!r} m must be finite and > 0")
+        self.depth_corr_m = float(depth_corr_m)
+        self.smooth_s = float(smooth_s)
+        if not (math.isfinite(noise_fraction) and 0 <= noise_fraction < 1):
+            raise ValueError(f"noise_fraction {noise_fraction!r} must be in [0, 1)")
+        self.field = speed_field
+        self.noise_fraction = float(noise_fraction)
+        self.seed = int(seed)
+        self.t_ref_s = float(t_ref_s)
+        self._dt = float(np.median(np.diff(speed_field.times_s)))
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None) -> Forecast:
+        """Forecast from ``t0_s`` over ``horizon_s`` at ``depths`` (see the class docstring)."""
+        z = np.asarray(depths, dtype=float)
+        times = _lead_times(float(t0_s), float(horizon_s), dt_s, self._dt)
+        times_in = np.minimum(times, self.field.times_s[-1])  # last sample persists past the end
+        truth = self.field.mean_speed(times_in, z, self.smooth_s, centred=True)
+        truth[0] = self.field.mean_speed(times_in[:1], z, self.smooth_s, centred=False)[0]
+        scale = self.noise_fraction * np.sqrt(np.maximum(times - t0_s, 0.0) / self.t_ref_s)
+        key = zlib.crc32(np.float64(round(float(t0_s), 3)).tobytes())
+        rng = np.random.default_rng([self.seed, key])
+        dz = z[:, None] - z[None, :]
+        corr = np.exp(-0.5 * (dz / self.depth_corr_m) ** 2) + 1e-9 * np.eye(z.size)
+        eps = np.linalg.cholesky(corr) @ rng.standard_normal(z.size)
+        mean = np.maximum(truth * (1.0 + scale[:, None] * eps[None, :]), 0.0)
+        std = scale[:, None] * truth
+        return Forecast(times, z, mean, std)
+
+
+class CachedForecaster:
+    """Memoise a forecaster's answers by (t0, horizon, depths, dt): historical episodes repeat."""
+
+    def __init__(self, inner, max_items: int = 20000):
+        self.inner = inner
+        self.name = getattr(inner, "name", type(inner).__name__)
+        self.max_items = int(max_items)
+        self._cache: dict = {}
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
+        """Forecast, from the cache when the same question was asked before (no ``observed``)."""
+        if observed is not None:
+            return self.inner.forecast(t0_s, horizon_s, depths, dt_s=dt_s, observed=observed)
+        key = (round(float(t0_s), 3), round(float(horizon_s), 3),
+               np.asarray(depths, float).tobytes(), None if dt_s is None else round(float(dt_s), 3))
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = validate_forecast(self.inner.forecast(t0_s, horizon_s, depths, dt_s=dt_s))
+            if len(self._cache) >= self.max_items:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = hit
+        return hit

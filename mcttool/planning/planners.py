@@ -1,0 +1,221 @@
+"""Depth planners behind one protocol, and the dynamic programme that gives the optimum.
+
+Every planner has ``plan(t_s, depth_m, forecast) -> target depth (m)`` and may have
+``reset(episode)`` (called at the start of a run; the oracle uses it to read the true future).
+The target is one of ``depth - dz``, ``depth``, ``depth + dz`` (clipped to the limits).
+
+* :class:`FixedDepthPlanner` - stay at 50 m (the paper's baseline).
+* :class:`GreedyPlanner` - the depth that maximises the next step's net energy on the forecast mean.
+* :class:`RecedingHorizonDPPlanner` - exact DP over the forecast horizon on the forecast mean;
+  apply the first move.
+* :class:`OraclePlanner` - exact DP over the whole run on the *true* current (the upper bound).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from mcttool.planning.forecast import forecast_on
+from mcttool.planning.problem import (
+    ACTION_SIGN,
+    HOLD,
+    RISE,
+    SINK,
+    PlanningSettings,
+    StepTables,
+    check_depth,
+    depth_index,
+    next_index,
+    step_tables,
+)
+from mcttool.power import NetPowerModel, generated_power_kw
+
+# Tie-break order of the DP and greedy: hold first (no needless moves), then rise, then sink.
+ACTION_ORDER = (HOLD, RISE, SINK)
+
+
+class Planner(Protocol):
+    """``plan(t_s, depth_m, forecast) -> target depth, m``; optional ``reset(episode)``."""
+
+    name: str
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:  # pragma: no cover
+        ...
+
+
+def transition_energy(tables: StepTables, power: NetPowerModel, settings: PlanningSettings):
+    """Net energy of every (step, from-depth, action), kWh: shape (n_steps, n_z, 3)."""
+    n_z = len(tables.depths)
+    i_from = np.arange(n_z)
+    out = np.empty((tables.n_steps, n_z, len(ACTION_SIGN)))
+    for a in range(len(ACTION_SIGN)):
+        i_to = next_index(i_from, a, settings)
+        e = power.step_energy(tables.gen_kw[:, i_to], tables.v_start[:, i_from], tables.v_end[:, i_to],
+                              tables.depths[i_from][None, :], tables.depths[i_to][None, :])
+        out[:, :, a] = e.net_kwh
+    return out
+
+
+@dataclass(frozen=True)
+class DPSolution:
+    """Optimal values and policy of the planning DP.
+
+    Attributes
+    ----------
+    value : ndarray, shape (n_steps + 1, n_z)
+        Optimal net energy-to-go from step k at depth index j, kWh.
+    policy : ndarray of int, shape (n_steps, n_z)
+        Optimal action at (k, j).
+    """
+
+    value: np.ndarray
+    policy: np.ndarray
+
+    def path(self, start_idx: int, settings: PlanningSettings) -> np.ndarray:
+        """Depth indices of the optimal path from ``start_idx`` (length n_steps + 1)."""
+        idx = [int(start_idx)]
+        for k in range(self.policy.shape[0]):
+            idx.append(int(next_index(idx[-1], self.policy[k, idx[-1]], settings)))
+        return np.array(idx)
+
+
+def solve_dp(tables: StepTables, power: NetPowerModel, settings: PlanningSettings) -> DPSolution:
+    """Backward DP over the depth grid: the exact optimum of the planning problem on ``tables``."""
+    q_all = transition_energy(tables, power, settings)
+    n_steps, n_z, _ = q_all.shape
+    value = np.zeros((n_steps + 1, n_z))
+    policy = np.zeros((n_steps, n_z), dtype=int)
+    i_from = np.arange(n_z)
+    targets = [next_index(i_from, a, settings) for a in range(len(ACTION_SIGN))]
+    for k in range(n_steps - 1, -1, -1):
+        q = np.stack([q_all[k, :, a] + value[k + 1, targets[a]] for a in ACTION_ORDER], axis=1)
+        best = np.argmax(q, axis=1)  # first maximum: the tie-break order
+        policy[k] = np.asarray(ACTION_ORDER)[best]
+        value[k] = q[i_from, best]
+    return DPSolution(value, policy)
+
+
+def forecast_tables(t_s: float, forecast, settings: PlanningSettings, n_steps: int) -> StepTables:
+    """Step tables built from a forecast mean at the planning instants t, t + T_p, ...
+
+    The generation of a step is the trapezoid of P_G at its two ends (a forecast at T_p spacing
+    carries no finer information).
+    """
+    leads = t_s + settings.t_p_s * np.arange(n_steps + 1)
+    mean, _ = forecast_on(forecast, leads, settings.depths)
+    p = generated_power_kw(mean)
+    return StepTables(float(t_s), 0.5 * (p[:-1] + p[1:]), mean[:-1], mean[1:], settings.depths)
+
+
+def _target(depth_m: float, action: int, settings: PlanningSettings) -> float:
+    return float(settings.depths[int(next_index(depth_index(depth_m, settings), action, settings))])
+
+
+class FixedDepthPlanner:
+    """Stay at one depth (default 50 m, the paper's baseline).
+
+    Parameters
+    ----------
+    depth_m : float
+        The depth, m, on the grid.
+    settings : PlanningSettings
+        Grid and limits.
+    """
+
+    def __init__(self, depth_m: float = 50.0, settings: PlanningSettings = PlanningSettings()):
+        self.settings = settings
+        self.depth_m = float(settings.depths[depth_index(depth_m, settings)])
+        self.name = f"fixed_{self.depth_m:g}m"
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """Move one step toward the fixed depth (hold once there)."""
+        z = check_depth(depth_m, self.settings)
+        if abs(z - self.depth_m) < 1e-9:
+            return z
+        return _target(z, RISE if z > self.depth_m else SINK, self.settings)
+
+
+class GreedyPlanner:
+    """The move that maximises the next step's net energy on the forecast mean.
+
+    Parameters
+    ----------
+    settings : PlanningSettings
+        Problem.
+    """
+
+    name = "greedy"
+
+    def __init__(self, settings: PlanningSettings = PlanningSettings()):
+        self.settings = settings
+        self.power = settings.power()
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """Best next depth on the forecast mean."""
+        i = depth_index(depth_m, self.settings)
+        q = transition_energy(forecast_tables(t_s, forecast, self.settings, 1), self.power, self.settings)
+        best = max(ACTION_ORDER, key=lambda a: (q[0, i, a], -ACTION_ORDER.index(a)))
+        return _target(depth_m, best, self.settings)
+
+
+class RecedingHorizonDPPlanner:
+    """Exact DP over the horizon on the forecast mean; the first move is applied.
+
+    Parameters
+    ----------
+    settings : PlanningSettings
+        Problem; ``horizon_steps`` sets the horizon unless ``horizon_steps`` is given.
+    horizon_steps : int or None
+        Steps of the receding horizon.
+    """
+
+    def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
+                 name: str = "rh_dp"):
+        self.settings = settings
+        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
+        if self.horizon_steps < 1:
+            raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
+        self.power = settings.power()
+        self.name = name
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """First move of the DP-optimal path over the forecast horizon."""
+        i = depth_index(depth_m, self.settings)
+        tab = forecast_tables(t_s, forecast, self.settings, self.horizon_steps)
+        sol = solve_dp(tab, self.power, self.settings)
+        return _target(depth_m, int(sol.policy[0, i]), self.settings)
+
+
+class OraclePlanner:
+    """Exact DP on the true current of the run: the upper bound of every planner.
+
+    ``reset(episode)`` solves the DP on the episode's true field over ``settings.episode_steps``;
+    ``plan`` then returns the optimal move from any (time, depth) of the run.
+    """
+
+    name = "oracle"
+
+    def __init__(self, settings: PlanningSettings = PlanningSettings()):
+        self.settings = settings
+        self.power = settings.power()
+        self._sol: DPSolution | None = None
+        self._t0 = 0.0
+
+    def reset(self, episode) -> None:
+        """Solve the DP on the true field of ``episode`` (has ``field`` and ``t0_s``)."""
+        tab = step_tables(episode.field, episode.t0_s, self.settings.episode_steps, self.settings)
+        self._sol = solve_dp(tab, self.power, self.settings)
+        self._t0 = float(episode.t0_s)
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """Optimal move at (t, depth); ignores the forecast (it knows the truth)."""
+        if self._sol is None:
+            raise RuntimeError("OraclePlanner.plan called before reset(episode)")
+        k = int(round((t_s - self._t0) / self.settings.t_p_s))
+        if not 0 <= k < self._sol.policy.shape[0]:
+            raise ValueError(f"time {t_s} s is outside the oracle's run (step {k})")
+        i = depth_index(depth_m, self.settings)
+        return _target(depth_m, int(self._sol.policy[k, i]), self.settings)
