@@ -62,6 +62,10 @@ class FitSettings:
         C_T below ~6 within 0.003 (3..15 gives 0.007 even with a minimax fit).
     lambda_step : float
         Spacing of the BEM table [-].
+    polar_lambda_min, polar_lambda_max : float
+        Tip-speed-ratio range whose visited angles of attack the fitted polars cover [-]; wider
+        than the curve range so that the in-repo BEM also runs at start-up speeds (the
+        ``bem_table_wide`` entry of the JSON).
     degree : int
         Polynomial degree of the curves (the interface fixes 6).
     alpha_margin_deg : float
@@ -77,6 +81,8 @@ class FitSettings:
     lambda_min: float = 6.0
     lambda_max: float = 15.0
     lambda_step: float = 0.1
+    polar_lambda_min: float = 3.0
+    polar_lambda_max: float = 16.0
     degree: int = 6
     alpha_margin_deg: float = 3.0
     knot_spacing_deg: float = 0.5
@@ -208,22 +214,33 @@ def build(data_dir: Path, settings: FitSettings, log=print) -> dict:
     n = int(round((settings.lambda_max - settings.lambda_min) / settings.lambda_step))
     tsr = np.linspace(settings.lambda_min, settings.lambda_max, n + 1)
 
-    lo, hi = visited_alpha_range(tsr, raw_polars, blade, settings.alpha_margin_deg)
+    n_wide = int(round((settings.polar_lambda_max - settings.polar_lambda_min) / 0.25))
+    tsr_wide = np.linspace(settings.polar_lambda_min, settings.polar_lambda_max, n_wide + 1)
+    lo, hi = visited_alpha_range(tsr_wide, raw_polars, blade, settings.alpha_margin_deg)
     fitted = fit_polars(raw_polars, lo, hi, settings)
     log(f"polars: {fitted.n_sections} sections, alpha ranges {lo.min():g}..{hi.max():g} deg, "
         f"{sum(len(c) for c in fitted.cl_coeffs)} C_L + {sum(len(c) for c in fitted.cd_coeffs)} "
         f"C_D spline coefficients")
 
     d_cp = d_ct = 0.0
-    per_variant = {}
+    per_variant, wide = {}, {"tsr": [round(float(v), 10) for v in tsr_wide]}
     for variant in rb.VARIANTS:
         cp_raw, ct_raw = rb.bem_coefficients(tsr, polars=raw_polars, blade=blade, variant=variant)
         cp_fit, ct_fit = rb.bem_coefficients(tsr, polars=fitted, blade=blade, variant=variant)
         e_cp, e_ct = float(np.max(np.abs(cp_fit - cp_raw))), float(np.max(np.abs(ct_fit - ct_raw)))
-        per_variant[variant] = {"max_abs_dcp": e_cp, "max_abs_dct": e_ct}
+        cp_w_raw, ct_w_raw = rb.bem_coefficients(tsr_wide, polars=raw_polars, blade=blade,
+                                                  variant=variant)
+        cp_w, ct_w = rb.bem_coefficients(tsr_wide, polars=fitted, blade=blade, variant=variant)
+        wide[variant] = {"cp": [float(v) for v in cp_w], "ct": [float(v) for v in ct_w]}
+        per_variant[variant] = {
+            "max_abs_dcp": e_cp, "max_abs_dct": e_ct,
+            "max_abs_dcp_wide": float(np.max(np.abs(cp_w - cp_w_raw))),
+            "max_abs_dct_wide": float(np.max(np.abs(ct_w - ct_w_raw))),
+        }
         log(f"BEM fitted vs raw polars, {variant:10s}: max|dC_P| = {e_cp:.2e}, max|dC_T| = {e_ct:.2e}")
         if variant in CURVE_VARIANTS:
-            d_cp, d_ct = max(d_cp, e_cp), max(d_ct, e_ct)
+            d_cp = max(d_cp, e_cp, per_variant[variant]["max_abs_dcp_wide"])
+            d_ct = max(d_ct, e_ct, per_variant[variant]["max_abs_dct_wide"])
 
     variants = {v: fit_variant(v, tsr, fitted, blade, settings) for v in CURVE_VARIANTS}
     doc = {
@@ -255,9 +272,17 @@ def build(data_dir: Path, settings: FitSettings, log=print) -> dict:
         "variants": variants,
         "polars": fitted.to_dict(),
         "bem_vs_raw_tables": {"max_abs_dcp": d_cp, "max_abs_dct": d_ct,
-                              "over": f"lambda {settings.lambda_min}..{settings.lambda_max}, "
-                                      f"variants {list(CURVE_VARIANTS)}",
+                              "over": f"lambda {settings.lambda_min}..{settings.lambda_max} "
+                                      f"(step {settings.lambda_step}) and "
+                                      f"{settings.polar_lambda_min}..{settings.polar_lambda_max} "
+                                      f"(step 0.25), variants {list(CURVE_VARIANTS)}",
                               "per_variant": per_variant},
+        "bem_table_wide": {
+            "about": "BEM on the fitted polars over the range the polars cover (all variants, "
+                     "textbook for documentation); the curves above are fitted on their own "
+                     "range only",
+            **wide,
+        },
     }
     doc["helpers"] = helpers(doc)
     return doc

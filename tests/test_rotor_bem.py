@@ -309,7 +309,13 @@ def test_bad_input_is_rejected(blade, polars):
                          3, 10.0, 1.5)
 
 
-def test_outside_fitted_polars_is_reported(blade, polars):
-    """The fitted polars cover lambda 6..15 (+ margin); far outside, the BEM must say so."""
+def test_wide_table_reproduced_and_outside_fitted_polars_reported(blade, polars, curves_doc):
+    """The fitted polars cover lambda 3..16 (+ margin); far outside, the BEM must say so."""
+    wide = curves_doc["bem_table_wide"]
+    tsr = np.array(wide["tsr"][::13])
+    for variant in ("as_coded", "textbook"):
+        cp, ct = rb.bem_coefficients(tsr, polars=polars, blade=blade, variant=variant)
+        np.testing.assert_allclose(cp, wide[variant]["cp"][::13], atol=1e-10)
+        np.testing.assert_allclose(ct, wide[variant]["ct"][::13], atol=1e-10)
     with pytest.raises(RuntimeError, match="no steady BEM solution"):
-        rb.bem_coefficients(2.0, polars=polars, blade=blade)
+        rb.bem_coefficients(1.0, polars=polars, blade=blade)
