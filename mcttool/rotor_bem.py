@@ -92,9 +92,9 @@ K_GENERATOR = 84_952.7
 BETZ_CP = 16.0 / 27.0
 
 # Number of grid intervals used to bracket the root of the inflow-angle residual, and bisection
-# steps after it (pi/2 / 360 / 2**48 < 1e-16 rad).
+# steps after it (pi/2 / 360 / 2**36 < 1e-13 rad, far below what changes C_P or C_T).
 _N_BRACKET = 360
-_N_BISECT = 48
+_N_BISECT = 36
 _PHI_EPS = 1.0e-6  # rad; keeps sin(phi) > 0 in the tip-loss exponent
 
 
@@ -777,6 +777,8 @@ class RotorCurves:
     fit_max_abs_error_ct: float
 
     def _evaluate(self, coeffs: np.ndarray, lam, derivative: bool = False):
+        if isinstance(lam, (float, int)) and math.isfinite(lam):
+            return self._evaluate_scalar(coeffs, float(lam), derivative)
         lam_arr = np.asarray(lam, dtype=float)
         if not np.isfinite(lam_arr).all():
             raise ValueError("tip-speed ratio must be finite")
@@ -785,6 +787,17 @@ class RotorCurves:
         slope = dval_ds / self.lambda_s
         out = slope if derivative else val + slope * (lam_arr - lam_cl)
         return float(out) if out.ndim == 0 else out
+
+    def _evaluate_scalar(self, coeffs: np.ndarray, lam: float, derivative: bool) -> float:
+        # Horner in plain floats: the scalar path is called inside time-stepping loops.
+        lam_cl = min(max(lam, self.lambda_min), self.lambda_max)
+        s = (lam_cl - self.lambda_c) / self.lambda_s
+        val = dval = 0.0
+        for c in reversed(coeffs.tolist()):
+            dval = dval * s + val
+            val = val * s + c
+        slope = dval / self.lambda_s
+        return slope if derivative else val + slope * (lam - lam_cl)
 
     def cp(self, lam):
         """Power coefficient C_P [-] at tip-speed ratio ``lam`` [-] (scalar or array)."""
