@@ -239,9 +239,13 @@ def test_curves_file_interface(curves_doc):
 def test_table_reproduced_by_in_repo_bem(blade, polars, variant):
     curves = rb.load_rotor_curves(variant)
     tsr = curves.table_tsr[::9]
-    cp, ct = rb.bem_coefficients(tsr, polars=polars, blade=blade, variant=variant)
-    np.testing.assert_allclose(cp, curves.table_cp[::9], atol=1e-10)
-    np.testing.assert_allclose(ct, curves.table_ct[::9], atol=1e-10)
+    sol = rb.bem_solve(tsr, polars=polars, blade=blade, variant=variant)
+    np.testing.assert_allclose(sol.cp, curves.table_cp[::9], atol=1e-10)
+    np.testing.assert_allclose(sol.ct, curves.table_ct[::9], atol=1e-10)
+    # One steady state per element over the whole range: no choice between branches was made.
+    assert np.all(sol.n_roots == 1)
+    # (a -> 1 only in the tip element at high lambda, where F is small and Spera keeps a < 1)
+    assert np.all((sol.a > -0.05) & (sol.a < 1.0)) and np.all(sol.tip_loss > 0)
 
 
 @pytest.mark.parametrize("variant", ["as_coded", "consistent"])
