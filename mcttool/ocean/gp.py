@@ -1,0 +1,642 @@
+"""Spatio-temporal Gaussian process of the current speed over (time, depth).
+
+Model (paper eqs. GP, GP_mean, GP_covariance: ``e = f(eta) + eps``)::
+
+    speed(t, z) = mu(z) + sigma(z) * (f(t, z) + eps),    eps ~ N(0, s_n^2)
+    f ~ GP(0, k_t(t - t') * k_z(z - z'))
+
+``mu(z)`` and ``sigma(z)`` are the time mean and standard deviation of the training data per bin,
+so the GP works on standardised anomalies. The time kernel knows the physics of the site
+(see :mod:`mcttool.ocean.synthetic`):
+
+* Matérn-3/2 for meanders and wind-driven variability (days);
+* one damped cosine per tidal constituent (M2, S2, K1, O1), ``cos(2 pi tau / T) exp(-|tau| / l)``,
+  with the periods fixed by astronomy and one shared decoherence time;
+* a damped cosine at the inertial period ``2 pi / (2 Omega sin(lat))``;
+* Matérn-1/2 for the sub-hour turbulence the 10-minute ensembles still resolve.
+
+The depth kernel ``k_z`` is Matérn-5/2. The kernel is separable, so on a regular
+(time x depth) grid the covariance is the Kronecker product ``K_t (x) K_z``; both factors are
+diagonalised (``O(n_t^3 + n_z^3)`` instead of ``O(n_t^3 n_z^3)``).
+
+Inference is exact on the grid. With every cell present, solves and log-determinants use the
+two eigendecompositions. Missing cells (NaN, QC-removed) are kept out of the likelihood by
+preconditioned conjugate gradients. The operator is ``P (K + s_n^2 I) P^T`` on the observed cells
+(``P`` selects them); its matrix-vector product is a Kronecker product on the zero-filled grid, and
+the preconditioner is the full-grid inverse. For an incomplete window the log-determinant uses
+the scaled-eigenvalue approximation of Wilson et al. (2014, "Fast kernel learning for
+multidimensional pattern extrapolation"); it is exact when the window is complete.
+
+Hyperparameters maximise the marginal likelihood of the training record cut into consecutive
+windows of ``GPSettings.window_days`` (a block-composite likelihood, exact within every window).
+Forecasts condition on the same window length of data before ``t0``. The Matérn and damped
+terms make the influence of older data fall off, and forecasting from a finite window is
+consistent with the likelihood the hyperparameters maximised.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import time as _time
+from dataclasses import dataclass, field as dc_field
+
+import numpy as np
+import torch
+from scipy.optimize import minimize
+
+from mcttool.ocean.field import CurrentField
+from mcttool.ocean.synthetic import TIDES, inertial_period_s
+
+_DAY = 86400.0
+
+
+@dataclass(frozen=True)
+class GPSettings:
+    """Settings of :class:`SpatioTemporalGP`.
+
+    Attributes
+    ----------
+    window_days : float, days
+        Length of the likelihood windows and of the conditioning window of a forecast.
+    max_iter : int
+        L-BFGS-B iterations of the hyperparameter search.
+    optimize : bool
+        Maximise the marginal likelihood (False keeps the initial hyperparameters).
+    cg_tol : float
+        Relative residual at which conjugate gradients stop.
+    cg_max_iter : int
+        Iteration limit of conjugate gradients (exceeding it raises RuntimeError).
+    min_valid_fraction : float
+        Bins with fewer valid samples than this fraction are left out of the model (their
+        depths cannot be forecast; :meth:`SpatioTemporalGP.forecast` says so).
+    tidal_periods_h : tuple of float, h
+        Periods of the damped-cosine tidal terms (M2, S2, K1, O1 by default).
+    latitude : float or None, degrees north
+        Sets the inertial period; None takes the field's ``site_latitude``.
+    blas_threads : int or None
+        Threads for BLAS/torch while fitting, forecasting and sampling (None: unchanged).
+    """
+
+    window_days: float = 4.0
+    max_iter: int = 60
+    optimize: bool = True
+    cg_tol: float = 1e-8
+    cg_max_iter: int = 1000
+    min_valid_fraction: float = 0.1
+    tidal_periods_h: tuple = tuple(p for p, _ in TIDES.values())
+    latitude: float | None = None
+    blas_threads: int | None = 1
+
+
+@contextlib.contextmanager
+def _limited_threads(n: int | None):
+    """Cap BLAS and torch threads (None: leave them alone).
+
+    The matrices here are small (hundreds). On this 2-core machine, shared with other jobs,
+    OpenBLAS with 2 threads ran a 576 x 576 eigh in 1.9 s against 0.06 s with one thread
+    (spinning threads on an oversubscribed CPU), so one thread is the default.
+    """
+    if n is None:
+        yield
+        return
+    old_torch = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
+            yield
+        else:
+            with threadpool_limits(limits=int(n)):
+                yield
+    finally:
+        torch.set_num_threads(old_torch)
+
+
+def _with_thread_limit(method):
+    """Run a method of :class:`SpatioTemporalGP` under ``settings.blas_threads``."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with _limited_threads(self.settings.blas_threads):
+            return method(self, *args, **kwargs)
+    return wrapper
+
+
+# (name, initial value, lower, upper); amplitudes in standardised units, times in s, depth in m.
+def _hyper_table(n_tides: int):
+    rows = [("s_meander", 0.8, 0.01, 3.0), ("l_meander_s", 2.0 * _DAY, 0.2 * _DAY, 30 * _DAY)]
+    rows += [(f"s_tide{i}", 0.1, 1e-3, 2.0) for i in range(n_tides)]
+    rows += [("l_tide_s", 10 * _DAY, 1.0 * _DAY, 200 * _DAY),
+             ("s_inertial", 0.1, 1e-3, 2.0), ("l_inertial_s", 3 * _DAY, 0.3 * _DAY, 60 * _DAY),
+             ("s_turb", 0.3, 1e-3, 2.0), ("l_turb_s", 3600.0, 300.0, 6 * 3600.0),
+             ("l_depth_m", 100.0, 5.0, 5000.0), ("s_noise", 0.1, 1e-3, 2.0)]
+    return rows
+
+
+@dataclass(frozen=True)
+class Forecast:
+    """A GP forecast on a (time, depth) grid.
+
+    Attributes
+    ----------
+    times_s : ndarray (n_t,), s
+        Since the first time of the conditioning field; ``times_s[0] == t0``.
+    depths : ndarray (n_z,), m
+    mean : ndarray (n_t, n_z), m/s
+    std : ndarray (n_t, n_z), m/s
+        Predictive standard deviation (of a measured 10-minute value when ``include_noise``).
+    t0_s : float, s
+    n_conditioning : int
+        Number of observed cells conditioned on.
+    std_exact : bool
+        False when the conditioning window had missing cells: the std then comes from the
+        complete-window formula (slightly optimistic); the mean is exact either way.
+    """
+
+    times_s: np.ndarray
+    depths: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    t0_s: float
+    n_conditioning: int
+    std_exact: bool = True
+
+
+def _matern12(tau, ell):
+    return torch.exp(-tau / ell)
+
+
+def _matern32(tau, ell):
+    a = np.sqrt(3.0) * tau / ell
+    return (1 + a) * torch.exp(-a)
+
+
+def _matern52(d, ell):
+    a = np.sqrt(5.0) * d / ell
+    return (1 + a + a * a / 3.0) * torch.exp(-a)
+
+
+def _pcg(mvp, b, precond, tol, max_iter):
+    """Preconditioned conjugate gradients for SPD ``mvp``; raises RuntimeError if not converged."""
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = precond(r)
+    p = z.copy()
+    rz = float(r @ z)
+    bnorm = float(np.linalg.norm(b)) or 1.0
+    for it in range(1, max_iter + 1):
+        ap = mvp(p)
+        alpha = rz / float(p @ ap)
+        x += alpha * p
+        r -= alpha * ap
+        if np.linalg.norm(r) <= tol * bnorm:
+            return x, it
+        z = precond(r)
+        rz_new = float(r @ z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    raise RuntimeError(f"conjugate gradients did not reach relative residual {tol:g} in "
+                       f"{max_iter} iterations (residual {np.linalg.norm(r) / bnorm:.3g})")
+
+
+class _KronSystem:
+    """``K_t (x) K_z + s^2 I`` on a (n_t x n_z) grid with a mask of observed cells."""
+
+    def __init__(self, lam_t, q_t, lam_z, q_z, kt, kz, noise_var):
+        self.lam_t, self.q_t, self.lam_z, self.q_z = lam_t, q_t, lam_z, q_z
+        self.kt, self.kz, self.noise_var = kt, kz, noise_var
+        self.inv_diag = 1.0 / (np.maximum(np.outer(lam_t, lam_z), 0.0) + noise_var)
+
+    def full_solve(self, y):
+        """``(K + s^2 I)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
+        return self.q_t @ ((self.q_t.T @ y @ self.q_z) * self.inv_diag) @ self.q_z.T
+
+    def solve(self, y, mask, tol, max_iter):
+        """Solve on the observed cells; returns the zero-filled grid of coefficients and CG its."""
+        if mask.all():
+            return self.full_solve(y), 0
+        shape = y.shape
+
+        def scatter(v):
+            g = np.zeros(shape)
+            g[mask] = v
+            return g
+
+        def mvp(v):
+            g = scatter(v)
+            return (self.kt @ g @ self.kz + self.noise_var * g)[mask]
+
+        def precond(v):
+            return self.full_solve(scatter(v))[mask]
+
+        a, its = _pcg(mvp, y[mask], precond, tol, max_iter)
+        return scatter(a), its
+
+
+class SpatioTemporalGP:
+    """Kronecker-structured GP forecaster of current speed over (time, depth).
+
+    Parameters
+    ----------
+    settings : GPSettings, optional
+    **overrides
+        Fields of :class:`GPSettings` (e.g. ``window_days=3``).
+
+    Examples
+    --------
+    >>> gp = SpatioTemporalGP().fit(field)                                 # doctest: +SKIP
+    >>> fc = gp.forecast(t0_s=20 * 86400, horizon_s=86400, depths=field.depths)  # doctest: +SKIP
+    """
+
+    def __init__(self, settings: GPSettings | None = None, **overrides):
+        base = settings or GPSettings()
+        if overrides:
+            base = GPSettings(**{**base.__dict__, **overrides})
+        if not 0.1 <= base.window_days <= 60:
+            raise ValueError(f"window_days {base.window_days} must be within 0.1..60 days")
+        self.settings = base
+        self._table = _hyper_table(len(base.tidal_periods_h))
+        self.hyper_names = [r[0] for r in self._table]
+        self.log_theta = np.log([r[1] for r in self._table])
+        self.fitted = False
+        self.fit_info: dict = {}
+
+    # ---------------------------------------------------------------- kernels
+    def hyperparameters(self) -> dict:
+        """Current hyperparameters by name (amplitudes standardised, times s, depth m)."""
+        return dict(zip(self.hyper_names, np.exp(self.log_theta).tolist()))
+
+    def _time_kernel(self, theta, tau):
+        """``k_t(tau)`` in torch from positive hyperparameters ``theta`` (tensor)."""
+        h = dict(zip(self.hyper_names, theta))
+        k = h["s_meander"] ** 2 * _matern32(tau, h["l_meander_s"])
+        for i, period_h in enumerate(self.settings.tidal_periods_h):
+            k = k + h[f"s_tide{i}"] ** 2 * torch.cos(2 * np.pi * tau / (period_h * 3600.0)) \
+                * _matern12(tau, h["l_tide_s"])
+        k = k + h["s_inertial"] ** 2 * torch.cos(2 * np.pi * tau / self._inertial_s) \
+            * _matern12(tau, h["l_inertial_s"])
+        k = k + h["s_turb"] ** 2 * _matern12(tau, h["l_turb_s"])
+        return k
+
+    def _depth_kernel(self, theta, d):
+        h = dict(zip(self.hyper_names, theta))
+        return _matern52(d, h["l_depth_m"])
+
+    def _noise_var(self, theta):
+        return dict(zip(self.hyper_names, theta))["s_noise"] ** 2
+
+    def _numpy_kernels(self, n_t, dt):
+        theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
+        lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_t), np.arange(n_t))) * dt)
+        dz = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
+        with torch.no_grad():
+            kt = self._time_kernel(theta, lag).numpy()
+            kz = self._depth_kernel(theta, dz).numpy()
+        return kt, kz, float(self._noise_var(np.exp(self.log_theta)))
+
+    def _system(self, n_t):
+        """Eigendecomposed system for a window of ``n_t`` samples (cached per length)."""
+        key = (n_t, tuple(np.round(self.log_theta, 12)))
+        if key not in self._sys_cache:
+            kt, kz, nv = self._numpy_kernels(n_t, self._dt)
+            lam_t, q_t = np.linalg.eigh(kt)
+            lam_z, q_z = np.linalg.eigh(kz)
+            self._sys_cache[key] = _KronSystem(lam_t, q_t, lam_z, q_z, kt, kz, nv)
+        return self._sys_cache[key]
+
+    # ---------------------------------------------------------------- fitting
+    def _standardise(self, speed):
+        return (speed - self._mu) / self._sd
+
+    def _windows(self, n_total):
+        """Consecutive windows aligned to the end of the record (the first may be shorter)."""
+        n_w = self._n_window
+        stops = list(range(n_total, 0, -n_w))
+        return [(max(0, s - n_w), s) for s in stops][::-1]
+
+    @_with_thread_limit
+    def fit(self, field: CurrentField) -> "SpatioTemporalGP":
+        """Learn the mean profile and maximise the marginal likelihood on ``field``.
+
+        Parameters
+        ----------
+        field : CurrentField
+            Regular time grid (resample first otherwise); NaN cells are treated as missing.
+
+        Returns
+        -------
+        SpatioTemporalGP
+            ``self``, with ``fit_info`` (``fit_s``, ``nll``, ``n_obs``, ``iterations``, ...).
+        """
+        start = _time.perf_counter()
+        ts = field.times_s
+        if ts.size < 8:
+            raise ValueError(f"field has {ts.size} time samples; at least 8 are needed to fit")
+        dts = np.diff(ts)
+        dt = float(np.median(dts))
+        if np.max(np.abs(dts - dt)) > 0.01 * dt:
+            raise ValueError(f"time steps range {dts.min():g}..{dts.max():g} s; the GP needs a "
+                             "regular grid (use CurrentField.resample)")
+        speed = field.speed
+        valid = np.isfinite(speed)
+        frac = valid.mean(axis=0)
+        keep = frac >= self.settings.min_valid_fraction
+        if keep.sum() < 2:
+            raise ValueError(f"only {int(keep.sum())} bins have >= "
+                             f"{self.settings.min_valid_fraction:.0%} valid samples; need 2")
+        self._dt = dt
+        self._z = field.depths[keep]
+        self._dropped_depths = field.depths[~keep]
+        y = speed[:, keep]
+        self._mu = np.nanmean(y, axis=0)
+        self._sd = np.nanstd(y, axis=0)
+        self._sd = np.where(self._sd > 1e-6, self._sd, 1e-6)
+        lat = self.settings.latitude if self.settings.latitude is not None else field.latitude
+        self._inertial_s = inertial_period_s(lat)
+        self._n_window = max(4, int(round(self.settings.window_days * _DAY / dt)))
+        self._sys_cache = {}
+        ys = self._standardise(y)
+        self._train = (field, ys)
+        windows = self._windows(ys.shape[0])
+        self._fit_windows = windows
+        n_obs = int(np.isfinite(ys).sum())
+        bounds = [(np.log(lo), np.log(hi)) for _, _, lo, hi in self._table]
+        self._n_eval = 0
+        self._cg_iters = 0
+        if self.settings.optimize:
+            res = minimize(lambda p: self._nll_and_grad(p, ys, windows), self.log_theta,
+                           jac=True, method="L-BFGS-B", bounds=bounds,
+                           options={"maxiter": self.settings.max_iter})
+            if not np.all(np.isfinite(res.x)):
+                raise RuntimeError(f"hyperparameter search returned non-finite values: {res.x}")
+            self.log_theta = res.x
+            nll, status, iters = float(res.fun), str(res.message), int(res.nit)
+        else:
+            nll = float(self._nll_and_grad(self.log_theta, ys, windows)[0])
+            status, iters = "not optimised", 0
+        self._sys_cache = {}
+        self.fitted = True
+        self.fit_info = {
+            "fit_s": _time.perf_counter() - start, "nll": nll, "nll_per_obs": nll / n_obs,
+            "n_obs": n_obs, "n_missing": int((~np.isfinite(ys)).sum()),
+            "n_windows": len(windows), "window_samples": self._n_window, "iterations": iters,
+            "evaluations": self._n_eval, "cg_iterations": self._cg_iters, "status": status,
+            "dropped_depths_m": self._dropped_depths.tolist(),
+            "hyperparameters": self.hyperparameters(),
+        }
+        return self
+
+    def _nll_and_grad(self, log_theta, ys, windows):
+        """Negative log marginal likelihood (composite over windows) and its gradient.
+
+        The gradient is assembled in matrix form and then chained to the hyperparameters
+        through the (cheap) kernel construction, so no eigendecomposition is differentiated.
+        With ``A`` the coefficient grid ``(K + s I)^-1 y`` (zero on missing cells),
+        ``d quad / d K_t = -A K_z A^T``, ``d quad / d K_z = -A^T K_t A``, ``d quad / d s =
+        -sum A^2``. The log-determinant ``sum_(i,j) in S log(c lam_i mu_j + s)`` (all pairs and
+        ``c = 1`` for a complete window; the ``n_obs`` largest and ``c = n_obs / N`` otherwise)
+        differentiates through ``d lam_i = q_i^T dK_t q_i``.
+        """
+        self._n_eval += 1
+        lt = torch.tensor(log_theta, dtype=torch.float64, requires_grad=True)
+        theta = torch.exp(lt)
+        nv_t = self._noise_var(theta)
+        nv = float(nv_t.detach())
+        dz = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
+        kz_t = self._depth_kernel(theta, dz)
+        kz = kz_t.detach().numpy()
+        lam_z, q_z = np.linalg.eigh(kz)
+        lam_z = np.maximum(lam_z, 0.0)
+        n_z = self._z.size
+        per_len = {}
+        g_z = np.zeros((n_z, n_z))
+        g_s = 0.0
+        total = 0.0
+        for a, b in windows:
+            n_t = b - a
+            yw = ys[a:b]
+            mask = np.isfinite(yw)
+            n_obs = int(mask.sum())
+            if n_obs == 0:
+                continue
+            if n_t not in per_len:
+                lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_t), np.arange(n_t)))
+                                   * self._dt)
+                kt_t = self._time_kernel(theta, lag)
+                kt = kt_t.detach().numpy()
+                lam_t, q_t = np.linalg.eigh(kt)
+                lam_t = np.maximum(lam_t, 0.0)
+                sys = _KronSystem(lam_t, q_t, lam_z, q_z, kt, kz, nv)
+                per_len[n_t] = [kt_t, sys, np.zeros((n_t, n_t)), np.zeros(n_t)]
+            kt_t, sys, g_t, g_lam_t = per_len[n_t]
+            alpha, its = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
+                                   self.settings.cg_max_iter)
+            self._cg_iters += its
+            quad = float(np.sum(alpha * np.where(mask, yw, 0.0)))
+            g_t -= alpha @ kz @ alpha.T
+            g_z -= alpha.T @ sys.kt @ alpha
+            g_s -= float(np.sum(alpha ** 2))
+            lam = np.outer(sys.lam_t, lam_z)
+            if mask.all():
+                sel = np.ones(lam.shape, bool)
+                c = 1.0
+            else:
+                c = n_obs / lam.size
+                order = np.argsort(lam, axis=None)[::-1][:n_obs]
+                sel = np.zeros(lam.size, bool)
+                sel[order] = True
+                sel = sel.reshape(lam.shape)
+            w = np.where(sel, c / (c * lam + nv), 0.0)
+            logdet = float(np.sum(np.log(c * lam[sel] + nv)))
+            g_lam_t += w @ lam_z
+            g_z += q_z @ np.diag(sys.lam_t @ w) @ q_z.T
+            g_s += float(np.sum(np.where(sel, 1.0 / (c * lam + nv), 0.0)))
+            total += 0.5 * (quad + logdet + n_obs * np.log(2 * np.pi))
+        surrogate = torch.zeros((), dtype=torch.float64)
+        for kt_t, sys, g_t, g_lam_t in per_len.values():
+            g_full = g_t + sys.q_t @ np.diag(g_lam_t) @ sys.q_t.T
+            surrogate = surrogate + 0.5 * torch.sum(torch.tensor(g_full) * kt_t)
+        surrogate = surrogate + 0.5 * torch.sum(torch.tensor(g_z) * kz_t) + 0.5 * g_s * nv_t
+        surrogate.backward()
+        grad = lt.grad.numpy().copy()
+        if not (np.isfinite(total) and np.all(np.isfinite(grad))):
+            raise RuntimeError(f"marginal likelihood is not finite at hyperparameters "
+                               f"{dict(zip(self.hyper_names, np.exp(log_theta)))}")
+        return total, grad
+
+    # ---------------------------------------------------------------- prediction
+    def _require_fit(self):
+        if not self.fitted:
+            raise RuntimeError("SpatioTemporalGP.fit(field) must run before forecasting")
+
+    def _conditioning(self, t0_s, observed):
+        """Standardised window of data with ``t <= t0`` (n_w x n_z), its times and mask."""
+        field, ys = self._train if observed is None else (observed, None)
+        ts = field.times_s
+        if not ts[0] - 1e-6 <= t0_s <= ts[-1] + 1e-6:
+            raise ValueError(f"t0_s {t0_s:g} s is outside the conditioning data "
+                             f"0..{ts[-1]:g} s")
+        if ys is None:
+            if field.depths.size != self._z.size and not np.all(np.isin(self._z, field.depths)):
+                raise ValueError(f"observed depths {field.depths[0]:g}..{field.depths[-1]:g} m "
+                                 f"do not contain the fitted bins {self._z[0]:g}.."
+                                 f"{self._z[-1]:g} m")
+            cols = np.searchsorted(field.depths, self._z)
+            if not np.allclose(field.depths[np.clip(cols, 0, field.depths.size - 1)], self._z):
+                raise ValueError("observed field's depth bins differ from the fitted bins "
+                                 f"{self._z[0]:g}..{self._z[-1]:g} m every "
+                                 f"{np.diff(self._z).min():g} m")
+            dts = np.diff(ts)
+            if ts.size > 1 and np.max(np.abs(dts - self._dt)) > 0.01 * self._dt:
+                raise ValueError(f"observed time step {np.median(dts):g} s differs from the "
+                                 f"fitted step {self._dt:g} s (use CurrentField.resample)")
+            ys = self._standardise(field.speed[:, cols])
+        i1 = int(np.searchsorted(ts, t0_s + 1e-6, side="right"))
+        i0 = max(0, i1 - self._n_window)
+        return ts[i0:i1], ys[i0:i1]
+
+    def _check_depths(self, depths):
+        z = np.atleast_1d(np.asarray(depths, float))
+        bad = (z < self._z[0] - 1e-9) | (z > self._z[-1] + 1e-9) | ~np.isfinite(z)
+        if np.any(bad):
+            raise ValueError(f"depth {z[bad][0]:g} m is outside the modelled bins "
+                             f"{self._z[0]:g}..{self._z[-1]:g} m"
+                             + (f" (bins {self._dropped_depths.tolist()} m had too little valid "
+                                "data)" if self._dropped_depths.size else ""))
+        return z
+
+    def _cross_kernels(self, t_win, t_new, z_new):
+        theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
+        with torch.no_grad():
+            k_tw = self._time_kernel(theta, torch.tensor(np.abs(np.subtract.outer(t_new, t_win))))
+            k_t0 = self._time_kernel(theta, torch.zeros(1, dtype=torch.float64))
+            k_zw = self._depth_kernel(theta, torch.tensor(np.abs(np.subtract.outer(z_new,
+                                                                                   self._z))))
+        return k_tw.numpy(), float(k_t0[0]), k_zw.numpy()
+
+    def _interp_scale(self, z):
+        return np.interp(z, self._z, self._mu), np.interp(z, self._z, self._sd)
+
+    @_with_thread_limit
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None,
+                 include_noise=True) -> Forecast:
+        """Predictive mean and std of the speed from ``t0`` to ``t0 + horizon``.
+
+        Parameters
+        ----------
+        t0_s : float, s
+            Forecast origin, seconds since the first time of the conditioning field. Data with
+            ``t <= t0`` (the last ``window_days``) are conditioned on: the current measured so far.
+        horizon_s : float, s, > 0
+        depths : array, m
+            Within the fitted bins.
+        dt_s : float, s, optional
+            Output step (default: the data step). Times are ``t0 + k dt_s``, k = 0..horizon/dt_s.
+        observed : CurrentField, optional
+            Conditioning data (same bins and step as the training field); default the training
+            field.
+        include_noise : bool
+            Add the fitted 10-minute noise variance to the std (coverage of measured values).
+
+        Returns
+        -------
+        Forecast
+        """
+        self._require_fit()
+        if not (np.isfinite(horizon_s) and horizon_s > 0):
+            raise ValueError(f"horizon_s {horizon_s} s must be > 0")
+        step = self._dt if dt_s is None else float(dt_s)
+        if not (np.isfinite(step) and step > 0):
+            raise ValueError(f"dt_s {dt_s} s must be > 0")
+        z = self._check_depths(depths)
+        t_win, yw = self._conditioning(float(t0_s), observed)
+        mask = np.isfinite(yw)
+        t_new = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
+        sys = self._system(t_win.size)
+        alpha, _ = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
+                             self.settings.cg_max_iter)
+        k_tw, k_tt, k_zw = self._cross_kernels(t_win, t_new, z)
+        f_mean = k_tw @ alpha @ k_zw.T
+        # Complete-window posterior variance in the Kronecker eigenbasis:
+        # k** - sum_ij (Q_t^T k_t*)_i^2 (Q_z^T k_z*)_j^2 / (lam_i mu_j + s^2).
+        a_t = (k_tw @ sys.q_t) ** 2
+        a_z = (k_zw @ sys.q_z) ** 2
+        f_var = k_tt * 1.0 - a_t @ sys.inv_diag @ a_z.T
+        f_var = np.maximum(f_var, 0.0) + (sys.noise_var if include_noise else 0.0)
+        mu, sd = self._interp_scale(z)
+        return Forecast(times_s=t_new, depths=z, mean=mu + sd * f_mean,
+                        std=sd * np.sqrt(f_var), t0_s=float(t0_s),
+                        n_conditioning=int(mask.sum()), std_exact=bool(mask.all()))
+
+    @_with_thread_limit
+    def sample_fields(self, t0_s, horizon_s, depths, n, seed, dt_s=None, observed=None,
+                      include_noise=False) -> np.ndarray:
+        """Posterior samples of the future field, for training the planner.
+
+        Pathwise conditioning (Matheron's rule): a joint prior sample over the conditioning
+        window and the future grid is corrected by ``K_*w (K_ww + s^2 I)^-1 (y - f_w - eps)``.
+        Samples are drawn on the model's time grid and bins and then interpolated linearly to
+        ``dt_s`` and ``depths``.
+
+        Parameters
+        ----------
+        t0_s, horizon_s, depths, dt_s, observed
+            As in :meth:`forecast`.
+        n : int, >= 1
+        seed : int
+        include_noise : bool
+            Add the 10-minute noise to each sample.
+
+        Returns
+        -------
+        ndarray (n, n_t, n_z), m/s
+        """
+        self._require_fit()
+        if not (isinstance(n, (int, np.integer)) and 1 <= n <= 100000):
+            raise ValueError(f"n {n} must be an integer within 1..100000")
+        if not (np.isfinite(horizon_s) and horizon_s > 0):
+            raise ValueError(f"horizon_s {horizon_s} s must be > 0")
+        z = self._check_depths(depths)
+        step = self._dt if dt_s is None else float(dt_s)
+        t_win, yw = self._conditioning(float(t0_s), observed)
+        mask = np.isfinite(yw)
+        n_w = t_win.size
+        n_f = int(np.ceil(horizon_s / self._dt - 1e-9)) + 1
+        t_all = np.concatenate([t_win, float(t0_s) + np.arange(n_f) * self._dt])
+        kt, kz, nv = self._numpy_kernels(t_all.size, 1.0)
+        lag = np.abs(np.subtract.outer(t_all, t_all))
+        theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
+        with torch.no_grad():
+            kt = self._time_kernel(theta, torch.tensor(lag)).numpy()
+        l_t = _psd_factor(kt)
+        l_z = _psd_factor(kz)
+        sys = self._system(n_w)
+        rng = np.random.default_rng(seed)
+        out = np.empty((n, n_f, self._z.size))
+        for s in range(n):
+            prior = l_t @ rng.standard_normal((t_all.size, self._z.size)) @ l_z.T
+            eps = np.sqrt(nv) * rng.standard_normal((n_w, self._z.size))
+            resid = np.where(mask, yw - prior[:n_w] - eps, 0.0)
+            alpha, _ = sys.solve(resid, mask, self.settings.cg_tol, self.settings.cg_max_iter)
+            post = prior[n_w:] + kt[n_w:, :n_w] @ alpha @ kz
+            if include_noise:
+                post = post + np.sqrt(nv) * rng.standard_normal(post.shape)
+            out[s] = self._mu + self._sd * post
+        t_out = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
+        t_grid = t_all[n_w:]
+        res = np.empty((n, t_out.size, z.size))
+        for s in range(n):
+            tmp = np.stack([np.interp(t_out, t_grid, out[s][:, j]) for j in range(self._z.size)],
+                           axis=1)
+            res[s] = np.stack([np.interp(z, self._z, row) for row in tmp], axis=0)
+        return res
+
+
+def _psd_factor(k):
+    """A factor ``L`` with ``L L^T = K`` for a PSD (possibly singular) kernel matrix."""
+    lam, q = np.linalg.eigh(k)
+    if lam.min() < -1e-6 * max(lam.max(), 1e-300):
+        raise RuntimeError(f"kernel matrix is not positive semi-definite (eigenvalue "
+                           f"{lam.min():.3g})")
+    return q * np.sqrt(np.maximum(lam, 0.0))
