@@ -132,11 +132,14 @@ class HistoricalEpisodes:
         Episode length and step.
     forecaster_factory : callable
         ``factory(field) -> forecaster``, called once per field.
+    start_every_s : float or None
+        Start times are the field samples on multiples of this, s; None means T_p (episodes start
+        on the planning clock, so every forecast origin recurs and the forecast cache works).
     """
 
     def __init__(self, fields: Sequence[SpeedField], settings: PlanningSettings = PlanningSettings(),
                  windows: Sequence[tuple[float, float]] | None = None,
-                 forecaster_factory: Callable | None = None):
+                 forecaster_factory: Callable | None = None, start_every_s: float | None = None):
         if len(fields) == 0:
             raise ValueError("HistoricalEpisodes needs at least one field")
         self.fields = list(fields)
@@ -148,9 +151,13 @@ class HistoricalEpisodes:
         if len(windows) != len(self.fields):
             raise ValueError(f"{len(windows)} windows for {len(self.fields)} fields")
         span = settings.episode_steps * settings.t_p_s
+        every = settings.t_p_s if start_every_s is None else float(start_every_s)
+        if not every > 0:
+            raise ValueError(f"start_every_s {start_every_s!r} must be > 0")
         self.starts = []
         for f, (a, b) in zip(self.fields, windows):
-            t = f.times_s[(f.times_s >= a - 1e-6) & (f.times_s + span <= b + 1e-6)]
+            on_clock = np.abs(f.times_s / every - np.round(f.times_s / every)) * every < 1e-3
+            t = f.times_s[on_clock & (f.times_s >= a - 1e-6) & (f.times_s + span <= b + 1e-6)]
             if t.size == 0:
                 raise ValueError(
                     f"field {f.name!r}: window [{a:.0f}, {b:.0f}] s is shorter than one episode ({span:.0f} s)"

@@ -1,0 +1,109 @@
+"""``mcttool plan train|evaluate``: train the DQN depth planner and compare planners on held-out days."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from mcttool.cli_util import add_json_flag, emit_json
+
+
+def register(subparsers) -> None:
+    """Add ``plan train`` and ``plan evaluate`` to the top-level parser."""
+    from mcttool.planning.dqn import DEFAULT_MODEL, DQNSettings
+
+    d = DQNSettings()
+    plan = subparsers.add_parser("plan", help="depth planner: train the DQN, evaluate planners")
+    sub = plan.add_subparsers(dest="plan_command", metavar="ACTION")
+
+    train = sub.add_parser("train", help="train the DQN planner on the training days of the default fields")
+    train.add_argument("--out", type=Path, default=DEFAULT_MODEL,
+                       help=f"model zip to write (metadata JSON beside it); default {DEFAULT_MODEL}")
+    train.add_argument("--timesteps", type=int, default=d.total_timesteps, help="training steps (1 h each)")
+    train.add_argument("--seed", type=int, default=d.seed, help="seed of data sampling, network and exploration")
+    train.add_argument("--reward-mode", choices=("energy", "paper"), default=d.reward_mode,
+                       help="energy: net kWh of the step; paper: eq. (11), 1 if the move raises P")
+    train.add_argument("--forecaster", choices=("noisy_truth", "persistence", "gp"), default=d.forecaster,
+                       help="forecast the planner observes in training")
+    train.add_argument("--noise", type=float, default=d.noise_fraction,
+                       help="relative error of the noisy-truth forecaster at 1 h lead")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json_flag(train)
+    train.set_defaults(func=_train)
+
+    ev = sub.add_parser("evaluate", help="compare DQN, fixed 50 m, greedy, oracle and RH-DP on held-out days")
+    ev.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="DQN model zip")
+    ev.add_argument("--forecaster", choices=("noisy_truth", "persistence", "gp"), default=None,
+                    help="forecast the planners see (default: the one the model was trained with)")
+    ev.add_argument("--noise", type=float, default=None,
+                    help="noisy-truth error at 1 h lead (default: the model's)")
+    ev.add_argument("--days", type=str, default=None,
+                    help="comma-separated held-out day indices (default 21..28)")
+    ev.add_argument("--out", type=Path, default=None,
+                    help="folder for evaluation.json, paths.nc and the depth-path figures")
+    add_json_flag(ev)
+    ev.set_defaults(func=_evaluate)
+
+    plan.set_defaults(func=lambda args: (plan.print_help(file=sys.stderr), 2)[1])
+
+
+def _train(args) -> int:
+    from mcttool.planning.dqn import DQNSettings, train_dqn
+    from mcttool.planning.problem import PlanningSettings
+
+    if args.timesteps < 1:
+        raise ValueError(f"--timesteps {args.timesteps} must be >= 1")
+    if not 0.0 <= args.noise < 1.0:
+        raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    dqn = DQNSettings(total_timesteps=args.timesteps, seed=args.seed, reward_mode=args.reward_mode,
+                      forecaster=args.forecaster, noise_fraction=args.noise)
+    print(f"training DQN planner: {dqn.total_timesteps} steps, seed {dqn.seed}, reward {dqn.reward_mode}, "
+          f"forecaster {dqn.forecaster}", file=sys.stderr)
+    planner = train_dqn(PlanningSettings(), dqn, progress=not args.no_progress)
+    command = ["mcttool", "plan", "train"] + sys.argv[3:] if sys.argv[1:3] == ["plan", "train"] else None
+    planner.metadata["command"] = " ".join(command) if command else "mcttool plan train"
+    path = planner.save(args.out)
+    meta = planner.metadata
+    print(f"wrote {path} ({meta['training_time_s']:.1f} s, {meta['episodes_trained']} episodes)", file=sys.stderr)
+    if args.json:
+        emit_json({"model": str(path), "metadata": str(path.with_suffix(".json")),
+                   "training_time_s": meta["training_time_s"], "episodes": meta["episodes_trained"],
+                   "final_epsilon": meta["final_epsilon"], "seed": dqn.seed})
+    return 0
+
+
+def _parse_days(text: str | None):
+    from mcttool.planning.data import EVAL_DAYS, TRAIN_DAYS
+
+    if text is None:
+        return list(EVAL_DAYS)
+    try:
+        days = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise ValueError(f"--days {text!r} must be comma-separated integers") from exc
+    for d in days:
+        if d < TRAIN_DAYS[1] or d > EVAL_DAYS[-1]:
+            raise ValueError(f"day {d} is not a held-out day; allowed {TRAIN_DAYS[1]}..{EVAL_DAYS[-1]}")
+    if not days:
+        raise ValueError("--days lists no day")
+    return days
+
+
+def _evaluate(args) -> int:
+    from mcttool.planning.report import evaluate_default
+
+    days = _parse_days(args.days)
+    result = evaluate_default(args.model, days=days, forecaster=args.forecaster, noise_fraction=args.noise,
+                              out_dir=args.out, progress=lambda msg: print(msg, file=sys.stderr))
+    table = result["planners"]
+    print(f"{'planner':<10} {'energy_kWh':>11} {'gain_%':>8} {'oracle_frac':>12} {'pump_kWh':>9}", file=sys.stderr)
+    for name, row in table.items():
+        print(f"{name:<10} {row['energy_kwh']:>11.1f} {row['gain_percent']:>8.2f} "
+              f"{row['oracle_fraction']:>12.3f} {row['pump_kwh']:>9.2f}", file=sys.stderr)
+    if args.json:
+        emit_json(result)
+    else:
+        for name, row in table.items():
+            print(f"{name}: {row['energy_kwh']:.1f} kWh/24 h, gain {row['gain_percent']:.2f} %, "
+                  f"oracle fraction {row['oracle_fraction']:.3f}, pump {row['pump_kwh']:.2f} kWh")
+    return 0

@@ -1,0 +1,388 @@
+"""``DQNPlanner``: a stable-baselines3 DQN with the paper's settings, trained on historical fields.
+
+Paper settings (paper §IV, ``paper-numbers.json``): two hidden layers, replay buffer 5e5, batch 64,
+gamma = 0.5, epsilon-greedy from eps_max = 1 to eps_min = 0.01 with the per-episode exponential
+decay of eq. (20), ``eps = eps_min + (eps_max - eps_min) exp(-d n_e)``, and a target network
+hard-updated every ``target_update_interval`` steps. SB3's own epsilon schedule is linear in the
+training progress, so :class:`EpisodeEpsilonDecay` (a callback) replaces it with eq. (20).
+
+A saved planner is two files: the SB3 zip and a JSON of its training metadata (data fingerprints,
+seed, settings, package versions, observation layout). :meth:`DQNPlanner.load` refuses a zip whose
+metadata is missing, whose zip is corrupt, or whose observation layout differs from the one the
+current code builds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import platform
+import sys
+import time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mcttool.planning.env import DepthPlanningEnv, REWARD_MODES, build_observation, observation_names
+from mcttool.planning.problem import PlanningSettings, check_depth, depth_index, next_index
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "planner"
+DEFAULT_MODEL = DATA_DIR / "dqn_default.zip"
+METADATA_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class DQNSettings:
+    """Training settings of the DQN planner (defaults reproduce the shipped model).
+
+    Attributes
+    ----------
+    total_timesteps : int
+        Environment steps of training (planning steps, 1 h each).
+    hidden : tuple of int
+        Widths of the hidden layers (two layers, paper §IV).
+    learning_rate : float
+        Adam step size.
+    buffer_size : int
+        Replay buffer, transitions (5e5, paper).
+    batch_size : int
+        Mini-batch (64, paper).
+    gamma : float
+        Discount (0.5, paper).
+    eps_max, eps_min : float
+        Exploration limits of eq. (20) (1 and 0.01, paper).
+    eps_decay : float
+        d of eq. (20), per episode.
+    target_update_interval : int
+        Steps between hard target-network updates (b of Algorithm 1).
+    learning_starts : int
+        Steps of random play before learning.
+    train_freq : int
+        Environment steps per gradient step.
+    reward_mode : str
+        ``"energy"`` or ``"paper"``.
+    reward_scale_kwh : float
+        Divisor of the energy reward, kWh.
+    forecaster : str
+        Forecaster the planner sees in training (``"noisy_truth"``, ``"persistence"``, ``"gp"``).
+    noise_fraction : float
+        Error of the noisy-truth forecaster at 1 h lead.
+    seed : int
+        Seed of the environment, the network initialisation and the exploration.
+    torch_threads : int
+        Torch intra-op threads (1 is faster for this small net, STACK.md).
+    """
+
+    total_timesteps: int = 60_000
+    hidden: tuple[int, ...] = (64, 64)
+    learning_rate: float = 1e-3
+    buffer_size: int = 500_000
+    batch_size: int = 64
+    gamma: float = 0.5
+    eps_max: float = 1.0
+    eps_min: float = 0.01
+    eps_decay: float = 3e-3
+    target_update_interval: int = 500
+    learning_starts: int = 1000
+    train_freq: int = 4
+    reward_mode: str = "energy"
+    reward_scale_kwh: float = 100.0
+    forecaster: str = "noisy_truth"
+    noise_fraction: float = 0.05
+    seed: int = 0
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        ints = ("total_timesteps", "buffer_size", "batch_size", "target_update_interval", "train_freq",
+                "torch_threads")
+        for name in ints:
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"DQNSettings.{name} = {getattr(self, name)} must be >= 1")
+        if self.learning_starts < 0:
+            raise ValueError(f"DQNSettings.learning_starts = {self.learning_starts} must be >= 0")
+        if len(self.hidden) < 1 or min(self.hidden) < 1:
+            raise ValueError(f"DQNSettings.hidden = {self.hidden} needs >= 1 layer of width >= 1")
+        if not 0.0 <= self.gamma < 1.0:
+            raise ValueError(f"DQNSettings.gamma = {self.gamma} must be in [0, 1)")
+        if not 0.0 <= self.eps_min <= self.eps_max <= 1.0:
+            raise ValueError(f"need 0 <= eps_min ({self.eps_min}) <= eps_max ({self.eps_max}) <= 1")
+        if not (math.isfinite(self.eps_decay) and self.eps_decay >= 0):
+            raise ValueError(f"DQNSettings.eps_decay = {self.eps_decay} must be >= 0")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"DQNSettings.learning_rate = {self.learning_rate} must be > 0")
+        if self.reward_mode not in REWARD_MODES:
+            raise ValueError(f"DQNSettings.reward_mode {self.reward_mode!r} is not one of {REWARD_MODES}")
+
+
+def epsilon_at_episode(n_episode, settings: DQNSettings):
+    """Exploration rate of eq. (20) after ``n_episode`` finished episodes."""
+    s = settings
+    return s.eps_min + (s.eps_max - s.eps_min) * np.exp(-s.eps_decay * np.asarray(n_episode, dtype=float))
+
+
+def _callback_base():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+class EpisodeEpsilonDecay(_callback_base()):
+    """Set SB3's exploration rate from the episode count with eq. (20), not SB3's linear schedule.
+
+    SB3 calls ``model.exploration_schedule(progress)`` after every environment step, right after
+    the callbacks; this callback counts finished episodes and installs a schedule that returns
+    eq. (20) of that count.
+    """
+
+    def __init__(self, settings: DQNSettings):
+        super().__init__(verbose=0)
+        self.dqn_settings = settings
+        self.n_episodes = 0
+        self.epsilon_history: list[float] = []
+
+    def _epsilon(self, _progress_remaining: float) -> float:
+        return float(epsilon_at_episode(self.n_episodes, self.dqn_settings))
+
+    def _on_training_start(self) -> None:
+        self.model.exploration_schedule = self._epsilon
+        self.model.exploration_rate = self._epsilon(1.0)
+
+    def _on_step(self) -> bool:
+        dones = self.locals.get("dones")
+        if dones is not None:
+            finished = int(np.sum(dones))
+            if finished:
+                self.n_episodes += finished
+                self.epsilon_history.append(self._epsilon(0.0))
+        return True
+
+
+class _TqdmProgress(_callback_base()):
+    """A tqdm progress bar on stderr (SB3's own needs ``rich``)."""
+
+    def __init__(self, total: int, enabled: bool = True):
+        super().__init__(verbose=0)
+        self.total = int(total)
+        self.enabled = enabled
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        if self.enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, desc="plan train", unit="step", file=sys.stderr,
+                            mininterval=1.0)
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(1)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def package_versions() -> dict:
+    """Versions of the packages a model depends on."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import mcttool
+
+    return {"mcttool": mcttool.__version__, "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__, "gymnasium": gymnasium.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def metadata_path(model_path: Path) -> Path:
+    """The metadata JSON beside a model zip."""
+    return Path(model_path).with_suffix(".json")
+
+
+class DQNPlanner:
+    """A trained DQN as a :class:`mcttool.planning.planners.Planner`.
+
+    Parameters
+    ----------
+    model : stable_baselines3.DQN
+        The trained network.
+    settings : PlanningSettings
+        The planning problem it was trained for (sets the observation layout).
+    metadata : dict
+        Training metadata (see :func:`train_dqn`).
+    """
+
+    name = "dqn"
+
+    def __init__(self, model, settings: PlanningSettings, metadata: dict | None = None):
+        self.model = model
+        self.settings = settings
+        self.metadata = metadata or {}
+        self._clock_offset_s = 0.0
+
+    def reset(self, episode) -> None:
+        """Take the time of day of the episode's field."""
+        self._clock_offset_s = float(episode.field.attrs.get("clock_offset_s", 0.0))
+
+    def action(self, t_s: float, depth_m: float, forecast) -> int:
+        """Greedy action of the Q-network (0 rise, 1 hold, 2 sink)."""
+        obs = build_observation(t_s, depth_m, forecast, self.settings, self._clock_offset_s)
+        act, _ = self.model.predict(obs, deterministic=True)
+        return int(act)
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """Target depth for the next step, m."""
+        z = check_depth(depth_m, self.settings)
+        a = self.action(t_s, z, forecast)
+        return float(self.settings.depths[int(next_index(depth_index(z, self.settings), a, self.settings))])
+
+    # -- persistence ---------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write ``path`` (SB3 zip) and its metadata JSON beside it; returns the zip path."""
+        path = Path(path)
+        if path.suffix != ".zip":
+            raise ValueError(f"model path {path} must end in .zip")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # The episode-count schedule belongs to the training run; SB3 rebuilds its own on load.
+        self.model.save(path, exclude=["exploration_schedule", "env", "replay_buffer"])
+        meta = dict(self.metadata)
+        meta["observation_names"] = observation_names(self.settings)
+        metadata_path(path).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path=DEFAULT_MODEL) -> "DQNPlanner":
+        """Load a saved planner, checking its files and observation layout.
+
+        Raises
+        ------
+        FileNotFoundError
+            The zip or its metadata JSON is missing.
+        ValueError
+            The zip is corrupt, the metadata unreadable, or the model was trained for another
+            observation layout than the current code builds from its settings.
+        """
+        from stable_baselines3 import DQN
+
+        path = Path(path)
+        meta_file = metadata_path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"DQN model {path} does not exist (train one with `mcttool plan train`)")
+        if not meta_file.exists():
+            raise FileNotFoundError(f"DQN model {path} has no metadata file {meta_file}")
+        try:
+            meta = json.loads(meta_file.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"metadata {meta_file} is not valid JSON: {exc}") from exc
+        if meta.get("format") != METADATA_FORMAT:
+            raise ValueError(f"metadata {meta_file} has format {meta.get('format')!r}, expected {METADATA_FORMAT}")
+        try:
+            settings = PlanningSettings(**meta["planning_settings"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"metadata {meta_file} has no valid planning_settings: {exc}") from exc
+        expected = observation_names(settings)
+        if meta.get("observation_names") != expected:
+            raise ValueError(
+                f"model {path} was trained for another observation layout "
+                f"({len(meta.get('observation_names') or [])} entries) than this code builds "
+                f"({len(expected)} entries for horizon_steps={settings.horizon_steps})"
+            )
+        if not zipfile.is_zipfile(path):
+            raise ValueError(f"DQN model {path} is not a valid zip file (corrupt or truncated)")
+        try:
+            model = DQN.load(path, device="cpu")
+        except Exception as exc:  # SB3 raises many types on a damaged archive
+            raise ValueError(f"DQN model {path} could not be loaded: {type(exc).__name__}: {exc}") from exc
+        shape = tuple(model.observation_space.shape)
+        if shape != (len(expected),):
+            raise ValueError(
+                f"model {path} expects observations of shape {shape}, the layout has {len(expected)} entries"
+            )
+        if int(model.action_space.n) != 3:
+            raise ValueError(f"model {path} has {model.action_space.n} actions, expected 3 (rise, hold, sink)")
+        return cls(model, settings, meta)
+
+
+def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings = DQNSettings(),
+              episodes=None, progress: bool = True, data_description: dict | None = None) -> DQNPlanner:
+    """Train a DQN planner.
+
+    Parameters
+    ----------
+    settings : PlanningSettings
+        Planning problem.
+    dqn : DQNSettings
+        Training settings (seed included).
+    episodes : episode source or None
+        Training episodes; None uses the training days of the shipped default fields with the
+        forecaster of ``dqn``.
+    progress : bool
+        Show a progress bar on stderr.
+    data_description : dict or None
+        What the episodes are (stored in the metadata); filled in for the default data.
+
+    Returns
+    -------
+    DQNPlanner
+        With ``metadata`` holding the data, seed, settings, versions and training time.
+    """
+    import torch
+    from stable_baselines3 import DQN
+
+    torch.set_num_threads(dqn.torch_threads)
+    if episodes is None:
+        from mcttool.planning.data import (TRAIN_DAYS, default_training_episodes, field_fingerprint,
+                                           load_default_speed_fields, training_window)
+
+        fields = load_default_speed_fields()
+        episodes = default_training_episodes(settings, dqn.forecaster, dqn.noise_fraction, dqn.seed,
+                                             fields=fields)
+        data_description = {
+            "source": "mcttool.ocean.load_default_field (shipped synthetic Gulf Stream)",
+            "fields": [{"name": f.name, "sha256": field_fingerprint(f)} for f in fields.values()],
+            "train_days": list(TRAIN_DAYS),
+            "train_window_s": list(training_window(settings)),
+        }
+    env = DepthPlanningEnv(episodes, settings, reward_mode=dqn.reward_mode,
+                           reward_scale_kwh=dqn.reward_scale_kwh, random_start_depth=True)
+    model = DQN(
+        "MlpPolicy", env,
+        learning_rate=dqn.learning_rate,
+        buffer_size=min(dqn.buffer_size, max(dqn.total_timesteps, 1)),
+        learning_starts=dqn.learning_starts,
+        batch_size=dqn.batch_size,
+        gamma=dqn.gamma,
+        train_freq=dqn.train_freq,
+        target_update_interval=dqn.target_update_interval,
+        tau=1.0,  # hard update (Algorithm 1)
+        exploration_initial_eps=dqn.eps_max,
+        exploration_final_eps=dqn.eps_min,
+        policy_kwargs={"net_arch": list(dqn.hidden)},
+        seed=dqn.seed,
+        device="cpu",
+        verbose=0,
+    )
+    decay = EpisodeEpsilonDecay(dqn)
+    start = time.perf_counter()
+    model.learn(total_timesteps=dqn.total_timesteps,
+                callback=[decay, _TqdmProgress(dqn.total_timesteps, progress)])
+    elapsed = time.perf_counter() - start
+    meta = {
+        "format": METADATA_FORMAT,
+        "seed": dqn.seed,
+        "planning_settings": dataclasses.asdict(settings),
+        "dqn_settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(dqn).items()},
+        "data": data_description or {"source": "user-supplied episodes"},
+        "versions": package_versions(),
+        "training_time_s": elapsed,
+        "episodes_trained": decay.n_episodes,
+        "final_epsilon": float(epsilon_at_episode(decay.n_episodes, dqn)),
+        "torch_threads": dqn.torch_threads,
+        "note": "buffer_size is capped at total_timesteps (a larger buffer is never filled)",
+    }
+    return DQNPlanner(model, settings, meta)

@@ -1,0 +1,70 @@
+"""The ocean GP (:class:`mcttool.ocean.gp.SpatioTemporalGP`) as a planner forecaster.
+
+For each field the GP is fitted on the training days only (days 0-20 of the default split) and
+then conditioned, at every forecast origin t0, on the field's data with t <= t0 (the current
+measured so far; the GP's own conditioning window). The fit never sees a held-out day, and no
+forecast sees data after its origin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mcttool.planning.forecast import CachedForecaster
+from mcttool.planning.problem import SpeedField
+
+SECONDS_PER_DAY = 86400.0
+# The GP models these depths only: the planning range 40-200 m with a margin, which keeps the
+# Kronecker factors small (the 0-400 m field has 81 bins; 0-250 m has 51).
+GP_DEPTH_RANGE_M = (0.0, 250.0)
+
+
+def current_field_of(speed_field: SpeedField):
+    """A :class:`mcttool.ocean.CurrentField` holding a SpeedField's speeds."""
+    from mcttool.ocean import CurrentField
+
+    start = np.datetime64(speed_field.attrs.get("start_time", "2017-09-07T00:00:00"), "s")
+    times = start + (np.round(speed_field.times_s).astype("int64")).astype("timedelta64[s]")
+    return CurrentField.from_arrays(times, speed_field.depths, speed_field.speed,
+                                    attrs={"name": speed_field.name})
+
+
+class GPForecaster:
+    """Forecasts of a fitted GP conditioned on one field's past.
+
+    Parameters
+    ----------
+    gp : SpatioTemporalGP
+        Fitted GP.
+    observed : CurrentField
+        The field whose data with t <= t0 condition each forecast.
+    """
+
+    name = "gp"
+
+    def __init__(self, gp, observed):
+        self.gp = gp
+        self.observed = observed
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
+        """GP predictive mean and std from ``t0_s`` (see ``SpatioTemporalGP.forecast``)."""
+        return self.gp.forecast(t0_s, horizon_s, depths, dt_s=dt_s,
+                                observed=self.observed if observed is None else observed)
+
+
+def fit_gp(speed_field: SpeedField, train_days=(0, 21)):
+    """Fit the ocean GP on the training days of a field; returns (gp, observed CurrentField)."""
+    from mcttool.ocean.gp import SpatioTemporalGP
+
+    full = current_field_of(speed_field).sel_depth(*GP_DEPTH_RANGE_M)
+    a, b = train_days
+    train = full.sel_time(a * SECONDS_PER_DAY, b * SECONDS_PER_DAY - 1.0)
+    return SpatioTemporalGP().fit(train), full
+
+
+def gp_forecaster_factory(seed: int = 0, train_days=(0, 21)):
+    """Factory ``field -> cached GPForecaster`` (the GP fit is deterministic; ``seed`` is unused)."""
+    def make(speed_field: SpeedField):
+        gp, observed = fit_gp(speed_field, train_days)
+        return CachedForecaster(GPForecaster(gp, observed))
+    return make
