@@ -260,6 +260,7 @@ class SpatioTemporalGP:
         self.hyper_names = [r[0] for r in self._table]
         self.log_theta = np.log([r[1] for r in self._table])
         self.fitted = False
+        self._train = None
         self.fit_info: dict = {}
 
     # ---------------------------------------------------------------- kernels
@@ -472,6 +473,8 @@ class SpatioTemporalGP:
 
     def _conditioning(self, t0_s, observed):
         """Standardised window of data with ``t <= t0`` (n_w x n_z), its times and mask."""
+        if observed is None and self._train is None:
+            raise ValueError("no conditioning data: pass observed=CurrentField")
         field, ys = self._train if observed is None else (observed, None)
         ts = field.times_s
         if not ts[0] - 1e-6 <= t0_s <= ts[-1] + 1e-6:
@@ -604,11 +607,13 @@ class SpatioTemporalGP:
         n_w = t_win.size
         n_f = int(np.ceil(horizon_s / self._dt - 1e-9)) + 1
         t_all = np.concatenate([t_win, float(t0_s) + np.arange(n_f) * self._dt])
-        kt, kz, nv = self._numpy_kernels(t_all.size, 1.0)
         lag = np.abs(np.subtract.outer(t_all, t_all))
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
         with torch.no_grad():
             kt = self._time_kernel(theta, torch.tensor(lag)).numpy()
+            kz = self._depth_kernel(
+                theta, torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))).numpy()
+        nv = float(self._noise_var(np.exp(self.log_theta)))
         l_t = _psd_factor(kt)
         l_z = _psd_factor(kz)
         sys = self._system(n_w)
@@ -640,3 +645,43 @@ def _psd_factor(k):
         raise RuntimeError(f"kernel matrix is not positive semi-definite (eigenvalue "
                            f"{lam.min():.3g})")
     return q * np.sqrt(np.maximum(lam, 0.0))
+
+
+def gp_to_dict(gp: SpatioTemporalGP) -> dict:
+    """JSON-ready state of a fitted GP (settings, hyperparameters, mean profile, grid)."""
+    gp._require_fit()
+    s = dict(gp.settings.__dict__)
+    s["tidal_periods_h"] = list(s["tidal_periods_h"])
+    return {"format": "mcttool.ocean.gp/1", "settings": s,
+            "log_theta": gp.log_theta.tolist(), "hyper_names": gp.hyper_names,
+            "depths_m": gp._z.tolist(), "mu_m_s": gp._mu.tolist(), "sd_m_s": gp._sd.tolist(),
+            "dt_s": gp._dt, "inertial_period_s": gp._inertial_s,
+            "dropped_depths_m": gp._dropped_depths.tolist(), "fit_info": gp.fit_info}
+
+
+def gp_from_dict(state: dict, field: CurrentField | None = None) -> SpatioTemporalGP:
+    """Rebuild a GP saved by :func:`gp_to_dict`; ``field`` becomes the default conditioning data."""
+    if state.get("format") != "mcttool.ocean.gp/1":
+        raise ValueError(f"not a saved mcttool GP (format {state.get('format')!r}, expected "
+                         "'mcttool.ocean.gp/1')")
+    s = dict(state["settings"])
+    s["tidal_periods_h"] = tuple(s["tidal_periods_h"])
+    gp = SpatioTemporalGP(GPSettings(**s))
+    if list(state["hyper_names"]) != gp.hyper_names:
+        raise ValueError(f"saved hyperparameters {state['hyper_names']} do not match this "
+                         f"kernel {gp.hyper_names}")
+    gp.log_theta = np.asarray(state["log_theta"], float)
+    gp._z = np.asarray(state["depths_m"], float)
+    gp._mu = np.asarray(state["mu_m_s"], float)
+    gp._sd = np.asarray(state["sd_m_s"], float)
+    gp._dt = float(state["dt_s"])
+    gp._inertial_s = float(state["inertial_period_s"])
+    gp._dropped_depths = np.asarray(state["dropped_depths_m"], float)
+    gp._n_window = max(4, int(round(gp.settings.window_days * _DAY / gp._dt)))
+    gp._sys_cache = {}
+    gp.fit_info = dict(state.get("fit_info", {}))
+    gp.fitted = True
+    gp._train = None
+    if field is not None:
+        gp._train = (field, None)
+    return gp

@@ -8,6 +8,8 @@ value; the only repairs are explicit (``repair=True``) and warn with a count of 
 
 from __future__ import annotations
 
+import contextlib
+import sys
 import warnings
 from pathlib import Path
 
@@ -411,11 +413,13 @@ def read_dolfyn(source, instrument_depth: float | None = None, repair: bool = Fa
     else:
         path = _require_file(source)
         dolfyn = _import_dolfyn()
-        if path.suffix.lower() == ".nc":
-            _check_magic(path, _NETCDF_MAGIC, "NetCDF")
-            ds = dolfyn.load(str(path))
-        else:
-            ds = dolfyn.read(str(path))
+        # dolfyn prints progress on stdout; keep stdout for results (one JSON object).
+        with contextlib.redirect_stdout(sys.stderr):
+            if path.suffix.lower() == ".nc":
+                _check_magic(path, _NETCDF_MAGIC, "NetCDF")
+                ds = dolfyn.load(str(path))
+            else:
+                ds = dolfyn.read(str(path))
     if "vel" not in ds or "range" not in ds.dims:
         raise ValueError(f"dataset is not in dolfyn ADCP layout: needs vel(dir, range, time); "
                          f"has {sorted(ds.data_vars)}")
