@@ -1,0 +1,324 @@
+"""The three evaluation backends of the generated plant: compiled C, CasADi and SymPy lambdify.
+
+* ``"c"`` compiles ``generated/mct_<cable>.c`` with the hand-written integration driver
+  (``mcttool/_native/mct_driver.c``) using the system C compiler, once, into a cache folder
+  (``$MCTTOOL_CACHE`` or ``~/.cache/mcttool``), rebuilt when any source changes; called through
+  ctypes on contiguous float64 arrays.
+* ``"casadi"`` imports the generated CasADi module and calls its SX functions.
+* ``"lambdify"`` evaluates the SymPy derivation directly (slow to build, the reference for the
+  cross-backend tests); it provides ``f``, ``outputs`` and ``residual`` but no Jacobians.
+
+All three share one interface (:class:`Backend`), with arguments ``x, [n,] u, e, p`` as numpy
+arrays and the Jacobians returned dense.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import hashlib
+import importlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+CABLES = ("lumped", "quasi_static")
+BACKENDS = ("c", "casadi", "lambdify")
+CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99")
+
+
+def _check_cable(cable: str) -> None:
+    if cable not in CABLES:
+        raise ValueError(f"cable {cable!r} must be one of {CABLES}")
+
+
+def generated_dir() -> Path:
+    """Folder of the generated code (the ``mcttool.generated`` package).
+
+    Before the first ``mcttool regen`` of a source checkout the package has no ``__init__.py``
+    yet; the folder beside ``mcttool/`` is used then.
+    """
+    try:
+        return Path(str(resources.files("mcttool.generated")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "generated"
+
+
+@lru_cache(maxsize=None)
+def manifest() -> dict:
+    """The generated code's manifest (symbol order, sizes, source hash)."""
+    path = generated_dir() / "manifest.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: run `mcttool regen`")
+    return json.loads(path.read_text())
+
+
+def _f64(a, n: int, name: str) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=np.float64).reshape(-1)
+    if arr.shape[0] != n:
+        raise ValueError(f"{name} has {arr.shape[0]} entries, expected {n}")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------------
+class Backend:
+    """Common interface; sizes from the manifest."""
+
+    name = "?"
+
+    def __init__(self, cable: str):
+        _check_cable(cable)
+        self.cable = cable
+        info = manifest()["variants"][cable]
+        self.nx = info["nx"]
+        self.nn = info["nn"]
+        self.np = len(manifest()["inputs"]["p"])
+        self.ny = len(manifest()["outputs"])
+
+    def _args(self, x, n, u, e, p):
+        out = [_f64(x, self.nx, "x")]
+        if self.cable == "quasi_static":
+            out.append(_f64(n, self.nn, "n"))
+        out += [_f64(u, 3, "u"), _f64(e, 3, "e"), _f64(p, self.np, "p")]
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+def _cache_root() -> Path:
+    root = os.environ.get("MCTTOOL_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "mcttool"
+
+
+def _compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cc and shutil.which(cc):
+            return cc
+    return None
+
+
+def compile_library(cable: str) -> Path:
+    """Compile (or reuse) the shared library for a cable variant; returns its path.
+
+    Raises
+    ------
+    RuntimeError
+        No C compiler on the machine, or the compilation failed (with its output).
+    """
+    _check_cable(cable)
+    cc = _compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC, or install gcc); "
+                           "use backend='casadi' instead")
+    gen = generated_dir()
+    src = gen / f"mct_{cable}.c"
+    hdr = gen / f"mct_{cable}.h"
+    drv = Path(str(resources.files("mcttool").joinpath("_native/mct_driver.c")))
+    macro = "-DMCT_LUMPED" if cable == "lumped" else "-DMCT_QS"
+    h = hashlib.sha256()
+    for f in (src, hdr, drv):
+        h.update(f.read_bytes())
+    h.update(" ".join((cc, macro, *CFLAGS)).encode())
+    digest = h.hexdigest()[:16]
+    root = _cache_root()
+    root.mkdir(parents=True, exist_ok=True)
+    lib = root / f"libmct_{cable}_{digest}.so"
+    if lib.is_file():
+        return lib
+    with open(root / f".lock_{cable}", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)        # one compilation at a time (pytest-xdist)
+        if lib.is_file():
+            return lib
+        with tempfile.TemporaryDirectory(dir=root) as tmp:
+            out = Path(tmp) / lib.name
+            cmd = [cc, *CFLAGS, macro, f"-I{gen}", str(src), str(drv), "-o", str(out), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling the {cable} plant failed:\n{' '.join(cmd)}\n"
+                                   f"{proc.stderr[-4000:]}")
+            os.replace(out, lib)
+    return lib
+
+
+_dptr = ctypes.POINTER(ctypes.c_double)
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(_dptr)
+
+
+class CBackend(Backend):
+    """Compiled C through ctypes."""
+
+    name = "c"
+
+    def __init__(self, cable: str):
+        super().__init__(cable)
+        self.lib = ctypes.CDLL(str(compile_library(cable)))
+        pre = f"mct_{cable}"
+        self._f = getattr(self.lib, f"{pre}_f")
+        self._jac = getattr(self.lib, f"{pre}_jac")
+        self._out = getattr(self.lib, f"{pre}_outputs")
+        for fn in (self._f, self._jac, self._out):
+            fn.restype = ctypes.c_int
+        if cable == "quasi_static":
+            self._res = self.lib.mct_quasi_static_residual
+            self._res.restype = ctypes.c_int
+            for name in ("mct_qs_solve_nodes", "mct_qs_f", "mct_qs_jac", "mct_qs_rk4",
+                         "mct_qs_outputs"):
+                getattr(self.lib, name).restype = ctypes.c_int
+        else:
+            self.lib.mct_lumped_rk4.restype = ctypes.c_int
+            self.lib.mct_lumped_ros2.restype = ctypes.c_int
+
+    @staticmethod
+    def _ok(rc: int, what: str) -> None:
+        if rc != 0:
+            raise RuntimeError(f"{what} failed in the compiled plant (code {rc}: singular mass "
+                               "matrix or non-finite value)")
+
+    def f(self, x, u, e, p, n=None):
+        args = self._args(x, n, u, e, p)
+        out = np.empty(self.nx)
+        self._ok(self._f(*map(_ptr, args), _ptr(out)), "f")
+        return out
+
+    def jac(self, x, u, e, p, n=None):
+        args = self._args(x, n, u, e, p)
+        xdot = np.empty(self.nx)
+        fx = np.empty((self.nx, self.nx))
+        fu = np.empty((self.nx, 3))
+        fe = np.empty((self.nx, 3))
+        extra = []
+        if self.cable == "quasi_static":
+            fn = np.empty((self.nx, self.nn))
+            extra = [_ptr(fn)]
+        self._ok(self._jac(*map(_ptr, args), _ptr(xdot), _ptr(fx), _ptr(fu), _ptr(fe), *extra),
+                 "jac")
+        res = {"xdot": xdot, "f_x": fx, "f_u": fu, "f_e": fe}
+        if extra:
+            res["f_n"] = fn
+        return res
+
+    def outputs(self, x, u, e, p, n=None):
+        args = self._args(x, n, u, e, p)
+        y = np.empty(self.ny)
+        self._ok(self._out(*map(_ptr, args), _ptr(y)), "outputs")
+        return y
+
+    def residual(self, x, n, e, p):
+        x, n, e, p = (_f64(x, self.nx, "x"), _f64(n, self.nn, "n"), _f64(e, 3, "e"),
+                      _f64(p, self.np, "p"))
+        r = np.empty(self.nn)
+        rn = np.empty((self.nn, self.nn))
+        rx = np.empty((self.nn, self.nx))
+        re = np.empty((self.nn, 3))
+        self._ok(self._res(_ptr(x), _ptr(n), _ptr(e), _ptr(p), _ptr(r), _ptr(rn), _ptr(rx),
+                           _ptr(re)), "residual")
+        return {"r": r, "r_n": rn, "r_x": rx, "r_e": re}
+
+
+# ---------------------------------------------------------------------------------------------
+class CasadiBackend(Backend):
+    """The generated CasADi SX functions."""
+
+    name = "casadi"
+
+    def __init__(self, cable: str):
+        super().__init__(cable)
+        module = importlib.import_module(f"mcttool.generated.plant_{cable}_casadi")
+        self.funcs = module.build()
+
+    def _call(self, name, args):
+        res = self.funcs[name].call([np.asarray(a) for a in args])
+        return [np.asarray(r) for r in res]
+
+    def f(self, x, u, e, p, n=None):
+        return self._call("f", self._args(x, n, u, e, p))[0].reshape(-1)
+
+    def jac(self, x, u, e, p, n=None):
+        res = self._call("jac", self._args(x, n, u, e, p))
+        out = dict(zip(self.funcs["jac"].name_out(), res))
+        out["xdot"] = out["xdot"].reshape(-1)
+        return out
+
+    def outputs(self, x, u, e, p, n=None):
+        return self._call("outputs", self._args(x, n, u, e, p))[0].reshape(-1)
+
+    def residual(self, x, n, e, p):
+        res = dict(zip(self.funcs["residual"].name_out(), self._call("residual", [x, n, e, p])))
+        res["r"] = res["r"].reshape(-1)
+        return res
+
+
+# ---------------------------------------------------------------------------------------------
+class LambdifyBackend(Backend):
+    """SymPy lambdify of the derivation itself (reference backend, no Jacobians)."""
+
+    name = "lambdify"
+
+    def __init__(self, cable: str):
+        super().__init__(cable)
+        import sympy as sp
+
+        from mcttool.derivation.model import build_model
+
+        model = build_model(cable)
+        args = list(model.inputs().values())
+        self._M = sp.lambdify(args, model.M, modules="numpy", cse=True)
+        self._b = sp.lambdify(args, model.b, modules="numpy", cse=True)
+        self._rest = sp.lambdify(args, model.rest, modules="numpy", cse=True)
+        self._y = sp.lambdify(args, model.outputs, modules="numpy", cse=True)
+        if cable == "quasi_static":
+            self._r = sp.lambdify([model.x, model.n, model.S.e, model.S.p], model.residual,
+                                  modules="numpy", cse=True)
+
+    def f(self, x, u, e, p, n=None):
+        args = [a.reshape(-1) for a in self._args(x, n, u, e, p)]
+        M = np.asarray(self._M(*args), dtype=float)
+        b = np.asarray(self._b(*args), dtype=float).reshape(-1)
+        rest = np.asarray(self._rest(*args), dtype=float).reshape(-1)
+        return np.concatenate([np.linalg.solve(M, b), rest])
+
+    def jac(self, x, u, e, p, n=None):
+        raise NotImplementedError("the lambdify backend evaluates f only; use 'c' or 'casadi'")
+
+    def outputs(self, x, u, e, p, n=None):
+        args = [a.reshape(-1) for a in self._args(x, n, u, e, p)]
+        return np.asarray(self._y(*args), dtype=float).reshape(-1)
+
+    def residual(self, x, n, e, p):
+        args = [np.asarray(a, float).reshape(-1) for a in (x, n, e, p)]
+        return {"r": np.asarray(self._r(*args), dtype=float).reshape(-1)}
+
+
+@lru_cache(maxsize=None)
+def get_backend(cable: str, name: str = "auto") -> Backend:
+    """A (cached) backend instance.
+
+    Parameters
+    ----------
+    cable : {"lumped", "quasi_static"}
+    name : {"auto", "c", "casadi", "lambdify"}
+        ``auto`` is the compiled C, falling back to CasADi (with a warning on stderr) when no C
+        compiler is available.
+    """
+    _check_cable(cable)
+    if name == "auto":
+        try:
+            return CBackend(cable)
+        except RuntimeError as exc:
+            print(f"mcttool: compiled plant unavailable ({exc}); falling back to CasADi",
+                  file=sys.stderr)
+            return CasadiBackend(cable)
+    classes = {"c": CBackend, "casadi": CasadiBackend, "lambdify": LambdifyBackend}
+    if name not in classes:
+        raise ValueError(f"backend {name!r} must be one of {('auto', *BACKENDS)}")
+    return classes[name](cable)
