@@ -58,15 +58,15 @@ def _as_datetime64(times) -> np.ndarray:
 
 def _check_strictly_increasing(values: np.ndarray, name: str) -> None:
     d = np.diff(values.astype("int64") if np.issubdtype(values.dtype, np.datetime64) else values)
-    if np.any(d == 0):
-        i = int(np.flatnonzero(d == 0)[0])
-        raise ValueError(f"{name} has {int(np.sum(d == 0))} duplicate value(s), first {values[i]!s} "
-                         f"at index {i + 1}; {name} must be strictly increasing "
-                         "(see mcttool.ocean.field.repair_time_order)")
     if np.any(d < 0):
         i = int(np.flatnonzero(d < 0)[0])
         raise ValueError(f"{name} is not monotonic: {values[i + 1]!s} at index {i + 1} comes after "
                          f"{values[i]!s}; {name} must be strictly increasing "
+                         "(see mcttool.ocean.field.repair_time_order)")
+    if np.any(d == 0):
+        i = int(np.flatnonzero(d == 0)[0])
+        raise ValueError(f"{name} has {int(np.sum(d == 0))} duplicate value(s), first {values[i]!s} "
+                         f"at index {i + 1}; {name} must be strictly increasing "
                          "(see mcttool.ocean.field.repair_time_order)")
 
 

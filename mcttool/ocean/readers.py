@@ -185,7 +185,7 @@ def read_csv(path, units: str = "m/s", repair: bool = False, attrs: dict | None 
                          f"{list(df.columns)}")
 
     def parse_times(series):
-        if np.issubdtype(series.dtype, np.number):
+        if pd.api.types.is_numeric_dtype(series.dtype):
             return series.to_numpy(float)
         t = pd.to_datetime(series, utc=True, errors="coerce")
         if t.isna().any():
