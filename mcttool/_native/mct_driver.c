@@ -50,10 +50,11 @@ static int lu_factor(double *A, int n, int *piv) {
 }
 
 static void lu_solve(const double *A, int n, const int *piv, double *b) {
-    for (int k = 0; k < n; ++k) {
+    /* rows were swapped whole during the factorisation (P A = L U): permute b first */
+    for (int k = 0; k < n; ++k)
         if (piv[k] != k) { double t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+    for (int k = 0; k < n; ++k)
         for (int i = k + 1; i < n; ++i) b[i] -= A[n * i + k] * b[k];
-    }
     for (int k = n - 1; k >= 0; --k) {
         double s = b[k];
         for (int j = k + 1; j < n; ++j) s -= A[n * k + j] * b[j];

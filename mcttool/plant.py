@@ -1,0 +1,462 @@
+"""The nonlinear plant: the generated 7-DOF turbine model with a mooring cable, integrated.
+
+>>> from mcttool.plant import Plant
+>>> plant = Plant(cable="quasi_static")            # doctest: +SKIP
+>>> x1 = plant.step(x0, u, e, dt=2.0)               # doctest: +SKIP
+
+Two cable variants share one derivation (:mod:`mcttool.derivation.model`):
+
+``"lumped"``        the reference model's lumped-mass cable: 13 paper states + interior node
+                    positions and velocities (``plant.state_names``). With the as-coded node mass
+                    (18.4 kg) the node modes sit near 265 rad/s, so the default integrator is the
+                    linearly implicit Rosenbrock-W method ROS2 (L-stable, compiled).
+``"quasi_static"``  the 13 paper states; the interior nodes are in static equilibrium at every
+                    instant (fact sheet §6.3), solved by Newton (warm-started from the previous
+                    solution, which only speeds the solve up). Default integrator: RK4.
+
+Inputs ``u = [B_f, B_a, tau_em]`` (air fill fractions in [0, 1]; torque on the rotor, N m) and
+environment ``e = [U_c, dU_dz, chi_c]`` (:mod:`mcttool.states`). Everything SI.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import xarray as xr
+
+from mcttool.backends import CBackend, get_backend, manifest
+from mcttool.params import Params
+from mcttool.states import (ENV_NAMES, ENV_UNITS, INPUT_NAMES, INPUT_UNITS, N_STATES,
+                            STATE_LONG_NAMES, STATE_NAMES, STATE_UNITS)
+
+#: Largest cable strain accepted before a geometry counts as "the cable cannot reach".
+MAX_CABLE_STRAIN = 0.03
+#: Node-balance tolerance of the quasi-static cable (N) and its iteration limit.
+NODE_TOL_N = 1e-5
+NODE_MAXIT = 50
+#: Bounds beyond which an integration counts as diverged.
+DIVERGED_PITCH_RAD = np.deg2rad(80.0)
+DIVERGED_DEPTH_MARGIN_M = 50.0
+
+OUTPUT_UNITS = {"cable_tension": "N", "rotor_torque": "N m", "rotor_thrust": "N",
+                "tip_speed_ratio": "1", "rotor_power": "W", "C_P": "1", "C_T": "1",
+                "axial_inflow": "m/s", "cable_fx": "N", "cable_fy": "N", "cable_fz": "N"}
+
+
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """How :meth:`Plant.step` integrates.
+
+    Attributes
+    ----------
+    method : {"ros2", "rk4", "radau", "bdf"}
+        ``ros2`` (lumped default) and ``rk4`` (quasi-static default) are fixed-step and compiled;
+        ``radau``/``bdf`` are scipy's adaptive implicit solvers with the generated Jacobian.
+    max_substep : float
+        Largest fixed sub-step, s.
+    rtol, atol : float
+        Tolerances of the adaptive methods.
+    """
+
+    method: str
+    max_substep: float
+    rtol: float = 1e-8
+    atol: float = 1e-8
+
+
+DEFAULT_INTEGRATOR = {
+    "lumped": IntegratorSettings("ros2", 0.05),
+    "quasi_static": IntegratorSettings("rk4", 0.1),
+}
+
+
+class Plant:
+    """The nonlinear turbine plant.
+
+    Parameters
+    ----------
+    params : Params, optional
+        Parameter set (default: the as-coded preset, or ``physics``).
+    cable : {"lumped", "quasi_static"}
+    backend : {"auto", "c", "casadi", "lambdify"}
+        ``auto``: compiled C, falling back to CasADi when no compiler is available.
+    physics : {"as_coded", "consistent"}
+        Preset used when ``params`` is not given.
+    integrator : IntegratorSettings, optional
+    """
+
+    def __init__(self, params: Params | None = None, cable: str = "lumped",
+                 backend: str = "auto", physics: str = "as_coded",
+                 integrator: IntegratorSettings | None = None):
+        self.params = params if params is not None else Params.preset(physics)
+        self.cable = cable
+        self.backend = get_backend(cable, backend)
+        info = manifest()["variants"][cable]
+        if info["n_cable"] != self.params.n_cable or info["n_strips"] != self.params.n_strips:
+            raise ValueError(
+                f"generated code has n_cable={info['n_cable']}, n_strips={info['n_strips']}; "
+                f"params ask for {self.params.n_cable}, {self.params.n_strips} (run mcttool regen)")
+        self.state_names: tuple[str, ...] = tuple(info["state_names"])
+        self.nx = info["nx"]
+        self.n_nodes = self.params.n_cable - 1
+        self.p = self.params.to_vector()
+        self.integrator = integrator or DEFAULT_INTEGRATOR[cable]
+        self._nodes: np.ndarray | None = None      # warm start of the quasi-static node solve
+        self._qs_backend = None                    # node solver for expand_state
+
+    # -----------------------------------------------------------------------------------------
+    # validation
+    # -----------------------------------------------------------------------------------------
+    def validate_state(self, x) -> np.ndarray:
+        """Check a state vector; returns it as float64. Raises ValueError naming the problem."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (self.nx,):
+            raise ValueError(f"state has shape {x.shape}, expected ({self.nx},) for the "
+                             f"{self.cable} plant ({', '.join(self.state_names[:13])}, ...)")
+        bad = ~np.isfinite(x)
+        if bad.any():
+            names = [self.state_names[i] for i in np.flatnonzero(bad)]
+            raise ValueError(f"state entries {names} are not finite")
+        depth = x[STATE_NAMES.index("z")]
+        if depth < 0.0:
+            raise ValueError(f"depth z = {depth:g} m is above the surface (allowed 0 to "
+                             f"{self.params.z_anchor:g} m)")
+        if depth > self.params.z_anchor:
+            raise ValueError(f"depth z = {depth:g} m is below the seabed at "
+                             f"{self.params.z_anchor:g} m")
+        self._check_cable_reach(x)
+        return x
+
+    def _check_cable_reach(self, x) -> None:
+        P = self.params
+        phi, theta, psi = x[10:13]
+        from mcttool.kinematics import Rzyx
+
+        cap = x[7:10] + Rzyx(phi, theta, psi) @ np.array([P.x_cap, 0.0, P.z_cap])
+        dist = float(np.linalg.norm(cap - np.array([0.0, 0.0, P.z_anchor])))
+        reach = P.L_cable * (1 + MAX_CABLE_STRAIN)
+        if dist > reach:
+            raise ValueError(f"the cable ({P.L_cable:.1f} m, at most {MAX_CABLE_STRAIN:.0%} "
+                             f"stretch: {reach:.1f} m) cannot reach the attachment point "
+                             f"{dist:.1f} m from the anchor")
+
+    @staticmethod
+    def validate_input(u) -> np.ndarray:
+        """Check ``u = [B_f, B_a, tau_em]``."""
+        u = np.ascontiguousarray(u, dtype=float)
+        if u.shape != (3,):
+            raise ValueError(f"input has shape {u.shape}, expected (3,) = {INPUT_NAMES}")
+        if not np.isfinite(u).all():
+            raise ValueError(f"input {u.tolist()} is not finite")
+        for k in range(2):
+            if not 0.0 <= u[k] <= 1.0:
+                raise ValueError(f"fill fraction {INPUT_NAMES[k]} = {u[k]:g} is outside [0, 1]")
+        return u
+
+    @staticmethod
+    def validate_env(e) -> np.ndarray:
+        """Check ``e = [U_c, dU_dz, chi_c]``."""
+        e = np.ascontiguousarray(e, dtype=float)
+        if e.shape != (3,):
+            raise ValueError(f"environment has shape {e.shape}, expected (3,) = {ENV_NAMES}")
+        if not np.isfinite(e).all():
+            raise ValueError(f"environment {e.tolist()} is not finite")
+        if not 0.0 <= e[0] <= 4.0:
+            raise ValueError(f"current speed U_c = {e[0]:g} m/s is outside [0, 4] m/s")
+        if abs(e[1]) > 0.1:
+            raise ValueError(f"current shear dU_dz = {e[1]:g} 1/s is outside [-0.1, 0.1] 1/s")
+        return e
+
+    # -----------------------------------------------------------------------------------------
+    # quasi-static node solve
+    # -----------------------------------------------------------------------------------------
+    def straight_cable_nodes(self, x) -> np.ndarray:
+        """Interior node positions on the straight line anchor -> attachment point (m, NED)."""
+        from mcttool.kinematics import Rzyx
+
+        P = self.params
+        phi, theta, psi = x[10:13]
+        cap = x[7:10] + Rzyx(phi, theta, psi) @ np.array([P.x_cap, 0.0, P.z_cap])
+        anchor = np.array([0.0, 0.0, P.z_anchor])
+        k = np.arange(1, self.n_nodes + 1)[:, None] / P.n_cable
+        return (anchor + k * (cap - anchor)).ravel()
+
+    def solve_nodes(self, x13, e, guess=None) -> np.ndarray:
+        """Interior node positions in static equilibrium for a 13-state ``x13`` (Newton).
+
+        Raises
+        ------
+        RuntimeError
+            Newton did not converge (with the residual).
+        """
+        be = self._node_backend()
+        x13 = np.ascontiguousarray(x13[:N_STATES], dtype=float)
+        e = np.ascontiguousarray(e, dtype=float)
+        n = np.array(guess if guess is not None else
+                     (self._nodes if self._nodes is not None else self.straight_cable_nodes(x13)),
+                     dtype=float)
+        if isinstance(be, CBackend):
+            it = be.lib.mct_qs_solve_nodes(*(_ptr(a) for a in (x13, e, self.p, n)),
+                                           ctypes.c_double(NODE_TOL_N), ctypes.c_int(NODE_MAXIT))
+            if it < 0 and guess is None and self._nodes is not None:
+                return self.solve_nodes(x13, e, guess=self.straight_cable_nodes(x13))
+            if it < 0:
+                res = be.residual(x13, n, e, self.p)["r"]
+                raise RuntimeError(f"cable node balance did not converge (code {it}); "
+                                   f"max residual {np.max(np.abs(res)):.3g} N")
+        else:
+            for _ in range(NODE_MAXIT):
+                res = be.residual(x13, n, e, self.p)
+                if np.max(np.abs(res["r"])) <= NODE_TOL_N:
+                    break
+                n = n - np.linalg.solve(res["r_n"], res["r"])
+            else:
+                raise RuntimeError("cable node balance did not converge; max residual "
+                                   f"{np.max(np.abs(res['r'])):.3g} N")
+        if self.cable == "quasi_static":
+            self._nodes = n.copy()
+        return n
+
+    def _node_backend(self):
+        if self.cable == "quasi_static":
+            return self.backend
+        if self._qs_backend is None:
+            self._qs_backend = get_backend("quasi_static", self.backend.name)
+        return self._qs_backend
+
+    def expand_state(self, x13, e, node_velocities=None) -> np.ndarray:
+        """Full state of this plant from the 13 paper states.
+
+        For the lumped cable the interior nodes are put at their static equilibrium (at rest,
+        or with the given velocities); for the quasi-static plant ``x13`` is returned.
+        """
+        x13 = np.asarray(x13, dtype=float)[:N_STATES]
+        if self.cable == "quasi_static":
+            return x13.copy()
+        n = self.solve_nodes(x13, self.validate_env(e))
+        vel = np.zeros(3 * self.n_nodes) if node_velocities is None else node_velocities
+        return np.concatenate([x13, n, vel])
+
+    # -----------------------------------------------------------------------------------------
+    # evaluation
+    # -----------------------------------------------------------------------------------------
+    def rhs(self, x, u, e) -> np.ndarray:
+        """State derivative ``dx/dt`` (validated inputs)."""
+        x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
+        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        return self.backend.f(x, u, e, self.p, n=n)
+
+    def jacobians(self, x, u, e) -> dict[str, np.ndarray]:
+        """``f_x``, ``f_u``, ``f_e`` at (x, u, e); for the quasi-static cable with the nodes
+        condensed (implicit-function theorem)."""
+        x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
+        if self.cable == "lumped":
+            return self.backend.jac(x, u, e, self.p)
+        n = self.solve_nodes(x, e)
+        J = self.backend.jac(x, u, e, self.p, n=n)
+        R = self.backend.residual(x, n, e, self.p)
+        dn_dx = -np.linalg.solve(R["r_n"], R["r_x"])
+        dn_de = -np.linalg.solve(R["r_n"], R["r_e"])
+        return {"xdot": J["xdot"], "f_x": J["f_x"] + J["f_n"] @ dn_dx, "f_u": J["f_u"],
+                "f_e": J["f_e"] + J["f_n"] @ dn_de, "nodes": n}
+
+    def outputs(self, x, u, e) -> dict[str, float]:
+        """Diagnostics: cable tension, rotor torque/thrust/power, tip-speed ratio, C_P, C_T."""
+        x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
+        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        y = self.backend.outputs(x, u, e, self.p, n=n)
+        return dict(zip(manifest()["outputs"], map(float, y)))
+
+    def node_positions(self, x, e) -> np.ndarray:
+        """All cable node positions, anchor to attachment point, shape (N+1, 3), m."""
+        from mcttool.kinematics import Rzyx
+
+        P = self.params
+        if self.cable == "lumped":
+            inner = np.asarray(x[N_STATES:N_STATES + 3 * self.n_nodes])
+        else:
+            inner = self.solve_nodes(x, e)
+        cap = x[7:10] + Rzyx(*x[10:13]) @ np.array([P.x_cap, 0.0, P.z_cap])
+        return np.vstack([[0.0, 0.0, P.z_anchor], inner.reshape(-1, 3), cap])
+
+    # -----------------------------------------------------------------------------------------
+    # integration
+    # -----------------------------------------------------------------------------------------
+    def step(self, x, u, e, dt: float, settings: IntegratorSettings | None = None,
+             t: float = 0.0) -> np.ndarray:
+        """Integrate over ``dt`` seconds with constant ``u`` and ``e``.
+
+        Raises
+        ------
+        RuntimeError
+            The integration diverged (with the time and the state where it did).
+        """
+        s = settings or self.integrator
+        x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"time step dt = {dt} s must be positive")
+        nsub = max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
+        xn = np.array(x, dtype=float)
+        if s.method in ("radau", "bdf"):
+            xn = self._step_scipy(xn, u, e, dt, s, t)
+        elif isinstance(self.backend, CBackend):
+            rc = self._step_native(xn, u, e, dt, nsub, s.method)
+            if rc != 0:
+                raise RuntimeError(f"integration diverged between t = {t:g} s and "
+                                   f"t = {t + dt:g} s (code {rc}); state at the start: "
+                                   f"{dict(zip(self.state_names, np.round(x, 6)))}")
+        else:
+            xn = self._step_python(xn, u, e, dt, nsub, s.method)
+        self._check_diverged(xn, t + dt)
+        return xn
+
+    def _step_native(self, x, u, e, dt, nsub, method) -> int:
+        lib = self.backend.lib
+        ptrs = [_ptr(a) for a in (u, e, self.p)]
+        if self.cable == "lumped":
+            fn = {"ros2": lib.mct_lumped_ros2, "rk4": lib.mct_lumped_rk4}.get(method)
+            if fn is None:
+                raise ValueError(f"method {method!r} must be 'ros2', 'rk4', 'radau' or 'bdf'")
+            return fn(_ptr(x), *ptrs, ctypes.c_double(dt), ctypes.c_int(nsub))
+        if method != "rk4":
+            raise ValueError(f"method {method!r} for the quasi-static plant must be 'rk4', "
+                             "'radau' or 'bdf'")
+        n = self.solve_nodes(x, e)
+        rc = lib.mct_qs_rk4(_ptr(x), _ptr(n), *ptrs, ctypes.c_double(dt), ctypes.c_int(nsub),
+                            ctypes.c_double(NODE_TOL_N), ctypes.c_int(NODE_MAXIT))
+        if rc == 0:
+            self._nodes = n
+        return rc
+
+    def _f_for_python(self, x, u, e):
+        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        return self.backend.f(x, u, e, self.p, n=n)
+
+    def _step_python(self, x, u, e, dt, nsub, method):
+        h = dt / nsub
+        if method == "rk4":
+            for _ in range(nsub):
+                k1 = self._f_for_python(x, u, e)
+                k2 = self._f_for_python(x + 0.5 * h * k1, u, e)
+                k3 = self._f_for_python(x + 0.5 * h * k2, u, e)
+                k4 = self._f_for_python(x + h * k3, u, e)
+                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            return x
+        if method == "ros2":
+            gamma = 1 + 1 / np.sqrt(2)
+            J = self.backend.jac(x, u, e, self.p)["f_x"]
+            W = np.eye(self.nx) - gamma * h * J
+            import scipy.linalg as sla
+
+            lu = sla.lu_factor(W)
+            for _ in range(nsub):
+                k1 = sla.lu_solve(lu, self._f_for_python(x, u, e))
+                k2 = sla.lu_solve(lu, self._f_for_python(x + h * k1, u, e) - 2 * k1)
+                x = x + h * (1.5 * k1 + 0.5 * k2)
+            return x
+        raise ValueError(f"method {method!r} must be 'ros2', 'rk4', 'radau' or 'bdf'")
+
+    def _step_scipy(self, x, u, e, dt, s, t0):
+        from scipy.integrate import solve_ivp
+
+        def fun(_t, y):
+            return self._f_for_python(y, u, e)
+
+        def jac(_t, y):
+            if self.cable == "lumped":
+                return self.backend.jac(y, u, e, self.p)["f_x"]
+            return self.jacobians(y, u, e)["f_x"]
+
+        sol = solve_ivp(fun, (0.0, dt), x, method=s.method.upper() if s.method == "bdf" else "Radau",
+                        jac=jac, rtol=s.rtol, atol=s.atol)
+        if not sol.success:
+            raise RuntimeError(f"{s.method} integration failed at t = {t0 + sol.t[-1]:g} s: "
+                               f"{sol.message}")
+        return sol.y[:, -1]
+
+    def _check_diverged(self, x, t) -> None:
+        depth, theta = x[STATE_NAMES.index("z")], x[STATE_NAMES.index("theta")]
+        bad = (not np.isfinite(x).all() or abs(theta) > DIVERGED_PITCH_RAD
+               or not -DIVERGED_DEPTH_MARGIN_M <= depth <= self.params.z_anchor + DIVERGED_DEPTH_MARGIN_M)
+        if bad:
+            raise RuntimeError(f"integration diverged at t = {t:g} s: state "
+                               f"{dict(zip(self.state_names[:13], np.round(x[:13], 6)))}")
+
+    def simulate(self, x0, t_final: float, dt: float = 2.0,
+                 u: Callable | np.ndarray | None = None, e: Callable | np.ndarray | None = None,
+                 outputs: bool = True) -> xr.Dataset:
+        """Simulate from ``x0`` for ``t_final`` seconds, sampling every ``dt``.
+
+        Parameters
+        ----------
+        x0 : array
+            Full state, or the 13 paper states (lumped: nodes put at equilibrium).
+        u, e : array (3,), array (n_samples, 3), or callable ``(t, x) -> array``
+            Inputs and environment, held constant over each sample interval.
+
+        Returns
+        -------
+        xarray.Dataset
+            One variable per state, input, environment entry and diagnostic output, on a
+            ``time`` coordinate (s), with units in the attributes.
+        """
+        n_steps = int(round(t_final / dt))
+        if n_steps < 1 or not np.isclose(n_steps * dt, t_final):
+            raise ValueError(f"t_final = {t_final} s must be a positive multiple of dt = {dt} s")
+
+        def schedule(arg, name, k, t, x):
+            if callable(arg):
+                return np.asarray(arg(t, x), dtype=float)
+            arr = np.asarray(arg, dtype=float)
+            if arr.ndim == 1:
+                return arr
+            if arr.shape[0] != n_steps:
+                raise ValueError(f"{name} has {arr.shape[0]} rows, expected {n_steps}")
+            return arr[k]
+
+        if u is None or e is None:
+            raise ValueError("simulate needs the inputs u and the environment e")
+        e0 = schedule(e, "e", 0, 0.0, x0)
+        x = np.asarray(x0, dtype=float)
+        if x.shape == (N_STATES,) and self.nx != N_STATES:
+            x = self.expand_state(x, e0)
+        x = self.validate_state(x)
+        X = np.empty((n_steps + 1, self.nx))
+        U = np.full((n_steps + 1, 3), np.nan)
+        E = np.full((n_steps + 1, 3), np.nan)
+        X[0] = x
+        t = 0.0
+        for k in range(n_steps):
+            uk, ek = schedule(u, "u", k, t, x), schedule(e, "e", k, t, x)
+            U[k], E[k] = uk, ek
+            x = self.step(x, uk, ek, dt, t=t)
+            t += dt
+            X[k + 1] = x
+        U[-1], E[-1] = U[-2], E[-2]
+        return self._dataset(np.arange(n_steps + 1) * dt, X, U, E, outputs)
+
+    def _dataset(self, time, X, U, E, with_outputs: bool) -> xr.Dataset:
+        ds = xr.Dataset(coords={"time": ("time", time, {"units": "s", "long_name": "time"})})
+        units = list(STATE_UNITS) + ["m"] * (3 * self.n_nodes) + ["m/s"] * (3 * self.n_nodes)
+        longs = list(STATE_LONG_NAMES) + ["cable node state"] * (self.nx - N_STATES)
+        for i, name in enumerate(self.state_names):
+            ds[name] = ("time", X[:, i], {"units": units[i], "long_name": longs[i]})
+        for i, name in enumerate(INPUT_NAMES):
+            ds[name] = ("time", U[:, i], {"units": INPUT_UNITS[i]})
+        for i, name in enumerate(ENV_NAMES):
+            ds[name] = ("time", E[:, i], {"units": ENV_UNITS[i]})
+        if with_outputs:
+            Y = np.array([list(self.outputs(X[k], U[k], E[k]).values()) for k in range(len(time))])
+            for i, name in enumerate(manifest()["outputs"]):
+                ds[name] = ("time", Y[:, i], {"units": OUTPUT_UNITS.get(name, "")})
+        ds.attrs.update(cable=self.cable, backend=self.backend.name,
+                        integrator=self.integrator.method, conventions="CF-1.8",
+                        state_order=" ".join(STATE_NAMES))
+        return ds
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
