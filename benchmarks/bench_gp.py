@@ -1,0 +1,172 @@
+"""Benchmark of the spatio-temporal GP (issue 4 targets).
+
+1. Fit with hyperparameter optimisation on the shipped 30-day x 81-bin default field
+   (target <= 60 s).
+2. Forecast 24 h at all 81 bins (target <= 100 ms), timed over many origins.
+3. Held-out synthetic days: an independent realisation (another seed, same shear). 24 h
+   forecasts every 6 h, each conditioned on the data up to its origin, are scored:
+   * coverage of the 95 % intervals (target 90–98 %);
+   * RMSE of the GP, of persistence (the last profile held), and of scikit-learn's
+     ``GaussianProcessRegressor``. The sklearn model (ARD RBF + white noise on time and depth,
+     the same per-bin mean and scale) gets the same wall time for its fit as our GP. It fits on
+     the largest random subsample of the training field it can take in that time. It is then
+     conditioned, without re-fitting, on the same number of cells from the last 4 days before
+     each origin.
+
+Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--json]``.
+With ``--json`` one JSON object is printed on stdout; progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+
+def _log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _sklearn_fit(train, mu, sd, n, seed, budget_s):
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+    rng = np.random.default_rng(seed)
+    ts, z = train.times_s, train.depths
+    idx = rng.choice(ts.size * z.size, size=n, replace=False)
+    it, iz = np.unravel_index(idx, (ts.size, z.size))
+    x = np.column_stack([ts[it] / 86400.0, z[iz] / 100.0])
+    y = (train.speed[it, iz] - mu[iz]) / sd[iz]
+    kernel = (ConstantKernel(1.0) * RBF(length_scale=[1.0, 1.0], length_scale_bounds=(1e-3, 1e3))
+              + WhiteKernel(0.1, noise_level_bounds=(1e-5, 10.0)))
+    gpr = GaussianProcessRegressor(kernel=kernel, normalize_y=False, random_state=seed)
+    start = time.perf_counter()
+    # One BLAS thread, like the GP (GPSettings.blas_threads): on this shared 2-core machine
+    # two spinning OpenBLAS threads slow small dense algebra down many times over.
+    with warnings.catch_warnings(), threadpool_limits(limits=1):
+        warnings.simplefilter("ignore")
+        gpr.fit(x, y)
+    return gpr, time.perf_counter() - start
+
+
+def _largest_sklearn(train, mu, sd, budget_s, seed):
+    """Grow the subsample by 1.4x until the fit exceeds the budget; keep the last one within."""
+    best, n = None, 200
+    while True:
+        gpr, fit_s = _sklearn_fit(train, mu, sd, n, seed, budget_s)
+        _log(f"  sklearn: {n} points fitted in {fit_s:.1f} s (budget {budget_s:.1f} s)")
+        if fit_s > budget_s:
+            break
+        best = (gpr, fit_s, n)
+        if fit_s > budget_s / 2.5:       # the next size (1.4^3 = 2.7x the cost) will not fit
+            break
+        n = int(n * 1.4)
+    if best is None:
+        raise RuntimeError(f"sklearn could not fit even {n} points in {budget_s:.1f} s")
+    return best
+
+
+def _sklearn_forecast(kernel, field, mu, sd, t0, t_new, n, seed):
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    rng = np.random.default_rng(seed)
+    ts, z = field.times_s, field.depths
+    win = np.flatnonzero((ts <= t0 + 1e-6) & (ts > t0 - 4 * 86400.0))
+    cells = win.size * z.size
+    idx = rng.choice(cells, size=min(n, cells), replace=False)
+    it, iz = np.unravel_index(idx, (win.size, z.size))
+    it = win[it]
+    x = np.column_stack([ts[it] / 86400.0, z[iz] / 100.0])
+    y = (field.speed[it, iz] - mu[iz]) / sd[iz]
+    tt, zz = np.meshgrid(t_new, z, indexing="ij")
+    with threadpool_limits(limits=1):
+        gpr = GaussianProcessRegressor(kernel=kernel, optimizer=None).fit(x, y)
+        pred = gpr.predict(np.column_stack([tt.ravel() / 86400.0, zz.ravel() / 100.0]))
+    return mu + sd * pred.reshape(tt.shape)
+
+
+def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
+    from mcttool.ocean import load_default_field, synthetic_gulf_stream
+    from mcttool.ocean.gp import SpatioTemporalGP
+
+    train = load_default_field(shear)
+    if quick:
+        train = train.sel_time(0, 8 * 86400 - 1)
+        heldout_days = 6.0
+    _log(f"fitting the GP on {train} ...")
+    gp = SpatioTemporalGP()
+    start = time.perf_counter()
+    gp.fit(train)
+    fit_s = time.perf_counter() - start
+    _log(f"  fit {fit_s:.1f} s, {gp.fit_info['iterations']} iterations, "
+         f"{gp.fit_info['evaluations']} likelihood evaluations")
+
+    held = synthetic_gulf_stream(heldout_days, train.dt_s, float(np.diff(train.depths)[0]),
+                                 shear, heldout_seed)
+    window_s = gp.settings.window_days * 86400.0
+    origins = np.arange(window_s, held.times_s[-1] - 86400.0 + 1e-6, 6 * 3600.0)
+    _log(f"held-out: {held}, {origins.size} origins")
+
+    mu, sd = gp._mu, gp._sd
+    _log("sizing scikit-learn to the same fit wall time ...")
+    gpr, sk_fit_s, sk_n = _largest_sklearn(train, mu, sd, fit_s, seed=1)
+    kernel = gpr.kernel_
+
+    gp.forecast(origins[0], 86400.0, held.depths, observed=held)     # builds the cached system
+    times_ms, sq_gp, sq_p, sq_sk, inside, count = [], 0.0, 0.0, 0.0, 0, 0
+    for k, t0 in enumerate(origins):
+        t = time.perf_counter()
+        fc = gp.forecast(t0, 86400.0, held.depths, observed=held)
+        times_ms.append((time.perf_counter() - t) * 1e3)
+        t_new = fc.times_s[1:]
+        truth = np.stack([held.profile_at(tt) for tt in t_new])
+        mean, std = fc.mean[1:], fc.std[1:]
+        sq_gp += np.sum((truth - mean) ** 2)
+        sq_p += np.sum((truth - held.profile_at(t0)) ** 2)
+        sk = _sklearn_forecast(kernel, held, mu, sd, t0, t_new, sk_n, seed=100 + k)
+        sq_sk += np.sum((truth - sk) ** 2)
+        inside += int(np.sum(np.abs(truth - mean) <= 1.96 * std))
+        count += truth.size
+    rmse = {"gp": float(np.sqrt(sq_gp / count)), "persistence": float(np.sqrt(sq_p / count)),
+            "sklearn": float(np.sqrt(sq_sk / count))}
+    return {
+        "fit_s": fit_s, "forecast_ms": float(np.median(times_ms)),
+        "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count, "rmse": rmse,
+        "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
+        "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(train.speed.size),
+        "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": shear,
+        "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
+        "gp_evaluations": gp.fit_info["evaluations"], "quick": bool(quick),
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--shear", choices=("low", "high"), default="low")
+    ap.add_argument("--heldout-seed", type=int, default=4242)
+    ap.add_argument("--quick", action="store_true", help="8 training days (smoke run)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    res = run(args.shear, args.heldout_seed, quick=args.quick)
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    print(f"{'quantity':34s} {'value':>12s}  target")
+    print(f"{'fit (30 d x 81 bins, hyperopt) s':34s} {res['fit_s']:12.1f}  <= 60")
+    print(f"{'24 h forecast, 81 bins, median ms':34s} {res['forecast_ms']:12.1f}  <= 100")
+    print(f"{'24 h forecast, max ms':34s} {res['forecast_ms_max']:12.1f}")
+    print(f"{'95 % interval coverage':34s} {res['coverage95']:12.3f}  0.90..0.98")
+    for k, v in res["rmse"].items():
+        print(f"{'RMSE ' + k + ' m/s':34s} {v:12.4f}")
+    print(f"{'sklearn points (same fit time)':34s} {res['sklearn_points']:12d}  vs "
+          f"{res['gp_cells']} cells for the GP")
+    print(f"{'sklearn fit s / GP fit s':34s} {res['sklearn_time_ratio']:12.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
