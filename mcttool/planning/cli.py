@@ -60,8 +60,11 @@ def _train(args) -> int:
     print(f"training DQN planner: {dqn.total_timesteps} steps, seed {dqn.seed}, reward {dqn.reward_mode}, "
           f"forecaster {dqn.forecaster}", file=sys.stderr)
     planner = train_dqn(PlanningSettings(), dqn, progress=not args.no_progress)
-    command = ["mcttool", "plan", "train"] + sys.argv[3:] if sys.argv[1:3] == ["plan", "train"] else None
-    planner.metadata["command"] = " ".join(command) if command else "mcttool plan train"
+    # The command that reproduces this model, with every training option spelled out.
+    planner.metadata["command"] = (
+        f"mcttool plan train --timesteps {dqn.total_timesteps} --seed {dqn.seed} "
+        f"--reward-mode {dqn.reward_mode} --forecaster {dqn.forecaster} --noise {dqn.noise_fraction}"
+    )
     path = planner.save(args.out)
     meta = planner.metadata
     print(f"wrote {path} ({meta['training_time_s']:.1f} s, {meta['episodes_trained']} episodes)", file=sys.stderr)

@@ -70,7 +70,7 @@ def make_forecaster_factory(kind: str = "noisy_truth", noise_fraction: float = 0
     if kind == "gp":
         from mcttool.planning.gp_adapter import gp_forecaster_factory
 
-        return gp_forecaster_factory(seed=seed)
+        return gp_forecaster_factory(seed=seed, train_days=TRAIN_DAYS)
     raise ValueError(f"forecaster {kind!r} is not one of {FORECASTERS}")
 
 

@@ -90,7 +90,7 @@ class DQNSettings:
     train_freq: int = 4
     reward_mode: str = "energy"
     reward_scale_kwh: float = 100.0
-    forecaster: str = "noisy_truth"
+    forecaster: str = "gp"
     noise_fraction: float = 0.05
     seed: int = 0
     torch_threads: int = 1
@@ -335,6 +335,7 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
     from stable_baselines3 import DQN
 
     torch.set_num_threads(dqn.torch_threads)
+    setup_start = time.perf_counter()
     if episodes is None:
         from mcttool.planning.data import (TRAIN_DAYS, default_training_episodes, field_fingerprint,
                                            load_default_speed_fields, training_window)
@@ -369,6 +370,7 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
     )
     decay = EpisodeEpsilonDecay(dqn)
     start = time.perf_counter()
+    setup = start - setup_start
     model.learn(total_timesteps=dqn.total_timesteps,
                 callback=[decay, _TqdmProgress(dqn.total_timesteps, progress)])
     elapsed = time.perf_counter() - start
@@ -380,6 +382,7 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
         "data": data_description or {"source": "user-supplied episodes"},
         "versions": package_versions(),
         "training_time_s": elapsed,
+        "setup_time_s": setup,
         "episodes_trained": decay.n_episodes,
         "final_epsilon": float(epsilon_at_episode(decay.n_episodes, dqn)),
         "torch_threads": dqn.torch_threads,

@@ -21,12 +21,13 @@ from mcttool.planning.env import HistoricalEpisodes
 from mcttool.planning.evaluate import evaluate
 from mcttool.planning.planners import FixedDepthPlanner, GreedyPlanner, OraclePlanner, RecedingHorizonDPPlanner
 
-PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp")
+# The five planners of the issue, then a diagnostic: staying at the top of the depth range.
+PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "fixed_40m")
 RH_HORIZON_STEPS = 6
 
 
 def build_planners(dqn: DQNPlanner) -> dict:
-    """The five planners of the comparison, keyed as in the JSON contract."""
+    """The planners of the comparison, keyed as in the JSON contract (plus ``fixed_40m``)."""
     s = dqn.settings
     return {
         "dqn": dqn,
@@ -34,6 +35,7 @@ def build_planners(dqn: DQNPlanner) -> dict:
         "greedy": GreedyPlanner(s),
         "oracle": OraclePlanner(s),
         "rh_dp_gp": RecedingHorizonDPPlanner(s, horizon_steps=RH_HORIZON_STEPS, name="rh_dp_gp"),
+        "fixed_40m": FixedDepthPlanner(s.z_min_m, s),
     }
 
 
@@ -179,7 +181,7 @@ def plot_paths(nc_path, out_dir) -> list[Path]:
     with xr.open_dataset(nc_path) as ds:
         ds = ds.load()
     styles = {"dqn": ("C3", "-"), "fixed_50m": ("k", ":"), "greedy": ("C1", "--"),
-              "oracle": ("w", "-"), "rh_dp_gp": ("C2", "-.")}
+              "oracle": ("w", "-"), "rh_dp_gp": ("C2", "-."), "fixed_40m": ("0.6", ":")}
     for shear in SHEARS:
         runs = [int(r) for r in ds.run.values if str(ds.shear.values[r]) == shear]
         if not runs:
@@ -187,18 +189,21 @@ def plot_paths(nc_path, out_dir) -> list[Path]:
         n = len(runs)
         cols = min(4, n)
         rows = int(np.ceil(n / cols))
-        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False, sharey=True)
+        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.4 * rows), squeeze=False, sharey=True,
+                                 constrained_layout=True)
         vmin = float(ds.speed.sel(run=runs).min())
         vmax = float(ds.speed.sel(run=runs).max())
         for ax, r in zip(axes.ravel(), runs):
             mesh = ax.pcolormesh(ds.time_fine, ds.depth, ds.speed.sel(run=r).T, shading="auto",
                                  vmin=vmin, vmax=vmax, cmap="viridis")
-            for name in ds.planner.values:
+            # The DQN is drawn last and widest so that a baseline on the same path does not hide it.
+            names = sorted(ds.planner.values, key=lambda n: str(n) == "dqn")
+            for name in names:
                 color, ls = styles.get(str(name), ("C4", "-"))
                 ax.step(ds.step_edge, ds.depth_path.sel(run=r, planner=name), where="post",
-                        color=color, ls=ls, lw=1.4, label=str(name))
+                        color=color, ls=ls, lw=2.4 if str(name) == "dqn" else 1.4, label=str(name))
             ax.set_title(f"{shear} shear, day {int(ds.day.values[r])}")
-            ax.set_ylim(float(ds.depth.max()), float(ds.depth.min()))
+            ax.set_ylim(float(ds.depth.max()), float(ds.depth.min()) - 8.0)
             ax.set_xlabel("time (h)")
         for ax in axes.ravel()[n:]:
             ax.axis("off")
