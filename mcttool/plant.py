@@ -194,6 +194,8 @@ class Plant:
         """
         be = self._node_backend()
         x13 = np.ascontiguousarray(x13[:N_STATES], dtype=float)
+        if self.params.load_cable == 0.0:
+            return self.straight_cable_nodes(x13)   # cable switched off: nodes do not matter
         e = np.ascontiguousarray(e, dtype=float)
         n = np.array(guess if guess is not None else
                      (self._nodes if self._nodes is not None else self.straight_cable_nodes(x13)),
@@ -325,8 +327,9 @@ class Plant:
             raise ValueError(f"method {method!r} for the quasi-static plant must be 'rk4', "
                              "'radau' or 'bdf'")
         n = self.solve_nodes(x, e)
+        maxit = NODE_MAXIT if self.params.load_cable else 0
         rc = lib.mct_qs_rk4(_ptr(x), _ptr(n), *ptrs, ctypes.c_double(dt), ctypes.c_int(nsub),
-                            ctypes.c_double(NODE_TOL_N), ctypes.c_int(NODE_MAXIT))
+                            ctypes.c_double(NODE_TOL_N), ctypes.c_int(maxit))
         if rc == 0:
             self._nodes = n
         return rc

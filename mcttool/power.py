@@ -330,7 +330,7 @@ def path_energy_kwh(model: NetPowerModel, gen_kw, v_start, v_end, depths_m, path
     gen_kw : ndarray, shape (n_steps, n_z)
         Mean generated power during step k if the turbine sits at depth j, kW.
     v_start, v_end : ndarray, shape (n_steps, n_z)
-        Current at depth j at the start and the end of step k, m/s.
+        Current at depth j the ballast is trimmed for at the start and at the end of step k, m/s.
     depths_m : ndarray, shape (n_z,)
         Depth grid, m.
     path_idx : ndarray of int, shape (n_steps + 1,)

@@ -196,3 +196,26 @@ def test_bad_fields_and_settings_are_named():
         small_env(reward_mode="fun")
     with pytest.raises(ValueError, match="shorter than one episode"):
         HistoricalEpisodes([SpeedField(t, z, np.ones((t.size, 2)))], SMALL)
+
+
+def test_gp_sample_episodes_are_seeded_and_pass_the_checker():
+    gp_mod = pytest.importorskip("mcttool.ocean.gp")
+    from mcttool.ocean import CurrentField
+
+    from mcttool.planning.env import GPSampleEpisodes
+
+    f = shear_field(days=3.0, seed=4)
+    keep = (f.depths >= 30) & (f.depths <= 110)
+    times = np.datetime64("2017-09-07") + f.times_s.astype("int64").astype("timedelta64[s]")
+    cf = CurrentField.from_arrays(times, f.depths[keep], f.speed[:, keep])
+    gp = gp_mod.SpatioTemporalGP(gp_mod.GPSettings(window_days=1.0, max_iter=10)).fit(cf)
+    src = GPSampleEpisodes(gp, (86400.0, 2 * 86400.0), SMALL)
+    env = DepthPlanningEnv(src, SMALL)
+    gym_check_env(env, skip_render_check=True)
+    a, _ = env.reset(seed=11)
+    field_a = env.episode.field.speed.copy()
+    b, _ = DepthPlanningEnv(src, SMALL).reset(seed=11)
+    np.testing.assert_array_equal(a, b)
+    env.reset(seed=12)
+    assert not np.array_equal(env.episode.field.speed, field_a)
+    assert env.episode.field.speed.shape[1] == SMALL.depths.size

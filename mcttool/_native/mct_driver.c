@@ -75,6 +75,7 @@ int mct_qs_solve_nodes(const double *x, const double *e, const double *p, double
                        double tol, int maxit) {
     double r[NN], r_n[NN * NN], r_x[NN * NX], r_e[NN * 3];
     int piv[NN];
+    if (maxit == 0) return 0;   /* cable load switched off: the nodes do not matter */
     for (int it = 0; it <= maxit; ++it) {
         mct_quasi_static_residual(x, n, e, p, r, r_n, r_x, r_e);
         if (!all_finite(r, NN)) return -3;

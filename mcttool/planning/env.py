@@ -216,7 +216,10 @@ class GPSampleEpisodes:
         t0 = math.floor(t0 / self.dt_s) * self.dt_s
         horizon = (s.episode_steps + s.horizon_steps) * s.t_p_s
         seed = int(rng.integers(2**31 - 1))
-        samples = np.asarray(self.gp.sample_fields(t0, horizon, s.depths, 1, seed))
+        try:
+            samples = np.asarray(self.gp.sample_fields(t0, horizon, s.depths, 1, seed, dt_s=self.dt_s))
+        except TypeError:  # a sampler without the optional dt_s argument
+            samples = np.asarray(self.gp.sample_fields(t0, horizon, s.depths, 1, seed))
         if samples.ndim != 3 or samples.shape[0] != 1 or samples.shape[2] != s.depths.size:
             raise ValueError(f"gp.sample_fields returned shape {samples.shape}, expected (1, n_t, {s.depths.size})")
         n_t = samples.shape[1]

@@ -5,7 +5,10 @@ z_{k+1} in {z_k - dz, z_k, z_k + dz} (clipped to the depth limits) and generates
 rest of the step; the step is priced by a :class:`mcttool.power.NetPowerModel` with
 
 * the mean generated power over the step at z_{k+1} (trapezoid over the field's own samples),
-* the current at z_k at t_k and at z_{k+1} at t_{k+1} (paper eq. (14)),
+* the current the ballast is trimmed for before and after the step (paper eq. (14)): the mean
+  current over the previous step at z_k and over this step at z_{k+1}. The trim follows the
+  hour-mean current, not the 10-min turbulence (P1 low-passed its ADCP record at 1 h); at the
+  first step the previous hour is clipped to the start of the field,
 * the two depths (paper eq. (15)).
 
 Why T_p = 1 h and dz = 10 m (the defaults):
@@ -284,7 +287,8 @@ class StepTables:
     gen_kw : ndarray, shape (n_steps, n_z)
         Mean generated power during step k at grid depth j, kW.
     v_start, v_end : ndarray, shape (n_steps, n_z)
-        Current at depth j at t_k and t_{k+1}, m/s.
+        Mean current at depth j over the step before t_k and over step k (the current the ballast
+        is trimmed for before and after the step), m/s.
     depths : ndarray, shape (n_z,)
         The planning depth grid, m.
     """
@@ -330,5 +334,7 @@ def step_tables(speed_field: SpeedField, t0_s: float, n_steps: int, settings: Pl
     v_fine = speed_field.speed_at(t_fine, depths)  # (n_steps*sub + 1, n_z)
     idx = np.arange(n_steps)[:, None] * sub_samples + np.arange(sub_samples + 1)[None, :]
     gen = mean_generated_power_kw(v_fine[idx], power, axis=1)  # (n_steps, n_z)
-    v_grid = v_fine[::sub_samples]  # (n_steps + 1, n_z)
+    # Mean current of the step ending at each planning instant (the first one: the hour before t0).
+    t_grid = t0_s + settings.t_p_s * np.arange(n_steps + 1)
+    v_grid = speed_field.mean_speed(t_grid, depths, settings.t_p_s, centred=False)
     return StepTables(float(t0_s), gen, v_grid[:-1], v_grid[1:], depths)

@@ -1,0 +1,369 @@
+"""The paper's tracking MPC, eqs. (22)-(25), as a condensed dense QP solved by proxsuite.
+
+Lifecycle (STYLE.md section 1): ``mpc = TrackingMPC(model, MPCSettings(...))``, ``mpc.setup()``
+builds the QP and the solver once, then ``u = mpc.make_step(x_hat, u_prev, reference)`` runs one
+sample. Inputs and states are deviations from the operating point ``(x_eq, u_eq)`` inside, and
+are scaled as documented in :mod:`mcttool.control.scaling`; ``make_step`` takes and returns
+absolute values.
+
+Constraints (paper eqs. (23)-(25) with the numbers of its section IV):
+
+* input deviation ``|B_f - B_f,eq|, |B_a - B_a,eq| <= 0.5`` intersected with fills in [0, 1],
+  ``|tau_em - tau_eq| <= 0.2 |tau_eq|``;
+* tank slew ``|dB/dt| <= 7.45e-4 1/s`` (the pump rate: one 18.8 kW pump empties a 31.25 m^3 tank
+  in ~22 min; the paper prints the unit as %/s), i.e. ``7.45e-4 * Ts`` per sample;
+* depth bounds from the planner's depth limits as *soft* output constraints with one slack, so
+  the QP is feasible for every state.
+
+If the solver does not report success, or the returned point fails the KKT check, the shifted
+previous plan is applied and the event is counted (``n_failures``), never hidden.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mcttool.control.condensed import CondensedQP, build_condensed_qp
+from mcttool.control.qp_solvers import WARM_STARTS, ProxsuiteSolver, kkt_residuals
+from mcttool.control.scaling import (default_input_scale, default_move_scale,
+                                     default_state_scale)
+from mcttool.states import N_INPUTS, STATE_NAMES
+
+# Pump-rate limit of each tank, fill fraction per second (fact sheet section 11.1; paper sec. IV).
+FILL_SLEW_MAX = 7.45e-4
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Settings of :class:`TrackingMPC` (paper values by default).
+
+    Attributes
+    ----------
+    u_eq : tuple of float
+        Operating input ``(B_f, B_a, tau_em)`` (fill fractions, N m). Required.
+    x_eq : tuple of float or None
+        Operating state (SI, paper order); None means zeros (a pure deviation model).
+    Ts : float
+        Sample time, s (paper: 2).
+    N : int
+        Prediction horizon N_t, samples (paper: 40).
+    Nc : int
+        Control horizon N_c, samples (paper: 20); inputs are held after it.
+    q_stage : tuple of float or None
+        Diagonal of Q_part on the scaled states, stages k+1..k+N-1; None = 1 on z only (paper).
+    q_term : tuple of float or None
+        Diagonal of Q_term on the scaled states at k+N; None = all ones (paper I_13).
+    r_delta : tuple of float
+        Diagonal of R_delta on the scaled input moves (paper I_3).
+    r_input : tuple of float
+        Diagonal of R on the scaled input deviation from u_eq (paper 0).
+    fill_deviation_max : float
+        Allowed |B - B_eq|, fill fraction (paper 0.5).
+    torque_fraction : float
+        Allowed |tau - tau_eq| / |tau_eq| (paper 0.2).
+    fill_slew_max : float
+        Tank slew limit, fill fraction per s (7.45e-4).
+    z_min, z_max : float
+        Soft depth bounds, m, positive down (planner depth limits 40-200 m, fact sheet 11.3).
+    depth_state : str
+        Name of the state that is the depth (for the default weights), "z".
+    slack_quadratic, slack_linear : float
+        Slack weights, 1/2 sq eps^2 + sl eps, eps in m (the linear part makes the penalty exact).
+    state_scale, input_scale : tuple of float or None
+        Scales (SI units); None = the documented defaults of :mod:`mcttool.control.scaling`.
+    output_scale : float
+        Depth scale, m.
+    warm_start : str
+        proxsuite warm start, one of ``cold | previous | warm | warm_shifted`` (see
+        :mod:`mcttool.control.qp_solvers`); "warm" was measured fast and right.
+    eps_abs : float
+        proxsuite absolute tolerance (scaled units).
+    rho : float
+        proxsuite proximal parameter.
+    max_iter : int
+        proxsuite iteration limit.
+    kkt_tol : float
+        A solution whose KKT residuals (scaled units) exceed this counts as a failure.
+    """
+
+    u_eq: tuple[float, ...]
+    x_eq: tuple[float, ...] | None = None
+    Ts: float = 2.0
+    N: int = 40
+    Nc: int = 20
+    q_stage: tuple[float, ...] | None = None
+    q_term: tuple[float, ...] | None = None
+    r_delta: tuple[float, ...] = (1.0, 1.0, 1.0)
+    r_input: tuple[float, ...] = (0.0, 0.0, 0.0)
+    fill_deviation_max: float = 0.5
+    torque_fraction: float = 0.2
+    fill_slew_max: float = FILL_SLEW_MAX
+    z_min: float = 40.0
+    z_max: float = 200.0
+    depth_state: str = "z"
+    slack_quadratic: float = 1.0e2
+    slack_linear: float = 1.0e3
+    state_scale: tuple[float, ...] | None = None
+    input_scale: tuple[float, ...] | None = None
+    output_scale: float = 1.0
+    warm_start: str = "warm"
+    eps_abs: float = 1.0e-9
+    rho: float = 1.0e-7
+    max_iter: int = 1000
+    kkt_tol: float = 1.0e-6
+
+    def __post_init__(self):
+        if len(self.u_eq) != N_INPUTS:
+            raise ValueError(f"u_eq has {len(self.u_eq)} entries; expected {N_INPUTS} "
+                             "(B_f, B_a, tau_em)")
+        for name, b in zip(("B_f", "B_a"), self.u_eq[:2]):
+            if not 0.0 <= b <= 1.0:
+                raise ValueError(f"u_eq {name} = {b} is outside the fill range [0, 1]")
+        if self.Ts <= 0:
+            raise ValueError(f"Ts = {self.Ts} s; must be > 0")
+        if not (1 <= self.Nc <= self.N):
+            raise ValueError(f"horizons N = {self.N}, Nc = {self.Nc}: need 1 <= Nc <= N")
+        if not self.z_min < self.z_max:
+            raise ValueError(f"depth bounds [{self.z_min}, {self.z_max}] m: need z_min < z_max")
+        if self.fill_slew_max <= 0 or self.fill_deviation_max <= 0 or self.torque_fraction <= 0:
+            raise ValueError("fill_slew_max, fill_deviation_max and torque_fraction must be > 0")
+        if self.warm_start not in WARM_STARTS:
+            raise ValueError(f"warm_start {self.warm_start!r} is not one of {WARM_STARTS}")
+        if self.slack_quadratic <= 0 or self.slack_linear < 0:
+            raise ValueError("slack_quadratic must be > 0 and slack_linear >= 0")
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Absolute input limits the MPC enforces (used by the closed-loop checks).
+
+    Attributes
+    ----------
+    u_min, u_max : ndarray (3,)   absolute input bounds (fill fractions, N m).
+    du_max : ndarray (3,)         bound on the change per sample (fill fraction, N m).
+    """
+
+    u_min: np.ndarray
+    u_max: np.ndarray
+    du_max: np.ndarray
+
+
+@dataclass
+class StepRecord:
+    """What happened in the last ``make_step``."""
+
+    ok: bool = False
+    status: str = ""
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    step_time_s: float = 0.0
+    slack_m: float = 0.0
+    fallback: bool = False
+    kkt: dict = field(default_factory=dict)
+    predicted_depth: np.ndarray | None = None
+
+
+class TrackingMPC:
+    """Tracking MPC of paper eq. (22) on a discrete linear model.
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        Discrete model (``dt == settings.Ts``) in deviation variables with inputs
+        ``[B_f, B_a, tau_em]`` and one output, the depth (``y = C dx``, C selects z).
+    settings : MPCSettings
+    """
+
+    def __init__(self, model, settings: MPCSettings):
+        A, B, C = (np.asarray(m, dtype=float) for m in (model.A, model.B, model.C))
+        dt = getattr(model, "dt", None)
+        if dt in (None, 0) or dt is True or not np.isclose(float(dt), settings.Ts):
+            raise ValueError(f"model dt = {dt!r}; the MPC needs a discrete model with "
+                             f"dt = Ts = {settings.Ts} s (use mcttool.linearize.discretize)")
+        if B.shape[1] != N_INPUTS:
+            raise ValueError(f"model has {B.shape[1]} inputs; expected {N_INPUTS} (B_f, B_a, tau_em)")
+        if C.shape[0] != 1:
+            raise ValueError(f"model has {C.shape[0]} outputs; expected 1 (the depth z)")
+        self.model = model
+        self.settings = settings
+        self.A, self.B, self.C = A, B, C
+        self.nx = A.shape[0]
+        self.state_names = tuple(getattr(model, "state_labels", None) or STATE_NAMES[:self.nx])
+        if len(self.state_names) != self.nx:
+            self.state_names = STATE_NAMES[:self.nx] if self.nx == len(STATE_NAMES) else tuple(
+                f"x{i}" for i in range(self.nx))
+        self.x_eq = (np.zeros(self.nx) if settings.x_eq is None
+                     else np.asarray(settings.x_eq, dtype=float))
+        if self.x_eq.shape != (self.nx,):
+            raise ValueError(f"x_eq has {self.x_eq.size} entries; the model has {self.nx} states")
+        self.u_eq = np.asarray(settings.u_eq, dtype=float)
+        self.z_eq = float(C[0] @ self.x_eq)
+        self.qp: CondensedQP | None = None
+        self.solver: ProxsuiteSolver | None = None
+        self.last = StepRecord()
+        self.n_steps = 0
+        self.n_failures = 0
+        self._plan: np.ndarray | None = None
+
+    # -- setup -----------------------------------------------------------------------------
+    def _scales(self):
+        s = self.settings
+        sx = (default_state_scale(self.state_names) if s.state_scale is None
+              else np.asarray(s.state_scale, dtype=float))
+        su = (default_input_scale(self.u_eq, s.fill_deviation_max, s.torque_fraction)
+              if s.input_scale is None else np.asarray(s.input_scale, dtype=float))
+        if sx.shape != (self.nx,) or np.any(sx <= 0):
+            raise ValueError(f"state_scale must be {self.nx} positive numbers, got {sx}")
+        if su.shape != (N_INPUTS,) or np.any(su <= 0):
+            raise ValueError(f"input_scale must be 3 positive numbers, got {su}")
+        return sx, su, float(s.output_scale)
+
+    def _weights(self):
+        s = self.settings
+        if s.q_stage is None:
+            q_stage = np.zeros(self.nx)
+            z_idx = (self.state_names.index(s.depth_state) if s.depth_state in self.state_names
+                     else int(np.argmax(np.abs(self.C[0]))))
+            q_stage[z_idx] = 1.0
+        else:
+            q_stage = np.asarray(s.q_stage, dtype=float)
+        q_term = np.ones(self.nx) if s.q_term is None else np.asarray(s.q_term, dtype=float)
+        for name, q in (("q_stage", q_stage), ("q_term", q_term)):
+            if q.shape != (self.nx,) or np.any(q < 0):
+                raise ValueError(f"{name} must be {self.nx} non-negative numbers, got {q}")
+        return q_stage, q_term, np.asarray(s.r_delta, float), np.asarray(s.r_input, float)
+
+    @property
+    def limits(self) -> InputLimits:
+        """Absolute input limits enforced by this MPC."""
+        s = self.settings
+        tau_dev = s.torque_fraction * abs(self.u_eq[2])
+        fill = self.u_eq[:2]
+        lo = np.array([max(-s.fill_deviation_max, -fill[0]), max(-s.fill_deviation_max, -fill[1]),
+                       -tau_dev])
+        hi = np.array([min(s.fill_deviation_max, 1.0 - fill[0]),
+                       min(s.fill_deviation_max, 1.0 - fill[1]), tau_dev])
+        du = np.array([s.fill_slew_max * s.Ts, s.fill_slew_max * s.Ts, 2.0 * tau_dev])
+        return InputLimits(self.u_eq + lo, self.u_eq + hi, du)
+
+    def setup(self) -> "TrackingMPC":
+        """Build the condensed QP and the proxsuite solver (once)."""
+        s = self.settings
+        sx, su, sz = self._scales()
+        self._sx, self._su, self._sz = sx, su, sz
+        self._move_si = default_move_scale(self.u_eq, s.fill_slew_max * s.Ts, s.torque_fraction)
+        A_s = self.A / sx[:, None] * sx[None, :]
+        B_s = self.B / sx[:, None] * su[None, :]
+        Cz_s = self.C * sx[None, :] / sz
+        q_stage, q_term, r_delta, r_input = self._weights()
+        lim = self.limits
+        self.qp = build_condensed_qp(
+            A_s, B_s, Cz_s, N=s.N, Nc=s.Nc, q_stage=q_stage, q_term=q_term, r_delta=r_delta,
+            r_input=r_input, u_lo=(lim.u_min - self.u_eq) / su, u_hi=(lim.u_max - self.u_eq) / su,
+            du_max=lim.du_max / su, z_lo=(s.z_min - self.z_eq) / sz,
+            z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
+            slack_linear=s.slack_linear, move_scale=self._move_si / su)
+        self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
+                                      warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
+                                      max_iter=s.max_iter, shift=self.shift_solution)
+        return self
+
+    # -- per step --------------------------------------------------------------------------
+    def qp_parameters(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0):
+        """Return the scaled parameter vector ``p`` of this sample (absolute inputs, SI units)."""
+        if self.qp is None:
+            raise RuntimeError("TrackingMPC.setup() must be called before make_step()")
+        x_hat = np.asarray(x_hat, dtype=float)[:self.nx]
+        u_prev = np.asarray(u_prev, dtype=float)
+        ref = np.broadcast_to(np.asarray(reference, dtype=float), (self.settings.N,))
+        if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(u_prev))
+                and np.all(np.isfinite(ref))):
+            raise ValueError("x_hat, u_prev and reference must be finite (got NaN or inf)")
+        w = np.zeros(self.nx) if disturbance is None else np.asarray(disturbance, float)
+        return self.qp.pack((x_hat - self.x_eq) / self._sx, (u_prev - self.u_eq) / self._su,
+                            w / self._sx, (ref - self.z_eq) / self._sz, y_offset / self._sz)
+
+    def qp_vectors(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0):
+        """Return ``(g, l, u)`` of the QP for this sample (absolute inputs, SI units)."""
+        return self.qp.vectors(self.qp_parameters(x_hat, u_prev, reference, disturbance,
+                                                  y_offset))
+
+    def make_step(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0) -> np.ndarray:
+        """Compute the input for this sample.
+
+        Parameters
+        ----------
+        x_hat : array_like (nx,)
+            Estimated absolute state (SI, paper order); extra entries (cable nodes) are ignored.
+        u_prev : array_like (3,)
+            Input applied in the previous sample (fill fractions, N m).
+        reference : float or array_like (N,)
+            Depth reference at samples k+1..k+N, m, positive down.
+        disturbance : array_like (nx,), optional
+            Constant additive state disturbance of the model, ``x+ = A x + B u + w`` (SI).
+        y_offset : float
+            Constant offset added to the model's depth output, m.
+
+        Returns
+        -------
+        numpy.ndarray (3,)
+            Absolute input ``[B_f, B_a, tau_em]``.
+        """
+        t0 = time.perf_counter()
+        p = self.qp_parameters(x_hat, u_prev, reference, disturbance, y_offset)
+        g, l, u = self.qp.vectors(p)
+        v, z_in, z_box, info = self.solver.update_solve(g, l, u)
+        kkt = kkt_residuals(self.qp.H, g, self.qp.C, l, u, self.qp.lb, self.qp.ub, v, z_in, z_box)
+        good = info.ok and np.all(np.isfinite(v)) and max(kkt.values()) <= self.settings.kkt_tol
+        nu = N_INPUTS
+        if good:
+            self._plan = v[:-1].reshape(self.settings.Nc, nu) * (self._move_si / self._su)
+            move = self._plan[0]
+            slack = float(v[-1]) * self._sz
+        else:
+            self.n_failures += 1
+            if self._plan is None:
+                self._plan = np.zeros((self.settings.Nc, nu))
+            else:  # the shifted previous plan stays feasible for the input constraints
+                self._plan = np.vstack([self._plan[1:], np.zeros((1, nu))])
+            move = self._plan[0]
+            slack = float("nan")
+        u_new = np.asarray(u_prev, dtype=float) + move * self._su
+        self.n_steps += 1
+        self.last = StepRecord(ok=bool(good), status=info.status, iterations=info.iterations,
+                               solve_time_s=info.time_s, step_time_s=time.perf_counter() - t0,
+                               slack_m=slack, fallback=not good, kkt=kkt,
+                               predicted_depth=self.z_eq + self._sz * (self.qp.Ez @ v
+                                                                       + self.qp.Fz @ p)
+                               if good else None)
+        return u_new
+
+    def shift_solution(self, v: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shift a primal-dual QP solution by one sample (the warm start of the next sample).
+
+        ``z`` holds the multipliers of the stacked rows ``[C; I]`` (inputs, depth upper, depth
+        lower, then the variable boxes).
+        """
+        qp, nu, Nc, N = self.qp, N_INPUTS, self.settings.Nc, self.settings.N
+
+        def shift_blocks(a, width):
+            out = np.zeros_like(a)
+            out[:-width] = a[width:]
+            return out
+
+        v2 = v.copy()
+        v2[:-1] = shift_blocks(v[:-1], nu)
+        z2 = z.copy()
+        n_du = nu * Nc
+        z2[:n_du] = shift_blocks(z[:n_du], nu)
+        z2[n_du:n_du + N] = shift_blocks(z[n_du:n_du + N], 1)
+        z2[n_du + N:qp.n_in] = shift_blocks(z[n_du + N:qp.n_in], 1)
+        box = z[qp.n_in:]
+        z2[qp.n_in:qp.n_in + n_du] = shift_blocks(box[:n_du], nu)
+        return v2, z2
+
+
+__all__ = ["MPCSettings", "TrackingMPC", "InputLimits", "StepRecord", "FILL_SLEW_MAX"]

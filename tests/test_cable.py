@@ -1,0 +1,108 @@
+"""The lumped-mass cable against analytic results: the elastic catenary (both ends fixed) and
+the transverse vibration of the beaded string its interior nodes form."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve
+
+from mcttool.params import Params
+from mcttool.plant import Plant
+
+TOP = np.array([544.0, 0.0, 53.0])          # fixed upper end (the attachment point), NED m
+
+
+def elastic_catenary(span, rise, L, w, EA):
+    """Elastic catenary (Irvine) between a lower and an upper end ``rise`` above it.
+
+    Returns the top and bottom tensions and a function giving the position (horizontal,
+    height above the lower end) at unstretched arc length ``s`` from the lower end.
+    """
+    def shape(s, H, V):
+        Vb = V - w * L
+        x = H * s / EA + H / w * (np.arcsinh((Vb + w * s) / H) - np.arcsinh(Vb / H))
+        z = (np.hypot(H, Vb + w * s) - np.hypot(H, Vb)) / w + (Vb * s + w * s**2 / 2) / EA
+        return x, z
+
+    def eqs(hv):
+        x, z = shape(L, *hv)
+        return [x - span, z - rise]
+
+    H, V = fsolve(eqs, [4e5, 3e5], xtol=1e-13)
+    assert np.allclose(eqs([H, V]), 0, atol=1e-6)
+    return np.hypot(H, V), np.hypot(H, V - w * L), lambda s: shape(s, H, V)
+
+
+def _body_state_for_cap(params, cap):
+    x = np.zeros(13)
+    x[7:10] = cap - np.array([params.x_cap, 0.0, params.z_cap])
+    return x
+
+
+@pytest.mark.parametrize("physics", ["as_coded", "consistent"])
+def test_static_shape_matches_elastic_catenary(physics):
+    params = Params.preset(physics)
+    plant = Plant(params, cable="quasi_static")
+    x = _body_state_for_cap(params, TOP)
+    e = np.zeros(3)                                   # still water: no drag
+    nodes = plant.solve_nodes(x, e).reshape(-1, 3)
+    out = plant.outputs(x, [0.5, 0.5, 0.0], e)
+    # As coded every element spring is EA/l over l/N: the cable's axial stiffness is EA/N.
+    EA = params.EA_cable / (params.n_cable if physics == "as_coded" else 1)
+    w = (params.mu_cable - params.mud_cable) * params.g
+    anchor = np.array([0.0, 0.0, params.z_anchor])
+    span, rise = TOP[0] - anchor[0], anchor[2] - TOP[2]
+    T_top, T_bottom, shape = elastic_catenary(span, rise, params.L_cable, w, EA)
+    # Top: the force on the turbine (top element tension + the half-element weight there).
+    assert out["cable_tension"] == pytest.approx(T_top, rel=0.01)
+    # Bottom: the model's anchor load is the first element's tension (the anchor takes no
+    # weight of its own, fact sheet §6.2).
+    d1 = nodes[0] - anchor
+    K = params.EA_cable / (params.L_cable if physics == "as_coded" else params.cable_element_length)
+    T1 = K * (np.linalg.norm(d1) - params.cable_element_length)
+    assert T1 == pytest.approx(T_bottom, rel=0.01)
+    # Shape: the nodes sit on the catenary at their unstretched arc lengths (5 elements: the
+    # polygon cuts the curve's chords, so within 0.5 % of the span).
+    s_k = params.cable_element_length * np.arange(1, params.n_cable)
+    cx, cz = shape(s_k)
+    dist = np.hypot(nodes[:, 0] - cx, (anchor[2] - nodes[:, 2]) - cz)
+    assert dist.max() < 0.005 * span
+    chord = anchor + np.outer(np.arange(1, 5) / 5, TOP - anchor)
+    assert np.all(nodes[:, 2] > chord[:, 2])          # it sags below the chord
+
+
+def test_beaded_string_first_mode_period():
+    """Weightless, drag-free, undamped, consistent cable stretched between two fixed points:
+    the 4 interior nodes are a beaded string; its first transverse mode has
+    omega_1 = 2 sqrt(T/(m a)) sin(pi/(2 (n+1))) with n = 4 beads of mass m at spacing a."""
+    params = Params.preset("consistent", g=9.81, mu_cable=46.0, mud_cable=46.0, Cd_cable=0.0,
+                           Cid_cable=0.0)
+    plant = Plant(params, cable="lumped")
+    strain = 1e-3
+    span = params.L_cable * (1 + strain)
+    anchor = np.array([0.0, 0.0, params.z_anchor])
+    top = anchor + np.array([span, 0.0, 0.0])
+    x13 = _body_state_for_cap(params, top)
+    n = params.n_cable - 1
+    a = span / params.n_cable
+    k = np.arange(1, n + 1)
+    pos0 = anchor + np.outer(k * a / span, top - anchor)
+    amp = 0.05
+    pos0[:, 1] = amp * np.sin(np.pi * k / (n + 1))
+    y0 = np.concatenate([pos0.ravel(), np.zeros(3 * n)])
+    u, e, p = np.array([0.5, 0.5, 0.0]), np.zeros(3), params.to_vector()
+
+    def rhs(_t, y):
+        return plant.backend.f(np.concatenate([x13, y]), u, e, p)[13:]
+
+    T = params.EA_cable * strain
+    m = (params.mu_cable + params.rho * np.pi * params.D_cable**2 / 4) * params.cable_element_length
+    omega = 2 * np.sqrt(T / (m * a)) * np.sin(np.pi / (2 * (n + 1)))
+    period = 2 * np.pi / omega
+    sol = solve_ivp(rhs, (0, 3 * period), y0, method="DOP853", rtol=1e-10, atol=1e-12,
+                    dense_output=True)
+    t = np.linspace(0, 3 * period, 6001)
+    y2 = sol.sol(t)[4]                                  # Y of node 2
+    crossings = t[:-1][np.diff(np.sign(y2)) < 0]        # downward zero crossings
+    measured = np.diff(crossings).mean()
+    assert measured == pytest.approx(period, rel=1e-3)
