@@ -1,0 +1,90 @@
+"""Linearization about a trim: the paper's 13-state model, and its zero-order-hold discretization.
+
+The lumped cable's node states are removed by *static condensation*: the nodes are taken to be in
+force balance at every instant (their 18.4 kg as-coded mass puts their modes near 265 rad/s,
+two orders above the hull's), so ``n = n*(x, e)`` solves the node balance and, by the
+implicit-function theorem, ``dn/dx = -r_n^-1 r_x``. This is exactly the quasi-static cable's
+Jacobian, and both cables share their statics, so the linear model is the same whichever cable
+the plant carries. Dropping the node velocities also drops the damping their drag adds in
+transients (see ``tests/test_plant.py``): the condensed model is the one the paper describes
+("cable node states removed").
+
+The rotor loads are azimuth-averaged by construction (:mod:`mcttool.derivation.rotor`).
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from mcttool.plant import Plant
+from mcttool.states import INPUT_NAMES, N_STATES, STATE_NAMES
+from mcttool.trim import TrimResult
+
+#: The paper's 13 eigenvalues (its Section IV).
+PAPER_EIGENVALUES = np.array([
+    -0.2731 + 1.2585j, -0.2731 - 1.2585j, -0.2588 + 0.9618j, -0.2588 - 0.9618j,
+    -0.2647 + 0.3564j, -0.2647 - 0.3564j, -0.1754 + 0.3793j, -0.1754 - 0.3793j,
+    -0.1121 + 0.1549j, -0.1121 - 0.1549j, -0.0033 + 0.0021j, -0.0033 - 0.0021j, -0.0483 + 0.0j,
+])
+PAPER_OMEGA_N_MAX = 1.29
+
+#: Typical magnitudes used to compare eigenvector entries of different units (mode naming).
+_STATE_SCALE = np.array([0.1, 0.1, 0.1, 0.01, 0.1, 0.01, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01])
+_MODE_OF_STATE = {"u": "surge", "v": "sway", "w": "heave", "p_b": "roll", "p_r": "rotor",
+                  "q": "pitch", "r": "yaw", "x": "surge", "y": "sway", "z": "heave",
+                  "phi": "roll", "theta": "pitch", "psi": "yaw"}
+
+
+def linearize(trim: TrimResult) -> control.StateSpace:
+    """Continuous linear model ``dx' = A dx + B du``, ``y = C dx`` (y = depth z) about a trim.
+
+    Returns
+    -------
+    control.StateSpace
+        13 states (paper order), inputs ``B_f, B_a, tau_em``, output ``z``, with names.
+    """
+    plant = Plant(trim.params, cable="quasi_static")
+    J = plant.jacobians(trim.x_eq, trim.u_eq, trim.e_eq)
+    A, B = J["f_x"], J["f_u"]
+    C = np.zeros((1, N_STATES))
+    C[0, STATE_NAMES.index("z")] = 1.0
+    return control.ss(A, B, C, np.zeros((1, 3)), states=list(STATE_NAMES),
+                      inputs=list(INPUT_NAMES), outputs=["z"], name="mct_linear")
+
+
+def discretize(sys: control.StateSpace, Ts: float = 2.0) -> control.StateSpace:
+    """Zero-order-hold discretization with sampling time ``Ts`` (s)."""
+    if not Ts > 0:
+        raise ValueError(f"sampling time Ts = {Ts} s must be positive")
+    return control.c2d(sys, Ts, method="zoh")
+
+
+def mode_name(vec: np.ndarray) -> str:
+    """The degree of freedom that dominates an eigenvector (entries scaled by typical sizes)."""
+    w = np.abs(vec) / _STATE_SCALE
+    return _MODE_OF_STATE[STATE_NAMES[int(np.argmax(w))]]
+
+
+def eigen_report(sys: control.StateSpace) -> dict:
+    """Eigenvalues, one-to-one matching with the paper's (Hungarian on |lambda - lambda_paper|),
+    the dominant mode of each, the largest natural frequency and the Shannon sampling time.
+
+    ``Ts`` is the paper's rule: sample at least twice as fast as the fastest mode,
+    ``Ts <= pi / omega_n,max``; reported as that bound and the paper's choice, 2 s.
+    """
+    lam, vecs = np.linalg.eig(sys.A)
+    cost = np.abs(lam[:, None] - PAPER_EIGENVALUES[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    matching = []
+    for i, j in sorted(zip(rows, cols), key=lambda rc: rc[1]):
+        ref = PAPER_EIGENVALUES[j]
+        matching.append({"paper": [ref.real, ref.imag], "ours": [lam[i].real, lam[i].imag],
+                         "rel_dist": float(abs(lam[i] - ref) / abs(ref)),
+                         "mode": mode_name(vecs[:, i])})
+    omega_max = float(np.max(np.abs(lam)))
+    return {"eigenvalues": [[float(v.real), float(v.imag)] for v in lam],
+            "matching": matching, "omega_n_max": omega_max,
+            "Ts_max_shannon": float(np.pi / omega_max), "Ts": 2.0,
+            "paper_omega_n_max": PAPER_OMEGA_N_MAX}
