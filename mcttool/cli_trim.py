@@ -1,8 +1,143 @@
-"""Sub-commands ``trim``, ``linearize``, ``simulate`` and ``study`` (registered by cli_plant)."""
+"""Sub-commands ``trim``, ``linearize``, ``simulate`` and the plant part of ``study``."""
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from mcttool.cli_util import add_json_flag, add_params_flag, emit_json
+from mcttool.states import STATE_NAMES
+
+
+def _params(args):
+    from mcttool.params import load_params
+
+    return load_params(args.params, physics=args.physics)
+
+
+def _add_trim_args(p) -> None:
+    p.add_argument("--current", type=float, default=1.6, help="current speed, m/s (default 1.6)")
+    p.add_argument("--shear", type=float, default=0.0, help="vertical shear dU/dz, 1/s")
+    p.add_argument("--direction", type=float, default=0.0,
+                   help="direction the current flows toward, rad from north")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--depth", type=float, default=None, help="target depth, m (solve fills)")
+    g.add_argument("--fill", type=float, default=None,
+                   help="air fill of both tanks (solve depth)")
+    add_params_flag(p)
+
+
+def _trim_from_args(args):
+    from mcttool.trim import trim_point
+
+    depth, fill = args.depth, args.fill
+    if depth is None and fill is None:
+        depth = 50.0
+    return trim_point(args.current, depth=depth, fill=fill, shear=args.shear,
+                      direction=args.direction, params=_params(args))
+
+
+def _print_trim(tr) -> None:
+    print("equilibrium (paper state order):")
+    for name, value in zip(STATE_NAMES, tr.x_eq):
+        print(f"  {name:>6} = {value: .6g}")
+    print(f"  inputs B_f = {tr.u_eq[0]:.5f}, B_a = {tr.u_eq[1]:.5f}, "
+          f"tau_em = {tr.u_eq[2] / 1e3:.2f} kN m")
+    print(f"  cable tension {tr.cable_tension / 1e3:.2f} kN, rotor power "
+          f"{tr.outputs['rotor_power'] / 1e3:.1f} kW, C_P {tr.outputs['C_P']:.4f}, "
+          f"TSR {tr.outputs['tip_speed_ratio']:.3f}")
+    print(f"  residual {tr.residual:.2e} after {tr.iterations} Newton iterations")
+
+
+def _cmd_trim(args) -> int:
+    tr = _trim_from_args(args)
+    if args.json:
+        emit_json(tr.to_dict())
+    else:
+        _print_trim(tr)
+    return 0
+
+
+def _cmd_linearize(args) -> int:
+    from mcttool.linearize import eigen_report, linearize
+
+    tr = _trim_from_args(args)
+    report = eigen_report(linearize(tr))
+    report["x_eq"] = tr.x_eq.tolist()
+    report["u_eq"] = tr.u_eq.tolist()
+    if args.json:
+        emit_json(report)
+        return 0
+    print(f"linear model about z = {tr.x_eq[9]:.2f} m at {args.current} m/s")
+    print(f"{'paper':>22}  {'ours':>22}  {'rel. dist':>9}  mode")
+    for m in report["matching"]:
+        pa = complex(*m["paper"])
+        ou = complex(*m["ours"])
+        print(f"{pa.real:>10.4f}{pa.imag:+10.4f}i  {ou.real:>10.4f}{ou.imag:+10.4f}i  "
+              f"{m['rel_dist']:>9.1%}  {m['mode']}")
+    print(f"omega_n,max = {report['omega_n_max']:.4f} rad/s (paper 1.29); Shannon bound "
+          f"Ts <= {report['Ts_max_shannon']:.3f} s; Ts = {report['Ts']} s")
+    return 0
+
+
+def _cmd_simulate(args) -> int:
+    from mcttool.plant import Plant
+
+    tr = _trim_from_args(args)
+    plant = Plant(tr.params, cable=args.cable)
+    u = tr.u_eq.copy()
+    u[:2] = np.clip(u[:2] + args.fill_step, 0.0, 1.0)
+    ds = plant.simulate(tr.x_eq, args.duration, args.dt, u=u, e=tr.e_eq)
+    if args.out:
+        ds.to_netcdf(args.out)
+    final = {name: float(ds[name][-1]) for name in STATE_NAMES}
+    result = {"final_state": final, "duration_s": args.duration, "cable": args.cable,
+              "out": str(args.out) if args.out else None}
+    if args.json:
+        emit_json(result)
+    else:
+        print(f"simulated {args.duration:g} s ({args.cable} cable) after a fill step of "
+              f"{args.fill_step:+g}: depth {tr.x_eq[9]:.2f} -> {final['z']:.2f} m")
+    return 0
+
+
+def _cmd_study(args) -> int:
+    """Plant part of the study: trim and linearize at the design point and print both."""
+    args.current, args.shear, args.direction = 1.6, 0.0, 0.0
+    args.depth, args.fill = 50.0, None
+    print("== trim at 1.6 m/s, 50 m ==", file=sys.stderr)
+    tr = _trim_from_args(args)
+    _print_trim(tr)
+    print()
+    return _cmd_linearize(args)
 
 
 def register(sub) -> None:
     """Add the trim/linearize/simulate/study sub-commands."""
-    return None
+    p = sub.add_parser("trim", help="equilibrium for a current and a depth (or fill)")
+    _add_trim_args(p)
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_trim)
+
+    p = sub.add_parser("linearize", help="13-state linear model and its eigenvalues vs the paper")
+    _add_trim_args(p)
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_linearize)
+
+    p = sub.add_parser("simulate", help="simulate the nonlinear plant after a fill step")
+    _add_trim_args(p)
+    p.add_argument("--cable", choices=("lumped", "quasi_static"), default="lumped")
+    p.add_argument("--duration", type=float, default=600.0, help="simulated time, s")
+    p.add_argument("--dt", type=float, default=2.0, help="sample time, s")
+    p.add_argument("--fill-step", type=float, default=0.05, help="step on both fills")
+    p.add_argument("--out", type=Path, default=None, help="write the run as NetCDF")
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("study", help="the flagship study (now: trim + linearization)")
+    p.add_argument("which", nargs="?", default="paper", choices=("paper",))
+    add_params_flag(p)
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_study)
