@@ -180,6 +180,8 @@ def prepare(model: PlantModel) -> list[Block]:
         wrt_r = list(model.n) + list(model.x) + list(S.e)
         reps_r, red_r = sp.cse(list(model.residual), optimizations=None, order="none",
                                symbols=sp.numbered_symbols("w", real=True))
+        blocks.append(Block(name="residual_value", args=["x", "n", "e", "p"],
+                            outputs=[("__reps__", reps_r), ("r", red_r)]))
         reps_rd, grad_r = _chain_rule(reps_r, wrt_r)
         jr_r = _jacobian_of(red_r, grad_r, wrt_r, reps_rd, "res")
         blocks.append(Block(
@@ -311,6 +313,8 @@ def _c_signature(prefix: str, block: Block, model: PlantModel) -> str:
             outs += ", double *f_n"
     elif block.name == "outputs":
         outs = "double *y"
+    elif block.name == "residual_value":
+        outs = "double *r"
     else:
         outs = "double *r, double *r_n, double *r_x, double *r_e"
     return f"int {prefix}_{block.name}({ins}, {outs})"
@@ -387,6 +391,9 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
     elif block.name == "outputs":
         for i, ex in enumerate(out["y"]):
             lines.append(f"    y[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+    elif block.name == "residual_value":
+        for i, ex in enumerate(out["r"]):
+            lines.append(f"    r[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
     else:  # residual
         groups = out["__groups__"]
         nv = sum(k for _, k in groups)
@@ -458,6 +465,8 @@ def casadi_source(model: PlantModel, blocks: list[Block]) -> str:
     arg_list = ", ".join(model.inputs())
     names_list = ", ".join(repr(a) for a in model.inputs())
     for b in blocks:
+        if b.name == "residual_value":
+            continue        # C only: the Newton loop's cheap convergence test
         out = dict(b.outputs)
         lines.append(f"    # --- {b.name}")
         lines += emit_reps(out["__reps__"])

@@ -5836,6 +5836,370 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
     return 0;
 }
 
+int mct_quasi_static_residual_value(const double *x, const double *n, const double *e, const double *p, double *r) {
+    const double w0 = 1 - p[75];
+    const double w1 = -x[9];
+    const double w2 = e[0] + e[1]*(n[2] + w1);
+    const double w3 = cos(e[2]);
+    const double w4 = w2*w3;
+    const double w5 = -n[0] + n[3];
+    const double w6 = -n[1] + n[4];
+    const double w7 = -n[2] + n[5];
+    const double w8 = (w7*w7);
+    const double w9 = (w5*w5) + (w6*w6) + w8;
+    const double w10 = sqrt(w9);
+    const double w11 = (1.0/w10);
+    const double w12 = w11*w5;
+    const double w13 = sin(e[2]);
+    const double w14 = w13*w2;
+    const double w15 = w11*w6;
+    const double w16 = -w12*w4 - w14*w15;
+    const double w17 = w11*w16;
+    const double w18 = w17*w5;
+    const double w19 = -w18 - w4;
+    const double w20 = (p[72]*p[72]);
+    const double w21 = w17*w6;
+    const double w22 = -w14 - w21;
+    const double w23 = (w16*w16);
+    const double w24 = w8/w9;
+    const double w25 = (w19*w19) + w20 + (w22*w22) + w23*w24;
+    const double w26 = sqrt(w25);
+    const double w27 = (w2*w2);
+    const double w28 = (w3*w3);
+    const double w29 = (w13*w13);
+    const double w30 = w20 + w27*w28 + w27*w29;
+    const double w31 = (1.0/w30);
+    const double w32 = pow(w30, -1.0/2.0);
+    const double w33 = w20 + w23;
+    const double w34 = sqrt(w33);
+    const double w35 = (1.0/10.0)*w32;
+    const double w36 = (2.0/5.0)*w31;
+    const double w37 = (11.0/500.0)*w31;
+    const double w38 = w26*w34;
+    const double w39 = p[1]*p[62]*p[63]*p[67];
+    const double w40 = (1.0/20.0)*w39;
+    const double w41 = w30*w40;
+    const double w42 = w41*((2.0/5.0)*w25*w31 + (1.0/10.0)*w26*w32 - w33*w36 - w34*w35 - w37*w38 + 1.0/2.0)/w26;
+    const double w43 = (681.0/5000.0)*w31;
+    const double w44 = M_PI*w41*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/w34;
+    const double w45 = (1.0/5.0)*p[62];
+    const double w46 = -w10 + w45;
+    const double w47 = (1.0/p[62]);
+    const double w48 = p[75]*w47;
+    const double w49 = 5*w0*w47;
+    const double w50 = p[66]*w48 + p[66]*w49;
+    const double w51 = w11*((w46 < 0) ? (
+   -w46*w50
+)
+: (
+   0
+));
+    const double w52 = w5*w51;
+    const double w53 = -p[2];
+    const double w54 = n[2] + w53;
+    const double w55 = (w54*w54);
+    const double w56 = (n[0]*n[0]) + (n[1]*n[1]) + w55;
+    const double w57 = sqrt(w56);
+    const double w58 = w45 - w57;
+    const double w59 = ((w58 < 0) ? (
+   -w50*w58
+)
+: (
+   0
+));
+    const double w60 = (1.0/w57);
+    const double w61 = n[0]*w60;
+    const double w62 = n[1]*w60;
+    const double w63 = -w14*w62 - w4*w61;
+    const double w64 = w61*w63;
+    const double w65 = -w4 - w64;
+    const double w66 = w62*w63;
+    const double w67 = -w14 - w66;
+    const double w68 = (w63*w63);
+    const double w69 = w20 + w55*w68/w56 + (w65*w65) + (w67*w67);
+    const double w70 = sqrt(w69);
+    const double w71 = (1.0/4.0)*p[75]*w39;
+    const double w72 = w0*w40;
+    const double w73 = -w71 - w72;
+    const double w74 = w20 + w68;
+    const double w75 = sqrt(w74);
+    const double w76 = w70*w75;
+    const double w77 = w30*w73*((2.0/5.0)*w31*w69 + (1.0/10.0)*w32*w70 - w35*w75 - w36*w74 - w37*w76 + 1.0/2.0)/w70;
+    const double w78 = M_PI*w71 + M_PI*w72;
+    const double w79 = w30*w78*((389.0/2000.0)*w32*w70 + (203.0/1000.0)*w32*w75 - w43*w76 - 389.0/2000.0)/w75;
+    const double w80 = w51*w6;
+    const double w81 = p[0]*w45*(p[64] - p[65]);
+    const double w82 = w17*w7;
+    const double w83 = w51*w7;
+    const double w84 = w54*w60;
+    const double w85 = w63*w84;
+    const double w86 = e[0] + e[1]*(n[5] + w1);
+    const double w87 = w3*w86;
+    const double w88 = -n[3] + n[6];
+    const double w89 = -n[4] + n[7];
+    const double w90 = -n[5] + n[8];
+    const double w91 = (w90*w90);
+    const double w92 = (w88*w88) + (w89*w89) + w91;
+    const double w93 = sqrt(w92);
+    const double w94 = (1.0/w93);
+    const double w95 = w88*w94;
+    const double w96 = w13*w86;
+    const double w97 = w89*w94;
+    const double w98 = -w87*w95 - w96*w97;
+    const double w99 = w94*w98;
+    const double w100 = w88*w99;
+    const double w101 = -w100 - w87;
+    const double w102 = w89*w99;
+    const double w103 = -w102 - w96;
+    const double w104 = (w98*w98);
+    const double w105 = w91/w92;
+    const double w106 = (w101*w101) + (w103*w103) + w104*w105 + w20;
+    const double w107 = sqrt(w106);
+    const double w108 = (w86*w86);
+    const double w109 = w108*w28 + w108*w29 + w20;
+    const double w110 = (1.0/w109);
+    const double w111 = pow(w109, -1.0/2.0);
+    const double w112 = w104 + w20;
+    const double w113 = sqrt(w112);
+    const double w114 = (1.0/10.0)*w111;
+    const double w115 = (2.0/5.0)*w110;
+    const double w116 = (11.0/500.0)*w110;
+    const double w117 = w107*w113;
+    const double w118 = w109*w40;
+    const double w119 = w118*((2.0/5.0)*w106*w110 + (1.0/10.0)*w107*w111 - w112*w115 - w113*w114 - w116*w117 + 1.0/2.0)/w107;
+    const double w120 = (681.0/5000.0)*w110;
+    const double w121 = M_PI*w118*((389.0/2000.0)*w107*w111 + (203.0/1000.0)*w111*w113 - w117*w120 - 389.0/2000.0)/w113;
+    const double w122 = w45 - w93;
+    const double w123 = w94*((w122 < 0) ? (
+   -w122*w50
+)
+: (
+   0
+));
+    const double w124 = w123*w88;
+    const double w125 = -w12*w87 - w15*w96;
+    const double w126 = w11*w125;
+    const double w127 = w126*w5;
+    const double w128 = -w127 - w87;
+    const double w129 = w126*w6;
+    const double w130 = -w129 - w96;
+    const double w131 = (w125*w125);
+    const double w132 = (w128*w128) + (w130*w130) + w131*w24 + w20;
+    const double w133 = sqrt(w132);
+    const double w134 = w131 + w20;
+    const double w135 = sqrt(w134);
+    const double w136 = w133*w135;
+    const double w137 = w109*w73*((2.0/5.0)*w110*w132 + (1.0/10.0)*w111*w133 - w114*w135 - w115*w134 - w116*w136 + 1.0/2.0)/w133;
+    const double w138 = w109*w78*((389.0/2000.0)*w111*w133 + (203.0/1000.0)*w111*w135 - w120*w136 - 389.0/2000.0)/w135;
+    const double w139 = w123*w89;
+    const double w140 = (1.0/2.0)*p[2] + 1;
+    const double w141 = p[2] + 4;
+    const double w142 = -w81;
+    const double w143 = w90*w99;
+    const double w144 = w123*w90;
+    const double w145 = w126*w7;
+    const double w146 = e[0] + e[1]*(n[8] + w1);
+    const double w147 = w146*w3;
+    const double w148 = -n[9];
+    const double w149 = -n[6] - w148;
+    const double w150 = -n[10];
+    const double w151 = -n[7] - w150;
+    const double w152 = n[11] - n[8];
+    const double w153 = (w152*w152);
+    const double w154 = (w149*w149) + (w151*w151) + w153;
+    const double w155 = sqrt(w154);
+    const double w156 = (1.0/w155);
+    const double w157 = w149*w156;
+    const double w158 = w13*w146;
+    const double w159 = w151*w156;
+    const double w160 = -w147*w157 - w158*w159;
+    const double w161 = w156*w160;
+    const double w162 = w149*w161;
+    const double w163 = -w147 - w162;
+    const double w164 = w151*w161;
+    const double w165 = -w158 - w164;
+    const double w166 = (w160*w160);
+    const double w167 = w153/w154;
+    const double w168 = (w163*w163) + (w165*w165) + w166*w167 + w20;
+    const double w169 = sqrt(w168);
+    const double w170 = (w146*w146);
+    const double w171 = w170*w28 + w170*w29 + w20;
+    const double w172 = (1.0/w171);
+    const double w173 = pow(w171, -1.0/2.0);
+    const double w174 = w166 + w20;
+    const double w175 = sqrt(w174);
+    const double w176 = (1.0/10.0)*w173;
+    const double w177 = (2.0/5.0)*w172;
+    const double w178 = (11.0/500.0)*w172;
+    const double w179 = w169*w175;
+    const double w180 = w171*w40;
+    const double w181 = w180*((2.0/5.0)*w168*w172 + (1.0/10.0)*w169*w173 - w174*w177 - w175*w176 - w178*w179 + 1.0/2.0)/w169;
+    const double w182 = (681.0/5000.0)*w172;
+    const double w183 = M_PI*w180*((389.0/2000.0)*w169*w173 + (203.0/1000.0)*w173*w175 - w179*w182 - 389.0/2000.0)/w175;
+    const double w184 = -w155 + w45;
+    const double w185 = w156*((w184 < 0) ? (
+   -w184*w50
+)
+: (
+   0
+));
+    const double w186 = w149*w185;
+    const double w187 = -w147*w95 - w158*w97;
+    const double w188 = w187*w94;
+    const double w189 = w188*w88;
+    const double w190 = -w147 - w189;
+    const double w191 = w188*w89;
+    const double w192 = -w158 - w191;
+    const double w193 = (w187*w187);
+    const double w194 = w105*w193 + (w190*w190) + (w192*w192) + w20;
+    const double w195 = sqrt(w194);
+    const double w196 = w193 + w20;
+    const double w197 = sqrt(w196);
+    const double w198 = w195*w197;
+    const double w199 = w171*w73*((2.0/5.0)*w172*w194 + (1.0/10.0)*w173*w195 - w176*w197 - w177*w196 - w178*w198 + 1.0/2.0)/w195;
+    const double w200 = w171*w78*((389.0/2000.0)*w173*w195 + (203.0/1000.0)*w173*w197 - w182*w198 - 389.0/2000.0)/w197;
+    const double w201 = w151*w185;
+    const double w202 = w152*w161;
+    const double w203 = w152*w185;
+    const double w204 = w188*w90;
+    const double w205 = n[11] + w1;
+    const double w206 = e[0] + e[1]*w205;
+    const double w207 = w206*w3;
+    const double w208 = sin(x[10]);
+    const double w209 = sin(x[12]);
+    const double w210 = w208*w209;
+    const double w211 = sin(x[11]);
+    const double w212 = cos(x[10]);
+    const double w213 = cos(x[12]);
+    const double w214 = w212*w213;
+    const double w215 = w210 + w211*w214;
+    const double w216 = cos(x[11]);
+    const double w217 = p[69]*w216;
+    const double w218 = p[70]*w215 + w148 + w213*w217 + x[7];
+    const double w219 = w208*w213;
+    const double w220 = w209*w211*w212 - w219;
+    const double w221 = p[70]*w220 + w150 + w209*w217 + x[8];
+    const double w222 = -p[69]*w211 + p[70]*w212*w216 - w205;
+    const double w223 = (w222*w222);
+    const double w224 = (w218*w218) + (w221*w221) + w223;
+    const double w225 = sqrt(w224);
+    const double w226 = (1.0/w225);
+    const double w227 = w218*w226;
+    const double w228 = w13*w206;
+    const double w229 = w221*w226;
+    const double w230 = -w207*w227 - w228*w229;
+    const double w231 = w226*w230;
+    const double w232 = w218*w231;
+    const double w233 = -w207 - w232;
+    const double w234 = w221*w231;
+    const double w235 = -w228 - w234;
+    const double w236 = (w230*w230);
+    const double w237 = w20 + w223*w236/w224 + (w233*w233) + (w235*w235);
+    const double w238 = sqrt(w237);
+    const double w239 = (w206*w206);
+    const double w240 = w20 + w239*w28 + w239*w29;
+    const double w241 = (1.0/w240);
+    const double w242 = pow(w240, -1.0/2.0);
+    const double w243 = w20 + w236;
+    const double w244 = sqrt(w243);
+    const double w245 = (1.0/10.0)*w242;
+    const double w246 = (2.0/5.0)*w241;
+    const double w247 = (11.0/500.0)*w241;
+    const double w248 = w238*w244;
+    const double w249 = w240*w40;
+    const double w250 = w249*((2.0/5.0)*w237*w241 + (1.0/10.0)*w238*w242 - w243*w246 - w244*w245 - w247*w248 + 1.0/2.0)/w238;
+    const double w251 = (681.0/5000.0)*w241;
+    const double w252 = M_PI*w249*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/w244;
+    const double w253 = p[68]*w48 + p[68]*w49;
+    const double w254 = -p[69]*x[5] + x[2];
+    const double w255 = p[69]*x[6] - p[70]*x[3] + x[1];
+    const double w256 = p[70]*x[5] + x[0];
+    const double w257 = w216*w256;
+    const double w258 = w209*w257 + w220*w254 + w255*(w210*w211 + w214);
+    const double w259 = w222*w226;
+    const double w260 = p[75]*w253*w258 + w0*w253*(w227*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + w229*w258 + w259*(w208*w216*w255 - w211*w256 + w212*w216*w254));
+    const double w261 = -w225 + w45;
+    const double w262 = ((w261 < 0) ? (
+   -w261*w50
+)
+: (
+   0
+));
+    const double w263 = -w157*w207 - w159*w228;
+    const double w264 = w156*w263;
+    const double w265 = w149*w264;
+    const double w266 = -w207 - w265;
+    const double w267 = w151*w264;
+    const double w268 = -w228 - w267;
+    const double w269 = (w263*w263);
+    const double w270 = w167*w269 + w20 + (w266*w266) + (w268*w268);
+    const double w271 = sqrt(w270);
+    const double w272 = w20 + w269;
+    const double w273 = sqrt(w272);
+    const double w274 = w271*w273;
+    const double w275 = w240*w73*((2.0/5.0)*w241*w270 + (1.0/10.0)*w242*w271 - w245*w273 - w246*w272 - w247*w274 + 1.0/2.0)/w271;
+    const double w276 = w240*w78*((389.0/2000.0)*w242*w271 + (203.0/1000.0)*w242*w273 - w251*w274 - 389.0/2000.0)/w273;
+    const double w277 = w222*w231;
+    const double w278 = w152*w264;
+    r[0] = w0*(-w18*w44 - w19*w42) + w52 - w59*w61 - w64*w79 + w65*w77;
+    r[1] = w0*(-w21*w44 - w22*w42) - w59*w62 - w66*w79 + w67*w77 + w80;
+    r[2] = p[75]*w81 + w0*(w81 + ((n[2] > p[2]) ? (
+   -p[71]*w54
+)
+: (
+   0
+))) + w0*(w42*w82 - w44*w82) - w59*w84 - w77*w85 - w79*w85 + w83;
+    r[3] = w0*(-w100*w121 - w101*w119) + w124 - w127*w138 + w128*w137 - w52;
+    r[4] = w0*(-w102*w121 - w103*w119) - w129*w138 + w130*w137 + w139 - w80;
+    r[5] = p[75]*((n[2] <= p[2]) ? (
+   w81
+)
+: ((n[2] <= w141) ? (
+   w81*(-1.0/2.0*n[2] + w140)
+)
+: (
+   w142
+))) + w0*(w81 + ((n[5] > p[2]) ? (
+   -p[71]*(n[5] + w53)
+)
+: (
+   0
+))) + w0*(w119*w143 - w121*w143) - w137*w145 - w138*w145 + w144 - w83;
+    r[6] = w0*(-w162*w183 - w163*w181) - w124 + w186 - w189*w200 + w190*w199;
+    r[7] = w0*(-w164*w183 - w165*w181) - w139 - w191*w200 + w192*w199 + w201;
+    r[8] = p[75]*((n[5] <= p[2]) ? (
+   w81
+)
+: ((n[5] <= w141) ? (
+   w81*(-1.0/2.0*n[5] + w140)
+)
+: (
+   w142
+))) + w0*(w81 + ((n[8] > p[2]) ? (
+   -p[71]*(n[8] + w53)
+)
+: (
+   0
+))) + w0*(w181*w202 - w183*w202) - w144 - w199*w204 - w200*w204 + w203;
+    r[9] = w0*(-w232*w252 - w233*w250) - w186 + w227*w260 + w227*w262 - w265*w276 + w266*w275;
+    r[10] = w0*(-w234*w252 - w235*w250) - w201 + w229*w260 + w229*w262 - w267*w276 + w268*w275;
+    r[11] = p[75]*((n[8] <= p[2]) ? (
+   w81
+)
+: ((n[8] <= w141) ? (
+   w81*(-1.0/2.0*n[8] + w140)
+)
+: (
+   w142
+))) + w0*(w81 + ((n[11] > p[2]) ? (
+   -p[71]*(n[11] + w53)
+)
+: (
+   0
+))) + w0*(w250*w277 - w252*w277) - w203 + w259*w260 + w259*w262 - w275*w278 - w276*w278;
+    return 0;
+}
+
 int mct_quasi_static_residual(const double *x, const double *n, const double *e, const double *p, double *r, double *r_n, double *r_x, double *r_e) {
     const double w0 = 1 - p[75];
     const double w1 = -x[9];

@@ -10,5 +10,6 @@
 int mct_quasi_static_f(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot);
 int mct_quasi_static_jac(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot, double *f_x, double *f_u, double *f_e, double *f_n);
 int mct_quasi_static_outputs(const double *x, const double *n, const double *u, const double *e, const double *p, double *y);
+int mct_quasi_static_residual_value(const double *x, const double *n, const double *e, const double *p, double *r);
 int mct_quasi_static_residual(const double *x, const double *n, const double *e, const double *p, double *r, double *r_n, double *r_x, double *r_e);
 #endif /* MCT_QUASI_STATIC_H */

@@ -235,13 +235,24 @@ class CasadiBackend(Backend):
         super().__init__(cable)
         module = importlib.import_module(f"mcttool.generated.plant_{cable}_casadi")
         self.funcs = module.build()
+        self._f_buffer = None
 
     def _call(self, name, args):
         res = self.funcs[name].call([np.asarray(a) for a in args])
         return [np.asarray(r) for r in res]
 
     def f(self, x, u, e, p, n=None):
-        return self._call("f", self._args(x, n, u, e, p))[0].reshape(-1)
+        # The buffer interface avoids CasADi's ~30 us per-call conversion (STACK.md).
+        args = self._args(x, n, u, e, p)
+        if self._f_buffer is None:
+            self._f_buffer = self.funcs["f"].buffer()
+        buf, evaluate = self._f_buffer
+        for i, a in enumerate(args):
+            buf.set_arg(i, memoryview(a))
+        out = np.empty(self.nx)
+        buf.set_res(0, memoryview(out))
+        evaluate()
+        return out
 
     def jac(self, x, u, e, p, n=None):
         res = self._call("jac", self._args(x, n, u, e, p))

@@ -77,12 +77,14 @@ int mct_qs_solve_nodes(const double *x, const double *e, const double *p, double
     int piv[NN];
     if (maxit == 0) return 0;   /* cable load switched off: the nodes do not matter */
     for (int it = 0; it <= maxit; ++it) {
-        mct_quasi_static_residual(x, n, e, p, r, r_n, r_x, r_e);
+        /* the residual alone first: with a warm start it is usually converged already */
+        mct_quasi_static_residual_value(x, n, e, p, r);
         if (!all_finite(r, NN)) return -3;
         double rmax = 0.0;
         for (int i = 0; i < NN; ++i) if (fabs(r[i]) > rmax) rmax = fabs(r[i]);
         if (rmax <= tol) return it;
         if (it == maxit) break;
+        mct_quasi_static_residual(x, n, e, p, r, r_n, r_x, r_e);
         if (lu_factor(r_n, NN, piv)) return -1;
         lu_solve(r_n, NN, piv, r);
         for (int i = 0; i < NN; ++i) n[i] -= r[i];
