@@ -231,7 +231,7 @@ def register(subparsers) -> None:
     _add_input(p)
     p.add_argument("--train-days", type=float, default=None, help="use only the first N days")
     p.add_argument("--window-days", type=float, default=4.0)
-    p.add_argument("--max-iter", type=int, default=60)
+    p.add_argument("--max-iter", type=int, default=150)
     p.add_argument("--save", default="ocean_gp.json", help="fitted model (JSON)")
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)

@@ -9,13 +9,16 @@ Model (paper eqs. GP, GP_mean, GP_covariance: ``e = f(eta) + eps``)::
 so the GP works on standardised anomalies. The time kernel knows the physics of the site
 (see :mod:`mcttool.ocean.synthetic`):
 
-* Matérn-3/2 for meanders and wind-driven variability (days);
+* two Matérn-3/2 terms, one for meanders (2–20 days) and one for sub-inertial, wind-driven
+  changes (about a day);
 * one damped cosine per tidal constituent (M2, S2, K1, O1), ``cos(2 pi tau / T) exp(-|tau| / l)``,
   with the periods fixed by astronomy and one shared decoherence time;
 * a damped cosine at the inertial period ``2 pi / (2 Omega sin(lat))``;
 * Matérn-1/2 for the sub-hour turbulence the 10-minute ensembles still resolve.
 
-The depth kernel ``k_z`` is Matérn-5/2. The kernel is separable, so on a regular
+The depth kernel is ``k_z = beta + (1 - beta) Matern52(|dz|; l_z)``: a share ``beta`` that is
+coherent over the whole water column (barotropic tides, jet-wide meanders) plus a part with a
+finite vertical scale. The kernel is separable, so on a regular
 (time x depth) grid the covariance is the Kronecker product ``K_t (x) K_z``; both factors are
 diagonalised (``O(n_t^3 + n_z^3)`` instead of ``O(n_t^3 n_z^3)``).
 
@@ -79,7 +82,7 @@ class GPSettings:
     """
 
     window_days: float = 4.0
-    max_iter: int = 60
+    max_iter: int = 150
     optimize: bool = True
     cg_tol: float = 1e-8
     cg_max_iter: int = 1000
@@ -125,12 +128,15 @@ def _with_thread_limit(method):
 
 # (name, initial value, lower, upper); amplitudes in standardised units, times in s, depth in m.
 def _hyper_table(n_tides: int):
-    rows = [("s_meander", 0.8, 0.01, 3.0), ("l_meander_s", 2.0 * _DAY, 0.2 * _DAY, 30 * _DAY)]
+    rows = [("s_meander", 0.7, 0.01, 3.0), ("l_meander_s", 6.0 * _DAY, 2.0 * _DAY, 60 * _DAY),
+            ("s_subinertial", 0.3, 0.01, 3.0),
+            ("l_subinertial_s", 1.0 * _DAY, 0.1 * _DAY, 4 * _DAY)]
     rows += [(f"s_tide{i}", 0.1, 1e-3, 2.0) for i in range(n_tides)]
     rows += [("l_tide_s", 10 * _DAY, 1.0 * _DAY, 200 * _DAY),
              ("s_inertial", 0.1, 1e-3, 2.0), ("l_inertial_s", 3 * _DAY, 0.3 * _DAY, 60 * _DAY),
              ("s_turb", 0.3, 1e-3, 2.0), ("l_turb_s", 3600.0, 300.0, 6 * 3600.0),
-             ("l_depth_m", 100.0, 5.0, 5000.0), ("s_noise", 0.1, 1e-3, 2.0)]
+             ("l_depth_m", 50.0, 5.0, 5000.0), ("depth_coherent", 0.3, 1e-3, 0.999),
+             ("s_noise", 0.1, 1e-3, 2.0)]
     return rows
 
 
@@ -272,6 +278,7 @@ class SpatioTemporalGP:
         """``k_t(tau)`` in torch from positive hyperparameters ``theta`` (tensor)."""
         h = dict(zip(self.hyper_names, theta))
         k = h["s_meander"] ** 2 * _matern32(tau, h["l_meander_s"])
+        k = k + h["s_subinertial"] ** 2 * _matern32(tau, h["l_subinertial_s"])
         for i, period_h in enumerate(self.settings.tidal_periods_h):
             k = k + h[f"s_tide{i}"] ** 2 * torch.cos(2 * np.pi * tau / (period_h * 3600.0)) \
                 * _matern12(tau, h["l_tide_s"])
@@ -282,7 +289,9 @@ class SpatioTemporalGP:
 
     def _depth_kernel(self, theta, d):
         h = dict(zip(self.hyper_names, theta))
-        return _matern52(d, h["l_depth_m"])
+        beta = h["depth_coherent"]
+        # A depth-coherent share (barotropic tides, jet-wide meanders) plus a Matérn-5/2 part.
+        return beta + (1 - beta) * _matern52(d, h["l_depth_m"])
 
     def _noise_var(self, theta):
         return dict(zip(self.hyper_names, theta))["s_noise"] ** 2
