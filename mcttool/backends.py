@@ -104,6 +104,21 @@ def _compiler() -> str | None:
     return None
 
 
+def library_path(cable: str, cc: str = "cc"):
+    """Cache path of the compiled library: named by a hash of every source and the flags, so a
+    changed source (a regeneration) builds a new library instead of reusing a stale one."""
+    gen = generated_dir()
+    src = gen / f"mct_{cable}.c"
+    hdr = gen / f"mct_{cable}.h"
+    drv = Path(str(resources.files("mcttool").joinpath("_native/mct_driver.c")))
+    macro = "-DMCT_LUMPED" if cable == "lumped" else "-DMCT_QS"
+    h = hashlib.sha256()
+    for f in (src, hdr, drv):
+        h.update(f.read_bytes())
+    h.update(" ".join((cc, macro, *CFLAGS)).encode())
+    return _cache_root() / f"libmct_{cable}_{h.hexdigest()[:16]}.so", (src, drv), macro
+
+
 def compile_library(cable: str) -> Path:
     """Compile (or reuse) the shared library for a cable variant; returns its path.
 
@@ -117,19 +132,10 @@ def compile_library(cable: str) -> Path:
     if cc is None:
         raise RuntimeError("no C compiler found (set CC, or install gcc); "
                            "use backend='casadi' instead")
-    gen = generated_dir()
-    src = gen / f"mct_{cable}.c"
-    hdr = gen / f"mct_{cable}.h"
-    drv = Path(str(resources.files("mcttool").joinpath("_native/mct_driver.c")))
-    macro = "-DMCT_LUMPED" if cable == "lumped" else "-DMCT_QS"
-    h = hashlib.sha256()
-    for f in (src, hdr, drv):
-        h.update(f.read_bytes())
-    h.update(" ".join((cc, macro, *CFLAGS)).encode())
-    digest = h.hexdigest()[:16]
-    root = _cache_root()
+    lib, (src, drv), macro = library_path(cable, cc)
+    gen = src.parent
+    root = lib.parent
     root.mkdir(parents=True, exist_ok=True)
-    lib = root / f"libmct_{cable}_{digest}.so"
     if lib.is_file():
         return lib
     with open(root / f".lock_{cable}", "w") as lock:

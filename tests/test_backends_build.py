@@ -1,0 +1,47 @@
+"""Building and packaging the compiled plant: cache invalidation, the missing-compiler
+fallback, and an installed wheel carrying its generated code and derivation."""
+
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from mcttool import backends
+
+
+def test_library_name_changes_with_the_generated_source(tmp_path, monkeypatch):
+    before, _, _ = backends.library_path("quasi_static")
+    copy = tmp_path / "generated"
+    shutil.copytree(backends.generated_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
+    src = copy / "mct_quasi_static.c"
+    src.write_text(src.read_text() + "\n/* changed */\n")
+    monkeypatch.setattr(backends, "generated_dir", lambda: copy)
+    after, _, _ = backends.library_path("quasi_static")
+    assert after != before and after.parent == before.parent
+
+
+def test_missing_compiler_is_reported_and_auto_falls_back_to_casadi(monkeypatch, capsys):
+    monkeypatch.setattr(backends, "_compiler", lambda: None)
+    with pytest.raises(RuntimeError, match="no C compiler found"):
+        backends.compile_library("quasi_static")
+    be = backends.get_backend.__wrapped__("quasi_static", "auto")
+    assert be.name == "casadi"
+    assert "falling back to CasADi" in capsys.readouterr().err
+
+
+def test_wheel_ships_generated_code_and_derivation(tmp_path):
+    root = backends.generated_dir().parent
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                           "--no-build-isolation", "-q", "-w", str(tmp_path), str(root)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    wheel = next(tmp_path.glob("mcttool-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for needed in ("mcttool/generated/manifest.json", "mcttool/generated/mct_lumped.c",
+                   "mcttool/generated/mct_quasi_static.h",
+                   "mcttool/generated/plant_lumped_casadi.py",
+                   "mcttool/derivation/model.py", "mcttool/derivation/codegen.py",
+                   "mcttool/_native/mct_driver.c", "mcttool/data/rotor_curves.json"):
+        assert needed in names, needed

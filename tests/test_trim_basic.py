@@ -1,0 +1,60 @@
+"""Trim and linearization at the design point (the reference model's own trim, §10.3)."""
+
+import numpy as np
+import pytest
+
+from mcttool.linearize import discretize, eigen_report, linearize
+from mcttool.plant import Plant
+from mcttool.trim import trim_point
+
+
+@pytest.fixture(scope="module")
+def design_trim():
+    return trim_point(1.6, fill=0.5)
+
+
+def test_reference_trim_reproduced(design_trim):
+    """Fact sheet §10.3 (as-coded, uniform 1.6 m/s, fills 0.5)."""
+    tr = design_trim
+    assert tr.residual < 1e-8
+    assert tr.x_eq[7] == pytest.approx(555.85, abs=0.5)
+    assert tr.x_eq[11] == pytest.approx(0.0189, abs=0.001)
+    assert tr.x_eq[4] == pytest.approx(1.634, rel=0.01)
+    assert tr.u_eq[2] == pytest.approx(-226.9e3, rel=0.02)
+    assert tr.cable_tension == pytest.approx(630.8e3, rel=0.01)
+    ref_nodes = np.array([(0, 0, 325), (116.0, 0.3, 286.3), (229.1, 0.6, 240.0),
+                          (338.8, 1.0, 186.0), (444.1, 1.3, 123.7), (543.9, 1.7, 53.1)])
+    assert np.abs(tr.nodes - ref_nodes).max() < 1.0
+
+
+def test_trim_is_an_equilibrium_of_the_lumped_plant(design_trim):
+    tr = design_trim
+    plant = Plant(tr.params, cable="lumped")
+    x = plant.expand_state(tr.x_eq, tr.e_eq)
+    x0 = x.copy()
+    for _ in range(60):
+        x = plant.step(x, tr.u_eq, tr.e_eq, 60.0)
+    assert np.abs(x[7:10] - x0[7:10]).max() < 1e-3
+    assert np.abs(x[10:13] - x0[10:13]).max() < 1e-6
+
+
+def test_depth_and_fill_directions_agree(design_trim):
+    tr = trim_point(1.6, depth=float(design_trim.x_eq[9]))
+    np.testing.assert_allclose(tr.u_eq[:2], [0.5, 0.5], atol=1e-8)
+    np.testing.assert_allclose(tr.x_eq, design_trim.x_eq, atol=1e-7)
+
+
+def test_impossible_requests_name_the_limit():
+    with pytest.raises(ValueError, match="outside the water column"):
+        trim_point(1.6, depth=400.0)
+    with pytest.raises(ValueError, match="outside \\[0, 1\\]"):
+        trim_point(2.5, depth=1.0)
+
+
+def test_linear_model_has_the_papers_fastest_mode(design_trim):
+    sys = linearize(trim_point(1.6, depth=50.0))
+    rep = eigen_report(sys)
+    assert all(v[0] < 0 for v in rep["eigenvalues"])          # stable about the trim
+    assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.05)
+    assert len(rep["matching"]) == 13
+    assert discretize(sys, 2.0).dt == 2.0
