@@ -219,3 +219,20 @@ def test_gp_sample_episodes_are_seeded_and_pass_the_checker():
     env.reset(seed=12)
     assert not np.array_equal(env.episode.field.speed, field_a)
     assert env.episode.field.speed.shape[1] == SMALL.depths.size
+
+
+def test_gp_forecaster_is_fitted_on_training_days_and_causal():
+    pytest.importorskip("mcttool.ocean.gp")
+    from mcttool.planning.gp_adapter import fit_gp, GPForecaster, current_field_of
+
+    f = shear_field(days=3.0, seed=6)
+    gp, observed = fit_gp(f, train_days=(0, 2))
+    assert gp.fit_info["n_obs"] == 2 * 144 * observed.depths.size  # days 0-1 only, never day 2
+    fc = GPForecaster(gp, observed).forecast(2.2 * 86400.0, 7200.0, SMALL.depths, dt_s=3600.0)
+    validate_forecast(fc)
+    # A different future leaves the forecast unchanged: it conditions on t <= t0 only.
+    later = f.speed.copy()
+    later[f.times_s > 2.2 * 86400.0] += 0.4
+    other = current_field_of(SpeedField(f.times_s, f.depths, later)).sel_depth(*observed.depths[[0, -1]])
+    fc2 = GPForecaster(gp, other).forecast(2.2 * 86400.0, 7200.0, SMALL.depths, dt_s=3600.0)
+    np.testing.assert_allclose(fc.mean, fc2.mean)

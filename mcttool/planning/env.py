@@ -234,7 +234,8 @@ class DepthPlanningEnv(gym.Env):
     Parameters
     ----------
     episodes : HistoricalEpisodes or GPSampleEpisodes or None
-        Episode source; None uses the training days of the shipped default fields.
+        Episode source; None uses the training days of the shipped default fields seen through
+        the noisy-truth forecaster (cheap; :func:`mcttool.planning.dqn.train_dqn` uses the GP).
     settings : PlanningSettings
         Planning problem.
     reward_mode : str
