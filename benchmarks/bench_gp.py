@@ -140,7 +140,8 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
         "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(train.speed.size),
         "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": shear,
         "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
-        "gp_evaluations": gp.fit_info["evaluations"], "quick": bool(quick),
+        "gp_evaluations": gp.fit_info["evaluations"], "gp_status": gp.fit_info["status"],
+        "quick": bool(quick),
     }
 
 
@@ -165,6 +166,7 @@ def main(argv=None):
     print(f"{'sklearn points (same fit time)':34s} {res['sklearn_points']:12d}  vs "
           f"{res['gp_cells']} cells for the GP")
     print(f"{'sklearn fit s / GP fit s':34s} {res['sklearn_time_ratio']:12.2f}")
+    print(f"GP optimiser: {res['gp_iterations']} iterations, {res['gp_status']}")
     return 0
 
 
