@@ -146,3 +146,19 @@ def test_fit_raises_likelihood_and_beats_persistence():
         cover.append(np.mean(np.abs(truth - fc.mean[1:]) <= 1.96 * fc.std[1:]))
     assert np.mean(err_gp) < np.mean(err_p)
     assert 0.8 < np.mean(cover) <= 1.0
+
+
+def test_bins_without_data_are_left_out_and_named_in_errors():
+    field = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=8)
+    sp = field.speed.copy()
+    sp[:, :2] = np.nan                       # 0 and 50 m: side-lobe contaminated everywhere
+    sp[np.random.default_rng(3).random(sp.shape) < 0.03] = np.nan
+    obs = CurrentField.from_arrays(field.times, field.depths, sp)
+    gp = SpatioTemporalGP(window_days=1, max_iter=5).fit(obs)
+    assert gp.fit_info["dropped_depths_m"] == [0.0, 50.0]
+    assert gp.fit_info["n_missing"] > 0 and gp.fit_info["cg_iterations"] > 0
+    fc = gp.forecast(obs.times_s[-1], 3600.0, [100.0, 400.0])
+    assert np.all(np.isfinite(fc.mean)) and np.all(fc.std > 0)
+    with pytest.raises(ValueError, match=r"depth 50 m is outside the modelled bins 100\.\.400 m "
+                                         r"\(bins \[0\.0, 50\.0\] m had too little valid data\)"):
+        gp.forecast(obs.times_s[-1], 3600.0, [50.0])

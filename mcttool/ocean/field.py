@@ -365,8 +365,10 @@ class CurrentField:
     def resample(self, dt_s: float) -> "CurrentField":
         """Put the field on a regular time grid of step ``dt_s``.
 
-        Coarser than the data: mean over each bin ``[t_k, t_k + dt_s)`` (NaN-aware, a cell with
-        no valid sample stays NaN). Finer or equal: linear interpolation in time.
+        Only ``speed``, ``east`` and ``north`` are carried over (QC and raw instrument
+        variables refer to the original samples). Coarser than the data: mean over each bin
+        ``[t_k, t_k + dt_s)`` (NaN-aware, a cell with no valid sample stays NaN). Finer or
+        equal: linear interpolation in time.
 
         Parameters
         ----------
