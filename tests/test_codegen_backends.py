@@ -77,21 +77,29 @@ def test_three_backends_agree(backends):
                                            rtol=1e-10, atol=1e-6)
 
 
-def _central_fd(fun, z, rel=1e-6):
-    cols = []
+def _central_fd(fun, z, rel=2e-6):
+    """Fourth-order central differences (-f(+2h) + 8 f(+h) - 8 f(-h) + f(-2h)) / 12h, and the
+    rounding-noise level of each entry (machine epsilon times the values, over h)."""
+    cols, noise = [], []
     for j in range(z.size):
         h = rel * max(1.0, abs(z[j]))
         dz = np.zeros_like(z)
         dz[j] = h
-        cols.append((fun(z + dz) - fun(z - dz)) / (2 * h))
-    return np.array(cols).T
+        f2p, f1p, f1m, f2m = fun(z + 2 * dz), fun(z + dz), fun(z - dz), fun(z - 2 * dz)
+        cols.append((-f2p + 8 * f1p - 8 * f1m + f2m) / (12 * h))
+        mag = np.abs(f2p) + 8 * np.abs(f1p) + 8 * np.abs(f1m) + np.abs(f2m)
+        noise.append(np.finfo(float).eps * mag / (12 * h))
+    return np.array(cols).T, np.array(noise).T
 
 
-def _assert_jac(J, J_fd, what):
-    # relative to each row's magnitude: entries far below the row scale are FD noise
-    scale = np.maximum(np.abs(J_fd).max(axis=1, keepdims=True), 1e-8)
-    err = np.abs(J - J_fd) / scale
-    assert err.max() < 1e-6, f"{what}: max relative error {err.max():.2e}"
+def _assert_jac(J, fd, what):
+    """|J - FD| within 1e-6 of each row's scale, plus the FD rounding noise (which dominates
+    only where the true derivative is zero)."""
+    J_fd, noise = fd
+    scale = np.abs(J_fd).max(axis=1, keepdims=True)
+    excess = np.abs(J - J_fd) - 100 * noise
+    rel = excess / np.maximum(scale, 1e-300)
+    assert (excess <= 1e-6 * scale).all(), f"{what}: max relative error {rel.max():.2e}"
 
 
 @pytest.mark.parametrize("name", ["c", "casadi"])
