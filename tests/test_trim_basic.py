@@ -58,3 +58,29 @@ def test_linear_model_has_the_papers_fastest_mode(design_trim):
     assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.05)
     assert len(rep["matching"]) == 13
     assert discretize(sys, 2.0).dt == 2.0
+
+
+@pytest.mark.parametrize("switches, X, Z, theta_deg", [
+    ({}, 555.9, 50.4, 1.08),
+    ({"sw_hs_moment_about_cg": 0.0}, 561.4, 62.4, 5.24),
+    ({"sw_body_drag_as_coded": 0.0}, 545.0, 32.2, 0.80),
+    ({"sw_cable_as_coded": 0.0}, 533.1, 14.3, 1.08),
+])
+def test_quirk_switches_move_the_trim_as_the_fact_sheet_says(switches, X, Z, theta_deg):
+    """Fact sheet §10.4: the effect of each flagged detail on the 1.6 m/s, B = 0.5 trim."""
+    from mcttool.params import Params
+
+    tr = trim_point(1.6, fill=0.5, params=Params.preset("as_coded", **switches))
+    assert tr.x_eq[7] == pytest.approx(X, abs=0.5)
+    assert tr.x_eq[9] == pytest.approx(Z, abs=0.5)
+    assert np.degrees(tr.x_eq[11]) == pytest.approx(theta_deg, abs=0.1)
+
+
+def test_all_three_consistent_details_surface_the_turbine():
+    """§10.4: with all three consistent the half-filled turbine surfaces (Z about -1 m)."""
+    from mcttool.params import Params
+
+    params = Params.preset("as_coded", sw_hs_moment_about_cg=0.0, sw_body_drag_as_coded=0.0,
+                           sw_cable_as_coded=0.0)
+    with pytest.raises(ValueError, match=r"settle at depth -\d"):
+        trim_point(1.6, fill=0.5, params=params)
