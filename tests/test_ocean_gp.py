@@ -27,12 +27,21 @@ def _dense(gp, t_a, t_b):
     return np.kron(kt, kz)
 
 
+def _noise(gp, n_t):
+    """Dense covariance of eps (white in time, Omega in depth) over n_t times."""
+    import torch
+    theta = torch.tensor(np.exp(gp.log_theta), dtype=torch.float64)
+    with torch.no_grad():
+        om = gp._noise_kernel(theta, torch.tensor(np.abs(np.subtract.outer(gp._z, gp._z))))
+    return np.kron(np.eye(n_t), om.numpy())
+
+
 def test_likelihood_equals_dense_gaussian(small):
     field, gp = small
     ys = gp._train[1]
     nll, _ = gp._nll_and_grad(gp.log_theta, ys, [(0, 48), (48, 96)])
     t = np.arange(48) * gp._dt
-    k = _dense(gp, t, t) + gp._noise_var(np.exp(gp.log_theta)) * np.eye(48 * 9)
+    k = _dense(gp, t, t) + _noise(gp, 48)
     dense = -sum(multivariate_normal(np.zeros(k.shape[0]), k).logpdf(ys[a:b].reshape(-1))
                  for a, b in [(0, 48), (48, 96)])
     assert nll == pytest.approx(dense, rel=1e-10)
@@ -56,8 +65,8 @@ def test_gradient_matches_finite_differences(small, missing):
 
 def _dense_posterior(gp, t_win, yw, t_new):
     mask = np.isfinite(yw).reshape(-1)
-    nv = gp._noise_var(np.exp(gp.log_theta))
-    k_ww = _dense(gp, t_win, t_win)[np.ix_(mask, mask)] + nv * np.eye(mask.sum())
+    nv = gp._measurement_var()
+    k_ww = (_dense(gp, t_win, t_win) + _noise(gp, t_win.size))[np.ix_(mask, mask)]
     k_sw = _dense(gp, t_new, t_win)[:, mask]
     k_ss = _dense(gp, t_new, t_new)
     mean = k_sw @ np.linalg.solve(k_ww, yw.reshape(-1)[mask])
@@ -131,7 +140,7 @@ def test_errors_name_the_value(small):
 
 
 def test_fit_raises_likelihood_and_beats_persistence():
-    field = synthetic_gulf_stream(days=8, dt=1800, dz=50, seed=21)
+    field = synthetic_gulf_stream(days=8, dt=600, dz=50, seed=21)
     train = field.sel_time(0, 6 * 86400 - 1)
     gp0 = SpatioTemporalGP(optimize=False, window_days=2).fit(train)
     gp = SpatioTemporalGP(window_days=2, max_iter=40).fit(train)
@@ -145,7 +154,7 @@ def test_fit_raises_likelihood_and_beats_persistence():
         err_p.append(np.mean((truth - field.profile_at(t0)) ** 2))
         cover.append(np.mean(np.abs(truth - fc.mean[1:]) <= 1.96 * fc.std[1:]))
     assert np.mean(err_gp) < np.mean(err_p)
-    assert 0.8 < np.mean(cover) <= 1.0
+    assert 0.85 < np.mean(cover) <= 1.0
 
 
 def test_bins_without_data_are_left_out_and_named_in_errors():

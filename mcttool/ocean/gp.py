@@ -2,33 +2,38 @@
 
 Model (paper eqs. GP, GP_mean, GP_covariance: ``e = f(eta) + eps``)::
 
-    speed(t, z) = mu(z) + sigma(z) * (f(t, z) + eps),    eps ~ N(0, s_n^2)
-    f ~ GP(0, k_t(t - t') * k_z(z - z'))
+    speed(t, z) = mu(z) + sigma(z) * (f(t, z) + eps(t, z))
+    f   ~ GP(0, k_t(t - t') k_z(z - z'))                 the predictable signal
+    eps ~ GP(0, delta(t - t') Omega(z - z'))             turbulence + noise, white in time
 
 ``mu(z)`` and ``sigma(z)`` are the time mean and standard deviation of the training data per bin,
-so the GP works on standardised anomalies. The time kernel knows the physics of the site
-(see :mod:`mcttool.ocean.synthetic`):
+so the GP works on standardised anomalies. The time kernel of the signal knows the physics of the
+site (see :mod:`mcttool.ocean.synthetic`):
 
 * two Matérn-3/2 terms, one for meanders (2–20 days) and one for sub-inertial, wind-driven
   changes (about a day);
 * one damped cosine per tidal constituent (M2, S2, K1, O1), ``cos(2 pi tau / T) exp(-|tau| / l)``,
   with the periods fixed by astronomy and one shared decoherence time;
-* a damped cosine at the inertial period ``2 pi / (2 Omega sin(lat))``;
-* Matérn-1/2 for the sub-hour turbulence the 10-minute ensembles still resolve.
+* a damped cosine at the inertial period ``2 pi / (2 Omega sin(lat))``.
 
-The depth kernel is ``k_z = beta + (1 - beta) Matern52(|dz|; l_z)``: a share ``beta`` that is
-coherent over the whole water column (barotropic tides, jet-wide meanders) plus a part with a
-finite vertical scale. The kernel is separable, so on a regular
-(time x depth) grid the covariance is the Kronecker product ``K_t (x) K_z``; both factors are
-diagonalised (``O(n_t^3 + n_z^3)`` instead of ``O(n_t^3 n_z^3)``).
+The signal's depth kernel is ``k_z = beta + (1 - beta) Matern52(|dz|; l_z)``. The share ``beta``
+is coherent over the whole water column (barotropic tides, jet-wide meanders); the rest has a
+finite vertical scale. The 10-minute turbulence of the fact sheet's model (§9.2) decorrelates
+within one or two samples, so it sits in ``eps``: white in time, with its own Matérn-5/2 depth
+correlation ``Omega = s_turb^2 Matern52(|dz|; l_turb) + s_n^2 I``.
+
+On a regular (time x depth) grid the covariance is ``K_t (x) K_z + I (x) Omega``, a sum of two
+Kronecker products. Whitening the depth axis with ``Omega^(-1/2)`` diagonalises it exactly
+(Rakitsch et al. 2013, "It is all in the noise"), at the cost of ``O(n_t^3 + n_z^3)`` instead of
+``O(n_t^3 n_z^3)``.
 
 Inference is exact on the grid. With every cell present, solves and log-determinants use the
-two eigendecompositions. Missing cells (NaN, QC-removed) are kept out of the likelihood by
-preconditioned conjugate gradients. The operator is ``P (K + s_n^2 I) P^T`` on the observed cells
-(``P`` selects them); its matrix-vector product is a Kronecker product on the zero-filled grid, and
-the preconditioner is the full-grid inverse. For an incomplete window the log-determinant uses
-the scaled-eigenvalue approximation of Wilson et al. (2014, "Fast kernel learning for
-multidimensional pattern extrapolation"); it is exact when the window is complete.
+two eigendecompositions. Missing cells (NaN, QC-removed) are kept out by preconditioned
+conjugate gradients on the observed cells; the matrix-vector product is Kronecker products on
+the zero-filled grid, and the full-grid inverse is the preconditioner. The forecast mean is then
+exact. Two parts are approximations when the window has missing cells, both exact when it is
+complete: the log-determinant in the likelihood, scaled by the observed fraction, and the
+forecast std, flagged by ``Forecast.std_exact``.
 
 Hyperparameters maximise the marginal likelihood of the training record cut into consecutive
 windows of ``GPSettings.window_days`` (a block-composite likelihood, exact within every window).
@@ -134,9 +139,9 @@ def _hyper_table(n_tides: int):
     rows += [(f"s_tide{i}", 0.1, 1e-3, 2.0) for i in range(n_tides)]
     rows += [("l_tide_s", 10 * _DAY, 1.0 * _DAY, 200 * _DAY),
              ("s_inertial", 0.1, 1e-3, 2.0), ("l_inertial_s", 3 * _DAY, 0.3 * _DAY, 60 * _DAY),
-             ("s_turb", 0.3, 1e-3, 2.0), ("l_turb_s", 3600.0, 300.0, 6 * 3600.0),
              ("l_depth_m", 50.0, 5.0, 5000.0), ("depth_coherent", 0.3, 1e-3, 0.999),
-             ("s_noise", 0.1, 1e-3, 2.0)]
+             ("s_turb", 0.5, 1e-3, 2.0), ("l_turb_depth_m", 50.0, 2.0, 2000.0),
+             ("s_noise", 0.1, 1e-2, 2.0)]
     return rows
 
 
@@ -151,7 +156,8 @@ class Forecast:
     depths : ndarray (n_z,), m
     mean : ndarray (n_t, n_z), m/s
     std : ndarray (n_t, n_z), m/s
-        Predictive standard deviation (of a measured 10-minute value when ``include_noise``).
+        Predictive standard deviation (of a measured 10-minute value, turbulence included,
+        when ``include_noise``; of the predictable signal otherwise).
     t0_s : float, s
     n_conditioning : int
         Number of observed cells conditioned on.
@@ -207,16 +213,30 @@ def _pcg(mvp, b, precond, tol, max_iter):
 
 
 class _KronSystem:
-    """``K_t (x) K_z + s^2 I`` on a (n_t x n_z) grid with a mask of observed cells."""
+    """``K_t (x) K_z + I (x) Omega`` on a (n_t x n_z) grid, diagonalised exactly.
 
-    def __init__(self, lam_t, q_t, lam_z, q_z, kt, kz, noise_var):
-        self.lam_t, self.q_t, self.lam_z, self.q_z = lam_t, q_t, lam_z, q_z
-        self.kt, self.kz, self.noise_var = kt, kz, noise_var
-        self.inv_diag = 1.0 / (np.maximum(np.outer(lam_t, lam_z), 0.0) + noise_var)
+    With ``S = Omega^(-1/2)`` and ``S K_z S = P diag(mu) P^T``, ``K_t = Q diag(lam) Q^T``:
+    ``K + I (x) Omega = (I (x) S^-1) (Q (x) P) (diag(lam (x) mu) + I) (Q (x) P)^T (I (x) S^-1)``
+    (the two-term Kronecker identity of Rakitsch et al. 2013, "It is all in the noise").
+    ``m = S P`` maps depth to the whitened eigenbasis.
+    """
+
+    def __init__(self, lam_t, q_t, kt, kz, omega):
+        self.lam_t, self.q_t, self.kt, self.kz, self.omega = lam_t, q_t, kt, kz, omega
+        lam_o, v_o = np.linalg.eigh(omega)
+        if lam_o.min() <= 0:
+            raise RuntimeError(f"noise covariance is not positive definite (eigenvalue "
+                               f"{lam_o.min():.3g})")
+        s_half = (v_o / np.sqrt(lam_o)) @ v_o.T
+        mu, p = np.linalg.eigh(s_half @ kz @ s_half)
+        self.mu = np.maximum(mu, 0.0)
+        self.m = s_half @ p
+        self.logdet_omega = float(np.sum(np.log(lam_o)))
+        self.inv_diag = 1.0 / (np.outer(np.maximum(lam_t, 0.0), self.mu) + 1.0)
 
     def full_solve(self, y):
-        """``(K + s^2 I)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
-        return self.q_t @ ((self.q_t.T @ y @ self.q_z) * self.inv_diag) @ self.q_z.T
+        """``(K_t (x) K_z + I (x) Omega)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
+        return self.q_t @ ((self.q_t.T @ y @ self.m) * self.inv_diag) @ self.m.T
 
     def solve(self, y, mask, tol, max_iter):
         """Solve on the observed cells; returns the zero-filled grid of coefficients and CG its."""
@@ -231,7 +251,7 @@ class _KronSystem:
 
         def mvp(v):
             g = scatter(v)
-            return (self.kt @ g @ self.kz + self.noise_var * g)[mask]
+            return (self.kt @ g @ self.kz + g @ self.omega)[mask]
 
         def precond(v):
             return self.full_solve(scatter(v))[mask]
@@ -284,7 +304,6 @@ class SpatioTemporalGP:
                 * _matern12(tau, h["l_tide_s"])
         k = k + h["s_inertial"] ** 2 * torch.cos(2 * np.pi * tau / self._inertial_s) \
             * _matern12(tau, h["l_inertial_s"])
-        k = k + h["s_turb"] ** 2 * _matern12(tau, h["l_turb_s"])
         return k
 
     def _depth_kernel(self, theta, d):
@@ -293,8 +312,16 @@ class SpatioTemporalGP:
         # A depth-coherent share (barotropic tides, jet-wide meanders) plus a Matérn-5/2 part.
         return beta + (1 - beta) * _matern52(d, h["l_depth_m"])
 
-    def _noise_var(self, theta):
-        return dict(zip(self.hyper_names, theta))["s_noise"] ** 2
+    def _noise_kernel(self, theta, d):
+        """``Omega``: turbulence white in time, Matérn-5/2 in depth, plus white noise."""
+        h = dict(zip(self.hyper_names, theta))
+        eye = torch.eye(d.shape[0], dtype=torch.float64)
+        return h["s_turb"] ** 2 * _matern52(d, h["l_turb_depth_m"]) + h["s_noise"] ** 2 * eye
+
+    def _measurement_var(self):
+        """Variance of the unpredictable part of one cell (turbulence + noise), standardised."""
+        h = self.hyperparameters()
+        return h["s_turb"] ** 2 + h["s_noise"] ** 2
 
     def _numpy_kernels(self, n_t, dt):
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
@@ -303,16 +330,16 @@ class SpatioTemporalGP:
         with torch.no_grad():
             kt = self._time_kernel(theta, lag).numpy()
             kz = self._depth_kernel(theta, dz).numpy()
-        return kt, kz, float(self._noise_var(np.exp(self.log_theta)))
+            omega = self._noise_kernel(theta, dz).numpy()
+        return kt, kz, omega
 
     def _system(self, n_t):
         """Eigendecomposed system for a window of ``n_t`` samples (cached per length)."""
         key = (n_t, tuple(np.round(self.log_theta, 12)))
         if key not in self._sys_cache:
-            kt, kz, nv = self._numpy_kernels(n_t, self._dt)
+            kt, kz, omega = self._numpy_kernels(n_t, self._dt)
             lam_t, q_t = np.linalg.eigh(kt)
-            lam_z, q_z = np.linalg.eigh(kz)
-            self._sys_cache[key] = _KronSystem(lam_t, q_t, lam_z, q_z, kt, kz, nv)
+            self._sys_cache[key] = _KronSystem(lam_t, q_t, kt, kz, omega)
         return self._sys_cache[key]
 
     # ---------------------------------------------------------------- fitting
@@ -402,26 +429,24 @@ class SpatioTemporalGP:
 
         The gradient is assembled in matrix form and then chained to the hyperparameters
         through the (cheap) kernel construction, so no eigendecomposition is differentiated.
-        With ``A`` the coefficient grid ``(K + s I)^-1 y`` (zero on missing cells),
-        ``d quad / d K_t = -A K_z A^T``, ``d quad / d K_z = -A^T K_t A``, ``d quad / d s =
-        -sum A^2``. The log-determinant ``sum_(i,j) in S log(c lam_i mu_j + s)`` (all pairs and
-        ``c = 1`` for a complete window; the ``n_obs`` largest and ``c = n_obs / N`` otherwise)
-        differentiates through ``d lam_i = q_i^T dK_t q_i``.
+        With ``A`` the coefficient grid ``(K + I (x) Omega)^-1 y`` (zero on missing cells):
+        ``d quad / d K_t = -A K_z A^T``, ``d quad / d K_z = -A^T K_t A``,
+        ``d quad / d Omega = -A^T A``. For the log-determinant, ``tr(K^-1 dK)`` in the
+        whitened eigenbasis gives ``Q diag(D mu) Q^T``, ``m diag(lam^T D) m^T`` and
+        ``m diag(1^T D) m^T`` with ``D = 1 / (lam mu^T + 1)``. A window with missing cells counts
+        the complete-grid log-determinant scaled by ``n_obs / N``; that part is an approximation.
         """
         self._n_eval += 1
         lt = torch.tensor(log_theta, dtype=torch.float64, requires_grad=True)
         theta = torch.exp(lt)
-        nv_t = self._noise_var(theta)
-        nv = float(nv_t.detach())
         dz = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
         kz_t = self._depth_kernel(theta, dz)
-        kz = kz_t.detach().numpy()
-        lam_z, q_z = np.linalg.eigh(kz)
-        lam_z = np.maximum(lam_z, 0.0)
+        om_t = self._noise_kernel(theta, dz)
+        kz, omega = kz_t.detach().numpy(), om_t.detach().numpy()
         n_z = self._z.size
         per_len = {}
         g_z = np.zeros((n_z, n_z))
-        g_s = 0.0
+        g_o = np.zeros((n_z, n_z))
         total = 0.0
         for a, b in windows:
             n_t = b - a
@@ -436,38 +461,29 @@ class SpatioTemporalGP:
                 kt_t = self._time_kernel(theta, lag)
                 kt = kt_t.detach().numpy()
                 lam_t, q_t = np.linalg.eigh(kt)
-                lam_t = np.maximum(lam_t, 0.0)
-                sys = _KronSystem(lam_t, q_t, lam_z, q_z, kt, kz, nv)
+                sys = _KronSystem(np.maximum(lam_t, 0.0), q_t, kt, kz, omega)
                 per_len[n_t] = [kt_t, sys, np.zeros((n_t, n_t)), np.zeros(n_t)]
             kt_t, sys, g_t, g_lam_t = per_len[n_t]
-            alpha, its = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
-                                   self.settings.cg_max_iter)
+            y0 = np.where(mask, yw, 0.0)
+            alpha, its = sys.solve(y0, mask, self.settings.cg_tol, self.settings.cg_max_iter)
             self._cg_iters += its
-            quad = float(np.sum(alpha * np.where(mask, yw, 0.0)))
+            quad = float(np.sum(alpha * y0))
             g_t -= alpha @ kz @ alpha.T
             g_z -= alpha.T @ sys.kt @ alpha
-            g_s -= float(np.sum(alpha ** 2))
-            lam = np.outer(sys.lam_t, lam_z)
-            if mask.all():
-                sel = np.ones(lam.shape, bool)
-                c = 1.0
-            else:
-                c = n_obs / lam.size
-                order = np.argsort(lam, axis=None)[::-1][:n_obs]
-                sel = np.zeros(lam.size, bool)
-                sel[order] = True
-                sel = sel.reshape(lam.shape)
-            w = np.where(sel, c / (c * lam + nv), 0.0)
-            logdet = float(np.sum(np.log(c * lam[sel] + nv)))
-            g_lam_t += w @ lam_z
-            g_z += q_z @ np.diag(sys.lam_t @ w) @ q_z.T
-            g_s += float(np.sum(np.where(sel, 1.0 / (c * lam + nv), 0.0)))
+            g_o -= alpha.T @ alpha
+            c = n_obs / yw.size
+            d = sys.inv_diag
+            logdet = c * (n_t * sys.logdet_omega - float(np.sum(np.log(d))))
+            g_lam_t += c * (d @ sys.mu)
+            g_z += c * (sys.m * (sys.lam_t @ d)) @ sys.m.T
+            g_o += c * (sys.m * d.sum(axis=0)) @ sys.m.T
             total += 0.5 * (quad + logdet + n_obs * np.log(2 * np.pi))
         surrogate = torch.zeros((), dtype=torch.float64)
         for kt_t, sys, g_t, g_lam_t in per_len.values():
-            g_full = g_t + sys.q_t @ np.diag(g_lam_t) @ sys.q_t.T
+            g_full = g_t + (sys.q_t * g_lam_t) @ sys.q_t.T
             surrogate = surrogate + 0.5 * torch.sum(torch.tensor(g_full) * kt_t)
-        surrogate = surrogate + 0.5 * torch.sum(torch.tensor(g_z) * kz_t) + 0.5 * g_s * nv_t
+        surrogate = surrogate + 0.5 * (torch.sum(torch.tensor(g_z) * kz_t)
+                                       + torch.sum(torch.tensor(g_o) * om_t))
         surrogate.backward()
         grad = lt.grad.numpy().copy()
         if not (np.isfinite(total) and np.all(np.isfinite(grad))):
@@ -549,7 +565,8 @@ class SpatioTemporalGP:
             Conditioning data (same bins and step as the training field); default the training
             field.
         include_noise : bool
-            Add the fitted 10-minute noise variance to the std (coverage of measured values).
+            Add the fitted turbulence and noise variance to the std (coverage of measured
+            10-minute values).
 
         Returns
         -------
@@ -570,12 +587,12 @@ class SpatioTemporalGP:
                              self.settings.cg_max_iter)
         k_tw, k_tt, k_zw = self._cross_kernels(t_win, t_new, z)
         f_mean = k_tw @ alpha @ k_zw.T
-        # Complete-window posterior variance in the Kronecker eigenbasis:
-        # k** - sum_ij (Q_t^T k_t*)_i^2 (Q_z^T k_z*)_j^2 / (lam_i mu_j + s^2).
+        # Complete-window posterior variance in the whitened Kronecker eigenbasis:
+        # k** - sum_ij (Q^T k_t*)_i^2 (m^T k_z*)_j^2 / (lam_i mu_j + 1), with k_z(0) = 1.
         a_t = (k_tw @ sys.q_t) ** 2
-        a_z = (k_zw @ sys.q_z) ** 2
-        f_var = k_tt * 1.0 - a_t @ sys.inv_diag @ a_z.T
-        f_var = np.maximum(f_var, 0.0) + (sys.noise_var if include_noise else 0.0)
+        a_z = (k_zw @ sys.m) ** 2
+        f_var = k_tt - a_t @ sys.inv_diag @ a_z.T
+        f_var = np.maximum(f_var, 0.0) + (self._measurement_var() if include_noise else 0.0)
         mu, sd = self._interp_scale(z)
         return Forecast(times_s=t_new, depths=z, mean=mu + sd * f_mean,
                         std=sd * np.sqrt(f_var), t0_s=float(t0_s),
@@ -598,7 +615,7 @@ class SpatioTemporalGP:
         n : int, >= 1
         seed : int
         include_noise : bool
-            Add the 10-minute noise to each sample.
+            Add a turbulence + noise draw (depth-correlated, white in time) to each sample.
 
         Returns
         -------
@@ -620,9 +637,9 @@ class SpatioTemporalGP:
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
         with torch.no_grad():
             kt = self._time_kernel(theta, torch.tensor(lag)).numpy()
-            kz = self._depth_kernel(
-                theta, torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))).numpy()
-        nv = float(self._noise_var(np.exp(self.log_theta)))
+            dzt = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
+            kz = self._depth_kernel(theta, dzt).numpy()
+            l_o = _psd_factor(self._noise_kernel(theta, dzt).numpy())
         l_t = _psd_factor(kt)
         l_z = _psd_factor(kz)
         sys = self._system(n_w)
@@ -630,12 +647,12 @@ class SpatioTemporalGP:
         out = np.empty((n, n_f, self._z.size))
         for s in range(n):
             prior = l_t @ rng.standard_normal((t_all.size, self._z.size)) @ l_z.T
-            eps = np.sqrt(nv) * rng.standard_normal((n_w, self._z.size))
+            eps = rng.standard_normal((n_w, self._z.size)) @ l_o.T
             resid = np.where(mask, yw - prior[:n_w] - eps, 0.0)
             alpha, _ = sys.solve(resid, mask, self.settings.cg_tol, self.settings.cg_max_iter)
             post = prior[n_w:] + kt[n_w:, :n_w] @ alpha @ kz
             if include_noise:
-                post = post + np.sqrt(nv) * rng.standard_normal(post.shape)
+                post = post + rng.standard_normal(post.shape) @ l_o.T
             out[s] = self._mu + self._sd * post
         t_out = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
         t_grid = t_all[n_w:]
