@@ -133,3 +133,14 @@ def test_shipped_default_model_and_its_metadata():
     # Paper network: two hidden layers.
     linear = [m for m in planner.model.q_net.q_net if m.__class__.__name__ == "Linear"]
     assert len(linear) == 3
+
+
+def test_forecaster_mismatch_names_what_changed():
+    from mcttool.planning.data import forecaster_mismatch
+
+    rec = [{"field": "low shear", "kind": "gp", "hyperparameters": {"l_depth_m": 30.0, "s_noise": 0.1}}]
+    assert forecaster_mismatch(rec, rec) == []
+    now = [{"field": "low shear", "kind": "gp", "hyperparameters": {"l_depth_m": 31.0, "s_noise": 0.1}}]
+    assert forecaster_mismatch(rec, now) == ["field 'low shear': GP l_depth_m = 31 now, 30 at training"]
+    other = [{"field": "low shear", "kind": "noisy_truth"}]
+    assert "at training" in forecaster_mismatch(rec, other)[0]

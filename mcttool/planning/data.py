@@ -84,3 +84,40 @@ def default_training_episodes(settings: PlanningSettings = PlanningSettings(),
     window = training_window(settings)
     return HistoricalEpisodes(list(fields.values()), settings, windows=[window] * len(fields),
                               forecaster_factory=make_forecaster_factory(forecaster, noise_fraction, seed))
+
+
+def describe_forecasters(episodes) -> list[dict]:
+    """What each field's forecaster is (for a GP: its fitted hyperparameters), for metadata.
+
+    A trained DQN depends on the forecasts it saw; recording the GP's hyperparameters lets
+    :func:`forecaster_mismatch` tell when the ocean GP now fits differently than at training.
+    """
+    out = []
+    for f, fc in zip(getattr(episodes, "fields", []), getattr(episodes, "forecasters", [])):
+        inner = getattr(fc, "inner", fc)
+        entry = {"field": f.name, "kind": getattr(inner, "name", type(inner).__name__)}
+        gp = getattr(inner, "gp", None)
+        if gp is not None and hasattr(gp, "fit_info"):
+            entry["hyperparameters"] = {k: float(v) for k, v in gp.fit_info.get("hyperparameters", {}).items()}
+        out.append(entry)
+    return out
+
+
+def forecaster_mismatch(recorded: list[dict], current: list[dict], rtol: float = 1e-6) -> list[str]:
+    """Differences between the forecasters a model was trained with and the current ones."""
+    problems = []
+    by_field = {d["field"]: d for d in current}
+    for rec in recorded:
+        cur = by_field.get(rec["field"])
+        if cur is None or cur.get("kind") != rec.get("kind"):
+            problems.append(f"field {rec['field']!r}: forecaster {rec.get('kind')!r} at training, "
+                            f"{None if cur is None else cur.get('kind')!r} now")
+            continue
+        a, b = rec.get("hyperparameters", {}), cur.get("hyperparameters", {})
+        if set(a) != set(b):
+            problems.append(f"field {rec['field']!r}: GP hyperparameter names differ from training")
+            continue
+        for k in a:
+            if abs(a[k] - b[k]) > rtol * max(abs(a[k]), 1e-12):
+                problems.append(f"field {rec['field']!r}: GP {k} = {b[k]:.6g} now, {a[k]:.6g} at training")
+    return problems

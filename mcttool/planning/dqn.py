@@ -349,6 +349,9 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
             "train_days": list(TRAIN_DAYS),
             "train_window_s": list(training_window(settings)),
         }
+    from mcttool.planning.data import describe_forecasters
+
+    forecasters = describe_forecasters(episodes)
     env = DepthPlanningEnv(episodes, settings, reward_mode=dqn.reward_mode,
                            reward_scale_kwh=dqn.reward_scale_kwh, random_start_depth=True)
     model = DQN(
@@ -381,6 +384,7 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
         "dqn_settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(dqn).items()},
         "data": data_description or {"source": "user-supplied episodes"},
         "versions": package_versions(),
+        "forecasters": forecasters,
         "training_time_s": elapsed,
         "setup_time_s": setup,
         "episodes_trained": decay.n_episodes,

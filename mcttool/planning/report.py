@@ -68,6 +68,11 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     """
     from mcttool.planning.data import EVAL_DAYS
 
+    import torch
+
+    from mcttool.planning.data import describe_forecasters, forecaster_mismatch
+
+    torch.set_num_threads(1)  # as in training: the GP fit is then the same computation
     say = progress or (lambda _msg: None)
     dqn = DQNPlanner.load(model_path)
     s = dqn.settings
@@ -80,6 +85,11 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     say(f"evaluating on days {days} of {list(fields)} shear, forecaster {kind}")
     source = HistoricalEpisodes(list(fields.values()), s,
                                 forecaster_factory=make_forecaster_factory(kind, noise, seed))
+    mismatch = []
+    if kind == dqn_meta.get("forecaster") and "forecasters" in dqn.metadata:
+        mismatch = forecaster_mismatch(dqn.metadata["forecasters"], describe_forecasters(source))
+        for line in mismatch:
+            say(f"warning: the model was trained on other forecasts: {line}")
     episodes, labels = [], []
     for fi, shear in enumerate(fields):
         for d in days:
@@ -103,6 +113,7 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
         "rh_dp_horizon_steps": RH_HORIZON_STEPS,
         "model": str(model_path),
         "model_seed": seed,
+        "forecaster_matches_training": not mismatch,
         "settings": {"t_p_s": s.t_p_s, "dz_m": s.dz_m, "z_min_m": s.z_min_m, "z_max_m": s.z_max_m,
                      "start_depth_m": s.start_depth_m, "power_model": s.power_model,
                      "episode_steps": s.episode_steps},
