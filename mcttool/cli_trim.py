@@ -26,12 +26,17 @@ def _add_trim_args(p) -> None:
     g.add_argument("--depth", type=float, default=None, help="target depth, m (solve fills)")
     g.add_argument("--fill", type=float, default=None,
                    help="air fill of both tanks (solve depth)")
+    g.add_argument("--paper", action="store_true",
+                   help="the current profile that comes closest to the paper's x_eq/u_eq")
     add_params_flag(p)
 
 
 def _trim_from_args(args):
-    from mcttool.trim import trim_point
+    from mcttool.trim import paper_point, trim_point
 
+    if getattr(args, "paper", False):
+        args.paper_result = paper_point(_params(args))
+        return args.paper_result["trim"]
     depth, fill = args.depth, args.fill
     if depth is None and fill is None:
         depth = 50.0
@@ -53,6 +58,22 @@ def _print_trim(tr) -> None:
 
 def _cmd_trim(args) -> int:
     tr = _trim_from_args(args)
+    if args.paper:
+        res = args.paper_result
+        out = {**tr.to_dict(), "current_m_s": res["current_m_s"], "shear_1_s": res["shear_1_s"],
+               "paper": res["paper"], "ours": res["ours"], "differences": res["differences"]}
+        if args.json:
+            emit_json(out)
+            return 0
+        print(f"closest current profile: U = {res['current_m_s']:.4f} m/s at the turbine, "
+              f"dU/dz = {res['shear_1_s']:+.5f} 1/s")
+        print(f"{'':>8}{'paper':>14}{'ours':>14}{'ours-paper':>14}")
+        names = list(STATE_NAMES) + ["B_f", "B_a", "tau_em"]
+        paper = res["paper"]["x_eq"] + res["paper"]["u_eq"]
+        ours = res["ours"]["x_eq"] + res["ours"]["u_eq"]
+        for n, a, b in zip(names, paper, ours):
+            print(f"{n:>8}{a:>14.5g}{b:>14.5g}{b - a:>14.4g}")
+        return 0
     if args.json:
         emit_json(tr.to_dict())
     else:
@@ -70,7 +91,8 @@ def _cmd_linearize(args) -> int:
     if args.json:
         emit_json(report)
         return 0
-    print(f"linear model about z = {tr.x_eq[9]:.2f} m at {args.current} m/s")
+    print(f"linear model about z = {tr.x_eq[9]:.2f} m, current {tr.e_eq[0]:.4f} m/s, "
+          f"shear {tr.e_eq[1]:+.5f} 1/s")
     print(f"{'paper':>22}  {'ours':>22}  {'rel. dist':>9}  mode")
     for m in report["matching"]:
         pa = complex(*m["paper"])

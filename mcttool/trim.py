@@ -228,3 +228,45 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     nodes = plant.node_positions(xs, e)
     return TrimResult(x_eq=xs, u_eq=u, e_eq=e, nodes=nodes, residual=float(norm),
                       iterations=it, outputs=outputs, params=params)
+
+
+#: The paper's published linearisation point (its Section II-A), paper state order.
+PAPER_X_EQ = np.array([0, 0, 0, 0, 1.49, 0, 0, 554.50, 0.38, 50, 0.01, 0.00, 3.14])
+PAPER_U_EQ = np.array([0.4677, 0.4677, -188280.0])
+
+
+def paper_point(params: Params | None = None) -> dict:
+    """The current profile under which our model comes closest to the paper's equilibrium.
+
+    The paper's ``x_eq``/``u_eq`` is not one trim of the reference model (fact sheet §10.2). Its
+    rotor speed 1.49 rad/s fixes the inflow at the rotor (the generator law holds the rotor near
+    lambda* ~ 10.2), and its fill 0.4677 at 50 m then fixes how much hull and cable load the
+    ballast must balance. So: find the speed ``U`` (at the turbine's depth) and vertical shear
+    ``S`` for which the 50 m trim needs fills 0.4677 and spins the rotor at 1.49 rad/s
+    (least squares on those two conditions), and report that trim beside the paper's.
+
+    Returns
+    -------
+    dict with ``current_m_s``, ``shear_1_s``, ``trim`` (TrimResult), ``paper`` and ``ours``
+    (x_eq, u_eq), and ``differences`` (ours - paper, per state and input).
+    """
+    from scipy.optimize import least_squares
+
+    params = params or Params.preset("as_coded")
+    depth = float(PAPER_X_EQ[STATE_NAMES.index("z")])
+
+    def conditions(z):
+        tr = trim_point(z[0], depth=depth, shear=z[1], params=params)
+        return [(tr.x_eq[4] - PAPER_X_EQ[4]) / 0.01, (tr.u_eq[0] - PAPER_U_EQ[0]) / 0.001]
+
+    sol = least_squares(conditions, x0=[1.45, 0.0], bounds=([0.5, -0.02], [2.5, 0.02]),
+                        xtol=1e-12, ftol=1e-12)
+    U, S = map(float, sol.x)
+    tr = trim_point(U, depth=depth, shear=S, params=params)
+    diffs = {n: float(a - b) for n, a, b in zip(STATE_NAMES, tr.x_eq, PAPER_X_EQ)}
+    diffs.update({n: float(a - b) for n, a, b in zip(("B_f", "B_a", "tau_em"), tr.u_eq,
+                                                     PAPER_U_EQ)})
+    return {"current_m_s": U, "shear_1_s": S, "conditions_residual": list(map(float, sol.fun)),
+            "trim": tr, "paper": {"x_eq": PAPER_X_EQ.tolist(), "u_eq": PAPER_U_EQ.tolist()},
+            "ours": {"x_eq": tr.x_eq.tolist(), "u_eq": tr.u_eq.tolist()},
+            "differences": diffs}
