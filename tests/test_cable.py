@@ -1,5 +1,6 @@
-"""The lumped-mass cable against analytic results: the elastic catenary (both ends fixed) and
-the transverse vibration of the beaded string its interior nodes form."""
+"""The lumped-mass cable against analytic results: the elastic catenary (both ends fixed), the
+transverse vibration of the beaded string its interior nodes form, and a free (buoyant) pendulum
+swinging on it."""
 
 import numpy as np
 import pytest
@@ -106,3 +107,41 @@ def test_beaded_string_first_mode_period():
     crossings = t[:-1][np.diff(np.sign(y2)) < 0]        # downward zero crossings
     measured = np.diff(crossings).mean()
     assert measured == pytest.approx(period, rel=1e-3)
+
+
+def test_buoyant_pendulum_period():
+    """A free pendulum: the turbine, made a point body (every hydrostatic item, the cable
+    attachment and both CGs at the body origin, so no load turns it), floats on a weightless,
+    drag-free, stiff cable above an anchor at 700 m. Net buoyancy F up and virtual mass m_v
+    give the period of a pendulum in a field F/m_v: T = 2 pi sqrt(m_v l / F), with l the
+    stretched cable length; the integrated lumped plant must swing with that period."""
+    base = Params.preset("consistent")
+    at_origin = dict(xg_b=0.0, zg_b=0.0, xb_b=0.0, zb_b=0.0, xg_r=0.0, xb_r=0.0, x_tank_f=0.0,
+                     x_tank_a=0.0, z_tank=0.0, x_cap=0.0, z_cap=0.0)
+    params = base.replace(**at_origin, z_anchor=700.0, load_drag=0.0, load_rotor=0.0,
+                          D_cable=0.01, mu_cable=0.08, mud_cable=0.08, Cd_cable=0.0,
+                          Cid_cable=0.0, sw_ballast_mass_ignored=1.0)
+    plant = Plant(params, cable="lumped")
+    fills = np.array([0.5, 0.5, 0.0])
+    F = ((params.md_b + params.md_r - params.m_b - params.m_r) * params.g
+         + params.rho * params.g * params.V_tank * (fills[0] + fills[1]))
+    m_v = params.virtual_mass_factor * (params.m_b + params.m_r)
+    length = params.L_cable * (1 + F / params.EA_cable)
+    period = 2 * np.pi * np.sqrt(m_v * length / F)
+    theta0 = np.deg2rad(2.0)
+    x13 = np.zeros(13)
+    x13[7] = length * np.sin(theta0)
+    x13[9] = params.z_anchor - length * np.cos(theta0)
+    x = plant.expand_state(x13, np.zeros(3))
+    dt = 2.0
+    xs = [x[7]]
+    for k in range(int(2.2 * period / dt)):
+        x = plant.step(x, fills, np.zeros(3), dt, t=k * dt)
+        xs.append(x[7])
+    xs = np.array(xs)
+    t = np.arange(xs.size) * dt
+    down = np.flatnonzero((xs[:-1] > 0) & (xs[1:] <= 0))
+    t_cross = t[down] + dt * xs[down] / (xs[down] - xs[down + 1])   # linear interpolation
+    assert t_cross.size >= 2
+    assert np.diff(t_cross).mean() == pytest.approx(period, rel=2e-3)
+    assert abs(x[10:13]).max() < 1e-6          # the point body does not turn
