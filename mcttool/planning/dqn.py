@@ -4,7 +4,9 @@ Paper settings (paper §IV, ``paper-numbers.json``): two hidden layers, replay b
 gamma = 0.5, epsilon-greedy from eps_max = 1 to eps_min = 0.01 with the per-episode exponential
 decay of eq. (20), ``eps = eps_min + (eps_max - eps_min) exp(-d n_e)``, and a target network
 hard-updated every ``target_update_interval`` steps. SB3's own epsilon schedule is linear in the
-training progress, so :class:`EpisodeEpsilonDecay` (a callback) replaces it with eq. (20).
+training progress, so :class:`mcttool.planning.callbacks.EpisodeEpsilonDecay` (a callback)
+replaces it with eq. (20). stable-baselines3 and torch are imported only when a model is trained
+or loaded, so that the ``mcttool`` command starts fast.
 
 A saved planner is two files: the SB3 zip and a JSON of its training metadata (data fingerprints,
 seed, settings, package versions, observation layout). :meth:`DQNPlanner.load` refuses a zip whose
@@ -26,8 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcttool.planning.env import DepthPlanningEnv, REWARD_MODES, build_observation, observation_names
-from mcttool.planning.problem import PlanningSettings, check_depth, depth_index, next_index
+from mcttool.planning.problem import REWARD_MODES, PlanningSettings, check_depth, depth_index, next_index
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "planner"
 DEFAULT_MODEL = DATA_DIR / "dqn_default.zip"
@@ -123,69 +124,6 @@ def epsilon_at_episode(n_episode, settings: DQNSettings):
     return s.eps_min + (s.eps_max - s.eps_min) * np.exp(-s.eps_decay * np.asarray(n_episode, dtype=float))
 
 
-def _callback_base():
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    return BaseCallback
-
-
-class EpisodeEpsilonDecay(_callback_base()):
-    """Set SB3's exploration rate from the episode count with eq. (20), not SB3's linear schedule.
-
-    SB3 calls ``model.exploration_schedule(progress)`` after every environment step, right after
-    the callbacks; this callback counts finished episodes and installs a schedule that returns
-    eq. (20) of that count.
-    """
-
-    def __init__(self, settings: DQNSettings):
-        super().__init__(verbose=0)
-        self.dqn_settings = settings
-        self.n_episodes = 0
-        self.epsilon_history: list[float] = []
-
-    def _epsilon(self, _progress_remaining: float) -> float:
-        return float(epsilon_at_episode(self.n_episodes, self.dqn_settings))
-
-    def _on_training_start(self) -> None:
-        self.model.exploration_schedule = self._epsilon
-        self.model.exploration_rate = self._epsilon(1.0)
-
-    def _on_step(self) -> bool:
-        dones = self.locals.get("dones")
-        if dones is not None:
-            finished = int(np.sum(dones))
-            if finished:
-                self.n_episodes += finished
-                self.epsilon_history.append(self._epsilon(0.0))
-        return True
-
-
-class _TqdmProgress(_callback_base()):
-    """A tqdm progress bar on stderr (SB3's own needs ``rich``)."""
-
-    def __init__(self, total: int, enabled: bool = True):
-        super().__init__(verbose=0)
-        self.total = int(total)
-        self.enabled = enabled
-        self.bar = None
-
-    def _on_training_start(self) -> None:
-        if self.enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=self.total, desc="plan train", unit="step", file=sys.stderr,
-                            mininterval=1.0)
-
-    def _on_step(self) -> bool:
-        if self.bar is not None:
-            self.bar.update(1)
-        return True
-
-    def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 def package_versions() -> dict:
     """Versions of the packages a model depends on."""
     import gymnasium
@@ -231,6 +169,8 @@ class DQNPlanner:
 
     def action(self, t_s: float, depth_m: float, forecast) -> int:
         """Greedy action of the Q-network (0 rise, 1 hold, 2 sink)."""
+        from mcttool.planning.env import build_observation
+
         obs = build_observation(t_s, depth_m, forecast, self.settings, self._clock_offset_s)
         act, _ = self.model.predict(obs, deterministic=True)
         return int(act)
@@ -247,6 +187,8 @@ class DQNPlanner:
         path = Path(path)
         if path.suffix != ".zip":
             raise ValueError(f"model path {path} must end in .zip")
+        from mcttool.planning.env import observation_names
+
         path.parent.mkdir(parents=True, exist_ok=True)
         # The episode-count schedule belongs to the training run; SB3 rebuilds its own on load.
         self.model.save(path, exclude=["exploration_schedule", "env", "replay_buffer"])
@@ -268,6 +210,8 @@ class DQNPlanner:
             observation layout than the current code builds from its settings.
         """
         from stable_baselines3 import DQN
+
+        from mcttool.planning.env import observation_names
 
         path = Path(path)
         meta_file = metadata_path(path)
@@ -350,6 +294,7 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
             "train_window_s": list(training_window(settings)),
         }
     from mcttool.planning.data import describe_forecasters
+    from mcttool.planning.env import DepthPlanningEnv
 
     forecasters = describe_forecasters(episodes)
     env = DepthPlanningEnv(episodes, settings, reward_mode=dqn.reward_mode,
@@ -371,11 +316,13 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
         device="cpu",
         verbose=0,
     )
+    from mcttool.planning.callbacks import EpisodeEpsilonDecay, TqdmProgress
+
     decay = EpisodeEpsilonDecay(dqn)
     start = time.perf_counter()
     setup = start - setup_start
     model.learn(total_timesteps=dqn.total_timesteps,
-                callback=[decay, _TqdmProgress(dqn.total_timesteps, progress)])
+                callback=[decay, TqdmProgress(dqn.total_timesteps, progress)])
     elapsed = time.perf_counter() - start
     meta = {
         "format": METADATA_FORMAT,

@@ -31,6 +31,7 @@ from mcttool.planning.forecast import CachedForecaster, NoisyTruthForecaster, fo
 from mcttool.planning.problem import (
     ACTION_NAMES,
     HOLD,
+    REWARD_MODES,
     PlanningSettings,
     SpeedField,
     StepTables,
@@ -40,7 +41,6 @@ from mcttool.planning.problem import (
 )
 
 ENV_ID = "mcttool/DepthPlanning-v0"
-REWARD_MODES = ("energy", "paper")
 SPEED_SCALE = 2.0  # m/s
 DSPEED_SCALE = 0.2  # m/s
 OBS_CLIP = 10.0

@@ -132,6 +132,9 @@ class PlanningSettings:
         return make_power_model(self.power_model, self.t_p_h)
 
 
+# Rewards of the environment: net energy of the step, or the paper's eq. (11) indicator.
+REWARD_MODES = ("energy", "paper")
+
 # Actions of the environment and of every planner: Discrete(3), starting at 0 (STYLE §7).
 RISE, HOLD, SINK = 0, 1, 2
 ACTION_NAMES = ("rise", "hold", "sink")
