@@ -158,8 +158,62 @@ def register(sub) -> None:
     add_json_flag(p)
     p.set_defaults(func=_cmd_simulate)
 
+    register_calibrate(sub)
+
     p = sub.add_parser("study", help="the flagship study (now: trim + linearization)")
     p.add_argument("which", nargs="?", default="paper", choices=("paper",))
     add_params_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_study)
+
+
+def _cmd_calibrate(args) -> int:
+    from mcttool.calibrate import calibrate
+    from mcttool.params import save_params
+
+    names = args.names.split(",") if args.names else None
+    res = calibrate(_params(args), names=names, max_nfev=args.max_nfev)
+    meta = {"about": "mcttool calibrate: uncertain parameters fitted to the paper's eigenvalues",
+            "current_m_s": res["current_m_s"], "shear_1_s": res["shear_1_s"],
+            "cost_before": res["cost"]["before"], "cost_after": res["cost"]["after"]}
+    save_params(res["params"], args.out, meta=meta)
+    out = {k: res[k] for k in ("current_m_s", "shear_1_s", "depth_m", "table", "trim", "cost",
+                               "success", "message", "nfev")}
+    out["matching_before"] = res["before"]["matching"]
+    out["matching_after"] = res["after"]["matching"]
+    out["omega_n_max"] = {"before": res["before"]["omega_n_max"],
+                          "after": res["after"]["omega_n_max"]}
+    out["out"] = str(args.out)
+    if args.json:
+        emit_json(out)
+        return 0
+    print(f"operating point: {res['depth_m']:.1f} m in U = {res['current_m_s']:.4f} m/s, "
+          f"dU/dz = {res['shear_1_s']:+.5f} 1/s (closest to the paper's equilibrium)")
+    print(f"{'parameter':<22}{'before':>12}{'after':>12}{'bounds':>22}{'moved':>9}")
+    for t in res["table"]:
+        print(f"{t['name']:<22}{t['before']:>12.5g}{t['after']:>12.5g}"
+              f"{'[' + format(t['lower'], '.4g') + ', ' + format(t['upper'], '.4g') + ']':>22}"
+              f"{t['moved_fraction_of_range']:>+9.1%}")
+    print(f"{'paper eigenvalue':>22}{'before':>10}{'after':>10}  mode")
+    for a, b in zip(res["before"]["matching"], res["after"]["matching"]):
+        pa = complex(*a["paper"])
+        print(f"{pa.real:>10.4f}{pa.imag:+10.4f}i {a['rel_dist']:>9.1%} {b['rel_dist']:>9.1%}  "
+              f"{b['mode']}")
+    tb, ta = res["trim"]["before"], res["trim"]["after"]
+    print("trim moved: " + ", ".join(f"{k} {tb[k]:.4g} -> {ta[k]:.4g}"
+                                     for k in ("x", "y", "theta", "psi", "fill", "p_r")))
+    print(f"cost {res['cost']['before']:.4f} -> {res['cost']['after']:.4f}; wrote {args.out}")
+    return 0
+
+
+def register_calibrate(sub) -> None:
+    """Add ``mcttool calibrate``."""
+    p = sub.add_parser("calibrate", help="fit uncertain parameters to the paper's eigenvalues")
+    p.add_argument("--out", type=Path, default=Path("calibrated.toml"),
+                   help="where to write the calibrated parameter set (TOML)")
+    p.add_argument("--names", default=None,
+                   help="comma-separated subset of the declared uncertain parameters")
+    p.add_argument("--max-nfev", type=int, default=200, help="least-squares budget")
+    add_params_flag(p)
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_calibrate)
