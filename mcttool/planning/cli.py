@@ -39,6 +39,9 @@ def register(subparsers) -> None:
                     help="noisy-truth error at 1 h lead (default: the model's)")
     ev.add_argument("--days", type=str, default=None,
                     help="comma-separated held-out day indices (default 21..28)")
+    ev.add_argument("--power-model", choices=("paper", "pump"), default=None,
+                    help="price every planner with the paper's eqs. (12)-(15) or the pump physics "
+                         "(default: the model's)")
     ev.add_argument("--out", type=Path, default=None,
                     help="folder for evaluation.json, paths.nc and the depth-path figures")
     add_json_flag(ev)
@@ -96,8 +99,11 @@ def _evaluate(args) -> int:
     from mcttool.planning.report import evaluate_default
 
     days = _parse_days(args.days)
+    if args.noise is not None and not 0.0 <= args.noise < 1.0:
+        raise ValueError(f"--noise {args.noise} must be in [0, 1)")
     result = evaluate_default(args.model, days=days, forecaster=args.forecaster, noise_fraction=args.noise,
-                              out_dir=args.out, progress=lambda msg: print(msg, file=sys.stderr))
+                              out_dir=args.out, power_model=args.power_model,
+                              progress=lambda msg: print(msg, file=sys.stderr))
     table = result["planners"]
     print(f"{'planner':<10} {'energy_kWh':>11} {'gain_%':>8} {'oracle_frac':>12} {'pump_kWh':>9}", file=sys.stderr)
     for name, row in table.items():

@@ -9,6 +9,7 @@ from ``paths.nc`` by :func:`plot_paths`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Callable
@@ -41,7 +42,8 @@ def build_planners(dqn: DQNPlanner) -> dict:
 
 def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None = None,
                      noise_fraction: float | None = None, out_dir=None,
-                     progress: Callable[[str], None] | None = None, fields=None) -> dict:
+                     progress: Callable[[str], None] | None = None, fields=None,
+                     power_model: str | None = None) -> dict:
     """Evaluate the planners on held-out days of the shipped fields (both shears).
 
     Parameters
@@ -60,6 +62,9 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
         Receives progress messages.
     fields : dict or None
         ``{shear: SpeedField}``; default the shipped fields.
+    power_model : str or None
+        ``"paper"`` or ``"pump"``: how every planner (and the oracle's optimum) is priced; None
+        uses the model's. The DQN's observation does not depend on it.
 
     Returns
     -------
@@ -75,6 +80,8 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     torch.set_num_threads(1)  # as in training: the GP fit is then the same computation
     say = progress or (lambda _msg: None)
     dqn = DQNPlanner.load(model_path)
+    if power_model is not None and power_model != dqn.settings.power_model:
+        dqn.settings = dataclasses.replace(dqn.settings, power_model=power_model)
     s = dqn.settings
     dqn_meta = dqn.metadata.get("dqn_settings", {})
     kind = forecaster or dqn_meta.get("forecaster", "noisy_truth")
