@@ -20,10 +20,9 @@ import dataclasses
 import json
 import math
 import platform
-import sys
 import time
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

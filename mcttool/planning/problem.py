@@ -36,7 +36,6 @@ from mcttool.power import (
     NetPowerModel,
     PowerSettings,
     SECONDS_PER_HOUR,
-    generated_power_kw,
     make_power_model,
     mean_generated_power_kw,
 )
