@@ -236,3 +236,11 @@ def test_gp_forecaster_is_fitted_on_training_days_and_causal():
     other = current_field_of(SpeedField(f.times_s, f.depths, later)).sel_depth(*observed.depths[[0, -1]])
     fc2 = GPForecaster(gp, other).forecast(2.2 * 86400.0, 7200.0, SMALL.depths, dt_s=3600.0)
     np.testing.assert_allclose(fc.mean, fc2.mean)
+    # The training metadata records the fitted hyperparameters and the GP code it came from.
+    from mcttool.planning.data import describe_forecasters
+    from mcttool.planning.forecast import CachedForecaster
+
+    source = type("Episodes", (), {"fields": [f], "forecasters": [CachedForecaster(GPForecaster(gp, observed))]})
+    (entry,) = describe_forecasters(source)
+    assert entry["kind"] == "gp" and len(entry["gp_source_sha256"]) == 64
+    assert entry["hyperparameters"] == pytest.approx(gp.fit_info["hyperparameters"])

@@ -9,6 +9,8 @@ horizon of a training step reaches into the held-out days.
 from __future__ import annotations
 
 import hashlib
+import inspect
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -99,6 +101,9 @@ def describe_forecasters(episodes) -> list[dict]:
         gp = getattr(inner, "gp", None)
         if gp is not None and hasattr(gp, "fit_info"):
             entry["hyperparameters"] = {k: float(v) for k, v in gp.fit_info.get("hyperparameters", {}).items()}
+            source = inspect.getsourcefile(type(gp))
+            if source:
+                entry["gp_source_sha256"] = hashlib.sha256(Path(source).read_bytes()).hexdigest()
         out.append(entry)
     return out
 
