@@ -525,18 +525,26 @@ def casadi_source(model: PlantModel, blocks: list[Block]) -> str:
 # ---------------------------------------------------------------------------------------------
 def _source_files() -> list[Path]:
     here = Path(__file__).resolve().parent
-    import mcttool.params
     import mcttool.states
-    files = sorted(here.glob("*.py"))
-    return files + [Path(mcttool.params.__file__).resolve(), Path(mcttool.states.__file__).resolve()]
+    files = sorted(f for f in here.glob("*.py") if not f.name.startswith(("fit_", "identify_")))
+    return files + [Path(mcttool.states.__file__).resolve()]
 
 
 def source_hash() -> str:
-    """SHA-256 over the derivation sources and the modules defining the symbol order."""
+    """SHA-256 over the derivation sources, the state module and the parameter *order*.
+
+    Parameter default values are not part of it: they are an input of the generated code, so
+    changing one needs no regeneration. The offline fitting scripts (``fit_*``,
+    ``identify_*``) only produce parameter values and are left out too.
+    """
+    from mcttool.params import STRUCTURAL_FIELDS, Params, param_names
+
     h = hashlib.sha256()
     for f in _source_files():
         h.update(f.name.encode())
         h.update(f.read_bytes())
+    h.update(" ".join(param_names()).encode())
+    h.update(repr({k: Params.__dataclass_fields__[k].default for k in STRUCTURAL_FIELDS}).encode())
     return h.hexdigest()
 
 

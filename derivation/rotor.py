@@ -17,6 +17,17 @@ point; averaging the local momentum loads over the disc (``<dZ^2> = R^2/4 (L_32^
 
 with ``lambda = p_r R / U_n``. ``Q`` uses ``C_P/lambda`` written as ``C_P lambda/(lambda^2 +
 lambda_eps^2)`` so it stays finite when the rotor stops.
+
+Cross-flow. The water velocity across the disc, ``c = v_rel,y + i v_rel,z`` (body frame, complex
+notation), makes the azimuth-averaged blade loads unequal around the disc (advancing and retreating
+blades, the skewed wake): an in-plane force and a moment about the origin. Rotational symmetry of
+the rotor about its shaft (it has a sense of rotation, so not a mirror symmetry) leaves exactly
+one complex coefficient for each, linear in ``c``:
+
+    F_y + i F_z = nu    * 1/2 rho A   U_n * c
+    M_y + i M_z = kappa * 1/2 rho A R U_n * c      (about the body origin)
+
+``nu`` and ``kappa`` are parameters (``rotor_nu_re/im``, ``rotor_kappa_re/im``).
 """
 
 from __future__ import annotations
@@ -48,7 +59,8 @@ def curve(coeffs, lam, P):
 
 
 def rotor_inflow(S, L_IB, L_BI):
-    """Axial inflow ``U_n`` (m/s), its shear across the disc ``sigma`` (1/s), tip-speed ratio."""
+    """Axial inflow ``U_n`` (m/s), its shear across the disc ``sigma`` (1/s), the tip-speed
+    ratio, and the cross-flow components ``v_rel,y``, ``v_rel,z`` at the rotor (m/s)."""
     P = S.P
     r_R = sp.Matrix([P["x_rotor"], 0, 0])
     depth_R = S["z"] + (L_IB * r_R)[2]
@@ -60,13 +72,13 @@ def rotor_inflow(S, L_IB, L_BI):
     sigma = -S["dU_dz"] * (L_BI * current_direction(S))[0]
     eps = P["eps_v"]
     lam = S["p_r"] * P["R_rotor"] * U_n / (U_n**2 + eps**2)
-    return U_n, sigma, lam
+    return U_n, sigma, lam, v_rel[1], v_rel[2]
 
 
 def rotor_loads(S, L_IB, L_BI):
     """Body-frame rotor force and moments, and the shaft torque ``Q`` on the rotor."""
     P = S.P
-    U_n, sigma, lam = rotor_inflow(S, L_IB, L_BI)
+    U_n, sigma, lam, c_y, c_z = rotor_inflow(S, L_IB, L_BI)
     R = P["R_rotor"]
     A = sp.pi * R**2
     dz2 = R**2 / 4 * (L_IB[2, 1]**2 + L_IB[2, 2]**2)
@@ -78,6 +90,12 @@ def rotor_loads(S, L_IB, L_BI):
     thrust = q_dyn * C_T * (U_n * U_abs + sigma**2 * dz2)
     Q = q_dyn * R * C_P * lam / (lam**2 + LAMBDA_EPS**2) * (U_n**2 + 3 * sigma**2 * dz2)
     shear_moment = q_dyn * C_T * 2 * U_n * sigma * R**2 / 4
-    F = sp.Matrix([-thrust, 0, 0])
-    M = sp.Matrix([0, -shear_moment * L_IB[2, 2], shear_moment * L_IB[2, 1]])
+    # cross-flow loads (complex products written out)
+    nu_re, nu_im = P["rotor_nu_re"], P["rotor_nu_im"]
+    ka_re, ka_im = P["rotor_kappa_re"], P["rotor_kappa_im"]
+    q_f = q_dyn * U_n
+    q_m = q_dyn * R * U_n
+    F = sp.Matrix([-thrust, q_f * (nu_re * c_y - nu_im * c_z), q_f * (nu_im * c_y + nu_re * c_z)])
+    M = sp.Matrix([0, -shear_moment * L_IB[2, 2] + q_m * (ka_re * c_y - ka_im * c_z),
+                   shear_moment * L_IB[2, 1] + q_m * (ka_im * c_y + ka_re * c_z)])
     return {"F": F, "M": M, "Q": Q, "lambda": lam, "U_n": U_n, "C_T": C_T, "C_P": C_P}

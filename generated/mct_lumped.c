@@ -47,9 +47,9 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w3 = 2*w2;
     const double w4 = u[1]*w2;
     const double w5 = u[0]*w2;
-    const double w6 = p[78]*w3;
-    const double w7 = p[78]*w4;
-    const double w8 = p[78]*w5;
+    const double w6 = p[82]*w3;
+    const double w7 = p[82]*w4;
+    const double w8 = p[82]*w5;
     const double w9 = w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8;
     const double w10 = p[6]*w0;
     const double w11 = p[25]*w3;
@@ -66,8 +66,8 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w22 = p[15]*w1;
     const double w23 = p[24]*w4;
     const double w24 = p[23]*w5;
-    const double w25 = p[78]*w19;
-    const double w26 = p[78]*w20;
+    const double w25 = p[82]*w19;
+    const double w26 = p[82]*w20;
     const double w27 = p[24]*w7;
     const double w28 = p[23]*w8;
     const double w29 = w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28;
@@ -89,10 +89,10 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w45 = p[24]*w15;
     const double w46 = p[23]*w16;
     const double w47 = p[1]*p[22]*p[23]*p[25]*u[0] + p[1]*p[22]*p[24]*p[25]*u[1] - w40 - w41 - w42 + w43 + w44 - w45 - w46;
-    const double w48 = (p[79]*p[79]);
-    const double w49 = p[20]*p[79];
+    const double w48 = (p[83]*p[83]);
+    const double w49 = p[20]*p[83];
     const double w50 = p[17]*p[21];
-    const double w51 = p[79]*w50;
+    const double w51 = p[83]*w50;
     const double w52 = p[10]*p[21];
     const double w53 = p[18]*p[21];
     const double w54 = (p[24]*p[24]);
@@ -101,14 +101,14 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w57 = w2*w56;
     const double w58 = w4*w54;
     const double w59 = w5*w56;
-    const double w60 = p[78]*w55;
-    const double w61 = p[78]*w57;
+    const double w60 = p[82]*w55;
+    const double w61 = p[82]*w57;
     const double w62 = w54*w7;
     const double w63 = w56*w8;
     const double w64 = w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63;
     const double w65 = p[11]*p[21];
     const double w66 = p[19]*p[21];
-    const double w67 = p[78]*w2;
+    const double w67 = p[82]*w2;
     const double w68 = -w2 + w67;
     const double w69 = -p[25]*w2 + p[25]*w67;
     const double w70 = -w69;
@@ -123,7 +123,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w79 = -w55 + w60;
     const double w80 = -x[34];
     const double w81 = -x[2];
-    const double w82 = -p[69]*x[5] - w81;
+    const double w82 = -p[73]*x[5] - w81;
     const double w83 = sin(x[10]);
     const double w84 = sin(x[12]);
     const double w85 = w83*w84;
@@ -134,25 +134,25 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w90 = w85 + w86*w89;
     const double w91 = w83*w88;
     const double w92 = -w84*w87 + w86*w91;
-    const double w93 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double w94 = p[70]*x[5] + x[0];
+    const double w93 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w94 = p[74]*x[5] + x[0];
     const double w95 = cos(x[11]);
     const double w96 = w94*w95;
     const double w97 = w82*w90 + w88*w96 + w92*w93;
     const double w98 = w80 + w97;
-    const double w99 = (1.0/p[62]);
-    const double w100 = p[75]*w99;
-    const double w101 = 1 - p[75];
+    const double w99 = (1.0/p[66]);
+    const double w100 = p[79]*w99;
+    const double w101 = 1 - p[79];
     const double w102 = 5*w101*w99;
-    const double w103 = p[68]*w100 + p[68]*w102;
-    const double w104 = p[75]*w103;
+    const double w103 = p[72]*w100 + p[72]*w102;
+    const double w104 = p[79]*w103;
     const double w105 = -x[22];
-    const double w106 = p[69]*w95;
-    const double w107 = p[70]*w90 + w105 + w106*w88 + x[7];
+    const double w106 = p[73]*w95;
+    const double w107 = p[74]*w90 + w105 + w106*w88 + x[7];
     const double w108 = -x[23];
     const double w109 = w84*w86*w87 - w91;
-    const double w110 = p[70]*w109 + w106*w84 + w108 + x[8];
-    const double w111 = p[69]*w86 - p[70]*w87*w95;
+    const double w110 = p[74]*w109 + w106*w84 + w108 + x[8];
+    const double w111 = p[73]*w86 - p[74]*w87*w95;
     const double w112 = -x[9];
     const double w113 = w112 + x[24];
     const double w114 = -w111 - w113;
@@ -169,9 +169,9 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w125 = w101*w103;
     const double w126 = w125*(w117*w98 + w121*w122 + w124*(-w123 + w82*w87*w95 + w83*w93*w95 - x[36]));
     const double w127 = -w104*w98 - w126;
-    const double w128 = (1.0/5.0)*p[62];
+    const double w128 = (1.0/5.0)*p[66];
     const double w129 = -w115 + w128;
-    const double w130 = p[66]*w100 + p[66]*w102;
+    const double w130 = p[70]*w100 + p[70]*w102;
     const double w131 = ((w129 < 0) ? (
    -w129*w130
 )
@@ -179,7 +179,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
    0
 ));
     const double w132 = w124*w131;
-    const double w133 = p[0]*(p[64] - p[65]);
+    const double w133 = p[0]*(p[68] - p[69]);
     const double w134 = w87*w95;
     const double w135 = w83*w95;
     const double w136 = -w123 + w134*w82 + w135*w93;
@@ -191,7 +191,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w142 = w117*w139 + w122*w141 + w124*w136;
     const double w143 = w124*w142;
     const double w144 = w136 - w143;
-    const double w145 = (p[72]*p[72]);
+    const double w145 = (p[76]*p[76]);
     const double w146 = w117*w142;
     const double w147 = w139 - w146;
     const double w148 = w122*w142;
@@ -199,8 +199,8 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w150 = (w144*w144) + w145 + (w147*w147) + (w149*w149);
     const double w151 = sqrt(w150);
     const double w152 = (1.0/4.0)*p[1];
-    const double w153 = p[62]*p[63]*p[67];
-    const double w154 = p[75]*w153;
+    const double w153 = p[66]*p[67]*p[71];
+    const double w154 = p[79]*w153;
     const double w155 = (1.0/20.0)*p[1]*w153;
     const double w156 = w101*w155;
     const double w157 = -w152*w154 - w156;
@@ -214,7 +214,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w165 = M_PI*w152;
     const double w166 = w154*w165 + M_PI*w156;
     const double w167 = w158*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/w162;
-    const double w168 = (1.0/10.0)*p[62]*w133 + w124*w127 - w132 - w143*w167 + w144*w164;
+    const double w168 = (1.0/10.0)*p[66]*w133 + w124*w127 - w132 - w143*w167 + w144*w164;
     const double w169 = w117*w131;
     const double w170 = w117*w127 - w146*w167 + w147*w164 - w169;
     const double w171 = w88*w95;
@@ -222,28 +222,28 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w173 = w122*w127 - w148*w167 + w149*w164 - w172;
     const double w174 = w84*w95;
     const double w175 = -w168*w86 + w170*w171 + w173*w174;
-    const double w176 = e[0] + e[1]*(-p[51]*w86 + p[52]*w87*w95);
+    const double w176 = e[0] + e[1]*(-p[55]*w86 + p[56]*w87*w95);
     const double w177 = w138*w176;
     const double w178 = w140*w176;
-    const double w179 = p[52]*x[5] + x[0];
+    const double w179 = p[56]*x[5] + x[0];
     const double w180 = -w171*w177 - w174*w178 + w179;
-    const double w181 = -p[51]*x[5] - w109*w178 - w177*w90 - w81;
+    const double w181 = -p[55]*x[5] - w109*w178 - w177*w90 - w81;
     const double w182 = -x[1];
-    const double w183 = p[52]*x[3] + w182;
-    const double w184 = p[51]*x[6] - w119*w178 - w177*w92 - w183;
+    const double w183 = p[56]*x[3] + w182;
+    const double w184 = p[55]*x[6] - w119*w178 - w177*w92 - w183;
     const double w185 = sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
-    const double w186 = (1.0/3.0)*p[74];
-    const double w187 = M_PI*(p[50]*p[50]);
-    const double w188 = 2.0/15.0 - 2.0/15.0*p[74];
+    const double w186 = (1.0/3.0)*p[78];
+    const double w187 = M_PI*(p[54]*p[54]);
+    const double w188 = 2.0/15.0 - 2.0/15.0*p[78];
     const double w189 = (1.0/4.0)*w187;
     const double w190 = (1.0/2.0)*p[1];
-    const double w191 = p[61]*w190;
-    const double w192 = p[53]*w191;
+    const double w191 = p[65]*w190;
+    const double w192 = p[57]*w191;
     const double w193 = w192*(w186*w187 + w188*w189);
     const double w194 = w180*w185*w193;
-    const double w195 = (1.0/2.0)*p[49];
-    const double w196 = p[51] + w195;
-    const double w197 = p[52]*w134;
+    const double w195 = (1.0/2.0)*p[53];
+    const double w196 = p[55] + w195;
+    const double w197 = p[56]*w134;
     const double w198 = e[0] + e[1]*(-w196*w86 + w197);
     const double w199 = w138*w198;
     const double w200 = w140*w198;
@@ -251,12 +251,12 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w202 = -w109*w200 - w196*x[5] - w199*w90 - w81;
     const double w203 = -w119*w200 - w183 + w196*x[6] - w199*w92;
     const double w204 = sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
-    const double w205 = 1.0/30.0 - 1.0/30.0*p[74];
-    const double w206 = p[74]*w187;
+    const double w205 = 1.0/30.0 - 1.0/30.0*p[78];
+    const double w206 = p[78]*w187;
     const double w207 = w192*(w189*w205 + (1.0/12.0)*w206);
     const double w208 = w201*w204*w207;
-    const double w209 = -p[51];
-    const double w210 = (3.0/10.0)*p[49];
+    const double w209 = -p[55];
+    const double w210 = (3.0/10.0)*p[53];
     const double w211 = -w209 - w210;
     const double w212 = e[0] + e[1]*(w197 - w211*w86);
     const double w213 = w138*w212;
@@ -265,10 +265,10 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w216 = -w109*w214 - w211*x[5] - w213*w90 - w81;
     const double w217 = -w119*w214 - w183 + w211*x[6] - w213*w92;
     const double w218 = sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
-    const double w219 = 1.0/15.0 - 1.0/15.0*p[74];
+    const double w219 = 1.0/15.0 - 1.0/15.0*p[78];
     const double w220 = w192*(w189*w219 + (1.0/6.0)*w206);
     const double w221 = w215*w218*w220;
-    const double w222 = (2.0/5.0)*p[49];
+    const double w222 = (2.0/5.0)*p[53];
     const double w223 = -w209 - w222;
     const double w224 = e[0] + e[1]*(w197 - w223*w86);
     const double w225 = w138*w224;
@@ -287,7 +287,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w238 = -w119*w235 - w183 + w232*x[6] - w234*w92;
     const double w239 = sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double w240 = w207*w236*w239;
-    const double w241 = (1.0/5.0)*p[49];
+    const double w241 = (1.0/5.0)*p[53];
     const double w242 = -w209 - w241;
     const double w243 = e[0] + e[1]*(w197 - w242*w86);
     const double w244 = w138*w243;
@@ -297,7 +297,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w248 = -w119*w245 - w183 + w242*x[6] - w244*w92;
     const double w249 = sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double w250 = w193*w246*w249;
-    const double w251 = (1.0/10.0)*p[49];
+    const double w251 = (1.0/10.0)*p[53];
     const double w252 = -w209 - w251;
     const double w253 = e[0] + e[1]*(w197 - w252*w86);
     const double w254 = w138*w253;
@@ -307,7 +307,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w258 = -w119*w255 - w183 + w252*x[6] - w254*w92;
     const double w259 = sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double w260 = w220*w256*w259;
-    const double w261 = p[51] + w241;
+    const double w261 = p[55] + w241;
     const double w262 = e[0] + e[1]*(w197 - w261*w86);
     const double w263 = w138*w262;
     const double w264 = w140*w262;
@@ -316,7 +316,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w267 = -w119*w264 - w183 + w261*x[6] - w263*w92;
     const double w268 = sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double w269 = w193*w265*w268;
-    const double w270 = p[51] + w251;
+    const double w270 = p[55] + w251;
     const double w271 = e[0] + e[1]*(w197 - w270*w86);
     const double w272 = w138*w271;
     const double w273 = w140*w271;
@@ -325,7 +325,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w276 = -w119*w273 - w183 + w270*x[6] - w272*w92;
     const double w277 = sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double w278 = w220*w274*w277;
-    const double w279 = p[51] + w222;
+    const double w279 = p[55] + w222;
     const double w280 = e[0] + e[1]*(w197 - w279*w86);
     const double w281 = w138*w280;
     const double w282 = w140*w280;
@@ -334,7 +334,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w285 = -w119*w282 - w183 + w279*x[6] - w281*w92;
     const double w286 = sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double w287 = w193*w283*w286;
-    const double w288 = p[51] + w210;
+    const double w288 = p[55] + w210;
     const double w289 = e[0] + e[1]*(w197 - w288*w86);
     const double w290 = w138*w289;
     const double w291 = w140*w289;
@@ -343,24 +343,24 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w294 = -w119*w291 - w183 + w288*x[6] - w290*w92;
     const double w295 = sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double w296 = w220*w292*w295;
-    const double w297 = e[0] + e[1]*(-p[57]*w86 + p[58]*w87*w95);
+    const double w297 = e[0] + e[1]*(-p[61]*w86 + p[62]*w87*w95);
     const double w298 = w138*w297;
     const double w299 = w140*w297;
-    const double w300 = p[58]*x[5] + x[0];
+    const double w300 = p[62]*x[5] + x[0];
     const double w301 = -w171*w298 - w174*w299 + w300;
-    const double w302 = -p[57]*x[5] - w109*w299 - w298*w90 - w81;
-    const double w303 = p[58]*x[3] + w182;
-    const double w304 = p[57]*x[6] - w119*w299 - w298*w92 - w303;
+    const double w302 = -p[61]*x[5] - w109*w299 - w298*w90 - w81;
+    const double w303 = p[62]*x[3] + w182;
+    const double w304 = p[61]*x[6] - w119*w299 - w298*w92 - w303;
     const double w305 = sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
-    const double w306 = M_PI*(p[56]*p[56]);
+    const double w306 = M_PI*(p[60]*p[60]);
     const double w307 = (1.0/4.0)*w306;
-    const double w308 = p[74]*w306;
-    const double w309 = p[59]*w191;
+    const double w308 = p[78]*w306;
+    const double w309 = p[63]*w191;
     const double w310 = w309*(w188*w307 + (1.0/33.0)*w308);
     const double w311 = w301*w305*w310;
-    const double w312 = (1.0/2.0)*p[55];
-    const double w313 = p[57] + w312;
-    const double w314 = p[58]*w134;
+    const double w312 = (1.0/2.0)*p[59];
+    const double w313 = p[61] + w312;
+    const double w314 = p[62]*w134;
     const double w315 = e[0] + e[1]*(-w313*w86 + w314);
     const double w316 = w138*w315;
     const double w317 = w140*w315;
@@ -370,8 +370,8 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w321 = sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double w322 = w309*(w205*w307 + (1.0/132.0)*w308);
     const double w323 = w318*w321*w322;
-    const double w324 = -p[57];
-    const double w325 = (3.0/10.0)*p[55];
+    const double w324 = -p[61];
+    const double w325 = (3.0/10.0)*p[59];
     const double w326 = -w324 - w325;
     const double w327 = e[0] + e[1]*(w314 - w326*w86);
     const double w328 = w138*w327;
@@ -382,7 +382,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w333 = sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double w334 = w309*(w219*w307 + (1.0/66.0)*w308);
     const double w335 = w330*w333*w334;
-    const double w336 = (2.0/5.0)*p[55];
+    const double w336 = (2.0/5.0)*p[59];
     const double w337 = -w324 - w336;
     const double w338 = e[0] + e[1]*(w314 - w337*w86);
     const double w339 = w138*w338;
@@ -401,7 +401,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w352 = -w119*w349 - w303 + w346*x[6] - w348*w92;
     const double w353 = sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double w354 = w322*w350*w353;
-    const double w355 = (1.0/5.0)*p[55];
+    const double w355 = (1.0/5.0)*p[59];
     const double w356 = -w324 - w355;
     const double w357 = e[0] + e[1]*(w314 - w356*w86);
     const double w358 = w138*w357;
@@ -411,7 +411,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w362 = -w119*w359 - w303 + w356*x[6] - w358*w92;
     const double w363 = sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double w364 = w310*w360*w363;
-    const double w365 = (1.0/10.0)*p[55];
+    const double w365 = (1.0/10.0)*p[59];
     const double w366 = -w324 - w365;
     const double w367 = e[0] + e[1]*(w314 - w366*w86);
     const double w368 = w138*w367;
@@ -421,7 +421,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w372 = -w119*w369 - w303 + w366*x[6] - w368*w92;
     const double w373 = sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double w374 = w334*w370*w373;
-    const double w375 = p[57] + w355;
+    const double w375 = p[61] + w355;
     const double w376 = e[0] + e[1]*(w314 - w375*w86);
     const double w377 = w138*w376;
     const double w378 = w140*w376;
@@ -430,7 +430,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w381 = -w119*w378 - w303 + w375*x[6] - w377*w92;
     const double w382 = sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double w383 = w310*w379*w382;
-    const double w384 = p[57] + w365;
+    const double w384 = p[61] + w365;
     const double w385 = e[0] + e[1]*(w314 - w384*w86);
     const double w386 = w138*w385;
     const double w387 = w140*w385;
@@ -439,7 +439,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w390 = -w119*w387 - w303 + w384*x[6] - w386*w92;
     const double w391 = sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double w392 = w334*w388*w391;
-    const double w393 = p[57] + w336;
+    const double w393 = p[61] + w336;
     const double w394 = e[0] + e[1]*(w314 - w393*w86);
     const double w395 = w138*w394;
     const double w396 = w140*w394;
@@ -448,7 +448,7 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w399 = -w119*w396 - w303 + w393*x[6] - w395*w92;
     const double w400 = sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double w401 = w310*w397*w400;
-    const double w402 = p[57] + w325;
+    const double w402 = p[61] + w325;
     const double w403 = e[0] + e[1]*(w314 - w402*w86);
     const double w404 = w138*w403;
     const double w405 = w140*w403;
@@ -468,491 +468,499 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w419 = x[1]*x[6];
     const double w420 = x[2]*x[5];
     const double w421 = x[3]*x[6];
-    const double w422 = (p[26]*p[26]);
-    const double w423 = e[0] - e[1]*p[27]*w86;
-    const double w424 = w138*w171;
-    const double w425 = w140*w174;
-    const double w426 = -w423*w424 - w423*w425 + x[0];
-    const double w427 = (w426*w426);
-    const double w428 = w145 + w427;
-    const double w429 = w424 + w425;
+    const double w422 = e[0] - e[1]*p[27]*w86;
+    const double w423 = w138*w171;
+    const double w424 = w140*w174;
+    const double w425 = -w422*w423 - w422*w424 + x[0];
+    const double w426 = (w425*w425);
+    const double w427 = w145 + w426;
+    const double w428 = (p[26]*p[26]);
+    const double w429 = w423 + w424;
     const double w430 = (w95*w95);
-    const double w431 = (e[1]*e[1])*w422*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
-    const double w432 = M_PI*p[82]*w190;
-    const double w433 = (1.0/p[31]);
-    const double w434 = -p[30] + p[32];
-    const double w435 = w433*w434;
-    const double w436 = w426*x[4]/w428;
-    const double w437 = p[26]*w436;
-    const double w438 = -p[30] + w437;
-    const double w439 = -w433*w438;
-    const double w440 = -w435 - w439;
-    const double w441 = 2*p[43];
-    const double w442 = (w434*w434);
-    const double w443 = (1.0/(p[31]*p[31]));
-    const double w444 = 3*w443;
-    const double w445 = p[44]*w444;
-    const double w446 = (w434*w434*w434);
-    const double w447 = (1.0/(p[31]*p[31]*p[31]));
-    const double w448 = 4*w447;
-    const double w449 = p[45]*w448;
-    const double w450 = (w434*w434*w434*w434);
-    const double w451 = (1.0/(p[31]*p[31]*p[31]*p[31]));
-    const double w452 = 5*w451;
-    const double w453 = p[46]*w452;
-    const double w454 = pow(w434, 5);
-    const double w455 = pow(p[31], -5);
-    const double w456 = 6*w455;
-    const double w457 = p[47]*w456;
-    const double w458 = p[43]*w443;
-    const double w459 = p[44]*w447;
-    const double w460 = p[45]*w451;
-    const double w461 = p[46]*w455;
-    const double w462 = pow(w434, 6);
-    const double w463 = pow(p[31], -6);
-    const double w464 = p[47]*w463;
-    const double w465 = p[32] > w437;
-    const double w466 = -p[30] + p[33];
-    const double w467 = w433*w466;
-    const double w468 = -w439 - w467;
-    const double w469 = (w466*w466);
-    const double w470 = (w466*w466*w466);
-    const double w471 = (w466*w466*w466*w466);
-    const double w472 = pow(w466, 5);
-    const double w473 = pow(w466, 6);
-    const double w474 = p[33] < w437;
-    const double w475 = w433*w438;
-    const double w476 = (w438*w438);
-    const double w477 = (w438*w438*w438);
-    const double w478 = (w438*w438*w438*w438);
-    const double w479 = pow(w438, 5);
-    const double w480 = pow(w438, 6);
-    const double w481 = p[28]*((w465) ? (
-   p[41] + p[42]*w435 + w440*(p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457) + w442*w458 + w446*w459 + w450*w460 + w454*w461 + w462*w464
+    const double w431 = (e[1]*e[1])*w428*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
+    const double w432 = M_PI*w190;
+    const double w433 = p[86]*w428;
+    const double w434 = (1.0/p[31]);
+    const double w435 = -p[30] + p[32];
+    const double w436 = w434*w435;
+    const double w437 = w425*x[4]/w427;
+    const double w438 = p[26]*w437;
+    const double w439 = -p[30] + w438;
+    const double w440 = -w434*w439;
+    const double w441 = -w436 - w440;
+    const double w442 = 2*p[43];
+    const double w443 = (w435*w435);
+    const double w444 = (1.0/(p[31]*p[31]));
+    const double w445 = 3*w444;
+    const double w446 = p[44]*w445;
+    const double w447 = (w435*w435*w435);
+    const double w448 = (1.0/(p[31]*p[31]*p[31]));
+    const double w449 = 4*w448;
+    const double w450 = p[45]*w449;
+    const double w451 = (w435*w435*w435*w435);
+    const double w452 = (1.0/(p[31]*p[31]*p[31]*p[31]));
+    const double w453 = 5*w452;
+    const double w454 = p[46]*w453;
+    const double w455 = pow(w435, 5);
+    const double w456 = pow(p[31], -5);
+    const double w457 = 6*w456;
+    const double w458 = p[47]*w457;
+    const double w459 = p[43]*w444;
+    const double w460 = p[44]*w448;
+    const double w461 = p[45]*w452;
+    const double w462 = p[46]*w456;
+    const double w463 = pow(w435, 6);
+    const double w464 = pow(p[31], -6);
+    const double w465 = p[47]*w464;
+    const double w466 = p[32] > w438;
+    const double w467 = -p[30] + p[33];
+    const double w468 = w434*w467;
+    const double w469 = -w440 - w468;
+    const double w470 = (w467*w467);
+    const double w471 = (w467*w467*w467);
+    const double w472 = (w467*w467*w467*w467);
+    const double w473 = pow(w467, 5);
+    const double w474 = pow(w467, 6);
+    const double w475 = p[33] < w438;
+    const double w476 = w434*w439;
+    const double w477 = (w439*w439);
+    const double w478 = (w439*w439*w439);
+    const double w479 = (w439*w439*w439*w439);
+    const double w480 = pow(w439, 5);
+    const double w481 = pow(w439, 6);
+    const double w482 = p[28]*((w466) ? (
+   p[41] + p[42]*w436 + w441*(p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458) + w443*w459 + w447*w460 + w451*w461 + w455*w462 + w463*w465
 )
-: ((w474) ? (
-   p[41] + p[42]*w467 + w458*w469 + w459*w470 + w460*w471 + w461*w472 + w464*w473 + w468*(p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472)
+: ((w475) ? (
+   p[41] + p[42]*w468 + w459*w470 + w460*w471 + w461*w472 + w462*w473 + w465*w474 + w469*(p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473)
 )
 : (
-   p[41] + p[42]*w475 + w458*w476 + w459*w477 + w460*w478 + w461*w479 + w464*w480
+   p[41] + p[42]*w476 + w459*w477 + w460*w478 + w461*w479 + w462*w480 + w465*w481
 )));
-    const double w482 = w119*w173 + w135*w168 + w170*w92;
-    const double w483 = 4.0/3.0 - 4.0/3.0*p[74];
-    const double w484 = p[50]*w251;
-    const double w485 = (4.0/33.0)*p[74];
-    const double w486 = p[49]*p[50];
-    const double w487 = p[54]*w191;
-    const double w488 = w487*(w483*w484 + w485*w486);
-    const double w489 = w185*w488;
-    const double w490 = w184*w489;
-    const double w491 = 1.0/3.0 - w186;
-    const double w492 = p[74]*w486;
-    const double w493 = w487*(w484*w491 + (1.0/33.0)*w492);
-    const double w494 = w204*w493;
-    const double w495 = w203*w494;
-    const double w496 = 2.0/3.0 - 2.0/3.0*p[74];
-    const double w497 = w487*(w484*w496 + (2.0/33.0)*w492);
-    const double w498 = w218*w497;
-    const double w499 = w217*w498;
-    const double w500 = w230*w488;
-    const double w501 = w229*w500;
-    const double w502 = w239*w493;
-    const double w503 = w238*w502;
-    const double w504 = w249*w488;
-    const double w505 = w248*w504;
-    const double w506 = w259*w497;
-    const double w507 = w258*w506;
-    const double w508 = w268*w488;
-    const double w509 = w267*w508;
-    const double w510 = w277*w497;
-    const double w511 = w276*w510;
-    const double w512 = w286*w488;
-    const double w513 = w285*w512;
-    const double w514 = w295*w497;
-    const double w515 = w294*w514;
-    const double w516 = p[56]*w365;
-    const double w517 = p[55]*p[56];
-    const double w518 = p[60]*w191;
-    const double w519 = w518*(w483*w516 + w485*w517);
-    const double w520 = w305*w519;
-    const double w521 = w304*w520;
-    const double w522 = p[74]*w517;
-    const double w523 = w518*(w491*w516 + (1.0/33.0)*w522);
-    const double w524 = w321*w523;
-    const double w525 = w320*w524;
-    const double w526 = w518*(w496*w516 + (2.0/33.0)*w522);
-    const double w527 = w333*w526;
-    const double w528 = w332*w527;
-    const double w529 = w344*w519;
-    const double w530 = w343*w529;
-    const double w531 = w353*w523;
-    const double w532 = w352*w531;
-    const double w533 = w363*w519;
-    const double w534 = w362*w533;
-    const double w535 = w373*w526;
-    const double w536 = w372*w535;
-    const double w537 = w382*w519;
-    const double w538 = w381*w537;
-    const double w539 = w391*w526;
-    const double w540 = w390*w539;
-    const double w541 = w400*w519;
-    const double w542 = w399*w541;
-    const double w543 = w409*w526;
-    const double w544 = w408*w543;
-    const double w545 = p[0]*w135;
-    const double w546 = p[4]*w545;
-    const double w547 = p[14]*w545;
-    const double w548 = w4*w545;
-    const double w549 = w5*w545;
-    const double w550 = x[0]*x[6];
+    const double w483 = p[85]*(w119*w173 + w135*w168 + w170*w92);
+    const double w484 = 4.0/3.0 - 4.0/3.0*p[78];
+    const double w485 = p[54]*w251;
+    const double w486 = (4.0/33.0)*p[78];
+    const double w487 = p[53]*p[54];
+    const double w488 = p[58]*w191;
+    const double w489 = w488*(w484*w485 + w486*w487);
+    const double w490 = w185*w489;
+    const double w491 = w184*w490;
+    const double w492 = 1.0/3.0 - w186;
+    const double w493 = p[78]*w487;
+    const double w494 = w488*(w485*w492 + (1.0/33.0)*w493);
+    const double w495 = w204*w494;
+    const double w496 = w203*w495;
+    const double w497 = 2.0/3.0 - 2.0/3.0*p[78];
+    const double w498 = w488*(w485*w497 + (2.0/33.0)*w493);
+    const double w499 = w218*w498;
+    const double w500 = w217*w499;
+    const double w501 = w230*w489;
+    const double w502 = w229*w501;
+    const double w503 = w239*w494;
+    const double w504 = w238*w503;
+    const double w505 = w249*w489;
+    const double w506 = w248*w505;
+    const double w507 = w259*w498;
+    const double w508 = w258*w507;
+    const double w509 = w268*w489;
+    const double w510 = w267*w509;
+    const double w511 = w277*w498;
+    const double w512 = w276*w511;
+    const double w513 = w286*w489;
+    const double w514 = w285*w513;
+    const double w515 = w295*w498;
+    const double w516 = w294*w515;
+    const double w517 = p[60]*w365;
+    const double w518 = p[59]*p[60];
+    const double w519 = p[64]*w191;
+    const double w520 = w519*(w484*w517 + w486*w518);
+    const double w521 = w305*w520;
+    const double w522 = w304*w521;
+    const double w523 = p[78]*w518;
+    const double w524 = w519*(w492*w517 + (1.0/33.0)*w523);
+    const double w525 = w321*w524;
+    const double w526 = w320*w525;
+    const double w527 = w519*(w497*w517 + (2.0/33.0)*w523);
+    const double w528 = w333*w527;
+    const double w529 = w332*w528;
+    const double w530 = w344*w520;
+    const double w531 = w343*w530;
+    const double w532 = w353*w524;
+    const double w533 = w352*w532;
+    const double w534 = w363*w520;
+    const double w535 = w362*w534;
+    const double w536 = w373*w527;
+    const double w537 = w372*w536;
+    const double w538 = w382*w520;
+    const double w539 = w381*w538;
+    const double w540 = w391*w527;
+    const double w541 = w390*w540;
+    const double w542 = w400*w520;
+    const double w543 = w399*w542;
+    const double w544 = w409*w527;
+    const double w545 = w408*w544;
+    const double w546 = p[0]*w135;
+    const double w547 = p[4]*w546;
+    const double w548 = p[14]*w546;
+    const double w549 = w4*w546;
+    const double w550 = w5*w546;
     const double w551 = x[2]*x[3];
-    const double w552 = x[3]*x[5];
-    const double w553 = x[5]*x[6];
-    const double w554 = p[76]*x[4];
-    const double w555 = w554*x[5];
-    const double w556 = w109*w173 + w134*w168 + w170*w90;
-    const double w557 = w181*w489;
-    const double w558 = w202*w494;
-    const double w559 = w216*w498;
-    const double w560 = w228*w500;
-    const double w561 = w237*w502;
-    const double w562 = w247*w504;
-    const double w563 = w257*w506;
-    const double w564 = w266*w508;
-    const double w565 = w275*w510;
-    const double w566 = w284*w512;
-    const double w567 = w293*w514;
-    const double w568 = w302*w520;
-    const double w569 = w319*w524;
-    const double w570 = w331*w527;
-    const double w571 = w342*w529;
-    const double w572 = w351*w531;
-    const double w573 = w361*w533;
-    const double w574 = w371*w535;
-    const double w575 = w380*w537;
-    const double w576 = w389*w539;
-    const double w577 = w398*w541;
-    const double w578 = w407*w543;
-    const double w579 = p[0]*w134;
-    const double w580 = p[4]*w579;
-    const double w581 = p[14]*w579;
-    const double w582 = w4*w579;
-    const double w583 = w5*w579;
-    const double w584 = x[0]*x[5];
-    const double w585 = (x[3]*x[3]);
-    const double w586 = x[1]*x[3];
-    const double w587 = w1*w586;
-    const double w588 = w22*w421;
-    const double w589 = w554*x[6];
-    const double w590 = p[73]/(p[13] + p[3]);
-    const double w591 = p[6]*w590;
-    const double w592 = p[3]*w591;
-    const double w593 = p[8] - w592;
-    const double w594 = p[6] - w592;
-    const double w595 = p[3]*w545;
-    const double w596 = p[25] - w592;
-    const double w597 = p[81]*w482;
-    const double w598 = p[24]*w12;
-    const double w599 = p[23]*w13;
-    const double w600 = p[13]*w591;
-    const double w601 = (p[26]*p[26]*p[26]*p[26]);
-    const double w602 = 2*p[36];
-    const double w603 = p[37]*w444;
-    const double w604 = p[38]*w448;
-    const double w605 = p[39]*w452;
-    const double w606 = p[40]*w456;
-    const double w607 = p[36]*w443;
-    const double w608 = p[37]*w447;
-    const double w609 = p[38]*w451;
-    const double w610 = p[39]*w455;
-    const double w611 = p[40]*w463;
-    const double w612 = w590*(p[13]*p[15] + p[3]*p[5]);
-    const double w613 = p[7] - w612;
-    const double w614 = p[16] - w612;
-    const double w615 = p[5] - w612;
-    const double w616 = p[15] - w612;
-    const double w617 = p[24] - w612;
-    const double w618 = p[23] - w612;
-    const double w619 = p[20]*x[4];
-    const double w620 = w421*w66;
-    const double w621 = w49*x[4];
-    const double w622 = w22*w586;
-    const double w623 = w51*x[4];
-    const double w624 = w22*w554;
-    const double w625 = e[1]*p[82]*w165*w426*w429*w481*w601;
-    const double w626 = w53*w552;
-    const double w627 = w22*w551;
-    const double w628 = tan(x[11]);
-    const double w629 = w83*x[5];
-    const double w630 = w87*x[6];
-    const double w631 = (1.0/w95);
-    const double w632 = (1.0/((2.0/5.0)*p[64]*p[75] + w101*w128*((p[63]*p[63])*w165 + p[64])));
-    const double w633 = -x[13] + x[16];
-    const double w634 = -x[14] + x[17];
-    const double w635 = -x[15] + x[18];
-    const double w636 = sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double w637 = (1.0/w636);
-    const double w638 = w635*w637;
-    const double w639 = e[0] + e[1]*(w112 + x[15]);
-    const double w640 = w138*w639;
-    const double w641 = -w640 + x[25];
-    const double w642 = w633*w637;
-    const double w643 = w140*w639;
-    const double w644 = -w643 + x[26];
-    const double w645 = w634*w637;
-    const double w646 = w638*x[27] + w641*w642 + w644*w645;
-    const double w647 = w642*w646;
-    const double w648 = w640 - x[25];
-    const double w649 = -w647 - w648;
-    const double w650 = w638*w646;
-    const double w651 = -w650 + x[27];
-    const double w652 = w645*w646;
-    const double w653 = w643 - x[26];
-    const double w654 = -w652 - w653;
-    const double w655 = w145 + (w649*w649) + (w651*w651) + (w654*w654);
-    const double w656 = sqrt(w655);
-    const double w657 = w145 + (w641*w641) + (w644*w644) + (x[27]*x[27]);
-    const double w658 = (1.0/w657);
-    const double w659 = pow(w657, -1.0/2.0);
-    const double w660 = w145 + (w646*w646);
-    const double w661 = sqrt(w660);
-    const double w662 = (1.0/10.0)*w659;
-    const double w663 = (2.0/5.0)*w658;
-    const double w664 = (11.0/500.0)*w658;
-    const double w665 = w656*w661;
-    const double w666 = w155*w657;
-    const double w667 = w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double w668 = (681.0/5000.0)*w658;
-    const double w669 = M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661;
-    const double w670 = -p[2];
-    const double w671 = w670 + x[15];
-    const double w672 = sqrt((w671*w671) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double w673 = (1.0/w672);
-    const double w674 = w673*x[13];
-    const double w675 = w673*x[14];
-    const double w676 = w671*w673;
-    const double w677 = w676*x[27];
-    const double w678 = -w104*x[25] - w125*(w674*x[25] + w675*x[26] + w677);
-    const double w679 = -x[29];
-    const double w680 = -w679 - x[26];
-    const double w681 = -x[28];
-    const double w682 = -w681 - x[25];
-    const double w683 = w125*(w638*(-x[27] + x[30]) + w642*w682 + w645*w680);
-    const double w684 = w104*w680 + w683;
-    const double w685 = w128 - w636;
-    const double w686 = ((w685 < 0) ? (
-   -w130*w685
+    const double w552 = w1*w551;
+    const double w553 = x[0]*x[6];
+    const double w554 = p[80]*x[4];
+    const double w555 = w1*w554;
+    const double w556 = x[3]*x[5];
+    const double w557 = x[5]*x[6];
+    const double w558 = w22*w556;
+    const double w559 = p[27]*x[5] + w109*w140*w422 + w138*w422*w90 + w81;
+    const double w560 = -p[27]*x[6] + w119*w140*w422 + w138*w422*w92 - x[1];
+    const double w561 = w425*w432;
+    const double w562 = w433*w561;
+    const double w563 = w554*x[5];
+    const double w564 = w109*w173 + w134*w168 + w170*w90;
+    const double w565 = w181*w490;
+    const double w566 = w202*w495;
+    const double w567 = w216*w499;
+    const double w568 = w228*w501;
+    const double w569 = w237*w503;
+    const double w570 = w247*w505;
+    const double w571 = w257*w507;
+    const double w572 = w266*w509;
+    const double w573 = w275*w511;
+    const double w574 = w284*w513;
+    const double w575 = w293*w515;
+    const double w576 = w302*w521;
+    const double w577 = w319*w525;
+    const double w578 = w331*w528;
+    const double w579 = w342*w530;
+    const double w580 = w351*w532;
+    const double w581 = w361*w534;
+    const double w582 = w371*w536;
+    const double w583 = w380*w538;
+    const double w584 = w389*w540;
+    const double w585 = w398*w542;
+    const double w586 = w407*w544;
+    const double w587 = p[0]*w134;
+    const double w588 = p[4]*w587;
+    const double w589 = p[14]*w587;
+    const double w590 = w4*w587;
+    const double w591 = w5*w587;
+    const double w592 = x[0]*x[5];
+    const double w593 = (x[3]*x[3]);
+    const double w594 = x[1]*x[3];
+    const double w595 = w1*w594;
+    const double w596 = w22*w421;
+    const double w597 = w554*x[6];
+    const double w598 = p[77]/(p[13] + p[3]);
+    const double w599 = p[6]*w598;
+    const double w600 = p[3]*w599;
+    const double w601 = p[8] - w600;
+    const double w602 = p[6] - w600;
+    const double w603 = p[3]*w546;
+    const double w604 = p[25] - w600;
+    const double w605 = p[24]*w12;
+    const double w606 = p[23]*w13;
+    const double w607 = p[13]*w599;
+    const double w608 = (p[26]*p[26]*p[26]*p[26]);
+    const double w609 = 2*p[36];
+    const double w610 = p[37]*w445;
+    const double w611 = p[38]*w449;
+    const double w612 = p[39]*w453;
+    const double w613 = p[40]*w457;
+    const double w614 = p[36]*w444;
+    const double w615 = p[37]*w448;
+    const double w616 = p[38]*w452;
+    const double w617 = p[39]*w456;
+    const double w618 = p[40]*w464;
+    const double w619 = w598*(p[13]*p[15] + p[3]*p[5]);
+    const double w620 = p[7] - w619;
+    const double w621 = p[16] - w619;
+    const double w622 = p[5] - w619;
+    const double w623 = p[15] - w619;
+    const double w624 = p[24] - w619;
+    const double w625 = p[23] - w619;
+    const double w626 = (p[26]*p[26]*p[26]);
+    const double w627 = e[1]*w165*w425*w429*w482*w608;
+    const double w628 = p[20]*x[4];
+    const double w629 = w421*w66;
+    const double w630 = w49*x[4];
+    const double w631 = w22*w594;
+    const double w632 = w51*x[4];
+    const double w633 = w22*w554;
+    const double w634 = w53*w556;
+    const double w635 = w22*w551;
+    const double w636 = tan(x[11]);
+    const double w637 = w83*x[5];
+    const double w638 = w87*x[6];
+    const double w639 = (1.0/w95);
+    const double w640 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
+    const double w641 = -x[13] + x[16];
+    const double w642 = -x[14] + x[17];
+    const double w643 = -x[15] + x[18];
+    const double w644 = sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double w645 = (1.0/w644);
+    const double w646 = w643*w645;
+    const double w647 = e[0] + e[1]*(w112 + x[15]);
+    const double w648 = w138*w647;
+    const double w649 = -w648 + x[25];
+    const double w650 = w641*w645;
+    const double w651 = w140*w647;
+    const double w652 = -w651 + x[26];
+    const double w653 = w642*w645;
+    const double w654 = w646*x[27] + w649*w650 + w652*w653;
+    const double w655 = w650*w654;
+    const double w656 = w648 - x[25];
+    const double w657 = -w655 - w656;
+    const double w658 = w646*w654;
+    const double w659 = -w658 + x[27];
+    const double w660 = w653*w654;
+    const double w661 = w651 - x[26];
+    const double w662 = -w660 - w661;
+    const double w663 = w145 + (w657*w657) + (w659*w659) + (w662*w662);
+    const double w664 = sqrt(w663);
+    const double w665 = w145 + (w649*w649) + (w652*w652) + (x[27]*x[27]);
+    const double w666 = (1.0/w665);
+    const double w667 = pow(w665, -1.0/2.0);
+    const double w668 = w145 + (w654*w654);
+    const double w669 = sqrt(w668);
+    const double w670 = (1.0/10.0)*w667;
+    const double w671 = (2.0/5.0)*w666;
+    const double w672 = (11.0/500.0)*w666;
+    const double w673 = w664*w669;
+    const double w674 = w155*w665;
+    const double w675 = w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double w676 = (681.0/5000.0)*w666;
+    const double w677 = M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669;
+    const double w678 = -p[2];
+    const double w679 = w678 + x[15];
+    const double w680 = sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double w681 = (1.0/w680);
+    const double w682 = w681*x[13];
+    const double w683 = w681*x[14];
+    const double w684 = w679*w681;
+    const double w685 = w684*x[27];
+    const double w686 = -w104*x[25] - w125*(w682*x[25] + w683*x[26] + w685);
+    const double w687 = -x[29];
+    const double w688 = -w687 - x[26];
+    const double w689 = -x[28];
+    const double w690 = -w689 - x[25];
+    const double w691 = w125*(w646*(-x[27] + x[30]) + w650*w690 + w653*w688);
+    const double w692 = w104*w688 + w691;
+    const double w693 = w128 - w644;
+    const double w694 = ((w693 < 0) ? (
+   -w130*w693
 )
 : (
    0
 ));
-    const double w687 = w642*w686;
-    const double w688 = w128 - w672;
-    const double w689 = ((w688 < 0) ? (
-   -w130*w688
+    const double w695 = w650*w694;
+    const double w696 = w128 - w680;
+    const double w697 = ((w696 < 0) ? (
+   -w130*w696
 )
 : (
    0
 ));
-    const double w690 = w641*w674 + w644*w675 + w677;
-    const double w691 = w674*w690;
-    const double w692 = -w648 - w691;
-    const double w693 = w676*w690;
-    const double w694 = -w693 + x[27];
-    const double w695 = w675*w690;
-    const double w696 = -w653 - w695;
-    const double w697 = w145 + (w692*w692) + (w694*w694) + (w696*w696);
-    const double w698 = sqrt(w697);
-    const double w699 = w145 + (w690*w690);
-    const double w700 = sqrt(w699);
-    const double w701 = w698*w700;
-    const double w702 = w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698;
-    const double w703 = w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700;
-    const double w704 = w645*w686;
-    const double w705 = w128*w133;
-    const double w706 = w638*w686;
-    const double w707 = -x[16] + x[19];
-    const double w708 = -x[17] + x[20];
-    const double w709 = -x[18] + x[21];
-    const double w710 = sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double w711 = (1.0/w710);
-    const double w712 = w709*w711;
-    const double w713 = e[0] + e[1]*(w112 + x[18]);
-    const double w714 = w138*w713;
-    const double w715 = -w714 + x[28];
-    const double w716 = w707*w711;
-    const double w717 = w140*w713;
-    const double w718 = -w717 + x[29];
-    const double w719 = w708*w711;
-    const double w720 = w712*x[30] + w715*w716 + w718*w719;
-    const double w721 = w716*w720;
-    const double w722 = w681 + w714;
-    const double w723 = -w721 - w722;
-    const double w724 = w712*w720;
-    const double w725 = -w724 + x[30];
-    const double w726 = w719*w720;
-    const double w727 = w679 + w717;
-    const double w728 = -w726 - w727;
-    const double w729 = w145 + (w723*w723) + (w725*w725) + (w728*w728);
-    const double w730 = sqrt(w729);
-    const double w731 = w145 + (w715*w715) + (w718*w718) + (x[30]*x[30]);
-    const double w732 = (1.0/w731);
-    const double w733 = pow(w731, -1.0/2.0);
-    const double w734 = w145 + (w720*w720);
-    const double w735 = sqrt(w734);
-    const double w736 = (1.0/10.0)*w733;
-    const double w737 = (2.0/5.0)*w732;
-    const double w738 = (11.0/500.0)*w732;
-    const double w739 = w730*w735;
-    const double w740 = w155*w731;
-    const double w741 = w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double w742 = (681.0/5000.0)*w732;
-    const double w743 = M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735;
-    const double w744 = -w104*w682 - w683;
-    const double w745 = -x[32];
-    const double w746 = -w745 - x[29];
-    const double w747 = -x[31];
-    const double w748 = -w747 - x[28];
-    const double w749 = w125*(w712*(-x[30] + x[33]) + w716*w748 + w719*w746);
-    const double w750 = w104*w746 + w749;
-    const double w751 = w128 - w710;
-    const double w752 = ((w751 < 0) ? (
-   -w130*w751
+    const double w698 = w649*w682 + w652*w683 + w685;
+    const double w699 = w682*w698;
+    const double w700 = -w656 - w699;
+    const double w701 = w684*w698;
+    const double w702 = -w701 + x[27];
+    const double w703 = w683*w698;
+    const double w704 = -w661 - w703;
+    const double w705 = w145 + (w700*w700) + (w702*w702) + (w704*w704);
+    const double w706 = sqrt(w705);
+    const double w707 = w145 + (w698*w698);
+    const double w708 = sqrt(w707);
+    const double w709 = w706*w708;
+    const double w710 = w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706;
+    const double w711 = w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708;
+    const double w712 = w653*w694;
+    const double w713 = w128*w133;
+    const double w714 = w646*w694;
+    const double w715 = -x[16] + x[19];
+    const double w716 = -x[17] + x[20];
+    const double w717 = -x[18] + x[21];
+    const double w718 = sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double w719 = (1.0/w718);
+    const double w720 = w717*w719;
+    const double w721 = e[0] + e[1]*(w112 + x[18]);
+    const double w722 = w138*w721;
+    const double w723 = -w722 + x[28];
+    const double w724 = w715*w719;
+    const double w725 = w140*w721;
+    const double w726 = -w725 + x[29];
+    const double w727 = w716*w719;
+    const double w728 = w720*x[30] + w723*w724 + w726*w727;
+    const double w729 = w724*w728;
+    const double w730 = w689 + w722;
+    const double w731 = -w729 - w730;
+    const double w732 = w720*w728;
+    const double w733 = -w732 + x[30];
+    const double w734 = w727*w728;
+    const double w735 = w687 + w725;
+    const double w736 = -w734 - w735;
+    const double w737 = w145 + (w731*w731) + (w733*w733) + (w736*w736);
+    const double w738 = sqrt(w737);
+    const double w739 = w145 + (w723*w723) + (w726*w726) + (x[30]*x[30]);
+    const double w740 = (1.0/w739);
+    const double w741 = pow(w739, -1.0/2.0);
+    const double w742 = w145 + (w728*w728);
+    const double w743 = sqrt(w742);
+    const double w744 = (1.0/10.0)*w741;
+    const double w745 = (2.0/5.0)*w740;
+    const double w746 = (11.0/500.0)*w740;
+    const double w747 = w738*w743;
+    const double w748 = w155*w739;
+    const double w749 = w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double w750 = (681.0/5000.0)*w740;
+    const double w751 = M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743;
+    const double w752 = -w104*w690 - w691;
+    const double w753 = -x[32];
+    const double w754 = -w753 - x[29];
+    const double w755 = -x[31];
+    const double w756 = -w755 - x[28];
+    const double w757 = w125*(w720*(-x[30] + x[33]) + w724*w756 + w727*w754);
+    const double w758 = w104*w754 + w757;
+    const double w759 = w128 - w718;
+    const double w760 = ((w759 < 0) ? (
+   -w130*w759
 )
 : (
    0
 ));
-    const double w753 = w716*w752;
-    const double w754 = w638*x[30] + w642*w715 + w645*w718;
-    const double w755 = w642*w754;
-    const double w756 = -w722 - w755;
-    const double w757 = w638*w754;
-    const double w758 = -w757 + x[30];
-    const double w759 = w645*w754;
-    const double w760 = -w727 - w759;
-    const double w761 = w145 + (w756*w756) + (w758*w758) + (w760*w760);
-    const double w762 = sqrt(w761);
-    const double w763 = w145 + (w754*w754);
-    const double w764 = sqrt(w763);
-    const double w765 = w762*w764;
-    const double w766 = w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762;
-    const double w767 = w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764;
-    const double w768 = w719*w752;
-    const double w769 = (1.0/2.0)*p[2] + 1;
-    const double w770 = p[2] + 4;
-    const double w771 = -w705;
-    const double w772 = w712*w752;
-    const double w773 = -w105 - x[19];
-    const double w774 = -w108 - x[20];
-    const double w775 = -x[21] + x[24];
-    const double w776 = sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double w777 = (1.0/w776);
-    const double w778 = w775*w777;
-    const double w779 = e[0] + e[1]*(w112 + x[21]);
-    const double w780 = w138*w779;
-    const double w781 = -w780 + x[31];
-    const double w782 = w773*w777;
-    const double w783 = w140*w779;
-    const double w784 = -w783 + x[32];
-    const double w785 = w774*w777;
-    const double w786 = w778*x[33] + w781*w782 + w784*w785;
-    const double w787 = w782*w786;
-    const double w788 = w747 + w780;
-    const double w789 = -w787 - w788;
-    const double w790 = w778*w786;
-    const double w791 = -w790 + x[33];
-    const double w792 = w785*w786;
-    const double w793 = w745 + w783;
-    const double w794 = -w792 - w793;
-    const double w795 = w145 + (w789*w789) + (w791*w791) + (w794*w794);
-    const double w796 = sqrt(w795);
-    const double w797 = w145 + (w781*w781) + (w784*w784) + (x[33]*x[33]);
-    const double w798 = (1.0/w797);
-    const double w799 = pow(w797, -1.0/2.0);
-    const double w800 = w145 + (w786*w786);
-    const double w801 = sqrt(w800);
-    const double w802 = (1.0/10.0)*w799;
-    const double w803 = (2.0/5.0)*w798;
-    const double w804 = (11.0/500.0)*w798;
-    const double w805 = w796*w801;
-    const double w806 = w155*w797;
-    const double w807 = w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double w808 = (681.0/5000.0)*w798;
-    const double w809 = M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801;
-    const double w810 = -w104*w748 - w749;
-    const double w811 = -w118 - x[32];
-    const double w812 = -w80 - x[31];
-    const double w813 = w125*(w778*(-x[33] + x[36]) + w782*w812 + w785*w811);
-    const double w814 = w104*w811 + w813;
-    const double w815 = w128 - w776;
-    const double w816 = ((w815 < 0) ? (
-   -w130*w815
+    const double w761 = w724*w760;
+    const double w762 = w646*x[30] + w650*w723 + w653*w726;
+    const double w763 = w650*w762;
+    const double w764 = -w730 - w763;
+    const double w765 = w646*w762;
+    const double w766 = -w765 + x[30];
+    const double w767 = w653*w762;
+    const double w768 = -w735 - w767;
+    const double w769 = w145 + (w764*w764) + (w766*w766) + (w768*w768);
+    const double w770 = sqrt(w769);
+    const double w771 = w145 + (w762*w762);
+    const double w772 = sqrt(w771);
+    const double w773 = w770*w772;
+    const double w774 = w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770;
+    const double w775 = w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772;
+    const double w776 = w727*w760;
+    const double w777 = (1.0/2.0)*p[2] + 1;
+    const double w778 = p[2] + 4;
+    const double w779 = -w713;
+    const double w780 = w720*w760;
+    const double w781 = -w105 - x[19];
+    const double w782 = -w108 - x[20];
+    const double w783 = -x[21] + x[24];
+    const double w784 = sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double w785 = (1.0/w784);
+    const double w786 = w783*w785;
+    const double w787 = e[0] + e[1]*(w112 + x[21]);
+    const double w788 = w138*w787;
+    const double w789 = -w788 + x[31];
+    const double w790 = w781*w785;
+    const double w791 = w140*w787;
+    const double w792 = -w791 + x[32];
+    const double w793 = w782*w785;
+    const double w794 = w786*x[33] + w789*w790 + w792*w793;
+    const double w795 = w790*w794;
+    const double w796 = w755 + w788;
+    const double w797 = -w795 - w796;
+    const double w798 = w786*w794;
+    const double w799 = -w798 + x[33];
+    const double w800 = w793*w794;
+    const double w801 = w753 + w791;
+    const double w802 = -w800 - w801;
+    const double w803 = w145 + (w797*w797) + (w799*w799) + (w802*w802);
+    const double w804 = sqrt(w803);
+    const double w805 = w145 + (w789*w789) + (w792*w792) + (x[33]*x[33]);
+    const double w806 = (1.0/w805);
+    const double w807 = pow(w805, -1.0/2.0);
+    const double w808 = w145 + (w794*w794);
+    const double w809 = sqrt(w808);
+    const double w810 = (1.0/10.0)*w807;
+    const double w811 = (2.0/5.0)*w806;
+    const double w812 = (11.0/500.0)*w806;
+    const double w813 = w804*w809;
+    const double w814 = w155*w805;
+    const double w815 = w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double w816 = (681.0/5000.0)*w806;
+    const double w817 = M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809;
+    const double w818 = -w104*w756 - w757;
+    const double w819 = -w118 - x[32];
+    const double w820 = -w80 - x[31];
+    const double w821 = w125*(w786*(-x[33] + x[36]) + w790*w820 + w793*w819);
+    const double w822 = w104*w819 + w821;
+    const double w823 = w128 - w784;
+    const double w824 = ((w823 < 0) ? (
+   -w130*w823
 )
 : (
    0
 ));
-    const double w817 = w782*w816;
-    const double w818 = w712*x[33] + w716*w781 + w719*w784;
-    const double w819 = w716*w818;
-    const double w820 = -w788 - w819;
-    const double w821 = w712*w818;
-    const double w822 = -w821 + x[33];
-    const double w823 = w719*w818;
-    const double w824 = -w793 - w823;
-    const double w825 = w145 + (w820*w820) + (w822*w822) + (w824*w824);
-    const double w826 = sqrt(w825);
-    const double w827 = w145 + (w818*w818);
-    const double w828 = sqrt(w827);
-    const double w829 = w826*w828;
-    const double w830 = w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826;
-    const double w831 = w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828;
-    const double w832 = w785*w816;
-    const double w833 = w778*w816;
-    const double w834 = e[0] + e[1]*w113;
-    const double w835 = w138*w834;
-    const double w836 = -w835 + x[34];
-    const double w837 = w140*w834;
-    const double w838 = -w837 + x[35];
-    const double w839 = w117*w836 + w122*w838 + w124*x[36];
-    const double w840 = w117*w839;
-    const double w841 = w80 + w835;
-    const double w842 = -w840 - w841;
-    const double w843 = w124*w839;
-    const double w844 = -w843 + x[36];
-    const double w845 = w122*w839;
-    const double w846 = w118 + w837;
-    const double w847 = -w845 - w846;
-    const double w848 = w145 + (w842*w842) + (w844*w844) + (w847*w847);
-    const double w849 = sqrt(w848);
-    const double w850 = w145 + (w836*w836) + (w838*w838) + (x[36]*x[36]);
-    const double w851 = (1.0/w850);
-    const double w852 = pow(w850, -1.0/2.0);
-    const double w853 = w145 + (w839*w839);
-    const double w854 = sqrt(w853);
-    const double w855 = (1.0/10.0)*w852;
-    const double w856 = (2.0/5.0)*w851;
-    const double w857 = (11.0/500.0)*w851;
-    const double w858 = w849*w854;
-    const double w859 = w155*w850;
-    const double w860 = w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double w861 = (681.0/5000.0)*w851;
-    const double w862 = M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854;
-    const double w863 = -w104*w812 - w813;
-    const double w864 = w104*w121 + w126;
-    const double w865 = w778*x[36] + w782*w836 + w785*w838;
-    const double w866 = w782*w865;
-    const double w867 = -w841 - w866;
-    const double w868 = w778*w865;
-    const double w869 = -w868 + x[36];
-    const double w870 = w785*w865;
-    const double w871 = -w846 - w870;
-    const double w872 = w145 + (w867*w867) + (w869*w869) + (w871*w871);
-    const double w873 = sqrt(w872);
-    const double w874 = w145 + (w865*w865);
-    const double w875 = sqrt(w874);
-    const double w876 = w873*w875;
-    const double w877 = w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873;
-    const double w878 = w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875;
+    const double w825 = w790*w824;
+    const double w826 = w720*x[33] + w724*w789 + w727*w792;
+    const double w827 = w724*w826;
+    const double w828 = -w796 - w827;
+    const double w829 = w720*w826;
+    const double w830 = -w829 + x[33];
+    const double w831 = w727*w826;
+    const double w832 = -w801 - w831;
+    const double w833 = w145 + (w828*w828) + (w830*w830) + (w832*w832);
+    const double w834 = sqrt(w833);
+    const double w835 = w145 + (w826*w826);
+    const double w836 = sqrt(w835);
+    const double w837 = w834*w836;
+    const double w838 = w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834;
+    const double w839 = w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836;
+    const double w840 = w793*w824;
+    const double w841 = w786*w824;
+    const double w842 = e[0] + e[1]*w113;
+    const double w843 = w138*w842;
+    const double w844 = -w843 + x[34];
+    const double w845 = w140*w842;
+    const double w846 = -w845 + x[35];
+    const double w847 = w117*w844 + w122*w846 + w124*x[36];
+    const double w848 = w117*w847;
+    const double w849 = w80 + w843;
+    const double w850 = -w848 - w849;
+    const double w851 = w124*w847;
+    const double w852 = -w851 + x[36];
+    const double w853 = w122*w847;
+    const double w854 = w118 + w845;
+    const double w855 = -w853 - w854;
+    const double w856 = w145 + (w850*w850) + (w852*w852) + (w855*w855);
+    const double w857 = sqrt(w856);
+    const double w858 = w145 + (w844*w844) + (w846*w846) + (x[36]*x[36]);
+    const double w859 = (1.0/w858);
+    const double w860 = pow(w858, -1.0/2.0);
+    const double w861 = w145 + (w847*w847);
+    const double w862 = sqrt(w861);
+    const double w863 = (1.0/10.0)*w860;
+    const double w864 = (2.0/5.0)*w859;
+    const double w865 = (11.0/500.0)*w859;
+    const double w866 = w857*w862;
+    const double w867 = w155*w858;
+    const double w868 = w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double w869 = (681.0/5000.0)*w859;
+    const double w870 = M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862;
+    const double w871 = -w104*w820 - w821;
+    const double w872 = w104*w121 + w126;
+    const double w873 = w786*x[36] + w790*w844 + w793*w846;
+    const double w874 = w790*w873;
+    const double w875 = -w849 - w874;
+    const double w876 = w786*w873;
+    const double w877 = -w876 + x[36];
+    const double w878 = w793*w873;
+    const double w879 = -w854 - w878;
+    const double w880 = w145 + (w875*w875) + (w877*w877) + (w879*w879);
+    const double w881 = sqrt(w880);
+    const double w882 = w145 + (w873*w873);
+    const double w883 = sqrt(w882);
+    const double w884 = w881*w883;
+    const double w885 = w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881;
+    const double w886 = w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883;
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -1003,27 +1011,27 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     M[46] = 0;
     M[47] = 0;
     M[48] = w64 + w65 + w66;
-    xdot[0] = p[80]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[81]*w175 + p[83]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w422*w432*w481*(w426*sqrt(w428) + (1.0/4.0)*w431);
-    xdot[1] = p[13]*p[15]*p[21]*p[76]*x[3]*x[5] + p[13]*p[21]*p[76]*x[2]*x[4] + p[13]*p[21]*x[2]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3]*x[5] + p[1]*p[22]*p[23]*u[0]*x[3]*x[5] + p[1]*p[22]*p[24]*p[78]*x[3]*x[5] + p[1]*p[22]*p[24]*u[1]*x[3]*x[5] + 2*p[1]*p[22]*p[25]*p[78]*x[5]*x[6] + p[1]*p[22]*p[25]*u[0]*x[5]*x[6] + p[1]*p[22]*p[25]*u[1]*x[5]*x[6] + p[1]*p[22]*p[78]*u[0]*x[2]*x[3] + p[1]*p[22]*p[78]*u[1]*x[2]*x[3] + 2*p[1]*p[22]*p[78]*x[0]*x[6] + p[1]*p[22]*u[0]*x[0]*x[6] + p[1]*p[22]*u[1]*x[0]*x[6] + 2*p[1]*p[22]*x[2]*x[3] + p[21]*p[3]*x[2]*x[3] - p[76]*w1*w551 + p[80]*(-w490 - w495 - w499 - w501 - w503 - w505 - w507 - w509 - w511 - w513 - w515 - w521 - w525 - w528 - w530 - w532 - w534 - w536 - w538 - w540 - w542 - w544) + p[81]*w482 + p[83]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w546 - w547 - w548 - w549) - w0*w550 - w1*w550 - w10*w553 - w11*w553 - w15*w553 - w16*w553 - w19*w552 - w20*w552 - w21*w552 - w22*w552 - w22*w555 - w27*w552 - w28*w552 - w3*w550 - w4*w551 - w5*w551 - w550*w7 - w550*w8 - w551*w6;
-    xdot[2] = p[76]*w587 + p[76]*w588 + p[80]*(-w557 - w558 - w559 - w560 - w561 - w562 - w563 - w564 - w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578) + p[81]*w556 + p[83]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w580 - w581 - w582 - w583) + w0*w584 - w0*w586 - w1*w554*x[1] + w1*w584 + w10*w417 + w10*w585 + w11*w417 + w11*w585 - w12*w417 - w12*w585 - w13*w417 - w13*w585 - w14*w417 - w14*w585 + w15*w417 + w15*w585 + w16*w417 + w16*w585 - w19*w421 - w20*w421 - w21*w421 - w22*w589 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w584 - w3*w586 - w4*w584 + w4*w586 - w5*w584 + w5*w586 - w584*w6 + w584*w7 + w584*w8 + w586*w6 - w586*w7 - w586*w8 - w587 - w588;
-    xdot[3] = -p[70]*w597 + p[80]*(p[52]*w490 + p[52]*w495 + p[52]*w499 + p[52]*w501 + p[52]*w503 + p[52]*w505 + p[52]*w507 + p[52]*w509 + p[52]*w511 + p[52]*w513 + p[52]*w515 + p[58]*w521 + p[58]*w525 + p[58]*w528 + p[58]*w530 + p[58]*w532 + p[58]*w534 + p[58]*w536 + p[58]*w538 + p[58]*w540 + p[58]*w542 + p[58]*w544) + p[83]*(w546*w593 + w548*w596 + w549*w596 - w594*w595) - u[2] + w10*w550 - w10*w551 + w11*w550 - w11*w551 - w12*w550 + w12*w551 - w13*w550 + w13*w551 - w14*w550 + w14*w551 + w15*w550 - w15*w551 + w16*w550 - w16*w551 + w33*w553 - w34*w553 - w35*w553 - w36*w553 + w37*w553 + w38*w553 + w40*w552 + w41*w552 + w42*w552 - w43*w552 - w44*w552 + w45*w552 + w46*w552 + w52*w553 - w552*w598 - w552*w599 - w553*w65;
-    xdot[4] = p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    xdot[0] = p[84]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[85]*w175 + p[87]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w432*w433*w482*(w425*sqrt(w427) + (1.0/4.0)*w431);
+    xdot[1] = -p[80]*w552 + p[80]*w558 + p[84]*(-w491 - w496 - w500 - w502 - w504 - w506 - w508 - w510 - w512 - w514 - w516 - w522 - w526 - w529 - w531 - w533 - w535 - w537 - w539 - w541 - w543 - w545) + p[87]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w547 - w548 - w549 - w550) + w0*w551 - w0*w553 - w1*w553 - w10*w557 - w11*w557 + w12*w557 + w13*w557 + w14*w557 - w15*w557 - w16*w557 - w19*w556 - w20*w556 - w21*w556 - w22*w563 + w23*w556 + w24*w556 + w25*w556 + w26*w556 - w27*w556 - w28*w556 + w3*w551 - w3*w553 - w4*w551 + w4*w553 + w483 - w5*w551 + w5*w553 - w551*w6 + w551*w7 + w551*w8 + w552 + w553*w6 - w553*w7 - w553*w8 + w555*x[2] - w558 + w562*(p[49]*w560 - p[50]*w559);
+    xdot[2] = p[80]*w595 + p[80]*w596 + p[84]*(-w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578 - w579 - w580 - w581 - w582 - w583 - w584 - w585 - w586) + p[85]*w564 + p[87]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w588 - w589 - w590 - w591) + w0*w592 - w0*w594 + w1*w592 + w10*w417 + w10*w593 + w11*w417 + w11*w593 - w12*w417 - w12*w593 - w13*w417 - w13*w593 - w14*w417 - w14*w593 + w15*w417 + w15*w593 + w16*w417 + w16*w593 - w19*w421 - w20*w421 - w21*w421 - w22*w597 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w592 - w3*w594 - w4*w592 + w4*w594 - w5*w592 + w5*w594 - w555*x[1] + w562*(p[49]*w559 + p[50]*w560) - w592*w6 + w592*w7 + w592*w8 + w594*w6 - w594*w7 - w594*w8 - w595 - w596;
+    xdot[3] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w605 - w556*w606 - w557*w65;
+    xdot[4] = p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + p[83]*(-p[14]*w591*w595 + w595*w600) + u[2] + w53*w553 - w553*w66;
-    xdot[5] = -p[76]*w620 - p[76]*w622 + p[80]*(p[51]*w557 - p[52]*w194 - p[52]*w208 - p[52]*w221 - p[52]*w231 - p[52]*w240 - p[52]*w250 - p[52]*w260 - p[52]*w269 - p[52]*w278 - p[52]*w287 - p[52]*w296 + p[57]*w568 - p[58]*w311 - p[58]*w323 - p[58]*w335 - p[58]*w345 - p[58]*w354 - p[58]*w364 - p[58]*w374 - p[58]*w383 - p[58]*w392 - p[58]*w401 - p[58]*w410 + w196*w558 + w211*w559 + w223*w560 + w232*w561 + w242*w562 + w252*w563 + w261*w564 + w270*w565 + w279*w566 + w288*w567 + w313*w569 + w326*w570 + w337*w571 + w346*w572 + w356*w573 + w366*w574 + w375*w575 + w384*w576 + w393*w577 + w402*w578) + p[81]*(-p[69]*w556 + p[70]*w175) + p[83]*(-p[13]*w579*w616 - p[3]*w579*w615 + w412*w593 - w413*w592 - w414*w594 + w414*w600 + w415*w596 + w416*w596 + w580*w613 + w581*w614 + w582*w617 + w583*w618) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 + w134*w625 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w584 + w19*w586 - w20*w584 + w20*w586 - w21*w584 + w21*w586 - w22*w584 + w23*w584 - w23*w586 + w24*w584 - w24*w586 + w25*w584 - w25*w586 + w26*w584 - w26*w586 - w27*w584 + w27*w586 - w28*w584 + w28*w586 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w585 + w41*w418 - w41*w585 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w598 - w418*w599 - w42*w585 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w585 + w44*w585 - w45*w585 - w46*w585 + w585*w598 + w585*w599 + w589*w66 - w619*x[6] + w620 + w621*x[6] + w622 - w623*x[6] + w624*x[1];
-    xdot[6] = p[69]*w597 + p[76]*w626 - p[76]*w627 + p[80]*(-p[51]*w490 - p[57]*w521 - w196*w495 - w211*w499 - w223*w501 - w232*w503 - w242*w505 - w252*w507 - w261*w509 - w270*w511 - w279*w513 - w288*w515 - w313*w525 - w326*w528 - w337*w530 - w346*w532 - w356*w534 - w366*w536 - w375*w538 - w384*w540 - w393*w542 - w402*w544) + p[83]*(p[0]*p[13]*w616*w83*w95 + p[0]*p[3]*w615*w83*w95 - w546*w613 - w547*w614 - w548*w617 - w549*w618) - w135*w625 - w19*w550 + w19*w551 - w20*w550 + w20*w551 - w21*w550 + w21*w551 - w22*w550 + w23*w550 - w23*w551 + w24*w550 - w24*w551 + w25*w550 - w25*w551 + w26*w550 - w26*w551 - w27*w550 + w27*w551 - w28*w550 + w28*w551 + w31*w552 - w40*w553 - w41*w553 - w42*w553 + w43*w553 + w44*w553 - w45*w553 - w46*w553 - w52*w552 - w53*w555 - w55*w552 - w552*w57 + w552*w58 + w552*w59 + w552*w60 + w552*w61 - w552*w62 - w552*w63 + w553*w598 + w553*w599 + w619*x[5] - w621*x[5] + w623*x[5] + w624*x[2] - w626 + w627;
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w607) + u[2] + w53*w557 - w557*w66;
+    xdot[5] = -p[80]*w629 - p[80]*w631 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w627 + w561*w626*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w623 - p[3]*w587*w622 + w412*w601 - w413*w600 - w414*w602 + w414*w607 + w415*w604 + w416*w604 + w588*w620 + w589*w621 + w590*w624 + w591*w625) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w605 - w418*w606 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w605 + w593*w606 + w597*w66 - w628*x[6] + w629 + w630*x[6] + w631 - w632*x[6] + w633*x[1];
+    xdot[6] = p[73]*w483 + p[80]*w634 - p[80]*w635 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w626*(p[51]*w559 + p[52]*w560) - w135*w627) + p[87]*(p[0]*p[13]*w623*w83*w95 + p[0]*p[3]*w622*w83*w95 - w547*w620 - w548*w621 - w549*w624 - w550*w625) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w605 + w557*w606 + w628*x[5] - w630*x[5] + w632*x[5] + w633*x[2] - w634 + w635;
     xdot[7] = w171*x[0] + w90*x[2] + w92*x[1];
     xdot[8] = w109*x[2] + w119*x[1] + w174*x[0];
     xdot[9] = w134*x[2] + w135*x[1] - w86*x[0];
-    xdot[10] = w628*w629 + w628*w630 + x[3];
+    xdot[10] = w636*w637 + w636*w638 + x[3];
     xdot[11] = -w83*x[6] + w87*x[5];
-    xdot[12] = w629*w631 + w630*w631;
+    xdot[12] = w637*w639 + w638*w639;
     xdot[13] = x[25];
     xdot[14] = x[26];
     xdot[15] = x[27];
@@ -1036,62 +1044,62 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     xdot[22] = x[34];
     xdot[23] = x[35];
     xdot[24] = x[36];
-    xdot[25] = w632*(w101*(-w647*w669 - w649*w667) + w642*w684 + w674*w678 - w674*w689 + w687 - w691*w703 + w692*w702);
-    xdot[26] = w632*(w101*(-w652*w669 - w654*w667) + w645*w684 + w675*w678 - w675*w689 - w695*w703 + w696*w702 + w704);
-    xdot[27] = w632*(p[75]*w705 + w101*(w705 + ((p[2] < x[15]) ? (
-   -p[71]*w671
+    xdot[25] = w640*(w101*(-w655*w677 - w657*w675) + w650*w692 + w682*w686 - w682*w697 + w695 - w699*w711 + w700*w710);
+    xdot[26] = w640*(w101*(-w660*w677 - w662*w675) + w653*w692 + w683*w686 - w683*w697 - w703*w711 + w704*w710 + w712);
+    xdot[27] = w640*(p[79]*w713 + w101*(w713 + ((p[2] < x[15]) ? (
+   -p[75]*w679
 )
 : (
    0
-))) + w101*(-w650*w669 - w651*w667) + w638*w684 + w676*w678 - w676*w689 - w693*w703 + w694*w702 + w706);
-    xdot[28] = w632*(w101*(-w721*w743 - w723*w741) + w642*w744 - w687 + w716*w750 + w753 - w755*w767 + w756*w766);
-    xdot[29] = w632*(w101*(-w726*w743 - w728*w741) + w645*w744 - w704 + w719*w750 - w759*w767 + w760*w766 + w768);
-    xdot[30] = w632*(p[75]*((p[2] >= x[15]) ? (
-   w705
+))) + w101*(-w658*w677 - w659*w675) + w646*w692 + w684*w686 - w684*w697 - w701*w711 + w702*w710 + w714);
+    xdot[28] = w640*(w101*(-w729*w751 - w731*w749) + w650*w752 - w695 + w724*w758 + w761 - w763*w775 + w764*w774);
+    xdot[29] = w640*(w101*(-w734*w751 - w736*w749) + w653*w752 - w712 + w727*w758 - w767*w775 + w768*w774 + w776);
+    xdot[30] = w640*(p[79]*((p[2] >= x[15]) ? (
+   w713
 )
-: ((w770 >= x[15]) ? (
-   w705*(w769 - 1.0/2.0*x[15])
-)
-: (
-   w771
-))) + w101*(w705 + ((p[2] < x[18]) ? (
-   -p[71]*(w670 + x[18])
+: ((w778 >= x[15]) ? (
+   w713*(w777 - 1.0/2.0*x[15])
 )
 : (
-   0
-))) + w101*(-w724*w743 - w725*w741) + w638*w744 - w706 + w712*w750 - w757*w767 + w758*w766 + w772);
-    xdot[31] = w632*(w101*(-w787*w809 - w789*w807) + w716*w810 - w753 + w782*w814 + w817 - w819*w831 + w820*w830);
-    xdot[32] = w632*(w101*(-w792*w809 - w794*w807) + w719*w810 - w768 + w785*w814 - w823*w831 + w824*w830 + w832);
-    xdot[33] = w632*(p[75]*((p[2] >= x[18]) ? (
-   w705
-)
-: ((w770 >= x[18]) ? (
-   w705*(w769 - 1.0/2.0*x[18])
-)
-: (
-   w771
-))) + w101*(w705 + ((p[2] < x[21]) ? (
-   -p[71]*(w670 + x[21])
+   w779
+))) + w101*(w713 + ((p[2] < x[18]) ? (
+   -p[75]*(w678 + x[18])
 )
 : (
    0
-))) + w101*(-w790*w809 - w791*w807) + w712*w810 - w772 + w778*w814 - w821*w831 + w822*w830 + w833);
-    xdot[34] = w632*(w101*(-w840*w862 - w842*w860) + w117*w864 + w169 + w782*w863 - w817 - w866*w878 + w867*w877);
-    xdot[35] = w632*(w101*(-w845*w862 - w847*w860) + w122*w864 + w172 + w785*w863 - w832 - w870*w878 + w871*w877);
-    xdot[36] = w632*(p[75]*((p[2] >= x[21]) ? (
-   w705
+))) + w101*(-w732*w751 - w733*w749) + w646*w752 - w714 + w720*w758 - w765*w775 + w766*w774 + w780);
+    xdot[31] = w640*(w101*(-w795*w817 - w797*w815) + w724*w818 - w761 + w790*w822 + w825 - w827*w839 + w828*w838);
+    xdot[32] = w640*(w101*(-w800*w817 - w802*w815) + w727*w818 - w776 + w793*w822 - w831*w839 + w832*w838 + w840);
+    xdot[33] = w640*(p[79]*((p[2] >= x[18]) ? (
+   w713
 )
-: ((w770 >= x[21]) ? (
-   w705*(w769 - 1.0/2.0*x[21])
+: ((w778 >= x[18]) ? (
+   w713*(w777 - 1.0/2.0*x[18])
 )
 : (
-   w771
-))) + w101*(w705 + ((p[2] < x[24]) ? (
-   -p[71]*(w670 + x[24])
+   w779
+))) + w101*(w713 + ((p[2] < x[21]) ? (
+   -p[75]*(w678 + x[21])
 )
 : (
    0
-))) + w101*(-w843*w862 - w844*w860) + w124*w864 + w132 + w778*w863 - w833 - w868*w878 + w869*w877);
+))) + w101*(-w798*w817 - w799*w815) + w720*w818 - w780 + w786*w822 - w829*w839 + w830*w838 + w841);
+    xdot[34] = w640*(w101*(-w848*w870 - w850*w868) + w117*w872 + w169 + w790*w871 - w825 - w874*w886 + w875*w885);
+    xdot[35] = w640*(w101*(-w853*w870 - w855*w868) + w122*w872 + w172 + w793*w871 - w840 - w878*w886 + w879*w885);
+    xdot[36] = w640*(p[79]*((p[2] >= x[21]) ? (
+   w713
+)
+: ((w778 >= x[21]) ? (
+   w713*(w777 - 1.0/2.0*x[21])
+)
+: (
+   w779
+))) + w101*(w713 + ((p[2] < x[24]) ? (
+   -p[75]*(w678 + x[24])
+)
+: (
+   0
+))) + w101*(-w851*w870 - w852*w868) + w124*w872 + w132 + w786*w871 - w841 - w876*w886 + w877*w885);
     if (mct_solve7(M, xdot, 1)) return -1;
     return 0;
 }
@@ -1103,11 +1111,11 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double w3 = 2*w2;
     const double w4 = u[1]*w2;
     const double w5 = u[0]*w2;
-    const double w6 = p[78]*w3;
-    const double w7 = p[78]*w4;
-    const double d0 = p[78]*w2;
-    const double w8 = p[78]*w5;
-    const double d1 = p[78]*w2;
+    const double w6 = p[82]*w3;
+    const double w7 = p[82]*w4;
+    const double d0 = p[82]*w2;
+    const double w8 = p[82]*w5;
+    const double d1 = p[82]*w2;
     const double w9 = w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8;
     const double d2 = d1 - w2;
     const double d3 = d0 - w2;
@@ -1136,8 +1144,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d12 = p[24]*w2;
     const double w24 = p[23]*w5;
     const double d13 = p[23]*w2;
-    const double w25 = p[78]*w19;
-    const double w26 = p[78]*w20;
+    const double w25 = p[82]*w19;
+    const double w26 = p[82]*w20;
     const double w27 = p[24]*w7;
     const double d14 = d0*p[24];
     const double w28 = p[23]*w8;
@@ -1175,10 +1183,10 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double w47 = p[1]*p[22]*p[23]*p[25]*u[0] + p[1]*p[22]*p[24]*p[25]*u[1] - w40 - w41 - w42 + w43 + w44 - w45 - w46;
     const double d28 = -d27 + p[1]*p[22]*p[23]*p[25];
     const double d29 = -d26 + p[1]*p[22]*p[24]*p[25];
-    const double w48 = (p[79]*p[79]);
-    const double w49 = p[20]*p[79];
+    const double w48 = (p[83]*p[83]);
+    const double w49 = p[20]*p[83];
     const double w50 = p[17]*p[21];
-    const double w51 = p[79]*w50;
+    const double w51 = p[83]*w50;
     const double w52 = p[10]*p[21];
     const double w53 = p[18]*p[21];
     const double w54 = (p[24]*p[24]);
@@ -1189,8 +1197,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d30 = w2*w54;
     const double w59 = w5*w56;
     const double d31 = w2*w56;
-    const double w60 = p[78]*w55;
-    const double w61 = p[78]*w57;
+    const double w60 = p[82]*w55;
+    const double w61 = p[82]*w57;
     const double w62 = w54*w7;
     const double d32 = d0*w54;
     const double w63 = w56*w8;
@@ -1200,7 +1208,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d35 = -d30 + d32;
     const double w65 = p[11]*p[21];
     const double w66 = p[19]*p[21];
-    const double w67 = p[78]*w2;
+    const double w67 = p[82]*w2;
     const double w68 = -w2 + w67;
     const double w69 = -p[25]*w2 + p[25]*w67;
     const double w70 = -w69;
@@ -1215,8 +1223,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double w79 = -w55 + w60;
     const double w80 = -x[34];
     const double w81 = -x[2];
-    const double w82 = -p[69]*x[5] - w81;
-    const double d36 = -p[69];
+    const double w82 = -p[73]*x[5] - w81;
+    const double d36 = -p[73];
     const double w83 = sin(x[10]);
     const double d37 = cos(x[10]);
     const double w84 = sin(x[12]);
@@ -1244,48 +1252,48 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d51 = -d42*w84 + d49*w86;
     const double d52 = d41*w91;
     const double d53 = -d38*w87 + d50*w86;
-    const double w93 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double d54 = -p[70];
-    const double w94 = p[70]*x[5] + x[0];
+    const double w93 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double d54 = -p[74];
+    const double w94 = p[74]*x[5] + x[0];
     const double w95 = cos(x[11]);
     const double d55 = -sin(x[11]);
     const double w96 = w94*w95;
-    const double d56 = p[70]*w95;
+    const double d56 = p[74]*w95;
     const double d57 = d55*w94;
     const double w97 = w82*w90 + w88*w96 + w92*w93;
     const double d58 = w88*w95;
     const double d59 = d54*w92;
     const double d60 = d36*w90 + d56*w88;
-    const double d61 = p[69]*w92;
+    const double d61 = p[73]*w92;
     const double d62 = d46*w82 + d51*w93;
     const double d63 = d47*w82 + d52*w93 + d57*w88;
     const double d64 = d43*w96 + d48*w82 + d53*w93;
     const double w98 = w80 + w97;
-    const double w99 = (1.0/p[62]);
-    const double w100 = p[75]*w99;
-    const double w101 = 1 - p[75];
+    const double w99 = (1.0/p[66]);
+    const double w100 = p[79]*w99;
+    const double w101 = 1 - p[79];
     const double w102 = 5*w101*w99;
-    const double w103 = p[68]*w100 + p[68]*w102;
-    const double w104 = p[75]*w103;
+    const double w103 = p[72]*w100 + p[72]*w102;
+    const double w104 = p[79]*w103;
     const double w105 = -x[22];
-    const double w106 = p[69]*w95;
-    const double d65 = d55*p[69];
-    const double w107 = p[70]*w90 + w105 + w106*w88 + x[7];
-    const double d66 = d46*p[70];
-    const double d67 = d47*p[70] + d65*w88;
-    const double d68 = d43*w106 + d48*p[70];
+    const double w106 = p[73]*w95;
+    const double d65 = d55*p[73];
+    const double w107 = p[74]*w90 + w105 + w106*w88 + x[7];
+    const double d66 = d46*p[74];
+    const double d67 = d47*p[74] + d65*w88;
+    const double d68 = d43*w106 + d48*p[74];
     const double w108 = -x[23];
     const double w109 = w84*w86*w87 - w91;
     const double d69 = d42*w84*w86 - d49;
     const double d70 = d41*w84*w87;
     const double d71 = d38*w86*w87 - d50;
-    const double w110 = p[70]*w109 + w106*w84 + w108 + x[8];
-    const double d72 = d69*p[70];
-    const double d73 = d65*w84 + d70*p[70];
-    const double d74 = d38*w106 + d71*p[70];
-    const double w111 = p[69]*w86 - p[70]*w87*w95;
-    const double d75 = -d42*p[70]*w95;
-    const double d76 = d41*p[69] - d55*p[70]*w87;
+    const double w110 = p[74]*w109 + w106*w84 + w108 + x[8];
+    const double d72 = d69*p[74];
+    const double d73 = d65*w84 + d70*p[74];
+    const double d74 = d38*w106 + d71*p[74];
+    const double w111 = p[73]*w86 - p[74]*w87*w95;
+    const double d75 = -d42*p[74]*w95;
+    const double d76 = d41*p[73] - d55*p[74]*w87;
     const double w112 = -x[9];
     const double w113 = w112 + x[24];
     const double w114 = -w111 - w113;
@@ -1330,7 +1338,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d109 = w84*w95;
     const double d110 = d54*w119;
     const double d111 = d36*w109 + d56*w84;
-    const double d112 = p[69]*w119;
+    const double d112 = p[73]*w119;
     const double d113 = d106*w93 + d69*w82;
     const double d114 = d107*w93 + d57*w84 + d70*w82;
     const double d115 = d108*w93 + d38*w96 + d71*w82;
@@ -1346,7 +1354,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d123 = d95*w110 - w116;
     const double d124 = d96*w110;
     const double w123 = w86*w94;
-    const double d125 = p[70]*w86;
+    const double d125 = p[74]*w86;
     const double d126 = d41*w94;
     const double w124 = w114*w116;
     const double d127 = d88*w114;
@@ -1365,7 +1373,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d138 = w109*w122*w125 + w117*w125*w90 + w124*w125*w87*w95;
     const double d139 = d110*w122*w125 + d54*w124*w125*w83*w95 + d59*w117*w125;
     const double d140 = d111*w122*w125 - d125*w124*w125 + d36*w124*w125*w87*w95 + d60*w117*w125;
-    const double d141 = d112*w122*w125 + d61*w117*w125 + p[69]*w124*w125*w83*w95;
+    const double d141 = d112*w122*w125 + d61*w117*w125 + p[73]*w124*w125*w83*w95;
     const double d142 = d116*w121*w125 + d127*w125*(-w123 + w82*w87*w95 + w83*w93*w95 - x[36]) + d97*w125*w98;
     const double d143 = d117*w121*w125 + d128*w125*(-w123 + w82*w87*w95 + w83*w93*w95 - x[36]) + d98*w125*w98;
     const double d144 = d118*w121*w125 + d129*w125*(-w123 + w82*w87*w95 + w83*w93*w95 - x[36]) + d99*w125*w98;
@@ -1397,7 +1405,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d169 = -d151 + w104;
     const double d170 = -d152;
     const double d171 = -d153;
-    const double w128 = (1.0/5.0)*p[62];
+    const double w128 = (1.0/5.0)*p[66];
     const double w129 = -w115 + w128;
     const double d172 = -d79;
     const double d173 = -d80;
@@ -1408,7 +1416,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d178 = -d85;
     const double d179 = -d86;
     const double d180 = -d87;
-    const double w130 = p[66]*w100 + p[66]*w102;
+    const double w130 = p[70]*w100 + p[70]*w102;
     const double w131 = ((w129 < 0) ? (
    -w129*w130
 )
@@ -1479,7 +1487,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d196 = d133*w131 + d187*w124;
     const double d197 = d134*w131 + d188*w124;
     const double d198 = d135*w131 + d189*w124;
-    const double w133 = p[0]*(p[64] - p[65]);
+    const double w133 = p[0]*(p[68] - p[69]);
     const double w134 = w87*w95;
     const double d199 = d42*w95;
     const double d200 = d55*w87;
@@ -1490,7 +1498,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d203 = -w86;
     const double d204 = d54*w135;
     const double d205 = -d125 + d36*w134;
-    const double d206 = p[69]*w135;
+    const double d206 = p[73]*w135;
     const double d207 = d199*w82 + d201*w93;
     const double d208 = -d126 + d200*w82 + d202*w93;
     const double w137 = e[0] - e[1]*w111;
@@ -1570,7 +1578,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d275 = -d257;
     const double d276 = -d258;
     const double d277 = -d259;
-    const double w145 = (p[72]*p[72]);
+    const double w145 = (p[76]*p[76]);
     const double w146 = w117*w142;
     const double d278 = d224*w117;
     const double d279 = d225*w117;
@@ -1686,8 +1694,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d384 = (1.0/2.0)*d366/sqrt(w150);
     const double d385 = (1.0/2.0)*d367/sqrt(w150);
     const double w152 = (1.0/4.0)*p[1];
-    const double w153 = p[62]*p[63]*p[67];
-    const double w154 = p[75]*w153;
+    const double w153 = p[66]*p[67]*p[71];
+    const double w154 = p[79]*w153;
     const double w155 = (1.0/20.0)*p[1]*w153;
     const double w156 = w101*w155;
     const double w157 = -w152*w154 - w156;
@@ -1827,7 +1835,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d509 = (389.0/2000.0)*d383*w158*w160*w166/w162 + d395*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/w162 + d419*w158*w166*((389.0/2000.0)*w151 + (203.0/1000.0)*w162)/w162 + d455*((203.0/1000.0)*w158*w160*w166/w162 - w158*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/(w162*w162)) - 681.0/5000.0*d473*w158*w166/w162;
     const double d510 = (389.0/2000.0)*d384*w158*w160*w166/w162 + d396*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/w162 + d420*w158*w166*((389.0/2000.0)*w151 + (203.0/1000.0)*w162)/w162 + d456*((203.0/1000.0)*w158*w160*w166/w162 - w158*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/(w162*w162)) - 681.0/5000.0*d474*w158*w166/w162;
     const double d511 = (389.0/2000.0)*d385*w158*w160*w166/w162 + d397*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/w162 + d421*w158*w166*((389.0/2000.0)*w151 + (203.0/1000.0)*w162)/w162 + d457*((203.0/1000.0)*w158*w160*w166/w162 - w158*w166*((389.0/2000.0)*w151*w160 + (203.0/1000.0)*w160*w162 - 681.0/5000.0*w163 - 389.0/2000.0)/(w162*w162)) - 681.0/5000.0*d475*w158*w166/w162;
-    const double w168 = (1.0/10.0)*p[62]*w133 + w124*w127 - w132 - w143*w167 + w144*w164;
+    const double w168 = (1.0/10.0)*p[66]*w133 + w124*w127 - w132 - w143*w167 + w144*w164;
     const double d512 = d154*w124 - d242*w167 + d260*w164 + d476*w144 - d494*w143;
     const double d513 = d155*w124 - d243*w167 + d261*w164 + d477*w144 - d495*w143;
     const double d514 = d156*w124 - d244*w167 + d262*w164 + d478*w144 - d496*w143;
@@ -1941,10 +1949,10 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d615 = -d530*w86 + d560*w171 + d592*w174;
     const double d616 = -d531*w86 + d561*w171 + d593*w174;
     const double d617 = -d532*w86 + d562*w171 + d594*w174;
-    const double w176 = e[0] + e[1]*(-p[51]*w86 + p[52]*w87*w95);
-    const double d618 = d42*e[1]*p[52]*w95;
-    const double d619 = -d41*e[1]*p[51] + d55*e[1]*p[52]*w87;
-    const double d620 = -p[51]*w86 + p[52]*w87*w95;
+    const double w176 = e[0] + e[1]*(-p[55]*w86 + p[56]*w87*w95);
+    const double d618 = d42*e[1]*p[56]*w95;
+    const double d619 = -d41*e[1]*p[55] + d55*e[1]*p[56]*w87;
+    const double d620 = -p[55]*w86 + p[56]*w87*w95;
     const double w177 = w138*w176;
     const double d621 = d618*w138;
     const double d622 = d619*w138;
@@ -1955,7 +1963,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d626 = d619*w140;
     const double d627 = d620*w140;
     const double d628 = d218*w176;
-    const double w179 = p[52]*x[5] + x[0];
+    const double w179 = p[56]*x[5] + x[0];
     const double w180 = -w171*w177 - w174*w178 + w179;
     const double d629 = -d621*w171 - d625*w174;
     const double d630 = -d563*w177 - d595*w178 - d622*w171 - d626*w174;
@@ -1963,8 +1971,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d632 = -w138*w171 - w140*w174;
     const double d633 = -d623*w171 - d627*w174;
     const double d634 = -d624*w171 - d628*w174;
-    const double w181 = -p[51]*x[5] - w109*w178 - w177*w90 - w81;
-    const double d635 = -p[51];
+    const double w181 = -p[55]*x[5] - w109*w178 - w177*w90 - w81;
+    const double d635 = -p[55];
     const double d636 = -d46*w177 - d621*w90 - d625*w109 - d69*w178;
     const double d637 = -d47*w177 - d622*w90 - d626*w109 - d70*w178;
     const double d638 = -d48*w177 - d71*w178;
@@ -1972,9 +1980,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d640 = -d623*w90 - d627*w109;
     const double d641 = -d624*w90 - d628*w109;
     const double w182 = -x[1];
-    const double w183 = p[52]*x[3] + w182;
-    const double w184 = p[51]*x[6] - w119*w178 - w177*w92 - w183;
-    const double d642 = -p[52];
+    const double w183 = p[56]*x[3] + w182;
+    const double w184 = p[55]*x[6] - w119*w178 - w177*w92 - w183;
+    const double d642 = -p[56];
     const double d643 = -d106*w178 - d51*w177 - d621*w92 - d625*w119;
     const double d644 = -d107*w178 - d52*w177 - d622*w92 - d626*w119;
     const double d645 = -d108*w178 - d53*w177;
@@ -1986,28 +1994,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d650 = w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d651 = w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d652 = d642*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
-    const double d653 = d635*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + p[52]*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
-    const double d654 = p[51]*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
+    const double d653 = d635*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + p[56]*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
+    const double d654 = p[55]*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d655 = d629*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d636*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d643*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d656 = d630*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d637*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d644*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d657 = d631*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d638*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d645*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d658 = d632*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d639*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d646*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d659 = d633*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d640*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d647*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
     const double d660 = d634*w180/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d641*w181/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184)) + d648*w184/sqrt(w145 + (w180*w180) + (w181*w181) + (w184*w184));
-    const double w186 = (1.0/3.0)*p[74];
-    const double w187 = M_PI*(p[50]*p[50]);
-    const double w188 = 2.0/15.0 - 2.0/15.0*p[74];
+    const double w186 = (1.0/3.0)*p[78];
+    const double w187 = M_PI*(p[54]*p[54]);
+    const double w188 = 2.0/15.0 - 2.0/15.0*p[78];
     const double w189 = (1.0/4.0)*w187;
     const double w190 = (1.0/2.0)*p[1];
-    const double w191 = p[61]*w190;
-    const double w192 = p[53]*w191;
+    const double w191 = p[65]*w190;
+    const double w192 = p[57]*w191;
     const double w193 = w192*(w186*w187 + w188*w189);
     const double w194 = w180*w185*w193;
     const double d661 = d649*w180*w193 + w185*w193;
     const double d662 = d650*w180*w193;
     const double d663 = d651*w180*w193;
     const double d664 = d652*w180*w193;
-    const double d665 = d653*w180*w193 + p[52]*w185*w193;
+    const double d665 = d653*w180*w193 + p[56]*w185*w193;
     const double d666 = d654*w180*w193;
     const double d667 = d629*w185*w193 + d655*w180*w193;
     const double d668 = d630*w185*w193 + d656*w180*w193;
@@ -2015,11 +2023,11 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d670 = d632*w185*w193 + d658*w180*w193;
     const double d671 = d633*w185*w193 + d659*w180*w193;
     const double d672 = d634*w185*w193 + d660*w180*w193;
-    const double w195 = (1.0/2.0)*p[49];
-    const double w196 = p[51] + w195;
-    const double w197 = p[52]*w134;
-    const double d673 = d199*p[52];
-    const double d674 = d200*p[52];
+    const double w195 = (1.0/2.0)*p[53];
+    const double w196 = p[55] + w195;
+    const double w197 = p[56]*w134;
+    const double d673 = d199*p[56];
+    const double d674 = d200*p[56];
     const double w198 = e[0] + e[1]*(-w196*w86 + w197);
     const double d675 = d673*e[1];
     const double d676 = -d41*e[1]*w196 + d674*e[1];
@@ -2050,7 +2058,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d697 = -d680*w90 - d684*w109;
     const double d698 = -d681*w90 - d685*w109;
     const double w203 = -w119*w200 - w183 + w196*x[6] - w199*w92;
-    const double d699 = -p[52];
+    const double d699 = -p[56];
     const double d700 = -d106*w200 - d51*w199 - d678*w92 - d682*w119;
     const double d701 = -d107*w200 - d52*w199 - d679*w92 - d683*w119;
     const double d702 = -d108*w200 - d53*w199;
@@ -2062,7 +2070,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d707 = w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d708 = w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d709 = d699*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
-    const double d710 = d692*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + p[52]*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
+    const double d710 = d692*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + p[56]*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d711 = w196*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d712 = d686*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d693*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d700*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d713 = d687*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d694*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d701*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
@@ -2070,15 +2078,15 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d715 = d689*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d696*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d703*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d716 = d690*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d697*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d704*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
     const double d717 = d691*w201/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d698*w202/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203)) + d705*w203/sqrt(w145 + (w201*w201) + (w202*w202) + (w203*w203));
-    const double w205 = 1.0/30.0 - 1.0/30.0*p[74];
-    const double w206 = p[74]*w187;
+    const double w205 = 1.0/30.0 - 1.0/30.0*p[78];
+    const double w206 = p[78]*w187;
     const double w207 = w192*(w189*w205 + (1.0/12.0)*w206);
     const double w208 = w201*w204*w207;
     const double d718 = d706*w201*w207 + w204*w207;
     const double d719 = d707*w201*w207;
     const double d720 = d708*w201*w207;
     const double d721 = d709*w201*w207;
-    const double d722 = d710*w201*w207 + p[52]*w204*w207;
+    const double d722 = d710*w201*w207 + p[56]*w204*w207;
     const double d723 = d711*w201*w207;
     const double d724 = d686*w204*w207 + d712*w201*w207;
     const double d725 = d687*w204*w207 + d713*w201*w207;
@@ -2086,8 +2094,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d727 = d689*w204*w207 + d715*w201*w207;
     const double d728 = d690*w204*w207 + d716*w201*w207;
     const double d729 = d691*w204*w207 + d717*w201*w207;
-    const double w209 = -p[51];
-    const double w210 = (3.0/10.0)*p[49];
+    const double w209 = -p[55];
+    const double w210 = (3.0/10.0)*p[53];
     const double w211 = -w209 - w210;
     const double w212 = e[0] + e[1]*(w197 - w211*w86);
     const double d730 = d673*e[1];
@@ -2119,7 +2127,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d752 = -d735*w90 - d739*w109;
     const double d753 = -d736*w90 - d740*w109;
     const double w217 = -w119*w214 - w183 + w211*x[6] - w213*w92;
-    const double d754 = -p[52];
+    const double d754 = -p[56];
     const double d755 = -d106*w214 - d51*w213 - d733*w92 - d737*w119;
     const double d756 = -d107*w214 - d52*w213 - d734*w92 - d738*w119;
     const double d757 = -d108*w214 - d53*w213;
@@ -2131,7 +2139,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d762 = w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d763 = w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d764 = d754*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
-    const double d765 = d747*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + p[52]*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
+    const double d765 = d747*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + p[56]*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d766 = w211*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d767 = d741*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d748*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d755*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d768 = d742*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d749*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d756*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
@@ -2139,14 +2147,14 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d770 = d744*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d751*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d758*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d771 = d745*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d752*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d759*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d772 = d746*w215/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d753*w216/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217)) + d760*w217/sqrt(w145 + (w215*w215) + (w216*w216) + (w217*w217));
-    const double w219 = 1.0/15.0 - 1.0/15.0*p[74];
+    const double w219 = 1.0/15.0 - 1.0/15.0*p[78];
     const double w220 = w192*(w189*w219 + (1.0/6.0)*w206);
     const double w221 = w215*w218*w220;
     const double d773 = d761*w215*w220 + w218*w220;
     const double d774 = d762*w215*w220;
     const double d775 = d763*w215*w220;
     const double d776 = d764*w215*w220;
-    const double d777 = d765*w215*w220 + p[52]*w218*w220;
+    const double d777 = d765*w215*w220 + p[56]*w218*w220;
     const double d778 = d766*w215*w220;
     const double d779 = d741*w218*w220 + d767*w215*w220;
     const double d780 = d742*w218*w220 + d768*w215*w220;
@@ -2154,7 +2162,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d782 = d744*w218*w220 + d770*w215*w220;
     const double d783 = d745*w218*w220 + d771*w215*w220;
     const double d784 = d746*w218*w220 + d772*w215*w220;
-    const double w222 = (2.0/5.0)*p[49];
+    const double w222 = (2.0/5.0)*p[53];
     const double w223 = -w209 - w222;
     const double w224 = e[0] + e[1]*(w197 - w223*w86);
     const double d785 = d673*e[1];
@@ -2186,7 +2194,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d807 = -d790*w90 - d794*w109;
     const double d808 = -d791*w90 - d795*w109;
     const double w229 = -w119*w226 - w183 + w223*x[6] - w225*w92;
-    const double d809 = -p[52];
+    const double d809 = -p[56];
     const double d810 = -d106*w226 - d51*w225 - d788*w92 - d792*w119;
     const double d811 = -d107*w226 - d52*w225 - d789*w92 - d793*w119;
     const double d812 = -d108*w226 - d53*w225;
@@ -2198,7 +2206,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d817 = w229/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
     const double d818 = w228/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
     const double d819 = d809*w229/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
-    const double d820 = d802*w228/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + p[52]*w227/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
+    const double d820 = d802*w228/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + p[56]*w227/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
     const double d821 = w223*w229/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
     const double d822 = d796*w227/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + d803*w228/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + d810*w229/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
     const double d823 = d797*w227/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + d804*w228/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229)) + d811*w229/sqrt(w145 + (w227*w227) + (w228*w228) + (w229*w229));
@@ -2211,7 +2219,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d829 = d817*w193*w227;
     const double d830 = d818*w193*w227;
     const double d831 = d819*w193*w227;
-    const double d832 = d820*w193*w227 + p[52]*w193*w230;
+    const double d832 = d820*w193*w227 + p[56]*w193*w230;
     const double d833 = d821*w193*w227;
     const double d834 = d796*w193*w230 + d822*w193*w227;
     const double d835 = d797*w193*w230 + d823*w193*w227;
@@ -2250,7 +2258,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d862 = -d845*w90 - d849*w109;
     const double d863 = -d846*w90 - d850*w109;
     const double w238 = -w119*w235 - w183 + w232*x[6] - w234*w92;
-    const double d864 = -p[52];
+    const double d864 = -p[56];
     const double d865 = -d106*w235 - d51*w234 - d843*w92 - d847*w119;
     const double d866 = -d107*w235 - d52*w234 - d844*w92 - d848*w119;
     const double d867 = -d108*w235 - d53*w234;
@@ -2262,7 +2270,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d872 = w238/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double d873 = w237/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double d874 = d864*w238/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
-    const double d875 = d857*w237/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + p[52]*w236/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
+    const double d875 = d857*w237/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + p[56]*w236/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double d876 = w232*w238/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double d877 = d851*w236/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + d858*w237/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + d865*w238/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
     const double d878 = d852*w236/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + d859*w237/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238)) + d866*w238/sqrt(w145 + (w236*w236) + (w237*w237) + (w238*w238));
@@ -2275,7 +2283,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d884 = d872*w207*w236;
     const double d885 = d873*w207*w236;
     const double d886 = d874*w207*w236;
-    const double d887 = d875*w207*w236 + p[52]*w207*w239;
+    const double d887 = d875*w207*w236 + p[56]*w207*w239;
     const double d888 = d876*w207*w236;
     const double d889 = d851*w207*w239 + d877*w207*w236;
     const double d890 = d852*w207*w239 + d878*w207*w236;
@@ -2283,7 +2291,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d892 = d854*w207*w239 + d880*w207*w236;
     const double d893 = d855*w207*w239 + d881*w207*w236;
     const double d894 = d856*w207*w239 + d882*w207*w236;
-    const double w241 = (1.0/5.0)*p[49];
+    const double w241 = (1.0/5.0)*p[53];
     const double w242 = -w209 - w241;
     const double w243 = e[0] + e[1]*(w197 - w242*w86);
     const double d895 = d673*e[1];
@@ -2315,7 +2323,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d917 = -d900*w90 - d904*w109;
     const double d918 = -d901*w90 - d905*w109;
     const double w248 = -w119*w245 - w183 + w242*x[6] - w244*w92;
-    const double d919 = -p[52];
+    const double d919 = -p[56];
     const double d920 = -d106*w245 - d51*w244 - d898*w92 - d902*w119;
     const double d921 = -d107*w245 - d52*w244 - d899*w92 - d903*w119;
     const double d922 = -d108*w245 - d53*w244;
@@ -2327,7 +2335,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d927 = w248/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double d928 = w247/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double d929 = d919*w248/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
-    const double d930 = d912*w247/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + p[52]*w246/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
+    const double d930 = d912*w247/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + p[56]*w246/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double d931 = w242*w248/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double d932 = d906*w246/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + d913*w247/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + d920*w248/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
     const double d933 = d907*w246/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + d914*w247/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248)) + d921*w248/sqrt(w145 + (w246*w246) + (w247*w247) + (w248*w248));
@@ -2340,7 +2348,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d939 = d927*w193*w246;
     const double d940 = d928*w193*w246;
     const double d941 = d929*w193*w246;
-    const double d942 = d930*w193*w246 + p[52]*w193*w249;
+    const double d942 = d930*w193*w246 + p[56]*w193*w249;
     const double d943 = d931*w193*w246;
     const double d944 = d906*w193*w249 + d932*w193*w246;
     const double d945 = d907*w193*w249 + d933*w193*w246;
@@ -2348,7 +2356,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d947 = d909*w193*w249 + d935*w193*w246;
     const double d948 = d910*w193*w249 + d936*w193*w246;
     const double d949 = d911*w193*w249 + d937*w193*w246;
-    const double w251 = (1.0/10.0)*p[49];
+    const double w251 = (1.0/10.0)*p[53];
     const double w252 = -w209 - w251;
     const double w253 = e[0] + e[1]*(w197 - w252*w86);
     const double d950 = d673*e[1];
@@ -2380,7 +2388,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d972 = -d955*w90 - d959*w109;
     const double d973 = -d956*w90 - d960*w109;
     const double w258 = -w119*w255 - w183 + w252*x[6] - w254*w92;
-    const double d974 = -p[52];
+    const double d974 = -p[56];
     const double d975 = -d106*w255 - d51*w254 - d953*w92 - d957*w119;
     const double d976 = -d107*w255 - d52*w254 - d954*w92 - d958*w119;
     const double d977 = -d108*w255 - d53*w254;
@@ -2392,7 +2400,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d982 = w258/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double d983 = w257/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double d984 = d974*w258/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
-    const double d985 = d967*w257/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + p[52]*w256/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
+    const double d985 = d967*w257/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + p[56]*w256/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double d986 = w252*w258/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double d987 = d961*w256/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + d968*w257/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + d975*w258/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
     const double d988 = d962*w256/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + d969*w257/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258)) + d976*w258/sqrt(w145 + (w256*w256) + (w257*w257) + (w258*w258));
@@ -2405,7 +2413,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d994 = d982*w220*w256;
     const double d995 = d983*w220*w256;
     const double d996 = d984*w220*w256;
-    const double d997 = d985*w220*w256 + p[52]*w220*w259;
+    const double d997 = d985*w220*w256 + p[56]*w220*w259;
     const double d998 = d986*w220*w256;
     const double d999 = d961*w220*w259 + d987*w220*w256;
     const double d1000 = d962*w220*w259 + d988*w220*w256;
@@ -2413,7 +2421,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1002 = d964*w220*w259 + d990*w220*w256;
     const double d1003 = d965*w220*w259 + d991*w220*w256;
     const double d1004 = d966*w220*w259 + d992*w220*w256;
-    const double w261 = p[51] + w241;
+    const double w261 = p[55] + w241;
     const double w262 = e[0] + e[1]*(w197 - w261*w86);
     const double d1005 = d673*e[1];
     const double d1006 = -d41*e[1]*w261 + d674*e[1];
@@ -2444,7 +2452,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1027 = -d1010*w90 - d1014*w109;
     const double d1028 = -d1011*w90 - d1015*w109;
     const double w267 = -w119*w264 - w183 + w261*x[6] - w263*w92;
-    const double d1029 = -p[52];
+    const double d1029 = -p[56];
     const double d1030 = -d1008*w92 - d1012*w119 - d106*w264 - d51*w263;
     const double d1031 = -d1009*w92 - d1013*w119 - d107*w264 - d52*w263;
     const double d1032 = -d108*w264 - d53*w263;
@@ -2456,7 +2464,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1037 = w267/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double d1038 = w266/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double d1039 = d1029*w267/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
-    const double d1040 = d1022*w266/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + p[52]*w265/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
+    const double d1040 = d1022*w266/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + p[56]*w265/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double d1041 = w261*w267/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double d1042 = d1016*w265/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + d1023*w266/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + d1030*w267/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
     const double d1043 = d1017*w265/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + d1024*w266/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267)) + d1031*w267/sqrt(w145 + (w265*w265) + (w266*w266) + (w267*w267));
@@ -2469,7 +2477,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1049 = d1037*w193*w265;
     const double d1050 = d1038*w193*w265;
     const double d1051 = d1039*w193*w265;
-    const double d1052 = d1040*w193*w265 + p[52]*w193*w268;
+    const double d1052 = d1040*w193*w265 + p[56]*w193*w268;
     const double d1053 = d1041*w193*w265;
     const double d1054 = d1016*w193*w268 + d1042*w193*w265;
     const double d1055 = d1017*w193*w268 + d1043*w193*w265;
@@ -2477,7 +2485,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1057 = d1019*w193*w268 + d1045*w193*w265;
     const double d1058 = d1020*w193*w268 + d1046*w193*w265;
     const double d1059 = d1021*w193*w268 + d1047*w193*w265;
-    const double w270 = p[51] + w251;
+    const double w270 = p[55] + w251;
     const double w271 = e[0] + e[1]*(w197 - w270*w86);
     const double d1060 = d673*e[1];
     const double d1061 = -d41*e[1]*w270 + d674*e[1];
@@ -2508,7 +2516,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1082 = -d1065*w90 - d1069*w109;
     const double d1083 = -d1066*w90 - d1070*w109;
     const double w276 = -w119*w273 - w183 + w270*x[6] - w272*w92;
-    const double d1084 = -p[52];
+    const double d1084 = -p[56];
     const double d1085 = -d106*w273 - d1063*w92 - d1067*w119 - d51*w272;
     const double d1086 = -d1064*w92 - d1068*w119 - d107*w273 - d52*w272;
     const double d1087 = -d108*w273 - d53*w272;
@@ -2520,7 +2528,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1092 = w276/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double d1093 = w275/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double d1094 = d1084*w276/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
-    const double d1095 = d1077*w275/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + p[52]*w274/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
+    const double d1095 = d1077*w275/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + p[56]*w274/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double d1096 = w270*w276/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double d1097 = d1071*w274/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + d1078*w275/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + d1085*w276/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
     const double d1098 = d1072*w274/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + d1079*w275/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276)) + d1086*w276/sqrt(w145 + (w274*w274) + (w275*w275) + (w276*w276));
@@ -2533,7 +2541,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1104 = d1092*w220*w274;
     const double d1105 = d1093*w220*w274;
     const double d1106 = d1094*w220*w274;
-    const double d1107 = d1095*w220*w274 + p[52]*w220*w277;
+    const double d1107 = d1095*w220*w274 + p[56]*w220*w277;
     const double d1108 = d1096*w220*w274;
     const double d1109 = d1071*w220*w277 + d1097*w220*w274;
     const double d1110 = d1072*w220*w277 + d1098*w220*w274;
@@ -2541,7 +2549,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1112 = d1074*w220*w277 + d1100*w220*w274;
     const double d1113 = d1075*w220*w277 + d1101*w220*w274;
     const double d1114 = d1076*w220*w277 + d1102*w220*w274;
-    const double w279 = p[51] + w222;
+    const double w279 = p[55] + w222;
     const double w280 = e[0] + e[1]*(w197 - w279*w86);
     const double d1115 = d673*e[1];
     const double d1116 = -d41*e[1]*w279 + d674*e[1];
@@ -2572,7 +2580,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1137 = -d1120*w90 - d1124*w109;
     const double d1138 = -d1121*w90 - d1125*w109;
     const double w285 = -w119*w282 - w183 + w279*x[6] - w281*w92;
-    const double d1139 = -p[52];
+    const double d1139 = -p[56];
     const double d1140 = -d106*w282 - d1118*w92 - d1122*w119 - d51*w281;
     const double d1141 = -d107*w282 - d1119*w92 - d1123*w119 - d52*w281;
     const double d1142 = -d108*w282 - d53*w281;
@@ -2584,7 +2592,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1147 = w285/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double d1148 = w284/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double d1149 = d1139*w285/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
-    const double d1150 = d1132*w284/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + p[52]*w283/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
+    const double d1150 = d1132*w284/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + p[56]*w283/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double d1151 = w279*w285/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double d1152 = d1126*w283/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + d1133*w284/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + d1140*w285/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
     const double d1153 = d1127*w283/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + d1134*w284/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285)) + d1141*w285/sqrt(w145 + (w283*w283) + (w284*w284) + (w285*w285));
@@ -2597,7 +2605,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1159 = d1147*w193*w283;
     const double d1160 = d1148*w193*w283;
     const double d1161 = d1149*w193*w283;
-    const double d1162 = d1150*w193*w283 + p[52]*w193*w286;
+    const double d1162 = d1150*w193*w283 + p[56]*w193*w286;
     const double d1163 = d1151*w193*w283;
     const double d1164 = d1126*w193*w286 + d1152*w193*w283;
     const double d1165 = d1127*w193*w286 + d1153*w193*w283;
@@ -2605,7 +2613,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1167 = d1129*w193*w286 + d1155*w193*w283;
     const double d1168 = d1130*w193*w286 + d1156*w193*w283;
     const double d1169 = d1131*w193*w286 + d1157*w193*w283;
-    const double w288 = p[51] + w210;
+    const double w288 = p[55] + w210;
     const double w289 = e[0] + e[1]*(w197 - w288*w86);
     const double d1170 = d673*e[1];
     const double d1171 = -d41*e[1]*w288 + d674*e[1];
@@ -2636,7 +2644,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1192 = -d1175*w90 - d1179*w109;
     const double d1193 = -d1176*w90 - d1180*w109;
     const double w294 = -w119*w291 - w183 + w288*x[6] - w290*w92;
-    const double d1194 = -p[52];
+    const double d1194 = -p[56];
     const double d1195 = -d106*w291 - d1173*w92 - d1177*w119 - d51*w290;
     const double d1196 = -d107*w291 - d1174*w92 - d1178*w119 - d52*w290;
     const double d1197 = -d108*w291 - d53*w290;
@@ -2648,7 +2656,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1202 = w294/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double d1203 = w293/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double d1204 = d1194*w294/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
-    const double d1205 = d1187*w293/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + p[52]*w292/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
+    const double d1205 = d1187*w293/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + p[56]*w292/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double d1206 = w288*w294/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double d1207 = d1181*w292/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + d1188*w293/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + d1195*w294/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
     const double d1208 = d1182*w292/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + d1189*w293/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294)) + d1196*w294/sqrt(w145 + (w292*w292) + (w293*w293) + (w294*w294));
@@ -2661,7 +2669,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1214 = d1202*w220*w292;
     const double d1215 = d1203*w220*w292;
     const double d1216 = d1204*w220*w292;
-    const double d1217 = d1205*w220*w292 + p[52]*w220*w295;
+    const double d1217 = d1205*w220*w292 + p[56]*w220*w295;
     const double d1218 = d1206*w220*w292;
     const double d1219 = d1181*w220*w295 + d1207*w220*w292;
     const double d1220 = d1182*w220*w295 + d1208*w220*w292;
@@ -2669,10 +2677,10 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1222 = d1184*w220*w295 + d1210*w220*w292;
     const double d1223 = d1185*w220*w295 + d1211*w220*w292;
     const double d1224 = d1186*w220*w295 + d1212*w220*w292;
-    const double w297 = e[0] + e[1]*(-p[57]*w86 + p[58]*w87*w95);
-    const double d1225 = d42*e[1]*p[58]*w95;
-    const double d1226 = -d41*e[1]*p[57] + d55*e[1]*p[58]*w87;
-    const double d1227 = -p[57]*w86 + p[58]*w87*w95;
+    const double w297 = e[0] + e[1]*(-p[61]*w86 + p[62]*w87*w95);
+    const double d1225 = d42*e[1]*p[62]*w95;
+    const double d1226 = -d41*e[1]*p[61] + d55*e[1]*p[62]*w87;
+    const double d1227 = -p[61]*w86 + p[62]*w87*w95;
     const double w298 = w138*w297;
     const double d1228 = d1225*w138;
     const double d1229 = d1226*w138;
@@ -2683,7 +2691,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1233 = d1226*w140;
     const double d1234 = d1227*w140;
     const double d1235 = d218*w297;
-    const double w300 = p[58]*x[5] + x[0];
+    const double w300 = p[62]*x[5] + x[0];
     const double w301 = -w171*w298 - w174*w299 + w300;
     const double d1236 = -d1228*w171 - d1232*w174;
     const double d1237 = -d1229*w171 - d1233*w174 - d563*w298 - d595*w299;
@@ -2691,17 +2699,17 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1239 = -w138*w171 - w140*w174;
     const double d1240 = -d1230*w171 - d1234*w174;
     const double d1241 = -d1231*w171 - d1235*w174;
-    const double w302 = -p[57]*x[5] - w109*w299 - w298*w90 - w81;
-    const double d1242 = -p[57];
+    const double w302 = -p[61]*x[5] - w109*w299 - w298*w90 - w81;
+    const double d1242 = -p[61];
     const double d1243 = -d1228*w90 - d1232*w109 - d46*w298 - d69*w299;
     const double d1244 = -d1229*w90 - d1233*w109 - d47*w298 - d70*w299;
     const double d1245 = -d48*w298 - d71*w299;
     const double d1246 = -w109*w140 - w138*w90;
     const double d1247 = -d1230*w90 - d1234*w109;
     const double d1248 = -d1231*w90 - d1235*w109;
-    const double w303 = p[58]*x[3] + w182;
-    const double w304 = p[57]*x[6] - w119*w299 - w298*w92 - w303;
-    const double d1249 = -p[58];
+    const double w303 = p[62]*x[3] + w182;
+    const double w304 = p[61]*x[6] - w119*w299 - w298*w92 - w303;
+    const double d1249 = -p[62];
     const double d1250 = -d106*w299 - d1228*w92 - d1232*w119 - d51*w298;
     const double d1251 = -d107*w299 - d1229*w92 - d1233*w119 - d52*w298;
     const double d1252 = -d108*w299 - d53*w298;
@@ -2713,25 +2721,25 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1257 = w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1258 = w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1259 = d1249*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
-    const double d1260 = d1242*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + p[58]*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
-    const double d1261 = p[57]*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
+    const double d1260 = d1242*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + p[62]*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
+    const double d1261 = p[61]*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1262 = d1236*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1243*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1250*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1263 = d1237*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1244*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1251*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1264 = d1238*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1245*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1252*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1265 = d1239*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1246*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1253*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1266 = d1240*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1247*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1254*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
     const double d1267 = d1241*w301/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1248*w302/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304)) + d1255*w304/sqrt(w145 + (w301*w301) + (w302*w302) + (w304*w304));
-    const double w306 = M_PI*(p[56]*p[56]);
+    const double w306 = M_PI*(p[60]*p[60]);
     const double w307 = (1.0/4.0)*w306;
-    const double w308 = p[74]*w306;
-    const double w309 = p[59]*w191;
+    const double w308 = p[78]*w306;
+    const double w309 = p[63]*w191;
     const double w310 = w309*(w188*w307 + (1.0/33.0)*w308);
     const double w311 = w301*w305*w310;
     const double d1268 = d1256*w301*w310 + w305*w310;
     const double d1269 = d1257*w301*w310;
     const double d1270 = d1258*w301*w310;
     const double d1271 = d1259*w301*w310;
-    const double d1272 = d1260*w301*w310 + p[58]*w305*w310;
+    const double d1272 = d1260*w301*w310 + p[62]*w305*w310;
     const double d1273 = d1261*w301*w310;
     const double d1274 = d1236*w305*w310 + d1262*w301*w310;
     const double d1275 = d1237*w305*w310 + d1263*w301*w310;
@@ -2739,11 +2747,11 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1277 = d1239*w305*w310 + d1265*w301*w310;
     const double d1278 = d1240*w305*w310 + d1266*w301*w310;
     const double d1279 = d1241*w305*w310 + d1267*w301*w310;
-    const double w312 = (1.0/2.0)*p[55];
-    const double w313 = p[57] + w312;
-    const double w314 = p[58]*w134;
-    const double d1280 = d199*p[58];
-    const double d1281 = d200*p[58];
+    const double w312 = (1.0/2.0)*p[59];
+    const double w313 = p[61] + w312;
+    const double w314 = p[62]*w134;
+    const double d1280 = d199*p[62];
+    const double d1281 = d200*p[62];
     const double w315 = e[0] + e[1]*(-w313*w86 + w314);
     const double d1282 = d1280*e[1];
     const double d1283 = d1281*e[1] - d41*e[1]*w313;
@@ -2774,7 +2782,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1304 = -d1287*w90 - d1291*w109;
     const double d1305 = -d1288*w90 - d1292*w109;
     const double w320 = -w119*w317 - w303 + w313*x[6] - w316*w92;
-    const double d1306 = -p[58];
+    const double d1306 = -p[62];
     const double d1307 = -d106*w317 - d1285*w92 - d1289*w119 - d51*w316;
     const double d1308 = -d107*w317 - d1286*w92 - d1290*w119 - d52*w316;
     const double d1309 = -d108*w317 - d53*w316;
@@ -2786,7 +2794,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1314 = w320/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double d1315 = w319/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double d1316 = d1306*w320/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
-    const double d1317 = d1299*w319/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + p[58]*w318/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
+    const double d1317 = d1299*w319/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + p[62]*w318/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double d1318 = w313*w320/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double d1319 = d1293*w318/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + d1300*w319/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + d1307*w320/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
     const double d1320 = d1294*w318/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + d1301*w319/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320)) + d1308*w320/sqrt(w145 + (w318*w318) + (w319*w319) + (w320*w320));
@@ -2800,7 +2808,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1326 = d1314*w318*w322;
     const double d1327 = d1315*w318*w322;
     const double d1328 = d1316*w318*w322;
-    const double d1329 = d1317*w318*w322 + p[58]*w321*w322;
+    const double d1329 = d1317*w318*w322 + p[62]*w321*w322;
     const double d1330 = d1318*w318*w322;
     const double d1331 = d1293*w321*w322 + d1319*w318*w322;
     const double d1332 = d1294*w321*w322 + d1320*w318*w322;
@@ -2808,8 +2816,8 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1334 = d1296*w321*w322 + d1322*w318*w322;
     const double d1335 = d1297*w321*w322 + d1323*w318*w322;
     const double d1336 = d1298*w321*w322 + d1324*w318*w322;
-    const double w324 = -p[57];
-    const double w325 = (3.0/10.0)*p[55];
+    const double w324 = -p[61];
+    const double w325 = (3.0/10.0)*p[59];
     const double w326 = -w324 - w325;
     const double w327 = e[0] + e[1]*(w314 - w326*w86);
     const double d1337 = d1280*e[1];
@@ -2841,7 +2849,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1359 = -d1342*w90 - d1346*w109;
     const double d1360 = -d1343*w90 - d1347*w109;
     const double w332 = -w119*w329 - w303 + w326*x[6] - w328*w92;
-    const double d1361 = -p[58];
+    const double d1361 = -p[62];
     const double d1362 = -d106*w329 - d1340*w92 - d1344*w119 - d51*w328;
     const double d1363 = -d107*w329 - d1341*w92 - d1345*w119 - d52*w328;
     const double d1364 = -d108*w329 - d53*w328;
@@ -2853,7 +2861,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1369 = w332/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double d1370 = w331/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double d1371 = d1361*w332/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
-    const double d1372 = d1354*w331/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + p[58]*w330/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
+    const double d1372 = d1354*w331/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + p[62]*w330/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double d1373 = w326*w332/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double d1374 = d1348*w330/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + d1355*w331/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + d1362*w332/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
     const double d1375 = d1349*w330/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + d1356*w331/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332)) + d1363*w332/sqrt(w145 + (w330*w330) + (w331*w331) + (w332*w332));
@@ -2867,7 +2875,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1381 = d1369*w330*w334;
     const double d1382 = d1370*w330*w334;
     const double d1383 = d1371*w330*w334;
-    const double d1384 = d1372*w330*w334 + p[58]*w333*w334;
+    const double d1384 = d1372*w330*w334 + p[62]*w333*w334;
     const double d1385 = d1373*w330*w334;
     const double d1386 = d1348*w333*w334 + d1374*w330*w334;
     const double d1387 = d1349*w333*w334 + d1375*w330*w334;
@@ -2875,7 +2883,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1389 = d1351*w333*w334 + d1377*w330*w334;
     const double d1390 = d1352*w333*w334 + d1378*w330*w334;
     const double d1391 = d1353*w333*w334 + d1379*w330*w334;
-    const double w336 = (2.0/5.0)*p[55];
+    const double w336 = (2.0/5.0)*p[59];
     const double w337 = -w324 - w336;
     const double w338 = e[0] + e[1]*(w314 - w337*w86);
     const double d1392 = d1280*e[1];
@@ -2907,7 +2915,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1414 = -d1397*w90 - d1401*w109;
     const double d1415 = -d1398*w90 - d1402*w109;
     const double w343 = -w119*w340 - w303 + w337*x[6] - w339*w92;
-    const double d1416 = -p[58];
+    const double d1416 = -p[62];
     const double d1417 = -d106*w340 - d1395*w92 - d1399*w119 - d51*w339;
     const double d1418 = -d107*w340 - d1396*w92 - d1400*w119 - d52*w339;
     const double d1419 = -d108*w340 - d53*w339;
@@ -2919,7 +2927,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1424 = w343/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
     const double d1425 = w342/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
     const double d1426 = d1416*w343/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
-    const double d1427 = d1409*w342/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + p[58]*w341/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
+    const double d1427 = d1409*w342/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + p[62]*w341/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
     const double d1428 = w337*w343/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
     const double d1429 = d1403*w341/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + d1410*w342/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + d1417*w343/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
     const double d1430 = d1404*w341/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + d1411*w342/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343)) + d1418*w343/sqrt(w145 + (w341*w341) + (w342*w342) + (w343*w343));
@@ -2932,7 +2940,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1436 = d1424*w310*w341;
     const double d1437 = d1425*w310*w341;
     const double d1438 = d1426*w310*w341;
-    const double d1439 = d1427*w310*w341 + p[58]*w310*w344;
+    const double d1439 = d1427*w310*w341 + p[62]*w310*w344;
     const double d1440 = d1428*w310*w341;
     const double d1441 = d1403*w310*w344 + d1429*w310*w341;
     const double d1442 = d1404*w310*w344 + d1430*w310*w341;
@@ -2971,7 +2979,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1469 = -d1452*w90 - d1456*w109;
     const double d1470 = -d1453*w90 - d1457*w109;
     const double w352 = -w119*w349 - w303 + w346*x[6] - w348*w92;
-    const double d1471 = -p[58];
+    const double d1471 = -p[62];
     const double d1472 = -d106*w349 - d1450*w92 - d1454*w119 - d51*w348;
     const double d1473 = -d107*w349 - d1451*w92 - d1455*w119 - d52*w348;
     const double d1474 = -d108*w349 - d53*w348;
@@ -2983,7 +2991,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1479 = w352/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double d1480 = w351/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double d1481 = d1471*w352/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
-    const double d1482 = d1464*w351/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + p[58]*w350/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
+    const double d1482 = d1464*w351/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + p[62]*w350/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double d1483 = w346*w352/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double d1484 = d1458*w350/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + d1465*w351/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + d1472*w352/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
     const double d1485 = d1459*w350/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + d1466*w351/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352)) + d1473*w352/sqrt(w145 + (w350*w350) + (w351*w351) + (w352*w352));
@@ -2996,7 +3004,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1491 = d1479*w322*w350;
     const double d1492 = d1480*w322*w350;
     const double d1493 = d1481*w322*w350;
-    const double d1494 = d1482*w322*w350 + p[58]*w322*w353;
+    const double d1494 = d1482*w322*w350 + p[62]*w322*w353;
     const double d1495 = d1483*w322*w350;
     const double d1496 = d1458*w322*w353 + d1484*w322*w350;
     const double d1497 = d1459*w322*w353 + d1485*w322*w350;
@@ -3004,7 +3012,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1499 = d1461*w322*w353 + d1487*w322*w350;
     const double d1500 = d1462*w322*w353 + d1488*w322*w350;
     const double d1501 = d1463*w322*w353 + d1489*w322*w350;
-    const double w355 = (1.0/5.0)*p[55];
+    const double w355 = (1.0/5.0)*p[59];
     const double w356 = -w324 - w355;
     const double w357 = e[0] + e[1]*(w314 - w356*w86);
     const double d1502 = d1280*e[1];
@@ -3036,7 +3044,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1524 = -d1507*w90 - d1511*w109;
     const double d1525 = -d1508*w90 - d1512*w109;
     const double w362 = -w119*w359 - w303 + w356*x[6] - w358*w92;
-    const double d1526 = -p[58];
+    const double d1526 = -p[62];
     const double d1527 = -d106*w359 - d1505*w92 - d1509*w119 - d51*w358;
     const double d1528 = -d107*w359 - d1506*w92 - d1510*w119 - d52*w358;
     const double d1529 = -d108*w359 - d53*w358;
@@ -3048,7 +3056,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1534 = w362/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double d1535 = w361/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double d1536 = d1526*w362/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
-    const double d1537 = d1519*w361/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + p[58]*w360/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
+    const double d1537 = d1519*w361/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + p[62]*w360/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double d1538 = w356*w362/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double d1539 = d1513*w360/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + d1520*w361/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + d1527*w362/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
     const double d1540 = d1514*w360/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + d1521*w361/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362)) + d1528*w362/sqrt(w145 + (w360*w360) + (w361*w361) + (w362*w362));
@@ -3061,7 +3069,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1546 = d1534*w310*w360;
     const double d1547 = d1535*w310*w360;
     const double d1548 = d1536*w310*w360;
-    const double d1549 = d1537*w310*w360 + p[58]*w310*w363;
+    const double d1549 = d1537*w310*w360 + p[62]*w310*w363;
     const double d1550 = d1538*w310*w360;
     const double d1551 = d1513*w310*w363 + d1539*w310*w360;
     const double d1552 = d1514*w310*w363 + d1540*w310*w360;
@@ -3069,7 +3077,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1554 = d1516*w310*w363 + d1542*w310*w360;
     const double d1555 = d1517*w310*w363 + d1543*w310*w360;
     const double d1556 = d1518*w310*w363 + d1544*w310*w360;
-    const double w365 = (1.0/10.0)*p[55];
+    const double w365 = (1.0/10.0)*p[59];
     const double w366 = -w324 - w365;
     const double w367 = e[0] + e[1]*(w314 - w366*w86);
     const double d1557 = d1280*e[1];
@@ -3101,7 +3109,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1579 = -d1562*w90 - d1566*w109;
     const double d1580 = -d1563*w90 - d1567*w109;
     const double w372 = -w119*w369 - w303 + w366*x[6] - w368*w92;
-    const double d1581 = -p[58];
+    const double d1581 = -p[62];
     const double d1582 = -d106*w369 - d1560*w92 - d1564*w119 - d51*w368;
     const double d1583 = -d107*w369 - d1561*w92 - d1565*w119 - d52*w368;
     const double d1584 = -d108*w369 - d53*w368;
@@ -3113,7 +3121,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1589 = w372/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double d1590 = w371/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double d1591 = d1581*w372/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
-    const double d1592 = d1574*w371/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + p[58]*w370/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
+    const double d1592 = d1574*w371/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + p[62]*w370/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double d1593 = w366*w372/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double d1594 = d1568*w370/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + d1575*w371/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + d1582*w372/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
     const double d1595 = d1569*w370/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + d1576*w371/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372)) + d1583*w372/sqrt(w145 + (w370*w370) + (w371*w371) + (w372*w372));
@@ -3126,7 +3134,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1601 = d1589*w334*w370;
     const double d1602 = d1590*w334*w370;
     const double d1603 = d1591*w334*w370;
-    const double d1604 = d1592*w334*w370 + p[58]*w334*w373;
+    const double d1604 = d1592*w334*w370 + p[62]*w334*w373;
     const double d1605 = d1593*w334*w370;
     const double d1606 = d1568*w334*w373 + d1594*w334*w370;
     const double d1607 = d1569*w334*w373 + d1595*w334*w370;
@@ -3134,7 +3142,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1609 = d1571*w334*w373 + d1597*w334*w370;
     const double d1610 = d1572*w334*w373 + d1598*w334*w370;
     const double d1611 = d1573*w334*w373 + d1599*w334*w370;
-    const double w375 = p[57] + w355;
+    const double w375 = p[61] + w355;
     const double w376 = e[0] + e[1]*(w314 - w375*w86);
     const double d1612 = d1280*e[1];
     const double d1613 = d1281*e[1] - d41*e[1]*w375;
@@ -3165,7 +3173,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1634 = -d1617*w90 - d1621*w109;
     const double d1635 = -d1618*w90 - d1622*w109;
     const double w381 = -w119*w378 - w303 + w375*x[6] - w377*w92;
-    const double d1636 = -p[58];
+    const double d1636 = -p[62];
     const double d1637 = -d106*w378 - d1615*w92 - d1619*w119 - d51*w377;
     const double d1638 = -d107*w378 - d1616*w92 - d1620*w119 - d52*w377;
     const double d1639 = -d108*w378 - d53*w377;
@@ -3177,7 +3185,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1644 = w381/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double d1645 = w380/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double d1646 = d1636*w381/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
-    const double d1647 = d1629*w380/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + p[58]*w379/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
+    const double d1647 = d1629*w380/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + p[62]*w379/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double d1648 = w375*w381/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double d1649 = d1623*w379/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + d1630*w380/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + d1637*w381/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
     const double d1650 = d1624*w379/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + d1631*w380/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381)) + d1638*w381/sqrt(w145 + (w379*w379) + (w380*w380) + (w381*w381));
@@ -3190,7 +3198,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1656 = d1644*w310*w379;
     const double d1657 = d1645*w310*w379;
     const double d1658 = d1646*w310*w379;
-    const double d1659 = d1647*w310*w379 + p[58]*w310*w382;
+    const double d1659 = d1647*w310*w379 + p[62]*w310*w382;
     const double d1660 = d1648*w310*w379;
     const double d1661 = d1623*w310*w382 + d1649*w310*w379;
     const double d1662 = d1624*w310*w382 + d1650*w310*w379;
@@ -3198,7 +3206,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1664 = d1626*w310*w382 + d1652*w310*w379;
     const double d1665 = d1627*w310*w382 + d1653*w310*w379;
     const double d1666 = d1628*w310*w382 + d1654*w310*w379;
-    const double w384 = p[57] + w365;
+    const double w384 = p[61] + w365;
     const double w385 = e[0] + e[1]*(w314 - w384*w86);
     const double d1667 = d1280*e[1];
     const double d1668 = d1281*e[1] - d41*e[1]*w384;
@@ -3229,7 +3237,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1689 = -d1672*w90 - d1676*w109;
     const double d1690 = -d1673*w90 - d1677*w109;
     const double w390 = -w119*w387 - w303 + w384*x[6] - w386*w92;
-    const double d1691 = -p[58];
+    const double d1691 = -p[62];
     const double d1692 = -d106*w387 - d1670*w92 - d1674*w119 - d51*w386;
     const double d1693 = -d107*w387 - d1671*w92 - d1675*w119 - d52*w386;
     const double d1694 = -d108*w387 - d53*w386;
@@ -3241,7 +3249,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1699 = w390/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double d1700 = w389/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double d1701 = d1691*w390/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
-    const double d1702 = d1684*w389/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + p[58]*w388/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
+    const double d1702 = d1684*w389/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + p[62]*w388/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double d1703 = w384*w390/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double d1704 = d1678*w388/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + d1685*w389/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + d1692*w390/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
     const double d1705 = d1679*w388/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + d1686*w389/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390)) + d1693*w390/sqrt(w145 + (w388*w388) + (w389*w389) + (w390*w390));
@@ -3254,7 +3262,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1711 = d1699*w334*w388;
     const double d1712 = d1700*w334*w388;
     const double d1713 = d1701*w334*w388;
-    const double d1714 = d1702*w334*w388 + p[58]*w334*w391;
+    const double d1714 = d1702*w334*w388 + p[62]*w334*w391;
     const double d1715 = d1703*w334*w388;
     const double d1716 = d1678*w334*w391 + d1704*w334*w388;
     const double d1717 = d1679*w334*w391 + d1705*w334*w388;
@@ -3262,7 +3270,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1719 = d1681*w334*w391 + d1707*w334*w388;
     const double d1720 = d1682*w334*w391 + d1708*w334*w388;
     const double d1721 = d1683*w334*w391 + d1709*w334*w388;
-    const double w393 = p[57] + w336;
+    const double w393 = p[61] + w336;
     const double w394 = e[0] + e[1]*(w314 - w393*w86);
     const double d1722 = d1280*e[1];
     const double d1723 = d1281*e[1] - d41*e[1]*w393;
@@ -3293,7 +3301,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1744 = -d1727*w90 - d1731*w109;
     const double d1745 = -d1728*w90 - d1732*w109;
     const double w399 = -w119*w396 - w303 + w393*x[6] - w395*w92;
-    const double d1746 = -p[58];
+    const double d1746 = -p[62];
     const double d1747 = -d106*w396 - d1725*w92 - d1729*w119 - d51*w395;
     const double d1748 = -d107*w396 - d1726*w92 - d1730*w119 - d52*w395;
     const double d1749 = -d108*w396 - d53*w395;
@@ -3305,7 +3313,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1754 = w399/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double d1755 = w398/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double d1756 = d1746*w399/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
-    const double d1757 = d1739*w398/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + p[58]*w397/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
+    const double d1757 = d1739*w398/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + p[62]*w397/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double d1758 = w393*w399/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double d1759 = d1733*w397/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + d1740*w398/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + d1747*w399/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
     const double d1760 = d1734*w397/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + d1741*w398/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399)) + d1748*w399/sqrt(w145 + (w397*w397) + (w398*w398) + (w399*w399));
@@ -3318,7 +3326,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1766 = d1754*w310*w397;
     const double d1767 = d1755*w310*w397;
     const double d1768 = d1756*w310*w397;
-    const double d1769 = d1757*w310*w397 + p[58]*w310*w400;
+    const double d1769 = d1757*w310*w397 + p[62]*w310*w400;
     const double d1770 = d1758*w310*w397;
     const double d1771 = d1733*w310*w400 + d1759*w310*w397;
     const double d1772 = d1734*w310*w400 + d1760*w310*w397;
@@ -3326,7 +3334,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1774 = d1736*w310*w400 + d1762*w310*w397;
     const double d1775 = d1737*w310*w400 + d1763*w310*w397;
     const double d1776 = d1738*w310*w400 + d1764*w310*w397;
-    const double w402 = p[57] + w325;
+    const double w402 = p[61] + w325;
     const double w403 = e[0] + e[1]*(w314 - w402*w86);
     const double d1777 = d1280*e[1];
     const double d1778 = d1281*e[1] - d41*e[1]*w402;
@@ -3357,7 +3365,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1799 = -d1782*w90 - d1786*w109;
     const double d1800 = -d1783*w90 - d1787*w109;
     const double w408 = -w119*w405 - w303 + w402*x[6] - w404*w92;
-    const double d1801 = -p[58];
+    const double d1801 = -p[62];
     const double d1802 = -d106*w405 - d1780*w92 - d1784*w119 - d51*w404;
     const double d1803 = -d107*w405 - d1781*w92 - d1785*w119 - d52*w404;
     const double d1804 = -d108*w405 - d53*w404;
@@ -3369,7 +3377,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1809 = w408/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
     const double d1810 = w407/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
     const double d1811 = d1801*w408/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
-    const double d1812 = d1794*w407/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + p[58]*w406/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
+    const double d1812 = d1794*w407/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + p[62]*w406/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
     const double d1813 = w402*w408/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
     const double d1814 = d1788*w406/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + d1795*w407/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + d1802*w408/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
     const double d1815 = d1789*w406/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + d1796*w407/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408)) + d1803*w408/sqrt(w145 + (w406*w406) + (w407*w407) + (w408*w408));
@@ -3382,7 +3390,7 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1821 = d1809*w334*w406;
     const double d1822 = d1810*w334*w406;
     const double d1823 = d1811*w334*w406;
-    const double d1824 = d1812*w334*w406 + p[58]*w334*w409;
+    const double d1824 = d1812*w334*w406 + p[62]*w334*w409;
     const double d1825 = d1813*w334*w406;
     const double d1826 = d1788*w334*w409 + d1814*w334*w406;
     const double d1827 = d1789*w334*w409 + d1815*w334*w406;
@@ -3411,57 +3419,58 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double w419 = x[1]*x[6];
     const double w420 = x[2]*x[5];
     const double w421 = x[3]*x[6];
-    const double w422 = (p[26]*p[26]);
-    const double w423 = e[0] - e[1]*p[27]*w86;
+    const double w422 = e[0] - e[1]*p[27]*w86;
     const double d1842 = -d41*e[1]*p[27];
     const double d1843 = -p[27]*w86;
-    const double w424 = w138*w171;
+    const double w423 = w138*w171;
     const double d1844 = d563*w138;
     const double d1845 = d564*w138;
     const double d1846 = d212*w171;
-    const double w425 = w140*w174;
+    const double w424 = w140*w174;
     const double d1847 = d595*w140;
     const double d1848 = d596*w140;
     const double d1849 = d218*w174;
-    const double w426 = -w423*w424 - w423*w425 + x[0];
-    const double d1850 = d1842*(-w424 - w425) - d1844*w423 - d1847*w423;
-    const double d1851 = -d1845*w423 - d1848*w423;
-    const double d1852 = -w424 - w425;
-    const double d1853 = d1843*(-w424 - w425);
-    const double d1854 = -d1846*w423 - d1849*w423;
-    const double w427 = (w426*w426);
-    const double d1855 = 2*w426;
-    const double d1856 = 2*d1850*w426;
-    const double d1857 = 2*d1851*w426;
-    const double d1858 = 2*d1852*w426;
-    const double d1859 = 2*d1853*w426;
-    const double d1860 = 2*d1854*w426;
-    const double w428 = w145 + w427;
-    const double w429 = w424 + w425;
+    const double w425 = -w422*w423 - w422*w424 + x[0];
+    const double d1850 = d1842*(-w423 - w424) - d1844*w422 - d1847*w422;
+    const double d1851 = -d1845*w422 - d1848*w422;
+    const double d1852 = -w423 - w424;
+    const double d1853 = d1843*(-w423 - w424);
+    const double d1854 = -d1846*w422 - d1849*w422;
+    const double w426 = (w425*w425);
+    const double d1855 = 2*w425;
+    const double d1856 = 2*d1850*w425;
+    const double d1857 = 2*d1851*w425;
+    const double d1858 = 2*d1852*w425;
+    const double d1859 = 2*d1853*w425;
+    const double d1860 = 2*d1854*w425;
+    const double w427 = w145 + w426;
+    const double w428 = (p[26]*p[26]);
+    const double w429 = w423 + w424;
     const double d1861 = d1844 + d1847;
     const double d1862 = d1845 + d1848;
     const double d1863 = d1846 + d1849;
     const double w430 = (w95*w95);
     const double d1864 = 2*d55*w95;
-    const double w431 = (e[1]*e[1])*w422*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
-    const double d1865 = 2*d37*(e[1]*e[1])*w422*(w429*w429)*w430*w83 + 2*d42*(e[1]*e[1])*w422*(w429*w429)*w430*w87;
-    const double d1866 = 2*d1861*(e[1]*e[1])*w422*w429*(w430*(w83*w83) + w430*(w87*w87)) + d1864*(e[1]*e[1])*w422*(w429*w429)*((w83*w83) + (w87*w87));
-    const double d1867 = 2*d1862*(e[1]*e[1])*w422*w429*(w430*(w83*w83) + w430*(w87*w87));
-    const double d1868 = 2*e[1]*w422*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
-    const double d1869 = 2*d1863*(e[1]*e[1])*w422*w429*(w430*(w83*w83) + w430*(w87*w87));
-    const double w432 = M_PI*p[82]*w190;
-    const double w433 = (1.0/p[31]);
-    const double w434 = -p[30] + p[32];
-    const double w435 = w433*w434;
-    const double w436 = w426*x[4]/w428;
-    const double d1870 = -d1855*w426*x[4]/(w428*w428) + x[4]/w428;
-    const double d1871 = w426/w428;
-    const double d1872 = d1850*x[4]/w428 - d1856*w426*x[4]/(w428*w428);
-    const double d1873 = d1851*x[4]/w428 - d1857*w426*x[4]/(w428*w428);
-    const double d1874 = d1852*x[4]/w428 - d1858*w426*x[4]/(w428*w428);
-    const double d1875 = d1853*x[4]/w428 - d1859*w426*x[4]/(w428*w428);
-    const double d1876 = d1854*x[4]/w428 - d1860*w426*x[4]/(w428*w428);
-    const double w437 = p[26]*w436;
+    const double w431 = (e[1]*e[1])*w428*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
+    const double d1865 = 2*d37*(e[1]*e[1])*w428*(w429*w429)*w430*w83 + 2*d42*(e[1]*e[1])*w428*(w429*w429)*w430*w87;
+    const double d1866 = 2*d1861*(e[1]*e[1])*w428*w429*(w430*(w83*w83) + w430*(w87*w87)) + d1864*(e[1]*e[1])*w428*(w429*w429)*((w83*w83) + (w87*w87));
+    const double d1867 = 2*d1862*(e[1]*e[1])*w428*w429*(w430*(w83*w83) + w430*(w87*w87));
+    const double d1868 = 2*e[1]*w428*(w429*w429)*(w430*(w83*w83) + w430*(w87*w87));
+    const double d1869 = 2*d1863*(e[1]*e[1])*w428*w429*(w430*(w83*w83) + w430*(w87*w87));
+    const double w432 = M_PI*w190;
+    const double w433 = p[86]*w428;
+    const double w434 = (1.0/p[31]);
+    const double w435 = -p[30] + p[32];
+    const double w436 = w434*w435;
+    const double w437 = w425*x[4]/w427;
+    const double d1870 = -d1855*w425*x[4]/(w427*w427) + x[4]/w427;
+    const double d1871 = w425/w427;
+    const double d1872 = d1850*x[4]/w427 - d1856*w425*x[4]/(w427*w427);
+    const double d1873 = d1851*x[4]/w427 - d1857*w425*x[4]/(w427*w427);
+    const double d1874 = d1852*x[4]/w427 - d1858*w425*x[4]/(w427*w427);
+    const double d1875 = d1853*x[4]/w427 - d1859*w425*x[4]/(w427*w427);
+    const double d1876 = d1854*x[4]/w427 - d1860*w425*x[4]/(w427*w427);
+    const double w438 = p[26]*w437;
     const double d1877 = d1870*p[26];
     const double d1878 = d1871*p[26];
     const double d1879 = d1872*p[26];
@@ -3469,16 +3478,16 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1881 = d1874*p[26];
     const double d1882 = d1875*p[26];
     const double d1883 = d1876*p[26];
-    const double w438 = -p[30] + w437;
-    const double w439 = -w433*w438;
-    const double d1884 = -d1877*w433;
-    const double d1885 = -d1878*w433;
-    const double d1886 = -d1879*w433;
-    const double d1887 = -d1880*w433;
-    const double d1888 = -d1881*w433;
-    const double d1889 = -d1882*w433;
-    const double d1890 = -d1883*w433;
-    const double w440 = -w435 - w439;
+    const double w439 = -p[30] + w438;
+    const double w440 = -w434*w439;
+    const double d1884 = -d1877*w434;
+    const double d1885 = -d1878*w434;
+    const double d1886 = -d1879*w434;
+    const double d1887 = -d1880*w434;
+    const double d1888 = -d1881*w434;
+    const double d1889 = -d1882*w434;
+    const double d1890 = -d1883*w434;
+    const double w441 = -w436 - w440;
     const double d1891 = -d1884;
     const double d1892 = -d1885;
     const double d1893 = -d1886;
@@ -3486,34 +3495,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1895 = -d1888;
     const double d1896 = -d1889;
     const double d1897 = -d1890;
-    const double w441 = 2*p[43];
-    const double w442 = (w434*w434);
-    const double w443 = (1.0/(p[31]*p[31]));
-    const double w444 = 3*w443;
-    const double w445 = p[44]*w444;
-    const double w446 = (w434*w434*w434);
-    const double w447 = (1.0/(p[31]*p[31]*p[31]));
-    const double w448 = 4*w447;
-    const double w449 = p[45]*w448;
-    const double w450 = (w434*w434*w434*w434);
-    const double w451 = (1.0/(p[31]*p[31]*p[31]*p[31]));
-    const double w452 = 5*w451;
-    const double w453 = p[46]*w452;
-    const double w454 = pow(w434, 5);
-    const double w455 = pow(p[31], -5);
-    const double w456 = 6*w455;
-    const double w457 = p[47]*w456;
-    const double w458 = p[43]*w443;
-    const double w459 = p[44]*w447;
-    const double w460 = p[45]*w451;
-    const double w461 = p[46]*w455;
-    const double w462 = pow(w434, 6);
-    const double w463 = pow(p[31], -6);
-    const double w464 = p[47]*w463;
-    const double w465 = p[32] > w437;
-    const double w466 = -p[30] + p[33];
-    const double w467 = w433*w466;
-    const double w468 = -w439 - w467;
+    const double w442 = 2*p[43];
+    const double w443 = (w435*w435);
+    const double w444 = (1.0/(p[31]*p[31]));
+    const double w445 = 3*w444;
+    const double w446 = p[44]*w445;
+    const double w447 = (w435*w435*w435);
+    const double w448 = (1.0/(p[31]*p[31]*p[31]));
+    const double w449 = 4*w448;
+    const double w450 = p[45]*w449;
+    const double w451 = (w435*w435*w435*w435);
+    const double w452 = (1.0/(p[31]*p[31]*p[31]*p[31]));
+    const double w453 = 5*w452;
+    const double w454 = p[46]*w453;
+    const double w455 = pow(w435, 5);
+    const double w456 = pow(p[31], -5);
+    const double w457 = 6*w456;
+    const double w458 = p[47]*w457;
+    const double w459 = p[43]*w444;
+    const double w460 = p[44]*w448;
+    const double w461 = p[45]*w452;
+    const double w462 = p[46]*w456;
+    const double w463 = pow(w435, 6);
+    const double w464 = pow(p[31], -6);
+    const double w465 = p[47]*w464;
+    const double w466 = p[32] > w438;
+    const double w467 = -p[30] + p[33];
+    const double w468 = w434*w467;
+    const double w469 = -w440 - w468;
     const double d1898 = -d1884;
     const double d1899 = -d1885;
     const double d1900 = -d1886;
@@ -3521,3860 +3530,3875 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d1902 = -d1888;
     const double d1903 = -d1889;
     const double d1904 = -d1890;
-    const double w469 = (w466*w466);
-    const double w470 = (w466*w466*w466);
-    const double w471 = (w466*w466*w466*w466);
-    const double w472 = pow(w466, 5);
-    const double w473 = pow(w466, 6);
-    const double w474 = p[33] < w437;
-    const double w475 = w433*w438;
-    const double d1905 = d1877*w433;
-    const double d1906 = d1878*w433;
-    const double d1907 = d1879*w433;
-    const double d1908 = d1880*w433;
-    const double d1909 = d1881*w433;
-    const double d1910 = d1882*w433;
-    const double d1911 = d1883*w433;
-    const double w476 = (w438*w438);
-    const double d1912 = 2*d1877*w438;
-    const double d1913 = 2*d1878*w438;
-    const double d1914 = 2*d1879*w438;
-    const double d1915 = 2*d1880*w438;
-    const double d1916 = 2*d1881*w438;
-    const double d1917 = 2*d1882*w438;
-    const double d1918 = 2*d1883*w438;
-    const double w477 = (w438*w438*w438);
-    const double d1919 = 3*d1877*(w438*w438);
-    const double d1920 = 3*d1878*(w438*w438);
-    const double d1921 = 3*d1879*(w438*w438);
-    const double d1922 = 3*d1880*(w438*w438);
-    const double d1923 = 3*d1881*(w438*w438);
-    const double d1924 = 3*d1882*(w438*w438);
-    const double d1925 = 3*d1883*(w438*w438);
-    const double w478 = (w438*w438*w438*w438);
-    const double d1926 = 4*d1877*(w438*w438*w438);
-    const double d1927 = 4*d1878*(w438*w438*w438);
-    const double d1928 = 4*d1879*(w438*w438*w438);
-    const double d1929 = 4*d1880*(w438*w438*w438);
-    const double d1930 = 4*d1881*(w438*w438*w438);
-    const double d1931 = 4*d1882*(w438*w438*w438);
-    const double d1932 = 4*d1883*(w438*w438*w438);
-    const double w479 = pow(w438, 5);
-    const double d1933 = 5*d1877*(w438*w438*w438*w438);
-    const double d1934 = 5*d1878*(w438*w438*w438*w438);
-    const double d1935 = 5*d1879*(w438*w438*w438*w438);
-    const double d1936 = 5*d1880*(w438*w438*w438*w438);
-    const double d1937 = 5*d1881*(w438*w438*w438*w438);
-    const double d1938 = 5*d1882*(w438*w438*w438*w438);
-    const double d1939 = 5*d1883*(w438*w438*w438*w438);
-    const double w480 = pow(w438, 6);
-    const double d1940 = 6*d1877*pow(w438, 5);
-    const double d1941 = 6*d1878*pow(w438, 5);
-    const double d1942 = 6*d1879*pow(w438, 5);
-    const double d1943 = 6*d1880*pow(w438, 5);
-    const double d1944 = 6*d1881*pow(w438, 5);
-    const double d1945 = 6*d1882*pow(w438, 5);
-    const double d1946 = 6*d1883*pow(w438, 5);
-    const double w481 = p[28]*((w465) ? (
-   p[41] + p[42]*w435 + w440*(p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457) + w442*w458 + w446*w459 + w450*w460 + w454*w461 + w462*w464
+    const double w470 = (w467*w467);
+    const double w471 = (w467*w467*w467);
+    const double w472 = (w467*w467*w467*w467);
+    const double w473 = pow(w467, 5);
+    const double w474 = pow(w467, 6);
+    const double w475 = p[33] < w438;
+    const double w476 = w434*w439;
+    const double d1905 = d1877*w434;
+    const double d1906 = d1878*w434;
+    const double d1907 = d1879*w434;
+    const double d1908 = d1880*w434;
+    const double d1909 = d1881*w434;
+    const double d1910 = d1882*w434;
+    const double d1911 = d1883*w434;
+    const double w477 = (w439*w439);
+    const double d1912 = 2*d1877*w439;
+    const double d1913 = 2*d1878*w439;
+    const double d1914 = 2*d1879*w439;
+    const double d1915 = 2*d1880*w439;
+    const double d1916 = 2*d1881*w439;
+    const double d1917 = 2*d1882*w439;
+    const double d1918 = 2*d1883*w439;
+    const double w478 = (w439*w439*w439);
+    const double d1919 = 3*d1877*(w439*w439);
+    const double d1920 = 3*d1878*(w439*w439);
+    const double d1921 = 3*d1879*(w439*w439);
+    const double d1922 = 3*d1880*(w439*w439);
+    const double d1923 = 3*d1881*(w439*w439);
+    const double d1924 = 3*d1882*(w439*w439);
+    const double d1925 = 3*d1883*(w439*w439);
+    const double w479 = (w439*w439*w439*w439);
+    const double d1926 = 4*d1877*(w439*w439*w439);
+    const double d1927 = 4*d1878*(w439*w439*w439);
+    const double d1928 = 4*d1879*(w439*w439*w439);
+    const double d1929 = 4*d1880*(w439*w439*w439);
+    const double d1930 = 4*d1881*(w439*w439*w439);
+    const double d1931 = 4*d1882*(w439*w439*w439);
+    const double d1932 = 4*d1883*(w439*w439*w439);
+    const double w480 = pow(w439, 5);
+    const double d1933 = 5*d1877*(w439*w439*w439*w439);
+    const double d1934 = 5*d1878*(w439*w439*w439*w439);
+    const double d1935 = 5*d1879*(w439*w439*w439*w439);
+    const double d1936 = 5*d1880*(w439*w439*w439*w439);
+    const double d1937 = 5*d1881*(w439*w439*w439*w439);
+    const double d1938 = 5*d1882*(w439*w439*w439*w439);
+    const double d1939 = 5*d1883*(w439*w439*w439*w439);
+    const double w481 = pow(w439, 6);
+    const double d1940 = 6*d1877*pow(w439, 5);
+    const double d1941 = 6*d1878*pow(w439, 5);
+    const double d1942 = 6*d1879*pow(w439, 5);
+    const double d1943 = 6*d1880*pow(w439, 5);
+    const double d1944 = 6*d1881*pow(w439, 5);
+    const double d1945 = 6*d1882*pow(w439, 5);
+    const double d1946 = 6*d1883*pow(w439, 5);
+    const double w482 = p[28]*((w466) ? (
+   p[41] + p[42]*w436 + w441*(p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458) + w443*w459 + w447*w460 + w451*w461 + w455*w462 + w463*w465
 )
-: ((w474) ? (
-   p[41] + p[42]*w467 + w458*w469 + w459*w470 + w460*w471 + w461*w472 + w464*w473 + w468*(p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472)
+: ((w475) ? (
+   p[41] + p[42]*w468 + w459*w470 + w460*w471 + w461*w472 + w462*w473 + w465*w474 + w469*(p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473)
 )
 : (
-   p[41] + p[42]*w475 + w458*w476 + w459*w477 + w460*w478 + w461*w479 + w464*w480
+   p[41] + p[42]*w476 + w459*w477 + w460*w478 + w461*w479 + w462*w480 + w465*w481
 )));
-    const double d1947 = d1891*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1947 = d1891*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1898*p[28]*((w465) ? (
+)) + d1898*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
-)
-: (
-   0
-))) + d1905*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   p[42]
-)) + d1912*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1919*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w459
-)) + d1926*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w460
-)) + d1933*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w461
-)) + d1940*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w464
-));
-    const double d1948 = d1892*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-)) + d1899*p[28]*((w465) ? (
-   0
-)
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
-)
-: (
-   0
-))) + d1906*p[28]*((w465 || w474) ? (
+))) + d1905*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1913*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1920*p[28]*((w465 || w474) ? (
+)) + d1912*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1927*p[28]*((w465 || w474) ? (
+)) + d1919*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1934*p[28]*((w465 || w474) ? (
+)) + d1926*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1941*p[28]*((w465 || w474) ? (
+)) + d1933*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1940*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double d1949 = d1893*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1948 = d1892*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1900*p[28]*((w465) ? (
+)) + d1899*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-))) + d1907*p[28]*((w465 || w474) ? (
+))) + d1906*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1914*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1921*p[28]*((w465 || w474) ? (
+)) + d1913*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1928*p[28]*((w465 || w474) ? (
+)) + d1920*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1935*p[28]*((w465 || w474) ? (
+)) + d1927*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1942*p[28]*((w465 || w474) ? (
+)) + d1934*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1941*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double d1950 = d1894*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1949 = d1893*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1901*p[28]*((w465) ? (
+)) + d1900*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-))) + d1908*p[28]*((w465 || w474) ? (
+))) + d1907*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1915*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1922*p[28]*((w465 || w474) ? (
+)) + d1914*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1929*p[28]*((w465 || w474) ? (
+)) + d1921*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1936*p[28]*((w465 || w474) ? (
+)) + d1928*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1943*p[28]*((w465 || w474) ? (
+)) + d1935*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1942*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double d1951 = d1895*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1950 = d1894*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1902*p[28]*((w465) ? (
+)) + d1901*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-))) + d1909*p[28]*((w465 || w474) ? (
+))) + d1908*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1916*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1923*p[28]*((w465 || w474) ? (
+)) + d1915*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1930*p[28]*((w465 || w474) ? (
+)) + d1922*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1937*p[28]*((w465 || w474) ? (
+)) + d1929*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1944*p[28]*((w465 || w474) ? (
+)) + d1936*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1943*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double d1952 = d1896*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1951 = d1895*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1903*p[28]*((w465) ? (
+)) + d1902*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-))) + d1910*p[28]*((w465 || w474) ? (
+))) + d1909*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1917*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1924*p[28]*((w465 || w474) ? (
+)) + d1916*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1931*p[28]*((w465 || w474) ? (
+)) + d1923*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1938*p[28]*((w465 || w474) ? (
+)) + d1930*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1945*p[28]*((w465 || w474) ? (
+)) + d1937*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1944*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double d1953 = d1897*p[28]*((w465) ? (
-   p[42] + w435*w441 + w442*w445 + w446*w449 + w450*w453 + w454*w457
+    const double d1952 = d1896*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
 )
 : (
    0
-)) + d1904*p[28]*((w465) ? (
+)) + d1903*p[28]*((w466) ? (
    0
 )
-: ((w474) ? (
-   p[42] + w441*w467 + w445*w469 + w449*w470 + w453*w471 + w457*w472
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
 )
 : (
    0
-))) + d1911*p[28]*((w465 || w474) ? (
+))) + d1910*p[28]*((w466 || w475) ? (
    0
 )
 : (
    p[42]
-)) + d1918*p[28]*((w465 || w474) ? (
-   0
-)
-: (
-   w458
-)) + d1925*p[28]*((w465 || w474) ? (
+)) + d1917*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w459
-)) + d1932*p[28]*((w465 || w474) ? (
+)) + d1924*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w460
-)) + d1939*p[28]*((w465 || w474) ? (
+)) + d1931*p[28]*((w466 || w475) ? (
    0
 )
 : (
    w461
-)) + d1946*p[28]*((w465 || w474) ? (
+)) + d1938*p[28]*((w466 || w475) ? (
    0
 )
 : (
-   w464
+   w462
+)) + d1945*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
 ));
-    const double w482 = w119*w173 + w135*w168 + w170*w92;
-    const double d1954 = d512*w135 + d542*w92 + d574*w119;
-    const double d1955 = d513*w135 + d543*w92 + d575*w119;
-    const double d1956 = d514*w135 + d544*w92 + d576*w119;
-    const double d1957 = d515*w135 + d545*w92 + d577*w119;
-    const double d1958 = d516*w135 + d546*w92 + d578*w119;
-    const double d1959 = d517*w135 + d547*w92 + d579*w119;
-    const double d1960 = d518*w135 + d548*w92 + d580*w119;
-    const double d1961 = d519*w135 + d549*w92 + d581*w119;
-    const double d1962 = d520*w135 + d550*w92 + d582*w119;
-    const double d1963 = d106*w173 + d201*w168 + d51*w170 + d521*w135 + d551*w92 + d583*w119;
-    const double d1964 = d107*w173 + d202*w168 + d52*w170 + d522*w135 + d552*w92 + d584*w119;
-    const double d1965 = d108*w173 + d523*w135 + d53*w170 + d553*w92 + d585*w119;
-    const double d1966 = d524*w135 + d554*w92 + d586*w119;
-    const double d1967 = d525*w135 + d555*w92 + d587*w119;
-    const double d1968 = d526*w135 + d556*w92 + d588*w119;
-    const double d1969 = d527*w135 + d557*w92 + d589*w119;
-    const double d1970 = d528*w135 + d558*w92 + d590*w119;
-    const double d1971 = d529*w135 + d559*w92 + d591*w119;
-    const double d1972 = d530*w135 + d560*w92 + d592*w119;
-    const double d1973 = d531*w135 + d561*w92 + d593*w119;
-    const double d1974 = d532*w135 + d562*w92 + d594*w119;
-    const double w483 = 4.0/3.0 - 4.0/3.0*p[74];
-    const double w484 = p[50]*w251;
-    const double w485 = (4.0/33.0)*p[74];
-    const double w486 = p[49]*p[50];
-    const double w487 = p[54]*w191;
-    const double w488 = w487*(w483*w484 + w485*w486);
-    const double w489 = w185*w488;
-    const double d1975 = d649*w488;
-    const double d1976 = d650*w488;
-    const double d1977 = d651*w488;
-    const double d1978 = d652*w488;
-    const double d1979 = d653*w488;
-    const double d1980 = d654*w488;
-    const double d1981 = d655*w488;
-    const double d1982 = d656*w488;
-    const double d1983 = d657*w488;
-    const double d1984 = d658*w488;
-    const double d1985 = d659*w488;
-    const double d1986 = d660*w488;
-    const double w490 = w184*w489;
+    const double d1953 = d1897*p[28]*((w466) ? (
+   p[42] + w436*w442 + w443*w446 + w447*w450 + w451*w454 + w455*w458
+)
+: (
+   0
+)) + d1904*p[28]*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[42] + w442*w468 + w446*w470 + w450*w471 + w454*w472 + w458*w473
+)
+: (
+   0
+))) + d1911*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   p[42]
+)) + d1918*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w459
+)) + d1925*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w460
+)) + d1932*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w461
+)) + d1939*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w462
+)) + d1946*p[28]*((w466 || w475) ? (
+   0
+)
+: (
+   w465
+));
+    const double w483 = p[85]*(w119*w173 + w135*w168 + w170*w92);
+    const double d1954 = d512*p[85]*w135 + d542*p[85]*w92 + d574*p[85]*w119;
+    const double d1955 = d513*p[85]*w135 + d543*p[85]*w92 + d575*p[85]*w119;
+    const double d1956 = d514*p[85]*w135 + d544*p[85]*w92 + d576*p[85]*w119;
+    const double d1957 = d515*p[85]*w135 + d545*p[85]*w92 + d577*p[85]*w119;
+    const double d1958 = d516*p[85]*w135 + d546*p[85]*w92 + d578*p[85]*w119;
+    const double d1959 = d517*p[85]*w135 + d547*p[85]*w92 + d579*p[85]*w119;
+    const double d1960 = d518*p[85]*w135 + d548*p[85]*w92 + d580*p[85]*w119;
+    const double d1961 = d519*p[85]*w135 + d549*p[85]*w92 + d581*p[85]*w119;
+    const double d1962 = d520*p[85]*w135 + d550*p[85]*w92 + d582*p[85]*w119;
+    const double d1963 = d106*p[85]*w173 + d201*p[85]*w168 + d51*p[85]*w170 + d521*p[85]*w135 + d551*p[85]*w92 + d583*p[85]*w119;
+    const double d1964 = d107*p[85]*w173 + d202*p[85]*w168 + d52*p[85]*w170 + d522*p[85]*w135 + d552*p[85]*w92 + d584*p[85]*w119;
+    const double d1965 = d108*p[85]*w173 + d523*p[85]*w135 + d53*p[85]*w170 + d553*p[85]*w92 + d585*p[85]*w119;
+    const double d1966 = d524*p[85]*w135 + d554*p[85]*w92 + d586*p[85]*w119;
+    const double d1967 = d525*p[85]*w135 + d555*p[85]*w92 + d587*p[85]*w119;
+    const double d1968 = d526*p[85]*w135 + d556*p[85]*w92 + d588*p[85]*w119;
+    const double d1969 = d527*p[85]*w135 + d557*p[85]*w92 + d589*p[85]*w119;
+    const double d1970 = d528*p[85]*w135 + d558*p[85]*w92 + d590*p[85]*w119;
+    const double d1971 = d529*p[85]*w135 + d559*p[85]*w92 + d591*p[85]*w119;
+    const double d1972 = d530*p[85]*w135 + d560*p[85]*w92 + d592*p[85]*w119;
+    const double d1973 = d531*p[85]*w135 + d561*p[85]*w92 + d593*p[85]*w119;
+    const double d1974 = d532*p[85]*w135 + d562*p[85]*w92 + d594*p[85]*w119;
+    const double w484 = 4.0/3.0 - 4.0/3.0*p[78];
+    const double w485 = p[54]*w251;
+    const double w486 = (4.0/33.0)*p[78];
+    const double w487 = p[53]*p[54];
+    const double w488 = p[58]*w191;
+    const double w489 = w488*(w484*w485 + w486*w487);
+    const double w490 = w185*w489;
+    const double d1975 = d649*w489;
+    const double d1976 = d650*w489;
+    const double d1977 = d651*w489;
+    const double d1978 = d652*w489;
+    const double d1979 = d653*w489;
+    const double d1980 = d654*w489;
+    const double d1981 = d655*w489;
+    const double d1982 = d656*w489;
+    const double d1983 = d657*w489;
+    const double d1984 = d658*w489;
+    const double d1985 = d659*w489;
+    const double d1986 = d660*w489;
+    const double w491 = w184*w490;
     const double d1987 = d1975*w184;
-    const double d1988 = d1976*w184 + w489;
+    const double d1988 = d1976*w184 + w490;
     const double d1989 = d1977*w184;
-    const double d1990 = d1978*w184 + d642*w489;
+    const double d1990 = d1978*w184 + d642*w490;
     const double d1991 = d1979*w184;
-    const double d1992 = d1980*w184 + p[51]*w489;
-    const double d1993 = d1981*w184 + d643*w489;
-    const double d1994 = d1982*w184 + d644*w489;
-    const double d1995 = d1983*w184 + d645*w489;
-    const double d1996 = d1984*w184 + d646*w489;
-    const double d1997 = d1985*w184 + d647*w489;
-    const double d1998 = d1986*w184 + d648*w489;
-    const double w491 = 1.0/3.0 - w186;
-    const double w492 = p[74]*w486;
-    const double w493 = w487*(w484*w491 + (1.0/33.0)*w492);
-    const double w494 = w204*w493;
-    const double d1999 = d706*w493;
-    const double d2000 = d707*w493;
-    const double d2001 = d708*w493;
-    const double d2002 = d709*w493;
-    const double d2003 = d710*w493;
-    const double d2004 = d711*w493;
-    const double d2005 = d712*w493;
-    const double d2006 = d713*w493;
-    const double d2007 = d714*w493;
-    const double d2008 = d715*w493;
-    const double d2009 = d716*w493;
-    const double d2010 = d717*w493;
-    const double w495 = w203*w494;
+    const double d1992 = d1980*w184 + p[55]*w490;
+    const double d1993 = d1981*w184 + d643*w490;
+    const double d1994 = d1982*w184 + d644*w490;
+    const double d1995 = d1983*w184 + d645*w490;
+    const double d1996 = d1984*w184 + d646*w490;
+    const double d1997 = d1985*w184 + d647*w490;
+    const double d1998 = d1986*w184 + d648*w490;
+    const double w492 = 1.0/3.0 - w186;
+    const double w493 = p[78]*w487;
+    const double w494 = w488*(w485*w492 + (1.0/33.0)*w493);
+    const double w495 = w204*w494;
+    const double d1999 = d706*w494;
+    const double d2000 = d707*w494;
+    const double d2001 = d708*w494;
+    const double d2002 = d709*w494;
+    const double d2003 = d710*w494;
+    const double d2004 = d711*w494;
+    const double d2005 = d712*w494;
+    const double d2006 = d713*w494;
+    const double d2007 = d714*w494;
+    const double d2008 = d715*w494;
+    const double d2009 = d716*w494;
+    const double d2010 = d717*w494;
+    const double w496 = w203*w495;
     const double d2011 = d1999*w203;
-    const double d2012 = d2000*w203 + w494;
+    const double d2012 = d2000*w203 + w495;
     const double d2013 = d2001*w203;
-    const double d2014 = d2002*w203 + d699*w494;
+    const double d2014 = d2002*w203 + d699*w495;
     const double d2015 = d2003*w203;
-    const double d2016 = d2004*w203 + w196*w494;
-    const double d2017 = d2005*w203 + d700*w494;
-    const double d2018 = d2006*w203 + d701*w494;
-    const double d2019 = d2007*w203 + d702*w494;
-    const double d2020 = d2008*w203 + d703*w494;
-    const double d2021 = d2009*w203 + d704*w494;
-    const double d2022 = d2010*w203 + d705*w494;
-    const double w496 = 2.0/3.0 - 2.0/3.0*p[74];
-    const double w497 = w487*(w484*w496 + (2.0/33.0)*w492);
-    const double w498 = w218*w497;
-    const double d2023 = d761*w497;
-    const double d2024 = d762*w497;
-    const double d2025 = d763*w497;
-    const double d2026 = d764*w497;
-    const double d2027 = d765*w497;
-    const double d2028 = d766*w497;
-    const double d2029 = d767*w497;
-    const double d2030 = d768*w497;
-    const double d2031 = d769*w497;
-    const double d2032 = d770*w497;
-    const double d2033 = d771*w497;
-    const double d2034 = d772*w497;
-    const double w499 = w217*w498;
+    const double d2016 = d2004*w203 + w196*w495;
+    const double d2017 = d2005*w203 + d700*w495;
+    const double d2018 = d2006*w203 + d701*w495;
+    const double d2019 = d2007*w203 + d702*w495;
+    const double d2020 = d2008*w203 + d703*w495;
+    const double d2021 = d2009*w203 + d704*w495;
+    const double d2022 = d2010*w203 + d705*w495;
+    const double w497 = 2.0/3.0 - 2.0/3.0*p[78];
+    const double w498 = w488*(w485*w497 + (2.0/33.0)*w493);
+    const double w499 = w218*w498;
+    const double d2023 = d761*w498;
+    const double d2024 = d762*w498;
+    const double d2025 = d763*w498;
+    const double d2026 = d764*w498;
+    const double d2027 = d765*w498;
+    const double d2028 = d766*w498;
+    const double d2029 = d767*w498;
+    const double d2030 = d768*w498;
+    const double d2031 = d769*w498;
+    const double d2032 = d770*w498;
+    const double d2033 = d771*w498;
+    const double d2034 = d772*w498;
+    const double w500 = w217*w499;
     const double d2035 = d2023*w217;
-    const double d2036 = d2024*w217 + w498;
+    const double d2036 = d2024*w217 + w499;
     const double d2037 = d2025*w217;
-    const double d2038 = d2026*w217 + d754*w498;
+    const double d2038 = d2026*w217 + d754*w499;
     const double d2039 = d2027*w217;
-    const double d2040 = d2028*w217 + w211*w498;
-    const double d2041 = d2029*w217 + d755*w498;
-    const double d2042 = d2030*w217 + d756*w498;
-    const double d2043 = d2031*w217 + d757*w498;
-    const double d2044 = d2032*w217 + d758*w498;
-    const double d2045 = d2033*w217 + d759*w498;
-    const double d2046 = d2034*w217 + d760*w498;
-    const double w500 = w230*w488;
-    const double d2047 = d816*w488;
-    const double d2048 = d817*w488;
-    const double d2049 = d818*w488;
-    const double d2050 = d819*w488;
-    const double d2051 = d820*w488;
-    const double d2052 = d821*w488;
-    const double d2053 = d822*w488;
-    const double d2054 = d823*w488;
-    const double d2055 = d824*w488;
-    const double d2056 = d825*w488;
-    const double d2057 = d826*w488;
-    const double d2058 = d827*w488;
-    const double w501 = w229*w500;
+    const double d2040 = d2028*w217 + w211*w499;
+    const double d2041 = d2029*w217 + d755*w499;
+    const double d2042 = d2030*w217 + d756*w499;
+    const double d2043 = d2031*w217 + d757*w499;
+    const double d2044 = d2032*w217 + d758*w499;
+    const double d2045 = d2033*w217 + d759*w499;
+    const double d2046 = d2034*w217 + d760*w499;
+    const double w501 = w230*w489;
+    const double d2047 = d816*w489;
+    const double d2048 = d817*w489;
+    const double d2049 = d818*w489;
+    const double d2050 = d819*w489;
+    const double d2051 = d820*w489;
+    const double d2052 = d821*w489;
+    const double d2053 = d822*w489;
+    const double d2054 = d823*w489;
+    const double d2055 = d824*w489;
+    const double d2056 = d825*w489;
+    const double d2057 = d826*w489;
+    const double d2058 = d827*w489;
+    const double w502 = w229*w501;
     const double d2059 = d2047*w229;
-    const double d2060 = d2048*w229 + w500;
+    const double d2060 = d2048*w229 + w501;
     const double d2061 = d2049*w229;
-    const double d2062 = d2050*w229 + d809*w500;
+    const double d2062 = d2050*w229 + d809*w501;
     const double d2063 = d2051*w229;
-    const double d2064 = d2052*w229 + w223*w500;
-    const double d2065 = d2053*w229 + d810*w500;
-    const double d2066 = d2054*w229 + d811*w500;
-    const double d2067 = d2055*w229 + d812*w500;
-    const double d2068 = d2056*w229 + d813*w500;
-    const double d2069 = d2057*w229 + d814*w500;
-    const double d2070 = d2058*w229 + d815*w500;
-    const double w502 = w239*w493;
-    const double d2071 = d871*w493;
-    const double d2072 = d872*w493;
-    const double d2073 = d873*w493;
-    const double d2074 = d874*w493;
-    const double d2075 = d875*w493;
-    const double d2076 = d876*w493;
-    const double d2077 = d877*w493;
-    const double d2078 = d878*w493;
-    const double d2079 = d879*w493;
-    const double d2080 = d880*w493;
-    const double d2081 = d881*w493;
-    const double d2082 = d882*w493;
-    const double w503 = w238*w502;
+    const double d2064 = d2052*w229 + w223*w501;
+    const double d2065 = d2053*w229 + d810*w501;
+    const double d2066 = d2054*w229 + d811*w501;
+    const double d2067 = d2055*w229 + d812*w501;
+    const double d2068 = d2056*w229 + d813*w501;
+    const double d2069 = d2057*w229 + d814*w501;
+    const double d2070 = d2058*w229 + d815*w501;
+    const double w503 = w239*w494;
+    const double d2071 = d871*w494;
+    const double d2072 = d872*w494;
+    const double d2073 = d873*w494;
+    const double d2074 = d874*w494;
+    const double d2075 = d875*w494;
+    const double d2076 = d876*w494;
+    const double d2077 = d877*w494;
+    const double d2078 = d878*w494;
+    const double d2079 = d879*w494;
+    const double d2080 = d880*w494;
+    const double d2081 = d881*w494;
+    const double d2082 = d882*w494;
+    const double w504 = w238*w503;
     const double d2083 = d2071*w238;
-    const double d2084 = d2072*w238 + w502;
+    const double d2084 = d2072*w238 + w503;
     const double d2085 = d2073*w238;
-    const double d2086 = d2074*w238 + d864*w502;
+    const double d2086 = d2074*w238 + d864*w503;
     const double d2087 = d2075*w238;
-    const double d2088 = d2076*w238 + w232*w502;
-    const double d2089 = d2077*w238 + d865*w502;
-    const double d2090 = d2078*w238 + d866*w502;
-    const double d2091 = d2079*w238 + d867*w502;
-    const double d2092 = d2080*w238 + d868*w502;
-    const double d2093 = d2081*w238 + d869*w502;
-    const double d2094 = d2082*w238 + d870*w502;
-    const double w504 = w249*w488;
-    const double d2095 = d926*w488;
-    const double d2096 = d927*w488;
-    const double d2097 = d928*w488;
-    const double d2098 = d929*w488;
-    const double d2099 = d930*w488;
-    const double d2100 = d931*w488;
-    const double d2101 = d932*w488;
-    const double d2102 = d933*w488;
-    const double d2103 = d934*w488;
-    const double d2104 = d935*w488;
-    const double d2105 = d936*w488;
-    const double d2106 = d937*w488;
-    const double w505 = w248*w504;
+    const double d2088 = d2076*w238 + w232*w503;
+    const double d2089 = d2077*w238 + d865*w503;
+    const double d2090 = d2078*w238 + d866*w503;
+    const double d2091 = d2079*w238 + d867*w503;
+    const double d2092 = d2080*w238 + d868*w503;
+    const double d2093 = d2081*w238 + d869*w503;
+    const double d2094 = d2082*w238 + d870*w503;
+    const double w505 = w249*w489;
+    const double d2095 = d926*w489;
+    const double d2096 = d927*w489;
+    const double d2097 = d928*w489;
+    const double d2098 = d929*w489;
+    const double d2099 = d930*w489;
+    const double d2100 = d931*w489;
+    const double d2101 = d932*w489;
+    const double d2102 = d933*w489;
+    const double d2103 = d934*w489;
+    const double d2104 = d935*w489;
+    const double d2105 = d936*w489;
+    const double d2106 = d937*w489;
+    const double w506 = w248*w505;
     const double d2107 = d2095*w248;
-    const double d2108 = d2096*w248 + w504;
+    const double d2108 = d2096*w248 + w505;
     const double d2109 = d2097*w248;
-    const double d2110 = d2098*w248 + d919*w504;
+    const double d2110 = d2098*w248 + d919*w505;
     const double d2111 = d2099*w248;
-    const double d2112 = d2100*w248 + w242*w504;
-    const double d2113 = d2101*w248 + d920*w504;
-    const double d2114 = d2102*w248 + d921*w504;
-    const double d2115 = d2103*w248 + d922*w504;
-    const double d2116 = d2104*w248 + d923*w504;
-    const double d2117 = d2105*w248 + d924*w504;
-    const double d2118 = d2106*w248 + d925*w504;
-    const double w506 = w259*w497;
-    const double d2119 = d981*w497;
-    const double d2120 = d982*w497;
-    const double d2121 = d983*w497;
-    const double d2122 = d984*w497;
-    const double d2123 = d985*w497;
-    const double d2124 = d986*w497;
-    const double d2125 = d987*w497;
-    const double d2126 = d988*w497;
-    const double d2127 = d989*w497;
-    const double d2128 = d990*w497;
-    const double d2129 = d991*w497;
-    const double d2130 = d992*w497;
-    const double w507 = w258*w506;
+    const double d2112 = d2100*w248 + w242*w505;
+    const double d2113 = d2101*w248 + d920*w505;
+    const double d2114 = d2102*w248 + d921*w505;
+    const double d2115 = d2103*w248 + d922*w505;
+    const double d2116 = d2104*w248 + d923*w505;
+    const double d2117 = d2105*w248 + d924*w505;
+    const double d2118 = d2106*w248 + d925*w505;
+    const double w507 = w259*w498;
+    const double d2119 = d981*w498;
+    const double d2120 = d982*w498;
+    const double d2121 = d983*w498;
+    const double d2122 = d984*w498;
+    const double d2123 = d985*w498;
+    const double d2124 = d986*w498;
+    const double d2125 = d987*w498;
+    const double d2126 = d988*w498;
+    const double d2127 = d989*w498;
+    const double d2128 = d990*w498;
+    const double d2129 = d991*w498;
+    const double d2130 = d992*w498;
+    const double w508 = w258*w507;
     const double d2131 = d2119*w258;
-    const double d2132 = d2120*w258 + w506;
+    const double d2132 = d2120*w258 + w507;
     const double d2133 = d2121*w258;
-    const double d2134 = d2122*w258 + d974*w506;
+    const double d2134 = d2122*w258 + d974*w507;
     const double d2135 = d2123*w258;
-    const double d2136 = d2124*w258 + w252*w506;
-    const double d2137 = d2125*w258 + d975*w506;
-    const double d2138 = d2126*w258 + d976*w506;
-    const double d2139 = d2127*w258 + d977*w506;
-    const double d2140 = d2128*w258 + d978*w506;
-    const double d2141 = d2129*w258 + d979*w506;
-    const double d2142 = d2130*w258 + d980*w506;
-    const double w508 = w268*w488;
-    const double d2143 = d1036*w488;
-    const double d2144 = d1037*w488;
-    const double d2145 = d1038*w488;
-    const double d2146 = d1039*w488;
-    const double d2147 = d1040*w488;
-    const double d2148 = d1041*w488;
-    const double d2149 = d1042*w488;
-    const double d2150 = d1043*w488;
-    const double d2151 = d1044*w488;
-    const double d2152 = d1045*w488;
-    const double d2153 = d1046*w488;
-    const double d2154 = d1047*w488;
-    const double w509 = w267*w508;
+    const double d2136 = d2124*w258 + w252*w507;
+    const double d2137 = d2125*w258 + d975*w507;
+    const double d2138 = d2126*w258 + d976*w507;
+    const double d2139 = d2127*w258 + d977*w507;
+    const double d2140 = d2128*w258 + d978*w507;
+    const double d2141 = d2129*w258 + d979*w507;
+    const double d2142 = d2130*w258 + d980*w507;
+    const double w509 = w268*w489;
+    const double d2143 = d1036*w489;
+    const double d2144 = d1037*w489;
+    const double d2145 = d1038*w489;
+    const double d2146 = d1039*w489;
+    const double d2147 = d1040*w489;
+    const double d2148 = d1041*w489;
+    const double d2149 = d1042*w489;
+    const double d2150 = d1043*w489;
+    const double d2151 = d1044*w489;
+    const double d2152 = d1045*w489;
+    const double d2153 = d1046*w489;
+    const double d2154 = d1047*w489;
+    const double w510 = w267*w509;
     const double d2155 = d2143*w267;
-    const double d2156 = d2144*w267 + w508;
+    const double d2156 = d2144*w267 + w509;
     const double d2157 = d2145*w267;
-    const double d2158 = d1029*w508 + d2146*w267;
+    const double d2158 = d1029*w509 + d2146*w267;
     const double d2159 = d2147*w267;
-    const double d2160 = d2148*w267 + w261*w508;
-    const double d2161 = d1030*w508 + d2149*w267;
-    const double d2162 = d1031*w508 + d2150*w267;
-    const double d2163 = d1032*w508 + d2151*w267;
-    const double d2164 = d1033*w508 + d2152*w267;
-    const double d2165 = d1034*w508 + d2153*w267;
-    const double d2166 = d1035*w508 + d2154*w267;
-    const double w510 = w277*w497;
-    const double d2167 = d1091*w497;
-    const double d2168 = d1092*w497;
-    const double d2169 = d1093*w497;
-    const double d2170 = d1094*w497;
-    const double d2171 = d1095*w497;
-    const double d2172 = d1096*w497;
-    const double d2173 = d1097*w497;
-    const double d2174 = d1098*w497;
-    const double d2175 = d1099*w497;
-    const double d2176 = d1100*w497;
-    const double d2177 = d1101*w497;
-    const double d2178 = d1102*w497;
-    const double w511 = w276*w510;
+    const double d2160 = d2148*w267 + w261*w509;
+    const double d2161 = d1030*w509 + d2149*w267;
+    const double d2162 = d1031*w509 + d2150*w267;
+    const double d2163 = d1032*w509 + d2151*w267;
+    const double d2164 = d1033*w509 + d2152*w267;
+    const double d2165 = d1034*w509 + d2153*w267;
+    const double d2166 = d1035*w509 + d2154*w267;
+    const double w511 = w277*w498;
+    const double d2167 = d1091*w498;
+    const double d2168 = d1092*w498;
+    const double d2169 = d1093*w498;
+    const double d2170 = d1094*w498;
+    const double d2171 = d1095*w498;
+    const double d2172 = d1096*w498;
+    const double d2173 = d1097*w498;
+    const double d2174 = d1098*w498;
+    const double d2175 = d1099*w498;
+    const double d2176 = d1100*w498;
+    const double d2177 = d1101*w498;
+    const double d2178 = d1102*w498;
+    const double w512 = w276*w511;
     const double d2179 = d2167*w276;
-    const double d2180 = d2168*w276 + w510;
+    const double d2180 = d2168*w276 + w511;
     const double d2181 = d2169*w276;
-    const double d2182 = d1084*w510 + d2170*w276;
+    const double d2182 = d1084*w511 + d2170*w276;
     const double d2183 = d2171*w276;
-    const double d2184 = d2172*w276 + w270*w510;
-    const double d2185 = d1085*w510 + d2173*w276;
-    const double d2186 = d1086*w510 + d2174*w276;
-    const double d2187 = d1087*w510 + d2175*w276;
-    const double d2188 = d1088*w510 + d2176*w276;
-    const double d2189 = d1089*w510 + d2177*w276;
-    const double d2190 = d1090*w510 + d2178*w276;
-    const double w512 = w286*w488;
-    const double d2191 = d1146*w488;
-    const double d2192 = d1147*w488;
-    const double d2193 = d1148*w488;
-    const double d2194 = d1149*w488;
-    const double d2195 = d1150*w488;
-    const double d2196 = d1151*w488;
-    const double d2197 = d1152*w488;
-    const double d2198 = d1153*w488;
-    const double d2199 = d1154*w488;
-    const double d2200 = d1155*w488;
-    const double d2201 = d1156*w488;
-    const double d2202 = d1157*w488;
-    const double w513 = w285*w512;
+    const double d2184 = d2172*w276 + w270*w511;
+    const double d2185 = d1085*w511 + d2173*w276;
+    const double d2186 = d1086*w511 + d2174*w276;
+    const double d2187 = d1087*w511 + d2175*w276;
+    const double d2188 = d1088*w511 + d2176*w276;
+    const double d2189 = d1089*w511 + d2177*w276;
+    const double d2190 = d1090*w511 + d2178*w276;
+    const double w513 = w286*w489;
+    const double d2191 = d1146*w489;
+    const double d2192 = d1147*w489;
+    const double d2193 = d1148*w489;
+    const double d2194 = d1149*w489;
+    const double d2195 = d1150*w489;
+    const double d2196 = d1151*w489;
+    const double d2197 = d1152*w489;
+    const double d2198 = d1153*w489;
+    const double d2199 = d1154*w489;
+    const double d2200 = d1155*w489;
+    const double d2201 = d1156*w489;
+    const double d2202 = d1157*w489;
+    const double w514 = w285*w513;
     const double d2203 = d2191*w285;
-    const double d2204 = d2192*w285 + w512;
+    const double d2204 = d2192*w285 + w513;
     const double d2205 = d2193*w285;
-    const double d2206 = d1139*w512 + d2194*w285;
+    const double d2206 = d1139*w513 + d2194*w285;
     const double d2207 = d2195*w285;
-    const double d2208 = d2196*w285 + w279*w512;
-    const double d2209 = d1140*w512 + d2197*w285;
-    const double d2210 = d1141*w512 + d2198*w285;
-    const double d2211 = d1142*w512 + d2199*w285;
-    const double d2212 = d1143*w512 + d2200*w285;
-    const double d2213 = d1144*w512 + d2201*w285;
-    const double d2214 = d1145*w512 + d2202*w285;
-    const double w514 = w295*w497;
-    const double d2215 = d1201*w497;
-    const double d2216 = d1202*w497;
-    const double d2217 = d1203*w497;
-    const double d2218 = d1204*w497;
-    const double d2219 = d1205*w497;
-    const double d2220 = d1206*w497;
-    const double d2221 = d1207*w497;
-    const double d2222 = d1208*w497;
-    const double d2223 = d1209*w497;
-    const double d2224 = d1210*w497;
-    const double d2225 = d1211*w497;
-    const double d2226 = d1212*w497;
-    const double w515 = w294*w514;
+    const double d2208 = d2196*w285 + w279*w513;
+    const double d2209 = d1140*w513 + d2197*w285;
+    const double d2210 = d1141*w513 + d2198*w285;
+    const double d2211 = d1142*w513 + d2199*w285;
+    const double d2212 = d1143*w513 + d2200*w285;
+    const double d2213 = d1144*w513 + d2201*w285;
+    const double d2214 = d1145*w513 + d2202*w285;
+    const double w515 = w295*w498;
+    const double d2215 = d1201*w498;
+    const double d2216 = d1202*w498;
+    const double d2217 = d1203*w498;
+    const double d2218 = d1204*w498;
+    const double d2219 = d1205*w498;
+    const double d2220 = d1206*w498;
+    const double d2221 = d1207*w498;
+    const double d2222 = d1208*w498;
+    const double d2223 = d1209*w498;
+    const double d2224 = d1210*w498;
+    const double d2225 = d1211*w498;
+    const double d2226 = d1212*w498;
+    const double w516 = w294*w515;
     const double d2227 = d2215*w294;
-    const double d2228 = d2216*w294 + w514;
+    const double d2228 = d2216*w294 + w515;
     const double d2229 = d2217*w294;
-    const double d2230 = d1194*w514 + d2218*w294;
+    const double d2230 = d1194*w515 + d2218*w294;
     const double d2231 = d2219*w294;
-    const double d2232 = d2220*w294 + w288*w514;
-    const double d2233 = d1195*w514 + d2221*w294;
-    const double d2234 = d1196*w514 + d2222*w294;
-    const double d2235 = d1197*w514 + d2223*w294;
-    const double d2236 = d1198*w514 + d2224*w294;
-    const double d2237 = d1199*w514 + d2225*w294;
-    const double d2238 = d1200*w514 + d2226*w294;
-    const double w516 = p[56]*w365;
-    const double w517 = p[55]*p[56];
-    const double w518 = p[60]*w191;
-    const double w519 = w518*(w483*w516 + w485*w517);
-    const double w520 = w305*w519;
-    const double d2239 = d1256*w519;
-    const double d2240 = d1257*w519;
-    const double d2241 = d1258*w519;
-    const double d2242 = d1259*w519;
-    const double d2243 = d1260*w519;
-    const double d2244 = d1261*w519;
-    const double d2245 = d1262*w519;
-    const double d2246 = d1263*w519;
-    const double d2247 = d1264*w519;
-    const double d2248 = d1265*w519;
-    const double d2249 = d1266*w519;
-    const double d2250 = d1267*w519;
-    const double w521 = w304*w520;
+    const double d2232 = d2220*w294 + w288*w515;
+    const double d2233 = d1195*w515 + d2221*w294;
+    const double d2234 = d1196*w515 + d2222*w294;
+    const double d2235 = d1197*w515 + d2223*w294;
+    const double d2236 = d1198*w515 + d2224*w294;
+    const double d2237 = d1199*w515 + d2225*w294;
+    const double d2238 = d1200*w515 + d2226*w294;
+    const double w517 = p[60]*w365;
+    const double w518 = p[59]*p[60];
+    const double w519 = p[64]*w191;
+    const double w520 = w519*(w484*w517 + w486*w518);
+    const double w521 = w305*w520;
+    const double d2239 = d1256*w520;
+    const double d2240 = d1257*w520;
+    const double d2241 = d1258*w520;
+    const double d2242 = d1259*w520;
+    const double d2243 = d1260*w520;
+    const double d2244 = d1261*w520;
+    const double d2245 = d1262*w520;
+    const double d2246 = d1263*w520;
+    const double d2247 = d1264*w520;
+    const double d2248 = d1265*w520;
+    const double d2249 = d1266*w520;
+    const double d2250 = d1267*w520;
+    const double w522 = w304*w521;
     const double d2251 = d2239*w304;
-    const double d2252 = d2240*w304 + w520;
+    const double d2252 = d2240*w304 + w521;
     const double d2253 = d2241*w304;
-    const double d2254 = d1249*w520 + d2242*w304;
+    const double d2254 = d1249*w521 + d2242*w304;
     const double d2255 = d2243*w304;
-    const double d2256 = d2244*w304 + p[57]*w520;
-    const double d2257 = d1250*w520 + d2245*w304;
-    const double d2258 = d1251*w520 + d2246*w304;
-    const double d2259 = d1252*w520 + d2247*w304;
-    const double d2260 = d1253*w520 + d2248*w304;
-    const double d2261 = d1254*w520 + d2249*w304;
-    const double d2262 = d1255*w520 + d2250*w304;
-    const double w522 = p[74]*w517;
-    const double w523 = w518*(w491*w516 + (1.0/33.0)*w522);
-    const double w524 = w321*w523;
-    const double d2263 = d1313*w523;
-    const double d2264 = d1314*w523;
-    const double d2265 = d1315*w523;
-    const double d2266 = d1316*w523;
-    const double d2267 = d1317*w523;
-    const double d2268 = d1318*w523;
-    const double d2269 = d1319*w523;
-    const double d2270 = d1320*w523;
-    const double d2271 = d1321*w523;
-    const double d2272 = d1322*w523;
-    const double d2273 = d1323*w523;
-    const double d2274 = d1324*w523;
-    const double w525 = w320*w524;
+    const double d2256 = d2244*w304 + p[61]*w521;
+    const double d2257 = d1250*w521 + d2245*w304;
+    const double d2258 = d1251*w521 + d2246*w304;
+    const double d2259 = d1252*w521 + d2247*w304;
+    const double d2260 = d1253*w521 + d2248*w304;
+    const double d2261 = d1254*w521 + d2249*w304;
+    const double d2262 = d1255*w521 + d2250*w304;
+    const double w523 = p[78]*w518;
+    const double w524 = w519*(w492*w517 + (1.0/33.0)*w523);
+    const double w525 = w321*w524;
+    const double d2263 = d1313*w524;
+    const double d2264 = d1314*w524;
+    const double d2265 = d1315*w524;
+    const double d2266 = d1316*w524;
+    const double d2267 = d1317*w524;
+    const double d2268 = d1318*w524;
+    const double d2269 = d1319*w524;
+    const double d2270 = d1320*w524;
+    const double d2271 = d1321*w524;
+    const double d2272 = d1322*w524;
+    const double d2273 = d1323*w524;
+    const double d2274 = d1324*w524;
+    const double w526 = w320*w525;
     const double d2275 = d2263*w320;
-    const double d2276 = d2264*w320 + w524;
+    const double d2276 = d2264*w320 + w525;
     const double d2277 = d2265*w320;
-    const double d2278 = d1306*w524 + d2266*w320;
+    const double d2278 = d1306*w525 + d2266*w320;
     const double d2279 = d2267*w320;
-    const double d2280 = d2268*w320 + w313*w524;
-    const double d2281 = d1307*w524 + d2269*w320;
-    const double d2282 = d1308*w524 + d2270*w320;
-    const double d2283 = d1309*w524 + d2271*w320;
-    const double d2284 = d1310*w524 + d2272*w320;
-    const double d2285 = d1311*w524 + d2273*w320;
-    const double d2286 = d1312*w524 + d2274*w320;
-    const double w526 = w518*(w496*w516 + (2.0/33.0)*w522);
-    const double w527 = w333*w526;
-    const double d2287 = d1368*w526;
-    const double d2288 = d1369*w526;
-    const double d2289 = d1370*w526;
-    const double d2290 = d1371*w526;
-    const double d2291 = d1372*w526;
-    const double d2292 = d1373*w526;
-    const double d2293 = d1374*w526;
-    const double d2294 = d1375*w526;
-    const double d2295 = d1376*w526;
-    const double d2296 = d1377*w526;
-    const double d2297 = d1378*w526;
-    const double d2298 = d1379*w526;
-    const double w528 = w332*w527;
+    const double d2280 = d2268*w320 + w313*w525;
+    const double d2281 = d1307*w525 + d2269*w320;
+    const double d2282 = d1308*w525 + d2270*w320;
+    const double d2283 = d1309*w525 + d2271*w320;
+    const double d2284 = d1310*w525 + d2272*w320;
+    const double d2285 = d1311*w525 + d2273*w320;
+    const double d2286 = d1312*w525 + d2274*w320;
+    const double w527 = w519*(w497*w517 + (2.0/33.0)*w523);
+    const double w528 = w333*w527;
+    const double d2287 = d1368*w527;
+    const double d2288 = d1369*w527;
+    const double d2289 = d1370*w527;
+    const double d2290 = d1371*w527;
+    const double d2291 = d1372*w527;
+    const double d2292 = d1373*w527;
+    const double d2293 = d1374*w527;
+    const double d2294 = d1375*w527;
+    const double d2295 = d1376*w527;
+    const double d2296 = d1377*w527;
+    const double d2297 = d1378*w527;
+    const double d2298 = d1379*w527;
+    const double w529 = w332*w528;
     const double d2299 = d2287*w332;
-    const double d2300 = d2288*w332 + w527;
+    const double d2300 = d2288*w332 + w528;
     const double d2301 = d2289*w332;
-    const double d2302 = d1361*w527 + d2290*w332;
+    const double d2302 = d1361*w528 + d2290*w332;
     const double d2303 = d2291*w332;
-    const double d2304 = d2292*w332 + w326*w527;
-    const double d2305 = d1362*w527 + d2293*w332;
-    const double d2306 = d1363*w527 + d2294*w332;
-    const double d2307 = d1364*w527 + d2295*w332;
-    const double d2308 = d1365*w527 + d2296*w332;
-    const double d2309 = d1366*w527 + d2297*w332;
-    const double d2310 = d1367*w527 + d2298*w332;
-    const double w529 = w344*w519;
-    const double d2311 = d1423*w519;
-    const double d2312 = d1424*w519;
-    const double d2313 = d1425*w519;
-    const double d2314 = d1426*w519;
-    const double d2315 = d1427*w519;
-    const double d2316 = d1428*w519;
-    const double d2317 = d1429*w519;
-    const double d2318 = d1430*w519;
-    const double d2319 = d1431*w519;
-    const double d2320 = d1432*w519;
-    const double d2321 = d1433*w519;
-    const double d2322 = d1434*w519;
-    const double w530 = w343*w529;
+    const double d2304 = d2292*w332 + w326*w528;
+    const double d2305 = d1362*w528 + d2293*w332;
+    const double d2306 = d1363*w528 + d2294*w332;
+    const double d2307 = d1364*w528 + d2295*w332;
+    const double d2308 = d1365*w528 + d2296*w332;
+    const double d2309 = d1366*w528 + d2297*w332;
+    const double d2310 = d1367*w528 + d2298*w332;
+    const double w530 = w344*w520;
+    const double d2311 = d1423*w520;
+    const double d2312 = d1424*w520;
+    const double d2313 = d1425*w520;
+    const double d2314 = d1426*w520;
+    const double d2315 = d1427*w520;
+    const double d2316 = d1428*w520;
+    const double d2317 = d1429*w520;
+    const double d2318 = d1430*w520;
+    const double d2319 = d1431*w520;
+    const double d2320 = d1432*w520;
+    const double d2321 = d1433*w520;
+    const double d2322 = d1434*w520;
+    const double w531 = w343*w530;
     const double d2323 = d2311*w343;
-    const double d2324 = d2312*w343 + w529;
+    const double d2324 = d2312*w343 + w530;
     const double d2325 = d2313*w343;
-    const double d2326 = d1416*w529 + d2314*w343;
+    const double d2326 = d1416*w530 + d2314*w343;
     const double d2327 = d2315*w343;
-    const double d2328 = d2316*w343 + w337*w529;
-    const double d2329 = d1417*w529 + d2317*w343;
-    const double d2330 = d1418*w529 + d2318*w343;
-    const double d2331 = d1419*w529 + d2319*w343;
-    const double d2332 = d1420*w529 + d2320*w343;
-    const double d2333 = d1421*w529 + d2321*w343;
-    const double d2334 = d1422*w529 + d2322*w343;
-    const double w531 = w353*w523;
-    const double d2335 = d1478*w523;
-    const double d2336 = d1479*w523;
-    const double d2337 = d1480*w523;
-    const double d2338 = d1481*w523;
-    const double d2339 = d1482*w523;
-    const double d2340 = d1483*w523;
-    const double d2341 = d1484*w523;
-    const double d2342 = d1485*w523;
-    const double d2343 = d1486*w523;
-    const double d2344 = d1487*w523;
-    const double d2345 = d1488*w523;
-    const double d2346 = d1489*w523;
-    const double w532 = w352*w531;
+    const double d2328 = d2316*w343 + w337*w530;
+    const double d2329 = d1417*w530 + d2317*w343;
+    const double d2330 = d1418*w530 + d2318*w343;
+    const double d2331 = d1419*w530 + d2319*w343;
+    const double d2332 = d1420*w530 + d2320*w343;
+    const double d2333 = d1421*w530 + d2321*w343;
+    const double d2334 = d1422*w530 + d2322*w343;
+    const double w532 = w353*w524;
+    const double d2335 = d1478*w524;
+    const double d2336 = d1479*w524;
+    const double d2337 = d1480*w524;
+    const double d2338 = d1481*w524;
+    const double d2339 = d1482*w524;
+    const double d2340 = d1483*w524;
+    const double d2341 = d1484*w524;
+    const double d2342 = d1485*w524;
+    const double d2343 = d1486*w524;
+    const double d2344 = d1487*w524;
+    const double d2345 = d1488*w524;
+    const double d2346 = d1489*w524;
+    const double w533 = w352*w532;
     const double d2347 = d2335*w352;
-    const double d2348 = d2336*w352 + w531;
+    const double d2348 = d2336*w352 + w532;
     const double d2349 = d2337*w352;
-    const double d2350 = d1471*w531 + d2338*w352;
+    const double d2350 = d1471*w532 + d2338*w352;
     const double d2351 = d2339*w352;
-    const double d2352 = d2340*w352 + w346*w531;
-    const double d2353 = d1472*w531 + d2341*w352;
-    const double d2354 = d1473*w531 + d2342*w352;
-    const double d2355 = d1474*w531 + d2343*w352;
-    const double d2356 = d1475*w531 + d2344*w352;
-    const double d2357 = d1476*w531 + d2345*w352;
-    const double d2358 = d1477*w531 + d2346*w352;
-    const double w533 = w363*w519;
-    const double d2359 = d1533*w519;
-    const double d2360 = d1534*w519;
-    const double d2361 = d1535*w519;
-    const double d2362 = d1536*w519;
-    const double d2363 = d1537*w519;
-    const double d2364 = d1538*w519;
-    const double d2365 = d1539*w519;
-    const double d2366 = d1540*w519;
-    const double d2367 = d1541*w519;
-    const double d2368 = d1542*w519;
-    const double d2369 = d1543*w519;
-    const double d2370 = d1544*w519;
-    const double w534 = w362*w533;
+    const double d2352 = d2340*w352 + w346*w532;
+    const double d2353 = d1472*w532 + d2341*w352;
+    const double d2354 = d1473*w532 + d2342*w352;
+    const double d2355 = d1474*w532 + d2343*w352;
+    const double d2356 = d1475*w532 + d2344*w352;
+    const double d2357 = d1476*w532 + d2345*w352;
+    const double d2358 = d1477*w532 + d2346*w352;
+    const double w534 = w363*w520;
+    const double d2359 = d1533*w520;
+    const double d2360 = d1534*w520;
+    const double d2361 = d1535*w520;
+    const double d2362 = d1536*w520;
+    const double d2363 = d1537*w520;
+    const double d2364 = d1538*w520;
+    const double d2365 = d1539*w520;
+    const double d2366 = d1540*w520;
+    const double d2367 = d1541*w520;
+    const double d2368 = d1542*w520;
+    const double d2369 = d1543*w520;
+    const double d2370 = d1544*w520;
+    const double w535 = w362*w534;
     const double d2371 = d2359*w362;
-    const double d2372 = d2360*w362 + w533;
+    const double d2372 = d2360*w362 + w534;
     const double d2373 = d2361*w362;
-    const double d2374 = d1526*w533 + d2362*w362;
+    const double d2374 = d1526*w534 + d2362*w362;
     const double d2375 = d2363*w362;
-    const double d2376 = d2364*w362 + w356*w533;
-    const double d2377 = d1527*w533 + d2365*w362;
-    const double d2378 = d1528*w533 + d2366*w362;
-    const double d2379 = d1529*w533 + d2367*w362;
-    const double d2380 = d1530*w533 + d2368*w362;
-    const double d2381 = d1531*w533 + d2369*w362;
-    const double d2382 = d1532*w533 + d2370*w362;
-    const double w535 = w373*w526;
-    const double d2383 = d1588*w526;
-    const double d2384 = d1589*w526;
-    const double d2385 = d1590*w526;
-    const double d2386 = d1591*w526;
-    const double d2387 = d1592*w526;
-    const double d2388 = d1593*w526;
-    const double d2389 = d1594*w526;
-    const double d2390 = d1595*w526;
-    const double d2391 = d1596*w526;
-    const double d2392 = d1597*w526;
-    const double d2393 = d1598*w526;
-    const double d2394 = d1599*w526;
-    const double w536 = w372*w535;
+    const double d2376 = d2364*w362 + w356*w534;
+    const double d2377 = d1527*w534 + d2365*w362;
+    const double d2378 = d1528*w534 + d2366*w362;
+    const double d2379 = d1529*w534 + d2367*w362;
+    const double d2380 = d1530*w534 + d2368*w362;
+    const double d2381 = d1531*w534 + d2369*w362;
+    const double d2382 = d1532*w534 + d2370*w362;
+    const double w536 = w373*w527;
+    const double d2383 = d1588*w527;
+    const double d2384 = d1589*w527;
+    const double d2385 = d1590*w527;
+    const double d2386 = d1591*w527;
+    const double d2387 = d1592*w527;
+    const double d2388 = d1593*w527;
+    const double d2389 = d1594*w527;
+    const double d2390 = d1595*w527;
+    const double d2391 = d1596*w527;
+    const double d2392 = d1597*w527;
+    const double d2393 = d1598*w527;
+    const double d2394 = d1599*w527;
+    const double w537 = w372*w536;
     const double d2395 = d2383*w372;
-    const double d2396 = d2384*w372 + w535;
+    const double d2396 = d2384*w372 + w536;
     const double d2397 = d2385*w372;
-    const double d2398 = d1581*w535 + d2386*w372;
+    const double d2398 = d1581*w536 + d2386*w372;
     const double d2399 = d2387*w372;
-    const double d2400 = d2388*w372 + w366*w535;
-    const double d2401 = d1582*w535 + d2389*w372;
-    const double d2402 = d1583*w535 + d2390*w372;
-    const double d2403 = d1584*w535 + d2391*w372;
-    const double d2404 = d1585*w535 + d2392*w372;
-    const double d2405 = d1586*w535 + d2393*w372;
-    const double d2406 = d1587*w535 + d2394*w372;
-    const double w537 = w382*w519;
-    const double d2407 = d1643*w519;
-    const double d2408 = d1644*w519;
-    const double d2409 = d1645*w519;
-    const double d2410 = d1646*w519;
-    const double d2411 = d1647*w519;
-    const double d2412 = d1648*w519;
-    const double d2413 = d1649*w519;
-    const double d2414 = d1650*w519;
-    const double d2415 = d1651*w519;
-    const double d2416 = d1652*w519;
-    const double d2417 = d1653*w519;
-    const double d2418 = d1654*w519;
-    const double w538 = w381*w537;
+    const double d2400 = d2388*w372 + w366*w536;
+    const double d2401 = d1582*w536 + d2389*w372;
+    const double d2402 = d1583*w536 + d2390*w372;
+    const double d2403 = d1584*w536 + d2391*w372;
+    const double d2404 = d1585*w536 + d2392*w372;
+    const double d2405 = d1586*w536 + d2393*w372;
+    const double d2406 = d1587*w536 + d2394*w372;
+    const double w538 = w382*w520;
+    const double d2407 = d1643*w520;
+    const double d2408 = d1644*w520;
+    const double d2409 = d1645*w520;
+    const double d2410 = d1646*w520;
+    const double d2411 = d1647*w520;
+    const double d2412 = d1648*w520;
+    const double d2413 = d1649*w520;
+    const double d2414 = d1650*w520;
+    const double d2415 = d1651*w520;
+    const double d2416 = d1652*w520;
+    const double d2417 = d1653*w520;
+    const double d2418 = d1654*w520;
+    const double w539 = w381*w538;
     const double d2419 = d2407*w381;
-    const double d2420 = d2408*w381 + w537;
+    const double d2420 = d2408*w381 + w538;
     const double d2421 = d2409*w381;
-    const double d2422 = d1636*w537 + d2410*w381;
+    const double d2422 = d1636*w538 + d2410*w381;
     const double d2423 = d2411*w381;
-    const double d2424 = d2412*w381 + w375*w537;
-    const double d2425 = d1637*w537 + d2413*w381;
-    const double d2426 = d1638*w537 + d2414*w381;
-    const double d2427 = d1639*w537 + d2415*w381;
-    const double d2428 = d1640*w537 + d2416*w381;
-    const double d2429 = d1641*w537 + d2417*w381;
-    const double d2430 = d1642*w537 + d2418*w381;
-    const double w539 = w391*w526;
-    const double d2431 = d1698*w526;
-    const double d2432 = d1699*w526;
-    const double d2433 = d1700*w526;
-    const double d2434 = d1701*w526;
-    const double d2435 = d1702*w526;
-    const double d2436 = d1703*w526;
-    const double d2437 = d1704*w526;
-    const double d2438 = d1705*w526;
-    const double d2439 = d1706*w526;
-    const double d2440 = d1707*w526;
-    const double d2441 = d1708*w526;
-    const double d2442 = d1709*w526;
-    const double w540 = w390*w539;
+    const double d2424 = d2412*w381 + w375*w538;
+    const double d2425 = d1637*w538 + d2413*w381;
+    const double d2426 = d1638*w538 + d2414*w381;
+    const double d2427 = d1639*w538 + d2415*w381;
+    const double d2428 = d1640*w538 + d2416*w381;
+    const double d2429 = d1641*w538 + d2417*w381;
+    const double d2430 = d1642*w538 + d2418*w381;
+    const double w540 = w391*w527;
+    const double d2431 = d1698*w527;
+    const double d2432 = d1699*w527;
+    const double d2433 = d1700*w527;
+    const double d2434 = d1701*w527;
+    const double d2435 = d1702*w527;
+    const double d2436 = d1703*w527;
+    const double d2437 = d1704*w527;
+    const double d2438 = d1705*w527;
+    const double d2439 = d1706*w527;
+    const double d2440 = d1707*w527;
+    const double d2441 = d1708*w527;
+    const double d2442 = d1709*w527;
+    const double w541 = w390*w540;
     const double d2443 = d2431*w390;
-    const double d2444 = d2432*w390 + w539;
+    const double d2444 = d2432*w390 + w540;
     const double d2445 = d2433*w390;
-    const double d2446 = d1691*w539 + d2434*w390;
+    const double d2446 = d1691*w540 + d2434*w390;
     const double d2447 = d2435*w390;
-    const double d2448 = d2436*w390 + w384*w539;
-    const double d2449 = d1692*w539 + d2437*w390;
-    const double d2450 = d1693*w539 + d2438*w390;
-    const double d2451 = d1694*w539 + d2439*w390;
-    const double d2452 = d1695*w539 + d2440*w390;
-    const double d2453 = d1696*w539 + d2441*w390;
-    const double d2454 = d1697*w539 + d2442*w390;
-    const double w541 = w400*w519;
-    const double d2455 = d1753*w519;
-    const double d2456 = d1754*w519;
-    const double d2457 = d1755*w519;
-    const double d2458 = d1756*w519;
-    const double d2459 = d1757*w519;
-    const double d2460 = d1758*w519;
-    const double d2461 = d1759*w519;
-    const double d2462 = d1760*w519;
-    const double d2463 = d1761*w519;
-    const double d2464 = d1762*w519;
-    const double d2465 = d1763*w519;
-    const double d2466 = d1764*w519;
-    const double w542 = w399*w541;
+    const double d2448 = d2436*w390 + w384*w540;
+    const double d2449 = d1692*w540 + d2437*w390;
+    const double d2450 = d1693*w540 + d2438*w390;
+    const double d2451 = d1694*w540 + d2439*w390;
+    const double d2452 = d1695*w540 + d2440*w390;
+    const double d2453 = d1696*w540 + d2441*w390;
+    const double d2454 = d1697*w540 + d2442*w390;
+    const double w542 = w400*w520;
+    const double d2455 = d1753*w520;
+    const double d2456 = d1754*w520;
+    const double d2457 = d1755*w520;
+    const double d2458 = d1756*w520;
+    const double d2459 = d1757*w520;
+    const double d2460 = d1758*w520;
+    const double d2461 = d1759*w520;
+    const double d2462 = d1760*w520;
+    const double d2463 = d1761*w520;
+    const double d2464 = d1762*w520;
+    const double d2465 = d1763*w520;
+    const double d2466 = d1764*w520;
+    const double w543 = w399*w542;
     const double d2467 = d2455*w399;
-    const double d2468 = d2456*w399 + w541;
+    const double d2468 = d2456*w399 + w542;
     const double d2469 = d2457*w399;
-    const double d2470 = d1746*w541 + d2458*w399;
+    const double d2470 = d1746*w542 + d2458*w399;
     const double d2471 = d2459*w399;
-    const double d2472 = d2460*w399 + w393*w541;
-    const double d2473 = d1747*w541 + d2461*w399;
-    const double d2474 = d1748*w541 + d2462*w399;
-    const double d2475 = d1749*w541 + d2463*w399;
-    const double d2476 = d1750*w541 + d2464*w399;
-    const double d2477 = d1751*w541 + d2465*w399;
-    const double d2478 = d1752*w541 + d2466*w399;
-    const double w543 = w409*w526;
-    const double d2479 = d1808*w526;
-    const double d2480 = d1809*w526;
-    const double d2481 = d1810*w526;
-    const double d2482 = d1811*w526;
-    const double d2483 = d1812*w526;
-    const double d2484 = d1813*w526;
-    const double d2485 = d1814*w526;
-    const double d2486 = d1815*w526;
-    const double d2487 = d1816*w526;
-    const double d2488 = d1817*w526;
-    const double d2489 = d1818*w526;
-    const double d2490 = d1819*w526;
-    const double w544 = w408*w543;
+    const double d2472 = d2460*w399 + w393*w542;
+    const double d2473 = d1747*w542 + d2461*w399;
+    const double d2474 = d1748*w542 + d2462*w399;
+    const double d2475 = d1749*w542 + d2463*w399;
+    const double d2476 = d1750*w542 + d2464*w399;
+    const double d2477 = d1751*w542 + d2465*w399;
+    const double d2478 = d1752*w542 + d2466*w399;
+    const double w544 = w409*w527;
+    const double d2479 = d1808*w527;
+    const double d2480 = d1809*w527;
+    const double d2481 = d1810*w527;
+    const double d2482 = d1811*w527;
+    const double d2483 = d1812*w527;
+    const double d2484 = d1813*w527;
+    const double d2485 = d1814*w527;
+    const double d2486 = d1815*w527;
+    const double d2487 = d1816*w527;
+    const double d2488 = d1817*w527;
+    const double d2489 = d1818*w527;
+    const double d2490 = d1819*w527;
+    const double w545 = w408*w544;
     const double d2491 = d2479*w408;
-    const double d2492 = d2480*w408 + w543;
+    const double d2492 = d2480*w408 + w544;
     const double d2493 = d2481*w408;
-    const double d2494 = d1801*w543 + d2482*w408;
+    const double d2494 = d1801*w544 + d2482*w408;
     const double d2495 = d2483*w408;
-    const double d2496 = d2484*w408 + w402*w543;
-    const double d2497 = d1802*w543 + d2485*w408;
-    const double d2498 = d1803*w543 + d2486*w408;
-    const double d2499 = d1804*w543 + d2487*w408;
-    const double d2500 = d1805*w543 + d2488*w408;
-    const double d2501 = d1806*w543 + d2489*w408;
-    const double d2502 = d1807*w543 + d2490*w408;
-    const double w545 = p[0]*w135;
+    const double d2496 = d2484*w408 + w402*w544;
+    const double d2497 = d1802*w544 + d2485*w408;
+    const double d2498 = d1803*w544 + d2486*w408;
+    const double d2499 = d1804*w544 + d2487*w408;
+    const double d2500 = d1805*w544 + d2488*w408;
+    const double d2501 = d1806*w544 + d2489*w408;
+    const double d2502 = d1807*w544 + d2490*w408;
+    const double w546 = p[0]*w135;
     const double d2503 = d201*p[0];
     const double d2504 = d202*p[0];
-    const double w546 = p[4]*w545;
+    const double w547 = p[4]*w546;
     const double d2505 = d2503*p[4];
     const double d2506 = d2504*p[4];
-    const double w547 = p[14]*w545;
+    const double w548 = p[14]*w546;
     const double d2507 = d2503*p[14];
     const double d2508 = d2504*p[14];
-    const double w548 = w4*w545;
+    const double w549 = w4*w546;
     const double d2509 = d2503*w4;
     const double d2510 = d2504*w4;
-    const double d2511 = w2*w545;
-    const double w549 = w5*w545;
+    const double d2511 = w2*w546;
+    const double w550 = w5*w546;
     const double d2512 = d2503*w5;
     const double d2513 = d2504*w5;
-    const double d2514 = w2*w545;
-    const double w550 = x[0]*x[6];
+    const double d2514 = w2*w546;
     const double w551 = x[2]*x[3];
-    const double w552 = x[3]*x[5];
-    const double w553 = x[5]*x[6];
-    const double w554 = p[76]*x[4];
-    const double w555 = w554*x[5];
-    const double d2515 = p[76]*x[5];
-    const double w556 = w109*w173 + w134*w168 + w170*w90;
-    const double d2516 = d512*w134 + d542*w90 + d574*w109;
-    const double d2517 = d513*w134 + d543*w90 + d575*w109;
-    const double d2518 = d514*w134 + d544*w90 + d576*w109;
-    const double d2519 = d515*w134 + d545*w90 + d577*w109;
-    const double d2520 = d516*w134 + d546*w90 + d578*w109;
-    const double d2521 = d517*w134 + d547*w90 + d579*w109;
-    const double d2522 = d518*w134 + d548*w90 + d580*w109;
-    const double d2523 = d519*w134 + d549*w90 + d581*w109;
-    const double d2524 = d520*w134 + d550*w90 + d582*w109;
-    const double d2525 = d199*w168 + d46*w170 + d521*w134 + d551*w90 + d583*w109 + d69*w173;
-    const double d2526 = d200*w168 + d47*w170 + d522*w134 + d552*w90 + d584*w109 + d70*w173;
-    const double d2527 = d48*w170 + d523*w134 + d553*w90 + d585*w109 + d71*w173;
-    const double d2528 = d524*w134 + d554*w90 + d586*w109;
-    const double d2529 = d525*w134 + d555*w90 + d587*w109;
-    const double d2530 = d526*w134 + d556*w90 + d588*w109;
-    const double d2531 = d527*w134 + d557*w90 + d589*w109;
-    const double d2532 = d528*w134 + d558*w90 + d590*w109;
-    const double d2533 = d529*w134 + d559*w90 + d591*w109;
-    const double d2534 = d530*w134 + d560*w90 + d592*w109;
-    const double d2535 = d531*w134 + d561*w90 + d593*w109;
-    const double d2536 = d532*w134 + d562*w90 + d594*w109;
-    const double w557 = w181*w489;
-    const double d2537 = d1975*w181;
-    const double d2538 = d1976*w181;
-    const double d2539 = d1977*w181 + w489;
-    const double d2540 = d1978*w181;
-    const double d2541 = d1979*w181 + d635*w489;
-    const double d2542 = d1980*w181;
-    const double d2543 = d1981*w181 + d636*w489;
-    const double d2544 = d1982*w181 + d637*w489;
-    const double d2545 = d1983*w181 + d638*w489;
-    const double d2546 = d1984*w181 + d639*w489;
-    const double d2547 = d1985*w181 + d640*w489;
-    const double d2548 = d1986*w181 + d641*w489;
-    const double w558 = w202*w494;
-    const double d2549 = d1999*w202;
-    const double d2550 = d2000*w202;
-    const double d2551 = d2001*w202 + w494;
-    const double d2552 = d2002*w202;
-    const double d2553 = d2003*w202 + d692*w494;
-    const double d2554 = d2004*w202;
-    const double d2555 = d2005*w202 + d693*w494;
-    const double d2556 = d2006*w202 + d694*w494;
-    const double d2557 = d2007*w202 + d695*w494;
-    const double d2558 = d2008*w202 + d696*w494;
-    const double d2559 = d2009*w202 + d697*w494;
-    const double d2560 = d2010*w202 + d698*w494;
-    const double w559 = w216*w498;
-    const double d2561 = d2023*w216;
-    const double d2562 = d2024*w216;
-    const double d2563 = d2025*w216 + w498;
-    const double d2564 = d2026*w216;
-    const double d2565 = d2027*w216 + d747*w498;
-    const double d2566 = d2028*w216;
-    const double d2567 = d2029*w216 + d748*w498;
-    const double d2568 = d2030*w216 + d749*w498;
-    const double d2569 = d2031*w216 + d750*w498;
-    const double d2570 = d2032*w216 + d751*w498;
-    const double d2571 = d2033*w216 + d752*w498;
-    const double d2572 = d2034*w216 + d753*w498;
-    const double w560 = w228*w500;
-    const double d2573 = d2047*w228;
-    const double d2574 = d2048*w228;
-    const double d2575 = d2049*w228 + w500;
-    const double d2576 = d2050*w228;
-    const double d2577 = d2051*w228 + d802*w500;
-    const double d2578 = d2052*w228;
-    const double d2579 = d2053*w228 + d803*w500;
-    const double d2580 = d2054*w228 + d804*w500;
-    const double d2581 = d2055*w228 + d805*w500;
-    const double d2582 = d2056*w228 + d806*w500;
-    const double d2583 = d2057*w228 + d807*w500;
-    const double d2584 = d2058*w228 + d808*w500;
-    const double w561 = w237*w502;
-    const double d2585 = d2071*w237;
-    const double d2586 = d2072*w237;
-    const double d2587 = d2073*w237 + w502;
-    const double d2588 = d2074*w237;
-    const double d2589 = d2075*w237 + d857*w502;
-    const double d2590 = d2076*w237;
-    const double d2591 = d2077*w237 + d858*w502;
-    const double d2592 = d2078*w237 + d859*w502;
-    const double d2593 = d2079*w237 + d860*w502;
-    const double d2594 = d2080*w237 + d861*w502;
-    const double d2595 = d2081*w237 + d862*w502;
-    const double d2596 = d2082*w237 + d863*w502;
-    const double w562 = w247*w504;
-    const double d2597 = d2095*w247;
-    const double d2598 = d2096*w247;
-    const double d2599 = d2097*w247 + w504;
-    const double d2600 = d2098*w247;
-    const double d2601 = d2099*w247 + d912*w504;
-    const double d2602 = d2100*w247;
-    const double d2603 = d2101*w247 + d913*w504;
-    const double d2604 = d2102*w247 + d914*w504;
-    const double d2605 = d2103*w247 + d915*w504;
-    const double d2606 = d2104*w247 + d916*w504;
-    const double d2607 = d2105*w247 + d917*w504;
-    const double d2608 = d2106*w247 + d918*w504;
-    const double w563 = w257*w506;
-    const double d2609 = d2119*w257;
-    const double d2610 = d2120*w257;
-    const double d2611 = d2121*w257 + w506;
-    const double d2612 = d2122*w257;
-    const double d2613 = d2123*w257 + d967*w506;
-    const double d2614 = d2124*w257;
-    const double d2615 = d2125*w257 + d968*w506;
-    const double d2616 = d2126*w257 + d969*w506;
-    const double d2617 = d2127*w257 + d970*w506;
-    const double d2618 = d2128*w257 + d971*w506;
-    const double d2619 = d2129*w257 + d972*w506;
-    const double d2620 = d2130*w257 + d973*w506;
-    const double w564 = w266*w508;
-    const double d2621 = d2143*w266;
-    const double d2622 = d2144*w266;
-    const double d2623 = d2145*w266 + w508;
-    const double d2624 = d2146*w266;
-    const double d2625 = d1022*w508 + d2147*w266;
-    const double d2626 = d2148*w266;
-    const double d2627 = d1023*w508 + d2149*w266;
-    const double d2628 = d1024*w508 + d2150*w266;
-    const double d2629 = d1025*w508 + d2151*w266;
-    const double d2630 = d1026*w508 + d2152*w266;
-    const double d2631 = d1027*w508 + d2153*w266;
-    const double d2632 = d1028*w508 + d2154*w266;
-    const double w565 = w275*w510;
-    const double d2633 = d2167*w275;
-    const double d2634 = d2168*w275;
-    const double d2635 = d2169*w275 + w510;
-    const double d2636 = d2170*w275;
-    const double d2637 = d1077*w510 + d2171*w275;
-    const double d2638 = d2172*w275;
-    const double d2639 = d1078*w510 + d2173*w275;
-    const double d2640 = d1079*w510 + d2174*w275;
-    const double d2641 = d1080*w510 + d2175*w275;
-    const double d2642 = d1081*w510 + d2176*w275;
-    const double d2643 = d1082*w510 + d2177*w275;
-    const double d2644 = d1083*w510 + d2178*w275;
-    const double w566 = w284*w512;
-    const double d2645 = d2191*w284;
-    const double d2646 = d2192*w284;
-    const double d2647 = d2193*w284 + w512;
-    const double d2648 = d2194*w284;
-    const double d2649 = d1132*w512 + d2195*w284;
-    const double d2650 = d2196*w284;
-    const double d2651 = d1133*w512 + d2197*w284;
-    const double d2652 = d1134*w512 + d2198*w284;
-    const double d2653 = d1135*w512 + d2199*w284;
-    const double d2654 = d1136*w512 + d2200*w284;
-    const double d2655 = d1137*w512 + d2201*w284;
-    const double d2656 = d1138*w512 + d2202*w284;
-    const double w567 = w293*w514;
-    const double d2657 = d2215*w293;
-    const double d2658 = d2216*w293;
-    const double d2659 = d2217*w293 + w514;
-    const double d2660 = d2218*w293;
-    const double d2661 = d1187*w514 + d2219*w293;
-    const double d2662 = d2220*w293;
-    const double d2663 = d1188*w514 + d2221*w293;
-    const double d2664 = d1189*w514 + d2222*w293;
-    const double d2665 = d1190*w514 + d2223*w293;
-    const double d2666 = d1191*w514 + d2224*w293;
-    const double d2667 = d1192*w514 + d2225*w293;
-    const double d2668 = d1193*w514 + d2226*w293;
-    const double w568 = w302*w520;
-    const double d2669 = d2239*w302;
-    const double d2670 = d2240*w302;
-    const double d2671 = d2241*w302 + w520;
-    const double d2672 = d2242*w302;
-    const double d2673 = d1242*w520 + d2243*w302;
-    const double d2674 = d2244*w302;
-    const double d2675 = d1243*w520 + d2245*w302;
-    const double d2676 = d1244*w520 + d2246*w302;
-    const double d2677 = d1245*w520 + d2247*w302;
-    const double d2678 = d1246*w520 + d2248*w302;
-    const double d2679 = d1247*w520 + d2249*w302;
-    const double d2680 = d1248*w520 + d2250*w302;
-    const double w569 = w319*w524;
-    const double d2681 = d2263*w319;
-    const double d2682 = d2264*w319;
-    const double d2683 = d2265*w319 + w524;
-    const double d2684 = d2266*w319;
-    const double d2685 = d1299*w524 + d2267*w319;
-    const double d2686 = d2268*w319;
-    const double d2687 = d1300*w524 + d2269*w319;
-    const double d2688 = d1301*w524 + d2270*w319;
-    const double d2689 = d1302*w524 + d2271*w319;
-    const double d2690 = d1303*w524 + d2272*w319;
-    const double d2691 = d1304*w524 + d2273*w319;
-    const double d2692 = d1305*w524 + d2274*w319;
-    const double w570 = w331*w527;
-    const double d2693 = d2287*w331;
-    const double d2694 = d2288*w331;
-    const double d2695 = d2289*w331 + w527;
-    const double d2696 = d2290*w331;
-    const double d2697 = d1354*w527 + d2291*w331;
-    const double d2698 = d2292*w331;
-    const double d2699 = d1355*w527 + d2293*w331;
-    const double d2700 = d1356*w527 + d2294*w331;
-    const double d2701 = d1357*w527 + d2295*w331;
-    const double d2702 = d1358*w527 + d2296*w331;
-    const double d2703 = d1359*w527 + d2297*w331;
-    const double d2704 = d1360*w527 + d2298*w331;
-    const double w571 = w342*w529;
-    const double d2705 = d2311*w342;
-    const double d2706 = d2312*w342;
-    const double d2707 = d2313*w342 + w529;
-    const double d2708 = d2314*w342;
-    const double d2709 = d1409*w529 + d2315*w342;
-    const double d2710 = d2316*w342;
-    const double d2711 = d1410*w529 + d2317*w342;
-    const double d2712 = d1411*w529 + d2318*w342;
-    const double d2713 = d1412*w529 + d2319*w342;
-    const double d2714 = d1413*w529 + d2320*w342;
-    const double d2715 = d1414*w529 + d2321*w342;
-    const double d2716 = d1415*w529 + d2322*w342;
-    const double w572 = w351*w531;
-    const double d2717 = d2335*w351;
-    const double d2718 = d2336*w351;
-    const double d2719 = d2337*w351 + w531;
-    const double d2720 = d2338*w351;
-    const double d2721 = d1464*w531 + d2339*w351;
-    const double d2722 = d2340*w351;
-    const double d2723 = d1465*w531 + d2341*w351;
-    const double d2724 = d1466*w531 + d2342*w351;
-    const double d2725 = d1467*w531 + d2343*w351;
-    const double d2726 = d1468*w531 + d2344*w351;
-    const double d2727 = d1469*w531 + d2345*w351;
-    const double d2728 = d1470*w531 + d2346*w351;
-    const double w573 = w361*w533;
-    const double d2729 = d2359*w361;
-    const double d2730 = d2360*w361;
-    const double d2731 = d2361*w361 + w533;
-    const double d2732 = d2362*w361;
-    const double d2733 = d1519*w533 + d2363*w361;
-    const double d2734 = d2364*w361;
-    const double d2735 = d1520*w533 + d2365*w361;
-    const double d2736 = d1521*w533 + d2366*w361;
-    const double d2737 = d1522*w533 + d2367*w361;
-    const double d2738 = d1523*w533 + d2368*w361;
-    const double d2739 = d1524*w533 + d2369*w361;
-    const double d2740 = d1525*w533 + d2370*w361;
-    const double w574 = w371*w535;
-    const double d2741 = d2383*w371;
-    const double d2742 = d2384*w371;
-    const double d2743 = d2385*w371 + w535;
-    const double d2744 = d2386*w371;
-    const double d2745 = d1574*w535 + d2387*w371;
-    const double d2746 = d2388*w371;
-    const double d2747 = d1575*w535 + d2389*w371;
-    const double d2748 = d1576*w535 + d2390*w371;
-    const double d2749 = d1577*w535 + d2391*w371;
-    const double d2750 = d1578*w535 + d2392*w371;
-    const double d2751 = d1579*w535 + d2393*w371;
-    const double d2752 = d1580*w535 + d2394*w371;
-    const double w575 = w380*w537;
-    const double d2753 = d2407*w380;
-    const double d2754 = d2408*w380;
-    const double d2755 = d2409*w380 + w537;
-    const double d2756 = d2410*w380;
-    const double d2757 = d1629*w537 + d2411*w380;
-    const double d2758 = d2412*w380;
-    const double d2759 = d1630*w537 + d2413*w380;
-    const double d2760 = d1631*w537 + d2414*w380;
-    const double d2761 = d1632*w537 + d2415*w380;
-    const double d2762 = d1633*w537 + d2416*w380;
-    const double d2763 = d1634*w537 + d2417*w380;
-    const double d2764 = d1635*w537 + d2418*w380;
-    const double w576 = w389*w539;
-    const double d2765 = d2431*w389;
-    const double d2766 = d2432*w389;
-    const double d2767 = d2433*w389 + w539;
-    const double d2768 = d2434*w389;
-    const double d2769 = d1684*w539 + d2435*w389;
-    const double d2770 = d2436*w389;
-    const double d2771 = d1685*w539 + d2437*w389;
-    const double d2772 = d1686*w539 + d2438*w389;
-    const double d2773 = d1687*w539 + d2439*w389;
-    const double d2774 = d1688*w539 + d2440*w389;
-    const double d2775 = d1689*w539 + d2441*w389;
-    const double d2776 = d1690*w539 + d2442*w389;
-    const double w577 = w398*w541;
-    const double d2777 = d2455*w398;
-    const double d2778 = d2456*w398;
-    const double d2779 = d2457*w398 + w541;
-    const double d2780 = d2458*w398;
-    const double d2781 = d1739*w541 + d2459*w398;
-    const double d2782 = d2460*w398;
-    const double d2783 = d1740*w541 + d2461*w398;
-    const double d2784 = d1741*w541 + d2462*w398;
-    const double d2785 = d1742*w541 + d2463*w398;
-    const double d2786 = d1743*w541 + d2464*w398;
-    const double d2787 = d1744*w541 + d2465*w398;
-    const double d2788 = d1745*w541 + d2466*w398;
-    const double w578 = w407*w543;
-    const double d2789 = d2479*w407;
-    const double d2790 = d2480*w407;
-    const double d2791 = d2481*w407 + w543;
-    const double d2792 = d2482*w407;
-    const double d2793 = d1794*w543 + d2483*w407;
-    const double d2794 = d2484*w407;
-    const double d2795 = d1795*w543 + d2485*w407;
-    const double d2796 = d1796*w543 + d2486*w407;
-    const double d2797 = d1797*w543 + d2487*w407;
-    const double d2798 = d1798*w543 + d2488*w407;
-    const double d2799 = d1799*w543 + d2489*w407;
-    const double d2800 = d1800*w543 + d2490*w407;
-    const double w579 = p[0]*w134;
-    const double d2801 = d199*p[0];
-    const double d2802 = d200*p[0];
-    const double w580 = p[4]*w579;
-    const double d2803 = d2801*p[4];
-    const double d2804 = d2802*p[4];
-    const double w581 = p[14]*w579;
-    const double d2805 = d2801*p[14];
-    const double d2806 = d2802*p[14];
-    const double w582 = w4*w579;
-    const double d2807 = d2801*w4;
-    const double d2808 = d2802*w4;
-    const double d2809 = w2*w579;
-    const double w583 = w5*w579;
-    const double d2810 = d2801*w5;
-    const double d2811 = d2802*w5;
-    const double d2812 = w2*w579;
-    const double w584 = x[0]*x[5];
-    const double w585 = (x[3]*x[3]);
-    const double d2813 = 2*x[3];
-    const double w586 = x[1]*x[3];
-    const double w587 = w1*w586;
-    const double d2814 = w1*x[3];
-    const double d2815 = w1*x[1];
-    const double w588 = w22*w421;
-    const double d2816 = w22*x[6];
-    const double d2817 = w22*x[3];
-    const double w589 = w554*x[6];
-    const double d2818 = p[76]*x[6];
-    const double w590 = p[73]/(p[13] + p[3]);
-    const double w591 = p[6]*w590;
-    const double w592 = p[3]*w591;
-    const double w593 = p[8] - w592;
-    const double w594 = p[6] - w592;
-    const double w595 = p[3]*w545;
-    const double d2819 = d2503*p[3];
-    const double d2820 = d2504*p[3];
-    const double w596 = p[25] - w592;
-    const double w597 = p[81]*w482;
-    const double d2821 = d1954*p[81];
-    const double d2822 = d1955*p[81];
-    const double d2823 = d1956*p[81];
-    const double d2824 = d1957*p[81];
-    const double d2825 = d1958*p[81];
-    const double d2826 = d1959*p[81];
-    const double d2827 = d1960*p[81];
-    const double d2828 = d1961*p[81];
-    const double d2829 = d1962*p[81];
-    const double d2830 = d1963*p[81];
-    const double d2831 = d1964*p[81];
-    const double d2832 = d1965*p[81];
-    const double d2833 = d1966*p[81];
-    const double d2834 = d1967*p[81];
-    const double d2835 = d1968*p[81];
-    const double d2836 = d1969*p[81];
-    const double d2837 = d1970*p[81];
-    const double d2838 = d1971*p[81];
-    const double d2839 = d1972*p[81];
-    const double d2840 = d1973*p[81];
-    const double d2841 = d1974*p[81];
-    const double w598 = p[24]*w12;
-    const double d2842 = d4*p[24];
-    const double w599 = p[23]*w13;
-    const double d2843 = d5*p[23];
-    const double w600 = p[13]*w591;
-    const double w601 = (p[26]*p[26]*p[26]*p[26]);
-    const double w602 = 2*p[36];
-    const double w603 = p[37]*w444;
-    const double w604 = p[38]*w448;
-    const double w605 = p[39]*w452;
-    const double w606 = p[40]*w456;
-    const double w607 = p[36]*w443;
-    const double w608 = p[37]*w447;
-    const double w609 = p[38]*w451;
-    const double w610 = p[39]*w455;
-    const double w611 = p[40]*w463;
-    const double w612 = w590*(p[13]*p[15] + p[3]*p[5]);
-    const double w613 = p[7] - w612;
-    const double w614 = p[16] - w612;
-    const double w615 = p[5] - w612;
-    const double w616 = p[15] - w612;
-    const double w617 = p[24] - w612;
-    const double w618 = p[23] - w612;
-    const double w619 = p[20]*x[4];
-    const double w620 = w421*w66;
-    const double d2844 = w66*x[6];
-    const double d2845 = w66*x[3];
-    const double w621 = w49*x[4];
-    const double w622 = w22*w586;
+    const double w552 = w1*w551;
+    const double d2515 = w1*x[3];
+    const double d2516 = w1*x[2];
+    const double w553 = x[0]*x[6];
+    const double w554 = p[80]*x[4];
+    const double w555 = w1*w554;
+    const double d2517 = p[80]*w1;
+    const double w556 = x[3]*x[5];
+    const double w557 = x[5]*x[6];
+    const double w558 = w22*w556;
+    const double d2518 = w22*x[5];
+    const double d2519 = w22*x[3];
+    const double w559 = p[27]*x[5] + w109*w140*w422 + w138*w422*w90 + w81;
+    const double d2520 = d46*w138*w422 + d69*w140*w422;
+    const double d2521 = d1842*(w109*w140 + w138*w90) + d47*w138*w422 + d70*w140*w422;
+    const double d2522 = d48*w138*w422 + d71*w140*w422;
+    const double d2523 = w109*w140 + w138*w90;
+    const double d2524 = d1843*(w109*w140 + w138*w90);
+    const double d2525 = d212*w422*w90 + d218*w109*w422;
+    const double w560 = -p[27]*x[6] + w119*w140*w422 + w138*w422*w92 - x[1];
+    const double d2526 = -p[27];
+    const double d2527 = d106*w140*w422 + d51*w138*w422;
+    const double d2528 = d107*w140*w422 + d1842*(w119*w140 + w138*w92) + d52*w138*w422;
+    const double d2529 = d108*w140*w422 + d53*w138*w422;
+    const double d2530 = w119*w140 + w138*w92;
+    const double d2531 = d1843*(w119*w140 + w138*w92);
+    const double d2532 = d212*w422*w92 + d218*w119*w422;
+    const double w561 = w425*w432;
+    const double d2533 = d1850*w432;
+    const double d2534 = d1851*w432;
+    const double d2535 = d1852*w432;
+    const double d2536 = d1853*w432;
+    const double d2537 = d1854*w432;
+    const double w562 = w433*w561;
+    const double d2538 = w432*w433;
+    const double d2539 = d2533*w433;
+    const double d2540 = d2534*w433;
+    const double d2541 = d2535*w433;
+    const double d2542 = d2536*w433;
+    const double d2543 = d2537*w433;
+    const double w563 = w554*x[5];
+    const double d2544 = p[80]*x[5];
+    const double w564 = w109*w173 + w134*w168 + w170*w90;
+    const double d2545 = d512*w134 + d542*w90 + d574*w109;
+    const double d2546 = d513*w134 + d543*w90 + d575*w109;
+    const double d2547 = d514*w134 + d544*w90 + d576*w109;
+    const double d2548 = d515*w134 + d545*w90 + d577*w109;
+    const double d2549 = d516*w134 + d546*w90 + d578*w109;
+    const double d2550 = d517*w134 + d547*w90 + d579*w109;
+    const double d2551 = d518*w134 + d548*w90 + d580*w109;
+    const double d2552 = d519*w134 + d549*w90 + d581*w109;
+    const double d2553 = d520*w134 + d550*w90 + d582*w109;
+    const double d2554 = d199*w168 + d46*w170 + d521*w134 + d551*w90 + d583*w109 + d69*w173;
+    const double d2555 = d200*w168 + d47*w170 + d522*w134 + d552*w90 + d584*w109 + d70*w173;
+    const double d2556 = d48*w170 + d523*w134 + d553*w90 + d585*w109 + d71*w173;
+    const double d2557 = d524*w134 + d554*w90 + d586*w109;
+    const double d2558 = d525*w134 + d555*w90 + d587*w109;
+    const double d2559 = d526*w134 + d556*w90 + d588*w109;
+    const double d2560 = d527*w134 + d557*w90 + d589*w109;
+    const double d2561 = d528*w134 + d558*w90 + d590*w109;
+    const double d2562 = d529*w134 + d559*w90 + d591*w109;
+    const double d2563 = d530*w134 + d560*w90 + d592*w109;
+    const double d2564 = d531*w134 + d561*w90 + d593*w109;
+    const double d2565 = d532*w134 + d562*w90 + d594*w109;
+    const double w565 = w181*w490;
+    const double d2566 = d1975*w181;
+    const double d2567 = d1976*w181;
+    const double d2568 = d1977*w181 + w490;
+    const double d2569 = d1978*w181;
+    const double d2570 = d1979*w181 + d635*w490;
+    const double d2571 = d1980*w181;
+    const double d2572 = d1981*w181 + d636*w490;
+    const double d2573 = d1982*w181 + d637*w490;
+    const double d2574 = d1983*w181 + d638*w490;
+    const double d2575 = d1984*w181 + d639*w490;
+    const double d2576 = d1985*w181 + d640*w490;
+    const double d2577 = d1986*w181 + d641*w490;
+    const double w566 = w202*w495;
+    const double d2578 = d1999*w202;
+    const double d2579 = d2000*w202;
+    const double d2580 = d2001*w202 + w495;
+    const double d2581 = d2002*w202;
+    const double d2582 = d2003*w202 + d692*w495;
+    const double d2583 = d2004*w202;
+    const double d2584 = d2005*w202 + d693*w495;
+    const double d2585 = d2006*w202 + d694*w495;
+    const double d2586 = d2007*w202 + d695*w495;
+    const double d2587 = d2008*w202 + d696*w495;
+    const double d2588 = d2009*w202 + d697*w495;
+    const double d2589 = d2010*w202 + d698*w495;
+    const double w567 = w216*w499;
+    const double d2590 = d2023*w216;
+    const double d2591 = d2024*w216;
+    const double d2592 = d2025*w216 + w499;
+    const double d2593 = d2026*w216;
+    const double d2594 = d2027*w216 + d747*w499;
+    const double d2595 = d2028*w216;
+    const double d2596 = d2029*w216 + d748*w499;
+    const double d2597 = d2030*w216 + d749*w499;
+    const double d2598 = d2031*w216 + d750*w499;
+    const double d2599 = d2032*w216 + d751*w499;
+    const double d2600 = d2033*w216 + d752*w499;
+    const double d2601 = d2034*w216 + d753*w499;
+    const double w568 = w228*w501;
+    const double d2602 = d2047*w228;
+    const double d2603 = d2048*w228;
+    const double d2604 = d2049*w228 + w501;
+    const double d2605 = d2050*w228;
+    const double d2606 = d2051*w228 + d802*w501;
+    const double d2607 = d2052*w228;
+    const double d2608 = d2053*w228 + d803*w501;
+    const double d2609 = d2054*w228 + d804*w501;
+    const double d2610 = d2055*w228 + d805*w501;
+    const double d2611 = d2056*w228 + d806*w501;
+    const double d2612 = d2057*w228 + d807*w501;
+    const double d2613 = d2058*w228 + d808*w501;
+    const double w569 = w237*w503;
+    const double d2614 = d2071*w237;
+    const double d2615 = d2072*w237;
+    const double d2616 = d2073*w237 + w503;
+    const double d2617 = d2074*w237;
+    const double d2618 = d2075*w237 + d857*w503;
+    const double d2619 = d2076*w237;
+    const double d2620 = d2077*w237 + d858*w503;
+    const double d2621 = d2078*w237 + d859*w503;
+    const double d2622 = d2079*w237 + d860*w503;
+    const double d2623 = d2080*w237 + d861*w503;
+    const double d2624 = d2081*w237 + d862*w503;
+    const double d2625 = d2082*w237 + d863*w503;
+    const double w570 = w247*w505;
+    const double d2626 = d2095*w247;
+    const double d2627 = d2096*w247;
+    const double d2628 = d2097*w247 + w505;
+    const double d2629 = d2098*w247;
+    const double d2630 = d2099*w247 + d912*w505;
+    const double d2631 = d2100*w247;
+    const double d2632 = d2101*w247 + d913*w505;
+    const double d2633 = d2102*w247 + d914*w505;
+    const double d2634 = d2103*w247 + d915*w505;
+    const double d2635 = d2104*w247 + d916*w505;
+    const double d2636 = d2105*w247 + d917*w505;
+    const double d2637 = d2106*w247 + d918*w505;
+    const double w571 = w257*w507;
+    const double d2638 = d2119*w257;
+    const double d2639 = d2120*w257;
+    const double d2640 = d2121*w257 + w507;
+    const double d2641 = d2122*w257;
+    const double d2642 = d2123*w257 + d967*w507;
+    const double d2643 = d2124*w257;
+    const double d2644 = d2125*w257 + d968*w507;
+    const double d2645 = d2126*w257 + d969*w507;
+    const double d2646 = d2127*w257 + d970*w507;
+    const double d2647 = d2128*w257 + d971*w507;
+    const double d2648 = d2129*w257 + d972*w507;
+    const double d2649 = d2130*w257 + d973*w507;
+    const double w572 = w266*w509;
+    const double d2650 = d2143*w266;
+    const double d2651 = d2144*w266;
+    const double d2652 = d2145*w266 + w509;
+    const double d2653 = d2146*w266;
+    const double d2654 = d1022*w509 + d2147*w266;
+    const double d2655 = d2148*w266;
+    const double d2656 = d1023*w509 + d2149*w266;
+    const double d2657 = d1024*w509 + d2150*w266;
+    const double d2658 = d1025*w509 + d2151*w266;
+    const double d2659 = d1026*w509 + d2152*w266;
+    const double d2660 = d1027*w509 + d2153*w266;
+    const double d2661 = d1028*w509 + d2154*w266;
+    const double w573 = w275*w511;
+    const double d2662 = d2167*w275;
+    const double d2663 = d2168*w275;
+    const double d2664 = d2169*w275 + w511;
+    const double d2665 = d2170*w275;
+    const double d2666 = d1077*w511 + d2171*w275;
+    const double d2667 = d2172*w275;
+    const double d2668 = d1078*w511 + d2173*w275;
+    const double d2669 = d1079*w511 + d2174*w275;
+    const double d2670 = d1080*w511 + d2175*w275;
+    const double d2671 = d1081*w511 + d2176*w275;
+    const double d2672 = d1082*w511 + d2177*w275;
+    const double d2673 = d1083*w511 + d2178*w275;
+    const double w574 = w284*w513;
+    const double d2674 = d2191*w284;
+    const double d2675 = d2192*w284;
+    const double d2676 = d2193*w284 + w513;
+    const double d2677 = d2194*w284;
+    const double d2678 = d1132*w513 + d2195*w284;
+    const double d2679 = d2196*w284;
+    const double d2680 = d1133*w513 + d2197*w284;
+    const double d2681 = d1134*w513 + d2198*w284;
+    const double d2682 = d1135*w513 + d2199*w284;
+    const double d2683 = d1136*w513 + d2200*w284;
+    const double d2684 = d1137*w513 + d2201*w284;
+    const double d2685 = d1138*w513 + d2202*w284;
+    const double w575 = w293*w515;
+    const double d2686 = d2215*w293;
+    const double d2687 = d2216*w293;
+    const double d2688 = d2217*w293 + w515;
+    const double d2689 = d2218*w293;
+    const double d2690 = d1187*w515 + d2219*w293;
+    const double d2691 = d2220*w293;
+    const double d2692 = d1188*w515 + d2221*w293;
+    const double d2693 = d1189*w515 + d2222*w293;
+    const double d2694 = d1190*w515 + d2223*w293;
+    const double d2695 = d1191*w515 + d2224*w293;
+    const double d2696 = d1192*w515 + d2225*w293;
+    const double d2697 = d1193*w515 + d2226*w293;
+    const double w576 = w302*w521;
+    const double d2698 = d2239*w302;
+    const double d2699 = d2240*w302;
+    const double d2700 = d2241*w302 + w521;
+    const double d2701 = d2242*w302;
+    const double d2702 = d1242*w521 + d2243*w302;
+    const double d2703 = d2244*w302;
+    const double d2704 = d1243*w521 + d2245*w302;
+    const double d2705 = d1244*w521 + d2246*w302;
+    const double d2706 = d1245*w521 + d2247*w302;
+    const double d2707 = d1246*w521 + d2248*w302;
+    const double d2708 = d1247*w521 + d2249*w302;
+    const double d2709 = d1248*w521 + d2250*w302;
+    const double w577 = w319*w525;
+    const double d2710 = d2263*w319;
+    const double d2711 = d2264*w319;
+    const double d2712 = d2265*w319 + w525;
+    const double d2713 = d2266*w319;
+    const double d2714 = d1299*w525 + d2267*w319;
+    const double d2715 = d2268*w319;
+    const double d2716 = d1300*w525 + d2269*w319;
+    const double d2717 = d1301*w525 + d2270*w319;
+    const double d2718 = d1302*w525 + d2271*w319;
+    const double d2719 = d1303*w525 + d2272*w319;
+    const double d2720 = d1304*w525 + d2273*w319;
+    const double d2721 = d1305*w525 + d2274*w319;
+    const double w578 = w331*w528;
+    const double d2722 = d2287*w331;
+    const double d2723 = d2288*w331;
+    const double d2724 = d2289*w331 + w528;
+    const double d2725 = d2290*w331;
+    const double d2726 = d1354*w528 + d2291*w331;
+    const double d2727 = d2292*w331;
+    const double d2728 = d1355*w528 + d2293*w331;
+    const double d2729 = d1356*w528 + d2294*w331;
+    const double d2730 = d1357*w528 + d2295*w331;
+    const double d2731 = d1358*w528 + d2296*w331;
+    const double d2732 = d1359*w528 + d2297*w331;
+    const double d2733 = d1360*w528 + d2298*w331;
+    const double w579 = w342*w530;
+    const double d2734 = d2311*w342;
+    const double d2735 = d2312*w342;
+    const double d2736 = d2313*w342 + w530;
+    const double d2737 = d2314*w342;
+    const double d2738 = d1409*w530 + d2315*w342;
+    const double d2739 = d2316*w342;
+    const double d2740 = d1410*w530 + d2317*w342;
+    const double d2741 = d1411*w530 + d2318*w342;
+    const double d2742 = d1412*w530 + d2319*w342;
+    const double d2743 = d1413*w530 + d2320*w342;
+    const double d2744 = d1414*w530 + d2321*w342;
+    const double d2745 = d1415*w530 + d2322*w342;
+    const double w580 = w351*w532;
+    const double d2746 = d2335*w351;
+    const double d2747 = d2336*w351;
+    const double d2748 = d2337*w351 + w532;
+    const double d2749 = d2338*w351;
+    const double d2750 = d1464*w532 + d2339*w351;
+    const double d2751 = d2340*w351;
+    const double d2752 = d1465*w532 + d2341*w351;
+    const double d2753 = d1466*w532 + d2342*w351;
+    const double d2754 = d1467*w532 + d2343*w351;
+    const double d2755 = d1468*w532 + d2344*w351;
+    const double d2756 = d1469*w532 + d2345*w351;
+    const double d2757 = d1470*w532 + d2346*w351;
+    const double w581 = w361*w534;
+    const double d2758 = d2359*w361;
+    const double d2759 = d2360*w361;
+    const double d2760 = d2361*w361 + w534;
+    const double d2761 = d2362*w361;
+    const double d2762 = d1519*w534 + d2363*w361;
+    const double d2763 = d2364*w361;
+    const double d2764 = d1520*w534 + d2365*w361;
+    const double d2765 = d1521*w534 + d2366*w361;
+    const double d2766 = d1522*w534 + d2367*w361;
+    const double d2767 = d1523*w534 + d2368*w361;
+    const double d2768 = d1524*w534 + d2369*w361;
+    const double d2769 = d1525*w534 + d2370*w361;
+    const double w582 = w371*w536;
+    const double d2770 = d2383*w371;
+    const double d2771 = d2384*w371;
+    const double d2772 = d2385*w371 + w536;
+    const double d2773 = d2386*w371;
+    const double d2774 = d1574*w536 + d2387*w371;
+    const double d2775 = d2388*w371;
+    const double d2776 = d1575*w536 + d2389*w371;
+    const double d2777 = d1576*w536 + d2390*w371;
+    const double d2778 = d1577*w536 + d2391*w371;
+    const double d2779 = d1578*w536 + d2392*w371;
+    const double d2780 = d1579*w536 + d2393*w371;
+    const double d2781 = d1580*w536 + d2394*w371;
+    const double w583 = w380*w538;
+    const double d2782 = d2407*w380;
+    const double d2783 = d2408*w380;
+    const double d2784 = d2409*w380 + w538;
+    const double d2785 = d2410*w380;
+    const double d2786 = d1629*w538 + d2411*w380;
+    const double d2787 = d2412*w380;
+    const double d2788 = d1630*w538 + d2413*w380;
+    const double d2789 = d1631*w538 + d2414*w380;
+    const double d2790 = d1632*w538 + d2415*w380;
+    const double d2791 = d1633*w538 + d2416*w380;
+    const double d2792 = d1634*w538 + d2417*w380;
+    const double d2793 = d1635*w538 + d2418*w380;
+    const double w584 = w389*w540;
+    const double d2794 = d2431*w389;
+    const double d2795 = d2432*w389;
+    const double d2796 = d2433*w389 + w540;
+    const double d2797 = d2434*w389;
+    const double d2798 = d1684*w540 + d2435*w389;
+    const double d2799 = d2436*w389;
+    const double d2800 = d1685*w540 + d2437*w389;
+    const double d2801 = d1686*w540 + d2438*w389;
+    const double d2802 = d1687*w540 + d2439*w389;
+    const double d2803 = d1688*w540 + d2440*w389;
+    const double d2804 = d1689*w540 + d2441*w389;
+    const double d2805 = d1690*w540 + d2442*w389;
+    const double w585 = w398*w542;
+    const double d2806 = d2455*w398;
+    const double d2807 = d2456*w398;
+    const double d2808 = d2457*w398 + w542;
+    const double d2809 = d2458*w398;
+    const double d2810 = d1739*w542 + d2459*w398;
+    const double d2811 = d2460*w398;
+    const double d2812 = d1740*w542 + d2461*w398;
+    const double d2813 = d1741*w542 + d2462*w398;
+    const double d2814 = d1742*w542 + d2463*w398;
+    const double d2815 = d1743*w542 + d2464*w398;
+    const double d2816 = d1744*w542 + d2465*w398;
+    const double d2817 = d1745*w542 + d2466*w398;
+    const double w586 = w407*w544;
+    const double d2818 = d2479*w407;
+    const double d2819 = d2480*w407;
+    const double d2820 = d2481*w407 + w544;
+    const double d2821 = d2482*w407;
+    const double d2822 = d1794*w544 + d2483*w407;
+    const double d2823 = d2484*w407;
+    const double d2824 = d1795*w544 + d2485*w407;
+    const double d2825 = d1796*w544 + d2486*w407;
+    const double d2826 = d1797*w544 + d2487*w407;
+    const double d2827 = d1798*w544 + d2488*w407;
+    const double d2828 = d1799*w544 + d2489*w407;
+    const double d2829 = d1800*w544 + d2490*w407;
+    const double w587 = p[0]*w134;
+    const double d2830 = d199*p[0];
+    const double d2831 = d200*p[0];
+    const double w588 = p[4]*w587;
+    const double d2832 = d2830*p[4];
+    const double d2833 = d2831*p[4];
+    const double w589 = p[14]*w587;
+    const double d2834 = d2830*p[14];
+    const double d2835 = d2831*p[14];
+    const double w590 = w4*w587;
+    const double d2836 = d2830*w4;
+    const double d2837 = d2831*w4;
+    const double d2838 = w2*w587;
+    const double w591 = w5*w587;
+    const double d2839 = d2830*w5;
+    const double d2840 = d2831*w5;
+    const double d2841 = w2*w587;
+    const double w592 = x[0]*x[5];
+    const double w593 = (x[3]*x[3]);
+    const double d2842 = 2*x[3];
+    const double w594 = x[1]*x[3];
+    const double w595 = w1*w594;
+    const double d2843 = w1*x[3];
+    const double d2844 = w1*x[1];
+    const double w596 = w22*w421;
+    const double d2845 = w22*x[6];
     const double d2846 = w22*x[3];
-    const double d2847 = w22*x[1];
-    const double w623 = w51*x[4];
-    const double w624 = w22*w554;
-    const double d2848 = p[76]*w22;
-    const double w625 = e[1]*p[82]*w165*w426*w429*w481*w601;
-    const double d2849 = d1947*e[1]*p[82]*w165*w426*w429*w601 + e[1]*p[82]*w165*w429*w481*w601;
-    const double d2850 = d1948*e[1]*p[82]*w165*w426*w429*w601;
-    const double d2851 = d1850*e[1]*p[82]*w165*w429*w481*w601 + d1861*e[1]*p[82]*w165*w426*w481*w601 + d1949*e[1]*p[82]*w165*w426*w429*w601;
-    const double d2852 = d1851*e[1]*p[82]*w165*w429*w481*w601 + d1862*e[1]*p[82]*w165*w426*w481*w601 + d1950*e[1]*p[82]*w165*w426*w429*w601;
-    const double d2853 = d1852*e[1]*p[82]*w165*w429*w481*w601 + d1951*e[1]*p[82]*w165*w426*w429*w601;
-    const double d2854 = d1853*e[1]*p[82]*w165*w429*w481*w601 + d1952*e[1]*p[82]*w165*w426*w429*w601 + p[82]*w165*w426*w429*w481*w601;
-    const double d2855 = d1854*e[1]*p[82]*w165*w429*w481*w601 + d1863*e[1]*p[82]*w165*w426*w481*w601 + d1953*e[1]*p[82]*w165*w426*w429*w601;
-    const double w626 = w53*w552;
-    const double d2856 = w53*x[5];
-    const double d2857 = w53*x[3];
-    const double w627 = w22*w551;
-    const double d2858 = w22*x[3];
-    const double d2859 = w22*x[2];
-    const double w628 = tan(x[11]);
-    const double d2860 = ((tan(x[11]))*(tan(x[11]))) + 1;
-    const double w629 = w83*x[5];
-    const double d2861 = d37*x[5];
-    const double w630 = w87*x[6];
-    const double d2862 = d42*x[6];
-    const double w631 = (1.0/w95);
-    const double d2863 = -d55/(w95*w95);
-    const double w632 = (1.0/((2.0/5.0)*p[64]*p[75] + w101*w128*((p[63]*p[63])*w165 + p[64])));
-    const double w633 = -x[13] + x[16];
-    const double w634 = -x[14] + x[17];
-    const double w635 = -x[15] + x[18];
-    const double w636 = sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2864 = -w633/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2865 = -w634/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2866 = -w635/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2867 = w633/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2868 = w634/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double d2869 = w635/sqrt((w633*w633) + (w634*w634) + (w635*w635));
-    const double w637 = (1.0/w636);
-    const double d2870 = -d2864/(w636*w636);
-    const double d2871 = -d2865/(w636*w636);
-    const double d2872 = -d2866/(w636*w636);
-    const double d2873 = -d2867/(w636*w636);
-    const double d2874 = -d2868/(w636*w636);
-    const double d2875 = -d2869/(w636*w636);
-    const double w638 = w635*w637;
-    const double d2876 = d2870*w635;
-    const double d2877 = d2871*w635;
-    const double d2878 = d2872*w635 - w637;
-    const double d2879 = d2873*w635;
-    const double d2880 = d2874*w635;
-    const double d2881 = d2875*w635 + w637;
-    const double w639 = e[0] + e[1]*(w112 + x[15]);
-    const double d2882 = -e[1];
-    const double d2883 = w112 + x[15];
-    const double w640 = w138*w639;
-    const double d2884 = d2882*w138;
-    const double d2885 = e[1]*w138;
-    const double d2886 = d2883*w138;
-    const double d2887 = d212*w639;
-    const double w641 = -w640 + x[25];
-    const double d2888 = -d2884;
-    const double d2889 = -d2885;
-    const double d2890 = -w138;
-    const double d2891 = -d2886;
-    const double d2892 = -d2887;
-    const double w642 = w633*w637;
-    const double d2893 = d2870*w633 - w637;
-    const double d2894 = d2871*w633;
-    const double d2895 = d2872*w633;
-    const double d2896 = d2873*w633 + w637;
-    const double d2897 = d2874*w633;
-    const double d2898 = d2875*w633;
-    const double w643 = w140*w639;
-    const double d2899 = d2882*w140;
-    const double d2900 = e[1]*w140;
-    const double d2901 = d2883*w140;
-    const double d2902 = d218*w639;
-    const double w644 = -w643 + x[26];
-    const double d2903 = -d2899;
-    const double d2904 = -d2900;
-    const double d2905 = -w140;
-    const double d2906 = -d2901;
-    const double d2907 = -d2902;
-    const double w645 = w634*w637;
-    const double d2908 = d2870*w634;
-    const double d2909 = d2871*w634 - w637;
-    const double d2910 = d2872*w634;
-    const double d2911 = d2873*w634;
-    const double d2912 = d2874*w634 + w637;
-    const double d2913 = d2875*w634;
-    const double w646 = w638*x[27] + w641*w642 + w644*w645;
-    const double d2914 = d2888*w642 + d2903*w645;
-    const double d2915 = d2876*x[27] + d2893*w641 + d2908*w644;
-    const double d2916 = d2877*x[27] + d2894*w641 + d2909*w644;
-    const double d2917 = d2878*x[27] + d2889*w642 + d2895*w641 + d2904*w645 + d2910*w644;
-    const double d2918 = d2879*x[27] + d2896*w641 + d2911*w644;
-    const double d2919 = d2880*x[27] + d2897*w641 + d2912*w644;
-    const double d2920 = d2881*x[27] + d2898*w641 + d2913*w644;
-    const double d2921 = d2890*w642 + d2905*w645;
-    const double d2922 = d2891*w642 + d2906*w645;
-    const double d2923 = d2892*w642 + d2907*w645;
-    const double w647 = w642*w646;
-    const double d2924 = d2914*w642;
-    const double d2925 = d2893*w646 + d2915*w642;
-    const double d2926 = d2894*w646 + d2916*w642;
-    const double d2927 = d2895*w646 + d2917*w642;
-    const double d2928 = d2896*w646 + d2918*w642;
-    const double d2929 = d2897*w646 + d2919*w642;
-    const double d2930 = d2898*w646 + d2920*w642;
-    const double d2931 = (w642*w642);
-    const double d2932 = w642*w645;
-    const double d2933 = w638*w642;
-    const double d2934 = d2921*w642;
-    const double d2935 = d2922*w642;
-    const double d2936 = d2923*w642;
-    const double w648 = w640 - x[25];
-    const double w649 = -w647 - w648;
-    const double d2937 = -d2884 - d2924;
-    const double d2938 = -d2925;
-    const double d2939 = -d2926;
-    const double d2940 = -d2885 - d2927;
-    const double d2941 = -d2928;
-    const double d2942 = -d2929;
-    const double d2943 = -d2930;
-    const double d2944 = 1 - d2931;
-    const double d2945 = -d2932;
+    const double w597 = w554*x[6];
+    const double d2847 = p[80]*x[6];
+    const double w598 = p[77]/(p[13] + p[3]);
+    const double w599 = p[6]*w598;
+    const double w600 = p[3]*w599;
+    const double w601 = p[8] - w600;
+    const double w602 = p[6] - w600;
+    const double w603 = p[3]*w546;
+    const double d2848 = d2503*p[3];
+    const double d2849 = d2504*p[3];
+    const double w604 = p[25] - w600;
+    const double w605 = p[24]*w12;
+    const double d2850 = d4*p[24];
+    const double w606 = p[23]*w13;
+    const double d2851 = d5*p[23];
+    const double w607 = p[13]*w599;
+    const double w608 = (p[26]*p[26]*p[26]*p[26]);
+    const double w609 = 2*p[36];
+    const double w610 = p[37]*w445;
+    const double w611 = p[38]*w449;
+    const double w612 = p[39]*w453;
+    const double w613 = p[40]*w457;
+    const double w614 = p[36]*w444;
+    const double w615 = p[37]*w448;
+    const double w616 = p[38]*w452;
+    const double w617 = p[39]*w456;
+    const double w618 = p[40]*w464;
+    const double w619 = w598*(p[13]*p[15] + p[3]*p[5]);
+    const double w620 = p[7] - w619;
+    const double w621 = p[16] - w619;
+    const double w622 = p[5] - w619;
+    const double w623 = p[15] - w619;
+    const double w624 = p[24] - w619;
+    const double w625 = p[23] - w619;
+    const double w626 = (p[26]*p[26]*p[26]);
+    const double w627 = e[1]*w165*w425*w429*w482*w608;
+    const double d2852 = d1947*e[1]*w165*w425*w429*w608 + e[1]*w165*w429*w482*w608;
+    const double d2853 = d1948*e[1]*w165*w425*w429*w608;
+    const double d2854 = d1850*e[1]*w165*w429*w482*w608 + d1861*e[1]*w165*w425*w482*w608 + d1949*e[1]*w165*w425*w429*w608;
+    const double d2855 = d1851*e[1]*w165*w429*w482*w608 + d1862*e[1]*w165*w425*w482*w608 + d1950*e[1]*w165*w425*w429*w608;
+    const double d2856 = d1852*e[1]*w165*w429*w482*w608 + d1951*e[1]*w165*w425*w429*w608;
+    const double d2857 = d1853*e[1]*w165*w429*w482*w608 + d1952*e[1]*w165*w425*w429*w608 + w165*w425*w429*w482*w608;
+    const double d2858 = d1854*e[1]*w165*w429*w482*w608 + d1863*e[1]*w165*w425*w482*w608 + d1953*e[1]*w165*w425*w429*w608;
+    const double w628 = p[20]*x[4];
+    const double w629 = w421*w66;
+    const double d2859 = w66*x[6];
+    const double d2860 = w66*x[3];
+    const double w630 = w49*x[4];
+    const double w631 = w22*w594;
+    const double d2861 = w22*x[3];
+    const double d2862 = w22*x[1];
+    const double w632 = w51*x[4];
+    const double w633 = w22*w554;
+    const double d2863 = p[80]*w22;
+    const double w634 = w53*w556;
+    const double d2864 = w53*x[5];
+    const double d2865 = w53*x[3];
+    const double w635 = w22*w551;
+    const double d2866 = w22*x[3];
+    const double d2867 = w22*x[2];
+    const double w636 = tan(x[11]);
+    const double d2868 = ((tan(x[11]))*(tan(x[11]))) + 1;
+    const double w637 = w83*x[5];
+    const double d2869 = d37*x[5];
+    const double w638 = w87*x[6];
+    const double d2870 = d42*x[6];
+    const double w639 = (1.0/w95);
+    const double d2871 = -d55/(w95*w95);
+    const double w640 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
+    const double w641 = -x[13] + x[16];
+    const double w642 = -x[14] + x[17];
+    const double w643 = -x[15] + x[18];
+    const double w644 = sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2872 = -w641/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2873 = -w642/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2874 = -w643/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2875 = w641/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2876 = w642/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double d2877 = w643/sqrt((w641*w641) + (w642*w642) + (w643*w643));
+    const double w645 = (1.0/w644);
+    const double d2878 = -d2872/(w644*w644);
+    const double d2879 = -d2873/(w644*w644);
+    const double d2880 = -d2874/(w644*w644);
+    const double d2881 = -d2875/(w644*w644);
+    const double d2882 = -d2876/(w644*w644);
+    const double d2883 = -d2877/(w644*w644);
+    const double w646 = w643*w645;
+    const double d2884 = d2878*w643;
+    const double d2885 = d2879*w643;
+    const double d2886 = d2880*w643 - w645;
+    const double d2887 = d2881*w643;
+    const double d2888 = d2882*w643;
+    const double d2889 = d2883*w643 + w645;
+    const double w647 = e[0] + e[1]*(w112 + x[15]);
+    const double d2890 = -e[1];
+    const double d2891 = w112 + x[15];
+    const double w648 = w138*w647;
+    const double d2892 = d2890*w138;
+    const double d2893 = e[1]*w138;
+    const double d2894 = d2891*w138;
+    const double d2895 = d212*w647;
+    const double w649 = -w648 + x[25];
+    const double d2896 = -d2892;
+    const double d2897 = -d2893;
+    const double d2898 = -w138;
+    const double d2899 = -d2894;
+    const double d2900 = -d2895;
+    const double w650 = w641*w645;
+    const double d2901 = d2878*w641 - w645;
+    const double d2902 = d2879*w641;
+    const double d2903 = d2880*w641;
+    const double d2904 = d2881*w641 + w645;
+    const double d2905 = d2882*w641;
+    const double d2906 = d2883*w641;
+    const double w651 = w140*w647;
+    const double d2907 = d2890*w140;
+    const double d2908 = e[1]*w140;
+    const double d2909 = d2891*w140;
+    const double d2910 = d218*w647;
+    const double w652 = -w651 + x[26];
+    const double d2911 = -d2907;
+    const double d2912 = -d2908;
+    const double d2913 = -w140;
+    const double d2914 = -d2909;
+    const double d2915 = -d2910;
+    const double w653 = w642*w645;
+    const double d2916 = d2878*w642;
+    const double d2917 = d2879*w642 - w645;
+    const double d2918 = d2880*w642;
+    const double d2919 = d2881*w642;
+    const double d2920 = d2882*w642 + w645;
+    const double d2921 = d2883*w642;
+    const double w654 = w646*x[27] + w649*w650 + w652*w653;
+    const double d2922 = d2896*w650 + d2911*w653;
+    const double d2923 = d2884*x[27] + d2901*w649 + d2916*w652;
+    const double d2924 = d2885*x[27] + d2902*w649 + d2917*w652;
+    const double d2925 = d2886*x[27] + d2897*w650 + d2903*w649 + d2912*w653 + d2918*w652;
+    const double d2926 = d2887*x[27] + d2904*w649 + d2919*w652;
+    const double d2927 = d2888*x[27] + d2905*w649 + d2920*w652;
+    const double d2928 = d2889*x[27] + d2906*w649 + d2921*w652;
+    const double d2929 = d2898*w650 + d2913*w653;
+    const double d2930 = d2899*w650 + d2914*w653;
+    const double d2931 = d2900*w650 + d2915*w653;
+    const double w655 = w650*w654;
+    const double d2932 = d2922*w650;
+    const double d2933 = d2901*w654 + d2923*w650;
+    const double d2934 = d2902*w654 + d2924*w650;
+    const double d2935 = d2903*w654 + d2925*w650;
+    const double d2936 = d2904*w654 + d2926*w650;
+    const double d2937 = d2905*w654 + d2927*w650;
+    const double d2938 = d2906*w654 + d2928*w650;
+    const double d2939 = (w650*w650);
+    const double d2940 = w650*w653;
+    const double d2941 = w646*w650;
+    const double d2942 = d2929*w650;
+    const double d2943 = d2930*w650;
+    const double d2944 = d2931*w650;
+    const double w656 = w648 - x[25];
+    const double w657 = -w655 - w656;
+    const double d2945 = -d2892 - d2932;
     const double d2946 = -d2933;
-    const double d2947 = -d2934 - w138;
-    const double d2948 = -d2886 - d2935;
-    const double d2949 = -d2887 - d2936;
-    const double w650 = w638*w646;
-    const double d2950 = d2914*w638;
-    const double d2951 = d2876*w646 + d2915*w638;
-    const double d2952 = d2877*w646 + d2916*w638;
-    const double d2953 = d2878*w646 + d2917*w638;
-    const double d2954 = d2879*w646 + d2918*w638;
-    const double d2955 = d2880*w646 + d2919*w638;
-    const double d2956 = d2881*w646 + d2920*w638;
-    const double d2957 = w638*w642;
-    const double d2958 = w638*w645;
-    const double d2959 = (w638*w638);
-    const double d2960 = d2921*w638;
-    const double d2961 = d2922*w638;
-    const double d2962 = d2923*w638;
-    const double w651 = -w650 + x[27];
-    const double d2963 = -d2950;
-    const double d2964 = -d2951;
-    const double d2965 = -d2952;
-    const double d2966 = -d2953;
-    const double d2967 = -d2954;
-    const double d2968 = -d2955;
-    const double d2969 = -d2956;
-    const double d2970 = -d2957;
+    const double d2947 = -d2934;
+    const double d2948 = -d2893 - d2935;
+    const double d2949 = -d2936;
+    const double d2950 = -d2937;
+    const double d2951 = -d2938;
+    const double d2952 = 1 - d2939;
+    const double d2953 = -d2940;
+    const double d2954 = -d2941;
+    const double d2955 = -d2942 - w138;
+    const double d2956 = -d2894 - d2943;
+    const double d2957 = -d2895 - d2944;
+    const double w658 = w646*w654;
+    const double d2958 = d2922*w646;
+    const double d2959 = d2884*w654 + d2923*w646;
+    const double d2960 = d2885*w654 + d2924*w646;
+    const double d2961 = d2886*w654 + d2925*w646;
+    const double d2962 = d2887*w654 + d2926*w646;
+    const double d2963 = d2888*w654 + d2927*w646;
+    const double d2964 = d2889*w654 + d2928*w646;
+    const double d2965 = w646*w650;
+    const double d2966 = w646*w653;
+    const double d2967 = (w646*w646);
+    const double d2968 = d2929*w646;
+    const double d2969 = d2930*w646;
+    const double d2970 = d2931*w646;
+    const double w659 = -w658 + x[27];
     const double d2971 = -d2958;
-    const double d2972 = 1 - d2959;
+    const double d2972 = -d2959;
     const double d2973 = -d2960;
     const double d2974 = -d2961;
     const double d2975 = -d2962;
-    const double w652 = w645*w646;
-    const double d2976 = d2914*w645;
-    const double d2977 = d2908*w646 + d2915*w645;
-    const double d2978 = d2909*w646 + d2916*w645;
-    const double d2979 = d2910*w646 + d2917*w645;
-    const double d2980 = d2911*w646 + d2918*w645;
-    const double d2981 = d2912*w646 + d2919*w645;
-    const double d2982 = d2913*w646 + d2920*w645;
-    const double d2983 = w642*w645;
-    const double d2984 = (w645*w645);
-    const double d2985 = w638*w645;
-    const double d2986 = d2921*w645;
-    const double d2987 = d2922*w645;
-    const double d2988 = d2923*w645;
-    const double w653 = w643 - x[26];
-    const double w654 = -w652 - w653;
-    const double d2989 = -d2899 - d2976;
-    const double d2990 = -d2977;
-    const double d2991 = -d2978;
-    const double d2992 = -d2900 - d2979;
-    const double d2993 = -d2980;
-    const double d2994 = -d2981;
-    const double d2995 = -d2982;
-    const double d2996 = -d2983;
-    const double d2997 = 1 - d2984;
+    const double d2976 = -d2963;
+    const double d2977 = -d2964;
+    const double d2978 = -d2965;
+    const double d2979 = -d2966;
+    const double d2980 = 1 - d2967;
+    const double d2981 = -d2968;
+    const double d2982 = -d2969;
+    const double d2983 = -d2970;
+    const double w660 = w653*w654;
+    const double d2984 = d2922*w653;
+    const double d2985 = d2916*w654 + d2923*w653;
+    const double d2986 = d2917*w654 + d2924*w653;
+    const double d2987 = d2918*w654 + d2925*w653;
+    const double d2988 = d2919*w654 + d2926*w653;
+    const double d2989 = d2920*w654 + d2927*w653;
+    const double d2990 = d2921*w654 + d2928*w653;
+    const double d2991 = w650*w653;
+    const double d2992 = (w653*w653);
+    const double d2993 = w646*w653;
+    const double d2994 = d2929*w653;
+    const double d2995 = d2930*w653;
+    const double d2996 = d2931*w653;
+    const double w661 = w651 - x[26];
+    const double w662 = -w660 - w661;
+    const double d2997 = -d2907 - d2984;
     const double d2998 = -d2985;
-    const double d2999 = -d2986 - w140;
-    const double d3000 = -d2901 - d2987;
-    const double d3001 = -d2902 - d2988;
-    const double w655 = w145 + (w649*w649) + (w651*w651) + (w654*w654);
-    const double d3002 = 2*d2937*w649 + 2*d2963*w651 + 2*d2989*w654;
-    const double d3003 = 2*d2938*w649 + 2*d2964*w651 + 2*d2990*w654;
-    const double d3004 = 2*d2939*w649 + 2*d2965*w651 + 2*d2991*w654;
-    const double d3005 = 2*d2940*w649 + 2*d2966*w651 + 2*d2992*w654;
-    const double d3006 = 2*d2941*w649 + 2*d2967*w651 + 2*d2993*w654;
-    const double d3007 = 2*d2942*w649 + 2*d2968*w651 + 2*d2994*w654;
-    const double d3008 = 2*d2943*w649 + 2*d2969*w651 + 2*d2995*w654;
-    const double d3009 = 2*d2944*w649 + 2*d2970*w651 + 2*d2996*w654;
-    const double d3010 = 2*d2945*w649 + 2*d2971*w651 + 2*d2997*w654;
-    const double d3011 = 2*d2946*w649 + 2*d2972*w651 + 2*d2998*w654;
-    const double d3012 = 2*d2947*w649 + 2*d2973*w651 + 2*d2999*w654;
-    const double d3013 = 2*d2948*w649 + 2*d2974*w651 + 2*d3000*w654;
-    const double d3014 = 2*d2949*w649 + 2*d2975*w651 + 2*d3001*w654;
-    const double w656 = sqrt(w655);
-    const double d3015 = (1.0/2.0)*d3002/sqrt(w655);
-    const double d3016 = (1.0/2.0)*d3003/sqrt(w655);
-    const double d3017 = (1.0/2.0)*d3004/sqrt(w655);
-    const double d3018 = (1.0/2.0)*d3005/sqrt(w655);
-    const double d3019 = (1.0/2.0)*d3006/sqrt(w655);
-    const double d3020 = (1.0/2.0)*d3007/sqrt(w655);
-    const double d3021 = (1.0/2.0)*d3008/sqrt(w655);
-    const double d3022 = (1.0/2.0)*d3009/sqrt(w655);
-    const double d3023 = (1.0/2.0)*d3010/sqrt(w655);
-    const double d3024 = (1.0/2.0)*d3011/sqrt(w655);
-    const double d3025 = (1.0/2.0)*d3012/sqrt(w655);
-    const double d3026 = (1.0/2.0)*d3013/sqrt(w655);
-    const double d3027 = (1.0/2.0)*d3014/sqrt(w655);
-    const double w657 = w145 + (w641*w641) + (w644*w644) + (x[27]*x[27]);
-    const double d3028 = 2*d2888*w641 + 2*d2903*w644;
-    const double d3029 = 2*d2889*w641 + 2*d2904*w644;
-    const double d3030 = 2*w641;
-    const double d3031 = 2*w644;
-    const double d3032 = 2*x[27];
-    const double d3033 = 2*d2890*w641 + 2*d2905*w644;
-    const double d3034 = 2*d2891*w641 + 2*d2906*w644;
-    const double d3035 = 2*d2892*w641 + 2*d2907*w644;
-    const double w658 = (1.0/w657);
-    const double d3036 = -d3028/(w657*w657);
-    const double d3037 = -d3029/(w657*w657);
-    const double d3038 = -d3030/(w657*w657);
-    const double d3039 = -d3031/(w657*w657);
-    const double d3040 = -d3032/(w657*w657);
-    const double d3041 = -d3033/(w657*w657);
-    const double d3042 = -d3034/(w657*w657);
-    const double d3043 = -d3035/(w657*w657);
-    const double w659 = pow(w657, -1.0/2.0);
-    const double d3044 = -1.0/2.0*d3028/pow(w657, 3.0/2.0);
-    const double d3045 = -1.0/2.0*d3029/pow(w657, 3.0/2.0);
-    const double d3046 = -1.0/2.0*d3030/pow(w657, 3.0/2.0);
-    const double d3047 = -1.0/2.0*d3031/pow(w657, 3.0/2.0);
-    const double d3048 = -1.0/2.0*d3032/pow(w657, 3.0/2.0);
-    const double d3049 = -1.0/2.0*d3033/pow(w657, 3.0/2.0);
-    const double d3050 = -1.0/2.0*d3034/pow(w657, 3.0/2.0);
-    const double d3051 = -1.0/2.0*d3035/pow(w657, 3.0/2.0);
-    const double w660 = w145 + (w646*w646);
-    const double d3052 = 2*d2914*w646;
-    const double d3053 = 2*d2915*w646;
-    const double d3054 = 2*d2916*w646;
-    const double d3055 = 2*d2917*w646;
-    const double d3056 = 2*d2918*w646;
-    const double d3057 = 2*d2919*w646;
-    const double d3058 = 2*d2920*w646;
-    const double d3059 = 2*w642*w646;
-    const double d3060 = 2*w645*w646;
-    const double d3061 = 2*w638*w646;
-    const double d3062 = 2*d2921*w646;
-    const double d3063 = 2*d2922*w646;
-    const double d3064 = 2*d2923*w646;
-    const double w661 = sqrt(w660);
-    const double d3065 = (1.0/2.0)*d3052/sqrt(w660);
-    const double d3066 = (1.0/2.0)*d3053/sqrt(w660);
-    const double d3067 = (1.0/2.0)*d3054/sqrt(w660);
-    const double d3068 = (1.0/2.0)*d3055/sqrt(w660);
-    const double d3069 = (1.0/2.0)*d3056/sqrt(w660);
-    const double d3070 = (1.0/2.0)*d3057/sqrt(w660);
-    const double d3071 = (1.0/2.0)*d3058/sqrt(w660);
-    const double d3072 = (1.0/2.0)*d3059/sqrt(w660);
-    const double d3073 = (1.0/2.0)*d3060/sqrt(w660);
-    const double d3074 = (1.0/2.0)*d3061/sqrt(w660);
-    const double d3075 = (1.0/2.0)*d3062/sqrt(w660);
-    const double d3076 = (1.0/2.0)*d3063/sqrt(w660);
-    const double d3077 = (1.0/2.0)*d3064/sqrt(w660);
-    const double w662 = (1.0/10.0)*w659;
-    const double d3078 = (1.0/10.0)*d3044;
-    const double d3079 = (1.0/10.0)*d3045;
-    const double d3080 = (1.0/10.0)*d3046;
-    const double d3081 = (1.0/10.0)*d3047;
-    const double d3082 = (1.0/10.0)*d3048;
-    const double d3083 = (1.0/10.0)*d3049;
-    const double d3084 = (1.0/10.0)*d3050;
-    const double d3085 = (1.0/10.0)*d3051;
-    const double w663 = (2.0/5.0)*w658;
-    const double d3086 = (2.0/5.0)*d3036;
-    const double d3087 = (2.0/5.0)*d3037;
-    const double d3088 = (2.0/5.0)*d3038;
-    const double d3089 = (2.0/5.0)*d3039;
-    const double d3090 = (2.0/5.0)*d3040;
-    const double d3091 = (2.0/5.0)*d3041;
-    const double d3092 = (2.0/5.0)*d3042;
-    const double d3093 = (2.0/5.0)*d3043;
-    const double w664 = (11.0/500.0)*w658;
-    const double d3094 = (11.0/500.0)*d3036;
-    const double d3095 = (11.0/500.0)*d3037;
-    const double d3096 = (11.0/500.0)*d3038;
-    const double d3097 = (11.0/500.0)*d3039;
-    const double d3098 = (11.0/500.0)*d3040;
-    const double d3099 = (11.0/500.0)*d3041;
-    const double d3100 = (11.0/500.0)*d3042;
-    const double d3101 = (11.0/500.0)*d3043;
-    const double w665 = w656*w661;
-    const double d3102 = d3015*w661 + d3065*w656;
-    const double d3103 = d3016*w661 + d3066*w656;
-    const double d3104 = d3017*w661 + d3067*w656;
-    const double d3105 = d3018*w661 + d3068*w656;
-    const double d3106 = d3019*w661 + d3069*w656;
-    const double d3107 = d3020*w661 + d3070*w656;
-    const double d3108 = d3021*w661 + d3071*w656;
-    const double d3109 = d3022*w661 + d3072*w656;
-    const double d3110 = d3023*w661 + d3073*w656;
-    const double d3111 = d3024*w661 + d3074*w656;
-    const double d3112 = d3025*w661 + d3075*w656;
-    const double d3113 = d3026*w661 + d3076*w656;
-    const double d3114 = d3027*w661 + d3077*w656;
-    const double w666 = w155*w657;
-    const double d3115 = d3028*w155;
-    const double d3116 = d3029*w155;
-    const double d3117 = d3030*w155;
-    const double d3118 = d3031*w155;
-    const double d3119 = d3032*w155;
-    const double d3120 = d3033*w155;
-    const double d3121 = d3034*w155;
-    const double d3122 = d3035*w155;
-    const double w667 = w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3123 = (2.0/5.0)*d3002*w658*w666/w656 + d3015*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3036*w655*w666/w656 + (1.0/10.0)*d3044*w666 - d3052*w663*w666/w656 - d3065*w662*w666/w656 - d3078*w661*w666/w656 - d3086*w660*w666/w656 - d3094*w665*w666/w656 - d3102*w664*w666/w656 + d3115*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3124 = (2.0/5.0)*d3003*w658*w666/w656 + d3016*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) - d3053*w663*w666/w656 - d3066*w662*w666/w656 - d3103*w664*w666/w656;
-    const double d3125 = (2.0/5.0)*d3004*w658*w666/w656 + d3017*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) - d3054*w663*w666/w656 - d3067*w662*w666/w656 - d3104*w664*w666/w656;
-    const double d3126 = (2.0/5.0)*d3005*w658*w666/w656 + d3018*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3037*w655*w666/w656 + (1.0/10.0)*d3045*w666 - d3055*w663*w666/w656 - d3068*w662*w666/w656 - d3079*w661*w666/w656 - d3087*w660*w666/w656 - d3095*w665*w666/w656 - d3105*w664*w666/w656 + d3116*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3127 = (2.0/5.0)*d3006*w658*w666/w656 + d3019*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) - d3056*w663*w666/w656 - d3069*w662*w666/w656 - d3106*w664*w666/w656;
-    const double d3128 = (2.0/5.0)*d3007*w658*w666/w656 + d3020*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) - d3057*w663*w666/w656 - d3070*w662*w666/w656 - d3107*w664*w666/w656;
-    const double d3129 = (2.0/5.0)*d3008*w658*w666/w656 + d3021*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) - d3058*w663*w666/w656 - d3071*w662*w666/w656 - d3108*w664*w666/w656;
-    const double d3130 = (2.0/5.0)*d3009*w658*w666/w656 + d3022*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3038*w655*w666/w656 + (1.0/10.0)*d3046*w666 - d3059*w663*w666/w656 - d3072*w662*w666/w656 - d3080*w661*w666/w656 - d3088*w660*w666/w656 - d3096*w665*w666/w656 - d3109*w664*w666/w656 + d3117*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3131 = (2.0/5.0)*d3010*w658*w666/w656 + d3023*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3039*w655*w666/w656 + (1.0/10.0)*d3047*w666 - d3060*w663*w666/w656 - d3073*w662*w666/w656 - d3081*w661*w666/w656 - d3089*w660*w666/w656 - d3097*w665*w666/w656 - d3110*w664*w666/w656 + d3118*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3132 = (2.0/5.0)*d3011*w658*w666/w656 + d3024*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3040*w655*w666/w656 + (1.0/10.0)*d3048*w666 - d3061*w663*w666/w656 - d3074*w662*w666/w656 - d3082*w661*w666/w656 - d3090*w660*w666/w656 - d3098*w665*w666/w656 - d3111*w664*w666/w656 + d3119*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3133 = (2.0/5.0)*d3012*w658*w666/w656 + d3025*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3041*w655*w666/w656 + (1.0/10.0)*d3049*w666 - d3062*w663*w666/w656 - d3075*w662*w666/w656 - d3083*w661*w666/w656 - d3091*w660*w666/w656 - d3099*w665*w666/w656 - d3112*w664*w666/w656 + d3120*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3134 = (2.0/5.0)*d3013*w658*w666/w656 + d3026*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3042*w655*w666/w656 + (1.0/10.0)*d3050*w666 - d3063*w663*w666/w656 - d3076*w662*w666/w656 - d3084*w661*w666/w656 - d3092*w660*w666/w656 - d3100*w665*w666/w656 - d3113*w664*w666/w656 + d3121*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double d3135 = (2.0/5.0)*d3014*w658*w666/w656 + d3027*((1.0/10.0)*w659*w666/w656 - w666*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/(w656*w656)) + (2.0/5.0)*d3043*w655*w666/w656 + (1.0/10.0)*d3051*w666 - d3064*w663*w666/w656 - d3077*w662*w666/w656 - d3085*w661*w666/w656 - d3093*w660*w666/w656 - d3101*w665*w666/w656 - d3114*w664*w666/w656 + d3122*((2.0/5.0)*w655*w658 + (1.0/10.0)*w656*w659 - w660*w663 - w661*w662 - w664*w665 + 1.0/2.0)/w656;
-    const double w668 = (681.0/5000.0)*w658;
-    const double d3136 = (681.0/5000.0)*d3036;
-    const double d3137 = (681.0/5000.0)*d3037;
-    const double d3138 = (681.0/5000.0)*d3038;
-    const double d3139 = (681.0/5000.0)*d3039;
-    const double d3140 = (681.0/5000.0)*d3040;
-    const double d3141 = (681.0/5000.0)*d3041;
-    const double d3142 = (681.0/5000.0)*d3042;
-    const double d3143 = (681.0/5000.0)*d3043;
-    const double w669 = M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661;
-    const double d3144 = (389.0/2000.0)*M_PI*d3015*w659*w666/w661 + M_PI*d3044*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3065*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3102*w666*w668/w661 + M_PI*d3115*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3136*w665*w666/w661;
-    const double d3145 = (389.0/2000.0)*M_PI*d3016*w659*w666/w661 + d3066*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3103*w666*w668/w661;
-    const double d3146 = (389.0/2000.0)*M_PI*d3017*w659*w666/w661 + d3067*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3104*w666*w668/w661;
-    const double d3147 = (389.0/2000.0)*M_PI*d3018*w659*w666/w661 + M_PI*d3045*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3068*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3105*w666*w668/w661 + M_PI*d3116*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3137*w665*w666/w661;
-    const double d3148 = (389.0/2000.0)*M_PI*d3019*w659*w666/w661 + d3069*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3106*w666*w668/w661;
-    const double d3149 = (389.0/2000.0)*M_PI*d3020*w659*w666/w661 + d3070*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3107*w666*w668/w661;
-    const double d3150 = (389.0/2000.0)*M_PI*d3021*w659*w666/w661 + d3071*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3108*w666*w668/w661;
-    const double d3151 = (389.0/2000.0)*M_PI*d3022*w659*w666/w661 + M_PI*d3046*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3072*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3109*w666*w668/w661 + M_PI*d3117*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3138*w665*w666/w661;
-    const double d3152 = (389.0/2000.0)*M_PI*d3023*w659*w666/w661 + M_PI*d3047*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3073*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3110*w666*w668/w661 + M_PI*d3118*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3139*w665*w666/w661;
-    const double d3153 = (389.0/2000.0)*M_PI*d3024*w659*w666/w661 + M_PI*d3048*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3074*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3111*w666*w668/w661 + M_PI*d3119*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3140*w665*w666/w661;
-    const double d3154 = (389.0/2000.0)*M_PI*d3025*w659*w666/w661 + M_PI*d3049*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3075*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3112*w666*w668/w661 + M_PI*d3120*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3141*w665*w666/w661;
-    const double d3155 = (389.0/2000.0)*M_PI*d3026*w659*w666/w661 + M_PI*d3050*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3076*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3113*w666*w668/w661 + M_PI*d3121*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3142*w665*w666/w661;
-    const double d3156 = (389.0/2000.0)*M_PI*d3027*w659*w666/w661 + M_PI*d3051*w666*((389.0/2000.0)*w656 + (203.0/1000.0)*w661)/w661 + d3077*((203.0/1000.0)*M_PI*w659*w666/w661 - M_PI*w666*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/(w661*w661)) - M_PI*d3114*w666*w668/w661 + M_PI*d3122*((389.0/2000.0)*w656*w659 + (203.0/1000.0)*w659*w661 - w665*w668 - 389.0/2000.0)/w661 - M_PI*d3143*w665*w666/w661;
-    const double w670 = -p[2];
-    const double w671 = w670 + x[15];
-    const double w672 = sqrt((w671*w671) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3157 = x[13]/sqrt((w671*w671) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3158 = x[14]/sqrt((w671*w671) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3159 = w671/sqrt((w671*w671) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double w673 = (1.0/w672);
-    const double d3160 = -d3157/(w672*w672);
-    const double d3161 = -d3158/(w672*w672);
-    const double d3162 = -d3159/(w672*w672);
-    const double w674 = w673*x[13];
-    const double d3163 = d3160*x[13] + w673;
-    const double d3164 = d3161*x[13];
-    const double d3165 = d3162*x[13];
-    const double w675 = w673*x[14];
-    const double d3166 = d3160*x[14];
-    const double d3167 = d3161*x[14] + w673;
-    const double d3168 = d3162*x[14];
-    const double w676 = w671*w673;
-    const double d3169 = d3160*w671;
-    const double d3170 = d3161*w671;
-    const double d3171 = d3162*w671 + w673;
-    const double w677 = w676*x[27];
-    const double d3172 = d3169*x[27];
-    const double d3173 = d3170*x[27];
-    const double d3174 = d3171*x[27];
-    const double w678 = -w104*x[25] - w125*(w674*x[25] + w675*x[26] + w677);
-    const double d3175 = -d3163*w125*x[25] - d3166*w125*x[26] - d3172*w125;
-    const double d3176 = -d3164*w125*x[25] - d3167*w125*x[26] - d3173*w125;
-    const double d3177 = -d3165*w125*x[25] - d3168*w125*x[26] - d3174*w125;
-    const double d3178 = -w104 - w125*w674;
-    const double d3179 = -w125*w675;
-    const double d3180 = -w125*w676;
-    const double w679 = -x[29];
-    const double w680 = -w679 - x[26];
-    const double w681 = -x[28];
-    const double w682 = -w681 - x[25];
-    const double w683 = w125*(w638*(-x[27] + x[30]) + w642*w682 + w645*w680);
-    const double d3181 = d2876*w125*(-x[27] + x[30]) + d2893*w125*w682 + d2908*w125*w680;
-    const double d3182 = d2877*w125*(-x[27] + x[30]) + d2894*w125*w682 + d2909*w125*w680;
-    const double d3183 = d2878*w125*(-x[27] + x[30]) + d2895*w125*w682 + d2910*w125*w680;
-    const double d3184 = d2879*w125*(-x[27] + x[30]) + d2896*w125*w682 + d2911*w125*w680;
-    const double d3185 = d2880*w125*(-x[27] + x[30]) + d2897*w125*w682 + d2912*w125*w680;
-    const double d3186 = d2881*w125*(-x[27] + x[30]) + d2898*w125*w682 + d2913*w125*w680;
-    const double d3187 = -w125*w642;
-    const double d3188 = -w125*w645;
-    const double d3189 = -w125*w638;
-    const double d3190 = w125*w642;
-    const double d3191 = w125*w645;
-    const double d3192 = w125*w638;
-    const double w684 = w104*w680 + w683;
-    const double d3193 = d3188 - w104;
-    const double d3194 = d3191 + w104;
-    const double w685 = w128 - w636;
-    const double d3195 = -d2864;
-    const double d3196 = -d2865;
-    const double d3197 = -d2866;
-    const double d3198 = -d2867;
-    const double d3199 = -d2868;
-    const double d3200 = -d2869;
-    const double w686 = ((w685 < 0) ? (
-   -w130*w685
+    const double d2999 = -d2986;
+    const double d3000 = -d2908 - d2987;
+    const double d3001 = -d2988;
+    const double d3002 = -d2989;
+    const double d3003 = -d2990;
+    const double d3004 = -d2991;
+    const double d3005 = 1 - d2992;
+    const double d3006 = -d2993;
+    const double d3007 = -d2994 - w140;
+    const double d3008 = -d2909 - d2995;
+    const double d3009 = -d2910 - d2996;
+    const double w663 = w145 + (w657*w657) + (w659*w659) + (w662*w662);
+    const double d3010 = 2*d2945*w657 + 2*d2971*w659 + 2*d2997*w662;
+    const double d3011 = 2*d2946*w657 + 2*d2972*w659 + 2*d2998*w662;
+    const double d3012 = 2*d2947*w657 + 2*d2973*w659 + 2*d2999*w662;
+    const double d3013 = 2*d2948*w657 + 2*d2974*w659 + 2*d3000*w662;
+    const double d3014 = 2*d2949*w657 + 2*d2975*w659 + 2*d3001*w662;
+    const double d3015 = 2*d2950*w657 + 2*d2976*w659 + 2*d3002*w662;
+    const double d3016 = 2*d2951*w657 + 2*d2977*w659 + 2*d3003*w662;
+    const double d3017 = 2*d2952*w657 + 2*d2978*w659 + 2*d3004*w662;
+    const double d3018 = 2*d2953*w657 + 2*d2979*w659 + 2*d3005*w662;
+    const double d3019 = 2*d2954*w657 + 2*d2980*w659 + 2*d3006*w662;
+    const double d3020 = 2*d2955*w657 + 2*d2981*w659 + 2*d3007*w662;
+    const double d3021 = 2*d2956*w657 + 2*d2982*w659 + 2*d3008*w662;
+    const double d3022 = 2*d2957*w657 + 2*d2983*w659 + 2*d3009*w662;
+    const double w664 = sqrt(w663);
+    const double d3023 = (1.0/2.0)*d3010/sqrt(w663);
+    const double d3024 = (1.0/2.0)*d3011/sqrt(w663);
+    const double d3025 = (1.0/2.0)*d3012/sqrt(w663);
+    const double d3026 = (1.0/2.0)*d3013/sqrt(w663);
+    const double d3027 = (1.0/2.0)*d3014/sqrt(w663);
+    const double d3028 = (1.0/2.0)*d3015/sqrt(w663);
+    const double d3029 = (1.0/2.0)*d3016/sqrt(w663);
+    const double d3030 = (1.0/2.0)*d3017/sqrt(w663);
+    const double d3031 = (1.0/2.0)*d3018/sqrt(w663);
+    const double d3032 = (1.0/2.0)*d3019/sqrt(w663);
+    const double d3033 = (1.0/2.0)*d3020/sqrt(w663);
+    const double d3034 = (1.0/2.0)*d3021/sqrt(w663);
+    const double d3035 = (1.0/2.0)*d3022/sqrt(w663);
+    const double w665 = w145 + (w649*w649) + (w652*w652) + (x[27]*x[27]);
+    const double d3036 = 2*d2896*w649 + 2*d2911*w652;
+    const double d3037 = 2*d2897*w649 + 2*d2912*w652;
+    const double d3038 = 2*w649;
+    const double d3039 = 2*w652;
+    const double d3040 = 2*x[27];
+    const double d3041 = 2*d2898*w649 + 2*d2913*w652;
+    const double d3042 = 2*d2899*w649 + 2*d2914*w652;
+    const double d3043 = 2*d2900*w649 + 2*d2915*w652;
+    const double w666 = (1.0/w665);
+    const double d3044 = -d3036/(w665*w665);
+    const double d3045 = -d3037/(w665*w665);
+    const double d3046 = -d3038/(w665*w665);
+    const double d3047 = -d3039/(w665*w665);
+    const double d3048 = -d3040/(w665*w665);
+    const double d3049 = -d3041/(w665*w665);
+    const double d3050 = -d3042/(w665*w665);
+    const double d3051 = -d3043/(w665*w665);
+    const double w667 = pow(w665, -1.0/2.0);
+    const double d3052 = -1.0/2.0*d3036/pow(w665, 3.0/2.0);
+    const double d3053 = -1.0/2.0*d3037/pow(w665, 3.0/2.0);
+    const double d3054 = -1.0/2.0*d3038/pow(w665, 3.0/2.0);
+    const double d3055 = -1.0/2.0*d3039/pow(w665, 3.0/2.0);
+    const double d3056 = -1.0/2.0*d3040/pow(w665, 3.0/2.0);
+    const double d3057 = -1.0/2.0*d3041/pow(w665, 3.0/2.0);
+    const double d3058 = -1.0/2.0*d3042/pow(w665, 3.0/2.0);
+    const double d3059 = -1.0/2.0*d3043/pow(w665, 3.0/2.0);
+    const double w668 = w145 + (w654*w654);
+    const double d3060 = 2*d2922*w654;
+    const double d3061 = 2*d2923*w654;
+    const double d3062 = 2*d2924*w654;
+    const double d3063 = 2*d2925*w654;
+    const double d3064 = 2*d2926*w654;
+    const double d3065 = 2*d2927*w654;
+    const double d3066 = 2*d2928*w654;
+    const double d3067 = 2*w650*w654;
+    const double d3068 = 2*w653*w654;
+    const double d3069 = 2*w646*w654;
+    const double d3070 = 2*d2929*w654;
+    const double d3071 = 2*d2930*w654;
+    const double d3072 = 2*d2931*w654;
+    const double w669 = sqrt(w668);
+    const double d3073 = (1.0/2.0)*d3060/sqrt(w668);
+    const double d3074 = (1.0/2.0)*d3061/sqrt(w668);
+    const double d3075 = (1.0/2.0)*d3062/sqrt(w668);
+    const double d3076 = (1.0/2.0)*d3063/sqrt(w668);
+    const double d3077 = (1.0/2.0)*d3064/sqrt(w668);
+    const double d3078 = (1.0/2.0)*d3065/sqrt(w668);
+    const double d3079 = (1.0/2.0)*d3066/sqrt(w668);
+    const double d3080 = (1.0/2.0)*d3067/sqrt(w668);
+    const double d3081 = (1.0/2.0)*d3068/sqrt(w668);
+    const double d3082 = (1.0/2.0)*d3069/sqrt(w668);
+    const double d3083 = (1.0/2.0)*d3070/sqrt(w668);
+    const double d3084 = (1.0/2.0)*d3071/sqrt(w668);
+    const double d3085 = (1.0/2.0)*d3072/sqrt(w668);
+    const double w670 = (1.0/10.0)*w667;
+    const double d3086 = (1.0/10.0)*d3052;
+    const double d3087 = (1.0/10.0)*d3053;
+    const double d3088 = (1.0/10.0)*d3054;
+    const double d3089 = (1.0/10.0)*d3055;
+    const double d3090 = (1.0/10.0)*d3056;
+    const double d3091 = (1.0/10.0)*d3057;
+    const double d3092 = (1.0/10.0)*d3058;
+    const double d3093 = (1.0/10.0)*d3059;
+    const double w671 = (2.0/5.0)*w666;
+    const double d3094 = (2.0/5.0)*d3044;
+    const double d3095 = (2.0/5.0)*d3045;
+    const double d3096 = (2.0/5.0)*d3046;
+    const double d3097 = (2.0/5.0)*d3047;
+    const double d3098 = (2.0/5.0)*d3048;
+    const double d3099 = (2.0/5.0)*d3049;
+    const double d3100 = (2.0/5.0)*d3050;
+    const double d3101 = (2.0/5.0)*d3051;
+    const double w672 = (11.0/500.0)*w666;
+    const double d3102 = (11.0/500.0)*d3044;
+    const double d3103 = (11.0/500.0)*d3045;
+    const double d3104 = (11.0/500.0)*d3046;
+    const double d3105 = (11.0/500.0)*d3047;
+    const double d3106 = (11.0/500.0)*d3048;
+    const double d3107 = (11.0/500.0)*d3049;
+    const double d3108 = (11.0/500.0)*d3050;
+    const double d3109 = (11.0/500.0)*d3051;
+    const double w673 = w664*w669;
+    const double d3110 = d3023*w669 + d3073*w664;
+    const double d3111 = d3024*w669 + d3074*w664;
+    const double d3112 = d3025*w669 + d3075*w664;
+    const double d3113 = d3026*w669 + d3076*w664;
+    const double d3114 = d3027*w669 + d3077*w664;
+    const double d3115 = d3028*w669 + d3078*w664;
+    const double d3116 = d3029*w669 + d3079*w664;
+    const double d3117 = d3030*w669 + d3080*w664;
+    const double d3118 = d3031*w669 + d3081*w664;
+    const double d3119 = d3032*w669 + d3082*w664;
+    const double d3120 = d3033*w669 + d3083*w664;
+    const double d3121 = d3034*w669 + d3084*w664;
+    const double d3122 = d3035*w669 + d3085*w664;
+    const double w674 = w155*w665;
+    const double d3123 = d3036*w155;
+    const double d3124 = d3037*w155;
+    const double d3125 = d3038*w155;
+    const double d3126 = d3039*w155;
+    const double d3127 = d3040*w155;
+    const double d3128 = d3041*w155;
+    const double d3129 = d3042*w155;
+    const double d3130 = d3043*w155;
+    const double w675 = w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3131 = (2.0/5.0)*d3010*w666*w674/w664 + d3023*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3044*w663*w674/w664 + (1.0/10.0)*d3052*w674 - d3060*w671*w674/w664 - d3073*w670*w674/w664 - d3086*w669*w674/w664 - d3094*w668*w674/w664 - d3102*w673*w674/w664 - d3110*w672*w674/w664 + d3123*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3132 = (2.0/5.0)*d3011*w666*w674/w664 + d3024*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3061*w671*w674/w664 - d3074*w670*w674/w664 - d3111*w672*w674/w664;
+    const double d3133 = (2.0/5.0)*d3012*w666*w674/w664 + d3025*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3062*w671*w674/w664 - d3075*w670*w674/w664 - d3112*w672*w674/w664;
+    const double d3134 = (2.0/5.0)*d3013*w666*w674/w664 + d3026*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3045*w663*w674/w664 + (1.0/10.0)*d3053*w674 - d3063*w671*w674/w664 - d3076*w670*w674/w664 - d3087*w669*w674/w664 - d3095*w668*w674/w664 - d3103*w673*w674/w664 - d3113*w672*w674/w664 + d3124*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3135 = (2.0/5.0)*d3014*w666*w674/w664 + d3027*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3064*w671*w674/w664 - d3077*w670*w674/w664 - d3114*w672*w674/w664;
+    const double d3136 = (2.0/5.0)*d3015*w666*w674/w664 + d3028*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3065*w671*w674/w664 - d3078*w670*w674/w664 - d3115*w672*w674/w664;
+    const double d3137 = (2.0/5.0)*d3016*w666*w674/w664 + d3029*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3066*w671*w674/w664 - d3079*w670*w674/w664 - d3116*w672*w674/w664;
+    const double d3138 = (2.0/5.0)*d3017*w666*w674/w664 + d3030*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3046*w663*w674/w664 + (1.0/10.0)*d3054*w674 - d3067*w671*w674/w664 - d3080*w670*w674/w664 - d3088*w669*w674/w664 - d3096*w668*w674/w664 - d3104*w673*w674/w664 - d3117*w672*w674/w664 + d3125*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3139 = (2.0/5.0)*d3018*w666*w674/w664 + d3031*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3047*w663*w674/w664 + (1.0/10.0)*d3055*w674 - d3068*w671*w674/w664 - d3081*w670*w674/w664 - d3089*w669*w674/w664 - d3097*w668*w674/w664 - d3105*w673*w674/w664 - d3118*w672*w674/w664 + d3126*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3140 = (2.0/5.0)*d3019*w666*w674/w664 + d3032*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3048*w663*w674/w664 + (1.0/10.0)*d3056*w674 - d3069*w671*w674/w664 - d3082*w670*w674/w664 - d3090*w669*w674/w664 - d3098*w668*w674/w664 - d3106*w673*w674/w664 - d3119*w672*w674/w664 + d3127*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3141 = (2.0/5.0)*d3020*w666*w674/w664 + d3033*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3049*w663*w674/w664 + (1.0/10.0)*d3057*w674 - d3070*w671*w674/w664 - d3083*w670*w674/w664 - d3091*w669*w674/w664 - d3099*w668*w674/w664 - d3107*w673*w674/w664 - d3120*w672*w674/w664 + d3128*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3142 = (2.0/5.0)*d3021*w666*w674/w664 + d3034*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3050*w663*w674/w664 + (1.0/10.0)*d3058*w674 - d3071*w671*w674/w664 - d3084*w670*w674/w664 - d3092*w669*w674/w664 - d3100*w668*w674/w664 - d3108*w673*w674/w664 - d3121*w672*w674/w664 + d3129*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double d3143 = (2.0/5.0)*d3022*w666*w674/w664 + d3035*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3051*w663*w674/w664 + (1.0/10.0)*d3059*w674 - d3072*w671*w674/w664 - d3085*w670*w674/w664 - d3093*w669*w674/w664 - d3101*w668*w674/w664 - d3109*w673*w674/w664 - d3122*w672*w674/w664 + d3130*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
+    const double w676 = (681.0/5000.0)*w666;
+    const double d3144 = (681.0/5000.0)*d3044;
+    const double d3145 = (681.0/5000.0)*d3045;
+    const double d3146 = (681.0/5000.0)*d3046;
+    const double d3147 = (681.0/5000.0)*d3047;
+    const double d3148 = (681.0/5000.0)*d3048;
+    const double d3149 = (681.0/5000.0)*d3049;
+    const double d3150 = (681.0/5000.0)*d3050;
+    const double d3151 = (681.0/5000.0)*d3051;
+    const double w677 = M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669;
+    const double d3152 = (389.0/2000.0)*M_PI*d3023*w667*w674/w669 + M_PI*d3052*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3073*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3110*w674*w676/w669 + M_PI*d3123*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3144*w673*w674/w669;
+    const double d3153 = (389.0/2000.0)*M_PI*d3024*w667*w674/w669 + d3074*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3111*w674*w676/w669;
+    const double d3154 = (389.0/2000.0)*M_PI*d3025*w667*w674/w669 + d3075*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3112*w674*w676/w669;
+    const double d3155 = (389.0/2000.0)*M_PI*d3026*w667*w674/w669 + M_PI*d3053*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3076*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3113*w674*w676/w669 + M_PI*d3124*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3145*w673*w674/w669;
+    const double d3156 = (389.0/2000.0)*M_PI*d3027*w667*w674/w669 + d3077*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3114*w674*w676/w669;
+    const double d3157 = (389.0/2000.0)*M_PI*d3028*w667*w674/w669 + d3078*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3115*w674*w676/w669;
+    const double d3158 = (389.0/2000.0)*M_PI*d3029*w667*w674/w669 + d3079*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3116*w674*w676/w669;
+    const double d3159 = (389.0/2000.0)*M_PI*d3030*w667*w674/w669 + M_PI*d3054*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3080*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3117*w674*w676/w669 + M_PI*d3125*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3146*w673*w674/w669;
+    const double d3160 = (389.0/2000.0)*M_PI*d3031*w667*w674/w669 + M_PI*d3055*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3081*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3118*w674*w676/w669 + M_PI*d3126*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3147*w673*w674/w669;
+    const double d3161 = (389.0/2000.0)*M_PI*d3032*w667*w674/w669 + M_PI*d3056*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3082*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3119*w674*w676/w669 + M_PI*d3127*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3148*w673*w674/w669;
+    const double d3162 = (389.0/2000.0)*M_PI*d3033*w667*w674/w669 + M_PI*d3057*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3083*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3120*w674*w676/w669 + M_PI*d3128*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3149*w673*w674/w669;
+    const double d3163 = (389.0/2000.0)*M_PI*d3034*w667*w674/w669 + M_PI*d3058*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3084*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3121*w674*w676/w669 + M_PI*d3129*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3150*w673*w674/w669;
+    const double d3164 = (389.0/2000.0)*M_PI*d3035*w667*w674/w669 + M_PI*d3059*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3085*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3122*w674*w676/w669 + M_PI*d3130*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3151*w673*w674/w669;
+    const double w678 = -p[2];
+    const double w679 = w678 + x[15];
+    const double w680 = sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3165 = x[13]/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3166 = x[14]/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3167 = w679/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double w681 = (1.0/w680);
+    const double d3168 = -d3165/(w680*w680);
+    const double d3169 = -d3166/(w680*w680);
+    const double d3170 = -d3167/(w680*w680);
+    const double w682 = w681*x[13];
+    const double d3171 = d3168*x[13] + w681;
+    const double d3172 = d3169*x[13];
+    const double d3173 = d3170*x[13];
+    const double w683 = w681*x[14];
+    const double d3174 = d3168*x[14];
+    const double d3175 = d3169*x[14] + w681;
+    const double d3176 = d3170*x[14];
+    const double w684 = w679*w681;
+    const double d3177 = d3168*w679;
+    const double d3178 = d3169*w679;
+    const double d3179 = d3170*w679 + w681;
+    const double w685 = w684*x[27];
+    const double d3180 = d3177*x[27];
+    const double d3181 = d3178*x[27];
+    const double d3182 = d3179*x[27];
+    const double w686 = -w104*x[25] - w125*(w682*x[25] + w683*x[26] + w685);
+    const double d3183 = -d3171*w125*x[25] - d3174*w125*x[26] - d3180*w125;
+    const double d3184 = -d3172*w125*x[25] - d3175*w125*x[26] - d3181*w125;
+    const double d3185 = -d3173*w125*x[25] - d3176*w125*x[26] - d3182*w125;
+    const double d3186 = -w104 - w125*w682;
+    const double d3187 = -w125*w683;
+    const double d3188 = -w125*w684;
+    const double w687 = -x[29];
+    const double w688 = -w687 - x[26];
+    const double w689 = -x[28];
+    const double w690 = -w689 - x[25];
+    const double w691 = w125*(w646*(-x[27] + x[30]) + w650*w690 + w653*w688);
+    const double d3189 = d2884*w125*(-x[27] + x[30]) + d2901*w125*w690 + d2916*w125*w688;
+    const double d3190 = d2885*w125*(-x[27] + x[30]) + d2902*w125*w690 + d2917*w125*w688;
+    const double d3191 = d2886*w125*(-x[27] + x[30]) + d2903*w125*w690 + d2918*w125*w688;
+    const double d3192 = d2887*w125*(-x[27] + x[30]) + d2904*w125*w690 + d2919*w125*w688;
+    const double d3193 = d2888*w125*(-x[27] + x[30]) + d2905*w125*w690 + d2920*w125*w688;
+    const double d3194 = d2889*w125*(-x[27] + x[30]) + d2906*w125*w690 + d2921*w125*w688;
+    const double d3195 = -w125*w650;
+    const double d3196 = -w125*w653;
+    const double d3197 = -w125*w646;
+    const double d3198 = w125*w650;
+    const double d3199 = w125*w653;
+    const double d3200 = w125*w646;
+    const double w692 = w104*w688 + w691;
+    const double d3201 = d3196 - w104;
+    const double d3202 = d3199 + w104;
+    const double w693 = w128 - w644;
+    const double d3203 = -d2872;
+    const double d3204 = -d2873;
+    const double d3205 = -d2874;
+    const double d3206 = -d2875;
+    const double d3207 = -d2876;
+    const double d3208 = -d2877;
+    const double w694 = ((w693 < 0) ? (
+   -w130*w693
 )
 : (
    0
 ));
-    const double d3201 = d3195*((w685 < 0) ? (
+    const double d3209 = d3203*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3202 = d3196*((w685 < 0) ? (
+    const double d3210 = d3204*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3203 = d3197*((w685 < 0) ? (
+    const double d3211 = d3205*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3204 = d3198*((w685 < 0) ? (
+    const double d3212 = d3206*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3205 = d3199*((w685 < 0) ? (
+    const double d3213 = d3207*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3206 = d3200*((w685 < 0) ? (
+    const double d3214 = d3208*((w693 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w687 = w642*w686;
-    const double d3207 = d2893*w686 + d3201*w642;
-    const double d3208 = d2894*w686 + d3202*w642;
-    const double d3209 = d2895*w686 + d3203*w642;
-    const double d3210 = d2896*w686 + d3204*w642;
-    const double d3211 = d2897*w686 + d3205*w642;
-    const double d3212 = d2898*w686 + d3206*w642;
-    const double w688 = w128 - w672;
-    const double d3213 = -d3157;
-    const double d3214 = -d3158;
-    const double d3215 = -d3159;
-    const double w689 = ((w688 < 0) ? (
-   -w130*w688
+    const double w695 = w650*w694;
+    const double d3215 = d2901*w694 + d3209*w650;
+    const double d3216 = d2902*w694 + d3210*w650;
+    const double d3217 = d2903*w694 + d3211*w650;
+    const double d3218 = d2904*w694 + d3212*w650;
+    const double d3219 = d2905*w694 + d3213*w650;
+    const double d3220 = d2906*w694 + d3214*w650;
+    const double w696 = w128 - w680;
+    const double d3221 = -d3165;
+    const double d3222 = -d3166;
+    const double d3223 = -d3167;
+    const double w697 = ((w696 < 0) ? (
+   -w130*w696
 )
 : (
    0
 ));
-    const double d3216 = d3213*((w688 < 0) ? (
+    const double d3224 = d3221*((w696 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3217 = d3214*((w688 < 0) ? (
+    const double d3225 = d3222*((w696 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3218 = d3215*((w688 < 0) ? (
+    const double d3226 = d3223*((w696 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w690 = w641*w674 + w644*w675 + w677;
-    const double d3219 = d2888*w674 + d2903*w675;
-    const double d3220 = d3163*w641 + d3166*w644 + d3172;
-    const double d3221 = d3164*w641 + d3167*w644 + d3173;
-    const double d3222 = d2889*w674 + d2904*w675 + d3165*w641 + d3168*w644 + d3174;
-    const double d3223 = d2890*w674 + d2905*w675;
-    const double d3224 = d2891*w674 + d2906*w675;
-    const double d3225 = d2892*w674 + d2907*w675;
-    const double w691 = w674*w690;
-    const double d3226 = d3219*w674;
-    const double d3227 = d3163*w690 + d3220*w674;
-    const double d3228 = d3164*w690 + d3221*w674;
-    const double d3229 = d3165*w690 + d3222*w674;
-    const double d3230 = (w674*w674);
-    const double d3231 = w674*w675;
-    const double d3232 = w674*w676;
-    const double d3233 = d3223*w674;
-    const double d3234 = d3224*w674;
-    const double d3235 = d3225*w674;
-    const double w692 = -w648 - w691;
-    const double d3236 = -d2884 - d3226;
-    const double d3237 = -d3227;
-    const double d3238 = -d3228;
-    const double d3239 = -d2885 - d3229;
-    const double d3240 = 1 - d3230;
-    const double d3241 = -d3231;
-    const double d3242 = -d3232;
-    const double d3243 = -d3233 - w138;
-    const double d3244 = -d2886 - d3234;
-    const double d3245 = -d2887 - d3235;
-    const double w693 = w676*w690;
-    const double d3246 = d3219*w676;
-    const double d3247 = d3169*w690 + d3220*w676;
-    const double d3248 = d3170*w690 + d3221*w676;
-    const double d3249 = d3171*w690 + d3222*w676;
-    const double d3250 = w674*w676;
-    const double d3251 = w675*w676;
-    const double d3252 = (w676*w676);
-    const double d3253 = d3223*w676;
-    const double d3254 = d3224*w676;
-    const double d3255 = d3225*w676;
-    const double w694 = -w693 + x[27];
-    const double d3256 = -d3246;
-    const double d3257 = -d3247;
-    const double d3258 = -d3248;
-    const double d3259 = -d3249;
-    const double d3260 = -d3250;
-    const double d3261 = -d3251;
-    const double d3262 = 1 - d3252;
-    const double d3263 = -d3253;
+    const double w698 = w649*w682 + w652*w683 + w685;
+    const double d3227 = d2896*w682 + d2911*w683;
+    const double d3228 = d3171*w649 + d3174*w652 + d3180;
+    const double d3229 = d3172*w649 + d3175*w652 + d3181;
+    const double d3230 = d2897*w682 + d2912*w683 + d3173*w649 + d3176*w652 + d3182;
+    const double d3231 = d2898*w682 + d2913*w683;
+    const double d3232 = d2899*w682 + d2914*w683;
+    const double d3233 = d2900*w682 + d2915*w683;
+    const double w699 = w682*w698;
+    const double d3234 = d3227*w682;
+    const double d3235 = d3171*w698 + d3228*w682;
+    const double d3236 = d3172*w698 + d3229*w682;
+    const double d3237 = d3173*w698 + d3230*w682;
+    const double d3238 = (w682*w682);
+    const double d3239 = w682*w683;
+    const double d3240 = w682*w684;
+    const double d3241 = d3231*w682;
+    const double d3242 = d3232*w682;
+    const double d3243 = d3233*w682;
+    const double w700 = -w656 - w699;
+    const double d3244 = -d2892 - d3234;
+    const double d3245 = -d3235;
+    const double d3246 = -d3236;
+    const double d3247 = -d2893 - d3237;
+    const double d3248 = 1 - d3238;
+    const double d3249 = -d3239;
+    const double d3250 = -d3240;
+    const double d3251 = -d3241 - w138;
+    const double d3252 = -d2894 - d3242;
+    const double d3253 = -d2895 - d3243;
+    const double w701 = w684*w698;
+    const double d3254 = d3227*w684;
+    const double d3255 = d3177*w698 + d3228*w684;
+    const double d3256 = d3178*w698 + d3229*w684;
+    const double d3257 = d3179*w698 + d3230*w684;
+    const double d3258 = w682*w684;
+    const double d3259 = w683*w684;
+    const double d3260 = (w684*w684);
+    const double d3261 = d3231*w684;
+    const double d3262 = d3232*w684;
+    const double d3263 = d3233*w684;
+    const double w702 = -w701 + x[27];
     const double d3264 = -d3254;
     const double d3265 = -d3255;
-    const double w695 = w675*w690;
-    const double d3266 = d3219*w675;
-    const double d3267 = d3166*w690 + d3220*w675;
-    const double d3268 = d3167*w690 + d3221*w675;
-    const double d3269 = d3168*w690 + d3222*w675;
-    const double d3270 = w674*w675;
-    const double d3271 = (w675*w675);
-    const double d3272 = w675*w676;
-    const double d3273 = d3223*w675;
-    const double d3274 = d3224*w675;
-    const double d3275 = d3225*w675;
-    const double w696 = -w653 - w695;
-    const double d3276 = -d2899 - d3266;
-    const double d3277 = -d3267;
-    const double d3278 = -d3268;
-    const double d3279 = -d2900 - d3269;
-    const double d3280 = -d3270;
-    const double d3281 = 1 - d3271;
-    const double d3282 = -d3272;
-    const double d3283 = -d3273 - w140;
-    const double d3284 = -d2901 - d3274;
-    const double d3285 = -d2902 - d3275;
-    const double w697 = w145 + (w692*w692) + (w694*w694) + (w696*w696);
-    const double d3286 = 2*d3236*w692 + 2*d3256*w694 + 2*d3276*w696;
-    const double d3287 = 2*d3237*w692 + 2*d3257*w694 + 2*d3277*w696;
-    const double d3288 = 2*d3238*w692 + 2*d3258*w694 + 2*d3278*w696;
-    const double d3289 = 2*d3239*w692 + 2*d3259*w694 + 2*d3279*w696;
-    const double d3290 = 2*d3240*w692 + 2*d3260*w694 + 2*d3280*w696;
-    const double d3291 = 2*d3241*w692 + 2*d3261*w694 + 2*d3281*w696;
-    const double d3292 = 2*d3242*w692 + 2*d3262*w694 + 2*d3282*w696;
-    const double d3293 = 2*d3243*w692 + 2*d3263*w694 + 2*d3283*w696;
-    const double d3294 = 2*d3244*w692 + 2*d3264*w694 + 2*d3284*w696;
-    const double d3295 = 2*d3245*w692 + 2*d3265*w694 + 2*d3285*w696;
-    const double w698 = sqrt(w697);
-    const double d3296 = (1.0/2.0)*d3286/sqrt(w697);
-    const double d3297 = (1.0/2.0)*d3287/sqrt(w697);
-    const double d3298 = (1.0/2.0)*d3288/sqrt(w697);
-    const double d3299 = (1.0/2.0)*d3289/sqrt(w697);
-    const double d3300 = (1.0/2.0)*d3290/sqrt(w697);
-    const double d3301 = (1.0/2.0)*d3291/sqrt(w697);
-    const double d3302 = (1.0/2.0)*d3292/sqrt(w697);
-    const double d3303 = (1.0/2.0)*d3293/sqrt(w697);
-    const double d3304 = (1.0/2.0)*d3294/sqrt(w697);
-    const double d3305 = (1.0/2.0)*d3295/sqrt(w697);
-    const double w699 = w145 + (w690*w690);
-    const double d3306 = 2*d3219*w690;
-    const double d3307 = 2*d3220*w690;
-    const double d3308 = 2*d3221*w690;
-    const double d3309 = 2*d3222*w690;
-    const double d3310 = 2*w674*w690;
-    const double d3311 = 2*w675*w690;
-    const double d3312 = 2*w676*w690;
-    const double d3313 = 2*d3223*w690;
-    const double d3314 = 2*d3224*w690;
-    const double d3315 = 2*d3225*w690;
-    const double w700 = sqrt(w699);
-    const double d3316 = (1.0/2.0)*d3306/sqrt(w699);
-    const double d3317 = (1.0/2.0)*d3307/sqrt(w699);
-    const double d3318 = (1.0/2.0)*d3308/sqrt(w699);
-    const double d3319 = (1.0/2.0)*d3309/sqrt(w699);
-    const double d3320 = (1.0/2.0)*d3310/sqrt(w699);
-    const double d3321 = (1.0/2.0)*d3311/sqrt(w699);
-    const double d3322 = (1.0/2.0)*d3312/sqrt(w699);
-    const double d3323 = (1.0/2.0)*d3313/sqrt(w699);
-    const double d3324 = (1.0/2.0)*d3314/sqrt(w699);
-    const double d3325 = (1.0/2.0)*d3315/sqrt(w699);
-    const double w701 = w698*w700;
-    const double d3326 = d3296*w700 + d3316*w698;
-    const double d3327 = d3297*w700 + d3317*w698;
-    const double d3328 = d3298*w700 + d3318*w698;
-    const double d3329 = d3299*w700 + d3319*w698;
-    const double d3330 = d3300*w700 + d3320*w698;
-    const double d3331 = d3301*w700 + d3321*w698;
-    const double d3332 = d3302*w700 + d3322*w698;
-    const double d3333 = d3303*w700 + d3323*w698;
-    const double d3334 = d3304*w700 + d3324*w698;
-    const double d3335 = d3305*w700 + d3325*w698;
-    const double w702 = w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698;
-    const double d3336 = d3028*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3036*w157*w657*w697/w698 + (1.0/10.0)*d3044*w157*w657 - d3078*w157*w657*w700/w698 - d3086*w157*w657*w699/w698 - d3094*w157*w657*w701/w698 + (2.0/5.0)*d3286*w157*w657*w658/w698 + d3296*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3306*w157*w657*w663/w698 - d3316*w157*w657*w662/w698 - d3326*w157*w657*w664/w698;
-    const double d3337 = (2.0/5.0)*d3287*w157*w657*w658/w698 + d3297*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3307*w157*w657*w663/w698 - d3317*w157*w657*w662/w698 - d3327*w157*w657*w664/w698;
-    const double d3338 = (2.0/5.0)*d3288*w157*w657*w658/w698 + d3298*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3308*w157*w657*w663/w698 - d3318*w157*w657*w662/w698 - d3328*w157*w657*w664/w698;
-    const double d3339 = d3029*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3037*w157*w657*w697/w698 + (1.0/10.0)*d3045*w157*w657 - d3079*w157*w657*w700/w698 - d3087*w157*w657*w699/w698 - d3095*w157*w657*w701/w698 + (2.0/5.0)*d3289*w157*w657*w658/w698 + d3299*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3309*w157*w657*w663/w698 - d3319*w157*w657*w662/w698 - d3329*w157*w657*w664/w698;
-    const double d3340 = d3030*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3038*w157*w657*w697/w698 + (1.0/10.0)*d3046*w157*w657 - d3080*w157*w657*w700/w698 - d3088*w157*w657*w699/w698 - d3096*w157*w657*w701/w698 + (2.0/5.0)*d3290*w157*w657*w658/w698 + d3300*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3310*w157*w657*w663/w698 - d3320*w157*w657*w662/w698 - d3330*w157*w657*w664/w698;
-    const double d3341 = d3031*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3039*w157*w657*w697/w698 + (1.0/10.0)*d3047*w157*w657 - d3081*w157*w657*w700/w698 - d3089*w157*w657*w699/w698 - d3097*w157*w657*w701/w698 + (2.0/5.0)*d3291*w157*w657*w658/w698 + d3301*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3311*w157*w657*w663/w698 - d3321*w157*w657*w662/w698 - d3331*w157*w657*w664/w698;
-    const double d3342 = d3032*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3040*w157*w657*w697/w698 + (1.0/10.0)*d3048*w157*w657 - d3082*w157*w657*w700/w698 - d3090*w157*w657*w699/w698 - d3098*w157*w657*w701/w698 + (2.0/5.0)*d3292*w157*w657*w658/w698 + d3302*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3312*w157*w657*w663/w698 - d3322*w157*w657*w662/w698 - d3332*w157*w657*w664/w698;
-    const double d3343 = d3033*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3041*w157*w657*w697/w698 + (1.0/10.0)*d3049*w157*w657 - d3083*w157*w657*w700/w698 - d3091*w157*w657*w699/w698 - d3099*w157*w657*w701/w698 + (2.0/5.0)*d3293*w157*w657*w658/w698 + d3303*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3313*w157*w657*w663/w698 - d3323*w157*w657*w662/w698 - d3333*w157*w657*w664/w698;
-    const double d3344 = d3034*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3042*w157*w657*w697/w698 + (1.0/10.0)*d3050*w157*w657 - d3084*w157*w657*w700/w698 - d3092*w157*w657*w699/w698 - d3100*w157*w657*w701/w698 + (2.0/5.0)*d3294*w157*w657*w658/w698 + d3304*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3314*w157*w657*w663/w698 - d3324*w157*w657*w662/w698 - d3334*w157*w657*w664/w698;
-    const double d3345 = d3035*w157*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/w698 + (2.0/5.0)*d3043*w157*w657*w697/w698 + (1.0/10.0)*d3051*w157*w657 - d3085*w157*w657*w700/w698 - d3093*w157*w657*w699/w698 - d3101*w157*w657*w701/w698 + (2.0/5.0)*d3295*w157*w657*w658/w698 + d3305*((1.0/10.0)*w157*w657*w659/w698 - w157*w657*((2.0/5.0)*w658*w697 + (1.0/10.0)*w659*w698 - w662*w700 - w663*w699 - w664*w701 + 1.0/2.0)/(w698*w698)) - d3315*w157*w657*w663/w698 - d3325*w157*w657*w662/w698 - d3335*w157*w657*w664/w698;
-    const double w703 = w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700;
-    const double d3346 = d3028*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3044*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3136*w166*w657*w701/w700 + (389.0/2000.0)*d3296*w166*w657*w659/w700 + d3316*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3326*w166*w657*w668/w700;
-    const double d3347 = (389.0/2000.0)*d3297*w166*w657*w659/w700 + d3317*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3327*w166*w657*w668/w700;
-    const double d3348 = (389.0/2000.0)*d3298*w166*w657*w659/w700 + d3318*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3328*w166*w657*w668/w700;
-    const double d3349 = d3029*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3045*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3137*w166*w657*w701/w700 + (389.0/2000.0)*d3299*w166*w657*w659/w700 + d3319*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3329*w166*w657*w668/w700;
-    const double d3350 = d3030*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3046*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3138*w166*w657*w701/w700 + (389.0/2000.0)*d3300*w166*w657*w659/w700 + d3320*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3330*w166*w657*w668/w700;
-    const double d3351 = d3031*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3047*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3139*w166*w657*w701/w700 + (389.0/2000.0)*d3301*w166*w657*w659/w700 + d3321*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3331*w166*w657*w668/w700;
-    const double d3352 = d3032*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3048*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3140*w166*w657*w701/w700 + (389.0/2000.0)*d3302*w166*w657*w659/w700 + d3322*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3332*w166*w657*w668/w700;
-    const double d3353 = d3033*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3049*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3141*w166*w657*w701/w700 + (389.0/2000.0)*d3303*w166*w657*w659/w700 + d3323*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3333*w166*w657*w668/w700;
-    const double d3354 = d3034*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3050*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3142*w166*w657*w701/w700 + (389.0/2000.0)*d3304*w166*w657*w659/w700 + d3324*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3334*w166*w657*w668/w700;
-    const double d3355 = d3035*w166*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/w700 + d3051*w166*w657*((389.0/2000.0)*w698 + (203.0/1000.0)*w700)/w700 - d3143*w166*w657*w701/w700 + (389.0/2000.0)*d3305*w166*w657*w659/w700 + d3325*((203.0/1000.0)*w166*w657*w659/w700 - w166*w657*((389.0/2000.0)*w659*w698 + (203.0/1000.0)*w659*w700 - w668*w701 - 389.0/2000.0)/(w700*w700)) - d3335*w166*w657*w668/w700;
-    const double w704 = w645*w686;
-    const double d3356 = d2908*w686 + d3201*w645;
-    const double d3357 = d2909*w686 + d3202*w645;
-    const double d3358 = d2910*w686 + d3203*w645;
-    const double d3359 = d2911*w686 + d3204*w645;
-    const double d3360 = d2912*w686 + d3205*w645;
-    const double d3361 = d2913*w686 + d3206*w645;
-    const double w705 = w128*w133;
-    const double w706 = w638*w686;
-    const double d3362 = d2876*w686 + d3201*w638;
-    const double d3363 = d2877*w686 + d3202*w638;
-    const double d3364 = d2878*w686 + d3203*w638;
-    const double d3365 = d2879*w686 + d3204*w638;
-    const double d3366 = d2880*w686 + d3205*w638;
-    const double d3367 = d2881*w686 + d3206*w638;
-    const double w707 = -x[16] + x[19];
-    const double w708 = -x[17] + x[20];
-    const double w709 = -x[18] + x[21];
-    const double w710 = sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3368 = -w707/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3369 = -w708/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3370 = -w709/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3371 = w707/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3372 = w708/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double d3373 = w709/sqrt((w707*w707) + (w708*w708) + (w709*w709));
-    const double w711 = (1.0/w710);
-    const double d3374 = -d3368/(w710*w710);
-    const double d3375 = -d3369/(w710*w710);
-    const double d3376 = -d3370/(w710*w710);
-    const double d3377 = -d3371/(w710*w710);
-    const double d3378 = -d3372/(w710*w710);
-    const double d3379 = -d3373/(w710*w710);
-    const double w712 = w709*w711;
-    const double d3380 = d3374*w709;
-    const double d3381 = d3375*w709;
-    const double d3382 = d3376*w709 - w711;
-    const double d3383 = d3377*w709;
-    const double d3384 = d3378*w709;
-    const double d3385 = d3379*w709 + w711;
-    const double w713 = e[0] + e[1]*(w112 + x[18]);
-    const double d3386 = -e[1];
-    const double d3387 = w112 + x[18];
-    const double w714 = w138*w713;
-    const double d3388 = d3386*w138;
-    const double d3389 = e[1]*w138;
-    const double d3390 = d3387*w138;
-    const double d3391 = d212*w713;
-    const double w715 = -w714 + x[28];
-    const double d3392 = -d3388;
-    const double d3393 = -d3389;
-    const double d3394 = -w138;
-    const double d3395 = -d3390;
-    const double d3396 = -d3391;
-    const double w716 = w707*w711;
-    const double d3397 = d3374*w707 - w711;
-    const double d3398 = d3375*w707;
-    const double d3399 = d3376*w707;
-    const double d3400 = d3377*w707 + w711;
-    const double d3401 = d3378*w707;
-    const double d3402 = d3379*w707;
-    const double w717 = w140*w713;
-    const double d3403 = d3386*w140;
-    const double d3404 = e[1]*w140;
-    const double d3405 = d3387*w140;
-    const double d3406 = d218*w713;
-    const double w718 = -w717 + x[29];
-    const double d3407 = -d3403;
-    const double d3408 = -d3404;
-    const double d3409 = -w140;
-    const double d3410 = -d3405;
-    const double d3411 = -d3406;
-    const double w719 = w708*w711;
-    const double d3412 = d3374*w708;
-    const double d3413 = d3375*w708 - w711;
-    const double d3414 = d3376*w708;
-    const double d3415 = d3377*w708;
-    const double d3416 = d3378*w708 + w711;
-    const double d3417 = d3379*w708;
-    const double w720 = w712*x[30] + w715*w716 + w718*w719;
-    const double d3418 = d3392*w716 + d3407*w719;
-    const double d3419 = d3380*x[30] + d3397*w715 + d3412*w718;
-    const double d3420 = d3381*x[30] + d3398*w715 + d3413*w718;
-    const double d3421 = d3382*x[30] + d3393*w716 + d3399*w715 + d3408*w719 + d3414*w718;
-    const double d3422 = d3383*x[30] + d3400*w715 + d3415*w718;
-    const double d3423 = d3384*x[30] + d3401*w715 + d3416*w718;
-    const double d3424 = d3385*x[30] + d3402*w715 + d3417*w718;
-    const double d3425 = d3394*w716 + d3409*w719;
-    const double d3426 = d3395*w716 + d3410*w719;
-    const double d3427 = d3396*w716 + d3411*w719;
-    const double w721 = w716*w720;
-    const double d3428 = d3418*w716;
-    const double d3429 = d3397*w720 + d3419*w716;
-    const double d3430 = d3398*w720 + d3420*w716;
-    const double d3431 = d3399*w720 + d3421*w716;
-    const double d3432 = d3400*w720 + d3422*w716;
-    const double d3433 = d3401*w720 + d3423*w716;
-    const double d3434 = d3402*w720 + d3424*w716;
-    const double d3435 = (w716*w716);
-    const double d3436 = w716*w719;
-    const double d3437 = w712*w716;
-    const double d3438 = d3425*w716;
-    const double d3439 = d3426*w716;
-    const double d3440 = d3427*w716;
-    const double w722 = w681 + w714;
-    const double w723 = -w721 - w722;
-    const double d3441 = -d3388 - d3428;
-    const double d3442 = -d3429;
-    const double d3443 = -d3430;
-    const double d3444 = -d3389 - d3431;
-    const double d3445 = -d3432;
-    const double d3446 = -d3433;
-    const double d3447 = -d3434;
-    const double d3448 = 1 - d3435;
-    const double d3449 = -d3436;
+    const double d3266 = -d3256;
+    const double d3267 = -d3257;
+    const double d3268 = -d3258;
+    const double d3269 = -d3259;
+    const double d3270 = 1 - d3260;
+    const double d3271 = -d3261;
+    const double d3272 = -d3262;
+    const double d3273 = -d3263;
+    const double w703 = w683*w698;
+    const double d3274 = d3227*w683;
+    const double d3275 = d3174*w698 + d3228*w683;
+    const double d3276 = d3175*w698 + d3229*w683;
+    const double d3277 = d3176*w698 + d3230*w683;
+    const double d3278 = w682*w683;
+    const double d3279 = (w683*w683);
+    const double d3280 = w683*w684;
+    const double d3281 = d3231*w683;
+    const double d3282 = d3232*w683;
+    const double d3283 = d3233*w683;
+    const double w704 = -w661 - w703;
+    const double d3284 = -d2907 - d3274;
+    const double d3285 = -d3275;
+    const double d3286 = -d3276;
+    const double d3287 = -d2908 - d3277;
+    const double d3288 = -d3278;
+    const double d3289 = 1 - d3279;
+    const double d3290 = -d3280;
+    const double d3291 = -d3281 - w140;
+    const double d3292 = -d2909 - d3282;
+    const double d3293 = -d2910 - d3283;
+    const double w705 = w145 + (w700*w700) + (w702*w702) + (w704*w704);
+    const double d3294 = 2*d3244*w700 + 2*d3264*w702 + 2*d3284*w704;
+    const double d3295 = 2*d3245*w700 + 2*d3265*w702 + 2*d3285*w704;
+    const double d3296 = 2*d3246*w700 + 2*d3266*w702 + 2*d3286*w704;
+    const double d3297 = 2*d3247*w700 + 2*d3267*w702 + 2*d3287*w704;
+    const double d3298 = 2*d3248*w700 + 2*d3268*w702 + 2*d3288*w704;
+    const double d3299 = 2*d3249*w700 + 2*d3269*w702 + 2*d3289*w704;
+    const double d3300 = 2*d3250*w700 + 2*d3270*w702 + 2*d3290*w704;
+    const double d3301 = 2*d3251*w700 + 2*d3271*w702 + 2*d3291*w704;
+    const double d3302 = 2*d3252*w700 + 2*d3272*w702 + 2*d3292*w704;
+    const double d3303 = 2*d3253*w700 + 2*d3273*w702 + 2*d3293*w704;
+    const double w706 = sqrt(w705);
+    const double d3304 = (1.0/2.0)*d3294/sqrt(w705);
+    const double d3305 = (1.0/2.0)*d3295/sqrt(w705);
+    const double d3306 = (1.0/2.0)*d3296/sqrt(w705);
+    const double d3307 = (1.0/2.0)*d3297/sqrt(w705);
+    const double d3308 = (1.0/2.0)*d3298/sqrt(w705);
+    const double d3309 = (1.0/2.0)*d3299/sqrt(w705);
+    const double d3310 = (1.0/2.0)*d3300/sqrt(w705);
+    const double d3311 = (1.0/2.0)*d3301/sqrt(w705);
+    const double d3312 = (1.0/2.0)*d3302/sqrt(w705);
+    const double d3313 = (1.0/2.0)*d3303/sqrt(w705);
+    const double w707 = w145 + (w698*w698);
+    const double d3314 = 2*d3227*w698;
+    const double d3315 = 2*d3228*w698;
+    const double d3316 = 2*d3229*w698;
+    const double d3317 = 2*d3230*w698;
+    const double d3318 = 2*w682*w698;
+    const double d3319 = 2*w683*w698;
+    const double d3320 = 2*w684*w698;
+    const double d3321 = 2*d3231*w698;
+    const double d3322 = 2*d3232*w698;
+    const double d3323 = 2*d3233*w698;
+    const double w708 = sqrt(w707);
+    const double d3324 = (1.0/2.0)*d3314/sqrt(w707);
+    const double d3325 = (1.0/2.0)*d3315/sqrt(w707);
+    const double d3326 = (1.0/2.0)*d3316/sqrt(w707);
+    const double d3327 = (1.0/2.0)*d3317/sqrt(w707);
+    const double d3328 = (1.0/2.0)*d3318/sqrt(w707);
+    const double d3329 = (1.0/2.0)*d3319/sqrt(w707);
+    const double d3330 = (1.0/2.0)*d3320/sqrt(w707);
+    const double d3331 = (1.0/2.0)*d3321/sqrt(w707);
+    const double d3332 = (1.0/2.0)*d3322/sqrt(w707);
+    const double d3333 = (1.0/2.0)*d3323/sqrt(w707);
+    const double w709 = w706*w708;
+    const double d3334 = d3304*w708 + d3324*w706;
+    const double d3335 = d3305*w708 + d3325*w706;
+    const double d3336 = d3306*w708 + d3326*w706;
+    const double d3337 = d3307*w708 + d3327*w706;
+    const double d3338 = d3308*w708 + d3328*w706;
+    const double d3339 = d3309*w708 + d3329*w706;
+    const double d3340 = d3310*w708 + d3330*w706;
+    const double d3341 = d3311*w708 + d3331*w706;
+    const double d3342 = d3312*w708 + d3332*w706;
+    const double d3343 = d3313*w708 + d3333*w706;
+    const double w710 = w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706;
+    const double d3344 = d3036*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3044*w157*w665*w705/w706 + (1.0/10.0)*d3052*w157*w665 - d3086*w157*w665*w708/w706 - d3094*w157*w665*w707/w706 - d3102*w157*w665*w709/w706 + (2.0/5.0)*d3294*w157*w665*w666/w706 + d3304*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3314*w157*w665*w671/w706 - d3324*w157*w665*w670/w706 - d3334*w157*w665*w672/w706;
+    const double d3345 = (2.0/5.0)*d3295*w157*w665*w666/w706 + d3305*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3315*w157*w665*w671/w706 - d3325*w157*w665*w670/w706 - d3335*w157*w665*w672/w706;
+    const double d3346 = (2.0/5.0)*d3296*w157*w665*w666/w706 + d3306*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3316*w157*w665*w671/w706 - d3326*w157*w665*w670/w706 - d3336*w157*w665*w672/w706;
+    const double d3347 = d3037*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3045*w157*w665*w705/w706 + (1.0/10.0)*d3053*w157*w665 - d3087*w157*w665*w708/w706 - d3095*w157*w665*w707/w706 - d3103*w157*w665*w709/w706 + (2.0/5.0)*d3297*w157*w665*w666/w706 + d3307*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3317*w157*w665*w671/w706 - d3327*w157*w665*w670/w706 - d3337*w157*w665*w672/w706;
+    const double d3348 = d3038*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3046*w157*w665*w705/w706 + (1.0/10.0)*d3054*w157*w665 - d3088*w157*w665*w708/w706 - d3096*w157*w665*w707/w706 - d3104*w157*w665*w709/w706 + (2.0/5.0)*d3298*w157*w665*w666/w706 + d3308*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3318*w157*w665*w671/w706 - d3328*w157*w665*w670/w706 - d3338*w157*w665*w672/w706;
+    const double d3349 = d3039*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3047*w157*w665*w705/w706 + (1.0/10.0)*d3055*w157*w665 - d3089*w157*w665*w708/w706 - d3097*w157*w665*w707/w706 - d3105*w157*w665*w709/w706 + (2.0/5.0)*d3299*w157*w665*w666/w706 + d3309*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3319*w157*w665*w671/w706 - d3329*w157*w665*w670/w706 - d3339*w157*w665*w672/w706;
+    const double d3350 = d3040*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3048*w157*w665*w705/w706 + (1.0/10.0)*d3056*w157*w665 - d3090*w157*w665*w708/w706 - d3098*w157*w665*w707/w706 - d3106*w157*w665*w709/w706 + (2.0/5.0)*d3300*w157*w665*w666/w706 + d3310*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3320*w157*w665*w671/w706 - d3330*w157*w665*w670/w706 - d3340*w157*w665*w672/w706;
+    const double d3351 = d3041*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3049*w157*w665*w705/w706 + (1.0/10.0)*d3057*w157*w665 - d3091*w157*w665*w708/w706 - d3099*w157*w665*w707/w706 - d3107*w157*w665*w709/w706 + (2.0/5.0)*d3301*w157*w665*w666/w706 + d3311*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3321*w157*w665*w671/w706 - d3331*w157*w665*w670/w706 - d3341*w157*w665*w672/w706;
+    const double d3352 = d3042*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3050*w157*w665*w705/w706 + (1.0/10.0)*d3058*w157*w665 - d3092*w157*w665*w708/w706 - d3100*w157*w665*w707/w706 - d3108*w157*w665*w709/w706 + (2.0/5.0)*d3302*w157*w665*w666/w706 + d3312*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3322*w157*w665*w671/w706 - d3332*w157*w665*w670/w706 - d3342*w157*w665*w672/w706;
+    const double d3353 = d3043*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3051*w157*w665*w705/w706 + (1.0/10.0)*d3059*w157*w665 - d3093*w157*w665*w708/w706 - d3101*w157*w665*w707/w706 - d3109*w157*w665*w709/w706 + (2.0/5.0)*d3303*w157*w665*w666/w706 + d3313*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3323*w157*w665*w671/w706 - d3333*w157*w665*w670/w706 - d3343*w157*w665*w672/w706;
+    const double w711 = w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708;
+    const double d3354 = d3036*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3052*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3144*w166*w665*w709/w708 + (389.0/2000.0)*d3304*w166*w665*w667/w708 + d3324*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3334*w166*w665*w676/w708;
+    const double d3355 = (389.0/2000.0)*d3305*w166*w665*w667/w708 + d3325*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3335*w166*w665*w676/w708;
+    const double d3356 = (389.0/2000.0)*d3306*w166*w665*w667/w708 + d3326*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3336*w166*w665*w676/w708;
+    const double d3357 = d3037*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3053*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3145*w166*w665*w709/w708 + (389.0/2000.0)*d3307*w166*w665*w667/w708 + d3327*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3337*w166*w665*w676/w708;
+    const double d3358 = d3038*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3054*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3146*w166*w665*w709/w708 + (389.0/2000.0)*d3308*w166*w665*w667/w708 + d3328*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3338*w166*w665*w676/w708;
+    const double d3359 = d3039*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3055*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3147*w166*w665*w709/w708 + (389.0/2000.0)*d3309*w166*w665*w667/w708 + d3329*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3339*w166*w665*w676/w708;
+    const double d3360 = d3040*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3056*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3148*w166*w665*w709/w708 + (389.0/2000.0)*d3310*w166*w665*w667/w708 + d3330*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3340*w166*w665*w676/w708;
+    const double d3361 = d3041*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3057*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3149*w166*w665*w709/w708 + (389.0/2000.0)*d3311*w166*w665*w667/w708 + d3331*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3341*w166*w665*w676/w708;
+    const double d3362 = d3042*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3058*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3150*w166*w665*w709/w708 + (389.0/2000.0)*d3312*w166*w665*w667/w708 + d3332*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3342*w166*w665*w676/w708;
+    const double d3363 = d3043*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3059*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3151*w166*w665*w709/w708 + (389.0/2000.0)*d3313*w166*w665*w667/w708 + d3333*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3343*w166*w665*w676/w708;
+    const double w712 = w653*w694;
+    const double d3364 = d2916*w694 + d3209*w653;
+    const double d3365 = d2917*w694 + d3210*w653;
+    const double d3366 = d2918*w694 + d3211*w653;
+    const double d3367 = d2919*w694 + d3212*w653;
+    const double d3368 = d2920*w694 + d3213*w653;
+    const double d3369 = d2921*w694 + d3214*w653;
+    const double w713 = w128*w133;
+    const double w714 = w646*w694;
+    const double d3370 = d2884*w694 + d3209*w646;
+    const double d3371 = d2885*w694 + d3210*w646;
+    const double d3372 = d2886*w694 + d3211*w646;
+    const double d3373 = d2887*w694 + d3212*w646;
+    const double d3374 = d2888*w694 + d3213*w646;
+    const double d3375 = d2889*w694 + d3214*w646;
+    const double w715 = -x[16] + x[19];
+    const double w716 = -x[17] + x[20];
+    const double w717 = -x[18] + x[21];
+    const double w718 = sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3376 = -w715/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3377 = -w716/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3378 = -w717/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3379 = w715/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3380 = w716/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double d3381 = w717/sqrt((w715*w715) + (w716*w716) + (w717*w717));
+    const double w719 = (1.0/w718);
+    const double d3382 = -d3376/(w718*w718);
+    const double d3383 = -d3377/(w718*w718);
+    const double d3384 = -d3378/(w718*w718);
+    const double d3385 = -d3379/(w718*w718);
+    const double d3386 = -d3380/(w718*w718);
+    const double d3387 = -d3381/(w718*w718);
+    const double w720 = w717*w719;
+    const double d3388 = d3382*w717;
+    const double d3389 = d3383*w717;
+    const double d3390 = d3384*w717 - w719;
+    const double d3391 = d3385*w717;
+    const double d3392 = d3386*w717;
+    const double d3393 = d3387*w717 + w719;
+    const double w721 = e[0] + e[1]*(w112 + x[18]);
+    const double d3394 = -e[1];
+    const double d3395 = w112 + x[18];
+    const double w722 = w138*w721;
+    const double d3396 = d3394*w138;
+    const double d3397 = e[1]*w138;
+    const double d3398 = d3395*w138;
+    const double d3399 = d212*w721;
+    const double w723 = -w722 + x[28];
+    const double d3400 = -d3396;
+    const double d3401 = -d3397;
+    const double d3402 = -w138;
+    const double d3403 = -d3398;
+    const double d3404 = -d3399;
+    const double w724 = w715*w719;
+    const double d3405 = d3382*w715 - w719;
+    const double d3406 = d3383*w715;
+    const double d3407 = d3384*w715;
+    const double d3408 = d3385*w715 + w719;
+    const double d3409 = d3386*w715;
+    const double d3410 = d3387*w715;
+    const double w725 = w140*w721;
+    const double d3411 = d3394*w140;
+    const double d3412 = e[1]*w140;
+    const double d3413 = d3395*w140;
+    const double d3414 = d218*w721;
+    const double w726 = -w725 + x[29];
+    const double d3415 = -d3411;
+    const double d3416 = -d3412;
+    const double d3417 = -w140;
+    const double d3418 = -d3413;
+    const double d3419 = -d3414;
+    const double w727 = w716*w719;
+    const double d3420 = d3382*w716;
+    const double d3421 = d3383*w716 - w719;
+    const double d3422 = d3384*w716;
+    const double d3423 = d3385*w716;
+    const double d3424 = d3386*w716 + w719;
+    const double d3425 = d3387*w716;
+    const double w728 = w720*x[30] + w723*w724 + w726*w727;
+    const double d3426 = d3400*w724 + d3415*w727;
+    const double d3427 = d3388*x[30] + d3405*w723 + d3420*w726;
+    const double d3428 = d3389*x[30] + d3406*w723 + d3421*w726;
+    const double d3429 = d3390*x[30] + d3401*w724 + d3407*w723 + d3416*w727 + d3422*w726;
+    const double d3430 = d3391*x[30] + d3408*w723 + d3423*w726;
+    const double d3431 = d3392*x[30] + d3409*w723 + d3424*w726;
+    const double d3432 = d3393*x[30] + d3410*w723 + d3425*w726;
+    const double d3433 = d3402*w724 + d3417*w727;
+    const double d3434 = d3403*w724 + d3418*w727;
+    const double d3435 = d3404*w724 + d3419*w727;
+    const double w729 = w724*w728;
+    const double d3436 = d3426*w724;
+    const double d3437 = d3405*w728 + d3427*w724;
+    const double d3438 = d3406*w728 + d3428*w724;
+    const double d3439 = d3407*w728 + d3429*w724;
+    const double d3440 = d3408*w728 + d3430*w724;
+    const double d3441 = d3409*w728 + d3431*w724;
+    const double d3442 = d3410*w728 + d3432*w724;
+    const double d3443 = (w724*w724);
+    const double d3444 = w724*w727;
+    const double d3445 = w720*w724;
+    const double d3446 = d3433*w724;
+    const double d3447 = d3434*w724;
+    const double d3448 = d3435*w724;
+    const double w730 = w689 + w722;
+    const double w731 = -w729 - w730;
+    const double d3449 = -d3396 - d3436;
     const double d3450 = -d3437;
-    const double d3451 = -d3438 - w138;
-    const double d3452 = -d3390 - d3439;
-    const double d3453 = -d3391 - d3440;
-    const double w724 = w712*w720;
-    const double d3454 = d3418*w712;
-    const double d3455 = d3380*w720 + d3419*w712;
-    const double d3456 = d3381*w720 + d3420*w712;
-    const double d3457 = d3382*w720 + d3421*w712;
-    const double d3458 = d3383*w720 + d3422*w712;
-    const double d3459 = d3384*w720 + d3423*w712;
-    const double d3460 = d3385*w720 + d3424*w712;
-    const double d3461 = w712*w716;
-    const double d3462 = w712*w719;
-    const double d3463 = (w712*w712);
-    const double d3464 = d3425*w712;
-    const double d3465 = d3426*w712;
-    const double d3466 = d3427*w712;
-    const double w725 = -w724 + x[30];
-    const double d3467 = -d3454;
-    const double d3468 = -d3455;
-    const double d3469 = -d3456;
-    const double d3470 = -d3457;
-    const double d3471 = -d3458;
-    const double d3472 = -d3459;
-    const double d3473 = -d3460;
-    const double d3474 = -d3461;
+    const double d3451 = -d3438;
+    const double d3452 = -d3397 - d3439;
+    const double d3453 = -d3440;
+    const double d3454 = -d3441;
+    const double d3455 = -d3442;
+    const double d3456 = 1 - d3443;
+    const double d3457 = -d3444;
+    const double d3458 = -d3445;
+    const double d3459 = -d3446 - w138;
+    const double d3460 = -d3398 - d3447;
+    const double d3461 = -d3399 - d3448;
+    const double w732 = w720*w728;
+    const double d3462 = d3426*w720;
+    const double d3463 = d3388*w728 + d3427*w720;
+    const double d3464 = d3389*w728 + d3428*w720;
+    const double d3465 = d3390*w728 + d3429*w720;
+    const double d3466 = d3391*w728 + d3430*w720;
+    const double d3467 = d3392*w728 + d3431*w720;
+    const double d3468 = d3393*w728 + d3432*w720;
+    const double d3469 = w720*w724;
+    const double d3470 = w720*w727;
+    const double d3471 = (w720*w720);
+    const double d3472 = d3433*w720;
+    const double d3473 = d3434*w720;
+    const double d3474 = d3435*w720;
+    const double w733 = -w732 + x[30];
     const double d3475 = -d3462;
-    const double d3476 = 1 - d3463;
+    const double d3476 = -d3463;
     const double d3477 = -d3464;
     const double d3478 = -d3465;
     const double d3479 = -d3466;
-    const double w726 = w719*w720;
-    const double d3480 = d3418*w719;
-    const double d3481 = d3412*w720 + d3419*w719;
-    const double d3482 = d3413*w720 + d3420*w719;
-    const double d3483 = d3414*w720 + d3421*w719;
-    const double d3484 = d3415*w720 + d3422*w719;
-    const double d3485 = d3416*w720 + d3423*w719;
-    const double d3486 = d3417*w720 + d3424*w719;
-    const double d3487 = w716*w719;
-    const double d3488 = (w719*w719);
-    const double d3489 = w712*w719;
-    const double d3490 = d3425*w719;
-    const double d3491 = d3426*w719;
-    const double d3492 = d3427*w719;
-    const double w727 = w679 + w717;
-    const double w728 = -w726 - w727;
-    const double d3493 = -d3403 - d3480;
-    const double d3494 = -d3481;
-    const double d3495 = -d3482;
-    const double d3496 = -d3404 - d3483;
-    const double d3497 = -d3484;
-    const double d3498 = -d3485;
-    const double d3499 = -d3486;
-    const double d3500 = -d3487;
-    const double d3501 = 1 - d3488;
+    const double d3480 = -d3467;
+    const double d3481 = -d3468;
+    const double d3482 = -d3469;
+    const double d3483 = -d3470;
+    const double d3484 = 1 - d3471;
+    const double d3485 = -d3472;
+    const double d3486 = -d3473;
+    const double d3487 = -d3474;
+    const double w734 = w727*w728;
+    const double d3488 = d3426*w727;
+    const double d3489 = d3420*w728 + d3427*w727;
+    const double d3490 = d3421*w728 + d3428*w727;
+    const double d3491 = d3422*w728 + d3429*w727;
+    const double d3492 = d3423*w728 + d3430*w727;
+    const double d3493 = d3424*w728 + d3431*w727;
+    const double d3494 = d3425*w728 + d3432*w727;
+    const double d3495 = w724*w727;
+    const double d3496 = (w727*w727);
+    const double d3497 = w720*w727;
+    const double d3498 = d3433*w727;
+    const double d3499 = d3434*w727;
+    const double d3500 = d3435*w727;
+    const double w735 = w687 + w725;
+    const double w736 = -w734 - w735;
+    const double d3501 = -d3411 - d3488;
     const double d3502 = -d3489;
-    const double d3503 = -d3490 - w140;
-    const double d3504 = -d3405 - d3491;
-    const double d3505 = -d3406 - d3492;
-    const double w729 = w145 + (w723*w723) + (w725*w725) + (w728*w728);
-    const double d3506 = 2*d3441*w723 + 2*d3467*w725 + 2*d3493*w728;
-    const double d3507 = 2*d3442*w723 + 2*d3468*w725 + 2*d3494*w728;
-    const double d3508 = 2*d3443*w723 + 2*d3469*w725 + 2*d3495*w728;
-    const double d3509 = 2*d3444*w723 + 2*d3470*w725 + 2*d3496*w728;
-    const double d3510 = 2*d3445*w723 + 2*d3471*w725 + 2*d3497*w728;
-    const double d3511 = 2*d3446*w723 + 2*d3472*w725 + 2*d3498*w728;
-    const double d3512 = 2*d3447*w723 + 2*d3473*w725 + 2*d3499*w728;
-    const double d3513 = 2*d3448*w723 + 2*d3474*w725 + 2*d3500*w728;
-    const double d3514 = 2*d3449*w723 + 2*d3475*w725 + 2*d3501*w728;
-    const double d3515 = 2*d3450*w723 + 2*d3476*w725 + 2*d3502*w728;
-    const double d3516 = 2*d3451*w723 + 2*d3477*w725 + 2*d3503*w728;
-    const double d3517 = 2*d3452*w723 + 2*d3478*w725 + 2*d3504*w728;
-    const double d3518 = 2*d3453*w723 + 2*d3479*w725 + 2*d3505*w728;
-    const double w730 = sqrt(w729);
-    const double d3519 = (1.0/2.0)*d3506/sqrt(w729);
-    const double d3520 = (1.0/2.0)*d3507/sqrt(w729);
-    const double d3521 = (1.0/2.0)*d3508/sqrt(w729);
-    const double d3522 = (1.0/2.0)*d3509/sqrt(w729);
-    const double d3523 = (1.0/2.0)*d3510/sqrt(w729);
-    const double d3524 = (1.0/2.0)*d3511/sqrt(w729);
-    const double d3525 = (1.0/2.0)*d3512/sqrt(w729);
-    const double d3526 = (1.0/2.0)*d3513/sqrt(w729);
-    const double d3527 = (1.0/2.0)*d3514/sqrt(w729);
-    const double d3528 = (1.0/2.0)*d3515/sqrt(w729);
-    const double d3529 = (1.0/2.0)*d3516/sqrt(w729);
-    const double d3530 = (1.0/2.0)*d3517/sqrt(w729);
-    const double d3531 = (1.0/2.0)*d3518/sqrt(w729);
-    const double w731 = w145 + (w715*w715) + (w718*w718) + (x[30]*x[30]);
-    const double d3532 = 2*d3392*w715 + 2*d3407*w718;
-    const double d3533 = 2*d3393*w715 + 2*d3408*w718;
-    const double d3534 = 2*w715;
-    const double d3535 = 2*w718;
-    const double d3536 = 2*x[30];
-    const double d3537 = 2*d3394*w715 + 2*d3409*w718;
-    const double d3538 = 2*d3395*w715 + 2*d3410*w718;
-    const double d3539 = 2*d3396*w715 + 2*d3411*w718;
-    const double w732 = (1.0/w731);
-    const double d3540 = -d3532/(w731*w731);
-    const double d3541 = -d3533/(w731*w731);
-    const double d3542 = -d3534/(w731*w731);
-    const double d3543 = -d3535/(w731*w731);
-    const double d3544 = -d3536/(w731*w731);
-    const double d3545 = -d3537/(w731*w731);
-    const double d3546 = -d3538/(w731*w731);
-    const double d3547 = -d3539/(w731*w731);
-    const double w733 = pow(w731, -1.0/2.0);
-    const double d3548 = -1.0/2.0*d3532/pow(w731, 3.0/2.0);
-    const double d3549 = -1.0/2.0*d3533/pow(w731, 3.0/2.0);
-    const double d3550 = -1.0/2.0*d3534/pow(w731, 3.0/2.0);
-    const double d3551 = -1.0/2.0*d3535/pow(w731, 3.0/2.0);
-    const double d3552 = -1.0/2.0*d3536/pow(w731, 3.0/2.0);
-    const double d3553 = -1.0/2.0*d3537/pow(w731, 3.0/2.0);
-    const double d3554 = -1.0/2.0*d3538/pow(w731, 3.0/2.0);
-    const double d3555 = -1.0/2.0*d3539/pow(w731, 3.0/2.0);
-    const double w734 = w145 + (w720*w720);
-    const double d3556 = 2*d3418*w720;
-    const double d3557 = 2*d3419*w720;
-    const double d3558 = 2*d3420*w720;
-    const double d3559 = 2*d3421*w720;
-    const double d3560 = 2*d3422*w720;
-    const double d3561 = 2*d3423*w720;
-    const double d3562 = 2*d3424*w720;
-    const double d3563 = 2*w716*w720;
-    const double d3564 = 2*w719*w720;
-    const double d3565 = 2*w712*w720;
-    const double d3566 = 2*d3425*w720;
-    const double d3567 = 2*d3426*w720;
-    const double d3568 = 2*d3427*w720;
-    const double w735 = sqrt(w734);
-    const double d3569 = (1.0/2.0)*d3556/sqrt(w734);
-    const double d3570 = (1.0/2.0)*d3557/sqrt(w734);
-    const double d3571 = (1.0/2.0)*d3558/sqrt(w734);
-    const double d3572 = (1.0/2.0)*d3559/sqrt(w734);
-    const double d3573 = (1.0/2.0)*d3560/sqrt(w734);
-    const double d3574 = (1.0/2.0)*d3561/sqrt(w734);
-    const double d3575 = (1.0/2.0)*d3562/sqrt(w734);
-    const double d3576 = (1.0/2.0)*d3563/sqrt(w734);
-    const double d3577 = (1.0/2.0)*d3564/sqrt(w734);
-    const double d3578 = (1.0/2.0)*d3565/sqrt(w734);
-    const double d3579 = (1.0/2.0)*d3566/sqrt(w734);
-    const double d3580 = (1.0/2.0)*d3567/sqrt(w734);
-    const double d3581 = (1.0/2.0)*d3568/sqrt(w734);
-    const double w736 = (1.0/10.0)*w733;
-    const double d3582 = (1.0/10.0)*d3548;
-    const double d3583 = (1.0/10.0)*d3549;
-    const double d3584 = (1.0/10.0)*d3550;
-    const double d3585 = (1.0/10.0)*d3551;
-    const double d3586 = (1.0/10.0)*d3552;
-    const double d3587 = (1.0/10.0)*d3553;
-    const double d3588 = (1.0/10.0)*d3554;
-    const double d3589 = (1.0/10.0)*d3555;
-    const double w737 = (2.0/5.0)*w732;
-    const double d3590 = (2.0/5.0)*d3540;
-    const double d3591 = (2.0/5.0)*d3541;
-    const double d3592 = (2.0/5.0)*d3542;
-    const double d3593 = (2.0/5.0)*d3543;
-    const double d3594 = (2.0/5.0)*d3544;
-    const double d3595 = (2.0/5.0)*d3545;
-    const double d3596 = (2.0/5.0)*d3546;
-    const double d3597 = (2.0/5.0)*d3547;
-    const double w738 = (11.0/500.0)*w732;
-    const double d3598 = (11.0/500.0)*d3540;
-    const double d3599 = (11.0/500.0)*d3541;
-    const double d3600 = (11.0/500.0)*d3542;
-    const double d3601 = (11.0/500.0)*d3543;
-    const double d3602 = (11.0/500.0)*d3544;
-    const double d3603 = (11.0/500.0)*d3545;
-    const double d3604 = (11.0/500.0)*d3546;
-    const double d3605 = (11.0/500.0)*d3547;
-    const double w739 = w730*w735;
-    const double d3606 = d3519*w735 + d3569*w730;
-    const double d3607 = d3520*w735 + d3570*w730;
-    const double d3608 = d3521*w735 + d3571*w730;
-    const double d3609 = d3522*w735 + d3572*w730;
-    const double d3610 = d3523*w735 + d3573*w730;
-    const double d3611 = d3524*w735 + d3574*w730;
-    const double d3612 = d3525*w735 + d3575*w730;
-    const double d3613 = d3526*w735 + d3576*w730;
-    const double d3614 = d3527*w735 + d3577*w730;
-    const double d3615 = d3528*w735 + d3578*w730;
-    const double d3616 = d3529*w735 + d3579*w730;
-    const double d3617 = d3530*w735 + d3580*w730;
-    const double d3618 = d3531*w735 + d3581*w730;
-    const double w740 = w155*w731;
-    const double d3619 = d3532*w155;
-    const double d3620 = d3533*w155;
-    const double d3621 = d3534*w155;
-    const double d3622 = d3535*w155;
-    const double d3623 = d3536*w155;
-    const double d3624 = d3537*w155;
-    const double d3625 = d3538*w155;
-    const double d3626 = d3539*w155;
-    const double w741 = w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3627 = (2.0/5.0)*d3506*w732*w740/w730 + d3519*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3540*w729*w740/w730 + (1.0/10.0)*d3548*w740 - d3556*w737*w740/w730 - d3569*w736*w740/w730 - d3582*w735*w740/w730 - d3590*w734*w740/w730 - d3598*w739*w740/w730 - d3606*w738*w740/w730 + d3619*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3628 = (2.0/5.0)*d3507*w732*w740/w730 + d3520*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) - d3557*w737*w740/w730 - d3570*w736*w740/w730 - d3607*w738*w740/w730;
-    const double d3629 = (2.0/5.0)*d3508*w732*w740/w730 + d3521*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) - d3558*w737*w740/w730 - d3571*w736*w740/w730 - d3608*w738*w740/w730;
-    const double d3630 = (2.0/5.0)*d3509*w732*w740/w730 + d3522*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3541*w729*w740/w730 + (1.0/10.0)*d3549*w740 - d3559*w737*w740/w730 - d3572*w736*w740/w730 - d3583*w735*w740/w730 - d3591*w734*w740/w730 - d3599*w739*w740/w730 - d3609*w738*w740/w730 + d3620*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3631 = (2.0/5.0)*d3510*w732*w740/w730 + d3523*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) - d3560*w737*w740/w730 - d3573*w736*w740/w730 - d3610*w738*w740/w730;
-    const double d3632 = (2.0/5.0)*d3511*w732*w740/w730 + d3524*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) - d3561*w737*w740/w730 - d3574*w736*w740/w730 - d3611*w738*w740/w730;
-    const double d3633 = (2.0/5.0)*d3512*w732*w740/w730 + d3525*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) - d3562*w737*w740/w730 - d3575*w736*w740/w730 - d3612*w738*w740/w730;
-    const double d3634 = (2.0/5.0)*d3513*w732*w740/w730 + d3526*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3542*w729*w740/w730 + (1.0/10.0)*d3550*w740 - d3563*w737*w740/w730 - d3576*w736*w740/w730 - d3584*w735*w740/w730 - d3592*w734*w740/w730 - d3600*w739*w740/w730 - d3613*w738*w740/w730 + d3621*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3635 = (2.0/5.0)*d3514*w732*w740/w730 + d3527*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3543*w729*w740/w730 + (1.0/10.0)*d3551*w740 - d3564*w737*w740/w730 - d3577*w736*w740/w730 - d3585*w735*w740/w730 - d3593*w734*w740/w730 - d3601*w739*w740/w730 - d3614*w738*w740/w730 + d3622*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3636 = (2.0/5.0)*d3515*w732*w740/w730 + d3528*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3544*w729*w740/w730 + (1.0/10.0)*d3552*w740 - d3565*w737*w740/w730 - d3578*w736*w740/w730 - d3586*w735*w740/w730 - d3594*w734*w740/w730 - d3602*w739*w740/w730 - d3615*w738*w740/w730 + d3623*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3637 = (2.0/5.0)*d3516*w732*w740/w730 + d3529*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3545*w729*w740/w730 + (1.0/10.0)*d3553*w740 - d3566*w737*w740/w730 - d3579*w736*w740/w730 - d3587*w735*w740/w730 - d3595*w734*w740/w730 - d3603*w739*w740/w730 - d3616*w738*w740/w730 + d3624*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3638 = (2.0/5.0)*d3517*w732*w740/w730 + d3530*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3546*w729*w740/w730 + (1.0/10.0)*d3554*w740 - d3567*w737*w740/w730 - d3580*w736*w740/w730 - d3588*w735*w740/w730 - d3596*w734*w740/w730 - d3604*w739*w740/w730 - d3617*w738*w740/w730 + d3625*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double d3639 = (2.0/5.0)*d3518*w732*w740/w730 + d3531*((1.0/10.0)*w733*w740/w730 - w740*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/(w730*w730)) + (2.0/5.0)*d3547*w729*w740/w730 + (1.0/10.0)*d3555*w740 - d3568*w737*w740/w730 - d3581*w736*w740/w730 - d3589*w735*w740/w730 - d3597*w734*w740/w730 - d3605*w739*w740/w730 - d3618*w738*w740/w730 + d3626*((2.0/5.0)*w729*w732 + (1.0/10.0)*w730*w733 - w734*w737 - w735*w736 - w738*w739 + 1.0/2.0)/w730;
-    const double w742 = (681.0/5000.0)*w732;
-    const double d3640 = (681.0/5000.0)*d3540;
-    const double d3641 = (681.0/5000.0)*d3541;
-    const double d3642 = (681.0/5000.0)*d3542;
-    const double d3643 = (681.0/5000.0)*d3543;
-    const double d3644 = (681.0/5000.0)*d3544;
-    const double d3645 = (681.0/5000.0)*d3545;
-    const double d3646 = (681.0/5000.0)*d3546;
-    const double d3647 = (681.0/5000.0)*d3547;
-    const double w743 = M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735;
-    const double d3648 = (389.0/2000.0)*M_PI*d3519*w733*w740/w735 + M_PI*d3548*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3569*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3606*w740*w742/w735 + M_PI*d3619*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3640*w739*w740/w735;
-    const double d3649 = (389.0/2000.0)*M_PI*d3520*w733*w740/w735 + d3570*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3607*w740*w742/w735;
-    const double d3650 = (389.0/2000.0)*M_PI*d3521*w733*w740/w735 + d3571*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3608*w740*w742/w735;
-    const double d3651 = (389.0/2000.0)*M_PI*d3522*w733*w740/w735 + M_PI*d3549*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3572*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3609*w740*w742/w735 + M_PI*d3620*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3641*w739*w740/w735;
-    const double d3652 = (389.0/2000.0)*M_PI*d3523*w733*w740/w735 + d3573*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3610*w740*w742/w735;
-    const double d3653 = (389.0/2000.0)*M_PI*d3524*w733*w740/w735 + d3574*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3611*w740*w742/w735;
-    const double d3654 = (389.0/2000.0)*M_PI*d3525*w733*w740/w735 + d3575*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3612*w740*w742/w735;
-    const double d3655 = (389.0/2000.0)*M_PI*d3526*w733*w740/w735 + M_PI*d3550*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3576*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3613*w740*w742/w735 + M_PI*d3621*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3642*w739*w740/w735;
-    const double d3656 = (389.0/2000.0)*M_PI*d3527*w733*w740/w735 + M_PI*d3551*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3577*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3614*w740*w742/w735 + M_PI*d3622*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3643*w739*w740/w735;
-    const double d3657 = (389.0/2000.0)*M_PI*d3528*w733*w740/w735 + M_PI*d3552*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3578*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3615*w740*w742/w735 + M_PI*d3623*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3644*w739*w740/w735;
-    const double d3658 = (389.0/2000.0)*M_PI*d3529*w733*w740/w735 + M_PI*d3553*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3579*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3616*w740*w742/w735 + M_PI*d3624*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3645*w739*w740/w735;
-    const double d3659 = (389.0/2000.0)*M_PI*d3530*w733*w740/w735 + M_PI*d3554*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3580*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3617*w740*w742/w735 + M_PI*d3625*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3646*w739*w740/w735;
-    const double d3660 = (389.0/2000.0)*M_PI*d3531*w733*w740/w735 + M_PI*d3555*w740*((389.0/2000.0)*w730 + (203.0/1000.0)*w735)/w735 + d3581*((203.0/1000.0)*M_PI*w733*w740/w735 - M_PI*w740*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/(w735*w735)) - M_PI*d3618*w740*w742/w735 + M_PI*d3626*((389.0/2000.0)*w730*w733 + (203.0/1000.0)*w733*w735 - w739*w742 - 389.0/2000.0)/w735 - M_PI*d3647*w739*w740/w735;
-    const double w744 = -w104*w682 - w683;
-    const double d3661 = -d3181;
-    const double d3662 = -d3182;
-    const double d3663 = -d3183;
-    const double d3664 = -d3184;
-    const double d3665 = -d3185;
-    const double d3666 = -d3186;
-    const double d3667 = -d3187 + w104;
-    const double d3668 = -d3188;
+    const double d3503 = -d3490;
+    const double d3504 = -d3412 - d3491;
+    const double d3505 = -d3492;
+    const double d3506 = -d3493;
+    const double d3507 = -d3494;
+    const double d3508 = -d3495;
+    const double d3509 = 1 - d3496;
+    const double d3510 = -d3497;
+    const double d3511 = -d3498 - w140;
+    const double d3512 = -d3413 - d3499;
+    const double d3513 = -d3414 - d3500;
+    const double w737 = w145 + (w731*w731) + (w733*w733) + (w736*w736);
+    const double d3514 = 2*d3449*w731 + 2*d3475*w733 + 2*d3501*w736;
+    const double d3515 = 2*d3450*w731 + 2*d3476*w733 + 2*d3502*w736;
+    const double d3516 = 2*d3451*w731 + 2*d3477*w733 + 2*d3503*w736;
+    const double d3517 = 2*d3452*w731 + 2*d3478*w733 + 2*d3504*w736;
+    const double d3518 = 2*d3453*w731 + 2*d3479*w733 + 2*d3505*w736;
+    const double d3519 = 2*d3454*w731 + 2*d3480*w733 + 2*d3506*w736;
+    const double d3520 = 2*d3455*w731 + 2*d3481*w733 + 2*d3507*w736;
+    const double d3521 = 2*d3456*w731 + 2*d3482*w733 + 2*d3508*w736;
+    const double d3522 = 2*d3457*w731 + 2*d3483*w733 + 2*d3509*w736;
+    const double d3523 = 2*d3458*w731 + 2*d3484*w733 + 2*d3510*w736;
+    const double d3524 = 2*d3459*w731 + 2*d3485*w733 + 2*d3511*w736;
+    const double d3525 = 2*d3460*w731 + 2*d3486*w733 + 2*d3512*w736;
+    const double d3526 = 2*d3461*w731 + 2*d3487*w733 + 2*d3513*w736;
+    const double w738 = sqrt(w737);
+    const double d3527 = (1.0/2.0)*d3514/sqrt(w737);
+    const double d3528 = (1.0/2.0)*d3515/sqrt(w737);
+    const double d3529 = (1.0/2.0)*d3516/sqrt(w737);
+    const double d3530 = (1.0/2.0)*d3517/sqrt(w737);
+    const double d3531 = (1.0/2.0)*d3518/sqrt(w737);
+    const double d3532 = (1.0/2.0)*d3519/sqrt(w737);
+    const double d3533 = (1.0/2.0)*d3520/sqrt(w737);
+    const double d3534 = (1.0/2.0)*d3521/sqrt(w737);
+    const double d3535 = (1.0/2.0)*d3522/sqrt(w737);
+    const double d3536 = (1.0/2.0)*d3523/sqrt(w737);
+    const double d3537 = (1.0/2.0)*d3524/sqrt(w737);
+    const double d3538 = (1.0/2.0)*d3525/sqrt(w737);
+    const double d3539 = (1.0/2.0)*d3526/sqrt(w737);
+    const double w739 = w145 + (w723*w723) + (w726*w726) + (x[30]*x[30]);
+    const double d3540 = 2*d3400*w723 + 2*d3415*w726;
+    const double d3541 = 2*d3401*w723 + 2*d3416*w726;
+    const double d3542 = 2*w723;
+    const double d3543 = 2*w726;
+    const double d3544 = 2*x[30];
+    const double d3545 = 2*d3402*w723 + 2*d3417*w726;
+    const double d3546 = 2*d3403*w723 + 2*d3418*w726;
+    const double d3547 = 2*d3404*w723 + 2*d3419*w726;
+    const double w740 = (1.0/w739);
+    const double d3548 = -d3540/(w739*w739);
+    const double d3549 = -d3541/(w739*w739);
+    const double d3550 = -d3542/(w739*w739);
+    const double d3551 = -d3543/(w739*w739);
+    const double d3552 = -d3544/(w739*w739);
+    const double d3553 = -d3545/(w739*w739);
+    const double d3554 = -d3546/(w739*w739);
+    const double d3555 = -d3547/(w739*w739);
+    const double w741 = pow(w739, -1.0/2.0);
+    const double d3556 = -1.0/2.0*d3540/pow(w739, 3.0/2.0);
+    const double d3557 = -1.0/2.0*d3541/pow(w739, 3.0/2.0);
+    const double d3558 = -1.0/2.0*d3542/pow(w739, 3.0/2.0);
+    const double d3559 = -1.0/2.0*d3543/pow(w739, 3.0/2.0);
+    const double d3560 = -1.0/2.0*d3544/pow(w739, 3.0/2.0);
+    const double d3561 = -1.0/2.0*d3545/pow(w739, 3.0/2.0);
+    const double d3562 = -1.0/2.0*d3546/pow(w739, 3.0/2.0);
+    const double d3563 = -1.0/2.0*d3547/pow(w739, 3.0/2.0);
+    const double w742 = w145 + (w728*w728);
+    const double d3564 = 2*d3426*w728;
+    const double d3565 = 2*d3427*w728;
+    const double d3566 = 2*d3428*w728;
+    const double d3567 = 2*d3429*w728;
+    const double d3568 = 2*d3430*w728;
+    const double d3569 = 2*d3431*w728;
+    const double d3570 = 2*d3432*w728;
+    const double d3571 = 2*w724*w728;
+    const double d3572 = 2*w727*w728;
+    const double d3573 = 2*w720*w728;
+    const double d3574 = 2*d3433*w728;
+    const double d3575 = 2*d3434*w728;
+    const double d3576 = 2*d3435*w728;
+    const double w743 = sqrt(w742);
+    const double d3577 = (1.0/2.0)*d3564/sqrt(w742);
+    const double d3578 = (1.0/2.0)*d3565/sqrt(w742);
+    const double d3579 = (1.0/2.0)*d3566/sqrt(w742);
+    const double d3580 = (1.0/2.0)*d3567/sqrt(w742);
+    const double d3581 = (1.0/2.0)*d3568/sqrt(w742);
+    const double d3582 = (1.0/2.0)*d3569/sqrt(w742);
+    const double d3583 = (1.0/2.0)*d3570/sqrt(w742);
+    const double d3584 = (1.0/2.0)*d3571/sqrt(w742);
+    const double d3585 = (1.0/2.0)*d3572/sqrt(w742);
+    const double d3586 = (1.0/2.0)*d3573/sqrt(w742);
+    const double d3587 = (1.0/2.0)*d3574/sqrt(w742);
+    const double d3588 = (1.0/2.0)*d3575/sqrt(w742);
+    const double d3589 = (1.0/2.0)*d3576/sqrt(w742);
+    const double w744 = (1.0/10.0)*w741;
+    const double d3590 = (1.0/10.0)*d3556;
+    const double d3591 = (1.0/10.0)*d3557;
+    const double d3592 = (1.0/10.0)*d3558;
+    const double d3593 = (1.0/10.0)*d3559;
+    const double d3594 = (1.0/10.0)*d3560;
+    const double d3595 = (1.0/10.0)*d3561;
+    const double d3596 = (1.0/10.0)*d3562;
+    const double d3597 = (1.0/10.0)*d3563;
+    const double w745 = (2.0/5.0)*w740;
+    const double d3598 = (2.0/5.0)*d3548;
+    const double d3599 = (2.0/5.0)*d3549;
+    const double d3600 = (2.0/5.0)*d3550;
+    const double d3601 = (2.0/5.0)*d3551;
+    const double d3602 = (2.0/5.0)*d3552;
+    const double d3603 = (2.0/5.0)*d3553;
+    const double d3604 = (2.0/5.0)*d3554;
+    const double d3605 = (2.0/5.0)*d3555;
+    const double w746 = (11.0/500.0)*w740;
+    const double d3606 = (11.0/500.0)*d3548;
+    const double d3607 = (11.0/500.0)*d3549;
+    const double d3608 = (11.0/500.0)*d3550;
+    const double d3609 = (11.0/500.0)*d3551;
+    const double d3610 = (11.0/500.0)*d3552;
+    const double d3611 = (11.0/500.0)*d3553;
+    const double d3612 = (11.0/500.0)*d3554;
+    const double d3613 = (11.0/500.0)*d3555;
+    const double w747 = w738*w743;
+    const double d3614 = d3527*w743 + d3577*w738;
+    const double d3615 = d3528*w743 + d3578*w738;
+    const double d3616 = d3529*w743 + d3579*w738;
+    const double d3617 = d3530*w743 + d3580*w738;
+    const double d3618 = d3531*w743 + d3581*w738;
+    const double d3619 = d3532*w743 + d3582*w738;
+    const double d3620 = d3533*w743 + d3583*w738;
+    const double d3621 = d3534*w743 + d3584*w738;
+    const double d3622 = d3535*w743 + d3585*w738;
+    const double d3623 = d3536*w743 + d3586*w738;
+    const double d3624 = d3537*w743 + d3587*w738;
+    const double d3625 = d3538*w743 + d3588*w738;
+    const double d3626 = d3539*w743 + d3589*w738;
+    const double w748 = w155*w739;
+    const double d3627 = d3540*w155;
+    const double d3628 = d3541*w155;
+    const double d3629 = d3542*w155;
+    const double d3630 = d3543*w155;
+    const double d3631 = d3544*w155;
+    const double d3632 = d3545*w155;
+    const double d3633 = d3546*w155;
+    const double d3634 = d3547*w155;
+    const double w749 = w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3635 = (2.0/5.0)*d3514*w740*w748/w738 + d3527*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3548*w737*w748/w738 + (1.0/10.0)*d3556*w748 - d3564*w745*w748/w738 - d3577*w744*w748/w738 - d3590*w743*w748/w738 - d3598*w742*w748/w738 - d3606*w747*w748/w738 - d3614*w746*w748/w738 + d3627*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3636 = (2.0/5.0)*d3515*w740*w748/w738 + d3528*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3565*w745*w748/w738 - d3578*w744*w748/w738 - d3615*w746*w748/w738;
+    const double d3637 = (2.0/5.0)*d3516*w740*w748/w738 + d3529*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3566*w745*w748/w738 - d3579*w744*w748/w738 - d3616*w746*w748/w738;
+    const double d3638 = (2.0/5.0)*d3517*w740*w748/w738 + d3530*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3549*w737*w748/w738 + (1.0/10.0)*d3557*w748 - d3567*w745*w748/w738 - d3580*w744*w748/w738 - d3591*w743*w748/w738 - d3599*w742*w748/w738 - d3607*w747*w748/w738 - d3617*w746*w748/w738 + d3628*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3639 = (2.0/5.0)*d3518*w740*w748/w738 + d3531*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3568*w745*w748/w738 - d3581*w744*w748/w738 - d3618*w746*w748/w738;
+    const double d3640 = (2.0/5.0)*d3519*w740*w748/w738 + d3532*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3569*w745*w748/w738 - d3582*w744*w748/w738 - d3619*w746*w748/w738;
+    const double d3641 = (2.0/5.0)*d3520*w740*w748/w738 + d3533*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3570*w745*w748/w738 - d3583*w744*w748/w738 - d3620*w746*w748/w738;
+    const double d3642 = (2.0/5.0)*d3521*w740*w748/w738 + d3534*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3550*w737*w748/w738 + (1.0/10.0)*d3558*w748 - d3571*w745*w748/w738 - d3584*w744*w748/w738 - d3592*w743*w748/w738 - d3600*w742*w748/w738 - d3608*w747*w748/w738 - d3621*w746*w748/w738 + d3629*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3643 = (2.0/5.0)*d3522*w740*w748/w738 + d3535*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3551*w737*w748/w738 + (1.0/10.0)*d3559*w748 - d3572*w745*w748/w738 - d3585*w744*w748/w738 - d3593*w743*w748/w738 - d3601*w742*w748/w738 - d3609*w747*w748/w738 - d3622*w746*w748/w738 + d3630*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3644 = (2.0/5.0)*d3523*w740*w748/w738 + d3536*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3552*w737*w748/w738 + (1.0/10.0)*d3560*w748 - d3573*w745*w748/w738 - d3586*w744*w748/w738 - d3594*w743*w748/w738 - d3602*w742*w748/w738 - d3610*w747*w748/w738 - d3623*w746*w748/w738 + d3631*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3645 = (2.0/5.0)*d3524*w740*w748/w738 + d3537*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3553*w737*w748/w738 + (1.0/10.0)*d3561*w748 - d3574*w745*w748/w738 - d3587*w744*w748/w738 - d3595*w743*w748/w738 - d3603*w742*w748/w738 - d3611*w747*w748/w738 - d3624*w746*w748/w738 + d3632*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3646 = (2.0/5.0)*d3525*w740*w748/w738 + d3538*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3554*w737*w748/w738 + (1.0/10.0)*d3562*w748 - d3575*w745*w748/w738 - d3588*w744*w748/w738 - d3596*w743*w748/w738 - d3604*w742*w748/w738 - d3612*w747*w748/w738 - d3625*w746*w748/w738 + d3633*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double d3647 = (2.0/5.0)*d3526*w740*w748/w738 + d3539*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3555*w737*w748/w738 + (1.0/10.0)*d3563*w748 - d3576*w745*w748/w738 - d3589*w744*w748/w738 - d3597*w743*w748/w738 - d3605*w742*w748/w738 - d3613*w747*w748/w738 - d3626*w746*w748/w738 + d3634*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
+    const double w750 = (681.0/5000.0)*w740;
+    const double d3648 = (681.0/5000.0)*d3548;
+    const double d3649 = (681.0/5000.0)*d3549;
+    const double d3650 = (681.0/5000.0)*d3550;
+    const double d3651 = (681.0/5000.0)*d3551;
+    const double d3652 = (681.0/5000.0)*d3552;
+    const double d3653 = (681.0/5000.0)*d3553;
+    const double d3654 = (681.0/5000.0)*d3554;
+    const double d3655 = (681.0/5000.0)*d3555;
+    const double w751 = M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743;
+    const double d3656 = (389.0/2000.0)*M_PI*d3527*w741*w748/w743 + M_PI*d3556*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3577*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3614*w748*w750/w743 + M_PI*d3627*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3648*w747*w748/w743;
+    const double d3657 = (389.0/2000.0)*M_PI*d3528*w741*w748/w743 + d3578*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3615*w748*w750/w743;
+    const double d3658 = (389.0/2000.0)*M_PI*d3529*w741*w748/w743 + d3579*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3616*w748*w750/w743;
+    const double d3659 = (389.0/2000.0)*M_PI*d3530*w741*w748/w743 + M_PI*d3557*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3580*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3617*w748*w750/w743 + M_PI*d3628*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3649*w747*w748/w743;
+    const double d3660 = (389.0/2000.0)*M_PI*d3531*w741*w748/w743 + d3581*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3618*w748*w750/w743;
+    const double d3661 = (389.0/2000.0)*M_PI*d3532*w741*w748/w743 + d3582*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3619*w748*w750/w743;
+    const double d3662 = (389.0/2000.0)*M_PI*d3533*w741*w748/w743 + d3583*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3620*w748*w750/w743;
+    const double d3663 = (389.0/2000.0)*M_PI*d3534*w741*w748/w743 + M_PI*d3558*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3584*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3621*w748*w750/w743 + M_PI*d3629*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3650*w747*w748/w743;
+    const double d3664 = (389.0/2000.0)*M_PI*d3535*w741*w748/w743 + M_PI*d3559*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3585*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3622*w748*w750/w743 + M_PI*d3630*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3651*w747*w748/w743;
+    const double d3665 = (389.0/2000.0)*M_PI*d3536*w741*w748/w743 + M_PI*d3560*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3586*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3623*w748*w750/w743 + M_PI*d3631*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3652*w747*w748/w743;
+    const double d3666 = (389.0/2000.0)*M_PI*d3537*w741*w748/w743 + M_PI*d3561*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3587*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3624*w748*w750/w743 + M_PI*d3632*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3653*w747*w748/w743;
+    const double d3667 = (389.0/2000.0)*M_PI*d3538*w741*w748/w743 + M_PI*d3562*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3588*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3625*w748*w750/w743 + M_PI*d3633*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3654*w747*w748/w743;
+    const double d3668 = (389.0/2000.0)*M_PI*d3539*w741*w748/w743 + M_PI*d3563*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3589*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3626*w748*w750/w743 + M_PI*d3634*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3655*w747*w748/w743;
+    const double w752 = -w104*w690 - w691;
     const double d3669 = -d3189;
-    const double d3670 = -d3190 - w104;
+    const double d3670 = -d3190;
     const double d3671 = -d3191;
     const double d3672 = -d3192;
-    const double w745 = -x[32];
-    const double w746 = -w745 - x[29];
-    const double w747 = -x[31];
-    const double w748 = -w747 - x[28];
-    const double w749 = w125*(w712*(-x[30] + x[33]) + w716*w748 + w719*w746);
-    const double d3673 = d3380*w125*(-x[30] + x[33]) + d3397*w125*w748 + d3412*w125*w746;
-    const double d3674 = d3381*w125*(-x[30] + x[33]) + d3398*w125*w748 + d3413*w125*w746;
-    const double d3675 = d3382*w125*(-x[30] + x[33]) + d3399*w125*w748 + d3414*w125*w746;
-    const double d3676 = d3383*w125*(-x[30] + x[33]) + d3400*w125*w748 + d3415*w125*w746;
-    const double d3677 = d3384*w125*(-x[30] + x[33]) + d3401*w125*w748 + d3416*w125*w746;
-    const double d3678 = d3385*w125*(-x[30] + x[33]) + d3402*w125*w748 + d3417*w125*w746;
-    const double d3679 = -w125*w716;
-    const double d3680 = -w125*w719;
-    const double d3681 = -w125*w712;
-    const double d3682 = w125*w716;
-    const double d3683 = w125*w719;
-    const double d3684 = w125*w712;
-    const double w750 = w104*w746 + w749;
-    const double d3685 = d3680 - w104;
-    const double d3686 = d3683 + w104;
-    const double w751 = w128 - w710;
-    const double d3687 = -d3368;
-    const double d3688 = -d3369;
-    const double d3689 = -d3370;
-    const double d3690 = -d3371;
-    const double d3691 = -d3372;
-    const double d3692 = -d3373;
-    const double w752 = ((w751 < 0) ? (
-   -w130*w751
+    const double d3673 = -d3193;
+    const double d3674 = -d3194;
+    const double d3675 = -d3195 + w104;
+    const double d3676 = -d3196;
+    const double d3677 = -d3197;
+    const double d3678 = -d3198 - w104;
+    const double d3679 = -d3199;
+    const double d3680 = -d3200;
+    const double w753 = -x[32];
+    const double w754 = -w753 - x[29];
+    const double w755 = -x[31];
+    const double w756 = -w755 - x[28];
+    const double w757 = w125*(w720*(-x[30] + x[33]) + w724*w756 + w727*w754);
+    const double d3681 = d3388*w125*(-x[30] + x[33]) + d3405*w125*w756 + d3420*w125*w754;
+    const double d3682 = d3389*w125*(-x[30] + x[33]) + d3406*w125*w756 + d3421*w125*w754;
+    const double d3683 = d3390*w125*(-x[30] + x[33]) + d3407*w125*w756 + d3422*w125*w754;
+    const double d3684 = d3391*w125*(-x[30] + x[33]) + d3408*w125*w756 + d3423*w125*w754;
+    const double d3685 = d3392*w125*(-x[30] + x[33]) + d3409*w125*w756 + d3424*w125*w754;
+    const double d3686 = d3393*w125*(-x[30] + x[33]) + d3410*w125*w756 + d3425*w125*w754;
+    const double d3687 = -w125*w724;
+    const double d3688 = -w125*w727;
+    const double d3689 = -w125*w720;
+    const double d3690 = w125*w724;
+    const double d3691 = w125*w727;
+    const double d3692 = w125*w720;
+    const double w758 = w104*w754 + w757;
+    const double d3693 = d3688 - w104;
+    const double d3694 = d3691 + w104;
+    const double w759 = w128 - w718;
+    const double d3695 = -d3376;
+    const double d3696 = -d3377;
+    const double d3697 = -d3378;
+    const double d3698 = -d3379;
+    const double d3699 = -d3380;
+    const double d3700 = -d3381;
+    const double w760 = ((w759 < 0) ? (
+   -w130*w759
 )
 : (
    0
 ));
-    const double d3693 = d3687*((w751 < 0) ? (
+    const double d3701 = d3695*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3694 = d3688*((w751 < 0) ? (
+    const double d3702 = d3696*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3695 = d3689*((w751 < 0) ? (
+    const double d3703 = d3697*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3696 = d3690*((w751 < 0) ? (
+    const double d3704 = d3698*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3697 = d3691*((w751 < 0) ? (
+    const double d3705 = d3699*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3698 = d3692*((w751 < 0) ? (
+    const double d3706 = d3700*((w759 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w753 = w716*w752;
-    const double d3699 = d3397*w752 + d3693*w716;
-    const double d3700 = d3398*w752 + d3694*w716;
-    const double d3701 = d3399*w752 + d3695*w716;
-    const double d3702 = d3400*w752 + d3696*w716;
-    const double d3703 = d3401*w752 + d3697*w716;
-    const double d3704 = d3402*w752 + d3698*w716;
-    const double w754 = w638*x[30] + w642*w715 + w645*w718;
-    const double d3705 = d3392*w642 + d3407*w645;
-    const double d3706 = d2876*x[30] + d2893*w715 + d2908*w718;
-    const double d3707 = d2877*x[30] + d2894*w715 + d2909*w718;
-    const double d3708 = d2878*x[30] + d2895*w715 + d2910*w718;
-    const double d3709 = d2879*x[30] + d2896*w715 + d2911*w718;
-    const double d3710 = d2880*x[30] + d2897*w715 + d2912*w718;
-    const double d3711 = d2881*x[30] + d2898*w715 + d2913*w718 + d3393*w642 + d3408*w645;
-    const double d3712 = d3394*w642 + d3409*w645;
-    const double d3713 = d3395*w642 + d3410*w645;
-    const double d3714 = d3396*w642 + d3411*w645;
-    const double w755 = w642*w754;
-    const double d3715 = d3705*w642;
-    const double d3716 = d2893*w754 + d3706*w642;
-    const double d3717 = d2894*w754 + d3707*w642;
-    const double d3718 = d2895*w754 + d3708*w642;
-    const double d3719 = d2896*w754 + d3709*w642;
-    const double d3720 = d2897*w754 + d3710*w642;
-    const double d3721 = d2898*w754 + d3711*w642;
-    const double d3722 = (w642*w642);
-    const double d3723 = w642*w645;
-    const double d3724 = w638*w642;
-    const double d3725 = d3712*w642;
-    const double d3726 = d3713*w642;
-    const double d3727 = d3714*w642;
-    const double w756 = -w722 - w755;
-    const double d3728 = -d3388 - d3715;
-    const double d3729 = -d3716;
-    const double d3730 = -d3717;
-    const double d3731 = -d3718;
-    const double d3732 = -d3719;
-    const double d3733 = -d3720;
-    const double d3734 = -d3389 - d3721;
-    const double d3735 = 1 - d3722;
-    const double d3736 = -d3723;
+    const double w761 = w724*w760;
+    const double d3707 = d3405*w760 + d3701*w724;
+    const double d3708 = d3406*w760 + d3702*w724;
+    const double d3709 = d3407*w760 + d3703*w724;
+    const double d3710 = d3408*w760 + d3704*w724;
+    const double d3711 = d3409*w760 + d3705*w724;
+    const double d3712 = d3410*w760 + d3706*w724;
+    const double w762 = w646*x[30] + w650*w723 + w653*w726;
+    const double d3713 = d3400*w650 + d3415*w653;
+    const double d3714 = d2884*x[30] + d2901*w723 + d2916*w726;
+    const double d3715 = d2885*x[30] + d2902*w723 + d2917*w726;
+    const double d3716 = d2886*x[30] + d2903*w723 + d2918*w726;
+    const double d3717 = d2887*x[30] + d2904*w723 + d2919*w726;
+    const double d3718 = d2888*x[30] + d2905*w723 + d2920*w726;
+    const double d3719 = d2889*x[30] + d2906*w723 + d2921*w726 + d3401*w650 + d3416*w653;
+    const double d3720 = d3402*w650 + d3417*w653;
+    const double d3721 = d3403*w650 + d3418*w653;
+    const double d3722 = d3404*w650 + d3419*w653;
+    const double w763 = w650*w762;
+    const double d3723 = d3713*w650;
+    const double d3724 = d2901*w762 + d3714*w650;
+    const double d3725 = d2902*w762 + d3715*w650;
+    const double d3726 = d2903*w762 + d3716*w650;
+    const double d3727 = d2904*w762 + d3717*w650;
+    const double d3728 = d2905*w762 + d3718*w650;
+    const double d3729 = d2906*w762 + d3719*w650;
+    const double d3730 = (w650*w650);
+    const double d3731 = w650*w653;
+    const double d3732 = w646*w650;
+    const double d3733 = d3720*w650;
+    const double d3734 = d3721*w650;
+    const double d3735 = d3722*w650;
+    const double w764 = -w730 - w763;
+    const double d3736 = -d3396 - d3723;
     const double d3737 = -d3724;
-    const double d3738 = -d3725 - w138;
-    const double d3739 = -d3390 - d3726;
-    const double d3740 = -d3391 - d3727;
-    const double w757 = w638*w754;
-    const double d3741 = d3705*w638;
-    const double d3742 = d2876*w754 + d3706*w638;
-    const double d3743 = d2877*w754 + d3707*w638;
-    const double d3744 = d2878*w754 + d3708*w638;
-    const double d3745 = d2879*w754 + d3709*w638;
-    const double d3746 = d2880*w754 + d3710*w638;
-    const double d3747 = d2881*w754 + d3711*w638;
-    const double d3748 = w638*w642;
-    const double d3749 = w638*w645;
-    const double d3750 = (w638*w638);
-    const double d3751 = d3712*w638;
-    const double d3752 = d3713*w638;
-    const double d3753 = d3714*w638;
-    const double w758 = -w757 + x[30];
-    const double d3754 = -d3741;
-    const double d3755 = -d3742;
-    const double d3756 = -d3743;
-    const double d3757 = -d3744;
-    const double d3758 = -d3745;
-    const double d3759 = -d3746;
-    const double d3760 = -d3747;
-    const double d3761 = -d3748;
+    const double d3738 = -d3725;
+    const double d3739 = -d3726;
+    const double d3740 = -d3727;
+    const double d3741 = -d3728;
+    const double d3742 = -d3397 - d3729;
+    const double d3743 = 1 - d3730;
+    const double d3744 = -d3731;
+    const double d3745 = -d3732;
+    const double d3746 = -d3733 - w138;
+    const double d3747 = -d3398 - d3734;
+    const double d3748 = -d3399 - d3735;
+    const double w765 = w646*w762;
+    const double d3749 = d3713*w646;
+    const double d3750 = d2884*w762 + d3714*w646;
+    const double d3751 = d2885*w762 + d3715*w646;
+    const double d3752 = d2886*w762 + d3716*w646;
+    const double d3753 = d2887*w762 + d3717*w646;
+    const double d3754 = d2888*w762 + d3718*w646;
+    const double d3755 = d2889*w762 + d3719*w646;
+    const double d3756 = w646*w650;
+    const double d3757 = w646*w653;
+    const double d3758 = (w646*w646);
+    const double d3759 = d3720*w646;
+    const double d3760 = d3721*w646;
+    const double d3761 = d3722*w646;
+    const double w766 = -w765 + x[30];
     const double d3762 = -d3749;
-    const double d3763 = 1 - d3750;
+    const double d3763 = -d3750;
     const double d3764 = -d3751;
     const double d3765 = -d3752;
     const double d3766 = -d3753;
-    const double w759 = w645*w754;
-    const double d3767 = d3705*w645;
-    const double d3768 = d2908*w754 + d3706*w645;
-    const double d3769 = d2909*w754 + d3707*w645;
-    const double d3770 = d2910*w754 + d3708*w645;
-    const double d3771 = d2911*w754 + d3709*w645;
-    const double d3772 = d2912*w754 + d3710*w645;
-    const double d3773 = d2913*w754 + d3711*w645;
-    const double d3774 = w642*w645;
-    const double d3775 = (w645*w645);
-    const double d3776 = w638*w645;
-    const double d3777 = d3712*w645;
-    const double d3778 = d3713*w645;
-    const double d3779 = d3714*w645;
-    const double w760 = -w727 - w759;
-    const double d3780 = -d3403 - d3767;
-    const double d3781 = -d3768;
-    const double d3782 = -d3769;
-    const double d3783 = -d3770;
-    const double d3784 = -d3771;
-    const double d3785 = -d3772;
-    const double d3786 = -d3404 - d3773;
-    const double d3787 = -d3774;
-    const double d3788 = 1 - d3775;
+    const double d3767 = -d3754;
+    const double d3768 = -d3755;
+    const double d3769 = -d3756;
+    const double d3770 = -d3757;
+    const double d3771 = 1 - d3758;
+    const double d3772 = -d3759;
+    const double d3773 = -d3760;
+    const double d3774 = -d3761;
+    const double w767 = w653*w762;
+    const double d3775 = d3713*w653;
+    const double d3776 = d2916*w762 + d3714*w653;
+    const double d3777 = d2917*w762 + d3715*w653;
+    const double d3778 = d2918*w762 + d3716*w653;
+    const double d3779 = d2919*w762 + d3717*w653;
+    const double d3780 = d2920*w762 + d3718*w653;
+    const double d3781 = d2921*w762 + d3719*w653;
+    const double d3782 = w650*w653;
+    const double d3783 = (w653*w653);
+    const double d3784 = w646*w653;
+    const double d3785 = d3720*w653;
+    const double d3786 = d3721*w653;
+    const double d3787 = d3722*w653;
+    const double w768 = -w735 - w767;
+    const double d3788 = -d3411 - d3775;
     const double d3789 = -d3776;
-    const double d3790 = -d3777 - w140;
-    const double d3791 = -d3405 - d3778;
-    const double d3792 = -d3406 - d3779;
-    const double w761 = w145 + (w756*w756) + (w758*w758) + (w760*w760);
-    const double d3793 = 2*d3728*w756 + 2*d3754*w758 + 2*d3780*w760;
-    const double d3794 = 2*d3729*w756 + 2*d3755*w758 + 2*d3781*w760;
-    const double d3795 = 2*d3730*w756 + 2*d3756*w758 + 2*d3782*w760;
-    const double d3796 = 2*d3731*w756 + 2*d3757*w758 + 2*d3783*w760;
-    const double d3797 = 2*d3732*w756 + 2*d3758*w758 + 2*d3784*w760;
-    const double d3798 = 2*d3733*w756 + 2*d3759*w758 + 2*d3785*w760;
-    const double d3799 = 2*d3734*w756 + 2*d3760*w758 + 2*d3786*w760;
-    const double d3800 = 2*d3735*w756 + 2*d3761*w758 + 2*d3787*w760;
-    const double d3801 = 2*d3736*w756 + 2*d3762*w758 + 2*d3788*w760;
-    const double d3802 = 2*d3737*w756 + 2*d3763*w758 + 2*d3789*w760;
-    const double d3803 = 2*d3738*w756 + 2*d3764*w758 + 2*d3790*w760;
-    const double d3804 = 2*d3739*w756 + 2*d3765*w758 + 2*d3791*w760;
-    const double d3805 = 2*d3740*w756 + 2*d3766*w758 + 2*d3792*w760;
-    const double w762 = sqrt(w761);
-    const double d3806 = (1.0/2.0)*d3793/sqrt(w761);
-    const double d3807 = (1.0/2.0)*d3794/sqrt(w761);
-    const double d3808 = (1.0/2.0)*d3795/sqrt(w761);
-    const double d3809 = (1.0/2.0)*d3796/sqrt(w761);
-    const double d3810 = (1.0/2.0)*d3797/sqrt(w761);
-    const double d3811 = (1.0/2.0)*d3798/sqrt(w761);
-    const double d3812 = (1.0/2.0)*d3799/sqrt(w761);
-    const double d3813 = (1.0/2.0)*d3800/sqrt(w761);
-    const double d3814 = (1.0/2.0)*d3801/sqrt(w761);
-    const double d3815 = (1.0/2.0)*d3802/sqrt(w761);
-    const double d3816 = (1.0/2.0)*d3803/sqrt(w761);
-    const double d3817 = (1.0/2.0)*d3804/sqrt(w761);
-    const double d3818 = (1.0/2.0)*d3805/sqrt(w761);
-    const double w763 = w145 + (w754*w754);
-    const double d3819 = 2*d3705*w754;
-    const double d3820 = 2*d3706*w754;
-    const double d3821 = 2*d3707*w754;
-    const double d3822 = 2*d3708*w754;
-    const double d3823 = 2*d3709*w754;
-    const double d3824 = 2*d3710*w754;
-    const double d3825 = 2*d3711*w754;
-    const double d3826 = 2*w642*w754;
-    const double d3827 = 2*w645*w754;
-    const double d3828 = 2*w638*w754;
-    const double d3829 = 2*d3712*w754;
-    const double d3830 = 2*d3713*w754;
-    const double d3831 = 2*d3714*w754;
-    const double w764 = sqrt(w763);
-    const double d3832 = (1.0/2.0)*d3819/sqrt(w763);
-    const double d3833 = (1.0/2.0)*d3820/sqrt(w763);
-    const double d3834 = (1.0/2.0)*d3821/sqrt(w763);
-    const double d3835 = (1.0/2.0)*d3822/sqrt(w763);
-    const double d3836 = (1.0/2.0)*d3823/sqrt(w763);
-    const double d3837 = (1.0/2.0)*d3824/sqrt(w763);
-    const double d3838 = (1.0/2.0)*d3825/sqrt(w763);
-    const double d3839 = (1.0/2.0)*d3826/sqrt(w763);
-    const double d3840 = (1.0/2.0)*d3827/sqrt(w763);
-    const double d3841 = (1.0/2.0)*d3828/sqrt(w763);
-    const double d3842 = (1.0/2.0)*d3829/sqrt(w763);
-    const double d3843 = (1.0/2.0)*d3830/sqrt(w763);
-    const double d3844 = (1.0/2.0)*d3831/sqrt(w763);
-    const double w765 = w762*w764;
-    const double d3845 = d3806*w764 + d3832*w762;
-    const double d3846 = d3807*w764 + d3833*w762;
-    const double d3847 = d3808*w764 + d3834*w762;
-    const double d3848 = d3809*w764 + d3835*w762;
-    const double d3849 = d3810*w764 + d3836*w762;
-    const double d3850 = d3811*w764 + d3837*w762;
-    const double d3851 = d3812*w764 + d3838*w762;
-    const double d3852 = d3813*w764 + d3839*w762;
-    const double d3853 = d3814*w764 + d3840*w762;
-    const double d3854 = d3815*w764 + d3841*w762;
-    const double d3855 = d3816*w764 + d3842*w762;
-    const double d3856 = d3817*w764 + d3843*w762;
-    const double d3857 = d3818*w764 + d3844*w762;
-    const double w766 = w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762;
-    const double d3858 = d3532*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3540*w157*w731*w761/w762 + (1.0/10.0)*d3548*w157*w731 - d3582*w157*w731*w764/w762 - d3590*w157*w731*w763/w762 - d3598*w157*w731*w765/w762 + (2.0/5.0)*d3793*w157*w731*w732/w762 + d3806*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3819*w157*w731*w737/w762 - d3832*w157*w731*w736/w762 - d3845*w157*w731*w738/w762;
-    const double d3859 = (2.0/5.0)*d3794*w157*w731*w732/w762 + d3807*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3820*w157*w731*w737/w762 - d3833*w157*w731*w736/w762 - d3846*w157*w731*w738/w762;
-    const double d3860 = (2.0/5.0)*d3795*w157*w731*w732/w762 + d3808*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3821*w157*w731*w737/w762 - d3834*w157*w731*w736/w762 - d3847*w157*w731*w738/w762;
-    const double d3861 = (2.0/5.0)*d3796*w157*w731*w732/w762 + d3809*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3822*w157*w731*w737/w762 - d3835*w157*w731*w736/w762 - d3848*w157*w731*w738/w762;
-    const double d3862 = (2.0/5.0)*d3797*w157*w731*w732/w762 + d3810*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3823*w157*w731*w737/w762 - d3836*w157*w731*w736/w762 - d3849*w157*w731*w738/w762;
-    const double d3863 = (2.0/5.0)*d3798*w157*w731*w732/w762 + d3811*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3824*w157*w731*w737/w762 - d3837*w157*w731*w736/w762 - d3850*w157*w731*w738/w762;
-    const double d3864 = d3533*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3541*w157*w731*w761/w762 + (1.0/10.0)*d3549*w157*w731 - d3583*w157*w731*w764/w762 - d3591*w157*w731*w763/w762 - d3599*w157*w731*w765/w762 + (2.0/5.0)*d3799*w157*w731*w732/w762 + d3812*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3825*w157*w731*w737/w762 - d3838*w157*w731*w736/w762 - d3851*w157*w731*w738/w762;
-    const double d3865 = d3534*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3542*w157*w731*w761/w762 + (1.0/10.0)*d3550*w157*w731 - d3584*w157*w731*w764/w762 - d3592*w157*w731*w763/w762 - d3600*w157*w731*w765/w762 + (2.0/5.0)*d3800*w157*w731*w732/w762 + d3813*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3826*w157*w731*w737/w762 - d3839*w157*w731*w736/w762 - d3852*w157*w731*w738/w762;
-    const double d3866 = d3535*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3543*w157*w731*w761/w762 + (1.0/10.0)*d3551*w157*w731 - d3585*w157*w731*w764/w762 - d3593*w157*w731*w763/w762 - d3601*w157*w731*w765/w762 + (2.0/5.0)*d3801*w157*w731*w732/w762 + d3814*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3827*w157*w731*w737/w762 - d3840*w157*w731*w736/w762 - d3853*w157*w731*w738/w762;
-    const double d3867 = d3536*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3544*w157*w731*w761/w762 + (1.0/10.0)*d3552*w157*w731 - d3586*w157*w731*w764/w762 - d3594*w157*w731*w763/w762 - d3602*w157*w731*w765/w762 + (2.0/5.0)*d3802*w157*w731*w732/w762 + d3815*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3828*w157*w731*w737/w762 - d3841*w157*w731*w736/w762 - d3854*w157*w731*w738/w762;
-    const double d3868 = d3537*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3545*w157*w731*w761/w762 + (1.0/10.0)*d3553*w157*w731 - d3587*w157*w731*w764/w762 - d3595*w157*w731*w763/w762 - d3603*w157*w731*w765/w762 + (2.0/5.0)*d3803*w157*w731*w732/w762 + d3816*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3829*w157*w731*w737/w762 - d3842*w157*w731*w736/w762 - d3855*w157*w731*w738/w762;
-    const double d3869 = d3538*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3546*w157*w731*w761/w762 + (1.0/10.0)*d3554*w157*w731 - d3588*w157*w731*w764/w762 - d3596*w157*w731*w763/w762 - d3604*w157*w731*w765/w762 + (2.0/5.0)*d3804*w157*w731*w732/w762 + d3817*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3830*w157*w731*w737/w762 - d3843*w157*w731*w736/w762 - d3856*w157*w731*w738/w762;
-    const double d3870 = d3539*w157*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/w762 + (2.0/5.0)*d3547*w157*w731*w761/w762 + (1.0/10.0)*d3555*w157*w731 - d3589*w157*w731*w764/w762 - d3597*w157*w731*w763/w762 - d3605*w157*w731*w765/w762 + (2.0/5.0)*d3805*w157*w731*w732/w762 + d3818*((1.0/10.0)*w157*w731*w733/w762 - w157*w731*((2.0/5.0)*w732*w761 + (1.0/10.0)*w733*w762 - w736*w764 - w737*w763 - w738*w765 + 1.0/2.0)/(w762*w762)) - d3831*w157*w731*w737/w762 - d3844*w157*w731*w736/w762 - d3857*w157*w731*w738/w762;
-    const double w767 = w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764;
-    const double d3871 = d3532*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3548*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3640*w166*w731*w765/w764 + (389.0/2000.0)*d3806*w166*w731*w733/w764 + d3832*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3845*w166*w731*w742/w764;
-    const double d3872 = (389.0/2000.0)*d3807*w166*w731*w733/w764 + d3833*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3846*w166*w731*w742/w764;
-    const double d3873 = (389.0/2000.0)*d3808*w166*w731*w733/w764 + d3834*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3847*w166*w731*w742/w764;
-    const double d3874 = (389.0/2000.0)*d3809*w166*w731*w733/w764 + d3835*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3848*w166*w731*w742/w764;
-    const double d3875 = (389.0/2000.0)*d3810*w166*w731*w733/w764 + d3836*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3849*w166*w731*w742/w764;
-    const double d3876 = (389.0/2000.0)*d3811*w166*w731*w733/w764 + d3837*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3850*w166*w731*w742/w764;
-    const double d3877 = d3533*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3549*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3641*w166*w731*w765/w764 + (389.0/2000.0)*d3812*w166*w731*w733/w764 + d3838*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3851*w166*w731*w742/w764;
-    const double d3878 = d3534*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3550*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3642*w166*w731*w765/w764 + (389.0/2000.0)*d3813*w166*w731*w733/w764 + d3839*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3852*w166*w731*w742/w764;
-    const double d3879 = d3535*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3551*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3643*w166*w731*w765/w764 + (389.0/2000.0)*d3814*w166*w731*w733/w764 + d3840*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3853*w166*w731*w742/w764;
-    const double d3880 = d3536*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3552*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3644*w166*w731*w765/w764 + (389.0/2000.0)*d3815*w166*w731*w733/w764 + d3841*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3854*w166*w731*w742/w764;
-    const double d3881 = d3537*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3553*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3645*w166*w731*w765/w764 + (389.0/2000.0)*d3816*w166*w731*w733/w764 + d3842*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3855*w166*w731*w742/w764;
-    const double d3882 = d3538*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3554*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3646*w166*w731*w765/w764 + (389.0/2000.0)*d3817*w166*w731*w733/w764 + d3843*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3856*w166*w731*w742/w764;
-    const double d3883 = d3539*w166*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/w764 + d3555*w166*w731*((389.0/2000.0)*w762 + (203.0/1000.0)*w764)/w764 - d3647*w166*w731*w765/w764 + (389.0/2000.0)*d3818*w166*w731*w733/w764 + d3844*((203.0/1000.0)*w166*w731*w733/w764 - w166*w731*((389.0/2000.0)*w733*w762 + (203.0/1000.0)*w733*w764 - w742*w765 - 389.0/2000.0)/(w764*w764)) - d3857*w166*w731*w742/w764;
-    const double w768 = w719*w752;
-    const double d3884 = d3412*w752 + d3693*w719;
-    const double d3885 = d3413*w752 + d3694*w719;
-    const double d3886 = d3414*w752 + d3695*w719;
-    const double d3887 = d3415*w752 + d3696*w719;
-    const double d3888 = d3416*w752 + d3697*w719;
-    const double d3889 = d3417*w752 + d3698*w719;
-    const double w769 = (1.0/2.0)*p[2] + 1;
-    const double w770 = p[2] + 4;
-    const double w771 = -w705;
-    const double w772 = w712*w752;
-    const double d3890 = d3380*w752 + d3693*w712;
-    const double d3891 = d3381*w752 + d3694*w712;
-    const double d3892 = d3382*w752 + d3695*w712;
-    const double d3893 = d3383*w752 + d3696*w712;
-    const double d3894 = d3384*w752 + d3697*w712;
-    const double d3895 = d3385*w752 + d3698*w712;
-    const double w773 = -w105 - x[19];
-    const double w774 = -w108 - x[20];
-    const double w775 = -x[21] + x[24];
-    const double w776 = sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3896 = -w773/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3897 = -w774/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3898 = -w775/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3899 = w773/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3900 = w774/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double d3901 = w775/sqrt((w773*w773) + (w774*w774) + (w775*w775));
-    const double w777 = (1.0/w776);
-    const double d3902 = -d3896/(w776*w776);
-    const double d3903 = -d3897/(w776*w776);
-    const double d3904 = -d3898/(w776*w776);
-    const double d3905 = -d3899/(w776*w776);
-    const double d3906 = -d3900/(w776*w776);
-    const double d3907 = -d3901/(w776*w776);
-    const double w778 = w775*w777;
-    const double d3908 = d3902*w775;
-    const double d3909 = d3903*w775;
-    const double d3910 = d3904*w775 - w777;
-    const double d3911 = d3905*w775;
-    const double d3912 = d3906*w775;
-    const double d3913 = d3907*w775 + w777;
-    const double w779 = e[0] + e[1]*(w112 + x[21]);
-    const double d3914 = -e[1];
-    const double d3915 = w112 + x[21];
-    const double w780 = w138*w779;
-    const double d3916 = d3914*w138;
-    const double d3917 = e[1]*w138;
-    const double d3918 = d3915*w138;
-    const double d3919 = d212*w779;
-    const double w781 = -w780 + x[31];
-    const double d3920 = -d3916;
-    const double d3921 = -d3917;
-    const double d3922 = -w138;
-    const double d3923 = -d3918;
-    const double d3924 = -d3919;
-    const double w782 = w773*w777;
-    const double d3925 = d3902*w773 - w777;
-    const double d3926 = d3903*w773;
-    const double d3927 = d3904*w773;
-    const double d3928 = d3905*w773 + w777;
-    const double d3929 = d3906*w773;
-    const double d3930 = d3907*w773;
-    const double w783 = w140*w779;
-    const double d3931 = d3914*w140;
-    const double d3932 = e[1]*w140;
-    const double d3933 = d3915*w140;
-    const double d3934 = d218*w779;
-    const double w784 = -w783 + x[32];
-    const double d3935 = -d3931;
-    const double d3936 = -d3932;
-    const double d3937 = -w140;
-    const double d3938 = -d3933;
-    const double d3939 = -d3934;
-    const double w785 = w774*w777;
-    const double d3940 = d3902*w774;
-    const double d3941 = d3903*w774 - w777;
-    const double d3942 = d3904*w774;
-    const double d3943 = d3905*w774;
-    const double d3944 = d3906*w774 + w777;
-    const double d3945 = d3907*w774;
-    const double w786 = w778*x[33] + w781*w782 + w784*w785;
-    const double d3946 = d3920*w782 + d3935*w785;
-    const double d3947 = d3908*x[33] + d3925*w781 + d3940*w784;
-    const double d3948 = d3909*x[33] + d3926*w781 + d3941*w784;
-    const double d3949 = d3910*x[33] + d3921*w782 + d3927*w781 + d3936*w785 + d3942*w784;
-    const double d3950 = d3911*x[33] + d3928*w781 + d3943*w784;
-    const double d3951 = d3912*x[33] + d3929*w781 + d3944*w784;
-    const double d3952 = d3913*x[33] + d3930*w781 + d3945*w784;
-    const double d3953 = d3922*w782 + d3937*w785;
-    const double d3954 = d3923*w782 + d3938*w785;
-    const double d3955 = d3924*w782 + d3939*w785;
-    const double w787 = w782*w786;
-    const double d3956 = d3946*w782;
-    const double d3957 = d3925*w786 + d3947*w782;
-    const double d3958 = d3926*w786 + d3948*w782;
-    const double d3959 = d3927*w786 + d3949*w782;
-    const double d3960 = d3928*w786 + d3950*w782;
-    const double d3961 = d3929*w786 + d3951*w782;
-    const double d3962 = d3930*w786 + d3952*w782;
-    const double d3963 = (w782*w782);
-    const double d3964 = w782*w785;
-    const double d3965 = w778*w782;
-    const double d3966 = d3953*w782;
-    const double d3967 = d3954*w782;
-    const double d3968 = d3955*w782;
-    const double w788 = w747 + w780;
-    const double w789 = -w787 - w788;
-    const double d3969 = -d3916 - d3956;
-    const double d3970 = -d3957;
-    const double d3971 = -d3958;
-    const double d3972 = -d3917 - d3959;
-    const double d3973 = -d3960;
-    const double d3974 = -d3961;
-    const double d3975 = -d3962;
-    const double d3976 = 1 - d3963;
-    const double d3977 = -d3964;
+    const double d3790 = -d3777;
+    const double d3791 = -d3778;
+    const double d3792 = -d3779;
+    const double d3793 = -d3780;
+    const double d3794 = -d3412 - d3781;
+    const double d3795 = -d3782;
+    const double d3796 = 1 - d3783;
+    const double d3797 = -d3784;
+    const double d3798 = -d3785 - w140;
+    const double d3799 = -d3413 - d3786;
+    const double d3800 = -d3414 - d3787;
+    const double w769 = w145 + (w764*w764) + (w766*w766) + (w768*w768);
+    const double d3801 = 2*d3736*w764 + 2*d3762*w766 + 2*d3788*w768;
+    const double d3802 = 2*d3737*w764 + 2*d3763*w766 + 2*d3789*w768;
+    const double d3803 = 2*d3738*w764 + 2*d3764*w766 + 2*d3790*w768;
+    const double d3804 = 2*d3739*w764 + 2*d3765*w766 + 2*d3791*w768;
+    const double d3805 = 2*d3740*w764 + 2*d3766*w766 + 2*d3792*w768;
+    const double d3806 = 2*d3741*w764 + 2*d3767*w766 + 2*d3793*w768;
+    const double d3807 = 2*d3742*w764 + 2*d3768*w766 + 2*d3794*w768;
+    const double d3808 = 2*d3743*w764 + 2*d3769*w766 + 2*d3795*w768;
+    const double d3809 = 2*d3744*w764 + 2*d3770*w766 + 2*d3796*w768;
+    const double d3810 = 2*d3745*w764 + 2*d3771*w766 + 2*d3797*w768;
+    const double d3811 = 2*d3746*w764 + 2*d3772*w766 + 2*d3798*w768;
+    const double d3812 = 2*d3747*w764 + 2*d3773*w766 + 2*d3799*w768;
+    const double d3813 = 2*d3748*w764 + 2*d3774*w766 + 2*d3800*w768;
+    const double w770 = sqrt(w769);
+    const double d3814 = (1.0/2.0)*d3801/sqrt(w769);
+    const double d3815 = (1.0/2.0)*d3802/sqrt(w769);
+    const double d3816 = (1.0/2.0)*d3803/sqrt(w769);
+    const double d3817 = (1.0/2.0)*d3804/sqrt(w769);
+    const double d3818 = (1.0/2.0)*d3805/sqrt(w769);
+    const double d3819 = (1.0/2.0)*d3806/sqrt(w769);
+    const double d3820 = (1.0/2.0)*d3807/sqrt(w769);
+    const double d3821 = (1.0/2.0)*d3808/sqrt(w769);
+    const double d3822 = (1.0/2.0)*d3809/sqrt(w769);
+    const double d3823 = (1.0/2.0)*d3810/sqrt(w769);
+    const double d3824 = (1.0/2.0)*d3811/sqrt(w769);
+    const double d3825 = (1.0/2.0)*d3812/sqrt(w769);
+    const double d3826 = (1.0/2.0)*d3813/sqrt(w769);
+    const double w771 = w145 + (w762*w762);
+    const double d3827 = 2*d3713*w762;
+    const double d3828 = 2*d3714*w762;
+    const double d3829 = 2*d3715*w762;
+    const double d3830 = 2*d3716*w762;
+    const double d3831 = 2*d3717*w762;
+    const double d3832 = 2*d3718*w762;
+    const double d3833 = 2*d3719*w762;
+    const double d3834 = 2*w650*w762;
+    const double d3835 = 2*w653*w762;
+    const double d3836 = 2*w646*w762;
+    const double d3837 = 2*d3720*w762;
+    const double d3838 = 2*d3721*w762;
+    const double d3839 = 2*d3722*w762;
+    const double w772 = sqrt(w771);
+    const double d3840 = (1.0/2.0)*d3827/sqrt(w771);
+    const double d3841 = (1.0/2.0)*d3828/sqrt(w771);
+    const double d3842 = (1.0/2.0)*d3829/sqrt(w771);
+    const double d3843 = (1.0/2.0)*d3830/sqrt(w771);
+    const double d3844 = (1.0/2.0)*d3831/sqrt(w771);
+    const double d3845 = (1.0/2.0)*d3832/sqrt(w771);
+    const double d3846 = (1.0/2.0)*d3833/sqrt(w771);
+    const double d3847 = (1.0/2.0)*d3834/sqrt(w771);
+    const double d3848 = (1.0/2.0)*d3835/sqrt(w771);
+    const double d3849 = (1.0/2.0)*d3836/sqrt(w771);
+    const double d3850 = (1.0/2.0)*d3837/sqrt(w771);
+    const double d3851 = (1.0/2.0)*d3838/sqrt(w771);
+    const double d3852 = (1.0/2.0)*d3839/sqrt(w771);
+    const double w773 = w770*w772;
+    const double d3853 = d3814*w772 + d3840*w770;
+    const double d3854 = d3815*w772 + d3841*w770;
+    const double d3855 = d3816*w772 + d3842*w770;
+    const double d3856 = d3817*w772 + d3843*w770;
+    const double d3857 = d3818*w772 + d3844*w770;
+    const double d3858 = d3819*w772 + d3845*w770;
+    const double d3859 = d3820*w772 + d3846*w770;
+    const double d3860 = d3821*w772 + d3847*w770;
+    const double d3861 = d3822*w772 + d3848*w770;
+    const double d3862 = d3823*w772 + d3849*w770;
+    const double d3863 = d3824*w772 + d3850*w770;
+    const double d3864 = d3825*w772 + d3851*w770;
+    const double d3865 = d3826*w772 + d3852*w770;
+    const double w774 = w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770;
+    const double d3866 = d3540*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3548*w157*w739*w769/w770 + (1.0/10.0)*d3556*w157*w739 - d3590*w157*w739*w772/w770 - d3598*w157*w739*w771/w770 - d3606*w157*w739*w773/w770 + (2.0/5.0)*d3801*w157*w739*w740/w770 + d3814*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3827*w157*w739*w745/w770 - d3840*w157*w739*w744/w770 - d3853*w157*w739*w746/w770;
+    const double d3867 = (2.0/5.0)*d3802*w157*w739*w740/w770 + d3815*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3828*w157*w739*w745/w770 - d3841*w157*w739*w744/w770 - d3854*w157*w739*w746/w770;
+    const double d3868 = (2.0/5.0)*d3803*w157*w739*w740/w770 + d3816*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3829*w157*w739*w745/w770 - d3842*w157*w739*w744/w770 - d3855*w157*w739*w746/w770;
+    const double d3869 = (2.0/5.0)*d3804*w157*w739*w740/w770 + d3817*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3830*w157*w739*w745/w770 - d3843*w157*w739*w744/w770 - d3856*w157*w739*w746/w770;
+    const double d3870 = (2.0/5.0)*d3805*w157*w739*w740/w770 + d3818*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3831*w157*w739*w745/w770 - d3844*w157*w739*w744/w770 - d3857*w157*w739*w746/w770;
+    const double d3871 = (2.0/5.0)*d3806*w157*w739*w740/w770 + d3819*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3832*w157*w739*w745/w770 - d3845*w157*w739*w744/w770 - d3858*w157*w739*w746/w770;
+    const double d3872 = d3541*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3549*w157*w739*w769/w770 + (1.0/10.0)*d3557*w157*w739 - d3591*w157*w739*w772/w770 - d3599*w157*w739*w771/w770 - d3607*w157*w739*w773/w770 + (2.0/5.0)*d3807*w157*w739*w740/w770 + d3820*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3833*w157*w739*w745/w770 - d3846*w157*w739*w744/w770 - d3859*w157*w739*w746/w770;
+    const double d3873 = d3542*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3550*w157*w739*w769/w770 + (1.0/10.0)*d3558*w157*w739 - d3592*w157*w739*w772/w770 - d3600*w157*w739*w771/w770 - d3608*w157*w739*w773/w770 + (2.0/5.0)*d3808*w157*w739*w740/w770 + d3821*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3834*w157*w739*w745/w770 - d3847*w157*w739*w744/w770 - d3860*w157*w739*w746/w770;
+    const double d3874 = d3543*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3551*w157*w739*w769/w770 + (1.0/10.0)*d3559*w157*w739 - d3593*w157*w739*w772/w770 - d3601*w157*w739*w771/w770 - d3609*w157*w739*w773/w770 + (2.0/5.0)*d3809*w157*w739*w740/w770 + d3822*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3835*w157*w739*w745/w770 - d3848*w157*w739*w744/w770 - d3861*w157*w739*w746/w770;
+    const double d3875 = d3544*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3552*w157*w739*w769/w770 + (1.0/10.0)*d3560*w157*w739 - d3594*w157*w739*w772/w770 - d3602*w157*w739*w771/w770 - d3610*w157*w739*w773/w770 + (2.0/5.0)*d3810*w157*w739*w740/w770 + d3823*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3836*w157*w739*w745/w770 - d3849*w157*w739*w744/w770 - d3862*w157*w739*w746/w770;
+    const double d3876 = d3545*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3553*w157*w739*w769/w770 + (1.0/10.0)*d3561*w157*w739 - d3595*w157*w739*w772/w770 - d3603*w157*w739*w771/w770 - d3611*w157*w739*w773/w770 + (2.0/5.0)*d3811*w157*w739*w740/w770 + d3824*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3837*w157*w739*w745/w770 - d3850*w157*w739*w744/w770 - d3863*w157*w739*w746/w770;
+    const double d3877 = d3546*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3554*w157*w739*w769/w770 + (1.0/10.0)*d3562*w157*w739 - d3596*w157*w739*w772/w770 - d3604*w157*w739*w771/w770 - d3612*w157*w739*w773/w770 + (2.0/5.0)*d3812*w157*w739*w740/w770 + d3825*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3838*w157*w739*w745/w770 - d3851*w157*w739*w744/w770 - d3864*w157*w739*w746/w770;
+    const double d3878 = d3547*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3555*w157*w739*w769/w770 + (1.0/10.0)*d3563*w157*w739 - d3597*w157*w739*w772/w770 - d3605*w157*w739*w771/w770 - d3613*w157*w739*w773/w770 + (2.0/5.0)*d3813*w157*w739*w740/w770 + d3826*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3839*w157*w739*w745/w770 - d3852*w157*w739*w744/w770 - d3865*w157*w739*w746/w770;
+    const double w775 = w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772;
+    const double d3879 = d3540*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3556*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3648*w166*w739*w773/w772 + (389.0/2000.0)*d3814*w166*w739*w741/w772 + d3840*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3853*w166*w739*w750/w772;
+    const double d3880 = (389.0/2000.0)*d3815*w166*w739*w741/w772 + d3841*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3854*w166*w739*w750/w772;
+    const double d3881 = (389.0/2000.0)*d3816*w166*w739*w741/w772 + d3842*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3855*w166*w739*w750/w772;
+    const double d3882 = (389.0/2000.0)*d3817*w166*w739*w741/w772 + d3843*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3856*w166*w739*w750/w772;
+    const double d3883 = (389.0/2000.0)*d3818*w166*w739*w741/w772 + d3844*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3857*w166*w739*w750/w772;
+    const double d3884 = (389.0/2000.0)*d3819*w166*w739*w741/w772 + d3845*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3858*w166*w739*w750/w772;
+    const double d3885 = d3541*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3557*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3649*w166*w739*w773/w772 + (389.0/2000.0)*d3820*w166*w739*w741/w772 + d3846*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3859*w166*w739*w750/w772;
+    const double d3886 = d3542*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3558*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3650*w166*w739*w773/w772 + (389.0/2000.0)*d3821*w166*w739*w741/w772 + d3847*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3860*w166*w739*w750/w772;
+    const double d3887 = d3543*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3559*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3651*w166*w739*w773/w772 + (389.0/2000.0)*d3822*w166*w739*w741/w772 + d3848*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3861*w166*w739*w750/w772;
+    const double d3888 = d3544*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3560*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3652*w166*w739*w773/w772 + (389.0/2000.0)*d3823*w166*w739*w741/w772 + d3849*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3862*w166*w739*w750/w772;
+    const double d3889 = d3545*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3561*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3653*w166*w739*w773/w772 + (389.0/2000.0)*d3824*w166*w739*w741/w772 + d3850*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3863*w166*w739*w750/w772;
+    const double d3890 = d3546*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3562*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3654*w166*w739*w773/w772 + (389.0/2000.0)*d3825*w166*w739*w741/w772 + d3851*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3864*w166*w739*w750/w772;
+    const double d3891 = d3547*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3563*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3655*w166*w739*w773/w772 + (389.0/2000.0)*d3826*w166*w739*w741/w772 + d3852*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3865*w166*w739*w750/w772;
+    const double w776 = w727*w760;
+    const double d3892 = d3420*w760 + d3701*w727;
+    const double d3893 = d3421*w760 + d3702*w727;
+    const double d3894 = d3422*w760 + d3703*w727;
+    const double d3895 = d3423*w760 + d3704*w727;
+    const double d3896 = d3424*w760 + d3705*w727;
+    const double d3897 = d3425*w760 + d3706*w727;
+    const double w777 = (1.0/2.0)*p[2] + 1;
+    const double w778 = p[2] + 4;
+    const double w779 = -w713;
+    const double w780 = w720*w760;
+    const double d3898 = d3388*w760 + d3701*w720;
+    const double d3899 = d3389*w760 + d3702*w720;
+    const double d3900 = d3390*w760 + d3703*w720;
+    const double d3901 = d3391*w760 + d3704*w720;
+    const double d3902 = d3392*w760 + d3705*w720;
+    const double d3903 = d3393*w760 + d3706*w720;
+    const double w781 = -w105 - x[19];
+    const double w782 = -w108 - x[20];
+    const double w783 = -x[21] + x[24];
+    const double w784 = sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3904 = -w781/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3905 = -w782/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3906 = -w783/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3907 = w781/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3908 = w782/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double d3909 = w783/sqrt((w781*w781) + (w782*w782) + (w783*w783));
+    const double w785 = (1.0/w784);
+    const double d3910 = -d3904/(w784*w784);
+    const double d3911 = -d3905/(w784*w784);
+    const double d3912 = -d3906/(w784*w784);
+    const double d3913 = -d3907/(w784*w784);
+    const double d3914 = -d3908/(w784*w784);
+    const double d3915 = -d3909/(w784*w784);
+    const double w786 = w783*w785;
+    const double d3916 = d3910*w783;
+    const double d3917 = d3911*w783;
+    const double d3918 = d3912*w783 - w785;
+    const double d3919 = d3913*w783;
+    const double d3920 = d3914*w783;
+    const double d3921 = d3915*w783 + w785;
+    const double w787 = e[0] + e[1]*(w112 + x[21]);
+    const double d3922 = -e[1];
+    const double d3923 = w112 + x[21];
+    const double w788 = w138*w787;
+    const double d3924 = d3922*w138;
+    const double d3925 = e[1]*w138;
+    const double d3926 = d3923*w138;
+    const double d3927 = d212*w787;
+    const double w789 = -w788 + x[31];
+    const double d3928 = -d3924;
+    const double d3929 = -d3925;
+    const double d3930 = -w138;
+    const double d3931 = -d3926;
+    const double d3932 = -d3927;
+    const double w790 = w781*w785;
+    const double d3933 = d3910*w781 - w785;
+    const double d3934 = d3911*w781;
+    const double d3935 = d3912*w781;
+    const double d3936 = d3913*w781 + w785;
+    const double d3937 = d3914*w781;
+    const double d3938 = d3915*w781;
+    const double w791 = w140*w787;
+    const double d3939 = d3922*w140;
+    const double d3940 = e[1]*w140;
+    const double d3941 = d3923*w140;
+    const double d3942 = d218*w787;
+    const double w792 = -w791 + x[32];
+    const double d3943 = -d3939;
+    const double d3944 = -d3940;
+    const double d3945 = -w140;
+    const double d3946 = -d3941;
+    const double d3947 = -d3942;
+    const double w793 = w782*w785;
+    const double d3948 = d3910*w782;
+    const double d3949 = d3911*w782 - w785;
+    const double d3950 = d3912*w782;
+    const double d3951 = d3913*w782;
+    const double d3952 = d3914*w782 + w785;
+    const double d3953 = d3915*w782;
+    const double w794 = w786*x[33] + w789*w790 + w792*w793;
+    const double d3954 = d3928*w790 + d3943*w793;
+    const double d3955 = d3916*x[33] + d3933*w789 + d3948*w792;
+    const double d3956 = d3917*x[33] + d3934*w789 + d3949*w792;
+    const double d3957 = d3918*x[33] + d3929*w790 + d3935*w789 + d3944*w793 + d3950*w792;
+    const double d3958 = d3919*x[33] + d3936*w789 + d3951*w792;
+    const double d3959 = d3920*x[33] + d3937*w789 + d3952*w792;
+    const double d3960 = d3921*x[33] + d3938*w789 + d3953*w792;
+    const double d3961 = d3930*w790 + d3945*w793;
+    const double d3962 = d3931*w790 + d3946*w793;
+    const double d3963 = d3932*w790 + d3947*w793;
+    const double w795 = w790*w794;
+    const double d3964 = d3954*w790;
+    const double d3965 = d3933*w794 + d3955*w790;
+    const double d3966 = d3934*w794 + d3956*w790;
+    const double d3967 = d3935*w794 + d3957*w790;
+    const double d3968 = d3936*w794 + d3958*w790;
+    const double d3969 = d3937*w794 + d3959*w790;
+    const double d3970 = d3938*w794 + d3960*w790;
+    const double d3971 = (w790*w790);
+    const double d3972 = w790*w793;
+    const double d3973 = w786*w790;
+    const double d3974 = d3961*w790;
+    const double d3975 = d3962*w790;
+    const double d3976 = d3963*w790;
+    const double w796 = w755 + w788;
+    const double w797 = -w795 - w796;
+    const double d3977 = -d3924 - d3964;
     const double d3978 = -d3965;
-    const double d3979 = -d3966 - w138;
-    const double d3980 = -d3918 - d3967;
-    const double d3981 = -d3919 - d3968;
-    const double w790 = w778*w786;
-    const double d3982 = d3946*w778;
-    const double d3983 = d3908*w786 + d3947*w778;
-    const double d3984 = d3909*w786 + d3948*w778;
-    const double d3985 = d3910*w786 + d3949*w778;
-    const double d3986 = d3911*w786 + d3950*w778;
-    const double d3987 = d3912*w786 + d3951*w778;
-    const double d3988 = d3913*w786 + d3952*w778;
-    const double d3989 = w778*w782;
-    const double d3990 = w778*w785;
-    const double d3991 = (w778*w778);
-    const double d3992 = d3953*w778;
-    const double d3993 = d3954*w778;
-    const double d3994 = d3955*w778;
-    const double w791 = -w790 + x[33];
-    const double d3995 = -d3982;
-    const double d3996 = -d3983;
-    const double d3997 = -d3984;
-    const double d3998 = -d3985;
-    const double d3999 = -d3986;
-    const double d4000 = -d3987;
-    const double d4001 = -d3988;
-    const double d4002 = -d3989;
+    const double d3979 = -d3966;
+    const double d3980 = -d3925 - d3967;
+    const double d3981 = -d3968;
+    const double d3982 = -d3969;
+    const double d3983 = -d3970;
+    const double d3984 = 1 - d3971;
+    const double d3985 = -d3972;
+    const double d3986 = -d3973;
+    const double d3987 = -d3974 - w138;
+    const double d3988 = -d3926 - d3975;
+    const double d3989 = -d3927 - d3976;
+    const double w798 = w786*w794;
+    const double d3990 = d3954*w786;
+    const double d3991 = d3916*w794 + d3955*w786;
+    const double d3992 = d3917*w794 + d3956*w786;
+    const double d3993 = d3918*w794 + d3957*w786;
+    const double d3994 = d3919*w794 + d3958*w786;
+    const double d3995 = d3920*w794 + d3959*w786;
+    const double d3996 = d3921*w794 + d3960*w786;
+    const double d3997 = w786*w790;
+    const double d3998 = w786*w793;
+    const double d3999 = (w786*w786);
+    const double d4000 = d3961*w786;
+    const double d4001 = d3962*w786;
+    const double d4002 = d3963*w786;
+    const double w799 = -w798 + x[33];
     const double d4003 = -d3990;
-    const double d4004 = 1 - d3991;
+    const double d4004 = -d3991;
     const double d4005 = -d3992;
     const double d4006 = -d3993;
     const double d4007 = -d3994;
-    const double w792 = w785*w786;
-    const double d4008 = d3946*w785;
-    const double d4009 = d3940*w786 + d3947*w785;
-    const double d4010 = d3941*w786 + d3948*w785;
-    const double d4011 = d3942*w786 + d3949*w785;
-    const double d4012 = d3943*w786 + d3950*w785;
-    const double d4013 = d3944*w786 + d3951*w785;
-    const double d4014 = d3945*w786 + d3952*w785;
-    const double d4015 = w782*w785;
-    const double d4016 = (w785*w785);
-    const double d4017 = w778*w785;
-    const double d4018 = d3953*w785;
-    const double d4019 = d3954*w785;
-    const double d4020 = d3955*w785;
-    const double w793 = w745 + w783;
-    const double w794 = -w792 - w793;
-    const double d4021 = -d3931 - d4008;
-    const double d4022 = -d4009;
-    const double d4023 = -d4010;
-    const double d4024 = -d3932 - d4011;
-    const double d4025 = -d4012;
-    const double d4026 = -d4013;
-    const double d4027 = -d4014;
-    const double d4028 = -d4015;
-    const double d4029 = 1 - d4016;
+    const double d4008 = -d3995;
+    const double d4009 = -d3996;
+    const double d4010 = -d3997;
+    const double d4011 = -d3998;
+    const double d4012 = 1 - d3999;
+    const double d4013 = -d4000;
+    const double d4014 = -d4001;
+    const double d4015 = -d4002;
+    const double w800 = w793*w794;
+    const double d4016 = d3954*w793;
+    const double d4017 = d3948*w794 + d3955*w793;
+    const double d4018 = d3949*w794 + d3956*w793;
+    const double d4019 = d3950*w794 + d3957*w793;
+    const double d4020 = d3951*w794 + d3958*w793;
+    const double d4021 = d3952*w794 + d3959*w793;
+    const double d4022 = d3953*w794 + d3960*w793;
+    const double d4023 = w790*w793;
+    const double d4024 = (w793*w793);
+    const double d4025 = w786*w793;
+    const double d4026 = d3961*w793;
+    const double d4027 = d3962*w793;
+    const double d4028 = d3963*w793;
+    const double w801 = w753 + w791;
+    const double w802 = -w800 - w801;
+    const double d4029 = -d3939 - d4016;
     const double d4030 = -d4017;
-    const double d4031 = -d4018 - w140;
-    const double d4032 = -d3933 - d4019;
-    const double d4033 = -d3934 - d4020;
-    const double w795 = w145 + (w789*w789) + (w791*w791) + (w794*w794);
-    const double d4034 = 2*d3969*w789 + 2*d3995*w791 + 2*d4021*w794;
-    const double d4035 = 2*d3970*w789 + 2*d3996*w791 + 2*d4022*w794;
-    const double d4036 = 2*d3971*w789 + 2*d3997*w791 + 2*d4023*w794;
-    const double d4037 = 2*d3972*w789 + 2*d3998*w791 + 2*d4024*w794;
-    const double d4038 = 2*d3973*w789 + 2*d3999*w791 + 2*d4025*w794;
-    const double d4039 = 2*d3974*w789 + 2*d4000*w791 + 2*d4026*w794;
-    const double d4040 = 2*d3975*w789 + 2*d4001*w791 + 2*d4027*w794;
-    const double d4041 = 2*d3976*w789 + 2*d4002*w791 + 2*d4028*w794;
-    const double d4042 = 2*d3977*w789 + 2*d4003*w791 + 2*d4029*w794;
-    const double d4043 = 2*d3978*w789 + 2*d4004*w791 + 2*d4030*w794;
-    const double d4044 = 2*d3979*w789 + 2*d4005*w791 + 2*d4031*w794;
-    const double d4045 = 2*d3980*w789 + 2*d4006*w791 + 2*d4032*w794;
-    const double d4046 = 2*d3981*w789 + 2*d4007*w791 + 2*d4033*w794;
-    const double w796 = sqrt(w795);
-    const double d4047 = (1.0/2.0)*d4034/sqrt(w795);
-    const double d4048 = (1.0/2.0)*d4035/sqrt(w795);
-    const double d4049 = (1.0/2.0)*d4036/sqrt(w795);
-    const double d4050 = (1.0/2.0)*d4037/sqrt(w795);
-    const double d4051 = (1.0/2.0)*d4038/sqrt(w795);
-    const double d4052 = (1.0/2.0)*d4039/sqrt(w795);
-    const double d4053 = (1.0/2.0)*d4040/sqrt(w795);
-    const double d4054 = (1.0/2.0)*d4041/sqrt(w795);
-    const double d4055 = (1.0/2.0)*d4042/sqrt(w795);
-    const double d4056 = (1.0/2.0)*d4043/sqrt(w795);
-    const double d4057 = (1.0/2.0)*d4044/sqrt(w795);
-    const double d4058 = (1.0/2.0)*d4045/sqrt(w795);
-    const double d4059 = (1.0/2.0)*d4046/sqrt(w795);
-    const double w797 = w145 + (w781*w781) + (w784*w784) + (x[33]*x[33]);
-    const double d4060 = 2*d3920*w781 + 2*d3935*w784;
-    const double d4061 = 2*d3921*w781 + 2*d3936*w784;
-    const double d4062 = 2*w781;
-    const double d4063 = 2*w784;
-    const double d4064 = 2*x[33];
-    const double d4065 = 2*d3922*w781 + 2*d3937*w784;
-    const double d4066 = 2*d3923*w781 + 2*d3938*w784;
-    const double d4067 = 2*d3924*w781 + 2*d3939*w784;
-    const double w798 = (1.0/w797);
-    const double d4068 = -d4060/(w797*w797);
-    const double d4069 = -d4061/(w797*w797);
-    const double d4070 = -d4062/(w797*w797);
-    const double d4071 = -d4063/(w797*w797);
-    const double d4072 = -d4064/(w797*w797);
-    const double d4073 = -d4065/(w797*w797);
-    const double d4074 = -d4066/(w797*w797);
-    const double d4075 = -d4067/(w797*w797);
-    const double w799 = pow(w797, -1.0/2.0);
-    const double d4076 = -1.0/2.0*d4060/pow(w797, 3.0/2.0);
-    const double d4077 = -1.0/2.0*d4061/pow(w797, 3.0/2.0);
-    const double d4078 = -1.0/2.0*d4062/pow(w797, 3.0/2.0);
-    const double d4079 = -1.0/2.0*d4063/pow(w797, 3.0/2.0);
-    const double d4080 = -1.0/2.0*d4064/pow(w797, 3.0/2.0);
-    const double d4081 = -1.0/2.0*d4065/pow(w797, 3.0/2.0);
-    const double d4082 = -1.0/2.0*d4066/pow(w797, 3.0/2.0);
-    const double d4083 = -1.0/2.0*d4067/pow(w797, 3.0/2.0);
-    const double w800 = w145 + (w786*w786);
-    const double d4084 = 2*d3946*w786;
-    const double d4085 = 2*d3947*w786;
-    const double d4086 = 2*d3948*w786;
-    const double d4087 = 2*d3949*w786;
-    const double d4088 = 2*d3950*w786;
-    const double d4089 = 2*d3951*w786;
-    const double d4090 = 2*d3952*w786;
-    const double d4091 = 2*w782*w786;
-    const double d4092 = 2*w785*w786;
-    const double d4093 = 2*w778*w786;
-    const double d4094 = 2*d3953*w786;
-    const double d4095 = 2*d3954*w786;
-    const double d4096 = 2*d3955*w786;
-    const double w801 = sqrt(w800);
-    const double d4097 = (1.0/2.0)*d4084/sqrt(w800);
-    const double d4098 = (1.0/2.0)*d4085/sqrt(w800);
-    const double d4099 = (1.0/2.0)*d4086/sqrt(w800);
-    const double d4100 = (1.0/2.0)*d4087/sqrt(w800);
-    const double d4101 = (1.0/2.0)*d4088/sqrt(w800);
-    const double d4102 = (1.0/2.0)*d4089/sqrt(w800);
-    const double d4103 = (1.0/2.0)*d4090/sqrt(w800);
-    const double d4104 = (1.0/2.0)*d4091/sqrt(w800);
-    const double d4105 = (1.0/2.0)*d4092/sqrt(w800);
-    const double d4106 = (1.0/2.0)*d4093/sqrt(w800);
-    const double d4107 = (1.0/2.0)*d4094/sqrt(w800);
-    const double d4108 = (1.0/2.0)*d4095/sqrt(w800);
-    const double d4109 = (1.0/2.0)*d4096/sqrt(w800);
-    const double w802 = (1.0/10.0)*w799;
-    const double d4110 = (1.0/10.0)*d4076;
-    const double d4111 = (1.0/10.0)*d4077;
-    const double d4112 = (1.0/10.0)*d4078;
-    const double d4113 = (1.0/10.0)*d4079;
-    const double d4114 = (1.0/10.0)*d4080;
-    const double d4115 = (1.0/10.0)*d4081;
-    const double d4116 = (1.0/10.0)*d4082;
-    const double d4117 = (1.0/10.0)*d4083;
-    const double w803 = (2.0/5.0)*w798;
-    const double d4118 = (2.0/5.0)*d4068;
-    const double d4119 = (2.0/5.0)*d4069;
-    const double d4120 = (2.0/5.0)*d4070;
-    const double d4121 = (2.0/5.0)*d4071;
-    const double d4122 = (2.0/5.0)*d4072;
-    const double d4123 = (2.0/5.0)*d4073;
-    const double d4124 = (2.0/5.0)*d4074;
-    const double d4125 = (2.0/5.0)*d4075;
-    const double w804 = (11.0/500.0)*w798;
-    const double d4126 = (11.0/500.0)*d4068;
-    const double d4127 = (11.0/500.0)*d4069;
-    const double d4128 = (11.0/500.0)*d4070;
-    const double d4129 = (11.0/500.0)*d4071;
-    const double d4130 = (11.0/500.0)*d4072;
-    const double d4131 = (11.0/500.0)*d4073;
-    const double d4132 = (11.0/500.0)*d4074;
-    const double d4133 = (11.0/500.0)*d4075;
-    const double w805 = w796*w801;
-    const double d4134 = d4047*w801 + d4097*w796;
-    const double d4135 = d4048*w801 + d4098*w796;
-    const double d4136 = d4049*w801 + d4099*w796;
-    const double d4137 = d4050*w801 + d4100*w796;
-    const double d4138 = d4051*w801 + d4101*w796;
-    const double d4139 = d4052*w801 + d4102*w796;
-    const double d4140 = d4053*w801 + d4103*w796;
-    const double d4141 = d4054*w801 + d4104*w796;
-    const double d4142 = d4055*w801 + d4105*w796;
-    const double d4143 = d4056*w801 + d4106*w796;
-    const double d4144 = d4057*w801 + d4107*w796;
-    const double d4145 = d4058*w801 + d4108*w796;
-    const double d4146 = d4059*w801 + d4109*w796;
-    const double w806 = w155*w797;
-    const double d4147 = d4060*w155;
-    const double d4148 = d4061*w155;
-    const double d4149 = d4062*w155;
-    const double d4150 = d4063*w155;
-    const double d4151 = d4064*w155;
-    const double d4152 = d4065*w155;
-    const double d4153 = d4066*w155;
-    const double d4154 = d4067*w155;
-    const double w807 = w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4155 = (2.0/5.0)*d4034*w798*w806/w796 + d4047*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4068*w795*w806/w796 + (1.0/10.0)*d4076*w806 - d4084*w803*w806/w796 - d4097*w802*w806/w796 - d4110*w801*w806/w796 - d4118*w800*w806/w796 - d4126*w805*w806/w796 - d4134*w804*w806/w796 + d4147*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4156 = (2.0/5.0)*d4035*w798*w806/w796 + d4048*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) - d4085*w803*w806/w796 - d4098*w802*w806/w796 - d4135*w804*w806/w796;
-    const double d4157 = (2.0/5.0)*d4036*w798*w806/w796 + d4049*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) - d4086*w803*w806/w796 - d4099*w802*w806/w796 - d4136*w804*w806/w796;
-    const double d4158 = (2.0/5.0)*d4037*w798*w806/w796 + d4050*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4069*w795*w806/w796 + (1.0/10.0)*d4077*w806 - d4087*w803*w806/w796 - d4100*w802*w806/w796 - d4111*w801*w806/w796 - d4119*w800*w806/w796 - d4127*w805*w806/w796 - d4137*w804*w806/w796 + d4148*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4159 = (2.0/5.0)*d4038*w798*w806/w796 + d4051*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) - d4088*w803*w806/w796 - d4101*w802*w806/w796 - d4138*w804*w806/w796;
-    const double d4160 = (2.0/5.0)*d4039*w798*w806/w796 + d4052*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) - d4089*w803*w806/w796 - d4102*w802*w806/w796 - d4139*w804*w806/w796;
-    const double d4161 = (2.0/5.0)*d4040*w798*w806/w796 + d4053*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) - d4090*w803*w806/w796 - d4103*w802*w806/w796 - d4140*w804*w806/w796;
-    const double d4162 = (2.0/5.0)*d4041*w798*w806/w796 + d4054*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4070*w795*w806/w796 + (1.0/10.0)*d4078*w806 - d4091*w803*w806/w796 - d4104*w802*w806/w796 - d4112*w801*w806/w796 - d4120*w800*w806/w796 - d4128*w805*w806/w796 - d4141*w804*w806/w796 + d4149*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4163 = (2.0/5.0)*d4042*w798*w806/w796 + d4055*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4071*w795*w806/w796 + (1.0/10.0)*d4079*w806 - d4092*w803*w806/w796 - d4105*w802*w806/w796 - d4113*w801*w806/w796 - d4121*w800*w806/w796 - d4129*w805*w806/w796 - d4142*w804*w806/w796 + d4150*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4164 = (2.0/5.0)*d4043*w798*w806/w796 + d4056*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4072*w795*w806/w796 + (1.0/10.0)*d4080*w806 - d4093*w803*w806/w796 - d4106*w802*w806/w796 - d4114*w801*w806/w796 - d4122*w800*w806/w796 - d4130*w805*w806/w796 - d4143*w804*w806/w796 + d4151*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4165 = (2.0/5.0)*d4044*w798*w806/w796 + d4057*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4073*w795*w806/w796 + (1.0/10.0)*d4081*w806 - d4094*w803*w806/w796 - d4107*w802*w806/w796 - d4115*w801*w806/w796 - d4123*w800*w806/w796 - d4131*w805*w806/w796 - d4144*w804*w806/w796 + d4152*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4166 = (2.0/5.0)*d4045*w798*w806/w796 + d4058*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4074*w795*w806/w796 + (1.0/10.0)*d4082*w806 - d4095*w803*w806/w796 - d4108*w802*w806/w796 - d4116*w801*w806/w796 - d4124*w800*w806/w796 - d4132*w805*w806/w796 - d4145*w804*w806/w796 + d4153*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double d4167 = (2.0/5.0)*d4046*w798*w806/w796 + d4059*((1.0/10.0)*w799*w806/w796 - w806*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/(w796*w796)) + (2.0/5.0)*d4075*w795*w806/w796 + (1.0/10.0)*d4083*w806 - d4096*w803*w806/w796 - d4109*w802*w806/w796 - d4117*w801*w806/w796 - d4125*w800*w806/w796 - d4133*w805*w806/w796 - d4146*w804*w806/w796 + d4154*((2.0/5.0)*w795*w798 + (1.0/10.0)*w796*w799 - w800*w803 - w801*w802 - w804*w805 + 1.0/2.0)/w796;
-    const double w808 = (681.0/5000.0)*w798;
-    const double d4168 = (681.0/5000.0)*d4068;
-    const double d4169 = (681.0/5000.0)*d4069;
-    const double d4170 = (681.0/5000.0)*d4070;
-    const double d4171 = (681.0/5000.0)*d4071;
-    const double d4172 = (681.0/5000.0)*d4072;
-    const double d4173 = (681.0/5000.0)*d4073;
-    const double d4174 = (681.0/5000.0)*d4074;
-    const double d4175 = (681.0/5000.0)*d4075;
-    const double w809 = M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801;
-    const double d4176 = (389.0/2000.0)*M_PI*d4047*w799*w806/w801 + M_PI*d4076*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4097*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4134*w806*w808/w801 + M_PI*d4147*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4168*w805*w806/w801;
-    const double d4177 = (389.0/2000.0)*M_PI*d4048*w799*w806/w801 + d4098*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4135*w806*w808/w801;
-    const double d4178 = (389.0/2000.0)*M_PI*d4049*w799*w806/w801 + d4099*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4136*w806*w808/w801;
-    const double d4179 = (389.0/2000.0)*M_PI*d4050*w799*w806/w801 + M_PI*d4077*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4100*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4137*w806*w808/w801 + M_PI*d4148*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4169*w805*w806/w801;
-    const double d4180 = (389.0/2000.0)*M_PI*d4051*w799*w806/w801 + d4101*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4138*w806*w808/w801;
-    const double d4181 = (389.0/2000.0)*M_PI*d4052*w799*w806/w801 + d4102*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4139*w806*w808/w801;
-    const double d4182 = (389.0/2000.0)*M_PI*d4053*w799*w806/w801 + d4103*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4140*w806*w808/w801;
-    const double d4183 = (389.0/2000.0)*M_PI*d4054*w799*w806/w801 + M_PI*d4078*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4104*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4141*w806*w808/w801 + M_PI*d4149*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4170*w805*w806/w801;
-    const double d4184 = (389.0/2000.0)*M_PI*d4055*w799*w806/w801 + M_PI*d4079*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4105*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4142*w806*w808/w801 + M_PI*d4150*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4171*w805*w806/w801;
-    const double d4185 = (389.0/2000.0)*M_PI*d4056*w799*w806/w801 + M_PI*d4080*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4106*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4143*w806*w808/w801 + M_PI*d4151*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4172*w805*w806/w801;
-    const double d4186 = (389.0/2000.0)*M_PI*d4057*w799*w806/w801 + M_PI*d4081*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4107*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4144*w806*w808/w801 + M_PI*d4152*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4173*w805*w806/w801;
-    const double d4187 = (389.0/2000.0)*M_PI*d4058*w799*w806/w801 + M_PI*d4082*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4108*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4145*w806*w808/w801 + M_PI*d4153*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4174*w805*w806/w801;
-    const double d4188 = (389.0/2000.0)*M_PI*d4059*w799*w806/w801 + M_PI*d4083*w806*((389.0/2000.0)*w796 + (203.0/1000.0)*w801)/w801 + d4109*((203.0/1000.0)*M_PI*w799*w806/w801 - M_PI*w806*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/(w801*w801)) - M_PI*d4146*w806*w808/w801 + M_PI*d4154*((389.0/2000.0)*w796*w799 + (203.0/1000.0)*w799*w801 - w805*w808 - 389.0/2000.0)/w801 - M_PI*d4175*w805*w806/w801;
-    const double w810 = -w104*w748 - w749;
-    const double d4189 = -d3673;
-    const double d4190 = -d3674;
-    const double d4191 = -d3675;
-    const double d4192 = -d3676;
-    const double d4193 = -d3677;
-    const double d4194 = -d3678;
-    const double d4195 = -d3679 + w104;
-    const double d4196 = -d3680;
+    const double d4031 = -d4018;
+    const double d4032 = -d3940 - d4019;
+    const double d4033 = -d4020;
+    const double d4034 = -d4021;
+    const double d4035 = -d4022;
+    const double d4036 = -d4023;
+    const double d4037 = 1 - d4024;
+    const double d4038 = -d4025;
+    const double d4039 = -d4026 - w140;
+    const double d4040 = -d3941 - d4027;
+    const double d4041 = -d3942 - d4028;
+    const double w803 = w145 + (w797*w797) + (w799*w799) + (w802*w802);
+    const double d4042 = 2*d3977*w797 + 2*d4003*w799 + 2*d4029*w802;
+    const double d4043 = 2*d3978*w797 + 2*d4004*w799 + 2*d4030*w802;
+    const double d4044 = 2*d3979*w797 + 2*d4005*w799 + 2*d4031*w802;
+    const double d4045 = 2*d3980*w797 + 2*d4006*w799 + 2*d4032*w802;
+    const double d4046 = 2*d3981*w797 + 2*d4007*w799 + 2*d4033*w802;
+    const double d4047 = 2*d3982*w797 + 2*d4008*w799 + 2*d4034*w802;
+    const double d4048 = 2*d3983*w797 + 2*d4009*w799 + 2*d4035*w802;
+    const double d4049 = 2*d3984*w797 + 2*d4010*w799 + 2*d4036*w802;
+    const double d4050 = 2*d3985*w797 + 2*d4011*w799 + 2*d4037*w802;
+    const double d4051 = 2*d3986*w797 + 2*d4012*w799 + 2*d4038*w802;
+    const double d4052 = 2*d3987*w797 + 2*d4013*w799 + 2*d4039*w802;
+    const double d4053 = 2*d3988*w797 + 2*d4014*w799 + 2*d4040*w802;
+    const double d4054 = 2*d3989*w797 + 2*d4015*w799 + 2*d4041*w802;
+    const double w804 = sqrt(w803);
+    const double d4055 = (1.0/2.0)*d4042/sqrt(w803);
+    const double d4056 = (1.0/2.0)*d4043/sqrt(w803);
+    const double d4057 = (1.0/2.0)*d4044/sqrt(w803);
+    const double d4058 = (1.0/2.0)*d4045/sqrt(w803);
+    const double d4059 = (1.0/2.0)*d4046/sqrt(w803);
+    const double d4060 = (1.0/2.0)*d4047/sqrt(w803);
+    const double d4061 = (1.0/2.0)*d4048/sqrt(w803);
+    const double d4062 = (1.0/2.0)*d4049/sqrt(w803);
+    const double d4063 = (1.0/2.0)*d4050/sqrt(w803);
+    const double d4064 = (1.0/2.0)*d4051/sqrt(w803);
+    const double d4065 = (1.0/2.0)*d4052/sqrt(w803);
+    const double d4066 = (1.0/2.0)*d4053/sqrt(w803);
+    const double d4067 = (1.0/2.0)*d4054/sqrt(w803);
+    const double w805 = w145 + (w789*w789) + (w792*w792) + (x[33]*x[33]);
+    const double d4068 = 2*d3928*w789 + 2*d3943*w792;
+    const double d4069 = 2*d3929*w789 + 2*d3944*w792;
+    const double d4070 = 2*w789;
+    const double d4071 = 2*w792;
+    const double d4072 = 2*x[33];
+    const double d4073 = 2*d3930*w789 + 2*d3945*w792;
+    const double d4074 = 2*d3931*w789 + 2*d3946*w792;
+    const double d4075 = 2*d3932*w789 + 2*d3947*w792;
+    const double w806 = (1.0/w805);
+    const double d4076 = -d4068/(w805*w805);
+    const double d4077 = -d4069/(w805*w805);
+    const double d4078 = -d4070/(w805*w805);
+    const double d4079 = -d4071/(w805*w805);
+    const double d4080 = -d4072/(w805*w805);
+    const double d4081 = -d4073/(w805*w805);
+    const double d4082 = -d4074/(w805*w805);
+    const double d4083 = -d4075/(w805*w805);
+    const double w807 = pow(w805, -1.0/2.0);
+    const double d4084 = -1.0/2.0*d4068/pow(w805, 3.0/2.0);
+    const double d4085 = -1.0/2.0*d4069/pow(w805, 3.0/2.0);
+    const double d4086 = -1.0/2.0*d4070/pow(w805, 3.0/2.0);
+    const double d4087 = -1.0/2.0*d4071/pow(w805, 3.0/2.0);
+    const double d4088 = -1.0/2.0*d4072/pow(w805, 3.0/2.0);
+    const double d4089 = -1.0/2.0*d4073/pow(w805, 3.0/2.0);
+    const double d4090 = -1.0/2.0*d4074/pow(w805, 3.0/2.0);
+    const double d4091 = -1.0/2.0*d4075/pow(w805, 3.0/2.0);
+    const double w808 = w145 + (w794*w794);
+    const double d4092 = 2*d3954*w794;
+    const double d4093 = 2*d3955*w794;
+    const double d4094 = 2*d3956*w794;
+    const double d4095 = 2*d3957*w794;
+    const double d4096 = 2*d3958*w794;
+    const double d4097 = 2*d3959*w794;
+    const double d4098 = 2*d3960*w794;
+    const double d4099 = 2*w790*w794;
+    const double d4100 = 2*w793*w794;
+    const double d4101 = 2*w786*w794;
+    const double d4102 = 2*d3961*w794;
+    const double d4103 = 2*d3962*w794;
+    const double d4104 = 2*d3963*w794;
+    const double w809 = sqrt(w808);
+    const double d4105 = (1.0/2.0)*d4092/sqrt(w808);
+    const double d4106 = (1.0/2.0)*d4093/sqrt(w808);
+    const double d4107 = (1.0/2.0)*d4094/sqrt(w808);
+    const double d4108 = (1.0/2.0)*d4095/sqrt(w808);
+    const double d4109 = (1.0/2.0)*d4096/sqrt(w808);
+    const double d4110 = (1.0/2.0)*d4097/sqrt(w808);
+    const double d4111 = (1.0/2.0)*d4098/sqrt(w808);
+    const double d4112 = (1.0/2.0)*d4099/sqrt(w808);
+    const double d4113 = (1.0/2.0)*d4100/sqrt(w808);
+    const double d4114 = (1.0/2.0)*d4101/sqrt(w808);
+    const double d4115 = (1.0/2.0)*d4102/sqrt(w808);
+    const double d4116 = (1.0/2.0)*d4103/sqrt(w808);
+    const double d4117 = (1.0/2.0)*d4104/sqrt(w808);
+    const double w810 = (1.0/10.0)*w807;
+    const double d4118 = (1.0/10.0)*d4084;
+    const double d4119 = (1.0/10.0)*d4085;
+    const double d4120 = (1.0/10.0)*d4086;
+    const double d4121 = (1.0/10.0)*d4087;
+    const double d4122 = (1.0/10.0)*d4088;
+    const double d4123 = (1.0/10.0)*d4089;
+    const double d4124 = (1.0/10.0)*d4090;
+    const double d4125 = (1.0/10.0)*d4091;
+    const double w811 = (2.0/5.0)*w806;
+    const double d4126 = (2.0/5.0)*d4076;
+    const double d4127 = (2.0/5.0)*d4077;
+    const double d4128 = (2.0/5.0)*d4078;
+    const double d4129 = (2.0/5.0)*d4079;
+    const double d4130 = (2.0/5.0)*d4080;
+    const double d4131 = (2.0/5.0)*d4081;
+    const double d4132 = (2.0/5.0)*d4082;
+    const double d4133 = (2.0/5.0)*d4083;
+    const double w812 = (11.0/500.0)*w806;
+    const double d4134 = (11.0/500.0)*d4076;
+    const double d4135 = (11.0/500.0)*d4077;
+    const double d4136 = (11.0/500.0)*d4078;
+    const double d4137 = (11.0/500.0)*d4079;
+    const double d4138 = (11.0/500.0)*d4080;
+    const double d4139 = (11.0/500.0)*d4081;
+    const double d4140 = (11.0/500.0)*d4082;
+    const double d4141 = (11.0/500.0)*d4083;
+    const double w813 = w804*w809;
+    const double d4142 = d4055*w809 + d4105*w804;
+    const double d4143 = d4056*w809 + d4106*w804;
+    const double d4144 = d4057*w809 + d4107*w804;
+    const double d4145 = d4058*w809 + d4108*w804;
+    const double d4146 = d4059*w809 + d4109*w804;
+    const double d4147 = d4060*w809 + d4110*w804;
+    const double d4148 = d4061*w809 + d4111*w804;
+    const double d4149 = d4062*w809 + d4112*w804;
+    const double d4150 = d4063*w809 + d4113*w804;
+    const double d4151 = d4064*w809 + d4114*w804;
+    const double d4152 = d4065*w809 + d4115*w804;
+    const double d4153 = d4066*w809 + d4116*w804;
+    const double d4154 = d4067*w809 + d4117*w804;
+    const double w814 = w155*w805;
+    const double d4155 = d4068*w155;
+    const double d4156 = d4069*w155;
+    const double d4157 = d4070*w155;
+    const double d4158 = d4071*w155;
+    const double d4159 = d4072*w155;
+    const double d4160 = d4073*w155;
+    const double d4161 = d4074*w155;
+    const double d4162 = d4075*w155;
+    const double w815 = w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4163 = (2.0/5.0)*d4042*w806*w814/w804 + d4055*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4076*w803*w814/w804 + (1.0/10.0)*d4084*w814 - d4092*w811*w814/w804 - d4105*w810*w814/w804 - d4118*w809*w814/w804 - d4126*w808*w814/w804 - d4134*w813*w814/w804 - d4142*w812*w814/w804 + d4155*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4164 = (2.0/5.0)*d4043*w806*w814/w804 + d4056*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4093*w811*w814/w804 - d4106*w810*w814/w804 - d4143*w812*w814/w804;
+    const double d4165 = (2.0/5.0)*d4044*w806*w814/w804 + d4057*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4094*w811*w814/w804 - d4107*w810*w814/w804 - d4144*w812*w814/w804;
+    const double d4166 = (2.0/5.0)*d4045*w806*w814/w804 + d4058*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4077*w803*w814/w804 + (1.0/10.0)*d4085*w814 - d4095*w811*w814/w804 - d4108*w810*w814/w804 - d4119*w809*w814/w804 - d4127*w808*w814/w804 - d4135*w813*w814/w804 - d4145*w812*w814/w804 + d4156*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4167 = (2.0/5.0)*d4046*w806*w814/w804 + d4059*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4096*w811*w814/w804 - d4109*w810*w814/w804 - d4146*w812*w814/w804;
+    const double d4168 = (2.0/5.0)*d4047*w806*w814/w804 + d4060*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4097*w811*w814/w804 - d4110*w810*w814/w804 - d4147*w812*w814/w804;
+    const double d4169 = (2.0/5.0)*d4048*w806*w814/w804 + d4061*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4098*w811*w814/w804 - d4111*w810*w814/w804 - d4148*w812*w814/w804;
+    const double d4170 = (2.0/5.0)*d4049*w806*w814/w804 + d4062*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4078*w803*w814/w804 + (1.0/10.0)*d4086*w814 - d4099*w811*w814/w804 - d4112*w810*w814/w804 - d4120*w809*w814/w804 - d4128*w808*w814/w804 - d4136*w813*w814/w804 - d4149*w812*w814/w804 + d4157*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4171 = (2.0/5.0)*d4050*w806*w814/w804 + d4063*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4079*w803*w814/w804 + (1.0/10.0)*d4087*w814 - d4100*w811*w814/w804 - d4113*w810*w814/w804 - d4121*w809*w814/w804 - d4129*w808*w814/w804 - d4137*w813*w814/w804 - d4150*w812*w814/w804 + d4158*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4172 = (2.0/5.0)*d4051*w806*w814/w804 + d4064*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4080*w803*w814/w804 + (1.0/10.0)*d4088*w814 - d4101*w811*w814/w804 - d4114*w810*w814/w804 - d4122*w809*w814/w804 - d4130*w808*w814/w804 - d4138*w813*w814/w804 - d4151*w812*w814/w804 + d4159*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4173 = (2.0/5.0)*d4052*w806*w814/w804 + d4065*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4081*w803*w814/w804 + (1.0/10.0)*d4089*w814 - d4102*w811*w814/w804 - d4115*w810*w814/w804 - d4123*w809*w814/w804 - d4131*w808*w814/w804 - d4139*w813*w814/w804 - d4152*w812*w814/w804 + d4160*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4174 = (2.0/5.0)*d4053*w806*w814/w804 + d4066*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4082*w803*w814/w804 + (1.0/10.0)*d4090*w814 - d4103*w811*w814/w804 - d4116*w810*w814/w804 - d4124*w809*w814/w804 - d4132*w808*w814/w804 - d4140*w813*w814/w804 - d4153*w812*w814/w804 + d4161*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double d4175 = (2.0/5.0)*d4054*w806*w814/w804 + d4067*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4083*w803*w814/w804 + (1.0/10.0)*d4091*w814 - d4104*w811*w814/w804 - d4117*w810*w814/w804 - d4125*w809*w814/w804 - d4133*w808*w814/w804 - d4141*w813*w814/w804 - d4154*w812*w814/w804 + d4162*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
+    const double w816 = (681.0/5000.0)*w806;
+    const double d4176 = (681.0/5000.0)*d4076;
+    const double d4177 = (681.0/5000.0)*d4077;
+    const double d4178 = (681.0/5000.0)*d4078;
+    const double d4179 = (681.0/5000.0)*d4079;
+    const double d4180 = (681.0/5000.0)*d4080;
+    const double d4181 = (681.0/5000.0)*d4081;
+    const double d4182 = (681.0/5000.0)*d4082;
+    const double d4183 = (681.0/5000.0)*d4083;
+    const double w817 = M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809;
+    const double d4184 = (389.0/2000.0)*M_PI*d4055*w807*w814/w809 + M_PI*d4084*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4105*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4142*w814*w816/w809 + M_PI*d4155*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4176*w813*w814/w809;
+    const double d4185 = (389.0/2000.0)*M_PI*d4056*w807*w814/w809 + d4106*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4143*w814*w816/w809;
+    const double d4186 = (389.0/2000.0)*M_PI*d4057*w807*w814/w809 + d4107*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4144*w814*w816/w809;
+    const double d4187 = (389.0/2000.0)*M_PI*d4058*w807*w814/w809 + M_PI*d4085*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4108*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4145*w814*w816/w809 + M_PI*d4156*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4177*w813*w814/w809;
+    const double d4188 = (389.0/2000.0)*M_PI*d4059*w807*w814/w809 + d4109*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4146*w814*w816/w809;
+    const double d4189 = (389.0/2000.0)*M_PI*d4060*w807*w814/w809 + d4110*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4147*w814*w816/w809;
+    const double d4190 = (389.0/2000.0)*M_PI*d4061*w807*w814/w809 + d4111*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4148*w814*w816/w809;
+    const double d4191 = (389.0/2000.0)*M_PI*d4062*w807*w814/w809 + M_PI*d4086*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4112*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4149*w814*w816/w809 + M_PI*d4157*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4178*w813*w814/w809;
+    const double d4192 = (389.0/2000.0)*M_PI*d4063*w807*w814/w809 + M_PI*d4087*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4113*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4150*w814*w816/w809 + M_PI*d4158*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4179*w813*w814/w809;
+    const double d4193 = (389.0/2000.0)*M_PI*d4064*w807*w814/w809 + M_PI*d4088*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4114*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4151*w814*w816/w809 + M_PI*d4159*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4180*w813*w814/w809;
+    const double d4194 = (389.0/2000.0)*M_PI*d4065*w807*w814/w809 + M_PI*d4089*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4115*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4152*w814*w816/w809 + M_PI*d4160*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4181*w813*w814/w809;
+    const double d4195 = (389.0/2000.0)*M_PI*d4066*w807*w814/w809 + M_PI*d4090*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4116*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4153*w814*w816/w809 + M_PI*d4161*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4182*w813*w814/w809;
+    const double d4196 = (389.0/2000.0)*M_PI*d4067*w807*w814/w809 + M_PI*d4091*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4117*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4154*w814*w816/w809 + M_PI*d4162*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4183*w813*w814/w809;
+    const double w818 = -w104*w756 - w757;
     const double d4197 = -d3681;
-    const double d4198 = -d3682 - w104;
+    const double d4198 = -d3682;
     const double d4199 = -d3683;
     const double d4200 = -d3684;
-    const double w811 = -w118 - x[32];
-    const double w812 = -w80 - x[31];
-    const double w813 = w125*(w778*(-x[33] + x[36]) + w782*w812 + w785*w811);
-    const double d4201 = d3908*w125*(-x[33] + x[36]) + d3925*w125*w812 + d3940*w125*w811;
-    const double d4202 = d3909*w125*(-x[33] + x[36]) + d3926*w125*w812 + d3941*w125*w811;
-    const double d4203 = d3910*w125*(-x[33] + x[36]) + d3927*w125*w812 + d3942*w125*w811;
-    const double d4204 = d3911*w125*(-x[33] + x[36]) + d3928*w125*w812 + d3943*w125*w811;
-    const double d4205 = d3912*w125*(-x[33] + x[36]) + d3929*w125*w812 + d3944*w125*w811;
-    const double d4206 = d3913*w125*(-x[33] + x[36]) + d3930*w125*w812 + d3945*w125*w811;
-    const double d4207 = -w125*w782;
-    const double d4208 = -w125*w785;
-    const double d4209 = -w125*w778;
-    const double d4210 = w125*w782;
-    const double d4211 = w125*w785;
-    const double d4212 = w125*w778;
-    const double w814 = w104*w811 + w813;
-    const double d4213 = d4208 - w104;
-    const double d4214 = d4211 + w104;
-    const double w815 = w128 - w776;
-    const double d4215 = -d3896;
-    const double d4216 = -d3897;
-    const double d4217 = -d3898;
-    const double d4218 = -d3899;
-    const double d4219 = -d3900;
-    const double d4220 = -d3901;
-    const double w816 = ((w815 < 0) ? (
-   -w130*w815
+    const double d4201 = -d3685;
+    const double d4202 = -d3686;
+    const double d4203 = -d3687 + w104;
+    const double d4204 = -d3688;
+    const double d4205 = -d3689;
+    const double d4206 = -d3690 - w104;
+    const double d4207 = -d3691;
+    const double d4208 = -d3692;
+    const double w819 = -w118 - x[32];
+    const double w820 = -w80 - x[31];
+    const double w821 = w125*(w786*(-x[33] + x[36]) + w790*w820 + w793*w819);
+    const double d4209 = d3916*w125*(-x[33] + x[36]) + d3933*w125*w820 + d3948*w125*w819;
+    const double d4210 = d3917*w125*(-x[33] + x[36]) + d3934*w125*w820 + d3949*w125*w819;
+    const double d4211 = d3918*w125*(-x[33] + x[36]) + d3935*w125*w820 + d3950*w125*w819;
+    const double d4212 = d3919*w125*(-x[33] + x[36]) + d3936*w125*w820 + d3951*w125*w819;
+    const double d4213 = d3920*w125*(-x[33] + x[36]) + d3937*w125*w820 + d3952*w125*w819;
+    const double d4214 = d3921*w125*(-x[33] + x[36]) + d3938*w125*w820 + d3953*w125*w819;
+    const double d4215 = -w125*w790;
+    const double d4216 = -w125*w793;
+    const double d4217 = -w125*w786;
+    const double d4218 = w125*w790;
+    const double d4219 = w125*w793;
+    const double d4220 = w125*w786;
+    const double w822 = w104*w819 + w821;
+    const double d4221 = d4216 - w104;
+    const double d4222 = d4219 + w104;
+    const double w823 = w128 - w784;
+    const double d4223 = -d3904;
+    const double d4224 = -d3905;
+    const double d4225 = -d3906;
+    const double d4226 = -d3907;
+    const double d4227 = -d3908;
+    const double d4228 = -d3909;
+    const double w824 = ((w823 < 0) ? (
+   -w130*w823
 )
 : (
    0
 ));
-    const double d4221 = d4215*((w815 < 0) ? (
+    const double d4229 = d4223*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4222 = d4216*((w815 < 0) ? (
+    const double d4230 = d4224*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4223 = d4217*((w815 < 0) ? (
+    const double d4231 = d4225*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4224 = d4218*((w815 < 0) ? (
+    const double d4232 = d4226*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4225 = d4219*((w815 < 0) ? (
+    const double d4233 = d4227*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4226 = d4220*((w815 < 0) ? (
+    const double d4234 = d4228*((w823 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w817 = w782*w816;
-    const double d4227 = d3925*w816 + d4221*w782;
-    const double d4228 = d3926*w816 + d4222*w782;
-    const double d4229 = d3927*w816 + d4223*w782;
-    const double d4230 = d3928*w816 + d4224*w782;
-    const double d4231 = d3929*w816 + d4225*w782;
-    const double d4232 = d3930*w816 + d4226*w782;
-    const double w818 = w712*x[33] + w716*w781 + w719*w784;
-    const double d4233 = d3920*w716 + d3935*w719;
-    const double d4234 = d3380*x[33] + d3397*w781 + d3412*w784;
-    const double d4235 = d3381*x[33] + d3398*w781 + d3413*w784;
-    const double d4236 = d3382*x[33] + d3399*w781 + d3414*w784;
-    const double d4237 = d3383*x[33] + d3400*w781 + d3415*w784;
-    const double d4238 = d3384*x[33] + d3401*w781 + d3416*w784;
-    const double d4239 = d3385*x[33] + d3402*w781 + d3417*w784 + d3921*w716 + d3936*w719;
-    const double d4240 = d3922*w716 + d3937*w719;
-    const double d4241 = d3923*w716 + d3938*w719;
-    const double d4242 = d3924*w716 + d3939*w719;
-    const double w819 = w716*w818;
-    const double d4243 = d4233*w716;
-    const double d4244 = d3397*w818 + d4234*w716;
-    const double d4245 = d3398*w818 + d4235*w716;
-    const double d4246 = d3399*w818 + d4236*w716;
-    const double d4247 = d3400*w818 + d4237*w716;
-    const double d4248 = d3401*w818 + d4238*w716;
-    const double d4249 = d3402*w818 + d4239*w716;
-    const double d4250 = (w716*w716);
-    const double d4251 = w716*w719;
-    const double d4252 = w712*w716;
-    const double d4253 = d4240*w716;
-    const double d4254 = d4241*w716;
-    const double d4255 = d4242*w716;
-    const double w820 = -w788 - w819;
-    const double d4256 = -d3916 - d4243;
-    const double d4257 = -d4244;
-    const double d4258 = -d4245;
-    const double d4259 = -d4246;
-    const double d4260 = -d4247;
-    const double d4261 = -d4248;
-    const double d4262 = -d3917 - d4249;
-    const double d4263 = 1 - d4250;
-    const double d4264 = -d4251;
+    const double w825 = w790*w824;
+    const double d4235 = d3933*w824 + d4229*w790;
+    const double d4236 = d3934*w824 + d4230*w790;
+    const double d4237 = d3935*w824 + d4231*w790;
+    const double d4238 = d3936*w824 + d4232*w790;
+    const double d4239 = d3937*w824 + d4233*w790;
+    const double d4240 = d3938*w824 + d4234*w790;
+    const double w826 = w720*x[33] + w724*w789 + w727*w792;
+    const double d4241 = d3928*w724 + d3943*w727;
+    const double d4242 = d3388*x[33] + d3405*w789 + d3420*w792;
+    const double d4243 = d3389*x[33] + d3406*w789 + d3421*w792;
+    const double d4244 = d3390*x[33] + d3407*w789 + d3422*w792;
+    const double d4245 = d3391*x[33] + d3408*w789 + d3423*w792;
+    const double d4246 = d3392*x[33] + d3409*w789 + d3424*w792;
+    const double d4247 = d3393*x[33] + d3410*w789 + d3425*w792 + d3929*w724 + d3944*w727;
+    const double d4248 = d3930*w724 + d3945*w727;
+    const double d4249 = d3931*w724 + d3946*w727;
+    const double d4250 = d3932*w724 + d3947*w727;
+    const double w827 = w724*w826;
+    const double d4251 = d4241*w724;
+    const double d4252 = d3405*w826 + d4242*w724;
+    const double d4253 = d3406*w826 + d4243*w724;
+    const double d4254 = d3407*w826 + d4244*w724;
+    const double d4255 = d3408*w826 + d4245*w724;
+    const double d4256 = d3409*w826 + d4246*w724;
+    const double d4257 = d3410*w826 + d4247*w724;
+    const double d4258 = (w724*w724);
+    const double d4259 = w724*w727;
+    const double d4260 = w720*w724;
+    const double d4261 = d4248*w724;
+    const double d4262 = d4249*w724;
+    const double d4263 = d4250*w724;
+    const double w828 = -w796 - w827;
+    const double d4264 = -d3924 - d4251;
     const double d4265 = -d4252;
-    const double d4266 = -d4253 - w138;
-    const double d4267 = -d3918 - d4254;
-    const double d4268 = -d3919 - d4255;
-    const double w821 = w712*w818;
-    const double d4269 = d4233*w712;
-    const double d4270 = d3380*w818 + d4234*w712;
-    const double d4271 = d3381*w818 + d4235*w712;
-    const double d4272 = d3382*w818 + d4236*w712;
-    const double d4273 = d3383*w818 + d4237*w712;
-    const double d4274 = d3384*w818 + d4238*w712;
-    const double d4275 = d3385*w818 + d4239*w712;
-    const double d4276 = w712*w716;
-    const double d4277 = w712*w719;
-    const double d4278 = (w712*w712);
-    const double d4279 = d4240*w712;
-    const double d4280 = d4241*w712;
-    const double d4281 = d4242*w712;
-    const double w822 = -w821 + x[33];
-    const double d4282 = -d4269;
-    const double d4283 = -d4270;
-    const double d4284 = -d4271;
-    const double d4285 = -d4272;
-    const double d4286 = -d4273;
-    const double d4287 = -d4274;
-    const double d4288 = -d4275;
-    const double d4289 = -d4276;
+    const double d4266 = -d4253;
+    const double d4267 = -d4254;
+    const double d4268 = -d4255;
+    const double d4269 = -d4256;
+    const double d4270 = -d3925 - d4257;
+    const double d4271 = 1 - d4258;
+    const double d4272 = -d4259;
+    const double d4273 = -d4260;
+    const double d4274 = -d4261 - w138;
+    const double d4275 = -d3926 - d4262;
+    const double d4276 = -d3927 - d4263;
+    const double w829 = w720*w826;
+    const double d4277 = d4241*w720;
+    const double d4278 = d3388*w826 + d4242*w720;
+    const double d4279 = d3389*w826 + d4243*w720;
+    const double d4280 = d3390*w826 + d4244*w720;
+    const double d4281 = d3391*w826 + d4245*w720;
+    const double d4282 = d3392*w826 + d4246*w720;
+    const double d4283 = d3393*w826 + d4247*w720;
+    const double d4284 = w720*w724;
+    const double d4285 = w720*w727;
+    const double d4286 = (w720*w720);
+    const double d4287 = d4248*w720;
+    const double d4288 = d4249*w720;
+    const double d4289 = d4250*w720;
+    const double w830 = -w829 + x[33];
     const double d4290 = -d4277;
-    const double d4291 = 1 - d4278;
+    const double d4291 = -d4278;
     const double d4292 = -d4279;
     const double d4293 = -d4280;
     const double d4294 = -d4281;
-    const double w823 = w719*w818;
-    const double d4295 = d4233*w719;
-    const double d4296 = d3412*w818 + d4234*w719;
-    const double d4297 = d3413*w818 + d4235*w719;
-    const double d4298 = d3414*w818 + d4236*w719;
-    const double d4299 = d3415*w818 + d4237*w719;
-    const double d4300 = d3416*w818 + d4238*w719;
-    const double d4301 = d3417*w818 + d4239*w719;
-    const double d4302 = w716*w719;
-    const double d4303 = (w719*w719);
-    const double d4304 = w712*w719;
-    const double d4305 = d4240*w719;
-    const double d4306 = d4241*w719;
-    const double d4307 = d4242*w719;
-    const double w824 = -w793 - w823;
-    const double d4308 = -d3931 - d4295;
-    const double d4309 = -d4296;
-    const double d4310 = -d4297;
-    const double d4311 = -d4298;
-    const double d4312 = -d4299;
-    const double d4313 = -d4300;
-    const double d4314 = -d3932 - d4301;
-    const double d4315 = -d4302;
-    const double d4316 = 1 - d4303;
+    const double d4295 = -d4282;
+    const double d4296 = -d4283;
+    const double d4297 = -d4284;
+    const double d4298 = -d4285;
+    const double d4299 = 1 - d4286;
+    const double d4300 = -d4287;
+    const double d4301 = -d4288;
+    const double d4302 = -d4289;
+    const double w831 = w727*w826;
+    const double d4303 = d4241*w727;
+    const double d4304 = d3420*w826 + d4242*w727;
+    const double d4305 = d3421*w826 + d4243*w727;
+    const double d4306 = d3422*w826 + d4244*w727;
+    const double d4307 = d3423*w826 + d4245*w727;
+    const double d4308 = d3424*w826 + d4246*w727;
+    const double d4309 = d3425*w826 + d4247*w727;
+    const double d4310 = w724*w727;
+    const double d4311 = (w727*w727);
+    const double d4312 = w720*w727;
+    const double d4313 = d4248*w727;
+    const double d4314 = d4249*w727;
+    const double d4315 = d4250*w727;
+    const double w832 = -w801 - w831;
+    const double d4316 = -d3939 - d4303;
     const double d4317 = -d4304;
-    const double d4318 = -d4305 - w140;
-    const double d4319 = -d3933 - d4306;
-    const double d4320 = -d3934 - d4307;
-    const double w825 = w145 + (w820*w820) + (w822*w822) + (w824*w824);
-    const double d4321 = 2*d4256*w820 + 2*d4282*w822 + 2*d4308*w824;
-    const double d4322 = 2*d4257*w820 + 2*d4283*w822 + 2*d4309*w824;
-    const double d4323 = 2*d4258*w820 + 2*d4284*w822 + 2*d4310*w824;
-    const double d4324 = 2*d4259*w820 + 2*d4285*w822 + 2*d4311*w824;
-    const double d4325 = 2*d4260*w820 + 2*d4286*w822 + 2*d4312*w824;
-    const double d4326 = 2*d4261*w820 + 2*d4287*w822 + 2*d4313*w824;
-    const double d4327 = 2*d4262*w820 + 2*d4288*w822 + 2*d4314*w824;
-    const double d4328 = 2*d4263*w820 + 2*d4289*w822 + 2*d4315*w824;
-    const double d4329 = 2*d4264*w820 + 2*d4290*w822 + 2*d4316*w824;
-    const double d4330 = 2*d4265*w820 + 2*d4291*w822 + 2*d4317*w824;
-    const double d4331 = 2*d4266*w820 + 2*d4292*w822 + 2*d4318*w824;
-    const double d4332 = 2*d4267*w820 + 2*d4293*w822 + 2*d4319*w824;
-    const double d4333 = 2*d4268*w820 + 2*d4294*w822 + 2*d4320*w824;
-    const double w826 = sqrt(w825);
-    const double d4334 = (1.0/2.0)*d4321/sqrt(w825);
-    const double d4335 = (1.0/2.0)*d4322/sqrt(w825);
-    const double d4336 = (1.0/2.0)*d4323/sqrt(w825);
-    const double d4337 = (1.0/2.0)*d4324/sqrt(w825);
-    const double d4338 = (1.0/2.0)*d4325/sqrt(w825);
-    const double d4339 = (1.0/2.0)*d4326/sqrt(w825);
-    const double d4340 = (1.0/2.0)*d4327/sqrt(w825);
-    const double d4341 = (1.0/2.0)*d4328/sqrt(w825);
-    const double d4342 = (1.0/2.0)*d4329/sqrt(w825);
-    const double d4343 = (1.0/2.0)*d4330/sqrt(w825);
-    const double d4344 = (1.0/2.0)*d4331/sqrt(w825);
-    const double d4345 = (1.0/2.0)*d4332/sqrt(w825);
-    const double d4346 = (1.0/2.0)*d4333/sqrt(w825);
-    const double w827 = w145 + (w818*w818);
-    const double d4347 = 2*d4233*w818;
-    const double d4348 = 2*d4234*w818;
-    const double d4349 = 2*d4235*w818;
-    const double d4350 = 2*d4236*w818;
-    const double d4351 = 2*d4237*w818;
-    const double d4352 = 2*d4238*w818;
-    const double d4353 = 2*d4239*w818;
-    const double d4354 = 2*w716*w818;
-    const double d4355 = 2*w719*w818;
-    const double d4356 = 2*w712*w818;
-    const double d4357 = 2*d4240*w818;
-    const double d4358 = 2*d4241*w818;
-    const double d4359 = 2*d4242*w818;
-    const double w828 = sqrt(w827);
-    const double d4360 = (1.0/2.0)*d4347/sqrt(w827);
-    const double d4361 = (1.0/2.0)*d4348/sqrt(w827);
-    const double d4362 = (1.0/2.0)*d4349/sqrt(w827);
-    const double d4363 = (1.0/2.0)*d4350/sqrt(w827);
-    const double d4364 = (1.0/2.0)*d4351/sqrt(w827);
-    const double d4365 = (1.0/2.0)*d4352/sqrt(w827);
-    const double d4366 = (1.0/2.0)*d4353/sqrt(w827);
-    const double d4367 = (1.0/2.0)*d4354/sqrt(w827);
-    const double d4368 = (1.0/2.0)*d4355/sqrt(w827);
-    const double d4369 = (1.0/2.0)*d4356/sqrt(w827);
-    const double d4370 = (1.0/2.0)*d4357/sqrt(w827);
-    const double d4371 = (1.0/2.0)*d4358/sqrt(w827);
-    const double d4372 = (1.0/2.0)*d4359/sqrt(w827);
-    const double w829 = w826*w828;
-    const double d4373 = d4334*w828 + d4360*w826;
-    const double d4374 = d4335*w828 + d4361*w826;
-    const double d4375 = d4336*w828 + d4362*w826;
-    const double d4376 = d4337*w828 + d4363*w826;
-    const double d4377 = d4338*w828 + d4364*w826;
-    const double d4378 = d4339*w828 + d4365*w826;
-    const double d4379 = d4340*w828 + d4366*w826;
-    const double d4380 = d4341*w828 + d4367*w826;
-    const double d4381 = d4342*w828 + d4368*w826;
-    const double d4382 = d4343*w828 + d4369*w826;
-    const double d4383 = d4344*w828 + d4370*w826;
-    const double d4384 = d4345*w828 + d4371*w826;
-    const double d4385 = d4346*w828 + d4372*w826;
-    const double w830 = w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826;
-    const double d4386 = d4060*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4068*w157*w797*w825/w826 + (1.0/10.0)*d4076*w157*w797 - d4110*w157*w797*w828/w826 - d4118*w157*w797*w827/w826 - d4126*w157*w797*w829/w826 + (2.0/5.0)*d4321*w157*w797*w798/w826 + d4334*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4347*w157*w797*w803/w826 - d4360*w157*w797*w802/w826 - d4373*w157*w797*w804/w826;
-    const double d4387 = (2.0/5.0)*d4322*w157*w797*w798/w826 + d4335*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4348*w157*w797*w803/w826 - d4361*w157*w797*w802/w826 - d4374*w157*w797*w804/w826;
-    const double d4388 = (2.0/5.0)*d4323*w157*w797*w798/w826 + d4336*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4349*w157*w797*w803/w826 - d4362*w157*w797*w802/w826 - d4375*w157*w797*w804/w826;
-    const double d4389 = (2.0/5.0)*d4324*w157*w797*w798/w826 + d4337*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4350*w157*w797*w803/w826 - d4363*w157*w797*w802/w826 - d4376*w157*w797*w804/w826;
-    const double d4390 = (2.0/5.0)*d4325*w157*w797*w798/w826 + d4338*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4351*w157*w797*w803/w826 - d4364*w157*w797*w802/w826 - d4377*w157*w797*w804/w826;
-    const double d4391 = (2.0/5.0)*d4326*w157*w797*w798/w826 + d4339*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4352*w157*w797*w803/w826 - d4365*w157*w797*w802/w826 - d4378*w157*w797*w804/w826;
-    const double d4392 = d4061*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4069*w157*w797*w825/w826 + (1.0/10.0)*d4077*w157*w797 - d4111*w157*w797*w828/w826 - d4119*w157*w797*w827/w826 - d4127*w157*w797*w829/w826 + (2.0/5.0)*d4327*w157*w797*w798/w826 + d4340*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4353*w157*w797*w803/w826 - d4366*w157*w797*w802/w826 - d4379*w157*w797*w804/w826;
-    const double d4393 = d4062*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4070*w157*w797*w825/w826 + (1.0/10.0)*d4078*w157*w797 - d4112*w157*w797*w828/w826 - d4120*w157*w797*w827/w826 - d4128*w157*w797*w829/w826 + (2.0/5.0)*d4328*w157*w797*w798/w826 + d4341*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4354*w157*w797*w803/w826 - d4367*w157*w797*w802/w826 - d4380*w157*w797*w804/w826;
-    const double d4394 = d4063*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4071*w157*w797*w825/w826 + (1.0/10.0)*d4079*w157*w797 - d4113*w157*w797*w828/w826 - d4121*w157*w797*w827/w826 - d4129*w157*w797*w829/w826 + (2.0/5.0)*d4329*w157*w797*w798/w826 + d4342*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4355*w157*w797*w803/w826 - d4368*w157*w797*w802/w826 - d4381*w157*w797*w804/w826;
-    const double d4395 = d4064*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4072*w157*w797*w825/w826 + (1.0/10.0)*d4080*w157*w797 - d4114*w157*w797*w828/w826 - d4122*w157*w797*w827/w826 - d4130*w157*w797*w829/w826 + (2.0/5.0)*d4330*w157*w797*w798/w826 + d4343*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4356*w157*w797*w803/w826 - d4369*w157*w797*w802/w826 - d4382*w157*w797*w804/w826;
-    const double d4396 = d4065*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4073*w157*w797*w825/w826 + (1.0/10.0)*d4081*w157*w797 - d4115*w157*w797*w828/w826 - d4123*w157*w797*w827/w826 - d4131*w157*w797*w829/w826 + (2.0/5.0)*d4331*w157*w797*w798/w826 + d4344*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4357*w157*w797*w803/w826 - d4370*w157*w797*w802/w826 - d4383*w157*w797*w804/w826;
-    const double d4397 = d4066*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4074*w157*w797*w825/w826 + (1.0/10.0)*d4082*w157*w797 - d4116*w157*w797*w828/w826 - d4124*w157*w797*w827/w826 - d4132*w157*w797*w829/w826 + (2.0/5.0)*d4332*w157*w797*w798/w826 + d4345*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4358*w157*w797*w803/w826 - d4371*w157*w797*w802/w826 - d4384*w157*w797*w804/w826;
-    const double d4398 = d4067*w157*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/w826 + (2.0/5.0)*d4075*w157*w797*w825/w826 + (1.0/10.0)*d4083*w157*w797 - d4117*w157*w797*w828/w826 - d4125*w157*w797*w827/w826 - d4133*w157*w797*w829/w826 + (2.0/5.0)*d4333*w157*w797*w798/w826 + d4346*((1.0/10.0)*w157*w797*w799/w826 - w157*w797*((2.0/5.0)*w798*w825 + (1.0/10.0)*w799*w826 - w802*w828 - w803*w827 - w804*w829 + 1.0/2.0)/(w826*w826)) - d4359*w157*w797*w803/w826 - d4372*w157*w797*w802/w826 - d4385*w157*w797*w804/w826;
-    const double w831 = w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828;
-    const double d4399 = d4060*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4076*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4168*w166*w797*w829/w828 + (389.0/2000.0)*d4334*w166*w797*w799/w828 + d4360*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4373*w166*w797*w808/w828;
-    const double d4400 = (389.0/2000.0)*d4335*w166*w797*w799/w828 + d4361*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4374*w166*w797*w808/w828;
-    const double d4401 = (389.0/2000.0)*d4336*w166*w797*w799/w828 + d4362*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4375*w166*w797*w808/w828;
-    const double d4402 = (389.0/2000.0)*d4337*w166*w797*w799/w828 + d4363*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4376*w166*w797*w808/w828;
-    const double d4403 = (389.0/2000.0)*d4338*w166*w797*w799/w828 + d4364*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4377*w166*w797*w808/w828;
-    const double d4404 = (389.0/2000.0)*d4339*w166*w797*w799/w828 + d4365*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4378*w166*w797*w808/w828;
-    const double d4405 = d4061*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4077*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4169*w166*w797*w829/w828 + (389.0/2000.0)*d4340*w166*w797*w799/w828 + d4366*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4379*w166*w797*w808/w828;
-    const double d4406 = d4062*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4078*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4170*w166*w797*w829/w828 + (389.0/2000.0)*d4341*w166*w797*w799/w828 + d4367*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4380*w166*w797*w808/w828;
-    const double d4407 = d4063*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4079*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4171*w166*w797*w829/w828 + (389.0/2000.0)*d4342*w166*w797*w799/w828 + d4368*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4381*w166*w797*w808/w828;
-    const double d4408 = d4064*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4080*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4172*w166*w797*w829/w828 + (389.0/2000.0)*d4343*w166*w797*w799/w828 + d4369*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4382*w166*w797*w808/w828;
-    const double d4409 = d4065*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4081*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4173*w166*w797*w829/w828 + (389.0/2000.0)*d4344*w166*w797*w799/w828 + d4370*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4383*w166*w797*w808/w828;
-    const double d4410 = d4066*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4082*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4174*w166*w797*w829/w828 + (389.0/2000.0)*d4345*w166*w797*w799/w828 + d4371*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4384*w166*w797*w808/w828;
-    const double d4411 = d4067*w166*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/w828 + d4083*w166*w797*((389.0/2000.0)*w826 + (203.0/1000.0)*w828)/w828 - d4175*w166*w797*w829/w828 + (389.0/2000.0)*d4346*w166*w797*w799/w828 + d4372*((203.0/1000.0)*w166*w797*w799/w828 - w166*w797*((389.0/2000.0)*w799*w826 + (203.0/1000.0)*w799*w828 - w808*w829 - 389.0/2000.0)/(w828*w828)) - d4385*w166*w797*w808/w828;
-    const double w832 = w785*w816;
-    const double d4412 = d3940*w816 + d4221*w785;
-    const double d4413 = d3941*w816 + d4222*w785;
-    const double d4414 = d3942*w816 + d4223*w785;
-    const double d4415 = d3943*w816 + d4224*w785;
-    const double d4416 = d3944*w816 + d4225*w785;
-    const double d4417 = d3945*w816 + d4226*w785;
-    const double w833 = w778*w816;
-    const double d4418 = d3908*w816 + d4221*w778;
-    const double d4419 = d3909*w816 + d4222*w778;
-    const double d4420 = d3910*w816 + d4223*w778;
-    const double d4421 = d3911*w816 + d4224*w778;
-    const double d4422 = d3912*w816 + d4225*w778;
-    const double d4423 = d3913*w816 + d4226*w778;
-    const double w834 = e[0] + e[1]*w113;
-    const double d4424 = -e[1];
-    const double w835 = w138*w834;
-    const double d4425 = d4424*w138;
-    const double d4426 = e[1]*w138;
-    const double d4427 = w113*w138;
-    const double d4428 = d212*w834;
-    const double w836 = -w835 + x[34];
-    const double d4429 = -d4425;
-    const double d4430 = -d4426;
-    const double d4431 = -w138;
-    const double d4432 = -d4427;
-    const double d4433 = -d4428;
-    const double w837 = w140*w834;
-    const double d4434 = d4424*w140;
-    const double d4435 = e[1]*w140;
-    const double d4436 = w113*w140;
-    const double d4437 = d218*w834;
-    const double w838 = -w837 + x[35];
+    const double d4318 = -d4305;
+    const double d4319 = -d4306;
+    const double d4320 = -d4307;
+    const double d4321 = -d4308;
+    const double d4322 = -d3940 - d4309;
+    const double d4323 = -d4310;
+    const double d4324 = 1 - d4311;
+    const double d4325 = -d4312;
+    const double d4326 = -d4313 - w140;
+    const double d4327 = -d3941 - d4314;
+    const double d4328 = -d3942 - d4315;
+    const double w833 = w145 + (w828*w828) + (w830*w830) + (w832*w832);
+    const double d4329 = 2*d4264*w828 + 2*d4290*w830 + 2*d4316*w832;
+    const double d4330 = 2*d4265*w828 + 2*d4291*w830 + 2*d4317*w832;
+    const double d4331 = 2*d4266*w828 + 2*d4292*w830 + 2*d4318*w832;
+    const double d4332 = 2*d4267*w828 + 2*d4293*w830 + 2*d4319*w832;
+    const double d4333 = 2*d4268*w828 + 2*d4294*w830 + 2*d4320*w832;
+    const double d4334 = 2*d4269*w828 + 2*d4295*w830 + 2*d4321*w832;
+    const double d4335 = 2*d4270*w828 + 2*d4296*w830 + 2*d4322*w832;
+    const double d4336 = 2*d4271*w828 + 2*d4297*w830 + 2*d4323*w832;
+    const double d4337 = 2*d4272*w828 + 2*d4298*w830 + 2*d4324*w832;
+    const double d4338 = 2*d4273*w828 + 2*d4299*w830 + 2*d4325*w832;
+    const double d4339 = 2*d4274*w828 + 2*d4300*w830 + 2*d4326*w832;
+    const double d4340 = 2*d4275*w828 + 2*d4301*w830 + 2*d4327*w832;
+    const double d4341 = 2*d4276*w828 + 2*d4302*w830 + 2*d4328*w832;
+    const double w834 = sqrt(w833);
+    const double d4342 = (1.0/2.0)*d4329/sqrt(w833);
+    const double d4343 = (1.0/2.0)*d4330/sqrt(w833);
+    const double d4344 = (1.0/2.0)*d4331/sqrt(w833);
+    const double d4345 = (1.0/2.0)*d4332/sqrt(w833);
+    const double d4346 = (1.0/2.0)*d4333/sqrt(w833);
+    const double d4347 = (1.0/2.0)*d4334/sqrt(w833);
+    const double d4348 = (1.0/2.0)*d4335/sqrt(w833);
+    const double d4349 = (1.0/2.0)*d4336/sqrt(w833);
+    const double d4350 = (1.0/2.0)*d4337/sqrt(w833);
+    const double d4351 = (1.0/2.0)*d4338/sqrt(w833);
+    const double d4352 = (1.0/2.0)*d4339/sqrt(w833);
+    const double d4353 = (1.0/2.0)*d4340/sqrt(w833);
+    const double d4354 = (1.0/2.0)*d4341/sqrt(w833);
+    const double w835 = w145 + (w826*w826);
+    const double d4355 = 2*d4241*w826;
+    const double d4356 = 2*d4242*w826;
+    const double d4357 = 2*d4243*w826;
+    const double d4358 = 2*d4244*w826;
+    const double d4359 = 2*d4245*w826;
+    const double d4360 = 2*d4246*w826;
+    const double d4361 = 2*d4247*w826;
+    const double d4362 = 2*w724*w826;
+    const double d4363 = 2*w727*w826;
+    const double d4364 = 2*w720*w826;
+    const double d4365 = 2*d4248*w826;
+    const double d4366 = 2*d4249*w826;
+    const double d4367 = 2*d4250*w826;
+    const double w836 = sqrt(w835);
+    const double d4368 = (1.0/2.0)*d4355/sqrt(w835);
+    const double d4369 = (1.0/2.0)*d4356/sqrt(w835);
+    const double d4370 = (1.0/2.0)*d4357/sqrt(w835);
+    const double d4371 = (1.0/2.0)*d4358/sqrt(w835);
+    const double d4372 = (1.0/2.0)*d4359/sqrt(w835);
+    const double d4373 = (1.0/2.0)*d4360/sqrt(w835);
+    const double d4374 = (1.0/2.0)*d4361/sqrt(w835);
+    const double d4375 = (1.0/2.0)*d4362/sqrt(w835);
+    const double d4376 = (1.0/2.0)*d4363/sqrt(w835);
+    const double d4377 = (1.0/2.0)*d4364/sqrt(w835);
+    const double d4378 = (1.0/2.0)*d4365/sqrt(w835);
+    const double d4379 = (1.0/2.0)*d4366/sqrt(w835);
+    const double d4380 = (1.0/2.0)*d4367/sqrt(w835);
+    const double w837 = w834*w836;
+    const double d4381 = d4342*w836 + d4368*w834;
+    const double d4382 = d4343*w836 + d4369*w834;
+    const double d4383 = d4344*w836 + d4370*w834;
+    const double d4384 = d4345*w836 + d4371*w834;
+    const double d4385 = d4346*w836 + d4372*w834;
+    const double d4386 = d4347*w836 + d4373*w834;
+    const double d4387 = d4348*w836 + d4374*w834;
+    const double d4388 = d4349*w836 + d4375*w834;
+    const double d4389 = d4350*w836 + d4376*w834;
+    const double d4390 = d4351*w836 + d4377*w834;
+    const double d4391 = d4352*w836 + d4378*w834;
+    const double d4392 = d4353*w836 + d4379*w834;
+    const double d4393 = d4354*w836 + d4380*w834;
+    const double w838 = w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834;
+    const double d4394 = d4068*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4076*w157*w805*w833/w834 + (1.0/10.0)*d4084*w157*w805 - d4118*w157*w805*w836/w834 - d4126*w157*w805*w835/w834 - d4134*w157*w805*w837/w834 + (2.0/5.0)*d4329*w157*w805*w806/w834 + d4342*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4355*w157*w805*w811/w834 - d4368*w157*w805*w810/w834 - d4381*w157*w805*w812/w834;
+    const double d4395 = (2.0/5.0)*d4330*w157*w805*w806/w834 + d4343*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4356*w157*w805*w811/w834 - d4369*w157*w805*w810/w834 - d4382*w157*w805*w812/w834;
+    const double d4396 = (2.0/5.0)*d4331*w157*w805*w806/w834 + d4344*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4357*w157*w805*w811/w834 - d4370*w157*w805*w810/w834 - d4383*w157*w805*w812/w834;
+    const double d4397 = (2.0/5.0)*d4332*w157*w805*w806/w834 + d4345*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4358*w157*w805*w811/w834 - d4371*w157*w805*w810/w834 - d4384*w157*w805*w812/w834;
+    const double d4398 = (2.0/5.0)*d4333*w157*w805*w806/w834 + d4346*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4359*w157*w805*w811/w834 - d4372*w157*w805*w810/w834 - d4385*w157*w805*w812/w834;
+    const double d4399 = (2.0/5.0)*d4334*w157*w805*w806/w834 + d4347*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4360*w157*w805*w811/w834 - d4373*w157*w805*w810/w834 - d4386*w157*w805*w812/w834;
+    const double d4400 = d4069*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4077*w157*w805*w833/w834 + (1.0/10.0)*d4085*w157*w805 - d4119*w157*w805*w836/w834 - d4127*w157*w805*w835/w834 - d4135*w157*w805*w837/w834 + (2.0/5.0)*d4335*w157*w805*w806/w834 + d4348*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4361*w157*w805*w811/w834 - d4374*w157*w805*w810/w834 - d4387*w157*w805*w812/w834;
+    const double d4401 = d4070*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4078*w157*w805*w833/w834 + (1.0/10.0)*d4086*w157*w805 - d4120*w157*w805*w836/w834 - d4128*w157*w805*w835/w834 - d4136*w157*w805*w837/w834 + (2.0/5.0)*d4336*w157*w805*w806/w834 + d4349*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4362*w157*w805*w811/w834 - d4375*w157*w805*w810/w834 - d4388*w157*w805*w812/w834;
+    const double d4402 = d4071*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4079*w157*w805*w833/w834 + (1.0/10.0)*d4087*w157*w805 - d4121*w157*w805*w836/w834 - d4129*w157*w805*w835/w834 - d4137*w157*w805*w837/w834 + (2.0/5.0)*d4337*w157*w805*w806/w834 + d4350*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4363*w157*w805*w811/w834 - d4376*w157*w805*w810/w834 - d4389*w157*w805*w812/w834;
+    const double d4403 = d4072*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4080*w157*w805*w833/w834 + (1.0/10.0)*d4088*w157*w805 - d4122*w157*w805*w836/w834 - d4130*w157*w805*w835/w834 - d4138*w157*w805*w837/w834 + (2.0/5.0)*d4338*w157*w805*w806/w834 + d4351*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4364*w157*w805*w811/w834 - d4377*w157*w805*w810/w834 - d4390*w157*w805*w812/w834;
+    const double d4404 = d4073*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4081*w157*w805*w833/w834 + (1.0/10.0)*d4089*w157*w805 - d4123*w157*w805*w836/w834 - d4131*w157*w805*w835/w834 - d4139*w157*w805*w837/w834 + (2.0/5.0)*d4339*w157*w805*w806/w834 + d4352*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4365*w157*w805*w811/w834 - d4378*w157*w805*w810/w834 - d4391*w157*w805*w812/w834;
+    const double d4405 = d4074*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4082*w157*w805*w833/w834 + (1.0/10.0)*d4090*w157*w805 - d4124*w157*w805*w836/w834 - d4132*w157*w805*w835/w834 - d4140*w157*w805*w837/w834 + (2.0/5.0)*d4340*w157*w805*w806/w834 + d4353*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4366*w157*w805*w811/w834 - d4379*w157*w805*w810/w834 - d4392*w157*w805*w812/w834;
+    const double d4406 = d4075*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4083*w157*w805*w833/w834 + (1.0/10.0)*d4091*w157*w805 - d4125*w157*w805*w836/w834 - d4133*w157*w805*w835/w834 - d4141*w157*w805*w837/w834 + (2.0/5.0)*d4341*w157*w805*w806/w834 + d4354*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4367*w157*w805*w811/w834 - d4380*w157*w805*w810/w834 - d4393*w157*w805*w812/w834;
+    const double w839 = w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836;
+    const double d4407 = d4068*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4084*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4176*w166*w805*w837/w836 + (389.0/2000.0)*d4342*w166*w805*w807/w836 + d4368*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4381*w166*w805*w816/w836;
+    const double d4408 = (389.0/2000.0)*d4343*w166*w805*w807/w836 + d4369*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4382*w166*w805*w816/w836;
+    const double d4409 = (389.0/2000.0)*d4344*w166*w805*w807/w836 + d4370*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4383*w166*w805*w816/w836;
+    const double d4410 = (389.0/2000.0)*d4345*w166*w805*w807/w836 + d4371*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4384*w166*w805*w816/w836;
+    const double d4411 = (389.0/2000.0)*d4346*w166*w805*w807/w836 + d4372*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4385*w166*w805*w816/w836;
+    const double d4412 = (389.0/2000.0)*d4347*w166*w805*w807/w836 + d4373*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4386*w166*w805*w816/w836;
+    const double d4413 = d4069*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4085*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4177*w166*w805*w837/w836 + (389.0/2000.0)*d4348*w166*w805*w807/w836 + d4374*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4387*w166*w805*w816/w836;
+    const double d4414 = d4070*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4086*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4178*w166*w805*w837/w836 + (389.0/2000.0)*d4349*w166*w805*w807/w836 + d4375*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4388*w166*w805*w816/w836;
+    const double d4415 = d4071*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4087*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4179*w166*w805*w837/w836 + (389.0/2000.0)*d4350*w166*w805*w807/w836 + d4376*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4389*w166*w805*w816/w836;
+    const double d4416 = d4072*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4088*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4180*w166*w805*w837/w836 + (389.0/2000.0)*d4351*w166*w805*w807/w836 + d4377*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4390*w166*w805*w816/w836;
+    const double d4417 = d4073*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4089*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4181*w166*w805*w837/w836 + (389.0/2000.0)*d4352*w166*w805*w807/w836 + d4378*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4391*w166*w805*w816/w836;
+    const double d4418 = d4074*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4090*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4182*w166*w805*w837/w836 + (389.0/2000.0)*d4353*w166*w805*w807/w836 + d4379*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4392*w166*w805*w816/w836;
+    const double d4419 = d4075*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4091*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4183*w166*w805*w837/w836 + (389.0/2000.0)*d4354*w166*w805*w807/w836 + d4380*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4393*w166*w805*w816/w836;
+    const double w840 = w793*w824;
+    const double d4420 = d3948*w824 + d4229*w793;
+    const double d4421 = d3949*w824 + d4230*w793;
+    const double d4422 = d3950*w824 + d4231*w793;
+    const double d4423 = d3951*w824 + d4232*w793;
+    const double d4424 = d3952*w824 + d4233*w793;
+    const double d4425 = d3953*w824 + d4234*w793;
+    const double w841 = w786*w824;
+    const double d4426 = d3916*w824 + d4229*w786;
+    const double d4427 = d3917*w824 + d4230*w786;
+    const double d4428 = d3918*w824 + d4231*w786;
+    const double d4429 = d3919*w824 + d4232*w786;
+    const double d4430 = d3920*w824 + d4233*w786;
+    const double d4431 = d3921*w824 + d4234*w786;
+    const double w842 = e[0] + e[1]*w113;
+    const double d4432 = -e[1];
+    const double w843 = w138*w842;
+    const double d4433 = d4432*w138;
+    const double d4434 = e[1]*w138;
+    const double d4435 = w113*w138;
+    const double d4436 = d212*w842;
+    const double w844 = -w843 + x[34];
+    const double d4437 = -d4433;
     const double d4438 = -d4434;
-    const double d4439 = -d4435;
-    const double d4440 = -w140;
+    const double d4439 = -w138;
+    const double d4440 = -d4435;
     const double d4441 = -d4436;
-    const double d4442 = -d4437;
-    const double w839 = w117*w836 + w122*w838 + w124*x[36];
-    const double d4443 = d116*w838 + d127*x[36] + d97*w836;
-    const double d4444 = d117*w838 + d128*x[36] + d98*w836;
-    const double d4445 = d118*w838 + d129*x[36] + d4429*w117 + d4438*w122 + d99*w836;
-    const double d4446 = d100*w836 + d119*w838 + d130*x[36];
-    const double d4447 = d101*w836 + d120*w838 + d131*x[36];
-    const double d4448 = d102*w836 + d121*w838 + d132*x[36];
-    const double d4449 = d103*w836 + d122*w838 + d133*x[36];
-    const double d4450 = d104*w836 + d123*w838 + d134*x[36];
-    const double d4451 = d105*w836 + d124*w838 + d135*x[36] + d4430*w117 + d4439*w122;
-    const double d4452 = d4431*w117 + d4440*w122;
-    const double d4453 = d4432*w117 + d4441*w122;
-    const double d4454 = d4433*w117 + d4442*w122;
-    const double w840 = w117*w839;
-    const double d4455 = d4443*w117 + d97*w839;
-    const double d4456 = d4444*w117 + d98*w839;
-    const double d4457 = d4445*w117 + d99*w839;
-    const double d4458 = d100*w839 + d4446*w117;
-    const double d4459 = d101*w839 + d4447*w117;
-    const double d4460 = d102*w839 + d4448*w117;
-    const double d4461 = d103*w839 + d4449*w117;
-    const double d4462 = d104*w839 + d4450*w117;
-    const double d4463 = d105*w839 + d4451*w117;
-    const double d4464 = (w117*w117);
-    const double d4465 = w117*w122;
-    const double d4466 = w117*w124;
-    const double d4467 = d4452*w117;
-    const double d4468 = d4453*w117;
-    const double d4469 = d4454*w117;
-    const double w841 = w80 + w835;
-    const double w842 = -w840 - w841;
-    const double d4470 = -d4455;
-    const double d4471 = -d4456;
-    const double d4472 = -d4425 - d4457;
-    const double d4473 = -d4458;
-    const double d4474 = -d4459;
-    const double d4475 = -d4460;
-    const double d4476 = -d4461;
-    const double d4477 = -d4462;
-    const double d4478 = -d4426 - d4463;
-    const double d4479 = 1 - d4464;
-    const double d4480 = -d4465;
+    const double w845 = w140*w842;
+    const double d4442 = d4432*w140;
+    const double d4443 = e[1]*w140;
+    const double d4444 = w113*w140;
+    const double d4445 = d218*w842;
+    const double w846 = -w845 + x[35];
+    const double d4446 = -d4442;
+    const double d4447 = -d4443;
+    const double d4448 = -w140;
+    const double d4449 = -d4444;
+    const double d4450 = -d4445;
+    const double w847 = w117*w844 + w122*w846 + w124*x[36];
+    const double d4451 = d116*w846 + d127*x[36] + d97*w844;
+    const double d4452 = d117*w846 + d128*x[36] + d98*w844;
+    const double d4453 = d118*w846 + d129*x[36] + d4437*w117 + d4446*w122 + d99*w844;
+    const double d4454 = d100*w844 + d119*w846 + d130*x[36];
+    const double d4455 = d101*w844 + d120*w846 + d131*x[36];
+    const double d4456 = d102*w844 + d121*w846 + d132*x[36];
+    const double d4457 = d103*w844 + d122*w846 + d133*x[36];
+    const double d4458 = d104*w844 + d123*w846 + d134*x[36];
+    const double d4459 = d105*w844 + d124*w846 + d135*x[36] + d4438*w117 + d4447*w122;
+    const double d4460 = d4439*w117 + d4448*w122;
+    const double d4461 = d4440*w117 + d4449*w122;
+    const double d4462 = d4441*w117 + d4450*w122;
+    const double w848 = w117*w847;
+    const double d4463 = d4451*w117 + d97*w847;
+    const double d4464 = d4452*w117 + d98*w847;
+    const double d4465 = d4453*w117 + d99*w847;
+    const double d4466 = d100*w847 + d4454*w117;
+    const double d4467 = d101*w847 + d4455*w117;
+    const double d4468 = d102*w847 + d4456*w117;
+    const double d4469 = d103*w847 + d4457*w117;
+    const double d4470 = d104*w847 + d4458*w117;
+    const double d4471 = d105*w847 + d4459*w117;
+    const double d4472 = (w117*w117);
+    const double d4473 = w117*w122;
+    const double d4474 = w117*w124;
+    const double d4475 = d4460*w117;
+    const double d4476 = d4461*w117;
+    const double d4477 = d4462*w117;
+    const double w849 = w80 + w843;
+    const double w850 = -w848 - w849;
+    const double d4478 = -d4463;
+    const double d4479 = -d4464;
+    const double d4480 = -d4433 - d4465;
     const double d4481 = -d4466;
-    const double d4482 = -d4467 - w138;
-    const double d4483 = -d4427 - d4468;
-    const double d4484 = -d4428 - d4469;
-    const double w843 = w124*w839;
-    const double d4485 = d127*w839 + d4443*w124;
-    const double d4486 = d128*w839 + d4444*w124;
-    const double d4487 = d129*w839 + d4445*w124;
-    const double d4488 = d130*w839 + d4446*w124;
-    const double d4489 = d131*w839 + d4447*w124;
-    const double d4490 = d132*w839 + d4448*w124;
-    const double d4491 = d133*w839 + d4449*w124;
-    const double d4492 = d134*w839 + d4450*w124;
-    const double d4493 = d135*w839 + d4451*w124;
-    const double d4494 = w117*w124;
-    const double d4495 = w122*w124;
-    const double d4496 = (w124*w124);
-    const double d4497 = d4452*w124;
-    const double d4498 = d4453*w124;
-    const double d4499 = d4454*w124;
-    const double w844 = -w843 + x[36];
-    const double d4500 = -d4485;
-    const double d4501 = -d4486;
-    const double d4502 = -d4487;
-    const double d4503 = -d4488;
-    const double d4504 = -d4489;
-    const double d4505 = -d4490;
-    const double d4506 = -d4491;
-    const double d4507 = -d4492;
+    const double d4482 = -d4467;
+    const double d4483 = -d4468;
+    const double d4484 = -d4469;
+    const double d4485 = -d4470;
+    const double d4486 = -d4434 - d4471;
+    const double d4487 = 1 - d4472;
+    const double d4488 = -d4473;
+    const double d4489 = -d4474;
+    const double d4490 = -d4475 - w138;
+    const double d4491 = -d4435 - d4476;
+    const double d4492 = -d4436 - d4477;
+    const double w851 = w124*w847;
+    const double d4493 = d127*w847 + d4451*w124;
+    const double d4494 = d128*w847 + d4452*w124;
+    const double d4495 = d129*w847 + d4453*w124;
+    const double d4496 = d130*w847 + d4454*w124;
+    const double d4497 = d131*w847 + d4455*w124;
+    const double d4498 = d132*w847 + d4456*w124;
+    const double d4499 = d133*w847 + d4457*w124;
+    const double d4500 = d134*w847 + d4458*w124;
+    const double d4501 = d135*w847 + d4459*w124;
+    const double d4502 = w117*w124;
+    const double d4503 = w122*w124;
+    const double d4504 = (w124*w124);
+    const double d4505 = d4460*w124;
+    const double d4506 = d4461*w124;
+    const double d4507 = d4462*w124;
+    const double w852 = -w851 + x[36];
     const double d4508 = -d4493;
     const double d4509 = -d4494;
     const double d4510 = -d4495;
-    const double d4511 = 1 - d4496;
+    const double d4511 = -d4496;
     const double d4512 = -d4497;
     const double d4513 = -d4498;
     const double d4514 = -d4499;
-    const double w845 = w122*w839;
-    const double d4515 = d116*w839 + d4443*w122;
-    const double d4516 = d117*w839 + d4444*w122;
-    const double d4517 = d118*w839 + d4445*w122;
-    const double d4518 = d119*w839 + d4446*w122;
-    const double d4519 = d120*w839 + d4447*w122;
-    const double d4520 = d121*w839 + d4448*w122;
-    const double d4521 = d122*w839 + d4449*w122;
-    const double d4522 = d123*w839 + d4450*w122;
-    const double d4523 = d124*w839 + d4451*w122;
-    const double d4524 = w117*w122;
-    const double d4525 = (w122*w122);
-    const double d4526 = w122*w124;
-    const double d4527 = d4452*w122;
-    const double d4528 = d4453*w122;
-    const double d4529 = d4454*w122;
-    const double w846 = w118 + w837;
-    const double w847 = -w845 - w846;
-    const double d4530 = -d4515;
-    const double d4531 = -d4516;
-    const double d4532 = -d4434 - d4517;
-    const double d4533 = -d4518;
-    const double d4534 = -d4519;
-    const double d4535 = -d4520;
-    const double d4536 = -d4521;
-    const double d4537 = -d4522;
-    const double d4538 = -d4435 - d4523;
+    const double d4515 = -d4500;
+    const double d4516 = -d4501;
+    const double d4517 = -d4502;
+    const double d4518 = -d4503;
+    const double d4519 = 1 - d4504;
+    const double d4520 = -d4505;
+    const double d4521 = -d4506;
+    const double d4522 = -d4507;
+    const double w853 = w122*w847;
+    const double d4523 = d116*w847 + d4451*w122;
+    const double d4524 = d117*w847 + d4452*w122;
+    const double d4525 = d118*w847 + d4453*w122;
+    const double d4526 = d119*w847 + d4454*w122;
+    const double d4527 = d120*w847 + d4455*w122;
+    const double d4528 = d121*w847 + d4456*w122;
+    const double d4529 = d122*w847 + d4457*w122;
+    const double d4530 = d123*w847 + d4458*w122;
+    const double d4531 = d124*w847 + d4459*w122;
+    const double d4532 = w117*w122;
+    const double d4533 = (w122*w122);
+    const double d4534 = w122*w124;
+    const double d4535 = d4460*w122;
+    const double d4536 = d4461*w122;
+    const double d4537 = d4462*w122;
+    const double w854 = w118 + w845;
+    const double w855 = -w853 - w854;
+    const double d4538 = -d4523;
     const double d4539 = -d4524;
-    const double d4540 = 1 - d4525;
+    const double d4540 = -d4442 - d4525;
     const double d4541 = -d4526;
-    const double d4542 = -d4527 - w140;
-    const double d4543 = -d4436 - d4528;
-    const double d4544 = -d4437 - d4529;
-    const double w848 = w145 + (w842*w842) + (w844*w844) + (w847*w847);
-    const double d4545 = 2*d4470*w842 + 2*d4500*w844 + 2*d4530*w847;
-    const double d4546 = 2*d4471*w842 + 2*d4501*w844 + 2*d4531*w847;
-    const double d4547 = 2*d4472*w842 + 2*d4502*w844 + 2*d4532*w847;
-    const double d4548 = 2*d4473*w842 + 2*d4503*w844 + 2*d4533*w847;
-    const double d4549 = 2*d4474*w842 + 2*d4504*w844 + 2*d4534*w847;
-    const double d4550 = 2*d4475*w842 + 2*d4505*w844 + 2*d4535*w847;
-    const double d4551 = 2*d4476*w842 + 2*d4506*w844 + 2*d4536*w847;
-    const double d4552 = 2*d4477*w842 + 2*d4507*w844 + 2*d4537*w847;
-    const double d4553 = 2*d4478*w842 + 2*d4508*w844 + 2*d4538*w847;
-    const double d4554 = 2*d4479*w842 + 2*d4509*w844 + 2*d4539*w847;
-    const double d4555 = 2*d4480*w842 + 2*d4510*w844 + 2*d4540*w847;
-    const double d4556 = 2*d4481*w842 + 2*d4511*w844 + 2*d4541*w847;
-    const double d4557 = 2*d4482*w842 + 2*d4512*w844 + 2*d4542*w847;
-    const double d4558 = 2*d4483*w842 + 2*d4513*w844 + 2*d4543*w847;
-    const double d4559 = 2*d4484*w842 + 2*d4514*w844 + 2*d4544*w847;
-    const double w849 = sqrt(w848);
-    const double d4560 = (1.0/2.0)*d4545/sqrt(w848);
-    const double d4561 = (1.0/2.0)*d4546/sqrt(w848);
-    const double d4562 = (1.0/2.0)*d4547/sqrt(w848);
-    const double d4563 = (1.0/2.0)*d4548/sqrt(w848);
-    const double d4564 = (1.0/2.0)*d4549/sqrt(w848);
-    const double d4565 = (1.0/2.0)*d4550/sqrt(w848);
-    const double d4566 = (1.0/2.0)*d4551/sqrt(w848);
-    const double d4567 = (1.0/2.0)*d4552/sqrt(w848);
-    const double d4568 = (1.0/2.0)*d4553/sqrt(w848);
-    const double d4569 = (1.0/2.0)*d4554/sqrt(w848);
-    const double d4570 = (1.0/2.0)*d4555/sqrt(w848);
-    const double d4571 = (1.0/2.0)*d4556/sqrt(w848);
-    const double d4572 = (1.0/2.0)*d4557/sqrt(w848);
-    const double d4573 = (1.0/2.0)*d4558/sqrt(w848);
-    const double d4574 = (1.0/2.0)*d4559/sqrt(w848);
-    const double w850 = w145 + (w836*w836) + (w838*w838) + (x[36]*x[36]);
-    const double d4575 = 2*d4429*w836 + 2*d4438*w838;
-    const double d4576 = 2*d4430*w836 + 2*d4439*w838;
-    const double d4577 = 2*w836;
-    const double d4578 = 2*w838;
-    const double d4579 = 2*x[36];
-    const double d4580 = 2*d4431*w836 + 2*d4440*w838;
-    const double d4581 = 2*d4432*w836 + 2*d4441*w838;
-    const double d4582 = 2*d4433*w836 + 2*d4442*w838;
-    const double w851 = (1.0/w850);
-    const double d4583 = -d4575/(w850*w850);
-    const double d4584 = -d4576/(w850*w850);
-    const double d4585 = -d4577/(w850*w850);
-    const double d4586 = -d4578/(w850*w850);
-    const double d4587 = -d4579/(w850*w850);
-    const double d4588 = -d4580/(w850*w850);
-    const double d4589 = -d4581/(w850*w850);
-    const double d4590 = -d4582/(w850*w850);
-    const double w852 = pow(w850, -1.0/2.0);
-    const double d4591 = -1.0/2.0*d4575/pow(w850, 3.0/2.0);
-    const double d4592 = -1.0/2.0*d4576/pow(w850, 3.0/2.0);
-    const double d4593 = -1.0/2.0*d4577/pow(w850, 3.0/2.0);
-    const double d4594 = -1.0/2.0*d4578/pow(w850, 3.0/2.0);
-    const double d4595 = -1.0/2.0*d4579/pow(w850, 3.0/2.0);
-    const double d4596 = -1.0/2.0*d4580/pow(w850, 3.0/2.0);
-    const double d4597 = -1.0/2.0*d4581/pow(w850, 3.0/2.0);
-    const double d4598 = -1.0/2.0*d4582/pow(w850, 3.0/2.0);
-    const double w853 = w145 + (w839*w839);
-    const double d4599 = 2*d4443*w839;
-    const double d4600 = 2*d4444*w839;
-    const double d4601 = 2*d4445*w839;
-    const double d4602 = 2*d4446*w839;
-    const double d4603 = 2*d4447*w839;
-    const double d4604 = 2*d4448*w839;
-    const double d4605 = 2*d4449*w839;
-    const double d4606 = 2*d4450*w839;
-    const double d4607 = 2*d4451*w839;
-    const double d4608 = 2*w117*w839;
-    const double d4609 = 2*w122*w839;
-    const double d4610 = 2*w124*w839;
-    const double d4611 = 2*d4452*w839;
-    const double d4612 = 2*d4453*w839;
-    const double d4613 = 2*d4454*w839;
-    const double w854 = sqrt(w853);
-    const double d4614 = (1.0/2.0)*d4599/sqrt(w853);
-    const double d4615 = (1.0/2.0)*d4600/sqrt(w853);
-    const double d4616 = (1.0/2.0)*d4601/sqrt(w853);
-    const double d4617 = (1.0/2.0)*d4602/sqrt(w853);
-    const double d4618 = (1.0/2.0)*d4603/sqrt(w853);
-    const double d4619 = (1.0/2.0)*d4604/sqrt(w853);
-    const double d4620 = (1.0/2.0)*d4605/sqrt(w853);
-    const double d4621 = (1.0/2.0)*d4606/sqrt(w853);
-    const double d4622 = (1.0/2.0)*d4607/sqrt(w853);
-    const double d4623 = (1.0/2.0)*d4608/sqrt(w853);
-    const double d4624 = (1.0/2.0)*d4609/sqrt(w853);
-    const double d4625 = (1.0/2.0)*d4610/sqrt(w853);
-    const double d4626 = (1.0/2.0)*d4611/sqrt(w853);
-    const double d4627 = (1.0/2.0)*d4612/sqrt(w853);
-    const double d4628 = (1.0/2.0)*d4613/sqrt(w853);
-    const double w855 = (1.0/10.0)*w852;
-    const double d4629 = (1.0/10.0)*d4591;
-    const double d4630 = (1.0/10.0)*d4592;
-    const double d4631 = (1.0/10.0)*d4593;
-    const double d4632 = (1.0/10.0)*d4594;
-    const double d4633 = (1.0/10.0)*d4595;
-    const double d4634 = (1.0/10.0)*d4596;
-    const double d4635 = (1.0/10.0)*d4597;
-    const double d4636 = (1.0/10.0)*d4598;
-    const double w856 = (2.0/5.0)*w851;
-    const double d4637 = (2.0/5.0)*d4583;
-    const double d4638 = (2.0/5.0)*d4584;
-    const double d4639 = (2.0/5.0)*d4585;
-    const double d4640 = (2.0/5.0)*d4586;
-    const double d4641 = (2.0/5.0)*d4587;
-    const double d4642 = (2.0/5.0)*d4588;
-    const double d4643 = (2.0/5.0)*d4589;
-    const double d4644 = (2.0/5.0)*d4590;
-    const double w857 = (11.0/500.0)*w851;
-    const double d4645 = (11.0/500.0)*d4583;
-    const double d4646 = (11.0/500.0)*d4584;
-    const double d4647 = (11.0/500.0)*d4585;
-    const double d4648 = (11.0/500.0)*d4586;
-    const double d4649 = (11.0/500.0)*d4587;
-    const double d4650 = (11.0/500.0)*d4588;
-    const double d4651 = (11.0/500.0)*d4589;
-    const double d4652 = (11.0/500.0)*d4590;
-    const double w858 = w849*w854;
-    const double d4653 = d4560*w854 + d4614*w849;
-    const double d4654 = d4561*w854 + d4615*w849;
-    const double d4655 = d4562*w854 + d4616*w849;
-    const double d4656 = d4563*w854 + d4617*w849;
-    const double d4657 = d4564*w854 + d4618*w849;
-    const double d4658 = d4565*w854 + d4619*w849;
-    const double d4659 = d4566*w854 + d4620*w849;
-    const double d4660 = d4567*w854 + d4621*w849;
-    const double d4661 = d4568*w854 + d4622*w849;
-    const double d4662 = d4569*w854 + d4623*w849;
-    const double d4663 = d4570*w854 + d4624*w849;
-    const double d4664 = d4571*w854 + d4625*w849;
-    const double d4665 = d4572*w854 + d4626*w849;
-    const double d4666 = d4573*w854 + d4627*w849;
-    const double d4667 = d4574*w854 + d4628*w849;
-    const double w859 = w155*w850;
-    const double d4668 = d4575*w155;
-    const double d4669 = d4576*w155;
-    const double d4670 = d4577*w155;
-    const double d4671 = d4578*w155;
-    const double d4672 = d4579*w155;
-    const double d4673 = d4580*w155;
-    const double d4674 = d4581*w155;
-    const double d4675 = d4582*w155;
-    const double w860 = w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4676 = (2.0/5.0)*d4545*w851*w859/w849 + d4560*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4599*w856*w859/w849 - d4614*w855*w859/w849 - d4653*w857*w859/w849;
-    const double d4677 = (2.0/5.0)*d4546*w851*w859/w849 + d4561*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4600*w856*w859/w849 - d4615*w855*w859/w849 - d4654*w857*w859/w849;
-    const double d4678 = (2.0/5.0)*d4547*w851*w859/w849 + d4562*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4583*w848*w859/w849 + (1.0/10.0)*d4591*w859 - d4601*w856*w859/w849 - d4616*w855*w859/w849 - d4629*w854*w859/w849 - d4637*w853*w859/w849 - d4645*w858*w859/w849 - d4655*w857*w859/w849 + d4668*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4679 = (2.0/5.0)*d4548*w851*w859/w849 + d4563*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4602*w856*w859/w849 - d4617*w855*w859/w849 - d4656*w857*w859/w849;
-    const double d4680 = (2.0/5.0)*d4549*w851*w859/w849 + d4564*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4603*w856*w859/w849 - d4618*w855*w859/w849 - d4657*w857*w859/w849;
-    const double d4681 = (2.0/5.0)*d4550*w851*w859/w849 + d4565*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4604*w856*w859/w849 - d4619*w855*w859/w849 - d4658*w857*w859/w849;
-    const double d4682 = (2.0/5.0)*d4551*w851*w859/w849 + d4566*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4605*w856*w859/w849 - d4620*w855*w859/w849 - d4659*w857*w859/w849;
-    const double d4683 = (2.0/5.0)*d4552*w851*w859/w849 + d4567*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) - d4606*w856*w859/w849 - d4621*w855*w859/w849 - d4660*w857*w859/w849;
-    const double d4684 = (2.0/5.0)*d4553*w851*w859/w849 + d4568*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4584*w848*w859/w849 + (1.0/10.0)*d4592*w859 - d4607*w856*w859/w849 - d4622*w855*w859/w849 - d4630*w854*w859/w849 - d4638*w853*w859/w849 - d4646*w858*w859/w849 - d4661*w857*w859/w849 + d4669*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4685 = (2.0/5.0)*d4554*w851*w859/w849 + d4569*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4585*w848*w859/w849 + (1.0/10.0)*d4593*w859 - d4608*w856*w859/w849 - d4623*w855*w859/w849 - d4631*w854*w859/w849 - d4639*w853*w859/w849 - d4647*w858*w859/w849 - d4662*w857*w859/w849 + d4670*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4686 = (2.0/5.0)*d4555*w851*w859/w849 + d4570*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4586*w848*w859/w849 + (1.0/10.0)*d4594*w859 - d4609*w856*w859/w849 - d4624*w855*w859/w849 - d4632*w854*w859/w849 - d4640*w853*w859/w849 - d4648*w858*w859/w849 - d4663*w857*w859/w849 + d4671*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4687 = (2.0/5.0)*d4556*w851*w859/w849 + d4571*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4587*w848*w859/w849 + (1.0/10.0)*d4595*w859 - d4610*w856*w859/w849 - d4625*w855*w859/w849 - d4633*w854*w859/w849 - d4641*w853*w859/w849 - d4649*w858*w859/w849 - d4664*w857*w859/w849 + d4672*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4688 = (2.0/5.0)*d4557*w851*w859/w849 + d4572*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4588*w848*w859/w849 + (1.0/10.0)*d4596*w859 - d4611*w856*w859/w849 - d4626*w855*w859/w849 - d4634*w854*w859/w849 - d4642*w853*w859/w849 - d4650*w858*w859/w849 - d4665*w857*w859/w849 + d4673*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4689 = (2.0/5.0)*d4558*w851*w859/w849 + d4573*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4589*w848*w859/w849 + (1.0/10.0)*d4597*w859 - d4612*w856*w859/w849 - d4627*w855*w859/w849 - d4635*w854*w859/w849 - d4643*w853*w859/w849 - d4651*w858*w859/w849 - d4666*w857*w859/w849 + d4674*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double d4690 = (2.0/5.0)*d4559*w851*w859/w849 + d4574*((1.0/10.0)*w852*w859/w849 - w859*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/(w849*w849)) + (2.0/5.0)*d4590*w848*w859/w849 + (1.0/10.0)*d4598*w859 - d4613*w856*w859/w849 - d4628*w855*w859/w849 - d4636*w854*w859/w849 - d4644*w853*w859/w849 - d4652*w858*w859/w849 - d4667*w857*w859/w849 + d4675*((2.0/5.0)*w848*w851 + (1.0/10.0)*w849*w852 - w853*w856 - w854*w855 - w857*w858 + 1.0/2.0)/w849;
-    const double w861 = (681.0/5000.0)*w851;
-    const double d4691 = (681.0/5000.0)*d4583;
-    const double d4692 = (681.0/5000.0)*d4584;
-    const double d4693 = (681.0/5000.0)*d4585;
-    const double d4694 = (681.0/5000.0)*d4586;
-    const double d4695 = (681.0/5000.0)*d4587;
-    const double d4696 = (681.0/5000.0)*d4588;
-    const double d4697 = (681.0/5000.0)*d4589;
-    const double d4698 = (681.0/5000.0)*d4590;
-    const double w862 = M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854;
-    const double d4699 = (389.0/2000.0)*M_PI*d4560*w852*w859/w854 + d4614*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4653*w859*w861/w854;
-    const double d4700 = (389.0/2000.0)*M_PI*d4561*w852*w859/w854 + d4615*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4654*w859*w861/w854;
-    const double d4701 = (389.0/2000.0)*M_PI*d4562*w852*w859/w854 + M_PI*d4591*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4616*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4655*w859*w861/w854 + M_PI*d4668*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4691*w858*w859/w854;
-    const double d4702 = (389.0/2000.0)*M_PI*d4563*w852*w859/w854 + d4617*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4656*w859*w861/w854;
-    const double d4703 = (389.0/2000.0)*M_PI*d4564*w852*w859/w854 + d4618*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4657*w859*w861/w854;
-    const double d4704 = (389.0/2000.0)*M_PI*d4565*w852*w859/w854 + d4619*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4658*w859*w861/w854;
-    const double d4705 = (389.0/2000.0)*M_PI*d4566*w852*w859/w854 + d4620*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4659*w859*w861/w854;
-    const double d4706 = (389.0/2000.0)*M_PI*d4567*w852*w859/w854 + d4621*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4660*w859*w861/w854;
-    const double d4707 = (389.0/2000.0)*M_PI*d4568*w852*w859/w854 + M_PI*d4592*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4622*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4661*w859*w861/w854 + M_PI*d4669*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4692*w858*w859/w854;
-    const double d4708 = (389.0/2000.0)*M_PI*d4569*w852*w859/w854 + M_PI*d4593*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4623*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4662*w859*w861/w854 + M_PI*d4670*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4693*w858*w859/w854;
-    const double d4709 = (389.0/2000.0)*M_PI*d4570*w852*w859/w854 + M_PI*d4594*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4624*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4663*w859*w861/w854 + M_PI*d4671*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4694*w858*w859/w854;
-    const double d4710 = (389.0/2000.0)*M_PI*d4571*w852*w859/w854 + M_PI*d4595*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4625*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4664*w859*w861/w854 + M_PI*d4672*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4695*w858*w859/w854;
-    const double d4711 = (389.0/2000.0)*M_PI*d4572*w852*w859/w854 + M_PI*d4596*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4626*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4665*w859*w861/w854 + M_PI*d4673*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4696*w858*w859/w854;
-    const double d4712 = (389.0/2000.0)*M_PI*d4573*w852*w859/w854 + M_PI*d4597*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4627*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4666*w859*w861/w854 + M_PI*d4674*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4697*w858*w859/w854;
-    const double d4713 = (389.0/2000.0)*M_PI*d4574*w852*w859/w854 + M_PI*d4598*w859*((389.0/2000.0)*w849 + (203.0/1000.0)*w854)/w854 + d4628*((203.0/1000.0)*M_PI*w852*w859/w854 - M_PI*w859*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/(w854*w854)) - M_PI*d4667*w859*w861/w854 + M_PI*d4675*((389.0/2000.0)*w849*w852 + (203.0/1000.0)*w852*w854 - w858*w861 - 389.0/2000.0)/w854 - M_PI*d4698*w858*w859/w854;
-    const double w863 = -w104*w812 - w813;
-    const double d4714 = -d4201;
-    const double d4715 = -d4202;
-    const double d4716 = -d4203;
-    const double d4717 = -d4204;
-    const double d4718 = -d4205;
-    const double d4719 = -d4206;
-    const double d4720 = -d4207 + w104;
-    const double d4721 = -d4208;
+    const double d4542 = -d4527;
+    const double d4543 = -d4528;
+    const double d4544 = -d4529;
+    const double d4545 = -d4530;
+    const double d4546 = -d4443 - d4531;
+    const double d4547 = -d4532;
+    const double d4548 = 1 - d4533;
+    const double d4549 = -d4534;
+    const double d4550 = -d4535 - w140;
+    const double d4551 = -d4444 - d4536;
+    const double d4552 = -d4445 - d4537;
+    const double w856 = w145 + (w850*w850) + (w852*w852) + (w855*w855);
+    const double d4553 = 2*d4478*w850 + 2*d4508*w852 + 2*d4538*w855;
+    const double d4554 = 2*d4479*w850 + 2*d4509*w852 + 2*d4539*w855;
+    const double d4555 = 2*d4480*w850 + 2*d4510*w852 + 2*d4540*w855;
+    const double d4556 = 2*d4481*w850 + 2*d4511*w852 + 2*d4541*w855;
+    const double d4557 = 2*d4482*w850 + 2*d4512*w852 + 2*d4542*w855;
+    const double d4558 = 2*d4483*w850 + 2*d4513*w852 + 2*d4543*w855;
+    const double d4559 = 2*d4484*w850 + 2*d4514*w852 + 2*d4544*w855;
+    const double d4560 = 2*d4485*w850 + 2*d4515*w852 + 2*d4545*w855;
+    const double d4561 = 2*d4486*w850 + 2*d4516*w852 + 2*d4546*w855;
+    const double d4562 = 2*d4487*w850 + 2*d4517*w852 + 2*d4547*w855;
+    const double d4563 = 2*d4488*w850 + 2*d4518*w852 + 2*d4548*w855;
+    const double d4564 = 2*d4489*w850 + 2*d4519*w852 + 2*d4549*w855;
+    const double d4565 = 2*d4490*w850 + 2*d4520*w852 + 2*d4550*w855;
+    const double d4566 = 2*d4491*w850 + 2*d4521*w852 + 2*d4551*w855;
+    const double d4567 = 2*d4492*w850 + 2*d4522*w852 + 2*d4552*w855;
+    const double w857 = sqrt(w856);
+    const double d4568 = (1.0/2.0)*d4553/sqrt(w856);
+    const double d4569 = (1.0/2.0)*d4554/sqrt(w856);
+    const double d4570 = (1.0/2.0)*d4555/sqrt(w856);
+    const double d4571 = (1.0/2.0)*d4556/sqrt(w856);
+    const double d4572 = (1.0/2.0)*d4557/sqrt(w856);
+    const double d4573 = (1.0/2.0)*d4558/sqrt(w856);
+    const double d4574 = (1.0/2.0)*d4559/sqrt(w856);
+    const double d4575 = (1.0/2.0)*d4560/sqrt(w856);
+    const double d4576 = (1.0/2.0)*d4561/sqrt(w856);
+    const double d4577 = (1.0/2.0)*d4562/sqrt(w856);
+    const double d4578 = (1.0/2.0)*d4563/sqrt(w856);
+    const double d4579 = (1.0/2.0)*d4564/sqrt(w856);
+    const double d4580 = (1.0/2.0)*d4565/sqrt(w856);
+    const double d4581 = (1.0/2.0)*d4566/sqrt(w856);
+    const double d4582 = (1.0/2.0)*d4567/sqrt(w856);
+    const double w858 = w145 + (w844*w844) + (w846*w846) + (x[36]*x[36]);
+    const double d4583 = 2*d4437*w844 + 2*d4446*w846;
+    const double d4584 = 2*d4438*w844 + 2*d4447*w846;
+    const double d4585 = 2*w844;
+    const double d4586 = 2*w846;
+    const double d4587 = 2*x[36];
+    const double d4588 = 2*d4439*w844 + 2*d4448*w846;
+    const double d4589 = 2*d4440*w844 + 2*d4449*w846;
+    const double d4590 = 2*d4441*w844 + 2*d4450*w846;
+    const double w859 = (1.0/w858);
+    const double d4591 = -d4583/(w858*w858);
+    const double d4592 = -d4584/(w858*w858);
+    const double d4593 = -d4585/(w858*w858);
+    const double d4594 = -d4586/(w858*w858);
+    const double d4595 = -d4587/(w858*w858);
+    const double d4596 = -d4588/(w858*w858);
+    const double d4597 = -d4589/(w858*w858);
+    const double d4598 = -d4590/(w858*w858);
+    const double w860 = pow(w858, -1.0/2.0);
+    const double d4599 = -1.0/2.0*d4583/pow(w858, 3.0/2.0);
+    const double d4600 = -1.0/2.0*d4584/pow(w858, 3.0/2.0);
+    const double d4601 = -1.0/2.0*d4585/pow(w858, 3.0/2.0);
+    const double d4602 = -1.0/2.0*d4586/pow(w858, 3.0/2.0);
+    const double d4603 = -1.0/2.0*d4587/pow(w858, 3.0/2.0);
+    const double d4604 = -1.0/2.0*d4588/pow(w858, 3.0/2.0);
+    const double d4605 = -1.0/2.0*d4589/pow(w858, 3.0/2.0);
+    const double d4606 = -1.0/2.0*d4590/pow(w858, 3.0/2.0);
+    const double w861 = w145 + (w847*w847);
+    const double d4607 = 2*d4451*w847;
+    const double d4608 = 2*d4452*w847;
+    const double d4609 = 2*d4453*w847;
+    const double d4610 = 2*d4454*w847;
+    const double d4611 = 2*d4455*w847;
+    const double d4612 = 2*d4456*w847;
+    const double d4613 = 2*d4457*w847;
+    const double d4614 = 2*d4458*w847;
+    const double d4615 = 2*d4459*w847;
+    const double d4616 = 2*w117*w847;
+    const double d4617 = 2*w122*w847;
+    const double d4618 = 2*w124*w847;
+    const double d4619 = 2*d4460*w847;
+    const double d4620 = 2*d4461*w847;
+    const double d4621 = 2*d4462*w847;
+    const double w862 = sqrt(w861);
+    const double d4622 = (1.0/2.0)*d4607/sqrt(w861);
+    const double d4623 = (1.0/2.0)*d4608/sqrt(w861);
+    const double d4624 = (1.0/2.0)*d4609/sqrt(w861);
+    const double d4625 = (1.0/2.0)*d4610/sqrt(w861);
+    const double d4626 = (1.0/2.0)*d4611/sqrt(w861);
+    const double d4627 = (1.0/2.0)*d4612/sqrt(w861);
+    const double d4628 = (1.0/2.0)*d4613/sqrt(w861);
+    const double d4629 = (1.0/2.0)*d4614/sqrt(w861);
+    const double d4630 = (1.0/2.0)*d4615/sqrt(w861);
+    const double d4631 = (1.0/2.0)*d4616/sqrt(w861);
+    const double d4632 = (1.0/2.0)*d4617/sqrt(w861);
+    const double d4633 = (1.0/2.0)*d4618/sqrt(w861);
+    const double d4634 = (1.0/2.0)*d4619/sqrt(w861);
+    const double d4635 = (1.0/2.0)*d4620/sqrt(w861);
+    const double d4636 = (1.0/2.0)*d4621/sqrt(w861);
+    const double w863 = (1.0/10.0)*w860;
+    const double d4637 = (1.0/10.0)*d4599;
+    const double d4638 = (1.0/10.0)*d4600;
+    const double d4639 = (1.0/10.0)*d4601;
+    const double d4640 = (1.0/10.0)*d4602;
+    const double d4641 = (1.0/10.0)*d4603;
+    const double d4642 = (1.0/10.0)*d4604;
+    const double d4643 = (1.0/10.0)*d4605;
+    const double d4644 = (1.0/10.0)*d4606;
+    const double w864 = (2.0/5.0)*w859;
+    const double d4645 = (2.0/5.0)*d4591;
+    const double d4646 = (2.0/5.0)*d4592;
+    const double d4647 = (2.0/5.0)*d4593;
+    const double d4648 = (2.0/5.0)*d4594;
+    const double d4649 = (2.0/5.0)*d4595;
+    const double d4650 = (2.0/5.0)*d4596;
+    const double d4651 = (2.0/5.0)*d4597;
+    const double d4652 = (2.0/5.0)*d4598;
+    const double w865 = (11.0/500.0)*w859;
+    const double d4653 = (11.0/500.0)*d4591;
+    const double d4654 = (11.0/500.0)*d4592;
+    const double d4655 = (11.0/500.0)*d4593;
+    const double d4656 = (11.0/500.0)*d4594;
+    const double d4657 = (11.0/500.0)*d4595;
+    const double d4658 = (11.0/500.0)*d4596;
+    const double d4659 = (11.0/500.0)*d4597;
+    const double d4660 = (11.0/500.0)*d4598;
+    const double w866 = w857*w862;
+    const double d4661 = d4568*w862 + d4622*w857;
+    const double d4662 = d4569*w862 + d4623*w857;
+    const double d4663 = d4570*w862 + d4624*w857;
+    const double d4664 = d4571*w862 + d4625*w857;
+    const double d4665 = d4572*w862 + d4626*w857;
+    const double d4666 = d4573*w862 + d4627*w857;
+    const double d4667 = d4574*w862 + d4628*w857;
+    const double d4668 = d4575*w862 + d4629*w857;
+    const double d4669 = d4576*w862 + d4630*w857;
+    const double d4670 = d4577*w862 + d4631*w857;
+    const double d4671 = d4578*w862 + d4632*w857;
+    const double d4672 = d4579*w862 + d4633*w857;
+    const double d4673 = d4580*w862 + d4634*w857;
+    const double d4674 = d4581*w862 + d4635*w857;
+    const double d4675 = d4582*w862 + d4636*w857;
+    const double w867 = w155*w858;
+    const double d4676 = d4583*w155;
+    const double d4677 = d4584*w155;
+    const double d4678 = d4585*w155;
+    const double d4679 = d4586*w155;
+    const double d4680 = d4587*w155;
+    const double d4681 = d4588*w155;
+    const double d4682 = d4589*w155;
+    const double d4683 = d4590*w155;
+    const double w868 = w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4684 = (2.0/5.0)*d4553*w859*w867/w857 + d4568*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4607*w864*w867/w857 - d4622*w863*w867/w857 - d4661*w865*w867/w857;
+    const double d4685 = (2.0/5.0)*d4554*w859*w867/w857 + d4569*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4608*w864*w867/w857 - d4623*w863*w867/w857 - d4662*w865*w867/w857;
+    const double d4686 = (2.0/5.0)*d4555*w859*w867/w857 + d4570*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4591*w856*w867/w857 + (1.0/10.0)*d4599*w867 - d4609*w864*w867/w857 - d4624*w863*w867/w857 - d4637*w862*w867/w857 - d4645*w861*w867/w857 - d4653*w866*w867/w857 - d4663*w865*w867/w857 + d4676*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4687 = (2.0/5.0)*d4556*w859*w867/w857 + d4571*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4610*w864*w867/w857 - d4625*w863*w867/w857 - d4664*w865*w867/w857;
+    const double d4688 = (2.0/5.0)*d4557*w859*w867/w857 + d4572*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4611*w864*w867/w857 - d4626*w863*w867/w857 - d4665*w865*w867/w857;
+    const double d4689 = (2.0/5.0)*d4558*w859*w867/w857 + d4573*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4612*w864*w867/w857 - d4627*w863*w867/w857 - d4666*w865*w867/w857;
+    const double d4690 = (2.0/5.0)*d4559*w859*w867/w857 + d4574*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4613*w864*w867/w857 - d4628*w863*w867/w857 - d4667*w865*w867/w857;
+    const double d4691 = (2.0/5.0)*d4560*w859*w867/w857 + d4575*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4614*w864*w867/w857 - d4629*w863*w867/w857 - d4668*w865*w867/w857;
+    const double d4692 = (2.0/5.0)*d4561*w859*w867/w857 + d4576*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4592*w856*w867/w857 + (1.0/10.0)*d4600*w867 - d4615*w864*w867/w857 - d4630*w863*w867/w857 - d4638*w862*w867/w857 - d4646*w861*w867/w857 - d4654*w866*w867/w857 - d4669*w865*w867/w857 + d4677*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4693 = (2.0/5.0)*d4562*w859*w867/w857 + d4577*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4593*w856*w867/w857 + (1.0/10.0)*d4601*w867 - d4616*w864*w867/w857 - d4631*w863*w867/w857 - d4639*w862*w867/w857 - d4647*w861*w867/w857 - d4655*w866*w867/w857 - d4670*w865*w867/w857 + d4678*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4694 = (2.0/5.0)*d4563*w859*w867/w857 + d4578*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4594*w856*w867/w857 + (1.0/10.0)*d4602*w867 - d4617*w864*w867/w857 - d4632*w863*w867/w857 - d4640*w862*w867/w857 - d4648*w861*w867/w857 - d4656*w866*w867/w857 - d4671*w865*w867/w857 + d4679*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4695 = (2.0/5.0)*d4564*w859*w867/w857 + d4579*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4595*w856*w867/w857 + (1.0/10.0)*d4603*w867 - d4618*w864*w867/w857 - d4633*w863*w867/w857 - d4641*w862*w867/w857 - d4649*w861*w867/w857 - d4657*w866*w867/w857 - d4672*w865*w867/w857 + d4680*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4696 = (2.0/5.0)*d4565*w859*w867/w857 + d4580*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4596*w856*w867/w857 + (1.0/10.0)*d4604*w867 - d4619*w864*w867/w857 - d4634*w863*w867/w857 - d4642*w862*w867/w857 - d4650*w861*w867/w857 - d4658*w866*w867/w857 - d4673*w865*w867/w857 + d4681*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4697 = (2.0/5.0)*d4566*w859*w867/w857 + d4581*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4597*w856*w867/w857 + (1.0/10.0)*d4605*w867 - d4620*w864*w867/w857 - d4635*w863*w867/w857 - d4643*w862*w867/w857 - d4651*w861*w867/w857 - d4659*w866*w867/w857 - d4674*w865*w867/w857 + d4682*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double d4698 = (2.0/5.0)*d4567*w859*w867/w857 + d4582*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4598*w856*w867/w857 + (1.0/10.0)*d4606*w867 - d4621*w864*w867/w857 - d4636*w863*w867/w857 - d4644*w862*w867/w857 - d4652*w861*w867/w857 - d4660*w866*w867/w857 - d4675*w865*w867/w857 + d4683*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
+    const double w869 = (681.0/5000.0)*w859;
+    const double d4699 = (681.0/5000.0)*d4591;
+    const double d4700 = (681.0/5000.0)*d4592;
+    const double d4701 = (681.0/5000.0)*d4593;
+    const double d4702 = (681.0/5000.0)*d4594;
+    const double d4703 = (681.0/5000.0)*d4595;
+    const double d4704 = (681.0/5000.0)*d4596;
+    const double d4705 = (681.0/5000.0)*d4597;
+    const double d4706 = (681.0/5000.0)*d4598;
+    const double w870 = M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862;
+    const double d4707 = (389.0/2000.0)*M_PI*d4568*w860*w867/w862 + d4622*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4661*w867*w869/w862;
+    const double d4708 = (389.0/2000.0)*M_PI*d4569*w860*w867/w862 + d4623*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4662*w867*w869/w862;
+    const double d4709 = (389.0/2000.0)*M_PI*d4570*w860*w867/w862 + M_PI*d4599*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4624*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4663*w867*w869/w862 + M_PI*d4676*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4699*w866*w867/w862;
+    const double d4710 = (389.0/2000.0)*M_PI*d4571*w860*w867/w862 + d4625*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4664*w867*w869/w862;
+    const double d4711 = (389.0/2000.0)*M_PI*d4572*w860*w867/w862 + d4626*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4665*w867*w869/w862;
+    const double d4712 = (389.0/2000.0)*M_PI*d4573*w860*w867/w862 + d4627*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4666*w867*w869/w862;
+    const double d4713 = (389.0/2000.0)*M_PI*d4574*w860*w867/w862 + d4628*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4667*w867*w869/w862;
+    const double d4714 = (389.0/2000.0)*M_PI*d4575*w860*w867/w862 + d4629*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4668*w867*w869/w862;
+    const double d4715 = (389.0/2000.0)*M_PI*d4576*w860*w867/w862 + M_PI*d4600*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4630*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4669*w867*w869/w862 + M_PI*d4677*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4700*w866*w867/w862;
+    const double d4716 = (389.0/2000.0)*M_PI*d4577*w860*w867/w862 + M_PI*d4601*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4631*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4670*w867*w869/w862 + M_PI*d4678*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4701*w866*w867/w862;
+    const double d4717 = (389.0/2000.0)*M_PI*d4578*w860*w867/w862 + M_PI*d4602*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4632*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4671*w867*w869/w862 + M_PI*d4679*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4702*w866*w867/w862;
+    const double d4718 = (389.0/2000.0)*M_PI*d4579*w860*w867/w862 + M_PI*d4603*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4633*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4672*w867*w869/w862 + M_PI*d4680*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4703*w866*w867/w862;
+    const double d4719 = (389.0/2000.0)*M_PI*d4580*w860*w867/w862 + M_PI*d4604*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4634*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4673*w867*w869/w862 + M_PI*d4681*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4704*w866*w867/w862;
+    const double d4720 = (389.0/2000.0)*M_PI*d4581*w860*w867/w862 + M_PI*d4605*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4635*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4674*w867*w869/w862 + M_PI*d4682*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4705*w866*w867/w862;
+    const double d4721 = (389.0/2000.0)*M_PI*d4582*w860*w867/w862 + M_PI*d4606*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4636*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4675*w867*w869/w862 + M_PI*d4683*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4706*w866*w867/w862;
+    const double w871 = -w104*w820 - w821;
     const double d4722 = -d4209;
-    const double d4723 = -d4210 - w104;
+    const double d4723 = -d4210;
     const double d4724 = -d4211;
     const double d4725 = -d4212;
-    const double w864 = w104*w121 + w126;
-    const double d4726 = d109*w104 + d136;
-    const double d4727 = d137 + w104*w119;
-    const double d4728 = d138 + w104*w109;
-    const double d4729 = d110*w104 + d139;
-    const double d4730 = d111*w104 + d140;
-    const double d4731 = d112*w104 + d141;
-    const double d4732 = d113*w104 + d145;
-    const double d4733 = d114*w104 + d146;
-    const double d4734 = d115*w104 + d147;
-    const double d4735 = d152 - w104;
-    const double w865 = w778*x[36] + w782*w836 + w785*w838;
-    const double d4736 = d4429*w782 + d4438*w785;
-    const double d4737 = d3908*x[36] + d3925*w836 + d3940*w838;
-    const double d4738 = d3909*x[36] + d3926*w836 + d3941*w838;
-    const double d4739 = d3910*x[36] + d3927*w836 + d3942*w838;
-    const double d4740 = d3911*x[36] + d3928*w836 + d3943*w838;
-    const double d4741 = d3912*x[36] + d3929*w836 + d3944*w838;
-    const double d4742 = d3913*x[36] + d3930*w836 + d3945*w838 + d4430*w782 + d4439*w785;
-    const double d4743 = d4431*w782 + d4440*w785;
-    const double d4744 = d4432*w782 + d4441*w785;
-    const double d4745 = d4433*w782 + d4442*w785;
-    const double w866 = w782*w865;
-    const double d4746 = d4736*w782;
-    const double d4747 = d3925*w865 + d4737*w782;
-    const double d4748 = d3926*w865 + d4738*w782;
-    const double d4749 = d3927*w865 + d4739*w782;
-    const double d4750 = d3928*w865 + d4740*w782;
-    const double d4751 = d3929*w865 + d4741*w782;
-    const double d4752 = d3930*w865 + d4742*w782;
-    const double d4753 = (w782*w782);
-    const double d4754 = w782*w785;
-    const double d4755 = w778*w782;
-    const double d4756 = d4743*w782;
-    const double d4757 = d4744*w782;
-    const double d4758 = d4745*w782;
-    const double w867 = -w841 - w866;
-    const double d4759 = -d4425 - d4746;
-    const double d4760 = -d4747;
-    const double d4761 = -d4748;
-    const double d4762 = -d4749;
-    const double d4763 = -d4750;
-    const double d4764 = -d4751;
-    const double d4765 = -d4426 - d4752;
-    const double d4766 = 1 - d4753;
-    const double d4767 = -d4754;
+    const double d4726 = -d4213;
+    const double d4727 = -d4214;
+    const double d4728 = -d4215 + w104;
+    const double d4729 = -d4216;
+    const double d4730 = -d4217;
+    const double d4731 = -d4218 - w104;
+    const double d4732 = -d4219;
+    const double d4733 = -d4220;
+    const double w872 = w104*w121 + w126;
+    const double d4734 = d109*w104 + d136;
+    const double d4735 = d137 + w104*w119;
+    const double d4736 = d138 + w104*w109;
+    const double d4737 = d110*w104 + d139;
+    const double d4738 = d111*w104 + d140;
+    const double d4739 = d112*w104 + d141;
+    const double d4740 = d113*w104 + d145;
+    const double d4741 = d114*w104 + d146;
+    const double d4742 = d115*w104 + d147;
+    const double d4743 = d152 - w104;
+    const double w873 = w786*x[36] + w790*w844 + w793*w846;
+    const double d4744 = d4437*w790 + d4446*w793;
+    const double d4745 = d3916*x[36] + d3933*w844 + d3948*w846;
+    const double d4746 = d3917*x[36] + d3934*w844 + d3949*w846;
+    const double d4747 = d3918*x[36] + d3935*w844 + d3950*w846;
+    const double d4748 = d3919*x[36] + d3936*w844 + d3951*w846;
+    const double d4749 = d3920*x[36] + d3937*w844 + d3952*w846;
+    const double d4750 = d3921*x[36] + d3938*w844 + d3953*w846 + d4438*w790 + d4447*w793;
+    const double d4751 = d4439*w790 + d4448*w793;
+    const double d4752 = d4440*w790 + d4449*w793;
+    const double d4753 = d4441*w790 + d4450*w793;
+    const double w874 = w790*w873;
+    const double d4754 = d4744*w790;
+    const double d4755 = d3933*w873 + d4745*w790;
+    const double d4756 = d3934*w873 + d4746*w790;
+    const double d4757 = d3935*w873 + d4747*w790;
+    const double d4758 = d3936*w873 + d4748*w790;
+    const double d4759 = d3937*w873 + d4749*w790;
+    const double d4760 = d3938*w873 + d4750*w790;
+    const double d4761 = (w790*w790);
+    const double d4762 = w790*w793;
+    const double d4763 = w786*w790;
+    const double d4764 = d4751*w790;
+    const double d4765 = d4752*w790;
+    const double d4766 = d4753*w790;
+    const double w875 = -w849 - w874;
+    const double d4767 = -d4433 - d4754;
     const double d4768 = -d4755;
-    const double d4769 = -d4756 - w138;
-    const double d4770 = -d4427 - d4757;
-    const double d4771 = -d4428 - d4758;
-    const double w868 = w778*w865;
-    const double d4772 = d4736*w778;
-    const double d4773 = d3908*w865 + d4737*w778;
-    const double d4774 = d3909*w865 + d4738*w778;
-    const double d4775 = d3910*w865 + d4739*w778;
-    const double d4776 = d3911*w865 + d4740*w778;
-    const double d4777 = d3912*w865 + d4741*w778;
-    const double d4778 = d3913*w865 + d4742*w778;
-    const double d4779 = w778*w782;
-    const double d4780 = w778*w785;
-    const double d4781 = (w778*w778);
-    const double d4782 = d4743*w778;
-    const double d4783 = d4744*w778;
-    const double d4784 = d4745*w778;
-    const double w869 = -w868 + x[36];
-    const double d4785 = -d4772;
-    const double d4786 = -d4773;
-    const double d4787 = -d4774;
-    const double d4788 = -d4775;
-    const double d4789 = -d4776;
-    const double d4790 = -d4777;
-    const double d4791 = -d4778;
-    const double d4792 = -d4779;
+    const double d4769 = -d4756;
+    const double d4770 = -d4757;
+    const double d4771 = -d4758;
+    const double d4772 = -d4759;
+    const double d4773 = -d4434 - d4760;
+    const double d4774 = 1 - d4761;
+    const double d4775 = -d4762;
+    const double d4776 = -d4763;
+    const double d4777 = -d4764 - w138;
+    const double d4778 = -d4435 - d4765;
+    const double d4779 = -d4436 - d4766;
+    const double w876 = w786*w873;
+    const double d4780 = d4744*w786;
+    const double d4781 = d3916*w873 + d4745*w786;
+    const double d4782 = d3917*w873 + d4746*w786;
+    const double d4783 = d3918*w873 + d4747*w786;
+    const double d4784 = d3919*w873 + d4748*w786;
+    const double d4785 = d3920*w873 + d4749*w786;
+    const double d4786 = d3921*w873 + d4750*w786;
+    const double d4787 = w786*w790;
+    const double d4788 = w786*w793;
+    const double d4789 = (w786*w786);
+    const double d4790 = d4751*w786;
+    const double d4791 = d4752*w786;
+    const double d4792 = d4753*w786;
+    const double w877 = -w876 + x[36];
     const double d4793 = -d4780;
-    const double d4794 = 1 - d4781;
+    const double d4794 = -d4781;
     const double d4795 = -d4782;
     const double d4796 = -d4783;
     const double d4797 = -d4784;
-    const double w870 = w785*w865;
-    const double d4798 = d4736*w785;
-    const double d4799 = d3940*w865 + d4737*w785;
-    const double d4800 = d3941*w865 + d4738*w785;
-    const double d4801 = d3942*w865 + d4739*w785;
-    const double d4802 = d3943*w865 + d4740*w785;
-    const double d4803 = d3944*w865 + d4741*w785;
-    const double d4804 = d3945*w865 + d4742*w785;
-    const double d4805 = w782*w785;
-    const double d4806 = (w785*w785);
-    const double d4807 = w778*w785;
-    const double d4808 = d4743*w785;
-    const double d4809 = d4744*w785;
-    const double d4810 = d4745*w785;
-    const double w871 = -w846 - w870;
-    const double d4811 = -d4434 - d4798;
-    const double d4812 = -d4799;
-    const double d4813 = -d4800;
-    const double d4814 = -d4801;
-    const double d4815 = -d4802;
-    const double d4816 = -d4803;
-    const double d4817 = -d4435 - d4804;
-    const double d4818 = -d4805;
-    const double d4819 = 1 - d4806;
+    const double d4798 = -d4785;
+    const double d4799 = -d4786;
+    const double d4800 = -d4787;
+    const double d4801 = -d4788;
+    const double d4802 = 1 - d4789;
+    const double d4803 = -d4790;
+    const double d4804 = -d4791;
+    const double d4805 = -d4792;
+    const double w878 = w793*w873;
+    const double d4806 = d4744*w793;
+    const double d4807 = d3948*w873 + d4745*w793;
+    const double d4808 = d3949*w873 + d4746*w793;
+    const double d4809 = d3950*w873 + d4747*w793;
+    const double d4810 = d3951*w873 + d4748*w793;
+    const double d4811 = d3952*w873 + d4749*w793;
+    const double d4812 = d3953*w873 + d4750*w793;
+    const double d4813 = w790*w793;
+    const double d4814 = (w793*w793);
+    const double d4815 = w786*w793;
+    const double d4816 = d4751*w793;
+    const double d4817 = d4752*w793;
+    const double d4818 = d4753*w793;
+    const double w879 = -w854 - w878;
+    const double d4819 = -d4442 - d4806;
     const double d4820 = -d4807;
-    const double d4821 = -d4808 - w140;
-    const double d4822 = -d4436 - d4809;
-    const double d4823 = -d4437 - d4810;
-    const double w872 = w145 + (w867*w867) + (w869*w869) + (w871*w871);
-    const double d4824 = 2*d4759*w867 + 2*d4785*w869 + 2*d4811*w871;
-    const double d4825 = 2*d4760*w867 + 2*d4786*w869 + 2*d4812*w871;
-    const double d4826 = 2*d4761*w867 + 2*d4787*w869 + 2*d4813*w871;
-    const double d4827 = 2*d4762*w867 + 2*d4788*w869 + 2*d4814*w871;
-    const double d4828 = 2*d4763*w867 + 2*d4789*w869 + 2*d4815*w871;
-    const double d4829 = 2*d4764*w867 + 2*d4790*w869 + 2*d4816*w871;
-    const double d4830 = 2*d4765*w867 + 2*d4791*w869 + 2*d4817*w871;
-    const double d4831 = 2*d4766*w867 + 2*d4792*w869 + 2*d4818*w871;
-    const double d4832 = 2*d4767*w867 + 2*d4793*w869 + 2*d4819*w871;
-    const double d4833 = 2*d4768*w867 + 2*d4794*w869 + 2*d4820*w871;
-    const double d4834 = 2*d4769*w867 + 2*d4795*w869 + 2*d4821*w871;
-    const double d4835 = 2*d4770*w867 + 2*d4796*w869 + 2*d4822*w871;
-    const double d4836 = 2*d4771*w867 + 2*d4797*w869 + 2*d4823*w871;
-    const double w873 = sqrt(w872);
-    const double d4837 = (1.0/2.0)*d4824/sqrt(w872);
-    const double d4838 = (1.0/2.0)*d4825/sqrt(w872);
-    const double d4839 = (1.0/2.0)*d4826/sqrt(w872);
-    const double d4840 = (1.0/2.0)*d4827/sqrt(w872);
-    const double d4841 = (1.0/2.0)*d4828/sqrt(w872);
-    const double d4842 = (1.0/2.0)*d4829/sqrt(w872);
-    const double d4843 = (1.0/2.0)*d4830/sqrt(w872);
-    const double d4844 = (1.0/2.0)*d4831/sqrt(w872);
-    const double d4845 = (1.0/2.0)*d4832/sqrt(w872);
-    const double d4846 = (1.0/2.0)*d4833/sqrt(w872);
-    const double d4847 = (1.0/2.0)*d4834/sqrt(w872);
-    const double d4848 = (1.0/2.0)*d4835/sqrt(w872);
-    const double d4849 = (1.0/2.0)*d4836/sqrt(w872);
-    const double w874 = w145 + (w865*w865);
-    const double d4850 = 2*d4736*w865;
-    const double d4851 = 2*d4737*w865;
-    const double d4852 = 2*d4738*w865;
-    const double d4853 = 2*d4739*w865;
-    const double d4854 = 2*d4740*w865;
-    const double d4855 = 2*d4741*w865;
-    const double d4856 = 2*d4742*w865;
-    const double d4857 = 2*w782*w865;
-    const double d4858 = 2*w785*w865;
-    const double d4859 = 2*w778*w865;
-    const double d4860 = 2*d4743*w865;
-    const double d4861 = 2*d4744*w865;
-    const double d4862 = 2*d4745*w865;
-    const double w875 = sqrt(w874);
-    const double d4863 = (1.0/2.0)*d4850/sqrt(w874);
-    const double d4864 = (1.0/2.0)*d4851/sqrt(w874);
-    const double d4865 = (1.0/2.0)*d4852/sqrt(w874);
-    const double d4866 = (1.0/2.0)*d4853/sqrt(w874);
-    const double d4867 = (1.0/2.0)*d4854/sqrt(w874);
-    const double d4868 = (1.0/2.0)*d4855/sqrt(w874);
-    const double d4869 = (1.0/2.0)*d4856/sqrt(w874);
-    const double d4870 = (1.0/2.0)*d4857/sqrt(w874);
-    const double d4871 = (1.0/2.0)*d4858/sqrt(w874);
-    const double d4872 = (1.0/2.0)*d4859/sqrt(w874);
-    const double d4873 = (1.0/2.0)*d4860/sqrt(w874);
-    const double d4874 = (1.0/2.0)*d4861/sqrt(w874);
-    const double d4875 = (1.0/2.0)*d4862/sqrt(w874);
-    const double w876 = w873*w875;
-    const double d4876 = d4837*w875 + d4863*w873;
-    const double d4877 = d4838*w875 + d4864*w873;
-    const double d4878 = d4839*w875 + d4865*w873;
-    const double d4879 = d4840*w875 + d4866*w873;
-    const double d4880 = d4841*w875 + d4867*w873;
-    const double d4881 = d4842*w875 + d4868*w873;
-    const double d4882 = d4843*w875 + d4869*w873;
-    const double d4883 = d4844*w875 + d4870*w873;
-    const double d4884 = d4845*w875 + d4871*w873;
-    const double d4885 = d4846*w875 + d4872*w873;
-    const double d4886 = d4847*w875 + d4873*w873;
-    const double d4887 = d4848*w875 + d4874*w873;
-    const double d4888 = d4849*w875 + d4875*w873;
-    const double w877 = w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873;
-    const double d4889 = d4575*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4583*w157*w850*w872/w873 + (1.0/10.0)*d4591*w157*w850 - d4629*w157*w850*w875/w873 - d4637*w157*w850*w874/w873 - d4645*w157*w850*w876/w873 + (2.0/5.0)*d4824*w157*w850*w851/w873 + d4837*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4850*w157*w850*w856/w873 - d4863*w157*w850*w855/w873 - d4876*w157*w850*w857/w873;
-    const double d4890 = (2.0/5.0)*d4825*w157*w850*w851/w873 + d4838*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4851*w157*w850*w856/w873 - d4864*w157*w850*w855/w873 - d4877*w157*w850*w857/w873;
-    const double d4891 = (2.0/5.0)*d4826*w157*w850*w851/w873 + d4839*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4852*w157*w850*w856/w873 - d4865*w157*w850*w855/w873 - d4878*w157*w850*w857/w873;
-    const double d4892 = (2.0/5.0)*d4827*w157*w850*w851/w873 + d4840*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4853*w157*w850*w856/w873 - d4866*w157*w850*w855/w873 - d4879*w157*w850*w857/w873;
-    const double d4893 = (2.0/5.0)*d4828*w157*w850*w851/w873 + d4841*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4854*w157*w850*w856/w873 - d4867*w157*w850*w855/w873 - d4880*w157*w850*w857/w873;
-    const double d4894 = (2.0/5.0)*d4829*w157*w850*w851/w873 + d4842*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4855*w157*w850*w856/w873 - d4868*w157*w850*w855/w873 - d4881*w157*w850*w857/w873;
-    const double d4895 = d4576*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4584*w157*w850*w872/w873 + (1.0/10.0)*d4592*w157*w850 - d4630*w157*w850*w875/w873 - d4638*w157*w850*w874/w873 - d4646*w157*w850*w876/w873 + (2.0/5.0)*d4830*w157*w850*w851/w873 + d4843*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4856*w157*w850*w856/w873 - d4869*w157*w850*w855/w873 - d4882*w157*w850*w857/w873;
-    const double d4896 = d4577*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4585*w157*w850*w872/w873 + (1.0/10.0)*d4593*w157*w850 - d4631*w157*w850*w875/w873 - d4639*w157*w850*w874/w873 - d4647*w157*w850*w876/w873 + (2.0/5.0)*d4831*w157*w850*w851/w873 + d4844*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4857*w157*w850*w856/w873 - d4870*w157*w850*w855/w873 - d4883*w157*w850*w857/w873;
-    const double d4897 = d4578*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4586*w157*w850*w872/w873 + (1.0/10.0)*d4594*w157*w850 - d4632*w157*w850*w875/w873 - d4640*w157*w850*w874/w873 - d4648*w157*w850*w876/w873 + (2.0/5.0)*d4832*w157*w850*w851/w873 + d4845*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4858*w157*w850*w856/w873 - d4871*w157*w850*w855/w873 - d4884*w157*w850*w857/w873;
-    const double d4898 = d4579*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4587*w157*w850*w872/w873 + (1.0/10.0)*d4595*w157*w850 - d4633*w157*w850*w875/w873 - d4641*w157*w850*w874/w873 - d4649*w157*w850*w876/w873 + (2.0/5.0)*d4833*w157*w850*w851/w873 + d4846*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4859*w157*w850*w856/w873 - d4872*w157*w850*w855/w873 - d4885*w157*w850*w857/w873;
-    const double d4899 = d4580*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4588*w157*w850*w872/w873 + (1.0/10.0)*d4596*w157*w850 - d4634*w157*w850*w875/w873 - d4642*w157*w850*w874/w873 - d4650*w157*w850*w876/w873 + (2.0/5.0)*d4834*w157*w850*w851/w873 + d4847*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4860*w157*w850*w856/w873 - d4873*w157*w850*w855/w873 - d4886*w157*w850*w857/w873;
-    const double d4900 = d4581*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4589*w157*w850*w872/w873 + (1.0/10.0)*d4597*w157*w850 - d4635*w157*w850*w875/w873 - d4643*w157*w850*w874/w873 - d4651*w157*w850*w876/w873 + (2.0/5.0)*d4835*w157*w850*w851/w873 + d4848*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4861*w157*w850*w856/w873 - d4874*w157*w850*w855/w873 - d4887*w157*w850*w857/w873;
-    const double d4901 = d4582*w157*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/w873 + (2.0/5.0)*d4590*w157*w850*w872/w873 + (1.0/10.0)*d4598*w157*w850 - d4636*w157*w850*w875/w873 - d4644*w157*w850*w874/w873 - d4652*w157*w850*w876/w873 + (2.0/5.0)*d4836*w157*w850*w851/w873 + d4849*((1.0/10.0)*w157*w850*w852/w873 - w157*w850*((2.0/5.0)*w851*w872 + (1.0/10.0)*w852*w873 - w855*w875 - w856*w874 - w857*w876 + 1.0/2.0)/(w873*w873)) - d4862*w157*w850*w856/w873 - d4875*w157*w850*w855/w873 - d4888*w157*w850*w857/w873;
-    const double w878 = w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875;
-    const double d4902 = d4575*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4591*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4691*w166*w850*w876/w875 + (389.0/2000.0)*d4837*w166*w850*w852/w875 + d4863*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4876*w166*w850*w861/w875;
-    const double d4903 = (389.0/2000.0)*d4838*w166*w850*w852/w875 + d4864*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4877*w166*w850*w861/w875;
-    const double d4904 = (389.0/2000.0)*d4839*w166*w850*w852/w875 + d4865*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4878*w166*w850*w861/w875;
-    const double d4905 = (389.0/2000.0)*d4840*w166*w850*w852/w875 + d4866*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4879*w166*w850*w861/w875;
-    const double d4906 = (389.0/2000.0)*d4841*w166*w850*w852/w875 + d4867*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4880*w166*w850*w861/w875;
-    const double d4907 = (389.0/2000.0)*d4842*w166*w850*w852/w875 + d4868*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4881*w166*w850*w861/w875;
-    const double d4908 = d4576*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4592*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4692*w166*w850*w876/w875 + (389.0/2000.0)*d4843*w166*w850*w852/w875 + d4869*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4882*w166*w850*w861/w875;
-    const double d4909 = d4577*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4593*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4693*w166*w850*w876/w875 + (389.0/2000.0)*d4844*w166*w850*w852/w875 + d4870*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4883*w166*w850*w861/w875;
-    const double d4910 = d4578*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4594*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4694*w166*w850*w876/w875 + (389.0/2000.0)*d4845*w166*w850*w852/w875 + d4871*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4884*w166*w850*w861/w875;
-    const double d4911 = d4579*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4595*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4695*w166*w850*w876/w875 + (389.0/2000.0)*d4846*w166*w850*w852/w875 + d4872*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4885*w166*w850*w861/w875;
-    const double d4912 = d4580*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4596*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4696*w166*w850*w876/w875 + (389.0/2000.0)*d4847*w166*w850*w852/w875 + d4873*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4886*w166*w850*w861/w875;
-    const double d4913 = d4581*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4597*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4697*w166*w850*w876/w875 + (389.0/2000.0)*d4848*w166*w850*w852/w875 + d4874*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4887*w166*w850*w861/w875;
-    const double d4914 = d4582*w166*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/w875 + d4598*w166*w850*((389.0/2000.0)*w873 + (203.0/1000.0)*w875)/w875 - d4698*w166*w850*w876/w875 + (389.0/2000.0)*d4849*w166*w850*w852/w875 + d4875*((203.0/1000.0)*w166*w850*w852/w875 - w166*w850*((389.0/2000.0)*w852*w873 + (203.0/1000.0)*w852*w875 - w861*w876 - 389.0/2000.0)/(w875*w875)) - d4888*w166*w850*w861/w875;
+    const double d4821 = -d4808;
+    const double d4822 = -d4809;
+    const double d4823 = -d4810;
+    const double d4824 = -d4811;
+    const double d4825 = -d4443 - d4812;
+    const double d4826 = -d4813;
+    const double d4827 = 1 - d4814;
+    const double d4828 = -d4815;
+    const double d4829 = -d4816 - w140;
+    const double d4830 = -d4444 - d4817;
+    const double d4831 = -d4445 - d4818;
+    const double w880 = w145 + (w875*w875) + (w877*w877) + (w879*w879);
+    const double d4832 = 2*d4767*w875 + 2*d4793*w877 + 2*d4819*w879;
+    const double d4833 = 2*d4768*w875 + 2*d4794*w877 + 2*d4820*w879;
+    const double d4834 = 2*d4769*w875 + 2*d4795*w877 + 2*d4821*w879;
+    const double d4835 = 2*d4770*w875 + 2*d4796*w877 + 2*d4822*w879;
+    const double d4836 = 2*d4771*w875 + 2*d4797*w877 + 2*d4823*w879;
+    const double d4837 = 2*d4772*w875 + 2*d4798*w877 + 2*d4824*w879;
+    const double d4838 = 2*d4773*w875 + 2*d4799*w877 + 2*d4825*w879;
+    const double d4839 = 2*d4774*w875 + 2*d4800*w877 + 2*d4826*w879;
+    const double d4840 = 2*d4775*w875 + 2*d4801*w877 + 2*d4827*w879;
+    const double d4841 = 2*d4776*w875 + 2*d4802*w877 + 2*d4828*w879;
+    const double d4842 = 2*d4777*w875 + 2*d4803*w877 + 2*d4829*w879;
+    const double d4843 = 2*d4778*w875 + 2*d4804*w877 + 2*d4830*w879;
+    const double d4844 = 2*d4779*w875 + 2*d4805*w877 + 2*d4831*w879;
+    const double w881 = sqrt(w880);
+    const double d4845 = (1.0/2.0)*d4832/sqrt(w880);
+    const double d4846 = (1.0/2.0)*d4833/sqrt(w880);
+    const double d4847 = (1.0/2.0)*d4834/sqrt(w880);
+    const double d4848 = (1.0/2.0)*d4835/sqrt(w880);
+    const double d4849 = (1.0/2.0)*d4836/sqrt(w880);
+    const double d4850 = (1.0/2.0)*d4837/sqrt(w880);
+    const double d4851 = (1.0/2.0)*d4838/sqrt(w880);
+    const double d4852 = (1.0/2.0)*d4839/sqrt(w880);
+    const double d4853 = (1.0/2.0)*d4840/sqrt(w880);
+    const double d4854 = (1.0/2.0)*d4841/sqrt(w880);
+    const double d4855 = (1.0/2.0)*d4842/sqrt(w880);
+    const double d4856 = (1.0/2.0)*d4843/sqrt(w880);
+    const double d4857 = (1.0/2.0)*d4844/sqrt(w880);
+    const double w882 = w145 + (w873*w873);
+    const double d4858 = 2*d4744*w873;
+    const double d4859 = 2*d4745*w873;
+    const double d4860 = 2*d4746*w873;
+    const double d4861 = 2*d4747*w873;
+    const double d4862 = 2*d4748*w873;
+    const double d4863 = 2*d4749*w873;
+    const double d4864 = 2*d4750*w873;
+    const double d4865 = 2*w790*w873;
+    const double d4866 = 2*w793*w873;
+    const double d4867 = 2*w786*w873;
+    const double d4868 = 2*d4751*w873;
+    const double d4869 = 2*d4752*w873;
+    const double d4870 = 2*d4753*w873;
+    const double w883 = sqrt(w882);
+    const double d4871 = (1.0/2.0)*d4858/sqrt(w882);
+    const double d4872 = (1.0/2.0)*d4859/sqrt(w882);
+    const double d4873 = (1.0/2.0)*d4860/sqrt(w882);
+    const double d4874 = (1.0/2.0)*d4861/sqrt(w882);
+    const double d4875 = (1.0/2.0)*d4862/sqrt(w882);
+    const double d4876 = (1.0/2.0)*d4863/sqrt(w882);
+    const double d4877 = (1.0/2.0)*d4864/sqrt(w882);
+    const double d4878 = (1.0/2.0)*d4865/sqrt(w882);
+    const double d4879 = (1.0/2.0)*d4866/sqrt(w882);
+    const double d4880 = (1.0/2.0)*d4867/sqrt(w882);
+    const double d4881 = (1.0/2.0)*d4868/sqrt(w882);
+    const double d4882 = (1.0/2.0)*d4869/sqrt(w882);
+    const double d4883 = (1.0/2.0)*d4870/sqrt(w882);
+    const double w884 = w881*w883;
+    const double d4884 = d4845*w883 + d4871*w881;
+    const double d4885 = d4846*w883 + d4872*w881;
+    const double d4886 = d4847*w883 + d4873*w881;
+    const double d4887 = d4848*w883 + d4874*w881;
+    const double d4888 = d4849*w883 + d4875*w881;
+    const double d4889 = d4850*w883 + d4876*w881;
+    const double d4890 = d4851*w883 + d4877*w881;
+    const double d4891 = d4852*w883 + d4878*w881;
+    const double d4892 = d4853*w883 + d4879*w881;
+    const double d4893 = d4854*w883 + d4880*w881;
+    const double d4894 = d4855*w883 + d4881*w881;
+    const double d4895 = d4856*w883 + d4882*w881;
+    const double d4896 = d4857*w883 + d4883*w881;
+    const double w885 = w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881;
+    const double d4897 = d4583*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4591*w157*w858*w880/w881 + (1.0/10.0)*d4599*w157*w858 - d4637*w157*w858*w883/w881 - d4645*w157*w858*w882/w881 - d4653*w157*w858*w884/w881 + (2.0/5.0)*d4832*w157*w858*w859/w881 + d4845*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4858*w157*w858*w864/w881 - d4871*w157*w858*w863/w881 - d4884*w157*w858*w865/w881;
+    const double d4898 = (2.0/5.0)*d4833*w157*w858*w859/w881 + d4846*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4859*w157*w858*w864/w881 - d4872*w157*w858*w863/w881 - d4885*w157*w858*w865/w881;
+    const double d4899 = (2.0/5.0)*d4834*w157*w858*w859/w881 + d4847*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4860*w157*w858*w864/w881 - d4873*w157*w858*w863/w881 - d4886*w157*w858*w865/w881;
+    const double d4900 = (2.0/5.0)*d4835*w157*w858*w859/w881 + d4848*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4861*w157*w858*w864/w881 - d4874*w157*w858*w863/w881 - d4887*w157*w858*w865/w881;
+    const double d4901 = (2.0/5.0)*d4836*w157*w858*w859/w881 + d4849*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4862*w157*w858*w864/w881 - d4875*w157*w858*w863/w881 - d4888*w157*w858*w865/w881;
+    const double d4902 = (2.0/5.0)*d4837*w157*w858*w859/w881 + d4850*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4863*w157*w858*w864/w881 - d4876*w157*w858*w863/w881 - d4889*w157*w858*w865/w881;
+    const double d4903 = d4584*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4592*w157*w858*w880/w881 + (1.0/10.0)*d4600*w157*w858 - d4638*w157*w858*w883/w881 - d4646*w157*w858*w882/w881 - d4654*w157*w858*w884/w881 + (2.0/5.0)*d4838*w157*w858*w859/w881 + d4851*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4864*w157*w858*w864/w881 - d4877*w157*w858*w863/w881 - d4890*w157*w858*w865/w881;
+    const double d4904 = d4585*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4593*w157*w858*w880/w881 + (1.0/10.0)*d4601*w157*w858 - d4639*w157*w858*w883/w881 - d4647*w157*w858*w882/w881 - d4655*w157*w858*w884/w881 + (2.0/5.0)*d4839*w157*w858*w859/w881 + d4852*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4865*w157*w858*w864/w881 - d4878*w157*w858*w863/w881 - d4891*w157*w858*w865/w881;
+    const double d4905 = d4586*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4594*w157*w858*w880/w881 + (1.0/10.0)*d4602*w157*w858 - d4640*w157*w858*w883/w881 - d4648*w157*w858*w882/w881 - d4656*w157*w858*w884/w881 + (2.0/5.0)*d4840*w157*w858*w859/w881 + d4853*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4866*w157*w858*w864/w881 - d4879*w157*w858*w863/w881 - d4892*w157*w858*w865/w881;
+    const double d4906 = d4587*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4595*w157*w858*w880/w881 + (1.0/10.0)*d4603*w157*w858 - d4641*w157*w858*w883/w881 - d4649*w157*w858*w882/w881 - d4657*w157*w858*w884/w881 + (2.0/5.0)*d4841*w157*w858*w859/w881 + d4854*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4867*w157*w858*w864/w881 - d4880*w157*w858*w863/w881 - d4893*w157*w858*w865/w881;
+    const double d4907 = d4588*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4596*w157*w858*w880/w881 + (1.0/10.0)*d4604*w157*w858 - d4642*w157*w858*w883/w881 - d4650*w157*w858*w882/w881 - d4658*w157*w858*w884/w881 + (2.0/5.0)*d4842*w157*w858*w859/w881 + d4855*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4868*w157*w858*w864/w881 - d4881*w157*w858*w863/w881 - d4894*w157*w858*w865/w881;
+    const double d4908 = d4589*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4597*w157*w858*w880/w881 + (1.0/10.0)*d4605*w157*w858 - d4643*w157*w858*w883/w881 - d4651*w157*w858*w882/w881 - d4659*w157*w858*w884/w881 + (2.0/5.0)*d4843*w157*w858*w859/w881 + d4856*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4869*w157*w858*w864/w881 - d4882*w157*w858*w863/w881 - d4895*w157*w858*w865/w881;
+    const double d4909 = d4590*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4598*w157*w858*w880/w881 + (1.0/10.0)*d4606*w157*w858 - d4644*w157*w858*w883/w881 - d4652*w157*w858*w882/w881 - d4660*w157*w858*w884/w881 + (2.0/5.0)*d4844*w157*w858*w859/w881 + d4857*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4870*w157*w858*w864/w881 - d4883*w157*w858*w863/w881 - d4896*w157*w858*w865/w881;
+    const double w886 = w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883;
+    const double d4910 = d4583*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4599*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4699*w166*w858*w884/w883 + (389.0/2000.0)*d4845*w166*w858*w860/w883 + d4871*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4884*w166*w858*w869/w883;
+    const double d4911 = (389.0/2000.0)*d4846*w166*w858*w860/w883 + d4872*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4885*w166*w858*w869/w883;
+    const double d4912 = (389.0/2000.0)*d4847*w166*w858*w860/w883 + d4873*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4886*w166*w858*w869/w883;
+    const double d4913 = (389.0/2000.0)*d4848*w166*w858*w860/w883 + d4874*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4887*w166*w858*w869/w883;
+    const double d4914 = (389.0/2000.0)*d4849*w166*w858*w860/w883 + d4875*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4888*w166*w858*w869/w883;
+    const double d4915 = (389.0/2000.0)*d4850*w166*w858*w860/w883 + d4876*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4889*w166*w858*w869/w883;
+    const double d4916 = d4584*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4600*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4700*w166*w858*w884/w883 + (389.0/2000.0)*d4851*w166*w858*w860/w883 + d4877*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4890*w166*w858*w869/w883;
+    const double d4917 = d4585*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4601*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4701*w166*w858*w884/w883 + (389.0/2000.0)*d4852*w166*w858*w860/w883 + d4878*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4891*w166*w858*w869/w883;
+    const double d4918 = d4586*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4602*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4702*w166*w858*w884/w883 + (389.0/2000.0)*d4853*w166*w858*w860/w883 + d4879*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4892*w166*w858*w869/w883;
+    const double d4919 = d4587*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4603*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4703*w166*w858*w884/w883 + (389.0/2000.0)*d4854*w166*w858*w860/w883 + d4880*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4893*w166*w858*w869/w883;
+    const double d4920 = d4588*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4604*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4704*w166*w858*w884/w883 + (389.0/2000.0)*d4855*w166*w858*w860/w883 + d4881*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4894*w166*w858*w869/w883;
+    const double d4921 = d4589*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4605*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4705*w166*w858*w884/w883 + (389.0/2000.0)*d4856*w166*w858*w860/w883 + d4882*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4895*w166*w858*w869/w883;
+    const double d4922 = d4590*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4606*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4706*w166*w858*w884/w883 + (389.0/2000.0)*d4857*w166*w858*w860/w883 + d4883*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4896*w166*w858*w869/w883;
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -7426,34 +7450,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     M[47] = 0;
     M[48] = w64 + w65 + w66;
     double B[308];
-    B[0] = p[80]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[81]*w175 + p[83]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w422*w432*w481*(w426*sqrt(w428) + (1.0/4.0)*w431);
-    B[44] = p[13]*p[15]*p[21]*p[76]*x[3]*x[5] + p[13]*p[21]*p[76]*x[2]*x[4] + p[13]*p[21]*x[2]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3]*x[5] + p[1]*p[22]*p[23]*u[0]*x[3]*x[5] + p[1]*p[22]*p[24]*p[78]*x[3]*x[5] + p[1]*p[22]*p[24]*u[1]*x[3]*x[5] + 2*p[1]*p[22]*p[25]*p[78]*x[5]*x[6] + p[1]*p[22]*p[25]*u[0]*x[5]*x[6] + p[1]*p[22]*p[25]*u[1]*x[5]*x[6] + p[1]*p[22]*p[78]*u[0]*x[2]*x[3] + p[1]*p[22]*p[78]*u[1]*x[2]*x[3] + 2*p[1]*p[22]*p[78]*x[0]*x[6] + p[1]*p[22]*u[0]*x[0]*x[6] + p[1]*p[22]*u[1]*x[0]*x[6] + 2*p[1]*p[22]*x[2]*x[3] + p[21]*p[3]*x[2]*x[3] - p[76]*w1*w551 + p[80]*(-w490 - w495 - w499 - w501 - w503 - w505 - w507 - w509 - w511 - w513 - w515 - w521 - w525 - w528 - w530 - w532 - w534 - w536 - w538 - w540 - w542 - w544) + p[81]*w482 + p[83]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w546 - w547 - w548 - w549) - w0*w550 - w1*w550 - w10*w553 - w11*w553 - w15*w553 - w16*w553 - w19*w552 - w20*w552 - w21*w552 - w22*w552 - w22*w555 - w27*w552 - w28*w552 - w3*w550 - w4*w551 - w5*w551 - w550*w7 - w550*w8 - w551*w6;
-    B[88] = p[76]*w587 + p[76]*w588 + p[80]*(-w557 - w558 - w559 - w560 - w561 - w562 - w563 - w564 - w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578) + p[81]*w556 + p[83]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w580 - w581 - w582 - w583) + w0*w584 - w0*w586 - w1*w554*x[1] + w1*w584 + w10*w417 + w10*w585 + w11*w417 + w11*w585 - w12*w417 - w12*w585 - w13*w417 - w13*w585 - w14*w417 - w14*w585 + w15*w417 + w15*w585 + w16*w417 + w16*w585 - w19*w421 - w20*w421 - w21*w421 - w22*w589 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w584 - w3*w586 - w4*w584 + w4*w586 - w5*w584 + w5*w586 - w584*w6 + w584*w7 + w584*w8 + w586*w6 - w586*w7 - w586*w8 - w587 - w588;
-    B[132] = -p[70]*w597 + p[80]*(p[52]*w490 + p[52]*w495 + p[52]*w499 + p[52]*w501 + p[52]*w503 + p[52]*w505 + p[52]*w507 + p[52]*w509 + p[52]*w511 + p[52]*w513 + p[52]*w515 + p[58]*w521 + p[58]*w525 + p[58]*w528 + p[58]*w530 + p[58]*w532 + p[58]*w534 + p[58]*w536 + p[58]*w538 + p[58]*w540 + p[58]*w542 + p[58]*w544) + p[83]*(w546*w593 + w548*w596 + w549*w596 - w594*w595) - u[2] + w10*w550 - w10*w551 + w11*w550 - w11*w551 - w12*w550 + w12*w551 - w13*w550 + w13*w551 - w14*w550 + w14*w551 + w15*w550 - w15*w551 + w16*w550 - w16*w551 + w33*w553 - w34*w553 - w35*w553 - w36*w553 + w37*w553 + w38*w553 + w40*w552 + w41*w552 + w42*w552 - w43*w552 - w44*w552 + w45*w552 + w46*w552 + w52*w553 - w552*w598 - w552*w599 - w553*w65;
-    B[176] = p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    B[0] = p[84]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[85]*w175 + p[87]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w432*w433*w482*(w425*sqrt(w427) + (1.0/4.0)*w431);
+    B[44] = -p[80]*w552 + p[80]*w558 + p[84]*(-w491 - w496 - w500 - w502 - w504 - w506 - w508 - w510 - w512 - w514 - w516 - w522 - w526 - w529 - w531 - w533 - w535 - w537 - w539 - w541 - w543 - w545) + p[87]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w547 - w548 - w549 - w550) + w0*w551 - w0*w553 - w1*w553 - w10*w557 - w11*w557 + w12*w557 + w13*w557 + w14*w557 - w15*w557 - w16*w557 - w19*w556 - w20*w556 - w21*w556 - w22*w563 + w23*w556 + w24*w556 + w25*w556 + w26*w556 - w27*w556 - w28*w556 + w3*w551 - w3*w553 - w4*w551 + w4*w553 + w483 - w5*w551 + w5*w553 - w551*w6 + w551*w7 + w551*w8 + w552 + w553*w6 - w553*w7 - w553*w8 + w555*x[2] - w558 + w562*(p[49]*w560 - p[50]*w559);
+    B[88] = p[80]*w595 + p[80]*w596 + p[84]*(-w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578 - w579 - w580 - w581 - w582 - w583 - w584 - w585 - w586) + p[85]*w564 + p[87]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w588 - w589 - w590 - w591) + w0*w592 - w0*w594 + w1*w592 + w10*w417 + w10*w593 + w11*w417 + w11*w593 - w12*w417 - w12*w593 - w13*w417 - w13*w593 - w14*w417 - w14*w593 + w15*w417 + w15*w593 + w16*w417 + w16*w593 - w19*w421 - w20*w421 - w21*w421 - w22*w597 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w592 - w3*w594 - w4*w592 + w4*w594 - w5*w592 + w5*w594 - w555*x[1] + w562*(p[49]*w559 + p[50]*w560) - w592*w6 + w592*w7 + w592*w8 + w594*w6 - w594*w7 - w594*w8 - w595 - w596;
+    B[132] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w605 - w556*w606 - w557*w65;
+    B[176] = p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + p[83]*(-p[14]*w591*w595 + w595*w600) + u[2] + w53*w553 - w553*w66;
-    B[220] = -p[76]*w620 - p[76]*w622 + p[80]*(p[51]*w557 - p[52]*w194 - p[52]*w208 - p[52]*w221 - p[52]*w231 - p[52]*w240 - p[52]*w250 - p[52]*w260 - p[52]*w269 - p[52]*w278 - p[52]*w287 - p[52]*w296 + p[57]*w568 - p[58]*w311 - p[58]*w323 - p[58]*w335 - p[58]*w345 - p[58]*w354 - p[58]*w364 - p[58]*w374 - p[58]*w383 - p[58]*w392 - p[58]*w401 - p[58]*w410 + w196*w558 + w211*w559 + w223*w560 + w232*w561 + w242*w562 + w252*w563 + w261*w564 + w270*w565 + w279*w566 + w288*w567 + w313*w569 + w326*w570 + w337*w571 + w346*w572 + w356*w573 + w366*w574 + w375*w575 + w384*w576 + w393*w577 + w402*w578) + p[81]*(-p[69]*w556 + p[70]*w175) + p[83]*(-p[13]*w579*w616 - p[3]*w579*w615 + w412*w593 - w413*w592 - w414*w594 + w414*w600 + w415*w596 + w416*w596 + w580*w613 + w581*w614 + w582*w617 + w583*w618) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 + w134*w625 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w584 + w19*w586 - w20*w584 + w20*w586 - w21*w584 + w21*w586 - w22*w584 + w23*w584 - w23*w586 + w24*w584 - w24*w586 + w25*w584 - w25*w586 + w26*w584 - w26*w586 - w27*w584 + w27*w586 - w28*w584 + w28*w586 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w585 + w41*w418 - w41*w585 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w598 - w418*w599 - w42*w585 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w585 + w44*w585 - w45*w585 - w46*w585 + w585*w598 + w585*w599 + w589*w66 - w619*x[6] + w620 + w621*x[6] + w622 - w623*x[6] + w624*x[1];
-    B[264] = p[69]*w597 + p[76]*w626 - p[76]*w627 + p[80]*(-p[51]*w490 - p[57]*w521 - w196*w495 - w211*w499 - w223*w501 - w232*w503 - w242*w505 - w252*w507 - w261*w509 - w270*w511 - w279*w513 - w288*w515 - w313*w525 - w326*w528 - w337*w530 - w346*w532 - w356*w534 - w366*w536 - w375*w538 - w384*w540 - w393*w542 - w402*w544) + p[83]*(p[0]*p[13]*w616*w83*w95 + p[0]*p[3]*w615*w83*w95 - w546*w613 - w547*w614 - w548*w617 - w549*w618) - w135*w625 - w19*w550 + w19*w551 - w20*w550 + w20*w551 - w21*w550 + w21*w551 - w22*w550 + w23*w550 - w23*w551 + w24*w550 - w24*w551 + w25*w550 - w25*w551 + w26*w550 - w26*w551 - w27*w550 + w27*w551 - w28*w550 + w28*w551 + w31*w552 - w40*w553 - w41*w553 - w42*w553 + w43*w553 + w44*w553 - w45*w553 - w46*w553 - w52*w552 - w53*w555 - w55*w552 - w552*w57 + w552*w58 + w552*w59 + w552*w60 + w552*w61 - w552*w62 - w552*w63 + w553*w598 + w553*w599 + w619*x[5] - w621*x[5] + w623*x[5] + w624*x[2] - w626 + w627;
-    B[1] = -d1048*p[80] - d1103*p[80] - d1158*p[80] - d1213*p[80] - d1268*p[80] - d1325*p[80] - d1380*p[80] - d1435*p[80] - d1490*p[80] - d1545*p[80] - d1600*p[80] - d1655*p[80] - d1710*p[80] - d1765*p[80] - d1820*p[80] - 1.0/2.0*d1855*w422*w426*w432*w481/sqrt(w428) - d1947*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d597*p[81] - d661*p[80] - d718*p[80] - d773*p[80] - d828*p[80] - d883*p[80] - d938*p[80] - d993*p[80] - w422*sqrt(w428)*w432*w481;
-    B[2] = -d1049*p[80] - d1104*p[80] - d1159*p[80] - d1214*p[80] - d1269*p[80] - d1326*p[80] - d1381*p[80] - d1436*p[80] - d1491*p[80] - d1546*p[80] - d1601*p[80] - d1656*p[80] - d1711*p[80] - d1766*p[80] - d1821*p[80] + d598*p[81] - d662*p[80] - d719*p[80] - d774*p[80] - d829*p[80] - d884*p[80] - d939*p[80] - d994*p[80] + x[6]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[3] = -d1050*p[80] - d1105*p[80] - d1160*p[80] - d1215*p[80] - d1270*p[80] - d1327*p[80] - d1382*p[80] - d1437*p[80] - d1492*p[80] - d1547*p[80] - d1602*p[80] - d1657*p[80] - d1712*p[80] - d1767*p[80] - d1822*p[80] + d599*p[81] - d663*p[80] - d720*p[80] - d775*p[80] - d830*p[80] - d885*p[80] - d940*p[80] - d995*p[80] + x[5]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[4] = -d1051*p[80] - d1106*p[80] - d1161*p[80] - d1216*p[80] - d1271*p[80] - d1328*p[80] - d1383*p[80] - d1438*p[80] - d1493*p[80] - d1548*p[80] - d1603*p[80] - d1658*p[80] - d1713*p[80] - d1768*p[80] - d1823*p[80] + d600*p[81] - d664*p[80] - d721*p[80] - d776*p[80] - d831*p[80] - d886*p[80] - d941*p[80] - d996*p[80] + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[5] = -d1948*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431);
-    B[6] = -d1052*p[80] - d1107*p[80] - d1162*p[80] - d1217*p[80] - d1272*p[80] - d1329*p[80] - d1384*p[80] - d1439*p[80] - d1494*p[80] - d1549*p[80] - d1604*p[80] - d1659*p[80] - d1714*p[80] - d1769*p[80] - d1824*p[80] + d1840*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d601*p[81] - d665*p[80] - d722*p[80] - d777*p[80] - d832*p[80] - d887*p[80] - d942*p[80] - d997*p[80] + x[2]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[7] = -d1053*p[80] - d1108*p[80] - d1163*p[80] - d1218*p[80] - d1273*p[80] - d1330*p[80] - d1385*p[80] - d1440*p[80] - d1495*p[80] - d1550*p[80] - d1605*p[80] - d1660*p[80] - d1715*p[80] - d1770*p[80] - d1825*p[80] + d1841*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d602*p[81] - d666*p[80] - d723*p[80] - d778*p[80] - d833*p[80] - d888*p[80] - d943*p[80] - d998*p[80] + x[1]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8) + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[8] = d603*p[81];
-    B[9] = d604*p[81];
-    B[10] = d605*p[81];
-    B[11] = -d1054*p[80] - d1109*p[80] - d1164*p[80] - d1219*p[80] - d1274*p[80] - d1331*p[80] - d1386*p[80] - d1441*p[80] - d1496*p[80] - d1551*p[80] - d1606*p[80] - d1661*p[80] - d1716*p[80] - d1771*p[80] - d1826*p[80] - 1.0/4.0*d1865*w422*w432*w481 + d606*p[81] - d667*p[80] - d724*p[80] - d779*p[80] - d834*p[80] - d889*p[80] - d944*p[80] - d999*p[80];
-    B[12] = -d1000*p[80] - d1055*p[80] - d1110*p[80] - d1165*p[80] - d1220*p[80] - d1275*p[80] - d1332*p[80] - d1387*p[80] - d1442*p[80] - d1497*p[80] - d1552*p[80] - d1607*p[80] - d1662*p[80] - d1717*p[80] - d1772*p[80] - d1827*p[80] - d1832*p[13]*p[83] + d1833*p[83] + d1834*p[83] - d1835*p[83] + d1836*p[83] + d1838*p[83] - d1850*w422*sqrt(w428)*w432*w481 - 1.0/2.0*d1856*w422*w426*w432*w481/sqrt(w428) - 1.0/4.0*d1866*w422*w432*w481 - d1949*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d607*p[81] - d668*p[80] - d725*p[80] - d780*p[80] - d835*p[80] - d890*p[80] - d945*p[80];
-    B[13] = -d1001*p[80] - d1056*p[80] - d1111*p[80] - d1166*p[80] - d1221*p[80] - d1276*p[80] - d1333*p[80] - d1388*p[80] - d1443*p[80] - d1498*p[80] - d1553*p[80] - d1608*p[80] - d1663*p[80] - d1718*p[80] - d1773*p[80] - d1828*p[80] - d1851*w422*sqrt(w428)*w432*w481 - 1.0/2.0*d1857*w422*w426*w432*w481/sqrt(w428) - 1.0/4.0*d1867*w422*w432*w481 - d1950*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d608*p[81] - d669*p[80] - d726*p[80] - d781*p[80] - d836*p[80] - d891*p[80] - d946*p[80];
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w607) + u[2] + w53*w557 - w557*w66;
+    B[220] = -p[80]*w629 - p[80]*w631 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w627 + w561*w626*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w623 - p[3]*w587*w622 + w412*w601 - w413*w600 - w414*w602 + w414*w607 + w415*w604 + w416*w604 + w588*w620 + w589*w621 + w590*w624 + w591*w625) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w605 - w418*w606 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w605 + w593*w606 + w597*w66 - w628*x[6] + w629 + w630*x[6] + w631 - w632*x[6] + w633*x[1];
+    B[264] = p[73]*w483 + p[80]*w634 - p[80]*w635 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w626*(p[51]*w559 + p[52]*w560) - w135*w627) + p[87]*(p[0]*p[13]*w623*w83*w95 + p[0]*p[3]*w622*w83*w95 - w547*w620 - w548*w621 - w549*w624 - w550*w625) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w605 + w557*w606 + w628*x[5] - w630*x[5] + w632*x[5] + w633*x[2] - w634 + w635;
+    B[1] = -d1048*p[84] - d1103*p[84] - d1158*p[84] - d1213*p[84] - d1268*p[84] - d1325*p[84] - d1380*p[84] - d1435*p[84] - d1490*p[84] - d1545*p[84] - d1600*p[84] - d1655*p[84] - d1710*p[84] - d1765*p[84] - d1820*p[84] - 1.0/2.0*d1855*w425*w432*w433*w482/sqrt(w427) - d1947*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d597*p[85] - d661*p[84] - d718*p[84] - d773*p[84] - d828*p[84] - d883*p[84] - d938*p[84] - d993*p[84] - sqrt(w427)*w432*w433*w482;
+    B[2] = -d1049*p[84] - d1104*p[84] - d1159*p[84] - d1214*p[84] - d1269*p[84] - d1326*p[84] - d1381*p[84] - d1436*p[84] - d1491*p[84] - d1546*p[84] - d1601*p[84] - d1656*p[84] - d1711*p[84] - d1766*p[84] - d1821*p[84] + d598*p[85] - d662*p[84] - d719*p[84] - d774*p[84] - d829*p[84] - d884*p[84] - d939*p[84] - d994*p[84] + x[6]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[3] = -d1050*p[84] - d1105*p[84] - d1160*p[84] - d1215*p[84] - d1270*p[84] - d1327*p[84] - d1382*p[84] - d1437*p[84] - d1492*p[84] - d1547*p[84] - d1602*p[84] - d1657*p[84] - d1712*p[84] - d1767*p[84] - d1822*p[84] + d599*p[85] - d663*p[84] - d720*p[84] - d775*p[84] - d830*p[84] - d885*p[84] - d940*p[84] - d995*p[84] + x[5]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[4] = -d1051*p[84] - d1106*p[84] - d1161*p[84] - d1216*p[84] - d1271*p[84] - d1328*p[84] - d1383*p[84] - d1438*p[84] - d1493*p[84] - d1548*p[84] - d1603*p[84] - d1658*p[84] - d1713*p[84] - d1768*p[84] - d1823*p[84] + d600*p[85] - d664*p[84] - d721*p[84] - d776*p[84] - d831*p[84] - d886*p[84] - d941*p[84] - d996*p[84] + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[5] = -d1948*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431);
+    B[6] = -d1052*p[84] - d1107*p[84] - d1162*p[84] - d1217*p[84] - d1272*p[84] - d1329*p[84] - d1384*p[84] - d1439*p[84] - d1494*p[84] - d1549*p[84] - d1604*p[84] - d1659*p[84] - d1714*p[84] - d1769*p[84] - d1824*p[84] + d1840*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d601*p[85] - d665*p[84] - d722*p[84] - d777*p[84] - d832*p[84] - d887*p[84] - d942*p[84] - d997*p[84] + x[2]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[7] = -d1053*p[84] - d1108*p[84] - d1163*p[84] - d1218*p[84] - d1273*p[84] - d1330*p[84] - d1385*p[84] - d1440*p[84] - d1495*p[84] - d1550*p[84] - d1605*p[84] - d1660*p[84] - d1715*p[84] - d1770*p[84] - d1825*p[84] + d1841*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d602*p[85] - d666*p[84] - d723*p[84] - d778*p[84] - d833*p[84] - d888*p[84] - d943*p[84] - d998*p[84] + x[1]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8) + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[8] = d603*p[85];
+    B[9] = d604*p[85];
+    B[10] = d605*p[85];
+    B[11] = -d1054*p[84] - d1109*p[84] - d1164*p[84] - d1219*p[84] - d1274*p[84] - d1331*p[84] - d1386*p[84] - d1441*p[84] - d1496*p[84] - d1551*p[84] - d1606*p[84] - d1661*p[84] - d1716*p[84] - d1771*p[84] - d1826*p[84] - 1.0/4.0*d1865*w432*w433*w482 + d606*p[85] - d667*p[84] - d724*p[84] - d779*p[84] - d834*p[84] - d889*p[84] - d944*p[84] - d999*p[84];
+    B[12] = -d1000*p[84] - d1055*p[84] - d1110*p[84] - d1165*p[84] - d1220*p[84] - d1275*p[84] - d1332*p[84] - d1387*p[84] - d1442*p[84] - d1497*p[84] - d1552*p[84] - d1607*p[84] - d1662*p[84] - d1717*p[84] - d1772*p[84] - d1827*p[84] - d1832*p[13]*p[87] + d1833*p[87] + d1834*p[87] - d1835*p[87] + d1836*p[87] + d1838*p[87] - d1850*sqrt(w427)*w432*w433*w482 - 1.0/2.0*d1856*w425*w432*w433*w482/sqrt(w427) - 1.0/4.0*d1866*w432*w433*w482 - d1949*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d607*p[85] - d668*p[84] - d725*p[84] - d780*p[84] - d835*p[84] - d890*p[84] - d945*p[84];
+    B[13] = -d1001*p[84] - d1056*p[84] - d1111*p[84] - d1166*p[84] - d1221*p[84] - d1276*p[84] - d1333*p[84] - d1388*p[84] - d1443*p[84] - d1498*p[84] - d1553*p[84] - d1608*p[84] - d1663*p[84] - d1718*p[84] - d1773*p[84] - d1828*p[84] - d1851*sqrt(w427)*w432*w433*w482 - 1.0/2.0*d1857*w425*w432*w433*w482/sqrt(w427) - 1.0/4.0*d1867*w432*w433*w482 - d1950*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d608*p[85] - d669*p[84] - d726*p[84] - d781*p[84] - d836*p[84] - d891*p[84] - d946*p[84];
     B[14] = 0.0;
     B[15] = 0.0;
     B[16] = 0.0;
@@ -7463,9 +7487,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[20] = 0.0;
     B[21] = 0.0;
     B[22] = 0.0;
-    B[23] = d609*p[81];
-    B[24] = d610*p[81];
-    B[25] = d611*p[81];
+    B[23] = d609*p[85];
+    B[24] = d610*p[85];
+    B[25] = d611*p[85];
     B[26] = 0.0;
     B[27] = 0.0;
     B[28] = 0.0;
@@ -7475,28 +7499,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[32] = 0.0;
     B[33] = 0.0;
     B[34] = 0.0;
-    B[35] = d612*p[81];
-    B[36] = d613*p[81];
-    B[37] = d614*p[81];
-    B[38] = d1*(w419 - w420) + d13*(-w417 - w418) + d15*(w417 + w418) + d1839*p[83] + d5*w421 - d7*w421 + w2*(-w419 + w420);
-    B[39] = d0*(w419 - w420) + d12*(-w417 - w418) + d14*(w417 + w418) + d1837*p[83] + d4*w421 - d6*w421 + w2*(-w419 + w420);
+    B[35] = d612*p[85];
+    B[36] = d613*p[85];
+    B[37] = d614*p[85];
+    B[38] = d1*(w419 - w420) + d13*(-w417 - w418) + d15*(w417 + w418) + d1839*p[87] + d5*w421 - d7*w421 + w2*(-w419 + w420);
+    B[39] = d0*(w419 - w420) + d12*(-w417 - w418) + d14*(w417 + w418) + d1837*p[87] + d4*w421 - d6*w421 + w2*(-w419 + w420);
     B[40] = 0.0;
-    B[41] = -d1002*p[80] - d1057*p[80] - d1112*p[80] - d1167*p[80] - d1222*p[80] - d1277*p[80] - d1334*p[80] - d1389*p[80] - d1444*p[80] - d1499*p[80] - d1554*p[80] - d1609*p[80] - d1664*p[80] - d1719*p[80] - d1774*p[80] - d1829*p[80] - d1852*w422*sqrt(w428)*w432*w481 - 1.0/2.0*d1858*w422*w426*w432*w481/sqrt(w428) - d1951*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d615*p[81] - d670*p[80] - d727*p[80] - d782*p[80] - d837*p[80] - d892*p[80] - d947*p[80];
-    B[42] = -d1003*p[80] - d1058*p[80] - d1113*p[80] - d1168*p[80] - d1223*p[80] - d1278*p[80] - d1335*p[80] - d1390*p[80] - d1445*p[80] - d1500*p[80] - d1555*p[80] - d1610*p[80] - d1665*p[80] - d1720*p[80] - d1775*p[80] - d1830*p[80] - d1853*w422*sqrt(w428)*w432*w481 - 1.0/2.0*d1859*w422*w426*w432*w481/sqrt(w428) - 1.0/4.0*d1868*w422*w432*w481 - d1952*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d616*p[81] - d671*p[80] - d728*p[80] - d783*p[80] - d838*p[80] - d893*p[80] - d948*p[80];
-    B[43] = -d1004*p[80] - d1059*p[80] - d1114*p[80] - d1169*p[80] - d1224*p[80] - d1279*p[80] - d1336*p[80] - d1391*p[80] - d1446*p[80] - d1501*p[80] - d1556*p[80] - d1611*p[80] - d1666*p[80] - d1721*p[80] - d1776*p[80] - d1831*p[80] - d1854*w422*sqrt(w428)*w432*w481 - 1.0/2.0*d1860*w422*w426*w432*w481/sqrt(w428) - 1.0/4.0*d1869*w422*w432*w481 - d1953*w422*w432*(w426*sqrt(w428) + (1.0/4.0)*w431) + d617*p[81] - d672*p[80] - d729*p[80] - d784*p[80] - d839*p[80] - d894*p[80] - d949*p[80];
-    B[45] = d1954*p[81] - d1987*p[80] - d2011*p[80] - d2035*p[80] - d2059*p[80] - d2083*p[80] - d2107*p[80] - d2131*p[80] - d2155*p[80] - d2179*p[80] - d2203*p[80] - d2227*p[80] - d2251*p[80] - d2275*p[80] - d2299*p[80] - d2323*p[80] - d2347*p[80] - d2371*p[80] - d2395*p[80] - d2419*p[80] - d2443*p[80] - d2467*p[80] - d2491*p[80] + 2*p[1]*p[22]*p[78]*x[6] + p[1]*p[22]*u[0]*x[6] + p[1]*p[22]*u[1]*x[6] + x[6]*(-w0 - w1 - w3 - w7 - w8);
-    B[46] = d1955*p[81] - d1988*p[80] - d2012*p[80] - d2036*p[80] - d2060*p[80] - d2084*p[80] - d2108*p[80] - d2132*p[80] - d2156*p[80] - d2180*p[80] - d2204*p[80] - d2228*p[80] - d2252*p[80] - d2276*p[80] - d2300*p[80] - d2324*p[80] - d2348*p[80] - d2372*p[80] - d2396*p[80] - d2420*p[80] - d2444*p[80] - d2468*p[80] - d2492*p[80];
-    B[47] = d1956*p[81] - d1989*p[80] - d2013*p[80] - d2037*p[80] - d2061*p[80] - d2085*p[80] - d2109*p[80] - d2133*p[80] - d2157*p[80] - d2181*p[80] - d2205*p[80] - d2229*p[80] - d2253*p[80] - d2277*p[80] - d2301*p[80] - d2325*p[80] - d2349*p[80] - d2373*p[80] - d2397*p[80] - d2421*p[80] - d2445*p[80] - d2469*p[80] - d2493*p[80] + p[13]*p[21]*p[76]*x[4] + p[13]*p[21]*x[3] + p[1]*p[22]*p[78]*u[0]*x[3] + p[1]*p[22]*p[78]*u[1]*x[3] + 2*p[1]*p[22]*x[3] + p[21]*p[3]*x[3] + x[3]*(-p[76]*w1 - w4 - w5 - w6);
-    B[48] = d1957*p[81] - d1990*p[80] - d2014*p[80] - d2038*p[80] - d2062*p[80] - d2086*p[80] - d2110*p[80] - d2134*p[80] - d2158*p[80] - d2182*p[80] - d2206*p[80] - d2230*p[80] - d2254*p[80] - d2278*p[80] - d2302*p[80] - d2326*p[80] - d2350*p[80] - d2374*p[80] - d2398*p[80] - d2422*p[80] - d2446*p[80] - d2470*p[80] - d2494*p[80] + p[13]*p[15]*p[21]*p[76]*x[5] + p[13]*p[21]*x[2] + p[1]*p[22]*p[23]*p[78]*x[5] + p[1]*p[22]*p[23]*u[0]*x[5] + p[1]*p[22]*p[24]*p[78]*x[5] + p[1]*p[22]*p[24]*u[1]*x[5] + p[1]*p[22]*p[78]*u[0]*x[2] + p[1]*p[22]*p[78]*u[1]*x[2] + 2*p[1]*p[22]*x[2] + p[21]*p[3]*x[2] + x[2]*(-p[76]*w1 - w4 - w5 - w6) + x[5]*(-w19 - w20 - w21 - w22 - w27 - w28);
-    B[49] = -d2515*w22 + p[13]*p[21]*p[76]*x[2];
-    B[50] = d1958*p[81] - d1991*p[80] - d2015*p[80] - d2039*p[80] - d2063*p[80] - d2087*p[80] - d2111*p[80] - d2135*p[80] - d2159*p[80] - d2183*p[80] - d2207*p[80] - d2231*p[80] - d2255*p[80] - d2279*p[80] - d2303*p[80] - d2327*p[80] - d2351*p[80] - d2375*p[80] - d2399*p[80] - d2423*p[80] - d2447*p[80] - d2471*p[80] - d2495*p[80] + p[13]*p[15]*p[21]*p[76]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3] + p[1]*p[22]*p[23]*u[0]*x[3] + p[1]*p[22]*p[24]*p[78]*x[3] + p[1]*p[22]*p[24]*u[1]*x[3] + 2*p[1]*p[22]*p[25]*p[78]*x[6] + p[1]*p[22]*p[25]*u[0]*x[6] + p[1]*p[22]*p[25]*u[1]*x[6] - w22*w554 + x[3]*(-w19 - w20 - w21 - w22 - w27 - w28) + x[6]*(-w10 - w11 - w15 - w16);
-    B[51] = d1959*p[81] - d1992*p[80] - d2016*p[80] - d2040*p[80] - d2064*p[80] - d2088*p[80] - d2112*p[80] - d2136*p[80] - d2160*p[80] - d2184*p[80] - d2208*p[80] - d2232*p[80] - d2256*p[80] - d2280*p[80] - d2304*p[80] - d2328*p[80] - d2352*p[80] - d2376*p[80] - d2400*p[80] - d2424*p[80] - d2448*p[80] - d2472*p[80] - d2496*p[80] + 2*p[1]*p[22]*p[25]*p[78]*x[5] + p[1]*p[22]*p[25]*u[0]*x[5] + p[1]*p[22]*p[25]*u[1]*x[5] + 2*p[1]*p[22]*p[78]*x[0] + p[1]*p[22]*u[0]*x[0] + p[1]*p[22]*u[1]*x[0] + x[0]*(-w0 - w1 - w3 - w7 - w8) + x[5]*(-w10 - w11 - w15 - w16);
-    B[52] = d1960*p[81];
-    B[53] = d1961*p[81];
-    B[54] = d1962*p[81];
-    B[55] = d1963*p[81] - d1993*p[80] - d2017*p[80] - d2041*p[80] - d2065*p[80] - d2089*p[80] - d2113*p[80] - d2137*p[80] - d2161*p[80] - d2185*p[80] - d2209*p[80] - d2233*p[80] - d2257*p[80] - d2281*p[80] - d2305*p[80] - d2329*p[80] - d2353*p[80] - d2377*p[80] - d2401*p[80] - d2425*p[80] - d2449*p[80] - d2473*p[80] - d2497*p[80] - d2505*p[83] - d2507*p[83] - d2509*p[83] - d2512*p[83] + d37*p[83]*(p[0]*p[13]*w95 + p[0]*p[3]*w95);
-    B[56] = d1964*p[81] - d1994*p[80] - d2018*p[80] - d2042*p[80] - d2066*p[80] - d2090*p[80] - d2114*p[80] - d2138*p[80] - d2162*p[80] - d2186*p[80] - d2210*p[80] - d2234*p[80] - d2258*p[80] - d2282*p[80] - d2306*p[80] - d2330*p[80] - d2354*p[80] - d2378*p[80] - d2402*p[80] - d2426*p[80] - d2450*p[80] - d2474*p[80] - d2498*p[80] - d2506*p[83] - d2508*p[83] - d2510*p[83] - d2513*p[83] + d55*p[83]*(p[0]*p[13]*w83 + p[0]*p[3]*w83);
-    B[57] = d1965*p[81] - d1995*p[80] - d2019*p[80] - d2043*p[80] - d2067*p[80] - d2091*p[80] - d2115*p[80] - d2139*p[80] - d2163*p[80] - d2187*p[80] - d2211*p[80] - d2235*p[80] - d2259*p[80] - d2283*p[80] - d2307*p[80] - d2331*p[80] - d2355*p[80] - d2379*p[80] - d2403*p[80] - d2427*p[80] - d2451*p[80] - d2475*p[80] - d2499*p[80];
+    B[41] = -d1002*p[84] - d1057*p[84] - d1112*p[84] - d1167*p[84] - d1222*p[84] - d1277*p[84] - d1334*p[84] - d1389*p[84] - d1444*p[84] - d1499*p[84] - d1554*p[84] - d1609*p[84] - d1664*p[84] - d1719*p[84] - d1774*p[84] - d1829*p[84] - d1852*sqrt(w427)*w432*w433*w482 - 1.0/2.0*d1858*w425*w432*w433*w482/sqrt(w427) - d1951*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d615*p[85] - d670*p[84] - d727*p[84] - d782*p[84] - d837*p[84] - d892*p[84] - d947*p[84];
+    B[42] = -d1003*p[84] - d1058*p[84] - d1113*p[84] - d1168*p[84] - d1223*p[84] - d1278*p[84] - d1335*p[84] - d1390*p[84] - d1445*p[84] - d1500*p[84] - d1555*p[84] - d1610*p[84] - d1665*p[84] - d1720*p[84] - d1775*p[84] - d1830*p[84] - d1853*sqrt(w427)*w432*w433*w482 - 1.0/2.0*d1859*w425*w432*w433*w482/sqrt(w427) - 1.0/4.0*d1868*w432*w433*w482 - d1952*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d616*p[85] - d671*p[84] - d728*p[84] - d783*p[84] - d838*p[84] - d893*p[84] - d948*p[84];
+    B[43] = -d1004*p[84] - d1059*p[84] - d1114*p[84] - d1169*p[84] - d1224*p[84] - d1279*p[84] - d1336*p[84] - d1391*p[84] - d1446*p[84] - d1501*p[84] - d1556*p[84] - d1611*p[84] - d1666*p[84] - d1721*p[84] - d1776*p[84] - d1831*p[84] - d1854*sqrt(w427)*w432*w433*w482 - 1.0/2.0*d1860*w425*w432*w433*w482/sqrt(w427) - 1.0/4.0*d1869*w432*w433*w482 - d1953*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d617*p[85] - d672*p[84] - d729*p[84] - d784*p[84] - d839*p[84] - d894*p[84] - d949*p[84];
+    B[45] = d1954 - d1987*p[84] - d2011*p[84] - d2035*p[84] - d2059*p[84] - d2083*p[84] - d2107*p[84] - d2131*p[84] - d2155*p[84] - d2179*p[84] - d2203*p[84] - d2227*p[84] - d2251*p[84] - d2275*p[84] - d2299*p[84] - d2323*p[84] - d2347*p[84] - d2371*p[84] - d2395*p[84] - d2419*p[84] - d2443*p[84] - d2467*p[84] - d2491*p[84] + d2538*(p[49]*w560 - p[50]*w559) + x[6]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[46] = d1955 - d1988*p[84] - d2012*p[84] - d2036*p[84] - d2060*p[84] - d2084*p[84] - d2108*p[84] - d2132*p[84] - d2156*p[84] - d2180*p[84] - d2204*p[84] - d2228*p[84] - d2252*p[84] - d2276*p[84] - d2300*p[84] - d2324*p[84] - d2348*p[84] - d2372*p[84] - d2396*p[84] - d2420*p[84] - d2444*p[84] - d2468*p[84] - d2492*p[84] - p[49]*w562;
+    B[47] = d1956 - d1989*p[84] - d2013*p[84] - d2037*p[84] - d2061*p[84] - d2085*p[84] - d2109*p[84] - d2133*p[84] - d2157*p[84] - d2181*p[84] - d2205*p[84] - d2229*p[84] - d2253*p[84] - d2277*p[84] - d2301*p[84] - d2325*p[84] - d2349*p[84] - d2373*p[84] - d2397*p[84] - d2421*p[84] - d2445*p[84] - d2469*p[84] - d2493*p[84] + d2515*(1 - p[80]) + p[50]*w562 + w555 + x[3]*(w0 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[48] = d1957 - d1990*p[84] - d2014*p[84] - d2038*p[84] - d2062*p[84] - d2086*p[84] - d2110*p[84] - d2134*p[84] - d2158*p[84] - d2182*p[84] - d2206*p[84] - d2230*p[84] - d2254*p[84] - d2278*p[84] - d2302*p[84] - d2326*p[84] - d2350*p[84] - d2374*p[84] - d2398*p[84] - d2422*p[84] - d2446*p[84] - d2470*p[84] - d2494*p[84] + d2516*(1 - p[80]) + d2518*(p[80] - 1) + x[2]*(w0 + w3 - w4 - w5 - w6 + w7 + w8) + x[5]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[49] = d2517*x[2] - d2544*w22;
+    B[50] = d1958 - d1991*p[84] - d2015*p[84] - d2039*p[84] - d2063*p[84] - d2087*p[84] - d2111*p[84] - d2135*p[84] - d2159*p[84] - d2183*p[84] - d2207*p[84] - d2231*p[84] - d2255*p[84] - d2279*p[84] - d2303*p[84] - d2327*p[84] - d2351*p[84] - d2375*p[84] - d2399*p[84] - d2423*p[84] - d2447*p[84] - d2471*p[84] - d2495*p[84] + d2519*(p[80] - 1) - p[27]*p[50]*w562 - w22*w554 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28) + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[51] = d1959 - d1992*p[84] - d2016*p[84] - d2040*p[84] - d2064*p[84] - d2088*p[84] - d2112*p[84] - d2136*p[84] - d2160*p[84] - d2184*p[84] - d2208*p[84] - d2232*p[84] - d2256*p[84] - d2280*p[84] - d2304*p[84] - d2328*p[84] - d2352*p[84] - d2376*p[84] - d2400*p[84] - d2424*p[84] - d2448*p[84] - d2472*p[84] - d2496*p[84] + d2526*p[49]*w562 + x[0]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8) + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[52] = d1960;
+    B[53] = d1961;
+    B[54] = d1962;
+    B[55] = d1963 - d1993*p[84] - d2017*p[84] - d2041*p[84] - d2065*p[84] - d2089*p[84] - d2113*p[84] - d2137*p[84] - d2161*p[84] - d2185*p[84] - d2209*p[84] - d2233*p[84] - d2257*p[84] - d2281*p[84] - d2305*p[84] - d2329*p[84] - d2353*p[84] - d2377*p[84] - d2401*p[84] - d2425*p[84] - d2449*p[84] - d2473*p[84] - d2497*p[84] - d2505*p[87] - d2507*p[87] - d2509*p[87] - d2512*p[87] - d2520*p[50]*w562 + d2527*p[49]*w562 + d37*p[87]*(p[0]*p[13]*w95 + p[0]*p[3]*w95);
+    B[56] = d1964 - d1994*p[84] - d2018*p[84] - d2042*p[84] - d2066*p[84] - d2090*p[84] - d2114*p[84] - d2138*p[84] - d2162*p[84] - d2186*p[84] - d2210*p[84] - d2234*p[84] - d2258*p[84] - d2282*p[84] - d2306*p[84] - d2330*p[84] - d2354*p[84] - d2378*p[84] - d2402*p[84] - d2426*p[84] - d2450*p[84] - d2474*p[84] - d2498*p[84] - d2506*p[87] - d2508*p[87] - d2510*p[87] - d2513*p[87] - d2521*p[50]*w562 + d2528*p[49]*w562 + d2539*(p[49]*w560 - p[50]*w559) + d55*p[87]*(p[0]*p[13]*w83 + p[0]*p[3]*w83);
+    B[57] = d1965 - d1995*p[84] - d2019*p[84] - d2043*p[84] - d2067*p[84] - d2091*p[84] - d2115*p[84] - d2139*p[84] - d2163*p[84] - d2187*p[84] - d2211*p[84] - d2235*p[84] - d2259*p[84] - d2283*p[84] - d2307*p[84] - d2331*p[84] - d2355*p[84] - d2379*p[84] - d2403*p[84] - d2427*p[84] - d2451*p[84] - d2475*p[84] - d2499*p[84] - d2522*p[50]*w562 + d2529*p[49]*w562 + d2540*(p[49]*w560 - p[50]*w559);
     B[58] = 0.0;
     B[59] = 0.0;
     B[60] = 0.0;
@@ -7506,9 +7530,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[64] = 0.0;
     B[65] = 0.0;
     B[66] = 0.0;
-    B[67] = d1966*p[81];
-    B[68] = d1967*p[81];
-    B[69] = d1968*p[81];
+    B[67] = d1966;
+    B[68] = d1967;
+    B[69] = d1968;
     B[70] = 0.0;
     B[71] = 0.0;
     B[72] = 0.0;
@@ -7518,28 +7542,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[76] = 0.0;
     B[77] = 0.0;
     B[78] = 0.0;
-    B[79] = d1969*p[81];
-    B[80] = d1970*p[81];
-    B[81] = d1971*p[81];
-    B[82] = -d1*w550 - d15*w552 - d2514*p[83] - d7*w553 + p[1]*p[22]*p[23]*x[3]*x[5] + p[1]*p[22]*p[25]*x[5]*x[6] + p[1]*p[22]*p[78]*x[2]*x[3] + p[1]*p[22]*x[0]*x[6] - w2*w551;
-    B[83] = -d0*w550 - d14*w552 - d2511*p[83] - d6*w553 + p[1]*p[22]*p[24]*x[3]*x[5] + p[1]*p[22]*p[25]*x[5]*x[6] + p[1]*p[22]*p[78]*x[2]*x[3] + p[1]*p[22]*x[0]*x[6] - w2*w551;
+    B[79] = d1969;
+    B[80] = d1970;
+    B[81] = d1971;
+    B[82] = d1*(w551 - w553) + d13*w556 - d15*w556 - d2514*p[87] + d5*w557 - d7*w557 + w2*(-w551 + w553);
+    B[83] = d0*(w551 - w553) + d12*w556 - d14*w556 - d2511*p[87] + d4*w557 - d6*w557 + w2*(-w551 + w553);
     B[84] = 0.0;
-    B[85] = d1972*p[81] - d1996*p[80] - d2020*p[80] - d2044*p[80] - d2068*p[80] - d2092*p[80] - d2116*p[80] - d2140*p[80] - d2164*p[80] - d2188*p[80] - d2212*p[80] - d2236*p[80] - d2260*p[80] - d2284*p[80] - d2308*p[80] - d2332*p[80] - d2356*p[80] - d2380*p[80] - d2404*p[80] - d2428*p[80] - d2452*p[80] - d2476*p[80] - d2500*p[80];
-    B[86] = d1973*p[81] - d1997*p[80] - d2021*p[80] - d2045*p[80] - d2069*p[80] - d2093*p[80] - d2117*p[80] - d2141*p[80] - d2165*p[80] - d2189*p[80] - d2213*p[80] - d2237*p[80] - d2261*p[80] - d2285*p[80] - d2309*p[80] - d2333*p[80] - d2357*p[80] - d2381*p[80] - d2405*p[80] - d2429*p[80] - d2453*p[80] - d2477*p[80] - d2501*p[80];
-    B[87] = d1974*p[81] - d1998*p[80] - d2022*p[80] - d2046*p[80] - d2070*p[80] - d2094*p[80] - d2118*p[80] - d2142*p[80] - d2166*p[80] - d2190*p[80] - d2214*p[80] - d2238*p[80] - d2262*p[80] - d2286*p[80] - d2310*p[80] - d2334*p[80] - d2358*p[80] - d2382*p[80] - d2406*p[80] - d2430*p[80] - d2454*p[80] - d2478*p[80] - d2502*p[80];
-    B[89] = d2516*p[81] - d2537*p[80] - d2549*p[80] - d2561*p[80] - d2573*p[80] - d2585*p[80] - d2597*p[80] - d2609*p[80] - d2621*p[80] - d2633*p[80] - d2645*p[80] - d2657*p[80] - d2669*p[80] - d2681*p[80] - d2693*p[80] - d2705*p[80] - d2717*p[80] - d2729*p[80] - d2741*p[80] - d2753*p[80] - d2765*p[80] - d2777*p[80] - d2789*p[80] + x[5]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[90] = d2517*p[81] - d2538*p[80] - d2550*p[80] - d2562*p[80] - d2574*p[80] - d2586*p[80] - d2598*p[80] - d2610*p[80] - d2622*p[80] - d2634*p[80] - d2646*p[80] - d2658*p[80] - d2670*p[80] - d2682*p[80] - d2694*p[80] - d2706*p[80] - d2718*p[80] - d2730*p[80] - d2742*p[80] - d2754*p[80] - d2766*p[80] - d2778*p[80] - d2790*p[80] + d2814*(p[76] - 1) - w1*w554 + x[3]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[91] = d2518*p[81] - d2539*p[80] - d2551*p[80] - d2563*p[80] - d2575*p[80] - d2587*p[80] - d2599*p[80] - d2611*p[80] - d2623*p[80] - d2635*p[80] - d2647*p[80] - d2659*p[80] - d2671*p[80] - d2683*p[80] - d2695*p[80] - d2707*p[80] - d2719*p[80] - d2731*p[80] - d2743*p[80] - d2755*p[80] - d2767*p[80] - d2779*p[80] - d2791*p[80];
-    B[92] = d2519*p[81] - d2540*p[80] - d2552*p[80] - d2564*p[80] - d2576*p[80] - d2588*p[80] - d2600*p[80] - d2612*p[80] - d2624*p[80] - d2636*p[80] - d2648*p[80] - d2660*p[80] - d2672*p[80] - d2684*p[80] - d2696*p[80] - d2708*p[80] - d2720*p[80] - d2732*p[80] - d2744*p[80] - d2756*p[80] - d2768*p[80] - d2780*p[80] - d2792*p[80] + d2813*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2815*(p[76] - 1) + d2816*(p[76] - 1) + x[1]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8) + x[6]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[93] = -d2818*w22 - p[76]*w1*x[1];
-    B[94] = d1840*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2520*p[81] - d2541*p[80] - d2553*p[80] - d2565*p[80] - d2577*p[80] - d2589*p[80] - d2601*p[80] - d2613*p[80] - d2625*p[80] - d2637*p[80] - d2649*p[80] - d2661*p[80] - d2673*p[80] - d2685*p[80] - d2697*p[80] - d2709*p[80] - d2721*p[80] - d2733*p[80] - d2745*p[80] - d2757*p[80] - d2769*p[80] - d2781*p[80] - d2793*p[80] + x[0]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[95] = d2521*p[81] - d2542*p[80] - d2554*p[80] - d2566*p[80] - d2578*p[80] - d2590*p[80] - d2602*p[80] - d2614*p[80] - d2626*p[80] - d2638*p[80] - d2650*p[80] - d2662*p[80] - d2674*p[80] - d2686*p[80] - d2698*p[80] - d2710*p[80] - d2722*p[80] - d2734*p[80] - d2746*p[80] - d2758*p[80] - d2770*p[80] - d2782*p[80] - d2794*p[80] + d2817*(p[76] - 1) - w22*w554 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[96] = d2522*p[81];
-    B[97] = d2523*p[81];
-    B[98] = d2524*p[81];
-    B[99] = d2525*p[81] - d2543*p[80] - d2555*p[80] - d2567*p[80] - d2579*p[80] - d2591*p[80] - d2603*p[80] - d2615*p[80] - d2627*p[80] - d2639*p[80] - d2651*p[80] - d2663*p[80] - d2675*p[80] - d2687*p[80] - d2699*p[80] - d2711*p[80] - d2723*p[80] - d2735*p[80] - d2747*p[80] - d2759*p[80] - d2771*p[80] - d2783*p[80] - d2795*p[80] - d2803*p[83] - d2805*p[83] - d2807*p[83] - d2810*p[83] + d42*p[83]*(p[0]*p[13]*w95 + p[0]*p[3]*w95);
-    B[100] = d2526*p[81] - d2544*p[80] - d2556*p[80] - d2568*p[80] - d2580*p[80] - d2592*p[80] - d2604*p[80] - d2616*p[80] - d2628*p[80] - d2640*p[80] - d2652*p[80] - d2664*p[80] - d2676*p[80] - d2688*p[80] - d2700*p[80] - d2712*p[80] - d2724*p[80] - d2736*p[80] - d2748*p[80] - d2760*p[80] - d2772*p[80] - d2784*p[80] - d2796*p[80] - d2804*p[83] - d2806*p[83] - d2808*p[83] - d2811*p[83] + d55*p[83]*(p[0]*p[13]*w87 + p[0]*p[3]*w87);
-    B[101] = d2527*p[81] - d2545*p[80] - d2557*p[80] - d2569*p[80] - d2581*p[80] - d2593*p[80] - d2605*p[80] - d2617*p[80] - d2629*p[80] - d2641*p[80] - d2653*p[80] - d2665*p[80] - d2677*p[80] - d2689*p[80] - d2701*p[80] - d2713*p[80] - d2725*p[80] - d2737*p[80] - d2749*p[80] - d2761*p[80] - d2773*p[80] - d2785*p[80] - d2797*p[80];
+    B[85] = d1972 - d1996*p[84] - d2020*p[84] - d2044*p[84] - d2068*p[84] - d2092*p[84] - d2116*p[84] - d2140*p[84] - d2164*p[84] - d2188*p[84] - d2212*p[84] - d2236*p[84] - d2260*p[84] - d2284*p[84] - d2308*p[84] - d2332*p[84] - d2356*p[84] - d2380*p[84] - d2404*p[84] - d2428*p[84] - d2452*p[84] - d2476*p[84] - d2500*p[84] - d2523*p[50]*w562 + d2530*p[49]*w562 + d2541*(p[49]*w560 - p[50]*w559);
+    B[86] = d1973 - d1997*p[84] - d2021*p[84] - d2045*p[84] - d2069*p[84] - d2093*p[84] - d2117*p[84] - d2141*p[84] - d2165*p[84] - d2189*p[84] - d2213*p[84] - d2237*p[84] - d2261*p[84] - d2285*p[84] - d2309*p[84] - d2333*p[84] - d2357*p[84] - d2381*p[84] - d2405*p[84] - d2429*p[84] - d2453*p[84] - d2477*p[84] - d2501*p[84] - d2524*p[50]*w562 + d2531*p[49]*w562 + d2542*(p[49]*w560 - p[50]*w559);
+    B[87] = d1974 - d1998*p[84] - d2022*p[84] - d2046*p[84] - d2070*p[84] - d2094*p[84] - d2118*p[84] - d2142*p[84] - d2166*p[84] - d2190*p[84] - d2214*p[84] - d2238*p[84] - d2262*p[84] - d2286*p[84] - d2310*p[84] - d2334*p[84] - d2358*p[84] - d2382*p[84] - d2406*p[84] - d2430*p[84] - d2454*p[84] - d2478*p[84] - d2502*p[84] - d2525*p[50]*w562 + d2532*p[49]*w562 + d2543*(p[49]*w560 - p[50]*w559);
+    B[89] = d2538*(p[49]*w559 + p[50]*w560) + d2545*p[85] - d2566*p[84] - d2578*p[84] - d2590*p[84] - d2602*p[84] - d2614*p[84] - d2626*p[84] - d2638*p[84] - d2650*p[84] - d2662*p[84] - d2674*p[84] - d2686*p[84] - d2698*p[84] - d2710*p[84] - d2722*p[84] - d2734*p[84] - d2746*p[84] - d2758*p[84] - d2770*p[84] - d2782*p[84] - d2794*p[84] - d2806*p[84] - d2818*p[84] + x[5]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[90] = d2546*p[85] - d2567*p[84] - d2579*p[84] - d2591*p[84] - d2603*p[84] - d2615*p[84] - d2627*p[84] - d2639*p[84] - d2651*p[84] - d2663*p[84] - d2675*p[84] - d2687*p[84] - d2699*p[84] - d2711*p[84] - d2723*p[84] - d2735*p[84] - d2747*p[84] - d2759*p[84] - d2771*p[84] - d2783*p[84] - d2795*p[84] - d2807*p[84] - d2819*p[84] + d2843*(p[80] - 1) - p[50]*w562 - w555 + x[3]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[91] = d2547*p[85] - d2568*p[84] - d2580*p[84] - d2592*p[84] - d2604*p[84] - d2616*p[84] - d2628*p[84] - d2640*p[84] - d2652*p[84] - d2664*p[84] - d2676*p[84] - d2688*p[84] - d2700*p[84] - d2712*p[84] - d2724*p[84] - d2736*p[84] - d2748*p[84] - d2760*p[84] - d2772*p[84] - d2784*p[84] - d2796*p[84] - d2808*p[84] - d2820*p[84] - p[49]*w562;
+    B[92] = d2548*p[85] - d2569*p[84] - d2581*p[84] - d2593*p[84] - d2605*p[84] - d2617*p[84] - d2629*p[84] - d2641*p[84] - d2653*p[84] - d2665*p[84] - d2677*p[84] - d2689*p[84] - d2701*p[84] - d2713*p[84] - d2725*p[84] - d2737*p[84] - d2749*p[84] - d2761*p[84] - d2773*p[84] - d2785*p[84] - d2797*p[84] - d2809*p[84] - d2821*p[84] + d2842*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2844*(p[80] - 1) + d2845*(p[80] - 1) + x[1]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8) + x[6]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[93] = -d2517*x[1] - d2847*w22;
+    B[94] = d1840*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2549*p[85] - d2570*p[84] - d2582*p[84] - d2594*p[84] - d2606*p[84] - d2618*p[84] - d2630*p[84] - d2642*p[84] - d2654*p[84] - d2666*p[84] - d2678*p[84] - d2690*p[84] - d2702*p[84] - d2714*p[84] - d2726*p[84] - d2738*p[84] - d2750*p[84] - d2762*p[84] - d2774*p[84] - d2786*p[84] - d2798*p[84] - d2810*p[84] - d2822*p[84] + p[27]*p[49]*w562 + x[0]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[95] = d2526*p[50]*w562 + d2550*p[85] - d2571*p[84] - d2583*p[84] - d2595*p[84] - d2607*p[84] - d2619*p[84] - d2631*p[84] - d2643*p[84] - d2655*p[84] - d2667*p[84] - d2679*p[84] - d2691*p[84] - d2703*p[84] - d2715*p[84] - d2727*p[84] - d2739*p[84] - d2751*p[84] - d2763*p[84] - d2775*p[84] - d2787*p[84] - d2799*p[84] - d2811*p[84] - d2823*p[84] + d2846*(p[80] - 1) - w22*w554 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[96] = d2551*p[85];
+    B[97] = d2552*p[85];
+    B[98] = d2553*p[85];
+    B[99] = d2520*p[49]*w562 + d2527*p[50]*w562 + d2554*p[85] - d2572*p[84] - d2584*p[84] - d2596*p[84] - d2608*p[84] - d2620*p[84] - d2632*p[84] - d2644*p[84] - d2656*p[84] - d2668*p[84] - d2680*p[84] - d2692*p[84] - d2704*p[84] - d2716*p[84] - d2728*p[84] - d2740*p[84] - d2752*p[84] - d2764*p[84] - d2776*p[84] - d2788*p[84] - d2800*p[84] - d2812*p[84] - d2824*p[84] - d2832*p[87] - d2834*p[87] - d2836*p[87] - d2839*p[87] + d42*p[87]*(p[0]*p[13]*w95 + p[0]*p[3]*w95);
+    B[100] = d2521*p[49]*w562 + d2528*p[50]*w562 + d2539*(p[49]*w559 + p[50]*w560) + d2555*p[85] - d2573*p[84] - d2585*p[84] - d2597*p[84] - d2609*p[84] - d2621*p[84] - d2633*p[84] - d2645*p[84] - d2657*p[84] - d2669*p[84] - d2681*p[84] - d2693*p[84] - d2705*p[84] - d2717*p[84] - d2729*p[84] - d2741*p[84] - d2753*p[84] - d2765*p[84] - d2777*p[84] - d2789*p[84] - d2801*p[84] - d2813*p[84] - d2825*p[84] - d2833*p[87] - d2835*p[87] - d2837*p[87] - d2840*p[87] + d55*p[87]*(p[0]*p[13]*w87 + p[0]*p[3]*w87);
+    B[101] = d2522*p[49]*w562 + d2529*p[50]*w562 + d2540*(p[49]*w559 + p[50]*w560) + d2556*p[85] - d2574*p[84] - d2586*p[84] - d2598*p[84] - d2610*p[84] - d2622*p[84] - d2634*p[84] - d2646*p[84] - d2658*p[84] - d2670*p[84] - d2682*p[84] - d2694*p[84] - d2706*p[84] - d2718*p[84] - d2730*p[84] - d2742*p[84] - d2754*p[84] - d2766*p[84] - d2778*p[84] - d2790*p[84] - d2802*p[84] - d2814*p[84] - d2826*p[84];
     B[102] = 0.0;
     B[103] = 0.0;
     B[104] = 0.0;
@@ -7549,9 +7573,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[108] = 0.0;
     B[109] = 0.0;
     B[110] = 0.0;
-    B[111] = d2528*p[81];
-    B[112] = d2529*p[81];
-    B[113] = d2530*p[81];
+    B[111] = d2557*p[85];
+    B[112] = d2558*p[85];
+    B[113] = d2559*p[85];
     B[114] = 0.0;
     B[115] = 0.0;
     B[116] = 0.0;
@@ -7561,28 +7585,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[120] = 0.0;
     B[121] = 0.0;
     B[122] = 0.0;
-    B[123] = d2531*p[81];
-    B[124] = d2532*p[81];
-    B[125] = d2533*p[81];
-    B[126] = d1*(w584 - w586) + d13*w421 - d15*w421 - d2812*p[83] + d5*(-w417 - w585) + d7*(w417 + w585) + w2*(-w584 + w586);
-    B[127] = d0*(w584 - w586) + d12*w421 - d14*w421 - d2809*p[83] + d4*(-w417 - w585) + d6*(w417 + w585) + w2*(-w584 + w586);
+    B[123] = d2560*p[85];
+    B[124] = d2561*p[85];
+    B[125] = d2562*p[85];
+    B[126] = d1*(w592 - w594) + d13*w421 - d15*w421 - d2841*p[87] + d5*(-w417 - w593) + d7*(w417 + w593) + w2*(-w592 + w594);
+    B[127] = d0*(w592 - w594) + d12*w421 - d14*w421 - d2838*p[87] + d4*(-w417 - w593) + d6*(w417 + w593) + w2*(-w592 + w594);
     B[128] = 0.0;
-    B[129] = d2534*p[81] - d2546*p[80] - d2558*p[80] - d2570*p[80] - d2582*p[80] - d2594*p[80] - d2606*p[80] - d2618*p[80] - d2630*p[80] - d2642*p[80] - d2654*p[80] - d2666*p[80] - d2678*p[80] - d2690*p[80] - d2702*p[80] - d2714*p[80] - d2726*p[80] - d2738*p[80] - d2750*p[80] - d2762*p[80] - d2774*p[80] - d2786*p[80] - d2798*p[80];
-    B[130] = d2535*p[81] - d2547*p[80] - d2559*p[80] - d2571*p[80] - d2583*p[80] - d2595*p[80] - d2607*p[80] - d2619*p[80] - d2631*p[80] - d2643*p[80] - d2655*p[80] - d2667*p[80] - d2679*p[80] - d2691*p[80] - d2703*p[80] - d2715*p[80] - d2727*p[80] - d2739*p[80] - d2751*p[80] - d2763*p[80] - d2775*p[80] - d2787*p[80] - d2799*p[80];
-    B[131] = d2536*p[81] - d2548*p[80] - d2560*p[80] - d2572*p[80] - d2584*p[80] - d2596*p[80] - d2608*p[80] - d2620*p[80] - d2632*p[80] - d2644*p[80] - d2656*p[80] - d2668*p[80] - d2680*p[80] - d2692*p[80] - d2704*p[80] - d2716*p[80] - d2728*p[80] - d2740*p[80] - d2752*p[80] - d2764*p[80] - d2776*p[80] - d2788*p[80] - d2800*p[80];
-    B[133] = d1987*p[52]*p[80] + d2011*p[52]*p[80] + d2035*p[52]*p[80] + d2059*p[52]*p[80] + d2083*p[52]*p[80] + d2107*p[52]*p[80] + d2131*p[52]*p[80] + d2155*p[52]*p[80] + d2179*p[52]*p[80] + d2203*p[52]*p[80] + d2227*p[52]*p[80] + d2251*p[58]*p[80] + d2275*p[58]*p[80] + d2299*p[58]*p[80] + d2323*p[58]*p[80] + d2347*p[58]*p[80] + d2371*p[58]*p[80] + d2395*p[58]*p[80] + d2419*p[58]*p[80] + d2443*p[58]*p[80] + d2467*p[58]*p[80] + d2491*p[58]*p[80] - d2821*p[70] + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
-    B[134] = d1988*p[52]*p[80] + d2012*p[52]*p[80] + d2036*p[52]*p[80] + d2060*p[52]*p[80] + d2084*p[52]*p[80] + d2108*p[52]*p[80] + d2132*p[52]*p[80] + d2156*p[52]*p[80] + d2180*p[52]*p[80] + d2204*p[52]*p[80] + d2228*p[52]*p[80] + d2252*p[58]*p[80] + d2276*p[58]*p[80] + d2300*p[58]*p[80] + d2324*p[58]*p[80] + d2348*p[58]*p[80] + d2372*p[58]*p[80] + d2396*p[58]*p[80] + d2420*p[58]*p[80] + d2444*p[58]*p[80] + d2468*p[58]*p[80] + d2492*p[58]*p[80] - d2822*p[70];
-    B[135] = d1989*p[52]*p[80] + d2013*p[52]*p[80] + d2037*p[52]*p[80] + d2061*p[52]*p[80] + d2085*p[52]*p[80] + d2109*p[52]*p[80] + d2133*p[52]*p[80] + d2157*p[52]*p[80] + d2181*p[52]*p[80] + d2205*p[52]*p[80] + d2229*p[52]*p[80] + d2253*p[58]*p[80] + d2277*p[58]*p[80] + d2301*p[58]*p[80] + d2325*p[58]*p[80] + d2349*p[58]*p[80] + d2373*p[58]*p[80] + d2397*p[58]*p[80] + d2421*p[58]*p[80] + d2445*p[58]*p[80] + d2469*p[58]*p[80] + d2493*p[58]*p[80] - d2823*p[70] + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[136] = d1990*p[52]*p[80] + d2014*p[52]*p[80] + d2038*p[52]*p[80] + d2062*p[52]*p[80] + d2086*p[52]*p[80] + d2110*p[52]*p[80] + d2134*p[52]*p[80] + d2158*p[52]*p[80] + d2182*p[52]*p[80] + d2206*p[52]*p[80] + d2230*p[52]*p[80] + d2254*p[58]*p[80] + d2278*p[58]*p[80] + d2302*p[58]*p[80] + d2326*p[58]*p[80] + d2350*p[58]*p[80] + d2374*p[58]*p[80] + d2398*p[58]*p[80] + d2422*p[58]*p[80] + d2446*p[58]*p[80] + d2470*p[58]*p[80] + d2494*p[58]*p[80] - d2824*p[70] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w598 - w599);
+    B[129] = d2523*p[49]*w562 + d2530*p[50]*w562 + d2541*(p[49]*w559 + p[50]*w560) + d2563*p[85] - d2575*p[84] - d2587*p[84] - d2599*p[84] - d2611*p[84] - d2623*p[84] - d2635*p[84] - d2647*p[84] - d2659*p[84] - d2671*p[84] - d2683*p[84] - d2695*p[84] - d2707*p[84] - d2719*p[84] - d2731*p[84] - d2743*p[84] - d2755*p[84] - d2767*p[84] - d2779*p[84] - d2791*p[84] - d2803*p[84] - d2815*p[84] - d2827*p[84];
+    B[130] = d2524*p[49]*w562 + d2531*p[50]*w562 + d2542*(p[49]*w559 + p[50]*w560) + d2564*p[85] - d2576*p[84] - d2588*p[84] - d2600*p[84] - d2612*p[84] - d2624*p[84] - d2636*p[84] - d2648*p[84] - d2660*p[84] - d2672*p[84] - d2684*p[84] - d2696*p[84] - d2708*p[84] - d2720*p[84] - d2732*p[84] - d2744*p[84] - d2756*p[84] - d2768*p[84] - d2780*p[84] - d2792*p[84] - d2804*p[84] - d2816*p[84] - d2828*p[84];
+    B[131] = d2525*p[49]*w562 + d2532*p[50]*w562 + d2543*(p[49]*w559 + p[50]*w560) + d2565*p[85] - d2577*p[84] - d2589*p[84] - d2601*p[84] - d2613*p[84] - d2625*p[84] - d2637*p[84] - d2649*p[84] - d2661*p[84] - d2673*p[84] - d2685*p[84] - d2697*p[84] - d2709*p[84] - d2721*p[84] - d2733*p[84] - d2745*p[84] - d2757*p[84] - d2769*p[84] - d2781*p[84] - d2793*p[84] - d2805*p[84] - d2817*p[84] - d2829*p[84];
+    B[133] = -d1954*p[74] + d1987*p[56]*p[84] + d2011*p[56]*p[84] + d2035*p[56]*p[84] + d2059*p[56]*p[84] + d2083*p[56]*p[84] + d2107*p[56]*p[84] + d2131*p[56]*p[84] + d2155*p[56]*p[84] + d2179*p[56]*p[84] + d2203*p[56]*p[84] + d2227*p[56]*p[84] + d2251*p[62]*p[84] + d2275*p[62]*p[84] + d2299*p[62]*p[84] + d2323*p[62]*p[84] + d2347*p[62]*p[84] + d2371*p[62]*p[84] + d2395*p[62]*p[84] + d2419*p[62]*p[84] + d2443*p[62]*p[84] + d2467*p[62]*p[84] + d2491*p[62]*p[84] + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
+    B[134] = -d1955*p[74] + d1988*p[56]*p[84] + d2012*p[56]*p[84] + d2036*p[56]*p[84] + d2060*p[56]*p[84] + d2084*p[56]*p[84] + d2108*p[56]*p[84] + d2132*p[56]*p[84] + d2156*p[56]*p[84] + d2180*p[56]*p[84] + d2204*p[56]*p[84] + d2228*p[56]*p[84] + d2252*p[62]*p[84] + d2276*p[62]*p[84] + d2300*p[62]*p[84] + d2324*p[62]*p[84] + d2348*p[62]*p[84] + d2372*p[62]*p[84] + d2396*p[62]*p[84] + d2420*p[62]*p[84] + d2444*p[62]*p[84] + d2468*p[62]*p[84] + d2492*p[62]*p[84];
+    B[135] = -d1956*p[74] + d1989*p[56]*p[84] + d2013*p[56]*p[84] + d2037*p[56]*p[84] + d2061*p[56]*p[84] + d2085*p[56]*p[84] + d2109*p[56]*p[84] + d2133*p[56]*p[84] + d2157*p[56]*p[84] + d2181*p[56]*p[84] + d2205*p[56]*p[84] + d2229*p[56]*p[84] + d2253*p[62]*p[84] + d2277*p[62]*p[84] + d2301*p[62]*p[84] + d2325*p[62]*p[84] + d2349*p[62]*p[84] + d2373*p[62]*p[84] + d2397*p[62]*p[84] + d2421*p[62]*p[84] + d2445*p[62]*p[84] + d2469*p[62]*p[84] + d2493*p[62]*p[84] + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[136] = -d1957*p[74] + d1990*p[56]*p[84] + d2014*p[56]*p[84] + d2038*p[56]*p[84] + d2062*p[56]*p[84] + d2086*p[56]*p[84] + d2110*p[56]*p[84] + d2134*p[56]*p[84] + d2158*p[56]*p[84] + d2182*p[56]*p[84] + d2206*p[56]*p[84] + d2230*p[56]*p[84] + d2254*p[62]*p[84] + d2278*p[62]*p[84] + d2302*p[62]*p[84] + d2326*p[62]*p[84] + d2350*p[62]*p[84] + d2374*p[62]*p[84] + d2398*p[62]*p[84] + d2422*p[62]*p[84] + d2446*p[62]*p[84] + d2470*p[62]*p[84] + d2494*p[62]*p[84] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606);
     B[137] = 0.0;
-    B[138] = d1991*p[52]*p[80] + d2015*p[52]*p[80] + d2039*p[52]*p[80] + d2063*p[52]*p[80] + d2087*p[52]*p[80] + d2111*p[52]*p[80] + d2135*p[52]*p[80] + d2159*p[52]*p[80] + d2183*p[52]*p[80] + d2207*p[52]*p[80] + d2231*p[52]*p[80] + d2255*p[58]*p[80] + d2279*p[58]*p[80] + d2303*p[58]*p[80] + d2327*p[58]*p[80] + d2351*p[58]*p[80] + d2375*p[58]*p[80] + d2399*p[58]*p[80] + d2423*p[58]*p[80] + d2447*p[58]*p[80] + d2471*p[58]*p[80] + d2495*p[58]*p[80] - d2825*p[70] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w598 - w599) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
-    B[139] = d1992*p[52]*p[80] + d2016*p[52]*p[80] + d2040*p[52]*p[80] + d2064*p[52]*p[80] + d2088*p[52]*p[80] + d2112*p[52]*p[80] + d2136*p[52]*p[80] + d2160*p[52]*p[80] + d2184*p[52]*p[80] + d2208*p[52]*p[80] + d2232*p[52]*p[80] + d2256*p[58]*p[80] + d2280*p[58]*p[80] + d2304*p[58]*p[80] + d2328*p[58]*p[80] + d2352*p[58]*p[80] + d2376*p[58]*p[80] + d2400*p[58]*p[80] + d2424*p[58]*p[80] + d2448*p[58]*p[80] + d2472*p[58]*p[80] + d2496*p[58]*p[80] - d2826*p[70] + x[0]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[5]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
-    B[140] = -d2827*p[70];
-    B[141] = -d2828*p[70];
-    B[142] = -d2829*p[70];
-    B[143] = d1993*p[52]*p[80] + d2017*p[52]*p[80] + d2041*p[52]*p[80] + d2065*p[52]*p[80] + d2089*p[52]*p[80] + d2113*p[52]*p[80] + d2137*p[52]*p[80] + d2161*p[52]*p[80] + d2185*p[52]*p[80] + d2209*p[52]*p[80] + d2233*p[52]*p[80] + d2257*p[58]*p[80] + d2281*p[58]*p[80] + d2305*p[58]*p[80] + d2329*p[58]*p[80] + d2353*p[58]*p[80] + d2377*p[58]*p[80] + d2401*p[58]*p[80] + d2425*p[58]*p[80] + d2449*p[58]*p[80] + d2473*p[58]*p[80] + d2497*p[58]*p[80] + d2505*p[83]*w593 + d2509*p[83]*w596 + d2512*p[83]*w596 - d2819*p[83]*w594 - d2830*p[70];
-    B[144] = d1994*p[52]*p[80] + d2018*p[52]*p[80] + d2042*p[52]*p[80] + d2066*p[52]*p[80] + d2090*p[52]*p[80] + d2114*p[52]*p[80] + d2138*p[52]*p[80] + d2162*p[52]*p[80] + d2186*p[52]*p[80] + d2210*p[52]*p[80] + d2234*p[52]*p[80] + d2258*p[58]*p[80] + d2282*p[58]*p[80] + d2306*p[58]*p[80] + d2330*p[58]*p[80] + d2354*p[58]*p[80] + d2378*p[58]*p[80] + d2402*p[58]*p[80] + d2426*p[58]*p[80] + d2450*p[58]*p[80] + d2474*p[58]*p[80] + d2498*p[58]*p[80] + d2506*p[83]*w593 + d2510*p[83]*w596 + d2513*p[83]*w596 - d2820*p[83]*w594 - d2831*p[70];
-    B[145] = d1995*p[52]*p[80] + d2019*p[52]*p[80] + d2043*p[52]*p[80] + d2067*p[52]*p[80] + d2091*p[52]*p[80] + d2115*p[52]*p[80] + d2139*p[52]*p[80] + d2163*p[52]*p[80] + d2187*p[52]*p[80] + d2211*p[52]*p[80] + d2235*p[52]*p[80] + d2259*p[58]*p[80] + d2283*p[58]*p[80] + d2307*p[58]*p[80] + d2331*p[58]*p[80] + d2355*p[58]*p[80] + d2379*p[58]*p[80] + d2403*p[58]*p[80] + d2427*p[58]*p[80] + d2451*p[58]*p[80] + d2475*p[58]*p[80] + d2499*p[58]*p[80] - d2832*p[70];
+    B[138] = -d1958*p[74] + d1991*p[56]*p[84] + d2015*p[56]*p[84] + d2039*p[56]*p[84] + d2063*p[56]*p[84] + d2087*p[56]*p[84] + d2111*p[56]*p[84] + d2135*p[56]*p[84] + d2159*p[56]*p[84] + d2183*p[56]*p[84] + d2207*p[56]*p[84] + d2231*p[56]*p[84] + d2255*p[62]*p[84] + d2279*p[62]*p[84] + d2303*p[62]*p[84] + d2327*p[62]*p[84] + d2351*p[62]*p[84] + d2375*p[62]*p[84] + d2399*p[62]*p[84] + d2423*p[62]*p[84] + d2447*p[62]*p[84] + d2471*p[62]*p[84] + d2495*p[62]*p[84] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
+    B[139] = -d1959*p[74] + d1992*p[56]*p[84] + d2016*p[56]*p[84] + d2040*p[56]*p[84] + d2064*p[56]*p[84] + d2088*p[56]*p[84] + d2112*p[56]*p[84] + d2136*p[56]*p[84] + d2160*p[56]*p[84] + d2184*p[56]*p[84] + d2208*p[56]*p[84] + d2232*p[56]*p[84] + d2256*p[62]*p[84] + d2280*p[62]*p[84] + d2304*p[62]*p[84] + d2328*p[62]*p[84] + d2352*p[62]*p[84] + d2376*p[62]*p[84] + d2400*p[62]*p[84] + d2424*p[62]*p[84] + d2448*p[62]*p[84] + d2472*p[62]*p[84] + d2496*p[62]*p[84] + x[0]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[5]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
+    B[140] = -d1960*p[74];
+    B[141] = -d1961*p[74];
+    B[142] = -d1962*p[74];
+    B[143] = -d1963*p[74] + d1993*p[56]*p[84] + d2017*p[56]*p[84] + d2041*p[56]*p[84] + d2065*p[56]*p[84] + d2089*p[56]*p[84] + d2113*p[56]*p[84] + d2137*p[56]*p[84] + d2161*p[56]*p[84] + d2185*p[56]*p[84] + d2209*p[56]*p[84] + d2233*p[56]*p[84] + d2257*p[62]*p[84] + d2281*p[62]*p[84] + d2305*p[62]*p[84] + d2329*p[62]*p[84] + d2353*p[62]*p[84] + d2377*p[62]*p[84] + d2401*p[62]*p[84] + d2425*p[62]*p[84] + d2449*p[62]*p[84] + d2473*p[62]*p[84] + d2497*p[62]*p[84] + d2505*p[87]*w601 + d2509*p[87]*w604 + d2512*p[87]*w604 - d2848*p[87]*w602;
+    B[144] = -d1964*p[74] + d1994*p[56]*p[84] + d2018*p[56]*p[84] + d2042*p[56]*p[84] + d2066*p[56]*p[84] + d2090*p[56]*p[84] + d2114*p[56]*p[84] + d2138*p[56]*p[84] + d2162*p[56]*p[84] + d2186*p[56]*p[84] + d2210*p[56]*p[84] + d2234*p[56]*p[84] + d2258*p[62]*p[84] + d2282*p[62]*p[84] + d2306*p[62]*p[84] + d2330*p[62]*p[84] + d2354*p[62]*p[84] + d2378*p[62]*p[84] + d2402*p[62]*p[84] + d2426*p[62]*p[84] + d2450*p[62]*p[84] + d2474*p[62]*p[84] + d2498*p[62]*p[84] + d2506*p[87]*w601 + d2510*p[87]*w604 + d2513*p[87]*w604 - d2849*p[87]*w602;
+    B[145] = -d1965*p[74] + d1995*p[56]*p[84] + d2019*p[56]*p[84] + d2043*p[56]*p[84] + d2067*p[56]*p[84] + d2091*p[56]*p[84] + d2115*p[56]*p[84] + d2139*p[56]*p[84] + d2163*p[56]*p[84] + d2187*p[56]*p[84] + d2211*p[56]*p[84] + d2235*p[56]*p[84] + d2259*p[62]*p[84] + d2283*p[62]*p[84] + d2307*p[62]*p[84] + d2331*p[62]*p[84] + d2355*p[62]*p[84] + d2379*p[62]*p[84] + d2403*p[62]*p[84] + d2427*p[62]*p[84] + d2451*p[62]*p[84] + d2475*p[62]*p[84] + d2499*p[62]*p[84];
     B[146] = 0.0;
     B[147] = 0.0;
     B[148] = 0.0;
@@ -7592,9 +7616,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[152] = 0.0;
     B[153] = 0.0;
     B[154] = 0.0;
-    B[155] = -d2833*p[70];
-    B[156] = -d2834*p[70];
-    B[157] = -d2835*p[70];
+    B[155] = -d1966*p[74];
+    B[156] = -d1967*p[74];
+    B[157] = -d1968*p[74];
     B[158] = 0.0;
     B[159] = 0.0;
     B[160] = 0.0;
@@ -7604,336 +7628,336 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[164] = 0.0;
     B[165] = 0.0;
     B[166] = 0.0;
-    B[167] = -d2836*p[70];
-    B[168] = -d2837*p[70];
-    B[169] = -d2838*p[70];
-    B[170] = -d21*w553 + d23*w553 + d2514*p[83]*w596 + d27*w552 - d2843*w552 + d5*(-w550 + w551) + d7*(w550 - w551);
-    B[171] = -d20*w553 + d22*w553 + d2511*p[83]*w596 + d26*w552 - d2842*w552 + d4*(-w550 + w551) + d6*(w550 - w551);
+    B[167] = -d1969*p[74];
+    B[168] = -d1970*p[74];
+    B[169] = -d1971*p[74];
+    B[170] = -d21*w557 + d23*w557 + d2514*p[87]*w604 + d27*w556 - d2851*w556 + d5*(w551 - w553) + d7*(-w551 + w553);
+    B[171] = -d20*w557 + d22*w557 + d2511*p[87]*w604 + d26*w556 - d2850*w556 + d4*(w551 - w553) + d6*(-w551 + w553);
     B[172] = -1;
-    B[173] = d1996*p[52]*p[80] + d2020*p[52]*p[80] + d2044*p[52]*p[80] + d2068*p[52]*p[80] + d2092*p[52]*p[80] + d2116*p[52]*p[80] + d2140*p[52]*p[80] + d2164*p[52]*p[80] + d2188*p[52]*p[80] + d2212*p[52]*p[80] + d2236*p[52]*p[80] + d2260*p[58]*p[80] + d2284*p[58]*p[80] + d2308*p[58]*p[80] + d2332*p[58]*p[80] + d2356*p[58]*p[80] + d2380*p[58]*p[80] + d2404*p[58]*p[80] + d2428*p[58]*p[80] + d2452*p[58]*p[80] + d2476*p[58]*p[80] + d2500*p[58]*p[80] - d2839*p[70];
-    B[174] = d1997*p[52]*p[80] + d2021*p[52]*p[80] + d2045*p[52]*p[80] + d2069*p[52]*p[80] + d2093*p[52]*p[80] + d2117*p[52]*p[80] + d2141*p[52]*p[80] + d2165*p[52]*p[80] + d2189*p[52]*p[80] + d2213*p[52]*p[80] + d2237*p[52]*p[80] + d2261*p[58]*p[80] + d2285*p[58]*p[80] + d2309*p[58]*p[80] + d2333*p[58]*p[80] + d2357*p[58]*p[80] + d2381*p[58]*p[80] + d2405*p[58]*p[80] + d2429*p[58]*p[80] + d2453*p[58]*p[80] + d2477*p[58]*p[80] + d2501*p[58]*p[80] - d2840*p[70];
-    B[175] = d1998*p[52]*p[80] + d2022*p[52]*p[80] + d2046*p[52]*p[80] + d2070*p[52]*p[80] + d2094*p[52]*p[80] + d2118*p[52]*p[80] + d2142*p[52]*p[80] + d2166*p[52]*p[80] + d2190*p[52]*p[80] + d2214*p[52]*p[80] + d2238*p[52]*p[80] + d2262*p[58]*p[80] + d2286*p[58]*p[80] + d2310*p[58]*p[80] + d2334*p[58]*p[80] + d2358*p[58]*p[80] + d2382*p[58]*p[80] + d2406*p[58]*p[80] + d2430*p[58]*p[80] + d2454*p[58]*p[80] + d2478*p[58]*p[80] + d2502*p[58]*p[80] - d2841*p[70];
-    B[177] = 2*d1855*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    B[173] = -d1972*p[74] + d1996*p[56]*p[84] + d2020*p[56]*p[84] + d2044*p[56]*p[84] + d2068*p[56]*p[84] + d2092*p[56]*p[84] + d2116*p[56]*p[84] + d2140*p[56]*p[84] + d2164*p[56]*p[84] + d2188*p[56]*p[84] + d2212*p[56]*p[84] + d2236*p[56]*p[84] + d2260*p[62]*p[84] + d2284*p[62]*p[84] + d2308*p[62]*p[84] + d2332*p[62]*p[84] + d2356*p[62]*p[84] + d2380*p[62]*p[84] + d2404*p[62]*p[84] + d2428*p[62]*p[84] + d2452*p[62]*p[84] + d2476*p[62]*p[84] + d2500*p[62]*p[84];
+    B[174] = -d1973*p[74] + d1997*p[56]*p[84] + d2021*p[56]*p[84] + d2045*p[56]*p[84] + d2069*p[56]*p[84] + d2093*p[56]*p[84] + d2117*p[56]*p[84] + d2141*p[56]*p[84] + d2165*p[56]*p[84] + d2189*p[56]*p[84] + d2213*p[56]*p[84] + d2237*p[56]*p[84] + d2261*p[62]*p[84] + d2285*p[62]*p[84] + d2309*p[62]*p[84] + d2333*p[62]*p[84] + d2357*p[62]*p[84] + d2381*p[62]*p[84] + d2405*p[62]*p[84] + d2429*p[62]*p[84] + d2453*p[62]*p[84] + d2477*p[62]*p[84] + d2501*p[62]*p[84];
+    B[175] = -d1974*p[74] + d1998*p[56]*p[84] + d2022*p[56]*p[84] + d2046*p[56]*p[84] + d2070*p[56]*p[84] + d2094*p[56]*p[84] + d2118*p[56]*p[84] + d2142*p[56]*p[84] + d2166*p[56]*p[84] + d2190*p[56]*p[84] + d2214*p[56]*p[84] + d2238*p[56]*p[84] + d2262*p[62]*p[84] + d2286*p[62]*p[84] + d2310*p[62]*p[84] + d2334*p[62]*p[84] + d2358*p[62]*p[84] + d2382*p[62]*p[84] + d2406*p[62]*p[84] + d2430*p[62]*p[84] + d2454*p[62]*p[84] + d2478*p[62]*p[84] + d2502*p[62]*p[84];
+    B[177] = 2*d1855*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1855*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1855*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + d1870*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1891*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1898*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + d1870*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1891*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
 )
 : (
    0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1905*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1898*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+)
+: (
+   0
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1905*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1912*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1912*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1919*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1919*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1926*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1926*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1933*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1933*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1940*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1940*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0);
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
     B[178] = 0.0;
     B[179] = 0.0;
     B[180] = 0.0;
-    B[181] = d1871*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    B[181] = d1871*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1892*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1899*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
-)
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1892*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
 )
 : (
    0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1906*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1899*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+)
+: (
+   0
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1906*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1913*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1913*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1920*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1920*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1927*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1927*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1934*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1934*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1941*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1941*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) - 2*p[29]*w422*w427*w432*w436*w601*x[4]*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - 2*p[29]*p[86]*w426*w428*w432*w437*w608*x[4]*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)));
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)));
     B[182] = x[6]*(w53 - w66);
     B[183] = x[5]*(w53 - w66);
     B[184] = 0.0;
     B[185] = 0.0;
     B[186] = 0.0;
-    B[187] = (3.0/4.0)*d1865*p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    B[187] = (3.0/4.0)*d1865*p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d2819*p[83]*(-p[14]*w591 + w600);
-    B[188] = 2*d1856*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1856*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d2848*p[87]*(-p[14]*w599 + w607);
+    B[188] = 2*d1856*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + (3.0/4.0)*d1866*p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1856*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1872*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1893*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1900*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1866*p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1872*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1893*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
 )
 : (
    0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1907*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1900*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
-: (
-   p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1914*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1921*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1928*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1935*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1942*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d2820*p[83]*(-p[14]*w591 + w600);
-    B[189] = 2*d1857*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1857*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + (3.0/4.0)*d1867*p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1873*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1894*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
 )
 : (
    0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1901*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
-)
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
-)
-: (
-   0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1908*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1907*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1915*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1914*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1922*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1921*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1929*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1928*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1936*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1935*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1943*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1942*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0);
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d2849*p[87]*(-p[14]*w599 + w607);
+    B[189] = 2*d1857*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1857*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1867*p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1873*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1894*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+)
+: (
+   0
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1901*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+)
+: (
+   0
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1908*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   p[35]
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1915*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1922*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1929*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1936*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1943*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
     B[190] = 0.0;
     B[191] = 0.0;
     B[192] = 0.0;
@@ -7961,263 +7985,263 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[214] = 0.0;
     B[215] = 0.0;
     B[216] = 1;
-    B[217] = 2*d1858*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+    B[217] = 2*d1858*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1858*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1858*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + d1874*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1895*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1902*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + d1874*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1895*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
 )
 : (
    0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1909*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1902*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
-: (
-   p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1916*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1923*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1930*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1937*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1944*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
-   0
-)
-: (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0);
-    B[218] = 2*d1859*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1859*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + (3.0/4.0)*d1868*p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1875*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1896*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
 )
 : (
    0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1903*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
-)
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
-)
-: (
-   0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1910*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1909*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1917*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1916*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1924*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1923*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1931*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1930*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1938*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1937*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1945*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1944*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0);
-    B[219] = 2*d1860*p[29]*w422*w427*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
+    B[218] = 2*d1859*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + d1860*(-p[29]*w422*w432*w436*w601*(x[4]*x[4])*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/((w428*w428)*((w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)*(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0))) + p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1859*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0)) + (3.0/4.0)*d1869*p[29]*w432*w436*w601*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
-)
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1876*p[29]*w432*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[34] + p[35]*w435 + w440*(p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606) + w442*w607 + w446*w608 + w450*w609 + w454*w610 + w462*w611
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[34] + p[35]*w467 + w468*(p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606) + w469*w607 + w470*w608 + w471*w609 + w472*w610 + w473*w611
-)
-: (
-   p[34] + p[35]*w475 + w476*w607 + w477*w608 + w478*w609 + w479*w610 + w480*w611
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1897*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   p[35] + w435*w602 + w442*w603 + w446*w604 + w450*w605 + w454*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
 )
 : (
-   0
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1904*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465) ? (
-   0
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1868*p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
 )
-: ((w474) ? (
-   p[35] + w467*w602 + w469*w603 + w470*w604 + w471*w605 + w472*w606
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1875*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1896*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
 )
 : (
    0
-)))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1911*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1903*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+)
+: (
+   0
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1910*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1918*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1917*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w607
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1925*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1924*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w608
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1932*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1931*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w609
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1939*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1938*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w610
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0) + d1946*p[29]*w432*w436*w601*(w427 + (3.0/4.0)*w431)*((w465 || w474) ? (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1945*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
-   w611
-))/(w422*w427*(x[4]*x[4])/(w428*w428) + 1.0/100.0);
-    B[221] = -d1048*p[52]*p[80] - d1103*p[52]*p[80] - d1158*p[52]*p[80] - d1213*p[52]*p[80] - d1268*p[58]*p[80] - d1325*p[58]*p[80] - d1380*p[58]*p[80] - d1435*p[58]*p[80] - d1490*p[58]*p[80] - d1545*p[58]*p[80] - d1600*p[58]*p[80] - d1655*p[58]*p[80] - d1710*p[58]*p[80] - d1765*p[58]*p[80] - d1820*p[58]*p[80] - d2516*p[69]*p[81] + d2537*p[51]*p[80] + d2549*p[80]*w196 + d2561*p[80]*w211 + d2573*p[80]*w223 + d2585*p[80]*w232 + d2597*p[80]*w242 + d2609*p[80]*w252 + d2621*p[80]*w261 + d2633*p[80]*w270 + d2645*p[80]*w279 + d2657*p[80]*w288 + d2669*p[57]*p[80] + d2681*p[80]*w313 + d2693*p[80]*w326 + d2705*p[80]*w337 + d2717*p[80]*w346 + d2729*p[80]*w356 + d2741*p[80]*w366 + d2753*p[80]*w375 + d2765*p[80]*w384 + d2777*p[80]*w393 + d2789*p[80]*w402 + d2849*w134 + d597*p[70]*p[81] - d661*p[52]*p[80] - d718*p[52]*p[80] - d773*p[52]*p[80] - d828*p[52]*p[80] - d883*p[52]*p[80] - d938*p[52]*p[80] - d993*p[52]*p[80] + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[222] = -d1049*p[52]*p[80] - d1104*p[52]*p[80] - d1159*p[52]*p[80] - d1214*p[52]*p[80] - d1269*p[58]*p[80] - d1326*p[58]*p[80] - d1381*p[58]*p[80] - d1436*p[58]*p[80] - d1491*p[58]*p[80] - d1546*p[58]*p[80] - d1601*p[58]*p[80] - d1656*p[58]*p[80] - d1711*p[58]*p[80] - d1766*p[58]*p[80] - d1821*p[58]*p[80] - d2517*p[69]*p[81] + d2538*p[51]*p[80] + d2550*p[80]*w196 + d2562*p[80]*w211 + d2574*p[80]*w223 + d2586*p[80]*w232 + d2598*p[80]*w242 + d2610*p[80]*w252 + d2622*p[80]*w261 + d2634*p[80]*w270 + d2646*p[80]*w279 + d2658*p[80]*w288 + d2670*p[57]*p[80] + d2682*p[80]*w313 + d2694*p[80]*w326 + d2706*p[80]*w337 + d2718*p[80]*w346 + d2730*p[80]*w356 + d2742*p[80]*w366 + d2754*p[80]*w375 + d2766*p[80]*w384 + d2778*p[80]*w393 + d2790*p[80]*w402 + d2846*(1 - p[76]) + d598*p[70]*p[81] - d662*p[52]*p[80] - d719*p[52]*p[80] - d774*p[52]*p[80] - d829*p[52]*p[80] - d884*p[52]*p[80] - d939*p[52]*p[80] - d994*p[52]*p[80] + w624 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
-    B[223] = -d1050*p[52]*p[80] - d1105*p[52]*p[80] - d1160*p[52]*p[80] - d1215*p[52]*p[80] - d1270*p[58]*p[80] - d1327*p[58]*p[80] - d1382*p[58]*p[80] - d1437*p[58]*p[80] - d1492*p[58]*p[80] - d1547*p[58]*p[80] - d1602*p[58]*p[80] - d1657*p[58]*p[80] - d1712*p[58]*p[80] - d1767*p[58]*p[80] - d1822*p[58]*p[80] - d2518*p[69]*p[81] + d2539*p[51]*p[80] + d2551*p[80]*w196 + d2563*p[80]*w211 + d2575*p[80]*w223 + d2587*p[80]*w232 + d2599*p[80]*w242 + d2611*p[80]*w252 + d2623*p[80]*w261 + d2635*p[80]*w270 + d2647*p[80]*w279 + d2659*p[80]*w288 + d2671*p[57]*p[80] + d2683*p[80]*w313 + d2695*p[80]*w326 + d2707*p[80]*w337 + d2719*p[80]*w346 + d2731*p[80]*w356 + d2743*p[80]*w366 + d2755*p[80]*w375 + d2767*p[80]*w384 + d2779*p[80]*w393 + d2791*p[80]*w402 + d599*p[70]*p[81] - d663*p[52]*p[80] - d720*p[52]*p[80] - d775*p[52]*p[80] - d830*p[52]*p[80] - d885*p[52]*p[80] - d940*p[52]*p[80] - d995*p[52]*p[80] + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[224] = -d1051*p[52]*p[80] - d1106*p[52]*p[80] - d1161*p[52]*p[80] - d1216*p[52]*p[80] - d1271*p[58]*p[80] - d1328*p[58]*p[80] - d1383*p[58]*p[80] - d1438*p[58]*p[80] - d1493*p[58]*p[80] - d1548*p[58]*p[80] - d1603*p[58]*p[80] - d1658*p[58]*p[80] - d1713*p[58]*p[80] - d1768*p[58]*p[80] - d1823*p[58]*p[80] - d2519*p[69]*p[81] + d2540*p[51]*p[80] + d2552*p[80]*w196 + d2564*p[80]*w211 + d2576*p[80]*w223 + d2588*p[80]*w232 + d2600*p[80]*w242 + d2612*p[80]*w252 + d2624*p[80]*w261 + d2636*p[80]*w270 + d2648*p[80]*w279 + d2660*p[80]*w288 + d2672*p[57]*p[80] + d2684*p[80]*w313 + d2696*p[80]*w326 + d2708*p[80]*w337 + d2720*p[80]*w346 + d2732*p[80]*w356 + d2744*p[80]*w366 + d2756*p[80]*w375 + d2768*p[80]*w384 + d2780*p[80]*w393 + d2792*p[80]*w402 + d2813*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w598 + w599) + d2844*(1 - p[76]) + d2847*(1 - p[76]) + d600*p[70]*p[81] - d664*p[52]*p[80] - d721*p[52]*p[80] - d776*p[52]*p[80] - d831*p[52]*p[80] - d886*p[52]*p[80] - d941*p[52]*p[80] - d996*p[52]*p[80] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
-    B[225] = d2818*w66 + d2848*x[1] + d2850*w134 - p[20]*x[6] + w49*x[6] - w51*x[6];
-    B[226] = -d1052*p[52]*p[80] - d1107*p[52]*p[80] - d1162*p[52]*p[80] - d1217*p[52]*p[80] - d1272*p[58]*p[80] - d1329*p[58]*p[80] - d1384*p[58]*p[80] - d1439*p[58]*p[80] - d1494*p[58]*p[80] - d1549*p[58]*p[80] - d1604*p[58]*p[80] - d1659*p[58]*p[80] - d1714*p[58]*p[80] - d1769*p[58]*p[80] - d1824*p[58]*p[80] - d2520*p[69]*p[81] + d2541*p[51]*p[80] + d2553*p[80]*w196 + d2565*p[80]*w211 + d2577*p[80]*w223 + d2589*p[80]*w232 + d2601*p[80]*w242 + d2613*p[80]*w252 + d2625*p[80]*w261 + d2637*p[80]*w270 + d2649*p[80]*w279 + d2661*p[80]*w288 + d2673*p[57]*p[80] + d2685*p[80]*w313 + d2697*p[80]*w326 + d2709*p[80]*w337 + d2721*p[80]*w346 + d2733*p[80]*w356 + d2745*p[80]*w366 + d2757*p[80]*w375 + d2769*p[80]*w384 + d2781*p[80]*w393 + d2793*p[80]*w402 + d601*p[70]*p[81] - d665*p[52]*p[80] - d722*p[52]*p[80] - d777*p[52]*p[80] - d832*p[52]*p[80] - d887*p[52]*p[80] - d942*p[52]*p[80] - d997*p[52]*p[80] + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[227] = -d1053*p[52]*p[80] - d1108*p[52]*p[80] - d1163*p[52]*p[80] - d1218*p[52]*p[80] - d1273*p[58]*p[80] - d1330*p[58]*p[80] - d1385*p[58]*p[80] - d1440*p[58]*p[80] - d1495*p[58]*p[80] - d1550*p[58]*p[80] - d1605*p[58]*p[80] - d1660*p[58]*p[80] - d1715*p[58]*p[80] - d1770*p[58]*p[80] - d1825*p[58]*p[80] + d1841*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w598 - w599) - d2521*p[69]*p[81] + d2542*p[51]*p[80] + d2554*p[80]*w196 + d2566*p[80]*w211 + d2578*p[80]*w223 + d2590*p[80]*w232 + d2602*p[80]*w242 + d2614*p[80]*w252 + d2626*p[80]*w261 + d2638*p[80]*w270 + d2650*p[80]*w279 + d2662*p[80]*w288 + d2674*p[57]*p[80] + d2686*p[80]*w313 + d2698*p[80]*w326 + d2710*p[80]*w337 + d2722*p[80]*w346 + d2734*p[80]*w356 + d2746*p[80]*w366 + d2758*p[80]*w375 + d2770*p[80]*w384 + d2782*p[80]*w393 + d2794*p[80]*w402 + d2845*(1 - p[76]) + d602*p[70]*p[81] - d666*p[52]*p[80] - d723*p[52]*p[80] - d778*p[52]*p[80] - d833*p[52]*p[80] - d888*p[52]*p[80] - d943*p[52]*p[80] - d998*p[52]*p[80] + w554*w66 - w619 + w621 - w623 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
-    B[228] = -d2522*p[69]*p[81] + d603*p[70]*p[81];
-    B[229] = -d2523*p[69]*p[81] + d604*p[70]*p[81];
-    B[230] = -d2524*p[69]*p[81] + d605*p[70]*p[81];
-    B[231] = -d1054*p[52]*p[80] - d1109*p[52]*p[80] - d1164*p[52]*p[80] - d1219*p[52]*p[80] - d1274*p[58]*p[80] - d1331*p[58]*p[80] - d1386*p[58]*p[80] - d1441*p[58]*p[80] - d1496*p[58]*p[80] - d1551*p[58]*p[80] - d1606*p[58]*p[80] - d1661*p[58]*p[80] - d1716*p[58]*p[80] - d1771*p[58]*p[80] - d1826*p[58]*p[80] + d199*w625 - d2525*p[69]*p[81] + d2543*p[51]*p[80] + d2555*p[80]*w196 + d2567*p[80]*w211 + d2579*p[80]*w223 + d2591*p[80]*w232 + d2603*p[80]*w242 + d2615*p[80]*w252 + d2627*p[80]*w261 + d2639*p[80]*w270 + d2651*p[80]*w279 + d2663*p[80]*w288 + d2675*p[57]*p[80] + d2687*p[80]*w313 + d2699*p[80]*w326 + d2711*p[80]*w337 + d2723*p[80]*w346 + d2735*p[80]*w356 + d2747*p[80]*w366 + d2759*p[80]*w375 + d2771*p[80]*w384 + d2783*p[80]*w393 + d2795*p[80]*w402 + d2801*p[83]*(-p[13]*w616 - p[3]*w615) + d2803*p[83]*w613 + d2805*p[83]*w614 + d2807*p[83]*w617 + d2810*p[83]*w618 + d606*p[70]*p[81] - d667*p[52]*p[80] - d724*p[52]*p[80] - d779*p[52]*p[80] - d834*p[52]*p[80] - d889*p[52]*p[80] - d944*p[52]*p[80] - d999*p[52]*p[80];
-    B[232] = -d1000*p[52]*p[80] - d1055*p[52]*p[80] - d1110*p[52]*p[80] - d1165*p[52]*p[80] - d1220*p[52]*p[80] - d1275*p[58]*p[80] - d1332*p[58]*p[80] - d1387*p[58]*p[80] - d1442*p[58]*p[80] - d1497*p[58]*p[80] - d1552*p[58]*p[80] - d1607*p[58]*p[80] - d1662*p[58]*p[80] - d1717*p[58]*p[80] - d1772*p[58]*p[80] - d1827*p[58]*p[80] + d1833*p[83]*w593 - d1834*p[83]*w592 + d1835*p[83]*(-w594 + w600) + d1836*p[83]*w596 + d1838*p[83]*w596 + d200*w625 - d2526*p[69]*p[81] + d2544*p[51]*p[80] + d2556*p[80]*w196 + d2568*p[80]*w211 + d2580*p[80]*w223 + d2592*p[80]*w232 + d2604*p[80]*w242 + d2616*p[80]*w252 + d2628*p[80]*w261 + d2640*p[80]*w270 + d2652*p[80]*w279 + d2664*p[80]*w288 + d2676*p[57]*p[80] + d2688*p[80]*w313 + d2700*p[80]*w326 + d2712*p[80]*w337 + d2724*p[80]*w346 + d2736*p[80]*w356 + d2748*p[80]*w366 + d2760*p[80]*w375 + d2772*p[80]*w384 + d2784*p[80]*w393 + d2796*p[80]*w402 + d2802*p[83]*(-p[13]*w616 - p[3]*w615) + d2804*p[83]*w613 + d2806*p[83]*w614 + d2808*p[83]*w617 + d2811*p[83]*w618 + d2851*w134 + d607*p[70]*p[81] - d668*p[52]*p[80] - d725*p[52]*p[80] - d780*p[52]*p[80] - d835*p[52]*p[80] - d890*p[52]*p[80] - d945*p[52]*p[80];
-    B[233] = -d1001*p[52]*p[80] - d1056*p[52]*p[80] - d1111*p[52]*p[80] - d1166*p[52]*p[80] - d1221*p[52]*p[80] - d1276*p[58]*p[80] - d1333*p[58]*p[80] - d1388*p[58]*p[80] - d1443*p[58]*p[80] - d1498*p[58]*p[80] - d1553*p[58]*p[80] - d1608*p[58]*p[80] - d1663*p[58]*p[80] - d1718*p[58]*p[80] - d1773*p[58]*p[80] - d1828*p[58]*p[80] - d2527*p[69]*p[81] + d2545*p[51]*p[80] + d2557*p[80]*w196 + d2569*p[80]*w211 + d2581*p[80]*w223 + d2593*p[80]*w232 + d2605*p[80]*w242 + d2617*p[80]*w252 + d2629*p[80]*w261 + d2641*p[80]*w270 + d2653*p[80]*w279 + d2665*p[80]*w288 + d2677*p[57]*p[80] + d2689*p[80]*w313 + d2701*p[80]*w326 + d2713*p[80]*w337 + d2725*p[80]*w346 + d2737*p[80]*w356 + d2749*p[80]*w366 + d2761*p[80]*w375 + d2773*p[80]*w384 + d2785*p[80]*w393 + d2797*p[80]*w402 + d2852*w134 + d608*p[70]*p[81] - d669*p[52]*p[80] - d726*p[52]*p[80] - d781*p[52]*p[80] - d836*p[52]*p[80] - d891*p[52]*p[80] - d946*p[52]*p[80];
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
+    B[219] = 2*d1860*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1860*(p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1869*p[29]*p[86]*w432*w437*w608*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1876*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+)
+: (
+   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1897*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+)
+: (
+   0
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1904*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   0
+)
+: ((w475) ? (
+   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+)
+: (
+   0
+)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1911*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   p[35]
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1918*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w614
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1925*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w615
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1932*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w616
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1939*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w617
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1946*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w618
+))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
+    B[221] = -d1048*p[56]*p[84] - d1103*p[56]*p[84] - d1158*p[56]*p[84] - d1213*p[56]*p[84] - d1268*p[62]*p[84] - d1325*p[62]*p[84] - d1380*p[62]*p[84] - d1435*p[62]*p[84] - d1490*p[62]*p[84] - d1545*p[62]*p[84] - d1600*p[62]*p[84] - d1655*p[62]*p[84] - d1710*p[62]*p[84] - d1765*p[62]*p[84] - d1820*p[62]*p[84] - d2545*p[73]*p[85] + d2566*p[55]*p[84] + d2578*p[84]*w196 + d2590*p[84]*w211 + d2602*p[84]*w223 + d2614*p[84]*w232 + d2626*p[84]*w242 + d2638*p[84]*w252 + d2650*p[84]*w261 + d2662*p[84]*w270 + d2674*p[84]*w279 + d2686*p[84]*w288 + d2698*p[61]*p[84] + d2710*p[84]*w313 + d2722*p[84]*w326 + d2734*p[84]*w337 + d2746*p[84]*w346 + d2758*p[84]*w356 + d2770*p[84]*w366 + d2782*p[84]*w375 + d2794*p[84]*w384 + d2806*p[84]*w393 + d2818*p[84]*w402 + d2852*p[86]*w134 + d597*p[74]*p[85] - d661*p[56]*p[84] - d718*p[56]*p[84] - d773*p[56]*p[84] - d828*p[56]*p[84] - d883*p[56]*p[84] - d938*p[56]*p[84] - d993*p[56]*p[84] + p[86]*w432*w626*(p[51]*w560 - p[52]*w559) + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[222] = -d1049*p[56]*p[84] - d1104*p[56]*p[84] - d1159*p[56]*p[84] - d1214*p[56]*p[84] - d1269*p[62]*p[84] - d1326*p[62]*p[84] - d1381*p[62]*p[84] - d1436*p[62]*p[84] - d1491*p[62]*p[84] - d1546*p[62]*p[84] - d1601*p[62]*p[84] - d1656*p[62]*p[84] - d1711*p[62]*p[84] - d1766*p[62]*p[84] - d1821*p[62]*p[84] - d2546*p[73]*p[85] + d2567*p[55]*p[84] + d2579*p[84]*w196 + d2591*p[84]*w211 + d2603*p[84]*w223 + d2615*p[84]*w232 + d2627*p[84]*w242 + d2639*p[84]*w252 + d2651*p[84]*w261 + d2663*p[84]*w270 + d2675*p[84]*w279 + d2687*p[84]*w288 + d2699*p[61]*p[84] + d2711*p[84]*w313 + d2723*p[84]*w326 + d2735*p[84]*w337 + d2747*p[84]*w346 + d2759*p[84]*w356 + d2771*p[84]*w366 + d2783*p[84]*w375 + d2795*p[84]*w384 + d2807*p[84]*w393 + d2819*p[84]*w402 + d2861*(1 - p[80]) + d598*p[74]*p[85] - d662*p[56]*p[84] - d719*p[56]*p[84] - d774*p[56]*p[84] - d829*p[56]*p[84] - d884*p[56]*p[84] - d939*p[56]*p[84] - d994*p[56]*p[84] - p[51]*p[86]*w561*w626 + w633 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
+    B[223] = -d1050*p[56]*p[84] - d1105*p[56]*p[84] - d1160*p[56]*p[84] - d1215*p[56]*p[84] - d1270*p[62]*p[84] - d1327*p[62]*p[84] - d1382*p[62]*p[84] - d1437*p[62]*p[84] - d1492*p[62]*p[84] - d1547*p[62]*p[84] - d1602*p[62]*p[84] - d1657*p[62]*p[84] - d1712*p[62]*p[84] - d1767*p[62]*p[84] - d1822*p[62]*p[84] - d2547*p[73]*p[85] + d2568*p[55]*p[84] + d2580*p[84]*w196 + d2592*p[84]*w211 + d2604*p[84]*w223 + d2616*p[84]*w232 + d2628*p[84]*w242 + d2640*p[84]*w252 + d2652*p[84]*w261 + d2664*p[84]*w270 + d2676*p[84]*w279 + d2688*p[84]*w288 + d2700*p[61]*p[84] + d2712*p[84]*w313 + d2724*p[84]*w326 + d2736*p[84]*w337 + d2748*p[84]*w346 + d2760*p[84]*w356 + d2772*p[84]*w366 + d2784*p[84]*w375 + d2796*p[84]*w384 + d2808*p[84]*w393 + d2820*p[84]*w402 + d599*p[74]*p[85] - d663*p[56]*p[84] - d720*p[56]*p[84] - d775*p[56]*p[84] - d830*p[56]*p[84] - d885*p[56]*p[84] - d940*p[56]*p[84] - d995*p[56]*p[84] + p[52]*p[86]*w561*w626 + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[224] = -d1051*p[56]*p[84] - d1106*p[56]*p[84] - d1161*p[56]*p[84] - d1216*p[56]*p[84] - d1271*p[62]*p[84] - d1328*p[62]*p[84] - d1383*p[62]*p[84] - d1438*p[62]*p[84] - d1493*p[62]*p[84] - d1548*p[62]*p[84] - d1603*p[62]*p[84] - d1658*p[62]*p[84] - d1713*p[62]*p[84] - d1768*p[62]*p[84] - d1823*p[62]*p[84] - d2548*p[73]*p[85] + d2569*p[55]*p[84] + d2581*p[84]*w196 + d2593*p[84]*w211 + d2605*p[84]*w223 + d2617*p[84]*w232 + d2629*p[84]*w242 + d2641*p[84]*w252 + d2653*p[84]*w261 + d2665*p[84]*w270 + d2677*p[84]*w279 + d2689*p[84]*w288 + d2701*p[61]*p[84] + d2713*p[84]*w313 + d2725*p[84]*w326 + d2737*p[84]*w337 + d2749*p[84]*w346 + d2761*p[84]*w356 + d2773*p[84]*w366 + d2785*p[84]*w375 + d2797*p[84]*w384 + d2809*p[84]*w393 + d2821*p[84]*w402 + d2842*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606) + d2859*(1 - p[80]) + d2862*(1 - p[80]) + d600*p[74]*p[85] - d664*p[56]*p[84] - d721*p[56]*p[84] - d776*p[56]*p[84] - d831*p[56]*p[84] - d886*p[56]*p[84] - d941*p[56]*p[84] - d996*p[56]*p[84] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+    B[225] = d2847*w66 + d2853*p[86]*w134 + d2863*x[1] - p[20]*x[6] + w49*x[6] - w51*x[6];
+    B[226] = -d1052*p[56]*p[84] - d1107*p[56]*p[84] - d1162*p[56]*p[84] - d1217*p[56]*p[84] - d1272*p[62]*p[84] - d1329*p[62]*p[84] - d1384*p[62]*p[84] - d1439*p[62]*p[84] - d1494*p[62]*p[84] - d1549*p[62]*p[84] - d1604*p[62]*p[84] - d1659*p[62]*p[84] - d1714*p[62]*p[84] - d1769*p[62]*p[84] - d1824*p[62]*p[84] - d2549*p[73]*p[85] + d2570*p[55]*p[84] + d2582*p[84]*w196 + d2594*p[84]*w211 + d2606*p[84]*w223 + d2618*p[84]*w232 + d2630*p[84]*w242 + d2642*p[84]*w252 + d2654*p[84]*w261 + d2666*p[84]*w270 + d2678*p[84]*w279 + d2690*p[84]*w288 + d2702*p[61]*p[84] + d2714*p[84]*w313 + d2726*p[84]*w326 + d2738*p[84]*w337 + d2750*p[84]*w346 + d2762*p[84]*w356 + d2774*p[84]*w366 + d2786*p[84]*w375 + d2798*p[84]*w384 + d2810*p[84]*w393 + d2822*p[84]*w402 + d601*p[74]*p[85] - d665*p[56]*p[84] - d722*p[56]*p[84] - d777*p[56]*p[84] - d832*p[56]*p[84] - d887*p[56]*p[84] - d942*p[56]*p[84] - d997*p[56]*p[84] - p[27]*p[52]*p[86]*w561*w626 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[227] = -d1053*p[56]*p[84] - d1108*p[56]*p[84] - d1163*p[56]*p[84] - d1218*p[56]*p[84] - d1273*p[62]*p[84] - d1330*p[62]*p[84] - d1385*p[62]*p[84] - d1440*p[62]*p[84] - d1495*p[62]*p[84] - d1550*p[62]*p[84] - d1605*p[62]*p[84] - d1660*p[62]*p[84] - d1715*p[62]*p[84] - d1770*p[62]*p[84] - d1825*p[62]*p[84] + d1841*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606) + d2526*p[51]*p[86]*w561*w626 - d2550*p[73]*p[85] + d2571*p[55]*p[84] + d2583*p[84]*w196 + d2595*p[84]*w211 + d2607*p[84]*w223 + d2619*p[84]*w232 + d2631*p[84]*w242 + d2643*p[84]*w252 + d2655*p[84]*w261 + d2667*p[84]*w270 + d2679*p[84]*w279 + d2691*p[84]*w288 + d2703*p[61]*p[84] + d2715*p[84]*w313 + d2727*p[84]*w326 + d2739*p[84]*w337 + d2751*p[84]*w346 + d2763*p[84]*w356 + d2775*p[84]*w366 + d2787*p[84]*w375 + d2799*p[84]*w384 + d2811*p[84]*w393 + d2823*p[84]*w402 + d2860*(1 - p[80]) + d602*p[74]*p[85] - d666*p[56]*p[84] - d723*p[56]*p[84] - d778*p[56]*p[84] - d833*p[56]*p[84] - d888*p[56]*p[84] - d943*p[56]*p[84] - d998*p[56]*p[84] + w554*w66 - w628 + w630 - w632 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+    B[228] = -d2551*p[73]*p[85] + d603*p[74]*p[85];
+    B[229] = -d2552*p[73]*p[85] + d604*p[74]*p[85];
+    B[230] = -d2553*p[73]*p[85] + d605*p[74]*p[85];
+    B[231] = -d1054*p[56]*p[84] - d1109*p[56]*p[84] - d1164*p[56]*p[84] - d1219*p[56]*p[84] - d1274*p[62]*p[84] - d1331*p[62]*p[84] - d1386*p[62]*p[84] - d1441*p[62]*p[84] - d1496*p[62]*p[84] - d1551*p[62]*p[84] - d1606*p[62]*p[84] - d1661*p[62]*p[84] - d1716*p[62]*p[84] - d1771*p[62]*p[84] - d1826*p[62]*p[84] + d199*p[86]*w627 - d2520*p[52]*p[86]*w561*w626 + d2527*p[51]*p[86]*w561*w626 - d2554*p[73]*p[85] + d2572*p[55]*p[84] + d2584*p[84]*w196 + d2596*p[84]*w211 + d2608*p[84]*w223 + d2620*p[84]*w232 + d2632*p[84]*w242 + d2644*p[84]*w252 + d2656*p[84]*w261 + d2668*p[84]*w270 + d2680*p[84]*w279 + d2692*p[84]*w288 + d2704*p[61]*p[84] + d2716*p[84]*w313 + d2728*p[84]*w326 + d2740*p[84]*w337 + d2752*p[84]*w346 + d2764*p[84]*w356 + d2776*p[84]*w366 + d2788*p[84]*w375 + d2800*p[84]*w384 + d2812*p[84]*w393 + d2824*p[84]*w402 + d2830*p[87]*(-p[13]*w623 - p[3]*w622) + d2832*p[87]*w620 + d2834*p[87]*w621 + d2836*p[87]*w624 + d2839*p[87]*w625 + d606*p[74]*p[85] - d667*p[56]*p[84] - d724*p[56]*p[84] - d779*p[56]*p[84] - d834*p[56]*p[84] - d889*p[56]*p[84] - d944*p[56]*p[84] - d999*p[56]*p[84];
+    B[232] = -d1000*p[56]*p[84] - d1055*p[56]*p[84] - d1110*p[56]*p[84] - d1165*p[56]*p[84] - d1220*p[56]*p[84] - d1275*p[62]*p[84] - d1332*p[62]*p[84] - d1387*p[62]*p[84] - d1442*p[62]*p[84] - d1497*p[62]*p[84] - d1552*p[62]*p[84] - d1607*p[62]*p[84] - d1662*p[62]*p[84] - d1717*p[62]*p[84] - d1772*p[62]*p[84] - d1827*p[62]*p[84] + d1833*p[87]*w601 - d1834*p[87]*w600 + d1835*p[87]*(-w602 + w607) + d1836*p[87]*w604 + d1838*p[87]*w604 + d200*p[86]*w627 - d2521*p[52]*p[86]*w561*w626 + d2528*p[51]*p[86]*w561*w626 + d2533*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2555*p[73]*p[85] + d2573*p[55]*p[84] + d2585*p[84]*w196 + d2597*p[84]*w211 + d2609*p[84]*w223 + d2621*p[84]*w232 + d2633*p[84]*w242 + d2645*p[84]*w252 + d2657*p[84]*w261 + d2669*p[84]*w270 + d2681*p[84]*w279 + d2693*p[84]*w288 + d2705*p[61]*p[84] + d2717*p[84]*w313 + d2729*p[84]*w326 + d2741*p[84]*w337 + d2753*p[84]*w346 + d2765*p[84]*w356 + d2777*p[84]*w366 + d2789*p[84]*w375 + d2801*p[84]*w384 + d2813*p[84]*w393 + d2825*p[84]*w402 + d2831*p[87]*(-p[13]*w623 - p[3]*w622) + d2833*p[87]*w620 + d2835*p[87]*w621 + d2837*p[87]*w624 + d2840*p[87]*w625 + d2854*p[86]*w134 + d607*p[74]*p[85] - d668*p[56]*p[84] - d725*p[56]*p[84] - d780*p[56]*p[84] - d835*p[56]*p[84] - d890*p[56]*p[84] - d945*p[56]*p[84];
+    B[233] = -d1001*p[56]*p[84] - d1056*p[56]*p[84] - d1111*p[56]*p[84] - d1166*p[56]*p[84] - d1221*p[56]*p[84] - d1276*p[62]*p[84] - d1333*p[62]*p[84] - d1388*p[62]*p[84] - d1443*p[62]*p[84] - d1498*p[62]*p[84] - d1553*p[62]*p[84] - d1608*p[62]*p[84] - d1663*p[62]*p[84] - d1718*p[62]*p[84] - d1773*p[62]*p[84] - d1828*p[62]*p[84] - d2522*p[52]*p[86]*w561*w626 + d2529*p[51]*p[86]*w561*w626 + d2534*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2556*p[73]*p[85] + d2574*p[55]*p[84] + d2586*p[84]*w196 + d2598*p[84]*w211 + d2610*p[84]*w223 + d2622*p[84]*w232 + d2634*p[84]*w242 + d2646*p[84]*w252 + d2658*p[84]*w261 + d2670*p[84]*w270 + d2682*p[84]*w279 + d2694*p[84]*w288 + d2706*p[61]*p[84] + d2718*p[84]*w313 + d2730*p[84]*w326 + d2742*p[84]*w337 + d2754*p[84]*w346 + d2766*p[84]*w356 + d2778*p[84]*w366 + d2790*p[84]*w375 + d2802*p[84]*w384 + d2814*p[84]*w393 + d2826*p[84]*w402 + d2855*p[86]*w134 + d608*p[74]*p[85] - d669*p[56]*p[84] - d726*p[56]*p[84] - d781*p[56]*p[84] - d836*p[56]*p[84] - d891*p[56]*p[84] - d946*p[56]*p[84];
     B[234] = 0.0;
     B[235] = 0.0;
     B[236] = 0.0;
@@ -8227,9 +8251,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[240] = 0.0;
     B[241] = 0.0;
     B[242] = 0.0;
-    B[243] = -d2528*p[69]*p[81] + d609*p[70]*p[81];
-    B[244] = -d2529*p[69]*p[81] + d610*p[70]*p[81];
-    B[245] = -d2530*p[69]*p[81] + d611*p[70]*p[81];
+    B[243] = -d2557*p[73]*p[85] + d609*p[74]*p[85];
+    B[244] = -d2558*p[73]*p[85] + d610*p[74]*p[85];
+    B[245] = -d2559*p[73]*p[85] + d611*p[74]*p[85];
     B[246] = 0.0;
     B[247] = 0.0;
     B[248] = 0.0;
@@ -8239,28 +8263,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[252] = 0.0;
     B[253] = 0.0;
     B[254] = 0.0;
-    B[255] = -d2531*p[69]*p[81] + d612*p[70]*p[81];
-    B[256] = -d2532*p[69]*p[81] + d613*p[70]*p[81];
-    B[257] = -d2533*p[69]*p[81] + d614*p[70]*p[81];
-    B[258] = d13*(w584 - w586) + d15*(-w584 + w586) + d1839*p[83]*w596 + d21*w421 - d23*w421 + d27*(w418 - w585) + d2812*p[83]*w618 + d2843*(-w418 + w585) - d31*w421 + d33*w421 + d5*(-w419 + w420) + d7*(w419 - w420);
-    B[259] = d12*(w584 - w586) + d14*(-w584 + w586) + d1837*p[83]*w596 + d20*w421 - d22*w421 + d26*(w418 - w585) + d2809*p[83]*w617 + d2842*(-w418 + w585) - d30*w421 + d32*w421 + d4*(-w419 + w420) + d6*(w419 - w420);
+    B[255] = -d2560*p[73]*p[85] + d612*p[74]*p[85];
+    B[256] = -d2561*p[73]*p[85] + d613*p[74]*p[85];
+    B[257] = -d2562*p[73]*p[85] + d614*p[74]*p[85];
+    B[258] = d13*(w592 - w594) + d15*(-w592 + w594) + d1839*p[87]*w604 + d21*w421 - d23*w421 + d27*(w418 - w593) + d2841*p[87]*w625 + d2851*(-w418 + w593) - d31*w421 + d33*w421 + d5*(-w419 + w420) + d7*(w419 - w420);
+    B[259] = d12*(w592 - w594) + d14*(-w592 + w594) + d1837*p[87]*w604 + d20*w421 - d22*w421 + d26*(w418 - w593) + d2838*p[87]*w624 + d2850*(-w418 + w593) - d30*w421 + d32*w421 + d4*(-w419 + w420) + d6*(w419 - w420);
     B[260] = 0.0;
-    B[261] = -d1002*p[52]*p[80] - d1057*p[52]*p[80] - d1112*p[52]*p[80] - d1167*p[52]*p[80] - d1222*p[52]*p[80] - d1277*p[58]*p[80] - d1334*p[58]*p[80] - d1389*p[58]*p[80] - d1444*p[58]*p[80] - d1499*p[58]*p[80] - d1554*p[58]*p[80] - d1609*p[58]*p[80] - d1664*p[58]*p[80] - d1719*p[58]*p[80] - d1774*p[58]*p[80] - d1829*p[58]*p[80] - d2534*p[69]*p[81] + d2546*p[51]*p[80] + d2558*p[80]*w196 + d2570*p[80]*w211 + d2582*p[80]*w223 + d2594*p[80]*w232 + d2606*p[80]*w242 + d2618*p[80]*w252 + d2630*p[80]*w261 + d2642*p[80]*w270 + d2654*p[80]*w279 + d2666*p[80]*w288 + d2678*p[57]*p[80] + d2690*p[80]*w313 + d2702*p[80]*w326 + d2714*p[80]*w337 + d2726*p[80]*w346 + d2738*p[80]*w356 + d2750*p[80]*w366 + d2762*p[80]*w375 + d2774*p[80]*w384 + d2786*p[80]*w393 + d2798*p[80]*w402 + d2853*w134 + d615*p[70]*p[81] - d670*p[52]*p[80] - d727*p[52]*p[80] - d782*p[52]*p[80] - d837*p[52]*p[80] - d892*p[52]*p[80] - d947*p[52]*p[80];
-    B[262] = -d1003*p[52]*p[80] - d1058*p[52]*p[80] - d1113*p[52]*p[80] - d1168*p[52]*p[80] - d1223*p[52]*p[80] - d1278*p[58]*p[80] - d1335*p[58]*p[80] - d1390*p[58]*p[80] - d1445*p[58]*p[80] - d1500*p[58]*p[80] - d1555*p[58]*p[80] - d1610*p[58]*p[80] - d1665*p[58]*p[80] - d1720*p[58]*p[80] - d1775*p[58]*p[80] - d1830*p[58]*p[80] - d2535*p[69]*p[81] + d2547*p[51]*p[80] + d2559*p[80]*w196 + d2571*p[80]*w211 + d2583*p[80]*w223 + d2595*p[80]*w232 + d2607*p[80]*w242 + d2619*p[80]*w252 + d2631*p[80]*w261 + d2643*p[80]*w270 + d2655*p[80]*w279 + d2667*p[80]*w288 + d2679*p[57]*p[80] + d2691*p[80]*w313 + d2703*p[80]*w326 + d2715*p[80]*w337 + d2727*p[80]*w346 + d2739*p[80]*w356 + d2751*p[80]*w366 + d2763*p[80]*w375 + d2775*p[80]*w384 + d2787*p[80]*w393 + d2799*p[80]*w402 + d2854*w134 + d616*p[70]*p[81] - d671*p[52]*p[80] - d728*p[52]*p[80] - d783*p[52]*p[80] - d838*p[52]*p[80] - d893*p[52]*p[80] - d948*p[52]*p[80];
-    B[263] = -d1004*p[52]*p[80] - d1059*p[52]*p[80] - d1114*p[52]*p[80] - d1169*p[52]*p[80] - d1224*p[52]*p[80] - d1279*p[58]*p[80] - d1336*p[58]*p[80] - d1391*p[58]*p[80] - d1446*p[58]*p[80] - d1501*p[58]*p[80] - d1556*p[58]*p[80] - d1611*p[58]*p[80] - d1666*p[58]*p[80] - d1721*p[58]*p[80] - d1776*p[58]*p[80] - d1831*p[58]*p[80] - d2536*p[69]*p[81] + d2548*p[51]*p[80] + d2560*p[80]*w196 + d2572*p[80]*w211 + d2584*p[80]*w223 + d2596*p[80]*w232 + d2608*p[80]*w242 + d2620*p[80]*w252 + d2632*p[80]*w261 + d2644*p[80]*w270 + d2656*p[80]*w279 + d2668*p[80]*w288 + d2680*p[57]*p[80] + d2692*p[80]*w313 + d2704*p[80]*w326 + d2716*p[80]*w337 + d2728*p[80]*w346 + d2740*p[80]*w356 + d2752*p[80]*w366 + d2764*p[80]*w375 + d2776*p[80]*w384 + d2788*p[80]*w393 + d2800*p[80]*w402 + d2855*w134 + d617*p[70]*p[81] - d672*p[52]*p[80] - d729*p[52]*p[80] - d784*p[52]*p[80] - d839*p[52]*p[80] - d894*p[52]*p[80] - d949*p[52]*p[80];
-    B[265] = -d1987*p[51]*p[80] - d2011*p[80]*w196 - d2035*p[80]*w211 - d2059*p[80]*w223 - d2083*p[80]*w232 - d2107*p[80]*w242 - d2131*p[80]*w252 - d2155*p[80]*w261 - d2179*p[80]*w270 - d2203*p[80]*w279 - d2227*p[80]*w288 - d2251*p[57]*p[80] - d2275*p[80]*w313 - d2299*p[80]*w326 - d2323*p[80]*w337 - d2347*p[80]*w346 - d2371*p[80]*w356 - d2395*p[80]*w366 - d2419*p[80]*w375 - d2443*p[80]*w384 - d2467*p[80]*w393 - d2491*p[80]*w402 + d2821*p[69] - d2849*w135 + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[266] = -d1988*p[51]*p[80] - d2012*p[80]*w196 - d2036*p[80]*w211 - d2060*p[80]*w223 - d2084*p[80]*w232 - d2108*p[80]*w242 - d2132*p[80]*w252 - d2156*p[80]*w261 - d2180*p[80]*w270 - d2204*p[80]*w279 - d2228*p[80]*w288 - d2252*p[57]*p[80] - d2276*p[80]*w313 - d2300*p[80]*w326 - d2324*p[80]*w337 - d2348*p[80]*w346 - d2372*p[80]*w356 - d2396*p[80]*w366 - d2420*p[80]*w375 - d2444*p[80]*w384 - d2468*p[80]*w393 - d2492*p[80]*w402 + d2822*p[69];
-    B[267] = -d1989*p[51]*p[80] - d2013*p[80]*w196 - d2037*p[80]*w211 - d2061*p[80]*w223 - d2085*p[80]*w232 - d2109*p[80]*w242 - d2133*p[80]*w252 - d2157*p[80]*w261 - d2181*p[80]*w270 - d2205*p[80]*w279 - d2229*p[80]*w288 - d2253*p[57]*p[80] - d2277*p[80]*w313 - d2301*p[80]*w326 - d2325*p[80]*w337 - d2349*p[80]*w346 - d2373*p[80]*w356 - d2397*p[80]*w366 - d2421*p[80]*w375 - d2445*p[80]*w384 - d2469*p[80]*w393 - d2493*p[80]*w402 + d2823*p[69] + d2858*(1 - p[76]) + w624 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
-    B[268] = -d1990*p[51]*p[80] - d2014*p[80]*w196 - d2038*p[80]*w211 - d2062*p[80]*w223 - d2086*p[80]*w232 - d2110*p[80]*w242 - d2134*p[80]*w252 - d2158*p[80]*w261 - d2182*p[80]*w270 - d2206*p[80]*w279 - d2230*p[80]*w288 - d2254*p[57]*p[80] - d2278*p[80]*w313 - d2302*p[80]*w326 - d2326*p[80]*w337 - d2350*p[80]*w346 - d2374*p[80]*w356 - d2398*p[80]*w366 - d2422*p[80]*w375 - d2446*p[80]*w384 - d2470*p[80]*w393 - d2494*p[80]*w402 + d2824*p[69] + d2856*(p[76] - 1) + d2859*(1 - p[76]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
-    B[269] = -d2515*w53 + d2848*x[2] - d2850*w135 + p[20]*x[5] - w49*x[5] + w51*x[5];
-    B[270] = -d1991*p[51]*p[80] - d2015*p[80]*w196 - d2039*p[80]*w211 - d2063*p[80]*w223 - d2087*p[80]*w232 - d2111*p[80]*w242 - d2135*p[80]*w252 - d2159*p[80]*w261 - d2183*p[80]*w270 - d2207*p[80]*w279 - d2231*p[80]*w288 - d2255*p[57]*p[80] - d2279*p[80]*w313 - d2303*p[80]*w326 - d2327*p[80]*w337 - d2351*p[80]*w346 - d2375*p[80]*w356 - d2399*p[80]*w366 - d2423*p[80]*w375 - d2447*p[80]*w384 - d2471*p[80]*w393 - d2495*p[80]*w402 + d2825*p[69] + d2857*(p[76] - 1) - w53*w554 + w619 - w621 + w623 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w598 + w599);
-    B[271] = -d1992*p[51]*p[80] - d2016*p[80]*w196 - d2040*p[80]*w211 - d2064*p[80]*w223 - d2088*p[80]*w232 - d2112*p[80]*w242 - d2136*p[80]*w252 - d2160*p[80]*w261 - d2184*p[80]*w270 - d2208*p[80]*w279 - d2232*p[80]*w288 - d2256*p[57]*p[80] - d2280*p[80]*w313 - d2304*p[80]*w326 - d2328*p[80]*w337 - d2352*p[80]*w346 - d2376*p[80]*w356 - d2400*p[80]*w366 - d2424*p[80]*w375 - d2448*p[80]*w384 - d2472*p[80]*w393 - d2496*p[80]*w402 + d2826*p[69] + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w598 + w599);
-    B[272] = d2827*p[69];
-    B[273] = d2828*p[69];
-    B[274] = d2829*p[69];
-    B[275] = -d1993*p[51]*p[80] - d201*w625 - d2017*p[80]*w196 - d2041*p[80]*w211 - d2065*p[80]*w223 - d2089*p[80]*w232 - d2113*p[80]*w242 - d2137*p[80]*w252 - d2161*p[80]*w261 - d2185*p[80]*w270 - d2209*p[80]*w279 - d2233*p[80]*w288 - d2257*p[57]*p[80] - d2281*p[80]*w313 - d2305*p[80]*w326 - d2329*p[80]*w337 - d2353*p[80]*w346 - d2377*p[80]*w356 - d2401*p[80]*w366 - d2425*p[80]*w375 - d2449*p[80]*w384 - d2473*p[80]*w393 - d2497*p[80]*w402 - d2505*p[83]*w613 - d2507*p[83]*w614 - d2509*p[83]*w617 - d2512*p[83]*w618 + d2830*p[69] + d37*p[83]*(p[0]*p[13]*w616*w95 + p[0]*p[3]*w615*w95);
-    B[276] = -d1994*p[51]*p[80] - d2018*p[80]*w196 - d202*w625 - d2042*p[80]*w211 - d2066*p[80]*w223 - d2090*p[80]*w232 - d2114*p[80]*w242 - d2138*p[80]*w252 - d2162*p[80]*w261 - d2186*p[80]*w270 - d2210*p[80]*w279 - d2234*p[80]*w288 - d2258*p[57]*p[80] - d2282*p[80]*w313 - d2306*p[80]*w326 - d2330*p[80]*w337 - d2354*p[80]*w346 - d2378*p[80]*w356 - d2402*p[80]*w366 - d2426*p[80]*w375 - d2450*p[80]*w384 - d2474*p[80]*w393 - d2498*p[80]*w402 - d2506*p[83]*w613 - d2508*p[83]*w614 - d2510*p[83]*w617 - d2513*p[83]*w618 + d2831*p[69] - d2851*w135 + d55*p[83]*(p[0]*p[13]*w616*w83 + p[0]*p[3]*w615*w83);
-    B[277] = -d1995*p[51]*p[80] - d2019*p[80]*w196 - d2043*p[80]*w211 - d2067*p[80]*w223 - d2091*p[80]*w232 - d2115*p[80]*w242 - d2139*p[80]*w252 - d2163*p[80]*w261 - d2187*p[80]*w270 - d2211*p[80]*w279 - d2235*p[80]*w288 - d2259*p[57]*p[80] - d2283*p[80]*w313 - d2307*p[80]*w326 - d2331*p[80]*w337 - d2355*p[80]*w346 - d2379*p[80]*w356 - d2403*p[80]*w366 - d2427*p[80]*w375 - d2451*p[80]*w384 - d2475*p[80]*w393 - d2499*p[80]*w402 + d2832*p[69] - d2852*w135;
+    B[261] = -d1002*p[56]*p[84] - d1057*p[56]*p[84] - d1112*p[56]*p[84] - d1167*p[56]*p[84] - d1222*p[56]*p[84] - d1277*p[62]*p[84] - d1334*p[62]*p[84] - d1389*p[62]*p[84] - d1444*p[62]*p[84] - d1499*p[62]*p[84] - d1554*p[62]*p[84] - d1609*p[62]*p[84] - d1664*p[62]*p[84] - d1719*p[62]*p[84] - d1774*p[62]*p[84] - d1829*p[62]*p[84] - d2523*p[52]*p[86]*w561*w626 + d2530*p[51]*p[86]*w561*w626 + d2535*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2563*p[73]*p[85] + d2575*p[55]*p[84] + d2587*p[84]*w196 + d2599*p[84]*w211 + d2611*p[84]*w223 + d2623*p[84]*w232 + d2635*p[84]*w242 + d2647*p[84]*w252 + d2659*p[84]*w261 + d2671*p[84]*w270 + d2683*p[84]*w279 + d2695*p[84]*w288 + d2707*p[61]*p[84] + d2719*p[84]*w313 + d2731*p[84]*w326 + d2743*p[84]*w337 + d2755*p[84]*w346 + d2767*p[84]*w356 + d2779*p[84]*w366 + d2791*p[84]*w375 + d2803*p[84]*w384 + d2815*p[84]*w393 + d2827*p[84]*w402 + d2856*p[86]*w134 + d615*p[74]*p[85] - d670*p[56]*p[84] - d727*p[56]*p[84] - d782*p[56]*p[84] - d837*p[56]*p[84] - d892*p[56]*p[84] - d947*p[56]*p[84];
+    B[262] = -d1003*p[56]*p[84] - d1058*p[56]*p[84] - d1113*p[56]*p[84] - d1168*p[56]*p[84] - d1223*p[56]*p[84] - d1278*p[62]*p[84] - d1335*p[62]*p[84] - d1390*p[62]*p[84] - d1445*p[62]*p[84] - d1500*p[62]*p[84] - d1555*p[62]*p[84] - d1610*p[62]*p[84] - d1665*p[62]*p[84] - d1720*p[62]*p[84] - d1775*p[62]*p[84] - d1830*p[62]*p[84] - d2524*p[52]*p[86]*w561*w626 + d2531*p[51]*p[86]*w561*w626 + d2536*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2564*p[73]*p[85] + d2576*p[55]*p[84] + d2588*p[84]*w196 + d2600*p[84]*w211 + d2612*p[84]*w223 + d2624*p[84]*w232 + d2636*p[84]*w242 + d2648*p[84]*w252 + d2660*p[84]*w261 + d2672*p[84]*w270 + d2684*p[84]*w279 + d2696*p[84]*w288 + d2708*p[61]*p[84] + d2720*p[84]*w313 + d2732*p[84]*w326 + d2744*p[84]*w337 + d2756*p[84]*w346 + d2768*p[84]*w356 + d2780*p[84]*w366 + d2792*p[84]*w375 + d2804*p[84]*w384 + d2816*p[84]*w393 + d2828*p[84]*w402 + d2857*p[86]*w134 + d616*p[74]*p[85] - d671*p[56]*p[84] - d728*p[56]*p[84] - d783*p[56]*p[84] - d838*p[56]*p[84] - d893*p[56]*p[84] - d948*p[56]*p[84];
+    B[263] = -d1004*p[56]*p[84] - d1059*p[56]*p[84] - d1114*p[56]*p[84] - d1169*p[56]*p[84] - d1224*p[56]*p[84] - d1279*p[62]*p[84] - d1336*p[62]*p[84] - d1391*p[62]*p[84] - d1446*p[62]*p[84] - d1501*p[62]*p[84] - d1556*p[62]*p[84] - d1611*p[62]*p[84] - d1666*p[62]*p[84] - d1721*p[62]*p[84] - d1776*p[62]*p[84] - d1831*p[62]*p[84] - d2525*p[52]*p[86]*w561*w626 + d2532*p[51]*p[86]*w561*w626 + d2537*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2565*p[73]*p[85] + d2577*p[55]*p[84] + d2589*p[84]*w196 + d2601*p[84]*w211 + d2613*p[84]*w223 + d2625*p[84]*w232 + d2637*p[84]*w242 + d2649*p[84]*w252 + d2661*p[84]*w261 + d2673*p[84]*w270 + d2685*p[84]*w279 + d2697*p[84]*w288 + d2709*p[61]*p[84] + d2721*p[84]*w313 + d2733*p[84]*w326 + d2745*p[84]*w337 + d2757*p[84]*w346 + d2769*p[84]*w356 + d2781*p[84]*w366 + d2793*p[84]*w375 + d2805*p[84]*w384 + d2817*p[84]*w393 + d2829*p[84]*w402 + d2858*p[86]*w134 + d617*p[74]*p[85] - d672*p[56]*p[84] - d729*p[56]*p[84] - d784*p[56]*p[84] - d839*p[56]*p[84] - d894*p[56]*p[84] - d949*p[56]*p[84];
+    B[265] = d1954*p[73] - d1987*p[55]*p[84] - d2011*p[84]*w196 - d2035*p[84]*w211 - d2059*p[84]*w223 - d2083*p[84]*w232 - d2107*p[84]*w242 - d2131*p[84]*w252 - d2155*p[84]*w261 - d2179*p[84]*w270 - d2203*p[84]*w279 - d2227*p[84]*w288 - d2251*p[61]*p[84] - d2275*p[84]*w313 - d2299*p[84]*w326 - d2323*p[84]*w337 - d2347*p[84]*w346 - d2371*p[84]*w356 - d2395*p[84]*w366 - d2419*p[84]*w375 - d2443*p[84]*w384 - d2467*p[84]*w393 - d2491*p[84]*w402 - d2852*p[86]*w135 + (1.0/2.0)*M_PI*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[266] = d1955*p[73] - d1988*p[55]*p[84] - d2012*p[84]*w196 - d2036*p[84]*w211 - d2060*p[84]*w223 - d2084*p[84]*w232 - d2108*p[84]*w242 - d2132*p[84]*w252 - d2156*p[84]*w261 - d2180*p[84]*w270 - d2204*p[84]*w279 - d2228*p[84]*w288 - d2252*p[61]*p[84] - d2276*p[84]*w313 - d2300*p[84]*w326 - d2324*p[84]*w337 - d2348*p[84]*w346 - d2372*p[84]*w356 - d2396*p[84]*w366 - d2420*p[84]*w375 - d2444*p[84]*w384 - d2468*p[84]*w393 - d2492*p[84]*w402 - 1.0/2.0*M_PI*p[1]*p[52]*p[86]*w425*w626;
+    B[267] = d1956*p[73] - d1989*p[55]*p[84] - d2013*p[84]*w196 - d2037*p[84]*w211 - d2061*p[84]*w223 - d2085*p[84]*w232 - d2109*p[84]*w242 - d2133*p[84]*w252 - d2157*p[84]*w261 - d2181*p[84]*w270 - d2205*p[84]*w279 - d2229*p[84]*w288 - d2253*p[61]*p[84] - d2277*p[84]*w313 - d2301*p[84]*w326 - d2325*p[84]*w337 - d2349*p[84]*w346 - d2373*p[84]*w356 - d2397*p[84]*w366 - d2421*p[84]*w375 - d2445*p[84]*w384 - d2469*p[84]*w393 - d2493*p[84]*w402 + d2866*(1 - p[80]) - 1.0/2.0*M_PI*p[1]*p[51]*p[86]*w425*w626 + w633 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
+    B[268] = d1957*p[73] - d1990*p[55]*p[84] - d2014*p[84]*w196 - d2038*p[84]*w211 - d2062*p[84]*w223 - d2086*p[84]*w232 - d2110*p[84]*w242 - d2134*p[84]*w252 - d2158*p[84]*w261 - d2182*p[84]*w270 - d2206*p[84]*w279 - d2230*p[84]*w288 - d2254*p[61]*p[84] - d2278*p[84]*w313 - d2302*p[84]*w326 - d2326*p[84]*w337 - d2350*p[84]*w346 - d2374*p[84]*w356 - d2398*p[84]*w366 - d2422*p[84]*w375 - d2446*p[84]*w384 - d2470*p[84]*w393 - d2494*p[84]*w402 + d2864*(p[80] - 1) + d2867*(1 - p[80]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
+    B[269] = -d2544*w53 - d2853*p[86]*w135 + d2863*x[2] + p[20]*x[5] - w49*x[5] + w51*x[5];
+    B[270] = d1958*p[73] - d1991*p[55]*p[84] - d2015*p[84]*w196 - d2039*p[84]*w211 - d2063*p[84]*w223 - d2087*p[84]*w232 - d2111*p[84]*w242 - d2135*p[84]*w252 - d2159*p[84]*w261 - d2183*p[84]*w270 - d2207*p[84]*w279 - d2231*p[84]*w288 - d2255*p[61]*p[84] - d2279*p[84]*w313 - d2303*p[84]*w326 - d2327*p[84]*w337 - d2351*p[84]*w346 - d2375*p[84]*w356 - d2399*p[84]*w366 - d2423*p[84]*w375 - d2447*p[84]*w384 - d2471*p[84]*w393 - d2495*p[84]*w402 + d2865*(p[80] - 1) + (1.0/2.0)*M_PI*p[1]*p[27]*p[51]*p[86]*w425*w626 - w53*w554 + w628 - w630 + w632 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606);
+    B[271] = d1959*p[73] - d1992*p[55]*p[84] - d2016*p[84]*w196 - d2040*p[84]*w211 - d2064*p[84]*w223 - d2088*p[84]*w232 - d2112*p[84]*w242 - d2136*p[84]*w252 - d2160*p[84]*w261 - d2184*p[84]*w270 - d2208*p[84]*w279 - d2232*p[84]*w288 - d2256*p[61]*p[84] - d2280*p[84]*w313 - d2304*p[84]*w326 - d2328*p[84]*w337 - d2352*p[84]*w346 - d2376*p[84]*w356 - d2400*p[84]*w366 - d2424*p[84]*w375 - d2448*p[84]*w384 - d2472*p[84]*w393 - d2496*p[84]*w402 + (1.0/2.0)*M_PI*d2526*p[1]*p[52]*p[86]*w425*w626 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606);
+    B[272] = d1960*p[73];
+    B[273] = d1961*p[73];
+    B[274] = d1962*p[73];
+    B[275] = d1963*p[73] - d1993*p[55]*p[84] - d201*p[86]*w627 - d2017*p[84]*w196 - d2041*p[84]*w211 - d2065*p[84]*w223 - d2089*p[84]*w232 - d2113*p[84]*w242 - d2137*p[84]*w252 - d2161*p[84]*w261 - d2185*p[84]*w270 - d2209*p[84]*w279 - d2233*p[84]*w288 - d2257*p[61]*p[84] - d2281*p[84]*w313 - d2305*p[84]*w326 - d2329*p[84]*w337 - d2353*p[84]*w346 - d2377*p[84]*w356 - d2401*p[84]*w366 - d2425*p[84]*w375 - d2449*p[84]*w384 - d2473*p[84]*w393 - d2497*p[84]*w402 - d2505*p[87]*w620 - d2507*p[87]*w621 - d2509*p[87]*w624 - d2512*p[87]*w625 + (1.0/2.0)*M_PI*d2520*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2527*p[1]*p[52]*p[86]*w425*w626 + d37*p[87]*(p[0]*p[13]*w623*w95 + p[0]*p[3]*w622*w95);
+    B[276] = (1.0/2.0)*M_PI*d1850*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1964*p[73] - d1994*p[55]*p[84] - d2018*p[84]*w196 - d202*p[86]*w627 - d2042*p[84]*w211 - d2066*p[84]*w223 - d2090*p[84]*w232 - d2114*p[84]*w242 - d2138*p[84]*w252 - d2162*p[84]*w261 - d2186*p[84]*w270 - d2210*p[84]*w279 - d2234*p[84]*w288 - d2258*p[61]*p[84] - d2282*p[84]*w313 - d2306*p[84]*w326 - d2330*p[84]*w337 - d2354*p[84]*w346 - d2378*p[84]*w356 - d2402*p[84]*w366 - d2426*p[84]*w375 - d2450*p[84]*w384 - d2474*p[84]*w393 - d2498*p[84]*w402 - d2506*p[87]*w620 - d2508*p[87]*w621 - d2510*p[87]*w624 - d2513*p[87]*w625 + (1.0/2.0)*M_PI*d2521*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2528*p[1]*p[52]*p[86]*w425*w626 - d2854*p[86]*w135 + d55*p[87]*(p[0]*p[13]*w623*w83 + p[0]*p[3]*w622*w83);
+    B[277] = (1.0/2.0)*M_PI*d1851*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1965*p[73] - d1995*p[55]*p[84] - d2019*p[84]*w196 - d2043*p[84]*w211 - d2067*p[84]*w223 - d2091*p[84]*w232 - d2115*p[84]*w242 - d2139*p[84]*w252 - d2163*p[84]*w261 - d2187*p[84]*w270 - d2211*p[84]*w279 - d2235*p[84]*w288 - d2259*p[61]*p[84] - d2283*p[84]*w313 - d2307*p[84]*w326 - d2331*p[84]*w337 - d2355*p[84]*w346 - d2379*p[84]*w356 - d2403*p[84]*w366 - d2427*p[84]*w375 - d2451*p[84]*w384 - d2475*p[84]*w393 - d2499*p[84]*w402 + (1.0/2.0)*M_PI*d2522*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2529*p[1]*p[52]*p[86]*w425*w626 - d2855*p[86]*w135;
     B[278] = 0.0;
     B[279] = 0.0;
     B[280] = 0.0;
@@ -8270,9 +8294,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[284] = 0.0;
     B[285] = 0.0;
     B[286] = 0.0;
-    B[287] = d2833*p[69];
-    B[288] = d2834*p[69];
-    B[289] = d2835*p[69];
+    B[287] = d1966*p[73];
+    B[288] = d1967*p[73];
+    B[289] = d1968*p[73];
     B[290] = 0.0;
     B[291] = 0.0;
     B[292] = 0.0;
@@ -8282,15 +8306,15 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[296] = 0.0;
     B[297] = 0.0;
     B[298] = 0.0;
-    B[299] = d2836*p[69];
-    B[300] = d2837*p[69];
-    B[301] = d2838*p[69];
-    B[302] = d13*(w550 - w551) + d15*(-w550 + w551) - d2514*p[83]*w618 - d27*w553 + d2843*w553 + d31*w552 - d33*w552;
-    B[303] = d12*(w550 - w551) + d14*(-w550 + w551) - d2511*p[83]*w617 - d26*w553 + d2842*w553 + d30*w552 - d32*w552;
+    B[299] = d1969*p[73];
+    B[300] = d1970*p[73];
+    B[301] = d1971*p[73];
+    B[302] = d13*(-w551 + w553) + d15*(w551 - w553) - d2514*p[87]*w625 - d27*w557 + d2851*w557 + d31*w556 - d33*w556;
+    B[303] = d12*(-w551 + w553) + d14*(w551 - w553) - d2511*p[87]*w624 - d26*w557 + d2850*w557 + d30*w556 - d32*w556;
     B[304] = 0.0;
-    B[305] = -d1996*p[51]*p[80] - d2020*p[80]*w196 - d2044*p[80]*w211 - d2068*p[80]*w223 - d2092*p[80]*w232 - d2116*p[80]*w242 - d2140*p[80]*w252 - d2164*p[80]*w261 - d2188*p[80]*w270 - d2212*p[80]*w279 - d2236*p[80]*w288 - d2260*p[57]*p[80] - d2284*p[80]*w313 - d2308*p[80]*w326 - d2332*p[80]*w337 - d2356*p[80]*w346 - d2380*p[80]*w356 - d2404*p[80]*w366 - d2428*p[80]*w375 - d2452*p[80]*w384 - d2476*p[80]*w393 - d2500*p[80]*w402 + d2839*p[69] - d2853*w135;
-    B[306] = -d1997*p[51]*p[80] - d2021*p[80]*w196 - d2045*p[80]*w211 - d2069*p[80]*w223 - d2093*p[80]*w232 - d2117*p[80]*w242 - d2141*p[80]*w252 - d2165*p[80]*w261 - d2189*p[80]*w270 - d2213*p[80]*w279 - d2237*p[80]*w288 - d2261*p[57]*p[80] - d2285*p[80]*w313 - d2309*p[80]*w326 - d2333*p[80]*w337 - d2357*p[80]*w346 - d2381*p[80]*w356 - d2405*p[80]*w366 - d2429*p[80]*w375 - d2453*p[80]*w384 - d2477*p[80]*w393 - d2501*p[80]*w402 + d2840*p[69] - d2854*w135;
-    B[307] = -d1998*p[51]*p[80] - d2022*p[80]*w196 - d2046*p[80]*w211 - d2070*p[80]*w223 - d2094*p[80]*w232 - d2118*p[80]*w242 - d2142*p[80]*w252 - d2166*p[80]*w261 - d2190*p[80]*w270 - d2214*p[80]*w279 - d2238*p[80]*w288 - d2262*p[57]*p[80] - d2286*p[80]*w313 - d2310*p[80]*w326 - d2334*p[80]*w337 - d2358*p[80]*w346 - d2382*p[80]*w356 - d2406*p[80]*w366 - d2430*p[80]*w375 - d2454*p[80]*w384 - d2478*p[80]*w393 - d2502*p[80]*w402 + d2841*p[69] - d2855*w135;
+    B[305] = (1.0/2.0)*M_PI*d1852*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1972*p[73] - d1996*p[55]*p[84] - d2020*p[84]*w196 - d2044*p[84]*w211 - d2068*p[84]*w223 - d2092*p[84]*w232 - d2116*p[84]*w242 - d2140*p[84]*w252 - d2164*p[84]*w261 - d2188*p[84]*w270 - d2212*p[84]*w279 - d2236*p[84]*w288 - d2260*p[61]*p[84] - d2284*p[84]*w313 - d2308*p[84]*w326 - d2332*p[84]*w337 - d2356*p[84]*w346 - d2380*p[84]*w356 - d2404*p[84]*w366 - d2428*p[84]*w375 - d2452*p[84]*w384 - d2476*p[84]*w393 - d2500*p[84]*w402 + (1.0/2.0)*M_PI*d2523*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2530*p[1]*p[52]*p[86]*w425*w626 - d2856*p[86]*w135;
+    B[306] = (1.0/2.0)*M_PI*d1853*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1973*p[73] - d1997*p[55]*p[84] - d2021*p[84]*w196 - d2045*p[84]*w211 - d2069*p[84]*w223 - d2093*p[84]*w232 - d2117*p[84]*w242 - d2141*p[84]*w252 - d2165*p[84]*w261 - d2189*p[84]*w270 - d2213*p[84]*w279 - d2237*p[84]*w288 - d2261*p[61]*p[84] - d2285*p[84]*w313 - d2309*p[84]*w326 - d2333*p[84]*w337 - d2357*p[84]*w346 - d2381*p[84]*w356 - d2405*p[84]*w366 - d2429*p[84]*w375 - d2453*p[84]*w384 - d2477*p[84]*w393 - d2501*p[84]*w402 + (1.0/2.0)*M_PI*d2524*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2531*p[1]*p[52]*p[86]*w425*w626 - d2857*p[86]*w135;
+    B[307] = (1.0/2.0)*M_PI*d1854*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1974*p[73] - d1998*p[55]*p[84] - d2022*p[84]*w196 - d2046*p[84]*w211 - d2070*p[84]*w223 - d2094*p[84]*w232 - d2118*p[84]*w242 - d2142*p[84]*w252 - d2166*p[84]*w261 - d2190*p[84]*w270 - d2214*p[84]*w279 - d2238*p[84]*w288 - d2262*p[61]*p[84] - d2286*p[84]*w313 - d2310*p[84]*w326 - d2334*p[84]*w337 - d2358*p[84]*w346 - d2382*p[84]*w356 - d2406*p[84]*w366 - d2430*p[84]*w375 - d2454*p[84]*w384 - d2478*p[84]*w393 - d2502*p[84]*w402 + (1.0/2.0)*M_PI*d2525*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2532*p[1]*p[52]*p[86]*w425*w626 - d2858*p[86]*w135;
     double Mc[49]; for (int k = 0; k < 49; ++k) Mc[k] = M[k];
     double nd[7]; for (int i = 0; i < 7; ++i) nd[i] = B[i * 44];
     double Mn[49]; for (int k = 0; k < 49; ++k) Mn[k] = M[k];
@@ -8405,9 +8429,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     xdot[7] = w171*x[0] + w90*x[2] + w92*x[1];
     xdot[8] = w109*x[2] + w119*x[1] + w174*x[0];
     xdot[9] = w134*x[2] + w135*x[1] - w86*x[0];
-    xdot[10] = w628*w629 + w628*w630 + x[3];
+    xdot[10] = w636*w637 + w636*w638 + x[3];
     xdot[11] = -w83*x[6] + w87*x[5];
-    xdot[12] = w629*w631 + w630*w631;
+    xdot[12] = w637*w639 + w638*w639;
     xdot[13] = x[25];
     xdot[14] = x[26];
     xdot[15] = x[27];
@@ -8420,62 +8444,62 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     xdot[22] = x[34];
     xdot[23] = x[35];
     xdot[24] = x[36];
-    xdot[25] = w632*(w101*(-w647*w669 - w649*w667) + w642*w684 + w674*w678 - w674*w689 + w687 - w691*w703 + w692*w702);
-    xdot[26] = w632*(w101*(-w652*w669 - w654*w667) + w645*w684 + w675*w678 - w675*w689 - w695*w703 + w696*w702 + w704);
-    xdot[27] = w632*(p[75]*w705 + w101*(w705 + ((p[2] < x[15]) ? (
-   -p[71]*w671
+    xdot[25] = w640*(w101*(-w655*w677 - w657*w675) + w650*w692 + w682*w686 - w682*w697 + w695 - w699*w711 + w700*w710);
+    xdot[26] = w640*(w101*(-w660*w677 - w662*w675) + w653*w692 + w683*w686 - w683*w697 - w703*w711 + w704*w710 + w712);
+    xdot[27] = w640*(p[79]*w713 + w101*(w713 + ((p[2] < x[15]) ? (
+   -p[75]*w679
 )
 : (
    0
-))) + w101*(-w650*w669 - w651*w667) + w638*w684 + w676*w678 - w676*w689 - w693*w703 + w694*w702 + w706);
-    xdot[28] = w632*(w101*(-w721*w743 - w723*w741) + w642*w744 - w687 + w716*w750 + w753 - w755*w767 + w756*w766);
-    xdot[29] = w632*(w101*(-w726*w743 - w728*w741) + w645*w744 - w704 + w719*w750 - w759*w767 + w760*w766 + w768);
-    xdot[30] = w632*(p[75]*((p[2] >= x[15]) ? (
-   w705
+))) + w101*(-w658*w677 - w659*w675) + w646*w692 + w684*w686 - w684*w697 - w701*w711 + w702*w710 + w714);
+    xdot[28] = w640*(w101*(-w729*w751 - w731*w749) + w650*w752 - w695 + w724*w758 + w761 - w763*w775 + w764*w774);
+    xdot[29] = w640*(w101*(-w734*w751 - w736*w749) + w653*w752 - w712 + w727*w758 - w767*w775 + w768*w774 + w776);
+    xdot[30] = w640*(p[79]*((p[2] >= x[15]) ? (
+   w713
 )
-: ((w770 >= x[15]) ? (
-   w705*(w769 - 1.0/2.0*x[15])
-)
-: (
-   w771
-))) + w101*(w705 + ((p[2] < x[18]) ? (
-   -p[71]*(w670 + x[18])
+: ((w778 >= x[15]) ? (
+   w713*(w777 - 1.0/2.0*x[15])
 )
 : (
-   0
-))) + w101*(-w724*w743 - w725*w741) + w638*w744 - w706 + w712*w750 - w757*w767 + w758*w766 + w772);
-    xdot[31] = w632*(w101*(-w787*w809 - w789*w807) + w716*w810 - w753 + w782*w814 + w817 - w819*w831 + w820*w830);
-    xdot[32] = w632*(w101*(-w792*w809 - w794*w807) + w719*w810 - w768 + w785*w814 - w823*w831 + w824*w830 + w832);
-    xdot[33] = w632*(p[75]*((p[2] >= x[18]) ? (
-   w705
-)
-: ((w770 >= x[18]) ? (
-   w705*(w769 - 1.0/2.0*x[18])
-)
-: (
-   w771
-))) + w101*(w705 + ((p[2] < x[21]) ? (
-   -p[71]*(w670 + x[21])
+   w779
+))) + w101*(w713 + ((p[2] < x[18]) ? (
+   -p[75]*(w678 + x[18])
 )
 : (
    0
-))) + w101*(-w790*w809 - w791*w807) + w712*w810 - w772 + w778*w814 - w821*w831 + w822*w830 + w833);
-    xdot[34] = w632*(w101*(-w840*w862 - w842*w860) + w117*w864 + w169 + w782*w863 - w817 - w866*w878 + w867*w877);
-    xdot[35] = w632*(w101*(-w845*w862 - w847*w860) + w122*w864 + w172 + w785*w863 - w832 - w870*w878 + w871*w877);
-    xdot[36] = w632*(p[75]*((p[2] >= x[21]) ? (
-   w705
+))) + w101*(-w732*w751 - w733*w749) + w646*w752 - w714 + w720*w758 - w765*w775 + w766*w774 + w780);
+    xdot[31] = w640*(w101*(-w795*w817 - w797*w815) + w724*w818 - w761 + w790*w822 + w825 - w827*w839 + w828*w838);
+    xdot[32] = w640*(w101*(-w800*w817 - w802*w815) + w727*w818 - w776 + w793*w822 - w831*w839 + w832*w838 + w840);
+    xdot[33] = w640*(p[79]*((p[2] >= x[18]) ? (
+   w713
 )
-: ((w770 >= x[21]) ? (
-   w705*(w769 - 1.0/2.0*x[21])
+: ((w778 >= x[18]) ? (
+   w713*(w777 - 1.0/2.0*x[18])
 )
 : (
-   w771
-))) + w101*(w705 + ((p[2] < x[24]) ? (
-   -p[71]*(w670 + x[24])
+   w779
+))) + w101*(w713 + ((p[2] < x[21]) ? (
+   -p[75]*(w678 + x[21])
 )
 : (
    0
-))) + w101*(-w843*w862 - w844*w860) + w124*w864 + w132 + w778*w863 - w833 - w868*w878 + w869*w877);
+))) + w101*(-w798*w817 - w799*w815) + w720*w818 - w780 + w786*w822 - w829*w839 + w830*w838 + w841);
+    xdot[34] = w640*(w101*(-w848*w870 - w850*w868) + w117*w872 + w169 + w790*w871 - w825 - w874*w886 + w875*w885);
+    xdot[35] = w640*(w101*(-w853*w870 - w855*w868) + w122*w872 + w172 + w793*w871 - w840 - w878*w886 + w879*w885);
+    xdot[36] = w640*(p[79]*((p[2] >= x[21]) ? (
+   w713
+)
+: ((w778 >= x[21]) ? (
+   w713*(w777 - 1.0/2.0*x[21])
+)
+: (
+   w779
+))) + w101*(w713 + ((p[2] < x[24]) ? (
+   -p[75]*(w678 + x[24])
+)
+: (
+   0
+))) + w101*(-w851*w870 - w852*w868) + w124*w872 + w132 + w786*w871 - w841 - w876*w886 + w877*w885);
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 37; ++j) f_x[i * 37 + j] = B[i * 44 + 1 + 0 + j];
     f_x[259] = w171;
     f_x[260] = w92;
@@ -8593,13 +8617,13 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[372] = 0.0;
     f_x[373] = 1;
     f_x[374] = 0.0;
-    f_x[375] = w628*w83;
-    f_x[376] = w628*w87;
+    f_x[375] = w636*w83;
+    f_x[376] = w636*w87;
     f_x[377] = 0.0;
     f_x[378] = 0.0;
     f_x[379] = 0.0;
-    f_x[380] = d2861*w628 + d2862*w628;
-    f_x[381] = d2860*(w629 + w630);
+    f_x[380] = d2869*w636 + d2870*w636;
+    f_x[381] = d2868*(w637 + w638);
     f_x[382] = 0.0;
     f_x[383] = 0.0;
     f_x[384] = 0.0;
@@ -8667,13 +8691,13 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[446] = 0.0;
     f_x[447] = 0.0;
     f_x[448] = 0.0;
-    f_x[449] = w631*w83;
-    f_x[450] = w631*w87;
+    f_x[449] = w639*w83;
+    f_x[450] = w639*w87;
     f_x[451] = 0.0;
     f_x[452] = 0.0;
     f_x[453] = 0.0;
-    f_x[454] = d2861*w631 + d2862*w631;
-    f_x[455] = d2863*(w629 + w630);
+    f_x[454] = d2869*w639 + d2870*w639;
+    f_x[455] = d2871*(w637 + w638);
     f_x[456] = 0.0;
     f_x[457] = 0.0;
     f_x[458] = 0.0;
@@ -9152,28 +9176,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[931] = 0.0;
     f_x[932] = 0.0;
     f_x[933] = 0.0;
-    f_x[934] = -d2924*w101*w632*w669 - d2937*w101*w632*w667 - d3123*w101*w632*w649 - d3144*w101*w632*w647 - d3226*w632*w703 + d3236*w632*w702 + d3336*w632*w692 - d3346*w632*w691;
+    f_x[934] = -d2932*w101*w640*w677 - d2945*w101*w640*w675 - d3131*w101*w640*w657 - d3152*w101*w640*w655 - d3234*w640*w711 + d3244*w640*w710 + d3344*w640*w700 - d3354*w640*w699;
     f_x[935] = 0.0;
     f_x[936] = 0.0;
     f_x[937] = 0.0;
-    f_x[938] = d2893*w632*w684 - d2925*w101*w632*w669 - d2938*w101*w632*w667 - d3124*w101*w632*w649 - d3145*w101*w632*w647 + d3163*w632*(w678 - w689) + d3175*w632*w674 + d3181*w632*w642 + d3207*w632 - d3216*w632*w674 - d3227*w632*w703 + d3237*w632*w702 + d3337*w632*w692 - d3347*w632*w691;
-    f_x[939] = d2894*w632*w684 - d2926*w101*w632*w669 - d2939*w101*w632*w667 - d3125*w101*w632*w649 - d3146*w101*w632*w647 + d3164*w632*(w678 - w689) + d3176*w632*w674 + d3182*w632*w642 + d3208*w632 - d3217*w632*w674 - d3228*w632*w703 + d3238*w632*w702 + d3338*w632*w692 - d3348*w632*w691;
-    f_x[940] = d2895*w632*w684 - d2927*w101*w632*w669 - d2940*w101*w632*w667 - d3126*w101*w632*w649 - d3147*w101*w632*w647 + d3165*w632*(w678 - w689) + d3177*w632*w674 + d3183*w632*w642 + d3209*w632 - d3218*w632*w674 - d3229*w632*w703 + d3239*w632*w702 + d3339*w632*w692 - d3349*w632*w691;
-    f_x[941] = d2896*w632*w684 - d2928*w101*w632*w669 - d2941*w101*w632*w667 - d3127*w101*w632*w649 - d3148*w101*w632*w647 + d3184*w632*w642 + d3210*w632;
-    f_x[942] = d2897*w632*w684 - d2929*w101*w632*w669 - d2942*w101*w632*w667 - d3128*w101*w632*w649 - d3149*w101*w632*w647 + d3185*w632*w642 + d3211*w632;
-    f_x[943] = d2898*w632*w684 - d2930*w101*w632*w669 - d2943*w101*w632*w667 - d3129*w101*w632*w649 - d3150*w101*w632*w647 + d3186*w632*w642 + d3212*w632;
+    f_x[938] = d2901*w640*w692 - d2933*w101*w640*w677 - d2946*w101*w640*w675 - d3132*w101*w640*w657 - d3153*w101*w640*w655 + d3171*w640*(w686 - w697) + d3183*w640*w682 + d3189*w640*w650 + d3215*w640 - d3224*w640*w682 - d3235*w640*w711 + d3245*w640*w710 + d3345*w640*w700 - d3355*w640*w699;
+    f_x[939] = d2902*w640*w692 - d2934*w101*w640*w677 - d2947*w101*w640*w675 - d3133*w101*w640*w657 - d3154*w101*w640*w655 + d3172*w640*(w686 - w697) + d3184*w640*w682 + d3190*w640*w650 + d3216*w640 - d3225*w640*w682 - d3236*w640*w711 + d3246*w640*w710 + d3346*w640*w700 - d3356*w640*w699;
+    f_x[940] = d2903*w640*w692 - d2935*w101*w640*w677 - d2948*w101*w640*w675 - d3134*w101*w640*w657 - d3155*w101*w640*w655 + d3173*w640*(w686 - w697) + d3185*w640*w682 + d3191*w640*w650 + d3217*w640 - d3226*w640*w682 - d3237*w640*w711 + d3247*w640*w710 + d3347*w640*w700 - d3357*w640*w699;
+    f_x[941] = d2904*w640*w692 - d2936*w101*w640*w677 - d2949*w101*w640*w675 - d3135*w101*w640*w657 - d3156*w101*w640*w655 + d3192*w640*w650 + d3218*w640;
+    f_x[942] = d2905*w640*w692 - d2937*w101*w640*w677 - d2950*w101*w640*w675 - d3136*w101*w640*w657 - d3157*w101*w640*w655 + d3193*w640*w650 + d3219*w640;
+    f_x[943] = d2906*w640*w692 - d2938*w101*w640*w677 - d2951*w101*w640*w675 - d3137*w101*w640*w657 - d3158*w101*w640*w655 + d3194*w640*w650 + d3220*w640;
     f_x[944] = 0.0;
     f_x[945] = 0.0;
     f_x[946] = 0.0;
     f_x[947] = 0.0;
     f_x[948] = 0.0;
     f_x[949] = 0.0;
-    f_x[950] = -d2931*w101*w632*w669 - d2944*w101*w632*w667 - d3130*w101*w632*w649 - d3151*w101*w632*w647 + d3178*w632*w674 + d3187*w632*w642 - d3230*w632*w703 + d3240*w632*w702 + d3340*w632*w692 - d3350*w632*w691;
-    f_x[951] = -d2932*w101*w632*w669 - d2945*w101*w632*w667 - d3131*w101*w632*w649 - d3152*w101*w632*w647 + d3179*w632*w674 + d3193*w632*w642 - d3231*w632*w703 + d3241*w632*w702 + d3341*w632*w692 - d3351*w632*w691;
-    f_x[952] = -d2933*w101*w632*w669 - d2946*w101*w632*w667 - d3132*w101*w632*w649 - d3153*w101*w632*w647 + d3180*w632*w674 + d3189*w632*w642 - d3232*w632*w703 + d3242*w632*w702 + d3342*w632*w692 - d3352*w632*w691;
-    f_x[953] = d3190*w632*w642;
-    f_x[954] = d3194*w632*w642;
-    f_x[955] = d3192*w632*w642;
+    f_x[950] = -d2939*w101*w640*w677 - d2952*w101*w640*w675 - d3138*w101*w640*w657 - d3159*w101*w640*w655 + d3186*w640*w682 + d3195*w640*w650 - d3238*w640*w711 + d3248*w640*w710 + d3348*w640*w700 - d3358*w640*w699;
+    f_x[951] = -d2940*w101*w640*w677 - d2953*w101*w640*w675 - d3139*w101*w640*w657 - d3160*w101*w640*w655 + d3187*w640*w682 + d3201*w640*w650 - d3239*w640*w711 + d3249*w640*w710 + d3349*w640*w700 - d3359*w640*w699;
+    f_x[952] = -d2941*w101*w640*w677 - d2954*w101*w640*w675 - d3140*w101*w640*w657 - d3161*w101*w640*w655 + d3188*w640*w682 + d3197*w640*w650 - d3240*w640*w711 + d3250*w640*w710 + d3350*w640*w700 - d3360*w640*w699;
+    f_x[953] = d3198*w640*w650;
+    f_x[954] = d3202*w640*w650;
+    f_x[955] = d3200*w640*w650;
     f_x[956] = 0.0;
     f_x[957] = 0.0;
     f_x[958] = 0.0;
@@ -9189,28 +9213,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[968] = 0.0;
     f_x[969] = 0.0;
     f_x[970] = 0.0;
-    f_x[971] = -d2976*w101*w632*w669 - d2989*w101*w632*w667 - d3123*w101*w632*w654 - d3144*w101*w632*w652 - d3266*w632*w703 + d3276*w632*w702 + d3336*w632*w696 - d3346*w632*w695;
+    f_x[971] = -d2984*w101*w640*w677 - d2997*w101*w640*w675 - d3131*w101*w640*w662 - d3152*w101*w640*w660 - d3274*w640*w711 + d3284*w640*w710 + d3344*w640*w704 - d3354*w640*w703;
     f_x[972] = 0.0;
     f_x[973] = 0.0;
     f_x[974] = 0.0;
-    f_x[975] = d2908*w632*w684 - d2977*w101*w632*w669 - d2990*w101*w632*w667 - d3124*w101*w632*w654 - d3145*w101*w632*w652 + d3166*w632*(w678 - w689) + d3175*w632*w675 + d3181*w632*w645 - d3216*w632*w675 - d3267*w632*w703 + d3277*w632*w702 + d3337*w632*w696 - d3347*w632*w695 + d3356*w632;
-    f_x[976] = d2909*w632*w684 - d2978*w101*w632*w669 - d2991*w101*w632*w667 - d3125*w101*w632*w654 - d3146*w101*w632*w652 + d3167*w632*(w678 - w689) + d3176*w632*w675 + d3182*w632*w645 - d3217*w632*w675 - d3268*w632*w703 + d3278*w632*w702 + d3338*w632*w696 - d3348*w632*w695 + d3357*w632;
-    f_x[977] = d2910*w632*w684 - d2979*w101*w632*w669 - d2992*w101*w632*w667 - d3126*w101*w632*w654 - d3147*w101*w632*w652 + d3168*w632*(w678 - w689) + d3177*w632*w675 + d3183*w632*w645 - d3218*w632*w675 - d3269*w632*w703 + d3279*w632*w702 + d3339*w632*w696 - d3349*w632*w695 + d3358*w632;
-    f_x[978] = d2911*w632*w684 - d2980*w101*w632*w669 - d2993*w101*w632*w667 - d3127*w101*w632*w654 - d3148*w101*w632*w652 + d3184*w632*w645 + d3359*w632;
-    f_x[979] = d2912*w632*w684 - d2981*w101*w632*w669 - d2994*w101*w632*w667 - d3128*w101*w632*w654 - d3149*w101*w632*w652 + d3185*w632*w645 + d3360*w632;
-    f_x[980] = d2913*w632*w684 - d2982*w101*w632*w669 - d2995*w101*w632*w667 - d3129*w101*w632*w654 - d3150*w101*w632*w652 + d3186*w632*w645 + d3361*w632;
+    f_x[975] = d2916*w640*w692 - d2985*w101*w640*w677 - d2998*w101*w640*w675 - d3132*w101*w640*w662 - d3153*w101*w640*w660 + d3174*w640*(w686 - w697) + d3183*w640*w683 + d3189*w640*w653 - d3224*w640*w683 - d3275*w640*w711 + d3285*w640*w710 + d3345*w640*w704 - d3355*w640*w703 + d3364*w640;
+    f_x[976] = d2917*w640*w692 - d2986*w101*w640*w677 - d2999*w101*w640*w675 - d3133*w101*w640*w662 - d3154*w101*w640*w660 + d3175*w640*(w686 - w697) + d3184*w640*w683 + d3190*w640*w653 - d3225*w640*w683 - d3276*w640*w711 + d3286*w640*w710 + d3346*w640*w704 - d3356*w640*w703 + d3365*w640;
+    f_x[977] = d2918*w640*w692 - d2987*w101*w640*w677 - d3000*w101*w640*w675 - d3134*w101*w640*w662 - d3155*w101*w640*w660 + d3176*w640*(w686 - w697) + d3185*w640*w683 + d3191*w640*w653 - d3226*w640*w683 - d3277*w640*w711 + d3287*w640*w710 + d3347*w640*w704 - d3357*w640*w703 + d3366*w640;
+    f_x[978] = d2919*w640*w692 - d2988*w101*w640*w677 - d3001*w101*w640*w675 - d3135*w101*w640*w662 - d3156*w101*w640*w660 + d3192*w640*w653 + d3367*w640;
+    f_x[979] = d2920*w640*w692 - d2989*w101*w640*w677 - d3002*w101*w640*w675 - d3136*w101*w640*w662 - d3157*w101*w640*w660 + d3193*w640*w653 + d3368*w640;
+    f_x[980] = d2921*w640*w692 - d2990*w101*w640*w677 - d3003*w101*w640*w675 - d3137*w101*w640*w662 - d3158*w101*w640*w660 + d3194*w640*w653 + d3369*w640;
     f_x[981] = 0.0;
     f_x[982] = 0.0;
     f_x[983] = 0.0;
     f_x[984] = 0.0;
     f_x[985] = 0.0;
     f_x[986] = 0.0;
-    f_x[987] = -d2983*w101*w632*w669 - d2996*w101*w632*w667 - d3130*w101*w632*w654 - d3151*w101*w632*w652 + d3178*w632*w675 + d3187*w632*w645 - d3270*w632*w703 + d3280*w632*w702 + d3340*w632*w696 - d3350*w632*w695;
-    f_x[988] = -d2984*w101*w632*w669 - d2997*w101*w632*w667 - d3131*w101*w632*w654 - d3152*w101*w632*w652 + d3179*w632*w675 + d3193*w632*w645 - d3271*w632*w703 + d3281*w632*w702 + d3341*w632*w696 - d3351*w632*w695;
-    f_x[989] = -d2985*w101*w632*w669 - d2998*w101*w632*w667 - d3132*w101*w632*w654 - d3153*w101*w632*w652 + d3180*w632*w675 + d3189*w632*w645 - d3272*w632*w703 + d3282*w632*w702 + d3342*w632*w696 - d3352*w632*w695;
-    f_x[990] = d3190*w632*w645;
-    f_x[991] = d3194*w632*w645;
-    f_x[992] = d3192*w632*w645;
+    f_x[987] = -d2991*w101*w640*w677 - d3004*w101*w640*w675 - d3138*w101*w640*w662 - d3159*w101*w640*w660 + d3186*w640*w683 + d3195*w640*w653 - d3278*w640*w711 + d3288*w640*w710 + d3348*w640*w704 - d3358*w640*w703;
+    f_x[988] = -d2992*w101*w640*w677 - d3005*w101*w640*w675 - d3139*w101*w640*w662 - d3160*w101*w640*w660 + d3187*w640*w683 + d3201*w640*w653 - d3279*w640*w711 + d3289*w640*w710 + d3349*w640*w704 - d3359*w640*w703;
+    f_x[989] = -d2993*w101*w640*w677 - d3006*w101*w640*w675 - d3140*w101*w640*w662 - d3161*w101*w640*w660 + d3188*w640*w683 + d3197*w640*w653 - d3280*w640*w711 + d3290*w640*w710 + d3350*w640*w704 - d3360*w640*w703;
+    f_x[990] = d3198*w640*w653;
+    f_x[991] = d3202*w640*w653;
+    f_x[992] = d3200*w640*w653;
     f_x[993] = 0.0;
     f_x[994] = 0.0;
     f_x[995] = 0.0;
@@ -9226,33 +9250,33 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1005] = 0.0;
     f_x[1006] = 0.0;
     f_x[1007] = 0.0;
-    f_x[1008] = -d2950*w101*w632*w669 - d2963*w101*w632*w667 - d3123*w101*w632*w651 - d3144*w101*w632*w650 - d3246*w632*w703 + d3256*w632*w702 + d3336*w632*w694 - d3346*w632*w693;
+    f_x[1008] = -d2958*w101*w640*w677 - d2971*w101*w640*w675 - d3131*w101*w640*w659 - d3152*w101*w640*w658 - d3254*w640*w711 + d3264*w640*w710 + d3344*w640*w702 - d3354*w640*w701;
     f_x[1009] = 0.0;
     f_x[1010] = 0.0;
     f_x[1011] = 0.0;
-    f_x[1012] = d2876*w632*w684 - d2951*w101*w632*w669 - d2964*w101*w632*w667 - d3124*w101*w632*w651 - d3145*w101*w632*w650 + d3169*w632*(w678 - w689) + d3175*w632*w676 + d3181*w632*w638 - d3216*w632*w676 - d3247*w632*w703 + d3257*w632*w702 + d3337*w632*w694 - d3347*w632*w693 + d3362*w632;
-    f_x[1013] = d2877*w632*w684 - d2952*w101*w632*w669 - d2965*w101*w632*w667 - d3125*w101*w632*w651 - d3146*w101*w632*w650 + d3170*w632*(w678 - w689) + d3176*w632*w676 + d3182*w632*w638 - d3217*w632*w676 - d3248*w632*w703 + d3258*w632*w702 + d3338*w632*w694 - d3348*w632*w693 + d3363*w632;
-    f_x[1014] = d2878*w632*w684 - d2953*w101*w632*w669 - d2966*w101*w632*w667 - d3126*w101*w632*w651 - d3147*w101*w632*w650 + d3171*w632*(w678 - w689) + d3177*w632*w676 + d3183*w632*w638 - d3218*w632*w676 - d3249*w632*w703 + d3259*w632*w702 + d3339*w632*w694 - d3349*w632*w693 + d3364*w632 + w101*w632*((p[2] < x[15]) ? (
-   -p[71]
+    f_x[1012] = d2884*w640*w692 - d2959*w101*w640*w677 - d2972*w101*w640*w675 - d3132*w101*w640*w659 - d3153*w101*w640*w658 + d3177*w640*(w686 - w697) + d3183*w640*w684 + d3189*w640*w646 - d3224*w640*w684 - d3255*w640*w711 + d3265*w640*w710 + d3345*w640*w702 - d3355*w640*w701 + d3370*w640;
+    f_x[1013] = d2885*w640*w692 - d2960*w101*w640*w677 - d2973*w101*w640*w675 - d3133*w101*w640*w659 - d3154*w101*w640*w658 + d3178*w640*(w686 - w697) + d3184*w640*w684 + d3190*w640*w646 - d3225*w640*w684 - d3256*w640*w711 + d3266*w640*w710 + d3346*w640*w702 - d3356*w640*w701 + d3371*w640;
+    f_x[1014] = d2886*w640*w692 - d2961*w101*w640*w677 - d2974*w101*w640*w675 - d3134*w101*w640*w659 - d3155*w101*w640*w658 + d3179*w640*(w686 - w697) + d3185*w640*w684 + d3191*w640*w646 - d3226*w640*w684 - d3257*w640*w711 + d3267*w640*w710 + d3347*w640*w702 - d3357*w640*w701 + d3372*w640 + w101*w640*((p[2] < x[15]) ? (
+   -p[75]
 )
 : (
    0
 ));
-    f_x[1015] = d2879*w632*w684 - d2954*w101*w632*w669 - d2967*w101*w632*w667 - d3127*w101*w632*w651 - d3148*w101*w632*w650 + d3184*w632*w638 + d3365*w632;
-    f_x[1016] = d2880*w632*w684 - d2955*w101*w632*w669 - d2968*w101*w632*w667 - d3128*w101*w632*w651 - d3149*w101*w632*w650 + d3185*w632*w638 + d3366*w632;
-    f_x[1017] = d2881*w632*w684 - d2956*w101*w632*w669 - d2969*w101*w632*w667 - d3129*w101*w632*w651 - d3150*w101*w632*w650 + d3186*w632*w638 + d3367*w632;
+    f_x[1015] = d2887*w640*w692 - d2962*w101*w640*w677 - d2975*w101*w640*w675 - d3135*w101*w640*w659 - d3156*w101*w640*w658 + d3192*w640*w646 + d3373*w640;
+    f_x[1016] = d2888*w640*w692 - d2963*w101*w640*w677 - d2976*w101*w640*w675 - d3136*w101*w640*w659 - d3157*w101*w640*w658 + d3193*w640*w646 + d3374*w640;
+    f_x[1017] = d2889*w640*w692 - d2964*w101*w640*w677 - d2977*w101*w640*w675 - d3137*w101*w640*w659 - d3158*w101*w640*w658 + d3194*w640*w646 + d3375*w640;
     f_x[1018] = 0.0;
     f_x[1019] = 0.0;
     f_x[1020] = 0.0;
     f_x[1021] = 0.0;
     f_x[1022] = 0.0;
     f_x[1023] = 0.0;
-    f_x[1024] = -d2957*w101*w632*w669 - d2970*w101*w632*w667 - d3130*w101*w632*w651 - d3151*w101*w632*w650 + d3178*w632*w676 + d3187*w632*w638 - d3250*w632*w703 + d3260*w632*w702 + d3340*w632*w694 - d3350*w632*w693;
-    f_x[1025] = -d2958*w101*w632*w669 - d2971*w101*w632*w667 - d3131*w101*w632*w651 - d3152*w101*w632*w650 + d3179*w632*w676 + d3193*w632*w638 - d3251*w632*w703 + d3261*w632*w702 + d3341*w632*w694 - d3351*w632*w693;
-    f_x[1026] = -d2959*w101*w632*w669 - d2972*w101*w632*w667 - d3132*w101*w632*w651 - d3153*w101*w632*w650 + d3180*w632*w676 + d3189*w632*w638 - d3252*w632*w703 + d3262*w632*w702 + d3342*w632*w694 - d3352*w632*w693;
-    f_x[1027] = d3190*w632*w638;
-    f_x[1028] = d3194*w632*w638;
-    f_x[1029] = d3192*w632*w638;
+    f_x[1024] = -d2965*w101*w640*w677 - d2978*w101*w640*w675 - d3138*w101*w640*w659 - d3159*w101*w640*w658 + d3186*w640*w684 + d3195*w640*w646 - d3258*w640*w711 + d3268*w640*w710 + d3348*w640*w702 - d3358*w640*w701;
+    f_x[1025] = -d2966*w101*w640*w677 - d2979*w101*w640*w675 - d3139*w101*w640*w659 - d3160*w101*w640*w658 + d3187*w640*w684 + d3201*w640*w646 - d3259*w640*w711 + d3269*w640*w710 + d3349*w640*w702 - d3359*w640*w701;
+    f_x[1026] = -d2967*w101*w640*w677 - d2980*w101*w640*w675 - d3140*w101*w640*w659 - d3161*w101*w640*w658 + d3188*w640*w684 + d3197*w640*w646 - d3260*w640*w711 + d3270*w640*w710 + d3350*w640*w702 - d3360*w640*w701;
+    f_x[1027] = d3198*w640*w646;
+    f_x[1028] = d3202*w640*w646;
+    f_x[1029] = d3200*w640*w646;
     f_x[1030] = 0.0;
     f_x[1031] = 0.0;
     f_x[1032] = 0.0;
@@ -9268,31 +9292,31 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1042] = 0.0;
     f_x[1043] = 0.0;
     f_x[1044] = 0.0;
-    f_x[1045] = -d3428*w101*w632*w743 - d3441*w101*w632*w741 - d3627*w101*w632*w723 - d3648*w101*w632*w721 - d3715*w632*w767 + d3728*w632*w766 + d3858*w632*w756 - d3871*w632*w755;
+    f_x[1045] = -d3436*w101*w640*w751 - d3449*w101*w640*w749 - d3635*w101*w640*w731 - d3656*w101*w640*w729 - d3723*w640*w775 + d3736*w640*w774 + d3866*w640*w764 - d3879*w640*w763;
     f_x[1046] = 0.0;
     f_x[1047] = 0.0;
     f_x[1048] = 0.0;
-    f_x[1049] = d2893*w632*w744 - d3207*w632 + d3661*w632*w642 - d3716*w632*w767 + d3729*w632*w766 + d3859*w632*w756 - d3872*w632*w755;
-    f_x[1050] = d2894*w632*w744 - d3208*w632 + d3662*w632*w642 - d3717*w632*w767 + d3730*w632*w766 + d3860*w632*w756 - d3873*w632*w755;
-    f_x[1051] = d2895*w632*w744 - d3209*w632 + d3663*w632*w642 - d3718*w632*w767 + d3731*w632*w766 + d3861*w632*w756 - d3874*w632*w755;
-    f_x[1052] = d2896*w632*w744 - d3210*w632 + d3397*w632*w750 - d3429*w101*w632*w743 - d3442*w101*w632*w741 - d3628*w101*w632*w723 - d3649*w101*w632*w721 + d3664*w632*w642 + d3673*w632*w716 + d3699*w632 - d3719*w632*w767 + d3732*w632*w766 + d3862*w632*w756 - d3875*w632*w755;
-    f_x[1053] = d2897*w632*w744 - d3211*w632 + d3398*w632*w750 - d3430*w101*w632*w743 - d3443*w101*w632*w741 - d3629*w101*w632*w723 - d3650*w101*w632*w721 + d3665*w632*w642 + d3674*w632*w716 + d3700*w632 - d3720*w632*w767 + d3733*w632*w766 + d3863*w632*w756 - d3876*w632*w755;
-    f_x[1054] = d2898*w632*w744 - d3212*w632 + d3399*w632*w750 - d3431*w101*w632*w743 - d3444*w101*w632*w741 - d3630*w101*w632*w723 - d3651*w101*w632*w721 + d3666*w632*w642 + d3675*w632*w716 + d3701*w632 - d3721*w632*w767 + d3734*w632*w766 + d3864*w632*w756 - d3877*w632*w755;
-    f_x[1055] = d3400*w632*w750 - d3432*w101*w632*w743 - d3445*w101*w632*w741 - d3631*w101*w632*w723 - d3652*w101*w632*w721 + d3676*w632*w716 + d3702*w632;
-    f_x[1056] = d3401*w632*w750 - d3433*w101*w632*w743 - d3446*w101*w632*w741 - d3632*w101*w632*w723 - d3653*w101*w632*w721 + d3677*w632*w716 + d3703*w632;
-    f_x[1057] = d3402*w632*w750 - d3434*w101*w632*w743 - d3447*w101*w632*w741 - d3633*w101*w632*w723 - d3654*w101*w632*w721 + d3678*w632*w716 + d3704*w632;
+    f_x[1049] = d2901*w640*w752 - d3215*w640 + d3669*w640*w650 - d3724*w640*w775 + d3737*w640*w774 + d3867*w640*w764 - d3880*w640*w763;
+    f_x[1050] = d2902*w640*w752 - d3216*w640 + d3670*w640*w650 - d3725*w640*w775 + d3738*w640*w774 + d3868*w640*w764 - d3881*w640*w763;
+    f_x[1051] = d2903*w640*w752 - d3217*w640 + d3671*w640*w650 - d3726*w640*w775 + d3739*w640*w774 + d3869*w640*w764 - d3882*w640*w763;
+    f_x[1052] = d2904*w640*w752 - d3218*w640 + d3405*w640*w758 - d3437*w101*w640*w751 - d3450*w101*w640*w749 - d3636*w101*w640*w731 - d3657*w101*w640*w729 + d3672*w640*w650 + d3681*w640*w724 + d3707*w640 - d3727*w640*w775 + d3740*w640*w774 + d3870*w640*w764 - d3883*w640*w763;
+    f_x[1053] = d2905*w640*w752 - d3219*w640 + d3406*w640*w758 - d3438*w101*w640*w751 - d3451*w101*w640*w749 - d3637*w101*w640*w731 - d3658*w101*w640*w729 + d3673*w640*w650 + d3682*w640*w724 + d3708*w640 - d3728*w640*w775 + d3741*w640*w774 + d3871*w640*w764 - d3884*w640*w763;
+    f_x[1054] = d2906*w640*w752 - d3220*w640 + d3407*w640*w758 - d3439*w101*w640*w751 - d3452*w101*w640*w749 - d3638*w101*w640*w731 - d3659*w101*w640*w729 + d3674*w640*w650 + d3683*w640*w724 + d3709*w640 - d3729*w640*w775 + d3742*w640*w774 + d3872*w640*w764 - d3885*w640*w763;
+    f_x[1055] = d3408*w640*w758 - d3440*w101*w640*w751 - d3453*w101*w640*w749 - d3639*w101*w640*w731 - d3660*w101*w640*w729 + d3684*w640*w724 + d3710*w640;
+    f_x[1056] = d3409*w640*w758 - d3441*w101*w640*w751 - d3454*w101*w640*w749 - d3640*w101*w640*w731 - d3661*w101*w640*w729 + d3685*w640*w724 + d3711*w640;
+    f_x[1057] = d3410*w640*w758 - d3442*w101*w640*w751 - d3455*w101*w640*w749 - d3641*w101*w640*w731 - d3662*w101*w640*w729 + d3686*w640*w724 + d3712*w640;
     f_x[1058] = 0.0;
     f_x[1059] = 0.0;
     f_x[1060] = 0.0;
-    f_x[1061] = d3667*w632*w642;
-    f_x[1062] = d3668*w632*w642;
-    f_x[1063] = d3669*w632*w642;
-    f_x[1064] = -d3435*w101*w632*w743 - d3448*w101*w632*w741 - d3634*w101*w632*w723 - d3655*w101*w632*w721 + d3670*w632*w642 + d3679*w632*w716 - d3722*w632*w767 + d3735*w632*w766 + d3865*w632*w756 - d3878*w632*w755;
-    f_x[1065] = -d3436*w101*w632*w743 - d3449*w101*w632*w741 - d3635*w101*w632*w723 - d3656*w101*w632*w721 + d3671*w632*w642 + d3685*w632*w716 - d3723*w632*w767 + d3736*w632*w766 + d3866*w632*w756 - d3879*w632*w755;
-    f_x[1066] = -d3437*w101*w632*w743 - d3450*w101*w632*w741 - d3636*w101*w632*w723 - d3657*w101*w632*w721 + d3672*w632*w642 + d3681*w632*w716 - d3724*w632*w767 + d3737*w632*w766 + d3867*w632*w756 - d3880*w632*w755;
-    f_x[1067] = d3682*w632*w716;
-    f_x[1068] = d3686*w632*w716;
-    f_x[1069] = d3684*w632*w716;
+    f_x[1061] = d3675*w640*w650;
+    f_x[1062] = d3676*w640*w650;
+    f_x[1063] = d3677*w640*w650;
+    f_x[1064] = -d3443*w101*w640*w751 - d3456*w101*w640*w749 - d3642*w101*w640*w731 - d3663*w101*w640*w729 + d3678*w640*w650 + d3687*w640*w724 - d3730*w640*w775 + d3743*w640*w774 + d3873*w640*w764 - d3886*w640*w763;
+    f_x[1065] = -d3444*w101*w640*w751 - d3457*w101*w640*w749 - d3643*w101*w640*w731 - d3664*w101*w640*w729 + d3679*w640*w650 + d3693*w640*w724 - d3731*w640*w775 + d3744*w640*w774 + d3874*w640*w764 - d3887*w640*w763;
+    f_x[1066] = -d3445*w101*w640*w751 - d3458*w101*w640*w749 - d3644*w101*w640*w731 - d3665*w101*w640*w729 + d3680*w640*w650 + d3689*w640*w724 - d3732*w640*w775 + d3745*w640*w774 + d3875*w640*w764 - d3888*w640*w763;
+    f_x[1067] = d3690*w640*w724;
+    f_x[1068] = d3694*w640*w724;
+    f_x[1069] = d3692*w640*w724;
     f_x[1070] = 0.0;
     f_x[1071] = 0.0;
     f_x[1072] = 0.0;
@@ -9305,31 +9329,31 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1079] = 0.0;
     f_x[1080] = 0.0;
     f_x[1081] = 0.0;
-    f_x[1082] = -d3480*w101*w632*w743 - d3493*w101*w632*w741 - d3627*w101*w632*w728 - d3648*w101*w632*w726 - d3767*w632*w767 + d3780*w632*w766 + d3858*w632*w760 - d3871*w632*w759;
+    f_x[1082] = -d3488*w101*w640*w751 - d3501*w101*w640*w749 - d3635*w101*w640*w736 - d3656*w101*w640*w734 - d3775*w640*w775 + d3788*w640*w774 + d3866*w640*w768 - d3879*w640*w767;
     f_x[1083] = 0.0;
     f_x[1084] = 0.0;
     f_x[1085] = 0.0;
-    f_x[1086] = d2908*w632*w744 - d3356*w632 + d3661*w632*w645 - d3768*w632*w767 + d3781*w632*w766 + d3859*w632*w760 - d3872*w632*w759;
-    f_x[1087] = d2909*w632*w744 - d3357*w632 + d3662*w632*w645 - d3769*w632*w767 + d3782*w632*w766 + d3860*w632*w760 - d3873*w632*w759;
-    f_x[1088] = d2910*w632*w744 - d3358*w632 + d3663*w632*w645 - d3770*w632*w767 + d3783*w632*w766 + d3861*w632*w760 - d3874*w632*w759;
-    f_x[1089] = d2911*w632*w744 - d3359*w632 + d3412*w632*w750 - d3481*w101*w632*w743 - d3494*w101*w632*w741 - d3628*w101*w632*w728 - d3649*w101*w632*w726 + d3664*w632*w645 + d3673*w632*w719 - d3771*w632*w767 + d3784*w632*w766 + d3862*w632*w760 - d3875*w632*w759 + d3884*w632;
-    f_x[1090] = d2912*w632*w744 - d3360*w632 + d3413*w632*w750 - d3482*w101*w632*w743 - d3495*w101*w632*w741 - d3629*w101*w632*w728 - d3650*w101*w632*w726 + d3665*w632*w645 + d3674*w632*w719 - d3772*w632*w767 + d3785*w632*w766 + d3863*w632*w760 - d3876*w632*w759 + d3885*w632;
-    f_x[1091] = d2913*w632*w744 - d3361*w632 + d3414*w632*w750 - d3483*w101*w632*w743 - d3496*w101*w632*w741 - d3630*w101*w632*w728 - d3651*w101*w632*w726 + d3666*w632*w645 + d3675*w632*w719 - d3773*w632*w767 + d3786*w632*w766 + d3864*w632*w760 - d3877*w632*w759 + d3886*w632;
-    f_x[1092] = d3415*w632*w750 - d3484*w101*w632*w743 - d3497*w101*w632*w741 - d3631*w101*w632*w728 - d3652*w101*w632*w726 + d3676*w632*w719 + d3887*w632;
-    f_x[1093] = d3416*w632*w750 - d3485*w101*w632*w743 - d3498*w101*w632*w741 - d3632*w101*w632*w728 - d3653*w101*w632*w726 + d3677*w632*w719 + d3888*w632;
-    f_x[1094] = d3417*w632*w750 - d3486*w101*w632*w743 - d3499*w101*w632*w741 - d3633*w101*w632*w728 - d3654*w101*w632*w726 + d3678*w632*w719 + d3889*w632;
+    f_x[1086] = d2916*w640*w752 - d3364*w640 + d3669*w640*w653 - d3776*w640*w775 + d3789*w640*w774 + d3867*w640*w768 - d3880*w640*w767;
+    f_x[1087] = d2917*w640*w752 - d3365*w640 + d3670*w640*w653 - d3777*w640*w775 + d3790*w640*w774 + d3868*w640*w768 - d3881*w640*w767;
+    f_x[1088] = d2918*w640*w752 - d3366*w640 + d3671*w640*w653 - d3778*w640*w775 + d3791*w640*w774 + d3869*w640*w768 - d3882*w640*w767;
+    f_x[1089] = d2919*w640*w752 - d3367*w640 + d3420*w640*w758 - d3489*w101*w640*w751 - d3502*w101*w640*w749 - d3636*w101*w640*w736 - d3657*w101*w640*w734 + d3672*w640*w653 + d3681*w640*w727 - d3779*w640*w775 + d3792*w640*w774 + d3870*w640*w768 - d3883*w640*w767 + d3892*w640;
+    f_x[1090] = d2920*w640*w752 - d3368*w640 + d3421*w640*w758 - d3490*w101*w640*w751 - d3503*w101*w640*w749 - d3637*w101*w640*w736 - d3658*w101*w640*w734 + d3673*w640*w653 + d3682*w640*w727 - d3780*w640*w775 + d3793*w640*w774 + d3871*w640*w768 - d3884*w640*w767 + d3893*w640;
+    f_x[1091] = d2921*w640*w752 - d3369*w640 + d3422*w640*w758 - d3491*w101*w640*w751 - d3504*w101*w640*w749 - d3638*w101*w640*w736 - d3659*w101*w640*w734 + d3674*w640*w653 + d3683*w640*w727 - d3781*w640*w775 + d3794*w640*w774 + d3872*w640*w768 - d3885*w640*w767 + d3894*w640;
+    f_x[1092] = d3423*w640*w758 - d3492*w101*w640*w751 - d3505*w101*w640*w749 - d3639*w101*w640*w736 - d3660*w101*w640*w734 + d3684*w640*w727 + d3895*w640;
+    f_x[1093] = d3424*w640*w758 - d3493*w101*w640*w751 - d3506*w101*w640*w749 - d3640*w101*w640*w736 - d3661*w101*w640*w734 + d3685*w640*w727 + d3896*w640;
+    f_x[1094] = d3425*w640*w758 - d3494*w101*w640*w751 - d3507*w101*w640*w749 - d3641*w101*w640*w736 - d3662*w101*w640*w734 + d3686*w640*w727 + d3897*w640;
     f_x[1095] = 0.0;
     f_x[1096] = 0.0;
     f_x[1097] = 0.0;
-    f_x[1098] = d3667*w632*w645;
-    f_x[1099] = d3668*w632*w645;
-    f_x[1100] = d3669*w632*w645;
-    f_x[1101] = -d3487*w101*w632*w743 - d3500*w101*w632*w741 - d3634*w101*w632*w728 - d3655*w101*w632*w726 + d3670*w632*w645 + d3679*w632*w719 - d3774*w632*w767 + d3787*w632*w766 + d3865*w632*w760 - d3878*w632*w759;
-    f_x[1102] = -d3488*w101*w632*w743 - d3501*w101*w632*w741 - d3635*w101*w632*w728 - d3656*w101*w632*w726 + d3671*w632*w645 + d3685*w632*w719 - d3775*w632*w767 + d3788*w632*w766 + d3866*w632*w760 - d3879*w632*w759;
-    f_x[1103] = -d3489*w101*w632*w743 - d3502*w101*w632*w741 - d3636*w101*w632*w728 - d3657*w101*w632*w726 + d3672*w632*w645 + d3681*w632*w719 - d3776*w632*w767 + d3789*w632*w766 + d3867*w632*w760 - d3880*w632*w759;
-    f_x[1104] = d3682*w632*w719;
-    f_x[1105] = d3686*w632*w719;
-    f_x[1106] = d3684*w632*w719;
+    f_x[1098] = d3675*w640*w653;
+    f_x[1099] = d3676*w640*w653;
+    f_x[1100] = d3677*w640*w653;
+    f_x[1101] = -d3495*w101*w640*w751 - d3508*w101*w640*w749 - d3642*w101*w640*w736 - d3663*w101*w640*w734 + d3678*w640*w653 + d3687*w640*w727 - d3782*w640*w775 + d3795*w640*w774 + d3873*w640*w768 - d3886*w640*w767;
+    f_x[1102] = -d3496*w101*w640*w751 - d3509*w101*w640*w749 - d3643*w101*w640*w736 - d3664*w101*w640*w734 + d3679*w640*w653 + d3693*w640*w727 - d3783*w640*w775 + d3796*w640*w774 + d3874*w640*w768 - d3887*w640*w767;
+    f_x[1103] = -d3497*w101*w640*w751 - d3510*w101*w640*w749 - d3644*w101*w640*w736 - d3665*w101*w640*w734 + d3680*w640*w653 + d3689*w640*w727 - d3784*w640*w775 + d3797*w640*w774 + d3875*w640*w768 - d3888*w640*w767;
+    f_x[1104] = d3690*w640*w727;
+    f_x[1105] = d3694*w640*w727;
+    f_x[1106] = d3692*w640*w727;
     f_x[1107] = 0.0;
     f_x[1108] = 0.0;
     f_x[1109] = 0.0;
@@ -9342,44 +9366,44 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1116] = 0.0;
     f_x[1117] = 0.0;
     f_x[1118] = 0.0;
-    f_x[1119] = -d3454*w101*w632*w743 - d3467*w101*w632*w741 - d3627*w101*w632*w725 - d3648*w101*w632*w724 - d3741*w632*w767 + d3754*w632*w766 + d3858*w632*w758 - d3871*w632*w757;
+    f_x[1119] = -d3462*w101*w640*w751 - d3475*w101*w640*w749 - d3635*w101*w640*w733 - d3656*w101*w640*w732 - d3749*w640*w775 + d3762*w640*w774 + d3866*w640*w766 - d3879*w640*w765;
     f_x[1120] = 0.0;
     f_x[1121] = 0.0;
     f_x[1122] = 0.0;
-    f_x[1123] = d2876*w632*w744 - d3362*w632 + d3661*w632*w638 - d3742*w632*w767 + d3755*w632*w766 + d3859*w632*w758 - d3872*w632*w757;
-    f_x[1124] = d2877*w632*w744 - d3363*w632 + d3662*w632*w638 - d3743*w632*w767 + d3756*w632*w766 + d3860*w632*w758 - d3873*w632*w757;
-    f_x[1125] = d2878*w632*w744 - d3364*w632 + d3663*w632*w638 - d3744*w632*w767 + d3757*w632*w766 + d3861*w632*w758 - d3874*w632*w757 + p[75]*w632*((p[2] >= x[15]) ? (
+    f_x[1123] = d2884*w640*w752 - d3370*w640 + d3669*w640*w646 - d3750*w640*w775 + d3763*w640*w774 + d3867*w640*w766 - d3880*w640*w765;
+    f_x[1124] = d2885*w640*w752 - d3371*w640 + d3670*w640*w646 - d3751*w640*w775 + d3764*w640*w774 + d3868*w640*w766 - d3881*w640*w765;
+    f_x[1125] = d2886*w640*w752 - d3372*w640 + d3671*w640*w646 - d3752*w640*w775 + d3765*w640*w774 + d3869*w640*w766 - d3882*w640*w765 + p[79]*w640*((p[2] >= x[15]) ? (
    0
 )
-: ((w770 >= x[15]) ? (
-   -1.0/2.0*w705
+: ((w778 >= x[15]) ? (
+   -1.0/2.0*w713
 )
 : (
    0
 )));
-    f_x[1126] = d2879*w632*w744 - d3365*w632 + d3380*w632*w750 - d3455*w101*w632*w743 - d3468*w101*w632*w741 - d3628*w101*w632*w725 - d3649*w101*w632*w724 + d3664*w632*w638 + d3673*w632*w712 - d3745*w632*w767 + d3758*w632*w766 + d3862*w632*w758 - d3875*w632*w757 + d3890*w632;
-    f_x[1127] = d2880*w632*w744 - d3366*w632 + d3381*w632*w750 - d3456*w101*w632*w743 - d3469*w101*w632*w741 - d3629*w101*w632*w725 - d3650*w101*w632*w724 + d3665*w632*w638 + d3674*w632*w712 - d3746*w632*w767 + d3759*w632*w766 + d3863*w632*w758 - d3876*w632*w757 + d3891*w632;
-    f_x[1128] = d2881*w632*w744 - d3367*w632 + d3382*w632*w750 - d3457*w101*w632*w743 - d3470*w101*w632*w741 - d3630*w101*w632*w725 - d3651*w101*w632*w724 + d3666*w632*w638 + d3675*w632*w712 - d3747*w632*w767 + d3760*w632*w766 + d3864*w632*w758 - d3877*w632*w757 + d3892*w632 + w101*w632*((p[2] < x[18]) ? (
-   -p[71]
+    f_x[1126] = d2887*w640*w752 - d3373*w640 + d3388*w640*w758 - d3463*w101*w640*w751 - d3476*w101*w640*w749 - d3636*w101*w640*w733 - d3657*w101*w640*w732 + d3672*w640*w646 + d3681*w640*w720 - d3753*w640*w775 + d3766*w640*w774 + d3870*w640*w766 - d3883*w640*w765 + d3898*w640;
+    f_x[1127] = d2888*w640*w752 - d3374*w640 + d3389*w640*w758 - d3464*w101*w640*w751 - d3477*w101*w640*w749 - d3637*w101*w640*w733 - d3658*w101*w640*w732 + d3673*w640*w646 + d3682*w640*w720 - d3754*w640*w775 + d3767*w640*w774 + d3871*w640*w766 - d3884*w640*w765 + d3899*w640;
+    f_x[1128] = d2889*w640*w752 - d3375*w640 + d3390*w640*w758 - d3465*w101*w640*w751 - d3478*w101*w640*w749 - d3638*w101*w640*w733 - d3659*w101*w640*w732 + d3674*w640*w646 + d3683*w640*w720 - d3755*w640*w775 + d3768*w640*w774 + d3872*w640*w766 - d3885*w640*w765 + d3900*w640 + w101*w640*((p[2] < x[18]) ? (
+   -p[75]
 )
 : (
    0
 ));
-    f_x[1129] = d3383*w632*w750 - d3458*w101*w632*w743 - d3471*w101*w632*w741 - d3631*w101*w632*w725 - d3652*w101*w632*w724 + d3676*w632*w712 + d3893*w632;
-    f_x[1130] = d3384*w632*w750 - d3459*w101*w632*w743 - d3472*w101*w632*w741 - d3632*w101*w632*w725 - d3653*w101*w632*w724 + d3677*w632*w712 + d3894*w632;
-    f_x[1131] = d3385*w632*w750 - d3460*w101*w632*w743 - d3473*w101*w632*w741 - d3633*w101*w632*w725 - d3654*w101*w632*w724 + d3678*w632*w712 + d3895*w632;
+    f_x[1129] = d3391*w640*w758 - d3466*w101*w640*w751 - d3479*w101*w640*w749 - d3639*w101*w640*w733 - d3660*w101*w640*w732 + d3684*w640*w720 + d3901*w640;
+    f_x[1130] = d3392*w640*w758 - d3467*w101*w640*w751 - d3480*w101*w640*w749 - d3640*w101*w640*w733 - d3661*w101*w640*w732 + d3685*w640*w720 + d3902*w640;
+    f_x[1131] = d3393*w640*w758 - d3468*w101*w640*w751 - d3481*w101*w640*w749 - d3641*w101*w640*w733 - d3662*w101*w640*w732 + d3686*w640*w720 + d3903*w640;
     f_x[1132] = 0.0;
     f_x[1133] = 0.0;
     f_x[1134] = 0.0;
-    f_x[1135] = d3667*w632*w638;
-    f_x[1136] = d3668*w632*w638;
-    f_x[1137] = d3669*w632*w638;
-    f_x[1138] = -d3461*w101*w632*w743 - d3474*w101*w632*w741 - d3634*w101*w632*w725 - d3655*w101*w632*w724 + d3670*w632*w638 + d3679*w632*w712 - d3748*w632*w767 + d3761*w632*w766 + d3865*w632*w758 - d3878*w632*w757;
-    f_x[1139] = -d3462*w101*w632*w743 - d3475*w101*w632*w741 - d3635*w101*w632*w725 - d3656*w101*w632*w724 + d3671*w632*w638 + d3685*w632*w712 - d3749*w632*w767 + d3762*w632*w766 + d3866*w632*w758 - d3879*w632*w757;
-    f_x[1140] = -d3463*w101*w632*w743 - d3476*w101*w632*w741 - d3636*w101*w632*w725 - d3657*w101*w632*w724 + d3672*w632*w638 + d3681*w632*w712 - d3750*w632*w767 + d3763*w632*w766 + d3867*w632*w758 - d3880*w632*w757;
-    f_x[1141] = d3682*w632*w712;
-    f_x[1142] = d3686*w632*w712;
-    f_x[1143] = d3684*w632*w712;
+    f_x[1135] = d3675*w640*w646;
+    f_x[1136] = d3676*w640*w646;
+    f_x[1137] = d3677*w640*w646;
+    f_x[1138] = -d3469*w101*w640*w751 - d3482*w101*w640*w749 - d3642*w101*w640*w733 - d3663*w101*w640*w732 + d3678*w640*w646 + d3687*w640*w720 - d3756*w640*w775 + d3769*w640*w774 + d3873*w640*w766 - d3886*w640*w765;
+    f_x[1139] = -d3470*w101*w640*w751 - d3483*w101*w640*w749 - d3643*w101*w640*w733 - d3664*w101*w640*w732 + d3679*w640*w646 + d3693*w640*w720 - d3757*w640*w775 + d3770*w640*w774 + d3874*w640*w766 - d3887*w640*w765;
+    f_x[1140] = -d3471*w101*w640*w751 - d3484*w101*w640*w749 - d3644*w101*w640*w733 - d3665*w101*w640*w732 + d3680*w640*w646 + d3689*w640*w720 - d3758*w640*w775 + d3771*w640*w774 + d3875*w640*w766 - d3888*w640*w765;
+    f_x[1141] = d3690*w640*w720;
+    f_x[1142] = d3694*w640*w720;
+    f_x[1143] = d3692*w640*w720;
     f_x[1144] = 0.0;
     f_x[1145] = 0.0;
     f_x[1146] = 0.0;
@@ -9392,34 +9416,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1153] = 0.0;
     f_x[1154] = 0.0;
     f_x[1155] = 0.0;
-    f_x[1156] = -d3956*w101*w632*w809 - d3969*w101*w632*w807 - d4155*w101*w632*w789 - d4176*w101*w632*w787 - d4243*w632*w831 + d4256*w632*w830 + d4386*w632*w820 - d4399*w632*w819;
+    f_x[1156] = -d3964*w101*w640*w817 - d3977*w101*w640*w815 - d4163*w101*w640*w797 - d4184*w101*w640*w795 - d4251*w640*w839 + d4264*w640*w838 + d4394*w640*w828 - d4407*w640*w827;
     f_x[1157] = 0.0;
     f_x[1158] = 0.0;
     f_x[1159] = 0.0;
     f_x[1160] = 0.0;
     f_x[1161] = 0.0;
     f_x[1162] = 0.0;
-    f_x[1163] = d3397*w632*w810 - d3699*w632 + d4189*w632*w716 - d4244*w632*w831 + d4257*w632*w830 + d4387*w632*w820 - d4400*w632*w819;
-    f_x[1164] = d3398*w632*w810 - d3700*w632 + d4190*w632*w716 - d4245*w632*w831 + d4258*w632*w830 + d4388*w632*w820 - d4401*w632*w819;
-    f_x[1165] = d3399*w632*w810 - d3701*w632 + d4191*w632*w716 - d4246*w632*w831 + d4259*w632*w830 + d4389*w632*w820 - d4402*w632*w819;
-    f_x[1166] = d3400*w632*w810 - d3702*w632 + d3925*w632*w814 - d3957*w101*w632*w809 - d3970*w101*w632*w807 - d4156*w101*w632*w789 - d4177*w101*w632*w787 + d4192*w632*w716 + d4201*w632*w782 + d4227*w632 - d4247*w632*w831 + d4260*w632*w830 + d4390*w632*w820 - d4403*w632*w819;
-    f_x[1167] = d3401*w632*w810 - d3703*w632 + d3926*w632*w814 - d3958*w101*w632*w809 - d3971*w101*w632*w807 - d4157*w101*w632*w789 - d4178*w101*w632*w787 + d4193*w632*w716 + d4202*w632*w782 + d4228*w632 - d4248*w632*w831 + d4261*w632*w830 + d4391*w632*w820 - d4404*w632*w819;
-    f_x[1168] = d3402*w632*w810 - d3704*w632 + d3927*w632*w814 - d3959*w101*w632*w809 - d3972*w101*w632*w807 - d4158*w101*w632*w789 - d4179*w101*w632*w787 + d4194*w632*w716 + d4203*w632*w782 + d4229*w632 - d4249*w632*w831 + d4262*w632*w830 + d4392*w632*w820 - d4405*w632*w819;
-    f_x[1169] = d3928*w632*w814 - d3960*w101*w632*w809 - d3973*w101*w632*w807 - d4159*w101*w632*w789 - d4180*w101*w632*w787 + d4204*w632*w782 + d4230*w632;
-    f_x[1170] = d3929*w632*w814 - d3961*w101*w632*w809 - d3974*w101*w632*w807 - d4160*w101*w632*w789 - d4181*w101*w632*w787 + d4205*w632*w782 + d4231*w632;
-    f_x[1171] = d3930*w632*w814 - d3962*w101*w632*w809 - d3975*w101*w632*w807 - d4161*w101*w632*w789 - d4182*w101*w632*w787 + d4206*w632*w782 + d4232*w632;
+    f_x[1163] = d3405*w640*w818 - d3707*w640 + d4197*w640*w724 - d4252*w640*w839 + d4265*w640*w838 + d4395*w640*w828 - d4408*w640*w827;
+    f_x[1164] = d3406*w640*w818 - d3708*w640 + d4198*w640*w724 - d4253*w640*w839 + d4266*w640*w838 + d4396*w640*w828 - d4409*w640*w827;
+    f_x[1165] = d3407*w640*w818 - d3709*w640 + d4199*w640*w724 - d4254*w640*w839 + d4267*w640*w838 + d4397*w640*w828 - d4410*w640*w827;
+    f_x[1166] = d3408*w640*w818 - d3710*w640 + d3933*w640*w822 - d3965*w101*w640*w817 - d3978*w101*w640*w815 - d4164*w101*w640*w797 - d4185*w101*w640*w795 + d4200*w640*w724 + d4209*w640*w790 + d4235*w640 - d4255*w640*w839 + d4268*w640*w838 + d4398*w640*w828 - d4411*w640*w827;
+    f_x[1167] = d3409*w640*w818 - d3711*w640 + d3934*w640*w822 - d3966*w101*w640*w817 - d3979*w101*w640*w815 - d4165*w101*w640*w797 - d4186*w101*w640*w795 + d4201*w640*w724 + d4210*w640*w790 + d4236*w640 - d4256*w640*w839 + d4269*w640*w838 + d4399*w640*w828 - d4412*w640*w827;
+    f_x[1168] = d3410*w640*w818 - d3712*w640 + d3935*w640*w822 - d3967*w101*w640*w817 - d3980*w101*w640*w815 - d4166*w101*w640*w797 - d4187*w101*w640*w795 + d4202*w640*w724 + d4211*w640*w790 + d4237*w640 - d4257*w640*w839 + d4270*w640*w838 + d4400*w640*w828 - d4413*w640*w827;
+    f_x[1169] = d3936*w640*w822 - d3968*w101*w640*w817 - d3981*w101*w640*w815 - d4167*w101*w640*w797 - d4188*w101*w640*w795 + d4212*w640*w790 + d4238*w640;
+    f_x[1170] = d3937*w640*w822 - d3969*w101*w640*w817 - d3982*w101*w640*w815 - d4168*w101*w640*w797 - d4189*w101*w640*w795 + d4213*w640*w790 + d4239*w640;
+    f_x[1171] = d3938*w640*w822 - d3970*w101*w640*w817 - d3983*w101*w640*w815 - d4169*w101*w640*w797 - d4190*w101*w640*w795 + d4214*w640*w790 + d4240*w640;
     f_x[1172] = 0.0;
     f_x[1173] = 0.0;
     f_x[1174] = 0.0;
-    f_x[1175] = d4195*w632*w716;
-    f_x[1176] = d4196*w632*w716;
-    f_x[1177] = d4197*w632*w716;
-    f_x[1178] = -d3963*w101*w632*w809 - d3976*w101*w632*w807 - d4162*w101*w632*w789 - d4183*w101*w632*w787 + d4198*w632*w716 + d4207*w632*w782 - d4250*w632*w831 + d4263*w632*w830 + d4393*w632*w820 - d4406*w632*w819;
-    f_x[1179] = -d3964*w101*w632*w809 - d3977*w101*w632*w807 - d4163*w101*w632*w789 - d4184*w101*w632*w787 + d4199*w632*w716 + d4213*w632*w782 - d4251*w632*w831 + d4264*w632*w830 + d4394*w632*w820 - d4407*w632*w819;
-    f_x[1180] = -d3965*w101*w632*w809 - d3978*w101*w632*w807 - d4164*w101*w632*w789 - d4185*w101*w632*w787 + d4200*w632*w716 + d4209*w632*w782 - d4252*w632*w831 + d4265*w632*w830 + d4395*w632*w820 - d4408*w632*w819;
-    f_x[1181] = d4210*w632*w782;
-    f_x[1182] = d4214*w632*w782;
-    f_x[1183] = d4212*w632*w782;
+    f_x[1175] = d4203*w640*w724;
+    f_x[1176] = d4204*w640*w724;
+    f_x[1177] = d4205*w640*w724;
+    f_x[1178] = -d3971*w101*w640*w817 - d3984*w101*w640*w815 - d4170*w101*w640*w797 - d4191*w101*w640*w795 + d4206*w640*w724 + d4215*w640*w790 - d4258*w640*w839 + d4271*w640*w838 + d4401*w640*w828 - d4414*w640*w827;
+    f_x[1179] = -d3972*w101*w640*w817 - d3985*w101*w640*w815 - d4171*w101*w640*w797 - d4192*w101*w640*w795 + d4207*w640*w724 + d4221*w640*w790 - d4259*w640*w839 + d4272*w640*w838 + d4402*w640*w828 - d4415*w640*w827;
+    f_x[1180] = -d3973*w101*w640*w817 - d3986*w101*w640*w815 - d4172*w101*w640*w797 - d4193*w101*w640*w795 + d4208*w640*w724 + d4217*w640*w790 - d4260*w640*w839 + d4273*w640*w838 + d4403*w640*w828 - d4416*w640*w827;
+    f_x[1181] = d4218*w640*w790;
+    f_x[1182] = d4222*w640*w790;
+    f_x[1183] = d4220*w640*w790;
     f_x[1184] = 0.0;
     f_x[1185] = 0.0;
     f_x[1186] = 0.0;
@@ -9429,34 +9453,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1190] = 0.0;
     f_x[1191] = 0.0;
     f_x[1192] = 0.0;
-    f_x[1193] = -d4008*w101*w632*w809 - d4021*w101*w632*w807 - d4155*w101*w632*w794 - d4176*w101*w632*w792 - d4295*w632*w831 + d4308*w632*w830 + d4386*w632*w824 - d4399*w632*w823;
+    f_x[1193] = -d4016*w101*w640*w817 - d4029*w101*w640*w815 - d4163*w101*w640*w802 - d4184*w101*w640*w800 - d4303*w640*w839 + d4316*w640*w838 + d4394*w640*w832 - d4407*w640*w831;
     f_x[1194] = 0.0;
     f_x[1195] = 0.0;
     f_x[1196] = 0.0;
     f_x[1197] = 0.0;
     f_x[1198] = 0.0;
     f_x[1199] = 0.0;
-    f_x[1200] = d3412*w632*w810 - d3884*w632 + d4189*w632*w719 - d4296*w632*w831 + d4309*w632*w830 + d4387*w632*w824 - d4400*w632*w823;
-    f_x[1201] = d3413*w632*w810 - d3885*w632 + d4190*w632*w719 - d4297*w632*w831 + d4310*w632*w830 + d4388*w632*w824 - d4401*w632*w823;
-    f_x[1202] = d3414*w632*w810 - d3886*w632 + d4191*w632*w719 - d4298*w632*w831 + d4311*w632*w830 + d4389*w632*w824 - d4402*w632*w823;
-    f_x[1203] = d3415*w632*w810 - d3887*w632 + d3940*w632*w814 - d4009*w101*w632*w809 - d4022*w101*w632*w807 - d4156*w101*w632*w794 - d4177*w101*w632*w792 + d4192*w632*w719 + d4201*w632*w785 - d4299*w632*w831 + d4312*w632*w830 + d4390*w632*w824 - d4403*w632*w823 + d4412*w632;
-    f_x[1204] = d3416*w632*w810 - d3888*w632 + d3941*w632*w814 - d4010*w101*w632*w809 - d4023*w101*w632*w807 - d4157*w101*w632*w794 - d4178*w101*w632*w792 + d4193*w632*w719 + d4202*w632*w785 - d4300*w632*w831 + d4313*w632*w830 + d4391*w632*w824 - d4404*w632*w823 + d4413*w632;
-    f_x[1205] = d3417*w632*w810 - d3889*w632 + d3942*w632*w814 - d4011*w101*w632*w809 - d4024*w101*w632*w807 - d4158*w101*w632*w794 - d4179*w101*w632*w792 + d4194*w632*w719 + d4203*w632*w785 - d4301*w632*w831 + d4314*w632*w830 + d4392*w632*w824 - d4405*w632*w823 + d4414*w632;
-    f_x[1206] = d3943*w632*w814 - d4012*w101*w632*w809 - d4025*w101*w632*w807 - d4159*w101*w632*w794 - d4180*w101*w632*w792 + d4204*w632*w785 + d4415*w632;
-    f_x[1207] = d3944*w632*w814 - d4013*w101*w632*w809 - d4026*w101*w632*w807 - d4160*w101*w632*w794 - d4181*w101*w632*w792 + d4205*w632*w785 + d4416*w632;
-    f_x[1208] = d3945*w632*w814 - d4014*w101*w632*w809 - d4027*w101*w632*w807 - d4161*w101*w632*w794 - d4182*w101*w632*w792 + d4206*w632*w785 + d4417*w632;
+    f_x[1200] = d3420*w640*w818 - d3892*w640 + d4197*w640*w727 - d4304*w640*w839 + d4317*w640*w838 + d4395*w640*w832 - d4408*w640*w831;
+    f_x[1201] = d3421*w640*w818 - d3893*w640 + d4198*w640*w727 - d4305*w640*w839 + d4318*w640*w838 + d4396*w640*w832 - d4409*w640*w831;
+    f_x[1202] = d3422*w640*w818 - d3894*w640 + d4199*w640*w727 - d4306*w640*w839 + d4319*w640*w838 + d4397*w640*w832 - d4410*w640*w831;
+    f_x[1203] = d3423*w640*w818 - d3895*w640 + d3948*w640*w822 - d4017*w101*w640*w817 - d4030*w101*w640*w815 - d4164*w101*w640*w802 - d4185*w101*w640*w800 + d4200*w640*w727 + d4209*w640*w793 - d4307*w640*w839 + d4320*w640*w838 + d4398*w640*w832 - d4411*w640*w831 + d4420*w640;
+    f_x[1204] = d3424*w640*w818 - d3896*w640 + d3949*w640*w822 - d4018*w101*w640*w817 - d4031*w101*w640*w815 - d4165*w101*w640*w802 - d4186*w101*w640*w800 + d4201*w640*w727 + d4210*w640*w793 - d4308*w640*w839 + d4321*w640*w838 + d4399*w640*w832 - d4412*w640*w831 + d4421*w640;
+    f_x[1205] = d3425*w640*w818 - d3897*w640 + d3950*w640*w822 - d4019*w101*w640*w817 - d4032*w101*w640*w815 - d4166*w101*w640*w802 - d4187*w101*w640*w800 + d4202*w640*w727 + d4211*w640*w793 - d4309*w640*w839 + d4322*w640*w838 + d4400*w640*w832 - d4413*w640*w831 + d4422*w640;
+    f_x[1206] = d3951*w640*w822 - d4020*w101*w640*w817 - d4033*w101*w640*w815 - d4167*w101*w640*w802 - d4188*w101*w640*w800 + d4212*w640*w793 + d4423*w640;
+    f_x[1207] = d3952*w640*w822 - d4021*w101*w640*w817 - d4034*w101*w640*w815 - d4168*w101*w640*w802 - d4189*w101*w640*w800 + d4213*w640*w793 + d4424*w640;
+    f_x[1208] = d3953*w640*w822 - d4022*w101*w640*w817 - d4035*w101*w640*w815 - d4169*w101*w640*w802 - d4190*w101*w640*w800 + d4214*w640*w793 + d4425*w640;
     f_x[1209] = 0.0;
     f_x[1210] = 0.0;
     f_x[1211] = 0.0;
-    f_x[1212] = d4195*w632*w719;
-    f_x[1213] = d4196*w632*w719;
-    f_x[1214] = d4197*w632*w719;
-    f_x[1215] = -d4015*w101*w632*w809 - d4028*w101*w632*w807 - d4162*w101*w632*w794 - d4183*w101*w632*w792 + d4198*w632*w719 + d4207*w632*w785 - d4302*w632*w831 + d4315*w632*w830 + d4393*w632*w824 - d4406*w632*w823;
-    f_x[1216] = -d4016*w101*w632*w809 - d4029*w101*w632*w807 - d4163*w101*w632*w794 - d4184*w101*w632*w792 + d4199*w632*w719 + d4213*w632*w785 - d4303*w632*w831 + d4316*w632*w830 + d4394*w632*w824 - d4407*w632*w823;
-    f_x[1217] = -d4017*w101*w632*w809 - d4030*w101*w632*w807 - d4164*w101*w632*w794 - d4185*w101*w632*w792 + d4200*w632*w719 + d4209*w632*w785 - d4304*w632*w831 + d4317*w632*w830 + d4395*w632*w824 - d4408*w632*w823;
-    f_x[1218] = d4210*w632*w785;
-    f_x[1219] = d4214*w632*w785;
-    f_x[1220] = d4212*w632*w785;
+    f_x[1212] = d4203*w640*w727;
+    f_x[1213] = d4204*w640*w727;
+    f_x[1214] = d4205*w640*w727;
+    f_x[1215] = -d4023*w101*w640*w817 - d4036*w101*w640*w815 - d4170*w101*w640*w802 - d4191*w101*w640*w800 + d4206*w640*w727 + d4215*w640*w793 - d4310*w640*w839 + d4323*w640*w838 + d4401*w640*w832 - d4414*w640*w831;
+    f_x[1216] = -d4024*w101*w640*w817 - d4037*w101*w640*w815 - d4171*w101*w640*w802 - d4192*w101*w640*w800 + d4207*w640*w727 + d4221*w640*w793 - d4311*w640*w839 + d4324*w640*w838 + d4402*w640*w832 - d4415*w640*w831;
+    f_x[1217] = -d4025*w101*w640*w817 - d4038*w101*w640*w815 - d4172*w101*w640*w802 - d4193*w101*w640*w800 + d4208*w640*w727 + d4217*w640*w793 - d4312*w640*w839 + d4325*w640*w838 + d4403*w640*w832 - d4416*w640*w831;
+    f_x[1218] = d4218*w640*w793;
+    f_x[1219] = d4222*w640*w793;
+    f_x[1220] = d4220*w640*w793;
     f_x[1221] = 0.0;
     f_x[1222] = 0.0;
     f_x[1223] = 0.0;
@@ -9466,155 +9490,155 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1227] = 0.0;
     f_x[1228] = 0.0;
     f_x[1229] = 0.0;
-    f_x[1230] = -d3982*w101*w632*w809 - d3995*w101*w632*w807 - d4155*w101*w632*w791 - d4176*w101*w632*w790 - d4269*w632*w831 + d4282*w632*w830 + d4386*w632*w822 - d4399*w632*w821;
+    f_x[1230] = -d3990*w101*w640*w817 - d4003*w101*w640*w815 - d4163*w101*w640*w799 - d4184*w101*w640*w798 - d4277*w640*w839 + d4290*w640*w838 + d4394*w640*w830 - d4407*w640*w829;
     f_x[1231] = 0.0;
     f_x[1232] = 0.0;
     f_x[1233] = 0.0;
     f_x[1234] = 0.0;
     f_x[1235] = 0.0;
     f_x[1236] = 0.0;
-    f_x[1237] = d3380*w632*w810 - d3890*w632 + d4189*w632*w712 - d4270*w632*w831 + d4283*w632*w830 + d4387*w632*w822 - d4400*w632*w821;
-    f_x[1238] = d3381*w632*w810 - d3891*w632 + d4190*w632*w712 - d4271*w632*w831 + d4284*w632*w830 + d4388*w632*w822 - d4401*w632*w821;
-    f_x[1239] = d3382*w632*w810 - d3892*w632 + d4191*w632*w712 - d4272*w632*w831 + d4285*w632*w830 + d4389*w632*w822 - d4402*w632*w821 + p[75]*w632*((p[2] >= x[18]) ? (
+    f_x[1237] = d3388*w640*w818 - d3898*w640 + d4197*w640*w720 - d4278*w640*w839 + d4291*w640*w838 + d4395*w640*w830 - d4408*w640*w829;
+    f_x[1238] = d3389*w640*w818 - d3899*w640 + d4198*w640*w720 - d4279*w640*w839 + d4292*w640*w838 + d4396*w640*w830 - d4409*w640*w829;
+    f_x[1239] = d3390*w640*w818 - d3900*w640 + d4199*w640*w720 - d4280*w640*w839 + d4293*w640*w838 + d4397*w640*w830 - d4410*w640*w829 + p[79]*w640*((p[2] >= x[18]) ? (
    0
 )
-: ((w770 >= x[18]) ? (
-   -1.0/2.0*w705
+: ((w778 >= x[18]) ? (
+   -1.0/2.0*w713
 )
 : (
    0
 )));
-    f_x[1240] = d3383*w632*w810 - d3893*w632 + d3908*w632*w814 - d3983*w101*w632*w809 - d3996*w101*w632*w807 - d4156*w101*w632*w791 - d4177*w101*w632*w790 + d4192*w632*w712 + d4201*w632*w778 - d4273*w632*w831 + d4286*w632*w830 + d4390*w632*w822 - d4403*w632*w821 + d4418*w632;
-    f_x[1241] = d3384*w632*w810 - d3894*w632 + d3909*w632*w814 - d3984*w101*w632*w809 - d3997*w101*w632*w807 - d4157*w101*w632*w791 - d4178*w101*w632*w790 + d4193*w632*w712 + d4202*w632*w778 - d4274*w632*w831 + d4287*w632*w830 + d4391*w632*w822 - d4404*w632*w821 + d4419*w632;
-    f_x[1242] = d3385*w632*w810 - d3895*w632 + d3910*w632*w814 - d3985*w101*w632*w809 - d3998*w101*w632*w807 - d4158*w101*w632*w791 - d4179*w101*w632*w790 + d4194*w632*w712 + d4203*w632*w778 - d4275*w632*w831 + d4288*w632*w830 + d4392*w632*w822 - d4405*w632*w821 + d4420*w632 + w101*w632*((p[2] < x[21]) ? (
-   -p[71]
+    f_x[1240] = d3391*w640*w818 - d3901*w640 + d3916*w640*w822 - d3991*w101*w640*w817 - d4004*w101*w640*w815 - d4164*w101*w640*w799 - d4185*w101*w640*w798 + d4200*w640*w720 + d4209*w640*w786 - d4281*w640*w839 + d4294*w640*w838 + d4398*w640*w830 - d4411*w640*w829 + d4426*w640;
+    f_x[1241] = d3392*w640*w818 - d3902*w640 + d3917*w640*w822 - d3992*w101*w640*w817 - d4005*w101*w640*w815 - d4165*w101*w640*w799 - d4186*w101*w640*w798 + d4201*w640*w720 + d4210*w640*w786 - d4282*w640*w839 + d4295*w640*w838 + d4399*w640*w830 - d4412*w640*w829 + d4427*w640;
+    f_x[1242] = d3393*w640*w818 - d3903*w640 + d3918*w640*w822 - d3993*w101*w640*w817 - d4006*w101*w640*w815 - d4166*w101*w640*w799 - d4187*w101*w640*w798 + d4202*w640*w720 + d4211*w640*w786 - d4283*w640*w839 + d4296*w640*w838 + d4400*w640*w830 - d4413*w640*w829 + d4428*w640 + w101*w640*((p[2] < x[21]) ? (
+   -p[75]
 )
 : (
    0
 ));
-    f_x[1243] = d3911*w632*w814 - d3986*w101*w632*w809 - d3999*w101*w632*w807 - d4159*w101*w632*w791 - d4180*w101*w632*w790 + d4204*w632*w778 + d4421*w632;
-    f_x[1244] = d3912*w632*w814 - d3987*w101*w632*w809 - d4000*w101*w632*w807 - d4160*w101*w632*w791 - d4181*w101*w632*w790 + d4205*w632*w778 + d4422*w632;
-    f_x[1245] = d3913*w632*w814 - d3988*w101*w632*w809 - d4001*w101*w632*w807 - d4161*w101*w632*w791 - d4182*w101*w632*w790 + d4206*w632*w778 + d4423*w632;
+    f_x[1243] = d3919*w640*w822 - d3994*w101*w640*w817 - d4007*w101*w640*w815 - d4167*w101*w640*w799 - d4188*w101*w640*w798 + d4212*w640*w786 + d4429*w640;
+    f_x[1244] = d3920*w640*w822 - d3995*w101*w640*w817 - d4008*w101*w640*w815 - d4168*w101*w640*w799 - d4189*w101*w640*w798 + d4213*w640*w786 + d4430*w640;
+    f_x[1245] = d3921*w640*w822 - d3996*w101*w640*w817 - d4009*w101*w640*w815 - d4169*w101*w640*w799 - d4190*w101*w640*w798 + d4214*w640*w786 + d4431*w640;
     f_x[1246] = 0.0;
     f_x[1247] = 0.0;
     f_x[1248] = 0.0;
-    f_x[1249] = d4195*w632*w712;
-    f_x[1250] = d4196*w632*w712;
-    f_x[1251] = d4197*w632*w712;
-    f_x[1252] = -d3989*w101*w632*w809 - d4002*w101*w632*w807 - d4162*w101*w632*w791 - d4183*w101*w632*w790 + d4198*w632*w712 + d4207*w632*w778 - d4276*w632*w831 + d4289*w632*w830 + d4393*w632*w822 - d4406*w632*w821;
-    f_x[1253] = -d3990*w101*w632*w809 - d4003*w101*w632*w807 - d4163*w101*w632*w791 - d4184*w101*w632*w790 + d4199*w632*w712 + d4213*w632*w778 - d4277*w632*w831 + d4290*w632*w830 + d4394*w632*w822 - d4407*w632*w821;
-    f_x[1254] = -d3991*w101*w632*w809 - d4004*w101*w632*w807 - d4164*w101*w632*w791 - d4185*w101*w632*w790 + d4200*w632*w712 + d4209*w632*w778 - d4278*w632*w831 + d4291*w632*w830 + d4395*w632*w822 - d4408*w632*w821;
-    f_x[1255] = d4210*w632*w778;
-    f_x[1256] = d4214*w632*w778;
-    f_x[1257] = d4212*w632*w778;
-    f_x[1258] = d4726*w117*w632;
-    f_x[1259] = d4727*w117*w632;
-    f_x[1260] = d4728*w117*w632;
-    f_x[1261] = d4729*w117*w632;
+    f_x[1249] = d4203*w640*w720;
+    f_x[1250] = d4204*w640*w720;
+    f_x[1251] = d4205*w640*w720;
+    f_x[1252] = -d3997*w101*w640*w817 - d4010*w101*w640*w815 - d4170*w101*w640*w799 - d4191*w101*w640*w798 + d4206*w640*w720 + d4215*w640*w786 - d4284*w640*w839 + d4297*w640*w838 + d4401*w640*w830 - d4414*w640*w829;
+    f_x[1253] = -d3998*w101*w640*w817 - d4011*w101*w640*w815 - d4171*w101*w640*w799 - d4192*w101*w640*w798 + d4207*w640*w720 + d4221*w640*w786 - d4285*w640*w839 + d4298*w640*w838 + d4402*w640*w830 - d4415*w640*w829;
+    f_x[1254] = -d3999*w101*w640*w817 - d4012*w101*w640*w815 - d4172*w101*w640*w799 - d4193*w101*w640*w798 + d4208*w640*w720 + d4217*w640*w786 - d4286*w640*w839 + d4299*w640*w838 + d4403*w640*w830 - d4416*w640*w829;
+    f_x[1255] = d4218*w640*w786;
+    f_x[1256] = d4222*w640*w786;
+    f_x[1257] = d4220*w640*w786;
+    f_x[1258] = d4734*w117*w640;
+    f_x[1259] = d4735*w117*w640;
+    f_x[1260] = d4736*w117*w640;
+    f_x[1261] = d4737*w117*w640;
     f_x[1262] = 0.0;
-    f_x[1263] = d4730*w117*w632;
-    f_x[1264] = d4731*w117*w632;
-    f_x[1265] = d142*w117*w632 - d4455*w101*w632*w862 - d4470*w101*w632*w860 - d4676*w101*w632*w842 - d4699*w101*w632*w840 + d533*w632 + d97*w632*w864;
-    f_x[1266] = d143*w117*w632 - d4456*w101*w632*w862 - d4471*w101*w632*w860 - d4677*w101*w632*w842 - d4700*w101*w632*w840 + d534*w632 + d98*w632*w864;
-    f_x[1267] = d144*w117*w632 - d4457*w101*w632*w862 - d4472*w101*w632*w860 - d4678*w101*w632*w842 - d4701*w101*w632*w840 - d4746*w632*w878 + d4759*w632*w877 + d4889*w632*w867 - d4902*w632*w866 + d535*w632 + d99*w632*w864;
-    f_x[1268] = d100*w632*w864 - d4458*w101*w632*w862 - d4473*w101*w632*w860 - d4679*w101*w632*w842 - d4702*w101*w632*w840 + d4732*w117*w632 + d536*w632;
-    f_x[1269] = d101*w632*w864 - d4459*w101*w632*w862 - d4474*w101*w632*w860 - d4680*w101*w632*w842 - d4703*w101*w632*w840 + d4733*w117*w632 + d537*w632;
-    f_x[1270] = d102*w632*w864 - d4460*w101*w632*w862 - d4475*w101*w632*w860 - d4681*w101*w632*w842 - d4704*w101*w632*w840 + d4734*w117*w632 + d538*w632;
+    f_x[1263] = d4738*w117*w640;
+    f_x[1264] = d4739*w117*w640;
+    f_x[1265] = d142*w117*w640 - d4463*w101*w640*w870 - d4478*w101*w640*w868 - d4684*w101*w640*w850 - d4707*w101*w640*w848 + d533*w640 + d97*w640*w872;
+    f_x[1266] = d143*w117*w640 - d4464*w101*w640*w870 - d4479*w101*w640*w868 - d4685*w101*w640*w850 - d4708*w101*w640*w848 + d534*w640 + d98*w640*w872;
+    f_x[1267] = d144*w117*w640 - d4465*w101*w640*w870 - d4480*w101*w640*w868 - d4686*w101*w640*w850 - d4709*w101*w640*w848 - d4754*w640*w886 + d4767*w640*w885 + d4897*w640*w875 - d4910*w640*w874 + d535*w640 + d99*w640*w872;
+    f_x[1268] = d100*w640*w872 - d4466*w101*w640*w870 - d4481*w101*w640*w868 - d4687*w101*w640*w850 - d4710*w101*w640*w848 + d4740*w117*w640 + d536*w640;
+    f_x[1269] = d101*w640*w872 - d4467*w101*w640*w870 - d4482*w101*w640*w868 - d4688*w101*w640*w850 - d4711*w101*w640*w848 + d4741*w117*w640 + d537*w640;
+    f_x[1270] = d102*w640*w872 - d4468*w101*w640*w870 - d4483*w101*w640*w868 - d4689*w101*w640*w850 - d4712*w101*w640*w848 + d4742*w117*w640 + d538*w640;
     f_x[1271] = 0.0;
     f_x[1272] = 0.0;
     f_x[1273] = 0.0;
     f_x[1274] = 0.0;
     f_x[1275] = 0.0;
     f_x[1276] = 0.0;
-    f_x[1277] = d3925*w632*w863 - d4227*w632 + d4714*w632*w782 - d4747*w632*w878 + d4760*w632*w877 + d4890*w632*w867 - d4903*w632*w866;
-    f_x[1278] = d3926*w632*w863 - d4228*w632 + d4715*w632*w782 - d4748*w632*w878 + d4761*w632*w877 + d4891*w632*w867 - d4904*w632*w866;
-    f_x[1279] = d3927*w632*w863 - d4229*w632 + d4716*w632*w782 - d4749*w632*w878 + d4762*w632*w877 + d4892*w632*w867 - d4905*w632*w866;
-    f_x[1280] = d103*w632*w864 + d148*w117*w632 + d3928*w632*w863 - d4230*w632 - d4461*w101*w632*w862 - d4476*w101*w632*w860 - d4682*w101*w632*w842 - d4705*w101*w632*w840 + d4717*w632*w782 - d4750*w632*w878 + d4763*w632*w877 + d4893*w632*w867 - d4906*w632*w866 + d539*w632;
-    f_x[1281] = d104*w632*w864 + d149*w117*w632 + d3929*w632*w863 - d4231*w632 - d4462*w101*w632*w862 - d4477*w101*w632*w860 - d4683*w101*w632*w842 - d4706*w101*w632*w840 + d4718*w632*w782 - d4751*w632*w878 + d4764*w632*w877 + d4894*w632*w867 - d4907*w632*w866 + d540*w632;
-    f_x[1282] = d105*w632*w864 + d150*w117*w632 + d3930*w632*w863 - d4232*w632 - d4463*w101*w632*w862 - d4478*w101*w632*w860 - d4684*w101*w632*w842 - d4707*w101*w632*w840 + d4719*w632*w782 - d4752*w632*w878 + d4765*w632*w877 + d4895*w632*w867 - d4908*w632*w866 + d541*w632;
+    f_x[1277] = d3933*w640*w871 - d4235*w640 + d4722*w640*w790 - d4755*w640*w886 + d4768*w640*w885 + d4898*w640*w875 - d4911*w640*w874;
+    f_x[1278] = d3934*w640*w871 - d4236*w640 + d4723*w640*w790 - d4756*w640*w886 + d4769*w640*w885 + d4899*w640*w875 - d4912*w640*w874;
+    f_x[1279] = d3935*w640*w871 - d4237*w640 + d4724*w640*w790 - d4757*w640*w886 + d4770*w640*w885 + d4900*w640*w875 - d4913*w640*w874;
+    f_x[1280] = d103*w640*w872 + d148*w117*w640 + d3936*w640*w871 - d4238*w640 - d4469*w101*w640*w870 - d4484*w101*w640*w868 - d4690*w101*w640*w850 - d4713*w101*w640*w848 + d4725*w640*w790 - d4758*w640*w886 + d4771*w640*w885 + d4901*w640*w875 - d4914*w640*w874 + d539*w640;
+    f_x[1281] = d104*w640*w872 + d149*w117*w640 + d3937*w640*w871 - d4239*w640 - d4470*w101*w640*w870 - d4485*w101*w640*w868 - d4691*w101*w640*w850 - d4714*w101*w640*w848 + d4726*w640*w790 - d4759*w640*w886 + d4772*w640*w885 + d4902*w640*w875 - d4915*w640*w874 + d540*w640;
+    f_x[1282] = d105*w640*w872 + d150*w117*w640 + d3938*w640*w871 - d4240*w640 - d4471*w101*w640*w870 - d4486*w101*w640*w868 - d4692*w101*w640*w850 - d4715*w101*w640*w848 + d4727*w640*w790 - d4760*w640*w886 + d4773*w640*w885 + d4903*w640*w875 - d4916*w640*w874 + d541*w640;
     f_x[1283] = 0.0;
     f_x[1284] = 0.0;
     f_x[1285] = 0.0;
     f_x[1286] = 0.0;
     f_x[1287] = 0.0;
     f_x[1288] = 0.0;
-    f_x[1289] = d4720*w632*w782;
-    f_x[1290] = d4721*w632*w782;
-    f_x[1291] = d4722*w632*w782;
-    f_x[1292] = d151*w117*w632 - d4464*w101*w632*w862 - d4479*w101*w632*w860 - d4685*w101*w632*w842 - d4708*w101*w632*w840 + d4723*w632*w782 - d4753*w632*w878 + d4766*w632*w877 + d4896*w632*w867 - d4909*w632*w866;
-    f_x[1293] = -d4465*w101*w632*w862 - d4480*w101*w632*w860 - d4686*w101*w632*w842 - d4709*w101*w632*w840 + d4724*w632*w782 + d4735*w117*w632 - d4754*w632*w878 + d4767*w632*w877 + d4897*w632*w867 - d4910*w632*w866;
-    f_x[1294] = d153*w117*w632 - d4466*w101*w632*w862 - d4481*w101*w632*w860 - d4687*w101*w632*w842 - d4710*w101*w632*w840 + d4725*w632*w782 - d4755*w632*w878 + d4768*w632*w877 + d4898*w632*w867 - d4911*w632*w866;
-    f_x[1295] = d4726*w122*w632;
-    f_x[1296] = d4727*w122*w632;
-    f_x[1297] = d4728*w122*w632;
-    f_x[1298] = d4729*w122*w632;
+    f_x[1289] = d4728*w640*w790;
+    f_x[1290] = d4729*w640*w790;
+    f_x[1291] = d4730*w640*w790;
+    f_x[1292] = d151*w117*w640 - d4472*w101*w640*w870 - d4487*w101*w640*w868 - d4693*w101*w640*w850 - d4716*w101*w640*w848 + d4731*w640*w790 - d4761*w640*w886 + d4774*w640*w885 + d4904*w640*w875 - d4917*w640*w874;
+    f_x[1293] = -d4473*w101*w640*w870 - d4488*w101*w640*w868 - d4694*w101*w640*w850 - d4717*w101*w640*w848 + d4732*w640*w790 + d4743*w117*w640 - d4762*w640*w886 + d4775*w640*w885 + d4905*w640*w875 - d4918*w640*w874;
+    f_x[1294] = d153*w117*w640 - d4474*w101*w640*w870 - d4489*w101*w640*w868 - d4695*w101*w640*w850 - d4718*w101*w640*w848 + d4733*w640*w790 - d4763*w640*w886 + d4776*w640*w885 + d4906*w640*w875 - d4919*w640*w874;
+    f_x[1295] = d4734*w122*w640;
+    f_x[1296] = d4735*w122*w640;
+    f_x[1297] = d4736*w122*w640;
+    f_x[1298] = d4737*w122*w640;
     f_x[1299] = 0.0;
-    f_x[1300] = d4730*w122*w632;
-    f_x[1301] = d4731*w122*w632;
-    f_x[1302] = d116*w632*w864 + d142*w122*w632 - d4515*w101*w632*w862 - d4530*w101*w632*w860 - d4676*w101*w632*w847 - d4699*w101*w632*w845 + d565*w632;
-    f_x[1303] = d117*w632*w864 + d143*w122*w632 - d4516*w101*w632*w862 - d4531*w101*w632*w860 - d4677*w101*w632*w847 - d4700*w101*w632*w845 + d566*w632;
-    f_x[1304] = d118*w632*w864 + d144*w122*w632 - d4517*w101*w632*w862 - d4532*w101*w632*w860 - d4678*w101*w632*w847 - d4701*w101*w632*w845 - d4798*w632*w878 + d4811*w632*w877 + d4889*w632*w871 - d4902*w632*w870 + d567*w632;
-    f_x[1305] = d119*w632*w864 - d4518*w101*w632*w862 - d4533*w101*w632*w860 - d4679*w101*w632*w847 - d4702*w101*w632*w845 + d4732*w122*w632 + d568*w632;
-    f_x[1306] = d120*w632*w864 - d4519*w101*w632*w862 - d4534*w101*w632*w860 - d4680*w101*w632*w847 - d4703*w101*w632*w845 + d4733*w122*w632 + d569*w632;
-    f_x[1307] = d121*w632*w864 - d4520*w101*w632*w862 - d4535*w101*w632*w860 - d4681*w101*w632*w847 - d4704*w101*w632*w845 + d4734*w122*w632 + d570*w632;
+    f_x[1300] = d4738*w122*w640;
+    f_x[1301] = d4739*w122*w640;
+    f_x[1302] = d116*w640*w872 + d142*w122*w640 - d4523*w101*w640*w870 - d4538*w101*w640*w868 - d4684*w101*w640*w855 - d4707*w101*w640*w853 + d565*w640;
+    f_x[1303] = d117*w640*w872 + d143*w122*w640 - d4524*w101*w640*w870 - d4539*w101*w640*w868 - d4685*w101*w640*w855 - d4708*w101*w640*w853 + d566*w640;
+    f_x[1304] = d118*w640*w872 + d144*w122*w640 - d4525*w101*w640*w870 - d4540*w101*w640*w868 - d4686*w101*w640*w855 - d4709*w101*w640*w853 - d4806*w640*w886 + d4819*w640*w885 + d4897*w640*w879 - d4910*w640*w878 + d567*w640;
+    f_x[1305] = d119*w640*w872 - d4526*w101*w640*w870 - d4541*w101*w640*w868 - d4687*w101*w640*w855 - d4710*w101*w640*w853 + d4740*w122*w640 + d568*w640;
+    f_x[1306] = d120*w640*w872 - d4527*w101*w640*w870 - d4542*w101*w640*w868 - d4688*w101*w640*w855 - d4711*w101*w640*w853 + d4741*w122*w640 + d569*w640;
+    f_x[1307] = d121*w640*w872 - d4528*w101*w640*w870 - d4543*w101*w640*w868 - d4689*w101*w640*w855 - d4712*w101*w640*w853 + d4742*w122*w640 + d570*w640;
     f_x[1308] = 0.0;
     f_x[1309] = 0.0;
     f_x[1310] = 0.0;
     f_x[1311] = 0.0;
     f_x[1312] = 0.0;
     f_x[1313] = 0.0;
-    f_x[1314] = d3940*w632*w863 - d4412*w632 + d4714*w632*w785 - d4799*w632*w878 + d4812*w632*w877 + d4890*w632*w871 - d4903*w632*w870;
-    f_x[1315] = d3941*w632*w863 - d4413*w632 + d4715*w632*w785 - d4800*w632*w878 + d4813*w632*w877 + d4891*w632*w871 - d4904*w632*w870;
-    f_x[1316] = d3942*w632*w863 - d4414*w632 + d4716*w632*w785 - d4801*w632*w878 + d4814*w632*w877 + d4892*w632*w871 - d4905*w632*w870;
-    f_x[1317] = d122*w632*w864 + d148*w122*w632 + d3943*w632*w863 - d4415*w632 - d4521*w101*w632*w862 - d4536*w101*w632*w860 - d4682*w101*w632*w847 - d4705*w101*w632*w845 + d4717*w632*w785 - d4802*w632*w878 + d4815*w632*w877 + d4893*w632*w871 - d4906*w632*w870 + d571*w632;
-    f_x[1318] = d123*w632*w864 + d149*w122*w632 + d3944*w632*w863 - d4416*w632 - d4522*w101*w632*w862 - d4537*w101*w632*w860 - d4683*w101*w632*w847 - d4706*w101*w632*w845 + d4718*w632*w785 - d4803*w632*w878 + d4816*w632*w877 + d4894*w632*w871 - d4907*w632*w870 + d572*w632;
-    f_x[1319] = d124*w632*w864 + d150*w122*w632 + d3945*w632*w863 - d4417*w632 - d4523*w101*w632*w862 - d4538*w101*w632*w860 - d4684*w101*w632*w847 - d4707*w101*w632*w845 + d4719*w632*w785 - d4804*w632*w878 + d4817*w632*w877 + d4895*w632*w871 - d4908*w632*w870 + d573*w632;
+    f_x[1314] = d3948*w640*w871 - d4420*w640 + d4722*w640*w793 - d4807*w640*w886 + d4820*w640*w885 + d4898*w640*w879 - d4911*w640*w878;
+    f_x[1315] = d3949*w640*w871 - d4421*w640 + d4723*w640*w793 - d4808*w640*w886 + d4821*w640*w885 + d4899*w640*w879 - d4912*w640*w878;
+    f_x[1316] = d3950*w640*w871 - d4422*w640 + d4724*w640*w793 - d4809*w640*w886 + d4822*w640*w885 + d4900*w640*w879 - d4913*w640*w878;
+    f_x[1317] = d122*w640*w872 + d148*w122*w640 + d3951*w640*w871 - d4423*w640 - d4529*w101*w640*w870 - d4544*w101*w640*w868 - d4690*w101*w640*w855 - d4713*w101*w640*w853 + d4725*w640*w793 - d4810*w640*w886 + d4823*w640*w885 + d4901*w640*w879 - d4914*w640*w878 + d571*w640;
+    f_x[1318] = d123*w640*w872 + d149*w122*w640 + d3952*w640*w871 - d4424*w640 - d4530*w101*w640*w870 - d4545*w101*w640*w868 - d4691*w101*w640*w855 - d4714*w101*w640*w853 + d4726*w640*w793 - d4811*w640*w886 + d4824*w640*w885 + d4902*w640*w879 - d4915*w640*w878 + d572*w640;
+    f_x[1319] = d124*w640*w872 + d150*w122*w640 + d3953*w640*w871 - d4425*w640 - d4531*w101*w640*w870 - d4546*w101*w640*w868 - d4692*w101*w640*w855 - d4715*w101*w640*w853 + d4727*w640*w793 - d4812*w640*w886 + d4825*w640*w885 + d4903*w640*w879 - d4916*w640*w878 + d573*w640;
     f_x[1320] = 0.0;
     f_x[1321] = 0.0;
     f_x[1322] = 0.0;
     f_x[1323] = 0.0;
     f_x[1324] = 0.0;
     f_x[1325] = 0.0;
-    f_x[1326] = d4720*w632*w785;
-    f_x[1327] = d4721*w632*w785;
-    f_x[1328] = d4722*w632*w785;
-    f_x[1329] = d151*w122*w632 - d4524*w101*w632*w862 - d4539*w101*w632*w860 - d4685*w101*w632*w847 - d4708*w101*w632*w845 + d4723*w632*w785 - d4805*w632*w878 + d4818*w632*w877 + d4896*w632*w871 - d4909*w632*w870;
-    f_x[1330] = -d4525*w101*w632*w862 - d4540*w101*w632*w860 - d4686*w101*w632*w847 - d4709*w101*w632*w845 + d4724*w632*w785 + d4735*w122*w632 - d4806*w632*w878 + d4819*w632*w877 + d4897*w632*w871 - d4910*w632*w870;
-    f_x[1331] = d153*w122*w632 - d4526*w101*w632*w862 - d4541*w101*w632*w860 - d4687*w101*w632*w847 - d4710*w101*w632*w845 + d4725*w632*w785 - d4807*w632*w878 + d4820*w632*w877 + d4898*w632*w871 - d4911*w632*w870;
-    f_x[1332] = d4726*w124*w632;
-    f_x[1333] = d4727*w124*w632;
-    f_x[1334] = d4728*w124*w632;
-    f_x[1335] = d4729*w124*w632;
+    f_x[1326] = d4728*w640*w793;
+    f_x[1327] = d4729*w640*w793;
+    f_x[1328] = d4730*w640*w793;
+    f_x[1329] = d151*w122*w640 - d4532*w101*w640*w870 - d4547*w101*w640*w868 - d4693*w101*w640*w855 - d4716*w101*w640*w853 + d4731*w640*w793 - d4813*w640*w886 + d4826*w640*w885 + d4904*w640*w879 - d4917*w640*w878;
+    f_x[1330] = -d4533*w101*w640*w870 - d4548*w101*w640*w868 - d4694*w101*w640*w855 - d4717*w101*w640*w853 + d4732*w640*w793 + d4743*w122*w640 - d4814*w640*w886 + d4827*w640*w885 + d4905*w640*w879 - d4918*w640*w878;
+    f_x[1331] = d153*w122*w640 - d4534*w101*w640*w870 - d4549*w101*w640*w868 - d4695*w101*w640*w855 - d4718*w101*w640*w853 + d4733*w640*w793 - d4815*w640*w886 + d4828*w640*w885 + d4906*w640*w879 - d4919*w640*w878;
+    f_x[1332] = d4734*w124*w640;
+    f_x[1333] = d4735*w124*w640;
+    f_x[1334] = d4736*w124*w640;
+    f_x[1335] = d4737*w124*w640;
     f_x[1336] = 0.0;
-    f_x[1337] = d4730*w124*w632;
-    f_x[1338] = d4731*w124*w632;
-    f_x[1339] = d127*w632*w864 + d142*w124*w632 + d190*w632 - d4485*w101*w632*w862 - d4500*w101*w632*w860 - d4676*w101*w632*w844 - d4699*w101*w632*w843;
-    f_x[1340] = d128*w632*w864 + d143*w124*w632 + d191*w632 - d4486*w101*w632*w862 - d4501*w101*w632*w860 - d4677*w101*w632*w844 - d4700*w101*w632*w843;
-    f_x[1341] = d129*w632*w864 + d144*w124*w632 + d192*w632 - d4487*w101*w632*w862 - d4502*w101*w632*w860 - d4678*w101*w632*w844 - d4701*w101*w632*w843 - d4772*w632*w878 + d4785*w632*w877 + d4889*w632*w869 - d4902*w632*w868;
-    f_x[1342] = d130*w632*w864 + d193*w632 - d4488*w101*w632*w862 - d4503*w101*w632*w860 - d4679*w101*w632*w844 - d4702*w101*w632*w843 + d4732*w124*w632;
-    f_x[1343] = d131*w632*w864 + d194*w632 - d4489*w101*w632*w862 - d4504*w101*w632*w860 - d4680*w101*w632*w844 - d4703*w101*w632*w843 + d4733*w124*w632;
-    f_x[1344] = d132*w632*w864 + d195*w632 - d4490*w101*w632*w862 - d4505*w101*w632*w860 - d4681*w101*w632*w844 - d4704*w101*w632*w843 + d4734*w124*w632;
+    f_x[1337] = d4738*w124*w640;
+    f_x[1338] = d4739*w124*w640;
+    f_x[1339] = d127*w640*w872 + d142*w124*w640 + d190*w640 - d4493*w101*w640*w870 - d4508*w101*w640*w868 - d4684*w101*w640*w852 - d4707*w101*w640*w851;
+    f_x[1340] = d128*w640*w872 + d143*w124*w640 + d191*w640 - d4494*w101*w640*w870 - d4509*w101*w640*w868 - d4685*w101*w640*w852 - d4708*w101*w640*w851;
+    f_x[1341] = d129*w640*w872 + d144*w124*w640 + d192*w640 - d4495*w101*w640*w870 - d4510*w101*w640*w868 - d4686*w101*w640*w852 - d4709*w101*w640*w851 - d4780*w640*w886 + d4793*w640*w885 + d4897*w640*w877 - d4910*w640*w876;
+    f_x[1342] = d130*w640*w872 + d193*w640 - d4496*w101*w640*w870 - d4511*w101*w640*w868 - d4687*w101*w640*w852 - d4710*w101*w640*w851 + d4740*w124*w640;
+    f_x[1343] = d131*w640*w872 + d194*w640 - d4497*w101*w640*w870 - d4512*w101*w640*w868 - d4688*w101*w640*w852 - d4711*w101*w640*w851 + d4741*w124*w640;
+    f_x[1344] = d132*w640*w872 + d195*w640 - d4498*w101*w640*w870 - d4513*w101*w640*w868 - d4689*w101*w640*w852 - d4712*w101*w640*w851 + d4742*w124*w640;
     f_x[1345] = 0.0;
     f_x[1346] = 0.0;
     f_x[1347] = 0.0;
     f_x[1348] = 0.0;
     f_x[1349] = 0.0;
     f_x[1350] = 0.0;
-    f_x[1351] = d3908*w632*w863 - d4418*w632 + d4714*w632*w778 - d4773*w632*w878 + d4786*w632*w877 + d4890*w632*w869 - d4903*w632*w868;
-    f_x[1352] = d3909*w632*w863 - d4419*w632 + d4715*w632*w778 - d4774*w632*w878 + d4787*w632*w877 + d4891*w632*w869 - d4904*w632*w868;
-    f_x[1353] = d3910*w632*w863 - d4420*w632 + d4716*w632*w778 - d4775*w632*w878 + d4788*w632*w877 + d4892*w632*w869 - d4905*w632*w868 + p[75]*w632*((p[2] >= x[21]) ? (
+    f_x[1351] = d3916*w640*w871 - d4426*w640 + d4722*w640*w786 - d4781*w640*w886 + d4794*w640*w885 + d4898*w640*w877 - d4911*w640*w876;
+    f_x[1352] = d3917*w640*w871 - d4427*w640 + d4723*w640*w786 - d4782*w640*w886 + d4795*w640*w885 + d4899*w640*w877 - d4912*w640*w876;
+    f_x[1353] = d3918*w640*w871 - d4428*w640 + d4724*w640*w786 - d4783*w640*w886 + d4796*w640*w885 + d4900*w640*w877 - d4913*w640*w876 + p[79]*w640*((p[2] >= x[21]) ? (
    0
 )
-: ((w770 >= x[21]) ? (
-   -1.0/2.0*w705
+: ((w778 >= x[21]) ? (
+   -1.0/2.0*w713
 )
 : (
    0
 )));
-    f_x[1354] = d133*w632*w864 + d148*w124*w632 + d196*w632 + d3911*w632*w863 - d4421*w632 - d4491*w101*w632*w862 - d4506*w101*w632*w860 - d4682*w101*w632*w844 - d4705*w101*w632*w843 + d4717*w632*w778 - d4776*w632*w878 + d4789*w632*w877 + d4893*w632*w869 - d4906*w632*w868;
-    f_x[1355] = d134*w632*w864 + d149*w124*w632 + d197*w632 + d3912*w632*w863 - d4422*w632 - d4492*w101*w632*w862 - d4507*w101*w632*w860 - d4683*w101*w632*w844 - d4706*w101*w632*w843 + d4718*w632*w778 - d4777*w632*w878 + d4790*w632*w877 + d4894*w632*w869 - d4907*w632*w868;
-    f_x[1356] = d135*w632*w864 + d150*w124*w632 + d198*w632 + d3913*w632*w863 - d4423*w632 - d4493*w101*w632*w862 - d4508*w101*w632*w860 - d4684*w101*w632*w844 - d4707*w101*w632*w843 + d4719*w632*w778 - d4778*w632*w878 + d4791*w632*w877 + d4895*w632*w869 - d4908*w632*w868 + w101*w632*((p[2] < x[24]) ? (
-   -p[71]
+    f_x[1354] = d133*w640*w872 + d148*w124*w640 + d196*w640 + d3919*w640*w871 - d4429*w640 - d4499*w101*w640*w870 - d4514*w101*w640*w868 - d4690*w101*w640*w852 - d4713*w101*w640*w851 + d4725*w640*w786 - d4784*w640*w886 + d4797*w640*w885 + d4901*w640*w877 - d4914*w640*w876;
+    f_x[1355] = d134*w640*w872 + d149*w124*w640 + d197*w640 + d3920*w640*w871 - d4430*w640 - d4500*w101*w640*w870 - d4515*w101*w640*w868 - d4691*w101*w640*w852 - d4714*w101*w640*w851 + d4726*w640*w786 - d4785*w640*w886 + d4798*w640*w885 + d4902*w640*w877 - d4915*w640*w876;
+    f_x[1356] = d135*w640*w872 + d150*w124*w640 + d198*w640 + d3921*w640*w871 - d4431*w640 - d4501*w101*w640*w870 - d4516*w101*w640*w868 - d4692*w101*w640*w852 - d4715*w101*w640*w851 + d4727*w640*w786 - d4786*w640*w886 + d4799*w640*w885 + d4903*w640*w877 - d4916*w640*w876 + w101*w640*((p[2] < x[24]) ? (
+   -p[75]
 )
 : (
    0
@@ -9625,12 +9649,12 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1360] = 0.0;
     f_x[1361] = 0.0;
     f_x[1362] = 0.0;
-    f_x[1363] = d4720*w632*w778;
-    f_x[1364] = d4721*w632*w778;
-    f_x[1365] = d4722*w632*w778;
-    f_x[1366] = d151*w124*w632 - d4494*w101*w632*w862 - d4509*w101*w632*w860 - d4685*w101*w632*w844 - d4708*w101*w632*w843 + d4723*w632*w778 - d4779*w632*w878 + d4792*w632*w877 + d4896*w632*w869 - d4909*w632*w868;
-    f_x[1367] = -d4495*w101*w632*w862 - d4510*w101*w632*w860 - d4686*w101*w632*w844 - d4709*w101*w632*w843 + d4724*w632*w778 + d4735*w124*w632 - d4780*w632*w878 + d4793*w632*w877 + d4897*w632*w869 - d4910*w632*w868;
-    f_x[1368] = d153*w124*w632 - d4496*w101*w632*w862 - d4511*w101*w632*w860 - d4687*w101*w632*w844 - d4710*w101*w632*w843 + d4725*w632*w778 - d4781*w632*w878 + d4794*w632*w877 + d4898*w632*w869 - d4911*w632*w868;
+    f_x[1363] = d4728*w640*w786;
+    f_x[1364] = d4729*w640*w786;
+    f_x[1365] = d4730*w640*w786;
+    f_x[1366] = d151*w124*w640 - d4502*w101*w640*w870 - d4517*w101*w640*w868 - d4693*w101*w640*w852 - d4716*w101*w640*w851 + d4731*w640*w786 - d4787*w640*w886 + d4800*w640*w885 + d4904*w640*w877 - d4917*w640*w876;
+    f_x[1367] = -d4503*w101*w640*w870 - d4518*w101*w640*w868 - d4694*w101*w640*w852 - d4717*w101*w640*w851 + d4732*w640*w786 + d4743*w124*w640 - d4788*w640*w886 + d4801*w640*w885 + d4905*w640*w877 - d4918*w640*w876;
+    f_x[1368] = d153*w124*w640 - d4504*w101*w640*w870 - d4519*w101*w640*w868 - d4695*w101*w640*w852 - d4718*w101*w640*w851 + d4733*w640*w786 - d4789*w640*w886 + d4802*w640*w885 + d4906*w640*w877 - d4919*w640*w876;
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 3; ++j) f_u[i * 3 + j] = B[i * 44 + 1 + 37 + j];
     f_u[21] = 0.0;
     f_u[22] = 0.0;
@@ -9777,52 +9801,52 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_e[72] = 0.0;
     f_e[73] = 0.0;
     f_e[74] = 0.0;
-    f_e[75] = -d2934*w101*w632*w669 - d2947*w101*w632*w667 - d3133*w101*w632*w649 - d3154*w101*w632*w647 - d3233*w632*w703 + d3243*w632*w702 + d3343*w632*w692 - d3353*w632*w691;
-    f_e[76] = -d2935*w101*w632*w669 - d2948*w101*w632*w667 - d3134*w101*w632*w649 - d3155*w101*w632*w647 - d3234*w632*w703 + d3244*w632*w702 + d3344*w632*w692 - d3354*w632*w691;
-    f_e[77] = -d2936*w101*w632*w669 - d2949*w101*w632*w667 - d3135*w101*w632*w649 - d3156*w101*w632*w647 - d3235*w632*w703 + d3245*w632*w702 + d3345*w632*w692 - d3355*w632*w691;
-    f_e[78] = -d2986*w101*w632*w669 - d2999*w101*w632*w667 - d3133*w101*w632*w654 - d3154*w101*w632*w652 - d3273*w632*w703 + d3283*w632*w702 + d3343*w632*w696 - d3353*w632*w695;
-    f_e[79] = -d2987*w101*w632*w669 - d3000*w101*w632*w667 - d3134*w101*w632*w654 - d3155*w101*w632*w652 - d3274*w632*w703 + d3284*w632*w702 + d3344*w632*w696 - d3354*w632*w695;
-    f_e[80] = -d2988*w101*w632*w669 - d3001*w101*w632*w667 - d3135*w101*w632*w654 - d3156*w101*w632*w652 - d3275*w632*w703 + d3285*w632*w702 + d3345*w632*w696 - d3355*w632*w695;
-    f_e[81] = -d2960*w101*w632*w669 - d2973*w101*w632*w667 - d3133*w101*w632*w651 - d3154*w101*w632*w650 - d3253*w632*w703 + d3263*w632*w702 + d3343*w632*w694 - d3353*w632*w693;
-    f_e[82] = -d2961*w101*w632*w669 - d2974*w101*w632*w667 - d3134*w101*w632*w651 - d3155*w101*w632*w650 - d3254*w632*w703 + d3264*w632*w702 + d3344*w632*w694 - d3354*w632*w693;
-    f_e[83] = -d2962*w101*w632*w669 - d2975*w101*w632*w667 - d3135*w101*w632*w651 - d3156*w101*w632*w650 - d3255*w632*w703 + d3265*w632*w702 + d3345*w632*w694 - d3355*w632*w693;
-    f_e[84] = -d3438*w101*w632*w743 - d3451*w101*w632*w741 - d3637*w101*w632*w723 - d3658*w101*w632*w721 - d3725*w632*w767 + d3738*w632*w766 + d3868*w632*w756 - d3881*w632*w755;
-    f_e[85] = -d3439*w101*w632*w743 - d3452*w101*w632*w741 - d3638*w101*w632*w723 - d3659*w101*w632*w721 - d3726*w632*w767 + d3739*w632*w766 + d3869*w632*w756 - d3882*w632*w755;
-    f_e[86] = -d3440*w101*w632*w743 - d3453*w101*w632*w741 - d3639*w101*w632*w723 - d3660*w101*w632*w721 - d3727*w632*w767 + d3740*w632*w766 + d3870*w632*w756 - d3883*w632*w755;
-    f_e[87] = -d3490*w101*w632*w743 - d3503*w101*w632*w741 - d3637*w101*w632*w728 - d3658*w101*w632*w726 - d3777*w632*w767 + d3790*w632*w766 + d3868*w632*w760 - d3881*w632*w759;
-    f_e[88] = -d3491*w101*w632*w743 - d3504*w101*w632*w741 - d3638*w101*w632*w728 - d3659*w101*w632*w726 - d3778*w632*w767 + d3791*w632*w766 + d3869*w632*w760 - d3882*w632*w759;
-    f_e[89] = -d3492*w101*w632*w743 - d3505*w101*w632*w741 - d3639*w101*w632*w728 - d3660*w101*w632*w726 - d3779*w632*w767 + d3792*w632*w766 + d3870*w632*w760 - d3883*w632*w759;
-    f_e[90] = -d3464*w101*w632*w743 - d3477*w101*w632*w741 - d3637*w101*w632*w725 - d3658*w101*w632*w724 - d3751*w632*w767 + d3764*w632*w766 + d3868*w632*w758 - d3881*w632*w757;
-    f_e[91] = -d3465*w101*w632*w743 - d3478*w101*w632*w741 - d3638*w101*w632*w725 - d3659*w101*w632*w724 - d3752*w632*w767 + d3765*w632*w766 + d3869*w632*w758 - d3882*w632*w757;
-    f_e[92] = -d3466*w101*w632*w743 - d3479*w101*w632*w741 - d3639*w101*w632*w725 - d3660*w101*w632*w724 - d3753*w632*w767 + d3766*w632*w766 + d3870*w632*w758 - d3883*w632*w757;
-    f_e[93] = -d3966*w101*w632*w809 - d3979*w101*w632*w807 - d4165*w101*w632*w789 - d4186*w101*w632*w787 - d4253*w632*w831 + d4266*w632*w830 + d4396*w632*w820 - d4409*w632*w819;
-    f_e[94] = -d3967*w101*w632*w809 - d3980*w101*w632*w807 - d4166*w101*w632*w789 - d4187*w101*w632*w787 - d4254*w632*w831 + d4267*w632*w830 + d4397*w632*w820 - d4410*w632*w819;
-    f_e[95] = -d3968*w101*w632*w809 - d3981*w101*w632*w807 - d4167*w101*w632*w789 - d4188*w101*w632*w787 - d4255*w632*w831 + d4268*w632*w830 + d4398*w632*w820 - d4411*w632*w819;
-    f_e[96] = -d4018*w101*w632*w809 - d4031*w101*w632*w807 - d4165*w101*w632*w794 - d4186*w101*w632*w792 - d4305*w632*w831 + d4318*w632*w830 + d4396*w632*w824 - d4409*w632*w823;
-    f_e[97] = -d4019*w101*w632*w809 - d4032*w101*w632*w807 - d4166*w101*w632*w794 - d4187*w101*w632*w792 - d4306*w632*w831 + d4319*w632*w830 + d4397*w632*w824 - d4410*w632*w823;
-    f_e[98] = -d4020*w101*w632*w809 - d4033*w101*w632*w807 - d4167*w101*w632*w794 - d4188*w101*w632*w792 - d4307*w632*w831 + d4320*w632*w830 + d4398*w632*w824 - d4411*w632*w823;
-    f_e[99] = -d3992*w101*w632*w809 - d4005*w101*w632*w807 - d4165*w101*w632*w791 - d4186*w101*w632*w790 - d4279*w632*w831 + d4292*w632*w830 + d4396*w632*w822 - d4409*w632*w821;
-    f_e[100] = -d3993*w101*w632*w809 - d4006*w101*w632*w807 - d4166*w101*w632*w791 - d4187*w101*w632*w790 - d4280*w632*w831 + d4293*w632*w830 + d4397*w632*w822 - d4410*w632*w821;
-    f_e[101] = -d3994*w101*w632*w809 - d4007*w101*w632*w807 - d4167*w101*w632*w791 - d4188*w101*w632*w790 - d4281*w632*w831 + d4294*w632*w830 + d4398*w632*w822 - d4411*w632*w821;
-    f_e[102] = -d4467*w101*w632*w862 - d4482*w101*w632*w860 - d4688*w101*w632*w842 - d4711*w101*w632*w840 - d4756*w632*w878 + d4769*w632*w877 + d4899*w632*w867 - d4912*w632*w866;
-    f_e[103] = -d4468*w101*w632*w862 - d4483*w101*w632*w860 - d4689*w101*w632*w842 - d4712*w101*w632*w840 - d4757*w632*w878 + d4770*w632*w877 + d4900*w632*w867 - d4913*w632*w866;
-    f_e[104] = -d4469*w101*w632*w862 - d4484*w101*w632*w860 - d4690*w101*w632*w842 - d4713*w101*w632*w840 - d4758*w632*w878 + d4771*w632*w877 + d4901*w632*w867 - d4914*w632*w866;
-    f_e[105] = -d4527*w101*w632*w862 - d4542*w101*w632*w860 - d4688*w101*w632*w847 - d4711*w101*w632*w845 - d4808*w632*w878 + d4821*w632*w877 + d4899*w632*w871 - d4912*w632*w870;
-    f_e[106] = -d4528*w101*w632*w862 - d4543*w101*w632*w860 - d4689*w101*w632*w847 - d4712*w101*w632*w845 - d4809*w632*w878 + d4822*w632*w877 + d4900*w632*w871 - d4913*w632*w870;
-    f_e[107] = -d4529*w101*w632*w862 - d4544*w101*w632*w860 - d4690*w101*w632*w847 - d4713*w101*w632*w845 - d4810*w632*w878 + d4823*w632*w877 + d4901*w632*w871 - d4914*w632*w870;
-    f_e[108] = -d4497*w101*w632*w862 - d4512*w101*w632*w860 - d4688*w101*w632*w844 - d4711*w101*w632*w843 - d4782*w632*w878 + d4795*w632*w877 + d4899*w632*w869 - d4912*w632*w868;
-    f_e[109] = -d4498*w101*w632*w862 - d4513*w101*w632*w860 - d4689*w101*w632*w844 - d4712*w101*w632*w843 - d4783*w632*w878 + d4796*w632*w877 + d4900*w632*w869 - d4913*w632*w868;
-    f_e[110] = -d4499*w101*w632*w862 - d4514*w101*w632*w860 - d4690*w101*w632*w844 - d4713*w101*w632*w843 - d4784*w632*w878 + d4797*w632*w877 + d4901*w632*w869 - d4914*w632*w868;
+    f_e[75] = -d2942*w101*w640*w677 - d2955*w101*w640*w675 - d3141*w101*w640*w657 - d3162*w101*w640*w655 - d3241*w640*w711 + d3251*w640*w710 + d3351*w640*w700 - d3361*w640*w699;
+    f_e[76] = -d2943*w101*w640*w677 - d2956*w101*w640*w675 - d3142*w101*w640*w657 - d3163*w101*w640*w655 - d3242*w640*w711 + d3252*w640*w710 + d3352*w640*w700 - d3362*w640*w699;
+    f_e[77] = -d2944*w101*w640*w677 - d2957*w101*w640*w675 - d3143*w101*w640*w657 - d3164*w101*w640*w655 - d3243*w640*w711 + d3253*w640*w710 + d3353*w640*w700 - d3363*w640*w699;
+    f_e[78] = -d2994*w101*w640*w677 - d3007*w101*w640*w675 - d3141*w101*w640*w662 - d3162*w101*w640*w660 - d3281*w640*w711 + d3291*w640*w710 + d3351*w640*w704 - d3361*w640*w703;
+    f_e[79] = -d2995*w101*w640*w677 - d3008*w101*w640*w675 - d3142*w101*w640*w662 - d3163*w101*w640*w660 - d3282*w640*w711 + d3292*w640*w710 + d3352*w640*w704 - d3362*w640*w703;
+    f_e[80] = -d2996*w101*w640*w677 - d3009*w101*w640*w675 - d3143*w101*w640*w662 - d3164*w101*w640*w660 - d3283*w640*w711 + d3293*w640*w710 + d3353*w640*w704 - d3363*w640*w703;
+    f_e[81] = -d2968*w101*w640*w677 - d2981*w101*w640*w675 - d3141*w101*w640*w659 - d3162*w101*w640*w658 - d3261*w640*w711 + d3271*w640*w710 + d3351*w640*w702 - d3361*w640*w701;
+    f_e[82] = -d2969*w101*w640*w677 - d2982*w101*w640*w675 - d3142*w101*w640*w659 - d3163*w101*w640*w658 - d3262*w640*w711 + d3272*w640*w710 + d3352*w640*w702 - d3362*w640*w701;
+    f_e[83] = -d2970*w101*w640*w677 - d2983*w101*w640*w675 - d3143*w101*w640*w659 - d3164*w101*w640*w658 - d3263*w640*w711 + d3273*w640*w710 + d3353*w640*w702 - d3363*w640*w701;
+    f_e[84] = -d3446*w101*w640*w751 - d3459*w101*w640*w749 - d3645*w101*w640*w731 - d3666*w101*w640*w729 - d3733*w640*w775 + d3746*w640*w774 + d3876*w640*w764 - d3889*w640*w763;
+    f_e[85] = -d3447*w101*w640*w751 - d3460*w101*w640*w749 - d3646*w101*w640*w731 - d3667*w101*w640*w729 - d3734*w640*w775 + d3747*w640*w774 + d3877*w640*w764 - d3890*w640*w763;
+    f_e[86] = -d3448*w101*w640*w751 - d3461*w101*w640*w749 - d3647*w101*w640*w731 - d3668*w101*w640*w729 - d3735*w640*w775 + d3748*w640*w774 + d3878*w640*w764 - d3891*w640*w763;
+    f_e[87] = -d3498*w101*w640*w751 - d3511*w101*w640*w749 - d3645*w101*w640*w736 - d3666*w101*w640*w734 - d3785*w640*w775 + d3798*w640*w774 + d3876*w640*w768 - d3889*w640*w767;
+    f_e[88] = -d3499*w101*w640*w751 - d3512*w101*w640*w749 - d3646*w101*w640*w736 - d3667*w101*w640*w734 - d3786*w640*w775 + d3799*w640*w774 + d3877*w640*w768 - d3890*w640*w767;
+    f_e[89] = -d3500*w101*w640*w751 - d3513*w101*w640*w749 - d3647*w101*w640*w736 - d3668*w101*w640*w734 - d3787*w640*w775 + d3800*w640*w774 + d3878*w640*w768 - d3891*w640*w767;
+    f_e[90] = -d3472*w101*w640*w751 - d3485*w101*w640*w749 - d3645*w101*w640*w733 - d3666*w101*w640*w732 - d3759*w640*w775 + d3772*w640*w774 + d3876*w640*w766 - d3889*w640*w765;
+    f_e[91] = -d3473*w101*w640*w751 - d3486*w101*w640*w749 - d3646*w101*w640*w733 - d3667*w101*w640*w732 - d3760*w640*w775 + d3773*w640*w774 + d3877*w640*w766 - d3890*w640*w765;
+    f_e[92] = -d3474*w101*w640*w751 - d3487*w101*w640*w749 - d3647*w101*w640*w733 - d3668*w101*w640*w732 - d3761*w640*w775 + d3774*w640*w774 + d3878*w640*w766 - d3891*w640*w765;
+    f_e[93] = -d3974*w101*w640*w817 - d3987*w101*w640*w815 - d4173*w101*w640*w797 - d4194*w101*w640*w795 - d4261*w640*w839 + d4274*w640*w838 + d4404*w640*w828 - d4417*w640*w827;
+    f_e[94] = -d3975*w101*w640*w817 - d3988*w101*w640*w815 - d4174*w101*w640*w797 - d4195*w101*w640*w795 - d4262*w640*w839 + d4275*w640*w838 + d4405*w640*w828 - d4418*w640*w827;
+    f_e[95] = -d3976*w101*w640*w817 - d3989*w101*w640*w815 - d4175*w101*w640*w797 - d4196*w101*w640*w795 - d4263*w640*w839 + d4276*w640*w838 + d4406*w640*w828 - d4419*w640*w827;
+    f_e[96] = -d4026*w101*w640*w817 - d4039*w101*w640*w815 - d4173*w101*w640*w802 - d4194*w101*w640*w800 - d4313*w640*w839 + d4326*w640*w838 + d4404*w640*w832 - d4417*w640*w831;
+    f_e[97] = -d4027*w101*w640*w817 - d4040*w101*w640*w815 - d4174*w101*w640*w802 - d4195*w101*w640*w800 - d4314*w640*w839 + d4327*w640*w838 + d4405*w640*w832 - d4418*w640*w831;
+    f_e[98] = -d4028*w101*w640*w817 - d4041*w101*w640*w815 - d4175*w101*w640*w802 - d4196*w101*w640*w800 - d4315*w640*w839 + d4328*w640*w838 + d4406*w640*w832 - d4419*w640*w831;
+    f_e[99] = -d4000*w101*w640*w817 - d4013*w101*w640*w815 - d4173*w101*w640*w799 - d4194*w101*w640*w798 - d4287*w640*w839 + d4300*w640*w838 + d4404*w640*w830 - d4417*w640*w829;
+    f_e[100] = -d4001*w101*w640*w817 - d4014*w101*w640*w815 - d4174*w101*w640*w799 - d4195*w101*w640*w798 - d4288*w640*w839 + d4301*w640*w838 + d4405*w640*w830 - d4418*w640*w829;
+    f_e[101] = -d4002*w101*w640*w817 - d4015*w101*w640*w815 - d4175*w101*w640*w799 - d4196*w101*w640*w798 - d4289*w640*w839 + d4302*w640*w838 + d4406*w640*w830 - d4419*w640*w829;
+    f_e[102] = -d4475*w101*w640*w870 - d4490*w101*w640*w868 - d4696*w101*w640*w850 - d4719*w101*w640*w848 - d4764*w640*w886 + d4777*w640*w885 + d4907*w640*w875 - d4920*w640*w874;
+    f_e[103] = -d4476*w101*w640*w870 - d4491*w101*w640*w868 - d4697*w101*w640*w850 - d4720*w101*w640*w848 - d4765*w640*w886 + d4778*w640*w885 + d4908*w640*w875 - d4921*w640*w874;
+    f_e[104] = -d4477*w101*w640*w870 - d4492*w101*w640*w868 - d4698*w101*w640*w850 - d4721*w101*w640*w848 - d4766*w640*w886 + d4779*w640*w885 + d4909*w640*w875 - d4922*w640*w874;
+    f_e[105] = -d4535*w101*w640*w870 - d4550*w101*w640*w868 - d4696*w101*w640*w855 - d4719*w101*w640*w853 - d4816*w640*w886 + d4829*w640*w885 + d4907*w640*w879 - d4920*w640*w878;
+    f_e[106] = -d4536*w101*w640*w870 - d4551*w101*w640*w868 - d4697*w101*w640*w855 - d4720*w101*w640*w853 - d4817*w640*w886 + d4830*w640*w885 + d4908*w640*w879 - d4921*w640*w878;
+    f_e[107] = -d4537*w101*w640*w870 - d4552*w101*w640*w868 - d4698*w101*w640*w855 - d4721*w101*w640*w853 - d4818*w640*w886 + d4831*w640*w885 + d4909*w640*w879 - d4922*w640*w878;
+    f_e[108] = -d4505*w101*w640*w870 - d4520*w101*w640*w868 - d4696*w101*w640*w852 - d4719*w101*w640*w851 - d4790*w640*w886 + d4803*w640*w885 + d4907*w640*w877 - d4920*w640*w876;
+    f_e[109] = -d4506*w101*w640*w870 - d4521*w101*w640*w868 - d4697*w101*w640*w852 - d4720*w101*w640*w851 - d4791*w640*w886 + d4804*w640*w885 + d4908*w640*w877 - d4921*w640*w876;
+    f_e[110] = -d4507*w101*w640*w870 - d4522*w101*w640*w868 - d4698*w101*w640*w852 - d4721*w101*w640*w851 - d4792*w640*w886 + d4805*w640*w885 + d4909*w640*w877 - d4922*w640*w876;
     return 0;
 }
 
 int mct_lumped_outputs(const double *x, const double *u, const double *e, const double *p, double *y) {
-    const double w0 = (1.0/p[62]);
-    const double w1 = p[75]*w0;
-    const double w2 = 1 - p[75];
+    const double w0 = (1.0/p[66]);
+    const double w1 = p[79]*w0;
+    const double w2 = 1 - p[79];
     const double w3 = 5*w0*w2;
-    const double w4 = p[68]*w1 + p[68]*w3;
-    const double w5 = -p[69]*x[5] + x[2];
+    const double w4 = p[72]*w1 + p[72]*w3;
+    const double w5 = -p[73]*x[5] + x[2];
     const double w6 = sin(x[10]);
     const double w7 = sin(x[12]);
     const double w8 = w6*w7;
@@ -9832,17 +9856,17 @@ int mct_lumped_outputs(const double *x, const double *u, const double *e, const 
     const double w12 = w10*w11;
     const double w13 = w12*w9 + w8;
     const double w14 = w11*w6;
-    const double w15 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double w16 = p[70]*x[5] + x[0];
+    const double w15 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w16 = p[74]*x[5] + x[0];
     const double w17 = cos(x[11]);
     const double w18 = w16*w17;
     const double w19 = w11*w18 + w13*w5 + w15*(-w10*w7 + w14*w9);
     const double w20 = w19 - x[34];
-    const double w21 = p[69]*w17;
-    const double w22 = p[70]*w13 + w11*w21 - x[22] + x[7];
+    const double w21 = p[73]*w17;
+    const double w22 = p[74]*w13 + w11*w21 - x[22] + x[7];
     const double w23 = w10*w7*w9 - w14;
-    const double w24 = p[70]*w23 + w21*w7 - x[23] + x[8];
-    const double w25 = p[69]*w9 - p[70]*w10*w17;
+    const double w24 = p[74]*w23 + w21*w7 - x[23] + x[8];
+    const double w25 = p[73]*w9 - p[74]*w10*w17;
     const double w26 = -w25 - x[24] + x[9];
     const double w27 = sqrt((w22*w22) + (w24*w24) + (w26*w26));
     const double w28 = (1.0/w27);
@@ -9851,10 +9875,10 @@ int mct_lumped_outputs(const double *x, const double *u, const double *e, const 
     const double w31 = w24*w28;
     const double w32 = w16*w9;
     const double w33 = w26*w28;
-    const double w34 = -p[75]*w20*w4 - w2*w4*(w20*w29 + w31*(w30 - x[35]) + w33*(w10*w17*w5 + w15*w17*w6 - w32 - x[36]));
-    const double w35 = (1.0/5.0)*p[62] - w27;
+    const double w34 = -p[79]*w20*w4 - w2*w4*(w20*w29 + w31*(w30 - x[35]) + w33*(w10*w17*w5 + w15*w17*w6 - w32 - x[36]));
+    const double w35 = (1.0/5.0)*p[66] - w27;
     const double w36 = ((w35 < 0) ? (
-   -w35*(p[66]*w1 + p[66]*w3)
+   -w35*(p[70]*w1 + p[70]*w3)
 )
 : (
    0
@@ -9868,15 +9892,15 @@ int mct_lumped_outputs(const double *x, const double *u, const double *e, const 
     const double w43 = w29*w40 + w31*w42 + w33*w37;
     const double w44 = w29*w43;
     const double w45 = w40 - w44;
-    const double w46 = (p[72]*p[72]);
+    const double w46 = (p[76]*p[76]);
     const double w47 = w33*w43;
     const double w48 = w37 - w47;
     const double w49 = w31*w43;
     const double w50 = w42 - w49;
     const double w51 = (w45*w45) + w46 + (w48*w48) + (w50*w50);
     const double w52 = sqrt(w51);
-    const double w53 = p[1]*p[62]*p[63]*p[67];
-    const double w54 = (1.0/4.0)*p[75]*w53;
+    const double w53 = p[1]*p[66]*p[67]*p[71];
+    const double w54 = (1.0/4.0)*p[79]*w53;
     const double w55 = (1.0/20.0)*w2*w53;
     const double w56 = (w37*w37) + (w40*w40) + (w42*w42) + w46;
     const double w57 = (1.0/w56);
@@ -9888,7 +9912,7 @@ int mct_lumped_outputs(const double *x, const double *u, const double *e, const 
     const double w63 = w56*(M_PI*w54 + M_PI*w55)*((389.0/2000.0)*w52*w58 + (203.0/1000.0)*w58*w60 - 681.0/5000.0*w61 - 389.0/2000.0)/w60;
     const double w64 = w29*w34 - w29*w36 - w44*w63 + w45*w62;
     const double w65 = w31*w34 - w31*w36 - w49*w63 + w50*w62;
-    const double w66 = (1.0/10.0)*p[0]*p[62]*(p[64] - p[65]) + w33*w34 - w33*w36 - w47*w63 + w48*w62;
+    const double w66 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w33*w34 - w33*w36 - w47*w63 + w48*w62;
     const double w67 = e[0] - e[1]*p[27]*w9;
     const double w68 = w11*w17*w39;
     const double w69 = w17*w41*w7;

@@ -47,9 +47,9 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w3 = 2*w2;
     const double w4 = u[1]*w2;
     const double w5 = u[0]*w2;
-    const double w6 = p[78]*w3;
-    const double w7 = p[78]*w4;
-    const double w8 = p[78]*w5;
+    const double w6 = p[82]*w3;
+    const double w7 = p[82]*w4;
+    const double w8 = p[82]*w5;
     const double w9 = w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8;
     const double w10 = p[6]*w0;
     const double w11 = p[25]*w3;
@@ -66,8 +66,8 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w22 = p[15]*w1;
     const double w23 = p[24]*w4;
     const double w24 = p[23]*w5;
-    const double w25 = p[78]*w19;
-    const double w26 = p[78]*w20;
+    const double w25 = p[82]*w19;
+    const double w26 = p[82]*w20;
     const double w27 = p[24]*w7;
     const double w28 = p[23]*w8;
     const double w29 = w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28;
@@ -89,10 +89,10 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w45 = p[24]*w15;
     const double w46 = p[23]*w16;
     const double w47 = p[1]*p[22]*p[23]*p[25]*u[0] + p[1]*p[22]*p[24]*p[25]*u[1] - w40 - w41 - w42 + w43 + w44 - w45 - w46;
-    const double w48 = (p[79]*p[79]);
-    const double w49 = p[20]*p[79];
+    const double w48 = (p[83]*p[83]);
+    const double w49 = p[20]*p[83];
     const double w50 = p[17]*p[21];
-    const double w51 = p[79]*w50;
+    const double w51 = p[83]*w50;
     const double w52 = p[10]*p[21];
     const double w53 = p[18]*p[21];
     const double w54 = (p[24]*p[24]);
@@ -101,14 +101,14 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w57 = w2*w56;
     const double w58 = w4*w54;
     const double w59 = w5*w56;
-    const double w60 = p[78]*w55;
-    const double w61 = p[78]*w57;
+    const double w60 = p[82]*w55;
+    const double w61 = p[82]*w57;
     const double w62 = w54*w7;
     const double w63 = w56*w8;
     const double w64 = w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63;
     const double w65 = p[11]*p[21];
     const double w66 = p[19]*p[21];
-    const double w67 = p[78]*w2;
+    const double w67 = p[82]*w2;
     const double w68 = -w2 + w67;
     const double w69 = -p[25]*w2 + p[25]*w67;
     const double w70 = -w69;
@@ -121,13 +121,13 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w77 = -w76;
     const double w78 = w41 - w43;
     const double w79 = -w55 + w60;
-    const double w80 = (1.0/p[62]);
-    const double w81 = p[75]*w80;
-    const double w82 = 1 - p[75];
+    const double w80 = (1.0/p[66]);
+    const double w81 = p[79]*w80;
+    const double w82 = 1 - p[79];
     const double w83 = 5*w80*w82;
-    const double w84 = p[68]*w81 + p[68]*w83;
+    const double w84 = p[72]*w81 + p[72]*w83;
     const double w85 = -x[2];
-    const double w86 = -p[69]*x[5] - w85;
+    const double w86 = -p[73]*x[5] - w85;
     const double w87 = sin(x[10]);
     const double w88 = sin(x[12]);
     const double w89 = w87*w88;
@@ -138,16 +138,16 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w94 = w89 + w90*w93;
     const double w95 = w87*w92;
     const double w96 = -w88*w91 + w90*w95;
-    const double w97 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double w98 = p[70]*x[5] + x[0];
+    const double w97 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w98 = p[74]*x[5] + x[0];
     const double w99 = cos(x[11]);
     const double w100 = w98*w99;
     const double w101 = w100*w92 + w86*w94 + w96*w97;
-    const double w102 = p[69]*w99;
-    const double w103 = -n[9] + p[70]*w94 + w102*w92 + x[7];
+    const double w102 = p[73]*w99;
+    const double w103 = -n[9] + p[74]*w94 + w102*w92 + x[7];
     const double w104 = w88*w90*w91 - w95;
-    const double w105 = -n[10] + p[70]*w104 + w102*w88 + x[8];
-    const double w106 = p[69]*w90 - p[70]*w91*w99;
+    const double w105 = -n[10] + p[74]*w104 + w102*w88 + x[8];
+    const double w106 = p[73]*w90 - p[74]*w91*w99;
     const double w107 = -n[11] - w106 + x[9];
     const double w108 = sqrt((w103*w103) + (w105*w105) + (w107*w107));
     const double w109 = (1.0/w108);
@@ -160,10 +160,10 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w116 = w114*w86 + w115*w97 - w90*w98;
     const double w117 = w107*w109;
     const double w118 = w116*w117;
-    const double w119 = -p[75]*w101*w84 - w82*w84*(w101*w110 + w112*w113 + w118);
-    const double w120 = (1.0/5.0)*p[62] - w108;
+    const double w119 = -p[79]*w101*w84 - w82*w84*(w101*w110 + w112*w113 + w118);
+    const double w120 = (1.0/5.0)*p[66] - w108;
     const double w121 = ((w120 < 0) ? (
-   -w120*(p[66]*w81 + p[66]*w83)
+   -w120*(p[70]*w81 + p[70]*w83)
 )
 : (
    0
@@ -176,7 +176,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w127 = w110*w124 + w113*w126 + w118;
     const double w128 = w117*w127;
     const double w129 = w116 - w128;
-    const double w130 = (p[72]*p[72]);
+    const double w130 = (p[76]*p[76]);
     const double w131 = w110*w127;
     const double w132 = w124 - w131;
     const double w133 = w113*w127;
@@ -184,8 +184,8 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w135 = (w129*w129) + w130 + (w132*w132) + (w134*w134);
     const double w136 = sqrt(w135);
     const double w137 = (1.0/4.0)*p[1];
-    const double w138 = p[62]*p[63]*p[67];
-    const double w139 = p[75]*w137*w138;
+    const double w138 = p[66]*p[67]*p[71];
+    const double w139 = p[79]*w137*w138;
     const double w140 = (1.0/20.0)*p[1]*w138*w82;
     const double w141 = (w116*w116) + (w124*w124) + (w126*w126) + w130;
     const double w142 = (1.0/w141);
@@ -195,34 +195,34 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w146 = w136*w142*w145;
     const double w147 = w141*(-w139 - w140)*((2.0/5.0)*w135*w142 + (1.0/10.0)*w136*w143 - 2.0/5.0*w142*w144 - 1.0/10.0*w143*w145 - 11.0/500.0*w146 + 1.0/2.0)/w136;
     const double w148 = w141*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/w145;
-    const double w149 = (1.0/10.0)*p[0]*p[62]*(p[64] - p[65]) + w117*w119 - w117*w121 - w128*w148 + w129*w147;
+    const double w149 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w117*w119 - w117*w121 - w128*w148 + w129*w147;
     const double w150 = w110*w119 - w110*w121 - w131*w148 + w132*w147;
     const double w151 = w92*w99;
     const double w152 = w113*w119 - w113*w121 - w133*w148 + w134*w147;
     const double w153 = w88*w99;
     const double w154 = -w149*w90 + w150*w151 + w152*w153;
-    const double w155 = e[0] + e[1]*(-p[51]*w90 + p[52]*w91*w99);
+    const double w155 = e[0] + e[1]*(-p[55]*w90 + p[56]*w91*w99);
     const double w156 = w123*w155;
     const double w157 = w125*w155;
-    const double w158 = p[52]*x[5] + x[0];
+    const double w158 = p[56]*x[5] + x[0];
     const double w159 = -w151*w156 - w153*w157 + w158;
-    const double w160 = -p[51]*x[5] - w104*w157 - w156*w94 - w85;
+    const double w160 = -p[55]*x[5] - w104*w157 - w156*w94 - w85;
     const double w161 = -x[1];
-    const double w162 = p[52]*x[3] + w161;
-    const double w163 = p[51]*x[6] - w111*w157 - w156*w96 - w162;
+    const double w162 = p[56]*x[3] + w161;
+    const double w163 = p[55]*x[6] - w111*w157 - w156*w96 - w162;
     const double w164 = sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
-    const double w165 = (1.0/3.0)*p[74];
-    const double w166 = M_PI*(p[50]*p[50]);
-    const double w167 = 2.0/15.0 - 2.0/15.0*p[74];
+    const double w165 = (1.0/3.0)*p[78];
+    const double w166 = M_PI*(p[54]*p[54]);
+    const double w167 = 2.0/15.0 - 2.0/15.0*p[78];
     const double w168 = (1.0/4.0)*w166;
     const double w169 = (1.0/2.0)*p[1];
-    const double w170 = p[61]*w169;
-    const double w171 = p[53]*w170;
+    const double w170 = p[65]*w169;
+    const double w171 = p[57]*w170;
     const double w172 = w171*(w165*w166 + w167*w168);
     const double w173 = w159*w164*w172;
-    const double w174 = (1.0/2.0)*p[49];
-    const double w175 = p[51] + w174;
-    const double w176 = p[52]*w114;
+    const double w174 = (1.0/2.0)*p[53];
+    const double w175 = p[55] + w174;
+    const double w176 = p[56]*w114;
     const double w177 = e[0] + e[1]*(-w175*w90 + w176);
     const double w178 = w123*w177;
     const double w179 = w125*w177;
@@ -230,12 +230,12 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w181 = -w104*w179 - w175*x[5] - w178*w94 - w85;
     const double w182 = -w111*w179 - w162 + w175*x[6] - w178*w96;
     const double w183 = sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
-    const double w184 = 1.0/30.0 - 1.0/30.0*p[74];
-    const double w185 = p[74]*w166;
+    const double w184 = 1.0/30.0 - 1.0/30.0*p[78];
+    const double w185 = p[78]*w166;
     const double w186 = w171*(w168*w184 + (1.0/12.0)*w185);
     const double w187 = w180*w183*w186;
-    const double w188 = -p[51];
-    const double w189 = (3.0/10.0)*p[49];
+    const double w188 = -p[55];
+    const double w189 = (3.0/10.0)*p[53];
     const double w190 = -w188 - w189;
     const double w191 = e[0] + e[1]*(w176 - w190*w90);
     const double w192 = w123*w191;
@@ -244,10 +244,10 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w195 = -w104*w193 - w190*x[5] - w192*w94 - w85;
     const double w196 = -w111*w193 - w162 + w190*x[6] - w192*w96;
     const double w197 = sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
-    const double w198 = 1.0/15.0 - 1.0/15.0*p[74];
+    const double w198 = 1.0/15.0 - 1.0/15.0*p[78];
     const double w199 = w171*(w168*w198 + (1.0/6.0)*w185);
     const double w200 = w194*w197*w199;
-    const double w201 = (2.0/5.0)*p[49];
+    const double w201 = (2.0/5.0)*p[53];
     const double w202 = -w188 - w201;
     const double w203 = e[0] + e[1]*(w176 - w202*w90);
     const double w204 = w123*w203;
@@ -266,7 +266,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w217 = -w111*w214 - w162 + w211*x[6] - w213*w96;
     const double w218 = sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double w219 = w186*w215*w218;
-    const double w220 = (1.0/5.0)*p[49];
+    const double w220 = (1.0/5.0)*p[53];
     const double w221 = -w188 - w220;
     const double w222 = e[0] + e[1]*(w176 - w221*w90);
     const double w223 = w123*w222;
@@ -276,7 +276,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w227 = -w111*w224 - w162 + w221*x[6] - w223*w96;
     const double w228 = sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double w229 = w172*w225*w228;
-    const double w230 = (1.0/10.0)*p[49];
+    const double w230 = (1.0/10.0)*p[53];
     const double w231 = -w188 - w230;
     const double w232 = e[0] + e[1]*(w176 - w231*w90);
     const double w233 = w123*w232;
@@ -286,7 +286,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w237 = -w111*w234 - w162 + w231*x[6] - w233*w96;
     const double w238 = sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double w239 = w199*w235*w238;
-    const double w240 = p[51] + w220;
+    const double w240 = p[55] + w220;
     const double w241 = e[0] + e[1]*(w176 - w240*w90);
     const double w242 = w123*w241;
     const double w243 = w125*w241;
@@ -295,7 +295,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w246 = -w111*w243 - w162 + w240*x[6] - w242*w96;
     const double w247 = sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double w248 = w172*w244*w247;
-    const double w249 = p[51] + w230;
+    const double w249 = p[55] + w230;
     const double w250 = e[0] + e[1]*(w176 - w249*w90);
     const double w251 = w123*w250;
     const double w252 = w125*w250;
@@ -304,7 +304,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w255 = -w111*w252 - w162 + w249*x[6] - w251*w96;
     const double w256 = sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double w257 = w199*w253*w256;
-    const double w258 = p[51] + w201;
+    const double w258 = p[55] + w201;
     const double w259 = e[0] + e[1]*(w176 - w258*w90);
     const double w260 = w123*w259;
     const double w261 = w125*w259;
@@ -313,7 +313,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w264 = -w111*w261 - w162 + w258*x[6] - w260*w96;
     const double w265 = sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double w266 = w172*w262*w265;
-    const double w267 = p[51] + w189;
+    const double w267 = p[55] + w189;
     const double w268 = e[0] + e[1]*(w176 - w267*w90);
     const double w269 = w123*w268;
     const double w270 = w125*w268;
@@ -322,24 +322,24 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w273 = -w111*w270 - w162 + w267*x[6] - w269*w96;
     const double w274 = sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double w275 = w199*w271*w274;
-    const double w276 = e[0] + e[1]*(-p[57]*w90 + p[58]*w91*w99);
+    const double w276 = e[0] + e[1]*(-p[61]*w90 + p[62]*w91*w99);
     const double w277 = w123*w276;
     const double w278 = w125*w276;
-    const double w279 = p[58]*x[5] + x[0];
+    const double w279 = p[62]*x[5] + x[0];
     const double w280 = -w151*w277 - w153*w278 + w279;
-    const double w281 = -p[57]*x[5] - w104*w278 - w277*w94 - w85;
-    const double w282 = p[58]*x[3] + w161;
-    const double w283 = p[57]*x[6] - w111*w278 - w277*w96 - w282;
+    const double w281 = -p[61]*x[5] - w104*w278 - w277*w94 - w85;
+    const double w282 = p[62]*x[3] + w161;
+    const double w283 = p[61]*x[6] - w111*w278 - w277*w96 - w282;
     const double w284 = sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
-    const double w285 = M_PI*(p[56]*p[56]);
+    const double w285 = M_PI*(p[60]*p[60]);
     const double w286 = (1.0/4.0)*w285;
-    const double w287 = p[74]*w285;
-    const double w288 = p[59]*w170;
+    const double w287 = p[78]*w285;
+    const double w288 = p[63]*w170;
     const double w289 = w288*(w167*w286 + (1.0/33.0)*w287);
     const double w290 = w280*w284*w289;
-    const double w291 = (1.0/2.0)*p[55];
-    const double w292 = p[57] + w291;
-    const double w293 = p[58]*w114;
+    const double w291 = (1.0/2.0)*p[59];
+    const double w292 = p[61] + w291;
+    const double w293 = p[62]*w114;
     const double w294 = e[0] + e[1]*(-w292*w90 + w293);
     const double w295 = w123*w294;
     const double w296 = w125*w294;
@@ -349,8 +349,8 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w300 = sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double w301 = w288*(w184*w286 + (1.0/132.0)*w287);
     const double w302 = w297*w300*w301;
-    const double w303 = -p[57];
-    const double w304 = (3.0/10.0)*p[55];
+    const double w303 = -p[61];
+    const double w304 = (3.0/10.0)*p[59];
     const double w305 = -w303 - w304;
     const double w306 = e[0] + e[1]*(w293 - w305*w90);
     const double w307 = w123*w306;
@@ -361,7 +361,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w312 = sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double w313 = w288*(w198*w286 + (1.0/66.0)*w287);
     const double w314 = w309*w312*w313;
-    const double w315 = (2.0/5.0)*p[55];
+    const double w315 = (2.0/5.0)*p[59];
     const double w316 = -w303 - w315;
     const double w317 = e[0] + e[1]*(w293 - w316*w90);
     const double w318 = w123*w317;
@@ -380,7 +380,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w331 = -w111*w328 - w282 + w325*x[6] - w327*w96;
     const double w332 = sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double w333 = w301*w329*w332;
-    const double w334 = (1.0/5.0)*p[55];
+    const double w334 = (1.0/5.0)*p[59];
     const double w335 = -w303 - w334;
     const double w336 = e[0] + e[1]*(w293 - w335*w90);
     const double w337 = w123*w336;
@@ -390,7 +390,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w341 = -w111*w338 - w282 + w335*x[6] - w337*w96;
     const double w342 = sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double w343 = w289*w339*w342;
-    const double w344 = (1.0/10.0)*p[55];
+    const double w344 = (1.0/10.0)*p[59];
     const double w345 = -w303 - w344;
     const double w346 = e[0] + e[1]*(w293 - w345*w90);
     const double w347 = w123*w346;
@@ -400,7 +400,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w351 = -w111*w348 - w282 + w345*x[6] - w347*w96;
     const double w352 = sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double w353 = w313*w349*w352;
-    const double w354 = p[57] + w334;
+    const double w354 = p[61] + w334;
     const double w355 = e[0] + e[1]*(w293 - w354*w90);
     const double w356 = w123*w355;
     const double w357 = w125*w355;
@@ -409,7 +409,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w360 = -w111*w357 - w282 + w354*x[6] - w356*w96;
     const double w361 = sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double w362 = w289*w358*w361;
-    const double w363 = p[57] + w344;
+    const double w363 = p[61] + w344;
     const double w364 = e[0] + e[1]*(w293 - w363*w90);
     const double w365 = w123*w364;
     const double w366 = w125*w364;
@@ -418,7 +418,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w369 = -w111*w366 - w282 + w363*x[6] - w365*w96;
     const double w370 = sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double w371 = w313*w367*w370;
-    const double w372 = p[57] + w315;
+    const double w372 = p[61] + w315;
     const double w373 = e[0] + e[1]*(w293 - w372*w90);
     const double w374 = w123*w373;
     const double w375 = w125*w373;
@@ -427,7 +427,7 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w378 = -w111*w375 - w282 + w372*x[6] - w374*w96;
     const double w379 = sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double w380 = w289*w376*w379;
-    const double w381 = p[57] + w304;
+    const double w381 = p[61] + w304;
     const double w382 = e[0] + e[1]*(w293 - w381*w90);
     const double w383 = w123*w382;
     const double w384 = w125*w382;
@@ -447,21 +447,21 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     const double w398 = x[1]*x[6];
     const double w399 = x[2]*x[5];
     const double w400 = x[3]*x[6];
-    const double w401 = (p[26]*p[26]);
-    const double w402 = e[0] - e[1]*p[27]*w90;
-    const double w403 = w123*w151;
-    const double w404 = w125*w153;
-    const double w405 = -w402*w403 - w402*w404 + x[0];
-    const double w406 = (w405*w405);
-    const double w407 = w130 + w406;
-    const double w408 = w403 + w404;
+    const double w401 = e[0] - e[1]*p[27]*w90;
+    const double w402 = w123*w151;
+    const double w403 = w125*w153;
+    const double w404 = -w401*w402 - w401*w403 + x[0];
+    const double w405 = (w404*w404);
+    const double w406 = w130 + w405;
+    const double w407 = (p[26]*p[26]);
+    const double w408 = w402 + w403;
     const double w409 = (w99*w99);
-    const double w410 = (e[1]*e[1])*w401*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
-    const double w411 = M_PI*p[82]*w169;
+    const double w410 = (e[1]*e[1])*w407*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
+    const double w411 = p[86]*w407;
     const double w412 = (1.0/p[31]);
     const double w413 = -p[30] + p[32];
     const double w414 = w412*w413;
-    const double w415 = w405*x[4]/w407;
+    const double w415 = w404*x[4]/w406;
     const double w416 = p[26]*w415;
     const double w417 = -p[30] + w416;
     const double w418 = -w412*w417;
@@ -515,156 +515,165 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
 : (
    p[41] + p[42]*w454 + w437*w455 + w438*w456 + w439*w457 + w440*w458 + w443*w459
 )));
-    const double w461 = w111*w152 + w115*w149 + w150*w96;
-    const double w462 = 4.0/3.0 - 4.0/3.0*p[74];
-    const double w463 = p[50]*w230;
-    const double w464 = (4.0/33.0)*p[74];
-    const double w465 = p[49]*p[50];
-    const double w466 = p[54]*w170;
-    const double w467 = w466*(w462*w463 + w464*w465);
-    const double w468 = w164*w467;
-    const double w469 = w163*w468;
-    const double w470 = 1.0/3.0 - w165;
-    const double w471 = p[74]*w465;
-    const double w472 = w466*(w463*w470 + (1.0/33.0)*w471);
-    const double w473 = w183*w472;
-    const double w474 = w182*w473;
-    const double w475 = 2.0/3.0 - 2.0/3.0*p[74];
-    const double w476 = w466*(w463*w475 + (2.0/33.0)*w471);
-    const double w477 = w197*w476;
-    const double w478 = w196*w477;
-    const double w479 = w209*w467;
-    const double w480 = w208*w479;
-    const double w481 = w218*w472;
-    const double w482 = w217*w481;
-    const double w483 = w228*w467;
-    const double w484 = w227*w483;
-    const double w485 = w238*w476;
-    const double w486 = w237*w485;
-    const double w487 = w247*w467;
-    const double w488 = w246*w487;
-    const double w489 = w256*w476;
-    const double w490 = w255*w489;
-    const double w491 = w265*w467;
-    const double w492 = w264*w491;
-    const double w493 = w274*w476;
-    const double w494 = w273*w493;
-    const double w495 = p[56]*w344;
-    const double w496 = p[55]*p[56];
-    const double w497 = p[60]*w170;
-    const double w498 = w497*(w462*w495 + w464*w496);
-    const double w499 = w284*w498;
-    const double w500 = w283*w499;
-    const double w501 = p[74]*w496;
-    const double w502 = w497*(w470*w495 + (1.0/33.0)*w501);
-    const double w503 = w300*w502;
-    const double w504 = w299*w503;
-    const double w505 = w497*(w475*w495 + (2.0/33.0)*w501);
-    const double w506 = w312*w505;
-    const double w507 = w311*w506;
-    const double w508 = w323*w498;
-    const double w509 = w322*w508;
-    const double w510 = w332*w502;
-    const double w511 = w331*w510;
-    const double w512 = w342*w498;
-    const double w513 = w341*w512;
-    const double w514 = w352*w505;
-    const double w515 = w351*w514;
-    const double w516 = w361*w498;
-    const double w517 = w360*w516;
-    const double w518 = w370*w505;
-    const double w519 = w369*w518;
-    const double w520 = w379*w498;
-    const double w521 = w378*w520;
-    const double w522 = w388*w505;
-    const double w523 = w387*w522;
-    const double w524 = p[0]*w115;
-    const double w525 = p[4]*w524;
-    const double w526 = p[14]*w524;
-    const double w527 = w4*w524;
-    const double w528 = w5*w524;
-    const double w529 = x[0]*x[6];
+    const double w461 = M_PI*w169;
+    const double w462 = p[85]*(w111*w152 + w115*w149 + w150*w96);
+    const double w463 = 4.0/3.0 - 4.0/3.0*p[78];
+    const double w464 = p[54]*w230;
+    const double w465 = (4.0/33.0)*p[78];
+    const double w466 = p[53]*p[54];
+    const double w467 = p[58]*w170;
+    const double w468 = w467*(w463*w464 + w465*w466);
+    const double w469 = w164*w468;
+    const double w470 = w163*w469;
+    const double w471 = 1.0/3.0 - w165;
+    const double w472 = p[78]*w466;
+    const double w473 = w467*(w464*w471 + (1.0/33.0)*w472);
+    const double w474 = w183*w473;
+    const double w475 = w182*w474;
+    const double w476 = 2.0/3.0 - 2.0/3.0*p[78];
+    const double w477 = w467*(w464*w476 + (2.0/33.0)*w472);
+    const double w478 = w197*w477;
+    const double w479 = w196*w478;
+    const double w480 = w209*w468;
+    const double w481 = w208*w480;
+    const double w482 = w218*w473;
+    const double w483 = w217*w482;
+    const double w484 = w228*w468;
+    const double w485 = w227*w484;
+    const double w486 = w238*w477;
+    const double w487 = w237*w486;
+    const double w488 = w247*w468;
+    const double w489 = w246*w488;
+    const double w490 = w256*w477;
+    const double w491 = w255*w490;
+    const double w492 = w265*w468;
+    const double w493 = w264*w492;
+    const double w494 = w274*w477;
+    const double w495 = w273*w494;
+    const double w496 = p[60]*w344;
+    const double w497 = p[59]*p[60];
+    const double w498 = p[64]*w170;
+    const double w499 = w498*(w463*w496 + w465*w497);
+    const double w500 = w284*w499;
+    const double w501 = w283*w500;
+    const double w502 = p[78]*w497;
+    const double w503 = w498*(w471*w496 + (1.0/33.0)*w502);
+    const double w504 = w300*w503;
+    const double w505 = w299*w504;
+    const double w506 = w498*(w476*w496 + (2.0/33.0)*w502);
+    const double w507 = w312*w506;
+    const double w508 = w311*w507;
+    const double w509 = w323*w499;
+    const double w510 = w322*w509;
+    const double w511 = w332*w503;
+    const double w512 = w331*w511;
+    const double w513 = w342*w499;
+    const double w514 = w341*w513;
+    const double w515 = w352*w506;
+    const double w516 = w351*w515;
+    const double w517 = w361*w499;
+    const double w518 = w360*w517;
+    const double w519 = w370*w506;
+    const double w520 = w369*w519;
+    const double w521 = w379*w499;
+    const double w522 = w378*w521;
+    const double w523 = w388*w506;
+    const double w524 = w387*w523;
+    const double w525 = p[0]*w115;
+    const double w526 = p[4]*w525;
+    const double w527 = p[14]*w525;
+    const double w528 = w4*w525;
+    const double w529 = w5*w525;
     const double w530 = x[2]*x[3];
-    const double w531 = x[3]*x[5];
-    const double w532 = x[5]*x[6];
-    const double w533 = p[76]*x[4];
-    const double w534 = w533*x[5];
-    const double w535 = w104*w152 + w114*w149 + w150*w94;
-    const double w536 = w160*w468;
-    const double w537 = w181*w473;
-    const double w538 = w195*w477;
-    const double w539 = w207*w479;
-    const double w540 = w216*w481;
-    const double w541 = w226*w483;
-    const double w542 = w236*w485;
-    const double w543 = w245*w487;
-    const double w544 = w254*w489;
-    const double w545 = w263*w491;
-    const double w546 = w272*w493;
-    const double w547 = w281*w499;
-    const double w548 = w298*w503;
-    const double w549 = w310*w506;
-    const double w550 = w321*w508;
-    const double w551 = w330*w510;
-    const double w552 = w340*w512;
-    const double w553 = w350*w514;
-    const double w554 = w359*w516;
-    const double w555 = w368*w518;
-    const double w556 = w377*w520;
-    const double w557 = w386*w522;
-    const double w558 = p[0]*w114;
-    const double w559 = p[4]*w558;
-    const double w560 = p[14]*w558;
-    const double w561 = w4*w558;
-    const double w562 = w5*w558;
-    const double w563 = x[0]*x[5];
-    const double w564 = (x[3]*x[3]);
-    const double w565 = x[1]*x[3];
-    const double w566 = w1*w565;
-    const double w567 = w22*w400;
-    const double w568 = w533*x[6];
-    const double w569 = p[73]/(p[13] + p[3]);
-    const double w570 = p[6]*w569;
-    const double w571 = p[3]*w570;
-    const double w572 = p[8] - w571;
-    const double w573 = p[6] - w571;
-    const double w574 = p[3]*w524;
-    const double w575 = p[25] - w571;
-    const double w576 = p[81]*w461;
-    const double w577 = p[24]*w12;
-    const double w578 = p[23]*w13;
-    const double w579 = p[13]*w570;
-    const double w580 = (p[26]*p[26]*p[26]*p[26]);
-    const double w581 = 2*p[36];
-    const double w582 = p[37]*w423;
-    const double w583 = p[38]*w427;
-    const double w584 = p[39]*w431;
-    const double w585 = p[40]*w435;
-    const double w586 = p[36]*w422;
-    const double w587 = p[37]*w426;
-    const double w588 = p[38]*w430;
-    const double w589 = p[39]*w434;
-    const double w590 = p[40]*w442;
-    const double w591 = w569*(p[13]*p[15] + p[3]*p[5]);
-    const double w592 = p[7] - w591;
-    const double w593 = p[16] - w591;
-    const double w594 = p[5] - w591;
-    const double w595 = p[15] - w591;
-    const double w596 = p[24] - w591;
-    const double w597 = p[23] - w591;
-    const double w598 = p[20]*x[4];
-    const double w599 = w400*w66;
-    const double w600 = w49*x[4];
-    const double w601 = w22*w565;
-    const double w602 = w51*x[4];
-    const double w603 = w22*w533;
-    const double w604 = M_PI*e[1]*p[82]*w137*w405*w408*w460*w580;
-    const double w605 = w53*w531;
-    const double w606 = w22*w530;
-    const double w607 = tan(x[11]);
-    const double w608 = w87*x[5];
-    const double w609 = w91*x[6];
-    const double w610 = (1.0/w99);
+    const double w531 = w1*w530;
+    const double w532 = x[0]*x[6];
+    const double w533 = p[80]*x[4];
+    const double w534 = w1*w533;
+    const double w535 = x[3]*x[5];
+    const double w536 = x[5]*x[6];
+    const double w537 = w22*w535;
+    const double w538 = p[27]*x[5] + w104*w125*w401 + w123*w401*w94 + w85;
+    const double w539 = -p[27]*x[6] + w111*w125*w401 + w123*w401*w96 - x[1];
+    const double w540 = M_PI*w404;
+    const double w541 = w169*w540;
+    const double w542 = w411*w541;
+    const double w543 = w533*x[5];
+    const double w544 = w104*w152 + w114*w149 + w150*w94;
+    const double w545 = w160*w469;
+    const double w546 = w181*w474;
+    const double w547 = w195*w478;
+    const double w548 = w207*w480;
+    const double w549 = w216*w482;
+    const double w550 = w226*w484;
+    const double w551 = w236*w486;
+    const double w552 = w245*w488;
+    const double w553 = w254*w490;
+    const double w554 = w263*w492;
+    const double w555 = w272*w494;
+    const double w556 = w281*w500;
+    const double w557 = w298*w504;
+    const double w558 = w310*w507;
+    const double w559 = w321*w509;
+    const double w560 = w330*w511;
+    const double w561 = w340*w513;
+    const double w562 = w350*w515;
+    const double w563 = w359*w517;
+    const double w564 = w368*w519;
+    const double w565 = w377*w521;
+    const double w566 = w386*w523;
+    const double w567 = p[0]*w114;
+    const double w568 = p[4]*w567;
+    const double w569 = p[14]*w567;
+    const double w570 = w4*w567;
+    const double w571 = w5*w567;
+    const double w572 = x[0]*x[5];
+    const double w573 = (x[3]*x[3]);
+    const double w574 = x[1]*x[3];
+    const double w575 = w1*w574;
+    const double w576 = w22*w400;
+    const double w577 = w533*x[6];
+    const double w578 = p[77]/(p[13] + p[3]);
+    const double w579 = p[6]*w578;
+    const double w580 = p[3]*w579;
+    const double w581 = p[8] - w580;
+    const double w582 = p[6] - w580;
+    const double w583 = p[3]*w525;
+    const double w584 = p[25] - w580;
+    const double w585 = p[24]*w12;
+    const double w586 = p[23]*w13;
+    const double w587 = p[13]*w579;
+    const double w588 = (p[26]*p[26]*p[26]*p[26]);
+    const double w589 = 2*p[36];
+    const double w590 = p[37]*w423;
+    const double w591 = p[38]*w427;
+    const double w592 = p[39]*w431;
+    const double w593 = p[40]*w435;
+    const double w594 = p[36]*w422;
+    const double w595 = p[37]*w426;
+    const double w596 = p[38]*w430;
+    const double w597 = p[39]*w434;
+    const double w598 = p[40]*w442;
+    const double w599 = w578*(p[13]*p[15] + p[3]*p[5]);
+    const double w600 = p[7] - w599;
+    const double w601 = p[16] - w599;
+    const double w602 = p[5] - w599;
+    const double w603 = p[15] - w599;
+    const double w604 = p[24] - w599;
+    const double w605 = p[23] - w599;
+    const double w606 = (p[26]*p[26]*p[26]);
+    const double w607 = e[1]*w137*w408*w460*w540*w588;
+    const double w608 = p[20]*x[4];
+    const double w609 = w400*w66;
+    const double w610 = w49*x[4];
+    const double w611 = w22*w574;
+    const double w612 = w51*x[4];
+    const double w613 = w22*w533;
+    const double w614 = w53*w535;
+    const double w615 = w22*w530;
+    const double w616 = tan(x[11]);
+    const double w617 = w87*x[5];
+    const double w618 = w91*x[6];
+    const double w619 = (1.0/w99);
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -715,27 +724,27 @@ int mct_quasi_static_f(const double *x, const double *n, const double *u, const 
     M[46] = 0;
     M[47] = 0;
     M[48] = w64 + w65 + w66;
-    xdot[0] = p[80]*(-w173 - w187 - w200 - w210 - w219 - w229 - w239 - w248 - w257 - w266 - w275 - w290 - w302 - w314 - w324 - w333 - w343 - w353 - w362 - w371 - w380 - w389) + p[81]*w154 + p[83]*(-p[13]*w390 + w391 + w392 - w393 + w394 + w395) + w0*w398 - w0*w399 + w1*w398 - w1*w399 - w10*w400 - w11*w400 + w12*w400 + w13*w400 + w14*w400 - w15*w400 - w16*w400 + w19*w396 + w19*w397 + w20*w396 + w20*w397 + w21*w396 + w21*w397 + w22*w396 + w22*w397 - w23*w396 - w23*w397 - w24*w396 - w24*w397 - w25*w396 - w25*w397 - w26*w396 - w26*w397 + w27*w396 + w27*w397 + w28*w396 + w28*w397 + w3*w398 - w3*w399 - w398*w4 - w398*w5 - w398*w6 + w398*w7 + w398*w8 + w399*w4 + w399*w5 + w399*w6 - w399*w7 - w399*w8 - w401*w411*w460*(w405*sqrt(w407) + (1.0/4.0)*w410);
-    xdot[1] = p[13]*p[15]*p[21]*p[76]*x[3]*x[5] + p[13]*p[21]*p[76]*x[2]*x[4] + p[13]*p[21]*x[2]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3]*x[5] + p[1]*p[22]*p[23]*u[0]*x[3]*x[5] + p[1]*p[22]*p[24]*p[78]*x[3]*x[5] + p[1]*p[22]*p[24]*u[1]*x[3]*x[5] + 2*p[1]*p[22]*p[25]*p[78]*x[5]*x[6] + p[1]*p[22]*p[25]*u[0]*x[5]*x[6] + p[1]*p[22]*p[25]*u[1]*x[5]*x[6] + p[1]*p[22]*p[78]*u[0]*x[2]*x[3] + p[1]*p[22]*p[78]*u[1]*x[2]*x[3] + 2*p[1]*p[22]*p[78]*x[0]*x[6] + p[1]*p[22]*u[0]*x[0]*x[6] + p[1]*p[22]*u[1]*x[0]*x[6] + 2*p[1]*p[22]*x[2]*x[3] + p[21]*p[3]*x[2]*x[3] - p[76]*w1*w530 + p[80]*(-w469 - w474 - w478 - w480 - w482 - w484 - w486 - w488 - w490 - w492 - w494 - w500 - w504 - w507 - w509 - w511 - w513 - w515 - w517 - w519 - w521 - w523) + p[81]*w461 + p[83]*(p[0]*p[13]*w87*w99 + p[0]*p[3]*w87*w99 - w525 - w526 - w527 - w528) - w0*w529 - w1*w529 - w10*w532 - w11*w532 - w15*w532 - w16*w532 - w19*w531 - w20*w531 - w21*w531 - w22*w531 - w22*w534 - w27*w531 - w28*w531 - w3*w529 - w4*w530 - w5*w530 - w529*w7 - w529*w8 - w530*w6;
-    xdot[2] = p[76]*w566 + p[76]*w567 + p[80]*(-w536 - w537 - w538 - w539 - w540 - w541 - w542 - w543 - w544 - w545 - w546 - w547 - w548 - w549 - w550 - w551 - w552 - w553 - w554 - w555 - w556 - w557) + p[81]*w535 + p[83]*(p[0]*p[13]*w91*w99 + p[0]*p[3]*w91*w99 - w559 - w560 - w561 - w562) + w0*w563 - w0*w565 - w1*w533*x[1] + w1*w563 + w10*w396 + w10*w564 + w11*w396 + w11*w564 - w12*w396 - w12*w564 - w13*w396 - w13*w564 - w14*w396 - w14*w564 + w15*w396 + w15*w564 + w16*w396 + w16*w564 - w19*w400 - w20*w400 - w21*w400 - w22*w568 + w23*w400 + w24*w400 + w25*w400 + w26*w400 - w27*w400 - w28*w400 + w3*w563 - w3*w565 - w4*w563 + w4*w565 - w5*w563 + w5*w565 - w563*w6 + w563*w7 + w563*w8 + w565*w6 - w565*w7 - w565*w8 - w566 - w567;
-    xdot[3] = -p[70]*w576 + p[80]*(p[52]*w469 + p[52]*w474 + p[52]*w478 + p[52]*w480 + p[52]*w482 + p[52]*w484 + p[52]*w486 + p[52]*w488 + p[52]*w490 + p[52]*w492 + p[52]*w494 + p[58]*w500 + p[58]*w504 + p[58]*w507 + p[58]*w509 + p[58]*w511 + p[58]*w513 + p[58]*w515 + p[58]*w517 + p[58]*w519 + p[58]*w521 + p[58]*w523) + p[83]*(w525*w572 + w527*w575 + w528*w575 - w573*w574) - u[2] + w10*w529 - w10*w530 + w11*w529 - w11*w530 - w12*w529 + w12*w530 - w13*w529 + w13*w530 - w14*w529 + w14*w530 + w15*w529 - w15*w530 + w16*w529 - w16*w530 + w33*w532 - w34*w532 - w35*w532 - w36*w532 + w37*w532 + w38*w532 + w40*w531 + w41*w531 + w42*w531 - w43*w531 - w44*w531 + w45*w531 + w46*w531 + w52*w532 - w531*w577 - w531*w578 - w532*w65;
-    xdot[4] = p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    xdot[0] = p[84]*(-w173 - w187 - w200 - w210 - w219 - w229 - w239 - w248 - w257 - w266 - w275 - w290 - w302 - w314 - w324 - w333 - w343 - w353 - w362 - w371 - w380 - w389) + p[85]*w154 + p[87]*(-p[13]*w390 + w391 + w392 - w393 + w394 + w395) + w0*w398 - w0*w399 + w1*w398 - w1*w399 - w10*w400 - w11*w400 + w12*w400 + w13*w400 + w14*w400 - w15*w400 - w16*w400 + w19*w396 + w19*w397 + w20*w396 + w20*w397 + w21*w396 + w21*w397 + w22*w396 + w22*w397 - w23*w396 - w23*w397 - w24*w396 - w24*w397 - w25*w396 - w25*w397 - w26*w396 - w26*w397 + w27*w396 + w27*w397 + w28*w396 + w28*w397 + w3*w398 - w3*w399 - w398*w4 - w398*w5 - w398*w6 + w398*w7 + w398*w8 + w399*w4 + w399*w5 + w399*w6 - w399*w7 - w399*w8 - w411*w460*w461*(w404*sqrt(w406) + (1.0/4.0)*w410);
+    xdot[1] = -p[80]*w531 + p[80]*w537 + p[84]*(-w470 - w475 - w479 - w481 - w483 - w485 - w487 - w489 - w491 - w493 - w495 - w501 - w505 - w508 - w510 - w512 - w514 - w516 - w518 - w520 - w522 - w524) + p[87]*(p[0]*p[13]*w87*w99 + p[0]*p[3]*w87*w99 - w526 - w527 - w528 - w529) + w0*w530 - w0*w532 - w1*w532 - w10*w536 - w11*w536 + w12*w536 + w13*w536 + w14*w536 - w15*w536 - w16*w536 - w19*w535 - w20*w535 - w21*w535 - w22*w543 + w23*w535 + w24*w535 + w25*w535 + w26*w535 - w27*w535 - w28*w535 + w3*w530 - w3*w532 - w4*w530 + w4*w532 + w462 - w5*w530 + w5*w532 - w530*w6 + w530*w7 + w530*w8 + w531 + w532*w6 - w532*w7 - w532*w8 + w534*x[2] - w537 + w542*(p[49]*w539 - p[50]*w538);
+    xdot[2] = p[80]*w575 + p[80]*w576 + p[84]*(-w545 - w546 - w547 - w548 - w549 - w550 - w551 - w552 - w553 - w554 - w555 - w556 - w557 - w558 - w559 - w560 - w561 - w562 - w563 - w564 - w565 - w566) + p[85]*w544 + p[87]*(p[0]*p[13]*w91*w99 + p[0]*p[3]*w91*w99 - w568 - w569 - w570 - w571) + w0*w572 - w0*w574 + w1*w572 + w10*w396 + w10*w573 + w11*w396 + w11*w573 - w12*w396 - w12*w573 - w13*w396 - w13*w573 - w14*w396 - w14*w573 + w15*w396 + w15*w573 + w16*w396 + w16*w573 - w19*w400 - w20*w400 - w21*w400 - w22*w577 + w23*w400 + w24*w400 + w25*w400 + w26*w400 - w27*w400 - w28*w400 + w3*w572 - w3*w574 - w4*w572 + w4*w574 - w5*w572 + w5*w574 - w534*x[1] + w542*(p[49]*w538 + p[50]*w539) - w572*w6 + w572*w7 + w572*w8 + w574*w6 - w574*w7 - w574*w8 - w575 - w576;
+    xdot[3] = -p[74]*w462 + p[84]*(p[56]*w470 + p[56]*w475 + p[56]*w479 + p[56]*w481 + p[56]*w483 + p[56]*w485 + p[56]*w487 + p[56]*w489 + p[56]*w491 + p[56]*w493 + p[56]*w495 + p[62]*w501 + p[62]*w505 + p[62]*w508 + p[62]*w510 + p[62]*w512 + p[62]*w514 + p[62]*w516 + p[62]*w518 + p[62]*w520 + p[62]*w522 + p[62]*w524) + p[87]*(w526*w581 + w528*w584 + w529*w584 - w582*w583) - u[2] - w10*w530 + w10*w532 - w11*w530 + w11*w532 + w12*w530 - w12*w532 + w13*w530 - w13*w532 + w14*w530 - w14*w532 - w15*w530 + w15*w532 - w16*w530 + w16*w532 + w33*w536 - w34*w536 - w35*w536 - w36*w536 + w37*w536 + w38*w536 + w40*w535 + w41*w535 + w42*w535 - w43*w535 - w44*w535 + w45*w535 + w46*w535 + w52*w536 - w535*w585 - w535*w586 - w536*w65;
+    xdot[4] = p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + p[83]*(-p[14]*w570*w574 + w574*w579) + u[2] + w53*w532 - w532*w66;
-    xdot[5] = -p[76]*w599 - p[76]*w601 + p[80]*(p[51]*w536 - p[52]*w173 - p[52]*w187 - p[52]*w200 - p[52]*w210 - p[52]*w219 - p[52]*w229 - p[52]*w239 - p[52]*w248 - p[52]*w257 - p[52]*w266 - p[52]*w275 + p[57]*w547 - p[58]*w290 - p[58]*w302 - p[58]*w314 - p[58]*w324 - p[58]*w333 - p[58]*w343 - p[58]*w353 - p[58]*w362 - p[58]*w371 - p[58]*w380 - p[58]*w389 + w175*w537 + w190*w538 + w202*w539 + w211*w540 + w221*w541 + w231*w542 + w240*w543 + w249*w544 + w258*w545 + w267*w546 + w292*w548 + w305*w549 + w316*w550 + w325*w551 + w335*w552 + w345*w553 + w354*w554 + w363*w555 + w372*w556 + w381*w557) + p[81]*(-p[69]*w535 + p[70]*w154) + p[83]*(-p[13]*w558*w595 - p[3]*w558*w594 + w391*w572 - w392*w571 - w393*w573 + w393*w579 + w394*w575 + w395*w575 + w559*w592 + w560*w593 + w561*w596 + w562*w597) + w10*w398 - w10*w399 + w11*w398 - w11*w399 + w114*w604 - w12*w398 + w12*w399 - w13*w398 + w13*w399 - w14*w398 + w14*w399 + w15*w398 - w15*w399 + w16*w398 - w16*w399 - w19*w563 + w19*w565 - w20*w563 + w20*w565 - w21*w563 + w21*w565 - w22*w563 + w23*w563 - w23*w565 + w24*w563 - w24*w565 + w25*w563 - w25*w565 + w26*w563 - w26*w565 - w27*w563 + w27*w565 - w28*w563 + w28*w565 - w31*w400 - w33*w400 + w34*w400 + w35*w400 + w36*w400 - w37*w400 - w38*w400 + w397*w40 + w397*w41 + w397*w42 - w397*w43 - w397*w44 + w397*w45 + w397*w46 - w397*w577 - w397*w578 - w40*w564 + w400*w55 + w400*w57 - w400*w58 - w400*w59 - w400*w60 - w400*w61 + w400*w62 + w400*w63 + w400*w65 - w41*w564 - w42*w564 + w43*w564 + w44*w564 - w45*w564 - w46*w564 + w564*w577 + w564*w578 + w568*w66 - w598*x[6] + w599 + w600*x[6] + w601 - w602*x[6] + w603*x[1];
-    xdot[6] = p[69]*w576 + p[76]*w605 - p[76]*w606 + p[80]*(-p[51]*w469 - p[57]*w500 - w175*w474 - w190*w478 - w202*w480 - w211*w482 - w221*w484 - w231*w486 - w240*w488 - w249*w490 - w258*w492 - w267*w494 - w292*w504 - w305*w507 - w316*w509 - w325*w511 - w335*w513 - w345*w515 - w354*w517 - w363*w519 - w372*w521 - w381*w523) + p[83]*(p[0]*p[13]*w595*w87*w99 + p[0]*p[3]*w594*w87*w99 - w525*w592 - w526*w593 - w527*w596 - w528*w597) - w115*w604 - w19*w529 + w19*w530 - w20*w529 + w20*w530 - w21*w529 + w21*w530 - w22*w529 + w23*w529 - w23*w530 + w24*w529 - w24*w530 + w25*w529 - w25*w530 + w26*w529 - w26*w530 - w27*w529 + w27*w530 - w28*w529 + w28*w530 + w31*w531 - w40*w532 - w41*w532 - w42*w532 + w43*w532 + w44*w532 - w45*w532 - w46*w532 - w52*w531 - w53*w534 - w531*w55 - w531*w57 + w531*w58 + w531*w59 + w531*w60 + w531*w61 - w531*w62 - w531*w63 + w532*w577 + w532*w578 + w598*x[5] - w600*x[5] + w602*x[5] + w603*x[2] - w605 + w606;
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + p[87]*(-p[14]*w579*w583 + w583*w587) + u[2] + w53*w536 - w536*w66;
+    xdot[5] = -p[80]*w609 - p[80]*w611 + p[84]*(p[55]*w545 - p[56]*w173 - p[56]*w187 - p[56]*w200 - p[56]*w210 - p[56]*w219 - p[56]*w229 - p[56]*w239 - p[56]*w248 - p[56]*w257 - p[56]*w266 - p[56]*w275 + p[61]*w556 - p[62]*w290 - p[62]*w302 - p[62]*w314 - p[62]*w324 - p[62]*w333 - p[62]*w343 - p[62]*w353 - p[62]*w362 - p[62]*w371 - p[62]*w380 - p[62]*w389 + w175*w546 + w190*w547 + w202*w548 + w211*w549 + w221*w550 + w231*w551 + w240*w552 + w249*w553 + w258*w554 + w267*w555 + w292*w557 + w305*w558 + w316*w559 + w325*w560 + w335*w561 + w345*w562 + w354*w563 + w363*w564 + w372*w565 + w381*w566) + p[85]*(-p[73]*w544 + p[74]*w154) + p[86]*(w114*w607 + w541*w606*(p[51]*w539 - p[52]*w538)) + p[87]*(-p[13]*w567*w603 - p[3]*w567*w602 + w391*w581 - w392*w580 - w393*w582 + w393*w587 + w394*w584 + w395*w584 + w568*w600 + w569*w601 + w570*w604 + w571*w605) + w10*w398 - w10*w399 + w11*w398 - w11*w399 - w12*w398 + w12*w399 - w13*w398 + w13*w399 - w14*w398 + w14*w399 + w15*w398 - w15*w399 + w16*w398 - w16*w399 - w19*w572 + w19*w574 - w20*w572 + w20*w574 - w21*w572 + w21*w574 - w22*w572 + w23*w572 - w23*w574 + w24*w572 - w24*w574 + w25*w572 - w25*w574 + w26*w572 - w26*w574 - w27*w572 + w27*w574 - w28*w572 + w28*w574 - w31*w400 - w33*w400 + w34*w400 + w35*w400 + w36*w400 - w37*w400 - w38*w400 + w397*w40 + w397*w41 + w397*w42 - w397*w43 - w397*w44 + w397*w45 + w397*w46 - w397*w585 - w397*w586 - w40*w573 + w400*w55 + w400*w57 - w400*w58 - w400*w59 - w400*w60 - w400*w61 + w400*w62 + w400*w63 + w400*w65 - w41*w573 - w42*w573 + w43*w573 + w44*w573 - w45*w573 - w46*w573 + w573*w585 + w573*w586 + w577*w66 - w608*x[6] + w609 + w610*x[6] + w611 - w612*x[6] + w613*x[1];
+    xdot[6] = p[73]*w462 + p[80]*w614 - p[80]*w615 + p[84]*(-p[55]*w470 - p[61]*w501 - w175*w475 - w190*w479 - w202*w481 - w211*w483 - w221*w485 - w231*w487 - w240*w489 - w249*w491 - w258*w493 - w267*w495 - w292*w505 - w305*w508 - w316*w510 - w325*w512 - w335*w514 - w345*w516 - w354*w518 - w363*w520 - w372*w522 - w381*w524) + p[86]*((1.0/2.0)*M_PI*p[1]*w404*w606*(p[51]*w538 + p[52]*w539) - w115*w607) + p[87]*(p[0]*p[13]*w603*w87*w99 + p[0]*p[3]*w602*w87*w99 - w526*w600 - w527*w601 - w528*w604 - w529*w605) + w19*w530 - w19*w532 + w20*w530 - w20*w532 + w21*w530 - w21*w532 - w22*w532 - w23*w530 + w23*w532 - w24*w530 + w24*w532 - w25*w530 + w25*w532 - w26*w530 + w26*w532 + w27*w530 - w27*w532 + w28*w530 - w28*w532 + w31*w535 - w40*w536 - w41*w536 - w42*w536 + w43*w536 + w44*w536 - w45*w536 - w46*w536 - w52*w535 - w53*w543 - w535*w55 - w535*w57 + w535*w58 + w535*w59 + w535*w60 + w535*w61 - w535*w62 - w535*w63 + w536*w585 + w536*w586 + w608*x[5] - w610*x[5] + w612*x[5] + w613*x[2] - w614 + w615;
     xdot[7] = w151*x[0] + w94*x[2] + w96*x[1];
     xdot[8] = w104*x[2] + w111*x[1] + w153*x[0];
     xdot[9] = w114*x[2] + w115*x[1] - w90*x[0];
-    xdot[10] = w607*w608 + w607*w609 + x[3];
+    xdot[10] = w616*w617 + w616*w618 + x[3];
     xdot[11] = -w87*x[6] + w91*x[5];
-    xdot[12] = w608*w610 + w609*w610;
+    xdot[12] = w617*w619 + w618*w619;
     if (mct_solve7(M, xdot, 1)) return -1;
     return 0;
 }
@@ -747,11 +756,11 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double w3 = 2*w2;
     const double w4 = u[1]*w2;
     const double w5 = u[0]*w2;
-    const double w6 = p[78]*w3;
-    const double w7 = p[78]*w4;
-    const double d0 = p[78]*w2;
-    const double w8 = p[78]*w5;
-    const double d1 = p[78]*w2;
+    const double w6 = p[82]*w3;
+    const double w7 = p[82]*w4;
+    const double d0 = p[82]*w2;
+    const double w8 = p[82]*w5;
+    const double d1 = p[82]*w2;
     const double w9 = w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8;
     const double d2 = d1 - w2;
     const double d3 = d0 - w2;
@@ -780,8 +789,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d12 = p[24]*w2;
     const double w24 = p[23]*w5;
     const double d13 = p[23]*w2;
-    const double w25 = p[78]*w19;
-    const double w26 = p[78]*w20;
+    const double w25 = p[82]*w19;
+    const double w26 = p[82]*w20;
     const double w27 = p[24]*w7;
     const double d14 = d0*p[24];
     const double w28 = p[23]*w8;
@@ -819,10 +828,10 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double w47 = p[1]*p[22]*p[23]*p[25]*u[0] + p[1]*p[22]*p[24]*p[25]*u[1] - w40 - w41 - w42 + w43 + w44 - w45 - w46;
     const double d28 = -d27 + p[1]*p[22]*p[23]*p[25];
     const double d29 = -d26 + p[1]*p[22]*p[24]*p[25];
-    const double w48 = (p[79]*p[79]);
-    const double w49 = p[20]*p[79];
+    const double w48 = (p[83]*p[83]);
+    const double w49 = p[20]*p[83];
     const double w50 = p[17]*p[21];
-    const double w51 = p[79]*w50;
+    const double w51 = p[83]*w50;
     const double w52 = p[10]*p[21];
     const double w53 = p[18]*p[21];
     const double w54 = (p[24]*p[24]);
@@ -833,8 +842,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d30 = w2*w54;
     const double w59 = w5*w56;
     const double d31 = w2*w56;
-    const double w60 = p[78]*w55;
-    const double w61 = p[78]*w57;
+    const double w60 = p[82]*w55;
+    const double w61 = p[82]*w57;
     const double w62 = w54*w7;
     const double d32 = d0*w54;
     const double w63 = w56*w8;
@@ -844,7 +853,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d35 = -d30 + d32;
     const double w65 = p[11]*p[21];
     const double w66 = p[19]*p[21];
-    const double w67 = p[78]*w2;
+    const double w67 = p[82]*w2;
     const double w68 = -w2 + w67;
     const double w69 = -p[25]*w2 + p[25]*w67;
     const double w70 = -w69;
@@ -857,14 +866,14 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double w77 = -w76;
     const double w78 = w41 - w43;
     const double w79 = -w55 + w60;
-    const double w80 = (1.0/p[62]);
-    const double w81 = p[75]*w80;
-    const double w82 = 1 - p[75];
+    const double w80 = (1.0/p[66]);
+    const double w81 = p[79]*w80;
+    const double w82 = 1 - p[79];
     const double w83 = 5*w80*w82;
-    const double w84 = p[68]*w81 + p[68]*w83;
+    const double w84 = p[72]*w81 + p[72]*w83;
     const double w85 = -x[2];
-    const double w86 = -p[69]*x[5] - w85;
-    const double d36 = -p[69];
+    const double w86 = -p[73]*x[5] - w85;
+    const double d36 = -p[73];
     const double w87 = sin(x[10]);
     const double d37 = cos(x[10]);
     const double w88 = sin(x[12]);
@@ -892,39 +901,39 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d51 = -d42*w88 + d49*w90;
     const double d52 = d41*w95;
     const double d53 = -d38*w91 + d50*w90;
-    const double w97 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double d54 = -p[70];
-    const double w98 = p[70]*x[5] + x[0];
+    const double w97 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double d54 = -p[74];
+    const double w98 = p[74]*x[5] + x[0];
     const double w99 = cos(x[11]);
     const double d55 = -sin(x[11]);
     const double w100 = w98*w99;
-    const double d56 = p[70]*w99;
+    const double d56 = p[74]*w99;
     const double d57 = d55*w98;
     const double w101 = w100*w92 + w86*w94 + w96*w97;
     const double d58 = w92*w99;
     const double d59 = d54*w96;
     const double d60 = d36*w94 + d56*w92;
-    const double d61 = p[69]*w96;
+    const double d61 = p[73]*w96;
     const double d62 = d46*w86 + d51*w97;
     const double d63 = d47*w86 + d52*w97 + d57*w92;
     const double d64 = d43*w100 + d48*w86 + d53*w97;
-    const double w102 = p[69]*w99;
-    const double d65 = d55*p[69];
-    const double w103 = -n[9] + p[70]*w94 + w102*w92 + x[7];
-    const double d66 = d46*p[70];
-    const double d67 = d47*p[70] + d65*w92;
-    const double d68 = d43*w102 + d48*p[70];
+    const double w102 = p[73]*w99;
+    const double d65 = d55*p[73];
+    const double w103 = -n[9] + p[74]*w94 + w102*w92 + x[7];
+    const double d66 = d46*p[74];
+    const double d67 = d47*p[74] + d65*w92;
+    const double d68 = d43*w102 + d48*p[74];
     const double w104 = w88*w90*w91 - w95;
     const double d69 = d42*w88*w90 - d49;
     const double d70 = d41*w88*w91;
     const double d71 = d38*w90*w91 - d50;
-    const double w105 = -n[10] + p[70]*w104 + w102*w88 + x[8];
-    const double d72 = d69*p[70];
-    const double d73 = d65*w88 + d70*p[70];
-    const double d74 = d38*w102 + d71*p[70];
-    const double w106 = p[69]*w90 - p[70]*w91*w99;
-    const double d75 = -d42*p[70]*w99;
-    const double d76 = d41*p[69] - d55*p[70]*w91;
+    const double w105 = -n[10] + p[74]*w104 + w102*w88 + x[8];
+    const double d72 = d69*p[74];
+    const double d73 = d65*w88 + d70*p[74];
+    const double d74 = d38*w102 + d71*p[74];
+    const double w106 = p[73]*w90 - p[74]*w91*w99;
+    const double d75 = -d42*p[74]*w99;
+    const double d76 = d41*p[73] - d55*p[74]*w91;
     const double w107 = -n[11] - w106 + x[9];
     const double d77 = -d75;
     const double d78 = -d76;
@@ -966,7 +975,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d109 = w88*w99;
     const double d110 = d54*w111;
     const double d111 = d36*w104 + d56*w88;
-    const double d112 = p[69]*w111;
+    const double d112 = p[73]*w111;
     const double d113 = d106*w97 + d69*w86;
     const double d114 = d107*w97 + d57*w88 + d70*w86;
     const double d115 = d108*w97 + d38*w100 + d71*w86;
@@ -989,8 +998,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double w116 = w114*w86 + w115*w97 - w90*w98;
     const double d129 = -w90;
     const double d130 = d54*w115;
-    const double d131 = d36*w114 - p[70]*w90;
-    const double d132 = p[69]*w115;
+    const double d131 = d36*w114 - p[74]*w90;
+    const double d132 = p[73]*w115;
     const double d133 = d125*w86 + d127*w97;
     const double d134 = d126*w86 + d128*w97 - d41*w98;
     const double w117 = w107*w109;
@@ -1019,23 +1028,23 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d156 = d141*w116;
     const double d157 = d142*w116;
     const double d158 = d143*w116;
-    const double w119 = -p[75]*w101*w84 - w82*w84*(w101*w110 + w112*w113 + w118);
-    const double d159 = -d109*w113*w82*w84 - d144*w82*w84 + d58*(-p[75]*w84 - w110*w82*w84);
-    const double d160 = -d145*w82*w84 - w111*w113*w82*w84 + w96*(-p[75]*w84 - w110*w82*w84);
-    const double d161 = -d146*w82*w84 - w104*w113*w82*w84 + w94*(-p[75]*w84 - w110*w82*w84);
-    const double d162 = -d110*w113*w82*w84 - d147*w82*w84 + d59*(-p[75]*w84 - w110*w82*w84);
-    const double d163 = -d111*w113*w82*w84 - d148*w82*w84 + d60*(-p[75]*w84 - w110*w82*w84);
-    const double d164 = -d112*w113*w82*w84 - d149*w82*w84 + d61*(-p[75]*w84 - w110*w82*w84);
+    const double w119 = -p[79]*w101*w84 - w82*w84*(w101*w110 + w112*w113 + w118);
+    const double d159 = -d109*w113*w82*w84 - d144*w82*w84 + d58*(-p[79]*w84 - w110*w82*w84);
+    const double d160 = -d145*w82*w84 - w111*w113*w82*w84 + w96*(-p[79]*w84 - w110*w82*w84);
+    const double d161 = -d146*w82*w84 - w104*w113*w82*w84 + w94*(-p[79]*w84 - w110*w82*w84);
+    const double d162 = -d110*w113*w82*w84 - d147*w82*w84 + d59*(-p[79]*w84 - w110*w82*w84);
+    const double d163 = -d111*w113*w82*w84 - d148*w82*w84 + d60*(-p[79]*w84 - w110*w82*w84);
+    const double d164 = -d112*w113*w82*w84 - d149*w82*w84 + d61*(-p[79]*w84 - w110*w82*w84);
     const double d165 = -d116*w112*w82*w84 - d150*w82*w84 - d97*w101*w82*w84;
     const double d166 = -d117*w112*w82*w84 - d151*w82*w84 - d98*w101*w82*w84;
     const double d167 = -d118*w112*w82*w84 - d152*w82*w84 - d99*w101*w82*w84;
-    const double d168 = -d100*w101*w82*w84 - d113*w113*w82*w84 - d119*w112*w82*w84 - d153*w82*w84 + d62*(-p[75]*w84 - w110*w82*w84);
-    const double d169 = -d101*w101*w82*w84 - d114*w113*w82*w84 - d120*w112*w82*w84 - d154*w82*w84 + d63*(-p[75]*w84 - w110*w82*w84);
-    const double d170 = -d102*w101*w82*w84 - d115*w113*w82*w84 - d121*w112*w82*w84 - d155*w82*w84 + d64*(-p[75]*w84 - w110*w82*w84);
+    const double d168 = -d100*w101*w82*w84 - d113*w113*w82*w84 - d119*w112*w82*w84 - d153*w82*w84 + d62*(-p[79]*w84 - w110*w82*w84);
+    const double d169 = -d101*w101*w82*w84 - d114*w113*w82*w84 - d120*w112*w82*w84 - d154*w82*w84 + d63*(-p[79]*w84 - w110*w82*w84);
+    const double d170 = -d102*w101*w82*w84 - d115*w113*w82*w84 - d121*w112*w82*w84 - d155*w82*w84 + d64*(-p[79]*w84 - w110*w82*w84);
     const double d171 = -d103*w101*w82*w84 - d122*w112*w82*w84 - d156*w82*w84;
     const double d172 = -d104*w101*w82*w84 - d123*w112*w82*w84 - d157*w82*w84;
     const double d173 = -d105*w101*w82*w84 - d124*w112*w82*w84 - d158*w82*w84;
-    const double w120 = (1.0/5.0)*p[62] - w108;
+    const double w120 = (1.0/5.0)*p[66] - w108;
     const double d174 = -d79;
     const double d175 = -d80;
     const double d176 = -d81;
@@ -1046,61 +1055,61 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d181 = -d86;
     const double d182 = -d87;
     const double w121 = ((w120 < 0) ? (
-   -w120*(p[66]*w81 + p[66]*w83)
+   -w120*(p[70]*w81 + p[70]*w83)
 )
 : (
    0
 ));
     const double d183 = d174*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d184 = d175*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d185 = d176*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d186 = d177*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d187 = d178*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d188 = d179*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d189 = d180*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d190 = d181*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
 ));
     const double d191 = d182*((w120 < 0) ? (
-   -p[66]*w81 - p[66]*w83
+   -p[70]*w81 - p[70]*w83
 )
 : (
    0
@@ -1182,7 +1191,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d258 = -d240;
     const double d259 = -d241;
     const double d260 = -d242;
-    const double w130 = (p[72]*p[72]);
+    const double w130 = (p[76]*p[76]);
     const double w131 = w110*w127;
     const double d261 = d207*w110;
     const double d262 = d208*w110;
@@ -1298,8 +1307,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d367 = (1.0/2.0)*d349/sqrt(w135);
     const double d368 = (1.0/2.0)*d350/sqrt(w135);
     const double w137 = (1.0/4.0)*p[1];
-    const double w138 = p[62]*p[63]*p[67];
-    const double w139 = p[75]*w137*w138;
+    const double w138 = p[66]*p[67]*p[71];
+    const double w139 = p[79]*w137*w138;
     const double w140 = (1.0/20.0)*p[1]*w138*w82;
     const double w141 = (w116*w116) + (w124*w124) + (w126*w126) + w130;
     const double d369 = 2*d109*w126 + 2*d129*w116 + 2*d58*w124;
@@ -1435,7 +1444,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d492 = (389.0/2000.0)*d366*w141*w143*(M_PI*w139 + M_PI*w140)/w145 + d378*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/w145 + d402*w141*((389.0/2000.0)*w136 + (203.0/1000.0)*w145)*(M_PI*w139 + M_PI*w140)/w145 + d438*((203.0/1000.0)*w141*w143*(M_PI*w139 + M_PI*w140)/w145 - w141*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/(w145*w145)) - 681.0/5000.0*d456*w141*(M_PI*w139 + M_PI*w140)/w145;
     const double d493 = (389.0/2000.0)*d367*w141*w143*(M_PI*w139 + M_PI*w140)/w145 + d379*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/w145 + d403*w141*((389.0/2000.0)*w136 + (203.0/1000.0)*w145)*(M_PI*w139 + M_PI*w140)/w145 + d439*((203.0/1000.0)*w141*w143*(M_PI*w139 + M_PI*w140)/w145 - w141*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/(w145*w145)) - 681.0/5000.0*d457*w141*(M_PI*w139 + M_PI*w140)/w145;
     const double d494 = (389.0/2000.0)*d368*w141*w143*(M_PI*w139 + M_PI*w140)/w145 + d380*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/w145 + d404*w141*((389.0/2000.0)*w136 + (203.0/1000.0)*w145)*(M_PI*w139 + M_PI*w140)/w145 + d440*((203.0/1000.0)*w141*w143*(M_PI*w139 + M_PI*w140)/w145 - w141*(M_PI*w139 + M_PI*w140)*((389.0/2000.0)*w136*w143 + (203.0/1000.0)*w143*w145 - 681.0/5000.0*w146 - 389.0/2000.0)/(w145*w145)) - 681.0/5000.0*d458*w141*(M_PI*w139 + M_PI*w140)/w145;
-    const double w149 = (1.0/10.0)*p[0]*p[62]*(p[64] - p[65]) + w117*w119 - w117*w121 - w128*w148 + w129*w147;
+    const double w149 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w117*w119 - w117*w121 - w128*w148 + w129*w147;
     const double d495 = d159*w117 - d225*w148 + d243*w147 + d459*w129 - d477*w128;
     const double d496 = d160*w117 - d226*w148 + d244*w147 + d460*w129 - d478*w128;
     const double d497 = d161*w117 - d227*w148 + d245*w147 + d461*w129 - d479*w128;
@@ -1517,10 +1526,10 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d568 = -d510*w90 + d528*w151 + d548*w153;
     const double d569 = -d511*w90 + d529*w151 + d549*w153;
     const double d570 = -d512*w90 + d530*w151 + d550*w153;
-    const double w155 = e[0] + e[1]*(-p[51]*w90 + p[52]*w91*w99);
-    const double d571 = d42*e[1]*p[52]*w99;
-    const double d572 = -d41*e[1]*p[51] + d55*e[1]*p[52]*w91;
-    const double d573 = -p[51]*w90 + p[52]*w91*w99;
+    const double w155 = e[0] + e[1]*(-p[55]*w90 + p[56]*w91*w99);
+    const double d571 = d42*e[1]*p[56]*w99;
+    const double d572 = -d41*e[1]*p[55] + d55*e[1]*p[56]*w91;
+    const double d573 = -p[55]*w90 + p[56]*w91*w99;
     const double w156 = w123*w155;
     const double d574 = d571*w123;
     const double d575 = d572*w123;
@@ -1531,7 +1540,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d579 = d572*w125;
     const double d580 = d573*w125;
     const double d581 = d201*w155;
-    const double w158 = p[52]*x[5] + x[0];
+    const double w158 = p[56]*x[5] + x[0];
     const double w159 = -w151*w156 - w153*w157 + w158;
     const double d582 = -d574*w151 - d578*w153;
     const double d583 = -d531*w156 - d551*w157 - d575*w151 - d579*w153;
@@ -1539,8 +1548,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d585 = -w123*w151 - w125*w153;
     const double d586 = -d576*w151 - d580*w153;
     const double d587 = -d577*w151 - d581*w153;
-    const double w160 = -p[51]*x[5] - w104*w157 - w156*w94 - w85;
-    const double d588 = -p[51];
+    const double w160 = -p[55]*x[5] - w104*w157 - w156*w94 - w85;
+    const double d588 = -p[55];
     const double d589 = -d46*w156 - d574*w94 - d578*w104 - d69*w157;
     const double d590 = -d47*w156 - d575*w94 - d579*w104 - d70*w157;
     const double d591 = -d48*w156 - d71*w157;
@@ -1548,9 +1557,9 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d593 = -d576*w94 - d580*w104;
     const double d594 = -d577*w94 - d581*w104;
     const double w161 = -x[1];
-    const double w162 = p[52]*x[3] + w161;
-    const double w163 = p[51]*x[6] - w111*w157 - w156*w96 - w162;
-    const double d595 = -p[52];
+    const double w162 = p[56]*x[3] + w161;
+    const double w163 = p[55]*x[6] - w111*w157 - w156*w96 - w162;
+    const double d595 = -p[56];
     const double d596 = -d106*w157 - d51*w156 - d574*w96 - d578*w111;
     const double d597 = -d107*w157 - d52*w156 - d575*w96 - d579*w111;
     const double d598 = -d108*w157 - d53*w156;
@@ -1562,28 +1571,28 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d603 = w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d604 = w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d605 = d595*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
-    const double d606 = d588*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + p[52]*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
-    const double d607 = p[51]*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
+    const double d606 = d588*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + p[56]*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
+    const double d607 = p[55]*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d608 = d582*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d589*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d596*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d609 = d583*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d590*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d597*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d610 = d584*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d591*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d598*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d611 = d585*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d592*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d599*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d612 = d586*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d593*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d600*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
     const double d613 = d587*w159/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d594*w160/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163)) + d601*w163/sqrt(w130 + (w159*w159) + (w160*w160) + (w163*w163));
-    const double w165 = (1.0/3.0)*p[74];
-    const double w166 = M_PI*(p[50]*p[50]);
-    const double w167 = 2.0/15.0 - 2.0/15.0*p[74];
+    const double w165 = (1.0/3.0)*p[78];
+    const double w166 = M_PI*(p[54]*p[54]);
+    const double w167 = 2.0/15.0 - 2.0/15.0*p[78];
     const double w168 = (1.0/4.0)*w166;
     const double w169 = (1.0/2.0)*p[1];
-    const double w170 = p[61]*w169;
-    const double w171 = p[53]*w170;
+    const double w170 = p[65]*w169;
+    const double w171 = p[57]*w170;
     const double w172 = w171*(w165*w166 + w167*w168);
     const double w173 = w159*w164*w172;
     const double d614 = d602*w159*w172 + w164*w172;
     const double d615 = d603*w159*w172;
     const double d616 = d604*w159*w172;
     const double d617 = d605*w159*w172;
-    const double d618 = d606*w159*w172 + p[52]*w164*w172;
+    const double d618 = d606*w159*w172 + p[56]*w164*w172;
     const double d619 = d607*w159*w172;
     const double d620 = d582*w164*w172 + d608*w159*w172;
     const double d621 = d583*w164*w172 + d609*w159*w172;
@@ -1591,11 +1600,11 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d623 = d585*w164*w172 + d611*w159*w172;
     const double d624 = d586*w164*w172 + d612*w159*w172;
     const double d625 = d587*w164*w172 + d613*w159*w172;
-    const double w174 = (1.0/2.0)*p[49];
-    const double w175 = p[51] + w174;
-    const double w176 = p[52]*w114;
-    const double d626 = d125*p[52];
-    const double d627 = d126*p[52];
+    const double w174 = (1.0/2.0)*p[53];
+    const double w175 = p[55] + w174;
+    const double w176 = p[56]*w114;
+    const double d626 = d125*p[56];
+    const double d627 = d126*p[56];
     const double w177 = e[0] + e[1]*(-w175*w90 + w176);
     const double d628 = d626*e[1];
     const double d629 = -d41*e[1]*w175 + d627*e[1];
@@ -1626,7 +1635,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d650 = -d633*w94 - d637*w104;
     const double d651 = -d634*w94 - d638*w104;
     const double w182 = -w111*w179 - w162 + w175*x[6] - w178*w96;
-    const double d652 = -p[52];
+    const double d652 = -p[56];
     const double d653 = -d106*w179 - d51*w178 - d631*w96 - d635*w111;
     const double d654 = -d107*w179 - d52*w178 - d632*w96 - d636*w111;
     const double d655 = -d108*w179 - d53*w178;
@@ -1638,7 +1647,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d660 = w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d661 = w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d662 = d652*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
-    const double d663 = d645*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + p[52]*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
+    const double d663 = d645*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + p[56]*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d664 = w175*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d665 = d639*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d646*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d653*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d666 = d640*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d647*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d654*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
@@ -1646,15 +1655,15 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d668 = d642*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d649*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d656*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d669 = d643*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d650*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d657*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
     const double d670 = d644*w180/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d651*w181/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182)) + d658*w182/sqrt(w130 + (w180*w180) + (w181*w181) + (w182*w182));
-    const double w184 = 1.0/30.0 - 1.0/30.0*p[74];
-    const double w185 = p[74]*w166;
+    const double w184 = 1.0/30.0 - 1.0/30.0*p[78];
+    const double w185 = p[78]*w166;
     const double w186 = w171*(w168*w184 + (1.0/12.0)*w185);
     const double w187 = w180*w183*w186;
     const double d671 = d659*w180*w186 + w183*w186;
     const double d672 = d660*w180*w186;
     const double d673 = d661*w180*w186;
     const double d674 = d662*w180*w186;
-    const double d675 = d663*w180*w186 + p[52]*w183*w186;
+    const double d675 = d663*w180*w186 + p[56]*w183*w186;
     const double d676 = d664*w180*w186;
     const double d677 = d639*w183*w186 + d665*w180*w186;
     const double d678 = d640*w183*w186 + d666*w180*w186;
@@ -1662,8 +1671,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d680 = d642*w183*w186 + d668*w180*w186;
     const double d681 = d643*w183*w186 + d669*w180*w186;
     const double d682 = d644*w183*w186 + d670*w180*w186;
-    const double w188 = -p[51];
-    const double w189 = (3.0/10.0)*p[49];
+    const double w188 = -p[55];
+    const double w189 = (3.0/10.0)*p[53];
     const double w190 = -w188 - w189;
     const double w191 = e[0] + e[1]*(w176 - w190*w90);
     const double d683 = d626*e[1];
@@ -1695,7 +1704,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d705 = -d688*w94 - d692*w104;
     const double d706 = -d689*w94 - d693*w104;
     const double w196 = -w111*w193 - w162 + w190*x[6] - w192*w96;
-    const double d707 = -p[52];
+    const double d707 = -p[56];
     const double d708 = -d106*w193 - d51*w192 - d686*w96 - d690*w111;
     const double d709 = -d107*w193 - d52*w192 - d687*w96 - d691*w111;
     const double d710 = -d108*w193 - d53*w192;
@@ -1707,7 +1716,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d715 = w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d716 = w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d717 = d707*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
-    const double d718 = d700*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + p[52]*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
+    const double d718 = d700*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + p[56]*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d719 = w190*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d720 = d694*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d701*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d708*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d721 = d695*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d702*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d709*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
@@ -1715,14 +1724,14 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d723 = d697*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d704*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d711*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d724 = d698*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d705*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d712*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
     const double d725 = d699*w194/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d706*w195/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196)) + d713*w196/sqrt(w130 + (w194*w194) + (w195*w195) + (w196*w196));
-    const double w198 = 1.0/15.0 - 1.0/15.0*p[74];
+    const double w198 = 1.0/15.0 - 1.0/15.0*p[78];
     const double w199 = w171*(w168*w198 + (1.0/6.0)*w185);
     const double w200 = w194*w197*w199;
     const double d726 = d714*w194*w199 + w197*w199;
     const double d727 = d715*w194*w199;
     const double d728 = d716*w194*w199;
     const double d729 = d717*w194*w199;
-    const double d730 = d718*w194*w199 + p[52]*w197*w199;
+    const double d730 = d718*w194*w199 + p[56]*w197*w199;
     const double d731 = d719*w194*w199;
     const double d732 = d694*w197*w199 + d720*w194*w199;
     const double d733 = d695*w197*w199 + d721*w194*w199;
@@ -1730,7 +1739,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d735 = d697*w197*w199 + d723*w194*w199;
     const double d736 = d698*w197*w199 + d724*w194*w199;
     const double d737 = d699*w197*w199 + d725*w194*w199;
-    const double w201 = (2.0/5.0)*p[49];
+    const double w201 = (2.0/5.0)*p[53];
     const double w202 = -w188 - w201;
     const double w203 = e[0] + e[1]*(w176 - w202*w90);
     const double d738 = d626*e[1];
@@ -1762,7 +1771,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d760 = -d743*w94 - d747*w104;
     const double d761 = -d744*w94 - d748*w104;
     const double w208 = -w111*w205 - w162 + w202*x[6] - w204*w96;
-    const double d762 = -p[52];
+    const double d762 = -p[56];
     const double d763 = -d106*w205 - d51*w204 - d741*w96 - d745*w111;
     const double d764 = -d107*w205 - d52*w204 - d742*w96 - d746*w111;
     const double d765 = -d108*w205 - d53*w204;
@@ -1774,7 +1783,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d770 = w208/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
     const double d771 = w207/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
     const double d772 = d762*w208/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
-    const double d773 = d755*w207/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + p[52]*w206/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
+    const double d773 = d755*w207/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + p[56]*w206/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
     const double d774 = w202*w208/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
     const double d775 = d749*w206/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + d756*w207/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + d763*w208/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
     const double d776 = d750*w206/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + d757*w207/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208)) + d764*w208/sqrt(w130 + (w206*w206) + (w207*w207) + (w208*w208));
@@ -1787,7 +1796,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d782 = d770*w172*w206;
     const double d783 = d771*w172*w206;
     const double d784 = d772*w172*w206;
-    const double d785 = d773*w172*w206 + p[52]*w172*w209;
+    const double d785 = d773*w172*w206 + p[56]*w172*w209;
     const double d786 = d774*w172*w206;
     const double d787 = d749*w172*w209 + d775*w172*w206;
     const double d788 = d750*w172*w209 + d776*w172*w206;
@@ -1826,7 +1835,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d815 = -d798*w94 - d802*w104;
     const double d816 = -d799*w94 - d803*w104;
     const double w217 = -w111*w214 - w162 + w211*x[6] - w213*w96;
-    const double d817 = -p[52];
+    const double d817 = -p[56];
     const double d818 = -d106*w214 - d51*w213 - d796*w96 - d800*w111;
     const double d819 = -d107*w214 - d52*w213 - d797*w96 - d801*w111;
     const double d820 = -d108*w214 - d53*w213;
@@ -1838,7 +1847,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d825 = w217/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d826 = w216/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d827 = d817*w217/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
-    const double d828 = d810*w216/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + p[52]*w215/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
+    const double d828 = d810*w216/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + p[56]*w215/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d829 = w211*w217/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d830 = d804*w215/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + d811*w216/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + d818*w217/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
     const double d831 = d805*w215/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + d812*w216/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217)) + d819*w217/sqrt(w130 + (w215*w215) + (w216*w216) + (w217*w217));
@@ -1851,7 +1860,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d837 = d825*w186*w215;
     const double d838 = d826*w186*w215;
     const double d839 = d827*w186*w215;
-    const double d840 = d828*w186*w215 + p[52]*w186*w218;
+    const double d840 = d828*w186*w215 + p[56]*w186*w218;
     const double d841 = d829*w186*w215;
     const double d842 = d804*w186*w218 + d830*w186*w215;
     const double d843 = d805*w186*w218 + d831*w186*w215;
@@ -1859,7 +1868,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d845 = d807*w186*w218 + d833*w186*w215;
     const double d846 = d808*w186*w218 + d834*w186*w215;
     const double d847 = d809*w186*w218 + d835*w186*w215;
-    const double w220 = (1.0/5.0)*p[49];
+    const double w220 = (1.0/5.0)*p[53];
     const double w221 = -w188 - w220;
     const double w222 = e[0] + e[1]*(w176 - w221*w90);
     const double d848 = d626*e[1];
@@ -1891,7 +1900,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d870 = -d853*w94 - d857*w104;
     const double d871 = -d854*w94 - d858*w104;
     const double w227 = -w111*w224 - w162 + w221*x[6] - w223*w96;
-    const double d872 = -p[52];
+    const double d872 = -p[56];
     const double d873 = -d106*w224 - d51*w223 - d851*w96 - d855*w111;
     const double d874 = -d107*w224 - d52*w223 - d852*w96 - d856*w111;
     const double d875 = -d108*w224 - d53*w223;
@@ -1903,7 +1912,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d880 = w227/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double d881 = w226/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double d882 = d872*w227/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
-    const double d883 = d865*w226/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + p[52]*w225/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
+    const double d883 = d865*w226/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + p[56]*w225/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double d884 = w221*w227/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double d885 = d859*w225/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + d866*w226/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + d873*w227/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
     const double d886 = d860*w225/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + d867*w226/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227)) + d874*w227/sqrt(w130 + (w225*w225) + (w226*w226) + (w227*w227));
@@ -1916,7 +1925,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d892 = d880*w172*w225;
     const double d893 = d881*w172*w225;
     const double d894 = d882*w172*w225;
-    const double d895 = d883*w172*w225 + p[52]*w172*w228;
+    const double d895 = d883*w172*w225 + p[56]*w172*w228;
     const double d896 = d884*w172*w225;
     const double d897 = d859*w172*w228 + d885*w172*w225;
     const double d898 = d860*w172*w228 + d886*w172*w225;
@@ -1924,7 +1933,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d900 = d862*w172*w228 + d888*w172*w225;
     const double d901 = d863*w172*w228 + d889*w172*w225;
     const double d902 = d864*w172*w228 + d890*w172*w225;
-    const double w230 = (1.0/10.0)*p[49];
+    const double w230 = (1.0/10.0)*p[53];
     const double w231 = -w188 - w230;
     const double w232 = e[0] + e[1]*(w176 - w231*w90);
     const double d903 = d626*e[1];
@@ -1956,7 +1965,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d925 = -d908*w94 - d912*w104;
     const double d926 = -d909*w94 - d913*w104;
     const double w237 = -w111*w234 - w162 + w231*x[6] - w233*w96;
-    const double d927 = -p[52];
+    const double d927 = -p[56];
     const double d928 = -d106*w234 - d51*w233 - d906*w96 - d910*w111;
     const double d929 = -d107*w234 - d52*w233 - d907*w96 - d911*w111;
     const double d930 = -d108*w234 - d53*w233;
@@ -1968,7 +1977,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d935 = w237/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double d936 = w236/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double d937 = d927*w237/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
-    const double d938 = d920*w236/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + p[52]*w235/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
+    const double d938 = d920*w236/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + p[56]*w235/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double d939 = w231*w237/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double d940 = d914*w235/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + d921*w236/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + d928*w237/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
     const double d941 = d915*w235/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + d922*w236/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237)) + d929*w237/sqrt(w130 + (w235*w235) + (w236*w236) + (w237*w237));
@@ -1981,7 +1990,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d947 = d935*w199*w235;
     const double d948 = d936*w199*w235;
     const double d949 = d937*w199*w235;
-    const double d950 = d938*w199*w235 + p[52]*w199*w238;
+    const double d950 = d938*w199*w235 + p[56]*w199*w238;
     const double d951 = d939*w199*w235;
     const double d952 = d914*w199*w238 + d940*w199*w235;
     const double d953 = d915*w199*w238 + d941*w199*w235;
@@ -1989,7 +1998,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d955 = d917*w199*w238 + d943*w199*w235;
     const double d956 = d918*w199*w238 + d944*w199*w235;
     const double d957 = d919*w199*w238 + d945*w199*w235;
-    const double w240 = p[51] + w220;
+    const double w240 = p[55] + w220;
     const double w241 = e[0] + e[1]*(w176 - w240*w90);
     const double d958 = d626*e[1];
     const double d959 = -d41*e[1]*w240 + d627*e[1];
@@ -2020,7 +2029,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d980 = -d963*w94 - d967*w104;
     const double d981 = -d964*w94 - d968*w104;
     const double w246 = -w111*w243 - w162 + w240*x[6] - w242*w96;
-    const double d982 = -p[52];
+    const double d982 = -p[56];
     const double d983 = -d106*w243 - d51*w242 - d961*w96 - d965*w111;
     const double d984 = -d107*w243 - d52*w242 - d962*w96 - d966*w111;
     const double d985 = -d108*w243 - d53*w242;
@@ -2032,7 +2041,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d990 = w246/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double d991 = w245/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double d992 = d982*w246/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
-    const double d993 = d975*w245/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + p[52]*w244/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
+    const double d993 = d975*w245/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + p[56]*w244/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double d994 = w240*w246/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double d995 = d969*w244/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + d976*w245/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + d983*w246/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
     const double d996 = d970*w244/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + d977*w245/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246)) + d984*w246/sqrt(w130 + (w244*w244) + (w245*w245) + (w246*w246));
@@ -2045,7 +2054,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1002 = d990*w172*w244;
     const double d1003 = d991*w172*w244;
     const double d1004 = d992*w172*w244;
-    const double d1005 = d993*w172*w244 + p[52]*w172*w247;
+    const double d1005 = d993*w172*w244 + p[56]*w172*w247;
     const double d1006 = d994*w172*w244;
     const double d1007 = d969*w172*w247 + d995*w172*w244;
     const double d1008 = d970*w172*w247 + d996*w172*w244;
@@ -2053,7 +2062,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1010 = d972*w172*w247 + d998*w172*w244;
     const double d1011 = d973*w172*w247 + d999*w172*w244;
     const double d1012 = d1000*w172*w244 + d974*w172*w247;
-    const double w249 = p[51] + w230;
+    const double w249 = p[55] + w230;
     const double w250 = e[0] + e[1]*(w176 - w249*w90);
     const double d1013 = d626*e[1];
     const double d1014 = -d41*e[1]*w249 + d627*e[1];
@@ -2084,7 +2093,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1035 = -d1018*w94 - d1022*w104;
     const double d1036 = -d1019*w94 - d1023*w104;
     const double w255 = -w111*w252 - w162 + w249*x[6] - w251*w96;
-    const double d1037 = -p[52];
+    const double d1037 = -p[56];
     const double d1038 = -d1016*w96 - d1020*w111 - d106*w252 - d51*w251;
     const double d1039 = -d1017*w96 - d1021*w111 - d107*w252 - d52*w251;
     const double d1040 = -d108*w252 - d53*w251;
@@ -2096,7 +2105,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1045 = w255/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double d1046 = w254/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double d1047 = d1037*w255/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
-    const double d1048 = d1030*w254/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + p[52]*w253/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
+    const double d1048 = d1030*w254/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + p[56]*w253/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double d1049 = w249*w255/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double d1050 = d1024*w253/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + d1031*w254/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + d1038*w255/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
     const double d1051 = d1025*w253/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + d1032*w254/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255)) + d1039*w255/sqrt(w130 + (w253*w253) + (w254*w254) + (w255*w255));
@@ -2109,7 +2118,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1057 = d1045*w199*w253;
     const double d1058 = d1046*w199*w253;
     const double d1059 = d1047*w199*w253;
-    const double d1060 = d1048*w199*w253 + p[52]*w199*w256;
+    const double d1060 = d1048*w199*w253 + p[56]*w199*w256;
     const double d1061 = d1049*w199*w253;
     const double d1062 = d1024*w199*w256 + d1050*w199*w253;
     const double d1063 = d1025*w199*w256 + d1051*w199*w253;
@@ -2117,7 +2126,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1065 = d1027*w199*w256 + d1053*w199*w253;
     const double d1066 = d1028*w199*w256 + d1054*w199*w253;
     const double d1067 = d1029*w199*w256 + d1055*w199*w253;
-    const double w258 = p[51] + w201;
+    const double w258 = p[55] + w201;
     const double w259 = e[0] + e[1]*(w176 - w258*w90);
     const double d1068 = d626*e[1];
     const double d1069 = -d41*e[1]*w258 + d627*e[1];
@@ -2148,7 +2157,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1090 = -d1073*w94 - d1077*w104;
     const double d1091 = -d1074*w94 - d1078*w104;
     const double w264 = -w111*w261 - w162 + w258*x[6] - w260*w96;
-    const double d1092 = -p[52];
+    const double d1092 = -p[56];
     const double d1093 = -d106*w261 - d1071*w96 - d1075*w111 - d51*w260;
     const double d1094 = -d107*w261 - d1072*w96 - d1076*w111 - d52*w260;
     const double d1095 = -d108*w261 - d53*w260;
@@ -2160,7 +2169,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1100 = w264/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double d1101 = w263/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double d1102 = d1092*w264/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
-    const double d1103 = d1085*w263/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + p[52]*w262/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
+    const double d1103 = d1085*w263/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + p[56]*w262/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double d1104 = w258*w264/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double d1105 = d1079*w262/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + d1086*w263/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + d1093*w264/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
     const double d1106 = d1080*w262/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + d1087*w263/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264)) + d1094*w264/sqrt(w130 + (w262*w262) + (w263*w263) + (w264*w264));
@@ -2173,7 +2182,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1112 = d1100*w172*w262;
     const double d1113 = d1101*w172*w262;
     const double d1114 = d1102*w172*w262;
-    const double d1115 = d1103*w172*w262 + p[52]*w172*w265;
+    const double d1115 = d1103*w172*w262 + p[56]*w172*w265;
     const double d1116 = d1104*w172*w262;
     const double d1117 = d1079*w172*w265 + d1105*w172*w262;
     const double d1118 = d1080*w172*w265 + d1106*w172*w262;
@@ -2181,7 +2190,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1120 = d1082*w172*w265 + d1108*w172*w262;
     const double d1121 = d1083*w172*w265 + d1109*w172*w262;
     const double d1122 = d1084*w172*w265 + d1110*w172*w262;
-    const double w267 = p[51] + w189;
+    const double w267 = p[55] + w189;
     const double w268 = e[0] + e[1]*(w176 - w267*w90);
     const double d1123 = d626*e[1];
     const double d1124 = -d41*e[1]*w267 + d627*e[1];
@@ -2212,7 +2221,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1145 = -d1128*w94 - d1132*w104;
     const double d1146 = -d1129*w94 - d1133*w104;
     const double w273 = -w111*w270 - w162 + w267*x[6] - w269*w96;
-    const double d1147 = -p[52];
+    const double d1147 = -p[56];
     const double d1148 = -d106*w270 - d1126*w96 - d1130*w111 - d51*w269;
     const double d1149 = -d107*w270 - d1127*w96 - d1131*w111 - d52*w269;
     const double d1150 = -d108*w270 - d53*w269;
@@ -2224,7 +2233,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1155 = w273/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double d1156 = w272/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double d1157 = d1147*w273/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
-    const double d1158 = d1140*w272/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + p[52]*w271/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
+    const double d1158 = d1140*w272/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + p[56]*w271/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double d1159 = w267*w273/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double d1160 = d1134*w271/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + d1141*w272/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + d1148*w273/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
     const double d1161 = d1135*w271/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + d1142*w272/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273)) + d1149*w273/sqrt(w130 + (w271*w271) + (w272*w272) + (w273*w273));
@@ -2237,7 +2246,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1167 = d1155*w199*w271;
     const double d1168 = d1156*w199*w271;
     const double d1169 = d1157*w199*w271;
-    const double d1170 = d1158*w199*w271 + p[52]*w199*w274;
+    const double d1170 = d1158*w199*w271 + p[56]*w199*w274;
     const double d1171 = d1159*w199*w271;
     const double d1172 = d1134*w199*w274 + d1160*w199*w271;
     const double d1173 = d1135*w199*w274 + d1161*w199*w271;
@@ -2245,10 +2254,10 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1175 = d1137*w199*w274 + d1163*w199*w271;
     const double d1176 = d1138*w199*w274 + d1164*w199*w271;
     const double d1177 = d1139*w199*w274 + d1165*w199*w271;
-    const double w276 = e[0] + e[1]*(-p[57]*w90 + p[58]*w91*w99);
-    const double d1178 = d42*e[1]*p[58]*w99;
-    const double d1179 = -d41*e[1]*p[57] + d55*e[1]*p[58]*w91;
-    const double d1180 = -p[57]*w90 + p[58]*w91*w99;
+    const double w276 = e[0] + e[1]*(-p[61]*w90 + p[62]*w91*w99);
+    const double d1178 = d42*e[1]*p[62]*w99;
+    const double d1179 = -d41*e[1]*p[61] + d55*e[1]*p[62]*w91;
+    const double d1180 = -p[61]*w90 + p[62]*w91*w99;
     const double w277 = w123*w276;
     const double d1181 = d1178*w123;
     const double d1182 = d1179*w123;
@@ -2259,7 +2268,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1186 = d1179*w125;
     const double d1187 = d1180*w125;
     const double d1188 = d201*w276;
-    const double w279 = p[58]*x[5] + x[0];
+    const double w279 = p[62]*x[5] + x[0];
     const double w280 = -w151*w277 - w153*w278 + w279;
     const double d1189 = -d1181*w151 - d1185*w153;
     const double d1190 = -d1182*w151 - d1186*w153 - d531*w277 - d551*w278;
@@ -2267,17 +2276,17 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1192 = -w123*w151 - w125*w153;
     const double d1193 = -d1183*w151 - d1187*w153;
     const double d1194 = -d1184*w151 - d1188*w153;
-    const double w281 = -p[57]*x[5] - w104*w278 - w277*w94 - w85;
-    const double d1195 = -p[57];
+    const double w281 = -p[61]*x[5] - w104*w278 - w277*w94 - w85;
+    const double d1195 = -p[61];
     const double d1196 = -d1181*w94 - d1185*w104 - d46*w277 - d69*w278;
     const double d1197 = -d1182*w94 - d1186*w104 - d47*w277 - d70*w278;
     const double d1198 = -d48*w277 - d71*w278;
     const double d1199 = -w104*w125 - w123*w94;
     const double d1200 = -d1183*w94 - d1187*w104;
     const double d1201 = -d1184*w94 - d1188*w104;
-    const double w282 = p[58]*x[3] + w161;
-    const double w283 = p[57]*x[6] - w111*w278 - w277*w96 - w282;
-    const double d1202 = -p[58];
+    const double w282 = p[62]*x[3] + w161;
+    const double w283 = p[61]*x[6] - w111*w278 - w277*w96 - w282;
+    const double d1202 = -p[62];
     const double d1203 = -d106*w278 - d1181*w96 - d1185*w111 - d51*w277;
     const double d1204 = -d107*w278 - d1182*w96 - d1186*w111 - d52*w277;
     const double d1205 = -d108*w278 - d53*w277;
@@ -2289,25 +2298,25 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1210 = w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1211 = w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1212 = d1202*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
-    const double d1213 = d1195*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + p[58]*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
-    const double d1214 = p[57]*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
+    const double d1213 = d1195*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + p[62]*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
+    const double d1214 = p[61]*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1215 = d1189*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1196*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1203*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1216 = d1190*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1197*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1204*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1217 = d1191*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1198*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1205*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1218 = d1192*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1199*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1206*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1219 = d1193*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1200*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1207*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
     const double d1220 = d1194*w280/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1201*w281/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283)) + d1208*w283/sqrt(w130 + (w280*w280) + (w281*w281) + (w283*w283));
-    const double w285 = M_PI*(p[56]*p[56]);
+    const double w285 = M_PI*(p[60]*p[60]);
     const double w286 = (1.0/4.0)*w285;
-    const double w287 = p[74]*w285;
-    const double w288 = p[59]*w170;
+    const double w287 = p[78]*w285;
+    const double w288 = p[63]*w170;
     const double w289 = w288*(w167*w286 + (1.0/33.0)*w287);
     const double w290 = w280*w284*w289;
     const double d1221 = d1209*w280*w289 + w284*w289;
     const double d1222 = d1210*w280*w289;
     const double d1223 = d1211*w280*w289;
     const double d1224 = d1212*w280*w289;
-    const double d1225 = d1213*w280*w289 + p[58]*w284*w289;
+    const double d1225 = d1213*w280*w289 + p[62]*w284*w289;
     const double d1226 = d1214*w280*w289;
     const double d1227 = d1189*w284*w289 + d1215*w280*w289;
     const double d1228 = d1190*w284*w289 + d1216*w280*w289;
@@ -2315,11 +2324,11 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1230 = d1192*w284*w289 + d1218*w280*w289;
     const double d1231 = d1193*w284*w289 + d1219*w280*w289;
     const double d1232 = d1194*w284*w289 + d1220*w280*w289;
-    const double w291 = (1.0/2.0)*p[55];
-    const double w292 = p[57] + w291;
-    const double w293 = p[58]*w114;
-    const double d1233 = d125*p[58];
-    const double d1234 = d126*p[58];
+    const double w291 = (1.0/2.0)*p[59];
+    const double w292 = p[61] + w291;
+    const double w293 = p[62]*w114;
+    const double d1233 = d125*p[62];
+    const double d1234 = d126*p[62];
     const double w294 = e[0] + e[1]*(-w292*w90 + w293);
     const double d1235 = d1233*e[1];
     const double d1236 = d1234*e[1] - d41*e[1]*w292;
@@ -2350,7 +2359,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1257 = -d1240*w94 - d1244*w104;
     const double d1258 = -d1241*w94 - d1245*w104;
     const double w299 = -w111*w296 - w282 + w292*x[6] - w295*w96;
-    const double d1259 = -p[58];
+    const double d1259 = -p[62];
     const double d1260 = -d106*w296 - d1238*w96 - d1242*w111 - d51*w295;
     const double d1261 = -d107*w296 - d1239*w96 - d1243*w111 - d52*w295;
     const double d1262 = -d108*w296 - d53*w295;
@@ -2362,7 +2371,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1267 = w299/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double d1268 = w298/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double d1269 = d1259*w299/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
-    const double d1270 = d1252*w298/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + p[58]*w297/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
+    const double d1270 = d1252*w298/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + p[62]*w297/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double d1271 = w292*w299/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double d1272 = d1246*w297/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + d1253*w298/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + d1260*w299/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
     const double d1273 = d1247*w297/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + d1254*w298/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299)) + d1261*w299/sqrt(w130 + (w297*w297) + (w298*w298) + (w299*w299));
@@ -2376,7 +2385,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1279 = d1267*w297*w301;
     const double d1280 = d1268*w297*w301;
     const double d1281 = d1269*w297*w301;
-    const double d1282 = d1270*w297*w301 + p[58]*w300*w301;
+    const double d1282 = d1270*w297*w301 + p[62]*w300*w301;
     const double d1283 = d1271*w297*w301;
     const double d1284 = d1246*w300*w301 + d1272*w297*w301;
     const double d1285 = d1247*w300*w301 + d1273*w297*w301;
@@ -2384,8 +2393,8 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1287 = d1249*w300*w301 + d1275*w297*w301;
     const double d1288 = d1250*w300*w301 + d1276*w297*w301;
     const double d1289 = d1251*w300*w301 + d1277*w297*w301;
-    const double w303 = -p[57];
-    const double w304 = (3.0/10.0)*p[55];
+    const double w303 = -p[61];
+    const double w304 = (3.0/10.0)*p[59];
     const double w305 = -w303 - w304;
     const double w306 = e[0] + e[1]*(w293 - w305*w90);
     const double d1290 = d1233*e[1];
@@ -2417,7 +2426,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1312 = -d1295*w94 - d1299*w104;
     const double d1313 = -d1296*w94 - d1300*w104;
     const double w311 = -w111*w308 - w282 + w305*x[6] - w307*w96;
-    const double d1314 = -p[58];
+    const double d1314 = -p[62];
     const double d1315 = -d106*w308 - d1293*w96 - d1297*w111 - d51*w307;
     const double d1316 = -d107*w308 - d1294*w96 - d1298*w111 - d52*w307;
     const double d1317 = -d108*w308 - d53*w307;
@@ -2429,7 +2438,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1322 = w311/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double d1323 = w310/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double d1324 = d1314*w311/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
-    const double d1325 = d1307*w310/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + p[58]*w309/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
+    const double d1325 = d1307*w310/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + p[62]*w309/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double d1326 = w305*w311/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double d1327 = d1301*w309/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + d1308*w310/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + d1315*w311/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
     const double d1328 = d1302*w309/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + d1309*w310/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311)) + d1316*w311/sqrt(w130 + (w309*w309) + (w310*w310) + (w311*w311));
@@ -2443,7 +2452,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1334 = d1322*w309*w313;
     const double d1335 = d1323*w309*w313;
     const double d1336 = d1324*w309*w313;
-    const double d1337 = d1325*w309*w313 + p[58]*w312*w313;
+    const double d1337 = d1325*w309*w313 + p[62]*w312*w313;
     const double d1338 = d1326*w309*w313;
     const double d1339 = d1301*w312*w313 + d1327*w309*w313;
     const double d1340 = d1302*w312*w313 + d1328*w309*w313;
@@ -2451,7 +2460,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1342 = d1304*w312*w313 + d1330*w309*w313;
     const double d1343 = d1305*w312*w313 + d1331*w309*w313;
     const double d1344 = d1306*w312*w313 + d1332*w309*w313;
-    const double w315 = (2.0/5.0)*p[55];
+    const double w315 = (2.0/5.0)*p[59];
     const double w316 = -w303 - w315;
     const double w317 = e[0] + e[1]*(w293 - w316*w90);
     const double d1345 = d1233*e[1];
@@ -2483,7 +2492,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1367 = -d1350*w94 - d1354*w104;
     const double d1368 = -d1351*w94 - d1355*w104;
     const double w322 = -w111*w319 - w282 + w316*x[6] - w318*w96;
-    const double d1369 = -p[58];
+    const double d1369 = -p[62];
     const double d1370 = -d106*w319 - d1348*w96 - d1352*w111 - d51*w318;
     const double d1371 = -d107*w319 - d1349*w96 - d1353*w111 - d52*w318;
     const double d1372 = -d108*w319 - d53*w318;
@@ -2495,7 +2504,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1377 = w322/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
     const double d1378 = w321/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
     const double d1379 = d1369*w322/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
-    const double d1380 = d1362*w321/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + p[58]*w320/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
+    const double d1380 = d1362*w321/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + p[62]*w320/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
     const double d1381 = w316*w322/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
     const double d1382 = d1356*w320/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + d1363*w321/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + d1370*w322/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
     const double d1383 = d1357*w320/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + d1364*w321/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322)) + d1371*w322/sqrt(w130 + (w320*w320) + (w321*w321) + (w322*w322));
@@ -2508,7 +2517,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1389 = d1377*w289*w320;
     const double d1390 = d1378*w289*w320;
     const double d1391 = d1379*w289*w320;
-    const double d1392 = d1380*w289*w320 + p[58]*w289*w323;
+    const double d1392 = d1380*w289*w320 + p[62]*w289*w323;
     const double d1393 = d1381*w289*w320;
     const double d1394 = d1356*w289*w323 + d1382*w289*w320;
     const double d1395 = d1357*w289*w323 + d1383*w289*w320;
@@ -2547,7 +2556,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1422 = -d1405*w94 - d1409*w104;
     const double d1423 = -d1406*w94 - d1410*w104;
     const double w331 = -w111*w328 - w282 + w325*x[6] - w327*w96;
-    const double d1424 = -p[58];
+    const double d1424 = -p[62];
     const double d1425 = -d106*w328 - d1403*w96 - d1407*w111 - d51*w327;
     const double d1426 = -d107*w328 - d1404*w96 - d1408*w111 - d52*w327;
     const double d1427 = -d108*w328 - d53*w327;
@@ -2559,7 +2568,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1432 = w331/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double d1433 = w330/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double d1434 = d1424*w331/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
-    const double d1435 = d1417*w330/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + p[58]*w329/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
+    const double d1435 = d1417*w330/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + p[62]*w329/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double d1436 = w325*w331/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double d1437 = d1411*w329/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + d1418*w330/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + d1425*w331/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
     const double d1438 = d1412*w329/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + d1419*w330/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331)) + d1426*w331/sqrt(w130 + (w329*w329) + (w330*w330) + (w331*w331));
@@ -2572,7 +2581,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1444 = d1432*w301*w329;
     const double d1445 = d1433*w301*w329;
     const double d1446 = d1434*w301*w329;
-    const double d1447 = d1435*w301*w329 + p[58]*w301*w332;
+    const double d1447 = d1435*w301*w329 + p[62]*w301*w332;
     const double d1448 = d1436*w301*w329;
     const double d1449 = d1411*w301*w332 + d1437*w301*w329;
     const double d1450 = d1412*w301*w332 + d1438*w301*w329;
@@ -2580,7 +2589,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1452 = d1414*w301*w332 + d1440*w301*w329;
     const double d1453 = d1415*w301*w332 + d1441*w301*w329;
     const double d1454 = d1416*w301*w332 + d1442*w301*w329;
-    const double w334 = (1.0/5.0)*p[55];
+    const double w334 = (1.0/5.0)*p[59];
     const double w335 = -w303 - w334;
     const double w336 = e[0] + e[1]*(w293 - w335*w90);
     const double d1455 = d1233*e[1];
@@ -2612,7 +2621,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1477 = -d1460*w94 - d1464*w104;
     const double d1478 = -d1461*w94 - d1465*w104;
     const double w341 = -w111*w338 - w282 + w335*x[6] - w337*w96;
-    const double d1479 = -p[58];
+    const double d1479 = -p[62];
     const double d1480 = -d106*w338 - d1458*w96 - d1462*w111 - d51*w337;
     const double d1481 = -d107*w338 - d1459*w96 - d1463*w111 - d52*w337;
     const double d1482 = -d108*w338 - d53*w337;
@@ -2624,7 +2633,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1487 = w341/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double d1488 = w340/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double d1489 = d1479*w341/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
-    const double d1490 = d1472*w340/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + p[58]*w339/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
+    const double d1490 = d1472*w340/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + p[62]*w339/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double d1491 = w335*w341/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double d1492 = d1466*w339/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + d1473*w340/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + d1480*w341/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
     const double d1493 = d1467*w339/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + d1474*w340/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341)) + d1481*w341/sqrt(w130 + (w339*w339) + (w340*w340) + (w341*w341));
@@ -2637,7 +2646,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1499 = d1487*w289*w339;
     const double d1500 = d1488*w289*w339;
     const double d1501 = d1489*w289*w339;
-    const double d1502 = d1490*w289*w339 + p[58]*w289*w342;
+    const double d1502 = d1490*w289*w339 + p[62]*w289*w342;
     const double d1503 = d1491*w289*w339;
     const double d1504 = d1466*w289*w342 + d1492*w289*w339;
     const double d1505 = d1467*w289*w342 + d1493*w289*w339;
@@ -2645,7 +2654,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1507 = d1469*w289*w342 + d1495*w289*w339;
     const double d1508 = d1470*w289*w342 + d1496*w289*w339;
     const double d1509 = d1471*w289*w342 + d1497*w289*w339;
-    const double w344 = (1.0/10.0)*p[55];
+    const double w344 = (1.0/10.0)*p[59];
     const double w345 = -w303 - w344;
     const double w346 = e[0] + e[1]*(w293 - w345*w90);
     const double d1510 = d1233*e[1];
@@ -2677,7 +2686,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1532 = -d1515*w94 - d1519*w104;
     const double d1533 = -d1516*w94 - d1520*w104;
     const double w351 = -w111*w348 - w282 + w345*x[6] - w347*w96;
-    const double d1534 = -p[58];
+    const double d1534 = -p[62];
     const double d1535 = -d106*w348 - d1513*w96 - d1517*w111 - d51*w347;
     const double d1536 = -d107*w348 - d1514*w96 - d1518*w111 - d52*w347;
     const double d1537 = -d108*w348 - d53*w347;
@@ -2689,7 +2698,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1542 = w351/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double d1543 = w350/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double d1544 = d1534*w351/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
-    const double d1545 = d1527*w350/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + p[58]*w349/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
+    const double d1545 = d1527*w350/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + p[62]*w349/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double d1546 = w345*w351/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double d1547 = d1521*w349/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + d1528*w350/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + d1535*w351/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
     const double d1548 = d1522*w349/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + d1529*w350/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351)) + d1536*w351/sqrt(w130 + (w349*w349) + (w350*w350) + (w351*w351));
@@ -2702,7 +2711,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1554 = d1542*w313*w349;
     const double d1555 = d1543*w313*w349;
     const double d1556 = d1544*w313*w349;
-    const double d1557 = d1545*w313*w349 + p[58]*w313*w352;
+    const double d1557 = d1545*w313*w349 + p[62]*w313*w352;
     const double d1558 = d1546*w313*w349;
     const double d1559 = d1521*w313*w352 + d1547*w313*w349;
     const double d1560 = d1522*w313*w352 + d1548*w313*w349;
@@ -2710,7 +2719,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1562 = d1524*w313*w352 + d1550*w313*w349;
     const double d1563 = d1525*w313*w352 + d1551*w313*w349;
     const double d1564 = d1526*w313*w352 + d1552*w313*w349;
-    const double w354 = p[57] + w334;
+    const double w354 = p[61] + w334;
     const double w355 = e[0] + e[1]*(w293 - w354*w90);
     const double d1565 = d1233*e[1];
     const double d1566 = d1234*e[1] - d41*e[1]*w354;
@@ -2741,7 +2750,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1587 = -d1570*w94 - d1574*w104;
     const double d1588 = -d1571*w94 - d1575*w104;
     const double w360 = -w111*w357 - w282 + w354*x[6] - w356*w96;
-    const double d1589 = -p[58];
+    const double d1589 = -p[62];
     const double d1590 = -d106*w357 - d1568*w96 - d1572*w111 - d51*w356;
     const double d1591 = -d107*w357 - d1569*w96 - d1573*w111 - d52*w356;
     const double d1592 = -d108*w357 - d53*w356;
@@ -2753,7 +2762,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1597 = w360/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double d1598 = w359/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double d1599 = d1589*w360/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
-    const double d1600 = d1582*w359/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + p[58]*w358/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
+    const double d1600 = d1582*w359/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + p[62]*w358/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double d1601 = w354*w360/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double d1602 = d1576*w358/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + d1583*w359/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + d1590*w360/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
     const double d1603 = d1577*w358/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + d1584*w359/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360)) + d1591*w360/sqrt(w130 + (w358*w358) + (w359*w359) + (w360*w360));
@@ -2766,7 +2775,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1609 = d1597*w289*w358;
     const double d1610 = d1598*w289*w358;
     const double d1611 = d1599*w289*w358;
-    const double d1612 = d1600*w289*w358 + p[58]*w289*w361;
+    const double d1612 = d1600*w289*w358 + p[62]*w289*w361;
     const double d1613 = d1601*w289*w358;
     const double d1614 = d1576*w289*w361 + d1602*w289*w358;
     const double d1615 = d1577*w289*w361 + d1603*w289*w358;
@@ -2774,7 +2783,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1617 = d1579*w289*w361 + d1605*w289*w358;
     const double d1618 = d1580*w289*w361 + d1606*w289*w358;
     const double d1619 = d1581*w289*w361 + d1607*w289*w358;
-    const double w363 = p[57] + w344;
+    const double w363 = p[61] + w344;
     const double w364 = e[0] + e[1]*(w293 - w363*w90);
     const double d1620 = d1233*e[1];
     const double d1621 = d1234*e[1] - d41*e[1]*w363;
@@ -2805,7 +2814,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1642 = -d1625*w94 - d1629*w104;
     const double d1643 = -d1626*w94 - d1630*w104;
     const double w369 = -w111*w366 - w282 + w363*x[6] - w365*w96;
-    const double d1644 = -p[58];
+    const double d1644 = -p[62];
     const double d1645 = -d106*w366 - d1623*w96 - d1627*w111 - d51*w365;
     const double d1646 = -d107*w366 - d1624*w96 - d1628*w111 - d52*w365;
     const double d1647 = -d108*w366 - d53*w365;
@@ -2817,7 +2826,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1652 = w369/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double d1653 = w368/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double d1654 = d1644*w369/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
-    const double d1655 = d1637*w368/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + p[58]*w367/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
+    const double d1655 = d1637*w368/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + p[62]*w367/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double d1656 = w363*w369/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double d1657 = d1631*w367/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + d1638*w368/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + d1645*w369/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
     const double d1658 = d1632*w367/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + d1639*w368/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369)) + d1646*w369/sqrt(w130 + (w367*w367) + (w368*w368) + (w369*w369));
@@ -2830,7 +2839,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1664 = d1652*w313*w367;
     const double d1665 = d1653*w313*w367;
     const double d1666 = d1654*w313*w367;
-    const double d1667 = d1655*w313*w367 + p[58]*w313*w370;
+    const double d1667 = d1655*w313*w367 + p[62]*w313*w370;
     const double d1668 = d1656*w313*w367;
     const double d1669 = d1631*w313*w370 + d1657*w313*w367;
     const double d1670 = d1632*w313*w370 + d1658*w313*w367;
@@ -2838,7 +2847,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1672 = d1634*w313*w370 + d1660*w313*w367;
     const double d1673 = d1635*w313*w370 + d1661*w313*w367;
     const double d1674 = d1636*w313*w370 + d1662*w313*w367;
-    const double w372 = p[57] + w315;
+    const double w372 = p[61] + w315;
     const double w373 = e[0] + e[1]*(w293 - w372*w90);
     const double d1675 = d1233*e[1];
     const double d1676 = d1234*e[1] - d41*e[1]*w372;
@@ -2869,7 +2878,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1697 = -d1680*w94 - d1684*w104;
     const double d1698 = -d1681*w94 - d1685*w104;
     const double w378 = -w111*w375 - w282 + w372*x[6] - w374*w96;
-    const double d1699 = -p[58];
+    const double d1699 = -p[62];
     const double d1700 = -d106*w375 - d1678*w96 - d1682*w111 - d51*w374;
     const double d1701 = -d107*w375 - d1679*w96 - d1683*w111 - d52*w374;
     const double d1702 = -d108*w375 - d53*w374;
@@ -2881,7 +2890,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1707 = w378/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double d1708 = w377/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double d1709 = d1699*w378/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
-    const double d1710 = d1692*w377/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + p[58]*w376/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
+    const double d1710 = d1692*w377/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + p[62]*w376/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double d1711 = w372*w378/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double d1712 = d1686*w376/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + d1693*w377/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + d1700*w378/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
     const double d1713 = d1687*w376/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + d1694*w377/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378)) + d1701*w378/sqrt(w130 + (w376*w376) + (w377*w377) + (w378*w378));
@@ -2894,7 +2903,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1719 = d1707*w289*w376;
     const double d1720 = d1708*w289*w376;
     const double d1721 = d1709*w289*w376;
-    const double d1722 = d1710*w289*w376 + p[58]*w289*w379;
+    const double d1722 = d1710*w289*w376 + p[62]*w289*w379;
     const double d1723 = d1711*w289*w376;
     const double d1724 = d1686*w289*w379 + d1712*w289*w376;
     const double d1725 = d1687*w289*w379 + d1713*w289*w376;
@@ -2902,7 +2911,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1727 = d1689*w289*w379 + d1715*w289*w376;
     const double d1728 = d1690*w289*w379 + d1716*w289*w376;
     const double d1729 = d1691*w289*w379 + d1717*w289*w376;
-    const double w381 = p[57] + w304;
+    const double w381 = p[61] + w304;
     const double w382 = e[0] + e[1]*(w293 - w381*w90);
     const double d1730 = d1233*e[1];
     const double d1731 = d1234*e[1] - d41*e[1]*w381;
@@ -2933,7 +2942,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1752 = -d1735*w94 - d1739*w104;
     const double d1753 = -d1736*w94 - d1740*w104;
     const double w387 = -w111*w384 - w282 + w381*x[6] - w383*w96;
-    const double d1754 = -p[58];
+    const double d1754 = -p[62];
     const double d1755 = -d106*w384 - d1733*w96 - d1737*w111 - d51*w383;
     const double d1756 = -d107*w384 - d1734*w96 - d1738*w111 - d52*w383;
     const double d1757 = -d108*w384 - d53*w383;
@@ -2945,7 +2954,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1762 = w387/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
     const double d1763 = w386/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
     const double d1764 = d1754*w387/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
-    const double d1765 = d1747*w386/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + p[58]*w385/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
+    const double d1765 = d1747*w386/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + p[62]*w385/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
     const double d1766 = w381*w387/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
     const double d1767 = d1741*w385/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + d1748*w386/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + d1755*w387/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
     const double d1768 = d1742*w385/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + d1749*w386/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387)) + d1756*w387/sqrt(w130 + (w385*w385) + (w386*w386) + (w387*w387));
@@ -2958,7 +2967,7 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double d1774 = d1762*w313*w385;
     const double d1775 = d1763*w313*w385;
     const double d1776 = d1764*w313*w385;
-    const double d1777 = d1765*w313*w385 + p[58]*w313*w388;
+    const double d1777 = d1765*w313*w385 + p[62]*w313*w388;
     const double d1778 = d1766*w313*w385;
     const double d1779 = d1741*w313*w388 + d1767*w313*w385;
     const double d1780 = d1742*w313*w388 + d1768*w313*w385;
@@ -2987,56 +2996,56 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     const double w398 = x[1]*x[6];
     const double w399 = x[2]*x[5];
     const double w400 = x[3]*x[6];
-    const double w401 = (p[26]*p[26]);
-    const double w402 = e[0] - e[1]*p[27]*w90;
+    const double w401 = e[0] - e[1]*p[27]*w90;
     const double d1795 = -d41*e[1]*p[27];
     const double d1796 = -p[27]*w90;
-    const double w403 = w123*w151;
+    const double w402 = w123*w151;
     const double d1797 = d531*w123;
     const double d1798 = d532*w123;
     const double d1799 = d195*w151;
-    const double w404 = w125*w153;
+    const double w403 = w125*w153;
     const double d1800 = d551*w125;
     const double d1801 = d552*w125;
     const double d1802 = d201*w153;
-    const double w405 = -w402*w403 - w402*w404 + x[0];
-    const double d1803 = d1795*(-w403 - w404) - d1797*w402 - d1800*w402;
-    const double d1804 = -d1798*w402 - d1801*w402;
-    const double d1805 = -w403 - w404;
-    const double d1806 = d1796*(-w403 - w404);
-    const double d1807 = -d1799*w402 - d1802*w402;
-    const double w406 = (w405*w405);
-    const double d1808 = 2*w405;
-    const double d1809 = 2*d1803*w405;
-    const double d1810 = 2*d1804*w405;
-    const double d1811 = 2*d1805*w405;
-    const double d1812 = 2*d1806*w405;
-    const double d1813 = 2*d1807*w405;
-    const double w407 = w130 + w406;
-    const double w408 = w403 + w404;
+    const double w404 = -w401*w402 - w401*w403 + x[0];
+    const double d1803 = d1795*(-w402 - w403) - d1797*w401 - d1800*w401;
+    const double d1804 = -d1798*w401 - d1801*w401;
+    const double d1805 = -w402 - w403;
+    const double d1806 = d1796*(-w402 - w403);
+    const double d1807 = -d1799*w401 - d1802*w401;
+    const double w405 = (w404*w404);
+    const double d1808 = 2*w404;
+    const double d1809 = 2*d1803*w404;
+    const double d1810 = 2*d1804*w404;
+    const double d1811 = 2*d1805*w404;
+    const double d1812 = 2*d1806*w404;
+    const double d1813 = 2*d1807*w404;
+    const double w406 = w130 + w405;
+    const double w407 = (p[26]*p[26]);
+    const double w408 = w402 + w403;
     const double d1814 = d1797 + d1800;
     const double d1815 = d1798 + d1801;
     const double d1816 = d1799 + d1802;
     const double w409 = (w99*w99);
     const double d1817 = 2*d55*w99;
-    const double w410 = (e[1]*e[1])*w401*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
-    const double d1818 = 2*d37*(e[1]*e[1])*w401*(w408*w408)*w409*w87 + 2*d42*(e[1]*e[1])*w401*(w408*w408)*w409*w91;
-    const double d1819 = 2*d1814*(e[1]*e[1])*w401*w408*(w409*(w87*w87) + w409*(w91*w91)) + d1817*(e[1]*e[1])*w401*(w408*w408)*((w87*w87) + (w91*w91));
-    const double d1820 = 2*d1815*(e[1]*e[1])*w401*w408*(w409*(w87*w87) + w409*(w91*w91));
-    const double d1821 = 2*e[1]*w401*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
-    const double d1822 = 2*d1816*(e[1]*e[1])*w401*w408*(w409*(w87*w87) + w409*(w91*w91));
-    const double w411 = M_PI*p[82]*w169;
+    const double w410 = (e[1]*e[1])*w407*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
+    const double d1818 = 2*d37*(e[1]*e[1])*w407*(w408*w408)*w409*w87 + 2*d42*(e[1]*e[1])*w407*(w408*w408)*w409*w91;
+    const double d1819 = 2*d1814*(e[1]*e[1])*w407*w408*(w409*(w87*w87) + w409*(w91*w91)) + d1817*(e[1]*e[1])*w407*(w408*w408)*((w87*w87) + (w91*w91));
+    const double d1820 = 2*d1815*(e[1]*e[1])*w407*w408*(w409*(w87*w87) + w409*(w91*w91));
+    const double d1821 = 2*e[1]*w407*(w408*w408)*(w409*(w87*w87) + w409*(w91*w91));
+    const double d1822 = 2*d1816*(e[1]*e[1])*w407*w408*(w409*(w87*w87) + w409*(w91*w91));
+    const double w411 = p[86]*w407;
     const double w412 = (1.0/p[31]);
     const double w413 = -p[30] + p[32];
     const double w414 = w412*w413;
-    const double w415 = w405*x[4]/w407;
-    const double d1823 = -d1808*w405*x[4]/(w407*w407) + x[4]/w407;
-    const double d1824 = w405/w407;
-    const double d1825 = d1803*x[4]/w407 - d1809*w405*x[4]/(w407*w407);
-    const double d1826 = d1804*x[4]/w407 - d1810*w405*x[4]/(w407*w407);
-    const double d1827 = d1805*x[4]/w407 - d1811*w405*x[4]/(w407*w407);
-    const double d1828 = d1806*x[4]/w407 - d1812*w405*x[4]/(w407*w407);
-    const double d1829 = d1807*x[4]/w407 - d1813*w405*x[4]/(w407*w407);
+    const double w415 = w404*x[4]/w406;
+    const double d1823 = -d1808*w404*x[4]/(w406*w406) + x[4]/w406;
+    const double d1824 = w404/w406;
+    const double d1825 = d1803*x[4]/w406 - d1809*w404*x[4]/(w406*w406);
+    const double d1826 = d1804*x[4]/w406 - d1810*w404*x[4]/(w406*w406);
+    const double d1827 = d1805*x[4]/w406 - d1811*w404*x[4]/(w406*w406);
+    const double d1828 = d1806*x[4]/w406 - d1812*w404*x[4]/(w406*w406);
+    const double d1829 = d1807*x[4]/w406 - d1813*w404*x[4]/(w406*w406);
     const double w416 = p[26]*w415;
     const double d1830 = d1823*p[26];
     const double d1831 = d1824*p[26];
@@ -3468,1057 +3477,1084 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
 : (
    w443
 ));
-    const double w461 = w111*w152 + w115*w149 + w150*w96;
-    const double d1907 = d495*w115 + d513*w96 + d533*w111;
-    const double d1908 = d496*w115 + d514*w96 + d534*w111;
-    const double d1909 = d497*w115 + d515*w96 + d535*w111;
-    const double d1910 = d498*w115 + d516*w96 + d536*w111;
-    const double d1911 = d499*w115 + d517*w96 + d537*w111;
-    const double d1912 = d500*w115 + d518*w96 + d538*w111;
-    const double d1913 = d501*w115 + d519*w96 + d539*w111;
-    const double d1914 = d502*w115 + d520*w96 + d540*w111;
-    const double d1915 = d503*w115 + d521*w96 + d541*w111;
-    const double d1916 = d106*w152 + d127*w149 + d504*w115 + d51*w150 + d522*w96 + d542*w111;
-    const double d1917 = d107*w152 + d128*w149 + d505*w115 + d52*w150 + d523*w96 + d543*w111;
-    const double d1918 = d108*w152 + d506*w115 + d524*w96 + d53*w150 + d544*w111;
-    const double d1919 = d507*w115 + d525*w96 + d545*w111;
-    const double d1920 = d508*w115 + d526*w96 + d546*w111;
-    const double d1921 = d509*w115 + d527*w96 + d547*w111;
-    const double d1922 = d510*w115 + d528*w96 + d548*w111;
-    const double d1923 = d511*w115 + d529*w96 + d549*w111;
-    const double d1924 = d512*w115 + d530*w96 + d550*w111;
-    const double w462 = 4.0/3.0 - 4.0/3.0*p[74];
-    const double w463 = p[50]*w230;
-    const double w464 = (4.0/33.0)*p[74];
-    const double w465 = p[49]*p[50];
-    const double w466 = p[54]*w170;
-    const double w467 = w466*(w462*w463 + w464*w465);
-    const double w468 = w164*w467;
-    const double d1925 = d602*w467;
-    const double d1926 = d603*w467;
-    const double d1927 = d604*w467;
-    const double d1928 = d605*w467;
-    const double d1929 = d606*w467;
-    const double d1930 = d607*w467;
-    const double d1931 = d608*w467;
-    const double d1932 = d609*w467;
-    const double d1933 = d610*w467;
-    const double d1934 = d611*w467;
-    const double d1935 = d612*w467;
-    const double d1936 = d613*w467;
-    const double w469 = w163*w468;
+    const double w461 = M_PI*w169;
+    const double w462 = p[85]*(w111*w152 + w115*w149 + w150*w96);
+    const double d1907 = d495*p[85]*w115 + d513*p[85]*w96 + d533*p[85]*w111;
+    const double d1908 = d496*p[85]*w115 + d514*p[85]*w96 + d534*p[85]*w111;
+    const double d1909 = d497*p[85]*w115 + d515*p[85]*w96 + d535*p[85]*w111;
+    const double d1910 = d498*p[85]*w115 + d516*p[85]*w96 + d536*p[85]*w111;
+    const double d1911 = d499*p[85]*w115 + d517*p[85]*w96 + d537*p[85]*w111;
+    const double d1912 = d500*p[85]*w115 + d518*p[85]*w96 + d538*p[85]*w111;
+    const double d1913 = d501*p[85]*w115 + d519*p[85]*w96 + d539*p[85]*w111;
+    const double d1914 = d502*p[85]*w115 + d520*p[85]*w96 + d540*p[85]*w111;
+    const double d1915 = d503*p[85]*w115 + d521*p[85]*w96 + d541*p[85]*w111;
+    const double d1916 = d106*p[85]*w152 + d127*p[85]*w149 + d504*p[85]*w115 + d51*p[85]*w150 + d522*p[85]*w96 + d542*p[85]*w111;
+    const double d1917 = d107*p[85]*w152 + d128*p[85]*w149 + d505*p[85]*w115 + d52*p[85]*w150 + d523*p[85]*w96 + d543*p[85]*w111;
+    const double d1918 = d108*p[85]*w152 + d506*p[85]*w115 + d524*p[85]*w96 + d53*p[85]*w150 + d544*p[85]*w111;
+    const double d1919 = d507*p[85]*w115 + d525*p[85]*w96 + d545*p[85]*w111;
+    const double d1920 = d508*p[85]*w115 + d526*p[85]*w96 + d546*p[85]*w111;
+    const double d1921 = d509*p[85]*w115 + d527*p[85]*w96 + d547*p[85]*w111;
+    const double d1922 = d510*p[85]*w115 + d528*p[85]*w96 + d548*p[85]*w111;
+    const double d1923 = d511*p[85]*w115 + d529*p[85]*w96 + d549*p[85]*w111;
+    const double d1924 = d512*p[85]*w115 + d530*p[85]*w96 + d550*p[85]*w111;
+    const double w463 = 4.0/3.0 - 4.0/3.0*p[78];
+    const double w464 = p[54]*w230;
+    const double w465 = (4.0/33.0)*p[78];
+    const double w466 = p[53]*p[54];
+    const double w467 = p[58]*w170;
+    const double w468 = w467*(w463*w464 + w465*w466);
+    const double w469 = w164*w468;
+    const double d1925 = d602*w468;
+    const double d1926 = d603*w468;
+    const double d1927 = d604*w468;
+    const double d1928 = d605*w468;
+    const double d1929 = d606*w468;
+    const double d1930 = d607*w468;
+    const double d1931 = d608*w468;
+    const double d1932 = d609*w468;
+    const double d1933 = d610*w468;
+    const double d1934 = d611*w468;
+    const double d1935 = d612*w468;
+    const double d1936 = d613*w468;
+    const double w470 = w163*w469;
     const double d1937 = d1925*w163;
-    const double d1938 = d1926*w163 + w468;
+    const double d1938 = d1926*w163 + w469;
     const double d1939 = d1927*w163;
-    const double d1940 = d1928*w163 + d595*w468;
+    const double d1940 = d1928*w163 + d595*w469;
     const double d1941 = d1929*w163;
-    const double d1942 = d1930*w163 + p[51]*w468;
-    const double d1943 = d1931*w163 + d596*w468;
-    const double d1944 = d1932*w163 + d597*w468;
-    const double d1945 = d1933*w163 + d598*w468;
-    const double d1946 = d1934*w163 + d599*w468;
-    const double d1947 = d1935*w163 + d600*w468;
-    const double d1948 = d1936*w163 + d601*w468;
-    const double w470 = 1.0/3.0 - w165;
-    const double w471 = p[74]*w465;
-    const double w472 = w466*(w463*w470 + (1.0/33.0)*w471);
-    const double w473 = w183*w472;
-    const double d1949 = d659*w472;
-    const double d1950 = d660*w472;
-    const double d1951 = d661*w472;
-    const double d1952 = d662*w472;
-    const double d1953 = d663*w472;
-    const double d1954 = d664*w472;
-    const double d1955 = d665*w472;
-    const double d1956 = d666*w472;
-    const double d1957 = d667*w472;
-    const double d1958 = d668*w472;
-    const double d1959 = d669*w472;
-    const double d1960 = d670*w472;
-    const double w474 = w182*w473;
+    const double d1942 = d1930*w163 + p[55]*w469;
+    const double d1943 = d1931*w163 + d596*w469;
+    const double d1944 = d1932*w163 + d597*w469;
+    const double d1945 = d1933*w163 + d598*w469;
+    const double d1946 = d1934*w163 + d599*w469;
+    const double d1947 = d1935*w163 + d600*w469;
+    const double d1948 = d1936*w163 + d601*w469;
+    const double w471 = 1.0/3.0 - w165;
+    const double w472 = p[78]*w466;
+    const double w473 = w467*(w464*w471 + (1.0/33.0)*w472);
+    const double w474 = w183*w473;
+    const double d1949 = d659*w473;
+    const double d1950 = d660*w473;
+    const double d1951 = d661*w473;
+    const double d1952 = d662*w473;
+    const double d1953 = d663*w473;
+    const double d1954 = d664*w473;
+    const double d1955 = d665*w473;
+    const double d1956 = d666*w473;
+    const double d1957 = d667*w473;
+    const double d1958 = d668*w473;
+    const double d1959 = d669*w473;
+    const double d1960 = d670*w473;
+    const double w475 = w182*w474;
     const double d1961 = d1949*w182;
-    const double d1962 = d1950*w182 + w473;
+    const double d1962 = d1950*w182 + w474;
     const double d1963 = d1951*w182;
-    const double d1964 = d1952*w182 + d652*w473;
+    const double d1964 = d1952*w182 + d652*w474;
     const double d1965 = d1953*w182;
-    const double d1966 = d1954*w182 + w175*w473;
-    const double d1967 = d1955*w182 + d653*w473;
-    const double d1968 = d1956*w182 + d654*w473;
-    const double d1969 = d1957*w182 + d655*w473;
-    const double d1970 = d1958*w182 + d656*w473;
-    const double d1971 = d1959*w182 + d657*w473;
-    const double d1972 = d1960*w182 + d658*w473;
-    const double w475 = 2.0/3.0 - 2.0/3.0*p[74];
-    const double w476 = w466*(w463*w475 + (2.0/33.0)*w471);
-    const double w477 = w197*w476;
-    const double d1973 = d714*w476;
-    const double d1974 = d715*w476;
-    const double d1975 = d716*w476;
-    const double d1976 = d717*w476;
-    const double d1977 = d718*w476;
-    const double d1978 = d719*w476;
-    const double d1979 = d720*w476;
-    const double d1980 = d721*w476;
-    const double d1981 = d722*w476;
-    const double d1982 = d723*w476;
-    const double d1983 = d724*w476;
-    const double d1984 = d725*w476;
-    const double w478 = w196*w477;
+    const double d1966 = d1954*w182 + w175*w474;
+    const double d1967 = d1955*w182 + d653*w474;
+    const double d1968 = d1956*w182 + d654*w474;
+    const double d1969 = d1957*w182 + d655*w474;
+    const double d1970 = d1958*w182 + d656*w474;
+    const double d1971 = d1959*w182 + d657*w474;
+    const double d1972 = d1960*w182 + d658*w474;
+    const double w476 = 2.0/3.0 - 2.0/3.0*p[78];
+    const double w477 = w467*(w464*w476 + (2.0/33.0)*w472);
+    const double w478 = w197*w477;
+    const double d1973 = d714*w477;
+    const double d1974 = d715*w477;
+    const double d1975 = d716*w477;
+    const double d1976 = d717*w477;
+    const double d1977 = d718*w477;
+    const double d1978 = d719*w477;
+    const double d1979 = d720*w477;
+    const double d1980 = d721*w477;
+    const double d1981 = d722*w477;
+    const double d1982 = d723*w477;
+    const double d1983 = d724*w477;
+    const double d1984 = d725*w477;
+    const double w479 = w196*w478;
     const double d1985 = d1973*w196;
-    const double d1986 = d1974*w196 + w477;
+    const double d1986 = d1974*w196 + w478;
     const double d1987 = d1975*w196;
-    const double d1988 = d1976*w196 + d707*w477;
+    const double d1988 = d1976*w196 + d707*w478;
     const double d1989 = d1977*w196;
-    const double d1990 = d1978*w196 + w190*w477;
-    const double d1991 = d1979*w196 + d708*w477;
-    const double d1992 = d1980*w196 + d709*w477;
-    const double d1993 = d1981*w196 + d710*w477;
-    const double d1994 = d1982*w196 + d711*w477;
-    const double d1995 = d1983*w196 + d712*w477;
-    const double d1996 = d1984*w196 + d713*w477;
-    const double w479 = w209*w467;
-    const double d1997 = d769*w467;
-    const double d1998 = d770*w467;
-    const double d1999 = d771*w467;
-    const double d2000 = d772*w467;
-    const double d2001 = d773*w467;
-    const double d2002 = d774*w467;
-    const double d2003 = d775*w467;
-    const double d2004 = d776*w467;
-    const double d2005 = d777*w467;
-    const double d2006 = d778*w467;
-    const double d2007 = d779*w467;
-    const double d2008 = d780*w467;
-    const double w480 = w208*w479;
+    const double d1990 = d1978*w196 + w190*w478;
+    const double d1991 = d1979*w196 + d708*w478;
+    const double d1992 = d1980*w196 + d709*w478;
+    const double d1993 = d1981*w196 + d710*w478;
+    const double d1994 = d1982*w196 + d711*w478;
+    const double d1995 = d1983*w196 + d712*w478;
+    const double d1996 = d1984*w196 + d713*w478;
+    const double w480 = w209*w468;
+    const double d1997 = d769*w468;
+    const double d1998 = d770*w468;
+    const double d1999 = d771*w468;
+    const double d2000 = d772*w468;
+    const double d2001 = d773*w468;
+    const double d2002 = d774*w468;
+    const double d2003 = d775*w468;
+    const double d2004 = d776*w468;
+    const double d2005 = d777*w468;
+    const double d2006 = d778*w468;
+    const double d2007 = d779*w468;
+    const double d2008 = d780*w468;
+    const double w481 = w208*w480;
     const double d2009 = d1997*w208;
-    const double d2010 = d1998*w208 + w479;
+    const double d2010 = d1998*w208 + w480;
     const double d2011 = d1999*w208;
-    const double d2012 = d2000*w208 + d762*w479;
+    const double d2012 = d2000*w208 + d762*w480;
     const double d2013 = d2001*w208;
-    const double d2014 = d2002*w208 + w202*w479;
-    const double d2015 = d2003*w208 + d763*w479;
-    const double d2016 = d2004*w208 + d764*w479;
-    const double d2017 = d2005*w208 + d765*w479;
-    const double d2018 = d2006*w208 + d766*w479;
-    const double d2019 = d2007*w208 + d767*w479;
-    const double d2020 = d2008*w208 + d768*w479;
-    const double w481 = w218*w472;
-    const double d2021 = d824*w472;
-    const double d2022 = d825*w472;
-    const double d2023 = d826*w472;
-    const double d2024 = d827*w472;
-    const double d2025 = d828*w472;
-    const double d2026 = d829*w472;
-    const double d2027 = d830*w472;
-    const double d2028 = d831*w472;
-    const double d2029 = d832*w472;
-    const double d2030 = d833*w472;
-    const double d2031 = d834*w472;
-    const double d2032 = d835*w472;
-    const double w482 = w217*w481;
+    const double d2014 = d2002*w208 + w202*w480;
+    const double d2015 = d2003*w208 + d763*w480;
+    const double d2016 = d2004*w208 + d764*w480;
+    const double d2017 = d2005*w208 + d765*w480;
+    const double d2018 = d2006*w208 + d766*w480;
+    const double d2019 = d2007*w208 + d767*w480;
+    const double d2020 = d2008*w208 + d768*w480;
+    const double w482 = w218*w473;
+    const double d2021 = d824*w473;
+    const double d2022 = d825*w473;
+    const double d2023 = d826*w473;
+    const double d2024 = d827*w473;
+    const double d2025 = d828*w473;
+    const double d2026 = d829*w473;
+    const double d2027 = d830*w473;
+    const double d2028 = d831*w473;
+    const double d2029 = d832*w473;
+    const double d2030 = d833*w473;
+    const double d2031 = d834*w473;
+    const double d2032 = d835*w473;
+    const double w483 = w217*w482;
     const double d2033 = d2021*w217;
-    const double d2034 = d2022*w217 + w481;
+    const double d2034 = d2022*w217 + w482;
     const double d2035 = d2023*w217;
-    const double d2036 = d2024*w217 + d817*w481;
+    const double d2036 = d2024*w217 + d817*w482;
     const double d2037 = d2025*w217;
-    const double d2038 = d2026*w217 + w211*w481;
-    const double d2039 = d2027*w217 + d818*w481;
-    const double d2040 = d2028*w217 + d819*w481;
-    const double d2041 = d2029*w217 + d820*w481;
-    const double d2042 = d2030*w217 + d821*w481;
-    const double d2043 = d2031*w217 + d822*w481;
-    const double d2044 = d2032*w217 + d823*w481;
-    const double w483 = w228*w467;
-    const double d2045 = d879*w467;
-    const double d2046 = d880*w467;
-    const double d2047 = d881*w467;
-    const double d2048 = d882*w467;
-    const double d2049 = d883*w467;
-    const double d2050 = d884*w467;
-    const double d2051 = d885*w467;
-    const double d2052 = d886*w467;
-    const double d2053 = d887*w467;
-    const double d2054 = d888*w467;
-    const double d2055 = d889*w467;
-    const double d2056 = d890*w467;
-    const double w484 = w227*w483;
+    const double d2038 = d2026*w217 + w211*w482;
+    const double d2039 = d2027*w217 + d818*w482;
+    const double d2040 = d2028*w217 + d819*w482;
+    const double d2041 = d2029*w217 + d820*w482;
+    const double d2042 = d2030*w217 + d821*w482;
+    const double d2043 = d2031*w217 + d822*w482;
+    const double d2044 = d2032*w217 + d823*w482;
+    const double w484 = w228*w468;
+    const double d2045 = d879*w468;
+    const double d2046 = d880*w468;
+    const double d2047 = d881*w468;
+    const double d2048 = d882*w468;
+    const double d2049 = d883*w468;
+    const double d2050 = d884*w468;
+    const double d2051 = d885*w468;
+    const double d2052 = d886*w468;
+    const double d2053 = d887*w468;
+    const double d2054 = d888*w468;
+    const double d2055 = d889*w468;
+    const double d2056 = d890*w468;
+    const double w485 = w227*w484;
     const double d2057 = d2045*w227;
-    const double d2058 = d2046*w227 + w483;
+    const double d2058 = d2046*w227 + w484;
     const double d2059 = d2047*w227;
-    const double d2060 = d2048*w227 + d872*w483;
+    const double d2060 = d2048*w227 + d872*w484;
     const double d2061 = d2049*w227;
-    const double d2062 = d2050*w227 + w221*w483;
-    const double d2063 = d2051*w227 + d873*w483;
-    const double d2064 = d2052*w227 + d874*w483;
-    const double d2065 = d2053*w227 + d875*w483;
-    const double d2066 = d2054*w227 + d876*w483;
-    const double d2067 = d2055*w227 + d877*w483;
-    const double d2068 = d2056*w227 + d878*w483;
-    const double w485 = w238*w476;
-    const double d2069 = d934*w476;
-    const double d2070 = d935*w476;
-    const double d2071 = d936*w476;
-    const double d2072 = d937*w476;
-    const double d2073 = d938*w476;
-    const double d2074 = d939*w476;
-    const double d2075 = d940*w476;
-    const double d2076 = d941*w476;
-    const double d2077 = d942*w476;
-    const double d2078 = d943*w476;
-    const double d2079 = d944*w476;
-    const double d2080 = d945*w476;
-    const double w486 = w237*w485;
+    const double d2062 = d2050*w227 + w221*w484;
+    const double d2063 = d2051*w227 + d873*w484;
+    const double d2064 = d2052*w227 + d874*w484;
+    const double d2065 = d2053*w227 + d875*w484;
+    const double d2066 = d2054*w227 + d876*w484;
+    const double d2067 = d2055*w227 + d877*w484;
+    const double d2068 = d2056*w227 + d878*w484;
+    const double w486 = w238*w477;
+    const double d2069 = d934*w477;
+    const double d2070 = d935*w477;
+    const double d2071 = d936*w477;
+    const double d2072 = d937*w477;
+    const double d2073 = d938*w477;
+    const double d2074 = d939*w477;
+    const double d2075 = d940*w477;
+    const double d2076 = d941*w477;
+    const double d2077 = d942*w477;
+    const double d2078 = d943*w477;
+    const double d2079 = d944*w477;
+    const double d2080 = d945*w477;
+    const double w487 = w237*w486;
     const double d2081 = d2069*w237;
-    const double d2082 = d2070*w237 + w485;
+    const double d2082 = d2070*w237 + w486;
     const double d2083 = d2071*w237;
-    const double d2084 = d2072*w237 + d927*w485;
+    const double d2084 = d2072*w237 + d927*w486;
     const double d2085 = d2073*w237;
-    const double d2086 = d2074*w237 + w231*w485;
-    const double d2087 = d2075*w237 + d928*w485;
-    const double d2088 = d2076*w237 + d929*w485;
-    const double d2089 = d2077*w237 + d930*w485;
-    const double d2090 = d2078*w237 + d931*w485;
-    const double d2091 = d2079*w237 + d932*w485;
-    const double d2092 = d2080*w237 + d933*w485;
-    const double w487 = w247*w467;
-    const double d2093 = d989*w467;
-    const double d2094 = d990*w467;
-    const double d2095 = d991*w467;
-    const double d2096 = d992*w467;
-    const double d2097 = d993*w467;
-    const double d2098 = d994*w467;
-    const double d2099 = d995*w467;
-    const double d2100 = d996*w467;
-    const double d2101 = d997*w467;
-    const double d2102 = d998*w467;
-    const double d2103 = d999*w467;
-    const double d2104 = d1000*w467;
-    const double w488 = w246*w487;
+    const double d2086 = d2074*w237 + w231*w486;
+    const double d2087 = d2075*w237 + d928*w486;
+    const double d2088 = d2076*w237 + d929*w486;
+    const double d2089 = d2077*w237 + d930*w486;
+    const double d2090 = d2078*w237 + d931*w486;
+    const double d2091 = d2079*w237 + d932*w486;
+    const double d2092 = d2080*w237 + d933*w486;
+    const double w488 = w247*w468;
+    const double d2093 = d989*w468;
+    const double d2094 = d990*w468;
+    const double d2095 = d991*w468;
+    const double d2096 = d992*w468;
+    const double d2097 = d993*w468;
+    const double d2098 = d994*w468;
+    const double d2099 = d995*w468;
+    const double d2100 = d996*w468;
+    const double d2101 = d997*w468;
+    const double d2102 = d998*w468;
+    const double d2103 = d999*w468;
+    const double d2104 = d1000*w468;
+    const double w489 = w246*w488;
     const double d2105 = d2093*w246;
-    const double d2106 = d2094*w246 + w487;
+    const double d2106 = d2094*w246 + w488;
     const double d2107 = d2095*w246;
-    const double d2108 = d2096*w246 + d982*w487;
+    const double d2108 = d2096*w246 + d982*w488;
     const double d2109 = d2097*w246;
-    const double d2110 = d2098*w246 + w240*w487;
-    const double d2111 = d2099*w246 + d983*w487;
-    const double d2112 = d2100*w246 + d984*w487;
-    const double d2113 = d2101*w246 + d985*w487;
-    const double d2114 = d2102*w246 + d986*w487;
-    const double d2115 = d2103*w246 + d987*w487;
-    const double d2116 = d2104*w246 + d988*w487;
-    const double w489 = w256*w476;
-    const double d2117 = d1044*w476;
-    const double d2118 = d1045*w476;
-    const double d2119 = d1046*w476;
-    const double d2120 = d1047*w476;
-    const double d2121 = d1048*w476;
-    const double d2122 = d1049*w476;
-    const double d2123 = d1050*w476;
-    const double d2124 = d1051*w476;
-    const double d2125 = d1052*w476;
-    const double d2126 = d1053*w476;
-    const double d2127 = d1054*w476;
-    const double d2128 = d1055*w476;
-    const double w490 = w255*w489;
+    const double d2110 = d2098*w246 + w240*w488;
+    const double d2111 = d2099*w246 + d983*w488;
+    const double d2112 = d2100*w246 + d984*w488;
+    const double d2113 = d2101*w246 + d985*w488;
+    const double d2114 = d2102*w246 + d986*w488;
+    const double d2115 = d2103*w246 + d987*w488;
+    const double d2116 = d2104*w246 + d988*w488;
+    const double w490 = w256*w477;
+    const double d2117 = d1044*w477;
+    const double d2118 = d1045*w477;
+    const double d2119 = d1046*w477;
+    const double d2120 = d1047*w477;
+    const double d2121 = d1048*w477;
+    const double d2122 = d1049*w477;
+    const double d2123 = d1050*w477;
+    const double d2124 = d1051*w477;
+    const double d2125 = d1052*w477;
+    const double d2126 = d1053*w477;
+    const double d2127 = d1054*w477;
+    const double d2128 = d1055*w477;
+    const double w491 = w255*w490;
     const double d2129 = d2117*w255;
-    const double d2130 = d2118*w255 + w489;
+    const double d2130 = d2118*w255 + w490;
     const double d2131 = d2119*w255;
-    const double d2132 = d1037*w489 + d2120*w255;
+    const double d2132 = d1037*w490 + d2120*w255;
     const double d2133 = d2121*w255;
-    const double d2134 = d2122*w255 + w249*w489;
-    const double d2135 = d1038*w489 + d2123*w255;
-    const double d2136 = d1039*w489 + d2124*w255;
-    const double d2137 = d1040*w489 + d2125*w255;
-    const double d2138 = d1041*w489 + d2126*w255;
-    const double d2139 = d1042*w489 + d2127*w255;
-    const double d2140 = d1043*w489 + d2128*w255;
-    const double w491 = w265*w467;
-    const double d2141 = d1099*w467;
-    const double d2142 = d1100*w467;
-    const double d2143 = d1101*w467;
-    const double d2144 = d1102*w467;
-    const double d2145 = d1103*w467;
-    const double d2146 = d1104*w467;
-    const double d2147 = d1105*w467;
-    const double d2148 = d1106*w467;
-    const double d2149 = d1107*w467;
-    const double d2150 = d1108*w467;
-    const double d2151 = d1109*w467;
-    const double d2152 = d1110*w467;
-    const double w492 = w264*w491;
+    const double d2134 = d2122*w255 + w249*w490;
+    const double d2135 = d1038*w490 + d2123*w255;
+    const double d2136 = d1039*w490 + d2124*w255;
+    const double d2137 = d1040*w490 + d2125*w255;
+    const double d2138 = d1041*w490 + d2126*w255;
+    const double d2139 = d1042*w490 + d2127*w255;
+    const double d2140 = d1043*w490 + d2128*w255;
+    const double w492 = w265*w468;
+    const double d2141 = d1099*w468;
+    const double d2142 = d1100*w468;
+    const double d2143 = d1101*w468;
+    const double d2144 = d1102*w468;
+    const double d2145 = d1103*w468;
+    const double d2146 = d1104*w468;
+    const double d2147 = d1105*w468;
+    const double d2148 = d1106*w468;
+    const double d2149 = d1107*w468;
+    const double d2150 = d1108*w468;
+    const double d2151 = d1109*w468;
+    const double d2152 = d1110*w468;
+    const double w493 = w264*w492;
     const double d2153 = d2141*w264;
-    const double d2154 = d2142*w264 + w491;
+    const double d2154 = d2142*w264 + w492;
     const double d2155 = d2143*w264;
-    const double d2156 = d1092*w491 + d2144*w264;
+    const double d2156 = d1092*w492 + d2144*w264;
     const double d2157 = d2145*w264;
-    const double d2158 = d2146*w264 + w258*w491;
-    const double d2159 = d1093*w491 + d2147*w264;
-    const double d2160 = d1094*w491 + d2148*w264;
-    const double d2161 = d1095*w491 + d2149*w264;
-    const double d2162 = d1096*w491 + d2150*w264;
-    const double d2163 = d1097*w491 + d2151*w264;
-    const double d2164 = d1098*w491 + d2152*w264;
-    const double w493 = w274*w476;
-    const double d2165 = d1154*w476;
-    const double d2166 = d1155*w476;
-    const double d2167 = d1156*w476;
-    const double d2168 = d1157*w476;
-    const double d2169 = d1158*w476;
-    const double d2170 = d1159*w476;
-    const double d2171 = d1160*w476;
-    const double d2172 = d1161*w476;
-    const double d2173 = d1162*w476;
-    const double d2174 = d1163*w476;
-    const double d2175 = d1164*w476;
-    const double d2176 = d1165*w476;
-    const double w494 = w273*w493;
+    const double d2158 = d2146*w264 + w258*w492;
+    const double d2159 = d1093*w492 + d2147*w264;
+    const double d2160 = d1094*w492 + d2148*w264;
+    const double d2161 = d1095*w492 + d2149*w264;
+    const double d2162 = d1096*w492 + d2150*w264;
+    const double d2163 = d1097*w492 + d2151*w264;
+    const double d2164 = d1098*w492 + d2152*w264;
+    const double w494 = w274*w477;
+    const double d2165 = d1154*w477;
+    const double d2166 = d1155*w477;
+    const double d2167 = d1156*w477;
+    const double d2168 = d1157*w477;
+    const double d2169 = d1158*w477;
+    const double d2170 = d1159*w477;
+    const double d2171 = d1160*w477;
+    const double d2172 = d1161*w477;
+    const double d2173 = d1162*w477;
+    const double d2174 = d1163*w477;
+    const double d2175 = d1164*w477;
+    const double d2176 = d1165*w477;
+    const double w495 = w273*w494;
     const double d2177 = d2165*w273;
-    const double d2178 = d2166*w273 + w493;
+    const double d2178 = d2166*w273 + w494;
     const double d2179 = d2167*w273;
-    const double d2180 = d1147*w493 + d2168*w273;
+    const double d2180 = d1147*w494 + d2168*w273;
     const double d2181 = d2169*w273;
-    const double d2182 = d2170*w273 + w267*w493;
-    const double d2183 = d1148*w493 + d2171*w273;
-    const double d2184 = d1149*w493 + d2172*w273;
-    const double d2185 = d1150*w493 + d2173*w273;
-    const double d2186 = d1151*w493 + d2174*w273;
-    const double d2187 = d1152*w493 + d2175*w273;
-    const double d2188 = d1153*w493 + d2176*w273;
-    const double w495 = p[56]*w344;
-    const double w496 = p[55]*p[56];
-    const double w497 = p[60]*w170;
-    const double w498 = w497*(w462*w495 + w464*w496);
-    const double w499 = w284*w498;
-    const double d2189 = d1209*w498;
-    const double d2190 = d1210*w498;
-    const double d2191 = d1211*w498;
-    const double d2192 = d1212*w498;
-    const double d2193 = d1213*w498;
-    const double d2194 = d1214*w498;
-    const double d2195 = d1215*w498;
-    const double d2196 = d1216*w498;
-    const double d2197 = d1217*w498;
-    const double d2198 = d1218*w498;
-    const double d2199 = d1219*w498;
-    const double d2200 = d1220*w498;
-    const double w500 = w283*w499;
+    const double d2182 = d2170*w273 + w267*w494;
+    const double d2183 = d1148*w494 + d2171*w273;
+    const double d2184 = d1149*w494 + d2172*w273;
+    const double d2185 = d1150*w494 + d2173*w273;
+    const double d2186 = d1151*w494 + d2174*w273;
+    const double d2187 = d1152*w494 + d2175*w273;
+    const double d2188 = d1153*w494 + d2176*w273;
+    const double w496 = p[60]*w344;
+    const double w497 = p[59]*p[60];
+    const double w498 = p[64]*w170;
+    const double w499 = w498*(w463*w496 + w465*w497);
+    const double w500 = w284*w499;
+    const double d2189 = d1209*w499;
+    const double d2190 = d1210*w499;
+    const double d2191 = d1211*w499;
+    const double d2192 = d1212*w499;
+    const double d2193 = d1213*w499;
+    const double d2194 = d1214*w499;
+    const double d2195 = d1215*w499;
+    const double d2196 = d1216*w499;
+    const double d2197 = d1217*w499;
+    const double d2198 = d1218*w499;
+    const double d2199 = d1219*w499;
+    const double d2200 = d1220*w499;
+    const double w501 = w283*w500;
     const double d2201 = d2189*w283;
-    const double d2202 = d2190*w283 + w499;
+    const double d2202 = d2190*w283 + w500;
     const double d2203 = d2191*w283;
-    const double d2204 = d1202*w499 + d2192*w283;
+    const double d2204 = d1202*w500 + d2192*w283;
     const double d2205 = d2193*w283;
-    const double d2206 = d2194*w283 + p[57]*w499;
-    const double d2207 = d1203*w499 + d2195*w283;
-    const double d2208 = d1204*w499 + d2196*w283;
-    const double d2209 = d1205*w499 + d2197*w283;
-    const double d2210 = d1206*w499 + d2198*w283;
-    const double d2211 = d1207*w499 + d2199*w283;
-    const double d2212 = d1208*w499 + d2200*w283;
-    const double w501 = p[74]*w496;
-    const double w502 = w497*(w470*w495 + (1.0/33.0)*w501);
-    const double w503 = w300*w502;
-    const double d2213 = d1266*w502;
-    const double d2214 = d1267*w502;
-    const double d2215 = d1268*w502;
-    const double d2216 = d1269*w502;
-    const double d2217 = d1270*w502;
-    const double d2218 = d1271*w502;
-    const double d2219 = d1272*w502;
-    const double d2220 = d1273*w502;
-    const double d2221 = d1274*w502;
-    const double d2222 = d1275*w502;
-    const double d2223 = d1276*w502;
-    const double d2224 = d1277*w502;
-    const double w504 = w299*w503;
+    const double d2206 = d2194*w283 + p[61]*w500;
+    const double d2207 = d1203*w500 + d2195*w283;
+    const double d2208 = d1204*w500 + d2196*w283;
+    const double d2209 = d1205*w500 + d2197*w283;
+    const double d2210 = d1206*w500 + d2198*w283;
+    const double d2211 = d1207*w500 + d2199*w283;
+    const double d2212 = d1208*w500 + d2200*w283;
+    const double w502 = p[78]*w497;
+    const double w503 = w498*(w471*w496 + (1.0/33.0)*w502);
+    const double w504 = w300*w503;
+    const double d2213 = d1266*w503;
+    const double d2214 = d1267*w503;
+    const double d2215 = d1268*w503;
+    const double d2216 = d1269*w503;
+    const double d2217 = d1270*w503;
+    const double d2218 = d1271*w503;
+    const double d2219 = d1272*w503;
+    const double d2220 = d1273*w503;
+    const double d2221 = d1274*w503;
+    const double d2222 = d1275*w503;
+    const double d2223 = d1276*w503;
+    const double d2224 = d1277*w503;
+    const double w505 = w299*w504;
     const double d2225 = d2213*w299;
-    const double d2226 = d2214*w299 + w503;
+    const double d2226 = d2214*w299 + w504;
     const double d2227 = d2215*w299;
-    const double d2228 = d1259*w503 + d2216*w299;
+    const double d2228 = d1259*w504 + d2216*w299;
     const double d2229 = d2217*w299;
-    const double d2230 = d2218*w299 + w292*w503;
-    const double d2231 = d1260*w503 + d2219*w299;
-    const double d2232 = d1261*w503 + d2220*w299;
-    const double d2233 = d1262*w503 + d2221*w299;
-    const double d2234 = d1263*w503 + d2222*w299;
-    const double d2235 = d1264*w503 + d2223*w299;
-    const double d2236 = d1265*w503 + d2224*w299;
-    const double w505 = w497*(w475*w495 + (2.0/33.0)*w501);
-    const double w506 = w312*w505;
-    const double d2237 = d1321*w505;
-    const double d2238 = d1322*w505;
-    const double d2239 = d1323*w505;
-    const double d2240 = d1324*w505;
-    const double d2241 = d1325*w505;
-    const double d2242 = d1326*w505;
-    const double d2243 = d1327*w505;
-    const double d2244 = d1328*w505;
-    const double d2245 = d1329*w505;
-    const double d2246 = d1330*w505;
-    const double d2247 = d1331*w505;
-    const double d2248 = d1332*w505;
-    const double w507 = w311*w506;
+    const double d2230 = d2218*w299 + w292*w504;
+    const double d2231 = d1260*w504 + d2219*w299;
+    const double d2232 = d1261*w504 + d2220*w299;
+    const double d2233 = d1262*w504 + d2221*w299;
+    const double d2234 = d1263*w504 + d2222*w299;
+    const double d2235 = d1264*w504 + d2223*w299;
+    const double d2236 = d1265*w504 + d2224*w299;
+    const double w506 = w498*(w476*w496 + (2.0/33.0)*w502);
+    const double w507 = w312*w506;
+    const double d2237 = d1321*w506;
+    const double d2238 = d1322*w506;
+    const double d2239 = d1323*w506;
+    const double d2240 = d1324*w506;
+    const double d2241 = d1325*w506;
+    const double d2242 = d1326*w506;
+    const double d2243 = d1327*w506;
+    const double d2244 = d1328*w506;
+    const double d2245 = d1329*w506;
+    const double d2246 = d1330*w506;
+    const double d2247 = d1331*w506;
+    const double d2248 = d1332*w506;
+    const double w508 = w311*w507;
     const double d2249 = d2237*w311;
-    const double d2250 = d2238*w311 + w506;
+    const double d2250 = d2238*w311 + w507;
     const double d2251 = d2239*w311;
-    const double d2252 = d1314*w506 + d2240*w311;
+    const double d2252 = d1314*w507 + d2240*w311;
     const double d2253 = d2241*w311;
-    const double d2254 = d2242*w311 + w305*w506;
-    const double d2255 = d1315*w506 + d2243*w311;
-    const double d2256 = d1316*w506 + d2244*w311;
-    const double d2257 = d1317*w506 + d2245*w311;
-    const double d2258 = d1318*w506 + d2246*w311;
-    const double d2259 = d1319*w506 + d2247*w311;
-    const double d2260 = d1320*w506 + d2248*w311;
-    const double w508 = w323*w498;
-    const double d2261 = d1376*w498;
-    const double d2262 = d1377*w498;
-    const double d2263 = d1378*w498;
-    const double d2264 = d1379*w498;
-    const double d2265 = d1380*w498;
-    const double d2266 = d1381*w498;
-    const double d2267 = d1382*w498;
-    const double d2268 = d1383*w498;
-    const double d2269 = d1384*w498;
-    const double d2270 = d1385*w498;
-    const double d2271 = d1386*w498;
-    const double d2272 = d1387*w498;
-    const double w509 = w322*w508;
+    const double d2254 = d2242*w311 + w305*w507;
+    const double d2255 = d1315*w507 + d2243*w311;
+    const double d2256 = d1316*w507 + d2244*w311;
+    const double d2257 = d1317*w507 + d2245*w311;
+    const double d2258 = d1318*w507 + d2246*w311;
+    const double d2259 = d1319*w507 + d2247*w311;
+    const double d2260 = d1320*w507 + d2248*w311;
+    const double w509 = w323*w499;
+    const double d2261 = d1376*w499;
+    const double d2262 = d1377*w499;
+    const double d2263 = d1378*w499;
+    const double d2264 = d1379*w499;
+    const double d2265 = d1380*w499;
+    const double d2266 = d1381*w499;
+    const double d2267 = d1382*w499;
+    const double d2268 = d1383*w499;
+    const double d2269 = d1384*w499;
+    const double d2270 = d1385*w499;
+    const double d2271 = d1386*w499;
+    const double d2272 = d1387*w499;
+    const double w510 = w322*w509;
     const double d2273 = d2261*w322;
-    const double d2274 = d2262*w322 + w508;
+    const double d2274 = d2262*w322 + w509;
     const double d2275 = d2263*w322;
-    const double d2276 = d1369*w508 + d2264*w322;
+    const double d2276 = d1369*w509 + d2264*w322;
     const double d2277 = d2265*w322;
-    const double d2278 = d2266*w322 + w316*w508;
-    const double d2279 = d1370*w508 + d2267*w322;
-    const double d2280 = d1371*w508 + d2268*w322;
-    const double d2281 = d1372*w508 + d2269*w322;
-    const double d2282 = d1373*w508 + d2270*w322;
-    const double d2283 = d1374*w508 + d2271*w322;
-    const double d2284 = d1375*w508 + d2272*w322;
-    const double w510 = w332*w502;
-    const double d2285 = d1431*w502;
-    const double d2286 = d1432*w502;
-    const double d2287 = d1433*w502;
-    const double d2288 = d1434*w502;
-    const double d2289 = d1435*w502;
-    const double d2290 = d1436*w502;
-    const double d2291 = d1437*w502;
-    const double d2292 = d1438*w502;
-    const double d2293 = d1439*w502;
-    const double d2294 = d1440*w502;
-    const double d2295 = d1441*w502;
-    const double d2296 = d1442*w502;
-    const double w511 = w331*w510;
+    const double d2278 = d2266*w322 + w316*w509;
+    const double d2279 = d1370*w509 + d2267*w322;
+    const double d2280 = d1371*w509 + d2268*w322;
+    const double d2281 = d1372*w509 + d2269*w322;
+    const double d2282 = d1373*w509 + d2270*w322;
+    const double d2283 = d1374*w509 + d2271*w322;
+    const double d2284 = d1375*w509 + d2272*w322;
+    const double w511 = w332*w503;
+    const double d2285 = d1431*w503;
+    const double d2286 = d1432*w503;
+    const double d2287 = d1433*w503;
+    const double d2288 = d1434*w503;
+    const double d2289 = d1435*w503;
+    const double d2290 = d1436*w503;
+    const double d2291 = d1437*w503;
+    const double d2292 = d1438*w503;
+    const double d2293 = d1439*w503;
+    const double d2294 = d1440*w503;
+    const double d2295 = d1441*w503;
+    const double d2296 = d1442*w503;
+    const double w512 = w331*w511;
     const double d2297 = d2285*w331;
-    const double d2298 = d2286*w331 + w510;
+    const double d2298 = d2286*w331 + w511;
     const double d2299 = d2287*w331;
-    const double d2300 = d1424*w510 + d2288*w331;
+    const double d2300 = d1424*w511 + d2288*w331;
     const double d2301 = d2289*w331;
-    const double d2302 = d2290*w331 + w325*w510;
-    const double d2303 = d1425*w510 + d2291*w331;
-    const double d2304 = d1426*w510 + d2292*w331;
-    const double d2305 = d1427*w510 + d2293*w331;
-    const double d2306 = d1428*w510 + d2294*w331;
-    const double d2307 = d1429*w510 + d2295*w331;
-    const double d2308 = d1430*w510 + d2296*w331;
-    const double w512 = w342*w498;
-    const double d2309 = d1486*w498;
-    const double d2310 = d1487*w498;
-    const double d2311 = d1488*w498;
-    const double d2312 = d1489*w498;
-    const double d2313 = d1490*w498;
-    const double d2314 = d1491*w498;
-    const double d2315 = d1492*w498;
-    const double d2316 = d1493*w498;
-    const double d2317 = d1494*w498;
-    const double d2318 = d1495*w498;
-    const double d2319 = d1496*w498;
-    const double d2320 = d1497*w498;
-    const double w513 = w341*w512;
+    const double d2302 = d2290*w331 + w325*w511;
+    const double d2303 = d1425*w511 + d2291*w331;
+    const double d2304 = d1426*w511 + d2292*w331;
+    const double d2305 = d1427*w511 + d2293*w331;
+    const double d2306 = d1428*w511 + d2294*w331;
+    const double d2307 = d1429*w511 + d2295*w331;
+    const double d2308 = d1430*w511 + d2296*w331;
+    const double w513 = w342*w499;
+    const double d2309 = d1486*w499;
+    const double d2310 = d1487*w499;
+    const double d2311 = d1488*w499;
+    const double d2312 = d1489*w499;
+    const double d2313 = d1490*w499;
+    const double d2314 = d1491*w499;
+    const double d2315 = d1492*w499;
+    const double d2316 = d1493*w499;
+    const double d2317 = d1494*w499;
+    const double d2318 = d1495*w499;
+    const double d2319 = d1496*w499;
+    const double d2320 = d1497*w499;
+    const double w514 = w341*w513;
     const double d2321 = d2309*w341;
-    const double d2322 = d2310*w341 + w512;
+    const double d2322 = d2310*w341 + w513;
     const double d2323 = d2311*w341;
-    const double d2324 = d1479*w512 + d2312*w341;
+    const double d2324 = d1479*w513 + d2312*w341;
     const double d2325 = d2313*w341;
-    const double d2326 = d2314*w341 + w335*w512;
-    const double d2327 = d1480*w512 + d2315*w341;
-    const double d2328 = d1481*w512 + d2316*w341;
-    const double d2329 = d1482*w512 + d2317*w341;
-    const double d2330 = d1483*w512 + d2318*w341;
-    const double d2331 = d1484*w512 + d2319*w341;
-    const double d2332 = d1485*w512 + d2320*w341;
-    const double w514 = w352*w505;
-    const double d2333 = d1541*w505;
-    const double d2334 = d1542*w505;
-    const double d2335 = d1543*w505;
-    const double d2336 = d1544*w505;
-    const double d2337 = d1545*w505;
-    const double d2338 = d1546*w505;
-    const double d2339 = d1547*w505;
-    const double d2340 = d1548*w505;
-    const double d2341 = d1549*w505;
-    const double d2342 = d1550*w505;
-    const double d2343 = d1551*w505;
-    const double d2344 = d1552*w505;
-    const double w515 = w351*w514;
+    const double d2326 = d2314*w341 + w335*w513;
+    const double d2327 = d1480*w513 + d2315*w341;
+    const double d2328 = d1481*w513 + d2316*w341;
+    const double d2329 = d1482*w513 + d2317*w341;
+    const double d2330 = d1483*w513 + d2318*w341;
+    const double d2331 = d1484*w513 + d2319*w341;
+    const double d2332 = d1485*w513 + d2320*w341;
+    const double w515 = w352*w506;
+    const double d2333 = d1541*w506;
+    const double d2334 = d1542*w506;
+    const double d2335 = d1543*w506;
+    const double d2336 = d1544*w506;
+    const double d2337 = d1545*w506;
+    const double d2338 = d1546*w506;
+    const double d2339 = d1547*w506;
+    const double d2340 = d1548*w506;
+    const double d2341 = d1549*w506;
+    const double d2342 = d1550*w506;
+    const double d2343 = d1551*w506;
+    const double d2344 = d1552*w506;
+    const double w516 = w351*w515;
     const double d2345 = d2333*w351;
-    const double d2346 = d2334*w351 + w514;
+    const double d2346 = d2334*w351 + w515;
     const double d2347 = d2335*w351;
-    const double d2348 = d1534*w514 + d2336*w351;
+    const double d2348 = d1534*w515 + d2336*w351;
     const double d2349 = d2337*w351;
-    const double d2350 = d2338*w351 + w345*w514;
-    const double d2351 = d1535*w514 + d2339*w351;
-    const double d2352 = d1536*w514 + d2340*w351;
-    const double d2353 = d1537*w514 + d2341*w351;
-    const double d2354 = d1538*w514 + d2342*w351;
-    const double d2355 = d1539*w514 + d2343*w351;
-    const double d2356 = d1540*w514 + d2344*w351;
-    const double w516 = w361*w498;
-    const double d2357 = d1596*w498;
-    const double d2358 = d1597*w498;
-    const double d2359 = d1598*w498;
-    const double d2360 = d1599*w498;
-    const double d2361 = d1600*w498;
-    const double d2362 = d1601*w498;
-    const double d2363 = d1602*w498;
-    const double d2364 = d1603*w498;
-    const double d2365 = d1604*w498;
-    const double d2366 = d1605*w498;
-    const double d2367 = d1606*w498;
-    const double d2368 = d1607*w498;
-    const double w517 = w360*w516;
+    const double d2350 = d2338*w351 + w345*w515;
+    const double d2351 = d1535*w515 + d2339*w351;
+    const double d2352 = d1536*w515 + d2340*w351;
+    const double d2353 = d1537*w515 + d2341*w351;
+    const double d2354 = d1538*w515 + d2342*w351;
+    const double d2355 = d1539*w515 + d2343*w351;
+    const double d2356 = d1540*w515 + d2344*w351;
+    const double w517 = w361*w499;
+    const double d2357 = d1596*w499;
+    const double d2358 = d1597*w499;
+    const double d2359 = d1598*w499;
+    const double d2360 = d1599*w499;
+    const double d2361 = d1600*w499;
+    const double d2362 = d1601*w499;
+    const double d2363 = d1602*w499;
+    const double d2364 = d1603*w499;
+    const double d2365 = d1604*w499;
+    const double d2366 = d1605*w499;
+    const double d2367 = d1606*w499;
+    const double d2368 = d1607*w499;
+    const double w518 = w360*w517;
     const double d2369 = d2357*w360;
-    const double d2370 = d2358*w360 + w516;
+    const double d2370 = d2358*w360 + w517;
     const double d2371 = d2359*w360;
-    const double d2372 = d1589*w516 + d2360*w360;
+    const double d2372 = d1589*w517 + d2360*w360;
     const double d2373 = d2361*w360;
-    const double d2374 = d2362*w360 + w354*w516;
-    const double d2375 = d1590*w516 + d2363*w360;
-    const double d2376 = d1591*w516 + d2364*w360;
-    const double d2377 = d1592*w516 + d2365*w360;
-    const double d2378 = d1593*w516 + d2366*w360;
-    const double d2379 = d1594*w516 + d2367*w360;
-    const double d2380 = d1595*w516 + d2368*w360;
-    const double w518 = w370*w505;
-    const double d2381 = d1651*w505;
-    const double d2382 = d1652*w505;
-    const double d2383 = d1653*w505;
-    const double d2384 = d1654*w505;
-    const double d2385 = d1655*w505;
-    const double d2386 = d1656*w505;
-    const double d2387 = d1657*w505;
-    const double d2388 = d1658*w505;
-    const double d2389 = d1659*w505;
-    const double d2390 = d1660*w505;
-    const double d2391 = d1661*w505;
-    const double d2392 = d1662*w505;
-    const double w519 = w369*w518;
+    const double d2374 = d2362*w360 + w354*w517;
+    const double d2375 = d1590*w517 + d2363*w360;
+    const double d2376 = d1591*w517 + d2364*w360;
+    const double d2377 = d1592*w517 + d2365*w360;
+    const double d2378 = d1593*w517 + d2366*w360;
+    const double d2379 = d1594*w517 + d2367*w360;
+    const double d2380 = d1595*w517 + d2368*w360;
+    const double w519 = w370*w506;
+    const double d2381 = d1651*w506;
+    const double d2382 = d1652*w506;
+    const double d2383 = d1653*w506;
+    const double d2384 = d1654*w506;
+    const double d2385 = d1655*w506;
+    const double d2386 = d1656*w506;
+    const double d2387 = d1657*w506;
+    const double d2388 = d1658*w506;
+    const double d2389 = d1659*w506;
+    const double d2390 = d1660*w506;
+    const double d2391 = d1661*w506;
+    const double d2392 = d1662*w506;
+    const double w520 = w369*w519;
     const double d2393 = d2381*w369;
-    const double d2394 = d2382*w369 + w518;
+    const double d2394 = d2382*w369 + w519;
     const double d2395 = d2383*w369;
-    const double d2396 = d1644*w518 + d2384*w369;
+    const double d2396 = d1644*w519 + d2384*w369;
     const double d2397 = d2385*w369;
-    const double d2398 = d2386*w369 + w363*w518;
-    const double d2399 = d1645*w518 + d2387*w369;
-    const double d2400 = d1646*w518 + d2388*w369;
-    const double d2401 = d1647*w518 + d2389*w369;
-    const double d2402 = d1648*w518 + d2390*w369;
-    const double d2403 = d1649*w518 + d2391*w369;
-    const double d2404 = d1650*w518 + d2392*w369;
-    const double w520 = w379*w498;
-    const double d2405 = d1706*w498;
-    const double d2406 = d1707*w498;
-    const double d2407 = d1708*w498;
-    const double d2408 = d1709*w498;
-    const double d2409 = d1710*w498;
-    const double d2410 = d1711*w498;
-    const double d2411 = d1712*w498;
-    const double d2412 = d1713*w498;
-    const double d2413 = d1714*w498;
-    const double d2414 = d1715*w498;
-    const double d2415 = d1716*w498;
-    const double d2416 = d1717*w498;
-    const double w521 = w378*w520;
+    const double d2398 = d2386*w369 + w363*w519;
+    const double d2399 = d1645*w519 + d2387*w369;
+    const double d2400 = d1646*w519 + d2388*w369;
+    const double d2401 = d1647*w519 + d2389*w369;
+    const double d2402 = d1648*w519 + d2390*w369;
+    const double d2403 = d1649*w519 + d2391*w369;
+    const double d2404 = d1650*w519 + d2392*w369;
+    const double w521 = w379*w499;
+    const double d2405 = d1706*w499;
+    const double d2406 = d1707*w499;
+    const double d2407 = d1708*w499;
+    const double d2408 = d1709*w499;
+    const double d2409 = d1710*w499;
+    const double d2410 = d1711*w499;
+    const double d2411 = d1712*w499;
+    const double d2412 = d1713*w499;
+    const double d2413 = d1714*w499;
+    const double d2414 = d1715*w499;
+    const double d2415 = d1716*w499;
+    const double d2416 = d1717*w499;
+    const double w522 = w378*w521;
     const double d2417 = d2405*w378;
-    const double d2418 = d2406*w378 + w520;
+    const double d2418 = d2406*w378 + w521;
     const double d2419 = d2407*w378;
-    const double d2420 = d1699*w520 + d2408*w378;
+    const double d2420 = d1699*w521 + d2408*w378;
     const double d2421 = d2409*w378;
-    const double d2422 = d2410*w378 + w372*w520;
-    const double d2423 = d1700*w520 + d2411*w378;
-    const double d2424 = d1701*w520 + d2412*w378;
-    const double d2425 = d1702*w520 + d2413*w378;
-    const double d2426 = d1703*w520 + d2414*w378;
-    const double d2427 = d1704*w520 + d2415*w378;
-    const double d2428 = d1705*w520 + d2416*w378;
-    const double w522 = w388*w505;
-    const double d2429 = d1761*w505;
-    const double d2430 = d1762*w505;
-    const double d2431 = d1763*w505;
-    const double d2432 = d1764*w505;
-    const double d2433 = d1765*w505;
-    const double d2434 = d1766*w505;
-    const double d2435 = d1767*w505;
-    const double d2436 = d1768*w505;
-    const double d2437 = d1769*w505;
-    const double d2438 = d1770*w505;
-    const double d2439 = d1771*w505;
-    const double d2440 = d1772*w505;
-    const double w523 = w387*w522;
+    const double d2422 = d2410*w378 + w372*w521;
+    const double d2423 = d1700*w521 + d2411*w378;
+    const double d2424 = d1701*w521 + d2412*w378;
+    const double d2425 = d1702*w521 + d2413*w378;
+    const double d2426 = d1703*w521 + d2414*w378;
+    const double d2427 = d1704*w521 + d2415*w378;
+    const double d2428 = d1705*w521 + d2416*w378;
+    const double w523 = w388*w506;
+    const double d2429 = d1761*w506;
+    const double d2430 = d1762*w506;
+    const double d2431 = d1763*w506;
+    const double d2432 = d1764*w506;
+    const double d2433 = d1765*w506;
+    const double d2434 = d1766*w506;
+    const double d2435 = d1767*w506;
+    const double d2436 = d1768*w506;
+    const double d2437 = d1769*w506;
+    const double d2438 = d1770*w506;
+    const double d2439 = d1771*w506;
+    const double d2440 = d1772*w506;
+    const double w524 = w387*w523;
     const double d2441 = d2429*w387;
-    const double d2442 = d2430*w387 + w522;
+    const double d2442 = d2430*w387 + w523;
     const double d2443 = d2431*w387;
-    const double d2444 = d1754*w522 + d2432*w387;
+    const double d2444 = d1754*w523 + d2432*w387;
     const double d2445 = d2433*w387;
-    const double d2446 = d2434*w387 + w381*w522;
-    const double d2447 = d1755*w522 + d2435*w387;
-    const double d2448 = d1756*w522 + d2436*w387;
-    const double d2449 = d1757*w522 + d2437*w387;
-    const double d2450 = d1758*w522 + d2438*w387;
-    const double d2451 = d1759*w522 + d2439*w387;
-    const double d2452 = d1760*w522 + d2440*w387;
-    const double w524 = p[0]*w115;
+    const double d2446 = d2434*w387 + w381*w523;
+    const double d2447 = d1755*w523 + d2435*w387;
+    const double d2448 = d1756*w523 + d2436*w387;
+    const double d2449 = d1757*w523 + d2437*w387;
+    const double d2450 = d1758*w523 + d2438*w387;
+    const double d2451 = d1759*w523 + d2439*w387;
+    const double d2452 = d1760*w523 + d2440*w387;
+    const double w525 = p[0]*w115;
     const double d2453 = d127*p[0];
     const double d2454 = d128*p[0];
-    const double w525 = p[4]*w524;
+    const double w526 = p[4]*w525;
     const double d2455 = d2453*p[4];
     const double d2456 = d2454*p[4];
-    const double w526 = p[14]*w524;
+    const double w527 = p[14]*w525;
     const double d2457 = d2453*p[14];
     const double d2458 = d2454*p[14];
-    const double w527 = w4*w524;
+    const double w528 = w4*w525;
     const double d2459 = d2453*w4;
     const double d2460 = d2454*w4;
-    const double d2461 = w2*w524;
-    const double w528 = w5*w524;
+    const double d2461 = w2*w525;
+    const double w529 = w5*w525;
     const double d2462 = d2453*w5;
     const double d2463 = d2454*w5;
-    const double d2464 = w2*w524;
-    const double w529 = x[0]*x[6];
+    const double d2464 = w2*w525;
     const double w530 = x[2]*x[3];
-    const double w531 = x[3]*x[5];
-    const double w532 = x[5]*x[6];
-    const double w533 = p[76]*x[4];
-    const double w534 = w533*x[5];
-    const double d2465 = p[76]*x[5];
-    const double w535 = w104*w152 + w114*w149 + w150*w94;
-    const double d2466 = d495*w114 + d513*w94 + d533*w104;
-    const double d2467 = d496*w114 + d514*w94 + d534*w104;
-    const double d2468 = d497*w114 + d515*w94 + d535*w104;
-    const double d2469 = d498*w114 + d516*w94 + d536*w104;
-    const double d2470 = d499*w114 + d517*w94 + d537*w104;
-    const double d2471 = d500*w114 + d518*w94 + d538*w104;
-    const double d2472 = d501*w114 + d519*w94 + d539*w104;
-    const double d2473 = d502*w114 + d520*w94 + d540*w104;
-    const double d2474 = d503*w114 + d521*w94 + d541*w104;
-    const double d2475 = d125*w149 + d46*w150 + d504*w114 + d522*w94 + d542*w104 + d69*w152;
-    const double d2476 = d126*w149 + d47*w150 + d505*w114 + d523*w94 + d543*w104 + d70*w152;
-    const double d2477 = d48*w150 + d506*w114 + d524*w94 + d544*w104 + d71*w152;
-    const double d2478 = d507*w114 + d525*w94 + d545*w104;
-    const double d2479 = d508*w114 + d526*w94 + d546*w104;
-    const double d2480 = d509*w114 + d527*w94 + d547*w104;
-    const double d2481 = d510*w114 + d528*w94 + d548*w104;
-    const double d2482 = d511*w114 + d529*w94 + d549*w104;
-    const double d2483 = d512*w114 + d530*w94 + d550*w104;
-    const double w536 = w160*w468;
-    const double d2484 = d1925*w160;
-    const double d2485 = d1926*w160;
-    const double d2486 = d1927*w160 + w468;
-    const double d2487 = d1928*w160;
-    const double d2488 = d1929*w160 + d588*w468;
-    const double d2489 = d1930*w160;
-    const double d2490 = d1931*w160 + d589*w468;
-    const double d2491 = d1932*w160 + d590*w468;
-    const double d2492 = d1933*w160 + d591*w468;
-    const double d2493 = d1934*w160 + d592*w468;
-    const double d2494 = d1935*w160 + d593*w468;
-    const double d2495 = d1936*w160 + d594*w468;
-    const double w537 = w181*w473;
-    const double d2496 = d1949*w181;
-    const double d2497 = d1950*w181;
-    const double d2498 = d1951*w181 + w473;
-    const double d2499 = d1952*w181;
-    const double d2500 = d1953*w181 + d645*w473;
-    const double d2501 = d1954*w181;
-    const double d2502 = d1955*w181 + d646*w473;
-    const double d2503 = d1956*w181 + d647*w473;
-    const double d2504 = d1957*w181 + d648*w473;
-    const double d2505 = d1958*w181 + d649*w473;
-    const double d2506 = d1959*w181 + d650*w473;
-    const double d2507 = d1960*w181 + d651*w473;
-    const double w538 = w195*w477;
-    const double d2508 = d1973*w195;
-    const double d2509 = d1974*w195;
-    const double d2510 = d1975*w195 + w477;
-    const double d2511 = d1976*w195;
-    const double d2512 = d1977*w195 + d700*w477;
-    const double d2513 = d1978*w195;
-    const double d2514 = d1979*w195 + d701*w477;
-    const double d2515 = d1980*w195 + d702*w477;
-    const double d2516 = d1981*w195 + d703*w477;
-    const double d2517 = d1982*w195 + d704*w477;
-    const double d2518 = d1983*w195 + d705*w477;
-    const double d2519 = d1984*w195 + d706*w477;
-    const double w539 = w207*w479;
-    const double d2520 = d1997*w207;
-    const double d2521 = d1998*w207;
-    const double d2522 = d1999*w207 + w479;
-    const double d2523 = d2000*w207;
-    const double d2524 = d2001*w207 + d755*w479;
-    const double d2525 = d2002*w207;
-    const double d2526 = d2003*w207 + d756*w479;
-    const double d2527 = d2004*w207 + d757*w479;
-    const double d2528 = d2005*w207 + d758*w479;
-    const double d2529 = d2006*w207 + d759*w479;
-    const double d2530 = d2007*w207 + d760*w479;
-    const double d2531 = d2008*w207 + d761*w479;
-    const double w540 = w216*w481;
-    const double d2532 = d2021*w216;
-    const double d2533 = d2022*w216;
-    const double d2534 = d2023*w216 + w481;
-    const double d2535 = d2024*w216;
-    const double d2536 = d2025*w216 + d810*w481;
-    const double d2537 = d2026*w216;
-    const double d2538 = d2027*w216 + d811*w481;
-    const double d2539 = d2028*w216 + d812*w481;
-    const double d2540 = d2029*w216 + d813*w481;
-    const double d2541 = d2030*w216 + d814*w481;
-    const double d2542 = d2031*w216 + d815*w481;
-    const double d2543 = d2032*w216 + d816*w481;
-    const double w541 = w226*w483;
-    const double d2544 = d2045*w226;
-    const double d2545 = d2046*w226;
-    const double d2546 = d2047*w226 + w483;
-    const double d2547 = d2048*w226;
-    const double d2548 = d2049*w226 + d865*w483;
-    const double d2549 = d2050*w226;
-    const double d2550 = d2051*w226 + d866*w483;
-    const double d2551 = d2052*w226 + d867*w483;
-    const double d2552 = d2053*w226 + d868*w483;
-    const double d2553 = d2054*w226 + d869*w483;
-    const double d2554 = d2055*w226 + d870*w483;
-    const double d2555 = d2056*w226 + d871*w483;
-    const double w542 = w236*w485;
-    const double d2556 = d2069*w236;
-    const double d2557 = d2070*w236;
-    const double d2558 = d2071*w236 + w485;
-    const double d2559 = d2072*w236;
-    const double d2560 = d2073*w236 + d920*w485;
-    const double d2561 = d2074*w236;
-    const double d2562 = d2075*w236 + d921*w485;
-    const double d2563 = d2076*w236 + d922*w485;
-    const double d2564 = d2077*w236 + d923*w485;
-    const double d2565 = d2078*w236 + d924*w485;
-    const double d2566 = d2079*w236 + d925*w485;
-    const double d2567 = d2080*w236 + d926*w485;
-    const double w543 = w245*w487;
-    const double d2568 = d2093*w245;
-    const double d2569 = d2094*w245;
-    const double d2570 = d2095*w245 + w487;
-    const double d2571 = d2096*w245;
-    const double d2572 = d2097*w245 + d975*w487;
-    const double d2573 = d2098*w245;
-    const double d2574 = d2099*w245 + d976*w487;
-    const double d2575 = d2100*w245 + d977*w487;
-    const double d2576 = d2101*w245 + d978*w487;
-    const double d2577 = d2102*w245 + d979*w487;
-    const double d2578 = d2103*w245 + d980*w487;
-    const double d2579 = d2104*w245 + d981*w487;
-    const double w544 = w254*w489;
-    const double d2580 = d2117*w254;
-    const double d2581 = d2118*w254;
-    const double d2582 = d2119*w254 + w489;
-    const double d2583 = d2120*w254;
-    const double d2584 = d1030*w489 + d2121*w254;
-    const double d2585 = d2122*w254;
-    const double d2586 = d1031*w489 + d2123*w254;
-    const double d2587 = d1032*w489 + d2124*w254;
-    const double d2588 = d1033*w489 + d2125*w254;
-    const double d2589 = d1034*w489 + d2126*w254;
-    const double d2590 = d1035*w489 + d2127*w254;
-    const double d2591 = d1036*w489 + d2128*w254;
-    const double w545 = w263*w491;
-    const double d2592 = d2141*w263;
-    const double d2593 = d2142*w263;
-    const double d2594 = d2143*w263 + w491;
-    const double d2595 = d2144*w263;
-    const double d2596 = d1085*w491 + d2145*w263;
-    const double d2597 = d2146*w263;
-    const double d2598 = d1086*w491 + d2147*w263;
-    const double d2599 = d1087*w491 + d2148*w263;
-    const double d2600 = d1088*w491 + d2149*w263;
-    const double d2601 = d1089*w491 + d2150*w263;
-    const double d2602 = d1090*w491 + d2151*w263;
-    const double d2603 = d1091*w491 + d2152*w263;
-    const double w546 = w272*w493;
-    const double d2604 = d2165*w272;
-    const double d2605 = d2166*w272;
-    const double d2606 = d2167*w272 + w493;
-    const double d2607 = d2168*w272;
-    const double d2608 = d1140*w493 + d2169*w272;
-    const double d2609 = d2170*w272;
-    const double d2610 = d1141*w493 + d2171*w272;
-    const double d2611 = d1142*w493 + d2172*w272;
-    const double d2612 = d1143*w493 + d2173*w272;
-    const double d2613 = d1144*w493 + d2174*w272;
-    const double d2614 = d1145*w493 + d2175*w272;
-    const double d2615 = d1146*w493 + d2176*w272;
-    const double w547 = w281*w499;
-    const double d2616 = d2189*w281;
-    const double d2617 = d2190*w281;
-    const double d2618 = d2191*w281 + w499;
-    const double d2619 = d2192*w281;
-    const double d2620 = d1195*w499 + d2193*w281;
-    const double d2621 = d2194*w281;
-    const double d2622 = d1196*w499 + d2195*w281;
-    const double d2623 = d1197*w499 + d2196*w281;
-    const double d2624 = d1198*w499 + d2197*w281;
-    const double d2625 = d1199*w499 + d2198*w281;
-    const double d2626 = d1200*w499 + d2199*w281;
-    const double d2627 = d1201*w499 + d2200*w281;
-    const double w548 = w298*w503;
-    const double d2628 = d2213*w298;
-    const double d2629 = d2214*w298;
-    const double d2630 = d2215*w298 + w503;
-    const double d2631 = d2216*w298;
-    const double d2632 = d1252*w503 + d2217*w298;
-    const double d2633 = d2218*w298;
-    const double d2634 = d1253*w503 + d2219*w298;
-    const double d2635 = d1254*w503 + d2220*w298;
-    const double d2636 = d1255*w503 + d2221*w298;
-    const double d2637 = d1256*w503 + d2222*w298;
-    const double d2638 = d1257*w503 + d2223*w298;
-    const double d2639 = d1258*w503 + d2224*w298;
-    const double w549 = w310*w506;
-    const double d2640 = d2237*w310;
-    const double d2641 = d2238*w310;
-    const double d2642 = d2239*w310 + w506;
-    const double d2643 = d2240*w310;
-    const double d2644 = d1307*w506 + d2241*w310;
-    const double d2645 = d2242*w310;
-    const double d2646 = d1308*w506 + d2243*w310;
-    const double d2647 = d1309*w506 + d2244*w310;
-    const double d2648 = d1310*w506 + d2245*w310;
-    const double d2649 = d1311*w506 + d2246*w310;
-    const double d2650 = d1312*w506 + d2247*w310;
-    const double d2651 = d1313*w506 + d2248*w310;
-    const double w550 = w321*w508;
-    const double d2652 = d2261*w321;
-    const double d2653 = d2262*w321;
-    const double d2654 = d2263*w321 + w508;
-    const double d2655 = d2264*w321;
-    const double d2656 = d1362*w508 + d2265*w321;
-    const double d2657 = d2266*w321;
-    const double d2658 = d1363*w508 + d2267*w321;
-    const double d2659 = d1364*w508 + d2268*w321;
-    const double d2660 = d1365*w508 + d2269*w321;
-    const double d2661 = d1366*w508 + d2270*w321;
-    const double d2662 = d1367*w508 + d2271*w321;
-    const double d2663 = d1368*w508 + d2272*w321;
-    const double w551 = w330*w510;
-    const double d2664 = d2285*w330;
-    const double d2665 = d2286*w330;
-    const double d2666 = d2287*w330 + w510;
-    const double d2667 = d2288*w330;
-    const double d2668 = d1417*w510 + d2289*w330;
-    const double d2669 = d2290*w330;
-    const double d2670 = d1418*w510 + d2291*w330;
-    const double d2671 = d1419*w510 + d2292*w330;
-    const double d2672 = d1420*w510 + d2293*w330;
-    const double d2673 = d1421*w510 + d2294*w330;
-    const double d2674 = d1422*w510 + d2295*w330;
-    const double d2675 = d1423*w510 + d2296*w330;
-    const double w552 = w340*w512;
-    const double d2676 = d2309*w340;
-    const double d2677 = d2310*w340;
-    const double d2678 = d2311*w340 + w512;
-    const double d2679 = d2312*w340;
-    const double d2680 = d1472*w512 + d2313*w340;
-    const double d2681 = d2314*w340;
-    const double d2682 = d1473*w512 + d2315*w340;
-    const double d2683 = d1474*w512 + d2316*w340;
-    const double d2684 = d1475*w512 + d2317*w340;
-    const double d2685 = d1476*w512 + d2318*w340;
-    const double d2686 = d1477*w512 + d2319*w340;
-    const double d2687 = d1478*w512 + d2320*w340;
-    const double w553 = w350*w514;
-    const double d2688 = d2333*w350;
-    const double d2689 = d2334*w350;
-    const double d2690 = d2335*w350 + w514;
-    const double d2691 = d2336*w350;
-    const double d2692 = d1527*w514 + d2337*w350;
-    const double d2693 = d2338*w350;
-    const double d2694 = d1528*w514 + d2339*w350;
-    const double d2695 = d1529*w514 + d2340*w350;
-    const double d2696 = d1530*w514 + d2341*w350;
-    const double d2697 = d1531*w514 + d2342*w350;
-    const double d2698 = d1532*w514 + d2343*w350;
-    const double d2699 = d1533*w514 + d2344*w350;
-    const double w554 = w359*w516;
-    const double d2700 = d2357*w359;
-    const double d2701 = d2358*w359;
-    const double d2702 = d2359*w359 + w516;
-    const double d2703 = d2360*w359;
-    const double d2704 = d1582*w516 + d2361*w359;
-    const double d2705 = d2362*w359;
-    const double d2706 = d1583*w516 + d2363*w359;
-    const double d2707 = d1584*w516 + d2364*w359;
-    const double d2708 = d1585*w516 + d2365*w359;
-    const double d2709 = d1586*w516 + d2366*w359;
-    const double d2710 = d1587*w516 + d2367*w359;
-    const double d2711 = d1588*w516 + d2368*w359;
-    const double w555 = w368*w518;
-    const double d2712 = d2381*w368;
-    const double d2713 = d2382*w368;
-    const double d2714 = d2383*w368 + w518;
-    const double d2715 = d2384*w368;
-    const double d2716 = d1637*w518 + d2385*w368;
-    const double d2717 = d2386*w368;
-    const double d2718 = d1638*w518 + d2387*w368;
-    const double d2719 = d1639*w518 + d2388*w368;
-    const double d2720 = d1640*w518 + d2389*w368;
-    const double d2721 = d1641*w518 + d2390*w368;
-    const double d2722 = d1642*w518 + d2391*w368;
-    const double d2723 = d1643*w518 + d2392*w368;
-    const double w556 = w377*w520;
-    const double d2724 = d2405*w377;
-    const double d2725 = d2406*w377;
-    const double d2726 = d2407*w377 + w520;
-    const double d2727 = d2408*w377;
-    const double d2728 = d1692*w520 + d2409*w377;
-    const double d2729 = d2410*w377;
-    const double d2730 = d1693*w520 + d2411*w377;
-    const double d2731 = d1694*w520 + d2412*w377;
-    const double d2732 = d1695*w520 + d2413*w377;
-    const double d2733 = d1696*w520 + d2414*w377;
-    const double d2734 = d1697*w520 + d2415*w377;
-    const double d2735 = d1698*w520 + d2416*w377;
-    const double w557 = w386*w522;
-    const double d2736 = d2429*w386;
-    const double d2737 = d2430*w386;
-    const double d2738 = d2431*w386 + w522;
-    const double d2739 = d2432*w386;
-    const double d2740 = d1747*w522 + d2433*w386;
-    const double d2741 = d2434*w386;
-    const double d2742 = d1748*w522 + d2435*w386;
-    const double d2743 = d1749*w522 + d2436*w386;
-    const double d2744 = d1750*w522 + d2437*w386;
-    const double d2745 = d1751*w522 + d2438*w386;
-    const double d2746 = d1752*w522 + d2439*w386;
-    const double d2747 = d1753*w522 + d2440*w386;
-    const double w558 = p[0]*w114;
-    const double d2748 = d125*p[0];
-    const double d2749 = d126*p[0];
-    const double w559 = p[4]*w558;
-    const double d2750 = d2748*p[4];
-    const double d2751 = d2749*p[4];
-    const double w560 = p[14]*w558;
-    const double d2752 = d2748*p[14];
-    const double d2753 = d2749*p[14];
-    const double w561 = w4*w558;
-    const double d2754 = d2748*w4;
-    const double d2755 = d2749*w4;
-    const double d2756 = w2*w558;
-    const double w562 = w5*w558;
-    const double d2757 = d2748*w5;
-    const double d2758 = d2749*w5;
-    const double d2759 = w2*w558;
-    const double w563 = x[0]*x[5];
-    const double w564 = (x[3]*x[3]);
-    const double d2760 = 2*x[3];
-    const double w565 = x[1]*x[3];
-    const double w566 = w1*w565;
-    const double d2761 = w1*x[3];
-    const double d2762 = w1*x[1];
-    const double w567 = w22*w400;
-    const double d2763 = w22*x[6];
-    const double d2764 = w22*x[3];
-    const double w568 = w533*x[6];
-    const double d2765 = p[76]*x[6];
-    const double w569 = p[73]/(p[13] + p[3]);
-    const double w570 = p[6]*w569;
-    const double w571 = p[3]*w570;
-    const double w572 = p[8] - w571;
-    const double w573 = p[6] - w571;
-    const double w574 = p[3]*w524;
-    const double d2766 = d2453*p[3];
-    const double d2767 = d2454*p[3];
-    const double w575 = p[25] - w571;
-    const double w576 = p[81]*w461;
-    const double d2768 = d1907*p[81];
-    const double d2769 = d1908*p[81];
-    const double d2770 = d1909*p[81];
-    const double d2771 = d1910*p[81];
-    const double d2772 = d1911*p[81];
-    const double d2773 = d1912*p[81];
-    const double d2774 = d1913*p[81];
-    const double d2775 = d1914*p[81];
-    const double d2776 = d1915*p[81];
-    const double d2777 = d1916*p[81];
-    const double d2778 = d1917*p[81];
-    const double d2779 = d1918*p[81];
-    const double d2780 = d1919*p[81];
-    const double d2781 = d1920*p[81];
-    const double d2782 = d1921*p[81];
-    const double d2783 = d1922*p[81];
-    const double d2784 = d1923*p[81];
-    const double d2785 = d1924*p[81];
-    const double w577 = p[24]*w12;
-    const double d2786 = d4*p[24];
-    const double w578 = p[23]*w13;
-    const double d2787 = d5*p[23];
-    const double w579 = p[13]*w570;
-    const double w580 = (p[26]*p[26]*p[26]*p[26]);
-    const double w581 = 2*p[36];
-    const double w582 = p[37]*w423;
-    const double w583 = p[38]*w427;
-    const double w584 = p[39]*w431;
-    const double w585 = p[40]*w435;
-    const double w586 = p[36]*w422;
-    const double w587 = p[37]*w426;
-    const double w588 = p[38]*w430;
-    const double w589 = p[39]*w434;
-    const double w590 = p[40]*w442;
-    const double w591 = w569*(p[13]*p[15] + p[3]*p[5]);
-    const double w592 = p[7] - w591;
-    const double w593 = p[16] - w591;
-    const double w594 = p[5] - w591;
-    const double w595 = p[15] - w591;
-    const double w596 = p[24] - w591;
-    const double w597 = p[23] - w591;
-    const double w598 = p[20]*x[4];
-    const double w599 = w400*w66;
-    const double d2788 = w66*x[6];
-    const double d2789 = w66*x[3];
-    const double w600 = w49*x[4];
-    const double w601 = w22*w565;
-    const double d2790 = w22*x[3];
-    const double d2791 = w22*x[1];
-    const double w602 = w51*x[4];
-    const double w603 = w22*w533;
-    const double d2792 = p[76]*w22;
-    const double w604 = M_PI*e[1]*p[82]*w137*w405*w408*w460*w580;
-    const double d2793 = M_PI*d1900*e[1]*p[82]*w137*w405*w408*w580 + M_PI*e[1]*p[82]*w137*w408*w460*w580;
-    const double d2794 = M_PI*d1901*e[1]*p[82]*w137*w405*w408*w580;
-    const double d2795 = M_PI*d1803*e[1]*p[82]*w137*w408*w460*w580 + M_PI*d1814*e[1]*p[82]*w137*w405*w460*w580 + M_PI*d1902*e[1]*p[82]*w137*w405*w408*w580;
-    const double d2796 = M_PI*d1804*e[1]*p[82]*w137*w408*w460*w580 + M_PI*d1815*e[1]*p[82]*w137*w405*w460*w580 + M_PI*d1903*e[1]*p[82]*w137*w405*w408*w580;
-    const double d2797 = M_PI*d1805*e[1]*p[82]*w137*w408*w460*w580 + M_PI*d1904*e[1]*p[82]*w137*w405*w408*w580;
-    const double d2798 = M_PI*d1806*e[1]*p[82]*w137*w408*w460*w580 + M_PI*d1905*e[1]*p[82]*w137*w405*w408*w580 + M_PI*p[82]*w137*w405*w408*w460*w580;
-    const double d2799 = M_PI*d1807*e[1]*p[82]*w137*w408*w460*w580 + M_PI*d1816*e[1]*p[82]*w137*w405*w460*w580 + M_PI*d1906*e[1]*p[82]*w137*w405*w408*w580;
-    const double w605 = w53*w531;
-    const double d2800 = w53*x[5];
-    const double d2801 = w53*x[3];
-    const double w606 = w22*w530;
-    const double d2802 = w22*x[3];
-    const double d2803 = w22*x[2];
-    const double w607 = tan(x[11]);
-    const double d2804 = ((tan(x[11]))*(tan(x[11]))) + 1;
-    const double w608 = w87*x[5];
-    const double d2805 = d37*x[5];
-    const double w609 = w91*x[6];
-    const double d2806 = d42*x[6];
-    const double w610 = (1.0/w99);
-    const double d2807 = -d55/(w99*w99);
+    const double w531 = w1*w530;
+    const double d2465 = w1*x[3];
+    const double d2466 = w1*x[2];
+    const double w532 = x[0]*x[6];
+    const double w533 = p[80]*x[4];
+    const double w534 = w1*w533;
+    const double d2467 = p[80]*w1;
+    const double w535 = x[3]*x[5];
+    const double w536 = x[5]*x[6];
+    const double w537 = w22*w535;
+    const double d2468 = w22*x[5];
+    const double d2469 = w22*x[3];
+    const double w538 = p[27]*x[5] + w104*w125*w401 + w123*w401*w94 + w85;
+    const double d2470 = d46*w123*w401 + d69*w125*w401;
+    const double d2471 = d1795*(w104*w125 + w123*w94) + d47*w123*w401 + d70*w125*w401;
+    const double d2472 = d48*w123*w401 + d71*w125*w401;
+    const double d2473 = w104*w125 + w123*w94;
+    const double d2474 = d1796*(w104*w125 + w123*w94);
+    const double d2475 = d195*w401*w94 + d201*w104*w401;
+    const double w539 = -p[27]*x[6] + w111*w125*w401 + w123*w401*w96 - x[1];
+    const double d2476 = -p[27];
+    const double d2477 = d106*w125*w401 + d51*w123*w401;
+    const double d2478 = d107*w125*w401 + d1795*(w111*w125 + w123*w96) + d52*w123*w401;
+    const double d2479 = d108*w125*w401 + d53*w123*w401;
+    const double d2480 = w111*w125 + w123*w96;
+    const double d2481 = d1796*(w111*w125 + w123*w96);
+    const double d2482 = d195*w401*w96 + d201*w111*w401;
+    const double w540 = M_PI*w404;
+    const double d2483 = M_PI;
+    const double d2484 = M_PI*d1803;
+    const double d2485 = M_PI*d1804;
+    const double d2486 = M_PI*d1805;
+    const double d2487 = M_PI*d1806;
+    const double d2488 = M_PI*d1807;
+    const double w541 = w169*w540;
+    const double d2489 = d2483*w169;
+    const double d2490 = d2484*w169;
+    const double d2491 = d2485*w169;
+    const double d2492 = d2486*w169;
+    const double d2493 = d2487*w169;
+    const double d2494 = d2488*w169;
+    const double w542 = w411*w541;
+    const double d2495 = d2489*w411;
+    const double d2496 = d2490*w411;
+    const double d2497 = d2491*w411;
+    const double d2498 = d2492*w411;
+    const double d2499 = d2493*w411;
+    const double d2500 = d2494*w411;
+    const double w543 = w533*x[5];
+    const double d2501 = p[80]*x[5];
+    const double w544 = w104*w152 + w114*w149 + w150*w94;
+    const double d2502 = d495*w114 + d513*w94 + d533*w104;
+    const double d2503 = d496*w114 + d514*w94 + d534*w104;
+    const double d2504 = d497*w114 + d515*w94 + d535*w104;
+    const double d2505 = d498*w114 + d516*w94 + d536*w104;
+    const double d2506 = d499*w114 + d517*w94 + d537*w104;
+    const double d2507 = d500*w114 + d518*w94 + d538*w104;
+    const double d2508 = d501*w114 + d519*w94 + d539*w104;
+    const double d2509 = d502*w114 + d520*w94 + d540*w104;
+    const double d2510 = d503*w114 + d521*w94 + d541*w104;
+    const double d2511 = d125*w149 + d46*w150 + d504*w114 + d522*w94 + d542*w104 + d69*w152;
+    const double d2512 = d126*w149 + d47*w150 + d505*w114 + d523*w94 + d543*w104 + d70*w152;
+    const double d2513 = d48*w150 + d506*w114 + d524*w94 + d544*w104 + d71*w152;
+    const double d2514 = d507*w114 + d525*w94 + d545*w104;
+    const double d2515 = d508*w114 + d526*w94 + d546*w104;
+    const double d2516 = d509*w114 + d527*w94 + d547*w104;
+    const double d2517 = d510*w114 + d528*w94 + d548*w104;
+    const double d2518 = d511*w114 + d529*w94 + d549*w104;
+    const double d2519 = d512*w114 + d530*w94 + d550*w104;
+    const double w545 = w160*w469;
+    const double d2520 = d1925*w160;
+    const double d2521 = d1926*w160;
+    const double d2522 = d1927*w160 + w469;
+    const double d2523 = d1928*w160;
+    const double d2524 = d1929*w160 + d588*w469;
+    const double d2525 = d1930*w160;
+    const double d2526 = d1931*w160 + d589*w469;
+    const double d2527 = d1932*w160 + d590*w469;
+    const double d2528 = d1933*w160 + d591*w469;
+    const double d2529 = d1934*w160 + d592*w469;
+    const double d2530 = d1935*w160 + d593*w469;
+    const double d2531 = d1936*w160 + d594*w469;
+    const double w546 = w181*w474;
+    const double d2532 = d1949*w181;
+    const double d2533 = d1950*w181;
+    const double d2534 = d1951*w181 + w474;
+    const double d2535 = d1952*w181;
+    const double d2536 = d1953*w181 + d645*w474;
+    const double d2537 = d1954*w181;
+    const double d2538 = d1955*w181 + d646*w474;
+    const double d2539 = d1956*w181 + d647*w474;
+    const double d2540 = d1957*w181 + d648*w474;
+    const double d2541 = d1958*w181 + d649*w474;
+    const double d2542 = d1959*w181 + d650*w474;
+    const double d2543 = d1960*w181 + d651*w474;
+    const double w547 = w195*w478;
+    const double d2544 = d1973*w195;
+    const double d2545 = d1974*w195;
+    const double d2546 = d1975*w195 + w478;
+    const double d2547 = d1976*w195;
+    const double d2548 = d1977*w195 + d700*w478;
+    const double d2549 = d1978*w195;
+    const double d2550 = d1979*w195 + d701*w478;
+    const double d2551 = d1980*w195 + d702*w478;
+    const double d2552 = d1981*w195 + d703*w478;
+    const double d2553 = d1982*w195 + d704*w478;
+    const double d2554 = d1983*w195 + d705*w478;
+    const double d2555 = d1984*w195 + d706*w478;
+    const double w548 = w207*w480;
+    const double d2556 = d1997*w207;
+    const double d2557 = d1998*w207;
+    const double d2558 = d1999*w207 + w480;
+    const double d2559 = d2000*w207;
+    const double d2560 = d2001*w207 + d755*w480;
+    const double d2561 = d2002*w207;
+    const double d2562 = d2003*w207 + d756*w480;
+    const double d2563 = d2004*w207 + d757*w480;
+    const double d2564 = d2005*w207 + d758*w480;
+    const double d2565 = d2006*w207 + d759*w480;
+    const double d2566 = d2007*w207 + d760*w480;
+    const double d2567 = d2008*w207 + d761*w480;
+    const double w549 = w216*w482;
+    const double d2568 = d2021*w216;
+    const double d2569 = d2022*w216;
+    const double d2570 = d2023*w216 + w482;
+    const double d2571 = d2024*w216;
+    const double d2572 = d2025*w216 + d810*w482;
+    const double d2573 = d2026*w216;
+    const double d2574 = d2027*w216 + d811*w482;
+    const double d2575 = d2028*w216 + d812*w482;
+    const double d2576 = d2029*w216 + d813*w482;
+    const double d2577 = d2030*w216 + d814*w482;
+    const double d2578 = d2031*w216 + d815*w482;
+    const double d2579 = d2032*w216 + d816*w482;
+    const double w550 = w226*w484;
+    const double d2580 = d2045*w226;
+    const double d2581 = d2046*w226;
+    const double d2582 = d2047*w226 + w484;
+    const double d2583 = d2048*w226;
+    const double d2584 = d2049*w226 + d865*w484;
+    const double d2585 = d2050*w226;
+    const double d2586 = d2051*w226 + d866*w484;
+    const double d2587 = d2052*w226 + d867*w484;
+    const double d2588 = d2053*w226 + d868*w484;
+    const double d2589 = d2054*w226 + d869*w484;
+    const double d2590 = d2055*w226 + d870*w484;
+    const double d2591 = d2056*w226 + d871*w484;
+    const double w551 = w236*w486;
+    const double d2592 = d2069*w236;
+    const double d2593 = d2070*w236;
+    const double d2594 = d2071*w236 + w486;
+    const double d2595 = d2072*w236;
+    const double d2596 = d2073*w236 + d920*w486;
+    const double d2597 = d2074*w236;
+    const double d2598 = d2075*w236 + d921*w486;
+    const double d2599 = d2076*w236 + d922*w486;
+    const double d2600 = d2077*w236 + d923*w486;
+    const double d2601 = d2078*w236 + d924*w486;
+    const double d2602 = d2079*w236 + d925*w486;
+    const double d2603 = d2080*w236 + d926*w486;
+    const double w552 = w245*w488;
+    const double d2604 = d2093*w245;
+    const double d2605 = d2094*w245;
+    const double d2606 = d2095*w245 + w488;
+    const double d2607 = d2096*w245;
+    const double d2608 = d2097*w245 + d975*w488;
+    const double d2609 = d2098*w245;
+    const double d2610 = d2099*w245 + d976*w488;
+    const double d2611 = d2100*w245 + d977*w488;
+    const double d2612 = d2101*w245 + d978*w488;
+    const double d2613 = d2102*w245 + d979*w488;
+    const double d2614 = d2103*w245 + d980*w488;
+    const double d2615 = d2104*w245 + d981*w488;
+    const double w553 = w254*w490;
+    const double d2616 = d2117*w254;
+    const double d2617 = d2118*w254;
+    const double d2618 = d2119*w254 + w490;
+    const double d2619 = d2120*w254;
+    const double d2620 = d1030*w490 + d2121*w254;
+    const double d2621 = d2122*w254;
+    const double d2622 = d1031*w490 + d2123*w254;
+    const double d2623 = d1032*w490 + d2124*w254;
+    const double d2624 = d1033*w490 + d2125*w254;
+    const double d2625 = d1034*w490 + d2126*w254;
+    const double d2626 = d1035*w490 + d2127*w254;
+    const double d2627 = d1036*w490 + d2128*w254;
+    const double w554 = w263*w492;
+    const double d2628 = d2141*w263;
+    const double d2629 = d2142*w263;
+    const double d2630 = d2143*w263 + w492;
+    const double d2631 = d2144*w263;
+    const double d2632 = d1085*w492 + d2145*w263;
+    const double d2633 = d2146*w263;
+    const double d2634 = d1086*w492 + d2147*w263;
+    const double d2635 = d1087*w492 + d2148*w263;
+    const double d2636 = d1088*w492 + d2149*w263;
+    const double d2637 = d1089*w492 + d2150*w263;
+    const double d2638 = d1090*w492 + d2151*w263;
+    const double d2639 = d1091*w492 + d2152*w263;
+    const double w555 = w272*w494;
+    const double d2640 = d2165*w272;
+    const double d2641 = d2166*w272;
+    const double d2642 = d2167*w272 + w494;
+    const double d2643 = d2168*w272;
+    const double d2644 = d1140*w494 + d2169*w272;
+    const double d2645 = d2170*w272;
+    const double d2646 = d1141*w494 + d2171*w272;
+    const double d2647 = d1142*w494 + d2172*w272;
+    const double d2648 = d1143*w494 + d2173*w272;
+    const double d2649 = d1144*w494 + d2174*w272;
+    const double d2650 = d1145*w494 + d2175*w272;
+    const double d2651 = d1146*w494 + d2176*w272;
+    const double w556 = w281*w500;
+    const double d2652 = d2189*w281;
+    const double d2653 = d2190*w281;
+    const double d2654 = d2191*w281 + w500;
+    const double d2655 = d2192*w281;
+    const double d2656 = d1195*w500 + d2193*w281;
+    const double d2657 = d2194*w281;
+    const double d2658 = d1196*w500 + d2195*w281;
+    const double d2659 = d1197*w500 + d2196*w281;
+    const double d2660 = d1198*w500 + d2197*w281;
+    const double d2661 = d1199*w500 + d2198*w281;
+    const double d2662 = d1200*w500 + d2199*w281;
+    const double d2663 = d1201*w500 + d2200*w281;
+    const double w557 = w298*w504;
+    const double d2664 = d2213*w298;
+    const double d2665 = d2214*w298;
+    const double d2666 = d2215*w298 + w504;
+    const double d2667 = d2216*w298;
+    const double d2668 = d1252*w504 + d2217*w298;
+    const double d2669 = d2218*w298;
+    const double d2670 = d1253*w504 + d2219*w298;
+    const double d2671 = d1254*w504 + d2220*w298;
+    const double d2672 = d1255*w504 + d2221*w298;
+    const double d2673 = d1256*w504 + d2222*w298;
+    const double d2674 = d1257*w504 + d2223*w298;
+    const double d2675 = d1258*w504 + d2224*w298;
+    const double w558 = w310*w507;
+    const double d2676 = d2237*w310;
+    const double d2677 = d2238*w310;
+    const double d2678 = d2239*w310 + w507;
+    const double d2679 = d2240*w310;
+    const double d2680 = d1307*w507 + d2241*w310;
+    const double d2681 = d2242*w310;
+    const double d2682 = d1308*w507 + d2243*w310;
+    const double d2683 = d1309*w507 + d2244*w310;
+    const double d2684 = d1310*w507 + d2245*w310;
+    const double d2685 = d1311*w507 + d2246*w310;
+    const double d2686 = d1312*w507 + d2247*w310;
+    const double d2687 = d1313*w507 + d2248*w310;
+    const double w559 = w321*w509;
+    const double d2688 = d2261*w321;
+    const double d2689 = d2262*w321;
+    const double d2690 = d2263*w321 + w509;
+    const double d2691 = d2264*w321;
+    const double d2692 = d1362*w509 + d2265*w321;
+    const double d2693 = d2266*w321;
+    const double d2694 = d1363*w509 + d2267*w321;
+    const double d2695 = d1364*w509 + d2268*w321;
+    const double d2696 = d1365*w509 + d2269*w321;
+    const double d2697 = d1366*w509 + d2270*w321;
+    const double d2698 = d1367*w509 + d2271*w321;
+    const double d2699 = d1368*w509 + d2272*w321;
+    const double w560 = w330*w511;
+    const double d2700 = d2285*w330;
+    const double d2701 = d2286*w330;
+    const double d2702 = d2287*w330 + w511;
+    const double d2703 = d2288*w330;
+    const double d2704 = d1417*w511 + d2289*w330;
+    const double d2705 = d2290*w330;
+    const double d2706 = d1418*w511 + d2291*w330;
+    const double d2707 = d1419*w511 + d2292*w330;
+    const double d2708 = d1420*w511 + d2293*w330;
+    const double d2709 = d1421*w511 + d2294*w330;
+    const double d2710 = d1422*w511 + d2295*w330;
+    const double d2711 = d1423*w511 + d2296*w330;
+    const double w561 = w340*w513;
+    const double d2712 = d2309*w340;
+    const double d2713 = d2310*w340;
+    const double d2714 = d2311*w340 + w513;
+    const double d2715 = d2312*w340;
+    const double d2716 = d1472*w513 + d2313*w340;
+    const double d2717 = d2314*w340;
+    const double d2718 = d1473*w513 + d2315*w340;
+    const double d2719 = d1474*w513 + d2316*w340;
+    const double d2720 = d1475*w513 + d2317*w340;
+    const double d2721 = d1476*w513 + d2318*w340;
+    const double d2722 = d1477*w513 + d2319*w340;
+    const double d2723 = d1478*w513 + d2320*w340;
+    const double w562 = w350*w515;
+    const double d2724 = d2333*w350;
+    const double d2725 = d2334*w350;
+    const double d2726 = d2335*w350 + w515;
+    const double d2727 = d2336*w350;
+    const double d2728 = d1527*w515 + d2337*w350;
+    const double d2729 = d2338*w350;
+    const double d2730 = d1528*w515 + d2339*w350;
+    const double d2731 = d1529*w515 + d2340*w350;
+    const double d2732 = d1530*w515 + d2341*w350;
+    const double d2733 = d1531*w515 + d2342*w350;
+    const double d2734 = d1532*w515 + d2343*w350;
+    const double d2735 = d1533*w515 + d2344*w350;
+    const double w563 = w359*w517;
+    const double d2736 = d2357*w359;
+    const double d2737 = d2358*w359;
+    const double d2738 = d2359*w359 + w517;
+    const double d2739 = d2360*w359;
+    const double d2740 = d1582*w517 + d2361*w359;
+    const double d2741 = d2362*w359;
+    const double d2742 = d1583*w517 + d2363*w359;
+    const double d2743 = d1584*w517 + d2364*w359;
+    const double d2744 = d1585*w517 + d2365*w359;
+    const double d2745 = d1586*w517 + d2366*w359;
+    const double d2746 = d1587*w517 + d2367*w359;
+    const double d2747 = d1588*w517 + d2368*w359;
+    const double w564 = w368*w519;
+    const double d2748 = d2381*w368;
+    const double d2749 = d2382*w368;
+    const double d2750 = d2383*w368 + w519;
+    const double d2751 = d2384*w368;
+    const double d2752 = d1637*w519 + d2385*w368;
+    const double d2753 = d2386*w368;
+    const double d2754 = d1638*w519 + d2387*w368;
+    const double d2755 = d1639*w519 + d2388*w368;
+    const double d2756 = d1640*w519 + d2389*w368;
+    const double d2757 = d1641*w519 + d2390*w368;
+    const double d2758 = d1642*w519 + d2391*w368;
+    const double d2759 = d1643*w519 + d2392*w368;
+    const double w565 = w377*w521;
+    const double d2760 = d2405*w377;
+    const double d2761 = d2406*w377;
+    const double d2762 = d2407*w377 + w521;
+    const double d2763 = d2408*w377;
+    const double d2764 = d1692*w521 + d2409*w377;
+    const double d2765 = d2410*w377;
+    const double d2766 = d1693*w521 + d2411*w377;
+    const double d2767 = d1694*w521 + d2412*w377;
+    const double d2768 = d1695*w521 + d2413*w377;
+    const double d2769 = d1696*w521 + d2414*w377;
+    const double d2770 = d1697*w521 + d2415*w377;
+    const double d2771 = d1698*w521 + d2416*w377;
+    const double w566 = w386*w523;
+    const double d2772 = d2429*w386;
+    const double d2773 = d2430*w386;
+    const double d2774 = d2431*w386 + w523;
+    const double d2775 = d2432*w386;
+    const double d2776 = d1747*w523 + d2433*w386;
+    const double d2777 = d2434*w386;
+    const double d2778 = d1748*w523 + d2435*w386;
+    const double d2779 = d1749*w523 + d2436*w386;
+    const double d2780 = d1750*w523 + d2437*w386;
+    const double d2781 = d1751*w523 + d2438*w386;
+    const double d2782 = d1752*w523 + d2439*w386;
+    const double d2783 = d1753*w523 + d2440*w386;
+    const double w567 = p[0]*w114;
+    const double d2784 = d125*p[0];
+    const double d2785 = d126*p[0];
+    const double w568 = p[4]*w567;
+    const double d2786 = d2784*p[4];
+    const double d2787 = d2785*p[4];
+    const double w569 = p[14]*w567;
+    const double d2788 = d2784*p[14];
+    const double d2789 = d2785*p[14];
+    const double w570 = w4*w567;
+    const double d2790 = d2784*w4;
+    const double d2791 = d2785*w4;
+    const double d2792 = w2*w567;
+    const double w571 = w5*w567;
+    const double d2793 = d2784*w5;
+    const double d2794 = d2785*w5;
+    const double d2795 = w2*w567;
+    const double w572 = x[0]*x[5];
+    const double w573 = (x[3]*x[3]);
+    const double d2796 = 2*x[3];
+    const double w574 = x[1]*x[3];
+    const double w575 = w1*w574;
+    const double d2797 = w1*x[3];
+    const double d2798 = w1*x[1];
+    const double w576 = w22*w400;
+    const double d2799 = w22*x[6];
+    const double d2800 = w22*x[3];
+    const double w577 = w533*x[6];
+    const double d2801 = p[80]*x[6];
+    const double w578 = p[77]/(p[13] + p[3]);
+    const double w579 = p[6]*w578;
+    const double w580 = p[3]*w579;
+    const double w581 = p[8] - w580;
+    const double w582 = p[6] - w580;
+    const double w583 = p[3]*w525;
+    const double d2802 = d2453*p[3];
+    const double d2803 = d2454*p[3];
+    const double w584 = p[25] - w580;
+    const double w585 = p[24]*w12;
+    const double d2804 = d4*p[24];
+    const double w586 = p[23]*w13;
+    const double d2805 = d5*p[23];
+    const double w587 = p[13]*w579;
+    const double w588 = (p[26]*p[26]*p[26]*p[26]);
+    const double w589 = 2*p[36];
+    const double w590 = p[37]*w423;
+    const double w591 = p[38]*w427;
+    const double w592 = p[39]*w431;
+    const double w593 = p[40]*w435;
+    const double w594 = p[36]*w422;
+    const double w595 = p[37]*w426;
+    const double w596 = p[38]*w430;
+    const double w597 = p[39]*w434;
+    const double w598 = p[40]*w442;
+    const double w599 = w578*(p[13]*p[15] + p[3]*p[5]);
+    const double w600 = p[7] - w599;
+    const double w601 = p[16] - w599;
+    const double w602 = p[5] - w599;
+    const double w603 = p[15] - w599;
+    const double w604 = p[24] - w599;
+    const double w605 = p[23] - w599;
+    const double w606 = (p[26]*p[26]*p[26]);
+    const double w607 = e[1]*w137*w408*w460*w540*w588;
+    const double d2806 = d1900*e[1]*w137*w408*w540*w588 + d2483*e[1]*w137*w408*w460*w588;
+    const double d2807 = d1901*e[1]*w137*w408*w540*w588;
+    const double d2808 = d1814*e[1]*w137*w460*w540*w588 + d1902*e[1]*w137*w408*w540*w588 + d2484*e[1]*w137*w408*w460*w588;
+    const double d2809 = d1815*e[1]*w137*w460*w540*w588 + d1903*e[1]*w137*w408*w540*w588 + d2485*e[1]*w137*w408*w460*w588;
+    const double d2810 = d1904*e[1]*w137*w408*w540*w588 + d2486*e[1]*w137*w408*w460*w588;
+    const double d2811 = d1905*e[1]*w137*w408*w540*w588 + d2487*e[1]*w137*w408*w460*w588 + w137*w408*w460*w540*w588;
+    const double d2812 = d1816*e[1]*w137*w460*w540*w588 + d1906*e[1]*w137*w408*w540*w588 + d2488*e[1]*w137*w408*w460*w588;
+    const double w608 = p[20]*x[4];
+    const double w609 = w400*w66;
+    const double d2813 = w66*x[6];
+    const double d2814 = w66*x[3];
+    const double w610 = w49*x[4];
+    const double w611 = w22*w574;
+    const double d2815 = w22*x[3];
+    const double d2816 = w22*x[1];
+    const double w612 = w51*x[4];
+    const double w613 = w22*w533;
+    const double d2817 = p[80]*w22;
+    const double w614 = w53*w535;
+    const double d2818 = w53*x[5];
+    const double d2819 = w53*x[3];
+    const double w615 = w22*w530;
+    const double d2820 = w22*x[3];
+    const double d2821 = w22*x[2];
+    const double w616 = tan(x[11]);
+    const double d2822 = ((tan(x[11]))*(tan(x[11]))) + 1;
+    const double w617 = w87*x[5];
+    const double d2823 = d37*x[5];
+    const double w618 = w91*x[6];
+    const double d2824 = d42*x[6];
+    const double w619 = (1.0/w99);
+    const double d2825 = -d55/(w99*w99);
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -4570,34 +4606,34 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     M[47] = 0;
     M[48] = w64 + w65 + w66;
     double B[224];
-    B[0] = p[80]*(-w173 - w187 - w200 - w210 - w219 - w229 - w239 - w248 - w257 - w266 - w275 - w290 - w302 - w314 - w324 - w333 - w343 - w353 - w362 - w371 - w380 - w389) + p[81]*w154 + p[83]*(-p[13]*w390 + w391 + w392 - w393 + w394 + w395) + w0*w398 - w0*w399 + w1*w398 - w1*w399 - w10*w400 - w11*w400 + w12*w400 + w13*w400 + w14*w400 - w15*w400 - w16*w400 + w19*w396 + w19*w397 + w20*w396 + w20*w397 + w21*w396 + w21*w397 + w22*w396 + w22*w397 - w23*w396 - w23*w397 - w24*w396 - w24*w397 - w25*w396 - w25*w397 - w26*w396 - w26*w397 + w27*w396 + w27*w397 + w28*w396 + w28*w397 + w3*w398 - w3*w399 - w398*w4 - w398*w5 - w398*w6 + w398*w7 + w398*w8 + w399*w4 + w399*w5 + w399*w6 - w399*w7 - w399*w8 - w401*w411*w460*(w405*sqrt(w407) + (1.0/4.0)*w410);
-    B[32] = p[13]*p[15]*p[21]*p[76]*x[3]*x[5] + p[13]*p[21]*p[76]*x[2]*x[4] + p[13]*p[21]*x[2]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3]*x[5] + p[1]*p[22]*p[23]*u[0]*x[3]*x[5] + p[1]*p[22]*p[24]*p[78]*x[3]*x[5] + p[1]*p[22]*p[24]*u[1]*x[3]*x[5] + 2*p[1]*p[22]*p[25]*p[78]*x[5]*x[6] + p[1]*p[22]*p[25]*u[0]*x[5]*x[6] + p[1]*p[22]*p[25]*u[1]*x[5]*x[6] + p[1]*p[22]*p[78]*u[0]*x[2]*x[3] + p[1]*p[22]*p[78]*u[1]*x[2]*x[3] + 2*p[1]*p[22]*p[78]*x[0]*x[6] + p[1]*p[22]*u[0]*x[0]*x[6] + p[1]*p[22]*u[1]*x[0]*x[6] + 2*p[1]*p[22]*x[2]*x[3] + p[21]*p[3]*x[2]*x[3] - p[76]*w1*w530 + p[80]*(-w469 - w474 - w478 - w480 - w482 - w484 - w486 - w488 - w490 - w492 - w494 - w500 - w504 - w507 - w509 - w511 - w513 - w515 - w517 - w519 - w521 - w523) + p[81]*w461 + p[83]*(p[0]*p[13]*w87*w99 + p[0]*p[3]*w87*w99 - w525 - w526 - w527 - w528) - w0*w529 - w1*w529 - w10*w532 - w11*w532 - w15*w532 - w16*w532 - w19*w531 - w20*w531 - w21*w531 - w22*w531 - w22*w534 - w27*w531 - w28*w531 - w3*w529 - w4*w530 - w5*w530 - w529*w7 - w529*w8 - w530*w6;
-    B[64] = p[76]*w566 + p[76]*w567 + p[80]*(-w536 - w537 - w538 - w539 - w540 - w541 - w542 - w543 - w544 - w545 - w546 - w547 - w548 - w549 - w550 - w551 - w552 - w553 - w554 - w555 - w556 - w557) + p[81]*w535 + p[83]*(p[0]*p[13]*w91*w99 + p[0]*p[3]*w91*w99 - w559 - w560 - w561 - w562) + w0*w563 - w0*w565 - w1*w533*x[1] + w1*w563 + w10*w396 + w10*w564 + w11*w396 + w11*w564 - w12*w396 - w12*w564 - w13*w396 - w13*w564 - w14*w396 - w14*w564 + w15*w396 + w15*w564 + w16*w396 + w16*w564 - w19*w400 - w20*w400 - w21*w400 - w22*w568 + w23*w400 + w24*w400 + w25*w400 + w26*w400 - w27*w400 - w28*w400 + w3*w563 - w3*w565 - w4*w563 + w4*w565 - w5*w563 + w5*w565 - w563*w6 + w563*w7 + w563*w8 + w565*w6 - w565*w7 - w565*w8 - w566 - w567;
-    B[96] = -p[70]*w576 + p[80]*(p[52]*w469 + p[52]*w474 + p[52]*w478 + p[52]*w480 + p[52]*w482 + p[52]*w484 + p[52]*w486 + p[52]*w488 + p[52]*w490 + p[52]*w492 + p[52]*w494 + p[58]*w500 + p[58]*w504 + p[58]*w507 + p[58]*w509 + p[58]*w511 + p[58]*w513 + p[58]*w515 + p[58]*w517 + p[58]*w519 + p[58]*w521 + p[58]*w523) + p[83]*(w525*w572 + w527*w575 + w528*w575 - w573*w574) - u[2] + w10*w529 - w10*w530 + w11*w529 - w11*w530 - w12*w529 + w12*w530 - w13*w529 + w13*w530 - w14*w529 + w14*w530 + w15*w529 - w15*w530 + w16*w529 - w16*w530 + w33*w532 - w34*w532 - w35*w532 - w36*w532 + w37*w532 + w38*w532 + w40*w531 + w41*w531 + w42*w531 - w43*w531 - w44*w531 + w45*w531 + w46*w531 + w52*w532 - w531*w577 - w531*w578 - w532*w65;
-    B[128] = p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    B[0] = p[84]*(-w173 - w187 - w200 - w210 - w219 - w229 - w239 - w248 - w257 - w266 - w275 - w290 - w302 - w314 - w324 - w333 - w343 - w353 - w362 - w371 - w380 - w389) + p[85]*w154 + p[87]*(-p[13]*w390 + w391 + w392 - w393 + w394 + w395) + w0*w398 - w0*w399 + w1*w398 - w1*w399 - w10*w400 - w11*w400 + w12*w400 + w13*w400 + w14*w400 - w15*w400 - w16*w400 + w19*w396 + w19*w397 + w20*w396 + w20*w397 + w21*w396 + w21*w397 + w22*w396 + w22*w397 - w23*w396 - w23*w397 - w24*w396 - w24*w397 - w25*w396 - w25*w397 - w26*w396 - w26*w397 + w27*w396 + w27*w397 + w28*w396 + w28*w397 + w3*w398 - w3*w399 - w398*w4 - w398*w5 - w398*w6 + w398*w7 + w398*w8 + w399*w4 + w399*w5 + w399*w6 - w399*w7 - w399*w8 - w411*w460*w461*(w404*sqrt(w406) + (1.0/4.0)*w410);
+    B[32] = -p[80]*w531 + p[80]*w537 + p[84]*(-w470 - w475 - w479 - w481 - w483 - w485 - w487 - w489 - w491 - w493 - w495 - w501 - w505 - w508 - w510 - w512 - w514 - w516 - w518 - w520 - w522 - w524) + p[87]*(p[0]*p[13]*w87*w99 + p[0]*p[3]*w87*w99 - w526 - w527 - w528 - w529) + w0*w530 - w0*w532 - w1*w532 - w10*w536 - w11*w536 + w12*w536 + w13*w536 + w14*w536 - w15*w536 - w16*w536 - w19*w535 - w20*w535 - w21*w535 - w22*w543 + w23*w535 + w24*w535 + w25*w535 + w26*w535 - w27*w535 - w28*w535 + w3*w530 - w3*w532 - w4*w530 + w4*w532 + w462 - w5*w530 + w5*w532 - w530*w6 + w530*w7 + w530*w8 + w531 + w532*w6 - w532*w7 - w532*w8 + w534*x[2] - w537 + w542*(p[49]*w539 - p[50]*w538);
+    B[64] = p[80]*w575 + p[80]*w576 + p[84]*(-w545 - w546 - w547 - w548 - w549 - w550 - w551 - w552 - w553 - w554 - w555 - w556 - w557 - w558 - w559 - w560 - w561 - w562 - w563 - w564 - w565 - w566) + p[85]*w544 + p[87]*(p[0]*p[13]*w91*w99 + p[0]*p[3]*w91*w99 - w568 - w569 - w570 - w571) + w0*w572 - w0*w574 + w1*w572 + w10*w396 + w10*w573 + w11*w396 + w11*w573 - w12*w396 - w12*w573 - w13*w396 - w13*w573 - w14*w396 - w14*w573 + w15*w396 + w15*w573 + w16*w396 + w16*w573 - w19*w400 - w20*w400 - w21*w400 - w22*w577 + w23*w400 + w24*w400 + w25*w400 + w26*w400 - w27*w400 - w28*w400 + w3*w572 - w3*w574 - w4*w572 + w4*w574 - w5*w572 + w5*w574 - w534*x[1] + w542*(p[49]*w538 + p[50]*w539) - w572*w6 + w572*w7 + w572*w8 + w574*w6 - w574*w7 - w574*w8 - w575 - w576;
+    B[96] = -p[74]*w462 + p[84]*(p[56]*w470 + p[56]*w475 + p[56]*w479 + p[56]*w481 + p[56]*w483 + p[56]*w485 + p[56]*w487 + p[56]*w489 + p[56]*w491 + p[56]*w493 + p[56]*w495 + p[62]*w501 + p[62]*w505 + p[62]*w508 + p[62]*w510 + p[62]*w512 + p[62]*w514 + p[62]*w516 + p[62]*w518 + p[62]*w520 + p[62]*w522 + p[62]*w524) + p[87]*(w526*w581 + w528*w584 + w529*w584 - w582*w583) - u[2] - w10*w530 + w10*w532 - w11*w530 + w11*w532 + w12*w530 - w12*w532 + w13*w530 - w13*w532 + w14*w530 - w14*w532 - w15*w530 + w15*w532 - w16*w530 + w16*w532 + w33*w536 - w34*w536 - w35*w536 - w36*w536 + w37*w536 + w38*w536 + w40*w535 + w41*w535 + w42*w535 - w43*w535 - w44*w535 + w45*w535 + w46*w535 + w52*w536 - w535*w585 - w535*w586 - w536*w65;
+    B[128] = p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + p[83]*(-p[14]*w570*w574 + w574*w579) + u[2] + w53*w532 - w532*w66;
-    B[160] = -p[76]*w599 - p[76]*w601 + p[80]*(p[51]*w536 - p[52]*w173 - p[52]*w187 - p[52]*w200 - p[52]*w210 - p[52]*w219 - p[52]*w229 - p[52]*w239 - p[52]*w248 - p[52]*w257 - p[52]*w266 - p[52]*w275 + p[57]*w547 - p[58]*w290 - p[58]*w302 - p[58]*w314 - p[58]*w324 - p[58]*w333 - p[58]*w343 - p[58]*w353 - p[58]*w362 - p[58]*w371 - p[58]*w380 - p[58]*w389 + w175*w537 + w190*w538 + w202*w539 + w211*w540 + w221*w541 + w231*w542 + w240*w543 + w249*w544 + w258*w545 + w267*w546 + w292*w548 + w305*w549 + w316*w550 + w325*w551 + w335*w552 + w345*w553 + w354*w554 + w363*w555 + w372*w556 + w381*w557) + p[81]*(-p[69]*w535 + p[70]*w154) + p[83]*(-p[13]*w558*w595 - p[3]*w558*w594 + w391*w572 - w392*w571 - w393*w573 + w393*w579 + w394*w575 + w395*w575 + w559*w592 + w560*w593 + w561*w596 + w562*w597) + w10*w398 - w10*w399 + w11*w398 - w11*w399 + w114*w604 - w12*w398 + w12*w399 - w13*w398 + w13*w399 - w14*w398 + w14*w399 + w15*w398 - w15*w399 + w16*w398 - w16*w399 - w19*w563 + w19*w565 - w20*w563 + w20*w565 - w21*w563 + w21*w565 - w22*w563 + w23*w563 - w23*w565 + w24*w563 - w24*w565 + w25*w563 - w25*w565 + w26*w563 - w26*w565 - w27*w563 + w27*w565 - w28*w563 + w28*w565 - w31*w400 - w33*w400 + w34*w400 + w35*w400 + w36*w400 - w37*w400 - w38*w400 + w397*w40 + w397*w41 + w397*w42 - w397*w43 - w397*w44 + w397*w45 + w397*w46 - w397*w577 - w397*w578 - w40*w564 + w400*w55 + w400*w57 - w400*w58 - w400*w59 - w400*w60 - w400*w61 + w400*w62 + w400*w63 + w400*w65 - w41*w564 - w42*w564 + w43*w564 + w44*w564 - w45*w564 - w46*w564 + w564*w577 + w564*w578 + w568*w66 - w598*x[6] + w599 + w600*x[6] + w601 - w602*x[6] + w603*x[1];
-    B[192] = p[69]*w576 + p[76]*w605 - p[76]*w606 + p[80]*(-p[51]*w469 - p[57]*w500 - w175*w474 - w190*w478 - w202*w480 - w211*w482 - w221*w484 - w231*w486 - w240*w488 - w249*w490 - w258*w492 - w267*w494 - w292*w504 - w305*w507 - w316*w509 - w325*w511 - w335*w513 - w345*w515 - w354*w517 - w363*w519 - w372*w521 - w381*w523) + p[83]*(p[0]*p[13]*w595*w87*w99 + p[0]*p[3]*w594*w87*w99 - w525*w592 - w526*w593 - w527*w596 - w528*w597) - w115*w604 - w19*w529 + w19*w530 - w20*w529 + w20*w530 - w21*w529 + w21*w530 - w22*w529 + w23*w529 - w23*w530 + w24*w529 - w24*w530 + w25*w529 - w25*w530 + w26*w529 - w26*w530 - w27*w529 + w27*w530 - w28*w529 + w28*w530 + w31*w531 - w40*w532 - w41*w532 - w42*w532 + w43*w532 + w44*w532 - w45*w532 - w46*w532 - w52*w531 - w53*w534 - w531*w55 - w531*w57 + w531*w58 + w531*w59 + w531*w60 + w531*w61 - w531*w62 - w531*w63 + w532*w577 + w532*w578 + w598*x[5] - w600*x[5] + w602*x[5] + w603*x[2] - w605 + w606;
-    B[1] = -d1001*p[80] - d1056*p[80] - d1111*p[80] - d1166*p[80] - d1221*p[80] - d1278*p[80] - d1333*p[80] - d1388*p[80] - d1443*p[80] - d1498*p[80] - d1553*p[80] - d1608*p[80] - d1663*p[80] - d1718*p[80] - d1773*p[80] - 1.0/2.0*d1808*w401*w405*w411*w460/sqrt(w407) - d1900*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d553*p[81] - d614*p[80] - d671*p[80] - d726*p[80] - d781*p[80] - d836*p[80] - d891*p[80] - d946*p[80] - w401*sqrt(w407)*w411*w460;
-    B[2] = -d1002*p[80] - d1057*p[80] - d1112*p[80] - d1167*p[80] - d1222*p[80] - d1279*p[80] - d1334*p[80] - d1389*p[80] - d1444*p[80] - d1499*p[80] - d1554*p[80] - d1609*p[80] - d1664*p[80] - d1719*p[80] - d1774*p[80] + d554*p[81] - d615*p[80] - d672*p[80] - d727*p[80] - d782*p[80] - d837*p[80] - d892*p[80] - d947*p[80] + x[6]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[3] = -d1003*p[80] - d1058*p[80] - d1113*p[80] - d1168*p[80] - d1223*p[80] - d1280*p[80] - d1335*p[80] - d1390*p[80] - d1445*p[80] - d1500*p[80] - d1555*p[80] - d1610*p[80] - d1665*p[80] - d1720*p[80] - d1775*p[80] + d555*p[81] - d616*p[80] - d673*p[80] - d728*p[80] - d783*p[80] - d838*p[80] - d893*p[80] - d948*p[80] + x[5]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[4] = -d1004*p[80] - d1059*p[80] - d1114*p[80] - d1169*p[80] - d1224*p[80] - d1281*p[80] - d1336*p[80] - d1391*p[80] - d1446*p[80] - d1501*p[80] - d1556*p[80] - d1611*p[80] - d1666*p[80] - d1721*p[80] - d1776*p[80] + d556*p[81] - d617*p[80] - d674*p[80] - d729*p[80] - d784*p[80] - d839*p[80] - d894*p[80] - d949*p[80] + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[5] = -d1901*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410);
-    B[6] = -d1005*p[80] - d1060*p[80] - d1115*p[80] - d1170*p[80] - d1225*p[80] - d1282*p[80] - d1337*p[80] - d1392*p[80] - d1447*p[80] - d1502*p[80] - d1557*p[80] - d1612*p[80] - d1667*p[80] - d1722*p[80] - d1777*p[80] + d1793*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d557*p[81] - d618*p[80] - d675*p[80] - d730*p[80] - d785*p[80] - d840*p[80] - d895*p[80] - d950*p[80] + x[2]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[7] = -d1006*p[80] - d1061*p[80] - d1116*p[80] - d1171*p[80] - d1226*p[80] - d1283*p[80] - d1338*p[80] - d1393*p[80] - d1448*p[80] - d1503*p[80] - d1558*p[80] - d1613*p[80] - d1668*p[80] - d1723*p[80] - d1778*p[80] + d1794*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d558*p[81] - d619*p[80] - d676*p[80] - d731*p[80] - d786*p[80] - d841*p[80] - d896*p[80] - d951*p[80] + x[1]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8) + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[8] = d559*p[81];
-    B[9] = d560*p[81];
-    B[10] = d561*p[81];
-    B[11] = -d1007*p[80] - d1062*p[80] - d1117*p[80] - d1172*p[80] - d1227*p[80] - d1284*p[80] - d1339*p[80] - d1394*p[80] - d1449*p[80] - d1504*p[80] - d1559*p[80] - d1614*p[80] - d1669*p[80] - d1724*p[80] - d1779*p[80] - 1.0/4.0*d1818*w401*w411*w460 + d562*p[81] - d620*p[80] - d677*p[80] - d732*p[80] - d787*p[80] - d842*p[80] - d897*p[80] - d952*p[80];
-    B[12] = -d1008*p[80] - d1063*p[80] - d1118*p[80] - d1173*p[80] - d1228*p[80] - d1285*p[80] - d1340*p[80] - d1395*p[80] - d1450*p[80] - d1505*p[80] - d1560*p[80] - d1615*p[80] - d1670*p[80] - d1725*p[80] - d1780*p[80] - d1785*p[13]*p[83] + d1786*p[83] + d1787*p[83] - d1788*p[83] + d1789*p[83] + d1791*p[83] - d1803*w401*sqrt(w407)*w411*w460 - 1.0/2.0*d1809*w401*w405*w411*w460/sqrt(w407) - 1.0/4.0*d1819*w401*w411*w460 - d1902*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d563*p[81] - d621*p[80] - d678*p[80] - d733*p[80] - d788*p[80] - d843*p[80] - d898*p[80] - d953*p[80];
-    B[13] = -d1009*p[80] - d1064*p[80] - d1119*p[80] - d1174*p[80] - d1229*p[80] - d1286*p[80] - d1341*p[80] - d1396*p[80] - d1451*p[80] - d1506*p[80] - d1561*p[80] - d1616*p[80] - d1671*p[80] - d1726*p[80] - d1781*p[80] - d1804*w401*sqrt(w407)*w411*w460 - 1.0/2.0*d1810*w401*w405*w411*w460/sqrt(w407) - 1.0/4.0*d1820*w401*w411*w460 - d1903*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d564*p[81] - d622*p[80] - d679*p[80] - d734*p[80] - d789*p[80] - d844*p[80] - d899*p[80] - d954*p[80];
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + p[87]*(-p[14]*w579*w583 + w583*w587) + u[2] + w53*w536 - w536*w66;
+    B[160] = -p[80]*w609 - p[80]*w611 + p[84]*(p[55]*w545 - p[56]*w173 - p[56]*w187 - p[56]*w200 - p[56]*w210 - p[56]*w219 - p[56]*w229 - p[56]*w239 - p[56]*w248 - p[56]*w257 - p[56]*w266 - p[56]*w275 + p[61]*w556 - p[62]*w290 - p[62]*w302 - p[62]*w314 - p[62]*w324 - p[62]*w333 - p[62]*w343 - p[62]*w353 - p[62]*w362 - p[62]*w371 - p[62]*w380 - p[62]*w389 + w175*w546 + w190*w547 + w202*w548 + w211*w549 + w221*w550 + w231*w551 + w240*w552 + w249*w553 + w258*w554 + w267*w555 + w292*w557 + w305*w558 + w316*w559 + w325*w560 + w335*w561 + w345*w562 + w354*w563 + w363*w564 + w372*w565 + w381*w566) + p[85]*(-p[73]*w544 + p[74]*w154) + p[86]*(w114*w607 + w541*w606*(p[51]*w539 - p[52]*w538)) + p[87]*(-p[13]*w567*w603 - p[3]*w567*w602 + w391*w581 - w392*w580 - w393*w582 + w393*w587 + w394*w584 + w395*w584 + w568*w600 + w569*w601 + w570*w604 + w571*w605) + w10*w398 - w10*w399 + w11*w398 - w11*w399 - w12*w398 + w12*w399 - w13*w398 + w13*w399 - w14*w398 + w14*w399 + w15*w398 - w15*w399 + w16*w398 - w16*w399 - w19*w572 + w19*w574 - w20*w572 + w20*w574 - w21*w572 + w21*w574 - w22*w572 + w23*w572 - w23*w574 + w24*w572 - w24*w574 + w25*w572 - w25*w574 + w26*w572 - w26*w574 - w27*w572 + w27*w574 - w28*w572 + w28*w574 - w31*w400 - w33*w400 + w34*w400 + w35*w400 + w36*w400 - w37*w400 - w38*w400 + w397*w40 + w397*w41 + w397*w42 - w397*w43 - w397*w44 + w397*w45 + w397*w46 - w397*w585 - w397*w586 - w40*w573 + w400*w55 + w400*w57 - w400*w58 - w400*w59 - w400*w60 - w400*w61 + w400*w62 + w400*w63 + w400*w65 - w41*w573 - w42*w573 + w43*w573 + w44*w573 - w45*w573 - w46*w573 + w573*w585 + w573*w586 + w577*w66 - w608*x[6] + w609 + w610*x[6] + w611 - w612*x[6] + w613*x[1];
+    B[192] = p[73]*w462 + p[80]*w614 - p[80]*w615 + p[84]*(-p[55]*w470 - p[61]*w501 - w175*w475 - w190*w479 - w202*w481 - w211*w483 - w221*w485 - w231*w487 - w240*w489 - w249*w491 - w258*w493 - w267*w495 - w292*w505 - w305*w508 - w316*w510 - w325*w512 - w335*w514 - w345*w516 - w354*w518 - w363*w520 - w372*w522 - w381*w524) + p[86]*((1.0/2.0)*M_PI*p[1]*w404*w606*(p[51]*w538 + p[52]*w539) - w115*w607) + p[87]*(p[0]*p[13]*w603*w87*w99 + p[0]*p[3]*w602*w87*w99 - w526*w600 - w527*w601 - w528*w604 - w529*w605) + w19*w530 - w19*w532 + w20*w530 - w20*w532 + w21*w530 - w21*w532 - w22*w532 - w23*w530 + w23*w532 - w24*w530 + w24*w532 - w25*w530 + w25*w532 - w26*w530 + w26*w532 + w27*w530 - w27*w532 + w28*w530 - w28*w532 + w31*w535 - w40*w536 - w41*w536 - w42*w536 + w43*w536 + w44*w536 - w45*w536 - w46*w536 - w52*w535 - w53*w543 - w535*w55 - w535*w57 + w535*w58 + w535*w59 + w535*w60 + w535*w61 - w535*w62 - w535*w63 + w536*w585 + w536*w586 + w608*x[5] - w610*x[5] + w612*x[5] + w613*x[2] - w614 + w615;
+    B[1] = -d1001*p[84] - d1056*p[84] - d1111*p[84] - d1166*p[84] - d1221*p[84] - d1278*p[84] - d1333*p[84] - d1388*p[84] - d1443*p[84] - d1498*p[84] - d1553*p[84] - d1608*p[84] - d1663*p[84] - d1718*p[84] - d1773*p[84] - 1.0/2.0*d1808*w404*w411*w460*w461/sqrt(w406) - d1900*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d553*p[85] - d614*p[84] - d671*p[84] - d726*p[84] - d781*p[84] - d836*p[84] - d891*p[84] - d946*p[84] - sqrt(w406)*w411*w460*w461;
+    B[2] = -d1002*p[84] - d1057*p[84] - d1112*p[84] - d1167*p[84] - d1222*p[84] - d1279*p[84] - d1334*p[84] - d1389*p[84] - d1444*p[84] - d1499*p[84] - d1554*p[84] - d1609*p[84] - d1664*p[84] - d1719*p[84] - d1774*p[84] + d554*p[85] - d615*p[84] - d672*p[84] - d727*p[84] - d782*p[84] - d837*p[84] - d892*p[84] - d947*p[84] + x[6]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[3] = -d1003*p[84] - d1058*p[84] - d1113*p[84] - d1168*p[84] - d1223*p[84] - d1280*p[84] - d1335*p[84] - d1390*p[84] - d1445*p[84] - d1500*p[84] - d1555*p[84] - d1610*p[84] - d1665*p[84] - d1720*p[84] - d1775*p[84] + d555*p[85] - d616*p[84] - d673*p[84] - d728*p[84] - d783*p[84] - d838*p[84] - d893*p[84] - d948*p[84] + x[5]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[4] = -d1004*p[84] - d1059*p[84] - d1114*p[84] - d1169*p[84] - d1224*p[84] - d1281*p[84] - d1336*p[84] - d1391*p[84] - d1446*p[84] - d1501*p[84] - d1556*p[84] - d1611*p[84] - d1666*p[84] - d1721*p[84] - d1776*p[84] + d556*p[85] - d617*p[84] - d674*p[84] - d729*p[84] - d784*p[84] - d839*p[84] - d894*p[84] - d949*p[84] + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[5] = -d1901*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410);
+    B[6] = -d1005*p[84] - d1060*p[84] - d1115*p[84] - d1170*p[84] - d1225*p[84] - d1282*p[84] - d1337*p[84] - d1392*p[84] - d1447*p[84] - d1502*p[84] - d1557*p[84] - d1612*p[84] - d1667*p[84] - d1722*p[84] - d1777*p[84] + d1793*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d557*p[85] - d618*p[84] - d675*p[84] - d730*p[84] - d785*p[84] - d840*p[84] - d895*p[84] - d950*p[84] + x[2]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[7] = -d1006*p[84] - d1061*p[84] - d1116*p[84] - d1171*p[84] - d1226*p[84] - d1283*p[84] - d1338*p[84] - d1393*p[84] - d1448*p[84] - d1503*p[84] - d1558*p[84] - d1613*p[84] - d1668*p[84] - d1723*p[84] - d1778*p[84] + d1794*(w19 + w20 + w21 + w22 - w23 - w24 - w25 - w26 + w27 + w28) + d558*p[85] - d619*p[84] - d676*p[84] - d731*p[84] - d786*p[84] - d841*p[84] - d896*p[84] - d951*p[84] + x[1]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8) + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[8] = d559*p[85];
+    B[9] = d560*p[85];
+    B[10] = d561*p[85];
+    B[11] = -d1007*p[84] - d1062*p[84] - d1117*p[84] - d1172*p[84] - d1227*p[84] - d1284*p[84] - d1339*p[84] - d1394*p[84] - d1449*p[84] - d1504*p[84] - d1559*p[84] - d1614*p[84] - d1669*p[84] - d1724*p[84] - d1779*p[84] - 1.0/4.0*d1818*w411*w460*w461 + d562*p[85] - d620*p[84] - d677*p[84] - d732*p[84] - d787*p[84] - d842*p[84] - d897*p[84] - d952*p[84];
+    B[12] = -d1008*p[84] - d1063*p[84] - d1118*p[84] - d1173*p[84] - d1228*p[84] - d1285*p[84] - d1340*p[84] - d1395*p[84] - d1450*p[84] - d1505*p[84] - d1560*p[84] - d1615*p[84] - d1670*p[84] - d1725*p[84] - d1780*p[84] - d1785*p[13]*p[87] + d1786*p[87] + d1787*p[87] - d1788*p[87] + d1789*p[87] + d1791*p[87] - d1803*sqrt(w406)*w411*w460*w461 - 1.0/2.0*d1809*w404*w411*w460*w461/sqrt(w406) - 1.0/4.0*d1819*w411*w460*w461 - d1902*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d563*p[85] - d621*p[84] - d678*p[84] - d733*p[84] - d788*p[84] - d843*p[84] - d898*p[84] - d953*p[84];
+    B[13] = -d1009*p[84] - d1064*p[84] - d1119*p[84] - d1174*p[84] - d1229*p[84] - d1286*p[84] - d1341*p[84] - d1396*p[84] - d1451*p[84] - d1506*p[84] - d1561*p[84] - d1616*p[84] - d1671*p[84] - d1726*p[84] - d1781*p[84] - d1804*sqrt(w406)*w411*w460*w461 - 1.0/2.0*d1810*w404*w411*w460*w461/sqrt(w406) - 1.0/4.0*d1820*w411*w460*w461 - d1903*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d564*p[85] - d622*p[84] - d679*p[84] - d734*p[84] - d789*p[84] - d844*p[84] - d899*p[84] - d954*p[84];
     B[14] = 0.0;
     B[15] = 0.0;
     B[16] = 0.0;
@@ -4607,28 +4643,28 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[20] = 0.0;
     B[21] = 0.0;
     B[22] = 0.0;
-    B[23] = d565*p[81];
-    B[24] = d566*p[81];
-    B[25] = d567*p[81];
-    B[26] = d1*(w398 - w399) + d13*(-w396 - w397) + d15*(w396 + w397) + d1792*p[83] + d5*w400 - d7*w400 + w2*(-w398 + w399);
-    B[27] = d0*(w398 - w399) + d12*(-w396 - w397) + d14*(w396 + w397) + d1790*p[83] + d4*w400 - d6*w400 + w2*(-w398 + w399);
+    B[23] = d565*p[85];
+    B[24] = d566*p[85];
+    B[25] = d567*p[85];
+    B[26] = d1*(w398 - w399) + d13*(-w396 - w397) + d15*(w396 + w397) + d1792*p[87] + d5*w400 - d7*w400 + w2*(-w398 + w399);
+    B[27] = d0*(w398 - w399) + d12*(-w396 - w397) + d14*(w396 + w397) + d1790*p[87] + d4*w400 - d6*w400 + w2*(-w398 + w399);
     B[28] = 0.0;
-    B[29] = -d1010*p[80] - d1065*p[80] - d1120*p[80] - d1175*p[80] - d1230*p[80] - d1287*p[80] - d1342*p[80] - d1397*p[80] - d1452*p[80] - d1507*p[80] - d1562*p[80] - d1617*p[80] - d1672*p[80] - d1727*p[80] - d1782*p[80] - d1805*w401*sqrt(w407)*w411*w460 - 1.0/2.0*d1811*w401*w405*w411*w460/sqrt(w407) - d1904*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d568*p[81] - d623*p[80] - d680*p[80] - d735*p[80] - d790*p[80] - d845*p[80] - d900*p[80] - d955*p[80];
-    B[30] = -d1011*p[80] - d1066*p[80] - d1121*p[80] - d1176*p[80] - d1231*p[80] - d1288*p[80] - d1343*p[80] - d1398*p[80] - d1453*p[80] - d1508*p[80] - d1563*p[80] - d1618*p[80] - d1673*p[80] - d1728*p[80] - d1783*p[80] - d1806*w401*sqrt(w407)*w411*w460 - 1.0/2.0*d1812*w401*w405*w411*w460/sqrt(w407) - 1.0/4.0*d1821*w401*w411*w460 - d1905*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d569*p[81] - d624*p[80] - d681*p[80] - d736*p[80] - d791*p[80] - d846*p[80] - d901*p[80] - d956*p[80];
-    B[31] = -d1012*p[80] - d1067*p[80] - d1122*p[80] - d1177*p[80] - d1232*p[80] - d1289*p[80] - d1344*p[80] - d1399*p[80] - d1454*p[80] - d1509*p[80] - d1564*p[80] - d1619*p[80] - d1674*p[80] - d1729*p[80] - d1784*p[80] - d1807*w401*sqrt(w407)*w411*w460 - 1.0/2.0*d1813*w401*w405*w411*w460/sqrt(w407) - 1.0/4.0*d1822*w401*w411*w460 - d1906*w401*w411*(w405*sqrt(w407) + (1.0/4.0)*w410) + d570*p[81] - d625*p[80] - d682*p[80] - d737*p[80] - d792*p[80] - d847*p[80] - d902*p[80] - d957*p[80];
-    B[33] = d1907*p[81] - d1937*p[80] - d1961*p[80] - d1985*p[80] - d2009*p[80] - d2033*p[80] - d2057*p[80] - d2081*p[80] - d2105*p[80] - d2129*p[80] - d2153*p[80] - d2177*p[80] - d2201*p[80] - d2225*p[80] - d2249*p[80] - d2273*p[80] - d2297*p[80] - d2321*p[80] - d2345*p[80] - d2369*p[80] - d2393*p[80] - d2417*p[80] - d2441*p[80] + 2*p[1]*p[22]*p[78]*x[6] + p[1]*p[22]*u[0]*x[6] + p[1]*p[22]*u[1]*x[6] + x[6]*(-w0 - w1 - w3 - w7 - w8);
-    B[34] = d1908*p[81] - d1938*p[80] - d1962*p[80] - d1986*p[80] - d2010*p[80] - d2034*p[80] - d2058*p[80] - d2082*p[80] - d2106*p[80] - d2130*p[80] - d2154*p[80] - d2178*p[80] - d2202*p[80] - d2226*p[80] - d2250*p[80] - d2274*p[80] - d2298*p[80] - d2322*p[80] - d2346*p[80] - d2370*p[80] - d2394*p[80] - d2418*p[80] - d2442*p[80];
-    B[35] = d1909*p[81] - d1939*p[80] - d1963*p[80] - d1987*p[80] - d2011*p[80] - d2035*p[80] - d2059*p[80] - d2083*p[80] - d2107*p[80] - d2131*p[80] - d2155*p[80] - d2179*p[80] - d2203*p[80] - d2227*p[80] - d2251*p[80] - d2275*p[80] - d2299*p[80] - d2323*p[80] - d2347*p[80] - d2371*p[80] - d2395*p[80] - d2419*p[80] - d2443*p[80] + p[13]*p[21]*p[76]*x[4] + p[13]*p[21]*x[3] + p[1]*p[22]*p[78]*u[0]*x[3] + p[1]*p[22]*p[78]*u[1]*x[3] + 2*p[1]*p[22]*x[3] + p[21]*p[3]*x[3] + x[3]*(-p[76]*w1 - w4 - w5 - w6);
-    B[36] = d1910*p[81] - d1940*p[80] - d1964*p[80] - d1988*p[80] - d2012*p[80] - d2036*p[80] - d2060*p[80] - d2084*p[80] - d2108*p[80] - d2132*p[80] - d2156*p[80] - d2180*p[80] - d2204*p[80] - d2228*p[80] - d2252*p[80] - d2276*p[80] - d2300*p[80] - d2324*p[80] - d2348*p[80] - d2372*p[80] - d2396*p[80] - d2420*p[80] - d2444*p[80] + p[13]*p[15]*p[21]*p[76]*x[5] + p[13]*p[21]*x[2] + p[1]*p[22]*p[23]*p[78]*x[5] + p[1]*p[22]*p[23]*u[0]*x[5] + p[1]*p[22]*p[24]*p[78]*x[5] + p[1]*p[22]*p[24]*u[1]*x[5] + p[1]*p[22]*p[78]*u[0]*x[2] + p[1]*p[22]*p[78]*u[1]*x[2] + 2*p[1]*p[22]*x[2] + p[21]*p[3]*x[2] + x[2]*(-p[76]*w1 - w4 - w5 - w6) + x[5]*(-w19 - w20 - w21 - w22 - w27 - w28);
-    B[37] = -d2465*w22 + p[13]*p[21]*p[76]*x[2];
-    B[38] = d1911*p[81] - d1941*p[80] - d1965*p[80] - d1989*p[80] - d2013*p[80] - d2037*p[80] - d2061*p[80] - d2085*p[80] - d2109*p[80] - d2133*p[80] - d2157*p[80] - d2181*p[80] - d2205*p[80] - d2229*p[80] - d2253*p[80] - d2277*p[80] - d2301*p[80] - d2325*p[80] - d2349*p[80] - d2373*p[80] - d2397*p[80] - d2421*p[80] - d2445*p[80] + p[13]*p[15]*p[21]*p[76]*x[3] + p[1]*p[22]*p[23]*p[78]*x[3] + p[1]*p[22]*p[23]*u[0]*x[3] + p[1]*p[22]*p[24]*p[78]*x[3] + p[1]*p[22]*p[24]*u[1]*x[3] + 2*p[1]*p[22]*p[25]*p[78]*x[6] + p[1]*p[22]*p[25]*u[0]*x[6] + p[1]*p[22]*p[25]*u[1]*x[6] - w22*w533 + x[3]*(-w19 - w20 - w21 - w22 - w27 - w28) + x[6]*(-w10 - w11 - w15 - w16);
-    B[39] = d1912*p[81] - d1942*p[80] - d1966*p[80] - d1990*p[80] - d2014*p[80] - d2038*p[80] - d2062*p[80] - d2086*p[80] - d2110*p[80] - d2134*p[80] - d2158*p[80] - d2182*p[80] - d2206*p[80] - d2230*p[80] - d2254*p[80] - d2278*p[80] - d2302*p[80] - d2326*p[80] - d2350*p[80] - d2374*p[80] - d2398*p[80] - d2422*p[80] - d2446*p[80] + 2*p[1]*p[22]*p[25]*p[78]*x[5] + p[1]*p[22]*p[25]*u[0]*x[5] + p[1]*p[22]*p[25]*u[1]*x[5] + 2*p[1]*p[22]*p[78]*x[0] + p[1]*p[22]*u[0]*x[0] + p[1]*p[22]*u[1]*x[0] + x[0]*(-w0 - w1 - w3 - w7 - w8) + x[5]*(-w10 - w11 - w15 - w16);
-    B[40] = d1913*p[81];
-    B[41] = d1914*p[81];
-    B[42] = d1915*p[81];
-    B[43] = d1916*p[81] - d1943*p[80] - d1967*p[80] - d1991*p[80] - d2015*p[80] - d2039*p[80] - d2063*p[80] - d2087*p[80] - d2111*p[80] - d2135*p[80] - d2159*p[80] - d2183*p[80] - d2207*p[80] - d2231*p[80] - d2255*p[80] - d2279*p[80] - d2303*p[80] - d2327*p[80] - d2351*p[80] - d2375*p[80] - d2399*p[80] - d2423*p[80] - d2447*p[80] - d2455*p[83] - d2457*p[83] - d2459*p[83] - d2462*p[83] + d37*p[83]*(p[0]*p[13]*w99 + p[0]*p[3]*w99);
-    B[44] = d1917*p[81] - d1944*p[80] - d1968*p[80] - d1992*p[80] - d2016*p[80] - d2040*p[80] - d2064*p[80] - d2088*p[80] - d2112*p[80] - d2136*p[80] - d2160*p[80] - d2184*p[80] - d2208*p[80] - d2232*p[80] - d2256*p[80] - d2280*p[80] - d2304*p[80] - d2328*p[80] - d2352*p[80] - d2376*p[80] - d2400*p[80] - d2424*p[80] - d2448*p[80] - d2456*p[83] - d2458*p[83] - d2460*p[83] - d2463*p[83] + d55*p[83]*(p[0]*p[13]*w87 + p[0]*p[3]*w87);
-    B[45] = d1918*p[81] - d1945*p[80] - d1969*p[80] - d1993*p[80] - d2017*p[80] - d2041*p[80] - d2065*p[80] - d2089*p[80] - d2113*p[80] - d2137*p[80] - d2161*p[80] - d2185*p[80] - d2209*p[80] - d2233*p[80] - d2257*p[80] - d2281*p[80] - d2305*p[80] - d2329*p[80] - d2353*p[80] - d2377*p[80] - d2401*p[80] - d2425*p[80] - d2449*p[80];
+    B[29] = -d1010*p[84] - d1065*p[84] - d1120*p[84] - d1175*p[84] - d1230*p[84] - d1287*p[84] - d1342*p[84] - d1397*p[84] - d1452*p[84] - d1507*p[84] - d1562*p[84] - d1617*p[84] - d1672*p[84] - d1727*p[84] - d1782*p[84] - d1805*sqrt(w406)*w411*w460*w461 - 1.0/2.0*d1811*w404*w411*w460*w461/sqrt(w406) - d1904*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d568*p[85] - d623*p[84] - d680*p[84] - d735*p[84] - d790*p[84] - d845*p[84] - d900*p[84] - d955*p[84];
+    B[30] = -d1011*p[84] - d1066*p[84] - d1121*p[84] - d1176*p[84] - d1231*p[84] - d1288*p[84] - d1343*p[84] - d1398*p[84] - d1453*p[84] - d1508*p[84] - d1563*p[84] - d1618*p[84] - d1673*p[84] - d1728*p[84] - d1783*p[84] - d1806*sqrt(w406)*w411*w460*w461 - 1.0/2.0*d1812*w404*w411*w460*w461/sqrt(w406) - 1.0/4.0*d1821*w411*w460*w461 - d1905*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d569*p[85] - d624*p[84] - d681*p[84] - d736*p[84] - d791*p[84] - d846*p[84] - d901*p[84] - d956*p[84];
+    B[31] = -d1012*p[84] - d1067*p[84] - d1122*p[84] - d1177*p[84] - d1232*p[84] - d1289*p[84] - d1344*p[84] - d1399*p[84] - d1454*p[84] - d1509*p[84] - d1564*p[84] - d1619*p[84] - d1674*p[84] - d1729*p[84] - d1784*p[84] - d1807*sqrt(w406)*w411*w460*w461 - 1.0/2.0*d1813*w404*w411*w460*w461/sqrt(w406) - 1.0/4.0*d1822*w411*w460*w461 - d1906*w411*w461*(w404*sqrt(w406) + (1.0/4.0)*w410) + d570*p[85] - d625*p[84] - d682*p[84] - d737*p[84] - d792*p[84] - d847*p[84] - d902*p[84] - d957*p[84];
+    B[33] = d1907 - d1937*p[84] - d1961*p[84] - d1985*p[84] - d2009*p[84] - d2033*p[84] - d2057*p[84] - d2081*p[84] - d2105*p[84] - d2129*p[84] - d2153*p[84] - d2177*p[84] - d2201*p[84] - d2225*p[84] - d2249*p[84] - d2273*p[84] - d2297*p[84] - d2321*p[84] - d2345*p[84] - d2369*p[84] - d2393*p[84] - d2417*p[84] - d2441*p[84] + d2495*(p[49]*w539 - p[50]*w538) + x[6]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[34] = d1908 - d1938*p[84] - d1962*p[84] - d1986*p[84] - d2010*p[84] - d2034*p[84] - d2058*p[84] - d2082*p[84] - d2106*p[84] - d2130*p[84] - d2154*p[84] - d2178*p[84] - d2202*p[84] - d2226*p[84] - d2250*p[84] - d2274*p[84] - d2298*p[84] - d2322*p[84] - d2346*p[84] - d2370*p[84] - d2394*p[84] - d2418*p[84] - d2442*p[84] - p[49]*w542;
+    B[35] = d1909 - d1939*p[84] - d1963*p[84] - d1987*p[84] - d2011*p[84] - d2035*p[84] - d2059*p[84] - d2083*p[84] - d2107*p[84] - d2131*p[84] - d2155*p[84] - d2179*p[84] - d2203*p[84] - d2227*p[84] - d2251*p[84] - d2275*p[84] - d2299*p[84] - d2323*p[84] - d2347*p[84] - d2371*p[84] - d2395*p[84] - d2419*p[84] - d2443*p[84] + d2465*(1 - p[80]) + p[50]*w542 + w534 + x[3]*(w0 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[36] = d1910 - d1940*p[84] - d1964*p[84] - d1988*p[84] - d2012*p[84] - d2036*p[84] - d2060*p[84] - d2084*p[84] - d2108*p[84] - d2132*p[84] - d2156*p[84] - d2180*p[84] - d2204*p[84] - d2228*p[84] - d2252*p[84] - d2276*p[84] - d2300*p[84] - d2324*p[84] - d2348*p[84] - d2372*p[84] - d2396*p[84] - d2420*p[84] - d2444*p[84] + d2466*(1 - p[80]) + d2468*(p[80] - 1) + x[2]*(w0 + w3 - w4 - w5 - w6 + w7 + w8) + x[5]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[37] = d2467*x[2] - d2501*w22;
+    B[38] = d1911 - d1941*p[84] - d1965*p[84] - d1989*p[84] - d2013*p[84] - d2037*p[84] - d2061*p[84] - d2085*p[84] - d2109*p[84] - d2133*p[84] - d2157*p[84] - d2181*p[84] - d2205*p[84] - d2229*p[84] - d2253*p[84] - d2277*p[84] - d2301*p[84] - d2325*p[84] - d2349*p[84] - d2373*p[84] - d2397*p[84] - d2421*p[84] - d2445*p[84] + d2469*(p[80] - 1) - p[27]*p[50]*w542 - w22*w533 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28) + x[6]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[39] = d1912 - d1942*p[84] - d1966*p[84] - d1990*p[84] - d2014*p[84] - d2038*p[84] - d2062*p[84] - d2086*p[84] - d2110*p[84] - d2134*p[84] - d2158*p[84] - d2182*p[84] - d2206*p[84] - d2230*p[84] - d2254*p[84] - d2278*p[84] - d2302*p[84] - d2326*p[84] - d2350*p[84] - d2374*p[84] - d2398*p[84] - d2422*p[84] - d2446*p[84] + d2476*p[49]*w542 + x[0]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8) + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[40] = d1913;
+    B[41] = d1914;
+    B[42] = d1915;
+    B[43] = d1916 - d1943*p[84] - d1967*p[84] - d1991*p[84] - d2015*p[84] - d2039*p[84] - d2063*p[84] - d2087*p[84] - d2111*p[84] - d2135*p[84] - d2159*p[84] - d2183*p[84] - d2207*p[84] - d2231*p[84] - d2255*p[84] - d2279*p[84] - d2303*p[84] - d2327*p[84] - d2351*p[84] - d2375*p[84] - d2399*p[84] - d2423*p[84] - d2447*p[84] - d2455*p[87] - d2457*p[87] - d2459*p[87] - d2462*p[87] - d2470*p[50]*w542 + d2477*p[49]*w542 + d37*p[87]*(p[0]*p[13]*w99 + p[0]*p[3]*w99);
+    B[44] = d1917 - d1944*p[84] - d1968*p[84] - d1992*p[84] - d2016*p[84] - d2040*p[84] - d2064*p[84] - d2088*p[84] - d2112*p[84] - d2136*p[84] - d2160*p[84] - d2184*p[84] - d2208*p[84] - d2232*p[84] - d2256*p[84] - d2280*p[84] - d2304*p[84] - d2328*p[84] - d2352*p[84] - d2376*p[84] - d2400*p[84] - d2424*p[84] - d2448*p[84] - d2456*p[87] - d2458*p[87] - d2460*p[87] - d2463*p[87] - d2471*p[50]*w542 + d2478*p[49]*w542 + d2496*(p[49]*w539 - p[50]*w538) + d55*p[87]*(p[0]*p[13]*w87 + p[0]*p[3]*w87);
+    B[45] = d1918 - d1945*p[84] - d1969*p[84] - d1993*p[84] - d2017*p[84] - d2041*p[84] - d2065*p[84] - d2089*p[84] - d2113*p[84] - d2137*p[84] - d2161*p[84] - d2185*p[84] - d2209*p[84] - d2233*p[84] - d2257*p[84] - d2281*p[84] - d2305*p[84] - d2329*p[84] - d2353*p[84] - d2377*p[84] - d2401*p[84] - d2425*p[84] - d2449*p[84] - d2472*p[50]*w542 + d2479*p[49]*w542 + d2497*(p[49]*w539 - p[50]*w538);
     B[46] = 0.0;
     B[47] = 0.0;
     B[48] = 0.0;
@@ -4638,28 +4674,28 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[52] = 0.0;
     B[53] = 0.0;
     B[54] = 0.0;
-    B[55] = d1919*p[81];
-    B[56] = d1920*p[81];
-    B[57] = d1921*p[81];
-    B[58] = -d1*w529 - d15*w531 - d2464*p[83] - d7*w532 + p[1]*p[22]*p[23]*x[3]*x[5] + p[1]*p[22]*p[25]*x[5]*x[6] + p[1]*p[22]*p[78]*x[2]*x[3] + p[1]*p[22]*x[0]*x[6] - w2*w530;
-    B[59] = -d0*w529 - d14*w531 - d2461*p[83] - d6*w532 + p[1]*p[22]*p[24]*x[3]*x[5] + p[1]*p[22]*p[25]*x[5]*x[6] + p[1]*p[22]*p[78]*x[2]*x[3] + p[1]*p[22]*x[0]*x[6] - w2*w530;
+    B[55] = d1919;
+    B[56] = d1920;
+    B[57] = d1921;
+    B[58] = d1*(w530 - w532) + d13*w535 - d15*w535 - d2464*p[87] + d5*w536 - d7*w536 + w2*(-w530 + w532);
+    B[59] = d0*(w530 - w532) + d12*w535 - d14*w535 - d2461*p[87] + d4*w536 - d6*w536 + w2*(-w530 + w532);
     B[60] = 0.0;
-    B[61] = d1922*p[81] - d1946*p[80] - d1970*p[80] - d1994*p[80] - d2018*p[80] - d2042*p[80] - d2066*p[80] - d2090*p[80] - d2114*p[80] - d2138*p[80] - d2162*p[80] - d2186*p[80] - d2210*p[80] - d2234*p[80] - d2258*p[80] - d2282*p[80] - d2306*p[80] - d2330*p[80] - d2354*p[80] - d2378*p[80] - d2402*p[80] - d2426*p[80] - d2450*p[80];
-    B[62] = d1923*p[81] - d1947*p[80] - d1971*p[80] - d1995*p[80] - d2019*p[80] - d2043*p[80] - d2067*p[80] - d2091*p[80] - d2115*p[80] - d2139*p[80] - d2163*p[80] - d2187*p[80] - d2211*p[80] - d2235*p[80] - d2259*p[80] - d2283*p[80] - d2307*p[80] - d2331*p[80] - d2355*p[80] - d2379*p[80] - d2403*p[80] - d2427*p[80] - d2451*p[80];
-    B[63] = d1924*p[81] - d1948*p[80] - d1972*p[80] - d1996*p[80] - d2020*p[80] - d2044*p[80] - d2068*p[80] - d2092*p[80] - d2116*p[80] - d2140*p[80] - d2164*p[80] - d2188*p[80] - d2212*p[80] - d2236*p[80] - d2260*p[80] - d2284*p[80] - d2308*p[80] - d2332*p[80] - d2356*p[80] - d2380*p[80] - d2404*p[80] - d2428*p[80] - d2452*p[80];
-    B[65] = d2466*p[81] - d2484*p[80] - d2496*p[80] - d2508*p[80] - d2520*p[80] - d2532*p[80] - d2544*p[80] - d2556*p[80] - d2568*p[80] - d2580*p[80] - d2592*p[80] - d2604*p[80] - d2616*p[80] - d2628*p[80] - d2640*p[80] - d2652*p[80] - d2664*p[80] - d2676*p[80] - d2688*p[80] - d2700*p[80] - d2712*p[80] - d2724*p[80] - d2736*p[80] + x[5]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[66] = d2467*p[81] - d2485*p[80] - d2497*p[80] - d2509*p[80] - d2521*p[80] - d2533*p[80] - d2545*p[80] - d2557*p[80] - d2569*p[80] - d2581*p[80] - d2593*p[80] - d2605*p[80] - d2617*p[80] - d2629*p[80] - d2641*p[80] - d2653*p[80] - d2665*p[80] - d2677*p[80] - d2689*p[80] - d2701*p[80] - d2713*p[80] - d2725*p[80] - d2737*p[80] + d2761*(p[76] - 1) - w1*w533 + x[3]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8);
-    B[67] = d2468*p[81] - d2486*p[80] - d2498*p[80] - d2510*p[80] - d2522*p[80] - d2534*p[80] - d2546*p[80] - d2558*p[80] - d2570*p[80] - d2582*p[80] - d2594*p[80] - d2606*p[80] - d2618*p[80] - d2630*p[80] - d2642*p[80] - d2654*p[80] - d2666*p[80] - d2678*p[80] - d2690*p[80] - d2702*p[80] - d2714*p[80] - d2726*p[80] - d2738*p[80];
-    B[68] = d2469*p[81] - d2487*p[80] - d2499*p[80] - d2511*p[80] - d2523*p[80] - d2535*p[80] - d2547*p[80] - d2559*p[80] - d2571*p[80] - d2583*p[80] - d2595*p[80] - d2607*p[80] - d2619*p[80] - d2631*p[80] - d2643*p[80] - d2655*p[80] - d2667*p[80] - d2679*p[80] - d2691*p[80] - d2703*p[80] - d2715*p[80] - d2727*p[80] - d2739*p[80] + d2760*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2762*(p[76] - 1) + d2763*(p[76] - 1) + x[1]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8) + x[6]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[69] = -d2765*w22 - p[76]*w1*x[1];
-    B[70] = d1793*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2470*p[81] - d2488*p[80] - d2500*p[80] - d2512*p[80] - d2524*p[80] - d2536*p[80] - d2548*p[80] - d2560*p[80] - d2572*p[80] - d2584*p[80] - d2596*p[80] - d2608*p[80] - d2620*p[80] - d2632*p[80] - d2644*p[80] - d2656*p[80] - d2668*p[80] - d2680*p[80] - d2692*p[80] - d2704*p[80] - d2716*p[80] - d2728*p[80] - d2740*p[80] + x[0]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
-    B[71] = d2471*p[81] - d2489*p[80] - d2501*p[80] - d2513*p[80] - d2525*p[80] - d2537*p[80] - d2549*p[80] - d2561*p[80] - d2573*p[80] - d2585*p[80] - d2597*p[80] - d2609*p[80] - d2621*p[80] - d2633*p[80] - d2645*p[80] - d2657*p[80] - d2669*p[80] - d2681*p[80] - d2693*p[80] - d2705*p[80] - d2717*p[80] - d2729*p[80] - d2741*p[80] + d2764*(p[76] - 1) - w22*w533 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[72] = d2472*p[81];
-    B[73] = d2473*p[81];
-    B[74] = d2474*p[81];
-    B[75] = d2475*p[81] - d2490*p[80] - d2502*p[80] - d2514*p[80] - d2526*p[80] - d2538*p[80] - d2550*p[80] - d2562*p[80] - d2574*p[80] - d2586*p[80] - d2598*p[80] - d2610*p[80] - d2622*p[80] - d2634*p[80] - d2646*p[80] - d2658*p[80] - d2670*p[80] - d2682*p[80] - d2694*p[80] - d2706*p[80] - d2718*p[80] - d2730*p[80] - d2742*p[80] - d2750*p[83] - d2752*p[83] - d2754*p[83] - d2757*p[83] + d42*p[83]*(p[0]*p[13]*w99 + p[0]*p[3]*w99);
-    B[76] = d2476*p[81] - d2491*p[80] - d2503*p[80] - d2515*p[80] - d2527*p[80] - d2539*p[80] - d2551*p[80] - d2563*p[80] - d2575*p[80] - d2587*p[80] - d2599*p[80] - d2611*p[80] - d2623*p[80] - d2635*p[80] - d2647*p[80] - d2659*p[80] - d2671*p[80] - d2683*p[80] - d2695*p[80] - d2707*p[80] - d2719*p[80] - d2731*p[80] - d2743*p[80] - d2751*p[83] - d2753*p[83] - d2755*p[83] - d2758*p[83] + d55*p[83]*(p[0]*p[13]*w91 + p[0]*p[3]*w91);
-    B[77] = d2477*p[81] - d2492*p[80] - d2504*p[80] - d2516*p[80] - d2528*p[80] - d2540*p[80] - d2552*p[80] - d2564*p[80] - d2576*p[80] - d2588*p[80] - d2600*p[80] - d2612*p[80] - d2624*p[80] - d2636*p[80] - d2648*p[80] - d2660*p[80] - d2672*p[80] - d2684*p[80] - d2696*p[80] - d2708*p[80] - d2720*p[80] - d2732*p[80] - d2744*p[80];
+    B[61] = d1922 - d1946*p[84] - d1970*p[84] - d1994*p[84] - d2018*p[84] - d2042*p[84] - d2066*p[84] - d2090*p[84] - d2114*p[84] - d2138*p[84] - d2162*p[84] - d2186*p[84] - d2210*p[84] - d2234*p[84] - d2258*p[84] - d2282*p[84] - d2306*p[84] - d2330*p[84] - d2354*p[84] - d2378*p[84] - d2402*p[84] - d2426*p[84] - d2450*p[84] - d2473*p[50]*w542 + d2480*p[49]*w542 + d2498*(p[49]*w539 - p[50]*w538);
+    B[62] = d1923 - d1947*p[84] - d1971*p[84] - d1995*p[84] - d2019*p[84] - d2043*p[84] - d2067*p[84] - d2091*p[84] - d2115*p[84] - d2139*p[84] - d2163*p[84] - d2187*p[84] - d2211*p[84] - d2235*p[84] - d2259*p[84] - d2283*p[84] - d2307*p[84] - d2331*p[84] - d2355*p[84] - d2379*p[84] - d2403*p[84] - d2427*p[84] - d2451*p[84] - d2474*p[50]*w542 + d2481*p[49]*w542 + d2499*(p[49]*w539 - p[50]*w538);
+    B[63] = d1924 - d1948*p[84] - d1972*p[84] - d1996*p[84] - d2020*p[84] - d2044*p[84] - d2068*p[84] - d2092*p[84] - d2116*p[84] - d2140*p[84] - d2164*p[84] - d2188*p[84] - d2212*p[84] - d2236*p[84] - d2260*p[84] - d2284*p[84] - d2308*p[84] - d2332*p[84] - d2356*p[84] - d2380*p[84] - d2404*p[84] - d2428*p[84] - d2452*p[84] - d2475*p[50]*w542 + d2482*p[49]*w542 + d2500*(p[49]*w539 - p[50]*w538);
+    B[65] = d2495*(p[49]*w538 + p[50]*w539) + d2502*p[85] - d2520*p[84] - d2532*p[84] - d2544*p[84] - d2556*p[84] - d2568*p[84] - d2580*p[84] - d2592*p[84] - d2604*p[84] - d2616*p[84] - d2628*p[84] - d2640*p[84] - d2652*p[84] - d2664*p[84] - d2676*p[84] - d2688*p[84] - d2700*p[84] - d2712*p[84] - d2724*p[84] - d2736*p[84] - d2748*p[84] - d2760*p[84] - d2772*p[84] + x[5]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[66] = d2503*p[85] - d2521*p[84] - d2533*p[84] - d2545*p[84] - d2557*p[84] - d2569*p[84] - d2581*p[84] - d2593*p[84] - d2605*p[84] - d2617*p[84] - d2629*p[84] - d2641*p[84] - d2653*p[84] - d2665*p[84] - d2677*p[84] - d2689*p[84] - d2701*p[84] - d2713*p[84] - d2725*p[84] - d2737*p[84] - d2749*p[84] - d2761*p[84] - d2773*p[84] + d2797*(p[80] - 1) - p[50]*w542 - w534 + x[3]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8);
+    B[67] = d2504*p[85] - d2522*p[84] - d2534*p[84] - d2546*p[84] - d2558*p[84] - d2570*p[84] - d2582*p[84] - d2594*p[84] - d2606*p[84] - d2618*p[84] - d2630*p[84] - d2642*p[84] - d2654*p[84] - d2666*p[84] - d2678*p[84] - d2690*p[84] - d2702*p[84] - d2714*p[84] - d2726*p[84] - d2738*p[84] - d2750*p[84] - d2762*p[84] - d2774*p[84] - p[49]*w542;
+    B[68] = d2505*p[85] - d2523*p[84] - d2535*p[84] - d2547*p[84] - d2559*p[84] - d2571*p[84] - d2583*p[84] - d2595*p[84] - d2607*p[84] - d2619*p[84] - d2631*p[84] - d2643*p[84] - d2655*p[84] - d2667*p[84] - d2679*p[84] - d2691*p[84] - d2703*p[84] - d2715*p[84] - d2727*p[84] - d2739*p[84] - d2751*p[84] - d2763*p[84] - d2775*p[84] + d2796*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2798*(p[80] - 1) + d2799*(p[80] - 1) + x[1]*(-w0 - w3 + w4 + w5 + w6 - w7 - w8) + x[6]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[69] = -d2467*x[1] - d2801*w22;
+    B[70] = d1793*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + d2506*p[85] - d2524*p[84] - d2536*p[84] - d2548*p[84] - d2560*p[84] - d2572*p[84] - d2584*p[84] - d2596*p[84] - d2608*p[84] - d2620*p[84] - d2632*p[84] - d2644*p[84] - d2656*p[84] - d2668*p[84] - d2680*p[84] - d2692*p[84] - d2704*p[84] - d2716*p[84] - d2728*p[84] - d2740*p[84] - d2752*p[84] - d2764*p[84] - d2776*p[84] + p[27]*p[49]*w542 + x[0]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
+    B[71] = d2476*p[50]*w542 + d2507*p[85] - d2525*p[84] - d2537*p[84] - d2549*p[84] - d2561*p[84] - d2573*p[84] - d2585*p[84] - d2597*p[84] - d2609*p[84] - d2621*p[84] - d2633*p[84] - d2645*p[84] - d2657*p[84] - d2669*p[84] - d2681*p[84] - d2693*p[84] - d2705*p[84] - d2717*p[84] - d2729*p[84] - d2741*p[84] - d2753*p[84] - d2765*p[84] - d2777*p[84] + d2800*(p[80] - 1) - w22*w533 + x[3]*(-w19 - w20 - w21 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[72] = d2508*p[85];
+    B[73] = d2509*p[85];
+    B[74] = d2510*p[85];
+    B[75] = d2470*p[49]*w542 + d2477*p[50]*w542 + d2511*p[85] - d2526*p[84] - d2538*p[84] - d2550*p[84] - d2562*p[84] - d2574*p[84] - d2586*p[84] - d2598*p[84] - d2610*p[84] - d2622*p[84] - d2634*p[84] - d2646*p[84] - d2658*p[84] - d2670*p[84] - d2682*p[84] - d2694*p[84] - d2706*p[84] - d2718*p[84] - d2730*p[84] - d2742*p[84] - d2754*p[84] - d2766*p[84] - d2778*p[84] - d2786*p[87] - d2788*p[87] - d2790*p[87] - d2793*p[87] + d42*p[87]*(p[0]*p[13]*w99 + p[0]*p[3]*w99);
+    B[76] = d2471*p[49]*w542 + d2478*p[50]*w542 + d2496*(p[49]*w538 + p[50]*w539) + d2512*p[85] - d2527*p[84] - d2539*p[84] - d2551*p[84] - d2563*p[84] - d2575*p[84] - d2587*p[84] - d2599*p[84] - d2611*p[84] - d2623*p[84] - d2635*p[84] - d2647*p[84] - d2659*p[84] - d2671*p[84] - d2683*p[84] - d2695*p[84] - d2707*p[84] - d2719*p[84] - d2731*p[84] - d2743*p[84] - d2755*p[84] - d2767*p[84] - d2779*p[84] - d2787*p[87] - d2789*p[87] - d2791*p[87] - d2794*p[87] + d55*p[87]*(p[0]*p[13]*w91 + p[0]*p[3]*w91);
+    B[77] = d2472*p[49]*w542 + d2479*p[50]*w542 + d2497*(p[49]*w538 + p[50]*w539) + d2513*p[85] - d2528*p[84] - d2540*p[84] - d2552*p[84] - d2564*p[84] - d2576*p[84] - d2588*p[84] - d2600*p[84] - d2612*p[84] - d2624*p[84] - d2636*p[84] - d2648*p[84] - d2660*p[84] - d2672*p[84] - d2684*p[84] - d2696*p[84] - d2708*p[84] - d2720*p[84] - d2732*p[84] - d2744*p[84] - d2756*p[84] - d2768*p[84] - d2780*p[84];
     B[78] = 0.0;
     B[79] = 0.0;
     B[80] = 0.0;
@@ -4669,28 +4705,28 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[84] = 0.0;
     B[85] = 0.0;
     B[86] = 0.0;
-    B[87] = d2478*p[81];
-    B[88] = d2479*p[81];
-    B[89] = d2480*p[81];
-    B[90] = d1*(w563 - w565) + d13*w400 - d15*w400 - d2759*p[83] + d5*(-w396 - w564) + d7*(w396 + w564) + w2*(-w563 + w565);
-    B[91] = d0*(w563 - w565) + d12*w400 - d14*w400 - d2756*p[83] + d4*(-w396 - w564) + d6*(w396 + w564) + w2*(-w563 + w565);
+    B[87] = d2514*p[85];
+    B[88] = d2515*p[85];
+    B[89] = d2516*p[85];
+    B[90] = d1*(w572 - w574) + d13*w400 - d15*w400 - d2795*p[87] + d5*(-w396 - w573) + d7*(w396 + w573) + w2*(-w572 + w574);
+    B[91] = d0*(w572 - w574) + d12*w400 - d14*w400 - d2792*p[87] + d4*(-w396 - w573) + d6*(w396 + w573) + w2*(-w572 + w574);
     B[92] = 0.0;
-    B[93] = d2481*p[81] - d2493*p[80] - d2505*p[80] - d2517*p[80] - d2529*p[80] - d2541*p[80] - d2553*p[80] - d2565*p[80] - d2577*p[80] - d2589*p[80] - d2601*p[80] - d2613*p[80] - d2625*p[80] - d2637*p[80] - d2649*p[80] - d2661*p[80] - d2673*p[80] - d2685*p[80] - d2697*p[80] - d2709*p[80] - d2721*p[80] - d2733*p[80] - d2745*p[80];
-    B[94] = d2482*p[81] - d2494*p[80] - d2506*p[80] - d2518*p[80] - d2530*p[80] - d2542*p[80] - d2554*p[80] - d2566*p[80] - d2578*p[80] - d2590*p[80] - d2602*p[80] - d2614*p[80] - d2626*p[80] - d2638*p[80] - d2650*p[80] - d2662*p[80] - d2674*p[80] - d2686*p[80] - d2698*p[80] - d2710*p[80] - d2722*p[80] - d2734*p[80] - d2746*p[80];
-    B[95] = d2483*p[81] - d2495*p[80] - d2507*p[80] - d2519*p[80] - d2531*p[80] - d2543*p[80] - d2555*p[80] - d2567*p[80] - d2579*p[80] - d2591*p[80] - d2603*p[80] - d2615*p[80] - d2627*p[80] - d2639*p[80] - d2651*p[80] - d2663*p[80] - d2675*p[80] - d2687*p[80] - d2699*p[80] - d2711*p[80] - d2723*p[80] - d2735*p[80] - d2747*p[80];
-    B[97] = d1937*p[52]*p[80] + d1961*p[52]*p[80] + d1985*p[52]*p[80] + d2009*p[52]*p[80] + d2033*p[52]*p[80] + d2057*p[52]*p[80] + d2081*p[52]*p[80] + d2105*p[52]*p[80] + d2129*p[52]*p[80] + d2153*p[52]*p[80] + d2177*p[52]*p[80] + d2201*p[58]*p[80] + d2225*p[58]*p[80] + d2249*p[58]*p[80] + d2273*p[58]*p[80] + d2297*p[58]*p[80] + d2321*p[58]*p[80] + d2345*p[58]*p[80] + d2369*p[58]*p[80] + d2393*p[58]*p[80] + d2417*p[58]*p[80] + d2441*p[58]*p[80] - d2768*p[70] + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
-    B[98] = d1938*p[52]*p[80] + d1962*p[52]*p[80] + d1986*p[52]*p[80] + d2010*p[52]*p[80] + d2034*p[52]*p[80] + d2058*p[52]*p[80] + d2082*p[52]*p[80] + d2106*p[52]*p[80] + d2130*p[52]*p[80] + d2154*p[52]*p[80] + d2178*p[52]*p[80] + d2202*p[58]*p[80] + d2226*p[58]*p[80] + d2250*p[58]*p[80] + d2274*p[58]*p[80] + d2298*p[58]*p[80] + d2322*p[58]*p[80] + d2346*p[58]*p[80] + d2370*p[58]*p[80] + d2394*p[58]*p[80] + d2418*p[58]*p[80] + d2442*p[58]*p[80] - d2769*p[70];
-    B[99] = d1939*p[52]*p[80] + d1963*p[52]*p[80] + d1987*p[52]*p[80] + d2011*p[52]*p[80] + d2035*p[52]*p[80] + d2059*p[52]*p[80] + d2083*p[52]*p[80] + d2107*p[52]*p[80] + d2131*p[52]*p[80] + d2155*p[52]*p[80] + d2179*p[52]*p[80] + d2203*p[58]*p[80] + d2227*p[58]*p[80] + d2251*p[58]*p[80] + d2275*p[58]*p[80] + d2299*p[58]*p[80] + d2323*p[58]*p[80] + d2347*p[58]*p[80] + d2371*p[58]*p[80] + d2395*p[58]*p[80] + d2419*p[58]*p[80] + d2443*p[58]*p[80] - d2770*p[70] + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[100] = d1940*p[52]*p[80] + d1964*p[52]*p[80] + d1988*p[52]*p[80] + d2012*p[52]*p[80] + d2036*p[52]*p[80] + d2060*p[52]*p[80] + d2084*p[52]*p[80] + d2108*p[52]*p[80] + d2132*p[52]*p[80] + d2156*p[52]*p[80] + d2180*p[52]*p[80] + d2204*p[58]*p[80] + d2228*p[58]*p[80] + d2252*p[58]*p[80] + d2276*p[58]*p[80] + d2300*p[58]*p[80] + d2324*p[58]*p[80] + d2348*p[58]*p[80] + d2372*p[58]*p[80] + d2396*p[58]*p[80] + d2420*p[58]*p[80] + d2444*p[58]*p[80] - d2771*p[70] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w577 - w578);
+    B[93] = d2473*p[49]*w542 + d2480*p[50]*w542 + d2498*(p[49]*w538 + p[50]*w539) + d2517*p[85] - d2529*p[84] - d2541*p[84] - d2553*p[84] - d2565*p[84] - d2577*p[84] - d2589*p[84] - d2601*p[84] - d2613*p[84] - d2625*p[84] - d2637*p[84] - d2649*p[84] - d2661*p[84] - d2673*p[84] - d2685*p[84] - d2697*p[84] - d2709*p[84] - d2721*p[84] - d2733*p[84] - d2745*p[84] - d2757*p[84] - d2769*p[84] - d2781*p[84];
+    B[94] = d2474*p[49]*w542 + d2481*p[50]*w542 + d2499*(p[49]*w538 + p[50]*w539) + d2518*p[85] - d2530*p[84] - d2542*p[84] - d2554*p[84] - d2566*p[84] - d2578*p[84] - d2590*p[84] - d2602*p[84] - d2614*p[84] - d2626*p[84] - d2638*p[84] - d2650*p[84] - d2662*p[84] - d2674*p[84] - d2686*p[84] - d2698*p[84] - d2710*p[84] - d2722*p[84] - d2734*p[84] - d2746*p[84] - d2758*p[84] - d2770*p[84] - d2782*p[84];
+    B[95] = d2475*p[49]*w542 + d2482*p[50]*w542 + d2500*(p[49]*w538 + p[50]*w539) + d2519*p[85] - d2531*p[84] - d2543*p[84] - d2555*p[84] - d2567*p[84] - d2579*p[84] - d2591*p[84] - d2603*p[84] - d2615*p[84] - d2627*p[84] - d2639*p[84] - d2651*p[84] - d2663*p[84] - d2675*p[84] - d2687*p[84] - d2699*p[84] - d2711*p[84] - d2723*p[84] - d2735*p[84] - d2747*p[84] - d2759*p[84] - d2771*p[84] - d2783*p[84];
+    B[97] = -d1907*p[74] + d1937*p[56]*p[84] + d1961*p[56]*p[84] + d1985*p[56]*p[84] + d2009*p[56]*p[84] + d2033*p[56]*p[84] + d2057*p[56]*p[84] + d2081*p[56]*p[84] + d2105*p[56]*p[84] + d2129*p[56]*p[84] + d2153*p[56]*p[84] + d2177*p[56]*p[84] + d2201*p[62]*p[84] + d2225*p[62]*p[84] + d2249*p[62]*p[84] + d2273*p[62]*p[84] + d2297*p[62]*p[84] + d2321*p[62]*p[84] + d2345*p[62]*p[84] + d2369*p[62]*p[84] + d2393*p[62]*p[84] + d2417*p[62]*p[84] + d2441*p[62]*p[84] + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
+    B[98] = -d1908*p[74] + d1938*p[56]*p[84] + d1962*p[56]*p[84] + d1986*p[56]*p[84] + d2010*p[56]*p[84] + d2034*p[56]*p[84] + d2058*p[56]*p[84] + d2082*p[56]*p[84] + d2106*p[56]*p[84] + d2130*p[56]*p[84] + d2154*p[56]*p[84] + d2178*p[56]*p[84] + d2202*p[62]*p[84] + d2226*p[62]*p[84] + d2250*p[62]*p[84] + d2274*p[62]*p[84] + d2298*p[62]*p[84] + d2322*p[62]*p[84] + d2346*p[62]*p[84] + d2370*p[62]*p[84] + d2394*p[62]*p[84] + d2418*p[62]*p[84] + d2442*p[62]*p[84];
+    B[99] = -d1909*p[74] + d1939*p[56]*p[84] + d1963*p[56]*p[84] + d1987*p[56]*p[84] + d2011*p[56]*p[84] + d2035*p[56]*p[84] + d2059*p[56]*p[84] + d2083*p[56]*p[84] + d2107*p[56]*p[84] + d2131*p[56]*p[84] + d2155*p[56]*p[84] + d2179*p[56]*p[84] + d2203*p[62]*p[84] + d2227*p[62]*p[84] + d2251*p[62]*p[84] + d2275*p[62]*p[84] + d2299*p[62]*p[84] + d2323*p[62]*p[84] + d2347*p[62]*p[84] + d2371*p[62]*p[84] + d2395*p[62]*p[84] + d2419*p[62]*p[84] + d2443*p[62]*p[84] + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[100] = -d1910*p[74] + d1940*p[56]*p[84] + d1964*p[56]*p[84] + d1988*p[56]*p[84] + d2012*p[56]*p[84] + d2036*p[56]*p[84] + d2060*p[56]*p[84] + d2084*p[56]*p[84] + d2108*p[56]*p[84] + d2132*p[56]*p[84] + d2156*p[56]*p[84] + d2180*p[56]*p[84] + d2204*p[62]*p[84] + d2228*p[62]*p[84] + d2252*p[62]*p[84] + d2276*p[62]*p[84] + d2300*p[62]*p[84] + d2324*p[62]*p[84] + d2348*p[62]*p[84] + d2372*p[62]*p[84] + d2396*p[62]*p[84] + d2420*p[62]*p[84] + d2444*p[62]*p[84] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w585 - w586);
     B[101] = 0.0;
-    B[102] = d1941*p[52]*p[80] + d1965*p[52]*p[80] + d1989*p[52]*p[80] + d2013*p[52]*p[80] + d2037*p[52]*p[80] + d2061*p[52]*p[80] + d2085*p[52]*p[80] + d2109*p[52]*p[80] + d2133*p[52]*p[80] + d2157*p[52]*p[80] + d2181*p[52]*p[80] + d2205*p[58]*p[80] + d2229*p[58]*p[80] + d2253*p[58]*p[80] + d2277*p[58]*p[80] + d2301*p[58]*p[80] + d2325*p[58]*p[80] + d2349*p[58]*p[80] + d2373*p[58]*p[80] + d2397*p[58]*p[80] + d2421*p[58]*p[80] + d2445*p[58]*p[80] - d2772*p[70] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w577 - w578) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
-    B[103] = d1942*p[52]*p[80] + d1966*p[52]*p[80] + d1990*p[52]*p[80] + d2014*p[52]*p[80] + d2038*p[52]*p[80] + d2062*p[52]*p[80] + d2086*p[52]*p[80] + d2110*p[52]*p[80] + d2134*p[52]*p[80] + d2158*p[52]*p[80] + d2182*p[52]*p[80] + d2206*p[58]*p[80] + d2230*p[58]*p[80] + d2254*p[58]*p[80] + d2278*p[58]*p[80] + d2302*p[58]*p[80] + d2326*p[58]*p[80] + d2350*p[58]*p[80] + d2374*p[58]*p[80] + d2398*p[58]*p[80] + d2422*p[58]*p[80] + d2446*p[58]*p[80] - d2773*p[70] + x[0]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[5]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
-    B[104] = -d2774*p[70];
-    B[105] = -d2775*p[70];
-    B[106] = -d2776*p[70];
-    B[107] = d1943*p[52]*p[80] + d1967*p[52]*p[80] + d1991*p[52]*p[80] + d2015*p[52]*p[80] + d2039*p[52]*p[80] + d2063*p[52]*p[80] + d2087*p[52]*p[80] + d2111*p[52]*p[80] + d2135*p[52]*p[80] + d2159*p[52]*p[80] + d2183*p[52]*p[80] + d2207*p[58]*p[80] + d2231*p[58]*p[80] + d2255*p[58]*p[80] + d2279*p[58]*p[80] + d2303*p[58]*p[80] + d2327*p[58]*p[80] + d2351*p[58]*p[80] + d2375*p[58]*p[80] + d2399*p[58]*p[80] + d2423*p[58]*p[80] + d2447*p[58]*p[80] + d2455*p[83]*w572 + d2459*p[83]*w575 + d2462*p[83]*w575 - d2766*p[83]*w573 - d2777*p[70];
-    B[108] = d1944*p[52]*p[80] + d1968*p[52]*p[80] + d1992*p[52]*p[80] + d2016*p[52]*p[80] + d2040*p[52]*p[80] + d2064*p[52]*p[80] + d2088*p[52]*p[80] + d2112*p[52]*p[80] + d2136*p[52]*p[80] + d2160*p[52]*p[80] + d2184*p[52]*p[80] + d2208*p[58]*p[80] + d2232*p[58]*p[80] + d2256*p[58]*p[80] + d2280*p[58]*p[80] + d2304*p[58]*p[80] + d2328*p[58]*p[80] + d2352*p[58]*p[80] + d2376*p[58]*p[80] + d2400*p[58]*p[80] + d2424*p[58]*p[80] + d2448*p[58]*p[80] + d2456*p[83]*w572 + d2460*p[83]*w575 + d2463*p[83]*w575 - d2767*p[83]*w573 - d2778*p[70];
-    B[109] = d1945*p[52]*p[80] + d1969*p[52]*p[80] + d1993*p[52]*p[80] + d2017*p[52]*p[80] + d2041*p[52]*p[80] + d2065*p[52]*p[80] + d2089*p[52]*p[80] + d2113*p[52]*p[80] + d2137*p[52]*p[80] + d2161*p[52]*p[80] + d2185*p[52]*p[80] + d2209*p[58]*p[80] + d2233*p[58]*p[80] + d2257*p[58]*p[80] + d2281*p[58]*p[80] + d2305*p[58]*p[80] + d2329*p[58]*p[80] + d2353*p[58]*p[80] + d2377*p[58]*p[80] + d2401*p[58]*p[80] + d2425*p[58]*p[80] + d2449*p[58]*p[80] - d2779*p[70];
+    B[102] = -d1911*p[74] + d1941*p[56]*p[84] + d1965*p[56]*p[84] + d1989*p[56]*p[84] + d2013*p[56]*p[84] + d2037*p[56]*p[84] + d2061*p[56]*p[84] + d2085*p[56]*p[84] + d2109*p[56]*p[84] + d2133*p[56]*p[84] + d2157*p[56]*p[84] + d2181*p[56]*p[84] + d2205*p[62]*p[84] + d2229*p[62]*p[84] + d2253*p[62]*p[84] + d2277*p[62]*p[84] + d2301*p[62]*p[84] + d2325*p[62]*p[84] + d2349*p[62]*p[84] + d2373*p[62]*p[84] + d2397*p[62]*p[84] + d2421*p[62]*p[84] + d2445*p[62]*p[84] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w585 - w586) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
+    B[103] = -d1912*p[74] + d1942*p[56]*p[84] + d1966*p[56]*p[84] + d1990*p[56]*p[84] + d2014*p[56]*p[84] + d2038*p[56]*p[84] + d2062*p[56]*p[84] + d2086*p[56]*p[84] + d2110*p[56]*p[84] + d2134*p[56]*p[84] + d2158*p[56]*p[84] + d2182*p[56]*p[84] + d2206*p[62]*p[84] + d2230*p[62]*p[84] + d2254*p[62]*p[84] + d2278*p[62]*p[84] + d2302*p[62]*p[84] + d2326*p[62]*p[84] + d2350*p[62]*p[84] + d2374*p[62]*p[84] + d2398*p[62]*p[84] + d2422*p[62]*p[84] + d2446*p[62]*p[84] + x[0]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[5]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
+    B[104] = -d1913*p[74];
+    B[105] = -d1914*p[74];
+    B[106] = -d1915*p[74];
+    B[107] = -d1916*p[74] + d1943*p[56]*p[84] + d1967*p[56]*p[84] + d1991*p[56]*p[84] + d2015*p[56]*p[84] + d2039*p[56]*p[84] + d2063*p[56]*p[84] + d2087*p[56]*p[84] + d2111*p[56]*p[84] + d2135*p[56]*p[84] + d2159*p[56]*p[84] + d2183*p[56]*p[84] + d2207*p[62]*p[84] + d2231*p[62]*p[84] + d2255*p[62]*p[84] + d2279*p[62]*p[84] + d2303*p[62]*p[84] + d2327*p[62]*p[84] + d2351*p[62]*p[84] + d2375*p[62]*p[84] + d2399*p[62]*p[84] + d2423*p[62]*p[84] + d2447*p[62]*p[84] + d2455*p[87]*w581 + d2459*p[87]*w584 + d2462*p[87]*w584 - d2802*p[87]*w582;
+    B[108] = -d1917*p[74] + d1944*p[56]*p[84] + d1968*p[56]*p[84] + d1992*p[56]*p[84] + d2016*p[56]*p[84] + d2040*p[56]*p[84] + d2064*p[56]*p[84] + d2088*p[56]*p[84] + d2112*p[56]*p[84] + d2136*p[56]*p[84] + d2160*p[56]*p[84] + d2184*p[56]*p[84] + d2208*p[62]*p[84] + d2232*p[62]*p[84] + d2256*p[62]*p[84] + d2280*p[62]*p[84] + d2304*p[62]*p[84] + d2328*p[62]*p[84] + d2352*p[62]*p[84] + d2376*p[62]*p[84] + d2400*p[62]*p[84] + d2424*p[62]*p[84] + d2448*p[62]*p[84] + d2456*p[87]*w581 + d2460*p[87]*w584 + d2463*p[87]*w584 - d2803*p[87]*w582;
+    B[109] = -d1918*p[74] + d1945*p[56]*p[84] + d1969*p[56]*p[84] + d1993*p[56]*p[84] + d2017*p[56]*p[84] + d2041*p[56]*p[84] + d2065*p[56]*p[84] + d2089*p[56]*p[84] + d2113*p[56]*p[84] + d2137*p[56]*p[84] + d2161*p[56]*p[84] + d2185*p[56]*p[84] + d2209*p[62]*p[84] + d2233*p[62]*p[84] + d2257*p[62]*p[84] + d2281*p[62]*p[84] + d2305*p[62]*p[84] + d2329*p[62]*p[84] + d2353*p[62]*p[84] + d2377*p[62]*p[84] + d2401*p[62]*p[84] + d2425*p[62]*p[84] + d2449*p[62]*p[84];
     B[110] = 0.0;
     B[111] = 0.0;
     B[112] = 0.0;
@@ -4700,336 +4736,336 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[116] = 0.0;
     B[117] = 0.0;
     B[118] = 0.0;
-    B[119] = -d2780*p[70];
-    B[120] = -d2781*p[70];
-    B[121] = -d2782*p[70];
-    B[122] = -d21*w532 + d23*w532 + d2464*p[83]*w575 + d27*w531 - d2787*w531 + d5*(-w529 + w530) + d7*(w529 - w530);
-    B[123] = -d20*w532 + d22*w532 + d2461*p[83]*w575 + d26*w531 - d2786*w531 + d4*(-w529 + w530) + d6*(w529 - w530);
+    B[119] = -d1919*p[74];
+    B[120] = -d1920*p[74];
+    B[121] = -d1921*p[74];
+    B[122] = -d21*w536 + d23*w536 + d2464*p[87]*w584 + d27*w535 - d2805*w535 + d5*(w530 - w532) + d7*(-w530 + w532);
+    B[123] = -d20*w536 + d22*w536 + d2461*p[87]*w584 + d26*w535 - d2804*w535 + d4*(w530 - w532) + d6*(-w530 + w532);
     B[124] = -1;
-    B[125] = d1946*p[52]*p[80] + d1970*p[52]*p[80] + d1994*p[52]*p[80] + d2018*p[52]*p[80] + d2042*p[52]*p[80] + d2066*p[52]*p[80] + d2090*p[52]*p[80] + d2114*p[52]*p[80] + d2138*p[52]*p[80] + d2162*p[52]*p[80] + d2186*p[52]*p[80] + d2210*p[58]*p[80] + d2234*p[58]*p[80] + d2258*p[58]*p[80] + d2282*p[58]*p[80] + d2306*p[58]*p[80] + d2330*p[58]*p[80] + d2354*p[58]*p[80] + d2378*p[58]*p[80] + d2402*p[58]*p[80] + d2426*p[58]*p[80] + d2450*p[58]*p[80] - d2783*p[70];
-    B[126] = d1947*p[52]*p[80] + d1971*p[52]*p[80] + d1995*p[52]*p[80] + d2019*p[52]*p[80] + d2043*p[52]*p[80] + d2067*p[52]*p[80] + d2091*p[52]*p[80] + d2115*p[52]*p[80] + d2139*p[52]*p[80] + d2163*p[52]*p[80] + d2187*p[52]*p[80] + d2211*p[58]*p[80] + d2235*p[58]*p[80] + d2259*p[58]*p[80] + d2283*p[58]*p[80] + d2307*p[58]*p[80] + d2331*p[58]*p[80] + d2355*p[58]*p[80] + d2379*p[58]*p[80] + d2403*p[58]*p[80] + d2427*p[58]*p[80] + d2451*p[58]*p[80] - d2784*p[70];
-    B[127] = d1948*p[52]*p[80] + d1972*p[52]*p[80] + d1996*p[52]*p[80] + d2020*p[52]*p[80] + d2044*p[52]*p[80] + d2068*p[52]*p[80] + d2092*p[52]*p[80] + d2116*p[52]*p[80] + d2140*p[52]*p[80] + d2164*p[52]*p[80] + d2188*p[52]*p[80] + d2212*p[58]*p[80] + d2236*p[58]*p[80] + d2260*p[58]*p[80] + d2284*p[58]*p[80] + d2308*p[58]*p[80] + d2332*p[58]*p[80] + d2356*p[58]*p[80] + d2380*p[58]*p[80] + d2404*p[58]*p[80] + d2428*p[58]*p[80] + d2452*p[58]*p[80] - d2785*p[70];
-    B[129] = 2*d1808*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    B[125] = -d1922*p[74] + d1946*p[56]*p[84] + d1970*p[56]*p[84] + d1994*p[56]*p[84] + d2018*p[56]*p[84] + d2042*p[56]*p[84] + d2066*p[56]*p[84] + d2090*p[56]*p[84] + d2114*p[56]*p[84] + d2138*p[56]*p[84] + d2162*p[56]*p[84] + d2186*p[56]*p[84] + d2210*p[62]*p[84] + d2234*p[62]*p[84] + d2258*p[62]*p[84] + d2282*p[62]*p[84] + d2306*p[62]*p[84] + d2330*p[62]*p[84] + d2354*p[62]*p[84] + d2378*p[62]*p[84] + d2402*p[62]*p[84] + d2426*p[62]*p[84] + d2450*p[62]*p[84];
+    B[126] = -d1923*p[74] + d1947*p[56]*p[84] + d1971*p[56]*p[84] + d1995*p[56]*p[84] + d2019*p[56]*p[84] + d2043*p[56]*p[84] + d2067*p[56]*p[84] + d2091*p[56]*p[84] + d2115*p[56]*p[84] + d2139*p[56]*p[84] + d2163*p[56]*p[84] + d2187*p[56]*p[84] + d2211*p[62]*p[84] + d2235*p[62]*p[84] + d2259*p[62]*p[84] + d2283*p[62]*p[84] + d2307*p[62]*p[84] + d2331*p[62]*p[84] + d2355*p[62]*p[84] + d2379*p[62]*p[84] + d2403*p[62]*p[84] + d2427*p[62]*p[84] + d2451*p[62]*p[84];
+    B[127] = -d1924*p[74] + d1948*p[56]*p[84] + d1972*p[56]*p[84] + d1996*p[56]*p[84] + d2020*p[56]*p[84] + d2044*p[56]*p[84] + d2068*p[56]*p[84] + d2092*p[56]*p[84] + d2116*p[56]*p[84] + d2140*p[56]*p[84] + d2164*p[56]*p[84] + d2188*p[56]*p[84] + d2212*p[62]*p[84] + d2236*p[62]*p[84] + d2260*p[62]*p[84] + d2284*p[62]*p[84] + d2308*p[62]*p[84] + d2332*p[62]*p[84] + d2356*p[62]*p[84] + d2380*p[62]*p[84] + d2404*p[62]*p[84] + d2428*p[62]*p[84] + d2452*p[62]*p[84];
+    B[129] = 2*d1808*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1808*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1808*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + d1823*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + d1823*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1844*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1844*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1851*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1851*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1858*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1858*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1865*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1865*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1872*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1872*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1879*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1879*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1886*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1886*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1893*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1893*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0);
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0);
     B[130] = 0.0;
     B[131] = 0.0;
     B[132] = 0.0;
-    B[133] = d1824*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    B[133] = d1824*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1845*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1845*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1852*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1852*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1859*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1859*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1866*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1866*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1873*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1873*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1880*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1880*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1887*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1887*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1894*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1894*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) - 2*p[29]*w401*w406*w411*w415*w580*x[4]*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - 2*p[29]*p[86]*w405*w407*w415*w461*w588*x[4]*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)));
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)));
     B[134] = x[6]*(w53 - w66);
     B[135] = x[5]*(w53 - w66);
     B[136] = 0.0;
     B[137] = 0.0;
     B[138] = 0.0;
-    B[139] = (3.0/4.0)*d1818*p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    B[139] = (3.0/4.0)*d1818*p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d2766*p[83]*(-p[14]*w570 + w579);
-    B[140] = 2*d1809*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d2802*p[87]*(-p[14]*w579 + w587);
+    B[140] = 2*d1809*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1809*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1809*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + (3.0/4.0)*d1819*p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + (3.0/4.0)*d1819*p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1825*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1825*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1846*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1846*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1853*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1853*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1860*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1860*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1867*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1867*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1874*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1874*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1881*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1881*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1888*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1888*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1895*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1895*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d2767*p[83]*(-p[14]*w570 + w579);
-    B[141] = 2*d1810*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d2803*p[87]*(-p[14]*w579 + w587);
+    B[141] = 2*d1810*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1810*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1810*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + (3.0/4.0)*d1820*p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + (3.0/4.0)*d1820*p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1826*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1826*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1847*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1847*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1854*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1854*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1861*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1861*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1868*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1868*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1875*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1875*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1882*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1882*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1889*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1889*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1896*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1896*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0);
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0);
     B[142] = 0.0;
     B[143] = 0.0;
     B[144] = 0.0;
@@ -5045,263 +5081,263 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[154] = 0.0;
     B[155] = 0.0;
     B[156] = 1;
-    B[157] = 2*d1811*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+    B[157] = 2*d1811*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1811*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1811*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + d1827*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + d1827*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1848*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1848*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1855*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1855*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1862*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1862*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1869*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1869*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1876*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1876*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1883*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1883*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1890*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1890*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1897*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1897*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0);
-    B[158] = 2*d1812*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0);
+    B[158] = 2*d1812*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1812*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1812*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + (3.0/4.0)*d1821*p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + (3.0/4.0)*d1821*p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1828*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1828*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1849*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1849*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1856*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1856*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1863*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1863*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1870*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1870*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1877*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1877*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1884*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1884*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1891*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1891*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1898*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1898*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0);
-    B[159] = 2*d1813*p[29]*w401*w406*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0);
+    B[159] = 2*d1813*p[29]*p[86]*w405*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + d1813*(-p[29]*w401*w411*w415*w580*(x[4]*x[4])*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0))) + d1813*(p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/((w407*w407)*((w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)*(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0))) + p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) - p[29]*p[86]*w407*w415*w461*w588*(x[4]*x[4])*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0)) + (3.0/4.0)*d1822*p[29]*w411*w415*w580*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/((w406*w406)*((w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)*(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0)))) + (3.0/4.0)*d1822*p[29]*p[86]*w415*w461*w588*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1829*p[29]*w411*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[34] + p[35]*w414 + w419*(p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585) + w421*w586 + w425*w587 + w429*w588 + w433*w589 + w441*w590
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1829*p[29]*p[86]*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[34] + p[35]*w414 + w419*(p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593) + w421*w594 + w425*w595 + w429*w596 + w433*w597 + w441*w598
 )
 : ((w453) ? (
-   p[34] + p[35]*w446 + w447*(p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585) + w448*w586 + w449*w587 + w450*w588 + w451*w589 + w452*w590
+   p[34] + p[35]*w446 + w447*(p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593) + w448*w594 + w449*w595 + w450*w596 + w451*w597 + w452*w598
 )
 : (
-   p[34] + p[35]*w454 + w455*w586 + w456*w587 + w457*w588 + w458*w589 + w459*w590
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1850*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
-   p[35] + w414*w581 + w421*w582 + w425*w583 + w429*w584 + w433*w585
+   p[34] + p[35]*w454 + w455*w594 + w456*w595 + w457*w596 + w458*w597 + w459*w598
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1850*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
+   p[35] + w414*w589 + w421*w590 + w425*w591 + w429*w592 + w433*w593
 )
 : (
    0
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1857*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1857*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444) ? (
    0
 )
 : ((w453) ? (
-   p[35] + w446*w581 + w448*w582 + w449*w583 + w450*w584 + w451*w585
+   p[35] + w446*w589 + w448*w590 + w449*w591 + w450*w592 + w451*w593
 )
 : (
    0
-)))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1864*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+)))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1864*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
    p[35]
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1871*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1871*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w586
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1878*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w594
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1878*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w587
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1885*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w595
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1885*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w588
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1892*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w596
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1892*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w589
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0) + d1899*p[29]*w411*w415*w580*(w406 + (3.0/4.0)*w410)*((w444 || w453) ? (
+   w597
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0) + d1899*p[29]*p[86]*w415*w461*w588*(w405 + (3.0/4.0)*w410)*((w444 || w453) ? (
    0
 )
 : (
-   w590
-))/(w401*w406*(x[4]*x[4])/(w407*w407) + 1.0/100.0);
-    B[161] = -d1001*p[52]*p[80] - d1056*p[52]*p[80] - d1111*p[52]*p[80] - d1166*p[52]*p[80] - d1221*p[58]*p[80] - d1278*p[58]*p[80] - d1333*p[58]*p[80] - d1388*p[58]*p[80] - d1443*p[58]*p[80] - d1498*p[58]*p[80] - d1553*p[58]*p[80] - d1608*p[58]*p[80] - d1663*p[58]*p[80] - d1718*p[58]*p[80] - d1773*p[58]*p[80] - d2466*p[69]*p[81] + d2484*p[51]*p[80] + d2496*p[80]*w175 + d2508*p[80]*w190 + d2520*p[80]*w202 + d2532*p[80]*w211 + d2544*p[80]*w221 + d2556*p[80]*w231 + d2568*p[80]*w240 + d2580*p[80]*w249 + d2592*p[80]*w258 + d2604*p[80]*w267 + d2616*p[57]*p[80] + d2628*p[80]*w292 + d2640*p[80]*w305 + d2652*p[80]*w316 + d2664*p[80]*w325 + d2676*p[80]*w335 + d2688*p[80]*w345 + d2700*p[80]*w354 + d2712*p[80]*w363 + d2724*p[80]*w372 + d2736*p[80]*w381 + d2793*w114 + d553*p[70]*p[81] - d614*p[52]*p[80] - d671*p[52]*p[80] - d726*p[52]*p[80] - d781*p[52]*p[80] - d836*p[52]*p[80] - d891*p[52]*p[80] - d946*p[52]*p[80] + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[162] = -d1002*p[52]*p[80] - d1057*p[52]*p[80] - d1112*p[52]*p[80] - d1167*p[52]*p[80] - d1222*p[58]*p[80] - d1279*p[58]*p[80] - d1334*p[58]*p[80] - d1389*p[58]*p[80] - d1444*p[58]*p[80] - d1499*p[58]*p[80] - d1554*p[58]*p[80] - d1609*p[58]*p[80] - d1664*p[58]*p[80] - d1719*p[58]*p[80] - d1774*p[58]*p[80] - d2467*p[69]*p[81] + d2485*p[51]*p[80] + d2497*p[80]*w175 + d2509*p[80]*w190 + d2521*p[80]*w202 + d2533*p[80]*w211 + d2545*p[80]*w221 + d2557*p[80]*w231 + d2569*p[80]*w240 + d2581*p[80]*w249 + d2593*p[80]*w258 + d2605*p[80]*w267 + d2617*p[57]*p[80] + d2629*p[80]*w292 + d2641*p[80]*w305 + d2653*p[80]*w316 + d2665*p[80]*w325 + d2677*p[80]*w335 + d2689*p[80]*w345 + d2701*p[80]*w354 + d2713*p[80]*w363 + d2725*p[80]*w372 + d2737*p[80]*w381 + d2790*(1 - p[76]) + d554*p[70]*p[81] - d615*p[52]*p[80] - d672*p[52]*p[80] - d727*p[52]*p[80] - d782*p[52]*p[80] - d837*p[52]*p[80] - d892*p[52]*p[80] - d947*p[52]*p[80] + w603 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
-    B[163] = -d1003*p[52]*p[80] - d1058*p[52]*p[80] - d1113*p[52]*p[80] - d1168*p[52]*p[80] - d1223*p[58]*p[80] - d1280*p[58]*p[80] - d1335*p[58]*p[80] - d1390*p[58]*p[80] - d1445*p[58]*p[80] - d1500*p[58]*p[80] - d1555*p[58]*p[80] - d1610*p[58]*p[80] - d1665*p[58]*p[80] - d1720*p[58]*p[80] - d1775*p[58]*p[80] - d2468*p[69]*p[81] + d2486*p[51]*p[80] + d2498*p[80]*w175 + d2510*p[80]*w190 + d2522*p[80]*w202 + d2534*p[80]*w211 + d2546*p[80]*w221 + d2558*p[80]*w231 + d2570*p[80]*w240 + d2582*p[80]*w249 + d2594*p[80]*w258 + d2606*p[80]*w267 + d2618*p[57]*p[80] + d2630*p[80]*w292 + d2642*p[80]*w305 + d2654*p[80]*w316 + d2666*p[80]*w325 + d2678*p[80]*w335 + d2690*p[80]*w345 + d2702*p[80]*w354 + d2714*p[80]*w363 + d2726*p[80]*w372 + d2738*p[80]*w381 + d555*p[70]*p[81] - d616*p[52]*p[80] - d673*p[52]*p[80] - d728*p[52]*p[80] - d783*p[52]*p[80] - d838*p[52]*p[80] - d893*p[52]*p[80] - d948*p[52]*p[80] + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[164] = -d1004*p[52]*p[80] - d1059*p[52]*p[80] - d1114*p[52]*p[80] - d1169*p[52]*p[80] - d1224*p[58]*p[80] - d1281*p[58]*p[80] - d1336*p[58]*p[80] - d1391*p[58]*p[80] - d1446*p[58]*p[80] - d1501*p[58]*p[80] - d1556*p[58]*p[80] - d1611*p[58]*p[80] - d1666*p[58]*p[80] - d1721*p[58]*p[80] - d1776*p[58]*p[80] - d2469*p[69]*p[81] + d2487*p[51]*p[80] + d2499*p[80]*w175 + d2511*p[80]*w190 + d2523*p[80]*w202 + d2535*p[80]*w211 + d2547*p[80]*w221 + d2559*p[80]*w231 + d2571*p[80]*w240 + d2583*p[80]*w249 + d2595*p[80]*w258 + d2607*p[80]*w267 + d2619*p[57]*p[80] + d2631*p[80]*w292 + d2643*p[80]*w305 + d2655*p[80]*w316 + d2667*p[80]*w325 + d2679*p[80]*w335 + d2691*p[80]*w345 + d2703*p[80]*w354 + d2715*p[80]*w363 + d2727*p[80]*w372 + d2739*p[80]*w381 + d2760*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w577 + w578) + d2788*(1 - p[76]) + d2791*(1 - p[76]) + d556*p[70]*p[81] - d617*p[52]*p[80] - d674*p[52]*p[80] - d729*p[52]*p[80] - d784*p[52]*p[80] - d839*p[52]*p[80] - d894*p[52]*p[80] - d949*p[52]*p[80] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
-    B[165] = d2765*w66 + d2792*x[1] + d2794*w114 - p[20]*x[6] + w49*x[6] - w51*x[6];
-    B[166] = -d1005*p[52]*p[80] - d1060*p[52]*p[80] - d1115*p[52]*p[80] - d1170*p[52]*p[80] - d1225*p[58]*p[80] - d1282*p[58]*p[80] - d1337*p[58]*p[80] - d1392*p[58]*p[80] - d1447*p[58]*p[80] - d1502*p[58]*p[80] - d1557*p[58]*p[80] - d1612*p[58]*p[80] - d1667*p[58]*p[80] - d1722*p[58]*p[80] - d1777*p[58]*p[80] - d2470*p[69]*p[81] + d2488*p[51]*p[80] + d2500*p[80]*w175 + d2512*p[80]*w190 + d2524*p[80]*w202 + d2536*p[80]*w211 + d2548*p[80]*w221 + d2560*p[80]*w231 + d2572*p[80]*w240 + d2584*p[80]*w249 + d2596*p[80]*w258 + d2608*p[80]*w267 + d2620*p[57]*p[80] + d2632*p[80]*w292 + d2644*p[80]*w305 + d2656*p[80]*w316 + d2668*p[80]*w325 + d2680*p[80]*w335 + d2692*p[80]*w345 + d2704*p[80]*w354 + d2716*p[80]*w363 + d2728*p[80]*w372 + d2740*p[80]*w381 + d557*p[70]*p[81] - d618*p[52]*p[80] - d675*p[52]*p[80] - d730*p[52]*p[80] - d785*p[52]*p[80] - d840*p[52]*p[80] - d895*p[52]*p[80] - d950*p[52]*p[80] + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[167] = -d1006*p[52]*p[80] - d1061*p[52]*p[80] - d1116*p[52]*p[80] - d1171*p[52]*p[80] - d1226*p[58]*p[80] - d1283*p[58]*p[80] - d1338*p[58]*p[80] - d1393*p[58]*p[80] - d1448*p[58]*p[80] - d1503*p[58]*p[80] - d1558*p[58]*p[80] - d1613*p[58]*p[80] - d1668*p[58]*p[80] - d1723*p[58]*p[80] - d1778*p[58]*p[80] + d1794*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w577 - w578) - d2471*p[69]*p[81] + d2489*p[51]*p[80] + d2501*p[80]*w175 + d2513*p[80]*w190 + d2525*p[80]*w202 + d2537*p[80]*w211 + d2549*p[80]*w221 + d2561*p[80]*w231 + d2573*p[80]*w240 + d2585*p[80]*w249 + d2597*p[80]*w258 + d2609*p[80]*w267 + d2621*p[57]*p[80] + d2633*p[80]*w292 + d2645*p[80]*w305 + d2657*p[80]*w316 + d2669*p[80]*w325 + d2681*p[80]*w335 + d2693*p[80]*w345 + d2705*p[80]*w354 + d2717*p[80]*w363 + d2729*p[80]*w372 + d2741*p[80]*w381 + d2789*(1 - p[76]) + d558*p[70]*p[81] - d619*p[52]*p[80] - d676*p[52]*p[80] - d731*p[52]*p[80] - d786*p[52]*p[80] - d841*p[52]*p[80] - d896*p[52]*p[80] - d951*p[52]*p[80] + w533*w66 - w598 + w600 - w602 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
-    B[168] = -d2472*p[69]*p[81] + d559*p[70]*p[81];
-    B[169] = -d2473*p[69]*p[81] + d560*p[70]*p[81];
-    B[170] = -d2474*p[69]*p[81] + d561*p[70]*p[81];
-    B[171] = -d1007*p[52]*p[80] - d1062*p[52]*p[80] - d1117*p[52]*p[80] - d1172*p[52]*p[80] - d1227*p[58]*p[80] + d125*w604 - d1284*p[58]*p[80] - d1339*p[58]*p[80] - d1394*p[58]*p[80] - d1449*p[58]*p[80] - d1504*p[58]*p[80] - d1559*p[58]*p[80] - d1614*p[58]*p[80] - d1669*p[58]*p[80] - d1724*p[58]*p[80] - d1779*p[58]*p[80] - d2475*p[69]*p[81] + d2490*p[51]*p[80] + d2502*p[80]*w175 + d2514*p[80]*w190 + d2526*p[80]*w202 + d2538*p[80]*w211 + d2550*p[80]*w221 + d2562*p[80]*w231 + d2574*p[80]*w240 + d2586*p[80]*w249 + d2598*p[80]*w258 + d2610*p[80]*w267 + d2622*p[57]*p[80] + d2634*p[80]*w292 + d2646*p[80]*w305 + d2658*p[80]*w316 + d2670*p[80]*w325 + d2682*p[80]*w335 + d2694*p[80]*w345 + d2706*p[80]*w354 + d2718*p[80]*w363 + d2730*p[80]*w372 + d2742*p[80]*w381 + d2748*p[83]*(-p[13]*w595 - p[3]*w594) + d2750*p[83]*w592 + d2752*p[83]*w593 + d2754*p[83]*w596 + d2757*p[83]*w597 + d562*p[70]*p[81] - d620*p[52]*p[80] - d677*p[52]*p[80] - d732*p[52]*p[80] - d787*p[52]*p[80] - d842*p[52]*p[80] - d897*p[52]*p[80] - d952*p[52]*p[80];
-    B[172] = -d1008*p[52]*p[80] - d1063*p[52]*p[80] - d1118*p[52]*p[80] - d1173*p[52]*p[80] - d1228*p[58]*p[80] + d126*w604 - d1285*p[58]*p[80] - d1340*p[58]*p[80] - d1395*p[58]*p[80] - d1450*p[58]*p[80] - d1505*p[58]*p[80] - d1560*p[58]*p[80] - d1615*p[58]*p[80] - d1670*p[58]*p[80] - d1725*p[58]*p[80] - d1780*p[58]*p[80] + d1786*p[83]*w572 - d1787*p[83]*w571 + d1788*p[83]*(-w573 + w579) + d1789*p[83]*w575 + d1791*p[83]*w575 - d2476*p[69]*p[81] + d2491*p[51]*p[80] + d2503*p[80]*w175 + d2515*p[80]*w190 + d2527*p[80]*w202 + d2539*p[80]*w211 + d2551*p[80]*w221 + d2563*p[80]*w231 + d2575*p[80]*w240 + d2587*p[80]*w249 + d2599*p[80]*w258 + d2611*p[80]*w267 + d2623*p[57]*p[80] + d2635*p[80]*w292 + d2647*p[80]*w305 + d2659*p[80]*w316 + d2671*p[80]*w325 + d2683*p[80]*w335 + d2695*p[80]*w345 + d2707*p[80]*w354 + d2719*p[80]*w363 + d2731*p[80]*w372 + d2743*p[80]*w381 + d2749*p[83]*(-p[13]*w595 - p[3]*w594) + d2751*p[83]*w592 + d2753*p[83]*w593 + d2755*p[83]*w596 + d2758*p[83]*w597 + d2795*w114 + d563*p[70]*p[81] - d621*p[52]*p[80] - d678*p[52]*p[80] - d733*p[52]*p[80] - d788*p[52]*p[80] - d843*p[52]*p[80] - d898*p[52]*p[80] - d953*p[52]*p[80];
-    B[173] = -d1009*p[52]*p[80] - d1064*p[52]*p[80] - d1119*p[52]*p[80] - d1174*p[52]*p[80] - d1229*p[58]*p[80] - d1286*p[58]*p[80] - d1341*p[58]*p[80] - d1396*p[58]*p[80] - d1451*p[58]*p[80] - d1506*p[58]*p[80] - d1561*p[58]*p[80] - d1616*p[58]*p[80] - d1671*p[58]*p[80] - d1726*p[58]*p[80] - d1781*p[58]*p[80] - d2477*p[69]*p[81] + d2492*p[51]*p[80] + d2504*p[80]*w175 + d2516*p[80]*w190 + d2528*p[80]*w202 + d2540*p[80]*w211 + d2552*p[80]*w221 + d2564*p[80]*w231 + d2576*p[80]*w240 + d2588*p[80]*w249 + d2600*p[80]*w258 + d2612*p[80]*w267 + d2624*p[57]*p[80] + d2636*p[80]*w292 + d2648*p[80]*w305 + d2660*p[80]*w316 + d2672*p[80]*w325 + d2684*p[80]*w335 + d2696*p[80]*w345 + d2708*p[80]*w354 + d2720*p[80]*w363 + d2732*p[80]*w372 + d2744*p[80]*w381 + d2796*w114 + d564*p[70]*p[81] - d622*p[52]*p[80] - d679*p[52]*p[80] - d734*p[52]*p[80] - d789*p[52]*p[80] - d844*p[52]*p[80] - d899*p[52]*p[80] - d954*p[52]*p[80];
+   w598
+))/(w405*w407*(x[4]*x[4])/(w406*w406) + 1.0/100.0);
+    B[161] = -d1001*p[56]*p[84] - d1056*p[56]*p[84] - d1111*p[56]*p[84] - d1166*p[56]*p[84] - d1221*p[62]*p[84] - d1278*p[62]*p[84] - d1333*p[62]*p[84] - d1388*p[62]*p[84] - d1443*p[62]*p[84] - d1498*p[62]*p[84] - d1553*p[62]*p[84] - d1608*p[62]*p[84] - d1663*p[62]*p[84] - d1718*p[62]*p[84] - d1773*p[62]*p[84] + d2489*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2502*p[73]*p[85] + d2520*p[55]*p[84] + d2532*p[84]*w175 + d2544*p[84]*w190 + d2556*p[84]*w202 + d2568*p[84]*w211 + d2580*p[84]*w221 + d2592*p[84]*w231 + d2604*p[84]*w240 + d2616*p[84]*w249 + d2628*p[84]*w258 + d2640*p[84]*w267 + d2652*p[61]*p[84] + d2664*p[84]*w292 + d2676*p[84]*w305 + d2688*p[84]*w316 + d2700*p[84]*w325 + d2712*p[84]*w335 + d2724*p[84]*w345 + d2736*p[84]*w354 + d2748*p[84]*w363 + d2760*p[84]*w372 + d2772*p[84]*w381 + d2806*p[86]*w114 + d553*p[74]*p[85] - d614*p[56]*p[84] - d671*p[56]*p[84] - d726*p[56]*p[84] - d781*p[56]*p[84] - d836*p[56]*p[84] - d891*p[56]*p[84] - d946*p[56]*p[84] + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[162] = -d1002*p[56]*p[84] - d1057*p[56]*p[84] - d1112*p[56]*p[84] - d1167*p[56]*p[84] - d1222*p[62]*p[84] - d1279*p[62]*p[84] - d1334*p[62]*p[84] - d1389*p[62]*p[84] - d1444*p[62]*p[84] - d1499*p[62]*p[84] - d1554*p[62]*p[84] - d1609*p[62]*p[84] - d1664*p[62]*p[84] - d1719*p[62]*p[84] - d1774*p[62]*p[84] - d2503*p[73]*p[85] + d2521*p[55]*p[84] + d2533*p[84]*w175 + d2545*p[84]*w190 + d2557*p[84]*w202 + d2569*p[84]*w211 + d2581*p[84]*w221 + d2593*p[84]*w231 + d2605*p[84]*w240 + d2617*p[84]*w249 + d2629*p[84]*w258 + d2641*p[84]*w267 + d2653*p[61]*p[84] + d2665*p[84]*w292 + d2677*p[84]*w305 + d2689*p[84]*w316 + d2701*p[84]*w325 + d2713*p[84]*w335 + d2725*p[84]*w345 + d2737*p[84]*w354 + d2749*p[84]*w363 + d2761*p[84]*w372 + d2773*p[84]*w381 + d2815*(1 - p[80]) + d554*p[74]*p[85] - d615*p[56]*p[84] - d672*p[56]*p[84] - d727*p[56]*p[84] - d782*p[56]*p[84] - d837*p[56]*p[84] - d892*p[56]*p[84] - d947*p[56]*p[84] - p[51]*p[86]*w541*w606 + w613 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
+    B[163] = -d1003*p[56]*p[84] - d1058*p[56]*p[84] - d1113*p[56]*p[84] - d1168*p[56]*p[84] - d1223*p[62]*p[84] - d1280*p[62]*p[84] - d1335*p[62]*p[84] - d1390*p[62]*p[84] - d1445*p[62]*p[84] - d1500*p[62]*p[84] - d1555*p[62]*p[84] - d1610*p[62]*p[84] - d1665*p[62]*p[84] - d1720*p[62]*p[84] - d1775*p[62]*p[84] - d2504*p[73]*p[85] + d2522*p[55]*p[84] + d2534*p[84]*w175 + d2546*p[84]*w190 + d2558*p[84]*w202 + d2570*p[84]*w211 + d2582*p[84]*w221 + d2594*p[84]*w231 + d2606*p[84]*w240 + d2618*p[84]*w249 + d2630*p[84]*w258 + d2642*p[84]*w267 + d2654*p[61]*p[84] + d2666*p[84]*w292 + d2678*p[84]*w305 + d2690*p[84]*w316 + d2702*p[84]*w325 + d2714*p[84]*w335 + d2726*p[84]*w345 + d2738*p[84]*w354 + d2750*p[84]*w363 + d2762*p[84]*w372 + d2774*p[84]*w381 + d555*p[74]*p[85] - d616*p[56]*p[84] - d673*p[56]*p[84] - d728*p[56]*p[84] - d783*p[56]*p[84] - d838*p[56]*p[84] - d893*p[56]*p[84] - d948*p[56]*p[84] + p[52]*p[86]*w541*w606 + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[164] = -d1004*p[56]*p[84] - d1059*p[56]*p[84] - d1114*p[56]*p[84] - d1169*p[56]*p[84] - d1224*p[62]*p[84] - d1281*p[62]*p[84] - d1336*p[62]*p[84] - d1391*p[62]*p[84] - d1446*p[62]*p[84] - d1501*p[62]*p[84] - d1556*p[62]*p[84] - d1611*p[62]*p[84] - d1666*p[62]*p[84] - d1721*p[62]*p[84] - d1776*p[62]*p[84] - d2505*p[73]*p[85] + d2523*p[55]*p[84] + d2535*p[84]*w175 + d2547*p[84]*w190 + d2559*p[84]*w202 + d2571*p[84]*w211 + d2583*p[84]*w221 + d2595*p[84]*w231 + d2607*p[84]*w240 + d2619*p[84]*w249 + d2631*p[84]*w258 + d2643*p[84]*w267 + d2655*p[61]*p[84] + d2667*p[84]*w292 + d2679*p[84]*w305 + d2691*p[84]*w316 + d2703*p[84]*w325 + d2715*p[84]*w335 + d2727*p[84]*w345 + d2739*p[84]*w354 + d2751*p[84]*w363 + d2763*p[84]*w372 + d2775*p[84]*w381 + d2796*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w585 + w586) + d2813*(1 - p[80]) + d2816*(1 - p[80]) + d556*p[74]*p[85] - d617*p[56]*p[84] - d674*p[56]*p[84] - d729*p[56]*p[84] - d784*p[56]*p[84] - d839*p[56]*p[84] - d894*p[56]*p[84] - d949*p[56]*p[84] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+    B[165] = d2801*w66 + d2807*p[86]*w114 + d2817*x[1] - p[20]*x[6] + w49*x[6] - w51*x[6];
+    B[166] = -d1005*p[56]*p[84] - d1060*p[56]*p[84] - d1115*p[56]*p[84] - d1170*p[56]*p[84] - d1225*p[62]*p[84] - d1282*p[62]*p[84] - d1337*p[62]*p[84] - d1392*p[62]*p[84] - d1447*p[62]*p[84] - d1502*p[62]*p[84] - d1557*p[62]*p[84] - d1612*p[62]*p[84] - d1667*p[62]*p[84] - d1722*p[62]*p[84] - d1777*p[62]*p[84] - d2506*p[73]*p[85] + d2524*p[55]*p[84] + d2536*p[84]*w175 + d2548*p[84]*w190 + d2560*p[84]*w202 + d2572*p[84]*w211 + d2584*p[84]*w221 + d2596*p[84]*w231 + d2608*p[84]*w240 + d2620*p[84]*w249 + d2632*p[84]*w258 + d2644*p[84]*w267 + d2656*p[61]*p[84] + d2668*p[84]*w292 + d2680*p[84]*w305 + d2692*p[84]*w316 + d2704*p[84]*w325 + d2716*p[84]*w335 + d2728*p[84]*w345 + d2740*p[84]*w354 + d2752*p[84]*w363 + d2764*p[84]*w372 + d2776*p[84]*w381 + d557*p[74]*p[85] - d618*p[56]*p[84] - d675*p[56]*p[84] - d730*p[56]*p[84] - d785*p[56]*p[84] - d840*p[56]*p[84] - d895*p[56]*p[84] - d950*p[56]*p[84] - p[27]*p[52]*p[86]*w541*w606 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[167] = -d1006*p[56]*p[84] - d1061*p[56]*p[84] - d1116*p[56]*p[84] - d1171*p[56]*p[84] - d1226*p[62]*p[84] - d1283*p[62]*p[84] - d1338*p[62]*p[84] - d1393*p[62]*p[84] - d1448*p[62]*p[84] - d1503*p[62]*p[84] - d1558*p[62]*p[84] - d1613*p[62]*p[84] - d1668*p[62]*p[84] - d1723*p[62]*p[84] - d1778*p[62]*p[84] + d1794*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w585 - w586) + d2476*p[51]*p[86]*w541*w606 - d2507*p[73]*p[85] + d2525*p[55]*p[84] + d2537*p[84]*w175 + d2549*p[84]*w190 + d2561*p[84]*w202 + d2573*p[84]*w211 + d2585*p[84]*w221 + d2597*p[84]*w231 + d2609*p[84]*w240 + d2621*p[84]*w249 + d2633*p[84]*w258 + d2645*p[84]*w267 + d2657*p[61]*p[84] + d2669*p[84]*w292 + d2681*p[84]*w305 + d2693*p[84]*w316 + d2705*p[84]*w325 + d2717*p[84]*w335 + d2729*p[84]*w345 + d2741*p[84]*w354 + d2753*p[84]*w363 + d2765*p[84]*w372 + d2777*p[84]*w381 + d2814*(1 - p[80]) + d558*p[74]*p[85] - d619*p[56]*p[84] - d676*p[56]*p[84] - d731*p[56]*p[84] - d786*p[56]*p[84] - d841*p[56]*p[84] - d896*p[56]*p[84] - d951*p[56]*p[84] + w533*w66 - w608 + w610 - w612 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+    B[168] = -d2508*p[73]*p[85] + d559*p[74]*p[85];
+    B[169] = -d2509*p[73]*p[85] + d560*p[74]*p[85];
+    B[170] = -d2510*p[73]*p[85] + d561*p[74]*p[85];
+    B[171] = -d1007*p[56]*p[84] - d1062*p[56]*p[84] - d1117*p[56]*p[84] - d1172*p[56]*p[84] - d1227*p[62]*p[84] + d125*p[86]*w607 - d1284*p[62]*p[84] - d1339*p[62]*p[84] - d1394*p[62]*p[84] - d1449*p[62]*p[84] - d1504*p[62]*p[84] - d1559*p[62]*p[84] - d1614*p[62]*p[84] - d1669*p[62]*p[84] - d1724*p[62]*p[84] - d1779*p[62]*p[84] - d2470*p[52]*p[86]*w541*w606 + d2477*p[51]*p[86]*w541*w606 - d2511*p[73]*p[85] + d2526*p[55]*p[84] + d2538*p[84]*w175 + d2550*p[84]*w190 + d2562*p[84]*w202 + d2574*p[84]*w211 + d2586*p[84]*w221 + d2598*p[84]*w231 + d2610*p[84]*w240 + d2622*p[84]*w249 + d2634*p[84]*w258 + d2646*p[84]*w267 + d2658*p[61]*p[84] + d2670*p[84]*w292 + d2682*p[84]*w305 + d2694*p[84]*w316 + d2706*p[84]*w325 + d2718*p[84]*w335 + d2730*p[84]*w345 + d2742*p[84]*w354 + d2754*p[84]*w363 + d2766*p[84]*w372 + d2778*p[84]*w381 + d2784*p[87]*(-p[13]*w603 - p[3]*w602) + d2786*p[87]*w600 + d2788*p[87]*w601 + d2790*p[87]*w604 + d2793*p[87]*w605 + d562*p[74]*p[85] - d620*p[56]*p[84] - d677*p[56]*p[84] - d732*p[56]*p[84] - d787*p[56]*p[84] - d842*p[56]*p[84] - d897*p[56]*p[84] - d952*p[56]*p[84];
+    B[172] = -d1008*p[56]*p[84] - d1063*p[56]*p[84] - d1118*p[56]*p[84] - d1173*p[56]*p[84] - d1228*p[62]*p[84] + d126*p[86]*w607 - d1285*p[62]*p[84] - d1340*p[62]*p[84] - d1395*p[62]*p[84] - d1450*p[62]*p[84] - d1505*p[62]*p[84] - d1560*p[62]*p[84] - d1615*p[62]*p[84] - d1670*p[62]*p[84] - d1725*p[62]*p[84] - d1780*p[62]*p[84] + d1786*p[87]*w581 - d1787*p[87]*w580 + d1788*p[87]*(-w582 + w587) + d1789*p[87]*w584 + d1791*p[87]*w584 - d2471*p[52]*p[86]*w541*w606 + d2478*p[51]*p[86]*w541*w606 + d2490*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2512*p[73]*p[85] + d2527*p[55]*p[84] + d2539*p[84]*w175 + d2551*p[84]*w190 + d2563*p[84]*w202 + d2575*p[84]*w211 + d2587*p[84]*w221 + d2599*p[84]*w231 + d2611*p[84]*w240 + d2623*p[84]*w249 + d2635*p[84]*w258 + d2647*p[84]*w267 + d2659*p[61]*p[84] + d2671*p[84]*w292 + d2683*p[84]*w305 + d2695*p[84]*w316 + d2707*p[84]*w325 + d2719*p[84]*w335 + d2731*p[84]*w345 + d2743*p[84]*w354 + d2755*p[84]*w363 + d2767*p[84]*w372 + d2779*p[84]*w381 + d2785*p[87]*(-p[13]*w603 - p[3]*w602) + d2787*p[87]*w600 + d2789*p[87]*w601 + d2791*p[87]*w604 + d2794*p[87]*w605 + d2808*p[86]*w114 + d563*p[74]*p[85] - d621*p[56]*p[84] - d678*p[56]*p[84] - d733*p[56]*p[84] - d788*p[56]*p[84] - d843*p[56]*p[84] - d898*p[56]*p[84] - d953*p[56]*p[84];
+    B[173] = -d1009*p[56]*p[84] - d1064*p[56]*p[84] - d1119*p[56]*p[84] - d1174*p[56]*p[84] - d1229*p[62]*p[84] - d1286*p[62]*p[84] - d1341*p[62]*p[84] - d1396*p[62]*p[84] - d1451*p[62]*p[84] - d1506*p[62]*p[84] - d1561*p[62]*p[84] - d1616*p[62]*p[84] - d1671*p[62]*p[84] - d1726*p[62]*p[84] - d1781*p[62]*p[84] - d2472*p[52]*p[86]*w541*w606 + d2479*p[51]*p[86]*w541*w606 + d2491*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2513*p[73]*p[85] + d2528*p[55]*p[84] + d2540*p[84]*w175 + d2552*p[84]*w190 + d2564*p[84]*w202 + d2576*p[84]*w211 + d2588*p[84]*w221 + d2600*p[84]*w231 + d2612*p[84]*w240 + d2624*p[84]*w249 + d2636*p[84]*w258 + d2648*p[84]*w267 + d2660*p[61]*p[84] + d2672*p[84]*w292 + d2684*p[84]*w305 + d2696*p[84]*w316 + d2708*p[84]*w325 + d2720*p[84]*w335 + d2732*p[84]*w345 + d2744*p[84]*w354 + d2756*p[84]*w363 + d2768*p[84]*w372 + d2780*p[84]*w381 + d2809*p[86]*w114 + d564*p[74]*p[85] - d622*p[56]*p[84] - d679*p[56]*p[84] - d734*p[56]*p[84] - d789*p[56]*p[84] - d844*p[56]*p[84] - d899*p[56]*p[84] - d954*p[56]*p[84];
     B[174] = 0.0;
     B[175] = 0.0;
     B[176] = 0.0;
@@ -5311,28 +5347,28 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[180] = 0.0;
     B[181] = 0.0;
     B[182] = 0.0;
-    B[183] = -d2478*p[69]*p[81] + d565*p[70]*p[81];
-    B[184] = -d2479*p[69]*p[81] + d566*p[70]*p[81];
-    B[185] = -d2480*p[69]*p[81] + d567*p[70]*p[81];
-    B[186] = d13*(w563 - w565) + d15*(-w563 + w565) + d1792*p[83]*w575 + d21*w400 - d23*w400 + d27*(w397 - w564) + d2759*p[83]*w597 + d2787*(-w397 + w564) - d31*w400 + d33*w400 + d5*(-w398 + w399) + d7*(w398 - w399);
-    B[187] = d12*(w563 - w565) + d14*(-w563 + w565) + d1790*p[83]*w575 + d20*w400 - d22*w400 + d26*(w397 - w564) + d2756*p[83]*w596 + d2786*(-w397 + w564) - d30*w400 + d32*w400 + d4*(-w398 + w399) + d6*(w398 - w399);
+    B[183] = -d2514*p[73]*p[85] + d565*p[74]*p[85];
+    B[184] = -d2515*p[73]*p[85] + d566*p[74]*p[85];
+    B[185] = -d2516*p[73]*p[85] + d567*p[74]*p[85];
+    B[186] = d13*(w572 - w574) + d15*(-w572 + w574) + d1792*p[87]*w584 + d21*w400 - d23*w400 + d27*(w397 - w573) + d2795*p[87]*w605 + d2805*(-w397 + w573) - d31*w400 + d33*w400 + d5*(-w398 + w399) + d7*(w398 - w399);
+    B[187] = d12*(w572 - w574) + d14*(-w572 + w574) + d1790*p[87]*w584 + d20*w400 - d22*w400 + d26*(w397 - w573) + d2792*p[87]*w604 + d2804*(-w397 + w573) - d30*w400 + d32*w400 + d4*(-w398 + w399) + d6*(w398 - w399);
     B[188] = 0.0;
-    B[189] = -d1010*p[52]*p[80] - d1065*p[52]*p[80] - d1120*p[52]*p[80] - d1175*p[52]*p[80] - d1230*p[58]*p[80] - d1287*p[58]*p[80] - d1342*p[58]*p[80] - d1397*p[58]*p[80] - d1452*p[58]*p[80] - d1507*p[58]*p[80] - d1562*p[58]*p[80] - d1617*p[58]*p[80] - d1672*p[58]*p[80] - d1727*p[58]*p[80] - d1782*p[58]*p[80] - d2481*p[69]*p[81] + d2493*p[51]*p[80] + d2505*p[80]*w175 + d2517*p[80]*w190 + d2529*p[80]*w202 + d2541*p[80]*w211 + d2553*p[80]*w221 + d2565*p[80]*w231 + d2577*p[80]*w240 + d2589*p[80]*w249 + d2601*p[80]*w258 + d2613*p[80]*w267 + d2625*p[57]*p[80] + d2637*p[80]*w292 + d2649*p[80]*w305 + d2661*p[80]*w316 + d2673*p[80]*w325 + d2685*p[80]*w335 + d2697*p[80]*w345 + d2709*p[80]*w354 + d2721*p[80]*w363 + d2733*p[80]*w372 + d2745*p[80]*w381 + d2797*w114 + d568*p[70]*p[81] - d623*p[52]*p[80] - d680*p[52]*p[80] - d735*p[52]*p[80] - d790*p[52]*p[80] - d845*p[52]*p[80] - d900*p[52]*p[80] - d955*p[52]*p[80];
-    B[190] = -d1011*p[52]*p[80] - d1066*p[52]*p[80] - d1121*p[52]*p[80] - d1176*p[52]*p[80] - d1231*p[58]*p[80] - d1288*p[58]*p[80] - d1343*p[58]*p[80] - d1398*p[58]*p[80] - d1453*p[58]*p[80] - d1508*p[58]*p[80] - d1563*p[58]*p[80] - d1618*p[58]*p[80] - d1673*p[58]*p[80] - d1728*p[58]*p[80] - d1783*p[58]*p[80] - d2482*p[69]*p[81] + d2494*p[51]*p[80] + d2506*p[80]*w175 + d2518*p[80]*w190 + d2530*p[80]*w202 + d2542*p[80]*w211 + d2554*p[80]*w221 + d2566*p[80]*w231 + d2578*p[80]*w240 + d2590*p[80]*w249 + d2602*p[80]*w258 + d2614*p[80]*w267 + d2626*p[57]*p[80] + d2638*p[80]*w292 + d2650*p[80]*w305 + d2662*p[80]*w316 + d2674*p[80]*w325 + d2686*p[80]*w335 + d2698*p[80]*w345 + d2710*p[80]*w354 + d2722*p[80]*w363 + d2734*p[80]*w372 + d2746*p[80]*w381 + d2798*w114 + d569*p[70]*p[81] - d624*p[52]*p[80] - d681*p[52]*p[80] - d736*p[52]*p[80] - d791*p[52]*p[80] - d846*p[52]*p[80] - d901*p[52]*p[80] - d956*p[52]*p[80];
-    B[191] = -d1012*p[52]*p[80] - d1067*p[52]*p[80] - d1122*p[52]*p[80] - d1177*p[52]*p[80] - d1232*p[58]*p[80] - d1289*p[58]*p[80] - d1344*p[58]*p[80] - d1399*p[58]*p[80] - d1454*p[58]*p[80] - d1509*p[58]*p[80] - d1564*p[58]*p[80] - d1619*p[58]*p[80] - d1674*p[58]*p[80] - d1729*p[58]*p[80] - d1784*p[58]*p[80] - d2483*p[69]*p[81] + d2495*p[51]*p[80] + d2507*p[80]*w175 + d2519*p[80]*w190 + d2531*p[80]*w202 + d2543*p[80]*w211 + d2555*p[80]*w221 + d2567*p[80]*w231 + d2579*p[80]*w240 + d2591*p[80]*w249 + d2603*p[80]*w258 + d2615*p[80]*w267 + d2627*p[57]*p[80] + d2639*p[80]*w292 + d2651*p[80]*w305 + d2663*p[80]*w316 + d2675*p[80]*w325 + d2687*p[80]*w335 + d2699*p[80]*w345 + d2711*p[80]*w354 + d2723*p[80]*w363 + d2735*p[80]*w372 + d2747*p[80]*w381 + d2799*w114 + d570*p[70]*p[81] - d625*p[52]*p[80] - d682*p[52]*p[80] - d737*p[52]*p[80] - d792*p[52]*p[80] - d847*p[52]*p[80] - d902*p[52]*p[80] - d957*p[52]*p[80];
-    B[193] = -d1937*p[51]*p[80] - d1961*p[80]*w175 - d1985*p[80]*w190 - d2009*p[80]*w202 - d2033*p[80]*w211 - d2057*p[80]*w221 - d2081*p[80]*w231 - d2105*p[80]*w240 - d2129*p[80]*w249 - d2153*p[80]*w258 - d2177*p[80]*w267 - d2201*p[57]*p[80] - d2225*p[80]*w292 - d2249*p[80]*w305 - d2273*p[80]*w316 - d2297*p[80]*w325 - d2321*p[80]*w335 - d2345*p[80]*w345 - d2369*p[80]*w354 - d2393*p[80]*w363 - d2417*p[80]*w372 - d2441*p[80]*w381 + d2768*p[69] - d2793*w115 + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[194] = -d1938*p[51]*p[80] - d1962*p[80]*w175 - d1986*p[80]*w190 - d2010*p[80]*w202 - d2034*p[80]*w211 - d2058*p[80]*w221 - d2082*p[80]*w231 - d2106*p[80]*w240 - d2130*p[80]*w249 - d2154*p[80]*w258 - d2178*p[80]*w267 - d2202*p[57]*p[80] - d2226*p[80]*w292 - d2250*p[80]*w305 - d2274*p[80]*w316 - d2298*p[80]*w325 - d2322*p[80]*w335 - d2346*p[80]*w345 - d2370*p[80]*w354 - d2394*p[80]*w363 - d2418*p[80]*w372 - d2442*p[80]*w381 + d2769*p[69];
-    B[195] = -d1939*p[51]*p[80] - d1963*p[80]*w175 - d1987*p[80]*w190 - d2011*p[80]*w202 - d2035*p[80]*w211 - d2059*p[80]*w221 - d2083*p[80]*w231 - d2107*p[80]*w240 - d2131*p[80]*w249 - d2155*p[80]*w258 - d2179*p[80]*w267 - d2203*p[57]*p[80] - d2227*p[80]*w292 - d2251*p[80]*w305 - d2275*p[80]*w316 - d2299*p[80]*w325 - d2323*p[80]*w335 - d2347*p[80]*w345 - d2371*p[80]*w354 - d2395*p[80]*w363 - d2419*p[80]*w372 - d2443*p[80]*w381 + d2770*p[69] + d2802*(1 - p[76]) + w603 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
-    B[196] = -d1940*p[51]*p[80] - d1964*p[80]*w175 - d1988*p[80]*w190 - d2012*p[80]*w202 - d2036*p[80]*w211 - d2060*p[80]*w221 - d2084*p[80]*w231 - d2108*p[80]*w240 - d2132*p[80]*w249 - d2156*p[80]*w258 - d2180*p[80]*w267 - d2204*p[57]*p[80] - d2228*p[80]*w292 - d2252*p[80]*w305 - d2276*p[80]*w316 - d2300*p[80]*w325 - d2324*p[80]*w335 - d2348*p[80]*w345 - d2372*p[80]*w354 - d2396*p[80]*w363 - d2420*p[80]*w372 - d2444*p[80]*w381 + d2771*p[69] + d2800*(p[76] - 1) + d2803*(1 - p[76]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
-    B[197] = -d2465*w53 + d2792*x[2] - d2794*w115 + p[20]*x[5] - w49*x[5] + w51*x[5];
-    B[198] = -d1941*p[51]*p[80] - d1965*p[80]*w175 - d1989*p[80]*w190 - d2013*p[80]*w202 - d2037*p[80]*w211 - d2061*p[80]*w221 - d2085*p[80]*w231 - d2109*p[80]*w240 - d2133*p[80]*w249 - d2157*p[80]*w258 - d2181*p[80]*w267 - d2205*p[57]*p[80] - d2229*p[80]*w292 - d2253*p[80]*w305 - d2277*p[80]*w316 - d2301*p[80]*w325 - d2325*p[80]*w335 - d2349*p[80]*w345 - d2373*p[80]*w354 - d2397*p[80]*w363 - d2421*p[80]*w372 - d2445*p[80]*w381 + d2772*p[69] + d2801*(p[76] - 1) - w53*w533 + w598 - w600 + w602 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w577 + w578);
-    B[199] = -d1942*p[51]*p[80] - d1966*p[80]*w175 - d1990*p[80]*w190 - d2014*p[80]*w202 - d2038*p[80]*w211 - d2062*p[80]*w221 - d2086*p[80]*w231 - d2110*p[80]*w240 - d2134*p[80]*w249 - d2158*p[80]*w258 - d2182*p[80]*w267 - d2206*p[57]*p[80] - d2230*p[80]*w292 - d2254*p[80]*w305 - d2278*p[80]*w316 - d2302*p[80]*w325 - d2326*p[80]*w335 - d2350*p[80]*w345 - d2374*p[80]*w354 - d2398*p[80]*w363 - d2422*p[80]*w372 - d2446*p[80]*w381 + d2773*p[69] + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w577 + w578);
-    B[200] = d2774*p[69];
-    B[201] = d2775*p[69];
-    B[202] = d2776*p[69];
-    B[203] = -d127*w604 - d1943*p[51]*p[80] - d1967*p[80]*w175 - d1991*p[80]*w190 - d2015*p[80]*w202 - d2039*p[80]*w211 - d2063*p[80]*w221 - d2087*p[80]*w231 - d2111*p[80]*w240 - d2135*p[80]*w249 - d2159*p[80]*w258 - d2183*p[80]*w267 - d2207*p[57]*p[80] - d2231*p[80]*w292 - d2255*p[80]*w305 - d2279*p[80]*w316 - d2303*p[80]*w325 - d2327*p[80]*w335 - d2351*p[80]*w345 - d2375*p[80]*w354 - d2399*p[80]*w363 - d2423*p[80]*w372 - d2447*p[80]*w381 - d2455*p[83]*w592 - d2457*p[83]*w593 - d2459*p[83]*w596 - d2462*p[83]*w597 + d2777*p[69] + d37*p[83]*(p[0]*p[13]*w595*w99 + p[0]*p[3]*w594*w99);
-    B[204] = -d128*w604 - d1944*p[51]*p[80] - d1968*p[80]*w175 - d1992*p[80]*w190 - d2016*p[80]*w202 - d2040*p[80]*w211 - d2064*p[80]*w221 - d2088*p[80]*w231 - d2112*p[80]*w240 - d2136*p[80]*w249 - d2160*p[80]*w258 - d2184*p[80]*w267 - d2208*p[57]*p[80] - d2232*p[80]*w292 - d2256*p[80]*w305 - d2280*p[80]*w316 - d2304*p[80]*w325 - d2328*p[80]*w335 - d2352*p[80]*w345 - d2376*p[80]*w354 - d2400*p[80]*w363 - d2424*p[80]*w372 - d2448*p[80]*w381 - d2456*p[83]*w592 - d2458*p[83]*w593 - d2460*p[83]*w596 - d2463*p[83]*w597 + d2778*p[69] - d2795*w115 + d55*p[83]*(p[0]*p[13]*w595*w87 + p[0]*p[3]*w594*w87);
-    B[205] = -d1945*p[51]*p[80] - d1969*p[80]*w175 - d1993*p[80]*w190 - d2017*p[80]*w202 - d2041*p[80]*w211 - d2065*p[80]*w221 - d2089*p[80]*w231 - d2113*p[80]*w240 - d2137*p[80]*w249 - d2161*p[80]*w258 - d2185*p[80]*w267 - d2209*p[57]*p[80] - d2233*p[80]*w292 - d2257*p[80]*w305 - d2281*p[80]*w316 - d2305*p[80]*w325 - d2329*p[80]*w335 - d2353*p[80]*w345 - d2377*p[80]*w354 - d2401*p[80]*w363 - d2425*p[80]*w372 - d2449*p[80]*w381 + d2779*p[69] - d2796*w115;
+    B[189] = -d1010*p[56]*p[84] - d1065*p[56]*p[84] - d1120*p[56]*p[84] - d1175*p[56]*p[84] - d1230*p[62]*p[84] - d1287*p[62]*p[84] - d1342*p[62]*p[84] - d1397*p[62]*p[84] - d1452*p[62]*p[84] - d1507*p[62]*p[84] - d1562*p[62]*p[84] - d1617*p[62]*p[84] - d1672*p[62]*p[84] - d1727*p[62]*p[84] - d1782*p[62]*p[84] - d2473*p[52]*p[86]*w541*w606 + d2480*p[51]*p[86]*w541*w606 + d2492*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2517*p[73]*p[85] + d2529*p[55]*p[84] + d2541*p[84]*w175 + d2553*p[84]*w190 + d2565*p[84]*w202 + d2577*p[84]*w211 + d2589*p[84]*w221 + d2601*p[84]*w231 + d2613*p[84]*w240 + d2625*p[84]*w249 + d2637*p[84]*w258 + d2649*p[84]*w267 + d2661*p[61]*p[84] + d2673*p[84]*w292 + d2685*p[84]*w305 + d2697*p[84]*w316 + d2709*p[84]*w325 + d2721*p[84]*w335 + d2733*p[84]*w345 + d2745*p[84]*w354 + d2757*p[84]*w363 + d2769*p[84]*w372 + d2781*p[84]*w381 + d2810*p[86]*w114 + d568*p[74]*p[85] - d623*p[56]*p[84] - d680*p[56]*p[84] - d735*p[56]*p[84] - d790*p[56]*p[84] - d845*p[56]*p[84] - d900*p[56]*p[84] - d955*p[56]*p[84];
+    B[190] = -d1011*p[56]*p[84] - d1066*p[56]*p[84] - d1121*p[56]*p[84] - d1176*p[56]*p[84] - d1231*p[62]*p[84] - d1288*p[62]*p[84] - d1343*p[62]*p[84] - d1398*p[62]*p[84] - d1453*p[62]*p[84] - d1508*p[62]*p[84] - d1563*p[62]*p[84] - d1618*p[62]*p[84] - d1673*p[62]*p[84] - d1728*p[62]*p[84] - d1783*p[62]*p[84] - d2474*p[52]*p[86]*w541*w606 + d2481*p[51]*p[86]*w541*w606 + d2493*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2518*p[73]*p[85] + d2530*p[55]*p[84] + d2542*p[84]*w175 + d2554*p[84]*w190 + d2566*p[84]*w202 + d2578*p[84]*w211 + d2590*p[84]*w221 + d2602*p[84]*w231 + d2614*p[84]*w240 + d2626*p[84]*w249 + d2638*p[84]*w258 + d2650*p[84]*w267 + d2662*p[61]*p[84] + d2674*p[84]*w292 + d2686*p[84]*w305 + d2698*p[84]*w316 + d2710*p[84]*w325 + d2722*p[84]*w335 + d2734*p[84]*w345 + d2746*p[84]*w354 + d2758*p[84]*w363 + d2770*p[84]*w372 + d2782*p[84]*w381 + d2811*p[86]*w114 + d569*p[74]*p[85] - d624*p[56]*p[84] - d681*p[56]*p[84] - d736*p[56]*p[84] - d791*p[56]*p[84] - d846*p[56]*p[84] - d901*p[56]*p[84] - d956*p[56]*p[84];
+    B[191] = -d1012*p[56]*p[84] - d1067*p[56]*p[84] - d1122*p[56]*p[84] - d1177*p[56]*p[84] - d1232*p[62]*p[84] - d1289*p[62]*p[84] - d1344*p[62]*p[84] - d1399*p[62]*p[84] - d1454*p[62]*p[84] - d1509*p[62]*p[84] - d1564*p[62]*p[84] - d1619*p[62]*p[84] - d1674*p[62]*p[84] - d1729*p[62]*p[84] - d1784*p[62]*p[84] - d2475*p[52]*p[86]*w541*w606 + d2482*p[51]*p[86]*w541*w606 + d2494*p[86]*w606*(p[51]*w539 - p[52]*w538) - d2519*p[73]*p[85] + d2531*p[55]*p[84] + d2543*p[84]*w175 + d2555*p[84]*w190 + d2567*p[84]*w202 + d2579*p[84]*w211 + d2591*p[84]*w221 + d2603*p[84]*w231 + d2615*p[84]*w240 + d2627*p[84]*w249 + d2639*p[84]*w258 + d2651*p[84]*w267 + d2663*p[61]*p[84] + d2675*p[84]*w292 + d2687*p[84]*w305 + d2699*p[84]*w316 + d2711*p[84]*w325 + d2723*p[84]*w335 + d2735*p[84]*w345 + d2747*p[84]*w354 + d2759*p[84]*w363 + d2771*p[84]*w372 + d2783*p[84]*w381 + d2812*p[86]*w114 + d570*p[74]*p[85] - d625*p[56]*p[84] - d682*p[56]*p[84] - d737*p[56]*p[84] - d792*p[56]*p[84] - d847*p[56]*p[84] - d902*p[56]*p[84] - d957*p[56]*p[84];
+    B[193] = d1907*p[73] - d1937*p[55]*p[84] - d1961*p[84]*w175 - d1985*p[84]*w190 - d2009*p[84]*w202 - d2033*p[84]*w211 - d2057*p[84]*w221 - d2081*p[84]*w231 - d2105*p[84]*w240 - d2129*p[84]*w249 - d2153*p[84]*w258 - d2177*p[84]*w267 - d2201*p[61]*p[84] - d2225*p[84]*w292 - d2249*p[84]*w305 - d2273*p[84]*w316 - d2297*p[84]*w325 - d2321*p[84]*w335 - d2345*p[84]*w345 - d2369*p[84]*w354 - d2393*p[84]*w363 - d2417*p[84]*w372 - d2441*p[84]*w381 - d2806*p[86]*w115 + (1.0/2.0)*M_PI*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[194] = d1908*p[73] - d1938*p[55]*p[84] - d1962*p[84]*w175 - d1986*p[84]*w190 - d2010*p[84]*w202 - d2034*p[84]*w211 - d2058*p[84]*w221 - d2082*p[84]*w231 - d2106*p[84]*w240 - d2130*p[84]*w249 - d2154*p[84]*w258 - d2178*p[84]*w267 - d2202*p[61]*p[84] - d2226*p[84]*w292 - d2250*p[84]*w305 - d2274*p[84]*w316 - d2298*p[84]*w325 - d2322*p[84]*w335 - d2346*p[84]*w345 - d2370*p[84]*w354 - d2394*p[84]*w363 - d2418*p[84]*w372 - d2442*p[84]*w381 - 1.0/2.0*M_PI*p[1]*p[52]*p[86]*w404*w606;
+    B[195] = d1909*p[73] - d1939*p[55]*p[84] - d1963*p[84]*w175 - d1987*p[84]*w190 - d2011*p[84]*w202 - d2035*p[84]*w211 - d2059*p[84]*w221 - d2083*p[84]*w231 - d2107*p[84]*w240 - d2131*p[84]*w249 - d2155*p[84]*w258 - d2179*p[84]*w267 - d2203*p[61]*p[84] - d2227*p[84]*w292 - d2251*p[84]*w305 - d2275*p[84]*w316 - d2299*p[84]*w325 - d2323*p[84]*w335 - d2347*p[84]*w345 - d2371*p[84]*w354 - d2395*p[84]*w363 - d2419*p[84]*w372 - d2443*p[84]*w381 + d2820*(1 - p[80]) - 1.0/2.0*M_PI*p[1]*p[51]*p[86]*w404*w606 + w613 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
+    B[196] = d1910*p[73] - d1940*p[55]*p[84] - d1964*p[84]*w175 - d1988*p[84]*w190 - d2012*p[84]*w202 - d2036*p[84]*w211 - d2060*p[84]*w221 - d2084*p[84]*w231 - d2108*p[84]*w240 - d2132*p[84]*w249 - d2156*p[84]*w258 - d2180*p[84]*w267 - d2204*p[61]*p[84] - d2228*p[84]*w292 - d2252*p[84]*w305 - d2276*p[84]*w316 - d2300*p[84]*w325 - d2324*p[84]*w335 - d2348*p[84]*w345 - d2372*p[84]*w354 - d2396*p[84]*w363 - d2420*p[84]*w372 - d2444*p[84]*w381 + d2818*(p[80] - 1) + d2821*(1 - p[80]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
+    B[197] = -d2501*w53 - d2807*p[86]*w115 + d2817*x[2] + p[20]*x[5] - w49*x[5] + w51*x[5];
+    B[198] = d1911*p[73] - d1941*p[55]*p[84] - d1965*p[84]*w175 - d1989*p[84]*w190 - d2013*p[84]*w202 - d2037*p[84]*w211 - d2061*p[84]*w221 - d2085*p[84]*w231 - d2109*p[84]*w240 - d2133*p[84]*w249 - d2157*p[84]*w258 - d2181*p[84]*w267 - d2205*p[61]*p[84] - d2229*p[84]*w292 - d2253*p[84]*w305 - d2277*p[84]*w316 - d2301*p[84]*w325 - d2325*p[84]*w335 - d2349*p[84]*w345 - d2373*p[84]*w354 - d2397*p[84]*w363 - d2421*p[84]*w372 - d2445*p[84]*w381 + d2819*(p[80] - 1) + (1.0/2.0)*M_PI*p[1]*p[27]*p[51]*p[86]*w404*w606 - w53*w533 + w608 - w610 + w612 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w585 + w586);
+    B[199] = d1912*p[73] - d1942*p[55]*p[84] - d1966*p[84]*w175 - d1990*p[84]*w190 - d2014*p[84]*w202 - d2038*p[84]*w211 - d2062*p[84]*w221 - d2086*p[84]*w231 - d2110*p[84]*w240 - d2134*p[84]*w249 - d2158*p[84]*w258 - d2182*p[84]*w267 - d2206*p[61]*p[84] - d2230*p[84]*w292 - d2254*p[84]*w305 - d2278*p[84]*w316 - d2302*p[84]*w325 - d2326*p[84]*w335 - d2350*p[84]*w345 - d2374*p[84]*w354 - d2398*p[84]*w363 - d2422*p[84]*w372 - d2446*p[84]*w381 + (1.0/2.0)*M_PI*d2476*p[1]*p[52]*p[86]*w404*w606 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w585 + w586);
+    B[200] = d1913*p[73];
+    B[201] = d1914*p[73];
+    B[202] = d1915*p[73];
+    B[203] = -d127*p[86]*w607 + d1916*p[73] - d1943*p[55]*p[84] - d1967*p[84]*w175 - d1991*p[84]*w190 - d2015*p[84]*w202 - d2039*p[84]*w211 - d2063*p[84]*w221 - d2087*p[84]*w231 - d2111*p[84]*w240 - d2135*p[84]*w249 - d2159*p[84]*w258 - d2183*p[84]*w267 - d2207*p[61]*p[84] - d2231*p[84]*w292 - d2255*p[84]*w305 - d2279*p[84]*w316 - d2303*p[84]*w325 - d2327*p[84]*w335 - d2351*p[84]*w345 - d2375*p[84]*w354 - d2399*p[84]*w363 - d2423*p[84]*w372 - d2447*p[84]*w381 - d2455*p[87]*w600 - d2457*p[87]*w601 - d2459*p[87]*w604 - d2462*p[87]*w605 + (1.0/2.0)*M_PI*d2470*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2477*p[1]*p[52]*p[86]*w404*w606 + d37*p[87]*(p[0]*p[13]*w603*w99 + p[0]*p[3]*w602*w99);
+    B[204] = -d128*p[86]*w607 + (1.0/2.0)*M_PI*d1803*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + d1917*p[73] - d1944*p[55]*p[84] - d1968*p[84]*w175 - d1992*p[84]*w190 - d2016*p[84]*w202 - d2040*p[84]*w211 - d2064*p[84]*w221 - d2088*p[84]*w231 - d2112*p[84]*w240 - d2136*p[84]*w249 - d2160*p[84]*w258 - d2184*p[84]*w267 - d2208*p[61]*p[84] - d2232*p[84]*w292 - d2256*p[84]*w305 - d2280*p[84]*w316 - d2304*p[84]*w325 - d2328*p[84]*w335 - d2352*p[84]*w345 - d2376*p[84]*w354 - d2400*p[84]*w363 - d2424*p[84]*w372 - d2448*p[84]*w381 - d2456*p[87]*w600 - d2458*p[87]*w601 - d2460*p[87]*w604 - d2463*p[87]*w605 + (1.0/2.0)*M_PI*d2471*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2478*p[1]*p[52]*p[86]*w404*w606 - d2808*p[86]*w115 + d55*p[87]*(p[0]*p[13]*w603*w87 + p[0]*p[3]*w602*w87);
+    B[205] = (1.0/2.0)*M_PI*d1804*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + d1918*p[73] - d1945*p[55]*p[84] - d1969*p[84]*w175 - d1993*p[84]*w190 - d2017*p[84]*w202 - d2041*p[84]*w211 - d2065*p[84]*w221 - d2089*p[84]*w231 - d2113*p[84]*w240 - d2137*p[84]*w249 - d2161*p[84]*w258 - d2185*p[84]*w267 - d2209*p[61]*p[84] - d2233*p[84]*w292 - d2257*p[84]*w305 - d2281*p[84]*w316 - d2305*p[84]*w325 - d2329*p[84]*w335 - d2353*p[84]*w345 - d2377*p[84]*w354 - d2401*p[84]*w363 - d2425*p[84]*w372 - d2449*p[84]*w381 + (1.0/2.0)*M_PI*d2472*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2479*p[1]*p[52]*p[86]*w404*w606 - d2809*p[86]*w115;
     B[206] = 0.0;
     B[207] = 0.0;
     B[208] = 0.0;
@@ -5342,15 +5378,15 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     B[212] = 0.0;
     B[213] = 0.0;
     B[214] = 0.0;
-    B[215] = d2780*p[69];
-    B[216] = d2781*p[69];
-    B[217] = d2782*p[69];
-    B[218] = d13*(w529 - w530) + d15*(-w529 + w530) - d2464*p[83]*w597 - d27*w532 + d2787*w532 + d31*w531 - d33*w531;
-    B[219] = d12*(w529 - w530) + d14*(-w529 + w530) - d2461*p[83]*w596 - d26*w532 + d2786*w532 + d30*w531 - d32*w531;
+    B[215] = d1919*p[73];
+    B[216] = d1920*p[73];
+    B[217] = d1921*p[73];
+    B[218] = d13*(-w530 + w532) + d15*(w530 - w532) - d2464*p[87]*w605 - d27*w536 + d2805*w536 + d31*w535 - d33*w535;
+    B[219] = d12*(-w530 + w532) + d14*(w530 - w532) - d2461*p[87]*w604 - d26*w536 + d2804*w536 + d30*w535 - d32*w535;
     B[220] = 0.0;
-    B[221] = -d1946*p[51]*p[80] - d1970*p[80]*w175 - d1994*p[80]*w190 - d2018*p[80]*w202 - d2042*p[80]*w211 - d2066*p[80]*w221 - d2090*p[80]*w231 - d2114*p[80]*w240 - d2138*p[80]*w249 - d2162*p[80]*w258 - d2186*p[80]*w267 - d2210*p[57]*p[80] - d2234*p[80]*w292 - d2258*p[80]*w305 - d2282*p[80]*w316 - d2306*p[80]*w325 - d2330*p[80]*w335 - d2354*p[80]*w345 - d2378*p[80]*w354 - d2402*p[80]*w363 - d2426*p[80]*w372 - d2450*p[80]*w381 + d2783*p[69] - d2797*w115;
-    B[222] = -d1947*p[51]*p[80] - d1971*p[80]*w175 - d1995*p[80]*w190 - d2019*p[80]*w202 - d2043*p[80]*w211 - d2067*p[80]*w221 - d2091*p[80]*w231 - d2115*p[80]*w240 - d2139*p[80]*w249 - d2163*p[80]*w258 - d2187*p[80]*w267 - d2211*p[57]*p[80] - d2235*p[80]*w292 - d2259*p[80]*w305 - d2283*p[80]*w316 - d2307*p[80]*w325 - d2331*p[80]*w335 - d2355*p[80]*w345 - d2379*p[80]*w354 - d2403*p[80]*w363 - d2427*p[80]*w372 - d2451*p[80]*w381 + d2784*p[69] - d2798*w115;
-    B[223] = -d1948*p[51]*p[80] - d1972*p[80]*w175 - d1996*p[80]*w190 - d2020*p[80]*w202 - d2044*p[80]*w211 - d2068*p[80]*w221 - d2092*p[80]*w231 - d2116*p[80]*w240 - d2140*p[80]*w249 - d2164*p[80]*w258 - d2188*p[80]*w267 - d2212*p[57]*p[80] - d2236*p[80]*w292 - d2260*p[80]*w305 - d2284*p[80]*w316 - d2308*p[80]*w325 - d2332*p[80]*w335 - d2356*p[80]*w345 - d2380*p[80]*w354 - d2404*p[80]*w363 - d2428*p[80]*w372 - d2452*p[80]*w381 + d2785*p[69] - d2799*w115;
+    B[221] = (1.0/2.0)*M_PI*d1805*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + d1922*p[73] - d1946*p[55]*p[84] - d1970*p[84]*w175 - d1994*p[84]*w190 - d2018*p[84]*w202 - d2042*p[84]*w211 - d2066*p[84]*w221 - d2090*p[84]*w231 - d2114*p[84]*w240 - d2138*p[84]*w249 - d2162*p[84]*w258 - d2186*p[84]*w267 - d2210*p[61]*p[84] - d2234*p[84]*w292 - d2258*p[84]*w305 - d2282*p[84]*w316 - d2306*p[84]*w325 - d2330*p[84]*w335 - d2354*p[84]*w345 - d2378*p[84]*w354 - d2402*p[84]*w363 - d2426*p[84]*w372 - d2450*p[84]*w381 + (1.0/2.0)*M_PI*d2473*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2480*p[1]*p[52]*p[86]*w404*w606 - d2810*p[86]*w115;
+    B[222] = (1.0/2.0)*M_PI*d1806*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + d1923*p[73] - d1947*p[55]*p[84] - d1971*p[84]*w175 - d1995*p[84]*w190 - d2019*p[84]*w202 - d2043*p[84]*w211 - d2067*p[84]*w221 - d2091*p[84]*w231 - d2115*p[84]*w240 - d2139*p[84]*w249 - d2163*p[84]*w258 - d2187*p[84]*w267 - d2211*p[61]*p[84] - d2235*p[84]*w292 - d2259*p[84]*w305 - d2283*p[84]*w316 - d2307*p[84]*w325 - d2331*p[84]*w335 - d2355*p[84]*w345 - d2379*p[84]*w354 - d2403*p[84]*w363 - d2427*p[84]*w372 - d2451*p[84]*w381 + (1.0/2.0)*M_PI*d2474*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2481*p[1]*p[52]*p[86]*w404*w606 - d2811*p[86]*w115;
+    B[223] = (1.0/2.0)*M_PI*d1807*p[1]*p[86]*w606*(p[51]*w538 + p[52]*w539) + d1924*p[73] - d1948*p[55]*p[84] - d1972*p[84]*w175 - d1996*p[84]*w190 - d2020*p[84]*w202 - d2044*p[84]*w211 - d2068*p[84]*w221 - d2092*p[84]*w231 - d2116*p[84]*w240 - d2140*p[84]*w249 - d2164*p[84]*w258 - d2188*p[84]*w267 - d2212*p[61]*p[84] - d2236*p[84]*w292 - d2260*p[84]*w305 - d2284*p[84]*w316 - d2308*p[84]*w325 - d2332*p[84]*w335 - d2356*p[84]*w345 - d2380*p[84]*w354 - d2404*p[84]*w363 - d2428*p[84]*w372 - d2452*p[84]*w381 + (1.0/2.0)*M_PI*d2475*p[1]*p[51]*p[86]*w404*w606 + (1.0/2.0)*M_PI*d2482*p[1]*p[52]*p[86]*w404*w606 - d2812*p[86]*w115;
     double Mc[49]; for (int k = 0; k < 49; ++k) Mc[k] = M[k];
     double nd[7]; for (int i = 0; i < 7; ++i) nd[i] = B[i * 32];
     double Mn[49]; for (int k = 0; k < 49; ++k) Mn[k] = M[k];
@@ -5465,9 +5501,9 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     xdot[7] = w151*x[0] + w94*x[2] + w96*x[1];
     xdot[8] = w104*x[2] + w111*x[1] + w153*x[0];
     xdot[9] = w114*x[2] + w115*x[1] - w90*x[0];
-    xdot[10] = w607*w608 + w607*w609 + x[3];
+    xdot[10] = w616*w617 + w616*w618 + x[3];
     xdot[11] = -w87*x[6] + w91*x[5];
-    xdot[12] = w608*w610 + w609*w610;
+    xdot[12] = w617*w619 + w618*w619;
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 13; ++j) f_x[i * 13 + j] = B[i * 32 + 1 + 0 + j];
     f_x[91] = w151;
     f_x[92] = w96;
@@ -5513,13 +5549,13 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     f_x[132] = 0.0;
     f_x[133] = 1;
     f_x[134] = 0.0;
-    f_x[135] = w607*w87;
-    f_x[136] = w607*w91;
+    f_x[135] = w616*w87;
+    f_x[136] = w616*w91;
     f_x[137] = 0.0;
     f_x[138] = 0.0;
     f_x[139] = 0.0;
-    f_x[140] = d2805*w607 + d2806*w607;
-    f_x[141] = d2804*(w608 + w609);
+    f_x[140] = d2823*w616 + d2824*w616;
+    f_x[141] = d2822*(w617 + w618);
     f_x[142] = 0.0;
     f_x[143] = 0.0;
     f_x[144] = 0.0;
@@ -5539,13 +5575,13 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
     f_x[158] = 0.0;
     f_x[159] = 0.0;
     f_x[160] = 0.0;
-    f_x[161] = w610*w87;
-    f_x[162] = w610*w91;
+    f_x[161] = w619*w87;
+    f_x[162] = w619*w91;
     f_x[163] = 0.0;
     f_x[164] = 0.0;
     f_x[165] = 0.0;
-    f_x[166] = d2805*w610 + d2806*w610;
-    f_x[167] = d2807*(w608 + w609);
+    f_x[166] = d2823*w619 + d2824*w619;
+    f_x[167] = d2825*(w617 + w618);
     f_x[168] = 0.0;
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 12; ++j) f_n[i * 12 + j] = B[i * 32 + 1 + 13 + j];
     f_n[84] = 0.0;
@@ -5662,12 +5698,12 @@ int mct_quasi_static_jac(const double *x, const double *n, const double *u, cons
 }
 
 int mct_quasi_static_outputs(const double *x, const double *n, const double *u, const double *e, const double *p, double *y) {
-    const double w0 = (1.0/p[62]);
-    const double w1 = p[75]*w0;
-    const double w2 = 1 - p[75];
+    const double w0 = (1.0/p[66]);
+    const double w1 = p[79]*w0;
+    const double w2 = 1 - p[79];
     const double w3 = 5*w0*w2;
-    const double w4 = p[68]*w1 + p[68]*w3;
-    const double w5 = -p[69]*x[5] + x[2];
+    const double w4 = p[72]*w1 + p[72]*w3;
+    const double w5 = -p[73]*x[5] + x[2];
     const double w6 = sin(x[10]);
     const double w7 = sin(x[12]);
     const double w8 = w6*w7;
@@ -5677,16 +5713,16 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
     const double w12 = w10*w11;
     const double w13 = w12*w9 + w8;
     const double w14 = w11*w6;
-    const double w15 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double w16 = p[70]*x[5] + x[0];
+    const double w15 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w16 = p[74]*x[5] + x[0];
     const double w17 = cos(x[11]);
     const double w18 = w16*w17;
     const double w19 = w11*w18 + w13*w5 + w15*(-w10*w7 + w14*w9);
-    const double w20 = p[69]*w17;
-    const double w21 = -n[9] + p[70]*w13 + w11*w20 + x[7];
+    const double w20 = p[73]*w17;
+    const double w21 = -n[9] + p[74]*w13 + w11*w20 + x[7];
     const double w22 = w10*w7*w9 - w14;
-    const double w23 = -n[10] + p[70]*w22 + w20*w7 + x[8];
-    const double w24 = p[69]*w9 - p[70]*w10*w17;
+    const double w23 = -n[10] + p[74]*w22 + w20*w7 + x[8];
+    const double w24 = p[73]*w9 - p[74]*w10*w17;
     const double w25 = -n[11] - w24 + x[9];
     const double w26 = sqrt((w21*w21) + (w23*w23) + (w25*w25));
     const double w27 = (1.0/w26);
@@ -5696,10 +5732,10 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
     const double w31 = w10*w17*w5 + w15*w17*w6 - w16*w9;
     const double w32 = w25*w27;
     const double w33 = w31*w32;
-    const double w34 = -p[75]*w19*w4 - w2*w4*(w19*w28 + w29*w30 + w33);
-    const double w35 = (1.0/5.0)*p[62] - w26;
+    const double w34 = -p[79]*w19*w4 - w2*w4*(w19*w28 + w29*w30 + w33);
+    const double w35 = (1.0/5.0)*p[66] - w26;
     const double w36 = ((w35 < 0) ? (
-   -w35*(p[66]*w1 + p[66]*w3)
+   -w35*(p[70]*w1 + p[70]*w3)
 )
 : (
    0
@@ -5712,15 +5748,15 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
     const double w42 = w28*w39 + w30*w41 + w33;
     const double w43 = w28*w42;
     const double w44 = w39 - w43;
-    const double w45 = (p[72]*p[72]);
+    const double w45 = (p[76]*p[76]);
     const double w46 = w32*w42;
     const double w47 = w31 - w46;
     const double w48 = w30*w42;
     const double w49 = w41 - w48;
     const double w50 = (w44*w44) + w45 + (w47*w47) + (w49*w49);
     const double w51 = sqrt(w50);
-    const double w52 = p[1]*p[62]*p[63]*p[67];
-    const double w53 = (1.0/4.0)*p[75]*w52;
+    const double w52 = p[1]*p[66]*p[67]*p[71];
+    const double w53 = (1.0/4.0)*p[79]*w52;
     const double w54 = (1.0/20.0)*w2*w52;
     const double w55 = (w31*w31) + (w39*w39) + (w41*w41) + w45;
     const double w56 = (1.0/w55);
@@ -5732,7 +5768,7 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
     const double w62 = w55*(M_PI*w53 + M_PI*w54)*((389.0/2000.0)*w51*w57 + (203.0/1000.0)*w57*w59 - 681.0/5000.0*w60 - 389.0/2000.0)/w59;
     const double w63 = w28*w34 - w28*w36 - w43*w62 + w44*w61;
     const double w64 = w30*w34 - w30*w36 - w48*w62 + w49*w61;
-    const double w65 = (1.0/10.0)*p[0]*p[62]*(p[64] - p[65]) + w32*w34 - w32*w36 - w46*w62 + w47*w61;
+    const double w65 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w32*w34 - w32*w36 - w46*w62 + w47*w61;
     const double w66 = e[0] - e[1]*p[27]*w9;
     const double w67 = w11*w17*w38;
     const double w68 = w17*w40*w7;
@@ -5837,7 +5873,7 @@ int mct_quasi_static_outputs(const double *x, const double *n, const double *u, 
 }
 
 int mct_quasi_static_residual_value(const double *x, const double *n, const double *e, const double *p, double *r) {
-    const double w0 = 1 - p[75];
+    const double w0 = 1 - p[79];
     const double w1 = -x[9];
     const double w2 = e[0] + e[1]*(n[2] + w1);
     const double w3 = cos(e[2]);
@@ -5857,7 +5893,7 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w17 = w11*w16;
     const double w18 = w17*w5;
     const double w19 = -w18 - w4;
-    const double w20 = (p[72]*p[72]);
+    const double w20 = (p[76]*p[76]);
     const double w21 = w17*w6;
     const double w22 = -w14 - w21;
     const double w23 = (w16*w16);
@@ -5876,18 +5912,18 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w36 = (2.0/5.0)*w31;
     const double w37 = (11.0/500.0)*w31;
     const double w38 = w26*w34;
-    const double w39 = p[1]*p[62]*p[63]*p[67];
+    const double w39 = p[1]*p[66]*p[67]*p[71];
     const double w40 = (1.0/20.0)*w39;
     const double w41 = w30*w40;
     const double w42 = w41*((2.0/5.0)*w25*w31 + (1.0/10.0)*w26*w32 - w33*w36 - w34*w35 - w37*w38 + 1.0/2.0)/w26;
     const double w43 = (681.0/5000.0)*w31;
     const double w44 = M_PI*w41*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/w34;
-    const double w45 = (1.0/5.0)*p[62];
+    const double w45 = (1.0/5.0)*p[66];
     const double w46 = -w10 + w45;
-    const double w47 = (1.0/p[62]);
-    const double w48 = p[75]*w47;
+    const double w47 = (1.0/p[66]);
+    const double w48 = p[79]*w47;
     const double w49 = 5*w0*w47;
-    const double w50 = p[66]*w48 + p[66]*w49;
+    const double w50 = p[70]*w48 + p[70]*w49;
     const double w51 = w11*((w46 < 0) ? (
    -w46*w50
 )
@@ -5918,7 +5954,7 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w68 = (w63*w63);
     const double w69 = w20 + w55*w68/w56 + (w65*w65) + (w67*w67);
     const double w70 = sqrt(w69);
-    const double w71 = (1.0/4.0)*p[75]*w39;
+    const double w71 = (1.0/4.0)*p[79]*w39;
     const double w72 = w0*w40;
     const double w73 = -w71 - w72;
     const double w74 = w20 + w68;
@@ -5928,7 +5964,7 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w78 = M_PI*w71 + M_PI*w72;
     const double w79 = w30*w78*((389.0/2000.0)*w32*w70 + (203.0/1000.0)*w32*w75 - w43*w76 - 389.0/2000.0)/w75;
     const double w80 = w51*w6;
-    const double w81 = p[0]*w45*(p[64] - p[65]);
+    const double w81 = p[0]*w45*(p[68] - p[69]);
     const double w82 = w17*w7;
     const double w83 = w51*w7;
     const double w84 = w54*w60;
@@ -6074,12 +6110,12 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w214 = w212*w213;
     const double w215 = w210 + w211*w214;
     const double w216 = cos(x[11]);
-    const double w217 = p[69]*w216;
-    const double w218 = p[70]*w215 + w148 + w213*w217 + x[7];
+    const double w217 = p[73]*w216;
+    const double w218 = p[74]*w215 + w148 + w213*w217 + x[7];
     const double w219 = w208*w213;
     const double w220 = w209*w211*w212 - w219;
-    const double w221 = p[70]*w220 + w150 + w209*w217 + x[8];
-    const double w222 = -p[69]*w211 + p[70]*w212*w216 - w205;
+    const double w221 = p[74]*w220 + w150 + w209*w217 + x[8];
+    const double w222 = -p[73]*w211 + p[74]*w212*w216 - w205;
     const double w223 = (w222*w222);
     const double w224 = (w218*w218) + (w221*w221) + w223;
     const double w225 = sqrt(w224);
@@ -6110,14 +6146,14 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w250 = w249*((2.0/5.0)*w237*w241 + (1.0/10.0)*w238*w242 - w243*w246 - w244*w245 - w247*w248 + 1.0/2.0)/w238;
     const double w251 = (681.0/5000.0)*w241;
     const double w252 = M_PI*w249*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/w244;
-    const double w253 = p[68]*w48 + p[68]*w49;
-    const double w254 = -p[69]*x[5] + x[2];
-    const double w255 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double w256 = p[70]*x[5] + x[0];
+    const double w253 = p[72]*w48 + p[72]*w49;
+    const double w254 = -p[73]*x[5] + x[2];
+    const double w255 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w256 = p[74]*x[5] + x[0];
     const double w257 = w216*w256;
     const double w258 = w209*w257 + w220*w254 + w255*(w210*w211 + w214);
     const double w259 = w222*w226;
-    const double w260 = p[75]*w253*w258 + w0*w253*(w227*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + w229*w258 + w259*(w208*w216*w255 - w211*w256 + w212*w216*w254));
+    const double w260 = p[79]*w253*w258 + w0*w253*(w227*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + w229*w258 + w259*(w208*w216*w255 - w211*w256 + w212*w216*w254));
     const double w261 = -w225 + w45;
     const double w262 = ((w261 < 0) ? (
    -w261*w50
@@ -6143,15 +6179,15 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
     const double w278 = w152*w264;
     r[0] = w0*(-w18*w44 - w19*w42) + w52 - w59*w61 - w64*w79 + w65*w77;
     r[1] = w0*(-w21*w44 - w22*w42) - w59*w62 - w66*w79 + w67*w77 + w80;
-    r[2] = p[75]*w81 + w0*(w81 + ((n[2] > p[2]) ? (
-   -p[71]*w54
+    r[2] = p[79]*w81 + w0*(w81 + ((n[2] > p[2]) ? (
+   -p[75]*w54
 )
 : (
    0
 ))) + w0*(w42*w82 - w44*w82) - w59*w84 - w77*w85 - w79*w85 + w83;
     r[3] = w0*(-w100*w121 - w101*w119) + w124 - w127*w138 + w128*w137 - w52;
     r[4] = w0*(-w102*w121 - w103*w119) - w129*w138 + w130*w137 + w139 - w80;
-    r[5] = p[75]*((n[2] <= p[2]) ? (
+    r[5] = p[79]*((n[2] <= p[2]) ? (
    w81
 )
 : ((n[2] <= w141) ? (
@@ -6160,14 +6196,14 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
 : (
    w142
 ))) + w0*(w81 + ((n[5] > p[2]) ? (
-   -p[71]*(n[5] + w53)
+   -p[75]*(n[5] + w53)
 )
 : (
    0
 ))) + w0*(w119*w143 - w121*w143) - w137*w145 - w138*w145 + w144 - w83;
     r[6] = w0*(-w162*w183 - w163*w181) - w124 + w186 - w189*w200 + w190*w199;
     r[7] = w0*(-w164*w183 - w165*w181) - w139 - w191*w200 + w192*w199 + w201;
-    r[8] = p[75]*((n[5] <= p[2]) ? (
+    r[8] = p[79]*((n[5] <= p[2]) ? (
    w81
 )
 : ((n[5] <= w141) ? (
@@ -6176,14 +6212,14 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
 : (
    w142
 ))) + w0*(w81 + ((n[8] > p[2]) ? (
-   -p[71]*(n[8] + w53)
+   -p[75]*(n[8] + w53)
 )
 : (
    0
 ))) + w0*(w181*w202 - w183*w202) - w144 - w199*w204 - w200*w204 + w203;
     r[9] = w0*(-w232*w252 - w233*w250) - w186 + w227*w260 + w227*w262 - w265*w276 + w266*w275;
     r[10] = w0*(-w234*w252 - w235*w250) - w201 + w229*w260 + w229*w262 - w267*w276 + w268*w275;
-    r[11] = p[75]*((n[8] <= p[2]) ? (
+    r[11] = p[79]*((n[8] <= p[2]) ? (
    w81
 )
 : ((n[8] <= w141) ? (
@@ -6192,7 +6228,7 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
 : (
    w142
 ))) + w0*(w81 + ((n[11] > p[2]) ? (
-   -p[71]*(n[11] + w53)
+   -p[75]*(n[11] + w53)
 )
 : (
    0
@@ -6201,7 +6237,7 @@ int mct_quasi_static_residual_value(const double *x, const double *n, const doub
 }
 
 int mct_quasi_static_residual(const double *x, const double *n, const double *e, const double *p, double *r, double *r_n, double *r_x, double *r_e) {
-    const double w0 = 1 - p[75];
+    const double w0 = 1 - p[79];
     const double w1 = -x[9];
     const double w2 = e[0] + e[1]*(n[2] + w1);
     const double d0 = -e[1];
@@ -6303,7 +6339,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d79 = -d69 - w3;
     const double d80 = -d5 - d70;
     const double d81 = -d6 - d71;
-    const double w20 = (p[72]*p[72]);
+    const double w20 = (p[76]*p[76]);
     const double w21 = w17*w6;
     const double d82 = d52*w6;
     const double d83 = d53*w6 - w17;
@@ -6434,7 +6470,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d191 = d135*w34 + d166*w26;
     const double d192 = d136*w34 + d167*w26;
     const double d193 = d137*w34 + d168*w26;
-    const double w39 = p[1]*p[62]*p[63]*p[67];
+    const double w39 = p[1]*p[66]*p[67]*p[71];
     const double w40 = (1.0/20.0)*w39;
     const double w41 = w30*w40;
     const double d194 = d144*w40;
@@ -6470,7 +6506,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d221 = (389.0/2000.0)*M_PI*d135*w32*w41/w34 + M_PI*d156*w41*((389.0/2000.0)*w26 + (203.0/1000.0)*w34)/w34 + d166*((203.0/1000.0)*M_PI*w32*w41/w34 - M_PI*w41*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/(w34*w34)) - M_PI*d191*w41*w43/w34 + M_PI*d196*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/w34 - M_PI*d211*w38*w41/w34;
     const double d222 = (389.0/2000.0)*M_PI*d136*w32*w41/w34 + M_PI*d157*w41*((389.0/2000.0)*w26 + (203.0/1000.0)*w34)/w34 + d167*((203.0/1000.0)*M_PI*w32*w41/w34 - M_PI*w41*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/(w34*w34)) - M_PI*d192*w41*w43/w34 + M_PI*d197*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/w34 - M_PI*d212*w38*w41/w34;
     const double d223 = (389.0/2000.0)*M_PI*d137*w32*w41/w34 + M_PI*d158*w41*((389.0/2000.0)*w26 + (203.0/1000.0)*w34)/w34 + d168*((203.0/1000.0)*M_PI*w32*w41/w34 - M_PI*w41*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/(w34*w34)) - M_PI*d193*w41*w43/w34 + M_PI*d198*((389.0/2000.0)*w26*w32 + (203.0/1000.0)*w32*w34 - w38*w43 - 389.0/2000.0)/w34 - M_PI*d213*w38*w41/w34;
-    const double w45 = (1.0/5.0)*p[62];
+    const double w45 = (1.0/5.0)*p[66];
     const double w46 = -w10 + w45;
     const double d224 = -d13;
     const double d225 = -d14;
@@ -6478,10 +6514,10 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d227 = -d16;
     const double d228 = -d17;
     const double d229 = -d18;
-    const double w47 = (1.0/p[62]);
-    const double w48 = p[75]*w47;
+    const double w47 = (1.0/p[66]);
+    const double w48 = p[79]*w47;
     const double w49 = 5*w0*w47;
-    const double w50 = p[66]*w48 + p[66]*w49;
+    const double w50 = p[70]*w48 + p[70]*w49;
     const double w51 = w11*((w46 < 0) ? (
    -w46*w50
 )
@@ -6676,7 +6712,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d316 = (1.0/2.0)*d309/sqrt(w69);
     const double d317 = (1.0/2.0)*d310/sqrt(w69);
     const double d318 = (1.0/2.0)*d311/sqrt(w69);
-    const double w71 = (1.0/4.0)*p[75]*w39;
+    const double w71 = (1.0/4.0)*p[79]*w39;
     const double w72 = w0*w40;
     const double w73 = -w71 - w72;
     const double w74 = w20 + w68;
@@ -6720,7 +6756,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d350 = d233*w6;
     const double d351 = d234*w6 + w51;
     const double d352 = d235*w6;
-    const double w81 = p[0]*w45*(p[64] - p[65]);
+    const double w81 = p[0]*w45*(p[68] - p[69]);
     const double w82 = w17*w7;
     const double d353 = d52*w7;
     const double d354 = d53*w7;
@@ -7830,12 +7866,12 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d1195 = d1187 + d1192*w211;
     const double w216 = cos(x[11]);
     const double d1196 = -sin(x[11]);
-    const double w217 = p[69]*w216;
-    const double d1197 = d1196*p[69];
-    const double w218 = p[70]*w215 + w148 + w213*w217 + x[7];
-    const double d1198 = d1193*p[70];
-    const double d1199 = d1194*p[70] + d1197*w213;
-    const double d1200 = d1190*w217 + d1195*p[70];
+    const double w217 = p[73]*w216;
+    const double d1197 = d1196*p[73];
+    const double w218 = p[74]*w215 + w148 + w213*w217 + x[7];
+    const double d1198 = d1193*p[74];
+    const double d1199 = d1194*p[74] + d1197*w213;
+    const double d1200 = d1190*w217 + d1195*p[74];
     const double w219 = w208*w213;
     const double d1201 = d1184*w213;
     const double d1202 = d1190*w208;
@@ -7843,13 +7879,13 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d1203 = d1189*w209*w211 - d1201;
     const double d1204 = d1188*w209*w212;
     const double d1205 = d1185*w211*w212 - d1202;
-    const double w221 = p[70]*w220 + w150 + w209*w217 + x[8];
-    const double d1206 = d1203*p[70];
-    const double d1207 = d1197*w209 + d1204*p[70];
-    const double d1208 = d1185*w217 + d1205*p[70];
-    const double w222 = -p[69]*w211 + p[70]*w212*w216 - w205;
-    const double d1209 = d1189*p[70]*w216;
-    const double d1210 = -d1188*p[69] + d1196*p[70]*w212;
+    const double w221 = p[74]*w220 + w150 + w209*w217 + x[8];
+    const double d1206 = d1203*p[74];
+    const double d1207 = d1197*w209 + d1204*p[74];
+    const double d1208 = d1185*w217 + d1205*p[74];
+    const double w222 = -p[73]*w211 + p[74]*w212*w216 - w205;
+    const double d1209 = d1189*p[74]*w216;
+    const double d1210 = -d1188*p[73] + d1196*p[74]*w212;
     const double w223 = (w222*w222);
     const double d1211 = -2*w222;
     const double d1212 = 2*w222;
@@ -8131,21 +8167,21 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d1459 = (389.0/2000.0)*M_PI*d1367*w242*w249/w244 + M_PI*d1386*w249*((389.0/2000.0)*w238 + (203.0/1000.0)*w244)/w244 + d1398*((203.0/1000.0)*M_PI*w242*w249/w244 - M_PI*w249*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/(w244*w244)) - M_PI*d1425*w249*w251/w244 + M_PI*d1430*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/w244 - M_PI*d1447*w248*w249/w244;
     const double d1460 = (389.0/2000.0)*M_PI*d1368*w242*w249/w244 + M_PI*d1387*w249*((389.0/2000.0)*w238 + (203.0/1000.0)*w244)/w244 + d1399*((203.0/1000.0)*M_PI*w242*w249/w244 - M_PI*w249*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/(w244*w244)) - M_PI*d1426*w249*w251/w244 + M_PI*d1431*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/w244 - M_PI*d1448*w248*w249/w244;
     const double d1461 = (389.0/2000.0)*M_PI*d1369*w242*w249/w244 + M_PI*d1388*w249*((389.0/2000.0)*w238 + (203.0/1000.0)*w244)/w244 + d1400*((203.0/1000.0)*M_PI*w242*w249/w244 - M_PI*w249*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/(w244*w244)) - M_PI*d1427*w249*w251/w244 + M_PI*d1432*((389.0/2000.0)*w238*w242 + (203.0/1000.0)*w242*w244 - w248*w251 - 389.0/2000.0)/w244 - M_PI*d1449*w248*w249/w244;
-    const double w253 = p[68]*w48 + p[68]*w49;
-    const double w254 = -p[69]*x[5] + x[2];
-    const double d1462 = -p[69];
-    const double w255 = p[69]*x[6] - p[70]*x[3] + x[1];
-    const double d1463 = -p[70];
-    const double w256 = p[70]*x[5] + x[0];
+    const double w253 = p[72]*w48 + p[72]*w49;
+    const double w254 = -p[73]*x[5] + x[2];
+    const double d1462 = -p[73];
+    const double w255 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double d1463 = -p[74];
+    const double w256 = p[74]*x[5] + x[0];
     const double w257 = w216*w256;
-    const double d1464 = p[70]*w216;
+    const double d1464 = p[74]*w216;
     const double d1465 = d1196*w256;
     const double w258 = w209*w257 + w220*w254 + w255*(w210*w211 + w214);
     const double d1466 = w209*w216;
     const double d1467 = w210*w211 + w214;
     const double d1468 = d1463*(w210*w211 + w214);
     const double d1469 = d1462*w220 + d1464*w209;
-    const double d1470 = p[69]*(w210*w211 + w214);
+    const double d1470 = p[73]*(w210*w211 + w214);
     const double d1471 = d1186*w211*w255 + d1191*w255 + d1203*w254;
     const double d1472 = d1188*w210*w255 + d1204*w254 + d1465*w209;
     const double d1473 = d1185*w257 + d1187*w211*w255 + d1192*w255 + d1205*w254;
@@ -8159,22 +8195,22 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d1480 = d1209*w226 + d1237*w222;
     const double d1481 = d1210*w226 + d1238*w222;
     const double d1482 = d1239*w222;
-    const double w260 = p[75]*w253*w258 + w0*w253*(w227*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + w229*w258 + w259*(w208*w216*w255 - w211*w256 + w212*w216*w254));
+    const double w260 = p[79]*w253*w258 + w0*w253*(w227*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + w229*w258 + w259*(w208*w216*w255 - w211*w256 + w212*w216*w254));
     const double d1483 = d1240*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1253*w0*w253*w258 + d1474*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
     const double d1484 = d1241*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1254*w0*w253*w258 + d1475*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
     const double d1485 = d1242*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1255*w0*w253*w258 + d1476*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
-    const double d1486 = d1466*(p[75]*w253 + w0*w229*w253) - w0*w211*w253*w259 + w0*w213*w216*w227*w253;
-    const double d1487 = d1467*(p[75]*w253 + w0*w229*w253) + w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219));
-    const double d1488 = w0*w253*(w212*w216*w259 + w215*w227) + w220*(p[75]*w253 + w0*w229*w253);
-    const double d1489 = d1463*w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219)) + d1468*(p[75]*w253 + w0*w229*w253);
-    const double d1490 = d1462*w0*w253*(w212*w216*w259 + w215*w227) + d1464*w0*w213*w227*w253 + d1469*(p[75]*w253 + w0*w229*w253) - p[70]*w0*w211*w253*w259;
-    const double d1491 = d1470*(p[75]*w253 + w0*w229*w253) + p[69]*w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219));
+    const double d1486 = d1466*(p[79]*w253 + w0*w229*w253) - w0*w211*w253*w259 + w0*w213*w216*w227*w253;
+    const double d1487 = d1467*(p[79]*w253 + w0*w229*w253) + w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219));
+    const double d1488 = w0*w253*(w212*w216*w259 + w215*w227) + w220*(p[79]*w253 + w0*w229*w253);
+    const double d1489 = d1463*w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219)) + d1468*(p[79]*w253 + w0*w229*w253);
+    const double d1490 = d1462*w0*w253*(w212*w216*w259 + w215*w227) + d1464*w0*w213*w227*w253 + d1469*(p[79]*w253 + w0*w229*w253) - p[74]*w0*w211*w253*w259;
+    const double d1491 = d1470*(p[79]*w253 + w0*w229*w253) + p[73]*w0*w253*(w208*w216*w259 + w227*(-w209*w212 + w211*w219));
     const double d1492 = d1243*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1256*w0*w253*w258 + d1477*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
     const double d1493 = d1244*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1257*w0*w253*w258 + d1478*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
     const double d1494 = d1245*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1258*w0*w253*w258 + d1479*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
-    const double d1495 = d1184*w0*w216*w253*w255*w259 + d1189*w0*w253*(-w209*w227*w255 + w216*w254*w259) + d1193*w0*w227*w253*w254 + d1201*w0*w211*w227*w253*w255 + d1246*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1259*w0*w253*w258 + d1471*(p[75]*w253 + w0*w229*w253) + d1480*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
-    const double d1496 = d1188*w0*w253*(w219*w227*w255 - w256*w259) + d1194*w0*w227*w253*w254 + d1196*w0*w253*w259*(w208*w255 + w212*w254) + d1247*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1260*w0*w253*w258 + d1465*w0*w213*w227*w253 + d1472*(p[75]*w253 + w0*w229*w253) + d1481*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
-    const double d1497 = -d1185*w0*w212*w227*w253*w255 + d1190*w0*w227*w253*w257 + d1195*w0*w227*w253*w254 + d1202*w0*w211*w227*w253*w255 + d1248*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1261*w0*w253*w258 + d1473*(p[75]*w253 + w0*w229*w253) + d1482*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
+    const double d1495 = d1184*w0*w216*w253*w255*w259 + d1189*w0*w253*(-w209*w227*w255 + w216*w254*w259) + d1193*w0*w227*w253*w254 + d1201*w0*w211*w227*w253*w255 + d1246*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1259*w0*w253*w258 + d1471*(p[79]*w253 + w0*w229*w253) + d1480*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
+    const double d1496 = d1188*w0*w253*(w219*w227*w255 - w256*w259) + d1194*w0*w227*w253*w254 + d1196*w0*w253*w259*(w208*w255 + w212*w254) + d1247*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1260*w0*w253*w258 + d1465*w0*w213*w227*w253 + d1472*(p[79]*w253 + w0*w229*w253) + d1481*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
+    const double d1497 = -d1185*w0*w212*w227*w253*w255 + d1190*w0*w227*w253*w257 + d1195*w0*w227*w253*w254 + d1202*w0*w211*w227*w253*w255 + d1248*w0*w253*(w213*w257 + w215*w254 + w255*(-w209*w212 + w211*w219)) + d1261*w0*w253*w258 + d1473*(p[79]*w253 + w0*w229*w253) + d1482*w0*w253*(w208*w216*w255 - w211*w256 + w212*w216*w254);
     const double w261 = -w225 + w45;
     const double d1498 = -d1222;
     const double d1499 = -d1223;
@@ -8415,15 +8451,15 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     const double d1667 = d1535*w152;
     r[0] = w0*(-w18*w44 - w19*w42) + w52 - w59*w61 - w64*w79 + w65*w77;
     r[1] = w0*(-w21*w44 - w22*w42) - w59*w62 - w66*w79 + w67*w77 + w80;
-    r[2] = p[75]*w81 + w0*(w81 + ((n[2] > p[2]) ? (
-   -p[71]*w54
+    r[2] = p[79]*w81 + w0*(w81 + ((n[2] > p[2]) ? (
+   -p[75]*w54
 )
 : (
    0
 ))) + w0*(w42*w82 - w44*w82) - w59*w84 - w77*w85 - w79*w85 + w83;
     r[3] = w0*(-w100*w121 - w101*w119) + w124 - w127*w138 + w128*w137 - w52;
     r[4] = w0*(-w102*w121 - w103*w119) - w129*w138 + w130*w137 + w139 - w80;
-    r[5] = p[75]*((n[2] <= p[2]) ? (
+    r[5] = p[79]*((n[2] <= p[2]) ? (
    w81
 )
 : ((n[2] <= w141) ? (
@@ -8432,14 +8468,14 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
 : (
    w142
 ))) + w0*(w81 + ((n[5] > p[2]) ? (
-   -p[71]*(n[5] + w53)
+   -p[75]*(n[5] + w53)
 )
 : (
    0
 ))) + w0*(w119*w143 - w121*w143) - w137*w145 - w138*w145 + w144 - w83;
     r[6] = w0*(-w162*w183 - w163*w181) - w124 + w186 - w189*w200 + w190*w199;
     r[7] = w0*(-w164*w183 - w165*w181) - w139 - w191*w200 + w192*w199 + w201;
-    r[8] = p[75]*((n[5] <= p[2]) ? (
+    r[8] = p[79]*((n[5] <= p[2]) ? (
    w81
 )
 : ((n[5] <= w141) ? (
@@ -8448,14 +8484,14 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
 : (
    w142
 ))) + w0*(w81 + ((n[8] > p[2]) ? (
-   -p[71]*(n[8] + w53)
+   -p[75]*(n[8] + w53)
 )
 : (
    0
 ))) + w0*(w181*w202 - w183*w202) - w144 - w199*w204 - w200*w204 + w203;
     r[9] = w0*(-w232*w252 - w233*w250) - w186 + w227*w260 + w227*w262 - w265*w276 + w266*w275;
     r[10] = w0*(-w234*w252 - w235*w250) - w201 + w229*w260 + w229*w262 - w267*w276 + w268*w275;
-    r[11] = p[75]*((n[8] <= p[2]) ? (
+    r[11] = p[79]*((n[8] <= p[2]) ? (
    w81
 )
 : ((n[8] <= w141) ? (
@@ -8464,7 +8500,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
 : (
    w142
 ))) + w0*(w81 + ((n[11] > p[2]) ? (
-   -p[71]*(n[11] + w53)
+   -p[75]*(n[11] + w53)
 )
 : (
    0
@@ -8496,7 +8532,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[24] = d199*w0*w82 - d214*w0*w82 - d251*w84 - d333*w85 - d340*w85 + d353*w0*(w42 - w44) + d363 - d369*w59 + d372*(-w77 - w79);
     r_n[25] = d200*w0*w82 - d215*w0*w82 - d252*w84 - d334*w85 - d341*w85 + d354*w0*(w42 - w44) + d364 - d370*w59 + d373*(-w77 - w79);
     r_n[26] = d201*w0*w82 - d216*w0*w82 - d253*w84 - d335*w85 - d342*w85 + d355*w0*(w42 - w44) + d365 - d371*w59 + d374*(-w77 - w79) + w0*((n[2] > p[2]) ? (
-   -p[71]
+   -p[75]
 )
 : (
    0
@@ -8536,7 +8572,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[59] = 0.0;
     r_n[60] = -d363 - d727*w145 - d737*w145 + d769*(-w137 - w138);
     r_n[61] = -d364 - d728*w145 - d738*w145 + d770*(-w137 - w138);
-    r_n[62] = -d365 - d729*w145 - d739*w145 + d771*(-w137 - w138) + p[75]*((n[2] <= p[2]) ? (
+    r_n[62] = -d365 - d729*w145 - d739*w145 + d771*(-w137 - w138) + p[79]*((n[2] <= p[2]) ? (
    0
 )
 : ((n[2] <= w141) ? (
@@ -8548,7 +8584,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[63] = -d366 + d574*w0*w143 - d589*w0*w143 - d730*w145 - d740*w145 + d753*w0*(w119 - w121) + d763 + d772*(-w137 - w138);
     r_n[64] = -d367 + d575*w0*w143 - d590*w0*w143 - d731*w145 - d741*w145 + d754*w0*(w119 - w121) + d764 + d773*(-w137 - w138);
     r_n[65] = -d368 + d576*w0*w143 - d591*w0*w143 - d732*w145 - d742*w145 + d755*w0*(w119 - w121) + d765 + d774*(-w137 - w138) + w0*((n[5] > p[2]) ? (
-   -p[71]
+   -p[75]
 )
 : (
    0
@@ -8588,7 +8624,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[98] = 0.0;
     r_n[99] = -d1127*w204 - d1137*w204 + d1169*(-w199 - w200) - d763;
     r_n[100] = -d1128*w204 - d1138*w204 + d1170*(-w199 - w200) - d764;
-    r_n[101] = -d1129*w204 - d1139*w204 + d1171*(-w199 - w200) - d765 + p[75]*((n[5] <= p[2]) ? (
+    r_n[101] = -d1129*w204 - d1139*w204 + d1171*(-w199 - w200) - d765 + p[79]*((n[5] <= p[2]) ? (
    0
 )
 : ((n[5] <= w141) ? (
@@ -8600,7 +8636,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[102] = -d1130*w204 - d1140*w204 + d1153*w0*(w181 - w183) + d1163 + d1172*(-w199 - w200) - d766 + d974*w0*w202 - d989*w0*w202;
     r_n[103] = -d1131*w204 - d1141*w204 + d1154*w0*(w181 - w183) + d1164 + d1173*(-w199 - w200) - d767 + d975*w0*w202 - d990*w0*w202;
     r_n[104] = -d1132*w204 - d1142*w204 + d1155*w0*(w181 - w183) + d1165 + d1174*(-w199 - w200) - d768 + d976*w0*w202 - d991*w0*w202 + w0*((n[8] > p[2]) ? (
-   -p[71]
+   -p[75]
 )
 : (
    0
@@ -8640,7 +8676,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[137] = 0.0;
     r_n[138] = -d1163 - d1626*w278 - d1636*w278 + d1658*(-w275 - w276);
     r_n[139] = -d1164 - d1627*w278 - d1637*w278 + d1659*(-w275 - w276);
-    r_n[140] = -d1165 - d1628*w278 - d1638*w278 + d1660*(-w275 - w276) + p[75]*((n[8] <= p[2]) ? (
+    r_n[140] = -d1165 - d1628*w278 - d1638*w278 + d1660*(-w275 - w276) + p[79]*((n[8] <= p[2]) ? (
    0
 )
 : ((n[8] <= w141) ? (
@@ -8652,7 +8688,7 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_n[141] = -d1166 + d1433*w0*w277 - d1450*w0*w277 + d1474*(w260 + w262) + d1483*w259 + d1507*w259 - d1629*w278 - d1639*w278 + d1646*w0*(w250 - w252) + d1661*(-w275 - w276);
     r_n[142] = -d1167 + d1434*w0*w277 - d1451*w0*w277 + d1475*(w260 + w262) + d1484*w259 + d1508*w259 - d1630*w278 - d1640*w278 + d1647*w0*(w250 - w252) + d1662*(-w275 - w276);
     r_n[143] = -d1168 + d1435*w0*w277 - d1452*w0*w277 + d1476*(w260 + w262) + d1485*w259 + d1509*w259 - d1631*w278 - d1641*w278 + d1648*w0*(w250 - w252) + d1663*(-w275 - w276) + w0*((n[11] > p[2]) ? (
-   -p[71]
+   -p[75]
 )
 : (
    0

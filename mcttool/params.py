@@ -119,6 +119,13 @@ class Params:
     cp_coeffs: tuple[float, ...] = (0.0,) * (_CURVE_DEGREE + 1)  #: C_P(s) power-series coeffs
     ct_coeffs: tuple[float, ...] = (0.0,) * (_CURVE_DEGREE + 1)  #: C_T(s) power-series coeffs
     K_gen: float = 84952.7220458971      #: generator law tau_em = -K p_r^2, N m s^2 (§4.6)
+    # Cross-flow loads of the azimuth-averaged rotor (see mcttool.derivation.rotor): complex
+    # coefficients identified from the reference rotor's loads at its own trim (fact sheet
+    # §10.3) by derivation/identify_rotor_crossflow.py.
+    rotor_nu_re: float = 0.00917185      #: in-plane force coefficient, real part
+    rotor_nu_im: float = -0.0172141      #: in-plane force coefficient, imaginary part
+    rotor_kappa_re: float = -0.0441421   #: moment coefficient, real part
+    rotor_kappa_im: float = -0.0651417   #: moment coefficient, imaginary part
 
     # --- hull drag, strip theory (§5) -----------------------------------------------------------
     n_strips: int = 11                   #: stations per body (structural, not in p)

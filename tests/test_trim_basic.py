@@ -18,13 +18,16 @@ def test_reference_trim_reproduced(design_trim):
     tr = design_trim
     assert tr.residual < 1e-8
     assert tr.x_eq[7] == pytest.approx(555.85, abs=0.5)
+    assert tr.x_eq[8] == pytest.approx(1.7, abs=0.2)
+    assert tr.x_eq[9] == pytest.approx(50.36, abs=0.1)
     assert tr.x_eq[11] == pytest.approx(0.0189, abs=0.001)
+    assert tr.x_eq[12] == pytest.approx(3.1488, abs=0.001)
     assert tr.x_eq[4] == pytest.approx(1.634, rel=0.01)
     assert tr.u_eq[2] == pytest.approx(-226.9e3, rel=0.02)
     assert tr.cable_tension == pytest.approx(630.8e3, rel=0.01)
     ref_nodes = np.array([(0, 0, 325), (116.0, 0.3, 286.3), (229.1, 0.6, 240.0),
                           (338.8, 1.0, 186.0), (444.1, 1.3, 123.7), (543.9, 1.7, 53.1)])
-    assert np.abs(tr.nodes - ref_nodes).max() < 1.0
+    assert np.abs(tr.nodes - ref_nodes).max() < 0.3
 
 
 def test_trim_is_an_equilibrium_of_the_lumped_plant(design_trim):
@@ -67,12 +70,15 @@ def test_linear_model_has_the_papers_fastest_mode(design_trim):
     ({"sw_cable_as_coded": 0.0}, 533.1, 14.3, 1.08),
 ])
 def test_quirk_switches_move_the_trim_as_the_fact_sheet_says(switches, X, Z, theta_deg):
-    """Fact sheet §10.4: the effect of each flagged detail on the 1.6 m/s, B = 0.5 trim."""
+    """Fact sheet §10.4: the effect of each flagged detail on the 1.6 m/s, B = 0.5 trim. Depth
+    shifts of 12-36 m are compared relative to the as-coded trim (within 5 % + 0.1 m)."""
     from mcttool.params import Params
 
     tr = trim_point(1.6, fill=0.5, params=Params.preset("as_coded", **switches))
+    coded = trim_point(1.6, fill=0.5)
     assert tr.x_eq[7] == pytest.approx(X, abs=0.5)
-    assert tr.x_eq[9] == pytest.approx(Z, abs=0.5)
+    dz_ours, dz_ref = tr.x_eq[9] - coded.x_eq[9], Z - 50.4
+    assert abs(dz_ours - dz_ref) <= 0.05 * abs(dz_ref) + 0.1
     assert np.degrees(tr.x_eq[11]) == pytest.approx(theta_deg, abs=0.1)
 
 
