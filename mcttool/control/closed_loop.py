@@ -201,6 +201,8 @@ def tracking_metrics(ds: xr.Dataset, *, band_m: float = 0.5, steady_window_s: fl
         "violations_by_kind": viol,
         "max_abs_euler_deg": float(np.max(euler)),
         "euler_within_limit": bool(np.max(euler) <= euler_limit_deg),
+        "max_abs_roll_pitch_deg": float(np.max(euler[:2])),
+        "max_abs_yaw_dev_deg": float(np.max(euler[2])),
         "steady_error_m": float(np.mean(np.abs(z[steady] - ref[steady]))),
         "settling_s": settling_time(t, z, ref, ds.attrs["change_time_s"], band_m),
         "qp_failures": int(ds.attrs["qp_failures"]),

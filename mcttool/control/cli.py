@@ -1,0 +1,64 @@
+"""``mcttool track``: one tracking scenario in closed loop on the nonlinear plant."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from mcttool.cli_util import add_json_flag, emit_json
+
+
+def register(subparsers) -> None:
+    """Add the ``track`` sub-command."""
+    p = subparsers.add_parser(
+        "track", help="run a depth-tracking scenario (Kalman estimator + MPC, nonlinear plant)",
+        description="Close the tracking MPC and the Kalman estimator on the nonlinear plant with "
+                    "the lumped-mass cable and report limit violations, Euler angles, steady "
+                    "depth error, settling time and QP failures.")
+    p.add_argument("--scenario", required=True,
+                   help="step-down (50->40 m) | step-up (50->70 m) | ramp (50->70 m at 1 m/min)"
+                        " | current-change (1.6->1.9 m/s at 50 m)")
+    p.add_argument("--duration", type=float, default=None, help="length of the run, s")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--perturb", type=float, default=None, metavar="FACTOR",
+                   help="scale the plant's drag, thrust and (virtual) mass by FACTOR "
+                        "(e.g. 1.2 or 0.8); the controller keeps the nominal model")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write results.nc, summary.json and the figures into DIR")
+    add_json_flag(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from mcttool.control.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
+
+    if args.scenario not in SCENARIO_NAMES:
+        raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
+    if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
+        raise ValueError(f"duration {args.duration} s is outside [200, 20000] s")
+    plant_params = perturbed_params(factor=args.perturb) if args.perturb is not None else None
+
+    def progress(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    ds, metrics = run_scenario(args.scenario, plant_params=plant_params, seed=args.seed,
+                               duration_s=args.duration, progress=progress)
+    metrics["perturbation_factor"] = args.perturb
+    if args.out:
+        from mcttool.control.figures import tracking_figures
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        ds.to_netcdf(out / "results.nc")
+        (out / "summary.json").write_text(json.dumps(metrics, indent=2, default=float))
+        tracking_figures(out / "results.nc", out)
+        print(f"wrote {out}/results.nc, summary.json and figures", file=sys.stderr)
+    if args.json:
+        emit_json(metrics)
+    else:
+        for key in ("scenario", "violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg",
+                    "max_abs_yaw_dev_deg", "steady_error_m", "settling_s", "qp_failures",
+                    "max_depth_error_m", "qp_solve_median_us", "qp_solve_p99_us"):
+            print(f"{key:24s} {metrics[key]}")
+    return 0
