@@ -1,0 +1,168 @@
+"""Sphinx extension: pages that print what the code computes, at build time.
+
+Directives (MyST syntax, a fenced block with the directive name):
+
+``{mct-generated} NAME``
+    Markdown returned by ``mct_model_text.SECTIONS[NAME]`` (equations from the SymPy model, the
+    eigenvalue table, the CLI reference), parsed in place.
+``{mct-run-example} examples/ex_NAME.py``
+    Runs the example script (a fresh interpreter, the repository root as working directory,
+    ``MPLBACKEND=Agg``) and shows its source and what it printed. A failing example or one
+    that exceeds its time budget fails the build: an example that no longer runs must not be
+    shown as if it did.
+
+Docstrings (``autodoc-process-docstring``, after numpydoc has turned them into reST):
+
+* ``|x|`` written for an absolute value is plain text, not a reST substitution: pipes outside
+  inline literals, roles and table lines are escaped;
+* a docstring that is still not valid reST (e.g. an indented continuation docutils cannot
+  place) is shown verbatim as a literal block instead of failing the build, and the build log
+  names it (``mct-docs: docstring of ... shown verbatim``) so its owner can fix it.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import docutils.core
+import docutils.utils
+from docutils import nodes
+from docutils.statemachine import StringList
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+import mct_model_text
+
+LOG = logging.getLogger(__name__)
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLE_TIMEOUT_S = 60.0
+
+
+def _parse_markdown(directive: SphinxDirective, text: str) -> list[nodes.Node]:
+    container = nodes.container()
+    directive.state.nested_parse(StringList(text.splitlines(), source="mct-generated"),
+                                 directive.content_offset, container)
+    return container.children
+
+
+class GeneratedDirective(SphinxDirective):
+    """Insert the Markdown of one ``mct_model_text`` section."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        name = self.arguments[0]
+        if name not in mct_model_text.SECTIONS:
+            raise self.error(f"unknown section {name!r}; known: "
+                             f"{', '.join(sorted(mct_model_text.SECTIONS))}")
+        t0 = time.perf_counter()
+        text = mct_model_text.SECTIONS[name]()
+        LOG.info(f"mct-generated {name}: {time.perf_counter() - t0:.2f} s")
+        return _parse_markdown(self, text)
+
+
+def run_example(path: Path, timeout: float = EXAMPLE_TIMEOUT_S) -> tuple[str, float]:
+    """Run one example script; return its stdout and the wall time (s).
+
+    Raises
+    ------
+    RuntimeError
+        If the script exits non-zero or takes longer than ``timeout`` seconds.
+    """
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONHASHSEED="0")
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run([sys.executable, str(path)], cwd=REPO, env=env,
+                              capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise RuntimeError(f"example {path.name} took longer than {timeout:.0f} s") from exc
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"example {path.name} failed (exit {proc.returncode}):\n"
+                           f"{proc.stderr[-3000:]}")
+    return proc.stdout, wall
+
+
+class RunExampleDirective(SphinxDirective):
+    """Show an example's source and the output of running it now."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        rel = self.arguments[0]
+        path = REPO / rel
+        if not path.is_file():
+            raise self.error(f"example {rel} does not exist")
+        self.env.note_dependency(str(path))
+        try:
+            out, wall = run_example(path)
+        except RuntimeError as exc:
+            raise self.error(str(exc)) from exc
+        LOG.info(f"mct-run-example {rel}: {wall:.1f} s")
+        fence = "````"
+        text = "\n".join([
+            f"{fence}{{literalinclude}} /../{rel}", ":language: python", f"{fence}", "",
+            f"Output (this run took {wall:.1f} s while the documentation was built):", "",
+            f"{fence}text", out.rstrip() or "(no output)", fence,
+        ])
+        return _parse_markdown(self, text)
+
+
+# Inline literals and roles (``...``, `...`, :role:`...`): pipes inside them are content.
+_CODE_SPAN = re.compile(r"(``.+?``|(?::[\w:+-]+:)?`[^`]+`_?_?)")
+# docutils messages that only mean "this is a Sphinx role/directive", not broken markup.
+_SPHINX_ONLY = ("Unknown interpreted text role", "Unknown directive type",
+                'No role entry for', 'No directive entry for', 'Trying "')
+
+
+def escape_pipes(line: str) -> str:
+    """Escape ``|`` outside code spans, except on table and line-block lines."""
+    stripped = line.lstrip()
+    if stripped.startswith(("|", "+")) or "|" not in line:
+        return line
+    parts = _CODE_SPAN.split(line)
+    return "".join(p if k % 2 else p.replace("|", r"\|") for k, p in enumerate(parts))
+
+
+def rest_problems(text: str, env=None) -> list[str]:
+    """Messages of docutils (warning level and up) about ``text``, Sphinx-only ones left out.
+
+    ``env`` (the Sphinx build environment) lets Sphinx's own roles run during the check.
+    """
+    settings = {"report_level": 5, "halt_level": 5, "warning_stream": False,
+                "file_insertion_enabled": False, "raw_enabled": False, "env": env}
+    doctree = docutils.core.publish_doctree(text, settings_overrides=settings)
+    out = []
+    for msg in doctree.findall(nodes.system_message):
+        body = msg.astext()
+        if msg["level"] >= 2 and not any(k in body for k in _SPHINX_ONLY):
+            out.append(body.splitlines()[0] if body else "?")
+    return out
+
+
+def process_docstring(app, what, name, obj, options, lines) -> None:
+    """Escape absolute-value pipes; show invalid reST verbatim (see the module docstring)."""
+    lines[:] = [escape_pipes(ln) for ln in lines]
+    if not lines:
+        return
+    problems = rest_problems("\n".join(lines), app.env)
+    if problems:
+        LOG.info(f"mct-docs: docstring of {name} shown verbatim (not valid reST: "
+                 f"{problems[0]})")
+        lines[:] = ["::", "", *("    " + ln for ln in lines), ""]
+
+
+def setup(app):
+    # After numpydoc (priority 500), so the check sees the reST numpydoc produced.
+    app.connect("autodoc-process-docstring", process_docstring, priority=600)
+    app.add_directive("mct-generated", GeneratedDirective)
+    app.add_directive("mct-run-example", RunExampleDirective)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
