@@ -46,6 +46,7 @@ def linearize(trim: TrimResult) -> control.StateSpace:
         13 states (paper order), inputs ``B_f, B_a, tau_em``, output ``z``, with names.
     """
     plant = Plant(trim.params, cable="quasi_static")
+    plant.solve_nodes(trim.x_eq, trim.e_eq, guess=trim.nodes[1:-1].ravel())   # warm start
     J = plant.jacobians(trim.x_eq, trim.u_eq, trim.e_eq)
     A, B = J["f_x"], J["f_u"]
     C = np.zeros((1, N_STATES))

@@ -200,27 +200,46 @@ class Plant:
         n = np.array(guess if guess is not None else
                      (self._nodes if self._nodes is not None else self.straight_cable_nodes(x13)),
                      dtype=float)
+        start = n.copy()
+        converged = False
         if isinstance(be, CBackend):
             it = be.lib.mct_qs_solve_nodes(*(_ptr(a) for a in (x13, e, self.p, n)),
                                            ctypes.c_double(NODE_TOL_N), ctypes.c_int(NODE_MAXIT))
-            if it < 0 and guess is None and self._nodes is not None:
-                return self.solve_nodes(x13, e, guess=self.straight_cable_nodes(x13))
-            if it < 0:
-                res = be.residual(x13, n, e, self.p)["r"]
-                raise RuntimeError(f"cable node balance did not converge (code {it}); "
-                                   f"max residual {np.max(np.abs(res)):.3g} N")
-        else:
-            for _ in range(NODE_MAXIT):
-                res = be.residual(x13, n, e, self.p)
-                if np.max(np.abs(res["r"])) <= NODE_TOL_N:
+            converged = it >= 0
+        if not converged:
+            # Plain Newton failed (or no compiled backend): damped Newton with backtracking
+            # from the warm start, then from the straight cable.
+            for begin in (start, self.straight_cable_nodes(x13)):
+                n, converged, rmax = self._damped_newton(be, x13, e, begin)
+                if converged:
                     break
-                n = n - np.linalg.solve(res["r_n"], res["r"])
-            else:
-                raise RuntimeError("cable node balance did not converge; max residual "
-                                   f"{np.max(np.abs(res['r'])):.3g} N")
+            if not converged:
+                raise RuntimeError(f"cable node balance did not converge; max residual "
+                                   f"{rmax:.3g} N at x = {np.round(x13, 4).tolist()}")
         if self.cable == "quasi_static":
             self._nodes = n.copy()
         return n
+
+    def _damped_newton(self, be, x13, e, n):
+        """Newton with a backtracking line search on the node balance; (n, converged, rmax)."""
+        res = be.residual(x13, n, e, self.p)
+        rmax = np.max(np.abs(res["r"]))
+        for _ in range(4 * NODE_MAXIT):
+            if rmax <= NODE_TOL_N:
+                return n, True, rmax
+            step = np.linalg.lstsq(res["r_n"], -res["r"], rcond=None)[0]
+            t = 1.0
+            while t > 1e-8:
+                trial = n + t * step
+                res_t = be.residual(x13, trial, e, self.p)
+                r_t = np.max(np.abs(res_t["r"]))
+                if np.isfinite(r_t) and r_t < (1 - 1e-4 * t) * rmax:
+                    n, res, rmax = trial, res_t, r_t
+                    break
+                t *= 0.5
+            else:
+                return n, False, rmax
+        return n, rmax <= NODE_TOL_N, rmax
 
     def _node_backend(self):
         if self.cable == "quasi_static":
