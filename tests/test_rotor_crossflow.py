@@ -7,17 +7,22 @@ from mcttool.derivation.identify_rotor_crossflow import PUBLISHED_ROTOR, identif
 from mcttool.params import Params
 
 
-def test_shipped_coefficients_are_the_identified_ones():
-    res = identify()
+@pytest.fixture(scope="module")
+def identified():
+    return identify()
+
+
+def test_shipped_coefficients_are_the_identified_ones(identified):
+    res = identified
     shipped = Params.preset("as_coded")
     for name in ("rotor_nu_re", "rotor_nu_im", "rotor_kappa_re", "rotor_kappa_im"):
         assert getattr(shipped, name) == pytest.approx(res[name], rel=1e-5)
 
 
-def test_required_loads_agree_with_the_published_rotor_loads():
+def test_required_loads_agree_with_the_published_rotor_loads(identified):
     """Closing our model's balance at the reference trim needs the rotor loads the reference
     model reports there (to the rounding of its load table, 0.01-0.05 kN, 0.1 kN m)."""
-    req = identify()["required_rotor_loads"]
+    req = identified["required_rotor_loads"]
     assert req["F_y"] == pytest.approx(PUBLISHED_ROTOR["F_y"], abs=30.0)
     assert req["F_z"] == pytest.approx(PUBLISHED_ROTOR["F_z"], abs=50.0)
     assert req["M_y"] == pytest.approx(PUBLISHED_ROTOR["M_y"], abs=200.0)

@@ -90,3 +90,11 @@ def test_all_three_consistent_details_surface_the_turbine():
                            sw_cable_as_coded=0.0)
     with pytest.raises(ValueError, match=r"settle at depth -\d"):
         trim_point(1.6, fill=0.5, params=params)
+
+
+def test_non_convergence_raises_with_residual_and_iterate(monkeypatch):
+    import mcttool.trim as trim_module
+
+    monkeypatch.setattr(trim_module, "MAX_ITER", 1)
+    with pytest.raises(RuntimeError, match=r"did not converge: residual .* at x = \["):
+        trim_module.trim_point(1.6, fill=0.5)
