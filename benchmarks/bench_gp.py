@@ -9,7 +9,8 @@
    * RMSE of the GP, of persistence (the last profile held), and of scikit-learn's
      ``GaussianProcessRegressor``. The sklearn model (ARD RBF + white noise on time and depth,
      the same per-bin mean and scale) gets the same wall time for its fit as our GP. It fits on
-     the largest random subsample of the training field it can take in that time. It is then
+     the largest random subsample of the training field it can take in that time (grown by
+     1.4x, then bisected twice). It is then
      conditioned, without re-fitting, on the same number of cells from the last 4 days before
      each origin.
 
@@ -54,20 +55,38 @@ def _sklearn_fit(train, mu, sd, n, seed, budget_s):
     return gpr, time.perf_counter() - start
 
 
-def _largest_sklearn(train, mu, sd, budget_s, seed):
-    """Grow the subsample by 1.4x until the fit exceeds the budget; keep the last one within."""
-    best, n = None, 200
+def _largest_sklearn(train, mu, sd, budget_s, seed, refinements=2):
+    """Largest subsample whose sklearn fit fits in ``budget_s``.
+
+    Grow by 1.4x while the fit stays within budget (stop early when the next size, ~2.7x the
+    cost, clearly would not fit). Then bisect between the last size within budget and the first
+    one over it (or predicted over it), ``refinements`` times.
+    """
+    best, n, n_over = None, 200, None
     while True:
         gpr, fit_s = _sklearn_fit(train, mu, sd, n, seed, budget_s)
         _log(f"  sklearn: {n} points fitted in {fit_s:.1f} s (budget {budget_s:.1f} s)")
         if fit_s > budget_s:
+            n_over = n
             break
         best = (gpr, fit_s, n)
-        if fit_s > budget_s / 2.5:       # the next size (1.4^3 = 2.7x the cost) will not fit
+        n_next = int(n * 1.4)
+        if fit_s > budget_s / 2.5:
+            n_over = n_next
             break
-        n = int(n * 1.4)
+        n = n_next
     if best is None:
         raise RuntimeError(f"sklearn could not fit even {n} points in {budget_s:.1f} s")
+    for _ in range(refinements):
+        n_mid = (best[2] + n_over) // 2
+        if n_mid <= best[2]:
+            break
+        gpr, fit_s = _sklearn_fit(train, mu, sd, n_mid, seed, budget_s)
+        _log(f"  sklearn: {n_mid} points fitted in {fit_s:.1f} s (budget {budget_s:.1f} s)")
+        if fit_s <= budget_s:
+            best = (gpr, fit_s, n_mid)
+        else:
+            n_over = n_mid
     return best
 
 

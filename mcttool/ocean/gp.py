@@ -69,6 +69,10 @@ class GPSettings:
         Length of the likelihood windows and of the conditioning window of a forecast.
     max_iter : int
         L-BFGS-B iterations of the hyperparameter search.
+    ftol : float
+        L-BFGS-B stops when the relative decrease of the negative log likelihood is below this.
+        1e-8 of a ~1e5-nat likelihood is ~1e-3 nat, far below the hyperparameters' own
+        uncertainty.
     optimize : bool
         Maximise the marginal likelihood (False keeps the initial hyperparameters).
     cg_tol : float
@@ -88,6 +92,7 @@ class GPSettings:
 
     window_days: float = 4.0
     max_iter: int = 150
+    ftol: float = 1e-8
     optimize: bool = True
     cg_tol: float = 1e-8
     cg_max_iter: int = 1000
@@ -404,7 +409,8 @@ class SpatioTemporalGP:
         if self.settings.optimize:
             res = minimize(lambda p: self._nll_and_grad(p, ys, windows), self.log_theta,
                            jac=True, method="L-BFGS-B", bounds=bounds,
-                           options={"maxiter": self.settings.max_iter})
+                           options={"maxiter": self.settings.max_iter,
+                                    "ftol": self.settings.ftol})
             if not np.all(np.isfinite(res.x)):
                 raise RuntimeError(f"hyperparameter search returned non-finite values: {res.x}")
             self.log_theta = res.x
