@@ -1,0 +1,126 @@
+"""Kalman estimator: steady gain against the discrete Riccati equation, convergence on an exact
+linear plant, missing/NaN samples, range and innovation rejection, observability check."""
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+
+from mcttool.control.linear_plant import LinearPlant, paper_like_model
+from mcttool.estimation.kalman import (DisturbanceModel, EstimatorSettings, KalmanEstimator,
+                                       mct_disturbance_model)
+from mcttool.estimation.sensors import SensorSuite, mct_sensor_suite, state_sensor
+from mcttool.states import IDX
+
+TS = 2.0
+
+
+@pytest.fixture(scope="module")
+def model():
+    return paper_like_model(seed=0)
+
+
+@pytest.fixture(scope="module")
+def sysd(model):
+    return control.c2d(model.sys, TS, "zoh")
+
+
+def make_est(model, sysd, sensors=None, disturbance=None):
+    est = KalmanEstimator(sysd, sensors or mct_sensor_suite(),
+                          EstimatorSettings(tuple(model.x_eq), tuple(model.u_eq)), disturbance)
+    return est.setup(model.x_eq)
+
+
+def test_covariance_converges_to_the_riccati_solution(model, sysd):
+    sensors = mct_sensor_suite(acoustic_period=1)         # time-invariant sensor set
+    est = make_est(model, sysd, sensors)
+    y_eq = sensors.h(model.x_eq)
+    for _ in range(4000):
+        est.make_step(y_eq, model.u_eq)
+    kf = est.kf
+    # prior covariance of the filter = DARE solution of the augmented model (filter form)
+    P_dare = scipy.linalg.solve_discrete_are(kf.F.T, kf.H.T, kf.Q, kf.R)
+    P_prior = kf.F @ kf.P @ kf.F.T + kf.Q
+    np.testing.assert_allclose(P_prior, P_dare, rtol=1e-5, atol=1e-12)
+
+
+def test_estimate_converges_on_an_exact_linear_plant(model, sysd):
+    plant = LinearPlant.from_model(model)
+    est = make_est(model, sysd)
+    rng = np.random.default_rng(3)
+    x = model.x_eq.copy()
+    x[IDX["z"]] += 3.0                                     # the filter starts 3 m off
+    u = model.u_eq + np.array([0.01, 0.01, 0.0])
+    errs = []
+    for k in range(300):
+        y = est.sensors.measure(x, k, rng)
+        x_hat = est.make_step(y, None if k == 0 else u)
+        errs.append(x_hat[IDX["z"]] - x[IDX["z"]])
+        x = plant.step(x, u, model.e_eq, TS)
+    errs = np.abs(errs)
+    assert errs[-100:].max() < 0.1                        # pressure gauge sigma 0.05 m
+    assert est.counters.missing == 0 and est.counters.predict_only == 0
+
+
+def test_unmodelled_buoyancy_is_taken_up_by_the_disturbance_state(model, sysd):
+    plant = LinearPlant.from_model(model)
+    est = make_est(model, sysd)
+    rng = np.random.default_rng(4)
+    x = model.x_eq.copy()
+    bias = 0.02                                  # the plant's tanks hold 0.02 more air
+    for k in range(1500):
+        y = est.sensors.measure(x, k, rng)
+        est.make_step(y, None if k == 0 else model.u_eq)
+        x = plant.step(x, model.u_eq + np.array([bias, bias, 0.0]), model.e_eq, TS)
+    assert est.d_hat[0] == pytest.approx(bias, abs=0.004)
+    assert abs(est.x_hat[IDX["z"]] - x[IDX["z"]]) < 0.1
+
+
+def test_nan_and_missing_samples_are_predict_only_and_counted(model, sysd):
+    est = make_est(model, sysd)
+    n = len(est.sensors)
+    y = est.sensors.h(model.x_eq)
+    est.make_step(y)
+    x_pred = est.kf.F[:13, :13] @ (est.x_hat - model.x_eq) + model.x_eq
+    est.make_step(np.full(n, np.nan), model.u_eq)
+    assert est.counters.predict_only == 1
+    np.testing.assert_allclose(est.x_hat, x_pred, atol=1e-12)
+    y2 = y.copy()
+    y2[est.sensors.names.index("pressure_depth")] = np.nan
+    est.make_step(y2, model.u_eq)                          # sample 2: acoustic not scheduled
+    # the all-NaN sample 1 misses the 8 every-sample channels (the acoustic fix is not due)
+    assert est.counters.by_channel["pressure_depth"]["missing"] == 2
+    assert est.counters.by_channel["acoustic_z"]["missing"] == 0
+    assert est.counters.missing == 8 + 1 and est.counters.predict_only == 1
+    with pytest.raises(ValueError, match="shape"):
+        est.make_step(np.zeros(n + 1), model.u_eq)
+
+
+def test_out_of_range_and_gated_measurements_are_rejected_and_counted(model, sysd):
+    est = make_est(model, sysd)
+    y = est.sensors.h(model.x_eq)
+    est.make_step(y)
+    i_p = est.sensors.names.index("pressure_depth")
+    bad = y.copy()
+    bad[i_p] = -5.0                                        # above the sea surface: impossible
+    x_before = est.x_hat.copy()
+    est.make_step(bad, model.u_eq)
+    assert est.counters.out_of_range == 1
+    spike = y.copy()
+    spike[i_p] = y[i_p] + 40.0                             # 40 m jump in 2 s: gated
+    est.make_step(spike, model.u_eq)
+    assert est.counters.gated == 1
+    assert abs(est.x_hat[IDX["z"]] - x_before[IDX["z"]]) < 0.05
+
+
+def test_unobservable_disturbance_model_is_refused(model, sysd):
+    sensors = SensorSuite([state_sensor("depth", "z", "m", 0.05)])
+    dist = DisturbanceModel((tuple(np.zeros(13)),), (1e-3,), ("depth",), (1e-3,))
+    with pytest.raises(ValueError, match="not observable"):
+        make_est(model, sysd, sensors, dist)
+
+
+def test_default_disturbance_model_is_square_on_the_steady_channels(model, sysd):
+    d = mct_disturbance_model(np.asarray(sysd.B))
+    assert d.n == 7
+    assert "pressure_depth" not in d.output_channels
