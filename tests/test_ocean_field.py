@@ -1,6 +1,5 @@
 """CurrentField: construction checks, bilinear interpolation, slicing, resampling, NetCDF."""
 
-import warnings
 
 import numpy as np
 import pytest

@@ -47,7 +47,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import time as _time
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
