@@ -86,7 +86,9 @@ class MPCSettings:
     max_iter : int
         proxsuite iteration limit.
     kkt_tol : float
-        A solution whose KKT residuals (scaled units) exceed this counts as a failure.
+        A solution whose primal, stationarity or multiplier-sign residual (scaled units) exceeds
+        this, or whose complementarity exceeds it relative to the objective's size, counts as a
+        failure.
     """
 
     u_eq: tuple[float, ...]
@@ -317,7 +319,7 @@ class TrackingMPC:
         g, l, u = self.qp.vectors(p)
         v, z_in, z_box, info = self.solver.update_solve(g, l, u)
         kkt = kkt_residuals(self.qp.H, g, self.qp.C, l, u, self.qp.lb, self.qp.ub, v, z_in, z_box)
-        good = info.ok and np.all(np.isfinite(v)) and max(kkt.values()) <= self.settings.kkt_tol
+        good = info.ok and np.all(np.isfinite(v)) and self._kkt_ok(kkt, v, g)
         nu = N_INPUTS
         if good:
             self._plan = v[:-1].reshape(self.settings.Nc, nu) * (self._move_si / self._su)
@@ -340,6 +342,15 @@ class TrackingMPC:
                                                                        + self.qp.Fz @ p)
                                if good else None)
         return u_new
+
+    def _kkt_ok(self, kkt: dict, v: np.ndarray, g: np.ndarray) -> bool:
+        """Accept a solution: primal, stationarity and multiplier-sign residuals below
+        ``kkt_tol``; the complementarity products (a duality-gap measure) below ``kkt_tol``
+        relative to the size of the objective terms."""
+        tol = self.settings.kkt_tol
+        scale = max(1.0, abs(0.5 * v @ self.qp.H @ v) + abs(g @ v))
+        return (kkt["primal"] <= tol and kkt["dual"] <= tol and kkt["sign"] <= tol
+                and kkt["complementarity"] <= tol * scale)
 
     def shift_solution(self, v: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Shift a primal-dual QP solution by one sample (the warm start of the next sample).

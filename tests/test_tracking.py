@@ -1,0 +1,90 @@
+"""Closed loop: estimator + MPC on an exact linear plant (offset-free under a current change) and
+on the nonlinear lumped-cable plant (limits, Euler angles, steady error), figures from the file."""
+
+import control
+import numpy as np
+import pytest
+
+from mcttool.control.closed_loop import (Scenario, count_violations, run_closed_loop,
+                                         settling_time, tracking_metrics)
+from mcttool.control.linear_plant import LinearPlant, paper_like_model
+from mcttool.control.mpc import MPCSettings, TrackingMPC
+from mcttool.estimation.kalman import EstimatorSettings, KalmanEstimator
+from mcttool.estimation.sensors import mct_sensor_suite
+
+TS = 2.0
+
+
+def linear_loop(scenario, seed=0, plant_scale=1.0):
+    m = paper_like_model(seed=0)
+    sysd = control.c2d(m.sys, TS, "zoh")
+    mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq))).setup()
+    sensors = mct_sensor_suite()
+    est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
+    est.setup(m.x_eq)
+    plant = LinearPlant.from_model(m, scale_B=plant_scale)
+    return run_closed_loop(plant, m.x_eq, mpc, est, sensors.measure, scenario, m.u_eq, seed=seed)
+
+
+def test_current_change_is_rejected_without_offset_on_linear_plant():
+    env = lambda t: np.array([1.9 if t >= 100 else 1.6, 0.0, 0.0])  # noqa: E731
+    sc = Scenario("current-change", 2400.0, lambda t: np.full(np.shape(t), 50.0), env, 100.0)
+    ds = linear_loop(sc)
+    m = tracking_metrics(ds)
+    assert m["violations"] == 0
+    assert m["qp_failures"] == 0
+    assert m["max_depth_error_m"] > 2.0           # the disturbance really pushed the turbine
+    assert m["steady_error_m"] < 0.5
+    assert np.isfinite(m["settling_s"])
+
+
+def test_plant_with_weaker_actuators_still_tracks():
+    ref = lambda t: np.where(np.asarray(t) >= 100, 44.0, 50.0)  # noqa: E731
+    sc = Scenario("step", 1600.0, ref, lambda t: np.array([1.6, 0.0, 0.0]), 100.0)
+    m = tracking_metrics(linear_loop(sc, plant_scale=0.8))
+    assert m["violations"] == 0 and m["steady_error_m"] < 0.5
+
+
+def test_settling_time_and_violation_counting():
+    t = np.arange(10.0)
+    z = np.array([0, 0, 5, 9, 11, 10.2, 10.1, 10, 10, 10.0])
+    assert settling_time(t, z, np.full(10, 10.0), 2.0, 0.5) == 3.0
+    assert np.isnan(settling_time(t, z * 0, np.full(10, 10.0), 2.0, 0.5))
+    from mcttool.control.mpc import InputLimits
+    lim = InputLimits(np.array([0.0, 0.0, -2.0]), np.array([1.0, 1.0, -1.0]),
+                      np.array([0.1, 0.1, 1.0]))
+    U = np.array([[0.5, 0.5, -1.5], [0.65, 0.5, -1.5], [0.65, 1.2, -0.5]])
+    v = count_violations(U, [0.5, 0.5, -1.5], lim)
+    assert v == {"level": 2, "fill": 1, "slew": 2, "nonfinite": 0, "total": 5}
+
+
+@pytest.fixture(scope="module")
+def nonlinear():
+    try:
+        from mcttool.control.scenarios import run_scenario
+        from mcttool.plant import Plant
+        Plant(cable="lumped")
+    except (ImportError, FileNotFoundError, OSError, RuntimeError) as exc:
+        pytest.skip(f"nonlinear plant not available: {exc}")
+    return run_scenario
+
+
+def test_step_down_on_nonlinear_lumped_cable_plant(nonlinear, tmp_path):
+    ds, m = nonlinear("step-down", duration_s=600.0, seed=1)
+    assert m["violations"] == 0
+    assert m["qp_failures"] == 0
+    assert m["max_abs_roll_pitch_deg"] < 6.0
+    assert m["steady_error_m"] < 0.5
+    assert m["settling_s"] < 400.0
+    ds.to_netcdf(tmp_path / "results.nc")
+    from mcttool.control.figures import tracking_figures
+    paths = tracking_figures(tmp_path / "results.nc", tmp_path)
+    assert [p.name for p in paths] == ["depth.png", "euler.png", "inputs.png", "qp_time.png"]
+    assert all(p.stat().st_size > 5000 for p in paths)
+
+
+def test_nonlinear_run_is_deterministic(nonlinear):
+    a, _ = nonlinear("step-up", duration_s=200.0, seed=7)
+    b, _ = nonlinear("step-up", duration_s=200.0, seed=7)
+    np.testing.assert_array_equal(a["z"].values, b["z"].values)
+    np.testing.assert_array_equal(a["B_f"].values, b["B_f"].values)
