@@ -86,16 +86,7 @@ def _chain_rule(replacements, wrt):
         if isinstance(g, sp.logic.boolalg.Boolean):
             grad[w] = {}  # a condition (of a Piecewise) has no derivative
             continue
-        acc: dict[int, object] = {}
-        for s in _sorted_free(g):
-            gs = grad.get(s)
-            if not gs:
-                continue
-            dg = sp.diff(g, s)
-            if dg == 0:
-                continue
-            for j, d in gs.items():
-                acc[j] = acc.get(j, 0) + dg * d
+        acc = _accumulate(g, grad)
         out = {}
         for j in sorted(acc):
             val = acc[j]
@@ -112,22 +103,27 @@ def _chain_rule(replacements, wrt):
     return new_reps, grad
 
 
-def _jacobian_of(exprs, grad, wrt, reps_out, prefix):
+def _accumulate(expr, grad) -> dict:
+    """Chain rule for one expression: ``{j: sum_s d expr/d s * d s/d v_j}`` over its symbols."""
+    acc: dict[int, object] = {}
+    for s in _sorted_free(expr):
+        gs = grad.get(s)
+        if not gs:
+            continue
+        de = sp.diff(expr, s)
+        if de == 0:
+            continue
+        for j, d in gs.items():
+            acc[j] = acc.get(j, 0) + de * d
+    return acc
+
+
+def _jacobian_of(exprs, grad, wrt):
     """Jacobian rows of ``exprs`` (in CSE symbols) using the intermediates' gradients."""
-    n = len(wrt)
     rows = []
-    for k, ex in enumerate(exprs):
-        acc = [sp.Integer(0)] * n
-        for s in _sorted_free(ex):
-            gs = grad.get(s)
-            if not gs:
-                continue
-            de = sp.diff(ex, s)
-            if de == 0:
-                continue
-            for j, d in gs.items():
-                acc[j] = acc[j] + de * d
-        rows.extend(acc)
+    for ex in exprs:
+        acc = _accumulate(ex, grad)
+        rows.extend(sp.sympify(acc.get(j, 0)) for j in range(len(wrt)))
     return rows
 
 
@@ -162,8 +158,8 @@ def prepare(model: PlantModel) -> list[Block]:
         solve=True))
 
     reps_d, grad = _chain_rule(reps, wrt)
-    jb = _jacobian_of(b_red, grad, wrt, reps_d, "b")
-    jr = _jacobian_of(rest_red, grad, wrt, reps_d, "r")
+    jb = _jacobian_of(b_red, grad, wrt)
+    jr = _jacobian_of(rest_red, grad, wrt)
     blocks.append(Block(
         name="jac", args=list(args),
         outputs=[("__reps__", reps_d), ("M", M_red), ("dM_dBf", dMf), ("dM_dBa", dMa),
@@ -183,7 +179,7 @@ def prepare(model: PlantModel) -> list[Block]:
         blocks.append(Block(name="residual_value", args=["x", "n", "e", "p"],
                             outputs=[("__reps__", reps_r), ("r", red_r)]))
         reps_rd, grad_r = _chain_rule(reps_r, wrt_r)
-        jr_r = _jacobian_of(red_r, grad_r, wrt_r, reps_rd, "res")
+        jr_r = _jacobian_of(red_r, grad_r, wrt_r)
         blocks.append(Block(
             name="residual", args=["x", "n", "e", "p"],
             outputs=[("__reps__", reps_rd), ("r", red_r), ("r_v", jr_r),
