@@ -3,8 +3,9 @@
 Directives (MyST syntax, a fenced block with the directive name):
 
 ``{mct-generated} NAME``
-    Markdown returned by ``mct_model_text.SECTIONS[NAME]`` (equations from the SymPy model, the
-    eigenvalue table, the CLI reference), parsed in place.
+    Markdown returned by ``mct_model_text.section(NAME)`` (equations from the SymPy model, the
+    eigenvalue table, the CLI reference, ``settings:pkg.mod.Class`` for the fields of a
+    settings dataclass), parsed in place.
 ``{mct-run-example} examples/ex_NAME.py``
     Runs the example script (a fresh interpreter, the repository root as working directory,
     ``MPLBACKEND=Agg``) and shows its source and what it printed. A failing example or one
@@ -58,11 +59,11 @@ class GeneratedDirective(SphinxDirective):
 
     def run(self):
         name = self.arguments[0]
-        if name not in mct_model_text.SECTIONS:
-            raise self.error(f"unknown section {name!r}; known: "
-                             f"{', '.join(sorted(mct_model_text.SECTIONS))}")
         t0 = time.perf_counter()
-        text = mct_model_text.SECTIONS[name]()
+        try:
+            text = mct_model_text.section(name)
+        except ValueError as exc:
+            raise self.error(str(exc)) from exc
         LOG.info(f"mct-generated {name}: {time.perf_counter() - t0:.2f} s")
         return _parse_markdown(self, text)
 

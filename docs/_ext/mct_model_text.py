@@ -431,8 +431,70 @@ def cli_reference() -> str:
     return "\n".join(out)
 
 
+# ---------------------------------------------------------------------------------------------
+# Settings dataclasses and the power model
+# ---------------------------------------------------------------------------------------------
+def settings_table(path: str) -> str:
+    """Fields, defaults and documented meaning of a frozen settings dataclass.
+
+    Parameters
+    ----------
+    path : str
+        Dotted path ``package.module.ClassName``.
+    """
+    import dataclasses
+    import importlib
+
+    from numpydoc.docscrape import NumpyDocString
+
+    module, _, name = path.rpartition(".")
+    cls = getattr(importlib.import_module(module), name)
+    if not dataclasses.is_dataclass(cls):
+        raise ValueError(f"{path} is not a dataclass")
+    doc = NumpyDocString(cls.__doc__ or "")
+    meaning = {}
+    for par in doc["Attributes"]:
+        for field_name in (n.strip() for n in par.name.split(",")):
+            meaning[field_name] = " ".join(par.desc)
+    rows = ["| field | default | meaning |", "|---|---|---|"]
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            default = f"`{f.default!r}`"
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            default = f"`{f.default_factory()!r}`"  # type: ignore[misc]
+        else:
+            default = "required"
+        rows.append(f"| `{f.name}` | {_esc(default)} | {_esc(meaning.get(f.name, ''))} |")
+    return "\n".join([f"Fields of {{class}}`{path}` (read from the class while this page was "
+                      "built):", "", *rows])
+
+
+def power_table() -> str:
+    """Generated power of the paper's model at a few current speeds."""
+    from mcttool.power import PowerSettings, generated_power_kw
+
+    st = PowerSettings()
+    rows = ["| current speed, m/s | $P_G$, kW |", "|---|---|"]
+    for v in (1.0, 1.2, 1.4, 1.6, 1.8, 2.0):
+        rows.append(f"| {v:.1f} | {float(generated_power_kw(v, st)):.1f} |")
+    return "\n".join(["`mcttool.power.generated_power_kw(v)` with the default "
+                      f"`PowerSettings` ($\\rho$ = {st.rho:g} kg/m³, $A$ = {st.area:.1f} m², "
+                      f"$c_p$ = {st.cp:g}):", "", *rows])
+
+
 SECTIONS = {
     "rotation": rotation, "mass_matrix": mass_matrix, "transport_terms": transport_terms,
     "hydrostatics": hydrostatics, "rotor": rotor, "drag": drag, "cable": cable,
     "eigen_table": eigen_table, "trim_table": trim_table, "cli_reference": cli_reference,
+    "power_table": power_table,
 }
+
+
+def section(name: str) -> str:
+    """Markdown of a section: a name of ``SECTIONS`` or ``settings:package.module.Class``."""
+    if name.startswith("settings:"):
+        return settings_table(name.split(":", 1)[1])
+    if name not in SECTIONS:
+        raise ValueError(f"unknown section {name!r}; known: {', '.join(sorted(SECTIONS))} "
+                         "or settings:<dotted class path>")
+    return SECTIONS[name]()
