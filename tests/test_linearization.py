@@ -40,19 +40,33 @@ def test_linear_and_nonlinear_responses_match_for_200_s(design):
     np.testing.assert_allclose(x[10:13] - tr.x_eq[10:13], dx[10:13], atol=5e-4)
 
 
+#: Relative distance reached per paper eigenvalue (upper half-plane representative), with a
+#: small margin: (design point 1.6 m/s, 50 m), (the paper's operating point, trim --paper).
+REACHED = {
+    complex(-0.2731, 1.2585): (0.03, 0.015),    # roll
+    complex(-0.2588, 0.9618): (0.13, 0.10),     # pitch
+    complex(-0.2647, 0.3564): (0.31, 0.20),     # rotor-surge
+    complex(-0.1754, 0.3793): (0.10, 0.045),    # yaw
+    complex(-0.1121, 0.1549): (0.08, 0.045),    # yaw
+    complex(-0.0033, 0.0021): (0.43, 0.38),     # slow sway on the cable
+    complex(-0.0483, 0.0): (0.14, 0.23),        # sway/yaw, real
+}
+
+
+def _matched(rep):
+    return {complex(*m["paper"]): m for m in rep["matching"] if m["paper"][1] >= 0}
+
+
 def test_eigenvalue_matching_regression(design):
-    """The shipped as-coded model against the paper's 13 eigenvalues (tolerances reached, so a
-    change of physics that moves them shows): the fast modes within 3 %, omega_n,max within 5 %,
-    every mode within 30 % except the slow sway pair (within 50 %)."""
+    """The shipped as-coded model against the paper's 13 eigenvalues at the design point, with
+    the tolerances reached (so a change of physics that moves them shows)."""
     _, sys = design
     rep = eigen_report(sys)
-    assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.05)
+    assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.02)
     assert 2.3 < rep["Ts_max_shannon"] < 2.6 and rep["Ts"] == 2.0
-    by_paper = {complex(*m["paper"]): m for m in rep["matching"]}
-    assert by_paper[complex(-0.2731, 1.2585)]["rel_dist"] < 0.03
-    for lam, m in by_paper.items():
-        limit = 0.5 if abs(lam) < 0.01 else 0.3
-        assert m["rel_dist"] < limit, (lam, m)
+    got = _matched(rep)
+    for lam, (limit, _) in REACHED.items():
+        assert got[lam]["rel_dist"] < limit, (lam, got[lam])
     assert {m["mode"] for m in rep["matching"]} >= {"roll", "pitch", "rotor", "yaw", "sway"}
 
 
@@ -65,7 +79,10 @@ def test_paper_point_reproduces_the_papers_inputs():
     assert abs(res["differences"]["x"]) < 5.0
     assert abs(res["differences"]["theta"]) < 0.02
     rep = eigen_report(linearize(tr))
-    assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.02)
+    assert rep["omega_n_max"] == pytest.approx(1.29, rel=0.01)
+    got = _matched(rep)
+    for lam, (_, limit) in REACHED.items():
+        assert got[lam]["rel_dist"] < limit, (lam, got[lam])
 
 
 def test_trim_sensitivities_have_the_physical_sign():
