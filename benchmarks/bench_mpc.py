@@ -1,0 +1,155 @@
+"""Benchmark: the tracking MPC's QP sequence solved by proxsuite, OSQP, DAQP and quadprog.
+
+A closed-loop run (nonlinear lumped-cable plant if it is available, otherwise the exact linear
+test plant) records the sequence of QPs (g, l, u) the MPC solved; the soft depth bound is set so
+that it is active (reference 40 m, z_min 42 m). Every solver then replays the same sequence,
+built once and updated per step, and each solution is compared with a tight reference (quadprog,
+dual active set, exact up to round-off): objective difference relative to max(1, |J_ref|), and
+KKT residuals of the solver's own multipliers where it returns them.
+
+    python benchmarks/bench_mpc.py [--steps 600] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
+    """Run the closed loop and return ``(mpc, [(g, l, u), ...], source)``."""
+    from mcttool.control.closed_loop import Scenario, run_closed_loop
+    from mcttool.control.mpc import TrackingMPC
+
+    env0 = np.array([1.6, 0.0, 0.0])
+    sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
+                  lambda t: env0, 40.0)
+    seq = []
+    orig = TrackingMPC.make_step
+
+    def recording(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0):
+        seq.append(self.qp_vectors(x_hat, u_prev, reference, disturbance, y_offset))
+        return orig(self, x_hat, u_prev, reference, disturbance, y_offset)
+
+    TrackingMPC.make_step = recording
+    try:
+        if source in ("auto", "nonlinear"):
+            try:
+                from mcttool.control.scenarios import build_controller
+                from mcttool.plant import Plant
+                trim, _, mpc, est = build_controller(mpc_settings={"z_min": z_min})
+                plant = Plant(trim.params, cable="lumped")
+                x0 = plant.expand_state(trim.x_eq, trim.e_eq)
+                run_closed_loop(plant, x0, mpc, est, est.sensors.measure, sc, trim.u_eq)
+                return mpc, seq, "nonlinear lumped-cable plant"
+            except (ImportError, FileNotFoundError, OSError) as exc:
+                if source == "nonlinear":
+                    raise
+                print(f"nonlinear plant unavailable ({exc}); using the linear test plant",
+                      file=sys.stderr)
+        import control
+
+        from mcttool.control.linear_plant import LinearPlant, paper_like_model
+        from mcttool.control.mpc import MPCSettings
+        from mcttool.estimation.kalman import EstimatorSettings, KalmanEstimator
+        from mcttool.estimation.sensors import mct_sensor_suite
+        m = paper_like_model(0)
+        sysd = control.c2d(m.sys, 2.0, "zoh")
+        mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq),
+                                            z_min=z_min)).setup()
+        sensors = mct_sensor_suite()
+        est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
+        est.setup(m.x_eq)
+        run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est, sensors.measure, sc, m.u_eq)
+        return mpc, seq, "linear test plant (paper eigenvalues)"
+    finally:
+        TrackingMPC.make_step = orig
+
+
+def replay(solver, qp, seq, ref_solutions):
+    """Solve the sequence; return per-step times and accuracy against the reference."""
+    from mcttool.control.qp_solvers import kkt_residuals
+
+    times, obj_diff, kkt_max, fails = [], [], [], 0
+    for (g, l, u), v_ref in zip(seq, ref_solutions):
+        v, zi, zb, info = solver.update_solve(g, l, u)
+        times.append(info.time_s)
+        fails += not info.ok
+        J_ref = qp.objective(v_ref, g)
+        obj_diff.append(abs(qp.objective(v, g) - J_ref) / max(1.0, abs(J_ref)))
+        kkt_max.append(max(kkt_residuals(qp.H, g, qp.C, l, u, qp.lb, qp.ub, v, zi, zb).values()))
+    t = np.array(times) * 1e6
+    od = np.array(obj_diff)
+    return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
+            "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
+            "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)), "max_kkt_residual": float(np.max(kkt_max)),
+            "failures_reported": int(fails)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=600, help="closed-loop samples to record")
+    ap.add_argument("--source", choices=("auto", "nonlinear", "linear"), default="auto")
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    args = ap.parse_args(argv)
+    if not 20 <= args.steps <= 20000:
+        raise SystemExit(f"--steps {args.steps} is outside [20, 20000]")
+
+    from mcttool.control.qp_solvers import (DaqpSolver, OSQPSolver, ProxsuiteSolver,
+                                            QuadprogSolver)
+
+    t0 = time.perf_counter()
+    mpc, seq, source = record_sequence(args.steps, source=args.source)
+    qp = mpc.qp
+    print(f"recorded {len(seq)} QPs from the {source} in {time.perf_counter() - t0:.1f} s "
+          f"(n = {qp.n}, n_in = {qp.n_in})", file=sys.stderr)
+    reference = QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub)
+    ref_solutions = [reference.update_solve(g, l, u)[0] for g, l, u in seq]
+    n_active = 0
+    for (g, l, u), v in zip(seq, ref_solutions):
+        cz = qp.C[3 * mpc.settings.Nc:] @ v
+        n_active += bool(np.any(np.isclose(cz, u[3 * mpc.settings.Nc:], atol=1e-7)
+                                | np.isclose(cz, l[3 * mpc.settings.Nc:], atol=1e-7)))
+    s = mpc.settings
+    solvers = {
+        "proxsuite": ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start,
+                                     eps_abs=s.eps_abs, rho=s.rho, max_iter=s.max_iter),
+        "osqp": OSQPSolver(qp.H, qp.C, qp.lb, qp.ub),
+        "daqp": DaqpSolver(qp.H, qp.C, qp.lb, qp.ub),
+        "quadprog": QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub),
+    }
+    for ws in ("cold", "previous", "warm_shifted"):
+        if ws != s.warm_start:
+            solvers[f"proxsuite[{ws}]"] = ProxsuiteSolver(
+                qp.H, qp.C, qp.lb, qp.ub, warm_start=ws, eps_abs=s.eps_abs, rho=s.rho,
+                max_iter=s.max_iter, shift=mpc.shift_solution)
+    results = {}
+    for name, solver in solvers.items():
+        print(f"replaying {name} ...", file=sys.stderr)
+        results[name] = replay(solver, qp, seq, ref_solutions)
+    base = results["proxsuite"]["median_us"]
+    for r in results.values():
+        r["ratio_to_proxsuite"] = r["median_us"] / base
+    out = {"solvers": results, "n_qps": len(seq), "n_with_output_constraint_active": n_active,
+           "source": source, "n": qp.n, "n_in": qp.n_in, "proxsuite_warm_start": s.warm_start,
+           "eps_abs": s.eps_abs}
+    if args.json:
+        json.dump(out, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(f"{len(seq)} QPs ({n_active} with the depth constraint active), source: {source}")
+        print(f"{'solver':24s} {'median us':>10s} {'p99 us':>10s} {'ratio':>7s} "
+              f"{'max obj diff':>13s} {'max KKT':>10s} {'fails':>6s}")
+        for name, r in results.items():
+            print(f"{name:24s} {r['median_us']:10.1f} {r['p99_us']:10.1f} "
+                  f"{r['ratio_to_proxsuite']:7.2f} {r['max_obj_diff']:13.2e} "
+                  f"{r['max_kkt_residual']:10.2e} {r['failures_reported']:6d}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
