@@ -11,7 +11,7 @@ from mcttool.ocean.gp import SpatioTemporalGP, gp_from_dict, gp_to_dict
 @pytest.fixture(scope="module")
 def small():
     field = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=5)     # 96 x 9
-    gp = SpatioTemporalGP(optimize=False, window_days=1).fit(field)
+    gp = SpatioTemporalGP(optimize=False, window_days=1, cg_tol_fit=1e-11).fit(field)
     gp.log_theta = gp.log_theta + np.linspace(-0.2, 0.2, gp.log_theta.size)
     gp._sys_cache = {}
     return field, gp
@@ -171,3 +171,26 @@ def test_bins_without_data_are_left_out_and_named_in_errors():
     with pytest.raises(ValueError, match=r"depth 50 m is outside the modelled bins 100\.\.400 m "
                                          r"\(bins \[0\.0, 50\.0\] m had too little valid data\)"):
         gp.forecast(obs.times_s[-1], 3600.0, [50.0])
+
+
+def test_missing_ensembles_are_removed_exactly(small):
+    field, gp = small
+    sp = field.speed.copy()
+    gone = [40, 41, 55, 69]
+    sp[gone] = np.nan                               # whole ensembles lost (e.g. instrument tilt)
+    obs = CurrentField.from_arrays(field.times, field.depths, sp)
+    t0 = field.times_s[70]
+    fc = gp.forecast(t0, 3 * 3600.0, gp._z, observed=obs)
+    rows = np.array([i for i in range(71 - 48, 71) if i not in gone])
+    yw = gp._standardise(sp[rows])
+    mean, var, nv = _dense_posterior(gp, field.times_s[rows], yw, fc.times_s)
+    np.testing.assert_allclose(fc.mean, gp._mu + gp._sd * mean, atol=1e-9)
+    np.testing.assert_allclose(fc.std, gp._sd * np.sqrt(var + nv), atol=1e-9)
+    assert fc.std_exact                              # no scattered gaps left: exact std too
+    ys = gp._standardise(sp)
+    nll, _ = gp._nll_and_grad(gp.log_theta, ys, [(48, 96)])
+    rows = np.array([i for i in range(48, 96) if i not in gone])
+    t = field.times_s[rows]
+    k = _dense(gp, t, t) + _noise(gp, rows.size)
+    dense = -multivariate_normal(np.zeros(k.shape[0]), k).logpdf(ys[rows].reshape(-1))
+    assert nll == pytest.approx(dense, rel=1e-10)

@@ -76,7 +76,10 @@ class GPSettings:
     optimize : bool
         Maximise the marginal likelihood (False keeps the initial hyperparameters).
     cg_tol : float
-        Relative residual at which conjugate gradients stop.
+        Relative residual at which conjugate gradients stop when forecasting and sampling.
+    cg_tol_fit : float
+        The same inside the likelihood. The gradient uses the envelope theorem, so an error in
+        the coefficients changes the likelihood only at second order; 1e-6 is plenty.
     cg_max_iter : int
         Iteration limit of conjugate gradients (exceeding it raises RuntimeError).
     min_valid_fraction : float
@@ -95,6 +98,7 @@ class GPSettings:
     ftol: float = 1e-8
     optimize: bool = True
     cg_tol: float = 1e-8
+    cg_tol_fit: float = 1e-6
     cg_max_iter: int = 1000
     min_valid_fraction: float = 0.1
     tidal_periods_h: tuple = tuple(p for p, _ in TIDES.values())
@@ -194,10 +198,10 @@ def _matern52(d, ell):
     return (1 + a + a * a / 3.0) * torch.exp(-a)
 
 
-def _pcg(mvp, b, precond, tol, max_iter):
+def _pcg(mvp, b, precond, tol, max_iter, x0=None):
     """Preconditioned conjugate gradients for SPD ``mvp``; raises RuntimeError if not converged."""
-    x = np.zeros_like(b)
-    r = b.copy()
+    x = np.zeros_like(b) if x0 is None else x0.copy()
+    r = b.copy() if x0 is None else b - mvp(x)
     z = precond(r)
     p = z.copy()
     rz = float(r @ z)
@@ -243,8 +247,11 @@ class _KronSystem:
         """``(K_t (x) K_z + I (x) Omega)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
         return self.q_t @ ((self.q_t.T @ y @ self.m) * self.inv_diag) @ self.m.T
 
-    def solve(self, y, mask, tol, max_iter):
-        """Solve on the observed cells; returns the zero-filled grid of coefficients and CG its."""
+    def solve(self, y, mask, tol, max_iter, x0=None):
+        """Solve on the observed cells; returns the zero-filled grid of coefficients and CG its.
+
+        ``x0`` (a coefficient grid) warm-starts conjugate gradients.
+        """
         if mask.all():
             return self.full_solve(y), 0
         shape = y.shape
@@ -261,7 +268,8 @@ class _KronSystem:
         def precond(v):
             return self.full_solve(scatter(v))[mask]
 
-        a, its = _pcg(mvp, y[mask], precond, tol, max_iter)
+        a, its = _pcg(mvp, y[mask], precond, tol, max_iter,
+                      None if x0 is None else x0[mask])
         return scatter(a), its
 
 
@@ -328,9 +336,9 @@ class SpatioTemporalGP:
         h = self.hyperparameters()
         return h["s_turb"] ** 2 + h["s_noise"] ** 2
 
-    def _numpy_kernels(self, n_t, dt):
+    def _numpy_kernels(self, t):
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
-        lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_t), np.arange(n_t))) * dt)
+        lag = torch.tensor(np.abs(np.subtract.outer(t, t)))
         dz = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
         with torch.no_grad():
             kt = self._time_kernel(theta, lag).numpy()
@@ -338,11 +346,19 @@ class SpatioTemporalGP:
             omega = self._noise_kernel(theta, dz).numpy()
         return kt, kz, omega
 
-    def _system(self, n_t):
-        """Eigendecomposed system for a window of ``n_t`` samples (cached per length)."""
-        key = (n_t, tuple(np.round(self.log_theta, 12)))
+    def _system(self, t_win):
+        """Eigendecomposed system for the window times ``t_win`` (s).
+
+        Regular windows are cached by length; a window with removed ensembles is built afresh.
+        """
+        t_win = np.asarray(t_win, float)
+        regular = t_win.size < 2 or np.allclose(np.diff(t_win), self._dt)
+        key = ((t_win.size,) if regular else (t_win - t_win[0]).tobytes(),
+               tuple(np.round(self.log_theta, 12)))
         if key not in self._sys_cache:
-            kt, kz, omega = self._numpy_kernels(n_t, self._dt)
+            if len(self._sys_cache) > 8:
+                self._sys_cache.clear()
+            kt, kz, omega = self._numpy_kernels(t_win - t_win[0])
             lam_t, q_t = np.linalg.eigh(kt)
             self._sys_cache[key] = _KronSystem(lam_t, q_t, kt, kz, omega)
         return self._sys_cache[key]
@@ -350,6 +366,11 @@ class SpatioTemporalGP:
     # ---------------------------------------------------------------- fitting
     def _standardise(self, speed):
         return (speed - self._mu) / self._sd
+
+    @staticmethod
+    def _window_rows(ys, a, b):
+        """Offsets (within ``a:b``) of the time rows holding at least one valid cell."""
+        return np.flatnonzero(np.isfinite(ys[a:b]).any(axis=1))
 
     def _windows(self, n_total):
         """Consecutive windows aligned to the end of the record (the first may be shorter)."""
@@ -406,6 +427,7 @@ class SpatioTemporalGP:
         bounds = [(np.log(lo), np.log(hi)) for _, _, lo, hi in self._table]
         self._n_eval = 0
         self._cg_iters = 0
+        self._alpha_cache = {}
         if self.settings.optimize:
             res = minimize(lambda p: self._nll_and_grad(p, ys, windows), self.log_theta,
                            jac=True, method="L-BFGS-B", bounds=bounds,
@@ -455,23 +477,30 @@ class SpatioTemporalGP:
         g_o = np.zeros((n_z, n_z))
         total = 0.0
         for a, b in windows:
-            n_t = b - a
-            yw = ys[a:b]
+            rows = self._window_rows(ys, a, b)
+            if rows.size == 0:
+                continue
+            n_t = rows.size
+            yw = ys[a + rows]
             mask = np.isfinite(yw)
             n_obs = int(mask.sum())
-            if n_obs == 0:
-                continue
-            if n_t not in per_len:
-                lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_t), np.arange(n_t)))
-                                   * self._dt)
+            # Ensembles missing entirely leave the Kronecker structure intact on the remaining
+            # (irregular) times: they are removed exactly; only scattered gaps need CG.
+            key = n_t if rows[-1] == n_t - 1 else rows.tobytes()
+            if key not in per_len:
+                lag = torch.tensor(np.abs(np.subtract.outer(rows, rows)) * self._dt)
                 kt_t = self._time_kernel(theta, lag)
                 kt = kt_t.detach().numpy()
                 lam_t, q_t = np.linalg.eigh(kt)
                 sys = _KronSystem(np.maximum(lam_t, 0.0), q_t, kt, kz, omega)
-                per_len[n_t] = [kt_t, sys, np.zeros((n_t, n_t)), np.zeros(n_t)]
-            kt_t, sys, g_t, g_lam_t = per_len[n_t]
+                per_len[key] = [kt_t, sys, np.zeros((n_t, n_t)), np.zeros(n_t)]
+            kt_t, sys, g_t, g_lam_t = per_len[key]
             y0 = np.where(mask, yw, 0.0)
-            alpha, its = sys.solve(y0, mask, self.settings.cg_tol, self.settings.cg_max_iter)
+            # Warm start from the previous evaluation: L-BFGS moves the hyperparameters a little.
+            alpha, its = sys.solve(y0, mask, self.settings.cg_tol_fit, self.settings.cg_max_iter,
+                                   x0=self._alpha_cache.get((a, b)))
+            if not mask.all():
+                self._alpha_cache[(a, b)] = alpha
             self._cg_iters += its
             quad = float(np.sum(alpha * y0))
             g_t -= alpha @ kz @ alpha.T
@@ -528,7 +557,11 @@ class SpatioTemporalGP:
             ys = self._standardise(field.speed[:, cols])
         i1 = int(np.searchsorted(ts, t0_s + 1e-6, side="right"))
         i0 = max(0, i1 - self._n_window)
-        return ts[i0:i1], ys[i0:i1]
+        rows = self._window_rows(ys, i0, i1)
+        if rows.size == 0:
+            raise ValueError(f"no valid data in the {self.settings.window_days:g}-day window "
+                             f"before t0_s {t0_s:g} s")
+        return ts[i0 + rows], ys[i0 + rows]
 
     def _check_depths(self, depths):
         z = np.atleast_1d(np.asarray(depths, float))
@@ -588,7 +621,7 @@ class SpatioTemporalGP:
         t_win, yw = self._conditioning(float(t0_s), observed)
         mask = np.isfinite(yw)
         t_new = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
-        sys = self._system(t_win.size)
+        sys = self._system(t_win)
         alpha, _ = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
                              self.settings.cg_max_iter)
         k_tw, k_tt, k_zw = self._cross_kernels(t_win, t_new, z)
@@ -648,7 +681,7 @@ class SpatioTemporalGP:
             l_o = _psd_factor(self._noise_kernel(theta, dzt).numpy())
         l_t = _psd_factor(kt)
         l_z = _psd_factor(kz)
-        sys = self._system(n_w)
+        sys = self._system(t_win)
         rng = np.random.default_rng(seed)
         out = np.empty((n, n_f, self._z.size))
         for s in range(n):
