@@ -1,0 +1,341 @@
+"""Static meshcat scenes: content checked against the simulated plant, page rendered headless.
+
+The browser checks need Chromium (Debian's ``chromium-headless-shell``) and skip without it;
+everything else runs without a browser.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mcttool.viz.scene import (VIEW_FROM_NED, RecordingWindow, SceneSettings, build_scene,
+                               write_scene)
+
+T_FINAL, DT = 120.0, 2.0
+
+
+@pytest.fixture(scope="module")
+def run():
+    from mcttool.plant import Plant
+    from mcttool.trim import trim_point
+
+    tr = trim_point(1.6, depth=50.0)
+    ds = Plant(tr.params, cable="lumped").simulate(
+        tr.x_eq, T_FINAL, DT, u=tr.u_eq + [0.02, 0.02, 0], e=tr.e_eq)
+    return tr, ds
+
+
+@pytest.fixture(scope="module")
+def scene(run):
+    tr, ds = run
+    html, info = build_scene(ds, params=tr.params)
+    return html, info
+
+
+def _commands(html: str) -> list[dict]:
+    import umsgpack
+
+    block = html.split("var mcttool_commands = [", 1)[1].split("];", 1)[0]
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+
+
+def _animation(html: str) -> dict[str, dict[str, list]]:
+    """``{path: {track name: [(time, value), ...]}}`` of the scene's animation."""
+    anim = [c for c in _commands(html) if c["type"] == "set_animation"]
+    assert len(anim) == 1
+    out = {}
+    for a in anim[0]["animations"]:
+        clip = a["clip"]
+        out[a["path"]] = {t["name"]: [(k["time"] / clip["fps"], k["value"]) for k in t["keys"]]
+                          for t in clip["tracks"]}
+    return out
+
+
+def _quat_matrix(q) -> np.ndarray:
+    x, y, z, w = q   # three.js order
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+# ------------------------------------------------------------------------------------------------
+# page and scene content (no browser)
+# ------------------------------------------------------------------------------------------------
+def test_page_is_self_contained(scene):
+    html, info = scene
+    assert html.startswith("<!DOCTYPE html>")
+    assert "MeshCat.Viewer" in html
+    # nothing has to be fetched to render: no external script/style/image references
+    assert not re.search(r"<(script|link|img|iframe)[^>]*\s(src|href)\s*=", html, re.I)
+    assert not re.search(r"fetch\(\s*[\"']https?:", html)
+    assert 0.5e6 < info.n_bytes < 3e6
+    assert info.n_bytes == len(html.encode("utf-8"))
+
+
+def test_page_is_reproducible(run, scene):
+    tr, ds = run
+    html2, _ = build_scene(ds, params=tr.params)
+    assert html2 == scene[0]
+
+
+def test_turbine_keyframes_follow_the_plant(run, scene):
+    tr, ds = run
+    html, info = scene
+    anim = _animation(html)
+    track = anim["/meshcat/mct/turbine"]
+    times = np.array([t for t, _ in track[".position"]])
+    pos = np.array([v for _, v in track[".position"]])
+    # the run is 120 s, played in 60 s by default (2x), every sample a keyframe
+    assert info.time_compression == pytest.approx(2.0)
+    assert info.n_keyframes == ds.sizes["time"]
+    np.testing.assert_allclose(times, ds.time.values / 2.0, atol=1e-9)
+    ned = np.column_stack([ds.x, ds.y, ds.z])
+    np.testing.assert_allclose(pos, ned, atol=1e-9)
+    # attitude: the keyframe quaternion is Rzyx(phi, theta, psi)
+    from mcttool.kinematics import Rzyx
+
+    for k in (0, len(times) // 2, len(times) - 1):
+        R = _quat_matrix(track[".quaternion"][k][1])
+        np.testing.assert_allclose(
+            R, Rzyx(float(ds.phi[k]), float(ds.theta[k]), float(ds.psi[k])), atol=1e-9)
+
+
+def test_root_transform_maps_ned_to_z_up(scene):
+    html, info = scene
+    root = [c for c in _commands(html) if c["type"] == "set_transform"
+            and c["path"] == "/meshcat/mct"]
+    assert len(root) == 1
+    T = np.array(root[0]["matrix"]).reshape(4, 4).T
+    np.testing.assert_allclose(T[:3, :3], VIEW_FROM_NED)
+    assert np.linalg.det(T[:3, :3]) == pytest.approx(1.0)   # a rotation, not a mirror
+    # the seabed (z = 325 m NED) ends up below the turbine in the z-up viewer
+    seabed = T @ np.array([0.0, 0.0, 325.0, 1.0])
+    turbine = T @ np.array([*info.reference_point, 1.0])
+    np.testing.assert_allclose(turbine[:3], 0.0, atol=1e-9)
+    assert seabed[2] == pytest.approx(-(325.0 - info.reference_point[2]))
+
+
+def _cable_polyline(anim, k):
+    """Cable drawn at keyframe k: start and end of every segment (NED, m)."""
+    ends = []
+    i = 0
+    while f"/meshcat/mct/cable/seg{i}" in anim:
+        tr = anim[f"/meshcat/mct/cable/seg{i}"]
+        p = np.array(tr[".position"][k][1])
+        length = tr[".scale"][k][1][0]
+        ends.append((p, p + _quat_matrix(tr[".quaternion"][k][1])[:, 0] * length))
+        i += 1
+    return ends
+
+
+def test_cable_polyline_runs_anchor_to_attachment(run, scene):
+    from mcttool.kinematics import Rzyx
+
+    tr, ds = run
+    P = tr.params
+    anim = _animation(scene[0])
+    for k in (0, ds.sizes["time"] - 1):
+        ends = _cable_polyline(anim, k)
+        assert len(ends) == P.n_cable
+        np.testing.assert_allclose(ends[0][0], [0.0, 0.0, P.z_anchor], atol=1e-9)
+        for (_, b), (a, _) in zip(ends[:-1], ends[1:]):   # continuous through the nodes
+            np.testing.assert_allclose(a, b, atol=1e-6)
+        for i, (a, _) in enumerate(ends[1:], start=1):
+            np.testing.assert_allclose(
+                a, [float(ds[f"{c}{i}"][k]) for c in "XYZ"], atol=1e-6)
+        eta = np.array([float(ds[n][k]) for n in ("x", "y", "z", "phi", "theta", "psi")])
+        cap = eta[:3] + Rzyx(*eta[3:]) @ [P.x_cap, 0.0, P.z_cap]
+        np.testing.assert_allclose(ends[-1][1], cap, atol=1e-6)
+        # a taut mooring: the drawn length is the unstretched length within the cable's stretch
+        drawn = sum(np.linalg.norm(b - a) for a, b in ends)
+        assert P.L_cable * 0.97 < drawn < P.L_cable * 1.03
+
+
+def test_rotor_turns_by_the_integrated_spin(run, scene):
+    tr, ds = run
+    html, info = scene
+    assert info.rotor_motion == "continuous"
+    track = _animation(html)["/meshcat/mct/turbine/rotor"][".quaternion"]
+    times = np.array([t for t, _ in track]) * info.time_compression
+    angle = []
+    for _, q in track:
+        R = _quat_matrix(q)
+        angle.append(math.atan2(R[2, 1], R[1, 1]))       # rotation about body x
+    angle = np.unwrap(angle)
+    # psi_r' = p_r, integrated independently of the scene code
+    from scipy.integrate import cumulative_trapezoid
+
+    expected = np.interp(times, ds.time.values,
+                         cumulative_trapezoid(ds.p_r.values, ds.time.values, initial=0.0))
+    np.testing.assert_allclose(angle, expected, atol=1e-6)
+    # keys close enough for the spin to be seen (less than a sixth of a turn apart)
+    assert np.max(np.abs(np.diff(angle))) <= math.pi / 3 + 1e-9
+
+
+def test_rotor_stroboscopic_when_over_budget(run):
+    tr, ds = run
+    _, info = build_scene(ds, params=tr.params, settings=SceneSettings(max_rotor_keys=10))
+    assert info.rotor_motion == "stroboscopic"
+    assert info.n_rotor_keys == info.n_keyframes
+
+
+def test_subsampling_and_time_compression(run):
+    tr, ds = run
+    html, info = build_scene(ds, params=tr.params,
+                             settings=SceneSettings(max_keyframes=11, time_compression=10.0))
+    assert info.n_keyframes == 11
+    assert info.duration == pytest.approx(T_FINAL / 10.0)
+    times = [t for t, _ in _animation(html)["/meshcat/mct/turbine"][".position"]]
+    np.testing.assert_allclose(times, np.linspace(0, T_FINAL / 10.0, 11), atol=1e-9)
+
+
+def test_tank_air_scaled_by_fill(run, scene):
+    tr, ds = run
+    anim = _animation(scene[0])
+    fore = [v[0] for _, v in anim["/meshcat/mct/turbine/tank_fore/air"][".scale"]]
+    aft = [v[0] for _, v in anim["/meshcat/mct/turbine/tank_aft/air"][".scale"]]
+    np.testing.assert_allclose(fore[:-1], ds.B_f.values[:-1])
+    np.testing.assert_allclose(aft[:-1], ds.B_a.values[:-1])
+
+
+def test_current_arrows_scale_with_the_profile(run):
+    tr, ds = run
+    depths = np.array([10.0, 100.0, 250.0])
+    speed = np.array([1.8, 1.2, 0.3])
+    prof = ds.assign(current_speed=(("time", "depth"),
+                                    np.tile(speed, (ds.sizes["time"], 1)) *
+                                    np.linspace(1.0, 0.5, ds.sizes["time"])[:, None]))
+    prof = prof.assign_coords(depth=depths)
+    settings = SceneSettings(arrow_scale=20.0)
+    html, _ = build_scene(prof, params=tr.params, settings=settings)
+    anim = _animation(html)
+    for j, s in enumerate(speed):
+        lengths = [v[0] for _, v in anim[f"/meshcat/mct/current/arrow{j}/shaft"][".scale"]]
+        assert lengths[0] == pytest.approx(20.0 * s)
+        assert lengths[-1] == pytest.approx(20.0 * s * 0.5)
+        pos = anim[f"/meshcat/mct/current/arrow{j}"][".position"][0][1]
+        assert pos[2] == pytest.approx(depths[j])
+
+
+def test_quasi_static_nodes_computed_when_absent(run):
+    from mcttool.plant import Plant
+
+    tr, ds = run
+    node_vars = [v for v in ds.data_vars if re.fullmatch(r"d?[XYZ]\d+", v)]
+    qs = ds.drop_vars(node_vars).isel(time=[0, 30, 60])
+    html, info = build_scene(qs, params=tr.params)
+    anim = _animation(html)
+    plant = Plant(tr.params, cable="quasi_static")
+    x13 = np.array([float(qs[n][1]) for n in plant.state_names[:13]])
+    e = np.array([float(qs[n][1]) for n in ("U_c", "dU_dz", "chi_c")])
+    expected = plant.node_positions(x13, e)
+    ends = _cable_polyline(anim, 1)
+    drawn = np.array([a for a, _ in ends] + [ends[-1][1]])
+    np.testing.assert_allclose(drawn, expected, atol=1e-6)
+    # explicit nodes win over the computed ones
+    given = np.repeat(expected[None], 3, axis=0)
+    html2, _ = build_scene(qs, params=tr.params, nodes=given)
+    assert len(_cable_polyline(_animation(html2), 0)) == expected.shape[0] - 1
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda ds: ds.drop_vars("psi"), "psi"),
+    (lambda ds: ds.assign(z=ds.z * 0 + 400.0), "seabed"),
+    (lambda ds: ds.assign(B_f=ds.B_f * 0 + 1.5), "allowed \\[0, 1\\]"),
+    (lambda ds: ds.drop_vars("p_r"), "p_r"),
+])
+def test_bad_frames_raise(run, change, message):
+    tr, ds = run
+    with pytest.raises(ValueError, match=message):
+        build_scene(change(ds), params=tr.params)
+
+
+def test_bad_settings_raise():
+    with pytest.raises(ValueError, match="fps"):
+        SceneSettings(fps=0.0)
+    with pytest.raises(ValueError, match="time_compression"):
+        SceneSettings(time_compression=-1.0)
+
+
+def test_recording_window_rejects_unrecordable_commands():
+    from meshcat.commands import CaptureImage
+
+    with pytest.raises(ValueError, match="capture_image"):
+        RecordingWindow().send(CaptureImage())
+
+
+# ------------------------------------------------------------------------------------------------
+# headless browser
+# ------------------------------------------------------------------------------------------------
+def _chromium() -> str | None:
+    env = os.environ.get("MCTTOOL_CHROMIUM")
+    if env:
+        return env
+    for name in ("chromium-headless-shell", "chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    for path in ("/usr/lib/chromium/chromium-headless-shell", "/usr/lib/chromium/headless_shell",
+                 "/usr/lib/chromium/chromium"):
+        if os.access(path, os.X_OK):
+            return path
+    return None
+
+
+def _screenshot(browser, page: Path, png: Path, budget_ms: int, tmp: Path) -> list[str]:
+    """Render ``page`` offline; return the page's console lines."""
+    flags = [
+        "--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--no-first-run", f"--user-data-dir={tmp / 'profile'}",
+        "--host-resolver-rules=MAP * ~NOTFOUND",   # no network: the page must not need it
+        "--enable-logging=stderr", "--v=0", f"--screenshot={png}", "--window-size=800,600",
+        f"--virtual-time-budget={budget_ms}",
+    ]
+    proc = subprocess.run([browser, *flags, page.as_uri()], capture_output=True, text=True,
+                          timeout=90)
+    assert png.exists(), f"no screenshot; chromium said:\n{proc.stderr[-2000:]}"
+    return [ln for ln in proc.stderr.splitlines() if ":CONSOLE" in ln]
+
+
+def _rgb(png: Path) -> np.ndarray:
+    import matplotlib.image
+
+    return matplotlib.image.imread(png)[30:, :, :3]   # below meshcat's "Open Controls" bar
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium binary (chromium-headless-shell)")
+def test_scene_renders_in_headless_chromium(run, tmp_path):
+    tr, ds = run
+    page = tmp_path / "scene.html"
+    write_scene(page, ds, params=tr.params)
+    browser = _chromium()
+    console = _screenshot(browser, page, tmp_path / "a.png", 1500, tmp_path)
+    bad = [ln for ln in console if re.search(r"uncaught|error|THREE\.", ln, re.I)]
+    assert not bad, bad
+    img = _rgb(tmp_path / "a.png")
+    assert img.std() > 0.05
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    # the default camera shows seabed (brown), hull (light grey), cable (near black), current
+    # arrows (green) and blades (blue) -- none of which is in meshcat's blue background
+    assert ((r - b > 0.12) & (r > g)).mean() > 0.2, "seabed not in view"
+    assert ((img.min(-1) > 0.6) & (np.ptp(img, axis=-1) < 0.08)).sum() > 300, "hull not in view"
+    assert (img.max(-1) < 0.15).sum() > 300, "cable not in view"
+    assert ((g - r > 0.2) & (g - b > 0.1)).sum() > 300, "current arrows not in view"
+    assert ((b - r > 0.35) & (b - g > 0.25)).sum() > 50, "rotor blades not in view"
+    # the animation plays in the static page: later frames differ (the rotor turns)
+    _screenshot(browser, page, tmp_path / "b.png", 6000, tmp_path)
+    changed = (np.abs(_rgb(tmp_path / "b.png") - img).max(-1) > 0.1).sum()
+    assert changed > 50
