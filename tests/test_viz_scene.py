@@ -61,6 +61,20 @@ def _animation(html: str) -> dict[str, dict[str, list]]:
     return out
 
 
+def _values(html: str, path: str, prop: str, n: int) -> list:
+    """``prop`` of ``path`` at each of ``n`` keyframes: its track, or its static value repeated
+    (tracks that never change are not animated)."""
+    anim = _animation(html)
+    if path in anim and f".{prop}" in anim[path]:
+        vals = [v for _, v in anim[path][f".{prop}"]]
+        assert len(vals) == n
+        return vals
+    static = [c["value"] for c in _commands(html)
+              if c["type"] == "set_property" and c["path"] == path and c["property"] == prop]
+    assert len(static) == 1, (path, prop)
+    return static * n
+
+
 def _quat_matrix(q) -> np.ndarray:
     x, y, z, w = q   # three.js order
     return np.array([
@@ -100,16 +114,17 @@ def test_turbine_keyframes_follow_the_plant(run, scene):
     # the run is 120 s, played in 60 s by default (2x), every sample a keyframe
     assert info.time_compression == pytest.approx(2.0)
     assert info.n_keyframes == ds.sizes["time"]
-    np.testing.assert_allclose(times, ds.time.values / 2.0, atol=1e-9)
+    # the page stores single-precision floats: ~1e-4 m at 555 m
+    np.testing.assert_allclose(times, ds.time.values / 2.0, atol=1e-5)
     ned = np.column_stack([ds.x, ds.y, ds.z])
-    np.testing.assert_allclose(pos, ned, atol=1e-9)
+    np.testing.assert_allclose(pos, ned, atol=2e-4)
     # attitude: the keyframe quaternion is Rzyx(phi, theta, psi)
     from mcttool.kinematics import Rzyx
 
     for k in (0, len(times) // 2, len(times) - 1):
         R = _quat_matrix(track[".quaternion"][k][1])
         np.testing.assert_allclose(
-            R, Rzyx(float(ds.phi[k]), float(ds.theta[k]), float(ds.psi[k])), atol=1e-9)
+            R, Rzyx(float(ds.phi[k]), float(ds.theta[k]), float(ds.psi[k])), atol=1e-6)
 
 
 def test_root_transform_maps_ned_to_z_up(scene):
@@ -118,24 +133,26 @@ def test_root_transform_maps_ned_to_z_up(scene):
             and c["path"] == "/meshcat/mct"]
     assert len(root) == 1
     T = np.array(root[0]["matrix"]).reshape(4, 4).T
-    np.testing.assert_allclose(T[:3, :3], VIEW_FROM_NED)
+    np.testing.assert_allclose(T[:3, :3], VIEW_FROM_NED, atol=1e-12)
     assert np.linalg.det(T[:3, :3]) == pytest.approx(1.0)   # a rotation, not a mirror
     # the seabed (z = 325 m NED) ends up below the turbine in the z-up viewer
     seabed = T @ np.array([0.0, 0.0, 325.0, 1.0])
     turbine = T @ np.array([*info.reference_point, 1.0])
-    np.testing.assert_allclose(turbine[:3], 0.0, atol=1e-9)
-    assert seabed[2] == pytest.approx(-(325.0 - info.reference_point[2]))
+    np.testing.assert_allclose(turbine[:3], 0.0, atol=1e-4)
+    assert seabed[2] == pytest.approx(-(325.0 - info.reference_point[2]), abs=1e-4)
 
 
-def _cable_polyline(anim, k):
+def _cable_polyline(html, k, n_keys):
     """Cable drawn at keyframe k: start and end of every segment (NED, m)."""
     ends = []
+    drawn = {c["path"] for c in _commands(html) if c["type"] == "set_object"}
     i = 0
-    while f"/meshcat/mct/cable/seg{i}" in anim:
-        tr = anim[f"/meshcat/mct/cable/seg{i}"]
-        p = np.array(tr[".position"][k][1])
-        length = tr[".scale"][k][1][0]
-        ends.append((p, p + _quat_matrix(tr[".quaternion"][k][1])[:, 0] * length))
+    while f"/meshcat/mct/cable/seg{i}/shape" in drawn:
+        path = f"/meshcat/mct/cable/seg{i}"
+        p = np.array(_values(html, path, "position", n_keys)[k])
+        length = _values(html, path, "scale", n_keys)[k][0]
+        q = _values(html, path, "quaternion", n_keys)[k]
+        ends.append((p, p + _quat_matrix(q)[:, 0] * length))
         i += 1
     return ends
 
@@ -145,19 +162,19 @@ def test_cable_polyline_runs_anchor_to_attachment(run, scene):
 
     tr, ds = run
     P = tr.params
-    anim = _animation(scene[0])
-    for k in (0, ds.sizes["time"] - 1):
-        ends = _cable_polyline(anim, k)
+    n = ds.sizes["time"]
+    for k in (0, n - 1):
+        ends = _cable_polyline(scene[0], k, n)
         assert len(ends) == P.n_cable
-        np.testing.assert_allclose(ends[0][0], [0.0, 0.0, P.z_anchor], atol=1e-9)
+        np.testing.assert_allclose(ends[0][0], [0.0, 0.0, P.z_anchor], atol=1e-4)
         for (_, b), (a, _) in zip(ends[:-1], ends[1:]):   # continuous through the nodes
-            np.testing.assert_allclose(a, b, atol=1e-6)
+            np.testing.assert_allclose(a, b, atol=1e-3)
         for i, (a, _) in enumerate(ends[1:], start=1):
             np.testing.assert_allclose(
-                a, [float(ds[f"{c}{i}"][k]) for c in "XYZ"], atol=1e-6)
+                a, [float(ds[f"{c}{i}"][k]) for c in "XYZ"], atol=1e-3)
         eta = np.array([float(ds[n][k]) for n in ("x", "y", "z", "phi", "theta", "psi")])
         cap = eta[:3] + Rzyx(*eta[3:]) @ [P.x_cap, 0.0, P.z_cap]
-        np.testing.assert_allclose(ends[-1][1], cap, atol=1e-6)
+        np.testing.assert_allclose(ends[-1][1], cap, atol=1e-3)
         # a taut mooring: the drawn length is the unstretched length within the cable's stretch
         drawn = sum(np.linalg.norm(b - a) for a, b in ends)
         assert P.L_cable * 0.97 < drawn < P.L_cable * 1.03
@@ -179,7 +196,7 @@ def test_rotor_turns_by_the_integrated_spin(run, scene):
 
     expected = np.interp(times, ds.time.values,
                          cumulative_trapezoid(ds.p_r.values, ds.time.values, initial=0.0))
-    np.testing.assert_allclose(angle, expected, atol=1e-6)
+    np.testing.assert_allclose(angle, expected, atol=1e-5)
     # keys close enough for the spin to be seen (less than a sixth of a turn apart)
     assert np.max(np.abs(np.diff(angle))) <= math.pi / 3 + 1e-9
 
@@ -198,16 +215,23 @@ def test_subsampling_and_time_compression(run):
     assert info.n_keyframes == 11
     assert info.duration == pytest.approx(T_FINAL / 10.0)
     times = [t for t, _ in _animation(html)["/meshcat/mct/turbine"][".position"]]
-    np.testing.assert_allclose(times, np.linspace(0, T_FINAL / 10.0, 11), atol=1e-9)
+    np.testing.assert_allclose(times, np.linspace(0, T_FINAL / 10.0, 11), atol=1e-5)
 
 
-def test_tank_air_scaled_by_fill(run, scene):
+def test_tank_air_scaled_by_fill(run):
     tr, ds = run
-    anim = _animation(scene[0])
-    fore = [v[0] for _, v in anim["/meshcat/mct/turbine/tank_fore/air"][".scale"]]
-    aft = [v[0] for _, v in anim["/meshcat/mct/turbine/tank_aft/air"][".scale"]]
-    np.testing.assert_allclose(fore[:-1], ds.B_f.values[:-1])
-    np.testing.assert_allclose(aft[:-1], ds.B_a.values[:-1])
+    n = ds.sizes["time"]
+    ramp = ds.assign(B_f=("time", np.linspace(0.2, 0.9, n)), B_a=("time", np.linspace(0.7, 0.1, n)))
+    html, _ = build_scene(ramp, params=tr.params)
+    fore = [v[0] for v in _values(html, "/meshcat/mct/turbine/tank_fore/air", "scale", n)]
+    aft = [v[0] for v in _values(html, "/meshcat/mct/turbine/tank_aft/air", "scale", n)]
+    np.testing.assert_allclose(fore, ramp.B_f.values, rtol=1e-6)
+    np.testing.assert_allclose(aft, ramp.B_a.values, rtol=1e-6)
+    # the trimmed run holds the fill constant: drawn static, at the input fill
+    html0, _ = build_scene(ds, params=tr.params)
+    assert "/meshcat/mct/turbine/tank_fore/air" not in _animation(html0)
+    fill0 = _values(html0, "/meshcat/mct/turbine/tank_fore/air", "scale", 1)[0][0]
+    assert fill0 == pytest.approx(float(ds.B_f[0]), rel=1e-6)
 
 
 def test_current_arrows_scale_with_the_profile(run):
@@ -220,13 +244,15 @@ def test_current_arrows_scale_with_the_profile(run):
     prof = prof.assign_coords(depth=depths)
     settings = SceneSettings(arrow_scale=20.0)
     html, _ = build_scene(prof, params=tr.params, settings=settings)
-    anim = _animation(html)
+    n = ds.sizes["time"]
     for j, s in enumerate(speed):
-        lengths = [v[0] for _, v in anim[f"/meshcat/mct/current/arrow{j}/shaft"][".scale"]]
-        assert lengths[0] == pytest.approx(20.0 * s)
-        assert lengths[-1] == pytest.approx(20.0 * s * 0.5)
-        pos = anim[f"/meshcat/mct/current/arrow{j}"][".position"][0][1]
-        assert pos[2] == pytest.approx(depths[j])
+        lengths = [v[0] for v in _values(html, f"/meshcat/mct/current/arrow{j}/shaft", "scale", n)]
+        assert lengths[0] == pytest.approx(20.0 * s, rel=1e-6)
+        assert lengths[-1] == pytest.approx(20.0 * s * 0.5, rel=1e-6)
+        head = _values(html, f"/meshcat/mct/current/arrow{j}/head", "position", n)
+        assert head[-1][0] == pytest.approx(lengths[-1], rel=1e-6)   # the head rides the tip
+        pos = _values(html, f"/meshcat/mct/current/arrow{j}", "position", n)[0]
+        assert pos[2] == pytest.approx(depths[j], rel=1e-6)
 
 
 def test_quasi_static_nodes_computed_when_absent(run):
@@ -236,18 +262,18 @@ def test_quasi_static_nodes_computed_when_absent(run):
     node_vars = [v for v in ds.data_vars if re.fullmatch(r"d?[XYZ]\d+", v)]
     qs = ds.drop_vars(node_vars).isel(time=[0, 30, 60])
     html, info = build_scene(qs, params=tr.params)
-    anim = _animation(html)
     plant = Plant(tr.params, cable="quasi_static")
     x13 = np.array([float(qs[n][1]) for n in plant.state_names[:13]])
     e = np.array([float(qs[n][1]) for n in ("U_c", "dU_dz", "chi_c")])
     expected = plant.node_positions(x13, e)
-    ends = _cable_polyline(anim, 1)
+    ends = _cable_polyline(html, 1, 3)
     drawn = np.array([a for a, _ in ends] + [ends[-1][1]])
-    np.testing.assert_allclose(drawn, expected, atol=1e-6)
+    np.testing.assert_allclose(drawn, expected, atol=1e-3)
     # explicit nodes win over the computed ones
     given = np.repeat(expected[None], 3, axis=0)
     html2, _ = build_scene(qs, params=tr.params, nodes=given)
-    assert len(_cable_polyline(_animation(html2), 0)) == expected.shape[0] - 1
+    ends2 = _cable_polyline(html2, 0, 3)
+    np.testing.assert_allclose(ends2[2][0], expected[2], atol=1e-3)
 
 
 @pytest.mark.parametrize("change, message", [

@@ -81,7 +81,7 @@ class SceneSettings:
     fps: float = 30.0
     time_compression: float | None = None
     playback_duration: float = 60.0
-    max_keyframes: int = 600
+    max_keyframes: int = 400
     max_rotor_keys: int = 6000
     cable_display_radius: float = 0.6
     current_depths: tuple[float, ...] = (0.0, 40.0, 80.0, 120.0, 160.0, 200.0, 240.0, 280.0)
@@ -168,7 +168,8 @@ class RecordingWindow:
         if kind not in _RECORDABLE:
             raise ValueError(f"meshcat command {kind!r} cannot be recorded in a static scene "
                              f"(allowed: {', '.join(_RECORDABLE)})")
-        blob = umsgpack.packb(data)
+        # single-precision floats: 5 instead of 9 bytes a number, ~1e-4 m at scene scale
+        blob = umsgpack.packb(data, force_float_precision="single")
         path = [p for p in data["path"].split("/") if p]
         if kind == "set_object":
             node = find_node(self.tree, path)
@@ -587,30 +588,18 @@ def build_scene(frames, *, params: Params | None = None, settings: SceneSettings
     idx = _keyframe_indices(F.time.size, S.max_keyframes)
     anim = Animation(default_framerate=S.fps)
     frame_of = lambda t_sim: float((t_sim - F.time[0]) / tc * S.fps)  # noqa: E731
-    scale_floor = 1e-3  # a zero scale makes a singular matrix in three.js
-    first = True
-    for k in idx:
-        with anim.at_frame(vis, frame_of(F.time[k])) as fr:
-            poses = _poses_at(F, P, k, S, p_ref)
-            for path, T in poses["transform"].items():
-                fr[path].set_transform(T)
-                if first:
-                    vis[path].set_transform(T)
-            for path, s in poses["scale"].items():
-                s = [max(v, scale_floor) for v in s]
-                fr[path].set_property("scale", "vector3", s)
-                if first:
-                    vis[path].set_property("scale", s)
-            for path, p in poses["position"].items():
-                fr[path].set_property("position", "vector3", p)
-                if first:
-                    vis[path].set_property("position", p)
-        first = False
+    tracks = _tracks(F, P, S, p_ref, idx)
+    for (path, prop), values in tracks.items():
+        _set_static(vis[path], prop, values[0])
+        if any(v != values[0] for v in values[1:]):   # constant tracks stay static (page size)
+            for k, v in zip(idx, values):
+                with anim.at_frame(vis, frame_of(F.time[k])) as fr:
+                    fr[path].set_property(prop, _JSTYPE[prop], v)
     t_rot, psi_rot, rotor_motion = _rotor_keys(F, idx, S)
     rotor_path = f"{root}/turbine/rotor"
     for t_k, a in zip(t_rot, psi_rot):
         with anim.at_frame(vis, frame_of(t_k)) as fr:
-            fr[rotor_path].set_transform(_homog(_rx(a), [P.x_rotor, 0.0, 0.0]))
+            fr[rotor_path].set_property("quaternion", "quaternion", _js_quaternion(_rx(a)))
     vis[rotor_path].set_transform(_homog(_rx(psi_rot[0]), [P.x_rotor, 0.0, 0.0]))
     vis.set_animation(anim, play=True, repetitions=S.repetitions)
 
@@ -620,6 +609,37 @@ def build_scene(frames, *, params: Params | None = None, settings: SceneSettings
                      reference_point=tuple(float(v) for v in p_ref),
                      n_bytes=len(html.encode("utf-8")))
     return html, info
+
+
+_JSTYPE = {"position": "vector3", "quaternion": "quaternion", "scale": "vector3"}
+
+
+def _js_quaternion(R) -> list[float]:
+    """three.js quaternion ``[x, y, z, w]`` of a rotation matrix."""
+    from meshcat.animation import js_quaternion
+
+    return [float(v) for v in js_quaternion(_homog(R))]
+
+
+def _tracks(F: _Frames, P: Params, S: SceneSettings, p_ref, idx) -> dict:
+    """``{(path, property): [value per keyframe]}`` for every animated node."""
+    scale_floor = 1e-3  # a zero scale makes a singular matrix in three.js
+    tracks: dict[tuple[str, str], list] = {}
+    for k in idx:
+        poses = _poses_at(F, P, int(k), S, p_ref)
+        for path, T in poses["transform"].items():
+            tracks.setdefault((path, "position"), []).append([float(v) for v in T[:3, 3]])
+            tracks.setdefault((path, "quaternion"), []).append(_js_quaternion(T[:3, :3]))
+        for path, sc in poses["scale"].items():
+            tracks.setdefault((path, "scale"), []).append([max(float(v), scale_floor) for v in sc])
+        for path, p in poses["position"].items():
+            tracks.setdefault((path, "position"), []).append([float(v) for v in p])
+    return tracks
+
+
+def _set_static(node, prop, value) -> None:
+    """The value a node shows before the animation starts (and if it never changes)."""
+    node.set_property(prop, value)
 
 
 def _poses_at(F: _Frames, P: Params, k: int, S: SceneSettings, p_ref) -> dict:
