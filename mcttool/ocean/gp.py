@@ -473,6 +473,7 @@ class SpatioTemporalGP:
         kz, omega = kz_t.detach().numpy(), om_t.detach().numpy()
         n_z = self._z.size
         per_len = {}
+        kt_base = None
         g_z = np.zeros((n_z, n_z))
         g_o = np.zeros((n_z, n_z))
         total = 0.0
@@ -488,8 +489,14 @@ class SpatioTemporalGP:
             # (irregular) times: they are removed exactly; only scattered gaps need CG.
             key = n_t if rows[-1] == n_t - 1 else rows.tobytes()
             if key not in per_len:
-                lag = torch.tensor(np.abs(np.subtract.outer(rows, rows)) * self._dt)
-                kt_t = self._time_kernel(theta, lag)
+                if kt_base is None:
+                    # One regular-window kernel per evaluation; each window takes its rows.
+                    n_b = max(b2 - a2 for a2, b2 in windows)
+                    lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_b), np.arange(n_b)))
+                                       * self._dt)
+                    kt_base = self._time_kernel(theta, lag)
+                idx = torch.from_numpy(rows)
+                kt_t = kt_base.index_select(0, idx).index_select(1, idx)
                 kt = kt_t.detach().numpy()
                 lam_t, q_t = np.linalg.eigh(kt)
                 sys = _KronSystem(np.maximum(lam_t, 0.0), q_t, kt, kz, omega)
