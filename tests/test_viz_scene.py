@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from mcttool.viz.scene import (VIEW_FROM_NED, RecordingWindow, SceneSettings, build_scene,
                                write_scene)
@@ -46,7 +45,8 @@ def _commands(html: str) -> list[dict]:
     import umsgpack
 
     block = html.split("var mcttool_commands = [", 1)[1].split("];", 1)[0]
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+    blobs = re.findall(r'"([A-Za-z0-9+/=]+)"', block)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 
 
 def _animation(html: str) -> dict[str, dict[str, list]]:

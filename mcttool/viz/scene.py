@@ -24,7 +24,6 @@ import base64
 import math
 import os
 import uuid
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -270,7 +269,7 @@ def _var(frames, name) -> np.ndarray:
 
 
 def _has(frames, name) -> bool:
-    return name in frames if isinstance(frames, Mapping) else name in getattr(frames, "variables", {})
+    return name in frames   # a Dataset is a Mapping of its variables and coordinates
 
 
 def scene_frames(frames, params: Params, nodes=None,
