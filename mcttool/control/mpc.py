@@ -34,6 +34,8 @@ from mcttool.states import N_INPUTS, STATE_NAMES
 
 # Pump-rate limit of each tank, fill fraction per second (fact sheet section 11.1; paper sec. IV).
 FILL_SLEW_MAX = 7.45e-4
+# Relative back-off of the input bounds inside the QP (larger than the solver tolerance).
+BOUND_BACKOFF = 1e-7
 
 
 @dataclass(frozen=True)
@@ -262,10 +264,14 @@ class TrackingMPC:
         Cz_s = self.C * sx[None, :] / sz
         q_stage, q_term, r_delta, r_input = self._weights()
         lim = self.limits
+        # the QP's bounds are backed off by more than the solver tolerance, so a solution that is
+        # feasible to eps_abs is strictly inside the physical limits (fills in [0, 1])
+        margin = BOUND_BACKOFF * (lim.u_max - lim.u_min) / su
         self.qp = build_condensed_qp(
             A_s, B_s, Cz_s, N=s.N, Nc=s.Nc, q_stage=q_stage, q_term=q_term, r_delta=r_delta,
-            r_input=r_input, u_lo=(lim.u_min - self.u_eq) / su, u_hi=(lim.u_max - self.u_eq) / su,
-            du_max=lim.du_max / su, z_lo=(s.z_min - self.z_eq) / sz,
+            r_input=r_input, u_lo=(lim.u_min - self.u_eq) / su + margin,
+            u_hi=(lim.u_max - self.u_eq) / su - margin,
+            du_max=lim.du_max / su * (1.0 - BOUND_BACKOFF), z_lo=(s.z_min - self.z_eq) / sz,
             z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
             slack_linear=s.slack_linear, move_scale=self._move_si / su)
         self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,

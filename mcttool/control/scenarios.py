@@ -98,17 +98,27 @@ def run_scenario(name: str, *, plant_params=None, seed: int = 0, duration_s: flo
     scenario = make_scenario(name, duration_s)
     trim, _, mpc, est = build_controller(mpc_settings=mpc_settings)
     plant = Plant(plant_params if plant_params is not None else trim.params, cable="lumped")
-    x0, u0 = plant.expand_state(trim.x_eq, trim.e_eq), trim.u_eq
+    x0, u0 = _initial_state(plant, trim), trim.u_eq
     if plant_params is not None:
         # the perturbed plant starts at its own equilibrium at the design depth (its own fill and
         # torque), unknown to the controller: the disturbance states must find the difference
         from mcttool.trim import trim_point
         t_p = trim_point(DESIGN_CURRENT, depth=DESIGN_DEPTH, params=plant_params)
-        x0, u0 = plant.expand_state(t_p.x_eq, t_p.e_eq), t_p.u_eq
+        x0, u0 = _initial_state(plant, t_p), t_p.u_eq
     sensors = est.sensors
     ds = run_closed_loop(plant, x0, mpc, est, sensors.measure, scenario, u0, seed=seed,
                          progress=progress)
     return ds, tracking_metrics(ds)
+
+
+def _initial_state(plant, trim) -> np.ndarray:
+    """Full lumped-cable state at a trim: the 13 states, the trim's interior cable nodes, at rest."""
+    nodes = np.asarray(trim.nodes, dtype=float)[1:-1].ravel()  # drop anchor and attachment
+    x0 = np.concatenate([trim.x_eq, nodes, np.zeros(nodes.size)])
+    if x0.size != plant.nx:
+        raise ValueError(f"trim has {nodes.size // 3} interior cable nodes; the plant expects "
+                         f"{plant.n_nodes}")
+    return x0
 
 
 def perturbed_params(base=None, factor: float = 1.2):
