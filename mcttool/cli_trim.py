@@ -126,14 +126,34 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_study(args) -> int:
-    """Plant part of the study: trim and linearize at the design point and print both."""
-    args.current, args.shear, args.direction = 1.6, 0.0, 0.0
-    args.depth, args.fill = 50.0, None
-    print("== trim at 1.6 m/s, 50 m ==", file=sys.stderr)
-    tr = _trim_from_args(args)
-    _print_trim(tr)
-    print()
-    return _cmd_linearize(args)
+    """``study design-point``: trim and linearize at 1.6 m/s, 50 m; ``study paper``: the study."""
+    if args.which == "design-point":
+        args.current, args.shear, args.direction = 1.6, 0.0, 0.0
+        args.depth, args.fill, args.paper = 50.0, None, False
+        tr = _trim_from_args(args)
+        _print_trim(tr)
+        print()
+        return _cmd_linearize(args)
+    from mcttool.sim.study import load_config, run_study
+
+    config = load_config(args.scenario, hours=args.hours)
+    say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    summary = run_study(config, args.out, progress=say)
+    if args.json:
+        emit_json(summary)
+        return 0
+    print(f"study written to {args.out} ({summary['wall_s']:.0f} s)")
+    print(f"{'profile':<8}{'planner':<11}{'net kWh':>10}{'gain %':>9}{'oracle fr.':>11}"
+          f"{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}")
+    for profile, rows in summary["profiles"].items():
+        for name, r in rows.items():
+            frac = r.get("oracle_fraction")
+            print(f"{profile:<8}{name:<11}{r['energy_kwh']:>10.1f}"
+                  f"{r.get('energy_gain_percent', float('nan')):>9.2f}"
+                  f"{(frac if frac is not None else float('nan')):>11.2f}"
+                  f"{r['rms_tracking_error_m']:>10.2f}{r['max_abs_euler_deg']:>10.2f}"
+                  f"{r['constraint_violations']:>6d}{r['qp_failures']:>8d}")
+    return 0
 
 
 def register(sub) -> None:
@@ -160,8 +180,12 @@ def register(sub) -> None:
 
     register_calibrate(sub)
 
-    p = sub.add_parser("study", help="the flagship study (now: trim + linearization)")
-    p.add_argument("which", nargs="?", default="paper", choices=("paper",))
+    p = sub.add_parser("study", help="the paper's study (or the design-point trim/linearization)")
+    p.add_argument("which", nargs="?", default="paper", choices=("paper", "design-point"))
+    p.add_argument("--hours", type=float, default=None, help="length of each run, h (24)")
+    p.add_argument("--scenario", type=Path, default=None, help="scenario TOML overriding defaults")
+    p.add_argument("--out", type=Path, default=Path("study-out"), help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
     add_params_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_study)

@@ -325,6 +325,15 @@ class Plant:
             xn = self._step_scipy(xn, u, e, dt, s, t)
         elif isinstance(self.backend, CBackend):
             rc = self._step_native(xn, u, e, dt, nsub, s.method)
+            if rc != 0 and s.method == "ros2":
+                # The Rosenbrock-W step reuses one Jacobian for the whole interval; when the
+                # cable's loads change fast within it, redo the interval with a fresh Jacobian
+                # for every sub-step.
+                xn = np.array(x, dtype=float)
+                for _ in range(nsub):
+                    rc = self._step_native(xn, u, e, dt / nsub, 1, "ros2")
+                    if rc != 0:
+                        break
             if rc != 0:
                 raise RuntimeError(f"integration diverged between t = {t:g} s and "
                                    f"t = {t + dt:g} s (code {rc}); state at the start: "
