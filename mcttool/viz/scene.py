@@ -416,14 +416,20 @@ def _rx(a):
 _Y_TO_X = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _cross(a, b) -> np.ndarray:
+    # np.cross costs ~100 us on 3-vectors (axis juggling); this is called per segment and key
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _align_x(d) -> np.ndarray:
     """A rotation whose x axis is along the vector ``d``."""
     d = np.asarray(d, float)
     ex = d / np.linalg.norm(d)
     ref = np.array([0.0, 0.0, 1.0]) if abs(ex[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    ey = np.cross(ref, ex)
+    ey = _cross(ref, ex)
     ey /= np.linalg.norm(ey)
-    return np.column_stack([ex, ey, np.cross(ex, ey)])
+    return np.column_stack([ex, ey, _cross(ex, ey)])
 
 
 class _Builder:
