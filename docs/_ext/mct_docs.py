@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import subprocess
 import sys
 import time
@@ -33,6 +34,7 @@ from pathlib import Path
 import docutils.core
 import docutils.utils
 from docutils import nodes
+from docutils.parsers.rst import directives
 from docutils.statemachine import StringList
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
@@ -68,8 +70,18 @@ class GeneratedDirective(SphinxDirective):
         return _parse_markdown(self, text)
 
 
-def run_example(path: Path, timeout: float = EXAMPLE_TIMEOUT_S) -> tuple[str, float]:
+def run_example(path: Path, args: list[str] | None = None,
+                timeout: float = EXAMPLE_TIMEOUT_S) -> tuple[str, float]:
     """Run one example script; return its stdout and the wall time (s).
+
+    Parameters
+    ----------
+    path : Path
+        The script.
+    args : list of str, optional
+        Command-line arguments of the script.
+    timeout : float
+        Budget, s.
 
     Raises
     ------
@@ -80,7 +92,7 @@ def run_example(path: Path, timeout: float = EXAMPLE_TIMEOUT_S) -> tuple[str, fl
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run([sys.executable, str(path)], cwd=REPO, env=env,
+        proc = subprocess.run([sys.executable, str(path), *(args or [])], cwd=REPO, env=env,
                               capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as exc:
         raise RuntimeError(f"example {path.name} took longer than {timeout:.0f} s") from exc
@@ -92,10 +104,21 @@ def run_example(path: Path, timeout: float = EXAMPLE_TIMEOUT_S) -> tuple[str, fl
 
 
 class RunExampleDirective(SphinxDirective):
-    """Show an example's source and the output of running it now."""
+    """Show an example's source and the output of running it now.
+
+    Options
+    -------
+    args
+        Command-line arguments; ``{outdir}`` stands for ``_examples/`` inside the HTML output,
+        where an example may write files that the page then links to.
+    embed
+        A file the example wrote into ``{outdir}``: the page shows it in an iframe (HTML) and
+        links to it.
+    """
 
     required_arguments = 1
     has_content = False
+    option_spec = {"args": directives.unchanged, "embed": directives.unchanged}
 
     def run(self):
         rel = self.arguments[0]
@@ -103,18 +126,37 @@ class RunExampleDirective(SphinxDirective):
         if not path.is_file():
             raise self.error(f"example {rel} does not exist")
         self.env.note_dependency(str(path))
+        outdir = Path(self.env.app.outdir) / "_examples"
+        outdir.mkdir(parents=True, exist_ok=True)
+        args = [a.replace("{outdir}", str(outdir))
+                for a in shlex.split(self.options.get("args", ""))]
         try:
-            out, wall = run_example(path)
+            out, wall = run_example(path, args)
         except RuntimeError as exc:
             raise self.error(str(exc)) from exc
         LOG.info(f"mct-run-example {rel}: {wall:.1f} s")
         fence = "````"
-        text = "\n".join([
+        shown = " ".join(["python", rel, *(shlex.quote(a.replace(str(outdir) + os.sep, ""))
+                                            for a in args)])
+        text = [
             f"{fence}{{literalinclude}} /../{rel}", ":language: python", f"{fence}", "",
-            f"Output (this run took {wall:.1f} s while the documentation was built):", "",
+            f"Run as `{shown}`; output (this run took {wall:.1f} s while the documentation "
+            "was built):", "",
             f"{fence}text", out.rstrip() or "(no output)", fence,
-        ])
-        return _parse_markdown(self, text)
+        ]
+        embed = self.options.get("embed")
+        if embed:
+            target = outdir / embed
+            if not target.is_file():
+                raise self.error(f"example {rel} did not write {embed} into {outdir}")
+            # Pages may sit in sub-folders; the output tree mirrors the source tree.
+            depth = self.env.docname.count("/")
+            href = "../" * depth + f"_examples/{embed}"
+            text += ["", f"{fence}{{raw}} html",
+                     f'<p><a href="{href}">Open {embed} in its own tab</a></p>',
+                     f'<iframe src="{href}" style="width:100%;height:480px;border:0" '
+                     f'title="{embed}"></iframe>', fence]
+        return _parse_markdown(self, "\n".join(text))
 
 
 # Inline literals and roles (``...``, `...`, :role:`...`): pipes inside them are content.

@@ -169,28 +169,43 @@ def transport_terms() -> str:
     return "\n".join(out)
 
 
+def _collect_trig(expr, trig):
+    """``expr`` as a sum of lever-arm factors times the attitude terms in ``trig``."""
+    parts = sp.collect(sp.expand(expr), trig, evaluate=False)
+    return sum((sp.factor_terms(v) * k for k, v in parts.items()), sp.Integer(0))
+
+
 def hydrostatics() -> str:
-    """Hydrostatic force and moments (body frame)."""
+    """Hydrostatic force and moments (body frame), the CG kept as a symbol."""
+    from mcttool.derivation import hydrostatics as hs_mod
     from mcttool.derivation.frames import Rzyx
-    from mcttool.derivation.hydrostatics import hydrostatic_loads, hydrostatic_items
 
     S = _model().S
     phi, theta, psi = S["phi"], S["theta"], S["psi"]
     L_BI = Rzyx(phi, theta, psi).T
     items = ["| group | body-frame point | NED vertical force |", "|---|---|---|"]
-    for group, r_k, fz in hydrostatic_items(S):
+    for group, r_k, fz in hs_mod.hydrostatic_items(S):
         items.append(f"| {group} | ${tex(r_k.T)}$ | ${tex(fz)}$ |")
+    cg = hs_mod.whole_turbine_cg(S)
+    x_cg, z_cg = sp.symbols("x_cg z_cg", real=True)
+    # The as-coded moment reference, the whole-turbine CG, is kept as the symbols (x_cg, z_cg)
+    # so the moments read as lever arms; its definition is printed from the derivation.
+    with mock.patch.object(hs_mod, "whole_turbine_cg", lambda _S: sp.Matrix([x_cg, 0, z_cg])):
+        h = hs_mod.hydrostatic_loads(S, L_BI)
+    trig = [sp.sin(theta), sp.sin(phi) * sp.cos(theta), sp.cos(phi) * sp.cos(theta)]
     out = ["The items of `derivation.hydrostatics.hydrostatic_items` (B is the *air* fill "
-           "fraction of a tank):", "", *items, ""]
+           "fraction of a tank):", "", *items, "",
+           "The whole-turbine CG (`derivation.hydrostatics.whole_turbine_cg`), the moment "
+           "reference as coded:", "",
+           math_block(r"x_{cg} &= " + tex(cg[0]), r"z_{cg} &= " + tex(cg[2])),
+           "The resultant force is the same in both variants:", "",
+           math_block(r"F_{hs} &= " + tex(h["F"].applyfunc(lambda e: _collect_trig(e, trig))))]
     for variant, value in VARIANTS:
-        h = hydrostatic_loads(S, L_BI)
         subs = _switch_subs(S, value)
-        F = h["F"].subs(subs).applyfunc(sp.factor_terms)
-        Mo = [sp.factor_terms(sp.expand(h["M"][k].subs(subs))) for k in (1, 2)]
-        lines = [r"F_{hs} &= " + tex(sp.simplify(F)),
-                 r"M_{x,\mathrm{main}} &= " + tex(sp.factor_terms(sp.expand(h["Mx_main"].subs(subs)))),
-                 r"M_{x,\mathrm{rotor}} &= " + tex(sp.factor_terms(sp.expand(h["Mx_rotor"].subs(subs)))),
-                 r"M_{y} &= " + tex(Mo[0]), r"M_{z} &= " + tex(Mo[1])]
+        lines = [r"M_{x,\mathrm{main}} &= " + tex(_collect_trig(h["Mx_main"].subs(subs), trig)),
+                 r"M_{x,\mathrm{rotor}} &= " + tex(_collect_trig(h["Mx_rotor"].subs(subs), trig)),
+                 r"M_{y} &= " + tex(_collect_trig(h["M"][1].subs(subs), trig)),
+                 r"M_{z} &= " + tex(_collect_trig(h["M"][2].subs(subs), trig))]
         out += [f"**`{variant}`** (moments about "
                 + ("the whole-turbine CG" if value else "the body origin") + "):", "",
                 math_block(*lines)]
