@@ -306,9 +306,9 @@ def test_recording_window_rejects_unrecordable_commands():
 # headless browser
 # ------------------------------------------------------------------------------------------------
 def _chromium() -> str | None:
-    env = os.environ.get("MCTTOOL_CHROMIUM")
+    env = os.environ.get("MCTTOOL_CHROMIUM")   # a binary to use, or "none" to skip
     if env:
-        return env
+        return env if os.access(env, os.X_OK) else None
     for name in ("chromium-headless-shell", "chromium", "chromium-browser"):
         found = shutil.which(name)
         if found:
