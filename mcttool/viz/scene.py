@@ -4,7 +4,19 @@
 in-process by :class:`RecordingWindow`, which keeps meshcat's own scene tree
 (:mod:`meshcat.servers.tree`) exactly as the server would and renders it into meshcat's static
 page (the three.js bundle ``viewer/dist/main.min.js`` inlined, every command a base64 msgpack
-blob). The page opens with no network and plays the :class:`meshcat.animation.Animation`.
+blob with single-precision floats, replayed synchronously in tree order). The page opens with no
+network and plays the :class:`meshcat.animation.Animation`; orbit and zoom with the mouse, play,
+pause and scrub under "Open Controls" -> Animations.
+
+Scene tree (under ``/meshcat/mct``)
+-----------------------------------
+``turbine`` (animated pose) with ``hull``, ``nose``, ``chamber`` (translucent shell),
+``tank_fore``/``tank_aft`` (``air`` scaled along x by the fill fraction ``B_f``/``B_a``),
+struts, ``attachment`` and ``rotor`` (hub, 3 blades; animated azimuth); ``cable/seg{i}``
+(unit segments placed and scaled between consecutive nodes, anchor first) and ``cable/node{i}``;
+``seabed`` (top face at ``z_anchor``), ``anchor``; ``current/arrow{j}`` (at depth ``d_j``, along
+the flow heading, ``shaft`` length and ``head`` position proportional to the speed) and
+``current/staff``. Tracks that never change are set once, not animated.
 
 Frames
 ------
@@ -122,7 +134,7 @@ class SceneInfo:
     reference_point : tuple of float
         ``p_ref``, NED, m: the point moved to the viewer origin.
     n_bytes : int
-        Size of the HTML page (0 until written).
+        Size of the HTML page, bytes (UTF-8).
     """
 
     n_keyframes: int
@@ -131,7 +143,7 @@ class SceneInfo:
     rotor_motion: str
     n_rotor_keys: int
     reference_point: tuple[float, float, float]
-    n_bytes: int = 0
+    n_bytes: int
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -592,7 +604,11 @@ def build_scene(frames, *, params: Params | None = None, settings: SceneSettings
 
     idx = _keyframe_indices(F.time.size, S.max_keyframes)
     anim = Animation(default_framerate=S.fps)
-    frame_of = lambda t_sim: float((t_sim - F.time[0]) / tc * S.fps)  # noqa: E731
+
+    def frame_of(t_sim):
+        """Clip frame of a simulated time: playback time t / time_compression, times fps."""
+        return float((t_sim - F.time[0]) / tc * S.fps)
+
     tracks = _tracks(F, P, S, p_ref, idx)
     for (path, prop), values in tracks.items():
         _set_static(vis[path], prop, values[0])
