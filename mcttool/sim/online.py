@@ -153,6 +153,10 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
         ref = np.full(N, target)
         u = mpc.make_step(x_hat, u_prev, ref, disturbance=est.state_disturbance())
         depth = float(x[IDX["z"]])
+        if not 0.0 <= depth <= P.z_anchor:
+            raise RuntimeError(f"the turbine left the water column at t = {t[k]:.0f} s "
+                               f"({(t[k] - settings.t0_s) / 3600:.2f} h into the run): depth "
+                               f"{depth:.2f} m (planned {target:.0f} m)")
         e = environment_at(field, t[k], depth, P.z_anchor)
         X[k], Xh[k], U[k] = x, x_hat, u
         rec["z_ref"][k] = target
