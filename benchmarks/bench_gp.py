@@ -14,7 +14,10 @@
      conditioned, without re-fitting, on the same number of cells from the last 4 days before
      each origin.
 
-Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--json]``.
+``--gaps`` applies the paper's data loss to training and held-out data (top 50 m lost to side
+lobes, 3 % of ensembles lost); the truth stays complete.
+
+Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--shear high] [--gaps] [--json]``.
 With ``--json`` one JSON object is printed on stdout; progress goes to stderr.
 """
 
@@ -39,7 +42,8 @@ def _sklearn_fit(train, mu, sd, n, seed, budget_s):
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
     rng = np.random.default_rng(seed)
     ts, z = train.times_s, train.depths
-    idx = rng.choice(ts.size * z.size, size=n, replace=False)
+    valid = np.flatnonzero(np.isfinite(train.speed).ravel())
+    idx = rng.choice(valid, size=min(n, valid.size), replace=False)
     it, iz = np.unravel_index(idx, (ts.size, z.size))
     x = np.column_stack([ts[it] / 86400.0, z[iz] / 100.0])
     y = (train.speed[it, iz] - mu[iz]) / sd[iz]
@@ -95,8 +99,8 @@ def _sklearn_forecast(kernel, field, mu, sd, t0, t_new, n, seed):
     rng = np.random.default_rng(seed)
     ts, z = field.times_s, field.depths
     win = np.flatnonzero((ts <= t0 + 1e-6) & (ts > t0 - 4 * 86400.0))
-    cells = win.size * z.size
-    idx = rng.choice(cells, size=min(n, cells), replace=False)
+    valid = np.flatnonzero(np.isfinite(field.speed[win]).ravel())
+    idx = rng.choice(valid, size=min(n, valid.size), replace=False)
     it, iz = np.unravel_index(idx, (win.size, z.size))
     it = win[it]
     x = np.column_stack([ts[it] / 86400.0, z[iz] / 100.0])
@@ -108,11 +112,23 @@ def _sklearn_forecast(kernel, field, mu, sd, t0, t_new, n, seed):
     return mu + sd * pred.reshape(tt.shape)
 
 
-def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
+def _with_adcp_gaps(field, seed):
+    """The paper's data-loss pattern: the top 50 m lost to side lobes, 3 % of ensembles lost."""
+    from mcttool.ocean import CurrentField
+    rng = np.random.default_rng(seed)
+    sp = field.speed.copy()
+    sp[:, field.depths <= 50.0] = np.nan
+    sp[rng.random(sp.shape[0]) < 0.03] = np.nan
+    return CurrentField.from_arrays(field.times, field.depths, sp, attrs=field.ds.attrs)
+
+
+def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False):
     from mcttool.ocean import load_default_field, synthetic_gulf_stream
     from mcttool.ocean.gp import SpatioTemporalGP
 
     train = load_default_field(shear)
+    if gaps:
+        train = _with_adcp_gaps(train, seed=1)
     if quick:
         train = train.sel_time(0, 8 * 86400 - 1)
         heldout_days = 6.0
@@ -126,6 +142,12 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
 
     held = synthetic_gulf_stream(heldout_days, train.dt_s, float(np.diff(train.depths)[0]),
                                  shear, heldout_seed)
+    truth_field = held
+    if gaps:
+        held = _with_adcp_gaps(held, seed=2)
+        held = held.sel_depth(float(gp._z[0]), float(held.depths[-1]))
+        truth_field = truth_field.sel_depth(float(gp._z[0]), float(truth_field.depths[-1]))
+        train = train.sel_depth(float(gp._z[0]), float(train.depths[-1]))
     window_s = gp.settings.window_days * 86400.0
     origins = np.arange(window_s, held.times_s[-1] - 86400.0 + 1e-6, 6 * 3600.0)
     _log(f"held-out: {held}, {origins.size} origins")
@@ -142,10 +164,12 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
         fc = gp.forecast(t0, 86400.0, held.depths, observed=held)
         times_ms.append((time.perf_counter() - t) * 1e3)
         t_new = fc.times_s[1:]
-        truth = np.stack([held.profile_at(tt) for tt in t_new])
+        truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
         mean, std = fc.mean[1:], fc.std[1:]
         sq_gp += np.sum((truth - mean) ** 2)
-        sq_p += np.sum((truth - held.profile_at(t0)) ** 2)
+        last = held.speed[np.flatnonzero(np.isfinite(held.speed[:, 0])
+                                         & (held.times_s <= t0 + 1e-6))[-1]]
+        sq_p += np.sum((truth - last) ** 2)
         sk = _sklearn_forecast(kernel, held, mu, sd, t0, t_new, sk_n, seed=100 + k)
         sq_sk += np.sum((truth - sk) ** 2)
         inside += int(np.sum(np.abs(truth - mean) <= 1.96 * std))
@@ -156,11 +180,12 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False):
         "fit_s": fit_s, "forecast_ms": float(np.median(times_ms)),
         "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count, "rmse": rmse,
         "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
-        "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(train.speed.size),
+        "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(np.isfinite(train.speed).sum()),
         "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": shear,
         "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
         "gp_evaluations": gp.fit_info["evaluations"], "gp_status": gp.fit_info["status"],
-        "quick": bool(quick),
+        "quick": bool(quick), "gaps": bool(gaps), "gp_missing_cells": gp.fit_info["n_missing"],
+        "gp_bins": int(gp._z.size),
     }
 
 
@@ -169,9 +194,11 @@ def main(argv=None):
     ap.add_argument("--shear", choices=("low", "high"), default="low")
     ap.add_argument("--heldout-seed", type=int, default=4242)
     ap.add_argument("--quick", action="store_true", help="8 training days (smoke run)")
+    ap.add_argument("--gaps", action="store_true",
+                    help="ADCP-like data loss: top 50 m and 3 %% of ensembles missing")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    res = run(args.shear, args.heldout_seed, quick=args.quick)
+    res = run(args.shear, args.heldout_seed, quick=args.quick, gaps=args.gaps)
     if args.json:
         print(json.dumps(res))
         return 0
