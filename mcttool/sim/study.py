@@ -143,6 +143,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None) -> dict:
     fields = load_default_speed_fields(config.profiles)
     settings = PlanningSettings()
     runs: dict = {}
+    failures: dict = {}
     summary: dict = {"config": dataclasses.asdict(config), "profiles": {}}
     wall0 = time.perf_counter()
     for profile in config.profiles:
@@ -159,15 +160,25 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None) -> dict:
             plant = Plant(controller[0].params, cable="lumped")
             online = OnlineSettings(hours=config.hours, t0_s=config.day * 86400.0,
                                     start_depth_m=config.start_depth_m, seed=config.seed)
-            ds = run_online(plant, controller, planner, forecaster, sf, plan_settings, online,
-                            progress=lambda m, p=profile, n=name: say(f"{p}/{n}: {m}"))
+            try:
+                ds = run_online(plant, controller, planner, forecaster, sf, plan_settings,
+                                online,
+                                progress=lambda m, p=profile, n=name: say(f"{p}/{n}: {m}"))
+            except (RuntimeError, ValueError) as exc:
+                # a failed run is reported in the summary (and by the exit code), not dropped
+                failures.setdefault(profile, {})[name] = str(exc)
+                say(f"{profile}/{name}: FAILED: {exc}")
+                continue
             runs[profile][name] = ds
             say(f"{profile}/{name}: {summarize(ds)['energy_kwh']:.1f} kWh net "
                 f"({ds.attrs['wall_s']:.0f} s)")
         summary["profiles"][profile] = _profile_summary(runs[profile])
+        for name, msg in failures.get(profile, {}).items():
+            summary["profiles"][profile][name] = {"error": msg}
     summary["wall_s"] = time.perf_counter() - wall0
-    results = _combine(runs)
-    results.to_netcdf(out / "results.nc")
+    summary["failed_runs"] = sum(len(v) for v in failures.values())
+    if any(runs.values()):
+        _combine({p: r for p, r in runs.items() if r}).to_netcdf(out / "results.nc")
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     return summary
 
@@ -194,7 +205,9 @@ def _combine(runs: dict) -> xr.Dataset:
         stacked = xr.concat([by_planner[n].drop_attrs() for n in names],
                             dim=xr.DataArray(names, dims="planner", name="planner"))
         per_profile.append(stacked)
-    ds = xr.concat(per_profile, dim=xr.DataArray(list(runs), dims="profile", name="profile"))
+    # a planner that failed on one profile is NaN there (outer join on the planner axis)
+    ds = xr.concat(per_profile, dim=xr.DataArray(list(runs), dims="profile", name="profile"),
+                   join="outer")
     first = next(iter(next(iter(runs.values())).values()))
     for var in ds.data_vars:
         ds[var].attrs.update(first[var].attrs)
@@ -202,7 +215,9 @@ def _combine(runs: dict) -> xr.Dataset:
                                                               "constraint_violations")}
     ds.attrs.update(keep)
     ds.attrs["conventions"] = "CF-1.8"
+    planners = list(ds["planner"].values)
     for key in ("qp_failures", "constraint_violations", "wall_s"):
-        arr = np.array([[runs[p][n].attrs[key] for n in runs[p]] for p in runs], dtype=float)
+        arr = np.array([[runs[p][n].attrs[key] if n in runs[p] else np.nan for n in planners]
+                        for p in runs], dtype=float)
         ds[key] = (("profile", "planner"), arr)
     return ds
