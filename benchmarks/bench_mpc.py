@@ -87,7 +87,7 @@ def replay(solver, qp, seq, ref_solutions):
     return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
             "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
             "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)), "max_kkt_residual": float(np.max(kkt_max)),
-            "failures_reported": int(fails)}
+            "failures_reported": int(fails), "cold_retries": int(getattr(solver, "n_retries", 0))}
 
 
 def main(argv=None) -> int:
@@ -143,11 +143,12 @@ def main(argv=None) -> int:
     else:
         print(f"{len(seq)} QPs ({n_active} with the depth constraint active), source: {source}")
         print(f"{'solver':24s} {'median us':>10s} {'p99 us':>10s} {'ratio':>7s} "
-              f"{'max obj diff':>13s} {'max KKT':>10s} {'fails':>6s}")
+              f"{'max obj diff':>13s} {'max KKT':>10s} {'fails':>6s} {'retries':>8s}")
         for name, r in results.items():
             print(f"{name:24s} {r['median_us']:10.1f} {r['p99_us']:10.1f} "
                   f"{r['ratio_to_proxsuite']:7.2f} {r['max_obj_diff']:13.2e} "
-                  f"{r['max_kkt_residual']:10.2e} {r['failures_reported']:6d}")
+                  f"{r['max_kkt_residual']:10.2e} {r['failures_reported']:6d} "
+                  f"{r['cold_retries']:8d}")
     return 0
 
 

@@ -21,6 +21,7 @@ from mcttool.control.figures import tracking_figures
 from mcttool.control.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
 FIELDS = ("violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
+          "qp_cold_retries",
           "steady_error_m", "settling_s", "qp_failures", "max_depth_error_m")
 
 

@@ -80,7 +80,10 @@ class MPCSettings:
         Depth scale, m.
     warm_start : str
         proxsuite warm start, one of ``cold | previous | warm | warm_shifted`` (see
-        :mod:`mcttool.control.qp_solvers`); "warm" was measured fast and right.
+        :mod:`mcttool.control.qp_solvers`); "warm" had no failure and no wrong answer in the
+        benchmark and all scenarios; "warm_shifted" is faster but proxsuite then reported
+        false PRIMAL_INFEASIBLE (35 times in the linear current-change test), "previous"
+        returns SOLVED points with KKT residuals up to 0.25 (docs/performance.md, MPC).
     eps_abs : float
         proxsuite absolute tolerance (scaled units).
     rho : float

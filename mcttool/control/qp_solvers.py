@@ -102,10 +102,13 @@ class ProxsuiteSolver:
         Proximal parameter; small values suit MPC (proxsuite's recommendation).
     shift : callable, optional
         ``shift(v, z_in) -> (v, z_in)`` shifting a solution by one sample (for ``warm_shifted``).
+    retry_cold : bool
+        If a warm-started solve does not report SOLVED, solve once more from no initial guess
+        (counted in ``n_retries``).
     """
 
     def __init__(self, H, C, lb, ub, *, warm_start="warm", eps_abs=1e-9, rho=1e-7,
-                 max_iter=1000, shift=None):
+                 max_iter=1000, shift=None, retry_cold=True):
         from proxsuite import proxqp
 
         if warm_start not in WARM_STARTS:
@@ -113,6 +116,8 @@ class ProxsuiteSolver:
         if warm_start == "warm_shifted" and shift is None:
             raise ValueError("warm_start 'warm_shifted' needs a shift function")
         self.name = f"proxsuite[{warm_start}]"
+        self.retry_cold = retry_cold
+        self.n_retries = 0
         self.warm_start = warm_start
         self._shift = shift
         self.H, self.C, self.lb, self.ub = H, C, lb, ub
@@ -169,6 +174,14 @@ class ProxsuiteSolver:
             self.qp.solve(x0, None, z0)
         else:
             self.qp.solve()
+        if self.retry_cold and self.qp.results.info.status != proxqp.PROXQP_SOLVED:
+            # a warm start can mislead proxsuite (seen: false PRIMAL_INFEASIBLE on feasible QPs);
+            # one cold solve decides, and the retry is counted
+            self.n_retries += 1
+            guess = self.qp.settings.initial_guess
+            self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.qp.solve()
+            self.qp.settings.initial_guess = guess
         dt = time.perf_counter() - t0
         r = self.qp.results
         self._x = np.array(r.x)
