@@ -9,8 +9,9 @@ Directives (MyST syntax, a fenced block with the directive name):
 ``{mct-run-example} examples/ex_NAME.py``
     Runs the example script (a fresh interpreter, the repository root as working directory,
     ``MPLBACKEND=Agg``) and shows its source and what it printed. A failing example or one
-    that exceeds its time budget fails the build: an example that no longer runs must not be
-    shown as if it did.
+    that exceeds the time limit (``EXAMPLE_TIMEOUT_S``) fails the build: an example that no
+    longer runs must not be shown as if it did. The runs start in the background when reading
+    starts (``env-before-read-docs``).
 
 Docstrings (``autodoc-process-docstring``, after numpydoc has turned them into reST):
 
@@ -29,6 +30,7 @@ import shlex
 import subprocess
 import sys
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import docutils.core
@@ -43,7 +45,13 @@ import mct_model_text
 
 LOG = logging.getLogger(__name__)
 REPO = Path(__file__).resolve().parents[2]
-EXAMPLE_TIMEOUT_S = 60.0
+# Each example is meant to take well under a minute; the hard limit leaves room for a loaded
+# CI machine, so that a slow neighbour does not fail the build.
+EXAMPLE_TIMEOUT_S = 120.0
+#: Examples started when reading starts, one at a time beside Sphinx itself (2 cores): key
+#: ``(script, args)`` -> future of ``run_example``. A directive waits for its own result.
+_STARTED: dict[tuple[str, str], Future] = {}
+_DIRECTIVE = re.compile(r"^```\{mct-run-example\}\s+(\S+)\s*\n((?::\w+:.*\n)*)", re.M)
 
 
 def _parse_markdown(directive: SphinxDirective, text: str) -> list[nodes.Node]:
@@ -128,10 +136,10 @@ class RunExampleDirective(SphinxDirective):
         self.env.note_dependency(str(path))
         outdir = Path(self.env.app.outdir) / "_examples"
         outdir.mkdir(parents=True, exist_ok=True)
-        args = [a.replace("{outdir}", str(outdir))
-                for a in shlex.split(self.options.get("args", ""))]
+        args = _expand_args(self.options.get("args", ""), outdir)
+        started = _STARTED.pop((rel, self.options.get("args", "").strip()), None)
         try:
-            out, wall = run_example(path, args)
+            out, wall = started.result() if started else run_example(path, args)
         except RuntimeError as exc:
             raise self.error(str(exc)) from exc
         LOG.info(f"mct-run-example {rel}: {wall:.1f} s")
@@ -203,7 +211,38 @@ def process_docstring(app, what, name, obj, options, lines) -> None:
         lines[:] = ["::", "", *("    " + ln for ln in lines), ""]
 
 
+def _expand_args(args: str, outdir: Path) -> list[str]:
+    """Split an ``:args:`` option and put the example output folder in for ``{outdir}``."""
+    return [a.replace("{outdir}", str(outdir)) for a in shlex.split(args)]
+
+
+def start_examples(app, env, docnames) -> None:
+    """Start the ``mct-run-example`` runs of the pages about to be read, in the background.
+
+    The examples are independent scripts, so running them (one at a time) while Sphinx reads
+    the other pages saves most of their wall time. Only pages that this build reads are
+    scanned, so an incremental build runs nothing it does not show. The directives collect
+    the results and still fail the build when an example fails.
+    """
+    outdir = Path(app.outdir) / "_examples"
+    outdir.mkdir(parents=True, exist_ok=True)
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mct-example")
+    for docname in sorted(docnames):
+        md = Path(env.doc2path(docname))
+        if md.suffix != ".md" or not md.is_file():
+            continue
+        for m in _DIRECTIVE.finditer(md.read_text()):
+            rel = m.group(1)
+            opts = dict(re.findall(r"^:(\w+):\s*(.*)$", m.group(2), re.M))
+            key = (rel, opts.get("args", "").strip())
+            if (REPO / rel).is_file() and key not in _STARTED:
+                _STARTED[key] = pool.submit(run_example, REPO / rel,
+                                            _expand_args(key[1], outdir))
+    pool.shutdown(wait=False)
+
+
 def setup(app):
+    app.connect("env-before-read-docs", start_examples)
     # After numpydoc (priority 500), so the check sees the reST numpydoc produced.
     app.connect("autodoc-process-docstring", process_docstring, priority=600)
     app.add_directive("mct-generated", GeneratedDirective)
