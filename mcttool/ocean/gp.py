@@ -30,10 +30,14 @@ Kronecker products. Whitening the depth axis with ``Omega^(-1/2)`` diagonalises 
 Inference is exact on the grid. With every cell present, solves and log-determinants use the
 two eigendecompositions. Missing cells (NaN, QC-removed) are kept out by preconditioned
 conjugate gradients on the observed cells; the matrix-vector product is Kronecker products on
-the zero-filled grid, and the full-grid inverse is the preconditioner. The forecast mean is then
-exact. Two parts are approximations when the window has missing cells, both exact when it is
-complete: the log-determinant in the likelihood, scaled by the observed fraction, and the
-forecast std, flagged by ``Forecast.std_exact``.
+the zero-filled grid, and the full-grid inverse is the preconditioner. Ensembles missing as a
+whole need no CG. The Kronecker structure holds on any set of times, so they are removed and
+the window's time kernel is built on the remaining (irregular) times. The forecast mean is then
+exact. Two parts are approximations when the window has scattered missing cells, both exact
+otherwise: the log-determinant in the likelihood, scaled by the observed fraction, and the
+forecast std, flagged by ``Forecast.std_exact``. Scattered gaps are also slow: CG takes about
+80 iterations per window, so a 30-day fit with 2 % of cells scattered missing runs for
+minutes, not seconds. Whole-ensemble and whole-bin gaps cost nothing extra.
 
 Hyperparameters maximise the marginal likelihood of the training record cut into consecutive
 windows of ``GPSettings.window_days`` (a block-composite likelihood, exact within every window).
@@ -71,8 +75,8 @@ class GPSettings:
         L-BFGS-B iterations of the hyperparameter search.
     ftol : float
         L-BFGS-B stops when the relative decrease of the negative log likelihood is below this.
-        1e-8 of a ~1e5-nat likelihood is ~1e-3 nat, far below the hyperparameters' own
-        uncertainty.
+        1e-7 of a ~1e5-nat likelihood is ~0.01 nat, far below the hyperparameters' own
+        uncertainty (O(1) nat).
     optimize : bool
         Maximise the marginal likelihood (False keeps the initial hyperparameters).
     cg_tol : float
@@ -95,7 +99,7 @@ class GPSettings:
 
     window_days: float = 4.0
     max_iter: int = 150
-    ftol: float = 1e-8
+    ftol: float = 1e-7
     optimize: bool = True
     cg_tol: float = 1e-8
     cg_tol_fit: float = 1e-6
@@ -171,8 +175,9 @@ class Forecast:
     n_conditioning : int
         Number of observed cells conditioned on.
     std_exact : bool
-        False when the conditioning window had missing cells: the std then comes from the
-        complete-window formula (slightly optimistic); the mean is exact either way.
+        False when the conditioning window had scattered missing cells. The std then comes from
+        the complete-window formula and is slightly optimistic. Whole missing ensembles are
+        removed exactly and keep it True; the mean is exact either way.
     """
 
     times_s: np.ndarray
