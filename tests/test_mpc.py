@@ -192,3 +192,13 @@ def test_same_inputs_same_outputs(model, sysd):
     a = run_linear_loop(model, sysd, make_mpc(model, sysd), lambda t: np.full_like(t, 45.0), 50)
     b = run_linear_loop(model, sysd, make_mpc(model, sysd), lambda t: np.full_like(t, 45.0), 50)
     np.testing.assert_array_equal(a[0], b[0])
+
+
+def test_daqp_back_end_gives_the_same_inputs(model, sysd):
+    a = make_mpc(model, sysd, z_min=46.0)
+    b = make_mpc(model, sysd, z_min=46.0, solver="daqp")
+    Ua, _ = run_linear_loop(model, sysd, a, lambda t: np.where(t > 20, 40.0, 50.0), 80)
+    Ub, _ = run_linear_loop(model, sysd, b, lambda t: np.where(t > 20, 40.0, 50.0), 80)
+    scale = np.array([1.0, 1.0, abs(model.u_eq[2])])
+    assert np.max(np.abs(Ua - Ub) / scale) < 1e-6
+    assert a.n_failures == 0 and b.n_failures == 0

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mcttool.control.condensed import CondensedQP, build_condensed_qp
-from mcttool.control.qp_solvers import WARM_STARTS, ProxsuiteSolver, kkt_residuals
+from mcttool.control.qp_solvers import WARM_STARTS, DaqpSolver, ProxsuiteSolver, kkt_residuals
 from mcttool.control.scaling import (default_input_scale, default_move_scale,
                                      default_state_scale)
 from mcttool.states import N_INPUTS, STATE_NAMES
@@ -78,6 +78,10 @@ class MPCSettings:
         Scales (SI units); None = the documented defaults of :mod:`mcttool.control.scaling`.
     output_scale : float
         Depth scale, m.
+    solver : str
+        QP back-end: "proxsuite" (dense, warm-started; the issue's choice) or "daqp" (dual
+        active set, warm-started from the previous active set; ~30x faster on this QP, see
+        docs/performance.md).
     warm_start : str
         proxsuite warm start, one of ``cold | previous | warm | warm_shifted`` (see
         :mod:`mcttool.control.qp_solvers`); "warm" had no failure and no wrong answer in the
@@ -116,6 +120,7 @@ class MPCSettings:
     state_scale: tuple[float, ...] | None = None
     input_scale: tuple[float, ...] | None = None
     output_scale: float = 1.0
+    solver: str = "proxsuite"
     warm_start: str = "warm"
     eps_abs: float = 1.0e-9
     rho: float = 1.0e-7
@@ -137,6 +142,8 @@ class MPCSettings:
             raise ValueError(f"depth bounds [{self.z_min}, {self.z_max}] m: need z_min < z_max")
         if self.fill_slew_max <= 0 or self.fill_deviation_max <= 0 or self.torque_fraction <= 0:
             raise ValueError("fill_slew_max, fill_deviation_max and torque_fraction must be > 0")
+        if self.solver not in ("proxsuite", "daqp"):
+            raise ValueError(f"solver {self.solver!r} is not one of ('proxsuite', 'daqp')")
         if self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start {self.warm_start!r} is not one of {WARM_STARTS}")
         if self.slack_quadratic <= 0 or self.slack_linear < 0:
@@ -277,9 +284,13 @@ class TrackingMPC:
             du_max=lim.du_max / su * (1.0 - BOUND_BACKOFF), z_lo=(s.z_min - self.z_eq) / sz,
             z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
             slack_linear=s.slack_linear, move_scale=self._move_si / su)
-        self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
-                                      warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
-                                      max_iter=s.max_iter, shift=self.shift_solution)
+        if s.solver == "proxsuite":
+            self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
+                                          warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
+                                          max_iter=s.max_iter, shift=self.shift_solution)
+        else:
+            self.solver = DaqpSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub)
+            self.solver.n_retries = 0
         return self
 
     # -- per step --------------------------------------------------------------------------
