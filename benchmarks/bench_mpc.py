@@ -86,7 +86,8 @@ def replay(solver, qp, seq, ref_solutions):
     od = np.array(obj_diff)
     return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
             "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
-            "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)), "max_kkt_residual": float(np.max(kkt_max)),
+            "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)),
+            "max_kkt_residual": float(np.max(kkt_max)),
             "failures_reported": int(fails), "cold_retries": int(getattr(solver, "n_retries", 0))}
 
 

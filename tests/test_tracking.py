@@ -88,3 +88,19 @@ def test_nonlinear_run_is_deterministic(nonlinear):
     b, _ = nonlinear("step-up", duration_s=200.0, seed=7)
     np.testing.assert_array_equal(a["z"].values, b["z"].values)
     np.testing.assert_array_equal(a["B_f"].values, b["B_f"].values)
+
+
+def test_track_command_prints_one_json_object(nonlinear, capsys):
+    import json
+
+    from mcttool.cli import main
+    assert main(["track", "--scenario", "ramp", "--duration", "200", "--json"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1
+    rec = json.loads(out[0])
+    for key in ("violations", "max_abs_euler_deg", "steady_error_m", "settling_s",
+                "qp_failures"):
+        assert key in rec
+    assert rec["violations"] == 0
+    assert main(["track", "--scenario", "sideways"]) == 1
+    assert "step-down" in capsys.readouterr().err

@@ -163,7 +163,10 @@ def count_violations(U: np.ndarray, u_prev0, lim: InputLimits) -> dict[str, int]
 
 
 def settling_time(t, z, ref, t_change, band) -> float:
-    """Time after ``t_change`` until ``|z - ref| <= band`` for the rest of the run (s); NaN if never."""
+    """Time after ``t_change`` until ``|z - ref| <= band`` for the rest of the run, s.
+
+    NaN if the run ends outside the band.
+    """
     err = np.abs(np.asarray(z) - np.asarray(ref))
     after = np.asarray(t) >= t_change
     outside = np.flatnonzero(after & (err > band))

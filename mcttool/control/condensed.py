@@ -219,7 +219,8 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
     Fz = np.stack([Cz[0] @ F[i] for i in range(N)])
     Fz[:, iy] += 1.0
 
-    # Inequalities: input levels (two-sided), depth upper z - eps <= z_hi, depth lower z + eps >= z_lo.
+    # Inequalities: input levels (two-sided), depth upper z - eps <= z_hi,
+    # depth lower z + eps >= z_lo.
     n_in = n_du + 2 * N
     C = np.zeros((n_in, n))
     l0 = np.full(n_in, -INF)

@@ -151,7 +151,7 @@ class LinearPlant:
         return self._cache[dt]
 
     def step(self, x, u, e, dt: float) -> np.ndarray:
-        """Advance the absolute state ``x`` by ``dt`` s with inputs ``u`` and environment ``e`` held."""
+        """Advance the absolute state ``x`` by ``dt`` s, inputs ``u`` and environment ``e`` held."""
         if dt <= 0:
             raise ValueError(f"dt = {dt} s; must be > 0")
         Ad, BEd = self._zoh(float(dt))

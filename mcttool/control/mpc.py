@@ -198,7 +198,8 @@ class TrackingMPC:
             raise ValueError(f"model dt = {dt!r}; the MPC needs a discrete model with "
                              f"dt = Ts = {settings.Ts} s (use mcttool.linearize.discretize)")
         if B.shape[1] != N_INPUTS:
-            raise ValueError(f"model has {B.shape[1]} inputs; expected {N_INPUTS} (B_f, B_a, tau_em)")
+            raise ValueError(f"model has {B.shape[1]} inputs; expected {N_INPUTS} "
+                             "(B_f, B_a, tau_em)")
         if C.shape[0] != 1:
             raise ValueError(f"model has {C.shape[0]} outputs; expected 1 (the depth z)")
         self.model = model

@@ -112,7 +112,7 @@ def run_scenario(name: str, *, plant_params=None, seed: int = 0, duration_s: flo
 
 
 def _initial_state(plant, trim) -> np.ndarray:
-    """Full lumped-cable state at a trim: the 13 states, the trim's interior cable nodes, at rest."""
+    """Full lumped-cable state at a trim: 13 states, the trim's interior cable nodes, at rest."""
     nodes = np.asarray(trim.nodes, dtype=float)[1:-1].ravel()  # drop anchor and attachment
     x0 = np.concatenate([trim.x_eq, nodes, np.zeros(nodes.size)])
     if x0.size != plant.nx:
