@@ -10,6 +10,8 @@ from mcttool.control.mpc import MPCSettings, TrackingMPC
 from mcttool.control.qp_solvers import QuadprogSolver, kkt_residuals
 from mcttool.control.closed_loop import count_violations
 
+pytest.importorskip("quadprog")  # the tight reference solver (dev dependency)
+
 TS = 2.0
 
 
@@ -195,6 +197,7 @@ def test_same_inputs_same_outputs(model, sysd):
 
 
 def test_daqp_back_end_gives_the_same_inputs(model, sysd):
+    pytest.importorskip("daqp")
     a = make_mpc(model, sysd, z_min=46.0)
     b = make_mpc(model, sysd, z_min=46.0, solver="daqp")
     Ua, _ = run_linear_loop(model, sysd, a, lambda t: np.where(t > 20, 40.0, 50.0), 80)

@@ -206,10 +206,15 @@ class TrackingMPC:
         self.settings = settings
         self.A, self.B, self.C = A, B, C
         self.nx = A.shape[0]
-        self.state_names = tuple(getattr(model, "state_labels", None) or STATE_NAMES[:self.nx])
-        if len(self.state_names) != self.nx:
-            self.state_names = STATE_NAMES[:self.nx] if self.nx == len(STATE_NAMES) else tuple(
-                f"x{i}" for i in range(self.nx))
+        labels = tuple(getattr(model, "state_labels", None) or ())
+        if self.nx == len(STATE_NAMES) and set(labels) != set(STATE_NAMES):
+            labels = STATE_NAMES  # unnamed 13-state model: the paper order is the contract
+        elif len(labels) != self.nx:
+            labels = tuple(f"x{i}" for i in range(self.nx))
+        if labels == STATE_NAMES or self.nx != len(STATE_NAMES):
+            self.state_names = labels
+        else:
+            raise ValueError(f"model states {labels} are not in the paper order {STATE_NAMES}")
         self.x_eq = (np.zeros(self.nx) if settings.x_eq is None
                      else np.asarray(settings.x_eq, dtype=float))
         if self.x_eq.shape != (self.nx,):
