@@ -50,6 +50,7 @@ def test_settling_time_and_violation_counting():
     z = np.array([0, 0, 5, 9, 11, 10.2, 10.1, 10, 10, 10.0])
     assert settling_time(t, z, np.full(10, 10.0), 2.0, 0.5) == 3.0
     assert np.isnan(settling_time(t, z * 0, np.full(10, 10.0), 2.0, 0.5))
+    assert np.isnan(settling_time(t, z, np.full(10, 10.0), 20.0, 0.5))  # change after the end
     from mcttool.control.mpc import InputLimits
     lim = InputLimits(np.array([0.0, 0.0, -2.0]), np.array([1.0, 1.0, -1.0]),
                       np.array([0.1, 0.1, 1.0]))

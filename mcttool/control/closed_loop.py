@@ -169,6 +169,8 @@ def settling_time(t, z, ref, t_change, band) -> float:
     """
     err = np.abs(np.asarray(z) - np.asarray(ref))
     after = np.asarray(t) >= t_change
+    if not np.any(after):
+        return float("nan")  # the run ended before the change was complete
     outside = np.flatnonzero(after & (err > band))
     if outside.size == 0:
         return 0.0
