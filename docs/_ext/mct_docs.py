@@ -51,6 +51,7 @@ EXAMPLE_TIMEOUT_S = 120.0
 #: Examples started when reading starts, one at a time beside Sphinx itself (2 cores): key
 #: ``(script, args)`` -> future of ``run_example``. A directive waits for its own result.
 _STARTED: dict[tuple[str, str], Future] = {}
+_STARTED_PID: list[int] = []   # the process that owns the futures (a forked reader does not)
 _DIRECTIVE = re.compile(r"^```\{mct-run-example\}\s+(\S+)\s*\n((?::\w+:.*\n)*)", re.M)
 
 
@@ -137,7 +138,9 @@ class RunExampleDirective(SphinxDirective):
         outdir = Path(self.env.app.outdir) / "_examples"
         outdir.mkdir(parents=True, exist_ok=True)
         args = _expand_args(self.options.get("args", ""), outdir)
-        started = _STARTED.pop((rel, self.options.get("args", "").strip()), None)
+        # In a forked parallel reader the background threads do not exist: run it here.
+        own = _STARTED_PID == [os.getpid()]
+        started = _STARTED.pop((rel, self.options.get("args", "").strip()), None) if own else None
         try:
             out, wall = started.result() if started else run_example(path, args)
         except RuntimeError as exc:
@@ -226,18 +229,28 @@ def start_examples(app, env, docnames) -> None:
     """
     outdir = Path(app.outdir) / "_examples"
     outdir.mkdir(parents=True, exist_ok=True)
+    _STARTED_PID[:] = [os.getpid()]
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mct-example")
-    for docname in sorted(docnames):
+    with_examples = []
+    for docname in list(docnames):
         md = Path(env.doc2path(docname))
         if md.suffix != ".md" or not md.is_file():
             continue
+        found = False
         for m in _DIRECTIVE.finditer(md.read_text()):
+            found = True
             rel = m.group(1)
             opts = dict(re.findall(r"^:(\w+):\s*(.*)$", m.group(2), re.M))
             key = (rel, opts.get("args", "").strip())
             if (REPO / rel).is_file() and key not in _STARTED:
                 _STARTED[key] = pool.submit(run_example, REPO / rel,
                                             _expand_args(key[1], outdir))
+        if found:
+            with_examples.append(docname)
+    # Read the pages that show examples last (the event allows reordering in place), so that
+    # Sphinx reads every other page while the examples run instead of waiting for them.
+    if isinstance(docnames, list):
+        docnames[:] = [d for d in docnames if d not in with_examples] + with_examples
     pool.shutdown(wait=False)
 
 
