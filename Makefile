@@ -23,8 +23,11 @@ test: $(STAMP)
 	$(VENV)/bin/mcttool regen --check
 	$(VPY) -m pytest -n $(JOBS) --dist loadfile -q
 
+# The design-point trim and linear model, then a 1 h look at the integrated study; the full 24 h
+# study (`mcttool study paper`) is still being stabilised (see the issue tracker).
 study: $(STAMP)
-	$(VENV)/bin/mcttool study paper
+	$(VENV)/bin/mcttool study design-point
+	$(VENV)/bin/mcttool study paper --hours 1 --out study-out
 
 regen: $(STAMP)
 	$(VENV)/bin/mcttool regen
