@@ -41,8 +41,9 @@ def describe_models() -> None:
         wall = time.perf_counter() - t0
         ops_b = sum(sp.count_ops(e) for e in model.b)
         print(f"{cable:>12}: {model.nx:2d} states, {len(model.S.p)} parameters, "
-              f"{int(model.n.shape[0]):2d} node unknowns, M nonzeros {sum(e != 0 for e in model.M)}, "
-              f"b has {ops_b} operations (built in {wall:.1f} s)")
+              f"{int(model.n.shape[0]):2d} node unknowns, built in {wall:.1f} s")
+        print(f"{'':>12}  M has {sum(e != 0 for e in model.M)} non-zero entries, "
+              f"b has {ops_b} operations")
 
 
 def show_pieces() -> None:

@@ -149,11 +149,13 @@ class RunExampleDirective(SphinxDirective):
         fence = "````"
         shown = " ".join(["python", rel, *(shlex.quote(a.replace(str(outdir) + os.sep, ""))
                                             for a in args)])
+        # What it printed first (that is what the reader came for), then the source.
         text = [
-            f"{fence}{{literalinclude}} /../{rel}", ":language: python", f"{fence}", "",
-            f"Run as `{shown}`; output (this run took {wall:.1f} s while the documentation "
-            "was built):", "",
-            f"{fence}text", out.rstrip() or "(no output)", fence,
+            f"`{shown}` printed (this run took {wall:.1f} s while the documentation was "
+            "built):", "",
+            f"{fence}text", out.rstrip() or "(no output)", fence, "",
+            f"{fence}{{literalinclude}} /../{rel}", ":language: python", f":caption: {rel}",
+            f"{fence}",
         ]
         embed = self.options.get("embed")
         if embed:
