@@ -225,3 +225,18 @@ def test_real_rdi_file_through_mhkit_dolfyn():
     assert rep.removed["instrument_depth"] == 0
     assert 0 < rep.n_removed < rep.n_cells
     assert rep.n_removed == int((clean.ds["qc_mask"].values == 0).sum())
+
+
+def test_surface_rule_speed_drop_removes_the_bin_and_all_beyond(tmp_path):
+    path, _ = _winadcp(tmp_path)
+    f = read_winadcp_mat(path)
+    sp = f.ds["speed"].values.copy()
+    bins = f.ds["bin"].values
+    j60 = int(np.flatnonzero(bins == 60)[0])       # 97 m, counted from the transducer
+    sp[3, j60] -= 0.5                              # a 0.5 m/s drop from bin 59 to bin 60
+    f.ds["speed"] = (("time", "depth"), sp)
+    clean, rep = quality_control(f)
+    beyond = (bins >= 60) & (f.depths > 29.1)      # bins 60.. not already near-surface/side-lobe
+    assert rep.removed["surface_echo"] == 4 + int(beyond.sum())
+    assert np.all(clean.ds["qc_mask"].values[3, bins >= 60] == 0)
+    assert np.all(clean.ds["qc_mask"].values[3, (bins < 60) & (bins != 19)] == 1)
