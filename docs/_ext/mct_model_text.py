@@ -470,7 +470,8 @@ def settings_table(path: str) -> str:
     meaning = {}
     for par in doc["Attributes"]:
         for field_name in (n.strip() for n in par.name.split(",")):
-            meaning[field_name] = " ".join(par.desc)
+            # reST roles (:class:`X`) written the MyST way ({class}`X`).
+            meaning[field_name] = re.sub(r":(\w+):`", r"{\1}`", " ".join(par.desc))
     rows = ["| field | default | meaning |", "|---|---|---|"]
     for f in dataclasses.fields(cls):
         if f.default is not dataclasses.MISSING:
