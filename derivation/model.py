@@ -8,11 +8,12 @@ are explicit: kinematics (§7.2) and, for the lumped cable, the interior node dy
 
 Two variants:
 
-``lumped``       state = 13 paper states + interior node positions and velocities.
-``quasi_static`` state = the 13 paper states; the interior node positions ``n`` are extra inputs
-                 that must satisfy ``r(x, n, e, p) = 0`` (the nodes' force balance, §6.3). The
-                 plant solves it by Newton; Jacobians of the 13-state model follow from the
-                 implicit-function theorem.
+``lumped``
+    state = 13 paper states + interior node positions and velocities.
+``quasi_static``
+    state = the 13 paper states; the interior node positions ``n`` are extra inputs that must
+    satisfy ``r(x, n, e, p) = 0`` (the nodes' force balance, §6.3). The plant solves it by Newton;
+    Jacobians of the 13-state model follow from the implicit-function theorem.
 """
 
 from __future__ import annotations

@@ -15,16 +15,15 @@ averaging the 100 Hz IMU stream over the sample):
 sensor               reading                         sigma        period
 ===================  ==============================  ===========  =========================
 gyro p, q, r         body rates                      2e-4 rad/s   every sample
-accelerometer x, y   specific force (quasi-static:   0.01 m/s^2   every sample
-                     g sin(theta), -g sin(phi)cos(theta))
+accelerometer x, y   specific force (quasi-static)   0.01 m/s^2   every sample
 compass              heading psi                     0.5 deg      every sample
 pressure depth       z                               0.05 m       every sample
 rotor speed          p_r (shaft encoder)             1e-3 rad/s   every sample
-acoustic fix x,y,z   position (USBL, ~0.2 % of the   1.0 m        every 5th sample (10 s)
-                     ~600 m slant range)
+acoustic fix x,y,z   position (USBL, 0.2 % of 600 m) 1.0 m        every 5th sample (10 s)
 ===================  ==============================  ===========  =========================
 
-The accelerometer model neglects the linear acceleration of the hull (of order 1e-3 m/s^2 for the
+The accelerometer reads the quasi-static specific force ``g sin(theta)``, ``-g sin(phi) cos(theta)``
+and neglects the linear acceleration of the hull (of order 1e-3 m/s^2 for the
 slow depth changes, well below its noise).
 """
 
