@@ -19,7 +19,7 @@ accelerometer x, y   specific force (quasi-static)   0.01 m/s^2   every sample
 compass              heading psi                     0.5 deg      every sample
 pressure depth       z                               0.05 m       every sample
 rotor speed          p_r (shaft encoder)             1e-3 rad/s   every sample
-acoustic fix x,y,z   position (USBL, 0.2 % of 600 m) 1.0 m        every 5th sample (10 s)
+acoustic fix x,y,z   position (USBL, 0.2 % range)    1.0 m        every 5th sample (10 s)
 ===================  ==============================  ===========  =========================
 
 The accelerometer reads the quasi-static specific force ``g sin(theta)``, ``-g sin(phi) cos(theta)``
