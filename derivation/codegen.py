@@ -138,7 +138,7 @@ def prepare(model: PlantModel) -> list[Block]:
     blocks = []
 
     core = list(model.M) + list(dM_dBf) + list(dM_dBa) + list(model.b) + list(model.rest)
-    n_m, n_b, n_r = 49, 7, model.rest.shape[0]
+    n_m, n_b = 49, 7
     wrt_groups = [("x", list(model.x))]
     if qs:
         wrt_groups.append(("n", list(model.n)))
@@ -322,7 +322,6 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
     lines = [_c_signature(prefix, block, model) + " {"]
     for sym, ex in out["__reps__"]:
         lines.append(f"    const double {sym.name} = {pr.doprint(ex.xreplace(mapping))};")
-    nx = model.nx
     if block.name in ("f", "jac"):
         lines.append("    double M[49];")
         for i, ex in enumerate(out["M"]):
@@ -336,7 +335,8 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
         else:
             groups = out["__groups__"]
             nv = sum(k for _, k in groups)
-            ncol = 1 + nv + 2  # [b | db/dv | dM/dBf nu_dot, dM/dBa nu_dot] filled in two passes
+            # B = [b | db/dv], row-major with 1 + nv columns; the fill columns are corrected by
+            # -dM/dB_k nu_dot before the solve
             lines.append(f"    double B[{7 * (1 + nv)}];")
             for i, ex in enumerate(out["b"]):
                 lines.append(f"    B[{i * (1 + nv)}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
@@ -383,7 +383,6 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
                         txt = "0.0" if ex == 0 else pr.doprint(ex.xreplace(mapping))
                         lines.append(f"    {tgt}[{(7 + k) * width + j}] = {txt};")
                 col += width
-            del ncol
     elif block.name == "outputs":
         for i, ex in enumerate(out["y"]):
             lines.append(f"    y[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")

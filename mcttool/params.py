@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -293,22 +292,12 @@ def load_params(path: str | Path | None = None, physics: str = "as_coded") -> Pa
     """
     if path is None:
         return Params.preset(physics)
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"parameter file {path} does not exist")
-    with path.open("rb") as fh:
-        try:
-            data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"parameter file {path} is not valid TOML: {exc}") from exc
-    table = dict(data.get("params", data))
+    from mcttool.config_io import load_toml_table
+
+    table = load_toml_table(path, "params", {f.name for f in fields(Params)}, "parameter file",
+                            extra_allowed=("meta", "physics"))
     table.pop("meta", None)
-    physics = str(table.pop("physics", data.get("physics", physics)))
-    known = {f.name for f in fields(Params)}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ValueError(f"parameter file {path}: unknown key(s) {unknown}; "
-                         f"allowed keys are the fields of mcttool.params.Params")
+    physics = str(table.pop("physics", physics))
     for k, v in table.items():
         if isinstance(v, list):
             table[k] = tuple(float(x) for x in v)

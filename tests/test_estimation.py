@@ -1,28 +1,17 @@
 """Kalman estimator: steady gain against the discrete Riccati equation, convergence on an exact
 linear plant, missing/NaN samples, range and innovation rejection, observability check."""
 
-import control
 import numpy as np
 import pytest
 import scipy.linalg
 
-from mcttool.control.linear_plant import LinearPlant, paper_like_model
+from mcttool.control.linear_plant import LinearPlant
 from mcttool.estimation.kalman import (DisturbanceModel, EstimatorSettings, KalmanEstimator,
                                        mct_disturbance_model)
 from mcttool.estimation.sensors import SensorSuite, mct_sensor_suite, state_sensor
 from mcttool.states import IDX
 
 TS = 2.0
-
-
-@pytest.fixture(scope="module")
-def model():
-    return paper_like_model(seed=0)
-
-
-@pytest.fixture(scope="module")
-def sysd(model):
-    return control.c2d(model.sys, TS, "zoh")
 
 
 def make_est(model, sysd, sensors=None, disturbance=None):

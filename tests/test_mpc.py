@@ -1,11 +1,10 @@
 """Tracking MPC: the condensed QP against a direct evaluation of paper eq. (22), proxsuite against
 a tight active-set reference (quadprog) with KKT checks, constraints in closed loop, fallback."""
 
-import control
 import numpy as np
 import pytest
 
-from mcttool.control.linear_plant import LinearPlant, paper_like_model
+from mcttool.control.linear_plant import LinearPlant
 from mcttool.control.mpc import MPCSettings, TrackingMPC
 from mcttool.control.qp_solvers import QuadprogSolver, kkt_residuals
 from mcttool.control.closed_loop import count_violations
@@ -13,16 +12,6 @@ from mcttool.control.closed_loop import count_violations
 pytest.importorskip("quadprog")  # the tight reference solver (dev dependency)
 
 TS = 2.0
-
-
-@pytest.fixture(scope="module")
-def model():
-    return paper_like_model(seed=0)
-
-
-@pytest.fixture(scope="module")
-def sysd(model):
-    return control.c2d(model.sys, TS, "zoh")
 
 
 def make_mpc(model, sysd, **kw):

@@ -16,8 +16,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -86,20 +85,10 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     """A study configuration from a TOML scenario file (keys = StudyConfig fields)."""
     data: dict = {}
     if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"scenario file {path} does not exist")
-        with path.open("rb") as fh:
-            try:
-                data = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from exc
-        data = dict(data.get("study", data))
-        known = {f.name for f in dataclasses.fields(StudyConfig)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"scenario file {path}: unknown key(s) {unknown}; allowed: "
-                             f"{sorted(known)}")
+        from mcttool.config_io import load_toml_table
+
+        data = load_toml_table(path, "study", {f.name for f in dataclasses.fields(StudyConfig)},
+                               "scenario file")
     data.update({k: v for k, v in overrides.items() if v is not None})
     for k in ("profiles", "planners"):
         if k in data:
