@@ -138,7 +138,7 @@ def _cmd_study(args) -> int:
 
     config = load_config(args.scenario, hours=args.hours)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    summary = run_study(config, args.out, progress=say)
+    summary = run_study(config, args.out, progress=say, params=_params(args))
     if args.json:
         emit_json(summary)
         return 1 if summary["failed_runs"] else 0

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import add_json_flag, add_params_flag, emit_json
 
 
 def register(subparsers) -> None:
@@ -27,6 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write results.nc, summary.json and the figures into DIR")
     add_json_flag(p)
+    add_params_flag(p)
     p.set_defaults(func=_run)
 
 
@@ -37,13 +38,17 @@ def _run(args) -> int:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
     if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
         raise ValueError(f"duration {args.duration} s is outside [200, 20000] s")
-    plant_params = perturbed_params(factor=args.perturb) if args.perturb is not None else None
+    from mcttool.params import load_params
+
+    params = load_params(args.params, physics=args.physics)
+    plant_params = (perturbed_params(params, factor=args.perturb)
+                    if args.perturb is not None else None)
 
     def progress(msg):
         print(msg, file=sys.stderr, flush=True)
 
-    ds, metrics = run_scenario(args.scenario, plant_params=plant_params, seed=args.seed,
-                               duration_s=args.duration, progress=progress)
+    ds, metrics = run_scenario(args.scenario, params=params, plant_params=plant_params,
+                               seed=args.seed, duration_s=args.duration, progress=progress)
     metrics["perturbation_factor"] = args.perturb
     if args.out:
         from mcttool.control.figures import tracking_figures

@@ -78,14 +78,17 @@ def build_controller(params=None, mpc_settings: dict | None = None):
     return trim, model, mpc, est
 
 
-def run_scenario(name: str, *, plant_params=None, seed: int = 0, duration_s: float | None = None,
-                 mpc_settings: dict | None = None, progress=None):
+def run_scenario(name: str, *, params=None, plant_params=None, seed: int = 0,
+                 duration_s: float | None = None, mpc_settings: dict | None = None,
+                 progress=None):
     """Run one scenario on the nonlinear lumped-cable plant; returns ``(dataset, metrics)``.
 
     Parameters
     ----------
     name : str
         One of :data:`SCENARIO_NAMES`.
+    params : mcttool.params.Params, optional
+        Parameters of the controller's model (default: the as-coded preset).
     plant_params : mcttool.params.Params, optional
         Parameters of the simulated plant (default: those of the controller's model).
     seed : int
@@ -96,7 +99,7 @@ def run_scenario(name: str, *, plant_params=None, seed: int = 0, duration_s: flo
     from mcttool.plant import Plant
 
     scenario = make_scenario(name, duration_s)
-    trim, _, mpc, est = build_controller(mpc_settings=mpc_settings)
+    trim, _, mpc, est = build_controller(params, mpc_settings=mpc_settings)
     plant = Plant(plant_params if plant_params is not None else trim.params, cable="lumped")
     x0, u0 = _initial_state(plant, trim), trim.u_eq
     if plant_params is not None:

@@ -116,10 +116,11 @@ def _forecaster(config: StudyConfig, speed_field):
     return noisy_truth_factory(config.noise_fraction, config.seed)(speed_field)
 
 
-def run_study(config: StudyConfig, out_dir: str | Path, progress=None) -> dict:
+def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None) -> dict:
     """Run every (profile, planner) of ``config``; write ``results.nc`` and ``summary.json``.
 
-    Returns the summary dictionary.
+    ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the controller's model
+    (default: the as-coded preset). Returns the summary dictionary.
     """
     from mcttool.control.scenarios import build_controller
     from mcttool.planning.data import load_default_speed_fields
@@ -145,7 +146,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None) -> dict:
         for name in config.planners:
             planner = _planner(name, settings, config.model)
             plan_settings = getattr(planner, "settings", settings)
-            controller = build_controller()
+            controller = build_controller(params)
             plant = Plant(controller[0].params, cable="lumped")
             online = OnlineSettings(hours=config.hours, t0_s=config.day * 86400.0,
                                     start_depth_m=config.start_depth_m, seed=config.seed)
