@@ -27,6 +27,13 @@ good; each is taken from the fact sheet or from standard Gulf Stream knowledge a
   10-minute ensembles resolve is kept: ``f`` from 1/3600 Hz to the Nyquist frequency, weighted
   by the boxcar average ``sinc^2(f dt)``.
 
+* **Processing as the paper's data** (``lowpass_s``, default 3600 s): P1 states that the ADCP
+  record behind the reference model was low-passed at 1 h (fact sheet §9.4), and its "normal"
+  record at 75 m spans only 1.06–1.34 m/s over 13 h (§9.5). The field is therefore low-passed
+  with a 1 h running mean, which removes the turbulence band (all of it lies above 1/3600 Hz)
+  and leaves the tides, the inertial oscillation and the meanders. ``lowpass_s=None`` keeps the
+  raw 10-minute ensembles with their resolved turbulence.
+
 Every random part is drawn from one ``numpy.random.Generator(seed)``, so the same seed gives the
 same field.
 """
@@ -58,6 +65,7 @@ INERTIAL_EFOLD_M = 50.0
 INERTIAL_ENVELOPE_MIN_PERIOD_DAYS = 4.0
 
 TURBULENCE_TI = 0.37           # P1, total 3-component intensity over 1 h .. 0.1 s (§9.2)
+LOWPASS_S = 3600.0             # P1: the ADCP data were low-passed at 1 h (§9.4)
 TURBULENCE_BAND_HZ = (1.0 / 3600.0, 10.0)
 TURBULENCE_COHERENCE_C = 27.0
 
@@ -249,9 +257,25 @@ def synthetic_components(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax=
             "inertial": inertial, "turbulence": (turb[0], turb[1])}
 
 
+def running_mean(values: np.ndarray, width_s: float, dt: float) -> np.ndarray:
+    """Centred running mean over ``width_s`` along axis 0 (edges use the samples available)."""
+    n = max(1, int(round(width_s / dt)))
+    if n == 1:
+        return values
+    kernel = np.ones(n)
+    pad = n // 2
+    cs = np.cumsum(np.pad(values, ((pad, n - 1 - pad), (0, 0)), constant_values=0.0), axis=0)
+    cs = np.vstack([np.zeros((1, values.shape[1])), cs])
+    sums = cs[n:] - cs[:-n]
+    counts = np.convolve(np.ones(values.shape[0]), kernel, mode="same")[:, None]
+    # mode="same" centres like the padding above for odd n; for even n both take pad = n // 2
+    return sums / counts
+
+
 def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax=400.0,
                           start="2017-09-07T00:00:00", latitude=SITE_LATITUDE_DEG,
-                          turbulence_ti=TURBULENCE_TI) -> CurrentField:
+                          turbulence_ti=TURBULENCE_TI,
+                          lowpass_s: float | None = LOWPASS_S) -> CurrentField:
     """Synthetic Florida Current at the paper's site (see the module docstring for the physics).
 
     Parameters
@@ -274,6 +298,9 @@ def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax
         Sets the inertial period.
     turbulence_ti : float
         Total turbulence intensity of the §9.2 model (0 switches turbulence off).
+    lowpass_s : float or None, s
+        Width of the running mean applied to the velocity components, as the paper's ADCP data
+        were low-passed at 1 h (§9.4); None for the raw ensembles.
 
     Returns
     -------
@@ -289,6 +316,8 @@ def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax
     # (cos th, -sin th) in (east, north).
     east = along * np.sin(th) + cross * np.cos(th)
     north = along * np.cos(th) - cross * np.sin(th)
+    if lowpass_s is not None:
+        east, north = running_mean(east, lowpass_s, dt), running_mean(north, lowpass_s, dt)
     speed = np.hypot(east, north)
     t0 = np.datetime64(start, "ns")
     times = t0 + (comp["t_s"] * 1e9).astype("int64").astype("timedelta64[ns]")
@@ -296,7 +325,8 @@ def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax
         "title": f"synthetic Gulf Stream (Florida Current), {shear} shear",
         "source": (f"mcttool.ocean.synthetic.synthetic_gulf_stream(days={days}, dt={dt}, dz={dz}, "
                    f"shear={shear!r}, seed={seed}, zmax={zmax}, start={start!r}, "
-                   f"latitude={latitude}, turbulence_ti={turbulence_ti})"),
+                   f"latitude={latitude}, turbulence_ti={turbulence_ti}, "
+                   f"lowpass_s={lowpass_s})"),
         "shear": shear, "seed": int(seed),
         "site_latitude": float(latitude), "site_longitude": SITE_LONGITUDE_DEG,
     }
