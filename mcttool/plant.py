@@ -248,16 +248,17 @@ class Plant:
             self._qs_backend = get_backend("quasi_static", self.backend.name)
         return self._qs_backend
 
-    def expand_state(self, x13, e, node_velocities=None) -> np.ndarray:
+    def expand_state(self, x13, e, node_velocities=None, nodes_guess=None) -> np.ndarray:
         """Full state of this plant from the 13 paper states.
 
         For the lumped cable the interior nodes are put at their static equilibrium (at rest,
-        or with the given velocities); for the quasi-static plant ``x13`` is returned.
+        or with the given velocities), found by Newton from ``nodes_guess`` (e.g. a trim's
+        nodes) or the straight cable; for the quasi-static plant ``x13`` is returned.
         """
         x13 = np.asarray(x13, dtype=float)[:N_STATES]
         if self.cable == "quasi_static":
             return x13.copy()
-        n = self.solve_nodes(x13, self.validate_env(e))
+        n = self.solve_nodes(x13, self.validate_env(e), guess=nodes_guess)
         vel = np.zeros(3 * self.n_nodes) if node_velocities is None else node_velocities
         return np.concatenate([x13, n, vel])
 

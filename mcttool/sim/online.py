@@ -122,7 +122,7 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
     # start trimmed at the start depth in the current there
     e0 = environment_at(field, settings.t0_s, settings.start_depth_m, P.z_anchor)
     tr0 = trim_point(e0[0], depth=settings.start_depth_m, shear=e0[1], params=P)
-    x = plant.expand_state(tr0.x_eq, tr0.e_eq)
+    x = plant.expand_state(tr0.x_eq, tr0.e_eq, nodes_guess=tr0.nodes[1:-1].ravel())
     u_prev = tr0.u_eq.copy()
     est.setup(tr0.x_eq)
     if hasattr(planner, "reset"):
