@@ -27,12 +27,12 @@ good; each is taken from the fact sheet or from standard Gulf Stream knowledge a
   10-minute ensembles resolve is kept: ``f`` from 1/3600 Hz to the Nyquist frequency, weighted
   by the boxcar average ``sinc^2(f dt)``.
 
-* **Processing as the paper's data** (``lowpass_s``, default 3600 s): P1 states that the ADCP
-  record behind the reference model was low-passed at 1 h (fact sheet §9.4), and its "normal"
-  record at 75 m spans only 1.06–1.34 m/s over 13 h (§9.5). The field is therefore low-passed
-  with a 1 h running mean, which removes the turbulence band (all of it lies above 1/3600 Hz)
-  and leaves the tides, the inertial oscillation and the meanders. ``lowpass_s=None`` keeps the
-  raw 10-minute ensembles with their resolved turbulence.
+* **Optional processing as the paper's data** (``lowpass_s``): P1 states that the ADCP record
+  behind the reference model was low-passed at 1 h (fact sheet §9.4), and its "normal" record at
+  75 m spans only 1.06–1.34 m/s over 13 h (§9.5). ``lowpass_s=3600`` applies a 1 h running mean,
+  which removes the turbulence band (all of it lies above 1/3600 Hz) and leaves the tides, the
+  inertial oscillation and the meanders. The shipped default fields keep the raw 10-minute
+  ensembles (``lowpass_s=None``): the GP and the shipped DQN are fitted to those.
 
 Every random part is drawn from one ``numpy.random.Generator(seed)``, so the same seed gives the
 same field.
@@ -65,7 +65,7 @@ INERTIAL_EFOLD_M = 50.0
 INERTIAL_ENVELOPE_MIN_PERIOD_DAYS = 4.0
 
 TURBULENCE_TI = 0.37           # P1, total 3-component intensity over 1 h .. 0.1 s (§9.2)
-LOWPASS_S = 3600.0             # P1: the ADCP data were low-passed at 1 h (§9.4)
+LOWPASS_S = None               # raw ensembles; 3600 s = P1's 1 h low-pass (§9.4)
 TURBULENCE_BAND_HZ = (1.0 / 3600.0, 10.0)
 TURBULENCE_COHERENCE_C = 27.0
 
@@ -299,8 +299,8 @@ def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax
     turbulence_ti : float
         Total turbulence intensity of the §9.2 model (0 switches turbulence off).
     lowpass_s : float or None, s
-        Width of the running mean applied to the velocity components, as the paper's ADCP data
-        were low-passed at 1 h (§9.4); None for the raw ensembles.
+        Width of a running mean applied to the velocity components (3600 s: as the paper's ADCP
+        data were low-passed at 1 h, §9.4); None (default) for the raw ensembles.
 
     Returns
     -------
@@ -325,8 +325,8 @@ def synthetic_gulf_stream(days=30.0, dt=600.0, dz=5.0, shear="low", seed=0, zmax
         "title": f"synthetic Gulf Stream (Florida Current), {shear} shear",
         "source": (f"mcttool.ocean.synthetic.synthetic_gulf_stream(days={days}, dt={dt}, dz={dz}, "
                    f"shear={shear!r}, seed={seed}, zmax={zmax}, start={start!r}, "
-                   f"latitude={latitude}, turbulence_ti={turbulence_ti}, "
-                   f"lowpass_s={lowpass_s})"),
+                   f"latitude={latitude}, turbulence_ti={turbulence_ti}"
+                   + (f", lowpass_s={lowpass_s})" if lowpass_s is not None else ")")),
         "shear": shear, "seed": int(seed),
         "site_latitude": float(latitude), "site_longitude": SITE_LONGITUDE_DEG,
     }
