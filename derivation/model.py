@@ -23,7 +23,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .cable import interior_positions, lumped_cable
+from .cable import lumped_cable
 from .drag import drag_loads
 from .frames import Rzyx, Tzyx
 from .hydrostatics import hydrostatic_loads, potential_energy
@@ -124,12 +124,7 @@ def build_model(cable: str = "lumped", n_cable: int | None = None,
 
     pos = sp.Matrix([S["x"], S["y"], S["z"]])
     P_I, H_I = kinetic_momenta_inertial(S, L_IB, pos)
-    energy = {"potential": potential_energy(S, L_IB, pos), "P_I": P_I, "H_I": H_I,
-              "spin_J": S.P["J_spin"]}
+    energy = {"potential": potential_energy(S, L_IB, pos), "P_I": P_I, "H_I": H_I}
     return PlantModel(cable=cable, S=S, x=x, M=M, b=b, rest=rest, n=n, residual=residual,
                       outputs=outputs, energy=energy)
 
-
-def interior_guess_symbols(S):
-    """Interior node position symbols (used by the quasi-static residual)."""
-    return interior_positions(S)

@@ -132,7 +132,7 @@ def newton_euler(S):
     lhs = lhs.applyfunc(sp.expand)
     M = lhs.jacobian(nu_dot)
     c = (lhs - M * nu_dot).applyfunc(sp.expand)
-    assert all(sp.simplify(ci.diff(nd)) == 0 for ci in c for nd in nu_dot)
+    assert not any(ci.has(nd) for ci in c for nd in nu_dot)   # lhs is linear in nu_dot
     return M, c
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
@@ -317,4 +317,4 @@ def save_params(params: Params, path: str | Path, meta: dict | None = None) -> P
 
 
 __all__ = ["Params", "SWITCHES", "LOAD_SWITCHES", "param_names", "load_params", "save_params",
-           "rotor_curve_params", "STRUCTURAL_FIELDS", "field"]
+           "rotor_curve_params", "STRUCTURAL_FIELDS"]
