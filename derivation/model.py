@@ -35,7 +35,8 @@ CABLE_VARIANTS = ("lumped", "quasi_static")
 
 #: Names of the diagnostic outputs (generated function ``outputs``).
 OUTPUT_NAMES = ("cable_tension", "rotor_torque", "rotor_thrust", "tip_speed_ratio",
-                "rotor_power", "C_P", "C_T", "axial_inflow", "cable_fx", "cable_fy", "cable_fz")
+                "rotor_power", "C_P", "C_T", "axial_inflow", "cable_fx", "cable_fy", "cable_fz",
+                "generator_torque")
 
 
 @dataclass
@@ -66,6 +67,15 @@ class PlantModel:
         return args
 
 
+def generator_torque(S) -> sp.Expr:
+    """Generator torque on the rotor: the input, plus the reference law ``-K p_r^2`` when the
+    ``generator_law`` switch is 1 (fact sheet §4.6: the law runs at 0.05 s in the reference, an
+    inner loop far faster than the 2 s MPC, so it is part of the plant; the input is then the
+    MPC's offset to the law)."""
+    P = S.P
+    return S["tau_em"] - P["generator_law"] * P["K_gen"] * S["p_r"] ** 2
+
+
 def _loads(S, L_IB, L_BI, static_cable: bool):
     P = S.P
     hs = hydrostatic_loads(S, L_IB.T)
@@ -80,7 +90,7 @@ def _loads(S, L_IB, L_BI, static_cable: bool):
     Mx_main = on["hydrostatics"] * hs["Mx_main"] + on["drag"] * dr["M"][0] \
         + on["cable"] * cb["M"][0]
     Mx_rotor = on["hydrostatics"] * hs["Mx_rotor"] + on["rotor"] * ro["Q"]
-    tau_em = S["tau_em"]
+    tau_em = generator_torque(S)
     tau = sp.Matrix([F[0], F[1], F[2], Mx_main - tau_em, Mx_rotor + tau_em, M[1], M[2]])
     return tau, ro, cb
 
@@ -120,7 +130,8 @@ def build_model(cable: str = "lumped", n_cable: int | None = None,
     F_top = cb["F_top_ned"]
     tension = sp.sqrt((F_top.T * F_top)[0, 0])
     outputs = sp.Matrix([tension, ro["Q"], -ro["F"][0], ro["lambda"], ro["Q"] * S["p_r"],
-                         ro["C_P"], ro["C_T"], ro["U_n"], F_top[0], F_top[1], F_top[2]])
+                         ro["C_P"], ro["C_T"], ro["U_n"], F_top[0], F_top[1], F_top[2],
+                         generator_torque(S)])
 
     pos = sp.Matrix([S["x"], S["y"], S["z"]])
     P_I, H_I = kinetic_momenta_inertial(S, L_IB, pos)

@@ -659,308 +659,310 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     const double w602 = p[6] - w600;
     const double w603 = p[3]*w546;
     const double w604 = p[25] - w600;
-    const double w605 = p[24]*w12;
-    const double w606 = p[23]*w13;
-    const double w607 = p[13]*w599;
-    const double w608 = (p[26]*p[26]*p[26]*p[26]);
-    const double w609 = 2*p[36];
-    const double w610 = p[37]*w445;
-    const double w611 = p[38]*w449;
-    const double w612 = p[39]*w453;
-    const double w613 = p[40]*w457;
-    const double w614 = p[36]*w444;
-    const double w615 = p[37]*w448;
-    const double w616 = p[38]*w452;
-    const double w617 = p[39]*w456;
-    const double w618 = p[40]*w464;
-    const double w619 = w598*(p[13]*p[15] + p[3]*p[5]);
-    const double w620 = p[7] - w619;
-    const double w621 = p[16] - w619;
-    const double w622 = p[5] - w619;
-    const double w623 = p[15] - w619;
-    const double w624 = p[24] - w619;
-    const double w625 = p[23] - w619;
-    const double w626 = (p[26]*p[26]*p[26]);
-    const double w627 = e[1]*w165*w425*w429*w482*w608;
-    const double w628 = p[20]*x[4];
-    const double w629 = w421*w66;
-    const double w630 = w49*x[4];
-    const double w631 = w22*w594;
-    const double w632 = w51*x[4];
-    const double w633 = w22*w554;
-    const double w634 = w53*w556;
-    const double w635 = w22*w551;
-    const double w636 = tan(x[11]);
-    const double w637 = w83*x[5];
-    const double w638 = w87*x[6];
-    const double w639 = (1.0/w95);
-    const double w640 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
-    const double w641 = -x[13] + x[16];
-    const double w642 = -x[14] + x[17];
-    const double w643 = -x[15] + x[18];
-    const double w644 = sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double w645 = (1.0/w644);
-    const double w646 = w643*w645;
-    const double w647 = e[0] + e[1]*(w112 + x[15]);
-    const double w648 = w138*w647;
-    const double w649 = -w648 + x[25];
-    const double w650 = w641*w645;
-    const double w651 = w140*w647;
-    const double w652 = -w651 + x[26];
-    const double w653 = w642*w645;
-    const double w654 = w646*x[27] + w649*w650 + w652*w653;
-    const double w655 = w650*w654;
-    const double w656 = w648 - x[25];
-    const double w657 = -w655 - w656;
-    const double w658 = w646*w654;
-    const double w659 = -w658 + x[27];
-    const double w660 = w653*w654;
-    const double w661 = w651 - x[26];
-    const double w662 = -w660 - w661;
-    const double w663 = w145 + (w657*w657) + (w659*w659) + (w662*w662);
-    const double w664 = sqrt(w663);
-    const double w665 = w145 + (w649*w649) + (w652*w652) + (x[27]*x[27]);
-    const double w666 = (1.0/w665);
-    const double w667 = pow(w665, -1.0/2.0);
-    const double w668 = w145 + (w654*w654);
-    const double w669 = sqrt(w668);
-    const double w670 = (1.0/10.0)*w667;
-    const double w671 = (2.0/5.0)*w666;
-    const double w672 = (11.0/500.0)*w666;
-    const double w673 = w664*w669;
-    const double w674 = w155*w665;
-    const double w675 = w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double w676 = (681.0/5000.0)*w666;
-    const double w677 = M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669;
-    const double w678 = -p[2];
-    const double w679 = w678 + x[15];
-    const double w680 = sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double w681 = (1.0/w680);
-    const double w682 = w681*x[13];
-    const double w683 = w681*x[14];
-    const double w684 = w679*w681;
-    const double w685 = w684*x[27];
-    const double w686 = -w104*x[25] - w125*(w682*x[25] + w683*x[26] + w685);
-    const double w687 = -x[29];
-    const double w688 = -w687 - x[26];
-    const double w689 = -x[28];
-    const double w690 = -w689 - x[25];
-    const double w691 = w125*(w646*(-x[27] + x[30]) + w650*w690 + w653*w688);
-    const double w692 = w104*w688 + w691;
-    const double w693 = w128 - w644;
-    const double w694 = ((w693 < 0) ? (
-   -w130*w693
+    const double w605 = (x[4]*x[4]);
+    const double w606 = p[48]*p[88]*w605;
+    const double w607 = p[24]*w12;
+    const double w608 = p[23]*w13;
+    const double w609 = p[13]*w599;
+    const double w610 = (p[26]*p[26]*p[26]*p[26]);
+    const double w611 = 2*p[36];
+    const double w612 = p[37]*w445;
+    const double w613 = p[38]*w449;
+    const double w614 = p[39]*w453;
+    const double w615 = p[40]*w457;
+    const double w616 = p[36]*w444;
+    const double w617 = p[37]*w448;
+    const double w618 = p[38]*w452;
+    const double w619 = p[39]*w456;
+    const double w620 = p[40]*w464;
+    const double w621 = w598*(p[13]*p[15] + p[3]*p[5]);
+    const double w622 = p[7] - w621;
+    const double w623 = p[16] - w621;
+    const double w624 = p[5] - w621;
+    const double w625 = p[15] - w621;
+    const double w626 = p[24] - w621;
+    const double w627 = p[23] - w621;
+    const double w628 = (p[26]*p[26]*p[26]);
+    const double w629 = e[1]*w165*w425*w429*w482*w610;
+    const double w630 = p[20]*x[4];
+    const double w631 = w421*w66;
+    const double w632 = w49*x[4];
+    const double w633 = w22*w594;
+    const double w634 = w51*x[4];
+    const double w635 = w22*w554;
+    const double w636 = w53*w556;
+    const double w637 = w22*w551;
+    const double w638 = tan(x[11]);
+    const double w639 = w83*x[5];
+    const double w640 = w87*x[6];
+    const double w641 = (1.0/w95);
+    const double w642 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
+    const double w643 = -x[13] + x[16];
+    const double w644 = -x[14] + x[17];
+    const double w645 = -x[15] + x[18];
+    const double w646 = sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double w647 = (1.0/w646);
+    const double w648 = w645*w647;
+    const double w649 = e[0] + e[1]*(w112 + x[15]);
+    const double w650 = w138*w649;
+    const double w651 = -w650 + x[25];
+    const double w652 = w643*w647;
+    const double w653 = w140*w649;
+    const double w654 = -w653 + x[26];
+    const double w655 = w644*w647;
+    const double w656 = w648*x[27] + w651*w652 + w654*w655;
+    const double w657 = w652*w656;
+    const double w658 = w650 - x[25];
+    const double w659 = -w657 - w658;
+    const double w660 = w648*w656;
+    const double w661 = -w660 + x[27];
+    const double w662 = w655*w656;
+    const double w663 = w653 - x[26];
+    const double w664 = -w662 - w663;
+    const double w665 = w145 + (w659*w659) + (w661*w661) + (w664*w664);
+    const double w666 = sqrt(w665);
+    const double w667 = w145 + (w651*w651) + (w654*w654) + (x[27]*x[27]);
+    const double w668 = (1.0/w667);
+    const double w669 = pow(w667, -1.0/2.0);
+    const double w670 = w145 + (w656*w656);
+    const double w671 = sqrt(w670);
+    const double w672 = (1.0/10.0)*w669;
+    const double w673 = (2.0/5.0)*w668;
+    const double w674 = (11.0/500.0)*w668;
+    const double w675 = w666*w671;
+    const double w676 = w155*w667;
+    const double w677 = w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double w678 = (681.0/5000.0)*w668;
+    const double w679 = M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671;
+    const double w680 = -p[2];
+    const double w681 = w680 + x[15];
+    const double w682 = sqrt((w681*w681) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double w683 = (1.0/w682);
+    const double w684 = w683*x[13];
+    const double w685 = w683*x[14];
+    const double w686 = w681*w683;
+    const double w687 = w686*x[27];
+    const double w688 = -w104*x[25] - w125*(w684*x[25] + w685*x[26] + w687);
+    const double w689 = -x[29];
+    const double w690 = -w689 - x[26];
+    const double w691 = -x[28];
+    const double w692 = -w691 - x[25];
+    const double w693 = w125*(w648*(-x[27] + x[30]) + w652*w692 + w655*w690);
+    const double w694 = w104*w690 + w693;
+    const double w695 = w128 - w646;
+    const double w696 = ((w695 < 0) ? (
+   -w130*w695
 )
 : (
    0
 ));
-    const double w695 = w650*w694;
-    const double w696 = w128 - w680;
-    const double w697 = ((w696 < 0) ? (
-   -w130*w696
+    const double w697 = w652*w696;
+    const double w698 = w128 - w682;
+    const double w699 = ((w698 < 0) ? (
+   -w130*w698
 )
 : (
    0
 ));
-    const double w698 = w649*w682 + w652*w683 + w685;
-    const double w699 = w682*w698;
-    const double w700 = -w656 - w699;
-    const double w701 = w684*w698;
-    const double w702 = -w701 + x[27];
-    const double w703 = w683*w698;
-    const double w704 = -w661 - w703;
-    const double w705 = w145 + (w700*w700) + (w702*w702) + (w704*w704);
-    const double w706 = sqrt(w705);
-    const double w707 = w145 + (w698*w698);
+    const double w700 = w651*w684 + w654*w685 + w687;
+    const double w701 = w684*w700;
+    const double w702 = -w658 - w701;
+    const double w703 = w686*w700;
+    const double w704 = -w703 + x[27];
+    const double w705 = w685*w700;
+    const double w706 = -w663 - w705;
+    const double w707 = w145 + (w702*w702) + (w704*w704) + (w706*w706);
     const double w708 = sqrt(w707);
-    const double w709 = w706*w708;
-    const double w710 = w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706;
-    const double w711 = w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708;
-    const double w712 = w653*w694;
-    const double w713 = w128*w133;
-    const double w714 = w646*w694;
-    const double w715 = -x[16] + x[19];
-    const double w716 = -x[17] + x[20];
-    const double w717 = -x[18] + x[21];
-    const double w718 = sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double w719 = (1.0/w718);
-    const double w720 = w717*w719;
-    const double w721 = e[0] + e[1]*(w112 + x[18]);
-    const double w722 = w138*w721;
-    const double w723 = -w722 + x[28];
-    const double w724 = w715*w719;
-    const double w725 = w140*w721;
-    const double w726 = -w725 + x[29];
-    const double w727 = w716*w719;
-    const double w728 = w720*x[30] + w723*w724 + w726*w727;
-    const double w729 = w724*w728;
-    const double w730 = w689 + w722;
-    const double w731 = -w729 - w730;
-    const double w732 = w720*w728;
-    const double w733 = -w732 + x[30];
-    const double w734 = w727*w728;
-    const double w735 = w687 + w725;
-    const double w736 = -w734 - w735;
-    const double w737 = w145 + (w731*w731) + (w733*w733) + (w736*w736);
-    const double w738 = sqrt(w737);
-    const double w739 = w145 + (w723*w723) + (w726*w726) + (x[30]*x[30]);
-    const double w740 = (1.0/w739);
-    const double w741 = pow(w739, -1.0/2.0);
-    const double w742 = w145 + (w728*w728);
-    const double w743 = sqrt(w742);
-    const double w744 = (1.0/10.0)*w741;
-    const double w745 = (2.0/5.0)*w740;
-    const double w746 = (11.0/500.0)*w740;
-    const double w747 = w738*w743;
-    const double w748 = w155*w739;
-    const double w749 = w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double w750 = (681.0/5000.0)*w740;
-    const double w751 = M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743;
-    const double w752 = -w104*w690 - w691;
-    const double w753 = -x[32];
-    const double w754 = -w753 - x[29];
-    const double w755 = -x[31];
-    const double w756 = -w755 - x[28];
-    const double w757 = w125*(w720*(-x[30] + x[33]) + w724*w756 + w727*w754);
-    const double w758 = w104*w754 + w757;
-    const double w759 = w128 - w718;
-    const double w760 = ((w759 < 0) ? (
-   -w130*w759
+    const double w709 = w145 + (w700*w700);
+    const double w710 = sqrt(w709);
+    const double w711 = w708*w710;
+    const double w712 = w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708;
+    const double w713 = w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710;
+    const double w714 = w655*w696;
+    const double w715 = w128*w133;
+    const double w716 = w648*w696;
+    const double w717 = -x[16] + x[19];
+    const double w718 = -x[17] + x[20];
+    const double w719 = -x[18] + x[21];
+    const double w720 = sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double w721 = (1.0/w720);
+    const double w722 = w719*w721;
+    const double w723 = e[0] + e[1]*(w112 + x[18]);
+    const double w724 = w138*w723;
+    const double w725 = -w724 + x[28];
+    const double w726 = w717*w721;
+    const double w727 = w140*w723;
+    const double w728 = -w727 + x[29];
+    const double w729 = w718*w721;
+    const double w730 = w722*x[30] + w725*w726 + w728*w729;
+    const double w731 = w726*w730;
+    const double w732 = w691 + w724;
+    const double w733 = -w731 - w732;
+    const double w734 = w722*w730;
+    const double w735 = -w734 + x[30];
+    const double w736 = w729*w730;
+    const double w737 = w689 + w727;
+    const double w738 = -w736 - w737;
+    const double w739 = w145 + (w733*w733) + (w735*w735) + (w738*w738);
+    const double w740 = sqrt(w739);
+    const double w741 = w145 + (w725*w725) + (w728*w728) + (x[30]*x[30]);
+    const double w742 = (1.0/w741);
+    const double w743 = pow(w741, -1.0/2.0);
+    const double w744 = w145 + (w730*w730);
+    const double w745 = sqrt(w744);
+    const double w746 = (1.0/10.0)*w743;
+    const double w747 = (2.0/5.0)*w742;
+    const double w748 = (11.0/500.0)*w742;
+    const double w749 = w740*w745;
+    const double w750 = w155*w741;
+    const double w751 = w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double w752 = (681.0/5000.0)*w742;
+    const double w753 = M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745;
+    const double w754 = -w104*w692 - w693;
+    const double w755 = -x[32];
+    const double w756 = -w755 - x[29];
+    const double w757 = -x[31];
+    const double w758 = -w757 - x[28];
+    const double w759 = w125*(w722*(-x[30] + x[33]) + w726*w758 + w729*w756);
+    const double w760 = w104*w756 + w759;
+    const double w761 = w128 - w720;
+    const double w762 = ((w761 < 0) ? (
+   -w130*w761
 )
 : (
    0
 ));
-    const double w761 = w724*w760;
-    const double w762 = w646*x[30] + w650*w723 + w653*w726;
-    const double w763 = w650*w762;
-    const double w764 = -w730 - w763;
-    const double w765 = w646*w762;
-    const double w766 = -w765 + x[30];
-    const double w767 = w653*w762;
-    const double w768 = -w735 - w767;
-    const double w769 = w145 + (w764*w764) + (w766*w766) + (w768*w768);
-    const double w770 = sqrt(w769);
-    const double w771 = w145 + (w762*w762);
+    const double w763 = w726*w762;
+    const double w764 = w648*x[30] + w652*w725 + w655*w728;
+    const double w765 = w652*w764;
+    const double w766 = -w732 - w765;
+    const double w767 = w648*w764;
+    const double w768 = -w767 + x[30];
+    const double w769 = w655*w764;
+    const double w770 = -w737 - w769;
+    const double w771 = w145 + (w766*w766) + (w768*w768) + (w770*w770);
     const double w772 = sqrt(w771);
-    const double w773 = w770*w772;
-    const double w774 = w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770;
-    const double w775 = w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772;
-    const double w776 = w727*w760;
-    const double w777 = (1.0/2.0)*p[2] + 1;
-    const double w778 = p[2] + 4;
-    const double w779 = -w713;
-    const double w780 = w720*w760;
-    const double w781 = -w105 - x[19];
-    const double w782 = -w108 - x[20];
-    const double w783 = -x[21] + x[24];
-    const double w784 = sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double w785 = (1.0/w784);
-    const double w786 = w783*w785;
-    const double w787 = e[0] + e[1]*(w112 + x[21]);
-    const double w788 = w138*w787;
-    const double w789 = -w788 + x[31];
-    const double w790 = w781*w785;
-    const double w791 = w140*w787;
-    const double w792 = -w791 + x[32];
-    const double w793 = w782*w785;
-    const double w794 = w786*x[33] + w789*w790 + w792*w793;
-    const double w795 = w790*w794;
-    const double w796 = w755 + w788;
-    const double w797 = -w795 - w796;
-    const double w798 = w786*w794;
-    const double w799 = -w798 + x[33];
-    const double w800 = w793*w794;
-    const double w801 = w753 + w791;
-    const double w802 = -w800 - w801;
-    const double w803 = w145 + (w797*w797) + (w799*w799) + (w802*w802);
-    const double w804 = sqrt(w803);
-    const double w805 = w145 + (w789*w789) + (w792*w792) + (x[33]*x[33]);
-    const double w806 = (1.0/w805);
-    const double w807 = pow(w805, -1.0/2.0);
-    const double w808 = w145 + (w794*w794);
-    const double w809 = sqrt(w808);
-    const double w810 = (1.0/10.0)*w807;
-    const double w811 = (2.0/5.0)*w806;
-    const double w812 = (11.0/500.0)*w806;
-    const double w813 = w804*w809;
-    const double w814 = w155*w805;
-    const double w815 = w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double w816 = (681.0/5000.0)*w806;
-    const double w817 = M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809;
-    const double w818 = -w104*w756 - w757;
-    const double w819 = -w118 - x[32];
-    const double w820 = -w80 - x[31];
-    const double w821 = w125*(w786*(-x[33] + x[36]) + w790*w820 + w793*w819);
-    const double w822 = w104*w819 + w821;
-    const double w823 = w128 - w784;
-    const double w824 = ((w823 < 0) ? (
-   -w130*w823
+    const double w773 = w145 + (w764*w764);
+    const double w774 = sqrt(w773);
+    const double w775 = w772*w774;
+    const double w776 = w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772;
+    const double w777 = w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774;
+    const double w778 = w729*w762;
+    const double w779 = (1.0/2.0)*p[2] + 1;
+    const double w780 = p[2] + 4;
+    const double w781 = -w715;
+    const double w782 = w722*w762;
+    const double w783 = -w105 - x[19];
+    const double w784 = -w108 - x[20];
+    const double w785 = -x[21] + x[24];
+    const double w786 = sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double w787 = (1.0/w786);
+    const double w788 = w785*w787;
+    const double w789 = e[0] + e[1]*(w112 + x[21]);
+    const double w790 = w138*w789;
+    const double w791 = -w790 + x[31];
+    const double w792 = w783*w787;
+    const double w793 = w140*w789;
+    const double w794 = -w793 + x[32];
+    const double w795 = w784*w787;
+    const double w796 = w788*x[33] + w791*w792 + w794*w795;
+    const double w797 = w792*w796;
+    const double w798 = w757 + w790;
+    const double w799 = -w797 - w798;
+    const double w800 = w788*w796;
+    const double w801 = -w800 + x[33];
+    const double w802 = w795*w796;
+    const double w803 = w755 + w793;
+    const double w804 = -w802 - w803;
+    const double w805 = w145 + (w799*w799) + (w801*w801) + (w804*w804);
+    const double w806 = sqrt(w805);
+    const double w807 = w145 + (w791*w791) + (w794*w794) + (x[33]*x[33]);
+    const double w808 = (1.0/w807);
+    const double w809 = pow(w807, -1.0/2.0);
+    const double w810 = w145 + (w796*w796);
+    const double w811 = sqrt(w810);
+    const double w812 = (1.0/10.0)*w809;
+    const double w813 = (2.0/5.0)*w808;
+    const double w814 = (11.0/500.0)*w808;
+    const double w815 = w806*w811;
+    const double w816 = w155*w807;
+    const double w817 = w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double w818 = (681.0/5000.0)*w808;
+    const double w819 = M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811;
+    const double w820 = -w104*w758 - w759;
+    const double w821 = -w118 - x[32];
+    const double w822 = -w80 - x[31];
+    const double w823 = w125*(w788*(-x[33] + x[36]) + w792*w822 + w795*w821);
+    const double w824 = w104*w821 + w823;
+    const double w825 = w128 - w786;
+    const double w826 = ((w825 < 0) ? (
+   -w130*w825
 )
 : (
    0
 ));
-    const double w825 = w790*w824;
-    const double w826 = w720*x[33] + w724*w789 + w727*w792;
-    const double w827 = w724*w826;
-    const double w828 = -w796 - w827;
-    const double w829 = w720*w826;
-    const double w830 = -w829 + x[33];
-    const double w831 = w727*w826;
-    const double w832 = -w801 - w831;
-    const double w833 = w145 + (w828*w828) + (w830*w830) + (w832*w832);
-    const double w834 = sqrt(w833);
-    const double w835 = w145 + (w826*w826);
+    const double w827 = w792*w826;
+    const double w828 = w722*x[33] + w726*w791 + w729*w794;
+    const double w829 = w726*w828;
+    const double w830 = -w798 - w829;
+    const double w831 = w722*w828;
+    const double w832 = -w831 + x[33];
+    const double w833 = w729*w828;
+    const double w834 = -w803 - w833;
+    const double w835 = w145 + (w830*w830) + (w832*w832) + (w834*w834);
     const double w836 = sqrt(w835);
-    const double w837 = w834*w836;
-    const double w838 = w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834;
-    const double w839 = w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836;
-    const double w840 = w793*w824;
-    const double w841 = w786*w824;
-    const double w842 = e[0] + e[1]*w113;
-    const double w843 = w138*w842;
-    const double w844 = -w843 + x[34];
-    const double w845 = w140*w842;
-    const double w846 = -w845 + x[35];
-    const double w847 = w117*w844 + w122*w846 + w124*x[36];
-    const double w848 = w117*w847;
-    const double w849 = w80 + w843;
-    const double w850 = -w848 - w849;
-    const double w851 = w124*w847;
-    const double w852 = -w851 + x[36];
-    const double w853 = w122*w847;
-    const double w854 = w118 + w845;
-    const double w855 = -w853 - w854;
-    const double w856 = w145 + (w850*w850) + (w852*w852) + (w855*w855);
-    const double w857 = sqrt(w856);
-    const double w858 = w145 + (w844*w844) + (w846*w846) + (x[36]*x[36]);
-    const double w859 = (1.0/w858);
-    const double w860 = pow(w858, -1.0/2.0);
-    const double w861 = w145 + (w847*w847);
-    const double w862 = sqrt(w861);
-    const double w863 = (1.0/10.0)*w860;
-    const double w864 = (2.0/5.0)*w859;
-    const double w865 = (11.0/500.0)*w859;
-    const double w866 = w857*w862;
-    const double w867 = w155*w858;
-    const double w868 = w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double w869 = (681.0/5000.0)*w859;
-    const double w870 = M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862;
-    const double w871 = -w104*w820 - w821;
-    const double w872 = w104*w121 + w126;
-    const double w873 = w786*x[36] + w790*w844 + w793*w846;
-    const double w874 = w790*w873;
-    const double w875 = -w849 - w874;
-    const double w876 = w786*w873;
-    const double w877 = -w876 + x[36];
-    const double w878 = w793*w873;
-    const double w879 = -w854 - w878;
-    const double w880 = w145 + (w875*w875) + (w877*w877) + (w879*w879);
-    const double w881 = sqrt(w880);
-    const double w882 = w145 + (w873*w873);
+    const double w837 = w145 + (w828*w828);
+    const double w838 = sqrt(w837);
+    const double w839 = w836*w838;
+    const double w840 = w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836;
+    const double w841 = w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838;
+    const double w842 = w795*w826;
+    const double w843 = w788*w826;
+    const double w844 = e[0] + e[1]*w113;
+    const double w845 = w138*w844;
+    const double w846 = -w845 + x[34];
+    const double w847 = w140*w844;
+    const double w848 = -w847 + x[35];
+    const double w849 = w117*w846 + w122*w848 + w124*x[36];
+    const double w850 = w117*w849;
+    const double w851 = w80 + w845;
+    const double w852 = -w850 - w851;
+    const double w853 = w124*w849;
+    const double w854 = -w853 + x[36];
+    const double w855 = w122*w849;
+    const double w856 = w118 + w847;
+    const double w857 = -w855 - w856;
+    const double w858 = w145 + (w852*w852) + (w854*w854) + (w857*w857);
+    const double w859 = sqrt(w858);
+    const double w860 = w145 + (w846*w846) + (w848*w848) + (x[36]*x[36]);
+    const double w861 = (1.0/w860);
+    const double w862 = pow(w860, -1.0/2.0);
+    const double w863 = w145 + (w849*w849);
+    const double w864 = sqrt(w863);
+    const double w865 = (1.0/10.0)*w862;
+    const double w866 = (2.0/5.0)*w861;
+    const double w867 = (11.0/500.0)*w861;
+    const double w868 = w859*w864;
+    const double w869 = w155*w860;
+    const double w870 = w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double w871 = (681.0/5000.0)*w861;
+    const double w872 = M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864;
+    const double w873 = -w104*w822 - w823;
+    const double w874 = w104*w121 + w126;
+    const double w875 = w788*x[36] + w792*w846 + w795*w848;
+    const double w876 = w792*w875;
+    const double w877 = -w851 - w876;
+    const double w878 = w788*w875;
+    const double w879 = -w878 + x[36];
+    const double w880 = w795*w875;
+    const double w881 = -w856 - w880;
+    const double w882 = w145 + (w877*w877) + (w879*w879) + (w881*w881);
     const double w883 = sqrt(w882);
-    const double w884 = w881*w883;
-    const double w885 = w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881;
-    const double w886 = w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883;
+    const double w884 = w145 + (w875*w875);
+    const double w885 = sqrt(w884);
+    const double w886 = w883*w885;
+    const double w887 = w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883;
+    const double w888 = w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885;
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -1014,24 +1016,24 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     xdot[0] = p[84]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[85]*w175 + p[87]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w432*w433*w482*(w425*sqrt(w427) + (1.0/4.0)*w431);
     xdot[1] = -p[80]*w552 + p[80]*w558 + p[84]*(-w491 - w496 - w500 - w502 - w504 - w506 - w508 - w510 - w512 - w514 - w516 - w522 - w526 - w529 - w531 - w533 - w535 - w537 - w539 - w541 - w543 - w545) + p[87]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w547 - w548 - w549 - w550) + w0*w551 - w0*w553 - w1*w553 - w10*w557 - w11*w557 + w12*w557 + w13*w557 + w14*w557 - w15*w557 - w16*w557 - w19*w556 - w20*w556 - w21*w556 - w22*w563 + w23*w556 + w24*w556 + w25*w556 + w26*w556 - w27*w556 - w28*w556 + w3*w551 - w3*w553 - w4*w551 + w4*w553 + w483 - w5*w551 + w5*w553 - w551*w6 + w551*w7 + w551*w8 + w552 + w553*w6 - w553*w7 - w553*w8 + w555*x[2] - w558 + w562*(p[49]*w560 - p[50]*w559);
     xdot[2] = p[80]*w595 + p[80]*w596 + p[84]*(-w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578 - w579 - w580 - w581 - w582 - w583 - w584 - w585 - w586) + p[85]*w564 + p[87]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w588 - w589 - w590 - w591) + w0*w592 - w0*w594 + w1*w592 + w10*w417 + w10*w593 + w11*w417 + w11*w593 - w12*w417 - w12*w593 - w13*w417 - w13*w593 - w14*w417 - w14*w593 + w15*w417 + w15*w593 + w16*w417 + w16*w593 - w19*w421 - w20*w421 - w21*w421 - w22*w597 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w592 - w3*w594 - w4*w592 + w4*w594 - w5*w592 + w5*w594 - w555*x[1] + w562*(p[49]*w559 + p[50]*w560) - w592*w6 + w592*w7 + w592*w8 + w594*w6 - w594*w7 - w594*w8 - w595 - w596;
-    xdot[3] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w605 - w556*w606 - w557*w65;
-    xdot[4] = p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    xdot[3] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w607 - w556*w608 - w557*w65 + w606;
+    xdot[4] = p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w607) + u[2] + w53*w557 - w557*w66;
-    xdot[5] = -p[80]*w629 - p[80]*w631 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w627 + w561*w626*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w623 - p[3]*w587*w622 + w412*w601 - w413*w600 - w414*w602 + w414*w607 + w415*w604 + w416*w604 + w588*w620 + w589*w621 + w590*w624 + w591*w625) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w605 - w418*w606 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w605 + w593*w606 + w597*w66 - w628*x[6] + w629 + w630*x[6] + w631 - w632*x[6] + w633*x[1];
-    xdot[6] = p[73]*w483 + p[80]*w634 - p[80]*w635 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w626*(p[51]*w559 + p[52]*w560) - w135*w627) + p[87]*(p[0]*p[13]*w623*w83*w95 + p[0]*p[3]*w622*w83*w95 - w547*w620 - w548*w621 - w549*w624 - w550*w625) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w605 + w557*w606 + w628*x[5] - w630*x[5] + w632*x[5] + w633*x[2] - w634 + w635;
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w609) + u[2] + w53*w557 - w557*w66 - w606;
+    xdot[5] = -p[80]*w631 - p[80]*w633 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w629 + w561*w628*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w625 - p[3]*w587*w624 + w412*w601 - w413*w600 - w414*w602 + w414*w609 + w415*w604 + w416*w604 + w588*w622 + w589*w623 + w590*w626 + w591*w627) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w607 - w418*w608 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w607 + w593*w608 + w597*w66 - w630*x[6] + w631 + w632*x[6] + w633 - w634*x[6] + w635*x[1];
+    xdot[6] = p[73]*w483 + p[80]*w636 - p[80]*w637 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w628*(p[51]*w559 + p[52]*w560) - w135*w629) + p[87]*(p[0]*p[13]*w625*w83*w95 + p[0]*p[3]*w624*w83*w95 - w547*w622 - w548*w623 - w549*w626 - w550*w627) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w607 + w557*w608 + w630*x[5] - w632*x[5] + w634*x[5] + w635*x[2] - w636 + w637;
     xdot[7] = w171*x[0] + w90*x[2] + w92*x[1];
     xdot[8] = w109*x[2] + w119*x[1] + w174*x[0];
     xdot[9] = w134*x[2] + w135*x[1] - w86*x[0];
-    xdot[10] = w636*w637 + w636*w638 + x[3];
+    xdot[10] = w638*w639 + w638*w640 + x[3];
     xdot[11] = -w83*x[6] + w87*x[5];
-    xdot[12] = w637*w639 + w638*w639;
+    xdot[12] = w639*w641 + w640*w641;
     xdot[13] = x[25];
     xdot[14] = x[26];
     xdot[15] = x[27];
@@ -1044,62 +1046,62 @@ int mct_lumped_f(const double *x, const double *u, const double *e, const double
     xdot[22] = x[34];
     xdot[23] = x[35];
     xdot[24] = x[36];
-    xdot[25] = w640*(w101*(-w655*w677 - w657*w675) + w650*w692 + w682*w686 - w682*w697 + w695 - w699*w711 + w700*w710);
-    xdot[26] = w640*(w101*(-w660*w677 - w662*w675) + w653*w692 + w683*w686 - w683*w697 - w703*w711 + w704*w710 + w712);
-    xdot[27] = w640*(p[79]*w713 + w101*(w713 + ((p[2] < x[15]) ? (
-   -p[75]*w679
+    xdot[25] = w642*(w101*(-w657*w679 - w659*w677) + w652*w694 + w684*w688 - w684*w699 + w697 - w701*w713 + w702*w712);
+    xdot[26] = w642*(w101*(-w662*w679 - w664*w677) + w655*w694 + w685*w688 - w685*w699 - w705*w713 + w706*w712 + w714);
+    xdot[27] = w642*(p[79]*w715 + w101*(w715 + ((p[2] < x[15]) ? (
+   -p[75]*w681
 )
 : (
    0
-))) + w101*(-w658*w677 - w659*w675) + w646*w692 + w684*w686 - w684*w697 - w701*w711 + w702*w710 + w714);
-    xdot[28] = w640*(w101*(-w729*w751 - w731*w749) + w650*w752 - w695 + w724*w758 + w761 - w763*w775 + w764*w774);
-    xdot[29] = w640*(w101*(-w734*w751 - w736*w749) + w653*w752 - w712 + w727*w758 - w767*w775 + w768*w774 + w776);
-    xdot[30] = w640*(p[79]*((p[2] >= x[15]) ? (
-   w713
+))) + w101*(-w660*w679 - w661*w677) + w648*w694 + w686*w688 - w686*w699 - w703*w713 + w704*w712 + w716);
+    xdot[28] = w642*(w101*(-w731*w753 - w733*w751) + w652*w754 - w697 + w726*w760 + w763 - w765*w777 + w766*w776);
+    xdot[29] = w642*(w101*(-w736*w753 - w738*w751) + w655*w754 - w714 + w729*w760 - w769*w777 + w770*w776 + w778);
+    xdot[30] = w642*(p[79]*((p[2] >= x[15]) ? (
+   w715
 )
-: ((w778 >= x[15]) ? (
-   w713*(w777 - 1.0/2.0*x[15])
-)
-: (
-   w779
-))) + w101*(w713 + ((p[2] < x[18]) ? (
-   -p[75]*(w678 + x[18])
+: ((w780 >= x[15]) ? (
+   w715*(w779 - 1.0/2.0*x[15])
 )
 : (
-   0
-))) + w101*(-w732*w751 - w733*w749) + w646*w752 - w714 + w720*w758 - w765*w775 + w766*w774 + w780);
-    xdot[31] = w640*(w101*(-w795*w817 - w797*w815) + w724*w818 - w761 + w790*w822 + w825 - w827*w839 + w828*w838);
-    xdot[32] = w640*(w101*(-w800*w817 - w802*w815) + w727*w818 - w776 + w793*w822 - w831*w839 + w832*w838 + w840);
-    xdot[33] = w640*(p[79]*((p[2] >= x[18]) ? (
-   w713
-)
-: ((w778 >= x[18]) ? (
-   w713*(w777 - 1.0/2.0*x[18])
-)
-: (
-   w779
-))) + w101*(w713 + ((p[2] < x[21]) ? (
-   -p[75]*(w678 + x[21])
+   w781
+))) + w101*(w715 + ((p[2] < x[18]) ? (
+   -p[75]*(w680 + x[18])
 )
 : (
    0
-))) + w101*(-w798*w817 - w799*w815) + w720*w818 - w780 + w786*w822 - w829*w839 + w830*w838 + w841);
-    xdot[34] = w640*(w101*(-w848*w870 - w850*w868) + w117*w872 + w169 + w790*w871 - w825 - w874*w886 + w875*w885);
-    xdot[35] = w640*(w101*(-w853*w870 - w855*w868) + w122*w872 + w172 + w793*w871 - w840 - w878*w886 + w879*w885);
-    xdot[36] = w640*(p[79]*((p[2] >= x[21]) ? (
-   w713
+))) + w101*(-w734*w753 - w735*w751) + w648*w754 - w716 + w722*w760 - w767*w777 + w768*w776 + w782);
+    xdot[31] = w642*(w101*(-w797*w819 - w799*w817) + w726*w820 - w763 + w792*w824 + w827 - w829*w841 + w830*w840);
+    xdot[32] = w642*(w101*(-w802*w819 - w804*w817) + w729*w820 - w778 + w795*w824 - w833*w841 + w834*w840 + w842);
+    xdot[33] = w642*(p[79]*((p[2] >= x[18]) ? (
+   w715
 )
-: ((w778 >= x[21]) ? (
-   w713*(w777 - 1.0/2.0*x[21])
+: ((w780 >= x[18]) ? (
+   w715*(w779 - 1.0/2.0*x[18])
 )
 : (
-   w779
-))) + w101*(w713 + ((p[2] < x[24]) ? (
-   -p[75]*(w678 + x[24])
+   w781
+))) + w101*(w715 + ((p[2] < x[21]) ? (
+   -p[75]*(w680 + x[21])
 )
 : (
    0
-))) + w101*(-w851*w870 - w852*w868) + w124*w872 + w132 + w786*w871 - w841 - w876*w886 + w877*w885);
+))) + w101*(-w800*w819 - w801*w817) + w722*w820 - w782 + w788*w824 - w831*w841 + w832*w840 + w843);
+    xdot[34] = w642*(w101*(-w850*w872 - w852*w870) + w117*w874 + w169 + w792*w873 - w827 - w876*w888 + w877*w887);
+    xdot[35] = w642*(w101*(-w855*w872 - w857*w870) + w122*w874 + w172 + w795*w873 - w842 - w880*w888 + w881*w887);
+    xdot[36] = w642*(p[79]*((p[2] >= x[21]) ? (
+   w715
+)
+: ((w780 >= x[21]) ? (
+   w715*(w779 - 1.0/2.0*x[21])
+)
+: (
+   w781
+))) + w101*(w715 + ((p[2] < x[24]) ? (
+   -p[75]*(w680 + x[24])
+)
+: (
+   0
+))) + w101*(-w853*w872 - w854*w870) + w124*w874 + w132 + w788*w873 - w843 - w878*w888 + w879*w887);
     if (mct_solve7(M, xdot, 1)) return -1;
     return 0;
 }
@@ -4919,184 +4921,186 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d2848 = d2503*p[3];
     const double d2849 = d2504*p[3];
     const double w604 = p[25] - w600;
-    const double w605 = p[24]*w12;
-    const double d2850 = d4*p[24];
-    const double w606 = p[23]*w13;
-    const double d2851 = d5*p[23];
-    const double w607 = p[13]*w599;
-    const double w608 = (p[26]*p[26]*p[26]*p[26]);
-    const double w609 = 2*p[36];
-    const double w610 = p[37]*w445;
-    const double w611 = p[38]*w449;
-    const double w612 = p[39]*w453;
-    const double w613 = p[40]*w457;
-    const double w614 = p[36]*w444;
-    const double w615 = p[37]*w448;
-    const double w616 = p[38]*w452;
-    const double w617 = p[39]*w456;
-    const double w618 = p[40]*w464;
-    const double w619 = w598*(p[13]*p[15] + p[3]*p[5]);
-    const double w620 = p[7] - w619;
-    const double w621 = p[16] - w619;
-    const double w622 = p[5] - w619;
-    const double w623 = p[15] - w619;
-    const double w624 = p[24] - w619;
-    const double w625 = p[23] - w619;
-    const double w626 = (p[26]*p[26]*p[26]);
-    const double w627 = e[1]*w165*w425*w429*w482*w608;
-    const double d2852 = d1947*e[1]*w165*w425*w429*w608 + e[1]*w165*w429*w482*w608;
-    const double d2853 = d1948*e[1]*w165*w425*w429*w608;
-    const double d2854 = d1850*e[1]*w165*w429*w482*w608 + d1861*e[1]*w165*w425*w482*w608 + d1949*e[1]*w165*w425*w429*w608;
-    const double d2855 = d1851*e[1]*w165*w429*w482*w608 + d1862*e[1]*w165*w425*w482*w608 + d1950*e[1]*w165*w425*w429*w608;
-    const double d2856 = d1852*e[1]*w165*w429*w482*w608 + d1951*e[1]*w165*w425*w429*w608;
-    const double d2857 = d1853*e[1]*w165*w429*w482*w608 + d1952*e[1]*w165*w425*w429*w608 + w165*w425*w429*w482*w608;
-    const double d2858 = d1854*e[1]*w165*w429*w482*w608 + d1863*e[1]*w165*w425*w482*w608 + d1953*e[1]*w165*w425*w429*w608;
-    const double w628 = p[20]*x[4];
-    const double w629 = w421*w66;
-    const double d2859 = w66*x[6];
-    const double d2860 = w66*x[3];
-    const double w630 = w49*x[4];
-    const double w631 = w22*w594;
-    const double d2861 = w22*x[3];
-    const double d2862 = w22*x[1];
-    const double w632 = w51*x[4];
-    const double w633 = w22*w554;
-    const double d2863 = p[80]*w22;
-    const double w634 = w53*w556;
-    const double d2864 = w53*x[5];
-    const double d2865 = w53*x[3];
-    const double w635 = w22*w551;
-    const double d2866 = w22*x[3];
-    const double d2867 = w22*x[2];
-    const double w636 = tan(x[11]);
-    const double d2868 = ((tan(x[11]))*(tan(x[11]))) + 1;
-    const double w637 = w83*x[5];
-    const double d2869 = d37*x[5];
-    const double w638 = w87*x[6];
-    const double d2870 = d42*x[6];
-    const double w639 = (1.0/w95);
-    const double d2871 = -d55/(w95*w95);
-    const double w640 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
-    const double w641 = -x[13] + x[16];
-    const double w642 = -x[14] + x[17];
-    const double w643 = -x[15] + x[18];
-    const double w644 = sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2872 = -w641/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2873 = -w642/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2874 = -w643/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2875 = w641/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2876 = w642/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double d2877 = w643/sqrt((w641*w641) + (w642*w642) + (w643*w643));
-    const double w645 = (1.0/w644);
-    const double d2878 = -d2872/(w644*w644);
-    const double d2879 = -d2873/(w644*w644);
-    const double d2880 = -d2874/(w644*w644);
-    const double d2881 = -d2875/(w644*w644);
-    const double d2882 = -d2876/(w644*w644);
-    const double d2883 = -d2877/(w644*w644);
-    const double w646 = w643*w645;
-    const double d2884 = d2878*w643;
-    const double d2885 = d2879*w643;
-    const double d2886 = d2880*w643 - w645;
-    const double d2887 = d2881*w643;
-    const double d2888 = d2882*w643;
-    const double d2889 = d2883*w643 + w645;
-    const double w647 = e[0] + e[1]*(w112 + x[15]);
-    const double d2890 = -e[1];
-    const double d2891 = w112 + x[15];
-    const double w648 = w138*w647;
-    const double d2892 = d2890*w138;
-    const double d2893 = e[1]*w138;
-    const double d2894 = d2891*w138;
-    const double d2895 = d212*w647;
-    const double w649 = -w648 + x[25];
-    const double d2896 = -d2892;
-    const double d2897 = -d2893;
-    const double d2898 = -w138;
-    const double d2899 = -d2894;
-    const double d2900 = -d2895;
-    const double w650 = w641*w645;
-    const double d2901 = d2878*w641 - w645;
-    const double d2902 = d2879*w641;
-    const double d2903 = d2880*w641;
-    const double d2904 = d2881*w641 + w645;
-    const double d2905 = d2882*w641;
-    const double d2906 = d2883*w641;
-    const double w651 = w140*w647;
-    const double d2907 = d2890*w140;
-    const double d2908 = e[1]*w140;
-    const double d2909 = d2891*w140;
-    const double d2910 = d218*w647;
-    const double w652 = -w651 + x[26];
-    const double d2911 = -d2907;
-    const double d2912 = -d2908;
-    const double d2913 = -w140;
-    const double d2914 = -d2909;
-    const double d2915 = -d2910;
-    const double w653 = w642*w645;
-    const double d2916 = d2878*w642;
-    const double d2917 = d2879*w642 - w645;
-    const double d2918 = d2880*w642;
-    const double d2919 = d2881*w642;
-    const double d2920 = d2882*w642 + w645;
-    const double d2921 = d2883*w642;
-    const double w654 = w646*x[27] + w649*w650 + w652*w653;
-    const double d2922 = d2896*w650 + d2911*w653;
-    const double d2923 = d2884*x[27] + d2901*w649 + d2916*w652;
-    const double d2924 = d2885*x[27] + d2902*w649 + d2917*w652;
-    const double d2925 = d2886*x[27] + d2897*w650 + d2903*w649 + d2912*w653 + d2918*w652;
-    const double d2926 = d2887*x[27] + d2904*w649 + d2919*w652;
-    const double d2927 = d2888*x[27] + d2905*w649 + d2920*w652;
-    const double d2928 = d2889*x[27] + d2906*w649 + d2921*w652;
-    const double d2929 = d2898*w650 + d2913*w653;
-    const double d2930 = d2899*w650 + d2914*w653;
-    const double d2931 = d2900*w650 + d2915*w653;
-    const double w655 = w650*w654;
-    const double d2932 = d2922*w650;
-    const double d2933 = d2901*w654 + d2923*w650;
-    const double d2934 = d2902*w654 + d2924*w650;
-    const double d2935 = d2903*w654 + d2925*w650;
-    const double d2936 = d2904*w654 + d2926*w650;
-    const double d2937 = d2905*w654 + d2927*w650;
-    const double d2938 = d2906*w654 + d2928*w650;
-    const double d2939 = (w650*w650);
-    const double d2940 = w650*w653;
-    const double d2941 = w646*w650;
-    const double d2942 = d2929*w650;
-    const double d2943 = d2930*w650;
-    const double d2944 = d2931*w650;
-    const double w656 = w648 - x[25];
-    const double w657 = -w655 - w656;
-    const double d2945 = -d2892 - d2932;
-    const double d2946 = -d2933;
-    const double d2947 = -d2934;
-    const double d2948 = -d2893 - d2935;
+    const double w605 = (x[4]*x[4]);
+    const double d2850 = 2*x[4];
+    const double w606 = p[48]*p[88]*w605;
+    const double d2851 = d2850*p[48]*p[88];
+    const double w607 = p[24]*w12;
+    const double d2852 = d4*p[24];
+    const double w608 = p[23]*w13;
+    const double d2853 = d5*p[23];
+    const double w609 = p[13]*w599;
+    const double w610 = (p[26]*p[26]*p[26]*p[26]);
+    const double w611 = 2*p[36];
+    const double w612 = p[37]*w445;
+    const double w613 = p[38]*w449;
+    const double w614 = p[39]*w453;
+    const double w615 = p[40]*w457;
+    const double w616 = p[36]*w444;
+    const double w617 = p[37]*w448;
+    const double w618 = p[38]*w452;
+    const double w619 = p[39]*w456;
+    const double w620 = p[40]*w464;
+    const double w621 = w598*(p[13]*p[15] + p[3]*p[5]);
+    const double w622 = p[7] - w621;
+    const double w623 = p[16] - w621;
+    const double w624 = p[5] - w621;
+    const double w625 = p[15] - w621;
+    const double w626 = p[24] - w621;
+    const double w627 = p[23] - w621;
+    const double w628 = (p[26]*p[26]*p[26]);
+    const double w629 = e[1]*w165*w425*w429*w482*w610;
+    const double d2854 = d1947*e[1]*w165*w425*w429*w610 + e[1]*w165*w429*w482*w610;
+    const double d2855 = d1948*e[1]*w165*w425*w429*w610;
+    const double d2856 = d1850*e[1]*w165*w429*w482*w610 + d1861*e[1]*w165*w425*w482*w610 + d1949*e[1]*w165*w425*w429*w610;
+    const double d2857 = d1851*e[1]*w165*w429*w482*w610 + d1862*e[1]*w165*w425*w482*w610 + d1950*e[1]*w165*w425*w429*w610;
+    const double d2858 = d1852*e[1]*w165*w429*w482*w610 + d1951*e[1]*w165*w425*w429*w610;
+    const double d2859 = d1853*e[1]*w165*w429*w482*w610 + d1952*e[1]*w165*w425*w429*w610 + w165*w425*w429*w482*w610;
+    const double d2860 = d1854*e[1]*w165*w429*w482*w610 + d1863*e[1]*w165*w425*w482*w610 + d1953*e[1]*w165*w425*w429*w610;
+    const double w630 = p[20]*x[4];
+    const double w631 = w421*w66;
+    const double d2861 = w66*x[6];
+    const double d2862 = w66*x[3];
+    const double w632 = w49*x[4];
+    const double w633 = w22*w594;
+    const double d2863 = w22*x[3];
+    const double d2864 = w22*x[1];
+    const double w634 = w51*x[4];
+    const double w635 = w22*w554;
+    const double d2865 = p[80]*w22;
+    const double w636 = w53*w556;
+    const double d2866 = w53*x[5];
+    const double d2867 = w53*x[3];
+    const double w637 = w22*w551;
+    const double d2868 = w22*x[3];
+    const double d2869 = w22*x[2];
+    const double w638 = tan(x[11]);
+    const double d2870 = ((tan(x[11]))*(tan(x[11]))) + 1;
+    const double w639 = w83*x[5];
+    const double d2871 = d37*x[5];
+    const double w640 = w87*x[6];
+    const double d2872 = d42*x[6];
+    const double w641 = (1.0/w95);
+    const double d2873 = -d55/(w95*w95);
+    const double w642 = (1.0/((2.0/5.0)*p[68]*p[79] + w101*w128*((p[67]*p[67])*w165 + p[68])));
+    const double w643 = -x[13] + x[16];
+    const double w644 = -x[14] + x[17];
+    const double w645 = -x[15] + x[18];
+    const double w646 = sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2874 = -w643/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2875 = -w644/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2876 = -w645/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2877 = w643/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2878 = w644/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double d2879 = w645/sqrt((w643*w643) + (w644*w644) + (w645*w645));
+    const double w647 = (1.0/w646);
+    const double d2880 = -d2874/(w646*w646);
+    const double d2881 = -d2875/(w646*w646);
+    const double d2882 = -d2876/(w646*w646);
+    const double d2883 = -d2877/(w646*w646);
+    const double d2884 = -d2878/(w646*w646);
+    const double d2885 = -d2879/(w646*w646);
+    const double w648 = w645*w647;
+    const double d2886 = d2880*w645;
+    const double d2887 = d2881*w645;
+    const double d2888 = d2882*w645 - w647;
+    const double d2889 = d2883*w645;
+    const double d2890 = d2884*w645;
+    const double d2891 = d2885*w645 + w647;
+    const double w649 = e[0] + e[1]*(w112 + x[15]);
+    const double d2892 = -e[1];
+    const double d2893 = w112 + x[15];
+    const double w650 = w138*w649;
+    const double d2894 = d2892*w138;
+    const double d2895 = e[1]*w138;
+    const double d2896 = d2893*w138;
+    const double d2897 = d212*w649;
+    const double w651 = -w650 + x[25];
+    const double d2898 = -d2894;
+    const double d2899 = -d2895;
+    const double d2900 = -w138;
+    const double d2901 = -d2896;
+    const double d2902 = -d2897;
+    const double w652 = w643*w647;
+    const double d2903 = d2880*w643 - w647;
+    const double d2904 = d2881*w643;
+    const double d2905 = d2882*w643;
+    const double d2906 = d2883*w643 + w647;
+    const double d2907 = d2884*w643;
+    const double d2908 = d2885*w643;
+    const double w653 = w140*w649;
+    const double d2909 = d2892*w140;
+    const double d2910 = e[1]*w140;
+    const double d2911 = d2893*w140;
+    const double d2912 = d218*w649;
+    const double w654 = -w653 + x[26];
+    const double d2913 = -d2909;
+    const double d2914 = -d2910;
+    const double d2915 = -w140;
+    const double d2916 = -d2911;
+    const double d2917 = -d2912;
+    const double w655 = w644*w647;
+    const double d2918 = d2880*w644;
+    const double d2919 = d2881*w644 - w647;
+    const double d2920 = d2882*w644;
+    const double d2921 = d2883*w644;
+    const double d2922 = d2884*w644 + w647;
+    const double d2923 = d2885*w644;
+    const double w656 = w648*x[27] + w651*w652 + w654*w655;
+    const double d2924 = d2898*w652 + d2913*w655;
+    const double d2925 = d2886*x[27] + d2903*w651 + d2918*w654;
+    const double d2926 = d2887*x[27] + d2904*w651 + d2919*w654;
+    const double d2927 = d2888*x[27] + d2899*w652 + d2905*w651 + d2914*w655 + d2920*w654;
+    const double d2928 = d2889*x[27] + d2906*w651 + d2921*w654;
+    const double d2929 = d2890*x[27] + d2907*w651 + d2922*w654;
+    const double d2930 = d2891*x[27] + d2908*w651 + d2923*w654;
+    const double d2931 = d2900*w652 + d2915*w655;
+    const double d2932 = d2901*w652 + d2916*w655;
+    const double d2933 = d2902*w652 + d2917*w655;
+    const double w657 = w652*w656;
+    const double d2934 = d2924*w652;
+    const double d2935 = d2903*w656 + d2925*w652;
+    const double d2936 = d2904*w656 + d2926*w652;
+    const double d2937 = d2905*w656 + d2927*w652;
+    const double d2938 = d2906*w656 + d2928*w652;
+    const double d2939 = d2907*w656 + d2929*w652;
+    const double d2940 = d2908*w656 + d2930*w652;
+    const double d2941 = (w652*w652);
+    const double d2942 = w652*w655;
+    const double d2943 = w648*w652;
+    const double d2944 = d2931*w652;
+    const double d2945 = d2932*w652;
+    const double d2946 = d2933*w652;
+    const double w658 = w650 - x[25];
+    const double w659 = -w657 - w658;
+    const double d2947 = -d2894 - d2934;
+    const double d2948 = -d2935;
     const double d2949 = -d2936;
-    const double d2950 = -d2937;
+    const double d2950 = -d2895 - d2937;
     const double d2951 = -d2938;
-    const double d2952 = 1 - d2939;
+    const double d2952 = -d2939;
     const double d2953 = -d2940;
-    const double d2954 = -d2941;
-    const double d2955 = -d2942 - w138;
-    const double d2956 = -d2894 - d2943;
-    const double d2957 = -d2895 - d2944;
-    const double w658 = w646*w654;
-    const double d2958 = d2922*w646;
-    const double d2959 = d2884*w654 + d2923*w646;
-    const double d2960 = d2885*w654 + d2924*w646;
-    const double d2961 = d2886*w654 + d2925*w646;
-    const double d2962 = d2887*w654 + d2926*w646;
-    const double d2963 = d2888*w654 + d2927*w646;
-    const double d2964 = d2889*w654 + d2928*w646;
-    const double d2965 = w646*w650;
-    const double d2966 = w646*w653;
-    const double d2967 = (w646*w646);
-    const double d2968 = d2929*w646;
-    const double d2969 = d2930*w646;
-    const double d2970 = d2931*w646;
-    const double w659 = -w658 + x[27];
-    const double d2971 = -d2958;
-    const double d2972 = -d2959;
+    const double d2954 = 1 - d2941;
+    const double d2955 = -d2942;
+    const double d2956 = -d2943;
+    const double d2957 = -d2944 - w138;
+    const double d2958 = -d2896 - d2945;
+    const double d2959 = -d2897 - d2946;
+    const double w660 = w648*w656;
+    const double d2960 = d2924*w648;
+    const double d2961 = d2886*w656 + d2925*w648;
+    const double d2962 = d2887*w656 + d2926*w648;
+    const double d2963 = d2888*w656 + d2927*w648;
+    const double d2964 = d2889*w656 + d2928*w648;
+    const double d2965 = d2890*w656 + d2929*w648;
+    const double d2966 = d2891*w656 + d2930*w648;
+    const double d2967 = w648*w652;
+    const double d2968 = w648*w655;
+    const double d2969 = (w648*w648);
+    const double d2970 = d2931*w648;
+    const double d2971 = d2932*w648;
+    const double d2972 = d2933*w648;
+    const double w661 = -w660 + x[27];
     const double d2973 = -d2960;
     const double d2974 = -d2961;
     const double d2975 = -d2962;
@@ -5104,632 +5108,632 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d2977 = -d2964;
     const double d2978 = -d2965;
     const double d2979 = -d2966;
-    const double d2980 = 1 - d2967;
+    const double d2980 = -d2967;
     const double d2981 = -d2968;
-    const double d2982 = -d2969;
+    const double d2982 = 1 - d2969;
     const double d2983 = -d2970;
-    const double w660 = w653*w654;
-    const double d2984 = d2922*w653;
-    const double d2985 = d2916*w654 + d2923*w653;
-    const double d2986 = d2917*w654 + d2924*w653;
-    const double d2987 = d2918*w654 + d2925*w653;
-    const double d2988 = d2919*w654 + d2926*w653;
-    const double d2989 = d2920*w654 + d2927*w653;
-    const double d2990 = d2921*w654 + d2928*w653;
-    const double d2991 = w650*w653;
-    const double d2992 = (w653*w653);
-    const double d2993 = w646*w653;
-    const double d2994 = d2929*w653;
-    const double d2995 = d2930*w653;
-    const double d2996 = d2931*w653;
-    const double w661 = w651 - x[26];
-    const double w662 = -w660 - w661;
-    const double d2997 = -d2907 - d2984;
-    const double d2998 = -d2985;
-    const double d2999 = -d2986;
-    const double d3000 = -d2908 - d2987;
+    const double d2984 = -d2971;
+    const double d2985 = -d2972;
+    const double w662 = w655*w656;
+    const double d2986 = d2924*w655;
+    const double d2987 = d2918*w656 + d2925*w655;
+    const double d2988 = d2919*w656 + d2926*w655;
+    const double d2989 = d2920*w656 + d2927*w655;
+    const double d2990 = d2921*w656 + d2928*w655;
+    const double d2991 = d2922*w656 + d2929*w655;
+    const double d2992 = d2923*w656 + d2930*w655;
+    const double d2993 = w652*w655;
+    const double d2994 = (w655*w655);
+    const double d2995 = w648*w655;
+    const double d2996 = d2931*w655;
+    const double d2997 = d2932*w655;
+    const double d2998 = d2933*w655;
+    const double w663 = w653 - x[26];
+    const double w664 = -w662 - w663;
+    const double d2999 = -d2909 - d2986;
+    const double d3000 = -d2987;
     const double d3001 = -d2988;
-    const double d3002 = -d2989;
+    const double d3002 = -d2910 - d2989;
     const double d3003 = -d2990;
     const double d3004 = -d2991;
-    const double d3005 = 1 - d2992;
+    const double d3005 = -d2992;
     const double d3006 = -d2993;
-    const double d3007 = -d2994 - w140;
-    const double d3008 = -d2909 - d2995;
-    const double d3009 = -d2910 - d2996;
-    const double w663 = w145 + (w657*w657) + (w659*w659) + (w662*w662);
-    const double d3010 = 2*d2945*w657 + 2*d2971*w659 + 2*d2997*w662;
-    const double d3011 = 2*d2946*w657 + 2*d2972*w659 + 2*d2998*w662;
-    const double d3012 = 2*d2947*w657 + 2*d2973*w659 + 2*d2999*w662;
-    const double d3013 = 2*d2948*w657 + 2*d2974*w659 + 2*d3000*w662;
-    const double d3014 = 2*d2949*w657 + 2*d2975*w659 + 2*d3001*w662;
-    const double d3015 = 2*d2950*w657 + 2*d2976*w659 + 2*d3002*w662;
-    const double d3016 = 2*d2951*w657 + 2*d2977*w659 + 2*d3003*w662;
-    const double d3017 = 2*d2952*w657 + 2*d2978*w659 + 2*d3004*w662;
-    const double d3018 = 2*d2953*w657 + 2*d2979*w659 + 2*d3005*w662;
-    const double d3019 = 2*d2954*w657 + 2*d2980*w659 + 2*d3006*w662;
-    const double d3020 = 2*d2955*w657 + 2*d2981*w659 + 2*d3007*w662;
-    const double d3021 = 2*d2956*w657 + 2*d2982*w659 + 2*d3008*w662;
-    const double d3022 = 2*d2957*w657 + 2*d2983*w659 + 2*d3009*w662;
-    const double w664 = sqrt(w663);
-    const double d3023 = (1.0/2.0)*d3010/sqrt(w663);
-    const double d3024 = (1.0/2.0)*d3011/sqrt(w663);
-    const double d3025 = (1.0/2.0)*d3012/sqrt(w663);
-    const double d3026 = (1.0/2.0)*d3013/sqrt(w663);
-    const double d3027 = (1.0/2.0)*d3014/sqrt(w663);
-    const double d3028 = (1.0/2.0)*d3015/sqrt(w663);
-    const double d3029 = (1.0/2.0)*d3016/sqrt(w663);
-    const double d3030 = (1.0/2.0)*d3017/sqrt(w663);
-    const double d3031 = (1.0/2.0)*d3018/sqrt(w663);
-    const double d3032 = (1.0/2.0)*d3019/sqrt(w663);
-    const double d3033 = (1.0/2.0)*d3020/sqrt(w663);
-    const double d3034 = (1.0/2.0)*d3021/sqrt(w663);
-    const double d3035 = (1.0/2.0)*d3022/sqrt(w663);
-    const double w665 = w145 + (w649*w649) + (w652*w652) + (x[27]*x[27]);
-    const double d3036 = 2*d2896*w649 + 2*d2911*w652;
-    const double d3037 = 2*d2897*w649 + 2*d2912*w652;
-    const double d3038 = 2*w649;
-    const double d3039 = 2*w652;
-    const double d3040 = 2*x[27];
-    const double d3041 = 2*d2898*w649 + 2*d2913*w652;
-    const double d3042 = 2*d2899*w649 + 2*d2914*w652;
-    const double d3043 = 2*d2900*w649 + 2*d2915*w652;
-    const double w666 = (1.0/w665);
-    const double d3044 = -d3036/(w665*w665);
-    const double d3045 = -d3037/(w665*w665);
-    const double d3046 = -d3038/(w665*w665);
-    const double d3047 = -d3039/(w665*w665);
-    const double d3048 = -d3040/(w665*w665);
-    const double d3049 = -d3041/(w665*w665);
-    const double d3050 = -d3042/(w665*w665);
-    const double d3051 = -d3043/(w665*w665);
-    const double w667 = pow(w665, -1.0/2.0);
-    const double d3052 = -1.0/2.0*d3036/pow(w665, 3.0/2.0);
-    const double d3053 = -1.0/2.0*d3037/pow(w665, 3.0/2.0);
-    const double d3054 = -1.0/2.0*d3038/pow(w665, 3.0/2.0);
-    const double d3055 = -1.0/2.0*d3039/pow(w665, 3.0/2.0);
-    const double d3056 = -1.0/2.0*d3040/pow(w665, 3.0/2.0);
-    const double d3057 = -1.0/2.0*d3041/pow(w665, 3.0/2.0);
-    const double d3058 = -1.0/2.0*d3042/pow(w665, 3.0/2.0);
-    const double d3059 = -1.0/2.0*d3043/pow(w665, 3.0/2.0);
-    const double w668 = w145 + (w654*w654);
-    const double d3060 = 2*d2922*w654;
-    const double d3061 = 2*d2923*w654;
-    const double d3062 = 2*d2924*w654;
-    const double d3063 = 2*d2925*w654;
-    const double d3064 = 2*d2926*w654;
-    const double d3065 = 2*d2927*w654;
-    const double d3066 = 2*d2928*w654;
-    const double d3067 = 2*w650*w654;
-    const double d3068 = 2*w653*w654;
-    const double d3069 = 2*w646*w654;
-    const double d3070 = 2*d2929*w654;
-    const double d3071 = 2*d2930*w654;
-    const double d3072 = 2*d2931*w654;
-    const double w669 = sqrt(w668);
-    const double d3073 = (1.0/2.0)*d3060/sqrt(w668);
-    const double d3074 = (1.0/2.0)*d3061/sqrt(w668);
-    const double d3075 = (1.0/2.0)*d3062/sqrt(w668);
-    const double d3076 = (1.0/2.0)*d3063/sqrt(w668);
-    const double d3077 = (1.0/2.0)*d3064/sqrt(w668);
-    const double d3078 = (1.0/2.0)*d3065/sqrt(w668);
-    const double d3079 = (1.0/2.0)*d3066/sqrt(w668);
-    const double d3080 = (1.0/2.0)*d3067/sqrt(w668);
-    const double d3081 = (1.0/2.0)*d3068/sqrt(w668);
-    const double d3082 = (1.0/2.0)*d3069/sqrt(w668);
-    const double d3083 = (1.0/2.0)*d3070/sqrt(w668);
-    const double d3084 = (1.0/2.0)*d3071/sqrt(w668);
-    const double d3085 = (1.0/2.0)*d3072/sqrt(w668);
-    const double w670 = (1.0/10.0)*w667;
-    const double d3086 = (1.0/10.0)*d3052;
-    const double d3087 = (1.0/10.0)*d3053;
+    const double d3007 = 1 - d2994;
+    const double d3008 = -d2995;
+    const double d3009 = -d2996 - w140;
+    const double d3010 = -d2911 - d2997;
+    const double d3011 = -d2912 - d2998;
+    const double w665 = w145 + (w659*w659) + (w661*w661) + (w664*w664);
+    const double d3012 = 2*d2947*w659 + 2*d2973*w661 + 2*d2999*w664;
+    const double d3013 = 2*d2948*w659 + 2*d2974*w661 + 2*d3000*w664;
+    const double d3014 = 2*d2949*w659 + 2*d2975*w661 + 2*d3001*w664;
+    const double d3015 = 2*d2950*w659 + 2*d2976*w661 + 2*d3002*w664;
+    const double d3016 = 2*d2951*w659 + 2*d2977*w661 + 2*d3003*w664;
+    const double d3017 = 2*d2952*w659 + 2*d2978*w661 + 2*d3004*w664;
+    const double d3018 = 2*d2953*w659 + 2*d2979*w661 + 2*d3005*w664;
+    const double d3019 = 2*d2954*w659 + 2*d2980*w661 + 2*d3006*w664;
+    const double d3020 = 2*d2955*w659 + 2*d2981*w661 + 2*d3007*w664;
+    const double d3021 = 2*d2956*w659 + 2*d2982*w661 + 2*d3008*w664;
+    const double d3022 = 2*d2957*w659 + 2*d2983*w661 + 2*d3009*w664;
+    const double d3023 = 2*d2958*w659 + 2*d2984*w661 + 2*d3010*w664;
+    const double d3024 = 2*d2959*w659 + 2*d2985*w661 + 2*d3011*w664;
+    const double w666 = sqrt(w665);
+    const double d3025 = (1.0/2.0)*d3012/sqrt(w665);
+    const double d3026 = (1.0/2.0)*d3013/sqrt(w665);
+    const double d3027 = (1.0/2.0)*d3014/sqrt(w665);
+    const double d3028 = (1.0/2.0)*d3015/sqrt(w665);
+    const double d3029 = (1.0/2.0)*d3016/sqrt(w665);
+    const double d3030 = (1.0/2.0)*d3017/sqrt(w665);
+    const double d3031 = (1.0/2.0)*d3018/sqrt(w665);
+    const double d3032 = (1.0/2.0)*d3019/sqrt(w665);
+    const double d3033 = (1.0/2.0)*d3020/sqrt(w665);
+    const double d3034 = (1.0/2.0)*d3021/sqrt(w665);
+    const double d3035 = (1.0/2.0)*d3022/sqrt(w665);
+    const double d3036 = (1.0/2.0)*d3023/sqrt(w665);
+    const double d3037 = (1.0/2.0)*d3024/sqrt(w665);
+    const double w667 = w145 + (w651*w651) + (w654*w654) + (x[27]*x[27]);
+    const double d3038 = 2*d2898*w651 + 2*d2913*w654;
+    const double d3039 = 2*d2899*w651 + 2*d2914*w654;
+    const double d3040 = 2*w651;
+    const double d3041 = 2*w654;
+    const double d3042 = 2*x[27];
+    const double d3043 = 2*d2900*w651 + 2*d2915*w654;
+    const double d3044 = 2*d2901*w651 + 2*d2916*w654;
+    const double d3045 = 2*d2902*w651 + 2*d2917*w654;
+    const double w668 = (1.0/w667);
+    const double d3046 = -d3038/(w667*w667);
+    const double d3047 = -d3039/(w667*w667);
+    const double d3048 = -d3040/(w667*w667);
+    const double d3049 = -d3041/(w667*w667);
+    const double d3050 = -d3042/(w667*w667);
+    const double d3051 = -d3043/(w667*w667);
+    const double d3052 = -d3044/(w667*w667);
+    const double d3053 = -d3045/(w667*w667);
+    const double w669 = pow(w667, -1.0/2.0);
+    const double d3054 = -1.0/2.0*d3038/pow(w667, 3.0/2.0);
+    const double d3055 = -1.0/2.0*d3039/pow(w667, 3.0/2.0);
+    const double d3056 = -1.0/2.0*d3040/pow(w667, 3.0/2.0);
+    const double d3057 = -1.0/2.0*d3041/pow(w667, 3.0/2.0);
+    const double d3058 = -1.0/2.0*d3042/pow(w667, 3.0/2.0);
+    const double d3059 = -1.0/2.0*d3043/pow(w667, 3.0/2.0);
+    const double d3060 = -1.0/2.0*d3044/pow(w667, 3.0/2.0);
+    const double d3061 = -1.0/2.0*d3045/pow(w667, 3.0/2.0);
+    const double w670 = w145 + (w656*w656);
+    const double d3062 = 2*d2924*w656;
+    const double d3063 = 2*d2925*w656;
+    const double d3064 = 2*d2926*w656;
+    const double d3065 = 2*d2927*w656;
+    const double d3066 = 2*d2928*w656;
+    const double d3067 = 2*d2929*w656;
+    const double d3068 = 2*d2930*w656;
+    const double d3069 = 2*w652*w656;
+    const double d3070 = 2*w655*w656;
+    const double d3071 = 2*w648*w656;
+    const double d3072 = 2*d2931*w656;
+    const double d3073 = 2*d2932*w656;
+    const double d3074 = 2*d2933*w656;
+    const double w671 = sqrt(w670);
+    const double d3075 = (1.0/2.0)*d3062/sqrt(w670);
+    const double d3076 = (1.0/2.0)*d3063/sqrt(w670);
+    const double d3077 = (1.0/2.0)*d3064/sqrt(w670);
+    const double d3078 = (1.0/2.0)*d3065/sqrt(w670);
+    const double d3079 = (1.0/2.0)*d3066/sqrt(w670);
+    const double d3080 = (1.0/2.0)*d3067/sqrt(w670);
+    const double d3081 = (1.0/2.0)*d3068/sqrt(w670);
+    const double d3082 = (1.0/2.0)*d3069/sqrt(w670);
+    const double d3083 = (1.0/2.0)*d3070/sqrt(w670);
+    const double d3084 = (1.0/2.0)*d3071/sqrt(w670);
+    const double d3085 = (1.0/2.0)*d3072/sqrt(w670);
+    const double d3086 = (1.0/2.0)*d3073/sqrt(w670);
+    const double d3087 = (1.0/2.0)*d3074/sqrt(w670);
+    const double w672 = (1.0/10.0)*w669;
     const double d3088 = (1.0/10.0)*d3054;
     const double d3089 = (1.0/10.0)*d3055;
     const double d3090 = (1.0/10.0)*d3056;
     const double d3091 = (1.0/10.0)*d3057;
     const double d3092 = (1.0/10.0)*d3058;
     const double d3093 = (1.0/10.0)*d3059;
-    const double w671 = (2.0/5.0)*w666;
-    const double d3094 = (2.0/5.0)*d3044;
-    const double d3095 = (2.0/5.0)*d3045;
+    const double d3094 = (1.0/10.0)*d3060;
+    const double d3095 = (1.0/10.0)*d3061;
+    const double w673 = (2.0/5.0)*w668;
     const double d3096 = (2.0/5.0)*d3046;
     const double d3097 = (2.0/5.0)*d3047;
     const double d3098 = (2.0/5.0)*d3048;
     const double d3099 = (2.0/5.0)*d3049;
     const double d3100 = (2.0/5.0)*d3050;
     const double d3101 = (2.0/5.0)*d3051;
-    const double w672 = (11.0/500.0)*w666;
-    const double d3102 = (11.0/500.0)*d3044;
-    const double d3103 = (11.0/500.0)*d3045;
+    const double d3102 = (2.0/5.0)*d3052;
+    const double d3103 = (2.0/5.0)*d3053;
+    const double w674 = (11.0/500.0)*w668;
     const double d3104 = (11.0/500.0)*d3046;
     const double d3105 = (11.0/500.0)*d3047;
     const double d3106 = (11.0/500.0)*d3048;
     const double d3107 = (11.0/500.0)*d3049;
     const double d3108 = (11.0/500.0)*d3050;
     const double d3109 = (11.0/500.0)*d3051;
-    const double w673 = w664*w669;
-    const double d3110 = d3023*w669 + d3073*w664;
-    const double d3111 = d3024*w669 + d3074*w664;
-    const double d3112 = d3025*w669 + d3075*w664;
-    const double d3113 = d3026*w669 + d3076*w664;
-    const double d3114 = d3027*w669 + d3077*w664;
-    const double d3115 = d3028*w669 + d3078*w664;
-    const double d3116 = d3029*w669 + d3079*w664;
-    const double d3117 = d3030*w669 + d3080*w664;
-    const double d3118 = d3031*w669 + d3081*w664;
-    const double d3119 = d3032*w669 + d3082*w664;
-    const double d3120 = d3033*w669 + d3083*w664;
-    const double d3121 = d3034*w669 + d3084*w664;
-    const double d3122 = d3035*w669 + d3085*w664;
-    const double w674 = w155*w665;
-    const double d3123 = d3036*w155;
-    const double d3124 = d3037*w155;
+    const double d3110 = (11.0/500.0)*d3052;
+    const double d3111 = (11.0/500.0)*d3053;
+    const double w675 = w666*w671;
+    const double d3112 = d3025*w671 + d3075*w666;
+    const double d3113 = d3026*w671 + d3076*w666;
+    const double d3114 = d3027*w671 + d3077*w666;
+    const double d3115 = d3028*w671 + d3078*w666;
+    const double d3116 = d3029*w671 + d3079*w666;
+    const double d3117 = d3030*w671 + d3080*w666;
+    const double d3118 = d3031*w671 + d3081*w666;
+    const double d3119 = d3032*w671 + d3082*w666;
+    const double d3120 = d3033*w671 + d3083*w666;
+    const double d3121 = d3034*w671 + d3084*w666;
+    const double d3122 = d3035*w671 + d3085*w666;
+    const double d3123 = d3036*w671 + d3086*w666;
+    const double d3124 = d3037*w671 + d3087*w666;
+    const double w676 = w155*w667;
     const double d3125 = d3038*w155;
     const double d3126 = d3039*w155;
     const double d3127 = d3040*w155;
     const double d3128 = d3041*w155;
     const double d3129 = d3042*w155;
     const double d3130 = d3043*w155;
-    const double w675 = w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3131 = (2.0/5.0)*d3010*w666*w674/w664 + d3023*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3044*w663*w674/w664 + (1.0/10.0)*d3052*w674 - d3060*w671*w674/w664 - d3073*w670*w674/w664 - d3086*w669*w674/w664 - d3094*w668*w674/w664 - d3102*w673*w674/w664 - d3110*w672*w674/w664 + d3123*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3132 = (2.0/5.0)*d3011*w666*w674/w664 + d3024*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3061*w671*w674/w664 - d3074*w670*w674/w664 - d3111*w672*w674/w664;
-    const double d3133 = (2.0/5.0)*d3012*w666*w674/w664 + d3025*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3062*w671*w674/w664 - d3075*w670*w674/w664 - d3112*w672*w674/w664;
-    const double d3134 = (2.0/5.0)*d3013*w666*w674/w664 + d3026*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3045*w663*w674/w664 + (1.0/10.0)*d3053*w674 - d3063*w671*w674/w664 - d3076*w670*w674/w664 - d3087*w669*w674/w664 - d3095*w668*w674/w664 - d3103*w673*w674/w664 - d3113*w672*w674/w664 + d3124*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3135 = (2.0/5.0)*d3014*w666*w674/w664 + d3027*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3064*w671*w674/w664 - d3077*w670*w674/w664 - d3114*w672*w674/w664;
-    const double d3136 = (2.0/5.0)*d3015*w666*w674/w664 + d3028*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3065*w671*w674/w664 - d3078*w670*w674/w664 - d3115*w672*w674/w664;
-    const double d3137 = (2.0/5.0)*d3016*w666*w674/w664 + d3029*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) - d3066*w671*w674/w664 - d3079*w670*w674/w664 - d3116*w672*w674/w664;
-    const double d3138 = (2.0/5.0)*d3017*w666*w674/w664 + d3030*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3046*w663*w674/w664 + (1.0/10.0)*d3054*w674 - d3067*w671*w674/w664 - d3080*w670*w674/w664 - d3088*w669*w674/w664 - d3096*w668*w674/w664 - d3104*w673*w674/w664 - d3117*w672*w674/w664 + d3125*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3139 = (2.0/5.0)*d3018*w666*w674/w664 + d3031*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3047*w663*w674/w664 + (1.0/10.0)*d3055*w674 - d3068*w671*w674/w664 - d3081*w670*w674/w664 - d3089*w669*w674/w664 - d3097*w668*w674/w664 - d3105*w673*w674/w664 - d3118*w672*w674/w664 + d3126*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3140 = (2.0/5.0)*d3019*w666*w674/w664 + d3032*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3048*w663*w674/w664 + (1.0/10.0)*d3056*w674 - d3069*w671*w674/w664 - d3082*w670*w674/w664 - d3090*w669*w674/w664 - d3098*w668*w674/w664 - d3106*w673*w674/w664 - d3119*w672*w674/w664 + d3127*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3141 = (2.0/5.0)*d3020*w666*w674/w664 + d3033*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3049*w663*w674/w664 + (1.0/10.0)*d3057*w674 - d3070*w671*w674/w664 - d3083*w670*w674/w664 - d3091*w669*w674/w664 - d3099*w668*w674/w664 - d3107*w673*w674/w664 - d3120*w672*w674/w664 + d3128*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3142 = (2.0/5.0)*d3021*w666*w674/w664 + d3034*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3050*w663*w674/w664 + (1.0/10.0)*d3058*w674 - d3071*w671*w674/w664 - d3084*w670*w674/w664 - d3092*w669*w674/w664 - d3100*w668*w674/w664 - d3108*w673*w674/w664 - d3121*w672*w674/w664 + d3129*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double d3143 = (2.0/5.0)*d3022*w666*w674/w664 + d3035*((1.0/10.0)*w667*w674/w664 - w674*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/(w664*w664)) + (2.0/5.0)*d3051*w663*w674/w664 + (1.0/10.0)*d3059*w674 - d3072*w671*w674/w664 - d3085*w670*w674/w664 - d3093*w669*w674/w664 - d3101*w668*w674/w664 - d3109*w673*w674/w664 - d3122*w672*w674/w664 + d3130*((2.0/5.0)*w663*w666 + (1.0/10.0)*w664*w667 - w668*w671 - w669*w670 - w672*w673 + 1.0/2.0)/w664;
-    const double w676 = (681.0/5000.0)*w666;
-    const double d3144 = (681.0/5000.0)*d3044;
-    const double d3145 = (681.0/5000.0)*d3045;
+    const double d3131 = d3044*w155;
+    const double d3132 = d3045*w155;
+    const double w677 = w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3133 = (2.0/5.0)*d3012*w668*w676/w666 + d3025*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3046*w665*w676/w666 + (1.0/10.0)*d3054*w676 - d3062*w673*w676/w666 - d3075*w672*w676/w666 - d3088*w671*w676/w666 - d3096*w670*w676/w666 - d3104*w675*w676/w666 - d3112*w674*w676/w666 + d3125*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3134 = (2.0/5.0)*d3013*w668*w676/w666 + d3026*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) - d3063*w673*w676/w666 - d3076*w672*w676/w666 - d3113*w674*w676/w666;
+    const double d3135 = (2.0/5.0)*d3014*w668*w676/w666 + d3027*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) - d3064*w673*w676/w666 - d3077*w672*w676/w666 - d3114*w674*w676/w666;
+    const double d3136 = (2.0/5.0)*d3015*w668*w676/w666 + d3028*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3047*w665*w676/w666 + (1.0/10.0)*d3055*w676 - d3065*w673*w676/w666 - d3078*w672*w676/w666 - d3089*w671*w676/w666 - d3097*w670*w676/w666 - d3105*w675*w676/w666 - d3115*w674*w676/w666 + d3126*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3137 = (2.0/5.0)*d3016*w668*w676/w666 + d3029*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) - d3066*w673*w676/w666 - d3079*w672*w676/w666 - d3116*w674*w676/w666;
+    const double d3138 = (2.0/5.0)*d3017*w668*w676/w666 + d3030*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) - d3067*w673*w676/w666 - d3080*w672*w676/w666 - d3117*w674*w676/w666;
+    const double d3139 = (2.0/5.0)*d3018*w668*w676/w666 + d3031*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) - d3068*w673*w676/w666 - d3081*w672*w676/w666 - d3118*w674*w676/w666;
+    const double d3140 = (2.0/5.0)*d3019*w668*w676/w666 + d3032*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3048*w665*w676/w666 + (1.0/10.0)*d3056*w676 - d3069*w673*w676/w666 - d3082*w672*w676/w666 - d3090*w671*w676/w666 - d3098*w670*w676/w666 - d3106*w675*w676/w666 - d3119*w674*w676/w666 + d3127*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3141 = (2.0/5.0)*d3020*w668*w676/w666 + d3033*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3049*w665*w676/w666 + (1.0/10.0)*d3057*w676 - d3070*w673*w676/w666 - d3083*w672*w676/w666 - d3091*w671*w676/w666 - d3099*w670*w676/w666 - d3107*w675*w676/w666 - d3120*w674*w676/w666 + d3128*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3142 = (2.0/5.0)*d3021*w668*w676/w666 + d3034*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3050*w665*w676/w666 + (1.0/10.0)*d3058*w676 - d3071*w673*w676/w666 - d3084*w672*w676/w666 - d3092*w671*w676/w666 - d3100*w670*w676/w666 - d3108*w675*w676/w666 - d3121*w674*w676/w666 + d3129*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3143 = (2.0/5.0)*d3022*w668*w676/w666 + d3035*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3051*w665*w676/w666 + (1.0/10.0)*d3059*w676 - d3072*w673*w676/w666 - d3085*w672*w676/w666 - d3093*w671*w676/w666 - d3101*w670*w676/w666 - d3109*w675*w676/w666 - d3122*w674*w676/w666 + d3130*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3144 = (2.0/5.0)*d3023*w668*w676/w666 + d3036*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3052*w665*w676/w666 + (1.0/10.0)*d3060*w676 - d3073*w673*w676/w666 - d3086*w672*w676/w666 - d3094*w671*w676/w666 - d3102*w670*w676/w666 - d3110*w675*w676/w666 - d3123*w674*w676/w666 + d3131*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double d3145 = (2.0/5.0)*d3024*w668*w676/w666 + d3037*((1.0/10.0)*w669*w676/w666 - w676*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/(w666*w666)) + (2.0/5.0)*d3053*w665*w676/w666 + (1.0/10.0)*d3061*w676 - d3074*w673*w676/w666 - d3087*w672*w676/w666 - d3095*w671*w676/w666 - d3103*w670*w676/w666 - d3111*w675*w676/w666 - d3124*w674*w676/w666 + d3132*((2.0/5.0)*w665*w668 + (1.0/10.0)*w666*w669 - w670*w673 - w671*w672 - w674*w675 + 1.0/2.0)/w666;
+    const double w678 = (681.0/5000.0)*w668;
     const double d3146 = (681.0/5000.0)*d3046;
     const double d3147 = (681.0/5000.0)*d3047;
     const double d3148 = (681.0/5000.0)*d3048;
     const double d3149 = (681.0/5000.0)*d3049;
     const double d3150 = (681.0/5000.0)*d3050;
     const double d3151 = (681.0/5000.0)*d3051;
-    const double w677 = M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669;
-    const double d3152 = (389.0/2000.0)*M_PI*d3023*w667*w674/w669 + M_PI*d3052*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3073*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3110*w674*w676/w669 + M_PI*d3123*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3144*w673*w674/w669;
-    const double d3153 = (389.0/2000.0)*M_PI*d3024*w667*w674/w669 + d3074*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3111*w674*w676/w669;
-    const double d3154 = (389.0/2000.0)*M_PI*d3025*w667*w674/w669 + d3075*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3112*w674*w676/w669;
-    const double d3155 = (389.0/2000.0)*M_PI*d3026*w667*w674/w669 + M_PI*d3053*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3076*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3113*w674*w676/w669 + M_PI*d3124*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3145*w673*w674/w669;
-    const double d3156 = (389.0/2000.0)*M_PI*d3027*w667*w674/w669 + d3077*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3114*w674*w676/w669;
-    const double d3157 = (389.0/2000.0)*M_PI*d3028*w667*w674/w669 + d3078*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3115*w674*w676/w669;
-    const double d3158 = (389.0/2000.0)*M_PI*d3029*w667*w674/w669 + d3079*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3116*w674*w676/w669;
-    const double d3159 = (389.0/2000.0)*M_PI*d3030*w667*w674/w669 + M_PI*d3054*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3080*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3117*w674*w676/w669 + M_PI*d3125*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3146*w673*w674/w669;
-    const double d3160 = (389.0/2000.0)*M_PI*d3031*w667*w674/w669 + M_PI*d3055*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3081*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3118*w674*w676/w669 + M_PI*d3126*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3147*w673*w674/w669;
-    const double d3161 = (389.0/2000.0)*M_PI*d3032*w667*w674/w669 + M_PI*d3056*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3082*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3119*w674*w676/w669 + M_PI*d3127*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3148*w673*w674/w669;
-    const double d3162 = (389.0/2000.0)*M_PI*d3033*w667*w674/w669 + M_PI*d3057*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3083*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3120*w674*w676/w669 + M_PI*d3128*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3149*w673*w674/w669;
-    const double d3163 = (389.0/2000.0)*M_PI*d3034*w667*w674/w669 + M_PI*d3058*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3084*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3121*w674*w676/w669 + M_PI*d3129*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3150*w673*w674/w669;
-    const double d3164 = (389.0/2000.0)*M_PI*d3035*w667*w674/w669 + M_PI*d3059*w674*((389.0/2000.0)*w664 + (203.0/1000.0)*w669)/w669 + d3085*((203.0/1000.0)*M_PI*w667*w674/w669 - M_PI*w674*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/(w669*w669)) - M_PI*d3122*w674*w676/w669 + M_PI*d3130*((389.0/2000.0)*w664*w667 + (203.0/1000.0)*w667*w669 - w673*w676 - 389.0/2000.0)/w669 - M_PI*d3151*w673*w674/w669;
-    const double w678 = -p[2];
-    const double w679 = w678 + x[15];
-    const double w680 = sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3165 = x[13]/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3166 = x[14]/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double d3167 = w679/sqrt((w679*w679) + (x[13]*x[13]) + (x[14]*x[14]));
-    const double w681 = (1.0/w680);
-    const double d3168 = -d3165/(w680*w680);
-    const double d3169 = -d3166/(w680*w680);
-    const double d3170 = -d3167/(w680*w680);
-    const double w682 = w681*x[13];
-    const double d3171 = d3168*x[13] + w681;
-    const double d3172 = d3169*x[13];
-    const double d3173 = d3170*x[13];
-    const double w683 = w681*x[14];
-    const double d3174 = d3168*x[14];
-    const double d3175 = d3169*x[14] + w681;
+    const double d3152 = (681.0/5000.0)*d3052;
+    const double d3153 = (681.0/5000.0)*d3053;
+    const double w679 = M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671;
+    const double d3154 = (389.0/2000.0)*M_PI*d3025*w669*w676/w671 + M_PI*d3054*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3075*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3112*w676*w678/w671 + M_PI*d3125*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3146*w675*w676/w671;
+    const double d3155 = (389.0/2000.0)*M_PI*d3026*w669*w676/w671 + d3076*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3113*w676*w678/w671;
+    const double d3156 = (389.0/2000.0)*M_PI*d3027*w669*w676/w671 + d3077*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3114*w676*w678/w671;
+    const double d3157 = (389.0/2000.0)*M_PI*d3028*w669*w676/w671 + M_PI*d3055*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3078*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3115*w676*w678/w671 + M_PI*d3126*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3147*w675*w676/w671;
+    const double d3158 = (389.0/2000.0)*M_PI*d3029*w669*w676/w671 + d3079*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3116*w676*w678/w671;
+    const double d3159 = (389.0/2000.0)*M_PI*d3030*w669*w676/w671 + d3080*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3117*w676*w678/w671;
+    const double d3160 = (389.0/2000.0)*M_PI*d3031*w669*w676/w671 + d3081*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3118*w676*w678/w671;
+    const double d3161 = (389.0/2000.0)*M_PI*d3032*w669*w676/w671 + M_PI*d3056*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3082*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3119*w676*w678/w671 + M_PI*d3127*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3148*w675*w676/w671;
+    const double d3162 = (389.0/2000.0)*M_PI*d3033*w669*w676/w671 + M_PI*d3057*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3083*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3120*w676*w678/w671 + M_PI*d3128*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3149*w675*w676/w671;
+    const double d3163 = (389.0/2000.0)*M_PI*d3034*w669*w676/w671 + M_PI*d3058*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3084*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3121*w676*w678/w671 + M_PI*d3129*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3150*w675*w676/w671;
+    const double d3164 = (389.0/2000.0)*M_PI*d3035*w669*w676/w671 + M_PI*d3059*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3085*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3122*w676*w678/w671 + M_PI*d3130*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3151*w675*w676/w671;
+    const double d3165 = (389.0/2000.0)*M_PI*d3036*w669*w676/w671 + M_PI*d3060*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3086*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3123*w676*w678/w671 + M_PI*d3131*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3152*w675*w676/w671;
+    const double d3166 = (389.0/2000.0)*M_PI*d3037*w669*w676/w671 + M_PI*d3061*w676*((389.0/2000.0)*w666 + (203.0/1000.0)*w671)/w671 + d3087*((203.0/1000.0)*M_PI*w669*w676/w671 - M_PI*w676*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/(w671*w671)) - M_PI*d3124*w676*w678/w671 + M_PI*d3132*((389.0/2000.0)*w666*w669 + (203.0/1000.0)*w669*w671 - w675*w678 - 389.0/2000.0)/w671 - M_PI*d3153*w675*w676/w671;
+    const double w680 = -p[2];
+    const double w681 = w680 + x[15];
+    const double w682 = sqrt((w681*w681) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3167 = x[13]/sqrt((w681*w681) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3168 = x[14]/sqrt((w681*w681) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double d3169 = w681/sqrt((w681*w681) + (x[13]*x[13]) + (x[14]*x[14]));
+    const double w683 = (1.0/w682);
+    const double d3170 = -d3167/(w682*w682);
+    const double d3171 = -d3168/(w682*w682);
+    const double d3172 = -d3169/(w682*w682);
+    const double w684 = w683*x[13];
+    const double d3173 = d3170*x[13] + w683;
+    const double d3174 = d3171*x[13];
+    const double d3175 = d3172*x[13];
+    const double w685 = w683*x[14];
     const double d3176 = d3170*x[14];
-    const double w684 = w679*w681;
-    const double d3177 = d3168*w679;
-    const double d3178 = d3169*w679;
-    const double d3179 = d3170*w679 + w681;
-    const double w685 = w684*x[27];
-    const double d3180 = d3177*x[27];
-    const double d3181 = d3178*x[27];
+    const double d3177 = d3171*x[14] + w683;
+    const double d3178 = d3172*x[14];
+    const double w686 = w681*w683;
+    const double d3179 = d3170*w681;
+    const double d3180 = d3171*w681;
+    const double d3181 = d3172*w681 + w683;
+    const double w687 = w686*x[27];
     const double d3182 = d3179*x[27];
-    const double w686 = -w104*x[25] - w125*(w682*x[25] + w683*x[26] + w685);
-    const double d3183 = -d3171*w125*x[25] - d3174*w125*x[26] - d3180*w125;
-    const double d3184 = -d3172*w125*x[25] - d3175*w125*x[26] - d3181*w125;
+    const double d3183 = d3180*x[27];
+    const double d3184 = d3181*x[27];
+    const double w688 = -w104*x[25] - w125*(w684*x[25] + w685*x[26] + w687);
     const double d3185 = -d3173*w125*x[25] - d3176*w125*x[26] - d3182*w125;
-    const double d3186 = -w104 - w125*w682;
-    const double d3187 = -w125*w683;
-    const double d3188 = -w125*w684;
-    const double w687 = -x[29];
-    const double w688 = -w687 - x[26];
-    const double w689 = -x[28];
-    const double w690 = -w689 - x[25];
-    const double w691 = w125*(w646*(-x[27] + x[30]) + w650*w690 + w653*w688);
-    const double d3189 = d2884*w125*(-x[27] + x[30]) + d2901*w125*w690 + d2916*w125*w688;
-    const double d3190 = d2885*w125*(-x[27] + x[30]) + d2902*w125*w690 + d2917*w125*w688;
-    const double d3191 = d2886*w125*(-x[27] + x[30]) + d2903*w125*w690 + d2918*w125*w688;
-    const double d3192 = d2887*w125*(-x[27] + x[30]) + d2904*w125*w690 + d2919*w125*w688;
-    const double d3193 = d2888*w125*(-x[27] + x[30]) + d2905*w125*w690 + d2920*w125*w688;
-    const double d3194 = d2889*w125*(-x[27] + x[30]) + d2906*w125*w690 + d2921*w125*w688;
-    const double d3195 = -w125*w650;
-    const double d3196 = -w125*w653;
-    const double d3197 = -w125*w646;
-    const double d3198 = w125*w650;
-    const double d3199 = w125*w653;
-    const double d3200 = w125*w646;
-    const double w692 = w104*w688 + w691;
-    const double d3201 = d3196 - w104;
-    const double d3202 = d3199 + w104;
-    const double w693 = w128 - w644;
-    const double d3203 = -d2872;
-    const double d3204 = -d2873;
+    const double d3186 = -d3174*w125*x[25] - d3177*w125*x[26] - d3183*w125;
+    const double d3187 = -d3175*w125*x[25] - d3178*w125*x[26] - d3184*w125;
+    const double d3188 = -w104 - w125*w684;
+    const double d3189 = -w125*w685;
+    const double d3190 = -w125*w686;
+    const double w689 = -x[29];
+    const double w690 = -w689 - x[26];
+    const double w691 = -x[28];
+    const double w692 = -w691 - x[25];
+    const double w693 = w125*(w648*(-x[27] + x[30]) + w652*w692 + w655*w690);
+    const double d3191 = d2886*w125*(-x[27] + x[30]) + d2903*w125*w692 + d2918*w125*w690;
+    const double d3192 = d2887*w125*(-x[27] + x[30]) + d2904*w125*w692 + d2919*w125*w690;
+    const double d3193 = d2888*w125*(-x[27] + x[30]) + d2905*w125*w692 + d2920*w125*w690;
+    const double d3194 = d2889*w125*(-x[27] + x[30]) + d2906*w125*w692 + d2921*w125*w690;
+    const double d3195 = d2890*w125*(-x[27] + x[30]) + d2907*w125*w692 + d2922*w125*w690;
+    const double d3196 = d2891*w125*(-x[27] + x[30]) + d2908*w125*w692 + d2923*w125*w690;
+    const double d3197 = -w125*w652;
+    const double d3198 = -w125*w655;
+    const double d3199 = -w125*w648;
+    const double d3200 = w125*w652;
+    const double d3201 = w125*w655;
+    const double d3202 = w125*w648;
+    const double w694 = w104*w690 + w693;
+    const double d3203 = d3198 - w104;
+    const double d3204 = d3201 + w104;
+    const double w695 = w128 - w646;
     const double d3205 = -d2874;
     const double d3206 = -d2875;
     const double d3207 = -d2876;
     const double d3208 = -d2877;
-    const double w694 = ((w693 < 0) ? (
-   -w130*w693
+    const double d3209 = -d2878;
+    const double d3210 = -d2879;
+    const double w696 = ((w695 < 0) ? (
+   -w130*w695
 )
 : (
    0
 ));
-    const double d3209 = d3203*((w693 < 0) ? (
+    const double d3211 = d3205*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3210 = d3204*((w693 < 0) ? (
+    const double d3212 = d3206*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3211 = d3205*((w693 < 0) ? (
+    const double d3213 = d3207*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3212 = d3206*((w693 < 0) ? (
+    const double d3214 = d3208*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3213 = d3207*((w693 < 0) ? (
+    const double d3215 = d3209*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3214 = d3208*((w693 < 0) ? (
+    const double d3216 = d3210*((w695 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w695 = w650*w694;
-    const double d3215 = d2901*w694 + d3209*w650;
-    const double d3216 = d2902*w694 + d3210*w650;
-    const double d3217 = d2903*w694 + d3211*w650;
-    const double d3218 = d2904*w694 + d3212*w650;
-    const double d3219 = d2905*w694 + d3213*w650;
-    const double d3220 = d2906*w694 + d3214*w650;
-    const double w696 = w128 - w680;
-    const double d3221 = -d3165;
-    const double d3222 = -d3166;
+    const double w697 = w652*w696;
+    const double d3217 = d2903*w696 + d3211*w652;
+    const double d3218 = d2904*w696 + d3212*w652;
+    const double d3219 = d2905*w696 + d3213*w652;
+    const double d3220 = d2906*w696 + d3214*w652;
+    const double d3221 = d2907*w696 + d3215*w652;
+    const double d3222 = d2908*w696 + d3216*w652;
+    const double w698 = w128 - w682;
     const double d3223 = -d3167;
-    const double w697 = ((w696 < 0) ? (
-   -w130*w696
+    const double d3224 = -d3168;
+    const double d3225 = -d3169;
+    const double w699 = ((w698 < 0) ? (
+   -w130*w698
 )
 : (
    0
 ));
-    const double d3224 = d3221*((w696 < 0) ? (
+    const double d3226 = d3223*((w698 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3225 = d3222*((w696 < 0) ? (
+    const double d3227 = d3224*((w698 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3226 = d3223*((w696 < 0) ? (
+    const double d3228 = d3225*((w698 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w698 = w649*w682 + w652*w683 + w685;
-    const double d3227 = d2896*w682 + d2911*w683;
-    const double d3228 = d3171*w649 + d3174*w652 + d3180;
-    const double d3229 = d3172*w649 + d3175*w652 + d3181;
-    const double d3230 = d2897*w682 + d2912*w683 + d3173*w649 + d3176*w652 + d3182;
-    const double d3231 = d2898*w682 + d2913*w683;
-    const double d3232 = d2899*w682 + d2914*w683;
-    const double d3233 = d2900*w682 + d2915*w683;
-    const double w699 = w682*w698;
-    const double d3234 = d3227*w682;
-    const double d3235 = d3171*w698 + d3228*w682;
-    const double d3236 = d3172*w698 + d3229*w682;
-    const double d3237 = d3173*w698 + d3230*w682;
-    const double d3238 = (w682*w682);
-    const double d3239 = w682*w683;
-    const double d3240 = w682*w684;
-    const double d3241 = d3231*w682;
-    const double d3242 = d3232*w682;
-    const double d3243 = d3233*w682;
-    const double w700 = -w656 - w699;
-    const double d3244 = -d2892 - d3234;
-    const double d3245 = -d3235;
-    const double d3246 = -d3236;
-    const double d3247 = -d2893 - d3237;
-    const double d3248 = 1 - d3238;
-    const double d3249 = -d3239;
-    const double d3250 = -d3240;
-    const double d3251 = -d3241 - w138;
-    const double d3252 = -d2894 - d3242;
-    const double d3253 = -d2895 - d3243;
-    const double w701 = w684*w698;
-    const double d3254 = d3227*w684;
-    const double d3255 = d3177*w698 + d3228*w684;
-    const double d3256 = d3178*w698 + d3229*w684;
-    const double d3257 = d3179*w698 + d3230*w684;
-    const double d3258 = w682*w684;
-    const double d3259 = w683*w684;
-    const double d3260 = (w684*w684);
-    const double d3261 = d3231*w684;
-    const double d3262 = d3232*w684;
-    const double d3263 = d3233*w684;
-    const double w702 = -w701 + x[27];
-    const double d3264 = -d3254;
-    const double d3265 = -d3255;
+    const double w700 = w651*w684 + w654*w685 + w687;
+    const double d3229 = d2898*w684 + d2913*w685;
+    const double d3230 = d3173*w651 + d3176*w654 + d3182;
+    const double d3231 = d3174*w651 + d3177*w654 + d3183;
+    const double d3232 = d2899*w684 + d2914*w685 + d3175*w651 + d3178*w654 + d3184;
+    const double d3233 = d2900*w684 + d2915*w685;
+    const double d3234 = d2901*w684 + d2916*w685;
+    const double d3235 = d2902*w684 + d2917*w685;
+    const double w701 = w684*w700;
+    const double d3236 = d3229*w684;
+    const double d3237 = d3173*w700 + d3230*w684;
+    const double d3238 = d3174*w700 + d3231*w684;
+    const double d3239 = d3175*w700 + d3232*w684;
+    const double d3240 = (w684*w684);
+    const double d3241 = w684*w685;
+    const double d3242 = w684*w686;
+    const double d3243 = d3233*w684;
+    const double d3244 = d3234*w684;
+    const double d3245 = d3235*w684;
+    const double w702 = -w658 - w701;
+    const double d3246 = -d2894 - d3236;
+    const double d3247 = -d3237;
+    const double d3248 = -d3238;
+    const double d3249 = -d2895 - d3239;
+    const double d3250 = 1 - d3240;
+    const double d3251 = -d3241;
+    const double d3252 = -d3242;
+    const double d3253 = -d3243 - w138;
+    const double d3254 = -d2896 - d3244;
+    const double d3255 = -d2897 - d3245;
+    const double w703 = w686*w700;
+    const double d3256 = d3229*w686;
+    const double d3257 = d3179*w700 + d3230*w686;
+    const double d3258 = d3180*w700 + d3231*w686;
+    const double d3259 = d3181*w700 + d3232*w686;
+    const double d3260 = w684*w686;
+    const double d3261 = w685*w686;
+    const double d3262 = (w686*w686);
+    const double d3263 = d3233*w686;
+    const double d3264 = d3234*w686;
+    const double d3265 = d3235*w686;
+    const double w704 = -w703 + x[27];
     const double d3266 = -d3256;
     const double d3267 = -d3257;
     const double d3268 = -d3258;
     const double d3269 = -d3259;
-    const double d3270 = 1 - d3260;
+    const double d3270 = -d3260;
     const double d3271 = -d3261;
-    const double d3272 = -d3262;
+    const double d3272 = 1 - d3262;
     const double d3273 = -d3263;
-    const double w703 = w683*w698;
-    const double d3274 = d3227*w683;
-    const double d3275 = d3174*w698 + d3228*w683;
-    const double d3276 = d3175*w698 + d3229*w683;
-    const double d3277 = d3176*w698 + d3230*w683;
-    const double d3278 = w682*w683;
-    const double d3279 = (w683*w683);
-    const double d3280 = w683*w684;
-    const double d3281 = d3231*w683;
-    const double d3282 = d3232*w683;
-    const double d3283 = d3233*w683;
-    const double w704 = -w661 - w703;
-    const double d3284 = -d2907 - d3274;
-    const double d3285 = -d3275;
-    const double d3286 = -d3276;
-    const double d3287 = -d2908 - d3277;
+    const double d3274 = -d3264;
+    const double d3275 = -d3265;
+    const double w705 = w685*w700;
+    const double d3276 = d3229*w685;
+    const double d3277 = d3176*w700 + d3230*w685;
+    const double d3278 = d3177*w700 + d3231*w685;
+    const double d3279 = d3178*w700 + d3232*w685;
+    const double d3280 = w684*w685;
+    const double d3281 = (w685*w685);
+    const double d3282 = w685*w686;
+    const double d3283 = d3233*w685;
+    const double d3284 = d3234*w685;
+    const double d3285 = d3235*w685;
+    const double w706 = -w663 - w705;
+    const double d3286 = -d2909 - d3276;
+    const double d3287 = -d3277;
     const double d3288 = -d3278;
-    const double d3289 = 1 - d3279;
+    const double d3289 = -d2910 - d3279;
     const double d3290 = -d3280;
-    const double d3291 = -d3281 - w140;
-    const double d3292 = -d2909 - d3282;
-    const double d3293 = -d2910 - d3283;
-    const double w705 = w145 + (w700*w700) + (w702*w702) + (w704*w704);
-    const double d3294 = 2*d3244*w700 + 2*d3264*w702 + 2*d3284*w704;
-    const double d3295 = 2*d3245*w700 + 2*d3265*w702 + 2*d3285*w704;
-    const double d3296 = 2*d3246*w700 + 2*d3266*w702 + 2*d3286*w704;
-    const double d3297 = 2*d3247*w700 + 2*d3267*w702 + 2*d3287*w704;
-    const double d3298 = 2*d3248*w700 + 2*d3268*w702 + 2*d3288*w704;
-    const double d3299 = 2*d3249*w700 + 2*d3269*w702 + 2*d3289*w704;
-    const double d3300 = 2*d3250*w700 + 2*d3270*w702 + 2*d3290*w704;
-    const double d3301 = 2*d3251*w700 + 2*d3271*w702 + 2*d3291*w704;
-    const double d3302 = 2*d3252*w700 + 2*d3272*w702 + 2*d3292*w704;
-    const double d3303 = 2*d3253*w700 + 2*d3273*w702 + 2*d3293*w704;
-    const double w706 = sqrt(w705);
-    const double d3304 = (1.0/2.0)*d3294/sqrt(w705);
-    const double d3305 = (1.0/2.0)*d3295/sqrt(w705);
-    const double d3306 = (1.0/2.0)*d3296/sqrt(w705);
-    const double d3307 = (1.0/2.0)*d3297/sqrt(w705);
-    const double d3308 = (1.0/2.0)*d3298/sqrt(w705);
-    const double d3309 = (1.0/2.0)*d3299/sqrt(w705);
-    const double d3310 = (1.0/2.0)*d3300/sqrt(w705);
-    const double d3311 = (1.0/2.0)*d3301/sqrt(w705);
-    const double d3312 = (1.0/2.0)*d3302/sqrt(w705);
-    const double d3313 = (1.0/2.0)*d3303/sqrt(w705);
-    const double w707 = w145 + (w698*w698);
-    const double d3314 = 2*d3227*w698;
-    const double d3315 = 2*d3228*w698;
-    const double d3316 = 2*d3229*w698;
-    const double d3317 = 2*d3230*w698;
-    const double d3318 = 2*w682*w698;
-    const double d3319 = 2*w683*w698;
-    const double d3320 = 2*w684*w698;
-    const double d3321 = 2*d3231*w698;
-    const double d3322 = 2*d3232*w698;
-    const double d3323 = 2*d3233*w698;
+    const double d3291 = 1 - d3281;
+    const double d3292 = -d3282;
+    const double d3293 = -d3283 - w140;
+    const double d3294 = -d2911 - d3284;
+    const double d3295 = -d2912 - d3285;
+    const double w707 = w145 + (w702*w702) + (w704*w704) + (w706*w706);
+    const double d3296 = 2*d3246*w702 + 2*d3266*w704 + 2*d3286*w706;
+    const double d3297 = 2*d3247*w702 + 2*d3267*w704 + 2*d3287*w706;
+    const double d3298 = 2*d3248*w702 + 2*d3268*w704 + 2*d3288*w706;
+    const double d3299 = 2*d3249*w702 + 2*d3269*w704 + 2*d3289*w706;
+    const double d3300 = 2*d3250*w702 + 2*d3270*w704 + 2*d3290*w706;
+    const double d3301 = 2*d3251*w702 + 2*d3271*w704 + 2*d3291*w706;
+    const double d3302 = 2*d3252*w702 + 2*d3272*w704 + 2*d3292*w706;
+    const double d3303 = 2*d3253*w702 + 2*d3273*w704 + 2*d3293*w706;
+    const double d3304 = 2*d3254*w702 + 2*d3274*w704 + 2*d3294*w706;
+    const double d3305 = 2*d3255*w702 + 2*d3275*w704 + 2*d3295*w706;
     const double w708 = sqrt(w707);
-    const double d3324 = (1.0/2.0)*d3314/sqrt(w707);
-    const double d3325 = (1.0/2.0)*d3315/sqrt(w707);
-    const double d3326 = (1.0/2.0)*d3316/sqrt(w707);
-    const double d3327 = (1.0/2.0)*d3317/sqrt(w707);
-    const double d3328 = (1.0/2.0)*d3318/sqrt(w707);
-    const double d3329 = (1.0/2.0)*d3319/sqrt(w707);
-    const double d3330 = (1.0/2.0)*d3320/sqrt(w707);
-    const double d3331 = (1.0/2.0)*d3321/sqrt(w707);
-    const double d3332 = (1.0/2.0)*d3322/sqrt(w707);
-    const double d3333 = (1.0/2.0)*d3323/sqrt(w707);
-    const double w709 = w706*w708;
-    const double d3334 = d3304*w708 + d3324*w706;
-    const double d3335 = d3305*w708 + d3325*w706;
-    const double d3336 = d3306*w708 + d3326*w706;
-    const double d3337 = d3307*w708 + d3327*w706;
-    const double d3338 = d3308*w708 + d3328*w706;
-    const double d3339 = d3309*w708 + d3329*w706;
-    const double d3340 = d3310*w708 + d3330*w706;
-    const double d3341 = d3311*w708 + d3331*w706;
-    const double d3342 = d3312*w708 + d3332*w706;
-    const double d3343 = d3313*w708 + d3333*w706;
-    const double w710 = w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706;
-    const double d3344 = d3036*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3044*w157*w665*w705/w706 + (1.0/10.0)*d3052*w157*w665 - d3086*w157*w665*w708/w706 - d3094*w157*w665*w707/w706 - d3102*w157*w665*w709/w706 + (2.0/5.0)*d3294*w157*w665*w666/w706 + d3304*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3314*w157*w665*w671/w706 - d3324*w157*w665*w670/w706 - d3334*w157*w665*w672/w706;
-    const double d3345 = (2.0/5.0)*d3295*w157*w665*w666/w706 + d3305*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3315*w157*w665*w671/w706 - d3325*w157*w665*w670/w706 - d3335*w157*w665*w672/w706;
-    const double d3346 = (2.0/5.0)*d3296*w157*w665*w666/w706 + d3306*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3316*w157*w665*w671/w706 - d3326*w157*w665*w670/w706 - d3336*w157*w665*w672/w706;
-    const double d3347 = d3037*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3045*w157*w665*w705/w706 + (1.0/10.0)*d3053*w157*w665 - d3087*w157*w665*w708/w706 - d3095*w157*w665*w707/w706 - d3103*w157*w665*w709/w706 + (2.0/5.0)*d3297*w157*w665*w666/w706 + d3307*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3317*w157*w665*w671/w706 - d3327*w157*w665*w670/w706 - d3337*w157*w665*w672/w706;
-    const double d3348 = d3038*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3046*w157*w665*w705/w706 + (1.0/10.0)*d3054*w157*w665 - d3088*w157*w665*w708/w706 - d3096*w157*w665*w707/w706 - d3104*w157*w665*w709/w706 + (2.0/5.0)*d3298*w157*w665*w666/w706 + d3308*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3318*w157*w665*w671/w706 - d3328*w157*w665*w670/w706 - d3338*w157*w665*w672/w706;
-    const double d3349 = d3039*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3047*w157*w665*w705/w706 + (1.0/10.0)*d3055*w157*w665 - d3089*w157*w665*w708/w706 - d3097*w157*w665*w707/w706 - d3105*w157*w665*w709/w706 + (2.0/5.0)*d3299*w157*w665*w666/w706 + d3309*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3319*w157*w665*w671/w706 - d3329*w157*w665*w670/w706 - d3339*w157*w665*w672/w706;
-    const double d3350 = d3040*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3048*w157*w665*w705/w706 + (1.0/10.0)*d3056*w157*w665 - d3090*w157*w665*w708/w706 - d3098*w157*w665*w707/w706 - d3106*w157*w665*w709/w706 + (2.0/5.0)*d3300*w157*w665*w666/w706 + d3310*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3320*w157*w665*w671/w706 - d3330*w157*w665*w670/w706 - d3340*w157*w665*w672/w706;
-    const double d3351 = d3041*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3049*w157*w665*w705/w706 + (1.0/10.0)*d3057*w157*w665 - d3091*w157*w665*w708/w706 - d3099*w157*w665*w707/w706 - d3107*w157*w665*w709/w706 + (2.0/5.0)*d3301*w157*w665*w666/w706 + d3311*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3321*w157*w665*w671/w706 - d3331*w157*w665*w670/w706 - d3341*w157*w665*w672/w706;
-    const double d3352 = d3042*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3050*w157*w665*w705/w706 + (1.0/10.0)*d3058*w157*w665 - d3092*w157*w665*w708/w706 - d3100*w157*w665*w707/w706 - d3108*w157*w665*w709/w706 + (2.0/5.0)*d3302*w157*w665*w666/w706 + d3312*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3322*w157*w665*w671/w706 - d3332*w157*w665*w670/w706 - d3342*w157*w665*w672/w706;
-    const double d3353 = d3043*w157*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/w706 + (2.0/5.0)*d3051*w157*w665*w705/w706 + (1.0/10.0)*d3059*w157*w665 - d3093*w157*w665*w708/w706 - d3101*w157*w665*w707/w706 - d3109*w157*w665*w709/w706 + (2.0/5.0)*d3303*w157*w665*w666/w706 + d3313*((1.0/10.0)*w157*w665*w667/w706 - w157*w665*((2.0/5.0)*w666*w705 + (1.0/10.0)*w667*w706 - w670*w708 - w671*w707 - w672*w709 + 1.0/2.0)/(w706*w706)) - d3323*w157*w665*w671/w706 - d3333*w157*w665*w670/w706 - d3343*w157*w665*w672/w706;
-    const double w711 = w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708;
-    const double d3354 = d3036*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3052*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3144*w166*w665*w709/w708 + (389.0/2000.0)*d3304*w166*w665*w667/w708 + d3324*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3334*w166*w665*w676/w708;
-    const double d3355 = (389.0/2000.0)*d3305*w166*w665*w667/w708 + d3325*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3335*w166*w665*w676/w708;
-    const double d3356 = (389.0/2000.0)*d3306*w166*w665*w667/w708 + d3326*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3336*w166*w665*w676/w708;
-    const double d3357 = d3037*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3053*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3145*w166*w665*w709/w708 + (389.0/2000.0)*d3307*w166*w665*w667/w708 + d3327*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3337*w166*w665*w676/w708;
-    const double d3358 = d3038*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3054*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3146*w166*w665*w709/w708 + (389.0/2000.0)*d3308*w166*w665*w667/w708 + d3328*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3338*w166*w665*w676/w708;
-    const double d3359 = d3039*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3055*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3147*w166*w665*w709/w708 + (389.0/2000.0)*d3309*w166*w665*w667/w708 + d3329*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3339*w166*w665*w676/w708;
-    const double d3360 = d3040*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3056*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3148*w166*w665*w709/w708 + (389.0/2000.0)*d3310*w166*w665*w667/w708 + d3330*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3340*w166*w665*w676/w708;
-    const double d3361 = d3041*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3057*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3149*w166*w665*w709/w708 + (389.0/2000.0)*d3311*w166*w665*w667/w708 + d3331*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3341*w166*w665*w676/w708;
-    const double d3362 = d3042*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3058*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3150*w166*w665*w709/w708 + (389.0/2000.0)*d3312*w166*w665*w667/w708 + d3332*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3342*w166*w665*w676/w708;
-    const double d3363 = d3043*w166*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/w708 + d3059*w166*w665*((389.0/2000.0)*w706 + (203.0/1000.0)*w708)/w708 - d3151*w166*w665*w709/w708 + (389.0/2000.0)*d3313*w166*w665*w667/w708 + d3333*((203.0/1000.0)*w166*w665*w667/w708 - w166*w665*((389.0/2000.0)*w667*w706 + (203.0/1000.0)*w667*w708 - w676*w709 - 389.0/2000.0)/(w708*w708)) - d3343*w166*w665*w676/w708;
-    const double w712 = w653*w694;
-    const double d3364 = d2916*w694 + d3209*w653;
-    const double d3365 = d2917*w694 + d3210*w653;
-    const double d3366 = d2918*w694 + d3211*w653;
-    const double d3367 = d2919*w694 + d3212*w653;
-    const double d3368 = d2920*w694 + d3213*w653;
-    const double d3369 = d2921*w694 + d3214*w653;
-    const double w713 = w128*w133;
-    const double w714 = w646*w694;
-    const double d3370 = d2884*w694 + d3209*w646;
-    const double d3371 = d2885*w694 + d3210*w646;
-    const double d3372 = d2886*w694 + d3211*w646;
-    const double d3373 = d2887*w694 + d3212*w646;
-    const double d3374 = d2888*w694 + d3213*w646;
-    const double d3375 = d2889*w694 + d3214*w646;
-    const double w715 = -x[16] + x[19];
-    const double w716 = -x[17] + x[20];
-    const double w717 = -x[18] + x[21];
-    const double w718 = sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3376 = -w715/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3377 = -w716/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3378 = -w717/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3379 = w715/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3380 = w716/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double d3381 = w717/sqrt((w715*w715) + (w716*w716) + (w717*w717));
-    const double w719 = (1.0/w718);
-    const double d3382 = -d3376/(w718*w718);
-    const double d3383 = -d3377/(w718*w718);
-    const double d3384 = -d3378/(w718*w718);
-    const double d3385 = -d3379/(w718*w718);
-    const double d3386 = -d3380/(w718*w718);
-    const double d3387 = -d3381/(w718*w718);
-    const double w720 = w717*w719;
-    const double d3388 = d3382*w717;
-    const double d3389 = d3383*w717;
-    const double d3390 = d3384*w717 - w719;
-    const double d3391 = d3385*w717;
-    const double d3392 = d3386*w717;
-    const double d3393 = d3387*w717 + w719;
-    const double w721 = e[0] + e[1]*(w112 + x[18]);
-    const double d3394 = -e[1];
-    const double d3395 = w112 + x[18];
-    const double w722 = w138*w721;
-    const double d3396 = d3394*w138;
-    const double d3397 = e[1]*w138;
-    const double d3398 = d3395*w138;
-    const double d3399 = d212*w721;
-    const double w723 = -w722 + x[28];
-    const double d3400 = -d3396;
-    const double d3401 = -d3397;
-    const double d3402 = -w138;
-    const double d3403 = -d3398;
-    const double d3404 = -d3399;
-    const double w724 = w715*w719;
-    const double d3405 = d3382*w715 - w719;
-    const double d3406 = d3383*w715;
-    const double d3407 = d3384*w715;
-    const double d3408 = d3385*w715 + w719;
-    const double d3409 = d3386*w715;
-    const double d3410 = d3387*w715;
-    const double w725 = w140*w721;
-    const double d3411 = d3394*w140;
-    const double d3412 = e[1]*w140;
-    const double d3413 = d3395*w140;
-    const double d3414 = d218*w721;
-    const double w726 = -w725 + x[29];
-    const double d3415 = -d3411;
-    const double d3416 = -d3412;
-    const double d3417 = -w140;
-    const double d3418 = -d3413;
-    const double d3419 = -d3414;
-    const double w727 = w716*w719;
-    const double d3420 = d3382*w716;
-    const double d3421 = d3383*w716 - w719;
-    const double d3422 = d3384*w716;
-    const double d3423 = d3385*w716;
-    const double d3424 = d3386*w716 + w719;
-    const double d3425 = d3387*w716;
-    const double w728 = w720*x[30] + w723*w724 + w726*w727;
-    const double d3426 = d3400*w724 + d3415*w727;
-    const double d3427 = d3388*x[30] + d3405*w723 + d3420*w726;
-    const double d3428 = d3389*x[30] + d3406*w723 + d3421*w726;
-    const double d3429 = d3390*x[30] + d3401*w724 + d3407*w723 + d3416*w727 + d3422*w726;
-    const double d3430 = d3391*x[30] + d3408*w723 + d3423*w726;
-    const double d3431 = d3392*x[30] + d3409*w723 + d3424*w726;
-    const double d3432 = d3393*x[30] + d3410*w723 + d3425*w726;
-    const double d3433 = d3402*w724 + d3417*w727;
-    const double d3434 = d3403*w724 + d3418*w727;
-    const double d3435 = d3404*w724 + d3419*w727;
-    const double w729 = w724*w728;
-    const double d3436 = d3426*w724;
-    const double d3437 = d3405*w728 + d3427*w724;
-    const double d3438 = d3406*w728 + d3428*w724;
-    const double d3439 = d3407*w728 + d3429*w724;
-    const double d3440 = d3408*w728 + d3430*w724;
-    const double d3441 = d3409*w728 + d3431*w724;
-    const double d3442 = d3410*w728 + d3432*w724;
-    const double d3443 = (w724*w724);
-    const double d3444 = w724*w727;
-    const double d3445 = w720*w724;
-    const double d3446 = d3433*w724;
-    const double d3447 = d3434*w724;
-    const double d3448 = d3435*w724;
-    const double w730 = w689 + w722;
-    const double w731 = -w729 - w730;
-    const double d3449 = -d3396 - d3436;
-    const double d3450 = -d3437;
-    const double d3451 = -d3438;
-    const double d3452 = -d3397 - d3439;
+    const double d3306 = (1.0/2.0)*d3296/sqrt(w707);
+    const double d3307 = (1.0/2.0)*d3297/sqrt(w707);
+    const double d3308 = (1.0/2.0)*d3298/sqrt(w707);
+    const double d3309 = (1.0/2.0)*d3299/sqrt(w707);
+    const double d3310 = (1.0/2.0)*d3300/sqrt(w707);
+    const double d3311 = (1.0/2.0)*d3301/sqrt(w707);
+    const double d3312 = (1.0/2.0)*d3302/sqrt(w707);
+    const double d3313 = (1.0/2.0)*d3303/sqrt(w707);
+    const double d3314 = (1.0/2.0)*d3304/sqrt(w707);
+    const double d3315 = (1.0/2.0)*d3305/sqrt(w707);
+    const double w709 = w145 + (w700*w700);
+    const double d3316 = 2*d3229*w700;
+    const double d3317 = 2*d3230*w700;
+    const double d3318 = 2*d3231*w700;
+    const double d3319 = 2*d3232*w700;
+    const double d3320 = 2*w684*w700;
+    const double d3321 = 2*w685*w700;
+    const double d3322 = 2*w686*w700;
+    const double d3323 = 2*d3233*w700;
+    const double d3324 = 2*d3234*w700;
+    const double d3325 = 2*d3235*w700;
+    const double w710 = sqrt(w709);
+    const double d3326 = (1.0/2.0)*d3316/sqrt(w709);
+    const double d3327 = (1.0/2.0)*d3317/sqrt(w709);
+    const double d3328 = (1.0/2.0)*d3318/sqrt(w709);
+    const double d3329 = (1.0/2.0)*d3319/sqrt(w709);
+    const double d3330 = (1.0/2.0)*d3320/sqrt(w709);
+    const double d3331 = (1.0/2.0)*d3321/sqrt(w709);
+    const double d3332 = (1.0/2.0)*d3322/sqrt(w709);
+    const double d3333 = (1.0/2.0)*d3323/sqrt(w709);
+    const double d3334 = (1.0/2.0)*d3324/sqrt(w709);
+    const double d3335 = (1.0/2.0)*d3325/sqrt(w709);
+    const double w711 = w708*w710;
+    const double d3336 = d3306*w710 + d3326*w708;
+    const double d3337 = d3307*w710 + d3327*w708;
+    const double d3338 = d3308*w710 + d3328*w708;
+    const double d3339 = d3309*w710 + d3329*w708;
+    const double d3340 = d3310*w710 + d3330*w708;
+    const double d3341 = d3311*w710 + d3331*w708;
+    const double d3342 = d3312*w710 + d3332*w708;
+    const double d3343 = d3313*w710 + d3333*w708;
+    const double d3344 = d3314*w710 + d3334*w708;
+    const double d3345 = d3315*w710 + d3335*w708;
+    const double w712 = w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708;
+    const double d3346 = d3038*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3046*w157*w667*w707/w708 + (1.0/10.0)*d3054*w157*w667 - d3088*w157*w667*w710/w708 - d3096*w157*w667*w709/w708 - d3104*w157*w667*w711/w708 + (2.0/5.0)*d3296*w157*w667*w668/w708 + d3306*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3316*w157*w667*w673/w708 - d3326*w157*w667*w672/w708 - d3336*w157*w667*w674/w708;
+    const double d3347 = (2.0/5.0)*d3297*w157*w667*w668/w708 + d3307*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3317*w157*w667*w673/w708 - d3327*w157*w667*w672/w708 - d3337*w157*w667*w674/w708;
+    const double d3348 = (2.0/5.0)*d3298*w157*w667*w668/w708 + d3308*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3318*w157*w667*w673/w708 - d3328*w157*w667*w672/w708 - d3338*w157*w667*w674/w708;
+    const double d3349 = d3039*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3047*w157*w667*w707/w708 + (1.0/10.0)*d3055*w157*w667 - d3089*w157*w667*w710/w708 - d3097*w157*w667*w709/w708 - d3105*w157*w667*w711/w708 + (2.0/5.0)*d3299*w157*w667*w668/w708 + d3309*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3319*w157*w667*w673/w708 - d3329*w157*w667*w672/w708 - d3339*w157*w667*w674/w708;
+    const double d3350 = d3040*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3048*w157*w667*w707/w708 + (1.0/10.0)*d3056*w157*w667 - d3090*w157*w667*w710/w708 - d3098*w157*w667*w709/w708 - d3106*w157*w667*w711/w708 + (2.0/5.0)*d3300*w157*w667*w668/w708 + d3310*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3320*w157*w667*w673/w708 - d3330*w157*w667*w672/w708 - d3340*w157*w667*w674/w708;
+    const double d3351 = d3041*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3049*w157*w667*w707/w708 + (1.0/10.0)*d3057*w157*w667 - d3091*w157*w667*w710/w708 - d3099*w157*w667*w709/w708 - d3107*w157*w667*w711/w708 + (2.0/5.0)*d3301*w157*w667*w668/w708 + d3311*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3321*w157*w667*w673/w708 - d3331*w157*w667*w672/w708 - d3341*w157*w667*w674/w708;
+    const double d3352 = d3042*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3050*w157*w667*w707/w708 + (1.0/10.0)*d3058*w157*w667 - d3092*w157*w667*w710/w708 - d3100*w157*w667*w709/w708 - d3108*w157*w667*w711/w708 + (2.0/5.0)*d3302*w157*w667*w668/w708 + d3312*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3322*w157*w667*w673/w708 - d3332*w157*w667*w672/w708 - d3342*w157*w667*w674/w708;
+    const double d3353 = d3043*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3051*w157*w667*w707/w708 + (1.0/10.0)*d3059*w157*w667 - d3093*w157*w667*w710/w708 - d3101*w157*w667*w709/w708 - d3109*w157*w667*w711/w708 + (2.0/5.0)*d3303*w157*w667*w668/w708 + d3313*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3323*w157*w667*w673/w708 - d3333*w157*w667*w672/w708 - d3343*w157*w667*w674/w708;
+    const double d3354 = d3044*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3052*w157*w667*w707/w708 + (1.0/10.0)*d3060*w157*w667 - d3094*w157*w667*w710/w708 - d3102*w157*w667*w709/w708 - d3110*w157*w667*w711/w708 + (2.0/5.0)*d3304*w157*w667*w668/w708 + d3314*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3324*w157*w667*w673/w708 - d3334*w157*w667*w672/w708 - d3344*w157*w667*w674/w708;
+    const double d3355 = d3045*w157*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/w708 + (2.0/5.0)*d3053*w157*w667*w707/w708 + (1.0/10.0)*d3061*w157*w667 - d3095*w157*w667*w710/w708 - d3103*w157*w667*w709/w708 - d3111*w157*w667*w711/w708 + (2.0/5.0)*d3305*w157*w667*w668/w708 + d3315*((1.0/10.0)*w157*w667*w669/w708 - w157*w667*((2.0/5.0)*w668*w707 + (1.0/10.0)*w669*w708 - w672*w710 - w673*w709 - w674*w711 + 1.0/2.0)/(w708*w708)) - d3325*w157*w667*w673/w708 - d3335*w157*w667*w672/w708 - d3345*w157*w667*w674/w708;
+    const double w713 = w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710;
+    const double d3356 = d3038*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3054*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3146*w166*w667*w711/w710 + (389.0/2000.0)*d3306*w166*w667*w669/w710 + d3326*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3336*w166*w667*w678/w710;
+    const double d3357 = (389.0/2000.0)*d3307*w166*w667*w669/w710 + d3327*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3337*w166*w667*w678/w710;
+    const double d3358 = (389.0/2000.0)*d3308*w166*w667*w669/w710 + d3328*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3338*w166*w667*w678/w710;
+    const double d3359 = d3039*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3055*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3147*w166*w667*w711/w710 + (389.0/2000.0)*d3309*w166*w667*w669/w710 + d3329*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3339*w166*w667*w678/w710;
+    const double d3360 = d3040*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3056*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3148*w166*w667*w711/w710 + (389.0/2000.0)*d3310*w166*w667*w669/w710 + d3330*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3340*w166*w667*w678/w710;
+    const double d3361 = d3041*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3057*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3149*w166*w667*w711/w710 + (389.0/2000.0)*d3311*w166*w667*w669/w710 + d3331*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3341*w166*w667*w678/w710;
+    const double d3362 = d3042*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3058*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3150*w166*w667*w711/w710 + (389.0/2000.0)*d3312*w166*w667*w669/w710 + d3332*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3342*w166*w667*w678/w710;
+    const double d3363 = d3043*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3059*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3151*w166*w667*w711/w710 + (389.0/2000.0)*d3313*w166*w667*w669/w710 + d3333*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3343*w166*w667*w678/w710;
+    const double d3364 = d3044*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3060*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3152*w166*w667*w711/w710 + (389.0/2000.0)*d3314*w166*w667*w669/w710 + d3334*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3344*w166*w667*w678/w710;
+    const double d3365 = d3045*w166*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/w710 + d3061*w166*w667*((389.0/2000.0)*w708 + (203.0/1000.0)*w710)/w710 - d3153*w166*w667*w711/w710 + (389.0/2000.0)*d3315*w166*w667*w669/w710 + d3335*((203.0/1000.0)*w166*w667*w669/w710 - w166*w667*((389.0/2000.0)*w669*w708 + (203.0/1000.0)*w669*w710 - w678*w711 - 389.0/2000.0)/(w710*w710)) - d3345*w166*w667*w678/w710;
+    const double w714 = w655*w696;
+    const double d3366 = d2918*w696 + d3211*w655;
+    const double d3367 = d2919*w696 + d3212*w655;
+    const double d3368 = d2920*w696 + d3213*w655;
+    const double d3369 = d2921*w696 + d3214*w655;
+    const double d3370 = d2922*w696 + d3215*w655;
+    const double d3371 = d2923*w696 + d3216*w655;
+    const double w715 = w128*w133;
+    const double w716 = w648*w696;
+    const double d3372 = d2886*w696 + d3211*w648;
+    const double d3373 = d2887*w696 + d3212*w648;
+    const double d3374 = d2888*w696 + d3213*w648;
+    const double d3375 = d2889*w696 + d3214*w648;
+    const double d3376 = d2890*w696 + d3215*w648;
+    const double d3377 = d2891*w696 + d3216*w648;
+    const double w717 = -x[16] + x[19];
+    const double w718 = -x[17] + x[20];
+    const double w719 = -x[18] + x[21];
+    const double w720 = sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3378 = -w717/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3379 = -w718/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3380 = -w719/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3381 = w717/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3382 = w718/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double d3383 = w719/sqrt((w717*w717) + (w718*w718) + (w719*w719));
+    const double w721 = (1.0/w720);
+    const double d3384 = -d3378/(w720*w720);
+    const double d3385 = -d3379/(w720*w720);
+    const double d3386 = -d3380/(w720*w720);
+    const double d3387 = -d3381/(w720*w720);
+    const double d3388 = -d3382/(w720*w720);
+    const double d3389 = -d3383/(w720*w720);
+    const double w722 = w719*w721;
+    const double d3390 = d3384*w719;
+    const double d3391 = d3385*w719;
+    const double d3392 = d3386*w719 - w721;
+    const double d3393 = d3387*w719;
+    const double d3394 = d3388*w719;
+    const double d3395 = d3389*w719 + w721;
+    const double w723 = e[0] + e[1]*(w112 + x[18]);
+    const double d3396 = -e[1];
+    const double d3397 = w112 + x[18];
+    const double w724 = w138*w723;
+    const double d3398 = d3396*w138;
+    const double d3399 = e[1]*w138;
+    const double d3400 = d3397*w138;
+    const double d3401 = d212*w723;
+    const double w725 = -w724 + x[28];
+    const double d3402 = -d3398;
+    const double d3403 = -d3399;
+    const double d3404 = -w138;
+    const double d3405 = -d3400;
+    const double d3406 = -d3401;
+    const double w726 = w717*w721;
+    const double d3407 = d3384*w717 - w721;
+    const double d3408 = d3385*w717;
+    const double d3409 = d3386*w717;
+    const double d3410 = d3387*w717 + w721;
+    const double d3411 = d3388*w717;
+    const double d3412 = d3389*w717;
+    const double w727 = w140*w723;
+    const double d3413 = d3396*w140;
+    const double d3414 = e[1]*w140;
+    const double d3415 = d3397*w140;
+    const double d3416 = d218*w723;
+    const double w728 = -w727 + x[29];
+    const double d3417 = -d3413;
+    const double d3418 = -d3414;
+    const double d3419 = -w140;
+    const double d3420 = -d3415;
+    const double d3421 = -d3416;
+    const double w729 = w718*w721;
+    const double d3422 = d3384*w718;
+    const double d3423 = d3385*w718 - w721;
+    const double d3424 = d3386*w718;
+    const double d3425 = d3387*w718;
+    const double d3426 = d3388*w718 + w721;
+    const double d3427 = d3389*w718;
+    const double w730 = w722*x[30] + w725*w726 + w728*w729;
+    const double d3428 = d3402*w726 + d3417*w729;
+    const double d3429 = d3390*x[30] + d3407*w725 + d3422*w728;
+    const double d3430 = d3391*x[30] + d3408*w725 + d3423*w728;
+    const double d3431 = d3392*x[30] + d3403*w726 + d3409*w725 + d3418*w729 + d3424*w728;
+    const double d3432 = d3393*x[30] + d3410*w725 + d3425*w728;
+    const double d3433 = d3394*x[30] + d3411*w725 + d3426*w728;
+    const double d3434 = d3395*x[30] + d3412*w725 + d3427*w728;
+    const double d3435 = d3404*w726 + d3419*w729;
+    const double d3436 = d3405*w726 + d3420*w729;
+    const double d3437 = d3406*w726 + d3421*w729;
+    const double w731 = w726*w730;
+    const double d3438 = d3428*w726;
+    const double d3439 = d3407*w730 + d3429*w726;
+    const double d3440 = d3408*w730 + d3430*w726;
+    const double d3441 = d3409*w730 + d3431*w726;
+    const double d3442 = d3410*w730 + d3432*w726;
+    const double d3443 = d3411*w730 + d3433*w726;
+    const double d3444 = d3412*w730 + d3434*w726;
+    const double d3445 = (w726*w726);
+    const double d3446 = w726*w729;
+    const double d3447 = w722*w726;
+    const double d3448 = d3435*w726;
+    const double d3449 = d3436*w726;
+    const double d3450 = d3437*w726;
+    const double w732 = w691 + w724;
+    const double w733 = -w731 - w732;
+    const double d3451 = -d3398 - d3438;
+    const double d3452 = -d3439;
     const double d3453 = -d3440;
-    const double d3454 = -d3441;
+    const double d3454 = -d3399 - d3441;
     const double d3455 = -d3442;
-    const double d3456 = 1 - d3443;
+    const double d3456 = -d3443;
     const double d3457 = -d3444;
-    const double d3458 = -d3445;
-    const double d3459 = -d3446 - w138;
-    const double d3460 = -d3398 - d3447;
-    const double d3461 = -d3399 - d3448;
-    const double w732 = w720*w728;
-    const double d3462 = d3426*w720;
-    const double d3463 = d3388*w728 + d3427*w720;
-    const double d3464 = d3389*w728 + d3428*w720;
-    const double d3465 = d3390*w728 + d3429*w720;
-    const double d3466 = d3391*w728 + d3430*w720;
-    const double d3467 = d3392*w728 + d3431*w720;
-    const double d3468 = d3393*w728 + d3432*w720;
-    const double d3469 = w720*w724;
-    const double d3470 = w720*w727;
-    const double d3471 = (w720*w720);
-    const double d3472 = d3433*w720;
-    const double d3473 = d3434*w720;
-    const double d3474 = d3435*w720;
-    const double w733 = -w732 + x[30];
-    const double d3475 = -d3462;
-    const double d3476 = -d3463;
+    const double d3458 = 1 - d3445;
+    const double d3459 = -d3446;
+    const double d3460 = -d3447;
+    const double d3461 = -d3448 - w138;
+    const double d3462 = -d3400 - d3449;
+    const double d3463 = -d3401 - d3450;
+    const double w734 = w722*w730;
+    const double d3464 = d3428*w722;
+    const double d3465 = d3390*w730 + d3429*w722;
+    const double d3466 = d3391*w730 + d3430*w722;
+    const double d3467 = d3392*w730 + d3431*w722;
+    const double d3468 = d3393*w730 + d3432*w722;
+    const double d3469 = d3394*w730 + d3433*w722;
+    const double d3470 = d3395*w730 + d3434*w722;
+    const double d3471 = w722*w726;
+    const double d3472 = w722*w729;
+    const double d3473 = (w722*w722);
+    const double d3474 = d3435*w722;
+    const double d3475 = d3436*w722;
+    const double d3476 = d3437*w722;
+    const double w735 = -w734 + x[30];
     const double d3477 = -d3464;
     const double d3478 = -d3465;
     const double d3479 = -d3466;
@@ -5737,354 +5741,354 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d3481 = -d3468;
     const double d3482 = -d3469;
     const double d3483 = -d3470;
-    const double d3484 = 1 - d3471;
+    const double d3484 = -d3471;
     const double d3485 = -d3472;
-    const double d3486 = -d3473;
+    const double d3486 = 1 - d3473;
     const double d3487 = -d3474;
-    const double w734 = w727*w728;
-    const double d3488 = d3426*w727;
-    const double d3489 = d3420*w728 + d3427*w727;
-    const double d3490 = d3421*w728 + d3428*w727;
-    const double d3491 = d3422*w728 + d3429*w727;
-    const double d3492 = d3423*w728 + d3430*w727;
-    const double d3493 = d3424*w728 + d3431*w727;
-    const double d3494 = d3425*w728 + d3432*w727;
-    const double d3495 = w724*w727;
-    const double d3496 = (w727*w727);
-    const double d3497 = w720*w727;
-    const double d3498 = d3433*w727;
-    const double d3499 = d3434*w727;
-    const double d3500 = d3435*w727;
-    const double w735 = w687 + w725;
-    const double w736 = -w734 - w735;
-    const double d3501 = -d3411 - d3488;
-    const double d3502 = -d3489;
-    const double d3503 = -d3490;
-    const double d3504 = -d3412 - d3491;
+    const double d3488 = -d3475;
+    const double d3489 = -d3476;
+    const double w736 = w729*w730;
+    const double d3490 = d3428*w729;
+    const double d3491 = d3422*w730 + d3429*w729;
+    const double d3492 = d3423*w730 + d3430*w729;
+    const double d3493 = d3424*w730 + d3431*w729;
+    const double d3494 = d3425*w730 + d3432*w729;
+    const double d3495 = d3426*w730 + d3433*w729;
+    const double d3496 = d3427*w730 + d3434*w729;
+    const double d3497 = w726*w729;
+    const double d3498 = (w729*w729);
+    const double d3499 = w722*w729;
+    const double d3500 = d3435*w729;
+    const double d3501 = d3436*w729;
+    const double d3502 = d3437*w729;
+    const double w737 = w689 + w727;
+    const double w738 = -w736 - w737;
+    const double d3503 = -d3413 - d3490;
+    const double d3504 = -d3491;
     const double d3505 = -d3492;
-    const double d3506 = -d3493;
+    const double d3506 = -d3414 - d3493;
     const double d3507 = -d3494;
     const double d3508 = -d3495;
-    const double d3509 = 1 - d3496;
+    const double d3509 = -d3496;
     const double d3510 = -d3497;
-    const double d3511 = -d3498 - w140;
-    const double d3512 = -d3413 - d3499;
-    const double d3513 = -d3414 - d3500;
-    const double w737 = w145 + (w731*w731) + (w733*w733) + (w736*w736);
-    const double d3514 = 2*d3449*w731 + 2*d3475*w733 + 2*d3501*w736;
-    const double d3515 = 2*d3450*w731 + 2*d3476*w733 + 2*d3502*w736;
-    const double d3516 = 2*d3451*w731 + 2*d3477*w733 + 2*d3503*w736;
-    const double d3517 = 2*d3452*w731 + 2*d3478*w733 + 2*d3504*w736;
-    const double d3518 = 2*d3453*w731 + 2*d3479*w733 + 2*d3505*w736;
-    const double d3519 = 2*d3454*w731 + 2*d3480*w733 + 2*d3506*w736;
-    const double d3520 = 2*d3455*w731 + 2*d3481*w733 + 2*d3507*w736;
-    const double d3521 = 2*d3456*w731 + 2*d3482*w733 + 2*d3508*w736;
-    const double d3522 = 2*d3457*w731 + 2*d3483*w733 + 2*d3509*w736;
-    const double d3523 = 2*d3458*w731 + 2*d3484*w733 + 2*d3510*w736;
-    const double d3524 = 2*d3459*w731 + 2*d3485*w733 + 2*d3511*w736;
-    const double d3525 = 2*d3460*w731 + 2*d3486*w733 + 2*d3512*w736;
-    const double d3526 = 2*d3461*w731 + 2*d3487*w733 + 2*d3513*w736;
-    const double w738 = sqrt(w737);
-    const double d3527 = (1.0/2.0)*d3514/sqrt(w737);
-    const double d3528 = (1.0/2.0)*d3515/sqrt(w737);
-    const double d3529 = (1.0/2.0)*d3516/sqrt(w737);
-    const double d3530 = (1.0/2.0)*d3517/sqrt(w737);
-    const double d3531 = (1.0/2.0)*d3518/sqrt(w737);
-    const double d3532 = (1.0/2.0)*d3519/sqrt(w737);
-    const double d3533 = (1.0/2.0)*d3520/sqrt(w737);
-    const double d3534 = (1.0/2.0)*d3521/sqrt(w737);
-    const double d3535 = (1.0/2.0)*d3522/sqrt(w737);
-    const double d3536 = (1.0/2.0)*d3523/sqrt(w737);
-    const double d3537 = (1.0/2.0)*d3524/sqrt(w737);
-    const double d3538 = (1.0/2.0)*d3525/sqrt(w737);
-    const double d3539 = (1.0/2.0)*d3526/sqrt(w737);
-    const double w739 = w145 + (w723*w723) + (w726*w726) + (x[30]*x[30]);
-    const double d3540 = 2*d3400*w723 + 2*d3415*w726;
-    const double d3541 = 2*d3401*w723 + 2*d3416*w726;
-    const double d3542 = 2*w723;
-    const double d3543 = 2*w726;
-    const double d3544 = 2*x[30];
-    const double d3545 = 2*d3402*w723 + 2*d3417*w726;
-    const double d3546 = 2*d3403*w723 + 2*d3418*w726;
-    const double d3547 = 2*d3404*w723 + 2*d3419*w726;
-    const double w740 = (1.0/w739);
-    const double d3548 = -d3540/(w739*w739);
-    const double d3549 = -d3541/(w739*w739);
-    const double d3550 = -d3542/(w739*w739);
-    const double d3551 = -d3543/(w739*w739);
-    const double d3552 = -d3544/(w739*w739);
-    const double d3553 = -d3545/(w739*w739);
-    const double d3554 = -d3546/(w739*w739);
-    const double d3555 = -d3547/(w739*w739);
-    const double w741 = pow(w739, -1.0/2.0);
-    const double d3556 = -1.0/2.0*d3540/pow(w739, 3.0/2.0);
-    const double d3557 = -1.0/2.0*d3541/pow(w739, 3.0/2.0);
-    const double d3558 = -1.0/2.0*d3542/pow(w739, 3.0/2.0);
-    const double d3559 = -1.0/2.0*d3543/pow(w739, 3.0/2.0);
-    const double d3560 = -1.0/2.0*d3544/pow(w739, 3.0/2.0);
-    const double d3561 = -1.0/2.0*d3545/pow(w739, 3.0/2.0);
-    const double d3562 = -1.0/2.0*d3546/pow(w739, 3.0/2.0);
-    const double d3563 = -1.0/2.0*d3547/pow(w739, 3.0/2.0);
-    const double w742 = w145 + (w728*w728);
-    const double d3564 = 2*d3426*w728;
-    const double d3565 = 2*d3427*w728;
-    const double d3566 = 2*d3428*w728;
-    const double d3567 = 2*d3429*w728;
-    const double d3568 = 2*d3430*w728;
-    const double d3569 = 2*d3431*w728;
-    const double d3570 = 2*d3432*w728;
-    const double d3571 = 2*w724*w728;
-    const double d3572 = 2*w727*w728;
-    const double d3573 = 2*w720*w728;
-    const double d3574 = 2*d3433*w728;
-    const double d3575 = 2*d3434*w728;
-    const double d3576 = 2*d3435*w728;
-    const double w743 = sqrt(w742);
-    const double d3577 = (1.0/2.0)*d3564/sqrt(w742);
-    const double d3578 = (1.0/2.0)*d3565/sqrt(w742);
-    const double d3579 = (1.0/2.0)*d3566/sqrt(w742);
-    const double d3580 = (1.0/2.0)*d3567/sqrt(w742);
-    const double d3581 = (1.0/2.0)*d3568/sqrt(w742);
-    const double d3582 = (1.0/2.0)*d3569/sqrt(w742);
-    const double d3583 = (1.0/2.0)*d3570/sqrt(w742);
-    const double d3584 = (1.0/2.0)*d3571/sqrt(w742);
-    const double d3585 = (1.0/2.0)*d3572/sqrt(w742);
-    const double d3586 = (1.0/2.0)*d3573/sqrt(w742);
-    const double d3587 = (1.0/2.0)*d3574/sqrt(w742);
-    const double d3588 = (1.0/2.0)*d3575/sqrt(w742);
-    const double d3589 = (1.0/2.0)*d3576/sqrt(w742);
-    const double w744 = (1.0/10.0)*w741;
-    const double d3590 = (1.0/10.0)*d3556;
-    const double d3591 = (1.0/10.0)*d3557;
+    const double d3511 = 1 - d3498;
+    const double d3512 = -d3499;
+    const double d3513 = -d3500 - w140;
+    const double d3514 = -d3415 - d3501;
+    const double d3515 = -d3416 - d3502;
+    const double w739 = w145 + (w733*w733) + (w735*w735) + (w738*w738);
+    const double d3516 = 2*d3451*w733 + 2*d3477*w735 + 2*d3503*w738;
+    const double d3517 = 2*d3452*w733 + 2*d3478*w735 + 2*d3504*w738;
+    const double d3518 = 2*d3453*w733 + 2*d3479*w735 + 2*d3505*w738;
+    const double d3519 = 2*d3454*w733 + 2*d3480*w735 + 2*d3506*w738;
+    const double d3520 = 2*d3455*w733 + 2*d3481*w735 + 2*d3507*w738;
+    const double d3521 = 2*d3456*w733 + 2*d3482*w735 + 2*d3508*w738;
+    const double d3522 = 2*d3457*w733 + 2*d3483*w735 + 2*d3509*w738;
+    const double d3523 = 2*d3458*w733 + 2*d3484*w735 + 2*d3510*w738;
+    const double d3524 = 2*d3459*w733 + 2*d3485*w735 + 2*d3511*w738;
+    const double d3525 = 2*d3460*w733 + 2*d3486*w735 + 2*d3512*w738;
+    const double d3526 = 2*d3461*w733 + 2*d3487*w735 + 2*d3513*w738;
+    const double d3527 = 2*d3462*w733 + 2*d3488*w735 + 2*d3514*w738;
+    const double d3528 = 2*d3463*w733 + 2*d3489*w735 + 2*d3515*w738;
+    const double w740 = sqrt(w739);
+    const double d3529 = (1.0/2.0)*d3516/sqrt(w739);
+    const double d3530 = (1.0/2.0)*d3517/sqrt(w739);
+    const double d3531 = (1.0/2.0)*d3518/sqrt(w739);
+    const double d3532 = (1.0/2.0)*d3519/sqrt(w739);
+    const double d3533 = (1.0/2.0)*d3520/sqrt(w739);
+    const double d3534 = (1.0/2.0)*d3521/sqrt(w739);
+    const double d3535 = (1.0/2.0)*d3522/sqrt(w739);
+    const double d3536 = (1.0/2.0)*d3523/sqrt(w739);
+    const double d3537 = (1.0/2.0)*d3524/sqrt(w739);
+    const double d3538 = (1.0/2.0)*d3525/sqrt(w739);
+    const double d3539 = (1.0/2.0)*d3526/sqrt(w739);
+    const double d3540 = (1.0/2.0)*d3527/sqrt(w739);
+    const double d3541 = (1.0/2.0)*d3528/sqrt(w739);
+    const double w741 = w145 + (w725*w725) + (w728*w728) + (x[30]*x[30]);
+    const double d3542 = 2*d3402*w725 + 2*d3417*w728;
+    const double d3543 = 2*d3403*w725 + 2*d3418*w728;
+    const double d3544 = 2*w725;
+    const double d3545 = 2*w728;
+    const double d3546 = 2*x[30];
+    const double d3547 = 2*d3404*w725 + 2*d3419*w728;
+    const double d3548 = 2*d3405*w725 + 2*d3420*w728;
+    const double d3549 = 2*d3406*w725 + 2*d3421*w728;
+    const double w742 = (1.0/w741);
+    const double d3550 = -d3542/(w741*w741);
+    const double d3551 = -d3543/(w741*w741);
+    const double d3552 = -d3544/(w741*w741);
+    const double d3553 = -d3545/(w741*w741);
+    const double d3554 = -d3546/(w741*w741);
+    const double d3555 = -d3547/(w741*w741);
+    const double d3556 = -d3548/(w741*w741);
+    const double d3557 = -d3549/(w741*w741);
+    const double w743 = pow(w741, -1.0/2.0);
+    const double d3558 = -1.0/2.0*d3542/pow(w741, 3.0/2.0);
+    const double d3559 = -1.0/2.0*d3543/pow(w741, 3.0/2.0);
+    const double d3560 = -1.0/2.0*d3544/pow(w741, 3.0/2.0);
+    const double d3561 = -1.0/2.0*d3545/pow(w741, 3.0/2.0);
+    const double d3562 = -1.0/2.0*d3546/pow(w741, 3.0/2.0);
+    const double d3563 = -1.0/2.0*d3547/pow(w741, 3.0/2.0);
+    const double d3564 = -1.0/2.0*d3548/pow(w741, 3.0/2.0);
+    const double d3565 = -1.0/2.0*d3549/pow(w741, 3.0/2.0);
+    const double w744 = w145 + (w730*w730);
+    const double d3566 = 2*d3428*w730;
+    const double d3567 = 2*d3429*w730;
+    const double d3568 = 2*d3430*w730;
+    const double d3569 = 2*d3431*w730;
+    const double d3570 = 2*d3432*w730;
+    const double d3571 = 2*d3433*w730;
+    const double d3572 = 2*d3434*w730;
+    const double d3573 = 2*w726*w730;
+    const double d3574 = 2*w729*w730;
+    const double d3575 = 2*w722*w730;
+    const double d3576 = 2*d3435*w730;
+    const double d3577 = 2*d3436*w730;
+    const double d3578 = 2*d3437*w730;
+    const double w745 = sqrt(w744);
+    const double d3579 = (1.0/2.0)*d3566/sqrt(w744);
+    const double d3580 = (1.0/2.0)*d3567/sqrt(w744);
+    const double d3581 = (1.0/2.0)*d3568/sqrt(w744);
+    const double d3582 = (1.0/2.0)*d3569/sqrt(w744);
+    const double d3583 = (1.0/2.0)*d3570/sqrt(w744);
+    const double d3584 = (1.0/2.0)*d3571/sqrt(w744);
+    const double d3585 = (1.0/2.0)*d3572/sqrt(w744);
+    const double d3586 = (1.0/2.0)*d3573/sqrt(w744);
+    const double d3587 = (1.0/2.0)*d3574/sqrt(w744);
+    const double d3588 = (1.0/2.0)*d3575/sqrt(w744);
+    const double d3589 = (1.0/2.0)*d3576/sqrt(w744);
+    const double d3590 = (1.0/2.0)*d3577/sqrt(w744);
+    const double d3591 = (1.0/2.0)*d3578/sqrt(w744);
+    const double w746 = (1.0/10.0)*w743;
     const double d3592 = (1.0/10.0)*d3558;
     const double d3593 = (1.0/10.0)*d3559;
     const double d3594 = (1.0/10.0)*d3560;
     const double d3595 = (1.0/10.0)*d3561;
     const double d3596 = (1.0/10.0)*d3562;
     const double d3597 = (1.0/10.0)*d3563;
-    const double w745 = (2.0/5.0)*w740;
-    const double d3598 = (2.0/5.0)*d3548;
-    const double d3599 = (2.0/5.0)*d3549;
+    const double d3598 = (1.0/10.0)*d3564;
+    const double d3599 = (1.0/10.0)*d3565;
+    const double w747 = (2.0/5.0)*w742;
     const double d3600 = (2.0/5.0)*d3550;
     const double d3601 = (2.0/5.0)*d3551;
     const double d3602 = (2.0/5.0)*d3552;
     const double d3603 = (2.0/5.0)*d3553;
     const double d3604 = (2.0/5.0)*d3554;
     const double d3605 = (2.0/5.0)*d3555;
-    const double w746 = (11.0/500.0)*w740;
-    const double d3606 = (11.0/500.0)*d3548;
-    const double d3607 = (11.0/500.0)*d3549;
+    const double d3606 = (2.0/5.0)*d3556;
+    const double d3607 = (2.0/5.0)*d3557;
+    const double w748 = (11.0/500.0)*w742;
     const double d3608 = (11.0/500.0)*d3550;
     const double d3609 = (11.0/500.0)*d3551;
     const double d3610 = (11.0/500.0)*d3552;
     const double d3611 = (11.0/500.0)*d3553;
     const double d3612 = (11.0/500.0)*d3554;
     const double d3613 = (11.0/500.0)*d3555;
-    const double w747 = w738*w743;
-    const double d3614 = d3527*w743 + d3577*w738;
-    const double d3615 = d3528*w743 + d3578*w738;
-    const double d3616 = d3529*w743 + d3579*w738;
-    const double d3617 = d3530*w743 + d3580*w738;
-    const double d3618 = d3531*w743 + d3581*w738;
-    const double d3619 = d3532*w743 + d3582*w738;
-    const double d3620 = d3533*w743 + d3583*w738;
-    const double d3621 = d3534*w743 + d3584*w738;
-    const double d3622 = d3535*w743 + d3585*w738;
-    const double d3623 = d3536*w743 + d3586*w738;
-    const double d3624 = d3537*w743 + d3587*w738;
-    const double d3625 = d3538*w743 + d3588*w738;
-    const double d3626 = d3539*w743 + d3589*w738;
-    const double w748 = w155*w739;
-    const double d3627 = d3540*w155;
-    const double d3628 = d3541*w155;
+    const double d3614 = (11.0/500.0)*d3556;
+    const double d3615 = (11.0/500.0)*d3557;
+    const double w749 = w740*w745;
+    const double d3616 = d3529*w745 + d3579*w740;
+    const double d3617 = d3530*w745 + d3580*w740;
+    const double d3618 = d3531*w745 + d3581*w740;
+    const double d3619 = d3532*w745 + d3582*w740;
+    const double d3620 = d3533*w745 + d3583*w740;
+    const double d3621 = d3534*w745 + d3584*w740;
+    const double d3622 = d3535*w745 + d3585*w740;
+    const double d3623 = d3536*w745 + d3586*w740;
+    const double d3624 = d3537*w745 + d3587*w740;
+    const double d3625 = d3538*w745 + d3588*w740;
+    const double d3626 = d3539*w745 + d3589*w740;
+    const double d3627 = d3540*w745 + d3590*w740;
+    const double d3628 = d3541*w745 + d3591*w740;
+    const double w750 = w155*w741;
     const double d3629 = d3542*w155;
     const double d3630 = d3543*w155;
     const double d3631 = d3544*w155;
     const double d3632 = d3545*w155;
     const double d3633 = d3546*w155;
     const double d3634 = d3547*w155;
-    const double w749 = w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3635 = (2.0/5.0)*d3514*w740*w748/w738 + d3527*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3548*w737*w748/w738 + (1.0/10.0)*d3556*w748 - d3564*w745*w748/w738 - d3577*w744*w748/w738 - d3590*w743*w748/w738 - d3598*w742*w748/w738 - d3606*w747*w748/w738 - d3614*w746*w748/w738 + d3627*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3636 = (2.0/5.0)*d3515*w740*w748/w738 + d3528*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3565*w745*w748/w738 - d3578*w744*w748/w738 - d3615*w746*w748/w738;
-    const double d3637 = (2.0/5.0)*d3516*w740*w748/w738 + d3529*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3566*w745*w748/w738 - d3579*w744*w748/w738 - d3616*w746*w748/w738;
-    const double d3638 = (2.0/5.0)*d3517*w740*w748/w738 + d3530*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3549*w737*w748/w738 + (1.0/10.0)*d3557*w748 - d3567*w745*w748/w738 - d3580*w744*w748/w738 - d3591*w743*w748/w738 - d3599*w742*w748/w738 - d3607*w747*w748/w738 - d3617*w746*w748/w738 + d3628*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3639 = (2.0/5.0)*d3518*w740*w748/w738 + d3531*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3568*w745*w748/w738 - d3581*w744*w748/w738 - d3618*w746*w748/w738;
-    const double d3640 = (2.0/5.0)*d3519*w740*w748/w738 + d3532*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3569*w745*w748/w738 - d3582*w744*w748/w738 - d3619*w746*w748/w738;
-    const double d3641 = (2.0/5.0)*d3520*w740*w748/w738 + d3533*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) - d3570*w745*w748/w738 - d3583*w744*w748/w738 - d3620*w746*w748/w738;
-    const double d3642 = (2.0/5.0)*d3521*w740*w748/w738 + d3534*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3550*w737*w748/w738 + (1.0/10.0)*d3558*w748 - d3571*w745*w748/w738 - d3584*w744*w748/w738 - d3592*w743*w748/w738 - d3600*w742*w748/w738 - d3608*w747*w748/w738 - d3621*w746*w748/w738 + d3629*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3643 = (2.0/5.0)*d3522*w740*w748/w738 + d3535*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3551*w737*w748/w738 + (1.0/10.0)*d3559*w748 - d3572*w745*w748/w738 - d3585*w744*w748/w738 - d3593*w743*w748/w738 - d3601*w742*w748/w738 - d3609*w747*w748/w738 - d3622*w746*w748/w738 + d3630*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3644 = (2.0/5.0)*d3523*w740*w748/w738 + d3536*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3552*w737*w748/w738 + (1.0/10.0)*d3560*w748 - d3573*w745*w748/w738 - d3586*w744*w748/w738 - d3594*w743*w748/w738 - d3602*w742*w748/w738 - d3610*w747*w748/w738 - d3623*w746*w748/w738 + d3631*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3645 = (2.0/5.0)*d3524*w740*w748/w738 + d3537*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3553*w737*w748/w738 + (1.0/10.0)*d3561*w748 - d3574*w745*w748/w738 - d3587*w744*w748/w738 - d3595*w743*w748/w738 - d3603*w742*w748/w738 - d3611*w747*w748/w738 - d3624*w746*w748/w738 + d3632*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3646 = (2.0/5.0)*d3525*w740*w748/w738 + d3538*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3554*w737*w748/w738 + (1.0/10.0)*d3562*w748 - d3575*w745*w748/w738 - d3588*w744*w748/w738 - d3596*w743*w748/w738 - d3604*w742*w748/w738 - d3612*w747*w748/w738 - d3625*w746*w748/w738 + d3633*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double d3647 = (2.0/5.0)*d3526*w740*w748/w738 + d3539*((1.0/10.0)*w741*w748/w738 - w748*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/(w738*w738)) + (2.0/5.0)*d3555*w737*w748/w738 + (1.0/10.0)*d3563*w748 - d3576*w745*w748/w738 - d3589*w744*w748/w738 - d3597*w743*w748/w738 - d3605*w742*w748/w738 - d3613*w747*w748/w738 - d3626*w746*w748/w738 + d3634*((2.0/5.0)*w737*w740 + (1.0/10.0)*w738*w741 - w742*w745 - w743*w744 - w746*w747 + 1.0/2.0)/w738;
-    const double w750 = (681.0/5000.0)*w740;
-    const double d3648 = (681.0/5000.0)*d3548;
-    const double d3649 = (681.0/5000.0)*d3549;
+    const double d3635 = d3548*w155;
+    const double d3636 = d3549*w155;
+    const double w751 = w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3637 = (2.0/5.0)*d3516*w742*w750/w740 + d3529*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3550*w739*w750/w740 + (1.0/10.0)*d3558*w750 - d3566*w747*w750/w740 - d3579*w746*w750/w740 - d3592*w745*w750/w740 - d3600*w744*w750/w740 - d3608*w749*w750/w740 - d3616*w748*w750/w740 + d3629*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3638 = (2.0/5.0)*d3517*w742*w750/w740 + d3530*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) - d3567*w747*w750/w740 - d3580*w746*w750/w740 - d3617*w748*w750/w740;
+    const double d3639 = (2.0/5.0)*d3518*w742*w750/w740 + d3531*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) - d3568*w747*w750/w740 - d3581*w746*w750/w740 - d3618*w748*w750/w740;
+    const double d3640 = (2.0/5.0)*d3519*w742*w750/w740 + d3532*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3551*w739*w750/w740 + (1.0/10.0)*d3559*w750 - d3569*w747*w750/w740 - d3582*w746*w750/w740 - d3593*w745*w750/w740 - d3601*w744*w750/w740 - d3609*w749*w750/w740 - d3619*w748*w750/w740 + d3630*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3641 = (2.0/5.0)*d3520*w742*w750/w740 + d3533*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) - d3570*w747*w750/w740 - d3583*w746*w750/w740 - d3620*w748*w750/w740;
+    const double d3642 = (2.0/5.0)*d3521*w742*w750/w740 + d3534*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) - d3571*w747*w750/w740 - d3584*w746*w750/w740 - d3621*w748*w750/w740;
+    const double d3643 = (2.0/5.0)*d3522*w742*w750/w740 + d3535*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) - d3572*w747*w750/w740 - d3585*w746*w750/w740 - d3622*w748*w750/w740;
+    const double d3644 = (2.0/5.0)*d3523*w742*w750/w740 + d3536*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3552*w739*w750/w740 + (1.0/10.0)*d3560*w750 - d3573*w747*w750/w740 - d3586*w746*w750/w740 - d3594*w745*w750/w740 - d3602*w744*w750/w740 - d3610*w749*w750/w740 - d3623*w748*w750/w740 + d3631*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3645 = (2.0/5.0)*d3524*w742*w750/w740 + d3537*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3553*w739*w750/w740 + (1.0/10.0)*d3561*w750 - d3574*w747*w750/w740 - d3587*w746*w750/w740 - d3595*w745*w750/w740 - d3603*w744*w750/w740 - d3611*w749*w750/w740 - d3624*w748*w750/w740 + d3632*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3646 = (2.0/5.0)*d3525*w742*w750/w740 + d3538*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3554*w739*w750/w740 + (1.0/10.0)*d3562*w750 - d3575*w747*w750/w740 - d3588*w746*w750/w740 - d3596*w745*w750/w740 - d3604*w744*w750/w740 - d3612*w749*w750/w740 - d3625*w748*w750/w740 + d3633*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3647 = (2.0/5.0)*d3526*w742*w750/w740 + d3539*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3555*w739*w750/w740 + (1.0/10.0)*d3563*w750 - d3576*w747*w750/w740 - d3589*w746*w750/w740 - d3597*w745*w750/w740 - d3605*w744*w750/w740 - d3613*w749*w750/w740 - d3626*w748*w750/w740 + d3634*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3648 = (2.0/5.0)*d3527*w742*w750/w740 + d3540*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3556*w739*w750/w740 + (1.0/10.0)*d3564*w750 - d3577*w747*w750/w740 - d3590*w746*w750/w740 - d3598*w745*w750/w740 - d3606*w744*w750/w740 - d3614*w749*w750/w740 - d3627*w748*w750/w740 + d3635*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double d3649 = (2.0/5.0)*d3528*w742*w750/w740 + d3541*((1.0/10.0)*w743*w750/w740 - w750*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/(w740*w740)) + (2.0/5.0)*d3557*w739*w750/w740 + (1.0/10.0)*d3565*w750 - d3578*w747*w750/w740 - d3591*w746*w750/w740 - d3599*w745*w750/w740 - d3607*w744*w750/w740 - d3615*w749*w750/w740 - d3628*w748*w750/w740 + d3636*((2.0/5.0)*w739*w742 + (1.0/10.0)*w740*w743 - w744*w747 - w745*w746 - w748*w749 + 1.0/2.0)/w740;
+    const double w752 = (681.0/5000.0)*w742;
     const double d3650 = (681.0/5000.0)*d3550;
     const double d3651 = (681.0/5000.0)*d3551;
     const double d3652 = (681.0/5000.0)*d3552;
     const double d3653 = (681.0/5000.0)*d3553;
     const double d3654 = (681.0/5000.0)*d3554;
     const double d3655 = (681.0/5000.0)*d3555;
-    const double w751 = M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743;
-    const double d3656 = (389.0/2000.0)*M_PI*d3527*w741*w748/w743 + M_PI*d3556*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3577*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3614*w748*w750/w743 + M_PI*d3627*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3648*w747*w748/w743;
-    const double d3657 = (389.0/2000.0)*M_PI*d3528*w741*w748/w743 + d3578*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3615*w748*w750/w743;
-    const double d3658 = (389.0/2000.0)*M_PI*d3529*w741*w748/w743 + d3579*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3616*w748*w750/w743;
-    const double d3659 = (389.0/2000.0)*M_PI*d3530*w741*w748/w743 + M_PI*d3557*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3580*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3617*w748*w750/w743 + M_PI*d3628*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3649*w747*w748/w743;
-    const double d3660 = (389.0/2000.0)*M_PI*d3531*w741*w748/w743 + d3581*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3618*w748*w750/w743;
-    const double d3661 = (389.0/2000.0)*M_PI*d3532*w741*w748/w743 + d3582*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3619*w748*w750/w743;
-    const double d3662 = (389.0/2000.0)*M_PI*d3533*w741*w748/w743 + d3583*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3620*w748*w750/w743;
-    const double d3663 = (389.0/2000.0)*M_PI*d3534*w741*w748/w743 + M_PI*d3558*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3584*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3621*w748*w750/w743 + M_PI*d3629*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3650*w747*w748/w743;
-    const double d3664 = (389.0/2000.0)*M_PI*d3535*w741*w748/w743 + M_PI*d3559*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3585*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3622*w748*w750/w743 + M_PI*d3630*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3651*w747*w748/w743;
-    const double d3665 = (389.0/2000.0)*M_PI*d3536*w741*w748/w743 + M_PI*d3560*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3586*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3623*w748*w750/w743 + M_PI*d3631*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3652*w747*w748/w743;
-    const double d3666 = (389.0/2000.0)*M_PI*d3537*w741*w748/w743 + M_PI*d3561*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3587*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3624*w748*w750/w743 + M_PI*d3632*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3653*w747*w748/w743;
-    const double d3667 = (389.0/2000.0)*M_PI*d3538*w741*w748/w743 + M_PI*d3562*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3588*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3625*w748*w750/w743 + M_PI*d3633*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3654*w747*w748/w743;
-    const double d3668 = (389.0/2000.0)*M_PI*d3539*w741*w748/w743 + M_PI*d3563*w748*((389.0/2000.0)*w738 + (203.0/1000.0)*w743)/w743 + d3589*((203.0/1000.0)*M_PI*w741*w748/w743 - M_PI*w748*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/(w743*w743)) - M_PI*d3626*w748*w750/w743 + M_PI*d3634*((389.0/2000.0)*w738*w741 + (203.0/1000.0)*w741*w743 - w747*w750 - 389.0/2000.0)/w743 - M_PI*d3655*w747*w748/w743;
-    const double w752 = -w104*w690 - w691;
-    const double d3669 = -d3189;
-    const double d3670 = -d3190;
+    const double d3656 = (681.0/5000.0)*d3556;
+    const double d3657 = (681.0/5000.0)*d3557;
+    const double w753 = M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745;
+    const double d3658 = (389.0/2000.0)*M_PI*d3529*w743*w750/w745 + M_PI*d3558*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3579*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3616*w750*w752/w745 + M_PI*d3629*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3650*w749*w750/w745;
+    const double d3659 = (389.0/2000.0)*M_PI*d3530*w743*w750/w745 + d3580*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3617*w750*w752/w745;
+    const double d3660 = (389.0/2000.0)*M_PI*d3531*w743*w750/w745 + d3581*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3618*w750*w752/w745;
+    const double d3661 = (389.0/2000.0)*M_PI*d3532*w743*w750/w745 + M_PI*d3559*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3582*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3619*w750*w752/w745 + M_PI*d3630*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3651*w749*w750/w745;
+    const double d3662 = (389.0/2000.0)*M_PI*d3533*w743*w750/w745 + d3583*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3620*w750*w752/w745;
+    const double d3663 = (389.0/2000.0)*M_PI*d3534*w743*w750/w745 + d3584*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3621*w750*w752/w745;
+    const double d3664 = (389.0/2000.0)*M_PI*d3535*w743*w750/w745 + d3585*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3622*w750*w752/w745;
+    const double d3665 = (389.0/2000.0)*M_PI*d3536*w743*w750/w745 + M_PI*d3560*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3586*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3623*w750*w752/w745 + M_PI*d3631*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3652*w749*w750/w745;
+    const double d3666 = (389.0/2000.0)*M_PI*d3537*w743*w750/w745 + M_PI*d3561*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3587*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3624*w750*w752/w745 + M_PI*d3632*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3653*w749*w750/w745;
+    const double d3667 = (389.0/2000.0)*M_PI*d3538*w743*w750/w745 + M_PI*d3562*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3588*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3625*w750*w752/w745 + M_PI*d3633*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3654*w749*w750/w745;
+    const double d3668 = (389.0/2000.0)*M_PI*d3539*w743*w750/w745 + M_PI*d3563*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3589*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3626*w750*w752/w745 + M_PI*d3634*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3655*w749*w750/w745;
+    const double d3669 = (389.0/2000.0)*M_PI*d3540*w743*w750/w745 + M_PI*d3564*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3590*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3627*w750*w752/w745 + M_PI*d3635*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3656*w749*w750/w745;
+    const double d3670 = (389.0/2000.0)*M_PI*d3541*w743*w750/w745 + M_PI*d3565*w750*((389.0/2000.0)*w740 + (203.0/1000.0)*w745)/w745 + d3591*((203.0/1000.0)*M_PI*w743*w750/w745 - M_PI*w750*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/(w745*w745)) - M_PI*d3628*w750*w752/w745 + M_PI*d3636*((389.0/2000.0)*w740*w743 + (203.0/1000.0)*w743*w745 - w749*w752 - 389.0/2000.0)/w745 - M_PI*d3657*w749*w750/w745;
+    const double w754 = -w104*w692 - w693;
     const double d3671 = -d3191;
     const double d3672 = -d3192;
     const double d3673 = -d3193;
     const double d3674 = -d3194;
-    const double d3675 = -d3195 + w104;
+    const double d3675 = -d3195;
     const double d3676 = -d3196;
-    const double d3677 = -d3197;
-    const double d3678 = -d3198 - w104;
+    const double d3677 = -d3197 + w104;
+    const double d3678 = -d3198;
     const double d3679 = -d3199;
-    const double d3680 = -d3200;
-    const double w753 = -x[32];
-    const double w754 = -w753 - x[29];
-    const double w755 = -x[31];
-    const double w756 = -w755 - x[28];
-    const double w757 = w125*(w720*(-x[30] + x[33]) + w724*w756 + w727*w754);
-    const double d3681 = d3388*w125*(-x[30] + x[33]) + d3405*w125*w756 + d3420*w125*w754;
-    const double d3682 = d3389*w125*(-x[30] + x[33]) + d3406*w125*w756 + d3421*w125*w754;
-    const double d3683 = d3390*w125*(-x[30] + x[33]) + d3407*w125*w756 + d3422*w125*w754;
-    const double d3684 = d3391*w125*(-x[30] + x[33]) + d3408*w125*w756 + d3423*w125*w754;
-    const double d3685 = d3392*w125*(-x[30] + x[33]) + d3409*w125*w756 + d3424*w125*w754;
-    const double d3686 = d3393*w125*(-x[30] + x[33]) + d3410*w125*w756 + d3425*w125*w754;
-    const double d3687 = -w125*w724;
-    const double d3688 = -w125*w727;
-    const double d3689 = -w125*w720;
-    const double d3690 = w125*w724;
-    const double d3691 = w125*w727;
-    const double d3692 = w125*w720;
-    const double w758 = w104*w754 + w757;
-    const double d3693 = d3688 - w104;
-    const double d3694 = d3691 + w104;
-    const double w759 = w128 - w718;
-    const double d3695 = -d3376;
-    const double d3696 = -d3377;
+    const double d3680 = -d3200 - w104;
+    const double d3681 = -d3201;
+    const double d3682 = -d3202;
+    const double w755 = -x[32];
+    const double w756 = -w755 - x[29];
+    const double w757 = -x[31];
+    const double w758 = -w757 - x[28];
+    const double w759 = w125*(w722*(-x[30] + x[33]) + w726*w758 + w729*w756);
+    const double d3683 = d3390*w125*(-x[30] + x[33]) + d3407*w125*w758 + d3422*w125*w756;
+    const double d3684 = d3391*w125*(-x[30] + x[33]) + d3408*w125*w758 + d3423*w125*w756;
+    const double d3685 = d3392*w125*(-x[30] + x[33]) + d3409*w125*w758 + d3424*w125*w756;
+    const double d3686 = d3393*w125*(-x[30] + x[33]) + d3410*w125*w758 + d3425*w125*w756;
+    const double d3687 = d3394*w125*(-x[30] + x[33]) + d3411*w125*w758 + d3426*w125*w756;
+    const double d3688 = d3395*w125*(-x[30] + x[33]) + d3412*w125*w758 + d3427*w125*w756;
+    const double d3689 = -w125*w726;
+    const double d3690 = -w125*w729;
+    const double d3691 = -w125*w722;
+    const double d3692 = w125*w726;
+    const double d3693 = w125*w729;
+    const double d3694 = w125*w722;
+    const double w760 = w104*w756 + w759;
+    const double d3695 = d3690 - w104;
+    const double d3696 = d3693 + w104;
+    const double w761 = w128 - w720;
     const double d3697 = -d3378;
     const double d3698 = -d3379;
     const double d3699 = -d3380;
     const double d3700 = -d3381;
-    const double w760 = ((w759 < 0) ? (
-   -w130*w759
+    const double d3701 = -d3382;
+    const double d3702 = -d3383;
+    const double w762 = ((w761 < 0) ? (
+   -w130*w761
 )
 : (
    0
 ));
-    const double d3701 = d3695*((w759 < 0) ? (
+    const double d3703 = d3697*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3702 = d3696*((w759 < 0) ? (
+    const double d3704 = d3698*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3703 = d3697*((w759 < 0) ? (
+    const double d3705 = d3699*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3704 = d3698*((w759 < 0) ? (
+    const double d3706 = d3700*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3705 = d3699*((w759 < 0) ? (
+    const double d3707 = d3701*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d3706 = d3700*((w759 < 0) ? (
+    const double d3708 = d3702*((w761 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w761 = w724*w760;
-    const double d3707 = d3405*w760 + d3701*w724;
-    const double d3708 = d3406*w760 + d3702*w724;
-    const double d3709 = d3407*w760 + d3703*w724;
-    const double d3710 = d3408*w760 + d3704*w724;
-    const double d3711 = d3409*w760 + d3705*w724;
-    const double d3712 = d3410*w760 + d3706*w724;
-    const double w762 = w646*x[30] + w650*w723 + w653*w726;
-    const double d3713 = d3400*w650 + d3415*w653;
-    const double d3714 = d2884*x[30] + d2901*w723 + d2916*w726;
-    const double d3715 = d2885*x[30] + d2902*w723 + d2917*w726;
-    const double d3716 = d2886*x[30] + d2903*w723 + d2918*w726;
-    const double d3717 = d2887*x[30] + d2904*w723 + d2919*w726;
-    const double d3718 = d2888*x[30] + d2905*w723 + d2920*w726;
-    const double d3719 = d2889*x[30] + d2906*w723 + d2921*w726 + d3401*w650 + d3416*w653;
-    const double d3720 = d3402*w650 + d3417*w653;
-    const double d3721 = d3403*w650 + d3418*w653;
-    const double d3722 = d3404*w650 + d3419*w653;
-    const double w763 = w650*w762;
-    const double d3723 = d3713*w650;
-    const double d3724 = d2901*w762 + d3714*w650;
-    const double d3725 = d2902*w762 + d3715*w650;
-    const double d3726 = d2903*w762 + d3716*w650;
-    const double d3727 = d2904*w762 + d3717*w650;
-    const double d3728 = d2905*w762 + d3718*w650;
-    const double d3729 = d2906*w762 + d3719*w650;
-    const double d3730 = (w650*w650);
-    const double d3731 = w650*w653;
-    const double d3732 = w646*w650;
-    const double d3733 = d3720*w650;
-    const double d3734 = d3721*w650;
-    const double d3735 = d3722*w650;
-    const double w764 = -w730 - w763;
-    const double d3736 = -d3396 - d3723;
-    const double d3737 = -d3724;
-    const double d3738 = -d3725;
+    const double w763 = w726*w762;
+    const double d3709 = d3407*w762 + d3703*w726;
+    const double d3710 = d3408*w762 + d3704*w726;
+    const double d3711 = d3409*w762 + d3705*w726;
+    const double d3712 = d3410*w762 + d3706*w726;
+    const double d3713 = d3411*w762 + d3707*w726;
+    const double d3714 = d3412*w762 + d3708*w726;
+    const double w764 = w648*x[30] + w652*w725 + w655*w728;
+    const double d3715 = d3402*w652 + d3417*w655;
+    const double d3716 = d2886*x[30] + d2903*w725 + d2918*w728;
+    const double d3717 = d2887*x[30] + d2904*w725 + d2919*w728;
+    const double d3718 = d2888*x[30] + d2905*w725 + d2920*w728;
+    const double d3719 = d2889*x[30] + d2906*w725 + d2921*w728;
+    const double d3720 = d2890*x[30] + d2907*w725 + d2922*w728;
+    const double d3721 = d2891*x[30] + d2908*w725 + d2923*w728 + d3403*w652 + d3418*w655;
+    const double d3722 = d3404*w652 + d3419*w655;
+    const double d3723 = d3405*w652 + d3420*w655;
+    const double d3724 = d3406*w652 + d3421*w655;
+    const double w765 = w652*w764;
+    const double d3725 = d3715*w652;
+    const double d3726 = d2903*w764 + d3716*w652;
+    const double d3727 = d2904*w764 + d3717*w652;
+    const double d3728 = d2905*w764 + d3718*w652;
+    const double d3729 = d2906*w764 + d3719*w652;
+    const double d3730 = d2907*w764 + d3720*w652;
+    const double d3731 = d2908*w764 + d3721*w652;
+    const double d3732 = (w652*w652);
+    const double d3733 = w652*w655;
+    const double d3734 = w648*w652;
+    const double d3735 = d3722*w652;
+    const double d3736 = d3723*w652;
+    const double d3737 = d3724*w652;
+    const double w766 = -w732 - w765;
+    const double d3738 = -d3398 - d3725;
     const double d3739 = -d3726;
     const double d3740 = -d3727;
     const double d3741 = -d3728;
-    const double d3742 = -d3397 - d3729;
-    const double d3743 = 1 - d3730;
-    const double d3744 = -d3731;
-    const double d3745 = -d3732;
-    const double d3746 = -d3733 - w138;
-    const double d3747 = -d3398 - d3734;
-    const double d3748 = -d3399 - d3735;
-    const double w765 = w646*w762;
-    const double d3749 = d3713*w646;
-    const double d3750 = d2884*w762 + d3714*w646;
-    const double d3751 = d2885*w762 + d3715*w646;
-    const double d3752 = d2886*w762 + d3716*w646;
-    const double d3753 = d2887*w762 + d3717*w646;
-    const double d3754 = d2888*w762 + d3718*w646;
-    const double d3755 = d2889*w762 + d3719*w646;
-    const double d3756 = w646*w650;
-    const double d3757 = w646*w653;
-    const double d3758 = (w646*w646);
-    const double d3759 = d3720*w646;
-    const double d3760 = d3721*w646;
-    const double d3761 = d3722*w646;
-    const double w766 = -w765 + x[30];
-    const double d3762 = -d3749;
-    const double d3763 = -d3750;
+    const double d3742 = -d3729;
+    const double d3743 = -d3730;
+    const double d3744 = -d3399 - d3731;
+    const double d3745 = 1 - d3732;
+    const double d3746 = -d3733;
+    const double d3747 = -d3734;
+    const double d3748 = -d3735 - w138;
+    const double d3749 = -d3400 - d3736;
+    const double d3750 = -d3401 - d3737;
+    const double w767 = w648*w764;
+    const double d3751 = d3715*w648;
+    const double d3752 = d2886*w764 + d3716*w648;
+    const double d3753 = d2887*w764 + d3717*w648;
+    const double d3754 = d2888*w764 + d3718*w648;
+    const double d3755 = d2889*w764 + d3719*w648;
+    const double d3756 = d2890*w764 + d3720*w648;
+    const double d3757 = d2891*w764 + d3721*w648;
+    const double d3758 = w648*w652;
+    const double d3759 = w648*w655;
+    const double d3760 = (w648*w648);
+    const double d3761 = d3722*w648;
+    const double d3762 = d3723*w648;
+    const double d3763 = d3724*w648;
+    const double w768 = -w767 + x[30];
     const double d3764 = -d3751;
     const double d3765 = -d3752;
     const double d3766 = -d3753;
@@ -6092,273 +6096,273 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d3768 = -d3755;
     const double d3769 = -d3756;
     const double d3770 = -d3757;
-    const double d3771 = 1 - d3758;
+    const double d3771 = -d3758;
     const double d3772 = -d3759;
-    const double d3773 = -d3760;
+    const double d3773 = 1 - d3760;
     const double d3774 = -d3761;
-    const double w767 = w653*w762;
-    const double d3775 = d3713*w653;
-    const double d3776 = d2916*w762 + d3714*w653;
-    const double d3777 = d2917*w762 + d3715*w653;
-    const double d3778 = d2918*w762 + d3716*w653;
-    const double d3779 = d2919*w762 + d3717*w653;
-    const double d3780 = d2920*w762 + d3718*w653;
-    const double d3781 = d2921*w762 + d3719*w653;
-    const double d3782 = w650*w653;
-    const double d3783 = (w653*w653);
-    const double d3784 = w646*w653;
-    const double d3785 = d3720*w653;
-    const double d3786 = d3721*w653;
-    const double d3787 = d3722*w653;
-    const double w768 = -w735 - w767;
-    const double d3788 = -d3411 - d3775;
-    const double d3789 = -d3776;
-    const double d3790 = -d3777;
+    const double d3775 = -d3762;
+    const double d3776 = -d3763;
+    const double w769 = w655*w764;
+    const double d3777 = d3715*w655;
+    const double d3778 = d2918*w764 + d3716*w655;
+    const double d3779 = d2919*w764 + d3717*w655;
+    const double d3780 = d2920*w764 + d3718*w655;
+    const double d3781 = d2921*w764 + d3719*w655;
+    const double d3782 = d2922*w764 + d3720*w655;
+    const double d3783 = d2923*w764 + d3721*w655;
+    const double d3784 = w652*w655;
+    const double d3785 = (w655*w655);
+    const double d3786 = w648*w655;
+    const double d3787 = d3722*w655;
+    const double d3788 = d3723*w655;
+    const double d3789 = d3724*w655;
+    const double w770 = -w737 - w769;
+    const double d3790 = -d3413 - d3777;
     const double d3791 = -d3778;
     const double d3792 = -d3779;
     const double d3793 = -d3780;
-    const double d3794 = -d3412 - d3781;
+    const double d3794 = -d3781;
     const double d3795 = -d3782;
-    const double d3796 = 1 - d3783;
+    const double d3796 = -d3414 - d3783;
     const double d3797 = -d3784;
-    const double d3798 = -d3785 - w140;
-    const double d3799 = -d3413 - d3786;
-    const double d3800 = -d3414 - d3787;
-    const double w769 = w145 + (w764*w764) + (w766*w766) + (w768*w768);
-    const double d3801 = 2*d3736*w764 + 2*d3762*w766 + 2*d3788*w768;
-    const double d3802 = 2*d3737*w764 + 2*d3763*w766 + 2*d3789*w768;
-    const double d3803 = 2*d3738*w764 + 2*d3764*w766 + 2*d3790*w768;
-    const double d3804 = 2*d3739*w764 + 2*d3765*w766 + 2*d3791*w768;
-    const double d3805 = 2*d3740*w764 + 2*d3766*w766 + 2*d3792*w768;
-    const double d3806 = 2*d3741*w764 + 2*d3767*w766 + 2*d3793*w768;
-    const double d3807 = 2*d3742*w764 + 2*d3768*w766 + 2*d3794*w768;
-    const double d3808 = 2*d3743*w764 + 2*d3769*w766 + 2*d3795*w768;
-    const double d3809 = 2*d3744*w764 + 2*d3770*w766 + 2*d3796*w768;
-    const double d3810 = 2*d3745*w764 + 2*d3771*w766 + 2*d3797*w768;
-    const double d3811 = 2*d3746*w764 + 2*d3772*w766 + 2*d3798*w768;
-    const double d3812 = 2*d3747*w764 + 2*d3773*w766 + 2*d3799*w768;
-    const double d3813 = 2*d3748*w764 + 2*d3774*w766 + 2*d3800*w768;
-    const double w770 = sqrt(w769);
-    const double d3814 = (1.0/2.0)*d3801/sqrt(w769);
-    const double d3815 = (1.0/2.0)*d3802/sqrt(w769);
-    const double d3816 = (1.0/2.0)*d3803/sqrt(w769);
-    const double d3817 = (1.0/2.0)*d3804/sqrt(w769);
-    const double d3818 = (1.0/2.0)*d3805/sqrt(w769);
-    const double d3819 = (1.0/2.0)*d3806/sqrt(w769);
-    const double d3820 = (1.0/2.0)*d3807/sqrt(w769);
-    const double d3821 = (1.0/2.0)*d3808/sqrt(w769);
-    const double d3822 = (1.0/2.0)*d3809/sqrt(w769);
-    const double d3823 = (1.0/2.0)*d3810/sqrt(w769);
-    const double d3824 = (1.0/2.0)*d3811/sqrt(w769);
-    const double d3825 = (1.0/2.0)*d3812/sqrt(w769);
-    const double d3826 = (1.0/2.0)*d3813/sqrt(w769);
-    const double w771 = w145 + (w762*w762);
-    const double d3827 = 2*d3713*w762;
-    const double d3828 = 2*d3714*w762;
-    const double d3829 = 2*d3715*w762;
-    const double d3830 = 2*d3716*w762;
-    const double d3831 = 2*d3717*w762;
-    const double d3832 = 2*d3718*w762;
-    const double d3833 = 2*d3719*w762;
-    const double d3834 = 2*w650*w762;
-    const double d3835 = 2*w653*w762;
-    const double d3836 = 2*w646*w762;
-    const double d3837 = 2*d3720*w762;
-    const double d3838 = 2*d3721*w762;
-    const double d3839 = 2*d3722*w762;
+    const double d3798 = 1 - d3785;
+    const double d3799 = -d3786;
+    const double d3800 = -d3787 - w140;
+    const double d3801 = -d3415 - d3788;
+    const double d3802 = -d3416 - d3789;
+    const double w771 = w145 + (w766*w766) + (w768*w768) + (w770*w770);
+    const double d3803 = 2*d3738*w766 + 2*d3764*w768 + 2*d3790*w770;
+    const double d3804 = 2*d3739*w766 + 2*d3765*w768 + 2*d3791*w770;
+    const double d3805 = 2*d3740*w766 + 2*d3766*w768 + 2*d3792*w770;
+    const double d3806 = 2*d3741*w766 + 2*d3767*w768 + 2*d3793*w770;
+    const double d3807 = 2*d3742*w766 + 2*d3768*w768 + 2*d3794*w770;
+    const double d3808 = 2*d3743*w766 + 2*d3769*w768 + 2*d3795*w770;
+    const double d3809 = 2*d3744*w766 + 2*d3770*w768 + 2*d3796*w770;
+    const double d3810 = 2*d3745*w766 + 2*d3771*w768 + 2*d3797*w770;
+    const double d3811 = 2*d3746*w766 + 2*d3772*w768 + 2*d3798*w770;
+    const double d3812 = 2*d3747*w766 + 2*d3773*w768 + 2*d3799*w770;
+    const double d3813 = 2*d3748*w766 + 2*d3774*w768 + 2*d3800*w770;
+    const double d3814 = 2*d3749*w766 + 2*d3775*w768 + 2*d3801*w770;
+    const double d3815 = 2*d3750*w766 + 2*d3776*w768 + 2*d3802*w770;
     const double w772 = sqrt(w771);
-    const double d3840 = (1.0/2.0)*d3827/sqrt(w771);
-    const double d3841 = (1.0/2.0)*d3828/sqrt(w771);
-    const double d3842 = (1.0/2.0)*d3829/sqrt(w771);
-    const double d3843 = (1.0/2.0)*d3830/sqrt(w771);
-    const double d3844 = (1.0/2.0)*d3831/sqrt(w771);
-    const double d3845 = (1.0/2.0)*d3832/sqrt(w771);
-    const double d3846 = (1.0/2.0)*d3833/sqrt(w771);
-    const double d3847 = (1.0/2.0)*d3834/sqrt(w771);
-    const double d3848 = (1.0/2.0)*d3835/sqrt(w771);
-    const double d3849 = (1.0/2.0)*d3836/sqrt(w771);
-    const double d3850 = (1.0/2.0)*d3837/sqrt(w771);
-    const double d3851 = (1.0/2.0)*d3838/sqrt(w771);
-    const double d3852 = (1.0/2.0)*d3839/sqrt(w771);
-    const double w773 = w770*w772;
-    const double d3853 = d3814*w772 + d3840*w770;
-    const double d3854 = d3815*w772 + d3841*w770;
-    const double d3855 = d3816*w772 + d3842*w770;
-    const double d3856 = d3817*w772 + d3843*w770;
-    const double d3857 = d3818*w772 + d3844*w770;
-    const double d3858 = d3819*w772 + d3845*w770;
-    const double d3859 = d3820*w772 + d3846*w770;
-    const double d3860 = d3821*w772 + d3847*w770;
-    const double d3861 = d3822*w772 + d3848*w770;
-    const double d3862 = d3823*w772 + d3849*w770;
-    const double d3863 = d3824*w772 + d3850*w770;
-    const double d3864 = d3825*w772 + d3851*w770;
-    const double d3865 = d3826*w772 + d3852*w770;
-    const double w774 = w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770;
-    const double d3866 = d3540*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3548*w157*w739*w769/w770 + (1.0/10.0)*d3556*w157*w739 - d3590*w157*w739*w772/w770 - d3598*w157*w739*w771/w770 - d3606*w157*w739*w773/w770 + (2.0/5.0)*d3801*w157*w739*w740/w770 + d3814*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3827*w157*w739*w745/w770 - d3840*w157*w739*w744/w770 - d3853*w157*w739*w746/w770;
-    const double d3867 = (2.0/5.0)*d3802*w157*w739*w740/w770 + d3815*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3828*w157*w739*w745/w770 - d3841*w157*w739*w744/w770 - d3854*w157*w739*w746/w770;
-    const double d3868 = (2.0/5.0)*d3803*w157*w739*w740/w770 + d3816*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3829*w157*w739*w745/w770 - d3842*w157*w739*w744/w770 - d3855*w157*w739*w746/w770;
-    const double d3869 = (2.0/5.0)*d3804*w157*w739*w740/w770 + d3817*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3830*w157*w739*w745/w770 - d3843*w157*w739*w744/w770 - d3856*w157*w739*w746/w770;
-    const double d3870 = (2.0/5.0)*d3805*w157*w739*w740/w770 + d3818*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3831*w157*w739*w745/w770 - d3844*w157*w739*w744/w770 - d3857*w157*w739*w746/w770;
-    const double d3871 = (2.0/5.0)*d3806*w157*w739*w740/w770 + d3819*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3832*w157*w739*w745/w770 - d3845*w157*w739*w744/w770 - d3858*w157*w739*w746/w770;
-    const double d3872 = d3541*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3549*w157*w739*w769/w770 + (1.0/10.0)*d3557*w157*w739 - d3591*w157*w739*w772/w770 - d3599*w157*w739*w771/w770 - d3607*w157*w739*w773/w770 + (2.0/5.0)*d3807*w157*w739*w740/w770 + d3820*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3833*w157*w739*w745/w770 - d3846*w157*w739*w744/w770 - d3859*w157*w739*w746/w770;
-    const double d3873 = d3542*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3550*w157*w739*w769/w770 + (1.0/10.0)*d3558*w157*w739 - d3592*w157*w739*w772/w770 - d3600*w157*w739*w771/w770 - d3608*w157*w739*w773/w770 + (2.0/5.0)*d3808*w157*w739*w740/w770 + d3821*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3834*w157*w739*w745/w770 - d3847*w157*w739*w744/w770 - d3860*w157*w739*w746/w770;
-    const double d3874 = d3543*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3551*w157*w739*w769/w770 + (1.0/10.0)*d3559*w157*w739 - d3593*w157*w739*w772/w770 - d3601*w157*w739*w771/w770 - d3609*w157*w739*w773/w770 + (2.0/5.0)*d3809*w157*w739*w740/w770 + d3822*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3835*w157*w739*w745/w770 - d3848*w157*w739*w744/w770 - d3861*w157*w739*w746/w770;
-    const double d3875 = d3544*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3552*w157*w739*w769/w770 + (1.0/10.0)*d3560*w157*w739 - d3594*w157*w739*w772/w770 - d3602*w157*w739*w771/w770 - d3610*w157*w739*w773/w770 + (2.0/5.0)*d3810*w157*w739*w740/w770 + d3823*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3836*w157*w739*w745/w770 - d3849*w157*w739*w744/w770 - d3862*w157*w739*w746/w770;
-    const double d3876 = d3545*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3553*w157*w739*w769/w770 + (1.0/10.0)*d3561*w157*w739 - d3595*w157*w739*w772/w770 - d3603*w157*w739*w771/w770 - d3611*w157*w739*w773/w770 + (2.0/5.0)*d3811*w157*w739*w740/w770 + d3824*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3837*w157*w739*w745/w770 - d3850*w157*w739*w744/w770 - d3863*w157*w739*w746/w770;
-    const double d3877 = d3546*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3554*w157*w739*w769/w770 + (1.0/10.0)*d3562*w157*w739 - d3596*w157*w739*w772/w770 - d3604*w157*w739*w771/w770 - d3612*w157*w739*w773/w770 + (2.0/5.0)*d3812*w157*w739*w740/w770 + d3825*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3838*w157*w739*w745/w770 - d3851*w157*w739*w744/w770 - d3864*w157*w739*w746/w770;
-    const double d3878 = d3547*w157*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/w770 + (2.0/5.0)*d3555*w157*w739*w769/w770 + (1.0/10.0)*d3563*w157*w739 - d3597*w157*w739*w772/w770 - d3605*w157*w739*w771/w770 - d3613*w157*w739*w773/w770 + (2.0/5.0)*d3813*w157*w739*w740/w770 + d3826*((1.0/10.0)*w157*w739*w741/w770 - w157*w739*((2.0/5.0)*w740*w769 + (1.0/10.0)*w741*w770 - w744*w772 - w745*w771 - w746*w773 + 1.0/2.0)/(w770*w770)) - d3839*w157*w739*w745/w770 - d3852*w157*w739*w744/w770 - d3865*w157*w739*w746/w770;
-    const double w775 = w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772;
-    const double d3879 = d3540*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3556*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3648*w166*w739*w773/w772 + (389.0/2000.0)*d3814*w166*w739*w741/w772 + d3840*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3853*w166*w739*w750/w772;
-    const double d3880 = (389.0/2000.0)*d3815*w166*w739*w741/w772 + d3841*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3854*w166*w739*w750/w772;
-    const double d3881 = (389.0/2000.0)*d3816*w166*w739*w741/w772 + d3842*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3855*w166*w739*w750/w772;
-    const double d3882 = (389.0/2000.0)*d3817*w166*w739*w741/w772 + d3843*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3856*w166*w739*w750/w772;
-    const double d3883 = (389.0/2000.0)*d3818*w166*w739*w741/w772 + d3844*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3857*w166*w739*w750/w772;
-    const double d3884 = (389.0/2000.0)*d3819*w166*w739*w741/w772 + d3845*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3858*w166*w739*w750/w772;
-    const double d3885 = d3541*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3557*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3649*w166*w739*w773/w772 + (389.0/2000.0)*d3820*w166*w739*w741/w772 + d3846*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3859*w166*w739*w750/w772;
-    const double d3886 = d3542*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3558*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3650*w166*w739*w773/w772 + (389.0/2000.0)*d3821*w166*w739*w741/w772 + d3847*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3860*w166*w739*w750/w772;
-    const double d3887 = d3543*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3559*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3651*w166*w739*w773/w772 + (389.0/2000.0)*d3822*w166*w739*w741/w772 + d3848*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3861*w166*w739*w750/w772;
-    const double d3888 = d3544*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3560*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3652*w166*w739*w773/w772 + (389.0/2000.0)*d3823*w166*w739*w741/w772 + d3849*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3862*w166*w739*w750/w772;
-    const double d3889 = d3545*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3561*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3653*w166*w739*w773/w772 + (389.0/2000.0)*d3824*w166*w739*w741/w772 + d3850*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3863*w166*w739*w750/w772;
-    const double d3890 = d3546*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3562*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3654*w166*w739*w773/w772 + (389.0/2000.0)*d3825*w166*w739*w741/w772 + d3851*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3864*w166*w739*w750/w772;
-    const double d3891 = d3547*w166*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/w772 + d3563*w166*w739*((389.0/2000.0)*w770 + (203.0/1000.0)*w772)/w772 - d3655*w166*w739*w773/w772 + (389.0/2000.0)*d3826*w166*w739*w741/w772 + d3852*((203.0/1000.0)*w166*w739*w741/w772 - w166*w739*((389.0/2000.0)*w741*w770 + (203.0/1000.0)*w741*w772 - w750*w773 - 389.0/2000.0)/(w772*w772)) - d3865*w166*w739*w750/w772;
-    const double w776 = w727*w760;
-    const double d3892 = d3420*w760 + d3701*w727;
-    const double d3893 = d3421*w760 + d3702*w727;
-    const double d3894 = d3422*w760 + d3703*w727;
-    const double d3895 = d3423*w760 + d3704*w727;
-    const double d3896 = d3424*w760 + d3705*w727;
-    const double d3897 = d3425*w760 + d3706*w727;
-    const double w777 = (1.0/2.0)*p[2] + 1;
-    const double w778 = p[2] + 4;
-    const double w779 = -w713;
-    const double w780 = w720*w760;
-    const double d3898 = d3388*w760 + d3701*w720;
-    const double d3899 = d3389*w760 + d3702*w720;
-    const double d3900 = d3390*w760 + d3703*w720;
-    const double d3901 = d3391*w760 + d3704*w720;
-    const double d3902 = d3392*w760 + d3705*w720;
-    const double d3903 = d3393*w760 + d3706*w720;
-    const double w781 = -w105 - x[19];
-    const double w782 = -w108 - x[20];
-    const double w783 = -x[21] + x[24];
-    const double w784 = sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3904 = -w781/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3905 = -w782/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3906 = -w783/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3907 = w781/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3908 = w782/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double d3909 = w783/sqrt((w781*w781) + (w782*w782) + (w783*w783));
-    const double w785 = (1.0/w784);
-    const double d3910 = -d3904/(w784*w784);
-    const double d3911 = -d3905/(w784*w784);
-    const double d3912 = -d3906/(w784*w784);
-    const double d3913 = -d3907/(w784*w784);
-    const double d3914 = -d3908/(w784*w784);
-    const double d3915 = -d3909/(w784*w784);
-    const double w786 = w783*w785;
-    const double d3916 = d3910*w783;
-    const double d3917 = d3911*w783;
-    const double d3918 = d3912*w783 - w785;
-    const double d3919 = d3913*w783;
-    const double d3920 = d3914*w783;
-    const double d3921 = d3915*w783 + w785;
-    const double w787 = e[0] + e[1]*(w112 + x[21]);
-    const double d3922 = -e[1];
-    const double d3923 = w112 + x[21];
-    const double w788 = w138*w787;
-    const double d3924 = d3922*w138;
-    const double d3925 = e[1]*w138;
-    const double d3926 = d3923*w138;
-    const double d3927 = d212*w787;
-    const double w789 = -w788 + x[31];
-    const double d3928 = -d3924;
-    const double d3929 = -d3925;
-    const double d3930 = -w138;
-    const double d3931 = -d3926;
-    const double d3932 = -d3927;
-    const double w790 = w781*w785;
-    const double d3933 = d3910*w781 - w785;
-    const double d3934 = d3911*w781;
-    const double d3935 = d3912*w781;
-    const double d3936 = d3913*w781 + w785;
-    const double d3937 = d3914*w781;
-    const double d3938 = d3915*w781;
-    const double w791 = w140*w787;
-    const double d3939 = d3922*w140;
-    const double d3940 = e[1]*w140;
-    const double d3941 = d3923*w140;
-    const double d3942 = d218*w787;
-    const double w792 = -w791 + x[32];
-    const double d3943 = -d3939;
-    const double d3944 = -d3940;
-    const double d3945 = -w140;
-    const double d3946 = -d3941;
-    const double d3947 = -d3942;
-    const double w793 = w782*w785;
-    const double d3948 = d3910*w782;
-    const double d3949 = d3911*w782 - w785;
-    const double d3950 = d3912*w782;
-    const double d3951 = d3913*w782;
-    const double d3952 = d3914*w782 + w785;
-    const double d3953 = d3915*w782;
-    const double w794 = w786*x[33] + w789*w790 + w792*w793;
-    const double d3954 = d3928*w790 + d3943*w793;
-    const double d3955 = d3916*x[33] + d3933*w789 + d3948*w792;
-    const double d3956 = d3917*x[33] + d3934*w789 + d3949*w792;
-    const double d3957 = d3918*x[33] + d3929*w790 + d3935*w789 + d3944*w793 + d3950*w792;
-    const double d3958 = d3919*x[33] + d3936*w789 + d3951*w792;
-    const double d3959 = d3920*x[33] + d3937*w789 + d3952*w792;
-    const double d3960 = d3921*x[33] + d3938*w789 + d3953*w792;
-    const double d3961 = d3930*w790 + d3945*w793;
-    const double d3962 = d3931*w790 + d3946*w793;
-    const double d3963 = d3932*w790 + d3947*w793;
-    const double w795 = w790*w794;
-    const double d3964 = d3954*w790;
-    const double d3965 = d3933*w794 + d3955*w790;
-    const double d3966 = d3934*w794 + d3956*w790;
-    const double d3967 = d3935*w794 + d3957*w790;
-    const double d3968 = d3936*w794 + d3958*w790;
-    const double d3969 = d3937*w794 + d3959*w790;
-    const double d3970 = d3938*w794 + d3960*w790;
-    const double d3971 = (w790*w790);
-    const double d3972 = w790*w793;
-    const double d3973 = w786*w790;
-    const double d3974 = d3961*w790;
-    const double d3975 = d3962*w790;
-    const double d3976 = d3963*w790;
-    const double w796 = w755 + w788;
-    const double w797 = -w795 - w796;
-    const double d3977 = -d3924 - d3964;
-    const double d3978 = -d3965;
-    const double d3979 = -d3966;
-    const double d3980 = -d3925 - d3967;
+    const double d3816 = (1.0/2.0)*d3803/sqrt(w771);
+    const double d3817 = (1.0/2.0)*d3804/sqrt(w771);
+    const double d3818 = (1.0/2.0)*d3805/sqrt(w771);
+    const double d3819 = (1.0/2.0)*d3806/sqrt(w771);
+    const double d3820 = (1.0/2.0)*d3807/sqrt(w771);
+    const double d3821 = (1.0/2.0)*d3808/sqrt(w771);
+    const double d3822 = (1.0/2.0)*d3809/sqrt(w771);
+    const double d3823 = (1.0/2.0)*d3810/sqrt(w771);
+    const double d3824 = (1.0/2.0)*d3811/sqrt(w771);
+    const double d3825 = (1.0/2.0)*d3812/sqrt(w771);
+    const double d3826 = (1.0/2.0)*d3813/sqrt(w771);
+    const double d3827 = (1.0/2.0)*d3814/sqrt(w771);
+    const double d3828 = (1.0/2.0)*d3815/sqrt(w771);
+    const double w773 = w145 + (w764*w764);
+    const double d3829 = 2*d3715*w764;
+    const double d3830 = 2*d3716*w764;
+    const double d3831 = 2*d3717*w764;
+    const double d3832 = 2*d3718*w764;
+    const double d3833 = 2*d3719*w764;
+    const double d3834 = 2*d3720*w764;
+    const double d3835 = 2*d3721*w764;
+    const double d3836 = 2*w652*w764;
+    const double d3837 = 2*w655*w764;
+    const double d3838 = 2*w648*w764;
+    const double d3839 = 2*d3722*w764;
+    const double d3840 = 2*d3723*w764;
+    const double d3841 = 2*d3724*w764;
+    const double w774 = sqrt(w773);
+    const double d3842 = (1.0/2.0)*d3829/sqrt(w773);
+    const double d3843 = (1.0/2.0)*d3830/sqrt(w773);
+    const double d3844 = (1.0/2.0)*d3831/sqrt(w773);
+    const double d3845 = (1.0/2.0)*d3832/sqrt(w773);
+    const double d3846 = (1.0/2.0)*d3833/sqrt(w773);
+    const double d3847 = (1.0/2.0)*d3834/sqrt(w773);
+    const double d3848 = (1.0/2.0)*d3835/sqrt(w773);
+    const double d3849 = (1.0/2.0)*d3836/sqrt(w773);
+    const double d3850 = (1.0/2.0)*d3837/sqrt(w773);
+    const double d3851 = (1.0/2.0)*d3838/sqrt(w773);
+    const double d3852 = (1.0/2.0)*d3839/sqrt(w773);
+    const double d3853 = (1.0/2.0)*d3840/sqrt(w773);
+    const double d3854 = (1.0/2.0)*d3841/sqrt(w773);
+    const double w775 = w772*w774;
+    const double d3855 = d3816*w774 + d3842*w772;
+    const double d3856 = d3817*w774 + d3843*w772;
+    const double d3857 = d3818*w774 + d3844*w772;
+    const double d3858 = d3819*w774 + d3845*w772;
+    const double d3859 = d3820*w774 + d3846*w772;
+    const double d3860 = d3821*w774 + d3847*w772;
+    const double d3861 = d3822*w774 + d3848*w772;
+    const double d3862 = d3823*w774 + d3849*w772;
+    const double d3863 = d3824*w774 + d3850*w772;
+    const double d3864 = d3825*w774 + d3851*w772;
+    const double d3865 = d3826*w774 + d3852*w772;
+    const double d3866 = d3827*w774 + d3853*w772;
+    const double d3867 = d3828*w774 + d3854*w772;
+    const double w776 = w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772;
+    const double d3868 = d3542*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3550*w157*w741*w771/w772 + (1.0/10.0)*d3558*w157*w741 - d3592*w157*w741*w774/w772 - d3600*w157*w741*w773/w772 - d3608*w157*w741*w775/w772 + (2.0/5.0)*d3803*w157*w741*w742/w772 + d3816*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3829*w157*w741*w747/w772 - d3842*w157*w741*w746/w772 - d3855*w157*w741*w748/w772;
+    const double d3869 = (2.0/5.0)*d3804*w157*w741*w742/w772 + d3817*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3830*w157*w741*w747/w772 - d3843*w157*w741*w746/w772 - d3856*w157*w741*w748/w772;
+    const double d3870 = (2.0/5.0)*d3805*w157*w741*w742/w772 + d3818*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3831*w157*w741*w747/w772 - d3844*w157*w741*w746/w772 - d3857*w157*w741*w748/w772;
+    const double d3871 = (2.0/5.0)*d3806*w157*w741*w742/w772 + d3819*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3832*w157*w741*w747/w772 - d3845*w157*w741*w746/w772 - d3858*w157*w741*w748/w772;
+    const double d3872 = (2.0/5.0)*d3807*w157*w741*w742/w772 + d3820*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3833*w157*w741*w747/w772 - d3846*w157*w741*w746/w772 - d3859*w157*w741*w748/w772;
+    const double d3873 = (2.0/5.0)*d3808*w157*w741*w742/w772 + d3821*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3834*w157*w741*w747/w772 - d3847*w157*w741*w746/w772 - d3860*w157*w741*w748/w772;
+    const double d3874 = d3543*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3551*w157*w741*w771/w772 + (1.0/10.0)*d3559*w157*w741 - d3593*w157*w741*w774/w772 - d3601*w157*w741*w773/w772 - d3609*w157*w741*w775/w772 + (2.0/5.0)*d3809*w157*w741*w742/w772 + d3822*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3835*w157*w741*w747/w772 - d3848*w157*w741*w746/w772 - d3861*w157*w741*w748/w772;
+    const double d3875 = d3544*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3552*w157*w741*w771/w772 + (1.0/10.0)*d3560*w157*w741 - d3594*w157*w741*w774/w772 - d3602*w157*w741*w773/w772 - d3610*w157*w741*w775/w772 + (2.0/5.0)*d3810*w157*w741*w742/w772 + d3823*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3836*w157*w741*w747/w772 - d3849*w157*w741*w746/w772 - d3862*w157*w741*w748/w772;
+    const double d3876 = d3545*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3553*w157*w741*w771/w772 + (1.0/10.0)*d3561*w157*w741 - d3595*w157*w741*w774/w772 - d3603*w157*w741*w773/w772 - d3611*w157*w741*w775/w772 + (2.0/5.0)*d3811*w157*w741*w742/w772 + d3824*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3837*w157*w741*w747/w772 - d3850*w157*w741*w746/w772 - d3863*w157*w741*w748/w772;
+    const double d3877 = d3546*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3554*w157*w741*w771/w772 + (1.0/10.0)*d3562*w157*w741 - d3596*w157*w741*w774/w772 - d3604*w157*w741*w773/w772 - d3612*w157*w741*w775/w772 + (2.0/5.0)*d3812*w157*w741*w742/w772 + d3825*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3838*w157*w741*w747/w772 - d3851*w157*w741*w746/w772 - d3864*w157*w741*w748/w772;
+    const double d3878 = d3547*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3555*w157*w741*w771/w772 + (1.0/10.0)*d3563*w157*w741 - d3597*w157*w741*w774/w772 - d3605*w157*w741*w773/w772 - d3613*w157*w741*w775/w772 + (2.0/5.0)*d3813*w157*w741*w742/w772 + d3826*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3839*w157*w741*w747/w772 - d3852*w157*w741*w746/w772 - d3865*w157*w741*w748/w772;
+    const double d3879 = d3548*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3556*w157*w741*w771/w772 + (1.0/10.0)*d3564*w157*w741 - d3598*w157*w741*w774/w772 - d3606*w157*w741*w773/w772 - d3614*w157*w741*w775/w772 + (2.0/5.0)*d3814*w157*w741*w742/w772 + d3827*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3840*w157*w741*w747/w772 - d3853*w157*w741*w746/w772 - d3866*w157*w741*w748/w772;
+    const double d3880 = d3549*w157*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/w772 + (2.0/5.0)*d3557*w157*w741*w771/w772 + (1.0/10.0)*d3565*w157*w741 - d3599*w157*w741*w774/w772 - d3607*w157*w741*w773/w772 - d3615*w157*w741*w775/w772 + (2.0/5.0)*d3815*w157*w741*w742/w772 + d3828*((1.0/10.0)*w157*w741*w743/w772 - w157*w741*((2.0/5.0)*w742*w771 + (1.0/10.0)*w743*w772 - w746*w774 - w747*w773 - w748*w775 + 1.0/2.0)/(w772*w772)) - d3841*w157*w741*w747/w772 - d3854*w157*w741*w746/w772 - d3867*w157*w741*w748/w772;
+    const double w777 = w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774;
+    const double d3881 = d3542*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3558*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3650*w166*w741*w775/w774 + (389.0/2000.0)*d3816*w166*w741*w743/w774 + d3842*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3855*w166*w741*w752/w774;
+    const double d3882 = (389.0/2000.0)*d3817*w166*w741*w743/w774 + d3843*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3856*w166*w741*w752/w774;
+    const double d3883 = (389.0/2000.0)*d3818*w166*w741*w743/w774 + d3844*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3857*w166*w741*w752/w774;
+    const double d3884 = (389.0/2000.0)*d3819*w166*w741*w743/w774 + d3845*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3858*w166*w741*w752/w774;
+    const double d3885 = (389.0/2000.0)*d3820*w166*w741*w743/w774 + d3846*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3859*w166*w741*w752/w774;
+    const double d3886 = (389.0/2000.0)*d3821*w166*w741*w743/w774 + d3847*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3860*w166*w741*w752/w774;
+    const double d3887 = d3543*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3559*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3651*w166*w741*w775/w774 + (389.0/2000.0)*d3822*w166*w741*w743/w774 + d3848*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3861*w166*w741*w752/w774;
+    const double d3888 = d3544*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3560*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3652*w166*w741*w775/w774 + (389.0/2000.0)*d3823*w166*w741*w743/w774 + d3849*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3862*w166*w741*w752/w774;
+    const double d3889 = d3545*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3561*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3653*w166*w741*w775/w774 + (389.0/2000.0)*d3824*w166*w741*w743/w774 + d3850*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3863*w166*w741*w752/w774;
+    const double d3890 = d3546*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3562*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3654*w166*w741*w775/w774 + (389.0/2000.0)*d3825*w166*w741*w743/w774 + d3851*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3864*w166*w741*w752/w774;
+    const double d3891 = d3547*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3563*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3655*w166*w741*w775/w774 + (389.0/2000.0)*d3826*w166*w741*w743/w774 + d3852*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3865*w166*w741*w752/w774;
+    const double d3892 = d3548*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3564*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3656*w166*w741*w775/w774 + (389.0/2000.0)*d3827*w166*w741*w743/w774 + d3853*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3866*w166*w741*w752/w774;
+    const double d3893 = d3549*w166*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/w774 + d3565*w166*w741*((389.0/2000.0)*w772 + (203.0/1000.0)*w774)/w774 - d3657*w166*w741*w775/w774 + (389.0/2000.0)*d3828*w166*w741*w743/w774 + d3854*((203.0/1000.0)*w166*w741*w743/w774 - w166*w741*((389.0/2000.0)*w743*w772 + (203.0/1000.0)*w743*w774 - w752*w775 - 389.0/2000.0)/(w774*w774)) - d3867*w166*w741*w752/w774;
+    const double w778 = w729*w762;
+    const double d3894 = d3422*w762 + d3703*w729;
+    const double d3895 = d3423*w762 + d3704*w729;
+    const double d3896 = d3424*w762 + d3705*w729;
+    const double d3897 = d3425*w762 + d3706*w729;
+    const double d3898 = d3426*w762 + d3707*w729;
+    const double d3899 = d3427*w762 + d3708*w729;
+    const double w779 = (1.0/2.0)*p[2] + 1;
+    const double w780 = p[2] + 4;
+    const double w781 = -w715;
+    const double w782 = w722*w762;
+    const double d3900 = d3390*w762 + d3703*w722;
+    const double d3901 = d3391*w762 + d3704*w722;
+    const double d3902 = d3392*w762 + d3705*w722;
+    const double d3903 = d3393*w762 + d3706*w722;
+    const double d3904 = d3394*w762 + d3707*w722;
+    const double d3905 = d3395*w762 + d3708*w722;
+    const double w783 = -w105 - x[19];
+    const double w784 = -w108 - x[20];
+    const double w785 = -x[21] + x[24];
+    const double w786 = sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3906 = -w783/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3907 = -w784/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3908 = -w785/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3909 = w783/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3910 = w784/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double d3911 = w785/sqrt((w783*w783) + (w784*w784) + (w785*w785));
+    const double w787 = (1.0/w786);
+    const double d3912 = -d3906/(w786*w786);
+    const double d3913 = -d3907/(w786*w786);
+    const double d3914 = -d3908/(w786*w786);
+    const double d3915 = -d3909/(w786*w786);
+    const double d3916 = -d3910/(w786*w786);
+    const double d3917 = -d3911/(w786*w786);
+    const double w788 = w785*w787;
+    const double d3918 = d3912*w785;
+    const double d3919 = d3913*w785;
+    const double d3920 = d3914*w785 - w787;
+    const double d3921 = d3915*w785;
+    const double d3922 = d3916*w785;
+    const double d3923 = d3917*w785 + w787;
+    const double w789 = e[0] + e[1]*(w112 + x[21]);
+    const double d3924 = -e[1];
+    const double d3925 = w112 + x[21];
+    const double w790 = w138*w789;
+    const double d3926 = d3924*w138;
+    const double d3927 = e[1]*w138;
+    const double d3928 = d3925*w138;
+    const double d3929 = d212*w789;
+    const double w791 = -w790 + x[31];
+    const double d3930 = -d3926;
+    const double d3931 = -d3927;
+    const double d3932 = -w138;
+    const double d3933 = -d3928;
+    const double d3934 = -d3929;
+    const double w792 = w783*w787;
+    const double d3935 = d3912*w783 - w787;
+    const double d3936 = d3913*w783;
+    const double d3937 = d3914*w783;
+    const double d3938 = d3915*w783 + w787;
+    const double d3939 = d3916*w783;
+    const double d3940 = d3917*w783;
+    const double w793 = w140*w789;
+    const double d3941 = d3924*w140;
+    const double d3942 = e[1]*w140;
+    const double d3943 = d3925*w140;
+    const double d3944 = d218*w789;
+    const double w794 = -w793 + x[32];
+    const double d3945 = -d3941;
+    const double d3946 = -d3942;
+    const double d3947 = -w140;
+    const double d3948 = -d3943;
+    const double d3949 = -d3944;
+    const double w795 = w784*w787;
+    const double d3950 = d3912*w784;
+    const double d3951 = d3913*w784 - w787;
+    const double d3952 = d3914*w784;
+    const double d3953 = d3915*w784;
+    const double d3954 = d3916*w784 + w787;
+    const double d3955 = d3917*w784;
+    const double w796 = w788*x[33] + w791*w792 + w794*w795;
+    const double d3956 = d3930*w792 + d3945*w795;
+    const double d3957 = d3918*x[33] + d3935*w791 + d3950*w794;
+    const double d3958 = d3919*x[33] + d3936*w791 + d3951*w794;
+    const double d3959 = d3920*x[33] + d3931*w792 + d3937*w791 + d3946*w795 + d3952*w794;
+    const double d3960 = d3921*x[33] + d3938*w791 + d3953*w794;
+    const double d3961 = d3922*x[33] + d3939*w791 + d3954*w794;
+    const double d3962 = d3923*x[33] + d3940*w791 + d3955*w794;
+    const double d3963 = d3932*w792 + d3947*w795;
+    const double d3964 = d3933*w792 + d3948*w795;
+    const double d3965 = d3934*w792 + d3949*w795;
+    const double w797 = w792*w796;
+    const double d3966 = d3956*w792;
+    const double d3967 = d3935*w796 + d3957*w792;
+    const double d3968 = d3936*w796 + d3958*w792;
+    const double d3969 = d3937*w796 + d3959*w792;
+    const double d3970 = d3938*w796 + d3960*w792;
+    const double d3971 = d3939*w796 + d3961*w792;
+    const double d3972 = d3940*w796 + d3962*w792;
+    const double d3973 = (w792*w792);
+    const double d3974 = w792*w795;
+    const double d3975 = w788*w792;
+    const double d3976 = d3963*w792;
+    const double d3977 = d3964*w792;
+    const double d3978 = d3965*w792;
+    const double w798 = w757 + w790;
+    const double w799 = -w797 - w798;
+    const double d3979 = -d3926 - d3966;
+    const double d3980 = -d3967;
     const double d3981 = -d3968;
-    const double d3982 = -d3969;
+    const double d3982 = -d3927 - d3969;
     const double d3983 = -d3970;
-    const double d3984 = 1 - d3971;
+    const double d3984 = -d3971;
     const double d3985 = -d3972;
-    const double d3986 = -d3973;
-    const double d3987 = -d3974 - w138;
-    const double d3988 = -d3926 - d3975;
-    const double d3989 = -d3927 - d3976;
-    const double w798 = w786*w794;
-    const double d3990 = d3954*w786;
-    const double d3991 = d3916*w794 + d3955*w786;
-    const double d3992 = d3917*w794 + d3956*w786;
-    const double d3993 = d3918*w794 + d3957*w786;
-    const double d3994 = d3919*w794 + d3958*w786;
-    const double d3995 = d3920*w794 + d3959*w786;
-    const double d3996 = d3921*w794 + d3960*w786;
-    const double d3997 = w786*w790;
-    const double d3998 = w786*w793;
-    const double d3999 = (w786*w786);
-    const double d4000 = d3961*w786;
-    const double d4001 = d3962*w786;
-    const double d4002 = d3963*w786;
-    const double w799 = -w798 + x[33];
-    const double d4003 = -d3990;
-    const double d4004 = -d3991;
+    const double d3986 = 1 - d3973;
+    const double d3987 = -d3974;
+    const double d3988 = -d3975;
+    const double d3989 = -d3976 - w138;
+    const double d3990 = -d3928 - d3977;
+    const double d3991 = -d3929 - d3978;
+    const double w800 = w788*w796;
+    const double d3992 = d3956*w788;
+    const double d3993 = d3918*w796 + d3957*w788;
+    const double d3994 = d3919*w796 + d3958*w788;
+    const double d3995 = d3920*w796 + d3959*w788;
+    const double d3996 = d3921*w796 + d3960*w788;
+    const double d3997 = d3922*w796 + d3961*w788;
+    const double d3998 = d3923*w796 + d3962*w788;
+    const double d3999 = w788*w792;
+    const double d4000 = w788*w795;
+    const double d4001 = (w788*w788);
+    const double d4002 = d3963*w788;
+    const double d4003 = d3964*w788;
+    const double d4004 = d3965*w788;
+    const double w801 = -w800 + x[33];
     const double d4005 = -d3992;
     const double d4006 = -d3993;
     const double d4007 = -d3994;
@@ -6366,352 +6370,352 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d4009 = -d3996;
     const double d4010 = -d3997;
     const double d4011 = -d3998;
-    const double d4012 = 1 - d3999;
+    const double d4012 = -d3999;
     const double d4013 = -d4000;
-    const double d4014 = -d4001;
+    const double d4014 = 1 - d4001;
     const double d4015 = -d4002;
-    const double w800 = w793*w794;
-    const double d4016 = d3954*w793;
-    const double d4017 = d3948*w794 + d3955*w793;
-    const double d4018 = d3949*w794 + d3956*w793;
-    const double d4019 = d3950*w794 + d3957*w793;
-    const double d4020 = d3951*w794 + d3958*w793;
-    const double d4021 = d3952*w794 + d3959*w793;
-    const double d4022 = d3953*w794 + d3960*w793;
-    const double d4023 = w790*w793;
-    const double d4024 = (w793*w793);
-    const double d4025 = w786*w793;
-    const double d4026 = d3961*w793;
-    const double d4027 = d3962*w793;
-    const double d4028 = d3963*w793;
-    const double w801 = w753 + w791;
-    const double w802 = -w800 - w801;
-    const double d4029 = -d3939 - d4016;
-    const double d4030 = -d4017;
-    const double d4031 = -d4018;
-    const double d4032 = -d3940 - d4019;
+    const double d4016 = -d4003;
+    const double d4017 = -d4004;
+    const double w802 = w795*w796;
+    const double d4018 = d3956*w795;
+    const double d4019 = d3950*w796 + d3957*w795;
+    const double d4020 = d3951*w796 + d3958*w795;
+    const double d4021 = d3952*w796 + d3959*w795;
+    const double d4022 = d3953*w796 + d3960*w795;
+    const double d4023 = d3954*w796 + d3961*w795;
+    const double d4024 = d3955*w796 + d3962*w795;
+    const double d4025 = w792*w795;
+    const double d4026 = (w795*w795);
+    const double d4027 = w788*w795;
+    const double d4028 = d3963*w795;
+    const double d4029 = d3964*w795;
+    const double d4030 = d3965*w795;
+    const double w803 = w755 + w793;
+    const double w804 = -w802 - w803;
+    const double d4031 = -d3941 - d4018;
+    const double d4032 = -d4019;
     const double d4033 = -d4020;
-    const double d4034 = -d4021;
+    const double d4034 = -d3942 - d4021;
     const double d4035 = -d4022;
     const double d4036 = -d4023;
-    const double d4037 = 1 - d4024;
+    const double d4037 = -d4024;
     const double d4038 = -d4025;
-    const double d4039 = -d4026 - w140;
-    const double d4040 = -d3941 - d4027;
-    const double d4041 = -d3942 - d4028;
-    const double w803 = w145 + (w797*w797) + (w799*w799) + (w802*w802);
-    const double d4042 = 2*d3977*w797 + 2*d4003*w799 + 2*d4029*w802;
-    const double d4043 = 2*d3978*w797 + 2*d4004*w799 + 2*d4030*w802;
-    const double d4044 = 2*d3979*w797 + 2*d4005*w799 + 2*d4031*w802;
-    const double d4045 = 2*d3980*w797 + 2*d4006*w799 + 2*d4032*w802;
-    const double d4046 = 2*d3981*w797 + 2*d4007*w799 + 2*d4033*w802;
-    const double d4047 = 2*d3982*w797 + 2*d4008*w799 + 2*d4034*w802;
-    const double d4048 = 2*d3983*w797 + 2*d4009*w799 + 2*d4035*w802;
-    const double d4049 = 2*d3984*w797 + 2*d4010*w799 + 2*d4036*w802;
-    const double d4050 = 2*d3985*w797 + 2*d4011*w799 + 2*d4037*w802;
-    const double d4051 = 2*d3986*w797 + 2*d4012*w799 + 2*d4038*w802;
-    const double d4052 = 2*d3987*w797 + 2*d4013*w799 + 2*d4039*w802;
-    const double d4053 = 2*d3988*w797 + 2*d4014*w799 + 2*d4040*w802;
-    const double d4054 = 2*d3989*w797 + 2*d4015*w799 + 2*d4041*w802;
-    const double w804 = sqrt(w803);
-    const double d4055 = (1.0/2.0)*d4042/sqrt(w803);
-    const double d4056 = (1.0/2.0)*d4043/sqrt(w803);
-    const double d4057 = (1.0/2.0)*d4044/sqrt(w803);
-    const double d4058 = (1.0/2.0)*d4045/sqrt(w803);
-    const double d4059 = (1.0/2.0)*d4046/sqrt(w803);
-    const double d4060 = (1.0/2.0)*d4047/sqrt(w803);
-    const double d4061 = (1.0/2.0)*d4048/sqrt(w803);
-    const double d4062 = (1.0/2.0)*d4049/sqrt(w803);
-    const double d4063 = (1.0/2.0)*d4050/sqrt(w803);
-    const double d4064 = (1.0/2.0)*d4051/sqrt(w803);
-    const double d4065 = (1.0/2.0)*d4052/sqrt(w803);
-    const double d4066 = (1.0/2.0)*d4053/sqrt(w803);
-    const double d4067 = (1.0/2.0)*d4054/sqrt(w803);
-    const double w805 = w145 + (w789*w789) + (w792*w792) + (x[33]*x[33]);
-    const double d4068 = 2*d3928*w789 + 2*d3943*w792;
-    const double d4069 = 2*d3929*w789 + 2*d3944*w792;
-    const double d4070 = 2*w789;
-    const double d4071 = 2*w792;
-    const double d4072 = 2*x[33];
-    const double d4073 = 2*d3930*w789 + 2*d3945*w792;
-    const double d4074 = 2*d3931*w789 + 2*d3946*w792;
-    const double d4075 = 2*d3932*w789 + 2*d3947*w792;
-    const double w806 = (1.0/w805);
-    const double d4076 = -d4068/(w805*w805);
-    const double d4077 = -d4069/(w805*w805);
-    const double d4078 = -d4070/(w805*w805);
-    const double d4079 = -d4071/(w805*w805);
-    const double d4080 = -d4072/(w805*w805);
-    const double d4081 = -d4073/(w805*w805);
-    const double d4082 = -d4074/(w805*w805);
-    const double d4083 = -d4075/(w805*w805);
-    const double w807 = pow(w805, -1.0/2.0);
-    const double d4084 = -1.0/2.0*d4068/pow(w805, 3.0/2.0);
-    const double d4085 = -1.0/2.0*d4069/pow(w805, 3.0/2.0);
-    const double d4086 = -1.0/2.0*d4070/pow(w805, 3.0/2.0);
-    const double d4087 = -1.0/2.0*d4071/pow(w805, 3.0/2.0);
-    const double d4088 = -1.0/2.0*d4072/pow(w805, 3.0/2.0);
-    const double d4089 = -1.0/2.0*d4073/pow(w805, 3.0/2.0);
-    const double d4090 = -1.0/2.0*d4074/pow(w805, 3.0/2.0);
-    const double d4091 = -1.0/2.0*d4075/pow(w805, 3.0/2.0);
-    const double w808 = w145 + (w794*w794);
-    const double d4092 = 2*d3954*w794;
-    const double d4093 = 2*d3955*w794;
-    const double d4094 = 2*d3956*w794;
-    const double d4095 = 2*d3957*w794;
-    const double d4096 = 2*d3958*w794;
-    const double d4097 = 2*d3959*w794;
-    const double d4098 = 2*d3960*w794;
-    const double d4099 = 2*w790*w794;
-    const double d4100 = 2*w793*w794;
-    const double d4101 = 2*w786*w794;
-    const double d4102 = 2*d3961*w794;
-    const double d4103 = 2*d3962*w794;
-    const double d4104 = 2*d3963*w794;
-    const double w809 = sqrt(w808);
-    const double d4105 = (1.0/2.0)*d4092/sqrt(w808);
-    const double d4106 = (1.0/2.0)*d4093/sqrt(w808);
-    const double d4107 = (1.0/2.0)*d4094/sqrt(w808);
-    const double d4108 = (1.0/2.0)*d4095/sqrt(w808);
-    const double d4109 = (1.0/2.0)*d4096/sqrt(w808);
-    const double d4110 = (1.0/2.0)*d4097/sqrt(w808);
-    const double d4111 = (1.0/2.0)*d4098/sqrt(w808);
-    const double d4112 = (1.0/2.0)*d4099/sqrt(w808);
-    const double d4113 = (1.0/2.0)*d4100/sqrt(w808);
-    const double d4114 = (1.0/2.0)*d4101/sqrt(w808);
-    const double d4115 = (1.0/2.0)*d4102/sqrt(w808);
-    const double d4116 = (1.0/2.0)*d4103/sqrt(w808);
-    const double d4117 = (1.0/2.0)*d4104/sqrt(w808);
-    const double w810 = (1.0/10.0)*w807;
-    const double d4118 = (1.0/10.0)*d4084;
-    const double d4119 = (1.0/10.0)*d4085;
+    const double d4039 = 1 - d4026;
+    const double d4040 = -d4027;
+    const double d4041 = -d4028 - w140;
+    const double d4042 = -d3943 - d4029;
+    const double d4043 = -d3944 - d4030;
+    const double w805 = w145 + (w799*w799) + (w801*w801) + (w804*w804);
+    const double d4044 = 2*d3979*w799 + 2*d4005*w801 + 2*d4031*w804;
+    const double d4045 = 2*d3980*w799 + 2*d4006*w801 + 2*d4032*w804;
+    const double d4046 = 2*d3981*w799 + 2*d4007*w801 + 2*d4033*w804;
+    const double d4047 = 2*d3982*w799 + 2*d4008*w801 + 2*d4034*w804;
+    const double d4048 = 2*d3983*w799 + 2*d4009*w801 + 2*d4035*w804;
+    const double d4049 = 2*d3984*w799 + 2*d4010*w801 + 2*d4036*w804;
+    const double d4050 = 2*d3985*w799 + 2*d4011*w801 + 2*d4037*w804;
+    const double d4051 = 2*d3986*w799 + 2*d4012*w801 + 2*d4038*w804;
+    const double d4052 = 2*d3987*w799 + 2*d4013*w801 + 2*d4039*w804;
+    const double d4053 = 2*d3988*w799 + 2*d4014*w801 + 2*d4040*w804;
+    const double d4054 = 2*d3989*w799 + 2*d4015*w801 + 2*d4041*w804;
+    const double d4055 = 2*d3990*w799 + 2*d4016*w801 + 2*d4042*w804;
+    const double d4056 = 2*d3991*w799 + 2*d4017*w801 + 2*d4043*w804;
+    const double w806 = sqrt(w805);
+    const double d4057 = (1.0/2.0)*d4044/sqrt(w805);
+    const double d4058 = (1.0/2.0)*d4045/sqrt(w805);
+    const double d4059 = (1.0/2.0)*d4046/sqrt(w805);
+    const double d4060 = (1.0/2.0)*d4047/sqrt(w805);
+    const double d4061 = (1.0/2.0)*d4048/sqrt(w805);
+    const double d4062 = (1.0/2.0)*d4049/sqrt(w805);
+    const double d4063 = (1.0/2.0)*d4050/sqrt(w805);
+    const double d4064 = (1.0/2.0)*d4051/sqrt(w805);
+    const double d4065 = (1.0/2.0)*d4052/sqrt(w805);
+    const double d4066 = (1.0/2.0)*d4053/sqrt(w805);
+    const double d4067 = (1.0/2.0)*d4054/sqrt(w805);
+    const double d4068 = (1.0/2.0)*d4055/sqrt(w805);
+    const double d4069 = (1.0/2.0)*d4056/sqrt(w805);
+    const double w807 = w145 + (w791*w791) + (w794*w794) + (x[33]*x[33]);
+    const double d4070 = 2*d3930*w791 + 2*d3945*w794;
+    const double d4071 = 2*d3931*w791 + 2*d3946*w794;
+    const double d4072 = 2*w791;
+    const double d4073 = 2*w794;
+    const double d4074 = 2*x[33];
+    const double d4075 = 2*d3932*w791 + 2*d3947*w794;
+    const double d4076 = 2*d3933*w791 + 2*d3948*w794;
+    const double d4077 = 2*d3934*w791 + 2*d3949*w794;
+    const double w808 = (1.0/w807);
+    const double d4078 = -d4070/(w807*w807);
+    const double d4079 = -d4071/(w807*w807);
+    const double d4080 = -d4072/(w807*w807);
+    const double d4081 = -d4073/(w807*w807);
+    const double d4082 = -d4074/(w807*w807);
+    const double d4083 = -d4075/(w807*w807);
+    const double d4084 = -d4076/(w807*w807);
+    const double d4085 = -d4077/(w807*w807);
+    const double w809 = pow(w807, -1.0/2.0);
+    const double d4086 = -1.0/2.0*d4070/pow(w807, 3.0/2.0);
+    const double d4087 = -1.0/2.0*d4071/pow(w807, 3.0/2.0);
+    const double d4088 = -1.0/2.0*d4072/pow(w807, 3.0/2.0);
+    const double d4089 = -1.0/2.0*d4073/pow(w807, 3.0/2.0);
+    const double d4090 = -1.0/2.0*d4074/pow(w807, 3.0/2.0);
+    const double d4091 = -1.0/2.0*d4075/pow(w807, 3.0/2.0);
+    const double d4092 = -1.0/2.0*d4076/pow(w807, 3.0/2.0);
+    const double d4093 = -1.0/2.0*d4077/pow(w807, 3.0/2.0);
+    const double w810 = w145 + (w796*w796);
+    const double d4094 = 2*d3956*w796;
+    const double d4095 = 2*d3957*w796;
+    const double d4096 = 2*d3958*w796;
+    const double d4097 = 2*d3959*w796;
+    const double d4098 = 2*d3960*w796;
+    const double d4099 = 2*d3961*w796;
+    const double d4100 = 2*d3962*w796;
+    const double d4101 = 2*w792*w796;
+    const double d4102 = 2*w795*w796;
+    const double d4103 = 2*w788*w796;
+    const double d4104 = 2*d3963*w796;
+    const double d4105 = 2*d3964*w796;
+    const double d4106 = 2*d3965*w796;
+    const double w811 = sqrt(w810);
+    const double d4107 = (1.0/2.0)*d4094/sqrt(w810);
+    const double d4108 = (1.0/2.0)*d4095/sqrt(w810);
+    const double d4109 = (1.0/2.0)*d4096/sqrt(w810);
+    const double d4110 = (1.0/2.0)*d4097/sqrt(w810);
+    const double d4111 = (1.0/2.0)*d4098/sqrt(w810);
+    const double d4112 = (1.0/2.0)*d4099/sqrt(w810);
+    const double d4113 = (1.0/2.0)*d4100/sqrt(w810);
+    const double d4114 = (1.0/2.0)*d4101/sqrt(w810);
+    const double d4115 = (1.0/2.0)*d4102/sqrt(w810);
+    const double d4116 = (1.0/2.0)*d4103/sqrt(w810);
+    const double d4117 = (1.0/2.0)*d4104/sqrt(w810);
+    const double d4118 = (1.0/2.0)*d4105/sqrt(w810);
+    const double d4119 = (1.0/2.0)*d4106/sqrt(w810);
+    const double w812 = (1.0/10.0)*w809;
     const double d4120 = (1.0/10.0)*d4086;
     const double d4121 = (1.0/10.0)*d4087;
     const double d4122 = (1.0/10.0)*d4088;
     const double d4123 = (1.0/10.0)*d4089;
     const double d4124 = (1.0/10.0)*d4090;
     const double d4125 = (1.0/10.0)*d4091;
-    const double w811 = (2.0/5.0)*w806;
-    const double d4126 = (2.0/5.0)*d4076;
-    const double d4127 = (2.0/5.0)*d4077;
+    const double d4126 = (1.0/10.0)*d4092;
+    const double d4127 = (1.0/10.0)*d4093;
+    const double w813 = (2.0/5.0)*w808;
     const double d4128 = (2.0/5.0)*d4078;
     const double d4129 = (2.0/5.0)*d4079;
     const double d4130 = (2.0/5.0)*d4080;
     const double d4131 = (2.0/5.0)*d4081;
     const double d4132 = (2.0/5.0)*d4082;
     const double d4133 = (2.0/5.0)*d4083;
-    const double w812 = (11.0/500.0)*w806;
-    const double d4134 = (11.0/500.0)*d4076;
-    const double d4135 = (11.0/500.0)*d4077;
+    const double d4134 = (2.0/5.0)*d4084;
+    const double d4135 = (2.0/5.0)*d4085;
+    const double w814 = (11.0/500.0)*w808;
     const double d4136 = (11.0/500.0)*d4078;
     const double d4137 = (11.0/500.0)*d4079;
     const double d4138 = (11.0/500.0)*d4080;
     const double d4139 = (11.0/500.0)*d4081;
     const double d4140 = (11.0/500.0)*d4082;
     const double d4141 = (11.0/500.0)*d4083;
-    const double w813 = w804*w809;
-    const double d4142 = d4055*w809 + d4105*w804;
-    const double d4143 = d4056*w809 + d4106*w804;
-    const double d4144 = d4057*w809 + d4107*w804;
-    const double d4145 = d4058*w809 + d4108*w804;
-    const double d4146 = d4059*w809 + d4109*w804;
-    const double d4147 = d4060*w809 + d4110*w804;
-    const double d4148 = d4061*w809 + d4111*w804;
-    const double d4149 = d4062*w809 + d4112*w804;
-    const double d4150 = d4063*w809 + d4113*w804;
-    const double d4151 = d4064*w809 + d4114*w804;
-    const double d4152 = d4065*w809 + d4115*w804;
-    const double d4153 = d4066*w809 + d4116*w804;
-    const double d4154 = d4067*w809 + d4117*w804;
-    const double w814 = w155*w805;
-    const double d4155 = d4068*w155;
-    const double d4156 = d4069*w155;
+    const double d4142 = (11.0/500.0)*d4084;
+    const double d4143 = (11.0/500.0)*d4085;
+    const double w815 = w806*w811;
+    const double d4144 = d4057*w811 + d4107*w806;
+    const double d4145 = d4058*w811 + d4108*w806;
+    const double d4146 = d4059*w811 + d4109*w806;
+    const double d4147 = d4060*w811 + d4110*w806;
+    const double d4148 = d4061*w811 + d4111*w806;
+    const double d4149 = d4062*w811 + d4112*w806;
+    const double d4150 = d4063*w811 + d4113*w806;
+    const double d4151 = d4064*w811 + d4114*w806;
+    const double d4152 = d4065*w811 + d4115*w806;
+    const double d4153 = d4066*w811 + d4116*w806;
+    const double d4154 = d4067*w811 + d4117*w806;
+    const double d4155 = d4068*w811 + d4118*w806;
+    const double d4156 = d4069*w811 + d4119*w806;
+    const double w816 = w155*w807;
     const double d4157 = d4070*w155;
     const double d4158 = d4071*w155;
     const double d4159 = d4072*w155;
     const double d4160 = d4073*w155;
     const double d4161 = d4074*w155;
     const double d4162 = d4075*w155;
-    const double w815 = w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4163 = (2.0/5.0)*d4042*w806*w814/w804 + d4055*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4076*w803*w814/w804 + (1.0/10.0)*d4084*w814 - d4092*w811*w814/w804 - d4105*w810*w814/w804 - d4118*w809*w814/w804 - d4126*w808*w814/w804 - d4134*w813*w814/w804 - d4142*w812*w814/w804 + d4155*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4164 = (2.0/5.0)*d4043*w806*w814/w804 + d4056*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4093*w811*w814/w804 - d4106*w810*w814/w804 - d4143*w812*w814/w804;
-    const double d4165 = (2.0/5.0)*d4044*w806*w814/w804 + d4057*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4094*w811*w814/w804 - d4107*w810*w814/w804 - d4144*w812*w814/w804;
-    const double d4166 = (2.0/5.0)*d4045*w806*w814/w804 + d4058*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4077*w803*w814/w804 + (1.0/10.0)*d4085*w814 - d4095*w811*w814/w804 - d4108*w810*w814/w804 - d4119*w809*w814/w804 - d4127*w808*w814/w804 - d4135*w813*w814/w804 - d4145*w812*w814/w804 + d4156*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4167 = (2.0/5.0)*d4046*w806*w814/w804 + d4059*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4096*w811*w814/w804 - d4109*w810*w814/w804 - d4146*w812*w814/w804;
-    const double d4168 = (2.0/5.0)*d4047*w806*w814/w804 + d4060*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4097*w811*w814/w804 - d4110*w810*w814/w804 - d4147*w812*w814/w804;
-    const double d4169 = (2.0/5.0)*d4048*w806*w814/w804 + d4061*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) - d4098*w811*w814/w804 - d4111*w810*w814/w804 - d4148*w812*w814/w804;
-    const double d4170 = (2.0/5.0)*d4049*w806*w814/w804 + d4062*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4078*w803*w814/w804 + (1.0/10.0)*d4086*w814 - d4099*w811*w814/w804 - d4112*w810*w814/w804 - d4120*w809*w814/w804 - d4128*w808*w814/w804 - d4136*w813*w814/w804 - d4149*w812*w814/w804 + d4157*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4171 = (2.0/5.0)*d4050*w806*w814/w804 + d4063*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4079*w803*w814/w804 + (1.0/10.0)*d4087*w814 - d4100*w811*w814/w804 - d4113*w810*w814/w804 - d4121*w809*w814/w804 - d4129*w808*w814/w804 - d4137*w813*w814/w804 - d4150*w812*w814/w804 + d4158*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4172 = (2.0/5.0)*d4051*w806*w814/w804 + d4064*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4080*w803*w814/w804 + (1.0/10.0)*d4088*w814 - d4101*w811*w814/w804 - d4114*w810*w814/w804 - d4122*w809*w814/w804 - d4130*w808*w814/w804 - d4138*w813*w814/w804 - d4151*w812*w814/w804 + d4159*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4173 = (2.0/5.0)*d4052*w806*w814/w804 + d4065*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4081*w803*w814/w804 + (1.0/10.0)*d4089*w814 - d4102*w811*w814/w804 - d4115*w810*w814/w804 - d4123*w809*w814/w804 - d4131*w808*w814/w804 - d4139*w813*w814/w804 - d4152*w812*w814/w804 + d4160*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4174 = (2.0/5.0)*d4053*w806*w814/w804 + d4066*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4082*w803*w814/w804 + (1.0/10.0)*d4090*w814 - d4103*w811*w814/w804 - d4116*w810*w814/w804 - d4124*w809*w814/w804 - d4132*w808*w814/w804 - d4140*w813*w814/w804 - d4153*w812*w814/w804 + d4161*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double d4175 = (2.0/5.0)*d4054*w806*w814/w804 + d4067*((1.0/10.0)*w807*w814/w804 - w814*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/(w804*w804)) + (2.0/5.0)*d4083*w803*w814/w804 + (1.0/10.0)*d4091*w814 - d4104*w811*w814/w804 - d4117*w810*w814/w804 - d4125*w809*w814/w804 - d4133*w808*w814/w804 - d4141*w813*w814/w804 - d4154*w812*w814/w804 + d4162*((2.0/5.0)*w803*w806 + (1.0/10.0)*w804*w807 - w808*w811 - w809*w810 - w812*w813 + 1.0/2.0)/w804;
-    const double w816 = (681.0/5000.0)*w806;
-    const double d4176 = (681.0/5000.0)*d4076;
-    const double d4177 = (681.0/5000.0)*d4077;
+    const double d4163 = d4076*w155;
+    const double d4164 = d4077*w155;
+    const double w817 = w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4165 = (2.0/5.0)*d4044*w808*w816/w806 + d4057*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4078*w805*w816/w806 + (1.0/10.0)*d4086*w816 - d4094*w813*w816/w806 - d4107*w812*w816/w806 - d4120*w811*w816/w806 - d4128*w810*w816/w806 - d4136*w815*w816/w806 - d4144*w814*w816/w806 + d4157*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4166 = (2.0/5.0)*d4045*w808*w816/w806 + d4058*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) - d4095*w813*w816/w806 - d4108*w812*w816/w806 - d4145*w814*w816/w806;
+    const double d4167 = (2.0/5.0)*d4046*w808*w816/w806 + d4059*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) - d4096*w813*w816/w806 - d4109*w812*w816/w806 - d4146*w814*w816/w806;
+    const double d4168 = (2.0/5.0)*d4047*w808*w816/w806 + d4060*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4079*w805*w816/w806 + (1.0/10.0)*d4087*w816 - d4097*w813*w816/w806 - d4110*w812*w816/w806 - d4121*w811*w816/w806 - d4129*w810*w816/w806 - d4137*w815*w816/w806 - d4147*w814*w816/w806 + d4158*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4169 = (2.0/5.0)*d4048*w808*w816/w806 + d4061*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) - d4098*w813*w816/w806 - d4111*w812*w816/w806 - d4148*w814*w816/w806;
+    const double d4170 = (2.0/5.0)*d4049*w808*w816/w806 + d4062*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) - d4099*w813*w816/w806 - d4112*w812*w816/w806 - d4149*w814*w816/w806;
+    const double d4171 = (2.0/5.0)*d4050*w808*w816/w806 + d4063*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) - d4100*w813*w816/w806 - d4113*w812*w816/w806 - d4150*w814*w816/w806;
+    const double d4172 = (2.0/5.0)*d4051*w808*w816/w806 + d4064*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4080*w805*w816/w806 + (1.0/10.0)*d4088*w816 - d4101*w813*w816/w806 - d4114*w812*w816/w806 - d4122*w811*w816/w806 - d4130*w810*w816/w806 - d4138*w815*w816/w806 - d4151*w814*w816/w806 + d4159*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4173 = (2.0/5.0)*d4052*w808*w816/w806 + d4065*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4081*w805*w816/w806 + (1.0/10.0)*d4089*w816 - d4102*w813*w816/w806 - d4115*w812*w816/w806 - d4123*w811*w816/w806 - d4131*w810*w816/w806 - d4139*w815*w816/w806 - d4152*w814*w816/w806 + d4160*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4174 = (2.0/5.0)*d4053*w808*w816/w806 + d4066*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4082*w805*w816/w806 + (1.0/10.0)*d4090*w816 - d4103*w813*w816/w806 - d4116*w812*w816/w806 - d4124*w811*w816/w806 - d4132*w810*w816/w806 - d4140*w815*w816/w806 - d4153*w814*w816/w806 + d4161*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4175 = (2.0/5.0)*d4054*w808*w816/w806 + d4067*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4083*w805*w816/w806 + (1.0/10.0)*d4091*w816 - d4104*w813*w816/w806 - d4117*w812*w816/w806 - d4125*w811*w816/w806 - d4133*w810*w816/w806 - d4141*w815*w816/w806 - d4154*w814*w816/w806 + d4162*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4176 = (2.0/5.0)*d4055*w808*w816/w806 + d4068*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4084*w805*w816/w806 + (1.0/10.0)*d4092*w816 - d4105*w813*w816/w806 - d4118*w812*w816/w806 - d4126*w811*w816/w806 - d4134*w810*w816/w806 - d4142*w815*w816/w806 - d4155*w814*w816/w806 + d4163*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double d4177 = (2.0/5.0)*d4056*w808*w816/w806 + d4069*((1.0/10.0)*w809*w816/w806 - w816*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/(w806*w806)) + (2.0/5.0)*d4085*w805*w816/w806 + (1.0/10.0)*d4093*w816 - d4106*w813*w816/w806 - d4119*w812*w816/w806 - d4127*w811*w816/w806 - d4135*w810*w816/w806 - d4143*w815*w816/w806 - d4156*w814*w816/w806 + d4164*((2.0/5.0)*w805*w808 + (1.0/10.0)*w806*w809 - w810*w813 - w811*w812 - w814*w815 + 1.0/2.0)/w806;
+    const double w818 = (681.0/5000.0)*w808;
     const double d4178 = (681.0/5000.0)*d4078;
     const double d4179 = (681.0/5000.0)*d4079;
     const double d4180 = (681.0/5000.0)*d4080;
     const double d4181 = (681.0/5000.0)*d4081;
     const double d4182 = (681.0/5000.0)*d4082;
     const double d4183 = (681.0/5000.0)*d4083;
-    const double w817 = M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809;
-    const double d4184 = (389.0/2000.0)*M_PI*d4055*w807*w814/w809 + M_PI*d4084*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4105*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4142*w814*w816/w809 + M_PI*d4155*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4176*w813*w814/w809;
-    const double d4185 = (389.0/2000.0)*M_PI*d4056*w807*w814/w809 + d4106*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4143*w814*w816/w809;
-    const double d4186 = (389.0/2000.0)*M_PI*d4057*w807*w814/w809 + d4107*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4144*w814*w816/w809;
-    const double d4187 = (389.0/2000.0)*M_PI*d4058*w807*w814/w809 + M_PI*d4085*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4108*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4145*w814*w816/w809 + M_PI*d4156*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4177*w813*w814/w809;
-    const double d4188 = (389.0/2000.0)*M_PI*d4059*w807*w814/w809 + d4109*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4146*w814*w816/w809;
-    const double d4189 = (389.0/2000.0)*M_PI*d4060*w807*w814/w809 + d4110*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4147*w814*w816/w809;
-    const double d4190 = (389.0/2000.0)*M_PI*d4061*w807*w814/w809 + d4111*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4148*w814*w816/w809;
-    const double d4191 = (389.0/2000.0)*M_PI*d4062*w807*w814/w809 + M_PI*d4086*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4112*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4149*w814*w816/w809 + M_PI*d4157*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4178*w813*w814/w809;
-    const double d4192 = (389.0/2000.0)*M_PI*d4063*w807*w814/w809 + M_PI*d4087*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4113*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4150*w814*w816/w809 + M_PI*d4158*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4179*w813*w814/w809;
-    const double d4193 = (389.0/2000.0)*M_PI*d4064*w807*w814/w809 + M_PI*d4088*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4114*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4151*w814*w816/w809 + M_PI*d4159*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4180*w813*w814/w809;
-    const double d4194 = (389.0/2000.0)*M_PI*d4065*w807*w814/w809 + M_PI*d4089*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4115*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4152*w814*w816/w809 + M_PI*d4160*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4181*w813*w814/w809;
-    const double d4195 = (389.0/2000.0)*M_PI*d4066*w807*w814/w809 + M_PI*d4090*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4116*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4153*w814*w816/w809 + M_PI*d4161*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4182*w813*w814/w809;
-    const double d4196 = (389.0/2000.0)*M_PI*d4067*w807*w814/w809 + M_PI*d4091*w814*((389.0/2000.0)*w804 + (203.0/1000.0)*w809)/w809 + d4117*((203.0/1000.0)*M_PI*w807*w814/w809 - M_PI*w814*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/(w809*w809)) - M_PI*d4154*w814*w816/w809 + M_PI*d4162*((389.0/2000.0)*w804*w807 + (203.0/1000.0)*w807*w809 - w813*w816 - 389.0/2000.0)/w809 - M_PI*d4183*w813*w814/w809;
-    const double w818 = -w104*w756 - w757;
-    const double d4197 = -d3681;
-    const double d4198 = -d3682;
+    const double d4184 = (681.0/5000.0)*d4084;
+    const double d4185 = (681.0/5000.0)*d4085;
+    const double w819 = M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811;
+    const double d4186 = (389.0/2000.0)*M_PI*d4057*w809*w816/w811 + M_PI*d4086*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4107*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4144*w816*w818/w811 + M_PI*d4157*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4178*w815*w816/w811;
+    const double d4187 = (389.0/2000.0)*M_PI*d4058*w809*w816/w811 + d4108*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4145*w816*w818/w811;
+    const double d4188 = (389.0/2000.0)*M_PI*d4059*w809*w816/w811 + d4109*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4146*w816*w818/w811;
+    const double d4189 = (389.0/2000.0)*M_PI*d4060*w809*w816/w811 + M_PI*d4087*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4110*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4147*w816*w818/w811 + M_PI*d4158*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4179*w815*w816/w811;
+    const double d4190 = (389.0/2000.0)*M_PI*d4061*w809*w816/w811 + d4111*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4148*w816*w818/w811;
+    const double d4191 = (389.0/2000.0)*M_PI*d4062*w809*w816/w811 + d4112*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4149*w816*w818/w811;
+    const double d4192 = (389.0/2000.0)*M_PI*d4063*w809*w816/w811 + d4113*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4150*w816*w818/w811;
+    const double d4193 = (389.0/2000.0)*M_PI*d4064*w809*w816/w811 + M_PI*d4088*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4114*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4151*w816*w818/w811 + M_PI*d4159*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4180*w815*w816/w811;
+    const double d4194 = (389.0/2000.0)*M_PI*d4065*w809*w816/w811 + M_PI*d4089*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4115*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4152*w816*w818/w811 + M_PI*d4160*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4181*w815*w816/w811;
+    const double d4195 = (389.0/2000.0)*M_PI*d4066*w809*w816/w811 + M_PI*d4090*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4116*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4153*w816*w818/w811 + M_PI*d4161*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4182*w815*w816/w811;
+    const double d4196 = (389.0/2000.0)*M_PI*d4067*w809*w816/w811 + M_PI*d4091*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4117*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4154*w816*w818/w811 + M_PI*d4162*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4183*w815*w816/w811;
+    const double d4197 = (389.0/2000.0)*M_PI*d4068*w809*w816/w811 + M_PI*d4092*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4118*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4155*w816*w818/w811 + M_PI*d4163*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4184*w815*w816/w811;
+    const double d4198 = (389.0/2000.0)*M_PI*d4069*w809*w816/w811 + M_PI*d4093*w816*((389.0/2000.0)*w806 + (203.0/1000.0)*w811)/w811 + d4119*((203.0/1000.0)*M_PI*w809*w816/w811 - M_PI*w816*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/(w811*w811)) - M_PI*d4156*w816*w818/w811 + M_PI*d4164*((389.0/2000.0)*w806*w809 + (203.0/1000.0)*w809*w811 - w815*w818 - 389.0/2000.0)/w811 - M_PI*d4185*w815*w816/w811;
+    const double w820 = -w104*w758 - w759;
     const double d4199 = -d3683;
     const double d4200 = -d3684;
     const double d4201 = -d3685;
     const double d4202 = -d3686;
-    const double d4203 = -d3687 + w104;
+    const double d4203 = -d3687;
     const double d4204 = -d3688;
-    const double d4205 = -d3689;
-    const double d4206 = -d3690 - w104;
+    const double d4205 = -d3689 + w104;
+    const double d4206 = -d3690;
     const double d4207 = -d3691;
-    const double d4208 = -d3692;
-    const double w819 = -w118 - x[32];
-    const double w820 = -w80 - x[31];
-    const double w821 = w125*(w786*(-x[33] + x[36]) + w790*w820 + w793*w819);
-    const double d4209 = d3916*w125*(-x[33] + x[36]) + d3933*w125*w820 + d3948*w125*w819;
-    const double d4210 = d3917*w125*(-x[33] + x[36]) + d3934*w125*w820 + d3949*w125*w819;
-    const double d4211 = d3918*w125*(-x[33] + x[36]) + d3935*w125*w820 + d3950*w125*w819;
-    const double d4212 = d3919*w125*(-x[33] + x[36]) + d3936*w125*w820 + d3951*w125*w819;
-    const double d4213 = d3920*w125*(-x[33] + x[36]) + d3937*w125*w820 + d3952*w125*w819;
-    const double d4214 = d3921*w125*(-x[33] + x[36]) + d3938*w125*w820 + d3953*w125*w819;
-    const double d4215 = -w125*w790;
-    const double d4216 = -w125*w793;
-    const double d4217 = -w125*w786;
-    const double d4218 = w125*w790;
-    const double d4219 = w125*w793;
-    const double d4220 = w125*w786;
-    const double w822 = w104*w819 + w821;
-    const double d4221 = d4216 - w104;
-    const double d4222 = d4219 + w104;
-    const double w823 = w128 - w784;
-    const double d4223 = -d3904;
-    const double d4224 = -d3905;
+    const double d4208 = -d3692 - w104;
+    const double d4209 = -d3693;
+    const double d4210 = -d3694;
+    const double w821 = -w118 - x[32];
+    const double w822 = -w80 - x[31];
+    const double w823 = w125*(w788*(-x[33] + x[36]) + w792*w822 + w795*w821);
+    const double d4211 = d3918*w125*(-x[33] + x[36]) + d3935*w125*w822 + d3950*w125*w821;
+    const double d4212 = d3919*w125*(-x[33] + x[36]) + d3936*w125*w822 + d3951*w125*w821;
+    const double d4213 = d3920*w125*(-x[33] + x[36]) + d3937*w125*w822 + d3952*w125*w821;
+    const double d4214 = d3921*w125*(-x[33] + x[36]) + d3938*w125*w822 + d3953*w125*w821;
+    const double d4215 = d3922*w125*(-x[33] + x[36]) + d3939*w125*w822 + d3954*w125*w821;
+    const double d4216 = d3923*w125*(-x[33] + x[36]) + d3940*w125*w822 + d3955*w125*w821;
+    const double d4217 = -w125*w792;
+    const double d4218 = -w125*w795;
+    const double d4219 = -w125*w788;
+    const double d4220 = w125*w792;
+    const double d4221 = w125*w795;
+    const double d4222 = w125*w788;
+    const double w824 = w104*w821 + w823;
+    const double d4223 = d4218 - w104;
+    const double d4224 = d4221 + w104;
+    const double w825 = w128 - w786;
     const double d4225 = -d3906;
     const double d4226 = -d3907;
     const double d4227 = -d3908;
     const double d4228 = -d3909;
-    const double w824 = ((w823 < 0) ? (
-   -w130*w823
+    const double d4229 = -d3910;
+    const double d4230 = -d3911;
+    const double w826 = ((w825 < 0) ? (
+   -w130*w825
 )
 : (
    0
 ));
-    const double d4229 = d4223*((w823 < 0) ? (
+    const double d4231 = d4225*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4230 = d4224*((w823 < 0) ? (
+    const double d4232 = d4226*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4231 = d4225*((w823 < 0) ? (
+    const double d4233 = d4227*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4232 = d4226*((w823 < 0) ? (
+    const double d4234 = d4228*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4233 = d4227*((w823 < 0) ? (
+    const double d4235 = d4229*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double d4234 = d4228*((w823 < 0) ? (
+    const double d4236 = d4230*((w825 < 0) ? (
    -w130
 )
 : (
    0
 ));
-    const double w825 = w790*w824;
-    const double d4235 = d3933*w824 + d4229*w790;
-    const double d4236 = d3934*w824 + d4230*w790;
-    const double d4237 = d3935*w824 + d4231*w790;
-    const double d4238 = d3936*w824 + d4232*w790;
-    const double d4239 = d3937*w824 + d4233*w790;
-    const double d4240 = d3938*w824 + d4234*w790;
-    const double w826 = w720*x[33] + w724*w789 + w727*w792;
-    const double d4241 = d3928*w724 + d3943*w727;
-    const double d4242 = d3388*x[33] + d3405*w789 + d3420*w792;
-    const double d4243 = d3389*x[33] + d3406*w789 + d3421*w792;
-    const double d4244 = d3390*x[33] + d3407*w789 + d3422*w792;
-    const double d4245 = d3391*x[33] + d3408*w789 + d3423*w792;
-    const double d4246 = d3392*x[33] + d3409*w789 + d3424*w792;
-    const double d4247 = d3393*x[33] + d3410*w789 + d3425*w792 + d3929*w724 + d3944*w727;
-    const double d4248 = d3930*w724 + d3945*w727;
-    const double d4249 = d3931*w724 + d3946*w727;
-    const double d4250 = d3932*w724 + d3947*w727;
-    const double w827 = w724*w826;
-    const double d4251 = d4241*w724;
-    const double d4252 = d3405*w826 + d4242*w724;
-    const double d4253 = d3406*w826 + d4243*w724;
-    const double d4254 = d3407*w826 + d4244*w724;
-    const double d4255 = d3408*w826 + d4245*w724;
-    const double d4256 = d3409*w826 + d4246*w724;
-    const double d4257 = d3410*w826 + d4247*w724;
-    const double d4258 = (w724*w724);
-    const double d4259 = w724*w727;
-    const double d4260 = w720*w724;
-    const double d4261 = d4248*w724;
-    const double d4262 = d4249*w724;
-    const double d4263 = d4250*w724;
-    const double w828 = -w796 - w827;
-    const double d4264 = -d3924 - d4251;
-    const double d4265 = -d4252;
-    const double d4266 = -d4253;
+    const double w827 = w792*w826;
+    const double d4237 = d3935*w826 + d4231*w792;
+    const double d4238 = d3936*w826 + d4232*w792;
+    const double d4239 = d3937*w826 + d4233*w792;
+    const double d4240 = d3938*w826 + d4234*w792;
+    const double d4241 = d3939*w826 + d4235*w792;
+    const double d4242 = d3940*w826 + d4236*w792;
+    const double w828 = w722*x[33] + w726*w791 + w729*w794;
+    const double d4243 = d3930*w726 + d3945*w729;
+    const double d4244 = d3390*x[33] + d3407*w791 + d3422*w794;
+    const double d4245 = d3391*x[33] + d3408*w791 + d3423*w794;
+    const double d4246 = d3392*x[33] + d3409*w791 + d3424*w794;
+    const double d4247 = d3393*x[33] + d3410*w791 + d3425*w794;
+    const double d4248 = d3394*x[33] + d3411*w791 + d3426*w794;
+    const double d4249 = d3395*x[33] + d3412*w791 + d3427*w794 + d3931*w726 + d3946*w729;
+    const double d4250 = d3932*w726 + d3947*w729;
+    const double d4251 = d3933*w726 + d3948*w729;
+    const double d4252 = d3934*w726 + d3949*w729;
+    const double w829 = w726*w828;
+    const double d4253 = d4243*w726;
+    const double d4254 = d3407*w828 + d4244*w726;
+    const double d4255 = d3408*w828 + d4245*w726;
+    const double d4256 = d3409*w828 + d4246*w726;
+    const double d4257 = d3410*w828 + d4247*w726;
+    const double d4258 = d3411*w828 + d4248*w726;
+    const double d4259 = d3412*w828 + d4249*w726;
+    const double d4260 = (w726*w726);
+    const double d4261 = w726*w729;
+    const double d4262 = w722*w726;
+    const double d4263 = d4250*w726;
+    const double d4264 = d4251*w726;
+    const double d4265 = d4252*w726;
+    const double w830 = -w798 - w829;
+    const double d4266 = -d3926 - d4253;
     const double d4267 = -d4254;
     const double d4268 = -d4255;
     const double d4269 = -d4256;
-    const double d4270 = -d3925 - d4257;
-    const double d4271 = 1 - d4258;
-    const double d4272 = -d4259;
-    const double d4273 = -d4260;
-    const double d4274 = -d4261 - w138;
-    const double d4275 = -d3926 - d4262;
-    const double d4276 = -d3927 - d4263;
-    const double w829 = w720*w826;
-    const double d4277 = d4241*w720;
-    const double d4278 = d3388*w826 + d4242*w720;
-    const double d4279 = d3389*w826 + d4243*w720;
-    const double d4280 = d3390*w826 + d4244*w720;
-    const double d4281 = d3391*w826 + d4245*w720;
-    const double d4282 = d3392*w826 + d4246*w720;
-    const double d4283 = d3393*w826 + d4247*w720;
-    const double d4284 = w720*w724;
-    const double d4285 = w720*w727;
-    const double d4286 = (w720*w720);
-    const double d4287 = d4248*w720;
-    const double d4288 = d4249*w720;
-    const double d4289 = d4250*w720;
-    const double w830 = -w829 + x[33];
-    const double d4290 = -d4277;
-    const double d4291 = -d4278;
+    const double d4270 = -d4257;
+    const double d4271 = -d4258;
+    const double d4272 = -d3927 - d4259;
+    const double d4273 = 1 - d4260;
+    const double d4274 = -d4261;
+    const double d4275 = -d4262;
+    const double d4276 = -d4263 - w138;
+    const double d4277 = -d3928 - d4264;
+    const double d4278 = -d3929 - d4265;
+    const double w831 = w722*w828;
+    const double d4279 = d4243*w722;
+    const double d4280 = d3390*w828 + d4244*w722;
+    const double d4281 = d3391*w828 + d4245*w722;
+    const double d4282 = d3392*w828 + d4246*w722;
+    const double d4283 = d3393*w828 + d4247*w722;
+    const double d4284 = d3394*w828 + d4248*w722;
+    const double d4285 = d3395*w828 + d4249*w722;
+    const double d4286 = w722*w726;
+    const double d4287 = w722*w729;
+    const double d4288 = (w722*w722);
+    const double d4289 = d4250*w722;
+    const double d4290 = d4251*w722;
+    const double d4291 = d4252*w722;
+    const double w832 = -w831 + x[33];
     const double d4292 = -d4279;
     const double d4293 = -d4280;
     const double d4294 = -d4281;
@@ -6719,239 +6723,239 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d4296 = -d4283;
     const double d4297 = -d4284;
     const double d4298 = -d4285;
-    const double d4299 = 1 - d4286;
+    const double d4299 = -d4286;
     const double d4300 = -d4287;
-    const double d4301 = -d4288;
+    const double d4301 = 1 - d4288;
     const double d4302 = -d4289;
-    const double w831 = w727*w826;
-    const double d4303 = d4241*w727;
-    const double d4304 = d3420*w826 + d4242*w727;
-    const double d4305 = d3421*w826 + d4243*w727;
-    const double d4306 = d3422*w826 + d4244*w727;
-    const double d4307 = d3423*w826 + d4245*w727;
-    const double d4308 = d3424*w826 + d4246*w727;
-    const double d4309 = d3425*w826 + d4247*w727;
-    const double d4310 = w724*w727;
-    const double d4311 = (w727*w727);
-    const double d4312 = w720*w727;
-    const double d4313 = d4248*w727;
-    const double d4314 = d4249*w727;
-    const double d4315 = d4250*w727;
-    const double w832 = -w801 - w831;
-    const double d4316 = -d3939 - d4303;
-    const double d4317 = -d4304;
-    const double d4318 = -d4305;
+    const double d4303 = -d4290;
+    const double d4304 = -d4291;
+    const double w833 = w729*w828;
+    const double d4305 = d4243*w729;
+    const double d4306 = d3422*w828 + d4244*w729;
+    const double d4307 = d3423*w828 + d4245*w729;
+    const double d4308 = d3424*w828 + d4246*w729;
+    const double d4309 = d3425*w828 + d4247*w729;
+    const double d4310 = d3426*w828 + d4248*w729;
+    const double d4311 = d3427*w828 + d4249*w729;
+    const double d4312 = w726*w729;
+    const double d4313 = (w729*w729);
+    const double d4314 = w722*w729;
+    const double d4315 = d4250*w729;
+    const double d4316 = d4251*w729;
+    const double d4317 = d4252*w729;
+    const double w834 = -w803 - w833;
+    const double d4318 = -d3941 - d4305;
     const double d4319 = -d4306;
     const double d4320 = -d4307;
     const double d4321 = -d4308;
-    const double d4322 = -d3940 - d4309;
+    const double d4322 = -d4309;
     const double d4323 = -d4310;
-    const double d4324 = 1 - d4311;
+    const double d4324 = -d3942 - d4311;
     const double d4325 = -d4312;
-    const double d4326 = -d4313 - w140;
-    const double d4327 = -d3941 - d4314;
-    const double d4328 = -d3942 - d4315;
-    const double w833 = w145 + (w828*w828) + (w830*w830) + (w832*w832);
-    const double d4329 = 2*d4264*w828 + 2*d4290*w830 + 2*d4316*w832;
-    const double d4330 = 2*d4265*w828 + 2*d4291*w830 + 2*d4317*w832;
-    const double d4331 = 2*d4266*w828 + 2*d4292*w830 + 2*d4318*w832;
-    const double d4332 = 2*d4267*w828 + 2*d4293*w830 + 2*d4319*w832;
-    const double d4333 = 2*d4268*w828 + 2*d4294*w830 + 2*d4320*w832;
-    const double d4334 = 2*d4269*w828 + 2*d4295*w830 + 2*d4321*w832;
-    const double d4335 = 2*d4270*w828 + 2*d4296*w830 + 2*d4322*w832;
-    const double d4336 = 2*d4271*w828 + 2*d4297*w830 + 2*d4323*w832;
-    const double d4337 = 2*d4272*w828 + 2*d4298*w830 + 2*d4324*w832;
-    const double d4338 = 2*d4273*w828 + 2*d4299*w830 + 2*d4325*w832;
-    const double d4339 = 2*d4274*w828 + 2*d4300*w830 + 2*d4326*w832;
-    const double d4340 = 2*d4275*w828 + 2*d4301*w830 + 2*d4327*w832;
-    const double d4341 = 2*d4276*w828 + 2*d4302*w830 + 2*d4328*w832;
-    const double w834 = sqrt(w833);
-    const double d4342 = (1.0/2.0)*d4329/sqrt(w833);
-    const double d4343 = (1.0/2.0)*d4330/sqrt(w833);
-    const double d4344 = (1.0/2.0)*d4331/sqrt(w833);
-    const double d4345 = (1.0/2.0)*d4332/sqrt(w833);
-    const double d4346 = (1.0/2.0)*d4333/sqrt(w833);
-    const double d4347 = (1.0/2.0)*d4334/sqrt(w833);
-    const double d4348 = (1.0/2.0)*d4335/sqrt(w833);
-    const double d4349 = (1.0/2.0)*d4336/sqrt(w833);
-    const double d4350 = (1.0/2.0)*d4337/sqrt(w833);
-    const double d4351 = (1.0/2.0)*d4338/sqrt(w833);
-    const double d4352 = (1.0/2.0)*d4339/sqrt(w833);
-    const double d4353 = (1.0/2.0)*d4340/sqrt(w833);
-    const double d4354 = (1.0/2.0)*d4341/sqrt(w833);
-    const double w835 = w145 + (w826*w826);
-    const double d4355 = 2*d4241*w826;
-    const double d4356 = 2*d4242*w826;
-    const double d4357 = 2*d4243*w826;
-    const double d4358 = 2*d4244*w826;
-    const double d4359 = 2*d4245*w826;
-    const double d4360 = 2*d4246*w826;
-    const double d4361 = 2*d4247*w826;
-    const double d4362 = 2*w724*w826;
-    const double d4363 = 2*w727*w826;
-    const double d4364 = 2*w720*w826;
-    const double d4365 = 2*d4248*w826;
-    const double d4366 = 2*d4249*w826;
-    const double d4367 = 2*d4250*w826;
+    const double d4326 = 1 - d4313;
+    const double d4327 = -d4314;
+    const double d4328 = -d4315 - w140;
+    const double d4329 = -d3943 - d4316;
+    const double d4330 = -d3944 - d4317;
+    const double w835 = w145 + (w830*w830) + (w832*w832) + (w834*w834);
+    const double d4331 = 2*d4266*w830 + 2*d4292*w832 + 2*d4318*w834;
+    const double d4332 = 2*d4267*w830 + 2*d4293*w832 + 2*d4319*w834;
+    const double d4333 = 2*d4268*w830 + 2*d4294*w832 + 2*d4320*w834;
+    const double d4334 = 2*d4269*w830 + 2*d4295*w832 + 2*d4321*w834;
+    const double d4335 = 2*d4270*w830 + 2*d4296*w832 + 2*d4322*w834;
+    const double d4336 = 2*d4271*w830 + 2*d4297*w832 + 2*d4323*w834;
+    const double d4337 = 2*d4272*w830 + 2*d4298*w832 + 2*d4324*w834;
+    const double d4338 = 2*d4273*w830 + 2*d4299*w832 + 2*d4325*w834;
+    const double d4339 = 2*d4274*w830 + 2*d4300*w832 + 2*d4326*w834;
+    const double d4340 = 2*d4275*w830 + 2*d4301*w832 + 2*d4327*w834;
+    const double d4341 = 2*d4276*w830 + 2*d4302*w832 + 2*d4328*w834;
+    const double d4342 = 2*d4277*w830 + 2*d4303*w832 + 2*d4329*w834;
+    const double d4343 = 2*d4278*w830 + 2*d4304*w832 + 2*d4330*w834;
     const double w836 = sqrt(w835);
-    const double d4368 = (1.0/2.0)*d4355/sqrt(w835);
-    const double d4369 = (1.0/2.0)*d4356/sqrt(w835);
-    const double d4370 = (1.0/2.0)*d4357/sqrt(w835);
-    const double d4371 = (1.0/2.0)*d4358/sqrt(w835);
-    const double d4372 = (1.0/2.0)*d4359/sqrt(w835);
-    const double d4373 = (1.0/2.0)*d4360/sqrt(w835);
-    const double d4374 = (1.0/2.0)*d4361/sqrt(w835);
-    const double d4375 = (1.0/2.0)*d4362/sqrt(w835);
-    const double d4376 = (1.0/2.0)*d4363/sqrt(w835);
-    const double d4377 = (1.0/2.0)*d4364/sqrt(w835);
-    const double d4378 = (1.0/2.0)*d4365/sqrt(w835);
-    const double d4379 = (1.0/2.0)*d4366/sqrt(w835);
-    const double d4380 = (1.0/2.0)*d4367/sqrt(w835);
-    const double w837 = w834*w836;
-    const double d4381 = d4342*w836 + d4368*w834;
-    const double d4382 = d4343*w836 + d4369*w834;
-    const double d4383 = d4344*w836 + d4370*w834;
-    const double d4384 = d4345*w836 + d4371*w834;
-    const double d4385 = d4346*w836 + d4372*w834;
-    const double d4386 = d4347*w836 + d4373*w834;
-    const double d4387 = d4348*w836 + d4374*w834;
-    const double d4388 = d4349*w836 + d4375*w834;
-    const double d4389 = d4350*w836 + d4376*w834;
-    const double d4390 = d4351*w836 + d4377*w834;
-    const double d4391 = d4352*w836 + d4378*w834;
-    const double d4392 = d4353*w836 + d4379*w834;
-    const double d4393 = d4354*w836 + d4380*w834;
-    const double w838 = w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834;
-    const double d4394 = d4068*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4076*w157*w805*w833/w834 + (1.0/10.0)*d4084*w157*w805 - d4118*w157*w805*w836/w834 - d4126*w157*w805*w835/w834 - d4134*w157*w805*w837/w834 + (2.0/5.0)*d4329*w157*w805*w806/w834 + d4342*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4355*w157*w805*w811/w834 - d4368*w157*w805*w810/w834 - d4381*w157*w805*w812/w834;
-    const double d4395 = (2.0/5.0)*d4330*w157*w805*w806/w834 + d4343*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4356*w157*w805*w811/w834 - d4369*w157*w805*w810/w834 - d4382*w157*w805*w812/w834;
-    const double d4396 = (2.0/5.0)*d4331*w157*w805*w806/w834 + d4344*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4357*w157*w805*w811/w834 - d4370*w157*w805*w810/w834 - d4383*w157*w805*w812/w834;
-    const double d4397 = (2.0/5.0)*d4332*w157*w805*w806/w834 + d4345*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4358*w157*w805*w811/w834 - d4371*w157*w805*w810/w834 - d4384*w157*w805*w812/w834;
-    const double d4398 = (2.0/5.0)*d4333*w157*w805*w806/w834 + d4346*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4359*w157*w805*w811/w834 - d4372*w157*w805*w810/w834 - d4385*w157*w805*w812/w834;
-    const double d4399 = (2.0/5.0)*d4334*w157*w805*w806/w834 + d4347*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4360*w157*w805*w811/w834 - d4373*w157*w805*w810/w834 - d4386*w157*w805*w812/w834;
-    const double d4400 = d4069*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4077*w157*w805*w833/w834 + (1.0/10.0)*d4085*w157*w805 - d4119*w157*w805*w836/w834 - d4127*w157*w805*w835/w834 - d4135*w157*w805*w837/w834 + (2.0/5.0)*d4335*w157*w805*w806/w834 + d4348*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4361*w157*w805*w811/w834 - d4374*w157*w805*w810/w834 - d4387*w157*w805*w812/w834;
-    const double d4401 = d4070*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4078*w157*w805*w833/w834 + (1.0/10.0)*d4086*w157*w805 - d4120*w157*w805*w836/w834 - d4128*w157*w805*w835/w834 - d4136*w157*w805*w837/w834 + (2.0/5.0)*d4336*w157*w805*w806/w834 + d4349*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4362*w157*w805*w811/w834 - d4375*w157*w805*w810/w834 - d4388*w157*w805*w812/w834;
-    const double d4402 = d4071*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4079*w157*w805*w833/w834 + (1.0/10.0)*d4087*w157*w805 - d4121*w157*w805*w836/w834 - d4129*w157*w805*w835/w834 - d4137*w157*w805*w837/w834 + (2.0/5.0)*d4337*w157*w805*w806/w834 + d4350*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4363*w157*w805*w811/w834 - d4376*w157*w805*w810/w834 - d4389*w157*w805*w812/w834;
-    const double d4403 = d4072*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4080*w157*w805*w833/w834 + (1.0/10.0)*d4088*w157*w805 - d4122*w157*w805*w836/w834 - d4130*w157*w805*w835/w834 - d4138*w157*w805*w837/w834 + (2.0/5.0)*d4338*w157*w805*w806/w834 + d4351*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4364*w157*w805*w811/w834 - d4377*w157*w805*w810/w834 - d4390*w157*w805*w812/w834;
-    const double d4404 = d4073*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4081*w157*w805*w833/w834 + (1.0/10.0)*d4089*w157*w805 - d4123*w157*w805*w836/w834 - d4131*w157*w805*w835/w834 - d4139*w157*w805*w837/w834 + (2.0/5.0)*d4339*w157*w805*w806/w834 + d4352*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4365*w157*w805*w811/w834 - d4378*w157*w805*w810/w834 - d4391*w157*w805*w812/w834;
-    const double d4405 = d4074*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4082*w157*w805*w833/w834 + (1.0/10.0)*d4090*w157*w805 - d4124*w157*w805*w836/w834 - d4132*w157*w805*w835/w834 - d4140*w157*w805*w837/w834 + (2.0/5.0)*d4340*w157*w805*w806/w834 + d4353*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4366*w157*w805*w811/w834 - d4379*w157*w805*w810/w834 - d4392*w157*w805*w812/w834;
-    const double d4406 = d4075*w157*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/w834 + (2.0/5.0)*d4083*w157*w805*w833/w834 + (1.0/10.0)*d4091*w157*w805 - d4125*w157*w805*w836/w834 - d4133*w157*w805*w835/w834 - d4141*w157*w805*w837/w834 + (2.0/5.0)*d4341*w157*w805*w806/w834 + d4354*((1.0/10.0)*w157*w805*w807/w834 - w157*w805*((2.0/5.0)*w806*w833 + (1.0/10.0)*w807*w834 - w810*w836 - w811*w835 - w812*w837 + 1.0/2.0)/(w834*w834)) - d4367*w157*w805*w811/w834 - d4380*w157*w805*w810/w834 - d4393*w157*w805*w812/w834;
-    const double w839 = w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836;
-    const double d4407 = d4068*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4084*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4176*w166*w805*w837/w836 + (389.0/2000.0)*d4342*w166*w805*w807/w836 + d4368*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4381*w166*w805*w816/w836;
-    const double d4408 = (389.0/2000.0)*d4343*w166*w805*w807/w836 + d4369*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4382*w166*w805*w816/w836;
-    const double d4409 = (389.0/2000.0)*d4344*w166*w805*w807/w836 + d4370*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4383*w166*w805*w816/w836;
-    const double d4410 = (389.0/2000.0)*d4345*w166*w805*w807/w836 + d4371*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4384*w166*w805*w816/w836;
-    const double d4411 = (389.0/2000.0)*d4346*w166*w805*w807/w836 + d4372*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4385*w166*w805*w816/w836;
-    const double d4412 = (389.0/2000.0)*d4347*w166*w805*w807/w836 + d4373*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4386*w166*w805*w816/w836;
-    const double d4413 = d4069*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4085*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4177*w166*w805*w837/w836 + (389.0/2000.0)*d4348*w166*w805*w807/w836 + d4374*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4387*w166*w805*w816/w836;
-    const double d4414 = d4070*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4086*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4178*w166*w805*w837/w836 + (389.0/2000.0)*d4349*w166*w805*w807/w836 + d4375*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4388*w166*w805*w816/w836;
-    const double d4415 = d4071*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4087*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4179*w166*w805*w837/w836 + (389.0/2000.0)*d4350*w166*w805*w807/w836 + d4376*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4389*w166*w805*w816/w836;
-    const double d4416 = d4072*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4088*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4180*w166*w805*w837/w836 + (389.0/2000.0)*d4351*w166*w805*w807/w836 + d4377*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4390*w166*w805*w816/w836;
-    const double d4417 = d4073*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4089*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4181*w166*w805*w837/w836 + (389.0/2000.0)*d4352*w166*w805*w807/w836 + d4378*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4391*w166*w805*w816/w836;
-    const double d4418 = d4074*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4090*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4182*w166*w805*w837/w836 + (389.0/2000.0)*d4353*w166*w805*w807/w836 + d4379*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4392*w166*w805*w816/w836;
-    const double d4419 = d4075*w166*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/w836 + d4091*w166*w805*((389.0/2000.0)*w834 + (203.0/1000.0)*w836)/w836 - d4183*w166*w805*w837/w836 + (389.0/2000.0)*d4354*w166*w805*w807/w836 + d4380*((203.0/1000.0)*w166*w805*w807/w836 - w166*w805*((389.0/2000.0)*w807*w834 + (203.0/1000.0)*w807*w836 - w816*w837 - 389.0/2000.0)/(w836*w836)) - d4393*w166*w805*w816/w836;
-    const double w840 = w793*w824;
-    const double d4420 = d3948*w824 + d4229*w793;
-    const double d4421 = d3949*w824 + d4230*w793;
-    const double d4422 = d3950*w824 + d4231*w793;
-    const double d4423 = d3951*w824 + d4232*w793;
-    const double d4424 = d3952*w824 + d4233*w793;
-    const double d4425 = d3953*w824 + d4234*w793;
-    const double w841 = w786*w824;
-    const double d4426 = d3916*w824 + d4229*w786;
-    const double d4427 = d3917*w824 + d4230*w786;
-    const double d4428 = d3918*w824 + d4231*w786;
-    const double d4429 = d3919*w824 + d4232*w786;
-    const double d4430 = d3920*w824 + d4233*w786;
-    const double d4431 = d3921*w824 + d4234*w786;
-    const double w842 = e[0] + e[1]*w113;
-    const double d4432 = -e[1];
-    const double w843 = w138*w842;
-    const double d4433 = d4432*w138;
-    const double d4434 = e[1]*w138;
-    const double d4435 = w113*w138;
-    const double d4436 = d212*w842;
-    const double w844 = -w843 + x[34];
-    const double d4437 = -d4433;
-    const double d4438 = -d4434;
-    const double d4439 = -w138;
-    const double d4440 = -d4435;
-    const double d4441 = -d4436;
-    const double w845 = w140*w842;
-    const double d4442 = d4432*w140;
-    const double d4443 = e[1]*w140;
-    const double d4444 = w113*w140;
-    const double d4445 = d218*w842;
-    const double w846 = -w845 + x[35];
-    const double d4446 = -d4442;
-    const double d4447 = -d4443;
-    const double d4448 = -w140;
-    const double d4449 = -d4444;
-    const double d4450 = -d4445;
-    const double w847 = w117*w844 + w122*w846 + w124*x[36];
-    const double d4451 = d116*w846 + d127*x[36] + d97*w844;
-    const double d4452 = d117*w846 + d128*x[36] + d98*w844;
-    const double d4453 = d118*w846 + d129*x[36] + d4437*w117 + d4446*w122 + d99*w844;
-    const double d4454 = d100*w844 + d119*w846 + d130*x[36];
-    const double d4455 = d101*w844 + d120*w846 + d131*x[36];
-    const double d4456 = d102*w844 + d121*w846 + d132*x[36];
-    const double d4457 = d103*w844 + d122*w846 + d133*x[36];
-    const double d4458 = d104*w844 + d123*w846 + d134*x[36];
-    const double d4459 = d105*w844 + d124*w846 + d135*x[36] + d4438*w117 + d4447*w122;
-    const double d4460 = d4439*w117 + d4448*w122;
-    const double d4461 = d4440*w117 + d4449*w122;
+    const double d4344 = (1.0/2.0)*d4331/sqrt(w835);
+    const double d4345 = (1.0/2.0)*d4332/sqrt(w835);
+    const double d4346 = (1.0/2.0)*d4333/sqrt(w835);
+    const double d4347 = (1.0/2.0)*d4334/sqrt(w835);
+    const double d4348 = (1.0/2.0)*d4335/sqrt(w835);
+    const double d4349 = (1.0/2.0)*d4336/sqrt(w835);
+    const double d4350 = (1.0/2.0)*d4337/sqrt(w835);
+    const double d4351 = (1.0/2.0)*d4338/sqrt(w835);
+    const double d4352 = (1.0/2.0)*d4339/sqrt(w835);
+    const double d4353 = (1.0/2.0)*d4340/sqrt(w835);
+    const double d4354 = (1.0/2.0)*d4341/sqrt(w835);
+    const double d4355 = (1.0/2.0)*d4342/sqrt(w835);
+    const double d4356 = (1.0/2.0)*d4343/sqrt(w835);
+    const double w837 = w145 + (w828*w828);
+    const double d4357 = 2*d4243*w828;
+    const double d4358 = 2*d4244*w828;
+    const double d4359 = 2*d4245*w828;
+    const double d4360 = 2*d4246*w828;
+    const double d4361 = 2*d4247*w828;
+    const double d4362 = 2*d4248*w828;
+    const double d4363 = 2*d4249*w828;
+    const double d4364 = 2*w726*w828;
+    const double d4365 = 2*w729*w828;
+    const double d4366 = 2*w722*w828;
+    const double d4367 = 2*d4250*w828;
+    const double d4368 = 2*d4251*w828;
+    const double d4369 = 2*d4252*w828;
+    const double w838 = sqrt(w837);
+    const double d4370 = (1.0/2.0)*d4357/sqrt(w837);
+    const double d4371 = (1.0/2.0)*d4358/sqrt(w837);
+    const double d4372 = (1.0/2.0)*d4359/sqrt(w837);
+    const double d4373 = (1.0/2.0)*d4360/sqrt(w837);
+    const double d4374 = (1.0/2.0)*d4361/sqrt(w837);
+    const double d4375 = (1.0/2.0)*d4362/sqrt(w837);
+    const double d4376 = (1.0/2.0)*d4363/sqrt(w837);
+    const double d4377 = (1.0/2.0)*d4364/sqrt(w837);
+    const double d4378 = (1.0/2.0)*d4365/sqrt(w837);
+    const double d4379 = (1.0/2.0)*d4366/sqrt(w837);
+    const double d4380 = (1.0/2.0)*d4367/sqrt(w837);
+    const double d4381 = (1.0/2.0)*d4368/sqrt(w837);
+    const double d4382 = (1.0/2.0)*d4369/sqrt(w837);
+    const double w839 = w836*w838;
+    const double d4383 = d4344*w838 + d4370*w836;
+    const double d4384 = d4345*w838 + d4371*w836;
+    const double d4385 = d4346*w838 + d4372*w836;
+    const double d4386 = d4347*w838 + d4373*w836;
+    const double d4387 = d4348*w838 + d4374*w836;
+    const double d4388 = d4349*w838 + d4375*w836;
+    const double d4389 = d4350*w838 + d4376*w836;
+    const double d4390 = d4351*w838 + d4377*w836;
+    const double d4391 = d4352*w838 + d4378*w836;
+    const double d4392 = d4353*w838 + d4379*w836;
+    const double d4393 = d4354*w838 + d4380*w836;
+    const double d4394 = d4355*w838 + d4381*w836;
+    const double d4395 = d4356*w838 + d4382*w836;
+    const double w840 = w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836;
+    const double d4396 = d4070*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4078*w157*w807*w835/w836 + (1.0/10.0)*d4086*w157*w807 - d4120*w157*w807*w838/w836 - d4128*w157*w807*w837/w836 - d4136*w157*w807*w839/w836 + (2.0/5.0)*d4331*w157*w807*w808/w836 + d4344*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4357*w157*w807*w813/w836 - d4370*w157*w807*w812/w836 - d4383*w157*w807*w814/w836;
+    const double d4397 = (2.0/5.0)*d4332*w157*w807*w808/w836 + d4345*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4358*w157*w807*w813/w836 - d4371*w157*w807*w812/w836 - d4384*w157*w807*w814/w836;
+    const double d4398 = (2.0/5.0)*d4333*w157*w807*w808/w836 + d4346*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4359*w157*w807*w813/w836 - d4372*w157*w807*w812/w836 - d4385*w157*w807*w814/w836;
+    const double d4399 = (2.0/5.0)*d4334*w157*w807*w808/w836 + d4347*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4360*w157*w807*w813/w836 - d4373*w157*w807*w812/w836 - d4386*w157*w807*w814/w836;
+    const double d4400 = (2.0/5.0)*d4335*w157*w807*w808/w836 + d4348*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4361*w157*w807*w813/w836 - d4374*w157*w807*w812/w836 - d4387*w157*w807*w814/w836;
+    const double d4401 = (2.0/5.0)*d4336*w157*w807*w808/w836 + d4349*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4362*w157*w807*w813/w836 - d4375*w157*w807*w812/w836 - d4388*w157*w807*w814/w836;
+    const double d4402 = d4071*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4079*w157*w807*w835/w836 + (1.0/10.0)*d4087*w157*w807 - d4121*w157*w807*w838/w836 - d4129*w157*w807*w837/w836 - d4137*w157*w807*w839/w836 + (2.0/5.0)*d4337*w157*w807*w808/w836 + d4350*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4363*w157*w807*w813/w836 - d4376*w157*w807*w812/w836 - d4389*w157*w807*w814/w836;
+    const double d4403 = d4072*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4080*w157*w807*w835/w836 + (1.0/10.0)*d4088*w157*w807 - d4122*w157*w807*w838/w836 - d4130*w157*w807*w837/w836 - d4138*w157*w807*w839/w836 + (2.0/5.0)*d4338*w157*w807*w808/w836 + d4351*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4364*w157*w807*w813/w836 - d4377*w157*w807*w812/w836 - d4390*w157*w807*w814/w836;
+    const double d4404 = d4073*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4081*w157*w807*w835/w836 + (1.0/10.0)*d4089*w157*w807 - d4123*w157*w807*w838/w836 - d4131*w157*w807*w837/w836 - d4139*w157*w807*w839/w836 + (2.0/5.0)*d4339*w157*w807*w808/w836 + d4352*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4365*w157*w807*w813/w836 - d4378*w157*w807*w812/w836 - d4391*w157*w807*w814/w836;
+    const double d4405 = d4074*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4082*w157*w807*w835/w836 + (1.0/10.0)*d4090*w157*w807 - d4124*w157*w807*w838/w836 - d4132*w157*w807*w837/w836 - d4140*w157*w807*w839/w836 + (2.0/5.0)*d4340*w157*w807*w808/w836 + d4353*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4366*w157*w807*w813/w836 - d4379*w157*w807*w812/w836 - d4392*w157*w807*w814/w836;
+    const double d4406 = d4075*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4083*w157*w807*w835/w836 + (1.0/10.0)*d4091*w157*w807 - d4125*w157*w807*w838/w836 - d4133*w157*w807*w837/w836 - d4141*w157*w807*w839/w836 + (2.0/5.0)*d4341*w157*w807*w808/w836 + d4354*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4367*w157*w807*w813/w836 - d4380*w157*w807*w812/w836 - d4393*w157*w807*w814/w836;
+    const double d4407 = d4076*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4084*w157*w807*w835/w836 + (1.0/10.0)*d4092*w157*w807 - d4126*w157*w807*w838/w836 - d4134*w157*w807*w837/w836 - d4142*w157*w807*w839/w836 + (2.0/5.0)*d4342*w157*w807*w808/w836 + d4355*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4368*w157*w807*w813/w836 - d4381*w157*w807*w812/w836 - d4394*w157*w807*w814/w836;
+    const double d4408 = d4077*w157*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/w836 + (2.0/5.0)*d4085*w157*w807*w835/w836 + (1.0/10.0)*d4093*w157*w807 - d4127*w157*w807*w838/w836 - d4135*w157*w807*w837/w836 - d4143*w157*w807*w839/w836 + (2.0/5.0)*d4343*w157*w807*w808/w836 + d4356*((1.0/10.0)*w157*w807*w809/w836 - w157*w807*((2.0/5.0)*w808*w835 + (1.0/10.0)*w809*w836 - w812*w838 - w813*w837 - w814*w839 + 1.0/2.0)/(w836*w836)) - d4369*w157*w807*w813/w836 - d4382*w157*w807*w812/w836 - d4395*w157*w807*w814/w836;
+    const double w841 = w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838;
+    const double d4409 = d4070*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4086*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4178*w166*w807*w839/w838 + (389.0/2000.0)*d4344*w166*w807*w809/w838 + d4370*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4383*w166*w807*w818/w838;
+    const double d4410 = (389.0/2000.0)*d4345*w166*w807*w809/w838 + d4371*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4384*w166*w807*w818/w838;
+    const double d4411 = (389.0/2000.0)*d4346*w166*w807*w809/w838 + d4372*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4385*w166*w807*w818/w838;
+    const double d4412 = (389.0/2000.0)*d4347*w166*w807*w809/w838 + d4373*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4386*w166*w807*w818/w838;
+    const double d4413 = (389.0/2000.0)*d4348*w166*w807*w809/w838 + d4374*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4387*w166*w807*w818/w838;
+    const double d4414 = (389.0/2000.0)*d4349*w166*w807*w809/w838 + d4375*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4388*w166*w807*w818/w838;
+    const double d4415 = d4071*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4087*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4179*w166*w807*w839/w838 + (389.0/2000.0)*d4350*w166*w807*w809/w838 + d4376*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4389*w166*w807*w818/w838;
+    const double d4416 = d4072*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4088*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4180*w166*w807*w839/w838 + (389.0/2000.0)*d4351*w166*w807*w809/w838 + d4377*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4390*w166*w807*w818/w838;
+    const double d4417 = d4073*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4089*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4181*w166*w807*w839/w838 + (389.0/2000.0)*d4352*w166*w807*w809/w838 + d4378*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4391*w166*w807*w818/w838;
+    const double d4418 = d4074*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4090*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4182*w166*w807*w839/w838 + (389.0/2000.0)*d4353*w166*w807*w809/w838 + d4379*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4392*w166*w807*w818/w838;
+    const double d4419 = d4075*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4091*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4183*w166*w807*w839/w838 + (389.0/2000.0)*d4354*w166*w807*w809/w838 + d4380*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4393*w166*w807*w818/w838;
+    const double d4420 = d4076*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4092*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4184*w166*w807*w839/w838 + (389.0/2000.0)*d4355*w166*w807*w809/w838 + d4381*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4394*w166*w807*w818/w838;
+    const double d4421 = d4077*w166*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/w838 + d4093*w166*w807*((389.0/2000.0)*w836 + (203.0/1000.0)*w838)/w838 - d4185*w166*w807*w839/w838 + (389.0/2000.0)*d4356*w166*w807*w809/w838 + d4382*((203.0/1000.0)*w166*w807*w809/w838 - w166*w807*((389.0/2000.0)*w809*w836 + (203.0/1000.0)*w809*w838 - w818*w839 - 389.0/2000.0)/(w838*w838)) - d4395*w166*w807*w818/w838;
+    const double w842 = w795*w826;
+    const double d4422 = d3950*w826 + d4231*w795;
+    const double d4423 = d3951*w826 + d4232*w795;
+    const double d4424 = d3952*w826 + d4233*w795;
+    const double d4425 = d3953*w826 + d4234*w795;
+    const double d4426 = d3954*w826 + d4235*w795;
+    const double d4427 = d3955*w826 + d4236*w795;
+    const double w843 = w788*w826;
+    const double d4428 = d3918*w826 + d4231*w788;
+    const double d4429 = d3919*w826 + d4232*w788;
+    const double d4430 = d3920*w826 + d4233*w788;
+    const double d4431 = d3921*w826 + d4234*w788;
+    const double d4432 = d3922*w826 + d4235*w788;
+    const double d4433 = d3923*w826 + d4236*w788;
+    const double w844 = e[0] + e[1]*w113;
+    const double d4434 = -e[1];
+    const double w845 = w138*w844;
+    const double d4435 = d4434*w138;
+    const double d4436 = e[1]*w138;
+    const double d4437 = w113*w138;
+    const double d4438 = d212*w844;
+    const double w846 = -w845 + x[34];
+    const double d4439 = -d4435;
+    const double d4440 = -d4436;
+    const double d4441 = -w138;
+    const double d4442 = -d4437;
+    const double d4443 = -d4438;
+    const double w847 = w140*w844;
+    const double d4444 = d4434*w140;
+    const double d4445 = e[1]*w140;
+    const double d4446 = w113*w140;
+    const double d4447 = d218*w844;
+    const double w848 = -w847 + x[35];
+    const double d4448 = -d4444;
+    const double d4449 = -d4445;
+    const double d4450 = -w140;
+    const double d4451 = -d4446;
+    const double d4452 = -d4447;
+    const double w849 = w117*w846 + w122*w848 + w124*x[36];
+    const double d4453 = d116*w848 + d127*x[36] + d97*w846;
+    const double d4454 = d117*w848 + d128*x[36] + d98*w846;
+    const double d4455 = d118*w848 + d129*x[36] + d4439*w117 + d4448*w122 + d99*w846;
+    const double d4456 = d100*w846 + d119*w848 + d130*x[36];
+    const double d4457 = d101*w846 + d120*w848 + d131*x[36];
+    const double d4458 = d102*w846 + d121*w848 + d132*x[36];
+    const double d4459 = d103*w846 + d122*w848 + d133*x[36];
+    const double d4460 = d104*w846 + d123*w848 + d134*x[36];
+    const double d4461 = d105*w846 + d124*w848 + d135*x[36] + d4440*w117 + d4449*w122;
     const double d4462 = d4441*w117 + d4450*w122;
-    const double w848 = w117*w847;
-    const double d4463 = d4451*w117 + d97*w847;
-    const double d4464 = d4452*w117 + d98*w847;
-    const double d4465 = d4453*w117 + d99*w847;
-    const double d4466 = d100*w847 + d4454*w117;
-    const double d4467 = d101*w847 + d4455*w117;
-    const double d4468 = d102*w847 + d4456*w117;
-    const double d4469 = d103*w847 + d4457*w117;
-    const double d4470 = d104*w847 + d4458*w117;
-    const double d4471 = d105*w847 + d4459*w117;
-    const double d4472 = (w117*w117);
-    const double d4473 = w117*w122;
-    const double d4474 = w117*w124;
-    const double d4475 = d4460*w117;
-    const double d4476 = d4461*w117;
+    const double d4463 = d4442*w117 + d4451*w122;
+    const double d4464 = d4443*w117 + d4452*w122;
+    const double w850 = w117*w849;
+    const double d4465 = d4453*w117 + d97*w849;
+    const double d4466 = d4454*w117 + d98*w849;
+    const double d4467 = d4455*w117 + d99*w849;
+    const double d4468 = d100*w849 + d4456*w117;
+    const double d4469 = d101*w849 + d4457*w117;
+    const double d4470 = d102*w849 + d4458*w117;
+    const double d4471 = d103*w849 + d4459*w117;
+    const double d4472 = d104*w849 + d4460*w117;
+    const double d4473 = d105*w849 + d4461*w117;
+    const double d4474 = (w117*w117);
+    const double d4475 = w117*w122;
+    const double d4476 = w117*w124;
     const double d4477 = d4462*w117;
-    const double w849 = w80 + w843;
-    const double w850 = -w848 - w849;
-    const double d4478 = -d4463;
-    const double d4479 = -d4464;
-    const double d4480 = -d4433 - d4465;
+    const double d4478 = d4463*w117;
+    const double d4479 = d4464*w117;
+    const double w851 = w80 + w845;
+    const double w852 = -w850 - w851;
+    const double d4480 = -d4465;
     const double d4481 = -d4466;
-    const double d4482 = -d4467;
+    const double d4482 = -d4435 - d4467;
     const double d4483 = -d4468;
     const double d4484 = -d4469;
     const double d4485 = -d4470;
-    const double d4486 = -d4434 - d4471;
-    const double d4487 = 1 - d4472;
-    const double d4488 = -d4473;
-    const double d4489 = -d4474;
-    const double d4490 = -d4475 - w138;
-    const double d4491 = -d4435 - d4476;
-    const double d4492 = -d4436 - d4477;
-    const double w851 = w124*w847;
-    const double d4493 = d127*w847 + d4451*w124;
-    const double d4494 = d128*w847 + d4452*w124;
-    const double d4495 = d129*w847 + d4453*w124;
-    const double d4496 = d130*w847 + d4454*w124;
-    const double d4497 = d131*w847 + d4455*w124;
-    const double d4498 = d132*w847 + d4456*w124;
-    const double d4499 = d133*w847 + d4457*w124;
-    const double d4500 = d134*w847 + d4458*w124;
-    const double d4501 = d135*w847 + d4459*w124;
-    const double d4502 = w117*w124;
-    const double d4503 = w122*w124;
-    const double d4504 = (w124*w124);
-    const double d4505 = d4460*w124;
-    const double d4506 = d4461*w124;
+    const double d4486 = -d4471;
+    const double d4487 = -d4472;
+    const double d4488 = -d4436 - d4473;
+    const double d4489 = 1 - d4474;
+    const double d4490 = -d4475;
+    const double d4491 = -d4476;
+    const double d4492 = -d4477 - w138;
+    const double d4493 = -d4437 - d4478;
+    const double d4494 = -d4438 - d4479;
+    const double w853 = w124*w849;
+    const double d4495 = d127*w849 + d4453*w124;
+    const double d4496 = d128*w849 + d4454*w124;
+    const double d4497 = d129*w849 + d4455*w124;
+    const double d4498 = d130*w849 + d4456*w124;
+    const double d4499 = d131*w849 + d4457*w124;
+    const double d4500 = d132*w849 + d4458*w124;
+    const double d4501 = d133*w849 + d4459*w124;
+    const double d4502 = d134*w849 + d4460*w124;
+    const double d4503 = d135*w849 + d4461*w124;
+    const double d4504 = w117*w124;
+    const double d4505 = w122*w124;
+    const double d4506 = (w124*w124);
     const double d4507 = d4462*w124;
-    const double w852 = -w851 + x[36];
-    const double d4508 = -d4493;
-    const double d4509 = -d4494;
+    const double d4508 = d4463*w124;
+    const double d4509 = d4464*w124;
+    const double w854 = -w853 + x[36];
     const double d4510 = -d4495;
     const double d4511 = -d4496;
     const double d4512 = -d4497;
@@ -6961,307 +6965,307 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d4516 = -d4501;
     const double d4517 = -d4502;
     const double d4518 = -d4503;
-    const double d4519 = 1 - d4504;
+    const double d4519 = -d4504;
     const double d4520 = -d4505;
-    const double d4521 = -d4506;
+    const double d4521 = 1 - d4506;
     const double d4522 = -d4507;
-    const double w853 = w122*w847;
-    const double d4523 = d116*w847 + d4451*w122;
-    const double d4524 = d117*w847 + d4452*w122;
-    const double d4525 = d118*w847 + d4453*w122;
-    const double d4526 = d119*w847 + d4454*w122;
-    const double d4527 = d120*w847 + d4455*w122;
-    const double d4528 = d121*w847 + d4456*w122;
-    const double d4529 = d122*w847 + d4457*w122;
-    const double d4530 = d123*w847 + d4458*w122;
-    const double d4531 = d124*w847 + d4459*w122;
-    const double d4532 = w117*w122;
-    const double d4533 = (w122*w122);
-    const double d4534 = w122*w124;
-    const double d4535 = d4460*w122;
-    const double d4536 = d4461*w122;
+    const double d4523 = -d4508;
+    const double d4524 = -d4509;
+    const double w855 = w122*w849;
+    const double d4525 = d116*w849 + d4453*w122;
+    const double d4526 = d117*w849 + d4454*w122;
+    const double d4527 = d118*w849 + d4455*w122;
+    const double d4528 = d119*w849 + d4456*w122;
+    const double d4529 = d120*w849 + d4457*w122;
+    const double d4530 = d121*w849 + d4458*w122;
+    const double d4531 = d122*w849 + d4459*w122;
+    const double d4532 = d123*w849 + d4460*w122;
+    const double d4533 = d124*w849 + d4461*w122;
+    const double d4534 = w117*w122;
+    const double d4535 = (w122*w122);
+    const double d4536 = w122*w124;
     const double d4537 = d4462*w122;
-    const double w854 = w118 + w845;
-    const double w855 = -w853 - w854;
-    const double d4538 = -d4523;
-    const double d4539 = -d4524;
-    const double d4540 = -d4442 - d4525;
+    const double d4538 = d4463*w122;
+    const double d4539 = d4464*w122;
+    const double w856 = w118 + w847;
+    const double w857 = -w855 - w856;
+    const double d4540 = -d4525;
     const double d4541 = -d4526;
-    const double d4542 = -d4527;
+    const double d4542 = -d4444 - d4527;
     const double d4543 = -d4528;
     const double d4544 = -d4529;
     const double d4545 = -d4530;
-    const double d4546 = -d4443 - d4531;
+    const double d4546 = -d4531;
     const double d4547 = -d4532;
-    const double d4548 = 1 - d4533;
+    const double d4548 = -d4445 - d4533;
     const double d4549 = -d4534;
-    const double d4550 = -d4535 - w140;
-    const double d4551 = -d4444 - d4536;
-    const double d4552 = -d4445 - d4537;
-    const double w856 = w145 + (w850*w850) + (w852*w852) + (w855*w855);
-    const double d4553 = 2*d4478*w850 + 2*d4508*w852 + 2*d4538*w855;
-    const double d4554 = 2*d4479*w850 + 2*d4509*w852 + 2*d4539*w855;
-    const double d4555 = 2*d4480*w850 + 2*d4510*w852 + 2*d4540*w855;
-    const double d4556 = 2*d4481*w850 + 2*d4511*w852 + 2*d4541*w855;
-    const double d4557 = 2*d4482*w850 + 2*d4512*w852 + 2*d4542*w855;
-    const double d4558 = 2*d4483*w850 + 2*d4513*w852 + 2*d4543*w855;
-    const double d4559 = 2*d4484*w850 + 2*d4514*w852 + 2*d4544*w855;
-    const double d4560 = 2*d4485*w850 + 2*d4515*w852 + 2*d4545*w855;
-    const double d4561 = 2*d4486*w850 + 2*d4516*w852 + 2*d4546*w855;
-    const double d4562 = 2*d4487*w850 + 2*d4517*w852 + 2*d4547*w855;
-    const double d4563 = 2*d4488*w850 + 2*d4518*w852 + 2*d4548*w855;
-    const double d4564 = 2*d4489*w850 + 2*d4519*w852 + 2*d4549*w855;
-    const double d4565 = 2*d4490*w850 + 2*d4520*w852 + 2*d4550*w855;
-    const double d4566 = 2*d4491*w850 + 2*d4521*w852 + 2*d4551*w855;
-    const double d4567 = 2*d4492*w850 + 2*d4522*w852 + 2*d4552*w855;
-    const double w857 = sqrt(w856);
-    const double d4568 = (1.0/2.0)*d4553/sqrt(w856);
-    const double d4569 = (1.0/2.0)*d4554/sqrt(w856);
-    const double d4570 = (1.0/2.0)*d4555/sqrt(w856);
-    const double d4571 = (1.0/2.0)*d4556/sqrt(w856);
-    const double d4572 = (1.0/2.0)*d4557/sqrt(w856);
-    const double d4573 = (1.0/2.0)*d4558/sqrt(w856);
-    const double d4574 = (1.0/2.0)*d4559/sqrt(w856);
-    const double d4575 = (1.0/2.0)*d4560/sqrt(w856);
-    const double d4576 = (1.0/2.0)*d4561/sqrt(w856);
-    const double d4577 = (1.0/2.0)*d4562/sqrt(w856);
-    const double d4578 = (1.0/2.0)*d4563/sqrt(w856);
-    const double d4579 = (1.0/2.0)*d4564/sqrt(w856);
-    const double d4580 = (1.0/2.0)*d4565/sqrt(w856);
-    const double d4581 = (1.0/2.0)*d4566/sqrt(w856);
-    const double d4582 = (1.0/2.0)*d4567/sqrt(w856);
-    const double w858 = w145 + (w844*w844) + (w846*w846) + (x[36]*x[36]);
-    const double d4583 = 2*d4437*w844 + 2*d4446*w846;
-    const double d4584 = 2*d4438*w844 + 2*d4447*w846;
-    const double d4585 = 2*w844;
-    const double d4586 = 2*w846;
-    const double d4587 = 2*x[36];
-    const double d4588 = 2*d4439*w844 + 2*d4448*w846;
-    const double d4589 = 2*d4440*w844 + 2*d4449*w846;
-    const double d4590 = 2*d4441*w844 + 2*d4450*w846;
-    const double w859 = (1.0/w858);
-    const double d4591 = -d4583/(w858*w858);
-    const double d4592 = -d4584/(w858*w858);
-    const double d4593 = -d4585/(w858*w858);
-    const double d4594 = -d4586/(w858*w858);
-    const double d4595 = -d4587/(w858*w858);
-    const double d4596 = -d4588/(w858*w858);
-    const double d4597 = -d4589/(w858*w858);
-    const double d4598 = -d4590/(w858*w858);
-    const double w860 = pow(w858, -1.0/2.0);
-    const double d4599 = -1.0/2.0*d4583/pow(w858, 3.0/2.0);
-    const double d4600 = -1.0/2.0*d4584/pow(w858, 3.0/2.0);
-    const double d4601 = -1.0/2.0*d4585/pow(w858, 3.0/2.0);
-    const double d4602 = -1.0/2.0*d4586/pow(w858, 3.0/2.0);
-    const double d4603 = -1.0/2.0*d4587/pow(w858, 3.0/2.0);
-    const double d4604 = -1.0/2.0*d4588/pow(w858, 3.0/2.0);
-    const double d4605 = -1.0/2.0*d4589/pow(w858, 3.0/2.0);
-    const double d4606 = -1.0/2.0*d4590/pow(w858, 3.0/2.0);
-    const double w861 = w145 + (w847*w847);
-    const double d4607 = 2*d4451*w847;
-    const double d4608 = 2*d4452*w847;
-    const double d4609 = 2*d4453*w847;
-    const double d4610 = 2*d4454*w847;
-    const double d4611 = 2*d4455*w847;
-    const double d4612 = 2*d4456*w847;
-    const double d4613 = 2*d4457*w847;
-    const double d4614 = 2*d4458*w847;
-    const double d4615 = 2*d4459*w847;
-    const double d4616 = 2*w117*w847;
-    const double d4617 = 2*w122*w847;
-    const double d4618 = 2*w124*w847;
-    const double d4619 = 2*d4460*w847;
-    const double d4620 = 2*d4461*w847;
-    const double d4621 = 2*d4462*w847;
-    const double w862 = sqrt(w861);
-    const double d4622 = (1.0/2.0)*d4607/sqrt(w861);
-    const double d4623 = (1.0/2.0)*d4608/sqrt(w861);
-    const double d4624 = (1.0/2.0)*d4609/sqrt(w861);
-    const double d4625 = (1.0/2.0)*d4610/sqrt(w861);
-    const double d4626 = (1.0/2.0)*d4611/sqrt(w861);
-    const double d4627 = (1.0/2.0)*d4612/sqrt(w861);
-    const double d4628 = (1.0/2.0)*d4613/sqrt(w861);
-    const double d4629 = (1.0/2.0)*d4614/sqrt(w861);
-    const double d4630 = (1.0/2.0)*d4615/sqrt(w861);
-    const double d4631 = (1.0/2.0)*d4616/sqrt(w861);
-    const double d4632 = (1.0/2.0)*d4617/sqrt(w861);
-    const double d4633 = (1.0/2.0)*d4618/sqrt(w861);
-    const double d4634 = (1.0/2.0)*d4619/sqrt(w861);
-    const double d4635 = (1.0/2.0)*d4620/sqrt(w861);
-    const double d4636 = (1.0/2.0)*d4621/sqrt(w861);
-    const double w863 = (1.0/10.0)*w860;
-    const double d4637 = (1.0/10.0)*d4599;
-    const double d4638 = (1.0/10.0)*d4600;
+    const double d4550 = 1 - d4535;
+    const double d4551 = -d4536;
+    const double d4552 = -d4537 - w140;
+    const double d4553 = -d4446 - d4538;
+    const double d4554 = -d4447 - d4539;
+    const double w858 = w145 + (w852*w852) + (w854*w854) + (w857*w857);
+    const double d4555 = 2*d4480*w852 + 2*d4510*w854 + 2*d4540*w857;
+    const double d4556 = 2*d4481*w852 + 2*d4511*w854 + 2*d4541*w857;
+    const double d4557 = 2*d4482*w852 + 2*d4512*w854 + 2*d4542*w857;
+    const double d4558 = 2*d4483*w852 + 2*d4513*w854 + 2*d4543*w857;
+    const double d4559 = 2*d4484*w852 + 2*d4514*w854 + 2*d4544*w857;
+    const double d4560 = 2*d4485*w852 + 2*d4515*w854 + 2*d4545*w857;
+    const double d4561 = 2*d4486*w852 + 2*d4516*w854 + 2*d4546*w857;
+    const double d4562 = 2*d4487*w852 + 2*d4517*w854 + 2*d4547*w857;
+    const double d4563 = 2*d4488*w852 + 2*d4518*w854 + 2*d4548*w857;
+    const double d4564 = 2*d4489*w852 + 2*d4519*w854 + 2*d4549*w857;
+    const double d4565 = 2*d4490*w852 + 2*d4520*w854 + 2*d4550*w857;
+    const double d4566 = 2*d4491*w852 + 2*d4521*w854 + 2*d4551*w857;
+    const double d4567 = 2*d4492*w852 + 2*d4522*w854 + 2*d4552*w857;
+    const double d4568 = 2*d4493*w852 + 2*d4523*w854 + 2*d4553*w857;
+    const double d4569 = 2*d4494*w852 + 2*d4524*w854 + 2*d4554*w857;
+    const double w859 = sqrt(w858);
+    const double d4570 = (1.0/2.0)*d4555/sqrt(w858);
+    const double d4571 = (1.0/2.0)*d4556/sqrt(w858);
+    const double d4572 = (1.0/2.0)*d4557/sqrt(w858);
+    const double d4573 = (1.0/2.0)*d4558/sqrt(w858);
+    const double d4574 = (1.0/2.0)*d4559/sqrt(w858);
+    const double d4575 = (1.0/2.0)*d4560/sqrt(w858);
+    const double d4576 = (1.0/2.0)*d4561/sqrt(w858);
+    const double d4577 = (1.0/2.0)*d4562/sqrt(w858);
+    const double d4578 = (1.0/2.0)*d4563/sqrt(w858);
+    const double d4579 = (1.0/2.0)*d4564/sqrt(w858);
+    const double d4580 = (1.0/2.0)*d4565/sqrt(w858);
+    const double d4581 = (1.0/2.0)*d4566/sqrt(w858);
+    const double d4582 = (1.0/2.0)*d4567/sqrt(w858);
+    const double d4583 = (1.0/2.0)*d4568/sqrt(w858);
+    const double d4584 = (1.0/2.0)*d4569/sqrt(w858);
+    const double w860 = w145 + (w846*w846) + (w848*w848) + (x[36]*x[36]);
+    const double d4585 = 2*d4439*w846 + 2*d4448*w848;
+    const double d4586 = 2*d4440*w846 + 2*d4449*w848;
+    const double d4587 = 2*w846;
+    const double d4588 = 2*w848;
+    const double d4589 = 2*x[36];
+    const double d4590 = 2*d4441*w846 + 2*d4450*w848;
+    const double d4591 = 2*d4442*w846 + 2*d4451*w848;
+    const double d4592 = 2*d4443*w846 + 2*d4452*w848;
+    const double w861 = (1.0/w860);
+    const double d4593 = -d4585/(w860*w860);
+    const double d4594 = -d4586/(w860*w860);
+    const double d4595 = -d4587/(w860*w860);
+    const double d4596 = -d4588/(w860*w860);
+    const double d4597 = -d4589/(w860*w860);
+    const double d4598 = -d4590/(w860*w860);
+    const double d4599 = -d4591/(w860*w860);
+    const double d4600 = -d4592/(w860*w860);
+    const double w862 = pow(w860, -1.0/2.0);
+    const double d4601 = -1.0/2.0*d4585/pow(w860, 3.0/2.0);
+    const double d4602 = -1.0/2.0*d4586/pow(w860, 3.0/2.0);
+    const double d4603 = -1.0/2.0*d4587/pow(w860, 3.0/2.0);
+    const double d4604 = -1.0/2.0*d4588/pow(w860, 3.0/2.0);
+    const double d4605 = -1.0/2.0*d4589/pow(w860, 3.0/2.0);
+    const double d4606 = -1.0/2.0*d4590/pow(w860, 3.0/2.0);
+    const double d4607 = -1.0/2.0*d4591/pow(w860, 3.0/2.0);
+    const double d4608 = -1.0/2.0*d4592/pow(w860, 3.0/2.0);
+    const double w863 = w145 + (w849*w849);
+    const double d4609 = 2*d4453*w849;
+    const double d4610 = 2*d4454*w849;
+    const double d4611 = 2*d4455*w849;
+    const double d4612 = 2*d4456*w849;
+    const double d4613 = 2*d4457*w849;
+    const double d4614 = 2*d4458*w849;
+    const double d4615 = 2*d4459*w849;
+    const double d4616 = 2*d4460*w849;
+    const double d4617 = 2*d4461*w849;
+    const double d4618 = 2*w117*w849;
+    const double d4619 = 2*w122*w849;
+    const double d4620 = 2*w124*w849;
+    const double d4621 = 2*d4462*w849;
+    const double d4622 = 2*d4463*w849;
+    const double d4623 = 2*d4464*w849;
+    const double w864 = sqrt(w863);
+    const double d4624 = (1.0/2.0)*d4609/sqrt(w863);
+    const double d4625 = (1.0/2.0)*d4610/sqrt(w863);
+    const double d4626 = (1.0/2.0)*d4611/sqrt(w863);
+    const double d4627 = (1.0/2.0)*d4612/sqrt(w863);
+    const double d4628 = (1.0/2.0)*d4613/sqrt(w863);
+    const double d4629 = (1.0/2.0)*d4614/sqrt(w863);
+    const double d4630 = (1.0/2.0)*d4615/sqrt(w863);
+    const double d4631 = (1.0/2.0)*d4616/sqrt(w863);
+    const double d4632 = (1.0/2.0)*d4617/sqrt(w863);
+    const double d4633 = (1.0/2.0)*d4618/sqrt(w863);
+    const double d4634 = (1.0/2.0)*d4619/sqrt(w863);
+    const double d4635 = (1.0/2.0)*d4620/sqrt(w863);
+    const double d4636 = (1.0/2.0)*d4621/sqrt(w863);
+    const double d4637 = (1.0/2.0)*d4622/sqrt(w863);
+    const double d4638 = (1.0/2.0)*d4623/sqrt(w863);
+    const double w865 = (1.0/10.0)*w862;
     const double d4639 = (1.0/10.0)*d4601;
     const double d4640 = (1.0/10.0)*d4602;
     const double d4641 = (1.0/10.0)*d4603;
     const double d4642 = (1.0/10.0)*d4604;
     const double d4643 = (1.0/10.0)*d4605;
     const double d4644 = (1.0/10.0)*d4606;
-    const double w864 = (2.0/5.0)*w859;
-    const double d4645 = (2.0/5.0)*d4591;
-    const double d4646 = (2.0/5.0)*d4592;
+    const double d4645 = (1.0/10.0)*d4607;
+    const double d4646 = (1.0/10.0)*d4608;
+    const double w866 = (2.0/5.0)*w861;
     const double d4647 = (2.0/5.0)*d4593;
     const double d4648 = (2.0/5.0)*d4594;
     const double d4649 = (2.0/5.0)*d4595;
     const double d4650 = (2.0/5.0)*d4596;
     const double d4651 = (2.0/5.0)*d4597;
     const double d4652 = (2.0/5.0)*d4598;
-    const double w865 = (11.0/500.0)*w859;
-    const double d4653 = (11.0/500.0)*d4591;
-    const double d4654 = (11.0/500.0)*d4592;
+    const double d4653 = (2.0/5.0)*d4599;
+    const double d4654 = (2.0/5.0)*d4600;
+    const double w867 = (11.0/500.0)*w861;
     const double d4655 = (11.0/500.0)*d4593;
     const double d4656 = (11.0/500.0)*d4594;
     const double d4657 = (11.0/500.0)*d4595;
     const double d4658 = (11.0/500.0)*d4596;
     const double d4659 = (11.0/500.0)*d4597;
     const double d4660 = (11.0/500.0)*d4598;
-    const double w866 = w857*w862;
-    const double d4661 = d4568*w862 + d4622*w857;
-    const double d4662 = d4569*w862 + d4623*w857;
-    const double d4663 = d4570*w862 + d4624*w857;
-    const double d4664 = d4571*w862 + d4625*w857;
-    const double d4665 = d4572*w862 + d4626*w857;
-    const double d4666 = d4573*w862 + d4627*w857;
-    const double d4667 = d4574*w862 + d4628*w857;
-    const double d4668 = d4575*w862 + d4629*w857;
-    const double d4669 = d4576*w862 + d4630*w857;
-    const double d4670 = d4577*w862 + d4631*w857;
-    const double d4671 = d4578*w862 + d4632*w857;
-    const double d4672 = d4579*w862 + d4633*w857;
-    const double d4673 = d4580*w862 + d4634*w857;
-    const double d4674 = d4581*w862 + d4635*w857;
-    const double d4675 = d4582*w862 + d4636*w857;
-    const double w867 = w155*w858;
-    const double d4676 = d4583*w155;
-    const double d4677 = d4584*w155;
+    const double d4661 = (11.0/500.0)*d4599;
+    const double d4662 = (11.0/500.0)*d4600;
+    const double w868 = w859*w864;
+    const double d4663 = d4570*w864 + d4624*w859;
+    const double d4664 = d4571*w864 + d4625*w859;
+    const double d4665 = d4572*w864 + d4626*w859;
+    const double d4666 = d4573*w864 + d4627*w859;
+    const double d4667 = d4574*w864 + d4628*w859;
+    const double d4668 = d4575*w864 + d4629*w859;
+    const double d4669 = d4576*w864 + d4630*w859;
+    const double d4670 = d4577*w864 + d4631*w859;
+    const double d4671 = d4578*w864 + d4632*w859;
+    const double d4672 = d4579*w864 + d4633*w859;
+    const double d4673 = d4580*w864 + d4634*w859;
+    const double d4674 = d4581*w864 + d4635*w859;
+    const double d4675 = d4582*w864 + d4636*w859;
+    const double d4676 = d4583*w864 + d4637*w859;
+    const double d4677 = d4584*w864 + d4638*w859;
+    const double w869 = w155*w860;
     const double d4678 = d4585*w155;
     const double d4679 = d4586*w155;
     const double d4680 = d4587*w155;
     const double d4681 = d4588*w155;
     const double d4682 = d4589*w155;
     const double d4683 = d4590*w155;
-    const double w868 = w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4684 = (2.0/5.0)*d4553*w859*w867/w857 + d4568*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4607*w864*w867/w857 - d4622*w863*w867/w857 - d4661*w865*w867/w857;
-    const double d4685 = (2.0/5.0)*d4554*w859*w867/w857 + d4569*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4608*w864*w867/w857 - d4623*w863*w867/w857 - d4662*w865*w867/w857;
-    const double d4686 = (2.0/5.0)*d4555*w859*w867/w857 + d4570*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4591*w856*w867/w857 + (1.0/10.0)*d4599*w867 - d4609*w864*w867/w857 - d4624*w863*w867/w857 - d4637*w862*w867/w857 - d4645*w861*w867/w857 - d4653*w866*w867/w857 - d4663*w865*w867/w857 + d4676*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4687 = (2.0/5.0)*d4556*w859*w867/w857 + d4571*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4610*w864*w867/w857 - d4625*w863*w867/w857 - d4664*w865*w867/w857;
-    const double d4688 = (2.0/5.0)*d4557*w859*w867/w857 + d4572*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4611*w864*w867/w857 - d4626*w863*w867/w857 - d4665*w865*w867/w857;
-    const double d4689 = (2.0/5.0)*d4558*w859*w867/w857 + d4573*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4612*w864*w867/w857 - d4627*w863*w867/w857 - d4666*w865*w867/w857;
-    const double d4690 = (2.0/5.0)*d4559*w859*w867/w857 + d4574*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4613*w864*w867/w857 - d4628*w863*w867/w857 - d4667*w865*w867/w857;
-    const double d4691 = (2.0/5.0)*d4560*w859*w867/w857 + d4575*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) - d4614*w864*w867/w857 - d4629*w863*w867/w857 - d4668*w865*w867/w857;
-    const double d4692 = (2.0/5.0)*d4561*w859*w867/w857 + d4576*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4592*w856*w867/w857 + (1.0/10.0)*d4600*w867 - d4615*w864*w867/w857 - d4630*w863*w867/w857 - d4638*w862*w867/w857 - d4646*w861*w867/w857 - d4654*w866*w867/w857 - d4669*w865*w867/w857 + d4677*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4693 = (2.0/5.0)*d4562*w859*w867/w857 + d4577*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4593*w856*w867/w857 + (1.0/10.0)*d4601*w867 - d4616*w864*w867/w857 - d4631*w863*w867/w857 - d4639*w862*w867/w857 - d4647*w861*w867/w857 - d4655*w866*w867/w857 - d4670*w865*w867/w857 + d4678*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4694 = (2.0/5.0)*d4563*w859*w867/w857 + d4578*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4594*w856*w867/w857 + (1.0/10.0)*d4602*w867 - d4617*w864*w867/w857 - d4632*w863*w867/w857 - d4640*w862*w867/w857 - d4648*w861*w867/w857 - d4656*w866*w867/w857 - d4671*w865*w867/w857 + d4679*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4695 = (2.0/5.0)*d4564*w859*w867/w857 + d4579*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4595*w856*w867/w857 + (1.0/10.0)*d4603*w867 - d4618*w864*w867/w857 - d4633*w863*w867/w857 - d4641*w862*w867/w857 - d4649*w861*w867/w857 - d4657*w866*w867/w857 - d4672*w865*w867/w857 + d4680*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4696 = (2.0/5.0)*d4565*w859*w867/w857 + d4580*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4596*w856*w867/w857 + (1.0/10.0)*d4604*w867 - d4619*w864*w867/w857 - d4634*w863*w867/w857 - d4642*w862*w867/w857 - d4650*w861*w867/w857 - d4658*w866*w867/w857 - d4673*w865*w867/w857 + d4681*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4697 = (2.0/5.0)*d4566*w859*w867/w857 + d4581*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4597*w856*w867/w857 + (1.0/10.0)*d4605*w867 - d4620*w864*w867/w857 - d4635*w863*w867/w857 - d4643*w862*w867/w857 - d4651*w861*w867/w857 - d4659*w866*w867/w857 - d4674*w865*w867/w857 + d4682*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double d4698 = (2.0/5.0)*d4567*w859*w867/w857 + d4582*((1.0/10.0)*w860*w867/w857 - w867*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/(w857*w857)) + (2.0/5.0)*d4598*w856*w867/w857 + (1.0/10.0)*d4606*w867 - d4621*w864*w867/w857 - d4636*w863*w867/w857 - d4644*w862*w867/w857 - d4652*w861*w867/w857 - d4660*w866*w867/w857 - d4675*w865*w867/w857 + d4683*((2.0/5.0)*w856*w859 + (1.0/10.0)*w857*w860 - w861*w864 - w862*w863 - w865*w866 + 1.0/2.0)/w857;
-    const double w869 = (681.0/5000.0)*w859;
-    const double d4699 = (681.0/5000.0)*d4591;
-    const double d4700 = (681.0/5000.0)*d4592;
+    const double d4684 = d4591*w155;
+    const double d4685 = d4592*w155;
+    const double w870 = w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4686 = (2.0/5.0)*d4555*w861*w869/w859 + d4570*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4609*w866*w869/w859 - d4624*w865*w869/w859 - d4663*w867*w869/w859;
+    const double d4687 = (2.0/5.0)*d4556*w861*w869/w859 + d4571*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4610*w866*w869/w859 - d4625*w865*w869/w859 - d4664*w867*w869/w859;
+    const double d4688 = (2.0/5.0)*d4557*w861*w869/w859 + d4572*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4593*w858*w869/w859 + (1.0/10.0)*d4601*w869 - d4611*w866*w869/w859 - d4626*w865*w869/w859 - d4639*w864*w869/w859 - d4647*w863*w869/w859 - d4655*w868*w869/w859 - d4665*w867*w869/w859 + d4678*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4689 = (2.0/5.0)*d4558*w861*w869/w859 + d4573*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4612*w866*w869/w859 - d4627*w865*w869/w859 - d4666*w867*w869/w859;
+    const double d4690 = (2.0/5.0)*d4559*w861*w869/w859 + d4574*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4613*w866*w869/w859 - d4628*w865*w869/w859 - d4667*w867*w869/w859;
+    const double d4691 = (2.0/5.0)*d4560*w861*w869/w859 + d4575*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4614*w866*w869/w859 - d4629*w865*w869/w859 - d4668*w867*w869/w859;
+    const double d4692 = (2.0/5.0)*d4561*w861*w869/w859 + d4576*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4615*w866*w869/w859 - d4630*w865*w869/w859 - d4669*w867*w869/w859;
+    const double d4693 = (2.0/5.0)*d4562*w861*w869/w859 + d4577*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) - d4616*w866*w869/w859 - d4631*w865*w869/w859 - d4670*w867*w869/w859;
+    const double d4694 = (2.0/5.0)*d4563*w861*w869/w859 + d4578*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4594*w858*w869/w859 + (1.0/10.0)*d4602*w869 - d4617*w866*w869/w859 - d4632*w865*w869/w859 - d4640*w864*w869/w859 - d4648*w863*w869/w859 - d4656*w868*w869/w859 - d4671*w867*w869/w859 + d4679*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4695 = (2.0/5.0)*d4564*w861*w869/w859 + d4579*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4595*w858*w869/w859 + (1.0/10.0)*d4603*w869 - d4618*w866*w869/w859 - d4633*w865*w869/w859 - d4641*w864*w869/w859 - d4649*w863*w869/w859 - d4657*w868*w869/w859 - d4672*w867*w869/w859 + d4680*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4696 = (2.0/5.0)*d4565*w861*w869/w859 + d4580*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4596*w858*w869/w859 + (1.0/10.0)*d4604*w869 - d4619*w866*w869/w859 - d4634*w865*w869/w859 - d4642*w864*w869/w859 - d4650*w863*w869/w859 - d4658*w868*w869/w859 - d4673*w867*w869/w859 + d4681*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4697 = (2.0/5.0)*d4566*w861*w869/w859 + d4581*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4597*w858*w869/w859 + (1.0/10.0)*d4605*w869 - d4620*w866*w869/w859 - d4635*w865*w869/w859 - d4643*w864*w869/w859 - d4651*w863*w869/w859 - d4659*w868*w869/w859 - d4674*w867*w869/w859 + d4682*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4698 = (2.0/5.0)*d4567*w861*w869/w859 + d4582*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4598*w858*w869/w859 + (1.0/10.0)*d4606*w869 - d4621*w866*w869/w859 - d4636*w865*w869/w859 - d4644*w864*w869/w859 - d4652*w863*w869/w859 - d4660*w868*w869/w859 - d4675*w867*w869/w859 + d4683*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4699 = (2.0/5.0)*d4568*w861*w869/w859 + d4583*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4599*w858*w869/w859 + (1.0/10.0)*d4607*w869 - d4622*w866*w869/w859 - d4637*w865*w869/w859 - d4645*w864*w869/w859 - d4653*w863*w869/w859 - d4661*w868*w869/w859 - d4676*w867*w869/w859 + d4684*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double d4700 = (2.0/5.0)*d4569*w861*w869/w859 + d4584*((1.0/10.0)*w862*w869/w859 - w869*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/(w859*w859)) + (2.0/5.0)*d4600*w858*w869/w859 + (1.0/10.0)*d4608*w869 - d4623*w866*w869/w859 - d4638*w865*w869/w859 - d4646*w864*w869/w859 - d4654*w863*w869/w859 - d4662*w868*w869/w859 - d4677*w867*w869/w859 + d4685*((2.0/5.0)*w858*w861 + (1.0/10.0)*w859*w862 - w863*w866 - w864*w865 - w867*w868 + 1.0/2.0)/w859;
+    const double w871 = (681.0/5000.0)*w861;
     const double d4701 = (681.0/5000.0)*d4593;
     const double d4702 = (681.0/5000.0)*d4594;
     const double d4703 = (681.0/5000.0)*d4595;
     const double d4704 = (681.0/5000.0)*d4596;
     const double d4705 = (681.0/5000.0)*d4597;
     const double d4706 = (681.0/5000.0)*d4598;
-    const double w870 = M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862;
-    const double d4707 = (389.0/2000.0)*M_PI*d4568*w860*w867/w862 + d4622*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4661*w867*w869/w862;
-    const double d4708 = (389.0/2000.0)*M_PI*d4569*w860*w867/w862 + d4623*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4662*w867*w869/w862;
-    const double d4709 = (389.0/2000.0)*M_PI*d4570*w860*w867/w862 + M_PI*d4599*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4624*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4663*w867*w869/w862 + M_PI*d4676*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4699*w866*w867/w862;
-    const double d4710 = (389.0/2000.0)*M_PI*d4571*w860*w867/w862 + d4625*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4664*w867*w869/w862;
-    const double d4711 = (389.0/2000.0)*M_PI*d4572*w860*w867/w862 + d4626*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4665*w867*w869/w862;
-    const double d4712 = (389.0/2000.0)*M_PI*d4573*w860*w867/w862 + d4627*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4666*w867*w869/w862;
-    const double d4713 = (389.0/2000.0)*M_PI*d4574*w860*w867/w862 + d4628*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4667*w867*w869/w862;
-    const double d4714 = (389.0/2000.0)*M_PI*d4575*w860*w867/w862 + d4629*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4668*w867*w869/w862;
-    const double d4715 = (389.0/2000.0)*M_PI*d4576*w860*w867/w862 + M_PI*d4600*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4630*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4669*w867*w869/w862 + M_PI*d4677*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4700*w866*w867/w862;
-    const double d4716 = (389.0/2000.0)*M_PI*d4577*w860*w867/w862 + M_PI*d4601*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4631*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4670*w867*w869/w862 + M_PI*d4678*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4701*w866*w867/w862;
-    const double d4717 = (389.0/2000.0)*M_PI*d4578*w860*w867/w862 + M_PI*d4602*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4632*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4671*w867*w869/w862 + M_PI*d4679*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4702*w866*w867/w862;
-    const double d4718 = (389.0/2000.0)*M_PI*d4579*w860*w867/w862 + M_PI*d4603*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4633*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4672*w867*w869/w862 + M_PI*d4680*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4703*w866*w867/w862;
-    const double d4719 = (389.0/2000.0)*M_PI*d4580*w860*w867/w862 + M_PI*d4604*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4634*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4673*w867*w869/w862 + M_PI*d4681*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4704*w866*w867/w862;
-    const double d4720 = (389.0/2000.0)*M_PI*d4581*w860*w867/w862 + M_PI*d4605*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4635*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4674*w867*w869/w862 + M_PI*d4682*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4705*w866*w867/w862;
-    const double d4721 = (389.0/2000.0)*M_PI*d4582*w860*w867/w862 + M_PI*d4606*w867*((389.0/2000.0)*w857 + (203.0/1000.0)*w862)/w862 + d4636*((203.0/1000.0)*M_PI*w860*w867/w862 - M_PI*w867*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/(w862*w862)) - M_PI*d4675*w867*w869/w862 + M_PI*d4683*((389.0/2000.0)*w857*w860 + (203.0/1000.0)*w860*w862 - w866*w869 - 389.0/2000.0)/w862 - M_PI*d4706*w866*w867/w862;
-    const double w871 = -w104*w820 - w821;
-    const double d4722 = -d4209;
-    const double d4723 = -d4210;
+    const double d4707 = (681.0/5000.0)*d4599;
+    const double d4708 = (681.0/5000.0)*d4600;
+    const double w872 = M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864;
+    const double d4709 = (389.0/2000.0)*M_PI*d4570*w862*w869/w864 + d4624*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4663*w869*w871/w864;
+    const double d4710 = (389.0/2000.0)*M_PI*d4571*w862*w869/w864 + d4625*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4664*w869*w871/w864;
+    const double d4711 = (389.0/2000.0)*M_PI*d4572*w862*w869/w864 + M_PI*d4601*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4626*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4665*w869*w871/w864 + M_PI*d4678*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4701*w868*w869/w864;
+    const double d4712 = (389.0/2000.0)*M_PI*d4573*w862*w869/w864 + d4627*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4666*w869*w871/w864;
+    const double d4713 = (389.0/2000.0)*M_PI*d4574*w862*w869/w864 + d4628*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4667*w869*w871/w864;
+    const double d4714 = (389.0/2000.0)*M_PI*d4575*w862*w869/w864 + d4629*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4668*w869*w871/w864;
+    const double d4715 = (389.0/2000.0)*M_PI*d4576*w862*w869/w864 + d4630*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4669*w869*w871/w864;
+    const double d4716 = (389.0/2000.0)*M_PI*d4577*w862*w869/w864 + d4631*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4670*w869*w871/w864;
+    const double d4717 = (389.0/2000.0)*M_PI*d4578*w862*w869/w864 + M_PI*d4602*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4632*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4671*w869*w871/w864 + M_PI*d4679*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4702*w868*w869/w864;
+    const double d4718 = (389.0/2000.0)*M_PI*d4579*w862*w869/w864 + M_PI*d4603*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4633*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4672*w869*w871/w864 + M_PI*d4680*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4703*w868*w869/w864;
+    const double d4719 = (389.0/2000.0)*M_PI*d4580*w862*w869/w864 + M_PI*d4604*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4634*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4673*w869*w871/w864 + M_PI*d4681*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4704*w868*w869/w864;
+    const double d4720 = (389.0/2000.0)*M_PI*d4581*w862*w869/w864 + M_PI*d4605*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4635*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4674*w869*w871/w864 + M_PI*d4682*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4705*w868*w869/w864;
+    const double d4721 = (389.0/2000.0)*M_PI*d4582*w862*w869/w864 + M_PI*d4606*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4636*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4675*w869*w871/w864 + M_PI*d4683*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4706*w868*w869/w864;
+    const double d4722 = (389.0/2000.0)*M_PI*d4583*w862*w869/w864 + M_PI*d4607*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4637*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4676*w869*w871/w864 + M_PI*d4684*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4707*w868*w869/w864;
+    const double d4723 = (389.0/2000.0)*M_PI*d4584*w862*w869/w864 + M_PI*d4608*w869*((389.0/2000.0)*w859 + (203.0/1000.0)*w864)/w864 + d4638*((203.0/1000.0)*M_PI*w862*w869/w864 - M_PI*w869*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/(w864*w864)) - M_PI*d4677*w869*w871/w864 + M_PI*d4685*((389.0/2000.0)*w859*w862 + (203.0/1000.0)*w862*w864 - w868*w871 - 389.0/2000.0)/w864 - M_PI*d4708*w868*w869/w864;
+    const double w873 = -w104*w822 - w823;
     const double d4724 = -d4211;
     const double d4725 = -d4212;
     const double d4726 = -d4213;
     const double d4727 = -d4214;
-    const double d4728 = -d4215 + w104;
+    const double d4728 = -d4215;
     const double d4729 = -d4216;
-    const double d4730 = -d4217;
-    const double d4731 = -d4218 - w104;
+    const double d4730 = -d4217 + w104;
+    const double d4731 = -d4218;
     const double d4732 = -d4219;
-    const double d4733 = -d4220;
-    const double w872 = w104*w121 + w126;
-    const double d4734 = d109*w104 + d136;
-    const double d4735 = d137 + w104*w119;
-    const double d4736 = d138 + w104*w109;
-    const double d4737 = d110*w104 + d139;
-    const double d4738 = d111*w104 + d140;
-    const double d4739 = d112*w104 + d141;
-    const double d4740 = d113*w104 + d145;
-    const double d4741 = d114*w104 + d146;
-    const double d4742 = d115*w104 + d147;
-    const double d4743 = d152 - w104;
-    const double w873 = w786*x[36] + w790*w844 + w793*w846;
-    const double d4744 = d4437*w790 + d4446*w793;
-    const double d4745 = d3916*x[36] + d3933*w844 + d3948*w846;
-    const double d4746 = d3917*x[36] + d3934*w844 + d3949*w846;
-    const double d4747 = d3918*x[36] + d3935*w844 + d3950*w846;
-    const double d4748 = d3919*x[36] + d3936*w844 + d3951*w846;
-    const double d4749 = d3920*x[36] + d3937*w844 + d3952*w846;
-    const double d4750 = d3921*x[36] + d3938*w844 + d3953*w846 + d4438*w790 + d4447*w793;
-    const double d4751 = d4439*w790 + d4448*w793;
-    const double d4752 = d4440*w790 + d4449*w793;
-    const double d4753 = d4441*w790 + d4450*w793;
-    const double w874 = w790*w873;
-    const double d4754 = d4744*w790;
-    const double d4755 = d3933*w873 + d4745*w790;
-    const double d4756 = d3934*w873 + d4746*w790;
-    const double d4757 = d3935*w873 + d4747*w790;
-    const double d4758 = d3936*w873 + d4748*w790;
-    const double d4759 = d3937*w873 + d4749*w790;
-    const double d4760 = d3938*w873 + d4750*w790;
-    const double d4761 = (w790*w790);
-    const double d4762 = w790*w793;
-    const double d4763 = w786*w790;
-    const double d4764 = d4751*w790;
-    const double d4765 = d4752*w790;
-    const double d4766 = d4753*w790;
-    const double w875 = -w849 - w874;
-    const double d4767 = -d4433 - d4754;
-    const double d4768 = -d4755;
-    const double d4769 = -d4756;
+    const double d4733 = -d4220 - w104;
+    const double d4734 = -d4221;
+    const double d4735 = -d4222;
+    const double w874 = w104*w121 + w126;
+    const double d4736 = d109*w104 + d136;
+    const double d4737 = d137 + w104*w119;
+    const double d4738 = d138 + w104*w109;
+    const double d4739 = d110*w104 + d139;
+    const double d4740 = d111*w104 + d140;
+    const double d4741 = d112*w104 + d141;
+    const double d4742 = d113*w104 + d145;
+    const double d4743 = d114*w104 + d146;
+    const double d4744 = d115*w104 + d147;
+    const double d4745 = d152 - w104;
+    const double w875 = w788*x[36] + w792*w846 + w795*w848;
+    const double d4746 = d4439*w792 + d4448*w795;
+    const double d4747 = d3918*x[36] + d3935*w846 + d3950*w848;
+    const double d4748 = d3919*x[36] + d3936*w846 + d3951*w848;
+    const double d4749 = d3920*x[36] + d3937*w846 + d3952*w848;
+    const double d4750 = d3921*x[36] + d3938*w846 + d3953*w848;
+    const double d4751 = d3922*x[36] + d3939*w846 + d3954*w848;
+    const double d4752 = d3923*x[36] + d3940*w846 + d3955*w848 + d4440*w792 + d4449*w795;
+    const double d4753 = d4441*w792 + d4450*w795;
+    const double d4754 = d4442*w792 + d4451*w795;
+    const double d4755 = d4443*w792 + d4452*w795;
+    const double w876 = w792*w875;
+    const double d4756 = d4746*w792;
+    const double d4757 = d3935*w875 + d4747*w792;
+    const double d4758 = d3936*w875 + d4748*w792;
+    const double d4759 = d3937*w875 + d4749*w792;
+    const double d4760 = d3938*w875 + d4750*w792;
+    const double d4761 = d3939*w875 + d4751*w792;
+    const double d4762 = d3940*w875 + d4752*w792;
+    const double d4763 = (w792*w792);
+    const double d4764 = w792*w795;
+    const double d4765 = w788*w792;
+    const double d4766 = d4753*w792;
+    const double d4767 = d4754*w792;
+    const double d4768 = d4755*w792;
+    const double w877 = -w851 - w876;
+    const double d4769 = -d4435 - d4756;
     const double d4770 = -d4757;
     const double d4771 = -d4758;
     const double d4772 = -d4759;
-    const double d4773 = -d4434 - d4760;
-    const double d4774 = 1 - d4761;
-    const double d4775 = -d4762;
-    const double d4776 = -d4763;
-    const double d4777 = -d4764 - w138;
-    const double d4778 = -d4435 - d4765;
-    const double d4779 = -d4436 - d4766;
-    const double w876 = w786*w873;
-    const double d4780 = d4744*w786;
-    const double d4781 = d3916*w873 + d4745*w786;
-    const double d4782 = d3917*w873 + d4746*w786;
-    const double d4783 = d3918*w873 + d4747*w786;
-    const double d4784 = d3919*w873 + d4748*w786;
-    const double d4785 = d3920*w873 + d4749*w786;
-    const double d4786 = d3921*w873 + d4750*w786;
-    const double d4787 = w786*w790;
-    const double d4788 = w786*w793;
-    const double d4789 = (w786*w786);
-    const double d4790 = d4751*w786;
-    const double d4791 = d4752*w786;
-    const double d4792 = d4753*w786;
-    const double w877 = -w876 + x[36];
-    const double d4793 = -d4780;
-    const double d4794 = -d4781;
+    const double d4773 = -d4760;
+    const double d4774 = -d4761;
+    const double d4775 = -d4436 - d4762;
+    const double d4776 = 1 - d4763;
+    const double d4777 = -d4764;
+    const double d4778 = -d4765;
+    const double d4779 = -d4766 - w138;
+    const double d4780 = -d4437 - d4767;
+    const double d4781 = -d4438 - d4768;
+    const double w878 = w788*w875;
+    const double d4782 = d4746*w788;
+    const double d4783 = d3918*w875 + d4747*w788;
+    const double d4784 = d3919*w875 + d4748*w788;
+    const double d4785 = d3920*w875 + d4749*w788;
+    const double d4786 = d3921*w875 + d4750*w788;
+    const double d4787 = d3922*w875 + d4751*w788;
+    const double d4788 = d3923*w875 + d4752*w788;
+    const double d4789 = w788*w792;
+    const double d4790 = w788*w795;
+    const double d4791 = (w788*w788);
+    const double d4792 = d4753*w788;
+    const double d4793 = d4754*w788;
+    const double d4794 = d4755*w788;
+    const double w879 = -w878 + x[36];
     const double d4795 = -d4782;
     const double d4796 = -d4783;
     const double d4797 = -d4784;
@@ -7269,136 +7273,138 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     const double d4799 = -d4786;
     const double d4800 = -d4787;
     const double d4801 = -d4788;
-    const double d4802 = 1 - d4789;
+    const double d4802 = -d4789;
     const double d4803 = -d4790;
-    const double d4804 = -d4791;
+    const double d4804 = 1 - d4791;
     const double d4805 = -d4792;
-    const double w878 = w793*w873;
-    const double d4806 = d4744*w793;
-    const double d4807 = d3948*w873 + d4745*w793;
-    const double d4808 = d3949*w873 + d4746*w793;
-    const double d4809 = d3950*w873 + d4747*w793;
-    const double d4810 = d3951*w873 + d4748*w793;
-    const double d4811 = d3952*w873 + d4749*w793;
-    const double d4812 = d3953*w873 + d4750*w793;
-    const double d4813 = w790*w793;
-    const double d4814 = (w793*w793);
-    const double d4815 = w786*w793;
-    const double d4816 = d4751*w793;
-    const double d4817 = d4752*w793;
-    const double d4818 = d4753*w793;
-    const double w879 = -w854 - w878;
-    const double d4819 = -d4442 - d4806;
-    const double d4820 = -d4807;
-    const double d4821 = -d4808;
+    const double d4806 = -d4793;
+    const double d4807 = -d4794;
+    const double w880 = w795*w875;
+    const double d4808 = d4746*w795;
+    const double d4809 = d3950*w875 + d4747*w795;
+    const double d4810 = d3951*w875 + d4748*w795;
+    const double d4811 = d3952*w875 + d4749*w795;
+    const double d4812 = d3953*w875 + d4750*w795;
+    const double d4813 = d3954*w875 + d4751*w795;
+    const double d4814 = d3955*w875 + d4752*w795;
+    const double d4815 = w792*w795;
+    const double d4816 = (w795*w795);
+    const double d4817 = w788*w795;
+    const double d4818 = d4753*w795;
+    const double d4819 = d4754*w795;
+    const double d4820 = d4755*w795;
+    const double w881 = -w856 - w880;
+    const double d4821 = -d4444 - d4808;
     const double d4822 = -d4809;
     const double d4823 = -d4810;
     const double d4824 = -d4811;
-    const double d4825 = -d4443 - d4812;
+    const double d4825 = -d4812;
     const double d4826 = -d4813;
-    const double d4827 = 1 - d4814;
+    const double d4827 = -d4445 - d4814;
     const double d4828 = -d4815;
-    const double d4829 = -d4816 - w140;
-    const double d4830 = -d4444 - d4817;
-    const double d4831 = -d4445 - d4818;
-    const double w880 = w145 + (w875*w875) + (w877*w877) + (w879*w879);
-    const double d4832 = 2*d4767*w875 + 2*d4793*w877 + 2*d4819*w879;
-    const double d4833 = 2*d4768*w875 + 2*d4794*w877 + 2*d4820*w879;
-    const double d4834 = 2*d4769*w875 + 2*d4795*w877 + 2*d4821*w879;
-    const double d4835 = 2*d4770*w875 + 2*d4796*w877 + 2*d4822*w879;
-    const double d4836 = 2*d4771*w875 + 2*d4797*w877 + 2*d4823*w879;
-    const double d4837 = 2*d4772*w875 + 2*d4798*w877 + 2*d4824*w879;
-    const double d4838 = 2*d4773*w875 + 2*d4799*w877 + 2*d4825*w879;
-    const double d4839 = 2*d4774*w875 + 2*d4800*w877 + 2*d4826*w879;
-    const double d4840 = 2*d4775*w875 + 2*d4801*w877 + 2*d4827*w879;
-    const double d4841 = 2*d4776*w875 + 2*d4802*w877 + 2*d4828*w879;
-    const double d4842 = 2*d4777*w875 + 2*d4803*w877 + 2*d4829*w879;
-    const double d4843 = 2*d4778*w875 + 2*d4804*w877 + 2*d4830*w879;
-    const double d4844 = 2*d4779*w875 + 2*d4805*w877 + 2*d4831*w879;
-    const double w881 = sqrt(w880);
-    const double d4845 = (1.0/2.0)*d4832/sqrt(w880);
-    const double d4846 = (1.0/2.0)*d4833/sqrt(w880);
-    const double d4847 = (1.0/2.0)*d4834/sqrt(w880);
-    const double d4848 = (1.0/2.0)*d4835/sqrt(w880);
-    const double d4849 = (1.0/2.0)*d4836/sqrt(w880);
-    const double d4850 = (1.0/2.0)*d4837/sqrt(w880);
-    const double d4851 = (1.0/2.0)*d4838/sqrt(w880);
-    const double d4852 = (1.0/2.0)*d4839/sqrt(w880);
-    const double d4853 = (1.0/2.0)*d4840/sqrt(w880);
-    const double d4854 = (1.0/2.0)*d4841/sqrt(w880);
-    const double d4855 = (1.0/2.0)*d4842/sqrt(w880);
-    const double d4856 = (1.0/2.0)*d4843/sqrt(w880);
-    const double d4857 = (1.0/2.0)*d4844/sqrt(w880);
-    const double w882 = w145 + (w873*w873);
-    const double d4858 = 2*d4744*w873;
-    const double d4859 = 2*d4745*w873;
-    const double d4860 = 2*d4746*w873;
-    const double d4861 = 2*d4747*w873;
-    const double d4862 = 2*d4748*w873;
-    const double d4863 = 2*d4749*w873;
-    const double d4864 = 2*d4750*w873;
-    const double d4865 = 2*w790*w873;
-    const double d4866 = 2*w793*w873;
-    const double d4867 = 2*w786*w873;
-    const double d4868 = 2*d4751*w873;
-    const double d4869 = 2*d4752*w873;
-    const double d4870 = 2*d4753*w873;
+    const double d4829 = 1 - d4816;
+    const double d4830 = -d4817;
+    const double d4831 = -d4818 - w140;
+    const double d4832 = -d4446 - d4819;
+    const double d4833 = -d4447 - d4820;
+    const double w882 = w145 + (w877*w877) + (w879*w879) + (w881*w881);
+    const double d4834 = 2*d4769*w877 + 2*d4795*w879 + 2*d4821*w881;
+    const double d4835 = 2*d4770*w877 + 2*d4796*w879 + 2*d4822*w881;
+    const double d4836 = 2*d4771*w877 + 2*d4797*w879 + 2*d4823*w881;
+    const double d4837 = 2*d4772*w877 + 2*d4798*w879 + 2*d4824*w881;
+    const double d4838 = 2*d4773*w877 + 2*d4799*w879 + 2*d4825*w881;
+    const double d4839 = 2*d4774*w877 + 2*d4800*w879 + 2*d4826*w881;
+    const double d4840 = 2*d4775*w877 + 2*d4801*w879 + 2*d4827*w881;
+    const double d4841 = 2*d4776*w877 + 2*d4802*w879 + 2*d4828*w881;
+    const double d4842 = 2*d4777*w877 + 2*d4803*w879 + 2*d4829*w881;
+    const double d4843 = 2*d4778*w877 + 2*d4804*w879 + 2*d4830*w881;
+    const double d4844 = 2*d4779*w877 + 2*d4805*w879 + 2*d4831*w881;
+    const double d4845 = 2*d4780*w877 + 2*d4806*w879 + 2*d4832*w881;
+    const double d4846 = 2*d4781*w877 + 2*d4807*w879 + 2*d4833*w881;
     const double w883 = sqrt(w882);
-    const double d4871 = (1.0/2.0)*d4858/sqrt(w882);
-    const double d4872 = (1.0/2.0)*d4859/sqrt(w882);
-    const double d4873 = (1.0/2.0)*d4860/sqrt(w882);
-    const double d4874 = (1.0/2.0)*d4861/sqrt(w882);
-    const double d4875 = (1.0/2.0)*d4862/sqrt(w882);
-    const double d4876 = (1.0/2.0)*d4863/sqrt(w882);
-    const double d4877 = (1.0/2.0)*d4864/sqrt(w882);
-    const double d4878 = (1.0/2.0)*d4865/sqrt(w882);
-    const double d4879 = (1.0/2.0)*d4866/sqrt(w882);
-    const double d4880 = (1.0/2.0)*d4867/sqrt(w882);
-    const double d4881 = (1.0/2.0)*d4868/sqrt(w882);
-    const double d4882 = (1.0/2.0)*d4869/sqrt(w882);
-    const double d4883 = (1.0/2.0)*d4870/sqrt(w882);
-    const double w884 = w881*w883;
-    const double d4884 = d4845*w883 + d4871*w881;
-    const double d4885 = d4846*w883 + d4872*w881;
-    const double d4886 = d4847*w883 + d4873*w881;
-    const double d4887 = d4848*w883 + d4874*w881;
-    const double d4888 = d4849*w883 + d4875*w881;
-    const double d4889 = d4850*w883 + d4876*w881;
-    const double d4890 = d4851*w883 + d4877*w881;
-    const double d4891 = d4852*w883 + d4878*w881;
-    const double d4892 = d4853*w883 + d4879*w881;
-    const double d4893 = d4854*w883 + d4880*w881;
-    const double d4894 = d4855*w883 + d4881*w881;
-    const double d4895 = d4856*w883 + d4882*w881;
-    const double d4896 = d4857*w883 + d4883*w881;
-    const double w885 = w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881;
-    const double d4897 = d4583*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4591*w157*w858*w880/w881 + (1.0/10.0)*d4599*w157*w858 - d4637*w157*w858*w883/w881 - d4645*w157*w858*w882/w881 - d4653*w157*w858*w884/w881 + (2.0/5.0)*d4832*w157*w858*w859/w881 + d4845*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4858*w157*w858*w864/w881 - d4871*w157*w858*w863/w881 - d4884*w157*w858*w865/w881;
-    const double d4898 = (2.0/5.0)*d4833*w157*w858*w859/w881 + d4846*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4859*w157*w858*w864/w881 - d4872*w157*w858*w863/w881 - d4885*w157*w858*w865/w881;
-    const double d4899 = (2.0/5.0)*d4834*w157*w858*w859/w881 + d4847*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4860*w157*w858*w864/w881 - d4873*w157*w858*w863/w881 - d4886*w157*w858*w865/w881;
-    const double d4900 = (2.0/5.0)*d4835*w157*w858*w859/w881 + d4848*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4861*w157*w858*w864/w881 - d4874*w157*w858*w863/w881 - d4887*w157*w858*w865/w881;
-    const double d4901 = (2.0/5.0)*d4836*w157*w858*w859/w881 + d4849*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4862*w157*w858*w864/w881 - d4875*w157*w858*w863/w881 - d4888*w157*w858*w865/w881;
-    const double d4902 = (2.0/5.0)*d4837*w157*w858*w859/w881 + d4850*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4863*w157*w858*w864/w881 - d4876*w157*w858*w863/w881 - d4889*w157*w858*w865/w881;
-    const double d4903 = d4584*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4592*w157*w858*w880/w881 + (1.0/10.0)*d4600*w157*w858 - d4638*w157*w858*w883/w881 - d4646*w157*w858*w882/w881 - d4654*w157*w858*w884/w881 + (2.0/5.0)*d4838*w157*w858*w859/w881 + d4851*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4864*w157*w858*w864/w881 - d4877*w157*w858*w863/w881 - d4890*w157*w858*w865/w881;
-    const double d4904 = d4585*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4593*w157*w858*w880/w881 + (1.0/10.0)*d4601*w157*w858 - d4639*w157*w858*w883/w881 - d4647*w157*w858*w882/w881 - d4655*w157*w858*w884/w881 + (2.0/5.0)*d4839*w157*w858*w859/w881 + d4852*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4865*w157*w858*w864/w881 - d4878*w157*w858*w863/w881 - d4891*w157*w858*w865/w881;
-    const double d4905 = d4586*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4594*w157*w858*w880/w881 + (1.0/10.0)*d4602*w157*w858 - d4640*w157*w858*w883/w881 - d4648*w157*w858*w882/w881 - d4656*w157*w858*w884/w881 + (2.0/5.0)*d4840*w157*w858*w859/w881 + d4853*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4866*w157*w858*w864/w881 - d4879*w157*w858*w863/w881 - d4892*w157*w858*w865/w881;
-    const double d4906 = d4587*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4595*w157*w858*w880/w881 + (1.0/10.0)*d4603*w157*w858 - d4641*w157*w858*w883/w881 - d4649*w157*w858*w882/w881 - d4657*w157*w858*w884/w881 + (2.0/5.0)*d4841*w157*w858*w859/w881 + d4854*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4867*w157*w858*w864/w881 - d4880*w157*w858*w863/w881 - d4893*w157*w858*w865/w881;
-    const double d4907 = d4588*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4596*w157*w858*w880/w881 + (1.0/10.0)*d4604*w157*w858 - d4642*w157*w858*w883/w881 - d4650*w157*w858*w882/w881 - d4658*w157*w858*w884/w881 + (2.0/5.0)*d4842*w157*w858*w859/w881 + d4855*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4868*w157*w858*w864/w881 - d4881*w157*w858*w863/w881 - d4894*w157*w858*w865/w881;
-    const double d4908 = d4589*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4597*w157*w858*w880/w881 + (1.0/10.0)*d4605*w157*w858 - d4643*w157*w858*w883/w881 - d4651*w157*w858*w882/w881 - d4659*w157*w858*w884/w881 + (2.0/5.0)*d4843*w157*w858*w859/w881 + d4856*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4869*w157*w858*w864/w881 - d4882*w157*w858*w863/w881 - d4895*w157*w858*w865/w881;
-    const double d4909 = d4590*w157*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/w881 + (2.0/5.0)*d4598*w157*w858*w880/w881 + (1.0/10.0)*d4606*w157*w858 - d4644*w157*w858*w883/w881 - d4652*w157*w858*w882/w881 - d4660*w157*w858*w884/w881 + (2.0/5.0)*d4844*w157*w858*w859/w881 + d4857*((1.0/10.0)*w157*w858*w860/w881 - w157*w858*((2.0/5.0)*w859*w880 + (1.0/10.0)*w860*w881 - w863*w883 - w864*w882 - w865*w884 + 1.0/2.0)/(w881*w881)) - d4870*w157*w858*w864/w881 - d4883*w157*w858*w863/w881 - d4896*w157*w858*w865/w881;
-    const double w886 = w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883;
-    const double d4910 = d4583*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4599*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4699*w166*w858*w884/w883 + (389.0/2000.0)*d4845*w166*w858*w860/w883 + d4871*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4884*w166*w858*w869/w883;
-    const double d4911 = (389.0/2000.0)*d4846*w166*w858*w860/w883 + d4872*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4885*w166*w858*w869/w883;
-    const double d4912 = (389.0/2000.0)*d4847*w166*w858*w860/w883 + d4873*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4886*w166*w858*w869/w883;
-    const double d4913 = (389.0/2000.0)*d4848*w166*w858*w860/w883 + d4874*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4887*w166*w858*w869/w883;
-    const double d4914 = (389.0/2000.0)*d4849*w166*w858*w860/w883 + d4875*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4888*w166*w858*w869/w883;
-    const double d4915 = (389.0/2000.0)*d4850*w166*w858*w860/w883 + d4876*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4889*w166*w858*w869/w883;
-    const double d4916 = d4584*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4600*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4700*w166*w858*w884/w883 + (389.0/2000.0)*d4851*w166*w858*w860/w883 + d4877*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4890*w166*w858*w869/w883;
-    const double d4917 = d4585*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4601*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4701*w166*w858*w884/w883 + (389.0/2000.0)*d4852*w166*w858*w860/w883 + d4878*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4891*w166*w858*w869/w883;
-    const double d4918 = d4586*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4602*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4702*w166*w858*w884/w883 + (389.0/2000.0)*d4853*w166*w858*w860/w883 + d4879*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4892*w166*w858*w869/w883;
-    const double d4919 = d4587*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4603*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4703*w166*w858*w884/w883 + (389.0/2000.0)*d4854*w166*w858*w860/w883 + d4880*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4893*w166*w858*w869/w883;
-    const double d4920 = d4588*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4604*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4704*w166*w858*w884/w883 + (389.0/2000.0)*d4855*w166*w858*w860/w883 + d4881*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4894*w166*w858*w869/w883;
-    const double d4921 = d4589*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4605*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4705*w166*w858*w884/w883 + (389.0/2000.0)*d4856*w166*w858*w860/w883 + d4882*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4895*w166*w858*w869/w883;
-    const double d4922 = d4590*w166*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/w883 + d4606*w166*w858*((389.0/2000.0)*w881 + (203.0/1000.0)*w883)/w883 - d4706*w166*w858*w884/w883 + (389.0/2000.0)*d4857*w166*w858*w860/w883 + d4883*((203.0/1000.0)*w166*w858*w860/w883 - w166*w858*((389.0/2000.0)*w860*w881 + (203.0/1000.0)*w860*w883 - w869*w884 - 389.0/2000.0)/(w883*w883)) - d4896*w166*w858*w869/w883;
+    const double d4847 = (1.0/2.0)*d4834/sqrt(w882);
+    const double d4848 = (1.0/2.0)*d4835/sqrt(w882);
+    const double d4849 = (1.0/2.0)*d4836/sqrt(w882);
+    const double d4850 = (1.0/2.0)*d4837/sqrt(w882);
+    const double d4851 = (1.0/2.0)*d4838/sqrt(w882);
+    const double d4852 = (1.0/2.0)*d4839/sqrt(w882);
+    const double d4853 = (1.0/2.0)*d4840/sqrt(w882);
+    const double d4854 = (1.0/2.0)*d4841/sqrt(w882);
+    const double d4855 = (1.0/2.0)*d4842/sqrt(w882);
+    const double d4856 = (1.0/2.0)*d4843/sqrt(w882);
+    const double d4857 = (1.0/2.0)*d4844/sqrt(w882);
+    const double d4858 = (1.0/2.0)*d4845/sqrt(w882);
+    const double d4859 = (1.0/2.0)*d4846/sqrt(w882);
+    const double w884 = w145 + (w875*w875);
+    const double d4860 = 2*d4746*w875;
+    const double d4861 = 2*d4747*w875;
+    const double d4862 = 2*d4748*w875;
+    const double d4863 = 2*d4749*w875;
+    const double d4864 = 2*d4750*w875;
+    const double d4865 = 2*d4751*w875;
+    const double d4866 = 2*d4752*w875;
+    const double d4867 = 2*w792*w875;
+    const double d4868 = 2*w795*w875;
+    const double d4869 = 2*w788*w875;
+    const double d4870 = 2*d4753*w875;
+    const double d4871 = 2*d4754*w875;
+    const double d4872 = 2*d4755*w875;
+    const double w885 = sqrt(w884);
+    const double d4873 = (1.0/2.0)*d4860/sqrt(w884);
+    const double d4874 = (1.0/2.0)*d4861/sqrt(w884);
+    const double d4875 = (1.0/2.0)*d4862/sqrt(w884);
+    const double d4876 = (1.0/2.0)*d4863/sqrt(w884);
+    const double d4877 = (1.0/2.0)*d4864/sqrt(w884);
+    const double d4878 = (1.0/2.0)*d4865/sqrt(w884);
+    const double d4879 = (1.0/2.0)*d4866/sqrt(w884);
+    const double d4880 = (1.0/2.0)*d4867/sqrt(w884);
+    const double d4881 = (1.0/2.0)*d4868/sqrt(w884);
+    const double d4882 = (1.0/2.0)*d4869/sqrt(w884);
+    const double d4883 = (1.0/2.0)*d4870/sqrt(w884);
+    const double d4884 = (1.0/2.0)*d4871/sqrt(w884);
+    const double d4885 = (1.0/2.0)*d4872/sqrt(w884);
+    const double w886 = w883*w885;
+    const double d4886 = d4847*w885 + d4873*w883;
+    const double d4887 = d4848*w885 + d4874*w883;
+    const double d4888 = d4849*w885 + d4875*w883;
+    const double d4889 = d4850*w885 + d4876*w883;
+    const double d4890 = d4851*w885 + d4877*w883;
+    const double d4891 = d4852*w885 + d4878*w883;
+    const double d4892 = d4853*w885 + d4879*w883;
+    const double d4893 = d4854*w885 + d4880*w883;
+    const double d4894 = d4855*w885 + d4881*w883;
+    const double d4895 = d4856*w885 + d4882*w883;
+    const double d4896 = d4857*w885 + d4883*w883;
+    const double d4897 = d4858*w885 + d4884*w883;
+    const double d4898 = d4859*w885 + d4885*w883;
+    const double w887 = w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883;
+    const double d4899 = d4585*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4593*w157*w860*w882/w883 + (1.0/10.0)*d4601*w157*w860 - d4639*w157*w860*w885/w883 - d4647*w157*w860*w884/w883 - d4655*w157*w860*w886/w883 + (2.0/5.0)*d4834*w157*w860*w861/w883 + d4847*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4860*w157*w860*w866/w883 - d4873*w157*w860*w865/w883 - d4886*w157*w860*w867/w883;
+    const double d4900 = (2.0/5.0)*d4835*w157*w860*w861/w883 + d4848*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4861*w157*w860*w866/w883 - d4874*w157*w860*w865/w883 - d4887*w157*w860*w867/w883;
+    const double d4901 = (2.0/5.0)*d4836*w157*w860*w861/w883 + d4849*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4862*w157*w860*w866/w883 - d4875*w157*w860*w865/w883 - d4888*w157*w860*w867/w883;
+    const double d4902 = (2.0/5.0)*d4837*w157*w860*w861/w883 + d4850*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4863*w157*w860*w866/w883 - d4876*w157*w860*w865/w883 - d4889*w157*w860*w867/w883;
+    const double d4903 = (2.0/5.0)*d4838*w157*w860*w861/w883 + d4851*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4864*w157*w860*w866/w883 - d4877*w157*w860*w865/w883 - d4890*w157*w860*w867/w883;
+    const double d4904 = (2.0/5.0)*d4839*w157*w860*w861/w883 + d4852*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4865*w157*w860*w866/w883 - d4878*w157*w860*w865/w883 - d4891*w157*w860*w867/w883;
+    const double d4905 = d4586*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4594*w157*w860*w882/w883 + (1.0/10.0)*d4602*w157*w860 - d4640*w157*w860*w885/w883 - d4648*w157*w860*w884/w883 - d4656*w157*w860*w886/w883 + (2.0/5.0)*d4840*w157*w860*w861/w883 + d4853*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4866*w157*w860*w866/w883 - d4879*w157*w860*w865/w883 - d4892*w157*w860*w867/w883;
+    const double d4906 = d4587*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4595*w157*w860*w882/w883 + (1.0/10.0)*d4603*w157*w860 - d4641*w157*w860*w885/w883 - d4649*w157*w860*w884/w883 - d4657*w157*w860*w886/w883 + (2.0/5.0)*d4841*w157*w860*w861/w883 + d4854*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4867*w157*w860*w866/w883 - d4880*w157*w860*w865/w883 - d4893*w157*w860*w867/w883;
+    const double d4907 = d4588*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4596*w157*w860*w882/w883 + (1.0/10.0)*d4604*w157*w860 - d4642*w157*w860*w885/w883 - d4650*w157*w860*w884/w883 - d4658*w157*w860*w886/w883 + (2.0/5.0)*d4842*w157*w860*w861/w883 + d4855*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4868*w157*w860*w866/w883 - d4881*w157*w860*w865/w883 - d4894*w157*w860*w867/w883;
+    const double d4908 = d4589*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4597*w157*w860*w882/w883 + (1.0/10.0)*d4605*w157*w860 - d4643*w157*w860*w885/w883 - d4651*w157*w860*w884/w883 - d4659*w157*w860*w886/w883 + (2.0/5.0)*d4843*w157*w860*w861/w883 + d4856*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4869*w157*w860*w866/w883 - d4882*w157*w860*w865/w883 - d4895*w157*w860*w867/w883;
+    const double d4909 = d4590*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4598*w157*w860*w882/w883 + (1.0/10.0)*d4606*w157*w860 - d4644*w157*w860*w885/w883 - d4652*w157*w860*w884/w883 - d4660*w157*w860*w886/w883 + (2.0/5.0)*d4844*w157*w860*w861/w883 + d4857*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4870*w157*w860*w866/w883 - d4883*w157*w860*w865/w883 - d4896*w157*w860*w867/w883;
+    const double d4910 = d4591*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4599*w157*w860*w882/w883 + (1.0/10.0)*d4607*w157*w860 - d4645*w157*w860*w885/w883 - d4653*w157*w860*w884/w883 - d4661*w157*w860*w886/w883 + (2.0/5.0)*d4845*w157*w860*w861/w883 + d4858*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4871*w157*w860*w866/w883 - d4884*w157*w860*w865/w883 - d4897*w157*w860*w867/w883;
+    const double d4911 = d4592*w157*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/w883 + (2.0/5.0)*d4600*w157*w860*w882/w883 + (1.0/10.0)*d4608*w157*w860 - d4646*w157*w860*w885/w883 - d4654*w157*w860*w884/w883 - d4662*w157*w860*w886/w883 + (2.0/5.0)*d4846*w157*w860*w861/w883 + d4859*((1.0/10.0)*w157*w860*w862/w883 - w157*w860*((2.0/5.0)*w861*w882 + (1.0/10.0)*w862*w883 - w865*w885 - w866*w884 - w867*w886 + 1.0/2.0)/(w883*w883)) - d4872*w157*w860*w866/w883 - d4885*w157*w860*w865/w883 - d4898*w157*w860*w867/w883;
+    const double w888 = w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885;
+    const double d4912 = d4585*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4601*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4701*w166*w860*w886/w885 + (389.0/2000.0)*d4847*w166*w860*w862/w885 + d4873*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4886*w166*w860*w871/w885;
+    const double d4913 = (389.0/2000.0)*d4848*w166*w860*w862/w885 + d4874*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4887*w166*w860*w871/w885;
+    const double d4914 = (389.0/2000.0)*d4849*w166*w860*w862/w885 + d4875*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4888*w166*w860*w871/w885;
+    const double d4915 = (389.0/2000.0)*d4850*w166*w860*w862/w885 + d4876*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4889*w166*w860*w871/w885;
+    const double d4916 = (389.0/2000.0)*d4851*w166*w860*w862/w885 + d4877*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4890*w166*w860*w871/w885;
+    const double d4917 = (389.0/2000.0)*d4852*w166*w860*w862/w885 + d4878*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4891*w166*w860*w871/w885;
+    const double d4918 = d4586*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4602*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4702*w166*w860*w886/w885 + (389.0/2000.0)*d4853*w166*w860*w862/w885 + d4879*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4892*w166*w860*w871/w885;
+    const double d4919 = d4587*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4603*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4703*w166*w860*w886/w885 + (389.0/2000.0)*d4854*w166*w860*w862/w885 + d4880*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4893*w166*w860*w871/w885;
+    const double d4920 = d4588*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4604*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4704*w166*w860*w886/w885 + (389.0/2000.0)*d4855*w166*w860*w862/w885 + d4881*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4894*w166*w860*w871/w885;
+    const double d4921 = d4589*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4605*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4705*w166*w860*w886/w885 + (389.0/2000.0)*d4856*w166*w860*w862/w885 + d4882*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4895*w166*w860*w871/w885;
+    const double d4922 = d4590*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4606*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4706*w166*w860*w886/w885 + (389.0/2000.0)*d4857*w166*w860*w862/w885 + d4883*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4896*w166*w860*w871/w885;
+    const double d4923 = d4591*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4607*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4707*w166*w860*w886/w885 + (389.0/2000.0)*d4858*w166*w860*w862/w885 + d4884*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4897*w166*w860*w871/w885;
+    const double d4924 = d4592*w166*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/w885 + d4608*w166*w860*((389.0/2000.0)*w883 + (203.0/1000.0)*w885)/w885 - d4708*w166*w860*w886/w885 + (389.0/2000.0)*d4859*w166*w860*w862/w885 + d4885*((203.0/1000.0)*w166*w860*w862/w885 - w166*w860*((389.0/2000.0)*w862*w883 + (203.0/1000.0)*w862*w885 - w871*w886 - 389.0/2000.0)/(w885*w885)) - d4898*w166*w860*w871/w885;
     double M[49];
     M[0] = w9;
     M[1] = 0;
@@ -7453,18 +7459,18 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[0] = p[84]*(-w194 - w208 - w221 - w231 - w240 - w250 - w260 - w269 - w278 - w287 - w296 - w311 - w323 - w335 - w345 - w354 - w364 - w374 - w383 - w392 - w401 - w410) + p[85]*w175 + p[87]*(-p[13]*w411 + w412 + w413 - w414 + w415 + w416) + w0*w419 - w0*w420 + w1*w419 - w1*w420 - w10*w421 - w11*w421 + w12*w421 + w13*w421 + w14*w421 - w15*w421 - w16*w421 + w19*w417 + w19*w418 + w20*w417 + w20*w418 + w21*w417 + w21*w418 + w22*w417 + w22*w418 - w23*w417 - w23*w418 - w24*w417 - w24*w418 - w25*w417 - w25*w418 - w26*w417 - w26*w418 + w27*w417 + w27*w418 + w28*w417 + w28*w418 + w3*w419 - w3*w420 - w4*w419 + w4*w420 - w419*w5 - w419*w6 + w419*w7 + w419*w8 + w420*w5 + w420*w6 - w420*w7 - w420*w8 - w432*w433*w482*(w425*sqrt(w427) + (1.0/4.0)*w431);
     B[44] = -p[80]*w552 + p[80]*w558 + p[84]*(-w491 - w496 - w500 - w502 - w504 - w506 - w508 - w510 - w512 - w514 - w516 - w522 - w526 - w529 - w531 - w533 - w535 - w537 - w539 - w541 - w543 - w545) + p[87]*(p[0]*p[13]*w83*w95 + p[0]*p[3]*w83*w95 - w547 - w548 - w549 - w550) + w0*w551 - w0*w553 - w1*w553 - w10*w557 - w11*w557 + w12*w557 + w13*w557 + w14*w557 - w15*w557 - w16*w557 - w19*w556 - w20*w556 - w21*w556 - w22*w563 + w23*w556 + w24*w556 + w25*w556 + w26*w556 - w27*w556 - w28*w556 + w3*w551 - w3*w553 - w4*w551 + w4*w553 + w483 - w5*w551 + w5*w553 - w551*w6 + w551*w7 + w551*w8 + w552 + w553*w6 - w553*w7 - w553*w8 + w555*x[2] - w558 + w562*(p[49]*w560 - p[50]*w559);
     B[88] = p[80]*w595 + p[80]*w596 + p[84]*(-w565 - w566 - w567 - w568 - w569 - w570 - w571 - w572 - w573 - w574 - w575 - w576 - w577 - w578 - w579 - w580 - w581 - w582 - w583 - w584 - w585 - w586) + p[85]*w564 + p[87]*(p[0]*p[13]*w87*w95 + p[0]*p[3]*w87*w95 - w588 - w589 - w590 - w591) + w0*w592 - w0*w594 + w1*w592 + w10*w417 + w10*w593 + w11*w417 + w11*w593 - w12*w417 - w12*w593 - w13*w417 - w13*w593 - w14*w417 - w14*w593 + w15*w417 + w15*w593 + w16*w417 + w16*w593 - w19*w421 - w20*w421 - w21*w421 - w22*w597 + w23*w421 + w24*w421 + w25*w421 + w26*w421 - w27*w421 - w28*w421 + w3*w592 - w3*w594 - w4*w592 + w4*w594 - w5*w592 + w5*w594 - w555*x[1] + w562*(p[49]*w559 + p[50]*w560) - w592*w6 + w592*w7 + w592*w8 + w594*w6 - w594*w7 - w594*w8 - w595 - w596;
-    B[132] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w605 - w556*w606 - w557*w65;
-    B[176] = p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    B[132] = -p[74]*w483 + p[84]*(p[56]*w491 + p[56]*w496 + p[56]*w500 + p[56]*w502 + p[56]*w504 + p[56]*w506 + p[56]*w508 + p[56]*w510 + p[56]*w512 + p[56]*w514 + p[56]*w516 + p[62]*w522 + p[62]*w526 + p[62]*w529 + p[62]*w531 + p[62]*w533 + p[62]*w535 + p[62]*w537 + p[62]*w539 + p[62]*w541 + p[62]*w543 + p[62]*w545) + p[87]*(w547*w601 + w549*w604 + w550*w604 - w602*w603) - u[2] - w10*w551 + w10*w553 - w11*w551 + w11*w553 + w12*w551 - w12*w553 + w13*w551 - w13*w553 + w14*w551 - w14*w553 - w15*w551 + w15*w553 - w16*w551 + w16*w553 + w33*w557 - w34*w557 - w35*w557 - w36*w557 + w37*w557 + w38*w557 + w40*w556 + w41*w556 + w42*w556 - w43*w556 - w44*w556 + w45*w556 + w46*w556 + w52*w557 - w556*w607 - w556*w608 - w557*w65 + w606;
+    B[176] = p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w607) + u[2] + w53*w557 - w557*w66;
-    B[220] = -p[80]*w629 - p[80]*w631 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w627 + w561*w626*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w623 - p[3]*w587*w622 + w412*w601 - w413*w600 - w414*w602 + w414*w607 + w415*w604 + w416*w604 + w588*w620 + w589*w621 + w590*w624 + w591*w625) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w605 - w418*w606 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w605 + w593*w606 + w597*w66 - w628*x[6] + w629 + w630*x[6] + w631 - w632*x[6] + w633*x[1];
-    B[264] = p[73]*w483 + p[80]*w634 - p[80]*w635 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w626*(p[51]*w559 + p[52]*w560) - w135*w627) + p[87]*(p[0]*p[13]*w623*w83*w95 + p[0]*p[3]*w622*w83*w95 - w547*w620 - w548*w621 - w549*w624 - w550*w625) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w605 + w557*w606 + w628*x[5] - w630*x[5] + w632*x[5] + w633*x[2] - w634 + w635;
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + p[87]*(-p[14]*w599*w603 + w603*w609) + u[2] + w53*w557 - w557*w66 - w606;
+    B[220] = -p[80]*w631 - p[80]*w633 + p[84]*(p[55]*w565 - p[56]*w194 - p[56]*w208 - p[56]*w221 - p[56]*w231 - p[56]*w240 - p[56]*w250 - p[56]*w260 - p[56]*w269 - p[56]*w278 - p[56]*w287 - p[56]*w296 + p[61]*w576 - p[62]*w311 - p[62]*w323 - p[62]*w335 - p[62]*w345 - p[62]*w354 - p[62]*w364 - p[62]*w374 - p[62]*w383 - p[62]*w392 - p[62]*w401 - p[62]*w410 + w196*w566 + w211*w567 + w223*w568 + w232*w569 + w242*w570 + w252*w571 + w261*w572 + w270*w573 + w279*w574 + w288*w575 + w313*w577 + w326*w578 + w337*w579 + w346*w580 + w356*w581 + w366*w582 + w375*w583 + w384*w584 + w393*w585 + w402*w586) + p[85]*(-p[73]*w564 + p[74]*w175) + p[86]*(w134*w629 + w561*w628*(p[51]*w560 - p[52]*w559)) + p[87]*(-p[13]*w587*w625 - p[3]*w587*w624 + w412*w601 - w413*w600 - w414*w602 + w414*w609 + w415*w604 + w416*w604 + w588*w622 + w589*w623 + w590*w626 + w591*w627) + w10*w419 - w10*w420 + w11*w419 - w11*w420 - w12*w419 + w12*w420 - w13*w419 + w13*w420 - w14*w419 + w14*w420 + w15*w419 - w15*w420 + w16*w419 - w16*w420 - w19*w592 + w19*w594 - w20*w592 + w20*w594 - w21*w592 + w21*w594 - w22*w592 + w23*w592 - w23*w594 + w24*w592 - w24*w594 + w25*w592 - w25*w594 + w26*w592 - w26*w594 - w27*w592 + w27*w594 - w28*w592 + w28*w594 - w31*w421 - w33*w421 + w34*w421 + w35*w421 + w36*w421 - w37*w421 - w38*w421 + w40*w418 - w40*w593 + w41*w418 - w41*w593 + w418*w42 - w418*w43 - w418*w44 + w418*w45 + w418*w46 - w418*w607 - w418*w608 - w42*w593 + w421*w55 + w421*w57 - w421*w58 - w421*w59 - w421*w60 - w421*w61 + w421*w62 + w421*w63 + w421*w65 + w43*w593 + w44*w593 - w45*w593 - w46*w593 + w593*w607 + w593*w608 + w597*w66 - w630*x[6] + w631 + w632*x[6] + w633 - w634*x[6] + w635*x[1];
+    B[264] = p[73]*w483 + p[80]*w636 - p[80]*w637 + p[84]*(-p[55]*w491 - p[61]*w522 - w196*w496 - w211*w500 - w223*w502 - w232*w504 - w242*w506 - w252*w508 - w261*w510 - w270*w512 - w279*w514 - w288*w516 - w313*w526 - w326*w529 - w337*w531 - w346*w533 - w356*w535 - w366*w537 - w375*w539 - w384*w541 - w393*w543 - w402*w545) + p[86]*((1.0/2.0)*M_PI*p[1]*w425*w628*(p[51]*w559 + p[52]*w560) - w135*w629) + p[87]*(p[0]*p[13]*w625*w83*w95 + p[0]*p[3]*w624*w83*w95 - w547*w622 - w548*w623 - w549*w626 - w550*w627) + w19*w551 - w19*w553 + w20*w551 - w20*w553 + w21*w551 - w21*w553 - w22*w553 - w23*w551 + w23*w553 - w24*w551 + w24*w553 - w25*w551 + w25*w553 - w26*w551 + w26*w553 + w27*w551 - w27*w553 + w28*w551 - w28*w553 + w31*w556 - w40*w557 - w41*w557 - w42*w557 + w43*w557 + w44*w557 - w45*w557 - w46*w557 - w52*w556 - w53*w563 - w55*w556 - w556*w57 + w556*w58 + w556*w59 + w556*w60 + w556*w61 - w556*w62 - w556*w63 + w557*w607 + w557*w608 + w630*x[5] - w632*x[5] + w634*x[5] + w635*x[2] - w636 + w637;
     B[1] = -d1048*p[84] - d1103*p[84] - d1158*p[84] - d1213*p[84] - d1268*p[84] - d1325*p[84] - d1380*p[84] - d1435*p[84] - d1490*p[84] - d1545*p[84] - d1600*p[84] - d1655*p[84] - d1710*p[84] - d1765*p[84] - d1820*p[84] - 1.0/2.0*d1855*w425*w432*w433*w482/sqrt(w427) - d1947*w432*w433*(w425*sqrt(w427) + (1.0/4.0)*w431) + d597*p[85] - d661*p[84] - d718*p[84] - d773*p[84] - d828*p[84] - d883*p[84] - d938*p[84] - d993*p[84] - sqrt(w427)*w432*w433*w482;
     B[2] = -d1049*p[84] - d1104*p[84] - d1159*p[84] - d1214*p[84] - d1269*p[84] - d1326*p[84] - d1381*p[84] - d1436*p[84] - d1491*p[84] - d1546*p[84] - d1601*p[84] - d1656*p[84] - d1711*p[84] - d1766*p[84] - d1821*p[84] + d598*p[85] - d662*p[84] - d719*p[84] - d774*p[84] - d829*p[84] - d884*p[84] - d939*p[84] - d994*p[84] + x[6]*(w0 + w1 + w3 - w4 - w5 - w6 + w7 + w8);
     B[3] = -d1050*p[84] - d1105*p[84] - d1160*p[84] - d1215*p[84] - d1270*p[84] - d1327*p[84] - d1382*p[84] - d1437*p[84] - d1492*p[84] - d1547*p[84] - d1602*p[84] - d1657*p[84] - d1712*p[84] - d1767*p[84] - d1822*p[84] + d599*p[85] - d663*p[84] - d720*p[84] - d775*p[84] - d830*p[84] - d885*p[84] - d940*p[84] - d995*p[84] + x[5]*(-w0 - w1 - w3 + w4 + w5 + w6 - w7 - w8);
@@ -7597,9 +7603,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[133] = -d1954*p[74] + d1987*p[56]*p[84] + d2011*p[56]*p[84] + d2035*p[56]*p[84] + d2059*p[56]*p[84] + d2083*p[56]*p[84] + d2107*p[56]*p[84] + d2131*p[56]*p[84] + d2155*p[56]*p[84] + d2179*p[56]*p[84] + d2203*p[56]*p[84] + d2227*p[56]*p[84] + d2251*p[62]*p[84] + d2275*p[62]*p[84] + d2299*p[62]*p[84] + d2323*p[62]*p[84] + d2347*p[62]*p[84] + d2371*p[62]*p[84] + d2395*p[62]*p[84] + d2419*p[62]*p[84] + d2443*p[62]*p[84] + d2467*p[62]*p[84] + d2491*p[62]*p[84] + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
     B[134] = -d1955*p[74] + d1988*p[56]*p[84] + d2012*p[56]*p[84] + d2036*p[56]*p[84] + d2060*p[56]*p[84] + d2084*p[56]*p[84] + d2108*p[56]*p[84] + d2132*p[56]*p[84] + d2156*p[56]*p[84] + d2180*p[56]*p[84] + d2204*p[56]*p[84] + d2228*p[56]*p[84] + d2252*p[62]*p[84] + d2276*p[62]*p[84] + d2300*p[62]*p[84] + d2324*p[62]*p[84] + d2348*p[62]*p[84] + d2372*p[62]*p[84] + d2396*p[62]*p[84] + d2420*p[62]*p[84] + d2444*p[62]*p[84] + d2468*p[62]*p[84] + d2492*p[62]*p[84];
     B[135] = -d1956*p[74] + d1989*p[56]*p[84] + d2013*p[56]*p[84] + d2037*p[56]*p[84] + d2061*p[56]*p[84] + d2085*p[56]*p[84] + d2109*p[56]*p[84] + d2133*p[56]*p[84] + d2157*p[56]*p[84] + d2181*p[56]*p[84] + d2205*p[56]*p[84] + d2229*p[56]*p[84] + d2253*p[62]*p[84] + d2277*p[62]*p[84] + d2301*p[62]*p[84] + d2325*p[62]*p[84] + d2349*p[62]*p[84] + d2373*p[62]*p[84] + d2397*p[62]*p[84] + d2421*p[62]*p[84] + d2445*p[62]*p[84] + d2469*p[62]*p[84] + d2493*p[62]*p[84] + x[3]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[136] = -d1957*p[74] + d1990*p[56]*p[84] + d2014*p[56]*p[84] + d2038*p[56]*p[84] + d2062*p[56]*p[84] + d2086*p[56]*p[84] + d2110*p[56]*p[84] + d2134*p[56]*p[84] + d2158*p[56]*p[84] + d2182*p[56]*p[84] + d2206*p[56]*p[84] + d2230*p[56]*p[84] + d2254*p[62]*p[84] + d2278*p[62]*p[84] + d2302*p[62]*p[84] + d2326*p[62]*p[84] + d2350*p[62]*p[84] + d2374*p[62]*p[84] + d2398*p[62]*p[84] + d2422*p[62]*p[84] + d2446*p[62]*p[84] + d2470*p[62]*p[84] + d2494*p[62]*p[84] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606);
-    B[137] = 0.0;
-    B[138] = -d1958*p[74] + d1991*p[56]*p[84] + d2015*p[56]*p[84] + d2039*p[56]*p[84] + d2063*p[56]*p[84] + d2087*p[56]*p[84] + d2111*p[56]*p[84] + d2135*p[56]*p[84] + d2159*p[56]*p[84] + d2183*p[56]*p[84] + d2207*p[56]*p[84] + d2231*p[56]*p[84] + d2255*p[62]*p[84] + d2279*p[62]*p[84] + d2303*p[62]*p[84] + d2327*p[62]*p[84] + d2351*p[62]*p[84] + d2375*p[62]*p[84] + d2399*p[62]*p[84] + d2423*p[62]*p[84] + d2447*p[62]*p[84] + d2471*p[62]*p[84] + d2495*p[62]*p[84] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
+    B[136] = -d1957*p[74] + d1990*p[56]*p[84] + d2014*p[56]*p[84] + d2038*p[56]*p[84] + d2062*p[56]*p[84] + d2086*p[56]*p[84] + d2110*p[56]*p[84] + d2134*p[56]*p[84] + d2158*p[56]*p[84] + d2182*p[56]*p[84] + d2206*p[56]*p[84] + d2230*p[56]*p[84] + d2254*p[62]*p[84] + d2278*p[62]*p[84] + d2302*p[62]*p[84] + d2326*p[62]*p[84] + d2350*p[62]*p[84] + d2374*p[62]*p[84] + d2398*p[62]*p[84] + d2422*p[62]*p[84] + d2446*p[62]*p[84] + d2470*p[62]*p[84] + d2494*p[62]*p[84] + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16) + x[5]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w607 - w608);
+    B[137] = d2851;
+    B[138] = -d1958*p[74] + d1991*p[56]*p[84] + d2015*p[56]*p[84] + d2039*p[56]*p[84] + d2063*p[56]*p[84] + d2087*p[56]*p[84] + d2111*p[56]*p[84] + d2135*p[56]*p[84] + d2159*p[56]*p[84] + d2183*p[56]*p[84] + d2207*p[56]*p[84] + d2231*p[56]*p[84] + d2255*p[62]*p[84] + d2279*p[62]*p[84] + d2303*p[62]*p[84] + d2327*p[62]*p[84] + d2351*p[62]*p[84] + d2375*p[62]*p[84] + d2399*p[62]*p[84] + d2423*p[62]*p[84] + d2447*p[62]*p[84] + d2471*p[62]*p[84] + d2495*p[62]*p[84] + x[3]*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w607 - w608) + x[6]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
     B[139] = -d1959*p[74] + d1992*p[56]*p[84] + d2016*p[56]*p[84] + d2040*p[56]*p[84] + d2064*p[56]*p[84] + d2088*p[56]*p[84] + d2112*p[56]*p[84] + d2136*p[56]*p[84] + d2160*p[56]*p[84] + d2184*p[56]*p[84] + d2208*p[56]*p[84] + d2232*p[56]*p[84] + d2256*p[62]*p[84] + d2280*p[62]*p[84] + d2304*p[62]*p[84] + d2328*p[62]*p[84] + d2352*p[62]*p[84] + d2376*p[62]*p[84] + d2400*p[62]*p[84] + d2424*p[62]*p[84] + d2448*p[62]*p[84] + d2472*p[62]*p[84] + d2496*p[62]*p[84] + x[0]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[5]*(w33 - w34 - w35 - w36 + w37 + w38 + w52 - w65);
     B[140] = -d1960*p[74];
     B[141] = -d1961*p[74];
@@ -7631,333 +7637,333 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[167] = -d1969*p[74];
     B[168] = -d1970*p[74];
     B[169] = -d1971*p[74];
-    B[170] = -d21*w557 + d23*w557 + d2514*p[87]*w604 + d27*w556 - d2851*w556 + d5*(w551 - w553) + d7*(-w551 + w553);
-    B[171] = -d20*w557 + d22*w557 + d2511*p[87]*w604 + d26*w556 - d2850*w556 + d4*(w551 - w553) + d6*(-w551 + w553);
+    B[170] = -d21*w557 + d23*w557 + d2514*p[87]*w604 + d27*w556 - d2853*w556 + d5*(w551 - w553) + d7*(-w551 + w553);
+    B[171] = -d20*w557 + d22*w557 + d2511*p[87]*w604 + d26*w556 - d2852*w556 + d4*(w551 - w553) + d6*(-w551 + w553);
     B[172] = -1;
     B[173] = -d1972*p[74] + d1996*p[56]*p[84] + d2020*p[56]*p[84] + d2044*p[56]*p[84] + d2068*p[56]*p[84] + d2092*p[56]*p[84] + d2116*p[56]*p[84] + d2140*p[56]*p[84] + d2164*p[56]*p[84] + d2188*p[56]*p[84] + d2212*p[56]*p[84] + d2236*p[56]*p[84] + d2260*p[62]*p[84] + d2284*p[62]*p[84] + d2308*p[62]*p[84] + d2332*p[62]*p[84] + d2356*p[62]*p[84] + d2380*p[62]*p[84] + d2404*p[62]*p[84] + d2428*p[62]*p[84] + d2452*p[62]*p[84] + d2476*p[62]*p[84] + d2500*p[62]*p[84];
     B[174] = -d1973*p[74] + d1997*p[56]*p[84] + d2021*p[56]*p[84] + d2045*p[56]*p[84] + d2069*p[56]*p[84] + d2093*p[56]*p[84] + d2117*p[56]*p[84] + d2141*p[56]*p[84] + d2165*p[56]*p[84] + d2189*p[56]*p[84] + d2213*p[56]*p[84] + d2237*p[56]*p[84] + d2261*p[62]*p[84] + d2285*p[62]*p[84] + d2309*p[62]*p[84] + d2333*p[62]*p[84] + d2357*p[62]*p[84] + d2381*p[62]*p[84] + d2405*p[62]*p[84] + d2429*p[62]*p[84] + d2453*p[62]*p[84] + d2477*p[62]*p[84] + d2501*p[62]*p[84];
     B[175] = -d1974*p[74] + d1998*p[56]*p[84] + d2022*p[56]*p[84] + d2046*p[56]*p[84] + d2070*p[56]*p[84] + d2094*p[56]*p[84] + d2118*p[56]*p[84] + d2142*p[56]*p[84] + d2166*p[56]*p[84] + d2190*p[56]*p[84] + d2214*p[56]*p[84] + d2238*p[56]*p[84] + d2262*p[62]*p[84] + d2286*p[62]*p[84] + d2310*p[62]*p[84] + d2334*p[62]*p[84] + d2358*p[62]*p[84] + d2382*p[62]*p[84] + d2406*p[62]*p[84] + d2430*p[62]*p[84] + d2454*p[62]*p[84] + d2478*p[62]*p[84] + d2502*p[62]*p[84];
-    B[177] = 2*d1855*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    B[177] = 2*d1855*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1855*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1855*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + d1870*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + d1870*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1891*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1891*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1898*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1898*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1905*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1905*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1912*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1919*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1926*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1912*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1933*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1919*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1940*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1926*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1933*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1940*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0);
     B[178] = 0.0;
     B[179] = 0.0;
     B[180] = 0.0;
-    B[181] = d1871*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    B[181] = d1871*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1892*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1892*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1899*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1899*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1906*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1906*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1913*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1920*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1927*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1913*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1934*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1920*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1941*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1927*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - 2*p[29]*p[86]*w426*w428*w432*w437*w608*x[4]*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1934*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)));
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1941*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - d2850*p[29]*p[86]*w426*w428*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) - d2851;
     B[182] = x[6]*(w53 - w66);
     B[183] = x[5]*(w53 - w66);
     B[184] = 0.0;
     B[185] = 0.0;
     B[186] = 0.0;
-    B[187] = (3.0/4.0)*d1865*p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    B[187] = (3.0/4.0)*d1865*p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d2848*p[87]*(-p[14]*w599 + w607);
-    B[188] = 2*d1856*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d2848*p[87]*(-p[14]*w599 + w609);
+    B[188] = 2*d1856*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1856*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1856*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1866*p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1866*p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1872*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1872*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1893*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1893*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1900*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1900*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1907*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1907*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1914*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1921*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1928*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1914*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1935*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1921*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1942*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1928*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d2849*p[87]*(-p[14]*w599 + w607);
-    B[189] = 2*d1857*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1935*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1857*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1942*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d2849*p[87]*(-p[14]*w599 + w609);
+    B[189] = 2*d1857*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1867*p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1857*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1873*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1894*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1867*p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1873*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1894*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1901*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1901*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1908*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1908*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1915*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1922*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1929*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1915*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1936*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1922*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1943*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1929*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1936*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1943*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0);
     B[190] = 0.0;
     B[191] = 0.0;
     B[192] = 0.0;
@@ -7985,263 +7991,263 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[214] = 0.0;
     B[215] = 0.0;
     B[216] = 1;
-    B[217] = 2*d1858*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+    B[217] = 2*d1858*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1858*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1858*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + d1874*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + d1874*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1895*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1895*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1902*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1902*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1909*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1909*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1916*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1923*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1930*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1916*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1937*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1923*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1944*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1930*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
-    B[218] = 2*d1859*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1937*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1859*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1944*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0);
+    B[218] = 2*d1859*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1868*p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1859*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1875*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1896*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1868*p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1875*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1896*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1903*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1903*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1910*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1910*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1917*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1924*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1931*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1917*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1938*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1924*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1945*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1931*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
-    B[219] = 2*d1860*p[29]*p[86]*w426*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1938*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0))) + d1860*(p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
-)
-: ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1945*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w608*(x[4]*x[4])*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0);
+    B[219] = 2*d1860*p[29]*p[86]*w426*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/((w427*w427)*((w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)*(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1869*p[29]*p[86]*w432*w437*w608*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0))) + d1860*(p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1876*p[29]*p[86]*w432*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[34] + p[35]*w436 + w441*(p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613) + w443*w614 + w447*w615 + w451*w616 + w455*w617 + w463*w618
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) - p[29]*p[86]*w428*w432*w437*w605*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
 )
 : ((w475) ? (
-   p[34] + p[35]*w468 + w469*(p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613) + w470*w614 + w471*w615 + w472*w616 + w473*w617 + w474*w618
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
 )
 : (
-   p[34] + p[35]*w476 + w477*w614 + w478*w615 + w479*w616 + w480*w617 + w481*w618
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1897*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
-   p[35] + w436*w609 + w443*w610 + w447*w611 + w451*w612 + w455*w613
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/((w427*w427)*((w426*w428*w605/(w427*w427) + 1.0/100.0)*(w426*w428*w605/(w427*w427) + 1.0/100.0)))) + (3.0/4.0)*d1869*p[29]*p[86]*w432*w437*w610*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1876*p[29]*p[86]*w432*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[34] + p[35]*w436 + w441*(p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615) + w443*w616 + w447*w617 + w451*w618 + w455*w619 + w463*w620
+)
+: ((w475) ? (
+   p[34] + p[35]*w468 + w469*(p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615) + w470*w616 + w471*w617 + w472*w618 + w473*w619 + w474*w620
+)
+: (
+   p[34] + p[35]*w476 + w477*w616 + w478*w617 + w479*w618 + w480*w619 + w481*w620
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1897*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
+   p[35] + w436*w611 + w443*w612 + w447*w613 + w451*w614 + w455*w615
 )
 : (
    0
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1904*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1904*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466) ? (
    0
 )
 : ((w475) ? (
-   p[35] + w468*w609 + w470*w610 + w471*w611 + w472*w612 + w473*w613
+   p[35] + w468*w611 + w470*w612 + w471*w613 + w472*w614 + w473*w615
 )
 : (
    0
-)))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1911*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+)))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1911*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    p[35]
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1918*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w614
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1925*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
-   0
-)
-: (
-   w615
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1932*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1918*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w616
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1939*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1925*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w617
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0) + d1946*p[29]*p[86]*w432*w437*w608*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1932*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
    0
 )
 : (
    w618
-))/(w426*w428*(x[4]*x[4])/(w427*w427) + 1.0/100.0);
-    B[221] = -d1048*p[56]*p[84] - d1103*p[56]*p[84] - d1158*p[56]*p[84] - d1213*p[56]*p[84] - d1268*p[62]*p[84] - d1325*p[62]*p[84] - d1380*p[62]*p[84] - d1435*p[62]*p[84] - d1490*p[62]*p[84] - d1545*p[62]*p[84] - d1600*p[62]*p[84] - d1655*p[62]*p[84] - d1710*p[62]*p[84] - d1765*p[62]*p[84] - d1820*p[62]*p[84] - d2545*p[73]*p[85] + d2566*p[55]*p[84] + d2578*p[84]*w196 + d2590*p[84]*w211 + d2602*p[84]*w223 + d2614*p[84]*w232 + d2626*p[84]*w242 + d2638*p[84]*w252 + d2650*p[84]*w261 + d2662*p[84]*w270 + d2674*p[84]*w279 + d2686*p[84]*w288 + d2698*p[61]*p[84] + d2710*p[84]*w313 + d2722*p[84]*w326 + d2734*p[84]*w337 + d2746*p[84]*w346 + d2758*p[84]*w356 + d2770*p[84]*w366 + d2782*p[84]*w375 + d2794*p[84]*w384 + d2806*p[84]*w393 + d2818*p[84]*w402 + d2852*p[86]*w134 + d597*p[74]*p[85] - d661*p[56]*p[84] - d718*p[56]*p[84] - d773*p[56]*p[84] - d828*p[56]*p[84] - d883*p[56]*p[84] - d938*p[56]*p[84] - d993*p[56]*p[84] + p[86]*w432*w626*(p[51]*w560 - p[52]*w559) + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[222] = -d1049*p[56]*p[84] - d1104*p[56]*p[84] - d1159*p[56]*p[84] - d1214*p[56]*p[84] - d1269*p[62]*p[84] - d1326*p[62]*p[84] - d1381*p[62]*p[84] - d1436*p[62]*p[84] - d1491*p[62]*p[84] - d1546*p[62]*p[84] - d1601*p[62]*p[84] - d1656*p[62]*p[84] - d1711*p[62]*p[84] - d1766*p[62]*p[84] - d1821*p[62]*p[84] - d2546*p[73]*p[85] + d2567*p[55]*p[84] + d2579*p[84]*w196 + d2591*p[84]*w211 + d2603*p[84]*w223 + d2615*p[84]*w232 + d2627*p[84]*w242 + d2639*p[84]*w252 + d2651*p[84]*w261 + d2663*p[84]*w270 + d2675*p[84]*w279 + d2687*p[84]*w288 + d2699*p[61]*p[84] + d2711*p[84]*w313 + d2723*p[84]*w326 + d2735*p[84]*w337 + d2747*p[84]*w346 + d2759*p[84]*w356 + d2771*p[84]*w366 + d2783*p[84]*w375 + d2795*p[84]*w384 + d2807*p[84]*w393 + d2819*p[84]*w402 + d2861*(1 - p[80]) + d598*p[74]*p[85] - d662*p[56]*p[84] - d719*p[56]*p[84] - d774*p[56]*p[84] - d829*p[56]*p[84] - d884*p[56]*p[84] - d939*p[56]*p[84] - d994*p[56]*p[84] - p[51]*p[86]*w561*w626 + w633 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
-    B[223] = -d1050*p[56]*p[84] - d1105*p[56]*p[84] - d1160*p[56]*p[84] - d1215*p[56]*p[84] - d1270*p[62]*p[84] - d1327*p[62]*p[84] - d1382*p[62]*p[84] - d1437*p[62]*p[84] - d1492*p[62]*p[84] - d1547*p[62]*p[84] - d1602*p[62]*p[84] - d1657*p[62]*p[84] - d1712*p[62]*p[84] - d1767*p[62]*p[84] - d1822*p[62]*p[84] - d2547*p[73]*p[85] + d2568*p[55]*p[84] + d2580*p[84]*w196 + d2592*p[84]*w211 + d2604*p[84]*w223 + d2616*p[84]*w232 + d2628*p[84]*w242 + d2640*p[84]*w252 + d2652*p[84]*w261 + d2664*p[84]*w270 + d2676*p[84]*w279 + d2688*p[84]*w288 + d2700*p[61]*p[84] + d2712*p[84]*w313 + d2724*p[84]*w326 + d2736*p[84]*w337 + d2748*p[84]*w346 + d2760*p[84]*w356 + d2772*p[84]*w366 + d2784*p[84]*w375 + d2796*p[84]*w384 + d2808*p[84]*w393 + d2820*p[84]*w402 + d599*p[74]*p[85] - d663*p[56]*p[84] - d720*p[56]*p[84] - d775*p[56]*p[84] - d830*p[56]*p[84] - d885*p[56]*p[84] - d940*p[56]*p[84] - d995*p[56]*p[84] + p[52]*p[86]*w561*w626 + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[224] = -d1051*p[56]*p[84] - d1106*p[56]*p[84] - d1161*p[56]*p[84] - d1216*p[56]*p[84] - d1271*p[62]*p[84] - d1328*p[62]*p[84] - d1383*p[62]*p[84] - d1438*p[62]*p[84] - d1493*p[62]*p[84] - d1548*p[62]*p[84] - d1603*p[62]*p[84] - d1658*p[62]*p[84] - d1713*p[62]*p[84] - d1768*p[62]*p[84] - d1823*p[62]*p[84] - d2548*p[73]*p[85] + d2569*p[55]*p[84] + d2581*p[84]*w196 + d2593*p[84]*w211 + d2605*p[84]*w223 + d2617*p[84]*w232 + d2629*p[84]*w242 + d2641*p[84]*w252 + d2653*p[84]*w261 + d2665*p[84]*w270 + d2677*p[84]*w279 + d2689*p[84]*w288 + d2701*p[61]*p[84] + d2713*p[84]*w313 + d2725*p[84]*w326 + d2737*p[84]*w337 + d2749*p[84]*w346 + d2761*p[84]*w356 + d2773*p[84]*w366 + d2785*p[84]*w375 + d2797*p[84]*w384 + d2809*p[84]*w393 + d2821*p[84]*w402 + d2842*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606) + d2859*(1 - p[80]) + d2862*(1 - p[80]) + d600*p[74]*p[85] - d664*p[56]*p[84] - d721*p[56]*p[84] - d776*p[56]*p[84] - d831*p[56]*p[84] - d886*p[56]*p[84] - d941*p[56]*p[84] - d996*p[56]*p[84] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
-    B[225] = d2847*w66 + d2853*p[86]*w134 + d2863*x[1] - p[20]*x[6] + w49*x[6] - w51*x[6];
-    B[226] = -d1052*p[56]*p[84] - d1107*p[56]*p[84] - d1162*p[56]*p[84] - d1217*p[56]*p[84] - d1272*p[62]*p[84] - d1329*p[62]*p[84] - d1384*p[62]*p[84] - d1439*p[62]*p[84] - d1494*p[62]*p[84] - d1549*p[62]*p[84] - d1604*p[62]*p[84] - d1659*p[62]*p[84] - d1714*p[62]*p[84] - d1769*p[62]*p[84] - d1824*p[62]*p[84] - d2549*p[73]*p[85] + d2570*p[55]*p[84] + d2582*p[84]*w196 + d2594*p[84]*w211 + d2606*p[84]*w223 + d2618*p[84]*w232 + d2630*p[84]*w242 + d2642*p[84]*w252 + d2654*p[84]*w261 + d2666*p[84]*w270 + d2678*p[84]*w279 + d2690*p[84]*w288 + d2702*p[61]*p[84] + d2714*p[84]*w313 + d2726*p[84]*w326 + d2738*p[84]*w337 + d2750*p[84]*w346 + d2762*p[84]*w356 + d2774*p[84]*w366 + d2786*p[84]*w375 + d2798*p[84]*w384 + d2810*p[84]*w393 + d2822*p[84]*w402 + d601*p[74]*p[85] - d665*p[56]*p[84] - d722*p[56]*p[84] - d777*p[56]*p[84] - d832*p[56]*p[84] - d887*p[56]*p[84] - d942*p[56]*p[84] - d997*p[56]*p[84] - p[27]*p[52]*p[86]*w561*w626 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
-    B[227] = -d1053*p[56]*p[84] - d1108*p[56]*p[84] - d1163*p[56]*p[84] - d1218*p[56]*p[84] - d1273*p[62]*p[84] - d1330*p[62]*p[84] - d1385*p[62]*p[84] - d1440*p[62]*p[84] - d1495*p[62]*p[84] - d1550*p[62]*p[84] - d1605*p[62]*p[84] - d1660*p[62]*p[84] - d1715*p[62]*p[84] - d1770*p[62]*p[84] - d1825*p[62]*p[84] + d1841*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w605 - w606) + d2526*p[51]*p[86]*w561*w626 - d2550*p[73]*p[85] + d2571*p[55]*p[84] + d2583*p[84]*w196 + d2595*p[84]*w211 + d2607*p[84]*w223 + d2619*p[84]*w232 + d2631*p[84]*w242 + d2643*p[84]*w252 + d2655*p[84]*w261 + d2667*p[84]*w270 + d2679*p[84]*w279 + d2691*p[84]*w288 + d2703*p[61]*p[84] + d2715*p[84]*w313 + d2727*p[84]*w326 + d2739*p[84]*w337 + d2751*p[84]*w346 + d2763*p[84]*w356 + d2775*p[84]*w366 + d2787*p[84]*w375 + d2799*p[84]*w384 + d2811*p[84]*w393 + d2823*p[84]*w402 + d2860*(1 - p[80]) + d602*p[74]*p[85] - d666*p[56]*p[84] - d723*p[56]*p[84] - d778*p[56]*p[84] - d833*p[56]*p[84] - d888*p[56]*p[84] - d943*p[56]*p[84] - d998*p[56]*p[84] + w554*w66 - w628 + w630 - w632 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1939*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w619
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0) + d1946*p[29]*p[86]*w432*w437*w610*(w426 + (3.0/4.0)*w431)*((w466 || w475) ? (
+   0
+)
+: (
+   w620
+))/(w426*w428*w605/(w427*w427) + 1.0/100.0);
+    B[221] = -d1048*p[56]*p[84] - d1103*p[56]*p[84] - d1158*p[56]*p[84] - d1213*p[56]*p[84] - d1268*p[62]*p[84] - d1325*p[62]*p[84] - d1380*p[62]*p[84] - d1435*p[62]*p[84] - d1490*p[62]*p[84] - d1545*p[62]*p[84] - d1600*p[62]*p[84] - d1655*p[62]*p[84] - d1710*p[62]*p[84] - d1765*p[62]*p[84] - d1820*p[62]*p[84] - d2545*p[73]*p[85] + d2566*p[55]*p[84] + d2578*p[84]*w196 + d2590*p[84]*w211 + d2602*p[84]*w223 + d2614*p[84]*w232 + d2626*p[84]*w242 + d2638*p[84]*w252 + d2650*p[84]*w261 + d2662*p[84]*w270 + d2674*p[84]*w279 + d2686*p[84]*w288 + d2698*p[61]*p[84] + d2710*p[84]*w313 + d2722*p[84]*w326 + d2734*p[84]*w337 + d2746*p[84]*w346 + d2758*p[84]*w356 + d2770*p[84]*w366 + d2782*p[84]*w375 + d2794*p[84]*w384 + d2806*p[84]*w393 + d2818*p[84]*w402 + d2854*p[86]*w134 + d597*p[74]*p[85] - d661*p[56]*p[84] - d718*p[56]*p[84] - d773*p[56]*p[84] - d828*p[56]*p[84] - d883*p[56]*p[84] - d938*p[56]*p[84] - d993*p[56]*p[84] + p[86]*w432*w628*(p[51]*w560 - p[52]*w559) + x[5]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[222] = -d1049*p[56]*p[84] - d1104*p[56]*p[84] - d1159*p[56]*p[84] - d1214*p[56]*p[84] - d1269*p[62]*p[84] - d1326*p[62]*p[84] - d1381*p[62]*p[84] - d1436*p[62]*p[84] - d1491*p[62]*p[84] - d1546*p[62]*p[84] - d1601*p[62]*p[84] - d1656*p[62]*p[84] - d1711*p[62]*p[84] - d1766*p[62]*p[84] - d1821*p[62]*p[84] - d2546*p[73]*p[85] + d2567*p[55]*p[84] + d2579*p[84]*w196 + d2591*p[84]*w211 + d2603*p[84]*w223 + d2615*p[84]*w232 + d2627*p[84]*w242 + d2639*p[84]*w252 + d2651*p[84]*w261 + d2663*p[84]*w270 + d2675*p[84]*w279 + d2687*p[84]*w288 + d2699*p[61]*p[84] + d2711*p[84]*w313 + d2723*p[84]*w326 + d2735*p[84]*w337 + d2747*p[84]*w346 + d2759*p[84]*w356 + d2771*p[84]*w366 + d2783*p[84]*w375 + d2795*p[84]*w384 + d2807*p[84]*w393 + d2819*p[84]*w402 + d2863*(1 - p[80]) + d598*p[74]*p[85] - d662*p[56]*p[84] - d719*p[56]*p[84] - d774*p[56]*p[84] - d829*p[56]*p[84] - d884*p[56]*p[84] - d939*p[56]*p[84] - d994*p[56]*p[84] - p[51]*p[86]*w561*w628 + w635 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(w10 + w11 - w12 - w13 - w14 + w15 + w16);
+    B[223] = -d1050*p[56]*p[84] - d1105*p[56]*p[84] - d1160*p[56]*p[84] - d1215*p[56]*p[84] - d1270*p[62]*p[84] - d1327*p[62]*p[84] - d1382*p[62]*p[84] - d1437*p[62]*p[84] - d1492*p[62]*p[84] - d1547*p[62]*p[84] - d1602*p[62]*p[84] - d1657*p[62]*p[84] - d1712*p[62]*p[84] - d1767*p[62]*p[84] - d1822*p[62]*p[84] - d2547*p[73]*p[85] + d2568*p[55]*p[84] + d2580*p[84]*w196 + d2592*p[84]*w211 + d2604*p[84]*w223 + d2616*p[84]*w232 + d2628*p[84]*w242 + d2640*p[84]*w252 + d2652*p[84]*w261 + d2664*p[84]*w270 + d2676*p[84]*w279 + d2688*p[84]*w288 + d2700*p[61]*p[84] + d2712*p[84]*w313 + d2724*p[84]*w326 + d2736*p[84]*w337 + d2748*p[84]*w346 + d2760*p[84]*w356 + d2772*p[84]*w366 + d2784*p[84]*w375 + d2796*p[84]*w384 + d2808*p[84]*w393 + d2820*p[84]*w402 + d599*p[74]*p[85] - d663*p[56]*p[84] - d720*p[56]*p[84] - d775*p[56]*p[84] - d830*p[56]*p[84] - d885*p[56]*p[84] - d940*p[56]*p[84] - d995*p[56]*p[84] + p[52]*p[86]*w561*w628 + x[5]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[224] = -d1051*p[56]*p[84] - d1106*p[56]*p[84] - d1161*p[56]*p[84] - d1216*p[56]*p[84] - d1271*p[62]*p[84] - d1328*p[62]*p[84] - d1383*p[62]*p[84] - d1438*p[62]*p[84] - d1493*p[62]*p[84] - d1548*p[62]*p[84] - d1603*p[62]*p[84] - d1658*p[62]*p[84] - d1713*p[62]*p[84] - d1768*p[62]*p[84] - d1823*p[62]*p[84] - d2548*p[73]*p[85] + d2569*p[55]*p[84] + d2581*p[84]*w196 + d2593*p[84]*w211 + d2605*p[84]*w223 + d2617*p[84]*w232 + d2629*p[84]*w242 + d2641*p[84]*w252 + d2653*p[84]*w261 + d2665*p[84]*w270 + d2677*p[84]*w279 + d2689*p[84]*w288 + d2701*p[61]*p[84] + d2713*p[84]*w313 + d2725*p[84]*w326 + d2737*p[84]*w337 + d2749*p[84]*w346 + d2761*p[84]*w356 + d2773*p[84]*w366 + d2785*p[84]*w375 + d2797*p[84]*w384 + d2809*p[84]*w393 + d2821*p[84]*w402 + d2842*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w607 + w608) + d2861*(1 - p[80]) + d2864*(1 - p[80]) + d600*p[74]*p[85] - d664*p[56]*p[84] - d721*p[56]*p[84] - d776*p[56]*p[84] - d831*p[56]*p[84] - d886*p[56]*p[84] - d941*p[56]*p[84] - d996*p[56]*p[84] + x[1]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[6]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
+    B[225] = d2847*w66 + d2855*p[86]*w134 + d2865*x[1] - p[20]*x[6] + w49*x[6] - w51*x[6];
+    B[226] = -d1052*p[56]*p[84] - d1107*p[56]*p[84] - d1162*p[56]*p[84] - d1217*p[56]*p[84] - d1272*p[62]*p[84] - d1329*p[62]*p[84] - d1384*p[62]*p[84] - d1439*p[62]*p[84] - d1494*p[62]*p[84] - d1549*p[62]*p[84] - d1604*p[62]*p[84] - d1659*p[62]*p[84] - d1714*p[62]*p[84] - d1769*p[62]*p[84] - d1824*p[62]*p[84] - d2549*p[73]*p[85] + d2570*p[55]*p[84] + d2582*p[84]*w196 + d2594*p[84]*w211 + d2606*p[84]*w223 + d2618*p[84]*w232 + d2630*p[84]*w242 + d2642*p[84]*w252 + d2654*p[84]*w261 + d2666*p[84]*w270 + d2678*p[84]*w279 + d2690*p[84]*w288 + d2702*p[61]*p[84] + d2714*p[84]*w313 + d2726*p[84]*w326 + d2738*p[84]*w337 + d2750*p[84]*w346 + d2762*p[84]*w356 + d2774*p[84]*w366 + d2786*p[84]*w375 + d2798*p[84]*w384 + d2810*p[84]*w393 + d2822*p[84]*w402 + d601*p[74]*p[85] - d665*p[56]*p[84] - d722*p[56]*p[84] - d777*p[56]*p[84] - d832*p[56]*p[84] - d887*p[56]*p[84] - d942*p[56]*p[84] - d997*p[56]*p[84] - p[27]*p[52]*p[86]*w561*w628 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[2]*(-w10 - w11 + w12 + w13 + w14 - w15 - w16);
+    B[227] = -d1053*p[56]*p[84] - d1108*p[56]*p[84] - d1163*p[56]*p[84] - d1218*p[56]*p[84] - d1273*p[62]*p[84] - d1330*p[62]*p[84] - d1385*p[62]*p[84] - d1440*p[62]*p[84] - d1495*p[62]*p[84] - d1550*p[62]*p[84] - d1605*p[62]*p[84] - d1660*p[62]*p[84] - d1715*p[62]*p[84] - d1770*p[62]*p[84] - d1825*p[62]*p[84] + d1841*(w40 + w41 + w42 - w43 - w44 + w45 + w46 - w607 - w608) + d2526*p[51]*p[86]*w561*w628 - d2550*p[73]*p[85] + d2571*p[55]*p[84] + d2583*p[84]*w196 + d2595*p[84]*w211 + d2607*p[84]*w223 + d2619*p[84]*w232 + d2631*p[84]*w242 + d2643*p[84]*w252 + d2655*p[84]*w261 + d2667*p[84]*w270 + d2679*p[84]*w279 + d2691*p[84]*w288 + d2703*p[61]*p[84] + d2715*p[84]*w313 + d2727*p[84]*w326 + d2739*p[84]*w337 + d2751*p[84]*w346 + d2763*p[84]*w356 + d2775*p[84]*w366 + d2787*p[84]*w375 + d2799*p[84]*w384 + d2811*p[84]*w393 + d2823*p[84]*w402 + d2862*(1 - p[80]) + d602*p[74]*p[85] - d666*p[56]*p[84] - d723*p[56]*p[84] - d778*p[56]*p[84] - d833*p[56]*p[84] - d888*p[56]*p[84] - d943*p[56]*p[84] - d998*p[56]*p[84] + w554*w66 - w630 + w632 - w634 + x[1]*(w10 + w11 - w12 - w13 - w14 + w15 + w16) + x[3]*(-w31 - w33 + w34 + w35 + w36 - w37 - w38 + w55 + w57 - w58 - w59 - w60 - w61 + w62 + w63 + w65);
     B[228] = -d2551*p[73]*p[85] + d603*p[74]*p[85];
     B[229] = -d2552*p[73]*p[85] + d604*p[74]*p[85];
     B[230] = -d2553*p[73]*p[85] + d605*p[74]*p[85];
-    B[231] = -d1054*p[56]*p[84] - d1109*p[56]*p[84] - d1164*p[56]*p[84] - d1219*p[56]*p[84] - d1274*p[62]*p[84] - d1331*p[62]*p[84] - d1386*p[62]*p[84] - d1441*p[62]*p[84] - d1496*p[62]*p[84] - d1551*p[62]*p[84] - d1606*p[62]*p[84] - d1661*p[62]*p[84] - d1716*p[62]*p[84] - d1771*p[62]*p[84] - d1826*p[62]*p[84] + d199*p[86]*w627 - d2520*p[52]*p[86]*w561*w626 + d2527*p[51]*p[86]*w561*w626 - d2554*p[73]*p[85] + d2572*p[55]*p[84] + d2584*p[84]*w196 + d2596*p[84]*w211 + d2608*p[84]*w223 + d2620*p[84]*w232 + d2632*p[84]*w242 + d2644*p[84]*w252 + d2656*p[84]*w261 + d2668*p[84]*w270 + d2680*p[84]*w279 + d2692*p[84]*w288 + d2704*p[61]*p[84] + d2716*p[84]*w313 + d2728*p[84]*w326 + d2740*p[84]*w337 + d2752*p[84]*w346 + d2764*p[84]*w356 + d2776*p[84]*w366 + d2788*p[84]*w375 + d2800*p[84]*w384 + d2812*p[84]*w393 + d2824*p[84]*w402 + d2830*p[87]*(-p[13]*w623 - p[3]*w622) + d2832*p[87]*w620 + d2834*p[87]*w621 + d2836*p[87]*w624 + d2839*p[87]*w625 + d606*p[74]*p[85] - d667*p[56]*p[84] - d724*p[56]*p[84] - d779*p[56]*p[84] - d834*p[56]*p[84] - d889*p[56]*p[84] - d944*p[56]*p[84] - d999*p[56]*p[84];
-    B[232] = -d1000*p[56]*p[84] - d1055*p[56]*p[84] - d1110*p[56]*p[84] - d1165*p[56]*p[84] - d1220*p[56]*p[84] - d1275*p[62]*p[84] - d1332*p[62]*p[84] - d1387*p[62]*p[84] - d1442*p[62]*p[84] - d1497*p[62]*p[84] - d1552*p[62]*p[84] - d1607*p[62]*p[84] - d1662*p[62]*p[84] - d1717*p[62]*p[84] - d1772*p[62]*p[84] - d1827*p[62]*p[84] + d1833*p[87]*w601 - d1834*p[87]*w600 + d1835*p[87]*(-w602 + w607) + d1836*p[87]*w604 + d1838*p[87]*w604 + d200*p[86]*w627 - d2521*p[52]*p[86]*w561*w626 + d2528*p[51]*p[86]*w561*w626 + d2533*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2555*p[73]*p[85] + d2573*p[55]*p[84] + d2585*p[84]*w196 + d2597*p[84]*w211 + d2609*p[84]*w223 + d2621*p[84]*w232 + d2633*p[84]*w242 + d2645*p[84]*w252 + d2657*p[84]*w261 + d2669*p[84]*w270 + d2681*p[84]*w279 + d2693*p[84]*w288 + d2705*p[61]*p[84] + d2717*p[84]*w313 + d2729*p[84]*w326 + d2741*p[84]*w337 + d2753*p[84]*w346 + d2765*p[84]*w356 + d2777*p[84]*w366 + d2789*p[84]*w375 + d2801*p[84]*w384 + d2813*p[84]*w393 + d2825*p[84]*w402 + d2831*p[87]*(-p[13]*w623 - p[3]*w622) + d2833*p[87]*w620 + d2835*p[87]*w621 + d2837*p[87]*w624 + d2840*p[87]*w625 + d2854*p[86]*w134 + d607*p[74]*p[85] - d668*p[56]*p[84] - d725*p[56]*p[84] - d780*p[56]*p[84] - d835*p[56]*p[84] - d890*p[56]*p[84] - d945*p[56]*p[84];
-    B[233] = -d1001*p[56]*p[84] - d1056*p[56]*p[84] - d1111*p[56]*p[84] - d1166*p[56]*p[84] - d1221*p[56]*p[84] - d1276*p[62]*p[84] - d1333*p[62]*p[84] - d1388*p[62]*p[84] - d1443*p[62]*p[84] - d1498*p[62]*p[84] - d1553*p[62]*p[84] - d1608*p[62]*p[84] - d1663*p[62]*p[84] - d1718*p[62]*p[84] - d1773*p[62]*p[84] - d1828*p[62]*p[84] - d2522*p[52]*p[86]*w561*w626 + d2529*p[51]*p[86]*w561*w626 + d2534*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2556*p[73]*p[85] + d2574*p[55]*p[84] + d2586*p[84]*w196 + d2598*p[84]*w211 + d2610*p[84]*w223 + d2622*p[84]*w232 + d2634*p[84]*w242 + d2646*p[84]*w252 + d2658*p[84]*w261 + d2670*p[84]*w270 + d2682*p[84]*w279 + d2694*p[84]*w288 + d2706*p[61]*p[84] + d2718*p[84]*w313 + d2730*p[84]*w326 + d2742*p[84]*w337 + d2754*p[84]*w346 + d2766*p[84]*w356 + d2778*p[84]*w366 + d2790*p[84]*w375 + d2802*p[84]*w384 + d2814*p[84]*w393 + d2826*p[84]*w402 + d2855*p[86]*w134 + d608*p[74]*p[85] - d669*p[56]*p[84] - d726*p[56]*p[84] - d781*p[56]*p[84] - d836*p[56]*p[84] - d891*p[56]*p[84] - d946*p[56]*p[84];
+    B[231] = -d1054*p[56]*p[84] - d1109*p[56]*p[84] - d1164*p[56]*p[84] - d1219*p[56]*p[84] - d1274*p[62]*p[84] - d1331*p[62]*p[84] - d1386*p[62]*p[84] - d1441*p[62]*p[84] - d1496*p[62]*p[84] - d1551*p[62]*p[84] - d1606*p[62]*p[84] - d1661*p[62]*p[84] - d1716*p[62]*p[84] - d1771*p[62]*p[84] - d1826*p[62]*p[84] + d199*p[86]*w629 - d2520*p[52]*p[86]*w561*w628 + d2527*p[51]*p[86]*w561*w628 - d2554*p[73]*p[85] + d2572*p[55]*p[84] + d2584*p[84]*w196 + d2596*p[84]*w211 + d2608*p[84]*w223 + d2620*p[84]*w232 + d2632*p[84]*w242 + d2644*p[84]*w252 + d2656*p[84]*w261 + d2668*p[84]*w270 + d2680*p[84]*w279 + d2692*p[84]*w288 + d2704*p[61]*p[84] + d2716*p[84]*w313 + d2728*p[84]*w326 + d2740*p[84]*w337 + d2752*p[84]*w346 + d2764*p[84]*w356 + d2776*p[84]*w366 + d2788*p[84]*w375 + d2800*p[84]*w384 + d2812*p[84]*w393 + d2824*p[84]*w402 + d2830*p[87]*(-p[13]*w625 - p[3]*w624) + d2832*p[87]*w622 + d2834*p[87]*w623 + d2836*p[87]*w626 + d2839*p[87]*w627 + d606*p[74]*p[85] - d667*p[56]*p[84] - d724*p[56]*p[84] - d779*p[56]*p[84] - d834*p[56]*p[84] - d889*p[56]*p[84] - d944*p[56]*p[84] - d999*p[56]*p[84];
+    B[232] = -d1000*p[56]*p[84] - d1055*p[56]*p[84] - d1110*p[56]*p[84] - d1165*p[56]*p[84] - d1220*p[56]*p[84] - d1275*p[62]*p[84] - d1332*p[62]*p[84] - d1387*p[62]*p[84] - d1442*p[62]*p[84] - d1497*p[62]*p[84] - d1552*p[62]*p[84] - d1607*p[62]*p[84] - d1662*p[62]*p[84] - d1717*p[62]*p[84] - d1772*p[62]*p[84] - d1827*p[62]*p[84] + d1833*p[87]*w601 - d1834*p[87]*w600 + d1835*p[87]*(-w602 + w609) + d1836*p[87]*w604 + d1838*p[87]*w604 + d200*p[86]*w629 - d2521*p[52]*p[86]*w561*w628 + d2528*p[51]*p[86]*w561*w628 + d2533*p[86]*w628*(p[51]*w560 - p[52]*w559) - d2555*p[73]*p[85] + d2573*p[55]*p[84] + d2585*p[84]*w196 + d2597*p[84]*w211 + d2609*p[84]*w223 + d2621*p[84]*w232 + d2633*p[84]*w242 + d2645*p[84]*w252 + d2657*p[84]*w261 + d2669*p[84]*w270 + d2681*p[84]*w279 + d2693*p[84]*w288 + d2705*p[61]*p[84] + d2717*p[84]*w313 + d2729*p[84]*w326 + d2741*p[84]*w337 + d2753*p[84]*w346 + d2765*p[84]*w356 + d2777*p[84]*w366 + d2789*p[84]*w375 + d2801*p[84]*w384 + d2813*p[84]*w393 + d2825*p[84]*w402 + d2831*p[87]*(-p[13]*w625 - p[3]*w624) + d2833*p[87]*w622 + d2835*p[87]*w623 + d2837*p[87]*w626 + d2840*p[87]*w627 + d2856*p[86]*w134 + d607*p[74]*p[85] - d668*p[56]*p[84] - d725*p[56]*p[84] - d780*p[56]*p[84] - d835*p[56]*p[84] - d890*p[56]*p[84] - d945*p[56]*p[84];
+    B[233] = -d1001*p[56]*p[84] - d1056*p[56]*p[84] - d1111*p[56]*p[84] - d1166*p[56]*p[84] - d1221*p[56]*p[84] - d1276*p[62]*p[84] - d1333*p[62]*p[84] - d1388*p[62]*p[84] - d1443*p[62]*p[84] - d1498*p[62]*p[84] - d1553*p[62]*p[84] - d1608*p[62]*p[84] - d1663*p[62]*p[84] - d1718*p[62]*p[84] - d1773*p[62]*p[84] - d1828*p[62]*p[84] - d2522*p[52]*p[86]*w561*w628 + d2529*p[51]*p[86]*w561*w628 + d2534*p[86]*w628*(p[51]*w560 - p[52]*w559) - d2556*p[73]*p[85] + d2574*p[55]*p[84] + d2586*p[84]*w196 + d2598*p[84]*w211 + d2610*p[84]*w223 + d2622*p[84]*w232 + d2634*p[84]*w242 + d2646*p[84]*w252 + d2658*p[84]*w261 + d2670*p[84]*w270 + d2682*p[84]*w279 + d2694*p[84]*w288 + d2706*p[61]*p[84] + d2718*p[84]*w313 + d2730*p[84]*w326 + d2742*p[84]*w337 + d2754*p[84]*w346 + d2766*p[84]*w356 + d2778*p[84]*w366 + d2790*p[84]*w375 + d2802*p[84]*w384 + d2814*p[84]*w393 + d2826*p[84]*w402 + d2857*p[86]*w134 + d608*p[74]*p[85] - d669*p[56]*p[84] - d726*p[56]*p[84] - d781*p[56]*p[84] - d836*p[56]*p[84] - d891*p[56]*p[84] - d946*p[56]*p[84];
     B[234] = 0.0;
     B[235] = 0.0;
     B[236] = 0.0;
@@ -8266,25 +8272,25 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[255] = -d2560*p[73]*p[85] + d612*p[74]*p[85];
     B[256] = -d2561*p[73]*p[85] + d613*p[74]*p[85];
     B[257] = -d2562*p[73]*p[85] + d614*p[74]*p[85];
-    B[258] = d13*(w592 - w594) + d15*(-w592 + w594) + d1839*p[87]*w604 + d21*w421 - d23*w421 + d27*(w418 - w593) + d2841*p[87]*w625 + d2851*(-w418 + w593) - d31*w421 + d33*w421 + d5*(-w419 + w420) + d7*(w419 - w420);
-    B[259] = d12*(w592 - w594) + d14*(-w592 + w594) + d1837*p[87]*w604 + d20*w421 - d22*w421 + d26*(w418 - w593) + d2838*p[87]*w624 + d2850*(-w418 + w593) - d30*w421 + d32*w421 + d4*(-w419 + w420) + d6*(w419 - w420);
+    B[258] = d13*(w592 - w594) + d15*(-w592 + w594) + d1839*p[87]*w604 + d21*w421 - d23*w421 + d27*(w418 - w593) + d2841*p[87]*w627 + d2853*(-w418 + w593) - d31*w421 + d33*w421 + d5*(-w419 + w420) + d7*(w419 - w420);
+    B[259] = d12*(w592 - w594) + d14*(-w592 + w594) + d1837*p[87]*w604 + d20*w421 - d22*w421 + d26*(w418 - w593) + d2838*p[87]*w626 + d2852*(-w418 + w593) - d30*w421 + d32*w421 + d4*(-w419 + w420) + d6*(w419 - w420);
     B[260] = 0.0;
-    B[261] = -d1002*p[56]*p[84] - d1057*p[56]*p[84] - d1112*p[56]*p[84] - d1167*p[56]*p[84] - d1222*p[56]*p[84] - d1277*p[62]*p[84] - d1334*p[62]*p[84] - d1389*p[62]*p[84] - d1444*p[62]*p[84] - d1499*p[62]*p[84] - d1554*p[62]*p[84] - d1609*p[62]*p[84] - d1664*p[62]*p[84] - d1719*p[62]*p[84] - d1774*p[62]*p[84] - d1829*p[62]*p[84] - d2523*p[52]*p[86]*w561*w626 + d2530*p[51]*p[86]*w561*w626 + d2535*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2563*p[73]*p[85] + d2575*p[55]*p[84] + d2587*p[84]*w196 + d2599*p[84]*w211 + d2611*p[84]*w223 + d2623*p[84]*w232 + d2635*p[84]*w242 + d2647*p[84]*w252 + d2659*p[84]*w261 + d2671*p[84]*w270 + d2683*p[84]*w279 + d2695*p[84]*w288 + d2707*p[61]*p[84] + d2719*p[84]*w313 + d2731*p[84]*w326 + d2743*p[84]*w337 + d2755*p[84]*w346 + d2767*p[84]*w356 + d2779*p[84]*w366 + d2791*p[84]*w375 + d2803*p[84]*w384 + d2815*p[84]*w393 + d2827*p[84]*w402 + d2856*p[86]*w134 + d615*p[74]*p[85] - d670*p[56]*p[84] - d727*p[56]*p[84] - d782*p[56]*p[84] - d837*p[56]*p[84] - d892*p[56]*p[84] - d947*p[56]*p[84];
-    B[262] = -d1003*p[56]*p[84] - d1058*p[56]*p[84] - d1113*p[56]*p[84] - d1168*p[56]*p[84] - d1223*p[56]*p[84] - d1278*p[62]*p[84] - d1335*p[62]*p[84] - d1390*p[62]*p[84] - d1445*p[62]*p[84] - d1500*p[62]*p[84] - d1555*p[62]*p[84] - d1610*p[62]*p[84] - d1665*p[62]*p[84] - d1720*p[62]*p[84] - d1775*p[62]*p[84] - d1830*p[62]*p[84] - d2524*p[52]*p[86]*w561*w626 + d2531*p[51]*p[86]*w561*w626 + d2536*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2564*p[73]*p[85] + d2576*p[55]*p[84] + d2588*p[84]*w196 + d2600*p[84]*w211 + d2612*p[84]*w223 + d2624*p[84]*w232 + d2636*p[84]*w242 + d2648*p[84]*w252 + d2660*p[84]*w261 + d2672*p[84]*w270 + d2684*p[84]*w279 + d2696*p[84]*w288 + d2708*p[61]*p[84] + d2720*p[84]*w313 + d2732*p[84]*w326 + d2744*p[84]*w337 + d2756*p[84]*w346 + d2768*p[84]*w356 + d2780*p[84]*w366 + d2792*p[84]*w375 + d2804*p[84]*w384 + d2816*p[84]*w393 + d2828*p[84]*w402 + d2857*p[86]*w134 + d616*p[74]*p[85] - d671*p[56]*p[84] - d728*p[56]*p[84] - d783*p[56]*p[84] - d838*p[56]*p[84] - d893*p[56]*p[84] - d948*p[56]*p[84];
-    B[263] = -d1004*p[56]*p[84] - d1059*p[56]*p[84] - d1114*p[56]*p[84] - d1169*p[56]*p[84] - d1224*p[56]*p[84] - d1279*p[62]*p[84] - d1336*p[62]*p[84] - d1391*p[62]*p[84] - d1446*p[62]*p[84] - d1501*p[62]*p[84] - d1556*p[62]*p[84] - d1611*p[62]*p[84] - d1666*p[62]*p[84] - d1721*p[62]*p[84] - d1776*p[62]*p[84] - d1831*p[62]*p[84] - d2525*p[52]*p[86]*w561*w626 + d2532*p[51]*p[86]*w561*w626 + d2537*p[86]*w626*(p[51]*w560 - p[52]*w559) - d2565*p[73]*p[85] + d2577*p[55]*p[84] + d2589*p[84]*w196 + d2601*p[84]*w211 + d2613*p[84]*w223 + d2625*p[84]*w232 + d2637*p[84]*w242 + d2649*p[84]*w252 + d2661*p[84]*w261 + d2673*p[84]*w270 + d2685*p[84]*w279 + d2697*p[84]*w288 + d2709*p[61]*p[84] + d2721*p[84]*w313 + d2733*p[84]*w326 + d2745*p[84]*w337 + d2757*p[84]*w346 + d2769*p[84]*w356 + d2781*p[84]*w366 + d2793*p[84]*w375 + d2805*p[84]*w384 + d2817*p[84]*w393 + d2829*p[84]*w402 + d2858*p[86]*w134 + d617*p[74]*p[85] - d672*p[56]*p[84] - d729*p[56]*p[84] - d784*p[56]*p[84] - d839*p[56]*p[84] - d894*p[56]*p[84] - d949*p[56]*p[84];
-    B[265] = d1954*p[73] - d1987*p[55]*p[84] - d2011*p[84]*w196 - d2035*p[84]*w211 - d2059*p[84]*w223 - d2083*p[84]*w232 - d2107*p[84]*w242 - d2131*p[84]*w252 - d2155*p[84]*w261 - d2179*p[84]*w270 - d2203*p[84]*w279 - d2227*p[84]*w288 - d2251*p[61]*p[84] - d2275*p[84]*w313 - d2299*p[84]*w326 - d2323*p[84]*w337 - d2347*p[84]*w346 - d2371*p[84]*w356 - d2395*p[84]*w366 - d2419*p[84]*w375 - d2443*p[84]*w384 - d2467*p[84]*w393 - d2491*p[84]*w402 - d2852*p[86]*w135 + (1.0/2.0)*M_PI*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
-    B[266] = d1955*p[73] - d1988*p[55]*p[84] - d2012*p[84]*w196 - d2036*p[84]*w211 - d2060*p[84]*w223 - d2084*p[84]*w232 - d2108*p[84]*w242 - d2132*p[84]*w252 - d2156*p[84]*w261 - d2180*p[84]*w270 - d2204*p[84]*w279 - d2228*p[84]*w288 - d2252*p[61]*p[84] - d2276*p[84]*w313 - d2300*p[84]*w326 - d2324*p[84]*w337 - d2348*p[84]*w346 - d2372*p[84]*w356 - d2396*p[84]*w366 - d2420*p[84]*w375 - d2444*p[84]*w384 - d2468*p[84]*w393 - d2492*p[84]*w402 - 1.0/2.0*M_PI*p[1]*p[52]*p[86]*w425*w626;
-    B[267] = d1956*p[73] - d1989*p[55]*p[84] - d2013*p[84]*w196 - d2037*p[84]*w211 - d2061*p[84]*w223 - d2085*p[84]*w232 - d2109*p[84]*w242 - d2133*p[84]*w252 - d2157*p[84]*w261 - d2181*p[84]*w270 - d2205*p[84]*w279 - d2229*p[84]*w288 - d2253*p[61]*p[84] - d2277*p[84]*w313 - d2301*p[84]*w326 - d2325*p[84]*w337 - d2349*p[84]*w346 - d2373*p[84]*w356 - d2397*p[84]*w366 - d2421*p[84]*w375 - d2445*p[84]*w384 - d2469*p[84]*w393 - d2493*p[84]*w402 + d2866*(1 - p[80]) - 1.0/2.0*M_PI*p[1]*p[51]*p[86]*w425*w626 + w633 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
-    B[268] = d1957*p[73] - d1990*p[55]*p[84] - d2014*p[84]*w196 - d2038*p[84]*w211 - d2062*p[84]*w223 - d2086*p[84]*w232 - d2110*p[84]*w242 - d2134*p[84]*w252 - d2158*p[84]*w261 - d2182*p[84]*w270 - d2206*p[84]*w279 - d2230*p[84]*w288 - d2254*p[61]*p[84] - d2278*p[84]*w313 - d2302*p[84]*w326 - d2326*p[84]*w337 - d2350*p[84]*w346 - d2374*p[84]*w356 - d2398*p[84]*w366 - d2422*p[84]*w375 - d2446*p[84]*w384 - d2470*p[84]*w393 - d2494*p[84]*w402 + d2864*(p[80] - 1) + d2867*(1 - p[80]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
-    B[269] = -d2544*w53 - d2853*p[86]*w135 + d2863*x[2] + p[20]*x[5] - w49*x[5] + w51*x[5];
-    B[270] = d1958*p[73] - d1991*p[55]*p[84] - d2015*p[84]*w196 - d2039*p[84]*w211 - d2063*p[84]*w223 - d2087*p[84]*w232 - d2111*p[84]*w242 - d2135*p[84]*w252 - d2159*p[84]*w261 - d2183*p[84]*w270 - d2207*p[84]*w279 - d2231*p[84]*w288 - d2255*p[61]*p[84] - d2279*p[84]*w313 - d2303*p[84]*w326 - d2327*p[84]*w337 - d2351*p[84]*w346 - d2375*p[84]*w356 - d2399*p[84]*w366 - d2423*p[84]*w375 - d2447*p[84]*w384 - d2471*p[84]*w393 - d2495*p[84]*w402 + d2865*(p[80] - 1) + (1.0/2.0)*M_PI*p[1]*p[27]*p[51]*p[86]*w425*w626 - w53*w554 + w628 - w630 + w632 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606);
-    B[271] = d1959*p[73] - d1992*p[55]*p[84] - d2016*p[84]*w196 - d2040*p[84]*w211 - d2064*p[84]*w223 - d2088*p[84]*w232 - d2112*p[84]*w242 - d2136*p[84]*w252 - d2160*p[84]*w261 - d2184*p[84]*w270 - d2208*p[84]*w279 - d2232*p[84]*w288 - d2256*p[61]*p[84] - d2280*p[84]*w313 - d2304*p[84]*w326 - d2328*p[84]*w337 - d2352*p[84]*w346 - d2376*p[84]*w356 - d2400*p[84]*w366 - d2424*p[84]*w375 - d2448*p[84]*w384 - d2472*p[84]*w393 - d2496*p[84]*w402 + (1.0/2.0)*M_PI*d2526*p[1]*p[52]*p[86]*w425*w626 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w605 + w606);
+    B[261] = -d1002*p[56]*p[84] - d1057*p[56]*p[84] - d1112*p[56]*p[84] - d1167*p[56]*p[84] - d1222*p[56]*p[84] - d1277*p[62]*p[84] - d1334*p[62]*p[84] - d1389*p[62]*p[84] - d1444*p[62]*p[84] - d1499*p[62]*p[84] - d1554*p[62]*p[84] - d1609*p[62]*p[84] - d1664*p[62]*p[84] - d1719*p[62]*p[84] - d1774*p[62]*p[84] - d1829*p[62]*p[84] - d2523*p[52]*p[86]*w561*w628 + d2530*p[51]*p[86]*w561*w628 + d2535*p[86]*w628*(p[51]*w560 - p[52]*w559) - d2563*p[73]*p[85] + d2575*p[55]*p[84] + d2587*p[84]*w196 + d2599*p[84]*w211 + d2611*p[84]*w223 + d2623*p[84]*w232 + d2635*p[84]*w242 + d2647*p[84]*w252 + d2659*p[84]*w261 + d2671*p[84]*w270 + d2683*p[84]*w279 + d2695*p[84]*w288 + d2707*p[61]*p[84] + d2719*p[84]*w313 + d2731*p[84]*w326 + d2743*p[84]*w337 + d2755*p[84]*w346 + d2767*p[84]*w356 + d2779*p[84]*w366 + d2791*p[84]*w375 + d2803*p[84]*w384 + d2815*p[84]*w393 + d2827*p[84]*w402 + d2858*p[86]*w134 + d615*p[74]*p[85] - d670*p[56]*p[84] - d727*p[56]*p[84] - d782*p[56]*p[84] - d837*p[56]*p[84] - d892*p[56]*p[84] - d947*p[56]*p[84];
+    B[262] = -d1003*p[56]*p[84] - d1058*p[56]*p[84] - d1113*p[56]*p[84] - d1168*p[56]*p[84] - d1223*p[56]*p[84] - d1278*p[62]*p[84] - d1335*p[62]*p[84] - d1390*p[62]*p[84] - d1445*p[62]*p[84] - d1500*p[62]*p[84] - d1555*p[62]*p[84] - d1610*p[62]*p[84] - d1665*p[62]*p[84] - d1720*p[62]*p[84] - d1775*p[62]*p[84] - d1830*p[62]*p[84] - d2524*p[52]*p[86]*w561*w628 + d2531*p[51]*p[86]*w561*w628 + d2536*p[86]*w628*(p[51]*w560 - p[52]*w559) - d2564*p[73]*p[85] + d2576*p[55]*p[84] + d2588*p[84]*w196 + d2600*p[84]*w211 + d2612*p[84]*w223 + d2624*p[84]*w232 + d2636*p[84]*w242 + d2648*p[84]*w252 + d2660*p[84]*w261 + d2672*p[84]*w270 + d2684*p[84]*w279 + d2696*p[84]*w288 + d2708*p[61]*p[84] + d2720*p[84]*w313 + d2732*p[84]*w326 + d2744*p[84]*w337 + d2756*p[84]*w346 + d2768*p[84]*w356 + d2780*p[84]*w366 + d2792*p[84]*w375 + d2804*p[84]*w384 + d2816*p[84]*w393 + d2828*p[84]*w402 + d2859*p[86]*w134 + d616*p[74]*p[85] - d671*p[56]*p[84] - d728*p[56]*p[84] - d783*p[56]*p[84] - d838*p[56]*p[84] - d893*p[56]*p[84] - d948*p[56]*p[84];
+    B[263] = -d1004*p[56]*p[84] - d1059*p[56]*p[84] - d1114*p[56]*p[84] - d1169*p[56]*p[84] - d1224*p[56]*p[84] - d1279*p[62]*p[84] - d1336*p[62]*p[84] - d1391*p[62]*p[84] - d1446*p[62]*p[84] - d1501*p[62]*p[84] - d1556*p[62]*p[84] - d1611*p[62]*p[84] - d1666*p[62]*p[84] - d1721*p[62]*p[84] - d1776*p[62]*p[84] - d1831*p[62]*p[84] - d2525*p[52]*p[86]*w561*w628 + d2532*p[51]*p[86]*w561*w628 + d2537*p[86]*w628*(p[51]*w560 - p[52]*w559) - d2565*p[73]*p[85] + d2577*p[55]*p[84] + d2589*p[84]*w196 + d2601*p[84]*w211 + d2613*p[84]*w223 + d2625*p[84]*w232 + d2637*p[84]*w242 + d2649*p[84]*w252 + d2661*p[84]*w261 + d2673*p[84]*w270 + d2685*p[84]*w279 + d2697*p[84]*w288 + d2709*p[61]*p[84] + d2721*p[84]*w313 + d2733*p[84]*w326 + d2745*p[84]*w337 + d2757*p[84]*w346 + d2769*p[84]*w356 + d2781*p[84]*w366 + d2793*p[84]*w375 + d2805*p[84]*w384 + d2817*p[84]*w393 + d2829*p[84]*w402 + d2860*p[86]*w134 + d617*p[74]*p[85] - d672*p[56]*p[84] - d729*p[56]*p[84] - d784*p[56]*p[84] - d839*p[56]*p[84] - d894*p[56]*p[84] - d949*p[56]*p[84];
+    B[265] = d1954*p[73] - d1987*p[55]*p[84] - d2011*p[84]*w196 - d2035*p[84]*w211 - d2059*p[84]*w223 - d2083*p[84]*w232 - d2107*p[84]*w242 - d2131*p[84]*w252 - d2155*p[84]*w261 - d2179*p[84]*w270 - d2203*p[84]*w279 - d2227*p[84]*w288 - d2251*p[61]*p[84] - d2275*p[84]*w313 - d2299*p[84]*w326 - d2323*p[84]*w337 - d2347*p[84]*w346 - d2371*p[84]*w356 - d2395*p[84]*w366 - d2419*p[84]*w375 - d2443*p[84]*w384 - d2467*p[84]*w393 - d2491*p[84]*w402 - d2854*p[86]*w135 + (1.0/2.0)*M_PI*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + x[6]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28);
+    B[266] = d1955*p[73] - d1988*p[55]*p[84] - d2012*p[84]*w196 - d2036*p[84]*w211 - d2060*p[84]*w223 - d2084*p[84]*w232 - d2108*p[84]*w242 - d2132*p[84]*w252 - d2156*p[84]*w261 - d2180*p[84]*w270 - d2204*p[84]*w279 - d2228*p[84]*w288 - d2252*p[61]*p[84] - d2276*p[84]*w313 - d2300*p[84]*w326 - d2324*p[84]*w337 - d2348*p[84]*w346 - d2372*p[84]*w356 - d2396*p[84]*w366 - d2420*p[84]*w375 - d2444*p[84]*w384 - d2468*p[84]*w393 - d2492*p[84]*w402 - 1.0/2.0*M_PI*p[1]*p[52]*p[86]*w425*w628;
+    B[267] = d1956*p[73] - d1989*p[55]*p[84] - d2013*p[84]*w196 - d2037*p[84]*w211 - d2061*p[84]*w223 - d2085*p[84]*w232 - d2109*p[84]*w242 - d2133*p[84]*w252 - d2157*p[84]*w261 - d2181*p[84]*w270 - d2205*p[84]*w279 - d2229*p[84]*w288 - d2253*p[61]*p[84] - d2277*p[84]*w313 - d2301*p[84]*w326 - d2325*p[84]*w337 - d2349*p[84]*w346 - d2373*p[84]*w356 - d2397*p[84]*w366 - d2421*p[84]*w375 - d2445*p[84]*w384 - d2469*p[84]*w393 - d2493*p[84]*w402 + d2868*(1 - p[80]) - 1.0/2.0*M_PI*p[1]*p[51]*p[86]*w425*w628 + w635 + x[3]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28);
+    B[268] = d1957*p[73] - d1990*p[55]*p[84] - d2014*p[84]*w196 - d2038*p[84]*w211 - d2062*p[84]*w223 - d2086*p[84]*w232 - d2110*p[84]*w242 - d2134*p[84]*w252 - d2158*p[84]*w261 - d2182*p[84]*w270 - d2206*p[84]*w279 - d2230*p[84]*w288 - d2254*p[61]*p[84] - d2278*p[84]*w313 - d2302*p[84]*w326 - d2326*p[84]*w337 - d2350*p[84]*w346 - d2374*p[84]*w356 - d2398*p[84]*w366 - d2422*p[84]*w375 - d2446*p[84]*w384 - d2470*p[84]*w393 - d2494*p[84]*w402 + d2866*(p[80] - 1) + d2869*(1 - p[80]) + x[2]*(w19 + w20 + w21 - w23 - w24 - w25 - w26 + w27 + w28) + x[5]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63);
+    B[269] = -d2544*w53 - d2855*p[86]*w135 + d2865*x[2] + p[20]*x[5] - w49*x[5] + w51*x[5];
+    B[270] = d1958*p[73] - d1991*p[55]*p[84] - d2015*p[84]*w196 - d2039*p[84]*w211 - d2063*p[84]*w223 - d2087*p[84]*w232 - d2111*p[84]*w242 - d2135*p[84]*w252 - d2159*p[84]*w261 - d2183*p[84]*w270 - d2207*p[84]*w279 - d2231*p[84]*w288 - d2255*p[61]*p[84] - d2279*p[84]*w313 - d2303*p[84]*w326 - d2327*p[84]*w337 - d2351*p[84]*w346 - d2375*p[84]*w356 - d2399*p[84]*w366 - d2423*p[84]*w375 - d2447*p[84]*w384 - d2471*p[84]*w393 - d2495*p[84]*w402 + d2867*(p[80] - 1) + (1.0/2.0)*M_PI*p[1]*p[27]*p[51]*p[86]*w425*w628 - w53*w554 + w630 - w632 + w634 + x[3]*(w31 - w52 - w55 - w57 + w58 + w59 + w60 + w61 - w62 - w63) + x[6]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w607 + w608);
+    B[271] = d1959*p[73] - d1992*p[55]*p[84] - d2016*p[84]*w196 - d2040*p[84]*w211 - d2064*p[84]*w223 - d2088*p[84]*w232 - d2112*p[84]*w242 - d2136*p[84]*w252 - d2160*p[84]*w261 - d2184*p[84]*w270 - d2208*p[84]*w279 - d2232*p[84]*w288 - d2256*p[61]*p[84] - d2280*p[84]*w313 - d2304*p[84]*w326 - d2328*p[84]*w337 - d2352*p[84]*w346 - d2376*p[84]*w356 - d2400*p[84]*w366 - d2424*p[84]*w375 - d2448*p[84]*w384 - d2472*p[84]*w393 - d2496*p[84]*w402 + (1.0/2.0)*M_PI*d2526*p[1]*p[52]*p[86]*w425*w628 + x[0]*(-w19 - w20 - w21 - w22 + w23 + w24 + w25 + w26 - w27 - w28) + x[5]*(-w40 - w41 - w42 + w43 + w44 - w45 - w46 + w607 + w608);
     B[272] = d1960*p[73];
     B[273] = d1961*p[73];
     B[274] = d1962*p[73];
-    B[275] = d1963*p[73] - d1993*p[55]*p[84] - d201*p[86]*w627 - d2017*p[84]*w196 - d2041*p[84]*w211 - d2065*p[84]*w223 - d2089*p[84]*w232 - d2113*p[84]*w242 - d2137*p[84]*w252 - d2161*p[84]*w261 - d2185*p[84]*w270 - d2209*p[84]*w279 - d2233*p[84]*w288 - d2257*p[61]*p[84] - d2281*p[84]*w313 - d2305*p[84]*w326 - d2329*p[84]*w337 - d2353*p[84]*w346 - d2377*p[84]*w356 - d2401*p[84]*w366 - d2425*p[84]*w375 - d2449*p[84]*w384 - d2473*p[84]*w393 - d2497*p[84]*w402 - d2505*p[87]*w620 - d2507*p[87]*w621 - d2509*p[87]*w624 - d2512*p[87]*w625 + (1.0/2.0)*M_PI*d2520*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2527*p[1]*p[52]*p[86]*w425*w626 + d37*p[87]*(p[0]*p[13]*w623*w95 + p[0]*p[3]*w622*w95);
-    B[276] = (1.0/2.0)*M_PI*d1850*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1964*p[73] - d1994*p[55]*p[84] - d2018*p[84]*w196 - d202*p[86]*w627 - d2042*p[84]*w211 - d2066*p[84]*w223 - d2090*p[84]*w232 - d2114*p[84]*w242 - d2138*p[84]*w252 - d2162*p[84]*w261 - d2186*p[84]*w270 - d2210*p[84]*w279 - d2234*p[84]*w288 - d2258*p[61]*p[84] - d2282*p[84]*w313 - d2306*p[84]*w326 - d2330*p[84]*w337 - d2354*p[84]*w346 - d2378*p[84]*w356 - d2402*p[84]*w366 - d2426*p[84]*w375 - d2450*p[84]*w384 - d2474*p[84]*w393 - d2498*p[84]*w402 - d2506*p[87]*w620 - d2508*p[87]*w621 - d2510*p[87]*w624 - d2513*p[87]*w625 + (1.0/2.0)*M_PI*d2521*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2528*p[1]*p[52]*p[86]*w425*w626 - d2854*p[86]*w135 + d55*p[87]*(p[0]*p[13]*w623*w83 + p[0]*p[3]*w622*w83);
-    B[277] = (1.0/2.0)*M_PI*d1851*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1965*p[73] - d1995*p[55]*p[84] - d2019*p[84]*w196 - d2043*p[84]*w211 - d2067*p[84]*w223 - d2091*p[84]*w232 - d2115*p[84]*w242 - d2139*p[84]*w252 - d2163*p[84]*w261 - d2187*p[84]*w270 - d2211*p[84]*w279 - d2235*p[84]*w288 - d2259*p[61]*p[84] - d2283*p[84]*w313 - d2307*p[84]*w326 - d2331*p[84]*w337 - d2355*p[84]*w346 - d2379*p[84]*w356 - d2403*p[84]*w366 - d2427*p[84]*w375 - d2451*p[84]*w384 - d2475*p[84]*w393 - d2499*p[84]*w402 + (1.0/2.0)*M_PI*d2522*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2529*p[1]*p[52]*p[86]*w425*w626 - d2855*p[86]*w135;
+    B[275] = d1963*p[73] - d1993*p[55]*p[84] - d201*p[86]*w629 - d2017*p[84]*w196 - d2041*p[84]*w211 - d2065*p[84]*w223 - d2089*p[84]*w232 - d2113*p[84]*w242 - d2137*p[84]*w252 - d2161*p[84]*w261 - d2185*p[84]*w270 - d2209*p[84]*w279 - d2233*p[84]*w288 - d2257*p[61]*p[84] - d2281*p[84]*w313 - d2305*p[84]*w326 - d2329*p[84]*w337 - d2353*p[84]*w346 - d2377*p[84]*w356 - d2401*p[84]*w366 - d2425*p[84]*w375 - d2449*p[84]*w384 - d2473*p[84]*w393 - d2497*p[84]*w402 - d2505*p[87]*w622 - d2507*p[87]*w623 - d2509*p[87]*w626 - d2512*p[87]*w627 + (1.0/2.0)*M_PI*d2520*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2527*p[1]*p[52]*p[86]*w425*w628 + d37*p[87]*(p[0]*p[13]*w625*w95 + p[0]*p[3]*w624*w95);
+    B[276] = (1.0/2.0)*M_PI*d1850*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + d1964*p[73] - d1994*p[55]*p[84] - d2018*p[84]*w196 - d202*p[86]*w629 - d2042*p[84]*w211 - d2066*p[84]*w223 - d2090*p[84]*w232 - d2114*p[84]*w242 - d2138*p[84]*w252 - d2162*p[84]*w261 - d2186*p[84]*w270 - d2210*p[84]*w279 - d2234*p[84]*w288 - d2258*p[61]*p[84] - d2282*p[84]*w313 - d2306*p[84]*w326 - d2330*p[84]*w337 - d2354*p[84]*w346 - d2378*p[84]*w356 - d2402*p[84]*w366 - d2426*p[84]*w375 - d2450*p[84]*w384 - d2474*p[84]*w393 - d2498*p[84]*w402 - d2506*p[87]*w622 - d2508*p[87]*w623 - d2510*p[87]*w626 - d2513*p[87]*w627 + (1.0/2.0)*M_PI*d2521*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2528*p[1]*p[52]*p[86]*w425*w628 - d2856*p[86]*w135 + d55*p[87]*(p[0]*p[13]*w625*w83 + p[0]*p[3]*w624*w83);
+    B[277] = (1.0/2.0)*M_PI*d1851*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + d1965*p[73] - d1995*p[55]*p[84] - d2019*p[84]*w196 - d2043*p[84]*w211 - d2067*p[84]*w223 - d2091*p[84]*w232 - d2115*p[84]*w242 - d2139*p[84]*w252 - d2163*p[84]*w261 - d2187*p[84]*w270 - d2211*p[84]*w279 - d2235*p[84]*w288 - d2259*p[61]*p[84] - d2283*p[84]*w313 - d2307*p[84]*w326 - d2331*p[84]*w337 - d2355*p[84]*w346 - d2379*p[84]*w356 - d2403*p[84]*w366 - d2427*p[84]*w375 - d2451*p[84]*w384 - d2475*p[84]*w393 - d2499*p[84]*w402 + (1.0/2.0)*M_PI*d2522*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2529*p[1]*p[52]*p[86]*w425*w628 - d2857*p[86]*w135;
     B[278] = 0.0;
     B[279] = 0.0;
     B[280] = 0.0;
@@ -8309,12 +8315,12 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     B[299] = d1969*p[73];
     B[300] = d1970*p[73];
     B[301] = d1971*p[73];
-    B[302] = d13*(-w551 + w553) + d15*(w551 - w553) - d2514*p[87]*w625 - d27*w557 + d2851*w557 + d31*w556 - d33*w556;
-    B[303] = d12*(-w551 + w553) + d14*(w551 - w553) - d2511*p[87]*w624 - d26*w557 + d2850*w557 + d30*w556 - d32*w556;
+    B[302] = d13*(-w551 + w553) + d15*(w551 - w553) - d2514*p[87]*w627 - d27*w557 + d2853*w557 + d31*w556 - d33*w556;
+    B[303] = d12*(-w551 + w553) + d14*(w551 - w553) - d2511*p[87]*w626 - d26*w557 + d2852*w557 + d30*w556 - d32*w556;
     B[304] = 0.0;
-    B[305] = (1.0/2.0)*M_PI*d1852*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1972*p[73] - d1996*p[55]*p[84] - d2020*p[84]*w196 - d2044*p[84]*w211 - d2068*p[84]*w223 - d2092*p[84]*w232 - d2116*p[84]*w242 - d2140*p[84]*w252 - d2164*p[84]*w261 - d2188*p[84]*w270 - d2212*p[84]*w279 - d2236*p[84]*w288 - d2260*p[61]*p[84] - d2284*p[84]*w313 - d2308*p[84]*w326 - d2332*p[84]*w337 - d2356*p[84]*w346 - d2380*p[84]*w356 - d2404*p[84]*w366 - d2428*p[84]*w375 - d2452*p[84]*w384 - d2476*p[84]*w393 - d2500*p[84]*w402 + (1.0/2.0)*M_PI*d2523*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2530*p[1]*p[52]*p[86]*w425*w626 - d2856*p[86]*w135;
-    B[306] = (1.0/2.0)*M_PI*d1853*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1973*p[73] - d1997*p[55]*p[84] - d2021*p[84]*w196 - d2045*p[84]*w211 - d2069*p[84]*w223 - d2093*p[84]*w232 - d2117*p[84]*w242 - d2141*p[84]*w252 - d2165*p[84]*w261 - d2189*p[84]*w270 - d2213*p[84]*w279 - d2237*p[84]*w288 - d2261*p[61]*p[84] - d2285*p[84]*w313 - d2309*p[84]*w326 - d2333*p[84]*w337 - d2357*p[84]*w346 - d2381*p[84]*w356 - d2405*p[84]*w366 - d2429*p[84]*w375 - d2453*p[84]*w384 - d2477*p[84]*w393 - d2501*p[84]*w402 + (1.0/2.0)*M_PI*d2524*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2531*p[1]*p[52]*p[86]*w425*w626 - d2857*p[86]*w135;
-    B[307] = (1.0/2.0)*M_PI*d1854*p[1]*p[86]*w626*(p[51]*w559 + p[52]*w560) + d1974*p[73] - d1998*p[55]*p[84] - d2022*p[84]*w196 - d2046*p[84]*w211 - d2070*p[84]*w223 - d2094*p[84]*w232 - d2118*p[84]*w242 - d2142*p[84]*w252 - d2166*p[84]*w261 - d2190*p[84]*w270 - d2214*p[84]*w279 - d2238*p[84]*w288 - d2262*p[61]*p[84] - d2286*p[84]*w313 - d2310*p[84]*w326 - d2334*p[84]*w337 - d2358*p[84]*w346 - d2382*p[84]*w356 - d2406*p[84]*w366 - d2430*p[84]*w375 - d2454*p[84]*w384 - d2478*p[84]*w393 - d2502*p[84]*w402 + (1.0/2.0)*M_PI*d2525*p[1]*p[51]*p[86]*w425*w626 + (1.0/2.0)*M_PI*d2532*p[1]*p[52]*p[86]*w425*w626 - d2858*p[86]*w135;
+    B[305] = (1.0/2.0)*M_PI*d1852*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + d1972*p[73] - d1996*p[55]*p[84] - d2020*p[84]*w196 - d2044*p[84]*w211 - d2068*p[84]*w223 - d2092*p[84]*w232 - d2116*p[84]*w242 - d2140*p[84]*w252 - d2164*p[84]*w261 - d2188*p[84]*w270 - d2212*p[84]*w279 - d2236*p[84]*w288 - d2260*p[61]*p[84] - d2284*p[84]*w313 - d2308*p[84]*w326 - d2332*p[84]*w337 - d2356*p[84]*w346 - d2380*p[84]*w356 - d2404*p[84]*w366 - d2428*p[84]*w375 - d2452*p[84]*w384 - d2476*p[84]*w393 - d2500*p[84]*w402 + (1.0/2.0)*M_PI*d2523*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2530*p[1]*p[52]*p[86]*w425*w628 - d2858*p[86]*w135;
+    B[306] = (1.0/2.0)*M_PI*d1853*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + d1973*p[73] - d1997*p[55]*p[84] - d2021*p[84]*w196 - d2045*p[84]*w211 - d2069*p[84]*w223 - d2093*p[84]*w232 - d2117*p[84]*w242 - d2141*p[84]*w252 - d2165*p[84]*w261 - d2189*p[84]*w270 - d2213*p[84]*w279 - d2237*p[84]*w288 - d2261*p[61]*p[84] - d2285*p[84]*w313 - d2309*p[84]*w326 - d2333*p[84]*w337 - d2357*p[84]*w346 - d2381*p[84]*w356 - d2405*p[84]*w366 - d2429*p[84]*w375 - d2453*p[84]*w384 - d2477*p[84]*w393 - d2501*p[84]*w402 + (1.0/2.0)*M_PI*d2524*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2531*p[1]*p[52]*p[86]*w425*w628 - d2859*p[86]*w135;
+    B[307] = (1.0/2.0)*M_PI*d1854*p[1]*p[86]*w628*(p[51]*w559 + p[52]*w560) + d1974*p[73] - d1998*p[55]*p[84] - d2022*p[84]*w196 - d2046*p[84]*w211 - d2070*p[84]*w223 - d2094*p[84]*w232 - d2118*p[84]*w242 - d2142*p[84]*w252 - d2166*p[84]*w261 - d2190*p[84]*w270 - d2214*p[84]*w279 - d2238*p[84]*w288 - d2262*p[61]*p[84] - d2286*p[84]*w313 - d2310*p[84]*w326 - d2334*p[84]*w337 - d2358*p[84]*w346 - d2382*p[84]*w356 - d2406*p[84]*w366 - d2430*p[84]*w375 - d2454*p[84]*w384 - d2478*p[84]*w393 - d2502*p[84]*w402 + (1.0/2.0)*M_PI*d2525*p[1]*p[51]*p[86]*w425*w628 + (1.0/2.0)*M_PI*d2532*p[1]*p[52]*p[86]*w425*w628 - d2860*p[86]*w135;
     double Mc[49]; for (int k = 0; k < 49; ++k) Mc[k] = M[k];
     double nd[7]; for (int i = 0; i < 7; ++i) nd[i] = B[i * 44];
     double Mn[49]; for (int k = 0; k < 49; ++k) Mn[k] = M[k];
@@ -8429,9 +8435,9 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     xdot[7] = w171*x[0] + w90*x[2] + w92*x[1];
     xdot[8] = w109*x[2] + w119*x[1] + w174*x[0];
     xdot[9] = w134*x[2] + w135*x[1] - w86*x[0];
-    xdot[10] = w636*w637 + w636*w638 + x[3];
+    xdot[10] = w638*w639 + w638*w640 + x[3];
     xdot[11] = -w83*x[6] + w87*x[5];
-    xdot[12] = w637*w639 + w638*w639;
+    xdot[12] = w639*w641 + w640*w641;
     xdot[13] = x[25];
     xdot[14] = x[26];
     xdot[15] = x[27];
@@ -8444,62 +8450,62 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     xdot[22] = x[34];
     xdot[23] = x[35];
     xdot[24] = x[36];
-    xdot[25] = w640*(w101*(-w655*w677 - w657*w675) + w650*w692 + w682*w686 - w682*w697 + w695 - w699*w711 + w700*w710);
-    xdot[26] = w640*(w101*(-w660*w677 - w662*w675) + w653*w692 + w683*w686 - w683*w697 - w703*w711 + w704*w710 + w712);
-    xdot[27] = w640*(p[79]*w713 + w101*(w713 + ((p[2] < x[15]) ? (
-   -p[75]*w679
+    xdot[25] = w642*(w101*(-w657*w679 - w659*w677) + w652*w694 + w684*w688 - w684*w699 + w697 - w701*w713 + w702*w712);
+    xdot[26] = w642*(w101*(-w662*w679 - w664*w677) + w655*w694 + w685*w688 - w685*w699 - w705*w713 + w706*w712 + w714);
+    xdot[27] = w642*(p[79]*w715 + w101*(w715 + ((p[2] < x[15]) ? (
+   -p[75]*w681
 )
 : (
    0
-))) + w101*(-w658*w677 - w659*w675) + w646*w692 + w684*w686 - w684*w697 - w701*w711 + w702*w710 + w714);
-    xdot[28] = w640*(w101*(-w729*w751 - w731*w749) + w650*w752 - w695 + w724*w758 + w761 - w763*w775 + w764*w774);
-    xdot[29] = w640*(w101*(-w734*w751 - w736*w749) + w653*w752 - w712 + w727*w758 - w767*w775 + w768*w774 + w776);
-    xdot[30] = w640*(p[79]*((p[2] >= x[15]) ? (
-   w713
+))) + w101*(-w660*w679 - w661*w677) + w648*w694 + w686*w688 - w686*w699 - w703*w713 + w704*w712 + w716);
+    xdot[28] = w642*(w101*(-w731*w753 - w733*w751) + w652*w754 - w697 + w726*w760 + w763 - w765*w777 + w766*w776);
+    xdot[29] = w642*(w101*(-w736*w753 - w738*w751) + w655*w754 - w714 + w729*w760 - w769*w777 + w770*w776 + w778);
+    xdot[30] = w642*(p[79]*((p[2] >= x[15]) ? (
+   w715
 )
-: ((w778 >= x[15]) ? (
-   w713*(w777 - 1.0/2.0*x[15])
-)
-: (
-   w779
-))) + w101*(w713 + ((p[2] < x[18]) ? (
-   -p[75]*(w678 + x[18])
+: ((w780 >= x[15]) ? (
+   w715*(w779 - 1.0/2.0*x[15])
 )
 : (
-   0
-))) + w101*(-w732*w751 - w733*w749) + w646*w752 - w714 + w720*w758 - w765*w775 + w766*w774 + w780);
-    xdot[31] = w640*(w101*(-w795*w817 - w797*w815) + w724*w818 - w761 + w790*w822 + w825 - w827*w839 + w828*w838);
-    xdot[32] = w640*(w101*(-w800*w817 - w802*w815) + w727*w818 - w776 + w793*w822 - w831*w839 + w832*w838 + w840);
-    xdot[33] = w640*(p[79]*((p[2] >= x[18]) ? (
-   w713
-)
-: ((w778 >= x[18]) ? (
-   w713*(w777 - 1.0/2.0*x[18])
-)
-: (
-   w779
-))) + w101*(w713 + ((p[2] < x[21]) ? (
-   -p[75]*(w678 + x[21])
+   w781
+))) + w101*(w715 + ((p[2] < x[18]) ? (
+   -p[75]*(w680 + x[18])
 )
 : (
    0
-))) + w101*(-w798*w817 - w799*w815) + w720*w818 - w780 + w786*w822 - w829*w839 + w830*w838 + w841);
-    xdot[34] = w640*(w101*(-w848*w870 - w850*w868) + w117*w872 + w169 + w790*w871 - w825 - w874*w886 + w875*w885);
-    xdot[35] = w640*(w101*(-w853*w870 - w855*w868) + w122*w872 + w172 + w793*w871 - w840 - w878*w886 + w879*w885);
-    xdot[36] = w640*(p[79]*((p[2] >= x[21]) ? (
-   w713
+))) + w101*(-w734*w753 - w735*w751) + w648*w754 - w716 + w722*w760 - w767*w777 + w768*w776 + w782);
+    xdot[31] = w642*(w101*(-w797*w819 - w799*w817) + w726*w820 - w763 + w792*w824 + w827 - w829*w841 + w830*w840);
+    xdot[32] = w642*(w101*(-w802*w819 - w804*w817) + w729*w820 - w778 + w795*w824 - w833*w841 + w834*w840 + w842);
+    xdot[33] = w642*(p[79]*((p[2] >= x[18]) ? (
+   w715
 )
-: ((w778 >= x[21]) ? (
-   w713*(w777 - 1.0/2.0*x[21])
+: ((w780 >= x[18]) ? (
+   w715*(w779 - 1.0/2.0*x[18])
 )
 : (
-   w779
-))) + w101*(w713 + ((p[2] < x[24]) ? (
-   -p[75]*(w678 + x[24])
+   w781
+))) + w101*(w715 + ((p[2] < x[21]) ? (
+   -p[75]*(w680 + x[21])
 )
 : (
    0
-))) + w101*(-w851*w870 - w852*w868) + w124*w872 + w132 + w786*w871 - w841 - w876*w886 + w877*w885);
+))) + w101*(-w800*w819 - w801*w817) + w722*w820 - w782 + w788*w824 - w831*w841 + w832*w840 + w843);
+    xdot[34] = w642*(w101*(-w850*w872 - w852*w870) + w117*w874 + w169 + w792*w873 - w827 - w876*w888 + w877*w887);
+    xdot[35] = w642*(w101*(-w855*w872 - w857*w870) + w122*w874 + w172 + w795*w873 - w842 - w880*w888 + w881*w887);
+    xdot[36] = w642*(p[79]*((p[2] >= x[21]) ? (
+   w715
+)
+: ((w780 >= x[21]) ? (
+   w715*(w779 - 1.0/2.0*x[21])
+)
+: (
+   w781
+))) + w101*(w715 + ((p[2] < x[24]) ? (
+   -p[75]*(w680 + x[24])
+)
+: (
+   0
+))) + w101*(-w853*w872 - w854*w870) + w124*w874 + w132 + w788*w873 - w843 - w878*w888 + w879*w887);
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 37; ++j) f_x[i * 37 + j] = B[i * 44 + 1 + 0 + j];
     f_x[259] = w171;
     f_x[260] = w92;
@@ -8617,13 +8623,13 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[372] = 0.0;
     f_x[373] = 1;
     f_x[374] = 0.0;
-    f_x[375] = w636*w83;
-    f_x[376] = w636*w87;
+    f_x[375] = w638*w83;
+    f_x[376] = w638*w87;
     f_x[377] = 0.0;
     f_x[378] = 0.0;
     f_x[379] = 0.0;
-    f_x[380] = d2869*w636 + d2870*w636;
-    f_x[381] = d2868*(w637 + w638);
+    f_x[380] = d2871*w638 + d2872*w638;
+    f_x[381] = d2870*(w639 + w640);
     f_x[382] = 0.0;
     f_x[383] = 0.0;
     f_x[384] = 0.0;
@@ -8691,13 +8697,13 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[446] = 0.0;
     f_x[447] = 0.0;
     f_x[448] = 0.0;
-    f_x[449] = w639*w83;
-    f_x[450] = w639*w87;
+    f_x[449] = w641*w83;
+    f_x[450] = w641*w87;
     f_x[451] = 0.0;
     f_x[452] = 0.0;
     f_x[453] = 0.0;
-    f_x[454] = d2869*w639 + d2870*w639;
-    f_x[455] = d2871*(w637 + w638);
+    f_x[454] = d2871*w641 + d2872*w641;
+    f_x[455] = d2873*(w639 + w640);
     f_x[456] = 0.0;
     f_x[457] = 0.0;
     f_x[458] = 0.0;
@@ -9176,28 +9182,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[931] = 0.0;
     f_x[932] = 0.0;
     f_x[933] = 0.0;
-    f_x[934] = -d2932*w101*w640*w677 - d2945*w101*w640*w675 - d3131*w101*w640*w657 - d3152*w101*w640*w655 - d3234*w640*w711 + d3244*w640*w710 + d3344*w640*w700 - d3354*w640*w699;
+    f_x[934] = -d2934*w101*w642*w679 - d2947*w101*w642*w677 - d3133*w101*w642*w659 - d3154*w101*w642*w657 - d3236*w642*w713 + d3246*w642*w712 + d3346*w642*w702 - d3356*w642*w701;
     f_x[935] = 0.0;
     f_x[936] = 0.0;
     f_x[937] = 0.0;
-    f_x[938] = d2901*w640*w692 - d2933*w101*w640*w677 - d2946*w101*w640*w675 - d3132*w101*w640*w657 - d3153*w101*w640*w655 + d3171*w640*(w686 - w697) + d3183*w640*w682 + d3189*w640*w650 + d3215*w640 - d3224*w640*w682 - d3235*w640*w711 + d3245*w640*w710 + d3345*w640*w700 - d3355*w640*w699;
-    f_x[939] = d2902*w640*w692 - d2934*w101*w640*w677 - d2947*w101*w640*w675 - d3133*w101*w640*w657 - d3154*w101*w640*w655 + d3172*w640*(w686 - w697) + d3184*w640*w682 + d3190*w640*w650 + d3216*w640 - d3225*w640*w682 - d3236*w640*w711 + d3246*w640*w710 + d3346*w640*w700 - d3356*w640*w699;
-    f_x[940] = d2903*w640*w692 - d2935*w101*w640*w677 - d2948*w101*w640*w675 - d3134*w101*w640*w657 - d3155*w101*w640*w655 + d3173*w640*(w686 - w697) + d3185*w640*w682 + d3191*w640*w650 + d3217*w640 - d3226*w640*w682 - d3237*w640*w711 + d3247*w640*w710 + d3347*w640*w700 - d3357*w640*w699;
-    f_x[941] = d2904*w640*w692 - d2936*w101*w640*w677 - d2949*w101*w640*w675 - d3135*w101*w640*w657 - d3156*w101*w640*w655 + d3192*w640*w650 + d3218*w640;
-    f_x[942] = d2905*w640*w692 - d2937*w101*w640*w677 - d2950*w101*w640*w675 - d3136*w101*w640*w657 - d3157*w101*w640*w655 + d3193*w640*w650 + d3219*w640;
-    f_x[943] = d2906*w640*w692 - d2938*w101*w640*w677 - d2951*w101*w640*w675 - d3137*w101*w640*w657 - d3158*w101*w640*w655 + d3194*w640*w650 + d3220*w640;
+    f_x[938] = d2903*w642*w694 - d2935*w101*w642*w679 - d2948*w101*w642*w677 - d3134*w101*w642*w659 - d3155*w101*w642*w657 + d3173*w642*(w688 - w699) + d3185*w642*w684 + d3191*w642*w652 + d3217*w642 - d3226*w642*w684 - d3237*w642*w713 + d3247*w642*w712 + d3347*w642*w702 - d3357*w642*w701;
+    f_x[939] = d2904*w642*w694 - d2936*w101*w642*w679 - d2949*w101*w642*w677 - d3135*w101*w642*w659 - d3156*w101*w642*w657 + d3174*w642*(w688 - w699) + d3186*w642*w684 + d3192*w642*w652 + d3218*w642 - d3227*w642*w684 - d3238*w642*w713 + d3248*w642*w712 + d3348*w642*w702 - d3358*w642*w701;
+    f_x[940] = d2905*w642*w694 - d2937*w101*w642*w679 - d2950*w101*w642*w677 - d3136*w101*w642*w659 - d3157*w101*w642*w657 + d3175*w642*(w688 - w699) + d3187*w642*w684 + d3193*w642*w652 + d3219*w642 - d3228*w642*w684 - d3239*w642*w713 + d3249*w642*w712 + d3349*w642*w702 - d3359*w642*w701;
+    f_x[941] = d2906*w642*w694 - d2938*w101*w642*w679 - d2951*w101*w642*w677 - d3137*w101*w642*w659 - d3158*w101*w642*w657 + d3194*w642*w652 + d3220*w642;
+    f_x[942] = d2907*w642*w694 - d2939*w101*w642*w679 - d2952*w101*w642*w677 - d3138*w101*w642*w659 - d3159*w101*w642*w657 + d3195*w642*w652 + d3221*w642;
+    f_x[943] = d2908*w642*w694 - d2940*w101*w642*w679 - d2953*w101*w642*w677 - d3139*w101*w642*w659 - d3160*w101*w642*w657 + d3196*w642*w652 + d3222*w642;
     f_x[944] = 0.0;
     f_x[945] = 0.0;
     f_x[946] = 0.0;
     f_x[947] = 0.0;
     f_x[948] = 0.0;
     f_x[949] = 0.0;
-    f_x[950] = -d2939*w101*w640*w677 - d2952*w101*w640*w675 - d3138*w101*w640*w657 - d3159*w101*w640*w655 + d3186*w640*w682 + d3195*w640*w650 - d3238*w640*w711 + d3248*w640*w710 + d3348*w640*w700 - d3358*w640*w699;
-    f_x[951] = -d2940*w101*w640*w677 - d2953*w101*w640*w675 - d3139*w101*w640*w657 - d3160*w101*w640*w655 + d3187*w640*w682 + d3201*w640*w650 - d3239*w640*w711 + d3249*w640*w710 + d3349*w640*w700 - d3359*w640*w699;
-    f_x[952] = -d2941*w101*w640*w677 - d2954*w101*w640*w675 - d3140*w101*w640*w657 - d3161*w101*w640*w655 + d3188*w640*w682 + d3197*w640*w650 - d3240*w640*w711 + d3250*w640*w710 + d3350*w640*w700 - d3360*w640*w699;
-    f_x[953] = d3198*w640*w650;
-    f_x[954] = d3202*w640*w650;
-    f_x[955] = d3200*w640*w650;
+    f_x[950] = -d2941*w101*w642*w679 - d2954*w101*w642*w677 - d3140*w101*w642*w659 - d3161*w101*w642*w657 + d3188*w642*w684 + d3197*w642*w652 - d3240*w642*w713 + d3250*w642*w712 + d3350*w642*w702 - d3360*w642*w701;
+    f_x[951] = -d2942*w101*w642*w679 - d2955*w101*w642*w677 - d3141*w101*w642*w659 - d3162*w101*w642*w657 + d3189*w642*w684 + d3203*w642*w652 - d3241*w642*w713 + d3251*w642*w712 + d3351*w642*w702 - d3361*w642*w701;
+    f_x[952] = -d2943*w101*w642*w679 - d2956*w101*w642*w677 - d3142*w101*w642*w659 - d3163*w101*w642*w657 + d3190*w642*w684 + d3199*w642*w652 - d3242*w642*w713 + d3252*w642*w712 + d3352*w642*w702 - d3362*w642*w701;
+    f_x[953] = d3200*w642*w652;
+    f_x[954] = d3204*w642*w652;
+    f_x[955] = d3202*w642*w652;
     f_x[956] = 0.0;
     f_x[957] = 0.0;
     f_x[958] = 0.0;
@@ -9213,28 +9219,28 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[968] = 0.0;
     f_x[969] = 0.0;
     f_x[970] = 0.0;
-    f_x[971] = -d2984*w101*w640*w677 - d2997*w101*w640*w675 - d3131*w101*w640*w662 - d3152*w101*w640*w660 - d3274*w640*w711 + d3284*w640*w710 + d3344*w640*w704 - d3354*w640*w703;
+    f_x[971] = -d2986*w101*w642*w679 - d2999*w101*w642*w677 - d3133*w101*w642*w664 - d3154*w101*w642*w662 - d3276*w642*w713 + d3286*w642*w712 + d3346*w642*w706 - d3356*w642*w705;
     f_x[972] = 0.0;
     f_x[973] = 0.0;
     f_x[974] = 0.0;
-    f_x[975] = d2916*w640*w692 - d2985*w101*w640*w677 - d2998*w101*w640*w675 - d3132*w101*w640*w662 - d3153*w101*w640*w660 + d3174*w640*(w686 - w697) + d3183*w640*w683 + d3189*w640*w653 - d3224*w640*w683 - d3275*w640*w711 + d3285*w640*w710 + d3345*w640*w704 - d3355*w640*w703 + d3364*w640;
-    f_x[976] = d2917*w640*w692 - d2986*w101*w640*w677 - d2999*w101*w640*w675 - d3133*w101*w640*w662 - d3154*w101*w640*w660 + d3175*w640*(w686 - w697) + d3184*w640*w683 + d3190*w640*w653 - d3225*w640*w683 - d3276*w640*w711 + d3286*w640*w710 + d3346*w640*w704 - d3356*w640*w703 + d3365*w640;
-    f_x[977] = d2918*w640*w692 - d2987*w101*w640*w677 - d3000*w101*w640*w675 - d3134*w101*w640*w662 - d3155*w101*w640*w660 + d3176*w640*(w686 - w697) + d3185*w640*w683 + d3191*w640*w653 - d3226*w640*w683 - d3277*w640*w711 + d3287*w640*w710 + d3347*w640*w704 - d3357*w640*w703 + d3366*w640;
-    f_x[978] = d2919*w640*w692 - d2988*w101*w640*w677 - d3001*w101*w640*w675 - d3135*w101*w640*w662 - d3156*w101*w640*w660 + d3192*w640*w653 + d3367*w640;
-    f_x[979] = d2920*w640*w692 - d2989*w101*w640*w677 - d3002*w101*w640*w675 - d3136*w101*w640*w662 - d3157*w101*w640*w660 + d3193*w640*w653 + d3368*w640;
-    f_x[980] = d2921*w640*w692 - d2990*w101*w640*w677 - d3003*w101*w640*w675 - d3137*w101*w640*w662 - d3158*w101*w640*w660 + d3194*w640*w653 + d3369*w640;
+    f_x[975] = d2918*w642*w694 - d2987*w101*w642*w679 - d3000*w101*w642*w677 - d3134*w101*w642*w664 - d3155*w101*w642*w662 + d3176*w642*(w688 - w699) + d3185*w642*w685 + d3191*w642*w655 - d3226*w642*w685 - d3277*w642*w713 + d3287*w642*w712 + d3347*w642*w706 - d3357*w642*w705 + d3366*w642;
+    f_x[976] = d2919*w642*w694 - d2988*w101*w642*w679 - d3001*w101*w642*w677 - d3135*w101*w642*w664 - d3156*w101*w642*w662 + d3177*w642*(w688 - w699) + d3186*w642*w685 + d3192*w642*w655 - d3227*w642*w685 - d3278*w642*w713 + d3288*w642*w712 + d3348*w642*w706 - d3358*w642*w705 + d3367*w642;
+    f_x[977] = d2920*w642*w694 - d2989*w101*w642*w679 - d3002*w101*w642*w677 - d3136*w101*w642*w664 - d3157*w101*w642*w662 + d3178*w642*(w688 - w699) + d3187*w642*w685 + d3193*w642*w655 - d3228*w642*w685 - d3279*w642*w713 + d3289*w642*w712 + d3349*w642*w706 - d3359*w642*w705 + d3368*w642;
+    f_x[978] = d2921*w642*w694 - d2990*w101*w642*w679 - d3003*w101*w642*w677 - d3137*w101*w642*w664 - d3158*w101*w642*w662 + d3194*w642*w655 + d3369*w642;
+    f_x[979] = d2922*w642*w694 - d2991*w101*w642*w679 - d3004*w101*w642*w677 - d3138*w101*w642*w664 - d3159*w101*w642*w662 + d3195*w642*w655 + d3370*w642;
+    f_x[980] = d2923*w642*w694 - d2992*w101*w642*w679 - d3005*w101*w642*w677 - d3139*w101*w642*w664 - d3160*w101*w642*w662 + d3196*w642*w655 + d3371*w642;
     f_x[981] = 0.0;
     f_x[982] = 0.0;
     f_x[983] = 0.0;
     f_x[984] = 0.0;
     f_x[985] = 0.0;
     f_x[986] = 0.0;
-    f_x[987] = -d2991*w101*w640*w677 - d3004*w101*w640*w675 - d3138*w101*w640*w662 - d3159*w101*w640*w660 + d3186*w640*w683 + d3195*w640*w653 - d3278*w640*w711 + d3288*w640*w710 + d3348*w640*w704 - d3358*w640*w703;
-    f_x[988] = -d2992*w101*w640*w677 - d3005*w101*w640*w675 - d3139*w101*w640*w662 - d3160*w101*w640*w660 + d3187*w640*w683 + d3201*w640*w653 - d3279*w640*w711 + d3289*w640*w710 + d3349*w640*w704 - d3359*w640*w703;
-    f_x[989] = -d2993*w101*w640*w677 - d3006*w101*w640*w675 - d3140*w101*w640*w662 - d3161*w101*w640*w660 + d3188*w640*w683 + d3197*w640*w653 - d3280*w640*w711 + d3290*w640*w710 + d3350*w640*w704 - d3360*w640*w703;
-    f_x[990] = d3198*w640*w653;
-    f_x[991] = d3202*w640*w653;
-    f_x[992] = d3200*w640*w653;
+    f_x[987] = -d2993*w101*w642*w679 - d3006*w101*w642*w677 - d3140*w101*w642*w664 - d3161*w101*w642*w662 + d3188*w642*w685 + d3197*w642*w655 - d3280*w642*w713 + d3290*w642*w712 + d3350*w642*w706 - d3360*w642*w705;
+    f_x[988] = -d2994*w101*w642*w679 - d3007*w101*w642*w677 - d3141*w101*w642*w664 - d3162*w101*w642*w662 + d3189*w642*w685 + d3203*w642*w655 - d3281*w642*w713 + d3291*w642*w712 + d3351*w642*w706 - d3361*w642*w705;
+    f_x[989] = -d2995*w101*w642*w679 - d3008*w101*w642*w677 - d3142*w101*w642*w664 - d3163*w101*w642*w662 + d3190*w642*w685 + d3199*w642*w655 - d3282*w642*w713 + d3292*w642*w712 + d3352*w642*w706 - d3362*w642*w705;
+    f_x[990] = d3200*w642*w655;
+    f_x[991] = d3204*w642*w655;
+    f_x[992] = d3202*w642*w655;
     f_x[993] = 0.0;
     f_x[994] = 0.0;
     f_x[995] = 0.0;
@@ -9250,33 +9256,33 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1005] = 0.0;
     f_x[1006] = 0.0;
     f_x[1007] = 0.0;
-    f_x[1008] = -d2958*w101*w640*w677 - d2971*w101*w640*w675 - d3131*w101*w640*w659 - d3152*w101*w640*w658 - d3254*w640*w711 + d3264*w640*w710 + d3344*w640*w702 - d3354*w640*w701;
+    f_x[1008] = -d2960*w101*w642*w679 - d2973*w101*w642*w677 - d3133*w101*w642*w661 - d3154*w101*w642*w660 - d3256*w642*w713 + d3266*w642*w712 + d3346*w642*w704 - d3356*w642*w703;
     f_x[1009] = 0.0;
     f_x[1010] = 0.0;
     f_x[1011] = 0.0;
-    f_x[1012] = d2884*w640*w692 - d2959*w101*w640*w677 - d2972*w101*w640*w675 - d3132*w101*w640*w659 - d3153*w101*w640*w658 + d3177*w640*(w686 - w697) + d3183*w640*w684 + d3189*w640*w646 - d3224*w640*w684 - d3255*w640*w711 + d3265*w640*w710 + d3345*w640*w702 - d3355*w640*w701 + d3370*w640;
-    f_x[1013] = d2885*w640*w692 - d2960*w101*w640*w677 - d2973*w101*w640*w675 - d3133*w101*w640*w659 - d3154*w101*w640*w658 + d3178*w640*(w686 - w697) + d3184*w640*w684 + d3190*w640*w646 - d3225*w640*w684 - d3256*w640*w711 + d3266*w640*w710 + d3346*w640*w702 - d3356*w640*w701 + d3371*w640;
-    f_x[1014] = d2886*w640*w692 - d2961*w101*w640*w677 - d2974*w101*w640*w675 - d3134*w101*w640*w659 - d3155*w101*w640*w658 + d3179*w640*(w686 - w697) + d3185*w640*w684 + d3191*w640*w646 - d3226*w640*w684 - d3257*w640*w711 + d3267*w640*w710 + d3347*w640*w702 - d3357*w640*w701 + d3372*w640 + w101*w640*((p[2] < x[15]) ? (
+    f_x[1012] = d2886*w642*w694 - d2961*w101*w642*w679 - d2974*w101*w642*w677 - d3134*w101*w642*w661 - d3155*w101*w642*w660 + d3179*w642*(w688 - w699) + d3185*w642*w686 + d3191*w642*w648 - d3226*w642*w686 - d3257*w642*w713 + d3267*w642*w712 + d3347*w642*w704 - d3357*w642*w703 + d3372*w642;
+    f_x[1013] = d2887*w642*w694 - d2962*w101*w642*w679 - d2975*w101*w642*w677 - d3135*w101*w642*w661 - d3156*w101*w642*w660 + d3180*w642*(w688 - w699) + d3186*w642*w686 + d3192*w642*w648 - d3227*w642*w686 - d3258*w642*w713 + d3268*w642*w712 + d3348*w642*w704 - d3358*w642*w703 + d3373*w642;
+    f_x[1014] = d2888*w642*w694 - d2963*w101*w642*w679 - d2976*w101*w642*w677 - d3136*w101*w642*w661 - d3157*w101*w642*w660 + d3181*w642*(w688 - w699) + d3187*w642*w686 + d3193*w642*w648 - d3228*w642*w686 - d3259*w642*w713 + d3269*w642*w712 + d3349*w642*w704 - d3359*w642*w703 + d3374*w642 + w101*w642*((p[2] < x[15]) ? (
    -p[75]
 )
 : (
    0
 ));
-    f_x[1015] = d2887*w640*w692 - d2962*w101*w640*w677 - d2975*w101*w640*w675 - d3135*w101*w640*w659 - d3156*w101*w640*w658 + d3192*w640*w646 + d3373*w640;
-    f_x[1016] = d2888*w640*w692 - d2963*w101*w640*w677 - d2976*w101*w640*w675 - d3136*w101*w640*w659 - d3157*w101*w640*w658 + d3193*w640*w646 + d3374*w640;
-    f_x[1017] = d2889*w640*w692 - d2964*w101*w640*w677 - d2977*w101*w640*w675 - d3137*w101*w640*w659 - d3158*w101*w640*w658 + d3194*w640*w646 + d3375*w640;
+    f_x[1015] = d2889*w642*w694 - d2964*w101*w642*w679 - d2977*w101*w642*w677 - d3137*w101*w642*w661 - d3158*w101*w642*w660 + d3194*w642*w648 + d3375*w642;
+    f_x[1016] = d2890*w642*w694 - d2965*w101*w642*w679 - d2978*w101*w642*w677 - d3138*w101*w642*w661 - d3159*w101*w642*w660 + d3195*w642*w648 + d3376*w642;
+    f_x[1017] = d2891*w642*w694 - d2966*w101*w642*w679 - d2979*w101*w642*w677 - d3139*w101*w642*w661 - d3160*w101*w642*w660 + d3196*w642*w648 + d3377*w642;
     f_x[1018] = 0.0;
     f_x[1019] = 0.0;
     f_x[1020] = 0.0;
     f_x[1021] = 0.0;
     f_x[1022] = 0.0;
     f_x[1023] = 0.0;
-    f_x[1024] = -d2965*w101*w640*w677 - d2978*w101*w640*w675 - d3138*w101*w640*w659 - d3159*w101*w640*w658 + d3186*w640*w684 + d3195*w640*w646 - d3258*w640*w711 + d3268*w640*w710 + d3348*w640*w702 - d3358*w640*w701;
-    f_x[1025] = -d2966*w101*w640*w677 - d2979*w101*w640*w675 - d3139*w101*w640*w659 - d3160*w101*w640*w658 + d3187*w640*w684 + d3201*w640*w646 - d3259*w640*w711 + d3269*w640*w710 + d3349*w640*w702 - d3359*w640*w701;
-    f_x[1026] = -d2967*w101*w640*w677 - d2980*w101*w640*w675 - d3140*w101*w640*w659 - d3161*w101*w640*w658 + d3188*w640*w684 + d3197*w640*w646 - d3260*w640*w711 + d3270*w640*w710 + d3350*w640*w702 - d3360*w640*w701;
-    f_x[1027] = d3198*w640*w646;
-    f_x[1028] = d3202*w640*w646;
-    f_x[1029] = d3200*w640*w646;
+    f_x[1024] = -d2967*w101*w642*w679 - d2980*w101*w642*w677 - d3140*w101*w642*w661 - d3161*w101*w642*w660 + d3188*w642*w686 + d3197*w642*w648 - d3260*w642*w713 + d3270*w642*w712 + d3350*w642*w704 - d3360*w642*w703;
+    f_x[1025] = -d2968*w101*w642*w679 - d2981*w101*w642*w677 - d3141*w101*w642*w661 - d3162*w101*w642*w660 + d3189*w642*w686 + d3203*w642*w648 - d3261*w642*w713 + d3271*w642*w712 + d3351*w642*w704 - d3361*w642*w703;
+    f_x[1026] = -d2969*w101*w642*w679 - d2982*w101*w642*w677 - d3142*w101*w642*w661 - d3163*w101*w642*w660 + d3190*w642*w686 + d3199*w642*w648 - d3262*w642*w713 + d3272*w642*w712 + d3352*w642*w704 - d3362*w642*w703;
+    f_x[1027] = d3200*w642*w648;
+    f_x[1028] = d3204*w642*w648;
+    f_x[1029] = d3202*w642*w648;
     f_x[1030] = 0.0;
     f_x[1031] = 0.0;
     f_x[1032] = 0.0;
@@ -9292,31 +9298,31 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1042] = 0.0;
     f_x[1043] = 0.0;
     f_x[1044] = 0.0;
-    f_x[1045] = -d3436*w101*w640*w751 - d3449*w101*w640*w749 - d3635*w101*w640*w731 - d3656*w101*w640*w729 - d3723*w640*w775 + d3736*w640*w774 + d3866*w640*w764 - d3879*w640*w763;
+    f_x[1045] = -d3438*w101*w642*w753 - d3451*w101*w642*w751 - d3637*w101*w642*w733 - d3658*w101*w642*w731 - d3725*w642*w777 + d3738*w642*w776 + d3868*w642*w766 - d3881*w642*w765;
     f_x[1046] = 0.0;
     f_x[1047] = 0.0;
     f_x[1048] = 0.0;
-    f_x[1049] = d2901*w640*w752 - d3215*w640 + d3669*w640*w650 - d3724*w640*w775 + d3737*w640*w774 + d3867*w640*w764 - d3880*w640*w763;
-    f_x[1050] = d2902*w640*w752 - d3216*w640 + d3670*w640*w650 - d3725*w640*w775 + d3738*w640*w774 + d3868*w640*w764 - d3881*w640*w763;
-    f_x[1051] = d2903*w640*w752 - d3217*w640 + d3671*w640*w650 - d3726*w640*w775 + d3739*w640*w774 + d3869*w640*w764 - d3882*w640*w763;
-    f_x[1052] = d2904*w640*w752 - d3218*w640 + d3405*w640*w758 - d3437*w101*w640*w751 - d3450*w101*w640*w749 - d3636*w101*w640*w731 - d3657*w101*w640*w729 + d3672*w640*w650 + d3681*w640*w724 + d3707*w640 - d3727*w640*w775 + d3740*w640*w774 + d3870*w640*w764 - d3883*w640*w763;
-    f_x[1053] = d2905*w640*w752 - d3219*w640 + d3406*w640*w758 - d3438*w101*w640*w751 - d3451*w101*w640*w749 - d3637*w101*w640*w731 - d3658*w101*w640*w729 + d3673*w640*w650 + d3682*w640*w724 + d3708*w640 - d3728*w640*w775 + d3741*w640*w774 + d3871*w640*w764 - d3884*w640*w763;
-    f_x[1054] = d2906*w640*w752 - d3220*w640 + d3407*w640*w758 - d3439*w101*w640*w751 - d3452*w101*w640*w749 - d3638*w101*w640*w731 - d3659*w101*w640*w729 + d3674*w640*w650 + d3683*w640*w724 + d3709*w640 - d3729*w640*w775 + d3742*w640*w774 + d3872*w640*w764 - d3885*w640*w763;
-    f_x[1055] = d3408*w640*w758 - d3440*w101*w640*w751 - d3453*w101*w640*w749 - d3639*w101*w640*w731 - d3660*w101*w640*w729 + d3684*w640*w724 + d3710*w640;
-    f_x[1056] = d3409*w640*w758 - d3441*w101*w640*w751 - d3454*w101*w640*w749 - d3640*w101*w640*w731 - d3661*w101*w640*w729 + d3685*w640*w724 + d3711*w640;
-    f_x[1057] = d3410*w640*w758 - d3442*w101*w640*w751 - d3455*w101*w640*w749 - d3641*w101*w640*w731 - d3662*w101*w640*w729 + d3686*w640*w724 + d3712*w640;
+    f_x[1049] = d2903*w642*w754 - d3217*w642 + d3671*w642*w652 - d3726*w642*w777 + d3739*w642*w776 + d3869*w642*w766 - d3882*w642*w765;
+    f_x[1050] = d2904*w642*w754 - d3218*w642 + d3672*w642*w652 - d3727*w642*w777 + d3740*w642*w776 + d3870*w642*w766 - d3883*w642*w765;
+    f_x[1051] = d2905*w642*w754 - d3219*w642 + d3673*w642*w652 - d3728*w642*w777 + d3741*w642*w776 + d3871*w642*w766 - d3884*w642*w765;
+    f_x[1052] = d2906*w642*w754 - d3220*w642 + d3407*w642*w760 - d3439*w101*w642*w753 - d3452*w101*w642*w751 - d3638*w101*w642*w733 - d3659*w101*w642*w731 + d3674*w642*w652 + d3683*w642*w726 + d3709*w642 - d3729*w642*w777 + d3742*w642*w776 + d3872*w642*w766 - d3885*w642*w765;
+    f_x[1053] = d2907*w642*w754 - d3221*w642 + d3408*w642*w760 - d3440*w101*w642*w753 - d3453*w101*w642*w751 - d3639*w101*w642*w733 - d3660*w101*w642*w731 + d3675*w642*w652 + d3684*w642*w726 + d3710*w642 - d3730*w642*w777 + d3743*w642*w776 + d3873*w642*w766 - d3886*w642*w765;
+    f_x[1054] = d2908*w642*w754 - d3222*w642 + d3409*w642*w760 - d3441*w101*w642*w753 - d3454*w101*w642*w751 - d3640*w101*w642*w733 - d3661*w101*w642*w731 + d3676*w642*w652 + d3685*w642*w726 + d3711*w642 - d3731*w642*w777 + d3744*w642*w776 + d3874*w642*w766 - d3887*w642*w765;
+    f_x[1055] = d3410*w642*w760 - d3442*w101*w642*w753 - d3455*w101*w642*w751 - d3641*w101*w642*w733 - d3662*w101*w642*w731 + d3686*w642*w726 + d3712*w642;
+    f_x[1056] = d3411*w642*w760 - d3443*w101*w642*w753 - d3456*w101*w642*w751 - d3642*w101*w642*w733 - d3663*w101*w642*w731 + d3687*w642*w726 + d3713*w642;
+    f_x[1057] = d3412*w642*w760 - d3444*w101*w642*w753 - d3457*w101*w642*w751 - d3643*w101*w642*w733 - d3664*w101*w642*w731 + d3688*w642*w726 + d3714*w642;
     f_x[1058] = 0.0;
     f_x[1059] = 0.0;
     f_x[1060] = 0.0;
-    f_x[1061] = d3675*w640*w650;
-    f_x[1062] = d3676*w640*w650;
-    f_x[1063] = d3677*w640*w650;
-    f_x[1064] = -d3443*w101*w640*w751 - d3456*w101*w640*w749 - d3642*w101*w640*w731 - d3663*w101*w640*w729 + d3678*w640*w650 + d3687*w640*w724 - d3730*w640*w775 + d3743*w640*w774 + d3873*w640*w764 - d3886*w640*w763;
-    f_x[1065] = -d3444*w101*w640*w751 - d3457*w101*w640*w749 - d3643*w101*w640*w731 - d3664*w101*w640*w729 + d3679*w640*w650 + d3693*w640*w724 - d3731*w640*w775 + d3744*w640*w774 + d3874*w640*w764 - d3887*w640*w763;
-    f_x[1066] = -d3445*w101*w640*w751 - d3458*w101*w640*w749 - d3644*w101*w640*w731 - d3665*w101*w640*w729 + d3680*w640*w650 + d3689*w640*w724 - d3732*w640*w775 + d3745*w640*w774 + d3875*w640*w764 - d3888*w640*w763;
-    f_x[1067] = d3690*w640*w724;
-    f_x[1068] = d3694*w640*w724;
-    f_x[1069] = d3692*w640*w724;
+    f_x[1061] = d3677*w642*w652;
+    f_x[1062] = d3678*w642*w652;
+    f_x[1063] = d3679*w642*w652;
+    f_x[1064] = -d3445*w101*w642*w753 - d3458*w101*w642*w751 - d3644*w101*w642*w733 - d3665*w101*w642*w731 + d3680*w642*w652 + d3689*w642*w726 - d3732*w642*w777 + d3745*w642*w776 + d3875*w642*w766 - d3888*w642*w765;
+    f_x[1065] = -d3446*w101*w642*w753 - d3459*w101*w642*w751 - d3645*w101*w642*w733 - d3666*w101*w642*w731 + d3681*w642*w652 + d3695*w642*w726 - d3733*w642*w777 + d3746*w642*w776 + d3876*w642*w766 - d3889*w642*w765;
+    f_x[1066] = -d3447*w101*w642*w753 - d3460*w101*w642*w751 - d3646*w101*w642*w733 - d3667*w101*w642*w731 + d3682*w642*w652 + d3691*w642*w726 - d3734*w642*w777 + d3747*w642*w776 + d3877*w642*w766 - d3890*w642*w765;
+    f_x[1067] = d3692*w642*w726;
+    f_x[1068] = d3696*w642*w726;
+    f_x[1069] = d3694*w642*w726;
     f_x[1070] = 0.0;
     f_x[1071] = 0.0;
     f_x[1072] = 0.0;
@@ -9329,31 +9335,31 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1079] = 0.0;
     f_x[1080] = 0.0;
     f_x[1081] = 0.0;
-    f_x[1082] = -d3488*w101*w640*w751 - d3501*w101*w640*w749 - d3635*w101*w640*w736 - d3656*w101*w640*w734 - d3775*w640*w775 + d3788*w640*w774 + d3866*w640*w768 - d3879*w640*w767;
+    f_x[1082] = -d3490*w101*w642*w753 - d3503*w101*w642*w751 - d3637*w101*w642*w738 - d3658*w101*w642*w736 - d3777*w642*w777 + d3790*w642*w776 + d3868*w642*w770 - d3881*w642*w769;
     f_x[1083] = 0.0;
     f_x[1084] = 0.0;
     f_x[1085] = 0.0;
-    f_x[1086] = d2916*w640*w752 - d3364*w640 + d3669*w640*w653 - d3776*w640*w775 + d3789*w640*w774 + d3867*w640*w768 - d3880*w640*w767;
-    f_x[1087] = d2917*w640*w752 - d3365*w640 + d3670*w640*w653 - d3777*w640*w775 + d3790*w640*w774 + d3868*w640*w768 - d3881*w640*w767;
-    f_x[1088] = d2918*w640*w752 - d3366*w640 + d3671*w640*w653 - d3778*w640*w775 + d3791*w640*w774 + d3869*w640*w768 - d3882*w640*w767;
-    f_x[1089] = d2919*w640*w752 - d3367*w640 + d3420*w640*w758 - d3489*w101*w640*w751 - d3502*w101*w640*w749 - d3636*w101*w640*w736 - d3657*w101*w640*w734 + d3672*w640*w653 + d3681*w640*w727 - d3779*w640*w775 + d3792*w640*w774 + d3870*w640*w768 - d3883*w640*w767 + d3892*w640;
-    f_x[1090] = d2920*w640*w752 - d3368*w640 + d3421*w640*w758 - d3490*w101*w640*w751 - d3503*w101*w640*w749 - d3637*w101*w640*w736 - d3658*w101*w640*w734 + d3673*w640*w653 + d3682*w640*w727 - d3780*w640*w775 + d3793*w640*w774 + d3871*w640*w768 - d3884*w640*w767 + d3893*w640;
-    f_x[1091] = d2921*w640*w752 - d3369*w640 + d3422*w640*w758 - d3491*w101*w640*w751 - d3504*w101*w640*w749 - d3638*w101*w640*w736 - d3659*w101*w640*w734 + d3674*w640*w653 + d3683*w640*w727 - d3781*w640*w775 + d3794*w640*w774 + d3872*w640*w768 - d3885*w640*w767 + d3894*w640;
-    f_x[1092] = d3423*w640*w758 - d3492*w101*w640*w751 - d3505*w101*w640*w749 - d3639*w101*w640*w736 - d3660*w101*w640*w734 + d3684*w640*w727 + d3895*w640;
-    f_x[1093] = d3424*w640*w758 - d3493*w101*w640*w751 - d3506*w101*w640*w749 - d3640*w101*w640*w736 - d3661*w101*w640*w734 + d3685*w640*w727 + d3896*w640;
-    f_x[1094] = d3425*w640*w758 - d3494*w101*w640*w751 - d3507*w101*w640*w749 - d3641*w101*w640*w736 - d3662*w101*w640*w734 + d3686*w640*w727 + d3897*w640;
+    f_x[1086] = d2918*w642*w754 - d3366*w642 + d3671*w642*w655 - d3778*w642*w777 + d3791*w642*w776 + d3869*w642*w770 - d3882*w642*w769;
+    f_x[1087] = d2919*w642*w754 - d3367*w642 + d3672*w642*w655 - d3779*w642*w777 + d3792*w642*w776 + d3870*w642*w770 - d3883*w642*w769;
+    f_x[1088] = d2920*w642*w754 - d3368*w642 + d3673*w642*w655 - d3780*w642*w777 + d3793*w642*w776 + d3871*w642*w770 - d3884*w642*w769;
+    f_x[1089] = d2921*w642*w754 - d3369*w642 + d3422*w642*w760 - d3491*w101*w642*w753 - d3504*w101*w642*w751 - d3638*w101*w642*w738 - d3659*w101*w642*w736 + d3674*w642*w655 + d3683*w642*w729 - d3781*w642*w777 + d3794*w642*w776 + d3872*w642*w770 - d3885*w642*w769 + d3894*w642;
+    f_x[1090] = d2922*w642*w754 - d3370*w642 + d3423*w642*w760 - d3492*w101*w642*w753 - d3505*w101*w642*w751 - d3639*w101*w642*w738 - d3660*w101*w642*w736 + d3675*w642*w655 + d3684*w642*w729 - d3782*w642*w777 + d3795*w642*w776 + d3873*w642*w770 - d3886*w642*w769 + d3895*w642;
+    f_x[1091] = d2923*w642*w754 - d3371*w642 + d3424*w642*w760 - d3493*w101*w642*w753 - d3506*w101*w642*w751 - d3640*w101*w642*w738 - d3661*w101*w642*w736 + d3676*w642*w655 + d3685*w642*w729 - d3783*w642*w777 + d3796*w642*w776 + d3874*w642*w770 - d3887*w642*w769 + d3896*w642;
+    f_x[1092] = d3425*w642*w760 - d3494*w101*w642*w753 - d3507*w101*w642*w751 - d3641*w101*w642*w738 - d3662*w101*w642*w736 + d3686*w642*w729 + d3897*w642;
+    f_x[1093] = d3426*w642*w760 - d3495*w101*w642*w753 - d3508*w101*w642*w751 - d3642*w101*w642*w738 - d3663*w101*w642*w736 + d3687*w642*w729 + d3898*w642;
+    f_x[1094] = d3427*w642*w760 - d3496*w101*w642*w753 - d3509*w101*w642*w751 - d3643*w101*w642*w738 - d3664*w101*w642*w736 + d3688*w642*w729 + d3899*w642;
     f_x[1095] = 0.0;
     f_x[1096] = 0.0;
     f_x[1097] = 0.0;
-    f_x[1098] = d3675*w640*w653;
-    f_x[1099] = d3676*w640*w653;
-    f_x[1100] = d3677*w640*w653;
-    f_x[1101] = -d3495*w101*w640*w751 - d3508*w101*w640*w749 - d3642*w101*w640*w736 - d3663*w101*w640*w734 + d3678*w640*w653 + d3687*w640*w727 - d3782*w640*w775 + d3795*w640*w774 + d3873*w640*w768 - d3886*w640*w767;
-    f_x[1102] = -d3496*w101*w640*w751 - d3509*w101*w640*w749 - d3643*w101*w640*w736 - d3664*w101*w640*w734 + d3679*w640*w653 + d3693*w640*w727 - d3783*w640*w775 + d3796*w640*w774 + d3874*w640*w768 - d3887*w640*w767;
-    f_x[1103] = -d3497*w101*w640*w751 - d3510*w101*w640*w749 - d3644*w101*w640*w736 - d3665*w101*w640*w734 + d3680*w640*w653 + d3689*w640*w727 - d3784*w640*w775 + d3797*w640*w774 + d3875*w640*w768 - d3888*w640*w767;
-    f_x[1104] = d3690*w640*w727;
-    f_x[1105] = d3694*w640*w727;
-    f_x[1106] = d3692*w640*w727;
+    f_x[1098] = d3677*w642*w655;
+    f_x[1099] = d3678*w642*w655;
+    f_x[1100] = d3679*w642*w655;
+    f_x[1101] = -d3497*w101*w642*w753 - d3510*w101*w642*w751 - d3644*w101*w642*w738 - d3665*w101*w642*w736 + d3680*w642*w655 + d3689*w642*w729 - d3784*w642*w777 + d3797*w642*w776 + d3875*w642*w770 - d3888*w642*w769;
+    f_x[1102] = -d3498*w101*w642*w753 - d3511*w101*w642*w751 - d3645*w101*w642*w738 - d3666*w101*w642*w736 + d3681*w642*w655 + d3695*w642*w729 - d3785*w642*w777 + d3798*w642*w776 + d3876*w642*w770 - d3889*w642*w769;
+    f_x[1103] = -d3499*w101*w642*w753 - d3512*w101*w642*w751 - d3646*w101*w642*w738 - d3667*w101*w642*w736 + d3682*w642*w655 + d3691*w642*w729 - d3786*w642*w777 + d3799*w642*w776 + d3877*w642*w770 - d3890*w642*w769;
+    f_x[1104] = d3692*w642*w729;
+    f_x[1105] = d3696*w642*w729;
+    f_x[1106] = d3694*w642*w729;
     f_x[1107] = 0.0;
     f_x[1108] = 0.0;
     f_x[1109] = 0.0;
@@ -9366,44 +9372,44 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1116] = 0.0;
     f_x[1117] = 0.0;
     f_x[1118] = 0.0;
-    f_x[1119] = -d3462*w101*w640*w751 - d3475*w101*w640*w749 - d3635*w101*w640*w733 - d3656*w101*w640*w732 - d3749*w640*w775 + d3762*w640*w774 + d3866*w640*w766 - d3879*w640*w765;
+    f_x[1119] = -d3464*w101*w642*w753 - d3477*w101*w642*w751 - d3637*w101*w642*w735 - d3658*w101*w642*w734 - d3751*w642*w777 + d3764*w642*w776 + d3868*w642*w768 - d3881*w642*w767;
     f_x[1120] = 0.0;
     f_x[1121] = 0.0;
     f_x[1122] = 0.0;
-    f_x[1123] = d2884*w640*w752 - d3370*w640 + d3669*w640*w646 - d3750*w640*w775 + d3763*w640*w774 + d3867*w640*w766 - d3880*w640*w765;
-    f_x[1124] = d2885*w640*w752 - d3371*w640 + d3670*w640*w646 - d3751*w640*w775 + d3764*w640*w774 + d3868*w640*w766 - d3881*w640*w765;
-    f_x[1125] = d2886*w640*w752 - d3372*w640 + d3671*w640*w646 - d3752*w640*w775 + d3765*w640*w774 + d3869*w640*w766 - d3882*w640*w765 + p[79]*w640*((p[2] >= x[15]) ? (
+    f_x[1123] = d2886*w642*w754 - d3372*w642 + d3671*w642*w648 - d3752*w642*w777 + d3765*w642*w776 + d3869*w642*w768 - d3882*w642*w767;
+    f_x[1124] = d2887*w642*w754 - d3373*w642 + d3672*w642*w648 - d3753*w642*w777 + d3766*w642*w776 + d3870*w642*w768 - d3883*w642*w767;
+    f_x[1125] = d2888*w642*w754 - d3374*w642 + d3673*w642*w648 - d3754*w642*w777 + d3767*w642*w776 + d3871*w642*w768 - d3884*w642*w767 + p[79]*w642*((p[2] >= x[15]) ? (
    0
 )
-: ((w778 >= x[15]) ? (
-   -1.0/2.0*w713
+: ((w780 >= x[15]) ? (
+   -1.0/2.0*w715
 )
 : (
    0
 )));
-    f_x[1126] = d2887*w640*w752 - d3373*w640 + d3388*w640*w758 - d3463*w101*w640*w751 - d3476*w101*w640*w749 - d3636*w101*w640*w733 - d3657*w101*w640*w732 + d3672*w640*w646 + d3681*w640*w720 - d3753*w640*w775 + d3766*w640*w774 + d3870*w640*w766 - d3883*w640*w765 + d3898*w640;
-    f_x[1127] = d2888*w640*w752 - d3374*w640 + d3389*w640*w758 - d3464*w101*w640*w751 - d3477*w101*w640*w749 - d3637*w101*w640*w733 - d3658*w101*w640*w732 + d3673*w640*w646 + d3682*w640*w720 - d3754*w640*w775 + d3767*w640*w774 + d3871*w640*w766 - d3884*w640*w765 + d3899*w640;
-    f_x[1128] = d2889*w640*w752 - d3375*w640 + d3390*w640*w758 - d3465*w101*w640*w751 - d3478*w101*w640*w749 - d3638*w101*w640*w733 - d3659*w101*w640*w732 + d3674*w640*w646 + d3683*w640*w720 - d3755*w640*w775 + d3768*w640*w774 + d3872*w640*w766 - d3885*w640*w765 + d3900*w640 + w101*w640*((p[2] < x[18]) ? (
+    f_x[1126] = d2889*w642*w754 - d3375*w642 + d3390*w642*w760 - d3465*w101*w642*w753 - d3478*w101*w642*w751 - d3638*w101*w642*w735 - d3659*w101*w642*w734 + d3674*w642*w648 + d3683*w642*w722 - d3755*w642*w777 + d3768*w642*w776 + d3872*w642*w768 - d3885*w642*w767 + d3900*w642;
+    f_x[1127] = d2890*w642*w754 - d3376*w642 + d3391*w642*w760 - d3466*w101*w642*w753 - d3479*w101*w642*w751 - d3639*w101*w642*w735 - d3660*w101*w642*w734 + d3675*w642*w648 + d3684*w642*w722 - d3756*w642*w777 + d3769*w642*w776 + d3873*w642*w768 - d3886*w642*w767 + d3901*w642;
+    f_x[1128] = d2891*w642*w754 - d3377*w642 + d3392*w642*w760 - d3467*w101*w642*w753 - d3480*w101*w642*w751 - d3640*w101*w642*w735 - d3661*w101*w642*w734 + d3676*w642*w648 + d3685*w642*w722 - d3757*w642*w777 + d3770*w642*w776 + d3874*w642*w768 - d3887*w642*w767 + d3902*w642 + w101*w642*((p[2] < x[18]) ? (
    -p[75]
 )
 : (
    0
 ));
-    f_x[1129] = d3391*w640*w758 - d3466*w101*w640*w751 - d3479*w101*w640*w749 - d3639*w101*w640*w733 - d3660*w101*w640*w732 + d3684*w640*w720 + d3901*w640;
-    f_x[1130] = d3392*w640*w758 - d3467*w101*w640*w751 - d3480*w101*w640*w749 - d3640*w101*w640*w733 - d3661*w101*w640*w732 + d3685*w640*w720 + d3902*w640;
-    f_x[1131] = d3393*w640*w758 - d3468*w101*w640*w751 - d3481*w101*w640*w749 - d3641*w101*w640*w733 - d3662*w101*w640*w732 + d3686*w640*w720 + d3903*w640;
+    f_x[1129] = d3393*w642*w760 - d3468*w101*w642*w753 - d3481*w101*w642*w751 - d3641*w101*w642*w735 - d3662*w101*w642*w734 + d3686*w642*w722 + d3903*w642;
+    f_x[1130] = d3394*w642*w760 - d3469*w101*w642*w753 - d3482*w101*w642*w751 - d3642*w101*w642*w735 - d3663*w101*w642*w734 + d3687*w642*w722 + d3904*w642;
+    f_x[1131] = d3395*w642*w760 - d3470*w101*w642*w753 - d3483*w101*w642*w751 - d3643*w101*w642*w735 - d3664*w101*w642*w734 + d3688*w642*w722 + d3905*w642;
     f_x[1132] = 0.0;
     f_x[1133] = 0.0;
     f_x[1134] = 0.0;
-    f_x[1135] = d3675*w640*w646;
-    f_x[1136] = d3676*w640*w646;
-    f_x[1137] = d3677*w640*w646;
-    f_x[1138] = -d3469*w101*w640*w751 - d3482*w101*w640*w749 - d3642*w101*w640*w733 - d3663*w101*w640*w732 + d3678*w640*w646 + d3687*w640*w720 - d3756*w640*w775 + d3769*w640*w774 + d3873*w640*w766 - d3886*w640*w765;
-    f_x[1139] = -d3470*w101*w640*w751 - d3483*w101*w640*w749 - d3643*w101*w640*w733 - d3664*w101*w640*w732 + d3679*w640*w646 + d3693*w640*w720 - d3757*w640*w775 + d3770*w640*w774 + d3874*w640*w766 - d3887*w640*w765;
-    f_x[1140] = -d3471*w101*w640*w751 - d3484*w101*w640*w749 - d3644*w101*w640*w733 - d3665*w101*w640*w732 + d3680*w640*w646 + d3689*w640*w720 - d3758*w640*w775 + d3771*w640*w774 + d3875*w640*w766 - d3888*w640*w765;
-    f_x[1141] = d3690*w640*w720;
-    f_x[1142] = d3694*w640*w720;
-    f_x[1143] = d3692*w640*w720;
+    f_x[1135] = d3677*w642*w648;
+    f_x[1136] = d3678*w642*w648;
+    f_x[1137] = d3679*w642*w648;
+    f_x[1138] = -d3471*w101*w642*w753 - d3484*w101*w642*w751 - d3644*w101*w642*w735 - d3665*w101*w642*w734 + d3680*w642*w648 + d3689*w642*w722 - d3758*w642*w777 + d3771*w642*w776 + d3875*w642*w768 - d3888*w642*w767;
+    f_x[1139] = -d3472*w101*w642*w753 - d3485*w101*w642*w751 - d3645*w101*w642*w735 - d3666*w101*w642*w734 + d3681*w642*w648 + d3695*w642*w722 - d3759*w642*w777 + d3772*w642*w776 + d3876*w642*w768 - d3889*w642*w767;
+    f_x[1140] = -d3473*w101*w642*w753 - d3486*w101*w642*w751 - d3646*w101*w642*w735 - d3667*w101*w642*w734 + d3682*w642*w648 + d3691*w642*w722 - d3760*w642*w777 + d3773*w642*w776 + d3877*w642*w768 - d3890*w642*w767;
+    f_x[1141] = d3692*w642*w722;
+    f_x[1142] = d3696*w642*w722;
+    f_x[1143] = d3694*w642*w722;
     f_x[1144] = 0.0;
     f_x[1145] = 0.0;
     f_x[1146] = 0.0;
@@ -9416,34 +9422,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1153] = 0.0;
     f_x[1154] = 0.0;
     f_x[1155] = 0.0;
-    f_x[1156] = -d3964*w101*w640*w817 - d3977*w101*w640*w815 - d4163*w101*w640*w797 - d4184*w101*w640*w795 - d4251*w640*w839 + d4264*w640*w838 + d4394*w640*w828 - d4407*w640*w827;
+    f_x[1156] = -d3966*w101*w642*w819 - d3979*w101*w642*w817 - d4165*w101*w642*w799 - d4186*w101*w642*w797 - d4253*w642*w841 + d4266*w642*w840 + d4396*w642*w830 - d4409*w642*w829;
     f_x[1157] = 0.0;
     f_x[1158] = 0.0;
     f_x[1159] = 0.0;
     f_x[1160] = 0.0;
     f_x[1161] = 0.0;
     f_x[1162] = 0.0;
-    f_x[1163] = d3405*w640*w818 - d3707*w640 + d4197*w640*w724 - d4252*w640*w839 + d4265*w640*w838 + d4395*w640*w828 - d4408*w640*w827;
-    f_x[1164] = d3406*w640*w818 - d3708*w640 + d4198*w640*w724 - d4253*w640*w839 + d4266*w640*w838 + d4396*w640*w828 - d4409*w640*w827;
-    f_x[1165] = d3407*w640*w818 - d3709*w640 + d4199*w640*w724 - d4254*w640*w839 + d4267*w640*w838 + d4397*w640*w828 - d4410*w640*w827;
-    f_x[1166] = d3408*w640*w818 - d3710*w640 + d3933*w640*w822 - d3965*w101*w640*w817 - d3978*w101*w640*w815 - d4164*w101*w640*w797 - d4185*w101*w640*w795 + d4200*w640*w724 + d4209*w640*w790 + d4235*w640 - d4255*w640*w839 + d4268*w640*w838 + d4398*w640*w828 - d4411*w640*w827;
-    f_x[1167] = d3409*w640*w818 - d3711*w640 + d3934*w640*w822 - d3966*w101*w640*w817 - d3979*w101*w640*w815 - d4165*w101*w640*w797 - d4186*w101*w640*w795 + d4201*w640*w724 + d4210*w640*w790 + d4236*w640 - d4256*w640*w839 + d4269*w640*w838 + d4399*w640*w828 - d4412*w640*w827;
-    f_x[1168] = d3410*w640*w818 - d3712*w640 + d3935*w640*w822 - d3967*w101*w640*w817 - d3980*w101*w640*w815 - d4166*w101*w640*w797 - d4187*w101*w640*w795 + d4202*w640*w724 + d4211*w640*w790 + d4237*w640 - d4257*w640*w839 + d4270*w640*w838 + d4400*w640*w828 - d4413*w640*w827;
-    f_x[1169] = d3936*w640*w822 - d3968*w101*w640*w817 - d3981*w101*w640*w815 - d4167*w101*w640*w797 - d4188*w101*w640*w795 + d4212*w640*w790 + d4238*w640;
-    f_x[1170] = d3937*w640*w822 - d3969*w101*w640*w817 - d3982*w101*w640*w815 - d4168*w101*w640*w797 - d4189*w101*w640*w795 + d4213*w640*w790 + d4239*w640;
-    f_x[1171] = d3938*w640*w822 - d3970*w101*w640*w817 - d3983*w101*w640*w815 - d4169*w101*w640*w797 - d4190*w101*w640*w795 + d4214*w640*w790 + d4240*w640;
+    f_x[1163] = d3407*w642*w820 - d3709*w642 + d4199*w642*w726 - d4254*w642*w841 + d4267*w642*w840 + d4397*w642*w830 - d4410*w642*w829;
+    f_x[1164] = d3408*w642*w820 - d3710*w642 + d4200*w642*w726 - d4255*w642*w841 + d4268*w642*w840 + d4398*w642*w830 - d4411*w642*w829;
+    f_x[1165] = d3409*w642*w820 - d3711*w642 + d4201*w642*w726 - d4256*w642*w841 + d4269*w642*w840 + d4399*w642*w830 - d4412*w642*w829;
+    f_x[1166] = d3410*w642*w820 - d3712*w642 + d3935*w642*w824 - d3967*w101*w642*w819 - d3980*w101*w642*w817 - d4166*w101*w642*w799 - d4187*w101*w642*w797 + d4202*w642*w726 + d4211*w642*w792 + d4237*w642 - d4257*w642*w841 + d4270*w642*w840 + d4400*w642*w830 - d4413*w642*w829;
+    f_x[1167] = d3411*w642*w820 - d3713*w642 + d3936*w642*w824 - d3968*w101*w642*w819 - d3981*w101*w642*w817 - d4167*w101*w642*w799 - d4188*w101*w642*w797 + d4203*w642*w726 + d4212*w642*w792 + d4238*w642 - d4258*w642*w841 + d4271*w642*w840 + d4401*w642*w830 - d4414*w642*w829;
+    f_x[1168] = d3412*w642*w820 - d3714*w642 + d3937*w642*w824 - d3969*w101*w642*w819 - d3982*w101*w642*w817 - d4168*w101*w642*w799 - d4189*w101*w642*w797 + d4204*w642*w726 + d4213*w642*w792 + d4239*w642 - d4259*w642*w841 + d4272*w642*w840 + d4402*w642*w830 - d4415*w642*w829;
+    f_x[1169] = d3938*w642*w824 - d3970*w101*w642*w819 - d3983*w101*w642*w817 - d4169*w101*w642*w799 - d4190*w101*w642*w797 + d4214*w642*w792 + d4240*w642;
+    f_x[1170] = d3939*w642*w824 - d3971*w101*w642*w819 - d3984*w101*w642*w817 - d4170*w101*w642*w799 - d4191*w101*w642*w797 + d4215*w642*w792 + d4241*w642;
+    f_x[1171] = d3940*w642*w824 - d3972*w101*w642*w819 - d3985*w101*w642*w817 - d4171*w101*w642*w799 - d4192*w101*w642*w797 + d4216*w642*w792 + d4242*w642;
     f_x[1172] = 0.0;
     f_x[1173] = 0.0;
     f_x[1174] = 0.0;
-    f_x[1175] = d4203*w640*w724;
-    f_x[1176] = d4204*w640*w724;
-    f_x[1177] = d4205*w640*w724;
-    f_x[1178] = -d3971*w101*w640*w817 - d3984*w101*w640*w815 - d4170*w101*w640*w797 - d4191*w101*w640*w795 + d4206*w640*w724 + d4215*w640*w790 - d4258*w640*w839 + d4271*w640*w838 + d4401*w640*w828 - d4414*w640*w827;
-    f_x[1179] = -d3972*w101*w640*w817 - d3985*w101*w640*w815 - d4171*w101*w640*w797 - d4192*w101*w640*w795 + d4207*w640*w724 + d4221*w640*w790 - d4259*w640*w839 + d4272*w640*w838 + d4402*w640*w828 - d4415*w640*w827;
-    f_x[1180] = -d3973*w101*w640*w817 - d3986*w101*w640*w815 - d4172*w101*w640*w797 - d4193*w101*w640*w795 + d4208*w640*w724 + d4217*w640*w790 - d4260*w640*w839 + d4273*w640*w838 + d4403*w640*w828 - d4416*w640*w827;
-    f_x[1181] = d4218*w640*w790;
-    f_x[1182] = d4222*w640*w790;
-    f_x[1183] = d4220*w640*w790;
+    f_x[1175] = d4205*w642*w726;
+    f_x[1176] = d4206*w642*w726;
+    f_x[1177] = d4207*w642*w726;
+    f_x[1178] = -d3973*w101*w642*w819 - d3986*w101*w642*w817 - d4172*w101*w642*w799 - d4193*w101*w642*w797 + d4208*w642*w726 + d4217*w642*w792 - d4260*w642*w841 + d4273*w642*w840 + d4403*w642*w830 - d4416*w642*w829;
+    f_x[1179] = -d3974*w101*w642*w819 - d3987*w101*w642*w817 - d4173*w101*w642*w799 - d4194*w101*w642*w797 + d4209*w642*w726 + d4223*w642*w792 - d4261*w642*w841 + d4274*w642*w840 + d4404*w642*w830 - d4417*w642*w829;
+    f_x[1180] = -d3975*w101*w642*w819 - d3988*w101*w642*w817 - d4174*w101*w642*w799 - d4195*w101*w642*w797 + d4210*w642*w726 + d4219*w642*w792 - d4262*w642*w841 + d4275*w642*w840 + d4405*w642*w830 - d4418*w642*w829;
+    f_x[1181] = d4220*w642*w792;
+    f_x[1182] = d4224*w642*w792;
+    f_x[1183] = d4222*w642*w792;
     f_x[1184] = 0.0;
     f_x[1185] = 0.0;
     f_x[1186] = 0.0;
@@ -9453,34 +9459,34 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1190] = 0.0;
     f_x[1191] = 0.0;
     f_x[1192] = 0.0;
-    f_x[1193] = -d4016*w101*w640*w817 - d4029*w101*w640*w815 - d4163*w101*w640*w802 - d4184*w101*w640*w800 - d4303*w640*w839 + d4316*w640*w838 + d4394*w640*w832 - d4407*w640*w831;
+    f_x[1193] = -d4018*w101*w642*w819 - d4031*w101*w642*w817 - d4165*w101*w642*w804 - d4186*w101*w642*w802 - d4305*w642*w841 + d4318*w642*w840 + d4396*w642*w834 - d4409*w642*w833;
     f_x[1194] = 0.0;
     f_x[1195] = 0.0;
     f_x[1196] = 0.0;
     f_x[1197] = 0.0;
     f_x[1198] = 0.0;
     f_x[1199] = 0.0;
-    f_x[1200] = d3420*w640*w818 - d3892*w640 + d4197*w640*w727 - d4304*w640*w839 + d4317*w640*w838 + d4395*w640*w832 - d4408*w640*w831;
-    f_x[1201] = d3421*w640*w818 - d3893*w640 + d4198*w640*w727 - d4305*w640*w839 + d4318*w640*w838 + d4396*w640*w832 - d4409*w640*w831;
-    f_x[1202] = d3422*w640*w818 - d3894*w640 + d4199*w640*w727 - d4306*w640*w839 + d4319*w640*w838 + d4397*w640*w832 - d4410*w640*w831;
-    f_x[1203] = d3423*w640*w818 - d3895*w640 + d3948*w640*w822 - d4017*w101*w640*w817 - d4030*w101*w640*w815 - d4164*w101*w640*w802 - d4185*w101*w640*w800 + d4200*w640*w727 + d4209*w640*w793 - d4307*w640*w839 + d4320*w640*w838 + d4398*w640*w832 - d4411*w640*w831 + d4420*w640;
-    f_x[1204] = d3424*w640*w818 - d3896*w640 + d3949*w640*w822 - d4018*w101*w640*w817 - d4031*w101*w640*w815 - d4165*w101*w640*w802 - d4186*w101*w640*w800 + d4201*w640*w727 + d4210*w640*w793 - d4308*w640*w839 + d4321*w640*w838 + d4399*w640*w832 - d4412*w640*w831 + d4421*w640;
-    f_x[1205] = d3425*w640*w818 - d3897*w640 + d3950*w640*w822 - d4019*w101*w640*w817 - d4032*w101*w640*w815 - d4166*w101*w640*w802 - d4187*w101*w640*w800 + d4202*w640*w727 + d4211*w640*w793 - d4309*w640*w839 + d4322*w640*w838 + d4400*w640*w832 - d4413*w640*w831 + d4422*w640;
-    f_x[1206] = d3951*w640*w822 - d4020*w101*w640*w817 - d4033*w101*w640*w815 - d4167*w101*w640*w802 - d4188*w101*w640*w800 + d4212*w640*w793 + d4423*w640;
-    f_x[1207] = d3952*w640*w822 - d4021*w101*w640*w817 - d4034*w101*w640*w815 - d4168*w101*w640*w802 - d4189*w101*w640*w800 + d4213*w640*w793 + d4424*w640;
-    f_x[1208] = d3953*w640*w822 - d4022*w101*w640*w817 - d4035*w101*w640*w815 - d4169*w101*w640*w802 - d4190*w101*w640*w800 + d4214*w640*w793 + d4425*w640;
+    f_x[1200] = d3422*w642*w820 - d3894*w642 + d4199*w642*w729 - d4306*w642*w841 + d4319*w642*w840 + d4397*w642*w834 - d4410*w642*w833;
+    f_x[1201] = d3423*w642*w820 - d3895*w642 + d4200*w642*w729 - d4307*w642*w841 + d4320*w642*w840 + d4398*w642*w834 - d4411*w642*w833;
+    f_x[1202] = d3424*w642*w820 - d3896*w642 + d4201*w642*w729 - d4308*w642*w841 + d4321*w642*w840 + d4399*w642*w834 - d4412*w642*w833;
+    f_x[1203] = d3425*w642*w820 - d3897*w642 + d3950*w642*w824 - d4019*w101*w642*w819 - d4032*w101*w642*w817 - d4166*w101*w642*w804 - d4187*w101*w642*w802 + d4202*w642*w729 + d4211*w642*w795 - d4309*w642*w841 + d4322*w642*w840 + d4400*w642*w834 - d4413*w642*w833 + d4422*w642;
+    f_x[1204] = d3426*w642*w820 - d3898*w642 + d3951*w642*w824 - d4020*w101*w642*w819 - d4033*w101*w642*w817 - d4167*w101*w642*w804 - d4188*w101*w642*w802 + d4203*w642*w729 + d4212*w642*w795 - d4310*w642*w841 + d4323*w642*w840 + d4401*w642*w834 - d4414*w642*w833 + d4423*w642;
+    f_x[1205] = d3427*w642*w820 - d3899*w642 + d3952*w642*w824 - d4021*w101*w642*w819 - d4034*w101*w642*w817 - d4168*w101*w642*w804 - d4189*w101*w642*w802 + d4204*w642*w729 + d4213*w642*w795 - d4311*w642*w841 + d4324*w642*w840 + d4402*w642*w834 - d4415*w642*w833 + d4424*w642;
+    f_x[1206] = d3953*w642*w824 - d4022*w101*w642*w819 - d4035*w101*w642*w817 - d4169*w101*w642*w804 - d4190*w101*w642*w802 + d4214*w642*w795 + d4425*w642;
+    f_x[1207] = d3954*w642*w824 - d4023*w101*w642*w819 - d4036*w101*w642*w817 - d4170*w101*w642*w804 - d4191*w101*w642*w802 + d4215*w642*w795 + d4426*w642;
+    f_x[1208] = d3955*w642*w824 - d4024*w101*w642*w819 - d4037*w101*w642*w817 - d4171*w101*w642*w804 - d4192*w101*w642*w802 + d4216*w642*w795 + d4427*w642;
     f_x[1209] = 0.0;
     f_x[1210] = 0.0;
     f_x[1211] = 0.0;
-    f_x[1212] = d4203*w640*w727;
-    f_x[1213] = d4204*w640*w727;
-    f_x[1214] = d4205*w640*w727;
-    f_x[1215] = -d4023*w101*w640*w817 - d4036*w101*w640*w815 - d4170*w101*w640*w802 - d4191*w101*w640*w800 + d4206*w640*w727 + d4215*w640*w793 - d4310*w640*w839 + d4323*w640*w838 + d4401*w640*w832 - d4414*w640*w831;
-    f_x[1216] = -d4024*w101*w640*w817 - d4037*w101*w640*w815 - d4171*w101*w640*w802 - d4192*w101*w640*w800 + d4207*w640*w727 + d4221*w640*w793 - d4311*w640*w839 + d4324*w640*w838 + d4402*w640*w832 - d4415*w640*w831;
-    f_x[1217] = -d4025*w101*w640*w817 - d4038*w101*w640*w815 - d4172*w101*w640*w802 - d4193*w101*w640*w800 + d4208*w640*w727 + d4217*w640*w793 - d4312*w640*w839 + d4325*w640*w838 + d4403*w640*w832 - d4416*w640*w831;
-    f_x[1218] = d4218*w640*w793;
-    f_x[1219] = d4222*w640*w793;
-    f_x[1220] = d4220*w640*w793;
+    f_x[1212] = d4205*w642*w729;
+    f_x[1213] = d4206*w642*w729;
+    f_x[1214] = d4207*w642*w729;
+    f_x[1215] = -d4025*w101*w642*w819 - d4038*w101*w642*w817 - d4172*w101*w642*w804 - d4193*w101*w642*w802 + d4208*w642*w729 + d4217*w642*w795 - d4312*w642*w841 + d4325*w642*w840 + d4403*w642*w834 - d4416*w642*w833;
+    f_x[1216] = -d4026*w101*w642*w819 - d4039*w101*w642*w817 - d4173*w101*w642*w804 - d4194*w101*w642*w802 + d4209*w642*w729 + d4223*w642*w795 - d4313*w642*w841 + d4326*w642*w840 + d4404*w642*w834 - d4417*w642*w833;
+    f_x[1217] = -d4027*w101*w642*w819 - d4040*w101*w642*w817 - d4174*w101*w642*w804 - d4195*w101*w642*w802 + d4210*w642*w729 + d4219*w642*w795 - d4314*w642*w841 + d4327*w642*w840 + d4405*w642*w834 - d4418*w642*w833;
+    f_x[1218] = d4220*w642*w795;
+    f_x[1219] = d4224*w642*w795;
+    f_x[1220] = d4222*w642*w795;
     f_x[1221] = 0.0;
     f_x[1222] = 0.0;
     f_x[1223] = 0.0;
@@ -9490,154 +9496,154 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1227] = 0.0;
     f_x[1228] = 0.0;
     f_x[1229] = 0.0;
-    f_x[1230] = -d3990*w101*w640*w817 - d4003*w101*w640*w815 - d4163*w101*w640*w799 - d4184*w101*w640*w798 - d4277*w640*w839 + d4290*w640*w838 + d4394*w640*w830 - d4407*w640*w829;
+    f_x[1230] = -d3992*w101*w642*w819 - d4005*w101*w642*w817 - d4165*w101*w642*w801 - d4186*w101*w642*w800 - d4279*w642*w841 + d4292*w642*w840 + d4396*w642*w832 - d4409*w642*w831;
     f_x[1231] = 0.0;
     f_x[1232] = 0.0;
     f_x[1233] = 0.0;
     f_x[1234] = 0.0;
     f_x[1235] = 0.0;
     f_x[1236] = 0.0;
-    f_x[1237] = d3388*w640*w818 - d3898*w640 + d4197*w640*w720 - d4278*w640*w839 + d4291*w640*w838 + d4395*w640*w830 - d4408*w640*w829;
-    f_x[1238] = d3389*w640*w818 - d3899*w640 + d4198*w640*w720 - d4279*w640*w839 + d4292*w640*w838 + d4396*w640*w830 - d4409*w640*w829;
-    f_x[1239] = d3390*w640*w818 - d3900*w640 + d4199*w640*w720 - d4280*w640*w839 + d4293*w640*w838 + d4397*w640*w830 - d4410*w640*w829 + p[79]*w640*((p[2] >= x[18]) ? (
+    f_x[1237] = d3390*w642*w820 - d3900*w642 + d4199*w642*w722 - d4280*w642*w841 + d4293*w642*w840 + d4397*w642*w832 - d4410*w642*w831;
+    f_x[1238] = d3391*w642*w820 - d3901*w642 + d4200*w642*w722 - d4281*w642*w841 + d4294*w642*w840 + d4398*w642*w832 - d4411*w642*w831;
+    f_x[1239] = d3392*w642*w820 - d3902*w642 + d4201*w642*w722 - d4282*w642*w841 + d4295*w642*w840 + d4399*w642*w832 - d4412*w642*w831 + p[79]*w642*((p[2] >= x[18]) ? (
    0
 )
-: ((w778 >= x[18]) ? (
-   -1.0/2.0*w713
+: ((w780 >= x[18]) ? (
+   -1.0/2.0*w715
 )
 : (
    0
 )));
-    f_x[1240] = d3391*w640*w818 - d3901*w640 + d3916*w640*w822 - d3991*w101*w640*w817 - d4004*w101*w640*w815 - d4164*w101*w640*w799 - d4185*w101*w640*w798 + d4200*w640*w720 + d4209*w640*w786 - d4281*w640*w839 + d4294*w640*w838 + d4398*w640*w830 - d4411*w640*w829 + d4426*w640;
-    f_x[1241] = d3392*w640*w818 - d3902*w640 + d3917*w640*w822 - d3992*w101*w640*w817 - d4005*w101*w640*w815 - d4165*w101*w640*w799 - d4186*w101*w640*w798 + d4201*w640*w720 + d4210*w640*w786 - d4282*w640*w839 + d4295*w640*w838 + d4399*w640*w830 - d4412*w640*w829 + d4427*w640;
-    f_x[1242] = d3393*w640*w818 - d3903*w640 + d3918*w640*w822 - d3993*w101*w640*w817 - d4006*w101*w640*w815 - d4166*w101*w640*w799 - d4187*w101*w640*w798 + d4202*w640*w720 + d4211*w640*w786 - d4283*w640*w839 + d4296*w640*w838 + d4400*w640*w830 - d4413*w640*w829 + d4428*w640 + w101*w640*((p[2] < x[21]) ? (
+    f_x[1240] = d3393*w642*w820 - d3903*w642 + d3918*w642*w824 - d3993*w101*w642*w819 - d4006*w101*w642*w817 - d4166*w101*w642*w801 - d4187*w101*w642*w800 + d4202*w642*w722 + d4211*w642*w788 - d4283*w642*w841 + d4296*w642*w840 + d4400*w642*w832 - d4413*w642*w831 + d4428*w642;
+    f_x[1241] = d3394*w642*w820 - d3904*w642 + d3919*w642*w824 - d3994*w101*w642*w819 - d4007*w101*w642*w817 - d4167*w101*w642*w801 - d4188*w101*w642*w800 + d4203*w642*w722 + d4212*w642*w788 - d4284*w642*w841 + d4297*w642*w840 + d4401*w642*w832 - d4414*w642*w831 + d4429*w642;
+    f_x[1242] = d3395*w642*w820 - d3905*w642 + d3920*w642*w824 - d3995*w101*w642*w819 - d4008*w101*w642*w817 - d4168*w101*w642*w801 - d4189*w101*w642*w800 + d4204*w642*w722 + d4213*w642*w788 - d4285*w642*w841 + d4298*w642*w840 + d4402*w642*w832 - d4415*w642*w831 + d4430*w642 + w101*w642*((p[2] < x[21]) ? (
    -p[75]
 )
 : (
    0
 ));
-    f_x[1243] = d3919*w640*w822 - d3994*w101*w640*w817 - d4007*w101*w640*w815 - d4167*w101*w640*w799 - d4188*w101*w640*w798 + d4212*w640*w786 + d4429*w640;
-    f_x[1244] = d3920*w640*w822 - d3995*w101*w640*w817 - d4008*w101*w640*w815 - d4168*w101*w640*w799 - d4189*w101*w640*w798 + d4213*w640*w786 + d4430*w640;
-    f_x[1245] = d3921*w640*w822 - d3996*w101*w640*w817 - d4009*w101*w640*w815 - d4169*w101*w640*w799 - d4190*w101*w640*w798 + d4214*w640*w786 + d4431*w640;
+    f_x[1243] = d3921*w642*w824 - d3996*w101*w642*w819 - d4009*w101*w642*w817 - d4169*w101*w642*w801 - d4190*w101*w642*w800 + d4214*w642*w788 + d4431*w642;
+    f_x[1244] = d3922*w642*w824 - d3997*w101*w642*w819 - d4010*w101*w642*w817 - d4170*w101*w642*w801 - d4191*w101*w642*w800 + d4215*w642*w788 + d4432*w642;
+    f_x[1245] = d3923*w642*w824 - d3998*w101*w642*w819 - d4011*w101*w642*w817 - d4171*w101*w642*w801 - d4192*w101*w642*w800 + d4216*w642*w788 + d4433*w642;
     f_x[1246] = 0.0;
     f_x[1247] = 0.0;
     f_x[1248] = 0.0;
-    f_x[1249] = d4203*w640*w720;
-    f_x[1250] = d4204*w640*w720;
-    f_x[1251] = d4205*w640*w720;
-    f_x[1252] = -d3997*w101*w640*w817 - d4010*w101*w640*w815 - d4170*w101*w640*w799 - d4191*w101*w640*w798 + d4206*w640*w720 + d4215*w640*w786 - d4284*w640*w839 + d4297*w640*w838 + d4401*w640*w830 - d4414*w640*w829;
-    f_x[1253] = -d3998*w101*w640*w817 - d4011*w101*w640*w815 - d4171*w101*w640*w799 - d4192*w101*w640*w798 + d4207*w640*w720 + d4221*w640*w786 - d4285*w640*w839 + d4298*w640*w838 + d4402*w640*w830 - d4415*w640*w829;
-    f_x[1254] = -d3999*w101*w640*w817 - d4012*w101*w640*w815 - d4172*w101*w640*w799 - d4193*w101*w640*w798 + d4208*w640*w720 + d4217*w640*w786 - d4286*w640*w839 + d4299*w640*w838 + d4403*w640*w830 - d4416*w640*w829;
-    f_x[1255] = d4218*w640*w786;
-    f_x[1256] = d4222*w640*w786;
-    f_x[1257] = d4220*w640*w786;
-    f_x[1258] = d4734*w117*w640;
-    f_x[1259] = d4735*w117*w640;
-    f_x[1260] = d4736*w117*w640;
-    f_x[1261] = d4737*w117*w640;
+    f_x[1249] = d4205*w642*w722;
+    f_x[1250] = d4206*w642*w722;
+    f_x[1251] = d4207*w642*w722;
+    f_x[1252] = -d3999*w101*w642*w819 - d4012*w101*w642*w817 - d4172*w101*w642*w801 - d4193*w101*w642*w800 + d4208*w642*w722 + d4217*w642*w788 - d4286*w642*w841 + d4299*w642*w840 + d4403*w642*w832 - d4416*w642*w831;
+    f_x[1253] = -d4000*w101*w642*w819 - d4013*w101*w642*w817 - d4173*w101*w642*w801 - d4194*w101*w642*w800 + d4209*w642*w722 + d4223*w642*w788 - d4287*w642*w841 + d4300*w642*w840 + d4404*w642*w832 - d4417*w642*w831;
+    f_x[1254] = -d4001*w101*w642*w819 - d4014*w101*w642*w817 - d4174*w101*w642*w801 - d4195*w101*w642*w800 + d4210*w642*w722 + d4219*w642*w788 - d4288*w642*w841 + d4301*w642*w840 + d4405*w642*w832 - d4418*w642*w831;
+    f_x[1255] = d4220*w642*w788;
+    f_x[1256] = d4224*w642*w788;
+    f_x[1257] = d4222*w642*w788;
+    f_x[1258] = d4736*w117*w642;
+    f_x[1259] = d4737*w117*w642;
+    f_x[1260] = d4738*w117*w642;
+    f_x[1261] = d4739*w117*w642;
     f_x[1262] = 0.0;
-    f_x[1263] = d4738*w117*w640;
-    f_x[1264] = d4739*w117*w640;
-    f_x[1265] = d142*w117*w640 - d4463*w101*w640*w870 - d4478*w101*w640*w868 - d4684*w101*w640*w850 - d4707*w101*w640*w848 + d533*w640 + d97*w640*w872;
-    f_x[1266] = d143*w117*w640 - d4464*w101*w640*w870 - d4479*w101*w640*w868 - d4685*w101*w640*w850 - d4708*w101*w640*w848 + d534*w640 + d98*w640*w872;
-    f_x[1267] = d144*w117*w640 - d4465*w101*w640*w870 - d4480*w101*w640*w868 - d4686*w101*w640*w850 - d4709*w101*w640*w848 - d4754*w640*w886 + d4767*w640*w885 + d4897*w640*w875 - d4910*w640*w874 + d535*w640 + d99*w640*w872;
-    f_x[1268] = d100*w640*w872 - d4466*w101*w640*w870 - d4481*w101*w640*w868 - d4687*w101*w640*w850 - d4710*w101*w640*w848 + d4740*w117*w640 + d536*w640;
-    f_x[1269] = d101*w640*w872 - d4467*w101*w640*w870 - d4482*w101*w640*w868 - d4688*w101*w640*w850 - d4711*w101*w640*w848 + d4741*w117*w640 + d537*w640;
-    f_x[1270] = d102*w640*w872 - d4468*w101*w640*w870 - d4483*w101*w640*w868 - d4689*w101*w640*w850 - d4712*w101*w640*w848 + d4742*w117*w640 + d538*w640;
+    f_x[1263] = d4740*w117*w642;
+    f_x[1264] = d4741*w117*w642;
+    f_x[1265] = d142*w117*w642 - d4465*w101*w642*w872 - d4480*w101*w642*w870 - d4686*w101*w642*w852 - d4709*w101*w642*w850 + d533*w642 + d97*w642*w874;
+    f_x[1266] = d143*w117*w642 - d4466*w101*w642*w872 - d4481*w101*w642*w870 - d4687*w101*w642*w852 - d4710*w101*w642*w850 + d534*w642 + d98*w642*w874;
+    f_x[1267] = d144*w117*w642 - d4467*w101*w642*w872 - d4482*w101*w642*w870 - d4688*w101*w642*w852 - d4711*w101*w642*w850 - d4756*w642*w888 + d4769*w642*w887 + d4899*w642*w877 - d4912*w642*w876 + d535*w642 + d99*w642*w874;
+    f_x[1268] = d100*w642*w874 - d4468*w101*w642*w872 - d4483*w101*w642*w870 - d4689*w101*w642*w852 - d4712*w101*w642*w850 + d4742*w117*w642 + d536*w642;
+    f_x[1269] = d101*w642*w874 - d4469*w101*w642*w872 - d4484*w101*w642*w870 - d4690*w101*w642*w852 - d4713*w101*w642*w850 + d4743*w117*w642 + d537*w642;
+    f_x[1270] = d102*w642*w874 - d4470*w101*w642*w872 - d4485*w101*w642*w870 - d4691*w101*w642*w852 - d4714*w101*w642*w850 + d4744*w117*w642 + d538*w642;
     f_x[1271] = 0.0;
     f_x[1272] = 0.0;
     f_x[1273] = 0.0;
     f_x[1274] = 0.0;
     f_x[1275] = 0.0;
     f_x[1276] = 0.0;
-    f_x[1277] = d3933*w640*w871 - d4235*w640 + d4722*w640*w790 - d4755*w640*w886 + d4768*w640*w885 + d4898*w640*w875 - d4911*w640*w874;
-    f_x[1278] = d3934*w640*w871 - d4236*w640 + d4723*w640*w790 - d4756*w640*w886 + d4769*w640*w885 + d4899*w640*w875 - d4912*w640*w874;
-    f_x[1279] = d3935*w640*w871 - d4237*w640 + d4724*w640*w790 - d4757*w640*w886 + d4770*w640*w885 + d4900*w640*w875 - d4913*w640*w874;
-    f_x[1280] = d103*w640*w872 + d148*w117*w640 + d3936*w640*w871 - d4238*w640 - d4469*w101*w640*w870 - d4484*w101*w640*w868 - d4690*w101*w640*w850 - d4713*w101*w640*w848 + d4725*w640*w790 - d4758*w640*w886 + d4771*w640*w885 + d4901*w640*w875 - d4914*w640*w874 + d539*w640;
-    f_x[1281] = d104*w640*w872 + d149*w117*w640 + d3937*w640*w871 - d4239*w640 - d4470*w101*w640*w870 - d4485*w101*w640*w868 - d4691*w101*w640*w850 - d4714*w101*w640*w848 + d4726*w640*w790 - d4759*w640*w886 + d4772*w640*w885 + d4902*w640*w875 - d4915*w640*w874 + d540*w640;
-    f_x[1282] = d105*w640*w872 + d150*w117*w640 + d3938*w640*w871 - d4240*w640 - d4471*w101*w640*w870 - d4486*w101*w640*w868 - d4692*w101*w640*w850 - d4715*w101*w640*w848 + d4727*w640*w790 - d4760*w640*w886 + d4773*w640*w885 + d4903*w640*w875 - d4916*w640*w874 + d541*w640;
+    f_x[1277] = d3935*w642*w873 - d4237*w642 + d4724*w642*w792 - d4757*w642*w888 + d4770*w642*w887 + d4900*w642*w877 - d4913*w642*w876;
+    f_x[1278] = d3936*w642*w873 - d4238*w642 + d4725*w642*w792 - d4758*w642*w888 + d4771*w642*w887 + d4901*w642*w877 - d4914*w642*w876;
+    f_x[1279] = d3937*w642*w873 - d4239*w642 + d4726*w642*w792 - d4759*w642*w888 + d4772*w642*w887 + d4902*w642*w877 - d4915*w642*w876;
+    f_x[1280] = d103*w642*w874 + d148*w117*w642 + d3938*w642*w873 - d4240*w642 - d4471*w101*w642*w872 - d4486*w101*w642*w870 - d4692*w101*w642*w852 - d4715*w101*w642*w850 + d4727*w642*w792 - d4760*w642*w888 + d4773*w642*w887 + d4903*w642*w877 - d4916*w642*w876 + d539*w642;
+    f_x[1281] = d104*w642*w874 + d149*w117*w642 + d3939*w642*w873 - d4241*w642 - d4472*w101*w642*w872 - d4487*w101*w642*w870 - d4693*w101*w642*w852 - d4716*w101*w642*w850 + d4728*w642*w792 - d4761*w642*w888 + d4774*w642*w887 + d4904*w642*w877 - d4917*w642*w876 + d540*w642;
+    f_x[1282] = d105*w642*w874 + d150*w117*w642 + d3940*w642*w873 - d4242*w642 - d4473*w101*w642*w872 - d4488*w101*w642*w870 - d4694*w101*w642*w852 - d4717*w101*w642*w850 + d4729*w642*w792 - d4762*w642*w888 + d4775*w642*w887 + d4905*w642*w877 - d4918*w642*w876 + d541*w642;
     f_x[1283] = 0.0;
     f_x[1284] = 0.0;
     f_x[1285] = 0.0;
     f_x[1286] = 0.0;
     f_x[1287] = 0.0;
     f_x[1288] = 0.0;
-    f_x[1289] = d4728*w640*w790;
-    f_x[1290] = d4729*w640*w790;
-    f_x[1291] = d4730*w640*w790;
-    f_x[1292] = d151*w117*w640 - d4472*w101*w640*w870 - d4487*w101*w640*w868 - d4693*w101*w640*w850 - d4716*w101*w640*w848 + d4731*w640*w790 - d4761*w640*w886 + d4774*w640*w885 + d4904*w640*w875 - d4917*w640*w874;
-    f_x[1293] = -d4473*w101*w640*w870 - d4488*w101*w640*w868 - d4694*w101*w640*w850 - d4717*w101*w640*w848 + d4732*w640*w790 + d4743*w117*w640 - d4762*w640*w886 + d4775*w640*w885 + d4905*w640*w875 - d4918*w640*w874;
-    f_x[1294] = d153*w117*w640 - d4474*w101*w640*w870 - d4489*w101*w640*w868 - d4695*w101*w640*w850 - d4718*w101*w640*w848 + d4733*w640*w790 - d4763*w640*w886 + d4776*w640*w885 + d4906*w640*w875 - d4919*w640*w874;
-    f_x[1295] = d4734*w122*w640;
-    f_x[1296] = d4735*w122*w640;
-    f_x[1297] = d4736*w122*w640;
-    f_x[1298] = d4737*w122*w640;
+    f_x[1289] = d4730*w642*w792;
+    f_x[1290] = d4731*w642*w792;
+    f_x[1291] = d4732*w642*w792;
+    f_x[1292] = d151*w117*w642 - d4474*w101*w642*w872 - d4489*w101*w642*w870 - d4695*w101*w642*w852 - d4718*w101*w642*w850 + d4733*w642*w792 - d4763*w642*w888 + d4776*w642*w887 + d4906*w642*w877 - d4919*w642*w876;
+    f_x[1293] = -d4475*w101*w642*w872 - d4490*w101*w642*w870 - d4696*w101*w642*w852 - d4719*w101*w642*w850 + d4734*w642*w792 + d4745*w117*w642 - d4764*w642*w888 + d4777*w642*w887 + d4907*w642*w877 - d4920*w642*w876;
+    f_x[1294] = d153*w117*w642 - d4476*w101*w642*w872 - d4491*w101*w642*w870 - d4697*w101*w642*w852 - d4720*w101*w642*w850 + d4735*w642*w792 - d4765*w642*w888 + d4778*w642*w887 + d4908*w642*w877 - d4921*w642*w876;
+    f_x[1295] = d4736*w122*w642;
+    f_x[1296] = d4737*w122*w642;
+    f_x[1297] = d4738*w122*w642;
+    f_x[1298] = d4739*w122*w642;
     f_x[1299] = 0.0;
-    f_x[1300] = d4738*w122*w640;
-    f_x[1301] = d4739*w122*w640;
-    f_x[1302] = d116*w640*w872 + d142*w122*w640 - d4523*w101*w640*w870 - d4538*w101*w640*w868 - d4684*w101*w640*w855 - d4707*w101*w640*w853 + d565*w640;
-    f_x[1303] = d117*w640*w872 + d143*w122*w640 - d4524*w101*w640*w870 - d4539*w101*w640*w868 - d4685*w101*w640*w855 - d4708*w101*w640*w853 + d566*w640;
-    f_x[1304] = d118*w640*w872 + d144*w122*w640 - d4525*w101*w640*w870 - d4540*w101*w640*w868 - d4686*w101*w640*w855 - d4709*w101*w640*w853 - d4806*w640*w886 + d4819*w640*w885 + d4897*w640*w879 - d4910*w640*w878 + d567*w640;
-    f_x[1305] = d119*w640*w872 - d4526*w101*w640*w870 - d4541*w101*w640*w868 - d4687*w101*w640*w855 - d4710*w101*w640*w853 + d4740*w122*w640 + d568*w640;
-    f_x[1306] = d120*w640*w872 - d4527*w101*w640*w870 - d4542*w101*w640*w868 - d4688*w101*w640*w855 - d4711*w101*w640*w853 + d4741*w122*w640 + d569*w640;
-    f_x[1307] = d121*w640*w872 - d4528*w101*w640*w870 - d4543*w101*w640*w868 - d4689*w101*w640*w855 - d4712*w101*w640*w853 + d4742*w122*w640 + d570*w640;
+    f_x[1300] = d4740*w122*w642;
+    f_x[1301] = d4741*w122*w642;
+    f_x[1302] = d116*w642*w874 + d142*w122*w642 - d4525*w101*w642*w872 - d4540*w101*w642*w870 - d4686*w101*w642*w857 - d4709*w101*w642*w855 + d565*w642;
+    f_x[1303] = d117*w642*w874 + d143*w122*w642 - d4526*w101*w642*w872 - d4541*w101*w642*w870 - d4687*w101*w642*w857 - d4710*w101*w642*w855 + d566*w642;
+    f_x[1304] = d118*w642*w874 + d144*w122*w642 - d4527*w101*w642*w872 - d4542*w101*w642*w870 - d4688*w101*w642*w857 - d4711*w101*w642*w855 - d4808*w642*w888 + d4821*w642*w887 + d4899*w642*w881 - d4912*w642*w880 + d567*w642;
+    f_x[1305] = d119*w642*w874 - d4528*w101*w642*w872 - d4543*w101*w642*w870 - d4689*w101*w642*w857 - d4712*w101*w642*w855 + d4742*w122*w642 + d568*w642;
+    f_x[1306] = d120*w642*w874 - d4529*w101*w642*w872 - d4544*w101*w642*w870 - d4690*w101*w642*w857 - d4713*w101*w642*w855 + d4743*w122*w642 + d569*w642;
+    f_x[1307] = d121*w642*w874 - d4530*w101*w642*w872 - d4545*w101*w642*w870 - d4691*w101*w642*w857 - d4714*w101*w642*w855 + d4744*w122*w642 + d570*w642;
     f_x[1308] = 0.0;
     f_x[1309] = 0.0;
     f_x[1310] = 0.0;
     f_x[1311] = 0.0;
     f_x[1312] = 0.0;
     f_x[1313] = 0.0;
-    f_x[1314] = d3948*w640*w871 - d4420*w640 + d4722*w640*w793 - d4807*w640*w886 + d4820*w640*w885 + d4898*w640*w879 - d4911*w640*w878;
-    f_x[1315] = d3949*w640*w871 - d4421*w640 + d4723*w640*w793 - d4808*w640*w886 + d4821*w640*w885 + d4899*w640*w879 - d4912*w640*w878;
-    f_x[1316] = d3950*w640*w871 - d4422*w640 + d4724*w640*w793 - d4809*w640*w886 + d4822*w640*w885 + d4900*w640*w879 - d4913*w640*w878;
-    f_x[1317] = d122*w640*w872 + d148*w122*w640 + d3951*w640*w871 - d4423*w640 - d4529*w101*w640*w870 - d4544*w101*w640*w868 - d4690*w101*w640*w855 - d4713*w101*w640*w853 + d4725*w640*w793 - d4810*w640*w886 + d4823*w640*w885 + d4901*w640*w879 - d4914*w640*w878 + d571*w640;
-    f_x[1318] = d123*w640*w872 + d149*w122*w640 + d3952*w640*w871 - d4424*w640 - d4530*w101*w640*w870 - d4545*w101*w640*w868 - d4691*w101*w640*w855 - d4714*w101*w640*w853 + d4726*w640*w793 - d4811*w640*w886 + d4824*w640*w885 + d4902*w640*w879 - d4915*w640*w878 + d572*w640;
-    f_x[1319] = d124*w640*w872 + d150*w122*w640 + d3953*w640*w871 - d4425*w640 - d4531*w101*w640*w870 - d4546*w101*w640*w868 - d4692*w101*w640*w855 - d4715*w101*w640*w853 + d4727*w640*w793 - d4812*w640*w886 + d4825*w640*w885 + d4903*w640*w879 - d4916*w640*w878 + d573*w640;
+    f_x[1314] = d3950*w642*w873 - d4422*w642 + d4724*w642*w795 - d4809*w642*w888 + d4822*w642*w887 + d4900*w642*w881 - d4913*w642*w880;
+    f_x[1315] = d3951*w642*w873 - d4423*w642 + d4725*w642*w795 - d4810*w642*w888 + d4823*w642*w887 + d4901*w642*w881 - d4914*w642*w880;
+    f_x[1316] = d3952*w642*w873 - d4424*w642 + d4726*w642*w795 - d4811*w642*w888 + d4824*w642*w887 + d4902*w642*w881 - d4915*w642*w880;
+    f_x[1317] = d122*w642*w874 + d148*w122*w642 + d3953*w642*w873 - d4425*w642 - d4531*w101*w642*w872 - d4546*w101*w642*w870 - d4692*w101*w642*w857 - d4715*w101*w642*w855 + d4727*w642*w795 - d4812*w642*w888 + d4825*w642*w887 + d4903*w642*w881 - d4916*w642*w880 + d571*w642;
+    f_x[1318] = d123*w642*w874 + d149*w122*w642 + d3954*w642*w873 - d4426*w642 - d4532*w101*w642*w872 - d4547*w101*w642*w870 - d4693*w101*w642*w857 - d4716*w101*w642*w855 + d4728*w642*w795 - d4813*w642*w888 + d4826*w642*w887 + d4904*w642*w881 - d4917*w642*w880 + d572*w642;
+    f_x[1319] = d124*w642*w874 + d150*w122*w642 + d3955*w642*w873 - d4427*w642 - d4533*w101*w642*w872 - d4548*w101*w642*w870 - d4694*w101*w642*w857 - d4717*w101*w642*w855 + d4729*w642*w795 - d4814*w642*w888 + d4827*w642*w887 + d4905*w642*w881 - d4918*w642*w880 + d573*w642;
     f_x[1320] = 0.0;
     f_x[1321] = 0.0;
     f_x[1322] = 0.0;
     f_x[1323] = 0.0;
     f_x[1324] = 0.0;
     f_x[1325] = 0.0;
-    f_x[1326] = d4728*w640*w793;
-    f_x[1327] = d4729*w640*w793;
-    f_x[1328] = d4730*w640*w793;
-    f_x[1329] = d151*w122*w640 - d4532*w101*w640*w870 - d4547*w101*w640*w868 - d4693*w101*w640*w855 - d4716*w101*w640*w853 + d4731*w640*w793 - d4813*w640*w886 + d4826*w640*w885 + d4904*w640*w879 - d4917*w640*w878;
-    f_x[1330] = -d4533*w101*w640*w870 - d4548*w101*w640*w868 - d4694*w101*w640*w855 - d4717*w101*w640*w853 + d4732*w640*w793 + d4743*w122*w640 - d4814*w640*w886 + d4827*w640*w885 + d4905*w640*w879 - d4918*w640*w878;
-    f_x[1331] = d153*w122*w640 - d4534*w101*w640*w870 - d4549*w101*w640*w868 - d4695*w101*w640*w855 - d4718*w101*w640*w853 + d4733*w640*w793 - d4815*w640*w886 + d4828*w640*w885 + d4906*w640*w879 - d4919*w640*w878;
-    f_x[1332] = d4734*w124*w640;
-    f_x[1333] = d4735*w124*w640;
-    f_x[1334] = d4736*w124*w640;
-    f_x[1335] = d4737*w124*w640;
+    f_x[1326] = d4730*w642*w795;
+    f_x[1327] = d4731*w642*w795;
+    f_x[1328] = d4732*w642*w795;
+    f_x[1329] = d151*w122*w642 - d4534*w101*w642*w872 - d4549*w101*w642*w870 - d4695*w101*w642*w857 - d4718*w101*w642*w855 + d4733*w642*w795 - d4815*w642*w888 + d4828*w642*w887 + d4906*w642*w881 - d4919*w642*w880;
+    f_x[1330] = -d4535*w101*w642*w872 - d4550*w101*w642*w870 - d4696*w101*w642*w857 - d4719*w101*w642*w855 + d4734*w642*w795 + d4745*w122*w642 - d4816*w642*w888 + d4829*w642*w887 + d4907*w642*w881 - d4920*w642*w880;
+    f_x[1331] = d153*w122*w642 - d4536*w101*w642*w872 - d4551*w101*w642*w870 - d4697*w101*w642*w857 - d4720*w101*w642*w855 + d4735*w642*w795 - d4817*w642*w888 + d4830*w642*w887 + d4908*w642*w881 - d4921*w642*w880;
+    f_x[1332] = d4736*w124*w642;
+    f_x[1333] = d4737*w124*w642;
+    f_x[1334] = d4738*w124*w642;
+    f_x[1335] = d4739*w124*w642;
     f_x[1336] = 0.0;
-    f_x[1337] = d4738*w124*w640;
-    f_x[1338] = d4739*w124*w640;
-    f_x[1339] = d127*w640*w872 + d142*w124*w640 + d190*w640 - d4493*w101*w640*w870 - d4508*w101*w640*w868 - d4684*w101*w640*w852 - d4707*w101*w640*w851;
-    f_x[1340] = d128*w640*w872 + d143*w124*w640 + d191*w640 - d4494*w101*w640*w870 - d4509*w101*w640*w868 - d4685*w101*w640*w852 - d4708*w101*w640*w851;
-    f_x[1341] = d129*w640*w872 + d144*w124*w640 + d192*w640 - d4495*w101*w640*w870 - d4510*w101*w640*w868 - d4686*w101*w640*w852 - d4709*w101*w640*w851 - d4780*w640*w886 + d4793*w640*w885 + d4897*w640*w877 - d4910*w640*w876;
-    f_x[1342] = d130*w640*w872 + d193*w640 - d4496*w101*w640*w870 - d4511*w101*w640*w868 - d4687*w101*w640*w852 - d4710*w101*w640*w851 + d4740*w124*w640;
-    f_x[1343] = d131*w640*w872 + d194*w640 - d4497*w101*w640*w870 - d4512*w101*w640*w868 - d4688*w101*w640*w852 - d4711*w101*w640*w851 + d4741*w124*w640;
-    f_x[1344] = d132*w640*w872 + d195*w640 - d4498*w101*w640*w870 - d4513*w101*w640*w868 - d4689*w101*w640*w852 - d4712*w101*w640*w851 + d4742*w124*w640;
+    f_x[1337] = d4740*w124*w642;
+    f_x[1338] = d4741*w124*w642;
+    f_x[1339] = d127*w642*w874 + d142*w124*w642 + d190*w642 - d4495*w101*w642*w872 - d4510*w101*w642*w870 - d4686*w101*w642*w854 - d4709*w101*w642*w853;
+    f_x[1340] = d128*w642*w874 + d143*w124*w642 + d191*w642 - d4496*w101*w642*w872 - d4511*w101*w642*w870 - d4687*w101*w642*w854 - d4710*w101*w642*w853;
+    f_x[1341] = d129*w642*w874 + d144*w124*w642 + d192*w642 - d4497*w101*w642*w872 - d4512*w101*w642*w870 - d4688*w101*w642*w854 - d4711*w101*w642*w853 - d4782*w642*w888 + d4795*w642*w887 + d4899*w642*w879 - d4912*w642*w878;
+    f_x[1342] = d130*w642*w874 + d193*w642 - d4498*w101*w642*w872 - d4513*w101*w642*w870 - d4689*w101*w642*w854 - d4712*w101*w642*w853 + d4742*w124*w642;
+    f_x[1343] = d131*w642*w874 + d194*w642 - d4499*w101*w642*w872 - d4514*w101*w642*w870 - d4690*w101*w642*w854 - d4713*w101*w642*w853 + d4743*w124*w642;
+    f_x[1344] = d132*w642*w874 + d195*w642 - d4500*w101*w642*w872 - d4515*w101*w642*w870 - d4691*w101*w642*w854 - d4714*w101*w642*w853 + d4744*w124*w642;
     f_x[1345] = 0.0;
     f_x[1346] = 0.0;
     f_x[1347] = 0.0;
     f_x[1348] = 0.0;
     f_x[1349] = 0.0;
     f_x[1350] = 0.0;
-    f_x[1351] = d3916*w640*w871 - d4426*w640 + d4722*w640*w786 - d4781*w640*w886 + d4794*w640*w885 + d4898*w640*w877 - d4911*w640*w876;
-    f_x[1352] = d3917*w640*w871 - d4427*w640 + d4723*w640*w786 - d4782*w640*w886 + d4795*w640*w885 + d4899*w640*w877 - d4912*w640*w876;
-    f_x[1353] = d3918*w640*w871 - d4428*w640 + d4724*w640*w786 - d4783*w640*w886 + d4796*w640*w885 + d4900*w640*w877 - d4913*w640*w876 + p[79]*w640*((p[2] >= x[21]) ? (
+    f_x[1351] = d3918*w642*w873 - d4428*w642 + d4724*w642*w788 - d4783*w642*w888 + d4796*w642*w887 + d4900*w642*w879 - d4913*w642*w878;
+    f_x[1352] = d3919*w642*w873 - d4429*w642 + d4725*w642*w788 - d4784*w642*w888 + d4797*w642*w887 + d4901*w642*w879 - d4914*w642*w878;
+    f_x[1353] = d3920*w642*w873 - d4430*w642 + d4726*w642*w788 - d4785*w642*w888 + d4798*w642*w887 + d4902*w642*w879 - d4915*w642*w878 + p[79]*w642*((p[2] >= x[21]) ? (
    0
 )
-: ((w778 >= x[21]) ? (
-   -1.0/2.0*w713
+: ((w780 >= x[21]) ? (
+   -1.0/2.0*w715
 )
 : (
    0
 )));
-    f_x[1354] = d133*w640*w872 + d148*w124*w640 + d196*w640 + d3919*w640*w871 - d4429*w640 - d4499*w101*w640*w870 - d4514*w101*w640*w868 - d4690*w101*w640*w852 - d4713*w101*w640*w851 + d4725*w640*w786 - d4784*w640*w886 + d4797*w640*w885 + d4901*w640*w877 - d4914*w640*w876;
-    f_x[1355] = d134*w640*w872 + d149*w124*w640 + d197*w640 + d3920*w640*w871 - d4430*w640 - d4500*w101*w640*w870 - d4515*w101*w640*w868 - d4691*w101*w640*w852 - d4714*w101*w640*w851 + d4726*w640*w786 - d4785*w640*w886 + d4798*w640*w885 + d4902*w640*w877 - d4915*w640*w876;
-    f_x[1356] = d135*w640*w872 + d150*w124*w640 + d198*w640 + d3921*w640*w871 - d4431*w640 - d4501*w101*w640*w870 - d4516*w101*w640*w868 - d4692*w101*w640*w852 - d4715*w101*w640*w851 + d4727*w640*w786 - d4786*w640*w886 + d4799*w640*w885 + d4903*w640*w877 - d4916*w640*w876 + w101*w640*((p[2] < x[24]) ? (
+    f_x[1354] = d133*w642*w874 + d148*w124*w642 + d196*w642 + d3921*w642*w873 - d4431*w642 - d4501*w101*w642*w872 - d4516*w101*w642*w870 - d4692*w101*w642*w854 - d4715*w101*w642*w853 + d4727*w642*w788 - d4786*w642*w888 + d4799*w642*w887 + d4903*w642*w879 - d4916*w642*w878;
+    f_x[1355] = d134*w642*w874 + d149*w124*w642 + d197*w642 + d3922*w642*w873 - d4432*w642 - d4502*w101*w642*w872 - d4517*w101*w642*w870 - d4693*w101*w642*w854 - d4716*w101*w642*w853 + d4728*w642*w788 - d4787*w642*w888 + d4800*w642*w887 + d4904*w642*w879 - d4917*w642*w878;
+    f_x[1356] = d135*w642*w874 + d150*w124*w642 + d198*w642 + d3923*w642*w873 - d4433*w642 - d4503*w101*w642*w872 - d4518*w101*w642*w870 - d4694*w101*w642*w854 - d4717*w101*w642*w853 + d4729*w642*w788 - d4788*w642*w888 + d4801*w642*w887 + d4905*w642*w879 - d4918*w642*w878 + w101*w642*((p[2] < x[24]) ? (
    -p[75]
 )
 : (
@@ -9649,12 +9655,12 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_x[1360] = 0.0;
     f_x[1361] = 0.0;
     f_x[1362] = 0.0;
-    f_x[1363] = d4728*w640*w786;
-    f_x[1364] = d4729*w640*w786;
-    f_x[1365] = d4730*w640*w786;
-    f_x[1366] = d151*w124*w640 - d4502*w101*w640*w870 - d4517*w101*w640*w868 - d4693*w101*w640*w852 - d4716*w101*w640*w851 + d4731*w640*w786 - d4787*w640*w886 + d4800*w640*w885 + d4904*w640*w877 - d4917*w640*w876;
-    f_x[1367] = -d4503*w101*w640*w870 - d4518*w101*w640*w868 - d4694*w101*w640*w852 - d4717*w101*w640*w851 + d4732*w640*w786 + d4743*w124*w640 - d4788*w640*w886 + d4801*w640*w885 + d4905*w640*w877 - d4918*w640*w876;
-    f_x[1368] = d153*w124*w640 - d4504*w101*w640*w870 - d4519*w101*w640*w868 - d4695*w101*w640*w852 - d4718*w101*w640*w851 + d4733*w640*w786 - d4789*w640*w886 + d4802*w640*w885 + d4906*w640*w877 - d4919*w640*w876;
+    f_x[1363] = d4730*w642*w788;
+    f_x[1364] = d4731*w642*w788;
+    f_x[1365] = d4732*w642*w788;
+    f_x[1366] = d151*w124*w642 - d4504*w101*w642*w872 - d4519*w101*w642*w870 - d4695*w101*w642*w854 - d4718*w101*w642*w853 + d4733*w642*w788 - d4789*w642*w888 + d4802*w642*w887 + d4906*w642*w879 - d4919*w642*w878;
+    f_x[1367] = -d4505*w101*w642*w872 - d4520*w101*w642*w870 - d4696*w101*w642*w854 - d4719*w101*w642*w853 + d4734*w642*w788 + d4745*w124*w642 - d4790*w642*w888 + d4803*w642*w887 + d4907*w642*w879 - d4920*w642*w878;
+    f_x[1368] = d153*w124*w642 - d4506*w101*w642*w872 - d4521*w101*w642*w870 - d4697*w101*w642*w854 - d4720*w101*w642*w853 + d4735*w642*w788 - d4791*w642*w888 + d4804*w642*w887 + d4908*w642*w879 - d4921*w642*w878;
     for (int i = 0; i < 7; ++i) for (int j = 0; j < 3; ++j) f_u[i * 3 + j] = B[i * 44 + 1 + 37 + j];
     f_u[21] = 0.0;
     f_u[22] = 0.0;
@@ -9801,42 +9807,42 @@ int mct_lumped_jac(const double *x, const double *u, const double *e, const doub
     f_e[72] = 0.0;
     f_e[73] = 0.0;
     f_e[74] = 0.0;
-    f_e[75] = -d2942*w101*w640*w677 - d2955*w101*w640*w675 - d3141*w101*w640*w657 - d3162*w101*w640*w655 - d3241*w640*w711 + d3251*w640*w710 + d3351*w640*w700 - d3361*w640*w699;
-    f_e[76] = -d2943*w101*w640*w677 - d2956*w101*w640*w675 - d3142*w101*w640*w657 - d3163*w101*w640*w655 - d3242*w640*w711 + d3252*w640*w710 + d3352*w640*w700 - d3362*w640*w699;
-    f_e[77] = -d2944*w101*w640*w677 - d2957*w101*w640*w675 - d3143*w101*w640*w657 - d3164*w101*w640*w655 - d3243*w640*w711 + d3253*w640*w710 + d3353*w640*w700 - d3363*w640*w699;
-    f_e[78] = -d2994*w101*w640*w677 - d3007*w101*w640*w675 - d3141*w101*w640*w662 - d3162*w101*w640*w660 - d3281*w640*w711 + d3291*w640*w710 + d3351*w640*w704 - d3361*w640*w703;
-    f_e[79] = -d2995*w101*w640*w677 - d3008*w101*w640*w675 - d3142*w101*w640*w662 - d3163*w101*w640*w660 - d3282*w640*w711 + d3292*w640*w710 + d3352*w640*w704 - d3362*w640*w703;
-    f_e[80] = -d2996*w101*w640*w677 - d3009*w101*w640*w675 - d3143*w101*w640*w662 - d3164*w101*w640*w660 - d3283*w640*w711 + d3293*w640*w710 + d3353*w640*w704 - d3363*w640*w703;
-    f_e[81] = -d2968*w101*w640*w677 - d2981*w101*w640*w675 - d3141*w101*w640*w659 - d3162*w101*w640*w658 - d3261*w640*w711 + d3271*w640*w710 + d3351*w640*w702 - d3361*w640*w701;
-    f_e[82] = -d2969*w101*w640*w677 - d2982*w101*w640*w675 - d3142*w101*w640*w659 - d3163*w101*w640*w658 - d3262*w640*w711 + d3272*w640*w710 + d3352*w640*w702 - d3362*w640*w701;
-    f_e[83] = -d2970*w101*w640*w677 - d2983*w101*w640*w675 - d3143*w101*w640*w659 - d3164*w101*w640*w658 - d3263*w640*w711 + d3273*w640*w710 + d3353*w640*w702 - d3363*w640*w701;
-    f_e[84] = -d3446*w101*w640*w751 - d3459*w101*w640*w749 - d3645*w101*w640*w731 - d3666*w101*w640*w729 - d3733*w640*w775 + d3746*w640*w774 + d3876*w640*w764 - d3889*w640*w763;
-    f_e[85] = -d3447*w101*w640*w751 - d3460*w101*w640*w749 - d3646*w101*w640*w731 - d3667*w101*w640*w729 - d3734*w640*w775 + d3747*w640*w774 + d3877*w640*w764 - d3890*w640*w763;
-    f_e[86] = -d3448*w101*w640*w751 - d3461*w101*w640*w749 - d3647*w101*w640*w731 - d3668*w101*w640*w729 - d3735*w640*w775 + d3748*w640*w774 + d3878*w640*w764 - d3891*w640*w763;
-    f_e[87] = -d3498*w101*w640*w751 - d3511*w101*w640*w749 - d3645*w101*w640*w736 - d3666*w101*w640*w734 - d3785*w640*w775 + d3798*w640*w774 + d3876*w640*w768 - d3889*w640*w767;
-    f_e[88] = -d3499*w101*w640*w751 - d3512*w101*w640*w749 - d3646*w101*w640*w736 - d3667*w101*w640*w734 - d3786*w640*w775 + d3799*w640*w774 + d3877*w640*w768 - d3890*w640*w767;
-    f_e[89] = -d3500*w101*w640*w751 - d3513*w101*w640*w749 - d3647*w101*w640*w736 - d3668*w101*w640*w734 - d3787*w640*w775 + d3800*w640*w774 + d3878*w640*w768 - d3891*w640*w767;
-    f_e[90] = -d3472*w101*w640*w751 - d3485*w101*w640*w749 - d3645*w101*w640*w733 - d3666*w101*w640*w732 - d3759*w640*w775 + d3772*w640*w774 + d3876*w640*w766 - d3889*w640*w765;
-    f_e[91] = -d3473*w101*w640*w751 - d3486*w101*w640*w749 - d3646*w101*w640*w733 - d3667*w101*w640*w732 - d3760*w640*w775 + d3773*w640*w774 + d3877*w640*w766 - d3890*w640*w765;
-    f_e[92] = -d3474*w101*w640*w751 - d3487*w101*w640*w749 - d3647*w101*w640*w733 - d3668*w101*w640*w732 - d3761*w640*w775 + d3774*w640*w774 + d3878*w640*w766 - d3891*w640*w765;
-    f_e[93] = -d3974*w101*w640*w817 - d3987*w101*w640*w815 - d4173*w101*w640*w797 - d4194*w101*w640*w795 - d4261*w640*w839 + d4274*w640*w838 + d4404*w640*w828 - d4417*w640*w827;
-    f_e[94] = -d3975*w101*w640*w817 - d3988*w101*w640*w815 - d4174*w101*w640*w797 - d4195*w101*w640*w795 - d4262*w640*w839 + d4275*w640*w838 + d4405*w640*w828 - d4418*w640*w827;
-    f_e[95] = -d3976*w101*w640*w817 - d3989*w101*w640*w815 - d4175*w101*w640*w797 - d4196*w101*w640*w795 - d4263*w640*w839 + d4276*w640*w838 + d4406*w640*w828 - d4419*w640*w827;
-    f_e[96] = -d4026*w101*w640*w817 - d4039*w101*w640*w815 - d4173*w101*w640*w802 - d4194*w101*w640*w800 - d4313*w640*w839 + d4326*w640*w838 + d4404*w640*w832 - d4417*w640*w831;
-    f_e[97] = -d4027*w101*w640*w817 - d4040*w101*w640*w815 - d4174*w101*w640*w802 - d4195*w101*w640*w800 - d4314*w640*w839 + d4327*w640*w838 + d4405*w640*w832 - d4418*w640*w831;
-    f_e[98] = -d4028*w101*w640*w817 - d4041*w101*w640*w815 - d4175*w101*w640*w802 - d4196*w101*w640*w800 - d4315*w640*w839 + d4328*w640*w838 + d4406*w640*w832 - d4419*w640*w831;
-    f_e[99] = -d4000*w101*w640*w817 - d4013*w101*w640*w815 - d4173*w101*w640*w799 - d4194*w101*w640*w798 - d4287*w640*w839 + d4300*w640*w838 + d4404*w640*w830 - d4417*w640*w829;
-    f_e[100] = -d4001*w101*w640*w817 - d4014*w101*w640*w815 - d4174*w101*w640*w799 - d4195*w101*w640*w798 - d4288*w640*w839 + d4301*w640*w838 + d4405*w640*w830 - d4418*w640*w829;
-    f_e[101] = -d4002*w101*w640*w817 - d4015*w101*w640*w815 - d4175*w101*w640*w799 - d4196*w101*w640*w798 - d4289*w640*w839 + d4302*w640*w838 + d4406*w640*w830 - d4419*w640*w829;
-    f_e[102] = -d4475*w101*w640*w870 - d4490*w101*w640*w868 - d4696*w101*w640*w850 - d4719*w101*w640*w848 - d4764*w640*w886 + d4777*w640*w885 + d4907*w640*w875 - d4920*w640*w874;
-    f_e[103] = -d4476*w101*w640*w870 - d4491*w101*w640*w868 - d4697*w101*w640*w850 - d4720*w101*w640*w848 - d4765*w640*w886 + d4778*w640*w885 + d4908*w640*w875 - d4921*w640*w874;
-    f_e[104] = -d4477*w101*w640*w870 - d4492*w101*w640*w868 - d4698*w101*w640*w850 - d4721*w101*w640*w848 - d4766*w640*w886 + d4779*w640*w885 + d4909*w640*w875 - d4922*w640*w874;
-    f_e[105] = -d4535*w101*w640*w870 - d4550*w101*w640*w868 - d4696*w101*w640*w855 - d4719*w101*w640*w853 - d4816*w640*w886 + d4829*w640*w885 + d4907*w640*w879 - d4920*w640*w878;
-    f_e[106] = -d4536*w101*w640*w870 - d4551*w101*w640*w868 - d4697*w101*w640*w855 - d4720*w101*w640*w853 - d4817*w640*w886 + d4830*w640*w885 + d4908*w640*w879 - d4921*w640*w878;
-    f_e[107] = -d4537*w101*w640*w870 - d4552*w101*w640*w868 - d4698*w101*w640*w855 - d4721*w101*w640*w853 - d4818*w640*w886 + d4831*w640*w885 + d4909*w640*w879 - d4922*w640*w878;
-    f_e[108] = -d4505*w101*w640*w870 - d4520*w101*w640*w868 - d4696*w101*w640*w852 - d4719*w101*w640*w851 - d4790*w640*w886 + d4803*w640*w885 + d4907*w640*w877 - d4920*w640*w876;
-    f_e[109] = -d4506*w101*w640*w870 - d4521*w101*w640*w868 - d4697*w101*w640*w852 - d4720*w101*w640*w851 - d4791*w640*w886 + d4804*w640*w885 + d4908*w640*w877 - d4921*w640*w876;
-    f_e[110] = -d4507*w101*w640*w870 - d4522*w101*w640*w868 - d4698*w101*w640*w852 - d4721*w101*w640*w851 - d4792*w640*w886 + d4805*w640*w885 + d4909*w640*w877 - d4922*w640*w876;
+    f_e[75] = -d2944*w101*w642*w679 - d2957*w101*w642*w677 - d3143*w101*w642*w659 - d3164*w101*w642*w657 - d3243*w642*w713 + d3253*w642*w712 + d3353*w642*w702 - d3363*w642*w701;
+    f_e[76] = -d2945*w101*w642*w679 - d2958*w101*w642*w677 - d3144*w101*w642*w659 - d3165*w101*w642*w657 - d3244*w642*w713 + d3254*w642*w712 + d3354*w642*w702 - d3364*w642*w701;
+    f_e[77] = -d2946*w101*w642*w679 - d2959*w101*w642*w677 - d3145*w101*w642*w659 - d3166*w101*w642*w657 - d3245*w642*w713 + d3255*w642*w712 + d3355*w642*w702 - d3365*w642*w701;
+    f_e[78] = -d2996*w101*w642*w679 - d3009*w101*w642*w677 - d3143*w101*w642*w664 - d3164*w101*w642*w662 - d3283*w642*w713 + d3293*w642*w712 + d3353*w642*w706 - d3363*w642*w705;
+    f_e[79] = -d2997*w101*w642*w679 - d3010*w101*w642*w677 - d3144*w101*w642*w664 - d3165*w101*w642*w662 - d3284*w642*w713 + d3294*w642*w712 + d3354*w642*w706 - d3364*w642*w705;
+    f_e[80] = -d2998*w101*w642*w679 - d3011*w101*w642*w677 - d3145*w101*w642*w664 - d3166*w101*w642*w662 - d3285*w642*w713 + d3295*w642*w712 + d3355*w642*w706 - d3365*w642*w705;
+    f_e[81] = -d2970*w101*w642*w679 - d2983*w101*w642*w677 - d3143*w101*w642*w661 - d3164*w101*w642*w660 - d3263*w642*w713 + d3273*w642*w712 + d3353*w642*w704 - d3363*w642*w703;
+    f_e[82] = -d2971*w101*w642*w679 - d2984*w101*w642*w677 - d3144*w101*w642*w661 - d3165*w101*w642*w660 - d3264*w642*w713 + d3274*w642*w712 + d3354*w642*w704 - d3364*w642*w703;
+    f_e[83] = -d2972*w101*w642*w679 - d2985*w101*w642*w677 - d3145*w101*w642*w661 - d3166*w101*w642*w660 - d3265*w642*w713 + d3275*w642*w712 + d3355*w642*w704 - d3365*w642*w703;
+    f_e[84] = -d3448*w101*w642*w753 - d3461*w101*w642*w751 - d3647*w101*w642*w733 - d3668*w101*w642*w731 - d3735*w642*w777 + d3748*w642*w776 + d3878*w642*w766 - d3891*w642*w765;
+    f_e[85] = -d3449*w101*w642*w753 - d3462*w101*w642*w751 - d3648*w101*w642*w733 - d3669*w101*w642*w731 - d3736*w642*w777 + d3749*w642*w776 + d3879*w642*w766 - d3892*w642*w765;
+    f_e[86] = -d3450*w101*w642*w753 - d3463*w101*w642*w751 - d3649*w101*w642*w733 - d3670*w101*w642*w731 - d3737*w642*w777 + d3750*w642*w776 + d3880*w642*w766 - d3893*w642*w765;
+    f_e[87] = -d3500*w101*w642*w753 - d3513*w101*w642*w751 - d3647*w101*w642*w738 - d3668*w101*w642*w736 - d3787*w642*w777 + d3800*w642*w776 + d3878*w642*w770 - d3891*w642*w769;
+    f_e[88] = -d3501*w101*w642*w753 - d3514*w101*w642*w751 - d3648*w101*w642*w738 - d3669*w101*w642*w736 - d3788*w642*w777 + d3801*w642*w776 + d3879*w642*w770 - d3892*w642*w769;
+    f_e[89] = -d3502*w101*w642*w753 - d3515*w101*w642*w751 - d3649*w101*w642*w738 - d3670*w101*w642*w736 - d3789*w642*w777 + d3802*w642*w776 + d3880*w642*w770 - d3893*w642*w769;
+    f_e[90] = -d3474*w101*w642*w753 - d3487*w101*w642*w751 - d3647*w101*w642*w735 - d3668*w101*w642*w734 - d3761*w642*w777 + d3774*w642*w776 + d3878*w642*w768 - d3891*w642*w767;
+    f_e[91] = -d3475*w101*w642*w753 - d3488*w101*w642*w751 - d3648*w101*w642*w735 - d3669*w101*w642*w734 - d3762*w642*w777 + d3775*w642*w776 + d3879*w642*w768 - d3892*w642*w767;
+    f_e[92] = -d3476*w101*w642*w753 - d3489*w101*w642*w751 - d3649*w101*w642*w735 - d3670*w101*w642*w734 - d3763*w642*w777 + d3776*w642*w776 + d3880*w642*w768 - d3893*w642*w767;
+    f_e[93] = -d3976*w101*w642*w819 - d3989*w101*w642*w817 - d4175*w101*w642*w799 - d4196*w101*w642*w797 - d4263*w642*w841 + d4276*w642*w840 + d4406*w642*w830 - d4419*w642*w829;
+    f_e[94] = -d3977*w101*w642*w819 - d3990*w101*w642*w817 - d4176*w101*w642*w799 - d4197*w101*w642*w797 - d4264*w642*w841 + d4277*w642*w840 + d4407*w642*w830 - d4420*w642*w829;
+    f_e[95] = -d3978*w101*w642*w819 - d3991*w101*w642*w817 - d4177*w101*w642*w799 - d4198*w101*w642*w797 - d4265*w642*w841 + d4278*w642*w840 + d4408*w642*w830 - d4421*w642*w829;
+    f_e[96] = -d4028*w101*w642*w819 - d4041*w101*w642*w817 - d4175*w101*w642*w804 - d4196*w101*w642*w802 - d4315*w642*w841 + d4328*w642*w840 + d4406*w642*w834 - d4419*w642*w833;
+    f_e[97] = -d4029*w101*w642*w819 - d4042*w101*w642*w817 - d4176*w101*w642*w804 - d4197*w101*w642*w802 - d4316*w642*w841 + d4329*w642*w840 + d4407*w642*w834 - d4420*w642*w833;
+    f_e[98] = -d4030*w101*w642*w819 - d4043*w101*w642*w817 - d4177*w101*w642*w804 - d4198*w101*w642*w802 - d4317*w642*w841 + d4330*w642*w840 + d4408*w642*w834 - d4421*w642*w833;
+    f_e[99] = -d4002*w101*w642*w819 - d4015*w101*w642*w817 - d4175*w101*w642*w801 - d4196*w101*w642*w800 - d4289*w642*w841 + d4302*w642*w840 + d4406*w642*w832 - d4419*w642*w831;
+    f_e[100] = -d4003*w101*w642*w819 - d4016*w101*w642*w817 - d4176*w101*w642*w801 - d4197*w101*w642*w800 - d4290*w642*w841 + d4303*w642*w840 + d4407*w642*w832 - d4420*w642*w831;
+    f_e[101] = -d4004*w101*w642*w819 - d4017*w101*w642*w817 - d4177*w101*w642*w801 - d4198*w101*w642*w800 - d4291*w642*w841 + d4304*w642*w840 + d4408*w642*w832 - d4421*w642*w831;
+    f_e[102] = -d4477*w101*w642*w872 - d4492*w101*w642*w870 - d4698*w101*w642*w852 - d4721*w101*w642*w850 - d4766*w642*w888 + d4779*w642*w887 + d4909*w642*w877 - d4922*w642*w876;
+    f_e[103] = -d4478*w101*w642*w872 - d4493*w101*w642*w870 - d4699*w101*w642*w852 - d4722*w101*w642*w850 - d4767*w642*w888 + d4780*w642*w887 + d4910*w642*w877 - d4923*w642*w876;
+    f_e[104] = -d4479*w101*w642*w872 - d4494*w101*w642*w870 - d4700*w101*w642*w852 - d4723*w101*w642*w850 - d4768*w642*w888 + d4781*w642*w887 + d4911*w642*w877 - d4924*w642*w876;
+    f_e[105] = -d4537*w101*w642*w872 - d4552*w101*w642*w870 - d4698*w101*w642*w857 - d4721*w101*w642*w855 - d4818*w642*w888 + d4831*w642*w887 + d4909*w642*w881 - d4922*w642*w880;
+    f_e[106] = -d4538*w101*w642*w872 - d4553*w101*w642*w870 - d4699*w101*w642*w857 - d4722*w101*w642*w855 - d4819*w642*w888 + d4832*w642*w887 + d4910*w642*w881 - d4923*w642*w880;
+    f_e[107] = -d4539*w101*w642*w872 - d4554*w101*w642*w870 - d4700*w101*w642*w857 - d4723*w101*w642*w855 - d4820*w642*w888 + d4833*w642*w887 + d4911*w642*w881 - d4924*w642*w880;
+    f_e[108] = -d4507*w101*w642*w872 - d4522*w101*w642*w870 - d4698*w101*w642*w854 - d4721*w101*w642*w853 - d4792*w642*w888 + d4805*w642*w887 + d4909*w642*w879 - d4922*w642*w878;
+    f_e[109] = -d4508*w101*w642*w872 - d4523*w101*w642*w870 - d4699*w101*w642*w854 - d4722*w101*w642*w853 - d4793*w642*w888 + d4806*w642*w887 + d4910*w642*w879 - d4923*w642*w878;
+    f_e[110] = -d4509*w101*w642*w872 - d4524*w101*w642*w870 - d4700*w101*w642*w854 - d4723*w101*w642*w853 - d4794*w642*w888 + d4807*w642*w887 + d4911*w642*w879 - d4924*w642*w878;
     return 0;
 }
 
@@ -10013,5 +10019,6 @@ int mct_lumped_outputs(const double *x, const double *u, const double *e, const 
     y[8] = w64;
     y[9] = w65;
     y[10] = w66;
+    y[11] = -p[48]*p[88]*w76 + u[2];
     return 0;
 }

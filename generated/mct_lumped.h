@@ -5,8 +5,8 @@
 #define MCT_LUMPED_NN 0
 #define MCT_LUMPED_NU 3
 #define MCT_LUMPED_NE 3
-#define MCT_LUMPED_NP 88
-#define MCT_LUMPED_NY 11
+#define MCT_LUMPED_NP 89
+#define MCT_LUMPED_NY 12
 int mct_lumped_f(const double *x, const double *u, const double *e, const double *p, double *xdot);
 int mct_lumped_jac(const double *x, const double *u, const double *e, const double *p, double *xdot, double *f_x, double *f_u, double *f_e);
 int mct_lumped_outputs(const double *x, const double *u, const double *e, const double *p, double *y);

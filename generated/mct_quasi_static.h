@@ -5,8 +5,8 @@
 #define MCT_QUASI_STATIC_NN 12
 #define MCT_QUASI_STATIC_NU 3
 #define MCT_QUASI_STATIC_NE 3
-#define MCT_QUASI_STATIC_NP 88
-#define MCT_QUASI_STATIC_NY 11
+#define MCT_QUASI_STATIC_NP 89
+#define MCT_QUASI_STATIC_NY 12
 int mct_quasi_static_f(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot);
 int mct_quasi_static_jac(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot, double *f_x, double *f_u, double *f_e, double *f_n);
 int mct_quasi_static_outputs(const double *x, const double *n, const double *u, const double *e, const double *p, double *y);

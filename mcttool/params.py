@@ -40,6 +40,9 @@ SWITCHES: dict[str, str] = {
 #: Load switches (1 = load on); the conservation tests switch drag, cable and rotor off.
 LOAD_SWITCHES: tuple[str, ...] = ("load_drag", "load_cable", "load_rotor", "load_hydrostatics")
 
+#: Control-structure switches (0/1) that are neither fact-sheet quirks nor loads.
+CONTROL_SWITCHES: tuple[str, ...] = ("generator_law",)
+
 _CURVE_DEGREE = 6  # C_P(lambda), C_T(lambda) polynomial degree (see mcttool/data/rotor_curves.json)
 
 
@@ -170,6 +173,9 @@ class Params:
     load_cable: float = 1.0
     load_rotor: float = 1.0
     load_hydrostatics: float = 1.0
+    #: 1 = the generator law ``-K_gen p_r^2`` runs inside the plant and the torque input is an
+    #: offset to it (inner loop of the tracking controller); 0 = the input is the whole torque.
+    generator_law: float = 0.0
 
     # ------------------------------------------------------------------------------------------
     def __post_init__(self) -> None:
@@ -179,7 +185,7 @@ class Params:
             for item in vals:
                 if not math.isfinite(float(item)):
                     raise ValueError(f"parameter {f.name} = {item} is not finite")
-        for name in (*SWITCHES, *LOAD_SWITCHES):
+        for name in (*SWITCHES, *LOAD_SWITCHES, *CONTROL_SWITCHES):
             if getattr(self, name) not in (0.0, 1.0):
                 raise ValueError(f"switch {name} = {getattr(self, name)} must be 0 or 1")
         for name in ("cp_coeffs", "ct_coeffs"):
@@ -316,5 +322,5 @@ def save_params(params: Params, path: str | Path, meta: dict | None = None) -> P
     return path
 
 
-__all__ = ["Params", "SWITCHES", "LOAD_SWITCHES", "param_names", "load_params", "save_params",
+__all__ = ["Params", "SWITCHES", "LOAD_SWITCHES", "CONTROL_SWITCHES", "param_names", "load_params", "save_params",
            "rotor_curve_params", "STRUCTURAL_FIELDS"]

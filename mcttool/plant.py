@@ -43,7 +43,8 @@ DIVERGED_DEPTH_MARGIN_M = 50.0
 
 OUTPUT_UNITS = {"cable_tension": "N", "rotor_torque": "N m", "rotor_thrust": "N",
                 "tip_speed_ratio": "1", "rotor_power": "W", "C_P": "1", "C_T": "1",
-                "axial_inflow": "m/s", "cable_fx": "N", "cable_fy": "N", "cable_fz": "N"}
+                "axial_inflow": "m/s", "cable_fx": "N", "cable_fy": "N", "cable_fz": "N",
+                "generator_torque": "N m"}
 
 
 @dataclass(frozen=True)

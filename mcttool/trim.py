@@ -112,7 +112,9 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
         With ``fill``: explicit ``(B_f, B_a)``; with ``depth``: a fixed difference
         ``B_f - B_a`` is ``fill_split[0] - fill_split[1]``.
     tau_em : float, optional
-        Fixed generator torque, N m (default: the reference law -K p_r^2).
+        Fixed generator torque, N m (default: the reference law -K p_r^2). With
+        ``params.generator_law = 1`` the plant applies the law itself and this is the offset to
+        it (default 0).
     guess : ndarray (13,), optional
         Starting state.
 
@@ -144,6 +146,8 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
         if not by_depth:
             b0 = fill_split[1]
     z_idx = STATE_NAMES.index("z")
+    # with params.generator_law the plant applies -K p_r^2 itself and u[2] is the offset (0)
+    law_in_plant = bool(params.generator_law)
 
     def unpack(v):
         xs = x.copy()
@@ -155,7 +159,10 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
         else:
             b = b0
         u = np.array([b + dB, b, 0.0])
-        u[2] = tau_em if tau_em is not None else -params.K_gen * xs[4] ** 2
+        if tau_em is not None:
+            u[2] = tau_em
+        elif not law_in_plant:
+            u[2] = -params.K_gen * xs[4] ** 2
         return xs, u, v[7:]
 
     def pack(xs, b, n):
@@ -176,7 +183,7 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
         cols_x = J["f_x"][:7][:, _TRIM_IDX]
         cols_rx = R["r_x"][:, _TRIM_IDX] / tension_scale
         # d/dp_r through the generator law
-        if tau_em is None:
+        if tau_em is None and not law_in_plant:
             dtau = -2 * params.K_gen * xs[4]
             cols_x[:, 0] += J["f_u"][:7, 2] * dtau
         if by_depth:   # the z column is replaced by d/dB (both fills move together)

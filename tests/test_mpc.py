@@ -28,13 +28,14 @@ def direct_cost(mpc, v, x0, u_prev, ref):
     x = x0 - mpc.x_eq
     u = u_prev - mpc.u_eq
     moves = v[:-1].reshape(s.Nc, 3) * ms
-    q_stage, q_term, r_delta, _ = mpc._weights()
+    q_stage, q_term, r_delta, r_input = mpc._weights()
     p = qp.pack(x / sx, u / su, np.zeros(mpc.nx), (ref - mpc.z_eq) / sz, 0.0)
     J = 0.5 * np.sum(r_delta * (moves / ms) ** 2) + 0.5 * s.slack_quadratic * v[-1] ** 2 \
         + s.slack_linear * v[-1]
     for i in range(1, s.N + 1):
         if i - 1 < s.Nc:
             u = u + moves[i - 1]
+            J += 0.5 * np.sum(r_input * (u / su) ** 2)   # R on the inputs over the control horizon
         x = A @ x + B @ u
         xs = qp.Xs @ p if i == s.N else None
         if i < s.N:

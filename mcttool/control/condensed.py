@@ -93,13 +93,21 @@ class CondensedQP:
         return float(0.5 * v @ self.H @ v + g @ v)
 
 
-def _steady_target(A, B, Cz):
+def _steady_target(A, B, Cz, steady_inputs=None):
     """Minimum-input-norm steady state with depth ``r - y_off`` under disturbance ``w``.
 
     Solves ``x_s = A x_s + B u_s + w``, ``Cz x_s + y_off = r`` with the smallest ``|u_s|``
-    (scaled), giving ``x_s = t_r (r - y_off) + T_w w``.
+    (scaled) over the inputs that ``steady_inputs`` (0/1 per input, default all) lets carry the
+    steady state, giving ``x_s = t_r (r - y_off) + T_w w``.
     """
     nx = A.shape[0]
+    if steady_inputs is not None:
+        mask = np.asarray(steady_inputs, dtype=float)
+        if mask.shape != (B.shape[1],) or not np.all(np.isin(mask, (0.0, 1.0))) \
+                or not mask.any():
+            raise ValueError(f"steady_inputs must be {B.shape[1]} zeros/ones, not all 0; "
+                             f"got {steady_inputs}")
+        B = B * mask[None, :]
     I_A = np.eye(nx) - A
     cond = np.linalg.cond(I_A)
     if not np.isfinite(cond) or cond > 1e12:
@@ -120,7 +128,8 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
                        r_delta: np.ndarray, r_input: np.ndarray, u_lo: np.ndarray,
                        u_hi: np.ndarray, du_max: np.ndarray, z_lo: float, z_hi: float,
                        slack_quadratic: float, slack_linear: float,
-                       move_scale: np.ndarray | None = None) -> CondensedQP:
+                       move_scale: np.ndarray | None = None,
+                       steady_inputs: np.ndarray | None = None) -> CondensedQP:
     """Build the condensed QP of paper eq. (22) with constraints (23)-(25).
 
     Parameters
@@ -147,6 +156,8 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
     move_scale : ndarray (nu,), optional
         The decision variables are the moves divided by this (in scaled input units), so that
         ``r_delta`` weighs moves of one ``move_scale``; default ones.
+    steady_inputs : ndarray (nu,) of 0/1, optional
+        Inputs allowed to differ from ``u_eq`` in the steady-state target (default all).
 
     Returns
     -------
@@ -174,7 +185,7 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
         S.append(S[-1] + Apow[-1])
         Apow.append(A @ Apow[-1])
 
-    t_r, T_w = _steady_target(A, B, Cz)
+    t_r, T_w = _steady_target(A, B, Cz, steady_inputs)
 
     # Stacked state predictions x_i = Theta_i v + F_i p (i = 1..N) and their targets.
     Theta = np.zeros((N, nx, n))

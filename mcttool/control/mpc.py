@@ -61,15 +61,35 @@ class MPCSettings:
     r_delta : tuple of float
         Diagonal of R_delta on the scaled input moves (paper I_3).
     r_input : tuple of float
-        Diagonal of R on the scaled input deviation from u_eq (paper 0).
+        Diagonal of R on the scaled input deviation from u_eq. Paper: 0; default 1 on the
+        torque only: with the generator law in the plant a torque offset moves the rotor off its
+        power optimum, and without a cost the MPC left it on its bound for good after a depth
+        step (a 20 % torque error for the rest of the run). ``(0, 0, 0)`` gives the paper's.
     fill_deviation_max : float
         Allowed |B - B_eq|, fill fraction (paper 0.5).
     torque_fraction : float
         Allowed |tau - tau_eq| / |tau_eq| (paper 0.2).
+    steady_inputs : tuple of float
+        Which inputs (1) may carry the steady state the terminal cost aims at; default the two
+        tanks only, so that in steady state the torque returns to ``u_eq`` -- with the
+        generator law in the plant that is the law itself, the power optimum -- and the torque
+        acts in transients only (with all three, the minimum-norm target parks the torque on
+        its bound to hold a new depth, a permanent power loss).
+    tau_reference : float or None
+        The |tau_eq| that bound (and the torque scale) refer to, N m; None = |u_eq[2]|. Needed
+        when the torque input is the offset to the generator law run inside the plant
+        (``Params.generator_law = 1``, u_eq[2] = 0): the MPC then moves the torque by at most
+        ``torque_fraction * tau_reference`` around the law.
     fill_slew_max : float
         Tank slew limit, fill fraction per s (7.45e-4).
     z_min, z_max : float
         Soft depth bounds, m, positive down (planner depth limits 40-200 m, fact sheet 11.3).
+    depth_rate_max : float or None
+        Largest rate of the depth reference the MPC is given, m/s (None: the reference as
+        given). Steps are shaped into ramps of this slope, starting from the estimated depth:
+        the rotor's cross-flow loads turn vertical motion into yaw (about 1.1 deg per m/min on
+        the design point, docs/validation.md), so an unshaped 20 m step would leave the +-6 deg
+        band.
     depth_state : str
         Name of the state that is the depth (for the default weights), "z".
     slack_quadratic, slack_linear : float
@@ -108,12 +128,15 @@ class MPCSettings:
     q_stage: tuple[float, ...] | None = None
     q_term: tuple[float, ...] | None = None
     r_delta: tuple[float, ...] = (1.0, 1.0, 1.0)
-    r_input: tuple[float, ...] = (0.0, 0.0, 0.0)
+    r_input: tuple[float, ...] = (0.0, 0.0, 1.0)
     fill_deviation_max: float = 0.5
     torque_fraction: float = 0.2
+    tau_reference: float | None = None
+    steady_inputs: tuple[float, ...] = (1.0, 1.0, 0.0)
     fill_slew_max: float = FILL_SLEW_MAX
     z_min: float = 40.0
     z_max: float = 200.0
+    depth_rate_max: float | None = 0.05
     depth_state: str = "z"
     slack_quadratic: float = 1.0e2
     slack_linear: float = 1.0e3
@@ -146,6 +169,8 @@ class MPCSettings:
             raise ValueError(f"solver {self.solver!r} is not one of ('proxsuite', 'daqp')")
         if self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start {self.warm_start!r} is not one of {WARM_STARTS}")
+        if self.depth_rate_max is not None and not self.depth_rate_max > 0:
+            raise ValueError(f"depth_rate_max = {self.depth_rate_max} m/s must be > 0 (or None)")
         if self.slack_quadratic <= 0 or self.slack_linear < 0:
             raise ValueError("slack_quadratic must be > 0 and slack_linear >= 0")
 
@@ -178,6 +203,7 @@ class StepRecord:
     fallback: bool = False
     kkt: dict = field(default_factory=dict)
     predicted_depth: np.ndarray | None = None
+    reference_m: float = float("nan")   # the (shaped) depth reference at k+1, m
 
 
 class TrackingMPC:
@@ -220,6 +246,13 @@ class TrackingMPC:
         if self.x_eq.shape != (self.nx,):
             raise ValueError(f"x_eq has {self.x_eq.size} entries; the model has {self.nx} states")
         self.u_eq = np.asarray(settings.u_eq, dtype=float)
+        self.tau_ref = (abs(float(self.u_eq[2])) if settings.tau_reference is None
+                        else abs(float(settings.tau_reference)))
+        if self.tau_ref == 0.0:
+            raise ValueError("the torque bound 0.2 |tau_eq| needs |tau_eq| > 0: u_eq[2] is 0 N m "
+                             "and no tau_reference was given")
+        # the scale functions read the torque size from the third entry
+        self._u_size = np.array([self.u_eq[0], self.u_eq[1], self.tau_ref])
         self.z_eq = float(C[0] @ self.x_eq)
         self.qp: CondensedQP | None = None
         self.solver: ProxsuiteSolver | None = None
@@ -227,13 +260,14 @@ class TrackingMPC:
         self.n_steps = 0
         self.n_failures = 0
         self._plan: np.ndarray | None = None
+        self._ref_now: float | None = None   # the shaped reference reached so far, m
 
     # -- setup -----------------------------------------------------------------------------
     def _scales(self):
         s = self.settings
         sx = (default_state_scale(self.state_names) if s.state_scale is None
               else np.asarray(s.state_scale, dtype=float))
-        su = (default_input_scale(self.u_eq, s.fill_deviation_max, s.torque_fraction)
+        su = (default_input_scale(self._u_size, s.fill_deviation_max, s.torque_fraction)
               if s.input_scale is None else np.asarray(s.input_scale, dtype=float))
         if sx.shape != (self.nx,) or np.any(sx <= 0):
             raise ValueError(f"state_scale must be {self.nx} positive numbers, got {sx}")
@@ -260,7 +294,7 @@ class TrackingMPC:
     def limits(self) -> InputLimits:
         """Absolute input limits enforced by this MPC."""
         s = self.settings
-        tau_dev = s.torque_fraction * abs(self.u_eq[2])
+        tau_dev = s.torque_fraction * self.tau_ref
         fill = self.u_eq[:2]
         lo = np.array([max(-s.fill_deviation_max, -fill[0]), max(-s.fill_deviation_max, -fill[1]),
                        -tau_dev])
@@ -274,7 +308,7 @@ class TrackingMPC:
         s = self.settings
         sx, su, sz = self._scales()
         self._sx, self._su, self._sz = sx, su, sz
-        self._move_si = default_move_scale(self.u_eq, s.fill_slew_max * s.Ts, s.torque_fraction)
+        self._move_si = default_move_scale(self._u_size, s.fill_slew_max * s.Ts, s.torque_fraction)
         A_s = self.A / sx[:, None] * sx[None, :]
         B_s = self.B / sx[:, None] * su[None, :]
         Cz_s = self.C * sx[None, :] / sz
@@ -289,7 +323,8 @@ class TrackingMPC:
             u_hi=(lim.u_max - self.u_eq) / su - margin,
             du_max=lim.du_max / su * (1.0 - BOUND_BACKOFF), z_lo=(s.z_min - self.z_eq) / sz,
             z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
-            slack_linear=s.slack_linear, move_scale=self._move_si / su)
+            slack_linear=s.slack_linear, move_scale=self._move_si / su,
+            steady_inputs=np.asarray(s.steady_inputs, dtype=float))
         if s.solver == "proxsuite":
             self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
                                           warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
@@ -341,6 +376,7 @@ class TrackingMPC:
             Absolute input ``[B_f, B_a, tau_em]``.
         """
         t0 = time.perf_counter()
+        reference = self.shape_reference(reference, x_hat)
         p = self.qp_parameters(x_hat, u_prev, reference, disturbance, y_offset)
         g, l, u = self.qp.vectors(p)
         v, z_in, z_box, info = self.solver.update_solve(g, l, u)
@@ -366,8 +402,30 @@ class TrackingMPC:
                                slack_m=slack, fallback=not good, kkt=kkt,
                                predicted_depth=self.z_eq + self._sz * (self.qp.Ez @ v
                                                                        + self.qp.Fz @ p)
-                               if good else None)
+                               if good else None,
+                               reference_m=float(reference[0]))
         return u_new
+
+    def shape_reference(self, reference, x_hat) -> np.ndarray:
+        """Rate-limit the depth reference over the horizon (``depth_rate_max``) and advance.
+
+        The shaped reference starts from the estimated depth at the first call and then moves
+        toward the given reference by at most ``depth_rate_max * Ts`` per sample.
+        """
+        N = self.settings.N
+        ref = np.broadcast_to(np.asarray(reference, dtype=float), (N,)).copy()
+        rate = self.settings.depth_rate_max
+        if rate is None:
+            return ref
+        if self._ref_now is None:
+            self._ref_now = float(np.asarray(x_hat, dtype=float)[:self.nx] @ self.C[0])
+        step = rate * self.settings.Ts
+        r = self._ref_now
+        for i in range(N):
+            r += float(np.clip(ref[i] - r, -step, step))
+            ref[i] = r
+        self._ref_now = float(ref[0])
+        return ref
 
     def _kkt_ok(self, kkt: dict, v: np.ndarray, g: np.ndarray) -> bool:
         """Accept a solution: primal, stationarity and multiplier-sign residuals below

@@ -55,7 +55,16 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
     raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
 
 
-def build_controller(params=None, mpc_settings: dict | None = None):
+def with_generator_law(params=None, on: bool = True):
+    """``params`` (default preset) with the generator law inside the plant switched on/off."""
+    from mcttool.params import Params
+
+    p = params if params is not None else Params.preset("as_coded")
+    return p.replace(generator_law=1.0 if on else 0.0)
+
+
+def build_controller(params=None, mpc_settings: dict | None = None,
+                     generator_law: bool = True):
     """Trim, linearise and discretise at the design point; return ``(trim, model, mpc, est)``.
 
     Parameters
@@ -64,13 +73,24 @@ def build_controller(params=None, mpc_settings: dict | None = None):
         The parameters the controller's model is built from (default preset).
     mpc_settings : dict, optional
         Overrides of :class:`MPCSettings` fields.
+    generator_law : bool
+        Control structure. True (default): the generator law ``tau_em = -K p_r^2`` is an inner
+        loop of the plant (it runs every 0.05 s in the reference model) and the MPC's torque
+        input is the offset to it, within ``0.2 |tau_eq|``; the model the MPC and the estimator
+        use includes the law. False: the MPC sets the whole torque within ``0.2 |tau_eq|`` of
+        the design point's -- the rotor then stalls when the current drops by more than about
+        10 %, because the torque cannot follow ``tau_eq ~ U^2``. The plant that the returned
+        ``trim.params`` describe must be the one simulated.
     """
     from mcttool.linearize import discretize, linearize
     from mcttool.trim import trim_point
 
+    params = with_generator_law(params, generator_law)
     trim = trim_point(DESIGN_CURRENT, depth=DESIGN_DEPTH, params=params)
     model = discretize(linearize(trim), 2.0)
-    s = MPCSettings(u_eq=tuple(trim.u_eq), x_eq=tuple(trim.x_eq), **(mpc_settings or {}))
+    tau_ref = abs(float(trim.outputs["generator_torque"]))
+    s = MPCSettings(u_eq=tuple(trim.u_eq), x_eq=tuple(trim.x_eq), tau_reference=tau_ref,
+                    **(mpc_settings or {}))
     mpc = TrackingMPC(model, s).setup()
     sensors = mct_sensor_suite()
     est = KalmanEstimator(model, sensors, EstimatorSettings(tuple(trim.x_eq), tuple(trim.u_eq)))
@@ -100,6 +120,8 @@ def run_scenario(name: str, *, params=None, plant_params=None, seed: int = 0,
 
     scenario = make_scenario(name, duration_s)
     trim, _, mpc, est = build_controller(params, mpc_settings=mpc_settings)
+    if plant_params is not None:   # same control structure as the controller's model
+        plant_params = plant_params.replace(generator_law=trim.params.generator_law)
     plant = Plant(plant_params if plant_params is not None else trim.params, cable="lumped")
     x0, u0 = _initial_state(plant, trim), trim.u_eq
     if plant_params is not None:
