@@ -136,9 +136,10 @@ def _cmd_study(args) -> int:
         return _cmd_linearize(args)
     from mcttool.sim.study import load_config, run_study
 
-    config = load_config(args.scenario, hours=args.hours)
+    config = load_config(args.scenario, hours=args.hours, jobs=args.jobs)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    summary = run_study(config, args.out, progress=say, params=_params(args))
+    summary = run_study(config, args.out, progress=say, params=_params(args),
+                        bars=not args.quiet and sys.stderr.isatty())
     if args.json:
         emit_json(summary)
         return 1 if summary["failed_runs"] else 0
@@ -188,7 +189,9 @@ def register(sub) -> None:
     p.add_argument("--hours", type=float, default=None, help="length of each run, h (24)")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML overriding defaults")
     p.add_argument("--out", type=Path, default=Path("study-out"), help="output folder")
-    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="worker processes, one profile each (default: the cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or messages")
     add_params_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_study)

@@ -88,7 +88,7 @@ def test_steady_target_leaves_the_torque_at_the_law():
     xs = qp.Xs @ p
     A, B = (np.asarray(m) for m in (model.A, model.B))
     # x_s = A x_s + B u_s has a solution with the torque entry of u_s equal to 0
-    sx, su = mpc._sx, mpc._su
+    sx = mpc._sx
     r = (xs * sx) - A @ (xs * sx)
     u_s = np.linalg.lstsq(B[:, :2], r, rcond=None)[0]
     np.testing.assert_allclose(B[:, :2] @ u_s, r, atol=1e-9 * np.abs(r).max())

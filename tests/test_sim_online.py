@@ -1,4 +1,5 @@
-"""The integrated online loop: a 1 h run of the study on the nonlinear plant."""
+"""The integrated online loop: a 1 h run of the study on the nonlinear plant, every output file,
+parallel workers against serial, the scene in a headless browser."""
 
 import json
 
@@ -14,7 +15,7 @@ from mcttool.sim.study import load_config, run_study
 def one_hour(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
     config = load_config(hours=1, profiles=["low"], planners=["fixed_50m", "oracle"],
-                         forecaster="noisy_truth")
+                         forecaster="noisy_truth", jobs=1)
     summary = run_study(config, out)
     return out, summary
 
@@ -28,8 +29,26 @@ def test_outputs_written_and_readable(one_hour):
     loaded = json.loads((out / "summary.json").read_text())
     row = loaded["profiles"]["low"]["fixed_50m"]
     for key in ("energy_kwh", "energy_gain_percent", "oracle_fraction", "rms_tracking_error_m",
-                "max_abs_euler_deg", "constraint_violations", "qp_failures", "wall_s"):
+                "max_abs_euler_deg", "constraint_violations", "qp_failures", "wall_s",
+                "planning_model_kwh", "planning_model_gain_percent"):
         assert key in row
+    assert row["planning_model_gain_percent"] == 0.0
+    # the planner-only price of the path is the planning model's: same order as the plant's
+    assert 0.7 < row["planning_model_kwh"] / row["energy_kwh"] < 1.3
+    assert not (out / "runs").exists()            # per-run worker files are merged, then removed
+    for name in ("depth.png", "euler.png", "inputs.png", "current_map.png", "energy.png"):
+        assert (out / name).stat().st_size > 20_000, name
+    assert loaded["figures"] == ["depth.png", "euler.png", "inputs.png", "current_map.png",
+                                 "energy.png"]
+    report = (out / "report.html").read_text()
+    assert report.count("data:image/png;base64,") == 5
+    assert "<td>oracle</td>" in report and "<td>fixed_50m</td>" in report
+    assert 'href="scene.html"' in report
+    scene = (out / "scene.html").read_text()
+    assert scene.startswith("<!DOCTYPE html>") and "MeshCat.Viewer" in scene
+    # the truth field and the forecasts the figures are drawn from
+    assert ds["field_speed"].dims[-2:] == ("field_time", "field_depth")
+    assert np.isfinite(ds["plan_forecast_mean"]).all() and (ds["plan_forecast_std"] >= 0).all()
 
 
 def test_invariants_of_the_run(one_hour):
@@ -47,6 +66,54 @@ def test_invariants_of_the_run(one_hour):
         assert row["energy_kwh"] == pytest.approx(net, rel=1e-9)
         assert 0.5 * 3 * 50 < row["generated_kwh"] < 700          # 1 h of a 700 kW turbine
     assert summary["profiles"]["low"]["fixed_50m"]["energy_gain_percent"] == 0.0
+
+
+def test_study_scene_draws_in_headless_chromium(one_hour, tmp_path):
+    import re
+
+    from _browser import _chromium, _rgb, _screenshot
+
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium binary (chromium-headless-shell)")
+    out, _ = one_hour
+    console = _screenshot(browser, out / "scene.html", tmp_path / "s.png", 1500, tmp_path)
+    assert not [ln for ln in console if re.search(r"uncaught|error|THREE\.", ln, re.I)]
+    assert _rgb(tmp_path / "s.png").std() > 0.05        # a canvas with content
+
+
+def test_parallel_workers_give_the_serial_numbers(tmp_path):
+    """Each profile is a pure function of the configuration: 2 worker processes = 1 process."""
+    kw = dict(hours=1, profiles=["low", "high"], planners=["fixed_50m"],
+              forecaster="noisy_truth", solver="daqp")
+    serial = run_study(load_config(jobs=1, **kw), tmp_path / "serial")
+    parallel = run_study(load_config(jobs=2, **kw), tmp_path / "parallel")
+    for profile in ("low", "high"):
+        a = serial["profiles"][profile]["fixed_50m"]
+        b = parallel["profiles"][profile]["fixed_50m"]
+        assert a["energy_kwh"] == b["energy_kwh"]
+        assert a["rms_tracking_error_m"] == b["rms_tracking_error_m"]
+    xs = xr.open_dataset(tmp_path / "serial" / "results.nc")
+    xp = xr.open_dataset(tmp_path / "parallel" / "results.nc")
+    np.testing.assert_array_equal(xs["z"].values, xp["z"].values)
+
+
+def test_truth_field_is_the_running_mean():
+    from mcttool.planning.problem import SpeedField
+    from mcttool.sim.study import plant_field
+
+    t = np.arange(0.0, 86400.0, 600.0)
+    depths = np.array([0.0, 50.0, 100.0])
+    rng = np.random.default_rng(0)
+    speed = 1.5 + 0.2 * rng.standard_normal((t.size, depths.size))
+    f = SpeedField(t, depths, np.abs(speed))
+    lp = plant_field(f, 3600.0)
+    assert plant_field(f, None) is f
+    # a 1 h running mean of 10-min samples: 6 samples, std down by about sqrt(6)
+    assert lp.speed[10:-10].std() < 0.55 * f.speed[10:-10].std()
+    assert lp.speed.mean() == pytest.approx(f.speed.mean(), rel=0.01)
+    k = 50
+    assert lp.speed[k, 1] == pytest.approx(f.speed[k - 3:k + 3, 1].mean())
 
 
 def test_pumping_costs_only_when_emptying():
@@ -82,3 +149,9 @@ def test_bad_study_configuration_is_named(tmp_path):
         load_config(planners=["greedy"])
     with pytest.raises(ValueError, match="held-out day"):
         load_config(day=3)
+    with pytest.raises(ValueError, match="jobs = 0"):
+        load_config(jobs=0)
+    with pytest.raises(ValueError, match="truth_lowpass_s"):
+        load_config(truth_lowpass_s=-5.0)
+    with pytest.raises(ValueError, match="solver 'cplex'"):
+        load_config(solver="cplex")

@@ -36,6 +36,8 @@ from mcttool.states import N_INPUTS, STATE_NAMES
 FILL_SLEW_MAX = 7.45e-4
 # Relative back-off of the input bounds inside the QP (larger than the solver tolerance).
 BOUND_BACKOFF = 1e-7
+# Largest input excess beyond a level bound (fraction of its range) taken as round-off.
+CLIP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,9 @@ class MPCSettings:
     fill_slew_max : float
         Tank slew limit, fill fraction per s (7.45e-4).
     z_min, z_max : float
-        Soft depth bounds, m, positive down (planner depth limits 40-200 m, fact sheet 11.3).
+        Soft depth bounds, m, positive down: the planner's depth limits 40-200 m (fact sheet
+        11.3) widened by 5 m. A soft bound exactly at a depth the planner may ask for (40 m)
+        made the slack chatter at that depth (fills see-sawing, 2.3x the pumping in the study).
     depth_rate_max : float or None
         Largest rate of the depth reference the MPC is given, m/s (None: the reference as
         given). Steps are shaped into ramps of this slope, starting from the estimated depth:
@@ -103,15 +107,25 @@ class MPCSettings:
         active set, warm-started from the previous active set; ~30x faster on this QP, see
         docs/performance.md).
     warm_start : str
-        proxsuite warm start, one of ``cold | previous | warm | warm_shifted`` (see
-        :mod:`mcttool.control.qp_solvers`); "warm" had no failure and no wrong answer in the
-        benchmark and all scenarios; "warm_shifted" is faster but proxsuite then reported
-        false PRIMAL_INFEASIBLE (35 times in the linear current-change test), "previous"
-        returns SOLVED points with KKT residuals up to 0.25 (docs/performance.md, MPC).
+        proxsuite warm start, one of ``cold | cold_previous | previous | warm | warm_shifted``
+        (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic
+        and never gave a wrong answer with the duality-gap check; warm starts save only a
+        few of its ~20 iterations (the augmented Lagrangian still drives mu_in down),
+        "cold_previous" is not bit-reproducible, "previous" returns SOLVED points with KKT
+        residuals up to 0.9 (docs/performance.md, MPC).
+    qp_backend : str
+        proxsuite dense back-end, ``primal_dual | primal | automatic`` (``BACKENDS`` in
+        :mod:`mcttool.control.qp_solvers`); "primal_dual" costs about half per iteration.
+    mu_in : float
+        proxsuite's initial inequality penalty (its default 0.1); 1e-3 saves ~15 % iterations.
     eps_abs : float
-        proxsuite absolute tolerance (scaled units).
+        proxsuite absolute tolerance (scaled units). The depth rows carry multipliers ~1e3, so
+        looser values (1e-7, 1e-6) leave objective errors 1e-5..1e-3 and fail the KKT check.
+    eps_gap : float or None
+        proxsuite duality-gap tolerance (``check_duality_gap``, objective units); without it
+        the primal-dual back-end reported SOLVED points with wrong active sets; None = off.
     rho : float
-        proxsuite proximal parameter.
+        proxsuite proximal parameter (1e-7..1e-5 give the same iteration counts).
     max_iter : int
         proxsuite iteration limit.
     kkt_tol : float
@@ -134,8 +148,8 @@ class MPCSettings:
     tau_reference: float | None = None
     steady_inputs: tuple[float, ...] = (1.0, 1.0, 0.0)
     fill_slew_max: float = FILL_SLEW_MAX
-    z_min: float = 40.0
-    z_max: float = 200.0
+    z_min: float = 35.0
+    z_max: float = 205.0
     depth_rate_max: float | None = 0.05
     depth_state: str = "z"
     slack_quadratic: float = 1.0e2
@@ -144,8 +158,11 @@ class MPCSettings:
     input_scale: tuple[float, ...] | None = None
     output_scale: float = 1.0
     solver: str = "proxsuite"
-    warm_start: str = "warm"
+    warm_start: str = "cold"
+    qp_backend: str = "primal_dual"
+    mu_in: float = 1.0e-3
     eps_abs: float = 1.0e-9
+    eps_gap: float | None = 1.0e-7
     rho: float = 1.0e-7
     max_iter: int = 1000
     kkt_tol: float = 1.0e-6
@@ -259,6 +276,8 @@ class TrackingMPC:
         self.last = StepRecord()
         self.n_steps = 0
         self.n_failures = 0
+        self.n_clipped = 0
+        self._limits: InputLimits | None = None
         self._plan: np.ndarray | None = None
         self._ref_now: float | None = None   # the shaped reference reached so far, m
 
@@ -328,7 +347,9 @@ class TrackingMPC:
         if s.solver == "proxsuite":
             self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
                                           warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
-                                          max_iter=s.max_iter, shift=self.shift_solution)
+                                          max_iter=s.max_iter, backend=s.qp_backend,
+                                          mu_in=s.mu_in, eps_gap=s.eps_gap,
+                                          shift=self.shift_solution)
         else:
             self.solver = DaqpSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub)
             self.solver.n_retries = 0
@@ -396,6 +417,7 @@ class TrackingMPC:
             move = self._plan[0]
             slack = float("nan")
         u_new = np.asarray(u_prev, dtype=float) + move * self._su
+        u_new, _ = self._clip_to_limits(u_new)
         self.n_steps += 1
         self.last = StepRecord(ok=bool(good), status=info.status, iterations=info.iterations,
                                solve_time_s=info.time_s, step_time_s=time.perf_counter() - t0,
@@ -405,6 +427,18 @@ class TrackingMPC:
                                if good else None,
                                reference_m=float(reference[0]))
         return u_new
+
+    def _clip_to_limits(self, u: np.ndarray) -> tuple[np.ndarray, float]:
+        """Clip round-off beyond the input levels (solver tolerance on a bound at a fill of
+        exactly 1, say); an excess larger than ``CLIP_TOL`` of the range is counted in
+        ``n_clipped`` (and so is visible), never silently absorbed."""
+        lim = self._limits if self._limits is not None else self.limits
+        self._limits = lim
+        clipped = np.clip(u, lim.u_min, lim.u_max)
+        excess = float(np.max(np.abs(clipped - u) / (lim.u_max - lim.u_min)))
+        if excess > CLIP_TOL:
+            self.n_clipped += 1
+        return clipped, excess
 
     def shape_reference(self, reference, x_hat) -> np.ndarray:
         """Rate-limit the depth reference over the horizon (``depth_rate_max``) and advance.
@@ -421,11 +455,12 @@ class TrackingMPC:
             self._ref_now = float(np.asarray(x_hat, dtype=float)[:self.nx] @ self.C[0])
         step = rate * self.settings.Ts
         r = self._ref_now
-        for i in range(N):
-            r += float(np.clip(ref[i] - r, -step, step))
-            ref[i] = r
-        self._ref_now = float(ref[0])
-        return ref
+        out = ref.tolist()          # scalar loop in plain floats (np.clip per element is slow)
+        for i, target in enumerate(out):
+            r += min(max(target - r, -step), step)
+            out[i] = r
+        self._ref_now = out[0]
+        return np.asarray(out)
 
     def _kkt_ok(self, kkt: dict, v: np.ndarray, g: np.ndarray) -> bool:
         """Accept a solution: primal, stationarity and multiplier-sign residuals below

@@ -9,8 +9,9 @@ the turbine's depth, with its vertical shear.
 
 Power bookkeeping, per sample (SI inside, kWh in the summary):
 
-* generated: the electrical power ``P_G = -tau_em p_r eta_gen`` (the generator torque on the rotor
-  times its speed, ``eta_gen`` = 0.98, P1);
+* generated: the electrical power ``P_G = -tau_gen p_r eta_gen`` (the generator torque on the
+  rotor times its speed, ``eta_gen`` = 0.98, P1); with the generator law in the plant
+  (``Params.generator_law``) ``tau_gen = -K p_r^2 + tau_em``, the law plus the MPC's offset;
 * pumped: emptying a tank (its air fill rising) costs ``(p_atm + rho g z_tank) V dB / eta_p``
   (fact sheet §11.1, eta_p = 0.75, the tank's own depth); filling is free;
 * net = generated - pumped. The planning model's power (paper eqs. (12)-(15)) is reported beside.
@@ -72,6 +73,12 @@ def environment_at(field, t_s: float, depth_m: float, z_anchor: float) -> np.nda
     return np.array([u_c, shear, 0.0])
 
 
+def generator_torque(x, u, params) -> float:
+    """Generator torque on the rotor, N m: the input, plus the law ``-K p_r^2`` when the plant
+    runs it (:func:`mcttool.derivation.model.generator_torque`)."""
+    return float(u[2] - params.generator_law * params.K_gen * x[IDX["p_r"]] ** 2)
+
+
 def pump_energy_j(u_prev, u, depth_tanks_m: float, params) -> float:
     """Pumping energy of one sample, J: emptying water (air fill rising) costs, filling is free."""
     d_air = np.clip(np.asarray(u[:2]) - np.asarray(u_prev[:2]), 0.0, None)
@@ -80,7 +87,7 @@ def pump_energy_j(u_prev, u, depth_tanks_m: float, params) -> float:
 
 
 def run_online(plant, controller, planner, forecaster, field, planning, settings: OnlineSettings,
-               progress=None) -> xr.Dataset:
+               progress=None, on_step=None) -> xr.Dataset:
     """One integrated run.
 
     Parameters
@@ -97,6 +104,8 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
     settings : OnlineSettings
     progress : callable, optional
         Receives progress lines.
+    on_step : callable, optional
+        ``on_step(done, total)`` about a hundred times per run (progress bars).
 
     Returns
     -------
@@ -132,9 +141,11 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
     X = np.empty((n_steps, plant.nx))
     Xh = np.empty((n_steps, N_STATES))
     U = np.empty((n_steps, 3))
-    rec = {k: np.empty(n_steps) for k in ("z_ref", "U_c", "dU_dz", "P_gen", "P_pump",
-                                           "qp_solve_time", "qp_ok", "slack")}
+    rec = {k: np.empty(n_steps) for k in ("z_ref", "z_ref_shaped", "U_c", "dU_dz", "P_gen",
+                                           "P_pump", "tau_gen", "qp_solve_time", "qp_ok",
+                                           "slack")}
     plan_t, plan_from, plan_target, plan_power = [], [], [], []
+    plan_fc_time, plan_fc_mean, plan_fc_std = [], [], []
     target = settings.start_depth_m
     wall0 = time.perf_counter()
     for k in range(n_steps):
@@ -150,6 +161,10 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
             plan_target.append(target)
             plan_power.append(float(np.interp(target, fc.depths, fc.mean[0]))
                               if hasattr(fc, "mean") else np.nan)
+            # the first forecast step on the planning grid (the GP band of the figures)
+            plan_fc_time.append(float(fc.times_s[0]))
+            plan_fc_mean.append(np.interp(grid, fc.depths, fc.mean[0]))
+            plan_fc_std.append(np.interp(grid, fc.depths, fc.std[0]))
         ref = np.full(N, target)
         u = mpc.make_step(x_hat, u_prev, ref, disturbance=est.state_disturbance())
         depth = float(x[IDX["z"]])
@@ -161,20 +176,32 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
         X[k], Xh[k], U[k] = x, x_hat, u
         rec["z_ref"][k] = target
         rec["U_c"][k], rec["dU_dz"][k] = e[0], e[1]
-        rec["P_gen"][k] = -u[2] * x[IDX["p_r"]] * GENERATOR_EFFICIENCY
+        rec["tau_gen"][k] = generator_torque(x, u, P)
+        rec["P_gen"][k] = -rec["tau_gen"][k] * x[IDX["p_r"]] * GENERATOR_EFFICIENCY
         rec["P_pump"][k] = pump_energy_j(u_prev, u, depth + P.z_tank, P) / Ts
         last = mpc.last
         rec["qp_solve_time"][k] = last.solve_time_s
         rec["qp_ok"][k] = float(last.ok)
         rec["slack"][k] = last.slack_m
+        rec["z_ref_shaped"][k] = last.reference_m
         x = plant.step(x, u, e, Ts, t=float(t[k]))
         u_prev = u
+        if on_step and ((k + 1) % max(1, n_steps // 100) == 0 or k + 1 == n_steps):
+            on_step(k + 1, n_steps)
         if progress and (k + 1) % max(1, n_steps // 20) == 0:
             progress(f"t = {(t[k] + Ts - settings.t0_s) / 3600:.1f} / {settings.hours:g} h, "
                      f"z = {x[IDX['z']]:.1f} m (target {target:.0f}), "
                      f"{time.perf_counter() - wall0:.0f} s wall")
-    return _dataset(plant, t, X, Xh, U, rec, (plan_t, plan_from, plan_target, plan_power),
-                    mpc, tr0, settings, time.perf_counter() - wall0)
+    ds = _dataset(plant, t, X, Xh, U, rec, (plan_t, plan_from, plan_target, plan_power),
+                  mpc, tr0, settings, time.perf_counter() - wall0)
+    ds["plan_depth"] = ("plan_depth", np.asarray(planning.depths, dtype=float), {"units": "m"})
+    ds["plan_forecast_time"] = ("plan_time", np.asarray(plan_fc_time),
+                                {"units": "s", "long_name": "time of the first forecast step"})
+    ds["plan_forecast_mean"] = (("plan_time", "plan_depth"), np.asarray(plan_fc_mean),
+                                {"units": "m/s", "long_name": "forecast mean, first step"})
+    ds["plan_forecast_std"] = (("plan_time", "plan_depth"), np.asarray(plan_fc_std),
+                               {"units": "m/s", "long_name": "forecast std, first step"})
+    return ds
 
 
 def _dataset(plant, t, X, Xh, U, rec, plans, mpc, tr0, settings, wall_s) -> xr.Dataset:
@@ -188,8 +215,10 @@ def _dataset(plant, t, X, Xh, U, rec, plans, mpc, tr0, settings, wall_s) -> xr.D
     for i, (name, unit) in enumerate(zip(INPUT_NAMES, INPUT_UNITS)):
         data[name] = ("time", U[:, i], {"units": unit})
     meta = {"z_ref": ("m", "planned depth (MPC reference)"),
+            "z_ref_shaped": ("m", "rate-limited depth reference the MPC tracked, at k+1"),
+            "tau_gen": ("N m", "generator torque on the rotor (law + offset)"),
             "U_c": ("m/s", "true current at the turbine"), "dU_dz": ("1/s", "true shear there"),
-            "P_gen": ("W", "electrical power, -tau_em p_r eta_gen"),
+            "P_gen": ("W", "electrical power, -tau_gen p_r eta_gen"),
             "P_pump": ("W", "ballast pumping power"), "qp_solve_time": ("s", "QP solve time"),
             "qp_ok": ("1", "QP solved and verified"), "slack": ("m", "depth-bound slack")}
     for name, (unit, long) in meta.items():
@@ -210,9 +239,12 @@ def _dataset(plant, t, X, Xh, U, rec, plans, mpc, tr0, settings, wall_s) -> xr.D
     ds.attrs.update({
         "Ts": Ts, "hours": settings.hours, "t0_s": settings.t0_s, "seed": settings.seed,
         "qp_failures": int(mpc.n_failures), "constraint_violations": int(viol["total"]),
+        "inputs_clipped": int(mpc.n_clipped),
         "wall_s": float(wall_s), "generator_efficiency": GENERATOR_EFFICIENCY,
         "pump_efficiency": PUMP_EFFICIENCY, "cable": plant.cable,
         "psi_eq": float(tr0.x_eq[IDX["psi"]]),
+        "u_min": lim.u_min.tolist(), "u_max": lim.u_max.tolist(), "du_max": lim.du_max.tolist(),
+        "generator_law": float(plant.params.generator_law),
     })
     return ds
 
@@ -223,11 +255,16 @@ def summarize(ds: xr.Dataset) -> dict:
     gen = float(ds["P_gen"].sum()) * Ts / 3.6e6
     pump = float(ds["P_pump"].sum()) * Ts / 3.6e6
     err = (ds["z"] - ds["z_ref"]).values
+    # the shaped reference of sample k is the target of k+1: compare z_{k+1} with it
+    err_shaped = ds["z"].values[1:] - ds["z_ref_shaped"].values[:-1]
     # heading: the deviation from the trimmed heading at the start (it faces the current)
     euler = np.degrees(np.abs(np.stack([ds["phi"].values, ds["theta"].values,
                                         np.unwrap(ds["psi"].values) - ds.attrs["psi_eq"]])))
     return {"energy_kwh": gen - pump, "generated_kwh": gen, "pump_kwh": pump,
             "rms_tracking_error_m": float(np.sqrt(np.mean(err**2))),
+            "rms_error_to_shaped_reference_m": float(np.sqrt(np.mean(err_shaped**2))),
             "max_abs_euler_deg": float(euler.max()),
             "constraint_violations": int(ds.attrs["constraint_violations"]),
-            "qp_failures": int(ds.attrs["qp_failures"]), "wall_s": float(ds.attrs["wall_s"])}
+            "qp_failures": int(ds.attrs["qp_failures"]),
+            "inputs_clipped": int(ds.attrs.get("inputs_clipped", 0)),
+            "wall_s": float(ds.attrs["wall_s"])}

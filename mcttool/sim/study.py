@@ -4,17 +4,32 @@ Offline phase (paper Fig. 2): per profile, fit the GP on the historical (trainin
 embedded field and load the shipped DQN. Online phase: :func:`mcttool.sim.online.run_online` for
 every planner on the same held-out day, closed on the nonlinear plant with the lumped cable.
 
-Outputs (a folder): ``results.nc`` (every run on dimensions ``profile`` x ``planner`` x ``time``)
-and ``summary.json`` (per profile and planner: ``energy_kwh``, ``energy_gain_percent`` vs fixed
-50 m, ``oracle_fraction``, ``rms_tracking_error_m``, ``max_abs_euler_deg``,
-``constraint_violations``, ``qp_failures``, ``wall_s``, plus the planner-only figures of the
-planning model for comparison).
+The plant is driven by the *true* field -- by default the embedded record with the paper's 1 h
+running mean (``truth_lowpass_s``) -- while the forecaster conditions on the raw ensembles as
+measured. The profiles run in parallel worker processes (``jobs``), each fitting its own GP.
+
+Outputs (a folder):
+
+* ``results.nc`` -- every run on dimensions ``profile`` x ``planner`` x ``time`` (plus the
+  planning steps ``plan_time`` x ``plan_depth`` with the forecasts, and the true field
+  ``field_time`` x ``field_depth``), units in the attributes, zlib-compressed (the workers'
+  per-run files ``runs/{profile}_{planner}.nc`` are removed once combined);
+* ``summary.json`` -- per profile and planner: ``energy_kwh``, ``energy_gain_percent`` vs fixed
+  50 m, ``oracle_fraction``, ``rms_tracking_error_m``, ``max_abs_euler_deg``,
+  ``constraint_violations``, ``qp_failures``, ``wall_s``, and the planner-only figures: the same
+  planned path priced by the planning model (``planning_model_kwh``,
+  ``planning_model_gain_percent``);
+* the figures (:mod:`mcttool.sim.figures`), ``scene.html`` (meshcat, static) and
+  ``report.html`` (:mod:`mcttool.sim.report`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +67,17 @@ class StudyConfig:
         Start depth, m.
     model : str or None
         DQN zip (default: the shipped one).
+    truth_lowpass_s : float or None
+        The current that drives the plant (and that the oracle knows): the embedded field with
+        a centred running mean of this width, s (default 1 h, the paper's processing of its
+        ADCP record, P1 §9.4); None = the raw 10-minute ensembles. The forecaster and the DQN
+        always see the raw ensembles, as measured. Sub-hour turbulence of the raw record
+        (0.2-0.3 m/s within minutes) is beyond what the ballast can follow -- a tank needs
+        22 min to empty -- and in the raw field runs can surface.
+    solver : str
+        QP back-end of the MPC (:class:`mcttool.control.mpc.MPCSettings` ``solver``).
+    jobs : int or None
+        Worker processes (one profile each); None = the machine's cores.
     """
 
     hours: float = 24.0
@@ -63,6 +89,9 @@ class StudyConfig:
     seed: int = 0
     start_depth_m: float = 50.0
     model: str | None = None
+    truth_lowpass_s: float | None = 3600.0
+    solver: str = "proxsuite"
+    jobs: int | None = None
 
     def __post_init__(self) -> None:
         from mcttool.planning.data import EVAL_DAYS
@@ -77,6 +106,13 @@ class StudyConfig:
                 raise ValueError(f"planner {p!r} is not one of {PLANNERS}")
         if self.forecaster not in ("gp", "noisy_truth"):
             raise ValueError(f"forecaster {self.forecaster!r} must be 'gp' or 'noisy_truth'")
+        if self.truth_lowpass_s is not None and not 0 < self.truth_lowpass_s <= 6 * 3600:
+            raise ValueError(f"truth_lowpass_s = {self.truth_lowpass_s} s must be in (0, 21600] "
+                             "or absent")
+        if self.jobs is not None and not (isinstance(self.jobs, int) and self.jobs >= 1):
+            raise ValueError(f"jobs = {self.jobs!r} must be a positive integer (or absent)")
+        if self.solver not in ("proxsuite", "daqp"):
+            raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
 
@@ -94,6 +130,20 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
         if k in data:
             data[k] = tuple(data[k])
     return StudyConfig(**data)
+
+
+def plant_field(speed_field, lowpass_s: float | None):
+    """The field that drives the plant: ``speed_field`` with a centred running mean, s."""
+    from mcttool.ocean.synthetic import running_mean
+    from mcttool.planning.problem import SpeedField
+
+    if lowpass_s is None:
+        return speed_field
+    dt = float(np.median(np.diff(speed_field.times_s)))
+    return SpeedField(speed_field.times_s, speed_field.depths,
+                      running_mean(speed_field.speed, lowpass_s, dt),
+                      name=f"{speed_field.name}, {lowpass_s / 3600:g} h running mean",
+                      attrs={**speed_field.attrs, "lowpass_s": lowpass_s})
 
 
 def _planner(name: str, settings, model_path):
@@ -116,70 +166,251 @@ def _forecaster(config: StudyConfig, speed_field):
     return noisy_truth_factory(config.noise_fraction, config.seed)(speed_field)
 
 
-def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None) -> dict:
-    """Run every (profile, planner) of ``config``; write ``results.nc`` and ``summary.json``.
+def run_profile(config: StudyConfig, profile: str, out_dir: str | Path, params=None,
+                report=None) -> dict:
+    """Offline phase and every planner's online run for one profile (one worker's job).
 
-    ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the controller's model
-    (default: the as-coded preset). Returns the summary dictionary.
+    Each run is written to ``out_dir/runs/{profile}_{planner}.nc``. ``report(kind, *args)``
+    receives ``("msg", text)`` and ``("step", key, done, total)`` (progress).
+
+    Returns
+    -------
+    dict
+        ``{planner: {"path": str} | {"error": str}}`` plus ``"forecaster_wall_s"``.
     """
     from mcttool.control.scenarios import build_controller
     from mcttool.planning.data import load_default_speed_fields
     from mcttool.planning.problem import PlanningSettings
     from mcttool.plant import Plant
 
-    say = progress or (lambda _m: None)
+    say = report or (lambda *_a: None)
+    runs_dir = Path(out_dir) / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    sf = load_default_speed_fields((profile,))[profile]
+    truth = plant_field(sf, config.truth_lowpass_s)
+    settings = PlanningSettings()
+    t = time.perf_counter()
+    say("msg", f"{profile} shear: fitting the {config.forecaster} forecaster")
+    forecaster = _forecaster(config, sf)
+    out: dict = {"forecaster_wall_s": time.perf_counter() - t}
+    say("msg", f"{profile} shear: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
+    t0_s = config.day * 86400.0
+    for name in config.planners:
+        key = f"{profile}/{name}"
+        planner = _planner(name, settings, config.model)
+        plan_settings = getattr(planner, "settings", settings)
+        controller = build_controller(params, mpc_settings={"solver": config.solver})
+        plant = Plant(controller[0].params, cable="lumped")
+        online = OnlineSettings(hours=config.hours, t0_s=t0_s,
+                                start_depth_m=config.start_depth_m, seed=config.seed)
+        try:
+            ds = run_online(plant, controller, planner, forecaster, truth, plan_settings, online,
+                            on_step=lambda d, n, k=key: say("step", k, d, n))
+        except (RuntimeError, ValueError) as exc:
+            # a failed run is reported in the summary (and by the exit code), not dropped
+            out[name] = {"error": str(exc)}
+            say("msg", f"{key}: FAILED: {exc}")
+            continue
+        ds = _with_field_window(ds, truth, t0_s, config.hours)
+        ds.attrs["planning_model_kwh"] = _planning_model_kwh(ds, truth, plan_settings)
+        path = runs_dir / f"{profile}_{name}.nc"
+        ds.to_netcdf(path)
+        out[name] = {"path": str(path)}
+        say("msg", f"{key}: {summarize(ds)['energy_kwh']:.1f} kWh net "
+                   f"({ds.attrs['wall_s']:.0f} s)")
+    return out
+
+
+def _with_field_window(ds: xr.Dataset, truth, t0_s: float, hours: float) -> xr.Dataset:
+    """Attach the true speed field over the run (for the current map)."""
+    t = truth.times_s
+    sel = (t >= t0_s - 1e-6) & (t <= t0_s + hours * 3600.0 + 1e-6)
+    return ds.assign(field_speed=(("field_time", "field_depth"), truth.speed[sel],
+                                  {"units": "m/s", "long_name": "true current speed"})
+                     ).assign_coords(field_time=("field_time", t[sel], {"units": "s"}),
+                                     field_depth=("field_depth", truth.depths, {"units": "m"}))
+
+
+def _planning_model_kwh(ds: xr.Dataset, truth, settings) -> float:
+    """Net energy of the run's planned path priced by the planning model (eqs. (12)-(15))."""
+    from mcttool.planning.problem import depth_index, step_tables
+    from mcttool.power import path_energy_kwh
+
+    targets = ds["plan_target_m"].values
+    idx = np.array([depth_index(float(ds["plan_from_m"].values[0]), settings)]
+                   + [depth_index(float(z), settings) for z in targets])
+    tab = step_tables(truth, float(ds["plan_time"].values[0]), len(targets), settings)
+    e = path_energy_kwh(settings.power(), tab.gen_kw, tab.v_start, tab.v_end, tab.depths, idx)
+    return float(np.sum(e.net_kwh))
+
+
+def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None,
+              bars: bool = False) -> dict:
+    """Run every (profile, planner) of ``config`` and write the study folder.
+
+    Writes ``results.nc``, ``summary.json``, ``runs/*.nc``, the figures, ``scene.html`` and
+    ``report.html`` (see the module docstring). The profiles run in parallel processes
+    (``config.jobs``). ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the
+    controller's model (default: the as-coded preset).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Receives progress lines (None: silent).
+    bars : bool
+        Show tqdm progress bars (one per run) on stderr.
+
+    Returns
+    -------
+    dict
+        The summary (also ``summary.json``).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fields = load_default_speed_fields(config.profiles)
-    settings = PlanningSettings()
+    wall0 = time.perf_counter()
+    results = _execute(config, out, params, _Progress(progress, bars))
     runs: dict = {}
     failures: dict = {}
     summary: dict = {"config": dataclasses.asdict(config), "profiles": {}}
-    wall0 = time.perf_counter()
     for profile in config.profiles:
-        sf = fields[profile]
-        t = time.perf_counter()
-        forecaster = _forecaster(config, sf)
-        say(f"{profile} shear: forecaster {config.forecaster} ready "
-            f"({time.perf_counter() - t:.0f} s)")
-        runs[profile] = {}
-        for name in config.planners:
-            planner = _planner(name, settings, config.model)
-            plan_settings = getattr(planner, "settings", settings)
-            controller = build_controller(params)
-            plant = Plant(controller[0].params, cable="lumped")
-            online = OnlineSettings(hours=config.hours, t0_s=config.day * 86400.0,
-                                    start_depth_m=config.start_depth_m, seed=config.seed)
-            try:
-                ds = run_online(plant, controller, planner, forecaster, sf, plan_settings,
-                                online,
-                                progress=lambda m, p=profile, n=name: say(f"{p}/{n}: {m}"))
-            except (RuntimeError, ValueError) as exc:
-                # a failed run is reported in the summary (and by the exit code), not dropped
-                failures.setdefault(profile, {})[name] = str(exc)
-                say(f"{profile}/{name}: FAILED: {exc}")
-                continue
-            runs[profile][name] = ds
-            say(f"{profile}/{name}: {summarize(ds)['energy_kwh']:.1f} kWh net "
-                f"({ds.attrs['wall_s']:.0f} s)")
+        res = results[profile]
+        runs[profile] = {n: xr.load_dataset(r["path"]) for n, r in res.items()
+                         if isinstance(r, dict) and "path" in r}
+        failures[profile] = {n: r["error"] for n, r in res.items()
+                             if isinstance(r, dict) and "error" in r}
         summary["profiles"][profile] = _profile_summary(runs[profile])
-        for name, msg in failures.get(profile, {}).items():
+        for name, msg in failures[profile].items():
             summary["profiles"][profile][name] = {"error": msg}
-    summary["wall_s"] = time.perf_counter() - wall0
+        summary.setdefault("forecaster_wall_s", {})[profile] = res["forecaster_wall_s"]
     summary["failed_runs"] = sum(len(v) for v in failures.values())
+    summary["runs_wall_s"] = time.perf_counter() - wall0
     if any(runs.values()):
-        _combine({p: r for p, r in runs.items() if r}).to_netcdf(out / "results.nc")
+        combined = _combine({p: r for p, r in runs.items() if r})
+        combined.to_netcdf(out / "results.nc", encoding={
+            v: {"zlib": True, "complevel": 1, "shuffle": True} for v in combined.data_vars})
+        _outputs(out, summary, progress)
+        shutil.rmtree(out / "runs", ignore_errors=True)   # every run is in results.nc
+    summary["wall_s"] = time.perf_counter() - wall0
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    if any(runs.values()):
+        from mcttool.sim.report import write_report
+        write_report(out, summary)
     return summary
+
+
+def _outputs(out: Path, summary: dict, progress) -> None:
+    """Figures and the scene, from ``results.nc`` (I/O at the edge)."""
+    from mcttool.sim.figures import study_figures
+
+    say = progress or (lambda _m: None)
+    paths = study_figures(out / "results.nc", out)
+    summary["figures"] = [p.name for p in paths]
+    say(f"figures: {', '.join(summary['figures'])}")
+    summary["scene"] = _write_scene(out)
+    say(f"scene: {summary['scene']['file']} ({summary['scene']['run']})")
+
+
+def _write_scene(out: Path) -> dict:
+    """``scene.html``: the first profile's DQN run (else the first run), time compressed."""
+    from mcttool.viz.scene import write_scene
+
+    ds = xr.open_dataset(out / "results.nc")
+    planner = "dqn" if "dqn" in ds["planner"].values else str(ds["planner"].values[0])
+    profile = str(ds["profile"].values[0])
+    run = ds.sel(profile=profile, planner=planner)
+    keep = [v for v in run.data_vars if run[v].dims == ("time",)]
+    frames = run[keep].dropna("time", how="all")
+    info = write_scene(out / "scene.html", frames, time_compression=24 * 3600.0 / 60.0
+                       if ds.attrs.get("hours", 24) >= 24 else None)
+    return {"file": "scene.html", "run": f"{profile}/{planner}", "bytes":
+            (out / "scene.html").stat().st_size, "keyframes": info.n_keyframes, "playback_s": info.duration}
+
+
+class _Progress:
+    """Progress lines and per-run tqdm bars in the parent process."""
+
+    def __init__(self, lines, bars: bool):
+        self.lines = lines
+        self.bars = {} if bars else None
+
+    def __call__(self, kind, *args):
+        if kind == "msg":
+            if self.bars is not None:
+                from tqdm import tqdm
+                tqdm.write(args[0], file=sys.stderr)
+            elif self.lines:
+                self.lines(args[0])
+        elif kind == "step" and self.bars is not None:
+            key, done, total = args
+            bar = self.bars.get(key)
+            if bar is None:
+                from tqdm import tqdm
+                bar = self.bars[key] = tqdm(total=total, desc=f"{key:<16}", unit="step",
+                                            file=sys.stderr, leave=True, mininterval=0.5,
+                                            position=len(self.bars))
+            bar.update(done - bar.n)
+            if done == total:
+                bar.refresh()
+
+    def close(self):
+        for bar in (self.bars or {}).values():
+            bar.close()
+
+
+def _execute(config: StudyConfig, out: Path, params, report: _Progress) -> dict:
+    """Run the profiles, in parallel worker processes when ``config.jobs > 1``."""
+    jobs = min(config.jobs or os.cpu_count() or 1, len(config.profiles))
+    if jobs <= 1:
+        try:
+            return {p: run_profile(config, p, out, params, report) for p in config.profiles}
+        finally:
+            report.close()
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager:
+        queue = manager.Queue()
+        with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
+            futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
+                       for p in config.profiles}
+            while not all(f.done() for f in futures.values()) or not queue.empty():
+                try:
+                    report(*queue.get(timeout=0.2))
+                except Exception:   # queue.Empty (a proxy re-raises it under another name)
+                    pass
+            report.close()
+            return {p: f.result() for p, f in futures.items()}
+
+
+def _init_worker() -> None:
+    # one BLAS/torch thread per worker: the workers already fill the cores
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        import torch
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover (torch is a dependency)
+        pass
+
+
+def _worker(config, profile, out, params, queue):
+    return run_profile(config, profile, out, params, lambda *a: queue.put(a))
 
 
 def _profile_summary(runs: dict) -> dict:
     rows = {name: summarize(ds) for name, ds in runs.items()}
+    for name, ds in runs.items():
+        rows[name]["planning_model_kwh"] = float(ds.attrs["planning_model_kwh"])
     base = rows.get("fixed_50m", {}).get("energy_kwh")
     best = rows.get("oracle", {}).get("energy_kwh")
+    plan_base = rows.get("fixed_50m", {}).get("planning_model_kwh")
     for name, row in rows.items():
         if base:
             row["energy_gain_percent"] = 100.0 * (row["energy_kwh"] - base) / base
+        if plan_base:
+            # the same planned path priced by the planning model: the planner-only gain
+            row["planning_model_gain_percent"] = (100.0 * (row["planning_model_kwh"] - plan_base)
+                                                  / plan_base)
         if base is not None and best is not None and best != base:
             row["oracle_fraction"] = (row["energy_kwh"] - base) / (best - base)
         else:
@@ -201,12 +432,13 @@ def _combine(runs: dict) -> xr.Dataset:
     first = next(iter(next(iter(runs.values())).values()))
     for var in ds.data_vars:
         ds[var].attrs.update(first[var].attrs)
-    keep = {k: v for k, v in first.attrs.items() if k not in ("wall_s", "qp_failures",
-                                                              "constraint_violations")}
+    per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
+               "planning_model_kwh")
+    keep = {k: v for k, v in first.attrs.items() if k not in per_run}
     ds.attrs.update(keep)
     ds.attrs["conventions"] = "CF-1.8"
     planners = list(ds["planner"].values)
-    for key in ("qp_failures", "constraint_violations", "wall_s"):
+    for key in per_run:
         arr = np.array([[runs[p][n].attrs[key] if n in runs[p] else np.nan for n in planners]
                         for p in runs], dtype=float)
         ds[key] = (("profile", "planner"), arr)
