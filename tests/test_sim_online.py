@@ -145,8 +145,8 @@ def test_bad_study_configuration_is_named(tmp_path):
     bad.write_text("hours = 2\nplanerz = ['dqn']\n")
     with pytest.raises(ValueError, match="unknown key.*planerz"):
         load_config(bad)
-    with pytest.raises(ValueError, match="planner 'greedy'"):
-        load_config(planners=["greedy"])
+    with pytest.raises(ValueError, match="planner 'sideways'"):
+        load_config(planners=["sideways"])
     with pytest.raises(ValueError, match="held-out day"):
         load_config(day=3)
     with pytest.raises(ValueError, match="jobs = 0"):

@@ -39,7 +39,8 @@ import xarray as xr
 
 from mcttool.sim.online import OnlineSettings, run_online, summarize
 
-PLANNERS = ("dqn", "fixed_50m", "oracle")
+PLANNERS = ("dqn", "fixed_50m", "oracle", "rh_dp", "greedy")
+DEFAULT_PLANNERS = ("dqn", "fixed_50m", "oracle")
 PROFILES = ("low", "high")
 
 
@@ -56,7 +57,9 @@ class StudyConfig:
     profiles : tuple of str
         ``"low"`` and/or ``"high"`` shear.
     planners : tuple of str
-        From :data:`PLANNERS`; ``fixed_50m`` is the baseline the gains are relative to.
+        From :data:`PLANNERS` (default :data:`DEFAULT_PLANNERS`); ``fixed_50m`` is the
+        baseline the gains are relative to, ``oracle`` the upper bound, ``rh_dp`` the
+        receding-horizon DP on the forecast and ``greedy`` the best next step of the forecast.
     forecaster : str
         ``"gp"`` (fitted on the training days) or ``"noisy_truth"``.
     noise_fraction : float
@@ -83,7 +86,7 @@ class StudyConfig:
     hours: float = 24.0
     day: int = 21
     profiles: tuple = PROFILES
-    planners: tuple = PLANNERS
+    planners: tuple = DEFAULT_PLANNERS
     forecaster: str = "gp"
     noise_fraction: float = 0.05
     seed: int = 0
@@ -148,12 +151,17 @@ def plant_field(speed_field, lowpass_s: float | None):
 
 def _planner(name: str, settings, model_path):
     from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
-    from mcttool.planning.planners import FixedDepthPlanner, OraclePlanner
+    from mcttool.planning.planners import (FixedDepthPlanner, GreedyPlanner, OraclePlanner,
+                                           RecedingHorizonDPPlanner)
 
     if name == "dqn":
         return DQNPlanner.load(model_path or DEFAULT_MODEL)
     if name == "fixed_50m":
         return FixedDepthPlanner(50.0, settings)
+    if name == "rh_dp":
+        return RecedingHorizonDPPlanner(settings)
+    if name == "greedy":
+        return GreedyPlanner(settings)
     return OraclePlanner(settings)
 
 
