@@ -155,3 +155,60 @@ def test_bad_study_configuration_is_named(tmp_path):
         load_config(truth_lowpass_s=-5.0)
     with pytest.raises(ValueError, match="solver 'cplex'"):
         load_config(solver="cplex")
+
+
+def test_scenario_file_replaces_data_start_and_mpc_weights(tmp_path):
+    """A scenario file can bring its own current record (any profile label), start hour and MPC
+    settings; every one of them reaches the run."""
+    from mcttool.ocean.synthetic import synthetic_gulf_stream
+
+    data = synthetic_gulf_stream(days=3.0, shear="high", seed=4)
+    path = data.to_netcdf(tmp_path / "my_adcp.nc")
+    spec = tmp_path / "scenario.toml"
+    spec.write_text(f"""
+hours = 1
+day = 2
+start_hour = 6.5
+profiles = ["site_a"]
+planners = ["fixed_50m"]
+start_depth_m = 45.0
+forecaster = "noisy_truth"
+solver = "daqp"
+jobs = 1
+data = {{ site_a = "{path}" }}
+mpc = {{ depth_rate_max = 0.02, r_delta = [2.0, 2.0, 1.0] }}
+""")
+    config = load_config(spec)
+    summary = run_study(config, tmp_path / "out")
+    assert summary["failed_runs"] == 0
+    ds = xr.open_dataset(tmp_path / "out" / "results.nc")
+    assert list(ds["profile"].values) == ["site_a"]
+    assert ds["time"].values[0] == pytest.approx(2 * 86400 + 6.5 * 3600)
+    # the true current at the turbine is the file's (1 h running mean) at that time and depth
+    from mcttool.sim.study import _speed_field, plant_field
+    truth = plant_field(_speed_field(config, "site_a"), 3600.0)
+    k = 900
+    z = float(ds["z"].values[0, 0, k])
+    t = float(ds["time"].values[k])
+    expected = truth.speed_at([t], [z])[0, 0]
+    assert float(ds["U_c"].values[0, 0, k]) == pytest.approx(expected, rel=1e-6)
+    # the MPC override: the reference from the 45 m start to the planned 50 m ramps at 0.02 m/s
+    steps = np.diff(ds["z_ref_shaped"].values[0, 0])
+    assert steps.max() == pytest.approx(0.02 * 2.0, rel=1e-9)
+
+
+def test_scenario_errors_name_the_key(tmp_path):
+    with pytest.raises(ValueError, match="mpc setting 'horizon'"):
+        load_config(mpc={"horizon": 10})
+    with pytest.raises(ValueError, match="Nc"):
+        load_config(mpc={"N": 5, "Nc": 10})
+    with pytest.raises(ValueError, match="does not exist"):
+        load_config(data={"site": str(tmp_path / "missing.nc")}, profiles=["site"])
+    with pytest.raises(ValueError, match="profile 'site' is not one of"):
+        load_config(profiles=["site"])
+    with pytest.raises(ValueError, match="start_hour"):
+        load_config(start_hour=24.0)
+    bad = tmp_path / "s.toml"
+    bad.write_text("mpc = 3\n")
+    with pytest.raises(ValueError, match="'mpc' must be a table"):
+        load_config(bad)

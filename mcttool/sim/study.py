@@ -81,6 +81,16 @@ class StudyConfig:
         QP back-end of the MPC (:class:`mcttool.control.mpc.MPCSettings` ``solver``).
     jobs : int or None
         Worker processes (one profile each); None = the machine's cores.
+    data : dict or None
+        ``{profile: path}``: a current-field NetCDF (:meth:`mcttool.ocean.CurrentField.
+        to_netcdf` layout, e.g. from ``mcttool ocean qc`` on your ADCP files) replacing the
+        embedded field of that profile; a profile named here may be any label. The GP trains on
+        the days before ``day``, so ``day`` must be >= 1.
+    start_hour : float
+        Hour of ``day`` the runs start at, h in [0, 24).
+    mpc : dict or None
+        Overrides of the tracking MPC's settings (:class:`mcttool.control.mpc.MPCSettings`
+        fields, e.g. ``r_delta``, ``q_term``, ``N``, ``depth_rate_max``).
     """
 
     hours: float = 24.0
@@ -95,15 +105,30 @@ class StudyConfig:
     truth_lowpass_s: float | None = 3600.0
     solver: str = "proxsuite"
     jobs: int | None = None
+    data: dict | None = None
+    start_hour: float = 0.0
+    mpc: dict | None = None
 
     def __post_init__(self) -> None:
         from mcttool.planning.data import EVAL_DAYS
 
-        if self.day not in EVAL_DAYS:
-            raise ValueError(f"day {self.day} is not a held-out day {list(EVAL_DAYS)}")
+        data = dict(self.data or {})
+        for profile, path in data.items():
+            if not Path(path).is_file():
+                raise ValueError(f"data file {path!r} of profile {profile!r} does not exist")
         for p in self.profiles:
-            if p not in PROFILES:
-                raise ValueError(f"profile {p!r} is not one of {PROFILES}")
+            if p not in PROFILES and p not in data:
+                raise ValueError(f"profile {p!r} is not one of {PROFILES} and has no data file")
+        if any(p not in data for p in self.profiles) and self.day not in EVAL_DAYS:
+            raise ValueError(f"day {self.day} is not a held-out day {list(EVAL_DAYS)} of the "
+                             "embedded fields")
+        if not isinstance(self.day, int) or self.day < 1:
+            raise ValueError(f"day {self.day!r} must be an integer >= 1 (the GP trains on the "
+                             "days before it)")
+        if not 0.0 <= self.start_hour < 24.0:
+            raise ValueError(f"start_hour = {self.start_hour} must be in [0, 24) h")
+        if self.mpc:
+            _check_mpc_overrides(self.mpc)
         for p in self.planners:
             if p not in PLANNERS:
                 raise ValueError(f"planner {p!r} is not one of {PLANNERS}")
@@ -120,6 +145,33 @@ class StudyConfig:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
 
 
+def _check_mpc_overrides(mpc: dict) -> None:
+    """Validate MPC overrides now (a wrong key or value names itself before any run)."""
+    from mcttool.control.mpc import MPCSettings
+
+    fixed = {"u_eq", "x_eq", "tau_reference", "solver"}
+    allowed = {f.name for f in dataclasses.fields(MPCSettings)} - fixed
+    for key in mpc:
+        if key not in allowed:
+            raise ValueError(f"mpc setting {key!r} is not one of {sorted(allowed)}")
+    try:
+        MPCSettings(u_eq=(0.5, 0.5, -2.0e5), **mpc)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"mpc settings {mpc}: {exc}") from exc
+
+
+def _speed_field(config: StudyConfig, profile: str):
+    """The (raw) field of a profile: its data file, or the embedded default."""
+    from mcttool.planning.data import load_default_speed_fields, speed_field_from_current_field
+
+    if config.data and profile in config.data:
+        from mcttool.ocean import CurrentField
+
+        return speed_field_from_current_field(CurrentField.from_netcdf(config.data[profile]),
+                                              name=profile)
+    return load_default_speed_fields((profile,))[profile]
+
+
 def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     """A study configuration from a TOML scenario file (keys = StudyConfig fields)."""
     data: dict = {}
@@ -132,6 +184,9 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     for k in ("profiles", "planners"):
         if k in data:
             data[k] = tuple(data[k])
+    for k in ("mpc", "data"):
+        if k in data and not isinstance(data[k], dict):
+            raise ValueError(f"scenario key {k!r} must be a table, got {data[k]!r}")
     return StudyConfig(**data)
 
 
@@ -170,7 +225,11 @@ def _forecaster(config: StudyConfig, speed_field):
     from mcttool.planning.gp_adapter import gp_forecaster_factory
 
     if config.forecaster == "gp":
-        return gp_forecaster_factory(config.seed)(speed_field)
+        from mcttool.planning.data import TRAIN_DAYS
+
+        # the GP never trains on the day it forecasts
+        train = (TRAIN_DAYS[0], min(TRAIN_DAYS[1], config.day))
+        return gp_forecaster_factory(config.seed, train_days=train)(speed_field)
     return noisy_truth_factory(config.noise_fraction, config.seed)(speed_field)
 
 
@@ -187,14 +246,13 @@ def run_profile(config: StudyConfig, profile: str, out_dir: str | Path, params=N
         ``{planner: {"path": str} | {"error": str}}`` plus ``"forecaster_wall_s"``.
     """
     from mcttool.control.scenarios import build_controller
-    from mcttool.planning.data import load_default_speed_fields
     from mcttool.planning.problem import PlanningSettings
     from mcttool.plant import Plant
 
     say = report or (lambda *_a: None)
     runs_dir = Path(out_dir) / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
-    sf = load_default_speed_fields((profile,))[profile]
+    sf = _speed_field(config, profile)
     truth = plant_field(sf, config.truth_lowpass_s)
     settings = PlanningSettings()
     t = time.perf_counter()
@@ -202,12 +260,13 @@ def run_profile(config: StudyConfig, profile: str, out_dir: str | Path, params=N
     forecaster = _forecaster(config, sf)
     out: dict = {"forecaster_wall_s": time.perf_counter() - t}
     say("msg", f"{profile} shear: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
-    t0_s = config.day * 86400.0
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
     for name in config.planners:
         key = f"{profile}/{name}"
         planner = _planner(name, settings, config.model)
         plan_settings = getattr(planner, "settings", settings)
-        controller = build_controller(params, mpc_settings={"solver": config.solver})
+        controller = build_controller(params, mpc_settings={**(config.mpc or {}),
+                                                            "solver": config.solver})
         plant = Plant(controller[0].params, cable="lumped")
         online = OnlineSettings(hours=config.hours, t0_s=t0_s,
                                 start_depth_m=config.start_depth_m, seed=config.seed)
