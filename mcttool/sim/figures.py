@@ -21,7 +21,9 @@ import xarray as xr
 from mcttool.states import INPUT_NAMES
 
 EULER_LIMIT_DEG = 6.0
-COLORS = {"dqn": "C0", "fixed_50m": "C1", "oracle": "C2"}
+COLORS = {"dqn": "C0", "fixed_50m": "C1", "oracle": "C2", "rh_dp": "C4", "greedy": "C5"}
+#: the oracle dotted over the others: the DQN often takes the oracle's path exactly
+STYLES = {"oracle": ":"}
 
 
 def study_figures(result: str | Path | xr.Dataset, out_dir: str | Path) -> list[Path]:
@@ -64,7 +66,8 @@ def _depth(ds, out):
         ax = axes[0, j]
         for planner, run in _runs(ds, profile):
             c = COLORS.get(planner)
-            ax.plot(h, run["z"], color=c, lw=1.2, label=f"{planner}: depth")
+            ax.plot(h, run["z"], color=c, lw=1.2, ls=STYLES.get(planner, "-"),
+                    label=f"{planner}: depth")
             ax.plot(h, run["z_ref"], color=c, lw=0.8, ls="--", label=f"{planner}: plan")
         ax.invert_yaxis()
         ax.set(title=f"{profile} shear", xlabel="time [h]", ylabel="depth [m]")
@@ -170,9 +173,10 @@ def _energy(ds, out):
             n = len(p_net) // per_hour * per_hour
             hourly = p_net[:n].reshape(-1, per_hour).mean(axis=1) / 1e3
             c = COLORS.get(planner)
+            ls = STYLES.get(planner, "-")
             axes[0, j].step(np.arange(len(hourly) + 1), np.r_[hourly, hourly[-1:]], where="post",
-                            color=c, label=planner)
-            axes[1, j].plot(h, np.cumsum(p_net) * Ts / 3.6e9, color=c, label=planner)
+                            color=c, ls=ls, label=planner)
+            axes[1, j].plot(h, np.cumsum(p_net) * Ts / 3.6e9, color=c, ls=ls, label=planner)
         axes[0, j].set(title=f"{profile} shear: net power", ylabel="hourly mean [kW]")
         axes[1, j].set(xlabel="time [h]", ylabel="cumulative net [MWh]")
     axes[0, 0].legend(fontsize=7)

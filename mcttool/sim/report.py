@@ -38,6 +38,22 @@ def summary_table_html(summary: dict) -> str:
             f"<tbody>{''.join(rows)}</tbody></table>")
 
 
+def gain_notes_html(summary: dict) -> str:
+    """One line per profile and planner: closed-loop gain against the planner-only gain."""
+    items = []
+    for profile, by_planner in summary["profiles"].items():
+        for planner, row in by_planner.items():
+            a, b = row.get("energy_gain_percent"), row.get("planning_model_gain_percent")
+            if a is None or b is None or planner == "fixed_50m":
+                continue
+            items.append(f"<li>{html.escape(profile)} / {html.escape(planner)}: closed loop "
+                         f"{a:+.2f} %, planner-only {b:+.2f} % ({a - b:+.2f} points)</li>")
+    if not items:
+        return ""
+    return ("<p>Gain over fixed 50 m on the plant against the same path priced by the planning "
+            "model:</p><ul>" + "".join(items) + "</ul>")
+
+
 def write_report(out_dir: str | Path, summary: dict) -> Path:
     """Write ``out_dir/report.html`` with the table and every figure named in ``summary``."""
     out = Path(out_dir)
@@ -67,6 +83,7 @@ wall. Energy is the plant's: generator torque &times; rotor speed &times; effici
 pumping the tanks did. The planner-only gain prices the same planned path with the planning
 model (paper eqs. (12)&ndash;(15)).</p>
 {summary_table_html(summary)}
+{gain_notes_html(summary)}
 {scene_link}
 {''.join(figures)}
 <h2>Configuration</h2><pre>{cfg}</pre>

@@ -73,7 +73,7 @@ class StudyConfig:
     truth_lowpass_s : float or None
         The current that drives the plant (and that the oracle knows): the embedded field with
         a centred running mean of this width, s (default 1 h, the paper's processing of its
-        ADCP record, P1 §9.4); None = the raw 10-minute ensembles. The forecaster and the DQN
+        ADCP record, P1 §9.4); None or 0 = the raw 10-minute ensembles. The forecaster and the DQN
         always see the raw ensembles, as measured. Sub-hour turbulence of the raw record
         (0.2-0.3 m/s within minutes) is beyond what the ballast can follow -- a tank needs
         22 min to empty -- and in the raw field runs can surface.
@@ -134,9 +134,11 @@ class StudyConfig:
                 raise ValueError(f"planner {p!r} is not one of {PLANNERS}")
         if self.forecaster not in ("gp", "noisy_truth"):
             raise ValueError(f"forecaster {self.forecaster!r} must be 'gp' or 'noisy_truth'")
+        if self.truth_lowpass_s == 0:   # TOML has no null: 0 asks for the raw ensembles
+            object.__setattr__(self, "truth_lowpass_s", None)
         if self.truth_lowpass_s is not None and not 0 < self.truth_lowpass_s <= 6 * 3600:
             raise ValueError(f"truth_lowpass_s = {self.truth_lowpass_s} s must be in (0, 21600] "
-                             "or absent")
+                             "or 0 (the raw ensembles)")
         if self.jobs is not None and not (isinstance(self.jobs, int) and self.jobs >= 1):
             raise ValueError(f"jobs = {self.jobs!r} must be a positive integer (or absent)")
         if self.solver not in ("proxsuite", "daqp"):
