@@ -23,11 +23,11 @@ test: $(STAMP)
 	$(VENV)/bin/mcttool regen --check
 	$(VPY) -m pytest -n $(JOBS) --dist loadfile -q
 
-# The design-point trim and linear model, then a 1 h look at the integrated study; the full 24 h
-# study (`mcttool study paper`) is still being stabilised (see the issue tracker).
+# The design-point trim and linear model, then the paper's study: 24 h on both embedded
+# profiles for the DQN, fixed 50 m and the oracle, written to study-out/ (a few minutes).
 study: $(STAMP)
 	$(VENV)/bin/mcttool study design-point
-	$(VENV)/bin/mcttool study paper --hours 1 --out study-out
+	$(VENV)/bin/mcttool study paper --out study-out
 
 regen: $(STAMP)
 	$(VENV)/bin/mcttool regen
