@@ -88,7 +88,7 @@ def run_closed_loop(plant, x0, mpc: TrackingMPC, estimator: KalmanEstimator,
     u_prev = np.asarray(u0, dtype=float)
     t = np.arange(n_steps) * Ts
     rec = {k: np.full(n_steps, np.nan) for k in
-           ("z", "z_ref", "z_hat", "phi", "theta", "psi", "x", "p_r", "qp_solve_time",
+           ("z", "z_ref", "z_ref_shaped", "z_hat", "phi", "theta", "psi", "x", "p_r", "qp_solve_time",
             "qp_iterations", "qp_ok", "slack", "step_time", "U_c")}
     U = np.full((n_steps, 3), np.nan)
     wall0 = time.perf_counter()
@@ -109,6 +109,7 @@ def run_closed_loop(plant, x0, mpc: TrackingMPC, estimator: KalmanEstimator,
         rec["qp_iterations"][k] = last.iterations
         rec["qp_ok"][k] = float(last.ok)
         rec["slack"][k] = last.slack_m
+        rec["z_ref_shaped"][k] = last.reference_m
         rec["step_time"][k] = last.step_time_s
         U[k] = u
         x = plant.step(x, u, e, Ts)
@@ -119,7 +120,7 @@ def run_closed_loop(plant, x0, mpc: TrackingMPC, estimator: KalmanEstimator,
                      f"{time.perf_counter() - wall0:.1f} s wall")
     lim = mpc.limits
     c = estimator.counters
-    units = {"z": "m", "z_ref": "m", "z_hat": "m", "phi": "rad", "theta": "rad", "psi": "rad",
+    units = {"z": "m", "z_ref": "m", "z_ref_shaped": "m", "z_hat": "m", "phi": "rad", "theta": "rad", "psi": "rad",
              "x": "m", "p_r": "rad/s", "qp_solve_time": "s", "qp_iterations": "1",
              "qp_ok": "1", "slack": "m", "step_time": "s", "U_c": "m/s"}
     data = {k: ("time", v, {"units": units[k]}) for k, v in rec.items()}

@@ -31,6 +31,10 @@ def tracking_figures(result: str | Path | xr.Dataset, out_dir: str | Path,
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(t, ds["z"], label="depth z")
     ax.plot(t, ds["z_ref"], "--", label="reference")
+    if "z_ref_shaped" in ds:
+        # the rate-limited reference of sample k is the target at k+1
+        ax.plot(t + ds.attrs.get("Ts", 2.0), ds["z_ref_shaped"], "-.", lw=0.9,
+                label="rate-limited reference")
     ax.plot(t, ds["z_hat"], ":", label="estimate")
     ax.invert_yaxis()
     ax.set(xlabel="time [s]", ylabel="depth [m]", title=f"{name}: depth")
