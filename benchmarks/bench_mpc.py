@@ -74,10 +74,11 @@ def replay(solver, qp, seq, ref_solutions):
     """Solve the sequence; return per-step times and accuracy against the reference."""
     from mcttool.control.qp_solvers import kkt_residuals
 
-    times, obj_diff, kkt_max, fails = [], [], [], 0
+    times, obj_diff, kkt_max, iters, fails = [], [], [], [], 0
     for (g, l, u), v_ref in zip(seq, ref_solutions):
         v, zi, zb, info = solver.update_solve(g, l, u)
         times.append(info.time_s)
+        iters.append(info.iterations)
         fails += not info.ok
         J_ref = qp.objective(v_ref, g)
         obj_diff.append(abs(qp.objective(v, g) - J_ref) / max(1.0, abs(J_ref)))
@@ -88,7 +89,8 @@ def replay(solver, qp, seq, ref_solutions):
             "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
             "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)),
             "max_kkt_residual": float(np.max(kkt_max)),
-            "failures_reported": int(fails), "cold_retries": int(getattr(solver, "n_retries", 0))}
+            "failures_reported": int(fails), "cold_retries": int(getattr(solver, "n_retries", 0)),
+            "median_iterations": float(np.median(iters)), "max_iterations": int(np.max(iters))}
 
 
 def main(argv=None) -> int:
@@ -116,18 +118,34 @@ def main(argv=None) -> int:
         n_active += bool(np.any(np.isclose(cz, u[3 * mpc.settings.Nc:], atol=1e-7)
                                 | np.isclose(cz, l[3 * mpc.settings.Nc:], atol=1e-7)))
     s = mpc.settings
+    tuning = dict(eps_abs=s.eps_abs, rho=s.rho, max_iter=s.max_iter, backend=s.qp_backend,
+                  mu_in=s.mu_in, verify_gap=s.verify_gap, verify_tol=s.kkt_tol,
+                  shift=mpc.shift_solution)
     solvers = {
-        "proxsuite": ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start,
-                                     eps_abs=s.eps_abs, rho=s.rho, max_iter=s.max_iter),
+        "proxsuite": ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start, **tuning),
         "osqp": OSQPSolver(qp.H, qp.C, qp.lb, qp.ub),
         "daqp": DaqpSolver(qp.H, qp.C, qp.lb, qp.ub),
         "quadprog": QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub),
     }
-    for ws in ("cold", "previous", "warm_shifted"):
+    for ws in ("cold", "cold_previous", "previous", "warm", "warm_shifted"):
         if ws != s.warm_start:
-            solvers[f"proxsuite[{ws}]"] = ProxsuiteSolver(
-                qp.H, qp.C, qp.lb, qp.ub, warm_start=ws, eps_abs=s.eps_abs, rho=s.rho,
-                max_iter=s.max_iter, shift=mpc.shift_solution)
+            solvers[f"proxsuite[{ws}]"] = ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub,
+                                                          warm_start=ws, **tuning)
+    # the same solve without the polish, without the certificate and fallback (what proxsuite
+    # itself returns), with proxsuite's own duality-gap check instead, and the settings before
+    # issue 5 (PrimalLDLT, proxsuite's mu_in 0.1 and eps_primal_inf 1e-4, explicit warm start,
+    # a second solve only when not SOLVED)
+    raw = {"verify_gap": None, "retry_cold": False, "polish": False}
+    solvers["proxsuite[no polish]"] = ProxsuiteSolver(
+        qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start, **{**tuning, "polish": False})
+    solvers["proxsuite[raw]"] = ProxsuiteSolver(
+        qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start, **{**tuning, **raw})
+    solvers["proxsuite[raw, gap check]"] = ProxsuiteSolver(
+        qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start, **{**tuning, **raw, "eps_gap": 1e-7})
+    solvers["proxsuite[old: warm,primal]"] = ProxsuiteSolver(
+        qp.H, qp.C, qp.lb, qp.ub, warm_start="warm",
+        **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
+           "eps_primal_inf": 1e-4})
     results = {}
     for name, solver in solvers.items():
         print(f"replaying {name} ...", file=sys.stderr)
@@ -137,19 +155,22 @@ def main(argv=None) -> int:
         r["ratio_to_proxsuite"] = r["median_us"] / base
     out = {"solvers": results, "n_qps": len(seq), "n_with_output_constraint_active": n_active,
            "source": source, "n": qp.n, "n_in": qp.n_in, "proxsuite_warm_start": s.warm_start,
-           "eps_abs": s.eps_abs}
+           "proxsuite_backend": s.qp_backend, "mu_in": s.mu_in, "eps_abs": s.eps_abs,
+           "verify_gap": s.verify_gap,
+           "rho": s.rho}
     if args.json:
         json.dump(out, sys.stdout)
         sys.stdout.write("\n")
     else:
         print(f"{len(seq)} QPs ({n_active} with the depth constraint active), source: {source}")
-        print(f"{'solver':24s} {'median us':>10s} {'p99 us':>10s} {'ratio':>7s} "
-              f"{'max obj diff':>13s} {'max KKT':>10s} {'fails':>6s} {'retries':>8s}")
+        print(f"{'solver':30s} {'median us':>10s} {'p99 us':>10s} {'ratio':>7s} "
+              f"{'max obj diff':>13s} {'max KKT':>10s} {'fails':>6s} {'retries':>8s} "
+              f"{'iter med/max':>13s}")
         for name, r in results.items():
-            print(f"{name:24s} {r['median_us']:10.1f} {r['p99_us']:10.1f} "
+            print(f"{name:30s} {r['median_us']:10.1f} {r['p99_us']:10.1f} "
                   f"{r['ratio_to_proxsuite']:7.2f} {r['max_obj_diff']:13.2e} "
                   f"{r['max_kkt_residual']:10.2e} {r['failures_reported']:6d} "
-                  f"{r['cold_retries']:8d}")
+                  f"{r['cold_retries']:8d} {r['median_iterations']:6.1f}/{r['max_iterations']:<6d}")
     return 0
 
 

@@ -108,11 +108,10 @@ class MPCSettings:
         docs/performance.md).
     warm_start : str
         proxsuite warm start, one of ``cold | cold_previous | previous | warm | warm_shifted``
-        (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic
-        and never gave a wrong answer with the duality-gap check; warm starts save only a
-        few of its ~20 iterations (the augmented Lagrangian still drives mu_in down),
-        "cold_previous" is not bit-reproducible, "previous" returns SOLVED points with KKT
-        residuals up to 0.9 (docs/performance.md, MPC).
+        (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic;
+        warm starts save only a few of its ~20 iterations (the augmented Lagrangian still
+        drives mu_in down), "cold_previous" is not bit-reproducible, "previous" returns
+        SOLVED points with KKT residuals up to 0.9 (docs/performance.md, MPC).
     qp_backend : str
         proxsuite dense back-end, ``primal_dual | primal | automatic`` (``BACKENDS`` in
         :mod:`mcttool.control.qp_solvers`); "primal_dual" costs about half per iteration.
@@ -121,9 +120,11 @@ class MPCSettings:
     eps_abs : float
         proxsuite absolute tolerance (scaled units). The depth rows carry multipliers ~1e3, so
         looser values (1e-7, 1e-6) leave objective errors 1e-5..1e-3 and fail the KKT check.
-    eps_gap : float or None
-        proxsuite duality-gap tolerance (``check_duality_gap``, objective units); without it
-        the primal-dual back-end reported SOLVED points with wrong active sets; None = off.
+    verify_gap : float or None
+        Every proxsuite solution is certified in Python (``qp_solvers.certify``: the
+        ``kkt_tol`` conditions plus sum |multiplier x gap| <= verify_gap max(1, |J|)); one that
+        fails is re-solved once by a robust fallback (counted in ``n_retries``); None = off.
+        The primal-dual back-end alone returned SOLVED points with wrong active sets.
     rho : float
         proxsuite proximal parameter (1e-7..1e-5 give the same iteration counts).
     max_iter : int
@@ -162,7 +163,7 @@ class MPCSettings:
     qp_backend: str = "primal_dual"
     mu_in: float = 1.0e-3
     eps_abs: float = 1.0e-9
-    eps_gap: float | None = 1.0e-7
+    verify_gap: float | None = 1.0e-6
     rho: float = 1.0e-7
     max_iter: int = 1000
     kkt_tol: float = 1.0e-6
@@ -348,8 +349,8 @@ class TrackingMPC:
             self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
                                           warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
                                           max_iter=s.max_iter, backend=s.qp_backend,
-                                          mu_in=s.mu_in, eps_gap=s.eps_gap,
-                                          shift=self.shift_solution)
+                                          mu_in=s.mu_in, verify_gap=s.verify_gap,
+                                          verify_tol=s.kkt_tol, shift=self.shift_solution)
         else:
             self.solver = DaqpSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub)
             self.solver.n_retries = 0

@@ -8,7 +8,7 @@ with ``H, C, lb, ub`` fixed at construction and ``g, l, u`` given per call (``up
 Bounds of magnitude >= 1e19 mean "none".
 
 * :class:`ProxsuiteSolver` -- ``proxsuite.proxqp.dense``, built once, updated per step, with an
-  explicit warm-start choice (see ``WARM_STARTS``).
+  explicit warm-start choice (see ``WARM_STARTS``) and dense KKT back-end (see ``BACKENDS``).
 * :class:`OSQPSolver` -- OSQP 1.x, built once, ``update(q, l, u)`` per step, warm-started.
 * :class:`DaqpSolver` -- DAQP (dual active set), warm-started from the previous active set.
 * :class:`QuadprogSolver` -- Goldfarb-Idnani dual active set, cold; the tight reference.
@@ -26,12 +26,23 @@ import numpy as np
 BIG = 1.0e19
 
 # Warm starts of ProxsuiteSolver: name -> (proxsuite InitialGuess, bounds stacked into C?).
-#   cold             : NO_INITIAL_GUESS, native box bounds
+#   cold             : NO_INITIAL_GUESS, native box bounds (the default)
+#   cold_previous    : COLD_START_WITH_PREVIOUS_RESULT (starts from the previous x, y, z with
+#                      mu and rho reset to their defaults), native box bounds; ~15 % faster
+#                      on the MPC QP, but with the duality-gap check it is not deterministic
+#                      (two identical runs differ by up to 1e-7 after a few samples)
 #   previous         : WARM_START_WITH_PREVIOUS_RESULT, native box bounds (the STACK.md pitfall)
 #   warm             : WARM_START with the previous (x, z) passed explicitly, box stacked into C
 #   warm_shifted     : as "warm" but with the previous solution shifted by one sample
-WARM_STARTS = ("cold", "previous", "warm", "warm_shifted")
+WARM_STARTS = ("cold", "cold_previous", "previous", "warm", "warm_shifted")
 
+# Dense KKT back-ends of proxsuite (proxqp.dense.DenseBackend):
+#   primal_dual : PrimalDualLDLT, LDLT of the (n + n_active) primal-dual KKT matrix, updated by
+#                 rank-one insertions; about half the cost per iteration on the MPC QP
+#   primal      : PrimalLDLT, LDLT of H + rho I + C_J' C_J / mu_in (n x n), re-formed when the
+#                 active set or mu changes (what Automatic picks for this QP: n_in > n)
+#   automatic   : proxsuite's choice
+BACKENDS = ("primal_dual", "primal", "automatic")
 
 @dataclass(frozen=True)
 class SolveInfo:
@@ -90,6 +101,16 @@ def _viol(val, lo, hi) -> float:
 class ProxsuiteSolver:
     """Dense proxsuite QP, built once; per call only ``g, l, u`` are updated.
 
+    The Ruiz preconditioner is computed once in ``init`` and kept (``update`` is called with
+    ``update_preconditioner=False``, proxsuite's default): ``H`` and ``C`` never change.
+
+    A SOLVED point is polished (the equality-constrained QP on its active set solved exactly,
+    ``polish``) and certified in Python (:func:`certify`, deterministic, ~30 us) unless
+    ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
+    by a robust fallback (PrimalLDLT back-end, no initial guess, proxsuite's duality-gap check)
+    and counted in ``n_retries``. Python-side work per call: no stacking or copying of matrices
+    (bound vectors are written into preallocated buffers).
+
     Parameters
     ----------
     H, C, lb, ub : ndarray
@@ -97,101 +118,270 @@ class ProxsuiteSolver:
     warm_start : str
         One of :data:`WARM_STARTS`.
     eps_abs : float
-        Absolute stopping tolerance (scaled units).
+        Absolute stopping tolerance (scaled units). The depth rows carry multipliers ~1e3
+        (the linear slack weight), so a primal violation of ``eps`` moves the objective by
+        ~1e3 eps: 1e-9 is needed for objective agreement ~1e-6 (docs/performance.md, MPC).
     rho : float
         Proximal parameter; small values suit MPC (proxsuite's recommendation).
+    max_iter : int
+        proxsuite iteration limit.
+    backend : str
+        One of :data:`BACKENDS`.
+    mu_in : float
+        Initial (and default) inequality penalty ``mu_in`` of proxsuite's augmented Lagrangian
+        (proxsuite's default 0.1); each solve starts from it.
+    eps_primal_inf : float
+        proxsuite's primal-infeasibility tolerance (its default 1e-4). The MPC QP is feasible
+        by construction (soft depth bounds); at 1e-4 proxsuite declared it PRIMAL_INFEASIBLE
+        21 times in the linear current-change scenario (cold start, primal-dual back-end),
+        at 1e-9 never.
+    eps_gap : float or None
+        If set, proxsuite itself also requires ``|duality gap| <= eps_gap`` (absolute) before
+        it reports SOLVED (``check_duality_gap``). With the primal-dual back-end that check
+        makes the results depend on memory layout (two identical runs differ by ~1e-14), so
+        it is off by default and the Python certificate does the job.
+    verify_gap : float or None
+        Certificate tolerance: the sum of |multiplier x bound gap| (which bounds the objective
+        error) must be <= ``verify_gap * max(1, |J|)``; None switches the certificate off.
+    verify_tol : float
+        Certificate tolerance on primal violation, stationarity and multiplier sign (the
+        MPC's ``kkt_tol``).
+    polish : bool
+        Replace a SOLVED point by the exact solution on its active set (multipliers above
+        ``polish_threshold`` times the largest), if that passes the certificate; this makes the
+        result exact to round-off and bit-reproducible.
+    polish_threshold : float
+        Relative multiplier size that counts a row as active for the polish.
     shift : callable, optional
         ``shift(v, z_in) -> (v, z_in)`` shifting a solution by one sample (for ``warm_shifted``).
     retry_cold : bool
-        If a warm-started solve does not report SOLVED, solve once more from no initial guess
-        (counted in ``n_retries``).
+        Use the fallback solve (counted in ``n_retries``) when a solve is not SOLVED or fails
+        the certificate.
     """
 
-    def __init__(self, H, C, lb, ub, *, warm_start="warm", eps_abs=1e-9, rho=1e-7,
-                 max_iter=1000, shift=None, retry_cold=True):
+    def __init__(self, H, C, lb, ub, *, warm_start="cold", eps_abs=1e-9, rho=1e-7,
+                 max_iter=1000, backend="primal_dual", mu_in=1e-3, eps_gap=None,
+                 eps_primal_inf=1e-9, verify_gap=1e-6, verify_tol=1e-6, polish=True,
+                 polish_threshold=1e-9, shift=None, retry_cold=True):
         from proxsuite import proxqp
 
         if warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start {warm_start!r} is not one of {WARM_STARTS}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend {backend!r} is not one of {BACKENDS}")
         if warm_start == "warm_shifted" and shift is None:
             raise ValueError("warm_start 'warm_shifted' needs a shift function")
+        if not (eps_abs > 0 and rho > 0 and mu_in > 0 and eps_primal_inf > 0
+                and verify_tol > 0 and max_iter >= 1):
+            raise ValueError(f"need eps_abs, rho, mu_in, eps_primal_inf, verify_tol > 0 and "
+                             f"max_iter >= 1 (got {eps_abs}, {rho}, {mu_in}, {eps_primal_inf}, "
+                             f"{verify_tol}, {max_iter})")
+        for name, val in (("eps_gap", eps_gap), ("verify_gap", verify_gap)):
+            if val is not None and not val > 0:
+                raise ValueError(f"{name} = {val}; must be > 0 or None")
         self.name = f"proxsuite[{warm_start}]"
         self.retry_cold = retry_cold
         self.n_retries = 0
         self.warm_start = warm_start
+        self.backend = backend
+        self.verify_gap, self.verify_tol = verify_gap, verify_tol
+        self.polish, self.polish_threshold = polish, polish_threshold
         self._shift = shift
         self.H, self.C, self.lb, self.ub = H, C, lb, ub
         n, n_in = H.shape[0], C.shape[0]
         self.n, self.n_in = n, n_in
         self._stacked = warm_start in ("warm", "warm_shifted")
         guess = {"cold": proxqp.InitialGuess.NO_INITIAL_GUESS,
+                 "cold_previous": proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT,
                  "previous": proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT,
                  "warm": proxqp.InitialGuess.WARM_START,
                  "warm_shifted": proxqp.InitialGuess.WARM_START}[warm_start]
+        self._proxqp = proxqp
+        self.qp = self._make_qp(backend, guess, eps_abs, max_iter, mu_in, eps_gap,
+                                eps_primal_inf)
         if self._stacked:
             self._C_solver = np.vstack([C, np.eye(n)])
-            self.qp = proxqp.dense.QP(n, 0, n_in + n, False)
+            # stacked bounds, allocated once; the first n_in entries are overwritten per call
+            self._l_s = np.concatenate([np.zeros(n_in), lb])
+            self._u_s = np.concatenate([np.zeros(n_in), ub])
         else:
             self._C_solver = C
-            self.qp = proxqp.dense.QP(n, 0, n_in, True)
-        s = self.qp.settings
+        # stacked rows for the certificate: [C; I], bounds [l; lb], [u; ub] (first n_in per call)
+        self._A_cert = np.vstack([C, np.eye(n)])
+        self._lo_cert = np.concatenate([np.zeros(n_in), lb])
+        self._hi_cert = np.concatenate([np.zeros(n_in), ub])
+        Hinv = np.linalg.inv(H)
+        self._Hinv = 0.5 * (Hinv + Hinv.T)
+        self._AHinv = self._A_cert @ self._Hinv
+        # the robust fallback, initialised at its first use
+        self._fallback = self._make_qp("primal", proxqp.InitialGuess.NO_INITIAL_GUESS, eps_abs,
+                                       max_iter, mu_in, 1e-7, eps_primal_inf, stacked=False)
+        self._fallback_ready = False
+        self._rho = rho
+        self._mu_in = mu_in
+        self._initialised = False
+        self._x = np.zeros(n)
+        self._z = np.zeros(n_in + n)
+
+    def _make_qp(self, backend, guess, eps_abs, max_iter, mu_in, eps_gap, eps_primal_inf,
+                 stacked=None):
+        proxqp = self._proxqp
+        stacked = self._stacked if stacked is None else stacked
+        dense_backend = {"primal_dual": proxqp.dense.DenseBackend.PrimalDualLDLT,
+                         "primal": proxqp.dense.DenseBackend.PrimalLDLT,
+                         "automatic": proxqp.dense.DenseBackend.Automatic}[backend]
+        dense_h = proxqp.dense.HessianType.Dense
+        if stacked:
+            qp = proxqp.dense.QP(self.n, 0, self.n_in + self.n, False, dense_h, dense_backend)
+        else:
+            qp = proxqp.dense.QP(self.n, 0, self.n_in, True, dense_h, dense_backend)
+        s = qp.settings
         s.eps_abs = eps_abs
         s.eps_rel = 0.0
         s.max_iter = max_iter
         s.verbose = False
         s.initial_guess = guess
-        self._rho = rho
-        self._initialised = False
-        self._x = np.zeros(n)
-        self._z = np.zeros(n_in + n if self._stacked else n_in)
+        s.default_mu_in = mu_in
+        s.eps_primal_inf = eps_primal_inf
+        s.check_duality_gap = eps_gap is not None
+        if eps_gap is not None:
+            s.eps_duality_gap_abs = eps_gap
+            s.eps_duality_gap_rel = 0.0
+        return qp
 
     def _bounds(self, l, u):
         if self._stacked:
-            return np.concatenate([l, self.lb]), np.concatenate([u, self.ub])
+            self._l_s[:self.n_in] = l
+            self._u_s[:self.n_in] = u
+            return self._l_s, self._u_s
         return l, u
 
-    def update_solve(self, g, l, u) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
-        """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
-        from proxsuite import proxqp
-
-        t0 = time.perf_counter()
+    def _solve_main(self, g, l, u):
+        proxqp = self._proxqp
         l_s, u_s = self._bounds(l, u)
         if not self._initialised:
             if self._stacked:
-                self.qp.init(self.H, g, None, None, self._C_solver, l_s, u_s, rho=self._rho)
+                self.qp.init(self.H, g, None, None, self._C_solver, l_s, u_s, rho=self._rho,
+                             mu_in=self._mu_in)
             else:
                 self.qp.init(self.H, g, None, None, self._C_solver, l_s, u_s, self.lb, self.ub,
-                             rho=self._rho)
+                             rho=self._rho, mu_in=self._mu_in)
             self._initialised = True
-            first = True
+            if self.warm_start != "cold":
+                # no previous result yet: the first solve starts from no initial guess
+                guess = self.qp.settings.initial_guess
+                self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+                self.qp.solve()
+                self.qp.settings.initial_guess = guess
+                return self.qp.results
         else:
             self.qp.update(g=g, l=l_s, u=u_s)
-            first = False
-        if self._stacked and not first:
+        if self._stacked:
             x0, z0 = self._x, self._z
             if self.warm_start == "warm_shifted":
                 x0, z0 = self._shift(x0, z0)
             self.qp.solve(x0, None, z0)
         else:
             self.qp.solve()
-        if self.retry_cold and self.qp.results.info.status != proxqp.PROXQP_SOLVED:
-            # a warm start can mislead proxsuite (seen: false PRIMAL_INFEASIBLE on feasible QPs);
-            # one cold solve decides, and the retry is counted
+        return self.qp.results
+
+    def _solve_fallback(self, g, l, u):
+        # the iteration limit is the solver's as a whole (a limit set on ``qp`` holds here too)
+        self._fallback.settings.max_iter = self.qp.settings.max_iter
+        if not self._fallback_ready:
+            self._fallback.init(self.H, g, None, None, self.C, l, u, self.lb, self.ub,
+                                rho=self._rho, mu_in=self._mu_in)
+            self._fallback_ready = True
+        else:
+            self._fallback.update(g=g, l=l, u=u)
+        self._fallback.solve()
+        return self._fallback.results
+
+    def _polish(self, g, v, z):
+        """Re-solve the equality-constrained QP on the active set that ``(v, z)`` identifies
+        (rows whose multiplier is nonzero, at the bound of its sign) through the Schur
+        complement ``A H^-1 A'`` with ``H^-1`` precomputed: exact to round-off, and a
+        deterministic function of the active set (proxsuite's PrimalDualLDLT results differ by
+        ~1e-12 between instances). None if the active rows are dependent."""
+        act = np.flatnonzero(np.abs(z) > self.polish_threshold * max(1.0, np.max(np.abs(z))))
+        if act.size == 0:
+            return -self._Hinv @ g, np.zeros_like(z)
+        Ma = self._AHinv[act]                       # A_act H^-1
+        b = np.where(z[act] > 0, self._hi_cert[act], self._lo_cert[act])
+        S = Ma @ self._A_cert[act].T
+        try:
+            lam = np.linalg.solve(S, -(b + Ma @ g))
+        except np.linalg.LinAlgError:
+            return None
+        z_p = np.zeros_like(z)
+        z_p[act] = lam
+        return -(self._Hinv @ g) - lam @ Ma, z_p
+
+    def _accept(self, r, g, l, u):
+        """``(ok, v, z, z_in, z_box)`` of a proxsuite result (polished if ``polish``)."""
+        v = np.array(r.x)
+        z = np.array(r.z)[:self.n_in + self.n]
+        ok = r.info.status == self._proxqp.PROXQP_SOLVED
+        if ok and (self.verify_gap is not None or self.polish):
+            self._lo_cert[:self.n_in] = l
+            self._hi_cert[:self.n_in] = u
+        if ok and self.polish:
+            polished = self._polish(g, v, z)
+            if polished is not None and certify(
+                    self.H, self._A_cert, g, self._lo_cert, self._hi_cert, *polished,
+                    tol=self.verify_tol, gap_tol=self.verify_gap or 1e-6):
+                v, z = polished
+                return ok, v, z, z[:self.n_in], z[self.n_in:]
+        if ok and self.verify_gap is not None:
+            ok = certify(self.H, self._A_cert, g, self._lo_cert, self._hi_cert, v, z,
+                         tol=self.verify_tol, gap_tol=self.verify_gap)
+        return ok, v, z, z[:self.n_in], z[self.n_in:]
+
+    def update_solve(self, g, l, u) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
+        """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
+        t0 = time.perf_counter()
+        r = self._solve_main(g, l, u)
+        iters = int(r.info.iter)
+        ok, v, z, z_in, z_box = self._accept(r, g, l, u)
+        if not ok and self.retry_cold:
+            # proxsuite can report false PRIMAL_INFEASIBLE, or SOLVED with a wrong active set;
+            # one robust solve decides, and the retry is counted
             self.n_retries += 1
-            guess = self.qp.settings.initial_guess
-            self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-            self.qp.solve()
-            self.qp.settings.initial_guess = guess
+            r = self._solve_fallback(g, l, u)
+            iters += int(r.info.iter)
+            ok, v, z, z_in, z_box = self._accept(r, g, l, u)
         dt = time.perf_counter() - t0
-        r = self.qp.results
-        self._x = np.array(r.x)
-        self._z = np.array(r.z)
-        z_in = self._z[:self.n_in]
-        z_box = self._z[self.n_in:self.n_in + self.n]
-        status = r.info.status
-        ok = status == proxqp.PROXQP_SOLVED
-        return self._x.copy(), z_in.copy(), z_box.copy(), SolveInfo(ok, str(status).split(".")[-1],
-                                                                  int(r.info.iter), dt)
+        self._x, self._z = v, z
+        status = str(r.info.status).split(".")[-1]
+        return v.copy(), z_in.copy(), z_box.copy(), SolveInfo(bool(ok), status, iters, dt)
+
+
+def certify(H, A, g, lo, hi, v, z, *, tol=1e-6, gap_tol=1e-6) -> bool:
+    """Fast deterministic optimality certificate of a primal-dual pair (proxsuite's signs).
+
+    The rows are stacked: ``A = [C; I]``, ``lo = [l; lb]``, ``hi = [u; ub]``, ``z = [z_in; z_box]``.
+    True if the bound violation, the stationarity residual ``|Hv + g + A'z|`` and every
+    multiplier on a side that is inactive by more than 1e-6 (or absent) are <= ``tol`` -- the
+    conditions of :func:`kkt_residuals` -- and the sum of ``|multiplier x bound gap|`` over the
+    present sides, which with stationarity bounds the objective error, is
+    <= ``gap_tol * max(1, |J|)``. About 20 numpy calls.
+    """
+    Hv = H @ v
+    if np.max(np.abs(Hv + g + z @ A)) > tol:
+        return False
+    val = A @ v
+    gap_hi = hi - val                   # ~1e20 where there is no upper bound
+    gap_lo = val - lo
+    if min(gap_hi.min(), gap_lo.min()) < -tol:
+        return False
+    zp = np.maximum(z, 0.0)
+    zm = zp - z
+    if max((zp * (gap_hi > 1e-6)).max(), (zm * (gap_lo > 1e-6)).max()) > tol:
+        return False
+    # present sides only (absent ones: gap ~1e20 and, checked above, multiplier <= tol)
+    gap_sum = float(zp @ np.where(gap_hi < 1e18, gap_hi, 0.0)
+                    + zm @ np.where(gap_lo < 1e18, gap_lo, 0.0))
+    return abs(gap_sum) <= gap_tol * max(1.0, abs(0.5 * float(v @ Hv) + float(g @ v)))
 
 
 class OSQPSolver:
