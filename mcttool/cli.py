@@ -17,6 +17,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "mcttool.ocean.cli",      # ocean synth|qc|fit|forecast
     "mcttool.planning.cli",   # plan train|evaluate
     "mcttool.control.cli",    # track
+    "mcttool.sweep.cli",      # sweep SPEC.toml (Dask)
 )
 
 

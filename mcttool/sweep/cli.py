@@ -1,0 +1,65 @@
+"""``mcttool sweep SPEC.toml``: expand a sweep spec into runs and execute them with Dask."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from mcttool.cli_util import add_json_flag, emit_json
+
+
+def register(subparsers) -> None:
+    """Add ``sweep`` to the top-level parser."""
+    p = subparsers.add_parser(
+        "sweep", help="grid / random sweeps and Monte Carlo studies, run on Dask",
+        description="Expand SPEC.toml (a base scenario plus [grid] axes and/or a [random] "
+                    "design) into independent runs and execute them on a dask.distributed "
+                    "cluster: a LocalCluster sized to this machine unless --scheduler names a "
+                    "running one. One NetCDF file per run in OUT/runs/, the aggregate in "
+                    "OUT/sweep.nc and OUT/sweep_summary.json. Runs already on disk are not "
+                    "redone; a failed run is recorded and the others complete (exit code 1).")
+    p.add_argument("spec", type=Path, metavar="SPEC.toml", help="sweep spec (see the user guide)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default: sweep-<spec name> in the current folder)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="address of a running Dask scheduler (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the LocalCluster (default: the machine's cores)")
+    p.add_argument("--threads-per-worker", type=int, default=None,
+                   help="threads per LocalCluster worker (default 1)")
+    p.add_argument("--serial", action="store_true",
+                   help="run in this process, one run after another (no Dask)")
+    add_json_flag(p)
+    p.set_defaults(func=_sweep)
+
+
+def _sweep(args) -> int:
+    from mcttool.sweep.runner import progress_printer, run_sweep
+    from mcttool.sweep.spec import load_spec
+
+    for name in ("workers", "threads_per_worker"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise ValueError(f"--{name.replace('_', '-')} {v} must be >= 1")
+    spec = load_spec(args.spec)
+    out = args.out or Path(f"sweep-{spec.name}")
+    n = len(spec.runs)
+    where = ("serially" if args.serial else f"on {args.scheduler}" if args.scheduler
+             else "on a LocalCluster")
+    print(f"sweep {spec.name!r}: {n} {spec.kind} runs on "
+          + " x ".join(f"{d} ({len(v)})" for d, v in spec.dims) + f", {where}; output {out}",
+          file=sys.stderr)
+    summary = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                        threads_per_worker=args.threads_per_worker, serial=args.serial,
+                        progress=progress_printer())
+    rate = summary["runs_per_minute"]
+    print(f"{summary['n_done']}/{summary['n_runs']} runs done ({summary['n_resumed']} from disk, "
+          f"{summary['n_executed']} run now"
+          + (f", {rate:.1f} runs/min" if rate else "") + f"), {summary['n_failed']} failed; "
+          f"wrote {out / 'sweep.nc'} and {out / 'sweep_summary.json'}", file=sys.stderr)
+    for f in summary["failed"]:
+        print(f"  failed {f['run_id']}: {f['error']}", file=sys.stderr)
+    if args.json:
+        emit_json({k: v for k, v in summary.items() if k != "runs"}
+                  | {"summary_file": str(out / "sweep_summary.json")})
+    return 1 if summary["n_failed"] else 0

@@ -1,0 +1,547 @@
+"""Execute a sweep's runs (serially or on Dask), write one file per run, aggregate, resume.
+
+Layout of the output folder ``OUT``:
+
+* ``runs/<id>.nc`` -- one NetCDF file per finished run; ``<id>`` is the run's stable hash
+  (:func:`mcttool.sweep.spec.run_id`). Its attributes hold the run's parameters
+  (``sweep_parameters``, JSON, and one ``param_*`` attribute per scalar parameter) and metrics
+  (``sweep_metrics``, JSON). Written to a temporary name and renamed, so a file that exists is
+  complete;
+* ``runs/<id>.error.json`` -- a run that failed: its parameters, the error and the traceback;
+* ``sweep.nc`` -- every run's metrics on one dimension per swept axis (``sample`` for a random
+  design), NaN where a run failed, plus ``status`` and ``run_id``;
+* ``sweep_summary.json`` -- axes, counts (runs, done, resumed, executed, failed with their
+  errors), per-run metrics, wall time, runs per minute and the workers.
+
+A restarted sweep reads what is on disk: a run whose file exists, opens and carries its own ID
+is not run again; failed runs are tried again (a failure is not a result).
+
+Every run is :func:`execute_run` ``(kind, parameters)``: a pure function of its parameters
+(the sensor noise, the forecast errors and the random design are all seeded from them), so its
+numbers do not depend on the worker or the order. The workers return the run's dataset and
+metrics; the client writes the files, so a remote cluster needs no shared file system.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import xarray as xr
+
+from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
+
+#: Metrics that measure the machine, not the run (left out when comparing runs).
+TIMING_METRICS = ("wall_s",)
+
+# Per-process caches of inputs that do not change between runs (the workers keep them).
+_FIELDS: dict = {}
+_DQN: dict = {}
+_GP: dict = {}
+
+
+def _speed_field(config):
+    """The raw field of the run's profile (its data file, or the embedded default)."""
+    from mcttool.sim.study import _speed_field as study_field
+
+    profile = config.profiles[0]
+    key = (profile, json.dumps(config.data or {}, sort_keys=True))
+    if key not in _FIELDS:
+        _FIELDS[key] = study_field(config, profile)
+    return _FIELDS[key]
+
+
+def _config(p: dict):
+    """The StudyConfig of one run (one profile, one planner)."""
+    return study_config(p)
+
+
+def _make_planner(name: str, settings, model):
+    from mcttool.planning.dqn import DEFAULT_MODEL
+    from mcttool.sim.study import _planner
+
+    if name == "dqn":
+        path = str(model or DEFAULT_MODEL)
+        if path not in _DQN:
+            _DQN[path] = _planner("dqn", settings, path)
+        return _DQN[path]
+    return _planner(name, settings, model)
+
+
+def _make_forecaster(config, speed_field):
+    from mcttool.sim.study import _forecaster
+
+    if config.forecaster == "gp":  # a GP fit takes 10-35 s: once per worker, profile and seed
+        key = (speed_field.name, config.seed, config.day, json.dumps(config.data or {}))
+        if key not in _GP:
+            _GP[key] = _forecaster(config, speed_field)
+        return _GP[key]
+    return _forecaster(config, speed_field)
+
+
+def _namespace(p: dict, ns: str) -> dict:
+    return {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith(ns + ".")}
+
+
+def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
+    """Planner only on the true field (priced by the planning power model)."""
+    import dataclasses
+
+    from mcttool.planning.env import Episode
+    from mcttool.planning.evaluate import run_planner
+    from mcttool.planning.problem import PlanningSettings
+    from mcttool.sim.study import plant_field
+
+    config = _config(p)
+    base = PlanningSettings(**_namespace(p, "planning"))
+    steps = config.hours * 3600.0 / base.t_p_s
+    if abs(steps - round(steps)) > 1e-9:
+        raise ValueError(f"hours = {config.hours} is not a whole number of planning steps "
+                         f"({base.t_p_s} s)")
+    settings = dataclasses.replace(base, episode_steps=int(round(steps)),
+                                   start_depth_m=config.start_depth_m)
+    sf = _speed_field(config)
+    truth = plant_field(sf, config.truth_lowpass_s)
+    forecaster = _make_forecaster(config, sf)
+    planner = _make_planner(config.planners[0], settings, config.model)
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    episode = Episode(truth, t0_s, forecaster, label=f"{config.profiles[0]} shear")
+    r = run_planner(planner, episode, settings)
+    ds = xr.Dataset(
+        {"depth_m": ("instant", r.depths_m, {"units": "m", "long_name": "depth (positive down)"}),
+         "net_kwh": ("step", r.net_kwh, {"units": "kWh", "long_name": "net energy of the step"}),
+         "generated_kwh": ("step", r.generated_kwh, {"units": "kWh"}),
+         "pump_kwh": ("step", r.pump_kwh, {"units": "kWh"})},
+        coords={"time_s": ("instant", r.times_s, {"units": "s",
+                                                  "long_name": "time since the field's start"})})
+    metrics = {"energy_kwh": float(r.net_kwh.sum()), "generated_kwh": float(r.generated_kwh.sum()),
+               "pump_kwh": float(r.pump_kwh.sum()), "mean_depth_m": float(np.mean(r.depths_m[1:])),
+               "depth_changes": int(np.count_nonzero(np.diff(r.depths_m)))}
+    return ds, metrics
+
+
+def _closed_loop_run(p: dict) -> tuple[xr.Dataset, dict]:
+    """The study's online run (plant + Kalman filter + MPC) for one profile and planner."""
+    from mcttool.control.scenarios import build_controller
+    from mcttool.params import Params
+    from mcttool.planning.problem import PlanningSettings
+    from mcttool.plant import Plant
+    from mcttool.sim.online import OnlineSettings, run_online, summarize
+    from mcttool.sim.study import _planning_model_kwh, _with_field_window, plant_field
+
+    config = _config(p)
+    sf = _speed_field(config)
+    truth = plant_field(sf, config.truth_lowpass_s)
+    settings = PlanningSettings()
+    forecaster = _make_forecaster(config, sf)
+    planner = _make_planner(config.planners[0], settings, config.model)
+    plan_settings = getattr(planner, "settings", settings)
+    overrides = _namespace(p, "params")
+    params = Params.preset("as_coded", **overrides) if overrides else None
+    controller = build_controller(params, mpc_settings={**(config.mpc or {}),
+                                                        "solver": config.solver})
+    plant = Plant(controller[0].params, cable="lumped")
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    online = OnlineSettings(hours=config.hours, t0_s=t0_s, start_depth_m=config.start_depth_m,
+                            seed=config.seed)
+    ds = run_online(plant, controller, planner, forecaster, truth, plan_settings, online)
+    ds = _with_field_window(ds, truth, t0_s, config.hours)
+    ds.attrs["planning_model_kwh"] = _planning_model_kwh(ds, truth, plan_settings)
+    metrics = summarize(ds)
+    metrics["planning_model_kwh"] = float(ds.attrs["planning_model_kwh"])
+    return ds, metrics
+
+
+def _in_dask_worker() -> bool:
+    try:
+        from distributed import get_worker
+
+        get_worker()
+        return True
+    except (ImportError, ValueError):
+        return False
+
+
+def execute_run(kind: str, parameters: dict) -> dict:
+    """Run one point of a sweep; never raises for a failing run.
+
+    Parameters
+    ----------
+    kind : str
+        ``"planner"`` or ``"closed_loop"``.
+    parameters : dict
+        The run's parameters (:attr:`mcttool.sweep.spec.RunPoint.parameters`).
+
+    Returns
+    -------
+    dict
+        ``status`` ("done" or "failed"), ``metrics`` (energy in kWh, depths in m, wall time
+        in s), ``dataset`` (xarray.Dataset or None), ``error`` and ``traceback`` (failed runs),
+        ``wall_s`` (s) and ``host`` (``hostname:pid`` of the process that ran it).
+    """
+    if _in_dask_worker():
+        import torch
+
+        torch.set_num_threads(1)   # one core per task: the workers already fill the machine
+    t0 = time.perf_counter()
+    host = f"{platform.node()}:{os.getpid()}"
+    try:
+        if kind == "planner":
+            ds, metrics = _planner_run(parameters)
+        elif kind == "closed_loop":
+            ds, metrics = _closed_loop_run(parameters)
+        else:
+            raise ValueError(f"kind {kind!r} is not 'planner' or 'closed_loop'")
+    except Exception as exc:   # a failing run is a result of the sweep, not its end
+        return {"status": "failed", "metrics": {}, "dataset": None,
+                "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(),
+                "wall_s": time.perf_counter() - t0, "host": host}
+    wall = time.perf_counter() - t0
+    metrics.setdefault("wall_s", wall)
+    return {"status": "done", "metrics": metrics, "dataset": ds, "error": None,
+            "traceback": None, "wall_s": wall, "host": host}
+
+
+# -- files -------------------------------------------------------------------------------------
+def run_path(out: Path, run: RunPoint) -> Path:
+    """``OUT/runs/<id>.nc``."""
+    return Path(out) / "runs" / f"{run.run_id}.nc"
+
+
+def error_path(out: Path, run: RunPoint) -> Path:
+    """``OUT/runs/<id>.error.json``."""
+    return Path(out) / "runs" / f"{run.run_id}.error.json"
+
+
+def read_finished(out: Path, run: RunPoint) -> dict | None:
+    """The metrics of a finished run from its file, or None (no file, unreadable, other ID)."""
+    path = run_path(out, run)
+    if not path.is_file():
+        return None
+    try:
+        with xr.open_dataset(path) as ds:
+            if ds.attrs.get("sweep_run_id") != run.run_id:
+                return None
+            return json.loads(ds.attrs["sweep_metrics"])
+    except Exception:   # a truncated or foreign file: run it again
+        return None
+
+
+def _attr_value(v):
+    if isinstance(v, bool):
+        return int(v)
+    if isinstance(v, (int, float, str)):
+        return v
+    return None
+
+
+def write_run(out: Path, spec: SweepSpec, run: RunPoint, result: dict) -> Path:
+    """Write a run's file (``.nc`` when done, ``.error.json`` when failed); returns its path."""
+    runs = Path(out) / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    if result["status"] != "done":
+        path = error_path(out, run)
+        record = {"run_id": run.run_id, "kind": spec.kind, "coords": run.coords,
+                  "parameters": run.parameters, "error": result["error"],
+                  "traceback": result["traceback"], "host": result.get("host"),
+                  "wall_s": result.get("wall_s")}
+        path.write_text(json.dumps(record, indent=1, default=list) + "\n")
+        return path
+    ds = result["dataset"]
+    attrs = {"sweep_run_id": run.run_id, "sweep_kind": spec.kind, "sweep_name": spec.name,
+             "sweep_parameters": json.dumps(run.parameters, sort_keys=True, default=list),
+             "sweep_coords": json.dumps(run.coords, default=list),
+             "sweep_metrics": json.dumps(result["metrics"]),
+             "sweep_host": str(result.get("host"))}
+    for k, v in run.parameters.items():
+        v = _attr_value(v)
+        if v is not None:
+            attrs["param_" + k.replace(".", "_")] = v
+    ds = ds.assign_attrs(attrs)
+    path = run_path(out, run)
+    part = path.with_name(path.name + ".part")
+    ds.to_netcdf(part)
+    os.replace(part, path)
+    error_path(out, run).unlink(missing_ok=True)
+    return path
+
+
+# -- aggregation -------------------------------------------------------------------------------
+_UNITS = (("_kwh", "kWh"), ("_m", "m"), ("_deg", "deg"), ("_s", "s"))
+
+
+def _units(name: str) -> str:
+    return next((u for suffix, u in _UNITS if name.endswith(suffix)), "1")
+
+
+def _coord(values: list) -> np.ndarray:
+    if all(isinstance(v, bool) for v in values):
+        return np.array([int(v) for v in values], dtype=np.int8)
+    if all(isinstance(v, str) for v in values):
+        return np.array(values, dtype=str)
+    if all(isinstance(v, (int, float)) for v in values):
+        return np.array(values)
+    return np.array([json.dumps(v, default=list) for v in values], dtype=str)
+
+
+def aggregate(spec: SweepSpec, records: dict) -> xr.Dataset:
+    """Every run's metrics on the sweep's dimensions (NaN where a run failed or is missing).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    records : dict
+        ``run_id -> {"status": ..., "metrics": {...}}``.
+
+    Returns
+    -------
+    xarray.Dataset
+        One variable per metric (units in the attributes), ``status`` ("done", "failed" or
+        "missing") and ``run_id``, on one dimension per swept axis.
+    """
+    dims = spec.dims
+    names = [d for d, _ in dims]
+    shape = tuple(len(v) for _, v in dims)
+    metrics: list[str] = []
+    for rec in records.values():
+        for m in rec.get("metrics") or {}:
+            if m not in metrics:
+                metrics.append(m)
+    data = {m: np.full(shape, np.nan) for m in metrics}
+    status = np.full(shape, "missing", dtype=object)
+    ids = np.full(shape, "", dtype=object)
+    for run in spec.runs:
+        ids[run.index] = run.run_id
+        rec = records.get(run.run_id)
+        if rec is None:
+            continue
+        status[run.index] = rec["status"]
+        for m, v in (rec.get("metrics") or {}).items():
+            data[m][run.index] = np.nan if v is None else float(v)
+    coords = {d: (d, _coord(v)) for d, v in dims}
+    for name, values in spec.samples.items():
+        coords[name] = (SAMPLE_DIM, _coord(values))
+    ds = xr.Dataset(
+        {m: (names, a, {"units": _units(m)}) for m, a in data.items()}, coords=coords)
+    ds["status"] = (names, status.astype(str))
+    ds["run_id"] = (names, ids.astype(str))
+    ds.attrs.update({"sweep_name": spec.name, "sweep_kind": spec.kind,
+                     "sweep_base": json.dumps(spec.base, sort_keys=True, default=list),
+                     "sweep_spec": json.dumps(spec.to_dict(), default=list),
+                     "n_runs": len(spec.runs),
+                     "n_failed": int(np.sum(status == "failed")),
+                     "conventions": "CF-1.8"})
+    return ds
+
+
+# -- execution ---------------------------------------------------------------------------------
+def default_workers() -> int:
+    """Workers of the default LocalCluster: one single-threaded process per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+def open_client(scheduler: str | None = None, workers: int | None = None,
+                threads_per_worker: int | None = None):
+    """A Dask client: on the scheduler at ``scheduler``, else on a new LocalCluster.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        Address of a running scheduler (``tcp://host:8786``); the cluster is then used as it
+        is (``workers`` and ``threads_per_worker`` must be None).
+    workers : int or None
+        Worker processes of the LocalCluster (default: the machine's cores).
+    threads_per_worker : int or None
+        Threads per worker (default 1: the runs are single-threaded Python).
+
+    Returns
+    -------
+    (distributed.Client, distributed.LocalCluster or None)
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if workers is not None or threads_per_worker is not None:
+            raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
+                             f"existing cluster ({scheduler}) is used as it is")
+        return Client(scheduler), None
+    for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
+        if v is not None and not (isinstance(v, int) and v >= 1):
+            raise ValueError(f"{name} = {v!r} must be an integer >= 1")
+    cluster = LocalCluster(n_workers=workers or default_workers(),
+                           threads_per_worker=threads_per_worker or 1, processes=True,
+                           dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def _client_info(client) -> dict:
+    info = client.scheduler_info()
+    ws = info.get("workers", {})
+    return {"scheduler": info.get("address", str(client.scheduler.address)),
+            "n_workers": len(ws), "threads": int(sum(w.get("nthreads", 0) for w in ws.values()))}
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: str | None = None,
+              workers: int | None = None, threads_per_worker: int | None = None,
+              serial: bool = False, progress: Callable[[dict], None] | None = None) -> dict:
+    """Run every run of ``spec`` not finished in ``out_dir``; write the files and the summary.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out_dir : path
+        Output folder (see the module docstring); reused runs are read from it.
+    client : distributed.Client, optional
+        Run on this client (left open); otherwise one is opened with :func:`open_client` and
+        closed at the end.
+    scheduler, workers, threads_per_worker
+        See :func:`open_client`.
+    serial : bool
+        Run in this process, one after another (no Dask).
+    progress : callable, optional
+        Receives ``{"done": n, "total": n, "run_id", "coords", "status", "error",
+        "metrics"}`` after every run (resumed runs are reported once, at the start, as
+        ``{"resumed": n, "total": n}``).
+
+    Returns
+    -------
+    dict
+        The summary (also ``sweep_summary.json``).
+    """
+    if serial and (client is not None or scheduler is not None or workers or threads_per_worker):
+        raise ValueError("serial runs use no cluster: drop --scheduler, --workers and "
+                         "--threads-per-worker (or --serial)")
+    out = Path(out_dir)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda _e: None)
+    t_start = time.perf_counter()
+    runs = spec.runs
+    records: dict = {}
+    pending: list[RunPoint] = []
+    for run in runs:
+        metrics = read_finished(out, run)
+        if metrics is None:
+            pending.append(run)
+        else:
+            records[run.run_id] = {"status": "done", "metrics": metrics, "resumed": True}
+    say({"resumed": len(records), "total": len(runs)})
+    done = len(records)
+
+    def finish(run: RunPoint, result: dict) -> None:
+        nonlocal done
+        write_run(out, spec, run, result)
+        records[run.run_id] = {"status": result["status"], "metrics": result["metrics"],
+                               "error": result.get("error"), "resumed": False,
+                               "host": result.get("host")}
+        done += 1
+        say({"done": done, "total": len(runs), "run_id": run.run_id, "coords": run.coords,
+             "status": result["status"], "error": result.get("error"),
+             "metrics": result["metrics"]})
+
+    own_client = None
+    cluster = None
+    t_runs = time.perf_counter()
+    if serial:
+        workers_info = {"scheduler": "serial", "n_workers": 1, "threads": 1}
+        t_runs = time.perf_counter()
+        for run in pending:
+            finish(run, execute_run(spec.kind, run.parameters))
+    else:
+        if client is None and pending:
+            own_client, cluster = open_client(scheduler, workers, threads_per_worker)
+            client = own_client
+        workers_info = _client_info(client) if client is not None else {
+            "scheduler": None, "n_workers": 0, "threads": 0}
+        t_runs = time.perf_counter()
+        try:
+            if pending:
+                _run_on_dask(client, spec, pending, finish)
+        finally:
+            if own_client is not None:
+                own_client.close()
+                cluster.close()
+    runs_wall = time.perf_counter() - t_runs
+    ds = aggregate(spec, records)
+    ds.to_netcdf(out / "sweep.nc")
+    failed = [{"run_id": r.run_id, "coords": r.coords, "error": records[r.run_id]["error"]}
+              for r in runs if records[r.run_id]["status"] == "failed"]
+    executed = sum(1 for r in records.values() if not r.get("resumed"))
+    summary = {
+        "name": spec.name, "kind": spec.kind, "spec": spec.source,
+        "axes": {d: v for d, v in spec.dims},
+        "random": spec.samples,
+        "n_runs": len(runs), "n_done": sum(1 for r in records.values() if r["status"] == "done"),
+        "n_resumed": len(runs) - len(pending), "n_executed": executed, "n_failed": len(failed),
+        "failed": failed,
+        "wall_s": time.perf_counter() - t_start, "runs_wall_s": runs_wall,
+        "runs_per_minute": 60.0 * executed / runs_wall if executed and runs_wall > 0 else None,
+        "workers": workers_info,
+        "outputs": {"sweep_nc": str(out / "sweep.nc"), "runs": str(out / "runs")},
+        "runs": [{"run_id": r.run_id, "coords": r.coords, "status": records[r.run_id]["status"],
+                  "resumed": bool(records[r.run_id].get("resumed")),
+                  "metrics": records[r.run_id]["metrics"],
+                  **({"error": records[r.run_id]["error"]}
+                     if records[r.run_id]["status"] == "failed" else {})}
+                 for r in runs],
+    }
+    (out / "sweep_summary.json").write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
+    return summary
+
+
+def _jsonable(obj):
+    from mcttool.cli_util import _jsonable as conv
+
+    return conv(obj)
+
+
+def _run_on_dask(client, spec: SweepSpec, pending: list[RunPoint], finish) -> None:
+    """Submit every pending run and write each as it completes (any order)."""
+    from distributed import as_completed
+
+    keys = [f"mcttool-sweep-{run.run_id}" for run in pending]
+    futures = client.map(execute_run, [spec.kind] * len(pending),
+                         [run.parameters for run in pending], key=keys)
+    by_key = {f.key: run for f, run in zip(futures, pending)}
+    for fut in as_completed(futures):
+        run = by_key[fut.key]
+        try:
+            result = fut.result()
+        except Exception as exc:   # the worker died (KilledWorker), or the task was lost
+            result = {"status": "failed", "metrics": {}, "dataset": None,
+                      "error": f"{type(exc).__name__}: {exc}",
+                      "traceback": traceback.format_exc(), "host": None, "wall_s": None}
+        finally:
+            fut.release()
+        finish(run, result)
+
+
+def progress_printer(stream=None, every: int | None = None) -> Callable[[dict], None]:
+    """A ``progress`` callback printing one line per run (or every ``every`` runs) to stderr."""
+    stream = stream or sys.stderr
+
+    def show(event: dict) -> None:
+        if "resumed" in event:
+            if event["resumed"]:
+                print(f"resuming: {event['resumed']} of {event['total']} runs already on disk",
+                      file=stream, flush=True)
+            return
+        n, total = event["done"], event["total"]
+        step = every or max(1, total // 20) if total > 50 else 1
+        if event["status"] == "failed":
+            where = ", ".join(f"{k}={v}" for k, v in event["coords"].items())
+            print(f"[{n}/{total}] {event['run_id']} FAILED ({where}): {event['error']}",
+                  file=stream, flush=True)
+        elif n % step == 0 or n == total:
+            where = ", ".join(f"{k}={v}" for k, v in event["coords"].items())
+            e = event["metrics"].get("energy_kwh")
+            tail = f": {e:.1f} kWh" if e is not None else ""
+            print(f"[{n}/{total}] {event['run_id']} ({where}){tail}", file=stream, flush=True)
+
+    return show
