@@ -23,6 +23,9 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    # MathJax 3 shipped inside the package, copied into _static/mathjax: the pages render their
+    # equations with no network (sphinx.ext.mathjax alone loads MathJax from a CDN).
+    "sphinx-mathjax-offline",
     "sphinx.ext.viewcode",
     "numpydoc",
     "mct_docs",
@@ -33,6 +36,10 @@ master_doc = "index"
 exclude_patterns = ["_build", "gen_modules/*.rst~", "Thumbs.db", ".DS_Store"]
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
+# Every display equation carries a number, e.g. (3), per page; a labelled one is cited with
+# {eq}`label`.
+math_number_all = True
+mathjax_path = "mathjax/tex-chtml.js"   # the local copy (sphinx-mathjax-offline), not a CDN
 
 autosummary_generate = True
 autosummary_imported_members = False
@@ -45,4 +52,4 @@ numpydoc_validation_checks: set[str] = set()
 
 html_theme = "furo"
 html_title = "mcttool"
-html_static_path: list[str] = []
+html_static_path = ["_static"]   # study_overview.png (README figure)

@@ -20,6 +20,12 @@ Docstrings (``autodoc-process-docstring``, after numpydoc has turned them into r
 * a docstring that is still not valid reST (e.g. an indented continuation docutils cannot
   place) is shown verbatim as a literal block instead of failing the build, and the build log
   names it (``mct-docs: docstring of ... shown verbatim``) so its owner can fix it.
+
+Equation numbers (``math_number_all = True`` in ``conf.py``): Sphinx numbers every ``{math}``
+directive then, but MyST's ``$$ ... $$`` blocks only when they carry a label. The transform
+:class:`NumberAllEquations` gives the unlabelled ones a label too and numbers all display
+equations of a page in the order they appear. A ``$$ ... $$ (label)`` keeps its label, so
+``{eq}`label``` cites it with its number.
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ import docutils.utils
 from docutils import nodes
 from docutils.parsers.rst import directives
 from docutils.statemachine import StringList
+from sphinx.transforms import SphinxTransform
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
 
@@ -256,7 +263,41 @@ def start_examples(app, env, docnames) -> None:
     pool.shutdown(wait=False)
 
 
+class NumberAllEquations(SphinxTransform):
+    """Number every display equation of a page in document order (see the module docstring).
+
+    Runs after parsing and before ``PropagateTargets`` (260), which moves the inserted target's
+    id onto the equation, as for a labelled equation.
+    """
+
+    default_priority = 250
+
+    def apply(self, **kwargs) -> None:
+        if not self.config.math_number_all:
+            return
+        domain = self.env.domains.math_domain
+        docname = self.env.current_document.docname
+        blocks = list(self.document.findall(nodes.math_block))
+        for node in blocks:
+            if node.get("label") or node.get("nowrap"):   # labelled, or amsmath starred
+                continue
+            seq = self.env.new_serialno("sphinx.ext.math#equations")
+            node["label"] = f"{docname}:{seq}"
+            domain.note_equation(docname, node["label"], location=node)
+            target = nodes.target("", "", ids=[nodes.make_id("equation-" + node["label"])])
+            self.document.note_explicit_target(target)
+            node.parent.insert(node.parent.index(node), target)
+        number = 0
+        for node in blocks:
+            label = node.get("label")
+            if label and domain.equations.get(label, ("", 0))[0] == docname:
+                number += 1
+                node["number"] = number
+                domain.equations[label] = (docname, number)
+
+
 def setup(app):
+    app.add_transform(NumberAllEquations)
     app.connect("env-before-read-docs", start_examples)
     # After numpydoc (priority 500), so the check sees the reST numpydoc produced.
     app.connect("autodoc-process-docstring", process_docstring, priority=600)

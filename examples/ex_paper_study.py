@@ -1,0 +1,84 @@
+"""The paper's integrated study: depth planner + Kalman filter + MPC on the nonlinear plant.
+
+:func:`mcttool.sim.study.run_study` runs every (shear profile, planner) pair of a
+:class:`~mcttool.sim.study.StudyConfig`: each hour the planner picks the next depth from a forecast
+of the current; every 2 s the Kalman filter reads the sensors and the MPC moves the turbine there
+with its two buoyancy tanks, on the nonlinear plant with the lumped-mass cable, driven by the true
+current. It writes the study folder (``results.nc``, ``summary.json``, five figures,
+``scene.html``, ``report.html``).
+
+The default here is the documentation's small setting: **1 h** per run, both profiles, the
+shipped DQN, the fixed 50 m baseline and the oracle, with the **noisy-truth forecaster** (the
+true current with 5 % error) in place of the Gaussian process, whose fit takes 10-35 s per profile,
+and the DAQP QP solver. It takes well under a minute on 2 cores. In one hour the planners have
+made a single decision, so its gains say little; ``--full`` runs the real study, the defaults of
+``mcttool study paper`` (24 h, GP forecast; about 3-5 min on 2 cores).
+
+Usage::
+
+    python examples/ex_paper_study.py [--out DIR] [--jobs N]
+    python examples/ex_paper_study.py --full [--out study-out]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mcttool.sim.study import load_config, run_study
+
+#: The documentation's setting (see the module docstring); ``--full`` uses no overrides.
+DOCS_SETTING = dict(hours=1, profiles=["low", "high"], planners=["dqn", "fixed_50m", "oracle"],
+                    forecaster="noisy_truth", solver="daqp")
+
+
+def print_summary(summary: dict) -> None:
+    """The per-run table of ``summary.json``."""
+    print(f"{'profile':<8}{'planner':<11}{'net kWh':>9}{'gain %':>8}{'plan. %':>8}"
+          f"{'oracle fr.':>11}{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}")
+    for profile, rows in summary["profiles"].items():
+        for name, r in rows.items():
+            if "error" in r:
+                print(f"{profile:<8}{name:<11}FAILED: {r['error']}")
+                continue
+            frac = r.get("oracle_fraction")
+            print(f"{profile:<8}{name:<11}{r['energy_kwh']:>9.1f}"
+                  f"{r.get('energy_gain_percent', float('nan')):>8.2f}"
+                  f"{r.get('planning_model_gain_percent', float('nan')):>8.2f}"
+                  f"{(frac if frac is not None else float('nan')):>11.2f}"
+                  f"{r['rms_tracking_error_m']:>10.2f}{r['max_abs_euler_deg']:>10.2f}"
+                  f"{r['constraint_violations']:>6d}{r['qp_failures']:>8d}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--full", action="store_true",
+                        help="the real study (mcttool study paper defaults: 24 h, GP forecast)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="study folder (default: study-example, or study-out with --full)")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="worker processes, one profile each (default: the cores)")
+    args = parser.parse_args(argv)
+
+    out = args.out or Path("study-out" if args.full else "study-example")
+    config = load_config(jobs=args.jobs) if args.full else load_config(jobs=args.jobs,
+                                                                        **DOCS_SETTING)
+    print(f"{'full' if args.full else 'documentation'} setting: {config.hours:g} h per run, "
+          f"profiles {', '.join(config.profiles)}, planners {', '.join(config.planners)}, "
+          f"forecaster {config.forecaster}, QP solver {config.solver}")
+    summary = run_study(config, out)
+    print(f"{summary['failed_runs']} failed runs; runs took {summary['runs_wall_s']:.0f} s, "
+          f"the whole study {summary['wall_s']:.0f} s\n")
+    print_summary(summary)
+    print("\n(gain % and plan. %: net energy vs fixed_50m, closed loop and with the planning "
+          "model on the same path)")
+    print(f"\nstudy folder {out}:")
+    for path in sorted(out.iterdir()):
+        if path.is_file():
+            print(f"  {path.name:<16}{path.stat().st_size / 1e3:>9.0f} kB")
+    return 1 if summary["failed_runs"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
