@@ -56,12 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--full", action="store_true",
                         help="the real study (mcttool study paper defaults: 24 h, GP forecast)")
     parser.add_argument("--out", type=Path, default=None,
-                        help="study folder (default: study-example, or study-out with --full)")
+                        help="study folder (default: out/paper-study, or study-out with --full)")
     parser.add_argument("--jobs", type=int, default=None,
                         help="worker processes, one profile each (default: the cores)")
     args = parser.parse_args(argv)
 
-    out = args.out or Path("study-out" if args.full else "study-example")
+    out = args.out or Path("study-out" if args.full else "out/paper-study")
     config = load_config(jobs=args.jobs) if args.full else load_config(jobs=args.jobs,
                                                                         **DOCS_SETTING)
     print(f"{'full' if args.full else 'documentation'} setting: {config.hours:g} h per run, "
