@@ -197,6 +197,10 @@ seed_ = 0
     s = spec.samples
     assert all(isinstance(v, int) and 0 <= v < 1000 for v in s["seed"])
     assert set(s["start_depth_m"]) <= {40.0, 50.0, 60.0}
+    # a larger design starts with the smaller one's samples (raising n only adds runs)
+    bigger = load_spec(_write(tmp_path, text.replace("n = 5", "n = 9"), "d.toml"))
+    assert {k: v[:5] for k, v in bigger.samples.items()} == s
+    assert {r.run_id for r in spec.runs} < {r.run_id for r in bigger.runs}
     # every grid point sees the same samples
     by_sample = {}
     for r in spec.runs:

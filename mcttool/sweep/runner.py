@@ -209,6 +209,11 @@ def execute_run(kind: str, parameters: dict) -> dict:
             "traceback": None, "wall_s": wall, "host": host}
 
 
+def execute_runs(kind: str, parameter_list: list[dict]) -> list[dict]:
+    """:func:`execute_run` for several runs in one task (short runs: less scheduling per run)."""
+    return [execute_run(kind, p) for p in parameter_list]
+
+
 # -- files -------------------------------------------------------------------------------------
 def run_path(out: Path, run: RunPoint) -> Path:
     """``OUT/runs/<id>.nc``."""
@@ -267,10 +272,19 @@ def write_run(out: Path, spec: SweepSpec, run: RunPoint, result: dict) -> Path:
     ds = ds.assign_attrs(attrs)
     path = run_path(out, run)
     part = path.with_name(path.name + ".part")
-    ds.to_netcdf(part)
+    _to_netcdf(ds, part)
     os.replace(part, path)
     error_path(out, run).unlink(missing_ok=True)
     return path
+
+
+def _to_netcdf(ds: xr.Dataset, path: Path) -> None:
+    """Write in-memory data with a local lock: with a distributed Client as dask's default
+    scheduler xarray would take a cluster-wide lock for every variable (~0.1 s per file)."""
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):
+        ds.to_netcdf(path)
 
 
 # -- aggregation -------------------------------------------------------------------------------
@@ -371,26 +385,28 @@ def open_client(scheduler: str | None = None, workers: int | None = None,
         if workers is not None or threads_per_worker is not None:
             raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
                              f"existing cluster ({scheduler}) is used as it is")
-        return Client(scheduler), None
+        return Client(scheduler, set_as_default=False), None
     for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
         if v is not None and not (isinstance(v, int) and v >= 1):
             raise ValueError(f"{name} = {v!r} must be an integer >= 1")
     cluster = LocalCluster(n_workers=workers or default_workers(),
                            threads_per_worker=threads_per_worker or 1, processes=True,
-                           dashboard_address=None)
-    return Client(cluster), cluster
+                           dashboard_address=":0")   # any free port: no clash with others'
+    return Client(cluster, set_as_default=False), cluster
 
 
 def _client_info(client) -> dict:
     info = client.scheduler_info()
     ws = info.get("workers", {})
     return {"scheduler": info.get("address", str(client.scheduler.address)),
+            "dashboard": getattr(client, "dashboard_link", None),
             "n_workers": len(ws), "threads": int(sum(w.get("nthreads", 0) for w in ws.values()))}
 
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: str | None = None,
               workers: int | None = None, threads_per_worker: int | None = None,
-              serial: bool = False, progress: Callable[[dict], None] | None = None) -> dict:
+              serial: bool = False, batch_size: int | None = None,
+              progress: Callable[[dict], None] | None = None) -> dict:
     """Run every run of ``spec`` not finished in ``out_dir``; write the files and the summary.
 
     Parameters
@@ -405,10 +421,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         See :func:`open_client`.
     serial : bool
         Run in this process, one after another (no Dask).
+    batch_size : int, optional
+        Runs per Dask task (default :func:`default_batch_size`).
     progress : callable, optional
         Receives ``{"done": n, "total": n, "run_id", "coords", "status", "error",
         "metrics"}`` after every run (resumed runs are reported once, at the start, as
-        ``{"resumed": n, "total": n}``).
+        ``{"resumed": n, "total": n}``; a cluster, when one is used, as ``{"cluster": {...}}``).
 
     Returns
     -------
@@ -447,29 +465,33 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
 
     own_client = None
     cluster = None
-    t_runs = time.perf_counter()
     if serial:
         workers_info = {"scheduler": "serial", "n_workers": 1, "threads": 1}
         t_runs = time.perf_counter()
         for run in pending:
             finish(run, execute_run(spec.kind, run.parameters))
+        runs_wall = time.perf_counter() - t_runs
     else:
         if client is None and pending:
             own_client, cluster = open_client(scheduler, workers, threads_per_worker)
             client = own_client
         workers_info = _client_info(client) if client is not None else {
             "scheduler": None, "n_workers": 0, "threads": 0}
+        if client is not None:
+            say({"cluster": workers_info})
         t_runs = time.perf_counter()
         try:
             if pending:
-                _run_on_dask(client, spec, pending, finish)
+                _run_on_dask(client, spec, pending, finish, batch_size)
+            runs_wall = time.perf_counter() - t_runs   # the cluster's start and stop excluded
         finally:
             if own_client is not None:
                 own_client.close()
                 cluster.close()
-    runs_wall = time.perf_counter() - t_runs
     ds = aggregate(spec, records)
-    ds.to_netcdf(out / "sweep.nc")
+    part = out / "sweep.nc.part"
+    _to_netcdf(ds, part)
+    os.replace(part, out / "sweep.nc")
     failed = [{"run_id": r.run_id, "coords": r.coords, "error": records[r.run_id]["error"]}
               for r in runs if records[r.run_id]["status"] == "failed"]
     executed = sum(1 for r in records.values() if not r.get("resumed"))
@@ -501,25 +523,40 @@ def _jsonable(obj):
     return conv(obj)
 
 
-def _run_on_dask(client, spec: SweepSpec, pending: list[RunPoint], finish) -> None:
-    """Submit every pending run and write each as it completes (any order)."""
+def default_batch_size(kind: str, n_pending: int, n_threads: int) -> int:
+    """Runs per Dask task: 1 for closed-loop runs (seconds each); planner-only runs take
+    ~30 ms, about as long as scheduling a task, so they go in batches -- about eight batches
+    per worker thread, so the load still balances -- of at most 50."""
+    if kind != "planner":
+        return 1
+    return int(min(50, max(1, n_pending // (8 * max(1, n_threads)))))
+
+
+def _run_on_dask(client, spec: SweepSpec, pending: list[RunPoint], finish,
+                 batch_size: int | None = None) -> None:
+    """Submit every pending run (in batches) and write each as its batch completes."""
     from distributed import as_completed
 
-    keys = [f"mcttool-sweep-{run.run_id}" for run in pending]
-    futures = client.map(execute_run, [spec.kind] * len(pending),
-                         [run.parameters for run in pending], key=keys)
-    by_key = {f.key: run for f, run in zip(futures, pending)}
-    for fut in as_completed(futures):
-        run = by_key[fut.key]
+    threads = max(1, _client_info(client)["threads"])
+    size = batch_size or default_batch_size(spec.kind, len(pending), threads)
+    batches = [pending[i:i + size] for i in range(0, len(pending), size)]
+    keys = [f"mcttool-sweep-{b[0].run_id}-{len(b)}" for b in batches]
+    futures = client.map(execute_runs, [spec.kind] * len(batches),
+                         [[run.parameters for run in b] for b in batches], key=keys)
+    by_key = {f.key: b for f, b in zip(futures, batches)}
+    for fut in as_completed(futures, loop=client.loop):
+        batch = by_key[fut.key]
         try:
-            result = fut.result()
+            results = fut.result()
         except Exception as exc:   # the worker died (KilledWorker), or the task was lost
-            result = {"status": "failed", "metrics": {}, "dataset": None,
-                      "error": f"{type(exc).__name__}: {exc}",
-                      "traceback": traceback.format_exc(), "host": None, "wall_s": None}
+            lost = {"status": "failed", "metrics": {}, "dataset": None,
+                    "error": f"{type(exc).__name__}: {exc}",
+                    "traceback": traceback.format_exc(), "host": None, "wall_s": None}
+            results = [lost] * len(batch)
         finally:
             fut.release()
-        finish(run, result)
+        for run, result in zip(batch, results):
+            finish(run, result)
 
 
 def progress_printer(stream=None, every: int | None = None) -> Callable[[dict], None]:
@@ -527,6 +564,12 @@ def progress_printer(stream=None, every: int | None = None) -> Callable[[dict], 
     stream = stream or sys.stderr
 
     def show(event: dict) -> None:
+        if "cluster" in event:
+            c = event["cluster"]
+            print(f"Dask: {c['n_workers']} workers, {c['threads']} threads at {c['scheduler']}"
+                  + (f" (dashboard {c['dashboard']})" if c.get("dashboard") else ""),
+                  file=stream, flush=True)
+            return
         if "resumed" in event:
             if event["resumed"]:
                 print(f"resuming: {event['resumed']} of {event['total']} runs already on disk",

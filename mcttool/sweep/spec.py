@@ -47,6 +47,7 @@ import itertools
 import json
 import math
 import tomllib
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -346,9 +347,17 @@ class SweepSpec:
 
     @property
     def samples(self) -> dict[str, list]:
-        """The random design: parameter -> its value in every sample."""
-        rng = np.random.default_rng(self.random_seed)
-        return {d.name: d.sample(rng, self.n_random) for d in self.random}
+        """The random design: parameter -> its value in every sample.
+
+        Each parameter draws from its own stream, seeded by the design seed and the parameter's
+        name: the first n samples of a larger design are the n samples of the smaller one (so
+        growing ``n`` reuses the runs on disk), and adding a parameter does not move the others.
+        """
+        out = {}
+        for d in self.random:
+            rng = np.random.default_rng([self.random_seed, zlib.crc32(d.name.encode())])
+            out[d.name] = [_coerce(d.name, v, "[random]") for v in d.sample(rng, self.n_random)]
+        return out
 
     @property
     def runs(self) -> list[RunPoint]:
@@ -369,7 +378,7 @@ class SweepSpec:
                 params[n] = coords[n] = self.grid[n][i]
             if s is not None:
                 for n, vals in samples.items():
-                    params[n] = _coerce(n, vals[s], "[random]")
+                    params[n] = vals[s]
                 coords[SAMPLE_DIM] = s
             where = ", ".join(f"{k} = {v!r}" for k, v in coords.items()) or "the base scenario"
             try:
