@@ -63,8 +63,8 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     who = ("serially" if args.serial else
            f"on {summary['workers']['n_workers']} Dask workers")
-    print(f"{summary['n_runs']} runs of 24 h ({summary['n_executed']} run now {who}, "
-          f"{summary['n_resumed']} from disk, {summary['n_failed']} failed) in {wall:.1f} s")
+    print(f"{summary['n_runs']} runs of 24 h: {summary['n_executed']} executed {who}, "
+          f"{summary['n_resumed']} read from disk, {summary['n_failed']} failed, in {wall:.1f} s")
     if summary["n_failed"]:
         for f in summary["failed"]:
             print(f"failed: {f['coords']}: {f['error']}", file=sys.stderr)

@@ -129,6 +129,11 @@ def _coerce(name: str, value, where: str):
             raise ValueError(f"{where}: {name} = {value!r} must be an integer")
         return int(value)
     if isinstance(value, list):
+        floats = ("tuple[float" in annotation or isinstance(default, tuple) and bool(default)
+                  and all(isinstance(d, float) for d in default))
+        if (floats
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            return tuple(float(v) for v in value)   # [1, 2] and [1.0, 2.0] are the same run
         return tuple(value)
     return value
 
