@@ -175,6 +175,20 @@ def test_cli_json_reports_the_sweep(tmp_path, capsys):
     assert main(["sweep", str(spec), "--serial", "--workers", "2"]) == 1   # error, exit 1
 
 
+def test_cli_runs_on_an_existing_scheduler(tmp_path, client, capsys):
+    from mcttool.cli import main
+
+    spec = _write(tmp_path, FAILING_SPEC.replace("[50, 250]", "[50, 60]"))
+    address = client.scheduler.address
+    rc = main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--scheduler", address, "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert rc == 0 and res["n_executed"] == 4 and res["workers"]["scheduler"] == address
+    assert res["workers"]["n_workers"] == 2
+    # an existing cluster is used as it is: sizing it is an error naming the scheduler
+    assert main(["sweep", str(spec), "--scheduler", address, "--workers", "2"]) == 1
+    assert address in capsys.readouterr().err
+
+
 # -- specs -------------------------------------------------------------------------------------
 def test_random_design_is_seeded_and_crossed_with_the_grid(tmp_path):
     text = PLANNER_SPEC.replace("seed = {range = [0, 2]}", "") + """

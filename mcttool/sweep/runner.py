@@ -487,6 +487,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         finally:
             if own_client is not None:
                 own_client.close()
+            if cluster is not None:   # only the LocalCluster we started (not --scheduler's)
                 cluster.close()
     ds = aggregate(spec, records)
     part = out / "sweep.nc.part"
