@@ -3,7 +3,8 @@
 A closed-loop run (nonlinear lumped-cable plant if it is available, otherwise the exact linear
 test plant) records the sequence of QPs (g, l, u) the MPC solved; the soft depth bound is set so
 that it is active (reference 40 m, z_min 42 m). Every solver then replays the same sequence,
-built once and updated per step, and each solution is compared with a tight reference (quadprog,
+built once and updated per step (interleaved: QP k on every solver before QP k + 1, so load
+changes hit all alike), and each solution is compared with a tight reference (quadprog,
 dual active set, exact up to round-off): objective difference relative to max(1, |J_ref|), and
 KKT residuals of the solver's own multipliers where it returns them.
 
@@ -72,25 +73,43 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
 
 def replay(solver, qp, seq, ref_solutions):
     """Solve the sequence; return per-step times and accuracy against the reference."""
+    return replay_interleaved({"solver": solver}, qp, seq, ref_solutions)["solver"]
+
+
+def replay_interleaved(solvers, qp, seq, ref_solutions):
+    """Replay the sequence on all ``solvers`` step by step (QP k on every solver, in an order
+    rotated every step, before QP k + 1), so that a change of machine load during the run hits
+    every solver alike; return ``{name: stats}`` as :func:`replay`."""
     from mcttool.control.qp_solvers import kkt_residuals
 
-    times, obj_diff, kkt_max, iters, fails = [], [], [], [], 0
-    for (g, l, u), v_ref in zip(seq, ref_solutions):
-        v, zi, zb, info = solver.update_solve(g, l, u)
-        times.append(info.time_s)
-        iters.append(info.iterations)
-        fails += not info.ok
+    names = list(solvers)
+    rec = {name: {"t": [], "od": [], "kkt": [], "it": [], "fails": 0} for name in names}
+    for k, ((g, l, u), v_ref) in enumerate(zip(seq, ref_solutions)):
         J_ref = qp.objective(v_ref, g)
-        obj_diff.append(abs(qp.objective(v, g) - J_ref) / max(1.0, abs(J_ref)))
-        kkt_max.append(max(kkt_residuals(qp.H, g, qp.C, l, u, qp.lb, qp.ub, v, zi, zb).values()))
-    t = np.array(times) * 1e6
-    od = np.array(obj_diff)
-    return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
-            "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
-            "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)),
-            "max_kkt_residual": float(np.max(kkt_max)),
-            "failures_reported": int(fails), "cold_retries": int(getattr(solver, "n_retries", 0)),
-            "median_iterations": float(np.median(iters)), "max_iterations": int(np.max(iters))}
+        order = names[k % len(names):] + names[:k % len(names)]
+        for name in order:
+            v, zi, zb, info = solvers[name].update_solve(g, l, u)
+            r = rec[name]
+            r["t"].append(info.time_s)
+            r["it"].append(info.iterations)
+            r["fails"] += not info.ok
+            r["od"].append(abs(qp.objective(v, g) - J_ref) / max(1.0, abs(J_ref)))
+            r["kkt"].append(max(kkt_residuals(qp.H, g, qp.C, l, u, qp.lb, qp.ub, v, zi,
+                                              zb).values()))
+    out = {}
+    for name in names:
+        r = rec[name]
+        t = np.array(r["t"]) * 1e6
+        od = np.array(r["od"])
+        out[name] = {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99)),
+                     "max_us": float(np.max(t)), "max_obj_diff": float(np.max(od)),
+                     "n_obj_diff_gt_1e-6": int(np.sum(od > 1e-6)),
+                     "max_kkt_residual": float(np.max(r["kkt"])),
+                     "failures_reported": int(r["fails"]),
+                     "cold_retries": int(getattr(solvers[name], "n_retries", 0)),
+                     "median_iterations": float(np.median(r["it"])),
+                     "max_iterations": int(np.max(r["it"]))}
+    return out
 
 
 def main(argv=None) -> int:
@@ -146,10 +165,8 @@ def main(argv=None) -> int:
         qp.H, qp.C, qp.lb, qp.ub, warm_start="warm",
         **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
            "eps_primal_inf": 1e-4})
-    results = {}
-    for name, solver in solvers.items():
-        print(f"replaying {name} ...", file=sys.stderr)
-        results[name] = replay(solver, qp, seq, ref_solutions)
+    print(f"replaying {len(seq)} QPs on {len(solvers)} solvers, interleaved ...", file=sys.stderr)
+    results = replay_interleaved(solvers, qp, seq, ref_solutions)
     base = results["proxsuite"]["median_us"]
     for r in results.values():
         r["ratio_to_proxsuite"] = r["median_us"] / base
