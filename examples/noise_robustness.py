@@ -31,7 +31,6 @@ import time
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import xarray as xr
 
 from mcttool.sweep import run_sweep, spec_from_dict

@@ -249,6 +249,10 @@ seed_ = 0
     ({"kind": "planner", "grid": {"seed": [0, 1]}, "random": {"n": 2, "seed": {"integers": [0, 9]}}},
      "both a \\[grid\\] axis and a \\[random\\] parameter"),
     ({"kind": "closed_loop", "grid": {"mpc": {"N": [0]}}}, "mpc settings"),
+    ({"kind": "closed_loop", "grid": {"mpc": {"solver": ["daqp"]}}},
+     r"unknown parameter\(s\) \['mpc.solver'\]"),
+    ({"kind": "planner", "grid": {"planning": {"start_depth_m": [60.0]}}},
+     r"unknown parameter\(s\) \['planning.start_depth_m'\]"),
 ])
 def test_bad_specs_are_refused_with_the_value_named(data, message):
     with pytest.raises(ValueError, match=message):

@@ -63,6 +63,10 @@ SPEC_KEYS = ("kind", "name", "scenario", "base", "grid", "random")
 #: ``mpc`` (a table) becomes the flat ``mpc.NAME`` parameters.
 _NOT_RUN_FIELDS = ("profiles", "planners", "jobs", "mpc")
 SAMPLE_DIM = "sample"
+#: Namespaced fields a run sets from its own parameters (``hours``, ``start_depth_m``,
+#: ``solver``) or from the trim (the MPC's equilibrium), so they are not parameters of their own.
+_SET_ELSEWHERE = {"params": (), "mpc": ("u_eq", "x_eq", "tau_reference", "solver"),
+                  "planning": ("episode_steps", "start_depth_m")}
 
 
 def _study_fields() -> dict[str, dataclasses.Field]:
@@ -94,7 +98,7 @@ def run_parameter_names(kind: str) -> list[str]:
     names = [n for n in _study_fields() if n not in _NOT_RUN_FIELDS] + ["profile", "planner"]
     for ns, kinds in NAMESPACES.items():
         if kind in kinds:
-            names += [f"{ns}.{n}" for n in _namespace_fields(ns)]
+            names += [f"{ns}.{n}" for n in _namespace_fields(ns) if n not in _SET_ELSEWHERE[ns]]
     return names
 
 
