@@ -21,11 +21,13 @@ The default (10 runs per level) keeps this under a minute; ``--full`` runs the p
 Usage::
 
     python examples/noise_robustness.py [--runs 10 | --full] [--out DIR] [--workers 2] [--serial]
+                                        [--fresh]
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 import tomllib
@@ -48,6 +50,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=None,
                         help="LocalCluster workers (default: the machine's cores)")
     parser.add_argument("--serial", action="store_true", help="no Dask: one run after another")
+    parser.add_argument("--fresh", action="store_true",
+                        help="delete the runs already in --out first (default: resume from them)")
     args = parser.parse_args(argv)
     runs = 100 if args.full else args.runs
     if runs < 2:
@@ -57,12 +61,16 @@ def main(argv=None) -> int:
         data = tomllib.load(fh)
     data["random"]["n"] = runs
     spec = spec_from_dict(data, source=SPEC)
+    if args.fresh:
+        for name in ("runs", "sweep.nc", "sweep_summary.json"):
+            path = args.out / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
     t0 = time.perf_counter()
     summary = run_sweep(spec, args.out, serial=args.serial, workers=args.workers)
     wall = time.perf_counter() - t0
-    who = ("serially" if args.serial else
-           f"on {summary['workers']['n_workers']} Dask workers")
-    print(f"{summary['n_runs']} runs of 24 h: {summary['n_executed']} executed {who}, "
+    who = ("" if not summary["n_executed"] else " serially" if args.serial else
+           f" on {summary['workers']['n_workers']} Dask workers")
+    print(f"{summary['n_runs']} runs of 24 h: {summary['n_executed']} executed{who}, "
           f"{summary['n_resumed']} read from disk, {summary['n_failed']} failed, in {wall:.1f} s")
     if summary["n_failed"]:
         for f in summary["failed"]:
