@@ -144,6 +144,7 @@ def main(argv=None) -> int:
         "proxsuite": ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub, warm_start=s.warm_start, **tuning),
         "osqp": OSQPSolver(qp.H, qp.C, qp.lb, qp.ub),
         "daqp": DaqpSolver(qp.H, qp.C, qp.lb, qp.ub),
+        "daqp[solve]": DaqpSolver(qp.H, qp.C, qp.lb, qp.ub, persistent=False),
         "quadprog": QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub),
     }
     for ws in ("cold", "cold_previous", "previous", "warm", "warm_shifted"):

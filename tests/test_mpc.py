@@ -195,3 +195,37 @@ def test_daqp_back_end_gives_the_same_inputs(model, sysd):
     scale = np.array([1.0, 1.0, abs(model.u_eq[2])])
     assert np.max(np.abs(Ua - Ub) / scale) < 1e-6
     assert a.n_failures == 0 and b.n_failures == 0
+
+
+def test_persistent_daqp_workspace_matches_the_reference(model, sysd):
+    """The persistent daqp.Model (H factored once, f and bounds updated) gives the quadprog
+    reference's solutions on a closed-loop QP sequence, and those of per-call daqp.solve."""
+    daqp = pytest.importorskip("daqp")
+    if not hasattr(daqp, "Model"):
+        pytest.skip("daqp without a persistent Model")
+    from mcttool.control.qp_solvers import DaqpSolver
+
+    mpc = make_mpc(model, sysd, z_min=46.0)
+    seq = []
+    solve = mpc.solver.update_solve
+
+    def recording(g, l, u):        # the QPs the MPC really solved
+        seq.append((g.copy(), l.copy(), u.copy()))
+        return solve(g, l, u)
+
+    mpc.solver.update_solve = recording
+    run_linear_loop(model, sysd, mpc, lambda t: np.where(t > 20, 40.0, 50.0), 60)
+    qp = mpc.qp
+    ref = QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub)
+    fast = DaqpSolver(qp.H, qp.C, qp.lb, qp.ub)
+    per_call = DaqpSolver(qp.H, qp.C, qp.lb, qp.ub, persistent=False)
+    assert fast.name == "daqp" and per_call.name == "daqp[solve]"
+    for g, l, u in seq:
+        v_ref = ref.update_solve(g, l, u)[0]
+        v, z_in, z_box, info = fast.update_solve(g, l, u)
+        assert info.ok
+        J, J_ref = qp.objective(v, g), qp.objective(v_ref, g)
+        assert abs(J - J_ref) <= 1e-6 * max(1.0, abs(J_ref))
+        kkt = kkt_residuals(qp.H, g, qp.C, l, u, qp.lb, qp.ub, v, z_in, z_box)
+        assert kkt["primal"] < 1e-6 and kkt["dual"] < 1e-6
+        np.testing.assert_allclose(v, per_call.update_solve(g, l, u)[0], atol=1e-6)

@@ -103,9 +103,9 @@ class MPCSettings:
     output_scale : float
         Depth scale, m.
     solver : str
-        QP back-end: "proxsuite" (dense, warm-started; the issue's choice) or "daqp" (dual
-        active set, warm-started from the previous active set; ~30x faster on this QP, see
-        docs/performance.md).
+        QP back-end: "proxsuite" (dense; the issue's choice) or "daqp" (dual active set, one
+        persistent workspace with H factored once, starting from the previous working set;
+        ~14x faster on this QP, median 88 us, see docs/performance.md).
     warm_start : str
         proxsuite warm start, one of ``cold | cold_previous | previous | warm | warm_shifted``
         (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic;

@@ -424,17 +424,26 @@ class OSQPSolver:
 
 
 class DaqpSolver:
-    """DAQP dual active-set solver, warm-started with the previous active set."""
+    """DAQP dual active-set solver.
 
-    def __init__(self, H, C, lb, ub, *, warm=True):
+    By default one persistent ``daqp.Model`` workspace is set up at the first call (``H`` and
+    ``C`` factored once) and only ``f`` and the bounds are updated per step; DAQP then starts
+    from the previous working set. ``persistent=False`` calls ``daqp.solve`` every step (a new
+    workspace and factorisation each time), warm-started from the previous active set if
+    ``warm``.
+    """
+
+    def __init__(self, H, C, lb, ub, *, warm=True, persistent=True):
         import daqp  # noqa: F401 (fail at construction, not at the first solve)
 
-        self.name = "daqp"
+        self.name = "daqp" if persistent else "daqp[solve]"
         self.H = np.ascontiguousarray(H)
         self.C = np.ascontiguousarray(C)
         self.n, self.n_in = H.shape[0], C.shape[0]
         self.lb, self.ub = lb, ub
         self._warm = warm
+        self._persistent = persistent and hasattr(daqp, "Model")
+        self._model = None
         self._sense = np.zeros(self.n + self.n_in, dtype=np.int32)
 
     def update_solve(self, g, l, u):
@@ -444,11 +453,20 @@ class DaqpSolver:
         t0 = time.perf_counter()
         bu = np.concatenate([self.ub, u])
         bl = np.concatenate([self.lb, l])
-        sense = self._sense.copy() if self._warm else np.zeros_like(self._sense)
-        x, _, flag, info = daqp.solve(self.H, g, self.C, bu, bl, sense)
+        g = np.ascontiguousarray(g, dtype=float)
+        if self._persistent:
+            if self._model is None:
+                self._model = daqp.Model()
+                self._model.setup(self.H, g, self.C, bu, bl, self._sense.copy())
+            else:
+                self._model.update(f=g, bupper=bu, blower=bl)
+            x, _, flag, info = self._model.solve()
+        else:
+            sense = self._sense.copy() if self._warm else np.zeros_like(self._sense)
+            x, _, flag, info = daqp.solve(self.H, g, self.C, bu, bl, sense)
         dt = time.perf_counter() - t0
         lam = np.asarray(info["lam"])
-        if self._warm:
+        if self._warm and not self._persistent:
             self._sense = np.where(np.abs(lam) > 0, 1, 0).astype(np.int32)
         ok = flag == 1
         return (np.asarray(x).copy(), lam[self.n:].copy(), lam[:self.n].copy(),
