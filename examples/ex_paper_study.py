@@ -26,29 +26,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from mcttool.sim.report import summary_table_text
 from mcttool.sim.study import load_config, run_study
 
 #: The documentation's setting (see the module docstring); ``--full`` uses no overrides.
 DOCS_SETTING = dict(hours=1, profiles=["low", "high"], planners=["dqn", "fixed_50m", "oracle"],
                     forecaster="noisy_truth", solver="daqp")
-
-
-def print_summary(summary: dict) -> None:
-    """The per-run table of ``summary.json``."""
-    print(f"{'profile':<8}{'planner':<11}{'net kWh':>9}{'gain %':>8}{'plan. %':>8}"
-          f"{'oracle fr.':>11}{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}")
-    for profile, rows in summary["profiles"].items():
-        for name, r in rows.items():
-            if "error" in r:
-                print(f"{profile:<8}{name:<11}FAILED: {r['error']}")
-                continue
-            frac = r.get("oracle_fraction")
-            print(f"{profile:<8}{name:<11}{r['energy_kwh']:>9.1f}"
-                  f"{r.get('energy_gain_percent', float('nan')):>8.2f}"
-                  f"{r.get('planning_model_gain_percent', float('nan')):>8.2f}"
-                  f"{(frac if frac is not None else float('nan')):>11.2f}"
-                  f"{r['rms_tracking_error_m']:>10.2f}{r['max_abs_euler_deg']:>10.2f}"
-                  f"{r['constraint_violations']:>6d}{r['qp_failures']:>8d}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = run_study(config, out)
     print(f"{summary['failed_runs']} failed runs; runs took {summary['runs_wall_s']:.0f} s, "
           f"the whole study {summary['wall_s']:.0f} s\n")
-    print_summary(summary)
+    print(summary_table_text(summary))
     print("\n(gain % and plan. %: net energy vs fixed_50m, closed loop and with the planning "
           "model on the same path)")
     print(f"\nstudy folder {out}:")

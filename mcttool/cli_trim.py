@@ -144,19 +144,8 @@ def _cmd_study(args) -> int:
         emit_json(summary)
         return 1 if summary["failed_runs"] else 0
     print(f"study written to {args.out} ({summary['wall_s']:.0f} s)")
-    print(f"{'profile':<8}{'planner':<11}{'net kWh':>10}{'gain %':>9}{'oracle fr.':>11}"
-          f"{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}")
-    for profile, rows in summary["profiles"].items():
-        for name, r in rows.items():
-            if "error" in r:
-                print(f"{profile:<8}{name:<11}FAILED: {r['error']}")
-                continue
-            frac = r.get("oracle_fraction")
-            print(f"{profile:<8}{name:<11}{r['energy_kwh']:>10.1f}"
-                  f"{r.get('energy_gain_percent', float('nan')):>9.2f}"
-                  f"{(frac if frac is not None else float('nan')):>11.2f}"
-                  f"{r['rms_tracking_error_m']:>10.2f}{r['max_abs_euler_deg']:>10.2f}"
-                  f"{r['constraint_violations']:>6d}{r['qp_failures']:>8d}")
+    from mcttool.sim.report import summary_table_text
+    print(summary_table_text(summary))
     return 1 if summary["failed_runs"] else 0
 
 

@@ -19,6 +19,26 @@ COLUMNS = (("energy_kwh", "net energy [kWh]", "{:.1f}"),
            ("wall_s", "wall [s]", "{:.0f}"))
 
 
+def summary_table_text(summary: dict) -> str:
+    """The summary as a plain-text table (one row per profile and planner)."""
+    nan = float("nan")
+    lines = [f"{'profile':<8}{'planner':<11}{'net kWh':>10}{'gain %':>8}{'plan. %':>8}"
+             f"{'oracle fr.':>11}{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}"]
+    for profile, rows in summary["profiles"].items():
+        for name, r in rows.items():
+            if "error" in r:
+                lines.append(f"{profile:<8}{name:<11}FAILED: {r['error']}")
+                continue
+            frac = r.get("oracle_fraction")
+            lines.append(f"{profile:<8}{name:<11}{r['energy_kwh']:>10.1f}"
+                         f"{r.get('energy_gain_percent', nan):>8.2f}"
+                         f"{r.get('planning_model_gain_percent', nan):>8.2f}"
+                         f"{(frac if frac is not None else nan):>11.2f}"
+                         f"{r['rms_tracking_error_m']:>10.2f}{r['max_abs_euler_deg']:>10.2f}"
+                         f"{r['constraint_violations']:>6d}{r['qp_failures']:>8d}")
+    return "\n".join(lines)
+
+
 def summary_table_html(summary: dict) -> str:
     """The summary as an HTML table (one row per profile and planner)."""
     head = "".join(f"<th>{html.escape(label)}</th>" for _, label, _ in COLUMNS)
