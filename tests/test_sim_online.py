@@ -212,3 +212,20 @@ def test_scenario_errors_name_the_key(tmp_path):
     bad.write_text("mpc = 3\n")
     with pytest.raises(ValueError, match="'mpc' must be a table"):
         load_config(bad)
+
+
+def test_study_command_prints_the_table_and_json(tmp_path, capsys):
+    from mcttool.cli import main
+
+    spec = tmp_path / "quick.toml"
+    spec.write_text('profiles = ["low"]\nplanners = ["fixed_50m"]\nforecaster = "noisy_truth"\n'
+                    'solver = "daqp"\njobs = 1\n')
+    args = ["study", "paper", "--hours", "1", "--scenario", str(spec), "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    assert "fixed_50m" in out and "net kWh" in out
+    assert main([*args, "--out", str(tmp_path / "b"), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["failed_runs"] == 0
+    assert rec["profiles"]["low"]["fixed_50m"]["constraint_violations"] == 0
+    assert (tmp_path / "b" / "report.html").is_file()
