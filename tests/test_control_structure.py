@@ -105,3 +105,14 @@ def test_issue_scenarios_meet_the_tracking_requirements(name):
     assert m["max_abs_euler_deg"] < 6.0
     assert m["steady_error_m"] < 0.5
     assert np.isfinite(m["settling_s"])
+
+
+def test_unshaped_step_leaves_the_euler_band_and_shaping_keeps_it():
+    """The reason for the rate limit: the 20 m step without it descends at up to 6 m/min and the
+    rotor's cross-flow loads yaw the turbine past 6 deg; with the 3 m/min shaping it stays in."""
+    _, raw = run_scenario("step-up", mpc_settings={"solver": "daqp", "depth_rate_max": None},
+                          duration_s=900.0)
+    _, shaped = run_scenario("step-up", mpc_settings={"solver": "daqp"}, duration_s=900.0)
+    assert raw["max_abs_yaw_dev_deg"] > 6.0
+    assert shaped["max_abs_yaw_dev_deg"] < 5.0
+    assert raw["violations"] == shaped["violations"] == 0

@@ -24,8 +24,9 @@ def make_mpc(model, sysd, **kw):
 @pytest.fixture(scope="module")
 def recorded(model, sysd):
     """QPs ``(g, l, u)`` of a closed loop: step 50 -> 40 m against a soft bound at 46 m, then a
-    current change (the case that made proxsuite report false infeasibility)."""
-    mpc = make_mpc(model, sysd, z_min=46.0)
+    current change (the case that made proxsuite report false infeasibility). The reference is
+    not rate-limited here, so the recorded QPs are exactly the ones make_step solves."""
+    mpc = make_mpc(model, sysd, z_min=46.0, depth_rate_max=None)
     plant = LinearPlant.from_model(model)
     x, u = model.x_eq.copy(), model.u_eq.copy()
     e_hi = np.array(model.e_eq, dtype=float).copy()
@@ -94,7 +95,7 @@ def test_default_proxsuite_is_exact_on_recorded_sequence(recorded):
 def test_certificate_rejects_wrong_points_and_fallback_repairs_them(recorded):
     mpc, seq = recorded
     qp = mpc.qp
-    n, n_in = qp.n, qp.n_in
+    n = qp.n
     A = np.vstack([qp.C, np.eye(n)])
     ref = QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub)
     n_checked = 0
@@ -130,7 +131,9 @@ def test_certificate_rejects_wrong_points_and_fallback_repairs_them(recorded):
 
 
 @pytest.mark.parametrize("warm_start", ["cold_previous", "warm"])
-def test_warm_variants_with_gap_check_are_exact(recorded, warm_start):
+def test_warm_variants_are_exact_behind_the_certificate(recorded, warm_start):
+    """Every warm start, with the default polish + certificate (verify_gap) and fallback,
+    gives quadprog's solutions (the certificate's gap bound is the check, not proxsuite's)."""
     mpc, seq = recorded
     qp = mpc.qp
     solver = ProxsuiteSolver(qp.H, qp.C, qp.lb, qp.ub, warm_start=warm_start,

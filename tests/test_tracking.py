@@ -105,3 +105,24 @@ def test_track_command_prints_one_json_object(nonlinear, capsys):
     assert rec["violations"] == 0
     assert main(["track", "--scenario", "sideways"]) == 1
     assert "step-down" in capsys.readouterr().err
+
+
+def test_a_controller_reused_for_a_second_run_starts_afresh():
+    """run_closed_loop resets the MPC: the shaped reference, plan, counters and solver state of
+    a first run do not leak into a second one (same seed, same result)."""
+    m = paper_like_model(seed=0)
+    sysd = control.c2d(m.sys, TS, "zoh")
+    mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq))).setup()
+    sensors = mct_sensor_suite()
+    est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
+    sc = Scenario("s", 200.0, lambda t: np.where(np.asarray(t) >= 20.0, 45.0, 50.0),
+                  lambda t: m.e_eq, 20.0)
+    runs = []
+    for _ in range(2):
+        est.setup(m.x_eq)
+        runs.append(run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est,
+                                    sensors.measure, sc, m.u_eq, seed=3))
+    np.testing.assert_array_equal(runs[0]["z_ref_shaped"].values, runs[1]["z_ref_shaped"].values)
+    np.testing.assert_array_equal(runs[0]["B_f"].values, runs[1]["B_f"].values)
+    assert runs[1]["z_ref_shaped"].values[0] == pytest.approx(50.0, abs=0.2)
+    assert mpc.n_steps == 100

@@ -60,7 +60,7 @@ def run_closed_loop(plant, x0, mpc: TrackingMPC, estimator: KalmanEstimator,
     x0 : array_like
         Initial plant state (its full state, e.g. with cable nodes).
     mpc : TrackingMPC
-        Set up (``setup()`` called).
+        Set up (``setup()`` called); reset at the start.
     estimator : KalmanEstimator
         Set up.
     measure : callable
@@ -80,6 +80,7 @@ def run_closed_loop(plant, x0, mpc: TrackingMPC, estimator: KalmanEstimator,
         the inputs, ``qp_solve_time``, ``qp_iterations``, ``qp_ok``, ``slack``; attributes with
         the limits, counters and scenario.
     """
+    mpc.reset()          # a new run: no shaped reference, plan or warm state from a previous one
     Ts = mpc.settings.Ts
     N = mpc.settings.N
     n_steps = int(round(scenario.duration_s / Ts))

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mcttool.control.condensed import CondensedQP, build_condensed_qp
-from mcttool.control.qp_solvers import WARM_STARTS, DaqpSolver, ProxsuiteSolver, kkt_residuals
+from mcttool.control.qp_solvers import (BACKENDS, WARM_STARTS, DaqpSolver, ProxsuiteSolver,
+                                        kkt_residuals)
 from mcttool.control.scaling import (default_input_scale, default_move_scale,
                                      default_state_scale)
 from mcttool.states import N_INPUTS, STATE_NAMES
@@ -87,13 +88,12 @@ class MPCSettings:
     z_min, z_max : float
         Soft depth bounds, m, positive down: the planner's depth limits 40-200 m (fact sheet
         11.3) widened by 5 m. A soft bound exactly at a depth the planner may ask for (40 m)
-        made the slack chatter at that depth (fills see-sawing, 2.3x the pumping in the study).
+        made the slack chatter at that depth (fills see-sawing, extra pumping).
     depth_rate_max : float or None
         Largest rate of the depth reference the MPC is given, m/s (None: the reference as
         given). Steps are shaped into ramps of this slope, starting from the estimated depth:
-        the rotor's cross-flow loads turn vertical motion into yaw (about 1.1 deg per m/min on
-        the design point, docs/validation.md), so an unshaped 20 m step would leave the +-6 deg
-        band.
+        the rotor's cross-flow loads turn vertical motion into yaw (docs/theory/mpc.md: the
+        unshaped 20 m step yaws about 7 deg, outside the paper's +-6 deg band; shaped, 4 deg).
     depth_state : str
         Name of the state that is the depth (for the default weights), "z".
     slack_quadratic, slack_linear : float
@@ -187,6 +187,20 @@ class MPCSettings:
             raise ValueError(f"solver {self.solver!r} is not one of ('proxsuite', 'daqp')")
         if self.warm_start not in WARM_STARTS:
             raise ValueError(f"warm_start {self.warm_start!r} is not one of {WARM_STARTS}")
+        if self.qp_backend not in BACKENDS:
+            raise ValueError(f"qp_backend {self.qp_backend!r} is not one of {BACKENDS}")
+        if not self.mu_in > 0:
+            raise ValueError(f"mu_in = {self.mu_in} must be > 0")
+        if self.verify_gap is not None and not self.verify_gap > 0:
+            raise ValueError(f"verify_gap = {self.verify_gap} must be > 0 (or None)")
+        if self.tau_reference is not None and not (np.isfinite(self.tau_reference)
+                                                   and self.tau_reference != 0):
+            raise ValueError(f"tau_reference = {self.tau_reference} N m must be finite and "
+                             "non-zero (or None)")
+        steady = tuple(self.steady_inputs)
+        if len(steady) != N_INPUTS or any(v not in (0.0, 1.0) for v in steady) or not any(steady):
+            raise ValueError(f"steady_inputs = {self.steady_inputs} must be {N_INPUTS} zeros/ones, "
+                             "not all 0")
         if self.depth_rate_max is not None and not self.depth_rate_max > 0:
             raise ValueError(f"depth_rate_max = {self.depth_rate_max} m/s must be > 0 (or None)")
         if self.slack_quadratic <= 0 or self.slack_linear < 0:
@@ -345,6 +359,12 @@ class TrackingMPC:
             z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
             slack_linear=s.slack_linear, move_scale=self._move_si / su,
             steady_inputs=np.asarray(s.steady_inputs, dtype=float))
+        self._make_solver()
+        return self
+
+    def _make_solver(self) -> None:
+        """A fresh QP solver on the built QP (no warm state)."""
+        s = self.settings
         if s.solver == "proxsuite":
             self.solver = ProxsuiteSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub,
                                           warm_start=s.warm_start, eps_abs=s.eps_abs, rho=s.rho,
@@ -354,6 +374,17 @@ class TrackingMPC:
         else:
             self.solver = DaqpSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub)
             self.solver.n_retries = 0
+
+    def reset(self) -> "TrackingMPC":
+        """Start a new run: forget the shaped reference, the last plan, the counters and the
+        solver's warm state (the built QP is kept)."""
+        if self.qp is None:
+            raise RuntimeError("TrackingMPC.setup() must be called before reset()")
+        self._ref_now = None
+        self._plan = None
+        self.n_steps = self.n_failures = self.n_clipped = 0
+        self.last = StepRecord()
+        self._make_solver()
         return self
 
     # -- per step --------------------------------------------------------------------------

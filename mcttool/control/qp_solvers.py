@@ -434,15 +434,15 @@ class DaqpSolver:
     """
 
     def __init__(self, H, C, lb, ub, *, warm=True, persistent=True):
-        import daqp  # noqa: F401 (fail at construction, not at the first solve)
+        import daqp  # (fail at construction, not at the first solve)
 
-        self.name = "daqp" if persistent else "daqp[solve]"
         self.H = np.ascontiguousarray(H)
         self.C = np.ascontiguousarray(C)
         self.n, self.n_in = H.shape[0], C.shape[0]
         self.lb, self.ub = lb, ub
         self._warm = warm
-        self._persistent = persistent and hasattr(daqp, "Model")
+        self._persistent = persistent and hasattr(daqp, "Model")   # daqp >= 0.7
+        self.name = "daqp" if self._persistent else "daqp[solve]"
         self._model = None
         self._sense = np.zeros(self.n + self.n_in, dtype=np.int32)
 

@@ -79,7 +79,8 @@ def build_controller(params=None, mpc_settings: dict | None = None,
         input is the offset to it, within ``0.2 |tau_eq|``; the model the MPC and the estimator
         use includes the law. False: the MPC sets the whole torque within ``0.2 |tau_eq|`` of
         the design point's -- the rotor then stalls when the current drops by more than about
-        10 %, because the torque cannot follow ``tau_eq ~ U^2``. The plant that the returned
+        10 %, because the torque cannot follow ``tau_eq ~ U^2``. This argument, not
+        ``params.generator_law``, decides the structure. The plant that the returned
         ``trim.params`` describe must be the one simulated.
     """
     from mcttool.linearize import discretize, linearize

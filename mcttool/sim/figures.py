@@ -79,13 +79,13 @@ def _euler(ds, out):
     names = (("phi", "roll"), ("theta", "pitch"), ("psi", "yaw - trim"))
     fig, axes = _grid(3, ds)
     h = _hours(ds)
-    psi_eq = ds.attrs.get("psi_eq", 0.0)
     for j, profile in enumerate(ds["profile"].values):
         for i, (var, label) in enumerate(names):
             ax = axes[i, j]
             for planner, run in _runs(ds, profile):
                 a = run[var].values
-                a = np.unwrap(a) - psi_eq if var == "psi" else a
+                if var == "psi":   # the deviation from that run's own trim heading
+                    a = np.unwrap(a) - float(run["psi_eq"])
                 ax.plot(h, np.degrees(a), color=COLORS.get(planner), lw=0.8, label=planner)
             for s in (-1, 1):
                 ax.axhline(s * EULER_LIMIT_DEG, color="k", lw=0.8, ls="--")

@@ -134,6 +134,7 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
     x = plant.expand_state(tr0.x_eq, tr0.e_eq, nodes_guess=tr0.nodes[1:-1].ravel())
     u_prev = tr0.u_eq.copy()
     est.setup(tr0.x_eq)
+    mpc.reset()
     if hasattr(planner, "reset"):
         planner.reset(Episode(field, settings.t0_s, forecaster, "online"))
     rng = np.random.default_rng(settings.seed)
@@ -159,8 +160,7 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
             plan_t.append(t[k])
             plan_from.append(grid_depth)
             plan_target.append(target)
-            plan_power.append(float(np.interp(target, fc.depths, fc.mean[0]))
-                              if hasattr(fc, "mean") else np.nan)
+            plan_power.append(float(np.interp(target, fc.depths, fc.mean[0])))
             # the first forecast step on the planning grid (the GP band of the figures)
             plan_fc_time.append(float(fc.times_s[0]))
             plan_fc_mean.append(np.interp(grid, fc.depths, fc.mean[0]))

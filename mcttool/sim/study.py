@@ -320,7 +320,9 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     Writes ``results.nc``, ``summary.json``, ``runs/*.nc``, the figures, ``scene.html`` and
     ``report.html`` (see the module docstring). The profiles run in parallel processes
     (``config.jobs``). ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the
-    controller's model (default: the as-coded preset).
+    controller's model (default: the as-coded preset), except ``generator_law``: the study's
+    control structure always runs the generator law in the plant
+    (:func:`mcttool.control.scenarios.build_controller`).
 
     Parameters
     ----------
@@ -357,7 +359,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
         combined = _combine({p: r for p, r in runs.items() if r})
         combined.to_netcdf(out / "results.nc", encoding={
             v: {"zlib": True, "complevel": 1, "shuffle": True} for v in combined.data_vars})
-        _outputs(out, summary, progress)
+        _outputs(out, combined, summary, progress)
         shutil.rmtree(out / "runs", ignore_errors=True)   # every run is in results.nc
     summary["wall_s"] = time.perf_counter() - wall0
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
@@ -367,32 +369,34 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     return summary
 
 
-def _outputs(out: Path, summary: dict, progress) -> None:
-    """Figures and the scene, from ``results.nc`` (I/O at the edge)."""
+def _outputs(out: Path, combined: xr.Dataset, summary: dict, progress) -> None:
+    """Figures and the scene of the combined results (what ``results.nc`` holds)."""
     from mcttool.sim.figures import study_figures
 
     say = progress or (lambda _m: None)
-    paths = study_figures(out / "results.nc", out)
+    paths = study_figures(combined, out)
     summary["figures"] = [p.name for p in paths]
     say(f"figures: {', '.join(summary['figures'])}")
-    summary["scene"] = _write_scene(out)
+    summary["scene"] = _write_scene(out, combined)
     say(f"scene: {summary['scene']['file']} ({summary['scene']['run']})")
 
 
-def _write_scene(out: Path) -> dict:
-    """``scene.html``: the first profile's DQN run (else the first run), time compressed."""
+def _write_scene(out: Path, ds: xr.Dataset) -> dict:
+    """``scene.html``: the first profile's DQN run (else the first run that ran), 24 h in 60 s."""
     from mcttool.viz.scene import write_scene
 
-    ds = xr.open_dataset(out / "results.nc")
-    planner = "dqn" if "dqn" in ds["planner"].values else str(ds["planner"].values[0])
-    profile = str(ds["profile"].values[0])
-    run = ds.sel(profile=profile, planner=planner)
+    pairs = [(str(p), str(n)) for p in ds["profile"].values for n in ds["planner"].values]
+    pairs.sort(key=lambda pn: pn[1] != "dqn")          # the DQN first, profile order kept
+    for profile, planner in pairs:
+        run = ds.sel(profile=profile, planner=planner)
+        if np.isfinite(run["z"].values).all():
+            break
     keep = [v for v in run.data_vars if run[v].dims == ("time",)]
-    frames = run[keep].dropna("time", how="all")
-    info = write_scene(out / "scene.html", frames, time_compression=24 * 3600.0 / 60.0
+    info = write_scene(out / "scene.html", run[keep], time_compression=24 * 3600.0 / 60.0
                        if ds.attrs.get("hours", 24) >= 24 else None)
-    return {"file": "scene.html", "run": f"{profile}/{planner}", "bytes":
-            (out / "scene.html").stat().st_size, "keyframes": info.n_keyframes, "playback_s": info.duration}
+    return {"file": "scene.html", "run": f"{profile}/{planner}",
+            "bytes": (out / "scene.html").stat().st_size, "keyframes": info.n_keyframes,
+            "playback_s": info.duration}
 
 
 class _Progress:
@@ -435,26 +439,58 @@ def _execute(config: StudyConfig, out: Path, params, report: _Progress) -> dict:
         finally:
             report.close()
     import multiprocessing as mp
+    import queue as queue_mod
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        queue = manager.Queue()
-        with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
-            futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
-                       for p in config.profiles}
-            while not all(f.done() for f in futures.values()) or not queue.empty():
-                try:
-                    report(*queue.get(timeout=0.2))
-                except Exception:   # queue.Empty (a proxy re-raises it under another name)
-                    pass
-            report.close()
-            return {p: f.result() for p, f in futures.items()}
+    try:
+        # one BLAS/OpenMP thread per worker (the workers already fill the cores): the variables
+        # must be in the environment the workers are spawned with, before numpy loads there
+        with _single_threaded_env(), ctx.Manager() as manager:
+            queue = manager.Queue()
+            with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
+                futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
+                           for p in config.profiles}
+                while not all(f.done() for f in futures.values()) or not queue.empty():
+                    try:
+                        report(*queue.get(timeout=0.2))
+                    except queue_mod.Empty:
+                        pass
+                return {p: _profile_result(config, f) for p, f in futures.items()}
+    finally:
+        report.close()
+
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+class _single_threaded_env:
+    """Context manager: the thread-count variables set to 1, restored afterwards."""
+
+    def __enter__(self):
+        self._saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        os.environ.update({k: "1" for k in _THREAD_VARS})
+        return self
+
+    def __exit__(self, *exc):
+        for k, v in self._saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        return False
+
+
+def _profile_result(config: StudyConfig, future) -> dict:
+    """A worker's result; an unexpected exception fails that profile's runs, not the study."""
+    exc = future.exception()
+    if exc is None:
+        return future.result()
+    msg = f"worker failed: {type(exc).__name__}: {exc}"
+    return {"forecaster_wall_s": float("nan"), **{name: {"error": msg} for name in config.planners}}
 
 
 def _init_worker() -> None:
-    # one BLAS/torch thread per worker: the workers already fill the cores
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import torch
         torch.set_num_threads(1)
@@ -502,7 +538,7 @@ def _combine(runs: dict) -> xr.Dataset:
     for var in ds.data_vars:
         ds[var].attrs.update(first[var].attrs)
     per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
-               "planning_model_kwh")
+               "planning_model_kwh", "psi_eq")
     keep = {k: v for k, v in first.attrs.items() if k not in per_run}
     ds.attrs.update(keep)
     ds.attrs["conventions"] = "CF-1.8"

@@ -577,7 +577,7 @@ def progress_printer(stream=None, every: int | None = None) -> Callable[[dict], 
                       file=stream, flush=True)
             return
         n, total = event["done"], event["total"]
-        step = every or max(1, total // 20) if total > 50 else 1
+        step = every or (max(1, total // 20) if total > 50 else 1)
         if event["status"] == "failed":
             where = ", ".join(f"{k}={v}" for k, v in event["coords"].items())
             print(f"[{n}/{total}] {event['run_id']} FAILED ({where}): {event['error']}",

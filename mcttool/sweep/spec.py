@@ -65,7 +65,8 @@ _NOT_RUN_FIELDS = ("profiles", "planners", "jobs", "mpc")
 SAMPLE_DIM = "sample"
 #: Namespaced fields a run sets from its own parameters (``hours``, ``start_depth_m``,
 #: ``solver``) or from the trim (the MPC's equilibrium), so they are not parameters of their own.
-_SET_ELSEWHERE = {"params": (), "mpc": ("u_eq", "x_eq", "tau_reference", "solver"),
+# generator_law is the controller's structure (mcttool.control.scenarios.build_controller sets it)
+_SET_ELSEWHERE = {"params": ("generator_law",), "mpc": ("u_eq", "x_eq", "tau_reference", "solver"),
                   "planning": ("episode_steps", "start_depth_m")}
 
 
