@@ -30,13 +30,15 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
                   lambda t: env0, 40.0)
     seq = []
-    orig = TrackingMPC.make_step
+    orig = TrackingMPC.qp_parameters
 
-    def recording(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0):
-        seq.append(self.qp_vectors(x_hat, u_prev, reference, disturbance, y_offset))
-        return orig(self, x_hat, u_prev, reference, disturbance, y_offset)
+    def recording(self, *args, **kwargs):
+        # the QP make_step really solves (after the reference shaping)
+        p = orig(self, *args, **kwargs)
+        seq.append(self.qp.vectors(p))
+        return p
 
-    TrackingMPC.make_step = recording
+    TrackingMPC.qp_parameters = recording
     try:
         if source in ("auto", "nonlinear"):
             try:
@@ -68,12 +70,7 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
         run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est, sensors.measure, sc, m.u_eq)
         return mpc, seq, "linear test plant (paper eigenvalues)"
     finally:
-        TrackingMPC.make_step = orig
-
-
-def replay(solver, qp, seq, ref_solutions):
-    """Solve the sequence; return per-step times and accuracy against the reference."""
-    return replay_interleaved({"solver": solver}, qp, seq, ref_solutions)["solver"]
+        TrackingMPC.qp_parameters = orig
 
 
 def replay_interleaved(solvers, qp, seq, ref_solutions):
@@ -116,6 +113,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600, help="closed-loop samples to record")
     ap.add_argument("--source", choices=("auto", "nonlinear", "linear"), default="auto")
+    ap.add_argument("--only", default=None,
+                    help="comma-separated solver names to replay (alone), e.g. daqp")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     if not 20 <= args.steps <= 20000:
@@ -166,11 +165,17 @@ def main(argv=None) -> int:
         qp.H, qp.C, qp.lb, qp.ub, warm_start="warm",
         **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
            "eps_primal_inf": 1e-4})
+    if args.only:
+        wanted = args.only.split(",")
+        unknown = sorted(set(wanted) - set(solvers))
+        if unknown:
+            raise SystemExit(f"--only: unknown solver(s) {unknown}; choose from {sorted(solvers)}")
+        solvers = {k: v for k, v in solvers.items() if k in wanted}
     print(f"replaying {len(seq)} QPs on {len(solvers)} solvers, interleaved ...", file=sys.stderr)
     results = replay_interleaved(solvers, qp, seq, ref_solutions)
-    base = results["proxsuite"]["median_us"]
+    base = results["proxsuite"]["median_us"] if "proxsuite" in results else None
     for r in results.values():
-        r["ratio_to_proxsuite"] = r["median_us"] / base
+        r["ratio_to_proxsuite"] = r["median_us"] / base if base else None
     out = {"solvers": results, "n_qps": len(seq), "n_with_output_constraint_active": n_active,
            "source": source, "n": qp.n, "n_in": qp.n_in, "proxsuite_warm_start": s.warm_start,
            "proxsuite_backend": s.qp_backend, "mu_in": s.mu_in, "eps_abs": s.eps_abs,
@@ -186,7 +191,7 @@ def main(argv=None) -> int:
               f"{'iter med/max':>13s}")
         for name, r in results.items():
             print(f"{name:30s} {r['median_us']:10.1f} {r['p99_us']:10.1f} "
-                  f"{r['ratio_to_proxsuite']:7.2f} {r['max_obj_diff']:13.2e} "
+                  f"{r['ratio_to_proxsuite'] or float('nan'):7.2f} {r['max_obj_diff']:13.2e} "
                   f"{r['max_kkt_residual']:10.2e} {r['failures_reported']:6d} "
                   f"{r['cold_retries']:8d} {r['median_iterations']:6.1f}/{r['max_iterations']:<6d}")
     return 0

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -34,7 +35,11 @@ def main(argv=None) -> int:
     config = load_config(hours=args.hours, solver=args.solver, jobs=args.jobs)
     out = args.out or tempfile.mkdtemp(prefix="mct-bench-study-")
     t0 = time.perf_counter()
-    summary = run_study(config, out)
+    try:
+        summary = run_study(config, out)
+    finally:
+        if not args.out:
+            shutil.rmtree(out, ignore_errors=True)    # a scratch folder: only the times matter
     wall = time.perf_counter() - t0
     runs = {f"{p}/{n}": r["wall_s"] for p, rows in summary["profiles"].items()
             for n, r in rows.items() if "wall_s" in r}
@@ -48,7 +53,7 @@ def main(argv=None) -> int:
         "runs_phase_s": summary["runs_wall_s"],
         "outputs_s": summary["wall_s"] - summary["runs_wall_s"],
         "study_wall_s": wall, "target_s": 300.0, "failed_runs": summary["failed_runs"],
-        "out": out,
+        "out": args.out,
     }
     if args.json:
         print(json.dumps(result, indent=1))
