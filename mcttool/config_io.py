@@ -6,6 +6,24 @@ import tomllib
 from pathlib import Path
 
 
+def read_toml(path: str | Path, what: str) -> dict:
+    """The parsed TOML file ``path``; ``what`` names it in the errors.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        Missing file, invalid TOML.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {path} does not exist")
+    with path.open("rb") as fh:
+        try:
+            return tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{what} {path} is not valid TOML: {exc}") from exc
+
+
 def load_toml_table(path: str | Path, section: str, allowed: set[str], what: str,
                     extra_allowed: tuple[str, ...] = ()) -> dict:
     """The ``[section]`` table of a TOML file (or its top level when there is none).
@@ -28,13 +46,7 @@ def load_toml_table(path: str | Path, section: str, allowed: set[str], what: str
         Missing file, invalid TOML, unknown keys.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{what} {path} does not exist")
-    with path.open("rb") as fh:
-        try:
-            data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{what} {path} is not valid TOML: {exc}") from exc
+    data = read_toml(path, what)
     table = dict(data.get(section, data))
     for key in extra_allowed:
         if key not in table and key in data:

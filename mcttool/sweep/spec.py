@@ -46,7 +46,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -460,15 +459,10 @@ def load_spec(path: str | Path) -> SweepSpec:
         Invalid TOML, an unknown key or parameter, a bad axis or distribution, or a run whose
         scenario values are out of range (the message names the run's axis values).
     """
+    from mcttool.config_io import read_toml
+
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sweep spec {path} does not exist")
-    with path.open("rb") as fh:
-        try:
-            data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"sweep spec {path} is not valid TOML: {exc}") from exc
-    return spec_from_dict(data, source=path)
+    return spec_from_dict(read_toml(path, "sweep spec"), source=path)
 
 
 def spec_from_dict(data: dict, source: str | Path | None = None) -> SweepSpec:
