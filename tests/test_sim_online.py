@@ -229,3 +229,16 @@ def test_study_command_prints_the_table_and_json(tmp_path, capsys):
     assert rec["failed_runs"] == 0
     assert rec["profiles"]["low"]["fixed_50m"]["constraint_violations"] == 0
     assert (tmp_path / "b" / "report.html").is_file()
+
+
+def test_a_run_does_not_depend_on_the_runs_before_it(tmp_path):
+    """The controller is shared by a profile's runs: the oracle's run after the fixed-depth one
+    equals the oracle's run alone, sample for sample."""
+    kw = dict(hours=1, profiles=["low"], forecaster="noisy_truth", solver="daqp", jobs=1)
+    run_study(load_config(planners=["fixed_50m", "oracle"], **kw), tmp_path / "both")
+    run_study(load_config(planners=["oracle"], **kw), tmp_path / "alone")
+    both = xr.open_dataset(tmp_path / "both" / "results.nc").sel(profile="low", planner="oracle")
+    alone = xr.open_dataset(tmp_path / "alone" / "results.nc").sel(profile="low",
+                                                                   planner="oracle")
+    for name in ("z", "B_f", "tau_em", "z_hat", "P_net", "z_ref_shaped"):
+        np.testing.assert_array_equal(both[name].values, alone[name].values, err_msg=name)

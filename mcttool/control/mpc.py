@@ -105,28 +105,30 @@ class MPCSettings:
     solver : str
         QP back-end: "proxsuite" (dense; the issue's choice) or "daqp" (dual active set, one
         persistent workspace with H factored once, starting from the previous working set;
-        ~14x faster on this QP, median 88 us, see docs/performance.md).
+        about 13x faster on this QP, median 87 us, see docs/performance.md).
     warm_start : str
         proxsuite warm start, one of ``cold | cold_previous | previous | warm | warm_shifted``
         (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic;
         warm starts save only a few of its ~20 iterations (the augmented Lagrangian still
         drives mu_in down), "cold_previous" is not bit-reproducible, "previous" returns
-        SOLVED points with KKT residuals up to 0.9 (docs/performance.md, MPC).
+        SOLVED points with wrong active sets (docs/performance.md, MPC).
     qp_backend : str
         proxsuite dense back-end, ``primal_dual | primal | automatic`` (``BACKENDS`` in
         :mod:`mcttool.control.qp_solvers`); "primal_dual" costs about half per iteration.
     mu_in : float
-        proxsuite's initial inequality penalty (its default 0.1); 1e-3 saves ~15 % iterations.
+        proxsuite's initial inequality penalty (its default 0.1); 1e-3 needs fewer iterations
+        on this QP (docs/performance.md, MPC: the "before" row).
     eps_abs : float
-        proxsuite absolute tolerance (scaled units). The depth rows carry multipliers ~1e3, so
-        looser values (1e-7, 1e-6) leave objective errors 1e-5..1e-3 and fail the KKT check.
+        proxsuite absolute tolerance (scaled units). The depth rows carry multipliers ~1e3 (the
+        slack weight), so a looser tolerance moves the objective ~1e3 times as much and fails
+        the KKT check.
     verify_gap : float or None
         Every proxsuite solution is certified in Python (``qp_solvers.certify``: the
         ``kkt_tol`` conditions plus sum |multiplier x gap| <= verify_gap max(1, |J|)); one that
         fails is re-solved once by a robust fallback (counted in ``n_retries``); None = off.
         The primal-dual back-end alone returned SOLVED points with wrong active sets.
     rho : float
-        proxsuite proximal parameter (1e-7..1e-5 give the same iteration counts).
+        proxsuite proximal parameter (small, as proxsuite recommends for MPC).
     max_iter : int
         proxsuite iteration limit.
     kkt_tol : float
@@ -292,7 +294,6 @@ class TrackingMPC:
         self.n_steps = 0
         self.n_failures = 0
         self.n_clipped = 0
-        self._limits: InputLimits | None = None
         self._plan: np.ndarray | None = None
         self._ref_now: float | None = None   # the shaped reference reached so far, m
 
@@ -326,7 +327,7 @@ class TrackingMPC:
 
     @property
     def limits(self) -> InputLimits:
-        """Absolute input limits enforced by this MPC."""
+        """Absolute input limits enforced by this MPC (fixed by the settings and ``u_eq``)."""
         s = self.settings
         tau_dev = s.torque_fraction * self.tau_ref
         fill = self.u_eq[:2]
@@ -340,6 +341,7 @@ class TrackingMPC:
     def setup(self) -> "TrackingMPC":
         """Build the condensed QP and the proxsuite solver (once)."""
         s = self.settings
+        self._lim = self.limits
         sx, su, sz = self._scales()
         self._sx, self._su, self._sz = sx, su, sz
         self._move_si = default_move_scale(self._u_size, s.fill_slew_max * s.Ts, s.torque_fraction)
@@ -449,7 +451,7 @@ class TrackingMPC:
             move = self._plan[0]
             slack = float("nan")
         u_new = np.asarray(u_prev, dtype=float) + move * self._su
-        u_new, _ = self._clip_to_limits(u_new)
+        u_new = self._clip_to_limits(u_new)
         self.n_steps += 1
         self.last = StepRecord(ok=bool(good), status=info.status, iterations=info.iterations,
                                solve_time_s=info.time_s, step_time_s=time.perf_counter() - t0,
@@ -460,17 +462,15 @@ class TrackingMPC:
                                reference_m=float(reference[0]))
         return u_new
 
-    def _clip_to_limits(self, u: np.ndarray) -> tuple[np.ndarray, float]:
+    def _clip_to_limits(self, u: np.ndarray) -> np.ndarray:
         """Clip round-off beyond the input levels (solver tolerance on a bound at a fill of
         exactly 1, say); an excess larger than ``CLIP_TOL`` of the range is counted in
         ``n_clipped`` (and so is visible), never silently absorbed."""
-        lim = self._limits if self._limits is not None else self.limits
-        self._limits = lim
+        lim = self._lim
         clipped = np.clip(u, lim.u_min, lim.u_max)
-        excess = float(np.max(np.abs(clipped - u) / (lim.u_max - lim.u_min)))
-        if excess > CLIP_TOL:
+        if np.max(np.abs(clipped - u) / (lim.u_max - lim.u_min)) > CLIP_TOL:
             self.n_clipped += 1
-        return clipped, excess
+        return clipped
 
     def shape_reference(self, reference, x_hat) -> np.ndarray:
         """Rate-limit the depth reference over the horizon (``depth_rate_max``) and advance.

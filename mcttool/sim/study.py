@@ -263,13 +263,15 @@ def run_profile(config: StudyConfig, profile: str, out_dir: str | Path, params=N
     out: dict = {"forecaster_wall_s": time.perf_counter() - t}
     say("msg", f"{profile} shear: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    # one controller and plant for all planners: run_online sets up the estimator and resets
+    # the MPC at the start of every run
+    controller = build_controller(params, mpc_settings={**(config.mpc or {}),
+                                                        "solver": config.solver})
+    plant = Plant(controller[0].params, cable="lumped")
     for name in config.planners:
         key = f"{profile}/{name}"
         planner = _planner(name, settings, config.model)
         plan_settings = getattr(planner, "settings", settings)
-        controller = build_controller(params, mpc_settings={**(config.mpc or {}),
-                                                            "solver": config.solver})
-        plant = Plant(controller[0].params, cable="lumped")
         online = OnlineSettings(hours=config.hours, t0_s=t0_s,
                                 start_depth_m=config.start_depth_m, seed=config.seed)
         try:
@@ -317,8 +319,8 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
               bars: bool = False) -> dict:
     """Run every (profile, planner) of ``config`` and write the study folder.
 
-    Writes ``results.nc``, ``summary.json``, ``runs/*.nc``, the figures, ``scene.html`` and
-    ``report.html`` (see the module docstring). The profiles run in parallel processes
+    Writes ``results.nc``, ``summary.json``, the figures, ``scene.html`` and ``report.html``
+    (see the module docstring). The profiles run in parallel processes
     (``config.jobs``). ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the
     controller's model (default: the as-coded preset), except ``generator_law``: the study's
     control structure always runs the generator law in the plant
@@ -433,32 +435,35 @@ class _Progress:
 def _execute(config: StudyConfig, out: Path, params, report: _Progress) -> dict:
     """Run the profiles, in parallel worker processes when ``config.jobs > 1``."""
     jobs = min(config.jobs or os.cpu_count() or 1, len(config.profiles))
-    if jobs <= 1:
-        try:
+    try:
+        if jobs <= 1:
             return {p: run_profile(config, p, out, params, report) for p in config.profiles}
-        finally:
-            report.close()
+        return _execute_parallel(config, out, params, report, jobs)
+    finally:
+        report.close()
+
+
+def _execute_parallel(config: StudyConfig, out: Path, params, report: _Progress,
+                      jobs: int) -> dict:
+    """One worker process per profile; progress comes back through a queue."""
     import multiprocessing as mp
     import queue as queue_mod
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = mp.get_context("spawn")
-    try:
-        # one BLAS/OpenMP thread per worker (the workers already fill the cores): the variables
-        # must be in the environment the workers are spawned with, before numpy loads there
-        with _single_threaded_env(), ctx.Manager() as manager:
-            queue = manager.Queue()
-            with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
-                futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
-                           for p in config.profiles}
-                while not all(f.done() for f in futures.values()) or not queue.empty():
-                    try:
-                        report(*queue.get(timeout=0.2))
-                    except queue_mod.Empty:
-                        pass
-                return {p: _profile_result(config, f) for p, f in futures.items()}
-    finally:
-        report.close()
+    # one BLAS/OpenMP thread per worker (the workers already fill the cores): the variables
+    # must be in the environment the workers are spawned with, before numpy loads there
+    with _single_threaded_env(), ctx.Manager() as manager:
+        queue = manager.Queue()
+        with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
+            futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
+                       for p in config.profiles}
+            while not all(f.done() for f in futures.values()) or not queue.empty():
+                try:
+                    report(*queue.get(timeout=0.2))
+                except queue_mod.Empty:
+                    pass
+            return {p: _profile_result(config, f) for p, f in futures.items()}
 
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
