@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from mcttool.backends import get_backend
+from mcttool.plant.backends import get_backend
 from mcttool.plant import NODE_MAXIT, NODE_TOL_N, Plant
-from mcttool.trim import trim_point
+from mcttool.plant.trim import trim_point
 
 
 def _per_call_us(fn, n_min=200, t_min=0.5):

@@ -521,7 +521,7 @@ def casadi_source(model: PlantModel, blocks: list[Block]) -> str:
 def _source_files() -> list[Path]:
     here = Path(__file__).resolve().parent
     import mcttool.states
-    files = sorted(f for f in here.glob("*.py") if not f.name.startswith(("fit_", "identify_")))
+    files = sorted(f for f in here.glob("*.py") if not f.name.startswith(("fit_", "identify_", "rotor_bem")))
     return files + [Path(mcttool.states.__file__).resolve()]
 
 
@@ -529,8 +529,9 @@ def source_hash() -> str:
     """SHA-256 over the derivation sources, the state module and the parameter *order*.
 
     Parameter default values are not part of it: they are an input of the generated code, so
-    changing one needs no regeneration. The offline fitting scripts (``fit_*``,
-    ``identify_*``) only produce parameter values and are left out too.
+    changing one needs no regeneration. The offline fitting scripts (``fit_*``, ``identify_*``)
+    and the blade-element model behind them (``rotor_bem``) only produce parameter values and
+    are left out too.
     """
     from mcttool.params import STRUCTURAL_FIELDS, Params, param_names
 

@@ -19,7 +19,7 @@ Steps
    polynomial curves by minimax (linear programme), for the ``as_coded`` and ``consistent``
    variants.
 5. Write ``mcttool/data/rotor_curves.json`` (the interface read by the plant derivation and by
-   :func:`mcttool.rotor_bem.load_rotor_curves`).
+   :func:`mcttool.derivation.rotor_bem.load_rotor_curves`).
 
 The raw polars are not copied into the repository; only the fitted spline coefficients are.
 """
@@ -38,7 +38,7 @@ import numpy as np
 from scipy.interpolate import make_lsq_spline
 from scipy.optimize import linprog
 
-from mcttool import rotor_bem as rb
+from mcttool.derivation import rotor_bem as rb
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = REPO_ROOT / ".." / "shared" / "reference" / "data"
@@ -247,7 +247,7 @@ def build(data_dir: Path, settings: FitSettings, log=print) -> dict:
         "_about": (
             "Smooth power and thrust coefficients C_P(lambda), C_T(lambda) of the reference 700 kW "
             "ocean-current-turbine rotor (3 blades, R = 10 m, FX-83-W sections) in steady, axial, "
-            "uniform flow, from the blade-element-momentum model mcttool.rotor_bem: induction from "
+            "uniform flow, from the blade-element-momentum model mcttool.derivation.rotor_bem: induction from "
             "lift only, Prandtl tip loss, no hub loss, Glauert-Spera correction a_c = 0.2 "
             "(quasi-steady limit of the shipped wake model). 'as_coded' uses the shipped radial "
             "widths (last width R - r_25); 'consistent' adds the half gap to the last width. "

@@ -1,6 +1,6 @@
 """Rotor loads: azimuth-averaged thrust and torque from smooth BEM curves (fact sheet §4).
 
-The blade-element-momentum model of the reference blades (:mod:`mcttool.rotor_bem`, fitted by
+The blade-element-momentum model of the reference blades (:mod:`mcttool.derivation.rotor_bem`, fitted by
 ``derivation/fit_rotor_curves.py``) is reduced to smooth curves ``C_T(lambda)``, ``C_P(lambda)``
 (degree-6 polynomials in ``s = (lambda - lambda_c)/lambda_s`` on ``[lambda_min, lambda_max]``,
 continued linearly outside), whose coefficients are parameters.

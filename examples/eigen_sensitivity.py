@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from mcttool.linearize import eigen_report, linearize
+from mcttool.plant.linearize import eigen_report, linearize
 from mcttool.params import Params
-from mcttool.trim import paper_point, trim_point
+from mcttool.plant.trim import paper_point, trim_point
 
 SCALINGS = [("J_spin", 1.2), ("virtual_mass_factor", 1.1), ("K_gen", 1.1),
             ("torque_scale", 1.05), ("thrust_scale", 1.05), ("EA_cable", 2.0), ("Cdx_body", 1.5),

@@ -26,7 +26,7 @@ import time
 
 import sympy as sp
 
-from mcttool.backends import manifest
+from mcttool.plant.backends import manifest
 from mcttool.derivation.codegen import source_hash
 from mcttool.derivation.model import CABLE_VARIANTS, build_model
 from mcttool.derivation.rigid_body import newton_euler
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     show_pieces()
     fresh = hash_check()
     if args.check:
-        from mcttool.cli_plant import run_regen
+        from mcttool.plant.cli import run_regen
 
         rc, report = run_regen(check=True)
         print("regen --check:", "generated/ matches derivation/" if rc == 0

@@ -19,10 +19,10 @@ import sys
 import control
 import numpy as np
 
-from mcttool.linearize import discretize, eigen_report, linearize
+from mcttool.plant.linearize import discretize, eigen_report, linearize
 from mcttool.plant import Plant
 from mcttool.states import STATE_NAMES
-from mcttool.trim import trim_point
+from mcttool.plant.trim import trim_point
 
 FILL_STEP = 0.01      # air fill fraction added to both tanks
 DURATION_S = 200.0

@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from mcttool.control.figures import tracking_figures
+from mcttool.viz.tracking_figures import tracking_figures
 from mcttool.control.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
 FIELDS = ("violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",

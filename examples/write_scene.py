@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from mcttool.plant import Plant
-from mcttool.trim import trim_point
+from mcttool.plant.trim import trim_point
 from mcttool.viz.scene import write_scene
 
 SHEAR = -0.002   # 1/s: the current weakens with depth, as in the Gulf Stream core

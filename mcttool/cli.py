@@ -13,7 +13,7 @@ import sys
 
 # Modules that contribute sub-commands, in help order. Each defines ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
-    "mcttool.cli_plant",      # regen, trim, linearize, simulate, study (plant part)
+    "mcttool.plant.cli",      # regen, trim, linearize, simulate, study (plant part)
     "mcttool.ocean.cli",      # ocean synth|qc|fit|forecast
     "mcttool.planning.cli",   # plan train|evaluate
     "mcttool.control.cli",    # track

@@ -2,7 +2,7 @@
 
 Every function here returns MyST Markdown. The equations come from the SymPy derivation
 (:mod:`mcttool.derivation`) through :func:`sympy.latex`, the eigenvalue table from
-:func:`mcttool.linearize.eigen_report`, the command reference from
+:func:`mcttool.plant.linearize.eigen_report`, the command reference from
 :func:`mcttool.cli.build_parser`. Nothing is typed in by hand, so the pages cannot drift from
 the code. The directive ``{mct-generated} NAME`` in :mod:`mct_docs` calls ``SECTIONS[NAME]``.
 
@@ -336,14 +336,14 @@ def cable() -> str:
 # ---------------------------------------------------------------------------------------------
 @lru_cache(maxsize=None)
 def _design_trim():
-    from mcttool.trim import trim_point
+    from mcttool.plant.trim import trim_point
 
     return trim_point(1.6, depth=50.0)
 
 
 def eigen_table() -> str:
     """The 13 eigenvalues at the design trim against the paper's (Section IV)."""
-    from mcttool.linearize import eigen_report, linearize
+    from mcttool.plant.linearize import eigen_report, linearize
 
     rep = eigen_report(linearize(_design_trim()))
     rows = ["| mode | paper | mcttool | relative distance |", "|---|---|---|---|"]

@@ -51,7 +51,7 @@ def _run(args) -> int:
                                seed=args.seed, duration_s=args.duration, progress=progress)
     metrics["perturbation_factor"] = args.perturb
     if args.out:
-        from mcttool.control.figures import tracking_figures
+        from mcttool.viz.tracking_figures import tracking_figures
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

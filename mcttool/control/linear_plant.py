@@ -9,7 +9,7 @@ discretisation error is zero, or against a *perturbed* copy of its own model.
 ``[B_f B_a tau_em]``, environment ``[U_c dU_dz chi_c]``) whose eigenvalues are exactly the 13
 published in the paper (its section IV) and whose steady-state gains carry the MCT's orders of
 magnitude (fact sheet sections 3, 4.6, 11.2). It is a *test* model, not the turbine: the
-turbine's own linearisation comes from ``mcttool.linearize``.
+turbine's own linearisation comes from ``mcttool.plant.linearize``.
 """
 
 from __future__ import annotations

@@ -256,7 +256,7 @@ class TrackingMPC:
         dt = getattr(model, "dt", None)
         if dt in (None, 0) or dt is True or not np.isclose(float(dt), settings.Ts):
             raise ValueError(f"model dt = {dt!r}; the MPC needs a discrete model with "
-                             f"dt = Ts = {settings.Ts} s (use mcttool.linearize.discretize)")
+                             f"dt = Ts = {settings.Ts} s (use mcttool.plant.linearize.discretize)")
         if B.shape[1] != N_INPUTS:
             raise ValueError(f"model has {B.shape[1]} inputs; expected {N_INPUTS} "
                              "(B_f, B_a, tau_em)")

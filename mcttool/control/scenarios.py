@@ -8,7 +8,7 @@ Scenarios (design point: 1.6 m/s uniform current, 50 m):
 ``current-change``  reference 50 m, current 1.6 -> 1.9 m/s at t = 100 s
 
 :func:`run_scenario` trims the plant at the design point, linearises and discretises it
-(``mcttool.trim``, ``mcttool.linearize``), builds the MPC and the Kalman estimator on that model
+(``mcttool.plant.trim``, ``mcttool.plant.linearize``), builds the MPC and the Kalman estimator on that model
 and closes the loop on the nonlinear plant with the lumped-mass cable. ``plant_params`` lets the
 plant differ from the model the controller was built on (robustness runs).
 """
@@ -83,8 +83,8 @@ def build_controller(params=None, mpc_settings: dict | None = None,
         ``params.generator_law``, decides the structure. The plant that the returned
         ``trim.params`` describe must be the one simulated.
     """
-    from mcttool.linearize import discretize, linearize
-    from mcttool.trim import trim_point
+    from mcttool.plant.linearize import discretize, linearize
+    from mcttool.plant.trim import trim_point
 
     params = with_generator_law(params, generator_law)
     trim = trim_point(DESIGN_CURRENT, depth=DESIGN_DEPTH, params=params)
@@ -128,7 +128,7 @@ def run_scenario(name: str, *, params=None, plant_params=None, seed: int = 0,
     if plant_params is not None:
         # the perturbed plant starts at its own equilibrium at the design depth (its own fill and
         # torque), unknown to the controller: the disturbance states must find the difference
-        from mcttool.trim import trim_point
+        from mcttool.plant.trim import trim_point
         t_p = trim_point(DESIGN_CURRENT, depth=DESIGN_DEPTH, params=plant_params)
         x0, u0 = _initial_state(plant, t_p), t_p.u_eq
     sensors = est.sensors

@@ -68,7 +68,7 @@ def _cmd_synth(args) -> int:
         result["paths"] = [str(path)]
         result["stats"] = {args.shear: _field_stats(field)}
         if args.plot_dir:
-            from mcttool.ocean.plots import plot_profile, plot_time_depth
+            from mcttool.viz.ocean_figures import plot_profile, plot_time_depth
             d = Path(args.plot_dir)
             d.mkdir(parents=True, exist_ok=True)
             result["plots"] = [str(plot_profile(field, d / "profile.png")),
@@ -99,7 +99,7 @@ def _cmd_qc(args) -> int:
     path = out_field.to_netcdf(args.out)
     result = {"input": str(args.input), "output": str(path), **report.to_dict()}
     if args.plot_dir:
-        from mcttool.ocean.plots import plot_profile, plot_time_depth
+        from mcttool.viz.ocean_figures import plot_profile, plot_time_depth
         d = Path(args.plot_dir)
         d.mkdir(parents=True, exist_ok=True)
         result["plots"] = [str(plot_profile(out_field, d / "qc_profile.png")),
@@ -172,7 +172,7 @@ def _cmd_forecast(args) -> int:
               "mean_speed_range_m_s": [float(fc.mean.min()), float(fc.mean.max())],
               "std_range_m_s": [float(fc.std.min()), float(fc.std.max())]}
     if args.plot_dir:
-        from mcttool.ocean.plots import plot_forecast
+        from mcttool.viz.ocean_figures import plot_forecast
         d = Path(args.plot_dir)
         d.mkdir(parents=True, exist_ok=True)
         truth = None

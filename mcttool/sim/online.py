@@ -114,7 +114,7 @@ def run_online(plant, controller, planner, forecaster, field, planning, settings
         current, power terms, QP status and solve time, planner decisions; units in attributes.
     """
     from mcttool.planning.env import Episode, request_forecast
-    from mcttool.trim import trim_point
+    from mcttool.plant.trim import trim_point
 
     trim, _model, mpc, est = controller
     P = plant.params

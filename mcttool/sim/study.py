@@ -19,7 +19,7 @@ Outputs (a folder):
   ``constraint_violations``, ``qp_failures``, ``wall_s``, and the planner-only figures: the same
   planned path priced by the planning model (``planning_model_kwh``,
   ``planning_model_gain_percent``);
-* the figures (:mod:`mcttool.sim.figures`), ``scene.html`` (meshcat, static) and
+* the figures (:mod:`mcttool.viz.study_figures`), ``scene.html`` (meshcat, static) and
   ``report.html`` (:mod:`mcttool.sim.report`).
 """
 
@@ -373,7 +373,7 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
 
 def _outputs(out: Path, combined: xr.Dataset, summary: dict, progress) -> None:
     """Figures and the scene of the combined results (what ``results.nc`` holds)."""
-    from mcttool.sim.figures import study_figures
+    from mcttool.viz.study_figures import study_figures
 
     say = progress or (lambda _m: None)
     paths = study_figures(combined, out)

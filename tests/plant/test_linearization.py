@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from mcttool.calibrate import UNCERTAIN, calibrate
-from mcttool.linearize import PAPER_EIGENVALUES, discretize, eigen_report, linearize
+from mcttool.plant.calibrate import UNCERTAIN, calibrate
+from mcttool.plant.linearize import PAPER_EIGENVALUES, discretize, eigen_report, linearize
 from mcttool.params import load_params, save_params
 from mcttool.plant import Plant
-from mcttool.trim import paper_point, trim_point
+from mcttool.plant.trim import paper_point, trim_point
 
 
 @pytest.fixture(scope="module")

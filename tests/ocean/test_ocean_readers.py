@@ -12,7 +12,7 @@ from mcttool.ocean import CurrentField
 from mcttool.ocean.qc import QCSettings, quality_control
 from mcttool.ocean.readers import read_any, read_csv, read_dolfyn, read_netcdf, read_winadcp_mat
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "data"
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "data"
 T0 = np.datetime64("2017-09-11T15:00:00", "ns")
 
 

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from mcttool.backends import generated_dir, get_backend
+from mcttool.plant.backends import generated_dir, get_backend
 from mcttool.params import LOAD_SWITCHES, SWITCHES, STRUCTURAL_FIELDS, Params
 
 CABLES = ("quasi_static", "lumped")

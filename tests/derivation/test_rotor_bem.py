@@ -1,4 +1,4 @@
-"""Tests of the steady rotor BEM (mcttool.rotor_bem) and its fitted curves (rotor_curves.json)."""
+"""Tests of the steady rotor BEM (mcttool.derivation.rotor_bem) and its fitted curves (rotor_curves.json)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.interpolate import CubicSpline
 
-from mcttool import rotor_bem as rb
+from mcttool.derivation import rotor_bem as rb
 
-RAW_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "data"
+RAW_DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "reference" / "data"
 RAW_NPZ = RAW_DATA / "rotor_fx83_20m.npz"
 needs_raw = pytest.mark.skipif(not RAW_NPZ.is_file(), reason="raw rotor polars (/work/shared) absent")
 

@@ -16,7 +16,7 @@ def run_regen(out_dir: Path | None = None, check: bool = False) -> tuple[int, di
 
     Returns the exit code and the generator's JSON report (``written`` or ``stale`` files).
     """
-    from mcttool.backends import generated_dir
+    from mcttool.plant.backends import generated_dir
 
     out_dir = Path(out_dir) if out_dir else generated_dir()
     env = dict(os.environ, PYTHONHASHSEED="0")
@@ -56,6 +56,6 @@ def register(sub) -> None:
     add_json_flag(p)
     p.set_defaults(func=_cmd_regen)
 
-    from mcttool import cli_trim  # trim, linearize, simulate, study
+    from mcttool.plant import cli_trim  # trim, linearize, simulate, study
 
     cli_trim.register(sub)

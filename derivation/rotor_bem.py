@@ -49,6 +49,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from importlib import resources
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -78,7 +79,7 @@ __all__ = [
     "CURVES_FILE",
 ]
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+DATA_DIR = Path(str(resources.files("mcttool"))) / "data"
 #: The blade geometry parameter file (package data).
 BLADE_FILE = DATA_DIR / "rotor_blade.toml"
 #: The fitted curves and polars written by ``derivation/fit_rotor_curves.py`` (package data).

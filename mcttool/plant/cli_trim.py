@@ -32,7 +32,7 @@ def _add_trim_args(p) -> None:
 
 
 def _trim_from_args(args):
-    from mcttool.trim import paper_point, trim_point
+    from mcttool.plant.trim import paper_point, trim_point
 
     if getattr(args, "paper", False):
         args.paper_result = paper_point(_params(args))
@@ -82,7 +82,7 @@ def _cmd_trim(args) -> int:
 
 
 def _cmd_linearize(args) -> int:
-    from mcttool.linearize import eigen_report, linearize
+    from mcttool.plant.linearize import eigen_report, linearize
 
     tr = _trim_from_args(args)
     report = eigen_report(linearize(tr))
@@ -187,7 +187,7 @@ def register(sub) -> None:
 
 
 def _cmd_calibrate(args) -> int:
-    from mcttool.calibrate import calibrate
+    from mcttool.plant.calibrate import calibrate
     from mcttool.params import save_params
 
     names = args.names.split(",") if args.names else None

@@ -27,7 +27,7 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
-from mcttool.backends import CBackend, get_backend, manifest
+from mcttool.plant.backends import CBackend, get_backend, manifest
 from mcttool.params import Params
 from mcttool.states import (ENV_NAMES, ENV_UNITS, INPUT_NAMES, INPUT_UNITS, N_STATES,
                             STATE_LONG_NAMES, STATE_NAMES, STATE_UNITS)

@@ -23,7 +23,7 @@ T_FINAL, DT = 120.0, 2.0
 @pytest.fixture(scope="module")
 def run():
     from mcttool.plant import Plant
-    from mcttool.trim import trim_point
+    from mcttool.plant.trim import trim_point
 
     tr = trim_point(1.6, depth=50.0)
     ds = Plant(tr.params, cable="lumped").simulate(

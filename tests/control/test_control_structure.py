@@ -8,9 +8,9 @@ import pytest
 from mcttool.control.closed_loop import Scenario, run_closed_loop
 from mcttool.control.scenarios import (SCENARIO_NAMES, build_controller, run_scenario,
                                        with_generator_law)
-from mcttool.linearize import linearize
+from mcttool.plant.linearize import linearize
 from mcttool.states import IDX
-from mcttool.trim import trim_point
+from mcttool.plant.trim import trim_point
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ from scipy.optimize import linear_sum_assignment
 
 from mcttool.plant import Plant
 from mcttool.states import INPUT_NAMES, N_STATES, STATE_NAMES
-from mcttool.trim import TrimResult
+from mcttool.plant.trim import TrimResult
 
 #: The paper's 13 eigenvalues (its Section IV).
 PAPER_EIGENVALUES = np.array([

@@ -4,7 +4,7 @@ The paper's eigenvalues come from a linearization whose exact inputs are unknown
 §10.2, §14). :func:`calibrate` fits a declared subset of uncertain parameters, each inside
 declared physical bounds, so that the linear model about the paper's operating point (the 50 m
 trim in the current profile that comes closest to the paper's equilibrium,
-:func:`mcttool.trim.paper_point`) has the paper's eigenvalues: weighted least squares on the
+:func:`mcttool.plant.trim.paper_point`) has the paper's eigenvalues: weighted least squares on the
 relative distances of the one-to-one matched eigenvalues (scipy ``least_squares``, bounded).
 
 The shipped default stays the as-coded reference set; a calibrated set is written as TOML and
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from mcttool.linearize import PAPER_EIGENVALUES, eigen_report, linearize
+from mcttool.plant.linearize import PAPER_EIGENVALUES, eigen_report, linearize
 from mcttool.params import Params
-from mcttool.trim import paper_point, trim_point
+from mcttool.plant.trim import paper_point, trim_point
 
 
 @dataclass(frozen=True)

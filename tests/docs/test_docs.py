@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-DOCS_EXT = Path(__file__).resolve().parents[1] / "docs" / "_ext"
+DOCS_EXT = Path(__file__).resolve().parents[2] / "docs" / "_ext"
 sys.path.insert(0, str(DOCS_EXT))
 
 mct_model_text = pytest.importorskip("mct_model_text")
@@ -47,7 +47,7 @@ def test_mass_matrix_entries_are_the_models_with_switches_substituted():
 
 
 def test_eigen_table_has_every_paper_eigenvalue():
-    from mcttool.linearize import PAPER_EIGENVALUES
+    from mcttool.plant.linearize import PAPER_EIGENVALUES
 
     text = mct_model_text.eigen_table()
     rows = [ln for ln in text.splitlines() if ln.startswith("| ") and "j |" in ln]

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mcttool.linearize import discretize, eigen_report, linearize
+from mcttool.plant.linearize import discretize, eigen_report, linearize
 from mcttool.plant import Plant
-from mcttool.trim import trim_point
+from mcttool.plant.trim import trim_point
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,7 @@ def test_all_three_consistent_details_surface_the_turbine():
 
 
 def test_non_convergence_raises_with_residual_and_iterate(monkeypatch):
-    import mcttool.trim as trim_module
+    import mcttool.plant.trim as trim_module
 
     monkeypatch.setattr(trim_module, "MAX_ITER", 1)
     with pytest.raises(RuntimeError, match=r"did not converge: residual .* at x = \["):

@@ -8,7 +8,7 @@ import zipfile
 
 import pytest
 
-from mcttool import backends
+from mcttool.plant import backends
 
 
 def test_library_name_changes_with_the_generated_source(tmp_path, monkeypatch):

@@ -78,7 +78,7 @@ def test_step_down_on_nonlinear_lumped_cable_plant(nonlinear, tmp_path):
     assert m["steady_error_m"] < 0.5
     assert m["settling_s"] < 400.0
     ds.to_netcdf(tmp_path / "results.nc")
-    from mcttool.control.figures import tracking_figures
+    from mcttool.viz.tracking_figures import tracking_figures
     paths = tracking_figures(tmp_path / "results.nc", tmp_path)
     assert [p.name for p in paths] == ["depth.png", "euler.png", "inputs.png", "qp_time.png"]
     assert all(p.stat().st_size > 5000 for p in paths)

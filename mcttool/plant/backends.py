@@ -49,7 +49,7 @@ def generated_dir() -> Path:
     try:
         return Path(str(resources.files("mcttool.generated")))
     except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "generated"
+        return Path(__file__).resolve().parents[2] / "generated"
 
 
 @lru_cache(maxsize=None)

@@ -1,0 +1,33 @@
+"""The plant side: generated-code backends, the nonlinear simulator, trim, linearization and
+calibration.
+
+``Plant`` (:mod:`mcttool.plant.simulator`) integrates the generated equations of motion;
+:func:`~mcttool.plant.trim.trim_point` finds an equilibrium; :func:`~mcttool.plant.linearize.
+linearize` and :func:`~mcttool.plant.linearize.discretize` give the paper's 13-state model.
+Names are loaded on first use, so ``import mcttool.plant`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "Plant": "mcttool.plant.simulator",
+    "IntegratorSettings": "mcttool.plant.simulator",
+    "trim_point": "mcttool.plant.trim",
+    "TrimResult": "mcttool.plant.trim",
+    "linearize": "mcttool.plant.linearize",
+    "discretize": "mcttool.plant.linearize",
+    "get_backend": "mcttool.plant.backends",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'mcttool.plant' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__
