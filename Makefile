@@ -7,7 +7,7 @@ VPIP    := $(VENV)/bin/pip
 STAMP   := $(VENV)/.installed-stamp
 JOBS    ?= 2
 
-.PHONY: install test study regen regen-check docs bench clean
+.PHONY: install test test-fast study regen regen-check docs bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(VPY) || $(PY) -m venv $(VENV)
@@ -22,6 +22,11 @@ install: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/mcttool regen --check
 	$(VPY) -m pytest -n $(JOBS) --dist loadfile -q
+
+# The fast subset for the edit-test loop: everything not marked slow (integration runs,
+# regeneration, trainings), under 2 min on this 2-core machine.
+test-fast: $(STAMP)
+	$(VPY) -m pytest -n $(JOBS) --dist loadfile -q -m "not slow"
 
 # The design-point trim and linear model, then the paper's study: 24 h on both embedded
 # profiles for the DQN, fixed 50 m and the oracle, written to study-out/ (a few minutes).

@@ -1,4 +1,4 @@
-"""Benchmark of the spatio-temporal GP (issue 4 targets).
+"""Benchmark of the spatio-temporal GP: fit and forecast time, coverage and RMSE against baselines.
 
 1. Fit with hyperparameter optimisation on the shipped 30-day x 81-bin default field
    (target <= 60 s).

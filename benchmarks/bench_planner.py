@@ -8,7 +8,7 @@ Usage::
     python benchmarks/bench_planner.py --json     # the same, one JSON object on stdout
     python benchmarks/bench_planner.py --skip-train
 
-Training runs with 1 torch thread (faster for this small network on 2 cores, STACK.md); its time
+Training runs with 1 torch thread (faster for this small network on 2 cores); its time
 includes fitting the two GPs and every forecast the episodes need.
 """
 

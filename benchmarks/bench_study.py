@@ -1,4 +1,4 @@
-"""Benchmark of the paper's study (issue 7 target: the whole default study in <= 5 min on 2 cores).
+"""Benchmark of the paper's study: wall time of every stage of the default study on this machine.
 
 Runs ``run_study`` with the default configuration (24 h, both profiles, DQN + fixed 50 m +
 oracle, GP forecaster, worker processes = cores) into a scratch folder and reports the wall

@@ -58,6 +58,8 @@ import numpy as np
 from scipy.interpolate import BSpline
 from scipy.optimize import brentq
 
+from mcttool.params import Params
+
 __all__ = [
     "RHO_DYNAMICS",
     "K_GENERATOR",
@@ -85,10 +87,10 @@ BLADE_FILE = DATA_DIR / "rotor_blade.toml"
 #: The fitted curves and polars written by ``derivation/fit_rotor_curves.py`` (package data).
 CURVES_FILE = DATA_DIR / "rotor_curves.json"
 
-#: Water density of the dynamics [kg/m^3] (fact sheet, section 4.4).
-RHO_DYNAMICS = 1025.18
-#: Generator gain of the K-omega^2 law [N m s^2] (fact sheet, section 4.6).
-K_GENERATOR = 84_952.7
+#: Water density of the dynamics [kg/m^3] (fact sheet, section 4.4): the turbine's, Params.rho.
+RHO_DYNAMICS = Params.rho
+#: Generator gain of the K-omega^2 law [N m s^2] (fact sheet, section 4.6): Params.K_gen.
+K_GENERATOR = Params.K_gen
 #: Betz limit 16/27 of the power coefficient [-].
 BETZ_CP = 16.0 / 27.0
 

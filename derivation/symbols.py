@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from mcttool.params import Params, param_names
+from mcttool.params import OPERATING_FIELDS, STRUCTURAL_FIELDS, Params, param_names
 from mcttool.states import ENV_NAMES, INPUT_NAMES, STATE_NAMES, cable_node_names
 
 
@@ -48,7 +48,7 @@ def make_symbols(n_cable: int | None = None, n_strips: int | None = None) -> Sym
     by_name = dict(zip(names, p))
     P: dict = {}
     for fname, fdef in defaults.items():
-        if fname in ("n_cable", "n_strips"):
+        if fname in STRUCTURAL_FIELDS + OPERATING_FIELDS:   # not inputs of the generated code
             continue
         if isinstance(fdef.default, tuple):
             P[fname] = [by_name[f"{fname}_{k}"] for k in range(len(fdef.default))]

@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from mcttool.control.scenarios import run_scenario
+from mcttool.sim.scenarios import run_scenario
 
 
 def main(argv: list[str] | None = None) -> int:

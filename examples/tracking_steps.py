@@ -1,4 +1,4 @@
-"""Depth tracking on the nonlinear plant: the four scenarios of issue 5, nominal and perturbed.
+"""Depth tracking on the nonlinear plant: the four tracking scenarios, nominal and perturbed.
 
 For each scenario (step-down 50->40 m, step-up 50->70 m, ramp 50->70 m at 1 m/min, current
 change 1.6->1.9 m/s at 50 m) the Kalman estimator and the tracking MPC are closed on the
@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from mcttool.viz.tracking_figures import tracking_figures
-from mcttool.control.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
+from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
 FIELDS = ("violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
           "qp_cold_retries",

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -68,6 +68,9 @@ def rotor_curve_params(variant: str) -> dict[str, object]:
     }
 
 
+_AS_CODED_CURVES = rotor_curve_params("as_coded")
+
+
 @dataclass(frozen=True)
 class Params:
     """Parameters of the 20 m-rotor reference turbine, SI units, body frame of fact sheet §1.2.
@@ -114,12 +117,14 @@ class Params:
     x_rotor: float = -3.3358666666666656  #: rotor force point x (blade plane), m
     thrust_scale: float = 1.0            #: calibration factor on C_T
     torque_scale: float = 1.0            #: calibration factor on C_P
-    lam_c: float = 9.0                   #: curve centre, tip-speed ratio (from rotor_curves.json)
-    lam_s: float = 6.0                   #: curve scale
-    lam_min: float = 3.0                 #: lower end of the fitted range
-    lam_max: float = 15.0                #: upper end of the fitted range
-    cp_coeffs: tuple[float, ...] = (0.0,) * (_CURVE_DEGREE + 1)  #: C_P(s) power-series coeffs
-    ct_coeffs: tuple[float, ...] = (0.0,) * (_CURVE_DEGREE + 1)  #: C_T(s) power-series coeffs
+    # The C_P/C_T curves of the as-coded blades (mcttool/data/rotor_curves.json, fitted by
+    # derivation/fit_rotor_curves.py): Params() is the as-coded turbine, like its preset.
+    lam_c: float = _AS_CODED_CURVES["lam_c"]      #: curve centre, tip-speed ratio
+    lam_s: float = _AS_CODED_CURVES["lam_s"]      #: curve scale
+    lam_min: float = _AS_CODED_CURVES["lam_min"]  #: lower end of the fitted range
+    lam_max: float = _AS_CODED_CURVES["lam_max"]  #: upper end of the fitted range
+    cp_coeffs: tuple[float, ...] = _AS_CODED_CURVES["cp_coeffs"]  #: C_P(s) power-series coeffs
+    ct_coeffs: tuple[float, ...] = _AS_CODED_CURVES["ct_coeffs"]  #: C_T(s) power-series coeffs
     K_gen: float = 84952.7220458971      #: generator law tau_em = -K p_r^2, N m s^2 (§4.6)
     # Cross-flow loads of the azimuth-averaged rotor (see mcttool.derivation.rotor): complex
     # coefficients identified from the reference rotor's loads at its own trim (fact sheet
@@ -177,6 +182,14 @@ class Params:
     #: offset to it (inner loop of the tracking controller); 0 = the input is the whole torque.
     generator_law: float = 0.0
 
+    # --- operation: pumps, generator, clearances (not inputs of the generated code) ---------
+    p_atm: float = 101.0e3               #: pressure the pumps work against at the surface, Pa (§11.1)
+    pump_efficiency: float = 0.75        #: ballast-pump efficiency eta_p, 1 (§11.1)
+    fill_rate_max: float = 7.45e-4       #: pump-rate limit of each tank's fill fraction, 1/s (§11.1)
+    generator_efficiency: float = 0.98   #: electrical efficiency of the generator, 1 (P1, §4.6)
+    seabed_clearance: float = 25.0       #: least height of the hull above the seabed, m (choice:
+    #:                                      hull and VBC above the anchor, with margin)
+
     # ------------------------------------------------------------------------------------------
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -197,6 +210,15 @@ class Params:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")
+        for name in ("pump_efficiency", "generator_efficiency"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"parameter {name} = {getattr(self, name)} must be in (0, 1]")
+        for name in ("p_atm", "fill_rate_max"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")
+        if not 0.0 <= self.seabed_clearance < self.z_anchor:
+            raise ValueError(f"parameter seabed_clearance = {self.seabed_clearance} m must be in "
+                             f"[0, z_anchor = {self.z_anchor}) m")
         if self.n_cable < 2:
             raise ValueError(f"n_cable = {self.n_cable} must be >= 2")
         if self.n_strips < 3 or self.n_strips % 2 == 0:
@@ -262,18 +284,29 @@ class Params:
         return self.rho * self.V_tank * self.g
 
     @property
+    def max_depth(self) -> float:
+        """Deepest depth the turbine may be sent to: the seabed less the clearance, and no
+        deeper than the cable reaches, m."""
+        return min(self.z_anchor - self.seabed_clearance, self.L_cable)
+
+    @property
     def cable_element_length(self) -> float:
         """Unstretched length of one cable element, m."""
         return self.L_cable / self.n_cable
 
 
 def _vector_fields() -> list[dataclasses.Field]:
-    return [f for f in fields(Params) if f.name not in STRUCTURAL_FIELDS]
+    return [f for f in fields(Params) if f.name not in STRUCTURAL_FIELDS + OPERATING_FIELDS]
 
 
 #: Fields that set the *structure* of the model (array sizes) and so are baked into the
 #: generated code rather than passed in ``p``.
 STRUCTURAL_FIELDS: tuple[str, ...] = ("n_strips", "n_cable")
+
+#: Fields the equations of motion do not contain (pumping cost, electrical efficiency, planning
+#: clearances): read by :mod:`mcttool.energy` and the planner's limits, not passed in ``p``.
+OPERATING_FIELDS: tuple[str, ...] = ("p_atm", "pump_efficiency", "fill_rate_max",
+                                     "generator_efficiency", "seabed_clearance")
 
 
 def param_names() -> tuple[str, ...]:
@@ -323,4 +356,4 @@ def save_params(params: Params, path: str | Path, meta: dict | None = None) -> P
 
 
 __all__ = ["Params", "SWITCHES", "LOAD_SWITCHES", "CONTROL_SWITCHES", "param_names", "load_params", "save_params",
-           "rotor_curve_params", "STRUCTURAL_FIELDS"]
+           "rotor_curve_params", "STRUCTURAL_FIELDS", "OPERATING_FIELDS"]

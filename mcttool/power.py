@@ -31,10 +31,65 @@ from typing import Protocol
 
 import numpy as np
 
+from mcttool import paper
+
 # Fact sheet §11.1: both tanks emptied at 50 m cost E2 = 14.02 kWh; this constant turns the zeta's
 # (kWh per unit change) back into the trim sensitivities of the fill fraction.
-E2_KWH = 14.02
+E2_KWH = paper.E2_KWH
 SECONDS_PER_HOUR = 3600.0
+#: Tank volume of the reference turbine behind the paper's trim sensitivities, m^3 (§3.1).
+REFERENCE_TANK_VOLUME_M3 = 31.25
+
+
+# ---------------------------------------------------------------------------------------------
+# The physical laws (SI): generator law, electrical power, pumping. Each is written only here.
+# ---------------------------------------------------------------------------------------------
+def generator_torque(p_r, tau_input, params):
+    """Generator torque on the rotor, N m.
+
+    With the generator law in the plant (``params.generator_law`` = 1) the torque input is an
+    offset to the law, ``tau_gen = -K_gen p_r^2 + tau_input`` (fact sheet §4.6); otherwise the
+    input is the whole torque. :func:`mcttool.derivation.model.generator_torque` is the same
+    expression in the equations of motion.
+
+    Parameters
+    ----------
+    p_r : float or ndarray
+        Rotor speed, rad/s.
+    tau_input : float or ndarray
+        Torque input ``tau_em``, N m.
+    params : mcttool.params.Params
+    """
+    return np.asarray(tau_input, dtype=float) - params.generator_law * params.K_gen * np.square(p_r)
+
+
+def electrical_power_w(p_r, tau_gen, params):
+    """Electrical power ``P_G = -tau_gen p_r eta_gen``, W (P1's generator model, §4.6)."""
+    return -np.asarray(tau_gen, dtype=float) * np.asarray(p_r, dtype=float) \
+        * params.generator_efficiency
+
+
+def pump_pressure_pa(depth_m, params):
+    """Pressure the pumps work against at a depth, ``p_atm + rho g z``, Pa (fact sheet §11.1)."""
+    return params.p_atm + params.rho * params.g * np.maximum(np.asarray(depth_m, dtype=float), 0.0)
+
+
+def pump_energy_j(fill_rise, depth_m, params):
+    """Energy to raise the air fill of the tanks by ``fill_rise`` at a tank depth, J.
+
+    Emptying water costs ``(p_atm + rho g z) V_tank dB / eta_p`` (fact sheet §11.1); flooding
+    (a negative rise) is free.
+
+    Parameters
+    ----------
+    fill_rise : float or ndarray
+        Fill-fraction change of each tank, summed over the tanks (negative parts cost nothing).
+    depth_m : float or ndarray
+        Depth of the tanks, m, positive down.
+    params : mcttool.params.Params
+    """
+    rise = np.maximum(np.asarray(fill_rise, dtype=float), 0.0)
+    return pump_pressure_pa(depth_m, params) * params.V_tank * rise / params.pump_efficiency
 
 
 @dataclass(frozen=True)
@@ -61,11 +116,11 @@ class PowerSettings:
         Change-depth interval of eq. (15), h; None means T_p.
     """
 
-    rho: float = 1030.0
+    rho: float = paper.POWER_RHO
     area: float = 100.0 * math.pi
-    cp: float = 0.415
-    zeta1: float = 9.113
-    zeta2: float = -0.0365
+    cp: float = paper.POWER_CP
+    zeta1: float = paper.ZETA1_KWH_PER_M_S
+    zeta2: float = paper.ZETA2_KWH_PER_M
     t_p_h: float = 1.0
     dt1_h: float | None = None
     dt2_h: float | None = None
@@ -85,6 +140,11 @@ class PowerSettings:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"PowerSettings.{name} = {value!r} h must be None or > 0")
+
+    @classmethod
+    def from_params(cls, params, t_p_h: float = 1.0) -> "PowerSettings":
+        """The paper's coefficients with the rotor area of ``params`` (pi R^2)."""
+        return cls(area=math.pi * params.R_rotor**2, t_p_h=t_p_h)
 
     @property
     def hold_interval_h(self) -> float:
@@ -128,8 +188,8 @@ class PumpSettings:
     eta_p: float = 0.75
     tank_volume_m3: float = 31.25
     n_tanks: int = 2
-    db_dv: float = 9.113 / E2_KWH
-    db_dz: float = -0.0365 / E2_KWH
+    db_dv: float = paper.ZETA1_KWH_PER_M_S / E2_KWH
+    db_dz: float = paper.ZETA2_KWH_PER_M / E2_KWH
     max_fill_rate_per_s: float = 7.45e-4
 
     def __post_init__(self) -> None:
@@ -145,6 +205,21 @@ class PumpSettings:
             raise ValueError(f"PumpSettings.db_dv = {self.db_dv} 1/(m/s) must be >= 0")
         if not (math.isfinite(self.db_dz) and self.db_dz <= 0):
             raise ValueError(f"PumpSettings.db_dz = {self.db_dz} 1/m must be <= 0")
+
+    @classmethod
+    def from_params(cls, params) -> "PumpSettings":
+        """Pump data of ``params`` (pressure, efficiency, tank volume, rate limit).
+
+        The trim sensitivities are the paper's (zeta / E2) for the reference's 31.25 m^3 tanks,
+        scaled by ``31.25 / V_tank``: the water volume that re-trims the turbine is the same
+        whatever the tank size, so a larger tank moves its fill fraction less.
+        """
+        scale = REFERENCE_TANK_VOLUME_M3 / params.V_tank
+        return cls(p_atm_kpa=params.p_atm / 1e3, rho_g_kpa_per_m=params.rho * params.g / 1e3,
+                   eta_p=params.pump_efficiency, tank_volume_m3=params.V_tank,
+                   db_dv=paper.ZETA1_KWH_PER_M_S / E2_KWH * scale,
+                   db_dz=paper.ZETA2_KWH_PER_M / E2_KWH * scale,
+                   max_fill_rate_per_s=params.fill_rate_max)
 
     def empty_energy_kwh_per_fill(self, depth_m):
         """Energy to raise the fill fraction of all tanks by 1 at a depth, kWh (fact sheet §11.1).
@@ -289,12 +364,20 @@ class PumpPowerModel:
         return np.abs(self.fill_change(v_from, v_to, z_from, z_to)) / self.pump.max_fill_rate_per_s
 
 
-def make_power_model(kind: str = "paper", t_p_h: float = 1.0) -> NetPowerModel:
-    """Return the net-power model called ``kind`` (``"paper"`` or ``"pump"``) for a step T_p (h)."""
+def make_power_model(kind: str = "paper", t_p_h: float = 1.0, params=None) -> NetPowerModel:
+    """Return the net-power model called ``kind`` (``"paper"`` or ``"pump"``) for a step T_p (h).
+
+    ``params`` (a :class:`mcttool.params.Params`, default the reference turbine) sets the rotor
+    area and the pump data.
+    """
+    if params is None:
+        from mcttool.params import Params
+
+        params = Params()
     if kind == "paper":
-        return PaperPowerModel(PowerSettings(t_p_h=t_p_h))
+        return PaperPowerModel(PowerSettings.from_params(params, t_p_h=t_p_h))
     if kind == "pump":
-        return PumpPowerModel(PumpSettings(), t_p_h=t_p_h)
+        return PumpPowerModel(PumpSettings.from_params(params), t_p_h=t_p_h)
     raise ValueError(f"power model {kind!r} is not one of 'paper', 'pump'")
 
 

@@ -32,7 +32,7 @@ def register(subparsers) -> None:
 
 
 def _run(args) -> int:
-    from mcttool.control.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
+    from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
     if args.scenario not in SCENARIO_NAMES:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")

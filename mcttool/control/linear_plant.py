@@ -20,22 +20,24 @@ import control
 import numpy as np
 import scipy.linalg
 
+from mcttool import paper
 from mcttool.states import ENV_NAMES, IDX, INPUT_NAMES, N_ENV, N_INPUTS, N_STATES, STATE_NAMES
 
-# The 13 eigenvalues of the paper's linear model (paper-numbers.json "linear_model"), 1/s.
-PAPER_EIGENVALUES = (
-    -0.2731 + 1.2585j, -0.1121 + 0.1549j, -0.2588 + 0.9618j, -0.0033 + 0.0021j,
-    -0.2647 + 0.3564j, -0.1754 + 0.3793j, -0.0483,
-)
-# Which pair of states carries each mode before the coupling transform (a physical reading:
-# pitch, surge-heave, roll, the slow cable-pendulum depth mode, yaw, sway, rotor spin).
-_MODE_STATES = (("q", "theta"), ("u", "w"), ("p_b", "phi"), ("x", "z"), ("r", "psi"),
-                ("v", "y"), ("p_r",))
+# Which pair of states carries each mode of the paper's model (mcttool.paper) before the
+# coupling transform (a physical reading), one eigenvalue per conjugate pair and the real one.
+_MODE_OF_EIGENVALUE = {
+    -0.2731 + 1.2585j: ("q", "theta"), -0.1121 + 0.1549j: ("u", "w"),
+    -0.2588 + 0.9618j: ("p_b", "phi"), -0.0033 + 0.0021j: ("x", "z"),
+    -0.2647 + 0.3564j: ("r", "psi"), -0.1754 + 0.3793j: ("v", "y"), -0.0483 + 0.0j: ("p_r",),
+}
+assert set(_MODE_OF_EIGENVALUE) == {complex(v) for v in paper.EIGENVALUES if v.imag >= 0}
+PAPER_EIGENVALUES = tuple(_MODE_OF_EIGENVALUE)
+_MODE_STATES = tuple(_MODE_OF_EIGENVALUE.values())
 
 # Published operating point (paper eq. (10)); used as the test model's trim.
-PAPER_X_EQ = (0.0, 0.0, 0.0, 0.0, 1.49, 0.0, 0.0, 554.50, 0.38, 50.0, 0.01, 0.0, 3.14)
-PAPER_U_EQ = (0.4677, 0.4677, -188280.0)
-PAPER_E_EQ = (1.6, 0.0, 0.0)
+PAPER_X_EQ = tuple(float(v) for v in paper.X_EQ)
+PAPER_U_EQ = tuple(float(v) for v in paper.U_EQ)
+PAPER_E_EQ = tuple(float(v) for v in paper.E_EQ)
 
 # Steady-state gains of the test model, per unit input (order-of-magnitude of the MCT):
 #   dz/dB = -192 m per tank: -0.0026 fill/m for both tanks (fact sheet 11.2, zeta2 / E2);
@@ -119,9 +121,17 @@ class LinearPlant:
         Continuous matrices (``E`` may be None: no environment input).
     x_eq, u_eq, e_eq : array_like
         Operating point; states, inputs and environment are absolute in ``step``.
+    params : mcttool.params.Params, optional
+        The turbine the closed loop's power bookkeeping reads (default ``Params()``).
+
+    It has what the closed loop reads of a plant (``nx``, ``state_names``, ``n_nodes``,
+    ``cable``, ``params``), so :func:`mcttool.sim.loop.run_loop` runs on it.
     """
 
-    def __init__(self, A, B, E=None, x_eq=None, u_eq=None, e_eq=None):
+    cable = "linear"
+    n_nodes = 0
+
+    def __init__(self, A, B, E=None, x_eq=None, u_eq=None, e_eq=None, params=None):
         self.A = np.asarray(A, float)
         self.B = np.asarray(B, float)
         nx, nu = self.B.shape
@@ -129,7 +139,13 @@ class LinearPlant:
         self.x_eq = np.zeros(nx) if x_eq is None else np.asarray(x_eq, float)
         self.u_eq = np.zeros(nu) if u_eq is None else np.asarray(u_eq, float)
         self.e_eq = np.zeros(self.E.shape[1]) if e_eq is None else np.asarray(e_eq, float)
-        self.n_states = nx
+        self.n_states = self.nx = nx
+        self.state_names = STATE_NAMES[:nx]
+        if params is None:
+            from mcttool.params import Params
+
+            params = Params()
+        self.params = params
         self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     @classmethod
@@ -150,7 +166,7 @@ class LinearPlant:
             self._cache[dt] = (Phi[:nx, :nx], Phi[:nx, nx:])
         return self._cache[dt]
 
-    def step(self, x, u, e, dt: float) -> np.ndarray:
+    def step(self, x, u, e, dt: float, t: float | None = None) -> np.ndarray:
         """Advance the absolute state ``x`` by ``dt`` s, inputs ``u`` and environment ``e`` held."""
         if dt <= 0:
             raise ValueError(f"dt = {dt} s; must be > 0")

@@ -6,7 +6,7 @@ good; each is taken from the fact sheet or from standard Gulf Stream knowledge a
 
 * **Mean profile** (along-stream), ``U(z) = U_b + (U_0 - U_b) exp(-z / H)``. ``H`` is solved so
   that ``U(50 m) = 1.6 m/s``, the site mean flow and design speed (fact sheet §9.5). The low-shear
-  variant has a 1.7 m/s core near the surface (issue 4) and 0.6 m/s at depth. The high-shear
+  variant has a 1.7 m/s core near the surface and 0.6 m/s at depth. The high-shear
   variant is the surface-intensified jet of the Florida Straits: a ~1.9 m/s core and a weak
   (0.1 m/s) deep flow. Mean heading 9.25° east of north, the middle of the 4.29°–14.20° range of
   the "normal" Oct 1 record at 75 m (§9.5).

@@ -34,7 +34,8 @@ def speed_field_from_current_field(current_field, name: str) -> SpeedField:
     attrs = dict(sf.attrs)
     attrs["clock_offset_s"] = offset
     attrs["start_time"] = str(t0)
-    return SpeedField(sf.times_s, sf.depths, sf.speed, name=name, attrs=attrs)
+    return SpeedField(sf.times_s, sf.depths, sf.speed, name=name, attrs=attrs,
+                      direction=sf.direction)
 
 
 def load_default_speed_fields(shears=SHEARS) -> dict[str, SpeedField]:

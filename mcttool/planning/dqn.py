@@ -73,7 +73,7 @@ class DQNSettings:
     seed : int
         Seed of the environment, the network initialisation and the exploration.
     torch_threads : int
-        Torch intra-op threads (1 is faster for this small net, STACK.md).
+        Torch intra-op threads (1: for this small network one thread is faster than two).
     """
 
     total_timesteps: int = 60_000

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mcttool import paper
 from mcttool.power import (
     NetPowerModel,
     PowerSettings,
@@ -40,11 +41,6 @@ from mcttool.power import (
     mean_generated_power_kw,
 )
 
-# Fact sheet §§1.1, 6.1: anchor on the seabed at 325 m, cable 606.67 m unstretched. The turbine
-# cannot go below the seabed (less a clearance for the hull and the VBC above it).
-SEABED_DEPTH_M = 325.0
-CABLE_LENGTH_M = 606.67
-HULL_CLEARANCE_M = 25.0
 
 
 @dataclass(frozen=True)
@@ -69,17 +65,42 @@ class PlanningSettings:
         Start depth of evaluation runs, m (50, the design depth).
     power_model : str
         ``"paper"`` (eqs. (12)-(15)) or ``"pump"`` (pump physics, fact sheet §11.1).
+    params : mcttool.params.Params or None
+        The turbine: the deepest allowed depth (:attr:`~mcttool.params.Params.max_depth`, the
+        seabed less the clearance, within the cable's reach), the rotor area and the pump data
+        of the power model come from it (None: the reference turbine, ``Params()``). Build
+        settings for a turbine with :meth:`from_params`.
     """
 
-    t_p_s: float = 3600.0
+    t_p_s: float = paper.PLANNING_STEP_S
     dz_m: float = 10.0
     grid_m: float = 5.0
-    z_min_m: float = 40.0
-    z_max_m: float = 200.0
+    z_min_m: float = paper.PLANNING_DEPTH_MIN_M
+    z_max_m: float = paper.PLANNING_DEPTH_MAX_M
     horizon_steps: int = 2
     episode_steps: int = 24
     start_depth_m: float = 50.0
     power_model: str = "paper"
+    params: object = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def from_params(cls, params, **overrides) -> "PlanningSettings":
+        """Settings for the turbine ``params``: P2's 40-200 m range, its deepest depth clipped to
+        what the turbine may reach (on the grid), unless ``overrides`` set the limits."""
+        grid = overrides.get("grid_m", cls.grid_m)
+        z_min = overrides.get("z_min_m", paper.PLANNING_DEPTH_MIN_M)
+        reach = z_min + grid * math.floor((params.max_depth - z_min) / grid + 1e-9)
+        overrides.setdefault("z_max_m", min(paper.PLANNING_DEPTH_MAX_M, reach))
+        return cls(params=params, **overrides)
+
+    @property
+    def turbine(self):
+        """The turbine these settings plan for (:class:`mcttool.params.Params`)."""
+        if self.params is not None:
+            return self.params
+        from mcttool.params import Params
+
+        return Params()
 
     def __post_init__(self) -> None:
         for name in ("t_p_s", "dz_m", "grid_m"):
@@ -91,12 +112,12 @@ class PlanningSettings:
             raise ValueError(
                 f"PlanningSettings.dz_m = {self.dz_m} m must be a multiple of grid_m = {self.grid_m} m"
             )
-        max_reach = min(SEABED_DEPTH_M - HULL_CLEARANCE_M, CABLE_LENGTH_M)
-        if not 0.0 <= self.z_min_m < self.z_max_m <= max_reach:
+        turbine = self.turbine
+        if not 0.0 <= self.z_min_m < self.z_max_m <= turbine.max_depth:
             raise ValueError(
                 f"depth limits [{self.z_min_m}, {self.z_max_m}] m must satisfy "
-                f"0 <= z_min < z_max <= {max_reach} m (seabed {SEABED_DEPTH_M} m less "
-                f"{HULL_CLEARANCE_M} m clearance)"
+                f"0 <= z_min < z_max <= {turbine.max_depth} m (seabed {turbine.z_anchor} m less "
+                f"{turbine.seabed_clearance} m clearance, cable {turbine.L_cable:.1f} m)"
             )
         span = (self.z_max_m - self.z_min_m) / self.grid_m
         if abs(span - round(span)) > 1e-9:
@@ -108,7 +129,7 @@ class PlanningSettings:
         if self.episode_steps < 1:
             raise ValueError(f"PlanningSettings.episode_steps = {self.episode_steps} must be >= 1")
         check_depth(self.start_depth_m, self)
-        make_power_model(self.power_model, self.t_p_h)  # validates the name
+        make_power_model(self.power_model, self.t_p_h, turbine)  # validates the name
 
     @property
     def t_p_h(self) -> float:
@@ -128,7 +149,7 @@ class PlanningSettings:
 
     def power(self) -> NetPowerModel:
         """The step pricing model of these settings."""
-        return make_power_model(self.power_model, self.t_p_h)
+        return make_power_model(self.power_model, self.t_p_h, self.turbine)
 
 
 # Rewards of the environment: net energy of the step, or the paper's eq. (11) indicator.
@@ -189,6 +210,12 @@ class SpeedField:
         Current speed, m/s, finite and >= 0.
     name : str
         Label used in reports (e.g. ``"low shear"``).
+    direction : ndarray, shape (n_t, n_z), or None
+        Direction the current flows to, rad, clockwise from north (compass convention); None
+        for a field that gives speed only.
+
+    This is the field protocol every part reads (planners, forecasters, the plant's
+    environment): ``times_s``, ``depths``, ``speed_at(t, z)`` and ``direction_at(t, z)``.
     """
 
     times_s: np.ndarray
@@ -196,6 +223,7 @@ class SpeedField:
     speed: np.ndarray
     name: str = "field"
     attrs: dict = field(default_factory=dict, compare=False)
+    direction: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times_s, dtype=float)
@@ -215,14 +243,49 @@ class SpeedField:
             raise ValueError(f"SpeedField.speed has {int(bad.sum())} non-finite values (NaN/inf)")
         if (v < 0).any():
             raise ValueError(f"SpeedField.speed has negative speeds (min {v.min():.3g} m/s)")
+        if self.direction is not None:
+            d = np.asarray(self.direction, dtype=float)
+            if d.shape != v.shape or not np.isfinite(d).all():
+                raise ValueError(f"SpeedField.direction must be finite with the speed's shape "
+                                 f"{v.shape}, got {d.shape}")
+            object.__setattr__(self, "direction", d)
+            # velocity components (east, north), interpolated for the direction
+            object.__setattr__(self, "_components", (v * np.sin(d), v * np.cos(d)))
 
     @classmethod
     def from_current_field(cls, current_field, name: str | None = None) -> "SpeedField":
-        """Build from a :class:`mcttool.ocean.CurrentField` (``times_s``, ``depths``, ``ds.speed``)."""
-        speed = np.asarray(current_field.ds["speed"].transpose("time", "depth").values, dtype=float)
-        label = name or str(current_field.ds.attrs.get("name", current_field.ds.attrs.get("title", "field")))
+        """Build from a :class:`mcttool.ocean.CurrentField` (speed, and the direction of its
+        east and north components where it has them)."""
+        ds = current_field.ds
+        speed = np.asarray(ds["speed"].transpose("time", "depth").values, dtype=float)
+        direction = None
+        if "east" in ds and "north" in ds:
+            east = np.asarray(ds["east"].transpose("time", "depth").values, dtype=float)
+            north = np.asarray(ds["north"].transpose("time", "depth").values, dtype=float)
+            if np.isfinite(east).all() and np.isfinite(north).all():
+                direction = np.arctan2(east, north)
+        label = name or str(ds.attrs.get("name", ds.attrs.get("title", "field")))
         return cls(np.asarray(current_field.times_s, float), np.asarray(current_field.depths, float),
-                   speed, name=label, attrs=dict(current_field.ds.attrs))
+                   speed, name=label, attrs=dict(ds.attrs), direction=direction)
+
+    def without_direction(self) -> "SpeedField":
+        """The same speeds with the current along the mooring axis at every time and depth."""
+        return SpeedField(self.times_s, self.depths, self.speed, name=self.name, attrs=self.attrs)
+
+    def lowpassed(self, width_s: float) -> "SpeedField":
+        """The field with a centred running mean of ``width_s`` over time (speed, and the
+        direction of the running mean of the velocity components)."""
+        from mcttool.ocean.synthetic import running_mean
+
+        dt = float(np.median(np.diff(self.times_s)))
+        direction = None
+        if self.direction is not None:
+            east = running_mean(self.speed * np.sin(self.direction), width_s, dt)
+            north = running_mean(self.speed * np.cos(self.direction), width_s, dt)
+            direction = np.arctan2(east, north)
+        return SpeedField(self.times_s, self.depths, running_mean(self.speed, width_s, dt),
+                          name=f"{self.name}, {width_s / 3600:g} h running mean",
+                          attrs={**self.attrs, "lowpass_s": width_s}, direction=direction)
 
     @property
     def duration_s(self) -> float:
@@ -246,8 +309,25 @@ class SpeedField:
             raise ValueError(
                 f"depth {z.min()}..{z.max()} m is outside the field [{self.depths[0]}, {self.depths[-1]}] m"
             )
+        return self._bilinear(self.speed, t, z)
+
+    def direction_at(self, t_s, depths_m) -> np.ndarray:
+        """Direction the current flows to at times ``t_s`` and depths, rad clockwise from north.
+
+        Interpolated as the direction of the bilinearly interpolated velocity; zeros for a
+        field without direction. Shape (len(t_s), len(depths_m)).
+        """
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        z = np.atleast_1d(np.asarray(depths_m, dtype=float))
+        if self.direction is None:
+            self.speed_at(t, z)   # same range checks
+            return np.zeros((t.size, z.size))
+        east, north = (self._bilinear(c, t, z) for c in self._components)
+        return np.arctan2(east, north)
+
+    def _bilinear(self, values: np.ndarray, t: np.ndarray, z: np.ndarray) -> np.ndarray:
         it, wt = _bracket(self.times_s, t)
-        rows = self.speed[it] * (1.0 - wt)[:, None] + self.speed[it + 1] * wt[:, None]
+        rows = values[it] * (1.0 - wt)[:, None] + values[it + 1] * wt[:, None]
         jz, wz = _bracket(self.depths, z)
         return rows[:, jz] * (1.0 - wz) + rows[:, jz + 1] * wz
 
@@ -275,7 +355,8 @@ class SpeedField:
         if keep.sum() < 2:
             raise ValueError(f"window [{t0_s}, {t1_s}] s holds fewer than 2 samples of the field")
         return SpeedField(self.times_s[keep], self.depths, self.speed[keep], name=self.name,
-                          attrs=self.attrs)
+                          attrs=self.attrs,
+                          direction=None if self.direction is None else self.direction[keep])
 
 
 @dataclass(frozen=True)

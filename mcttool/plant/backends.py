@@ -248,7 +248,7 @@ class CasadiBackend(Backend):
         return [np.asarray(r) for r in res]
 
     def f(self, x, u, e, p, n=None):
-        # The buffer interface avoids CasADi's ~30 us per-call conversion (STACK.md).
+        # The buffer interface avoids CasADi's per-call conversion of the arguments.
         args = self._args(x, n, u, e, p)
         if self._f_buffer is None:
             self._f_buffer = self.funcs["f"].buffer()

@@ -84,7 +84,7 @@ def calibrate(params: Params | None = None, names: list[str] | None = None,
     dict with ``params`` (the calibrated Params), ``before``/``after`` eigen reports and trims,
     ``table`` (per parameter: before, after, bounds, moved fraction of the range), ``cost``.
     """
-    params = params or Params.preset("as_coded")
+    params = params or Params()
     chosen = [u for u in UNCERTAIN if names is None or u.name in names]
     if names:
         unknown = sorted(set(names) - {u.name for u in UNCERTAIN})

@@ -18,17 +18,11 @@ import control
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from mcttool.plant import Plant
+from mcttool.paper import EIGENVALUES as PAPER_EIGENVALUES
+from mcttool.paper import OMEGA_N_MAX as PAPER_OMEGA_N_MAX
+from mcttool.plant.simulator import Plant
 from mcttool.states import INPUT_NAMES, N_STATES, STATE_NAMES
 from mcttool.plant.trim import TrimResult
-
-#: The paper's 13 eigenvalues (its Section IV).
-PAPER_EIGENVALUES = np.array([
-    -0.2731 + 1.2585j, -0.2731 - 1.2585j, -0.2588 + 0.9618j, -0.2588 - 0.9618j,
-    -0.2647 + 0.3564j, -0.2647 - 0.3564j, -0.1754 + 0.3793j, -0.1754 - 0.3793j,
-    -0.1121 + 0.1549j, -0.1121 - 0.1549j, -0.0033 + 0.0021j, -0.0033 - 0.0021j, -0.0483 + 0.0j,
-])
-PAPER_OMEGA_N_MAX = 1.29
 
 #: Typical magnitudes used to compare eigenvector entries of different units (mode naming).
 _STATE_SCALE = np.array([0.1, 0.1, 0.1, 0.01, 0.1, 0.01, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01])

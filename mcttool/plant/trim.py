@@ -17,8 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mcttool.paper import U_EQ as PAPER_U_EQ
+from mcttool.paper import X_EQ as PAPER_X_EQ
 from mcttool.params import Params
-from mcttool.plant import Plant
+from mcttool.plant.newton import damped_newton
+from mcttool.plant.simulator import Plant
 from mcttool.states import N_STATES, STATE_NAMES
 
 #: Unknown hull/rotor states of a trim (body velocities are zero), in the paper's order.
@@ -126,7 +129,7 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     RuntimeError
         Newton did not converge (with the residual and the iterate).
     """
-    params = params or Params.preset("as_coded")
+    params = params or Params()
     if (depth is None) == (fill is None) and fill_split is None:
         raise ValueError("give exactly one of depth= or fill=")
     if depth is not None and not 0.0 < depth < params.z_anchor:
@@ -139,107 +142,88 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     x, b0 = _guess(params, e, depth if depth is not None else 50.0, fill)
     if guess is not None:
         x = np.array(guess, dtype=float)
-    by_depth = depth is not None
-    dB = 0.0
-    if fill_split is not None:
-        dB = fill_split[0] - fill_split[1]
-        if not by_depth:
-            b0 = fill_split[1]
-    z_idx = STATE_NAMES.index("z")
-    # with params.generator_law the plant applies -K p_r^2 itself and u[2] is the offset (0)
-    law_in_plant = bool(params.generator_law)
-
-    def unpack(v):
-        xs = x.copy()
-        xs[:7] = 0.0
-        xs[_TRIM_IDX] = v[:7]
-        if by_depth:
-            xs[z_idx] = depth
-            b = v[3]       # the depth slot carries the fill
-        else:
-            b = b0
-        u = np.array([b + dB, b, 0.0])
-        if tau_em is not None:
-            u[2] = tau_em
-        elif not law_in_plant:
-            u[2] = -params.K_gen * xs[4] ** 2
-        return xs, u, v[7:]
-
-    def pack(xs, b, n):
-        v = np.concatenate([xs[_TRIM_IDX], n])
-        if by_depth:
-            v[3] = b
-        return v
-
-    tension_scale = 1e6
-    n0 = plant.straight_cable_nodes(x)
-    v = pack(x, b0, n0)
-
-    def residual_and_jacobian(v):
-        xs, u, n = unpack(v)
-        J = plant.backend.jac(xs, u, e, plant.p, n=n)
-        R = plant.backend.residual(xs, n, e, plant.p)
-        res = np.concatenate([J["xdot"][:7], R["r"] / tension_scale])
-        cols_x = J["f_x"][:7][:, _TRIM_IDX]
-        cols_rx = R["r_x"][:, _TRIM_IDX] / tension_scale
-        # d/dp_r through the generator law
-        if tau_em is None and not law_in_plant:
-            dtau = -2 * params.K_gen * xs[4]
-            cols_x[:, 0] += J["f_u"][:7, 2] * dtau
-        if by_depth:   # the z column is replaced by d/dB (both fills move together)
-            cols_x[:, 3] = J["f_u"][:7, 0] + J["f_u"][:7, 1]
-            cols_rx[:, 3] = 0.0
-        top = np.hstack([cols_x, J["f_n"][:7]])
-        bottom = np.hstack([cols_rx, R["r_n"] / tension_scale])
-        return res, np.vstack([top, bottom])
-
-    res, Jac = residual_and_jacobian(v)
-    norm = np.abs(res).max()
-    it = 0
-    for it in range(1, MAX_ITER + 1):
-        step = np.linalg.lstsq(Jac, -res, rcond=None)[0]
-        t = 1.0
-        while True:
-            v_try = v + t * step
-            try:
-                res_try, Jac_try = residual_and_jacobian(v_try)
-                ok = np.isfinite(res_try).all()
-            except (RuntimeError, ValueError):
-                ok = False
-            if ok and np.abs(res_try).max() < (1 - 1e-4 * t) * norm:
-                break
-            t *= 0.5
-            if t < 1e-6:
-                xs, u, _ = unpack(v)
-                raise RuntimeError(f"trim did not converge: residual {norm:.3g} after {it} "
-                                   f"iterations at x = {np.round(xs, 5).tolist()}, "
-                                   f"u = {np.round(u, 5).tolist()}")
-        v, res, Jac = v_try, res_try, Jac_try
-        norm = np.abs(res).max()
-        if norm < RESIDUAL_TOL:
-            break
-    else:
-        xs, u, _ = unpack(v)
-        raise RuntimeError(f"trim did not converge: residual {norm:.3g} after {MAX_ITER} "
-                           f"iterations at x = {np.round(xs, 5).tolist()}")
-    xs, u, n = unpack(v)
-    if by_depth and not (0.0 <= u[0] <= 1.0 and 0.0 <= u[1] <= 1.0):
+    problem = _TrimProblem(plant, params, e, x, depth, fill, fill_split, tau_em, b0)
+    sol = damped_newton(problem.residual_and_jacobian, problem.start(), tol=RESIDUAL_TOL,
+                        max_iter=MAX_ITER)
+    xs, u, n = problem.unpack(sol.v)
+    if not sol.converged:
+        raise RuntimeError(f"trim did not converge: residual {sol.residual:.3g} after "
+                           f"{sol.iterations} iterations at x = {np.round(xs, 5).tolist()}, "
+                           f"u = {np.round(u, 5).tolist()}")
+    if depth is not None and not (0.0 <= u[0] <= 1.0 and 0.0 <= u[1] <= 1.0):
         raise ValueError(f"holding {depth:g} m at {current:g} m/s needs fills "
                          f"B_f = {u[0]:.4f}, B_a = {u[1]:.4f}, outside [0, 1]")
-    if not 0.0 < xs[z_idx] < params.z_anchor:
+    z = xs[STATE_NAMES.index("z")]
+    if not 0.0 < z < params.z_anchor:
         raise ValueError(f"with fills {u[:2].round(4).tolist()} the turbine would settle at "
-                         f"depth {xs[z_idx]:.2f} m, outside the water column (0, "
+                         f"depth {z:.2f} m, outside the water column (0, "
                          f"{params.z_anchor:g}) m")
     plant._nodes = n
     outputs = plant.outputs(xs, u, e)
     nodes = plant.node_positions(xs, e)
-    return TrimResult(x_eq=xs, u_eq=u, e_eq=e, nodes=nodes, residual=float(norm),
-                      iterations=it, outputs=outputs, params=params)
+    return TrimResult(x_eq=xs, u_eq=u, e_eq=e, nodes=nodes, residual=sol.residual,
+                      iterations=sol.iterations, outputs=outputs, params=params)
+
+
+class _TrimProblem:
+    """The trim's unknowns and residual: the 7 force/moment balances of the hull and the
+    cable's node balance (scaled), in the 7 states that are not fixed by the trim plus the
+    interior nodes; with a target depth, the depth slot carries the fill instead."""
+
+    TENSION_SCALE = 1e6   # N: brings the node balance to the size of the hull's residuals
+
+    def __init__(self, plant, params, e, x, depth, fill, fill_split, tau_em, b0):
+        self.plant, self.params, self.e, self.x = plant, params, e, x
+        self.depth, self.by_depth = depth, depth is not None
+        self.tau_em = tau_em
+        self.dB = 0.0 if fill_split is None else fill_split[0] - fill_split[1]
+        self.b0 = fill_split[1] if (fill_split is not None and not self.by_depth) else b0
+        # with params.generator_law the plant applies -K p_r^2 itself and u[2] is the offset
+        self.law_in_plant = bool(params.generator_law)
+        self.z_idx = STATE_NAMES.index("z")
+
+    def unpack(self, v):
+        xs = self.x.copy()
+        xs[:7] = 0.0
+        xs[_TRIM_IDX] = v[:7]
+        if self.by_depth:
+            xs[self.z_idx] = self.depth
+            b = v[3]       # the depth slot carries the fill
+        else:
+            b = self.b0
+        u = np.array([b + self.dB, b, 0.0])
+        if self.tau_em is not None:
+            u[2] = self.tau_em
+        elif not self.law_in_plant:
+            u[2] = -self.params.K_gen * xs[4] ** 2
+        return xs, u, v[7:]
+
+    def start(self):
+        v = np.concatenate([self.x[_TRIM_IDX], self.plant.straight_cable_nodes(self.x)])
+        if self.by_depth:
+            v[3] = self.b0
+        return v
+
+    def residual_and_jacobian(self, v):
+        xs, u, n = self.unpack(v)
+        be, p, e = self.plant.backend, self.plant.p, self.e
+        J = be.jac(xs, u, e, p, n=n)
+        R = be.residual(xs, n, e, p)
+        k = self.TENSION_SCALE
+        res = np.concatenate([J["xdot"][:7], R["r"] / k])
+        cols_x = J["f_x"][:7][:, _TRIM_IDX]
+        cols_rx = R["r_x"][:, _TRIM_IDX] / k
+        if self.tau_em is None and not self.law_in_plant:   # d/dp_r through the generator law
+            cols_x[:, 0] += J["f_u"][:7, 2] * (-2 * self.params.K_gen * xs[4])
+        if self.by_depth:   # the z column is replaced by d/dB (both fills move together)
+            cols_x[:, 3] = J["f_u"][:7, 0] + J["f_u"][:7, 1]
+            cols_rx[:, 3] = 0.0
+        top = np.hstack([cols_x, J["f_n"][:7]])
+        bottom = np.hstack([cols_rx, R["r_n"] / k])
+        return res, np.vstack([top, bottom])
 
 
 #: The paper's published linearisation point (its Section II-A), paper state order.
-PAPER_X_EQ = np.array([0, 0, 0, 0, 1.49, 0, 0, 554.50, 0.38, 50, 0.01, 0.00, 3.14])
-PAPER_U_EQ = np.array([0.4677, 0.4677, -188280.0])
 
 
 def paper_point(params: Params | None = None) -> dict:
@@ -259,7 +243,7 @@ def paper_point(params: Params | None = None) -> dict:
     """
     from scipy.optimize import least_squares
 
-    params = params or Params.preset("as_coded")
+    params = params or Params()
     depth = float(PAPER_X_EQ[STATE_NAMES.index("z")])
 
     def conditions(z):

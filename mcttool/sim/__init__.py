@@ -1,1 +1,34 @@
-"""mcttool.sim"""
+"""The closed loop and the studies: controller protocol, the one loop, runs, study, sweeps' runs.
+
+Main entry points: :class:`~mcttool.sim.controller.TrackingController` (a
+:class:`~mcttool.sim.controller.Controller`), :func:`~mcttool.sim.loop.run_loop`,
+:func:`~mcttool.sim.run.run_one`, :func:`~mcttool.sim.study.run_study`,
+:func:`~mcttool.sim.scenarios.run_scenario`. Names load on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "Controller": "mcttool.sim.controller",
+    "TrackingController": "mcttool.sim.controller",
+    "run_loop": "mcttool.sim.loop",
+    "run_one": "mcttool.sim.run",
+    "RunParts": "mcttool.sim.run",
+    "run_study": "mcttool.sim.study",
+    "StudyConfig": "mcttool.sim.study",
+    "load_config": "mcttool.sim.study",
+    "run_scenario": "mcttool.sim.scenarios",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'mcttool.sim' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

@@ -1,12 +1,12 @@
 """The paper's study: 24 h on the low- and high-shear profiles, DQN vs fixed 50 m vs the oracle.
 
 Offline phase (paper Fig. 2): per profile, fit the GP on the historical (training) days of the
-embedded field and load the shipped DQN. Online phase: :func:`mcttool.sim.online.run_online` for
+embedded field and load the shipped DQN. Online phase: :func:`mcttool.sim.run.run_one` for
 every planner on the same held-out day, closed on the nonlinear plant with the lumped cable.
 
 The plant is driven by the *true* field -- by default the embedded record with the paper's 1 h
 running mean (``truth_lowpass_s``) -- while the forecaster conditions on the raw ensembles as
-measured. The profiles run in parallel worker processes (``jobs``), each fitting its own GP.
+measured. The profiles run in parallel on Dask workers (``jobs``), each fitting its own GP.
 
 Outputs (a folder):
 
@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -37,9 +36,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from mcttool.sim.online import OnlineSettings, run_online, summarize
+from mcttool import registry
+from mcttool.sim.metrics import energy_metrics
 
-PLANNERS = ("dqn", "fixed_50m", "oracle", "rh_dp", "greedy")
 DEFAULT_PLANNERS = ("dqn", "fixed_50m", "oracle")
 PROFILES = ("low", "high")
 
@@ -57,11 +56,12 @@ class StudyConfig:
     profiles : tuple of str
         ``"low"`` and/or ``"high"`` shear.
     planners : tuple of str
-        From :data:`PLANNERS` (default :data:`DEFAULT_PLANNERS`); ``fixed_50m`` is the
-        baseline the gains are relative to, ``oracle`` the upper bound, ``rh_dp`` the
-        receding-horizon DP on the forecast and ``greedy`` the best next step of the forecast.
+        Registered planners (:data:`mcttool.registry.PLANNERS`: ``dqn``, ``fixed_50m``,
+        ``fixed_40m``, ``oracle``, ``rh_dp``, ``greedy``) or ``"package.module:attr"``;
+        ``fixed_50m`` is the baseline the gains are relative to, ``oracle`` the upper bound.
     forecaster : str
-        ``"gp"`` (fitted on the training days) or ``"noisy_truth"``.
+        A registered forecaster (``"gp"``, fitted on the training days, ``"noisy_truth"``,
+        ``"persistence"``) or ``"package.module:attr"``.
     noise_fraction : float
         Error of the noisy-truth forecaster.
     seed : int
@@ -90,7 +90,15 @@ class StudyConfig:
         Hour of ``day`` the runs start at, h in [0, 24).
     mpc : dict or None
         Overrides of the tracking MPC's settings (:class:`mcttool.control.mpc.MPCSettings`
-        fields, e.g. ``r_delta``, ``q_term``, ``N``, ``depth_rate_max``).
+        fields, e.g. ``r_delta``, ``q_term``, ``N``, ``depth_rate_max``, ``Ts``).
+    controller : str
+        A registered controller (``"tracking"``: Kalman + MPC) or ``"package.module:attr"``.
+    options : dict or None
+        ``{name: {key: value}}``: keyword options of a named planner, forecaster, controller
+        or field factory (:mod:`mcttool.registry`).
+    current_direction : bool
+        The field's direction reaches the plant (True), or the current flows along the
+        mooring axis at every time and depth (False).
     """
 
     hours: float = 24.0
@@ -108,6 +116,20 @@ class StudyConfig:
     data: dict | None = None
     start_hour: float = 0.0
     mpc: dict | None = None
+    controller: str = "tracking"
+    options: dict | None = None
+    current_direction: bool = True
+
+    def options_for(self, name: str) -> dict:
+        """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
+        return dict((self.options or {}).get(name, {}))
+
+    def planner_options(self, name: str) -> dict:
+        """Options of planner ``name`` (the DQN also gets the configured ``model``)."""
+        opts = self.options_for(name)
+        if name == "dqn" and self.model:
+            opts.setdefault("model", self.model)
+        return opts
 
     def __post_init__(self) -> None:
         from mcttool.planning.data import EVAL_DAYS
@@ -116,10 +138,13 @@ class StudyConfig:
         for profile, path in data.items():
             if not Path(path).is_file():
                 raise ValueError(f"data file {path!r} of profile {profile!r} does not exist")
+        if not self.profiles:
+            raise ValueError("profiles is empty: name at least one profile")
         for p in self.profiles:
-            if p not in PROFILES and p not in data:
-                raise ValueError(f"profile {p!r} is not one of {PROFILES} and has no data file")
-        if any(p not in data for p in self.profiles) and self.day not in EVAL_DAYS:
+            if p not in registry.FIELDS and p not in data:
+                raise ValueError(f"profile {p!r} is not one of {registry.FIELDS.names()}, has no "
+                                 "data file and is not an import path 'package.module:attr'")
+        if any(p in PROFILES for p in self.profiles) and self.day not in EVAL_DAYS:
             raise ValueError(f"day {self.day} is not a held-out day {list(EVAL_DAYS)} of the "
                              "embedded fields")
         if not isinstance(self.day, int) or self.day < 1:
@@ -129,11 +154,16 @@ class StudyConfig:
             raise ValueError(f"start_hour = {self.start_hour} must be in [0, 24) h")
         if self.mpc:
             _check_mpc_overrides(self.mpc)
+        if not self.planners:
+            raise ValueError("planners is empty: name at least one planner")
         for p in self.planners:
-            if p not in PLANNERS:
-                raise ValueError(f"planner {p!r} is not one of {PLANNERS}")
-        if self.forecaster not in ("gp", "noisy_truth"):
-            raise ValueError(f"forecaster {self.forecaster!r} must be 'gp' or 'noisy_truth'")
+            registry.PLANNERS.check(p)
+        registry.FORECASTERS.check(self.forecaster)
+        registry.CONTROLLERS.check(self.controller)
+        if self.options is not None and not all(isinstance(v, dict)
+                                                for v in self.options.values()):
+            raise ValueError(f"options must be a table of tables {{name: {{key: value}}}}, got "
+                             f"{self.options!r}")
         if self.truth_lowpass_s == 0:   # TOML has no null: 0 asks for the raw ensembles
             object.__setattr__(self, "truth_lowpass_s", None)
         if self.truth_lowpass_s is not None and not 0 < self.truth_lowpass_s <= 6 * 3600:
@@ -162,18 +192,6 @@ def _check_mpc_overrides(mpc: dict) -> None:
         raise ValueError(f"mpc settings {mpc}: {exc}") from exc
 
 
-def _speed_field(config: StudyConfig, profile: str):
-    """The (raw) field of a profile: its data file, or the embedded default."""
-    from mcttool.planning.data import load_default_speed_fields, speed_field_from_current_field
-
-    if config.data and profile in config.data:
-        from mcttool.ocean import CurrentField
-
-        return speed_field_from_current_field(CurrentField.from_netcdf(config.data[profile]),
-                                              name=profile)
-    return load_default_speed_fields((profile,))[profile]
-
-
 def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     """A study configuration from a TOML scenario file (keys = StudyConfig fields)."""
     data: dict = {}
@@ -186,133 +204,45 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     for k in ("profiles", "planners"):
         if k in data:
             data[k] = tuple(data[k])
-    for k in ("mpc", "data"):
+    for k in ("mpc", "data", "options"):
         if k in data and not isinstance(data[k], dict):
             raise ValueError(f"scenario key {k!r} must be a table, got {data[k]!r}")
     return StudyConfig(**data)
 
 
-def plant_field(speed_field, lowpass_s: float | None):
-    """The field that drives the plant: ``speed_field`` with a centred running mean, s."""
-    from mcttool.ocean.synthetic import running_mean
-    from mcttool.planning.problem import SpeedField
+def run_profile(config: StudyConfig, profile: str, params=None, report=None) -> dict:
+    """Offline phase and every planner's online run for one profile (one worker's task).
 
-    if lowpass_s is None:
-        return speed_field
-    dt = float(np.median(np.diff(speed_field.times_s)))
-    return SpeedField(speed_field.times_s, speed_field.depths,
-                      running_mean(speed_field.speed, lowpass_s, dt),
-                      name=f"{speed_field.name}, {lowpass_s / 3600:g} h running mean",
-                      attrs={**speed_field.attrs, "lowpass_s": lowpass_s})
-
-
-def _planner(name: str, settings, model_path):
-    from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
-    from mcttool.planning.planners import (FixedDepthPlanner, GreedyPlanner, OraclePlanner,
-                                           RecedingHorizonDPPlanner)
-
-    if name == "dqn":
-        return DQNPlanner.load(model_path or DEFAULT_MODEL)
-    if name == "fixed_50m":
-        return FixedDepthPlanner(50.0, settings)
-    if name == "rh_dp":
-        return RecedingHorizonDPPlanner(settings)
-    if name == "greedy":
-        return GreedyPlanner(settings)
-    return OraclePlanner(settings)
-
-
-def _forecaster(config: StudyConfig, speed_field):
-    from mcttool.planning.env import noisy_truth_factory
-    from mcttool.planning.gp_adapter import gp_forecaster_factory
-
-    if config.forecaster == "gp":
-        from mcttool.planning.data import TRAIN_DAYS
-
-        # the GP never trains on the day it forecasts
-        train = (TRAIN_DAYS[0], min(TRAIN_DAYS[1], config.day))
-        return gp_forecaster_factory(config.seed, train_days=train)(speed_field)
-    return noisy_truth_factory(config.noise_fraction, config.seed)(speed_field)
-
-
-def run_profile(config: StudyConfig, profile: str, out_dir: str | Path, params=None,
-                report=None) -> dict:
-    """Offline phase and every planner's online run for one profile (one worker's job).
-
-    Each run is written to ``out_dir/runs/{profile}_{planner}.nc``. ``report(kind, *args)``
-    receives ``("msg", text)`` and ``("step", key, done, total)`` (progress).
+    ``report(kind, *args)`` receives ``("msg", text)`` and ``("step", key, done, total)``
+    (progress, in the process that runs the profile).
 
     Returns
     -------
     dict
-        ``{planner: {"path": str} | {"error": str}}`` plus ``"forecaster_wall_s"``.
+        ``{planner: xarray.Dataset | {"error": str}}`` plus ``"forecaster_wall_s"``.
     """
-    from mcttool.control.scenarios import build_controller
-    from mcttool.planning.problem import PlanningSettings
-    from mcttool.plant import Plant
+    from mcttool.sim.run import RunParts, run_one
 
     say = report or (lambda *_a: None)
-    runs_dir = Path(out_dir) / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
-    sf = _speed_field(config, profile)
-    truth = plant_field(sf, config.truth_lowpass_s)
-    settings = PlanningSettings()
-    t = time.perf_counter()
-    say("msg", f"{profile} shear: fitting the {config.forecaster} forecaster")
-    forecaster = _forecaster(config, sf)
-    out: dict = {"forecaster_wall_s": time.perf_counter() - t}
-    say("msg", f"{profile} shear: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
-    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
-    # one controller and plant for all planners: run_online sets up the estimator and resets
-    # the MPC at the start of every run
-    controller = build_controller(params, mpc_settings={**(config.mpc or {}),
-                                                        "solver": config.solver})
-    plant = Plant(controller[0].params, cable="lumped")
+    parts = RunParts(config, params)
+    say("msg", f"{profile}: fitting the {config.forecaster} forecaster")
+    parts.forecaster(profile)
+    out: dict = {"forecaster_wall_s": parts.forecaster_wall_s[profile]}
+    say("msg", f"{profile}: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
     for name in config.planners:
         key = f"{profile}/{name}"
-        planner = _planner(name, settings, config.model)
-        plan_settings = getattr(planner, "settings", settings)
-        online = OnlineSettings(hours=config.hours, t0_s=t0_s,
-                                start_depth_m=config.start_depth_m, seed=config.seed)
         try:
-            ds = run_online(plant, controller, planner, forecaster, truth, plan_settings, online,
-                            on_step=lambda d, n, k=key: say("step", k, d, n))
+            ds = run_one(config, profile, name, parts=parts,
+                         on_step=lambda d, n, k=key: say("step", k, d, n))
         except (RuntimeError, ValueError) as exc:
             # a failed run is reported in the summary (and by the exit code), not dropped
             out[name] = {"error": str(exc)}
             say("msg", f"{key}: FAILED: {exc}")
             continue
-        ds = _with_field_window(ds, truth, t0_s, config.hours)
-        ds.attrs["planning_model_kwh"] = _planning_model_kwh(ds, truth, plan_settings)
-        path = runs_dir / f"{profile}_{name}.nc"
-        ds.to_netcdf(path)
-        out[name] = {"path": str(path)}
-        say("msg", f"{key}: {summarize(ds)['energy_kwh']:.1f} kWh net "
+        out[name] = ds
+        say("msg", f"{key}: {energy_metrics(ds)['energy_kwh']:.1f} kWh net "
                    f"({ds.attrs['wall_s']:.0f} s)")
     return out
-
-
-def _with_field_window(ds: xr.Dataset, truth, t0_s: float, hours: float) -> xr.Dataset:
-    """Attach the true speed field over the run (for the current map)."""
-    t = truth.times_s
-    sel = (t >= t0_s - 1e-6) & (t <= t0_s + hours * 3600.0 + 1e-6)
-    return ds.assign(field_speed=(("field_time", "field_depth"), truth.speed[sel],
-                                  {"units": "m/s", "long_name": "true current speed"})
-                     ).assign_coords(field_time=("field_time", t[sel], {"units": "s"}),
-                                     field_depth=("field_depth", truth.depths, {"units": "m"}))
-
-
-def _planning_model_kwh(ds: xr.Dataset, truth, settings) -> float:
-    """Net energy of the run's planned path priced by the planning model (eqs. (12)-(15))."""
-    from mcttool.planning.problem import depth_index, step_tables
-    from mcttool.power import path_energy_kwh
-
-    targets = ds["plan_target_m"].values
-    idx = np.array([depth_index(float(ds["plan_from_m"].values[0]), settings)]
-                   + [depth_index(float(z), settings) for z in targets])
-    tab = step_tables(truth, float(ds["plan_time"].values[0]), len(targets), settings)
-    e = path_energy_kwh(settings.power(), tab.gen_kw, tab.v_start, tab.v_end, tab.depths, idx)
-    return float(np.sum(e.net_kwh))
 
 
 def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None,
@@ -320,18 +250,18 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     """Run every (profile, planner) of ``config`` and write the study folder.
 
     Writes ``results.nc``, ``summary.json``, the figures, ``scene.html`` and ``report.html``
-    (see the module docstring). The profiles run in parallel processes
-    (``config.jobs``). ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the
-    controller's model (default: the as-coded preset), except ``generator_law``: the study's
-    control structure always runs the generator law in the plant
-    (:func:`mcttool.control.scenarios.build_controller`).
+    (see the module docstring). The profiles run in parallel on Dask workers
+    (``config.jobs``, :func:`mcttool.sim.executor.map_tasks`). ``params`` (a
+    :class:`mcttool.params.Params`) sets both the plant and the controller's model (default
+    ``Params()``); the controller decides the control structure (the paper's runs the generator
+    law in the plant).
 
     Parameters
     ----------
     progress : callable, optional
         Receives progress lines (None: silent).
     bars : bool
-        Show tqdm progress bars (one per run) on stderr.
+        Show tqdm progress bars (one per run) on stderr when the profiles run in this process.
 
     Returns
     -------
@@ -341,28 +271,26 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
-    results = _execute(config, out, params, _Progress(progress, bars))
+    results = _execute(config, params, _Progress(progress, bars))
     runs: dict = {}
-    failures: dict = {}
     summary: dict = {"config": dataclasses.asdict(config), "profiles": {}}
+    failed = 0
     for profile in config.profiles:
         res = results[profile]
-        runs[profile] = {n: xr.load_dataset(r["path"]) for n, r in res.items()
-                         if isinstance(r, dict) and "path" in r}
-        failures[profile] = {n: r["error"] for n, r in res.items()
-                             if isinstance(r, dict) and "error" in r}
+        runs[profile] = {n: r for n, r in res.items() if isinstance(r, xr.Dataset)}
         summary["profiles"][profile] = _profile_summary(runs[profile])
-        for name, msg in failures[profile].items():
-            summary["profiles"][profile][name] = {"error": msg}
+        for name, r in res.items():
+            if isinstance(r, dict) and "error" in r:
+                summary["profiles"][profile][name] = {"error": r["error"]}
+                failed += 1
         summary.setdefault("forecaster_wall_s", {})[profile] = res["forecaster_wall_s"]
-    summary["failed_runs"] = sum(len(v) for v in failures.values())
+    summary["failed_runs"] = failed
     summary["runs_wall_s"] = time.perf_counter() - wall0
     if any(runs.values()):
         combined = _combine({p: r for p, r in runs.items() if r})
         combined.to_netcdf(out / "results.nc", encoding={
             v: {"zlib": True, "complevel": 1, "shuffle": True} for v in combined.data_vars})
         _outputs(out, combined, summary, progress)
-        shutil.rmtree(out / "runs", ignore_errors=True)   # every run is in results.nc
     summary["wall_s"] = time.perf_counter() - wall0
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     if any(runs.values()):
@@ -432,83 +360,36 @@ class _Progress:
             bar.close()
 
 
-def _execute(config: StudyConfig, out: Path, params, report: _Progress) -> dict:
-    """Run the profiles, in parallel worker processes when ``config.jobs > 1``."""
+def _execute(config: StudyConfig, params, report: _Progress) -> dict:
+    """Run the profiles: here (one job) or one Dask task per profile."""
+    from mcttool.sim.executor import map_tasks
+
     jobs = min(config.jobs or os.cpu_count() or 1, len(config.profiles))
+    profiles = list(config.profiles)
+
+    def done(i, result):
+        if jobs > 1:
+            report("msg", f"{profiles[i]}: done" if isinstance(result, dict)
+                   else f"{profiles[i]}: FAILED: {result}")
+
     try:
-        if jobs <= 1:
-            return {p: run_profile(config, p, out, params, report) for p in config.profiles}
-        return _execute_parallel(config, out, params, report, jobs)
+        args = [(config, p, params, report if jobs <= 1 else None) for p in profiles]
+        results = map_tasks(run_profile, args, jobs=jobs, on_result=done)
     finally:
         report.close()
+    return {p: _profile_result(config, r) for p, r in zip(profiles, results)}
 
 
-def _execute_parallel(config: StudyConfig, out: Path, params, report: _Progress,
-                      jobs: int) -> dict:
-    """One worker process per profile; progress comes back through a queue."""
-    import multiprocessing as mp
-    import queue as queue_mod
-    from concurrent.futures import ProcessPoolExecutor
-
-    ctx = mp.get_context("spawn")
-    # one BLAS/OpenMP thread per worker (the workers already fill the cores): the variables
-    # must be in the environment the workers are spawned with, before numpy loads there
-    with _single_threaded_env(), ctx.Manager() as manager:
-        queue = manager.Queue()
-        with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker) as pool:
-            futures = {p: pool.submit(_worker, config, p, str(out), params, queue)
-                       for p in config.profiles}
-            while not all(f.done() for f in futures.values()) or not queue.empty():
-                try:
-                    report(*queue.get(timeout=0.2))
-                except queue_mod.Empty:
-                    pass
-            return {p: _profile_result(config, f) for p, f in futures.items()}
-
-
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-class _single_threaded_env:
-    """Context manager: the thread-count variables set to 1, restored afterwards."""
-
-    def __enter__(self):
-        self._saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update({k: "1" for k in _THREAD_VARS})
-        return self
-
-    def __exit__(self, *exc):
-        for k, v in self._saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-        return False
-
-
-def _profile_result(config: StudyConfig, future) -> dict:
-    """A worker's result; an unexpected exception fails that profile's runs, not the study."""
-    exc = future.exception()
-    if exc is None:
-        return future.result()
-    msg = f"worker failed: {type(exc).__name__}: {exc}"
+def _profile_result(config: StudyConfig, result) -> dict:
+    """A profile's result; an unexpected exception fails that profile's runs, not the study."""
+    if isinstance(result, dict):
+        return result
+    msg = f"worker failed: {type(result).__name__}: {result}"
     return {"forecaster_wall_s": float("nan"), **{name: {"error": msg} for name in config.planners}}
 
 
-def _init_worker() -> None:
-    try:
-        import torch
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover (torch is a dependency)
-        pass
-
-
-def _worker(config, profile, out, params, queue):
-    return run_profile(config, profile, out, params, lambda *a: queue.put(a))
-
-
 def _profile_summary(runs: dict) -> dict:
-    rows = {name: summarize(ds) for name, ds in runs.items()}
+    rows = {name: energy_metrics(ds) for name, ds in runs.items()}
     for name, ds in runs.items():
         rows[name]["planning_model_kwh"] = float(ds.attrs["planning_model_kwh"])
     base = rows.get("fixed_50m", {}).get("energy_kwh")
@@ -543,8 +424,10 @@ def _combine(runs: dict) -> xr.Dataset:
     for var in ds.data_vars:
         ds[var].attrs.update(first[var].attrs)
     per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
-               "planning_model_kwh", "psi_eq")
-    keep = {k: v for k, v in first.attrs.items() if k not in per_run}
+               "planning_model_kwh", "psi_eq", "qp_cold_retries", "est_predict_only",
+               "est_missing", "est_out_of_range", "est_gated")
+    labels = ("label", "profile", "planner", "u_prev0")
+    keep = {k: v for k, v in first.attrs.items() if k not in per_run + labels}
     ds.attrs.update(keep)
     ds.attrs["conventions"] = "CF-1.8"
     planners = list(ds["planner"].values)

@@ -36,58 +36,43 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
+from mcttool.sim.executor import client_info, open_client, single_threaded
 from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
 
 #: Metrics that measure the machine, not the run (left out when comparing runs).
 TIMING_METRICS = ("wall_s",)
 
-# Per-process caches of inputs that do not change between runs (the workers keep them).
-_FIELDS: dict = {}
-_DQN: dict = {}
-_GP: dict = {}
-
-
-def _speed_field(config):
-    """The raw field of the run's profile (its data file, or the embedded default)."""
-    from mcttool.sim.study import _speed_field as study_field
-
-    profile = config.profiles[0]
-    key = (profile, json.dumps(config.data or {}, sort_keys=True))
-    if key not in _FIELDS:
-        _FIELDS[key] = study_field(config, profile)
-    return _FIELDS[key]
-
-
-def _config(p: dict):
-    """The StudyConfig of one run (one profile, one planner)."""
-    return study_config(p)
-
-
-def _make_planner(name: str, settings, model):
-    from mcttool.planning.dqn import DEFAULT_MODEL
-    from mcttool.sim.study import _planner
-
-    if name == "dqn":
-        path = str(model or DEFAULT_MODEL)
-        if path not in _DQN:
-            _DQN[path] = _planner("dqn", settings, path)
-        return _DQN[path]
-    return _planner(name, settings, model)
-
-
-def _make_forecaster(config, speed_field):
-    from mcttool.sim.study import _forecaster
-
-    if config.forecaster == "gp":  # a GP fit takes 10-35 s: once per worker, profile and seed
-        key = (speed_field.name, config.seed, config.day, json.dumps(config.data or {}))
-        if key not in _GP:
-            _GP[key] = _forecaster(config, speed_field)
-        return _GP[key]
-    return _forecaster(config, speed_field)
+# Per-process parts that do not change between runs (the workers keep them): the fields, the
+# fitted forecasters (a GP fit takes 10-35 s) and the shipped DQN, per configuration.
+_PARTS: dict = {}
 
 
 def _namespace(p: dict, ns: str) -> dict:
     return {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith(ns + ".")}
+
+
+def _params(p: dict):
+    """The turbine of a run: ``Params()`` with the run's ``params.NAME`` overrides (or None)."""
+    from mcttool.params import Params
+
+    overrides = _namespace(p, "params")
+    return Params.preset("as_coded", **overrides) if overrides else None
+
+
+def _parts(config, params=None):
+    """Shared :class:`~mcttool.sim.run.RunParts` of runs with the same fields and forecaster."""
+    from mcttool.sim.run import RunParts
+
+    key = json.dumps([config.profiles[0], config.data or {}, config.forecaster, config.seed,
+                      config.day, config.noise_fraction, config.options or {},
+                      config.mpc or {}, config.solver, config.controller,
+                      None if params is None else params.to_dict()],
+                     sort_keys=True, default=str)
+    if key not in _PARTS:
+        if len(_PARTS) >= 32:      # a long sweep over many configurations: keep memory bounded
+            _PARTS.clear()
+        _PARTS[key] = RunParts(config, params)
+    return _PARTS[key]
 
 
 def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
@@ -97,22 +82,21 @@ def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
     from mcttool.planning.env import Episode
     from mcttool.planning.evaluate import run_planner
     from mcttool.planning.problem import PlanningSettings
-    from mcttool.sim.study import plant_field
 
-    config = _config(p)
-    base = PlanningSettings(**_namespace(p, "planning"))
+    config = study_config(p)
+    parts = _parts(config, _params(p))
+    base = PlanningSettings.from_params(parts.params, **_namespace(p, "planning"))
     steps = config.hours * 3600.0 / base.t_p_s
     if abs(steps - round(steps)) > 1e-9:
         raise ValueError(f"hours = {config.hours} is not a whole number of planning steps "
                          f"({base.t_p_s} s)")
     settings = dataclasses.replace(base, episode_steps=int(round(steps)),
                                    start_depth_m=config.start_depth_m)
-    sf = _speed_field(config)
-    truth = plant_field(sf, config.truth_lowpass_s)
-    forecaster = _make_forecaster(config, sf)
-    planner = _make_planner(config.planners[0], settings, config.model)
+    profile = config.profiles[0]
+    truth = parts.truth(profile)
+    planner = parts.planner(config.planners[0], settings)
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
-    episode = Episode(truth, t0_s, forecaster, label=f"{config.profiles[0]} shear")
+    episode = Episode(truth, t0_s, parts.forecaster(profile), label=profile)
     r = run_planner(planner, episode, settings)
     ds = xr.Dataset(
         {"depth_m": ("instant", r.depths_m, {"units": "m", "long_name": "depth (positive down)"}),
@@ -128,45 +112,15 @@ def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
 
 
 def _closed_loop_run(p: dict) -> tuple[xr.Dataset, dict]:
-    """The study's online run (plant + Kalman filter + MPC) for one profile and planner."""
-    from mcttool.control.scenarios import build_controller
-    from mcttool.params import Params
-    from mcttool.planning.problem import PlanningSettings
-    from mcttool.plant import Plant
-    from mcttool.sim.online import OnlineSettings, run_online, summarize
-    from mcttool.sim.study import _planning_model_kwh, _with_field_window, plant_field
+    """The study's online run (:func:`mcttool.sim.run.run_one`) for one profile and planner."""
+    from mcttool.sim.metrics import energy_metrics
+    from mcttool.sim.run import run_one
 
-    config = _config(p)
-    sf = _speed_field(config)
-    truth = plant_field(sf, config.truth_lowpass_s)
-    settings = PlanningSettings()
-    forecaster = _make_forecaster(config, sf)
-    planner = _make_planner(config.planners[0], settings, config.model)
-    plan_settings = getattr(planner, "settings", settings)
-    overrides = _namespace(p, "params")
-    params = Params.preset("as_coded", **overrides) if overrides else None
-    controller = build_controller(params, mpc_settings={**(config.mpc or {}),
-                                                        "solver": config.solver})
-    plant = Plant(controller[0].params, cable="lumped")
-    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
-    online = OnlineSettings(hours=config.hours, t0_s=t0_s, start_depth_m=config.start_depth_m,
-                            seed=config.seed)
-    ds = run_online(plant, controller, planner, forecaster, truth, plan_settings, online)
-    ds = _with_field_window(ds, truth, t0_s, config.hours)
-    ds.attrs["planning_model_kwh"] = _planning_model_kwh(ds, truth, plan_settings)
-    metrics = summarize(ds)
+    config = study_config(p)
+    ds = run_one(config, config.profiles[0], config.planners[0], parts=_parts(config, _params(p)))
+    metrics = energy_metrics(ds)
     metrics["planning_model_kwh"] = float(ds.attrs["planning_model_kwh"])
     return ds, metrics
-
-
-def _in_dask_worker() -> bool:
-    try:
-        from distributed import get_worker
-
-        get_worker()
-        return True
-    except (ImportError, ValueError):
-        return False
 
 
 def execute_run(kind: str, parameters: dict) -> dict:
@@ -186,10 +140,7 @@ def execute_run(kind: str, parameters: dict) -> dict:
         in s), ``dataset`` (xarray.Dataset or None), ``error`` and ``traceback`` (failed runs),
         ``wall_s`` (s) and ``host`` (``hostname:pid`` of the process that ran it).
     """
-    if _in_dask_worker():
-        import torch
-
-        torch.set_num_threads(1)   # one core per task: the workers already fill the machine
+    single_threaded()   # one core per task: the workers already fill the machine
     t0 = time.perf_counter()
     host = f"{platform.node()}:{os.getpid()}"
     try:
@@ -356,53 +307,6 @@ def aggregate(spec: SweepSpec, records: dict) -> xr.Dataset:
 
 
 # -- execution ---------------------------------------------------------------------------------
-def default_workers() -> int:
-    """Workers of the default LocalCluster: one single-threaded process per core."""
-    return max(1, os.cpu_count() or 1)
-
-
-def open_client(scheduler: str | None = None, workers: int | None = None,
-                threads_per_worker: int | None = None):
-    """A Dask client: on the scheduler at ``scheduler``, else on a new LocalCluster.
-
-    Parameters
-    ----------
-    scheduler : str or None
-        Address of a running scheduler (``tcp://host:8786``); the cluster is then used as it
-        is (``workers`` and ``threads_per_worker`` must be None).
-    workers : int or None
-        Worker processes of the LocalCluster (default: the machine's cores).
-    threads_per_worker : int or None
-        Threads per worker (default 1: the runs are single-threaded Python).
-
-    Returns
-    -------
-    (distributed.Client, distributed.LocalCluster or None)
-    """
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        if workers is not None or threads_per_worker is not None:
-            raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
-                             f"existing cluster ({scheduler}) is used as it is")
-        return Client(scheduler, set_as_default=False), None
-    for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
-        if v is not None and not (isinstance(v, int) and v >= 1):
-            raise ValueError(f"{name} = {v!r} must be an integer >= 1")
-    cluster = LocalCluster(n_workers=workers or default_workers(),
-                           threads_per_worker=threads_per_worker or 1, processes=True,
-                           dashboard_address=":0")   # any free port: no clash with others'
-    return Client(cluster, set_as_default=False), cluster
-
-
-def _client_info(client) -> dict:
-    info = client.scheduler_info()
-    ws = info.get("workers", {})
-    return {"scheduler": info.get("address", str(client.scheduler.address)),
-            "dashboard": getattr(client, "dashboard_link", None),
-            "n_workers": len(ws), "threads": int(sum(w.get("nthreads", 0) for w in ws.values()))}
-
-
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: str | None = None,
               workers: int | None = None, threads_per_worker: int | None = None,
               serial: bool = False, batch_size: int | None = None,
@@ -475,7 +379,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         if client is None and pending:
             own_client, cluster = open_client(scheduler, workers, threads_per_worker)
             client = own_client
-        workers_info = _client_info(client) if client is not None else {
+        workers_info = client_info(client) if client is not None else {
             "scheduler": None, "n_workers": 0, "threads": 0}
         if client is not None:
             say({"cluster": workers_info})
@@ -538,7 +442,7 @@ def _run_on_dask(client, spec: SweepSpec, pending: list[RunPoint], finish,
     """Submit every pending run (in batches) and write each as its batch completes."""
     from distributed import as_completed
 
-    threads = max(1, _client_info(client)["threads"])
+    threads = max(1, client_info(client)["threads"])
     size = batch_size or default_batch_size(spec.kind, len(pending), threads)
     batches = [pending[i:i + size] for i in range(0, len(pending), size)]
     keys = [f"mcttool-sweep-{b[0].run_id}-{len(b)}" for b in batches]

@@ -54,7 +54,7 @@ import numpy as np
 
 KINDS = ("planner", "closed_loop")
 #: Namespaces of overrides beside the scenario fields, and the run kinds that accept them.
-NAMESPACES = {"params": ("closed_loop",), "mpc": ("closed_loop",), "planning": ("planner",)}
+NAMESPACES = {"params": ("planner", "closed_loop"), "mpc": ("closed_loop",), "planning": ("planner",)}
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
 SPEC_KEYS = ("kind", "name", "scenario", "base", "grid", "random")
 #: Scenario fields that are not run parameters (``profiles``/``planners`` become the scalar
@@ -64,7 +64,7 @@ _NOT_RUN_FIELDS = ("profiles", "planners", "jobs", "mpc")
 SAMPLE_DIM = "sample"
 #: Namespaced fields a run sets from its own parameters (``hours``, ``start_depth_m``,
 #: ``solver``) or from the trim (the MPC's equilibrium), so they are not parameters of their own.
-# generator_law is the controller's structure (mcttool.control.scenarios.build_controller sets it)
+# generator_law is the controller's structure (TrackingController.from_params sets it)
 _SET_ELSEWHERE = {"params": ("generator_law",), "mpc": ("u_eq", "x_eq", "tau_reference", "solver"),
                   "planning": ("episode_steps", "start_depth_m")}
 

@@ -585,7 +585,7 @@ def build_scene(frames, *, params: Params | None = None, settings: SceneSettings
     from meshcat.animation import Animation
     from meshcat.visualizer import Visualizer
 
-    P = params if params is not None else Params.preset("as_coded")
+    P = params if params is not None else Params()
     S = settings or SceneSettings()
     F = scene_frames(frames, P, nodes, S.current_depths)
     span = float(F.time[-1] - F.time[0])

@@ -1,22 +1,22 @@
 """Control structure of the tracking loop: the generator law as the plant's inner loop, the
-torque-free steady target, the depth-rate shaping of the reference, and the issue's tracking
+torque-free steady target, the depth-rate shaping of the reference, and the tracking
 requirements (limits, Euler angles within +-6 deg, steady error) on all four scenarios."""
 
 import numpy as np
 import pytest
 
-from mcttool.control.closed_loop import Scenario, run_closed_loop
-from mcttool.control.scenarios import (SCENARIO_NAMES, build_controller, run_scenario,
-                                       with_generator_law)
+from mcttool.params import Params
 from mcttool.plant.linearize import linearize
-from mcttool.states import IDX
 from mcttool.plant.trim import trim_point
+from mcttool.sim.controller import TrackingController
+from mcttool.sim.scenarios import SCENARIO_NAMES, Scenario, run_scenario, run_tracking
+from mcttool.states import IDX
 
 
 @pytest.fixture(scope="module")
 def trims():
     plain = trim_point(1.6, depth=50.0)
-    law = trim_point(1.6, depth=50.0, params=with_generator_law())
+    law = trim_point(1.6, depth=50.0, params=Params(generator_law=1.0))
     return plain, law
 
 
@@ -44,15 +44,11 @@ def test_generator_law_linearization_is_the_closed_inner_loop(trims):
 
 
 def _current_drop(generator_law):
-    from mcttool.plant import Plant
-
-    trim, _, mpc, est = build_controller(generator_law=generator_law,
-                                         mpc_settings={"solver": "daqp"})
-    plant = Plant(trim.params, cable="lumped")
+    ctrl = TrackingController.from_params(generator_law=generator_law, mpc={"solver": "daqp"})
     sc = Scenario("drop", 900.0, lambda t: np.full(np.shape(t), 50.0),
                   lambda t: np.array([1.2 if t >= 100.0 else 1.6, 0.0, 0.0]), 100.0)
-    x0 = plant.expand_state(trim.x_eq, trim.e_eq, nodes_guess=trim.nodes[1:-1].ravel())
-    return run_closed_loop(plant, x0, mpc, est, est.sensors.measure, sc, trim.u_eq), trim
+    ds, _ = run_tracking(sc, ctrl)
+    return ds, ctrl.trim
 
 
 def test_generator_law_keeps_the_rotor_turning_when_the_current_drops():
@@ -69,7 +65,7 @@ def test_generator_law_keeps_the_rotor_turning_when_the_current_drops():
 
 
 def test_reference_shaping_limits_the_rate_and_reaches_the_target():
-    _, _, mpc, _ = build_controller(mpc_settings={"solver": "daqp", "depth_rate_max": 0.05})
+    mpc = TrackingController.from_params(mpc={"solver": "daqp", "depth_rate_max": 0.05}).mpc
     x = np.array(mpc.x_eq)
     ref = mpc.shape_reference(np.full(mpc.settings.N, 70.0), x)
     steps = np.diff(np.concatenate([[50.0], ref]))
@@ -77,12 +73,13 @@ def test_reference_shaping_limits_the_rate_and_reaches_the_target():
     for _ in range(400):      # 800 s: 20 m at 3 m/min takes 400 s
         ref = mpc.shape_reference(np.full(mpc.settings.N, 70.0), x)
     assert ref[0] == pytest.approx(70.0)
-    _, _, raw, _ = build_controller(mpc_settings={"solver": "daqp", "depth_rate_max": None})
+    raw = TrackingController.from_params(mpc={"solver": "daqp", "depth_rate_max": None}).mpc
     np.testing.assert_array_equal(raw.shape_reference(np.full(40, 70.0), x), 70.0)
 
 
 def test_steady_target_leaves_the_torque_at_the_law():
-    _, model, mpc, _ = build_controller(mpc_settings={"solver": "daqp"})
+    ctrl = TrackingController.from_params(mpc={"solver": "daqp"})
+    model, mpc = ctrl.model, ctrl.mpc
     qp = mpc.qp
     p = qp.pack(np.zeros(mpc.nx), np.zeros(3), np.zeros(mpc.nx), np.full(40, 1.0), 0.0)
     xs = qp.Xs @ p
@@ -96,9 +93,9 @@ def test_steady_target_leaves_the_torque_at_the_law():
 
 
 @pytest.mark.parametrize("name", SCENARIO_NAMES)
-def test_issue_scenarios_meet_the_tracking_requirements(name):
-    """Issue 5: no limit violated, Euler angles within +-6 deg, steady error < 0.5 m, with the
-    default controller (proxsuite) on the nonlinear lumped-cable plant."""
+def test_scenarios_meet_the_tracking_requirements(name):
+    """No limit violated, Euler angles within +-6 deg, steady error < 0.5 m, with the default
+    controller (proxsuite) on the nonlinear lumped-cable plant."""
     _, m = run_scenario(name)
     assert m["violations"] == 0
     assert m["qp_failures"] == 0

@@ -7,7 +7,7 @@ import pytest
 from mcttool.control.linear_plant import LinearPlant
 from mcttool.control.mpc import MPCSettings, TrackingMPC
 from mcttool.control.qp_solvers import QuadprogSolver, kkt_residuals
-from mcttool.control.closed_loop import count_violations
+from mcttool.sim.metrics import count_violations
 
 pytest.importorskip("quadprog")  # the tight reference solver (dev dependency)
 

@@ -5,25 +5,31 @@ import control
 import numpy as np
 import pytest
 
-from mcttool.control.closed_loop import (Scenario, count_violations, run_closed_loop,
-                                         settling_time, tracking_metrics)
+from types import SimpleNamespace
+
 from mcttool.control.linear_plant import LinearPlant, paper_like_model
-from mcttool.control.mpc import MPCSettings, TrackingMPC
-from mcttool.estimation.kalman import EstimatorSettings, KalmanEstimator
-from mcttool.estimation.sensors import mct_sensor_suite
+from mcttool.control.mpc import MPCSettings
+from mcttool.sim.controller import TrackingController, TrackingSettings
+from mcttool.sim.metrics import count_violations, settling_time, tracking_metrics
+from mcttool.sim.scenarios import Scenario, run_tracking
 
 TS = 2.0
 
 
-def linear_loop(scenario, seed=0, plant_scale=1.0):
-    m = paper_like_model(seed=0)
+def linear_controller(m):
+    """The paper's controller on the test model (fixed frame: the current never turns here)."""
     sysd = control.c2d(m.sys, TS, "zoh")
-    mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq))).setup()
-    sensors = mct_sensor_suite()
-    est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
-    est.setup(m.x_eq)
+    return TrackingController(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq)),
+                              settings=TrackingSettings(frame_tau_s=0.0))
+
+
+def linear_loop(scenario, seed=0, plant_scale=1.0, controller=None):
+    m = paper_like_model(seed=0)
+    ctrl = controller or linear_controller(m)
     plant = LinearPlant.from_model(m, scale_B=plant_scale)
-    return run_closed_loop(plant, m.x_eq, mpc, est, sensors.measure, scenario, m.u_eq, seed=seed)
+    ds, _ = run_tracking(scenario, ctrl, plant=plant, x0=m.x_eq,
+                         start=SimpleNamespace(x_eq=m.x_eq, u_eq=m.u_eq), seed=seed)
+    return ds
 
 
 def test_current_change_is_rejected_without_offset_on_linear_plant():
@@ -62,7 +68,7 @@ def test_settling_time_and_violation_counting():
 @pytest.fixture(scope="module")
 def nonlinear():
     try:
-        from mcttool.control.scenarios import run_scenario
+        from mcttool.sim.scenarios import run_scenario
         from mcttool.plant import Plant
         Plant(cable="lumped")
     except (ImportError, FileNotFoundError, OSError, RuntimeError) as exc:
@@ -108,21 +114,14 @@ def test_track_command_prints_one_json_object(nonlinear, capsys):
 
 
 def test_a_controller_reused_for_a_second_run_starts_afresh():
-    """run_closed_loop resets the MPC: the shaped reference, plan, counters and solver state of
+    """The loop resets the controller: the shaped reference, plan, counters and solver state of
     a first run do not leak into a second one (same seed, same result)."""
     m = paper_like_model(seed=0)
-    sysd = control.c2d(m.sys, TS, "zoh")
-    mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq))).setup()
-    sensors = mct_sensor_suite()
-    est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
+    ctrl = linear_controller(m)
     sc = Scenario("s", 200.0, lambda t: np.where(np.asarray(t) >= 20.0, 45.0, 50.0),
                   lambda t: m.e_eq, 20.0)
-    runs = []
-    for _ in range(2):
-        est.setup(m.x_eq)
-        runs.append(run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est,
-                                    sensors.measure, sc, m.u_eq, seed=3))
+    runs = [linear_loop(sc, seed=3, controller=ctrl) for _ in range(2)]
     np.testing.assert_array_equal(runs[0]["z_ref_shaped"].values, runs[1]["z_ref_shaped"].values)
     np.testing.assert_array_equal(runs[0]["B_f"].values, runs[1]["B_f"].values)
     assert runs[1]["z_ref_shaped"].values[0] == pytest.approx(50.0, abs=0.2)
-    assert mpc.n_steps == 100
+    assert ctrl.mpc.n_steps == 100

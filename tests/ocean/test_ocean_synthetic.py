@@ -39,7 +39,7 @@ def test_high_shear_has_more_shear_than_low():
 
 
 def test_inertial_period_at_the_site():
-    # f = 2 Omega sin(26.094°): 27.2 h (issue: "≈27.3 h at 26° N").
+    # f = 2 Omega sin(26.094°): 27.2 h at the site.
     assert syn.inertial_period_s() / 3600 == pytest.approx(27.2, abs=0.1)
 
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from mcttool.sim.online import environment_at, pump_energy_j
+from mcttool.power import pump_energy_j
+from mcttool.sim.environment import FieldEnvironment
 from mcttool.sim.study import load_config, run_study
 
 
@@ -35,7 +36,7 @@ def test_outputs_written_and_readable(one_hour):
     assert row["planning_model_gain_percent"] == 0.0
     # the planner-only price of the path is the planning model's: same order as the plant's
     assert 0.7 < row["planning_model_kwh"] / row["energy_kwh"] < 1.3
-    assert not (out / "runs").exists()            # per-run worker files are merged, then removed
+    assert not (out / "runs").exists()            # every run is in results.nc
     for name in ("depth.png", "euler.png", "inputs.png", "current_map.png", "energy.png"):
         assert (out / name).stat().st_size > 20_000, name
     assert loaded["figures"] == ["depth.png", "euler.png", "inputs.png", "current_map.png",
@@ -100,15 +101,13 @@ def test_parallel_workers_give_the_serial_numbers(tmp_path):
 
 def test_truth_field_is_the_running_mean():
     from mcttool.planning.problem import SpeedField
-    from mcttool.sim.study import plant_field
 
     t = np.arange(0.0, 86400.0, 600.0)
     depths = np.array([0.0, 50.0, 100.0])
     rng = np.random.default_rng(0)
     speed = 1.5 + 0.2 * rng.standard_normal((t.size, depths.size))
     f = SpeedField(t, depths, np.abs(speed))
-    lp = plant_field(f, 3600.0)
-    assert plant_field(f, None) is f
+    lp = f.lowpassed(3600.0)
     # a 1 h running mean of 10-min samples: 6 samples, std down by about sqrt(6)
     assert lp.speed[10:-10].std() < 0.55 * f.speed[10:-10].std()
     assert lp.speed.mean() == pytest.approx(f.speed.mean(), rel=0.01)
@@ -119,11 +118,14 @@ def test_truth_field_is_the_running_mean():
 def test_pumping_costs_only_when_emptying():
     from mcttool.params import Params
 
-    p = Params.preset("as_coded")
-    assert pump_energy_j([0.5, 0.5], [0.4, 0.45], 35.0, p) == 0.0      # filling is free
-    e = pump_energy_j([0.5, 0.5], [0.6, 0.5], 35.0, p)
+    p = Params()
+    assert pump_energy_j(-0.15, 35.0, p) == 0.0      # flooding is free
+    e = pump_energy_j(0.1, 35.0, p)
     # (p_atm + rho g z) V dB / eta_p: fact sheet §11.1
     assert e == pytest.approx((101e3 + p.rho * p.g * 35.0) * 31.25 * 0.1 / 0.75)
+    # the pump data are the turbine's: a larger tank, a lower efficiency cost more per fill
+    assert pump_energy_j(0.1, 35.0, p.replace(V_tank=40.0)) == pytest.approx(e * 40.0 / 31.25)
+    assert pump_energy_j(0.1, 35.0, p.replace(pump_efficiency=0.5)) == pytest.approx(e * 1.5)
 
 
 def test_environment_keeps_the_deep_cable_in_moving_water():
@@ -132,12 +134,28 @@ def test_environment_keeps_the_deep_cable_in_moving_water():
     depths = np.arange(0.0, 401.0, 5.0)
     speed = np.tile(np.clip(2.0 - 0.02 * depths, 0.0, None), (3, 1))     # 0 below 100 m
     field = SpeedField(np.array([0.0, 600.0, 1200.0]), depths, speed)
-    u_c, shear, chi = environment_at(field, 300.0, 50.0, 325.0)
+    env = FieldEnvironment(field, 325.0)
+    u_c, shear, chi = env.at_depth(300.0, 50.0)
     assert u_c == pytest.approx(1.0)
     assert u_c + shear * (325.0 - 50.0) == pytest.approx(0.2 * u_c)
     with pytest.raises(ValueError, match="outside the field"):
-        environment_at(field, 5000.0, 50.0, 325.0)
+        env.at_depth(5000.0, 50.0)
     assert chi == 0.0
+
+
+def test_environment_gives_the_direction_from_the_mooring_axis():
+    from mcttool.planning.problem import SpeedField
+
+    depths = np.arange(0.0, 401.0, 5.0)
+    t = np.array([0.0, 600.0, 1200.0])
+    speed = np.full((3, depths.size), 1.5)
+    direction = np.deg2rad(np.array([[10.0], [10.0], [30.0]])) * np.ones(depths.size)
+    field = SpeedField(t, depths, speed, direction=direction)
+    env = FieldEnvironment(field, 325.0, axis=np.deg2rad(10.0))
+    assert env.at_depth(0.0, 50.0)[2] == pytest.approx(0.0, abs=1e-12)
+    assert env.at_depth(1200.0, 50.0)[2] == pytest.approx(np.deg2rad(20.0))
+    # halfway in time the interpolated velocity turns by about half the angle
+    assert np.rad2deg(env.at_depth(900.0, 50.0)[2]) == pytest.approx(10.0, abs=0.2)
 
 
 def test_bad_study_configuration_is_named(tmp_path):
@@ -145,7 +163,7 @@ def test_bad_study_configuration_is_named(tmp_path):
     bad.write_text("hours = 2\nplanerz = ['dqn']\n")
     with pytest.raises(ValueError, match="unknown key.*planerz"):
         load_config(bad)
-    with pytest.raises(ValueError, match="planner 'sideways'"):
+    with pytest.raises(ValueError, match="planner 'sideways' is not one of"):
         load_config(planners=["sideways"])
     with pytest.raises(ValueError, match="held-out day"):
         load_config(day=3)
@@ -185,8 +203,8 @@ mpc = {{ depth_rate_max = 0.02, r_delta = [2.0, 2.0, 1.0] }}
     assert list(ds["profile"].values) == ["site_a"]
     assert ds["time"].values[0] == pytest.approx(2 * 86400 + 6.5 * 3600)
     # the true current at the turbine is the file's (1 h running mean) at that time and depth
-    from mcttool.sim.study import _speed_field, plant_field
-    truth = plant_field(_speed_field(config, "site_a"), 3600.0)
+    from mcttool.sim.run import RunParts
+    truth = RunParts(config).truth("site_a")
     k = 900
     z = float(ds["z"].values[0, 0, k])
     t = float(ds["time"].values[k])

@@ -1,0 +1,183 @@
+"""Registries of the replaceable parts: planners, forecasters, controllers, current fields.
+
+Wherever a scenario file, a sweep or the command line names a part, the name is looked up here:
+either a registered name (``"dqn"``, ``"gp"``, ``"tracking"``, ``"low"``) or an import path
+``"package.module:attr"`` to a user's own factory, so a user's part runs in ``mcttool study``,
+``mcttool track`` and ``mcttool sweep`` without editing mcttool.
+
+The factories' signatures (``**options`` come from the scenario file's ``[options.NAME]``
+table):
+
+========== ===================================================== =============================
+registry   factory                                               returns
+========== ===================================================== =============================
+planners   ``factory(settings, **options)``                      object with ``plan(t_s,
+           (``settings``: :class:`~mcttool.planning.problem.       depth_m, forecast)`` and
+           PlanningSettings`)                                    optionally ``reset(episode)``
+forecasters``factory(field, *, seed, day, **options)``           object with ``forecast(t0_s,
+           (``field``: the raw field the forecaster may see)     horizon_s, depths, dt_s)``
+controllers``factory(params, *, mpc, **options)``                a :class:`~mcttool.sim.
+           (``params``: :class:`~mcttool.params.Params`,          controller.Controller` with
+           ``mpc``: MPC setting overrides)                       ``trim`` and ``sensors``
+fields     ``factory(**options)``                                a field (``times_s``,
+                                                                 ``depths``, ``speed_at``,
+                                                                 ``direction_at``)
+========== ===================================================== =============================
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Callable
+
+__all__ = ["Registry", "PLANNERS", "FORECASTERS", "CONTROLLERS", "FIELDS", "resolve",
+           "is_import_path"]
+
+
+def is_import_path(name: str) -> bool:
+    """True for ``"package.module:attr"`` names."""
+    module, sep, attr = str(name).partition(":")
+    return bool(sep and module and attr)
+
+
+class Registry:
+    """Names of one kind of part, mapped to factories.
+
+    Parameters
+    ----------
+    kind : str
+        What the registry holds (used in error messages).
+    """
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        self._factories: dict[str, Callable] = {}
+
+    def register(self, name: str, factory: Callable | None = None):
+        """Register ``factory`` under ``name`` (usable as a decorator)."""
+        if is_import_path(name):
+            raise ValueError(f"{self.kind} name {name!r} must not contain ':' "
+                             "(that form is an import path)")
+
+        def add(f):
+            self._factories[name] = f
+            return f
+        return add(factory) if factory is not None else add
+
+    def names(self) -> tuple[str, ...]:
+        """The registered names."""
+        return tuple(self._factories)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._factories or is_import_path(name)
+
+    def get(self, name: str) -> Callable:
+        """The factory for ``name`` (registered, or imported from ``"package.module:attr"``)."""
+        if name in self._factories:
+            return self._factories[name]
+        if is_import_path(name):
+            return resolve(name, self.kind)
+        raise ValueError(f"{self.kind} {name!r} is not one of {sorted(self._factories)} and not "
+                         "an import path 'package.module:attr'")
+
+    def check(self, name: str) -> None:
+        """Raise ValueError now if ``name`` cannot be resolved (before any work starts)."""
+        self.get(name)
+
+
+def resolve(path: str, kind: str = "part") -> Callable:
+    """Import ``"package.module:attr"`` (attr may be dotted) and return the object."""
+    module_name, _, attr = str(path).partition(":")
+    try:
+        obj = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"{kind} {path!r}: cannot import module {module_name!r} ({exc})") from None
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ValueError(f"{kind} {path!r}: module {module_name!r} has no "
+                             f"attribute {attr!r}") from None
+    if not callable(obj):
+        raise ValueError(f"{kind} {path!r} is not callable (a factory or class is needed)")
+    return obj
+
+
+PLANNERS = Registry("planner")
+FORECASTERS = Registry("forecaster")
+CONTROLLERS = Registry("controller")
+FIELDS = Registry("field")
+
+
+# -- the shipped parts ---------------------------------------------------------------------------
+def _dqn(settings, model: str | None = None, **_):
+    from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
+
+    return DQNPlanner.load(model or DEFAULT_MODEL)
+
+
+def _fixed(depth_m: float):
+    def make(settings, **_):
+        from mcttool.planning.planners import FixedDepthPlanner
+
+        return FixedDepthPlanner(depth_m, settings)
+    return make
+
+
+def _planner_class(module: str, cls: str):
+    def make(settings, **options):
+        return getattr(importlib.import_module(module), cls)(settings, **options)
+    return make
+
+
+PLANNERS.register("dqn", _dqn)
+PLANNERS.register("fixed_50m", _fixed(50.0))
+PLANNERS.register("fixed_40m", _fixed(40.0))
+PLANNERS.register("oracle", _planner_class("mcttool.planning.planners", "OraclePlanner"))
+PLANNERS.register("rh_dp", _planner_class("mcttool.planning.planners",
+                                          "RecedingHorizonDPPlanner"))
+PLANNERS.register("greedy", _planner_class("mcttool.planning.planners", "GreedyPlanner"))
+
+
+@FORECASTERS.register("gp")
+def _gp(field, *, seed: int = 0, day: int | None = None, **options):
+    from mcttool.planning.data import TRAIN_DAYS
+    from mcttool.planning.gp_adapter import gp_forecaster_factory
+
+    # the GP never trains on the day it forecasts
+    train = (TRAIN_DAYS[0], TRAIN_DAYS[1] if day is None else min(TRAIN_DAYS[1], day))
+    return gp_forecaster_factory(seed, train_days=train, **options)(field)
+
+
+@FORECASTERS.register("noisy_truth")
+def _noisy_truth(field, *, seed: int = 0, day: int | None = None, noise_fraction: float = 0.05,
+                 **_):
+    from mcttool.planning.env import noisy_truth_factory
+
+    return noisy_truth_factory(noise_fraction, seed)(field)
+
+
+@FORECASTERS.register("persistence")
+def _persistence(field, *, seed: int = 0, day: int | None = None, **options):
+    from mcttool.planning.forecast import PersistenceForecaster
+
+    return PersistenceForecaster(field, **options)
+
+
+@CONTROLLERS.register("tracking")
+def _tracking(params, *, mpc: dict | None = None, **options):
+    from mcttool.sim.controller import TrackingController
+
+    return TrackingController.from_params(params, mpc=mpc, **options)
+
+
+def _default_field(shear: str):
+    def make(**_):
+        from mcttool.planning.data import load_default_speed_fields
+
+        return load_default_speed_fields((shear,))[shear]
+    return make
+
+
+FIELDS.register("low", _default_field("low"))
+FIELDS.register("high", _default_field("high"))

@@ -1,0 +1,126 @@
+"""Where runs execute: in this process, one after another, or on a Dask cluster.
+
+The study and the sweeps share this one executor. A Dask ``LocalCluster`` gets one
+single-threaded worker process per core (Dask's nannies start workers with one BLAS/OpenMP
+thread; torch is set to one thread in the task), or an existing cluster is used through its
+scheduler address. Results come back to the client, which writes every file, so a remote
+cluster needs no shared file system.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable, Iterable
+
+__all__ = ["default_workers", "open_client", "client_info", "single_threaded", "map_tasks"]
+
+
+def default_workers() -> int:
+    """Workers of the default LocalCluster: one single-threaded process per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+def open_client(scheduler: str | None = None, workers: int | None = None,
+                threads_per_worker: int | None = None):
+    """A Dask client: on the scheduler at ``scheduler``, else on a new LocalCluster.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        Address of a running scheduler (``tcp://host:8786``); the cluster is then used as it
+        is (``workers`` and ``threads_per_worker`` must be None).
+    workers : int or None
+        Worker processes of the LocalCluster (default: the machine's cores).
+    threads_per_worker : int or None
+        Threads per worker (default 1: the runs are single-threaded Python).
+
+    Returns
+    -------
+    (distributed.Client, distributed.LocalCluster or None)
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if workers is not None or threads_per_worker is not None:
+            raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
+                             f"existing cluster ({scheduler}) is used as it is")
+        return Client(scheduler, set_as_default=False), None
+    for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
+        if v is not None and not (isinstance(v, int) and v >= 1):
+            raise ValueError(f"{name} = {v!r} must be an integer >= 1")
+    cluster = LocalCluster(n_workers=workers or default_workers(),
+                           threads_per_worker=threads_per_worker or 1, processes=True,
+                           dashboard_address=":0")   # any free port: no clash with others'
+    return Client(cluster, set_as_default=False), cluster
+
+
+def client_info(client) -> dict:
+    """Scheduler address, dashboard, worker and thread counts of a client's cluster."""
+    info = client.scheduler_info()
+    ws = info.get("workers", {})
+    return {"scheduler": info.get("address", str(client.scheduler.address)),
+            "dashboard": getattr(client, "dashboard_link", None),
+            "n_workers": len(ws), "threads": int(sum(w.get("nthreads", 0) for w in ws.values()))}
+
+
+def in_dask_worker() -> bool:
+    """True inside a Dask worker."""
+    try:
+        from distributed import get_worker
+
+        get_worker()
+        return True
+    except (ImportError, ValueError):
+        return False
+
+
+def single_threaded() -> None:
+    """One torch thread in a Dask worker (the workers already fill the cores)."""
+    if in_dask_worker():
+        import torch
+
+        torch.set_num_threads(1)
+
+
+def map_tasks(fn: Callable, args: Iterable[tuple], *, jobs: int = 1, scheduler: str | None = None,
+              on_result: Callable[[int, object], None] | None = None) -> list:
+    """``[fn(*a) for a in args]``, serially (``jobs`` = 1, no scheduler) or on Dask.
+
+    ``on_result(i, result)`` is called as each task finishes (in completion order on Dask). An
+    exception of a task is returned as its result (the caller decides what a failure means).
+    """
+    args = list(args)
+    results: list = [None] * len(args)
+    if jobs <= 1 and scheduler is None:
+        for i, a in enumerate(args):
+            results[i] = _call(fn, a)
+            if on_result:
+                on_result(i, results[i])
+        return results
+    from distributed import as_completed
+
+    client, cluster = open_client(scheduler, None if scheduler else min(jobs, len(args)))
+    try:
+        futures = [client.submit(_call, fn, a, pure=False) for a in args]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in as_completed(futures, loop=client.loop):
+            i = index[fut.key]
+            try:
+                results[i] = fut.result()
+            except Exception as exc:   # the worker died (KilledWorker), or the task was lost
+                results[i] = exc
+            if on_result:
+                on_result(i, results[i])
+        return results
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _call(fn, a):
+    single_threaded()
+    try:
+        return fn(*a)
+    except Exception as exc:   # returned, not raised: one failing task must not end the others
+        return exc

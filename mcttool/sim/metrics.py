@@ -1,0 +1,143 @@
+"""Figures of merit of a closed-loop run: limit violations, Euler angles, tracking, energy.
+
+Every function reads a run's dataset (:func:`mcttool.sim.loop.run_loop`), so a metric can be
+recomputed from ``results.nc`` without rerunning anything. One Euler metric serves the tracking
+scenarios and the study: :func:`euler_deviation_deg`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from mcttool.states import INPUT_NAMES
+
+__all__ = ["LIMIT_RTOL", "count_violations", "euler_deviation_deg", "settling_time",
+           "tracking_metrics", "energy_metrics"]
+
+# Relative tolerance of the limit checks: a solution within 1e-6 of a bound's size counts as on
+# it (the QP is solved to 1e-9 in scaled units, i.e. ~1e-12 fill).
+LIMIT_RTOL = 1e-6
+
+
+def count_violations(U: np.ndarray, u_prev0, lim) -> dict[str, int]:
+    """Count samples breaking an input level, fill range or slew limit (per channel and sample).
+
+    Parameters
+    ----------
+    U : ndarray (n, 3)
+        Applied inputs.
+    u_prev0 : array_like (3,)
+        Input before the first sample (for the first slew).
+    lim : mcttool.control.mpc.InputLimits
+        ``u_min``, ``u_max``, ``du_max``.
+    """
+    U = np.asarray(U, dtype=float)
+    u_min, u_max, du_max = (np.asarray(v, dtype=float) for v in (lim.u_min, lim.u_max, lim.du_max))
+    tol = LIMIT_RTOL * np.maximum(np.abs(u_max - u_min), du_max)
+    level = (U < u_min - tol) | (U > u_max + tol)
+    fill = (U[:, :2] < -1e-12) | (U[:, :2] > 1.0 + 1e-12)
+    dU = np.diff(np.vstack([np.asarray(u_prev0, float), U]), axis=0)
+    slew = np.abs(dU[:, :2]) > du_max[:2] * (1 + LIMIT_RTOL)
+    nonfinite = ~np.isfinite(U)
+    return {"level": int(level.sum()), "fill": int(fill.sum()), "slew": int(slew.sum()),
+            "nonfinite": int(nonfinite.sum()),
+            "total": int(level.sum() + fill.sum() + slew.sum() + nonfinite.sum())}
+
+
+def euler_deviation_deg(ds: xr.Dataset) -> np.ndarray:
+    """``|phi|``, ``|theta|`` and the heading's deviation from facing the current, deg, (3, n).
+
+    The heading that faces the current is the trim's (``psi_eq``, near pi) turned by the change
+    of the current's direction since the start (``chi_c``); the heading is unwrapped first, so
+    a turbine that yaws through +-pi is measured by how far it turned.
+    """
+    chi = ds["chi_c"].values if "chi_c" in ds else np.zeros(ds.sizes["time"])
+    chi = np.nan_to_num(chi - chi[0])
+    psi_ref = ds.attrs["psi_eq"] + chi
+    return np.degrees(np.abs(np.stack([ds["phi"].values, ds["theta"].values,
+                                       np.unwrap(ds["psi"].values) - psi_ref])))
+
+
+def _limits(ds: xr.Dataset):
+    from mcttool.control.mpc import InputLimits
+
+    return InputLimits(np.array(ds.attrs["u_min"]), np.array(ds.attrs["u_max"]),
+                       np.array(ds.attrs["du_max"]))
+
+
+def settling_time(t, z, ref, t_change, band) -> float:
+    """Time after ``t_change`` until ``|z - ref| <= band`` for the rest of the run, s.
+
+    NaN if the run ends outside the band.
+    """
+    err = np.abs(np.asarray(z) - np.asarray(ref))
+    after = np.asarray(t) >= t_change
+    if not np.any(after):
+        return float("nan")  # the run ended before the change was complete
+    outside = np.flatnonzero(after & (err > band))
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(t) - 1:
+        return float("nan")
+    return float(t[last + 1] - t_change)
+
+
+def tracking_metrics(ds: xr.Dataset, *, band_m: float = 0.5, steady_window_s: float = 200.0,
+                     euler_limit_deg: float = 6.0) -> dict:
+    """The ``mcttool track --json`` fields of a closed-loop result.
+
+    ``max_abs_euler_deg`` is the largest of :func:`euler_deviation_deg`. ``steady_error_m`` is
+    the mean absolute depth error over the last ``steady_window_s``; ``settling_s`` is measured
+    from the change (attribute ``change_time_s``) with a ``band_m`` band.
+    """
+    t = ds["time"].values
+    z = ds["z"].values
+    ref = ds["z_ref"].values
+    U = np.column_stack([ds[n].values for n in INPUT_NAMES])
+    viol = count_violations(U, ds.attrs["u_prev0"], _limits(ds))
+    euler = euler_deviation_deg(ds)
+    steady = t >= t[-1] - steady_window_s
+    solve = ds["qp_solve_time"].values * 1e6
+    return {
+        "scenario": ds.attrs.get("scenario", ds.attrs.get("label")),
+        "violations": viol["total"],
+        "violations_by_kind": viol,
+        "max_abs_euler_deg": float(np.max(euler)),
+        "euler_within_limit": bool(np.max(euler) <= euler_limit_deg),
+        "max_abs_roll_pitch_deg": float(np.max(euler[:2])),
+        "max_abs_yaw_dev_deg": float(np.max(euler[2])),
+        "steady_error_m": float(np.mean(np.abs(z[steady] - ref[steady]))),
+        "settling_s": settling_time(t, z, ref, ds.attrs.get("change_time_s", t[0]), band_m),
+        "qp_failures": int(ds.attrs.get("qp_failures", 0)),
+        "qp_cold_retries": int(ds.attrs.get("qp_cold_retries", 0)),
+        "max_depth_error_m": float(np.max(np.abs(z - ref))),
+        "min_depth_m": float(np.min(z)),
+        "max_depth_m": float(np.max(z)),
+        "qp_solve_median_us": float(np.nanmedian(solve)),
+        "qp_solve_p99_us": float(np.nanpercentile(solve, 99)),
+        "estimator": {k: int(ds.attrs.get(f"est_{k}", 0))
+                      for k in ("predict_only", "missing", "out_of_range", "gated")},
+        "duration_s": float(t[-1] - t[0] + ds.attrs["Ts"]),
+    }
+
+
+def energy_metrics(ds: xr.Dataset) -> dict:
+    """Energy and tracking figures of one run of the study (kWh, m, deg)."""
+    Ts = ds.attrs["Ts"]
+    gen = float(ds["P_gen"].sum()) * Ts / 3.6e6
+    pump = float(ds["P_pump"].sum()) * Ts / 3.6e6
+    err = (ds["z"] - ds["z_ref"]).values
+    # the shaped reference of sample k is the target of k+1: compare z_{k+1} with it
+    err_shaped = ds["z"].values[1:] - ds["z_ref_shaped"].values[:-1]
+    z = ds["z"].values
+    return {"energy_kwh": gen - pump, "generated_kwh": gen, "pump_kwh": pump,
+            "rms_tracking_error_m": float(np.sqrt(np.mean(err**2))),
+            "rms_error_to_shaped_reference_m": float(np.sqrt(np.nanmean(err_shaped**2))),
+            "max_abs_euler_deg": float(euler_deviation_deg(ds).max()),
+            "min_depth_m": float(z.min()), "max_depth_m": float(z.max()),
+            "constraint_violations": int(ds.attrs.get("constraint_violations", 0)),
+            "qp_failures": int(ds.attrs.get("qp_failures", 0)),
+            "inputs_clipped": int(ds.attrs.get("inputs_clipped", 0)),
+            "wall_s": float(ds.attrs["wall_s"])}

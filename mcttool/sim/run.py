@@ -1,0 +1,193 @@
+"""One integrated run: a planner, a forecaster and a controller on the plant in a true field.
+
+:func:`run_one` is the only place a study or a sweep run is assembled (paper Fig. 2): the raw
+field of a profile (what the forecaster may see), the true field that drives the plant (the raw
+field, or its running mean), the forecaster fitted on the days before the run, the planner and
+the controller named by the configuration (registered names or ``"package.module:attr"``, see
+:mod:`mcttool.registry`), and the plant with the lumped cable, started trimmed at the start
+depth in the current there. :class:`RunParts` keeps what several runs share (fields, fitted
+forecasters, the controller and the plant) so a profile's planners reuse one GP fit.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import xarray as xr
+
+from mcttool import registry
+from mcttool.sim.environment import FieldEnvironment
+from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
+
+__all__ = ["RunParts", "run_one", "planning_model_kwh"]
+
+
+class RunParts:
+    """The parts of a configuration's runs, built once per process and reused.
+
+    Parameters
+    ----------
+    config : mcttool.sim.study.StudyConfig
+    params : mcttool.params.Params, optional
+        The turbine of the plant and of the controller's model (default ``Params()``).
+    """
+
+    def __init__(self, config, params=None):
+        from mcttool.params import Params
+
+        self.config = config
+        self.params = params if params is not None else Params()
+        self._fields: dict = {}
+        self._forecasters: dict = {}
+        self._controller = None
+        self._plant = None
+        self.forecaster_wall_s: dict[str, float] = {}
+
+    def field(self, profile: str):
+        """The raw field of a profile: its data file, a registered field or an import path."""
+        if profile not in self._fields:
+            self._fields[profile] = _load_field(self.config, profile)
+        return self._fields[profile]
+
+    def truth(self, profile: str):
+        """The field that drives the plant (and that the oracle knows)."""
+        f = self.field(profile)
+        if not self.config.current_direction:
+            f = f.without_direction()
+        lowpass = self.config.truth_lowpass_s
+        return f if lowpass is None else f.lowpassed(lowpass)
+
+    def forecaster(self, profile: str):
+        """The forecaster of a profile, fitted on the days before the run (once)."""
+        if profile not in self._forecasters:
+            c = self.config
+            t = time.perf_counter()
+            make = registry.FORECASTERS.get(c.forecaster)
+            self._forecasters[profile] = make(self.field(profile), seed=c.seed, day=c.day,
+                                              **c.options_for(c.forecaster))
+            self.forecaster_wall_s[profile] = time.perf_counter() - t
+        return self._forecasters[profile]
+
+    def controller(self):
+        """The controller (reset by the loop at the start of every run)."""
+        if self._controller is None:
+            c = self.config
+            make = registry.CONTROLLERS.get(c.controller)
+            self._controller = make(self.params, mpc={**(c.mpc or {}), "solver": c.solver},
+                                    **c.options_for(c.controller))
+        return self._controller
+
+    def plant(self):
+        """The lumped-cable plant of the controller's turbine (its control structure)."""
+        if self._plant is None:
+            from mcttool.plant import Plant
+
+            self._plant = Plant(self.controller().trim.params, cable="lumped")
+        return self._plant
+
+    def planner(self, name: str, settings):
+        """A new planner ``name`` for the planning ``settings``."""
+        return registry.PLANNERS.get(name)(settings, **self.config.planner_options(name))
+
+
+def _load_field(config, profile: str):
+    from mcttool.planning.data import speed_field_from_current_field
+
+    if config.data and profile in config.data:
+        from mcttool.ocean import CurrentField
+
+        return speed_field_from_current_field(CurrentField.from_netcdf(config.data[profile]),
+                                              name=profile)
+    return registry.FIELDS.get(profile)(**config.options_for(profile))
+
+
+def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts | None = None,
+            on_step=None, progress=None) -> xr.Dataset:
+    """One closed-loop run of ``planner`` on ``profile`` as ``config`` says.
+
+    Parameters
+    ----------
+    config : mcttool.sim.study.StudyConfig
+        Hours, day and start hour, seeds, forecaster, controller, MPC settings, truth.
+    profile : str
+        A profile of the configuration (its data file, or a registered field).
+    planner : str
+        A registered planner or ``"package.module:attr"``.
+    params : mcttool.params.Params, optional
+        The turbine (ignored when ``parts`` is given: its own).
+    parts : RunParts, optional
+        Shared parts (fields, forecasters, controller, plant) of several runs.
+    on_step, progress : callable, optional
+        See :func:`mcttool.sim.loop.run_loop`.
+
+    Returns
+    -------
+    xarray.Dataset
+        The loop's dataset plus the true field over the run (``field_speed`` on
+        ``field_time`` x ``field_depth``) and the planned path priced by the planning model
+        (attribute ``planning_model_kwh``).
+    """
+    from mcttool.planning.problem import PlanningSettings
+    from mcttool.plant.trim import trim_point
+
+    parts = parts or RunParts(config, params)
+    truth = parts.truth(profile)
+    controller = parts.controller()
+    plant = parts.plant()
+    turbine = controller.trim.params
+    settings = PlanningSettings.from_params(turbine)
+    chosen = parts.planner(planner, settings)
+    plan_settings = getattr(chosen, "settings", settings)
+    if plan_settings.z_max_m > turbine.max_depth:
+        raise ValueError(f"planner {planner!r} plans down to {plan_settings.z_max_m} m; the "
+                         f"turbine may go to {turbine.max_depth} m (seabed {turbine.z_anchor} m)")
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    env = FieldEnvironment(truth, turbine.z_anchor)
+    e0 = env.at_depth(t0_s, config.start_depth_m)
+    start = trim_point(e0[0], depth=config.start_depth_m, shear=e0[1], direction=e0[2],
+                       params=turbine)
+    x0 = plant.expand_state(start.x_eq, start.e_eq, nodes_guess=start.nodes[1:-1].ravel())
+    steps_per_plan = int(round(plan_settings.t_p_s / controller.Ts))
+    reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
+                                 steps_per_plan, config.start_depth_m)
+    reference.reset(truth, t0_s)
+    run = LoopRun(_whole_plans(config.hours, plan_settings), t0_s, config.seed,
+                  f"{profile}/{planner}")
+    ds = run_loop(plant, controller, x0, start, run, env, reference, on_step=on_step,
+                  progress=progress)
+    ds = _with_field_window(ds, truth, t0_s, config.hours)
+    ds.attrs["planning_model_kwh"] = planning_model_kwh(ds, truth, plan_settings)
+    ds.attrs.update({"profile": profile, "planner": planner})
+    return ds
+
+
+def _whole_plans(hours: float, settings) -> float:
+    n = int(round(hours * 3600.0 / settings.t_p_s))
+    if n < 1 or abs(n * settings.t_p_s - hours * 3600.0) > 1e-6:
+        raise ValueError(f"hours = {hours} must be a positive multiple of the planning step "
+                         f"{settings.t_p_h} h")
+    return n * settings.t_p_s
+
+
+def _with_field_window(ds: xr.Dataset, truth, t0_s: float, hours: float) -> xr.Dataset:
+    """Attach the true speed field over the run (for the current map)."""
+    t = truth.times_s
+    sel = (t >= t0_s - 1e-6) & (t <= t0_s + hours * 3600.0 + 1e-6)
+    return ds.assign(field_speed=(("field_time", "field_depth"), truth.speed[sel],
+                                  {"units": "m/s", "long_name": "true current speed"})
+                     ).assign_coords(field_time=("field_time", t[sel], {"units": "s"}),
+                                     field_depth=("field_depth", truth.depths, {"units": "m"}))
+
+
+def planning_model_kwh(ds: xr.Dataset, truth, settings) -> float:
+    """Net energy of the run's planned path priced by the planning model (eqs. (12)-(15))."""
+    from mcttool.planning.problem import depth_index, step_tables
+    from mcttool.power import path_energy_kwh
+
+    targets = ds["plan_target_m"].values
+    idx = np.array([depth_index(float(ds["plan_from_m"].values[0]), settings)]
+                   + [depth_index(float(z), settings) for z in targets])
+    tab = step_tables(truth, float(ds["plan_time"].values[0]), len(targets), settings)
+    e = path_energy_kwh(settings.power(), tab.gen_kw, tab.v_start, tab.v_end, tab.depths, idx)
+    return float(np.sum(e.net_kwh))

@@ -1,0 +1,166 @@
+"""The tracking scenarios and the assembly that runs them on the nonlinear plant.
+
+Scenarios (design point: 1.6 m/s uniform current, 50 m):
+
+``step-down``       reference 50 -> 40 m at t = 100 s (the depth number steps down: shallower)
+``step-up``         reference 50 -> 70 m at t = 100 s (deeper)
+``ramp``            reference 50 -> 70 m at 1 m/min from t = 100 s
+``current-change``  reference 50 m, current 1.6 -> 1.9 m/s at t = 100 s
+
+:func:`run_scenario` builds the paper's controller at the design point
+(:meth:`mcttool.sim.controller.TrackingController.from_params`, or a controller a registry names)
+and closes the loop (:func:`mcttool.sim.loop.run_loop`) on the nonlinear plant with the
+lumped-mass cable. ``plant_params`` lets the plant differ from the model the controller was
+built on (robustness runs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
+from mcttool.sim.metrics import tracking_metrics
+
+__all__ = ["Scenario", "SCENARIO_NAMES", "make_scenario", "run_scenario", "run_tracking",
+           "perturbed_params", "initial_state", "DESIGN_CURRENT", "DESIGN_DEPTH"]
+
+DESIGN_CURRENT = 1.6   # m/s
+DESIGN_DEPTH = 50.0    # m
+CHANGE_TIME = 100.0    # s
+SCENARIO_NAMES = ("step-down", "step-up", "ramp", "current-change")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A tracking scenario.
+
+    Attributes
+    ----------
+    name : str
+    duration_s : float
+    reference : callable   ``reference(t) -> depth`` (m, positive down), vectorised in t.
+    environment : callable ``environment(t) -> [U_c, dU_dz, chi_c]``.
+    change_time_s : float  when the reference or the environment changes (settling is from here).
+    """
+
+    name: str
+    duration_s: float
+    reference: Callable[[np.ndarray], np.ndarray]
+    environment: Callable[[float], np.ndarray]
+    change_time_s: float
+
+
+def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
+    """Return the scenario ``name`` (one of :data:`SCENARIO_NAMES`)."""
+    env0 = np.array([DESIGN_CURRENT, 0.0, 0.0])
+
+    def step_ref(target):
+        return lambda t: np.where(np.asarray(t) >= CHANGE_TIME, target, DESIGN_DEPTH)
+
+    def const_env(t):
+        return env0
+
+    if name == "step-down":
+        return Scenario(name, duration_s or 2400.0, step_ref(40.0), const_env, CHANGE_TIME)
+    if name == "step-up":
+        return Scenario(name, duration_s or 2400.0, step_ref(70.0), const_env, CHANGE_TIME)
+    if name == "ramp":
+        rate = 1.0 / 60.0  # m/s
+
+        def ramp(t):
+            return DESIGN_DEPTH + np.clip((np.asarray(t) - CHANGE_TIME) * rate, 0.0, 20.0)
+        return Scenario(name, duration_s or 3000.0, ramp, const_env, CHANGE_TIME + 20.0 / rate)
+    if name == "current-change":
+        def env(t):
+            return np.array([1.9 if t >= CHANGE_TIME else DESIGN_CURRENT, 0.0, 0.0])
+        return Scenario(name, duration_s or 3000.0, step_ref(DESIGN_DEPTH), env, CHANGE_TIME)
+    raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
+
+
+def run_scenario(name: str, *, params=None, plant_params=None, seed: int = 0,
+                 duration_s: float | None = None, mpc_settings: dict | None = None,
+                 controller=None, progress=None):
+    """Run one scenario on the nonlinear lumped-cable plant; returns ``(dataset, metrics)``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`SCENARIO_NAMES`.
+    params : mcttool.params.Params, optional
+        Parameters of the controller's model (default ``Params()``).
+    plant_params : mcttool.params.Params, optional
+        Parameters of the simulated plant (default: those of the controller's model).
+    seed : int
+        Seed of the sensor noise.
+    duration_s : float, optional
+        Override of the scenario length, s.
+    mpc_settings : dict, optional
+        Overrides of the MPC's settings (the paper's controller).
+    controller : Controller, optional
+        A controller to run instead of the paper's (it must expose ``trim``, the equilibrium
+        its model is built at, and ``sensors``).
+    """
+    from mcttool.sim.controller import TrackingController
+
+    if controller is None:
+        controller = TrackingController.from_params(params, mpc=mpc_settings)
+    return run_tracking(make_scenario(name, duration_s), controller, plant_params=plant_params,
+                        seed=seed, progress=progress)
+
+
+def run_tracking(scenario: Scenario, controller, *, plant=None, x0=None, start=None,
+                 plant_params=None, seed: int = 0, progress=None):
+    """Close ``controller`` on a plant for ``scenario``; returns ``(dataset, metrics)``.
+
+    By default the plant is the lumped-cable turbine of ``controller.trim.params``, or of
+    ``plant_params`` (same control structure); a perturbed plant starts at its own equilibrium
+    at the design depth (its own fill and torque), unknown to the controller: the disturbance
+    states must find the difference. ``plant``, ``x0`` and ``start`` (an object with ``x_eq``
+    and ``u_eq``: the equilibrium the run starts at) replace those, e.g. for a linear plant.
+    """
+    if plant is None:
+        from mcttool.plant import Plant
+        from mcttool.plant.trim import trim_point
+
+        trim = controller.trim
+        if plant_params is not None:   # same control structure as the controller's model
+            plant_params = plant_params.replace(generator_law=trim.params.generator_law)
+        plant = Plant(plant_params if plant_params is not None else trim.params, cable="lumped")
+        start = trim if plant_params is None else trim_point(
+            DESIGN_CURRENT, depth=DESIGN_DEPTH, params=plant_params)
+        x0 = initial_state(plant, start)
+    ds = run_loop(plant, controller, x0, start,
+                  LoopRun(scenario.duration_s, seed=seed, label=scenario.name),
+                  FunctionEnvironment(scenario.environment),
+                  ScheduleReference(scenario.reference), progress=progress)
+    ds.attrs.update({"scenario": scenario.name, "change_time_s": scenario.change_time_s})
+    return ds, tracking_metrics(ds)
+
+
+def initial_state(plant, trim) -> np.ndarray:
+    """Full lumped-cable state at a trim: 13 states, the trim's interior cable nodes, at rest."""
+    nodes = np.asarray(trim.nodes, dtype=float)[1:-1].ravel()  # drop anchor and attachment
+    x0 = np.concatenate([trim.x_eq, nodes, np.zeros(nodes.size)])
+    if x0.size != plant.nx:
+        raise ValueError(f"trim has {nodes.size // 3} interior cable nodes; the plant expects "
+                         f"{plant.n_nodes}")
+    return x0
+
+
+def perturbed_params(base=None, factor: float = 1.2):
+    """Plant parameters with drag, thrust scale and mass scaled by ``factor`` (robustness).
+
+    "Mass" is the inertia of the dynamics (the virtual-mass factor on every mass and inertia
+    entry, fact sheet section 2.3), not the weight: 20 % more dry weight (87 t) would exceed the
+    628 kN the two tanks can lift, and no controller could hold any depth.
+    """
+    from mcttool.params import Params
+
+    p = base if base is not None else Params()
+    if not 0.5 <= factor <= 1.5:
+        raise ValueError(f"perturbation factor {factor} is outside [0.5, 1.5]")
+    return p.replace(drag_scale=p.drag_scale * factor, thrust_scale=p.thrust_scale * factor,
+                     virtual_mass_factor=p.virtual_mass_factor * factor)
