@@ -3,7 +3,10 @@
 Modules
 -------
 field         :class:`CurrentField` (xarray time x depth, m/s, depth positive down)
-synthetic     :func:`synthetic_gulf_stream`, the site statistics it is built from
+synthetic     :func:`synthetic_gulf_stream`, the site statistics it is built from (separable)
+florida_current  :func:`~mcttool.ocean.florida_current.florida_current_section`, a meandering
+              section with eddies, wind, baroclinic mode, deep reversals, depth-decorrelated
+              turbulence
 default_data  :func:`load_default_field` (shipped 30-day fields, low and high shear)
 readers       CF NetCDF, CSV (long/wide), RDI WinADCP .mat, MHKiT/dolfyn ADCP datasets
 qc            ADCP quality control with a per-rule report and the reference fill rule

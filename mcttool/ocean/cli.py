@@ -49,9 +49,26 @@ def _load_input(args):
     return read_any(args.input)
 
 
+def _synth_field(args):
+    """The field ``ocean synth`` asked for and its label (``--kind section|separable``)."""
+    if args.kind == "section":
+        from mcttool.ocean.florida_current import florida_current_section
+        zmax = 325.0 if args.zmax is None else args.zmax
+        _log(f"synthesising a Florida Current section: {args.days} days, dt {args.dt} s, "
+             f"dz {args.dz} m, seed {args.seed}, start {args.start} ...")
+        field = florida_current_section(args.days, args.dt, args.dz, args.seed, zmax=zmax,
+                                        start=args.start)
+        return field, "section"
+    from mcttool.ocean.synthetic import synthetic_gulf_stream
+    zmax = 400.0 if args.zmax is None else args.zmax
+    _log(f"synthesising {args.days} days, dt {args.dt} s, dz {args.dz} m, "
+         f"{args.shear} shear, seed {args.seed} ...")
+    return (synthetic_gulf_stream(args.days, args.dt, args.dz, args.shear, args.seed, zmax=zmax),
+            args.shear)
+
+
 def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
-    from mcttool.ocean.synthetic import synthetic_gulf_stream
     result = {}
     if args.write_default:
         _log("regenerating the shipped default fields ...")
@@ -60,20 +77,19 @@ def _cmd_synth(args) -> int:
         from mcttool.ocean import load_default_field
         result["stats"] = {s: _field_stats(load_default_field(s)) for s in ("low", "high")}
     else:
-        _log(f"synthesising {args.days} days, dt {args.dt} s, dz {args.dz} m, "
-             f"{args.shear} shear, seed {args.seed} ...")
-        field = synthetic_gulf_stream(args.days, args.dt, args.dz, args.shear, args.seed,
-                                      zmax=args.zmax)
+        field, label = _synth_field(args)
         path = field.to_netcdf(args.out, complevel=9, speed_resolution=0.001)
         result["paths"] = [str(path)]
-        result["stats"] = {args.shear: _field_stats(field)}
+        result["stats"] = {label: _field_stats(field)}
         if args.plot_dir:
             from mcttool.viz.ocean_figures import plot_profile, plot_time_depth
             d = Path(args.plot_dir)
             d.mkdir(parents=True, exist_ok=True)
             result["plots"] = [str(plot_profile(field, d / "profile.png")),
                                str(plot_time_depth(field, d / "time_depth.png"))]
-    result.update(shear=args.shear, seed=args.seed)
+    result.update(kind=args.kind, seed=args.seed)
+    if args.kind == "separable":
+        result["shear"] = args.shear
     if args.json:
         emit_json(result)
     else:
@@ -205,8 +221,14 @@ def register(subparsers) -> None:
     p.add_argument("--days", type=float, default=30.0, help="record length, days")
     p.add_argument("--dt", type=float, default=600.0, help="time step, s")
     p.add_argument("--dz", type=float, default=5.0, help="bin size, m")
-    p.add_argument("--zmax", type=float, default=400.0, help="deepest bin, m")
-    p.add_argument("--shear", choices=("low", "high"), default="low")
+    p.add_argument("--zmax", type=float, default=None,
+                   help="deepest bin, m (default 400 separable, 325 section: the seabed)")
+    p.add_argument("--kind", choices=("separable", "section"), default="separable",
+                   help="separable: one profile times one series; section: the Florida Current "
+                   "section at the mooring (mcttool.ocean.florida_current)")
+    p.add_argument("--shear", choices=("low", "high"), default="low", help="separable only")
+    p.add_argument("--start", default="2017-09-07T00:00:00",
+                   help="section only: first time (UTC); sets the annual phase and wind season")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="ocean_synth.nc", help="output NetCDF")
     p.add_argument("--write-default", action="store_true",
