@@ -1,7 +1,9 @@
-"""``mcttool ocean synth | qc | fit | forecast``.
+"""``mcttool ocean synth | describe | qc | fit | forecast``.
 
-* ``synth``: write a synthetic Gulf Stream field (``--write-default`` regenerates the shipped
-  defaults in ``mcttool/data/ocean/``);
+* ``synth``: write a synthetic field, ``--kind separable`` (one profile times one series) or
+  ``section`` (the Florida Current section at the mooring); ``--write-default`` regenerates the
+  shipped defaults of that kind in ``mcttool/data/ocean/``;
+* ``describe``: what a field offers a depth planner (:mod:`mcttool.ocean.describe`);
 * ``qc``: read an ADCP file (.mat WinADCP export, dolfyn .nc, RDI .000, CSV, CF NetCDF), apply
   the QC rules, write the cleaned field;
 * ``fit``: fit the spatio-temporal GP, save it as JSON;
@@ -71,14 +73,19 @@ def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
     result = {}
     if args.write_default:
-        _log("regenerating the shipped default fields ...")
-        paths = write_default_fields()
-        result["paths"] = [str(p) for p in paths]
         from mcttool.ocean import load_default_field
-        result["stats"] = {s: _field_stats(load_default_field(s)) for s in ("low", "high")}
+        from mcttool.ocean.default_data import SECTION_DEFAULTS, write_section_defaults
+        _log(f"regenerating the shipped {args.kind} default fields ...")
+        section = args.kind == "section"
+        paths = write_section_defaults() if section else write_default_fields()
+        result["paths"] = [str(p) for p in paths]
+        names = tuple(SECTION_DEFAULTS) if section else ("low", "high")
+        result["stats"] = {s: _field_stats(load_default_field(s)) for s in names}
     else:
+        from mcttool.ocean.default_data import write_velocity_only
         field, label = _synth_field(args)
-        path = field.to_netcdf(args.out, complevel=9, speed_resolution=0.001)
+        path = (write_velocity_only(field, args.out) if args.kind == "section"
+                else field.to_netcdf(args.out, complevel=9, speed_resolution=0.001))
         result["paths"] = [str(path)]
         result["stats"] = {label: _field_stats(field)}
         if args.plot_dir:
@@ -232,10 +239,13 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="ocean_synth.nc", help="output NetCDF")
     p.add_argument("--write-default", action="store_true",
-                   help="regenerate the shipped defaults in mcttool/data/ocean/")
+                   help="regenerate the shipped defaults of --kind in mcttool/data/ocean/")
     p.add_argument("--plot-dir", default=None, help="write profile and time-depth PNGs here")
     add_json_flag(p)
     p.set_defaults(func=_cmd_synth)
+
+    from mcttool.ocean.describe import register_describe
+    register_describe(sub)
 
     p = sub.add_parser("qc", help="quality-control an ADCP file")
     p.add_argument("input", help="ADCP file: WinADCP .mat, dolfyn .nc, RDI .000, CSV, CF .nc")

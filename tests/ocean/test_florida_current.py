@@ -228,7 +228,34 @@ def test_cli_synth_section_writes_the_field(tmp_path, capsys):
     assert res["kind"] == "section" and res["stats"]["section"]["depth_max_m"] == 325.0
     f = CurrentField.from_netcdf(out_nc)
     g = fc.florida_current_section(days=1.0, dz=25.0, seed=5, start="2015-07-01")
-    assert np.max(np.abs(f.speed - g.speed)) <= 0.0005 + 1e-9      # int16 at 1 mm/s
+    assert np.max(np.abs(f.speed - g.speed)) <= 0.0005 * np.sqrt(2) + 1e-9   # 1 mm/s east, north
     rc = main(["ocean", "synth", "--kind", "section", "--days", "1", "--zmax", "2", "--json"])
     _, err = capsys.readouterr()
     assert rc == 1 and "zmax 2.0 m must be within 10..1000 m" in err
+
+
+@pytest.mark.parametrize("name", ["summer", "winter"])
+def test_shipped_section_defaults_are_what_their_command_writes(name, tmp_path, capsys):
+    import shlex
+
+    from mcttool.cli import main
+    from mcttool.ocean.default_data import SECTION_DEFAULTS, load_default_field
+    f = load_default_field(name)
+    assert f.speed.shape == (8064, 66) and f.dt_s == 600.0
+    assert list(f.ds.attrs["train_days"]) == [0.0, 40.0]
+    assert list(f.ds.attrs["held_out_days"]) == [40.0, 56.0]
+    assert str(f.times[0])[:10] == SECTION_DEFAULTS[name]["start"][:10]
+    cmd = shlex.split(f.ds.attrs["regenerate_with"])
+    assert cmd[:3] == ["mcttool", "ocean", "synth"]
+    out = tmp_path / "again.nc"
+    cmd[cmd.index("--out") + 1] = str(out)
+    assert main(cmd[1:]) == 0
+    capsys.readouterr()
+    g = _read(out)
+    np.testing.assert_array_equal(g.ds["east"].values, f.ds["east"].values)
+    np.testing.assert_array_equal(g.ds["north"].values, f.ds["north"].values)
+
+
+def _read(path):
+    from mcttool.ocean.field import CurrentField
+    return CurrentField.from_netcdf(path)

@@ -112,5 +112,5 @@ def test_shipped_default_fields_have_the_documented_grid():
         assert f.dt_s == 600.0
         assert np.all(np.isfinite(f.speed))
         assert {"east", "north"} <= set(f.ds.data_vars)
-    with pytest.raises(ValueError, match="shear 'medium'"):
+    with pytest.raises(ValueError, match="default field 'medium' must be one of"):
         load_default_field("medium")
