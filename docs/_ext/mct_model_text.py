@@ -507,9 +507,14 @@ SECTIONS = {
 
 
 def section(name: str) -> str:
-    """Markdown of a section: a name of ``SECTIONS`` or ``settings:package.module.Class``."""
+    """Markdown of a section: a name of ``SECTIONS``, ``settings:package.module.Class`` or
+    ``markdown:package.module.function`` (a function of the package that returns Markdown)."""
     if name.startswith("settings:"):
         return settings_table(name.split(":", 1)[1])
+    if name.startswith("markdown:"):
+        import importlib
+        module, func = name.split(":", 1)[1].rsplit(".", 1)
+        return getattr(importlib.import_module(module), func)()
     if name not in SECTIONS:
         raise ValueError(f"unknown section {name!r}; known: {', '.join(sorted(SECTIONS))} "
                          "or settings:<dotted class path>")

@@ -515,6 +515,36 @@ def deep_reversal(proc: Processes, along_so_far: np.ndarray, z) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- assembly
+def resolved_parts(proc: Processes, x_km: float, z) -> dict:
+    """The parts that vary across the section (jet, eddies, wind, baroclinic, deep) at ``x_km``.
+
+    The wind-driven flow and the deep reversal are taken uniform across the section (choice).
+    Returns a dict of ``(along, cross)`` pairs of (n_t, n_z) arrays, m/s.
+    """
+    z = np.asarray(z, float)
+    zero = np.zeros((proc.t_s.size, z.size))
+    parts = {"jet": jet(proc, x_km, z), "eddies": eddy_velocity(proc, x_km, z),
+             "wind": (proc.wind_u[:, None] * wind_shape(z)[None, :], zero),
+             "baroclinic": (seasonal_baroclinic(proc, x_km, z), zero)}
+    along = sum(p[0] for p in parts.values())
+    parts["deep"] = (deep_reversal(proc, along, z), zero)
+    return parts
+
+
+def section_snapshot(proc: Processes, t_index: int, x_km, z) -> tuple[np.ndarray, np.ndarray]:
+    """Along- and cross-stream velocity across the section at one time, each (n_x, n_z), m/s.
+
+    The resolved parts of :func:`resolved_parts` (no tides, no turbulence: those are the same
+    across the section or point statistics).
+    """
+    rows = []
+    for x in np.atleast_1d(np.asarray(x_km, float)):
+        parts = resolved_parts(proc, float(x), z)
+        rows.append((sum(p[0][t_index] for p in parts.values()),
+                     sum(p[1][t_index] for p in parts.values())))
+    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+
 def _check_args(days, dt, dz, zmax):
     if not (np.isfinite(days) and 0.1 <= days <= 3650):
         raise ValueError(f"days {days} must be within 0.1..3650")
@@ -558,12 +588,7 @@ def section_components(days=30.0, dt=600.0, dz=5.0, seed=0, zmax=325.0,
     z = np.arange(0.0, zmax + dz / 2, dz)
     proc = draw_processes(days, dt, rng, start)
     n = proc.t_s.size
-    zero = np.zeros((n, z.size))
-    parts = {"jet": jet(proc, x_km, z), "eddies": eddy_velocity(proc, x_km, z),
-             "wind": (proc.wind_u[:, None] * wind_shape(z)[None, :], zero),
-             "baroclinic": (seasonal_baroclinic(proc, x_km, z), zero)}
-    along = sum(p[0] for p in parts.values())
-    parts["deep"] = (deep_reversal(proc, along, z), zero)
+    parts = resolved_parts(proc, x_km, z)
     parts["tide"] = tides(rng, proc.t_s, z.size)
     turb = turbulence(rng, n, dt, z, mean_profile(z), turbulence_ti, turbulence_corr_length)
     parts["turbulence"] = (turb[0], turb[1])
