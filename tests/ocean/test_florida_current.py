@@ -259,3 +259,28 @@ def test_shipped_section_defaults_are_what_their_command_writes(name, tmp_path, 
 def _read(path):
     from mcttool.ocean.field import CurrentField
     return CurrentField.from_netcdf(path)
+
+
+def test_turbulence_level_is_the_fact_sheet_spectrum(month):
+    from mcttool.ocean import synthetic as syn
+    n, dt = month["t_s"].size, 600.0
+    f = np.fft.rfftfreq(n, dt)
+    band = (f >= syn.TURBULENCE_BAND_HZ[0]) & (f < 0.5 / dt)
+    var_unit = np.sum(syn.turbulence_psd(f[band], 1.0) * np.sinc(f[band] * dt) ** 2) / (n * dt)
+    realised = np.var(month["turbulence"][0], axis=0)
+    mean = fc.mean_profile(month["z"])
+    np.testing.assert_allclose(realised / (var_unit * mean ** 2), 1.0, atol=0.12)
+
+
+def test_tides_are_barotropic_with_the_declared_constituents(month):
+    from mcttool.ocean.synthetic import TIDES
+    t = month["t_s"]
+    along = month["tide"][0]
+    cols = []
+    for period_h, _ in TIDES.values():
+        w = 2 * np.pi / (period_h * 3600)
+        cols += [np.cos(w * t), np.sin(w * t)]
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), along[:, 0], rcond=None)
+    np.testing.assert_allclose(np.hypot(coef[0::2], coef[1::2]), [a for _, a in TIDES.values()],
+                               atol=1e-9)
+    assert np.ptp(along, axis=1).max() == 0.0
