@@ -284,3 +284,20 @@ def test_tides_are_barotropic_with_the_declared_constituents(month):
     np.testing.assert_allclose(np.hypot(coef[0::2], coef[1::2]), [a for _, a in TIDES.values()],
                                atol=1e-9)
     assert np.ptp(along, axis=1).max() == 0.0
+
+
+def test_hourly_heading_and_speed_ranges_over_13h_match_the_normal_record(month):
+    # Fact sheet §9.5, Oct 1 ("normal", 13 h at 75 m): direction 4.29°..14.20° (9.9° range),
+    # speed 1.06..1.34 m/s (0.28 m/s range). Medians over the 13 h windows of a month.
+    z = list(month["z"])
+    j = z.index(75.0)
+    along = sum(month[k][0] for k in fc.PART_NAMES)[:, j]
+    cross = sum(month[k][1] for k in fc.PART_NAMES)[:, j]
+    a, c = along.reshape(-1, 6).mean(1), cross.reshape(-1, 6).mean(1)
+    heading = np.degrees(np.arctan2(c, a))
+    speed = np.hypot(a, c)
+    windows = range(0, a.size - 13, 13)
+    h_range = np.median([np.ptp(heading[i:i + 13]) for i in windows])
+    s_range = np.median([np.ptp(speed[i:i + 13]) for i in windows])
+    assert 9.9 / 2 < h_range < 9.9 * 2
+    assert 0.28 / 2 < s_range < 0.28 * 2
