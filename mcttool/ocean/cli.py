@@ -1,7 +1,9 @@
-"""``mcttool ocean synth | qc | fit | forecast``.
+"""``mcttool ocean synth | describe | qc | fit | forecast``.
 
-* ``synth``: write a synthetic Gulf Stream field (``--write-default`` regenerates the shipped
-  defaults in ``mcttool/data/ocean/``);
+* ``synth``: write a synthetic field, ``--kind separable`` (one profile times one series) or
+  ``section`` (the Florida Current section at the mooring); ``--write-default`` regenerates the
+  shipped defaults of that kind in ``mcttool/data/ocean/``;
+* ``describe``: what a field offers a depth planner (:mod:`mcttool.ocean.describe`);
 * ``qc``: read an ADCP file (.mat WinADCP export, dolfyn .nc, RDI .000, CSV, CF NetCDF), apply
   the QC rules, write the cleaned field;
 * ``fit``: fit the spatio-temporal GP, save it as JSON;
@@ -49,31 +51,52 @@ def _load_input(args):
     return read_any(args.input)
 
 
+def _synth_field(args):
+    """The field ``ocean synth`` asked for and its label (``--kind section|separable``)."""
+    if args.kind == "section":
+        from mcttool.ocean.florida_current import florida_current_section
+        zmax = 325.0 if args.zmax is None else args.zmax
+        _log(f"synthesising a Florida Current section: {args.days} days, dt {args.dt} s, "
+             f"dz {args.dz} m, seed {args.seed}, start {args.start} ...")
+        field = florida_current_section(args.days, args.dt, args.dz, args.seed, zmax=zmax,
+                                        start=args.start)
+        return field, "section"
+    from mcttool.ocean.synthetic import synthetic_gulf_stream
+    zmax = 400.0 if args.zmax is None else args.zmax
+    _log(f"synthesising {args.days} days, dt {args.dt} s, dz {args.dz} m, "
+         f"{args.shear} shear, seed {args.seed} ...")
+    return (synthetic_gulf_stream(args.days, args.dt, args.dz, args.shear, args.seed, zmax=zmax),
+            args.shear)
+
+
 def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
-    from mcttool.ocean.synthetic import synthetic_gulf_stream
     result = {}
     if args.write_default:
-        _log("regenerating the shipped default fields ...")
-        paths = write_default_fields()
-        result["paths"] = [str(p) for p in paths]
         from mcttool.ocean import load_default_field
-        result["stats"] = {s: _field_stats(load_default_field(s)) for s in ("low", "high")}
+        from mcttool.ocean.default_data import SECTION_DEFAULTS, write_section_defaults
+        _log(f"regenerating the shipped {args.kind} default fields ...")
+        section = args.kind == "section"
+        paths = write_section_defaults() if section else write_default_fields()
+        result["paths"] = [str(p) for p in paths]
+        names = tuple(SECTION_DEFAULTS) if section else ("low", "high")
+        result["stats"] = {s: _field_stats(load_default_field(s)) for s in names}
     else:
-        _log(f"synthesising {args.days} days, dt {args.dt} s, dz {args.dz} m, "
-             f"{args.shear} shear, seed {args.seed} ...")
-        field = synthetic_gulf_stream(args.days, args.dt, args.dz, args.shear, args.seed,
-                                      zmax=args.zmax)
-        path = field.to_netcdf(args.out, complevel=9, speed_resolution=0.001)
+        from mcttool.ocean.default_data import write_velocity_only
+        field, label = _synth_field(args)
+        path = (write_velocity_only(field, args.out) if args.kind == "section"
+                else field.to_netcdf(args.out, complevel=9, speed_resolution=0.001))
         result["paths"] = [str(path)]
-        result["stats"] = {args.shear: _field_stats(field)}
+        result["stats"] = {label: _field_stats(field)}
         if args.plot_dir:
             from mcttool.viz.ocean_figures import plot_profile, plot_time_depth
             d = Path(args.plot_dir)
             d.mkdir(parents=True, exist_ok=True)
             result["plots"] = [str(plot_profile(field, d / "profile.png")),
                                str(plot_time_depth(field, d / "time_depth.png"))]
-    result.update(shear=args.shear, seed=args.seed)
+    result.update(kind=args.kind, seed=args.seed)
+    if args.kind == "separable":
+        result["shear"] = args.shear
     if args.json:
         emit_json(result)
     else:
@@ -205,15 +228,24 @@ def register(subparsers) -> None:
     p.add_argument("--days", type=float, default=30.0, help="record length, days")
     p.add_argument("--dt", type=float, default=600.0, help="time step, s")
     p.add_argument("--dz", type=float, default=5.0, help="bin size, m")
-    p.add_argument("--zmax", type=float, default=400.0, help="deepest bin, m")
-    p.add_argument("--shear", choices=("low", "high"), default="low")
+    p.add_argument("--zmax", type=float, default=None,
+                   help="deepest bin, m (default 400 separable, 325 section: the seabed)")
+    p.add_argument("--kind", choices=("separable", "section"), default="separable",
+                   help="separable: one profile times one series; section: the Florida Current "
+                   "section at the mooring (mcttool.ocean.florida_current)")
+    p.add_argument("--shear", choices=("low", "high"), default="low", help="separable only")
+    p.add_argument("--start", default="2017-09-07T00:00:00",
+                   help="section only: first time (UTC); sets the annual phase and wind season")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="ocean_synth.nc", help="output NetCDF")
     p.add_argument("--write-default", action="store_true",
-                   help="regenerate the shipped defaults in mcttool/data/ocean/")
+                   help="regenerate the shipped defaults of --kind in mcttool/data/ocean/")
     p.add_argument("--plot-dir", default=None, help="write profile and time-depth PNGs here")
     add_json_flag(p)
     p.set_defaults(func=_cmd_synth)
+
+    from mcttool.ocean.describe import register_describe
+    register_describe(sub)
 
     p = sub.add_parser("qc", help="quality-control an ADCP file")
     p.add_argument("input", help="ADCP file: WinADCP .mat, dolfyn .nc, RDI .000, CSV, CF .nc")
