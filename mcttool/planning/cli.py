@@ -27,11 +27,16 @@ def register(subparsers) -> None:
                        help="forecast the planner observes in training")
     train.add_argument("--noise", type=float, default=d.noise_fraction,
                        help="relative error of the noisy-truth forecaster at 1 h lead")
+    train.add_argument("--observation", choices=("paper", "local", "profile"), default=d.observation,
+                       help="what the DQN observes: the paper's [depth, current now], the forecast on the "
+                            "depths reachable within the horizon, or the forecast profile and its std on "
+                            "every planning depth")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_flag(train)
     train.set_defaults(func=_train)
 
-    ev = sub.add_parser("evaluate", help="compare DQN, fixed 50 m, greedy, oracle and RH-DP on held-out days")
+    ev = sub.add_parser("evaluate", help="compare DQN, fixed depths, greedy, oracle, RH-DP and sampled DP "
+                                         "on held-out runs of 24 h and 200 h")
     ev.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="DQN model zip")
     ev.add_argument("--forecaster", choices=("noisy_truth", "persistence", "gp"), default=None,
                     help="forecast the planners see (default: the one the model was trained with)")
@@ -42,6 +47,8 @@ def register(subparsers) -> None:
     ev.add_argument("--power-model", choices=("paper", "pump"), default=None,
                     help="price every planner with the paper's eqs. (12)-(15) or the pump physics "
                          "(default: the model's)")
+    ev.add_argument("--horizons", type=str, default="24,200",
+                    help="comma-separated run lengths, h (must include 24; default 24,200)")
     ev.add_argument("--out", type=Path, default=None,
                     help="folder for evaluation.json, paths.nc and the depth-path figures")
     add_json_flag(ev)
@@ -59,14 +66,15 @@ def _train(args) -> int:
     if not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
     dqn = DQNSettings(total_timesteps=args.timesteps, seed=args.seed, reward_mode=args.reward_mode,
-                      forecaster=args.forecaster, noise_fraction=args.noise)
+                      forecaster=args.forecaster, noise_fraction=args.noise, observation=args.observation)
     print(f"training DQN planner: {dqn.total_timesteps} steps, seed {dqn.seed}, reward {dqn.reward_mode}, "
           f"forecaster {dqn.forecaster}", file=sys.stderr)
     planner = train_dqn(PlanningSettings(), dqn, progress=not args.no_progress)
     # The command that reproduces this model, with every training option spelled out.
     planner.metadata["command"] = (
         f"mcttool plan train --timesteps {dqn.total_timesteps} --seed {dqn.seed} "
-        f"--reward-mode {dqn.reward_mode} --forecaster {dqn.forecaster} --noise {dqn.noise_fraction}"
+        f"--reward-mode {dqn.reward_mode} --forecaster {dqn.forecaster} --noise {dqn.noise_fraction} "
+        f"--observation {dqn.observation}"
     )
     path = planner.save(args.out)
     meta = planner.metadata
@@ -95,24 +103,45 @@ def _parse_days(text: str | None):
     return days
 
 
+def _parse_horizons(text: str) -> list[int]:
+    try:
+        hours = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise ValueError(f"--horizons {text!r} must be comma-separated whole hours") from exc
+    if 24 not in hours or min(hours) < 1:
+        raise ValueError(f"--horizons {text!r} must include 24 and only lengths >= 1 h")
+    return list(dict.fromkeys(hours))
+
+
+def _print_table(horizon: dict) -> None:
+    print(f"{horizon['horizon_h']} h runs:", file=sys.stderr)
+    print(f"{'planner':<10} {'energy_kWh':>11} {'gain_%':>8} {'gain40_%':>9} {'oracle_frac':>12} "
+          f"{'frac_40':>8} {'pump_kWh':>9}", file=sys.stderr)
+    for name, row in horizon["planners"].items():
+        print(f"{name:<10} {row['energy_kwh']:>11.1f} {row['gain_percent']:>8.2f} "
+              f"{row['gain_over_fixed_40m_percent']:>9.2f} {row['oracle_fraction']:>12.3f} "
+              f"{row['oracle_fraction_over_fixed_40m']:>8.3f} {row['pump_kwh']:>9.2f}", file=sys.stderr)
+
+
 def _evaluate(args) -> int:
     from mcttool.planning.report import evaluate_default
 
     days = _parse_days(args.days)
+    horizons = _parse_horizons(args.horizons)
     if args.noise is not None and not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
     result = evaluate_default(args.model, days=days, forecaster=args.forecaster, noise_fraction=args.noise,
-                              out_dir=args.out, power_model=args.power_model,
+                              out_dir=args.out, power_model=args.power_model, horizons=horizons,
                               progress=lambda msg: print(msg, file=sys.stderr))
-    table = result["planners"]
-    print(f"{'planner':<10} {'energy_kWh':>11} {'gain_%':>8} {'oracle_frac':>12} {'pump_kWh':>9}", file=sys.stderr)
-    for name, row in table.items():
-        print(f"{name:<10} {row['energy_kwh']:>11.1f} {row['gain_percent']:>8.2f} "
-              f"{row['oracle_fraction']:>12.3f} {row['pump_kwh']:>9.2f}", file=sys.stderr)
+    for horizon in result["horizons"]:
+        _print_table(horizon)
     if args.json:
         emit_json(result)
     else:
-        for name, row in table.items():
-            print(f"{name}: {row['energy_kwh']:.1f} kWh/24 h, gain {row['gain_percent']:.2f} %, "
-                  f"oracle fraction {row['oracle_fraction']:.3f}, pump {row['pump_kwh']:.2f} kWh")
+        for horizon in result["horizons"]:
+            for name, row in horizon["planners"].items():
+                print(f"{horizon['horizon_h']} h {name}: {row['energy_kwh']:.1f} kWh, "
+                      f"gain {row['gain_percent']:.2f} % over fixed 50 m, "
+                      f"{row['gain_over_fixed_40m_percent']:.2f} % over fixed 40 m, "
+                      f"oracle fraction {row['oracle_fraction']:.3f}, pump {row['pump_kwh']:.2f} kWh")
     return 0

@@ -8,8 +8,13 @@ training progress, so :class:`mcttool.planning.callbacks.EpisodeEpsilonDecay` (a
 replaces it with eq. (20). stable-baselines3 and torch are imported only when a model is trained
 or loaded, so that the ``mcttool`` command starts fast.
 
+The observation is one of :data:`mcttool.planning.env.OBSERVATIONS` (``DQNSettings.observation``):
+the paper's [x_k, v_c(k)], the forecast on the depths reachable within the horizon, or the
+forecast profile and its uncertainty on every planning depth (the default; docs/theory/dqn.md
+says why).
+
 A saved planner is two files: the SB3 zip and a JSON of its training metadata (data fingerprints,
-seed, settings, package versions, observation layout). :meth:`DQNPlanner.load` refuses a zip whose
+seed, settings, package versions, observation kind and layout). :meth:`DQNPlanner.load` refuses a zip whose
 metadata is missing, whose zip is corrupt, or whose observation layout differs from the one the
 current code builds.
 """
@@ -32,6 +37,9 @@ from mcttool.planning.problem import REWARD_MODES, PlanningSettings, check_depth
 DATA_DIR = Path(__file__).resolve().parent.parent / "data" / "planner"
 DEFAULT_MODEL = DATA_DIR / "dqn_default.zip"
 METADATA_FORMAT = 1
+# The observation kinds of mcttool.planning.env (repeated here so that settings validate without
+# importing gymnasium; a test checks the two agree).
+OBSERVATIONS = ("paper", "local", "profile")
 
 
 @dataclass(frozen=True)
@@ -74,6 +82,8 @@ class DQNSettings:
         Seed of the environment, the network initialisation and the exploration.
     torch_threads : int
         Torch intra-op threads (1 is faster for this small net, STACK.md).
+    observation : str
+        Observation kind, one of :data:`mcttool.planning.env.OBSERVATIONS`.
     """
 
     total_timesteps: int = 60_000
@@ -94,6 +104,7 @@ class DQNSettings:
     noise_fraction: float = 0.05
     seed: int = 0
     torch_threads: int = 1
+    observation: str = "profile"
 
     def __post_init__(self) -> None:
         ints = ("total_timesteps", "buffer_size", "batch_size", "target_update_interval", "train_freq",
@@ -115,6 +126,8 @@ class DQNSettings:
             raise ValueError(f"DQNSettings.learning_rate = {self.learning_rate} must be > 0")
         if self.reward_mode not in REWARD_MODES:
             raise ValueError(f"DQNSettings.reward_mode {self.reward_mode!r} is not one of {REWARD_MODES}")
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"DQNSettings.observation {self.observation!r} is not one of {OBSERVATIONS}")
 
 
 def epsilon_at_episode(n_episode, settings: DQNSettings):
@@ -152,14 +165,18 @@ class DQNPlanner:
         The planning problem it was trained for (sets the observation layout).
     metadata : dict
         Training metadata (see :func:`train_dqn`).
+    observation : str
+        Observation kind the network was trained on.
     """
 
     name = "dqn"
 
-    def __init__(self, model, settings: PlanningSettings, metadata: dict | None = None):
+    def __init__(self, model, settings: PlanningSettings, metadata: dict | None = None,
+                 observation: str = "local"):
         self.model = model
         self.settings = settings
         self.metadata = metadata or {}
+        self.observation = observation
         self._clock_offset_s = 0.0
 
     def reset(self, episode) -> None:
@@ -170,7 +187,8 @@ class DQNPlanner:
         """Greedy action of the Q-network (0 rise, 1 hold, 2 sink)."""
         from mcttool.planning.env import build_observation
 
-        obs = build_observation(t_s, depth_m, forecast, self.settings, self._clock_offset_s)
+        obs = build_observation(t_s, depth_m, forecast, self.settings, self._clock_offset_s,
+                                self.observation)
         act, _ = self.model.predict(obs, deterministic=True)
         return int(act)
 
@@ -192,7 +210,8 @@ class DQNPlanner:
         # The episode-count schedule belongs to the training run; SB3 rebuilds its own on load.
         self.model.save(path, exclude=["exploration_schedule", "env", "replay_buffer"])
         meta = dict(self.metadata)
-        meta["observation_names"] = observation_names(self.settings)
+        meta["observation"] = self.observation
+        meta["observation_names"] = observation_names(self.settings, self.observation)
         metadata_path(path).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
         return path
 
@@ -228,12 +247,15 @@ class DQNPlanner:
             settings = PlanningSettings(**meta["planning_settings"])
         except (KeyError, TypeError) as exc:
             raise ValueError(f"metadata {meta_file} has no valid planning_settings: {exc}") from exc
-        expected = observation_names(settings)
+        kind = meta.get("observation", "local")  # models saved before the kinds existed are "local"
+        if kind not in OBSERVATIONS:
+            raise ValueError(f"metadata {meta_file} has observation {kind!r}, not one of {OBSERVATIONS}")
+        expected = observation_names(settings, kind)
         if meta.get("observation_names") != expected:
             raise ValueError(
                 f"model {path} was trained for another observation layout "
                 f"({len(meta.get('observation_names') or [])} entries) than this code builds "
-                f"({len(expected)} entries for horizon_steps={settings.horizon_steps})"
+                f"({len(expected)} entries of kind {kind!r} for horizon_steps={settings.horizon_steps})"
             )
         if not zipfile.is_zipfile(path):
             raise ValueError(f"DQN model {path} is not a valid zip file (corrupt or truncated)")
@@ -248,57 +270,31 @@ class DQNPlanner:
             )
         if int(model.action_space.n) != 3:
             raise ValueError(f"model {path} has {model.action_space.n} actions, expected 3 (rise, hold, sink)")
-        return cls(model, settings, meta)
+        return cls(model, settings, meta, observation=kind)
 
 
-def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings = DQNSettings(),
-              episodes=None, progress: bool = True, data_description: dict | None = None) -> DQNPlanner:
-    """Train a DQN planner.
+def default_episodes(settings: PlanningSettings, dqn: DQNSettings):
+    """Episodes on the training days of the shipped default fields, and what they are (metadata)."""
+    from mcttool.planning.data import (TRAIN_DAYS, default_training_episodes, field_fingerprint,
+                                       load_default_speed_fields, training_window)
 
-    Parameters
-    ----------
-    settings : PlanningSettings
-        Planning problem.
-    dqn : DQNSettings
-        Training settings (seed included).
-    episodes : episode source or None
-        Training episodes; None uses the training days of the shipped default fields with the
-        forecaster of ``dqn``.
-    progress : bool
-        Show a progress bar on stderr.
-    data_description : dict or None
-        What the episodes are (stored in the metadata); filled in for the default data.
+    fields = load_default_speed_fields()
+    episodes = default_training_episodes(settings, dqn.forecaster, dqn.noise_fraction, dqn.seed,
+                                         fields=fields)
+    description = {
+        "source": "mcttool.ocean.load_default_field (shipped synthetic Gulf Stream)",
+        "fields": [{"name": f.name, "sha256": field_fingerprint(f)} for f in fields.values()],
+        "train_days": list(TRAIN_DAYS),
+        "train_window_s": list(training_window(settings)),
+    }
+    return episodes, description
 
-    Returns
-    -------
-    DQNPlanner
-        With ``metadata`` holding the data, seed, settings, versions and training time.
-    """
-    import torch
+
+def build_model(env, dqn: DQNSettings):
+    """The SB3 DQN of ``dqn``'s settings on ``env`` (hard target updates, Algorithm 1)."""
     from stable_baselines3 import DQN
 
-    torch.set_num_threads(dqn.torch_threads)
-    setup_start = time.perf_counter()
-    if episodes is None:
-        from mcttool.planning.data import (TRAIN_DAYS, default_training_episodes, field_fingerprint,
-                                           load_default_speed_fields, training_window)
-
-        fields = load_default_speed_fields()
-        episodes = default_training_episodes(settings, dqn.forecaster, dqn.noise_fraction, dqn.seed,
-                                             fields=fields)
-        data_description = {
-            "source": "mcttool.ocean.load_default_field (shipped synthetic Gulf Stream)",
-            "fields": [{"name": f.name, "sha256": field_fingerprint(f)} for f in fields.values()],
-            "train_days": list(TRAIN_DAYS),
-            "train_window_s": list(training_window(settings)),
-        }
-    from mcttool.planning.data import describe_forecasters
-    from mcttool.planning.env import DepthPlanningEnv
-
-    forecasters = describe_forecasters(episodes)
-    env = DepthPlanningEnv(episodes, settings, reward_mode=dqn.reward_mode,
-                           reward_scale_kwh=dqn.reward_scale_kwh, random_start_depth=True)
-    model = DQN(
+    return DQN(
         "MlpPolicy", env,
         learning_rate=dqn.learning_rate,
         buffer_size=min(dqn.buffer_size, max(dqn.total_timesteps, 1)),
@@ -315,15 +311,12 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
         device="cpu",
         verbose=0,
     )
-    from mcttool.planning.callbacks import EpisodeEpsilonDecay, TqdmProgress
 
-    decay = EpisodeEpsilonDecay(dqn)
-    start = time.perf_counter()
-    setup = start - setup_start
-    model.learn(total_timesteps=dqn.total_timesteps,
-                callback=[decay, TqdmProgress(dqn.total_timesteps, progress)])
-    elapsed = time.perf_counter() - start
-    meta = {
+
+def training_metadata(settings: PlanningSettings, dqn: DQNSettings, data_description: dict | None,
+                      forecasters: list, times: dict, n_episodes: int) -> dict:
+    """The metadata JSON of a trained model (see :func:`train_dqn`)."""
+    return {
         "format": METADATA_FORMAT,
         "seed": dqn.seed,
         "planning_settings": dataclasses.asdict(settings),
@@ -331,11 +324,57 @@ def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings 
         "data": data_description or {"source": "user-supplied episodes"},
         "versions": package_versions(),
         "forecasters": forecasters,
-        "training_time_s": elapsed,
-        "setup_time_s": setup,
-        "episodes_trained": decay.n_episodes,
-        "final_epsilon": float(epsilon_at_episode(decay.n_episodes, dqn)),
+        "training_time_s": times["learn"],
+        "setup_time_s": times["setup"],
+        "episodes_trained": n_episodes,
+        "final_epsilon": float(epsilon_at_episode(n_episodes, dqn)),
         "torch_threads": dqn.torch_threads,
         "note": "buffer_size is capped at total_timesteps (a larger buffer is never filled)",
     }
-    return DQNPlanner(model, settings, meta)
+
+
+def train_dqn(settings: PlanningSettings = PlanningSettings(), dqn: DQNSettings = DQNSettings(),
+              episodes=None, progress: bool = True, data_description: dict | None = None) -> DQNPlanner:
+    """Train a DQN planner.
+
+    Parameters
+    ----------
+    settings : PlanningSettings
+        Planning problem.
+    dqn : DQNSettings
+        Training settings (seed and observation kind included).
+    episodes : episode source or None
+        Training episodes; None uses the training days of the shipped default fields with the
+        forecaster of ``dqn``.
+    progress : bool
+        Show a progress bar on stderr.
+    data_description : dict or None
+        What the episodes are (stored in the metadata); filled in for the default data.
+
+    Returns
+    -------
+    DQNPlanner
+        With ``metadata`` holding the data, seed, settings, versions and training time.
+    """
+    import torch
+
+    from mcttool.planning.callbacks import EpisodeEpsilonDecay, TqdmProgress
+    from mcttool.planning.data import describe_forecasters
+    from mcttool.planning.env import DepthPlanningEnv
+
+    torch.set_num_threads(dqn.torch_threads)
+    setup_start = time.perf_counter()
+    if episodes is None:
+        episodes, data_description = default_episodes(settings, dqn)
+    env = DepthPlanningEnv(episodes, settings, reward_mode=dqn.reward_mode,
+                           reward_scale_kwh=dqn.reward_scale_kwh, random_start_depth=True,
+                           observation=dqn.observation)
+    model = build_model(env, dqn)
+    decay = EpisodeEpsilonDecay(dqn)
+    start = time.perf_counter()
+    model.learn(total_timesteps=dqn.total_timesteps,
+                callback=[decay, TqdmProgress(dqn.total_timesteps, progress)])
+    times = {"learn": time.perf_counter() - start, "setup": start - setup_start}
+    meta = training_metadata(settings, dqn, data_description, describe_forecasters(episodes), times,
+                             decay.n_episodes)
+    return DQNPlanner(model, settings, meta, observation=dqn.observation)

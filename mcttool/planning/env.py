@@ -2,14 +2,25 @@
 
 One step is one planning step T_p (1 h by default). Actions are ``Discrete(3)``: 0 rise dz,
 1 hold, 2 sink dz (clipped at the depth limits). The observation (:func:`build_observation`,
-layout in :func:`observation_names`) is normalised:
+layout in :func:`observation_names`) is normalised and comes in three kinds
+(:data:`OBSERVATIONS`):
 
-* depth, scaled to [-1, 1] over the depth limits;
-* the current at that depth now (the forecast's value at lead 0: measured, or the GP nowcast),
-  divided by 2 m/s;
-* sine and cosine of the time of day;
-* for every lead h = 1..H and every candidate depth z + j dz (j = -H..H, clipped to the limits):
-  the forecast mean minus the current now, and the forecast std, both divided by 0.2 m/s.
+``"paper"``
+    The paper's state s_k = [x_k, v_c(k)] reduced to what a depth decision depends on: the
+    depth, scaled to [-1, 1] over the depth limits, and the current at that depth now (the
+    forecast's value at lead 0: measured, or the GP nowcast), divided by 2 m/s.
+``"local"``
+    The paper's two entries, the sine and cosine of the time of day, and for every lead
+    h = 1..H and every candidate depth z + j dz (j = -H..H, clipped to the limits, the depths
+    reachable within the horizon) the forecast mean minus the current now and the forecast std,
+    both divided by 0.2 m/s.
+``"profile"``
+    As ``"local"``, but the forecast mean and std at leads h = 0..H cover every planning depth,
+    as offsets z + j dz with j = -J..J, J = (z_max - z_min) / dz (clipped to the limits: an
+    offset beyond a limit repeats the limit's value, "no better water there"). The network
+    sees where in the whole water column the forecast puts the energy and how sure it is,
+    relative to where the turbine is, so one rule ("rise toward faster water") holds at every
+    depth.
 
 Episodes are drawn by an episode source: :class:`HistoricalEpisodes` (windows of real or synthetic
 fields, random start times on the field's own sampling grid) or :class:`GPSampleEpisodes` (fields
@@ -47,20 +58,41 @@ OBS_CLIP = 10.0
 SECONDS_PER_DAY = 86400.0
 
 
-def observation_names(settings: PlanningSettings) -> list[str]:
+OBSERVATIONS = ("paper", "local", "profile")
+
+
+def check_observation(kind: str) -> str:
+    """Return ``kind`` if it is one of :data:`OBSERVATIONS`, else raise ValueError."""
+    if kind not in OBSERVATIONS:
+        raise ValueError(f"observation {kind!r} is not one of {OBSERVATIONS}")
+    return kind
+
+
+def _offsets_and_leads(settings: PlanningSettings, kind: str) -> tuple[range, range]:
+    """Depth offsets j (units of dz) and leads h (steps) of the forecast block of ``kind``."""
+    if kind == "profile":
+        reach = int(math.ceil((settings.z_max_m - settings.z_min_m) / settings.dz_m - 1e-9))
+        return range(-reach, reach + 1), range(0, settings.horizon_steps + 1)
+    return range(-settings.horizon_steps, settings.horizon_steps + 1), range(1, settings.horizon_steps + 1)
+
+
+def observation_names(settings: PlanningSettings, kind: str = "local") -> list[str]:
     """Names of the observation entries, in order (the layout a saved model is checked against)."""
-    names = ["depth", "speed_now", "sin_time_of_day", "cos_time_of_day"]
-    offsets = range(-settings.horizon_steps, settings.horizon_steps + 1)
-    for kind in ("dmean", "std"):
-        for h in range(1, settings.horizon_steps + 1):
-            names += [f"{kind}_lead{h}_off{j:+d}" for j in offsets]
+    names = ["depth", "speed_now"]
+    if check_observation(kind) == "paper":
+        return names
+    names += ["sin_time_of_day", "cos_time_of_day"]
+    offsets, leads = _offsets_and_leads(settings, kind)
+    for block in ("dmean", "std"):
+        for h in leads:
+            names += [f"{block}_lead{h}_off{j:+d}" for j in offsets]
     return names
 
 
-def candidate_indices(idx: int, settings: PlanningSettings) -> np.ndarray:
-    """Grid indices of the candidate depths z + j dz, j = -H..H, clipped to the grid."""
-    j = np.arange(-settings.horizon_steps, settings.horizon_steps + 1)
-    return np.clip(idx + j * settings.step_cells, 0, len(settings.depths) - 1)
+def candidate_indices(idx: int, settings: PlanningSettings, kind: str = "local") -> np.ndarray:
+    """Grid indices of the depths z + j dz of the observation's forecast block, clipped to the grid."""
+    offsets, _ = _offsets_and_leads(settings, kind)
+    return np.clip(idx + np.asarray(offsets) * settings.step_cells, 0, len(settings.depths) - 1)
 
 
 def request_forecast(forecaster, t_s: float, settings: PlanningSettings,
@@ -71,7 +103,7 @@ def request_forecast(forecaster, t_s: float, settings: PlanningSettings,
 
 
 def build_observation(t_s: float, depth_m: float, forecast, settings: PlanningSettings,
-                      clock_offset_s: float = 0.0) -> np.ndarray:
+                      clock_offset_s: float = 0.0, kind: str = "local") -> np.ndarray:
     """The normalised observation at time ``t_s`` (field time, s) and depth (m); see the module.
 
     Parameters
@@ -86,18 +118,25 @@ def build_observation(t_s: float, depth_m: float, forecast, settings: PlanningSe
         Grid and horizon.
     clock_offset_s : float
         Time of day of the field's t = 0, s.
+    kind : str
+        One of :data:`OBSERVATIONS`.
     """
+    check_observation(kind)
     idx = depth_index(depth_m, settings)
-    cand = settings.depths[candidate_indices(idx, settings)]
+    cand = settings.depths[candidate_indices(idx, settings, kind)]
+    _, lead_steps = _offsets_and_leads(settings, kind)
     leads = t_s + settings.t_p_s * np.arange(0, settings.horizon_steps + 1)
     mean, std = forecast_on(forecast, leads, np.concatenate([[settings.depths[idx]], cand]))
     v_now = mean[0, 0]
     z_norm = 2.0 * (settings.depths[idx] - settings.z_min_m) / (settings.z_max_m - settings.z_min_m) - 1.0
-    phase = 2.0 * math.pi * ((t_s + clock_offset_s) % SECONDS_PER_DAY) / SECONDS_PER_DAY
-    head = [z_norm, v_now / SPEED_SCALE, math.sin(phase), math.cos(phase)]
-    dmean = (mean[1:, 1:] - v_now) / DSPEED_SCALE
-    dstd = std[1:, 1:] / DSPEED_SCALE
-    obs = np.concatenate([head, dmean.ravel(), dstd.ravel()]).astype(np.float32)
+    head = [z_norm, v_now / SPEED_SCALE]
+    if kind != "paper":
+        phase = 2.0 * math.pi * ((t_s + clock_offset_s) % SECONDS_PER_DAY) / SECONDS_PER_DAY
+        rows = np.asarray(lead_steps)
+        dmean = (mean[rows, 1:] - v_now) / DSPEED_SCALE
+        dstd = std[rows, 1:] / DSPEED_SCALE
+        head = head + [math.sin(phase), math.cos(phase)] + list(dmean.ravel()) + list(dstd.ravel())
+    obs = np.asarray(head, dtype=np.float32)
     return np.clip(obs, -OBS_CLIP, OBS_CLIP)
 
 
@@ -244,14 +283,17 @@ class DepthPlanningEnv(gym.Env):
         Divisor of the energy reward, kWh.
     random_start_depth : bool
         Start episodes at a random grid depth (training) instead of ``settings.start_depth_m``.
+    observation : str
+        One of :data:`OBSERVATIONS` (see the module docstring).
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, episodes=None, settings: PlanningSettings = PlanningSettings(),
                  reward_mode: str = "energy", reward_scale_kwh: float = 100.0,
-                 random_start_depth: bool = True):
+                 random_start_depth: bool = True, observation: str = "local"):
         super().__init__()
+        self.observation = check_observation(observation)
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"reward_mode {reward_mode!r} is not one of {REWARD_MODES}")
         if not (math.isfinite(reward_scale_kwh) and reward_scale_kwh > 0):
@@ -265,7 +307,7 @@ class DepthPlanningEnv(gym.Env):
         self.reward_scale_kwh = float(reward_scale_kwh)
         self.random_start_depth = bool(random_start_depth)
         self.power = settings.power()
-        n_obs = len(observation_names(settings))
+        n_obs = len(observation_names(settings, self.observation))
         self.observation_space = gym.spaces.Box(-OBS_CLIP, OBS_CLIP, shape=(n_obs,), dtype=np.float32)
         self.action_space = gym.spaces.Discrete(len(ACTION_NAMES))
         self._episode: Episode | None = None
@@ -346,7 +388,8 @@ class DepthPlanningEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         fc = request_forecast(self._episode.forecaster, self.t_s, self.settings)
-        return build_observation(self.t_s, self.depth_m, fc, self.settings, self._clock_offset())
+        return build_observation(self.t_s, self.depth_m, fc, self.settings, self._clock_offset(),
+                                 self.observation)
 
     def _terminal_observation(self) -> np.ndarray:
         # The forecast past the episode end may leave the field; the terminal observation is never

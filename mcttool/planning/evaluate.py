@@ -1,11 +1,14 @@
 """Run planners over held-out days and compare them with the fixed-depth baseline and the oracle.
 
-Every planner is run on the same episodes (24 h from 00:00 of each held-out day, start at 50 m)
-and priced on the *true* current with the same net-power model. Per planner the evaluation
-reports the mean 24 h net energy (kWh), the mean per-day gain over fixed 50 m (%), the fraction of
-the oracle's gain it captures (sum of its gains over the sum of the oracle's gains: days with a
-large possible gain weigh more, and a day the oracle cannot improve does not divide by ~0), and
-the mean pumping energy per day (kWh).
+Every planner is run on the same episodes (e.g. 24 h from 00:00 of each held-out day, start at
+50 m) and priced on the *true* current with the same net-power model. Per planner the evaluation
+reports (:func:`summarise`) the mean net energy of a run (kWh), the mean per-run gain over fixed
+50 m (%), the fraction of the oracle's gain it captures (sum of its gains over the sum of the
+oracle's gains: runs with a large possible gain weigh more, and a run the oracle cannot improve
+does not divide by ~0), and the mean pumping energy per run (kWh). When a planner named
+``fixed_40m`` (the top of the depth range) is among them, the same gain and fraction are also
+given over it: climbing to the top is the plan that needs no forecast, so the gain over it is
+what the forecast and the planning earn.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from mcttool.power import path_energy_kwh
 
 BASELINE = "fixed_50m"
 ORACLE = "oracle"
+SHALLOWEST = "fixed_40m"
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,37 @@ def run_planner(planner, episode: Episode, settings: PlanningSettings,
                       np.asarray(e.generated_kwh), np.asarray(e.pump_kwh))
 
 
+def _gain_fraction(energy: np.ndarray, reference: np.ndarray, oracle: np.ndarray) -> float:
+    """Sum of the gains over ``reference`` divided by the oracle's (NaN if the oracle gains nothing)."""
+    oracle_gain = float(np.sum(oracle - reference))
+    return float(np.sum(energy - reference) / oracle_gain) if oracle_gain > 0 else float("nan")
+
+
+def summarise(energy: dict, pump: dict) -> dict:
+    """Per-planner summary of per-run net and pump energies (kWh arrays keyed by planner name).
+
+    Returns ``{name: {energy_kwh, gain_percent, oracle_fraction, pump_kwh}}``, plus
+    ``gain_over_fixed_40m_percent`` and ``oracle_fraction_over_fixed_40m`` when ``fixed_40m`` is
+    among the planners (see the module docstring).
+    """
+    base, oracle = energy[BASELINE], energy[ORACLE]
+    top = energy.get(SHALLOWEST)
+    out = {}
+    for name in energy:
+        e = energy[name]
+        row = {
+            "energy_kwh": float(e.mean()),
+            "gain_percent": float(np.mean(100.0 * (e - base) / base)),
+            "oracle_fraction": _gain_fraction(e, base, oracle),
+            "pump_kwh": float(pump[name].mean()),
+        }
+        if top is not None:
+            row["gain_over_fixed_40m_percent"] = float(np.mean(100.0 * (e - top) / top))
+            row["oracle_fraction_over_fixed_40m"] = _gain_fraction(e, top, oracle)
+        out[name] = row
+    return out
+
+
 def evaluate(planners: dict, episodes: list[Episode], settings: PlanningSettings,
              labels: list[dict] | None = None) -> dict:
     """Run every planner on every episode; return the summary and the runs.
@@ -87,14 +122,14 @@ def evaluate(planners: dict, episodes: list[Episode], settings: PlanningSettings
     episodes : list of Episode
         The held-out runs.
     settings : PlanningSettings
-        Problem.
+        Problem (``episode_steps`` is the length of every run).
     labels : list of dict or None
-        Per-episode description copied into ``days`` (e.g. shear and date).
+        Per-episode description copied into ``days`` (e.g. profile and date).
 
     Returns
     -------
     dict
-        ``{"planners": {name: {energy_kwh, gain_percent, oracle_fraction, pump_kwh}}, "days": [...],
+        ``{"planners": {name: {...}} (see :func:`summarise`), "days": [...],
         "runs": {name: [PlannerRun, ...]}}`` (``runs`` is for plots; drop it before printing JSON).
     """
     for needed in (BASELINE, ORACLE):
@@ -105,17 +140,7 @@ def evaluate(planners: dict, episodes: list[Episode], settings: PlanningSettings
     runs = {name: [run_planner(p, ep, settings) for ep in episodes] for name, p in planners.items()}
     energy = {name: np.array([r.net_kwh.sum() for r in rs]) for name, rs in runs.items()}
     pump = {name: np.array([r.pump_kwh.sum() for r in rs]) for name, rs in runs.items()}
-    base, oracle = energy[BASELINE], energy[ORACLE]
-    oracle_gain = float(np.sum(oracle - base))
-    summary = {}
-    for name in planners:
-        gain = energy[name] - base
-        summary[name] = {
-            "energy_kwh": float(energy[name].mean()),
-            "gain_percent": float(np.mean(100.0 * gain / base)),
-            "oracle_fraction": float(np.sum(gain) / oracle_gain) if oracle_gain > 0 else float("nan"),
-            "pump_kwh": float(pump[name].mean()),
-        }
+    base = energy[BASELINE]
     days = []
     for i, ep in enumerate(episodes):
         day = dict(labels[i]) if labels else {"label": ep.label}
@@ -127,4 +152,4 @@ def evaluate(planners: dict, episodes: list[Episode], settings: PlanningSettings
             for name in planners
         }
         days.append(day)
-    return {"planners": summary, "days": days, "runs": runs}
+    return {"planners": summarise(energy, pump), "days": days, "runs": runs}

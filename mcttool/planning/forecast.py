@@ -260,3 +260,44 @@ class CachedForecaster:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[key] = hit
         return hit
+
+
+def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: float = 50.0) -> np.ndarray:
+    """``n`` joint draws of the speed on ``times_s`` x ``depths`` from a forecast's mean and std.
+
+    A forecast carries only the marginal mean and std of each (time, depth); the joint law is a
+    stated choice: the standardised error of a draw is one standard-normal profile, constant over
+    the lead times and Gaussian-correlated in depth with length ``depth_corr_m`` (the error model
+    of :class:`NoisyTruthForecaster`: a meander of the jet shifts the whole profile and persists
+    for hours). Speeds are clipped at 0.
+
+    Parameters
+    ----------
+    forecast : Forecast-like
+        Mean and std, m/s.
+    times_s, depths : array
+        Where to draw, s and m (inside the forecast, as :func:`forecast_on`).
+    n : int
+        Number of draws, >= 1.
+    seed : int
+        Seed; the draws depend on (seed, first time) only, so the same question gets the same
+        answer whatever was asked before.
+    depth_corr_m : float
+        Correlation length in depth, m.
+
+    Returns
+    -------
+    ndarray, shape (n, n_t, n_z), m/s
+    """
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise ValueError(f"number of samples {n!r} must be an integer >= 1")
+    if not (math.isfinite(depth_corr_m) and depth_corr_m > 0):
+        raise ValueError(f"depth_corr_m {depth_corr_m!r} m must be finite and > 0")
+    mean, std = forecast_on(forecast, times_s, depths)
+    z = np.asarray(depths, dtype=float)
+    dz = z[:, None] - z[None, :]
+    corr = np.exp(-0.5 * (dz / depth_corr_m) ** 2) + 1e-9 * np.eye(z.size)
+    key = zlib.crc32(np.float64(round(float(np.min(times_s)), 3)).tobytes())
+    rng = np.random.default_rng([int(seed), key])
+    eps = rng.standard_normal((int(n), z.size)) @ np.linalg.cholesky(corr).T
+    return np.maximum(mean[None] + std[None] * eps[:, None, :], 0.0)

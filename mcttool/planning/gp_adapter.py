@@ -51,6 +51,15 @@ class GPForecaster:
         return self.gp.forecast(t0_s, horizon_s, depths, dt_s=dt_s,
                                 observed=self.observed if observed is None else observed)
 
+    def sample(self, t0_s, horizon_s, depths, n, seed, dt_s=None):
+        """``n`` GP posterior draws of the field from ``t0_s`` (Matheron's rule), (n, n_t, n_z) m/s.
+
+        The draws are of the current the turbine meets (measurement noise and 10-min turbulence
+        excluded), conditioned on the field's data with t <= t0.
+        """
+        return self.gp.sample_fields(t0_s, horizon_s, depths, int(n), int(seed), dt_s=dt_s,
+                                     observed=self.observed)
+
 
 def fit_gp(speed_field: SpeedField, train_days=(0, 21)):
     """Fit the ocean GP on the training days of a field; returns (gp, observed CurrentField)."""

@@ -8,7 +8,12 @@ The target is one of ``depth - dz``, ``depth``, ``depth + dz`` (clipped to the l
 * :class:`GreedyPlanner` - the depth that maximises the next step's net energy on the forecast mean.
 * :class:`RecedingHorizonDPPlanner` - exact DP over the forecast horizon on the forecast mean;
   apply the first move.
+* :class:`SampledDPPlanner` - DP over the horizon maximising the *expected* net energy over
+  draws of the forecast's distribution (mean and uncertainty); apply the first move.
 * :class:`OraclePlanner` - exact DP over the whole run on the *true* current (the upper bound).
+
+:data:`PLANNERS` maps names to constructors taking ``(settings, **options)``, so a registry can
+build any of them by name.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mcttool.planning.forecast import forecast_on
+from mcttool.planning.forecast import forecast_on, sample_forecast
 from mcttool.planning.problem import (
     ACTION_SIGN,
     HOLD,
@@ -84,7 +89,16 @@ class DPSolution:
 
 def solve_dp(tables: StepTables, power: NetPowerModel, settings: PlanningSettings) -> DPSolution:
     """Backward DP over the depth grid: the exact optimum of the planning problem on ``tables``."""
-    q_all = transition_energy(tables, power, settings)
+    return solve_dp_energy(transition_energy(tables, power, settings), settings)
+
+
+def solve_dp_energy(q_all: np.ndarray, settings: PlanningSettings) -> DPSolution:
+    """Backward DP on a table of transition energies (n_steps, n_z, 3), kWh.
+
+    The value of a path is the sum of its transitions' entries, so a table of *expected*
+    transition energies gives the path of the largest expected net energy.
+    """
+    q_all = np.asarray(q_all, dtype=float)
     n_steps, n_z, _ = q_all.shape
     value = np.zeros((n_steps + 1, n_z))
     policy = np.zeros((n_steps, n_z), dtype=int)
@@ -108,6 +122,35 @@ def forecast_tables(t_s: float, forecast, settings: PlanningSettings, n_steps: i
     mean, _ = forecast_on(forecast, leads, settings.depths)
     p = generated_power_kw(mean)
     return StepTables(float(t_s), 0.5 * (p[:-1] + p[1:]), mean[:-1], mean[1:], settings.depths)
+
+
+def expected_transition_energy(samples: np.ndarray, power: NetPowerModel, settings: PlanningSettings,
+                               t_s: float = 0.0) -> np.ndarray:
+    """Mean over draws of the net energy of every (step, from-depth, action), kWh.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n, n_steps + 1, n_z)
+        Draws of the speed at the planning instants t, t + T_p, ... on the depth grid, m/s.
+    power : NetPowerModel
+        Step pricing.
+    settings : PlanningSettings
+        Grid.
+    t_s : float
+        First instant, s.
+
+    Returns
+    -------
+    ndarray, shape (n_steps, n_z, 3)
+    """
+    v = np.asarray(samples, dtype=float)
+    n, n_edges, n_z = v.shape
+    p = generated_power_kw(v)
+    # All draws stacked along the step axis: one vectorised pricing, then the mean over draws.
+    tab = StepTables(float(t_s), (0.5 * (p[:, :-1] + p[:, 1:])).reshape(-1, n_z),
+                     v[:, :-1].reshape(-1, n_z), v[:, 1:].reshape(-1, n_z), settings.depths)
+    q = transition_energy(tab, power, settings)
+    return q.reshape(n, n_edges - 1, n_z, -1).mean(axis=0)
 
 
 def _target(depth_m: float, action: int, settings: PlanningSettings) -> float:
@@ -219,3 +262,106 @@ class OraclePlanner:
             raise ValueError(f"time {t_s} s is outside the oracle's run (step {k})")
         i = depth_index(depth_m, self.settings)
         return _target(depth_m, int(self._sol.policy[k, i]), self.settings)
+
+
+class SampledDPPlanner:
+    """DP over the horizon maximising the expected net energy over draws of the forecast.
+
+    At each planning instant the planner draws ``n_samples`` futures of the current on the depth
+    grid, prices every transition on every draw, averages, and solves the DP on the expected
+    transition energies (:func:`solve_dp_energy`); the first move is applied and the plan is
+    redone at the next instant. Where the forecast is certain this is the mean-only RH-DP;
+    where it is not, the convexity of P_G ~ v^3 (E[v^3] = m^3 + 3 m s^2 for a Gaussian) and of
+    the hold-depth cost max(dv, 0) of eq. (14) make the expected energy differ from the energy
+    of the mean, and the planner weighs both.
+
+    The draws come from the episode's forecaster when it has its own joint sampler
+    (``sample(t0_s, horizon_s, depths, n, seed, dt_s)``, e.g. the GP's posterior through
+    :class:`mcttool.planning.gp_adapter.GPForecaster`) and ``sampler`` allows it; otherwise
+    from the forecast's mean and std with the correlation model of
+    :func:`mcttool.planning.forecast.sample_forecast`.
+
+    Parameters
+    ----------
+    settings : PlanningSettings
+        Problem; ``horizon_steps`` sets the horizon unless ``horizon_steps`` is given.
+    horizon_steps : int or None
+        Steps of the receding horizon.
+    n_samples : int
+        Draws per planning instant (64: the Monte-Carlo error of a 1 h expected energy is then
+        ~1/8 of the forecast spread of that energy).
+    seed : int
+        Seed of the draws (with the planning instant: the same question, the same draws).
+    sampler : {"forecast", "forecaster"}
+        ``"forecast"``: draws from the forecast's mean and std (fast); ``"forecaster"``: the
+        forecaster's own joint sampler when it has one (the GP's posterior; one conditioning
+        solve per draw), else the forecast's.
+    depth_corr_m : float
+        Depth correlation length of the ``"forecast"`` draws, m (50).
+    name : str
+        Label.
+    """
+
+    def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
+                 n_samples: int = 64, seed: int = 0, sampler: str = "forecast",
+                 depth_corr_m: float = 50.0, name: str = "sample_dp"):
+        self.settings = settings
+        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
+        if self.horizon_steps < 1:
+            raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples {n_samples} must be >= 1")
+        if sampler not in SAMPLERS:
+            raise ValueError(f"sampler {sampler!r} is not one of {SAMPLERS}")
+        self.n_samples = int(n_samples)
+        self.seed = int(seed)
+        self.sampler = sampler
+        self.depth_corr_m = float(depth_corr_m)
+        self.power = settings.power()
+        self.name = name
+        self._joint = None
+
+    def reset(self, episode) -> None:
+        """Take the episode forecaster's joint sampler, if it has one and ``sampler`` allows it."""
+        fc = getattr(episode, "forecaster", None)
+        inner = getattr(fc, "inner", fc)
+        self._joint = getattr(inner, "sample", None) if self.sampler == "forecaster" else None
+
+    def draws(self, t_s: float, forecast) -> np.ndarray:
+        """Draws of the speed at t, t + T_p, ..., t + H T_p on the grid, (n, H + 1, n_z), m/s."""
+        s = self.settings
+        leads = t_s + s.t_p_s * np.arange(self.horizon_steps + 1)
+        if self._joint is not None:
+            v = np.asarray(self._joint(t_s, self.horizon_steps * s.t_p_s, s.depths, self.n_samples,
+                                       self.seed + int(round(t_s)), dt_s=s.t_p_s), dtype=float)
+            if v.shape != (self.n_samples, leads.size, s.depths.size):
+                raise ValueError(f"forecaster sampler returned shape {v.shape}, expected "
+                                 f"{(self.n_samples, leads.size, s.depths.size)}")
+            return np.maximum(v, 0.0)
+        return sample_forecast(forecast, leads, s.depths, self.n_samples, self.seed, self.depth_corr_m)
+
+    def plan(self, t_s: float, depth_m: float, forecast) -> float:
+        """First move of the path of the largest expected net energy over the horizon."""
+        i = depth_index(depth_m, self.settings)
+        q = expected_transition_energy(self.draws(t_s, forecast), self.power, self.settings, t_s)
+        sol = solve_dp_energy(q, self.settings)
+        return _target(depth_m, int(sol.policy[0, i]), self.settings)
+
+
+SAMPLERS = ("forecast", "forecaster")
+
+
+def fixed_depth_planner(settings: PlanningSettings = PlanningSettings(), depth_m: float = 50.0,
+                        **options) -> FixedDepthPlanner:
+    """:class:`FixedDepthPlanner` in the registry's ``(settings, **options)`` form."""
+    return FixedDepthPlanner(depth_m, settings, **options)
+
+# Names a registry can build with ``PLANNERS[name](settings, **options)`` (the DQN is loaded from a
+# file instead: :meth:`mcttool.planning.dqn.DQNPlanner.load`).
+PLANNERS = {
+    "fixed": fixed_depth_planner,
+    "greedy": GreedyPlanner,
+    "rh_dp": RecedingHorizonDPPlanner,
+    "sample_dp": SampledDPPlanner,
+    "oracle": OraclePlanner,
+}

@@ -1,152 +1,241 @@
-"""Evaluation of the shipped planner on the default data: the numbers, a NetCDF file, figures.
+"""Evaluation of the shipped planner on the default data: the numbers, NetCDF files, figures.
 
 :func:`evaluate_default` is what ``mcttool plan evaluate`` and ``examples/planner_comparison.py``
-run: the DQN, fixed 50 m, greedy, the DP oracle and receding-horizon DP on the forecast mean, on
-the held-out days of both shipped fields. With an output folder it writes ``evaluation.json``,
-``paths.nc`` (current map and every planner's depth path per day) and one figure per shear drawn
-from ``paths.nc`` by :func:`plot_paths`.
+run: the DQN, fixed 50 m, greedy, the DP oracle, receding-horizon DP on the forecast mean, DP
+on draws of the forecast (its mean and uncertainty) and fixed 40 m, on the held-out days of every
+shipped field, at two horizons (:data:`HORIZONS_H`):
+
+* 24 h: one run from 00:00 of each held-out day (the paper's comparison);
+* 200 h (the planning paper's run length): back-to-back runs from 00:00 of the first held-out
+  day, as many as fit in the field.
+
+With an output folder it writes ``evaluation.json``, ``paths.nc`` (current map and every
+planner's depth path of every 24 h run), ``paths_200h.nc`` and figures drawn from those files by
+:func:`plot_paths`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from mcttool.planning.data import SECONDS_PER_DAY, SHEARS, load_default_speed_fields, make_forecaster_factory
+from mcttool.planning.data import (EVAL_DAYS, SECONDS_PER_DAY, describe_forecasters, forecaster_mismatch,
+                                   load_default_speed_fields, make_forecaster_factory)
 from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
 from mcttool.planning.env import HistoricalEpisodes
-from mcttool.planning.evaluate import evaluate
-from mcttool.planning.planners import FixedDepthPlanner, GreedyPlanner, OraclePlanner, RecedingHorizonDPPlanner
+from mcttool.planning.evaluate import evaluate, summarise
+from mcttool.planning.planners import (FixedDepthPlanner, GreedyPlanner, OraclePlanner, RecedingHorizonDPPlanner,
+                                       SampledDPPlanner)
 
-# The five planners of the issue, then a diagnostic: staying at the top of the depth range.
-PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "fixed_40m")
+# The planners of the comparison, then a diagnostic: staying at the top of the depth range.
+PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "sample_dp", "fixed_40m")
 RH_HORIZON_STEPS = 6
+HORIZONS_H = (24, 200)
+SUMMARY_HOURS = 24  # the horizon of the top-level "planners" object
 
 
-def build_planners(dqn: DQNPlanner) -> dict:
-    """The planners of the comparison, keyed as in the JSON contract (plus ``fixed_40m``)."""
-    s = dqn.settings
+def build_planners(dqn: DQNPlanner, settings=None, seed: int = 0) -> dict:
+    """The planners of the comparison, keyed as in the JSON contract.
+
+    ``settings`` (default the DQN's) sets the run length the oracle optimises over; ``seed``
+    seeds the draws of ``sample_dp``.
+    """
+    s = dqn.settings if settings is None else settings
     return {
         "dqn": dqn,
         "fixed_50m": FixedDepthPlanner(50.0, s),
         "greedy": GreedyPlanner(s),
         "oracle": OraclePlanner(s),
         "rh_dp_gp": RecedingHorizonDPPlanner(s, horizon_steps=RH_HORIZON_STEPS, name="rh_dp_gp"),
+        "sample_dp": SampledDPPlanner(s, horizon_steps=RH_HORIZON_STEPS, seed=seed),
         "fixed_40m": FixedDepthPlanner(s.z_min_m, s),
     }
+
+
+@dataclass
+class EvaluationSetup:
+    """What every horizon of an evaluation shares: the model, the forecasts and the fields."""
+
+    dqn: DQNPlanner
+    forecaster: str
+    noise_fraction: float
+    seed: int
+    fields: dict
+    source: HistoricalEpisodes
+    mismatch: list
+
+
+def load_planner(model_path, power_model: str | None = None) -> DQNPlanner:
+    """Load the DQN; ``power_model`` (if given) replaces the pricing its settings name."""
+    dqn = DQNPlanner.load(model_path)
+    if power_model is not None and power_model != dqn.settings.power_model:
+        dqn.settings = dataclasses.replace(dqn.settings, power_model=power_model)
+    return dqn
+
+
+def prepare(dqn: DQNPlanner, forecaster: str | None, noise_fraction: float | None, fields,
+            say: Callable[[str], None]) -> EvaluationSetup:
+    """Forecasters on every field (the model's training forecaster unless one is named)."""
+    meta = dqn.metadata.get("dqn_settings", {})
+    kind = forecaster or meta.get("forecaster", "noisy_truth")
+    noise = meta.get("noise_fraction", 0.05) if noise_fraction is None else noise_fraction
+    seed = int(dqn.metadata.get("seed", 0))
+    fields = fields or load_default_speed_fields()
+    source = HistoricalEpisodes(list(fields.values()), dqn.settings,
+                                forecaster_factory=make_forecaster_factory(kind, noise, seed))
+    mismatch = []
+    if kind == meta.get("forecaster") and "forecasters" in dqn.metadata:
+        mismatch = forecaster_mismatch(dqn.metadata["forecasters"], describe_forecasters(source))
+        for line in mismatch:
+            say(f"warning: the model was trained on other forecasts: {line}")
+    return EvaluationSetup(dqn, kind, noise, seed, fields, source, mismatch)
+
+
+def run_starts(field, hours: float, days) -> list[float]:
+    """Start times (s) of the held-out runs of ``hours`` on a field.
+
+    24 h runs start at 00:00 of each of ``days``; longer runs back to back from 00:00 of the
+    first held-out day while they fit in the field.
+    """
+    span = hours * 3600.0
+    if hours <= 24:
+        return [d * SECONDS_PER_DAY for d in days if d * SECONDS_PER_DAY + span <= field.times_s[-1] + 1e-6]
+    t0 = EVAL_DAYS[0] * SECONDS_PER_DAY
+    n = int(np.floor((field.times_s[-1] - t0) / span + 1e-9))
+    return [t0 + k * span for k in range(n)]
+
+
+def held_out_episodes(setup: EvaluationSetup, hours: float, days):
+    """Episodes and labels of every field's held-out runs of ``hours``."""
+    episodes, labels = [], []
+    for fi, (profile, field) in enumerate(setup.fields.items()):
+        starts = run_starts(field, hours, days)
+        if not starts:
+            raise ValueError(
+                f"field {field.name!r} ({field.times_s[-1] / 3600:.0f} h) holds no held-out run of "
+                f"{hours:g} h from day {EVAL_DAYS[0]}; it needs {EVAL_DAYS[0] * 24 + hours:g} h"
+            )
+        start = field.attrs.get("start_time")
+        for t0 in starts:
+            episodes.append(setup.source.episode(fi, t0))
+            date = str(np.datetime64(start, "s") + np.timedelta64(int(t0), "s"))[:10] if start else None
+            labels.append({"shear": profile, "day": int(t0 // SECONDS_PER_DAY), "date": date})
+    return episodes, labels
+
+
+def evaluate_horizon(setup: EvaluationSetup, hours: int, days) -> tuple[dict, dict]:
+    """Every planner on the held-out runs of one horizon: (JSON-ready result, material for files)."""
+    settings = dataclasses.replace(setup.dqn.settings, episode_steps=int(round(hours * 3600.0
+                                                                                  / setup.dqn.settings.t_p_s)))
+    episodes, labels = held_out_episodes(setup, hours, days)
+    planners = build_planners(setup.dqn, settings, setup.seed)
+    result = evaluate(planners, episodes, settings, labels)
+    by_profile = {profile: _summary_of(result["days"], [i for i, lab in enumerate(labels)
+                                                        if lab["shear"] == profile])
+                  for profile in setup.fields}
+    out = {"horizon_h": hours,
+           "planners": {name: result["planners"][name] for name in PLANNER_ORDER},
+           "by_profile": by_profile, "runs": result["days"]}
+    return out, {"episodes": episodes, "labels": labels, "runs": result["runs"], "settings": settings}
 
 
 def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None = None,
                      noise_fraction: float | None = None, out_dir=None,
                      progress: Callable[[str], None] | None = None, fields=None,
-                     power_model: str | None = None) -> dict:
-    """Evaluate the planners on held-out days of the shipped fields (both shears).
+                     power_model: str | None = None, horizons=HORIZONS_H) -> dict:
+    """Evaluate the planners on held-out runs of the shipped fields at every horizon.
 
     Parameters
     ----------
     model_path : path
         DQN zip (with its metadata JSON).
     days : list of int or None
-        Held-out day indices (default :data:`mcttool.planning.data.EVAL_DAYS`).
+        Held-out days of the 24 h runs (default :data:`mcttool.planning.data.EVAL_DAYS`).
     forecaster : str or None
         Forecaster of every forecast-based planner; None uses the model's training forecaster.
     noise_fraction : float or None
         Noisy-truth error; None uses the model's.
     out_dir : path or None
-        Folder for ``evaluation.json``, ``paths.nc`` and figures.
+        Folder for ``evaluation.json``, the NetCDF files and figures.
     progress : callable or None
         Receives progress messages.
     fields : dict or None
-        ``{shear: SpeedField}``; default the shipped fields.
+        ``{profile: SpeedField}``; default the shipped fields.
     power_model : str or None
         ``"paper"`` or ``"pump"``: how every planner (and the oracle's optimum) is priced; None
         uses the model's. The DQN's observation does not depend on it.
+    horizons : sequence of int
+        Run lengths, h; must contain 24 (the top-level ``planners`` object).
 
     Returns
     -------
     dict
-        ``{"planners": {...}, "days": [...], "by_shear": {...}, "forecaster": ..., ...}``.
+        ``{"planners": {...} (24 h), "days": [...], "by_shear": {...}, "horizons": [{"horizon_h",
+        "planners", "by_profile", "runs"}, ...], "forecaster": ..., ...}``.
     """
-    from mcttool.planning.data import EVAL_DAYS
-
     import torch
 
-    from mcttool.planning.data import describe_forecasters, forecaster_mismatch
-
+    if SUMMARY_HOURS not in horizons:
+        raise ValueError(f"horizons {list(horizons)} must include {SUMMARY_HOURS} h (the top-level summary)")
     torch.set_num_threads(1)  # as in training: the GP fit is then the same computation
     say = progress or (lambda _msg: None)
-    dqn = DQNPlanner.load(model_path)
-    if power_model is not None and power_model != dqn.settings.power_model:
-        dqn.settings = dataclasses.replace(dqn.settings, power_model=power_model)
-    s = dqn.settings
-    dqn_meta = dqn.metadata.get("dqn_settings", {})
-    kind = forecaster or dqn_meta.get("forecaster", "noisy_truth")
-    noise = dqn_meta.get("noise_fraction", 0.05) if noise_fraction is None else noise_fraction
-    seed = int(dqn.metadata.get("seed", 0))
     days = list(EVAL_DAYS if days is None else days)
-    fields = fields or load_default_speed_fields()
-    say(f"evaluating on days {days} of {list(fields)} shear, forecaster {kind}")
-    source = HistoricalEpisodes(list(fields.values()), s,
-                                forecaster_factory=make_forecaster_factory(kind, noise, seed))
-    mismatch = []
-    if kind == dqn_meta.get("forecaster") and "forecasters" in dqn.metadata:
-        mismatch = forecaster_mismatch(dqn.metadata["forecasters"], describe_forecasters(source))
-        for line in mismatch:
-            say(f"warning: the model was trained on other forecasts: {line}")
-    episodes, labels = [], []
-    for fi, shear in enumerate(fields):
-        for d in days:
-            episodes.append(source.episode(fi, d * SECONDS_PER_DAY))
-            start = fields[shear].attrs.get("start_time")
-            date = str(np.datetime64(start, "s") + np.timedelta64(int(d * SECONDS_PER_DAY), "s"))[:10] if start else None
-            labels.append({"shear": shear, "day": d, "date": date})
-    planners = build_planners(dqn)
-    result = evaluate(planners, episodes, s, labels)
-    runs = result.pop("runs")
-    by_shear = {}
-    for shear in fields:
-        idx = [i for i, lab in enumerate(labels) if lab["shear"] == shear]
-        by_shear[shear] = _summary_of(result["days"], idx, planners)
-    out = {
-        "planners": {name: result["planners"][name] for name in PLANNER_ORDER},
-        "days": result["days"],
-        "by_shear": by_shear,
-        "forecaster": kind,
-        "noise_fraction": noise if kind == "noisy_truth" else None,
+    setup = prepare(load_planner(model_path, power_model), forecaster, noise_fraction, fields, say)
+    say(f"evaluating on days {days} of {list(setup.fields)}, forecaster {setup.forecaster}, "
+        f"horizons {list(horizons)} h")
+    results, material = {}, {}
+    for hours in horizons:
+        results[hours], material[hours] = evaluate_horizon(setup, int(hours), days)
+    out = _assemble(setup, results, model_path)
+    if out_dir is not None:
+        _write_outputs(Path(out_dir), out, material, say)
+    return out
+
+
+def _assemble(setup: EvaluationSetup, results: dict, model_path) -> dict:
+    """The JSON object of an evaluation (the 24 h result at the top level, every horizon below)."""
+    s = setup.dqn.settings
+    day = results[SUMMARY_HOURS]
+    return {
+        "planners": day["planners"],
+        "days": day["runs"],
+        "by_shear": day["by_profile"],
+        "horizons": [results[h] for h in results],
+        "forecaster": setup.forecaster,
+        "noise_fraction": setup.noise_fraction if setup.forecaster == "noisy_truth" else None,
         "rh_dp_horizon_steps": RH_HORIZON_STEPS,
         "model": str(model_path),
-        "model_seed": seed,
-        "forecaster_matches_training": not mismatch,
+        "model_seed": setup.seed,
+        "dqn_observation": setup.dqn.observation,
+        "forecaster_matches_training": not setup.mismatch,
         "settings": {"t_p_s": s.t_p_s, "dz_m": s.dz_m, "z_min_m": s.z_min_m, "z_max_m": s.z_max_m,
-                     "start_depth_m": s.start_depth_m, "power_model": s.power_model,
-                     "episode_steps": s.episode_steps},
+                     "start_depth_m": s.start_depth_m, "power_model": s.power_model},
     }
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "evaluation.json").write_text(json.dumps(out, indent=2) + "\n")
-        nc = write_paths_netcdf(out_dir / "paths.nc", episodes, labels, runs, s)
-        figs = plot_paths(nc, out_dir)
-        say(f"wrote {out_dir / 'evaluation.json'}, {nc}, {len(figs)} figures")
-    return out
 
 
-def _summary_of(days: list[dict], idx: list[int], planners) -> dict:
-    base = np.array([days[i]["planners"]["fixed_50m"]["energy_kwh"] for i in idx])
-    oracle = np.array([days[i]["planners"]["oracle"]["energy_kwh"] for i in idx])
-    out = {}
-    for name in planners:
-        e = np.array([days[i]["planners"][name]["energy_kwh"] for i in idx])
-        p = np.array([days[i]["planners"][name]["pump_kwh"] for i in idx])
-        og = float(np.sum(oracle - base))
-        out[name] = {"energy_kwh": float(e.mean()), "gain_percent": float(np.mean(100 * (e - base) / base)),
-                     "oracle_fraction": float(np.sum(e - base) / og) if og > 0 else float("nan"),
-                     "pump_kwh": float(p.mean())}
-    return out
+def _write_outputs(out_dir: Path, out: dict, material: dict, say) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "evaluation.json").write_text(json.dumps(out, indent=2) + "\n")
+    written = []
+    for hours, m in material.items():
+        suffix = "" if hours == SUMMARY_HOURS else f"_{hours}h"
+        nc = write_paths_netcdf(out_dir / f"paths{suffix}.nc", m["episodes"], m["labels"], m["runs"],
+                                m["settings"])
+        written += [nc] + plot_paths(nc, out_dir, suffix)
+    say(f"wrote {out_dir / 'evaluation.json'} and {len(written)} files")
+
+
+def _summary_of(days: list[dict], idx: list[int]) -> dict:
+    """:func:`summarise` over the runs ``idx`` of ``days``."""
+    names = list(days[idx[0]]["planners"])
+    energy = {n: np.array([days[i]["planners"][n]["energy_kwh"] for i in idx]) for n in names}
+    pump = {n: np.array([days[i]["planners"][n]["pump_kwh"] for i in idx]) for n in names}
+    return summarise(energy, pump)
 
 
 def write_paths_netcdf(path, episodes, labels, runs, settings):
@@ -186,8 +275,8 @@ def write_paths_netcdf(path, episodes, labels, runs, settings):
     return path
 
 
-def plot_paths(nc_path, out_dir) -> list[Path]:
-    """One figure per shear: each held-out day's current map with every planner's depth path."""
+def plot_paths(nc_path, out_dir, suffix: str = "") -> list[Path]:
+    """One figure per profile: each held-out run's current map with every planner's depth path."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -199,8 +288,9 @@ def plot_paths(nc_path, out_dir) -> list[Path]:
     with xr.open_dataset(nc_path) as ds:
         ds = ds.load()
     styles = {"dqn": ("C3", "-"), "fixed_50m": ("k", ":"), "greedy": ("C1", "--"),
-              "oracle": ("w", "-"), "rh_dp_gp": ("C2", "-."), "fixed_40m": ("0.6", ":")}
-    for shear in SHEARS:
+              "oracle": ("w", "-"), "rh_dp_gp": ("C2", "-."), "sample_dp": ("C6", "--"),
+              "fixed_40m": ("0.6", ":")}
+    for shear in dict.fromkeys(str(v) for v in ds.shear.values):
         runs = [int(r) for r in ds.run.values if str(ds.shear.values[r]) == shear]
         if not runs:
             continue
@@ -228,7 +318,7 @@ def plot_paths(nc_path, out_dir) -> list[Path]:
         axes[0, 0].set_ylabel("depth (m)")
         axes[0, 0].legend(loc="lower right", fontsize=7, framealpha=0.6)
         fig.colorbar(mesh, ax=axes.ravel().tolist(), label="current speed (m/s)")
-        path = out_dir / f"paths_{shear}_shear.png"
+        path = out_dir / f"paths{suffix}_{shear}_shear.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         figures.append(path)
