@@ -6,8 +6,8 @@ import pytest
 
 from mcttool.cli import main
 
-PLANNERS = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp")
-FIELDS = ("energy_kwh", "gain_percent", "oracle_fraction", "pump_kwh")
+PLANNERS = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "sample_dp", "fixed_40m")
+FIELDS = ("energy_kwh", "gain_percent", "gain_over_fixed_40m_percent", "oracle_fraction", "pump_kwh")
 
 
 def test_evaluate_json_has_the_contract_shape(capsys, tmp_path):
@@ -27,7 +27,23 @@ def test_evaluate_json_has_the_contract_shape(capsys, tmp_path):
     for name in PLANNERS:
         assert p[name]["energy_kwh"] <= p["oracle"]["energy_kwh"] + 1e-9
         assert p[name]["pump_kwh"] >= 0.0
-    for f in ("evaluation.json", "paths.nc", "paths_low_shear.png", "paths_high_shear.png"):
+    # One object per horizon; the top-level planners are the 24 h result.
+    assert [h["horizon_h"] for h in res["horizons"]] == [24, 200]
+    assert res["horizons"][0]["planners"] == p
+    for horizon in res["horizons"]:
+        hp = horizon["planners"]
+        assert set(PLANNERS) <= set(hp)
+        for name in PLANNERS:
+            assert set(FIELDS) <= set(hp[name])
+            assert hp[name]["energy_kwh"] <= hp["oracle"]["energy_kwh"] + 1e-9
+        assert hp["fixed_40m"]["gain_over_fixed_40m_percent"] == 0.0
+        assert set(horizon["by_profile"]) == {"low", "high"}
+        for row in horizon["runs"]:
+            # kWh: no more than the 700 kW rating over the run
+            assert 0.0 < row["planners"]["oracle"]["energy_kwh"] < 700.0 * horizon["horizon_h"]
+    assert len(res["horizons"][1]["runs"]) == 2  # one 200 h run per profile from day 21
+    for f in ("evaluation.json", "paths.nc", "paths_low_shear.png", "paths_high_shear.png", "paths_200h.nc",
+              "paths_200h_low_shear.png"):
         assert (tmp_path / f).exists()
 
 
@@ -50,6 +66,7 @@ def test_train_writes_a_loadable_model_with_metadata(capsys, tmp_path):
     (["plan", "evaluate", "--days", "5"], "day 5 is not a held-out day"),
     (["plan", "evaluate", "--model", "/nonexistent/m.zip"], "does not exist"),
     (["plan", "train", "--timesteps", "0"], "--timesteps 0 must be >= 1"),
+    (["plan", "evaluate", "--horizons", "200"], "must include 24"),
 ])
 def test_bad_input_exits_1_with_a_message(argv, message, capsys):
     assert main(argv) == 1

@@ -1,0 +1,114 @@
+"""Sampled DP: uses the forecast's uncertainty, beats mean-only RH-DP in expectation where it matters."""
+
+import numpy as np
+import pytest
+
+from mcttool.planning.env import Episode
+from mcttool.planning.evaluate import run_planner
+from mcttool.planning.forecast import Forecast, sample_forecast
+from mcttool.planning.planners import PLANNERS, RecedingHorizonDPPlanner, SampledDPPlanner
+from mcttool.planning.problem import PlanningSettings, SpeedField, depth_index
+
+S = PlanningSettings(z_min_m=40.0, z_max_m=100.0, episode_steps=6, start_depth_m=50.0)
+
+
+class FixedLaw:
+    """A forecaster whose answer is the same law at every origin: mean m(z), std s(z) (lead > 0)."""
+
+    def __init__(self, mean, std):
+        self.mean, self.std = np.asarray(mean, float), np.asarray(std, float)
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
+        times = t0_s + np.arange(0.0, horizon_s + 1e-9, dt_s)
+        sd = np.tile(self.std, (times.size, 1))
+        sd[0] = 0.0  # the current now is measured
+        return Forecast(times, np.asarray(depths, float), np.tile(self.mean, (times.size, 1)), sd)
+
+
+def risky_law(depths):
+    """Certain 1.60 m/s down to 60 m; below, 1.56 m/s on average but uncertain (std 0.35 m/s).
+
+    The mean says "stay shallow"; E[v^3] = m^3 + 3 m s^2 says "go deep" (4.37 against 4.10 m^3/s^3).
+    """
+    deep = depths >= 70.0
+    return np.where(deep, 1.56, 1.60), np.where(deep, 0.35, 0.02)
+
+
+def expected_path_energy(path_idx, mean, std, n=20000, seed=1):
+    """Mean net energy of a fixed depth path over truths drawn from the law, kWh.
+
+    The truths are steady in time and independent between depth bins: not the planner's own
+    correlation model, so the result does not rest on the planner sampling its own truth.
+    """
+    rng = np.random.default_rng(seed)
+    v = np.maximum(mean + std * rng.standard_normal((n, mean.size)), 0.0)
+    power = S.power()
+    from mcttool.power import generated_power_kw
+
+    gen = generated_power_kw(v)
+    total = np.zeros(n)
+    for a, b in zip(path_idx[:-1], path_idx[1:]):
+        total += power.step_energy(gen[:, b], v[:, a], v[:, b], S.depths[a], S.depths[b]).net_kwh
+    return total.mean(), total.std() / np.sqrt(n)
+
+
+def _path(planner, law):
+    mean, _ = law
+    f = SpeedField(np.arange(0.0, 2 * 86400.0 + 1, 600.0), S.depths,
+                   np.tile(mean, (int(2 * 86400 / 600) + 1, 1)))
+    run = run_planner(planner, Episode(f, 3600.0, FixedLaw(*law)), S)
+    return np.array([depth_index(z, S) for z in run.depths_m])
+
+
+def test_sampled_dp_beats_mean_only_rh_dp_in_expectation():
+    law = risky_law(S.depths)
+    mean_only = _path(RecedingHorizonDPPlanner(S, horizon_steps=4), law)
+    sampled = _path(SampledDPPlanner(S, horizon_steps=4, n_samples=256, seed=0), law)
+    assert S.depths[mean_only].max() <= 60.0  # the mean keeps it shallow
+    assert S.depths[sampled].max() >= 70.0  # the expectation takes it into the uncertain water
+    e_mean, se_mean = expected_path_energy(mean_only, *law)
+    e_samp, se_samp = expected_path_energy(sampled, *law)
+    assert e_samp - e_mean > 5.0 * np.hypot(se_mean, se_samp)
+
+
+def test_sampled_dp_equals_rh_dp_when_the_forecast_is_certain():
+    mean = 1.5 + 0.3 * np.sin(S.depths / 25.0)
+    law = (mean, np.zeros_like(mean))
+    np.testing.assert_array_equal(_path(SampledDPPlanner(S, horizon_steps=3, n_samples=8), law),
+                                  _path(RecedingHorizonDPPlanner(S, horizon_steps=3), law))
+
+
+def test_sampled_dp_is_deterministic():
+    law = risky_law(S.depths)
+    a = _path(SampledDPPlanner(S, horizon_steps=4, n_samples=32, seed=5), law)
+    b = _path(SampledDPPlanner(S, horizon_steps=4, n_samples=32, seed=5), law)
+    np.testing.assert_array_equal(a, b)
+    p = SampledDPPlanner(S, horizon_steps=2, n_samples=16, seed=5)
+    fc = FixedLaw(*law).forecast(7200.0, 7200.0, S.depths, dt_s=3600.0)
+    np.testing.assert_array_equal(p.draws(7200.0, fc), p.draws(7200.0, fc))
+
+
+def test_sample_forecast_has_the_forecast_marginals_and_depth_correlation():
+    t = np.array([0.0, 3600.0])
+    z = np.arange(40.0, 101.0, 10.0)
+    mean = np.tile(np.linspace(1.2, 1.8, z.size), (2, 1))
+    std = np.tile(np.linspace(0.05, 0.2, z.size), (2, 1))
+    draws = sample_forecast(Forecast(t, z, mean, std), t, z, 20000, seed=2, depth_corr_m=50.0)
+    assert draws.shape == (20000, 2, z.size)
+    np.testing.assert_allclose(draws.mean(axis=0), mean, atol=4 * 0.2 / np.sqrt(20000))
+    np.testing.assert_allclose(draws.std(axis=0), std, rtol=0.03)
+    e = (draws[:, 1] - mean[1]) / std[1]
+    # Gaussian correlation exp(-dz^2 / (2 L^2)): 0.98 at 10 m, 0.61 at 50 m.
+    assert np.corrcoef(e[:, 0], e[:, 1])[0, 1] == pytest.approx(np.exp(-0.5 * 0.2**2), abs=0.01)
+    assert np.corrcoef(e[:, 0], e[:, 5])[0, 1] == pytest.approx(np.exp(-0.5), abs=0.02)
+    with pytest.raises(ValueError, match="number of samples 0"):
+        sample_forecast(Forecast(t, z, mean, std), t, z, 0, seed=0)
+
+
+def test_registry_builds_every_planner_from_settings():
+    for name, make in PLANNERS.items():
+        planner = make(S)
+        assert hasattr(planner, "plan"), name
+    assert PLANNERS["fixed"](S, depth_m=70.0).depth_m == 70.0
+    with pytest.raises(ValueError, match="sampler 'magic'"):
+        SampledDPPlanner(S, sampler="magic")
