@@ -122,26 +122,33 @@ def _with_adcp_gaps(field, seed):
     return CurrentField.from_arrays(field.times, field.depths, sp, attrs=field.ds.attrs)
 
 
-def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False):
+def _fields(kind, shear, heldout_seed, heldout_days):
+    """Training field (the shipped default) and an independent held-out realisation."""
     from mcttool.ocean import load_default_field, synthetic_gulf_stream
+    train = load_default_field(shear)
+    held = synthetic_gulf_stream(heldout_days, train.dt_s, float(np.diff(train.depths)[0]),
+                                 shear, heldout_seed)
+    return train, held
+
+
+def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False,
+        kind="separable", kernel=None):
     from mcttool.ocean.gp import SpatioTemporalGP
 
-    train = load_default_field(shear)
+    train, held = _fields(kind, shear, heldout_seed, heldout_days)
     if gaps:
         train = _with_adcp_gaps(train, seed=1)
     if quick:
         train = train.sel_time(0, 8 * 86400 - 1)
-        heldout_days = 6.0
+        held = held.sel_time(0, 6 * 86400 - 1)
     _log(f"fitting the GP on {train} ...")
-    gp = SpatioTemporalGP()
+    gp = SpatioTemporalGP() if kernel is None else SpatioTemporalGP(kernel=kernel)
     start = time.perf_counter()
     gp.fit(train)
     fit_s = time.perf_counter() - start
     _log(f"  fit {fit_s:.1f} s, {gp.fit_info['iterations']} iterations, "
          f"{gp.fit_info['evaluations']} likelihood evaluations")
 
-    held = synthetic_gulf_stream(heldout_days, train.dt_s, float(np.diff(train.depths)[0]),
-                                 shear, heldout_seed)
     truth_field = held
     if gaps:
         held = _with_adcp_gaps(held, seed=2)
@@ -157,11 +164,12 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     gpr, sk_fit_s, sk_n = _largest_sklearn(train, mu, sd, fit_s, seed=1)
     kernel = gpr.kernel_
 
-    gp.forecast(origins[0], 86400.0, held.depths, observed=held)     # builds the cached system
+    gp.forecast(origins[0], 86400.0, held.depths, observed=held,
+                allow_other_field=True)                    # builds the cached system
     times_ms, sq_gp, sq_p, sq_sk, inside, count = [], 0.0, 0.0, 0.0, 0, 0
     for k, t0 in enumerate(origins):
         t = time.perf_counter()
-        fc = gp.forecast(t0, 86400.0, held.depths, observed=held)
+        fc = gp.forecast(t0, 86400.0, held.depths, observed=held, allow_other_field=True)
         times_ms.append((time.perf_counter() - t) * 1e3)
         t_new = fc.times_s[1:]
         truth = np.stack([truth_field.profile_at(tt) for tt in t_new])

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import time as _time
 from dataclasses import dataclass
 
@@ -61,6 +62,60 @@ from mcttool.ocean.field import CurrentField
 from mcttool.ocean.synthetic import TIDES, inertial_period_s
 
 _DAY = 86400.0
+# The fingerprint of a fit: a seeded sample of training cells. A conditioning field that covers
+# those cells must match most of them to within the shipped fields' storage resolution
+# (mcttool.ocean.default_data.STORAGE_RESOLUTION_M_S), so the same record read back from a file,
+# or with more cells removed by QC, is still accepted.
+FINGERPRINT_CELLS = 256
+FINGERPRINT_TOL_M_S = 0.001
+
+
+def training_fingerprint(field: CurrentField, speed: np.ndarray, depths: np.ndarray) -> dict:
+    """A fingerprint of training data: a SHA-256 and a seeded sample of its cells.
+
+    Parameters
+    ----------
+    field : CurrentField
+        The training field (for its start time).
+    speed : ndarray (n_t, n_z), m/s
+        The training cells the GP models (NaN = missing).
+    depths : ndarray (n_z,), m
+
+    Returns
+    -------
+    dict
+        ``start`` (ISO time), ``sha256``, and the sampled cells ``t_s`` (since ``start``),
+        ``depth_m``, ``speed_m_s``.
+    """
+    valid = np.flatnonzero(np.isfinite(speed).ravel())
+    idx = np.sort(np.random.default_rng(0).choice(valid, size=min(FINGERPRINT_CELLS, valid.size),
+                                                  replace=False))
+    it, iz = np.unravel_index(idx, speed.shape)
+    digest = hashlib.sha256(np.ascontiguousarray(np.nan_to_num(speed, nan=-1.0)).tobytes())
+    return {"start": str(np.datetime_as_string(field.t0)), "sha256": digest.hexdigest(),
+            "t_s": field.times_s[it].tolist(), "depth_m": depths[iz].tolist(),
+            "speed_m_s": speed[it, iz].tolist()}
+
+
+def _check_same_record(fingerprint, field: CurrentField, speed_bins: np.ndarray, bins):
+    """Raise ValueError if ``field`` overlaps the fingerprinted training data and differs."""
+    offset_s = (np.datetime64(fingerprint["start"]) - field.t0) / np.timedelta64(1, "s")
+    t = offset_s + np.asarray(fingerprint["t_s"], float)
+    ts = field.times_s
+    rows = np.clip(np.searchsorted(ts, t - 1e-3), 0, ts.size - 1)
+    cols = np.clip(np.searchsorted(bins, np.asarray(fingerprint["depth_m"], float) - 1e-6), 0,
+                   bins.size - 1)
+    here = np.abs(ts[rows] - t) < 1e-3
+    values = speed_bins[rows[here], cols[here]]
+    known = np.isfinite(values)
+    diff = np.abs(values[known] - np.asarray(fingerprint["speed_m_s"], float)[here][known])
+    n_diff = int(np.sum(diff > FINGERPRINT_TOL_M_S))
+    if n_diff > diff.size / 2:
+        name = field.ds.attrs.get("name", "observed field")
+        raise ValueError(f"{name!r} is not the record this GP was fitted on: {n_diff} of "
+                         f"{diff.size} fingerprint cells differ by more than "
+                         f"{FINGERPRINT_TOL_M_S:g} m/s (fit the GP on it, or pass "
+                         "allow_other_field=True to condition on another record)")
 
 
 @dataclass(frozen=True)
@@ -95,6 +150,10 @@ class GPSettings:
         Sets the inertial period; None takes the field's ``site_latitude``.
     blas_threads : int or None
         Threads for BLAS/torch while fitting, forecasting and sampling (None: unchanged).
+    kernel : {"separable", "two_scale"}
+        ``"separable"``: ``K_t (x) K_z + I (x) Omega``. ``"two_scale"`` adds a local signal that
+        shares the turbulence's depth covariance and has its own Matérn-3/2 time scale
+        (eddy passages, wind bursts): ``K_t (x) K_z + (I + K_local) (x) Omega``.
     """
 
     window_days: float = 4.0
@@ -108,6 +167,7 @@ class GPSettings:
     tidal_periods_h: tuple = tuple(p for p, _ in TIDES.values())
     latitude: float | None = None
     blas_threads: int | None = 1
+    kernel: str = "separable"
 
 
 @contextlib.contextmanager
@@ -144,8 +204,11 @@ def _with_thread_limit(method):
     return wrapper
 
 
+KERNELS = ("separable", "two_scale")
+
+
 # (name, initial value, lower, upper); amplitudes in standardised units, times in s, depth in m.
-def _hyper_table(n_tides: int):
+def _hyper_table(n_tides: int, kernel: str = "separable"):
     rows = [("s_meander", 0.7, 0.01, 3.0), ("l_meander_s", 6.0 * _DAY, 2.0 * _DAY, 60 * _DAY),
             ("s_subinertial", 0.3, 0.01, 3.0),
             ("l_subinertial_s", 1.0 * _DAY, 0.1 * _DAY, 4 * _DAY)]
@@ -155,6 +218,10 @@ def _hyper_table(n_tides: int):
              ("l_depth_m", 50.0, 5.0, 5000.0), ("depth_coherent", 0.3, 1e-3, 0.999),
              ("s_turb", 0.5, 1e-3, 2.0), ("l_turb_depth_m", 50.0, 2.0, 2000.0),
              ("s_noise", 0.1, 1e-2, 2.0)]
+    if kernel == "two_scale":
+        # The local signal's amplitude relative to the turbulence, and its correlation time:
+        # an eddy passage lasts ~11 h (10 km at 0.25 m/s, Lee 1975), bounds 1 h .. 4 days.
+        rows += [("s_local", 0.5, 1e-3, 10.0), ("l_local_s", 0.25 * _DAY, 3600.0, 4 * _DAY)]
     return rows
 
 
@@ -226,31 +293,59 @@ def _pcg(mvp, b, precond, tol, max_iter, x0=None):
                        f"{max_iter} iterations (residual {np.linalg.norm(r) / bnorm:.3g})")
 
 
-class _KronSystem:
-    """``K_t (x) K_z + I (x) Omega`` on a (n_t x n_z) grid, diagonalised exactly.
+def _inverse_sqrt(c, what):
+    """``C^(-1/2)`` and ``log det C`` of an SPD matrix (RuntimeError if it is not PD)."""
+    lam, v = np.linalg.eigh(c)
+    if lam.min() <= 0:
+        raise RuntimeError(f"{what} is not positive definite (eigenvalue {lam.min():.3g})")
+    return (v / np.sqrt(lam)) @ v.T, float(np.sum(np.log(lam)))
 
-    With ``S = Omega^(-1/2)`` and ``S K_z S = P diag(mu) P^T``, ``K_t = Q diag(lam) Q^T``:
-    ``K + I (x) Omega = (I (x) S^-1) (Q (x) P) (diag(lam (x) mu) + I) (Q (x) P)^T (I (x) S^-1)``
+
+class _KronSystem:
+    """``K_t (x) K_z + C_t (x) Omega`` on a (n_t x n_z) grid, diagonalised exactly.
+
+    ``C_t`` is the identity for the separable kernel (white turbulence and noise) and
+    ``I + K_local`` for the two-scale kernel. With ``S_t = C_t^(-1/2)``, ``S = Omega^(-1/2)``,
+    ``S_t K_t S_t = Q diag(lam) Q^T`` and ``S K_z S = P diag(mu) P^T``::
+
+        K_t (x) K_z + C_t (x) Omega
+            = (S_t^-1 (x) S^-1) (Q (x) P) (diag(lam (x) mu) + I) (Q (x) P)^T (S_t^-1 (x) S^-1)
+
     (the two-term Kronecker identity of Rakitsch et al. 2013, "It is all in the noise").
-    ``m = S P`` maps depth to the whitened eigenbasis.
+    ``w_t = S_t Q`` and ``m = S P`` map time and depth to the whitened eigenbasis, so
+    ``(K + C_t (x) Omega)^-1 = (w_t (x) m) diag(1 / (lam (x) mu + 1)) (w_t (x) m)^T``.
     """
 
-    def __init__(self, lam_t, q_t, kt, kz, omega):
-        self.lam_t, self.q_t, self.kt, self.kz, self.omega = lam_t, q_t, kt, kz, omega
-        lam_o, v_o = np.linalg.eigh(omega)
-        if lam_o.min() <= 0:
-            raise RuntimeError(f"noise covariance is not positive definite (eigenvalue "
-                               f"{lam_o.min():.3g})")
-        s_half = (v_o / np.sqrt(lam_o)) @ v_o.T
+    def __init__(self, kt, kz, omega, ct=None):
+        self.kt, self.kz, self.omega, self.ct = kt, kz, omega, ct
+        s_half, self.logdet_omega = _inverse_sqrt(omega, "noise covariance")
         mu, p = np.linalg.eigh(s_half @ kz @ s_half)
         self.mu = np.maximum(mu, 0.0)
         self.m = s_half @ p
-        self.logdet_omega = float(np.sum(np.log(lam_o)))
-        self.inv_diag = 1.0 / (np.outer(np.maximum(lam_t, 0.0), self.mu) + 1.0)
+        if ct is None:
+            lam_t, self.w_t = np.linalg.eigh(kt)
+            self.logdet_c = 0.0
+        else:
+            st_half, self.logdet_c = _inverse_sqrt(ct, "local time covariance")
+            lam_t, q = np.linalg.eigh(st_half @ kt @ st_half)
+            self.w_t = st_half @ q
+        self.lam_t = np.maximum(lam_t, 0.0)
+        self.inv_diag = 1.0 / (np.outer(self.lam_t, self.mu) + 1.0)
+
+    def logdet(self):
+        """``log det(K_t (x) K_z + C_t (x) Omega)``."""
+        n_t, n_z = self.inv_diag.shape
+        return n_t * self.logdet_omega + n_z * self.logdet_c - float(np.sum(np.log(
+            self.inv_diag)))
 
     def full_solve(self, y):
-        """``(K_t (x) K_z + I (x) Omega)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
-        return self.q_t @ ((self.q_t.T @ y @ self.m) * self.inv_diag) @ self.m.T
+        """``(K_t (x) K_z + C_t (x) Omega)^-1 y`` for a complete grid ``y`` (n_t, n_z)."""
+        return self.w_t @ ((self.w_t.T @ y @ self.m) * self.inv_diag) @ self.m.T
+
+    def matvec(self, g):
+        """``(K_t (x) K_z + C_t (x) Omega) g`` for a grid ``g`` (n_t, n_z)."""
+        noise = g @ self.omega if self.ct is None else self.ct @ g @ self.omega
+        return self.kt @ g @ self.kz + noise
 
     def solve(self, y, mask, tol, max_iter, x0=None):
         """Solve on the observed cells; returns the zero-filled grid of coefficients and CG its.
@@ -267,8 +362,7 @@ class _KronSystem:
             return g
 
         def mvp(v):
-            g = scatter(v)
-            return (self.kt @ g @ self.kz + g @ self.omega)[mask]
+            return self.matvec(scatter(v))[mask]
 
         def precond(v):
             return self.full_solve(scatter(v))[mask]
@@ -276,6 +370,42 @@ class _KronSystem:
         a, its = _pcg(mvp, y[mask], precond, tol, max_iter,
                       None if x0 is None else x0[mask])
         return scatter(a), its
+
+
+class _WindowTerms:
+    """The time-side pieces of the likelihood gradient for windows sharing one set of times.
+
+    Holds the torch kernels ``K_t`` and ``C_t`` of those times, their system, and the matrix
+    gradients ``d nll / d K_t`` and ``d nll / d C_t`` accumulated over the windows.
+    """
+
+    def __init__(self, rows, kt_base, ct_base, kz, omega):
+        idx = torch.from_numpy(rows)
+        self.kt_t = kt_base.index_select(0, idx).index_select(1, idx)
+        self.ct_t = None if ct_base is None else ct_base.index_select(0, idx).index_select(1, idx)
+        self.sys = _KronSystem(self.kt_t.detach().numpy(), kz, omega,
+                               None if self.ct_t is None else self.ct_t.detach().numpy())
+        n_t = rows.size
+        self.g_t, self.g_c = np.zeros((n_t, n_t)), np.zeros((n_t, n_t))
+        self.diag_t, self.diag_c = np.zeros(n_t), np.zeros(n_t)
+
+    def accumulate(self, alpha, c):
+        """Add one window's coefficients ``alpha`` (log-determinant weight ``c``)."""
+        sys = self.sys
+        self.g_t -= alpha @ sys.kz @ alpha.T
+        self.diag_t += c * (sys.inv_diag @ sys.mu)
+        if sys.ct is not None:
+            self.g_c -= alpha @ sys.omega @ alpha.T
+            self.diag_c += c * sys.inv_diag.sum(axis=1)
+
+    def surrogate(self):
+        """``0.5 sum(G * K)`` whose gradient in the hyperparameters is the nll's (time part)."""
+        w_t = self.sys.w_t
+        out = 0.5 * torch.sum(torch.tensor(self.g_t + (w_t * self.diag_t) @ w_t.T) * self.kt_t)
+        if self.ct_t is not None:
+            out = out + 0.5 * torch.sum(torch.tensor(self.g_c + (w_t * self.diag_c) @ w_t.T)
+                                        * self.ct_t)
+        return out
 
 
 class SpatioTemporalGP:
@@ -299,12 +429,15 @@ class SpatioTemporalGP:
             base = GPSettings(**{**base.__dict__, **overrides})
         if not 0.1 <= base.window_days <= 60:
             raise ValueError(f"window_days {base.window_days} must be within 0.1..60 days")
+        if base.kernel not in KERNELS:
+            raise ValueError(f"kernel {base.kernel!r} must be one of {', '.join(KERNELS)}")
         self.settings = base
-        self._table = _hyper_table(len(base.tidal_periods_h))
+        self._table = _hyper_table(len(base.tidal_periods_h), base.kernel)
         self.hyper_names = [r[0] for r in self._table]
         self.log_theta = np.log([r[1] for r in self._table])
         self.fitted = False
         self._train = None
+        self._fingerprint = None
         self.fit_info: dict = {}
 
     # ---------------------------------------------------------------- kernels
@@ -336,6 +469,18 @@ class SpatioTemporalGP:
         eye = torch.eye(d.shape[0], dtype=torch.float64)
         return h["s_turb"] ** 2 * _matern52(d, h["l_turb_depth_m"]) + h["s_noise"] ** 2 * eye
 
+    def _local_kernel(self, theta, tau):
+        """Time kernel of the local signal (depth covariance ``Omega``); None if separable."""
+        if self.settings.kernel != "two_scale":
+            return None
+        h = dict(zip(self.hyper_names, theta))
+        return h["s_local"] ** 2 * _matern32(tau, h["l_local_s"])
+
+    def _local_cov(self, theta, tau):
+        """``C_t = I + K_local`` over the square lag matrix ``tau`` (None if separable)."""
+        k = self._local_kernel(theta, tau)
+        return None if k is None else k + torch.eye(tau.shape[0], dtype=torch.float64)
+
     def _measurement_var(self):
         """Variance of the unpredictable part of one cell (turbulence + noise), standardised."""
         h = self.hyperparameters()
@@ -349,7 +494,8 @@ class SpatioTemporalGP:
             kt = self._time_kernel(theta, lag).numpy()
             kz = self._depth_kernel(theta, dz).numpy()
             omega = self._noise_kernel(theta, dz).numpy()
-        return kt, kz, omega
+            ct = self._local_cov(theta, lag)
+        return kt, kz, omega, None if ct is None else ct.numpy()
 
     def _system(self, t_win):
         """Eigendecomposed system for the window times ``t_win`` (s).
@@ -363,9 +509,7 @@ class SpatioTemporalGP:
         if key not in self._sys_cache:
             if len(self._sys_cache) > 8:
                 self._sys_cache.clear()
-            kt, kz, omega = self._numpy_kernels(t_win - t_win[0])
-            lam_t, q_t = np.linalg.eigh(kt)
-            self._sys_cache[key] = _KronSystem(lam_t, q_t, kt, kz, omega)
+            self._sys_cache[key] = _KronSystem(*self._numpy_kernels(t_win - t_win[0]))
         return self._sys_cache[key]
 
     # ---------------------------------------------------------------- fitting
@@ -425,6 +569,7 @@ class SpatioTemporalGP:
         self._n_window = max(4, int(round(self.settings.window_days * _DAY / dt)))
         self._sys_cache = {}
         ys = self._standardise(y)
+        self._fingerprint = training_fingerprint(field, y, self._z)
         self._train = (field, ys)
         windows = self._windows(ys.shape[0])
         self._fit_windows = windows
@@ -454,6 +599,7 @@ class SpatioTemporalGP:
             "evaluations": self._n_eval, "cg_iterations": self._cg_iters, "status": status,
             "dropped_depths_m": self._dropped_depths.tolist(),
             "hyperparameters": self.hyperparameters(),
+            "training_sha256": self._fingerprint["sha256"],
         }
         return self
 
@@ -462,10 +608,11 @@ class SpatioTemporalGP:
 
         The gradient is assembled in matrix form and then chained to the hyperparameters
         through the (cheap) kernel construction, so no eigendecomposition is differentiated.
-        With ``A`` the coefficient grid ``(K + I (x) Omega)^-1 y`` (zero on missing cells):
-        ``d quad / d K_t = -A K_z A^T``, ``d quad / d K_z = -A^T K_t A``,
-        ``d quad / d Omega = -A^T A``. For the log-determinant, ``tr(K^-1 dK)`` in the
-        whitened eigenbasis gives ``Q diag(D mu) Q^T``, ``m diag(lam^T D) m^T`` and
+        With ``A`` the coefficient grid ``(K_t (x) K_z + C_t (x) Omega)^-1 y`` (zero on missing
+        cells): ``d quad / d K_t = -A K_z A^T``, ``d quad / d K_z = -A^T K_t A``,
+        ``d quad / d C_t = -A Omega A^T``, ``d quad / d Omega = -A^T C_t A``. For the
+        log-determinant, ``tr(K^-1 dK)`` in the whitened eigenbasis gives
+        ``w_t diag(D mu) w_t^T``, ``m diag(lam^T D) m^T``, ``w_t diag(D 1) w_t^T`` and
         ``m diag(1^T D) m^T`` with ``D = 1 / (lam mu^T + 1)``. A window with missing cells counts
         the complete-grid log-determinant scaled by ``n_obs / N``; that part is an approximation.
         """
@@ -477,10 +624,12 @@ class SpatioTemporalGP:
         om_t = self._noise_kernel(theta, dz)
         kz, omega = kz_t.detach().numpy(), om_t.detach().numpy()
         n_z = self._z.size
+        n_b = max(b - a for a, b in windows)
+        # One regular-window kernel per evaluation; each window takes its rows.
+        lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_b), np.arange(n_b))) * self._dt)
+        kt_base, ct_base = self._time_kernel(theta, lag), self._local_cov(theta, lag)
         per_len = {}
-        kt_base = None
-        g_z = np.zeros((n_z, n_z))
-        g_o = np.zeros((n_z, n_z))
+        g_z, g_o = np.zeros((n_z, n_z)), np.zeros((n_z, n_z))
         total = 0.0
         for a, b in windows:
             rows = self._window_rows(ys, a, b)
@@ -494,19 +643,9 @@ class SpatioTemporalGP:
             # (irregular) times: they are removed exactly; only scattered gaps need CG.
             key = n_t if rows[-1] == n_t - 1 else rows.tobytes()
             if key not in per_len:
-                if kt_base is None:
-                    # One regular-window kernel per evaluation; each window takes its rows.
-                    n_b = max(b2 - a2 for a2, b2 in windows)
-                    lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_b), np.arange(n_b)))
-                                       * self._dt)
-                    kt_base = self._time_kernel(theta, lag)
-                idx = torch.from_numpy(rows)
-                kt_t = kt_base.index_select(0, idx).index_select(1, idx)
-                kt = kt_t.detach().numpy()
-                lam_t, q_t = np.linalg.eigh(kt)
-                sys = _KronSystem(np.maximum(lam_t, 0.0), q_t, kt, kz, omega)
-                per_len[key] = [kt_t, sys, np.zeros((n_t, n_t)), np.zeros(n_t)]
-            kt_t, sys, g_t, g_lam_t = per_len[key]
+                per_len[key] = _WindowTerms(rows, kt_base, ct_base, kz, omega)
+            w = per_len[key]
+            sys = w.sys
             y0 = np.where(mask, yw, 0.0)
             # Warm start from the previous evaluation: L-BFGS moves the hyperparameters a little.
             alpha, its = sys.solve(y0, mask, self.settings.cg_tol_fit, self.settings.cg_max_iter,
@@ -514,21 +653,15 @@ class SpatioTemporalGP:
             if not mask.all():
                 self._alpha_cache[(a, b)] = alpha
             self._cg_iters += its
-            quad = float(np.sum(alpha * y0))
-            g_t -= alpha @ kz @ alpha.T
-            g_z -= alpha.T @ sys.kt @ alpha
-            g_o -= alpha.T @ alpha
             c = n_obs / yw.size
             d = sys.inv_diag
-            logdet = c * (n_t * sys.logdet_omega - float(np.sum(np.log(d))))
-            g_lam_t += c * (d @ sys.mu)
-            g_z += c * (sys.m * (sys.lam_t @ d)) @ sys.m.T
-            g_o += c * (sys.m * d.sum(axis=0)) @ sys.m.T
-            total += 0.5 * (quad + logdet + n_obs * np.log(2 * np.pi))
-        surrogate = torch.zeros((), dtype=torch.float64)
-        for kt_t, sys, g_t, g_lam_t in per_len.values():
-            g_full = g_t + (sys.q_t * g_lam_t) @ sys.q_t.T
-            surrogate = surrogate + 0.5 * torch.sum(torch.tensor(g_full) * kt_t)
+            w.accumulate(alpha, c)
+            g_z += c * (sys.m * (sys.lam_t @ d)) @ sys.m.T - alpha.T @ sys.kt @ alpha
+            ct_alpha = alpha if sys.ct is None else sys.ct @ alpha
+            g_o += c * (sys.m * d.sum(axis=0)) @ sys.m.T - alpha.T @ ct_alpha
+            total += 0.5 * (float(np.sum(alpha * y0)) + c * sys.logdet()
+                            + n_obs * np.log(2 * np.pi))
+        surrogate = sum(w.surrogate() for w in per_len.values())
         surrogate = surrogate + 0.5 * (torch.sum(torch.tensor(g_z) * kz_t)
                                        + torch.sum(torch.tensor(g_o) * om_t))
         surrogate.backward()
@@ -543,8 +676,12 @@ class SpatioTemporalGP:
         if not self.fitted:
             raise RuntimeError("SpatioTemporalGP.fit(field) must run before forecasting")
 
-    def _conditioning(self, t0_s, observed):
-        """Standardised window of data with ``t <= t0`` (n_w x n_z), its times and mask."""
+    def _conditioning(self, t0_s, observed, allow_other_field=False):
+        """Standardised window of data with ``t <= t0`` (n_w x n_z) and its times.
+
+        A field other than the training field is checked against the training fingerprint
+        unless ``allow_other_field``.
+        """
         if observed is None and self._train is None:
             raise ValueError("no conditioning data: pass observed=CurrentField")
         field, ys = self._train if observed is None else (observed, None)
@@ -566,6 +703,8 @@ class SpatioTemporalGP:
             if ts.size > 1 and np.max(np.abs(dts - self._dt)) > 0.01 * self._dt:
                 raise ValueError(f"observed time step {np.median(dts):g} s differs from the "
                                  f"fitted step {self._dt:g} s (use CurrentField.resample)")
+            if self._fingerprint is not None and not allow_other_field:
+                _check_same_record(self._fingerprint, field, field.speed[:, cols], self._z)
             ys = self._standardise(field.speed[:, cols])
         i1 = int(np.searchsorted(ts, t0_s + 1e-6, side="right"))
         i0 = max(0, i1 - self._n_window)
@@ -585,21 +724,38 @@ class SpatioTemporalGP:
                                 "data)" if self._dropped_depths.size else ""))
         return z
 
+    def _noise_cross(self, theta, z_new):
+        """``Omega(z_new, bins)``; the white-noise share only where a depth is a bin."""
+        h = dict(zip(self.hyper_names, theta))
+        d = torch.tensor(np.abs(np.subtract.outer(z_new, self._z)))
+        return h["s_turb"] ** 2 * _matern52(d, h["l_turb_depth_m"]) \
+            + h["s_noise"] ** 2 * (d < 1e-9).to(torch.float64)
+
     def _cross_kernels(self, t_win, t_new, z_new):
+        """Cross covariances of the signal at ``(t_new, z_new)`` with the window (numpy).
+
+        Returns ``[(k_t, k_z), ...]`` (one pair per Kronecker term of the signal) and the
+        prior variance of the signal at one new cell.
+        """
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
+        lag = torch.tensor(np.abs(np.subtract.outer(t_new, t_win)))
+        zero = torch.zeros(1, dtype=torch.float64)
         with torch.no_grad():
-            k_tw = self._time_kernel(theta, torch.tensor(np.abs(np.subtract.outer(t_new, t_win))))
-            k_t0 = self._time_kernel(theta, torch.zeros(1, dtype=torch.float64))
-            k_zw = self._depth_kernel(theta, torch.tensor(np.abs(np.subtract.outer(z_new,
-                                                                                   self._z))))
-        return k_tw.numpy(), float(k_t0[0]), k_zw.numpy()
+            terms = [(self._time_kernel(theta, lag).numpy(), self._depth_kernel(
+                theta, torch.tensor(np.abs(np.subtract.outer(z_new, self._z)))).numpy())]
+            prior = float(self._time_kernel(theta, zero)[0])
+            k_loc = self._local_kernel(theta, lag)
+            if k_loc is not None:
+                terms.append((k_loc.numpy(), self._noise_cross(theta, z_new).numpy()))
+                prior += float(self._local_kernel(theta, zero)[0]) * self._measurement_var()
+        return terms, prior
 
     def _interp_scale(self, z):
         return np.interp(z, self._z, self._mu), np.interp(z, self._z, self._sd)
 
     @_with_thread_limit
     def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None,
-                 include_noise=True) -> Forecast:
+                 include_noise=True, allow_other_field=False) -> Forecast:
         """Predictive mean and std of the speed from ``t0`` to ``t0 + horizon``.
 
         Parameters
@@ -614,10 +770,14 @@ class SpatioTemporalGP:
             Output step (default: the data step). Times are ``t0 + k dt_s``, k = 0..horizon/dt_s.
         observed : CurrentField, optional
             Conditioning data (same bins and step as the training field); default the training
-            field.
+            field. Where it covers the training period it must hold the training data (the
+            fingerprint stored at fit), else ValueError.
         include_noise : bool
             Add the fitted turbulence and noise variance to the std (coverage of measured
             10-minute values).
+        allow_other_field : bool
+            Condition on a record other than the training one (e.g. an independent held-out
+            realisation on the same grid and dates) without the fingerprint check.
 
         Returns
         -------
@@ -630,19 +790,22 @@ class SpatioTemporalGP:
         if not (np.isfinite(step) and step > 0):
             raise ValueError(f"dt_s {dt_s} s must be > 0")
         z = self._check_depths(depths)
-        t_win, yw = self._conditioning(float(t0_s), observed)
+        t_win, yw = self._conditioning(float(t0_s), observed, allow_other_field)
         mask = np.isfinite(yw)
         t_new = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
         sys = self._system(t_win)
         alpha, _ = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
                              self.settings.cg_max_iter)
-        k_tw, k_tt, k_zw = self._cross_kernels(t_win, t_new, z)
-        f_mean = k_tw @ alpha @ k_zw.T
-        # Complete-window posterior variance in the whitened Kronecker eigenbasis:
-        # k** - sum_ij (Q^T k_t*)_i^2 (m^T k_z*)_j^2 / (lam_i mu_j + 1), with k_z(0) = 1.
-        a_t = (k_tw @ sys.q_t) ** 2
-        a_z = (k_zw @ sys.m) ** 2
-        f_var = k_tt - a_t @ sys.inv_diag @ a_z.T
+        terms, prior = self._cross_kernels(t_win, t_new, z)
+        f_mean = sum(k_t @ alpha @ k_z.T for k_t, k_z in terms)
+        # Complete-window posterior variance in the whitened Kronecker eigenbasis: with the
+        # cross covariance sum_r k_t,r (x) k_z,r and a_r = w_t^T k_t,r, b_r = m^T k_z,r,
+        # k** - sum_ij D_ij (sum_r a_r,i b_r,j)^2, D = 1 / (lam mu^T + 1).
+        proj = [(k_t @ sys.w_t, k_z @ sys.m) for k_t, k_z in terms]
+        f_var = np.full((t_new.size, z.size), prior)
+        for r, (a_r, b_r) in enumerate(proj):
+            for q, (a_q, b_q) in enumerate(proj[:r + 1]):
+                f_var -= (1 if q == r else 2) * (a_r * a_q) @ sys.inv_diag @ (b_r * b_q).T
         f_var = np.maximum(f_var, 0.0) + (self._measurement_var() if include_noise else 0.0)
         mu, sd = self._interp_scale(z)
         return Forecast(times_s=t_new, depths=z, mean=mu + sd * f_mean,
@@ -651,7 +814,7 @@ class SpatioTemporalGP:
 
     @_with_thread_limit
     def sample_fields(self, t0_s, horizon_s, depths, n, seed, dt_s=None, observed=None,
-                      include_noise=False) -> np.ndarray:
+                      include_noise=False, allow_other_field=False) -> np.ndarray:
         """Posterior samples of the future field, for training the planner.
 
         Pathwise conditioning (Matheron's rule): a joint prior sample over the conditioning
@@ -661,7 +824,7 @@ class SpatioTemporalGP:
 
         Parameters
         ----------
-        t0_s, horizon_s, depths, dt_s, observed
+        t0_s, horizon_s, depths, dt_s, observed, allow_other_field
             As in :meth:`forecast`.
         n : int, >= 1
         seed : int
@@ -679,7 +842,7 @@ class SpatioTemporalGP:
             raise ValueError(f"horizon_s {horizon_s} s must be > 0")
         z = self._check_depths(depths)
         step = self._dt if dt_s is None else float(dt_s)
-        t_win, yw = self._conditioning(float(t0_s), observed)
+        t_win, yw = self._conditioning(float(t0_s), observed, allow_other_field)
         mask = np.isfinite(yw)
         n_w = t_win.size
         n_f = int(np.ceil(horizon_s / self._dt - 1e-9)) + 1
@@ -690,18 +853,24 @@ class SpatioTemporalGP:
             kt = self._time_kernel(theta, torch.tensor(lag)).numpy()
             dzt = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
             kz = self._depth_kernel(theta, dzt).numpy()
-            l_o = _psd_factor(self._noise_kernel(theta, dzt).numpy())
-        l_t = _psd_factor(kt)
-        l_z = _psd_factor(kz)
+            omega = self._noise_kernel(theta, dzt).numpy()
+            k_loc = self._local_kernel(theta, torch.tensor(lag))
+        l_o = _psd_factor(omega)
+        # Signal terms (time kernel over window + future, depth kernel): the coherent one, and
+        # the local one sharing Omega with the turbulence for the two-scale kernel.
+        terms = [(kt, kz)] + ([] if k_loc is None else [(k_loc.numpy(), omega)])
+        factors = [(_psd_factor(k_t), _psd_factor(k_z)) for k_t, k_z in terms]
         sys = self._system(t_win)
         rng = np.random.default_rng(seed)
         out = np.empty((n, n_f, self._z.size))
         for s in range(n):
-            prior = l_t @ rng.standard_normal((t_all.size, self._z.size)) @ l_z.T
+            priors = [l_t @ rng.standard_normal((t_all.size, self._z.size)) @ l_z.T
+                      for l_t, l_z in factors]
             eps = rng.standard_normal((n_w, self._z.size)) @ l_o.T
-            resid = np.where(mask, yw - prior[:n_w] - eps, 0.0)
+            resid = np.where(mask, yw - sum(p[:n_w] for p in priors) - eps, 0.0)
             alpha, _ = sys.solve(resid, mask, self.settings.cg_tol, self.settings.cg_max_iter)
-            post = prior[n_w:] + kt[n_w:, :n_w] @ alpha @ kz
+            post = sum(p[n_w:] + k_t[n_w:, :n_w] @ alpha @ k_z
+                       for p, (k_t, k_z) in zip(priors, terms))
             if include_noise:
                 post = post + rng.standard_normal(post.shape) @ l_o.T
             out[s] = self._mu + self._sd * post
@@ -733,7 +902,8 @@ def gp_to_dict(gp: SpatioTemporalGP) -> dict:
             "log_theta": gp.log_theta.tolist(), "hyper_names": gp.hyper_names,
             "depths_m": gp._z.tolist(), "mu_m_s": gp._mu.tolist(), "sd_m_s": gp._sd.tolist(),
             "dt_s": gp._dt, "inertial_period_s": gp._inertial_s,
-            "dropped_depths_m": gp._dropped_depths.tolist(), "fit_info": gp.fit_info}
+            "dropped_depths_m": gp._dropped_depths.tolist(), "fit_info": gp.fit_info,
+            "training_fingerprint": gp._fingerprint}
 
 
 def gp_from_dict(state: dict, field: CurrentField | None = None) -> SpatioTemporalGP:
@@ -757,6 +927,7 @@ def gp_from_dict(state: dict, field: CurrentField | None = None) -> SpatioTempor
     gp._n_window = max(4, int(round(gp.settings.window_days * _DAY / gp._dt)))
     gp._sys_cache = {}
     gp.fit_info = dict(state.get("fit_info", {}))
+    gp._fingerprint = state.get("training_fingerprint")
     gp.fitted = True
     gp._train = None
     if field is not None:

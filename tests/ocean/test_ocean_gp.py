@@ -8,23 +8,34 @@ from mcttool.ocean import CurrentField, synthetic_gulf_stream
 from mcttool.ocean.gp import SpatioTemporalGP, gp_from_dict, gp_to_dict
 
 
-@pytest.fixture(scope="module")
-def small():
+@pytest.fixture(scope="module", params=["separable", "two_scale"])
+def small(request):
     field = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=5)     # 96 x 9
-    gp = SpatioTemporalGP(optimize=False, window_days=1, cg_tol_fit=1e-11).fit(field)
+    gp = SpatioTemporalGP(optimize=False, window_days=1, cg_tol_fit=1e-11,
+                          kernel=request.param).fit(field)
     gp.log_theta = gp.log_theta + np.linspace(-0.2, 0.2, gp.log_theta.size)
     gp._sys_cache = {}
     return field, gp
 
 
 def _dense(gp, t_a, t_b):
-    """Dense joint covariance of f over (t_a x z) and (t_b x z), standardised units."""
+    """Dense joint covariance of f over (t_a x z) and (t_b x z), standardised units.
+
+    Built from the kernels' definitions: the coherent term, plus for the two-scale kernel the
+    local term with the turbulence's depth covariance.
+    """
     import torch
     theta = torch.tensor(np.exp(gp.log_theta), dtype=torch.float64)
+    lag = torch.tensor(np.abs(np.subtract.outer(t_a, t_b)))
+    dz = torch.tensor(np.abs(np.subtract.outer(gp._z, gp._z)))
     with torch.no_grad():
-        kt = gp._time_kernel(theta, torch.tensor(np.abs(np.subtract.outer(t_a, t_b)))).numpy()
-        kz = gp._depth_kernel(theta, torch.tensor(np.abs(np.subtract.outer(gp._z, gp._z)))).numpy()
-    return np.kron(kt, kz)
+        k = np.kron(gp._time_kernel(theta, lag).numpy(), gp._depth_kernel(theta, dz).numpy())
+        if gp.settings.kernel == "two_scale":
+            h = gp.hyperparameters()
+            a = np.sqrt(3.0) * lag.numpy() / h["l_local_s"]
+            k_loc = h["s_local"] ** 2 * (1 + a) * np.exp(-a)
+            k = k + np.kron(k_loc, gp._noise_kernel(theta, dz).numpy())
+    return k
 
 
 def _noise(gp, n_t):
