@@ -205,3 +205,34 @@ def test_missing_ensembles_are_removed_exactly(small):
     k = _dense(gp, t, t) + _noise(gp, rows.size)
     dense = -multivariate_normal(np.zeros(k.shape[0]), k).logpdf(ys[rows].reshape(-1))
     assert nll == pytest.approx(dense, rel=1e-10)
+
+
+def test_forecast_refuses_a_gp_fitted_to_another_record_on_the_same_grid(small):
+    field, gp = small
+    other = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=6)    # same grid and dates
+    t0 = field.times_s[50]
+    with pytest.raises(ValueError, match="is not the record this GP was fitted on: .* of .* "
+                                         "fingerprint cells differ by more than 0.001 m/s"):
+        gp.forecast(t0, 3600.0, [60.0], observed=other)
+    loaded = gp_from_dict(gp_to_dict(gp), other)              # what `ocean forecast` does
+    with pytest.raises(ValueError, match="not the record this GP was fitted on"):
+        loaded.forecast(t0, 3600.0, [60.0])
+    with pytest.raises(ValueError, match="not the record this GP was fitted on"):
+        gp.sample_fields(t0, 3600.0, [60.0], n=2, seed=0, observed=other)
+    # The training record itself, its later part and a deliberate other record are accepted.
+    gp_from_dict(gp_to_dict(gp), field).forecast(t0, 3600.0, [60.0])
+    gp.forecast(t0 - 86400.0, 3600.0, [60.0], observed=field.sel_time(86400.0, 2 * 86400.0))
+    fc = gp.forecast(t0, 3600.0, [60.0], observed=other, allow_other_field=True)
+    assert np.all(np.isfinite(fc.mean))
+    assert gp.fit_info["training_sha256"] == gp_to_dict(gp)["training_fingerprint"]["sha256"]
+
+
+def test_fit_and_forecast_are_deterministic():
+    field = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=9)
+    runs = []
+    for _ in range(2):
+        gp = SpatioTemporalGP(window_days=1, max_iter=8, kernel="two_scale").fit(field)
+        fc = gp.forecast(field.times_s[60], 6 * 3600.0, gp._z)
+        runs.append((gp.log_theta, fc.mean, fc.std))
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
