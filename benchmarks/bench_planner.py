@@ -69,6 +69,9 @@ def main(argv=None) -> int:
     ev = bench_evaluation()
     out["evaluation"] = {k: ev[k] for k in ("planners", "by_shear", "forecaster", "wall_s")}
     out["evaluation"]["n_days"] = len(ev["days"])
+    out["evaluation"]["horizons"] = [{"horizon_h": h["horizon_h"], "n_runs": len(h["runs"]),
+                                      "planners": h["planners"], "by_profile": h["by_profile"]}
+                                     for h in ev["horizons"]]
 
     if args.json:
         json.dump(out, sys.stdout)
@@ -80,12 +83,15 @@ def main(argv=None) -> int:
               f"(learn {t['learn_s']:.1f} s, {t['steps_per_s']:.0f} steps/s), forecaster {t['forecaster']}, "
               f"equals shipped model: {t['equals_shipped_model']}")
     e = out["evaluation"]
-    print(f"evaluation: {e['n_days']} runs of 24 h, forecaster {e['forecaster']}, wall {e['wall_s']:.1f} s")
-    print(f"{'planner':<10} {'scope':<6} {'energy_kWh':>11} {'gain_%':>8} {'oracle_frac':>12} {'pump_kWh':>9}")
-    for scope, table in [("all", e["planners"])] + list(e["by_shear"].items()):
-        for name, row in table.items():
-            print(f"{name:<10} {scope:<6} {row['energy_kwh']:>11.1f} {row['gain_percent']:>8.2f} "
-                  f"{row['oracle_fraction']:>12.3f} {row['pump_kwh']:>9.2f}")
+    print(f"evaluation: forecaster {e['forecaster']}, wall {e['wall_s']:.1f} s")
+    print(f"{'planner':<10} {'hours':>5} {'scope':<8} {'energy_kWh':>11} {'gain_%':>8} {'gain40_%':>9} "
+          f"{'oracle_frac':>12} {'pump_kWh':>9}")
+    for h in e["horizons"]:
+        for scope, table in [("all", h["planners"])] + list(h["by_profile"].items()):
+            for name, row in table.items():
+                print(f"{name:<10} {h['horizon_h']:>5} {scope:<8} {row['energy_kwh']:>11.1f} "
+                      f"{row['gain_percent']:>8.2f} {row['gain_over_fixed_40m_percent']:>9.2f} "
+                      f"{row['oracle_fraction']:>12.3f} {row['pump_kwh']:>9.2f}")
     return 0
 
 

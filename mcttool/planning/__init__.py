@@ -6,7 +6,7 @@ problem    settings (T_p = 1 h, dz = 10 m, 40-200 m), the depth grid, :class:`Sp
 forecast   the forecaster protocol, validation, persistence and noisy-truth forecasters
 gp_adapter the ocean GP as a forecaster (fitted on the training days only)
 env        ``DepthPlanningEnv`` (gymnasium id ``mcttool/DepthPlanning-v0``), episode sources
-planners   the ``Planner`` protocol, fixed depth, greedy, receding-horizon DP, DP oracle
+planners   the ``Planner`` protocol, fixed depth, greedy, receding-horizon DP, sampled DP, DP oracle
 dqn        ``DQNPlanner`` (stable-baselines3 DQN, eq. (20) exploration), training, save/load
 callbacks  the eq. (20) exploration callback and the progress bar
 evaluate   running planners on episodes and the comparison table
@@ -26,6 +26,7 @@ _EXPORTS = {
     "Forecast": "forecast", "NoisyTruthForecaster": "forecast", "PersistenceForecaster": "forecast",
     "FixedDepthPlanner": "planners", "GreedyPlanner": "planners", "OraclePlanner": "planners",
     "Planner": "planners", "RecedingHorizonDPPlanner": "planners", "solve_dp": "planners",
+    "SampledDPPlanner": "planners", "PLANNERS": "planners",
     "PlanningSettings": "problem", "SpeedField": "problem", "step_tables": "problem",
     "DQNPlanner": "dqn", "DQNSettings": "dqn", "train_dqn": "dqn",
 }

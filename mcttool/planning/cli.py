@@ -43,7 +43,8 @@ def register(subparsers) -> None:
     ev.add_argument("--noise", type=float, default=None,
                     help="noisy-truth error at 1 h lead (default: the model's)")
     ev.add_argument("--days", type=str, default=None,
-                    help="comma-separated held-out day indices (default 21..28)")
+                    help="comma-separated held-out day indices of the 24 h runs (default: every "
+                         "held-out day of each field)")
     ev.add_argument("--power-model", choices=("paper", "pump"), default=None,
                     help="price every planner with the paper's eqs. (12)-(15) or the pump physics "
                          "(default: the model's)")
@@ -87,17 +88,13 @@ def _train(args) -> int:
 
 
 def _parse_days(text: str | None):
-    from mcttool.planning.data import EVAL_DAYS, TRAIN_DAYS
-
+    """Day indices of ``--days`` (checked against each field's held-out days by the evaluation)."""
     if text is None:
-        return list(EVAL_DAYS)
+        return None
     try:
         days = [int(x) for x in text.split(",") if x.strip()]
     except ValueError as exc:
         raise ValueError(f"--days {text!r} must be comma-separated integers") from exc
-    for d in days:
-        if d < TRAIN_DAYS[1] or d > EVAL_DAYS[-1]:
-            raise ValueError(f"day {d} is not a held-out day; allowed {TRAIN_DAYS[1]}..{EVAL_DAYS[-1]}")
     if not days:
         raise ValueError("--days lists no day")
     return days

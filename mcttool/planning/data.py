@@ -1,9 +1,13 @@
-"""The planner's data: the shipped default fields, the training / held-out split, forecasters.
+"""The planner's data: the shipped default fields, their training / held-out split, forecasters.
 
-The shipped default fields (``mcttool.ocean.load_default_field``, 30 days from 2017-09-07 00:00,
-10 min, 5 m bins) are split by whole days: days 0-20 train the DQN, days 21-28 are held out for
-evaluation. Training episodes end ``horizon_steps * T_p`` before day 21, so not even the forecast
-horizon of a training step reaches into the held-out days.
+Every field is split by whole days into training days (the DQN and the GP learn on them) and
+held-out days (evaluation only). A field that states its split in its ``train_days`` and
+``held_out_days`` attributes is split that way; the separable 30-day fields (no such attributes)
+use days 0-20 for training and day 21 to the end as held out (:data:`TRAIN_DAYS`,
+:data:`EVAL_DAYS`; the field ends 10 min before day 30, so the last whole held-out 24 h run
+starts on day 28).
+Training episodes end ``horizon_steps * T_p`` before the first held-out day, so not even the
+forecast horizon of a training step reaches into the held-out days.
 """
 
 from __future__ import annotations
@@ -19,10 +23,32 @@ from mcttool.planning.forecast import CachedForecaster, NoisyTruthForecaster, Pe
 from mcttool.planning.problem import PlanningSettings, SpeedField
 
 SHEARS = ("low", "high")
+# The profile set the planners are trained and evaluated on (names of load_default_field).
+DEFAULT_PROFILES = SHEARS
+PROFILE_LABELS = {"low": "low shear", "high": "high shear"}
 SECONDS_PER_DAY = 86400.0
-TRAIN_DAYS = (0, 21)  # [first, last) day index used for training
+TRAIN_DAYS = (0, 21)  # [first, last) day index used for training, fields without a stated split
 EVAL_DAYS = tuple(range(21, 29))  # held-out 24 h runs from 00:00 (the field ends 10 min before day 30)
 FORECASTERS = ("noisy_truth", "persistence", "gp")
+
+
+def split_days(speed_field: SpeedField) -> tuple[tuple[float, float], tuple[float, float]]:
+    """([first, last) training days, [first, last) held-out days) of a field (see the module)."""
+    attrs = speed_field.attrs
+    if "train_days" in attrs and "held_out_days" in attrs:
+        train = tuple(float(x) for x in np.ravel(attrs["train_days"]))
+        held = tuple(float(x) for x in np.ravel(attrs["held_out_days"]))
+        return (train[0], train[1]), (held[0], held[1])
+    end_day = float(np.ceil(speed_field.times_s[-1] / SECONDS_PER_DAY - 1e-9))
+    return (float(TRAIN_DAYS[0]), float(TRAIN_DAYS[1])), (float(EVAL_DAYS[0]), end_day)
+
+
+def held_out_days(speed_field: SpeedField, hours: float = 24.0) -> list[int]:
+    """Held-out days of a field on which a run of ``hours`` from 00:00 fits in the field."""
+    _, (a, b) = split_days(speed_field)
+    end = float(speed_field.times_s[-1])
+    return [d for d in range(int(np.ceil(a)), int(np.floor(b)))
+            if d * SECONDS_PER_DAY + hours * 3600.0 <= end + 1e-6]
 
 
 def speed_field_from_current_field(current_field, name: str) -> SpeedField:
@@ -37,11 +63,12 @@ def speed_field_from_current_field(current_field, name: str) -> SpeedField:
     return SpeedField(sf.times_s, sf.depths, sf.speed, name=name, attrs=attrs)
 
 
-def load_default_speed_fields(shears=SHEARS) -> dict[str, SpeedField]:
-    """The shipped default fields as SpeedFields, keyed by shear ("low", "high")."""
+def load_default_speed_fields(profiles=DEFAULT_PROFILES) -> dict[str, SpeedField]:
+    """The shipped default fields as SpeedFields, keyed by profile name (:data:`DEFAULT_PROFILES`)."""
     from mcttool.ocean import load_default_field
 
-    return {s: speed_field_from_current_field(load_default_field(shear=s), name=f"{s} shear") for s in shears}
+    return {p: speed_field_from_current_field(load_default_field(p), name=PROFILE_LABELS.get(p, p))
+            for p in profiles}
 
 
 def field_fingerprint(speed_field: SpeedField) -> str:
@@ -72,19 +99,19 @@ def make_forecaster_factory(kind: str = "noisy_truth", noise_fraction: float = 0
     if kind == "gp":
         from mcttool.planning.gp_adapter import gp_forecaster_factory
 
-        return gp_forecaster_factory(seed=seed, train_days=TRAIN_DAYS)
+        return gp_forecaster_factory(seed=seed)  # each field's GP fits on its training days
     raise ValueError(f"forecaster {kind!r} is not one of {FORECASTERS}")
 
 
 def default_training_episodes(settings: PlanningSettings = PlanningSettings(),
                               forecaster: str = "noisy_truth", noise_fraction: float = 0.05,
                               seed: int = 0, fields: dict[str, SpeedField] | None = None):
-    """Historical episodes on the training days of both shipped default fields."""
+    """Historical episodes on the training days of the shipped default fields."""
     from mcttool.planning.env import HistoricalEpisodes
 
     fields = fields or load_default_speed_fields()
-    window = training_window(settings)
-    return HistoricalEpisodes(list(fields.values()), settings, windows=[window] * len(fields),
+    windows = [training_window(settings, split_days(f)[0]) for f in fields.values()]
+    return HistoricalEpisodes(list(fields.values()), settings, windows=windows,
                               forecaster_factory=make_forecaster_factory(forecaster, noise_fraction, seed))
 
 

@@ -275,17 +275,18 @@ class DQNPlanner:
 
 def default_episodes(settings: PlanningSettings, dqn: DQNSettings):
     """Episodes on the training days of the shipped default fields, and what they are (metadata)."""
-    from mcttool.planning.data import (TRAIN_DAYS, default_training_episodes, field_fingerprint,
-                                       load_default_speed_fields, training_window)
+    from mcttool.planning.data import (default_training_episodes, field_fingerprint, load_default_speed_fields,
+                                       split_days, training_window)
 
     fields = load_default_speed_fields()
     episodes = default_training_episodes(settings, dqn.forecaster, dqn.noise_fraction, dqn.seed,
                                          fields=fields)
     description = {
-        "source": "mcttool.ocean.load_default_field (shipped synthetic Gulf Stream)",
-        "fields": [{"name": f.name, "sha256": field_fingerprint(f)} for f in fields.values()],
-        "train_days": list(TRAIN_DAYS),
-        "train_window_s": list(training_window(settings)),
+        "source": "mcttool.ocean.load_default_field (the shipped default fields)",
+        "fields": [{"name": f.name, "profile": key, "sha256": field_fingerprint(f),
+                    "train_days": list(split_days(f)[0]),
+                    "train_window_s": list(training_window(settings, split_days(f)[0]))}
+                   for key, f in fields.items()],
     }
     return episodes, description
 

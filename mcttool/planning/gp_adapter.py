@@ -1,6 +1,7 @@
 """The ocean GP (:class:`mcttool.ocean.gp.SpatioTemporalGP`) as a planner forecaster.
 
-For each field the GP is fitted on the training days only (days 0-20 of the default split) and
+For each field the GP is fitted on the training days only (the field's split,
+:func:`mcttool.planning.data.split_days`) and
 then conditioned, at every forecast origin t0, on the field's data with t <= t0 (the current
 measured so far; the GP's own conditioning window). The fit never sees a held-out day, and no
 forecast sees data after its origin.
@@ -71,9 +72,15 @@ def fit_gp(speed_field: SpeedField, train_days=(0, 21)):
     return SpatioTemporalGP().fit(train), full
 
 
-def gp_forecaster_factory(seed: int = 0, train_days=(0, 21)):
-    """Factory ``field -> cached GPForecaster`` (the GP fit is deterministic; ``seed`` is unused)."""
+def gp_forecaster_factory(seed: int = 0, train_days=None):
+    """Factory ``field -> cached GPForecaster`` (the GP fit is deterministic; ``seed`` is unused).
+
+    ``train_days`` ([first, last) day) is the fit's span; None takes each field's training days.
+    """
     def make(speed_field: SpeedField):
-        gp, observed = fit_gp(speed_field, train_days)
+        from mcttool.planning.data import split_days
+
+        days = split_days(speed_field)[0] if train_days is None else train_days
+        gp, observed = fit_gp(speed_field, days)
         return CachedForecaster(GPForecaster(gp, observed))
     return make

@@ -24,8 +24,8 @@ from typing import Callable
 
 import numpy as np
 
-from mcttool.planning.data import (EVAL_DAYS, SECONDS_PER_DAY, describe_forecasters, forecaster_mismatch,
-                                   load_default_speed_fields, make_forecaster_factory)
+from mcttool.planning.data import (SECONDS_PER_DAY, describe_forecasters, forecaster_mismatch, held_out_days,
+                                   load_default_speed_fields, make_forecaster_factory, split_days)
 from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
 from mcttool.planning.env import HistoricalEpisodes
 from mcttool.planning.evaluate import evaluate, summarise
@@ -96,17 +96,33 @@ def prepare(dqn: DQNPlanner, forecaster: str | None, noise_fraction: float | Non
     return EvaluationSetup(dqn, kind, noise, seed, fields, source, mismatch)
 
 
-def run_starts(field, hours: float, days) -> list[float]:
+def run_starts(field, hours: float, days=None) -> list[float]:
     """Start times (s) of the held-out runs of ``hours`` on a field.
 
-    24 h runs start at 00:00 of each of ``days``; longer runs back to back from 00:00 of the
-    first held-out day while they fit in the field.
+    Runs of 24 h or less start at 00:00 of each of ``days`` (default every held-out day of the
+    field); longer runs back to back from 00:00 of the first held-out day while they fit.
+
+    Raises
+    ------
+    ValueError
+        A day of ``days`` is not a held-out day of the field, or no run fits.
     """
-    span = hours * 3600.0
+    allowed = held_out_days(field, min(hours, 24.0))
     if hours <= 24:
-        return [d * SECONDS_PER_DAY for d in days if d * SECONDS_PER_DAY + span <= field.times_s[-1] + 1e-6]
-    t0 = EVAL_DAYS[0] * SECONDS_PER_DAY
-    n = int(np.floor((field.times_s[-1] - t0) / span + 1e-9))
+        for d in days or []:
+            if d not in allowed:
+                raise ValueError(f"day {d} is not a held-out day of field {field.name!r}; allowed "
+                                 f"{allowed[0]}..{allowed[-1]}" if allowed else
+                                 f"day {d} is not a held-out day of field {field.name!r} (it has none)")
+        return [d * SECONDS_PER_DAY for d in (allowed if days is None else days)]
+    _, (first, last) = split_days(field)
+    t0, span = first * SECONDS_PER_DAY, hours * 3600.0
+    n = int(np.floor((min(field.times_s[-1], last * SECONDS_PER_DAY) - t0) / span + 1e-9))
+    if n < 1:
+        raise ValueError(
+            f"field {field.name!r} holds {(field.times_s[-1] - t0) / 3600:.0f} h from its first held-out "
+            f"day {first:g}; a {hours:g} h run needs {hours:g} h"
+        )
     return [t0 + k * span for k in range(n)]
 
 
@@ -114,14 +130,8 @@ def held_out_episodes(setup: EvaluationSetup, hours: float, days):
     """Episodes and labels of every field's held-out runs of ``hours``."""
     episodes, labels = [], []
     for fi, (profile, field) in enumerate(setup.fields.items()):
-        starts = run_starts(field, hours, days)
-        if not starts:
-            raise ValueError(
-                f"field {field.name!r} ({field.times_s[-1] / 3600:.0f} h) holds no held-out run of "
-                f"{hours:g} h from day {EVAL_DAYS[0]}; it needs {EVAL_DAYS[0] * 24 + hours:g} h"
-            )
         start = field.attrs.get("start_time")
-        for t0 in starts:
+        for t0 in run_starts(field, hours, days):
             episodes.append(setup.source.episode(fi, t0))
             date = str(np.datetime64(start, "s") + np.timedelta64(int(t0), "s"))[:10] if start else None
             labels.append({"shear": profile, "day": int(t0 // SECONDS_PER_DAY), "date": date})
@@ -155,7 +165,8 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     model_path : path
         DQN zip (with its metadata JSON).
     days : list of int or None
-        Held-out days of the 24 h runs (default :data:`mcttool.planning.data.EVAL_DAYS`).
+        Held-out days of the 24 h runs (default every held-out day of each field,
+        :func:`mcttool.planning.data.held_out_days`).
     forecaster : str or None
         Forecaster of every forecast-based planner; None uses the model's training forecaster.
     noise_fraction : float or None
@@ -184,9 +195,9 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
         raise ValueError(f"horizons {list(horizons)} must include {SUMMARY_HOURS} h (the top-level summary)")
     torch.set_num_threads(1)  # as in training: the GP fit is then the same computation
     say = progress or (lambda _msg: None)
-    days = list(EVAL_DAYS if days is None else days)
+    days = None if days is None else list(days)
     setup = prepare(load_planner(model_path, power_model), forecaster, noise_fraction, fields, say)
-    say(f"evaluating on days {days} of {list(setup.fields)}, forecaster {setup.forecaster}, "
+    say(f"evaluating on days {days or 'held out'} of {list(setup.fields)}, forecaster {setup.forecaster}, "
         f"horizons {list(horizons)} h")
     results, material = {}, {}
     for hours in horizons:

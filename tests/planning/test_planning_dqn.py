@@ -118,18 +118,19 @@ def test_bad_dqn_settings_are_named():
 
 
 def test_shipped_default_model_and_its_metadata():
-    from mcttool.planning.data import TRAIN_DAYS, field_fingerprint, load_default_speed_fields
+    from mcttool.planning.data import field_fingerprint, load_default_speed_fields, split_days
 
     planner = DQNPlanner.load(DEFAULT_MODEL)
     meta = planner.metadata
     assert meta["seed"] == DQNSettings().seed
     assert meta["dqn_settings"]["total_timesteps"] == DQNSettings().total_timesteps
     assert meta["dqn_settings"]["gamma"] == 0.5 and meta["dqn_settings"]["batch_size"] == 64
-    assert meta["data"]["train_days"] == list(TRAIN_DAYS)
     assert {"stable_baselines3", "torch", "gymnasium", "mcttool"} <= set(meta["versions"])
-    # The model was trained on exactly the shipped fields.
-    shipped = {f.name: field_fingerprint(f) for f in load_default_speed_fields().values()}
-    assert {d["name"]: d["sha256"] for d in meta["data"]["fields"]} == shipped
+    # The model was trained on exactly the shipped fields, on their training days.
+    fields = load_default_speed_fields().values()
+    shipped = {f.name: (field_fingerprint(f), list(split_days(f)[0])) for f in fields}
+    assert {d["name"]: (d["sha256"], d["train_days"]) for d in meta["data"]["fields"]} == shipped
+    assert meta["observation"] == DQNSettings().observation
     # Paper network: two hidden layers.
     linear = [m for m in planner.model.q_net.q_net if m.__class__.__name__ == "Linear"]
     assert len(linear) == 3
