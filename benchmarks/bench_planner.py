@@ -67,7 +67,7 @@ def main(argv=None) -> int:
         out["training"] = bench_training(args.timesteps)
     print("evaluating the shipped DQN on the held-out days ...", file=sys.stderr)
     ev = bench_evaluation()
-    out["evaluation"] = {k: ev[k] for k in ("planners", "by_shear", "forecaster", "wall_s")}
+    out["evaluation"] = {k: ev[k] for k in ("planners", "by_profile", "forecaster", "wall_s")}
     out["evaluation"]["n_days"] = len(ev["days"])
     out["evaluation"]["horizons"] = [{"horizon_h": h["horizon_h"], "n_runs": len(h["runs"]),
                                       "planners": h["planners"], "by_profile": h["by_profile"]}

@@ -3,7 +3,7 @@
 A docs-sized version of ``mcttool plan train`` + ``mcttool plan evaluate``:
 
 1. train a DQN (seeded) for a few thousand planning steps on the training days of the two
-   embedded fields, with the noisy-truth forecaster (no GP fit, so it is fast);
+   embedded Florida Current fields, with the noisy-truth forecaster (no GP fit, so it is fast);
 2. evaluate it, the shipped default DQN, fixed 50 m, greedy, receding-horizon DP and the DP
    oracle on two held-out days of each field, 24 h each, priced by the paper's net-power model.
 
@@ -12,7 +12,7 @@ workflow, not the trained result (see the planner section of the performance pag
 
 Usage::
 
-    python examples/ex_train_planners.py [--steps 4000] [--days 21,22] [--seed 0]
+    python examples/ex_train_planners.py [--steps 4000] [--days 40,41] [--seed 0]
 """
 
 from __future__ import annotations
@@ -31,13 +31,13 @@ FORECASTER = "noisy_truth"
 
 def evaluate(model_path: Path, days: list[int]) -> dict:
     """The comparison table of ``mcttool plan evaluate`` with the noisy-truth forecaster."""
-    return evaluate_default(model_path=model_path, days=days, forecaster=FORECASTER)
+    return evaluate_default(model_path=model_path, days=days, forecaster=FORECASTER, horizons=(24,))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="training steps (1 h each)")
-    parser.add_argument("--days", default="21,22", help="held-out day indices, comma-separated")
+    parser.add_argument("--days", default="40,41", help="held-out day indices, comma-separated")
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     args = parser.parse_args(argv)
     days = [int(d) for d in args.days.split(",")]

@@ -1,5 +1,8 @@
 """The planner's data: the shipped default fields, their training / held-out split, forecasters.
 
+The default profile set is the two Florida Current sections (``summer``, ``winter``; 56 days
+each, days 0-40 for training, 40-56 held out, as their attributes state).
+
 Every field is split by whole days into training days (the DQN and the GP learn on them) and
 held-out days (evaluation only). A field that states its split in its ``train_days`` and
 ``held_out_days`` attributes is split that way; the separable 30-day fields (no such attributes)
@@ -23,8 +26,10 @@ from mcttool.planning.forecast import CachedForecaster, NoisyTruthForecaster, Pe
 from mcttool.planning.problem import PlanningSettings, SpeedField
 
 SHEARS = ("low", "high")
-# The profile set the planners are trained and evaluated on (names of load_default_field).
-DEFAULT_PROFILES = SHEARS
+# The profile set the planners are trained and evaluated on (names of load_default_field): the
+# Florida Current sections, whose best depth moves through the water column. The separable
+# "low"/"high" fields stay loadable by name for comparison.
+DEFAULT_PROFILES = ("summer", "winter")
 PROFILE_LABELS = {"low": "low shear", "high": "high shear"}
 SECONDS_PER_DAY = 86400.0
 TRAIN_DAYS = (0, 21)  # [first, last) day index used for training, fields without a stated split

@@ -37,6 +37,7 @@ PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "sample_dp"
 RH_HORIZON_STEPS = 6
 HORIZONS_H = (24, 200)
 SUMMARY_HOURS = 24  # the horizon of the top-level "planners" object
+PAYS_PERCENT = 1.0  # runs where the oracle beats fixed 40 m by this much (%) test planning, not climbing
 
 
 def build_planners(dqn: DQNPlanner, settings=None, seed: int = 0) -> dict:
@@ -134,7 +135,7 @@ def held_out_episodes(setup: EvaluationSetup, hours: float, days):
         for t0 in run_starts(field, hours, days):
             episodes.append(setup.source.episode(fi, t0))
             date = str(np.datetime64(start, "s") + np.timedelta64(int(t0), "s"))[:10] if start else None
-            labels.append({"shear": profile, "day": int(t0 // SECONDS_PER_DAY), "date": date})
+            labels.append({"profile": profile, "day": int(t0 // SECONDS_PER_DAY), "date": date})
     return episodes, labels
 
 
@@ -146,12 +147,42 @@ def evaluate_horizon(setup: EvaluationSetup, hours: int, days) -> tuple[dict, di
     planners = build_planners(setup.dqn, settings, setup.seed)
     result = evaluate(planners, episodes, settings, labels)
     by_profile = {profile: _summary_of(result["days"], [i for i, lab in enumerate(labels)
-                                                        if lab["shear"] == profile])
+                                                        if lab["profile"] == profile])
                   for profile in setup.fields}
     out = {"horizon_h": hours,
            "planners": {name: result["planners"][name] for name in PLANNER_ORDER},
-           "by_profile": by_profile, "runs": result["days"]}
+           "by_profile": by_profile,
+           "where_oracle_gains_over_fixed_40m": where_planning_pays(result["days"]),
+           "runs": result["days"]}
     return out, {"episodes": episodes, "labels": labels, "runs": result["runs"], "settings": settings}
+
+
+def where_planning_pays(runs: list[dict], threshold_percent: float = PAYS_PERCENT) -> dict:
+    """Each planner's share of the oracle's gain over fixed 40 m, on the runs where that gain is large.
+
+    Parameters
+    ----------
+    runs : list of dict
+        The per-run rows of :func:`mcttool.planning.evaluate.evaluate` (``days``).
+    threshold_percent : float
+        The runs counted are those where the oracle earns at least this much more than fixed
+        40 m, % (1: below it, climbing to the top is as good as planning).
+
+    Returns
+    -------
+    dict
+        ``{"threshold_percent", "n_runs", "fraction": {planner: sum of its gains over fixed 40 m
+        / the oracle's on those runs}}`` (fractions are NaN when no run qualifies).
+    """
+    def energy(run, name):
+        return run["planners"][name]["energy_kwh"]
+
+    pays = [r for r in runs if 100.0 * (energy(r, "oracle") / energy(r, "fixed_40m") - 1.0) >= threshold_percent]
+    oracle_gain = sum(energy(r, "oracle") - energy(r, "fixed_40m") for r in pays)
+    names = list(runs[0]["planners"]) if runs else []
+    fraction = {n: (sum(energy(r, n) - energy(r, "fixed_40m") for r in pays) / oracle_gain
+                    if oracle_gain > 0 else float("nan")) for n in names}
+    return {"threshold_percent": threshold_percent, "n_runs": len(pays), "fraction": fraction}
 
 
 def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None = None,
@@ -186,7 +217,7 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     Returns
     -------
     dict
-        ``{"planners": {...} (24 h), "days": [...], "by_shear": {...}, "horizons": [{"horizon_h",
+        ``{"planners": {...} (24 h), "days": [...], "by_profile": {...}, "horizons": [{"horizon_h",
         "planners", "by_profile", "runs"}, ...], "forecaster": ..., ...}``.
     """
     import torch
@@ -215,7 +246,7 @@ def _assemble(setup: EvaluationSetup, results: dict, model_path) -> dict:
     return {
         "planners": day["planners"],
         "days": day["runs"],
-        "by_shear": day["by_profile"],
+        "by_profile": day["by_profile"],
         "horizons": [results[h] for h in results],
         "forecaster": setup.forecaster,
         "noise_fraction": setup.noise_fraction if setup.forecaster == "noisy_truth" else None,
@@ -275,7 +306,7 @@ def write_paths_netcdf(path, episodes, labels, runs, settings):
             "step_edge": ("step_edge", np.arange(n_steps + 1) * settings.t_p_s / 3600.0, {"units": "h"}),
             "step": np.arange(n_steps),
             "depth": ("depth", depths, {"units": "m", "positive": "down"}),
-            "shear": ("run", [lab["shear"] for lab in labels]),
+            "profile": ("run", [lab["profile"] for lab in labels]),
             "day": ("run", [int(lab["day"]) for lab in labels]),
             "t0_s": ("run", [float(ep.t0_s) for ep in episodes], {"units": "s"}),
         },
@@ -301,8 +332,8 @@ def plot_paths(nc_path, out_dir, suffix: str = "") -> list[Path]:
     styles = {"dqn": ("C3", "-"), "fixed_50m": ("k", ":"), "greedy": ("C1", "--"),
               "oracle": ("w", "-"), "rh_dp_gp": ("C2", "-."), "sample_dp": ("C6", "--"),
               "fixed_40m": ("0.6", ":")}
-    for shear in dict.fromkeys(str(v) for v in ds.shear.values):
-        runs = [int(r) for r in ds.run.values if str(ds.shear.values[r]) == shear]
+    for profile in dict.fromkeys(str(v) for v in ds.profile.values):
+        runs = [int(r) for r in ds.run.values if str(ds.profile.values[r]) == profile]
         if not runs:
             continue
         n = len(runs)
@@ -321,7 +352,7 @@ def plot_paths(nc_path, out_dir, suffix: str = "") -> list[Path]:
                 color, ls = styles.get(str(name), ("C4", "-"))
                 ax.step(ds.step_edge, ds.depth_path.sel(run=r, planner=name), where="post",
                         color=color, ls=ls, lw=2.4 if str(name) == "dqn" else 1.4, label=str(name))
-            ax.set_title(f"{shear} shear, day {int(ds.day.values[r])}")
+            ax.set_title(f"{profile}, day {int(ds.day.values[r])}")
             ax.set_ylim(float(ds.depth.max()), float(ds.depth.min()) - 8.0)
             ax.set_xlabel("time (h)")
         for ax in axes.ravel()[n:]:
@@ -329,7 +360,7 @@ def plot_paths(nc_path, out_dir, suffix: str = "") -> list[Path]:
         axes[0, 0].set_ylabel("depth (m)")
         axes[0, 0].legend(loc="lower right", fontsize=7, framealpha=0.6)
         fig.colorbar(mesh, ax=axes.ravel().tolist(), label="current speed (m/s)")
-        path = out_dir / f"paths{suffix}_{shear}_shear.png"
+        path = out_dir / f"paths{suffix}_{profile}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         figures.append(path)

@@ -11,7 +11,7 @@ FIELDS = ("energy_kwh", "gain_percent", "gain_over_fixed_40m_percent", "oracle_f
 
 
 def test_evaluate_json_has_the_contract_shape(capsys, tmp_path):
-    rc = main(["plan", "evaluate", "--json", "--days", "21", "--forecaster", "noisy_truth",
+    rc = main(["plan", "evaluate", "--json", "--days", "40", "--forecaster", "noisy_truth",
                "--out", str(tmp_path)])
     assert rc == 0
     out = capsys.readouterr().out
@@ -20,7 +20,7 @@ def test_evaluate_json_has_the_contract_shape(capsys, tmp_path):
     assert set(PLANNERS) <= set(res["planners"])
     for name in PLANNERS:
         assert set(FIELDS) <= set(res["planners"][name])
-    assert isinstance(res["days"], list) and len(res["days"]) == 2  # one day, two shears
+    assert isinstance(res["days"], list) and len(res["days"]) == 2  # one day, two profiles
     p = res["planners"]
     assert p["fixed_50m"]["gain_percent"] == 0.0
     assert p["oracle"]["oracle_fraction"] == pytest.approx(1.0)
@@ -37,13 +37,15 @@ def test_evaluate_json_has_the_contract_shape(capsys, tmp_path):
             assert set(FIELDS) <= set(hp[name])
             assert hp[name]["energy_kwh"] <= hp["oracle"]["energy_kwh"] + 1e-9
         assert hp["fixed_40m"]["gain_over_fixed_40m_percent"] == 0.0
-        assert set(horizon["by_profile"]) == {"low", "high"}
+        assert set(horizon["by_profile"]) == {"summer", "winter"}
+        pays = horizon["where_oracle_gains_over_fixed_40m"]
+        assert pays["n_runs"] == 0 or pays["fraction"]["oracle"] == pytest.approx(1.0)
         for row in horizon["runs"]:
             # kWh: no more than the 700 kW rating over the run
             assert 0.0 < row["planners"]["oracle"]["energy_kwh"] < 700.0 * horizon["horizon_h"]
-    assert len(res["horizons"][1]["runs"]) == 2  # one 200 h run per profile from day 21
-    for f in ("evaluation.json", "paths.nc", "paths_low_shear.png", "paths_high_shear.png", "paths_200h.nc",
-              "paths_200h_low_shear.png"):
+    assert len(res["horizons"][1]["runs"]) == 2  # one 200 h run per profile from day 40
+    for f in ("evaluation.json", "paths.nc", "paths_summer.png", "paths_winter.png", "paths_200h.nc",
+              "paths_200h_summer.png"):
         assert (tmp_path / f).exists()
 
 
@@ -71,3 +73,15 @@ def test_train_writes_a_loadable_model_with_metadata(capsys, tmp_path):
 def test_bad_input_exits_1_with_a_message(argv, message, capsys):
     assert main(argv) == 1
     assert message in capsys.readouterr().err
+
+
+def test_where_planning_pays_counts_only_runs_the_oracle_improves_by_1_percent():
+    from mcttool.planning.report import where_planning_pays
+
+    def run(oracle, top, dqn):
+        return {"planners": {"oracle": {"energy_kwh": oracle}, "fixed_40m": {"energy_kwh": top},
+                             "dqn": {"energy_kwh": dqn}}}
+
+    res = where_planning_pays([run(103.0, 100.0, 101.5), run(100.5, 100.0, 90.0)])
+    assert res["n_runs"] == 1  # the 0.5 % run does not count, however badly the DQN does on it
+    assert res["fraction"] == {"oracle": 1.0, "fixed_40m": 0.0, "dqn": 0.5}
