@@ -10,8 +10,7 @@ The public state order is the paper's, ``[u v w p_b p_r q r x y z phi theta psi]
 
 from __future__ import annotations
 
-import importlib
-
+from mcttool._lazy import lazy_exports
 from mcttool.states import ENV_NAMES, INPUT_NAMES, STATE_NAMES
 
 __version__ = "0.1.0"
@@ -41,10 +40,7 @@ _LAZY = {
 __all__ = ["STATE_NAMES", "INPUT_NAMES", "ENV_NAMES", "__version__", *sorted(_LAZY)]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'mcttool' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY)[0]
 
 
 def __dir__():

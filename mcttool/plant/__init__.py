@@ -9,7 +9,7 @@ Names are loaded on first use, so ``import mcttool.plant`` stays cheap.
 
 from __future__ import annotations
 
-import importlib
+from mcttool._lazy import lazy_exports
 
 _EXPORTS = {
     "Plant": "mcttool.plant.simulator",
@@ -23,11 +23,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'mcttool.plant' has no attribute {name!r}")
-
-
-def __dir__():
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

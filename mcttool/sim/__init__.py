@@ -8,7 +8,7 @@ Main entry points: :class:`~mcttool.sim.controller.TrackingController` (a
 
 from __future__ import annotations
 
-import importlib
+from mcttool._lazy import lazy_exports
 
 _EXPORTS = {
     "Controller": "mcttool.sim.controller",
@@ -24,11 +24,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'mcttool.sim' has no attribute {name!r}")
-
-
-def __dir__():
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

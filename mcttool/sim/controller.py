@@ -53,14 +53,7 @@ class Controller(Protocol):
     Ts: float
 
     def reset(self, trim) -> None:
-        """Start a run at the equilibrium ``trim`` (``x_eq``, ``u_eq``): the frame at its
-        bearing, the estimator at its state seen in that frame, the MPC without shaped
-        reference or warm start."""
-        self._frame = self._bearing_frame(trim)
-        self.estimator.setup(self._frame.state_to_model_frame(trim.x_eq))
-        self.mpc.reset()
-        self._u_prev = np.asarray(trim.u_eq, dtype=float)
-        self._first = True
+        """Start a run at the equilibrium ``trim`` (``x_eq``, ``u_eq``, optionally ``e_eq``)."""
 
     def step(self, measurement: np.ndarray, t: float, reference: Reference) -> np.ndarray:
         """Plant inputs ``[B_f, B_a, tau_em]`` for the readings of the sensor suite at time t."""
@@ -238,8 +231,9 @@ class TrackingController:
 
     # -- the protocol ------------------------------------------------------------------------
     def reset(self, trim) -> None:
-        """Start a run at the equilibrium ``trim``: the frame at its bearing, the estimator at
-        its state seen in that frame, the MPC without shaped reference or warm start."""
+        """Start a run at the equilibrium ``trim`` (``x_eq``, ``u_eq``, optionally ``e_eq``):
+        the frame at its current's direction, the estimator at its state seen in that frame,
+        the MPC without shaped reference or warm start."""
         self._frame = self._bearing_frame(trim)
         self.estimator.setup(self._frame.state_to_model_frame(trim.x_eq))
         self.mpc.reset()
