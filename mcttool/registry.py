@@ -19,7 +19,7 @@ forecasters``factory(field, *, seed, day, **options)``           object with ``f
 controllers``factory(params, *, mpc, **options)``                a :class:`~mcttool.sim.
            (``params``: :class:`~mcttool.params.Params`,          controller.Controller` with
            ``mpc``: MPC setting overrides)                       ``trim`` and ``sensors``
-fields     ``factory(**options)``                                a field (``times_s``,
+fields     ``factory(**options)``: ``summer``, ``winter`` (the     a field (``times_s``,
                                                                  ``depths``, ``speed_at``,
                                                                  ``direction_at``)
 ========== ===================================================== =============================
@@ -137,16 +137,18 @@ PLANNERS.register("oracle", _planner_class("mcttool.planning.planners", "OracleP
 PLANNERS.register("rh_dp", _planner_class("mcttool.planning.planners",
                                           "RecedingHorizonDPPlanner"))
 PLANNERS.register("greedy", _planner_class("mcttool.planning.planners", "GreedyPlanner"))
+PLANNERS.register("sample_dp", _planner_class("mcttool.planning.planners", "SampledDPPlanner"))
 
 
 @FORECASTERS.register("gp")
-def _gp(field, *, seed: int = 0, day: int | None = None, **options):
-    from mcttool.planning.data import TRAIN_DAYS
+def _gp(field, *, seed: int = 0, day: int | None = None, **_):
+    from mcttool.planning.data import split_days
     from mcttool.planning.gp_adapter import gp_forecaster_factory
 
-    # the GP never trains on the day it forecasts
-    train = (TRAIN_DAYS[0], TRAIN_DAYS[1] if day is None else min(TRAIN_DAYS[1], day))
-    return gp_forecaster_factory(seed, train_days=train, **options)(field)
+    # the field's training days, and never the day the run forecasts
+    first, last = split_days(field)[0]
+    train = (first, last if day is None else min(last, day))
+    return gp_forecaster_factory(seed, train_days=train)(field)
 
 
 @FORECASTERS.register("noisy_truth")
@@ -171,13 +173,13 @@ def _tracking(params, *, mpc: dict | None = None, **options):
     return TrackingController.from_params(params, mpc=mpc, **options)
 
 
-def _default_field(shear: str):
+def _default_field(name: str):
     def make(**_):
         from mcttool.planning.data import load_default_speed_fields
 
-        return load_default_speed_fields((shear,))[shear]
+        return load_default_speed_fields((name,))[name]
     return make
 
 
-FIELDS.register("low", _default_field("low"))
-FIELDS.register("high", _default_field("high"))
+for _name in ("summer", "winter", "low", "high"):   # mcttool.ocean.default_data.DEFAULT_NAMES
+    FIELDS.register(_name, _default_field(_name))

@@ -29,8 +29,6 @@ from mcttool.planning.data import (SECONDS_PER_DAY, describe_forecasters, foreca
 from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
 from mcttool.planning.env import HistoricalEpisodes
 from mcttool.planning.evaluate import evaluate, summarise
-from mcttool.planning.planners import (FixedDepthPlanner, GreedyPlanner, OraclePlanner, RecedingHorizonDPPlanner,
-                                       SampledDPPlanner)
 
 # The planners of the comparison, then a diagnostic: staying at the top of the depth range.
 PLANNER_ORDER = ("dqn", "fixed_50m", "greedy", "oracle", "rh_dp_gp", "sample_dp", "fixed_40m")
@@ -41,21 +39,20 @@ PAYS_PERCENT = 1.0  # runs where the oracle beats fixed 40 m by this much (%) te
 
 
 def build_planners(dqn: DQNPlanner, settings=None, seed: int = 0) -> dict:
-    """The planners of the comparison, keyed as in the JSON contract.
+    """The planners of the comparison, keyed as in the JSON contract, built from the registry
+    (:data:`mcttool.registry.PLANNERS`).
 
     ``settings`` (default the DQN's) sets the run length the oracle optimises over; ``seed``
     seeds the draws of ``sample_dp``.
     """
+    from mcttool.registry import PLANNERS
+
     s = dqn.settings if settings is None else settings
-    return {
-        "dqn": dqn,
-        "fixed_50m": FixedDepthPlanner(50.0, s),
-        "greedy": GreedyPlanner(s),
-        "oracle": OraclePlanner(s),
-        "rh_dp_gp": RecedingHorizonDPPlanner(s, horizon_steps=RH_HORIZON_STEPS, name="rh_dp_gp"),
-        "sample_dp": SampledDPPlanner(s, horizon_steps=RH_HORIZON_STEPS, seed=seed),
-        "fixed_40m": FixedDepthPlanner(s.z_min_m, s),
-    }
+    rh = {"horizon_steps": RH_HORIZON_STEPS}
+    named = {"fixed_50m": ("fixed_50m", {}), "greedy": ("greedy", {}), "oracle": ("oracle", {}),
+             "rh_dp_gp": ("rh_dp", {**rh, "name": "rh_dp_gp"}),
+             "sample_dp": ("sample_dp", {**rh, "seed": seed}), "fixed_40m": ("fixed_40m", {})}
+    return {"dqn": dqn, **{key: PLANNERS.get(name)(s, **opts) for key, (name, opts) in named.items()}}
 
 
 @dataclass

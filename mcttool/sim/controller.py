@@ -26,7 +26,6 @@ Body-frame readings (rates, accelerations, depth, rotor speed) do not depend on 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Protocol, runtime_checkable
 

@@ -1,4 +1,4 @@
-"""The paper's study: 24 h on the low- and high-shear profiles, DQN vs fixed 50 m vs the oracle.
+"""The paper's study: 24 h on the embedded Florida Current fields, DQN vs fixed 50 m vs the oracle.
 
 Offline phase (paper Fig. 2): per profile, fit the GP on the historical (training) days of the
 embedded field and load the shipped DQN. Online phase: :func:`mcttool.sim.run.run_one` for
@@ -26,6 +26,7 @@ Outputs (a folder):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -40,7 +41,10 @@ from mcttool import registry
 from mcttool.sim.metrics import energy_metrics
 
 DEFAULT_PLANNERS = ("dqn", "fixed_50m", "oracle")
-PROFILES = ("low", "high")
+#: The embedded fields (mcttool.ocean.default_data): the Florida Current sections (the default
+#: profiles, held out from day 40) and the separable low/high-shear fields (from day 21).
+PROFILES = ("summer", "winter")
+EMBEDDED = ("summer", "winter", "low", "high")
 
 
 @dataclass(frozen=True)
@@ -52,9 +56,11 @@ class StudyConfig:
     hours : float
         Length of each run, h (multiple of the planning step, 1 h).
     day : int
-        Held-out day of the embedded fields the runs start on (00:00).
+        Held-out day of the fields the runs start on (00:00): days 40-55 of the Florida Current
+        sections, 21-28 of the separable fields.
     profiles : tuple of str
-        ``"low"`` and/or ``"high"`` shear.
+        Embedded fields (``"summer"``, ``"winter"``: the Florida Current sections; ``"low"``,
+        ``"high"``: the separable fields), a registered field, or a profile of ``data``.
     planners : tuple of str
         Registered planners (:data:`mcttool.registry.PLANNERS`: ``dqn``, ``fixed_50m``,
         ``fixed_40m``, ``oracle``, ``rh_dp``, ``greedy``) or ``"package.module:attr"``;
@@ -102,7 +108,7 @@ class StudyConfig:
     """
 
     hours: float = 24.0
-    day: int = 21
+    day: int = 40
     profiles: tuple = PROFILES
     planners: tuple = DEFAULT_PLANNERS
     forecaster: str = "gp"
@@ -132,8 +138,6 @@ class StudyConfig:
         return opts
 
     def __post_init__(self) -> None:
-        from mcttool.planning.data import EVAL_DAYS
-
         data = dict(self.data or {})
         for profile, path in data.items():
             if not Path(path).is_file():
@@ -144,9 +148,10 @@ class StudyConfig:
             if p not in registry.FIELDS and p not in data:
                 raise ValueError(f"profile {p!r} is not one of {registry.FIELDS.names()}, has no "
                                  "data file and is not an import path 'package.module:attr'")
-        if any(p in PROFILES for p in self.profiles) and self.day not in EVAL_DAYS:
-            raise ValueError(f"day {self.day} is not a held-out day {list(EVAL_DAYS)} of the "
-                             "embedded fields")
+        for p in self.profiles:
+            if p in EMBEDDED and p not in data and self.day not in _held_out_days(p, self.hours):
+                raise ValueError(f"day {self.day} is not a held-out day of the embedded field "
+                                 f"{p!r}: {list(_held_out_days(p, self.hours))} for {self.hours} h")
         if not isinstance(self.day, int) or self.day < 1:
             raise ValueError(f"day {self.day!r} must be an integer >= 1 (the GP trains on the "
                              "days before it)")
@@ -175,6 +180,14 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
+
+
+@functools.lru_cache(maxsize=None)
+def _held_out_days(profile: str, hours: float) -> tuple[int, ...]:
+    """Held-out days of an embedded field on which a run of ``hours`` fits."""
+    from mcttool.planning.data import held_out_days, load_default_speed_fields
+
+    return tuple(held_out_days(load_default_speed_fields((profile,))[profile], hours))
 
 
 def _check_mpc_overrides(mpc: dict) -> None:
