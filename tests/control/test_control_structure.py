@@ -51,6 +51,7 @@ def _current_drop(generator_law):
     return ds, ctrl.trim
 
 
+@pytest.mark.slow
 def test_generator_law_keeps_the_rotor_turning_when_the_current_drops():
     """1.6 -> 1.2 m/s: with the law the rotor settles near its design tip-speed ratio
     (lambda ~ 10.2 whatever the current, fact sheet §4.6); with the whole torque limited to
@@ -92,6 +93,7 @@ def test_steady_target_leaves_the_torque_at_the_law():
     assert xs[IDX["z"]] * sx[IDX["z"]] == pytest.approx(1.0 * mpc._sz, rel=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SCENARIO_NAMES)
 def test_scenarios_meet_the_tracking_requirements(name):
     """No limit violated, Euler angles within +-6 deg, steady error < 0.5 m, with the default
@@ -104,6 +106,7 @@ def test_scenarios_meet_the_tracking_requirements(name):
     assert np.isfinite(m["settling_s"])
 
 
+@pytest.mark.slow
 def test_unshaped_step_leaves_the_euler_band_and_shaping_keeps_it():
     """The reason for the rate limit: the 20 m step without it descends at up to 6 m/min and the
     rotor's cross-flow loads yaw the turbine past 6 deg; with the 3 m/min shaping it stays in."""

@@ -76,6 +76,7 @@ def nonlinear():
     return run_scenario
 
 
+@pytest.mark.slow
 def test_step_down_on_nonlinear_lumped_cable_plant(nonlinear, tmp_path):
     ds, m = nonlinear("step-down", duration_s=600.0, seed=1)
     assert m["violations"] == 0
@@ -90,6 +91,7 @@ def test_step_down_on_nonlinear_lumped_cable_plant(nonlinear, tmp_path):
     assert all(p.stat().st_size > 5000 for p in paths)
 
 
+@pytest.mark.slow
 def test_nonlinear_run_is_deterministic(nonlinear):
     a, _ = nonlinear("step-up", duration_s=200.0, seed=7)
     b, _ = nonlinear("step-up", duration_s=200.0, seed=7)
@@ -97,6 +99,7 @@ def test_nonlinear_run_is_deterministic(nonlinear):
     np.testing.assert_array_equal(a["B_f"].values, b["B_f"].values)
 
 
+@pytest.mark.slow
 def test_track_command_prints_one_json_object(nonlinear, capsys):
     import json
 

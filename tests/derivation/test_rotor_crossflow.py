@@ -7,6 +7,9 @@ from mcttool.derivation.identify_rotor_crossflow import PUBLISHED_ROTOR, identif
 from mcttool.params import Params
 
 
+pytestmark = pytest.mark.slow   # identifies the coefficients from the BEM rotor
+
+
 @pytest.fixture(scope="module")
 def identified():
     return identify()

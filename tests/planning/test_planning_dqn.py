@@ -55,6 +55,7 @@ def _energy_on(planner_or_rng, starts):
     return total
 
 
+@pytest.mark.slow
 def test_short_training_beats_random_and_nears_the_oracle(trained):
     starts = [3600.0 * k for k in (0, 5, 11, 30, 47)]
     dqn = _energy_on(trained, starts)
@@ -65,12 +66,14 @@ def test_short_training_beats_random_and_nears_the_oracle(trained):
     assert (dqn - rand) / (oracle - rand) > 0.7
 
 
+@pytest.mark.slow
 def test_training_is_seeded(trained):
     again = train_dqn(TINY, FAST, episodes=tiny_episodes(), progress=False)
     for a, b in zip(trained.model.q_net.parameters(), again.model.q_net.parameters()):
         np.testing.assert_array_equal(a.detach().numpy(), b.detach().numpy())
 
 
+@pytest.mark.slow
 def test_epsilon_follows_eq_20(trained):
     n = trained.metadata["episodes_trained"]
     assert n == pytest.approx(FAST.total_timesteps / TINY.episode_steps, abs=1)
@@ -80,6 +83,7 @@ def test_epsilon_follows_eq_20(trained):
     assert float(epsilon_at_episode(0, FAST)) == FAST.eps_max
 
 
+@pytest.mark.slow
 def test_save_load_roundtrip_and_bad_files(trained, tmp_path):
     path = trained.save(tmp_path / "m.zip")
     loaded = DQNPlanner.load(path)

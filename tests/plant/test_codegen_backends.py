@@ -123,6 +123,7 @@ def test_jacobians_match_finite_differences(backends, name):
             _assert_jac(R["r_e"], _central_fd(lambda z: b.residual(x, n, z, p)["r"], e), "r_e")
 
 
+@pytest.mark.slow
 def test_regen_check_names_a_stale_file(tmp_path):
     """`mcttool regen --check` on a copy of generated/ with one file edited: exit 1, and only
     that file is named, so every other committed file matches the derivation."""

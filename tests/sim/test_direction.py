@@ -26,6 +26,9 @@ def _turning_field(turn_deg: float) -> SpeedField:
     return SpeedField(t, depths, speed, name="turning", direction=direction)
 
 
+
+pytestmark = pytest.mark.slow   # integration runs of the nonlinear closed loop
+
 @pytest.fixture(scope="module")
 def turned():
     from mcttool.plant import Plant

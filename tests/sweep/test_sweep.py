@@ -66,6 +66,7 @@ def _numbers(out: Path) -> xr.Dataset:
 
 
 # -- Dask == serial ----------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("text", [PLANNER_SPEC, CLOSED_LOOP_SPEC], ids=["planner", "closed_loop"])
 def test_two_worker_cluster_gives_the_serial_numbers(tmp_path, client, text):
     spec = load_spec(_write(tmp_path, text))
@@ -137,6 +138,7 @@ planner = ["rh_dp", "fixed_50m"]
 """
 
 
+@pytest.mark.slow
 def test_a_failing_run_is_recorded_and_the_rest_complete(tmp_path, client):
     spec = load_spec(_write(tmp_path, FAILING_SPEC))
     out = tmp_path / "out"

@@ -53,6 +53,7 @@ def _sweep(tmp_path, field, grid: str, planner: str, power_model: str = "paper")
     return run_sweep(load_spec(spec), tmp_path / "out", serial=True)
 
 
+@pytest.mark.slow
 def test_a_sweep_of_the_anchor_depth_moves_the_planners_depth_range(tmp_path, deep_fast_field):
     s = _sweep(tmp_path, deep_fast_field, '"params.z_anchor" = [325.0, 200.0]', "oracle")
     assert s["n_failed"] == 0

@@ -303,6 +303,7 @@ def test_recording_window_rejects_unrecordable_commands():
 # headless browser
 # ------------------------------------------------------------------------------------------------
 @pytest.mark.skipif(_chromium() is None, reason="no Chromium binary (chromium-headless-shell)")
+@pytest.mark.browser
 def test_scene_renders_in_headless_chromium(run, tmp_path):
     tr, ds = run
     page = tmp_path / "scene.html"
