@@ -55,9 +55,10 @@ class StudyConfig:
     ----------
     hours : float
         Length of each run, h (multiple of the planning step, 1 h).
-    day : int
+    day : int or None
         Held-out day of the fields the runs start on (00:00): days 40-55 of the Florida Current
-        sections, 21-28 of the separable fields.
+        sections, 21-28 of the separable fields. None (default): the first held-out day of the
+        embedded profiles (day 1 for data files only: their GP trains on day 0).
     profiles : tuple of str
         Embedded fields (``"summer"``, ``"winter"``: the Florida Current sections; ``"low"``,
         ``"high"``: the separable fields), a registered field, or a profile of ``data``.
@@ -108,7 +109,7 @@ class StudyConfig:
     """
 
     hours: float = 24.0
-    day: int = 40
+    day: int | None = None
     profiles: tuple = PROFILES
     planners: tuple = DEFAULT_PLANNERS
     forecaster: str = "gp"
@@ -148,8 +149,16 @@ class StudyConfig:
             if p not in registry.FIELDS and p not in data:
                 raise ValueError(f"profile {p!r} is not one of {registry.FIELDS.names()}, has no "
                                  "data file and is not an import path 'package.module:attr'")
-        for p in self.profiles:
-            if p in EMBEDDED and p not in data and self.day not in _held_out_days(p, self.hours):
+        embedded = [p for p in self.profiles if p in EMBEDDED and p not in data]
+        if self.day is None:
+            firsts = {p: _held_out_days(p, self.hours)[:1] for p in embedded}
+            days = sorted({d for f in firsts.values() for d in f})
+            if len(days) > 1:
+                raise ValueError(f"profiles {embedded} have different first held-out days "
+                                 f"{firsts}: give day")
+            object.__setattr__(self, "day", days[0] if days else 1)
+        for p in embedded:
+            if self.day not in _held_out_days(p, self.hours):
                 raise ValueError(f"day {self.day} is not a held-out day of the embedded field "
                                  f"{p!r}: {list(_held_out_days(p, self.hours))} for {self.hours} h")
         if not isinstance(self.day, int) or self.day < 1:

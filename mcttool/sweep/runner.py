@@ -344,16 +344,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
     (out / "runs").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _e: None)
     t_start = time.perf_counter()
-    runs = spec.runs
-    records: dict = {}
-    pending: list[RunPoint] = []
-    for run in runs:
-        metrics = read_finished(out, run)
-        if metrics is None:
-            pending.append(run)
-        else:
-            records[run.run_id] = {"status": "done", "metrics": metrics, "resumed": True}
-    say({"resumed": len(records), "total": len(runs)})
+    records, pending = _resume(out, spec.runs)
+    say({"resumed": len(records), "total": len(spec.runs)})
     done = len(records)
 
     def finish(run: RunPoint, result: dict) -> None:
@@ -363,51 +355,87 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
                                "error": result.get("error"), "resumed": False,
                                "host": result.get("host")}
         done += 1
-        say({"done": done, "total": len(runs), "run_id": run.run_id, "coords": run.coords,
+        say({"done": done, "total": len(spec.runs), "run_id": run.run_id, "coords": run.coords,
              "status": result["status"], "error": result.get("error"),
              "metrics": result["metrics"]})
 
-    own_client = None
-    cluster = None
     if serial:
-        workers_info = {"scheduler": "serial", "n_workers": 1, "threads": 1}
-        t_runs = time.perf_counter()
-        for run in pending:
-            finish(run, execute_run(spec.kind, run.parameters))
-        runs_wall = time.perf_counter() - t_runs
+        workers_info, runs_wall = _run_serial(spec, pending, finish)
     else:
-        if client is None and pending:
-            own_client, cluster = open_client(scheduler, workers, threads_per_worker)
-            client = own_client
-        workers_info = client_info(client) if client is not None else {
-            "scheduler": None, "n_workers": 0, "threads": 0}
-        if client is not None:
-            say({"cluster": workers_info})
-        t_runs = time.perf_counter()
-        try:
-            if pending:
-                _run_on_dask(client, spec, pending, finish, batch_size)
-            runs_wall = time.perf_counter() - t_runs   # the cluster's start and stop excluded
-        finally:
-            if own_client is not None:
-                own_client.close()
-            if cluster is not None:   # only the LocalCluster we started (not --scheduler's)
-                cluster.close()
+        workers_info, runs_wall = _run_on_cluster(spec, pending, finish, say, client=client,
+                                                  scheduler=scheduler, workers=workers,
+                                                  threads_per_worker=threads_per_worker,
+                                                  batch_size=batch_size)
     ds = aggregate(spec, records)
     part = out / "sweep.nc.part"
     _to_netcdf(ds, part)
     os.replace(part, out / "sweep.nc")
+    summary = _summary(spec, out, records, len(pending), workers_info,
+                       time.perf_counter() - t_start, runs_wall)
+    (out / "sweep_summary.json").write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
+    return summary
+
+
+def _resume(out: Path, runs: list[RunPoint]) -> tuple[dict, list[RunPoint]]:
+    """The finished runs' records (read from disk) and the runs still to do."""
+    records: dict = {}
+    pending: list[RunPoint] = []
+    for run in runs:
+        metrics = read_finished(out, run)
+        if metrics is None:
+            pending.append(run)
+        else:
+            records[run.run_id] = {"status": "done", "metrics": metrics, "resumed": True}
+    return records, pending
+
+
+def _run_serial(spec: SweepSpec, pending: list[RunPoint], finish) -> tuple[dict, float]:
+    """Every pending run in this process; (workers info, wall time of the runs, s)."""
+    t_runs = time.perf_counter()
+    for run in pending:
+        finish(run, execute_run(spec.kind, run.parameters))
+    return {"scheduler": "serial", "n_workers": 1, "threads": 1}, time.perf_counter() - t_runs
+
+
+def _run_on_cluster(spec: SweepSpec, pending: list[RunPoint], finish, say, *, client,
+                    scheduler, workers, threads_per_worker, batch_size) -> tuple[dict, float]:
+    """Every pending run on Dask (a given client, a scheduler, or a new LocalCluster, closed
+    after); (workers info, wall time of the runs without the cluster's start and stop, s)."""
+    own_client = cluster = None
+    if client is None and pending:
+        own_client, cluster = open_client(scheduler, workers, threads_per_worker)
+        client = own_client
+    info = client_info(client) if client is not None else {"scheduler": None, "n_workers": 0,
+                                                           "threads": 0}
+    if client is not None:
+        say({"cluster": info})
+    t_runs = time.perf_counter()
+    try:
+        if pending:
+            _run_on_dask(client, spec, pending, finish, batch_size)
+        return info, time.perf_counter() - t_runs
+    finally:
+        if own_client is not None:
+            own_client.close()
+        if cluster is not None:   # only the LocalCluster we started (not --scheduler's)
+            cluster.close()
+
+
+def _summary(spec: SweepSpec, out: Path, records: dict, n_pending: int, workers_info: dict,
+             wall_s: float, runs_wall: float) -> dict:
+    """``sweep_summary.json``: axes, counts, per-run metrics, wall times, the workers."""
+    runs = spec.runs
     failed = [{"run_id": r.run_id, "coords": r.coords, "error": records[r.run_id]["error"]}
               for r in runs if records[r.run_id]["status"] == "failed"]
     executed = sum(1 for r in records.values() if not r.get("resumed"))
-    summary = {
+    return {
         "name": spec.name, "kind": spec.kind, "spec": spec.source,
         "axes": {d: v for d, v in spec.dims},
         "random": spec.samples,
         "n_runs": len(runs), "n_done": sum(1 for r in records.values() if r["status"] == "done"),
-        "n_resumed": len(runs) - len(pending), "n_executed": executed, "n_failed": len(failed),
+        "n_resumed": len(runs) - n_pending, "n_executed": executed, "n_failed": len(failed),
         "failed": failed,
-        "wall_s": time.perf_counter() - t_start, "runs_wall_s": runs_wall,
+        "wall_s": wall_s, "runs_wall_s": runs_wall,
         "runs_per_minute": 60.0 * executed / runs_wall if executed and runs_wall > 0 else None,
         "workers": workers_info,
         "outputs": {"sweep_nc": str(out / "sweep.nc"), "runs": str(out / "runs")},
@@ -418,8 +446,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
                      if records[r.run_id]["status"] == "failed" else {})}
                  for r in runs],
     }
-    (out / "sweep_summary.json").write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
-    return summary
 
 
 def _jsonable(obj):
