@@ -126,14 +126,19 @@ class CurrentField:
         Dims ``time`` (datetime64[ns]) and ``depth`` (m, positive down), variable ``speed``
         (m/s) with dims ``(time, depth)``; optional ``east``, ``north`` (m/s), ``qc_mask``.
         Validated on construction.
+    check_speed : bool
+        Reject speeds above :data:`MAX_PLAUSIBLE_SPEED_M_S`. The ADCP readers pass False for
+        the raw instrument field: one bad cell must not reject a record that quality control
+        would clean, so :func:`mcttool.ocean.qc.quality_control` checks plausibility after
+        its rules.
     """
 
-    def __init__(self, ds: xr.Dataset):
-        self.ds = self._validate(ds)
+    def __init__(self, ds: xr.Dataset, check_speed: bool = True):
+        self.ds = self._validate(ds, check_speed)
 
     # ---------------------------------------------------------------- construction
     @staticmethod
-    def _validate(ds: xr.Dataset) -> xr.Dataset:
+    def _validate(ds: xr.Dataset, check_speed: bool = True) -> xr.Dataset:
         if "speed" not in ds:
             raise ValueError(f"dataset has no 'speed' variable (variables: {sorted(ds.data_vars)})")
         for dim in ("time", "depth"):
@@ -155,7 +160,7 @@ class CurrentField:
                              "surface: pass -z)")
         _check_strictly_increasing(depths, "depth")
         for name in ("speed", "east", "north"):
-            if name in ds:
+            if name in ds and check_speed:
                 check_plausible_speed(ds[name].values, name)
         if np.any(ds["speed"].values < 0):
             raise ValueError(f"speed has {int(np.sum(ds['speed'].values < 0))} negative values; "
@@ -171,7 +176,8 @@ class CurrentField:
         return ds
 
     @classmethod
-    def from_arrays(cls, times, depths, speed, east=None, north=None, attrs=None, qc_mask=None):
+    def from_arrays(cls, times, depths, speed, east=None, north=None, attrs=None, qc_mask=None,
+                    check_speed: bool = True):
         """Build a field from plain arrays.
 
         Parameters
@@ -188,6 +194,8 @@ class CurrentField:
             Global attributes (e.g. ``site_latitude``, ``site_longitude``, ``source``).
         qc_mask : array (n_t, n_z) of bool/int, optional
             1 where the sample passed quality control.
+        check_speed : bool
+            See :class:`CurrentField`.
 
         Returns
         -------
@@ -207,7 +215,7 @@ class CurrentField:
                                  f"({t.size}, {z.size})")
             data[name] = (("time", "depth"), a)
         ds = xr.Dataset(data, coords={"time": t, "depth": z}, attrs=dict(attrs or {}))
-        return cls(ds)
+        return cls(ds, check_speed=check_speed)
 
     @classmethod
     def from_netcdf(cls, path) -> "CurrentField":
@@ -284,7 +292,7 @@ class CurrentField:
 
     @property
     def latitude(self) -> float:
-        """Site latitude, degrees north."""
+        """Site latitude, degrees north (NaN when the record does not say where it was taken)."""
         return float(self.ds.attrs.get("site_latitude", SITE_LATITUDE_DEG))
 
     def __repr__(self) -> str:
@@ -362,43 +370,71 @@ class CurrentField:
                              f"{self.depths[0]:g}..{self.depths[-1]:g} m")
         return CurrentField(self.ds.isel(depth=np.flatnonzero(keep)))
 
-    def resample(self, dt_s: float) -> "CurrentField":
-        """Put the field on a regular time grid of step ``dt_s``.
+    def resample(self, dt_s: float, max_gap_s: float | None = None) -> "CurrentField":
+        """Put the field on a regular time grid of step ``dt_s``; gaps stay gaps.
 
         Only ``speed``, ``east`` and ``north`` are carried over (QC and raw instrument
         variables refer to the original samples). Coarser than the data: mean over each bin
         ``[t_k, t_k + dt_s)`` (NaN-aware, a cell with no valid sample stays NaN). Finer or
-        equal: linear interpolation in time.
+        equal: linear interpolation in time between the valid samples of each bin, but only
+        across intervals no longer than ``max_gap_s``; a grid time inside a longer gap stays NaN.
 
         Parameters
         ----------
         dt_s : float, s, > 0
+        max_gap_s : float, s, optional
+            Longest interval between two valid samples that is bridged by interpolation.
+            Default ``2 * max(dt_s, data step)``: one missing sample is bridged, a longer
+            outage is not.
         """
         if not (np.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s {dt_s} s must be > 0")
         ts = self.times_s
+        data_dt = self.dt_s if np.isfinite(self.dt_s) else dt_s
+        gap = 2.0 * max(dt_s, data_dt) if max_gap_s is None else float(max_gap_s)
+        if not (np.isfinite(gap) and gap > 0):
+            raise ValueError(f"max_gap_s {max_gap_s} s must be > 0")
         new_ts = np.arange(0.0, ts[-1] + 1e-9, dt_s)
         new_times = self.t0 + (new_ts * 1e9).astype("int64").astype("timedelta64[ns]")
         values = {name: np.asarray(self.ds[name].values, float)
                   for name in self.ds.data_vars if name in ("speed", "east", "north")}
-        out = {}
-        if dt_s > self.dt_s * (1 + 1e-9):
-            k = np.floor((ts + 1e-9) / dt_s).astype(int)
-            for name, v in values.items():
-                s = np.zeros((new_ts.size, v.shape[1]))
-                c = np.zeros_like(s)
-                ok = np.isfinite(v)
-                np.add.at(s, k, np.where(ok, v, 0.0))
-                np.add.at(c, k, ok)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    out[name] = np.where(c > 0, s / np.maximum(c, 1), np.nan)
+        if dt_s > data_dt * (1 + 1e-9):
+            out = {name: _bin_mean(ts, v, new_ts.size, dt_s) for name, v in values.items()}
         else:
-            for name, v in values.items():
-                out[name] = np.stack([np.interp(new_ts, ts, v[:, j], left=np.nan, right=np.nan)
-                                      for j in range(v.shape[1])], axis=1)
+            out = {name: _interp_within_gaps(ts, v, new_ts, gap) for name, v in values.items()}
         return CurrentField.from_arrays(new_times, self.depths, out["speed"], out.get("east"),
                                         out.get("north"), attrs=self.ds.attrs)
 
     def good_fraction(self) -> float:
         """Fraction of finite speed cells (0..1)."""
         return float(np.mean(np.isfinite(self.speed)))
+
+
+def _bin_mean(ts: np.ndarray, v: np.ndarray, n_new: int, dt_s: float) -> np.ndarray:
+    """NaN-aware mean of ``v`` (n_t, n_z) over bins ``[k dt, (k + 1) dt)``; empty bins NaN."""
+    k = np.floor((ts + 1e-9) / dt_s).astype(int)
+    s = np.zeros((n_new, v.shape[1]))
+    c = np.zeros_like(s)
+    ok = np.isfinite(v)
+    np.add.at(s, k, np.where(ok, v, 0.0))
+    np.add.at(c, k, ok)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(c > 0, s / np.maximum(c, 1), np.nan)
+
+
+def _interp_within_gaps(ts: np.ndarray, v: np.ndarray, new_ts: np.ndarray,
+                        max_gap_s: float) -> np.ndarray:
+    """Per column, linear interpolation between valid samples no more than ``max_gap_s`` apart."""
+    out = np.full((new_ts.size, v.shape[1]), np.nan)
+    for j in range(v.shape[1]):
+        ok = np.isfinite(v[:, j])
+        if ok.sum() == 0:
+            continue
+        t_ok, v_ok = ts[ok], v[ok, j]
+        col = np.interp(new_ts, t_ok, v_ok, left=np.nan, right=np.nan)
+        i = np.clip(np.searchsorted(t_ok, new_ts, side="right") - 1, 0, t_ok.size - 1)
+        nxt = np.clip(i + 1, 0, t_ok.size - 1)
+        exact = np.isclose(new_ts, t_ok[i], atol=1e-6)
+        bridged = (t_ok[nxt] - t_ok[i]) <= max_gap_s + 1e-9
+        out[:, j] = np.where(exact | bridged, col, np.nan)
+    return out
