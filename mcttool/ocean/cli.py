@@ -2,10 +2,12 @@
 
 * ``synth``: write a synthetic Gulf Stream field (``--write-default`` regenerates the shipped
   defaults in ``mcttool/data/ocean/``);
-* ``qc``: read an ADCP file (.mat WinADCP export, dolfyn .nc, RDI .000, CSV, CF NetCDF), apply
-  the QC rules, write the cleaned field;
-* ``fit``: fit the spatio-temporal GP, save it as JSON;
-* ``forecast``: forecast from a saved GP, write mean/std as NetCDF.
+* ``qc``: read an ADCP file (.mat WinADCP export, dolfyn .nc, RDI .000/.pd0, Nortek
+  .ad2cp/.wpr, NOAA current-station .json, CSV, CF NetCDF), apply a QC preset, write the
+  cleaned field; a QC keeping too little exits 1 naming the rule that removed most;
+* ``fit``: check the record's coverage, fit the spatio-temporal GP (speed, or one per velocity
+  component with ``--model uv``), save it as JSON;
+* ``forecast``: forecast from a saved GP, write mean/std (and direction for ``uv``) as NetCDF.
 
 With ``--json`` each prints one JSON object on stdout; progress goes to stderr.
 """
@@ -85,19 +87,69 @@ def _cmd_synth(args) -> int:
     return 0
 
 
-def _cmd_qc(args) -> int:
-    from mcttool.ocean.qc import QCSettings, quality_control
+def _read_kwargs(args) -> dict:
+    """Reader options given on the command line (None: the reader's default)."""
+    return {"instrument_depth": getattr(args, "instrument_depth", None),
+            "units": getattr(args, "units", None),
+            "depth_units": getattr(args, "depth_units", None),
+            "site_latitude": getattr(args, "site_latitude", None),
+            "bin_depth": getattr(args, "bin_depth", None),
+            "profile": getattr(args, "profile", None)}
+
+
+def _read_raw(args):
+    """Read the qc input, collecting the ingest warnings for the report."""
+    import warnings
+
     from mcttool.ocean.readers import read_any
-    raw = read_any(args.input)
-    settings = QCSettings(fill=args.fill, min_instrument_depth_m=args.min_instrument_depth,
-                          min_bin_depth_m=args.min_bin_depth,
-                          max_error_velocity=args.max_error_velocity)
-    clean, report = quality_control(raw, settings)
-    keep = [v for v in ("speed", "east", "north", "qc_mask") if v in clean.ds]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        raw = read_any(args.input, **_read_kwargs(args))
+    msgs = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
+    for m in msgs:
+        _log(f"warning: {m}")
+    return raw, msgs
+
+
+def _qc_settings(args, raw):
+    from mcttool.ocean.qc import auto_preset, preset_settings
+    preset = args.preset or auto_preset(raw)
+    return preset_settings(preset, fill=args.fill,
+                           min_instrument_depth_m=args.min_instrument_depth,
+                           min_bin_depth_m=args.min_bin_depth,
+                           max_error_velocity=args.max_error_velocity,
+                           min_kept_fraction=args.min_kept_fraction)
+
+
+_INSTRUMENT_KEYS = ("instrument", "orientation", "orientation_source", "instrument_depth_m",
+                    "instrument_depth_source", "beam_angle_deg", "cell_size_m", "corr_units",
+                    "echo_units", "coord_sys_recorded", "profile", "ingest_notes",
+                    "site_latitude")
+
+
+def _print_qc(path, report, result) -> None:
+    print(f"{path}: kept {report.good_fraction:.1%} of {report.n_cells} cells "
+          f"(preset {report.preset}), depth {result['depth_min_m']:.2f}.."
+          f"{result['depth_max_m']:.2f} m")
+    for rule, n in report.removed.items():
+        print(f"  {rule:18s} removed {n}")
+    for rule, why in report.skip_reasons.items():
+        print(f"  {rule:18s} skipped: {why}")
+
+
+def _cmd_qc(args) -> int:
     from mcttool.ocean.field import CurrentField
+    from mcttool.ocean.qc import quality_control
+    raw, ingest_warnings = _read_raw(args)
+    clean, report = quality_control(raw, _qc_settings(args, raw))
+    keep = [v for v in ("speed", "east", "north", "qc_mask") if v in clean.ds]
     out_field = CurrentField(clean.ds[keep])
     path = out_field.to_netcdf(args.out)
-    result = {"input": str(args.input), "output": str(path), **report.to_dict()}
+    result = {"input": str(args.input), "output": str(path), **report.to_dict(),
+              "depth_min_m": float(out_field.depths[0]),
+              "depth_max_m": float(out_field.depths[-1]),
+              "instrument": {k: raw.ds.attrs[k] for k in _INSTRUMENT_KEYS if k in raw.ds.attrs},
+              "warnings": ingest_warnings}
     if args.plot_dir:
         from mcttool.viz.ocean_figures import plot_profile, plot_time_depth
         d = Path(args.plot_dir)
@@ -107,64 +159,105 @@ def _cmd_qc(args) -> int:
     if args.json:
         emit_json(result)
     else:
-        print(f"{path}: kept {report.good_fraction:.1%} of {report.n_cells} cells")
-        for rule, n in report.removed.items():
-            print(f"  {rule:18s} removed {n}")
-        if report.skipped:
-            print(f"  skipped (no input variable): {', '.join(report.skipped)}")
+        _print_qc(path, report, result)
     return 0
+
+
+def _fit_field(args):
+    """The training field: read, latitude set, resampled if asked, coverage checked."""
+    from mcttool.ocean import coverage
+    field = _load_input(args)
+    if getattr(args, "site_latitude", None) is not None:
+        if not -90 <= args.site_latitude <= 90:
+            raise ValueError(f"--site-latitude {args.site_latitude} must be within -90..90°")
+        field.ds.attrs["site_latitude"] = float(args.site_latitude)
+    if args.dt is not None:
+        field = field.resample(args.dt, max_gap_s=args.max_gap)
+    if args.train_days is not None:
+        if not 0 < args.train_days:
+            raise ValueError(f"--train-days {args.train_days} must be > 0")
+        coverage.check_training_days(field, 0.0, args.train_days)
+        field = field.sel_time(0.0, args.train_days * 86400.0 - 1e-3)
+    coverage.check_site_latitude(field)
+    coverage.check_valid_bins(field)
+    if args.depth_range:
+        coverage.check_depth_coverage(field, *args.depth_range)
+    for msg in coverage.gp_time_scale_warnings(field, args.window_days):
+        _log(f"warning: {msg}")
+    return field
 
 
 def _cmd_fit(args) -> int:
     from mcttool.ocean.gp import SpatioTemporalGP, gp_to_dict
-    field = _load_input(args)
-    if args.train_days is not None:
-        if not 0 < args.train_days:
-            raise ValueError(f"--train-days {args.train_days} must be > 0")
-        field = field.sel_time(0.0, args.train_days * 86400.0 - 1e-3)
-    _log(f"fitting the GP on {field} ...")
-    gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter).fit(field)
-    state = gp_to_dict(gp)
+    from mcttool.ocean.gp_components import ComponentGP, component_gp_to_dict
+    field = _fit_field(args)
+    _log(f"fitting the {args.model} GP on {field} ...")
+    if args.model == "uv":
+        gp = ComponentGP(window_days=args.window_days, max_iter=args.max_iter).fit(field)
+        state, info = component_gp_to_dict(gp), dict(gp.fit_info["east"])
+        info["components"] = gp.fit_info
+        info["hyperparameters"] = gp.hyperparameters()
+    else:
+        gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter).fit(field)
+        state, info = gp_to_dict(gp), dict(gp.fit_info)
     Path(args.save).parent.mkdir(parents=True, exist_ok=True)
     Path(args.save).write_text(json.dumps(state))
-    info = {k: v for k, v in gp.fit_info.items()}
     info["model"] = str(args.save)
+    info["model_kind"] = args.model
     if args.json:
         emit_json(info)
     else:
-        print(f"saved {args.save}: fit {info['fit_s']:.1f} s, {info['iterations']} iterations, "
-              f"nll/obs {info['nll_per_obs']:.4f}")
-        for k, v in info["hyperparameters"].items():
+        print(f"saved {args.save}: {args.model} GP, fit {info['fit_s']:.1f} s, "
+              f"{info['iterations']} iterations, nll/obs {info['nll_per_obs']:.4f}")
+        hyper = info["hyperparameters"]
+        for k, v in (hyper.items() if args.model == "speed" else hyper["east"].items()):
             print(f"  {k:14s} {v:.4g}")
     return 0
 
 
-def _cmd_forecast(args) -> int:
-    import xarray as xr
-
+def _load_model(path: Path, field):
     from mcttool.ocean.gp import gp_from_dict
-    path = Path(args.model)
+    from mcttool.ocean.gp_components import FORMAT, component_gp_from_dict
     if not path.is_file():
         raise FileNotFoundError(f"no such GP model file: {path} (write one with mcttool ocean fit)")
+    state = json.loads(path.read_text())
+    if state.get("format") == FORMAT:
+        return component_gp_from_dict(state, field)
+    return gp_from_dict(state, field)
+
+
+def _forecast_dataset(fc, times, path):
+    import xarray as xr
+    dims = ("time", "depth")
+    data = {"mean": (dims, fc.mean, {"units": "m s-1", "long_name": "forecast mean speed"}),
+            "std": (dims, fc.std, {"units": "m s-1", "long_name": "forecast std of speed"})}
+    if hasattr(fc, "direction_deg"):
+        for name in ("east_mean", "east_std", "north_mean", "north_std"):
+            data[name] = (dims, getattr(fc, name), {"units": "m s-1"})
+        data["direction"] = (dims, fc.direction_deg, {
+            "units": "degree", "long_name": "direction toward, clockwise from north"})
+        data["direction_std"] = (dims, fc.direction_std_deg, {"units": "degree"})
+    return xr.Dataset(data, coords={"time": times, "depth": ("depth", fc.depths, {
+        "units": "m", "positive": "down"})}, attrs={"t0": str(times[0]), "model": str(path),
+                                                   "std_exact": int(fc.std_exact)})
+
+
+def _cmd_forecast(args) -> int:
+    from mcttool.ocean import coverage
+    path = Path(args.model)
     field = _load_input(args)
-    gp = gp_from_dict(json.loads(path.read_text()), field)
+    gp = _load_model(path, field)
     t0 = args.t0_hours * 3600.0 if args.t0_hours is not None else float(field.times_s[-1])
-    depths = gp._z
+    for msg in coverage.gp_time_scale_warnings(field, None, args.horizon_hours * 3600.0):
+        _log(f"warning: {msg}")
+    depths = gp.gps["east"]._z if hasattr(gp, "gps") else gp._z
     start = time.perf_counter()
     fc = gp.forecast(t0, args.horizon_hours * 3600.0, depths,
                      dt_s=None if args.dt is None else args.dt)
     ms = (time.perf_counter() - start) * 1e3
     times = field.t0 + (fc.times_s * 1e9).astype("int64").astype("timedelta64[ns]")
-    ds = xr.Dataset({"mean": (("time", "depth"), fc.mean, {"units": "m s-1",
-                                                          "long_name": "forecast mean speed"}),
-                     "std": (("time", "depth"), fc.std, {"units": "m s-1",
-                                                        "long_name": "forecast std of speed"})},
-                    coords={"time": times, "depth": ("depth", fc.depths, {"units": "m",
-                                                                         "positive": "down"})},
-                    attrs={"t0": str(times[0]), "model": str(path),
-                           "std_exact": int(fc.std_exact)})
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    ds.to_netcdf(args.out)
+    _forecast_dataset(fc, times, path).to_netcdf(args.out)
     result = {"output": str(args.out), "t0_s": fc.t0_s, "horizon_s": args.horizon_hours * 3600.0,
               "n_times": int(fc.times_s.size), "n_depths": int(fc.depths.size),
               "forecast_ms": ms, "std_exact": fc.std_exact,
@@ -187,6 +280,21 @@ def _cmd_forecast(args) -> int:
               f"mean {fc.mean.min():.3f}..{fc.mean.max():.3f} m/s, std "
               f"{fc.std.min():.3f}..{fc.std.max():.3f} m/s")
     return 0
+
+
+def _add_reader_options(p) -> None:
+    p.add_argument("--instrument-depth", type=float, default=None,
+                   help="transducer depth, m positive down (default: the record's, from pressure)")
+    p.add_argument("--units", default=None,
+                   help="velocity units of a CSV: m/s, cm/s, mm/s, kn, ft/s (default: header, m/s)")
+    p.add_argument("--depth-units", choices=("m", "ft"), default=None,
+                   help="depth units of a CSV (default: header, m)")
+    p.add_argument("--site-latitude", type=float, default=None,
+                   help="site latitude, degrees north (default: the record's position)")
+    p.add_argument("--bin-depth", type=float, default=None,
+                   help="depth of a NOAA current-station record's bin, m")
+    p.add_argument("--profile", choices=("auto", "burst", "avg"), default=None,
+                   help="Nortek dual-profile records: burst or averaged profile")
 
 
 def _add_input(p) -> None:
@@ -216,13 +324,22 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_synth)
 
     p = sub.add_parser("qc", help="quality-control an ADCP file")
-    p.add_argument("input", help="ADCP file: WinADCP .mat, dolfyn .nc, RDI .000, CSV, CF .nc")
+    p.add_argument("input", help="ADCP file: WinADCP .mat, dolfyn .nc, RDI .000/.pd0, Nortek "
+                   ".ad2cp/.wpr, NOAA .json, CSV, CF .nc")
     p.add_argument("--out", default="ocean_qc.nc", help="cleaned field (NetCDF)")
     p.add_argument("--fill", choices=("none", "reference"), default="none",
                    help="reference: fill gaps from the good value below, rest 0 (reference model)")
-    p.add_argument("--min-instrument-depth", type=float, default=300.0, help="m")
-    p.add_argument("--min-bin-depth", type=float, default=20.0, help="m")
-    p.add_argument("--max-error-velocity", type=float, default=0.15, help="m/s")
+    p.add_argument("--preset", choices=("gulfstream", "generic"), default=None,
+                   help="QC rule set (default: gulfstream for a WinADCP export, else generic)")
+    p.add_argument("--min-instrument-depth", type=float, default=None,
+                   help="m (default: the preset's, 300 gulfstream / 0 generic)")
+    p.add_argument("--min-bin-depth", type=float, default=None,
+                   help="m (default: the preset's, 20 gulfstream / 0 generic)")
+    p.add_argument("--max-error-velocity", type=float, default=None,
+                   help="m/s (default: the preset's, 0.15 gulfstream / none generic)")
+    p.add_argument("--min-kept-fraction", type=float, default=None,
+                   help="refuse (exit 1) a QC keeping less than this share of cells (default 0.1)")
+    _add_reader_options(p)
     p.add_argument("--plot-dir", default=None)
     add_json_flag(p)
     p.set_defaults(func=_cmd_qc)
@@ -232,6 +349,16 @@ def register(subparsers) -> None:
     p.add_argument("--train-days", type=float, default=None, help="use only the first N days")
     p.add_argument("--window-days", type=float, default=4.0)
     p.add_argument("--max-iter", type=int, default=150)
+    p.add_argument("--model", choices=("speed", "uv"), default="speed",
+                   help="uv: one GP per velocity component (reversing flows)")
+    p.add_argument("--dt", type=float, default=None,
+                   help="resample to this step first, s (gaps longer than --max-gap stay NaN)")
+    p.add_argument("--max-gap", type=float, default=None,
+                   help="longest gap bridged when resampling, s (default 2 steps)")
+    p.add_argument("--depth-range", type=float, nargs=2, default=None, metavar=("ZMIN", "ZMAX"),
+                   help="refuse a record whose valid bins do not span this range, m")
+    p.add_argument("--site-latitude", type=float, default=None,
+                   help="site latitude, degrees north (when the record does not give it)")
     p.add_argument("--save", default="ocean_gp.json", help="fitted model (JSON)")
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)

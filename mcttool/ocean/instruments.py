@@ -107,7 +107,11 @@ def import_dolfyn():
 def load_dataset(path) -> xr.Dataset:
     """Read a raw instrument file or a dolfyn NetCDF with dolfyn (its progress goes to stderr)."""
     dolfyn = import_dolfyn()
-    with contextlib.redirect_stdout(sys.stderr):
+    # dolfyn prints progress on stdout (kept for results) and warns per ensemble on casts of
+    # missing values; neither is the user's business.
+    with contextlib.redirect_stdout(sys.stderr), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", ResourceWarning)
         if str(path).lower().endswith(".nc"):
             return dolfyn.load(str(path))
         return dolfyn.read(str(path))
@@ -205,7 +209,7 @@ def _depth_series(ds: xr.Dataset) -> tuple[np.ndarray | None, str]:
         tmp.attrs = {}
         p = np.asarray(tmp["pressure"].values, float)
         tmp["pressure"].values = np.where((p >= 0) & (p < MAX_OCEAN_DEPTH_M), p, np.nan)
-        dolfyn.adp.api.water_depth_from_pressure(tmp)
+        dolfyn.adp.clean.water_depth_from_pressure(tmp)
         return np.asarray(tmp["depth"].values, float), "pressure (dolfyn equation of state)"
     return None, "none"
 
@@ -293,6 +297,18 @@ def _site_position(ds: xr.Dataset) -> tuple[float, float]:
     return (float(lat) if lat is not None else np.nan, float(lon) if lon is not None else np.nan)
 
 
+# Beam angles dolfyn does not report: Nortek AWAC, three beams slanted 25° (Nortek AWAC
+# user guide, "beam geometry").
+_BEAM_ANGLE_BY_MODEL = {"awac": 25.0}
+
+
+def _beam_angle(ds: xr.Dataset) -> float:
+    angle = ds.attrs.get("beam_angle")
+    if angle is not None:
+        return float(angle)
+    return _BEAM_ANGLE_BY_MODEL.get(str(ds.attrs.get("inst_model", "")).lower(), float("nan"))
+
+
 def _describe(ds: xr.Dataset, recorded_cs: str) -> dict:
     make = make_of(ds)
     corr_units = str(ds["corr"].attrs.get("units", "")) if "corr" in ds else ""
@@ -300,7 +316,7 @@ def _describe(ds: xr.Dataset, recorded_cs: str) -> dict:
     return {
         "instrument": f"{ds.attrs.get('inst_make', '')} {ds.attrs.get('inst_model', '')}".strip(),
         "inst_make": make, "coord_sys_recorded": recorded_cs,
-        "beam_angle_deg": float(ds.attrs.get("beam_angle") or np.nan),
+        "beam_angle_deg": _beam_angle(ds),
         "cell_size_m": float(ds.attrs.get("cell_size") or np.nan),
         "blank_dist_m": float(ds.attrs.get("blank_dist") or np.nan),
         "corr_units": "%" if corr_units == "%" or make == "nortek" else "counts",

@@ -439,10 +439,11 @@ def _adcp_field(times, bin_depth, speed, east, north, extra, inst_depth, bins, a
     above = bin_depth < 0
     if np.all(above):
         raise ValueError(f"all {bin_depth.size} bins lie above the sea surface (transducer at "
-                         f"{attrs.get('instrument_depth_m', float('nan')):.2f} m looking "
+                         f"{attrs.get('instrument_depth_m', float('nan')):.2f} m "
+                         f"({attrs.get('instrument_depth_source', '?')}) looking "
                          f"{attrs.get('orientation')}, bins {-bin_depth.max():.1f}.."
-                         f"{-bin_depth.min():.1f} m above it); pass --instrument-depth if the "
-                         "depth is wrong")
+                         f"{-bin_depth.min():.1f} m above the surface); pass --instrument-depth "
+                         "if the depth is wrong")
     if np.any(above):
         warnings.warn(f"{int(above.sum())} bin(s) lie above the sea surface (depth "
                       f"{bin_depth[above].min():.1f}..{bin_depth[above].max():.1f} m) and are "
