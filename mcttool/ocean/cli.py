@@ -178,6 +178,7 @@ def _fit_field(args):
             raise ValueError(f"--train-days {args.train_days} must be > 0")
         coverage.check_training_days(field, 0.0, args.train_days)
         field = field.sel_time(0.0, args.train_days * 86400.0 - 1e-3)
+    coverage.check_not_degenerate(field)
     coverage.check_site_latitude(field)
     coverage.check_valid_bins(field)
     if args.depth_range:

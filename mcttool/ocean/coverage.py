@@ -64,6 +64,21 @@ def check_depth_coverage(field: CurrentField, zmin_m: float, zmax_m: float,
                          f"{zmin_m:g}..{zmax_m:g} m is missing {what}")
 
 
+def check_not_degenerate(field: CurrentField) -> None:
+    """Raise on a field with no finite cell or with every finite speed exactly 0.
+
+    An all-zero field is what the reference fill makes of a record QC removed entirely; fitting
+    or driving a plant with it would succeed and mean nothing.
+    """
+    sp = field.speed
+    ok = np.isfinite(sp)
+    if not ok.any():
+        raise ValueError(f"field has no valid speed cell ({sp.size} cells, all NaN)")
+    if np.all(sp[ok] == 0.0):
+        raise ValueError(f"every valid speed of the field is 0 m/s ({int(ok.sum())} cells): an "
+                         "empty record filled with zeros, not a current")
+
+
 def check_valid_bins(field: CurrentField, min_bins: int = 2,
                      min_valid_fraction: float = 0.1) -> None:
     """Raise unless at least ``min_bins`` bins have ``min_valid_fraction`` finite samples."""
