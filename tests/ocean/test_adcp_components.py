@@ -1,0 +1,85 @@
+"""Two-component GP for a reversing tide: the combination, the fit, the saved model, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mcttool.cli import main
+from mcttool.ocean import CurrentField
+from mcttool.ocean.gp_components import (ComponentGP, combine_components, component_gp_from_dict,
+                                         component_gp_to_dict)
+
+M2_S = 12.4206012 * 3600.0
+
+
+def test_combination_matches_the_rayleigh_and_far_from_zero_limits():
+    sigma = np.full(4, 0.2)
+    mean, std, _, _ = combine_components(np.zeros(4), sigma, np.zeros(4), sigma,
+                                         n_samples=20000, seed=1)
+    # |N(0, s^2 I_2)| is Rayleigh: mean s sqrt(pi/2), std s sqrt(2 - pi/2).
+    np.testing.assert_allclose(mean, 0.2 * np.sqrt(np.pi / 2), rtol=0.02)
+    np.testing.assert_allclose(std, 0.2 * np.sqrt(2 - np.pi / 2), rtol=0.03)
+    mean, std, direction, spread = combine_components(np.array([2.0]), np.array([0.05]),
+                                                      np.array([0.0]), np.array([0.05]),
+                                                      n_samples=20000, seed=1)
+    assert mean[0] == pytest.approx(2.0, abs=0.002) and std[0] == pytest.approx(0.05, rel=0.03)
+    assert direction[0] == pytest.approx(90.0)          # toward east
+    assert spread[0] == pytest.approx(np.degrees(0.05 / 2.0), rel=0.05)
+
+
+def _reversing_tide(days=4.0, dt=1800.0, seed=0):
+    """Flood/ebb along 20° true: the speed peaks twice per M2 cycle."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, days * 86400.0, dt)
+    z = np.array([40.0, 50.0, 60.0, 70.0])
+    amp = 1.6 * (1 - 0.002 * (z - 40.0))
+    along = amp[None, :] * np.cos(2 * np.pi * t / M2_S)[:, None] + 0.1
+    along = along + 0.03 * rng.standard_normal(along.shape)
+    heading = np.radians(20.0)
+    east, north = along * np.sin(heading), along * np.cos(heading)
+    times = np.datetime64("2021-06-01T00:00", "ns") + (t * 1e9).astype("int64").astype(
+        "timedelta64[ns]")
+    return CurrentField.from_arrays(times, z, np.hypot(east, north), east, north,
+                                    attrs={"site_latitude": 48.0})
+
+
+def test_component_gp_forecasts_a_reversing_tide_and_round_trips():
+    field = _reversing_tide()
+    train = field.sel_time(0.0, 3 * 86400.0)
+    gp = ComponentGP(window_days=2.0, max_iter=40).fit(train)
+    fc = gp.forecast(3 * 86400.0, 12 * 3600.0, field.depths, observed=field)
+    truth = np.stack([field.speed_at(fc.times_s, np.full(fc.times_s.shape, z))
+                      for z in field.depths], axis=1)
+    assert np.sqrt(np.mean((fc.mean - truth) ** 2)) < 0.15
+    # the forecast turns with the tide: flood toward ~20°, ebb toward ~200°
+    d = fc.direction_deg[:, 1]
+    assert np.any(np.abs(d - 20.0) < 15.0) and np.any(np.abs(d - 200.0) < 15.0)
+    again = component_gp_from_dict(json.loads(json.dumps(component_gp_to_dict(gp))), field)
+    fc2 = again.forecast(3 * 86400.0, 12 * 3600.0, field.depths)
+    np.testing.assert_allclose(fc2.mean, fc.mean, atol=1e-9)
+    np.testing.assert_allclose(fc2.east_std, fc.east_std, atol=1e-9)
+
+
+def test_component_gp_needs_both_components():
+    f = CurrentField.from_arrays(_reversing_tide().times, [50.0, 55.0],
+                                 np.ones((_reversing_tide().times.size, 2)))
+    with pytest.raises(ValueError, match="two-component GP needs east and north"):
+        ComponentGP().fit(f)
+
+
+def test_cli_fit_model_uv_and_forecast_direction(tmp_path, capsys):
+    path = _reversing_tide(days=3.0).to_netcdf(tmp_path / "tide.nc")
+    rc = main(["ocean", "fit", str(path), "--model", "uv", "--window-days", "1",
+               "--max-iter", "15", "--save", str(tmp_path / "uv.json"), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert rc == 0 and info["model_kind"] == "uv" and set(info["components"]) == {"east",
+                                                                                  "north"}
+    rc = main(["ocean", "forecast", str(path), "--model", str(tmp_path / "uv.json"),
+               "--t0-hours", "60", "--horizon-hours", "6", "--out", str(tmp_path / "f.nc"),
+               "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["n_depths"] == 4
+    import xarray as xr
+    ds = xr.open_dataset(tmp_path / "f.nc")
+    assert {"direction", "east_mean", "north_std"} <= set(ds.data_vars)
