@@ -88,6 +88,25 @@ def check_valid_bins(field: CurrentField, min_bins: int = 2,
                          f"{min_valid_fraction:.0%} valid samples; {min_bins} are needed")
 
 
+def check_complete(field: CurrentField, zmin_m: float, zmax_m: float) -> None:
+    """Raise unless every cell of the bins spanning ``zmin_m..zmax_m`` is finite.
+
+    A consumer that drives a plant with the record (the study's true current) cannot skip a
+    missing cell; this names the first one.
+    """
+    check_depth_coverage(field, zmin_m, zmax_m, min_valid_fraction=0.0)
+    z = field.depths
+    lo = int(np.searchsorted(z, zmin_m + 1e-6, side="right") - 1)
+    hi = int(np.searchsorted(z, zmax_m - 1e-6, side="left"))
+    sub = field.speed[:, max(lo, 0):hi + 1]
+    miss = np.argwhere(~np.isfinite(sub))
+    if miss.size:
+        i, j = miss[0]
+        raise ValueError(f"{miss.shape[0]} cell(s) missing in {zmin_m:g}..{zmax_m:g} m, first at "
+                         f"{field.times_s[i] / 3600:.4g} h, {z[max(lo, 0) + j]:g} m; resample "
+                         "with a longer max_gap_s or shorten the record")
+
+
 def check_training_days(field: CurrentField, start_day: float, stop_day: float) -> None:
     """Raise unless the record covers days ``start_day..stop_day`` (days since its start)."""
     if not stop_day > start_day >= 0:
