@@ -253,7 +253,11 @@ class CurrentField:
                 e.update({"dtype": "int16", "scale_factor": float(speed_resolution),
                           "_FillValue": np.int16(-32768)})
             enc[name] = e
-        enc["time"] = {"units": "seconds since 1970-01-01 00:00:00", "dtype": "int64"}
+        ns = self.ds["time"].values.astype("int64")
+        # Whole seconds for ensembles on the second; an instrument's sub-second stamps keep
+        # their microseconds.
+        unit = "seconds" if np.all(ns % 1_000_000_000 == 0) else "microseconds"
+        enc["time"] = {"units": f"{unit} since 1970-01-01 00:00:00", "dtype": "int64"}
         self.ds.to_netcdf(path, engine="netcdf4", encoding=enc)
         return path
 

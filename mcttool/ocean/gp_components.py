@@ -11,7 +11,8 @@ with ``mu``, ``sigma`` the per-bin mean and standard deviation of its training d
 holds non-negative speeds only. Each component ``c`` is therefore passed as
 ``y = a (c - c_0)``, with ``c_0`` one training range below the smallest training value and
 ``a <= 1`` fixed at fit time so the training values fall within ``[0, 2]`` m/s and conditioning
-data may leave the training range by a margin before the field's 5 m/s limit. The GP standardises per bin, so the affine map changes nothing in the model:
+data may leave the training range by a margin before the field's 5 m/s limit. The GP
+standardises per bin, so the affine map changes nothing in the model:
 ``(y - mu_y) / sigma_y = (c - mu_c) / sigma_c``; forecasts are mapped back with ``c = y / a + c_0``,
 ``std_c = std_y / a``.
 

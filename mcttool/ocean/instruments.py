@@ -231,7 +231,8 @@ def instrument_depth(ds: xr.Dataset, given: float | None = None):
     n_t = ds.sizes["time"]
     if given is not None:
         if not (np.isfinite(given) and 0 <= given <= MAX_OCEAN_DEPTH_M):
-            raise ValueError(f"instrument_depth {given} m must be within 0..{MAX_OCEAN_DEPTH_M:g} m")
+            raise ValueError(f"instrument_depth {given} m must be within "
+                             f"0..{MAX_OCEAN_DEPTH_M:g} m")
         return np.full(n_t, float(given)), float(given), "given"
     z, source = _depth_series(ds)
     if z is None:

@@ -167,7 +167,8 @@ def site_attrs(latitude: float | None, found: float | None = None, where: str = 
 
 # ------------------------------------------------------------------------------------------ CSV
 _LENGTH_UNITS = {"m": 1.0, "ft": 0.3048, "feet": 0.3048, "foot": 0.3048}   # 1 ft = 0.3048 m
-_VELOCITY_ALIASES = {"kn": ("kn", "knot", "knots", "kt", "kts"), "ft/s": ("ft/s", "fts-1", "ft/sec")}
+_VELOCITY_ALIASES = {"kn": ("kn", "knot", "knots", "kt", "kts"),
+                     "ft/s": ("ft/s", "fts-1", "ft/sec")}
 
 
 def _velocity_to_m_s(values: np.ndarray, units: str, name: str) -> np.ndarray:

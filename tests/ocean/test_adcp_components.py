@@ -83,3 +83,27 @@ def test_cli_fit_model_uv_and_forecast_direction(tmp_path, capsys):
     import xarray as xr
     ds = xr.open_dataset(tmp_path / "f.nc")
     assert {"direction", "east_mean", "north_std"} <= set(ds.data_vars)
+
+
+def test_synthetic_instrument_file_reads_back_with_its_geometry(tmp_path):
+    pytest.importorskip("mhkit.dolfyn")
+    import warnings
+
+    from mcttool.ocean.qc import auto_preset, preset_settings, quality_control
+    from mcttool.ocean.readers import read_any
+    from mcttool.ocean.synthetic_adcp import synthetic_adcp_dataset, write_synthetic_adcp
+    kwargs = dict(days=0.5, depth_m=120.0, cell_m=4.0, blank_m=2.0, n_spikes=5, seed=2)
+    path = write_synthetic_adcp(tmp_path / "m.nc", **kwargs)
+    ds = synthetic_adcp_dataset(**kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        f = read_any(path)
+    z_inst = f.ds.attrs["instrument_depth_m"]
+    assert z_inst == pytest.approx(120.0, abs=0.05)                # depth sensor noise 5 cm
+    z = np.sort(z_inst - ds["range"].values)
+    np.testing.assert_allclose(f.depths, z[z >= 0], atol=1e-4)
+    assert f.latitude == pytest.approx(26.094)
+    clean, rep = quality_control(f, preset_settings(auto_preset(f)))
+    assert rep.preset == "generic"
+    assert rep.removed["instrument_depth"] == 3 * f.depths.size      # the deck ensembles
+    assert rep.removed["side_lobe"] > 0 and rep.removed["spike"] >= 4
