@@ -167,6 +167,9 @@ def _fit_field(args):
     """The training field: read, latitude set, resampled if asked, coverage checked."""
     from mcttool.ocean import coverage
     field = _load_input(args)
+    if "qc_mask" not in field.ds and field.ds.attrs.get("reader") in ("dolfyn", "winadcp"):
+        raise ValueError(f"{args.input} is a raw instrument record; clean it first with "
+                         "`mcttool ocean qc` and fit the file it writes")
     if getattr(args, "site_latitude", None) is not None:
         if not -90 <= args.site_latitude <= 90:
             raise ValueError(f"--site-latitude {args.site_latitude} must be within -90..90°")

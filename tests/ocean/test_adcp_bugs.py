@@ -66,6 +66,14 @@ def test_qc_to_zero_cells_does_not_exit_0(tmp_path, capsys):
     assert rc == 1 and "instrument_depth" in err and not (tmp_path / "q.nc").exists()
 
 
+def test_raw_instrument_record_is_not_fitted_before_qc(tmp_path, capsys):
+    path = tmp_path / "raw.nc"
+    _dolfyn_ds(depth=30.0).to_netcdf(path)
+    rc = main(["ocean", "fit", str(path), "--site-latitude", "40", "--save",
+               str(tmp_path / "gp.json")])
+    assert rc == 1 and "clean it first with `mcttool ocean qc`" in capsys.readouterr().err
+
+
 def test_fill_reference_all_zero_field_is_not_fitted(tmp_path, capsys):
     f = _quiet(read_dolfyn, _dolfyn_ds(depth=30.0))
     settings = preset_settings("gulfstream", fill="reference", min_kept_fraction=0.0)
