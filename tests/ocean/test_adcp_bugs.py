@@ -203,16 +203,18 @@ def test_plausibility_runs_after_qc_not_before():
 
 
 def test_despiking_a_smooth_tidal_record_keeps_its_samples():
-    n_t = 6 * 144                                     # 6 days at 10 min
-    t = np.arange(n_t) * 600.0
+    n_t = 6 * 48                                      # 6 days of 30-minute averages
+    t = np.arange(n_t) * 1800.0
     speed = 1.2 + 0.5 * np.sin(2 * np.pi * t / (12.4206 * 3600))
-    ds = _dolfyn_ds(n_t=n_t, depth=40.0)
+    # A scale from the residuals' MAD alone collapses here (residuals exactly 0 on the
+    # monotone flanks) and removes 46 of 288 samples, a third of those above 1.6 m/s.
+    ds = _dolfyn_ds(n_t=n_t, depth=40.0, dt_s=1800)
     ds["vel"].values[1] = np.round(speed, 3)[None, :]   # mm quantised, as instruments write
     ds["vel"].values[0] = 0.0
     f = _quiet(read_dolfyn, ds)
     rep = quality_control(f, preset_settings("generic"))[1]
     assert rep.removed["spike"] == 0
-    ds["vel"].values[1, 10, 300] += 0.6               # one real spike
+    ds["vel"].values[1, 10, 200] += 0.8               # one real spike
     rep = quality_control(_quiet(read_dolfyn, ds), preset_settings("generic"))[1]
     assert rep.removed["spike"] == 1
 
