@@ -20,7 +20,11 @@ from mcttool import registry
 from mcttool.sim.environment import FieldEnvironment
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
-__all__ = ["RunParts", "run_one", "planning_model_kwh"]
+__all__ = ["RunParts", "run_one", "planning_model_kwh", "check_record"]
+
+#: Depth margin beyond the planning range that a record driving the plant must cover, m (the
+#: supervisor's 35-205 m band about the planners' 40-200 m).
+BAND_MARGIN_M = 5.0
 
 
 class RunParts:
@@ -45,10 +49,22 @@ class RunParts:
         self.forecaster_wall_s: dict[str, float] = {}
 
     def field(self, profile: str):
-        """The raw field of a profile: its data file, a registered field or an import path."""
+        """The raw field of a profile: its data file, a registered field or an import path.
+
+        A data file is checked first (:mod:`mcttool.ocean.coverage`): every cell of the
+        depths the turbine may reach (the planning range widened by 5 m, the supervisor's
+        band) finite, the training days before the run's day for a GP, the run's length and
+        smoothing window, and the site's latitude for a GP; what is missing is named.
+        """
         if profile not in self._fields:
-            self._fields[profile] = _load_field(self.config, profile)
+            self._fields[profile] = _load_field(self.config, profile, self._reach())
         return self._fields[profile]
+
+    def _reach(self) -> tuple[float, float]:
+        from mcttool.planning.problem import PlanningSettings
+
+        s = PlanningSettings.from_params(self.params)
+        return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
 
     def truth(self, profile: str):
         """The field that drives the plant (and that the oracle knows)."""
@@ -91,15 +107,29 @@ class RunParts:
         return registry.PLANNERS.get(name)(settings, **self.config.planner_options(name))
 
 
-def _load_field(config, profile: str):
+def _load_field(config, profile: str, reach: tuple[float, float]):
     from mcttool.planning.data import speed_field_from_current_field
 
     if config.data and profile in config.data:
         from mcttool.ocean import CurrentField
 
-        return speed_field_from_current_field(CurrentField.from_netcdf(config.data[profile]),
-                                              name=profile)
+        cf = CurrentField.from_netcdf(config.data[profile])
+        check_record(cf, config, reach)
+        return speed_field_from_current_field(cf, name=profile)
     return registry.FIELDS.get(profile)(**config.options_for(profile))
+
+
+def check_record(cf, config, reach: tuple[float, float]) -> None:
+    """Raise ValueError naming what a user's record lacks for the runs of ``config``."""
+    from mcttool.ocean import coverage
+
+    coverage.check_complete(cf, *reach)
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    coverage.check_run_length(cf, t0_s, config.hours, config.truth_lowpass_s)
+    if config.forecaster == "gp":
+        coverage.check_training_days(cf, 0.0, float(config.day))
+        coverage.check_site_latitude(cf)
+        coverage.warn_gp_time_scales(cf, float(config.day), horizon_s=config.hours * 3600.0)
 
 
 def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts | None = None,

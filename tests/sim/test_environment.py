@@ -100,3 +100,31 @@ def test_scenario_errors_name_the_key(tmp_path):
     bad.write_text("mpc = 3\n")
     with pytest.raises(ValueError, match="'mpc' must be a table"):
         load_config(bad)
+
+
+def test_a_users_record_is_checked_before_any_run(tmp_path):
+    """A record that does not reach the turbine's depths, or is shorter than the run, is refused
+    when the study loads it, naming what is missing."""
+    from mcttool.ocean.field import CurrentField
+    from mcttool.sim.run import RunParts
+
+    times = np.datetime64("2017-09-07") + np.arange(3 * 144) * np.timedelta64(10, "m")
+    shallow = tmp_path / "shallow.nc"
+    depths = np.arange(0.0, 101.0, 5.0)
+    CurrentField.from_arrays(times, depths, np.full((times.size, depths.size), 1.5)).to_netcdf(
+        shallow)
+    config = load_config(hours=1, day=2, profiles=["site"], data={"site": str(shallow)},
+                         forecaster="noisy_truth")
+    with pytest.raises(ValueError, match="205"):
+        RunParts(config).field("site")
+    deep = tmp_path / "deep.nc"
+    depths = np.arange(0.0, 301.0, 5.0)
+    CurrentField.from_arrays(times, depths, np.full((times.size, depths.size), 1.5)).to_netcdf(
+        deep)
+    late = load_config(hours=30, day=2, profiles=["site"], data={"site": str(deep)},
+                       forecaster="noisy_truth")
+    with pytest.raises(ValueError, match="h"):
+        RunParts(late).field("site")
+    ok = load_config(hours=1, day=2, profiles=["site"], data={"site": str(deep)},
+                     forecaster="noisy_truth")
+    assert RunParts(ok).field("site").depths[-1] == 300.0
