@@ -30,15 +30,15 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
                   lambda t: env0, 40.0)
     seq = []
-    orig = TrackingMPC.qp_parameters
+    orig = TrackingMPC.make_step
 
     def recording(self, *args, **kwargs):
-        # the QP make_step really solves (after the reference shaping)
-        p = orig(self, *args, **kwargs)
-        seq.append(self.qp.vectors(p))
-        return p
+        # the QP make_step really solved (after the reference shaping), from the solver's data
+        u = orig(self, *args, **kwargs)
+        seq.append((self.solver.g.copy(), self.solver.l.copy(), self.solver.u.copy()))
+        return u
 
-    TrackingMPC.qp_parameters = recording
+    TrackingMPC.make_step = recording
     try:
         if source in ("auto", "nonlinear"):
             try:
@@ -70,7 +70,7 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
         run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est, sensors.measure, sc, m.u_eq)
         return mpc, seq, "linear test plant (paper eigenvalues)"
     finally:
-        TrackingMPC.qp_parameters = orig
+        TrackingMPC.make_step = orig
 
 
 def replay_interleaved(solvers, qp, seq, ref_solutions):

@@ -88,6 +88,18 @@ class CondensedQP:
         """Return ``(g, l, u)`` for parameter vector ``p``."""
         return self.g0 + self.G @ p, self.l0 + self.Lp @ p, self.u0 + self.Up @ p
 
+    def sample_maps(self) -> dict:
+        """The pieces of ``vectors`` that change per sample, for a compiled evaluation
+        (:class:`mcttool.control.kernels.QPDataKernel`): ``Gc = [G, g0]``, the depth map ``Fz``
+        (both depth sides share it: ``Up = Lp = -Fz`` on their rows), the input-level bounds
+        (``Lp = Up = -1`` on ``u_prev``), the depth bounds and the column of ``u_prev`` in p."""
+        n_du = self.nu * self.Nc
+        iu = self.nx
+        return {"Gc": np.ascontiguousarray(np.hstack([self.G, self.g0[:, None]])),
+                "Fz": np.ascontiguousarray(self.Fz), "lev_lo": self.l0[:n_du].copy(),
+                "lev_hi": self.u0[:n_du].copy(), "z_hi": float(self.u0[n_du]),
+                "z_lo": float(self.l0[n_du + self.N]), "iu": iu, "n_du": n_du}
+
     def objective(self, v: np.ndarray, g: np.ndarray) -> float:
         """QP objective ``1/2 v'Hv + g'v`` (without the constant term)."""
         return float(0.5 * v @ self.H @ v + g @ v)

@@ -17,6 +17,13 @@ Constraints (paper eqs. (23)-(25) with the numbers of its section IV):
 
 If the solver does not report success, or the returned point fails the KKT check, the shifted
 previous plan is applied and the event is counted (``n_failures``), never hidden.
+
+Per sample, ``make_step`` writes the inputs into buffers allocated at ``setup``; compiled kernels
+(:mod:`mcttool.control.kernels`) shape the reference, form the QP's linear term and bounds in
+the solver's own data buffer, certify the solution and clip the new input. The acceptance test
+runs once: a solution the solver already certified at the MPC's ``kkt_tol`` (proxsuite with
+``verify_gap <= kkt_tol``) is taken as it is; any other (DAQP's, or proxsuite's without its
+certificate) is certified here.
 """
 
 from __future__ import annotations
@@ -27,8 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mcttool.control.condensed import CondensedQP, build_condensed_qp
-from mcttool.control.qp_solvers import (BACKENDS, WARM_STARTS, DaqpSolver, ProxsuiteSolver,
-                                        kkt_residuals)
+from mcttool.control.kernels import Certificate, QPDataKernel, StepKernels, shape_reference
+from mcttool.control.qp_solvers import BACKENDS, WARM_STARTS, DaqpSolver, ProxsuiteSolver
 from mcttool.control.scaling import (default_input_scale, default_move_scale,
                                      default_state_scale)
 from mcttool.states import N_INPUTS, STATE_NAMES
@@ -226,7 +233,22 @@ class InputLimits:
 
 @dataclass
 class StepRecord:
-    """What happened in the last ``make_step``."""
+    """What happened in the last ``make_step``.
+
+    Attributes
+    ----------
+    ok : bool               the solution was accepted (else the shifted plan was applied).
+    status : str            the solver's status text.
+    iterations : int        solver iterations (with a fallback solve's).
+    solve_time_s : float    wall time of the QP update and solve (polish, certificate), s.
+    step_time_s : float     wall time of the whole ``make_step``, s.
+    slack_m : float         depth-bound slack, m (NaN when not ok).
+    fallback : bool         the shifted previous plan was applied.
+    reference_m : float     the (shaped) depth reference at k+1, m.
+    certificate : ndarray (5,) or None
+        Residuals of the acceptance certificate ``[primal, stationarity, sign, gap sum, J]``
+        (scaled units), see ``kkt``.
+    """
 
     ok: bool = False
     status: str = ""
@@ -235,9 +257,27 @@ class StepRecord:
     step_time_s: float = 0.0
     slack_m: float = 0.0
     fallback: bool = False
-    kkt: dict = field(default_factory=dict)
-    predicted_depth: np.ndarray | None = None
-    reference_m: float = float("nan")   # the (shaped) depth reference at k+1, m
+    reference_m: float = float("nan")
+    certificate: np.ndarray | None = field(default=None, repr=False)
+    _prediction: tuple | None = field(default=None, repr=False)
+
+    @property
+    def kkt(self) -> dict[str, float]:
+        """The certificate's residuals by name (``complementarity`` is the sum of
+        |multiplier x gap|); empty before the first step."""
+        if self.certificate is None:
+            return {}
+        r = self.certificate
+        return {"primal": float(r[0]), "dual": float(r[1]), "sign": float(r[2]),
+                "complementarity": float(r[3]), "objective": float(r[4])}
+
+    @property
+    def predicted_depth(self) -> np.ndarray | None:
+        """Depth predicted over the horizon by the accepted plan, m (None when not ok)."""
+        if self._prediction is None:
+            return None
+        Ez, Fz, v, p, z_eq, sz = self._prediction
+        return z_eq + sz * (Ez @ v + Fz @ p[:-1])
 
 
 class TrackingMPC:
@@ -294,7 +334,8 @@ class TrackingMPC:
         self.n_steps = 0
         self.n_failures = 0
         self.n_clipped = 0
-        self._plan: np.ndarray | None = None
+        self._plan_v: np.ndarray | None = None   # the last accepted plan (QP variables)
+        self._have_plan = False
         self._ref_now: float | None = None   # the shaped reference reached so far, m
 
     # -- setup -----------------------------------------------------------------------------
@@ -361,6 +402,10 @@ class TrackingMPC:
             z_hi=(s.z_max - self.z_eq) / sz, slack_quadratic=s.slack_quadratic,
             slack_linear=s.slack_linear, move_scale=self._move_si / su,
             steady_inputs=np.asarray(s.steady_inputs, dtype=float))
+        self._move_to_input = self._move_si / self._su   # QP move variable -> scaled input
+        self._kern = StepKernels(self.nx, N_INPUTS, s.N, self.x_eq, self.u_eq, sx, su, self.z_eq,
+                                 sz, self._move_to_input, lim.u_min, lim.u_max)
+        self._plan_v = np.zeros(self.qp.n)
         self._make_solver()
         return self
 
@@ -375,7 +420,12 @@ class TrackingMPC:
                                           verify_tol=s.kkt_tol, shift=self.shift_solution)
         else:
             self.solver = DaqpSolver(self.qp.H, self.qp.C, self.qp.lb, self.qp.ub)
-            self.solver.n_retries = 0
+        sv = self.solver
+        self._qp_data = QPDataKernel(self.qp, self._kern.p, sv.g, sv.l, sv.u)
+        self._cert = Certificate(self.qp.H, self.qp.C, sv.g, sv.lo, sv.hi)
+        tol = self.settings.kkt_tol
+        # a solver's own certificate at tolerances no looser than kkt_tol is the acceptance test
+        self._trust_certificate = all(t <= tol for t in getattr(sv, "certificate_tol", (2 * tol,)))
 
     def reset(self) -> "TrackingMPC":
         """Start a new run: forget the shaped reference, the last plan, the counters and the
@@ -383,7 +433,7 @@ class TrackingMPC:
         if self.qp is None:
             raise RuntimeError("TrackingMPC.setup() must be called before reset()")
         self._ref_now = None
-        self._plan = None
+        self._have_plan = False
         self.n_steps = self.n_failures = self.n_clipped = 0
         self.last = StepRecord()
         self._make_solver()
@@ -431,46 +481,90 @@ class TrackingMPC:
             Absolute input ``[B_f, B_a, tau_em]``.
         """
         t0 = time.perf_counter()
-        reference = self.shape_reference(reference, x_hat)
-        p = self.qp_parameters(x_hat, u_prev, reference, disturbance, y_offset)
-        g, l, u = self.qp.vectors(p)
-        v, z_in, z_box, info = self.solver.update_solve(g, l, u)
-        kkt = kkt_residuals(self.qp.H, g, self.qp.C, l, u, self.qp.lb, self.qp.ub, v, z_in, z_box)
-        good = info.ok and np.all(np.isfinite(v)) and self._kkt_ok(kkt, v, g)
-        nu = N_INPUTS
+        if self.qp is None:
+            raise RuntimeError("TrackingMPC.setup() must be called before make_step()")
+        k = self._kern
+        self._stage(x_hat, u_prev, reference, disturbance)
+        rate = self.settings.depth_rate_max
+        r_now = self._ref_now
+        if r_now is None:
+            r_now = float(k.x @ self.C[0])      # the shaped reference starts at the estimate
+        r_next = k.prepare(r_now, None if rate is None else rate * self.settings.Ts,
+                           float(y_offset))
+        if r_next is None:
+            raise ValueError("x_hat, u_prev and reference must be finite (got NaN or inf)")
+        if rate is not None:
+            self._ref_now = r_next
+        self._qp_data()
+        v, z_in, z_box, info = self.solver.solve()
+        good, certificate = self._accept(v, z_in, z_box, info)
         if good:
-            self._plan = v[:-1].reshape(self.settings.Nc, nu) * (self._move_si / self._su)
-            move = self._plan[0]
+            self._plan_v[:] = v
+            self._have_plan = True
             slack = float(v[-1]) * self._sz
         else:
             self.n_failures += 1
-            if self._plan is None:
-                self._plan = np.zeros((self.settings.Nc, nu))
-            else:  # the shifted previous plan stays feasible for the input constraints
-                self._plan = np.vstack([self._plan[1:], np.zeros((1, nu))])
-            move = self._plan[0]
+            self._shift_plan()
             slack = float("nan")
-        u_new = np.asarray(u_prev, dtype=float) + move * self._su
-        u_new = self._clip_to_limits(u_new)
-        self.n_steps += 1
-        self.last = StepRecord(ok=bool(good), status=info.status, iterations=info.iterations,
-                               solve_time_s=info.time_s, step_time_s=time.perf_counter() - t0,
-                               slack_m=slack, fallback=not good, kkt=kkt,
-                               predicted_depth=self.z_eq + self._sz * (self.qp.Ez @ v
-                                                                       + self.qp.Fz @ p)
-                               if good else None,
-                               reference_m=float(reference[0]))
-        return u_new
-
-    def _clip_to_limits(self, u: np.ndarray) -> np.ndarray:
-        """Clip round-off beyond the input levels (solver tolerance on a bound at a fill of
-        exactly 1, say); an excess larger than ``CLIP_TOL`` of the range is counted in
-        ``n_clipped`` (and so is visible), never silently absorbed."""
-        lim = self._lim
-        clipped = np.clip(u, lim.u_min, lim.u_max)
-        if np.max(np.abs(clipped - u) / (lim.u_max - lim.u_min)) > CLIP_TOL:
+        k.move[:] = self._plan_v[:N_INPUTS]
+        if k.finish(CLIP_TOL):
+            # round-off beyond a level bound is clipped; more than CLIP_TOL of the range is
+            # counted, never silently absorbed
             self.n_clipped += 1
-        return clipped
+        self.n_steps += 1
+        self.last = StepRecord(ok=good, status=info.status, iterations=info.iterations,
+                               solve_time_s=info.time_s, step_time_s=0.0, slack_m=slack,
+                               fallback=not good, reference_m=float(k.ref[0]),
+                               certificate=certificate,
+                               _prediction=(self.qp.Ez, self.qp.Fz, v, k.p.copy(), self.z_eq,
+                                            self._sz) if good else None)
+        self.last.step_time_s = time.perf_counter() - t0
+        return k.u_out.copy()
+
+    def _stage(self, x_hat, u_prev, reference, disturbance) -> None:
+        """Copy this sample's inputs into the kernel buffers (SI, absolute)."""
+        k = self._kern
+        k.x[:] = np.asarray(x_hat, dtype=float)[:self.nx]
+        k.u[:] = u_prev
+        k.target[:] = reference
+        if disturbance is None:
+            k.w.fill(0.0)
+        else:
+            k.w[:] = disturbance
+
+    def _accept(self, v, z_in, z_box, info) -> tuple[bool, np.ndarray | None]:
+        """One acceptance test: the solver's certificate if it made one at ``kkt_tol``, else
+        this MPC's (primal, stationarity and multiplier-sign residuals <= ``kkt_tol``, sum of
+        |multiplier x gap| <= ``kkt_tol`` max(1, |J|)). Returns ``(ok, residuals)``."""
+        if not info.ok:
+            return False, None
+        if info.certified and self._trust_certificate:
+            return True, self.solver.cert.residuals.copy()
+        cert = self._cert
+        n = self.qp.n
+        cert.v[:] = v
+        cert.z[:n] = z_box
+        cert.z[n:] = z_in
+        tol = self.settings.kkt_tol
+        ok = cert.check(tol, tol)
+        return ok, cert.residuals.copy()
+
+    def _shift_plan(self) -> None:
+        """After a failure: the previous plan shifted by one sample (it stays feasible for the
+        input constraints), or no move at all before the first accepted plan."""
+        nu, pv = N_INPUTS, self._plan_v
+        if not self._have_plan:
+            pv[:] = 0.0
+            return
+        pv[:-1 - nu] = pv[nu:-1].copy()
+        pv[-1 - nu:] = 0.0
+
+    @property
+    def _plan(self) -> np.ndarray | None:
+        """The current plan of input moves, (Nc, 3), in scaled input units (None before any)."""
+        if not self._have_plan:
+            return None
+        return (self._plan_v[:-1].reshape(self.settings.Nc, N_INPUTS) * self._move_to_input)
 
     def shape_reference(self, reference, x_hat) -> np.ndarray:
         """Rate-limit the depth reference over the horizon (``depth_rate_max``) and advance.
@@ -478,38 +572,24 @@ class TrackingMPC:
         The shaped reference starts from the estimated depth at the first call and then moves
         toward the given reference by at most ``depth_rate_max * Ts`` per sample.
         """
-        N = self.settings.N
-        ref = np.broadcast_to(np.asarray(reference, dtype=float), (N,)).copy()
+        ref = np.broadcast_to(np.asarray(reference, dtype=float), (self.settings.N,))
         rate = self.settings.depth_rate_max
         if rate is None:
-            return ref
+            return ref.copy()
         if self._ref_now is None:
             self._ref_now = float(np.asarray(x_hat, dtype=float)[:self.nx] @ self.C[0])
-        step = rate * self.settings.Ts
-        r = self._ref_now
-        out = ref.tolist()          # scalar loop in plain floats (np.clip per element is slow)
-        for i, target in enumerate(out):
-            r += min(max(target - r, -step), step)
-            out[i] = r
-        self._ref_now = out[0]
-        return np.asarray(out)
-
-    def _kkt_ok(self, kkt: dict, v: np.ndarray, g: np.ndarray) -> bool:
-        """Accept a solution: primal, stationarity and multiplier-sign residuals below
-        ``kkt_tol``; the complementarity products (a duality-gap measure) below ``kkt_tol``
-        relative to the size of the objective terms."""
-        tol = self.settings.kkt_tol
-        scale = max(1.0, abs(0.5 * v @ self.qp.H @ v) + abs(g @ v))
-        return (kkt["primal"] <= tol and kkt["dual"] <= tol and kkt["sign"] <= tol
-                and kkt["complementarity"] <= tol * scale)
+        out = shape_reference(ref, self._ref_now, rate * self.settings.Ts)
+        self._ref_now = float(out[0])
+        return out
 
     def shift_solution(self, v: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Shift a primal-dual QP solution by one sample (the warm start of the next sample).
 
-        ``z`` holds the multipliers of the stacked rows ``[C; I]`` (inputs, depth upper, depth
-        lower, then the variable boxes).
+        ``z`` holds the multipliers of the stacked rows ``[I; C]`` (the variable boxes, then the
+        input levels, depth upper, depth lower), as in :class:`~mcttool.control.qp_solvers.
+        ProxsuiteSolver`.
         """
-        qp, nu, Nc, N = self.qp, N_INPUTS, self.settings.Nc, self.settings.N
+        nu, Nc, N, n = N_INPUTS, self.settings.Nc, self.settings.N, self.qp.n
 
         def shift_blocks(a, width):
             out = np.zeros_like(a)
@@ -521,10 +601,10 @@ class TrackingMPC:
         z2 = z.copy()
         n_du = nu * Nc
         z2[:n_du] = shift_blocks(z[:n_du], nu)
-        z2[n_du:n_du + N] = shift_blocks(z[n_du:n_du + N], 1)
-        z2[n_du + N:qp.n_in] = shift_blocks(z[n_du + N:qp.n_in], 1)
-        box = z[qp.n_in:]
-        z2[qp.n_in:qp.n_in + n_du] = shift_blocks(box[:n_du], nu)
+        z_in = z[n:]
+        z2[n:n + n_du] = shift_blocks(z_in[:n_du], nu)
+        z2[n + n_du:n + n_du + N] = shift_blocks(z_in[n_du:n_du + N], 1)
+        z2[n + n_du + N:] = shift_blocks(z_in[n_du + N:], 1)
         return v2, z2
 
 

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcttool.control.kernels import Certificate, accepted, certify_residuals
+
 BIG = 1.0e19
 
 # Warm starts of ProxsuiteSolver: name -> (proxsuite InitialGuess, bounds stacked into C?).
@@ -54,12 +56,38 @@ class SolveInfo:
     status : str          solver-specific status text.
     iterations : int      solver iterations.
     time_s : float        wall time of update + solve, s.
+    certified : bool      the returned point passed :class:`~mcttool.control.kernels.Certificate`
+                          in the solver, at the tolerances ``certificate_tol`` of the solver.
     """
 
     ok: bool
     status: str
     iterations: int
     time_s: float
+    certified: bool = False
+
+
+class _DataBuffers:
+    """One contiguous buffer ``data = [g | lb, l | ub, u]`` holding the per-sample QP data, so
+    that a caller can write ``g, l, u`` in place (views ``g``, ``l``, ``u``; ``lo = [lb; l]``
+    and ``hi = [ub; u]`` are the bounds of the rows ``[I; C]``) and call :meth:`solve`."""
+
+    def _allocate(self, lb, ub):
+        n, n_in = self.n, self.n_in
+        self.data = np.zeros(3 * n + 2 * n_in)
+        self.g = self.data[:n]
+        self.lo = self.data[n:2 * n + n_in]
+        self.hi = self.data[2 * n + n_in:]
+        self.l, self.u = self.lo[n:], self.hi[n:]
+        self.lo[:n] = lb
+        self.hi[:n] = ub
+
+    def update_solve(self, g, l, u) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
+        """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
+        self.g[:] = g
+        self.l[:] = l
+        self.u[:] = u
+        return self.solve()
 
 
 def kkt_residuals(H, g, C, l, u, lb, ub, v, z_in, z_box) -> dict[str, float]:
@@ -98,7 +126,7 @@ def _viol(val, lo, hi) -> float:
     return float(max(np.max(val - hi, initial=0.0), np.max(lo - val, initial=0.0), 0.0))
 
 
-class ProxsuiteSolver:
+class ProxsuiteSolver(_DataBuffers):
     """Dense proxsuite QP, built once; per call only ``g, l, u`` are updated.
 
     The Ruiz preconditioner is computed once in ``init`` and kept (``update`` is called with
@@ -108,8 +136,10 @@ class ProxsuiteSolver:
     ``polish``) and certified in Python (:func:`certify`, deterministic, ~30 us) unless
     ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
     by a robust fallback (PrimalLDLT back-end, no initial guess, proxsuite's duality-gap check)
-    and counted in ``n_retries``. Python-side work per call: no stacking or copying of matrices
-    (bound vectors are written into preallocated buffers).
+    and counted in ``n_retries``. The per-sample data live in one buffer (``data``, see
+    :class:`_DataBuffers`): ``solve()`` after writing ``g, l, u`` in place, or
+    ``update_solve(g, l, u)``; ``info.certified`` says the point passed the certificate at
+    ``certificate_tol = (verify_tol, verify_gap)``.
 
     Parameters
     ----------
@@ -197,19 +227,16 @@ class ProxsuiteSolver:
                  "warm": proxqp.InitialGuess.WARM_START,
                  "warm_shifted": proxqp.InitialGuess.WARM_START}[warm_start]
         self._proxqp = proxqp
+        self._solved = proxqp.PROXQP_SOLVED
         self.qp = self._make_qp(backend, guess, eps_abs, max_iter, mu_in, eps_gap,
                                 eps_primal_inf)
-        if self._stacked:
-            self._C_solver = np.vstack([C, np.eye(n)])
-            # stacked bounds, allocated once; the first n_in entries are overwritten per call
-            self._l_s = np.concatenate([np.zeros(n_in), lb])
-            self._u_s = np.concatenate([np.zeros(n_in), ub])
-        else:
-            self._C_solver = C
-        # stacked rows for the certificate: [C; I], bounds [l; lb], [u; ub] (first n_in per call)
-        self._A_cert = np.vstack([C, np.eye(n)])
-        self._lo_cert = np.concatenate([np.zeros(n_in), lb])
-        self._hi_cert = np.concatenate([np.zeros(n_in), ub])
+        self._allocate(lb, ub)
+        # rows [I; C]: the variable boxes first, as in the data buffer (lo = [lb; l], ...);
+        # multipliers z = [z_box; z_in] in that order everywhere in this class
+        self._A_cert = np.vstack([np.eye(n), C])
+        self._C_solver = self._A_cert if self._stacked else C
+        self.cert = Certificate(H, C, self.g, self.lo, self.hi)
+        self.certificate_tol = (verify_tol, verify_gap if verify_gap is not None else 1e-6)
         Hinv = np.linalg.inv(H)
         self._Hinv = 0.5 * (Hinv + Hinv.T)
         self._AHinv = self._A_cert @ self._Hinv
@@ -221,7 +248,7 @@ class ProxsuiteSolver:
         self._mu_in = mu_in
         self._initialised = False
         self._x = np.zeros(n)
-        self._z = np.zeros(n_in + n)
+        self._z = np.zeros(n + n_in)
 
     def _make_qp(self, backend, guess, eps_abs, max_iter, mu_in, eps_gap, eps_primal_inf,
                  stacked=None):
@@ -250,11 +277,8 @@ class ProxsuiteSolver:
         return qp
 
     def _bounds(self, l, u):
-        if self._stacked:
-            self._l_s[:self.n_in] = l
-            self._u_s[:self.n_in] = u
-            return self._l_s, self._u_s
-        return l, u
+        # stacked rows [I; C]: the bounds are the buffer's lo, hi (l, u are views into them)
+        return (self.lo, self.hi) if self._stacked else (l, u)
 
     def _solve_main(self, g, l, u):
         proxqp = self._proxqp
@@ -307,7 +331,7 @@ class ProxsuiteSolver:
         if act.size == 0:
             return -self._Hinv @ g, np.zeros_like(z)
         Ma = self._AHinv[act]                       # A_act H^-1
-        b = np.where(z[act] > 0, self._hi_cert[act], self._lo_cert[act])
+        b = np.where(z[act] > 0, self.hi[act], self.lo[act])
         S = Ma @ self._A_cert[act].T
         try:
             lam = np.linalg.solve(S, -(b + Ma @ g))
@@ -317,71 +341,64 @@ class ProxsuiteSolver:
         z_p[act] = lam
         return -(self._Hinv @ g) - lam @ Ma, z_p
 
-    def _accept(self, r, g, l, u):
-        """``(ok, v, z, z_in, z_box)`` of a proxsuite result (polished if ``polish``)."""
+    def _certified(self, v, z) -> bool:
+        self.cert.v[:] = v
+        self.cert.z[:] = z
+        return self.cert.check(*self.certificate_tol)
+
+    def _accept(self, r, g):
+        """``(ok, certified, v, z)`` of a proxsuite result (polished if ``polish``), with
+        ``z = [z_box; z_in]``."""
         v = np.array(r.x)
-        z = np.array(r.z)[:self.n_in + self.n]
-        ok = r.info.status == self._proxqp.PROXQP_SOLVED
-        if ok and (self.verify_gap is not None or self.polish):
-            self._lo_cert[:self.n_in] = l
-            self._hi_cert[:self.n_in] = u
+        rz = np.asarray(r.z)
+        n, n_in = self.n, self.n_in
+        if self._stacked:
+            z = np.array(rz[:n + n_in])
+        else:                                       # proxsuite's order is [z_in; z_box]
+            z = np.concatenate([rz[n_in:n_in + n], rz[:n_in]])
+        ok = r.info.status == self._solved
         if ok and self.polish:
             polished = self._polish(g, v, z)
-            if polished is not None and certify(
-                    self.H, self._A_cert, g, self._lo_cert, self._hi_cert, *polished,
-                    tol=self.verify_tol, gap_tol=self.verify_gap or 1e-6):
-                v, z = polished
-                return ok, v, z, z[:self.n_in], z[self.n_in:]
+            if polished is not None and self._certified(*polished):
+                return True, True, polished[0], polished[1]
         if ok and self.verify_gap is not None:
-            ok = certify(self.H, self._A_cert, g, self._lo_cert, self._hi_cert, v, z,
-                         tol=self.verify_tol, gap_tol=self.verify_gap)
-        return ok, v, z, z[:self.n_in], z[self.n_in:]
+            ok = self._certified(v, z)
+            return ok, ok, v, z
+        return ok, False, v, z
 
-    def update_solve(self, g, l, u) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
-        """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
+    def solve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
+        """Solve on the data in the buffers; returns ``(v, z_in, z_box, info)``."""
         t0 = time.perf_counter()
+        g, l, u = self.g, self.l, self.u
         r = self._solve_main(g, l, u)
         iters = int(r.info.iter)
-        ok, v, z, z_in, z_box = self._accept(r, g, l, u)
+        ok, certified, v, z = self._accept(r, g)
         if not ok and self.retry_cold:
             # proxsuite can report false PRIMAL_INFEASIBLE, or SOLVED with a wrong active set;
             # one robust solve decides, and the retry is counted
             self.n_retries += 1
             r = self._solve_fallback(g, l, u)
             iters += int(r.info.iter)
-            ok, v, z, z_in, z_box = self._accept(r, g, l, u)
+            ok, certified, v, z = self._accept(r, g)
         dt = time.perf_counter() - t0
         self._x, self._z = v, z
         status = str(r.info.status).split(".")[-1]
-        return v.copy(), z_in.copy(), z_box.copy(), SolveInfo(bool(ok), status, iters, dt)
+        n = self.n
+        return v, z[n:], z[:n], SolveInfo(bool(ok), status, iters, dt, certified)
 
 
 def certify(H, A, g, lo, hi, v, z, *, tol=1e-6, gap_tol=1e-6) -> bool:
-    """Fast deterministic optimality certificate of a primal-dual pair (proxsuite's signs).
+    """Optimality certificate of a primal-dual pair (proxsuite's signs) on stacked rows ``A``
+    (any order, e.g. ``[C; I]`` with ``lo = [l; lb]``, ``hi = [u; ub]``, ``z = [z_in; z_box]``).
 
-    The rows are stacked: ``A = [C; I]``, ``lo = [l; lb]``, ``hi = [u; ub]``, ``z = [z_in; z_box]``.
     True if the bound violation, the stationarity residual ``|Hv + g + A'z|`` and every
     multiplier on a side that is inactive by more than 1e-6 (or absent) are <= ``tol`` -- the
     conditions of :func:`kkt_residuals` -- and the sum of ``|multiplier x bound gap|`` over the
     present sides, which with stationarity bounds the objective error, is
-    <= ``gap_tol * max(1, |J|)``. About 20 numpy calls.
+    <= ``gap_tol * max(1, |J|)``. The numpy reference of the compiled
+    :class:`~mcttool.control.kernels.Certificate`.
     """
-    Hv = H @ v
-    if np.max(np.abs(Hv + g + z @ A)) > tol:
-        return False
-    val = A @ v
-    gap_hi = hi - val                   # ~1e20 where there is no upper bound
-    gap_lo = val - lo
-    if min(gap_hi.min(), gap_lo.min()) < -tol:
-        return False
-    zp = np.maximum(z, 0.0)
-    zm = zp - z
-    if max((zp * (gap_hi > 1e-6)).max(), (zm * (gap_lo > 1e-6)).max()) > tol:
-        return False
-    # present sides only (absent ones: gap ~1e20 and, checked above, multiplier <= tol)
-    gap_sum = float(zp @ np.where(gap_hi < 1e18, gap_hi, 0.0)
-                    + zm @ np.where(gap_lo < 1e18, gap_lo, 0.0))
-    return abs(gap_sum) <= gap_tol * max(1.0, abs(0.5 * float(v @ Hv) + float(g @ v)))
+    return accepted(certify_residuals(H, A, g, lo, hi, v, z), tol, gap_tol)
 
 
 class OSQPSolver:
@@ -423,54 +440,53 @@ class OSQPSolver:
                 SolveInfo(ok, status, int(res.info.iter), dt))
 
 
-class DaqpSolver:
+class DaqpSolver(_DataBuffers):
     """DAQP dual active-set solver.
 
     By default one persistent ``daqp.Model`` workspace is set up at the first call (``H`` and
-    ``C`` factored once) and only ``f`` and the bounds are updated per step; DAQP then starts
-    from the previous working set. ``persistent=False`` calls ``daqp.solve`` every step (a new
+    ``C`` factored once) on the data buffer (:class:`_DataBuffers`; DAQP keeps pointers into
+    it), and only ``f`` and the bounds are refreshed per step; DAQP then starts from the
+    previous working set. ``persistent=False`` calls ``daqp.solve`` every step (a new
     workspace and factorisation each time), warm-started from the previous active set if
-    ``warm``.
+    ``warm``. DAQP's multipliers come in the buffer's row order ``[box; C]``.
     """
 
     def __init__(self, H, C, lb, ub, *, warm=True, persistent=True):
         import daqp  # (fail at construction, not at the first solve)
 
+        self._daqp = daqp
         self.H = np.ascontiguousarray(H)
         self.C = np.ascontiguousarray(C)
         self.n, self.n_in = H.shape[0], C.shape[0]
         self.lb, self.ub = lb, ub
+        self.n_retries = 0
+        self._allocate(lb, ub)
         self._warm = warm
         self._persistent = persistent and hasattr(daqp, "Model")   # daqp >= 0.7
         self.name = "daqp" if self._persistent else "daqp[solve]"
         self._model = None
         self._sense = np.zeros(self.n + self.n_in, dtype=np.int32)
 
-    def update_solve(self, g, l, u):
-        """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
-        import daqp
-
+    def solve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolveInfo]:
+        """Solve on the data in the buffers; returns ``(v, z_in, z_box, info)``."""
         t0 = time.perf_counter()
-        bu = np.concatenate([self.ub, u])
-        bl = np.concatenate([self.lb, l])
-        g = np.ascontiguousarray(g, dtype=float)
         if self._persistent:
             if self._model is None:
-                self._model = daqp.Model()
-                self._model.setup(self.H, g, self.C, bu, bl, self._sense.copy())
+                self._model = self._daqp.Model()
+                self._model.setup(self.H, self.g, self.C, self.hi, self.lo, self._sense.copy())
             else:
-                self._model.update(f=g, bupper=bu, blower=bl)
+                self._model.update(f=self.g, bupper=self.hi, blower=self.lo)
             x, _, flag, info = self._model.solve()
         else:
             sense = self._sense.copy() if self._warm else np.zeros_like(self._sense)
-            x, _, flag, info = daqp.solve(self.H, g, self.C, bu, bl, sense)
+            x, _, flag, info = self._daqp.solve(self.H, self.g, self.C, self.hi, self.lo, sense)
         dt = time.perf_counter() - t0
-        lam = np.asarray(info["lam"])
+        lam = info["lam"]
         if self._warm and not self._persistent:
             self._sense = np.where(np.abs(lam) > 0, 1, 0).astype(np.int32)
-        ok = flag == 1
-        return (np.asarray(x).copy(), lam[self.n:].copy(), lam[:self.n].copy(),
-                SolveInfo(ok, f"exitflag {flag}", int(info.get("iterations", -1)), dt))
+        n = self.n
+        return x, lam[n:], lam[:n], SolveInfo(flag == 1, f"exitflag {flag}",
+                                              int(info.get("iterations", -1)), dt)
 
 
 class QuadprogSolver:

@@ -51,7 +51,11 @@ def _replay(mpc, seq, solver):
         v_ref, *_ = ref.update_solve(g, l, u)
         assert info.ok, info
         kkt = kkt_residuals(qp.H, g, qp.C, l, u, qp.lb, qp.ub, v, zi, zb)
-        assert mpc._kkt_ok(kkt, v, g), kkt
+        tol = mpc.settings.kkt_tol
+        assert max(kkt["primal"], kkt["dual"], kkt["sign"]) <= tol, kkt
+        A = np.vstack([qp.C, np.eye(qp.n)])     # the MPC's acceptance test
+        assert certify(qp.H, A, g, np.r_[l, qp.lb], np.r_[u, qp.ub], v, np.r_[zi, zb],
+                       tol=tol, gap_tol=tol)
         J, J_ref = qp.objective(v, g), qp.objective(v_ref, g)
         assert abs(J - J_ref) <= 1e-6 * max(1.0, abs(J_ref)), (J, J_ref)
         assert np.max(np.abs(v - v_ref)) < 1e-5
