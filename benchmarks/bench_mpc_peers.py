@@ -1,0 +1,334 @@
+"""Benchmark: mcttool's tracking MPC against the same MPC in do-mpc, on the same recorded states.
+
+A closed-loop run (50 -> 40 m with the soft depth bound at z_min = 42 m, so that the output
+constraint is active; the nonlinear lumped-cable plant as in ``bench_mpc.py``) records what
+``make_step`` was given at every sample: the estimate, the previous input, the requested
+reference and the estimator's disturbance. Every controller then replays that sequence,
+interleaved (sample k on every controller, in an order rotated every sample, before sample
+k + 1), so a change of machine load hits all alike:
+
+* mcttool with its default back-end (proxsuite) and with DAQP (``MPCSettings(solver="daqp")``);
+* do-mpc 5 (optional ``bench`` extra) on the same problem: the same scaled linear model
+  (``x+ = A x + B u + w``), horizons (N, inputs held after Nc), weights (stage, terminal,
+  move and input-deviation costs on the same steady target), input-level and move bounds,
+  and the one soft-depth slack with the same quadratic + linear weight; the moves and the
+  slack are do-mpc inputs, the last input and the slack are states. It is solved by IPOPT
+  (``--ipopt-tol``) and, with ``--qpsol``, by CasADi QP solvers on do-mpc's NLP.
+
+do-mpc gets the reference after mcttool's rate limit (the same shaped reference the QP sees).
+Whole step = wall time of the controller call; solver = the solver's own time (mcttool:
+``last.solve_time_s``, update + solve + certificate; do-mpc: CasADi's ``t_wall_total``).
+The first-move difference is the largest |u - u_default| over the run, relative to each
+input's range ``u_max - u_min``.
+
+    PYTHONPATH=. python benchmarks/bench_mpc_peers.py [--steps 600] [--json] [--only NAMES]
+
+Exits 0 with a message (and without do-mpc rows) when do-mpc is not installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import warnings
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def record_states(steps: int, z_min: float = 42.0):
+    """Run the closed loop; return ``(mpc, calls, source)`` with ``calls`` the arguments of
+    every ``make_step`` (x_hat, u_prev, reference, disturbance)."""
+    from bench_mpc import record_sequence
+
+    from mcttool.control.mpc import TrackingMPC
+
+    calls = []
+    orig = TrackingMPC.make_step
+
+    def recording(self, x_hat, u_prev, reference, disturbance=None, y_offset=0.0):
+        calls.append((np.array(x_hat, float), np.array(u_prev, float),
+                      np.array(reference, float),
+                      None if disturbance is None else np.array(disturbance, float)))
+        return orig(self, x_hat, u_prev, reference, disturbance, y_offset)
+
+    TrackingMPC.make_step = recording
+    try:
+        mpc, _, source = record_sequence(steps, z_min=z_min)
+    finally:
+        TrackingMPC.make_step = orig
+    return mpc, calls, source
+
+
+class McttoolController:
+    """A fresh :class:`TrackingMPC` on the recorded MPC's model and settings."""
+
+    def __init__(self, mpc, **changes):
+        from mcttool.control.mpc import TrackingMPC
+
+        self.mpc = TrackingMPC(mpc.model, replace(mpc.settings, **changes)).setup()
+
+    def step(self, x_hat, u_prev, reference, shaped, w):
+        u = self.mpc.make_step(x_hat, u_prev, reference, disturbance=w)
+        last = self.mpc.last
+        return u, last.solve_time_s, last.ok
+
+
+class DoMPCController:
+    """The same MPC in do-mpc (module docstring), in the scaled deviation variables of
+    ``mpc`` (the recorded TrackingMPC)."""
+
+    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-10):
+        import casadi as ca
+        import do_mpc
+
+        self.ref_mpc = mpc
+        s, qp = mpc.settings, mpc.qp
+        nx, nu, N = mpc.nx, 3, s.N
+        sx, su, sz = mpc._sx, mpc._su, mpc._sz
+        A = mpc.A / sx[:, None] * sx[None, :]
+        B = mpc.B / sx[:, None] * su[None, :]
+        Cz = (mpc.C[0] * sx / sz).reshape(1, -1)
+        ms = mpc._move_to_input
+        q_stage, q_term, r_delta, r_input = mpc._weights()
+        iw, ir = nx + nu, 2 * nx + nu
+        t_r = qp.Xs[:, ir + N - 1]              # steady target x_s = t_r r + T_w w (y_off = 0)
+        T_w = qp.Xs[:, iw:iw + nx]
+        n_du = nu * s.Nc
+
+        model = do_mpc.model.Model("discrete")
+        x = model.set_variable("_x", "x", (nx, 1))
+        ul = model.set_variable("_x", "ul", (nu, 1))        # the input applied last
+        e = model.set_variable("_x", "e")                   # the slack, set at stage 0
+        v = model.set_variable("_u", "v", (nu, 1))          # moves / move scale
+        de = model.set_variable("_u", "de")
+        r = model.set_variable("_tvp", "r")
+        w = model.set_variable("_tvp", "w", (nx, 1))
+        hold = model.set_variable("_tvp", "hold")           # 1 inside the control horizon
+        first = model.set_variable("_tvp", "first")         # 1 at stage 0
+        u_now = ul + ca.DM(ms) * v
+        x_next = ca.DM(A) @ x + ca.DM(B) @ u_now + w
+        model.set_rhs("x", x_next)
+        model.set_rhs("ul", u_now)
+        model.set_rhs("e", e + de)
+        model.setup()
+        # the objective and constraints on the set-up model's symbols
+        x, ul, e, v, de = (model.x["x"], model.x["ul"], model.x["e"], model.u["v"],
+                           model.u["de"])
+        r, w, hold, first = (model.tvp["r"], model.tvp["w"], model.tvp["hold"],
+                             model.tvp["first"])
+        u_now = ul + ca.DM(ms) * v
+        x_next = ca.DM(A) @ x + ca.DM(B) @ u_now + w
+
+        m = do_mpc.controller.MPC(model)
+        m.settings.n_horizon = N
+        m.settings.t_step = s.Ts
+        m.settings.store_full_solution = False
+        m.settings.supress_ipopt_output()
+        if solver == "ipopt":
+            m.settings.nlpsol_opts.update({"ipopt.tol": ipopt_tol})
+        dx = x - (ca.DM(t_r) * r + ca.DM(T_w) @ w)
+        quad = lambda q, y: 0.5 * ca.sum1(ca.DM(q) * y ** 2)          # noqa: E731
+        lterm = quad(q_stage, dx) + hold * (quad(r_delta, v) + quad(r_input, u_now))
+        mterm = quad(q_term, dx) + 0.5 * s.slack_quadratic * e ** 2 + s.slack_linear * e
+        m.set_objective(mterm=mterm, lterm=lterm)
+        m.set_nl_cons("u_hi", u_now, ub=qp.u0[:nu])
+        m.set_nl_cons("u_lo", -u_now, ub=-qp.l0[:nu])
+        m.set_nl_cons("held_p", (1 - hold) * v, ub=0.0)
+        m.set_nl_cons("held_m", -(1 - hold) * v, ub=0.0)
+        m.set_nl_cons("slack_once", (1 - first) * de, ub=0.0)
+        z_next = ca.DM(Cz) @ x_next
+        m.set_nl_cons("z_hi", z_next - (e + de), ub=float(qp.u0[n_du]))
+        m.set_nl_cons("z_lo", -z_next - (e + de), ub=-float(qp.l0[n_du + N]))
+        m.bounds["lower", "_u", "v"] = qp.lb[:nu]
+        m.bounds["upper", "_u", "v"] = qp.ub[:nu]
+        m.bounds["lower", "_u", "de"] = 0.0
+
+        self.N, self.nx = N, nx
+        self._tvp = m.get_tvp_template()
+        self._shaped = np.zeros(N)
+        self._w = np.zeros(nx)
+        for k in range(N + 1):
+            self._tvp["_tvp", k, "hold"] = 1.0 if k < s.Nc else 0.0
+            self._tvp["_tvp", k, "first"] = 1.0 if k == 0 else 0.0
+        m.set_tvp_fun(self._tvp_fun)
+        m.setup()
+        if solver != "ipopt":
+            opts = {"qpoases": {"printLevel": "none"},
+                    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
+                                      "max_iter": 20000}}}.get(solver, {})
+            m.S = ca.qpsol("S", solver, m.nlp, opts)
+        m.S = _Timed(m.S)
+        self.m = m
+        self._initialised = False
+
+    def _tvp_fun(self, t_now):
+        for k in range(self.N + 1):
+            self._tvp["_tvp", k, "r"] = self._shaped[max(k - 1, 0)]
+            self._tvp["_tvp", k, "w"] = self._w
+        return self._tvp
+
+    def step(self, x_hat, u_prev, reference, shaped, w):
+        mpc = self.ref_mpc
+        self._shaped[:] = (shaped - mpc.z_eq) / mpc._sz
+        self._w[:] = 0.0 if w is None else np.asarray(w)[:self.nx] / mpc._sx
+        x0 = np.concatenate([(x_hat[:self.nx] - mpc.x_eq) / mpc._sx,
+                             (u_prev - mpc.u_eq) / mpc._su, [0.0]]).reshape(-1, 1)
+        if not self._initialised:
+            self.m.x0 = x0
+            self.m.set_initial_guess()
+            self._initialised = True
+        u0 = np.asarray(self.m.make_step(x0)).ravel()
+        u = u_prev + (u0[:3] * mpc._move_to_input) * mpc._su
+        return u, self.m.S.last_s, bool(self.m.solver_stats.get("success", False))
+
+
+class _Timed:
+    """A CasADi solver that keeps the wall time of its last call (``last_s``)."""
+
+    def __init__(self, solver):
+        self.solver, self.last_s = solver, float("nan")
+
+    def __call__(self, **kwargs):
+        t0 = time.perf_counter()
+        out = self.solver(**kwargs)
+        self.last_s = time.perf_counter() - t0
+        return out
+
+    def stats(self):
+        return self.solver.stats()
+
+
+class Shaper:
+    """mcttool's rate limit, run once per sample for do-mpc (its state is the same in every
+    mcttool controller: it depends only on the recorded inputs)."""
+
+    def __init__(self, mpc):
+        from mcttool.control.mpc import TrackingMPC
+
+        self.mpc = TrackingMPC(mpc.model, mpc.settings).setup()
+
+    def __call__(self, reference, x_hat):
+        return self.mpc.shape_reference(reference, x_hat)
+
+
+def replay(controllers, calls, shaper):
+    """Interleaved replay; returns ``{name: {"t": [...], "solve": [...], "u": [...], "ok"}}``."""
+    names = list(controllers)
+    rec = {n: {"t": [], "solve": [], "u": [], "fails": 0} for n in names}
+    for k, (x_hat, u_prev, reference, w) in enumerate(calls):
+        shaped = shaper(reference, x_hat)
+        order = names[k % len(names):] + names[:k % len(names)]
+        for name in order:
+            t0 = time.perf_counter()
+            u, solve, ok = controllers[name].step(x_hat, u_prev, reference, shaped, w)
+            dt = time.perf_counter() - t0
+            r = rec[name]
+            r["t"].append(dt)
+            r["solve"].append(solve)
+            r["u"].append(u)
+            r["fails"] += not ok
+    return rec
+
+
+def summarise(rec, default, u_range):
+    base_u = np.array(rec[default]["u"])
+    out = {}
+    for name, r in rec.items():
+        t = np.array(r["t"]) * 1e6
+        so = np.array(r["solve"]) * 1e6
+        du = np.abs(np.array(r["u"]) - base_u) / u_range
+        out[name] = {"step_median_us": float(np.median(t)),
+                     "step_p99_us": float(np.percentile(t, 99)),
+                     "solver_median_us": float(np.median(so)),
+                     "solver_p99_us": float(np.percentile(so, 99)),
+                     "max_first_move_diff_rel_range": float(np.max(du)),
+                     "failures": int(r["fails"]), "steps": len(t)}
+    base = out[default]["step_median_us"]
+    for r in out.values():
+        r["ratio_to_default"] = r["step_median_us"] / base
+    return out
+
+
+def build_controllers(mpc, args):
+    ctrls = {"mcttool proxsuite (default)": McttoolController(mpc)}
+    try:
+        import daqp  # noqa: F401
+        ctrls["mcttool daqp"] = McttoolController(mpc, solver="daqp")
+    except ImportError:
+        print("daqp is not installed: no DAQP row", file=sys.stderr)
+    ctrls["do-mpc + IPOPT"] = DoMPCController(mpc, "ipopt", args.ipopt_tol)
+    for name in filter(None, args.qpsol.split(",")):
+        ctrls[f"do-mpc + {name} (CasADi qpsol)"] = DoMPCController(mpc, name)
+    if args.only:
+        wanted = [w.strip() for w in args.only.split(",")]
+        keep = {k: v for k, v in ctrls.items() if any(w in k for w in wanted)}
+        if not keep:
+            raise SystemExit(f"--only {args.only!r} matches none of {sorted(ctrls)}")
+        ctrls = keep
+    return ctrls
+
+
+def print_table(results, n_steps, n_rec, source):
+    print(f"{n_steps} samples replayed (of {n_rec} recorded), source: {source}")
+    print(f"{'controller':38s} {'step med us':>12s} {'step p99 us':>12s} {'solver med':>11s} "
+          f"{'solver p99':>11s} {'ratio':>8s} {'max du/range':>13s} {'fails':>6s}")
+    for name, r in results.items():
+        print(f"{name:38s} {r['step_median_us']:12.1f} {r['step_p99_us']:12.1f} "
+              f"{r['solver_median_us']:11.1f} {r['solver_p99_us']:11.1f} "
+              f"{r['ratio_to_default']:8.2f} {r['max_first_move_diff_rel_range']:13.2e} "
+              f"{r['failures']:6d}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=600, help="closed-loop samples to record")
+    ap.add_argument("--replay", type=int, default=None,
+                    help="replay only the first REPLAY samples (default all)")
+    ap.add_argument("--only", default=None,
+                    help="comma-separated parts of controller names to replay (alone)")
+    ap.add_argument("--qpsol", default="",
+                    help="comma-separated CasADi QP plugins for do-mpc's NLP, e.g. qpoases,osqp")
+    ap.add_argument("--ipopt-tol", type=float, default=1e-10, help="IPOPT's tol")
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    args = ap.parse_args(argv)
+    if not 20 <= args.steps <= 20000:
+        raise SystemExit(f"--steps {args.steps} is outside [20, 20000]")
+    try:
+        import do_mpc  # noqa: F401
+    except ImportError:
+        print("do-mpc is not installed (pip install 'mcttool[bench]'): skipping the peer "
+              "comparison", file=sys.stderr)
+        return 0
+    warnings.filterwarnings("ignore", category=FutureWarning)   # do-mpc's numpy notices
+    load0 = os.getloadavg()
+    mpc, calls, source = record_states(args.steps)
+    ctrls = build_controllers(mpc, args)
+    todo = calls if args.replay is None else calls[:args.replay]
+    print(f"replaying {len(todo)} samples on {len(ctrls)} controllers, interleaved ...",
+          file=sys.stderr)
+    rec = replay(ctrls, todo, Shaper(mpc))
+    lim = mpc.limits
+    default = next(iter(ctrls))
+    results = summarise(rec, default, lim.u_max - lim.u_min)
+    out = {"controllers": results, "default": default, "n_samples": len(todo),
+           "source": source, "load_average_before": load0, "load_average_after": os.getloadavg(),
+           "ipopt_tol": args.ipopt_tol}
+    if args.json:
+        json.dump(out, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print_table(results, len(todo), len(calls), source)
+        print(f"load average before {load0[0]:.2f}, after {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
