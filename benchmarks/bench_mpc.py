@@ -165,6 +165,14 @@ def main(argv=None) -> int:
         qp.H, qp.C, qp.lb, qp.ub, warm_start="warm",
         **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
            "eps_primal_inf": 1e-4})
+    # proxsuite's own knobs on the default solve (each with the polish + certificate + fallback)
+    for label, kw in (("mu_in 1e-4", {"mu_in": 1e-4}),
+                      ("warm_shifted, mu_in 1e-4", {"mu_in": 1e-4, "warm_start": "warm_shifted"}),
+                      ("iterative refinement 1", {"settings": {"nb_iterative_refinement": 1}}),
+                      ("infeasibility check every 1000",
+                       {"settings": {"frequence_infeasibility_check": 1000}})):
+        solvers[f"proxsuite[{label}]"] = ProxsuiteSolver(
+            qp.H, qp.C, qp.lb, qp.ub, **{**tuning, "warm_start": s.warm_start, **kw})
     if args.only:
         wanted = args.only.split(",")
         unknown = sorted(set(wanted) - set(solvers))

@@ -18,7 +18,8 @@ k + 1), so a change of machine load hits all alike:
 do-mpc gets the reference after mcttool's rate limit (the same shaped reference the QP sees).
 Whole step = wall time of the controller call; solver = the solver's own time (mcttool:
 ``last.solve_time_s``, update + solve + certificate; do-mpc: CasADi's ``t_wall_total``).
-The first-move difference is the largest |u - u_default| over the run, relative to each
+"outside" is the median of (whole step - solver) per sample. The first-move difference is the
+largest |u - u_default| over the run, relative to each
 input's range ``u_max - u_min``.
 
     PYTHONPATH=. python benchmarks/bench_mpc_peers.py [--steps 600] [--json] [--only NAMES]
@@ -249,6 +250,7 @@ def summarise(rec, default, u_range):
                      "step_p99_us": float(np.percentile(t, 99)),
                      "solver_median_us": float(np.median(so)),
                      "solver_p99_us": float(np.percentile(so, 99)),
+                     "outside_solver_median_us": float(np.median(t - so)),
                      "max_first_move_diff_rel_range": float(np.max(du)),
                      "failures": int(r["fails"]), "steps": len(t)}
     base = out[default]["step_median_us"]
@@ -279,11 +281,12 @@ def build_controllers(mpc, args):
 def print_table(results, n_steps, n_rec, source):
     print(f"{n_steps} samples replayed (of {n_rec} recorded), source: {source}")
     print(f"{'controller':38s} {'step med us':>12s} {'step p99 us':>12s} {'solver med':>11s} "
-          f"{'solver p99':>11s} {'ratio':>8s} {'max du/range':>13s} {'fails':>6s}")
+          f"{'solver p99':>11s} {'outside':>8s} {'ratio':>8s} {'max du/range':>13s} "
+          f"{'fails':>6s}")
     for name, r in results.items():
         print(f"{name:38s} {r['step_median_us']:12.1f} {r['step_p99_us']:12.1f} "
               f"{r['solver_median_us']:11.1f} {r['solver_p99_us']:11.1f} "
-              f"{r['ratio_to_default']:8.2f} {r['max_first_move_diff_rel_range']:13.2e} "
+              f"{r['outside_solver_median_us']:8.1f} {r['ratio_to_default']:8.2f} {r['max_first_move_diff_rel_range']:13.2e} "
               f"{r['failures']:6d}")
 
 

@@ -110,9 +110,9 @@ class MPCSettings:
     output_scale : float
         Depth scale, m.
     solver : str
-        QP back-end: "proxsuite" (dense; the issue's choice) or "daqp" (dual active set, one
+        QP back-end: "proxsuite" (dense, the default) or "daqp" (dual active set, one
         persistent workspace with H factored once, starting from the previous working set;
-        about 13x faster on this QP, median 87 us, see docs/performance.md).
+        much faster on this QP, see docs/performance.md).
     warm_start : str
         proxsuite warm start, one of ``cold | cold_previous | previous | warm | warm_shifted``
         (see :mod:`mcttool.control.qp_solvers`). "cold" (no initial guess) is deterministic;
@@ -140,8 +140,8 @@ class MPCSettings:
         proxsuite iteration limit.
     kkt_tol : float
         A solution whose primal, stationarity or multiplier-sign residual (scaled units) exceeds
-        this, or whose complementarity exceeds it relative to the objective's size, counts as a
-        failure.
+        this, or whose sum of |multiplier x gap| exceeds it times max(1, |J|), counts as a
+        failure (:class:`mcttool.control.kernels.Certificate`).
     """
 
     u_eq: tuple[float, ...]

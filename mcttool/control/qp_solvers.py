@@ -187,12 +187,15 @@ class ProxsuiteSolver(_DataBuffers):
     retry_cold : bool
         Use the fallback solve (counted in ``n_retries``) when a solve is not SOLVED or fails
         the certificate.
+    settings : dict, optional
+        Further ``proxqp.Settings`` attributes for the main solve (e.g.
+        ``{"nb_iterative_refinement": 1}``), set after the ones above.
     """
 
     def __init__(self, H, C, lb, ub, *, warm_start="cold", eps_abs=1e-9, rho=1e-7,
                  max_iter=1000, backend="primal_dual", mu_in=1e-3, eps_gap=None,
                  eps_primal_inf=1e-9, verify_gap=1e-6, verify_tol=1e-6, polish=True,
-                 polish_threshold=1e-9, shift=None, retry_cold=True):
+                 polish_threshold=1e-9, shift=None, retry_cold=True, settings=None):
         from proxsuite import proxqp
 
         if warm_start not in WARM_STARTS:
@@ -230,6 +233,10 @@ class ProxsuiteSolver(_DataBuffers):
         self._solved = proxqp.PROXQP_SOLVED
         self.qp = self._make_qp(backend, guess, eps_abs, max_iter, mu_in, eps_gap,
                                 eps_primal_inf)
+        for key, value in (settings or {}).items():
+            if not hasattr(self.qp.settings, key):
+                raise ValueError(f"proxsuite has no setting {key!r}")
+            setattr(self.qp.settings, key, value)
         self._allocate(lb, ub)
         # rows [I; C]: the variable boxes first, as in the data buffer (lo = [lb; l], ...);
         # multipliers z = [z_box; z_in] in that order everywhere in this class
