@@ -115,11 +115,11 @@ int mpc_certify(int n, int m, const double *H, const double *C, const double *g,
             val = v[i];
         } else {                        /* row k of C: its value and its share of C'z_in */
             const double *Ck = C + (long)(i - n) * n;
+            const double zi = z[i];
             val = 0.0;
-            for (j = 0; j < n; j++) {
-                val += Ck[j] * v[j];
-                work[j] += Ck[j] * z[i];
-            }
+            for (j = 0; j < n; j++) val += Ck[j] * v[j];
+            if (zi != 0.0)              /* inactive rows (most) carry an exact 0 */
+                for (j = 0; j < n; j++) work[j] += Ck[j] * zi;
         }
         ghi = hi[i] - val;
         glo = val - lo[i];
