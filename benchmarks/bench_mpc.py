@@ -167,7 +167,7 @@ def main(argv=None) -> int:
            "eps_primal_inf": 1e-4})
     # proxsuite's own knobs on the default solve (each with the polish + certificate + fallback)
     for label, kw in (("mu_in 1e-4", {"mu_in": 1e-4}),
-                      ("warm_shifted, mu_in 1e-4", {"mu_in": 1e-4, "warm_start": "warm_shifted"}),
+                      ("warm_shifted + mu_in 1e-4", {"mu_in": 1e-4, "warm_start": "warm_shifted"}),
                       ("iterative refinement 1", {"settings": {"nb_iterative_refinement": 1}}),
                       ("infeasibility check every 1000",
                        {"settings": {"frequence_infeasibility_check": 1000}})):

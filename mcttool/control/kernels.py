@@ -18,6 +18,7 @@ import hashlib
 import os
 import subprocess
 import tempfile
+import warnings
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -68,13 +69,19 @@ def _compile(cc: str) -> Path:
 @lru_cache(maxsize=1)
 def native_library():
     """The compiled kernels (ctypes library with argument types set), or None when there is no
-    C compiler or ``MCTTOOL_MPC_KERNELS=numpy`` asks for the numpy twins."""
+    C compiler, the compilation fails (with a warning) or ``MCTTOOL_MPC_KERNELS=numpy`` asks
+    for the numpy twins."""
     if os.environ.get("MCTTOOL_MPC_KERNELS", "") == "numpy":
         return None
     cc = _compiler()
     if cc is None:
         return None
-    lib = ctypes.CDLL(str(_compile(cc)))
+    try:
+        lib = ctypes.CDLL(str(_compile(cc)))
+    except (RuntimeError, OSError) as exc:     # a broken toolchain: the numpy twins still work
+        warnings.warn(f"MPC kernels not compiled ({exc}); using their numpy twins",
+                      RuntimeWarning, stacklevel=2)
+        return None
     lib.mpc_prepare.argtypes = [_i, _i, _i] + [_p] * 9 + [_d, _d, _d, _d, _p, _p]
     lib.mpc_prepare.restype = _i
     lib.mpc_qp_data.argtypes = [_i] * 6 + [_p] * 5 + [_d, _d, _d, _p, _p, _p]
