@@ -134,7 +134,9 @@ class DoMPCController:
         m.settings.store_full_solution = False
         m.settings.supress_ipopt_output()
         if solver == "ipopt":
-            m.settings.nlpsol_opts.update({"ipopt.tol": ipopt_tol})
+            # IPOPT's "acceptable" exit (tolerance 1e-6 by default) no looser than its tol
+            m.settings.nlpsol_opts.update({"ipopt.tol": ipopt_tol,
+                                           "ipopt.acceptable_tol": ipopt_tol})
         dx = x - (ca.DM(t_r) * r + ca.DM(T_w) @ w)
         quad = lambda q, y: 0.5 * ca.sum1(ca.DM(q) * y ** 2)          # noqa: E731
         lterm = quad(q_stage, dx) + hold * (quad(r_delta, v) + quad(r_input, u_now))
@@ -252,6 +254,8 @@ def summarise(rec, default, u_range):
                      "solver_p99_us": float(np.percentile(so, 99)),
                      "outside_solver_median_us": float(np.median(t - so)),
                      "max_first_move_diff_rel_range": float(np.max(du)),
+                     "sample_of_max_diff": int(np.argmax(np.max(du, axis=1))),
+                     "median_first_move_diff_rel_range": float(np.median(np.max(du, axis=1))),
                      "failures": int(r["fails"]), "steps": len(t)}
     base = out[default]["step_median_us"]
     for r in out.values():
