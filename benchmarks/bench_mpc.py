@@ -30,15 +30,15 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
                   lambda t: env0, 40.0)
     seq = []
-    orig = TrackingMPC.qp_parameters
+    orig = TrackingMPC.make_step
 
     def recording(self, *args, **kwargs):
-        # the QP make_step really solves (after the reference shaping)
-        p = orig(self, *args, **kwargs)
-        seq.append(self.qp.vectors(p))
-        return p
+        # the QP make_step really solved (after the reference shaping), from the solver's data
+        u = orig(self, *args, **kwargs)
+        seq.append((self.solver.g.copy(), self.solver.l.copy(), self.solver.u.copy()))
+        return u
 
-    TrackingMPC.qp_parameters = recording
+    TrackingMPC.make_step = recording
     try:
         if source in ("auto", "nonlinear"):
             try:
@@ -70,7 +70,7 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
         run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est, sensors.measure, sc, m.u_eq)
         return mpc, seq, "linear test plant (paper eigenvalues)"
     finally:
-        TrackingMPC.qp_parameters = orig
+        TrackingMPC.make_step = orig
 
 
 def replay_interleaved(solvers, qp, seq, ref_solutions):
@@ -165,6 +165,14 @@ def main(argv=None) -> int:
         qp.H, qp.C, qp.lb, qp.ub, warm_start="warm",
         **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
            "eps_primal_inf": 1e-4})
+    # proxsuite's own knobs on the default solve (each with the polish + certificate + fallback)
+    for label, kw in (("mu_in 1e-4", {"mu_in": 1e-4}),
+                      ("warm_shifted + mu_in 1e-4", {"mu_in": 1e-4, "warm_start": "warm_shifted"}),
+                      ("iterative refinement 1", {"settings": {"nb_iterative_refinement": 1}}),
+                      ("infeasibility check every 1000",
+                       {"settings": {"frequence_infeasibility_check": 1000}})):
+        solvers[f"proxsuite[{label}]"] = ProxsuiteSolver(
+            qp.H, qp.C, qp.lb, qp.ub, **{**tuning, "warm_start": s.warm_start, **kw})
     if args.only:
         wanted = args.only.split(",")
         unknown = sorted(set(wanted) - set(solvers))
