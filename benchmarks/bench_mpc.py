@@ -23,8 +23,11 @@ import numpy as np
 
 def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     """Run the closed loop and return ``(mpc, [(g, l, u), ...], source)``."""
-    from mcttool.control.closed_loop import Scenario, run_closed_loop
-    from mcttool.control.mpc import TrackingMPC
+    from types import SimpleNamespace
+
+    from mcttool.control.mpc import MPCSettings, TrackingMPC
+    from mcttool.sim.controller import TrackingController, TrackingSettings
+    from mcttool.sim.scenarios import Scenario, run_tracking
 
     env0 = np.array([1.6, 0.0, 0.0])
     sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
@@ -42,13 +45,9 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     try:
         if source in ("auto", "nonlinear"):
             try:
-                from mcttool.control.scenarios import build_controller
-                from mcttool.plant import Plant
-                trim, _, mpc, est = build_controller(mpc_settings={"z_min": z_min})
-                plant = Plant(trim.params, cable="lumped")
-                x0 = plant.expand_state(trim.x_eq, trim.e_eq)
-                run_closed_loop(plant, x0, mpc, est, est.sensors.measure, sc, trim.u_eq)
-                return mpc, seq, "nonlinear lumped-cable plant"
+                ctrl = TrackingController.from_params(mpc={"z_min": z_min})
+                run_tracking(sc, ctrl)
+                return ctrl.mpc, seq, "nonlinear lumped-cable plant"
             except (ImportError, FileNotFoundError, OSError) as exc:
                 if source == "nonlinear":
                     raise
@@ -57,18 +56,14 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
         import control
 
         from mcttool.control.linear_plant import LinearPlant, paper_like_model
-        from mcttool.control.mpc import MPCSettings
-        from mcttool.estimation.kalman import EstimatorSettings, KalmanEstimator
-        from mcttool.estimation.sensors import mct_sensor_suite
         m = paper_like_model(0)
         sysd = control.c2d(m.sys, 2.0, "zoh")
-        mpc = TrackingMPC(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq),
-                                            z_min=z_min)).setup()
-        sensors = mct_sensor_suite()
-        est = KalmanEstimator(sysd, sensors, EstimatorSettings(tuple(m.x_eq), tuple(m.u_eq)))
-        est.setup(m.x_eq)
-        run_closed_loop(LinearPlant.from_model(m), m.x_eq, mpc, est, sensors.measure, sc, m.u_eq)
-        return mpc, seq, "linear test plant (paper eigenvalues)"
+        ctrl = TrackingController(sysd, MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq),
+                                                    z_min=z_min),
+                                  settings=TrackingSettings(frame_tau_s=0.0))
+        run_tracking(sc, ctrl, plant=LinearPlant.from_model(m), x0=m.x_eq,
+                     start=SimpleNamespace(x_eq=m.x_eq, u_eq=m.u_eq))
+        return ctrl.mpc, seq, "linear test plant (paper eigenvalues)"
     finally:
         TrackingMPC.make_step = orig
 
