@@ -3,6 +3,11 @@
 Each topic module contributes its sub-commands through a ``register(subparsers)`` function; this
 file only assembles them. Every sub-command that prints results accepts ``--json`` and then prints
 exactly one JSON object on stdout (progress and log lines go to stderr).
+
+One error path: bad input and unreadable or unwritable files end as one line
+``mcttool CMD: error: ...`` on stderr and exit code 1, argument errors included; Ctrl-C ends as
+one line and exit code 130; anything else is a bug and ends as one line naming the exception,
+exit code 3. ``--debug`` re-raises instead, with the traceback.
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+
+from mcttool.cli_util import InputError
 
 # Modules that contribute sub-commands, in help order. Each defines ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -20,10 +27,33 @@ COMMAND_MODULES: tuple[str, ...] = (
     "mcttool.sweep.cli",      # sweep SPEC.toml (Dask)
 )
 
+#: Exit codes (documented in docs/cli.md).
+EXIT_OK, EXIT_INPUT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 3, 130
+
+#: What bad input and I/O raise once it reaches the command line: a value out of range, a missing
+#: or unreadable file (the readers turn a file's own parsing errors into ``ValueError`` naming
+#: the file, see :func:`mcttool.cli_util.reading`), a solver that gave up on the request.
+INPUT_ERRORS = (ValueError, OSError, RuntimeError, InputError)
+
+
+class _ArgumentError(Exception):
+    """An argument the parser refused (raised instead of argparse's exit with status 2)."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors take the one error path (exit code 1, not 2)."""
+
+    def error(self, message: str):  # noqa: D102 (argparse's hook)
+        raise _ArgumentError(self.prog, message)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="mcttool",
         description="Model, trim, plan and control a buoyancy-controlled marine current turbine.",
     )
@@ -37,22 +67,65 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         module.register(sub)
+    _add_debug(parser, top=True)
     return parser
+
+
+def _add_debug(parser: argparse.ArgumentParser, top: bool = False) -> None:
+    """``--debug`` on the top-level parser and on every sub-command (before or after it)."""
+    parser.add_argument("--debug", action="store_true",
+                        default=False if top else argparse.SUPPRESS,
+                        help="on an error, show the Python traceback instead of one line")
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in dict.fromkeys(action.choices.values()):
+                _add_debug(child)
+
+
+def _command_name(args: argparse.Namespace) -> str:
+    """``study``, ``ocean qc``, ``plan train``: the words the user typed."""
+    words = [getattr(args, "command", None)]
+    words += [getattr(args, k, None) for k in ("ocean_command", "plan_command")]
+    return " ".join(w for w in words if w)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mcttool`` command; returns the process exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except _ArgumentError as exc:
+        print(f"{exc.prog}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    name = f"mcttool {_command_name(args)}"
+    if args.debug:
+        return int(args.func(args) or 0)
     try:
         rc = args.func(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
-        print(f"mcttool {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except INPUT_ERRORS as exc:
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INPUT
+    except Exception as exc:  # a bug: named in one line, the traceback with --debug
+        print(f"{name}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(a bug; rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_BUG
     return int(rc or 0)
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (an OSError with its file name)."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        text = f"{exc.filename}: {exc.strerror}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,10 +1,12 @@
-"""Small helpers shared by the sub-commands: JSON output, parameter-file option."""
+"""Small helpers shared by the sub-commands: JSON output, common options, input checks."""
 
 from __future__ import annotations
 
 import json
 import math
+import struct
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,3 +51,100 @@ def add_params_flag(parser) -> None:
         "--physics", choices=("as_coded", "consistent"), default="as_coded",
         help="physics variant: as_coded reproduces the reference model, consistent fixes its quirks",
     )
+
+
+# ---- one error path: bad input named at the command-line edge --------------------------------
+
+class InputError(ValueError):
+    """Bad input the command line reports in one line (exit code 1)."""
+
+
+#: What a reader raises on a file it cannot parse: I/O errors, a missing variable (KeyError from
+#: netCDF4/xarray), a short or corrupt record (struct.error, EOFError, ZeroDivisionError and
+#: IndexError in the binary ADCP parsers), undecodable text. Caught only around the reading call,
+#: so the same types raised by the computation after it stay bugs.
+FILE_READ_ERRORS: tuple[type[BaseException], ...] = (
+    OSError, KeyError, IndexError, EOFError, ZeroDivisionError, UnicodeDecodeError, ValueError,
+    RuntimeError, struct.error)
+
+
+class reading:
+    """Context manager: a file's parsing errors become one :class:`InputError` naming the file.
+
+    Parameters
+    ----------
+    path : path
+        The file being read.
+    what : str
+        What the file is ("ADCP file", "GP model file"), for the message.
+    """
+
+    def __init__(self, path, what: str):
+        self.path, self.what = path, what
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None or not isinstance(exc, FILE_READ_ERRORS) or isinstance(exc, InputError):
+            return False
+        if isinstance(exc, FileNotFoundError):
+            raise InputError(f"{self.what} {self.path} does not exist") from exc
+        if isinstance(exc, ValueError) and str(self.path) in str(exc):
+            raise InputError(str(exc)) from exc      # the reader already named the file
+        detail = " ".join((str(exc) or type(exc).__name__).split())
+        raise InputError(f"{self.what} {self.path} could not be read ({type(exc).__name__}: "
+                         f"{detail}); is it complete and of the kind its extension says?") from exc
+
+
+def check_out_file(path, option: str = "--out") -> Path:
+    """``path`` as a file to write: not a folder, no existing file among its parents.
+
+    Missing parent folders are allowed (the command creates them when it writes).
+
+    Raises
+    ------
+    InputError
+        The path names a folder, or a parent of it is a file.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option} {path} is a folder; give a file name (e.g. {path / 'out.nc'})")
+    _check_parents(path, option)
+    return path
+
+
+def check_out_dir(path, option: str = "--out") -> Path:
+    """``path`` as a folder to write into: not an existing file, no file among its parents."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{option} {path} is a file; give a folder")
+    _check_parents(path, option)
+    return path
+
+
+def _check_parents(path: Path, option: str) -> None:
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(f"{option} {path}: {parent} is a file, not a folder")
+            return
+
+
+def check_range(option: str, value: float, low: float | None = None, high: float | None = None,
+                unit: str = "", low_open: bool = False, high_open: bool = False) -> float:
+    """``value`` if it lies in the interval, else :class:`InputError` naming both.
+
+    ``low_open``/``high_open`` exclude the end; None leaves that side unbounded.
+    """
+    ok = math.isfinite(value)
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value < high if high_open else value <= high
+    if not ok:
+        lo = "(-inf" if low is None else ("(" if low_open else "[") + f"{low:g}"
+        hi = "inf)" if high is None else f"{high:g}" + (")" if high_open else "]")
+        u = f" {unit}" if unit else ""
+        raise InputError(f"{option} {value:g}{u} is outside the allowed range {lo}, {hi}{u}")
+    return value

@@ -1,7 +1,9 @@
-"""Reading the TOML files users write (parameter sets, study scenarios), with key checking."""
+"""Reading the TOML files users write (parameter sets, study scenarios), with key and type checks."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import tomllib
 from pathlib import Path
 
@@ -47,6 +49,16 @@ def load_toml_table(path: str | Path, section: str, allowed: set[str], what: str
     """
     path = Path(path)
     data = read_toml(path, what)
+    if section in data:
+        if not isinstance(data[section], dict):
+            raise ValueError(f"{what} {path}: {section} = {data[section]!r} must be a table "
+                             f"([{section}])")
+        stray = sorted(set(data) - {section} - set(extra_allowed))
+        if stray:
+            # one place for the values: top-level keys beside the table would be ignored
+            raise ValueError(f"{what} {path}: key(s) {stray} at the top level beside the "
+                             f"[{section}] table; put every value inside [{section}] or drop "
+                             "the table header")
     table = dict(data.get(section, data))
     for key in extra_allowed:
         if key not in table and key in data:
@@ -55,3 +67,85 @@ def load_toml_table(path: str | Path, section: str, allowed: set[str], what: str
     if unknown:
         raise ValueError(f"{what} {path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
     return table
+
+
+def check_types(values: dict, cls, where: str) -> dict:
+    """``values`` checked against the field types of the dataclass ``cls``, numbers coerced.
+
+    A float field takes an integer or a float (not a boolean), an int field an integer (or an
+    integral float), a ``tuple[float, ...]`` field a list of numbers, a ``tuple`` field a
+    non-empty list of strings, a ``dict`` field a table, a ``str`` field a string; ``X | None``
+    also takes None. Keys that are not fields are left to the caller.
+
+    Parameters
+    ----------
+    values : dict
+        Field name -> value as read from TOML.
+    cls : dataclass type
+    where : str
+        The file (or table) the values come from, for the message.
+
+    Returns
+    -------
+    dict
+        The values with integers of float fields as floats and lists as tuples.
+
+    Raises
+    ------
+    ValueError
+        Naming ``where``, the key, the value and the type it must have.
+    """
+    types = {f.name: str(f.type) for f in dataclasses.fields(cls)}
+    out = dict(values)
+    for key, value in values.items():
+        if key in types:
+            out[key] = check_value(value, types[key], f"{where}: {key} = {value!r}")
+    return out
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_value(value, annotation: str, label: str):
+    """``value`` coerced to the type ``annotation`` names (see :func:`check_types`)."""
+    kind = annotation.replace(" ", "")
+    optional = kind.endswith("|None")
+    kind = kind.removesuffix("|None")
+    if value is None:
+        if optional:
+            return None
+        raise ValueError(f"{label} must be set")
+    if kind == "float":
+        if not _is_number(value) or not math.isfinite(value):
+            raise ValueError(f"{label} must be a finite number, got {type(value).__name__}")
+        return float(value)
+    if kind == "int":
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ValueError(f"{label} must be an integer, got {type(value).__name__}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ValueError(f"{label} must be a string, got {type(value).__name__}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ValueError(f"{label} must be true or false, got {type(value).__name__}")
+        return value
+    if kind.startswith("tuple[float"):
+        if not (isinstance(value, (list, tuple))
+                and all(_is_number(v) and math.isfinite(v) for v in value)):
+            raise ValueError(f"{label} must be a list of numbers")
+        return tuple(float(v) for v in value)
+    if kind == "tuple":
+        if not (isinstance(value, (list, tuple)) and value
+                and all(isinstance(v, str) for v in value)):
+            raise ValueError(f"{label} must be a non-empty list of names")
+        return tuple(value)
+    if kind == "dict":
+        if not isinstance(value, dict):
+            raise ValueError(f"{label} must be a table")
+        return value
+    return value

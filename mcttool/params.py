@@ -294,7 +294,9 @@ def load_params(path: str | Path | None = None, physics: str = "as_coded") -> Pa
 
     The TOML holds top-level ``name = value`` pairs (or a ``[params]`` table) with field names of
     :class:`Params`; an optional ``physics = "consistent"`` key selects the preset. An unknown
-    key is an error naming it.
+    key, top-level values beside a ``[params]`` table, a value of the wrong type (``m_b = true``,
+    a list for a scalar, ``n_cable = 5.5``) or out of range is an error naming the file, the key
+    and the value.
     """
     if path is None:
         return Params.preset(physics)
@@ -302,12 +304,18 @@ def load_params(path: str | Path | None = None, physics: str = "as_coded") -> Pa
 
     table = load_toml_table(path, "params", {f.name for f in fields(Params)}, "parameter file",
                             extra_allowed=("meta", "physics"))
+    from mcttool.config_io import check_types
+
     table.pop("meta", None)
-    physics = str(table.pop("physics", physics))
-    for k, v in table.items():
-        if isinstance(v, list):
-            table[k] = tuple(float(x) for x in v)
-    return Params.preset(physics, **table)
+    physics = table.pop("physics", physics)
+    if physics not in ("as_coded", "consistent"):
+        raise ValueError(f"parameter file {path}: physics = {physics!r} must be 'as_coded' or "
+                         "'consistent'")
+    table = check_types(table, Params, f"parameter file {path}")
+    try:
+        return Params.preset(physics, **table)
+    except ValueError as exc:
+        raise ValueError(f"parameter file {path}: {exc}") from exc
 
 
 def save_params(params: Params, path: str | Path, meta: dict | None = None) -> Path:

@@ -26,6 +26,7 @@ Outputs (a folder):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import shutil
@@ -110,10 +111,17 @@ class StudyConfig:
     mpc: dict | None = None
 
     def __post_init__(self) -> None:
+        from mcttool.config_io import check_types
         from mcttool.planning.data import EVAL_DAYS
 
+        typed = check_types({f.name: getattr(self, f.name) for f in dataclasses.fields(self)},
+                            StudyConfig, "scenario")
+        for name, value in typed.items():
+            object.__setattr__(self, name, value)
         data = dict(self.data or {})
         for profile, path in data.items():
+            if not isinstance(path, (str, Path)):
+                raise ValueError(f"scenario: data.{profile} = {path!r} must be a file name")
             if not Path(path).is_file():
                 raise ValueError(f"data file {path!r} of profile {profile!r} does not exist")
         for p in self.profiles:
@@ -145,6 +153,52 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
+        self._check_ranges()
+        for profile, path in data.items():
+            _check_data_record(path, profile, self.day * 24.0 + self.start_hour + self.hours)
+
+    def _check_ranges(self) -> None:
+        """Ranges of the settings the checks above leave open (before any work starts)."""
+        from mcttool.params import Params
+
+        if not 0.0 <= self.noise_fraction < 1.0:
+            raise ValueError(f"noise_fraction = {self.noise_fraction} must be in [0, 1)")
+        if self.seed < 0:
+            raise ValueError(f"seed = {self.seed} must be >= 0")
+        column = Params.preset()
+        if not column.R_rotor <= self.start_depth_m <= column.z_anchor - column.R_rotor:
+            raise ValueError(f"start_depth_m = {self.start_depth_m} m must be in "
+                             f"[{column.R_rotor:g}, {column.z_anchor - column.R_rotor:g}] m (the "
+                             "rotor inside the water column)")
+        if self.model is not None and not Path(self.model).is_file():
+            raise ValueError(f"model = {self.model!r}: no such DQN model file")
+        for key in ("profiles", "planners"):
+            values = getattr(self, key)
+            if len(set(values)) != len(values):
+                raise ValueError(f"{key} = {list(values)} names one twice")
+
+
+def _check_data_record(path, profile: str, needed_h: float) -> None:
+    """Refuse a data file that cannot be read as a current field or is too short for the study."""
+    span_h = _record_span(str(path), Path(path).stat().st_mtime_ns) / 3600.0
+    # the runs start ``day`` days after the record's first midnight (less than a day after its
+    # first sample)
+    if span_h < needed_h - 24.0:
+        raise ValueError(f"data file {path} of profile {profile!r} spans {span_h:.3g} h; the "
+                         f"study needs at least {needed_h - 24.0:.3g} h (day, start_hour and "
+                         "hours of the scenario)")
+
+
+@functools.lru_cache(maxsize=32)
+def _record_span(path: str, mtime_ns: int) -> float:
+    """Length of the record in a current-field NetCDF, s (cached per file version)."""
+    from mcttool.cli_util import reading
+    from mcttool.ocean import CurrentField
+
+    with reading(path, "data file"):
+        field = CurrentField.from_netcdf(path)
+    times = field.times_s
+    return float(times[-1] - times[0]) if times.size else 0.0
 
 
 def _check_mpc_overrides(mpc: dict) -> None:
@@ -175,21 +229,28 @@ def _speed_field(config: StudyConfig, profile: str):
 
 
 def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
-    """A study configuration from a TOML scenario file (keys = StudyConfig fields)."""
-    data: dict = {}
-    if path is not None:
-        from mcttool.config_io import load_toml_table
+    """A study configuration from a TOML scenario file (keys = StudyConfig fields).
 
+    Every value is checked by type and range before any work starts; an error names the file,
+    the key and the value.
+    """
+    from mcttool.config_io import check_types, load_toml_table
+
+    data: dict = {}
+    where = "scenario"
+    if path is not None:
+        where = f"scenario file {path}"
         data = load_toml_table(path, "study", {f.name for f in dataclasses.fields(StudyConfig)},
                                "scenario file")
     data.update({k: v for k, v in overrides.items() if v is not None})
-    for k in ("profiles", "planners"):
-        if k in data:
-            data[k] = tuple(data[k])
     for k in ("mpc", "data"):
         if k in data and not isinstance(data[k], dict):
             raise ValueError(f"scenario key {k!r} must be a table, got {data[k]!r}")
-    return StudyConfig(**data)
+    data = check_types(data, StudyConfig, where)
+    try:
+        return StudyConfig(**data)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}" if path is not None else str(exc)) from exc
 
 
 def plant_field(speed_field, lowpass_s: float | None):

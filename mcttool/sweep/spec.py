@@ -113,33 +113,29 @@ def _field_for(name: str):
 
 
 def _coerce(name: str, value, where: str):
-    """``value`` in the type of the parameter ``name`` (ints of float fields become floats)."""
+    """``value`` checked against the type of the parameter ``name`` (ints of float fields become
+    floats, lists tuples); a value of the wrong type is an error naming it."""
+    from mcttool.config_io import check_value
+
     f = _field_for(name)
     if f is None:
         if not isinstance(value, str):
             raise ValueError(f"{where}: {name} = {value!r} must be a string")
         return value
-    default = _default_of(f)
-    annotation = str(f.type)
-    is_float = isinstance(default, float) or annotation.startswith("float")
-    is_int = (isinstance(default, int) and not isinstance(default, bool)
-              or annotation.startswith("int")) and not is_float
-    if isinstance(value, bool):
-        return value
-    if is_float and isinstance(value, (int, float)):
-        return float(value)
-    if is_int and isinstance(value, float):
-        if not value.is_integer():
-            raise ValueError(f"{where}: {name} = {value!r} must be an integer")
-        return int(value)
-    if isinstance(value, list):
-        floats = ("tuple[float" in annotation or isinstance(default, tuple) and bool(default)
-                  and all(isinstance(d, float) for d in default))
-        if (floats
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            return tuple(float(v) for v in value)   # [1, 2] and [1.0, 2.0] are the same run
-        return tuple(value)
-    return value
+    return check_value(value, str(f.type), f"{where}: {name} = {value!r}")
+
+
+def _check_namespaces(parameters: dict) -> None:
+    """Build the plant parameters and planning settings of a run (their range checks)."""
+    from mcttool.params import Params
+    from mcttool.planning.problem import PlanningSettings
+
+    plant = {k[7:]: v for k, v in parameters.items() if k.startswith("params.")}
+    if plant:
+        Params.preset(**plant)
+    planning = {k[9:]: v for k, v in parameters.items() if k.startswith("planning.")}
+    if planning:
+        PlanningSettings(**planning)
 
 
 def _flatten(table: dict, where: str, kind: str) -> dict:
@@ -392,6 +388,7 @@ class SweepSpec:
             where = ", ".join(f"{k} = {v!r}" for k, v in coords.items()) or "the base scenario"
             try:
                 study_config(params)
+                _check_namespaces(params)
             except (ValueError, TypeError) as exc:
                 raise ValueError(f"run {where}: {exc}") from exc
             if self.kind == "planner":
