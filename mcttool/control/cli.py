@@ -38,6 +38,9 @@ def _run(args) -> int:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
     if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
         raise ValueError(f"duration {args.duration} s is outside [200, 20000] s")
+    if args.out:
+        from mcttool.cli_util import check_out_dir
+        check_out_dir(args.out)
     from mcttool.params import load_params
 
     params = load_params(args.params, physics=args.physics)

@@ -19,7 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import (InputError, add_json_flag, check_out_dir, check_out_file,
+                              check_range, emit_json, reading)
+
+#: Above this a numeric CSV time cannot be seconds since 1970 (year 5138): milliseconds.
+_EPOCH_S_MAX = 1e11
+#: Plausible ocean current speeds, m/s (the readers' own bound); cm/s data reach 100x that.
+_MAX_SPEED_M_S = 5.0
 
 
 def _log(msg: str) -> None:
@@ -41,12 +47,52 @@ def _field_stats(field) -> dict:
 
 def _load_input(args):
     from mcttool.ocean import load_default_field
-    from mcttool.ocean.readers import read_any
     if getattr(args, "default", None):
         return load_default_field(args.default)
     if not args.input:
         raise ValueError("give an input file or --default low|high")
-    return read_any(args.input)
+    return _read_field(args.input, getattr(args, "units", "m/s"))
+
+
+def _read_field(path, units: str = "m/s"):
+    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file."""
+    from mcttool.ocean.readers import read_any
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"input file {path} does not exist")
+    kwargs = {}
+    if path.suffix.lower() == ".csv":
+        _check_csv(path, units)
+        kwargs["units"] = units
+    elif units != "m/s":
+        raise InputError(f"--units {units} applies to CSV input only; {path} carries its units")
+    with reading(path, "input file"):
+        return read_any(path, **kwargs)
+
+
+def _check_csv(path: Path, units: str) -> None:
+    """Name epoch-millisecond times and speeds in cm/s before the reader sees them."""
+    import pandas as pd
+
+    with reading(path, "CSV file"):
+        table = pd.read_csv(path, nrows=10000)
+    time_col = next((c for c in ("time", "t", "datetime") if c in table.columns), None)
+    if time_col is not None and pd.api.types.is_numeric_dtype(table[time_col]):
+        big = table[time_col].abs().max()
+        if big > _EPOCH_S_MAX:
+            raise InputError(f"{path}: {time_col} {big:.6g} is not seconds since 1970 (at most "
+                             f"{_EPOCH_S_MAX:g}); it looks like epoch milliseconds: divide by "
+                             "1000, or write ISO 8601 times")
+    speed_cols = [c for c in ("speed", "east", "north") if c in table.columns]
+    if not speed_cols and time_col is not None:
+        speed_cols = [c for c in table.columns if c != time_col]
+    values = table[speed_cols].apply(pd.to_numeric, errors="coerce").abs().max().max()
+    factor = {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001}[units]
+    if np.isfinite(values) and values * factor > _MAX_SPEED_M_S:
+        guess = "cm/s" if values * factor <= 100 * _MAX_SPEED_M_S else "mm/s"
+        raise InputError(f"{path}: speed reaches {values:g} {units}, above the plausible "
+                         f"{_MAX_SPEED_M_S:g} m/s; if the file is in {guess}, pass --units {guess}")
 
 
 def _cmd_synth(args) -> int:
@@ -60,6 +106,13 @@ def _cmd_synth(args) -> int:
         from mcttool.ocean import load_default_field
         result["stats"] = {s: _field_stats(load_default_field(s)) for s in ("low", "high")}
     else:
+        check_range("--days", args.days, 0.0, 366.0, "days", low_open=True)
+        check_range("--dt", args.dt, 1.0, 86400.0, "s")
+        check_range("--dz", args.dz, 0.1, args.zmax, "m")
+        check_range("--zmax", args.zmax, args.dz, 11000.0, "m")
+        check_out_file(args.out)
+        if args.plot_dir:
+            check_out_dir(args.plot_dir, "--plot-dir")
         _log(f"synthesising {args.days} days, dt {args.dt} s, dz {args.dz} m, "
              f"{args.shear} shear, seed {args.seed} ...")
         field = synthetic_gulf_stream(args.days, args.dt, args.dz, args.shear, args.seed,
@@ -87,8 +140,14 @@ def _cmd_synth(args) -> int:
 
 def _cmd_qc(args) -> int:
     from mcttool.ocean.qc import QCSettings, quality_control
-    from mcttool.ocean.readers import read_any
-    raw = read_any(args.input)
+    check_range("--min-instrument-depth", args.min_instrument_depth, 0.0, 11000.0, "m")
+    check_range("--min-bin-depth", args.min_bin_depth, 0.0, 11000.0, "m")
+    check_range("--max-error-velocity", args.max_error_velocity, 0.0, 10.0, "m/s",
+                low_open=True)
+    check_out_file(args.out)
+    if args.plot_dir:
+        check_out_dir(args.plot_dir, "--plot-dir")
+    raw = _read_field(args.input, args.units)
     settings = QCSettings(fill=args.fill, min_instrument_depth_m=args.min_instrument_depth,
                           min_bin_depth_m=args.min_bin_depth,
                           max_error_velocity=args.max_error_velocity)
@@ -117,6 +176,10 @@ def _cmd_qc(args) -> int:
 
 def _cmd_fit(args) -> int:
     from mcttool.ocean.gp import SpatioTemporalGP, gp_to_dict
+    check_range("--window-days", args.window_days, 0.0, 366.0, "days", low_open=True)
+    if args.max_iter < 1:
+        raise InputError(f"--max-iter {args.max_iter} must be >= 1")
+    check_out_file(args.save, "--save")
     field = _load_input(args)
     if args.train_days is not None:
         if not 0 < args.train_days:
@@ -146,8 +209,15 @@ def _cmd_forecast(args) -> int:
     path = Path(args.model)
     if not path.is_file():
         raise FileNotFoundError(f"no such GP model file: {path} (write one with mcttool ocean fit)")
+    check_range("--horizon-hours", args.horizon_hours, 0.0, 24.0 * 30, "h", low_open=True)
+    if args.dt is not None:
+        check_range("--dt", args.dt, 1.0, args.horizon_hours * 3600.0, "s")
+    check_out_file(args.out)
+    if args.plot_dir:
+        check_out_dir(args.plot_dir, "--plot-dir")
     field = _load_input(args)
-    gp = gp_from_dict(json.loads(path.read_text()), field)
+    with reading(path, "GP model file"):
+        gp = gp_from_dict(json.loads(path.read_text()), field)
     t0 = args.t0_hours * 3600.0 if args.t0_hours is not None else float(field.times_s[-1])
     depths = gp._z
     start = time.perf_counter()
@@ -193,6 +263,12 @@ def _add_input(p) -> None:
     p.add_argument("input", nargs="?", help="field file (.nc, .csv, .mat, ADCP instrument file)")
     p.add_argument("--default", choices=("low", "high"), default=None,
                    help="use the shipped synthetic default of this shear instead of a file")
+    _add_units(p)
+
+
+def _add_units(p) -> None:
+    p.add_argument("--units", choices=("m/s", "cm/s", "mm/s"), default="m/s",
+                   help="units of the velocities of a CSV input (other formats carry theirs)")
 
 
 def register(subparsers) -> None:
@@ -223,6 +299,7 @@ def register(subparsers) -> None:
     p.add_argument("--min-instrument-depth", type=float, default=300.0, help="m")
     p.add_argument("--min-bin-depth", type=float, default=20.0, help="m")
     p.add_argument("--max-error-velocity", type=float, default=0.15, help="m/s")
+    _add_units(p)
     p.add_argument("--plot-dir", default=None)
     add_json_flag(p)
     p.set_defaults(func=_cmd_qc)

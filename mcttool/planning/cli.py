@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import InputError, add_json_flag, check_out_dir, check_out_file, emit_json
 
 
 def register(subparsers) -> None:
@@ -17,8 +17,10 @@ def register(subparsers) -> None:
     sub = plan.add_subparsers(dest="plan_command", metavar="ACTION")
 
     train = sub.add_parser("train", help="train the DQN planner on the training days of the default fields")
-    train.add_argument("--out", type=Path, default=DEFAULT_MODEL,
-                       help=f"model zip to write (metadata JSON beside it); default {DEFAULT_MODEL}")
+    train.add_argument("--out", type=Path, required=True,
+                       help="model zip to write (metadata JSON beside it)")
+    train.add_argument("--force", action="store_true",
+                       help=f"allow --out to replace the shipped model {DEFAULT_MODEL}")
     train.add_argument("--timesteps", type=int, default=d.total_timesteps, help="training steps (1 h each)")
     train.add_argument("--seed", type=int, default=d.seed, help="seed of data sampling, network and exploration")
     train.add_argument("--reward-mode", choices=("energy", "paper"), default=d.reward_mode,
@@ -58,6 +60,7 @@ def _train(args) -> int:
         raise ValueError(f"--timesteps {args.timesteps} must be >= 1")
     if not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    _check_train_out(args.out, args.force)
     dqn = DQNSettings(total_timesteps=args.timesteps, seed=args.seed, reward_mode=args.reward_mode,
                       forecaster=args.forecaster, noise_fraction=args.noise)
     print(f"training DQN planner: {dqn.total_timesteps} steps, seed {dqn.seed}, reward {dqn.reward_mode}, "
@@ -76,6 +79,20 @@ def _train(args) -> int:
                    "training_time_s": meta["training_time_s"], "episodes": meta["episodes_trained"],
                    "final_epsilon": meta["final_epsilon"], "seed": dqn.seed})
     return 0
+
+
+def _check_train_out(out: Path, force: bool) -> None:
+    """Refuse a ``--out`` that is the shipped model (unless ``force``) or not a writable file."""
+    from mcttool.planning.dqn import DEFAULT_MODEL
+
+    check_out_file(out)
+    if out.suffix != ".zip":
+        raise InputError(f"--out {out} must name a .zip file (the model; its metadata JSON goes "
+                         "beside it)")
+    shipped = Path(DEFAULT_MODEL).resolve()
+    if out.resolve() in (shipped, shipped.with_suffix(".json")) and not force:
+        raise InputError(f"--out {out} is the shipped model; write elsewhere or pass --force "
+                         "to replace it")
 
 
 def _parse_days(text: str | None):
@@ -101,6 +118,10 @@ def _evaluate(args) -> int:
     days = _parse_days(args.days)
     if args.noise is not None and not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    if not Path(args.model).is_file():
+        raise InputError(f"--model {args.model} does not exist (a DQN model zip)")
+    if args.out is not None:
+        check_out_dir(args.out)
     result = evaluate_default(args.model, days=days, forecaster=args.forecaster, noise_fraction=args.noise,
                               out_dir=args.out, power_model=args.power_model,
                               progress=lambda msg: print(msg, file=sys.stderr))

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from mcttool.cli_util import add_json_flag, add_params_flag, emit_json
+from mcttool.cli_util import (InputError, add_json_flag, add_params_flag, check_out_dir,
+                              check_out_file, check_range, emit_json)
 from mcttool.states import STATE_NAMES
+
+#: Longest ``simulate --duration``: one day, s (a choice: longer runs belong in ``study``).
+MAX_DURATION_S = 86400.0
 
 
 def _params(args):
@@ -21,7 +26,8 @@ def _add_trim_args(p) -> None:
     p.add_argument("--current", type=float, default=1.6, help="current speed, m/s (default 1.6)")
     p.add_argument("--shear", type=float, default=0.0, help="vertical shear dU/dz, 1/s")
     p.add_argument("--direction", type=float, default=0.0,
-                   help="direction the current flows toward, rad from north")
+                   help="direction the current flows toward, degrees clockwise from north, "
+                        "[0, 360)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--depth", type=float, default=None, help="target depth, m (solve fills)")
     g.add_argument("--fill", type=float, default=None,
@@ -34,14 +40,28 @@ def _add_trim_args(p) -> None:
 def _trim_from_args(args):
     from mcttool.plant.trim import paper_point, trim_point
 
+    params = _params(args)
     if getattr(args, "paper", False):
-        args.paper_result = paper_point(_params(args))
+        args.paper_result = paper_point(params)
         return args.paper_result["trim"]
     depth, fill = args.depth, args.fill
     if depth is None and fill is None:
         depth = 50.0
+    _check_trim_args(args, params, depth)
     return trim_point(args.current, depth=depth, fill=fill, shear=args.shear,
-                      direction=args.direction, params=_params(args))
+                      direction=math.radians(args.direction), params=params)
+
+
+def _check_trim_args(args, params, depth: float | None) -> None:
+    """Ranges of the operating point, from the parameter set where it sets them."""
+    check_range("--current", args.current, 0.0, 4.0, "m/s")
+    check_range("--shear", args.shear, -0.1, 0.1, "1/s")
+    check_range("--direction", args.direction, 0.0, 360.0, "deg", high_open=True)
+    if depth is not None:
+        # the rotor disc stays in the water: hub at least one rotor radius deep, above the seabed
+        check_range("--depth", depth, params.R_rotor, params.z_anchor, "m")
+    if args.fill is not None:
+        check_range("--fill", args.fill, 0.0, 1.0)
 
 
 def _print_trim(tr) -> None:
@@ -107,12 +127,27 @@ def _cmd_linearize(args) -> int:
 def _cmd_simulate(args) -> int:
     from mcttool.plant import Plant
 
+    check_range("--duration", args.duration, 0.0, MAX_DURATION_S, "s", low_open=True)
+    check_range("--dt", args.dt, 0.0, args.duration, "s", low_open=True)
+    steps = args.duration / args.dt
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise InputError(f"--duration {args.duration:g} s must be a whole number of --dt "
+                         f"{args.dt:g} s steps")
+    if args.out:
+        check_out_file(args.out)
     tr = _trim_from_args(args)
     plant = Plant(tr.params, cable=args.cable)
     u = tr.u_eq.copy()
-    u[:2] = np.clip(u[:2] + args.fill_step, 0.0, 1.0)
+    # the step is applied as given, never clipped: a step that would leave [0, 1] is refused
+    low, high = -float(u[:2].min()), 1.0 - float(u[:2].max())
+    if not low <= args.fill_step <= high:
+        raise InputError(f"--fill-step {args.fill_step:+g} takes the fills (B_f {u[0]:.4f}, "
+                         f"B_a {u[1]:.4f}) out of [0, 1]; allowed [{low:+.4f}, {high:+.4f}] at "
+                         "this trim")
+    u[:2] = u[:2] + args.fill_step
     ds = plant.simulate(tr.x_eq, args.duration, args.dt, u=u, e=tr.e_eq)
     if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         ds.to_netcdf(args.out)
     final = {name: float(ds[name][-1]) for name in STATE_NAMES}
     result = {"final_state": final, "duration_s": args.duration, "cable": args.cable,
@@ -136,6 +171,11 @@ def _cmd_study(args) -> int:
         return _cmd_linearize(args)
     from mcttool.sim.study import load_config, run_study
 
+    check_out_dir(args.out)
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"--jobs {args.jobs} must be >= 1")
+    if args.hours is not None:
+        check_range("--hours", args.hours, 0.0, 48.0, "h", low_open=True)
     config = load_config(args.scenario, hours=args.hours, jobs=args.jobs)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     summary = run_study(config, args.out, progress=say, params=_params(args),
@@ -191,6 +231,9 @@ def _cmd_calibrate(args) -> int:
     from mcttool.params import save_params
 
     names = args.names.split(",") if args.names else None
+    if args.max_nfev < 1:
+        raise InputError(f"--max-nfev {args.max_nfev} must be >= 1")
+    check_out_file(args.out)
     res = calibrate(_params(args), names=names, max_nfev=args.max_nfev)
     meta = {"about": "mcttool calibrate: uncertain parameters fitted to the paper's eigenvalues",
             "current_m_s": res["current_m_s"], "shear_1_s": res["shear_1_s"],

@@ -49,7 +49,7 @@ def test_train_writes_a_loadable_model_with_metadata(capsys, tmp_path):
 @pytest.mark.parametrize("argv, message", [
     (["plan", "evaluate", "--days", "5"], "day 5 is not a held-out day"),
     (["plan", "evaluate", "--model", "/nonexistent/m.zip"], "does not exist"),
-    (["plan", "train", "--timesteps", "0"], "--timesteps 0 must be >= 1"),
+    (["plan", "train", "--timesteps", "0", "--out", "m.zip"], "--timesteps 0 must be >= 1"),
 ])
 def test_bad_input_exits_1_with_a_message(argv, message, capsys):
     assert main(argv) == 1
