@@ -70,10 +70,10 @@ def test_qc_command_reports_rules(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, msg", [
-    (["ocean", "synth", "--days", "-1", "--json"], "days -1.0 must be within"),
+    (["ocean", "synth", "--days", "-1", "--json"], "--days -1 days is outside the allowed range"),
     (["ocean", "forecast", "--default", "low", "--model", "/nonexistent/gp.json"],
      "no such GP model file"),
-    (["ocean", "qc", "/nonexistent.mat"], "no such file"),
+    (["ocean", "qc", "/nonexistent.mat"], "/nonexistent.mat does not exist"),
 ])
 def test_bad_input_exits_1_with_a_message(capsys, argv, msg):
     rc, out, err = _run(capsys, argv)
