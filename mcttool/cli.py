@@ -106,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     try:
         rc = args.func(args)
-    except KeyboardInterrupt:
-        print(f"{name}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        detail = f": {_one_line(exc)}" if str(exc) else ""
+        print(f"{name}: interrupted{detail}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except INPUT_ERRORS as exc:
         print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)

@@ -179,11 +179,18 @@ def _cmd_study(args) -> int:
     config = load_config(args.scenario, hours=args.hours, jobs=args.jobs)
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     summary = run_study(config, args.out, progress=say, params=_params(args),
-                        bars=not args.quiet and sys.stderr.isatty())
+                        bars=not args.quiet and sys.stderr.isatty(), force=args.force)
+    if summary["failed_runs"]:
+        print(f"mcttool study: {summary['failed_runs']} run(s) failed; {args.out} is unchanged, "
+              f"the finished runs and the summary are in {summary['output']} (the same "
+              "command retries the failed runs and reuses the others)", file=sys.stderr)
     if args.json:
         emit_json(summary)
         return 1 if summary["failed_runs"] else 0
-    print(f"study written to {args.out} ({summary['wall_s']:.0f} s)")
+    if summary["resumed_runs"]:
+        print(f"reused {len(summary['resumed_runs'])} finished run(s): "
+              + ", ".join(summary["resumed_runs"]), file=sys.stderr)
+    print(f"study written to {summary['output']} ({summary['wall_s']:.0f} s)")
     from mcttool.sim.report import summary_table_text
     print(summary_table_text(summary))
     return 1 if summary["failed_runs"] else 0
@@ -221,6 +228,9 @@ def register(sub) -> None:
     p.add_argument("--jobs", type=int, default=None,
                    help="worker processes, one profile each (default: the cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or messages")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty --out folder that is not an mcttool study "
+                        "(its files are kept)")
     add_params_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_study)

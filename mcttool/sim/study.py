@@ -12,8 +12,10 @@ Outputs (a folder):
 
 * ``results.nc`` -- every run on dimensions ``profile`` x ``planner`` x ``time`` (plus the
   planning steps ``plan_time`` x ``plan_depth`` with the forecasts, and the true field
-  ``field_time`` x ``field_depth``), units in the attributes, zlib-compressed (the workers'
-  per-run files ``runs/{profile}_{planner}.nc`` are removed once combined);
+  ``field_time`` x ``field_depth``), units in the attributes, zlib-compressed;
+* ``runs/{profile}_{planner}.nc`` -- each run as its worker wrote it, listed with the hash of
+  its configuration in ``mcttool-study.json`` (a rerun reuses the runs whose hash matches,
+  :mod:`mcttool.sim.outdir`);
 * ``summary.json`` -- per profile and planner: ``energy_kwh``, ``energy_gain_percent`` vs fixed
   50 m, ``oracle_fraction``, ``rms_tracking_error_m``, ``max_abs_euler_deg``,
   ``constraint_violations``, ``qp_failures``, ``wall_s``, and the planner-only figures: the same
@@ -27,9 +29,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import os
-import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -377,15 +379,19 @@ def _planning_model_kwh(ds: xr.Dataset, truth, settings) -> float:
 
 
 def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None,
-              bars: bool = False) -> dict:
+              bars: bool = False, force: bool = False) -> dict:
     """Run every (profile, planner) of ``config`` and write the study folder.
 
-    Writes ``results.nc``, ``summary.json``, the figures, ``scene.html`` and ``report.html``
-    (see the module docstring). The profiles run in parallel processes
-    (``config.jobs``). ``params`` (a :class:`mcttool.params.Params`) sets both the plant and the
-    controller's model (default: the as-coded preset), except ``generator_law``: the study's
-    control structure always runs the generator law in the plant
-    (:func:`mcttool.control.scenarios.build_controller`).
+    Writes ``results.nc``, ``summary.json``, the figures, ``scene.html``, ``report.html`` and
+    the runs ``runs/{profile}_{planner}.nc`` (see the module docstring), staged beside
+    ``out_dir`` and moved into place only when every run succeeded
+    (:class:`mcttool.sim.outdir.StudyOutput`): a failed or interrupted study leaves ``out_dir``
+    as it was and its finished runs in ``<out_dir>.partial``. A run whose configuration hash
+    matches a run there or in the previous study in ``out_dir`` is reused, not run again. The
+    profiles run in parallel processes (``config.jobs``). ``params`` (a
+    :class:`mcttool.params.Params`) sets both the plant and the controller's model (default:
+    the as-coded preset), except ``generator_law``: the study's control structure always runs
+    the generator law in the plant (:func:`mcttool.control.scenarios.build_controller`).
 
     Parameters
     ----------
@@ -393,16 +399,77 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
         Receives progress lines (None: silent).
     bars : bool
         Show tqdm progress bars (one per run) on stderr.
+    force : bool
+        Write into a non-empty ``out_dir`` that is not an mcttool study (its files are kept).
 
     Returns
     -------
     dict
-        The summary (also ``summary.json``).
+        The summary (also ``summary.json``); ``"output"`` is the folder it is in, ``out_dir``
+        or, when runs failed, the staging folder.
+
+    Raises
+    ------
+    mcttool.sim.outdir.OutputFolderError
+        ``out_dir`` is a file, or a non-empty folder that is not a study (without ``force``).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from mcttool.sim.outdir import StudyOutput, run_config_hash
+
     wall0 = time.perf_counter()
-    results = _execute(config, out, params, _Progress(progress, bars))
+    hashes = {f"{p}/{n}": run_config_hash(config, p, n, params)
+              for p in config.profiles for n in config.planners}
+    study_hash = hashlib.sha256(json.dumps(hashes, sort_keys=True).encode()).hexdigest()[:16]
+    with StudyOutput(out_dir, study_hash, force=force) as staged:
+        results = _execute_missing(config, staged, hashes, params, progress, bars)
+        summary = _write_outputs(config, staged.dir, results, progress, wall0)
+        summary["resumed_runs"] = sorted(staged.reused)
+        if summary["failed_runs"]:
+            summary["output"] = str(staged.dir)
+        else:
+            summary["output"] = str(out_dir)
+            _write_summary(staged.dir, summary)
+            staged.commit(keep_runs=set(hashes))
+            return summary
+        _write_summary(staged.dir, summary)
+    return summary
+
+
+def _execute_missing(config: StudyConfig, staged, hashes: dict, params, progress,
+                     bars: bool) -> dict:
+    """Run the (profile, planner) pairs not already staged; ``{profile: {planner: result}}``."""
+    missing = {p: tuple(n for n in config.planners if not staged.has_run(f"{p}/{n}",
+                                                                        hashes[f"{p}/{n}"]))
+               for p in config.profiles}
+    results: dict = {p: {"forecaster_wall_s": None} for p in config.profiles}
+    for p in config.profiles:
+        for n in config.planners:
+            if n not in missing[p]:
+                results[p][n] = {"path": str(staged.run_path(p, n))}
+    # profiles that miss the same planners run together (one _execute, in parallel)
+    groups: dict = {}
+    for p, names in missing.items():
+        if names:
+            groups.setdefault(names, []).append(p)
+    for names, profiles in groups.items():
+        for p in profiles:
+            for n in names:
+                staged.begin_run(f"{p}/{n}", hashes[f"{p}/{n}"], staged.run_path(p, n))
+        sub = dataclasses.replace(config, profiles=tuple(profiles), planners=names)
+        done = _execute(sub, staged.dir, params, _Progress(progress, bars))
+        for p in profiles:
+            for n in names:
+                res = done[p].get(n, {"error": "no result"})
+                if "path" in res and Path(res["path"]) == staged.run_path(p, n):
+                    staged.finish_run(f"{p}/{n}")
+                else:
+                    staged.drop_run(f"{p}/{n}")
+                results[p][n] = res
+            results[p]["forecaster_wall_s"] = done[p]["forecaster_wall_s"]
+    return results
+
+
+def _write_outputs(config: StudyConfig, out: Path, results: dict, progress, wall0: float) -> dict:
+    """results.nc, the figures, the scene and the report of the finished runs; the summary."""
     runs: dict = {}
     failures: dict = {}
     summary: dict = {"config": dataclasses.asdict(config), "profiles": {}}
@@ -423,13 +490,15 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
         combined.to_netcdf(out / "results.nc", encoding={
             v: {"zlib": True, "complevel": 1, "shuffle": True} for v in combined.data_vars})
         _outputs(out, combined, summary, progress)
-        shutil.rmtree(out / "runs", ignore_errors=True)   # every run is in results.nc
     summary["wall_s"] = time.perf_counter() - wall0
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     if any(runs.values()):
         from mcttool.sim.report import write_report
         write_report(out, summary)
     return summary
+
+
+def _write_summary(out: Path, summary: dict) -> None:
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
 
 
 def _outputs(out: Path, combined: xr.Dataset, summary: dict, progress) -> None:

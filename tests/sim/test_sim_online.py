@@ -35,7 +35,10 @@ def test_outputs_written_and_readable(one_hour):
     assert row["planning_model_gain_percent"] == 0.0
     # the planner-only price of the path is the planning model's: same order as the plant's
     assert 0.7 < row["planning_model_kwh"] / row["energy_kwh"] < 1.3
-    assert not (out / "runs").exists()            # per-run worker files are merged, then removed
+    manifest = json.loads((out / "mcttool-study.json").read_text())
+    assert manifest["state"] == "complete"
+    for key in ("low/fixed_50m", "low/oracle"):    # each run kept with its configuration hash
+        assert (out / manifest["runs"][key]["file"]).is_file()
     for name in ("depth.png", "euler.png", "inputs.png", "current_map.png", "energy.png"):
         assert (out / name).stat().st_size > 20_000, name
     assert loaded["figures"] == ["depth.png", "euler.png", "inputs.png", "current_map.png",
