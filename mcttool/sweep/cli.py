@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import logging
+import multiprocessing
+import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import add_json_flag, check_out_dir, emit_json
+
+#: After Ctrl-C the sweep gets this long to close its cluster before the process ends hard, s
+#: (a choice: under the 10 s a user waits for Ctrl-C to take effect).
+INTERRUPT_GRACE_S = 6.0
 
 
 def register(subparsers) -> None:
@@ -42,16 +51,17 @@ def _sweep(args) -> int:
         if v is not None and v < 1:
             raise ValueError(f"--{name.replace('_', '-')} {v} must be >= 1")
     spec = load_spec(args.spec)
-    out = args.out or Path(f"sweep-{spec.name}")
+    out = check_out_dir(args.out or Path(f"sweep-{spec.name}"))
     n = len(spec.runs)
     where = ("serially" if args.serial else f"on {args.scheduler}" if args.scheduler
              else "on a LocalCluster")
     print(f"sweep {spec.name!r}: {n} {spec.kind} runs on "
           + " x ".join(f"{d} ({len(v)})" for d, v in spec.dims) + f", {where}; output {out}",
           file=sys.stderr)
-    summary = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                        threads_per_worker=args.threads_per_worker, serial=args.serial,
-                        progress=progress_printer())
+    with _Interruptible(out):
+        summary = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                            threads_per_worker=args.threads_per_worker, serial=args.serial,
+                            progress=progress_printer())
     rate = summary["runs_per_minute"]
     print(f"{summary['n_done']}/{summary['n_runs']} runs done ({summary['n_resumed']} from disk, "
           f"{summary['n_executed']} run now"
@@ -63,3 +73,66 @@ def _sweep(args) -> int:
         emit_json({k: v for k, v in summary.items() if k != "runs"}
                   | {"summary_file": str(out / "sweep_summary.json")})
     return 1 if summary["n_failed"] else 0
+
+
+class _Interruptible:
+    """Ctrl-C during a sweep: the LocalCluster's worker processes stopped at once, the
+    half-written files removed, one line, and the process gone within the grace time.
+
+    Finished runs are complete files in ``OUT/runs`` (written under a temporary name and
+    renamed), so the same command resumes them.
+    """
+
+    def __init__(self, out: Path):
+        self.out = Path(out)
+        self._previous = None
+        self._timer = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._on_interrupt)
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if self._timer is not None:
+            self._timer.cancel()
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if isinstance(exc, KeyboardInterrupt):
+            removed = self._remove_parts()
+            raise KeyboardInterrupt(
+                f"finished runs kept in {self.out / 'runs'}"
+                + (f", {removed} half-written file(s) removed" if removed else "")
+                + "; the same command resumes the sweep") from exc
+        return False
+
+    def _on_interrupt(self, signum, frame):
+        # the cluster's shutdown messages would bury the one line the user needs
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        for child in multiprocessing.active_children():   # the LocalCluster's workers
+            child.kill()
+        self._timer = threading.Timer(INTERRUPT_GRACE_S, self._hard_exit)
+        self._timer.daemon = True
+        self._timer.start()
+        signal.signal(signal.SIGINT, self._hard_exit_on_signal)   # a second Ctrl-C: now
+        raise KeyboardInterrupt
+
+    def _hard_exit_on_signal(self, signum, frame):
+        self._hard_exit()
+
+    def _hard_exit(self):
+        removed = self._remove_parts()
+        print(f"mcttool sweep: interrupted: finished runs kept in {self.out / 'runs'}"
+              + (f", {removed} half-written file(s) removed" if removed else "")
+              + "; the same command resumes the sweep", file=sys.stderr, flush=True)
+        for child in multiprocessing.active_children():
+            child.kill()
+        os._exit(130)
+
+    def _remove_parts(self) -> int:
+        """Remove the ``*.part`` files the runner writes before renaming (never a finished run)."""
+        n = 0
+        for path in list(self.out.glob("*.part")) + list((self.out / "runs").glob("*.part")):
+            path.unlink(missing_ok=True)
+            n += 1
+        return n

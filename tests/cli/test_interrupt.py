@@ -91,3 +91,32 @@ def test_ctrl_c_on_a_study_keeps_the_previous_result_and_resumes(tmp_path):
     assert summary["resumed_runs"] == ["low/fixed_50m"]
     assert not staged.exists()
     assert set(summary["profiles"]["low"]) == {"fixed_50m", "oracle"}
+
+
+SWEEP_SPEC = """
+kind = "closed_loop"
+name = "interrupted"
+[base]
+forecaster = "noisy_truth"
+profiles = ["low"]
+hours = 1
+solver = "daqp"
+[grid]
+planner = ["fixed_50m", "oracle"]
+seed = [0, 1]
+"""
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_dask_sweep_ends_in_one_line(tmp_path):
+    (tmp_path / "spec.toml").write_text(SWEEP_SPEC)
+    proc = _start(["sweep", "spec.toml", "--out", "o", "--workers", "2"], tmp_path)
+    _wait_for(proc, "Dask:")
+    time.sleep(5.0)                           # the workers are inside their first runs
+    rc, err, took = _interrupt(proc)
+    assert rc == 130, err
+    assert took < INTERRUPT_LIMIT_S
+    after = [ln for ln in err.splitlines() if ln.strip()]     # stderr after the "Dask:" line
+    assert len(after) == 1 and after[0].startswith("mcttool sweep: interrupted"), err
+    assert "Traceback" not in err
+    assert not list(Path(tmp_path / "o").rglob("*.part"))    # no half-written file left
