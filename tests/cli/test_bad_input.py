@@ -1,0 +1,473 @@
+"""Bad input on every command: exit code 1, one line naming the value (and the allowed range),
+no traceback, and nothing written or changed -- checked on a snapshot of the working folder.
+
+Each case runs ``mcttool.cli.main`` in-process in a fresh folder holding the files it names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mcttool.cli import main
+
+SHARED_RDI = Path("/work/shared/reference/data/RDI_test01.000")
+
+
+# ---- files the cases refer to -------------------------------------------------------------------
+def _field_nc(path: Path, seconds: float = 3 * 86400.0) -> None:
+    """A small CF current field (what ``mcttool ocean qc`` writes), ``seconds`` long."""
+    from mcttool.ocean.field import CurrentField
+
+    n = max(2, int(seconds // 600) + 1)
+    times = np.datetime64("2020-01-01T00:00:00", "ns") + np.arange(n) * np.timedelta64(600, "s")
+    depths = np.arange(0.0, 301.0, 10.0)
+    speed = np.tile(np.linspace(1.8, 0.2, depths.size), (n, 1))
+    ds = xr.Dataset({"speed": (("time", "depth"), speed, {"units": "m s-1"})},
+                    coords={"time": times, "depth": ("depth", depths, {"units": "m"})})
+    CurrentField(ds).to_netcdf(path)
+
+
+def _truncated_nc(path: Path) -> None:
+    _field_nc(path)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _ten_second_nc(path: Path) -> None:
+    _field_nc(path, seconds=0.0)
+
+
+def _truncated_rdi(path: Path) -> None:
+    path.write_bytes(SHARED_RDI.read_bytes()[:1000])
+
+
+def _sweep_folder(path: Path) -> None:
+    """What ``mcttool sweep`` leaves: runs/ and a summary (no study manifest)."""
+    (path / "runs").mkdir(parents=True)
+    (path / "runs" / "0123456789abcdef.nc").write_bytes(b"CDF\x01 a finished sweep run")
+    (path / "sweep_summary.json").write_text("{}\n")
+
+
+QUICK = 'profiles = ["low"]\nplanners = ["fixed_50m"]\nforecaster = "noisy_truth"\njobs = 1\n'
+PLANNER_SWEEP = 'kind = "planner"\n[base]\nforecaster = "noisy_truth"\nprofiles = ["low"]\nhours = 6\n'
+CLOSED_SWEEP = PLANNER_SWEEP.replace('"planner"', '"closed_loop"', 1)
+GP_STUB = '{"format": "mcttool-gp-1", "settings": {}}'
+
+FILES = {
+    "dir/": None,                                   # a folder
+    "afile.txt": "I am a file\n",
+    "both.toml": "m_b = 5.0\n[params]\nV_tank = 30.0\n",
+    "bool.toml": "m_b = true\n",
+    "list.toml": "m_b = [1.0, 2.0]\n",
+    "str.toml": 'm_b = "heavy"\n',
+    "ncable.toml": "n_cable = 5.5\n",
+    "nstrips.toml": "n_strips = true\n",
+    "unknown.toml": "m_bb = 4.0\n",
+    "broken.toml": "m_b = = 4\n",
+    "negative.toml": "m_b = -5.0\n",
+    "switch.toml": "sw_cable_as_coded = 0.5\n",
+    "coeffs.toml": "cp_coeffs = [1.0, 2.0]\n",
+    "coeffs_str.toml": 'cp_coeffs = ["a", "b"]\n',
+    "physics.toml": 'physics = "quantum"\n',
+    "ptable.toml": "params = 3\n",
+    "small_rotor.toml": "R_rotor = 4.0\n",
+    "hours_str.toml": 'hours = "2"\n',
+    "no_profiles.toml": "profiles = []\n",
+    "no_planners.toml": "planners = []\n",
+    "profiles_str.toml": 'profiles = "low"\n',
+    "day3.toml": "day = 3\n",
+    "day_frac.toml": "day = 21.5\n",
+    "planner_bad.toml": 'planners = ["sideways"]\n',
+    "noise.toml": "noise_fraction = 1.5\n",
+    "start_deep.toml": "start_depth_m = 400.0\n",
+    "seed_neg.toml": "seed = -1\n",
+    "study_both.toml": "hours = 2\n[study]\nday = 22\n",
+    "mpc_key.toml": "[mpc]\nhorizon = 10\n",
+    "data_missing.toml": 'profiles = ["site"]\ndata = { site = "missing.nc" }\n',
+    "data_short.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "short.nc" }\n',
+    "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
+    "model_missing.toml": 'model = "missing.zip"\n',
+    "forecaster.toml": 'forecaster = "crystal ball"\n',
+    "lowpass_bool.toml": "truth_lowpass_s = true\n",
+    "planners_twice.toml": 'planners = ["dqn", "dqn"]\n',
+    "start_hour.toml": "start_hour = 25.0\n",
+    "jobs_str.toml": 'jobs = "all"\n',
+    "quick.toml": QUICK,
+    "sw_ok.toml": PLANNER_SWEEP + "[grid]\nseed = [1, 2]\n",
+    "sw_seed.toml": PLANNER_SWEEP + "[grid]\nseed = [1.5, 2.5]\n",
+    "sw_vtank_str.toml": CLOSED_SWEEP + '[grid.params]\nV_tank = ["big", "small"]\n',
+    "sw_ncable.toml": CLOSED_SWEEP + "[grid.params]\nn_cable = [5.5, 6.5]\n",
+    "sw_vtank_neg.toml": CLOSED_SWEEP + "[grid.params]\nV_tank = [-1.0, 30.0]\n",
+    "sw_hours_str.toml": PLANNER_SWEEP.replace("hours = 6", 'hours = "6"'),
+    "sw_empty_axis.toml": PLANNER_SWEEP + "[grid]\nseed = []\n",
+    "sw_uniform.toml": PLANNER_SWEEP + "[random]\nn = 3\nnoise_fraction = {uniform = [1, 0]}\n",
+    "sw_unknown.toml": PLANNER_SWEEP + "frobnicate = 1\n",
+    "sw_kind.toml": PLANNER_SWEEP.replace('"planner"', '"fast"', 1),
+    "sw_planner_int.toml": PLANNER_SWEEP + "[grid]\nplanner = [3, 4]\n",
+    "sw_no_profiles.toml": PLANNER_SWEEP.replace('profiles = ["low"]', "profiles = []"),
+    "sw_noise_bool.toml": PLANNER_SWEEP + "[grid]\nnoise_fraction = [true, false]\n",
+    "sw_planning_str.toml": PLANNER_SWEEP + '[grid.planning]\ndz_m = ["ten", "five"]\n',
+    "sw_mpc_planner.toml": PLANNER_SWEEP + "[grid.mpc]\nN = [10, 20]\n",
+    "empty.000": b"",
+    "noise.000": bytes(range(256)) * 2,
+    "empty.nc": b"",
+    "text.nc": "hello\n",
+    "trunc.nc": _truncated_nc,
+    "short.nc": _ten_second_nc,
+    "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
+    "cms.csv": "time,depth,speed\n2020-01-01T00:00,10,120\n2020-01-01T00:10,10,130\n",
+    "data.xyz": "1 2 3\n",
+    "gp_bad.json": "{not json",
+    "gp_stub.json": GP_STUB,
+    "model.txt": "not a model\n",
+}
+
+# (id, argv, files the case needs, substrings of the message)
+CASES = [
+    # -- argument errors (argparse): exit 1 like every bad input ------------------------------
+    ("arg-float", ["trim", "--current", "abc"], [], ["--current", "'abc'"]),
+    ("arg-exclusive", ["trim", "--depth", "50", "--fill", "0.5"], [], ["--fill", "--depth"]),
+    ("arg-choice", ["simulate", "--cable", "rope"], [], ["'rope'"]),
+    ("arg-int", ["study", "paper", "--jobs", "x"], [], ["--jobs", "'x'"]),
+    ("arg-command", ["fly"], [], ["'fly'"]),
+    ("arg-unknown", ["trim", "--bogus"], [], ["--bogus"]),
+    ("arg-train-no-out", ["plan", "train"], [], ["--out"]),
+    ("arg-qc-no-input", ["ocean", "qc"], [], ["input"]),
+    ("arg-sweep-no-spec", ["sweep"], [], ["SPEC.toml"]),
+    ("arg-track-no-scenario", ["track"], [], ["--scenario"]),
+    # -- operating point and simulation ---------------------------------------------------------
+    ("trim-depth-shallow", ["trim", "--depth", "0.5"], [], ["--depth 0.5 m", "[10, 325]"]),
+    ("trim-depth-seabed", ["trim", "--depth", "400"], [], ["--depth 400 m", "[10, 325]"]),
+    ("trim-depth-params", ["trim", "--depth", "3", "--params", "small_rotor.toml"],
+     ["small_rotor.toml"], ["--depth 3 m", "[4, 325]"]),
+    ("trim-direction", ["trim", "--direction", "1000"], [], ["--direction 1000", "[0, 360)"]),
+    ("trim-direction-neg", ["trim", "--direction", "-10"], [], ["--direction -10", "[0, 360)"]),
+    ("trim-direction-360", ["trim", "--direction", "360"], [], ["--direction 360", "[0, 360)"]),
+    ("trim-current-neg", ["trim", "--current", "-1"], [], ["--current -1", "[0, 4]"]),
+    ("trim-current-big", ["trim", "--current", "9"], [], ["--current 9", "[0, 4]"]),
+    ("trim-current-nan", ["trim", "--current", "nan"], [], ["--current nan"]),
+    ("trim-current-inf", ["trim", "--current", "inf"], [], ["--current inf"]),
+    ("trim-shear", ["trim", "--shear", "0.5"], [], ["--shear 0.5", "[-0.1, 0.1]"]),
+    ("trim-fill", ["trim", "--fill", "1.5"], [], ["--fill 1.5", "[0, 1]"]),
+    ("linearize-depth", ["linearize", "--depth", "1000"], [], ["--depth 1000", "[10, 325]"]),
+    ("sim-dt-zero", ["simulate", "--dt", "0"], [], ["--dt 0 s", "(0, 600]"]),
+    ("sim-dt-neg", ["simulate", "--dt", "-2"], [], ["--dt -2 s"]),
+    ("sim-duration-zero", ["simulate", "--duration", "0"], [], ["--duration 0 s", "(0, 86400]"]),
+    ("sim-duration-huge", ["simulate", "--duration", "1e9"], [], ["--duration 1e+09 s"]),
+    ("sim-duration-steps", ["simulate", "--duration", "10", "--dt", "3"], [],
+     ["--duration 10 s", "--dt 3 s"]),
+    ("sim-fill-step-up", ["simulate", "--fill-step", "0.9"], [],
+     ["--fill-step +0.9", "out of [0, 1]", "allowed [-0.5"]),
+    ("sim-fill-step-down", ["simulate", "--fill-step", "-0.6"], [], ["--fill-step -0.6"]),
+    ("sim-out-dir", ["simulate", "--out", "dir"], ["dir/"], ["--out dir", "is a folder"]),
+    ("sim-out-under-file", ["simulate", "--out", "afile.txt/run.nc"], ["afile.txt"],
+     ["afile.txt", "is a file, not a folder"]),
+    ("calibrate-nfev", ["calibrate", "--max-nfev", "0"], [], ["--max-nfev 0"]),
+    ("calibrate-out-dir", ["calibrate", "--out", "dir"], ["dir/"], ["--out dir", "folder"]),
+    # -- parameter files --------------------------------------------------------------------
+    ("params-both", ["trim", "--params", "both.toml"], ["both.toml"],
+     ["both.toml", "['m_b']", "[params]"]),
+    ("params-bool", ["trim", "--params", "bool.toml"], ["bool.toml"],
+     ["bool.toml", "m_b = True", "number"]),
+    ("params-list", ["trim", "--params", "list.toml"], ["list.toml"],
+     ["list.toml", "m_b = [1.0, 2.0]", "number"]),
+    ("params-str", ["trim", "--params", "str.toml"], ["str.toml"], ["m_b = 'heavy'"]),
+    ("params-ncable", ["trim", "--params", "ncable.toml"], ["ncable.toml"],
+     ["n_cable = 5.5", "integer"]),
+    ("params-nstrips", ["trim", "--params", "nstrips.toml"], ["nstrips.toml"],
+     ["n_strips = True", "integer"]),
+    ("params-unknown", ["trim", "--params", "unknown.toml"], ["unknown.toml"], ["'m_bb'"]),
+    ("params-toml", ["trim", "--params", "broken.toml"], ["broken.toml"],
+     ["broken.toml", "not valid TOML"]),
+    ("params-missing", ["trim", "--params", "nothere.toml"], [], ["nothere.toml",
+                                                                  "does not exist"]),
+    ("params-negative", ["trim", "--params", "negative.toml"], ["negative.toml"],
+     ["m_b = -5", "> 0"]),
+    ("params-switch", ["trim", "--params", "switch.toml"], ["switch.toml"],
+     ["sw_cable_as_coded = 0.5", "0 or 1"]),
+    ("params-coeffs", ["trim", "--params", "coeffs.toml"], ["coeffs.toml"],
+     ["cp_coeffs", "7 coefficients"]),
+    ("params-coeffs-str", ["trim", "--params", "coeffs_str.toml"], ["coeffs_str.toml"],
+     ["cp_coeffs = ['a', 'b']", "numbers"]),
+    ("params-physics", ["trim", "--params", "physics.toml"], ["physics.toml"],
+     ["physics = 'quantum'"]),
+    ("params-table", ["trim", "--params", "ptable.toml"], ["ptable.toml"],
+     ["params = 3", "table"]),
+    ("params-on-track", ["track", "--scenario", "step-down", "--params", "ncable.toml"],
+     ["ncable.toml"], ["n_cable = 5.5"]),
+    # -- scenario files and the study ---------------------------------------------------------
+    ("study-hours-str", ["study", "--scenario", "hours_str.toml"], ["hours_str.toml"],
+     ["hours_str.toml", "hours = '2'", "number"]),
+    ("study-profiles-empty", ["study", "--scenario", "no_profiles.toml"], ["no_profiles.toml"],
+     ["profiles = []", "non-empty"]),
+    ("study-planners-empty", ["study", "--scenario", "no_planners.toml"], ["no_planners.toml"],
+     ["planners = []"]),
+    ("study-profiles-str", ["study", "--scenario", "profiles_str.toml"], ["profiles_str.toml"],
+     ["profiles = 'low'"]),
+    ("study-day3", ["study", "--scenario", "day3.toml"], ["day3.toml"], ["day 3", "held-out"]),
+    ("study-day-frac", ["study", "--scenario", "day_frac.toml"], ["day_frac.toml"],
+     ["day = 21.5", "integer"]),
+    ("study-planner", ["study", "--scenario", "planner_bad.toml"], ["planner_bad.toml"],
+     ["'sideways'"]),
+    ("study-noise", ["study", "--scenario", "noise.toml"], ["noise.toml"],
+     ["noise_fraction = 1.5", "[0, 1)"]),
+    ("study-start-depth", ["study", "--scenario", "start_deep.toml"], ["start_deep.toml"],
+     ["start_depth_m = 400", "[10, 315]"]),
+    ("study-seed", ["study", "--scenario", "seed_neg.toml"], ["seed_neg.toml"], ["seed = -1"]),
+    ("study-both", ["study", "--scenario", "study_both.toml"], ["study_both.toml"],
+     ["['hours']", "[study]"]),
+    ("study-mpc-key", ["study", "--scenario", "mpc_key.toml"], ["mpc_key.toml"], ["'horizon'"]),
+    ("study-data-missing", ["study", "--scenario", "data_missing.toml"], ["data_missing.toml"],
+     ["missing.nc", "does not exist"]),
+    ("study-data-short", ["study", "--scenario", "data_short.toml"],
+     ["data_short.toml", "short.nc"], ["short.nc", "spans 0.167 h", "at least 24 h"]),
+    ("study-data-trunc", ["study", "--scenario", "data_trunc.toml"],
+     ["data_trunc.toml", "trunc.nc"], ["trunc.nc", "could not be read"]),
+    ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
+     ["missing.zip"]),
+    ("study-forecaster", ["study", "--scenario", "forecaster.toml"], ["forecaster.toml"],
+     ["'crystal ball'"]),
+    ("study-lowpass-bool", ["study", "--scenario", "lowpass_bool.toml"], ["lowpass_bool.toml"],
+     ["truth_lowpass_s = True"]),
+    ("study-planners-twice", ["study", "--scenario", "planners_twice.toml"],
+     ["planners_twice.toml"], ["['dqn', 'dqn']", "twice"]),
+    ("study-start-hour", ["study", "--scenario", "start_hour.toml"], ["start_hour.toml"],
+     ["start_hour = 25", "[0, 24)"]),
+    ("study-jobs-str", ["study", "--scenario", "jobs_str.toml"], ["jobs_str.toml"],
+     ["jobs = 'all'", "integer"]),
+    ("study-scenario-missing", ["study", "--scenario", "nothere.toml"], [], ["nothere.toml"]),
+    ("study-out-file", ["study", "--out", "afile.txt", "--scenario", "quick.toml"],
+     ["afile.txt", "quick.toml"], ["--out afile.txt", "is a file"]),
+    ("study-out-sweep", ["study", "--out", "sweep-out", "--scenario", "quick.toml", "--hours",
+                         "1"], ["sweep-out", "quick.toml"],
+     ["sweep-out", "not an mcttool study", "--force"]),
+    ("study-out-user", ["study", "--out", "dir", "--scenario", "quick.toml", "--hours", "1"],
+     ["dir/", "dir/notes.txt", "quick.toml"], ["--out dir", "not an mcttool study"]),
+    ("study-hours-zero", ["study", "--hours", "0"], [], ["--hours 0 h", "(0, 48]"]),
+    ("study-hours-big", ["study", "--hours", "100"], [], ["--hours 100 h", "(0, 48]"]),
+    ("study-jobs-zero", ["study", "--jobs", "0"], [], ["--jobs 0"]),
+    # -- sweep specs: every run's values checked before the first run -------------------------
+    ("sweep-seed-float", ["sweep", "sw_seed.toml", "--serial"], ["sw_seed.toml"],
+     ["seed = 1.5", "integer"]),
+    ("sweep-param-str", ["sweep", "sw_vtank_str.toml", "--serial"], ["sw_vtank_str.toml"],
+     ["params.V_tank = 'big'", "number"]),
+    ("sweep-ncable", ["sweep", "sw_ncable.toml", "--serial"], ["sw_ncable.toml"],
+     ["params.n_cable = 5.5", "integer"]),
+    ("sweep-param-range", ["sweep", "sw_vtank_neg.toml", "--serial"], ["sw_vtank_neg.toml"],
+     ["V_tank = -1", "> 0"]),
+    ("sweep-hours-str", ["sweep", "sw_hours_str.toml", "--serial"], ["sw_hours_str.toml"],
+     ["hours = '6'"]),
+    ("sweep-empty-axis", ["sweep", "sw_empty_axis.toml", "--serial"], ["sw_empty_axis.toml"],
+     ["seed", "no values"]),
+    ("sweep-uniform", ["sweep", "sw_uniform.toml", "--serial"], ["sw_uniform.toml"],
+     ["noise_fraction", "low must be < high"]),
+    ("sweep-unknown", ["sweep", "sw_unknown.toml", "--serial"], ["sw_unknown.toml"],
+     ["'frobnicate'"]),
+    ("sweep-kind", ["sweep", "sw_kind.toml", "--serial"], ["sw_kind.toml"], ["'fast'"]),
+    ("sweep-planner-int", ["sweep", "sw_planner_int.toml", "--serial"],
+     ["sw_planner_int.toml"], ["planner = 3", "string"]),
+    ("sweep-profiles-empty", ["sweep", "sw_no_profiles.toml", "--serial"],
+     ["sw_no_profiles.toml"], ["profiles = []"]),
+    ("sweep-noise-bool", ["sweep", "sw_noise_bool.toml", "--serial"], ["sw_noise_bool.toml"],
+     ["noise_fraction = True", "number"]),
+    ("sweep-planning-str", ["sweep", "sw_planning_str.toml", "--serial"],
+     ["sw_planning_str.toml"], ["planning.dz_m = 'ten'"]),
+    ("sweep-mpc-on-planner", ["sweep", "sw_mpc_planner.toml", "--serial"],
+     ["sw_mpc_planner.toml"], ["[mpc]", "'planner'"]),
+    ("sweep-missing", ["sweep", "nothere.toml"], [], ["nothere.toml", "does not exist"]),
+    ("sweep-out-file", ["sweep", "sw_ok.toml", "--out", "afile.txt", "--serial"],
+     ["sw_ok.toml", "afile.txt"], ["--out afile.txt", "is a file"]),
+    ("sweep-workers", ["sweep", "sw_seed.toml", "--workers", "0"], ["sw_seed.toml"],
+     ["--workers 0"]),
+    # -- ocean files ----------------------------------------------------------------------------
+    ("qc-empty-000", ["ocean", "qc", "empty.000"], ["empty.000"], ["empty.000",
+                                                                   "could not be read"]),
+    ("qc-noise-000", ["ocean", "qc", "noise.000"], ["noise.000"], ["noise.000",
+                                                                   "could not be read"]),
+    ("qc-empty-nc", ["ocean", "qc", "empty.nc"], ["empty.nc"], ["empty.nc", "not a NetCDF"]),
+    ("qc-text-nc", ["ocean", "qc", "text.nc"], ["text.nc"], ["text.nc", "not a NetCDF"]),
+    ("qc-trunc-nc", ["ocean", "qc", "trunc.nc"], ["trunc.nc"], ["trunc.nc",
+                                                                "could not be read"]),
+    ("qc-epoch-ms", ["ocean", "qc", "ms.csv"], ["ms.csv"], ["ms.csv", "1.7e+12",
+                                                            "epoch milliseconds"]),
+    ("qc-cm-s", ["ocean", "qc", "cms.csv"], ["cms.csv"], ["cms.csv", "130", "--units cm/s"]),
+    ("qc-units-nc", ["ocean", "qc", "text.nc", "--units", "cm/s"], ["text.nc"],
+     ["--units cm/s", "CSV"]),
+    ("qc-missing", ["ocean", "qc", "nothere.nc"], [], ["nothere.nc", "does not exist"]),
+    ("qc-extension", ["ocean", "qc", "data.xyz"], ["data.xyz"], ["data.xyz", "'.xyz'"]),
+    ("qc-error-velocity", ["ocean", "qc", "ms.csv", "--max-error-velocity", "0"], ["ms.csv"],
+     ["--max-error-velocity 0"]),
+    ("qc-out-dir", ["ocean", "qc", "ms.csv", "--out", "dir"], ["ms.csv", "dir/"],
+     ["--out dir", "folder"]),
+    ("synth-days", ["ocean", "synth", "--days", "0"], [], ["--days 0", "(0, 366]"]),
+    ("synth-dt", ["ocean", "synth", "--dt", "0"], [], ["--dt 0 s"]),
+    ("synth-out-dir", ["ocean", "synth", "--days", "1", "--out", "dir"], ["dir/"],
+     ["--out dir", "folder"]),
+    ("synth-plot-dir-file", ["ocean", "synth", "--days", "1", "--plot-dir", "afile.txt"],
+     ["afile.txt"], ["--plot-dir afile.txt", "is a file"]),
+    ("fit-window", ["ocean", "fit", "--default", "low", "--window-days", "0"], [],
+     ["--window-days 0"]),
+    ("fit-iter", ["ocean", "fit", "--default", "low", "--max-iter", "0"], [], ["--max-iter 0"]),
+    ("fit-no-input", ["ocean", "fit"], [], ["--default"]),
+    ("forecast-model-bad", ["ocean", "forecast", "--default", "low", "--model", "gp_bad.json"],
+     ["gp_bad.json"], ["gp_bad.json", "could not be read"]),
+    ("forecast-model-stub", ["ocean", "forecast", "--default", "low", "--model",
+                             "gp_stub.json"], ["gp_stub.json"], ["gp_stub.json"]),
+    ("forecast-horizon", ["ocean", "forecast", "--default", "low", "--model", "gp_stub.json",
+                          "--horizon-hours", "0"], ["gp_stub.json"], ["--horizon-hours 0"]),
+    ("forecast-model-missing", ["ocean", "forecast", "--default", "low", "--model", "no.json"],
+     [], ["no.json"]),
+    # -- planner ------------------------------------------------------------------------------
+    ("train-shipped", ["plan", "train", "--out", "SHIPPED"], [], ["dqn_default.zip",
+                                                                   "shipped", "--force"]),
+    ("train-not-zip", ["plan", "train", "--out", "model.txt"], [], ["--out model.txt", ".zip"]),
+    ("train-out-dir", ["plan", "train", "--out", "dir"], ["dir/"], ["--out dir", "folder"]),
+    ("train-timesteps", ["plan", "train", "--out", "m.zip", "--timesteps", "0"], [],
+     ["--timesteps 0"]),
+    ("train-noise", ["plan", "train", "--out", "m.zip", "--noise", "1.5"], [],
+     ["--noise 1.5", "[0, 1)"]),
+    ("evaluate-day", ["plan", "evaluate", "--days", "5"], [], ["day 5", "held-out"]),
+    ("evaluate-days-text", ["plan", "evaluate", "--days", "a,b"], [], ["'a,b'"]),
+    ("evaluate-model", ["plan", "evaluate", "--model", "missing.zip"], [], ["missing.zip"]),
+    ("evaluate-noise", ["plan", "evaluate", "--noise", "-1"], [], ["--noise -1"]),
+    ("evaluate-out-file", ["plan", "evaluate", "--out", "afile.txt"], ["afile.txt"],
+     ["--out afile.txt", "is a file"]),
+    # -- tracking -----------------------------------------------------------------------------
+    ("track-scenario", ["track", "--scenario", "sideways"], [], ["'sideways'"]),
+    ("track-duration", ["track", "--scenario", "step-down", "--duration", "10"], [],
+     ["duration 10", "[200, 20000]"]),
+    ("track-perturb", ["track", "--scenario", "step-down", "--perturb", "3"], [],
+     ["factor 3", "[0.5, 1.5]"]),
+    ("track-out-file", ["track", "--scenario", "step-down", "--out", "afile.txt"],
+     ["afile.txt"], ["--out afile.txt", "is a file"]),
+]
+
+
+def _make(folder: Path, names: list[str]) -> None:
+    for name in names:
+        if name.endswith("/"):
+            (folder / name).mkdir(parents=True, exist_ok=True)
+            continue
+        if name == "sweep-out":
+            _sweep_folder(folder / name)
+            continue
+        content = FILES[name] if name in FILES else "a user's file\n"
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if callable(content):
+            content(path)
+        elif isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+
+
+def _snapshot(*folders: Path) -> dict:
+    out = {}
+    for folder in folders:
+        for p in sorted(folder.rglob("*")):
+            out[str(p)] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+    return out
+
+
+def _shipped_model() -> Path:
+    from mcttool.planning.dqn import DEFAULT_MODEL
+
+    return Path(DEFAULT_MODEL)
+
+
+def test_the_table_has_every_case_of_the_issue():
+    assert len(CASES) >= 60
+    assert len({c[0] for c in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("argv, needs, expected", [c[1:] for c in CASES],
+                         ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_exit_1_and_writes_nothing(argv, needs, expected, tmp_path,
+                                                         monkeypatch, capsys):
+    work = tmp_path / "work"
+    work.mkdir()
+    _make(work, needs)
+    monkeypatch.chdir(work)
+    shipped = _shipped_model()
+    argv = [str(shipped) if a == "SHIPPED" else a for a in argv]
+    before = _snapshot(work, shipped.parent)
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    assert rc == 1, err
+    assert "Traceback" not in err and "Traceback" not in out
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert lines and lines[-1].startswith("mcttool"), err
+    assert "error:" in lines[-1], err
+    for text in expected:
+        assert text in lines[-1], f"{text!r} not in {lines[-1]!r}"
+    assert _snapshot(work, shipped.parent) == before       # nothing written or changed
+
+
+@pytest.mark.skipif(not SHARED_RDI.exists(), reason="/work/shared not present")
+def test_a_truncated_rdi_file_names_the_file(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _truncated_rdi(tmp_path / "cut.000")
+    before = _snapshot(tmp_path)
+    assert main(["ocean", "qc", "cut.000"]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert "cut.000" in err.splitlines()[-1] and "could not be read" in err
+    assert _snapshot(tmp_path) == before
+
+
+def test_debug_shows_the_traceback(tmp_path, monkeypatch):
+    from mcttool.cli_util import InputError
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InputError, match="--depth 0.5 m"):
+        main(["--debug", "trim", "--depth", "0.5"])
+    with pytest.raises(InputError, match="--depth 0.5 m"):
+        main(["trim", "--depth", "0.5", "--debug"])      # after the sub-command too
+
+
+def test_a_bug_is_not_reported_as_bad_input(monkeypatch, capsys):
+    """An exception that is not bad input: one line naming it, exit 3, the traceback with
+    --debug (a genuine bug is never silenced as an input error)."""
+    import mcttool.plant.cli_trim as cli_trim
+
+    def broken(*_a, **_k):
+        raise TypeError("unsupported operand")
+
+    monkeypatch.setattr(cli_trim, "_check_trim_args", broken)
+    assert main(["trim"]) == 3
+    err = capsys.readouterr().err
+    assert "internal error: TypeError: unsupported operand" in err and "--debug" in err
+    with pytest.raises(TypeError):
+        main(["--debug", "trim"])
+
+
+def test_train_may_replace_the_shipped_model_only_with_force(monkeypatch, tmp_path):
+    """--force lets the check pass (the training itself is not run here)."""
+    from mcttool.cli_util import InputError
+    from mcttool.planning.cli import _check_train_out
+
+    shipped = _shipped_model()
+    _check_train_out(shipped, force=True)
+    with pytest.raises(InputError, match="shipped model"):
+        _check_train_out(shipped, force=False)
+    _check_train_out(tmp_path / "mine.zip", force=False)
+
+
+def test_argument_errors_exit_1_in_a_subprocess(tmp_path):
+    """The console entry point itself: an argument error is exit 1 (argparse's own is 2)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "mcttool.cli", "trim", "--current", "abc"],
+                          cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [
+        "mcttool trim: error: argument --current: invalid float value: 'abc'"]
+    assert json.dumps(list(tmp_path.iterdir())) == "[]"
