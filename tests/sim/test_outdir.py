@@ -145,3 +145,33 @@ def test_the_run_hash_follows_what_the_run_depends_on():
     assert run_config_hash(base, "high", "oracle") != h
     assert run_config_hash(base, "low", "oracle",
                            Params.preset("consistent")) != h
+
+
+def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypatch, capsys):
+    """run_study end to end with a run that raises (as a turbine leaving the water column does):
+    the earlier study in the target is untouched, the summary goes to the staging folder, the
+    command exits 1 and says where it is."""
+    import mcttool.sim.study as study
+    from mcttool.cli import main
+
+    target = tmp_path / "study"
+    _study(target, {"low/fixed_50m": "an earlier configuration"},
+           {"summary.json": "earlier", "report.html": "earlier"})
+    before = _tree(target)
+
+    def leaves_the_water(*_a, **_k):
+        raise RuntimeError("depth -3.2 m: the turbine left the water column")
+
+    monkeypatch.setattr(study, "run_online", leaves_the_water)
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('profiles = ["low"]\nplanners = ["fixed_50m"]\n'
+                        'forecaster = "noisy_truth"\nsolver = "daqp"\njobs = 1\n')
+    rc = main(["study", "paper", "--hours", "1", "--scenario", str(scenario), "--out",
+               str(target), "--quiet", "--json"])
+    assert rc == 1
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["failed_runs"] == 1 and summary["output"] == str(tmp_path / "study.partial")
+    assert _tree(target) == before
+    staged = json.loads((tmp_path / "study.partial" / "summary.json").read_text())
+    assert "left the water column" in staged["profiles"]["low"]["fixed_50m"]["error"]
+    assert json.loads((tmp_path / "study.partial" / MANIFEST).read_text())["state"] == "failed"
