@@ -161,13 +161,11 @@ class StudyConfig:
 
     def _check_ranges(self) -> None:
         """Ranges of the settings the checks above leave open (before any work starts)."""
-        from mcttool.params import Params
-
         if not 0.0 <= self.noise_fraction < 1.0:
             raise ValueError(f"noise_fraction = {self.noise_fraction} must be in [0, 1)")
         if self.seed < 0:
             raise ValueError(f"seed = {self.seed} must be >= 0")
-        column = Params.preset()
+        column = _reference_turbine()
         if not column.R_rotor <= self.start_depth_m <= column.z_anchor - column.R_rotor:
             raise ValueError(f"start_depth_m = {self.start_depth_m} m must be in "
                              f"[{column.R_rotor:g}, {column.z_anchor - column.R_rotor:g}] m (the "
@@ -178,6 +176,14 @@ class StudyConfig:
             values = getattr(self, key)
             if len(set(values)) != len(values):
                 raise ValueError(f"{key} = {list(values)} names one twice")
+
+
+@functools.lru_cache(maxsize=1)
+def _reference_turbine():
+    """The shipped parameter set (its rotor radius and seabed bound the start depth)."""
+    from mcttool.params import Params
+
+    return Params.preset()
 
 
 def _check_data_record(path, profile: str, needed_h: float) -> None:
