@@ -23,7 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import (InputError, add_json_flag, check_out_dir, check_out_file,
+                              check_range, emit_json, reading)
+
+#: Above this a numeric CSV time cannot be seconds since 1970 (year 5138): milliseconds.
+_EPOCH_S_MAX = 1e11
+#: Plausible ocean current speeds, m/s (the readers' own bound); cm/s data reach 100x that.
+_MAX_SPEED_M_S = 5.0
 
 
 def _log(msg: str) -> None:
@@ -45,12 +51,52 @@ def _field_stats(field) -> dict:
 
 def _load_input(args):
     from mcttool.ocean import load_default_field
-    from mcttool.ocean.readers import read_any
     if getattr(args, "default", None):
         return load_default_field(args.default)
     if not args.input:
         raise ValueError("give an input file or --default low|high")
-    return read_any(args.input)
+    return _read_field(args.input, getattr(args, "units", "m/s"))
+
+
+def _read_field(path, units: str = "m/s"):
+    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file."""
+    from mcttool.ocean.readers import read_any
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"input file {path} does not exist")
+    kwargs = {}
+    if path.suffix.lower() == ".csv":
+        _check_csv(path, units)
+        kwargs["units"] = units
+    elif units != "m/s":
+        raise InputError(f"--units {units} applies to CSV input only; {path} carries its units")
+    with reading(path, "input file"):
+        return read_any(path, **kwargs)
+
+
+def _check_csv(path: Path, units: str) -> None:
+    """Name epoch-millisecond times and speeds in cm/s before the reader sees them."""
+    import pandas as pd
+
+    with reading(path, "CSV file"):
+        table = pd.read_csv(path, nrows=10000)
+    time_col = next((c for c in ("time", "t", "datetime") if c in table.columns), None)
+    if time_col is not None and pd.api.types.is_numeric_dtype(table[time_col]):
+        big = table[time_col].abs().max()
+        if big > _EPOCH_S_MAX:
+            raise InputError(f"{path}: {time_col} {big:.6g} is not seconds since 1970 (at most "
+                             f"{_EPOCH_S_MAX:g}); it looks like epoch milliseconds: divide by "
+                             "1000, or write ISO 8601 times")
+    speed_cols = [c for c in ("speed", "east", "north") if c in table.columns]
+    if not speed_cols and time_col is not None:
+        speed_cols = [c for c in table.columns if c != time_col]
+    values = table[speed_cols].apply(pd.to_numeric, errors="coerce").abs().max().max()
+    factor = {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001}[units]
+    if np.isfinite(values) and values * factor > _MAX_SPEED_M_S:
+        guess = "cm/s" if values * factor <= 100 * _MAX_SPEED_M_S else "mm/s"
+        raise InputError(f"{path}: speed reaches {values:g} {units}, above the plausible "
+                         f"{_MAX_SPEED_M_S:g} m/s; if the file is in {guess}, pass --units {guess}")
 
 
 def _synth_field(args):
@@ -84,6 +130,14 @@ def _cmd_synth(args) -> int:
         names = tuple(SECTION_DEFAULTS) if section else ("low", "high")
         result["stats"] = {s: _field_stats(load_default_field(s)) for s in names}
     else:
+        check_range("--days", args.days, 0.0, 366.0, "days", low_open=True)
+        check_range("--dt", args.dt, 1.0, 86400.0, "s")
+        if args.zmax is not None:
+            check_range("--zmax", args.zmax, 1.0, 11000.0, "m")
+        check_range("--dz", args.dz, 0.1, args.zmax or 11000.0, "m")
+        check_out_file(args.out)
+        if args.plot_dir:
+            check_out_dir(args.plot_dir, "--plot-dir")
         from mcttool.ocean.default_data import write_velocity_only
         field, label = _synth_field(args)
         path = (write_velocity_only(field, args.out) if args.kind == "section"
@@ -161,6 +215,18 @@ def _print_qc(path, report, result) -> None:
 
 
 def _cmd_qc(args) -> int:
+    for option, value, high in (("--min-instrument-depth", args.min_instrument_depth, 11000.0),
+                                ("--min-bin-depth", args.min_bin_depth, 11000.0)):
+        if value is not None:
+            check_range(option, value, 0.0, high, "m")
+    if args.max_error_velocity is not None:
+        check_range("--max-error-velocity", args.max_error_velocity, 0.0, 10.0, "m/s",
+                    low_open=True)
+    if args.min_kept_fraction is not None:
+        check_range("--min-kept-fraction", args.min_kept_fraction, 0.0, 1.0)
+    check_out_file(args.out)
+    if args.plot_dir:
+        check_out_dir(args.plot_dir, "--plot-dir")
     from mcttool.ocean.field import CurrentField
     from mcttool.ocean.qc import quality_control
     raw, ingest_warnings = _read_raw(args)
@@ -217,6 +283,10 @@ def _fit_field(args):
 def _cmd_fit(args) -> int:
     from mcttool.ocean.gp import SpatioTemporalGP, gp_to_dict
     from mcttool.ocean.gp_components import ComponentGP, component_gp_to_dict
+    check_range("--window-days", args.window_days, 0.0, 366.0, "days", low_open=True)
+    if args.max_iter < 1:
+        raise InputError(f"--max-iter {args.max_iter} must be >= 1")
+    check_out_file(args.save, "--save")
     field = _fit_field(args)
     _log(f"fitting the {args.model} GP on {field} ...")
     if args.model == "uv":
@@ -247,7 +317,8 @@ def _load_model(path: Path, field):
     from mcttool.ocean.gp_components import FORMAT, component_gp_from_dict
     if not path.is_file():
         raise FileNotFoundError(f"no such GP model file: {path} (write one with mcttool ocean fit)")
-    state = json.loads(path.read_text())
+    with reading(path, "GP model file"):
+        state = json.loads(path.read_text())
     if state.get("format") == FORMAT:
         return component_gp_from_dict(state, field)
     return gp_from_dict(state, field)
@@ -272,6 +343,12 @@ def _forecast_dataset(fc, times, path):
 def _cmd_forecast(args) -> int:
     from mcttool.ocean import coverage
     path = Path(args.model)
+    check_range("--horizon-hours", args.horizon_hours, 0.0, 24.0 * 30, "h", low_open=True)
+    if args.dt is not None:
+        check_range("--dt", args.dt, 1.0, args.horizon_hours * 3600.0, "s")
+    check_out_file(args.out)
+    if args.plot_dir:
+        check_out_dir(args.plot_dir, "--plot-dir")
     field = _load_input(args)
     gp = _load_model(path, field)
     t0 = args.t0_hours * 3600.0 if args.t0_hours is not None else float(field.times_s[-1])
@@ -328,6 +405,12 @@ def _add_input(p) -> None:
     p.add_argument("input", nargs="?", help="field file (.nc, .csv, .mat, ADCP instrument file)")
     p.add_argument("--default", choices=("low", "high"), default=None,
                    help="use the shipped synthetic default of this shear instead of a file")
+    _add_units(p)
+
+
+def _add_units(p) -> None:
+    p.add_argument("--units", choices=("m/s", "cm/s", "mm/s"), default="m/s",
+                   help="units of the velocities of a CSV input (other formats carry theirs)")
 
 
 def register(subparsers) -> None:

@@ -12,8 +12,10 @@ Outputs (a folder):
 
 * ``results.nc`` -- every run on dimensions ``profile`` x ``planner`` x ``time`` (plus the
   planning steps ``plan_time`` x ``plan_depth`` with the forecasts, and the true field
-  ``field_time`` x ``field_depth``), units in the attributes, zlib-compressed (the workers'
-  per-run files ``runs/{profile}_{planner}.nc`` are removed once combined);
+  ``field_time`` x ``field_depth``), units in the attributes, zlib-compressed;
+* ``runs/{profile}_{planner}.nc`` -- each run as its worker wrote it, listed with the hash of
+  its configuration in ``mcttool-study.json`` (a rerun reuses the runs whose hash matches,
+  :mod:`mcttool.sim.outdir`);
 * ``summary.json`` -- per profile and planner: ``energy_kwh``, ``energy_gain_percent`` vs fixed
   50 m, ``oracle_fraction``, ``rms_tracking_error_m``, ``max_abs_euler_deg``,
   ``constraint_violations``, ``qp_failures``, ``wall_s``, and the planner-only figures: the same
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import os
 import sys
@@ -139,8 +142,16 @@ class StudyConfig:
         return opts
 
     def __post_init__(self) -> None:
+        from mcttool.config_io import check_types
+
+        typed = check_types({f.name: getattr(self, f.name) for f in dataclasses.fields(self)},
+                            StudyConfig, "scenario")
+        for name, value in typed.items():
+            object.__setattr__(self, name, value)
         data = dict(self.data or {})
         for profile, path in data.items():
+            if not isinstance(path, (str, Path)):
+                raise ValueError(f"scenario: data.{profile} = {path!r} must be a file name")
             if not Path(path).is_file():
                 raise ValueError(f"data file {path!r} of profile {profile!r} does not exist")
         if not self.profiles:
@@ -189,6 +200,58 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
+        self._check_ranges()
+        for profile, path in data.items():
+            _check_data_record(path, profile, self.day * 24.0 + self.start_hour + self.hours)
+
+    def _check_ranges(self) -> None:
+        """Ranges of the settings the checks above leave open (before any work starts)."""
+        if not 0.0 <= self.noise_fraction < 1.0:
+            raise ValueError(f"noise_fraction = {self.noise_fraction} must be in [0, 1)")
+        if self.seed < 0:
+            raise ValueError(f"seed = {self.seed} must be >= 0")
+        column = _reference_turbine()
+        if not column.R_rotor <= self.start_depth_m <= column.z_anchor - column.R_rotor:
+            raise ValueError(f"start_depth_m = {self.start_depth_m} m must be in "
+                             f"[{column.R_rotor:g}, {column.z_anchor - column.R_rotor:g}] m (the "
+                             "rotor inside the water column)")
+        if self.model is not None and not Path(self.model).is_file():
+            raise ValueError(f"model = {self.model!r}: no such DQN model file")
+        for key in ("profiles", "planners"):
+            values = getattr(self, key)
+            if len(set(values)) != len(values):
+                raise ValueError(f"{key} = {list(values)} names one twice")
+
+
+@functools.lru_cache(maxsize=1)
+def _reference_turbine():
+    """The shipped parameter set (its rotor radius and seabed bound the start depth)."""
+    from mcttool.params import Params
+
+    return Params.preset()
+
+
+def _check_data_record(path, profile: str, needed_h: float) -> None:
+    """Refuse a data file that cannot be read as a current field or is too short for the study."""
+    span_h = _record_span(str(path), Path(path).stat().st_mtime_ns) / 3600.0
+    # the runs start ``day`` days after the record's first midnight (less than a day after its
+    # first sample)
+    if span_h < needed_h - 24.0:
+        raise ValueError(f"data file {path} of profile {profile!r} spans {span_h:.3g} h; the "
+                         f"study needs at least {needed_h - 24.0:.3g} h (day, start_hour and "
+                         "hours of the scenario)")
+
+
+@functools.lru_cache(maxsize=32)
+def _record_span(path: str, mtime_ns: int) -> float:
+    """Length of the record in a current-field NetCDF, s (cached per file version)."""
+    from mcttool.cli_util import reading
+    from mcttool.ocean import CurrentField
+
+    with reading(path, "data file"):
+        field = CurrentField.from_netcdf(path)
+    times = field.times_s
+    return float(times[-1] - times[0]) if times.size else 0.0
 
 
 @functools.lru_cache(maxsize=None)
@@ -215,11 +278,17 @@ def _check_mpc_overrides(mpc: dict) -> None:
 
 
 def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
-    """A study configuration from a TOML scenario file (keys = StudyConfig fields)."""
-    data: dict = {}
-    if path is not None:
-        from mcttool.config_io import load_toml_table
+    """A study configuration from a TOML scenario file (keys = StudyConfig fields).
 
+    Every value is checked by type and range before any work starts; an error names the file,
+    the key and the value.
+    """
+    from mcttool.config_io import check_types, load_toml_table
+
+    data: dict = {}
+    where = "scenario"
+    if path is not None:
+        where = f"scenario file {path}"
         data = load_toml_table(path, "study", {f.name for f in dataclasses.fields(StudyConfig)},
                                "scenario file")
     data.update({k: v for k, v in overrides.items() if v is not None})
@@ -229,7 +298,11 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
     for k in ("mpc", "data", "options"):
         if k in data and not isinstance(data[k], dict):
             raise ValueError(f"scenario key {k!r} must be a table, got {data[k]!r}")
-    return StudyConfig(**data)
+    data = check_types(data, StudyConfig, where)
+    try:
+        return StudyConfig(**data)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}" if path is not None else str(exc)) from exc
 
 
 def run_profile(config: StudyConfig, profile: str, params=None, report=None) -> dict:
@@ -268,15 +341,19 @@ def run_profile(config: StudyConfig, profile: str, params=None, report=None) -> 
 
 
 def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=None,
-              bars: bool = False) -> dict:
+              bars: bool = False, force: bool = False) -> dict:
     """Run every (profile, planner) of ``config`` and write the study folder.
 
-    Writes ``results.nc``, ``summary.json``, the figures, ``scene.html`` and ``report.html``
-    (see the module docstring). The profiles run in parallel on Dask workers
-    (``config.jobs``, :func:`mcttool.sim.executor.map_tasks`). ``params`` (a
-    :class:`mcttool.params.Params`) sets both the plant and the controller's model (default
-    ``Params()``); the controller decides the control structure (the paper's runs the generator
-    law in the plant).
+    Writes ``results.nc``, ``summary.json``, the figures, ``scene.html``, ``report.html`` and
+    the runs ``runs/{profile}_{planner}.nc`` (see the module docstring), staged beside
+    ``out_dir`` and moved into place only when every run succeeded
+    (:class:`mcttool.sim.outdir.StudyOutput`): a failed or interrupted study leaves ``out_dir``
+    as it was and its finished runs in ``<out_dir>.partial``. A run whose configuration hash
+    matches a run there or in the previous study in ``out_dir`` is reused, not run again. The
+    profiles run in parallel on Dask workers (``config.jobs``,
+    :func:`mcttool.sim.executor.map_tasks`). ``params`` (a :class:`mcttool.params.Params`)
+    sets both the plant and the controller's model (default ``Params()``); the controller
+    decides the control structure (the paper's runs the generator law in the plant).
 
     Parameters
     ----------
@@ -284,16 +361,79 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
         Receives progress lines (None: silent).
     bars : bool
         Show tqdm progress bars (one per run) on stderr when the profiles run in this process.
+    force : bool
+        Write into a non-empty ``out_dir`` that is not an mcttool study (its files are kept).
 
     Returns
     -------
     dict
-        The summary (also ``summary.json``).
+        The summary (also ``summary.json``); ``"output"`` is the folder it is in, ``out_dir``
+        or, when runs failed, the staging folder.
+
+    Raises
+    ------
+    mcttool.sim.outdir.OutputFolderError
+        ``out_dir`` is a file, or a non-empty folder that is not a study (without ``force``).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from mcttool.sim.outdir import StudyOutput, run_config_hash
+
     wall0 = time.perf_counter()
-    results = _execute(config, params, _Progress(progress, bars))
+    hashes = {f"{p}/{n}": run_config_hash(config, p, n, params)
+              for p in config.profiles for n in config.planners}
+    study_hash = hashlib.sha256(json.dumps(hashes, sort_keys=True).encode()).hexdigest()[:16]
+    with StudyOutput(out_dir, study_hash, force=force) as staged:
+        results = _execute_missing(config, staged, hashes, params, progress, bars)
+        summary = _write_outputs(config, staged.dir, results, progress, wall0)
+        summary["resumed_runs"] = sorted(staged.reused)
+        if summary["failed_runs"]:
+            summary["output"] = str(staged.dir)
+        else:
+            summary["output"] = str(out_dir)
+            _write_summary(staged.dir, summary)
+            staged.commit(keep_runs=set(hashes))
+            return summary
+        _write_summary(staged.dir, summary)
+    return summary
+
+
+def _execute_missing(config: StudyConfig, staged, hashes: dict, params, progress,
+                     bars: bool) -> dict:
+    """Run the (profile, planner) pairs not already staged; ``{profile: {planner: result}}``."""
+    missing = {p: tuple(n for n in config.planners if not staged.has_run(f"{p}/{n}",
+                                                                        hashes[f"{p}/{n}"]))
+               for p in config.profiles}
+    results: dict = {p: {"forecaster_wall_s": None} for p in config.profiles}
+    for p in config.profiles:
+        for n in config.planners:
+            if n not in missing[p]:
+                results[p][n] = xr.load_dataset(staged.run_path(p, n))
+    # profiles that miss the same planners run together (one _execute, in parallel)
+    groups: dict = {}
+    for p, names in missing.items():
+        if names:
+            groups.setdefault(names, []).append(p)
+    for names, profiles in groups.items():
+        for p in profiles:
+            for n in names:
+                staged.begin_run(f"{p}/{n}", hashes[f"{p}/{n}"], staged.run_path(p, n))
+        sub = dataclasses.replace(config, profiles=tuple(profiles), planners=names)
+        done = _execute(sub, params, _Progress(progress, bars))
+        for p in profiles:
+            for n in names:
+                res = done[p].get(n, {"error": "no result"})
+                if isinstance(res, xr.Dataset):
+                    # the client writes every file: a remote cluster needs no shared disk
+                    res.to_netcdf(staged.run_path(p, n))
+                    staged.finish_run(f"{p}/{n}")
+                else:
+                    staged.drop_run(f"{p}/{n}")
+                results[p][n] = res
+            results[p]["forecaster_wall_s"] = done[p]["forecaster_wall_s"]
+    return results
+
+
+def _write_outputs(config: StudyConfig, out: Path, results: dict, progress, wall0: float) -> dict:
+    """results.nc, the figures, the scene and the report of the finished runs; the summary."""
     runs: dict = {}
     summary: dict = {"config": dataclasses.asdict(config), "profiles": {}}
     failed = 0
@@ -314,11 +454,14 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
             v: {"zlib": True, "complevel": 1, "shuffle": True} for v in combined.data_vars})
         _outputs(out, combined, summary, progress)
     summary["wall_s"] = time.perf_counter() - wall0
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     if any(runs.values()):
         from mcttool.sim.report import write_report
         write_report(out, summary)
     return summary
+
+
+def _write_summary(out: Path, summary: dict) -> None:
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
 
 
 def _outputs(out: Path, combined: xr.Dataset, summary: dict, progress) -> None:
