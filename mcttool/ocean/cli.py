@@ -55,28 +55,32 @@ def _load_input(args):
         return load_default_field(args.default)
     if not args.input:
         raise ValueError("give an input file or --default low|high")
-    return _read_field(args.input, getattr(args, "units", "m/s"))
+    return _read_field(args.input, getattr(args, "units", None))
 
 
-def _read_field(path, units: str = "m/s"):
-    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file."""
+def _read_field(path, units: str | None = None, **options):
+    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file.
+
+    ``units`` (velocity units of a CSV file, default its header's or m/s) and ``options`` go
+    to the reader.
+    """
     from mcttool.ocean.readers import read_any
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"input file {path} does not exist")
-    kwargs = {}
     if path.suffix.lower() == ".csv":
         _check_csv(path, units)
-        kwargs["units"] = units
-    elif units != "m/s":
+    elif units is not None:
         raise InputError(f"--units {units} applies to CSV input only; {path} carries its units")
+    kwargs = {k: v for k, v in {"units": units, **options}.items() if v is not None}
     with reading(path, "input file"):
         return read_any(path, **kwargs)
 
 
-def _check_csv(path: Path, units: str) -> None:
-    """Name epoch-millisecond times and speeds in cm/s before the reader sees them."""
+def _check_csv(path: Path, units: str | None) -> None:
+    """Name epoch-millisecond times and speeds in cm/s before the reader sees them (the speed
+    only where neither ``--units`` nor the header declares the units)."""
     import pandas as pd
 
     with reading(path, "CSV file"):
@@ -91,8 +95,11 @@ def _check_csv(path: Path, units: str) -> None:
     speed_cols = [c for c in ("speed", "east", "north") if c in table.columns]
     if not speed_cols and time_col is not None:
         speed_cols = [c for c in table.columns if c != time_col]
+    if units is None and any(ch in str(c) for c in table.columns for ch in "(["):
+        return   # the header declares its units: the reader converts them
+    units = units or "m/s"
     values = table[speed_cols].apply(pd.to_numeric, errors="coerce").abs().max().max()
-    factor = {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001}[units]
+    factor = {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001, "kn": 0.514444, "ft/s": 0.3048}[units]
     if np.isfinite(values) and values * factor > _MAX_SPEED_M_S:
         guess = "cm/s" if values * factor <= 100 * _MAX_SPEED_M_S else "mm/s"
         raise InputError(f"{path}: speed reaches {values:g} {units}, above the plausible "
@@ -134,7 +141,7 @@ def _cmd_synth(args) -> int:
         check_range("--dt", args.dt, 1.0, 86400.0, "s")
         if args.zmax is not None:
             check_range("--zmax", args.zmax, 1.0, 11000.0, "m")
-        check_range("--dz", args.dz, 0.1, args.zmax or 11000.0, "m")
+        check_range("--dz", args.dz, 0.1, 1000.0, "m")
         check_out_file(args.out)
         if args.plot_dir:
             check_out_dir(args.plot_dir, "--plot-dir")
@@ -178,10 +185,10 @@ def _read_raw(args):
     """Read the qc input, collecting the ingest warnings for the report."""
     import warnings
 
-    from mcttool.ocean.readers import read_any
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
-        raw = read_any(args.input, **_read_kwargs(args))
+        kwargs = _read_kwargs(args)
+        raw = _read_field(args.input, kwargs.pop("units"), **kwargs)
     msgs = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
     for m in msgs:
         _log(f"warning: {m}")

@@ -292,9 +292,6 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
         data = load_toml_table(path, "study", {f.name for f in dataclasses.fields(StudyConfig)},
                                "scenario file")
     data.update({k: v for k, v in overrides.items() if v is not None})
-    for k in ("profiles", "planners"):
-        if k in data:
-            data[k] = tuple(data[k])
     for k in ("mpc", "data", "options"):
         if k in data and not isinstance(data[k], dict):
             raise ValueError(f"scenario key {k!r} must be a table, got {data[k]!r}")

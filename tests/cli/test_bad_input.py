@@ -287,9 +287,9 @@ CASES = [
      ["--workers 0"]),
     # -- ocean files ----------------------------------------------------------------------------
     ("qc-empty-000", ["ocean", "qc", "empty.000"], ["empty.000"], ["empty.000",
-                                                                   "could not be read"]),
+                                                                   "not recognized"]),
     ("qc-noise-000", ["ocean", "qc", "noise.000"], ["noise.000"], ["noise.000",
-                                                                   "could not be read"]),
+                                                                   "not recognized"]),
     ("qc-empty-nc", ["ocean", "qc", "empty.nc"], ["empty.nc"], ["empty.nc", "not a NetCDF"]),
     ("qc-text-nc", ["ocean", "qc", "text.nc"], ["text.nc"], ["text.nc", "not a NetCDF"]),
     ("qc-trunc-nc", ["ocean", "qc", "trunc.nc"], ["trunc.nc"], ["trunc.nc",

@@ -151,7 +151,7 @@ def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypat
     """run_study end to end with a run that raises (as a turbine leaving the water column does):
     the earlier study in the target is untouched, the summary goes to the staging folder, the
     command exits 1 and says where it is."""
-    import mcttool.sim.study as study
+    import mcttool.sim.run as run
     from mcttool.cli import main
 
     target = tmp_path / "study"
@@ -162,7 +162,7 @@ def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypat
     def leaves_the_water(*_a, **_k):
         raise RuntimeError("depth -3.2 m: the turbine left the water column")
 
-    monkeypatch.setattr(study, "run_online", leaves_the_water)
+    monkeypatch.setattr(run, "run_one", leaves_the_water)
     scenario = tmp_path / "s.toml"
     scenario.write_text('profiles = ["low"]\nplanners = ["fixed_50m"]\n'
                         'forecaster = "noisy_truth"\nsolver = "daqp"\njobs = 1\n')
