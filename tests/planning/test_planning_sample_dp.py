@@ -112,3 +112,27 @@ def test_registry_builds_every_planner_from_settings():
     assert PLANNERS["fixed"](S, depth_m=70.0).depth_m == 70.0
     with pytest.raises(ValueError, match="sampler 'magic'"):
         SampledDPPlanner(S, sampler="magic")
+
+
+def test_sampled_dp_draws_from_the_gp_posterior_when_asked():
+    pytest.importorskip("mcttool.ocean.gp")
+    from mcttool.planning.forecast import CachedForecaster
+    from mcttool.planning.gp_adapter import GPForecaster, fit_gp
+
+    t = np.arange(0.0, 3 * 86400.0 + 1.0, 600.0)
+    z = np.arange(0.0, 151.0, 5.0)
+    rng = np.random.default_rng(6)
+    v = (1.9 - 0.004 * z)[None, :] * (1 + 0.1 * np.sin(2 * np.pi * t / 86400.0))[:, None]
+    f = SpeedField(t, z, np.maximum(v + 0.03 * rng.standard_normal(v.shape), 0.05))
+    gp, observed = fit_gp(f, train_days=(0, 2))
+    fc = CachedForecaster(GPForecaster(gp, observed))
+    planner = SampledDPPlanner(S, horizon_steps=2, n_samples=4, seed=1, sampler="forecaster")
+    planner.reset(Episode(f, 2.2 * 86400.0, fc))
+    t0 = 2.25 * 86400.0
+    forecast = fc.forecast(t0, 7200.0, S.depths, dt_s=3600.0)
+    draws = planner.draws(t0, forecast)
+    assert draws.shape == (4, 3, S.depths.size)
+    np.testing.assert_array_equal(draws, planner.draws(t0, forecast))  # seeded
+    # Posterior draws scatter about the forecast mean by about its std (noise excluded, so less).
+    assert np.all(np.abs(draws.mean(axis=0) - forecast.mean) < 4.0 * forecast.std + 1e-6)
+    assert planner.plan(t0, 60.0, forecast) in (50.0, 60.0, 70.0)
