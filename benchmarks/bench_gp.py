@@ -1,10 +1,12 @@
-"""Benchmark of the spatio-temporal GP (issue 4 targets).
+"""Benchmark of the spatio-temporal GP (issue 4 and issue 14 targets).
 
-1. Fit with hyperparameter optimisation on the shipped 30-day x 81-bin default field
-   (target <= 60 s).
-2. Forecast 24 h at all 81 bins (target <= 100 ms), timed over many origins.
-3. Held-out synthetic days: an independent realisation (another seed, same shear). 24 h
-   forecasts every 6 h, each conditioned on the data up to its origin, are scored:
+1. Fit with hyperparameter optimisation on a shipped default field (target <= 60 s):
+   ``--field low|high`` the 30-day x 81-bin separable fields, ``--field summer|winter`` (or
+   ``--kind section``) the training days 0-40 of the 56-day x 66-bin Florida Current sections.
+2. Forecast 24 h at all bins (target <= 100 ms), timed over many origins.
+3. Held-out days. Separable fields: an independent realisation (another seed, same shear).
+   Sections: the record's held-out days 40-56, each forecast conditioned on the record up to
+   its origin. 24 h forecasts every 6 h are scored:
    * coverage of the 95 % intervals (target 90–98 %);
    * RMSE of the GP, of persistence (the last profile held), and of scikit-learn's
      ``GaussianProcessRegressor``. The sklearn model (ARD RBF + white noise on time and depth,
@@ -15,10 +17,11 @@
      each origin.
 
 ``--gaps`` applies the paper's data loss to training and held-out data (top 50 m lost to side
-lobes, 3 % of ensembles lost); the truth stays complete.
+lobes, 3 % of ensembles lost); the truth stays complete. ``--kernel`` picks the GP kernel.
 
-Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--shear high] [--gaps] [--json]``.
-With ``--json`` one JSON object is printed on stdout; progress goes to stderr.
+Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|summer|winter]
+[--kernel separable|two_scale] [--gaps] [--json]``. With ``--json`` one JSON object is printed
+on stdout; progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -122,25 +125,53 @@ def _with_adcp_gaps(field, seed):
     return CurrentField.from_arrays(field.times, field.depths, sp, attrs=field.ds.attrs)
 
 
-def _fields(kind, shear, heldout_seed, heldout_days):
-    """Training field (the shipped default) and an independent held-out realisation."""
+SEPARABLE_FIELDS = ("low", "high")
+SECTION_FIELDS = ("summer", "winter")
+
+
+def _fields(name, heldout_seed, heldout_days, quick):
+    """Training field, conditioning field and truth for the held-out days, and the origins.
+
+    Separable fields (``low``, ``high``): the shipped 30-day field trains; an independent
+    realisation of ``heldout_days`` (seed ``heldout_seed``) is conditioned on and scored, origins
+    from its 4th day. Section fields (``summer``, ``winter``): the shipped 56-day record's
+    training days (0-40) train; its held-out days (40-56) are scored, each forecast conditioned
+    on the record up to its origin.
+    """
     from mcttool.ocean import load_default_field, synthetic_gulf_stream
-    train = load_default_field(shear)
-    held = synthetic_gulf_stream(heldout_days, train.dt_s, float(np.diff(train.depths)[0]),
-                                 shear, heldout_seed)
-    return train, held
+    from mcttool.ocean.default_data import SECTION_HELD_OUT_DAYS, SECTION_TRAIN_DAYS
+    day = 86400.0
+    if name in SEPARABLE_FIELDS:
+        train = load_default_field(name)
+        held = synthetic_gulf_stream(6.0 if quick else heldout_days, train.dt_s,
+                                     float(np.diff(train.depths)[0]), name, heldout_seed)
+        if quick:
+            train = train.sel_time(0, 8 * day - 1)
+        return train, held, 4 * day, held.times_s[-1] - day, True
+    full = load_default_field(name)
+    a, b = SECTION_TRAIN_DAYS
+    train = full.sel_time((b - 8 if quick else a) * day, b * day - 1)
+    first, last = SECTION_HELD_OUT_DAYS
+    last = min(first + 6, last) if quick else last
+    return train, full, first * day, last * day - day, False
 
 
-def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False,
-        kind="separable", kernel=None):
+def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False,
+        kernel=None, shear=None):
     from mcttool.ocean.gp import SpatioTemporalGP
 
-    train, held = _fields(kind, shear, heldout_seed, heldout_days)
+    name = shear if shear is not None else field
+    train, held, first_s, last_s, other_record = _fields(name, heldout_seed, heldout_days,
+                                                         quick)
+    truth_field = held
     if gaps:
-        train = _with_adcp_gaps(train, seed=1)
-    if quick:
-        train = train.sel_time(0, 8 * 86400 - 1)
-        held = held.sel_time(0, 6 * 86400 - 1)
+        if other_record:
+            train = _with_adcp_gaps(train, seed=1)
+            held = _with_adcp_gaps(held, seed=2)
+        else:                     # the training days are part of the record: the same gaps
+            offset_s = float((train.t0 - held.t0) / np.timedelta64(1, "s"))
+            held = _with_adcp_gaps(held, seed=2)
+            train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
     _log(f"fitting the GP on {train} ...")
     gp = SpatioTemporalGP() if kernel is None else SpatioTemporalGP(kernel=kernel)
     start = time.perf_counter()
@@ -148,15 +179,11 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     fit_s = time.perf_counter() - start
     _log(f"  fit {fit_s:.1f} s, {gp.fit_info['iterations']} iterations, "
          f"{gp.fit_info['evaluations']} likelihood evaluations")
-
-    truth_field = held
     if gaps:
-        held = _with_adcp_gaps(held, seed=2)
         held = held.sel_depth(float(gp._z[0]), float(held.depths[-1]))
         truth_field = truth_field.sel_depth(float(gp._z[0]), float(truth_field.depths[-1]))
         train = train.sel_depth(float(gp._z[0]), float(train.depths[-1]))
-    window_s = gp.settings.window_days * 86400.0
-    origins = np.arange(window_s, held.times_s[-1] - 86400.0 + 1e-6, 6 * 3600.0)
+    origins = np.arange(first_s, last_s + 1e-6, 6 * 3600.0)
     _log(f"held-out: {held}, {origins.size} origins")
 
     mu, sd = gp._mu, gp._sd
@@ -164,12 +191,14 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     gpr, sk_fit_s, sk_n = _largest_sklearn(train, mu, sd, fit_s, seed=1)
     kernel = gpr.kernel_
 
+    # An independent realisation on the training dates is another record by design.
     gp.forecast(origins[0], 86400.0, held.depths, observed=held,
-                allow_other_field=True)                    # builds the cached system
+                allow_other_field=other_record)             # builds the cached system
     times_ms, sq_gp, sq_p, sq_sk, inside, count = [], 0.0, 0.0, 0.0, 0, 0
     for k, t0 in enumerate(origins):
         t = time.perf_counter()
-        fc = gp.forecast(t0, 86400.0, held.depths, observed=held, allow_other_field=True)
+        fc = gp.forecast(t0, 86400.0, held.depths, observed=held,
+                         allow_other_field=other_record)
         times_ms.append((time.perf_counter() - t) * 1e3)
         t_new = fc.times_s[1:]
         truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
@@ -189,37 +218,52 @@ def run(shear="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
         "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count, "rmse": rmse,
         "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
         "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(np.isfinite(train.speed).sum()),
-        "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": shear,
+        "n_origins": int(origins.size), "horizon_s": 86400.0,
+        "shear": name if name in SEPARABLE_FIELDS else None, "field": name,
+        "kind": "separable" if name in SEPARABLE_FIELDS else "section",
+        "kernel": gp.settings.kernel, "gp_hyperparameters": gp.hyperparameters(),
+        "gp_train_days": float(train.times_s[-1] + train.dt_s) / 86400.0,
         "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
         "gp_evaluations": gp.fit_info["evaluations"], "gp_status": gp.fit_info["status"],
         "quick": bool(quick), "gaps": bool(gaps), "gp_missing_cells": gp.fit_info["n_missing"],
-        "gp_bins": int(gp._z.size),
+        "gp_bins": int(gp._z.size), "gp_fit_s_internal": gp.fit_info["fit_s"],
     }
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--shear", choices=("low", "high"), default="low")
-    ap.add_argument("--heldout-seed", type=int, default=4242)
+    ap.add_argument("--field", choices=SEPARABLE_FIELDS + SECTION_FIELDS, default=None,
+                    help="shipped default field (default: low, or summer with --kind section)")
+    ap.add_argument("--kind", choices=("separable", "section"), default="separable",
+                    help="old separable fields or the Florida Current sections")
+    ap.add_argument("--shear", choices=SEPARABLE_FIELDS, default=None,
+                    help="separable field by its shear (same as --field low|high)")
+    ap.add_argument("--kernel", choices=("separable", "two_scale"), default=None,
+                    help="GP kernel (default: GPSettings' default)")
+    ap.add_argument("--heldout-seed", type=int, default=4242,
+                    help="seed of the held-out realisation (separable fields)")
     ap.add_argument("--quick", action="store_true", help="8 training days (smoke run)")
     ap.add_argument("--gaps", action="store_true",
                     help="ADCP-like data loss: top 50 m and 3 %% of ensembles missing")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    res = run(args.shear, args.heldout_seed, quick=args.quick, gaps=args.gaps)
+    name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
+    res = run(name, args.heldout_seed, quick=args.quick, gaps=args.gaps, kernel=args.kernel)
     if args.json:
         print(json.dumps(res))
         return 0
-    print(f"{'quantity':34s} {'value':>12s}  target")
-    print(f"{'fit (30 d x 81 bins, hyperopt) s':34s} {res['fit_s']:12.1f}  <= 60")
-    print(f"{'24 h forecast, 81 bins, median ms':34s} {res['forecast_ms']:12.1f}  <= 100")
-    print(f"{'24 h forecast, max ms':34s} {res['forecast_ms_max']:12.1f}")
-    print(f"{'95 % interval coverage':34s} {res['coverage95']:12.3f}  0.90..0.98")
+    size = f"{res['gp_train_days']:.0f} d x {res['gp_bins']} bins"
+    print(f"{'quantity (field ' + res['field'] + ', kernel ' + res['kernel'] + ')':40s} "
+          f"{'value':>10s}  target")
+    print(f"{'fit (' + size + ', hyperopt) s':40s} {res['fit_s']:10.1f}  <= 60")
+    print(f"{'24 h forecast, all bins, median ms':40s} {res['forecast_ms']:10.1f}  <= 100")
+    print(f"{'24 h forecast, max ms':40s} {res['forecast_ms_max']:10.1f}")
+    print(f"{'95 % interval coverage':40s} {res['coverage95']:10.3f}  0.90..0.98")
     for k, v in res["rmse"].items():
-        print(f"{'RMSE ' + k + ' m/s':34s} {v:12.4f}")
-    print(f"{'sklearn points (same fit time)':34s} {res['sklearn_points']:12d}  vs "
+        print(f"{'RMSE ' + k + ' m/s':40s} {v:10.4f}")
+    print(f"{'sklearn points (same fit time)':40s} {res['sklearn_points']:10d}  vs "
           f"{res['gp_cells']} cells for the GP")
-    print(f"{'sklearn fit s / GP fit s':34s} {res['sklearn_time_ratio']:12.2f}")
+    print(f"{'sklearn fit s / GP fit s':40s} {res['sklearn_time_ratio']:10.2f}")
     print(f"GP optimiser: {res['gp_iterations']} iterations, {res['gp_status']}")
     return 0
 

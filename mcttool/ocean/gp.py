@@ -56,6 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy.linalg import cholesky, solve_triangular
 from scipy.optimize import minimize
 
 from mcttool.ocean.field import CurrentField
@@ -170,6 +171,16 @@ class GPSettings:
     kernel: str = "separable"
 
 
+@functools.lru_cache(maxsize=1)
+def _threadpool_controller():
+    """One ``threadpoolctl.ThreadpoolController`` (finding the BLAS libraries takes ~20 ms)."""
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
+        return None
+    return ThreadpoolController()
+
+
 @contextlib.contextmanager
 def _limited_threads(n: int | None):
     """Cap BLAS and torch threads (None: leave them alone).
@@ -184,12 +195,11 @@ def _limited_threads(n: int | None):
     old_torch = torch.get_num_threads()
     torch.set_num_threads(int(n))
     try:
-        try:
-            from threadpoolctl import threadpool_limits
-        except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
+        controller = _threadpool_controller()
+        if controller is None:  # pragma: no cover - threadpoolctl ships with scikit-learn
             yield
         else:
-            with threadpool_limits(limits=int(n)):
+            with controller.limit(limits=int(n)):
                 yield
     finally:
         torch.set_num_threads(old_torch)
@@ -313,7 +323,8 @@ class _KronSystem:
 
     (the two-term Kronecker identity of Rakitsch et al. 2013, "It is all in the noise").
     ``w_t = S_t Q`` and ``m = S P`` map time and depth to the whitened eigenbasis, so
-    ``(K + C_t (x) Omega)^-1 = (w_t (x) m) diag(1 / (lam (x) mu + 1)) (w_t (x) m)^T``.
+    ``(K + C_t (x) Omega)^-1 = (w_t (x) m) diag(1 / (lam (x) mu + 1)) (w_t (x) m)^T``. Any
+    factor ``C_t = L L^T`` in place of ``C_t^(1/2)`` gives the same (``w_t = L^-T Q``).
     """
 
     def __init__(self, kt, kz, omega, ct=None):
@@ -326,9 +337,14 @@ class _KronSystem:
             lam_t, self.w_t = np.linalg.eigh(kt)
             self.logdet_c = 0.0
         else:
-            st_half, self.logdet_c = _inverse_sqrt(ct, "local time covariance")
-            lam_t, q = np.linalg.eigh(st_half @ kt @ st_half)
-            self.w_t = st_half @ q
+            # A Cholesky factor C_t = L L^T whitens as well as C_t^(-1/2) (w_t = L^-T Q) and
+            # costs a tenth of an eigendecomposition.
+            low = cholesky(ct, lower=True)
+            self.logdet_c = 2.0 * float(np.sum(np.log(np.diag(low))))
+            half = solve_triangular(low, kt, lower=True)
+            white = solve_triangular(low, half.T, lower=True)
+            lam_t, q = np.linalg.eigh(0.5 * (white + white.T))
+            self.w_t = solve_triangular(low.T, q, lower=False)
         self.lam_t = np.maximum(lam_t, 0.0)
         self.inv_diag = 1.0 / (np.outer(self.lam_t, self.mu) + 1.0)
 
@@ -375,37 +391,63 @@ class _KronSystem:
 class _WindowTerms:
     """The time-side pieces of the likelihood gradient for windows sharing one set of times.
 
-    Holds the torch kernels ``K_t`` and ``C_t`` of those times, their system, and the matrix
-    gradients ``d nll / d K_t`` and ``d nll / d C_t`` accumulated over the windows.
+    Holds the torch kernels ``k_t`` and ``c_t`` on the lags, the system of those times, and the
+    matrix gradients ``d nll / d K_t`` and ``d nll / d C_t`` accumulated over the windows.
     """
 
-    def __init__(self, rows, kt_base, ct_base, kz, omega):
-        idx = torch.from_numpy(rows)
-        self.kt_t = kt_base.index_select(0, idx).index_select(1, idx)
-        self.ct_t = None if ct_base is None else ct_base.index_select(0, idx).index_select(1, idx)
-        self.sys = _KronSystem(self.kt_t.detach().numpy(), kz, omega,
-                               None if self.ct_t is None else self.ct_t.detach().numpy())
+    def __init__(self, rows, kt_lags, ct_lags, kz, omega):
+        # Times are rows of a regular grid: K_t[i, j] = k(|rows_i - rows_j| dt), a gather from
+        # the kernel on the lags (torch tensors over 0 .. n_lags - 1 steps).
+        self.lag_idx = np.abs(np.subtract.outer(rows, rows))
+        self.kt_lags, self.ct_lags = kt_lags, ct_lags
+        self.sys = _KronSystem(kt_lags.detach().numpy()[self.lag_idx], kz, omega,
+                               None if ct_lags is None
+                               else ct_lags.detach().numpy()[self.lag_idx])
         n_t = rows.size
+        # Gradients in the original basis (windows solved by CG) and in the eigenbasis.
         self.g_t, self.g_c = np.zeros((n_t, n_t)), np.zeros((n_t, n_t))
-        self.diag_t, self.diag_c = np.zeros(n_t), np.zeros(n_t)
+        self.e_t, self.e_c = np.zeros((n_t, n_t)), np.zeros((n_t, n_t))
 
     def accumulate(self, alpha, c):
         """Add one window's coefficients ``alpha`` (log-determinant weight ``c``)."""
         sys = self.sys
         self.g_t -= alpha @ sys.kz @ alpha.T
-        self.diag_t += c * (sys.inv_diag @ sys.mu)
+        self._add_logdet(c)
         if sys.ct is not None:
             self.g_c -= alpha @ sys.omega @ alpha.T
-            self.diag_c += c * sys.inv_diag.sum(axis=1)
+
+    def accumulate_eig(self, alpha_eig):
+        """The same for a complete window, from its coefficients in the whitened eigenbasis.
+
+        With ``alpha = w_t alpha_eig m^T``, ``m^T K_z m = diag(mu)`` and ``m^T Omega m = I``:
+        ``alpha K_z alpha^T = w_t alpha_eig diag(mu) alpha_eig^T w_t^T`` and
+        ``alpha Omega alpha^T = w_t alpha_eig alpha_eig^T w_t^T``; the outer ``w_t`` is applied
+        once per evaluation in :meth:`surrogate`.
+        """
+        self.e_t -= (alpha_eig * self.sys.mu) @ alpha_eig.T
+        self._add_logdet(1.0)
+        if self.sys.ct is not None:
+            self.e_c -= alpha_eig @ alpha_eig.T
+
+    def _add_logdet(self, c):
+        d = self.sys.inv_diag
+        self.e_t[np.diag_indices_from(self.e_t)] += c * (d @ self.sys.mu)
+        if self.sys.ct is not None:
+            self.e_c[np.diag_indices_from(self.e_c)] += c * d.sum(axis=1)
 
     def surrogate(self):
         """``0.5 sum(G * K)`` whose gradient in the hyperparameters is the nll's (time part)."""
         w_t = self.sys.w_t
-        out = 0.5 * torch.sum(torch.tensor(self.g_t + (w_t * self.diag_t) @ w_t.T) * self.kt_t)
-        if self.ct_t is not None:
-            out = out + 0.5 * torch.sum(torch.tensor(self.g_c + (w_t * self.diag_c) @ w_t.T)
-                                        * self.ct_t)
+        out = 0.5 * torch.sum(self._lag_sums(self.g_t + w_t @ self.e_t @ w_t.T) * self.kt_lags)
+        if self.ct_lags is not None:
+            out = out + 0.5 * torch.sum(self._lag_sums(self.g_c + w_t @ self.e_c @ w_t.T)
+                                        * self.ct_lags)
         return out
+
+    def _lag_sums(self, g):
+        """``sum(G * K)`` over a gathered K is ``sum_lag (sum of G at that lag) k(lag)``."""
+        return torch.tensor(np.bincount(self.lag_idx.ravel(), weights=g.ravel(),
+                                        minlength=self.kt_lags.shape[0]))
 
 
 class SpatioTemporalGP:
@@ -477,9 +519,24 @@ class SpatioTemporalGP:
         return h["s_local"] ** 2 * _matern32(tau, h["l_local_s"])
 
     def _local_cov(self, theta, tau):
-        """``C_t = I + K_local`` over the square lag matrix ``tau`` (None if separable)."""
+        """``C_t = I + K_local`` on lags ``tau`` between distinct times (None if separable)."""
         k = self._local_kernel(theta, tau)
-        return None if k is None else k + torch.eye(tau.shape[0], dtype=torch.float64)
+        return None if k is None else k + (tau == 0).to(torch.float64)
+
+    def _on_lags(self, kernel, theta, lag):
+        """``kernel(theta, lag)`` (numpy array) evaluated once per distinct multiple of dt.
+
+        Lags on the data grid are integer multiples of the step; the kernel is computed on
+        those few values and gathered, not on every entry of the matrix.
+        """
+        q = lag / self._dt
+        idx = np.rint(q).astype(np.int64)
+        if np.max(np.abs(q - idx), initial=0.0) > 1e-9:
+            out = kernel(theta, torch.tensor(lag))
+            return None if out is None else out.numpy()
+        out = kernel(theta, torch.arange(int(idx.max(initial=0)) + 1, dtype=torch.float64)
+                     * self._dt)
+        return None if out is None else out.numpy()[idx]
 
     def _measurement_var(self):
         """Variance of the unpredictable part of one cell (turbulence + noise), standardised."""
@@ -488,14 +545,14 @@ class SpatioTemporalGP:
 
     def _numpy_kernels(self, t):
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
-        lag = torch.tensor(np.abs(np.subtract.outer(t, t)))
+        lag = np.abs(np.subtract.outer(t, t))
         dz = torch.tensor(np.abs(np.subtract.outer(self._z, self._z)))
         with torch.no_grad():
-            kt = self._time_kernel(theta, lag).numpy()
+            kt = self._on_lags(self._time_kernel, theta, lag)
             kz = self._depth_kernel(theta, dz).numpy()
             omega = self._noise_kernel(theta, dz).numpy()
-            ct = self._local_cov(theta, lag)
-        return kt, kz, omega, None if ct is None else ct.numpy()
+            ct = self._on_lags(self._local_cov, theta, lag)
+        return kt, kz, omega, ct
 
     def _system(self, t_win):
         """Eigendecomposed system for the window times ``t_win`` (s).
@@ -625,11 +682,13 @@ class SpatioTemporalGP:
         kz, omega = kz_t.detach().numpy(), om_t.detach().numpy()
         n_z = self._z.size
         n_b = max(b - a for a, b in windows)
-        # One regular-window kernel per evaluation; each window takes its rows.
-        lag = torch.tensor(np.abs(np.subtract.outer(np.arange(n_b), np.arange(n_b))) * self._dt)
-        kt_base, ct_base = self._time_kernel(theta, lag), self._local_cov(theta, lag)
+        # The time kernels once per evaluation on the lags of the longest window.
+        lag = torch.arange(n_b, dtype=torch.float64) * self._dt
+        kt_lags, ct_lags = self._time_kernel(theta, lag), self._local_cov(theta, lag)
         per_len = {}
-        g_z, g_o = np.zeros((n_z, n_z)), np.zeros((n_z, n_z))
+        # d nll / d K_z and d nll / d Omega: in the original basis (g) and in the whitened
+        # eigenbasis m, which all systems share (e).
+        g_z, g_o, e_z, e_o = (np.zeros((n_z, n_z)) for _ in range(4))
         total = 0.0
         for a, b in windows:
             rows = self._window_rows(ys, a, b)
@@ -643,25 +702,40 @@ class SpatioTemporalGP:
             # (irregular) times: they are removed exactly; only scattered gaps need CG.
             key = n_t if rows[-1] == n_t - 1 else rows.tobytes()
             if key not in per_len:
-                per_len[key] = _WindowTerms(rows, kt_base, ct_base, kz, omega)
+                per_len[key] = _WindowTerms(rows, kt_lags, ct_lags, kz, omega)
             w = per_len[key]
             sys = w.sys
-            y0 = np.where(mask, yw, 0.0)
-            # Warm start from the previous evaluation: L-BFGS moves the hyperparameters a little.
-            alpha, its = sys.solve(y0, mask, self.settings.cg_tol_fit, self.settings.cg_max_iter,
-                                   x0=self._alpha_cache.get((a, b)))
-            if not mask.all():
-                self._alpha_cache[(a, b)] = alpha
-            self._cg_iters += its
             c = n_obs / yw.size
             d = sys.inv_diag
-            w.accumulate(alpha, c)
-            g_z += c * (sys.m * (sys.lam_t @ d)) @ sys.m.T - alpha.T @ sys.kt @ alpha
-            ct_alpha = alpha if sys.ct is None else sys.ct @ alpha
-            g_o += c * (sys.m * d.sum(axis=0)) @ sys.m.T - alpha.T @ ct_alpha
-            total += 0.5 * (float(np.sum(alpha * y0)) + c * sys.logdet()
-                            + n_obs * np.log(2 * np.pi))
+            if mask.all():
+                # Complete window: everything in the whitened eigenbasis (w_t^T K_t w_t = diag
+                # lam, w_t^T C_t w_t = I), so no product is n_t x n_t x n_t per window.
+                alpha_eig = (sys.w_t.T @ yw @ sys.m) * d
+                quad = float(np.sum(alpha_eig * alpha_eig / d))
+                w.accumulate_eig(alpha_eig)
+                e_z -= alpha_eig.T @ (sys.lam_t[:, None] * alpha_eig)
+                e_o -= alpha_eig.T @ alpha_eig
+            else:
+                y0 = np.where(mask, yw, 0.0)
+                # Warm start from the previous evaluation: L-BFGS moves the hyperparameters a
+                # little.
+                alpha, its = sys.solve(y0, mask, self.settings.cg_tol_fit,
+                                       self.settings.cg_max_iter,
+                                       x0=self._alpha_cache.get((a, b)))
+                self._alpha_cache[(a, b)] = alpha
+                self._cg_iters += its
+                quad = float(np.sum(alpha * y0))
+                w.accumulate(alpha, c)
+                g_z -= alpha.T @ sys.kt @ alpha
+                g_o -= alpha.T @ (alpha if sys.ct is None else sys.ct @ alpha)
+            e_z[np.diag_indices(n_z)] += c * (sys.lam_t @ d)
+            e_o[np.diag_indices(n_z)] += c * d.sum(axis=0)
+            total += 0.5 * (quad + c * sys.logdet() + n_obs * np.log(2 * np.pi))
         surrogate = sum(w.surrogate() for w in per_len.values())
+        if per_len:
+            m = next(iter(per_len.values())).sys.m
+            g_z += m @ e_z @ m.T
+            g_o += m @ e_o @ m.T
         surrogate = surrogate + 0.5 * (torch.sum(torch.tensor(g_z) * kz_t)
                                        + torch.sum(torch.tensor(g_o) * om_t))
         surrogate.backward()
@@ -703,11 +777,15 @@ class SpatioTemporalGP:
             if ts.size > 1 and np.max(np.abs(dts - self._dt)) > 0.01 * self._dt:
                 raise ValueError(f"observed time step {np.median(dts):g} s differs from the "
                                  f"fitted step {self._dt:g} s (use CurrentField.resample)")
-            if self._fingerprint is not None and not allow_other_field:
-                _check_same_record(self._fingerprint, field, field.speed[:, cols], self._z)
-            ys = self._standardise(field.speed[:, cols])
         i1 = int(np.searchsorted(ts, t0_s + 1e-6, side="right"))
         i0 = max(0, i1 - self._n_window)
+        if ys is None:
+            speed = field.speed
+            if self._fingerprint is not None and not allow_other_field:
+                _check_same_record(self._fingerprint, field, speed[:, cols], self._z)
+            # Only the window is standardised; rows before i0 are never used.
+            ys = np.full((i1, self._z.size), np.nan)
+            ys[i0:] = self._standardise(speed[i0:i1, cols])
         rows = self._window_rows(ys, i0, i1)
         if rows.size == 0:
             raise ValueError(f"no valid data in the {self.settings.window_days:g}-day window "
@@ -738,15 +816,15 @@ class SpatioTemporalGP:
         prior variance of the signal at one new cell.
         """
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
-        lag = torch.tensor(np.abs(np.subtract.outer(t_new, t_win)))
+        lag = np.abs(np.subtract.outer(t_new, t_win))
         zero = torch.zeros(1, dtype=torch.float64)
         with torch.no_grad():
-            terms = [(self._time_kernel(theta, lag).numpy(), self._depth_kernel(
+            terms = [(self._on_lags(self._time_kernel, theta, lag), self._depth_kernel(
                 theta, torch.tensor(np.abs(np.subtract.outer(z_new, self._z)))).numpy())]
             prior = float(self._time_kernel(theta, zero)[0])
-            k_loc = self._local_kernel(theta, lag)
-            if k_loc is not None:
-                terms.append((k_loc.numpy(), self._noise_cross(theta, z_new).numpy()))
+            if self.settings.kernel == "two_scale":
+                terms.append((self._on_lags(self._local_kernel, theta, lag),
+                              self._noise_cross(theta, z_new).numpy()))
                 prior += float(self._local_kernel(theta, zero)[0]) * self._measurement_var()
         return terms, prior
 
