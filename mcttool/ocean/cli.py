@@ -146,7 +146,8 @@ def _cmd_fit(args) -> int:
             raise ValueError(f"--train-days {args.train_days} must be > 0")
         field = field.sel_time(0.0, args.train_days * 86400.0 - 1e-3)
     _log(f"fitting the GP on {field} ...")
-    gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter).fit(field)
+    gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter,
+                          kernel=args.kernel).fit(field)
     state = gp_to_dict(gp)
     Path(args.save).parent.mkdir(parents=True, exist_ok=True)
     Path(args.save).write_text(json.dumps(state))
@@ -264,6 +265,8 @@ def register(subparsers) -> None:
     p.add_argument("--train-days", type=float, default=None, help="use only the first N days")
     p.add_argument("--window-days", type=float, default=4.0)
     p.add_argument("--max-iter", type=int, default=150)
+    p.add_argument("--kernel", choices=("separable", "two_scale"), default="separable",
+                   help="GP kernel (mcttool.ocean.gp.GPSettings.kernel)")
     p.add_argument("--save", default="ocean_gp.json", help="fitted model (JSON)")
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)

@@ -27,6 +27,22 @@ Kronecker products. Whitening the depth axis with ``Omega^(-1/2)`` diagonalises 
 (Rakitsch et al. 2013, "It is all in the noise"), at the cost of ``O(n_t^3 + n_z^3)`` instead of
 ``O(n_t^3 n_z^3)``.
 
+``GPSettings.kernel = "two_scale"`` adds a second separable signal term, a local signal with
+the turbulence's short depth covariance and its own Matérn-3/2 time scale (eddy passages and
+wind bursts act on part of the water column for hours to a day)::
+
+    cov = K_t (x) K_z + (I + K_local) (x) Omega
+
+It is still a sum of two Kronecker products, so whitening time with ``(I + K_local)^(-1/2)`` and
+depth with ``Omega^(-1/2)`` keeps inference exact at the same cost. A third term with its own
+depth covariance would not be: that needs conjugate gradients and stochastic log-determinants
+(GPyTorch's route). ``"separable"`` is the default (see ``docs/theory/ocean_gp.md`` for the
+comparison on both kinds of field).
+
+A fit stores a fingerprint of its training data (:func:`training_fingerprint`). A forecast
+conditioned on a field that covers the training period but holds other data, i.e. another
+record on the same grid, raises ValueError unless ``allow_other_field=True``.
+
 Inference is exact on the grid. With every cell present, solves and log-determinants use the
 two eigendecompositions. Missing cells (NaN, QC-removed) are kept out by preconditioned
 conjugate gradients on the observed cells; the matrix-vector product is Kronecker products on
