@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
@@ -174,9 +175,10 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
             train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
     _log(f"fitting the GP on {train} ...")
     gp = SpatioTemporalGP() if kernel is None else SpatioTemporalGP(kernel=kernel)
-    start = time.perf_counter()
+    start, cpu0 = time.perf_counter(), time.process_time()
     gp.fit(train)
     fit_s = time.perf_counter() - start
+    fit_cpu_s = time.process_time() - cpu0        # the fit's own work, whatever else runs
     _log(f"  fit {fit_s:.1f} s, {gp.fit_info['iterations']} iterations, "
          f"{gp.fit_info['evaluations']} likelihood evaluations")
     if gaps:
@@ -194,12 +196,13 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     # An independent realisation on the training dates is another record by design.
     gp.forecast(origins[0], 86400.0, held.depths, observed=held,
                 allow_other_field=other_record)             # builds the cached system
-    times_ms, sq_gp, sq_p, sq_sk, inside, count = [], 0.0, 0.0, 0.0, 0, 0
+    times_ms, cpu_ms, sq_gp, sq_p, sq_sk, inside, count = [], [], 0.0, 0.0, 0.0, 0, 0
     for k, t0 in enumerate(origins):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fc = gp.forecast(t0, 86400.0, held.depths, observed=held,
                          allow_other_field=other_record)
         times_ms.append((time.perf_counter() - t) * 1e3)
+        cpu_ms.append((time.process_time() - c) * 1e3)
         t_new = fc.times_s[1:]
         truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
         mean, std = fc.mean[1:], fc.std[1:]
@@ -226,7 +229,8 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
         "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
         "gp_evaluations": gp.fit_info["evaluations"], "gp_status": gp.fit_info["status"],
         "quick": bool(quick), "gaps": bool(gaps), "gp_missing_cells": gp.fit_info["n_missing"],
-        "gp_bins": int(gp._z.size), "gp_fit_s_internal": gp.fit_info["fit_s"],
+        "gp_bins": int(gp._z.size), "fit_cpu_s": fit_cpu_s,
+        "forecast_cpu_ms": float(np.median(cpu_ms)), "load_average_1min": os.getloadavg()[0],
     }
 
 
@@ -258,6 +262,8 @@ def main(argv=None):
     print(f"{'fit (' + size + ', hyperopt) s':40s} {res['fit_s']:10.1f}  <= 60")
     print(f"{'24 h forecast, all bins, median ms':40s} {res['forecast_ms']:10.1f}  <= 100")
     print(f"{'24 h forecast, max ms':40s} {res['forecast_ms_max']:10.1f}")
+    print(f"{'fit / forecast CPU time, s / ms':40s} {res['fit_cpu_s']:10.1f} "
+          f"/ {res['forecast_cpu_ms']:.1f}  (load average {res['load_average_1min']:.1f})")
     print(f"{'95 % interval coverage':40s} {res['coverage95']:10.3f}  0.90..0.98")
     for k, v in res["rmse"].items():
         print(f"{'RMSE ' + k + ' m/s':40s} {v:10.4f}")
