@@ -153,8 +153,8 @@ def _fields(name, heldout_seed, heldout_days, quick):
     a, b = SECTION_TRAIN_DAYS
     train = full.sel_time((b - 8 if quick else a) * day, b * day - 1)
     first, last = SECTION_HELD_OUT_DAYS
-    last = min(first + 6, last) if quick else last
-    return train, full, first * day, last * day - day, False
+    last_s = min((first + 6 if quick else last) * day, full.times_s[-1])
+    return train, full, first * day, last_s - day, False
 
 
 def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False,
@@ -228,6 +228,7 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
         "gp_train_days": float(train.times_s[-1] + train.dt_s) / 86400.0,
         "heldout_seed": heldout_seed, "gp_iterations": gp.fit_info["iterations"],
         "gp_evaluations": gp.fit_info["evaluations"], "gp_status": gp.fit_info["status"],
+        "gp_nll_per_obs": gp.fit_info["nll_per_obs"],
         "quick": bool(quick), "gaps": bool(gaps), "gp_missing_cells": gp.fit_info["n_missing"],
         "gp_bins": int(gp._z.size), "fit_cpu_s": fit_cpu_s,
         "forecast_cpu_ms": float(np.median(cpu_ms)), "load_average_1min": os.getloadavg()[0],
