@@ -432,6 +432,21 @@ class _WindowTerms:
         if sys.ct is not None:
             self.g_c -= alpha @ sys.omega @ alpha.T
 
+    def add_complete(self, yw, e_z, e_o):
+        """Add a complete window ``yw``; returns its quadratic form ``y^T K^-1 y``.
+
+        Everything stays in the whitened eigenbasis (``w_t^T K_t w_t = diag(lam)``,
+        ``w_t^T C_t w_t = I``), so no product is n_t x n_t x n_t per window. The depth-side
+        gradients go to ``e_z`` and ``e_o`` (eigenbasis ``m``, in place).
+        """
+        sys = self.sys
+        d = sys.inv_diag
+        alpha_eig = (sys.w_t.T @ yw @ sys.m) * d
+        self.accumulate_eig(alpha_eig)
+        e_z -= alpha_eig.T @ (sys.lam_t[:, None] * alpha_eig)
+        e_o -= alpha_eig.T @ alpha_eig
+        return float(np.sum(alpha_eig * alpha_eig / d))
+
     def accumulate_eig(self, alpha_eig):
         """The same for a complete window, from its coefficients in the whitened eigenbasis.
 
@@ -724,13 +739,7 @@ class SpatioTemporalGP:
             c = n_obs / yw.size
             d = sys.inv_diag
             if mask.all():
-                # Complete window: everything in the whitened eigenbasis (w_t^T K_t w_t = diag
-                # lam, w_t^T C_t w_t = I), so no product is n_t x n_t x n_t per window.
-                alpha_eig = (sys.w_t.T @ yw @ sys.m) * d
-                quad = float(np.sum(alpha_eig * alpha_eig / d))
-                w.accumulate_eig(alpha_eig)
-                e_z -= alpha_eig.T @ (sys.lam_t[:, None] * alpha_eig)
-                e_o -= alpha_eig.T @ alpha_eig
+                quad = w.add_complete(yw, e_z, e_o)
             else:
                 y0 = np.where(mask, yw, 0.0)
                 # Warm start from the previous evaluation: L-BFGS moves the hyperparameters a
