@@ -302,7 +302,8 @@ def _cmd_fit(args) -> int:
         info["components"] = gp.fit_info
         info["hyperparameters"] = gp.hyperparameters()
     else:
-        gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter).fit(field)
+        gp = SpatioTemporalGP(window_days=args.window_days, max_iter=args.max_iter,
+                              kernel=args.kernel).fit(field)
         state, info = gp_to_dict(gp), dict(gp.fit_info)
     Path(args.save).parent.mkdir(parents=True, exist_ok=True)
     Path(args.save).write_text(json.dumps(state))
@@ -485,6 +486,8 @@ def register(subparsers) -> None:
                    help="refuse a record whose valid bins do not span this range, m")
     p.add_argument("--site-latitude", type=float, default=None,
                    help="site latitude, degrees north (when the record does not give it)")
+    p.add_argument("--kernel", choices=("separable", "two_scale"), default="separable",
+                   help="GP kernel (mcttool.ocean.gp.GPSettings.kernel)")
     p.add_argument("--save", default="ocean_gp.json", help="fitted model (JSON)")
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)
