@@ -69,11 +69,13 @@ def _read_field(path, units: str | None = None, **options):
     path = Path(path)
     if not path.is_file():
         raise InputError(f"input file {path} does not exist")
-    if path.suffix.lower() == ".csv":
+    csv = path.suffix.lower() == ".csv"
+    if csv:
         _check_csv(path, units)
-    elif units is not None:
+    elif units not in (None, "m/s"):
         raise InputError(f"--units {units} applies to CSV input only; {path} carries its units")
-    kwargs = {k: v for k, v in {"units": units, **options}.items() if v is not None}
+    kwargs = {k: v for k, v in {"units": units if csv else None, **options}.items()
+              if v is not None}
     with reading(path, "input file"):
         return read_any(path, **kwargs)
 
@@ -327,9 +329,12 @@ def _load_model(path: Path, field):
         raise FileNotFoundError(f"no such GP model file: {path} (write one with mcttool ocean fit)")
     with reading(path, "GP model file"):
         state = json.loads(path.read_text())
-    if state.get("format") == FORMAT:
-        return component_gp_from_dict(state, field)
-    return gp_from_dict(state, field)
+    try:
+        if state.get("format") == FORMAT:
+            return component_gp_from_dict(state, field)
+        return gp_from_dict(state, field)
+    except ValueError as exc:   # not a saved GP, or one fitted to another record
+        raise InputError(f"GP model file {path}: {exc}") from exc
 
 
 def _forecast_dataset(fc, times, path):
