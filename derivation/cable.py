@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .current import current_at
+from .current import current_at, load_point
 from .frames import norm_eps
 
 
@@ -114,12 +114,12 @@ def node_forces(S, positions, velocities):
         F[lo] += (s * C["c_d"] * dv[1] + (1 - s) * C["c_d"] * axial_rate) * z_e
         F[up] += (-s * C["c_d"] * dv[0] - (1 - s) * C["c_d"] * axial_rate) * z_e
         # Drag: full-length constants at the upper node only (as coded), or per element at both.
-        v_up = velocities[up] - current_at(S, positions[up][2])
-        v_lo = velocities[lo] - current_at(S, positions[lo][2])
+        v_up = velocities[up] - current_at(S, positions[up][2], load_point(S, "cable", up))
         Dn_up = s * C["Dn_full"] + (1 - s) * C["Dn_el"]
         Dt_up = s * C["Dt_full"] + (1 - s) * C["Dt_el"]
         F[up] += _drag(S, z_e, v_up, Dn_up, Dt_up)
         if lo > 0:  # the anchor takes its drag itself
+            v_lo = velocities[lo] - current_at(S, positions[lo][2], load_point(S, "cable", lo))
             F[lo] += (1 - s) * _drag(S, z_e, v_lo, C["Dn_el"], C["Dt_el"])
         # Weight (NED z down).
         W = C["W_el"]

@@ -20,6 +20,13 @@ Entry points (``<v>`` = ``lumped`` or ``quasi_static``; Jacobians are dense, row
 ``mct_<v>_outputs(x, [n,] u, e, p, y)``                              diagnostics (OUTPUT_NAMES)
 ``mct_quasi_static_residual(x, n, e, p, r, r_n, r_x, r_e)``          node balance + Jacobians
 
+and the same plant with the water at its load points as input (``w``, layout
+:func:`mcttool.derivation.current.water_layout`; C only, the compiled driver fills ``w``):
+
+``mct_<v>_fw(x, [n,] u, w, p, xdot)``, ``mct_<v>_outputs_w(x, [n,] u, w, p, y)``
+``mct_<v>_load_points(x, [n,] p, P)``                                NED load-point positions
+``mct_quasi_static_residual_w(x, n, w, p, r, r_n)``                  node balance, water frozen
+
 Everything here is deterministic for a fixed ``PYTHONHASHSEED``; ``mcttool regen`` runs it with
 ``PYTHONHASHSEED=0`` so that ``regen --check`` can compare files byte for byte.
 """
@@ -55,6 +62,10 @@ class Block:
     args: list[str]                      # argument array names, in call order
     outputs: list[tuple[str, list]]      # (array name, expressions)
     solve: bool = False                  # assemble nu_dot = M^-1 b (see _assemble)
+    kind: str = ""                       # how it is printed (default: its name)
+
+    def __post_init__(self):
+        self.kind = self.kind or self.name
 
 
 def _sorted_free(expr):
@@ -187,6 +198,39 @@ def prepare(model: PlantModel) -> list[Block]:
     return blocks
 
 
+def _cse(exprs):
+    return sp.cse(exprs, optimizations=None, order="none",
+                  symbols=sp.numbered_symbols("w_", real=True))
+
+
+def prepare_water(model: PlantModel) -> list[Block]:
+    """Entry points of the water-input model: state derivative, outputs, load points and, for
+    the quasi-static cable, the node balance with its Jacobian in the nodes (water frozen)."""
+    args = list(model.inputs())
+    core = list(model.M) + list(model.b) + list(model.rest)
+    reps, red = _cse(core)
+    blocks = [Block(name="fw", kind="f", args=args, solve=True,
+                    outputs=[("__reps__", reps), ("M", red[:49]), ("b", red[49:56]),
+                             ("rest", red[56:])])]
+    reps_o, red_o = _cse(list(model.outputs))
+    blocks.append(Block(name="outputs_w", kind="outputs", args=args,
+                        outputs=[("__reps__", reps_o), ("y", red_o)]))
+    pt_args = [a for a in args if a in ("x", "n", "p")]
+    reps_p, red_p = _cse(list(model.points))
+    blocks.append(Block(name="load_points", kind="points", args=pt_args,
+                        outputs=[("__reps__", reps_p), ("P", red_p)]))
+    if model.cable == "quasi_static":
+        reps_r, red_r = _cse(list(model.residual))
+        blocks.append(Block(name="residual_value_w", kind="residual_value",
+                            args=["x", "n", "w", "p"], outputs=[("__reps__", reps_r), ("r", red_r)]))
+        reps_rd, grad_r = _chain_rule(reps_r, list(model.n))
+        jr = _jacobian_of(red_r, grad_r, list(model.n))
+        blocks.append(Block(name="residual_w", kind="residual", args=["x", "n", "w", "p"],
+                            outputs=[("__reps__", reps_rd), ("r", red_r), ("r_v", jr),
+                                     ("__groups__", [("n", len(model.n))])]))
+    return blocks
+
+
 def _arg_map(model: PlantModel) -> dict:
     """SymPy base symbol -> 'array[index]' text for the printers."""
     mapping = {}
@@ -301,18 +345,20 @@ static int mct_solve7(double *M, double *B, int ncol) {
 
 def _c_signature(prefix: str, block: Block, model: PlantModel) -> str:
     ins = ", ".join(f"const double *{a}" for a in block.args)
-    if block.name == "f":
+    if block.kind == "f":
         outs = "double *xdot"
-    elif block.name == "jac":
+    elif block.kind == "jac":
         outs = "double *xdot, double *f_x, double *f_u, double *f_e"
         if model.cable == "quasi_static":
             outs += ", double *f_n"
-    elif block.name == "outputs":
+    elif block.kind == "outputs":
         outs = "double *y"
-    elif block.name == "residual_value":
+    elif block.kind == "points":
+        outs = "double *P"
+    elif block.kind == "residual_value":
         outs = "double *r"
     else:
-        outs = "double *r, double *r_n, double *r_x, double *r_e"
+        outs = ", ".join(["double *r"] + [f"double *r_{g}" for g, _ in dict(block.outputs)["__groups__"]])
     return f"int {prefix}_{block.name}({ins}, {outs})"
 
 
@@ -322,11 +368,11 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
     lines = [_c_signature(prefix, block, model) + " {"]
     for sym, ex in out["__reps__"]:
         lines.append(f"    const double {sym.name} = {pr.doprint(ex.xreplace(mapping))};")
-    if block.name in ("f", "jac"):
+    if block.kind in ("f", "jac"):
         lines.append("    double M[49];")
         for i, ex in enumerate(out["M"]):
             lines.append(f"    M[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-        if block.name == "f":
+        if block.kind == "f":
             for i, ex in enumerate(out["b"]):
                 lines.append(f"    xdot[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
             for i, ex in enumerate(out["rest"]):
@@ -383,10 +429,13 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
                         txt = "0.0" if ex == 0 else pr.doprint(ex.xreplace(mapping))
                         lines.append(f"    {tgt}[{(7 + k) * width + j}] = {txt};")
                 col += width
-    elif block.name == "outputs":
+    elif block.kind == "outputs":
         for i, ex in enumerate(out["y"]):
             lines.append(f"    y[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-    elif block.name == "residual_value":
+    elif block.kind == "points":
+        for i, ex in enumerate(out["P"]):
+            lines.append(f"    P[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+    elif block.kind == "residual_value":
         for i, ex in enumerate(out["r"]):
             lines.append(f"    r[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
     else:  # residual
@@ -409,23 +458,39 @@ def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
     return "\n".join(lines)
 
 
-def c_source(model: PlantModel, blocks: list[Block]) -> tuple[str, str]:
-    """C source and header text for one variant."""
+def c_source(model: PlantModel, blocks: list[Block], water: PlantModel | None = None,
+             water_blocks: list[Block] = ()) -> tuple[str, str]:
+    """C source and header text for one variant (and its water-input entry points)."""
+    from .current import water_layout
+
     prefix = f"mct_{model.cable}"
     mapping = _arg_map(model)
     guard = f"MCT_{model.cable.upper()}_H"
     sigs = [_c_signature(prefix, b, model) + ";" for b in blocks]
-    dims = [f"#define {prefix.upper()}_NX {model.nx}",
-            f"#define {prefix.upper()}_NN {model.n.shape[0]}",
-            f"#define {prefix.upper()}_NU 3", f"#define {prefix.upper()}_NE 3",
-            f"#define {prefix.upper()}_NP {model.S.p.shape[0]}",
-            f"#define {prefix.upper()}_NY {len(OUTPUT_NAMES)}"]
+    sigs += [_c_signature(prefix, b, water) + ";" for b in water_blocks]
+    lay = water_layout(model.S.n_strips, model.S.n_cable)
+    P = prefix.upper()
+    dims = [f"#define {P}_NX {model.nx}",
+            f"#define {P}_NN {model.n.shape[0]}",
+            f"#define {P}_NU 3", f"#define {P}_NE 3",
+            f"#define {P}_NP {model.S.p.shape[0]}",
+            f"#define {P}_NY {len(OUTPUT_NAMES)}"]
+    if water is not None:
+        g = lay["groups"]
+        dims += [f"#define {P}_NW {lay['nw']}", f"#define {P}_NLP {lay['n_points']}",
+                 f"#define {P}_NSTRIP {model.S.n_strips}", f"#define {P}_NCABLE {model.S.n_cable}",
+                 f"#define {P}_LP_MAIN {g['main'][0]}", f"#define {P}_LP_VBC {g['vbc'][0]}",
+                 f"#define {P}_LP_CABLE {g['cable'][0]}",
+                 f"#define {P}_W_GRAD {lay['gradient']}", f"#define {P}_W_ACC {lay['acceleration']}"]
     header = "\n".join([f"/* {BANNER} */", f"#ifndef {guard}", f"#define {guard}", *dims,
                         *sigs, f"#endif /* {guard} */", ""])
     body = [f"/* {BANNER} */", "#include <math.h>",
             "#ifndef M_PI\n#define M_PI 3.14159265358979323846\n#endif", f'#include "{prefix}.h"',
             _C_SOLVE]
     body += [_c_block(prefix, b, model, mapping) for b in blocks]
+    if water is not None:
+        wmap = _arg_map(water)
+        body += [_c_block(prefix, b, water, wmap) for b in water_blocks]
     return "\n\n".join(body) + "\n", header
 
 
@@ -549,12 +614,16 @@ def render_all() -> dict[str, str]:
     from mcttool.params import param_names
     from mcttool.states import ENV_NAMES, INPUT_NAMES, STATE_NAMES, cable_node_names
 
+    from .current import water_layout
+
     files: dict[str, str] = {"__init__.py": f'"""{BANNER}"""\n'}
     variants = {}
     for cable in CABLE_VARIANTS:
         model = build_model(cable)
         blocks = prepare(model)
-        c_text, h_text = c_source(model, blocks)
+        water = build_model(cable, water=True)
+        water_blocks = prepare_water(water)
+        c_text, h_text = c_source(model, blocks, water, water_blocks)
         files[f"mct_{cable}.c"] = c_text
         files[f"mct_{cable}.h"] = h_text
         files[f"plant_{cable}_casadi.py"] = casadi_source(model, blocks)
@@ -564,7 +633,8 @@ def render_all() -> dict[str, str]:
             "state_names": list(STATE_NAMES) + (list(cable_node_names(n_int))
                                                 if cable == "lumped" else []),
             "node_unknowns": list(cable_node_names(n_int))[:3 * n_int] if cable == "quasi_static" else [],
-            "entry_points": [f"mct_{cable}_{b.name}" for b in blocks],
+            "entry_points": [f"mct_{cable}_{b.name}" for b in (*blocks, *water_blocks)],
+            "water": water_layout(model.S.n_strips, model.S.n_cable),
             "files": [f"mct_{cable}.c", f"mct_{cable}.h", f"plant_{cable}_casadi.py"],
             "n_cable": model.S.n_cable, "n_strips": model.S.n_strips,
         }

@@ -9,13 +9,20 @@ current taken at the station's own depth. Station loads are quadratic drag,
 Areas, as coded (``sw_body_drag_as_coded``): ``a_x = S_i pi D^2/(4 kappa)`` (kappa = 1 for the main
 body, N for the chamber) and ``a_n = S_i D L / N``; consistent: the frontal area once,
 ``a_x = S_i/sum(S) pi D^2/4``, and Simpson's rule with ``h = L/(N-1)``: ``a_n = S_i h D``.
+
+Wave inertia (water-input models, ``sw_waves_as_coded`` = 0 only): each station also carries the
+Morison inertia force of the water acceleration ``a_w`` (NED, at the station),
+``f = rho V_i [C_Mx a_x, C_Mn a_y, C_Mn a_z]`` with ``a = L_BI a_w`` and the strip volume
+``V_i = S_i/sum(S) pi D^2/4 L``: the Froude-Krylov force of the wave's pressure gradient (the 1
+in ``C_M = 1 + C_a``) plus the added mass accelerated with the water (``C_a``). The added mass of
+the hull's own acceleration is the ``virtual_mass_factor`` of the mass matrix, as in the reference.
 """
 
 from __future__ import annotations
 
 import sympy as sp
 
-from .current import current_at
+from .current import current_at, load_point, water_acceleration
 from .frames import norm_eps
 
 
@@ -41,8 +48,21 @@ def body_stations(S, which: str):
         x_i = xc - L / 2 + L * sp.Integer(i) / (n - 1)
         a_x = s * w[i] * sp.pi * D**2 / (4 * kappa) + (1 - s) * w[i] / sum(w) * sp.pi * D**2 / 4
         a_n = s * w[i] * D * L / n + (1 - s) * w[i] * (L / (n - 1)) * D
-        stations.append((sp.Matrix([x_i, 0, zc]), a_x, a_n))
+        volume = w[i] / sum(w) * sp.pi * D**2 / 4 * L
+        stations.append((sp.Matrix([x_i, 0, zc]), a_x, a_n, volume))
     return stations, P[f"Cdx_{key}"], P[f"Cdn_{key}"]
+
+
+def wave_inertia(S, L_BI, station: int, volume):
+    """Body-frame Morison inertia force of the water acceleration on one strip (N)."""
+    P = S.P
+    a_w = water_acceleration(S, station)
+    if S.w is None:
+        return sp.zeros(3, 1)
+    a_b = L_BI * a_w
+    on = (1 - P["sw_waves_as_coded"]) * P["rho"] * volume
+    return on * sp.Matrix([P["Cm_wave_x"] * a_b[0], P["Cm_wave_n"] * a_b[1],
+                           P["Cm_wave_n"] * a_b[2]])
 
 
 def drag_loads(S, L_IB, L_BI):
@@ -53,14 +73,16 @@ def drag_loads(S, L_IB, L_BI):
     half_rho = P["rho"] / 2 * P["drag_scale"]
     F = sp.zeros(3, 1)
     M = sp.zeros(3, 1)
-    for which in ("main", "vbc"):
+    for offset, which in ((0, "main"), (S.n_strips, "vbc")):
         stations, cdx, cdn = body_stations(S, which)
-        for r_i, a_x, a_n in stations:
+        for i, (r_i, a_x, a_n, volume) in enumerate(stations):
             depth = S["z"] + (L_IB * r_i)[2]
-            v_r = vel + omega.cross(r_i) - L_BI * current_at(S, depth)
+            v_w = current_at(S, depth, load_point(S, which, i))
+            v_r = vel + omega.cross(r_i) - L_BI * v_w
             speed = norm_eps(v_r, P["eps_v"])
             f_i = -half_rho * speed * sp.Matrix([cdx * a_x * v_r[0], cdn * a_n * v_r[1],
                                                  cdn * a_n * v_r[2]])
+            f_i += wave_inertia(S, L_BI, offset + i, volume)
             F += f_i
             M += r_i.cross(f_i)
     return {"F": F, "M": M}

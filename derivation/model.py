@@ -14,6 +14,10 @@ Two variants:
     state = the 13 paper states; the interior node positions ``n`` are extra inputs that must
     satisfy ``r(x, n, e, p) = 0`` (the nodes' force balance, §6.3). The plant solves it by Newton;
     Jacobians of the 13-state model follow from the implicit-function theorem.
+
+Two environment forms (:mod:`.current`): ``water=False`` takes the linear profile ``e``;
+``water=True`` takes the water velocities ``w`` at the load points, whose NED positions are
+``points`` (rotor force point, hull stations, cable nodes 1..N).
 """
 
 from __future__ import annotations
@@ -23,8 +27,8 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .cable import lumped_cable
-from .drag import drag_loads
+from .cable import cap_kinematics, interior_positions, lumped_cable
+from .drag import body_stations, drag_loads
 from .frames import Rzyx, Tzyx
 from .hydrostatics import hydrostatic_loads, potential_energy
 from .rigid_body import kinetic_momenta_inertial, newton_euler
@@ -53,6 +57,8 @@ class PlantModel:
     residual: sp.Matrix          # quasi-static node force balance (empty for lumped)
     outputs: sp.Matrix           # diagnostics, OUTPUT_NAMES order
     energy: dict = field(default_factory=dict)  # symbolic energy/momentum (tests)
+    points: sp.Matrix = field(default_factory=lambda: sp.zeros(0, 1))  # load points, NED
+    water: bool = False          # environment is ``w`` (water at the load points), not ``e``
 
     @property
     def nx(self) -> int:
@@ -63,8 +69,23 @@ class PlantModel:
         args = {"x": self.x}
         if self.cable == "quasi_static":
             args["n"] = self.n
-        args.update(u=self.S.u, e=self.S.e, p=self.S.p)
+        if self.water:
+            args.update(u=self.S.u, w=self.S.w, p=self.S.p)
+        else:
+            args.update(u=self.S.u, e=self.S.e, p=self.S.p)
         return args
+
+
+def load_points(S, L_IB) -> sp.Matrix:
+    """NED positions of the load points (m), stacked: rotor force point, main-body and chamber
+    drag stations, cable nodes 1..N (interior nodes, then the attachment point)."""
+    pos = sp.Matrix([S["x"], S["y"], S["z"]])
+    pts = [pos + L_IB * sp.Matrix([S.P["x_rotor"], 0, 0])]
+    for which in ("main", "vbc"):
+        pts += [pos + L_IB * r_i for r_i, *_ in body_stations(S, which)[0]]
+    pts += interior_positions(S)
+    pts.append(cap_kinematics(S, L_IB)[0])
+    return sp.Matrix.vstack(*pts)
 
 
 def generator_torque(S) -> sp.Expr:
@@ -97,11 +118,12 @@ def _loads(S, L_IB, L_BI, static_cable: bool):
 
 @lru_cache(maxsize=None)
 def build_model(cable: str = "lumped", n_cable: int | None = None,
-                n_strips: int | None = None) -> PlantModel:
-    """Derive the symbolic plant for a cable variant (cached)."""
+                n_strips: int | None = None, water: bool = False) -> PlantModel:
+    """Derive the symbolic plant for a cable variant (cached); ``water`` selects the
+    environment form (:mod:`.current`)."""
     if cable not in CABLE_VARIANTS:
         raise ValueError(f"cable {cable!r} must be one of {CABLE_VARIANTS}")
-    S = make_symbols(n_cable, n_strips)
+    S = make_symbols(n_cable, n_strips, water=water)
     phi, theta, psi = S["phi"], S["theta"], S["psi"]
     L_IB = Rzyx(phi, theta, psi)
     L_BI = L_IB.T
@@ -137,5 +159,5 @@ def build_model(cable: str = "lumped", n_cable: int | None = None,
     P_I, H_I = kinetic_momenta_inertial(S, L_IB, pos)
     energy = {"potential": potential_energy(S, L_IB, pos), "P_I": P_I, "H_I": H_I}
     return PlantModel(cable=cable, S=S, x=x, M=M, b=b, rest=rest, n=n, residual=residual,
-                      outputs=outputs, energy=energy)
+                      outputs=outputs, energy=energy, points=load_points(S, L_IB), water=water)
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .current import current_at, current_direction
+from .current import axial_shear, current_at, load_point
 
 LAMBDA_EPS = sp.Rational(1, 10)
 
@@ -64,12 +64,12 @@ def rotor_inflow(S, L_IB, L_BI):
     P = S.P
     r_R = sp.Matrix([P["x_rotor"], 0, 0])
     depth_R = S["z"] + (L_IB * r_R)[2]
-    v_water = L_BI * current_at(S, depth_R)
+    v_water = L_BI * current_at(S, depth_R, load_point(S, "rotor", 0))
     omega = sp.Matrix([S["p_b"], S["q"], S["r"]])
     v_point = sp.Matrix([S["u"], S["v"], S["w"]]) + omega.cross(r_R)
     v_rel = v_water - v_point
     U_n = -v_rel[0]
-    sigma = -S["dU_dz"] * (L_BI * current_direction(S))[0]
+    sigma = -axial_shear(S, L_BI)
     eps = P["eps_v"]
     lam = S["p_r"] * P["R_rotor"] * U_n / (U_n**2 + eps**2)
     return U_n, sigma, lam, v_rel[1], v_rel[2]

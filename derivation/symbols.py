@@ -26,6 +26,7 @@ class Symbols:
     nodes: sp.Matrix    # lumped-cable interior node positions then velocities (may be empty)
     n_cable: int
     n_strips: int
+    w: sp.Matrix | None = None   # water kinematics at the load points (water-input models only)
 
     def __getitem__(self, name: str):
         """A state, input, environment or parameter symbol by name."""
@@ -35,8 +36,12 @@ class Symbols:
         return self.P[name]
 
 
-def make_symbols(n_cable: int | None = None, n_strips: int | None = None) -> Symbols:
-    """Create the symbols for a model with ``n_cable`` elements and ``n_strips`` drag stations."""
+def make_symbols(n_cable: int | None = None, n_strips: int | None = None,
+                 water: bool = False) -> Symbols:
+    """Create the symbols for a model with ``n_cable`` elements and ``n_strips`` drag stations.
+
+    ``water=True`` adds the vector ``w`` of water velocities (and accelerations) at the load
+    points (layout: :func:`mcttool.derivation.current.water_layout`)."""
     defaults = Params.__dataclass_fields__
     n_cable = int(defaults["n_cable"].default if n_cable is None else n_cable)
     n_strips = int(defaults["n_strips"].default if n_strips is None else n_strips)
@@ -55,4 +60,10 @@ def make_symbols(n_cable: int | None = None, n_strips: int | None = None) -> Sym
         else:
             P[fname] = by_name[fname]
     nodes = sp.Matrix(sp.symbols(cable_node_names(n_cable - 1), real=True))
-    return Symbols(x=x, u=u, e=e, p=p, P=P, nodes=nodes, n_cable=n_cable, n_strips=n_strips)
+    w = None
+    if water:
+        from .current import water_layout
+
+        nw = water_layout(n_strips, n_cable)["nw"]
+        w = sp.Matrix(sp.symbols([f"water{i}" for i in range(nw)], real=True))
+    return Symbols(x=x, u=u, e=e, p=p, P=P, nodes=nodes, n_cable=n_cable, n_strips=n_strips, w=w)

@@ -5,9 +5,21 @@
 #define MCT_LUMPED_NN 0
 #define MCT_LUMPED_NU 3
 #define MCT_LUMPED_NE 3
-#define MCT_LUMPED_NP 89
+#define MCT_LUMPED_NP 94
 #define MCT_LUMPED_NY 12
+#define MCT_LUMPED_NW 153
+#define MCT_LUMPED_NLP 28
+#define MCT_LUMPED_NSTRIP 11
+#define MCT_LUMPED_NCABLE 5
+#define MCT_LUMPED_LP_MAIN 1
+#define MCT_LUMPED_LP_VBC 12
+#define MCT_LUMPED_LP_CABLE 23
+#define MCT_LUMPED_W_GRAD 84
+#define MCT_LUMPED_W_ACC 87
 int mct_lumped_f(const double *x, const double *u, const double *e, const double *p, double *xdot);
 int mct_lumped_jac(const double *x, const double *u, const double *e, const double *p, double *xdot, double *f_x, double *f_u, double *f_e);
 int mct_lumped_outputs(const double *x, const double *u, const double *e, const double *p, double *y);
+int mct_lumped_fw(const double *x, const double *u, const double *w, const double *p, double *xdot);
+int mct_lumped_outputs_w(const double *x, const double *u, const double *w, const double *p, double *y);
+int mct_lumped_load_points(const double *x, const double *p, double *P);
 #endif /* MCT_LUMPED_H */

@@ -8894,3 +8894,2754 @@ int mct_quasi_static_residual(const double *x, const double *n, const double *e,
     r_e[35] = d1444*w0*w277 - d1461*w0*w277 - d1635*w278 - d1645*w278 + d1657*w0*(w250 - w252) + d1667*(-w275 - w276);
     return 0;
 }
+
+int mct_quasi_static_fw(const double *x, const double *n, const double *u, const double *w, const double *p, double *xdot) {
+    const double w_0 = p[21]*p[3];
+    const double w_1 = p[13]*p[21];
+    const double w_2 = p[1]*p[22];
+    const double w_3 = 2*w_2;
+    const double w_4 = u[1]*w_2;
+    const double w_5 = u[0]*w_2;
+    const double w_6 = p[82]*w_3;
+    const double w_7 = p[82]*w_4;
+    const double w_8 = p[82]*w_5;
+    const double w_9 = w_0 + w_1 + w_3 - w_4 - w_5 - w_6 + w_7 + w_8;
+    const double w_10 = p[6]*w_0;
+    const double w_11 = p[25]*w_3;
+    const double w_12 = p[25]*w_4;
+    const double w_13 = p[25]*w_5;
+    const double w_14 = p[25]*w_6;
+    const double w_15 = p[25]*w_7;
+    const double w_16 = p[25]*w_8;
+    const double w_17 = w_10 + w_11 - w_12 - w_13 - w_14 + w_15 + w_16;
+    const double w_18 = -w_17;
+    const double w_19 = p[24]*w_2;
+    const double w_20 = p[23]*w_2;
+    const double w_21 = p[5]*w_0;
+    const double w_22 = p[15]*w_1;
+    const double w_23 = p[24]*w_4;
+    const double w_24 = p[23]*w_5;
+    const double w_25 = p[82]*w_19;
+    const double w_26 = p[82]*w_20;
+    const double w_27 = p[24]*w_7;
+    const double w_28 = p[23]*w_8;
+    const double w_29 = w_19 + w_20 + w_21 + w_22 - w_23 - w_24 - w_25 - w_26 + w_27 + w_28;
+    const double w_30 = -w_29;
+    const double w_31 = p[21]*p[9];
+    const double w_32 = (p[25]*p[25]);
+    const double w_33 = w_3*w_32;
+    const double w_34 = w_32*w_4;
+    const double w_35 = w_32*w_5;
+    const double w_36 = w_32*w_6;
+    const double w_37 = w_32*w_7;
+    const double w_38 = w_32*w_8;
+    const double w_39 = w_33 - w_34 - w_35 - w_36 + w_37 + w_38;
+    const double w_40 = p[12]*p[21];
+    const double w_41 = p[25]*w_19;
+    const double w_42 = p[25]*w_20;
+    const double w_43 = p[24]*w_15;
+    const double w_44 = p[23]*w_16;
+    const double w_45 = p[1]*p[22]*p[23]*p[25]*p[82] + p[1]*p[22]*p[23]*p[25]*u[0] + p[1]*p[22]*p[24]*p[25]*p[82] + p[1]*p[22]*p[24]*p[25]*u[1] - w_40 - w_41 - w_42 - w_43 - w_44;
+    const double w_46 = (p[83]*p[83]);
+    const double w_47 = p[20]*p[83];
+    const double w_48 = p[17]*p[21];
+    const double w_49 = p[83]*w_48;
+    const double w_50 = p[10]*p[21];
+    const double w_51 = p[18]*p[21];
+    const double w_52 = (p[24]*p[24]);
+    const double w_53 = w_2*w_52;
+    const double w_54 = (p[23]*p[23]);
+    const double w_55 = w_2*w_54;
+    const double w_56 = w_4*w_52;
+    const double w_57 = w_5*w_54;
+    const double w_58 = p[82]*w_53;
+    const double w_59 = p[82]*w_55;
+    const double w_60 = w_52*w_7;
+    const double w_61 = w_54*w_8;
+    const double w_62 = w_53 + w_55 - w_56 - w_57 - w_58 - w_59 + w_60 + w_61;
+    const double w_63 = p[11]*p[21];
+    const double w_64 = p[19]*p[21];
+    const double w_65 = (1.0/p[66]);
+    const double w_66 = p[79]*w_65;
+    const double w_67 = 1 - p[79];
+    const double w_68 = 5*w_65*w_67;
+    const double w_69 = p[72]*w_66 + p[72]*w_68;
+    const double w_70 = -x[2];
+    const double w_71 = -p[73]*x[5] - w_70;
+    const double w_72 = sin(x[10]);
+    const double w_73 = sin(x[12]);
+    const double w_74 = w_72*w_73;
+    const double w_75 = sin(x[11]);
+    const double w_76 = cos(x[10]);
+    const double w_77 = cos(x[12]);
+    const double w_78 = w_76*w_77;
+    const double w_79 = w_74 + w_75*w_78;
+    const double w_80 = w_72*w_77;
+    const double w_81 = -w_73*w_76 + w_75*w_80;
+    const double w_82 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w_83 = p[74]*x[5] + x[0];
+    const double w_84 = cos(x[11]);
+    const double w_85 = w_83*w_84;
+    const double w_86 = w_71*w_79 + w_77*w_85 + w_81*w_82;
+    const double w_87 = p[73]*w_84;
+    const double w_88 = -n[9] + p[74]*w_79 + w_77*w_87 + x[7];
+    const double w_89 = w_73*w_75*w_76 - w_80;
+    const double w_90 = -n[10] + p[74]*w_89 + w_73*w_87 + x[8];
+    const double w_91 = -n[11] - p[73]*w_75 + p[74]*w_76*w_84 + x[9];
+    const double w_92 = sqrt((w_88*w_88) + (w_90*w_90) + (w_91*w_91));
+    const double w_93 = (1.0/w_92);
+    const double w_94 = w_88*w_93;
+    const double w_95 = w_74*w_75 + w_78;
+    const double w_96 = w_71*w_89 + w_73*w_85 + w_82*w_95;
+    const double w_97 = w_90*w_93;
+    const double w_98 = w_75*w_83;
+    const double w_99 = w_76*w_84;
+    const double w_100 = w_72*w_84;
+    const double w_101 = w_91*w_93;
+    const double w_102 = -p[79]*w_69*w_86 - w_67*w_69*(w_101*(w_100*w_82 + w_71*w_99 - w_98) + w_86*w_94 + w_96*w_97);
+    const double w_103 = (1.0/5.0)*p[66] - w_92;
+    const double w_104 = ((w_103 < 0) ? (
+   -w_103*(p[70]*w_66 + p[70]*w_68)
+)
+: (
+   0
+));
+    const double w_105 = -w[81] + w_86;
+    const double w_106 = -w[82] + w_96;
+    const double w_107 = w[83] - w_71*w_76*w_84 - w_72*w_82*w_84 + w_98;
+    const double w_108 = -w_107;
+    const double w_109 = w_101*w_108 + w_105*w_94 + w_106*w_97;
+    const double w_110 = w_101*w_109;
+    const double w_111 = -w_107 - w_110;
+    const double w_112 = (p[76]*p[76]);
+    const double w_113 = w_109*w_94;
+    const double w_114 = w_105 - w_113;
+    const double w_115 = w_109*w_97;
+    const double w_116 = w_106 - w_115;
+    const double w_117 = (w_111*w_111) + w_112 + (w_114*w_114) + (w_116*w_116);
+    const double w_118 = sqrt(w_117);
+    const double w_119 = (1.0/4.0)*p[1];
+    const double w_120 = p[66]*p[67]*p[71];
+    const double w_121 = p[79]*w_119*w_120;
+    const double w_122 = (1.0/20.0)*p[1]*w_120*w_67;
+    const double w_123 = (w_105*w_105) + (w_106*w_106) + (w_108*w_108) + w_112;
+    const double w_124 = (1.0/w_123);
+    const double w_125 = pow(w_123, -1.0/2.0);
+    const double w_126 = (w_109*w_109) + w_112;
+    const double w_127 = sqrt(w_126);
+    const double w_128 = w_118*w_124*w_127;
+    const double w_129 = w_123*(-w_121 - w_122)*((2.0/5.0)*w_117*w_124 + (1.0/10.0)*w_118*w_125 - 2.0/5.0*w_124*w_126 - 1.0/10.0*w_125*w_127 - 11.0/500.0*w_128 + 1.0/2.0)/w_118;
+    const double w_130 = w_123*(M_PI*w_121 + M_PI*w_122)*((389.0/2000.0)*w_118*w_125 + (203.0/1000.0)*w_125*w_127 - 681.0/5000.0*w_128 - 389.0/2000.0)/w_127;
+    const double w_131 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w_101*w_102 - w_101*w_104 - w_110*w_130 + w_111*w_129;
+    const double w_132 = w_102*w_94 - w_104*w_94 - w_113*w_130 + w_114*w_129;
+    const double w_133 = w_77*w_84;
+    const double w_134 = w_102*w_97 - w_104*w_97 - w_115*w_130 + w_116*w_129;
+    const double w_135 = w_73*w_84;
+    const double w_136 = -w_131*w_75 + w_132*w_133 + w_134*w_135;
+    const double w_137 = p[56]*x[5] + x[0];
+    const double w_138 = -w[10]*w_135 + w[11]*w_75 - w[9]*w_133 + w_137;
+    const double w_139 = -p[55];
+    const double w_140 = (3.0/10.0)*p[53];
+    const double w_141 = -w_139 - w_140;
+    const double w_142 = -w[10]*w_89 - w[11]*w_99 - w[9]*w_79 - w_141*x[5] - w_70;
+    const double w_143 = -x[1];
+    const double w_144 = p[56]*x[3] + w_143;
+    const double w_145 = -w[10]*w_95 - w[11]*w_100 - w[9]*w_81 + w_141*x[6] - w_144;
+    const double w_146 = sqrt(w_112 + (w_138*w_138) + (w_142*w_142) + (w_145*w_145));
+    const double w_147 = 1.0/15.0 - 1.0/15.0*p[78];
+    const double w_148 = (p[54]*p[54]);
+    const double w_149 = M_PI*w_148;
+    const double w_150 = (1.0/4.0)*w_149;
+    const double w_151 = p[78]*w_149;
+    const double w_152 = (1.0/2.0)*p[1];
+    const double w_153 = p[65]*w_152;
+    const double w_154 = p[57]*w_153;
+    const double w_155 = w_154*(w_147*w_150 + (1.0/6.0)*w_151);
+    const double w_156 = 1 - p[89];
+    const double w_157 = -1.0/60.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[93]*w_133 + w[94]*w_135 - w[95]*w_75) + w_138*w_146*w_155;
+    const double w_158 = -w[12]*w_133 - w[13]*w_135 + w[14]*w_75 + w_137;
+    const double w_159 = (1.0/5.0)*p[53];
+    const double w_160 = -w_139 - w_159;
+    const double w_161 = -w[12]*w_79 - w[13]*w_89 - w[14]*w_99 - w_160*x[5] - w_70;
+    const double w_162 = -w[12]*w_81 - w[13]*w_95 - w[14]*w_100 - w_144 + w_160*x[6];
+    const double w_163 = sqrt(w_112 + (w_158*w_158) + (w_161*w_161) + (w_162*w_162));
+    const double w_164 = (1.0/3.0)*p[78];
+    const double w_165 = 2.0/15.0 - 2.0/15.0*p[78];
+    const double w_166 = w_154*(w_149*w_164 + w_150*w_165);
+    const double w_167 = -1.0/30.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[96]*w_133 + w[97]*w_135 - w[98]*w_75) + w_158*w_163*w_166;
+    const double w_168 = -w[15]*w_133 - w[16]*w_135 + w[17]*w_75 + w_137;
+    const double w_169 = (1.0/10.0)*p[53];
+    const double w_170 = -w_139 - w_169;
+    const double w_171 = -w[15]*w_79 - w[16]*w_89 - w[17]*w_99 - w_170*x[5] - w_70;
+    const double w_172 = -w[15]*w_81 - w[16]*w_95 - w[17]*w_100 - w_144 + w_170*x[6];
+    const double w_173 = sqrt(w_112 + (w_168*w_168) + (w_171*w_171) + (w_172*w_172));
+    const double w_174 = -1.0/60.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[100]*w_135 - w[101]*w_75 + w[99]*w_133) + w_155*w_168*w_173;
+    const double w_175 = -w[18]*w_133 - w[19]*w_135 + w[20]*w_75 + w_137;
+    const double w_176 = -p[55]*x[5] - w[18]*w_79 - w[19]*w_89 - w[20]*w_99 - w_70;
+    const double w_177 = p[55]*x[6] - w[18]*w_81 - w[19]*w_95 - w[20]*w_100 - w_144;
+    const double w_178 = sqrt(w_112 + (w_175*w_175) + (w_176*w_176) + (w_177*w_177));
+    const double w_179 = -1.0/30.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[102]*w_133 + w[103]*w_135 - w[104]*w_75) + w_166*w_175*w_178;
+    const double w_180 = -w[21]*w_133 - w[22]*w_135 + w[23]*w_75 + w_137;
+    const double w_181 = p[55] + w_169;
+    const double w_182 = -w[21]*w_79 - w[22]*w_89 - w[23]*w_99 - w_181*x[5] - w_70;
+    const double w_183 = -w[21]*w_81 - w[22]*w_95 - w[23]*w_100 - w_144 + w_181*x[6];
+    const double w_184 = sqrt(w_112 + (w_180*w_180) + (w_182*w_182) + (w_183*w_183));
+    const double w_185 = -1.0/60.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[105]*w_133 + w[106]*w_135 - w[107]*w_75) + w_155*w_180*w_184;
+    const double w_186 = -w[24]*w_133 - w[25]*w_135 + w[26]*w_75 + w_137;
+    const double w_187 = p[55] + w_159;
+    const double w_188 = -w[24]*w_79 - w[25]*w_89 - w[26]*w_99 - w_187*x[5] - w_70;
+    const double w_189 = -w[24]*w_81 - w[25]*w_95 - w[26]*w_100 - w_144 + w_187*x[6];
+    const double w_190 = sqrt(w_112 + (w_186*w_186) + (w_188*w_188) + (w_189*w_189));
+    const double w_191 = -1.0/30.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[108]*w_133 + w[109]*w_135 - w[110]*w_75) + w_166*w_186*w_190;
+    const double w_192 = -w[27]*w_133 - w[28]*w_135 + w[29]*w_75 + w_137;
+    const double w_193 = p[55] + w_140;
+    const double w_194 = -w[27]*w_79 - w[28]*w_89 - w[29]*w_99 - w_193*x[5] - w_70;
+    const double w_195 = -w[27]*w_81 - w[28]*w_95 - w[29]*w_100 - w_144 + w_193*x[6];
+    const double w_196 = sqrt(w_112 + (w_192*w_192) + (w_194*w_194) + (w_195*w_195));
+    const double w_197 = -1.0/60.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[111]*w_133 + w[112]*w_135 - w[113]*w_75) + w_155*w_192*w_196;
+    const double w_198 = -w[30]*w_133 - w[31]*w_135 + w[32]*w_75 + w_137;
+    const double w_199 = (2.0/5.0)*p[53];
+    const double w_200 = p[55] + w_199;
+    const double w_201 = -w[30]*w_79 - w[31]*w_89 - w[32]*w_99 - w_200*x[5] - w_70;
+    const double w_202 = -w[30]*w_81 - w[31]*w_95 - w[32]*w_100 - w_144 + w_200*x[6];
+    const double w_203 = sqrt(w_112 + (w_198*w_198) + (w_201*w_201) + (w_202*w_202));
+    const double w_204 = -1.0/30.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[114]*w_133 + w[115]*w_135 - w[116]*w_75) + w_166*w_198*w_203;
+    const double w_205 = -w[33]*w_133 - w[34]*w_135 + w[35]*w_75 + w_137;
+    const double w_206 = (1.0/2.0)*p[53];
+    const double w_207 = p[55] + w_206;
+    const double w_208 = -w[33]*w_79 - w[34]*w_89 - w[35]*w_99 - w_207*x[5] - w_70;
+    const double w_209 = -w[33]*w_81 - w[34]*w_95 - w[35]*w_100 - w_144 + w_207*x[6];
+    const double w_210 = sqrt(w_112 + (w_205*w_205) + (w_208*w_208) + (w_209*w_209));
+    const double w_211 = 1.0/30.0 - 1.0/30.0*p[78];
+    const double w_212 = w_154*(w_150*w_211 + (1.0/12.0)*w_151);
+    const double w_213 = -1.0/120.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[117]*w_133 + w[118]*w_135 - w[119]*w_75) + w_205*w_210*w_212;
+    const double w_214 = -w[3]*w_133 - w[4]*w_135 + w[5]*w_75 + w_137;
+    const double w_215 = -w_139 - w_206;
+    const double w_216 = -w[3]*w_79 - w[4]*w_89 - w[5]*w_99 - w_215*x[5] - w_70;
+    const double w_217 = -w[3]*w_81 - w[4]*w_95 - w[5]*w_100 - w_144 + w_215*x[6];
+    const double w_218 = sqrt(w_112 + (w_214*w_214) + (w_216*w_216) + (w_217*w_217));
+    const double w_219 = -1.0/120.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[87]*w_133 + w[88]*w_135 - w[89]*w_75) + w_212*w_214*w_218;
+    const double w_220 = -w[6]*w_133 - w[7]*w_135 + w[8]*w_75 + w_137;
+    const double w_221 = -w_139 - w_199;
+    const double w_222 = -w[6]*w_79 - w[7]*w_89 - w[8]*w_99 - w_221*x[5] - w_70;
+    const double w_223 = -w[6]*w_81 - w[7]*w_95 - w[8]*w_100 - w_144 + w_221*x[6];
+    const double w_224 = sqrt(w_112 + (w_220*w_220) + (w_222*w_222) + (w_223*w_223));
+    const double w_225 = -1.0/30.0*M_PI*p[1]*p[53]*p[93]*w_148*w_156*(w[90]*w_133 + w[91]*w_135 - w[92]*w_75) + w_166*w_220*w_224;
+    const double w_226 = p[62]*x[5] + x[0];
+    const double w_227 = -w[36]*w_133 - w[37]*w_135 + w[38]*w_75 + w_226;
+    const double w_228 = (1.0/2.0)*p[59];
+    const double w_229 = -p[61];
+    const double w_230 = -w_228 - w_229;
+    const double w_231 = -w[36]*w_79 - w[37]*w_89 - w[38]*w_99 - w_230*x[5] - w_70;
+    const double w_232 = p[62]*x[3] + w_143;
+    const double w_233 = -w[36]*w_81 - w[37]*w_95 - w[38]*w_100 + w_230*x[6] - w_232;
+    const double w_234 = sqrt(w_112 + (w_227*w_227) + (w_231*w_231) + (w_233*w_233));
+    const double w_235 = (p[60]*p[60]);
+    const double w_236 = M_PI*w_235;
+    const double w_237 = (1.0/4.0)*w_236;
+    const double w_238 = p[78]*w_236;
+    const double w_239 = p[63]*w_153;
+    const double w_240 = w_239*(w_211*w_237 + (1.0/132.0)*w_238);
+    const double w_241 = -1.0/120.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[120]*w_133 + w[121]*w_135 - w[122]*w_75) + w_227*w_234*w_240;
+    const double w_242 = -w[39]*w_133 - w[40]*w_135 + w[41]*w_75 + w_226;
+    const double w_243 = (2.0/5.0)*p[59];
+    const double w_244 = -w_229 - w_243;
+    const double w_245 = -w[39]*w_79 - w[40]*w_89 - w[41]*w_99 - w_244*x[5] - w_70;
+    const double w_246 = -w[39]*w_81 - w[40]*w_95 - w[41]*w_100 - w_232 + w_244*x[6];
+    const double w_247 = sqrt(w_112 + (w_242*w_242) + (w_245*w_245) + (w_246*w_246));
+    const double w_248 = w_239*(w_165*w_237 + (1.0/33.0)*w_238);
+    const double w_249 = -1.0/30.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[123]*w_133 + w[124]*w_135 - w[125]*w_75) + w_242*w_247*w_248;
+    const double w_250 = -w[42]*w_133 - w[43]*w_135 + w[44]*w_75 + w_226;
+    const double w_251 = (3.0/10.0)*p[59];
+    const double w_252 = -w_229 - w_251;
+    const double w_253 = -w[42]*w_79 - w[43]*w_89 - w[44]*w_99 - w_252*x[5] - w_70;
+    const double w_254 = -w[42]*w_81 - w[43]*w_95 - w[44]*w_100 - w_232 + w_252*x[6];
+    const double w_255 = sqrt(w_112 + (w_250*w_250) + (w_253*w_253) + (w_254*w_254));
+    const double w_256 = w_239*(w_147*w_237 + (1.0/66.0)*w_238);
+    const double w_257 = -1.0/60.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[126]*w_133 + w[127]*w_135 - w[128]*w_75) + w_250*w_255*w_256;
+    const double w_258 = -w[45]*w_133 - w[46]*w_135 + w[47]*w_75 + w_226;
+    const double w_259 = (1.0/5.0)*p[59];
+    const double w_260 = -w_229 - w_259;
+    const double w_261 = -w[45]*w_79 - w[46]*w_89 - w[47]*w_99 - w_260*x[5] - w_70;
+    const double w_262 = -w[45]*w_81 - w[46]*w_95 - w[47]*w_100 - w_232 + w_260*x[6];
+    const double w_263 = sqrt(w_112 + (w_258*w_258) + (w_261*w_261) + (w_262*w_262));
+    const double w_264 = -1.0/30.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[129]*w_133 + w[130]*w_135 - w[131]*w_75) + w_248*w_258*w_263;
+    const double w_265 = -w[48]*w_133 - w[49]*w_135 + w[50]*w_75 + w_226;
+    const double w_266 = (1.0/10.0)*p[59];
+    const double w_267 = -w_229 - w_266;
+    const double w_268 = -w[48]*w_79 - w[49]*w_89 - w[50]*w_99 - w_267*x[5] - w_70;
+    const double w_269 = -w[48]*w_81 - w[49]*w_95 - w[50]*w_100 - w_232 + w_267*x[6];
+    const double w_270 = sqrt(w_112 + (w_265*w_265) + (w_268*w_268) + (w_269*w_269));
+    const double w_271 = -1.0/60.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[132]*w_133 + w[133]*w_135 - w[134]*w_75) + w_256*w_265*w_270;
+    const double w_272 = -w[51]*w_133 - w[52]*w_135 + w[53]*w_75 + w_226;
+    const double w_273 = -p[61]*x[5] - w[51]*w_79 - w[52]*w_89 - w[53]*w_99 - w_70;
+    const double w_274 = p[61]*x[6] - w[51]*w_81 - w[52]*w_95 - w[53]*w_100 - w_232;
+    const double w_275 = sqrt(w_112 + (w_272*w_272) + (w_273*w_273) + (w_274*w_274));
+    const double w_276 = -1.0/30.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[135]*w_133 + w[136]*w_135 - w[137]*w_75) + w_248*w_272*w_275;
+    const double w_277 = -w[54]*w_133 - w[55]*w_135 + w[56]*w_75 + w_226;
+    const double w_278 = p[61] + w_266;
+    const double w_279 = -w[54]*w_79 - w[55]*w_89 - w[56]*w_99 - w_278*x[5] - w_70;
+    const double w_280 = -w[54]*w_81 - w[55]*w_95 - w[56]*w_100 - w_232 + w_278*x[6];
+    const double w_281 = sqrt(w_112 + (w_277*w_277) + (w_279*w_279) + (w_280*w_280));
+    const double w_282 = -1.0/60.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[138]*w_133 + w[139]*w_135 - w[140]*w_75) + w_256*w_277*w_281;
+    const double w_283 = -w[57]*w_133 - w[58]*w_135 + w[59]*w_75 + w_226;
+    const double w_284 = p[61] + w_259;
+    const double w_285 = -w[57]*w_79 - w[58]*w_89 - w[59]*w_99 - w_284*x[5] - w_70;
+    const double w_286 = -w[57]*w_81 - w[58]*w_95 - w[59]*w_100 - w_232 + w_284*x[6];
+    const double w_287 = sqrt(w_112 + (w_283*w_283) + (w_285*w_285) + (w_286*w_286));
+    const double w_288 = -1.0/30.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[141]*w_133 + w[142]*w_135 - w[143]*w_75) + w_248*w_283*w_287;
+    const double w_289 = -w[60]*w_133 - w[61]*w_135 + w[62]*w_75 + w_226;
+    const double w_290 = p[61] + w_251;
+    const double w_291 = -w[60]*w_79 - w[61]*w_89 - w[62]*w_99 - w_290*x[5] - w_70;
+    const double w_292 = -w[60]*w_81 - w[61]*w_95 - w[62]*w_100 - w_232 + w_290*x[6];
+    const double w_293 = sqrt(w_112 + (w_289*w_289) + (w_291*w_291) + (w_292*w_292));
+    const double w_294 = -1.0/60.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[144]*w_133 + w[145]*w_135 - w[146]*w_75) + w_256*w_289*w_293;
+    const double w_295 = -w[63]*w_133 - w[64]*w_135 + w[65]*w_75 + w_226;
+    const double w_296 = p[61] + w_243;
+    const double w_297 = -w[63]*w_79 - w[64]*w_89 - w[65]*w_99 - w_296*x[5] - w_70;
+    const double w_298 = -w[63]*w_81 - w[64]*w_95 - w[65]*w_100 - w_232 + w_296*x[6];
+    const double w_299 = sqrt(w_112 + (w_295*w_295) + (w_297*w_297) + (w_298*w_298));
+    const double w_300 = -1.0/30.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[147]*w_133 + w[148]*w_135 - w[149]*w_75) + w_248*w_295*w_299;
+    const double w_301 = -w[66]*w_133 - w[67]*w_135 + w[68]*w_75 + w_226;
+    const double w_302 = p[61] + w_228;
+    const double w_303 = -w[66]*w_79 - w[67]*w_89 - w[68]*w_99 - w_302*x[5] - w_70;
+    const double w_304 = -w[66]*w_81 - w[67]*w_95 - w[68]*w_100 - w_232 + w_302*x[6];
+    const double w_305 = sqrt(w_112 + (w_301*w_301) + (w_303*w_303) + (w_304*w_304));
+    const double w_306 = -1.0/120.0*M_PI*p[1]*p[59]*p[93]*w_156*w_235*(w[150]*w_133 + w[151]*w_135 - w[152]*w_75) + w_240*w_301*w_305;
+    const double w_307 = p[0]*w_75;
+    const double w_308 = p[4]*w_307;
+    const double w_309 = p[14]*w_307;
+    const double w_310 = p[3]*w_307;
+    const double w_311 = w_307*w_4;
+    const double w_312 = w_307*w_5;
+    const double w_313 = (x[5]*x[5]);
+    const double w_314 = (x[6]*x[6]);
+    const double w_315 = x[1]*x[6];
+    const double w_316 = x[2]*x[5];
+    const double w_317 = x[3]*x[6];
+    const double w_318 = -w[0]*w_133 - w[1]*w_135 + w[2]*w_75 + x[0];
+    const double w_319 = (w_318*w_318);
+    const double w_320 = w_112 + w_319;
+    const double w_321 = (p[26]*p[26]);
+    const double w_322 = -w[84]*w_133 - w[85]*w_135 + w[86]*w_75;
+    const double w_323 = (w_84*w_84);
+    const double w_324 = w_321*(w_322*w_322)*(w_323*(w_72*w_72) + w_323*(w_76*w_76));
+    const double w_325 = p[86]*w_321;
+    const double w_326 = (1.0/p[31]);
+    const double w_327 = -p[30] + p[32];
+    const double w_328 = w_326*w_327;
+    const double w_329 = w_318*x[4]/w_320;
+    const double w_330 = p[26]*w_329;
+    const double w_331 = -p[30] + w_330;
+    const double w_332 = -w_326*w_331;
+    const double w_333 = -w_328 - w_332;
+    const double w_334 = 2*p[43];
+    const double w_335 = (w_327*w_327);
+    const double w_336 = (1.0/(p[31]*p[31]));
+    const double w_337 = 3*w_336;
+    const double w_338 = p[44]*w_337;
+    const double w_339 = (w_327*w_327*w_327);
+    const double w_340 = (1.0/(p[31]*p[31]*p[31]));
+    const double w_341 = 4*w_340;
+    const double w_342 = p[45]*w_341;
+    const double w_343 = (w_327*w_327*w_327*w_327);
+    const double w_344 = (1.0/(p[31]*p[31]*p[31]*p[31]));
+    const double w_345 = 5*w_344;
+    const double w_346 = p[46]*w_345;
+    const double w_347 = pow(w_327, 5);
+    const double w_348 = pow(p[31], -5);
+    const double w_349 = 6*w_348;
+    const double w_350 = p[47]*w_349;
+    const double w_351 = p[43]*w_336;
+    const double w_352 = p[44]*w_340;
+    const double w_353 = p[45]*w_344;
+    const double w_354 = p[46]*w_348;
+    const double w_355 = pow(w_327, 6);
+    const double w_356 = pow(p[31], -6);
+    const double w_357 = p[47]*w_356;
+    const double w_358 = p[32] > w_330;
+    const double w_359 = -p[30] + p[33];
+    const double w_360 = w_326*w_359;
+    const double w_361 = -w_332 - w_360;
+    const double w_362 = (w_359*w_359);
+    const double w_363 = (w_359*w_359*w_359);
+    const double w_364 = (w_359*w_359*w_359*w_359);
+    const double w_365 = pow(w_359, 5);
+    const double w_366 = pow(w_359, 6);
+    const double w_367 = p[33] < w_330;
+    const double w_368 = w_326*w_331;
+    const double w_369 = (w_331*w_331);
+    const double w_370 = (w_331*w_331*w_331);
+    const double w_371 = (w_331*w_331*w_331*w_331);
+    const double w_372 = pow(w_331, 5);
+    const double w_373 = pow(w_331, 6);
+    const double w_374 = p[28]*((w_358) ? (
+   p[41] + p[42]*w_328 + w_333*(p[42] + w_328*w_334 + w_335*w_338 + w_339*w_342 + w_343*w_346 + w_347*w_350) + w_335*w_351 + w_339*w_352 + w_343*w_353 + w_347*w_354 + w_355*w_357
+)
+: ((w_367) ? (
+   p[41] + p[42]*w_360 + w_351*w_362 + w_352*w_363 + w_353*w_364 + w_354*w_365 + w_357*w_366 + w_361*(p[42] + w_334*w_360 + w_338*w_362 + w_342*w_363 + w_346*w_364 + w_350*w_365)
+)
+: (
+   p[41] + p[42]*w_368 + w_351*w_369 + w_352*w_370 + w_353*w_371 + w_354*w_372 + w_357*w_373
+)));
+    const double w_375 = M_PI*w_152;
+    const double w_376 = p[85]*(w_100*w_131 + w_132*w_81 + w_134*w_95);
+    const double w_377 = 2.0/3.0 - 2.0/3.0*p[78];
+    const double w_378 = p[54]*w_169;
+    const double w_379 = (2.0/33.0)*p[78];
+    const double w_380 = p[53]*p[54];
+    const double w_381 = p[58]*w_153;
+    const double w_382 = w_381*(w_377*w_378 + w_379*w_380);
+    const double w_383 = w_146*w_382;
+    const double w_384 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[93]*w_81 + w[94]*w_95 + w[95]*w_100) + w_145*w_383;
+    const double w_385 = 4.0/3.0 - 4.0/3.0*p[78];
+    const double w_386 = p[78]*w_380;
+    const double w_387 = w_381*(w_378*w_385 + (4.0/33.0)*w_386);
+    const double w_388 = w_163*w_387;
+    const double w_389 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[96]*w_81 + w[97]*w_95 + w[98]*w_100) + w_162*w_388;
+    const double w_390 = w_173*w_382;
+    const double w_391 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[100]*w_95 + w[101]*w_100 + w[99]*w_81) + w_172*w_390;
+    const double w_392 = w_178*w_387;
+    const double w_393 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[102]*w_81 + w[103]*w_95 + w[104]*w_100) + w_177*w_392;
+    const double w_394 = w_184*w_382;
+    const double w_395 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[105]*w_81 + w[106]*w_95 + w[107]*w_100) + w_183*w_394;
+    const double w_396 = w_190*w_387;
+    const double w_397 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[108]*w_81 + w[109]*w_95 + w[110]*w_100) + w_189*w_396;
+    const double w_398 = w_196*w_382;
+    const double w_399 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[111]*w_81 + w[112]*w_95 + w[113]*w_100) + w_195*w_398;
+    const double w_400 = w_203*w_387;
+    const double w_401 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[114]*w_81 + w[115]*w_95 + w[116]*w_100) + w_202*w_400;
+    const double w_402 = 1.0/3.0 - w_164;
+    const double w_403 = w_381*(w_378*w_402 + (1.0/33.0)*w_386);
+    const double w_404 = w_210*w_403;
+    const double w_405 = -1.0/120.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[117]*w_81 + w[118]*w_95 + w[119]*w_100) + w_209*w_404;
+    const double w_406 = w_218*w_403;
+    const double w_407 = -1.0/120.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[87]*w_81 + w[88]*w_95 + w[89]*w_100) + w_217*w_406;
+    const double w_408 = w_224*w_387;
+    const double w_409 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[90]*w_81 + w[91]*w_95 + w[92]*w_100) + w_223*w_408;
+    const double w_410 = p[60]*w_266;
+    const double w_411 = p[59]*p[60];
+    const double w_412 = p[78]*w_411;
+    const double w_413 = p[64]*w_153;
+    const double w_414 = w_413*(w_402*w_410 + (1.0/33.0)*w_412);
+    const double w_415 = w_234*w_414;
+    const double w_416 = -1.0/120.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[120]*w_81 + w[121]*w_95 + w[122]*w_100) + w_233*w_415;
+    const double w_417 = w_413*(w_385*w_410 + (4.0/33.0)*w_412);
+    const double w_418 = w_247*w_417;
+    const double w_419 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[123]*w_81 + w[124]*w_95 + w[125]*w_100) + w_246*w_418;
+    const double w_420 = w_413*(w_377*w_410 + w_379*w_411);
+    const double w_421 = w_255*w_420;
+    const double w_422 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[126]*w_81 + w[127]*w_95 + w[128]*w_100) + w_254*w_421;
+    const double w_423 = w_263*w_417;
+    const double w_424 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[129]*w_81 + w[130]*w_95 + w[131]*w_100) + w_262*w_423;
+    const double w_425 = w_270*w_420;
+    const double w_426 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[132]*w_81 + w[133]*w_95 + w[134]*w_100) + w_269*w_425;
+    const double w_427 = w_275*w_417;
+    const double w_428 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[135]*w_81 + w[136]*w_95 + w[137]*w_100) + w_274*w_427;
+    const double w_429 = w_281*w_420;
+    const double w_430 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[138]*w_81 + w[139]*w_95 + w[140]*w_100) + w_280*w_429;
+    const double w_431 = w_287*w_417;
+    const double w_432 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[141]*w_81 + w[142]*w_95 + w[143]*w_100) + w_286*w_431;
+    const double w_433 = w_293*w_420;
+    const double w_434 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[144]*w_81 + w[145]*w_95 + w[146]*w_100) + w_292*w_433;
+    const double w_435 = w_299*w_417;
+    const double w_436 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[147]*w_81 + w[148]*w_95 + w[149]*w_100) + w_298*w_435;
+    const double w_437 = w_305*w_414;
+    const double w_438 = -1.0/120.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[150]*w_81 + w[151]*w_95 + w[152]*w_100) + w_304*w_437;
+    const double w_439 = p[0]*w_100;
+    const double w_440 = p[4]*w_439;
+    const double w_441 = p[14]*w_439;
+    const double w_442 = w_4*w_439;
+    const double w_443 = w_439*w_5;
+    const double w_444 = x[2]*x[3];
+    const double w_445 = w_1*w_444;
+    const double w_446 = x[0]*x[6];
+    const double w_447 = p[80]*x[4];
+    const double w_448 = w_1*w_447;
+    const double w_449 = x[3]*x[5];
+    const double w_450 = x[5]*x[6];
+    const double w_451 = w_22*w_449;
+    const double w_452 = p[27]*x[5] + w[0]*w_79 + w[1]*w_89 + w[2]*w_99 + w_70;
+    const double w_453 = -p[27]*x[6] + w[0]*w_81 + w[1]*w_95 + w[2]*w_100 + w_143;
+    const double w_454 = M_PI*w_318;
+    const double w_455 = w_152*w_454;
+    const double w_456 = w_325*w_455;
+    const double w_457 = w_447*x[5];
+    const double w_458 = w_131*w_99 + w_132*w_79 + w_134*w_89;
+    const double w_459 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[102]*w_79 + w[103]*w_89 + w[104]*w_99) + w_176*w_392;
+    const double w_460 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[135]*w_79 + w[136]*w_89 + w[137]*w_99) + w_273*w_427;
+    const double w_461 = -1.0/120.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[117]*w_79 + w[118]*w_89 + w[119]*w_99) + w_208*w_404;
+    const double w_462 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[93]*w_79 + w[94]*w_89 + w[95]*w_99) + w_142*w_383;
+    const double w_463 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[90]*w_79 + w[91]*w_89 + w[92]*w_99) + w_222*w_408;
+    const double w_464 = -1.0/120.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[87]*w_79 + w[88]*w_89 + w[89]*w_99) + w_216*w_406;
+    const double w_465 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[96]*w_79 + w[97]*w_89 + w[98]*w_99) + w_161*w_388;
+    const double w_466 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[100]*w_89 + w[101]*w_99 + w[99]*w_79) + w_171*w_390;
+    const double w_467 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[108]*w_79 + w[109]*w_89 + w[110]*w_99) + w_188*w_396;
+    const double w_468 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[105]*w_79 + w[106]*w_89 + w[107]*w_99) + w_182*w_394;
+    const double w_469 = -1.0/30.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[114]*w_79 + w[115]*w_89 + w[116]*w_99) + w_201*w_400;
+    const double w_470 = -1.0/60.0*M_PI*p[1]*p[53]*p[92]*w_148*w_156*(w[111]*w_79 + w[112]*w_89 + w[113]*w_99) + w_194*w_398;
+    const double w_471 = -1.0/120.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[150]*w_79 + w[151]*w_89 + w[152]*w_99) + w_303*w_437;
+    const double w_472 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[126]*w_79 + w[127]*w_89 + w[128]*w_99) + w_253*w_421;
+    const double w_473 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[123]*w_79 + w[124]*w_89 + w[125]*w_99) + w_245*w_418;
+    const double w_474 = -1.0/120.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[120]*w_79 + w[121]*w_89 + w[122]*w_99) + w_231*w_415;
+    const double w_475 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[129]*w_79 + w[130]*w_89 + w[131]*w_99) + w_261*w_423;
+    const double w_476 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[132]*w_79 + w[133]*w_89 + w[134]*w_99) + w_268*w_425;
+    const double w_477 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[141]*w_79 + w[142]*w_89 + w[143]*w_99) + w_285*w_431;
+    const double w_478 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[138]*w_79 + w[139]*w_89 + w[140]*w_99) + w_279*w_429;
+    const double w_479 = -1.0/30.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[147]*w_79 + w[148]*w_89 + w[149]*w_99) + w_297*w_435;
+    const double w_480 = -1.0/60.0*M_PI*p[1]*p[59]*p[92]*w_156*w_235*(w[144]*w_79 + w[145]*w_89 + w[146]*w_99) + w_291*w_433;
+    const double w_481 = p[0]*w_99;
+    const double w_482 = p[4]*w_481;
+    const double w_483 = p[14]*w_481;
+    const double w_484 = w_4*w_481;
+    const double w_485 = w_481*w_5;
+    const double w_486 = x[0]*x[5];
+    const double w_487 = (x[3]*x[3]);
+    const double w_488 = x[1]*x[3];
+    const double w_489 = w_1*w_488;
+    const double w_490 = w_22*w_317;
+    const double w_491 = w_447*x[6];
+    const double w_492 = -w_384;
+    const double w_493 = -w_389;
+    const double w_494 = -w_391;
+    const double w_495 = -w_393;
+    const double w_496 = -w_395;
+    const double w_497 = -w_397;
+    const double w_498 = -w_399;
+    const double w_499 = -w_401;
+    const double w_500 = -w_405;
+    const double w_501 = -w_407;
+    const double w_502 = -w_409;
+    const double w_503 = -w_416;
+    const double w_504 = -w_419;
+    const double w_505 = -w_422;
+    const double w_506 = -w_424;
+    const double w_507 = -w_426;
+    const double w_508 = -w_428;
+    const double w_509 = -w_430;
+    const double w_510 = -w_432;
+    const double w_511 = -w_434;
+    const double w_512 = -w_436;
+    const double w_513 = -w_438;
+    const double w_514 = p[77]/(p[13] + p[3]);
+    const double w_515 = p[6]*w_514;
+    const double w_516 = p[3]*w_515;
+    const double w_517 = p[8] - w_516;
+    const double w_518 = p[6] - w_516;
+    const double w_519 = p[3]*w_439;
+    const double w_520 = p[25] - w_516;
+    const double w_521 = (x[4]*x[4]);
+    const double w_522 = p[48]*p[88]*w_521;
+    const double w_523 = p[24]*w_12;
+    const double w_524 = p[23]*w_13;
+    const double w_525 = p[25]*w_25;
+    const double w_526 = p[25]*w_26;
+    const double w_527 = p[13]*w_515;
+    const double w_528 = (p[26]*p[26]*p[26]*p[26]);
+    const double w_529 = 2*p[36];
+    const double w_530 = p[37]*w_337;
+    const double w_531 = p[38]*w_341;
+    const double w_532 = p[39]*w_345;
+    const double w_533 = p[40]*w_349;
+    const double w_534 = p[36]*w_336;
+    const double w_535 = p[37]*w_340;
+    const double w_536 = p[38]*w_344;
+    const double w_537 = p[39]*w_348;
+    const double w_538 = p[40]*w_356;
+    const double w_539 = w_514*(p[13]*p[15] + p[3]*p[5]);
+    const double w_540 = p[7] - w_539;
+    const double w_541 = p[16] - w_539;
+    const double w_542 = p[5] - w_539;
+    const double w_543 = p[15] - w_539;
+    const double w_544 = p[24] - w_539;
+    const double w_545 = p[23] - w_539;
+    const double w_546 = (p[26]*p[26]*p[26]);
+    const double w_547 = w_119*w_322*w_374*w_454*w_528;
+    const double w_548 = p[20]*x[4];
+    const double w_549 = w_317*w_64;
+    const double w_550 = w_47*x[4];
+    const double w_551 = w_22*w_488;
+    const double w_552 = w_49*x[4];
+    const double w_553 = w_22*w_447;
+    const double w_554 = w_449*w_51;
+    const double w_555 = w_22*w_444;
+    const double w_556 = tan(x[11]);
+    const double w_557 = w_72*x[5];
+    const double w_558 = w_76*x[6];
+    const double w_559 = (1.0/w_84);
+    double M[49];
+    M[0] = w_9;
+    M[1] = 0;
+    M[2] = 0;
+    M[3] = 0;
+    M[4] = 0;
+    M[5] = w_17;
+    M[6] = 0;
+    M[7] = 0;
+    M[8] = w_9;
+    M[9] = 0;
+    M[10] = w_18;
+    M[11] = 0;
+    M[12] = 0;
+    M[13] = w_29;
+    M[14] = 0;
+    M[15] = 0;
+    M[16] = w_9;
+    M[17] = 0;
+    M[18] = 0;
+    M[19] = w_30;
+    M[20] = 0;
+    M[21] = 0;
+    M[22] = w_18;
+    M[23] = 0;
+    M[24] = w_31 + w_39;
+    M[25] = 0;
+    M[26] = 0;
+    M[27] = w_45;
+    M[28] = 0;
+    M[29] = 0;
+    M[30] = 0;
+    M[31] = 0;
+    M[32] = p[20]*w_46 + p[20] - w_46*w_48 - w_47 + w_49;
+    M[33] = 0;
+    M[34] = 0;
+    M[35] = w_17;
+    M[36] = 0;
+    M[37] = w_30;
+    M[38] = 0;
+    M[39] = 0;
+    M[40] = w_39 + w_50 + w_51 + w_62;
+    M[41] = 0;
+    M[42] = 0;
+    M[43] = w_29;
+    M[44] = 0;
+    M[45] = w_45;
+    M[46] = 0;
+    M[47] = 0;
+    M[48] = w_62 + w_63 + w_64;
+    xdot[0] = p[84]*(-w_157 - w_167 - w_174 - w_179 - w_185 - w_191 - w_197 - w_204 - w_213 - w_219 - w_225 - w_241 - w_249 - w_257 - w_264 - w_271 - w_276 - w_282 - w_288 - w_294 - w_300 - w_306) + p[85]*w_136 + p[87]*(-p[13]*w_307 + w_308 + w_309 - w_310 + w_311 + w_312) + w_0*w_315 - w_0*w_316 + w_1*w_315 - w_1*w_316 - w_10*w_317 - w_11*w_317 + w_12*w_317 + w_13*w_317 + w_14*w_317 - w_15*w_317 - w_16*w_317 + w_19*w_313 + w_19*w_314 + w_20*w_313 + w_20*w_314 + w_21*w_313 + w_21*w_314 + w_22*w_313 + w_22*w_314 - w_23*w_313 - w_23*w_314 - w_24*w_313 - w_24*w_314 - w_25*w_313 - w_25*w_314 - w_26*w_313 - w_26*w_314 + w_27*w_313 + w_27*w_314 + w_28*w_313 + w_28*w_314 + w_3*w_315 - w_3*w_316 - w_315*w_4 - w_315*w_5 - w_315*w_6 + w_315*w_7 + w_315*w_8 + w_316*w_4 + w_316*w_5 + w_316*w_6 - w_316*w_7 - w_316*w_8 - w_325*w_374*w_375*(w_318*sqrt(w_320) + (1.0/4.0)*w_324);
+    xdot[1] = -p[80]*w_445 + p[80]*w_451 + p[84]*(-w_384 - w_389 - w_391 - w_393 - w_395 - w_397 - w_399 - w_401 - w_405 - w_407 - w_409 - w_416 - w_419 - w_422 - w_424 - w_426 - w_428 - w_430 - w_432 - w_434 - w_436 - w_438) + p[87]*(p[0]*p[13]*w_72*w_84 + p[0]*p[3]*w_72*w_84 - w_440 - w_441 - w_442 - w_443) + w_0*w_444 - w_0*w_446 - w_1*w_446 - w_10*w_450 - w_11*w_450 + w_12*w_450 + w_13*w_450 + w_14*w_450 - w_15*w_450 - w_16*w_450 - w_19*w_449 - w_20*w_449 - w_21*w_449 - w_22*w_457 + w_23*w_449 + w_24*w_449 + w_25*w_449 + w_26*w_449 - w_27*w_449 - w_28*w_449 + w_3*w_444 - w_3*w_446 + w_376 - w_4*w_444 + w_4*w_446 - w_444*w_5 - w_444*w_6 + w_444*w_7 + w_444*w_8 + w_445 + w_446*w_5 + w_446*w_6 - w_446*w_7 - w_446*w_8 + w_448*x[2] - w_451 + w_456*(p[49]*w_453 - p[50]*w_452);
+    xdot[2] = p[80]*w_489 + p[80]*w_490 + p[84]*(-w_459 - w_460 - w_461 - w_462 - w_463 - w_464 - w_465 - w_466 - w_467 - w_468 - w_469 - w_470 - w_471 - w_472 - w_473 - w_474 - w_475 - w_476 - w_477 - w_478 - w_479 - w_480) + p[85]*w_458 + p[87]*(p[0]*p[13]*w_76*w_84 + p[0]*p[3]*w_76*w_84 - w_482 - w_483 - w_484 - w_485) + w_0*w_486 - w_0*w_488 + w_1*w_486 + w_10*w_313 + w_10*w_487 + w_11*w_313 + w_11*w_487 - w_12*w_313 - w_12*w_487 - w_13*w_313 - w_13*w_487 - w_14*w_313 - w_14*w_487 + w_15*w_313 + w_15*w_487 + w_16*w_313 + w_16*w_487 - w_19*w_317 - w_20*w_317 - w_21*w_317 - w_22*w_491 + w_23*w_317 + w_24*w_317 + w_25*w_317 + w_26*w_317 - w_27*w_317 - w_28*w_317 + w_3*w_486 - w_3*w_488 - w_4*w_486 + w_4*w_488 - w_448*x[1] + w_456*(p[49]*w_452 + p[50]*w_453) - w_486*w_5 - w_486*w_6 + w_486*w_7 + w_486*w_8 + w_488*w_5 + w_488*w_6 - w_488*w_7 - w_488*w_8 - w_489 - w_490;
+    xdot[3] = -p[74]*w_376 + p[84]*(-p[56]*w_492 - p[56]*w_493 - p[56]*w_494 - p[56]*w_495 - p[56]*w_496 - p[56]*w_497 - p[56]*w_498 - p[56]*w_499 - p[56]*w_500 - p[56]*w_501 - p[56]*w_502 - p[62]*w_503 - p[62]*w_504 - p[62]*w_505 - p[62]*w_506 - p[62]*w_507 - p[62]*w_508 - p[62]*w_509 - p[62]*w_510 - p[62]*w_511 - p[62]*w_512 - p[62]*w_513) + p[87]*(w_440*w_517 + w_442*w_520 + w_443*w_520 - w_518*w_519) - u[2] - w_10*w_444 + w_10*w_446 - w_11*w_444 + w_11*w_446 + w_12*w_444 - w_12*w_446 + w_13*w_444 - w_13*w_446 + w_14*w_444 - w_14*w_446 - w_15*w_444 + w_15*w_446 - w_16*w_444 + w_16*w_446 + w_33*w_450 - w_34*w_450 - w_35*w_450 - w_36*w_450 + w_37*w_450 + w_38*w_450 + w_40*w_449 + w_41*w_449 + w_42*w_449 + w_43*w_449 + w_44*w_449 - w_449*w_523 - w_449*w_524 - w_449*w_525 - w_449*w_526 + w_450*w_50 - w_450*w_63 + w_522;
+    xdot[4] = p[29]*p[86]*w_329*w_375*w_528*(w_319 + (3.0/4.0)*w_324)*((w_358) ? (
+   p[34] + p[35]*w_328 + w_333*(p[35] + w_328*w_529 + w_335*w_530 + w_339*w_531 + w_343*w_532 + w_347*w_533) + w_335*w_534 + w_339*w_535 + w_343*w_536 + w_347*w_537 + w_355*w_538
+)
+: ((w_367) ? (
+   p[34] + p[35]*w_360 + w_361*(p[35] + w_360*w_529 + w_362*w_530 + w_363*w_531 + w_364*w_532 + w_365*w_533) + w_362*w_534 + w_363*w_535 + w_364*w_536 + w_365*w_537 + w_366*w_538
+)
+: (
+   p[34] + p[35]*w_368 + w_369*w_534 + w_370*w_535 + w_371*w_536 + w_372*w_537 + w_373*w_538
+)))/(w_319*w_321*w_521/(w_320*w_320) + 1.0/100.0) + p[87]*(-p[14]*w_515*w_519 + w_519*w_527) + u[2] + w_450*w_51 - w_450*w_64 - w_522;
+    xdot[5] = -p[80]*w_549 - p[80]*w_551 + p[84]*(p[55]*w_459 - p[56]*w_157 - p[56]*w_167 - p[56]*w_174 - p[56]*w_179 - p[56]*w_185 - p[56]*w_191 - p[56]*w_197 - p[56]*w_204 - p[56]*w_213 - p[56]*w_219 - p[56]*w_225 + p[61]*w_460 - p[62]*w_241 - p[62]*w_249 - p[62]*w_257 - p[62]*w_264 - p[62]*w_271 - p[62]*w_276 - p[62]*w_282 - p[62]*w_288 - p[62]*w_294 - p[62]*w_300 - p[62]*w_306 + w_141*w_462 + w_160*w_465 + w_170*w_466 + w_181*w_468 + w_187*w_467 + w_193*w_470 + w_200*w_469 + w_207*w_461 + w_215*w_464 + w_221*w_463 + w_230*w_474 + w_244*w_473 + w_252*w_472 + w_260*w_475 + w_267*w_476 + w_278*w_478 + w_284*w_477 + w_290*w_480 + w_296*w_479 + w_302*w_471) + p[85]*(-p[73]*w_458 + p[74]*w_136) + p[86]*((1.0/2.0)*M_PI*p[1]*w_318*w_546*(p[51]*w_453 - p[52]*w_452) - w_547*w_99) + p[87]*(-p[13]*w_481*w_543 - p[3]*w_481*w_542 + w_308*w_517 - w_309*w_516 - w_310*w_518 + w_310*w_527 + w_311*w_520 + w_312*w_520 + w_482*w_540 + w_483*w_541 + w_484*w_544 + w_485*w_545) + w_10*w_315 - w_10*w_316 + w_11*w_315 - w_11*w_316 - w_12*w_315 + w_12*w_316 - w_13*w_315 + w_13*w_316 - w_14*w_315 + w_14*w_316 + w_15*w_315 - w_15*w_316 + w_16*w_315 - w_16*w_316 - w_19*w_486 + w_19*w_488 - w_20*w_486 + w_20*w_488 - w_21*w_486 + w_21*w_488 - w_22*w_486 + w_23*w_486 - w_23*w_488 + w_24*w_486 - w_24*w_488 + w_25*w_486 - w_25*w_488 + w_26*w_486 - w_26*w_488 - w_27*w_486 + w_27*w_488 - w_28*w_486 + w_28*w_488 - w_31*w_317 + w_314*w_40 + w_314*w_41 + w_314*w_42 + w_314*w_43 + w_314*w_44 - w_314*w_523 - w_314*w_524 - w_314*w_525 - w_314*w_526 - w_317*w_33 + w_317*w_34 + w_317*w_35 + w_317*w_36 - w_317*w_37 - w_317*w_38 + w_317*w_53 + w_317*w_55 - w_317*w_56 - w_317*w_57 - w_317*w_58 - w_317*w_59 + w_317*w_60 + w_317*w_61 + w_317*w_63 - w_40*w_487 - w_41*w_487 - w_42*w_487 - w_43*w_487 - w_44*w_487 + w_487*w_523 + w_487*w_524 + w_487*w_525 + w_487*w_526 + w_491*w_64 - w_548*x[6] + w_549 + w_550*x[6] + w_551 - w_552*x[6] + w_553*x[1];
+    xdot[6] = p[73]*w_376 + p[80]*w_554 - p[80]*w_555 + p[84]*(p[55]*w_495 + p[61]*w_508 + w_141*w_492 + w_160*w_493 + w_170*w_494 + w_181*w_496 + w_187*w_497 + w_193*w_498 + w_200*w_499 + w_207*w_500 + w_215*w_501 + w_221*w_502 + w_230*w_503 + w_244*w_504 + w_252*w_505 + w_260*w_506 + w_267*w_507 + w_278*w_509 + w_284*w_510 + w_290*w_511 + w_296*w_512 + w_302*w_513) + p[86]*(w_100*w_547 + w_455*w_546*(p[51]*w_452 + p[52]*w_453)) + p[87]*(p[0]*p[13]*w_543*w_72*w_84 + p[0]*p[3]*w_542*w_72*w_84 - w_440*w_540 - w_441*w_541 - w_442*w_544 - w_443*w_545) + w_19*w_444 - w_19*w_446 + w_20*w_444 - w_20*w_446 + w_21*w_444 - w_21*w_446 - w_22*w_446 - w_23*w_444 + w_23*w_446 - w_24*w_444 + w_24*w_446 - w_25*w_444 + w_25*w_446 - w_26*w_444 + w_26*w_446 + w_27*w_444 - w_27*w_446 + w_28*w_444 - w_28*w_446 + w_31*w_449 - w_40*w_450 - w_41*w_450 - w_42*w_450 - w_43*w_450 - w_44*w_450 - w_449*w_50 - w_449*w_53 - w_449*w_55 + w_449*w_56 + w_449*w_57 + w_449*w_58 + w_449*w_59 - w_449*w_60 - w_449*w_61 + w_450*w_523 + w_450*w_524 + w_450*w_525 + w_450*w_526 - w_457*w_51 + w_548*x[5] - w_550*x[5] + w_552*x[5] + w_553*x[2] - w_554 + w_555;
+    xdot[7] = w_133*x[0] + w_79*x[2] + w_81*x[1];
+    xdot[8] = w_135*x[0] + w_89*x[2] + w_95*x[1];
+    xdot[9] = w_100*x[1] - w_75*x[0] + w_99*x[2];
+    xdot[10] = w_556*w_557 + w_556*w_558 + x[3];
+    xdot[11] = -w_72*x[6] + w_76*x[5];
+    xdot[12] = w_557*w_559 + w_558*w_559;
+    if (mct_solve7(M, xdot, 1)) return -1;
+    return 0;
+}
+
+int mct_quasi_static_outputs_w(const double *x, const double *n, const double *u, const double *w, const double *p, double *y) {
+    const double w_0 = (1.0/p[66]);
+    const double w_1 = p[79]*w_0;
+    const double w_2 = 1 - p[79];
+    const double w_3 = 5*w_0*w_2;
+    const double w_4 = p[72]*w_1 + p[72]*w_3;
+    const double w_5 = -p[73]*x[5] + x[2];
+    const double w_6 = sin(x[10]);
+    const double w_7 = sin(x[12]);
+    const double w_8 = w_6*w_7;
+    const double w_9 = sin(x[11]);
+    const double w_10 = cos(x[10]);
+    const double w_11 = cos(x[12]);
+    const double w_12 = w_10*w_11;
+    const double w_13 = w_12*w_9 + w_8;
+    const double w_14 = w_11*w_6;
+    const double w_15 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w_16 = p[74]*x[5] + x[0];
+    const double w_17 = cos(x[11]);
+    const double w_18 = w_16*w_17;
+    const double w_19 = w_11*w_18 + w_13*w_5 + w_15*(-w_10*w_7 + w_14*w_9);
+    const double w_20 = p[73]*w_17;
+    const double w_21 = -n[9] + p[74]*w_13 + w_11*w_20 + x[7];
+    const double w_22 = w_10*w_7*w_9 - w_14;
+    const double w_23 = -n[10] + p[74]*w_22 + w_20*w_7 + x[8];
+    const double w_24 = -n[11] - p[73]*w_9 + p[74]*w_10*w_17 + x[9];
+    const double w_25 = sqrt((w_21*w_21) + (w_23*w_23) + (w_24*w_24));
+    const double w_26 = (1.0/w_25);
+    const double w_27 = w_21*w_26;
+    const double w_28 = w_15*(w_12 + w_8*w_9) + w_18*w_7 + w_22*w_5;
+    const double w_29 = w_23*w_26;
+    const double w_30 = w_16*w_9;
+    const double w_31 = w_24*w_26;
+    const double w_32 = -p[79]*w_19*w_4 - w_2*w_4*(w_19*w_27 + w_28*w_29 + w_31*(w_10*w_17*w_5 + w_15*w_17*w_6 - w_30));
+    const double w_33 = (1.0/5.0)*p[66] - w_25;
+    const double w_34 = ((w_33 < 0) ? (
+   -w_33*(p[70]*w_1 + p[70]*w_3)
+)
+: (
+   0
+));
+    const double w_35 = -w[81] + w_19;
+    const double w_36 = -w[82] + w_28;
+    const double w_37 = w[83] - w_10*w_17*w_5 - w_15*w_17*w_6 + w_30;
+    const double w_38 = -w_37;
+    const double w_39 = w_27*w_35 + w_29*w_36 + w_31*w_38;
+    const double w_40 = w_27*w_39;
+    const double w_41 = w_35 - w_40;
+    const double w_42 = (p[76]*p[76]);
+    const double w_43 = w_29*w_39;
+    const double w_44 = w_36 - w_43;
+    const double w_45 = w_31*w_39;
+    const double w_46 = -w_37 - w_45;
+    const double w_47 = (w_41*w_41) + w_42 + (w_44*w_44) + (w_46*w_46);
+    const double w_48 = sqrt(w_47);
+    const double w_49 = p[1]*p[66]*p[67]*p[71];
+    const double w_50 = (1.0/4.0)*p[79]*w_49;
+    const double w_51 = (1.0/20.0)*w_2*w_49;
+    const double w_52 = (w_35*w_35) + (w_36*w_36) + (w_38*w_38) + w_42;
+    const double w_53 = (1.0/w_52);
+    const double w_54 = pow(w_52, -1.0/2.0);
+    const double w_55 = (w_39*w_39) + w_42;
+    const double w_56 = sqrt(w_55);
+    const double w_57 = w_48*w_53*w_56;
+    const double w_58 = w_52*(-w_50 - w_51)*((2.0/5.0)*w_47*w_53 + (1.0/10.0)*w_48*w_54 - 2.0/5.0*w_53*w_55 - 1.0/10.0*w_54*w_56 - 11.0/500.0*w_57 + 1.0/2.0)/w_48;
+    const double w_59 = w_52*(M_PI*w_50 + M_PI*w_51)*((389.0/2000.0)*w_48*w_54 + (203.0/1000.0)*w_54*w_56 - 681.0/5000.0*w_57 - 389.0/2000.0)/w_56;
+    const double w_60 = w_27*w_32 - w_27*w_34 - w_40*w_59 + w_41*w_58;
+    const double w_61 = w_29*w_32 - w_29*w_34 - w_43*w_59 + w_44*w_58;
+    const double w_62 = (1.0/10.0)*p[0]*p[66]*(p[68] - p[69]) + w_31*w_32 - w_31*w_34 - w_45*w_59 + w_46*w_58;
+    const double w_63 = w_11*w_17;
+    const double w_64 = w_17*w_7;
+    const double w_65 = -w[0]*w_63 - w[1]*w_64 + w[2]*w_9 + x[0];
+    const double w_66 = (w_65*w_65);
+    const double w_67 = w_42 + w_66;
+    const double w_68 = w_65/w_67;
+    const double w_69 = w_68*x[4];
+    const double w_70 = (p[26]*p[26]);
+    const double w_71 = (x[4]*x[4]);
+    const double w_72 = (w_17*w_17);
+    const double w_73 = w_70*((w_10*w_10)*w_72 + (w_6*w_6)*w_72)*((-w[84]*w_63 - w[85]*w_64 + w[86]*w_9)*(-w[84]*w_63 - w[85]*w_64 + w[86]*w_9));
+    const double w_74 = (1.0/p[31]);
+    const double w_75 = -p[30] + p[32];
+    const double w_76 = w_74*w_75;
+    const double w_77 = p[26]*w_69;
+    const double w_78 = -p[30] + w_77;
+    const double w_79 = -w_74*w_78;
+    const double w_80 = -w_76 - w_79;
+    const double w_81 = 2*p[36];
+    const double w_82 = (w_75*w_75);
+    const double w_83 = (1.0/(p[31]*p[31]));
+    const double w_84 = 3*w_83;
+    const double w_85 = p[37]*w_84;
+    const double w_86 = (w_75*w_75*w_75);
+    const double w_87 = (1.0/(p[31]*p[31]*p[31]));
+    const double w_88 = 4*w_87;
+    const double w_89 = p[38]*w_88;
+    const double w_90 = (w_75*w_75*w_75*w_75);
+    const double w_91 = (1.0/(p[31]*p[31]*p[31]*p[31]));
+    const double w_92 = 5*w_91;
+    const double w_93 = p[39]*w_92;
+    const double w_94 = pow(w_75, 5);
+    const double w_95 = pow(p[31], -5);
+    const double w_96 = 6*w_95;
+    const double w_97 = p[40]*w_96;
+    const double w_98 = p[36]*w_83;
+    const double w_99 = p[37]*w_87;
+    const double w_100 = p[38]*w_91;
+    const double w_101 = p[39]*w_95;
+    const double w_102 = pow(w_75, 6);
+    const double w_103 = pow(p[31], -6);
+    const double w_104 = p[40]*w_103;
+    const double w_105 = p[32] > w_77;
+    const double w_106 = -p[30] + p[33];
+    const double w_107 = w_106*w_74;
+    const double w_108 = -w_107 - w_79;
+    const double w_109 = (w_106*w_106);
+    const double w_110 = (w_106*w_106*w_106);
+    const double w_111 = (w_106*w_106*w_106*w_106);
+    const double w_112 = pow(w_106, 5);
+    const double w_113 = pow(w_106, 6);
+    const double w_114 = p[33] < w_77;
+    const double w_115 = w_74*w_78;
+    const double w_116 = (w_78*w_78);
+    const double w_117 = (w_78*w_78*w_78);
+    const double w_118 = (w_78*w_78*w_78*w_78);
+    const double w_119 = pow(w_78, 5);
+    const double w_120 = pow(w_78, 6);
+    const double w_121 = p[29]*((w_105) ? (
+   p[34] + p[35]*w_76 + w_100*w_90 + w_101*w_94 + w_102*w_104 + w_80*(p[35] + w_76*w_81 + w_82*w_85 + w_86*w_89 + w_90*w_93 + w_94*w_97) + w_82*w_98 + w_86*w_99
+)
+: ((w_114) ? (
+   p[34] + p[35]*w_107 + w_100*w_111 + w_101*w_112 + w_104*w_113 + w_108*(p[35] + w_107*w_81 + w_109*w_85 + w_110*w_89 + w_111*w_93 + w_112*w_97) + w_109*w_98 + w_110*w_99
+)
+: (
+   p[34] + p[35]*w_115 + w_100*w_118 + w_101*w_119 + w_104*w_120 + w_116*w_98 + w_117*w_99
+)));
+    const double w_122 = (1.0/2.0)*M_PI*p[1];
+    const double w_123 = (p[26]*p[26]*p[26]*p[26])*w_121*w_122*(w_66 + (3.0/4.0)*w_73)/(w_66*w_70*w_71/(w_67*w_67) + 1.0/100.0);
+    const double w_124 = 2*p[43];
+    const double w_125 = p[44]*w_84;
+    const double w_126 = p[45]*w_88;
+    const double w_127 = p[46]*w_92;
+    const double w_128 = p[47]*w_96;
+    const double w_129 = p[43]*w_83;
+    const double w_130 = p[44]*w_87;
+    const double w_131 = p[45]*w_91;
+    const double w_132 = p[46]*w_95;
+    const double w_133 = p[47]*w_103;
+    const double w_134 = p[28]*((w_105) ? (
+   p[41] + p[42]*w_76 + w_102*w_133 + w_129*w_82 + w_130*w_86 + w_131*w_90 + w_132*w_94 + w_80*(p[42] + w_124*w_76 + w_125*w_82 + w_126*w_86 + w_127*w_90 + w_128*w_94)
+)
+: ((w_114) ? (
+   p[41] + p[42]*w_107 + w_108*(p[42] + w_107*w_124 + w_109*w_125 + w_110*w_126 + w_111*w_127 + w_112*w_128) + w_109*w_129 + w_110*w_130 + w_111*w_131 + w_112*w_132 + w_113*w_133
+)
+: (
+   p[41] + p[42]*w_115 + w_116*w_129 + w_117*w_130 + w_118*w_131 + w_119*w_132 + w_120*w_133
+)));
+    y[0] = sqrt((w_60*w_60) + (w_61*w_61) + (w_62*w_62));
+    y[1] = w_123*w_69;
+    y[2] = w_122*w_134*w_70*(w_65*sqrt(w_67) + (1.0/4.0)*w_73);
+    y[3] = w_77;
+    y[4] = w_123*w_68*w_71;
+    y[5] = w_121;
+    y[6] = w_134;
+    y[7] = w_65;
+    y[8] = w_60;
+    y[9] = w_61;
+    y[10] = w_62;
+    y[11] = -p[48]*p[88]*w_71 + u[2];
+    return 0;
+}
+
+int mct_quasi_static_load_points(const double *x, const double *n, const double *p, double *P) {
+    const double w_0 = cos(x[12]);
+    const double w_1 = cos(x[11]);
+    const double w_2 = p[27]*w_1;
+    const double w_3 = sin(x[12]);
+    const double w_4 = sin(x[11]);
+    const double w_5 = (1.0/2.0)*p[53];
+    const double w_6 = -p[55];
+    const double w_7 = -w_5 - w_6;
+    const double w_8 = w_1*w_7;
+    const double w_9 = sin(x[10]);
+    const double w_10 = cos(x[10]);
+    const double w_11 = w_0*w_10*w_4 + w_3*w_9;
+    const double w_12 = p[56]*w_11 + x[7];
+    const double w_13 = -w_0*w_9 + w_10*w_3*w_4;
+    const double w_14 = p[56]*w_13 + x[8];
+    const double w_15 = w_1*w_10;
+    const double w_16 = p[56]*w_15 + x[9];
+    const double w_17 = (2.0/5.0)*p[53];
+    const double w_18 = -w_17 - w_6;
+    const double w_19 = w_1*w_18;
+    const double w_20 = (3.0/10.0)*p[53];
+    const double w_21 = -w_20 - w_6;
+    const double w_22 = w_1*w_21;
+    const double w_23 = (1.0/5.0)*p[53];
+    const double w_24 = -w_23 - w_6;
+    const double w_25 = w_1*w_24;
+    const double w_26 = (1.0/10.0)*p[53];
+    const double w_27 = -w_26 - w_6;
+    const double w_28 = w_1*w_27;
+    const double w_29 = p[55]*w_1;
+    const double w_30 = p[55] + w_26;
+    const double w_31 = w_1*w_30;
+    const double w_32 = p[55] + w_23;
+    const double w_33 = w_1*w_32;
+    const double w_34 = p[55] + w_20;
+    const double w_35 = w_1*w_34;
+    const double w_36 = p[55] + w_17;
+    const double w_37 = w_1*w_36;
+    const double w_38 = p[55] + w_5;
+    const double w_39 = w_1*w_38;
+    const double w_40 = (1.0/2.0)*p[59];
+    const double w_41 = -p[61];
+    const double w_42 = -w_40 - w_41;
+    const double w_43 = w_1*w_42;
+    const double w_44 = p[62]*w_11 + x[7];
+    const double w_45 = p[62]*w_13 + x[8];
+    const double w_46 = p[62]*w_15 + x[9];
+    const double w_47 = (2.0/5.0)*p[59];
+    const double w_48 = -w_41 - w_47;
+    const double w_49 = w_1*w_48;
+    const double w_50 = (3.0/10.0)*p[59];
+    const double w_51 = -w_41 - w_50;
+    const double w_52 = w_1*w_51;
+    const double w_53 = (1.0/5.0)*p[59];
+    const double w_54 = -w_41 - w_53;
+    const double w_55 = w_1*w_54;
+    const double w_56 = (1.0/10.0)*p[59];
+    const double w_57 = -w_41 - w_56;
+    const double w_58 = w_1*w_57;
+    const double w_59 = p[61]*w_1;
+    const double w_60 = p[61] + w_56;
+    const double w_61 = w_1*w_60;
+    const double w_62 = p[61] + w_53;
+    const double w_63 = w_1*w_62;
+    const double w_64 = p[61] + w_50;
+    const double w_65 = w_1*w_64;
+    const double w_66 = p[61] + w_47;
+    const double w_67 = w_1*w_66;
+    const double w_68 = p[61] + w_40;
+    const double w_69 = w_1*w_68;
+    const double w_70 = p[73]*w_1;
+    P[0] = w_0*w_2 + x[7];
+    P[1] = w_2*w_3 + x[8];
+    P[2] = -p[27]*w_4 + x[9];
+    P[3] = w_0*w_8 + w_12;
+    P[4] = w_14 + w_3*w_8;
+    P[5] = w_16 - w_4*w_7;
+    P[6] = w_0*w_19 + w_12;
+    P[7] = w_14 + w_19*w_3;
+    P[8] = w_16 - w_18*w_4;
+    P[9] = w_0*w_22 + w_12;
+    P[10] = w_14 + w_22*w_3;
+    P[11] = w_16 - w_21*w_4;
+    P[12] = w_0*w_25 + w_12;
+    P[13] = w_14 + w_25*w_3;
+    P[14] = w_16 - w_24*w_4;
+    P[15] = w_0*w_28 + w_12;
+    P[16] = w_14 + w_28*w_3;
+    P[17] = w_16 - w_27*w_4;
+    P[18] = w_0*w_29 + w_12;
+    P[19] = w_14 + w_29*w_3;
+    P[20] = -p[55]*w_4 + w_16;
+    P[21] = w_0*w_31 + w_12;
+    P[22] = w_14 + w_3*w_31;
+    P[23] = w_16 - w_30*w_4;
+    P[24] = w_0*w_33 + w_12;
+    P[25] = w_14 + w_3*w_33;
+    P[26] = w_16 - w_32*w_4;
+    P[27] = w_0*w_35 + w_12;
+    P[28] = w_14 + w_3*w_35;
+    P[29] = w_16 - w_34*w_4;
+    P[30] = w_0*w_37 + w_12;
+    P[31] = w_14 + w_3*w_37;
+    P[32] = w_16 - w_36*w_4;
+    P[33] = w_0*w_39 + w_12;
+    P[34] = w_14 + w_3*w_39;
+    P[35] = w_16 - w_38*w_4;
+    P[36] = w_0*w_43 + w_44;
+    P[37] = w_3*w_43 + w_45;
+    P[38] = -w_4*w_42 + w_46;
+    P[39] = w_0*w_49 + w_44;
+    P[40] = w_3*w_49 + w_45;
+    P[41] = -w_4*w_48 + w_46;
+    P[42] = w_0*w_52 + w_44;
+    P[43] = w_3*w_52 + w_45;
+    P[44] = -w_4*w_51 + w_46;
+    P[45] = w_0*w_55 + w_44;
+    P[46] = w_3*w_55 + w_45;
+    P[47] = -w_4*w_54 + w_46;
+    P[48] = w_0*w_58 + w_44;
+    P[49] = w_3*w_58 + w_45;
+    P[50] = -w_4*w_57 + w_46;
+    P[51] = w_0*w_59 + w_44;
+    P[52] = w_3*w_59 + w_45;
+    P[53] = -p[61]*w_4 + w_46;
+    P[54] = w_0*w_61 + w_44;
+    P[55] = w_3*w_61 + w_45;
+    P[56] = -w_4*w_60 + w_46;
+    P[57] = w_0*w_63 + w_44;
+    P[58] = w_3*w_63 + w_45;
+    P[59] = -w_4*w_62 + w_46;
+    P[60] = w_0*w_65 + w_44;
+    P[61] = w_3*w_65 + w_45;
+    P[62] = -w_4*w_64 + w_46;
+    P[63] = w_0*w_67 + w_44;
+    P[64] = w_3*w_67 + w_45;
+    P[65] = -w_4*w_66 + w_46;
+    P[66] = w_0*w_69 + w_44;
+    P[67] = w_3*w_69 + w_45;
+    P[68] = -w_4*w_68 + w_46;
+    P[69] = n[0];
+    P[70] = n[1];
+    P[71] = n[2];
+    P[72] = n[3];
+    P[73] = n[4];
+    P[74] = n[5];
+    P[75] = n[6];
+    P[76] = n[7];
+    P[77] = n[8];
+    P[78] = n[9];
+    P[79] = n[10];
+    P[80] = n[11];
+    P[81] = p[74]*w_11 + w_0*w_70 + x[7];
+    P[82] = p[74]*w_13 + w_3*w_70 + x[8];
+    P[83] = -p[73]*w_4 + p[74]*w_15 + x[9];
+    return 0;
+}
+
+int mct_quasi_static_residual_value_w(const double *x, const double *n, const double *w, const double *p, double *r) {
+    const double w_0 = 1 - p[79];
+    const double w_1 = -n[0] + n[3];
+    const double w_2 = -n[1] + n[4];
+    const double w_3 = -n[2] + n[5];
+    const double w_4 = sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double w_5 = (1.0/w_4);
+    const double w_6 = w_1*w_5;
+    const double w_7 = w_2*w_5;
+    const double w_8 = w_3*w_5;
+    const double w_9 = -w[69]*w_6 - w[70]*w_7 - w[71]*w_8;
+    const double w_10 = w_6*w_9;
+    const double w_11 = -w[69] - w_10;
+    const double w_12 = (p[76]*p[76]);
+    const double w_13 = w_7*w_9;
+    const double w_14 = -w[70] - w_13;
+    const double w_15 = w_8*w_9;
+    const double w_16 = -w[71] - w_15;
+    const double w_17 = (w_11*w_11) + w_12 + (w_14*w_14) + (w_16*w_16);
+    const double w_18 = sqrt(w_17);
+    const double w_19 = (w[69]*w[69]) + (w[70]*w[70]) + (w[71]*w[71]) + w_12;
+    const double w_20 = (1.0/w_19);
+    const double w_21 = pow(w_19, -1.0/2.0);
+    const double w_22 = w_12 + (w_9*w_9);
+    const double w_23 = sqrt(w_22);
+    const double w_24 = (1.0/10.0)*w_21;
+    const double w_25 = (2.0/5.0)*w_20;
+    const double w_26 = (11.0/500.0)*w_20;
+    const double w_27 = w_18*w_23;
+    const double w_28 = p[1]*p[66]*p[67]*p[71];
+    const double w_29 = (1.0/20.0)*w_28;
+    const double w_30 = w_19*w_29;
+    const double w_31 = w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/w_18;
+    const double w_32 = (681.0/5000.0)*w_20;
+    const double w_33 = M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/w_23;
+    const double w_34 = (1.0/5.0)*p[66];
+    const double w_35 = w_34 - w_4;
+    const double w_36 = (1.0/p[66]);
+    const double w_37 = p[79]*w_36;
+    const double w_38 = 5*w_0*w_36;
+    const double w_39 = p[70]*w_37 + p[70]*w_38;
+    const double w_40 = ((w_35 < 0) ? (
+   -w_35*w_39
+)
+: (
+   0
+));
+    const double w_41 = w_40*w_6;
+    const double w_42 = -p[2];
+    const double w_43 = n[2] + w_42;
+    const double w_44 = sqrt((n[0]*n[0]) + (n[1]*n[1]) + (w_43*w_43));
+    const double w_45 = w_34 - w_44;
+    const double w_46 = ((w_45 < 0) ? (
+   -w_39*w_45
+)
+: (
+   0
+));
+    const double w_47 = (1.0/w_44);
+    const double w_48 = n[0]*w_47;
+    const double w_49 = n[1]*w_47;
+    const double w_50 = w_43*w_47;
+    const double w_51 = -w[69]*w_48 - w[70]*w_49 - w[71]*w_50;
+    const double w_52 = w_48*w_51;
+    const double w_53 = -w[69] - w_52;
+    const double w_54 = w_49*w_51;
+    const double w_55 = -w[70] - w_54;
+    const double w_56 = w_50*w_51;
+    const double w_57 = -w[71] - w_56;
+    const double w_58 = w_12 + (w_53*w_53) + (w_55*w_55) + (w_57*w_57);
+    const double w_59 = sqrt(w_58);
+    const double w_60 = (1.0/4.0)*p[79]*w_28;
+    const double w_61 = w_0*w_29;
+    const double w_62 = -w_60 - w_61;
+    const double w_63 = w_12 + (w_51*w_51);
+    const double w_64 = sqrt(w_63);
+    const double w_65 = w_59*w_64;
+    const double w_66 = w_19*w_62*((2.0/5.0)*w_20*w_58 + (1.0/10.0)*w_21*w_59 - w_24*w_64 - w_25*w_63 - w_26*w_65 + 1.0/2.0)/w_59;
+    const double w_67 = M_PI*w_60 + M_PI*w_61;
+    const double w_68 = w_19*w_67*((389.0/2000.0)*w_21*w_59 + (203.0/1000.0)*w_21*w_64 - w_32*w_65 - 389.0/2000.0)/w_64;
+    const double w_69 = w_40*w_7;
+    const double w_70 = p[0]*w_34*(p[68] - p[69]);
+    const double w_71 = w_40*w_8;
+    const double w_72 = -n[3] + n[6];
+    const double w_73 = -n[4] + n[7];
+    const double w_74 = -n[5] + n[8];
+    const double w_75 = sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double w_76 = (1.0/w_75);
+    const double w_77 = w_72*w_76;
+    const double w_78 = w_73*w_76;
+    const double w_79 = w_74*w_76;
+    const double w_80 = -w[72]*w_77 - w[73]*w_78 - w[74]*w_79;
+    const double w_81 = w_77*w_80;
+    const double w_82 = -w[72] - w_81;
+    const double w_83 = w_78*w_80;
+    const double w_84 = -w[73] - w_83;
+    const double w_85 = w_79*w_80;
+    const double w_86 = -w[74] - w_85;
+    const double w_87 = w_12 + (w_82*w_82) + (w_84*w_84) + (w_86*w_86);
+    const double w_88 = sqrt(w_87);
+    const double w_89 = (w[72]*w[72]) + (w[73]*w[73]) + (w[74]*w[74]) + w_12;
+    const double w_90 = (1.0/w_89);
+    const double w_91 = pow(w_89, -1.0/2.0);
+    const double w_92 = w_12 + (w_80*w_80);
+    const double w_93 = sqrt(w_92);
+    const double w_94 = (1.0/10.0)*w_91;
+    const double w_95 = (2.0/5.0)*w_90;
+    const double w_96 = (11.0/500.0)*w_90;
+    const double w_97 = w_88*w_93;
+    const double w_98 = w_29*w_89;
+    const double w_99 = w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/w_88;
+    const double w_100 = (681.0/5000.0)*w_90;
+    const double w_101 = M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/w_93;
+    const double w_102 = w_34 - w_75;
+    const double w_103 = ((w_102 < 0) ? (
+   -w_102*w_39
+)
+: (
+   0
+));
+    const double w_104 = w_103*w_77;
+    const double w_105 = -w[72]*w_6 - w[73]*w_7 - w[74]*w_8;
+    const double w_106 = w_105*w_6;
+    const double w_107 = -w[72] - w_106;
+    const double w_108 = w_105*w_7;
+    const double w_109 = -w[73] - w_108;
+    const double w_110 = w_105*w_8;
+    const double w_111 = -w[74] - w_110;
+    const double w_112 = (w_107*w_107) + (w_109*w_109) + (w_111*w_111) + w_12;
+    const double w_113 = sqrt(w_112);
+    const double w_114 = (w_105*w_105) + w_12;
+    const double w_115 = sqrt(w_114);
+    const double w_116 = w_113*w_115;
+    const double w_117 = w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/w_113;
+    const double w_118 = w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/w_115;
+    const double w_119 = w_103*w_78;
+    const double w_120 = (1.0/2.0)*p[2] + 1;
+    const double w_121 = p[2] + 4;
+    const double w_122 = -w_70;
+    const double w_123 = w_103*w_79;
+    const double w_124 = -n[9];
+    const double w_125 = -n[6] - w_124;
+    const double w_126 = -n[10];
+    const double w_127 = -n[7] - w_126;
+    const double w_128 = n[11] - n[8];
+    const double w_129 = sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double w_130 = (1.0/w_129);
+    const double w_131 = w_125*w_130;
+    const double w_132 = w_127*w_130;
+    const double w_133 = w_128*w_130;
+    const double w_134 = -w[75]*w_131 - w[76]*w_132 - w[77]*w_133;
+    const double w_135 = w_131*w_134;
+    const double w_136 = -w[75] - w_135;
+    const double w_137 = w_132*w_134;
+    const double w_138 = -w[76] - w_137;
+    const double w_139 = w_133*w_134;
+    const double w_140 = -w[77] - w_139;
+    const double w_141 = w_12 + (w_136*w_136) + (w_138*w_138) + (w_140*w_140);
+    const double w_142 = sqrt(w_141);
+    const double w_143 = (w[75]*w[75]) + (w[76]*w[76]) + (w[77]*w[77]) + w_12;
+    const double w_144 = (1.0/w_143);
+    const double w_145 = pow(w_143, -1.0/2.0);
+    const double w_146 = w_12 + (w_134*w_134);
+    const double w_147 = sqrt(w_146);
+    const double w_148 = (1.0/10.0)*w_145;
+    const double w_149 = (2.0/5.0)*w_144;
+    const double w_150 = (11.0/500.0)*w_144;
+    const double w_151 = w_142*w_147;
+    const double w_152 = w_143*w_29;
+    const double w_153 = w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/w_142;
+    const double w_154 = (681.0/5000.0)*w_144;
+    const double w_155 = M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/w_147;
+    const double w_156 = -w_129 + w_34;
+    const double w_157 = ((w_156 < 0) ? (
+   -w_156*w_39
+)
+: (
+   0
+));
+    const double w_158 = w_131*w_157;
+    const double w_159 = -w[75]*w_77 - w[76]*w_78 - w[77]*w_79;
+    const double w_160 = w_159*w_77;
+    const double w_161 = -w[75] - w_160;
+    const double w_162 = w_159*w_78;
+    const double w_163 = -w[76] - w_162;
+    const double w_164 = w_159*w_79;
+    const double w_165 = -w[77] - w_164;
+    const double w_166 = w_12 + (w_161*w_161) + (w_163*w_163) + (w_165*w_165);
+    const double w_167 = sqrt(w_166);
+    const double w_168 = w_12 + (w_159*w_159);
+    const double w_169 = sqrt(w_168);
+    const double w_170 = w_167*w_169;
+    const double w_171 = w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/w_167;
+    const double w_172 = w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/w_169;
+    const double w_173 = w_132*w_157;
+    const double w_174 = w_133*w_157;
+    const double w_175 = sin(x[10]);
+    const double w_176 = sin(x[12]);
+    const double w_177 = w_175*w_176;
+    const double w_178 = sin(x[11]);
+    const double w_179 = cos(x[10]);
+    const double w_180 = cos(x[12]);
+    const double w_181 = w_179*w_180;
+    const double w_182 = w_177 + w_178*w_181;
+    const double w_183 = cos(x[11]);
+    const double w_184 = p[73]*w_183;
+    const double w_185 = p[74]*w_182 + w_124 + w_180*w_184 + x[7];
+    const double w_186 = w_175*w_180;
+    const double w_187 = w_176*w_178*w_179 - w_186;
+    const double w_188 = p[74]*w_187 + w_126 + w_176*w_184 + x[8];
+    const double w_189 = -n[11] - p[73]*w_178 + p[74]*w_179*w_183 + x[9];
+    const double w_190 = sqrt((w_185*w_185) + (w_188*w_188) + (w_189*w_189));
+    const double w_191 = (1.0/w_190);
+    const double w_192 = w_185*w_191;
+    const double w_193 = w_188*w_191;
+    const double w_194 = w_189*w_191;
+    const double w_195 = -w[78]*w_192 - w[79]*w_193 - w[80]*w_194;
+    const double w_196 = w_192*w_195;
+    const double w_197 = -w[78] - w_196;
+    const double w_198 = w_193*w_195;
+    const double w_199 = -w[79] - w_198;
+    const double w_200 = w_194*w_195;
+    const double w_201 = -w[80] - w_200;
+    const double w_202 = w_12 + (w_197*w_197) + (w_199*w_199) + (w_201*w_201);
+    const double w_203 = sqrt(w_202);
+    const double w_204 = (w[78]*w[78]) + (w[79]*w[79]) + (w[80]*w[80]) + w_12;
+    const double w_205 = (1.0/w_204);
+    const double w_206 = pow(w_204, -1.0/2.0);
+    const double w_207 = w_12 + (w_195*w_195);
+    const double w_208 = sqrt(w_207);
+    const double w_209 = (1.0/10.0)*w_206;
+    const double w_210 = (2.0/5.0)*w_205;
+    const double w_211 = (11.0/500.0)*w_205;
+    const double w_212 = w_203*w_208;
+    const double w_213 = w_204*w_29;
+    const double w_214 = w_213*((2.0/5.0)*w_202*w_205 + (1.0/10.0)*w_203*w_206 - w_207*w_210 - w_208*w_209 - w_211*w_212 + 1.0/2.0)/w_203;
+    const double w_215 = (681.0/5000.0)*w_205;
+    const double w_216 = M_PI*w_213*((389.0/2000.0)*w_203*w_206 + (203.0/1000.0)*w_206*w_208 - w_212*w_215 - 389.0/2000.0)/w_208;
+    const double w_217 = p[72]*w_37 + p[72]*w_38;
+    const double w_218 = -p[73]*x[5] + x[2];
+    const double w_219 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w_220 = p[74]*x[5] + x[0];
+    const double w_221 = w_183*w_220;
+    const double w_222 = w_176*w_221 + w_187*w_218 + w_219*(w_177*w_178 + w_181);
+    const double w_223 = p[79]*w_217*w_222 + w_0*w_217*(w_192*(w_180*w_221 + w_182*w_218 + w_219*(-w_176*w_179 + w_178*w_186)) + w_193*w_222 + w_194*(w_175*w_183*w_219 - w_178*w_220 + w_179*w_183*w_218));
+    const double w_224 = -w_190 + w_34;
+    const double w_225 = ((w_224 < 0) ? (
+   -w_224*w_39
+)
+: (
+   0
+));
+    const double w_226 = -w[78]*w_131 - w[79]*w_132 - w[80]*w_133;
+    const double w_227 = w_131*w_226;
+    const double w_228 = -w[78] - w_227;
+    const double w_229 = w_132*w_226;
+    const double w_230 = -w[79] - w_229;
+    const double w_231 = w_133*w_226;
+    const double w_232 = -w[80] - w_231;
+    const double w_233 = w_12 + (w_228*w_228) + (w_230*w_230) + (w_232*w_232);
+    const double w_234 = sqrt(w_233);
+    const double w_235 = w_12 + (w_226*w_226);
+    const double w_236 = sqrt(w_235);
+    const double w_237 = w_234*w_236;
+    const double w_238 = w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/w_234;
+    const double w_239 = w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/w_236;
+    r[0] = w_0*(-w_10*w_33 - w_11*w_31) + w_41 - w_46*w_48 - w_52*w_68 + w_53*w_66;
+    r[1] = w_0*(-w_13*w_33 - w_14*w_31) - w_46*w_49 - w_54*w_68 + w_55*w_66 + w_69;
+    r[2] = p[79]*w_70 + w_0*(w_70 + ((n[2] > p[2]) ? (
+   -p[75]*w_43
+)
+: (
+   0
+))) + w_0*(-w_15*w_33 - w_16*w_31) - w_46*w_50 - w_56*w_68 + w_57*w_66 + w_71;
+    r[3] = w_0*(-w_101*w_81 - w_82*w_99) + w_104 - w_106*w_118 + w_107*w_117 - w_41;
+    r[4] = w_0*(-w_101*w_83 - w_84*w_99) - w_108*w_118 + w_109*w_117 + w_119 - w_69;
+    r[5] = p[79]*((n[2] <= p[2]) ? (
+   w_70
+)
+: ((n[2] <= w_121) ? (
+   w_70*(-1.0/2.0*n[2] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[5] > p[2]) ? (
+   -p[75]*(n[5] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_101*w_85 - w_86*w_99) - w_110*w_118 + w_111*w_117 + w_123 - w_71;
+    r[6] = w_0*(-w_135*w_155 - w_136*w_153) - w_104 + w_158 - w_160*w_172 + w_161*w_171;
+    r[7] = w_0*(-w_137*w_155 - w_138*w_153) - w_119 - w_162*w_172 + w_163*w_171 + w_173;
+    r[8] = p[79]*((n[5] <= p[2]) ? (
+   w_70
+)
+: ((n[5] <= w_121) ? (
+   w_70*(-1.0/2.0*n[5] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[8] > p[2]) ? (
+   -p[75]*(n[8] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_139*w_155 - w_140*w_153) - w_123 - w_164*w_172 + w_165*w_171 + w_174;
+    r[9] = w_0*(-w_196*w_216 - w_197*w_214) - w_158 + w_192*w_223 + w_192*w_225 - w_227*w_239 + w_228*w_238;
+    r[10] = w_0*(-w_198*w_216 - w_199*w_214) - w_173 + w_193*w_223 + w_193*w_225 - w_229*w_239 + w_230*w_238;
+    r[11] = p[79]*((n[8] <= p[2]) ? (
+   w_70
+)
+: ((n[8] <= w_121) ? (
+   w_70*(-1.0/2.0*n[8] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[11] > p[2]) ? (
+   -p[75]*(n[11] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_200*w_216 - w_201*w_214) - w_174 + w_194*w_223 + w_194*w_225 - w_231*w_239 + w_232*w_238;
+    return 0;
+}
+
+int mct_quasi_static_residual_w(const double *x, const double *n, const double *w, const double *p, double *r, double *r_n) {
+    const double w_0 = 1 - p[79];
+    const double w_1 = -n[0] + n[3];
+    const double w_2 = -n[1] + n[4];
+    const double w_3 = -n[2] + n[5];
+    const double w_4 = sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d0 = -w_1/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d1 = -w_2/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d2 = -w_3/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d3 = w_1/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d4 = w_2/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double d5 = w_3/sqrt((w_1*w_1) + (w_2*w_2) + (w_3*w_3));
+    const double w_5 = (1.0/w_4);
+    const double d6 = -d0/(w_4*w_4);
+    const double d7 = -d1/(w_4*w_4);
+    const double d8 = -d2/(w_4*w_4);
+    const double d9 = -d3/(w_4*w_4);
+    const double d10 = -d4/(w_4*w_4);
+    const double d11 = -d5/(w_4*w_4);
+    const double w_6 = w_1*w_5;
+    const double d12 = d6*w_1 - w_5;
+    const double d13 = d7*w_1;
+    const double d14 = d8*w_1;
+    const double d15 = d9*w_1 + w_5;
+    const double d16 = d10*w_1;
+    const double d17 = d11*w_1;
+    const double w_7 = w_2*w_5;
+    const double d18 = d6*w_2;
+    const double d19 = d7*w_2 - w_5;
+    const double d20 = d8*w_2;
+    const double d21 = d9*w_2;
+    const double d22 = d10*w_2 + w_5;
+    const double d23 = d11*w_2;
+    const double w_8 = w_3*w_5;
+    const double d24 = d6*w_3;
+    const double d25 = d7*w_3;
+    const double d26 = d8*w_3 - w_5;
+    const double d27 = d9*w_3;
+    const double d28 = d10*w_3;
+    const double d29 = d11*w_3 + w_5;
+    const double w_9 = -w[69]*w_6 - w[70]*w_7 - w[71]*w_8;
+    const double d30 = -d12*w[69] - d18*w[70] - d24*w[71];
+    const double d31 = -d13*w[69] - d19*w[70] - d25*w[71];
+    const double d32 = -d14*w[69] - d20*w[70] - d26*w[71];
+    const double d33 = -d15*w[69] - d21*w[70] - d27*w[71];
+    const double d34 = -d16*w[69] - d22*w[70] - d28*w[71];
+    const double d35 = -d17*w[69] - d23*w[70] - d29*w[71];
+    const double w_10 = w_6*w_9;
+    const double d36 = d12*w_9 + d30*w_6;
+    const double d37 = d13*w_9 + d31*w_6;
+    const double d38 = d14*w_9 + d32*w_6;
+    const double d39 = d15*w_9 + d33*w_6;
+    const double d40 = d16*w_9 + d34*w_6;
+    const double d41 = d17*w_9 + d35*w_6;
+    const double w_11 = -w[69] - w_10;
+    const double d42 = -d36;
+    const double d43 = -d37;
+    const double d44 = -d38;
+    const double d45 = -d39;
+    const double d46 = -d40;
+    const double d47 = -d41;
+    const double w_12 = (p[76]*p[76]);
+    const double w_13 = w_7*w_9;
+    const double d48 = d18*w_9 + d30*w_7;
+    const double d49 = d19*w_9 + d31*w_7;
+    const double d50 = d20*w_9 + d32*w_7;
+    const double d51 = d21*w_9 + d33*w_7;
+    const double d52 = d22*w_9 + d34*w_7;
+    const double d53 = d23*w_9 + d35*w_7;
+    const double w_14 = -w[70] - w_13;
+    const double d54 = -d48;
+    const double d55 = -d49;
+    const double d56 = -d50;
+    const double d57 = -d51;
+    const double d58 = -d52;
+    const double d59 = -d53;
+    const double w_15 = w_8*w_9;
+    const double d60 = d24*w_9 + d30*w_8;
+    const double d61 = d25*w_9 + d31*w_8;
+    const double d62 = d26*w_9 + d32*w_8;
+    const double d63 = d27*w_9 + d33*w_8;
+    const double d64 = d28*w_9 + d34*w_8;
+    const double d65 = d29*w_9 + d35*w_8;
+    const double w_16 = -w[71] - w_15;
+    const double d66 = -d60;
+    const double d67 = -d61;
+    const double d68 = -d62;
+    const double d69 = -d63;
+    const double d70 = -d64;
+    const double d71 = -d65;
+    const double w_17 = (w_11*w_11) + w_12 + (w_14*w_14) + (w_16*w_16);
+    const double d72 = 2*d42*w_11 + 2*d54*w_14 + 2*d66*w_16;
+    const double d73 = 2*d43*w_11 + 2*d55*w_14 + 2*d67*w_16;
+    const double d74 = 2*d44*w_11 + 2*d56*w_14 + 2*d68*w_16;
+    const double d75 = 2*d45*w_11 + 2*d57*w_14 + 2*d69*w_16;
+    const double d76 = 2*d46*w_11 + 2*d58*w_14 + 2*d70*w_16;
+    const double d77 = 2*d47*w_11 + 2*d59*w_14 + 2*d71*w_16;
+    const double w_18 = sqrt(w_17);
+    const double d78 = (1.0/2.0)*d72/sqrt(w_17);
+    const double d79 = (1.0/2.0)*d73/sqrt(w_17);
+    const double d80 = (1.0/2.0)*d74/sqrt(w_17);
+    const double d81 = (1.0/2.0)*d75/sqrt(w_17);
+    const double d82 = (1.0/2.0)*d76/sqrt(w_17);
+    const double d83 = (1.0/2.0)*d77/sqrt(w_17);
+    const double w_19 = (w[69]*w[69]) + (w[70]*w[70]) + (w[71]*w[71]) + w_12;
+    const double w_20 = (1.0/w_19);
+    const double w_21 = pow(w_19, -1.0/2.0);
+    const double w_22 = w_12 + (w_9*w_9);
+    const double d84 = 2*d30*w_9;
+    const double d85 = 2*d31*w_9;
+    const double d86 = 2*d32*w_9;
+    const double d87 = 2*d33*w_9;
+    const double d88 = 2*d34*w_9;
+    const double d89 = 2*d35*w_9;
+    const double w_23 = sqrt(w_22);
+    const double d90 = (1.0/2.0)*d84/sqrt(w_22);
+    const double d91 = (1.0/2.0)*d85/sqrt(w_22);
+    const double d92 = (1.0/2.0)*d86/sqrt(w_22);
+    const double d93 = (1.0/2.0)*d87/sqrt(w_22);
+    const double d94 = (1.0/2.0)*d88/sqrt(w_22);
+    const double d95 = (1.0/2.0)*d89/sqrt(w_22);
+    const double w_24 = (1.0/10.0)*w_21;
+    const double w_25 = (2.0/5.0)*w_20;
+    const double w_26 = (11.0/500.0)*w_20;
+    const double w_27 = w_18*w_23;
+    const double d96 = d78*w_23 + d90*w_18;
+    const double d97 = d79*w_23 + d91*w_18;
+    const double d98 = d80*w_23 + d92*w_18;
+    const double d99 = d81*w_23 + d93*w_18;
+    const double d100 = d82*w_23 + d94*w_18;
+    const double d101 = d83*w_23 + d95*w_18;
+    const double w_28 = p[1]*p[66]*p[67]*p[71];
+    const double w_29 = (1.0/20.0)*w_28;
+    const double w_30 = w_19*w_29;
+    const double w_31 = w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/w_18;
+    const double d102 = (2.0/5.0)*d72*w_20*w_30/w_18 + d78*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d84*w_25*w_30/w_18 - d90*w_24*w_30/w_18 - d96*w_26*w_30/w_18;
+    const double d103 = (2.0/5.0)*d73*w_20*w_30/w_18 + d79*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d85*w_25*w_30/w_18 - d91*w_24*w_30/w_18 - d97*w_26*w_30/w_18;
+    const double d104 = (2.0/5.0)*d74*w_20*w_30/w_18 + d80*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d86*w_25*w_30/w_18 - d92*w_24*w_30/w_18 - d98*w_26*w_30/w_18;
+    const double d105 = (2.0/5.0)*d75*w_20*w_30/w_18 + d81*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d87*w_25*w_30/w_18 - d93*w_24*w_30/w_18 - d99*w_26*w_30/w_18;
+    const double d106 = -d100*w_26*w_30/w_18 + (2.0/5.0)*d76*w_20*w_30/w_18 + d82*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d88*w_25*w_30/w_18 - d94*w_24*w_30/w_18;
+    const double d107 = -d101*w_26*w_30/w_18 + (2.0/5.0)*d77*w_20*w_30/w_18 + d83*((1.0/10.0)*w_21*w_30/w_18 - w_30*((2.0/5.0)*w_17*w_20 + (1.0/10.0)*w_18*w_21 - w_22*w_25 - w_23*w_24 - w_26*w_27 + 1.0/2.0)/(w_18*w_18)) - d89*w_25*w_30/w_18 - d95*w_24*w_30/w_18;
+    const double w_32 = (681.0/5000.0)*w_20;
+    const double w_33 = M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/w_23;
+    const double d108 = (389.0/2000.0)*M_PI*d78*w_21*w_30/w_23 + d90*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23)) - M_PI*d96*w_30*w_32/w_23;
+    const double d109 = (389.0/2000.0)*M_PI*d79*w_21*w_30/w_23 + d91*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23)) - M_PI*d97*w_30*w_32/w_23;
+    const double d110 = (389.0/2000.0)*M_PI*d80*w_21*w_30/w_23 + d92*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23)) - M_PI*d98*w_30*w_32/w_23;
+    const double d111 = (389.0/2000.0)*M_PI*d81*w_21*w_30/w_23 + d93*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23)) - M_PI*d99*w_30*w_32/w_23;
+    const double d112 = -M_PI*d100*w_30*w_32/w_23 + (389.0/2000.0)*M_PI*d82*w_21*w_30/w_23 + d94*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23));
+    const double d113 = -M_PI*d101*w_30*w_32/w_23 + (389.0/2000.0)*M_PI*d83*w_21*w_30/w_23 + d95*((203.0/1000.0)*M_PI*w_21*w_30/w_23 - M_PI*w_30*((389.0/2000.0)*w_18*w_21 + (203.0/1000.0)*w_21*w_23 - w_27*w_32 - 389.0/2000.0)/(w_23*w_23));
+    const double w_34 = (1.0/5.0)*p[66];
+    const double w_35 = w_34 - w_4;
+    const double d114 = -d0;
+    const double d115 = -d1;
+    const double d116 = -d2;
+    const double d117 = -d3;
+    const double d118 = -d4;
+    const double d119 = -d5;
+    const double w_36 = (1.0/p[66]);
+    const double w_37 = p[79]*w_36;
+    const double w_38 = 5*w_0*w_36;
+    const double w_39 = p[70]*w_37 + p[70]*w_38;
+    const double w_40 = ((w_35 < 0) ? (
+   -w_35*w_39
+)
+: (
+   0
+));
+    const double d120 = d114*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d121 = d115*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d122 = d116*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d123 = d117*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d124 = d118*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d125 = d119*((w_35 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double w_41 = w_40*w_6;
+    const double d126 = d12*w_40 + d120*w_6;
+    const double d127 = d121*w_6 + d13*w_40;
+    const double d128 = d122*w_6 + d14*w_40;
+    const double d129 = d123*w_6 + d15*w_40;
+    const double d130 = d124*w_6 + d16*w_40;
+    const double d131 = d125*w_6 + d17*w_40;
+    const double w_42 = -p[2];
+    const double w_43 = n[2] + w_42;
+    const double w_44 = sqrt((n[0]*n[0]) + (n[1]*n[1]) + (w_43*w_43));
+    const double d132 = n[0]/sqrt((n[0]*n[0]) + (n[1]*n[1]) + (w_43*w_43));
+    const double d133 = n[1]/sqrt((n[0]*n[0]) + (n[1]*n[1]) + (w_43*w_43));
+    const double d134 = w_43/sqrt((n[0]*n[0]) + (n[1]*n[1]) + (w_43*w_43));
+    const double w_45 = w_34 - w_44;
+    const double d135 = -d132;
+    const double d136 = -d133;
+    const double d137 = -d134;
+    const double w_46 = ((w_45 < 0) ? (
+   -w_39*w_45
+)
+: (
+   0
+));
+    const double d138 = d135*((w_45 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d139 = d136*((w_45 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d140 = d137*((w_45 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double w_47 = (1.0/w_44);
+    const double d141 = -d132/(w_44*w_44);
+    const double d142 = -d133/(w_44*w_44);
+    const double d143 = -d134/(w_44*w_44);
+    const double w_48 = n[0]*w_47;
+    const double d144 = d141*n[0] + w_47;
+    const double d145 = d142*n[0];
+    const double d146 = d143*n[0];
+    const double w_49 = n[1]*w_47;
+    const double d147 = d141*n[1];
+    const double d148 = d142*n[1] + w_47;
+    const double d149 = d143*n[1];
+    const double w_50 = w_43*w_47;
+    const double d150 = d141*w_43;
+    const double d151 = d142*w_43;
+    const double d152 = d143*w_43 + w_47;
+    const double w_51 = -w[69]*w_48 - w[70]*w_49 - w[71]*w_50;
+    const double d153 = -d144*w[69] - d147*w[70] - d150*w[71];
+    const double d154 = -d145*w[69] - d148*w[70] - d151*w[71];
+    const double d155 = -d146*w[69] - d149*w[70] - d152*w[71];
+    const double w_52 = w_48*w_51;
+    const double d156 = d144*w_51 + d153*w_48;
+    const double d157 = d145*w_51 + d154*w_48;
+    const double d158 = d146*w_51 + d155*w_48;
+    const double w_53 = -w[69] - w_52;
+    const double d159 = -d156;
+    const double d160 = -d157;
+    const double d161 = -d158;
+    const double w_54 = w_49*w_51;
+    const double d162 = d147*w_51 + d153*w_49;
+    const double d163 = d148*w_51 + d154*w_49;
+    const double d164 = d149*w_51 + d155*w_49;
+    const double w_55 = -w[70] - w_54;
+    const double d165 = -d162;
+    const double d166 = -d163;
+    const double d167 = -d164;
+    const double w_56 = w_50*w_51;
+    const double d168 = d150*w_51 + d153*w_50;
+    const double d169 = d151*w_51 + d154*w_50;
+    const double d170 = d152*w_51 + d155*w_50;
+    const double w_57 = -w[71] - w_56;
+    const double d171 = -d168;
+    const double d172 = -d169;
+    const double d173 = -d170;
+    const double w_58 = w_12 + (w_53*w_53) + (w_55*w_55) + (w_57*w_57);
+    const double d174 = 2*d159*w_53 + 2*d165*w_55 + 2*d171*w_57;
+    const double d175 = 2*d160*w_53 + 2*d166*w_55 + 2*d172*w_57;
+    const double d176 = 2*d161*w_53 + 2*d167*w_55 + 2*d173*w_57;
+    const double w_59 = sqrt(w_58);
+    const double d177 = (1.0/2.0)*d174/sqrt(w_58);
+    const double d178 = (1.0/2.0)*d175/sqrt(w_58);
+    const double d179 = (1.0/2.0)*d176/sqrt(w_58);
+    const double w_60 = (1.0/4.0)*p[79]*w_28;
+    const double w_61 = w_0*w_29;
+    const double w_62 = -w_60 - w_61;
+    const double w_63 = w_12 + (w_51*w_51);
+    const double d180 = 2*d153*w_51;
+    const double d181 = 2*d154*w_51;
+    const double d182 = 2*d155*w_51;
+    const double w_64 = sqrt(w_63);
+    const double d183 = (1.0/2.0)*d180/sqrt(w_63);
+    const double d184 = (1.0/2.0)*d181/sqrt(w_63);
+    const double d185 = (1.0/2.0)*d182/sqrt(w_63);
+    const double w_65 = w_59*w_64;
+    const double d186 = d177*w_64 + d183*w_59;
+    const double d187 = d178*w_64 + d184*w_59;
+    const double d188 = d179*w_64 + d185*w_59;
+    const double w_66 = w_19*w_62*((2.0/5.0)*w_20*w_58 + (1.0/10.0)*w_21*w_59 - w_24*w_64 - w_25*w_63 - w_26*w_65 + 1.0/2.0)/w_59;
+    const double d189 = (2.0/5.0)*d174*w_19*w_20*w_62/w_59 + d177*((1.0/10.0)*w_19*w_21*w_62/w_59 - w_19*w_62*((2.0/5.0)*w_20*w_58 + (1.0/10.0)*w_21*w_59 - w_24*w_64 - w_25*w_63 - w_26*w_65 + 1.0/2.0)/(w_59*w_59)) - d180*w_19*w_25*w_62/w_59 - d183*w_19*w_24*w_62/w_59 - d186*w_19*w_26*w_62/w_59;
+    const double d190 = (2.0/5.0)*d175*w_19*w_20*w_62/w_59 + d178*((1.0/10.0)*w_19*w_21*w_62/w_59 - w_19*w_62*((2.0/5.0)*w_20*w_58 + (1.0/10.0)*w_21*w_59 - w_24*w_64 - w_25*w_63 - w_26*w_65 + 1.0/2.0)/(w_59*w_59)) - d181*w_19*w_25*w_62/w_59 - d184*w_19*w_24*w_62/w_59 - d187*w_19*w_26*w_62/w_59;
+    const double d191 = (2.0/5.0)*d176*w_19*w_20*w_62/w_59 + d179*((1.0/10.0)*w_19*w_21*w_62/w_59 - w_19*w_62*((2.0/5.0)*w_20*w_58 + (1.0/10.0)*w_21*w_59 - w_24*w_64 - w_25*w_63 - w_26*w_65 + 1.0/2.0)/(w_59*w_59)) - d182*w_19*w_25*w_62/w_59 - d185*w_19*w_24*w_62/w_59 - d188*w_19*w_26*w_62/w_59;
+    const double w_67 = M_PI*w_60 + M_PI*w_61;
+    const double w_68 = w_19*w_67*((389.0/2000.0)*w_21*w_59 + (203.0/1000.0)*w_21*w_64 - w_32*w_65 - 389.0/2000.0)/w_64;
+    const double d192 = (389.0/2000.0)*d177*w_19*w_21*w_67/w_64 + d183*((203.0/1000.0)*w_19*w_21*w_67/w_64 - w_19*w_67*((389.0/2000.0)*w_21*w_59 + (203.0/1000.0)*w_21*w_64 - w_32*w_65 - 389.0/2000.0)/(w_64*w_64)) - d186*w_19*w_32*w_67/w_64;
+    const double d193 = (389.0/2000.0)*d178*w_19*w_21*w_67/w_64 + d184*((203.0/1000.0)*w_19*w_21*w_67/w_64 - w_19*w_67*((389.0/2000.0)*w_21*w_59 + (203.0/1000.0)*w_21*w_64 - w_32*w_65 - 389.0/2000.0)/(w_64*w_64)) - d187*w_19*w_32*w_67/w_64;
+    const double d194 = (389.0/2000.0)*d179*w_19*w_21*w_67/w_64 + d185*((203.0/1000.0)*w_19*w_21*w_67/w_64 - w_19*w_67*((389.0/2000.0)*w_21*w_59 + (203.0/1000.0)*w_21*w_64 - w_32*w_65 - 389.0/2000.0)/(w_64*w_64)) - d188*w_19*w_32*w_67/w_64;
+    const double w_69 = w_40*w_7;
+    const double d195 = d120*w_7 + d18*w_40;
+    const double d196 = d121*w_7 + d19*w_40;
+    const double d197 = d122*w_7 + d20*w_40;
+    const double d198 = d123*w_7 + d21*w_40;
+    const double d199 = d124*w_7 + d22*w_40;
+    const double d200 = d125*w_7 + d23*w_40;
+    const double w_70 = p[0]*w_34*(p[68] - p[69]);
+    const double w_71 = w_40*w_8;
+    const double d201 = d120*w_8 + d24*w_40;
+    const double d202 = d121*w_8 + d25*w_40;
+    const double d203 = d122*w_8 + d26*w_40;
+    const double d204 = d123*w_8 + d27*w_40;
+    const double d205 = d124*w_8 + d28*w_40;
+    const double d206 = d125*w_8 + d29*w_40;
+    const double w_72 = -n[3] + n[6];
+    const double w_73 = -n[4] + n[7];
+    const double w_74 = -n[5] + n[8];
+    const double w_75 = sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d207 = -w_72/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d208 = -w_73/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d209 = -w_74/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d210 = w_72/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d211 = w_73/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double d212 = w_74/sqrt((w_72*w_72) + (w_73*w_73) + (w_74*w_74));
+    const double w_76 = (1.0/w_75);
+    const double d213 = -d207/(w_75*w_75);
+    const double d214 = -d208/(w_75*w_75);
+    const double d215 = -d209/(w_75*w_75);
+    const double d216 = -d210/(w_75*w_75);
+    const double d217 = -d211/(w_75*w_75);
+    const double d218 = -d212/(w_75*w_75);
+    const double w_77 = w_72*w_76;
+    const double d219 = d213*w_72 - w_76;
+    const double d220 = d214*w_72;
+    const double d221 = d215*w_72;
+    const double d222 = d216*w_72 + w_76;
+    const double d223 = d217*w_72;
+    const double d224 = d218*w_72;
+    const double w_78 = w_73*w_76;
+    const double d225 = d213*w_73;
+    const double d226 = d214*w_73 - w_76;
+    const double d227 = d215*w_73;
+    const double d228 = d216*w_73;
+    const double d229 = d217*w_73 + w_76;
+    const double d230 = d218*w_73;
+    const double w_79 = w_74*w_76;
+    const double d231 = d213*w_74;
+    const double d232 = d214*w_74;
+    const double d233 = d215*w_74 - w_76;
+    const double d234 = d216*w_74;
+    const double d235 = d217*w_74;
+    const double d236 = d218*w_74 + w_76;
+    const double w_80 = -w[72]*w_77 - w[73]*w_78 - w[74]*w_79;
+    const double d237 = -d219*w[72] - d225*w[73] - d231*w[74];
+    const double d238 = -d220*w[72] - d226*w[73] - d232*w[74];
+    const double d239 = -d221*w[72] - d227*w[73] - d233*w[74];
+    const double d240 = -d222*w[72] - d228*w[73] - d234*w[74];
+    const double d241 = -d223*w[72] - d229*w[73] - d235*w[74];
+    const double d242 = -d224*w[72] - d230*w[73] - d236*w[74];
+    const double w_81 = w_77*w_80;
+    const double d243 = d219*w_80 + d237*w_77;
+    const double d244 = d220*w_80 + d238*w_77;
+    const double d245 = d221*w_80 + d239*w_77;
+    const double d246 = d222*w_80 + d240*w_77;
+    const double d247 = d223*w_80 + d241*w_77;
+    const double d248 = d224*w_80 + d242*w_77;
+    const double w_82 = -w[72] - w_81;
+    const double d249 = -d243;
+    const double d250 = -d244;
+    const double d251 = -d245;
+    const double d252 = -d246;
+    const double d253 = -d247;
+    const double d254 = -d248;
+    const double w_83 = w_78*w_80;
+    const double d255 = d225*w_80 + d237*w_78;
+    const double d256 = d226*w_80 + d238*w_78;
+    const double d257 = d227*w_80 + d239*w_78;
+    const double d258 = d228*w_80 + d240*w_78;
+    const double d259 = d229*w_80 + d241*w_78;
+    const double d260 = d230*w_80 + d242*w_78;
+    const double w_84 = -w[73] - w_83;
+    const double d261 = -d255;
+    const double d262 = -d256;
+    const double d263 = -d257;
+    const double d264 = -d258;
+    const double d265 = -d259;
+    const double d266 = -d260;
+    const double w_85 = w_79*w_80;
+    const double d267 = d231*w_80 + d237*w_79;
+    const double d268 = d232*w_80 + d238*w_79;
+    const double d269 = d233*w_80 + d239*w_79;
+    const double d270 = d234*w_80 + d240*w_79;
+    const double d271 = d235*w_80 + d241*w_79;
+    const double d272 = d236*w_80 + d242*w_79;
+    const double w_86 = -w[74] - w_85;
+    const double d273 = -d267;
+    const double d274 = -d268;
+    const double d275 = -d269;
+    const double d276 = -d270;
+    const double d277 = -d271;
+    const double d278 = -d272;
+    const double w_87 = w_12 + (w_82*w_82) + (w_84*w_84) + (w_86*w_86);
+    const double d279 = 2*d249*w_82 + 2*d261*w_84 + 2*d273*w_86;
+    const double d280 = 2*d250*w_82 + 2*d262*w_84 + 2*d274*w_86;
+    const double d281 = 2*d251*w_82 + 2*d263*w_84 + 2*d275*w_86;
+    const double d282 = 2*d252*w_82 + 2*d264*w_84 + 2*d276*w_86;
+    const double d283 = 2*d253*w_82 + 2*d265*w_84 + 2*d277*w_86;
+    const double d284 = 2*d254*w_82 + 2*d266*w_84 + 2*d278*w_86;
+    const double w_88 = sqrt(w_87);
+    const double d285 = (1.0/2.0)*d279/sqrt(w_87);
+    const double d286 = (1.0/2.0)*d280/sqrt(w_87);
+    const double d287 = (1.0/2.0)*d281/sqrt(w_87);
+    const double d288 = (1.0/2.0)*d282/sqrt(w_87);
+    const double d289 = (1.0/2.0)*d283/sqrt(w_87);
+    const double d290 = (1.0/2.0)*d284/sqrt(w_87);
+    const double w_89 = (w[72]*w[72]) + (w[73]*w[73]) + (w[74]*w[74]) + w_12;
+    const double w_90 = (1.0/w_89);
+    const double w_91 = pow(w_89, -1.0/2.0);
+    const double w_92 = w_12 + (w_80*w_80);
+    const double d291 = 2*d237*w_80;
+    const double d292 = 2*d238*w_80;
+    const double d293 = 2*d239*w_80;
+    const double d294 = 2*d240*w_80;
+    const double d295 = 2*d241*w_80;
+    const double d296 = 2*d242*w_80;
+    const double w_93 = sqrt(w_92);
+    const double d297 = (1.0/2.0)*d291/sqrt(w_92);
+    const double d298 = (1.0/2.0)*d292/sqrt(w_92);
+    const double d299 = (1.0/2.0)*d293/sqrt(w_92);
+    const double d300 = (1.0/2.0)*d294/sqrt(w_92);
+    const double d301 = (1.0/2.0)*d295/sqrt(w_92);
+    const double d302 = (1.0/2.0)*d296/sqrt(w_92);
+    const double w_94 = (1.0/10.0)*w_91;
+    const double w_95 = (2.0/5.0)*w_90;
+    const double w_96 = (11.0/500.0)*w_90;
+    const double w_97 = w_88*w_93;
+    const double d303 = d285*w_93 + d297*w_88;
+    const double d304 = d286*w_93 + d298*w_88;
+    const double d305 = d287*w_93 + d299*w_88;
+    const double d306 = d288*w_93 + d300*w_88;
+    const double d307 = d289*w_93 + d301*w_88;
+    const double d308 = d290*w_93 + d302*w_88;
+    const double w_98 = w_29*w_89;
+    const double w_99 = w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/w_88;
+    const double d309 = (2.0/5.0)*d279*w_90*w_98/w_88 + d285*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d291*w_95*w_98/w_88 - d297*w_94*w_98/w_88 - d303*w_96*w_98/w_88;
+    const double d310 = (2.0/5.0)*d280*w_90*w_98/w_88 + d286*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d292*w_95*w_98/w_88 - d298*w_94*w_98/w_88 - d304*w_96*w_98/w_88;
+    const double d311 = (2.0/5.0)*d281*w_90*w_98/w_88 + d287*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d293*w_95*w_98/w_88 - d299*w_94*w_98/w_88 - d305*w_96*w_98/w_88;
+    const double d312 = (2.0/5.0)*d282*w_90*w_98/w_88 + d288*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d294*w_95*w_98/w_88 - d300*w_94*w_98/w_88 - d306*w_96*w_98/w_88;
+    const double d313 = (2.0/5.0)*d283*w_90*w_98/w_88 + d289*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d295*w_95*w_98/w_88 - d301*w_94*w_98/w_88 - d307*w_96*w_98/w_88;
+    const double d314 = (2.0/5.0)*d284*w_90*w_98/w_88 + d290*((1.0/10.0)*w_91*w_98/w_88 - w_98*((2.0/5.0)*w_87*w_90 + (1.0/10.0)*w_88*w_91 - w_92*w_95 - w_93*w_94 - w_96*w_97 + 1.0/2.0)/(w_88*w_88)) - d296*w_95*w_98/w_88 - d302*w_94*w_98/w_88 - d308*w_96*w_98/w_88;
+    const double w_100 = (681.0/5000.0)*w_90;
+    const double w_101 = M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/w_93;
+    const double d315 = (389.0/2000.0)*M_PI*d285*w_91*w_98/w_93 + d297*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d303*w_100*w_98/w_93;
+    const double d316 = (389.0/2000.0)*M_PI*d286*w_91*w_98/w_93 + d298*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d304*w_100*w_98/w_93;
+    const double d317 = (389.0/2000.0)*M_PI*d287*w_91*w_98/w_93 + d299*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d305*w_100*w_98/w_93;
+    const double d318 = (389.0/2000.0)*M_PI*d288*w_91*w_98/w_93 + d300*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d306*w_100*w_98/w_93;
+    const double d319 = (389.0/2000.0)*M_PI*d289*w_91*w_98/w_93 + d301*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d307*w_100*w_98/w_93;
+    const double d320 = (389.0/2000.0)*M_PI*d290*w_91*w_98/w_93 + d302*((203.0/1000.0)*M_PI*w_91*w_98/w_93 - M_PI*w_98*(-w_100*w_97 + (389.0/2000.0)*w_88*w_91 + (203.0/1000.0)*w_91*w_93 - 389.0/2000.0)/(w_93*w_93)) - M_PI*d308*w_100*w_98/w_93;
+    const double w_102 = w_34 - w_75;
+    const double d321 = -d207;
+    const double d322 = -d208;
+    const double d323 = -d209;
+    const double d324 = -d210;
+    const double d325 = -d211;
+    const double d326 = -d212;
+    const double w_103 = ((w_102 < 0) ? (
+   -w_102*w_39
+)
+: (
+   0
+));
+    const double d327 = d321*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d328 = d322*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d329 = d323*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d330 = d324*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d331 = d325*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d332 = d326*((w_102 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double w_104 = w_103*w_77;
+    const double d333 = d219*w_103 + d327*w_77;
+    const double d334 = d220*w_103 + d328*w_77;
+    const double d335 = d221*w_103 + d329*w_77;
+    const double d336 = d222*w_103 + d330*w_77;
+    const double d337 = d223*w_103 + d331*w_77;
+    const double d338 = d224*w_103 + d332*w_77;
+    const double w_105 = -w[72]*w_6 - w[73]*w_7 - w[74]*w_8;
+    const double d339 = -d12*w[72] - d18*w[73] - d24*w[74];
+    const double d340 = -d13*w[72] - d19*w[73] - d25*w[74];
+    const double d341 = -d14*w[72] - d20*w[73] - d26*w[74];
+    const double d342 = -d15*w[72] - d21*w[73] - d27*w[74];
+    const double d343 = -d16*w[72] - d22*w[73] - d28*w[74];
+    const double d344 = -d17*w[72] - d23*w[73] - d29*w[74];
+    const double w_106 = w_105*w_6;
+    const double d345 = d12*w_105 + d339*w_6;
+    const double d346 = d13*w_105 + d340*w_6;
+    const double d347 = d14*w_105 + d341*w_6;
+    const double d348 = d15*w_105 + d342*w_6;
+    const double d349 = d16*w_105 + d343*w_6;
+    const double d350 = d17*w_105 + d344*w_6;
+    const double w_107 = -w[72] - w_106;
+    const double d351 = -d345;
+    const double d352 = -d346;
+    const double d353 = -d347;
+    const double d354 = -d348;
+    const double d355 = -d349;
+    const double d356 = -d350;
+    const double w_108 = w_105*w_7;
+    const double d357 = d18*w_105 + d339*w_7;
+    const double d358 = d19*w_105 + d340*w_7;
+    const double d359 = d20*w_105 + d341*w_7;
+    const double d360 = d21*w_105 + d342*w_7;
+    const double d361 = d22*w_105 + d343*w_7;
+    const double d362 = d23*w_105 + d344*w_7;
+    const double w_109 = -w[73] - w_108;
+    const double d363 = -d357;
+    const double d364 = -d358;
+    const double d365 = -d359;
+    const double d366 = -d360;
+    const double d367 = -d361;
+    const double d368 = -d362;
+    const double w_110 = w_105*w_8;
+    const double d369 = d24*w_105 + d339*w_8;
+    const double d370 = d25*w_105 + d340*w_8;
+    const double d371 = d26*w_105 + d341*w_8;
+    const double d372 = d27*w_105 + d342*w_8;
+    const double d373 = d28*w_105 + d343*w_8;
+    const double d374 = d29*w_105 + d344*w_8;
+    const double w_111 = -w[74] - w_110;
+    const double d375 = -d369;
+    const double d376 = -d370;
+    const double d377 = -d371;
+    const double d378 = -d372;
+    const double d379 = -d373;
+    const double d380 = -d374;
+    const double w_112 = (w_107*w_107) + (w_109*w_109) + (w_111*w_111) + w_12;
+    const double d381 = 2*d351*w_107 + 2*d363*w_109 + 2*d375*w_111;
+    const double d382 = 2*d352*w_107 + 2*d364*w_109 + 2*d376*w_111;
+    const double d383 = 2*d353*w_107 + 2*d365*w_109 + 2*d377*w_111;
+    const double d384 = 2*d354*w_107 + 2*d366*w_109 + 2*d378*w_111;
+    const double d385 = 2*d355*w_107 + 2*d367*w_109 + 2*d379*w_111;
+    const double d386 = 2*d356*w_107 + 2*d368*w_109 + 2*d380*w_111;
+    const double w_113 = sqrt(w_112);
+    const double d387 = (1.0/2.0)*d381/sqrt(w_112);
+    const double d388 = (1.0/2.0)*d382/sqrt(w_112);
+    const double d389 = (1.0/2.0)*d383/sqrt(w_112);
+    const double d390 = (1.0/2.0)*d384/sqrt(w_112);
+    const double d391 = (1.0/2.0)*d385/sqrt(w_112);
+    const double d392 = (1.0/2.0)*d386/sqrt(w_112);
+    const double w_114 = (w_105*w_105) + w_12;
+    const double d393 = 2*d339*w_105;
+    const double d394 = 2*d340*w_105;
+    const double d395 = 2*d341*w_105;
+    const double d396 = 2*d342*w_105;
+    const double d397 = 2*d343*w_105;
+    const double d398 = 2*d344*w_105;
+    const double w_115 = sqrt(w_114);
+    const double d399 = (1.0/2.0)*d393/sqrt(w_114);
+    const double d400 = (1.0/2.0)*d394/sqrt(w_114);
+    const double d401 = (1.0/2.0)*d395/sqrt(w_114);
+    const double d402 = (1.0/2.0)*d396/sqrt(w_114);
+    const double d403 = (1.0/2.0)*d397/sqrt(w_114);
+    const double d404 = (1.0/2.0)*d398/sqrt(w_114);
+    const double w_116 = w_113*w_115;
+    const double d405 = d387*w_115 + d399*w_113;
+    const double d406 = d388*w_115 + d400*w_113;
+    const double d407 = d389*w_115 + d401*w_113;
+    const double d408 = d390*w_115 + d402*w_113;
+    const double d409 = d391*w_115 + d403*w_113;
+    const double d410 = d392*w_115 + d404*w_113;
+    const double w_117 = w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/w_113;
+    const double d411 = (2.0/5.0)*d381*w_62*w_89*w_90/w_113 + d387*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d393*w_62*w_89*w_95/w_113 - d399*w_62*w_89*w_94/w_113 - d405*w_62*w_89*w_96/w_113;
+    const double d412 = (2.0/5.0)*d382*w_62*w_89*w_90/w_113 + d388*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d394*w_62*w_89*w_95/w_113 - d400*w_62*w_89*w_94/w_113 - d406*w_62*w_89*w_96/w_113;
+    const double d413 = (2.0/5.0)*d383*w_62*w_89*w_90/w_113 + d389*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d395*w_62*w_89*w_95/w_113 - d401*w_62*w_89*w_94/w_113 - d407*w_62*w_89*w_96/w_113;
+    const double d414 = (2.0/5.0)*d384*w_62*w_89*w_90/w_113 + d390*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d396*w_62*w_89*w_95/w_113 - d402*w_62*w_89*w_94/w_113 - d408*w_62*w_89*w_96/w_113;
+    const double d415 = (2.0/5.0)*d385*w_62*w_89*w_90/w_113 + d391*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d397*w_62*w_89*w_95/w_113 - d403*w_62*w_89*w_94/w_113 - d409*w_62*w_89*w_96/w_113;
+    const double d416 = (2.0/5.0)*d386*w_62*w_89*w_90/w_113 + d392*((1.0/10.0)*w_62*w_89*w_91/w_113 - w_62*w_89*((2.0/5.0)*w_112*w_90 + (1.0/10.0)*w_113*w_91 - w_114*w_95 - w_115*w_94 - w_116*w_96 + 1.0/2.0)/(w_113*w_113)) - d398*w_62*w_89*w_95/w_113 - d404*w_62*w_89*w_94/w_113 - d410*w_62*w_89*w_96/w_113;
+    const double w_118 = w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/w_115;
+    const double d417 = (389.0/2000.0)*d387*w_67*w_89*w_91/w_115 + d399*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d405*w_100*w_67*w_89/w_115;
+    const double d418 = (389.0/2000.0)*d388*w_67*w_89*w_91/w_115 + d400*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d406*w_100*w_67*w_89/w_115;
+    const double d419 = (389.0/2000.0)*d389*w_67*w_89*w_91/w_115 + d401*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d407*w_100*w_67*w_89/w_115;
+    const double d420 = (389.0/2000.0)*d390*w_67*w_89*w_91/w_115 + d402*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d408*w_100*w_67*w_89/w_115;
+    const double d421 = (389.0/2000.0)*d391*w_67*w_89*w_91/w_115 + d403*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d409*w_100*w_67*w_89/w_115;
+    const double d422 = (389.0/2000.0)*d392*w_67*w_89*w_91/w_115 + d404*((203.0/1000.0)*w_67*w_89*w_91/w_115 - w_67*w_89*(-w_100*w_116 + (389.0/2000.0)*w_113*w_91 + (203.0/1000.0)*w_115*w_91 - 389.0/2000.0)/(w_115*w_115)) - d410*w_100*w_67*w_89/w_115;
+    const double w_119 = w_103*w_78;
+    const double d423 = d225*w_103 + d327*w_78;
+    const double d424 = d226*w_103 + d328*w_78;
+    const double d425 = d227*w_103 + d329*w_78;
+    const double d426 = d228*w_103 + d330*w_78;
+    const double d427 = d229*w_103 + d331*w_78;
+    const double d428 = d230*w_103 + d332*w_78;
+    const double w_120 = (1.0/2.0)*p[2] + 1;
+    const double w_121 = p[2] + 4;
+    const double w_122 = -w_70;
+    const double w_123 = w_103*w_79;
+    const double d429 = d231*w_103 + d327*w_79;
+    const double d430 = d232*w_103 + d328*w_79;
+    const double d431 = d233*w_103 + d329*w_79;
+    const double d432 = d234*w_103 + d330*w_79;
+    const double d433 = d235*w_103 + d331*w_79;
+    const double d434 = d236*w_103 + d332*w_79;
+    const double w_124 = -n[9];
+    const double w_125 = -n[6] - w_124;
+    const double w_126 = -n[10];
+    const double w_127 = -n[7] - w_126;
+    const double w_128 = n[11] - n[8];
+    const double w_129 = sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d435 = -w_125/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d436 = -w_127/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d437 = -w_128/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d438 = w_125/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d439 = w_127/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double d440 = w_128/sqrt((w_125*w_125) + (w_127*w_127) + (w_128*w_128));
+    const double w_130 = (1.0/w_129);
+    const double d441 = -d435/(w_129*w_129);
+    const double d442 = -d436/(w_129*w_129);
+    const double d443 = -d437/(w_129*w_129);
+    const double d444 = -d438/(w_129*w_129);
+    const double d445 = -d439/(w_129*w_129);
+    const double d446 = -d440/(w_129*w_129);
+    const double w_131 = w_125*w_130;
+    const double d447 = d441*w_125 - w_130;
+    const double d448 = d442*w_125;
+    const double d449 = d443*w_125;
+    const double d450 = d444*w_125 + w_130;
+    const double d451 = d445*w_125;
+    const double d452 = d446*w_125;
+    const double w_132 = w_127*w_130;
+    const double d453 = d441*w_127;
+    const double d454 = d442*w_127 - w_130;
+    const double d455 = d443*w_127;
+    const double d456 = d444*w_127;
+    const double d457 = d445*w_127 + w_130;
+    const double d458 = d446*w_127;
+    const double w_133 = w_128*w_130;
+    const double d459 = d441*w_128;
+    const double d460 = d442*w_128;
+    const double d461 = d443*w_128 - w_130;
+    const double d462 = d444*w_128;
+    const double d463 = d445*w_128;
+    const double d464 = d446*w_128 + w_130;
+    const double w_134 = -w[75]*w_131 - w[76]*w_132 - w[77]*w_133;
+    const double d465 = -d447*w[75] - d453*w[76] - d459*w[77];
+    const double d466 = -d448*w[75] - d454*w[76] - d460*w[77];
+    const double d467 = -d449*w[75] - d455*w[76] - d461*w[77];
+    const double d468 = -d450*w[75] - d456*w[76] - d462*w[77];
+    const double d469 = -d451*w[75] - d457*w[76] - d463*w[77];
+    const double d470 = -d452*w[75] - d458*w[76] - d464*w[77];
+    const double w_135 = w_131*w_134;
+    const double d471 = d447*w_134 + d465*w_131;
+    const double d472 = d448*w_134 + d466*w_131;
+    const double d473 = d449*w_134 + d467*w_131;
+    const double d474 = d450*w_134 + d468*w_131;
+    const double d475 = d451*w_134 + d469*w_131;
+    const double d476 = d452*w_134 + d470*w_131;
+    const double w_136 = -w[75] - w_135;
+    const double d477 = -d471;
+    const double d478 = -d472;
+    const double d479 = -d473;
+    const double d480 = -d474;
+    const double d481 = -d475;
+    const double d482 = -d476;
+    const double w_137 = w_132*w_134;
+    const double d483 = d453*w_134 + d465*w_132;
+    const double d484 = d454*w_134 + d466*w_132;
+    const double d485 = d455*w_134 + d467*w_132;
+    const double d486 = d456*w_134 + d468*w_132;
+    const double d487 = d457*w_134 + d469*w_132;
+    const double d488 = d458*w_134 + d470*w_132;
+    const double w_138 = -w[76] - w_137;
+    const double d489 = -d483;
+    const double d490 = -d484;
+    const double d491 = -d485;
+    const double d492 = -d486;
+    const double d493 = -d487;
+    const double d494 = -d488;
+    const double w_139 = w_133*w_134;
+    const double d495 = d459*w_134 + d465*w_133;
+    const double d496 = d460*w_134 + d466*w_133;
+    const double d497 = d461*w_134 + d467*w_133;
+    const double d498 = d462*w_134 + d468*w_133;
+    const double d499 = d463*w_134 + d469*w_133;
+    const double d500 = d464*w_134 + d470*w_133;
+    const double w_140 = -w[77] - w_139;
+    const double d501 = -d495;
+    const double d502 = -d496;
+    const double d503 = -d497;
+    const double d504 = -d498;
+    const double d505 = -d499;
+    const double d506 = -d500;
+    const double w_141 = w_12 + (w_136*w_136) + (w_138*w_138) + (w_140*w_140);
+    const double d507 = 2*d477*w_136 + 2*d489*w_138 + 2*d501*w_140;
+    const double d508 = 2*d478*w_136 + 2*d490*w_138 + 2*d502*w_140;
+    const double d509 = 2*d479*w_136 + 2*d491*w_138 + 2*d503*w_140;
+    const double d510 = 2*d480*w_136 + 2*d492*w_138 + 2*d504*w_140;
+    const double d511 = 2*d481*w_136 + 2*d493*w_138 + 2*d505*w_140;
+    const double d512 = 2*d482*w_136 + 2*d494*w_138 + 2*d506*w_140;
+    const double w_142 = sqrt(w_141);
+    const double d513 = (1.0/2.0)*d507/sqrt(w_141);
+    const double d514 = (1.0/2.0)*d508/sqrt(w_141);
+    const double d515 = (1.0/2.0)*d509/sqrt(w_141);
+    const double d516 = (1.0/2.0)*d510/sqrt(w_141);
+    const double d517 = (1.0/2.0)*d511/sqrt(w_141);
+    const double d518 = (1.0/2.0)*d512/sqrt(w_141);
+    const double w_143 = (w[75]*w[75]) + (w[76]*w[76]) + (w[77]*w[77]) + w_12;
+    const double w_144 = (1.0/w_143);
+    const double w_145 = pow(w_143, -1.0/2.0);
+    const double w_146 = w_12 + (w_134*w_134);
+    const double d519 = 2*d465*w_134;
+    const double d520 = 2*d466*w_134;
+    const double d521 = 2*d467*w_134;
+    const double d522 = 2*d468*w_134;
+    const double d523 = 2*d469*w_134;
+    const double d524 = 2*d470*w_134;
+    const double w_147 = sqrt(w_146);
+    const double d525 = (1.0/2.0)*d519/sqrt(w_146);
+    const double d526 = (1.0/2.0)*d520/sqrt(w_146);
+    const double d527 = (1.0/2.0)*d521/sqrt(w_146);
+    const double d528 = (1.0/2.0)*d522/sqrt(w_146);
+    const double d529 = (1.0/2.0)*d523/sqrt(w_146);
+    const double d530 = (1.0/2.0)*d524/sqrt(w_146);
+    const double w_148 = (1.0/10.0)*w_145;
+    const double w_149 = (2.0/5.0)*w_144;
+    const double w_150 = (11.0/500.0)*w_144;
+    const double w_151 = w_142*w_147;
+    const double d531 = d513*w_147 + d525*w_142;
+    const double d532 = d514*w_147 + d526*w_142;
+    const double d533 = d515*w_147 + d527*w_142;
+    const double d534 = d516*w_147 + d528*w_142;
+    const double d535 = d517*w_147 + d529*w_142;
+    const double d536 = d518*w_147 + d530*w_142;
+    const double w_152 = w_143*w_29;
+    const double w_153 = w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/w_142;
+    const double d537 = (2.0/5.0)*d507*w_144*w_152/w_142 + d513*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d519*w_149*w_152/w_142 - d525*w_148*w_152/w_142 - d531*w_150*w_152/w_142;
+    const double d538 = (2.0/5.0)*d508*w_144*w_152/w_142 + d514*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d520*w_149*w_152/w_142 - d526*w_148*w_152/w_142 - d532*w_150*w_152/w_142;
+    const double d539 = (2.0/5.0)*d509*w_144*w_152/w_142 + d515*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d521*w_149*w_152/w_142 - d527*w_148*w_152/w_142 - d533*w_150*w_152/w_142;
+    const double d540 = (2.0/5.0)*d510*w_144*w_152/w_142 + d516*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d522*w_149*w_152/w_142 - d528*w_148*w_152/w_142 - d534*w_150*w_152/w_142;
+    const double d541 = (2.0/5.0)*d511*w_144*w_152/w_142 + d517*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d523*w_149*w_152/w_142 - d529*w_148*w_152/w_142 - d535*w_150*w_152/w_142;
+    const double d542 = (2.0/5.0)*d512*w_144*w_152/w_142 + d518*((1.0/10.0)*w_145*w_152/w_142 - w_152*((2.0/5.0)*w_141*w_144 + (1.0/10.0)*w_142*w_145 - w_146*w_149 - w_147*w_148 - w_150*w_151 + 1.0/2.0)/(w_142*w_142)) - d524*w_149*w_152/w_142 - d530*w_148*w_152/w_142 - d536*w_150*w_152/w_142;
+    const double w_154 = (681.0/5000.0)*w_144;
+    const double w_155 = M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/w_147;
+    const double d543 = (389.0/2000.0)*M_PI*d513*w_145*w_152/w_147 + d525*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d531*w_152*w_154/w_147;
+    const double d544 = (389.0/2000.0)*M_PI*d514*w_145*w_152/w_147 + d526*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d532*w_152*w_154/w_147;
+    const double d545 = (389.0/2000.0)*M_PI*d515*w_145*w_152/w_147 + d527*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d533*w_152*w_154/w_147;
+    const double d546 = (389.0/2000.0)*M_PI*d516*w_145*w_152/w_147 + d528*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d534*w_152*w_154/w_147;
+    const double d547 = (389.0/2000.0)*M_PI*d517*w_145*w_152/w_147 + d529*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d535*w_152*w_154/w_147;
+    const double d548 = (389.0/2000.0)*M_PI*d518*w_145*w_152/w_147 + d530*((203.0/1000.0)*M_PI*w_145*w_152/w_147 - M_PI*w_152*((389.0/2000.0)*w_142*w_145 + (203.0/1000.0)*w_145*w_147 - w_151*w_154 - 389.0/2000.0)/(w_147*w_147)) - M_PI*d536*w_152*w_154/w_147;
+    const double w_156 = -w_129 + w_34;
+    const double d549 = -d435;
+    const double d550 = -d436;
+    const double d551 = -d437;
+    const double d552 = -d438;
+    const double d553 = -d439;
+    const double d554 = -d440;
+    const double w_157 = ((w_156 < 0) ? (
+   -w_156*w_39
+)
+: (
+   0
+));
+    const double d555 = d549*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d556 = d550*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d557 = d551*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d558 = d552*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d559 = d553*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d560 = d554*((w_156 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double w_158 = w_131*w_157;
+    const double d561 = d447*w_157 + d555*w_131;
+    const double d562 = d448*w_157 + d556*w_131;
+    const double d563 = d449*w_157 + d557*w_131;
+    const double d564 = d450*w_157 + d558*w_131;
+    const double d565 = d451*w_157 + d559*w_131;
+    const double d566 = d452*w_157 + d560*w_131;
+    const double w_159 = -w[75]*w_77 - w[76]*w_78 - w[77]*w_79;
+    const double d567 = -d219*w[75] - d225*w[76] - d231*w[77];
+    const double d568 = -d220*w[75] - d226*w[76] - d232*w[77];
+    const double d569 = -d221*w[75] - d227*w[76] - d233*w[77];
+    const double d570 = -d222*w[75] - d228*w[76] - d234*w[77];
+    const double d571 = -d223*w[75] - d229*w[76] - d235*w[77];
+    const double d572 = -d224*w[75] - d230*w[76] - d236*w[77];
+    const double w_160 = w_159*w_77;
+    const double d573 = d219*w_159 + d567*w_77;
+    const double d574 = d220*w_159 + d568*w_77;
+    const double d575 = d221*w_159 + d569*w_77;
+    const double d576 = d222*w_159 + d570*w_77;
+    const double d577 = d223*w_159 + d571*w_77;
+    const double d578 = d224*w_159 + d572*w_77;
+    const double w_161 = -w[75] - w_160;
+    const double d579 = -d573;
+    const double d580 = -d574;
+    const double d581 = -d575;
+    const double d582 = -d576;
+    const double d583 = -d577;
+    const double d584 = -d578;
+    const double w_162 = w_159*w_78;
+    const double d585 = d225*w_159 + d567*w_78;
+    const double d586 = d226*w_159 + d568*w_78;
+    const double d587 = d227*w_159 + d569*w_78;
+    const double d588 = d228*w_159 + d570*w_78;
+    const double d589 = d229*w_159 + d571*w_78;
+    const double d590 = d230*w_159 + d572*w_78;
+    const double w_163 = -w[76] - w_162;
+    const double d591 = -d585;
+    const double d592 = -d586;
+    const double d593 = -d587;
+    const double d594 = -d588;
+    const double d595 = -d589;
+    const double d596 = -d590;
+    const double w_164 = w_159*w_79;
+    const double d597 = d231*w_159 + d567*w_79;
+    const double d598 = d232*w_159 + d568*w_79;
+    const double d599 = d233*w_159 + d569*w_79;
+    const double d600 = d234*w_159 + d570*w_79;
+    const double d601 = d235*w_159 + d571*w_79;
+    const double d602 = d236*w_159 + d572*w_79;
+    const double w_165 = -w[77] - w_164;
+    const double d603 = -d597;
+    const double d604 = -d598;
+    const double d605 = -d599;
+    const double d606 = -d600;
+    const double d607 = -d601;
+    const double d608 = -d602;
+    const double w_166 = w_12 + (w_161*w_161) + (w_163*w_163) + (w_165*w_165);
+    const double d609 = 2*d579*w_161 + 2*d591*w_163 + 2*d603*w_165;
+    const double d610 = 2*d580*w_161 + 2*d592*w_163 + 2*d604*w_165;
+    const double d611 = 2*d581*w_161 + 2*d593*w_163 + 2*d605*w_165;
+    const double d612 = 2*d582*w_161 + 2*d594*w_163 + 2*d606*w_165;
+    const double d613 = 2*d583*w_161 + 2*d595*w_163 + 2*d607*w_165;
+    const double d614 = 2*d584*w_161 + 2*d596*w_163 + 2*d608*w_165;
+    const double w_167 = sqrt(w_166);
+    const double d615 = (1.0/2.0)*d609/sqrt(w_166);
+    const double d616 = (1.0/2.0)*d610/sqrt(w_166);
+    const double d617 = (1.0/2.0)*d611/sqrt(w_166);
+    const double d618 = (1.0/2.0)*d612/sqrt(w_166);
+    const double d619 = (1.0/2.0)*d613/sqrt(w_166);
+    const double d620 = (1.0/2.0)*d614/sqrt(w_166);
+    const double w_168 = w_12 + (w_159*w_159);
+    const double d621 = 2*d567*w_159;
+    const double d622 = 2*d568*w_159;
+    const double d623 = 2*d569*w_159;
+    const double d624 = 2*d570*w_159;
+    const double d625 = 2*d571*w_159;
+    const double d626 = 2*d572*w_159;
+    const double w_169 = sqrt(w_168);
+    const double d627 = (1.0/2.0)*d621/sqrt(w_168);
+    const double d628 = (1.0/2.0)*d622/sqrt(w_168);
+    const double d629 = (1.0/2.0)*d623/sqrt(w_168);
+    const double d630 = (1.0/2.0)*d624/sqrt(w_168);
+    const double d631 = (1.0/2.0)*d625/sqrt(w_168);
+    const double d632 = (1.0/2.0)*d626/sqrt(w_168);
+    const double w_170 = w_167*w_169;
+    const double d633 = d615*w_169 + d627*w_167;
+    const double d634 = d616*w_169 + d628*w_167;
+    const double d635 = d617*w_169 + d629*w_167;
+    const double d636 = d618*w_169 + d630*w_167;
+    const double d637 = d619*w_169 + d631*w_167;
+    const double d638 = d620*w_169 + d632*w_167;
+    const double w_171 = w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/w_167;
+    const double d639 = (2.0/5.0)*d609*w_143*w_144*w_62/w_167 + d615*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d621*w_143*w_149*w_62/w_167 - d627*w_143*w_148*w_62/w_167 - d633*w_143*w_150*w_62/w_167;
+    const double d640 = (2.0/5.0)*d610*w_143*w_144*w_62/w_167 + d616*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d622*w_143*w_149*w_62/w_167 - d628*w_143*w_148*w_62/w_167 - d634*w_143*w_150*w_62/w_167;
+    const double d641 = (2.0/5.0)*d611*w_143*w_144*w_62/w_167 + d617*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d623*w_143*w_149*w_62/w_167 - d629*w_143*w_148*w_62/w_167 - d635*w_143*w_150*w_62/w_167;
+    const double d642 = (2.0/5.0)*d612*w_143*w_144*w_62/w_167 + d618*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d624*w_143*w_149*w_62/w_167 - d630*w_143*w_148*w_62/w_167 - d636*w_143*w_150*w_62/w_167;
+    const double d643 = (2.0/5.0)*d613*w_143*w_144*w_62/w_167 + d619*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d625*w_143*w_149*w_62/w_167 - d631*w_143*w_148*w_62/w_167 - d637*w_143*w_150*w_62/w_167;
+    const double d644 = (2.0/5.0)*d614*w_143*w_144*w_62/w_167 + d620*((1.0/10.0)*w_143*w_145*w_62/w_167 - w_143*w_62*((2.0/5.0)*w_144*w_166 + (1.0/10.0)*w_145*w_167 - w_148*w_169 - w_149*w_168 - w_150*w_170 + 1.0/2.0)/(w_167*w_167)) - d626*w_143*w_149*w_62/w_167 - d632*w_143*w_148*w_62/w_167 - d638*w_143*w_150*w_62/w_167;
+    const double w_172 = w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/w_169;
+    const double d645 = (389.0/2000.0)*d615*w_143*w_145*w_67/w_169 + d627*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d633*w_143*w_154*w_67/w_169;
+    const double d646 = (389.0/2000.0)*d616*w_143*w_145*w_67/w_169 + d628*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d634*w_143*w_154*w_67/w_169;
+    const double d647 = (389.0/2000.0)*d617*w_143*w_145*w_67/w_169 + d629*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d635*w_143*w_154*w_67/w_169;
+    const double d648 = (389.0/2000.0)*d618*w_143*w_145*w_67/w_169 + d630*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d636*w_143*w_154*w_67/w_169;
+    const double d649 = (389.0/2000.0)*d619*w_143*w_145*w_67/w_169 + d631*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d637*w_143*w_154*w_67/w_169;
+    const double d650 = (389.0/2000.0)*d620*w_143*w_145*w_67/w_169 + d632*((203.0/1000.0)*w_143*w_145*w_67/w_169 - w_143*w_67*((389.0/2000.0)*w_145*w_167 + (203.0/1000.0)*w_145*w_169 - w_154*w_170 - 389.0/2000.0)/(w_169*w_169)) - d638*w_143*w_154*w_67/w_169;
+    const double w_173 = w_132*w_157;
+    const double d651 = d453*w_157 + d555*w_132;
+    const double d652 = d454*w_157 + d556*w_132;
+    const double d653 = d455*w_157 + d557*w_132;
+    const double d654 = d456*w_157 + d558*w_132;
+    const double d655 = d457*w_157 + d559*w_132;
+    const double d656 = d458*w_157 + d560*w_132;
+    const double w_174 = w_133*w_157;
+    const double d657 = d459*w_157 + d555*w_133;
+    const double d658 = d460*w_157 + d556*w_133;
+    const double d659 = d461*w_157 + d557*w_133;
+    const double d660 = d462*w_157 + d558*w_133;
+    const double d661 = d463*w_157 + d559*w_133;
+    const double d662 = d464*w_157 + d560*w_133;
+    const double w_175 = sin(x[10]);
+    const double w_176 = sin(x[12]);
+    const double w_177 = w_175*w_176;
+    const double w_178 = sin(x[11]);
+    const double w_179 = cos(x[10]);
+    const double w_180 = cos(x[12]);
+    const double w_181 = w_179*w_180;
+    const double w_182 = w_177 + w_178*w_181;
+    const double w_183 = cos(x[11]);
+    const double w_184 = p[73]*w_183;
+    const double w_185 = p[74]*w_182 + w_124 + w_180*w_184 + x[7];
+    const double w_186 = w_175*w_180;
+    const double w_187 = w_176*w_178*w_179 - w_186;
+    const double w_188 = p[74]*w_187 + w_126 + w_176*w_184 + x[8];
+    const double w_189 = -n[11] - p[73]*w_178 + p[74]*w_179*w_183 + x[9];
+    const double w_190 = sqrt((w_185*w_185) + (w_188*w_188) + (w_189*w_189));
+    const double d663 = -w_185/sqrt((w_185*w_185) + (w_188*w_188) + (w_189*w_189));
+    const double d664 = -w_188/sqrt((w_185*w_185) + (w_188*w_188) + (w_189*w_189));
+    const double d665 = -w_189/sqrt((w_185*w_185) + (w_188*w_188) + (w_189*w_189));
+    const double w_191 = (1.0/w_190);
+    const double d666 = -d663/(w_190*w_190);
+    const double d667 = -d664/(w_190*w_190);
+    const double d668 = -d665/(w_190*w_190);
+    const double w_192 = w_185*w_191;
+    const double d669 = d666*w_185 - w_191;
+    const double d670 = d667*w_185;
+    const double d671 = d668*w_185;
+    const double w_193 = w_188*w_191;
+    const double d672 = d666*w_188;
+    const double d673 = d667*w_188 - w_191;
+    const double d674 = d668*w_188;
+    const double w_194 = w_189*w_191;
+    const double d675 = d666*w_189;
+    const double d676 = d667*w_189;
+    const double d677 = d668*w_189 - w_191;
+    const double w_195 = -w[78]*w_192 - w[79]*w_193 - w[80]*w_194;
+    const double d678 = -d669*w[78] - d672*w[79] - d675*w[80];
+    const double d679 = -d670*w[78] - d673*w[79] - d676*w[80];
+    const double d680 = -d671*w[78] - d674*w[79] - d677*w[80];
+    const double w_196 = w_192*w_195;
+    const double d681 = d669*w_195 + d678*w_192;
+    const double d682 = d670*w_195 + d679*w_192;
+    const double d683 = d671*w_195 + d680*w_192;
+    const double w_197 = -w[78] - w_196;
+    const double d684 = -d681;
+    const double d685 = -d682;
+    const double d686 = -d683;
+    const double w_198 = w_193*w_195;
+    const double d687 = d672*w_195 + d678*w_193;
+    const double d688 = d673*w_195 + d679*w_193;
+    const double d689 = d674*w_195 + d680*w_193;
+    const double w_199 = -w[79] - w_198;
+    const double d690 = -d687;
+    const double d691 = -d688;
+    const double d692 = -d689;
+    const double w_200 = w_194*w_195;
+    const double d693 = d675*w_195 + d678*w_194;
+    const double d694 = d676*w_195 + d679*w_194;
+    const double d695 = d677*w_195 + d680*w_194;
+    const double w_201 = -w[80] - w_200;
+    const double d696 = -d693;
+    const double d697 = -d694;
+    const double d698 = -d695;
+    const double w_202 = w_12 + (w_197*w_197) + (w_199*w_199) + (w_201*w_201);
+    const double d699 = 2*d684*w_197 + 2*d690*w_199 + 2*d696*w_201;
+    const double d700 = 2*d685*w_197 + 2*d691*w_199 + 2*d697*w_201;
+    const double d701 = 2*d686*w_197 + 2*d692*w_199 + 2*d698*w_201;
+    const double w_203 = sqrt(w_202);
+    const double d702 = (1.0/2.0)*d699/sqrt(w_202);
+    const double d703 = (1.0/2.0)*d700/sqrt(w_202);
+    const double d704 = (1.0/2.0)*d701/sqrt(w_202);
+    const double w_204 = (w[78]*w[78]) + (w[79]*w[79]) + (w[80]*w[80]) + w_12;
+    const double w_205 = (1.0/w_204);
+    const double w_206 = pow(w_204, -1.0/2.0);
+    const double w_207 = w_12 + (w_195*w_195);
+    const double d705 = 2*d678*w_195;
+    const double d706 = 2*d679*w_195;
+    const double d707 = 2*d680*w_195;
+    const double w_208 = sqrt(w_207);
+    const double d708 = (1.0/2.0)*d705/sqrt(w_207);
+    const double d709 = (1.0/2.0)*d706/sqrt(w_207);
+    const double d710 = (1.0/2.0)*d707/sqrt(w_207);
+    const double w_209 = (1.0/10.0)*w_206;
+    const double w_210 = (2.0/5.0)*w_205;
+    const double w_211 = (11.0/500.0)*w_205;
+    const double w_212 = w_203*w_208;
+    const double d711 = d702*w_208 + d708*w_203;
+    const double d712 = d703*w_208 + d709*w_203;
+    const double d713 = d704*w_208 + d710*w_203;
+    const double w_213 = w_204*w_29;
+    const double w_214 = w_213*((2.0/5.0)*w_202*w_205 + (1.0/10.0)*w_203*w_206 - w_207*w_210 - w_208*w_209 - w_211*w_212 + 1.0/2.0)/w_203;
+    const double d714 = (2.0/5.0)*d699*w_205*w_213/w_203 + d702*((1.0/10.0)*w_206*w_213/w_203 - w_213*((2.0/5.0)*w_202*w_205 + (1.0/10.0)*w_203*w_206 - w_207*w_210 - w_208*w_209 - w_211*w_212 + 1.0/2.0)/(w_203*w_203)) - d705*w_210*w_213/w_203 - d708*w_209*w_213/w_203 - d711*w_211*w_213/w_203;
+    const double d715 = (2.0/5.0)*d700*w_205*w_213/w_203 + d703*((1.0/10.0)*w_206*w_213/w_203 - w_213*((2.0/5.0)*w_202*w_205 + (1.0/10.0)*w_203*w_206 - w_207*w_210 - w_208*w_209 - w_211*w_212 + 1.0/2.0)/(w_203*w_203)) - d706*w_210*w_213/w_203 - d709*w_209*w_213/w_203 - d712*w_211*w_213/w_203;
+    const double d716 = (2.0/5.0)*d701*w_205*w_213/w_203 + d704*((1.0/10.0)*w_206*w_213/w_203 - w_213*((2.0/5.0)*w_202*w_205 + (1.0/10.0)*w_203*w_206 - w_207*w_210 - w_208*w_209 - w_211*w_212 + 1.0/2.0)/(w_203*w_203)) - d707*w_210*w_213/w_203 - d710*w_209*w_213/w_203 - d713*w_211*w_213/w_203;
+    const double w_215 = (681.0/5000.0)*w_205;
+    const double w_216 = M_PI*w_213*((389.0/2000.0)*w_203*w_206 + (203.0/1000.0)*w_206*w_208 - w_212*w_215 - 389.0/2000.0)/w_208;
+    const double d717 = (389.0/2000.0)*M_PI*d702*w_206*w_213/w_208 + d708*((203.0/1000.0)*M_PI*w_206*w_213/w_208 - M_PI*w_213*((389.0/2000.0)*w_203*w_206 + (203.0/1000.0)*w_206*w_208 - w_212*w_215 - 389.0/2000.0)/(w_208*w_208)) - M_PI*d711*w_213*w_215/w_208;
+    const double d718 = (389.0/2000.0)*M_PI*d703*w_206*w_213/w_208 + d709*((203.0/1000.0)*M_PI*w_206*w_213/w_208 - M_PI*w_213*((389.0/2000.0)*w_203*w_206 + (203.0/1000.0)*w_206*w_208 - w_212*w_215 - 389.0/2000.0)/(w_208*w_208)) - M_PI*d712*w_213*w_215/w_208;
+    const double d719 = (389.0/2000.0)*M_PI*d704*w_206*w_213/w_208 + d710*((203.0/1000.0)*M_PI*w_206*w_213/w_208 - M_PI*w_213*((389.0/2000.0)*w_203*w_206 + (203.0/1000.0)*w_206*w_208 - w_212*w_215 - 389.0/2000.0)/(w_208*w_208)) - M_PI*d713*w_213*w_215/w_208;
+    const double w_217 = p[72]*w_37 + p[72]*w_38;
+    const double w_218 = -p[73]*x[5] + x[2];
+    const double w_219 = p[73]*x[6] - p[74]*x[3] + x[1];
+    const double w_220 = p[74]*x[5] + x[0];
+    const double w_221 = w_183*w_220;
+    const double w_222 = w_176*w_221 + w_187*w_218 + w_219*(w_177*w_178 + w_181);
+    const double w_223 = p[79]*w_217*w_222 + w_0*w_217*(w_192*(w_180*w_221 + w_182*w_218 + w_219*(-w_176*w_179 + w_178*w_186)) + w_193*w_222 + w_194*(w_175*w_183*w_219 - w_178*w_220 + w_179*w_183*w_218));
+    const double d720 = d669*w_0*w_217*(w_180*w_221 + w_182*w_218 + w_219*(-w_176*w_179 + w_178*w_186)) + d672*w_0*w_217*w_222 + d675*w_0*w_217*(w_175*w_183*w_219 - w_178*w_220 + w_179*w_183*w_218);
+    const double d721 = d670*w_0*w_217*(w_180*w_221 + w_182*w_218 + w_219*(-w_176*w_179 + w_178*w_186)) + d673*w_0*w_217*w_222 + d676*w_0*w_217*(w_175*w_183*w_219 - w_178*w_220 + w_179*w_183*w_218);
+    const double d722 = d671*w_0*w_217*(w_180*w_221 + w_182*w_218 + w_219*(-w_176*w_179 + w_178*w_186)) + d674*w_0*w_217*w_222 + d677*w_0*w_217*(w_175*w_183*w_219 - w_178*w_220 + w_179*w_183*w_218);
+    const double w_224 = -w_190 + w_34;
+    const double d723 = -d663;
+    const double d724 = -d664;
+    const double d725 = -d665;
+    const double w_225 = ((w_224 < 0) ? (
+   -w_224*w_39
+)
+: (
+   0
+));
+    const double d726 = d723*((w_224 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d727 = d724*((w_224 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double d728 = d725*((w_224 < 0) ? (
+   -w_39
+)
+: (
+   0
+));
+    const double w_226 = -w[78]*w_131 - w[79]*w_132 - w[80]*w_133;
+    const double d729 = -d447*w[78] - d453*w[79] - d459*w[80];
+    const double d730 = -d448*w[78] - d454*w[79] - d460*w[80];
+    const double d731 = -d449*w[78] - d455*w[79] - d461*w[80];
+    const double d732 = -d450*w[78] - d456*w[79] - d462*w[80];
+    const double d733 = -d451*w[78] - d457*w[79] - d463*w[80];
+    const double d734 = -d452*w[78] - d458*w[79] - d464*w[80];
+    const double w_227 = w_131*w_226;
+    const double d735 = d447*w_226 + d729*w_131;
+    const double d736 = d448*w_226 + d730*w_131;
+    const double d737 = d449*w_226 + d731*w_131;
+    const double d738 = d450*w_226 + d732*w_131;
+    const double d739 = d451*w_226 + d733*w_131;
+    const double d740 = d452*w_226 + d734*w_131;
+    const double w_228 = -w[78] - w_227;
+    const double d741 = -d735;
+    const double d742 = -d736;
+    const double d743 = -d737;
+    const double d744 = -d738;
+    const double d745 = -d739;
+    const double d746 = -d740;
+    const double w_229 = w_132*w_226;
+    const double d747 = d453*w_226 + d729*w_132;
+    const double d748 = d454*w_226 + d730*w_132;
+    const double d749 = d455*w_226 + d731*w_132;
+    const double d750 = d456*w_226 + d732*w_132;
+    const double d751 = d457*w_226 + d733*w_132;
+    const double d752 = d458*w_226 + d734*w_132;
+    const double w_230 = -w[79] - w_229;
+    const double d753 = -d747;
+    const double d754 = -d748;
+    const double d755 = -d749;
+    const double d756 = -d750;
+    const double d757 = -d751;
+    const double d758 = -d752;
+    const double w_231 = w_133*w_226;
+    const double d759 = d459*w_226 + d729*w_133;
+    const double d760 = d460*w_226 + d730*w_133;
+    const double d761 = d461*w_226 + d731*w_133;
+    const double d762 = d462*w_226 + d732*w_133;
+    const double d763 = d463*w_226 + d733*w_133;
+    const double d764 = d464*w_226 + d734*w_133;
+    const double w_232 = -w[80] - w_231;
+    const double d765 = -d759;
+    const double d766 = -d760;
+    const double d767 = -d761;
+    const double d768 = -d762;
+    const double d769 = -d763;
+    const double d770 = -d764;
+    const double w_233 = w_12 + (w_228*w_228) + (w_230*w_230) + (w_232*w_232);
+    const double d771 = 2*d741*w_228 + 2*d753*w_230 + 2*d765*w_232;
+    const double d772 = 2*d742*w_228 + 2*d754*w_230 + 2*d766*w_232;
+    const double d773 = 2*d743*w_228 + 2*d755*w_230 + 2*d767*w_232;
+    const double d774 = 2*d744*w_228 + 2*d756*w_230 + 2*d768*w_232;
+    const double d775 = 2*d745*w_228 + 2*d757*w_230 + 2*d769*w_232;
+    const double d776 = 2*d746*w_228 + 2*d758*w_230 + 2*d770*w_232;
+    const double w_234 = sqrt(w_233);
+    const double d777 = (1.0/2.0)*d771/sqrt(w_233);
+    const double d778 = (1.0/2.0)*d772/sqrt(w_233);
+    const double d779 = (1.0/2.0)*d773/sqrt(w_233);
+    const double d780 = (1.0/2.0)*d774/sqrt(w_233);
+    const double d781 = (1.0/2.0)*d775/sqrt(w_233);
+    const double d782 = (1.0/2.0)*d776/sqrt(w_233);
+    const double w_235 = w_12 + (w_226*w_226);
+    const double d783 = 2*d729*w_226;
+    const double d784 = 2*d730*w_226;
+    const double d785 = 2*d731*w_226;
+    const double d786 = 2*d732*w_226;
+    const double d787 = 2*d733*w_226;
+    const double d788 = 2*d734*w_226;
+    const double w_236 = sqrt(w_235);
+    const double d789 = (1.0/2.0)*d783/sqrt(w_235);
+    const double d790 = (1.0/2.0)*d784/sqrt(w_235);
+    const double d791 = (1.0/2.0)*d785/sqrt(w_235);
+    const double d792 = (1.0/2.0)*d786/sqrt(w_235);
+    const double d793 = (1.0/2.0)*d787/sqrt(w_235);
+    const double d794 = (1.0/2.0)*d788/sqrt(w_235);
+    const double w_237 = w_234*w_236;
+    const double d795 = d777*w_236 + d789*w_234;
+    const double d796 = d778*w_236 + d790*w_234;
+    const double d797 = d779*w_236 + d791*w_234;
+    const double d798 = d780*w_236 + d792*w_234;
+    const double d799 = d781*w_236 + d793*w_234;
+    const double d800 = d782*w_236 + d794*w_234;
+    const double w_238 = w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/w_234;
+    const double d801 = (2.0/5.0)*d771*w_204*w_205*w_62/w_234 + d777*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d783*w_204*w_210*w_62/w_234 - d789*w_204*w_209*w_62/w_234 - d795*w_204*w_211*w_62/w_234;
+    const double d802 = (2.0/5.0)*d772*w_204*w_205*w_62/w_234 + d778*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d784*w_204*w_210*w_62/w_234 - d790*w_204*w_209*w_62/w_234 - d796*w_204*w_211*w_62/w_234;
+    const double d803 = (2.0/5.0)*d773*w_204*w_205*w_62/w_234 + d779*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d785*w_204*w_210*w_62/w_234 - d791*w_204*w_209*w_62/w_234 - d797*w_204*w_211*w_62/w_234;
+    const double d804 = (2.0/5.0)*d774*w_204*w_205*w_62/w_234 + d780*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d786*w_204*w_210*w_62/w_234 - d792*w_204*w_209*w_62/w_234 - d798*w_204*w_211*w_62/w_234;
+    const double d805 = (2.0/5.0)*d775*w_204*w_205*w_62/w_234 + d781*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d787*w_204*w_210*w_62/w_234 - d793*w_204*w_209*w_62/w_234 - d799*w_204*w_211*w_62/w_234;
+    const double d806 = (2.0/5.0)*d776*w_204*w_205*w_62/w_234 + d782*((1.0/10.0)*w_204*w_206*w_62/w_234 - w_204*w_62*((2.0/5.0)*w_205*w_233 + (1.0/10.0)*w_206*w_234 - w_209*w_236 - w_210*w_235 - w_211*w_237 + 1.0/2.0)/(w_234*w_234)) - d788*w_204*w_210*w_62/w_234 - d794*w_204*w_209*w_62/w_234 - d800*w_204*w_211*w_62/w_234;
+    const double w_239 = w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/w_236;
+    const double d807 = (389.0/2000.0)*d777*w_204*w_206*w_67/w_236 + d789*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d795*w_204*w_215*w_67/w_236;
+    const double d808 = (389.0/2000.0)*d778*w_204*w_206*w_67/w_236 + d790*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d796*w_204*w_215*w_67/w_236;
+    const double d809 = (389.0/2000.0)*d779*w_204*w_206*w_67/w_236 + d791*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d797*w_204*w_215*w_67/w_236;
+    const double d810 = (389.0/2000.0)*d780*w_204*w_206*w_67/w_236 + d792*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d798*w_204*w_215*w_67/w_236;
+    const double d811 = (389.0/2000.0)*d781*w_204*w_206*w_67/w_236 + d793*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d799*w_204*w_215*w_67/w_236;
+    const double d812 = (389.0/2000.0)*d782*w_204*w_206*w_67/w_236 + d794*((203.0/1000.0)*w_204*w_206*w_67/w_236 - w_204*w_67*((389.0/2000.0)*w_206*w_234 + (203.0/1000.0)*w_206*w_236 - w_215*w_237 - 389.0/2000.0)/(w_236*w_236)) - d800*w_204*w_215*w_67/w_236;
+    r[0] = w_0*(-w_10*w_33 - w_11*w_31) + w_41 - w_46*w_48 - w_52*w_68 + w_53*w_66;
+    r[1] = w_0*(-w_13*w_33 - w_14*w_31) - w_46*w_49 - w_54*w_68 + w_55*w_66 + w_69;
+    r[2] = p[79]*w_70 + w_0*(w_70 + ((n[2] > p[2]) ? (
+   -p[75]*w_43
+)
+: (
+   0
+))) + w_0*(-w_15*w_33 - w_16*w_31) - w_46*w_50 - w_56*w_68 + w_57*w_66 + w_71;
+    r[3] = w_0*(-w_101*w_81 - w_82*w_99) + w_104 - w_106*w_118 + w_107*w_117 - w_41;
+    r[4] = w_0*(-w_101*w_83 - w_84*w_99) - w_108*w_118 + w_109*w_117 + w_119 - w_69;
+    r[5] = p[79]*((n[2] <= p[2]) ? (
+   w_70
+)
+: ((n[2] <= w_121) ? (
+   w_70*(-1.0/2.0*n[2] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[5] > p[2]) ? (
+   -p[75]*(n[5] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_101*w_85 - w_86*w_99) - w_110*w_118 + w_111*w_117 + w_123 - w_71;
+    r[6] = w_0*(-w_135*w_155 - w_136*w_153) - w_104 + w_158 - w_160*w_172 + w_161*w_171;
+    r[7] = w_0*(-w_137*w_155 - w_138*w_153) - w_119 - w_162*w_172 + w_163*w_171 + w_173;
+    r[8] = p[79]*((n[5] <= p[2]) ? (
+   w_70
+)
+: ((n[5] <= w_121) ? (
+   w_70*(-1.0/2.0*n[5] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[8] > p[2]) ? (
+   -p[75]*(n[8] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_139*w_155 - w_140*w_153) - w_123 - w_164*w_172 + w_165*w_171 + w_174;
+    r[9] = w_0*(-w_196*w_216 - w_197*w_214) - w_158 + w_192*w_223 + w_192*w_225 - w_227*w_239 + w_228*w_238;
+    r[10] = w_0*(-w_198*w_216 - w_199*w_214) - w_173 + w_193*w_223 + w_193*w_225 - w_229*w_239 + w_230*w_238;
+    r[11] = p[79]*((n[8] <= p[2]) ? (
+   w_70
+)
+: ((n[8] <= w_121) ? (
+   w_70*(-1.0/2.0*n[8] + w_120)
+)
+: (
+   w_122
+))) + w_0*(w_70 + ((n[11] > p[2]) ? (
+   -p[75]*(n[11] + w_42)
+)
+: (
+   0
+))) + w_0*(-w_200*w_216 - w_201*w_214) - w_174 + w_194*w_223 + w_194*w_225 - w_231*w_239 + w_232*w_238;
+    r_n[0] = -d102*w_0*w_11 - d108*w_0*w_10 + d126 - d138*w_48 - d144*w_46 - d156*w_68 + d159*w_66 + d189*w_53 - d192*w_52 - d36*w_0*w_33 - d42*w_0*w_31;
+    r_n[1] = -d103*w_0*w_11 - d109*w_0*w_10 + d127 - d139*w_48 - d145*w_46 - d157*w_68 + d160*w_66 + d190*w_53 - d193*w_52 - d37*w_0*w_33 - d43*w_0*w_31;
+    r_n[2] = -d104*w_0*w_11 - d110*w_0*w_10 + d128 - d140*w_48 - d146*w_46 - d158*w_68 + d161*w_66 + d191*w_53 - d194*w_52 - d38*w_0*w_33 - d44*w_0*w_31;
+    r_n[3] = -d105*w_0*w_11 - d111*w_0*w_10 + d129 - d39*w_0*w_33 - d45*w_0*w_31;
+    r_n[4] = -d106*w_0*w_11 - d112*w_0*w_10 + d130 - d40*w_0*w_33 - d46*w_0*w_31;
+    r_n[5] = -d107*w_0*w_11 - d113*w_0*w_10 + d131 - d41*w_0*w_33 - d47*w_0*w_31;
+    r_n[6] = 0.0;
+    r_n[7] = 0.0;
+    r_n[8] = 0.0;
+    r_n[9] = 0.0;
+    r_n[10] = 0.0;
+    r_n[11] = 0.0;
+    r_n[12] = -d102*w_0*w_14 - d108*w_0*w_13 - d138*w_49 - d147*w_46 - d162*w_68 + d165*w_66 + d189*w_55 - d192*w_54 + d195 - d48*w_0*w_33 - d54*w_0*w_31;
+    r_n[13] = -d103*w_0*w_14 - d109*w_0*w_13 - d139*w_49 - d148*w_46 - d163*w_68 + d166*w_66 + d190*w_55 - d193*w_54 + d196 - d49*w_0*w_33 - d55*w_0*w_31;
+    r_n[14] = -d104*w_0*w_14 - d110*w_0*w_13 - d140*w_49 - d149*w_46 - d164*w_68 + d167*w_66 + d191*w_55 - d194*w_54 + d197 - d50*w_0*w_33 - d56*w_0*w_31;
+    r_n[15] = -d105*w_0*w_14 - d111*w_0*w_13 + d198 - d51*w_0*w_33 - d57*w_0*w_31;
+    r_n[16] = -d106*w_0*w_14 - d112*w_0*w_13 + d199 - d52*w_0*w_33 - d58*w_0*w_31;
+    r_n[17] = -d107*w_0*w_14 - d113*w_0*w_13 + d200 - d53*w_0*w_33 - d59*w_0*w_31;
+    r_n[18] = 0.0;
+    r_n[19] = 0.0;
+    r_n[20] = 0.0;
+    r_n[21] = 0.0;
+    r_n[22] = 0.0;
+    r_n[23] = 0.0;
+    r_n[24] = -d102*w_0*w_16 - d108*w_0*w_15 - d138*w_50 - d150*w_46 - d168*w_68 + d171*w_66 + d189*w_57 - d192*w_56 + d201 - d60*w_0*w_33 - d66*w_0*w_31;
+    r_n[25] = -d103*w_0*w_16 - d109*w_0*w_15 - d139*w_50 - d151*w_46 - d169*w_68 + d172*w_66 + d190*w_57 - d193*w_56 + d202 - d61*w_0*w_33 - d67*w_0*w_31;
+    r_n[26] = -d104*w_0*w_16 - d110*w_0*w_15 - d140*w_50 - d152*w_46 - d170*w_68 + d173*w_66 + d191*w_57 - d194*w_56 + d203 - d62*w_0*w_33 - d68*w_0*w_31 + w_0*((n[2] > p[2]) ? (
+   -p[75]
+)
+: (
+   0
+));
+    r_n[27] = -d105*w_0*w_16 - d111*w_0*w_15 + d204 - d63*w_0*w_33 - d69*w_0*w_31;
+    r_n[28] = -d106*w_0*w_16 - d112*w_0*w_15 + d205 - d64*w_0*w_33 - d70*w_0*w_31;
+    r_n[29] = -d107*w_0*w_16 - d113*w_0*w_15 + d206 - d65*w_0*w_33 - d71*w_0*w_31;
+    r_n[30] = 0.0;
+    r_n[31] = 0.0;
+    r_n[32] = 0.0;
+    r_n[33] = 0.0;
+    r_n[34] = 0.0;
+    r_n[35] = 0.0;
+    r_n[36] = -d126 - d345*w_118 + d351*w_117 + d411*w_107 - d417*w_106;
+    r_n[37] = -d127 - d346*w_118 + d352*w_117 + d412*w_107 - d418*w_106;
+    r_n[38] = -d128 - d347*w_118 + d353*w_117 + d413*w_107 - d419*w_106;
+    r_n[39] = -d129 - d243*w_0*w_101 - d249*w_0*w_99 - d309*w_0*w_82 - d315*w_0*w_81 + d333 - d348*w_118 + d354*w_117 + d414*w_107 - d420*w_106;
+    r_n[40] = -d130 - d244*w_0*w_101 - d250*w_0*w_99 - d310*w_0*w_82 - d316*w_0*w_81 + d334 - d349*w_118 + d355*w_117 + d415*w_107 - d421*w_106;
+    r_n[41] = -d131 - d245*w_0*w_101 - d251*w_0*w_99 - d311*w_0*w_82 - d317*w_0*w_81 + d335 - d350*w_118 + d356*w_117 + d416*w_107 - d422*w_106;
+    r_n[42] = -d246*w_0*w_101 - d252*w_0*w_99 - d312*w_0*w_82 - d318*w_0*w_81 + d336;
+    r_n[43] = -d247*w_0*w_101 - d253*w_0*w_99 - d313*w_0*w_82 - d319*w_0*w_81 + d337;
+    r_n[44] = -d248*w_0*w_101 - d254*w_0*w_99 - d314*w_0*w_82 - d320*w_0*w_81 + d338;
+    r_n[45] = 0.0;
+    r_n[46] = 0.0;
+    r_n[47] = 0.0;
+    r_n[48] = -d195 - d357*w_118 + d363*w_117 + d411*w_109 - d417*w_108;
+    r_n[49] = -d196 - d358*w_118 + d364*w_117 + d412*w_109 - d418*w_108;
+    r_n[50] = -d197 - d359*w_118 + d365*w_117 + d413*w_109 - d419*w_108;
+    r_n[51] = -d198 - d255*w_0*w_101 - d261*w_0*w_99 - d309*w_0*w_84 - d315*w_0*w_83 - d360*w_118 + d366*w_117 + d414*w_109 - d420*w_108 + d423;
+    r_n[52] = -d199 - d256*w_0*w_101 - d262*w_0*w_99 - d310*w_0*w_84 - d316*w_0*w_83 - d361*w_118 + d367*w_117 + d415*w_109 - d421*w_108 + d424;
+    r_n[53] = -d200 - d257*w_0*w_101 - d263*w_0*w_99 - d311*w_0*w_84 - d317*w_0*w_83 - d362*w_118 + d368*w_117 + d416*w_109 - d422*w_108 + d425;
+    r_n[54] = -d258*w_0*w_101 - d264*w_0*w_99 - d312*w_0*w_84 - d318*w_0*w_83 + d426;
+    r_n[55] = -d259*w_0*w_101 - d265*w_0*w_99 - d313*w_0*w_84 - d319*w_0*w_83 + d427;
+    r_n[56] = -d260*w_0*w_101 - d266*w_0*w_99 - d314*w_0*w_84 - d320*w_0*w_83 + d428;
+    r_n[57] = 0.0;
+    r_n[58] = 0.0;
+    r_n[59] = 0.0;
+    r_n[60] = -d201 - d369*w_118 + d375*w_117 + d411*w_111 - d417*w_110;
+    r_n[61] = -d202 - d370*w_118 + d376*w_117 + d412*w_111 - d418*w_110;
+    r_n[62] = -d203 - d371*w_118 + d377*w_117 + d413*w_111 - d419*w_110 + p[79]*((n[2] <= p[2]) ? (
+   0
+)
+: ((n[2] <= w_121) ? (
+   -1.0/2.0*w_70
+)
+: (
+   0
+)));
+    r_n[63] = -d204 - d267*w_0*w_101 - d273*w_0*w_99 - d309*w_0*w_86 - d315*w_0*w_85 - d372*w_118 + d378*w_117 + d414*w_111 - d420*w_110 + d429;
+    r_n[64] = -d205 - d268*w_0*w_101 - d274*w_0*w_99 - d310*w_0*w_86 - d316*w_0*w_85 - d373*w_118 + d379*w_117 + d415*w_111 - d421*w_110 + d430;
+    r_n[65] = -d206 - d269*w_0*w_101 - d275*w_0*w_99 - d311*w_0*w_86 - d317*w_0*w_85 - d374*w_118 + d380*w_117 + d416*w_111 - d422*w_110 + d431 + w_0*((n[5] > p[2]) ? (
+   -p[75]
+)
+: (
+   0
+));
+    r_n[66] = -d270*w_0*w_101 - d276*w_0*w_99 - d312*w_0*w_86 - d318*w_0*w_85 + d432;
+    r_n[67] = -d271*w_0*w_101 - d277*w_0*w_99 - d313*w_0*w_86 - d319*w_0*w_85 + d433;
+    r_n[68] = -d272*w_0*w_101 - d278*w_0*w_99 - d314*w_0*w_86 - d320*w_0*w_85 + d434;
+    r_n[69] = 0.0;
+    r_n[70] = 0.0;
+    r_n[71] = 0.0;
+    r_n[72] = 0.0;
+    r_n[73] = 0.0;
+    r_n[74] = 0.0;
+    r_n[75] = -d333 - d573*w_172 + d579*w_171 + d639*w_161 - d645*w_160;
+    r_n[76] = -d334 - d574*w_172 + d580*w_171 + d640*w_161 - d646*w_160;
+    r_n[77] = -d335 - d575*w_172 + d581*w_171 + d641*w_161 - d647*w_160;
+    r_n[78] = -d336 - d471*w_0*w_155 - d477*w_0*w_153 - d537*w_0*w_136 - d543*w_0*w_135 + d561 - d576*w_172 + d582*w_171 + d642*w_161 - d648*w_160;
+    r_n[79] = -d337 - d472*w_0*w_155 - d478*w_0*w_153 - d538*w_0*w_136 - d544*w_0*w_135 + d562 - d577*w_172 + d583*w_171 + d643*w_161 - d649*w_160;
+    r_n[80] = -d338 - d473*w_0*w_155 - d479*w_0*w_153 - d539*w_0*w_136 - d545*w_0*w_135 + d563 - d578*w_172 + d584*w_171 + d644*w_161 - d650*w_160;
+    r_n[81] = -d474*w_0*w_155 - d480*w_0*w_153 - d540*w_0*w_136 - d546*w_0*w_135 + d564;
+    r_n[82] = -d475*w_0*w_155 - d481*w_0*w_153 - d541*w_0*w_136 - d547*w_0*w_135 + d565;
+    r_n[83] = -d476*w_0*w_155 - d482*w_0*w_153 - d542*w_0*w_136 - d548*w_0*w_135 + d566;
+    r_n[84] = 0.0;
+    r_n[85] = 0.0;
+    r_n[86] = 0.0;
+    r_n[87] = -d423 - d585*w_172 + d591*w_171 + d639*w_163 - d645*w_162;
+    r_n[88] = -d424 - d586*w_172 + d592*w_171 + d640*w_163 - d646*w_162;
+    r_n[89] = -d425 - d587*w_172 + d593*w_171 + d641*w_163 - d647*w_162;
+    r_n[90] = -d426 - d483*w_0*w_155 - d489*w_0*w_153 - d537*w_0*w_138 - d543*w_0*w_137 - d588*w_172 + d594*w_171 + d642*w_163 - d648*w_162 + d651;
+    r_n[91] = -d427 - d484*w_0*w_155 - d490*w_0*w_153 - d538*w_0*w_138 - d544*w_0*w_137 - d589*w_172 + d595*w_171 + d643*w_163 - d649*w_162 + d652;
+    r_n[92] = -d428 - d485*w_0*w_155 - d491*w_0*w_153 - d539*w_0*w_138 - d545*w_0*w_137 - d590*w_172 + d596*w_171 + d644*w_163 - d650*w_162 + d653;
+    r_n[93] = -d486*w_0*w_155 - d492*w_0*w_153 - d540*w_0*w_138 - d546*w_0*w_137 + d654;
+    r_n[94] = -d487*w_0*w_155 - d493*w_0*w_153 - d541*w_0*w_138 - d547*w_0*w_137 + d655;
+    r_n[95] = -d488*w_0*w_155 - d494*w_0*w_153 - d542*w_0*w_138 - d548*w_0*w_137 + d656;
+    r_n[96] = 0.0;
+    r_n[97] = 0.0;
+    r_n[98] = 0.0;
+    r_n[99] = -d429 - d597*w_172 + d603*w_171 + d639*w_165 - d645*w_164;
+    r_n[100] = -d430 - d598*w_172 + d604*w_171 + d640*w_165 - d646*w_164;
+    r_n[101] = -d431 - d599*w_172 + d605*w_171 + d641*w_165 - d647*w_164 + p[79]*((n[5] <= p[2]) ? (
+   0
+)
+: ((n[5] <= w_121) ? (
+   -1.0/2.0*w_70
+)
+: (
+   0
+)));
+    r_n[102] = -d432 - d495*w_0*w_155 - d501*w_0*w_153 - d537*w_0*w_140 - d543*w_0*w_139 - d600*w_172 + d606*w_171 + d642*w_165 - d648*w_164 + d657;
+    r_n[103] = -d433 - d496*w_0*w_155 - d502*w_0*w_153 - d538*w_0*w_140 - d544*w_0*w_139 - d601*w_172 + d607*w_171 + d643*w_165 - d649*w_164 + d658;
+    r_n[104] = -d434 - d497*w_0*w_155 - d503*w_0*w_153 - d539*w_0*w_140 - d545*w_0*w_139 - d602*w_172 + d608*w_171 + d644*w_165 - d650*w_164 + d659 + w_0*((n[8] > p[2]) ? (
+   -p[75]
+)
+: (
+   0
+));
+    r_n[105] = -d498*w_0*w_155 - d504*w_0*w_153 - d540*w_0*w_140 - d546*w_0*w_139 + d660;
+    r_n[106] = -d499*w_0*w_155 - d505*w_0*w_153 - d541*w_0*w_140 - d547*w_0*w_139 + d661;
+    r_n[107] = -d500*w_0*w_155 - d506*w_0*w_153 - d542*w_0*w_140 - d548*w_0*w_139 + d662;
+    r_n[108] = 0.0;
+    r_n[109] = 0.0;
+    r_n[110] = 0.0;
+    r_n[111] = 0.0;
+    r_n[112] = 0.0;
+    r_n[113] = 0.0;
+    r_n[114] = -d561 - d735*w_239 + d741*w_238 + d801*w_228 - d807*w_227;
+    r_n[115] = -d562 - d736*w_239 + d742*w_238 + d802*w_228 - d808*w_227;
+    r_n[116] = -d563 - d737*w_239 + d743*w_238 + d803*w_228 - d809*w_227;
+    r_n[117] = -d564 + d669*(w_223 + w_225) - d681*w_0*w_216 - d684*w_0*w_214 - d714*w_0*w_197 - d717*w_0*w_196 + d720*w_192 + d726*w_192 - d738*w_239 + d744*w_238 + d804*w_228 - d810*w_227;
+    r_n[118] = -d565 + d670*(w_223 + w_225) - d682*w_0*w_216 - d685*w_0*w_214 - d715*w_0*w_197 - d718*w_0*w_196 + d721*w_192 + d727*w_192 - d739*w_239 + d745*w_238 + d805*w_228 - d811*w_227;
+    r_n[119] = -d566 + d671*(w_223 + w_225) - d683*w_0*w_216 - d686*w_0*w_214 - d716*w_0*w_197 - d719*w_0*w_196 + d722*w_192 + d728*w_192 - d740*w_239 + d746*w_238 + d806*w_228 - d812*w_227;
+    r_n[120] = 0.0;
+    r_n[121] = 0.0;
+    r_n[122] = 0.0;
+    r_n[123] = 0.0;
+    r_n[124] = 0.0;
+    r_n[125] = 0.0;
+    r_n[126] = -d651 - d747*w_239 + d753*w_238 + d801*w_230 - d807*w_229;
+    r_n[127] = -d652 - d748*w_239 + d754*w_238 + d802*w_230 - d808*w_229;
+    r_n[128] = -d653 - d749*w_239 + d755*w_238 + d803*w_230 - d809*w_229;
+    r_n[129] = -d654 + d672*(w_223 + w_225) - d687*w_0*w_216 - d690*w_0*w_214 - d714*w_0*w_199 - d717*w_0*w_198 + d720*w_193 + d726*w_193 - d750*w_239 + d756*w_238 + d804*w_230 - d810*w_229;
+    r_n[130] = -d655 + d673*(w_223 + w_225) - d688*w_0*w_216 - d691*w_0*w_214 - d715*w_0*w_199 - d718*w_0*w_198 + d721*w_193 + d727*w_193 - d751*w_239 + d757*w_238 + d805*w_230 - d811*w_229;
+    r_n[131] = -d656 + d674*(w_223 + w_225) - d689*w_0*w_216 - d692*w_0*w_214 - d716*w_0*w_199 - d719*w_0*w_198 + d722*w_193 + d728*w_193 - d752*w_239 + d758*w_238 + d806*w_230 - d812*w_229;
+    r_n[132] = 0.0;
+    r_n[133] = 0.0;
+    r_n[134] = 0.0;
+    r_n[135] = 0.0;
+    r_n[136] = 0.0;
+    r_n[137] = 0.0;
+    r_n[138] = -d657 - d759*w_239 + d765*w_238 + d801*w_232 - d807*w_231;
+    r_n[139] = -d658 - d760*w_239 + d766*w_238 + d802*w_232 - d808*w_231;
+    r_n[140] = -d659 - d761*w_239 + d767*w_238 + d803*w_232 - d809*w_231 + p[79]*((n[8] <= p[2]) ? (
+   0
+)
+: ((n[8] <= w_121) ? (
+   -1.0/2.0*w_70
+)
+: (
+   0
+)));
+    r_n[141] = -d660 + d675*(w_223 + w_225) - d693*w_0*w_216 - d696*w_0*w_214 - d714*w_0*w_201 - d717*w_0*w_200 + d720*w_194 + d726*w_194 - d762*w_239 + d768*w_238 + d804*w_232 - d810*w_231;
+    r_n[142] = -d661 + d676*(w_223 + w_225) - d694*w_0*w_216 - d697*w_0*w_214 - d715*w_0*w_201 - d718*w_0*w_200 + d721*w_194 + d727*w_194 - d763*w_239 + d769*w_238 + d805*w_232 - d811*w_231;
+    r_n[143] = -d662 + d677*(w_223 + w_225) - d695*w_0*w_216 - d698*w_0*w_214 - d716*w_0*w_201 - d719*w_0*w_200 + d722*w_194 + d728*w_194 - d764*w_239 + d770*w_238 + d806*w_232 - d812*w_231 + w_0*((n[11] > p[2]) ? (
+   -p[75]
+)
+: (
+   0
+));
+    return 0;
+}

@@ -5,11 +5,25 @@
 #define MCT_QUASI_STATIC_NN 12
 #define MCT_QUASI_STATIC_NU 3
 #define MCT_QUASI_STATIC_NE 3
-#define MCT_QUASI_STATIC_NP 89
+#define MCT_QUASI_STATIC_NP 94
 #define MCT_QUASI_STATIC_NY 12
+#define MCT_QUASI_STATIC_NW 153
+#define MCT_QUASI_STATIC_NLP 28
+#define MCT_QUASI_STATIC_NSTRIP 11
+#define MCT_QUASI_STATIC_NCABLE 5
+#define MCT_QUASI_STATIC_LP_MAIN 1
+#define MCT_QUASI_STATIC_LP_VBC 12
+#define MCT_QUASI_STATIC_LP_CABLE 23
+#define MCT_QUASI_STATIC_W_GRAD 84
+#define MCT_QUASI_STATIC_W_ACC 87
 int mct_quasi_static_f(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot);
 int mct_quasi_static_jac(const double *x, const double *n, const double *u, const double *e, const double *p, double *xdot, double *f_x, double *f_u, double *f_e, double *f_n);
 int mct_quasi_static_outputs(const double *x, const double *n, const double *u, const double *e, const double *p, double *y);
 int mct_quasi_static_residual_value(const double *x, const double *n, const double *e, const double *p, double *r);
 int mct_quasi_static_residual(const double *x, const double *n, const double *e, const double *p, double *r, double *r_n, double *r_x, double *r_e);
+int mct_quasi_static_fw(const double *x, const double *n, const double *u, const double *w, const double *p, double *xdot);
+int mct_quasi_static_outputs_w(const double *x, const double *n, const double *u, const double *w, const double *p, double *y);
+int mct_quasi_static_load_points(const double *x, const double *n, const double *p, double *P);
+int mct_quasi_static_residual_value_w(const double *x, const double *n, const double *w, const double *p, double *r);
+int mct_quasi_static_residual_w(const double *x, const double *n, const double *w, const double *p, double *r, double *r_n);
 #endif /* MCT_QUASI_STATIC_H */

@@ -8,14 +8,14 @@ from casadi import SX, Function, fabs, if_else, logic_and, logic_not, logic_or, 
 CABLE = 'lumped'
 NX = 37
 NN = 0
-SIZES = {'x': 37, 'u': 3, 'e': 3, 'p': 89}
+SIZES = {'x': 37, 'u': 3, 'e': 3, 'p': 94}
 
 def build():
     """Return a dict of casadi.Function, one per entry point."""
     x = SX.sym('x', 37)
     u = SX.sym('u', 3)
     e = SX.sym('e', 3)
-    p = SX.sym('p', 89)
+    p = SX.sym('p', 94)
     funcs = {}
     # --- f
     w0 = p[21]*p[3]

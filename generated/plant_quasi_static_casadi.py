@@ -8,7 +8,7 @@ from casadi import SX, Function, fabs, if_else, logic_and, logic_not, logic_or, 
 CABLE = 'quasi_static'
 NX = 13
 NN = 12
-SIZES = {'x': 13, 'n': 12, 'u': 3, 'e': 3, 'p': 89}
+SIZES = {'x': 13, 'n': 12, 'u': 3, 'e': 3, 'p': 94}
 
 def build():
     """Return a dict of casadi.Function, one per entry point."""
@@ -16,7 +16,7 @@ def build():
     n = SX.sym('n', 12)
     u = SX.sym('u', 3)
     e = SX.sym('e', 3)
-    p = SX.sym('p', 89)
+    p = SX.sym('p', 94)
     funcs = {}
     # --- f
     w0 = p[21]*p[3]

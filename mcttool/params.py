@@ -35,6 +35,10 @@ SWITCHES: dict[str, str] = {
     "sw_ballast_mass_ignored": "§2.2 / §13.10: ballast water mass not in the dynamic mass",
     "sw_spin_inertia_undoubled": "§2.3: spin equation uses the undoubled rotor inertia J while the"
                                  " gyroscopic terms use the doubled rotor-section inertia",
+    "sw_waves_as_coded": "§9.3: the wave velocity enters hull drag and rotor inflow only (no"
+                         " Froude-Krylov / added-mass inertia, no waves on the cable)",
+    "sw_wave_deep_water_k": "§9.3: deep-water wavenumber k = w^2/g inside the h = 320 m depth"
+                            " functions (0: finite-depth dispersion w^2 = g k tanh kh)",
 }
 
 #: Load switches (1 = load on); the conservation tests switch drag, cable and rotor off.
@@ -177,6 +181,17 @@ class Params:
     #: offset to it (inner loop of the tracking controller); 0 = the input is the whole torque.
     generator_law: float = 0.0
 
+    # --- waves (§9.3; read by the sea-state synthesis and the water-velocity plant functions) --
+    sw_waves_as_coded: float = 1.0
+    sw_wave_deep_water_k: float = 1.0
+    h_wave: float = 320.0                #: nominal water depth of the wave kinematics, m (§9.3)
+    #: Morison inertia coefficients C_M = 1 + C_a of the wave acceleration on a hull strip
+    #: (``consistent`` only): cross-flow C_a = 1, the potential-flow added mass of a circular
+    #: cylinder (DNV-RP-C205 (2010) §6.9.1 / Table 6-1); axial C_a = 0, Froude-Krylov only (a
+    #: choice: the slender-body axial added mass is small against the displaced mass).
+    Cm_wave_n: float = 2.0
+    Cm_wave_x: float = 1.0
+
     # ------------------------------------------------------------------------------------------
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -193,7 +208,7 @@ class Params:
                 raise ValueError(f"{name} needs {_CURVE_DEGREE + 1} coefficients, "
                                  f"got {len(getattr(self, name))}")
         positive = ("g", "rho", "m_b", "m_r", "J_spin", "virtual_mass_factor", "V_tank", "R_rotor",
-                    "L_cable", "EA_cable", "D_cable", "mu_cable", "z_anchor", "lam_s", "eps_v")
+                    "L_cable", "EA_cable", "D_cable", "mu_cable", "z_anchor", "lam_s", "eps_v", "h_wave")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")

@@ -274,7 +274,7 @@ def drag() -> str:
     for which in ("main", "vbc"):
         stations, _cdx, _cdn = body_stations(S, which)
         for i in (0, 1, 2):
-            _r, a_x, a_n = stations[i]
+            _r, a_x, a_n, _volume = stations[i]
             cells = [tex(sp.simplify(a.subs(_switch_subs(S, v))))
                      for a in (a_x, a_n) for _name, v in VARIANTS]
             rows.append(f"| {which} | {i} | " + " | ".join(f"${c}$" for c in cells) + " |")
