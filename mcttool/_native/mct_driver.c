@@ -103,10 +103,38 @@ static int all_finite(const double *v, int n) {
  *   dV/dt = -omega a (E + q/E) cos psi (cos, sin), +omega a (E - q/E) sin psi;
  *   dV/dZ = -k a (E - q/E) sin psi (cos, sin), -k a (E + q/E) cos psi.
  * The profile is interpolated linearly in depth per NED component and held constant outside
- * the table. A frequency whose largest velocity contribution sum_j a_ij max(E + q/E) over the
- * points is below WAVE_SKIP is skipped (it changes no velocity by more than that). */
+ * the table. A component whose largest velocity amplitude a max(E + q/E) over the points of a
+ * line is below WAVE_TOL is left out there (it is deep enough to change no velocity by more).
+ *
+ * In the integrators the wave part is evaluated once per sub-step, at its mid-time t + h/2 and
+ * the load points at its start, and held over its stages (the midpoint rule keeps the forcing
+ * second order in time: relative error ~ (omega h)^2 / 24, 4e-4 at 2 rad/s and h = 0.05 s); the
+ * profile is evaluated at every stage's positions. The other entry points are exact at t. */
 #define ENV_HDR 8
-#define WAVE_SKIP 1e-13
+#define WAVE_TOL 1e-7
+
+/* sin and cos of one argument: Cody-Waite reduction by pi/2 (two-part constant, exact for
+   |x| < 1e9) and the fdlibm kernel polynomials on [-pi/4, pi/4] (error below 2 ulp); inlined,
+   it is several times cheaper than two libm calls, and the wave sums need ~2000 per stage. */
+static inline void sincos_fast(double x, double *s, double *c) {
+    static const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    static const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+        S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+        S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    static const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+        C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+        C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    double n = floor(x * 0.63661977236758134308 + 0.5);
+    double r = (x - n * pio2_1) - n * pio2_1t;
+    double z = r * r;
+    double sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    double cr = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    long q = (long)n & 3;
+    if (q == 0) { *s = sr; *c = cr; }
+    else if (q == 1) { *s = cr; *c = -sr; }
+    else if (q == 2) { *s = -sr; *c = -cr; }
+    else { *s = -cr; *c = sr; }
+}
 
 typedef struct {
     int nz, nf, nd, on_cable, accel;
@@ -142,12 +170,17 @@ static void profile_at(const env_t *E, double Z, double *v, double *dvdz) {
 }
 
 /* Wave velocity (and acceleration, and for one point the vertical gradient) added at the npts
-   points P0 + m dP, m = 0..npts-1 (a straight, equally spaced line: the phase and the depth
-   factor of point m follow from point 0's by m multiplications). vel/acc: 3 per point. */
+   points P0 + m dP, m = 0..npts-1 (a straight, equally spaced line: the phase of point m is
+   point 0's plus m times the step's, so one sin/cos pair of each gives all points by rotation;
+   the depth factor likewise). Per frequency the directions are summed first, as independent
+   rotations the processor overlaps. vel/acc: 3 per point. */
+#define WAVE_MAX_DIR 64
 static void waves_line(const env_t *E, double t, const double *P0, const double *dP, int npts,
                        double *vel, double *acc, double *grad) {
-    double Em[NLP], Qm[NLP];
+    double zs[WAVE_MAX_DIR], zc[WAVE_MAX_DIR], rs[WAVE_MAX_DIR], rc[WAVE_MAX_DIR];
+    double act[WAVE_MAX_DIR], ast[WAVE_MAX_DIR], aa[WAVE_MAX_DIR];
     double Zl = P0[2] + (npts - 1) * dP[2];
+    int nd, second = (acc != NULL) || (grad != NULL);
     if (npts > 1 && (P0[2] < 0.0 || P0[2] > E->h || Zl < 0.0 || Zl > E->h)) {
         for (int m = 0; m < npts; ++m) {        /* clamping breaks the line: point by point */
             double Pm[3] = {P0[0] + m * dP[0], P0[1] + m * dP[1], P0[2] + m * dP[2]};
@@ -159,64 +192,80 @@ static void waves_line(const env_t *E, double t, const double *P0, const double 
     for (int i = 0; i < E->nf; ++i) {
         const double *f = E->fr + 4 * i;
         double k = f[0], om = f[1], q = f[2];
+        nd = E->nd;
         double E0 = exp(-k * Z0), dE = (npts > 1) ? exp(-k * dP[2]) : 1.0;
-        double Emax = 0.0, e = E0;
-        for (int m = 0; m < npts; ++m) {
-            Em[m] = e; Qm[m] = q / e;
-            if (e + Qm[m] > Emax) Emax = e + Qm[m];
-            e *= dE;
+        double El = E0 * pow(dE, npts - 1);
+        double Emax = (E0 > El ? E0 : El) + q / (E0 < El ? E0 : El);
+        if (f[3] * Emax < WAVE_TOL) continue;
+        const double *c0 = E->cp + 4 * i * nd;
+        int nk = 0;                                  /* the components kept on this line */
+        for (int jj = 0; jj < nd; ++jj) {
+            const double *c = c0 + 4 * jj;
+            if (c[0] * Emax < WAVE_TOL) continue;
+            int j = nk++;
+            aa[j] = c[0]; act[j] = c[0] * c[1]; ast[j] = c[0] * c[2];
+            sincos_fast(k * (P0[0] * c[1] + P0[1] * c[2]) - om * t + c[3], &zs[j], &zc[j]);
+            if (npts > 1) sincos_fast(k * (dP[0] * c[1] + dP[1] * c[2]), &rs[j], &rc[j]);
+            else { rs[j] = 0.0; rc[j] = 1.0; }
         }
-        if (f[3] * Emax < WAVE_SKIP) continue;
-        for (int j = 0; j < E->nd; ++j) {
-            const double *c = E->cp + 4 * (i * E->nd + j);
-            double a = c[0], ct = c[1], st = c[2];
-            double sn = sin(k * (P0[0] * ct + P0[1] * st) - om * t + c[3]);
-            double cs = cos(k * (P0[0] * ct + P0[1] * st) - om * t + c[3]);
-            double dpsi = k * (dP[0] * ct + dP[1] * st);
-            double ds = (npts > 1) ? sin(dpsi) : 0.0, dc = (npts > 1) ? cos(dpsi) : 1.0;
-            for (int m = 0; m < npts; ++m) {
-                double Ch = a * (Em[m] + Qm[m]), Sh = a * (Em[m] - Qm[m]);
-                double hor = Ch * sn;
-                vel[3 * m] += hor * ct; vel[3 * m + 1] += hor * st; vel[3 * m + 2] += Sh * cs;
-                if (acc) {
-                    double ha = -om * Ch * cs;
-                    acc[3 * m] += ha * ct; acc[3 * m + 1] += ha * st; acc[3 * m + 2] += om * Sh * sn;
+        nd = nk;
+        double e = E0;
+        for (int m = 0; m < npts; ++m) {
+            double hx = 0.0, hy = 0.0, vz = 0.0, cx = 0.0, cy = 0.0, sz = 0.0;
+            if (second) {
+                for (int j = 0; j < nd; ++j) {
+                    double sn = zs[j], cs = zc[j];
+                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
+                    cx += act[j] * cs; cy += ast[j] * cs; sz += aa[j] * sn;
+                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
                 }
-                if (grad) {
-                    double hg = -k * Sh * sn;
-                    grad[0] += hg * ct; grad[1] += hg * st; grad[2] += -k * Ch * cs;
+            } else {
+                for (int j = 0; j < nd; ++j) {
+                    double sn = zs[j], cs = zc[j];
+                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
+                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
                 }
-                double sn1 = sn * dc + cs * ds;
-                cs = cs * dc - sn * ds;
-                sn = sn1;
             }
+            double qe = q / e, Ch = e + qe, Sh = e - qe;
+            vel[3 * m] += Ch * hx; vel[3 * m + 1] += Ch * hy; vel[3 * m + 2] += Sh * vz;
+            if (acc) {
+                acc[3 * m] -= om * Ch * cx; acc[3 * m + 1] -= om * Ch * cy;
+                acc[3 * m + 2] += om * Sh * sz;
+            }
+            if (grad) { grad[0] -= k * Sh * hx; grad[1] -= k * Sh * hy; grad[2] -= k * Ch * vz; }
+            e *= dE;
         }
     }
 }
 
-/* Water velocities of the hull (rotor + stations) part of w at time t from the load points P. */
-static void fill_body(const env_t *E, const double *P, double t, double *w) {
-    for (int k = 0; k < LP_CABLE; ++k) profile_at(E, P[3 * k + 2], w + 3 * k, k == 0 ? w + W_GRAD : NULL);
-    for (int k = W_ACC; k < NW; ++k) w[k] = 0.0;
-    if (E->nf == 0) return;
+/* The wave part of w at time t and load points P: velocities at the rotor and the stations
+   (and the cable nodes if the environment says so), dV/dZ at the rotor, station accelerations. */
+static void wave_part(const env_t *E, const double *P, double t, double *wv) {
     double zero[3] = {0.0, 0.0, 0.0};
-    waves_line(E, t, P, zero, 1, w, NULL, w + W_GRAD);
+    for (int k = 0; k < NW; ++k) wv[k] = 0.0;
+    if (E->nf == 0) return;
+    waves_line(E, t, P, zero, 1, wv, NULL, wv + W_GRAD);
     for (int b = 0; b < 2; ++b) {
         int first = b ? LP_VBC : LP_MAIN;
         const double *P0 = P + 3 * first;
         double dP[3] = {P0[3] - P0[0], P0[4] - P0[1], P0[5] - P0[2]};
-        waves_line(E, t, P0, dP, NSTRIP, w + 3 * first,
-                   E->accel ? w + W_ACC + 3 * NSTRIP * b : NULL, NULL);
+        waves_line(E, t, P0, dP, NSTRIP, wv + 3 * first,
+                   E->accel ? wv + W_ACC + 3 * NSTRIP * b : NULL, NULL);
     }
+    if (E->on_cable)
+        for (int k = LP_CABLE; k < NLP; ++k) waves_line(E, t, P + 3 * k, zero, 1, wv + 3 * k, NULL, NULL);
 }
 
-/* Water velocities at the cable nodes (waves only if the environment says so). */
-static void fill_cable(const env_t *E, const double *P, double t, double *w) {
-    double zero[3] = {0.0, 0.0, 0.0};
-    for (int k = LP_CABLE; k < NLP; ++k) {
-        profile_at(E, P[3 * k + 2], w + 3 * k, NULL);
-        if (E->on_cable && E->nf > 0) waves_line(E, t, P + 3 * k, zero, 1, w + 3 * k, NULL, NULL);
-    }
+/* w = the profile at the load points' depths (all points, or the cable nodes only) plus the
+   wave part wv (NULL: calm). */
+static void profile_part(const env_t *E, const double *P, const double *wv, double *w,
+                         int cable_only) {
+    int k0 = cable_only ? LP_CABLE : 0;
+    for (int k = k0; k < NLP; ++k) profile_at(E, P[3 * k + 2], w + 3 * k, k == 0 ? w + W_GRAD : NULL);
+    if (!cable_only) for (int k = W_ACC; k < NW; ++k) w[k] = 0.0;
+    if (!wv) return;
+    for (int k = 3 * k0; k < 3 * NLP; ++k) w[k] += wv[k];
+    if (!cable_only) for (int k = W_GRAD; k < NW; ++k) w[k] += wv[k];
 }
 
 /* Wave kinematics alone at npts arbitrary points (tests): vel, acc, grad 3 per point. */
@@ -334,14 +383,14 @@ int mct_qs_outputs(const double *x, double *n, const double *u, const double *e,
    every iteration; r_n holds the water frozen (a node's depth moves its water velocity only
    through the profile's gradient, a small change of its drag against the cable's stiffness), so
    the iteration is a chord-like Newton. w holds the hull part on entry; its cable part is
-   written. Return codes as mct_qs_solve_nodes. */
-static int qs_nodes_w(const double *x, const env_t *E, const double *p, double t, double *n,
-                      double *w, double tol, int maxit) {
+   written (profile at the current nodes plus the wave part wv). Codes as mct_qs_solve_nodes. */
+static int qs_nodes_w(const double *x, const env_t *E, const double *p, const double *wv,
+                      double *n, double *w, double tol, int maxit) {
     double r[NN], r_n[NN * NN], P[3 * NLP];
     int piv[NN];
     for (int it = 0; it <= maxit; ++it) {
         mct_quasi_static_load_points(x, n, p, P);
-        fill_cable(E, P, t, w);
+        profile_part(E, P, wv, w, 1);
         if (maxit == 0) return 0;   /* cable load switched off: the nodes do not matter */
         mct_quasi_static_residual_value_w(x, n, w, p, r);
         if (!all_finite(r, NN)) return -3;
@@ -357,20 +406,22 @@ static int qs_nodes_w(const double *x, const env_t *E, const double *p, double t
     return -2;
 }
 
-/* The water vector w at (x, t) with the nodes solved (n: warm start in, solution out). */
+/* The water vector w at x with the wave part wv (NULL: evaluated exactly at t), nodes solved
+   (n: warm start in, solution out). */
 static int qs_water(const double *x, double *n, const env_t *E, const double *p, double t,
-                    double tol, int maxit, double *w) {
-    double P[3 * NLP];
+                    const double *wv, double tol, int maxit, double *w) {
+    double P[3 * NLP], own[NW];
     mct_quasi_static_load_points(x, n, p, P);
-    fill_body(E, P, t, w);
-    int it = qs_nodes_w(x, E, p, t, n, w, tol, maxit);
+    if (!wv) { wave_part(E, P, t, own); wv = own; }
+    profile_part(E, P, wv, w, 0);
+    int it = qs_nodes_w(x, E, p, wv, n, w, tol, maxit);
     return it < 0 ? it : 0;
 }
 
 static int qs_fw(const double *x, double *n, const double *u, const env_t *E, const double *p,
-                 double t, double tol, int maxit, double *xdot) {
+                 double t, const double *wv, double tol, int maxit, double *xdot) {
     double w[NW];
-    int rc = qs_water(x, n, E, p, t, tol, maxit, w);
+    int rc = qs_water(x, n, E, p, t, wv, tol, maxit, w);
     if (rc) return rc;
     return mct_quasi_static_fw(x, n, u, w, p, xdot) ? -4 : 0;
 }
@@ -379,14 +430,14 @@ int mct_qs_water(const double *x, double *n, const double *env, const double *p,
                  double tol, int maxit, double *w) {
     env_t E;
     env_unpack(env, &E);
-    return qs_water(x, n, &E, p, t, tol, maxit, w);
+    return qs_water(x, n, &E, p, t, NULL, tol, maxit, w);
 }
 
 int mct_qs_fw_env(const double *x, double *n, const double *u, const double *env,
                   const double *p, double t, double tol, int maxit, double *xdot) {
     env_t E;
     env_unpack(env, &E);
-    return qs_fw(x, n, u, &E, p, t, tol, maxit, xdot);
+    return qs_fw(x, n, u, &E, p, t, NULL, tol, maxit, xdot);
 }
 
 int mct_qs_outputs_env(const double *x, double *n, const double *u, const double *env,
@@ -394,31 +445,33 @@ int mct_qs_outputs_env(const double *x, double *n, const double *u, const double
     env_t E;
     double w[NW];
     env_unpack(env, &E);
-    int rc = qs_water(x, n, &E, p, t, tol, maxit, w);
+    int rc = qs_water(x, n, &E, p, t, NULL, tol, maxit, w);
     if (rc) return rc;
     return mct_quasi_static_outputs_w(x, n, u, w, p, y) ? -4 : 0;
 }
 
-/* RK4 in the environment: stages at t, t + h/2, t + h/2, t + h. */
+/* RK4 in the environment: the profile at every stage, the waves once per sub-step (above). */
 int mct_qs_rk4_w(double *x, double *n, const double *u, const double *env, const double *p,
                  double t0, double dt, int nsub, double tol, int maxit) {
-    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], w[NW];
+    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], w[NW], wv[NW], P[3 * NLP];
     double h = dt / nsub;
     env_t E;
     env_unpack(env, &E);
     for (int s = 0; s < nsub; ++s) {
         int rc;
         double t = t0 + s * h;
-        if ((rc = qs_fw(x, n, u, &E, p, t, tol, maxit, k1))) return rc;
+        mct_quasi_static_load_points(x, n, p, P);
+        wave_part(&E, P, t + 0.5 * h, wv);
+        if ((rc = qs_fw(x, n, u, &E, p, t, wv, tol, maxit, k1))) return rc;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
-        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, tol, maxit, k2))) return rc;
+        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, wv, tol, maxit, k2))) return rc;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
-        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, tol, maxit, k3))) return rc;
+        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, wv, tol, maxit, k3))) return rc;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
-        if ((rc = qs_fw(xt, n, u, &E, p, t + h, tol, maxit, k4))) return rc;
+        if ((rc = qs_fw(xt, n, u, &E, p, t + h, wv, tol, maxit, k4))) return rc;
         for (int i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         if (!all_finite(x, NX)) return -3;
-        if ((rc = qs_water(x, n, &E, p, t + h, tol, maxit, w)) < 0) return rc;
+        if ((rc = qs_water(x, n, &E, p, t + h, wv, tol, maxit, w)) < 0) return rc;
     }
     return 0;
 }
@@ -468,24 +521,34 @@ int mct_lumped_ros2(double *x, const double *u, const double *e, const double *p
 }
 
 /* ---- lumped cable in the ocean environment ----------------------------------------------- */
-static void lumped_water(const double *x, const env_t *E, const double *p, double t, double *w) {
-    double P[3 * NLP];
+/* w at x: the profile at the load points plus the wave part wv (NULL: evaluated exactly at t). */
+static void lumped_water(const double *x, const env_t *E, const double *p, double t,
+                         const double *wv, double *w) {
+    double P[3 * NLP], own[NW];
     mct_lumped_load_points(x, p, P);
-    fill_body(E, P, t, w);
-    fill_cable(E, P, t, w);
+    if (!wv) { wave_part(E, P, t, own); wv = own; }
+    profile_part(E, P, wv, w, 0);
 }
 
 static int lumped_fw(const double *x, const double *u, const env_t *E, const double *p, double t,
-                     double *xdot) {
+                     const double *wv, double *xdot) {
     double w[NW];
-    lumped_water(x, E, p, t, w);
+    lumped_water(x, E, p, t, wv, w);
     return mct_lumped_fw(x, u, w, p, xdot) ? -4 : 0;
+}
+
+/* the wave part of a sub-step: at its mid-time, at the load points of its start */
+static void lumped_substep_waves(const double *x, const env_t *E, const double *p, double t_mid,
+                                 double *wv) {
+    double P[3 * NLP];
+    mct_lumped_load_points(x, p, P);
+    wave_part(E, P, t_mid, wv);
 }
 
 int mct_lumped_water(const double *x, const double *env, const double *p, double t, double *w) {
     env_t E;
     env_unpack(env, &E);
-    lumped_water(x, &E, p, t, w);
+    lumped_water(x, &E, p, t, NULL, w);
     return 0;
 }
 
@@ -493,7 +556,7 @@ int mct_lumped_fw_env(const double *x, const double *u, const double *env, const
                       double t, double *xdot) {
     env_t E;
     env_unpack(env, &E);
-    return lumped_fw(x, u, &E, p, t, xdot);
+    return lumped_fw(x, u, &E, p, t, NULL, xdot);
 }
 
 int mct_lumped_outputs_env(const double *x, const double *u, const double *env, const double *p,
@@ -501,25 +564,26 @@ int mct_lumped_outputs_env(const double *x, const double *u, const double *env, 
     env_t E;
     double w[NW];
     env_unpack(env, &E);
-    lumped_water(x, &E, p, t, w);
+    lumped_water(x, &E, p, t, NULL, w);
     return mct_lumped_outputs_w(x, u, w, p, y) ? -4 : 0;
 }
 
 int mct_lumped_rk4_w(double *x, const double *u, const double *env, const double *p, double t0,
                      double dt, int nsub) {
-    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX];
+    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], wv[NW];
     double h = dt / nsub;
     env_t E;
     env_unpack(env, &E);
     for (int s = 0; s < nsub; ++s) {
         double t = t0 + s * h;
-        if (lumped_fw(x, u, &E, p, t, k1)) return -4;
+        lumped_substep_waves(x, &E, p, t + 0.5 * h, wv);
+        if (lumped_fw(x, u, &E, p, t, wv, k1)) return -4;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
-        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, k2)) return -4;
+        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, wv, k2)) return -4;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
-        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, k3)) return -4;
+        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, wv, k3)) return -4;
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
-        if (lumped_fw(xt, u, &E, p, t + h, k4)) return -4;
+        if (lumped_fw(xt, u, &E, p, t + h, wv, k4)) return -4;
         for (int i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         if (!all_finite(x, NX)) return -3;
     }
@@ -528,12 +592,12 @@ int mct_lumped_rk4_w(double *x, const double *u, const double *env, const double
 
 /* ROS2 in the environment. A W-method keeps its order for any W, so W is built from the
    Jacobian of the linear-profile model at e_jac (the profile's speed, gradient and direction at
-   the turbine, water velocity frozen: no wave terms); the stages see the full environment at
-   their times (t and t + h: the non-autonomous form with t as a state whose W row is 1). */
+   the turbine, water velocity frozen: no wave terms); the stages see the profile at their
+   positions and the sub-step's wave part. */
 int mct_lumped_ros2_w(double *x, const double *u, const double *env, const double *e_jac,
                       const double *p, double t0, double dt, int nsub) {
     static const double gamma = 1.0 + 0.70710678118654752440;
-    double W[NX * NX], fu[NX * 3], fe[NX * 3], k1[NX], k2[NX], xt[NX];
+    double W[NX * NX], fu[NX * 3], fe[NX * 3], k1[NX], k2[NX], xt[NX], wv[NW];
     int piv[NX];
     double h = dt / nsub;
     env_t E;
@@ -544,10 +608,11 @@ int mct_lumped_ros2_w(double *x, const double *u, const double *env, const doubl
     if (lu_factor(W, NX, piv)) return -1;
     for (int s = 0; s < nsub; ++s) {
         double t = t0 + s * h;
-        if (lumped_fw(x, u, &E, p, t, k1)) return -4;
+        lumped_substep_waves(x, &E, p, t + 0.5 * h, wv);
+        if (lumped_fw(x, u, &E, p, t, wv, k1)) return -4;
         lu_solve(W, NX, piv, k1);
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k1[i];
-        if (lumped_fw(xt, u, &E, p, t + h, k2)) return -4;
+        if (lumped_fw(xt, u, &E, p, t + h, wv, k2)) return -4;
         for (int i = 0; i < NX; ++i) k2[i] -= 2.0 * k1[i];
         lu_solve(W, NX, piv, k2);
         for (int i = 0; i < NX; ++i) x[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);

@@ -15,7 +15,11 @@ Two cable variants share one derivation (:mod:`mcttool.derivation.model`):
                     solution, which only speeds the solve up). Default integrator: RK4.
 
 Inputs ``u = [B_f, B_a, tau_em]`` (air fill fractions in [0, 1]; torque on the rotor, N m) and
-environment ``e = [U_c, dU_dz, chi_c]`` (:mod:`mcttool.states`). Everything SI.
+environment ``e = [U_c, dU_dz, chi_c]`` (:mod:`mcttool.states`), or, for :meth:`Plant.step`,
+:meth:`Plant.simulate`, :meth:`Plant.rhs` and :meth:`Plant.outputs`, a
+:class:`~mcttool.plant.environment.ProfileEnvironment` (current profile over depth, optionally
+with a sea state), evaluated at every load point and integrator stage by the compiled driver
+(``t`` is then the absolute time of the wave phases). Everything SI.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from mcttool.plant.backends import CBackend, get_backend, manifest
+from mcttool.plant.environment import SUBSTEPS_PER_PERIOD, ProfileEnvironment, is_environment
 from mcttool.params import Params
 from mcttool.states import (ENV_NAMES, ENV_UNITS, INPUT_NAMES, INPUT_UNITS, N_STATES,
                             STATE_LONG_NAMES, STATE_NAMES, STATE_UNITS)
@@ -193,6 +198,8 @@ class Plant:
         RuntimeError
             Newton did not converge (with the residual).
         """
+        if is_environment(e):
+            return self._solve_nodes_env(x13, e, guess=guess)
         be = self._node_backend()
         x13 = np.ascontiguousarray(x13[:N_STATES], dtype=float)
         if self.params.load_cable == 0.0:
@@ -220,6 +227,57 @@ class Plant:
         if self.cable == "quasi_static":
             self._nodes = n.copy()
         return n
+
+    def _solve_nodes_env(self, x13, env: ProfileEnvironment, guess=None, t: float = 0.0,
+                         packed=None) -> np.ndarray:
+        """Interior node positions in static equilibrium in a profile / sea at time ``t``:
+        Newton in the compiled driver (water at the nodes refreshed every iteration), from the
+        warm start, or from the equilibrium in the linear profile fitted at the turbine."""
+        be = self._node_backend()
+        if not isinstance(be, CBackend):
+            raise ValueError("a ProfileEnvironment needs the compiled backend ('c')")
+        x13 = np.ascontiguousarray(x13[:N_STATES], dtype=float)
+        packed = self.pack_environment(env) if packed is None else packed
+        maxit = NODE_MAXIT if self.params.load_cable else 0
+        w = np.empty(manifest()["variants"]["quasi_static"]["water"]["nw"])
+        starts = [] if guess is None else [np.asarray(guess, dtype=float)]
+        if self.cable == "quasi_static" and self._nodes is not None:
+            starts.append(self._nodes)
+        for start in starts + [None]:
+            if start is None:
+                start = self.solve_nodes(x13, env.equivalent_e(float(x13[STATE_NAMES.index("z")])))
+            n = np.array(start, dtype=float)
+            rc = be.lib.mct_qs_water(_ptr(x13), _ptr(n), _ptr(packed), _ptr(self.p),
+                                     ctypes.c_double(t), ctypes.c_double(NODE_TOL_N),
+                                     ctypes.c_int(maxit), _ptr(w))
+            if rc == 0:
+                if self.cable == "quasi_static":
+                    self._nodes = n.copy()
+                return n
+        raise RuntimeError(f"cable node balance in the profile did not converge (code {rc}) at "
+                           f"x = {np.round(x13, 4).tolist()}")
+
+    def pack_environment(self, env: ProfileEnvironment) -> np.ndarray:
+        """The driver's flat environment array for this plant's parameters (wave switches)."""
+        P = self.params
+        coded = bool(P.sw_waves_as_coded)
+        return env.pack(P.g, P.h_wave, bool(P.sw_wave_deep_water_k), waves_on_cable=not coded,
+                        accelerations=not coded)
+
+    def check_sea(self, env: ProfileEnvironment, dt: float,
+                  settings: IntegratorSettings | None = None) -> None:
+        """Raise ValueError if the integrator's sub-step cannot resolve the sea's shortest wave."""
+        s = settings or self.integrator
+        sea = env.sea
+        if sea is None or sea.calm:
+            return
+        h = dt / max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
+        limit = sea.shortest_period / SUBSTEPS_PER_PERIOD
+        if h > limit * (1 + 1e-9):
+            raise ValueError(f"the sea state's shortest wave period {sea.shortest_period:.3g} s "
+                             f"(omega_max = {sea.omega_max:g} rad/s) needs integrator sub-steps "
+                             f"<= {limit:.3g} s (period / {SUBSTEPS_PER_PERIOD}); the step uses "
+                             f"{h:.3g} s (IntegratorSettings.max_substep)")
 
     def _damped_newton(self, be, x13, e, n):
         """Newton with a backtracking line search on the node balance; (n, converged, rmax)."""
@@ -259,15 +317,18 @@ class Plant:
         x13 = np.asarray(x13, dtype=float)[:N_STATES]
         if self.cable == "quasi_static":
             return x13.copy()
-        n = self.solve_nodes(x13, self.validate_env(e), guess=nodes_guess)
+        e = e if is_environment(e) else self.validate_env(e)
+        n = self.solve_nodes(x13, e, guess=nodes_guess)
         vel = np.zeros(3 * self.n_nodes) if node_velocities is None else node_velocities
         return np.concatenate([x13, n, vel])
 
     # -----------------------------------------------------------------------------------------
     # evaluation
     # -----------------------------------------------------------------------------------------
-    def rhs(self, x, u, e) -> np.ndarray:
-        """State derivative ``dx/dt`` (validated inputs)."""
+    def rhs(self, x, u, e, t: float = 0.0) -> np.ndarray:
+        """State derivative ``dx/dt`` (validated inputs; ``t`` matters for a sea state)."""
+        if is_environment(e):
+            return self._env_call("fw_env", x, u, e, t, self.nx)
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
         n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
         return self.backend.f(x, u, e, self.p, n=n)
@@ -286,20 +347,61 @@ class Plant:
         return {"xdot": J["xdot"], "f_x": J["f_x"] + J["f_n"] @ dn_dx, "f_u": J["f_u"],
                 "f_e": J["f_e"] + J["f_n"] @ dn_de, "nodes": n}
 
-    def outputs(self, x, u, e) -> dict[str, float]:
+    def _env_call(self, what: str, x, u, env: ProfileEnvironment, t: float, n_out: int):
+        """``fw_env`` / ``outputs_env`` of the compiled driver in an environment."""
+        if not isinstance(self.backend, CBackend):
+            raise ValueError("a ProfileEnvironment needs the compiled backend ('c')")
+        x, u = self.validate_state(x), self.validate_input(u)
+        packed = self.pack_environment(env)
+        out = np.empty(n_out)
+        args = (_ptr(u), _ptr(packed), _ptr(self.p), ctypes.c_double(t))
+        if self.cable == "lumped":
+            rc = getattr(self.backend.lib, f"mct_lumped_{what}")(_ptr(x), *args, _ptr(out))
+        else:
+            n = self._solve_nodes_env(x, env, t=t, packed=packed)
+            rc = getattr(self.backend.lib, f"mct_qs_{what}")(
+                _ptr(x), _ptr(n), *args, ctypes.c_double(NODE_TOL_N), ctypes.c_int(NODE_MAXIT),
+                _ptr(out))
+        CBackend._ok(rc, what)
+        return out
+
+    def water(self, x, env: ProfileEnvironment, t: float = 0.0) -> np.ndarray:
+        """The water vector ``w`` the driver gives the generated code at (x, t): NED velocity at
+        every load point, ``dV/dZ`` at the rotor, station accelerations (manifest ``water``)."""
+        x = self.validate_state(x)
+        packed = self.pack_environment(env)
+        nw = manifest()["variants"][self.cable]["water"]["nw"]
+        w = np.empty(nw)
+        if self.cable == "lumped":
+            rc = self.backend.lib.mct_lumped_water(_ptr(x), _ptr(packed), _ptr(self.p),
+                                                   ctypes.c_double(t), _ptr(w))
+        else:
+            n = self._solve_nodes_env(x, env, t=t, packed=packed)
+            rc = self.backend.lib.mct_qs_water(_ptr(x), _ptr(n), _ptr(packed), _ptr(self.p),
+                                               ctypes.c_double(t), ctypes.c_double(NODE_TOL_N),
+                                               ctypes.c_int(NODE_MAXIT), _ptr(w))
+        CBackend._ok(rc, "water")
+        return w
+
+    def outputs(self, x, u, e, t: float = 0.0) -> dict[str, float]:
         """Diagnostics: cable tension, rotor torque/thrust/power, tip-speed ratio, C_P, C_T."""
+        if is_environment(e):
+            y = self._env_call("outputs_env", x, u, e, t, len(manifest()["outputs"]))
+            return dict(zip(manifest()["outputs"], map(float, y)))
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
         n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
         y = self.backend.outputs(x, u, e, self.p, n=n)
         return dict(zip(manifest()["outputs"], map(float, y)))
 
-    def node_positions(self, x, e) -> np.ndarray:
+    def node_positions(self, x, e, t: float = 0.0) -> np.ndarray:
         """All cable node positions, anchor to attachment point, shape (N+1, 3), m."""
         from mcttool.kinematics import Rzyx
 
         P = self.params
         if self.cable == "lumped":
             inner = np.asarray(x[N_STATES:N_STATES + 3 * self.n_nodes])
+        elif is_environment(e):
+            inner = self._solve_nodes_env(x, e, t=t)
         else:
             inner = self.solve_nodes(x, e)
         cap = x[7:10] + Rzyx(*x[10:13]) @ np.array([P.x_cap, 0.0, P.z_cap])
@@ -318,6 +420,8 @@ class Plant:
             The integration diverged (with the time and the state where it did).
         """
         s = settings or self.integrator
+        if is_environment(e):
+            return self._step_env(x, u, e, dt, s, t)
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f"time step dt = {dt} s must be positive")
@@ -344,6 +448,54 @@ class Plant:
             xn = self._step_python(xn, u, e, dt, nsub, s.method)
         self._check_diverged(xn, t + dt)
         return xn
+
+    def _step_env(self, x, u, env: ProfileEnvironment, dt, s: IntegratorSettings, t) -> np.ndarray:
+        """:meth:`step` in a profile / sea: the compiled driver's RK4 or ROS2 with the water
+        evaluated at every stage."""
+        x, u = self.validate_state(x), self.validate_input(u)
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"time step dt = {dt} s must be positive")
+        if not isinstance(self.backend, CBackend) or s.method not in ("ros2", "rk4"):
+            raise ValueError(f"a ProfileEnvironment needs the compiled backend ('c') and method "
+                             f"'ros2' or 'rk4' (got {self.backend.name!r}, {s.method!r})")
+        self.check_sea(env, dt, s)
+        nsub = max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
+        packed = self.pack_environment(env)
+        xn = np.array(x, dtype=float)
+        rc = self._step_native_env(xn, u, env, packed, t, dt, nsub, s.method)
+        if rc != 0 and s.method == "ros2":
+            # as in step(): a fresh W for every sub-step when the loads change fast
+            xn = np.array(x, dtype=float)
+            h = dt / nsub
+            for k in range(nsub):
+                rc = self._step_native_env(xn, u, env, packed, t + k * h, h, 1, "ros2")
+                if rc != 0:
+                    break
+        if rc != 0:
+            raise RuntimeError(f"integration diverged between t = {t:g} s and t = {t + dt:g} s "
+                               f"(code {rc}); state at the start: "
+                               f"{dict(zip(self.state_names, np.round(x, 6)))}")
+        self._check_diverged(xn, t + dt)
+        return xn
+
+    def _step_native_env(self, x, u, env, packed, t, dt, nsub, method) -> int:
+        lib = self.backend.lib
+        ct, cdt, cn = ctypes.c_double(t), ctypes.c_double(dt), ctypes.c_int(nsub)
+        if self.cable == "lumped":
+            if method == "rk4":
+                return lib.mct_lumped_rk4_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(self.p), ct, cdt, cn)
+            e_jac = env.equivalent_e(float(x[STATE_NAMES.index("z")]))
+            return lib.mct_lumped_ros2_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(e_jac), _ptr(self.p),
+                                         ct, cdt, cn)
+        if method != "rk4":
+            raise ValueError(f"method {method!r} for the quasi-static plant must be 'rk4'")
+        n = self._solve_nodes_env(x, env, t=t, packed=packed)
+        maxit = NODE_MAXIT if self.params.load_cable else 0
+        rc = lib.mct_qs_rk4_w(_ptr(x), _ptr(n), _ptr(u), _ptr(packed), _ptr(self.p), ct, cdt, cn,
+                              ctypes.c_double(NODE_TOL_N), ctypes.c_int(maxit))
+        if rc == 0:
+            self._nodes = n
+        return rc
 
     def _step_native(self, x, u, e, dt, nsub, method) -> int:
         lib = self.backend.lib
@@ -428,7 +580,9 @@ class Plant:
         x0 : array
             Full state, or the 13 paper states (lumped: nodes put at equilibrium).
         u, e : array (3,), array (n_samples, 3), or callable ``(t, x) -> array``
-            Inputs and environment, held constant over each sample interval.
+            Inputs and environment, held constant over each sample interval; ``e`` may also be
+            a :class:`~mcttool.plant.environment.ProfileEnvironment` (or a callable returning
+            one), recorded in the dataset as its linear fit at the turbine's depth.
 
         Returns
         -------
@@ -442,7 +596,10 @@ class Plant:
 
         def schedule(arg, name, k, t, x):
             if callable(arg):
-                return np.asarray(arg(t, x), dtype=float)
+                val = arg(t, x)
+                return val if is_environment(val) else np.asarray(val, dtype=float)
+            if is_environment(arg):
+                return arg
             arr = np.asarray(arg, dtype=float)
             if arr.ndim == 1:
                 return arr
@@ -460,18 +617,21 @@ class Plant:
         X = np.empty((n_steps + 1, self.nx))
         U = np.full((n_steps + 1, 3), np.nan)
         E = np.full((n_steps + 1, 3), np.nan)
+        envs = [None] * (n_steps + 1)
         X[0] = x
         t = 0.0
         for k in range(n_steps):
             uk, ek = schedule(u, "u", k, t, x), schedule(e, "e", k, t, x)
-            U[k], E[k] = uk, ek
+            # an environment object is recorded as its linear fit at the turbine
+            U[k], envs[k] = uk, ek
+            E[k] = ek.equivalent_e(float(x[STATE_NAMES.index("z")])) if is_environment(ek) else ek
             x = self.step(x, uk, ek, dt, t=t)
             t += dt
             X[k + 1] = x
-        U[-1], E[-1] = U[-2], E[-2]
-        return self._dataset(np.arange(n_steps + 1) * dt, X, U, E, outputs)
+        U[-1], E[-1], envs[-1] = U[-2], E[-2], envs[-2]
+        return self._dataset(np.arange(n_steps + 1) * dt, X, U, E, outputs, envs)
 
-    def _dataset(self, time, X, U, E, with_outputs: bool) -> xr.Dataset:
+    def _dataset(self, time, X, U, E, with_outputs: bool, envs=None) -> xr.Dataset:
         ds = xr.Dataset(coords={"time": ("time", time, {"units": "s", "long_name": "time"})})
         units = list(STATE_UNITS) + ["m"] * (3 * self.n_nodes) + ["m/s"] * (3 * self.n_nodes)
         longs = list(STATE_LONG_NAMES) + ["cable node state"] * (self.nx - N_STATES)
@@ -482,7 +642,9 @@ class Plant:
         for i, name in enumerate(ENV_NAMES):
             ds[name] = ("time", E[:, i], {"units": ENV_UNITS[i]})
         if with_outputs:
-            Y = np.array([list(self.outputs(X[k], U[k], E[k]).values()) for k in range(len(time))])
+            env = [E[k] if envs is None or envs[k] is None else envs[k] for k in range(len(time))]
+            Y = np.array([list(self.outputs(X[k], U[k], env[k], t=float(time[k])).values())
+                          for k in range(len(time))])
             for i, name in enumerate(manifest()["outputs"]):
                 ds[name] = ("time", Y[:, i], {"units": OUTPUT_UNITS.get(name, "")})
         ds.attrs.update(cable=self.cable, backend=self.backend.name,
