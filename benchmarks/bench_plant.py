@@ -19,7 +19,8 @@ import time
 import numpy as np
 
 from mcttool.plant.backends import get_backend
-from mcttool.plant import NODE_MAXIT, NODE_TOL_N, Plant
+from mcttool.plant import Plant
+from mcttool.plant.simulator import NODE_MAXIT, NODE_TOL_N
 from mcttool.plant.trim import trim_point
 
 

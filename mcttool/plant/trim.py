@@ -277,3 +277,69 @@ def paper_point(params: Params | None = None) -> dict:
             "trim": tr, "paper": {"x_eq": PAPER_X_EQ.tolist(), "u_eq": PAPER_U_EQ.tolist()},
             "ours": {"x_eq": tr.x_eq.tolist(), "u_eq": tr.u_eq.tolist()},
             "differences": diffs}
+
+
+#: Finite-difference steps of the profile trim's Jacobian, per unknown (p_r, x, y, fill, phi,
+#: theta, psi): far above the node solve's noise (1e-5 N on ~1e6 kg), far below the scales.
+_PROFILE_FD_STEPS = np.array([1e-6, 1e-4, 1e-4, 1e-7, 1e-7, 1e-7, 1e-7])
+
+
+def trim_in_profile(env, depth: float, params: Params | None = None) -> TrimResult:
+    """Equilibrium at ``depth`` (m) in a current profile (a
+    :class:`~mcttool.plant.environment.ProfileEnvironment` without waves): the fills (equal)
+    that hold the depth, with the cable nodes in the profile's quasi-static balance.
+
+    Newton with a finite-difference Jacobian on the quasi-static plant's seven accelerations,
+    from the trim in a uniform current of the profile's speed and direction at ``depth``
+    (``e_eq`` of the result is the linear profile touching the table there,
+    :meth:`~mcttool.plant.environment.ProfileEnvironment.equivalent_e`). The generator torque
+    follows the reference law ``-K p_r^2``.
+
+    Raises
+    ------
+    ValueError
+        A sea state in ``env`` (a trim is steady), or fills outside [0, 1].
+    RuntimeError
+        Newton did not converge.
+    """
+    if env.sea is not None and not env.sea.calm:
+        raise ValueError(f"a trim needs a calm sea; the environment has H_s = {env.sea.hs} m")
+    params = params or Params.preset("as_coded")
+    e_fit = env.equivalent_e(depth)
+    start = trim_point(float(e_fit[0]), depth=depth, direction=float(e_fit[2]), params=params)
+    plant = Plant(params, cable="quasi_static")
+    law_in_plant = bool(params.generator_law)
+    z_idx = STATE_NAMES.index("z")
+
+    def unpack(v):
+        xs = start.x_eq.copy()
+        xs[:7] = 0.0
+        xs[_TRIM_IDX] = v
+        xs[z_idx] = depth
+        tau = 0.0 if law_in_plant else -params.K_gen * xs[4] ** 2
+        return xs, np.array([v[3], v[3], tau])
+
+    def residual(v):
+        xs, u = unpack(v)
+        return plant.rhs(xs, u, env)[:7]
+
+    v = start.x_eq[_TRIM_IDX].copy()
+    v[3] = start.u_eq[1]
+    res = residual(v)
+    it = 0
+    for it in range(1, MAX_ITER + 1):
+        J = np.column_stack([(residual(v + np.eye(7)[j] * _PROFILE_FD_STEPS[j]) - res)
+                             / _PROFILE_FD_STEPS[j] for j in range(7)])
+        v = v + np.linalg.solve(J, -res)
+        res = residual(v)
+        if np.abs(res).max() < 1e-8:
+            break
+    else:
+        raise RuntimeError(f"profile trim did not converge: residual {np.abs(res).max():.3g}")
+    xs, u = unpack(v)
+    if not (0.0 <= u[0] <= 1.0):
+        raise ValueError(f"holding {depth:g} m in this profile needs fills {u[0]:.4f}, "
+                         "outside [0, 1]")
+    return TrimResult(x_eq=xs, u_eq=u, e_eq=e_fit, nodes=plant.node_positions(xs, env),
+                      residual=float(np.abs(res).max()), iterations=it,
+                      outputs=plant.outputs(xs, u, env), params=params)
