@@ -10,6 +10,12 @@
  *   two-stage Rosenbrock-W method ROS2 (Verwer et al. 1999, gamma = 1 + 1/sqrt(2)), L-stable and
  *   of order 2 for any approximation W of the Jacobian, so the Jacobian is evaluated once per
  *   call and its LU reused by every sub-step.
+ *
+ * The *_w / *_env entry points integrate the water-input form of the plant (generated
+ * mct_<v>_fw): at every stage the driver evaluates the load points' NED positions
+ * (mct_<v>_load_points), the current profile at their depths and the linear wave kinematics at
+ * their positions and the stage time (see "ocean environment" below), and passes the water
+ * velocities (and accelerations) to the generated code.
  */
 #include <math.h>
 #include <string.h>
@@ -19,12 +25,28 @@
 #define NX MCT_LUMPED_NX
 #define NP MCT_LUMPED_NP
 #define NY MCT_LUMPED_NY
+#define NW MCT_LUMPED_NW
+#define NLP MCT_LUMPED_NLP
+#define NSTRIP MCT_LUMPED_NSTRIP
+#define LP_MAIN MCT_LUMPED_LP_MAIN
+#define LP_VBC MCT_LUMPED_LP_VBC
+#define LP_CABLE MCT_LUMPED_LP_CABLE
+#define W_GRAD MCT_LUMPED_W_GRAD
+#define W_ACC MCT_LUMPED_W_ACC
 #elif defined(MCT_QS)
 #include "mct_quasi_static.h"
 #define NX MCT_QUASI_STATIC_NX
 #define NN MCT_QUASI_STATIC_NN
 #define NP MCT_QUASI_STATIC_NP
 #define NY MCT_QUASI_STATIC_NY
+#define NW MCT_QUASI_STATIC_NW
+#define NLP MCT_QUASI_STATIC_NLP
+#define NSTRIP MCT_QUASI_STATIC_NSTRIP
+#define LP_MAIN MCT_QUASI_STATIC_LP_MAIN
+#define LP_VBC MCT_QUASI_STATIC_LP_VBC
+#define LP_CABLE MCT_QUASI_STATIC_LP_CABLE
+#define W_GRAD MCT_QUASI_STATIC_W_GRAD
+#define W_ACC MCT_QUASI_STATIC_W_ACC
 #else
 #error "define MCT_LUMPED or MCT_QS"
 #endif
@@ -65,6 +87,208 @@ static void lu_solve(const double *A, int n, const int *piv, double *b) {
 static int all_finite(const double *v, int n) {
     for (int i = 0; i < n; ++i) if (!isfinite(v[i])) return 0;
     return 1;
+}
+
+
+/* ---- ocean environment: current profile + linear directional waves ---------------------- */
+/* The environment is one flat array, written by mcttool.plant.environment (pack()):
+ *   [0] nz  [1] nf  [2] nd  [3] h  [4] waves on the cable nodes (0/1)  [5] accelerations (0/1)
+ *   [ENV_HDR ..]  depth[nz] vN[nz] vE[nz] vD[nz]      profile table, depth increasing (m, m/s)
+ *   then per frequency i: k, omega, q = exp(-2 k h), sum_j a_ij       (1/m, rad/s, 1, m/s)
+ *   then per component (i, j), frequency-major: a, cos(theta), sin(theta), phase
+ * a = A g k / (omega (1 + q)), so that with E = exp(-k Z) (Z the depth, clamped to [0, h])
+ *   cosh k(h-Z) / cosh kh * A g k / omega = a (E + q / E),   sinh k(h-Z) / cosh kh * ... = a (E - q / E);
+ * with psi = k (X cos theta + Y sin theta) - omega t + phase (surface elevation A sin psi):
+ *   V_N, V_E = a (E + q/E) sin psi (cos theta, sin theta),  V_D = a (E - q/E) cos psi,
+ *   dV/dt = -omega a (E + q/E) cos psi (cos, sin), +omega a (E - q/E) sin psi;
+ *   dV/dZ = -k a (E - q/E) sin psi (cos, sin), -k a (E + q/E) cos psi.
+ * The profile is interpolated linearly in depth per NED component and held constant outside
+ * the table. A component whose largest velocity amplitude a max(E + q/E) over the points of a
+ * line is below WAVE_TOL is left out there (it is deep enough to change no velocity by more).
+ *
+ * In the integrators the wave part is evaluated once per sub-step, at its mid-time t + h/2 and
+ * the load points at its start, and held over its stages (the midpoint rule keeps the forcing
+ * second order in time: relative error ~ (omega h)^2 / 24, 4e-4 at 2 rad/s and h = 0.05 s); the
+ * profile is evaluated at every stage's positions. The other entry points are exact at t. */
+#define ENV_HDR 8
+#define WAVE_TOL 1e-7
+
+/* sin and cos of one argument: Cody-Waite reduction by pi/2 (two-part constant, exact for
+   |x| < 1e9) and the fdlibm kernel polynomials on [-pi/4, pi/4] (error below 2 ulp); inlined,
+   it is several times cheaper than two libm calls, and the wave sums need ~2000 per stage. */
+static inline void sincos_fast(double x, double *s, double *c) {
+    static const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    static const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+        S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+        S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    static const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+        C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+        C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    double n = floor(x * 0.63661977236758134308 + 0.5);
+    double r = (x - n * pio2_1) - n * pio2_1t;
+    double z = r * r;
+    double sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    double cr = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    long q = (long)n & 3;
+    if (q == 0) { *s = sr; *c = cr; }
+    else if (q == 1) { *s = cr; *c = -sr; }
+    else if (q == 2) { *s = -sr; *c = -cr; }
+    else { *s = -cr; *c = sr; }
+}
+
+typedef struct {
+    int nz, nf, nd, on_cable, accel;
+    double h;
+    const double *z, *vn, *ve, *vd, *fr, *cp;
+} env_t;
+
+static void env_unpack(const double *env, env_t *E) {
+    E->nz = (int)env[0]; E->nf = (int)env[1]; E->nd = (int)env[2];
+    E->h = env[3]; E->on_cable = env[4] != 0.0; E->accel = env[5] != 0.0;
+    E->z = env + ENV_HDR; E->vn = E->z + E->nz; E->ve = E->vn + E->nz; E->vd = E->ve + E->nz;
+    E->fr = E->vd + E->nz; E->cp = E->fr + 4 * E->nf;
+}
+
+/* Current (NED) at depth Z and its vertical gradient (zero outside the table). */
+static void profile_at(const env_t *E, double Z, double *v, double *dvdz) {
+    const double *z = E->z;
+    int n = E->nz;
+    double g[3] = {0.0, 0.0, 0.0};
+    if (n == 1 || Z <= z[0]) { v[0] = E->vn[0]; v[1] = E->ve[0]; v[2] = E->vd[0]; }
+    else if (Z >= z[n - 1]) { v[0] = E->vn[n - 1]; v[1] = E->ve[n - 1]; v[2] = E->vd[n - 1]; }
+    else {
+        int lo = 0, hi = n - 1;
+        while (hi - lo > 1) { int mid = (lo + hi) / 2; if (z[mid] <= Z) lo = mid; else hi = mid; }
+        double dz = z[hi] - z[lo], s = (Z - z[lo]) / dz;
+        const double *c[3] = {E->vn, E->ve, E->vd};
+        for (int k = 0; k < 3; ++k) {
+            g[k] = (c[k][hi] - c[k][lo]) / dz;
+            v[k] = c[k][lo] + s * (c[k][hi] - c[k][lo]);
+        }
+    }
+    if (dvdz) { dvdz[0] = g[0]; dvdz[1] = g[1]; dvdz[2] = g[2]; }
+}
+
+/* Wave velocity (and acceleration, and for one point the vertical gradient) added at the npts
+   points P0 + m dP, m = 0..npts-1 (a straight, equally spaced line: the phase of point m is
+   point 0's plus m times the step's, so one sin/cos pair of each gives all points by rotation;
+   the depth factor likewise). Per frequency the directions are summed first, as independent
+   rotations the processor overlaps. vel/acc: 3 per point. */
+#define WAVE_MAX_DIR 64
+static void waves_line(const env_t *E, double t, const double *P0, const double *dP, int npts,
+                       double *vel, double *acc, double *grad) {
+    double zs[WAVE_MAX_DIR], zc[WAVE_MAX_DIR], rs[WAVE_MAX_DIR], rc[WAVE_MAX_DIR];
+    double act[WAVE_MAX_DIR], ast[WAVE_MAX_DIR], aa[WAVE_MAX_DIR];
+    double Zl = P0[2] + (npts - 1) * dP[2];
+    int nd, second = (acc != NULL) || (grad != NULL);
+    if (npts > 1 && (P0[2] < 0.0 || P0[2] > E->h || Zl < 0.0 || Zl > E->h)) {
+        for (int m = 0; m < npts; ++m) {        /* clamping breaks the line: point by point */
+            double Pm[3] = {P0[0] + m * dP[0], P0[1] + m * dP[1], P0[2] + m * dP[2]};
+            waves_line(E, t, Pm, dP, 1, vel + 3 * m, acc ? acc + 3 * m : NULL, NULL);
+        }
+        return;
+    }
+    double Z0 = fmin(fmax(P0[2], 0.0), E->h);
+    for (int i = 0; i < E->nf; ++i) {
+        const double *f = E->fr + 4 * i;
+        double k = f[0], om = f[1], q = f[2];
+        nd = E->nd;
+        double E0 = exp(-k * Z0), dE = (npts > 1) ? exp(-k * dP[2]) : 1.0;
+        double El = E0 * pow(dE, npts - 1);
+        double Emax = (E0 > El ? E0 : El) + q / (E0 < El ? E0 : El);
+        if (f[3] * Emax < WAVE_TOL) continue;
+        const double *c0 = E->cp + 4 * i * nd;
+        int nk = 0;                                  /* the components kept on this line */
+        for (int jj = 0; jj < nd; ++jj) {
+            const double *c = c0 + 4 * jj;
+            if (c[0] * Emax < WAVE_TOL) continue;
+            int j = nk++;
+            aa[j] = c[0]; act[j] = c[0] * c[1]; ast[j] = c[0] * c[2];
+            sincos_fast(k * (P0[0] * c[1] + P0[1] * c[2]) - om * t + c[3], &zs[j], &zc[j]);
+            if (npts > 1) sincos_fast(k * (dP[0] * c[1] + dP[1] * c[2]), &rs[j], &rc[j]);
+            else { rs[j] = 0.0; rc[j] = 1.0; }
+        }
+        nd = nk;
+        double e = E0;
+        for (int m = 0; m < npts; ++m) {
+            double hx = 0.0, hy = 0.0, vz = 0.0, cx = 0.0, cy = 0.0, sz = 0.0;
+            if (second) {
+                for (int j = 0; j < nd; ++j) {
+                    double sn = zs[j], cs = zc[j];
+                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
+                    cx += act[j] * cs; cy += ast[j] * cs; sz += aa[j] * sn;
+                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
+                }
+            } else {
+                for (int j = 0; j < nd; ++j) {
+                    double sn = zs[j], cs = zc[j];
+                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
+                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
+                }
+            }
+            double qe = q / e, Ch = e + qe, Sh = e - qe;
+            vel[3 * m] += Ch * hx; vel[3 * m + 1] += Ch * hy; vel[3 * m + 2] += Sh * vz;
+            if (acc) {
+                acc[3 * m] -= om * Ch * cx; acc[3 * m + 1] -= om * Ch * cy;
+                acc[3 * m + 2] += om * Sh * sz;
+            }
+            if (grad) { grad[0] -= k * Sh * hx; grad[1] -= k * Sh * hy; grad[2] -= k * Ch * vz; }
+            e *= dE;
+        }
+    }
+}
+
+/* The wave part of w at time t and load points P: velocities at the rotor and the stations
+   (and the cable nodes if the environment says so), dV/dZ at the rotor, station accelerations. */
+static void wave_part(const env_t *E, const double *P, double t, double *wv) {
+    double zero[3] = {0.0, 0.0, 0.0};
+    for (int k = 0; k < NW; ++k) wv[k] = 0.0;
+    if (E->nf == 0) return;
+    waves_line(E, t, P, zero, 1, wv, NULL, wv + W_GRAD);
+    for (int b = 0; b < 2; ++b) {
+        int first = b ? LP_VBC : LP_MAIN;
+        const double *P0 = P + 3 * first;
+        double dP[3] = {P0[3] - P0[0], P0[4] - P0[1], P0[5] - P0[2]};
+        waves_line(E, t, P0, dP, NSTRIP, wv + 3 * first,
+                   E->accel ? wv + W_ACC + 3 * NSTRIP * b : NULL, NULL);
+    }
+    if (E->on_cable)
+        for (int k = LP_CABLE; k < NLP; ++k) waves_line(E, t, P + 3 * k, zero, 1, wv + 3 * k, NULL, NULL);
+}
+
+/* w = the profile at the load points' depths (all points, or the cable nodes only) plus the
+   wave part wv (NULL: calm). */
+static void profile_part(const env_t *E, const double *P, const double *wv, double *w,
+                         int cable_only) {
+    int k0 = cable_only ? LP_CABLE : 0;
+    for (int k = k0; k < NLP; ++k) profile_at(E, P[3 * k + 2], w + 3 * k, k == 0 ? w + W_GRAD : NULL);
+    if (!cable_only) for (int k = W_ACC; k < NW; ++k) w[k] = 0.0;
+    if (!wv) return;
+    for (int k = 3 * k0; k < 3 * NLP; ++k) w[k] += wv[k];
+    if (!cable_only) for (int k = W_GRAD; k < NW; ++k) w[k] += wv[k];
+}
+
+/* Wave kinematics alone at npts arbitrary points (tests): vel, acc, grad 3 per point. */
+int mct_env_waves(const double *env, double t, const double *P, int npts, double *vel,
+                  double *acc, double *grad) {
+    env_t E;
+    env_unpack(env, &E);
+    double zero[3] = {0.0, 0.0, 0.0};
+    for (int m = 0; m < 3 * npts; ++m) vel[m] = acc[m] = grad[m] = 0.0;
+    for (int m = 0; m < npts; ++m)
+        waves_line(&E, t, P + 3 * m, zero, 1, vel + 3 * m, acc + 3 * m, grad + 3 * m);
+    return 0;
+}
+
+/* The same along an equally spaced line (tests of the recurrence). */
+int mct_env_waves_line(const double *env, double t, const double *P0, const double *dP,
+                       int npts, double *vel, double *acc) {
+    env_t E;
+    env_unpack(env, &E);
+    if (npts > NLP) return -5;
+    for (int m = 0; m < 3 * npts; ++m) vel[m] = acc[m] = 0.0;
+    waves_line(&E, t, P0, dP, npts, vel, acc, NULL);
+    return 0;
 }
 
 #if defined(MCT_QS)
@@ -154,6 +378,104 @@ int mct_qs_outputs(const double *x, double *n, const double *u, const double *e,
     return mct_quasi_static_outputs(x, n, u, e, p, y) ? -4 : 0;
 }
 
+/* ---- quasi-static cable in the ocean environment ----------------------------------------- */
+/* Newton on the node balance with the water at the nodes refreshed from their positions at
+   every iteration; r_n holds the water frozen (a node's depth moves its water velocity only
+   through the profile's gradient, a small change of its drag against the cable's stiffness), so
+   the iteration is a chord-like Newton. w holds the hull part on entry; its cable part is
+   written (profile at the current nodes plus the wave part wv). Codes as mct_qs_solve_nodes. */
+static int qs_nodes_w(const double *x, const env_t *E, const double *p, const double *wv,
+                      double *n, double *w, double tol, int maxit) {
+    double r[NN], r_n[NN * NN], P[3 * NLP];
+    int piv[NN];
+    for (int it = 0; it <= maxit; ++it) {
+        mct_quasi_static_load_points(x, n, p, P);
+        profile_part(E, P, wv, w, 1);
+        if (maxit == 0) return 0;   /* cable load switched off: the nodes do not matter */
+        mct_quasi_static_residual_value_w(x, n, w, p, r);
+        if (!all_finite(r, NN)) return -3;
+        double rmax = 0.0;
+        for (int i = 0; i < NN; ++i) if (fabs(r[i]) > rmax) rmax = fabs(r[i]);
+        if (rmax <= tol) return it;
+        if (it == maxit) break;
+        mct_quasi_static_residual_w(x, n, w, p, r, r_n);
+        if (lu_factor(r_n, NN, piv)) return -1;
+        lu_solve(r_n, NN, piv, r);
+        for (int i = 0; i < NN; ++i) n[i] -= r[i];
+    }
+    return -2;
+}
+
+/* The water vector w at x with the wave part wv (NULL: evaluated exactly at t), nodes solved
+   (n: warm start in, solution out). */
+static int qs_water(const double *x, double *n, const env_t *E, const double *p, double t,
+                    const double *wv, double tol, int maxit, double *w) {
+    double P[3 * NLP], own[NW];
+    mct_quasi_static_load_points(x, n, p, P);
+    if (!wv) { wave_part(E, P, t, own); wv = own; }
+    profile_part(E, P, wv, w, 0);
+    int it = qs_nodes_w(x, E, p, wv, n, w, tol, maxit);
+    return it < 0 ? it : 0;
+}
+
+static int qs_fw(const double *x, double *n, const double *u, const env_t *E, const double *p,
+                 double t, const double *wv, double tol, int maxit, double *xdot) {
+    double w[NW];
+    int rc = qs_water(x, n, E, p, t, wv, tol, maxit, w);
+    if (rc) return rc;
+    return mct_quasi_static_fw(x, n, u, w, p, xdot) ? -4 : 0;
+}
+
+int mct_qs_water(const double *x, double *n, const double *env, const double *p, double t,
+                 double tol, int maxit, double *w) {
+    env_t E;
+    env_unpack(env, &E);
+    return qs_water(x, n, &E, p, t, NULL, tol, maxit, w);
+}
+
+int mct_qs_fw_env(const double *x, double *n, const double *u, const double *env,
+                  const double *p, double t, double tol, int maxit, double *xdot) {
+    env_t E;
+    env_unpack(env, &E);
+    return qs_fw(x, n, u, &E, p, t, NULL, tol, maxit, xdot);
+}
+
+int mct_qs_outputs_env(const double *x, double *n, const double *u, const double *env,
+                       const double *p, double t, double tol, int maxit, double *y) {
+    env_t E;
+    double w[NW];
+    env_unpack(env, &E);
+    int rc = qs_water(x, n, &E, p, t, NULL, tol, maxit, w);
+    if (rc) return rc;
+    return mct_quasi_static_outputs_w(x, n, u, w, p, y) ? -4 : 0;
+}
+
+/* RK4 in the environment: the profile at every stage, the waves once per sub-step (above). */
+int mct_qs_rk4_w(double *x, double *n, const double *u, const double *env, const double *p,
+                 double t0, double dt, int nsub, double tol, int maxit) {
+    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], w[NW], wv[NW], P[3 * NLP];
+    double h = dt / nsub;
+    env_t E;
+    env_unpack(env, &E);
+    for (int s = 0; s < nsub; ++s) {
+        int rc;
+        double t = t0 + s * h;
+        mct_quasi_static_load_points(x, n, p, P);
+        wave_part(&E, P, t + 0.5 * h, wv);
+        if ((rc = qs_fw(x, n, u, &E, p, t, wv, tol, maxit, k1))) return rc;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
+        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, wv, tol, maxit, k2))) return rc;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
+        if ((rc = qs_fw(xt, n, u, &E, p, t + 0.5 * h, wv, tol, maxit, k3))) return rc;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
+        if ((rc = qs_fw(xt, n, u, &E, p, t + h, wv, tol, maxit, k4))) return rc;
+        for (int i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (!all_finite(x, NX)) return -3;
+        if ((rc = qs_water(x, n, &E, p, t + h, wv, tol, maxit, w)) < 0) return rc;
+    }
+    return 0;
+}
+
 #else /* MCT_LUMPED */
 
 int mct_lumped_rk4(double *x, const double *u, const double *e, const double *p, double dt,
@@ -190,6 +512,107 @@ int mct_lumped_ros2(double *x, const double *u, const double *e, const double *p
         lu_solve(W, NX, piv, k1);
         for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k1[i];
         if (mct_lumped_f(xt, u, e, p, k2)) return -4;
+        for (int i = 0; i < NX; ++i) k2[i] -= 2.0 * k1[i];
+        lu_solve(W, NX, piv, k2);
+        for (int i = 0; i < NX; ++i) x[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
+        if (!all_finite(x, NX)) return -3;
+    }
+    return 0;
+}
+
+/* ---- lumped cable in the ocean environment ----------------------------------------------- */
+/* w at x: the profile at the load points plus the wave part wv (NULL: evaluated exactly at t). */
+static void lumped_water(const double *x, const env_t *E, const double *p, double t,
+                         const double *wv, double *w) {
+    double P[3 * NLP], own[NW];
+    mct_lumped_load_points(x, p, P);
+    if (!wv) { wave_part(E, P, t, own); wv = own; }
+    profile_part(E, P, wv, w, 0);
+}
+
+static int lumped_fw(const double *x, const double *u, const env_t *E, const double *p, double t,
+                     const double *wv, double *xdot) {
+    double w[NW];
+    lumped_water(x, E, p, t, wv, w);
+    return mct_lumped_fw(x, u, w, p, xdot) ? -4 : 0;
+}
+
+/* the wave part of a sub-step: at its mid-time, at the load points of its start */
+static void lumped_substep_waves(const double *x, const env_t *E, const double *p, double t_mid,
+                                 double *wv) {
+    double P[3 * NLP];
+    mct_lumped_load_points(x, p, P);
+    wave_part(E, P, t_mid, wv);
+}
+
+int mct_lumped_water(const double *x, const double *env, const double *p, double t, double *w) {
+    env_t E;
+    env_unpack(env, &E);
+    lumped_water(x, &E, p, t, NULL, w);
+    return 0;
+}
+
+int mct_lumped_fw_env(const double *x, const double *u, const double *env, const double *p,
+                      double t, double *xdot) {
+    env_t E;
+    env_unpack(env, &E);
+    return lumped_fw(x, u, &E, p, t, NULL, xdot);
+}
+
+int mct_lumped_outputs_env(const double *x, const double *u, const double *env, const double *p,
+                           double t, double *y) {
+    env_t E;
+    double w[NW];
+    env_unpack(env, &E);
+    lumped_water(x, &E, p, t, NULL, w);
+    return mct_lumped_outputs_w(x, u, w, p, y) ? -4 : 0;
+}
+
+int mct_lumped_rk4_w(double *x, const double *u, const double *env, const double *p, double t0,
+                     double dt, int nsub) {
+    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX], wv[NW];
+    double h = dt / nsub;
+    env_t E;
+    env_unpack(env, &E);
+    for (int s = 0; s < nsub; ++s) {
+        double t = t0 + s * h;
+        lumped_substep_waves(x, &E, p, t + 0.5 * h, wv);
+        if (lumped_fw(x, u, &E, p, t, wv, k1)) return -4;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k1[i];
+        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, wv, k2)) return -4;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + 0.5 * h * k2[i];
+        if (lumped_fw(xt, u, &E, p, t + 0.5 * h, wv, k3)) return -4;
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k3[i];
+        if (lumped_fw(xt, u, &E, p, t + h, wv, k4)) return -4;
+        for (int i = 0; i < NX; ++i) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (!all_finite(x, NX)) return -3;
+    }
+    return 0;
+}
+
+/* ROS2 in the environment. A W-method keeps its order for any W, so W is built from the
+   Jacobian of the linear-profile model at e_jac (the profile's speed, gradient and direction at
+   the turbine, water velocity frozen: no wave terms); the stages see the profile at their
+   positions and the sub-step's wave part. */
+int mct_lumped_ros2_w(double *x, const double *u, const double *env, const double *e_jac,
+                      const double *p, double t0, double dt, int nsub) {
+    static const double gamma = 1.0 + 0.70710678118654752440;
+    double W[NX * NX], fu[NX * 3], fe[NX * 3], k1[NX], k2[NX], xt[NX], wv[NW];
+    int piv[NX];
+    double h = dt / nsub;
+    env_t E;
+    env_unpack(env, &E);
+    if (mct_lumped_jac(x, u, e_jac, p, k1, W, fu, fe)) return -4;
+    for (int i = 0; i < NX * NX; ++i) W[i] *= -gamma * h;
+    for (int i = 0; i < NX; ++i) W[i * NX + i] += 1.0;
+    if (lu_factor(W, NX, piv)) return -1;
+    for (int s = 0; s < nsub; ++s) {
+        double t = t0 + s * h;
+        lumped_substep_waves(x, &E, p, t + 0.5 * h, wv);
+        if (lumped_fw(x, u, &E, p, t, wv, k1)) return -4;
+        lu_solve(W, NX, piv, k1);
+        for (int i = 0; i < NX; ++i) xt[i] = x[i] + h * k1[i];
+        if (lumped_fw(xt, u, &E, p, t + h, wv, k2)) return -4;
         for (int i = 0; i < NX; ++i) k2[i] -= 2.0 * k1[i];
         lu_solve(W, NX, piv, k2);
         for (int i = 0; i < NX; ++i) x[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
