@@ -1,6 +1,6 @@
 """The three evaluation backends of the generated plant: compiled C, CasADi and SymPy lambdify.
 
-* ``"c"`` compiles ``generated/mct_<cable>.c`` with the hand-written integration driver
+* ``"c"`` compiles the variant's generated C (``generated/mct_<cable>.c``) with the hand-written integration driver
   (``mcttool/_native/mct_driver.c``) using the system C compiler, once, into a cache folder
   (``$MCTTOOL_CACHE`` or ``~/.cache/mcttool``), rebuilt when any source changes; called through
   ctypes on contiguous float64 arrays.
@@ -10,6 +10,12 @@
 
 All three share one interface (:class:`Backend`), with arguments ``x, [n,] u, e, p`` as numpy
 arrays and the Jacobians returned dense.
+
+A cable *variant* (``manifest()["variants"]``: ``lumped``, ``quasi_static``, and finer ones such
+as ``quasi_static_n20``) is a cable *kind* (``lumped`` or ``quasi_static``) at a number of
+elements. Before any backend uses a variant's files it checks that they are the ones the
+derivation beside them generates (:func:`verify_generated`), so hand-edited or stale generated
+code is refused where it is loaded.
 """
 
 from __future__ import annotations
@@ -30,14 +36,53 @@ from pathlib import Path
 
 import numpy as np
 
+#: Cable kinds; every generated variant is one of them at some number of elements.
 CABLES = ("lumped", "quasi_static")
 BACKENDS = ("c", "casadi", "lambdify")
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99")
+REGEN_HINT = "run `mcttool regen` to regenerate it from derivation/"
+
+
+class StaleGeneratedCode(RuntimeError):
+    """Generated code that does not match the derivation it is loaded with (or was edited)."""
+
+
+def variants() -> tuple[str, ...]:
+    """Names of the generated cable variants."""
+    return tuple(manifest()["variants"])
+
+
+def variant_info(cable: str) -> dict:
+    """The manifest entry of a cable variant (kind, sizes, files, ``n_cable``)."""
+    _check_cable(cable)
+    info = dict(manifest()["variants"][cable])
+    info.setdefault("kind", cable)
+    return info
+
+
+def variant_for(kind: str, n_cable: int) -> str:
+    """Name of the generated variant of cable ``kind`` with ``n_cable`` elements.
+
+    Raises
+    ------
+    ValueError
+        No such variant was generated (naming the element counts that were).
+    """
+    found = [v for v in variants() if variant_info(v)["kind"] == kind
+             and variant_info(v)["n_cable"] == n_cable]
+    if not found:
+        have = sorted({variant_info(v)["n_cable"] for v in variants()
+                       if variant_info(v)["kind"] == kind})
+        raise ValueError(f"n_cable = {n_cable} has no generated {kind} cable (generated: "
+                         f"{have} elements); add it to derivation.codegen.VARIANTS and run "
+                         "`mcttool regen`")
+    return found[0]
 
 
 def _check_cable(cable: str) -> None:
-    if cable not in CABLES:
-        raise ValueError(f"cable {cable!r} must be one of {CABLES}")
+    names = variants()
+    if cable not in names:
+        raise ValueError(f"cable {cable!r} must be one of {names}")
 
 
 def generated_dir() -> Path:
@@ -61,6 +106,40 @@ def manifest() -> dict:
     return json.loads(path.read_text())
 
 
+@lru_cache(maxsize=None)
+def verify_generated(cable: str) -> None:
+    """Refuse a variant's generated files unless they are what the derivation generates.
+
+    Two checks, once per process and variant: the manifest's source hash equals the hash of
+    the derivation imported beside the generated code (:func:`mcttool.derivation.provenance.
+    source_hash`), and each of the variant's files hashes to what the manifest recorded when
+    ``mcttool regen`` wrote it.
+
+    Raises
+    ------
+    StaleGeneratedCode
+        One line naming the file (or the derivation) and the command that fixes it.
+    """
+    from mcttool.derivation import provenance
+
+    gen = generated_dir()
+    man = manifest()
+    if man.get("source_sha256") != provenance.source_hash():
+        raise StaleGeneratedCode(
+            f"{gen} was generated from another version of the derivation than "
+            f"{Path(provenance.__file__).parent}; {REGEN_HINT}")
+    hashes = man.get("file_sha256")
+    if not hashes:
+        raise StaleGeneratedCode(f"{gen / 'manifest.json'} records no file hashes; {REGEN_HINT}")
+    for rel in man["variants"][cable]["files"]:
+        path = gen / rel
+        if not path.is_file():
+            raise StaleGeneratedCode(f"{path} is missing; {REGEN_HINT}")
+        if provenance.file_hash(path.read_bytes()) != hashes.get(rel):
+            raise StaleGeneratedCode(f"{path} differs from the code generated from derivation/ "
+                                     f"(edited by hand?); {REGEN_HINT}")
+
+
 def _f64(a, n: int, name: str) -> np.ndarray:
     arr = np.ascontiguousarray(a, dtype=np.float64).reshape(-1)
     if arr.shape[0] != n:
@@ -75,9 +154,11 @@ class Backend:
     name = "?"
 
     def __init__(self, cable: str):
-        _check_cable(cable)
+        info = variant_info(cable)
+        verify_generated(cable)
         self.cable = cable
-        info = manifest()["variants"][cable]
+        self.kind = info["kind"]
+        self.n_cable = info["n_cable"]
         self.nx = info["nx"]
         self.nn = info["nn"]
         self.np = len(manifest()["inputs"]["p"])
@@ -85,7 +166,7 @@ class Backend:
 
     def _args(self, x, n, u, e, p):
         out = [_f64(x, self.nx, "x")]
-        if self.cable == "quasi_static":
+        if self.kind == "quasi_static":
             out.append(_f64(n, self.nn, "n"))
         out += [_f64(u, 3, "u"), _f64(e, 3, "e"), _f64(p, self.np, "p")]
         return out
@@ -108,10 +189,11 @@ def library_path(cable: str, cc: str = "cc"):
     """Cache path of the compiled library: named by a hash of every source and the flags, so a
     changed source (a regeneration) builds a new library instead of reusing a stale one."""
     gen = generated_dir()
-    src = gen / f"mct_{cable}.c"
-    hdr = gen / f"mct_{cable}.h"
+    info = variant_info(cable)
+    src = gen / info["sources"]["c"]
+    hdr = gen / info["sources"]["h"]
     drv = Path(str(resources.files("mcttool").joinpath("_native/mct_driver.c")))
-    macro = "-DMCT_LUMPED" if cable == "lumped" else "-DMCT_QS"
+    macro = "-DMCT_LUMPED" if info["kind"] == "lumped" else "-DMCT_QS"
     h = hashlib.sha256()
     for f in (src, hdr, drv):
         h.update(f.read_bytes())
@@ -127,7 +209,7 @@ def compile_library(cable: str) -> Path:
     RuntimeError
         No C compiler on the machine, or the compilation failed (with its output).
     """
-    _check_cable(cable)
+    verify_generated(cable)
     cc = _compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC, or install gcc); "
@@ -168,13 +250,13 @@ class CBackend(Backend):
     def __init__(self, cable: str):
         super().__init__(cable)
         self.lib = ctypes.CDLL(str(compile_library(cable)))
-        pre = f"mct_{cable}"
+        pre = f"mct_{self.kind}"
         self._f = getattr(self.lib, f"{pre}_f")
         self._jac = getattr(self.lib, f"{pre}_jac")
         self._out = getattr(self.lib, f"{pre}_outputs")
         for fn in (self._f, self._jac, self._out):
             fn.restype = ctypes.c_int
-        if cable == "quasi_static":
+        if self.kind == "quasi_static":
             self._res = self.lib.mct_quasi_static_residual
             self._res.restype = ctypes.c_int
             for name in ("mct_qs_solve_nodes", "mct_qs_f", "mct_qs_jac", "mct_qs_rk4",
@@ -203,7 +285,7 @@ class CBackend(Backend):
         fu = np.empty((self.nx, 3))
         fe = np.empty((self.nx, 3))
         extra = []
-        if self.cable == "quasi_static":
+        if self.kind == "quasi_static":
             fn = np.empty((self.nx, self.nn))
             extra = [_ptr(fn)]
         self._ok(self._jac(*map(_ptr, args), _ptr(xdot), _ptr(fx), _ptr(fu), _ptr(fe), *extra),
@@ -287,13 +369,13 @@ class LambdifyBackend(Backend):
 
         from mcttool.derivation.model import build_model
 
-        model = build_model(cable)
+        model = build_model(self.kind, self.n_cable)
         args = list(model.inputs().values())
         self._M = sp.lambdify(args, model.M, modules="numpy", cse=True)
         self._b = sp.lambdify(args, model.b, modules="numpy", cse=True)
         self._rest = sp.lambdify(args, model.rest, modules="numpy", cse=True)
         self._y = sp.lambdify(args, model.outputs, modules="numpy", cse=True)
-        if cable == "quasi_static":
+        if self.kind == "quasi_static":
             self._r = sp.lambdify([model.x, model.n, model.S.e, model.S.p], model.residual,
                                   modules="numpy", cse=True)
 
@@ -322,7 +404,8 @@ def get_backend(cable: str, name: str = "auto") -> Backend:
 
     Parameters
     ----------
-    cable : {"lumped", "quasi_static"}
+    cable : str
+        A generated variant (:func:`variants`): ``"lumped"``, ``"quasi_static"``, ...
     name : {"auto", "c", "casadi", "lambdify"}
         ``auto`` is the compiled C, falling back to CasADi (with a warning on stderr) when no C
         compiler is available.
@@ -331,6 +414,8 @@ def get_backend(cable: str, name: str = "auto") -> Backend:
     if name == "auto":
         try:
             return CBackend(cable)
+        except StaleGeneratedCode:
+            raise
         except RuntimeError as exc:
             print(f"mcttool: compiled plant unavailable ({exc}); falling back to CasADi",
                   file=sys.stderr)

@@ -4,7 +4,9 @@
 >>> plant = Plant(cable="quasi_static")            # doctest: +SKIP
 >>> x1 = plant.step(x0, u, e, dt=2.0)               # doctest: +SKIP
 
-Two cable variants share one derivation (:mod:`mcttool.derivation.model`):
+Two cable kinds share one derivation (:mod:`mcttool.derivation.model`); each is generated at the
+reference's 5 elements, the quasi-static one also finer (``"quasi_static_n20"``, see
+``mcttool.derivation.codegen.VARIANTS``):
 
 ``"lumped"``        the reference model's lumped-mass cable: 13 paper states + interior node
                     positions and velocities (``plant.state_names``). With the as-coded node mass
@@ -27,7 +29,8 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
-from mcttool.plant.backends import CBackend, get_backend, manifest
+from mcttool.plant.backends import (CBackend, get_backend, manifest, variant_for, variant_info,
+                                    variants)
 from mcttool.params import Params
 from mcttool.states import (ENV_NAMES, ENV_UNITS, INPUT_NAMES, INPUT_UNITS, N_STATES,
                             STATE_LONG_NAMES, STATE_NAMES, STATE_UNITS)
@@ -81,7 +84,11 @@ class Plant:
     ----------
     params : Params, optional
         Parameter set (default: the as-coded preset, or ``physics``).
-    cable : {"lumped", "quasi_static"}
+    cable : str
+        A generated variant: ``"lumped"``, ``"quasi_static"`` or a finer one such as
+        ``"quasi_static_n20"`` (:func:`mcttool.plant.backends.variants`). A preset (no
+        ``params``) takes the variant's element count; ``params`` with another ``n_cable`` pick
+        the variant of the same kind with that count.
     backend : {"auto", "c", "casadi", "lambdify"}
         ``auto``: compiled C, falling back to CasADi when no compiler is available.
     physics : {"as_coded", "consistent"}
@@ -92,19 +99,20 @@ class Plant:
     def __init__(self, params: Params | None = None, cable: str = "lumped",
                  backend: str = "auto", physics: str = "as_coded",
                  integrator: IntegratorSettings | None = None):
-        self.params = params if params is not None else Params.preset(physics)
+        self.params, cable = _params_for_variant(params, physics, cable)
         self.cable = cable
+        info = variant_info(cable)
+        self.kind = info["kind"]
         self.backend = get_backend(cable, backend)
-        info = manifest()["variants"][cable]
-        if info["n_cable"] != self.params.n_cable or info["n_strips"] != self.params.n_strips:
-            raise ValueError(
-                f"generated code has n_cable={info['n_cable']}, n_strips={info['n_strips']}; "
-                f"params ask for {self.params.n_cable}, {self.params.n_strips} (run mcttool regen)")
+        if info["n_strips"] != self.params.n_strips:
+            raise ValueError(f"params.n_strips = {self.params.n_strips} differs from the "
+                             f"generated code's {info['n_strips']} drag strips (set n_strips = "
+                             f"{info['n_strips']}, or change the derivation and run `mcttool regen`)")
         self.state_names: tuple[str, ...] = tuple(info["state_names"])
         self.nx = info["nx"]
         self.n_nodes = self.params.n_cable - 1
         self.p = self.params.to_vector()
-        self.integrator = integrator or DEFAULT_INTEGRATOR[cable]
+        self.integrator = integrator or DEFAULT_INTEGRATOR[self.kind]
         self._nodes: np.ndarray | None = None      # warm start of the quasi-static node solve
         self._qs_backend = None                    # node solver for expand_state
 
@@ -185,8 +193,31 @@ class Plant:
         k = np.arange(1, self.n_nodes + 1)[:, None] / P.n_cable
         return (anchor + k * (cap - anchor)).ravel()
 
+    def catenary_cable_nodes(self, x, e=None) -> np.ndarray:
+        """Interior node positions on the elastic catenary anchor -> attachment point (m, NED).
+
+        The still-water shape with the seabed (:mod:`mcttool.plant.catenary`), in the vertical
+        plane through both ends; the starting guess of :meth:`solve_nodes`. The axial stiffness
+        is the model's: ``K l_e`` with the element spring ``K`` (as coded ``EA/l``, so ``EA/N``).
+        """
+        from mcttool.kinematics import Rzyx
+        from mcttool.plant.catenary import catenary_nodes
+
+        P = self.params
+        cap = x[7:10] + Rzyx(*x[10:13]) @ np.array([P.x_cap, 0.0, P.z_cap])
+        s = P.sw_cable_as_coded
+        EA = s * P.EA_cable / P.n_cable + (1 - s) * P.EA_cable
+        w = (P.mu_cable - P.mud_cable) * P.g
+        chi = 0.0 if e is None else float(e[2])
+        nodes = catenary_nodes([0.0, 0.0, P.z_anchor], cap, P.L_cable, w, EA, P.n_cable,
+                               current_dir=(np.cos(chi), np.sin(chi)))
+        return nodes.ravel()
+
     def solve_nodes(self, x13, e, guess=None) -> np.ndarray:
         """Interior node positions in static equilibrium for a 13-state ``x13`` (Newton).
+
+        Starts from ``guess``, else the previous solution, else the elastic catenary; when
+        plain Newton fails there, damped Newton from that start and then from the catenary.
 
         Raises
         ------
@@ -199,7 +230,7 @@ class Plant:
             return self.straight_cable_nodes(x13)   # cable switched off: nodes do not matter
         e = np.ascontiguousarray(e, dtype=float)
         n = np.array(guess if guess is not None else
-                     (self._nodes if self._nodes is not None else self.straight_cable_nodes(x13)),
+                     (self._nodes if self._nodes is not None else self.catenary_cable_nodes(x13, e)),
                      dtype=float)
         start = n.copy()
         converged = False
@@ -209,15 +240,15 @@ class Plant:
             converged = it >= 0
         if not converged:
             # Plain Newton failed (or no compiled backend): damped Newton with backtracking
-            # from the warm start, then from the straight cable.
-            for begin in (start, self.straight_cable_nodes(x13)):
+            # from the warm start, then from the catenary.
+            for begin in (start, self.catenary_cable_nodes(x13, e)):
                 n, converged, rmax = self._damped_newton(be, x13, e, begin)
                 if converged:
                     break
             if not converged:
                 raise RuntimeError(f"cable node balance did not converge; max residual "
                                    f"{rmax:.3g} N at x = {np.round(x13, 4).tolist()}")
-        if self.cable == "quasi_static":
+        if self.kind == "quasi_static":
             self._nodes = n.copy()
         return n
 
@@ -243,10 +274,11 @@ class Plant:
         return n, rmax <= NODE_TOL_N, rmax
 
     def _node_backend(self):
-        if self.cable == "quasi_static":
+        if self.kind == "quasi_static":
             return self.backend
         if self._qs_backend is None:
-            self._qs_backend = get_backend("quasi_static", self.backend.name)
+            self._qs_backend = get_backend(variant_for("quasi_static", self.params.n_cable),
+                                           self.backend.name)
         return self._qs_backend
 
     def expand_state(self, x13, e, node_velocities=None, nodes_guess=None) -> np.ndarray:
@@ -257,7 +289,7 @@ class Plant:
         nodes) or the straight cable; for the quasi-static plant ``x13`` is returned.
         """
         x13 = np.asarray(x13, dtype=float)[:N_STATES]
-        if self.cable == "quasi_static":
+        if self.kind == "quasi_static":
             return x13.copy()
         n = self.solve_nodes(x13, self.validate_env(e), guess=nodes_guess)
         vel = np.zeros(3 * self.n_nodes) if node_velocities is None else node_velocities
@@ -269,14 +301,14 @@ class Plant:
     def rhs(self, x, u, e) -> np.ndarray:
         """State derivative ``dx/dt`` (validated inputs)."""
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
-        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        n = self.solve_nodes(x, e) if self.kind == "quasi_static" else None
         return self.backend.f(x, u, e, self.p, n=n)
 
     def jacobians(self, x, u, e) -> dict[str, np.ndarray]:
         """``f_x``, ``f_u``, ``f_e`` at (x, u, e); for the quasi-static cable with the nodes
         condensed (implicit-function theorem)."""
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
-        if self.cable == "lumped":
+        if self.kind == "lumped":
             return self.backend.jac(x, u, e, self.p)
         n = self.solve_nodes(x, e)
         J = self.backend.jac(x, u, e, self.p, n=n)
@@ -289,7 +321,7 @@ class Plant:
     def outputs(self, x, u, e) -> dict[str, float]:
         """Diagnostics: cable tension, rotor torque/thrust/power, tip-speed ratio, C_P, C_T."""
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
-        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        n = self.solve_nodes(x, e) if self.kind == "quasi_static" else None
         y = self.backend.outputs(x, u, e, self.p, n=n)
         return dict(zip(manifest()["outputs"], map(float, y)))
 
@@ -298,7 +330,7 @@ class Plant:
         from mcttool.kinematics import Rzyx
 
         P = self.params
-        if self.cable == "lumped":
+        if self.kind == "lumped":
             inner = np.asarray(x[N_STATES:N_STATES + 3 * self.n_nodes])
         else:
             inner = self.solve_nodes(x, e)
@@ -348,7 +380,7 @@ class Plant:
     def _step_native(self, x, u, e, dt, nsub, method) -> int:
         lib = self.backend.lib
         ptrs = [_ptr(a) for a in (u, e, self.p)]
-        if self.cable == "lumped":
+        if self.kind == "lumped":
             fn = {"ros2": lib.mct_lumped_ros2, "rk4": lib.mct_lumped_rk4}.get(method)
             if fn is None:
                 raise ValueError(f"method {method!r} must be 'ros2', 'rk4', 'radau' or 'bdf'")
@@ -365,7 +397,7 @@ class Plant:
         return rc
 
     def _f_for_python(self, x, u, e):
-        n = self.solve_nodes(x, e) if self.cable == "quasi_static" else None
+        n = self.solve_nodes(x, e) if self.kind == "quasi_static" else None
         return self.backend.f(x, u, e, self.p, n=n)
 
     def _step_python(self, x, u, e, dt, nsub, method):
@@ -399,7 +431,7 @@ class Plant:
             return self._f_for_python(y, u, e)
 
         def jac(_t, y):
-            if self.cable == "lumped":
+            if self.kind == "lumped":
                 return self.backend.jac(y, u, e, self.p)["f_x"]
             return self.jacobians(y, u, e)["f_x"]
 
@@ -489,6 +521,23 @@ class Plant:
                         integrator=self.integrator.method, conventions="CF-1.8",
                         state_order=" ".join(STATE_NAMES))
         return ds
+
+
+def _params_for_variant(params: Params | None, physics: str, cable: str) -> tuple[Params, str]:
+    """The parameter set and variant name of a plant (see :class:`Plant`'s ``cable``)."""
+    if cable not in variants():
+        raise ValueError(f"cable {cable!r} must be one of {variants()}")
+    info = variant_info(cable)
+    if params is None:
+        return Params.preset(physics).replace(n_cable=info["n_cable"]), cable
+    if params.n_cable == info["n_cable"]:
+        return params, cable
+    if cable == info["kind"]:
+        return params, variant_for(info["kind"], params.n_cable)
+    raise ValueError(f"params.n_cable = {params.n_cable} differs from cable {cable!r}'s "
+                     f"{info['n_cable']} elements (use params.replace(n_cable="
+                     f"{info['n_cable']}), or cable={info['kind']!r} to take the variant "
+                     "with params.n_cable elements)")
 
 
 def _ptr(a: np.ndarray):

@@ -172,7 +172,7 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
         return v
 
     tension_scale = 1e6
-    n0 = plant.straight_cable_nodes(x)
+    n0 = plant.catenary_cable_nodes(x, e)
     v = pack(x, b0, n0)
 
     def residual_and_jacobian(v):

@@ -145,3 +145,75 @@ def test_buoyant_pendulum_period():
     assert t_cross.size >= 2
     assert np.diff(t_cross).mean() == pytest.approx(period, rel=2e-3)
     assert abs(x[10:13]).max() < 1e-6          # the point body does not turn
+
+
+def _slack_top(params, ratio, depth=53.0):
+    """An attachment point at ``depth`` whose distance from the anchor is ``ratio`` times the
+    cable length (in the x-z plane)."""
+    rise = params.z_anchor - depth
+    span = np.sqrt((ratio * params.L_cable) ** 2 - rise**2)
+    return np.array([span, 0.0, depth])
+
+
+@pytest.mark.parametrize("physics, ratio, current", [
+    ("consistent", 0.75, 0.0), ("consistent", 0.75, 1.0), ("consistent", 0.85, 1.6),
+    ("consistent", 0.95, 0.0), ("consistent", 1.0025, 1.6),
+    ("as_coded", 0.95, 0.0), ("as_coded", 0.98, 1.6), ("as_coded", 1.0025, 1.6)])
+def test_node_solve_converges_for_slack_and_taut_lines(physics, ratio, current):
+    """From the catenary start the node balance converges whether the anchor-to-top distance is
+    shorter than the cable (on the straight line every element would be slack, tension zero
+    and the balance singular) or longer (taut); the result is an equilibrium with every element
+    within the model's strain range. (As coded the cable has no seabed reaction, only the
+    weight rule of fact sheet §6.2 that flips the weight of nodes sunk below the anchor, so a
+    line with much of its length on the seabed has no equilibrium near it; its slack cases
+    touch the seabed at most at the anchor.)"""
+    params = Params.preset(physics)
+    plant = Plant(params, cable="quasi_static")
+    x = _body_state_for_cap(params, _slack_top(params, ratio))
+    e = np.array([current, 0.0, 0.0])
+    nodes = plant.solve_nodes(x, e)
+    r = plant.backend.residual(x, nodes, e, plant.p)["r"]
+    assert np.abs(r).max() <= 1e-5
+    pts = plant.node_positions(x, e)
+    lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert lengths.max() <= params.cable_element_length * 1.03
+    assert lengths.max() > params.cable_element_length       # the cable carries tension
+    # no node sinks into the seabed (as coded: at most the 4 m of its weight rule)
+    assert pts[1:-1, 2].max() <= params.z_anchor + (4.0 if physics == "as_coded" else 0.1)
+    straight = plant.straight_cable_nodes(x).reshape(-1, 3)
+    if ratio < 1:
+        assert np.linalg.norm(np.diff(np.vstack([pts[0], straight, pts[-1]]), axis=0),
+                              axis=1).max() < params.cable_element_length
+
+
+@pytest.mark.parametrize("n_cable", [5, 20])
+def test_slack_still_water_shape_is_the_catenary_with_seabed(n_cable):
+    """Consistent cable, slack enough to rest partly on the seabed, in still water: the nodes
+    sit on the discrete (lumped) catenary with seabed contact that the guess uses, to the seabed
+    spring's give, and on the continuous elastic catenary (Jonkman 2007, eqs. 2-3/2-4) to the
+    lumping error; the top tension is the discrete catenary's."""
+    from mcttool.plant.catenary import catenary_profile, lumped_catenary, solve_catenary
+
+    params = Params.preset("consistent", n_cable=n_cable)
+    plant = Plant(params, cable="quasi_static")
+    top = _slack_top(params, 0.75)
+    x = _body_state_for_cap(params, top)
+    e = np.zeros(3)
+    nodes = plant.solve_nodes(x, e).reshape(-1, 3)
+    w = (params.mu_cable - params.mud_cable) * params.g
+    span, rise = top[0], params.z_anchor - top[2]
+    lumped, H_N, V_N = lumped_catenary(span, rise, params.L_cable, w, params.EA_cable, n_cable)
+    height = params.z_anchor - nodes[:, 2]
+    assert np.hypot(nodes[:, 0] - lumped[:, 0], height - lumped[:, 1]).max() < 0.05
+    W = w * params.cable_element_length
+    out = plant.outputs(x, [0.5, 0.5, 0.0], e)
+    assert out["cable_tension"] == pytest.approx(np.hypot(H_N, V_N + W / 2), rel=1e-3)
+    H, V = solve_catenary(span, rise, params.L_cable, w, params.EA_cable)
+    assert V < w * params.L_cable                                # part of it lies on the seabed
+    assert (height < 0.1).sum() >= 1
+    s = params.cable_element_length * np.arange(1, n_cable)
+    cx, cz = catenary_profile(s, H, V, params.L_cable, w, params.EA_cable)
+    # 5 elements of 121 m cannot follow the curve through the touchdown point (15 m off
+    # there); 20 can.
+    tol = 0.01 if n_cable >= 20 else 0.05
+    assert np.hypot(nodes[:, 0] - cx, height - cz).max() < tol * span
