@@ -16,7 +16,8 @@ __all__ = ["STATE_NAMES", "INPUT_NAMES", "ENV_NAMES", "__version__"]
 
 #: Top of the source checkout this package is imported from (None when installed).
 _CHECKOUT = Path(__file__).resolve().parent.parent
-if not ((_CHECKOUT / "pyproject.toml").is_file() and (_CHECKOUT / "derivation" / "codegen.py").is_file()):
+if not ((_CHECKOUT / "pyproject.toml").is_file()
+        and (_CHECKOUT / "derivation" / "codegen.py").is_file()):
     _CHECKOUT = None
 
 

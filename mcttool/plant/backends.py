@@ -1,9 +1,9 @@
 """The three evaluation backends of the generated plant: compiled C, CasADi and SymPy lambdify.
 
-* ``"c"`` compiles the variant's generated C (``generated/mct_<cable>.c``) with the hand-written integration driver
-  (``mcttool/_native/mct_driver.c``) using the system C compiler, once, into a cache folder
-  (``$MCTTOOL_CACHE`` or ``~/.cache/mcttool``), rebuilt when any source changes; called through
-  ctypes on contiguous float64 arrays.
+* ``"c"`` compiles the variant's generated C (``generated/mct_<cable>.c``) with the hand-written
+  integration driver (``mcttool/_native/mct_driver.c``) using the system C compiler, once, into
+  a cache folder (``$MCTTOOL_CACHE`` or ``~/.cache/mcttool``), rebuilt when any source changes;
+  called through ctypes on contiguous float64 arrays.
 * ``"casadi"`` imports the generated CasADi module and calls its SX functions.
 * ``"lambdify"`` evaluates the SymPy derivation directly (slow to build, the reference for the
   cross-backend tests); it provides ``f``, ``outputs`` and ``residual`` but no Jacobians.

@@ -107,7 +107,8 @@ class Plant:
         if info["n_strips"] != self.params.n_strips:
             raise ValueError(f"params.n_strips = {self.params.n_strips} differs from the "
                              f"generated code's {info['n_strips']} drag strips (set n_strips = "
-                             f"{info['n_strips']}, or change the derivation and run `mcttool regen`)")
+                             f"{info['n_strips']}, or change the derivation and run "
+                             "`mcttool regen`)")
         self.state_names: tuple[str, ...] = tuple(info["state_names"])
         self.nx = info["nx"]
         self.n_nodes = self.params.n_cable - 1
@@ -194,11 +195,12 @@ class Plant:
         return (anchor + k * (cap - anchor)).ravel()
 
     def catenary_cable_nodes(self, x, e=None) -> np.ndarray:
-        """Interior node positions on the elastic catenary anchor -> attachment point (m, NED).
+        """Interior node positions of the cable at rest in still water (m, NED).
 
-        The still-water shape with the seabed (:mod:`mcttool.plant.catenary`), in the vertical
-        plane through both ends; the starting guess of :meth:`solve_nodes`. The axial stiffness
-        is the model's: ``K l_e`` with the element spring ``K`` (as coded ``EA/l``, so ``EA/N``).
+        The discrete elastic catenary with seabed contact between the anchor and the attachment
+        point (:mod:`mcttool.plant.catenary`), in the vertical plane through both; the starting
+        guess of :meth:`solve_nodes`. The axial stiffness is the model's: ``K l_e`` with the
+        element spring ``K`` (as coded ``EA/l``, so ``EA/N``).
         """
         from mcttool.kinematics import Rzyx
         from mcttool.plant.catenary import catenary_nodes
@@ -216,7 +218,7 @@ class Plant:
     def solve_nodes(self, x13, e, guess=None) -> np.ndarray:
         """Interior node positions in static equilibrium for a 13-state ``x13`` (Newton).
 
-        Starts from ``guess``, else the previous solution, else the elastic catenary; when
+        Starts from ``guess``, else the previous solution, else the catenary; when
         plain Newton fails there, damped Newton from that start and then from the catenary.
 
         Raises
@@ -229,9 +231,9 @@ class Plant:
         if self.params.load_cable == 0.0:
             return self.straight_cable_nodes(x13)   # cable switched off: nodes do not matter
         e = np.ascontiguousarray(e, dtype=float)
-        n = np.array(guess if guess is not None else
-                     (self._nodes if self._nodes is not None else self.catenary_cable_nodes(x13, e)),
-                     dtype=float)
+        if guess is None:
+            guess = self._nodes if self._nodes is not None else self.catenary_cable_nodes(x13, e)
+        n = np.array(guess, dtype=float)
         start = n.copy()
         converged = False
         if isinstance(be, CBackend):
@@ -286,7 +288,7 @@ class Plant:
 
         For the lumped cable the interior nodes are put at their static equilibrium (at rest,
         or with the given velocities), found by Newton from ``nodes_guess`` (e.g. a trim's
-        nodes) or the straight cable; for the quasi-static plant ``x13`` is returned.
+        nodes) or the catenary; for the quasi-static plant ``x13`` is returned.
         """
         x13 = np.asarray(x13, dtype=float)[:N_STATES]
         if self.kind == "quasi_static":
