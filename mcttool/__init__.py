@@ -10,6 +10,7 @@ The public state order is the paper's, ``[u v w p_b p_r q r x y z phi theta psi]
 
 from __future__ import annotations
 
+import mcttool._checkout  # noqa: F401  (installs the checkout finder first)
 from mcttool._lazy import lazy_exports
 from mcttool.states import ENV_NAMES, INPUT_NAMES, STATE_NAMES
 

@@ -199,7 +199,8 @@ class _TrimProblem:
         return xs, u, v[7:]
 
     def start(self):
-        v = np.concatenate([self.x[_TRIM_IDX], self.plant.straight_cable_nodes(self.x)])
+        # the cable starts on the lumped catenary between anchor and attachment point
+        v = np.concatenate([self.x[_TRIM_IDX], self.plant.catenary_cable_nodes(self.x, self.e)])
         if self.by_depth:
             v[3] = self.b0
         return v
