@@ -290,7 +290,9 @@ def test_equilibrium_tsr_of_generator_law(curves_doc, variant):
     lam_star = rb.equilibrium_tsr(c)
     assert lam_star == pytest.approx(10.2, abs=0.1)
     assert c.cp(lam_star) / lam_star**3 == pytest.approx(5.275e-4, rel=1e-3)
-    assert curves_doc["helpers"]["equilibrium_tsr"][variant] == pytest.approx(lam_star, abs=1e-9)
+    # the committed value is reproduced from the constants the fit recorded beside it
+    doc = curves_doc["helpers"]["equilibrium_tsr"]
+    assert doc[variant] == pytest.approx(rb.equilibrium_tsr(c, k_gen=doc["K_N_m_s2"]), abs=1e-9)
 
 
 # -------------------------------------------------------------------------------- bad input

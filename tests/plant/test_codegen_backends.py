@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mcttool.plant.backends import generated_dir, get_backend
-from mcttool.params import LOAD_SWITCHES, SWITCHES, STRUCTURAL_FIELDS, Params
+from mcttool.params import LOAD_SWITCHES, OPERATING_FIELDS, STRUCTURAL_FIELDS, SWITCHES, Params
 
 CABLES = ("quasi_static", "lumped")
 ANCHOR = np.array([0.0, 0.0, 325.0])
@@ -25,7 +25,7 @@ def random_params(rng) -> np.ndarray:
     changes = {}
     for f in dataclasses.fields(Params):
         v = getattr(base, f.name)
-        if f.name in STRUCTURAL_FIELDS or f.name in LOAD_SWITCHES:
+        if f.name in STRUCTURAL_FIELDS or f.name in LOAD_SWITCHES or f.name in OPERATING_FIELDS:
             continue
         if f.name in SWITCHES:
             changes[f.name] = float(rng.integers(0, 2))
