@@ -18,7 +18,18 @@ def register(subparsers) -> None:
                     "depth error, settling time and QP failures.")
     p.add_argument("--scenario", required=True,
                    help="step-down (50->40 m) | step-up (50->70 m) | ramp (50->70 m at 1 m/min)"
-                        " | current-change (1.6->1.9 m/s at 50 m)")
+                        " | current-change (1.6->1.9 m/s at 50 m) | sea-state (hold --depth "
+                        "under --sea or --hs, supervisor on)")
+    p.add_argument("--sea", default=None,
+                   help="sea-state: a named sea state (calm | normal | low_current | irma)")
+    p.add_argument("--hs", type=float, default=None,
+                   help="sea-state: significant wave height, m (instead of --sea)")
+    p.add_argument("--wave-dir", type=float, default=None,
+                   help="sea-state: direction the waves come from, deg from the mooring axis "
+                        "(default: the record's for that H_s)")
+    p.add_argument("--depth", type=float, default=50.0, help="sea-state: depth held, m")
+    p.add_argument("--no-supervisor", action="store_true",
+                   help="sea-state: the controller alone, without the supervisory layer")
     p.add_argument("--duration", type=float, default=None, help="length of the run, s")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     p.add_argument("--perturb", type=float, default=None, metavar="FACTOR",
@@ -47,8 +58,18 @@ def _run(args) -> int:
     def progress(msg):
         print(msg, file=sys.stderr, flush=True)
 
-    ds, metrics = run_scenario(args.scenario, params=params, plant_params=plant_params,
-                               seed=args.seed, duration_s=args.duration, progress=progress)
+    if args.scenario == "sea-state":
+        from mcttool.sim.scenarios import run_sea_state
+
+        if args.sea is None and args.hs is None:
+            args.sea = "normal"
+        ds, metrics = run_sea_state(args.sea, hs=args.hs, direction_deg=args.wave_dir,
+                                    depth_m=args.depth, duration_s=args.duration,
+                                    seed=args.seed, params=params,
+                                    supervisor=not args.no_supervisor, progress=progress)
+    else:
+        ds, metrics = run_scenario(args.scenario, params=params, plant_params=plant_params,
+                                   seed=args.seed, duration_s=args.duration, progress=progress)
     metrics["perturbation_factor"] = args.perturb
     if args.out:
         from mcttool.viz.tracking_figures import tracking_figures
@@ -64,6 +85,7 @@ def _run(args) -> int:
     else:
         for key in ("scenario", "violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg",
                     "max_abs_yaw_dev_deg", "steady_error_m", "settling_s", "qp_failures",
-                    "max_depth_error_m", "qp_solve_median_us", "qp_solve_p99_us"):
+                    "max_depth_error_m", "min_depth_m", "supervisor_interventions",
+                    "max_cable_tension_kN", "qp_solve_median_us", "qp_solve_p99_us"):
             print(f"{key:24s} {metrics[key]}")
     return 0

@@ -342,6 +342,20 @@ class ProfileEnvironment:
         shear = float(g[0] * np.cos(chi) + g[1] * np.sin(chi))
         return np.array([speed, shear, chi])
 
+    def chord_e(self, depth: float, z_bottom: float) -> np.ndarray:
+        """``[U_c, dU_dz, chi_c]`` of the linear profile through this one at ``depth`` and at
+        ``z_bottom`` (m): the speed and direction at the turbine and the chord's slope along the
+        flow. Unlike the local slope of :meth:`equivalent_e` (one 5 m bin of a measured
+        profile), the chord does not extrapolate a local shear down the whole cable, which
+        would give the lower cable a reversed current (the ROS2 Jacobian of the lumped plant)."""
+        e = self.equivalent_e(depth)
+        if z_bottom <= depth:
+            return e
+        v = self.velocity_at(z_bottom)
+        along = float(v[0] * np.cos(e[2]) + v[1] * np.sin(e[2]))
+        e[1] = (along - e[0]) / (z_bottom - depth)
+        return e
+
     def pack(self, g: float = 9.81, h: float = 320.0, deep_water: bool = True,
              waves_on_cable: bool = False, accelerations: bool = False) -> np.ndarray:
         """The flat array the compiled driver reads (layout in ``mct_driver.c``)."""

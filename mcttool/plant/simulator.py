@@ -484,7 +484,7 @@ class Plant:
         if self.cable == "lumped":
             if method == "rk4":
                 return lib.mct_lumped_rk4_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(self.p), ct, cdt, cn)
-            e_jac = env.equivalent_e(float(x[STATE_NAMES.index("z")]))
+            e_jac = env.chord_e(float(x[STATE_NAMES.index("z")]), self.params.z_anchor)
             return lib.mct_lumped_ros2_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(e_jac), _ptr(self.p),
                                          ct, cdt, cn)
         if method != "rk4":

@@ -256,6 +256,11 @@ class TrackingController:
         self._u_prev, self._first = u, False
         return u
 
+    def applied(self, u) -> None:
+        """The inputs actually applied at the last step (a supervisor overrode them): the
+        estimator's next prediction and the MPC's slew limits start from them."""
+        self._u_prev = np.asarray(u, dtype=float)
+
     def diagnostics(self) -> dict:
         """Per-step: ``x_hat`` (13 states, model frame), ``frame_angle`` (rad) and the QP
         figures; counters: QP failures, clipped inputs, cold retries and the estimator's."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FieldEnvironment", "mooring_axis"]
+__all__ = ["FieldEnvironment", "OceanEnvironment", "Turbulence", "mooring_axis"]
 
 SHEAR_STEP_M = 2.5          # half-width of the central difference for dU/dz, m
 
@@ -78,3 +78,138 @@ class FieldEnvironment:
             d = float(f.direction_at([t], [depth_m])[0, 0])
             chi = float(np.angle(np.exp(1j * (d - self.axis))))     # wrapped to (-pi, pi]
         return np.array([u_c, shear, chi])
+
+
+#: Turbulence of the reference model (fact sheet §9.2): total three-component intensity TI over
+#: 1/3600-10 Hz of a one-sided f^(-5/3) spectrum, split sigma_x = sigma / sqrt(1 + a^2 + b^2),
+#: sigma_y = a sigma_x, sigma_z = b sigma_x with a = b = 1.
+TURBULENCE_TI = 0.37
+TURBULENCE_BAND_HZ = (1.0 / 3600.0, 10.0)
+TURBULENCE_RATIOS = (1.0, 1.0, 1.0)
+#: Lowest frequency synthesised, Hz: the 10-minute ensembles of a field hold the slower part.
+TURBULENCE_F_LOW_HZ = 1.0 / 600.0
+#: Log-spaced frequencies of the synthesis (a choice: log spacing gives each decade of the
+#: f^(-5/3) spectrum its share, unlike the reference's linear bins, whose lowest bin carries two
+#: thirds of the realised variance, §9.2).
+TURBULENCE_N_FREQ = 200
+#: Half-width of the depth band about the turbine the turbulence is applied in, m (choice: the
+#: hull, rotor and chamber lie within 20 m of the rotor centre; the cable below sees the mean
+#: profile).
+TURBULENCE_DEPTH_BAND_M = 30.0
+
+
+class Turbulence:
+    """Seeded turbulence at the turbine: longitudinal, lateral and vertical velocity per unit
+    mean speed, the part of the §9.2 spectrum between the 10-minute ensembles and the loop's
+    Nyquist frequency.
+
+    Each component is ``sum_k sqrt(2 S(f_k) df_k) sin(2 pi f_k t + phi_k)`` on log-spaced
+    ``f_k`` in ``[1/600 Hz, f_high]``, with the one-sided ``S(f) = A f^(-5/3)`` whose integral
+    over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity ``TI_c`` (the reference's level;
+    its 4/3 factor compensated the sinusoids' half variance, which the ``sqrt(2 S df)``
+    amplitude includes). Of the 37 % total over the whole band, the synthesised band carries
+    ``sqrt(0.30)``, the "20 % over 10 min" P1 quotes.
+
+    Parameters
+    ----------
+    seed : int
+    f_high_hz : float
+        Highest frequency, Hz (the loop holds the environment for a sample: ``1 / (2 Ts)``).
+    intensity : float
+        Total three-component intensity over 1/3600-10 Hz (default the reference's 0.37).
+    """
+
+    def __init__(self, seed: int, f_high_hz: float, intensity: float = TURBULENCE_TI):
+        if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
+            raise ValueError(f"turbulence intensity {intensity} is outside [0, 1]")
+        if not (np.isfinite(f_high_hz) and f_high_hz > TURBULENCE_F_LOW_HZ):
+            raise ValueError(f"turbulence f_high = {f_high_hz} Hz must exceed "
+                             f"{TURBULENCE_F_LOW_HZ:.4g} Hz")
+        a, b = TURBULENCE_RATIOS[1:]
+        ti_c = intensity / np.sqrt(1 + a * a + b * b) * np.array(TURBULENCE_RATIOS)
+        lo, hi = TURBULENCE_BAND_HZ
+        edges = np.geomspace(TURBULENCE_F_LOW_HZ, f_high_hz, TURBULENCE_N_FREQ + 1)
+        f = np.sqrt(edges[:-1] * edges[1:])
+        # exact band variance per bin: integral of A f^(-5/3) over the bin
+        share = (edges[:-1] ** (-2 / 3) - edges[1:] ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
+        rng = np.random.default_rng(seed)
+        self.f_hz = f
+        self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
+        self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))
+
+    def at(self, t: float) -> np.ndarray:
+        """``[u_long, u_lat, w_down]`` per unit mean speed at time ``t`` (s)."""
+        return np.sum(self.amplitude * np.sin(2.0 * np.pi * self.f_hz * t + self.phase), axis=1)
+
+    @property
+    def std(self) -> np.ndarray:
+        """Standard deviation of each component per unit mean speed."""
+        return np.sqrt(0.5 * np.sum(self.amplitude**2, axis=1))
+
+
+class OceanEnvironment:
+    """The plant's ocean in the closed loop: a field's whole profile, turbulence and waves.
+
+    :meth:`at` returns a :class:`mcttool.plant.environment.ProfileEnvironment` (what
+    ``Plant.step`` accepts): the field's speed and direction relative to the mooring axis at
+    every field depth down to the anchor, the :class:`Turbulence` at the turbine applied
+    with a linear taper to zero :data:`TURBULENCE_DEPTH_BAND_M` above and below it (scaled by
+    the current there), and the sea state of a :class:`mcttool.sim.sea_states.SeaSchedule`
+    turned into the mooring frame. ``record()`` gives the loop the H_s of every sample.
+
+    Parameters
+    ----------
+    field : object with ``depths``, ``speed_at``, optionally ``direction_at``
+    z_anchor : float
+        Anchor depth, m.
+    sea : mcttool.sim.sea_states.SeaSchedule or None
+        None = calm.
+    turbulence : Turbulence or None
+    axis : float, optional
+        Compass direction of the mooring axis, rad (default :func:`mooring_axis`).
+    """
+
+    def __init__(self, field, z_anchor: float, sea=None, turbulence: Turbulence | None = None,
+                 axis: float | None = None):
+        self.field = field
+        self.linear = FieldEnvironment(field, z_anchor, axis)
+        self.axis = self.linear.axis
+        z = np.asarray(field.depths, dtype=float)
+        keep = z <= z_anchor
+        keep[min(np.count_nonzero(keep), z.size - 1)] = True        # one depth at or below it
+        self.depths = z[keep]
+        self.sea = sea
+        self.turbulence = turbulence
+        self._hs: list[float] = []
+
+    def at_depth(self, t: float, depth_m: float) -> np.ndarray:
+        """``[U_c, dU_dz, chi_c]`` of the field (no turbulence, no waves) at ``depth_m``."""
+        return self.linear.at_depth(t, depth_m)
+
+    def at(self, t: float, x: np.ndarray):
+        from mcttool.plant.environment import ProfileEnvironment
+        from mcttool.states import IDX
+
+        f = self.field
+        speed = np.asarray(f.speed_at([t], self.depths)[0], dtype=float)
+        if self.linear._has_direction:
+            d = np.asarray(f.direction_at([t], self.depths)[0], dtype=float) - self.axis
+        else:
+            d = np.zeros_like(speed)
+        turb = None
+        if self.turbulence is not None:
+            depth = float(x[IDX["z"]])
+            i = int(np.argmin(np.abs(self.depths - depth)))
+            u_l, u_t, w = self.turbulence.at(t) * abs(speed[i])
+            taper = np.clip(1.0 - np.abs(self.depths - depth) / TURBULENCE_DEPTH_BAND_M, 0, 1)
+            c, s = np.cos(d), np.sin(d)
+            turb = taper[:, None] * np.column_stack([u_l * c - u_t * s, u_l * s + u_t * c,
+                                                     np.full_like(c, w)])
+        sea = None if self.sea is None else self.sea.at(t, self.axis)
+        self._hs.append(0.0 if sea is None else float(sea.hs))
+        return ProfileEnvironment(self.depths, speed, d, turbulence=turb, sea=sea)
+
+    def record(self) -> dict:
+        """The H_s of every sample the loop asked for (``{name: (dims, values, attrs)}``)."""
+        hs, self._hs = np.asarray(self._hs), []
+        return {"H_s": ("time", hs, {"units": "m", "long_name": "significant wave height"})}

@@ -29,6 +29,7 @@ from typing import Callable, Protocol
 import numpy as np
 import xarray as xr
 
+from mcttool.plant.environment import is_environment
 from mcttool.power import electrical_power_w, generator_torque, pump_energy_j
 from mcttool.sim.metrics import count_violations
 from mcttool.states import IDX, INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
@@ -175,6 +176,7 @@ _DIAGNOSTIC_UNITS = {
     "z_ref_shaped": ("m", "rate-limited depth reference the MPC tracked, at k+1"),
     "step_time": ("s", "controller step time"),
     "frame_angle": ("rad", "controller frame: filtered bearing change of the turbine"),
+    "supervisor_mode": ("1", "supervisor action (0 none; mcttool.sim.supervisor.MODES)"),
 }
 
 
@@ -187,7 +189,7 @@ class _Recorder:
         self.U = np.full((n, 3), np.nan)
         self.E = np.full((n, 3), np.nan)
         self.series = {k: np.full(n, np.nan) for k in ("z_ref", "tau_gen", "P_gen", "P_pump",
-                                                      *_DIAGNOSTIC_UNITS)}
+                                                      "cable_tension", *_DIAGNOSTIC_UNITS)}
 
     def sample(self, k, x, u, e, diag, z_ref, tau_gen, p_gen, p_pump) -> None:
         self.X[k], self.U[k], self.E[k] = x, u, e
@@ -285,8 +287,11 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
                                f"{depth:.2f} m (reference {reference.now(float(t[k])):.0f} m)")
         e = environment.at(float(t[k]), x)
         diag = controller.diagnostics()["step"]
+        # a profile environment is recorded as the linear profile touching it at the turbine
+        e_rec = e.equivalent_e(depth) if is_environment(e) else e
+        rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
         tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
-        rec.sample(k, x, u, e, diag, reference.now(float(t[k])), tau,
+        rec.sample(k, x, u, e_rec, diag, reference.now(float(t[k])), tau,
                    float(electrical_power_w(x[IDX["p_r"]], tau, P)),
                    _pump_power_w(u_prev, u, depth + P.z_tank, P, Ts))
         if diag.get("x_hat") is not None:
@@ -295,7 +300,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         u_prev = u
         _report(k, n, t, x, reference, run, wall0, on_step, progress)
     return _dataset(plant, controller, t, rec, reference, trim, run, u_start,
-                    time.perf_counter() - wall0)
+                    time.perf_counter() - wall0, environment)
 
 
 def _pump_power_w(u_prev, u, depth_tanks_m: float, params, Ts: float) -> float:
@@ -316,7 +321,7 @@ def _report(k, n, t, x, reference, run, wall0, on_step, progress) -> None:
 
 
 def _dataset(plant, controller, t, rec: _Recorder, reference, trim, run: LoopRun, u_start,
-             wall_s: float) -> xr.Dataset:
+             wall_s: float, environment=None) -> xr.Dataset:
     units = list(STATE_UNITS) + ["m"] * (3 * plant.n_nodes) + ["m/s"] * (3 * plant.n_nodes)
     data = {name: ("time", rec.X[:, i], {"units": units[i]})
             for i, name in enumerate(plant.state_names)}
@@ -333,12 +338,15 @@ def _dataset(plant, controller, t, rec: _Recorder, reference, trim, run: LoopRun
     meta = {"z_ref": ("m", "reference depth (planned or scheduled)"),
             "tau_gen": ("N m", "generator torque on the rotor"),
             "P_gen": ("W", "electrical power, -tau_gen p_r eta_gen"),
-            "P_pump": ("W", "ballast pumping power"), **_DIAGNOSTIC_UNITS}
+            "P_pump": ("W", "ballast pumping power"),
+            "cable_tension": ("N", "cable tension at the attachment point"), **_DIAGNOSTIC_UNITS}
     for name, (unit, long) in meta.items():
         data[name] = ("time", rec.series[name], {"units": unit, "long_name": long})
     data["P_net"] = ("time", rec.series["P_gen"] - rec.series["P_pump"],
                      {"units": "W", "long_name": "net power"})
     extra = reference.record()
+    if hasattr(environment, "record"):
+        extra.update(environment.record())
     coords = {"time": ("time", t, {"units": "s", "long_name": "time since the field's start"}),
               **extra.pop("_coords", {})}
     data.update(extra)

@@ -12,8 +12,8 @@ import xarray as xr
 
 from mcttool.states import INPUT_NAMES
 
-__all__ = ["LIMIT_RTOL", "count_violations", "euler_deviation_deg", "settling_time",
-           "tracking_metrics", "energy_metrics"]
+__all__ = ["LIMIT_RTOL", "DEPTH_BAND_M", "count_violations", "euler_deviation_deg",
+           "settling_time", "tracking_metrics", "energy_metrics", "safety_metrics"]
 
 # Relative tolerance of the limit checks: a solution within 1e-6 of a bound's size counts as on
 # it (the QP is solved to 1e-9 in scaled units, i.e. ~1e-12 fill).
@@ -120,7 +120,25 @@ def tracking_metrics(ds: xr.Dataset, *, band_m: float = 0.5, steady_window_s: fl
         "estimator": {k: int(ds.attrs.get(f"est_{k}", 0))
                       for k in ("predict_only", "missing", "out_of_range", "gated")},
         "duration_s": float(t[-1] - t[0] + ds.attrs["Ts"]),
+        **safety_metrics(ds),
     }
+
+
+#: The depth band every run must keep, m (the planner's 40-200 m widened by 5 m, as the MPC's
+#: soft bounds and the supervisor's).
+DEPTH_BAND_M = (35.0, 205.0)
+
+
+def safety_metrics(ds: xr.Dataset, band_m=DEPTH_BAND_M) -> dict:
+    """Depth band, cable and supervisor figures of a run: ``time_outside_band_s`` (samples
+    outside ``band_m`` times Ts), ``max_cable_tension_kN``, ``supervisor_interventions``."""
+    z = ds["z"].values
+    outside = (z < band_m[0]) | (z > band_m[1])
+    tension = ds["cable_tension"].values if "cable_tension" in ds else np.array([np.nan])
+    return {"time_outside_band_s": float(np.count_nonzero(outside) * ds.attrs["Ts"]),
+            "max_cable_tension_kN": float(np.nanmax(tension) / 1e3) if np.isfinite(
+                tension).any() else float("nan"),
+            "supervisor_interventions": int(ds.attrs.get("supervisor_interventions", 0))}
 
 
 def energy_metrics(ds: xr.Dataset) -> dict:
@@ -140,4 +158,5 @@ def energy_metrics(ds: xr.Dataset) -> dict:
             "constraint_violations": int(ds.attrs.get("constraint_violations", 0)),
             "qp_failures": int(ds.attrs.get("qp_failures", 0)),
             "inputs_clipped": int(ds.attrs.get("inputs_clipped", 0)),
+            **safety_metrics(ds),
             "wall_s": float(ds.attrs["wall_s"])}

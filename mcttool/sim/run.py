@@ -17,10 +17,9 @@ import numpy as np
 import xarray as xr
 
 from mcttool import registry
-from mcttool.sim.environment import FieldEnvironment
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
-__all__ = ["RunParts", "run_one", "planning_model_kwh"]
+__all__ = ["RunParts", "run_one", "ocean_environment", "planning_model_kwh"]
 
 
 class RunParts:
@@ -76,6 +75,11 @@ class RunParts:
             make = registry.CONTROLLERS.get(c.controller)
             self._controller = make(self.params, mpc={**(c.mpc or {}), "solver": c.solver},
                                     **c.options_for(c.controller))
+            if c.supervisor:
+                from mcttool.sim.supervisor import Supervisor, SupervisorSettings
+
+                self._controller = Supervisor(self._controller, SupervisorSettings(
+                    **c.options_for("supervisor")))
         return self._controller
 
     def plant(self):
@@ -143,7 +147,9 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
         raise ValueError(f"planner {planner!r} plans down to {plan_settings.z_max_m} m; the "
                          f"turbine may go to {turbine.max_depth} m (seabed {turbine.z_anchor} m)")
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
-    env = FieldEnvironment(truth, turbine.z_anchor)
+    duration_s = _whole_plans(config.hours, plan_settings)
+    env = ocean_environment(config, truth, turbine.z_anchor, t0_s, duration_s, controller.Ts,
+                            plant)
     e0 = env.at_depth(t0_s, config.start_depth_m)
     start = trim_point(e0[0], depth=config.start_depth_m, shear=e0[1], direction=e0[2],
                        params=turbine)
@@ -152,14 +158,28 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
                                  steps_per_plan, config.start_depth_m)
     reference.reset(truth, t0_s)
-    run = LoopRun(_whole_plans(config.hours, plan_settings), t0_s, config.seed,
-                  f"{profile}/{planner}")
+    run = LoopRun(duration_s, t0_s, config.seed, f"{profile}/{planner}")
     ds = run_loop(plant, controller, x0, start, run, env, reference, on_step=on_step,
                   progress=progress)
     ds = _with_field_window(ds, truth, t0_s, config.hours)
     ds.attrs["planning_model_kwh"] = planning_model_kwh(ds, truth, plan_settings)
     ds.attrs.update({"profile": profile, "planner": planner})
     return ds
+
+
+def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: float, Ts: float,
+                      plant):
+    """The plant's ocean of a run: the true field's profile, the configured turbulence
+    (resolved to the loop's Nyquist frequency ``1 / (2 Ts)``) and sea state."""
+    from mcttool.sim.environment import OceanEnvironment, Turbulence
+    from mcttool.sim.sea_states import check_resolvable, sea_schedule
+
+    sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
+    for state in sea.states:
+        check_resolvable(state, plant.integrator.max_substep)
+    turb = Turbulence(config.seed, 0.5 / Ts) if config.turbulence else None
+    return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
+                            turbulence=turb)
 
 
 def _whole_plans(hours: float, settings) -> float:

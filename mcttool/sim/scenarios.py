@@ -6,6 +6,9 @@ Scenarios (design point: 1.6 m/s uniform current, 50 m):
 ``step-up``         reference 50 -> 70 m at t = 100 s (deeper)
 ``ramp``            reference 50 -> 70 m at 1 m/min from t = 100 s
 ``current-change``  reference 50 m, current 1.6 -> 1.9 m/s at t = 100 s
+``sea-state``       hold a depth (default 50 m) in 1.6 m/s under a sea state: a named one of
+                    :mod:`mcttool.sim.sea_states` or an H_s (:func:`run_sea_state`), with the
+                    :class:`~mcttool.sim.supervisor.Supervisor` over the controller
 
 :func:`run_scenario` builds the paper's controller at the design point
 (:meth:`mcttool.sim.controller.TrackingController.from_params`, or a controller a registry names)
@@ -24,13 +27,14 @@ import numpy as np
 from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
 from mcttool.sim.metrics import tracking_metrics
 
-__all__ = ["Scenario", "SCENARIO_NAMES", "make_scenario", "run_scenario", "run_tracking",
+__all__ = ["Scenario", "SCENARIO_NAMES", "SeaStateEnvironment", "run_sea_state", "make_scenario", "run_scenario", "run_tracking",
            "perturbed_params", "initial_state", "DESIGN_CURRENT", "DESIGN_DEPTH"]
 
 DESIGN_CURRENT = 1.6   # m/s
 DESIGN_DEPTH = 50.0    # m
 CHANGE_TIME = 100.0    # s
-SCENARIO_NAMES = ("step-down", "step-up", "ramp", "current-change")
+SCENARIO_NAMES = ("step-down", "step-up", "ramp", "current-change", "sea-state")
+SEA_STATE_DURATION = 1200.0   # s: 20 min, about 100 peak periods of the 5 m sea
 
 
 @dataclass(frozen=True)
@@ -77,7 +81,104 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
         def env(t):
             return np.array([1.9 if t >= CHANGE_TIME else DESIGN_CURRENT, 0.0, 0.0])
         return Scenario(name, duration_s or 3000.0, step_ref(DESIGN_DEPTH), env, CHANGE_TIME)
+    if name == "sea-state":
+        raise ValueError("scenario 'sea-state' runs through run_sea_state (it needs a sea state)")
     raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
+
+
+class SeaStateEnvironment:
+    """A uniform current along the mooring axis under a sea state (loop environment).
+
+    Parameters
+    ----------
+    e : array_like (3,)
+        ``[U_c, dU_dz, chi_c]`` about ``depth_m``.
+    depth_m : float
+    sea : mcttool.sim.sea_states.SeaSchedule
+    z_max : float
+        Deepest depth of the profile table, m (the anchor's or below).
+    """
+
+    def __init__(self, e, depth_m: float, sea, z_max: float = 330.0):
+        self.e = np.asarray(e, dtype=float)
+        self.depth_m = float(depth_m)
+        self.sea = sea
+        self.z_max = float(z_max)
+        self._hs: list[float] = []
+
+    def at(self, t: float, x):
+        from mcttool.plant.environment import ProfileEnvironment
+
+        sea = self.sea.at(t)
+        self._hs.append(float(sea.hs))
+        return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max,
+                                         sea=None if sea.calm else sea)
+
+    def record(self) -> dict:
+        hs, self._hs = np.asarray(self._hs), []
+        return {"H_s": ("time", hs, {"units": "m", "long_name": "significant wave height"})}
+
+
+def run_sea_state(sea: str | None = None, *, hs: float | None = None,
+                  direction_deg: float | None = None, depth_m: float = DESIGN_DEPTH,
+                  duration_s: float | None = None, seed: int = 0, params=None,
+                  supervisor: bool = True, progress=None):
+    """Hold ``depth_m`` in the design current under a sea state; returns ``(dataset, metrics)``.
+
+    Parameters
+    ----------
+    sea : str, optional
+        A named sea state (``calm``, ``normal``, ``low_current``, ``irma``); or give ``hs``.
+    hs : float, optional
+        Significant wave height, m, in [0, 20]; the direction defaults to the record's
+        interpolation in H_s (:func:`mcttool.sim.sea_states.direction_for_hs`).
+    direction_deg : float, optional
+        From-direction relative to the mooring axis, deg in [0, 360).
+    depth_m : float
+        Depth held, m, in [35, 205]; the controller is linearised there.
+    duration_s : float, optional
+        Default :data:`SEA_STATE_DURATION`.
+    seed : int
+        Seed of the sensor noise and of the wave phases.
+    supervisor : bool
+        Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
+    """
+    from mcttool.plant import Plant
+    from mcttool.plant.environment import SeaState
+    from mcttool.sim.controller import TrackingController
+    from mcttool.sim.sea_states import (SeaSchedule, check_resolvable, direction_for_hs,
+                                        named_sea_state)
+
+    if (sea is None) == (hs is None):
+        raise ValueError("give a named sea state or hs (one of them)")
+    if not (np.isfinite(depth_m) and 35.0 <= depth_m <= 205.0):
+        raise ValueError(f"depth {depth_m} m is outside [35, 205] m")
+    if sea is not None:
+        state = named_sea_state(sea, seed)
+    else:
+        if not np.isfinite(hs):
+            raise ValueError(f"significant wave height H_s = {hs} m is outside [0, 20] m")
+        d = float(direction_for_hs(hs)) if direction_deg is None else float(direction_deg)
+        state = SeaState(float(hs), d, seed=seed)
+    controller = TrackingController.from_params(params, design_depth=depth_m)
+    if supervisor:
+        from mcttool.sim.supervisor import Supervisor
+        controller = Supervisor(controller)
+    trim = controller.trim
+    plant = Plant(trim.params, cable="lumped")
+    check_resolvable(state, plant.integrator.max_substep)
+    env = SeaStateEnvironment(trim.e_eq, depth_m, SeaSchedule((state,), name=sea or "hs"),
+                              z_max=trim.params.z_anchor + 5.0)
+    name = f"sea-state {sea or f'H_s {hs:g} m'} at {depth_m:g} m"
+    ds = run_loop(plant, controller, initial_state(plant, trim), trim,
+                  LoopRun(duration_s or SEA_STATE_DURATION, seed=seed, label=name), env,
+                  ScheduleReference(lambda t: np.full(np.shape(t), depth_m)), progress=progress)
+    ds.attrs.update({"scenario": "sea-state", "change_time_s": 0.0, "H_s": state.hs,
+                     "wave_direction_deg": state.direction_deg, "depth_m": depth_m})
+    m = tracking_metrics(ds)
+    m.update({"sea_state": sea or "custom", "H_s_m": state.hs,
+              "wave_direction_deg": state.direction_deg, "depth_m": depth_m})
+    return ds, m
 
 
 def run_scenario(name: str, *, params=None, plant_params=None, seed: int = 0,

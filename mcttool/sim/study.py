@@ -72,11 +72,9 @@ class StudyConfig:
         DQN zip (default: the shipped one).
     truth_lowpass_s : float or None
         The current that drives the plant (and that the oracle knows): the embedded field with
-        a centred running mean of this width, s (default 1 h, the paper's processing of its
-        ADCP record, P1 §9.4); None or 0 = the raw 10-minute ensembles. The forecaster and the DQN
-        always see the raw ensembles, as measured. Sub-hour turbulence of the raw record
-        (0.2-0.3 m/s within minutes) is beyond what the ballast can follow -- a tank needs
-        22 min to empty -- and in the raw field runs can surface.
+        a centred running mean of this width, s (3600 = the paper's processing of its ADCP
+        record, P1 §9.4); None or 0 (default) = the raw 10-minute ensembles, what a real
+        turbine meets. The forecaster and the DQN always see the raw ensembles, as measured.
     solver : str
         QP back-end of the MPC (:class:`mcttool.control.mpc.MPCSettings` ``solver``).
     jobs : int or None
@@ -99,6 +97,15 @@ class StudyConfig:
     current_direction : bool
         The field's direction reaches the plant (True), or the current flows along the
         mooring axis at every time and depth (False).
+    sea_state : str
+        The waves (:mod:`mcttool.sim.sea_states`): ``"series"`` (default, a seeded H_s series
+        in the record's 0.8-5.0 m), ``"calm"``, ``"normal"``, ``"low_current"``, ``"irma"``.
+    turbulence : bool
+        Add the sub-10-minute turbulence of the reference's spectrum at the turbine
+        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile.
+    supervisor : bool
+        Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
+        pitch +-6 deg).
     """
 
     hours: float = 24.0
@@ -110,7 +117,7 @@ class StudyConfig:
     seed: int = 0
     start_depth_m: float = 50.0
     model: str | None = None
-    truth_lowpass_s: float | None = 3600.0
+    truth_lowpass_s: float | None = 0.0
     solver: str = "proxsuite"
     jobs: int | None = None
     data: dict | None = None
@@ -119,6 +126,9 @@ class StudyConfig:
     controller: str = "tracking"
     options: dict | None = None
     current_direction: bool = True
+    sea_state: str = "series"
+    turbulence: bool = True
+    supervisor: bool = True
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
@@ -175,6 +185,11 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
+        from mcttool.sim.sea_states import SEA_STATE_NAMES
+
+        if self.sea_state not in SEA_STATE_NAMES:
+            raise ValueError(f"sea_state {self.sea_state!r} is not one of "
+                             f"{', '.join(SEA_STATE_NAMES)}")
 
 
 def _check_mpc_overrides(mpc: dict) -> None:
@@ -425,14 +440,16 @@ def _combine(runs: dict) -> xr.Dataset:
         ds[var].attrs.update(first[var].attrs)
     per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
                "planning_model_kwh", "psi_eq", "qp_cold_retries", "est_predict_only",
-               "est_missing", "est_out_of_range", "est_gated")
-    labels = ("label", "profile", "planner", "u_prev0")
+               "est_missing", "est_out_of_range", "est_gated", "supervisor_interventions",
+               "supervisor_descend", "supervisor_ascend", "supervisor_pitch")
+    labels = ("label", "profile", "planner", "u_prev0", "supervisor_log")
     keep = {k: v for k, v in first.attrs.items() if k not in per_run + labels}
     ds.attrs.update(keep)
     ds.attrs["conventions"] = "CF-1.8"
     planners = list(ds["planner"].values)
     for key in per_run:
-        arr = np.array([[runs[p][n].attrs[key] if n in runs[p] else np.nan for n in planners]
+        arr = np.array([[runs[p][n].attrs.get(key, 0) if n in runs[p] else np.nan
+                         for n in planners]
                         for p in runs], dtype=float)
         ds[key] = (("profile", "planner"), arr)
     return ds
