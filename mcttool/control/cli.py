@@ -16,7 +16,7 @@ def register(subparsers) -> None:
         description="Close the tracking MPC and the Kalman estimator on the nonlinear plant with "
                     "the lumped-mass cable and report limit violations, Euler angles, steady "
                     "depth error, settling time and QP failures.")
-    p.add_argument("--scenario", required=True,
+    p.add_argument("--scenario", default=None,
                    help="step-down (50->40 m) | step-up (50->70 m) | ramp (50->70 m at 1 m/min)"
                         " | current-change (1.6->1.9 m/s at 50 m) | sea-state (hold --depth "
                         "under --sea or --hs, supervisor on)")
@@ -28,6 +28,10 @@ def register(subparsers) -> None:
                    help="sea-state: direction the waves come from, deg from the mooring axis "
                         "(default: the record's for that H_s)")
     p.add_argument("--depth", type=float, default=50.0, help="sea-state: depth held, m")
+    p.add_argument("--response-table", action="store_true",
+                   help="run the sea-state scenario over the H_s x depth grid of "
+                        "mcttool.sim.response and write the response table (JSON) to --out "
+                        "(the shipped one is mcttool/data/response_table.json)")
     p.add_argument("--no-supervisor", action="store_true",
                    help="sea-state: the controller alone, without the supervisory layer")
     p.add_argument("--duration", type=float, default=None, help="length of the run, s")
@@ -45,6 +49,10 @@ def register(subparsers) -> None:
 def _run(args) -> int:
     from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
+    if args.response_table:
+        return _response_table(args)
+    if args.scenario is None:
+        raise ValueError("--scenario is required (or --response-table)")
     if args.scenario not in SCENARIO_NAMES:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
     if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
@@ -88,4 +96,20 @@ def _run(args) -> int:
                     "max_depth_error_m", "min_depth_m", "supervisor_interventions",
                     "max_cable_tension_kN", "qp_solve_median_us", "qp_solve_p99_us"):
             print(f"{key:24s} {metrics[key]}")
+    return 0
+
+
+def _response_table(args) -> int:
+    from mcttool.sim.response import RESPONSE_DURATION_S, make_response_table
+
+    if not args.out:
+        raise ValueError("--response-table needs --out FILE (a .json path)")
+    table = make_response_table(duration_s=args.duration or RESPONSE_DURATION_S, seed=args.seed,
+                                progress=lambda m: print(m, file=sys.stderr, flush=True))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(table, indent=1) + "\n")
+    print(f"wrote {out}", file=sys.stderr)
+    if args.json:
+        emit_json(table)
     return 0

@@ -186,6 +186,10 @@ class OceanEnvironment:
         """``[U_c, dU_dz, chi_c]`` of the field (no turbulence, no waves) at ``depth_m``."""
         return self.linear.at_depth(t, depth_m)
 
+    def mean_e(self, t: float, depth_m: float) -> np.ndarray:
+        """What the loop records: the field's ``[U_c, dU_dz, chi_c]`` at the turbine."""
+        return self.linear.at_depth(t, depth_m)
+
     def at(self, t: float, x: np.ndarray):
         from mcttool.plant.environment import ProfileEnvironment
         from mcttool.states import IDX

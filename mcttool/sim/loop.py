@@ -42,7 +42,10 @@ class Environment(Protocol):
     """The plant's environment input at a time and plant state."""
 
     def at(self, t: float, x: np.ndarray) -> np.ndarray:
-        """``[U_c, dU_dz, chi_c]`` (m/s, 1/s, rad) at the turbine at time ``t`` (s)."""
+        """``[U_c, dU_dz, chi_c]`` (m/s, 1/s, rad) at the turbine at time ``t`` (s), or a
+        :class:`mcttool.plant.environment.ProfileEnvironment` (what ``Plant.step`` takes).
+        Optional: ``mean_e(t, depth)``, the mean current recorded as ``U_c``, ``dU_dz``,
+        ``chi_c``; ``record()``, variables for the run's dataset."""
 
 
 class ReferenceSource(Protocol):
@@ -105,9 +108,15 @@ class PlannerReference:
     steps_per_plan : int
         Controller samples per planning step.
     start_depth_m : float
+    depth_floor : callable, optional
+        ``depth_floor(t) -> m``: the shallowest depth tracking can hold at ``t`` (e.g.
+        :class:`mcttool.sim.response.DepthFloor`, from the response table and the sea state);
+        a planned target above it is lowered to the first planning depth at or below it.
     """
 
-    def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float):
+    def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float,
+                 depth_floor: Callable[[float], float] | None = None):
+        self.depth_floor = depth_floor
         self.planner = planner
         self.forecaster = forecaster
         self.planning = planning
@@ -115,7 +124,7 @@ class PlannerReference:
         self.target = float(start_depth_m)
         self._rows: dict[str, list] = {k: [] for k in (
             "plan_time", "plan_from_m", "plan_target_m", "plan_forecast_speed",
-            "plan_forecast_time", "plan_forecast_mean", "plan_forecast_std")}
+            "plan_forecast_time", "plan_forecast_mean", "plan_forecast_std", "plan_floor_m")}
 
     def reset(self, field, t0_s: float) -> None:
         """Start an episode of the planner on ``field`` at ``t0_s``."""
@@ -133,7 +142,14 @@ class PlannerReference:
         from_depth = float(grid[np.argmin(np.abs(grid - depth_m))])   # nearest grid depth
         fc = request_forecast(self.forecaster, t, self.planning)
         self.target = float(self.planner.plan(float(t), from_depth, fc))
+        floor = float(self.planning.z_min_m)
+        if self.depth_floor is not None:
+            floor = float(self.depth_floor(float(t)))
+            deeper = grid[grid >= floor - 1e-9]
+            if self.target < floor:
+                self.target = float(deeper[0]) if deeper.size else float(grid[-1])
         r = self._rows
+        r["plan_floor_m"].append(floor)
         r["plan_time"].append(t)
         r["plan_from_m"].append(from_depth)
         r["plan_target_m"].append(self.target)
@@ -155,6 +171,8 @@ class PlannerReference:
         return {
             "plan_from_m": (plan, r["plan_from_m"], {"units": "m"}),
             "plan_target_m": (plan, r["plan_target_m"], {"units": "m"}),
+            "plan_floor_m": (plan, r["plan_floor_m"],
+                             {"units": "m", "long_name": "depth floor tracking can hold"}),
             "plan_forecast_speed": (plan, r["plan_forecast_speed"],
                                     {"units": "m/s", "long_name": "forecast speed at the target"}),
             "plan_forecast_time": (plan, r["plan_forecast_time"],
@@ -287,8 +305,13 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
                                f"{depth:.2f} m (reference {reference.now(float(t[k])):.0f} m)")
         e = environment.at(float(t[k]), x)
         diag = controller.diagnostics()["step"]
-        # a profile environment is recorded as the linear profile touching it at the turbine
-        e_rec = e.equivalent_e(depth) if is_environment(e) else e
+        # a profile is recorded as the linear profile of its mean current at the turbine (the
+        # environment's ``mean_e``, without the turbulence the heading cannot and should not
+        # follow), else as the linear profile touching it there
+        if hasattr(environment, "mean_e"):
+            e_rec = environment.mean_e(float(t[k]), depth)
+        else:
+            e_rec = e.equivalent_e(depth) if is_environment(e) else e
         rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
         tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
         rec.sample(k, x, u, e_rec, diag, reference.now(float(t[k])), tau,

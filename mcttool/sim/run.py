@@ -155,8 +155,13 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
                        params=turbine)
     x0 = plant.expand_state(start.x_eq, start.e_eq, nodes_guess=start.nodes[1:-1].ravel())
     steps_per_plan = int(round(plan_settings.t_p_s / controller.Ts))
+    floor = None
+    if config.depth_floor and env.sea is not None:
+        from mcttool.sim.response import DepthFloor
+
+        floor = DepthFloor(env.sea)
     reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
-                                 steps_per_plan, config.start_depth_m)
+                                 steps_per_plan, config.start_depth_m, depth_floor=floor)
     reference.reset(truth, t0_s)
     run = LoopRun(duration_s, t0_s, config.seed, f"{profile}/{planner}")
     ds = run_loop(plant, controller, x0, start, run, env, reference, on_step=on_step,

@@ -106,6 +106,9 @@ class StudyConfig:
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
         pitch +-6 deg).
+    depth_floor : bool
+        Planned targets are lowered to the depth floor the shipped response table gives for the
+        sea state at each planning step (:mod:`mcttool.sim.response`).
     """
 
     hours: float = 24.0
@@ -129,6 +132,7 @@ class StudyConfig:
     sea_state: str = "series"
     turbulence: bool = True
     supervisor: bool = True
+    depth_floor: bool = True
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""

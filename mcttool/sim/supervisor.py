@@ -48,7 +48,8 @@ class SupervisorSettings:
     z_min_m, z_max_m : float
         Depth band kept, m (the planner's 40-200 m, fact sheet §11.3, widened by 5 m).
     guard_m : float
-        The action starts when the predicted depth is within this of a bound, m.
+        The action starts when the predicted depth is within this of a bound, m (inside the
+        5 m between the band and the planner's 40-200 m, so that holding 40 m is no action).
     hysteresis_m : float
         It ends when the prediction is this far back inside the guard, m.
     lookahead_s : float
@@ -66,8 +67,8 @@ class SupervisorSettings:
 
     z_min_m: float = 35.0
     z_max_m: float = 205.0
-    guard_m: float = 5.0
-    hysteresis_m: float = 2.0
+    guard_m: float = 2.0
+    hysteresis_m: float = 1.0
     lookahead_s: float = 180.0
     rate_tau_s: float = 60.0
     euler_limit_deg: float = 6.0
