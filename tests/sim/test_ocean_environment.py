@@ -1,0 +1,49 @@
+"""The study's ocean for the plant: the field's profile in the mooring frame, the turbulence
+band about the turbine, the sea state turned into that frame."""
+
+import numpy as np
+import pytest
+
+from mcttool.plant.environment import ProfileEnvironment
+from mcttool.sim.environment import TURBULENCE_DEPTH_BAND_M, OceanEnvironment, Turbulence
+from mcttool.sim.sea_states import sea_schedule
+from mcttool.states import IDX, N_STATES
+
+
+@pytest.fixture(scope="module")
+def field():
+    from mcttool import registry
+
+    return registry.FIELDS.get("low")()
+
+
+def _state(depth):
+    x = np.zeros(N_STATES)
+    x[IDX["z"]] = depth
+    return x
+
+
+def test_profile_is_the_field_in_the_mooring_frame(field):
+    env = OceanEnvironment(field, 325.0)
+    t = 21 * 86400.0 + 1234.0
+    pe = env.at(t, _state(60.0))
+    assert isinstance(pe, ProfileEnvironment)
+    assert pe.depths[0] == 0.0 and pe.depths[-1] >= 325.0
+    np.testing.assert_allclose(pe.speed, field.speed_at([t], pe.depths)[0])
+    np.testing.assert_allclose(pe.direction, field.direction_at([t], pe.depths)[0] - env.axis)
+    # the linear profile the loop records is the field's at the turbine
+    np.testing.assert_allclose(env.mean_e(t, 60.0), env.linear.at_depth(t, 60.0))
+    assert pe.turbulence is None and pe.sea is None
+
+
+def test_turbulence_only_about_the_turbine_and_sea_in_mooring_frame(field):
+    sea = sea_schedule("irma")
+    env = OceanEnvironment(field, 325.0, sea=sea, turbulence=Turbulence(1, 0.25))
+    t = 21 * 86400.0
+    pe = env.at(t, _state(100.0))
+    far = np.abs(pe.depths - 100.0) >= TURBULENCE_DEPTH_BAND_M
+    assert np.all(pe.turbulence[far] == 0.0)
+    assert np.any(pe.turbulence[~far] != 0.0)
+    assert pe.sea.hs == 5.0
+    assert pe.sea.direction_deg == pytest.approx((90.0 - np.degrees(env.axis)) % 360.0)
+    assert env.record()["H_s"][1].tolist() == [5.0]
