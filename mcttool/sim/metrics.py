@@ -150,10 +150,13 @@ def energy_metrics(ds: xr.Dataset) -> dict:
     # the shaped reference of sample k is the target of k+1: compare z_{k+1} with it
     err_shaped = ds["z"].values[1:] - ds["z_ref_shaped"].values[:-1]
     z = ds["z"].values
+    euler = euler_deviation_deg(ds)
     return {"energy_kwh": gen - pump, "generated_kwh": gen, "pump_kwh": pump,
             "rms_tracking_error_m": float(np.sqrt(np.mean(err**2))),
             "rms_error_to_shaped_reference_m": float(np.sqrt(np.nanmean(err_shaped**2))),
-            "max_abs_euler_deg": float(euler_deviation_deg(ds).max()),
+            "max_abs_euler_deg": float(euler.max()),
+            "max_abs_roll_pitch_deg": float(euler[:2].max()),
+            "max_abs_yaw_dev_deg": float(euler[2].max()),
             "min_depth_m": float(z.min()), "max_depth_m": float(z.max()),
             "constraint_violations": int(ds.attrs.get("constraint_violations", 0)),
             "qp_failures": int(ds.attrs.get("qp_failures", 0)),
