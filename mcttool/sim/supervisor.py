@@ -98,12 +98,11 @@ class SupervisorSettings:
 class _Limits:
     """Input limits of the supervised turbine: the tanks' range and slew, the wider torque."""
 
-    def __init__(self, inner, tau_ref: float, fraction: float, u_eq):
-        lim = inner
+    def __init__(self, inner_limits, tau_ref: float, fraction: float, u_eq):
         tau_dev = fraction * tau_ref
         self.u_min = np.array([0.0, 0.0, u_eq[2] - tau_dev])
         self.u_max = np.array([1.0, 1.0, u_eq[2] + tau_dev])
-        self.du_max = np.array([lim.du_max[0], lim.du_max[1], 2.0 * tau_dev])
+        self.du_max = np.array([inner_limits.du_max[0], inner_limits.du_max[1], 2.0 * tau_dev])
 
 
 class Supervisor:
