@@ -194,6 +194,7 @@ forecaster = "noisy_truth"
 solver = "daqp"
 jobs = 1
 data = {{ site_a = "{path}" }}
+truth_lowpass_s = 3600
 mpc = {{ depth_rate_max = 0.02, r_delta = [2.0, 2.0, 1.0] }}
 """)
     config = load_config(spec)
