@@ -182,7 +182,9 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)
-    turb = Turbulence(config.seed, 0.5 / Ts) if config.turbulence else None
+    # [options.turbulence] intensity = ... replaces the reference's 37 % (fact sheet §9.2)
+    turb = (Turbulence(config.seed, 0.5 / Ts, **config.options_for("turbulence"))
+            if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)
 

@@ -102,7 +102,9 @@ class StudyConfig:
         in the record's 0.8-5.0 m), ``"calm"``, ``"normal"``, ``"low_current"``, ``"irma"``.
     turbulence : bool
         Add the sub-10-minute turbulence of the reference's spectrum at the turbine
-        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile.
+        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile;
+        ``[options.turbulence] intensity = 0.2`` sets another total intensity than the
+        reference's 0.37 (over 1/3600-10 Hz).
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
         pitch +-6 deg).
