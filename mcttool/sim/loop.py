@@ -29,6 +29,7 @@ from typing import Callable, Protocol
 import numpy as np
 import xarray as xr
 
+from mcttool.plant.environment import is_environment
 from mcttool.power import electrical_power_w, generator_torque, pump_energy_j
 from mcttool.sim.metrics import count_violations
 from mcttool.states import IDX, INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
@@ -41,7 +42,10 @@ class Environment(Protocol):
     """The plant's environment input at a time and plant state."""
 
     def at(self, t: float, x: np.ndarray) -> np.ndarray:
-        """``[U_c, dU_dz, chi_c]`` (m/s, 1/s, rad) at the turbine at time ``t`` (s)."""
+        """``[U_c, dU_dz, chi_c]`` (m/s, 1/s, rad) at the turbine at time ``t`` (s), or a
+        :class:`mcttool.plant.environment.ProfileEnvironment` (what ``Plant.step`` takes).
+        Optional: ``mean_e(t, depth)``, the mean current recorded as ``U_c``, ``dU_dz``,
+        ``chi_c``; ``record()``, variables for the run's dataset."""
 
 
 class ReferenceSource(Protocol):
@@ -104,9 +108,15 @@ class PlannerReference:
     steps_per_plan : int
         Controller samples per planning step.
     start_depth_m : float
+    depth_floor : callable, optional
+        ``depth_floor(t) -> m``: the shallowest depth tracking can hold at ``t`` (e.g.
+        :class:`mcttool.sim.response.DepthFloor`, from the response table and the sea state);
+        a planned target above it is lowered to the first planning depth at or below it.
     """
 
-    def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float):
+    def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float,
+                 depth_floor: Callable[[float], float] | None = None):
+        self.depth_floor = depth_floor
         self.planner = planner
         self.forecaster = forecaster
         self.planning = planning
@@ -114,7 +124,7 @@ class PlannerReference:
         self.target = float(start_depth_m)
         self._rows: dict[str, list] = {k: [] for k in (
             "plan_time", "plan_from_m", "plan_target_m", "plan_forecast_speed",
-            "plan_forecast_time", "plan_forecast_mean", "plan_forecast_std")}
+            "plan_forecast_time", "plan_forecast_mean", "plan_forecast_std", "plan_floor_m")}
 
     def reset(self, field, t0_s: float) -> None:
         """Start an episode of the planner on ``field`` at ``t0_s``."""
@@ -132,7 +142,14 @@ class PlannerReference:
         from_depth = float(grid[np.argmin(np.abs(grid - depth_m))])   # nearest grid depth
         fc = request_forecast(self.forecaster, t, self.planning)
         self.target = float(self.planner.plan(float(t), from_depth, fc))
+        floor = float(self.planning.z_min_m)
+        if self.depth_floor is not None:
+            floor = float(self.depth_floor(float(t)))
+            deeper = grid[grid >= floor - 1e-9]
+            if self.target < floor:
+                self.target = float(deeper[0]) if deeper.size else float(grid[-1])
         r = self._rows
+        r["plan_floor_m"].append(floor)
         r["plan_time"].append(t)
         r["plan_from_m"].append(from_depth)
         r["plan_target_m"].append(self.target)
@@ -154,6 +171,8 @@ class PlannerReference:
         return {
             "plan_from_m": (plan, r["plan_from_m"], {"units": "m"}),
             "plan_target_m": (plan, r["plan_target_m"], {"units": "m"}),
+            "plan_floor_m": (plan, r["plan_floor_m"],
+                             {"units": "m", "long_name": "depth floor tracking can hold"}),
             "plan_forecast_speed": (plan, r["plan_forecast_speed"],
                                     {"units": "m/s", "long_name": "forecast speed at the target"}),
             "plan_forecast_time": (plan, r["plan_forecast_time"],
@@ -175,6 +194,7 @@ _DIAGNOSTIC_UNITS = {
     "z_ref_shaped": ("m", "rate-limited depth reference the MPC tracked, at k+1"),
     "step_time": ("s", "controller step time"),
     "frame_angle": ("rad", "controller frame: filtered bearing change of the turbine"),
+    "supervisor_mode": ("1", "supervisor action (0 none; mcttool.sim.supervisor.MODES)"),
 }
 
 
@@ -187,7 +207,7 @@ class _Recorder:
         self.U = np.full((n, 3), np.nan)
         self.E = np.full((n, 3), np.nan)
         self.series = {k: np.full(n, np.nan) for k in ("z_ref", "tau_gen", "P_gen", "P_pump",
-                                                      *_DIAGNOSTIC_UNITS)}
+                                                      "cable_tension", *_DIAGNOSTIC_UNITS)}
 
     def sample(self, k, x, u, e, diag, z_ref, tau_gen, p_gen, p_pump) -> None:
         self.X[k], self.U[k], self.E[k] = x, u, e
@@ -285,8 +305,16 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
                                f"{depth:.2f} m (reference {reference.now(float(t[k])):.0f} m)")
         e = environment.at(float(t[k]), x)
         diag = controller.diagnostics()["step"]
+        # a profile is recorded as the linear profile of its mean current at the turbine (the
+        # environment's ``mean_e``, without the turbulence the heading cannot and should not
+        # follow), else as the linear profile touching it there
+        if hasattr(environment, "mean_e"):
+            e_rec = environment.mean_e(float(t[k]), depth)
+        else:
+            e_rec = e.equivalent_e(depth) if is_environment(e) else e
+        rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
         tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
-        rec.sample(k, x, u, e, diag, reference.now(float(t[k])), tau,
+        rec.sample(k, x, u, e_rec, diag, reference.now(float(t[k])), tau,
                    float(electrical_power_w(x[IDX["p_r"]], tau, P)),
                    _pump_power_w(u_prev, u, depth + P.z_tank, P, Ts))
         if diag.get("x_hat") is not None:
@@ -295,7 +323,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         u_prev = u
         _report(k, n, t, x, reference, run, wall0, on_step, progress)
     return _dataset(plant, controller, t, rec, reference, trim, run, u_start,
-                    time.perf_counter() - wall0)
+                    time.perf_counter() - wall0, environment)
 
 
 def _pump_power_w(u_prev, u, depth_tanks_m: float, params, Ts: float) -> float:
@@ -316,7 +344,7 @@ def _report(k, n, t, x, reference, run, wall0, on_step, progress) -> None:
 
 
 def _dataset(plant, controller, t, rec: _Recorder, reference, trim, run: LoopRun, u_start,
-             wall_s: float) -> xr.Dataset:
+             wall_s: float, environment=None) -> xr.Dataset:
     units = list(STATE_UNITS) + ["m"] * (3 * plant.n_nodes) + ["m/s"] * (3 * plant.n_nodes)
     data = {name: ("time", rec.X[:, i], {"units": units[i]})
             for i, name in enumerate(plant.state_names)}
@@ -333,12 +361,15 @@ def _dataset(plant, controller, t, rec: _Recorder, reference, trim, run: LoopRun
     meta = {"z_ref": ("m", "reference depth (planned or scheduled)"),
             "tau_gen": ("N m", "generator torque on the rotor"),
             "P_gen": ("W", "electrical power, -tau_gen p_r eta_gen"),
-            "P_pump": ("W", "ballast pumping power"), **_DIAGNOSTIC_UNITS}
+            "P_pump": ("W", "ballast pumping power"),
+            "cable_tension": ("N", "cable tension at the attachment point"), **_DIAGNOSTIC_UNITS}
     for name, (unit, long) in meta.items():
         data[name] = ("time", rec.series[name], {"units": unit, "long_name": long})
     data["P_net"] = ("time", rec.series["P_gen"] - rec.series["P_pump"],
                      {"units": "W", "long_name": "net power"})
     extra = reference.record()
+    if hasattr(environment, "record"):
+        extra.update(environment.record())
     coords = {"time": ("time", t, {"units": "s", "long_name": "time since the field's start"}),
               **extra.pop("_coords", {})}
     data.update(extra)
