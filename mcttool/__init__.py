@@ -38,11 +38,8 @@ _LAZY = {
     "run_scenario": "mcttool.sim.scenarios",
 }
 
-__all__ = ["STATE_NAMES", "INPUT_NAMES", "ENV_NAMES", "__version__", *sorted(_LAZY)]
-
+# The lazy names are reachable as attributes but not listed in __all__: each is documented
+# (and star-imported) from its own module.
+__all__ = ["STATE_NAMES", "INPUT_NAMES", "ENV_NAMES", "__version__"]
 
 __getattr__ = lazy_exports(__name__, _LAZY)[0]
-
-
-def __dir__():
-    return __all__

@@ -8,21 +8,17 @@ either a registered name (``"dqn"``, ``"gp"``, ``"tracking"``, ``"low"``) or an 
 The factories' signatures (``**options`` come from the scenario file's ``[options.NAME]``
 table):
 
-========== ===================================================== =============================
-registry   factory                                               returns
-========== ===================================================== =============================
-planners   ``factory(settings, **options)``                      object with ``plan(t_s,
-           (``settings``: :class:`~mcttool.planning.problem.       depth_m, forecast)`` and
-           PlanningSettings`)                                    optionally ``reset(episode)``
-forecasters``factory(field, *, seed, day, **options)``           object with ``forecast(t0_s,
-           (``field``: the raw field the forecaster may see)     horizon_s, depths, dt_s)``
-controllers``factory(params, *, mpc, **options)``                a :class:`~mcttool.sim.
-           (``params``: :class:`~mcttool.params.Params`,          controller.Controller` with
-           ``mpc``: MPC setting overrides)                       ``trim`` and ``sensors``
-fields     ``factory(**options)``: ``summer``, ``winter`` (the     a field (``times_s``,
-                                                                 ``depths``, ``speed_at``,
-                                                                 ``direction_at``)
-========== ===================================================== =============================
+* planners: ``factory(settings, **options)`` with ``settings`` a
+  :class:`~mcttool.planning.problem.PlanningSettings`; returns an object with
+  ``plan(t_s, depth_m, forecast)`` and optionally ``reset(episode)``;
+* forecasters: ``factory(field, *, seed, day, **options)`` with ``field`` the raw field the
+  forecaster may see; returns an object with ``forecast(t0_s, horizon_s, depths, dt_s)``;
+* controllers: ``factory(params, *, mpc, **options)`` with ``params`` a
+  :class:`~mcttool.params.Params` and ``mpc`` the MPC setting overrides; returns a
+  :class:`~mcttool.sim.controller.Controller` with ``trim`` and ``sensors``;
+* fields: ``factory(**options)``; returns a field with ``times_s``, ``depths``, ``speed_at``
+  and ``direction_at`` (``summer``, ``winter``: the Florida Current sections; ``low``,
+  ``high``: the separable fields).
 """
 
 from __future__ import annotations

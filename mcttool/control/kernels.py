@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mcttool.control.condensed import INF as INF_BOUND
-from mcttool.plant.backends import CFLAGS, _cache_root, _compiler
+from mcttool.plant.backends import CFLAGS, build_shared_library, c_compiler, cache_root
 
 # A bound of this magnitude or more is absent (the QP's 1e20 stand-in for infinity).
 ABSENT = 1.0e18
@@ -43,13 +43,12 @@ def _library_path(cc: str) -> tuple[Path, Path]:
     src = Path(str(resources.files("mcttool").joinpath(_SOURCE)))
     h = hashlib.sha256(src.read_bytes())
     h.update(" ".join((cc, *CFLAGS)).encode())
-    return _cache_root() / f"libmpc_kernels_{h.hexdigest()[:16]}.so", src
+    return cache_root() / f"libmpc_kernels_{h.hexdigest()[:16]}.so", src
 
 
 def _compile(cc: str) -> Path:
     lib, src = _library_path(cc)
-    if lib.is_file():
-        return lib
+    return build_shared_library(lib, [cc, *CFLAGS, str(src), "-o"], "the MPC kernels")
     lib.parent.mkdir(parents=True, exist_ok=True)
     with open(lib.parent / ".lock_mpc_kernels", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)        # one compilation at a time (pytest-xdist)
@@ -73,7 +72,7 @@ def native_library():
     for the numpy twins."""
     if os.environ.get("MCTTOOL_MPC_KERNELS", "") == "numpy":
         return None
-    cc = _compiler()
+    cc = c_compiler()
     if cc is None:
         return None
     try:
@@ -100,7 +99,9 @@ def _addr(a: np.ndarray) -> int:
 
 
 def shape_reference(target: np.ndarray, r_now: float, step: float | None) -> np.ndarray:
-    """Rate-limited reference: ``r_i = r_{i-1} + clip(target_i - r_{i-1}, -step, step)`` from
+    """Rate-limited reference (numpy twin of the shaping kernel).
+
+    ``r_i = r_{i-1} + clip(target_i - r_{i-1}, -step, step)`` from
     ``r_{-1} = r_now`` (``step`` None: the target itself). Plain floats (numpy per element is
     slower for N = 40)."""
     out = np.asarray(target, dtype=float).tolist()
@@ -113,7 +114,9 @@ def shape_reference(target: np.ndarray, r_now: float, step: float | None) -> np.
 
 
 def certify_residuals(H, A, g, lo, hi, v, z) -> np.ndarray:
-    """numpy twin of ``mpc_certify``: ``[primal, stationarity, sign, gap sum, J]`` of a pair
+    """Optimality residuals of a primal-dual pair (numpy twin of ``mpc_certify``).
+
+    ``[primal, stationarity, sign, gap sum, J]`` of a pair
     ``(v, z)`` of ``min 1/2 v'Hv + g'v  s.t.  lo <= A v <= hi`` (rows stacked in any order,
     ``z`` in the same order; NaN residuals if ``v`` or ``z`` is not finite)."""
     if not (np.all(np.isfinite(v)) and np.all(np.isfinite(z))):
@@ -140,7 +143,9 @@ def accepted(res: np.ndarray, tol: float, gap_tol: float) -> bool:
 
 
 class QPDataKernel:
-    """``(g, l, u)`` of the condensed QP from the parameter vector ``p`` (with its trailing 1),
+    """The condensed QP's vectors, written in place by one compiled call.
+
+    ``(g, l, u)`` of the condensed QP from the parameter vector ``p`` (with its trailing 1),
     written into the solver's buffers: ``qp.vectors(p)`` in one compiled call.
 
     Parameters
@@ -173,7 +178,9 @@ class QPDataKernel:
 
 
 class Certificate:
-    """Optimality certificate of ``min 1/2 v'Hv + g'v  s.t.  lo <= [I; C] v <= hi`` bound to
+    """Optimality certificate of the condensed QP, one compiled call per check.
+
+    Certificate of ``min 1/2 v'Hv + g'v  s.t.  lo <= [I; C] v <= hi`` bound to
     fixed data buffers ``g, lo, hi`` (rows: the n boxes, then C's), so that a check costs one
     compiled call.
 

@@ -131,7 +131,7 @@ class MPCSettings:
         the KKT check.
     verify_gap : float or None
         Every proxsuite solution is certified in Python (``qp_solvers.certify``: the
-        ``kkt_tol`` conditions plus sum |multiplier x gap| <= verify_gap max(1, |J|)); one that
+        ``kkt_tol`` conditions plus sum ``|multiplier x gap|`` <= verify_gap ``max(1, |J|)``); one that
         fails is re-solved once by a robust fallback (counted in ``n_retries``); None = off.
         The primal-dual back-end alone returned SOLVED points with wrong active sets.
     rho : float
@@ -140,7 +140,7 @@ class MPCSettings:
         proxsuite iteration limit.
     kkt_tol : float
         A solution whose primal, stationarity or multiplier-sign residual (scaled units) exceeds
-        this, or whose sum of |multiplier x gap| exceeds it times max(1, |J|), counts as a
+        this, or whose sum of ``|multiplier x gap|`` exceeds it times ``max(1, |J|)``, counts as a
         failure (:class:`mcttool.control.kernels.Certificate`).
     """
 
@@ -264,7 +264,7 @@ class StepRecord:
     @property
     def kkt(self) -> dict[str, float]:
         """The certificate's residuals by name (``complementarity`` is the sum of
-        |multiplier x gap|); empty before the first step."""
+        ``|multiplier x gap|``); empty before the first step."""
         if self.certificate is None:
             return {}
         r = self.certificate
@@ -535,7 +535,7 @@ class TrackingMPC:
     def _accept(self, v, z_in, z_box, info) -> tuple[bool, np.ndarray | None]:
         """One acceptance test: the solver's certificate if it made one at ``kkt_tol``, else
         this MPC's (primal, stationarity and multiplier-sign residuals <= ``kkt_tol``, sum of
-        |multiplier x gap| <= ``kkt_tol`` max(1, |J|)). Returns ``(ok, residuals)``."""
+        ``|multiplier x gap|`` <= ``kkt_tol`` ``max(1, |J|)``). Returns ``(ok, residuals)``."""
         if not info.ok:
             return False, None
         if info.certified and self._trust_certificate:

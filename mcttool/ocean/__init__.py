@@ -2,17 +2,22 @@
 
 Modules
 -------
-field         :class:`CurrentField` (xarray time x depth, m/s, depth positive down)
-synthetic     :func:`synthetic_gulf_stream`, the site statistics it is built from (separable)
-florida_current  :func:`~mcttool.ocean.florida_current.florida_current_section`, a meandering
-              section with eddies, wind, baroclinic mode, deep reversals, depth-decorrelated
-              turbulence
-default_data  :func:`load_default_field` (shipped 30-day fields, low and high shear)
-readers       CF NetCDF, CSV (long/wide), RDI WinADCP .mat, MHKiT/dolfyn ADCP datasets
-qc            ADCP quality control with a per-rule report and the reference fill rule
-gp            :class:`~mcttool.ocean.gp.SpatioTemporalGP` and its ``Forecast``
-plots         profile, time-depth map, forecast with bands
-cli           ``mcttool ocean synth | qc | fit | forecast``
+* ``field``: :class:`CurrentField` (xarray time x depth, m/s, depth positive down);
+* ``synthetic``: :func:`synthetic_gulf_stream`, the separable field and the site statistics it
+  is built from;
+* ``florida_current``: :func:`~mcttool.ocean.florida_current.florida_current_section`, a
+  meandering section with eddies, wind, baroclinic mode, deep reversals, depth-decorrelated
+  turbulence;
+* ``default_data``: :func:`load_default_field` (the shipped fields: the ``summer``/``winter``
+  sections and the ``low``/``high`` separable fields);
+* ``describe``: what a field offers a depth planner (``mcttool ocean describe``);
+* ``instruments``, ``readers``: instrument-aware ingest (RDI, Nortek, NOAA, WinADCP .mat, CSV,
+  CF NetCDF) on dolfyn/MHKiT;
+* ``qc``: ADCP quality control with presets and a per-rule report;
+* ``coverage``: what a record must cover for a study or a GP;
+* ``gp``, ``gp_components``: :class:`~mcttool.ocean.gp.SpatioTemporalGP` of the speed, and one
+  per velocity component;
+* ``cli``: ``mcttool ocean synth | describe | qc | fit | forecast``.
 
 Example
 -------

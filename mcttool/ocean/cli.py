@@ -265,7 +265,8 @@ def _fit_field(args):
     """The training field: read, latitude set, resampled if asked, coverage checked."""
     from mcttool.ocean import coverage
     field = _load_input(args)
-    if "qc_mask" not in field.ds and field.ds.attrs.get("reader") in ("dolfyn", "winadcp"):
+    cleaned = "qc_mask" in field.ds or "qc" in field.ds.attrs   # QC records what it applied
+    if not cleaned and field.ds.attrs.get("reader") in ("dolfyn", "winadcp"):
         raise ValueError(f"{args.input} is a raw instrument record; clean it first with "
                          "`mcttool ocean qc` and fit the file it writes")
     if getattr(args, "site_latitude", None) is not None:

@@ -173,16 +173,42 @@ class Backend:
 
 
 # ---------------------------------------------------------------------------------------------
-def _cache_root() -> Path:
+def cache_root() -> Path:
+    """Folder of the compiled libraries (``$MCTTOOL_CACHE``, else ``~/.cache/mcttool``)."""
     root = os.environ.get("MCTTOOL_CACHE")
     return Path(root) if root else Path.home() / ".cache" / "mcttool"
 
 
-def _compiler() -> str | None:
+def c_compiler() -> str | None:
+    """The C compiler to use (``$CC``, cc, gcc or clang), or None when there is none."""
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
             return cc
     return None
+
+
+def build_shared_library(lib: Path, cmd: list[str], what: str) -> Path:
+    """Run the compiler command ``cmd`` (ending in ``-o``; the output path is appended) into
+    ``lib`` once.
+
+    A lock file serialises concurrent builds (pytest-xdist workers); the library is written
+    under a temporary name and renamed, so a file that exists is complete.
+    """
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    if lib.is_file():
+        return lib
+    with open(lib.parent / f".lock_{lib.stem}", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if lib.is_file():
+            return lib
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            out = Path(tmp) / lib.name
+            proc = subprocess.run([*cmd, str(out), "-lm"], capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling {what} failed:\n{' '.join(cmd)}\n"
+                                   f"{proc.stderr[-4000:]}")
+            os.replace(out, lib)
+    return lib
 
 
 def library_path(cable: str, cc: str = "cc"):
@@ -198,7 +224,7 @@ def library_path(cable: str, cc: str = "cc"):
     for f in (src, hdr, drv):
         h.update(f.read_bytes())
     h.update(" ".join((cc, macro, *CFLAGS)).encode())
-    return _cache_root() / f"libmct_{cable}_{h.hexdigest()[:16]}.so", (src, drv), macro
+    return cache_root() / f"libmct_{cable}_{h.hexdigest()[:16]}.so", (src, drv), macro
 
 
 def compile_library(cable: str) -> Path:
@@ -210,29 +236,13 @@ def compile_library(cable: str) -> Path:
         No C compiler on the machine, or the compilation failed (with its output).
     """
     verify_generated(cable)
-    cc = _compiler()
+    cc = c_compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC, or install gcc); "
                            "use backend='casadi' instead")
     lib, (src, drv), macro = library_path(cable, cc)
-    gen = src.parent
-    root = lib.parent
-    root.mkdir(parents=True, exist_ok=True)
-    if lib.is_file():
-        return lib
-    with open(root / f".lock_{cable}", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)        # one compilation at a time (pytest-xdist)
-        if lib.is_file():
-            return lib
-        with tempfile.TemporaryDirectory(dir=root) as tmp:
-            out = Path(tmp) / lib.name
-            cmd = [cc, *CFLAGS, macro, f"-I{gen}", str(src), str(drv), "-o", str(out), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling the {cable} plant failed:\n{' '.join(cmd)}\n"
-                                   f"{proc.stderr[-4000:]}")
-            os.replace(out, lib)
-    return lib
+    cmd = [cc, *CFLAGS, macro, f"-I{src.parent}", str(src), str(drv), "-o"]
+    return build_shared_library(lib, cmd, f"the {cable} plant")
 
 
 _dptr = ctypes.POINTER(ctypes.c_double)

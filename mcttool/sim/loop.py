@@ -312,7 +312,8 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
             e_rec = environment.mean_e(float(t[k]), depth)
         else:
             e_rec = e.equivalent_e(depth) if is_environment(e) else e
-        rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
+        if hasattr(plant, "outputs"):     # a linear test plant has no cable to report
+            rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
         tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
         rec.sample(k, x, u, e_rec, diag, reference.now(float(t[k])), tau,
                    float(electrical_power_w(x[IDX["p_r"]], tau, P)),

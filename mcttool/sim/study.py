@@ -445,7 +445,9 @@ def _execute_missing(config: StudyConfig, staged, hashes: dict, params, progress
                 res = done[p].get(n, {"error": "no result"})
                 if isinstance(res, xr.Dataset):
                     # the client writes every file: a remote cluster needs no shared disk
-                    res.to_netcdf(staged.run_path(p, n))
+                    path = staged.run_path(p, n)
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    res.to_netcdf(path)
                     staged.finish_run(f"{p}/{n}")
                 else:
                     staged.drop_run(f"{p}/{n}")

@@ -23,7 +23,7 @@ def test_library_name_changes_with_the_generated_source(tmp_path, monkeypatch):
 
 
 def test_missing_compiler_is_reported_and_auto_falls_back_to_casadi(monkeypatch, capsys):
-    monkeypatch.setattr(backends, "_compiler", lambda: None)
+    monkeypatch.setattr(backends, "c_compiler", lambda: None)
     with pytest.raises(RuntimeError, match="no C compiler found"):
         backends.compile_library("quasi_static")
     be = backends.get_backend.__wrapped__("quasi_static", "auto")

@@ -19,7 +19,7 @@ kind = "planner"
 name = "tiny"
 [base]
 forecaster = "noisy_truth"
-profiles = ["high"]
+profiles = ["summer"]
 hours = 12
 [grid]
 noise_fraction = [0.1, 0.2]
