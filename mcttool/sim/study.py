@@ -327,7 +327,8 @@ def load_config(path: str | Path | None = None, **overrides) -> StudyConfig:
         raise ValueError(f"{where}: {exc}" if path is not None else str(exc)) from exc
 
 
-def run_profile(config: StudyConfig, profile: str, params=None, report=None) -> dict:
+def run_profile(config: StudyConfig, profile: str, params=None, report=None,
+                on_run=None) -> dict:
     """Offline phase and every planner's online run for one profile (one worker's task).
 
     ``report(kind, *args)`` receives ``("msg", text)`` and ``("step", key, done, total)``
@@ -357,6 +358,8 @@ def run_profile(config: StudyConfig, profile: str, params=None, report=None) -> 
             say("msg", f"{key}: FAILED: {exc}")
             continue
         out[name] = ds
+        if on_run is not None:      # in this process: keep the run on disk at once
+            on_run(profile, name, ds)
         say("msg", f"{key}: {energy_metrics(ds)['energy_kwh']:.1f} kWh net "
                    f"({ds.attrs['wall_s']:.0f} s)")
     return out
@@ -439,16 +442,23 @@ def _execute_missing(config: StudyConfig, staged, hashes: dict, params, progress
             for n in names:
                 staged.begin_run(f"{p}/{n}", hashes[f"{p}/{n}"], staged.run_path(p, n))
         sub = dataclasses.replace(config, profiles=tuple(profiles), planners=names)
-        done = _execute(sub, params, _Progress(progress, bars))
+        written: set = set()
+
+        def keep(p, n, ds):
+            # the client writes every file: a remote cluster needs no shared disk
+            path = staged.run_path(p, n)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            ds.to_netcdf(path)
+            staged.finish_run(f"{p}/{n}")
+            written.add(f"{p}/{n}")
+
+        done = _execute(sub, params, _Progress(progress, bars), on_run=keep)
         for p in profiles:
             for n in names:
                 res = done[p].get(n, {"error": "no result"})
                 if isinstance(res, xr.Dataset):
-                    # the client writes every file: a remote cluster needs no shared disk
-                    path = staged.run_path(p, n)
-                    path.parent.mkdir(parents=True, exist_ok=True)
-                    res.to_netcdf(path)
-                    staged.finish_run(f"{p}/{n}")
+                    if f"{p}/{n}" not in written:
+                        keep(p, n, res)
                 else:
                     staged.drop_run(f"{p}/{n}")
                 results[p][n] = res
@@ -549,7 +559,7 @@ class _Progress:
             bar.close()
 
 
-def _execute(config: StudyConfig, params, report: _Progress) -> dict:
+def _execute(config: StudyConfig, params, report: _Progress, on_run=None) -> dict:
     """Run the profiles: here (one job) or one Dask task per profile."""
     from mcttool.sim.executor import map_tasks
 
@@ -562,7 +572,9 @@ def _execute(config: StudyConfig, params, report: _Progress) -> dict:
                    else f"{profiles[i]}: FAILED: {result}")
 
     try:
-        args = [(config, p, params, report if jobs <= 1 else None) for p in profiles]
+        serial = jobs <= 1
+        args = [(config, p, params, report if serial else None, on_run if serial else None)
+                for p in profiles]
         results = map_tasks(run_profile, args, jobs=jobs, on_result=done)
     finally:
         report.close()

@@ -95,6 +95,13 @@ class SupervisorSettings:
                              "(0, 1]")
 
 
+@dataclass(frozen=True)
+class _Slew:
+    """Slew limits only (a controller that declares no input limits)."""
+
+    du_max: np.ndarray
+
+
 class _Limits:
     """Input limits of the supervised turbine: the tanks' range and slew, the wider torque."""
 
@@ -167,8 +174,13 @@ class Supervisor:
 
     @property
     def limits(self):
-        """The supervised turbine's input limits (tanks 0-1, torque within ``torque_fraction``)."""
-        return _Limits(self.inner.limits, self._tau_ref or _design_torque(self.inner),
+        """The supervised turbine's input limits (tanks 0-1, torque within ``torque_fraction``);
+        the tanks' slew is the inner controller's, else the pumps' rate (``fill_rate_max``)."""
+        inner = getattr(self.inner, "limits", None)
+        if inner is None:
+            rate = self.inner.trim.params.fill_rate_max * self.inner.Ts
+            inner = _Slew(np.array([rate, rate, np.inf]))
+        return _Limits(inner, self._tau_ref or _design_torque(self.inner),
                        self.settings.torque_fraction,
                        self._u_eq if self._u_eq is not None else self.inner.trim.u_eq)
 
