@@ -6,7 +6,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from mcttool.cli_util import (InputError, add_json_flag, add_params_flag, check_out_dir,
                               check_out_file, check_range, emit_json)
