@@ -109,7 +109,9 @@ FIELDS = Registry("field")
 def _dqn(settings, model: str | None = None, **_):
     from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
 
-    return DQNPlanner.load(model or DEFAULT_MODEL)
+    planner = DQNPlanner.load(model or DEFAULT_MODEL)
+    planner.check_settings(settings)
+    return planner
 
 
 def _fixed(depth_m: float):

@@ -179,6 +179,19 @@ class DQNPlanner:
         self.observation = observation
         self._clock_offset_s = 0.0
 
+    #: Settings that fix the network's observation and actions: a run must plan with these.
+    GRID_FIELDS = ("t_p_s", "dz_m", "grid_m", "z_min_m", "z_max_m", "horizon_steps")
+
+    def check_settings(self, settings: PlanningSettings) -> None:
+        """Raise ValueError when ``settings`` plan on another depth grid or clock than the
+        network was trained for (its actions index that grid, its observation that horizon)."""
+        differ = [f"{n} = {getattr(settings, n)!r} (trained for {getattr(self.settings, n)!r})"
+                  for n in self.GRID_FIELDS if getattr(settings, n) != getattr(self.settings, n)]
+        if differ:
+            raise ValueError("the DQN model plans on another grid than this run: "
+                             + ", ".join(differ) + "; train one for these settings with "
+                             "`mcttool plan train` and name it as the scenario's model")
+
     def reset(self, episode) -> None:
         """Take the time of day of the episode's field."""
         self._clock_offset_s = float(episode.field.attrs.get("clock_offset_s", 0.0))

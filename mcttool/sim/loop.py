@@ -197,6 +197,9 @@ _DIAGNOSTIC_UNITS = {
     "supervisor_mode": ("1", "supervisor action (0 none; mcttool.sim.supervisor.MODES)"),
 }
 
+#: Diagnostics that time the computer, not the turbine (marked ``wall_clock = 1``).
+WALL_CLOCK = ("qp_solve_time", "step_time")
+
 
 class _Recorder:
     """Per-sample arrays of one run."""
@@ -365,7 +368,10 @@ def _dataset(plant, controller, t, rec: _Recorder, reference, trim, run: LoopRun
             "P_pump": ("W", "ballast pumping power"),
             "cable_tension": ("N", "cable tension at the attachment point"), **_DIAGNOSTIC_UNITS}
     for name, (unit, long) in meta.items():
-        data[name] = ("time", rec.series[name], {"units": unit, "long_name": long})
+        attrs = {"units": unit, "long_name": long}
+        if name in WALL_CLOCK:
+            attrs["wall_clock"] = 1   # measures the machine: differs between identical runs
+        data[name] = ("time", rec.series[name], attrs)
     data["P_net"] = ("time", rec.series["P_gen"] - rec.series["P_pump"],
                      {"units": "W", "long_name": "net power"})
     extra = reference.record()

@@ -24,7 +24,7 @@ The file::
     planner = ["dqn", "rh_dp", "fixed_50m"]
     seed = {range = [0, 10]}      # also {range = [start, stop, step]}, {linspace = [a, b, n]}
 
-    [grid.params]                 # closed_loop only: plant parameters (same for [base.params])
+    [grid.params]                 # turbine parameters (same for [base.params])
     V_tank = [30.0, 31.25]
 
     [random]                      # optional: n sampled points, crossed with the grid
@@ -35,8 +35,9 @@ The file::
 
 Distributions of ``[random]``: ``uniform = [low, high]``, ``loguniform = [low, high]``,
 ``normal = [mean, std]``, ``integers = [low, high]`` (high excluded) and ``choice = [...]``.
-When neither ``[grid]`` nor ``[random]`` names ``profile`` (or ``planner``), the base
-scenario's ``profiles`` (``planners``) become that axis, so the two are always dimensions.
+When neither ``[grid]`` nor ``[random]`` names ``profile`` (or ``planner``), a scalar
+``[base] profile = "..."`` (``planner``) is a one-value axis, and otherwise the base scenario's
+``profiles`` (``planners``) become that axis, so the two are always dimensions.
 """
 
 from __future__ import annotations
@@ -499,10 +500,12 @@ def spec_from_dict(data: dict, source: str | Path | None = None) -> SweepSpec:
         dists.append(Distribution(key, law, tuple(args)))
 
     names = set(grid) | {d.name for d in dists}
-    if "profile" not in names:
-        grid["profile"] = _axis_values("profile", list(profiles), "base profiles")
-    if "planner" not in names:
-        grid["planner"] = _axis_values("planner", list(planners), "base planners")
+    # a scalar ``[base] profile``/``planner`` is a one-value axis; otherwise the base
+    # scenario's profiles/planners are the axis
+    for one, many in (("profile", profiles), ("planner", planners)):
+        if one not in names:
+            values = [base[one]] if one in base else list(many)
+            grid[one] = _axis_values(one, values, f"base {one}s")
     # placeholders so that the base is complete; every run overrides them
     base.setdefault("profile", grid["profile"][0] if "profile" in grid else "")
     base.setdefault("planner", grid["planner"][0] if "planner" in grid else "")

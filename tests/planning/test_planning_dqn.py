@@ -149,3 +149,16 @@ def test_forecaster_mismatch_names_what_changed():
     assert forecaster_mismatch(rec, now) == ["field 'low shear': GP l_depth_m = 31 now, 30 at training"]
     other = [{"field": "low shear", "kind": "noisy_truth"}]
     assert "at training" in forecaster_mismatch(rec, other)[0]
+
+
+def test_a_dqn_refuses_a_run_on_another_depth_grid():
+    """The network's actions index the depth grid it was trained on: a turbine whose seabed
+    allows only 40-175 m cannot use a 40-200 m model (named, not a forecast error mid-run)."""
+    from mcttool import registry
+    from mcttool.params import Params
+    from mcttool.planning.problem import PlanningSettings
+
+    make = registry.PLANNERS.get("dqn")
+    assert make(PlanningSettings.from_params(Params())).settings.z_max_m == 200.0
+    with pytest.raises(ValueError, match=r"z_max_m = 175.0 \(trained for 200.0\)"):
+        make(PlanningSettings.from_params(Params(z_anchor=200.0)))

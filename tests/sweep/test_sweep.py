@@ -67,10 +67,7 @@ def _numbers(out: Path) -> xr.Dataset:
 
 # -- Dask == serial ----------------------------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.parametrize("text", [PLANNER_SPEC, pytest.param(CLOSED_LOOP_SPEC, marks=pytest.mark.xfail(
-    reason="known bug after the sea-state merge: closed-loop runs on two Dask workers differ "
-           "from the serial ones; open in the session note", strict=False))],
-    ids=["planner", "closed_loop"])
+@pytest.mark.parametrize("text", [PLANNER_SPEC, CLOSED_LOOP_SPEC], ids=["planner", "closed_loop"])
 def test_two_worker_cluster_gives_the_serial_numbers(tmp_path, client, text):
     spec = load_spec(_write(tmp_path, text))
     serial = run_sweep(spec, tmp_path / "serial", serial=True)
@@ -90,13 +87,11 @@ def test_two_worker_cluster_gives_the_serial_numbers(tmp_path, client, text):
             assert s.attrs["sweep_host"].split(":")[-1] == str(os.getpid())
             assert json.loads(d.attrs["sweep_parameters"]) == run.parameters
             for v in s.data_vars:
-                if "solve_time" not in v and np.issubdtype(s[v].dtype, np.number):  # wall clock
+                if not s[v].attrs.get("wall_clock") and np.issubdtype(s[v].dtype, np.number):
                     np.testing.assert_array_equal(s[v].values, d[v].values, err_msg=v)
 
 
 # -- resume ------------------------------------------------------------------------------------
-@pytest.mark.xfail(reason="known bug after the merges: a rerun of the same spec derives other "
-                          "run ids; open in the session note", strict=False)
 def test_resume_skips_finished_runs(tmp_path):
     spec = load_spec(_write(tmp_path, PLANNER_SPEC))
     out = tmp_path / "out"
@@ -122,7 +117,7 @@ def test_resume_skips_finished_runs(tmp_path):
     assert third["n_executed"] == 0 and third["n_done"] == 8
     # the axes in another order are the same runs: nothing to redo
     reordered = spec_from_dict({"kind": "planner",
-                                "base": {"forecaster": "noisy_truth", "profiles": ["high"],
+                                "base": {"forecaster": "noisy_truth", "profiles": ["summer"],
                                          "hours": 12},
                                 "grid": {"seed": [1, 0], "planner": ["rh_dp", "dqn"],
                                          "noise_fraction": [0.2, 0.1]}})
@@ -283,3 +278,13 @@ def test_spec_reads_a_scenario_file_and_namespaced_axes(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing.toml"):
         load_spec(bad)
     assert math.isclose(spec.runs[0].parameters["params.V_tank"], 30.0)
+
+
+def test_a_base_planner_or_profile_is_a_one_value_axis():
+    """``[base] planner = "oracle"`` runs the oracle only, not the scenario's planners."""
+    spec = spec_from_dict({"kind": "planner", "base": {"planner": "oracle", "profile": "low"},
+                           "grid": {"seed": [0, 1]}})
+    assert dict(spec.dims) == {"seed": [0, 1], "profile": ["low"], "planner": ["oracle"]}
+    assert {r.parameters["planner"] for r in spec.runs} == {"oracle"}
+    spec = spec_from_dict({"kind": "planner", "base": {"planners": ["greedy", "rh_dp"]}})
+    assert dict(spec.dims)["planner"] == ["greedy", "rh_dp"]

@@ -54,9 +54,6 @@ def _sweep(tmp_path, field, grid: str, planner: str, power_model: str = "paper")
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known bug: in one sweep process the second anchor depth's run is "
-                          "priced with a forecast on the first run's depth grid (each run alone "
-                          "passes); open in issue 13's note", strict=False)
 def test_a_sweep_of_the_anchor_depth_moves_the_planners_depth_range(tmp_path, deep_fast_field):
     s = _sweep(tmp_path, deep_fast_field, '"params.z_anchor" = [325.0, 200.0]', "oracle")
     assert s["n_failed"] == 0
