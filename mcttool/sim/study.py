@@ -227,7 +227,7 @@ class StudyConfig:
             raise ValueError(f"sea_state {self.sea_state!r} is not one of "
                              f"{', '.join(SEA_STATE_NAMES)}")
         for profile, path in data.items():
-            _check_data_record(path, profile, self.day * 24.0 + self.start_hour + self.hours)
+            _check_data_record(path, profile, self)
 
     def _check_ranges(self) -> None:
         """Ranges of the settings the checks above leave open (before any work starts)."""
@@ -256,27 +256,28 @@ def _reference_turbine():
     return Params.preset()
 
 
-def _check_data_record(path, profile: str, needed_h: float) -> None:
-    """Refuse a data file that cannot be read as a current field or is too short for the study."""
-    span_h = _record_span(str(path), Path(path).stat().st_mtime_ns) / 3600.0
-    # the runs start ``day`` days after the record's first midnight (less than a day after its
-    # first sample)
-    if span_h < needed_h - 24.0:
-        raise ValueError(f"data file {path} of profile {profile!r} spans {span_h:.3g} h; the "
-                         f"study needs at least {needed_h - 24.0:.3g} h (day, start_hour and "
-                         "hours of the scenario)")
+def _check_data_record(path, profile: str, config: "StudyConfig") -> None:
+    """Refuse, before any work starts, a data file that cannot be read as a current field or
+    is too short for the runs (the run-time check :func:`mcttool.ocean.coverage.check_run_length`)."""
+    from mcttool.ocean import coverage
+
+    field = _record(str(path), Path(path).stat().st_mtime_ns)
+    try:
+        coverage.check_run_length(field, config.day * 86400.0 + config.start_hour * 3600.0,
+                                  config.hours, config.truth_lowpass_s)
+    except ValueError as exc:
+        raise ValueError(f"data file {path} of profile {profile!r}: {exc} (day, start_hour, "
+                         "hours and truth_lowpass_s of the scenario)") from None
 
 
-@functools.lru_cache(maxsize=32)
-def _record_span(path: str, mtime_ns: int) -> float:
-    """Length of the record in a current-field NetCDF, s (cached per file version)."""
+@functools.lru_cache(maxsize=8)
+def _record(path: str, mtime_ns: int):
+    """A current-field NetCDF, read once per file version."""
     from mcttool.cli_util import reading
     from mcttool.ocean import CurrentField
 
     with reading(path, "data file"):
-        field = CurrentField.from_netcdf(path)
-    times = field.times_s
-    return float(times[-1] - times[0]) if times.size else 0.0
+        return CurrentField.from_netcdf(path)
 
 
 @functools.lru_cache(maxsize=None)

@@ -226,7 +226,7 @@ CASES = [
     ("study-data-missing", ["study", "--scenario", "data_missing.toml"], ["data_missing.toml"],
      ["missing.nc", "does not exist"]),
     ("study-data-short", ["study", "--scenario", "data_short.toml"],
-     ["data_short.toml", "short.nc"], ["short.nc", "spans 0.167 h", "at least 24 h"]),
+     ["data_short.toml", "short.nc"], ["short.nc", "record spans 0..0.1667 h", "needs up to 48 h"]),
     ("study-data-trunc", ["study", "--scenario", "data_trunc.toml"],
      ["data_trunc.toml", "trunc.nc"], ["trunc.nc", "could not be read"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],

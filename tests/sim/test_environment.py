@@ -121,10 +121,10 @@ def test_a_users_record_is_checked_before_any_run(tmp_path):
     depths = np.arange(0.0, 301.0, 5.0)
     CurrentField.from_arrays(times, depths, np.full((times.size, depths.size), 1.5)).to_netcdf(
         deep)
-    late = load_config(hours=30, day=2, profiles=["site"], data={"site": str(deep)},
-                       forecaster="noisy_truth")
-    with pytest.raises(ValueError, match="h"):
-        RunParts(late).field("site")
+    with pytest.raises(ValueError, match="deep.nc of profile 'site': record spans 0..71.83 h; "
+                                         "a 30 h run from 48 h needs up to 78 h"):
+        load_config(hours=30, day=2, profiles=["site"], data={"site": str(deep)},
+                    forecaster="noisy_truth")
     ok = load_config(hours=1, day=2, profiles=["site"], data={"site": str(deep)},
                      forecaster="noisy_truth")
     assert RunParts(ok).field("site").depths[-1] == 300.0
