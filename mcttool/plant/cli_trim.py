@@ -18,7 +18,9 @@ MAX_DURATION_S = 86400.0
 def _params(args):
     from mcttool.params import load_params
 
-    return load_params(args.params, physics=args.physics)
+    params = load_params(args.params, physics=args.physics)
+    n_cable = getattr(args, "n_cable", None)   # set by the cable variant a command runs
+    return params if n_cable in (None, params.n_cable) else params.replace(n_cable=n_cable)
 
 
 def _add_trim_args(p) -> None:
@@ -125,6 +127,7 @@ def _cmd_linearize(args) -> int:
 
 def _cmd_simulate(args) -> int:
     from mcttool.plant import Plant
+    from mcttool.plant.backends import variant_info, variants
 
     check_range("--duration", args.duration, 0.0, MAX_DURATION_S, "s", low_open=True)
     check_range("--dt", args.dt, 0.0, args.duration, "s", low_open=True)
@@ -134,6 +137,9 @@ def _cmd_simulate(args) -> int:
                          f"{args.dt:g} s steps")
     if args.out:
         check_out_file(args.out)
+    if args.cable not in variants():
+        raise InputError(f"--cable {args.cable!r} must be one of {', '.join(variants())}")
+    args.n_cable = variant_info(args.cable)["n_cable"]   # the variant sets the discretisation
     tr = _trim_from_args(args)
     plant = Plant(tr.params, cable=args.cable)
     u = tr.u_eq.copy()
@@ -209,7 +215,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("simulate", help="simulate the nonlinear plant after a fill step")
     _add_trim_args(p)
-    p.add_argument("--cable", choices=("lumped", "quasi_static"), default="lumped")
+    p.add_argument("--cable", default="lumped",
+                   help="generated cable variant: lumped (default), quasi_static or a finer "
+                        "one (quasi_static_n20: 20 elements); it sets the parameters' n_cable")
     p.add_argument("--duration", type=float, default=600.0, help="simulated time, s")
     p.add_argument("--dt", type=float, default=2.0, help="sample time, s")
     p.add_argument("--fill-step", type=float, default=0.05, help="step on both fills")

@@ -120,3 +120,27 @@ def test_ctrl_c_on_a_dask_sweep_ends_in_one_line(tmp_path):
     assert len(after) == 1 and after[0].startswith("mcttool sweep: interrupted"), err
     assert "Traceback" not in err
     assert not list(Path(tmp_path / "o").rglob("*.part"))    # no half-written file left
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_study_on_dask_workers_ends_in_one_line(tmp_path):
+    """jobs = 2: the profiles run on a Dask LocalCluster; Ctrl-C closes it and says so."""
+    scenario = tmp_path / "two.toml"
+    scenario.write_text('profiles = ["low", "high"]\nplanners = ["fixed_50m", "oracle"]\n'
+                        'forecaster = "noisy_truth"\nsolver = "daqp"\njobs = 2\n')
+    target = tmp_path / "study"
+    proc = _start(["study", "paper", "--hours", "1", "--out", str(target), "--scenario",
+                   str(scenario)], tmp_path)
+    time.sleep(15.0)                          # the cluster is up and the workers are running
+    assert proc.poll() is None, proc.stderr.read()
+    rc, err, took = _interrupt(proc)
+    assert rc == 130, err
+    assert took < INTERRUPT_LIMIT_S
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("mcttool study: interrupted"), err
+    assert not target.exists()                # nothing moved into place
+    staged = tmp_path / "study.partial"
+    if staged.exists():                       # marked, not left looking complete
+        manifest = json.loads((staged / "mcttool-study.json").read_text())
+        assert manifest["state"] == "interrupted"

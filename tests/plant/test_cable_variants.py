@@ -51,3 +51,20 @@ def test_finer_variant_backends_agree():
     scale = np.abs(c["r"]).max()
     assert np.allclose(c["r"], cas["r"], rtol=1e-10, atol=1e-10 * scale)
     assert np.allclose(c["r_n"], cas["r_n"], rtol=1e-9, atol=1e-9 * np.abs(c["r_n"]).max())
+
+
+def test_simulate_runs_the_finer_variant_from_the_command_line(capsys):
+    """`mcttool simulate --cable quasi_static_n20` trims and runs the 20-element cable; after
+    the same fill step it rises like the 5-element cable, not identically (finer sag)."""
+    import json
+
+    from mcttool.cli import main
+
+    depth = {}
+    for cable in ("quasi_static", "quasi_static_n20"):
+        assert main(["simulate", "--cable", cable, "--duration", "60", "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["cable"] == cable
+        depth[cable] = out["final_state"]["z"]
+    assert 45.0 < depth["quasi_static_n20"] < 50.0 and 45.0 < depth["quasi_static"] < 50.0
+    assert 0.01 < abs(depth["quasi_static_n20"] - depth["quasi_static"]) < 0.5
