@@ -19,7 +19,7 @@ import sys
 import control
 import numpy as np
 
-from mcttool.plant.linearize import discretize, eigen_report, linearize
+from mcttool.plant.linearize import discretize, eigen_report, eigen_table, linearize
 from mcttool.plant import Plant
 from mcttool.states import STATE_NAMES
 from mcttool.plant.trim import trim_point
@@ -58,14 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     sys_c = linearize(trim)
     sys_d = discretize(sys_c, Ts=TS_S)
     rep = eigen_report(sys_c)
-    print(f"\n{'mode':>6} {'paper':>20} {'mcttool':>20} {'rel. dist':>9}")
-    for m in rep["matching"]:
-        paper = complex(*m["paper"])
-        ours = complex(*m["ours"])
-        print(f"{m['mode']:>6} {paper.real:9.4f}{paper.imag:+9.4f}j "
-              f"{ours.real:9.4f}{ours.imag:+9.4f}j {m['rel_dist']:9.3f}")
-    print(f"omega_n,max = {rep['omega_n_max']:.3f} rad/s (paper {rep['paper_omega_n_max']}), "
-          f"Shannon bound Ts <= {rep['Ts_max_shannon']:.2f} s")
+    print()
+    print(eigen_table(rep))
 
     t, z_nl, z_lin = depth_step(trim, sys_d)
     print(f"\nfill step +{FILL_STEP}: depth change (m, negative = up)")

@@ -103,7 +103,7 @@ def _cmd_trim(args) -> int:
 
 
 def _cmd_linearize(args) -> int:
-    from mcttool.plant.linearize import eigen_report, linearize
+    from mcttool.plant.linearize import eigen_report, eigen_table, linearize
 
     tr = _trim_from_args(args)
     report = eigen_report(linearize(tr))
@@ -114,14 +114,7 @@ def _cmd_linearize(args) -> int:
         return 0
     print(f"linear model about z = {tr.x_eq[9]:.2f} m, current {tr.e_eq[0]:.4f} m/s, "
           f"shear {tr.e_eq[1]:+.5f} 1/s")
-    print(f"{'paper':>22}  {'ours':>22}  {'rel. dist':>9}  mode")
-    for m in report["matching"]:
-        pa = complex(*m["paper"])
-        ou = complex(*m["ours"])
-        print(f"{pa.real:>10.4f}{pa.imag:+10.4f}i  {ou.real:>10.4f}{ou.imag:+10.4f}i  "
-              f"{m['rel_dist']:>9.1%}  {m['mode']}")
-    print(f"omega_n,max = {report['omega_n_max']:.4f} rad/s (paper 1.29); Shannon bound "
-          f"Ts <= {report['Ts_max_shannon']:.3f} s; Ts = {report['Ts']} s")
+    print(eigen_table(report))
     return 0
 
 

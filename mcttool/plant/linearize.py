@@ -62,6 +62,20 @@ def mode_name(vec: np.ndarray) -> str:
     return _MODE_OF_STATE[STATE_NAMES[int(np.argmax(w))]]
 
 
+def eigen_table(report: dict) -> str:
+    """:func:`eigen_report` as text: each mode beside the paper's, the largest natural
+    frequency and the Shannon sampling bound."""
+    lines = [f"{'paper':>22}  {'ours':>22}  {'rel. dist':>9}  mode"]
+    for m in report["matching"]:
+        pa, ou = complex(*m["paper"]), complex(*m["ours"])
+        lines.append(f"{pa.real:>10.4f}{pa.imag:+10.4f}i  {ou.real:>10.4f}{ou.imag:+10.4f}i  "
+                     f"{m['rel_dist']:>9.1%}  {m['mode']}")
+    lines.append(f"omega_n,max = {report['omega_n_max']:.4f} rad/s (paper "
+                 f"{report['paper_omega_n_max']}); Shannon bound Ts <= "
+                 f"{report['Ts_max_shannon']:.3f} s; Ts = {report['Ts']} s")
+    return "\n".join(lines)
+
+
 def eigen_report(sys: control.StateSpace) -> dict:
     """Eigenvalues, one-to-one matching with the paper's (Hungarian on |lambda - lambda_paper|),
     the dominant mode of each, the largest natural frequency and the Shannon sampling time.
