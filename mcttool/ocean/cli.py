@@ -432,7 +432,15 @@ def register(subparsers) -> None:
     ocean = subparsers.add_parser("ocean", help="current fields: synthesise, QC, fit GP, forecast")
     sub = ocean.add_subparsers(dest="ocean_command", metavar="OCEAN_COMMAND")
     ocean.set_defaults(func=lambda a: (ocean.print_help(), 2)[1])
+    _register_synth(sub)
+    from mcttool.ocean.describe import register_describe
+    register_describe(sub)
+    _register_qc(sub)
+    _register_fit(sub)
+    _register_forecast(sub)
 
+
+def _register_synth(sub) -> None:
     p = sub.add_parser("synth", help="write a synthetic Gulf Stream field")
     p.add_argument("--days", type=float, default=30.0, help="record length, days")
     p.add_argument("--dt", type=float, default=600.0, help="time step, s")
@@ -453,9 +461,8 @@ def register(subparsers) -> None:
     add_json_flag(p)
     p.set_defaults(func=_cmd_synth)
 
-    from mcttool.ocean.describe import register_describe
-    register_describe(sub)
 
+def _register_qc(sub) -> None:
     p = sub.add_parser("qc", help="quality-control an ADCP file")
     p.add_argument("input", help="ADCP file: WinADCP .mat, dolfyn .nc, RDI .000/.pd0, Nortek "
                    ".ad2cp/.wpr, NOAA .json, CSV, CF .nc")
@@ -477,6 +484,8 @@ def register(subparsers) -> None:
     add_json_flag(p)
     p.set_defaults(func=_cmd_qc)
 
+
+def _register_fit(sub) -> None:
     p = sub.add_parser("fit", help="fit the spatio-temporal GP")
     _add_input(p)
     p.add_argument("--train-days", type=float, default=None, help="use only the first N days")
@@ -498,6 +507,8 @@ def register(subparsers) -> None:
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)
 
+
+def _register_forecast(sub) -> None:
     p = sub.add_parser("forecast", help="forecast mean and std from a fitted GP")
     _add_input(p)
     p.add_argument("--model", default="ocean_gp.json", help="GP saved by `mcttool ocean fit`")

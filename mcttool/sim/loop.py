@@ -301,26 +301,10 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         y = sensors.measure(x[:N_STATES], k, rng)
         reference.update(k, float(t[k]), depth_estimate)
         u = np.asarray(controller.step(y, float(t[k]), reference), dtype=float)
-        depth = float(x[IDX["z"]])
-        if not 0.0 <= depth <= P.z_anchor:
-            raise RuntimeError(f"the turbine left the water column at t = {t[k]:.0f} s "
-                               f"({(t[k] - run.t0_s) / 3600:.2f} h into {run.label}): depth "
-                               f"{depth:.2f} m (reference {reference.now(float(t[k])):.0f} m)")
+        _check_in_water(x, float(t[k]), run, reference, P)
         e = environment.at(float(t[k]), x)
         diag = controller.diagnostics()["step"]
-        # a profile is recorded as the linear profile of its mean current at the turbine (the
-        # environment's ``mean_e``, without the turbulence the heading cannot and should not
-        # follow), else as the linear profile touching it there
-        if hasattr(environment, "mean_e"):
-            e_rec = environment.mean_e(float(t[k]), depth)
-        else:
-            e_rec = e.equivalent_e(depth) if is_environment(e) else e
-        if hasattr(plant, "outputs"):     # a linear test plant has no cable to report
-            rec.series["cable_tension"][k] = plant.outputs(x, u, e, float(t[k]))["cable_tension"]
-        tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
-        rec.sample(k, x, u, e_rec, diag, reference.now(float(t[k])), tau,
-                   float(electrical_power_w(x[IDX["p_r"]], tau, P)),
-                   _pump_power_w(u_prev, u, depth + P.z_tank, P, Ts))
+        _record(rec, k, plant, x, u, u_prev, e, environment, diag, reference, float(t[k]), Ts)
         if diag.get("x_hat") is not None:
             depth_estimate = float(diag["x_hat"][IDX["z"]])
         x = plant.step(x, u, e, Ts, t=float(t[k]))
@@ -328,6 +312,34 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         _report(k, n, t, x, reference, run, wall0, on_step, progress)
     return _dataset(plant, controller, t, rec, reference, trim, run, u_start,
                     time.perf_counter() - wall0, environment)
+
+
+def _check_in_water(x, t: float, run: LoopRun, reference, P) -> None:
+    depth = float(x[IDX["z"]])
+    if not 0.0 <= depth <= P.z_anchor:
+        raise RuntimeError(f"the turbine left the water column at t = {t:.0f} s "
+                           f"({(t - run.t0_s) / 3600:.2f} h into {run.label}): depth "
+                           f"{depth:.2f} m (reference {reference.now(t):.0f} m)")
+
+
+def _record(rec: _Recorder, k: int, plant, x, u, u_prev, e, environment, diag, reference,
+            t: float, Ts: float) -> None:
+    """Sample ``k``: state, inputs, current, power terms and the controller's diagnostics."""
+    P = plant.params
+    depth = float(x[IDX["z"]])
+    # a profile is recorded as the linear profile of its mean current at the turbine (the
+    # environment's ``mean_e``, without the turbulence the heading cannot and should not
+    # follow), else as the linear profile touching it there
+    if hasattr(environment, "mean_e"):
+        e_rec = environment.mean_e(t, depth)
+    else:
+        e_rec = e.equivalent_e(depth) if is_environment(e) else e
+    if hasattr(plant, "outputs"):     # a linear test plant has no cable to report
+        rec.series["cable_tension"][k] = plant.outputs(x, u, e, t)["cable_tension"]
+    tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
+    rec.sample(k, x, u, e_rec, diag, reference.now(t), tau,
+               float(electrical_power_w(x[IDX["p_r"]], tau, P)),
+               _pump_power_w(u_prev, u, depth + P.z_tank, P, Ts))
 
 
 def _pump_power_w(u_prev, u, depth_tanks_m: float, params, Ts: float) -> float:
