@@ -365,97 +365,93 @@ def _c_signature(prefix: str, block: Block, model: PlantModel) -> str:
 def _c_block(prefix: str, block: Block, model: PlantModel, mapping) -> str:
     pr = _CPrinter()
     out = dict(block.outputs)
+
+    def c(ex) -> str:
+        return pr.doprint(sp.sympify(ex).xreplace(mapping))
+
     lines = [_c_signature(prefix, block, model) + " {"]
     for sym, ex in out["__reps__"]:
         lines.append(f"    const double {sym.name} = {pr.doprint(ex.xreplace(mapping))};")
     if block.kind in ("f", "jac"):
         lines.append("    double M[49];")
-        for i, ex in enumerate(out["M"]):
-            lines.append(f"    M[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+        lines += [f"    M[{i}] = {c(ex)};" for i, ex in enumerate(out["M"])]
         if block.kind == "f":
-            for i, ex in enumerate(out["b"]):
-                lines.append(f"    xdot[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-            for i, ex in enumerate(out["rest"]):
-                lines.append(f"    xdot[{7 + i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+            lines += [f"    xdot[{i}] = {c(ex)};" for i, ex in enumerate(out["b"])]
+            lines += [f"    xdot[{7 + i}] = {c(ex)};" for i, ex in enumerate(out["rest"])]
             lines.append("    if (mct_solve7(M, xdot, 1)) return -1;")
         else:
-            groups = out["__groups__"]
-            nv = sum(k for _, k in groups)
-            # B = [b | db/dv], row-major with 1 + nv columns; the fill columns are corrected by
-            # -dM/dB_k nu_dot before the solve
-            lines.append(f"    double B[{7 * (1 + nv)}];")
-            for i, ex in enumerate(out["b"]):
-                lines.append(f"    B[{i * (1 + nv)}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-            for k, ex in enumerate(out["b_v"]):
-                i, j = divmod(k, nv)
-                ex = sp.sympify(ex)
-                if ex != 0:
-                    lines.append(f"    B[{i * (1 + nv) + 1 + j}] = {pr.doprint(ex.xreplace(mapping))};")
-                else:
-                    lines.append(f"    B[{i * (1 + nv) + 1 + j}] = 0.0;")
-            lines.append("    double Mc[49]; for (int k = 0; k < 49; ++k) Mc[k] = M[k];")
-            # First solve nu_dot alone (needed for the fill derivative of M), then all columns.
-            lines.append("    double nd[7]; for (int i = 0; i < 7; ++i) nd[i] = B[i * %d];" % (1 + nv))
-            lines.append("    double Mn[49]; for (int k = 0; k < 49; ++k) Mn[k] = M[k];")
-            lines.append("    if (mct_solve7(Mn, nd, 1)) return -1;")
-            lines.append("    double dMf[49], dMa[49];")
-            for i, ex in enumerate(out["dM_dBf"]):
-                lines.append(f"    dMf[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-            for i, ex in enumerate(out["dM_dBa"]):
-                lines.append(f"    dMa[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-            # d(nu_dot)/dB_k = M^-1 (db/dB_k - dM/dB_k nu_dot): correct the u columns first.
-            off_u = sum(k for g, k in groups[:groups.index(("u", 3))])
-            lines.append("    for (int i = 0; i < 7; ++i) {")
-            lines.append("        double sf = 0.0, sa = 0.0;")
-            lines.append("        for (int j = 0; j < 7; ++j) { sf += dMf[7*i+j] * nd[j]; sa += dMa[7*i+j] * nd[j]; }")
-            lines.append(f"        B[i * {1 + nv} + {1 + off_u}] -= sf;")
-            lines.append(f"        B[i * {1 + nv} + {2 + off_u}] -= sa;")
-            lines.append("    }")
-            lines.append(f"    if (mct_solve7(Mc, B, {1 + nv})) return -1;")
-            # Scatter into the outputs.
-            nrest = len(out["rest"])
-            lines.append(f"    for (int i = 0; i < 7; ++i) xdot[i] = B[i * {1 + nv}];")
-            for i, ex in enumerate(out["rest"]):
-                lines.append(f"    xdot[{7 + i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-            col = 0
-            targets = {"x": "f_x", "u": "f_u", "e": "f_e", "n": "f_n"}
-            for gname, width in groups:
-                tgt = targets[gname]
-                lines.append(f"    for (int i = 0; i < 7; ++i) for (int j = 0; j < {width}; ++j)"
-                             f" {tgt}[i * {width} + j] = B[i * {1 + nv} + 1 + {col} + j];")
-                for k in range(nrest):
-                    for j in range(width):
-                        ex = sp.sympify(out["rest_v"][k * nv + col + j])
-                        txt = "0.0" if ex == 0 else pr.doprint(ex.xreplace(mapping))
-                        lines.append(f"    {tgt}[{(7 + k) * width + j}] = {txt};")
-                col += width
+            lines += _c_jacobian_lines(out, c)
     elif block.kind == "outputs":
-        for i, ex in enumerate(out["y"]):
-            lines.append(f"    y[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+        lines += [f"    y[{i}] = {c(ex)};" for i, ex in enumerate(out["y"])]
     elif block.kind == "points":
-        for i, ex in enumerate(out["P"]):
-            lines.append(f"    P[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+        lines += [f"    P[{i}] = {c(ex)};" for i, ex in enumerate(out["P"])]
     elif block.kind == "residual_value":
-        for i, ex in enumerate(out["r"]):
-            lines.append(f"    r[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
+        lines += [f"    r[{i}] = {c(ex)};" for i, ex in enumerate(out["r"])]
     else:  # residual
-        groups = out["__groups__"]
-        nv = sum(k for _, k in groups)
-        for i, ex in enumerate(out["r"]):
-            lines.append(f"    r[{i}] = {pr.doprint(sp.sympify(ex).xreplace(mapping))};")
-        col = 0
-        targets = {"n": "r_n", "x": "r_x", "e": "r_e"}
-        nr = len(out["r"])
-        for gname, width in groups:
-            for k in range(nr):
-                for j in range(width):
-                    ex = sp.sympify(out["r_v"][k * nv + col + j])
-                    txt = "0.0" if ex == 0 else pr.doprint(ex.xreplace(mapping))
-                    lines.append(f"    {targets[gname]}[{k * width + j}] = {txt};")
-            col += width
+        lines += [f"    r[{i}] = {c(ex)};" for i, ex in enumerate(out["r"])]
+        lines += _c_scatter(out["__groups__"], out["r_v"], len(out["r"]), 0,
+                            {"n": "r_n", "x": "r_x", "e": "r_e"}, c)
     lines.append("    return 0;")
     lines.append("}")
     return "\n".join(lines)
+
+
+def _c_scatter(groups, derivs, n_rows: int, row0: int, targets: dict, c,
+               solved_rows: int = 0) -> list[str]:
+    """Rows ``row0..row0 + n_rows`` of each Jacobian block from the symbolic derivatives
+    ``derivs`` (row-major over all groups' columns; zeros written as 0.0). With
+    ``solved_rows``, each block first takes its rows ``0..solved_rows`` from the solved ``B``."""
+    nv = sum(k for _, k in groups)
+    lines, col = [], 0
+    for gname, width in groups:
+        tgt = targets[gname]
+        if solved_rows:
+            lines.append(f"    for (int i = 0; i < {solved_rows}; ++i) for (int j = 0; j < {width}; ++j)"
+                         f" {tgt}[i * {width} + j] = B[i * {1 + nv} + 1 + {col} + j];")
+        for k in range(n_rows):
+            for j in range(width):
+                ex = sp.sympify(derivs[k * nv + col + j])
+                txt = "0.0" if ex == 0 else c(ex)
+                lines.append(f"    {tgt}[{(row0 + k) * width + j}] = {txt};")
+        col += width
+    return lines
+
+
+def _c_jacobian_lines(out: dict, c) -> list[str]:
+    """The ``jac`` block after M: the right-hand sides and their derivatives, the fill
+    correction -dM/dB_k nu_dot, one multi-column solve and the scatter into f_x, f_u, f_e, f_n."""
+    groups = out["__groups__"]
+    nv = sum(k for _, k in groups)
+    # B = [b | db/dv], row-major with 1 + nv columns; the fill columns are corrected by
+    # -dM/dB_k nu_dot before the solve
+    lines = [f"    double B[{7 * (1 + nv)}];"]
+    lines += [f"    B[{i * (1 + nv)}] = {c(ex)};" for i, ex in enumerate(out["b"])]
+    for k, ex in enumerate(out["b_v"]):
+        i, j = divmod(k, nv)
+        ex = sp.sympify(ex)
+        lines.append(f"    B[{i * (1 + nv) + 1 + j}] = {c(ex) if ex != 0 else '0.0'};")
+    lines.append("    double Mc[49]; for (int k = 0; k < 49; ++k) Mc[k] = M[k];")
+    # First solve nu_dot alone (needed for the fill derivative of M), then all columns.
+    lines.append("    double nd[7]; for (int i = 0; i < 7; ++i) nd[i] = B[i * %d];" % (1 + nv))
+    lines.append("    double Mn[49]; for (int k = 0; k < 49; ++k) Mn[k] = M[k];")
+    lines.append("    if (mct_solve7(Mn, nd, 1)) return -1;")
+    lines.append("    double dMf[49], dMa[49];")
+    lines += [f"    dMf[{i}] = {c(ex)};" for i, ex in enumerate(out["dM_dBf"])]
+    lines += [f"    dMa[{i}] = {c(ex)};" for i, ex in enumerate(out["dM_dBa"])]
+    # d(nu_dot)/dB_k = M^-1 (db/dB_k - dM/dB_k nu_dot): correct the u columns first.
+    off_u = sum(k for g, k in groups[:groups.index(("u", 3))])
+    lines.append("    for (int i = 0; i < 7; ++i) {")
+    lines.append("        double sf = 0.0, sa = 0.0;")
+    lines.append("        for (int j = 0; j < 7; ++j) { sf += dMf[7*i+j] * nd[j]; sa += dMa[7*i+j] * nd[j]; }")
+    lines.append(f"        B[i * {1 + nv} + {1 + off_u}] -= sf;")
+    lines.append(f"        B[i * {1 + nv} + {2 + off_u}] -= sa;")
+    lines.append("    }")
+    lines.append(f"    if (mct_solve7(Mc, B, {1 + nv})) return -1;")
+    # Scatter into the outputs: the solved rows, then the kinematic rows' derivatives.
+    lines.append(f"    for (int i = 0; i < 7; ++i) xdot[i] = B[i * {1 + nv}];")
+    lines += [f"    xdot[{7 + i}] = {c(ex)};" for i, ex in enumerate(out["rest"])]
+    return lines + _c_scatter(groups, out["rest_v"], len(out["rest"]), 7,
+                              {"x": "f_x", "u": "f_u", "e": "f_e", "n": "f_n"}, c, solved_rows=7)
 
 
 def c_source(model: PlantModel, blocks: list[Block], water: PlantModel | None = None,
@@ -539,45 +535,55 @@ def casadi_source(model: PlantModel, blocks: list[Block]) -> str:
             if b.name == "f":
                 lines.append(f"    funcs['f'] = Function('mct_f', [{arg_list}], [xdot], [{names_list}], ['xdot'])")
             else:
-                groups = out["__groups__"]
-                nv = sum(k for _, k in groups)
-                nrest = len(out["rest"])
-                lines.append(f"    Bv = reshape({vec(out['b_v'])}, {nv}, 7).T")
-                lines.append(f"    Rv = reshape({vec(out['rest_v'])}, {nv}, {nrest}).T")
-                lines.append(f"    dMf = reshape({vec(out['dM_dBf'])}, 7, 7).T")
-                lines.append(f"    dMa = reshape({vec(out['dM_dBa'])}, 7, 7).T")
-                off_u = sum(k for g, k in groups[:groups.index(('u', 3))])
-                lines.append(f"    Bv[:, {off_u}] = Bv[:, {off_u}] - dMf @ nu_dot")
-                lines.append(f"    Bv[:, {off_u + 1}] = Bv[:, {off_u + 1}] - dMa @ nu_dot")
-                lines.append("    J = vertcat(solve(M, Bv), Rv)")
-                col = 0
-                outs = []
-                for gname, width in groups:
-                    outs.append((f"f_{gname}", f"J[:, {col}:{col + width}]"))
-                    col += width
-                out_exprs = ", ".join(e for _, e in outs)
-                out_names = ", ".join(repr(n) for n, _ in outs)
-                lines.append(f"    funcs['jac'] = Function('mct_jac', [{arg_list}], [xdot, {out_exprs}], "
-                             f"[{names_list}], ['xdot', {out_names}])")
+                lines += _casadi_jacobian_lines(out, vec, arg_list, names_list)
         elif b.name == "outputs":
             lines.append(f"    funcs['outputs'] = Function('mct_outputs', [{arg_list}], [{vec(out['y'])}], "
                          f"[{names_list}], ['y'])")
         else:
-            groups = out["__groups__"]
-            nv = sum(k for _, k in groups)
-            nr = len(out["r"])
-            lines.append(f"    Rv = reshape({vec(out['r_v'])}, {nv}, {nr}).T")
-            col = 0
-            outs = []
-            for gname, width in groups:
-                outs.append((f"r_{gname}", f"Rv[:, {col}:{col + width}]"))
-                col += width
-            lines.append(f"    funcs['residual'] = Function('mct_residual', [x, n, e, p], "
-                         f"[{vec(out['r'])}, {', '.join(e for _, e in outs)}], "
-                         f"['x', 'n', 'e', 'p'], ['r', {', '.join(repr(n) for n, _ in outs)}])")
+            lines += _casadi_residual_lines(out, vec)
     lines.append("    return funcs")
     lines.append("")
     return "\n".join(lines)
+
+
+def _block_columns(groups, prefix: str, matrix: str) -> list[tuple[str, str]]:
+    """(output name, column slice of ``matrix``) of each group of a Jacobian."""
+    outs, col = [], 0
+    for gname, width in groups:
+        outs.append((f"{prefix}_{gname}", f"{matrix}[:, {col}:{col + width}]"))
+        col += width
+    return outs
+
+
+def _casadi_jacobian_lines(out: dict, vec, arg_list: str, names_list: str) -> list[str]:
+    """The CasADi ``jac`` function: the fill-corrected right-hand sides, one solve, the blocks."""
+    groups = out["__groups__"]
+    nv = sum(k for _, k in groups)
+    nrest = len(out["rest"])
+    off_u = sum(k for g, k in groups[:groups.index(('u', 3))])
+    outs = _block_columns(groups, "f", "J")
+    out_exprs = ", ".join(e for _, e in outs)
+    out_names = ", ".join(repr(n) for n, _ in outs)
+    return [f"    Bv = reshape({vec(out['b_v'])}, {nv}, 7).T",
+            f"    Rv = reshape({vec(out['rest_v'])}, {nv}, {nrest}).T",
+            f"    dMf = reshape({vec(out['dM_dBf'])}, 7, 7).T",
+            f"    dMa = reshape({vec(out['dM_dBa'])}, 7, 7).T",
+            f"    Bv[:, {off_u}] = Bv[:, {off_u}] - dMf @ nu_dot",
+            f"    Bv[:, {off_u + 1}] = Bv[:, {off_u + 1}] - dMa @ nu_dot",
+            "    J = vertcat(solve(M, Bv), Rv)",
+            f"    funcs['jac'] = Function('mct_jac', [{arg_list}], [xdot, {out_exprs}], "
+            f"[{names_list}], ['xdot', {out_names}])"]
+
+
+def _casadi_residual_lines(out: dict, vec) -> list[str]:
+    """The CasADi ``residual`` function: the node balance and its blocks."""
+    groups = out["__groups__"]
+    nv = sum(k for _, k in groups)
+    outs = _block_columns(groups, "r", "Rv")
+    return [f"    Rv = reshape({vec(out['r_v'])}, {nv}, {len(out['r'])}).T",
+            f"    funcs['residual'] = Function('mct_residual', [x, n, e, p], "
+            f"[{vec(out['r'])}, {', '.join(e for _, e in outs)}], "
+            f"['x', 'n', 'e', 'p'], ['r', {', '.join(repr(n) for n, _ in outs)}])"]
 
 
 # ---------------------------------------------------------------------------------------------
