@@ -34,9 +34,13 @@ Parts (along-stream ``u``, cross-stream ``v``):
   turn the lower half of the column southward by up to 0.30 m/s (Düing and Johnson 1971).
 * **Tides**: barotropic, rotary, M2/S2/K1/O1 (the amplitudes of
   :data:`mcttool.ocean.synthetic.TIDES`, a choice).
-* **Turbulence**: the fact sheet's §9.2 spectrum (TI = 37 %) of the separable generator, the
-  part 10-minute ensembles resolve, with an exponential depth correlation of length
-  ``turbulence_corr_length`` (choice): an ADCP record decorrelates over depth (facts §5).
+* **Turbulence**: the fact sheet's §9.2 spectrum shape, the part 10-minute ensembles resolve,
+  with an exponential depth correlation of length ``turbulence_corr_length`` (choice): an ADCP
+  record decorrelates over depth (facts §5). Its level is the largest the reference record
+  allows: the normal day's 13 h at 75 m stay within 1.06–1.34 m/s (§9.5), so the ensembles'
+  std is at most 0.28 / 4.84 m/s there (``turbulence_ti`` = 0.135 of the §9.2 spectrum; P1's
+  0.37 is a simulation setting over 1 h – 0.1 s that would put 2.7 times that std into the
+  ensembles). The faster turbulence is the plant's (:class:`mcttool.sim.environment.Turbulence`).
 
 The along/cross components are rotated into east/north by the mean heading (9.25° east of
 north) — with the cross-stream parts and the deep reversal the direction varies with time and
@@ -58,6 +62,25 @@ from mcttool.ocean.synthetic import (MEAN_HEADING_DEG, TIDAL_MINOR_RATIO, TIDES,
 DAY_S = 86400.0
 YEAR_DAYS = 365.25
 RHO_SEAWATER = 1025.0           # kg/m^3, standard surface seawater density
+
+#: The reference record's "normal" day at 75 m (fact sheet §9.5): 13 h of ensembles with mean
+#: 1.19 m/s and range 1.06–1.34 m/s. It bounds the ensemble-resolved turbulence.
+RECORD_NORMAL_DAY = {"hours": 13.0, "mean_m_s": 1.19, "range_m_s": 1.34 - 1.06}
+#: Expected range of 78 independent standard normal samples (13 h of 10-min ensembles).
+_RANGE_78_NORMALS = 4.84
+
+
+def _resolved_turbulence_ti(dt: float = 600.0) -> float:
+    """TI of the §9.2 spectrum whose 10-min-resolved part (1/3600 Hz to Nyquist, boxcar
+    ensembles) has the relative std the normal day's range allows when all of it is
+    turbulence: ``sigma / U = range / (4.84 mean)`` (iid ensembles; an upper bound)."""
+    n = int(round(30 * DAY_S / dt))
+    f = np.fft.rfftfreq(n, dt)
+    band = (f >= TURBULENCE_BAND_HZ[0]) & (f > 0) & (f < 0.5 / dt)
+    var_37 = np.sum(turbulence_psd(f[band], 1.0) * np.sinc(f[band] * dt) ** 2) / (n * dt)
+    day = RECORD_NORMAL_DAY
+    rel_std = day["range_m_s"] / (_RANGE_78_NORMALS * day["mean_m_s"])
+    return float(round(TURBULENCE_TI * rel_std / np.sqrt(var_37), 3))
 
 #: name -> (value, unit, source). Every number the generator uses; "choice" where the
 #: published record gives none.
@@ -117,7 +140,9 @@ PARAMETERS: dict[str, tuple[float, str, str]] = {
     "deep_event_duration_max": (3.0, "days", "choice"),
     "water_depth": (325.0, "m", "seabed at the anchor, mcttool.params.Params.z_anchor"),
     # turbulence
-    "turbulence_ti": (TURBULENCE_TI, "", "fact sheet §9.2 (P1), over 1 h – 0.1 s"),
+    "turbulence_ti": (_resolved_turbulence_ti(), "", "fact sheet §9.2 spectrum, its level "
+                      "bounded by the record's normal day (§9.5: 13 h at 75 m within "
+                      "1.06–1.34 m/s); P1's TI = 0.37 would give the ensembles 2.7x that std"),
     "turbulence_corr_length": (30.0, "m", "choice: exp(-|dz| / L) depth correlation"),
     # direction
     "mean_heading": (MEAN_HEADING_DEG, "deg", "middle of 4.3°–14.2° at 75 m (§9.5)"),

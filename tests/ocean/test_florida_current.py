@@ -266,10 +266,24 @@ def test_turbulence_level_is_the_fact_sheet_spectrum(month):
     n, dt = month["t_s"].size, 600.0
     f = np.fft.rfftfreq(n, dt)
     band = (f >= syn.TURBULENCE_BAND_HZ[0]) & (f < 0.5 / dt)
-    var_unit = np.sum(syn.turbulence_psd(f[band], 1.0) * np.sinc(f[band] * dt) ** 2) / (n * dt)
+    var_unit = np.sum(syn.turbulence_psd(f[band], 1.0, _p("turbulence_ti"))
+                      * np.sinc(f[band] * dt) ** 2) / (n * dt)
     realised = np.var(month["turbulence"][0], axis=0)
     mean = fc.mean_profile(month["z"])
     np.testing.assert_allclose(realised / (var_unit * mean ** 2), 1.0, atol=0.12)
+
+
+def test_ensemble_turbulence_is_bounded_by_the_records_normal_day(month):
+    """The record's normal day (fact sheet §9.5) keeps 13 h at 75 m within 0.28 m/s about
+    1.19 m/s: the resolved turbulence alone, scaled to that mean, spans about that (median
+    over 13 h windows), and P1's TI = 0.37 would span 2.7 times more."""
+    j = int(np.argmin(np.abs(month["z"] - 75.0)))
+    u = month["turbulence"][0][:, j] / fc.mean_profile(month["z"])[j] * 1.19
+    n = 78
+    windows = u[: u.size // n * n].reshape(-1, n)
+    median_range = float(np.median(windows.max(1) - windows.min(1)))
+    assert 0.15 < median_range < 0.28 * 1.15
+    assert _p("turbulence_ti") == pytest.approx(0.37 / 2.74, abs=0.002)
 
 
 def test_tides_are_barotropic_with_the_declared_constituents(month):
