@@ -4,9 +4,9 @@ Offline phase (paper Fig. 2): per profile, fit the GP on the historical (trainin
 embedded field and load the shipped DQN. Online phase: :func:`mcttool.sim.run.run_one` for
 every planner on the same held-out day, closed on the nonlinear plant with the lumped cable.
 
-The plant is driven by the *true* field -- by default the embedded record with the paper's 1 h
-running mean (``truth_lowpass_s``) -- while the forecaster conditions on the raw ensembles as
-measured. The profiles run in parallel on Dask workers (``jobs``), each fitting its own GP.
+The plant is driven by the *true* field -- by default the raw 10-minute ensembles of the
+embedded record (``truth_lowpass_s`` smooths it) -- while the forecaster conditions on the same
+raw ensembles as measured. The profiles run in parallel on Dask workers (``jobs``), each fitting its own GP.
 
 Outputs (a folder):
 
@@ -81,13 +81,11 @@ class StudyConfig:
     model : str or None
         DQN zip (default: the shipped one).
     truth_lowpass_s : float or None
-        The current that drives the plant (and that the oracle knows): the embedded field with
-        a centred running mean of this width, s (default 3600, the paper's processing of its
-        ADCP record, P1 §9.4); None or 0 = the raw 10-minute ensembles, what a real turbine
-        meets. The forecaster and the DQN always see the raw ensembles, as measured. The raw
-        current is not the default because the controller and the supervisor do not yet hold
-        the 35-205 m band in it (the turbine is carried up faster than the tanks can flood;
-        docs/performance.md).
+        The current that drives the plant (and that the oracle knows): None or 0 (default) =
+        the raw 10-minute ensembles of the record, what a real turbine meets; a width in s = the
+        record with a centred running mean of that width (3600: the paper's processing of its
+        ADCP record, P1 §9.4). The forecaster and the DQN always see the raw ensembles, as
+        measured.
     solver : str
         QP back-end of the MPC (:class:`mcttool.control.mpc.MPCSettings` ``solver``).
     jobs : int or None
@@ -115,8 +113,9 @@ class StudyConfig:
         in the record's 0.8-5.0 m), ``"calm"``, ``"normal"``, ``"low_current"``, ``"irma"``.
     turbulence : bool
         Add the sub-10-minute turbulence of the reference's spectrum at the turbine
-        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile (default off: it
-        belongs with the raw current, ``truth_lowpass_s = 0``);
+        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile (default off:
+        at the reference's intensity the supervisor does not hold the depth band in it,
+        docs/performance.md);
         ``[options.turbulence] intensity = 0.2`` sets another total intensity than the
         reference's 0.37 (over 1/3600-10 Hz).
     supervisor : bool
@@ -136,7 +135,7 @@ class StudyConfig:
     seed: int = 0
     start_depth_m: float = 50.0
     model: str | None = None
-    truth_lowpass_s: float | None = 3600.0
+    truth_lowpass_s: float | None = None
     solver: str = "proxsuite"
     jobs: int | None = None
     data: dict | None = None
