@@ -2,10 +2,12 @@
  *
  * They do, on preallocated buffers, the scalar work of TrackingMPC.make_step that costs more
  * in Python than in arithmetic: the rate-limited reference and the scaled parameter vector
- * (mpc_prepare), the QP's linear term and bounds from it (mpc_qp_data), the optimality certificate of a QP solution (mpc_certify) and the new input
- * with its clip to the level bounds (mpc_finish). Each has a numpy twin in kernels.py that
- * gives the same numbers (tests/control/test_mpc_kernels.py); the operations and their order
- * follow the Python code, so both give the same doubles.
+ * (mpc_prepare), the QP's linear term and bounds from it (mpc_qp_data), the optimality
+ * certificate of a QP solution (mpc_certify), the polish of a solution on its active set
+ * (mpc_polish) and the new input with its clip to the level bounds (mpc_finish). Each has a
+ * numpy twin in kernels.py or qp_solvers.py (tests/control/test_mpc_kernels.py); the operations
+ * and their order follow the Python code, so both give the same doubles -- except the polish,
+ * whose twin solves the Schur system by LU instead of Cholesky (agreement to round-off).
  */
 #include <math.h>
 
@@ -166,4 +168,81 @@ int mpc_finish(int nu, const double *u_prev, const double *move, const double *m
         u_out[i] = c;
     }
     return clipped;
+}
+
+/* Polish of a QP solution on its active set (ProxsuiteSolver._polish): the rows i of
+ * A = [I; C] ((n + m) x n, row-major) with |z_i| > threshold max(1, max|z|) are taken as
+ * equalities at the bound of z_i's sign (hi if z_i > 0, else lo) and
+ *   min 1/2 v'Hv + g'v  s.t.  A_a v = b_a
+ * is solved through the Schur complement S = A_a H^-1 A_a' (symmetric positive definite for
+ * independent rows; Cholesky): S lam = -(b_a + A_a H^-1 g), v = -H^-1 g - (A_a H^-1)' lam,
+ * z_out = lam on the active rows, 0 elsewhere. Hinv (n x n) and AHinv = A H^-1 ((n + m) x n)
+ * are precomputed. Work: idx (n + m ints), S ((n + m)^2 doubles at most k^2 used), rhs (n + m).
+ * Returns the number of active rows, or -1 if S is not positive definite (dependent rows;
+ * nothing usable is written then). */
+int mpc_polish(int n, int m, const double *Hinv, const double *A, const double *AHinv,
+               const double *g, const double *lo, const double *hi, const double *z,
+               double threshold, int *idx, double *S, double *rhs, double *v_out,
+               double *z_out)
+{
+    int i, j, r, k = 0;
+    const int nr = n + m;
+    double zmax = 1.0, cut;
+    for (i = 0; i < nr; i++)
+        if (fabs(z[i]) > zmax) zmax = fabs(z[i]);
+    cut = threshold * zmax;
+    for (i = 0; i < nr; i++) {
+        z_out[i] = 0.0;
+        if (fabs(z[i]) > cut) idx[k++] = i;
+    }
+    for (i = 0; i < n; i++) {           /* v = -H^-1 g */
+        const double *Hi = Hinv + (long)i * n;
+        double s = 0.0;
+        for (j = 0; j < n; j++) s += Hi[j] * g[j];
+        v_out[i] = -s;
+    }
+    if (k == 0) return 0;
+    for (r = 0; r < k; r++) {           /* S (lower triangle) and the right-hand side */
+        const double *Mr = AHinv + (long)idx[r] * n;
+        double s = 0.0;
+        for (j = 0; j < n; j++) s += Mr[j] * g[j];
+        rhs[r] = -((z[idx[r]] > 0.0 ? hi[idx[r]] : lo[idx[r]]) + s);
+        for (i = 0; i <= r; i++) {
+            const double *Ai = A + (long)idx[i] * n;
+            double t = 0.0;
+            for (j = 0; j < n; j++) t += Mr[j] * Ai[j];
+            S[(long)r * k + i] = t;
+        }
+    }
+    for (j = 0; j < k; j++) {           /* Cholesky S = L L' in place (lower triangle) */
+        double d = S[(long)j * k + j];
+        for (r = 0; r < j; r++) d -= S[(long)j * k + r] * S[(long)j * k + r];
+        if (!(d > 0.0)) return -1;
+        d = sqrt(d);
+        S[(long)j * k + j] = d;
+        for (i = j + 1; i < k; i++) {
+            double t = S[(long)i * k + j];
+            for (r = 0; r < j; r++) t -= S[(long)i * k + r] * S[(long)j * k + r];
+            S[(long)i * k + j] = t / d;
+        }
+    }
+    for (i = 0; i < k; i++) {           /* L y = rhs, then L' lam = y (lam in rhs) */
+        double t = rhs[i];
+        for (r = 0; r < i; r++) t -= S[(long)i * k + r] * rhs[r];
+        rhs[i] = t / S[(long)i * k + i];
+    }
+    for (i = k - 1; i >= 0; i--) {
+        double t = rhs[i];
+        for (r = i + 1; r < k; r++) t -= S[(long)r * k + i] * rhs[r];
+        rhs[i] = t / S[(long)i * k + i];
+    }
+    for (r = 0; r < k; r++) {           /* v -= (A_a H^-1)' lam */
+        const double *Mr = AHinv + (long)idx[r] * n;
+        const double lam = rhs[r];
+        z_out[idx[r]] = lam;
+        for (j = 0; j < n; j++) v_out[j] -= Mr[j] * lam;
+    }
+    for (j = 0; j < n; j++)
+        if (!isfinite(v_out[j])) return -1;
+    return k;
 }

@@ -1,9 +1,9 @@
 """Compiled per-sample kernels of the tracking MPC, with numpy twins.
 
-``make_step`` does three small pieces of scalar work around the QP solve: the rate-limited
-reference and the scaled parameter vector (:func:`prepare`), the optimality certificate of the
-returned point (:class:`Certificate`) and the new input clipped to its level bounds
-(:func:`finish`). Written in numpy, they are some forty calls of about a microsecond each;
+``make_step`` does small pieces of scalar work around the QP solve: the rate-limited
+reference and the scaled parameter vector (:func:`prepare`), the polish of a returned point on
+its active set (:class:`Polisher`), its optimality certificate (:class:`Certificate`) and the
+new input clipped to its level bounds (:func:`finish`). Written in numpy, they are some forty calls of about a microsecond each;
 ``mcttool/_native/mpc_kernels.c`` does each in one call on buffers allocated once. The library
 is compiled with the system C compiler into the cache folder the plant uses
 (``$MCTTOOL_CACHE`` or ``~/.cache/mcttool``), named by a hash of its source; without a compiler
@@ -87,6 +87,8 @@ def native_library():
     lib.mpc_qp_data.restype = None
     lib.mpc_certify.argtypes = [_i, _i] + [_p] * 7 + [_d, _d, _p, _p]
     lib.mpc_certify.restype = _i
+    lib.mpc_polish.argtypes = [_i, _i] + [_p] * 7 + [_d] + [_p] * 5
+    lib.mpc_polish.restype = _i
     lib.mpc_finish.argtypes = [_i] + [_p] * 6 + [_d, _p]
     lib.mpc_finish.restype = _i
     return lib
@@ -223,6 +225,70 @@ class Certificate:
         r = self.residuals
         return {"primal": float(r[0]), "dual": float(r[1]), "sign": float(r[2]),
                 "complementarity": float(r[3]), "objective": float(r[4])}
+
+
+class Polisher:
+    """Exact solution of the condensed QP on the active set of a primal-dual pair, one compiled
+    call (``mpc_polish``; numpy twin below).
+
+    The rows ``i`` of ``A = [I; C]`` with ``|z_i| > threshold max(1, max|z|)`` are held at the
+    bound of ``z_i``'s sign and the equality-constrained QP is solved through the Schur
+    complement ``S = A_a H^-1 A_a'`` (``H^-1`` precomputed): ``S lam = -(b_a + A_a H^-1 g)``,
+    ``v = -H^-1 g - (A_a H^-1)' lam``. The result is a deterministic function of the active set
+    and the data, exact to round-off.
+
+    Parameters
+    ----------
+    H : ndarray (n, n)
+    C : ndarray (m, n)
+    g, lo, hi : ndarray (n,), (n + m,), (n + m,)
+        The solver's data buffers (rows ``[I; C]``), filled by the caller.
+    v_out, z_out : ndarray (n,), (n + m,)
+        Where the polished pair is written (e.g. a :class:`Certificate`'s ``v`` and ``z``).
+    threshold : float
+        Relative multiplier size that makes a row active.
+    """
+
+    def __init__(self, H, C, g, lo, hi, v_out, z_out, threshold):
+        n, m = H.shape[0], C.shape[0]
+        self.n, self.m, self.threshold = n, m, float(threshold)
+        Hinv = np.linalg.inv(np.asarray(H, dtype=float))
+        self.Hinv = np.ascontiguousarray(0.5 * (Hinv + Hinv.T))
+        self.A = np.ascontiguousarray(np.vstack([np.eye(n), C]))
+        self.AHinv = np.ascontiguousarray(self.A @ self.Hinv)
+        self.g, self.lo, self.hi = g, lo, hi
+        self.z = np.zeros(n + m)                # the multipliers that name the active set
+        self.v_out, self.z_out = v_out, z_out
+        self._lib = native_library()
+        if self._lib is not None:
+            self._idx = np.zeros(n + m, dtype=np.int32)
+            self._S = np.zeros((n + m) ** 2)
+            self._rhs = np.zeros(n + m)
+            a = _addr
+            self._args = (n, m, a(self.Hinv), a(self.A), a(self.AHinv), a(g), a(lo), a(hi),
+                          a(self.z), self.threshold, self._idx.ctypes.data, a(self._S),
+                          a(self._rhs), a(v_out), a(z_out))
+
+    def __call__(self) -> bool:
+        """Polish on the active set of ``self.z``; False if its rows are dependent (the
+        outputs are then not a solution)."""
+        if self._lib is not None:
+            return self._lib.mpc_polish(*self._args) >= 0
+        z = self.z
+        act = np.flatnonzero(np.abs(z) > self.threshold * max(1.0, float(np.max(np.abs(z)))))
+        self.z_out[:] = 0.0
+        if act.size == 0:
+            self.v_out[:] = -(self.Hinv @ self.g)
+            return True
+        Ma = self.AHinv[act]
+        b = np.where(z[act] > 0, self.hi[act], self.lo[act])
+        try:
+            lam = np.linalg.solve(Ma @ self.A[act].T, -(b + Ma @ self.g))
+        except np.linalg.LinAlgError:
+            return False
+        self.z_out[act] = lam
+        self.v_out[:] = -(self.Hinv @ self.g) - lam @ Ma
+        return bool(np.all(np.isfinite(self.v_out)))
 
 
 class StepKernels:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcttool.control.kernels import Certificate, accepted, certify_residuals
+from mcttool.control.kernels import Certificate, Polisher, accepted, certify_residuals
 
 BIG = 1.0e19
 
@@ -244,9 +244,9 @@ class ProxsuiteSolver(_DataBuffers):
         self._C_solver = self._A_cert if self._stacked else C
         self.cert = Certificate(H, C, self.g, self.lo, self.hi)
         self.certificate_tol = (verify_tol, verify_gap if verify_gap is not None else 1e-6)
-        Hinv = np.linalg.inv(H)
-        self._Hinv = 0.5 * (Hinv + Hinv.T)
-        self._AHinv = self._A_cert @ self._Hinv
+        # the polished pair is written straight into the certificate's buffers
+        self._polisher = Polisher(H, C, self.g, self.lo, self.hi, self.cert.v, self.cert.z,
+                                  polish_threshold)
         # the robust fallback, initialised at its first use
         self._fallback = self._make_qp("primal", proxqp.InitialGuess.NO_INITIAL_GUESS, eps_abs,
                                        max_iter, mu_in, 1e-7, eps_primal_inf, stacked=False)
@@ -330,23 +330,15 @@ class ProxsuiteSolver(_DataBuffers):
 
     def _polish(self, g, v, z):
         """Re-solve the equality-constrained QP on the active set that ``(v, z)`` identifies
-        (rows whose multiplier is nonzero, at the bound of its sign) through the Schur
-        complement ``A H^-1 A'`` with ``H^-1`` precomputed: exact to round-off, and a
-        deterministic function of the active set (proxsuite's PrimalDualLDLT results differ by
-        ~1e-12 between instances). None if the active rows are dependent."""
-        act = np.flatnonzero(np.abs(z) > self.polish_threshold * max(1.0, np.max(np.abs(z))))
-        if act.size == 0:
-            return -self._Hinv @ g, np.zeros_like(z)
-        Ma = self._AHinv[act]                       # A_act H^-1
-        b = np.where(z[act] > 0, self.hi[act], self.lo[act])
-        S = Ma @ self._A_cert[act].T
-        try:
-            lam = np.linalg.solve(S, -(b + Ma @ g))
-        except np.linalg.LinAlgError:
+        (rows whose multiplier is nonzero, at the bound of its sign; :class:`~mcttool.control.
+        kernels.Polisher`): exact to round-off, and a deterministic function of the active set
+        (proxsuite's PrimalDualLDLT results differ by ~1e-12 between instances). Returns
+        ``(v, z)`` (copies), or None if the active rows are dependent. ``g`` must be the
+        solver's buffer ``self.g``."""
+        self._polisher.z[:] = z
+        if not self._polisher():
             return None
-        z_p = np.zeros_like(z)
-        z_p[act] = lam
-        return -(self._Hinv @ g) - lam @ Ma, z_p
+        return self.cert.v.copy(), self.cert.z.copy()
 
     def _certified(self, v, z) -> bool:
         self.cert.v[:] = v
@@ -365,9 +357,10 @@ class ProxsuiteSolver(_DataBuffers):
             z = np.concatenate([rz[n_in:n_in + n], rz[:n_in]])
         ok = r.info.status == self._solved
         if ok and self.polish:
-            polished = self._polish(g, v, z)
-            if polished is not None and self._certified(*polished):
-                return True, True, polished[0], polished[1]
+            # polished into the certificate's buffers and checked there, without copies
+            self._polisher.z[:] = z
+            if self._polisher() and self.cert.check(*self.certificate_tol):
+                return True, True, self.cert.v.copy(), self.cert.z.copy()
         if ok and self.verify_gap is not None:
             ok = self._certified(v, z)
             return ok, ok, v, z

@@ -1,14 +1,15 @@
 """The compiled per-sample kernels of the MPC give the numbers of their numpy twins and of the
 condensed QP's own ``vectors``; the certificate accepts exact solutions and rejects wrong ones
-(wrong sign, not stationary, infeasible, NaN); a step with the numpy twins gives the inputs of a
+(wrong sign, not stationary, infeasible, NaN); the compiled polish gives quadprog's solution
+from its active set, as its numpy twin does, and refuses dependent rows; a step with the numpy twins gives the inputs of a
 step with the compiled kernels."""
 
 import numpy as np
 import pytest
 
 from mcttool.control import kernels
-from mcttool.control.kernels import (Certificate, QPDataKernel, StepKernels, accepted,
-                                     certify_residuals, native_library)
+from mcttool.control.kernels import (Certificate, Polisher, QPDataKernel, StepKernels,
+                                     accepted, certify_residuals, native_library)
 from mcttool.control.mpc import MPCSettings, TrackingMPC
 from mcttool.control.qp_solvers import QuadprogSolver
 
@@ -112,6 +113,45 @@ def test_certificate_compiled_equals_numpy_and_rejects_wrong_points(model, sysd)
         v_nan[3] = np.nan
         assert not both(v_nan, z)
     assert n_active > 3
+
+
+@needs_cc
+def test_polish_from_the_active_set_gives_the_exact_solution(model, sysd):
+    """Given only quadprog's active set (the signs of its multipliers, perturbed in size), the
+    compiled polish and its numpy twin return quadprog's solution and multipliers, which pass
+    the certificate; a row given twice (dependent active rows) is refused."""
+    qp, pairs = _certificate_pairs(model, sysd)
+    n, m = qp.n, qp.n_in
+    g, lo, hi = np.zeros(n), np.zeros(n + m), np.zeros(n + m)
+    bufs = [(np.zeros(n), np.zeros(n + m)) for _ in range(2)]
+    fast = Polisher(qp.H, qp.C, g, lo, hi, *bufs[0], 1e-9)
+    slow = numpy_twin(Polisher(qp.H, qp.C, g, lo, hi, *bufs[1], 1e-9))
+    cert = Certificate(qp.H, qp.C, g, lo, hi)
+    rng = np.random.default_rng(5)
+    n_active = 0
+    for gk, lok, hik, v, z in pairs:
+        g[:], lo[:], hi[:] = gk, lok, hik
+        z_guess = z * rng.uniform(0.5, 2.0, z.size)     # only the active set and signs
+        for p in (fast, slow):
+            p.z[:] = z_guess
+            assert p()
+            np.testing.assert_allclose(p.v_out, v, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(p.z_out, z, rtol=1e-7, atol=1e-7 * max(1, abs(z).max()))
+        np.testing.assert_allclose(bufs[0][0], bufs[1][0], rtol=0, atol=1e-10)
+        cert.v[:], cert.z[:] = bufs[0]
+        assert cert.check(1e-6, 1e-6)
+        n_active += int(np.sum(np.abs(z) > 1e-9))
+    assert n_active > 30
+    # two bounds of the same variable active at once: S is singular
+    H2 = np.eye(2)
+    C2 = np.array([[1.0, 0.0]])
+    g2, lo2, hi2 = np.zeros(2), np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0])
+    for lib in (True, False):
+        p = Polisher(H2, C2, g2, lo2, hi2, np.zeros(2), np.zeros(3), 1e-9)
+        if not lib:
+            numpy_twin(p)
+        p.z[:] = [1.0, 0.0, 1.0]                  # box row 0 and C's row (the same row)
+        assert not p()
 
 
 def test_certificate_agrees_with_the_generic_stacked_form(model, sysd):
