@@ -161,7 +161,16 @@ def main(argv=None) -> int:
         **{**tuning, **raw, "retry_cold": True, "backend": "primal", "mu_in": 0.1,
            "eps_primal_inf": 1e-4})
     # proxsuite's own knobs on the default solve (each with the polish + certificate + fallback)
-    for label, kw in (("mu_in 1e-4", {"mu_in": 1e-4}),
+    from proxsuite import proxqp
+    for label, kw in (("PrimalLDLT back-end", {"backend": "primal"}),
+                      ("eps_abs 1e-7", {"eps_abs": 1e-7}),
+                      ("eps_abs 1e-6", {"eps_abs": 1e-6}),
+                      ("PDAL merit function",
+                       {"settings": {"merit_function_type": proxqp.MeritFunctionType.PDAL}}),
+                      ("alpha_bcl 0.5", {"settings": {"alpha_bcl": 0.5}}),
+                      ("equality-constrained initial guess", {"settings": {
+                          "initial_guess": proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS}}),
+                      ("mu_in 1e-4", {"mu_in": 1e-4}),
                       ("warm_shifted + mu_in 1e-4", {"mu_in": 1e-4, "warm_start": "warm_shifted"}),
                       ("iterative refinement 1", {"settings": {"nb_iterative_refinement": 1}}),
                       ("infeasibility check every 1000",

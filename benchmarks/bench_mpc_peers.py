@@ -86,7 +86,7 @@ class DoMPCController:
     """The same MPC in do-mpc (module docstring), in the scaled deviation variables of
     ``mpc`` (the recorded TrackingMPC)."""
 
-    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-10):
+    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-11):
         import casadi as ca
         import do_mpc
 
@@ -134,9 +134,16 @@ class DoMPCController:
         m.settings.store_full_solution = False
         m.settings.supress_ipopt_output()
         if solver == "ipopt":
-            # IPOPT's "acceptable" exit (tolerance 1e-6 by default) no looser than its tol
+            # IPOPT on the same problem to the same accuracy: its "acceptable" exit (1e-6 by
+            # default) no looser than its tol; the bounds as given (IPOPT relaxes every bound
+            # by bound_relax_factor, 1e-8 by default, times max(1, |bound|)); and no
+            # gradient-based scaling of its own: the NLP is in mcttool's scaled units already,
+            # and IPOPT would divide the objective by max gradient / nlp_scaling_max_gradient
+            # (the slack weight 1e3 / 100), loosening its stationarity test tenfold
             m.settings.nlpsol_opts.update({"ipopt.tol": ipopt_tol,
-                                           "ipopt.acceptable_tol": ipopt_tol})
+                                           "ipopt.acceptable_tol": ipopt_tol,
+                                           "ipopt.bound_relax_factor": 0.0,
+                                           "ipopt.nlp_scaling_method": "none"})
         dx = x - (ca.DM(t_r) * r + ca.DM(T_w) @ w)
         quad = lambda q, y: 0.5 * ca.sum1(ca.DM(q) * y ** 2)          # noqa: E731
         lterm = quad(q_stage, dx) + hold * (quad(r_delta, v) + quad(r_input, u_now))
@@ -303,7 +310,7 @@ def main(argv=None) -> int:
                     help="comma-separated parts of controller names to replay (alone)")
     ap.add_argument("--qpsol", default="",
                     help="comma-separated CasADi QP plugins for do-mpc's NLP, e.g. qpoases,osqp")
-    ap.add_argument("--ipopt-tol", type=float, default=1e-10, help="IPOPT's tol")
+    ap.add_argument("--ipopt-tol", type=float, default=1e-11, help="IPOPT's tol")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     if not 20 <= args.steps <= 20000:
