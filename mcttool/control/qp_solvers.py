@@ -133,8 +133,9 @@ class ProxsuiteSolver(_DataBuffers):
     ``update_preconditioner=False``, proxsuite's default): ``H`` and ``C`` never change.
 
     A SOLVED point is polished (the equality-constrained QP on its active set solved exactly,
-    ``polish``) and certified in Python (:func:`certify`, deterministic, ~30 us) unless
-    ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
+    ``polish``; :class:`~mcttool.control.kernels.Polisher`) and certified (the compiled
+    :class:`~mcttool.control.kernels.Certificate`, numpy reference :func:`certify`;
+    deterministic) unless ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
     by a robust fallback (PrimalLDLT back-end, no initial guess, proxsuite's duality-gap check)
     and counted in ``n_retries``. The per-sample data live in one buffer (``data``, see
     :class:`_DataBuffers`): ``solve()`` after writing ``g, l, u`` in place, or
@@ -328,24 +329,12 @@ class ProxsuiteSolver(_DataBuffers):
         self._fallback.solve()
         return self._fallback.results
 
-    def _polish(self, g, v, z):
-        """Re-solve the equality-constrained QP on the active set that ``(v, z)`` identifies
-        (rows whose multiplier is nonzero, at the bound of its sign; :class:`~mcttool.control.
-        kernels.Polisher`): exact to round-off, and a deterministic function of the active set
-        (proxsuite's PrimalDualLDLT results differ by ~1e-12 between instances). Returns
-        ``(v, z)`` (copies), or None if the active rows are dependent. ``g`` must be the
-        solver's buffer ``self.g``."""
-        self._polisher.z[:] = z
-        if not self._polisher():
-            return None
-        return self.cert.v.copy(), self.cert.z.copy()
-
     def _certified(self, v, z) -> bool:
         self.cert.v[:] = v
         self.cert.z[:] = z
         return self.cert.check(*self.certificate_tol)
 
-    def _accept(self, r, g):
+    def _accept(self, r):
         """``(ok, certified, v, z)`` of a proxsuite result (polished if ``polish``), with
         ``z = [z_box; z_in]``."""
         v = np.array(r.x)
@@ -357,7 +346,9 @@ class ProxsuiteSolver(_DataBuffers):
             z = np.concatenate([rz[n_in:n_in + n], rz[:n_in]])
         ok = r.info.status == self._solved
         if ok and self.polish:
-            # polished into the certificate's buffers and checked there, without copies
+            # the exact solution on the active set z names (kernels.Polisher: a deterministic
+            # function of the active set, where proxsuite's PrimalDualLDLT points differ by
+            # ~1e-12 between instances), written into the certificate's buffers, checked there
             self._polisher.z[:] = z
             if self._polisher() and self.cert.check(*self.certificate_tol):
                 return True, True, self.cert.v.copy(), self.cert.z.copy()
@@ -372,14 +363,14 @@ class ProxsuiteSolver(_DataBuffers):
         g, l, u = self.g, self.l, self.u
         r = self._solve_main(g, l, u)
         iters = int(r.info.iter)
-        ok, certified, v, z = self._accept(r, g)
+        ok, certified, v, z = self._accept(r)
         if not ok and self.retry_cold:
             # proxsuite can report false PRIMAL_INFEASIBLE, or SOLVED with a wrong active set;
             # one robust solve decides, and the retry is counted
             self.n_retries += 1
             r = self._solve_fallback(g, l, u)
             iters += int(r.info.iter)
-            ok, certified, v, z = self._accept(r, g)
+            ok, certified, v, z = self._accept(r)
         dt = time.perf_counter() - t0
         self._x, self._z = v, z
         status = str(r.info.status).split(".")[-1]
