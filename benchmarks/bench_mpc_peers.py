@@ -86,7 +86,7 @@ class DoMPCController:
     """The same MPC in do-mpc (module docstring), in the scaled deviation variables of
     ``mpc`` (the recorded TrackingMPC)."""
 
-    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-11):
+    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-12):
         import casadi as ca
         import do_mpc
 
@@ -310,7 +310,7 @@ def main(argv=None) -> int:
                     help="comma-separated parts of controller names to replay (alone)")
     ap.add_argument("--qpsol", default="",
                     help="comma-separated CasADi QP plugins for do-mpc's NLP, e.g. qpoases,osqp")
-    ap.add_argument("--ipopt-tol", type=float, default=1e-11, help="IPOPT's tol")
+    ap.add_argument("--ipopt-tol", type=float, default=1e-12, help="IPOPT's tol")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     if not 20 <= args.steps <= 20000:
