@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mcttool.control.kernels import Certificate, accepted, certify_residuals
+from mcttool.control.kernels import Certificate, Polisher, accepted, certify_residuals
 
 BIG = 1.0e19
 
@@ -133,8 +133,9 @@ class ProxsuiteSolver(_DataBuffers):
     ``update_preconditioner=False``, proxsuite's default): ``H`` and ``C`` never change.
 
     A SOLVED point is polished (the equality-constrained QP on its active set solved exactly,
-    ``polish``) and certified in Python (:func:`certify`, deterministic, ~30 us) unless
-    ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
+    ``polish``; :class:`~mcttool.control.kernels.Polisher`) and certified (the compiled
+    :class:`~mcttool.control.kernels.Certificate`, numpy reference :func:`certify`;
+    deterministic) unless ``verify_gap`` is None; a solve that is not SOLVED or fails the certificate is repeated once
     by a robust fallback (PrimalLDLT back-end, no initial guess, proxsuite's duality-gap check)
     and counted in ``n_retries``. The per-sample data live in one buffer (``data``, see
     :class:`_DataBuffers`): ``solve()`` after writing ``g, l, u`` in place, or
@@ -244,9 +245,9 @@ class ProxsuiteSolver(_DataBuffers):
         self._C_solver = self._A_cert if self._stacked else C
         self.cert = Certificate(H, C, self.g, self.lo, self.hi)
         self.certificate_tol = (verify_tol, verify_gap if verify_gap is not None else 1e-6)
-        Hinv = np.linalg.inv(H)
-        self._Hinv = 0.5 * (Hinv + Hinv.T)
-        self._AHinv = self._A_cert @ self._Hinv
+        # the polished pair is written straight into the certificate's buffers
+        self._polisher = Polisher(H, C, self.g, self.lo, self.hi, self.cert.v, self.cert.z,
+                                  polish_threshold)
         # the robust fallback, initialised at its first use
         self._fallback = self._make_qp("primal", proxqp.InitialGuess.NO_INITIAL_GUESS, eps_abs,
                                        max_iter, mu_in, 1e-7, eps_primal_inf, stacked=False)
@@ -328,32 +329,12 @@ class ProxsuiteSolver(_DataBuffers):
         self._fallback.solve()
         return self._fallback.results
 
-    def _polish(self, g, v, z):
-        """Re-solve the equality-constrained QP on the active set that ``(v, z)`` identifies
-        (rows whose multiplier is nonzero, at the bound of its sign) through the Schur
-        complement ``A H^-1 A'`` with ``H^-1`` precomputed: exact to round-off, and a
-        deterministic function of the active set (proxsuite's PrimalDualLDLT results differ by
-        ~1e-12 between instances). None if the active rows are dependent."""
-        act = np.flatnonzero(np.abs(z) > self.polish_threshold * max(1.0, np.max(np.abs(z))))
-        if act.size == 0:
-            return -self._Hinv @ g, np.zeros_like(z)
-        Ma = self._AHinv[act]                       # A_act H^-1
-        b = np.where(z[act] > 0, self.hi[act], self.lo[act])
-        S = Ma @ self._A_cert[act].T
-        try:
-            lam = np.linalg.solve(S, -(b + Ma @ g))
-        except np.linalg.LinAlgError:
-            return None
-        z_p = np.zeros_like(z)
-        z_p[act] = lam
-        return -(self._Hinv @ g) - lam @ Ma, z_p
-
     def _certified(self, v, z) -> bool:
         self.cert.v[:] = v
         self.cert.z[:] = z
         return self.cert.check(*self.certificate_tol)
 
-    def _accept(self, r, g):
+    def _accept(self, r):
         """``(ok, certified, v, z)`` of a proxsuite result (polished if ``polish``), with
         ``z = [z_box; z_in]``."""
         v = np.array(r.x)
@@ -365,9 +346,12 @@ class ProxsuiteSolver(_DataBuffers):
             z = np.concatenate([rz[n_in:n_in + n], rz[:n_in]])
         ok = r.info.status == self._solved
         if ok and self.polish:
-            polished = self._polish(g, v, z)
-            if polished is not None and self._certified(*polished):
-                return True, True, polished[0], polished[1]
+            # the exact solution on the active set z names (kernels.Polisher: a deterministic
+            # function of the active set, where proxsuite's PrimalDualLDLT points differ by
+            # ~1e-12 between instances), written into the certificate's buffers, checked there
+            self._polisher.z[:] = z
+            if self._polisher() and self.cert.check(*self.certificate_tol):
+                return True, True, self.cert.v.copy(), self.cert.z.copy()
         if ok and self.verify_gap is not None:
             ok = self._certified(v, z)
             return ok, ok, v, z
@@ -379,14 +363,14 @@ class ProxsuiteSolver(_DataBuffers):
         g, l, u = self.g, self.l, self.u
         r = self._solve_main(g, l, u)
         iters = int(r.info.iter)
-        ok, certified, v, z = self._accept(r, g)
+        ok, certified, v, z = self._accept(r)
         if not ok and self.retry_cold:
             # proxsuite can report false PRIMAL_INFEASIBLE, or SOLVED with a wrong active set;
             # one robust solve decides, and the retry is counted
             self.n_retries += 1
             r = self._solve_fallback(g, l, u)
             iters += int(r.info.iter)
-            ok, certified, v, z = self._accept(r, g)
+            ok, certified, v, z = self._accept(r)
         dt = time.perf_counter() - t0
         self._x, self._z = v, z
         status = str(r.info.status).split(".")[-1]
