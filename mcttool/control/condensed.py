@@ -190,40 +190,10 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
     n_p = nx + nu + nx + N + 1
     ix0, iu, iw, ir, iy = 0, nx, nx + nu, 2 * nx + nu, 2 * nx + nu + N
 
-    # S[k] = sum_{m<k} A^m, Apow[k] = A^k.
-    Apow = [np.eye(nx)]
-    S = [np.zeros((nx, nx))]
-    for _ in range(N):
-        S.append(S[-1] + Apow[-1])
-        Apow.append(A @ Apow[-1])
+    Theta, F, Fref = _predictions(A, B, Bm, Cz, N, Nc, n, n_p, steady_inputs,
+                                  (ix0, iu, iw, ir, iy))
 
-    t_r, T_w = _steady_target(A, B, Cz, steady_inputs)
-
-    # Stacked state predictions x_i = Theta_i v + F_i p (i = 1..N) and their targets.
-    Theta = np.zeros((N, nx, n))
-    F = np.zeros((N, nx, n_p))       # free response
-    Fref = np.zeros((N, nx, n_p))    # steady target x_s(r_i)
-    for i in range(1, N + 1):
-        for l_ in range(min(i, Nc)):
-            Theta[i - 1, :, l_ * nu:(l_ + 1) * nu] = S[i - l_] @ Bm
-        F[i - 1, :, ix0:ix0 + nx] = Apow[i]
-        F[i - 1, :, iu:iu + nu] = S[i] @ B
-        F[i - 1, :, iw:iw + nx] = S[i]
-        Fref[i - 1, :, ir + i - 1] = t_r
-        Fref[i - 1, :, iy] = -t_r
-        Fref[i - 1, :, iw:iw + nx] = T_w
-
-    # Cost, eq. (22): stage and terminal state weights on x_i - x_s(r_i).
-    H = np.zeros((n, n))
-    G = np.zeros((n, n_p))
-    for i in range(1, N + 1):
-        q = q_term if i == N else q_stage
-        if not np.any(q):
-            continue
-        Th = Theta[i - 1]
-        E = F[i - 1] - Fref[i - 1]
-        H += Th.T @ (q[:, None] * Th)
-        G += Th.T @ (q[:, None] * E)
+    H, G = _state_cost(Theta, F, Fref, q_stage, q_term, n, n_p)
 
     # Input levels u_j = u_prev + sum_{l<=j} du_l (j < Nc): lower-triangular block of ones.
     Lsum = np.kron(np.tril(np.ones((Nc, Nc))), np.diag(ms))
@@ -242,8 +212,51 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
     Fz = np.stack([Cz[0] @ F[i] for i in range(N)])
     Fz[:, iy] += 1.0
 
-    # Inequalities: input levels (two-sided), depth upper z - eps <= z_hi,
-    # depth lower z + eps >= z_lo.
+    C, l0, u0, Lp, Up = _inequalities(Lsum, Ez, Fz, u_lo, u_hi, z_lo, z_hi, N, Nc, nu, n,
+                                      n_p, iu)
+
+    lb = np.concatenate([np.tile(-du_max / ms, Nc), [0.0]])
+    ub = np.concatenate([np.tile(du_max / ms, Nc), [INF]])
+
+    Xs = Fref[-1]
+    return CondensedQP(H=H, g0=g0, G=G, C=C, l0=l0, u0=u0, Lp=Lp, Up=Up, lb=lb, ub=ub, Fz=Fz, Ez=Ez,
+                       Xs=Xs, nx=nx, nu=nu, N=N, Nc=Nc)
+
+
+def _predictions(A, B, Bm, Cz, N: int, Nc: int, n: int, n_p: int, steady_inputs, idx):
+    """Stacked state predictions ``x_i = Theta_i v + F_i p`` (i = 1..N) and their steady
+    targets ``Fref_i p`` (Theta, F, Fref with shapes (N, nx, n), (N, nx, n_p), (N, nx, n_p))."""
+    ix0, iu, iw, ir, iy = idx
+    nx, nu = B.shape
+    # S[k] = sum_{m<k} A^m, Apow[k] = A^k.
+    Apow = [np.eye(nx)]
+    S = [np.zeros((nx, nx))]
+    for _ in range(N):
+        S.append(S[-1] + Apow[-1])
+        Apow.append(A @ Apow[-1])
+
+    t_r, T_w = _steady_target(A, B, Cz, steady_inputs)
+
+    Theta = np.zeros((N, nx, n))
+    F = np.zeros((N, nx, n_p))       # free response
+    Fref = np.zeros((N, nx, n_p))    # steady target x_s(r_i)
+    for i in range(1, N + 1):
+        for l_ in range(min(i, Nc)):
+            Theta[i - 1, :, l_ * nu:(l_ + 1) * nu] = S[i - l_] @ Bm
+        F[i - 1, :, ix0:ix0 + nx] = Apow[i]
+        F[i - 1, :, iu:iu + nu] = S[i] @ B
+        F[i - 1, :, iw:iw + nx] = S[i]
+        Fref[i - 1, :, ir + i - 1] = t_r
+        Fref[i - 1, :, iy] = -t_r
+        Fref[i - 1, :, iw:iw + nx] = T_w
+    return Theta, F, Fref
+
+
+def _inequalities(Lsum, Ez, Fz, u_lo, u_hi, z_lo: float, z_hi: float, N: int, Nc: int, nu: int,
+                  n: int, n_p: int, iu: int):
+    """Rows ``l0 + Lp p <= C v <= u0 + Up p``: input levels (two-sided), then the depth
+    upper bound ``z - eps <= z_hi`` and lower bound ``z + eps >= z_lo`` per stage."""
+    n_du = nu * Nc
     n_in = n_du + 2 * N
     C = np.zeros((n_in, n))
     l0 = np.full(n_in, -INF)
@@ -266,10 +279,21 @@ def build_condensed_qp(A, B, Cz, *, N: int, Nc: int, q_stage: np.ndarray, q_term
     C[lo, -1] = 1.0
     l0[lo] = z_lo
     Lp[lo] = -Fz
+    return C, l0, u0, Lp, Up
 
-    lb = np.concatenate([np.tile(-du_max / ms, Nc), [0.0]])
-    ub = np.concatenate([np.tile(du_max / ms, Nc), [INF]])
 
-    Xs = Fref[-1]
-    return CondensedQP(H=H, g0=g0, G=G, C=C, l0=l0, u0=u0, Lp=Lp, Up=Up, lb=lb, ub=ub, Fz=Fz, Ez=Ez,
-                       Xs=Xs, nx=nx, nu=nu, N=N, Nc=Nc)
+def _state_cost(Theta, F, Fref, q_stage, q_term, n: int, n_p: int):
+    """Hessian and parameter gradient of paper eq. (22)'s state terms: stage and terminal
+    weights on the predicted deviation ``x_i - x_s(r_i)``."""
+    N = Theta.shape[0]
+    H = np.zeros((n, n))
+    G = np.zeros((n, n_p))
+    for i in range(1, N + 1):
+        q = q_term if i == N else q_stage
+        if not np.any(q):
+            continue
+        Th = Theta[i - 1]
+        E = F[i - 1] - Fref[i - 1]
+        H += Th.T @ (q[:, None] * Th)
+        G += Th.T @ (q[:, None] * E)
+    return H, G
