@@ -33,7 +33,8 @@ BIG = 1.0e19
 #                      mu and rho reset to their defaults), native box bounds; ~15 % faster
 #                      on the MPC QP, but with the duality-gap check it is not deterministic
 #                      (two identical runs differ by up to 1e-7 after a few samples)
-#   previous         : WARM_START_WITH_PREVIOUS_RESULT, native box bounds (the STACK.md pitfall)
+#   previous         : WARM_START_WITH_PREVIOUS_RESULT, native box bounds (reports SOLVED
+#                      with large KKT residuals here; the certificate catches them)
 #   warm             : WARM_START with the previous (x, z) passed explicitly, box stacked into C
 #   warm_shifted     : as "warm" but with the previous solution shifted by one sample
 WARM_STARTS = ("cold", "cold_previous", "previous", "warm", "warm_shifted")
