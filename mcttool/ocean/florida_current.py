@@ -66,20 +66,30 @@ RHO_SEAWATER = 1025.0           # kg/m^3, standard surface seawater density
 #: The reference record's "normal" day at 75 m (fact sheet §9.5): 13 h of ensembles with mean
 #: 1.19 m/s and range 1.06–1.34 m/s. It bounds the ensemble-resolved turbulence.
 RECORD_NORMAL_DAY = {"hours": 13.0, "mean_m_s": 1.19, "range_m_s": 1.34 - 1.06}
-#: Expected range of 78 independent standard normal samples (13 h of 10-min ensembles).
-_RANGE_78_NORMALS = 4.84
+
+
+def expected_normal_range(n: int) -> float:
+    """Expected range of ``n`` independent standard normal samples,
+    ``E[R_n] = int 1 - Phi(x)^n - (1 - Phi(x))^n dx`` (4.84 for n = 78)."""
+    from scipy import integrate, stats
+
+    def integrand(x):
+        return 1.0 - stats.norm.cdf(x) ** n - stats.norm.sf(x) ** n
+    return float(integrate.quad(integrand, -12.0, 12.0, limit=200)[0])
 
 
 def _resolved_turbulence_ti(dt: float = 600.0) -> float:
     """TI of the §9.2 spectrum whose 10-min-resolved part (1/3600 Hz to Nyquist, boxcar
     ensembles) has the relative std the normal day's range allows when all of it is
-    turbulence: ``sigma / U = range / (4.84 mean)`` (iid ensembles; an upper bound)."""
+    turbulence: ``sigma / U = range / (E[R_n] mean)`` with n the day's ensembles (iid; an
+    upper bound). The variance sum runs over a 30-day record's frequencies."""
     n = int(round(30 * DAY_S / dt))
     f = np.fft.rfftfreq(n, dt)
     band = (f >= TURBULENCE_BAND_HZ[0]) & (f > 0) & (f < 0.5 / dt)
     var_37 = np.sum(turbulence_psd(f[band], 1.0) * np.sinc(f[band] * dt) ** 2) / (n * dt)
     day = RECORD_NORMAL_DAY
-    rel_std = day["range_m_s"] / (_RANGE_78_NORMALS * day["mean_m_s"])
+    ensembles = int(round(day["hours"] * 3600.0 / dt))
+    rel_std = day["range_m_s"] / (expected_normal_range(ensembles) * day["mean_m_s"])
     return float(round(TURBULENCE_TI * rel_std / np.sqrt(var_37), 3))
 
 #: name -> (value, unit, source). Every number the generator uses; "choice" where the

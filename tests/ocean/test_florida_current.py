@@ -284,6 +284,9 @@ def test_ensemble_turbulence_is_bounded_by_the_records_normal_day(month):
     median_range = float(np.median(windows.max(1) - windows.min(1)))
     assert 0.15 < median_range < 0.28 * 1.15
     assert _p("turbulence_ti") == pytest.approx(0.37 / 2.74, abs=0.002)
+    # the expected range of n normals: 2/sqrt(pi) for two samples (analytic), 4.83 for 78
+    assert fc.expected_normal_range(2) == pytest.approx(2 / np.sqrt(np.pi), rel=1e-9)
+    assert fc.expected_normal_range(78) == pytest.approx(4.835, abs=0.002)
 
 
 def test_tides_are_barotropic_with_the_declared_constituents(month):
