@@ -196,6 +196,24 @@ def _bracket(grid: np.ndarray, x: np.ndarray):
     return i, w
 
 
+def depth_interp(depths: np.ndarray, row: np.ndarray, z) -> np.ndarray:
+    """Linear interpolation of one time's ``row`` (on ``depths``) at the depths ``z`` (inside
+    them), the depth step of :meth:`SpeedField.speed_at`."""
+    zs = np.atleast_1d(np.asarray(z, dtype=float))
+    out = np.empty(zs.size)
+    for m, zm in enumerate(zs.tolist()):     # a few depths: scalar arithmetic, same rounding
+        j, w = _bracket_scalar(depths, zm)
+        out[m] = row[j] * (1.0 - w) + row[j + 1] * w
+    return out
+
+
+def _bracket_scalar(grid: np.ndarray, x: float) -> tuple[int, float]:
+    """:func:`_bracket` of one value."""
+    i = min(max(int(np.searchsorted(grid, x, side="right")) - 1, 0), grid.size - 2)
+    lo, hi = float(grid[i]), float(grid[i + 1])
+    return i, min(max((x - lo) / (hi - lo), 0.0), 1.0)
+
+
 @dataclass(frozen=True)
 class SpeedField:
     """Current speed on a (time, depth) grid: the plain-array form the planners work on.
@@ -324,6 +342,32 @@ class SpeedField:
             return np.zeros((t.size, z.size))
         east, north = (self._bilinear(c, t, z) for c in self._components)
         return np.arctan2(east, north)
+
+    def rows_at(self, t_s: float) -> tuple:
+        """The field at one time on all its depths: ``(speed, east, north)``, m/s.
+
+        The time interpolation of :meth:`speed_at` (same arithmetic, so the same values at
+        the field's depths); east and north are None for a field without direction. The
+        closed loop asks for one time several times per sample (the plant's profile, the
+        recorded current, the controller), so the last time's rows are kept.
+        """
+        t = float(t_s)
+        cache = self.__dict__.get("_rows_cache")
+        if cache is not None and cache[0] == t:
+            return cache[1]
+        tol = 1e-6
+        if not self.times_s[0] - tol <= t <= self.times_s[-1] + tol:
+            raise ValueError(f"time {t:.0f} s is outside the field "
+                             f"[{self.times_s[0]:.0f}, {self.times_s[-1]:.0f}] s")
+        i, w = _bracket_scalar(self.times_s, t)
+
+        def row(values):
+            return values[i] * (1.0 - w) + values[i + 1] * w
+
+        comps = self.__dict__.get("_components")
+        rows = (row(self.speed),) + ((None, None) if comps is None else tuple(map(row, comps)))
+        object.__setattr__(self, "_rows_cache", (t, rows))
+        return rows
 
     def _bilinear(self, values: np.ndarray, t: np.ndarray, z: np.ndarray) -> np.ndarray:
         it, wt = _bracket(self.times_s, t)

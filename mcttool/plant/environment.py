@@ -361,21 +361,31 @@ class ProfileEnvironment:
         """The flat array the compiled driver reads (layout in ``mct_driver.c``)."""
         z, v = self.depths, self.velocity
         if self.sea is None or self.sea.calm:
-            fr = cp = np.zeros(0)
             nf = nd = 0
+            waves = np.zeros(0)
         else:
-            c = self.sea.components(g, h, deep_water)
-            omega, k = c["omega"], c["k"]
-            q = np.exp(-2.0 * k * h)
-            a = c["amplitude"] * (g * k / omega / (1.0 + q))[:, None]
-            nf, nd = a.shape
-            fr = np.column_stack([k, omega, q, a.sum(axis=1)]).ravel()
-            th = c["theta"]
-            cp = np.stack([a, np.broadcast_to(np.cos(th), a.shape),
-                           np.broadcast_to(np.sin(th), a.shape), c["phase"]], axis=-1).ravel()
+            nf, nd, waves = _packed_waves(self.sea, float(g), float(h), bool(deep_water))
         hdr = np.zeros(ENV_HDR)
         hdr[:6] = [z.size, nf, nd, h, float(waves_on_cable), float(accelerations)]
-        return np.concatenate([hdr, z, v[:, 0], v[:, 1], v[:, 2], fr, cp])
+        return np.concatenate([hdr, z, v[:, 0], v[:, 1], v[:, 2], waves])
+
+
+@lru_cache(maxsize=64)
+def _packed_waves(sea: SeaState, g: float, h: float, deep_water: bool):
+    """The driver's per-frequency and per-component blocks of a sea state (``mct_driver.c``):
+    ``(n_freq, n_dir, [k, omega, q, sum_j a_ij]... [a, cos theta, sin theta, phase]...)``."""
+    c = sea.components(g, h, deep_water)
+    omega, k = c["omega"], c["k"]
+    q = np.exp(-2.0 * k * h)
+    a = c["amplitude"] * (g * k / omega / (1.0 + q))[:, None]
+    nf, nd = a.shape
+    fr = np.column_stack([k, omega, q, a.sum(axis=1)]).ravel()
+    th = c["theta"]
+    cp = np.stack([a, np.broadcast_to(np.cos(th), a.shape),
+                   np.broadcast_to(np.sin(th), a.shape), c["phase"]], axis=-1).ravel()
+    waves = np.concatenate([fr, cp])
+    waves.setflags(write=False)
+    return nf, nd, waves
 
 
 def is_environment(e) -> bool:

@@ -292,10 +292,16 @@ class Plant:
 
     def pack_environment(self, env: ProfileEnvironment) -> np.ndarray:
         """The driver's flat environment array for this plant's parameters (wave switches)."""
+        last = self.__dict__.get("_packed_last")
         P = self.params
+        if last is not None and last[0] is env and last[1] is P:
+            return last[2]       # the loop records and steps with the same environment
         coded = bool(P.sw_waves_as_coded)
-        return env.pack(P.g, P.h_wave, bool(P.sw_wave_deep_water_k), waves_on_cable=not coded,
-                        accelerations=not coded)
+        packed = env.pack(P.g, P.h_wave, bool(P.sw_wave_deep_water_k),
+                          waves_on_cable=not coded, accelerations=not coded)
+        packed.setflags(write=False)
+        self._packed_last = (env, P, packed)
+        return packed
 
     def check_sea(self, env: ProfileEnvironment, dt: float,
                   settings: IntegratorSettings | None = None) -> None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcttool.planning.problem import depth_interp
+
 __all__ = ["FieldEnvironment", "OceanEnvironment", "Turbulence", "mooring_axis"]
 
 SHEAR_STEP_M = 2.5          # half-width of the central difference for dU/dz, m
@@ -69,15 +71,31 @@ class FieldEnvironment:
         f = self.field
         z_lo = max(depth_m - SHEAR_STEP_M, float(f.depths[0]))
         z_hi = min(depth_m + SHEAR_STEP_M, float(f.depths[-1]))
-        speeds = f.speed_at([t], [z_lo, depth_m, z_hi])[0]
+        rows = f.rows_at(t) if hasattr(f, "rows_at") else None
+        if rows is not None:
+            _check_depths(f, z_lo, z_hi)
+            speeds = depth_interp(f.depths, rows[0], [z_lo, depth_m, z_hi])
+        else:
+            speeds = f.speed_at([t], [z_lo, depth_m, z_hi])[0]
         u_c = float(speeds[1])
         shear = float((speeds[2] - speeds[0]) / (z_hi - z_lo))
         shear = max(shear, -0.8 * u_c / max(self.z_anchor - depth_m, 1.0))
         chi = 0.0
         if self._has_direction:
-            d = float(f.direction_at([t], [depth_m])[0, 0])
+            if rows is not None:
+                d = float(np.arctan2(depth_interp(f.depths, rows[1], depth_m)[0],
+                                     depth_interp(f.depths, rows[2], depth_m)[0]))
+            else:
+                d = float(f.direction_at([t], [depth_m])[0, 0])
             chi = float(np.angle(np.exp(1j * (d - self.axis))))     # wrapped to (-pi, pi]
         return np.array([u_c, shear, chi])
+
+
+def _check_depths(field, z_lo: float, z_hi: float) -> None:
+    tol = 1e-6
+    if z_lo < field.depths[0] - tol or z_hi > field.depths[-1] + tol:
+        raise ValueError(f"depth {z_lo}..{z_hi} m is outside the field "
+                         f"[{field.depths[0]}, {field.depths[-1]}] m")
 
 
 #: Turbulence of the reference model (fact sheet §9.2): total three-component intensity TI over
@@ -195,11 +213,18 @@ class OceanEnvironment:
         from mcttool.states import IDX
 
         f = self.field
-        speed = np.asarray(f.speed_at([t], self.depths)[0], dtype=float)
-        if self.linear._has_direction:
-            d = np.asarray(f.direction_at([t], self.depths)[0], dtype=float) - self.axis
+        m = self.depths.size                # a prefix of the field's depths
+        if hasattr(f, "rows_at"):
+            rows = f.rows_at(t)
+            speed = rows[0][:m]
+            d = (np.arctan2(rows[1][:m], rows[2][:m]) - self.axis if rows[1] is not None
+                 else np.zeros(m))
         else:
-            d = np.zeros_like(speed)
+            speed = np.asarray(f.speed_at([t], self.depths)[0], dtype=float)
+            if self.linear._has_direction:
+                d = np.asarray(f.direction_at([t], self.depths)[0], dtype=float) - self.axis
+            else:
+                d = np.zeros_like(speed)
         turb = None
         if self.turbulence is not None:
             depth = float(x[IDX["z"]])

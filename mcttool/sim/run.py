@@ -103,8 +103,11 @@ class RunParts:
         """The lumped-cable plant of the controller's turbine (its control structure)."""
         if self._plant is None:
             from mcttool.plant import Plant
+            from mcttool.plant.simulator import IntegratorSettings
 
-            self._plant = Plant(self.controller().trim.params, cable="lumped")
+            self._plant = Plant(self.controller().trim.params, cable="lumped",
+                                integrator=IntegratorSettings("ros2",
+                                                              self.config.plant_substep_s))
         return self._plant
 
     def planner(self, name: str, settings):

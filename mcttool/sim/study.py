@@ -124,6 +124,11 @@ class StudyConfig:
     depth_floor : bool
         Planned targets are lowered to the depth floor the shipped response table gives for the
         sea state at each planning step (:mod:`mcttool.sim.response`).
+    plant_substep_s : float
+        Sub-step of the lumped-cable plant's ROS2 integrator, s, in (0, 0.25] (default 0.1:
+        in the 5 m sea at 40 m its depth differs from a 0.0125 s solution by < 1 cm and its
+        pitch by < 0.01 deg over 10 min, below the depth sensor's 5 cm noise;
+        docs/performance.md; the plant's own default is 0.05 s).
     """
 
     hours: float = 24.0
@@ -148,6 +153,7 @@ class StudyConfig:
     turbulence: bool = False
     supervisor: bool = True
     depth_floor: bool = True
+    plant_substep_s: float = 0.1
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
@@ -219,6 +225,8 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
+        if not 0 < self.plant_substep_s <= 0.25:
+            raise ValueError(f"plant_substep_s = {self.plant_substep_s} s must be in (0, 0.25] s")
         self._check_ranges()
         from mcttool.sim.sea_states import SEA_STATE_NAMES
 

@@ -85,3 +85,31 @@ def test_heave_and_pitch_follow_the_linear_frequency_response():
                                        err_msg=f"{name} amplitude at {om} rad/s")
             assert abs(np.angle(measured[ch] / predicted[i][ch])) < np.deg2rad(5), \
                 f"{name} phase at {om} rad/s"
+
+
+def test_the_study_sub_step_is_within_a_centimetre_of_a_fine_solution_in_the_5_m_sea():
+    """The study integrates the lumped plant with 0.1 s ROS2 sub-steps (StudyConfig
+    ``plant_substep_s``): in H_s = 5 m at 40 m its depth and pitch stay within 1 cm and
+    0.01 deg of a 0.0125 s solution over 200 s of a varying torque."""
+    from mcttool.plant import Plant
+    from mcttool.plant.environment import SEA_STATES, ProfileEnvironment
+    from mcttool.plant.simulator import IntegratorSettings
+    from mcttool.plant.trim import trim_point
+    from mcttool.states import IDX
+
+    trim = trim_point(depth=40.0)
+    runs = {}
+    for h in (0.0125, 0.1):
+        plant = Plant(trim.params, cable="lumped", integrator=IntegratorSettings("ros2", h))
+        x = plant.expand_state(trim.x_eq, trim.e_eq)
+        out = []
+        for k in range(100):
+            u = trim.u_eq.copy()
+            u[2] *= 1.0 + 0.1 * np.sin(2.0 * np.pi * k / 50.0)
+            env = ProfileEnvironment.linear(trim.e_eq, float(x[IDX["z"]]), sea=SEA_STATES["irma"])
+            x = plant.step(x, u, env, 2.0, t=2.0 * k)
+            out.append((x[IDX["z"]], np.degrees(x[IDX["theta"]])))
+        runs[h] = np.array(out)
+    err = np.abs(runs[0.1] - runs[0.0125]).max(axis=0)
+    assert np.ptp(runs[0.0125][:, 1]) > 0.5          # the sea moves the hull
+    assert err[0] < 0.01 and err[1] < 0.01, err

@@ -47,3 +47,31 @@ def test_turbulence_only_about_the_turbine_and_sea_in_mooring_frame(field):
     assert pe.sea.hs == 5.0
     assert pe.sea.direction_deg == pytest.approx((90.0 - np.degrees(env.axis)) % 360.0)
     assert env.record()["H_s"][1].tolist() == [5.0]
+
+
+class _PlainField:
+    """The field protocol without ``rows_at``: the environment's generic path."""
+
+    def __init__(self, f):
+        self.f, self.depths, self.speed, self.direction = f, f.depths, f.speed, f.direction
+
+    def speed_at(self, t, z):
+        return self.f.speed_at(t, z)
+
+    def direction_at(self, t, z):
+        return self.f.direction_at(t, z)
+
+
+def test_the_cached_time_rows_give_the_field_protocol_values_bit_for_bit():
+    from mcttool import registry
+
+    field = registry.FIELDS.get("winter")()
+    fast, plain = OceanEnvironment(field, 340.0), OceanEnvironment(_PlainField(field), 340.0)
+    rng = np.random.default_rng(3)
+    for t in rng.uniform(field.times_s[0], field.times_s[-1], 50):
+        depth = float(rng.uniform(0.0, 320.0))
+        a, b = fast.at(t, _state(depth)), plain.at(t, _state(depth))
+        assert np.array_equal(a.speed, b.speed) and np.array_equal(a.direction, b.direction)
+        assert np.array_equal(fast.mean_e(t, depth), plain.mean_e(t, depth))
+    with pytest.raises(ValueError, match="outside the field"):
+        fast.at(field.times_s[-1] + 600.0, _state(50.0))
