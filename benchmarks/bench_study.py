@@ -43,12 +43,15 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     runs = {f"{p}/{n}": r["wall_s"] for p, rows in summary["profiles"].items()
             for n, r in rows.items() if "wall_s" in r}
+    cpu = {f"{p}/{n}": r.get("cpu_s") for p, rows in summary["profiles"].items()
+           for n, r in rows.items() if "wall_s" in r}
     samples = int(round(args.hours * 3600.0 / 2.0))
     result = {
         "hours": args.hours, "solver": config.solver, "jobs": config.jobs or os.cpu_count(),
         "cpu_count": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
         "forecaster_fit_s": summary.get("forecaster_wall_s", {}),
         "run_wall_s": runs,
+        "run_cpu_s": cpu,
         "per_sample_ms": {k: 1e3 * v / samples for k, v in runs.items()},
         "runs_phase_s": summary["runs_wall_s"],
         "outputs_s": summary["wall_s"] - summary["runs_wall_s"],
@@ -63,7 +66,8 @@ def main(argv=None) -> int:
     for profile, s in result["forecaster_fit_s"].items():
         print(f"  GP fit {profile:<5} {s:8.1f} s")
     for key, s in runs.items():
-        print(f"  run {key:<16} {s:8.1f} s  ({result['per_sample_ms'][key]:.2f} ms/sample)")
+        print(f"  run {key:<16} {s:8.1f} s  ({result['per_sample_ms'][key]:.2f} ms/sample, "
+              f"CPU {cpu[key]:.1f} s)")
     print(f"  runs phase         {result['runs_phase_s']:8.1f} s")
     print(f"  outputs            {result['outputs_s']:8.1f} s  (figures, scene, report)")
     print(f"  whole study        {wall:8.1f} s  (target <= 300 s)")

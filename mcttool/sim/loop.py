@@ -296,7 +296,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
     u_prev = np.asarray(trim.u_eq if u0 is None else u0, dtype=float)
     u_start = u_prev.copy()
     depth_estimate = float(x[IDX["z"]])
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(n):
         y = sensors.measure(x[:N_STATES], k, rng)
         reference.update(k, float(t[k]), depth_estimate)
@@ -310,8 +310,10 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         x = plant.step(x, u, e, Ts, t=float(t[k]))
         u_prev = u
         _report(k, n, t, x, reference, run, wall0, on_step, progress)
-    return _dataset(plant, controller, t, rec, reference, trim, run, u_start,
-                    time.perf_counter() - wall0, environment)
+    ds = _dataset(plant, controller, t, rec, reference, trim, run, u_start,
+                  time.perf_counter() - wall0, environment)
+    ds.attrs["cpu_s"] = time.process_time() - cpu0    # CPU time: less load-dependent than wall
+    return ds
 
 
 def _check_in_water(x, t: float, run: LoopRun, reference, P) -> None:

@@ -162,4 +162,5 @@ def energy_metrics(ds: xr.Dataset) -> dict:
             "qp_failures": int(ds.attrs.get("qp_failures", 0)),
             "inputs_clipped": int(ds.attrs.get("inputs_clipped", 0)),
             **safety_metrics(ds),
-            "wall_s": float(ds.attrs["wall_s"])}
+            "wall_s": float(ds.attrs["wall_s"]),
+            "cpu_s": float(ds.attrs.get("cpu_s", np.nan))}

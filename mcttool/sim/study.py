@@ -18,7 +18,8 @@ Outputs (a folder):
   :mod:`mcttool.sim.outdir`);
 * ``summary.json`` -- per profile and planner: ``energy_kwh``, ``energy_gain_percent`` vs fixed
   50 m, ``oracle_fraction``, ``rms_tracking_error_m``, ``max_abs_euler_deg``,
-  ``constraint_violations``, ``qp_failures``, ``wall_s``, and the planner-only figures: the same
+  ``constraint_violations``, ``qp_failures``, ``wall_s`` (and ``cpu_s``, the run's CPU time),
+  and the planner-only figures: the same
   planned path priced by the planning model (``planning_model_kwh``,
   ``planning_model_gain_percent``);
 * the figures (:mod:`mcttool.viz.study_figures`), ``scene.html`` (meshcat, static) and
@@ -632,7 +633,7 @@ def _combine(runs: dict) -> xr.Dataset:
     first = next(iter(next(iter(runs.values())).values()))
     for var in ds.data_vars:
         ds[var].attrs.update(first[var].attrs)
-    per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
+    per_run = ("wall_s", "cpu_s", "qp_failures", "constraint_violations", "inputs_clipped",
                "planning_model_kwh", "psi_eq", "qp_cold_retries", "est_predict_only",
                "est_missing", "est_out_of_range", "est_gated", "supervisor_interventions",
                "supervisor_descend", "supervisor_ascend", "supervisor_pitch")

@@ -40,7 +40,7 @@ from mcttool.sim.executor import client_info, open_client, single_threaded
 from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
 
 #: Metrics that measure the machine, not the run (left out when comparing runs).
-TIMING_METRICS = ("wall_s",)
+TIMING_METRICS = ("wall_s", "cpu_s")
 
 # Per-process parts that do not change between runs (the workers keep them): the fields, the
 # fitted forecasters (a GP fit takes 10-35 s) and the shipped DQN, per configuration.

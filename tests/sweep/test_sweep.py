@@ -97,6 +97,7 @@ def test_resume_skips_finished_runs(tmp_path):
     out = tmp_path / "out"
     first = run_sweep(spec, out, serial=True)
     assert first["n_executed"] == len(spec.runs) == 8
+    numbers = _numbers(out)
     files = {r.run_id: run_path(out, r) for r in spec.runs}
     mtimes = {k: p.stat().st_mtime_ns for k, p in files.items()}
     gone, broken = spec.runs[1], spec.runs[5]
@@ -111,8 +112,7 @@ def test_resume_skips_finished_runs(tmp_path):
             assert p.is_file()
         else:
             assert p.stat().st_mtime_ns == mtimes[k], f"run {k} was redone"
-    xr.testing.assert_identical(_numbers(out), xr.load_dataset(out / "sweep.nc").drop_vars(
-        list(TIMING_METRICS)))
+    xr.testing.assert_identical(_numbers(out), numbers)     # the redone runs: the same numbers
     third = run_sweep(spec, out, serial=True)
     assert third["n_executed"] == 0 and third["n_done"] == 8
     # the axes in another order are the same runs: nothing to redo
