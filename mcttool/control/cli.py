@@ -32,6 +32,10 @@ def register(subparsers) -> None:
                    help="run the sea-state scenario over the H_s x depth grid of "
                         "mcttool.sim.response and write the response table (JSON) to --out "
                         "(the shipped one is mcttool/data/response_table.json)")
+    p.add_argument("--turbulence", type=float, default=None, metavar="TI",
+                   help="sea-state and --response-table: add the sub-10-minute turbulence of "
+                        "total intensity TI in [0, 1] at the turbine (the study's default level "
+                        "is 0.135)")
     p.add_argument("--no-supervisor", action="store_true",
                    help="sea-state: the controller alone, without the supervisory layer")
     p.add_argument("--duration", type=float, default=None, help="length of the run, s")
@@ -40,7 +44,10 @@ def register(subparsers) -> None:
                    help="scale the plant's drag, thrust and (virtual) mass by FACTOR "
                         "(e.g. 1.2 or 0.8); the controller keeps the nominal model")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="write results.nc, summary.json and the figures into DIR")
+                   help="write results.nc, summary.json and the figures into DIR (with "
+                        "--response-table: the JSON file)")
+    p.add_argument("--force", action="store_true",
+                   help="--response-table: replace an existing --out file")
     add_json_flag(p)
     add_params_flag(p)
     p.set_defaults(func=_run)
@@ -60,6 +67,9 @@ def _run(args) -> int:
     if args.out:
         from mcttool.cli_util import check_out_dir
         check_out_dir(args.out)
+    _check_turbulence(args.turbulence)
+    if args.turbulence is not None and args.scenario != "sea-state":
+        raise ValueError(f"--turbulence applies to the sea-state scenario, not {args.scenario!r}")
     from mcttool.params import load_params
 
     params = load_params(args.params, physics=args.physics)
@@ -77,7 +87,8 @@ def _run(args) -> int:
         ds, metrics = run_sea_state(args.sea, hs=args.hs, direction_deg=args.wave_dir,
                                     depth_m=args.depth, duration_s=args.duration,
                                     seed=args.seed, params=params,
-                                    supervisor=not args.no_supervisor, progress=progress)
+                                    supervisor=not args.no_supervisor,
+                                    turbulence_ti=args.turbulence, progress=progress)
     else:
         ds, metrics = run_scenario(args.scenario, params=params, plant_params=plant_params,
                                    seed=args.seed, duration_s=args.duration, progress=progress)
@@ -103,11 +114,17 @@ def _run(args) -> int:
 
 
 def _response_table(args) -> int:
-    from mcttool.sim.response import RESPONSE_DURATION_S, make_response_table
+    from mcttool.sim.response import make_response_table
 
     if not args.out:
         raise ValueError("--response-table needs --out FILE (a .json path)")
-    table = make_response_table(duration_s=args.duration or RESPONSE_DURATION_S, seed=args.seed,
+    if Path(args.out).exists() and not args.force:
+        raise ValueError(f"{args.out} exists; give --force to replace it")
+    if args.duration is not None and not 200.0 <= args.duration <= 86400.0:
+        raise ValueError(f"duration {args.duration} s is outside [200, 86400] s")
+    _check_turbulence(args.turbulence)
+    table = make_response_table(duration_s=args.duration, seed=args.seed,
+                                turbulence_ti=args.turbulence,
                                 progress=lambda m: print(m, file=sys.stderr, flush=True))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -116,3 +133,8 @@ def _response_table(args) -> int:
     if args.json:
         emit_json(table)
     return 0
+
+
+def _check_turbulence(ti) -> None:
+    if ti is not None and not (ti == ti and 0.0 <= ti <= 1.0):
+        raise ValueError(f"--turbulence {ti} is outside [0, 1]")

@@ -13,7 +13,8 @@ import numpy as np
 
 from mcttool.planning.problem import depth_interp
 
-__all__ = ["FieldEnvironment", "OceanEnvironment", "Turbulence", "mooring_axis"]
+__all__ = ["FieldEnvironment", "OceanEnvironment", "Turbulence", "mooring_axis",
+           "turbulence_profile"]
 
 SHEAR_STEP_M = 2.5          # half-width of the central difference for dU/dz, m
 
@@ -165,6 +166,24 @@ class Turbulence:
         return np.sqrt(0.5 * np.sum(self.amplitude**2, axis=1))
 
 
+def turbulence_profile(turbulence: Turbulence, t: float, depths, speed, direction,
+                       depth_m: float) -> np.ndarray:
+    """The NED turbulence velocity on a profile table at time ``t``, m/s, shape (nz, 3).
+
+    :meth:`Turbulence.at` scaled by the current at the table depth nearest the turbine
+    (``depth_m``), its longitudinal and lateral parts turned into each depth's flow
+    ``direction`` (rad), tapered linearly to zero :data:`TURBULENCE_DEPTH_BAND_M` above and
+    below the turbine.
+    """
+    depths = np.asarray(depths, dtype=float)
+    i = int(np.argmin(np.abs(depths - depth_m)))
+    u_l, u_t, w = turbulence.at(t) * abs(float(speed[i]))
+    taper = np.clip(1.0 - np.abs(depths - depth_m) / TURBULENCE_DEPTH_BAND_M, 0, 1)
+    c, s = np.cos(direction), np.sin(direction)
+    return taper[:, None] * np.column_stack([u_l * c - u_t * s, u_l * s + u_t * c,
+                                             np.full_like(c, w)])
+
+
 class OceanEnvironment:
     """The plant's ocean in the closed loop: a field's whole profile, turbulence and waves.
 
@@ -227,13 +246,8 @@ class OceanEnvironment:
                 d = np.zeros_like(speed)
         turb = None
         if self.turbulence is not None:
-            depth = float(x[IDX["z"]])
-            i = int(np.argmin(np.abs(self.depths - depth)))
-            u_l, u_t, w = self.turbulence.at(t) * abs(speed[i])
-            taper = np.clip(1.0 - np.abs(self.depths - depth) / TURBULENCE_DEPTH_BAND_M, 0, 1)
-            c, s = np.cos(d), np.sin(d)
-            turb = taper[:, None] * np.column_stack([u_l * c - u_t * s, u_l * s + u_t * c,
-                                                     np.full_like(c, w)])
+            turb = turbulence_profile(self.turbulence, t, self.depths, speed, d,
+                                      float(x[IDX["z"]]))
         sea = None if self.sea is None else self.sea.at(t, self.axis)
         self._hs.append(0.0 if sea is None else float(sea.hs))
         return ProfileEnvironment(self.depths, speed, d, turbulence=turb, sea=sea)

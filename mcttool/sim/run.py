@@ -193,7 +193,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     if config.depth_floor and env.sea is not None:
         from mcttool.sim.response import DepthFloor
 
-        floor = DepthFloor(env.sea)
+        ti = turbulence_options(config)["intensity"] if config.turbulence else None
+        floor = DepthFloor.for_ocean(env.sea, ti, config.options_for("depth_floor").get("table"))
     reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
                                  steps_per_plan, config.start_depth_m, depth_floor=floor)
     reference.reset(truth, t0_s)
@@ -206,6 +207,16 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     return ds
 
 
+def turbulence_options(config) -> dict:
+    """Keyword options of the run's :class:`~mcttool.sim.environment.Turbulence`: the
+    ``[options.turbulence]`` table, its ``intensity`` by default the level of the Florida
+    Current sections' ensembles (:data:`mcttool.sim.response.TURBULENCE_TABLE_TI`), so that one
+    spectrum runs on across the ensembles' 1/600 Hz."""
+    from mcttool.sim.response import TURBULENCE_TABLE_TI
+
+    return {"intensity": TURBULENCE_TABLE_TI, **config.options_for("turbulence")}
+
+
 def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: float, Ts: float,
                       plant):
     """The plant's ocean of a run: the true field's profile, the configured turbulence
@@ -216,8 +227,7 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)
-    # [options.turbulence] intensity = ... replaces the reference's 37 % (fact sheet §9.2)
-    turb = (Turbulence(config.seed, 0.5 / Ts, **config.options_for("turbulence"))
+    turb = (Turbulence(config.seed, 0.5 / Ts, **turbulence_options(config))
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)

@@ -86,8 +86,13 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
     raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
 
 
+#: Depth spacing of the profile table when turbulence is added, m (the fields' bin size).
+TURBULENT_TABLE_DZ_M = 5.0
+
+
 class SeaStateEnvironment:
-    """A uniform current along the mooring axis under a sea state (loop environment).
+    """A uniform current along the mooring axis under a sea state (loop environment),
+    optionally with the sub-10-minute turbulence at the turbine.
 
     Parameters
     ----------
@@ -97,22 +102,36 @@ class SeaStateEnvironment:
     sea : mcttool.sim.sea_states.SeaSchedule
     z_max : float
         Deepest depth of the profile table, m (the anchor's or below).
+    turbulence : mcttool.sim.environment.Turbulence, optional
+        Added about the turbine as in the study (:func:`~mcttool.sim.environment.
+        turbulence_profile`), on a table every :data:`TURBULENT_TABLE_DZ_M`.
     """
 
-    def __init__(self, e, depth_m: float, sea, z_max: float = 330.0):
+    def __init__(self, e, depth_m: float, sea, z_max: float = 330.0, turbulence=None):
         self.e = np.asarray(e, dtype=float)
         self.depth_m = float(depth_m)
         self.sea = sea
         self.z_max = float(z_max)
+        self.turbulence = turbulence
         self._hs: list[float] = []
 
     def at(self, t: float, x):
         from mcttool.plant.environment import ProfileEnvironment
+        from mcttool.sim.environment import turbulence_profile
+        from mcttool.states import IDX
 
         sea = self.sea.at(t)
         self._hs.append(float(sea.hs))
-        return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max,
-                                         sea=None if sea.calm else sea)
+        sea = None if sea.calm else sea
+        if self.turbulence is None:
+            return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max, sea=sea)
+        depths = np.append(np.arange(0.0, self.z_max, TURBULENT_TABLE_DZ_M), self.z_max)
+        U_c, dU_dz, chi = self.e
+        speed = U_c + dU_dz * (depths - self.depth_m)
+        direction = np.full(depths.size, chi)
+        turb = turbulence_profile(self.turbulence, t, depths, speed, direction,
+                                  float(x[IDX["z"]]))
+        return ProfileEnvironment(depths, speed, direction, turbulence=turb, sea=sea)
 
     def record(self) -> dict:
         hs, self._hs = np.asarray(self._hs), []
@@ -122,7 +141,7 @@ class SeaStateEnvironment:
 def run_sea_state(sea: str | None = None, *, hs: float | None = None,
                   direction_deg: float | None = None, depth_m: float = DESIGN_DEPTH,
                   duration_s: float | None = None, seed: int = 0, params=None,
-                  supervisor: bool = True, progress=None):
+                  supervisor: bool = True, turbulence_ti: float | None = None, progress=None):
     """Hold ``depth_m`` in the design current under a sea state; returns ``(dataset, metrics)``.
 
     Parameters
@@ -142,6 +161,9 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         Seed of the sensor noise and of the wave phases.
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
+    turbulence_ti : float, optional
+        Add the sub-10-minute :class:`~mcttool.sim.environment.Turbulence` of this total
+        intensity (over 1/3600-10 Hz, in [0, 1]) at the turbine, seeded with ``seed``.
     """
     from mcttool.plant import Plant
     from mcttool.plant.environment import SeaState
@@ -167,17 +189,25 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     trim = controller.trim
     plant = Plant(trim.params, cable="lumped")
     check_resolvable(state, plant.integrator.max_substep)
+    turb = None
+    if turbulence_ti is not None:
+        from mcttool.sim.environment import Turbulence
+
+        turb = Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti)
     env = SeaStateEnvironment(trim.e_eq, depth_m, SeaSchedule((state,), name=sea or "hs"),
-                              z_max=trim.params.z_anchor + 5.0)
+                              z_max=trim.params.z_anchor + 5.0, turbulence=turb)
     name = f"sea-state {sea or f'H_s {hs:g} m'} at {depth_m:g} m"
     ds = run_loop(plant, controller, initial_state(plant, trim), trim,
                   LoopRun(duration_s or SEA_STATE_DURATION, seed=seed, label=name), env,
                   ScheduleReference(lambda t: np.full(np.shape(t), depth_m)), progress=progress)
     ds.attrs.update({"scenario": "sea-state", "change_time_s": 0.0, "H_s": state.hs,
                      "wave_direction_deg": state.direction_deg, "depth_m": depth_m})
+    if turbulence_ti is not None:
+        ds.attrs["turbulence_ti"] = float(turbulence_ti)
     m = tracking_metrics(ds)
     m.update({"sea_state": sea or "custom", "H_s_m": state.hs,
-              "wave_direction_deg": state.direction_deg, "depth_m": depth_m})
+              "wave_direction_deg": state.direction_deg, "depth_m": depth_m,
+              "turbulence_ti": turbulence_ti})
     return ds, m
 
 

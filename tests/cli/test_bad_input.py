@@ -346,6 +346,16 @@ CASES = [
      ["factor 3", "[0.5, 1.5]"]),
     ("track-out-file", ["track", "--scenario", "step-down", "--out", "afile.txt"],
      ["afile.txt"], ["--out afile.txt", "is a file"]),
+    ("track-turbulence", ["track", "--scenario", "sea-state", "--turbulence", "2"], [],
+     ["--turbulence 2.0", "[0, 1]"]),
+    ("track-turbulence-nan", ["track", "--response-table", "--out", "t.json", "--turbulence",
+                              "nan"], [], ["--turbulence nan", "[0, 1]"]),
+    ("track-turbulence-scenario", ["track", "--scenario", "step-down", "--turbulence", "0.1"],
+     [], ["sea-state scenario", "'step-down'"]),
+    ("track-table-exists", ["track", "--response-table", "--out", "table.json"], ["table.json"],
+     ["table.json exists", "--force"]),
+    ("track-table-duration", ["track", "--response-table", "--out", "t.json", "--duration",
+                              "5"], [], ["duration 5", "[200, 86400]"]),
 ]
 
 

@@ -75,3 +75,18 @@ def test_the_cached_time_rows_give_the_field_protocol_values_bit_for_bit():
         assert np.array_equal(fast.mean_e(t, depth), plain.mean_e(t, depth))
     with pytest.raises(ValueError, match="outside the field"):
         fast.at(field.times_s[-1] + 600.0, _state(50.0))
+
+
+def test_the_sea_state_scenario_adds_the_studys_turbulence_about_the_turbine():
+    from mcttool.sim.environment import turbulence_profile
+    from mcttool.sim.scenarios import SeaStateEnvironment
+
+    turb = Turbulence(seed=1, f_high_hz=0.25, intensity=0.135)
+    env = SeaStateEnvironment([1.6, 0.0, 0.0], 50.0, sea_schedule("calm"), turbulence=turb)
+    pe = env.at(300.0, _state(50.0))
+    assert np.allclose(pe.speed, 1.6) and pe.turbulence is not None
+    np.testing.assert_array_equal(pe.turbulence, turbulence_profile(turb, 300.0, pe.depths,
+                                                                    pe.speed, pe.direction, 50.0))
+    far = np.abs(pe.depths - 50.0) >= TURBULENCE_DEPTH_BAND_M
+    assert not pe.turbulence[far].any() and np.abs(pe.turbulence[pe.depths == 50.0]).max() > 0
+    np.testing.assert_allclose(pe.turbulence[pe.depths == 50.0][0], turb.at(300.0) * 1.6)

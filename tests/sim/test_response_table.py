@@ -52,3 +52,53 @@ def test_shipped_table_layout():
     for key in ("max_abs_euler_deg", "min_depth_m", "max_cable_tension_kN"):
         assert np.shape(t[key]) == shape
     assert depth_floor(0.0, t) in t["depth_m"]
+
+
+def test_the_floor_asks_what_depth_changes_roll_and_pitch_not_the_heading():
+    """A row whose runs swung the heading past 6 deg at every depth (turbulent flow direction)
+    but kept roll and pitch: depth would not help, so the floor stays at the shallowest."""
+    table = dict(TABLE, max_abs_roll_pitch_deg=[[1.0, 1.0, 1.0], [2.0, 1.5, 1.0],
+                                                 [7.0, 3.0, 2.0]],
+                 max_abs_euler_deg=[[8.0, 8.0, 8.0], [9.0, 9.0, 9.0], [9.0, 8.0, 8.0]])
+    assert depth_floor(0.0, table) == 40.0
+    assert depth_floor(2.0, table) == 40.0
+    assert depth_floor(5.0, table) == 50.0      # the 5 m sea still needs 50 m for pitch
+
+
+def test_a_run_with_turbulence_takes_the_turbulent_table():
+    from mcttool.sim.response import TURBULENCE_TABLE_TI, DepthFloor
+
+    calm = DepthFloor.for_ocean(None, None)
+    turbulent = DepthFloor.for_ocean(None, TURBULENCE_TABLE_TI)
+    assert calm.table.get("turbulence_ti") is None
+    assert turbulent.table["turbulence_ti"] == TURBULENCE_TABLE_TI
+    assert turbulent.table["duration_s"] > calm.table["duration_s"]
+    with pytest.raises(ValueError, match="no response table ships for turbulence intensity 0.37"):
+        DepthFloor.for_ocean(None, 0.37)
+
+
+def test_a_user_table_must_match_the_runs_turbulence(tmp_path):
+    import json
+
+    from mcttool.sim.response import DepthFloor
+
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(dict(TABLE, turbulence_ti=0.2)))
+    assert DepthFloor.for_ocean(None, 0.2, str(path)).table["turbulence_ti"] == 0.2
+    with pytest.raises(ValueError, match="made with turbulence_ti = 0.2, the run has 0.3"):
+        DepthFloor.for_ocean(None, 0.3, str(path))
+
+
+def test_shipped_tables_roll_and_pitch_hold_and_turbulence_lowers_the_floor():
+    """Roll and pitch stay far inside 6 deg in both shipped tables; without turbulence every
+    cell keeps the depth band (floor 40 m), with it the depth swings past 35 m at 40 m, so the
+    floor is deeper."""
+    from mcttool.sim.response import TURBULENCE_TABLE_TI
+
+    calm, turb = load_response_table(), load_response_table(turbulence_ti=TURBULENCE_TABLE_TI)
+    for t in (calm, turb):
+        assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]))
+        assert np.max(t["max_abs_roll_pitch_deg"]) < 3.0
+    assert np.min(calm["min_depth_m"]) > calm["band_m"][0]
+    assert all(depth_floor(h, calm) == 40.0 for h in calm["hs_m"])
+    assert all(depth_floor(h, turb) > 40.0 for h in turb["hs_m"])
