@@ -114,11 +114,12 @@ class StudyConfig:
         in the record's 0.8-5.0 m), ``"calm"``, ``"normal"``, ``"low_current"``, ``"irma"``.
     turbulence : bool
         Add the sub-10-minute turbulence of the reference's spectrum at the turbine
-        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile (default off:
-        at the reference's intensity the supervisor does not hold the depth band in it,
-        docs/performance.md);
-        ``[options.turbulence] intensity = 0.2`` sets another total intensity than the
-        reference's 0.37 (over 1/3600-10 Hz).
+        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile, at the level of
+        the sections' ensembles (TI 0.135, :func:`mcttool.sim.run.turbulence_options`); the
+        depth floor then comes from the turbulent response table. Default off: the heading,
+        which follows the turbulent flow direction, leaves the +-6 deg band
+        (docs/performance.md). ``[options.turbulence] intensity = 0.37`` sets another total
+        intensity over 1/3600-10 Hz (0.37: the reference's simulation setting).
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
         pitch +-6 deg).
