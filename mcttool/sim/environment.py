@@ -13,8 +13,8 @@ import numpy as np
 
 from mcttool.planning.problem import depth_interp
 
-__all__ = ["FieldEnvironment", "OceanEnvironment", "Turbulence", "mooring_axis",
-           "turbulence_profile"]
+__all__ = ["FieldEnvironment", "OceanEnvironment", "SampleLog", "Turbulence", "inflow_direction",
+           "mooring_axis", "turbulence_profile"]
 
 SHEAR_STEP_M = 2.5          # half-width of the central difference for dU/dz, m
 
@@ -184,6 +184,40 @@ def turbulence_profile(turbulence: Turbulence, t: float, depths, speed, directio
                                              np.full_like(c, w)])
 
 
+def inflow_direction(depths, speed, direction, turbulence_ned, depth_m: float) -> float:
+    """Direction of the flow at the table depth nearest the turbine with its turbulence, rad
+    from the mooring axis: what a weathervaning turbine turns towards."""
+    i = int(np.argmin(np.abs(np.asarray(depths) - depth_m)))
+    north = speed[i] * np.cos(direction[i]) + turbulence_ned[i, 0]
+    east = speed[i] * np.sin(direction[i]) + turbulence_ned[i, 1]
+    return float(np.arctan2(east, north))
+
+
+class SampleLog:
+    """What an environment gave the plant per sample, for the run's dataset: ``H_s`` and, with
+    turbulence, ``chi_inflow`` (:func:`inflow_direction`)."""
+
+    def __init__(self):
+        self.hs: list[float] = []
+        self.inflow: list[float] = []
+
+    def add(self, sea, inflow: float | None = None) -> None:
+        self.hs.append(0.0 if sea is None else float(sea.hs))
+        if inflow is not None:
+            self.inflow.append(inflow)
+
+    def record(self) -> dict:
+        """``{name: (dims, values, attrs)}`` of the samples so far; the log starts afresh."""
+        out = {"H_s": ("time", np.asarray(self.hs),
+                       {"units": "m", "long_name": "significant wave height"})}
+        if self.inflow:
+            out["chi_inflow"] = ("time", np.asarray(self.inflow), {
+                "units": "rad", "long_name": "flow direction at the turbine with its "
+                                             "turbulence, from the mooring axis (X)"})
+        self.hs, self.inflow = [], []
+        return out
+
+
 class OceanEnvironment:
     """The plant's ocean in the closed loop: a field's whole profile, turbulence and waves.
 
@@ -217,7 +251,7 @@ class OceanEnvironment:
         self.depths = z[keep]
         self.sea = sea
         self.turbulence = turbulence
-        self._hs: list[float] = []
+        self._log = SampleLog()
 
     def at_depth(self, t: float, depth_m: float) -> np.ndarray:
         """``[U_c, dU_dz, chi_c]`` of the field (no turbulence, no waves) at ``depth_m``."""
@@ -244,15 +278,15 @@ class OceanEnvironment:
                 d = np.asarray(f.direction_at([t], self.depths)[0], dtype=float) - self.axis
             else:
                 d = np.zeros_like(speed)
-        turb = None
+        turb = inflow = None
         if self.turbulence is not None:
-            turb = turbulence_profile(self.turbulence, t, self.depths, speed, d,
-                                      float(x[IDX["z"]]))
+            depth = float(x[IDX["z"]])
+            turb = turbulence_profile(self.turbulence, t, self.depths, speed, d, depth)
+            inflow = inflow_direction(self.depths, speed, d, turb, depth)
         sea = None if self.sea is None else self.sea.at(t, self.axis)
-        self._hs.append(0.0 if sea is None else float(sea.hs))
+        self._log.add(sea, inflow)
         return ProfileEnvironment(self.depths, speed, d, turbulence=turb, sea=sea)
 
     def record(self) -> dict:
-        """The H_s of every sample the loop asked for (``{name: (dims, values, attrs)}``)."""
-        hs, self._hs = np.asarray(self._hs), []
-        return {"H_s": ("time", hs, {"units": "m", "long_name": "significant wave height"})}
+        """Per sample the loop asked for: H_s and, with turbulence, the inflow direction."""
+        return self._log.record()

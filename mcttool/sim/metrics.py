@@ -13,7 +13,8 @@ import xarray as xr
 from mcttool.states import INPUT_NAMES
 
 __all__ = ["LIMIT_RTOL", "DEPTH_BAND_M", "count_violations", "euler_deviation_deg",
-           "settling_time", "tracking_metrics", "energy_metrics", "safety_metrics"]
+           "settling_time", "tracking_metrics", "energy_metrics", "safety_metrics",
+           "yaw_to_inflow_deg"]
 
 # Relative tolerance of the limit checks: a solution within 1e-6 of a bound's size counts as on
 # it (the QP is solved to 1e-9 in scaled units, i.e. ~1e-12 fill).
@@ -131,14 +132,27 @@ DEPTH_BAND_M = (35.0, 205.0)
 
 def safety_metrics(ds: xr.Dataset, band_m=DEPTH_BAND_M) -> dict:
     """Depth band, cable and supervisor figures of a run: ``time_outside_band_s`` (samples
-    outside ``band_m`` times Ts), ``max_cable_tension_kN``, ``supervisor_interventions``."""
+    outside ``band_m`` times Ts), ``max_cable_tension_kN``, ``supervisor_interventions``; with
+    turbulence also ``max_abs_yaw_to_inflow_deg`` (:func:`yaw_to_inflow_deg`)."""
     z = ds["z"].values
     outside = (z < band_m[0]) | (z > band_m[1])
     tension = ds["cable_tension"].values if "cable_tension" in ds else np.array([np.nan])
-    return {"time_outside_band_s": float(np.count_nonzero(outside) * ds.attrs["Ts"]),
-            "max_cable_tension_kN": float(np.nanmax(tension) / 1e3) if np.isfinite(
-                tension).any() else float("nan"),
-            "supervisor_interventions": int(ds.attrs.get("supervisor_interventions", 0))}
+    out = {"time_outside_band_s": float(np.count_nonzero(outside) * ds.attrs["Ts"]),
+           "max_cable_tension_kN": float(np.nanmax(tension) / 1e3) if np.isfinite(
+               tension).any() else float("nan"),
+           "supervisor_interventions": int(ds.attrs.get("supervisor_interventions", 0))}
+    if "chi_inflow" in ds:
+        out["max_abs_yaw_to_inflow_deg"] = float(np.max(yaw_to_inflow_deg(ds)))
+    return out
+
+
+def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
+    """The heading's deviation from facing the flow at the turbine *with* its turbulence
+    (``chi_inflow``), deg: what is left of the yaw deviation of :func:`euler_deviation_deg`
+    once the flow's own turning is taken out (the turbine weathervanes, with a lag)."""
+    chi0 = ds["chi_c"].values[0] if "chi_c" in ds else 0.0
+    psi_ref = ds.attrs["psi_eq"] + np.unwrap(ds["chi_inflow"].values) - chi0
+    return np.degrees(np.abs(np.unwrap(ds["psi"].values) - psi_ref))
 
 
 def energy_metrics(ds: xr.Dataset) -> dict:

@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from mcttool.sim.environment import SampleLog, inflow_direction, turbulence_profile
 from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
 from mcttool.sim.metrics import tracking_metrics
 
@@ -113,29 +114,29 @@ class SeaStateEnvironment:
         self.sea = sea
         self.z_max = float(z_max)
         self.turbulence = turbulence
-        self._hs: list[float] = []
+        self._log = SampleLog()
 
     def at(self, t: float, x):
         from mcttool.plant.environment import ProfileEnvironment
-        from mcttool.sim.environment import turbulence_profile
         from mcttool.states import IDX
 
         sea = self.sea.at(t)
-        self._hs.append(float(sea.hs))
         sea = None if sea.calm else sea
         if self.turbulence is None:
+            self._log.add(sea)
             return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max, sea=sea)
         depths = np.append(np.arange(0.0, self.z_max, TURBULENT_TABLE_DZ_M), self.z_max)
         U_c, dU_dz, chi = self.e
         speed = U_c + dU_dz * (depths - self.depth_m)
         direction = np.full(depths.size, chi)
-        turb = turbulence_profile(self.turbulence, t, depths, speed, direction,
-                                  float(x[IDX["z"]]))
+        depth = float(x[IDX["z"]])
+        turb = turbulence_profile(self.turbulence, t, depths, speed, direction, depth)
+        self._log.add(sea, inflow_direction(depths, speed, direction, turb, depth))
         return ProfileEnvironment(depths, speed, direction, turbulence=turb, sea=sea)
 
     def record(self) -> dict:
-        hs, self._hs = np.asarray(self._hs), []
-        return {"H_s": ("time", hs, {"units": "m", "long_name": "significant wave height"})}
+        """Per sample: H_s and, with turbulence, the inflow direction at the turbine."""
+        return self._log.record()
 
 
 def run_sea_state(sea: str | None = None, *, hs: float | None = None,

@@ -90,3 +90,37 @@ def test_the_sea_state_scenario_adds_the_studys_turbulence_about_the_turbine():
     far = np.abs(pe.depths - 50.0) >= TURBULENCE_DEPTH_BAND_M
     assert not pe.turbulence[far].any() and np.abs(pe.turbulence[pe.depths == 50.0]).max() > 0
     np.testing.assert_allclose(pe.turbulence[pe.depths == 50.0][0], turb.at(300.0) * 1.6)
+
+
+def test_with_turbulence_the_record_holds_the_inflow_direction_at_the_turbine(field):
+    from mcttool.sim.environment import inflow_direction
+
+    turb = Turbulence(seed=2, f_high_hz=0.25, intensity=0.135)
+    env = OceanEnvironment(field, 325.0, turbulence=turb)
+    t = 21 * 86400.0
+    pe = env.at(t, _state(60.0))
+    rec = env.record()
+    assert rec["H_s"][1].tolist() == [0.0]
+    chi = rec["chi_inflow"][1][0]
+    assert chi == inflow_direction(pe.depths, pe.speed, pe.direction, pe.turbulence, 60.0)
+    i = int(np.argmin(np.abs(pe.depths - 60.0)))
+    v = pe.velocity[i]                                   # mean flow + turbulence, NED
+    assert chi == pytest.approx(np.arctan2(v[1], v[0]), abs=1e-12)
+    assert chi != pytest.approx(pe.direction[i], abs=1e-4)   # the turbulence turns it
+    assert "chi_inflow" not in OceanEnvironment(field, 325.0).record()
+
+
+def test_a_heading_that_follows_the_inflow_has_no_yaw_to_inflow():
+    import xarray as xr
+
+    from mcttool.sim.metrics import euler_deviation_deg, yaw_to_inflow_deg
+
+    t = np.arange(100) * 2.0
+    inflow = np.radians(5.0) * np.sin(2 * np.pi * t / 120.0)
+    psi_eq = np.pi
+    ds = xr.Dataset({"phi": ("time", np.zeros(100)), "theta": ("time", np.zeros(100)),
+                     "psi": ("time", psi_eq + inflow), "chi_c": ("time", np.zeros(100)),
+                     "chi_inflow": ("time", inflow)}, coords={"time": t},
+                    attrs={"psi_eq": psi_eq})
+    np.testing.assert_allclose(yaw_to_inflow_deg(ds), 0.0, atol=1e-12)
+    assert euler_deviation_deg(ds)[2].max() == pytest.approx(5.0, rel=1e-3)
