@@ -65,6 +65,7 @@ consistent with the likelihood the hyperparameters maximised.
 from __future__ import annotations
 
 import contextlib
+import copy
 import functools
 import hashlib
 import time as _time
@@ -73,7 +74,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from scipy.linalg import cholesky, solve_triangular
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from mcttool.ocean.field import CurrentField
 from mcttool.ocean.synthetic import TIDES, inertial_period_s
@@ -171,6 +172,12 @@ class GPSettings:
         ``"separable"``: ``K_t (x) K_z + I (x) Omega``. ``"two_scale"`` adds a local signal that
         shares the turbulence's depth covariance and has its own Matérn-3/2 time scale
         (eddy passages, wind bursts): ``K_t (x) K_z + (I + K_local) (x) Omega``.
+    adapt_signal_scale : bool
+        Scale the coherent signal term ``K_t (x) K_z`` of each forecast by the factor the
+        conditioning window's data support (:meth:`SpatioTemporalGP.signal_scale`): a variance
+        that changes between periods. Off by default: on the shipped sections' training days
+        (fit on days 0-30, scored on days 30-40) it gave a worse log predictive density than
+        the fitted, stationary variance (``docs/performance.md``).
     """
 
     window_days: float = 4.0
@@ -185,6 +192,7 @@ class GPSettings:
     latitude: float | None = None
     blas_threads: int | None = 1
     kernel: str = "separable"
+    adapt_signal_scale: bool = False
 
 
 @functools.lru_cache(maxsize=1)
@@ -363,6 +371,14 @@ class _KronSystem:
             self.w_t = solve_triangular(low.T, q, lower=False)
         self.lam_t = np.maximum(lam_t, 0.0)
         self.inv_diag = 1.0 / (np.outer(self.lam_t, self.mu) + 1.0)
+
+    def with_signal_scale(self, a):
+        """The system of ``a K_t (x) K_z + C_t (x) Omega`` (same eigenvectors, ``lam`` scaled)."""
+        out = copy.copy(self)
+        out.kt = a * self.kt
+        out.lam_t = a * self.lam_t
+        out.inv_diag = 1.0 / (np.outer(out.lam_t, self.mu) + 1.0)
+        return out
 
     def logdet(self):
         """``log det(K_t (x) K_z + C_t (x) Omega)``."""
@@ -834,19 +850,19 @@ class SpatioTemporalGP:
         return h["s_turb"] ** 2 * _matern52(d, h["l_turb_depth_m"]) \
             + h["s_noise"] ** 2 * (d < 1e-9).to(torch.float64)
 
-    def _cross_kernels(self, t_win, t_new, z_new):
+    def _cross_kernels(self, t_win, t_new, z_new, scale=1.0):
         """Cross covariances of the signal at ``(t_new, z_new)`` with the window (numpy).
 
         Returns ``[(k_t, k_z), ...]`` (one pair per Kronecker term of the signal) and the
-        prior variance of the signal at one new cell.
+        prior variance of the signal at one new cell. ``scale`` multiplies the coherent term.
         """
         theta = torch.tensor(np.exp(self.log_theta), dtype=torch.float64)
         lag = np.abs(np.subtract.outer(t_new, t_win))
         zero = torch.zeros(1, dtype=torch.float64)
         with torch.no_grad():
-            terms = [(self._on_lags(self._time_kernel, theta, lag), self._depth_kernel(
+            terms = [(scale * self._on_lags(self._time_kernel, theta, lag), self._depth_kernel(
                 theta, torch.tensor(np.abs(np.subtract.outer(z_new, self._z)))).numpy())]
-            prior = float(self._time_kernel(theta, zero)[0])
+            prior = scale * float(self._time_kernel(theta, zero)[0])
             if self.settings.kernel == "two_scale":
                 terms.append((self._on_lags(self._local_kernel, theta, lag),
                               self._noise_cross(theta, z_new).numpy()))
@@ -855,6 +871,50 @@ class SpatioTemporalGP:
 
     def _interp_scale(self, z):
         return np.interp(z, self._z, self._mu), np.interp(z, self._z, self._sd)
+
+    @staticmethod
+    def _window_signal_scale(sys, yw, mask):
+        """ML factor ``a`` of the coherent signal term on one conditioning window.
+
+        In the whitened eigenbasis the window's covariance ``a K_t (x) K_z + C_t (x) Omega`` is
+        diagonal, ``a lam_i mu_j + 1``, so the likelihood of ``a`` is a sum over those modes of
+        ``log(a lam mu + 1) + y~^2 / (a lam mu + 1)``, maximised on ``[1e-2, 1e2]``. Missing cells
+        are zero-filled and the observed fraction weights the log-determinant (approximate
+        when cells are missing; exact on a complete window).
+        """
+        y_eig = sys.w_t.T @ np.where(mask, yw, 0.0) @ sys.m
+        lam_mu = np.outer(sys.lam_t, sys.mu)
+        frac = float(mask.mean())
+
+        def nll(log_a):
+            v = np.exp(log_a) * lam_mu + 1.0
+            return float(np.sum(frac * np.log(v) + y_eig ** 2 / v))
+        res = minimize_scalar(nll, bounds=(np.log(1e-2), np.log(1e2)), method="bounded",
+                              options={"xatol": 1e-4})
+        return float(np.exp(res.x))
+
+    @_with_thread_limit
+    def signal_scale(self, t0_s, observed=None, allow_other_field=False) -> float:
+        """Factor on the fitted signal variance that the conditioning window supports.
+
+        The maximum-likelihood ``a`` of ``a K_t (x) K_z + C_t (x) Omega`` on the
+        ``window_days`` of data before ``t0_s`` (turbulence, noise and the time and depth
+        scales held at their fitted values). Near 1 where the data vary as on the training
+        days; well above 1 in a more energetic period, where the forecast std of the stationary
+        model is too small.
+
+        Parameters
+        ----------
+        t0_s, observed, allow_other_field
+            As in :meth:`forecast`.
+
+        Returns
+        -------
+        float, within 0.01..100
+        """
+        self._require_fit()
+        t_win, yw = self._conditioning(float(t0_s), observed, allow_other_field)
+        return self._window_signal_scale(self._system(t_win), yw, np.isfinite(yw))
 
     @_with_thread_limit
     def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None,
@@ -897,9 +957,13 @@ class SpatioTemporalGP:
         mask = np.isfinite(yw)
         t_new = float(t0_s) + np.arange(0.0, horizon_s + 1e-9, step)
         sys = self._system(t_win)
+        scale = 1.0
+        if self.settings.adapt_signal_scale:
+            scale = self._window_signal_scale(sys, yw, mask)
+            sys = sys.with_signal_scale(scale)
         alpha, _ = sys.solve(np.where(mask, yw, 0.0), mask, self.settings.cg_tol,
                              self.settings.cg_max_iter)
-        terms, prior = self._cross_kernels(t_win, t_new, z)
+        terms, prior = self._cross_kernels(t_win, t_new, z, scale)
         f_mean = sum(k_t @ alpha @ k_z.T for k_t, k_z in terms)
         # Complete-window posterior variance in the whitened Kronecker eigenbasis: with the
         # cross covariance sum_r k_t,r (x) k_z,r and a_r = w_t^T k_t,r, b_r = m^T k_z,r,
@@ -959,11 +1023,14 @@ class SpatioTemporalGP:
             omega = self._noise_kernel(theta, dzt).numpy()
             k_loc = self._local_kernel(theta, torch.tensor(lag))
         l_o = _psd_factor(omega)
+        sys = self._system(t_win)
+        if self.settings.adapt_signal_scale:
+            scale = self._window_signal_scale(sys, yw, mask)
+            kt, sys = scale * kt, sys.with_signal_scale(scale)
         # Signal terms (time kernel over window + future, depth kernel): the coherent one, and
         # the local one sharing Omega with the turbulence for the two-scale kernel.
         terms = [(kt, kz)] + ([] if k_loc is None else [(k_loc.numpy(), omega)])
         factors = [(_psd_factor(k_t), _psd_factor(k_z)) for k_t, k_z in terms]
-        sys = self._system(t_win)
         rng = np.random.default_rng(seed)
         out = np.empty((n, n_f, self._z.size))
         for s in range(n):
