@@ -17,10 +17,11 @@
      each origin.
 
 ``--gaps`` applies the paper's data loss to training and held-out data (top 50 m lost to side
-lobes, 3 % of ensembles lost); the truth stays complete. ``--kernel`` picks the GP kernel.
+lobes, 3 % of ensembles lost); the truth stays complete. ``--kernel`` picks the GP kernel,
+``--adapt-signal-scale`` turns on ``GPSettings.adapt_signal_scale``.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|summer|winter]
-[--kernel separable|two_scale] [--gaps] [--json]``. With ``--json`` one JSON object is printed
+[--kernel separable|two_scale] [--adapt-signal-scale] [--gaps] [--json]``. With ``--json`` one JSON object is printed
 on stdout; progress goes to stderr.
 """
 
@@ -158,7 +159,7 @@ def _fields(name, heldout_seed, heldout_days, quick):
 
 
 def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=False,
-        kernel=None, shear=None):
+        kernel=None, shear=None, adapt_signal_scale=False):
     from mcttool.ocean.gp import SpatioTemporalGP
 
     name = shear if shear is not None else field
@@ -174,7 +175,9 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
             held = _with_adcp_gaps(held, seed=2)
             train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
     _log(f"fitting the GP on {train} ...")
-    gp = SpatioTemporalGP() if kernel is None else SpatioTemporalGP(kernel=kernel)
+    options = {"adapt_signal_scale": bool(adapt_signal_scale)}
+    gp = SpatioTemporalGP(**options) if kernel is None else SpatioTemporalGP(kernel=kernel,
+                                                                              **options)
     start, cpu0 = time.perf_counter(), time.process_time()
     gp.fit(train)
     fit_s = time.perf_counter() - start
@@ -197,6 +200,7 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     gp.forecast(origins[0], 86400.0, held.depths, observed=held,
                 allow_other_field=other_record)             # builds the cached system
     times_ms, cpu_ms, sq_gp, sq_p, sq_sk, inside, count = [], [], 0.0, 0.0, 0.0, 0, 0
+    sum_std = 0.0
     for k, t0 in enumerate(origins):
         t, c = time.perf_counter(), time.process_time()
         fc = gp.forecast(t0, 86400.0, held.depths, observed=held,
@@ -213,11 +217,13 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
         sk = _sklearn_forecast(kernel, held, mu, sd, t0, t_new, sk_n, seed=100 + k)
         sq_sk += np.sum((truth - sk) ** 2)
         inside += int(np.sum(np.abs(truth - mean) <= 1.96 * std))
+        sum_std += float(np.sum(std))
         count += truth.size
     rmse = {"gp": float(np.sqrt(sq_gp / count)), "persistence": float(np.sqrt(sq_p / count)),
             "sklearn": float(np.sqrt(sq_sk / count))}
     return {
         "fit_s": fit_s, "forecast_ms": float(np.median(times_ms)),
+        "mean_std_m_s": sum_std / count, "adapt_signal_scale": bool(adapt_signal_scale),
         "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count, "rmse": rmse,
         "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
         "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(np.isfinite(train.speed).sum()),
@@ -245,6 +251,8 @@ def main(argv=None):
                     help="separable field by its shear (same as --field low|high)")
     ap.add_argument("--kernel", choices=("separable", "two_scale"), default=None,
                     help="GP kernel (default: GPSettings' default)")
+    ap.add_argument("--adapt-signal-scale", action="store_true",
+                    help="scale the signal variance per forecast window (GPSettings)")
     ap.add_argument("--heldout-seed", type=int, default=4242,
                     help="seed of the held-out realisation (separable fields)")
     ap.add_argument("--quick", action="store_true", help="8 training days (smoke run)")
@@ -253,7 +261,8 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
-    res = run(name, args.heldout_seed, quick=args.quick, gaps=args.gaps, kernel=args.kernel)
+    res = run(name, args.heldout_seed, quick=args.quick, gaps=args.gaps, kernel=args.kernel,
+              adapt_signal_scale=args.adapt_signal_scale)
     if args.json:
         print(json.dumps(res))
         return 0
@@ -266,6 +275,7 @@ def main(argv=None):
     print(f"{'fit / forecast CPU time, s / ms':40s} {res['fit_cpu_s']:10.1f} "
           f"/ {res['forecast_cpu_ms']:.1f}  (load average {res['load_average_1min']:.1f})")
     print(f"{'95 % interval coverage':40s} {res['coverage95']:10.3f}  0.90..0.98")
+    print(f"{'mean predicted std m/s':40s} {res['mean_std_m_s']:10.4f}")
     for k, v in res["rmse"].items():
         print(f"{'RMSE ' + k + ' m/s':40s} {v:10.4f}")
     print(f"{'sklearn points (same fit time)':40s} {res['sklearn_points']:10d}  vs "
