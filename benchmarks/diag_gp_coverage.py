@@ -19,9 +19,9 @@ and 24 h forecasts are scored every 6 h over the held-out days 40-56, as in
 4. ``--validate``: a split inside the training days (fit on days 0-30, score days 30-40) of the
    fitted (stationary) signal variance against ``adapt_signal_scale``: coverage, RMSE and the
    mean negative log predictive density per cell (a proper score, lower is better);
-5. ``--seeds S1,S2,...``: the held-out coverage on independent realisations of the same section
-   generator and season (a diagnostic of the sampling spread of a 16-day coverage, not used to
-   choose anything).
+5. ``--seeds S1,S2,...``: the held-out scores, stationary and adaptive, on independent
+   realisations of the same section generator and season (the sampling spread of a 16-day
+   coverage).
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/diag_gp_coverage.py --field winter [--validate]
 [--seeds 1,2,3] [--json]``. Progress goes to stderr.
@@ -121,6 +121,7 @@ def attribution(gp, full, name, s, train_end_s):
         total += float(np.sum(e ** 2))
         n += e.size
     return {"regenerated_max_diff_m_s": mismatch, "mse_standardised": total / n,
+            "mean_predictive_var_standardised": float(np.mean((s["std"] / gp._sd) ** 2)),
             "share": {k: v / n for k, v in share.items()}}
 
 
@@ -156,10 +157,16 @@ def realisations(name, seeds):
     for seed in seeds:
         full = florida_current_section(SECTION_DAYS, 600.0, 5.0, seed, zmax=SECTION_ZMAX_M,
                                        start=SECTION_DEFAULTS[name]["start"])
-        gp = SpatioTemporalGP().fit(full.sel_time(0.0, 40 * DAY_S - 1.0))
+        train = full.sel_time(0.0, 40 * DAY_S - 1.0)
+        gp = SpatioTemporalGP().fit(train)
         res = summary(score(gp, full, 40.0, 56.0, observed_other=True))
-        _log(f"  seed {seed}: coverage {res['coverage95']:.3f}, RMSE {res['rmse_m_s']:.4f}")
-        rows.append({"seed": int(seed), **res})
+        adaptive = SpatioTemporalGP(optimize=False, adapt_signal_scale=True).fit(train)
+        adaptive.log_theta = gp.log_theta.copy()          # the same fitted hyperparameters
+        adaptive._sys_cache = {}
+        res_a = summary(score(adaptive, full, 40.0, 56.0, observed_other=True))
+        _log(f"  seed {seed}: coverage {res['coverage95']:.3f} (adaptive "
+             f"{res_a['coverage95']:.3f}), RMSE {res['rmse_m_s']:.4f}")
+        rows.append({"seed": int(seed), **res, "adaptive": res_a})
     return rows
 
 
@@ -199,7 +206,8 @@ def _print_table(res):
                                      for k, v in res[key].items()))
     for key in ("attribution_train_days", "attribution_heldout"):
         a = res[key]
-        print(f"{key}: mse {a['mse_standardised']:.3f} = " + " + ".join(
+        print(f"{key}: mse {a['mse_standardised']:.3f} (mean predictive variance "
+              f"{a['mean_predictive_var_standardised']:.3f}) = " + " + ".join(
             f"{k} {v:.3f}" for k, v in a["share"].items()))
     print("variance ratio to the training days: " + ", ".join(
         f"{k} {v:.2f}" for k, v in res["variance_ratio"].items()))
@@ -209,8 +217,10 @@ def _print_table(res):
             print(f"validation (fit 0-30, score 30-40) {k}: coverage {v['coverage95']:.3f}, "
                   f"RMSE {v['rmse_m_s']:.4f}, NLPD {v['nlpd']:.4f}")
     for r in res.get("realisations", []):
+        a = r["adaptive"]
         print(f"seed {r['seed']}: held-out coverage {r['coverage95']:.3f}, RMSE "
-              f"{r['rmse_m_s']:.4f}")
+              f"{r['rmse_m_s']:.4f}, NLPD {r['nlpd']:.4f}; adaptive {a['coverage95']:.3f}, "
+              f"{a['rmse_m_s']:.4f}, {a['nlpd']:.4f}")
 
 
 def main(argv=None):
