@@ -39,6 +39,12 @@ depth covariance would not be: that needs conjugate gradients and stochastic log
 (GPyTorch's route). ``"separable"`` is the default (see ``docs/theory/ocean_gp.md`` for the
 comparison on both kinds of field).
 
+:meth:`SpatioTemporalGP.signal_scale` gives the maximum-likelihood factor ``a`` of the signal
+term, ``a K_t (x) K_z + C_t (x) Omega``, on a forecast's conditioning window. The whitened
+eigenbasis makes that covariance diagonal, so ``a`` is a one-dimensional search over
+``log(a lam mu + 1) + y~^2 / (a lam mu + 1)``. ``GPSettings.adapt_signal_scale`` forecasts with
+the signal scaled by it, a variance that changes between periods (off by default).
+
 A fit stores a fingerprint of its training data (:func:`training_fingerprint`). A forecast
 conditioned on a field that covers the training period but holds other data, i.e. another
 record on the same grid, raises ValueError unless ``allow_other_field=True``.

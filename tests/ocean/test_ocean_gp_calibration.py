@@ -77,3 +77,38 @@ def test_window_scale_recovers_a_known_signal_variance_and_restores_coverage(bas
     np.testing.assert_allclose(adaptive.log_theta, gp.log_theta)
     coverage_adaptive, _ = _score(adaptive, field, ys)
     assert 0.93 <= coverage_adaptive <= 0.97
+
+
+@pytest.mark.parametrize("kernel", ["separable", "two_scale"])
+def test_adaptive_forecast_is_the_dense_posterior_with_the_scaled_signal(kernel):
+    field = synthetic_gulf_stream(days=2, dt=1800, dz=50, seed=5)     # 96 x 9
+    gp = SpatioTemporalGP(optimize=False, window_days=1, kernel=kernel,
+                          adapt_signal_scale=True).fit(field)
+    t0 = field.times_s[70]
+    a = gp.signal_scale(t0)
+    assert a != pytest.approx(1.0, abs=0.05)     # the test exercises a real scaling
+    fc = gp.forecast(t0, 6 * 3600.0, gp._z)
+    theta = torch.tensor(np.exp(gp.log_theta), dtype=torch.float64)
+    t_win, t_new = field.times_s[71 - N_WINDOW:71], fc.times_s
+    dz = torch.tensor(np.abs(np.subtract.outer(gp._z, gp._z)))
+
+    def signal(t_a, t_b):
+        lag = torch.tensor(np.abs(np.subtract.outer(t_a, t_b)))
+        with torch.no_grad():
+            k = a * np.kron(gp._time_kernel(theta, lag).numpy(),
+                            gp._depth_kernel(theta, dz).numpy())
+            if kernel == "two_scale":
+                k = k + np.kron(gp._local_kernel(theta, lag).numpy(),
+                                gp._noise_kernel(theta, dz).numpy())
+        return k
+
+    with torch.no_grad():
+        omega = gp._noise_kernel(theta, dz).numpy()
+    k_ww = signal(t_win, t_win) + np.kron(np.eye(t_win.size), omega)
+    k_sw = signal(t_new, t_win)
+    y = gp._train[1][71 - N_WINDOW:71].reshape(-1)
+    mean = (k_sw @ np.linalg.solve(k_ww, y)).reshape(t_new.size, -1)
+    var = np.diag(signal(t_new, t_new) - k_sw @ np.linalg.solve(k_ww, k_sw.T))
+    var = var.reshape(t_new.size, -1) + gp._measurement_var()
+    np.testing.assert_allclose(fc.mean, gp._mu + gp._sd * mean, atol=1e-9)
+    np.testing.assert_allclose(fc.std, gp._sd * np.sqrt(var), atol=1e-9)
