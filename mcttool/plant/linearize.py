@@ -49,6 +49,26 @@ def linearize(trim: TrimResult) -> control.StateSpace:
                       inputs=list(INPUT_NAMES), outputs=["z"], name="mct_linear")
 
 
+def steady_state_gains(trim: TrimResult) -> dict[str, np.ndarray]:
+    """Steady-state response of the 13 states to constant input and environment steps at a trim.
+
+    The linear model ``dx' = A dx + B du + E de`` (cable condensed, as :func:`linearize`) settles
+    at ``dx = -A^-1 (B du + E de)``.
+
+    Returns
+    -------
+    dict
+        ``"inputs"``: (13, 3), per unit of ``[B_f, B_a, tau_em]`` (fill fraction, N m);
+        ``"environment"``: (13, 3), per unit of ``[U_c, dU_dz, chi_c]`` (m/s, 1/s, rad).
+        Rows in the paper's state order (``z`` row in m).
+    """
+    plant = Plant(trim.params, cable="quasi_static")
+    plant.solve_nodes(trim.x_eq, trim.e_eq, guess=trim.nodes[1:-1].ravel())   # warm start
+    J = plant.jacobians(trim.x_eq, trim.u_eq, trim.e_eq)
+    G = -np.linalg.solve(J["f_x"], np.hstack([J["f_u"], J["f_e"]]))
+    return {"inputs": G[:, :3], "environment": G[:, 3:]}
+
+
 def discretize(sys: control.StateSpace, Ts: float = 2.0) -> control.StateSpace:
     """Zero-order-hold discretization with sampling time ``Ts`` (s)."""
     if not Ts > 0:

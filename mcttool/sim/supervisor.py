@@ -16,8 +16,31 @@ approaches its limit), overrides the inner controller's inputs with what the har
 ``pitch``    ``|theta|`` beyond ``euler_limit - euler_guard``: the tanks move apart at the
              slew limit (more air aft lowers the bow: a fill of the aft tank turns theta
              negative, ``tests/sim/test_supervisor.py``), the mean fill kept.
+``anticipate`` (with a forecast of the current) a change of the current speed forecast
+             within ``anticipation_horizon_s`` would move the quasi-static depth outside the
+             guard band: both tanks move at the slew limit in the compensating direction
+             (flood ahead of a drop, blow ahead of a rise), starting ``anticipation_lead``
+             times their pumping time before the change, until the predicted excursion is
+             covered to ``hysteresis_m`` inside the guard band (or the tanks are at their
+             end); then their fill is held until the change has arrived and the depth has had
+             ``anticipation_lag_s`` to follow it. The generator torque stays the inner
+             controller's.
 
-An action lasts until the prediction is back inside the guard band by ``hysteresis_m``.
+The depth and pitch actions last until the prediction is back inside the guard band by
+``hysteresis_m``; the priority is descend/ascend, then pitch, then anticipate.
+
+The anticipation's prediction is quasi-static and linear: with ``g_U`` the steady-state gain
+of depth to current speed and ``g_B`` that of depth to each tank's fill
+(:func:`mcttool.plant.linearize.steady_state_gains` at the inner controller's trim), the depth
+at a forecast time ``tau`` is ``z + g_U (U(tau) - U(t))`` before an action and
+``z_0 + g_U (U(tau) - U_0) + g_B . (B - B_0)`` during one (``z_0``, ``U_0``, ``B_0`` at its
+start). An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
+most ``anticipation_lead`` times the pumping time of the fill that covers it (within what the
+tanks have left) ahead. Buoyancy and drag act on the hull at once, so a fill ramp centred on
+the change (lead 0.5) keeps the net vertical force, and the depth's excursion, smallest. The
+current's change with depth is left out (the Gulf Stream is faster near the surface, so a
+rising turbine meets a faster current: the prediction overstates a rise).
+
 Each start of an action is an intervention, logged with its time and kind (``log``,
 ``diagnostics()["counters"]["supervisor_interventions"]``). The inputs the inner controller is
 told were applied are those it could have chosen (clipped to its limits), so its estimator and
@@ -28,15 +51,20 @@ controller's (the tanks lie on the hull's axis); they are reported, not supervis
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from mcttool.states import IDX
 
-__all__ = ["SupervisorSettings", "Supervisor", "MODES"]
+__all__ = ["SupervisorSettings", "Supervisor", "MODES", "DepthGains", "forecast_at_depth"]
 
 #: Action codes recorded per sample (``supervisor_mode``).
-MODES = {"none": 0, "descend": 1, "ascend": 2, "pitch": 3}
+MODES = {"none": 0, "descend": 1, "ascend": 2, "pitch": 3, "anticipate": 4}
+
+#: ``forecast(t_s, depth_m, horizon_s) -> (times_s, speed_m_s)``: the current speed forecast at
+#: a depth from ``t_s`` over ``horizon_s`` (times increasing, the first at or before ``t_s``).
+ForecastSource = Callable[[float, float, float], tuple]
 
 
 @dataclass(frozen=True)
@@ -63,6 +91,22 @@ class SupervisorSettings:
     torque_fraction : float
         Torque offset the supervisor may command, times the design |tau_eq| (the MPC's 0.2
         widened to 0.5: at +0.4 the rotor speeds up by 12 % at the design point).
+    anticipate : bool
+        Act ahead of a forecast change of the current when the supervisor is given a forecast.
+    anticipation_horizon_s : float
+        How far ahead the forecast is read, s: a full tank stroke at the pumps' limit
+        (1 / ``fill_rate_max`` = 1342 s, fact sheet §11.1) plus ``anticipation_lag_s``,
+        rounded up to 30 min (a full-stroke action starts at most a stroke ahead).
+    anticipation_lag_s : float
+        How long the fill is held after the change has arrived, s: the depth follows a force
+        change with the slow surge-heave mode of the linear model (paper eigenvalue
+        -0.0033 +- 0.0021j: 1 / 0.0033 = 300 s).
+    anticipation_lead : float
+        The action starts this fraction of its pumping time before the change, in [0, 1]
+        (0.5: the fill ramp centred on the change, module docstring).
+    forecast_period_s : float
+        The forecast is asked again every this many seconds, s (the record's 10-minute
+        ensembles: the forecast changes with new data only that often).
     """
 
     z_min_m: float = 35.0
@@ -74,13 +118,19 @@ class SupervisorSettings:
     euler_limit_deg: float = 6.0
     euler_guard_deg: float = 1.5
     torque_fraction: float = 0.5
+    anticipate: bool = True
+    anticipation_horizon_s: float = 1800.0
+    anticipation_lag_s: float = 300.0
+    anticipation_lead: float = 0.5
+    forecast_period_s: float = 600.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.z_min_m) and np.isfinite(self.z_max_m)
                 and 0 <= self.z_min_m < self.z_max_m):
             raise ValueError(f"supervisor depth band [{self.z_min_m}, {self.z_max_m}] m must "
                              "satisfy 0 <= z_min < z_max")
-        for name in ("guard_m", "hysteresis_m", "lookahead_s", "rate_tau_s", "euler_guard_deg"):
+        for name in ("guard_m", "hysteresis_m", "lookahead_s", "rate_tau_s", "euler_guard_deg",
+                     "anticipation_lag_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"supervisor {name} = {v} must be >= 0")
@@ -93,6 +143,84 @@ class SupervisorSettings:
         if not 0 < self.torque_fraction <= 1:
             raise ValueError(f"supervisor torque_fraction = {self.torque_fraction} is outside "
                              "(0, 1]")
+        if not 0 <= self.anticipation_lead <= 1:
+            raise ValueError(f"supervisor anticipation_lead = {self.anticipation_lead} is "
+                             "outside [0, 1]")
+        for name in ("anticipation_horizon_s", "forecast_period_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0 < v <= 86400.0):
+                raise ValueError(f"supervisor {name} = {v} s is outside (0, 86400] s")
+
+
+@dataclass(frozen=True)
+class DepthGains:
+    """Steady-state gains of the depth, from the linear model at a trim.
+
+    Attributes
+    ----------
+    dz_dU : float
+        Depth per current speed at fixed fills, m per m/s (positive: more drag, deeper).
+    dz_dfill : ndarray, shape (2,)
+        Depth per air fill of the fore and aft tank, m per unit fill (negative: more air,
+        shallower).
+    """
+
+    dz_dU: float
+    dz_dfill: np.ndarray
+
+    @classmethod
+    def from_trim(cls, trim) -> "DepthGains":
+        """The gains of :func:`mcttool.plant.linearize.steady_state_gains` at ``trim``."""
+        from mcttool.plant.linearize import steady_state_gains
+
+        G = steady_state_gains(trim)
+        row = IDX["z"]
+        return cls(float(G["environment"][row, 0]), np.array(G["inputs"][row, :2], dtype=float))
+
+    def excursion(self, dU, dfill=(0.0, 0.0)):
+        """Quasi-static depth change for a speed change ``dU`` (m/s) and fill change ``dfill``
+        (per tank), m (positive down)."""
+        return self.dz_dU * np.asarray(dU, dtype=float) + float(self.dz_dfill @ np.asarray(dfill))
+
+
+@dataclass
+class _Anticipation:
+    """An anticipation action under way: its direction (+1 flood, -1 blow) and its start."""
+
+    direction: int
+    z0: float
+    speed0: float
+    fill0: np.ndarray
+    arrived_s: float | None = None
+
+
+def forecast_at_depth(forecaster, dt_s: float = 600.0,
+                      depth_range: tuple[float, float] | None = None) -> ForecastSource:
+    """A :data:`ForecastSource` from a forecaster's ``forecast(t0_s, horizon_s, depths, dt_s)``:
+    its mean speed at the turbine's depth (clipped to ``depth_range``, m), every ``dt_s`` s
+    (default: the record's 10-minute ensembles)."""
+    if not (np.isfinite(dt_s) and dt_s > 0):
+        raise ValueError(f"forecast dt_s = {dt_s} s must be finite and > 0")
+
+    def forecast(t_s: float, depth_m: float, horizon_s: float):
+        z = float(depth_m if depth_range is None else np.clip(depth_m, *depth_range))
+        fc = forecaster.forecast(float(t_s), float(horizon_s), np.array([z]), dt_s=dt_s)
+        return np.asarray(fc.times_s, dtype=float), np.asarray(fc.mean, dtype=float)[:, 0]
+    return forecast
+
+
+def _checked_window(out, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """The forecast source's answer as two float arrays, or a ValueError naming the fault."""
+    times, speed = (np.asarray(a, dtype=float) for a in out)
+    if times.ndim != 1 or times.shape != speed.shape or times.size < 1:
+        raise ValueError(f"forecast times {times.shape} and speeds {speed.shape} must be 1-D of "
+                         "one length >= 1")
+    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(speed))) or np.any(speed < 0):
+        raise ValueError("forecast speeds must be finite and >= 0 m/s, times finite")
+    if np.any(np.diff(times) <= 0) or times[0] > t + 1.0:
+        raise ValueError(f"forecast times must increase from at most t = {t:.0f} s, got "
+                         f"{times[0]:.0f} s first")
+    return times, speed
 
 
 @dataclass(frozen=True)
@@ -121,11 +249,21 @@ class Supervisor:
         Must expose ``limits`` (its ``du_max`` gives the tank slew per sample); its ``trim``,
         ``sensors`` and ``describe()`` are passed through.
     settings : SupervisorSettings, optional
+    forecast : ForecastSource, optional
+        The current speed forecast the ``anticipate`` action reads (:func:`forecast_at_depth`
+        turns a forecaster into one); without it the supervisor acts on the depth and pitch
+        only. The gains come from the inner controller's ``trim``.
     """
 
-    def __init__(self, inner, settings: SupervisorSettings | None = None):
+    def __init__(self, inner, settings: SupervisorSettings | None = None,
+                 forecast: ForecastSource | None = None):
         self.inner = inner
         self.settings = settings or SupervisorSettings()
+        self.forecast = forecast
+        self.gains: DepthGains | None = None
+        self._ant: _Anticipation | None = None
+        self._window = None
+        self._ahead = None
         self.Ts = float(inner.Ts)
         self.trim = getattr(inner, "trim", None)
         self.sensors = getattr(inner, "sensors", None)
@@ -148,6 +286,16 @@ class Supervisor:
         self._u_eq = np.asarray(getattr(self.inner, "trim", trim).u_eq, dtype=float)
         outputs = getattr(getattr(self.inner, "trim", None), "outputs", None) or trim.outputs
         self._tau_ref = abs(float(outputs["generator_torque"]))
+        self._ant, self._window, self._ahead = None, None, None
+        if self._anticipating() and self.gains is None:
+            if getattr(self.inner, "trim", None) is None:
+                raise ValueError("the anticipate action needs the inner controller's trim "
+                                 "(its linear model's gains); give no forecast otherwise")
+            self.gains = DepthGains.from_trim(self.inner.trim)
+
+    def use_forecast(self, forecast: ForecastSource | None) -> None:
+        """Set (or with None remove) the forecast the ``anticipate`` action reads."""
+        self.forecast = forecast
 
     def step(self, measurement, t: float, reference) -> np.ndarray:
         """The inner controller's inputs, overridden while an action is on."""
@@ -168,7 +316,7 @@ class Supervisor:
         step["supervisor_mode"] = float(MODES[self._mode])
         counters = dict(d.get("counters", {}))
         counters["supervisor_interventions"] = len(self.log)
-        for kind in ("descend", "ascend", "pitch"):
+        for kind in ("descend", "ascend", "pitch", "anticipate"):
             counters[f"supervisor_{kind}"] = sum(k == kind for _, k in self.log)
         return {"step": step, "counters": counters}
 
@@ -189,6 +337,7 @@ class Supervisor:
         lim = self.limits
         out.update({"u_min": lim.u_min.tolist(), "u_max": lim.u_max.tolist(),
                     "du_max": lim.du_max.tolist(), "supervisor": 1,
+                    "supervisor_forecast": int(self._anticipating()),
                     "supervisor_log": ";".join(f"{t:.0f}:{k}" for t, k in self.log)})
         return out
 
@@ -215,6 +364,10 @@ class Supervisor:
             # hysteresis of 0.5 deg: the action ends half a degree inside where it started
             if np.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
                 mode = "pitch"
+        if self._anticipating():
+            self._anticipation_update(z, t)
+            if mode == "none" and self._ant is not None:
+                mode = "anticipate"
         if mode != self._mode and mode != "none":
             self.log.append((float(t), mode))
         self._mode = mode
@@ -235,8 +388,90 @@ class Supervisor:
             sign = np.sign(theta)           # theta > 0: more air aft, less fore
             out[0] = prev[0] - sign * du[0]
             out[1] = prev[1] + sign * du[1]
+        elif self._mode == "anticipate":
+            # flooding (direction +1) lowers the air fill; a covered excursion holds the fill
+            move = self._anticipation_uncovered()
+            out[:2] = prev[:2] - self._ant.direction * du * float(move)
         out[:2] = np.clip(out[:2], 0.0, 1.0)
         return out
+
+    # -- the anticipation -------------------------------------------------------------------
+    def _anticipating(self) -> bool:
+        return self.forecast is not None and self.settings.anticipate
+
+    def _forecast_ahead(self, t: float, z: float):
+        """The forecast speed now, the samples in ``(t, t + horizon]`` (s) and the forecast
+        speed at them, m/s."""
+        s = self.settings
+        if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
+            out = self.forecast(t, z, s.anticipation_horizon_s + s.forecast_period_s)
+            self._window = (t, *_checked_window(out, t))
+        _, times, speed = self._window
+        # the forecast read at every sample ahead (linear between its times, held after)
+        ahead = t + self.Ts * np.arange(1, int(s.anticipation_horizon_s / self.Ts) + 1)
+        return float(np.interp(t, times, speed)), ahead, np.interp(ahead, times, speed)
+
+    def _predicted_depths(self, z: float, speed_now: float, speed: np.ndarray) -> np.ndarray:
+        a = self._ant
+        if a is None:
+            return z + self.gains.excursion(speed - speed_now)
+        return (a.z0 + self.gains.excursion(speed - a.speed0)
+                + self.gains.excursion(0.0, self._u_prev[:2] - a.fill0))
+
+    def _beyond(self, z_pred: np.ndarray, direction: int) -> np.ndarray:
+        """How far each predicted depth lies beyond the guard band, m (above its top for
+        direction +1, below its bottom for -1; <= 0: inside)."""
+        s = self.settings
+        if direction > 0:
+            return s.z_min_m + s.guard_m - z_pred
+        return z_pred - (s.z_max_m - s.guard_m)
+
+    def _tank_left(self, direction: int) -> float:
+        """The fill both tanks can still move in a direction (+1 flood, -1 blow)."""
+        fill = self._u_prev[:2]
+        return float(np.min(fill if direction > 0 else 1.0 - fill))
+
+    def _pumping_time_s(self, depth_m: np.ndarray, direction: int) -> np.ndarray:
+        """Time both tanks need at the slew limit to move the depth by ``depth_m``, within
+        what they have left in that direction, s."""
+        per_fill = abs(float(np.sum(self.gains.dz_dfill)))      # m per unit fill of both
+        rate = float(np.min(self.inner.limits.du_max[:2])) / self.Ts
+        fill = np.minimum(np.maximum(depth_m, 0.0) / per_fill, self._tank_left(direction))
+        return fill / rate
+
+    def _anticipation_update(self, z: float, t: float) -> None:
+        """Start, keep or end the anticipation action (module docstring)."""
+        s = self.settings
+        speed_now, times, speed = self._forecast_ahead(t, z)
+        self._ahead = (speed_now, speed)
+        if self._ant is None:
+            z_pred = self._predicted_depths(z, speed_now, speed)
+            for direction in (+1, -1):
+                beyond = self._beyond(z_pred, direction)
+                # the action covers the excursion to hysteresis_m inside the guard band
+                due = times - t <= (s.anticipation_lead * self._pumping_time_s(
+                    beyond + s.hysteresis_m, direction))
+                if np.any((beyond > 0) & due):
+                    self._ant = _Anticipation(direction, z, speed_now, self._u_prev[:2].copy())
+                    return
+            return
+        # the change has arrived when no more than hysteresis_m of it lies ahead
+        ahead = self._ant.direction * self.gains.dz_dU * (speed_now - speed)
+        if ahead.size and float(np.max(ahead)) > s.hysteresis_m:
+            self._ant.arrived_s = None
+        elif self._ant.arrived_s is None:
+            self._ant.arrived_s = t
+        elif t - self._ant.arrived_s >= s.anticipation_lag_s:
+            self._ant = None
+
+    def _anticipation_uncovered(self) -> bool:
+        """Whether a depth predicted with the present fill (now or ahead) is still short of
+        ``hysteresis_m`` inside the guard band, with fill left to move."""
+        a = self._ant
+        speed_now, speed = self._ahead
+        z_pred = self._predicted_depths(a.z0, speed_now, np.append(speed, speed_now))
+        short = self._beyond(z_pred, a.direction) + self.settings.hysteresis_m
+        return bool(np.max(short) > 0 and self._tank_left(a.direction) > 0)
 
     def _hold(self, u: np.ndarray) -> np.ndarray:
         lim = self.limits
