@@ -99,6 +99,13 @@ class RunParts:
                     **c.options_for("supervisor")))
         return self._controller
 
+    def anticipation_forecast(self, profile: str):
+        """The forecaster of a profile as the supervisor reads it: the mean speed at the
+        turbine's depth (within the depths the record covers)."""
+        from mcttool.sim.supervisor import forecast_at_depth
+
+        return forecast_at_depth(self.forecaster(profile), depth_range=self._reach())
+
     def plant(self):
         """The lumped-cable plant of the controller's turbine (its control structure)."""
         if self._plant is None:
@@ -169,6 +176,9 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     parts = parts or RunParts(config, params)
     truth = parts.truth(profile)
     controller = parts.controller()
+    if hasattr(controller, "use_forecast"):     # a supervisor: its anticipation's forecast
+        controller.use_forecast(parts.anticipation_forecast(profile) if config.anticipate
+                                else None)
     plant = parts.plant()
     turbine = controller.trim.params
     settings = PlanningSettings.from_params(turbine)

@@ -124,6 +124,10 @@ class StudyConfig:
     depth_floor : bool
         Planned targets are lowered to the depth floor the shipped response table gives for the
         sea state at each planning step (:mod:`mcttool.sim.response`).
+    anticipate : bool
+        The supervisor reads the run's forecaster (the planner's) at the turbine's depth and
+        moves the tanks ahead of a forecast change of the current (its ``anticipate``
+        action); off: it acts on the depth and pitch only.
     """
 
     hours: float = 24.0
@@ -148,6 +152,7 @@ class StudyConfig:
     turbulence: bool = False
     supervisor: bool = True
     depth_floor: bool = True
+    anticipate: bool = True
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
@@ -627,7 +632,8 @@ def _combine(runs: dict) -> xr.Dataset:
     per_run = ("wall_s", "qp_failures", "constraint_violations", "inputs_clipped",
                "planning_model_kwh", "psi_eq", "qp_cold_retries", "est_predict_only",
                "est_missing", "est_out_of_range", "est_gated", "supervisor_interventions",
-               "supervisor_descend", "supervisor_ascend", "supervisor_pitch")
+               "supervisor_descend", "supervisor_ascend", "supervisor_pitch",
+               "supervisor_anticipate")
     labels = ("label", "profile", "planner", "u_prev0", "supervisor_log")
     keep = {k: v for k, v in first.attrs.items() if k not in per_run + labels}
     ds.attrs.update(keep)

@@ -32,9 +32,11 @@ The depth and pitch actions last until the prediction is back inside the guard b
 The anticipation's prediction is quasi-static and linear: with ``g_U`` the steady-state gain
 of depth to current speed and ``g_B`` that of depth to each tank's fill
 (:func:`mcttool.plant.linearize.steady_state_gains` at the inner controller's trim), the depth
-at a forecast time ``tau`` is ``z + g_U (U(tau) - U(t))`` before an action and
+at a forecast time ``tau`` is ``z + g_U (U(tau) - U_f)`` before an action and
 ``z_0 + g_U (U(tau) - U_0) + g_B . (B - B_0)`` during one (``z_0``, ``U_0``, ``B_0`` at its
-start). An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
+start). ``U_f`` is the speed the depth has followed: the forecast speed at the present time,
+low-passed over ``anticipation_lag_s`` (a revision of the forecast of the present moves it by
+the revision: it is no change of the current). An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
 most ``anticipation_lead`` times the pumping time of the fill that covers it (within what the
 tanks have left) ahead. Buoyancy and drag act on the hull at once, so a fill ramp centred on
 the change (lead 0.5) keeps the net vertical force, and the depth's excursion, smallest. The
@@ -264,6 +266,7 @@ class Supervisor:
         self._ant: _Anticipation | None = None
         self._window = None
         self._ahead = None
+        self._speed_followed = None
         self.Ts = float(inner.Ts)
         self.trim = getattr(inner, "trim", None)
         self.sensors = getattr(inner, "sensors", None)
@@ -287,6 +290,7 @@ class Supervisor:
         outputs = getattr(getattr(self.inner, "trim", None), "outputs", None) or trim.outputs
         self._tau_ref = abs(float(outputs["generator_torque"]))
         self._ant, self._window, self._ahead = None, None, None
+        self._speed_followed = None
         if self._anticipating() and self.gains is None:
             if getattr(self.inner, "trim", None) is None:
                 raise ValueError("the anticipate action needs the inner controller's trim "
@@ -365,7 +369,8 @@ class Supervisor:
             if np.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
                 mode = "pitch"
         if self._anticipating():
-            self._anticipation_update(z, t)
+            # a descent or ascent already moves the tanks at the slew limit: no new action
+            self._anticipation_update(z, t, may_start=mode not in ("descend", "ascend"))
             if mode == "none" and self._ant is not None:
                 mode = "anticipate"
         if mode != self._mode and mode != "none":
@@ -401,15 +406,27 @@ class Supervisor:
 
     def _forecast_ahead(self, t: float, z: float):
         """The forecast speed now, the samples in ``(t, t + horizon]`` (s) and the forecast
-        speed at them, m/s."""
+        speed at them, m/s; updates the speed the depth has followed (``_speed_followed``)."""
         s = self.settings
         if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
+            old = self._window
             out = self.forecast(t, z, s.anticipation_horizon_s + s.forecast_period_s)
             self._window = (t, *_checked_window(out, t))
+            if old is not None:
+                # a revised forecast of the present is no change of the current: the
+                # followed speed moves with the revision
+                self._speed_followed += (np.interp(t, *self._window[1:])
+                                         - np.interp(t, *old[1:]))
         _, times, speed = self._window
+        now = float(np.interp(t, times, speed))
+        if self._speed_followed is None:
+            self._speed_followed = now
+        # the depth follows the current through the surge-heave lag (first order)
+        a = np.exp(-self.Ts / s.anticipation_lag_s) if s.anticipation_lag_s > 0 else 0.0
+        self._speed_followed = a * self._speed_followed + (1.0 - a) * now
         # the forecast read at every sample ahead (linear between its times, held after)
         ahead = t + self.Ts * np.arange(1, int(s.anticipation_horizon_s / self.Ts) + 1)
-        return float(np.interp(t, times, speed)), ahead, np.interp(ahead, times, speed)
+        return now, ahead, np.interp(ahead, times, speed)
 
     def _predicted_depths(self, z: float, speed_now: float, speed: np.ndarray) -> np.ndarray:
         a = self._ant
@@ -439,20 +456,23 @@ class Supervisor:
         fill = np.minimum(np.maximum(depth_m, 0.0) / per_fill, self._tank_left(direction))
         return fill / rate
 
-    def _anticipation_update(self, z: float, t: float) -> None:
-        """Start, keep or end the anticipation action (module docstring)."""
+    def _anticipation_update(self, z: float, t: float, may_start: bool) -> None:
+        """Start (if ``may_start``), keep or end the anticipation action (module docstring)."""
         s = self.settings
         speed_now, times, speed = self._forecast_ahead(t, z)
         self._ahead = (speed_now, speed)
         if self._ant is None:
-            z_pred = self._predicted_depths(z, speed_now, speed)
+            if not may_start:
+                return
+            z_pred = self._predicted_depths(z, self._speed_followed, speed)
             for direction in (+1, -1):
                 beyond = self._beyond(z_pred, direction)
                 # the action covers the excursion to hysteresis_m inside the guard band
                 due = times - t <= (s.anticipation_lead * self._pumping_time_s(
                     beyond + s.hysteresis_m, direction))
                 if np.any((beyond > 0) & due):
-                    self._ant = _Anticipation(direction, z, speed_now, self._u_prev[:2].copy())
+                    self._ant = _Anticipation(direction, z, self._speed_followed,
+                                              self._u_prev[:2].copy())
                     return
             return
         # the change has arrived when no more than hysteresis_m of it lies ahead
@@ -462,7 +482,8 @@ class Supervisor:
         elif self._ant.arrived_s is None:
             self._ant.arrived_s = t
         elif t - self._ant.arrived_s >= s.anticipation_lag_s:
-            self._ant = None
+            # the depth has followed the change: its speed is the present one
+            self._ant, self._speed_followed = None, speed_now
 
     def _anticipation_uncovered(self) -> bool:
         """Whether a depth predicted with the present fill (now or ahead) is still short of

@@ -1,0 +1,79 @@
+"""The supervisor's anticipation in a study run: the same run with and without it.
+
+    python benchmarks/bench_anticipation.py [--hours 6] [--profile winter] [--planner dqn]
+                                            [--json FILE]
+
+Two :func:`mcttool.sim.run.run_one` runs with the study's defaults (raw current, the ``series``
+sea state, the GP forecaster, supervisor and depth floor on) that differ only in
+``anticipate``: the supervisor reads the run's forecast at the turbine's depth and moves the
+tanks ahead of a forecast change (on), or acts on the depth and pitch only (off). Prints the
+depth band figures, the interventions by kind, the violations and QP failures, the energy and
+the wall time of each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+KINDS = ("descend", "ascend", "pitch", "anticipate")
+
+
+def run_case(anticipate: bool, hours: float, profile: str, planner: str, parts=None) -> dict:
+    from mcttool.sim.metrics import energy_metrics
+    from mcttool.sim.run import RunParts, run_one
+    from mcttool.sim.study import StudyConfig
+
+    config = StudyConfig(hours=hours, profiles=(profile,), planners=(planner,),
+                         anticipate=anticipate)
+    parts = parts or RunParts(config)
+    t = time.perf_counter()
+    ds = run_one(config, profile, planner, parts=parts)
+    wall = time.perf_counter() - t
+    m = energy_metrics(ds)
+    return {"anticipate": anticipate, "wall_s": wall,
+            **{k: m[k] for k in ("min_depth_m", "max_depth_m", "time_outside_band_s",
+                                 "max_abs_euler_deg", "constraint_violations", "qp_failures",
+                                 "supervisor_interventions", "energy_kwh")
+               },
+            **{f"supervisor_{k}": int(ds.attrs.get(f"supervisor_{k}", 0)) for k in KINDS},
+            "supervisor_log": ds.attrs.get("supervisor_log", "")}, parts
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hours", type=float, default=6.0)
+    ap.add_argument("--profile", default="winter")
+    ap.add_argument("--planner", default="dqn")
+    ap.add_argument("--json", default=None, metavar="FILE")
+    args = ap.parse_args(argv)
+    rows, parts = [], None
+    for anticipate in (False, True):
+        row, parts = run_case(anticipate, args.hours, args.profile, args.planner, parts)
+        rows.append(row)
+    print(f"{'anticipate':10s} {'min z':>6s} {'max z':>6s} {'out s':>6s} {'|Eul|':>6s} "
+          f"{'viol':>4s} {'qpf':>4s} {'sup':>4s} {'desc':>4s} {'asc':>4s} {'ptch':>4s} "
+          f"{'ant':>4s} {'kWh':>8s} {'wall s':>7s}")
+    for r in rows:
+        print(f"{str(r['anticipate']):10s} {r['min_depth_m']:6.1f} {r['max_depth_m']:6.1f} "
+              f"{r['time_outside_band_s']:6.0f} {r['max_abs_euler_deg']:6.2f} "
+              f"{r['constraint_violations']:4d} {r['qp_failures']:4d} "
+              f"{r['supervisor_interventions']:4d} {r['supervisor_descend']:4d} "
+              f"{r['supervisor_ascend']:4d} {r['supervisor_pitch']:4d} "
+              f"{r['supervisor_anticipate']:4d} {r['energy_kwh']:8.1f} "
+              f"{r['wall_s']:7.1f}")
+    for r in rows:
+        print(f"anticipate={r['anticipate']}: log {r['supervisor_log'] or '-'}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"hours": args.hours, "profile": args.profile, "planner": args.planner,
+                       "cases": rows}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
