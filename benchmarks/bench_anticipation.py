@@ -2,6 +2,7 @@
 
     python benchmarks/bench_anticipation.py [--hours 6] [--profile winter] [--planner dqn]
                                             [--json FILE]
+    python benchmarks/bench_anticipation.py --scripted [--json FILE]
 
 Two :func:`mcttool.sim.run.run_one` runs with the study's defaults (raw current, the ``series``
 sea state, the GP forecaster, supervisor and depth floor on) that differ only in
@@ -9,6 +10,10 @@ sea state, the GP forecaster, supervisor and depth floor on) that differ only in
 tanks ahead of a forecast change (on), or acts on the depth and pitch only (off). Prints the
 depth band figures, the interventions by kind, the violations and QP failures, the energy and
 the wall time of each.
+
+``--scripted``: the tracking runs of ``tests/sim/test_supervisor_anticipation.py`` instead --
+holding 40 m, the current falls from 1.6 to 1.3 m/s at 1500 s as a step, or as a ramp over
+120 s or 600 s, with the truth as the forecast (every 60 s) -- with and without the forecast.
 """
 
 from __future__ import annotations
@@ -44,13 +49,62 @@ def run_case(anticipate: bool, hours: float, profile: str, planner: str, parts=N
             "supervisor_log": ds.attrs.get("supervisor_log", "")}, parts
 
 
+def scripted_case(ramp_s: float, anticipate: bool) -> dict:
+    import numpy as np
+
+    from mcttool.sim.controller import TrackingController
+    from mcttool.sim.scenarios import Scenario, run_tracking
+    from mcttool.sim.supervisor import Supervisor
+
+    drop_at, depth = 1500.0, 40.0
+
+    def speed(t):
+        return 1.6 - 0.3 * np.clip((np.asarray(t, dtype=float) - drop_at) / max(ramp_s, 1e-9),
+                                   0.0, 1.0)
+
+    def forecast(t_s, depth_m, horizon_s):
+        times = t_s + np.arange(0.0, horizon_s + 1.0, 60.0)
+        return times, speed(times)
+
+    scenario = Scenario("forecast-drop", 2400.0, lambda t: np.full(np.shape(t), depth),
+                        lambda t: np.array([float(speed(t)), 0.0, 0.0]), drop_at)
+    sup = Supervisor(TrackingController.from_params(design_depth=depth),
+                     forecast=forecast if anticipate else None)
+    t = time.perf_counter()
+    ds, m = run_tracking(scenario, sup)
+    return {"ramp_s": ramp_s, "anticipate": anticipate, "wall_s": time.perf_counter() - t,
+            "time_outside_band_s": m["time_outside_band_s"],
+            **{k: m[k] for k in ("min_depth_m", "max_depth_m", "violations", "qp_failures",
+                                 "supervisor_interventions")},
+            "supervisor_log": ds.attrs.get("supervisor_log", "")}
+
+
+def main_scripted(json_path) -> int:
+    rows = [scripted_case(r, a) for r in (0.0, 120.0, 600.0) for a in (False, True)]
+    print(f"{'ramp s':>6s} {'anticipate':10s} {'min z':>6s} {'max z':>6s} {'out s':>6s} "
+          f"{'viol':>4s} {'qpf':>4s} {'sup':>4s}  log")
+    for r in rows:
+        print(f"{r['ramp_s']:6.0f} {str(r['anticipate']):10s} {r['min_depth_m']:6.1f} "
+              f"{r['max_depth_m']:6.1f} {r['time_outside_band_s']:6.0f} {r['violations']:4d} "
+              f"{r['qp_failures']:4d} {r['supervisor_interventions']:4d}  "
+              f"{r['supervisor_log'] or '-'}")
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump({"scripted": rows}, f, indent=1)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=6.0)
     ap.add_argument("--profile", default="winter")
     ap.add_argument("--planner", default="dqn")
     ap.add_argument("--json", default=None, metavar="FILE")
+    ap.add_argument("--scripted", action="store_true",
+                    help="the scripted drops of the tests instead of a study run")
     args = ap.parse_args(argv)
+    if args.scripted:
+        return main_scripted(args.json)
     rows, parts = [], None
     for anticipate in (False, True):
         row, parts = run_case(anticipate, args.hours, args.profile, args.planner, parts)

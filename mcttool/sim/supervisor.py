@@ -32,11 +32,13 @@ The depth and pitch actions last until the prediction is back inside the guard b
 The anticipation's prediction is quasi-static and linear: with ``g_U`` the steady-state gain
 of depth to current speed and ``g_B`` that of depth to each tank's fill
 (:func:`mcttool.plant.linearize.steady_state_gains` at the inner controller's trim), the depth
-at a forecast time ``tau`` is ``z + g_U (U(tau) - U_f)`` before an action and
+at a forecast time ``tau`` is ``z_q + g_U (U(tau) - U_f)`` before an action and
 ``z_0 + g_U (U(tau) - U_0) + g_B . (B - B_0)`` during one (``z_0``, ``U_0``, ``B_0`` at its
-start). ``U_f`` is the speed the depth has followed: the forecast speed at the present time,
-low-passed over ``anticipation_lag_s`` (a revision of the forecast of the present moves it by
-the revision: it is no change of the current). An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
+start). The depth follows the net force through the slow surge-heave mode, so ``U_f`` and
+``B_f`` are the forecast speed at the present time and the fills, low-passed over
+``anticipation_lag_s`` (a revision of the forecast of the present moves ``U_f`` by the
+revision: it is no change of the current), and ``z_q = z + g_B . (B - B_f)`` is the depth
+the present fills will hold at ``U_f``. An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
 most ``anticipation_lead`` times the pumping time of the fill that covers it (within what the
 tanks have left) ahead. Buoyancy and drag act on the hull at once, so a fill ramp centred on
 the change (lead 0.5) keeps the net vertical force, and the depth's excursion, smallest. The
@@ -266,7 +268,7 @@ class Supervisor:
         self._ant: _Anticipation | None = None
         self._window = None
         self._ahead = None
-        self._speed_followed = None
+        self._speed_followed = self._fill_followed = None
         self.Ts = float(inner.Ts)
         self.trim = getattr(inner, "trim", None)
         self.sensors = getattr(inner, "sensors", None)
@@ -290,7 +292,7 @@ class Supervisor:
         outputs = getattr(getattr(self.inner, "trim", None), "outputs", None) or trim.outputs
         self._tau_ref = abs(float(outputs["generator_torque"]))
         self._ant, self._window, self._ahead = None, None, None
-        self._speed_followed = None
+        self._speed_followed = self._fill_followed = None
         if self._anticipating() and self.gains is None:
             if getattr(self.inner, "trim", None) is None:
                 raise ValueError("the anticipate action needs the inner controller's trim "
@@ -395,7 +397,7 @@ class Supervisor:
             out[1] = prev[1] + sign * du[1]
         elif self._mode == "anticipate":
             # flooding (direction +1) lowers the air fill; a covered excursion holds the fill
-            move = self._anticipation_uncovered()
+            move = self._anticipation_moving()
             out[:2] = prev[:2] - self._ant.direction * du * float(move)
         out[:2] = np.clip(out[:2], 0.0, 1.0)
         return out
@@ -406,7 +408,7 @@ class Supervisor:
 
     def _forecast_ahead(self, t: float, z: float):
         """The forecast speed now, the samples in ``(t, t + horizon]`` (s) and the forecast
-        speed at them, m/s; updates the speed the depth has followed (``_speed_followed``)."""
+        speed at them, m/s; updates what the depth has followed (:meth:`_follow`)."""
         s = self.settings
         if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
             old = self._window
@@ -419,19 +421,31 @@ class Supervisor:
                                          - np.interp(t, *old[1:]))
         _, times, speed = self._window
         now = float(np.interp(t, times, speed))
-        if self._speed_followed is None:
-            self._speed_followed = now
-        # the depth follows the current through the surge-heave lag (first order)
-        a = np.exp(-self.Ts / s.anticipation_lag_s) if s.anticipation_lag_s > 0 else 0.0
-        self._speed_followed = a * self._speed_followed + (1.0 - a) * now
+        self._follow(now)
         # the forecast read at every sample ahead (linear between its times, held after)
         ahead = t + self.Ts * np.arange(1, int(s.anticipation_horizon_s / self.Ts) + 1)
         return now, ahead, np.interp(ahead, times, speed)
 
+    def _follow(self, speed_now: float) -> None:
+        """Low-pass the speed and the fill over the surge-heave lag (first order): what the
+        depth has followed so far."""
+        fill = self._u_prev[:2].copy()
+        if self._speed_followed is None:
+            self._speed_followed, self._fill_followed = speed_now, fill
+        lag = self.settings.anticipation_lag_s
+        a = np.exp(-self.Ts / lag) if lag > 0 else 0.0
+        self._speed_followed = a * self._speed_followed + (1.0 - a) * speed_now
+        self._fill_followed = a * self._fill_followed + (1.0 - a) * fill
+
+    def _quasi_static_depth(self, z: float) -> float:
+        """The depth at the present fill and the followed speed, m: the estimated depth plus
+        the part of the fill's change it has not followed yet."""
+        return z + self.gains.excursion(0.0, self._u_prev[:2] - self._fill_followed)
+
     def _predicted_depths(self, z: float, speed_now: float, speed: np.ndarray) -> np.ndarray:
         a = self._ant
         if a is None:
-            return z + self.gains.excursion(speed - speed_now)
+            return self._quasi_static_depth(z) + self.gains.excursion(speed - speed_now)
         return (a.z0 + self.gains.excursion(speed - a.speed0)
                 + self.gains.excursion(0.0, self._u_prev[:2] - a.fill0))
 
@@ -460,18 +474,17 @@ class Supervisor:
         """Start (if ``may_start``), keep or end the anticipation action (module docstring)."""
         s = self.settings
         speed_now, times, speed = self._forecast_ahead(t, z)
-        self._ahead = (speed_now, speed)
+        self._ahead = (t, times, speed)
         if self._ant is None:
+            z_q = self._quasi_static_depth(z)
             if not may_start:
                 return
-            z_pred = self._predicted_depths(z, self._speed_followed, speed)
             for direction in (+1, -1):
-                beyond = self._beyond(z_pred, direction)
-                # the action covers the excursion to hysteresis_m inside the guard band
-                due = times - t <= (s.anticipation_lead * self._pumping_time_s(
-                    beyond + s.hysteresis_m, direction))
-                if np.any((beyond > 0) & due):
-                    self._ant = _Anticipation(direction, z, self._speed_followed,
+                # a depth beyond the band now is the descent's or ascent's to act on
+                if self._beyond(np.array([z_q]), direction)[0] <= 0 and self._due(
+                        self._predicted_depths(z, self._speed_followed, speed), times, t,
+                        direction, 0.0):
+                    self._ant = _Anticipation(direction, z_q, self._speed_followed,
                                               self._u_prev[:2].copy())
                     return
             return
@@ -482,17 +495,29 @@ class Supervisor:
         elif self._ant.arrived_s is None:
             self._ant.arrived_s = t
         elif t - self._ant.arrived_s >= s.anticipation_lag_s:
-            # the depth has followed the change: its speed is the present one
+            # the depth has followed the change: its speed and fill are the present ones
             self._ant, self._speed_followed = None, speed_now
+            self._fill_followed = self._u_prev[:2].copy()
 
-    def _anticipation_uncovered(self) -> bool:
-        """Whether a depth predicted with the present fill (now or ahead) is still short of
-        ``hysteresis_m`` inside the guard band, with fill left to move."""
+    def _due(self, z_pred: np.ndarray, times: np.ndarray, t: float, direction: int,
+             inside_m: float) -> bool:
+        """Whether a predicted depth lies more than ``-inside_m`` beyond the guard band at a
+        lead of at most ``anticipation_lead`` times the pumping time that brings it
+        ``hysteresis_m`` inside (what the tanks have left at most)."""
+        s = self.settings
+        beyond = self._beyond(z_pred, direction) + inside_m
+        pumping = self._pumping_time_s(beyond - inside_m + s.hysteresis_m, direction)
+        return bool(np.any((beyond > 0) & (times - t <= s.anticipation_lead * pumping)))
+
+    def _anticipation_moving(self) -> bool:
+        """Whether the tanks must move now: a depth predicted with the present fill is still
+        short of ``hysteresis_m`` inside the guard band at a lead that is due (the fill ramp
+        keeps pace with the forecast), and the tanks have fill left to move."""
         a = self._ant
-        speed_now, speed = self._ahead
-        z_pred = self._predicted_depths(a.z0, speed_now, np.append(speed, speed_now))
-        short = self._beyond(z_pred, a.direction) + self.settings.hysteresis_m
-        return bool(np.max(short) > 0 and self._tank_left(a.direction) > 0)
+        t, times, speed = self._ahead
+        z_pred = self._predicted_depths(a.z0, a.speed0, speed)
+        return (self._tank_left(a.direction) > 0
+                and self._due(z_pred, times, t, a.direction, self.settings.hysteresis_m))
 
     def _hold(self, u: np.ndarray) -> np.ndarray:
         lim = self.limits
