@@ -19,12 +19,10 @@ approaches its limit), overrides the inner controller's inputs with what the har
 ``anticipate`` (with a forecast of the current) a change of the current speed forecast
              within ``anticipation_horizon_s`` would move the quasi-static depth outside the
              guard band: both tanks move at the slew limit in the compensating direction
-             (flood ahead of a drop, blow ahead of a rise), starting ``anticipation_lead``
-             times their pumping time before the change, until the predicted excursion is
-             covered to ``hysteresis_m`` inside the guard band (or the tanks are at their
-             end); then their fill is held until the change has arrived and the depth has had
-             ``anticipation_lag_s`` to follow it. The generator torque stays the inner
-             controller's.
+             (flood ahead of a drop, blow ahead of a rise) whenever a predicted depth beyond
+             the band is due (below), else hold their fill, until the change has arrived and
+             the depth has had ``anticipation_lag_s`` to follow it. The generator torque
+             stays the inner controller's.
 
 The depth and pitch actions last until the prediction is back inside the guard band by
 ``hysteresis_m``; the priority is descend/ascend, then pitch, then anticipate.
@@ -32,16 +30,18 @@ The depth and pitch actions last until the prediction is back inside the guard b
 The anticipation's prediction is quasi-static and linear: with ``g_U`` the steady-state gain
 of depth to current speed and ``g_B`` that of depth to each tank's fill
 (:func:`mcttool.plant.linearize.steady_state_gains` at the inner controller's trim), the depth
-at a forecast time ``tau`` is ``z_q + g_U (U(tau) - U_f)`` before an action and
+at a forecast time ``tau`` is ``z + g_U (U(tau) - U_f)`` before an action and
 ``z_0 + g_U (U(tau) - U_0) + g_B . (B - B_0)`` during one (``z_0``, ``U_0``, ``B_0`` at its
-start). The depth follows the net force through the slow surge-heave mode, so ``U_f`` and
-``B_f`` are the forecast speed at the present time and the fills, low-passed over
-``anticipation_lag_s`` (a revision of the forecast of the present moves ``U_f`` by the
-revision: it is no change of the current), and ``z_q = z + g_B . (B - B_f)`` is the depth
-the present fills will hold at ``U_f``. An action starts when a ``tau`` whose predicted depth is beyond the guard band is at
-most ``anticipation_lead`` times the pumping time of the fill that covers it (within what the
-tanks have left) ahead. Buoyancy and drag act on the hull at once, so a fill ramp centred on
-the change (lead 0.5) keeps the net vertical force, and the depth's excursion, smallest. The
+start). The depth follows the net force through the slow surge-heave mode, so ``U_f`` is the
+forecast speed at the present time low-passed over ``anticipation_lag_s``: the speed the
+depth has followed (a revision of the forecast of the present moves it by the revision: it is
+no change of the current). A predicted depth is due when it lies beyond the guard band
+(for a start; during an action, less than ``hysteresis_m`` inside it) at a lead of at most
+``anticipation_lead`` times the pumping time that brings it ``hysteresis_m`` inside (within
+the fill the tanks have left): the fill ramp keeps pace with the forecast. Buoyancy and drag
+act on the hull at once, so a ramp centred on a step of the current (lead 0.5) keeps the net
+vertical force, and the depth's excursion, smallest. An action starts only while the present
+depth is inside the guard band (beyond it is the descent's or ascent's to act on). The
 current's change with depth is left out (the Gulf Stream is faster near the surface, so a
 rising turbine meets a faster current: the prediction overstates a rise).
 
@@ -268,7 +268,7 @@ class Supervisor:
         self._ant: _Anticipation | None = None
         self._window = None
         self._ahead = None
-        self._speed_followed = self._fill_followed = None
+        self._speed_followed = None
         self.Ts = float(inner.Ts)
         self.trim = getattr(inner, "trim", None)
         self.sensors = getattr(inner, "sensors", None)
@@ -292,7 +292,7 @@ class Supervisor:
         outputs = getattr(getattr(self.inner, "trim", None), "outputs", None) or trim.outputs
         self._tau_ref = abs(float(outputs["generator_torque"]))
         self._ant, self._window, self._ahead = None, None, None
-        self._speed_followed = self._fill_followed = None
+        self._speed_followed = None
         if self._anticipating() and self.gains is None:
             if getattr(self.inner, "trim", None) is None:
                 raise ValueError("the anticipate action needs the inner controller's trim "
@@ -427,25 +427,18 @@ class Supervisor:
         return now, ahead, np.interp(ahead, times, speed)
 
     def _follow(self, speed_now: float) -> None:
-        """Low-pass the speed and the fill over the surge-heave lag (first order): what the
-        depth has followed so far."""
-        fill = self._u_prev[:2].copy()
+        """Low-pass the forecast speed of the present over the surge-heave lag (first order):
+        the speed the depth has followed so far."""
         if self._speed_followed is None:
-            self._speed_followed, self._fill_followed = speed_now, fill
+            self._speed_followed = speed_now
         lag = self.settings.anticipation_lag_s
         a = np.exp(-self.Ts / lag) if lag > 0 else 0.0
         self._speed_followed = a * self._speed_followed + (1.0 - a) * speed_now
-        self._fill_followed = a * self._fill_followed + (1.0 - a) * fill
-
-    def _quasi_static_depth(self, z: float) -> float:
-        """The depth at the present fill and the followed speed, m: the estimated depth plus
-        the part of the fill's change it has not followed yet."""
-        return z + self.gains.excursion(0.0, self._u_prev[:2] - self._fill_followed)
 
     def _predicted_depths(self, z: float, speed_now: float, speed: np.ndarray) -> np.ndarray:
         a = self._ant
         if a is None:
-            return self._quasi_static_depth(z) + self.gains.excursion(speed - speed_now)
+            return z + self.gains.excursion(speed - speed_now)
         return (a.z0 + self.gains.excursion(speed - a.speed0)
                 + self.gains.excursion(0.0, self._u_prev[:2] - a.fill0))
 
@@ -476,15 +469,14 @@ class Supervisor:
         speed_now, times, speed = self._forecast_ahead(t, z)
         self._ahead = (t, times, speed)
         if self._ant is None:
-            z_q = self._quasi_static_depth(z)
             if not may_start:
                 return
             for direction in (+1, -1):
                 # a depth beyond the band now is the descent's or ascent's to act on
-                if self._beyond(np.array([z_q]), direction)[0] <= 0 and self._due(
+                if self._beyond(np.array([z]), direction)[0] <= 0 and self._due(
                         self._predicted_depths(z, self._speed_followed, speed), times, t,
                         direction, 0.0):
-                    self._ant = _Anticipation(direction, z_q, self._speed_followed,
+                    self._ant = _Anticipation(direction, z, self._speed_followed,
                                               self._u_prev[:2].copy())
                     return
             return
@@ -495,9 +487,8 @@ class Supervisor:
         elif self._ant.arrived_s is None:
             self._ant.arrived_s = t
         elif t - self._ant.arrived_s >= s.anticipation_lag_s:
-            # the depth has followed the change: its speed and fill are the present ones
+            # the depth has followed the change: its speed is the present one
             self._ant, self._speed_followed = None, speed_now
-            self._fill_followed = self._u_prev[:2].copy()
 
     def _due(self, z_pred: np.ndarray, times: np.ndarray, t: float, direction: int,
              inside_m: float) -> bool:

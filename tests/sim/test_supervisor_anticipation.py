@@ -68,6 +68,31 @@ def test_anticipation_floods_before_the_drop_and_keeps_the_turbine_deeper():
     assert fill[np.searchsorted(t, DROP_AT_S)] < fill[0] - 0.05
 
 
+def test_anticipation_blows_before_a_forecast_rise():
+    """Holding 100 m with the band's bottom set 10 m below (z_max 110 m), a rise from 1.6 to
+    1.9 m/s pushes the turbine ~66 m deeper quasi-statically: the tanks blow before it."""
+    from mcttool.sim.scenarios import Scenario
+
+    def speed(t):
+        return _speed(t, 1.6, 1.9)
+
+    def forecast(t_s, depth_m, horizon_s):
+        times = t_s + np.arange(0.0, horizon_s + 1.0, 60.0)
+        return times, speed(times)
+
+    scenario = Scenario("forecast-rise", RUN_S, lambda t: np.full(np.shape(t), 100.0),
+                        lambda t: np.array([float(speed(t)), 0.0, 0.0]), DROP_AT_S)
+    settings = SupervisorSettings(z_max_m=110.0)
+    ds_plain, m_plain = _run(None, settings, scenario, depth=100.0)
+    ds_ant, m_ant = _run(forecast, settings, scenario, depth=100.0)
+    first = [t for t, kind in _log(ds_ant) if kind == "anticipate"]
+    assert first and DROP_AT_S - 1342.0 < first[0] < DROP_AT_S
+    assert m_ant["max_depth_m"] < m_plain["max_depth_m"]
+    t = ds_ant["time"].values
+    fill = ds_ant["B_f"].values
+    assert fill[np.searchsorted(t, DROP_AT_S)] > fill[0] + 0.02          # blown ahead
+
+
 @pytest.mark.parametrize("depth, speed_after, tol", [
     (50.0, 1.5, 0.15), (100.0, 1.3, 0.15), (50.0, 1.8, 0.15)])
 def test_predicted_excursion_agrees_with_trims(depth, speed_after, tol):
