@@ -3,6 +3,7 @@
     python benchmarks/bench_anticipation.py [--hours 6] [--profile winter] [--planner dqn]
                                             [--json FILE]
     python benchmarks/bench_anticipation.py --scripted [--json FILE]
+    python benchmarks/bench_anticipation.py --forecast-change [--profile winter] [--depth 40]
 
 Two :func:`mcttool.sim.run.run_one` runs with the study's defaults (raw current, the ``series``
 sea state, the GP forecaster, supervisor and depth floor on) that differ only in
@@ -14,6 +15,10 @@ the wall time of each.
 ``--scripted``: the tracking runs of ``tests/sim/test_supervisor_anticipation.py`` instead --
 holding 40 m, the current falls from 1.6 to 1.3 m/s at 1500 s as a step, or as a ramp over
 120 s or 600 s, with the truth as the forecast (every 60 s) -- with and without the forecast.
+
+``--forecast-change``: no closed loop; over the run's 24 h, every 600 s, the largest drop and
+rise of the run's forecast at one depth within the supervisor's horizon, beside those of the
+true 10-minute ensembles, and the quasi-static depth change they mean at the design point.
 """
 
 from __future__ import annotations
@@ -94,6 +99,50 @@ def main_scripted(json_path) -> int:
     return 0
 
 
+def forecast_change(profile: str, depth_m: float) -> dict:
+    import numpy as np
+
+    from mcttool.sim.run import RunParts
+    from mcttool.sim.study import StudyConfig
+    from mcttool.sim.supervisor import DepthGains, SupervisorSettings
+
+    config = StudyConfig(hours=24.0, profiles=(profile,), planners=("dqn",))
+    parts = RunParts(config)
+    source = parts.anticipation_forecast(profile)
+    horizon = SupervisorSettings().anticipation_horizon_s
+    t0 = config.day * 86400.0 + config.start_hour * 3600.0
+    origins = t0 + 600.0 * np.arange(144)
+    # change from the forecast's first value (the present) to each later one
+    changes = [source(t, depth_m, horizon)[1] for t in origins]
+    fc_drop = np.array([np.min(c[1:] - c[0]) for c in changes])
+    fc_rise = np.array([np.max(c[1:] - c[0]) for c in changes])
+    truth = parts.truth(profile)
+    grid = t0 + 600.0 * np.arange(144 + int(horizon / 600.0))
+    z = np.array([depth_m])
+    u = np.array([truth.mean_speed([t], z, 600.0, centred=True)[0, 0] for t in grid])
+    n = int(horizon / 600.0)
+    true_drop = np.array([np.min(u[i + 1:i + n + 1] - u[i]) for i in range(144)])
+    true_rise = np.array([np.max(u[i + 1:i + n + 1] - u[i]) for i in range(144)])
+    g = DepthGains.from_trim(parts.controller().trim).dz_dU
+    return {"profile": profile, "depth_m": depth_m, "horizon_s": horizon, "dz_dU": g,
+            "forecast_max_drop": float(-fc_drop.min()), "forecast_max_rise": float(fc_rise.max()),
+            "truth_max_drop": float(-true_drop.min()), "truth_max_rise": float(true_rise.max())}
+
+
+def main_forecast_change(profile: str, depth_m: float, json_path) -> int:
+    r = forecast_change(profile, depth_m)
+    print(f"{r['profile']} at {r['depth_m']:.0f} m, within {r['horizon_s']:.0f} s "
+          f"(dz/dU = {r['dz_dU']:.0f} m per m/s at the design point):")
+    for who in ("forecast", "truth"):
+        d, u = r[f"{who}_max_drop"], r[f"{who}_max_rise"]
+        print(f"  {who:8s} largest drop {d:.3f} m/s ({d * r['dz_dU']:.1f} m), "
+              f"largest rise {u:.3f} m/s ({u * r['dz_dU']:.1f} m)")
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump(r, f, indent=1)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=6.0)
@@ -102,7 +151,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, metavar="FILE")
     ap.add_argument("--scripted", action="store_true",
                     help="the scripted drops of the tests instead of a study run")
+    ap.add_argument("--forecast-change", action="store_true",
+                    help="the forecast's and the truth's changes within the horizon only")
+    ap.add_argument("--depth", type=float, default=40.0, help="depth of --forecast-change, m")
     args = ap.parse_args(argv)
+    if args.forecast_change:
+        return main_forecast_change(args.profile, args.depth, args.json)
     if args.scripted:
         return main_scripted(args.json)
     rows, parts = [], None

@@ -435,10 +435,12 @@ class Supervisor:
         a = np.exp(-self.Ts / lag) if lag > 0 else 0.0
         self._speed_followed = a * self._speed_followed + (1.0 - a) * speed_now
 
-    def _predicted_depths(self, z: float, speed_now: float, speed: np.ndarray) -> np.ndarray:
+    def _predicted_depths(self, z: float, speed_from: float, speed: np.ndarray) -> np.ndarray:
+        """Quasi-static depths at the forecast ``speed`` (m/s): from the depth ``z`` (m) and
+        the speed it has followed, or during an action from its start and the fill moved."""
         a = self._ant
         if a is None:
-            return z + self.gains.excursion(speed - speed_now)
+            return z + self.gains.excursion(speed - speed_from)
         return (a.z0 + self.gains.excursion(speed - a.speed0)
                 + self.gains.excursion(0.0, self._u_prev[:2] - a.fill0))
 
@@ -492,9 +494,9 @@ class Supervisor:
 
     def _due(self, z_pred: np.ndarray, times: np.ndarray, t: float, direction: int,
              inside_m: float) -> bool:
-        """Whether a predicted depth lies more than ``-inside_m`` beyond the guard band at a
-        lead of at most ``anticipation_lead`` times the pumping time that brings it
-        ``hysteresis_m`` inside (what the tanks have left at most)."""
+        """Whether a predicted depth lies beyond the guard band (or less than ``inside_m``
+        inside it) at a lead of at most ``anticipation_lead`` times the pumping time that
+        brings it ``hysteresis_m`` inside (within the fill the tanks have left)."""
         s = self.settings
         beyond = self._beyond(z_pred, direction) + inside_m
         pumping = self._pumping_time_s(beyond - inside_m + s.hysteresis_m, direction)
