@@ -406,9 +406,9 @@ class Supervisor:
     def _anticipating(self) -> bool:
         return self.forecast is not None and self.settings.anticipate
 
-    def _forecast_ahead(self, t: float, z: float):
-        """The forecast speed now, the samples in ``(t, t + horizon]`` (s) and the forecast
-        speed at them, m/s; updates what the depth has followed (:meth:`_follow`)."""
+    def _forecast_now(self, t: float, z: float) -> float:
+        """The forecast speed now, m/s (the forecast asked again every ``forecast_period_s``);
+        updates what the depth has followed (:meth:`_follow`)."""
         s = self.settings
         if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
             old = self._window
@@ -419,12 +419,23 @@ class Supervisor:
                 # followed speed moves with the revision
                 self._speed_followed += (np.interp(t, *self._window[1:])
                                          - np.interp(t, *old[1:]))
-        _, times, speed = self._window
-        now = float(np.interp(t, times, speed))
+        now = float(np.interp(t, *self._window[1:]))
         self._follow(now)
-        # the forecast read at every sample ahead (linear between its times, held after)
-        ahead = t + self.Ts * np.arange(1, int(s.anticipation_horizon_s / self.Ts) + 1)
-        return now, ahead, np.interp(ahead, times, speed)
+        return now
+
+    def _forecast_ahead(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The samples in ``(t, t + horizon]`` (s) and the forecast speed at them, m/s
+        (linear between the forecast's times, held after its last)."""
+        ahead = t + self.Ts * np.arange(1, int(self.settings.anticipation_horizon_s / self.Ts) + 1)
+        return ahead, np.interp(ahead, *self._window[1:])
+
+    def _may_leave_band(self, z: float) -> bool:
+        """Whether any speed of the forecast window could take the predicted depth beyond the
+        guard band (a bound that spares the per-sample prediction on most samples)."""
+        s = self.settings
+        speeds = self._window[2]
+        dz = self.gains.excursion(np.array([speeds.min(), speeds.max()]) - self._speed_followed)
+        return bool(z + dz.min() < s.z_min_m + s.guard_m or z + dz.max() > s.z_max_m - s.guard_m)
 
     def _follow(self, speed_now: float) -> None:
         """Low-pass the forecast speed of the present over the surge-heave lag (first order):
@@ -468,11 +479,12 @@ class Supervisor:
     def _anticipation_update(self, z: float, t: float, may_start: bool) -> None:
         """Start (if ``may_start``), keep or end the anticipation action (module docstring)."""
         s = self.settings
-        speed_now, times, speed = self._forecast_ahead(t, z)
+        speed_now = self._forecast_now(t, z)
+        if self._ant is None and not (may_start and self._may_leave_band(z)):
+            return
+        times, speed = self._forecast_ahead(t)
         self._ahead = (t, times, speed)
         if self._ant is None:
-            if not may_start:
-                return
             for direction in (+1, -1):
                 # a depth beyond the band now is the descent's or ascent's to act on
                 if self._beyond(np.array([z]), direction)[0] <= 0 and self._due(

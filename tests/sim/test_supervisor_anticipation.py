@@ -187,3 +187,23 @@ def test_the_run_forecast_is_the_forecaster_at_the_turbine_depth():
     np.testing.assert_array_equal(speed, fc.mean[:, 0])
     assert times[0] == t0 and times[-1] == t0 + 1800.0
     np.testing.assert_array_equal(source(t0, 10.0, 1800.0)[1], source(t0, 35.0, 1800.0)[1])
+
+
+@pytest.mark.slow
+def test_run_one_gives_the_supervisor_the_run_forecast():
+    """A study run with ``anticipate`` (the default) hands the supervisor its forecaster; the
+    switch off takes it away again from the shared controller."""
+    from mcttool.sim.run import RunParts, run_one
+    from mcttool.sim.study import StudyConfig
+
+    config = StudyConfig(hours=1.0, profiles=("winter",), planners=("fixed_50m",),
+                         forecaster="persistence", sea_state="calm")
+    parts = RunParts(config)
+    ds = run_one(config, "winter", "fixed_50m", parts=parts)
+    assert ds.attrs["supervisor_forecast"] == 1
+    assert ds.attrs["supervisor_anticipate"] >= 0
+    assert ds.attrs["constraint_violations"] == 0
+    off = StudyConfig(hours=1.0, profiles=("winter",), planners=("fixed_50m",),
+                      forecaster="persistence", sea_state="calm", anticipate=False)
+    run_one(off, "winter", "fixed_50m", parts=parts, progress=None)
+    assert parts.controller().forecast is None
