@@ -131,6 +131,10 @@ class StudyConfig:
         in the 5 m sea at 40 m its depth differs from a 0.0125 s solution by < 1 cm and its
         pitch by < 0.01 deg over 10 min, below the depth sensor's 5 cm noise;
         docs/performance.md; the plant's own default is 0.05 s).
+    anticipate : bool
+        The supervisor reads the run's forecaster (the planner's) at the turbine's depth and
+        moves the tanks ahead of a forecast change of the current (its ``anticipate``
+        action); off: it acts on the depth and pitch only.
     """
 
     hours: float = 24.0
@@ -156,6 +160,7 @@ class StudyConfig:
     supervisor: bool = True
     depth_floor: bool = True
     plant_substep_s: float = 0.1
+    anticipate: bool = True
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
@@ -637,7 +642,8 @@ def _combine(runs: dict) -> xr.Dataset:
     per_run = ("wall_s", "cpu_s", "qp_failures", "constraint_violations", "inputs_clipped",
                "planning_model_kwh", "psi_eq", "qp_cold_retries", "est_predict_only",
                "est_missing", "est_out_of_range", "est_gated", "supervisor_interventions",
-               "supervisor_descend", "supervisor_ascend", "supervisor_pitch")
+               "supervisor_descend", "supervisor_ascend", "supervisor_pitch",
+               "supervisor_anticipate")
     labels = ("label", "profile", "planner", "u_prev0", "supervisor_log")
     keep = {k: v for k, v in first.attrs.items() if k not in per_run + labels}
     ds.attrs.update(keep)
