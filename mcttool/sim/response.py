@@ -11,9 +11,9 @@ the smallest tabulated sea at least as high as the current one, kept roll and pi
 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference` raises each planned target
 to this floor (``depth_floor``), so a planner that does not know the sea does not send the
 turbine into the surface layer in a storm. The floor asks only what depth changes: the waves'
-forcing and the surface's nearness decay with depth, the heading's deviation from the mean
-flow (the turbine weathervanes with the turbulent flow direction, and nothing steers its yaw)
-does not, so a yaw excursion would only send the planner to the deepest row for nothing.
+forcing and the surface's nearness decay with depth; the heading's swing in turbulence is
+nearly as large at 100 m as at 40 m (the shipped turbulent table), and nothing steers the yaw,
+so a yaw excursion would only send the planner to the deepest row for nothing.
 
 Two tables ship: ``response_table.json`` in the uniform design current, and
 ``response_table_turbulence.json`` with the sub-10-minute turbulence of

@@ -116,9 +116,8 @@ class StudyConfig:
         Add the sub-10-minute turbulence of the reference's spectrum at the turbine
         (:class:`mcttool.sim.environment.Turbulence`) to the field's profile, at the level of
         the sections' ensembles (TI 0.135, :func:`mcttool.sim.run.turbulence_options`); the
-        depth floor then comes from the turbulent response table. Default off: the heading,
-        which follows the turbulent flow direction, leaves the +-6 deg band
-        (docs/performance.md). ``[options.turbulence] intensity = 0.37`` sets another total
+        depth floor then comes from the turbulent response table. Default off: in it the
+        heading swings beyond +-6 deg, which no actuator can stop (docs/performance.md). ``[options.turbulence] intensity = 0.37`` sets another total
         intensity over 1/3600-10 Hz (0.37: the reference's simulation setting).
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
