@@ -23,6 +23,12 @@ largest |u - u_default| over the run, relative to each
 input's range ``u_max - u_min``.
 
     PYTHONPATH=. python benchmarks/bench_mpc_peers.py [--steps 600] [--json] [--only NAMES]
+    PYTHONPATH=. python benchmarks/bench_mpc_peers.py --ipopt-sweep [--samples 0:260] [--json]
+
+``--ipopt-sweep`` runs do-mpc + IPOPT with a list of IPOPT settings (``ipopt_sweep_settings``)
+on the samples A:B, interleaved with mcttool's default, and prints per setting the largest and
+median first-move difference relative to the input range, the samples above 1e-5 and IPOPT's
+unsuccessful returns.
 
 Exits 0 with a message (and without do-mpc rows) when do-mpc is not installed.
 """
@@ -86,7 +92,7 @@ class DoMPCController:
     """The same MPC in do-mpc (module docstring), in the scaled deviation variables of
     ``mpc`` (the recorded TrackingMPC)."""
 
-    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-12):
+    def __init__(self, mpc, solver="ipopt", ipopt_tol=1e-12, ipopt_options=None):
         import casadi as ca
         import do_mpc
 
@@ -140,10 +146,10 @@ class DoMPCController:
             # gradient-based scaling of its own: the NLP is in mcttool's scaled units already,
             # and IPOPT would divide the objective by max gradient / nlp_scaling_max_gradient
             # (the slack weight 1e3 / 100), loosening its stationarity test tenfold
-            m.settings.nlpsol_opts.update({"ipopt.tol": ipopt_tol,
-                                           "ipopt.acceptable_tol": ipopt_tol,
-                                           "ipopt.bound_relax_factor": 0.0,
-                                           "ipopt.nlp_scaling_method": "none"})
+            if ipopt_options is None:
+                ipopt_options = {"tol": ipopt_tol, "acceptable_tol": ipopt_tol,
+                                 "bound_relax_factor": 0.0, "nlp_scaling_method": "none"}
+            m.settings.nlpsol_opts.update({f"ipopt.{k}": v for k, v in ipopt_options.items()})
         dx = x - (ca.DM(t_r) * r + ca.DM(T_w) @ w)
         quad = lambda q, y: 0.5 * ca.sum1(ca.DM(q) * y ** 2)          # noqa: E731
         lterm = quad(q_stage, dx) + hold * (quad(r_delta, v) + quad(r_input, u_now))
@@ -178,6 +184,7 @@ class DoMPCController:
         m.S = _Timed(m.S)
         self.m = m
         self._initialised = False
+        self.last_status = ""
 
     def _tvp_fun(self, t_now):
         for k in range(self.N + 1):
@@ -197,6 +204,7 @@ class DoMPCController:
             self._initialised = True
         u0 = np.asarray(self.m.make_step(x0)).ravel()
         u = u_prev + (u0[:3] * mpc._move_to_input) * mpc._su
+        self.last_status = str(self.m.solver_stats.get("return_status", ""))
         return u, self.m.S.last_s, bool(self.m.solver_stats.get("success", False))
 
 
@@ -301,6 +309,92 @@ def print_table(results, n_steps, n_rec, source):
               f"{r['failures']:6d}")
 
 
+def ipopt_sweep_settings():
+    """``{label: IPOPT options}`` of ``--ipopt-sweep``; the acceptable exit is at ``tol`` in
+    all (IPOPT's own ``acceptable_tol`` is 1e-6)."""
+    rows = {}
+    for tol in (1e-10, 1e-11, 1e-12):
+        base = {"tol": tol, "acceptable_tol": tol}
+        if tol == 1e-10:
+            rows[f"tol {tol:g}, IPOPT's bound_relax_factor and scaling"] = dict(base)
+        rows[f"tol {tol:g}, bound_relax_factor 0"] = {**base, "bound_relax_factor": 0.0}
+    for tol in (1e-10, 1e-11, 1e-12):
+        rows[f"tol {tol:g}, bound_relax_factor 0, no scaling"] = {
+            "tol": tol, "acceptable_tol": tol, "bound_relax_factor": 0.0,
+            "nlp_scaling_method": "none"}
+    for tol, dual in ((1e-11, 1e-11), (1e-10, 1e-8), (1e-10, 1e-9)):
+        rows[f"tol {tol:g}, bound_relax_factor 0, dual_inf_tol {dual:g}"] = {
+            "tol": tol, "acceptable_tol": tol, "bound_relax_factor": 0.0, "dual_inf_tol": dual}
+    return rows
+
+
+def parse_samples(text: str, n: int) -> tuple[int, int]:
+    """``"A:B"`` -> ``(A, B)`` with ``0 <= A < B <= n``."""
+    try:
+        a, b = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise SystemExit(f"--samples {text!r} is not of the form A:B") from None
+    if not 0 <= a < b <= n:
+        raise SystemExit(f"--samples {text}: need 0 <= A < B <= {n} (the recorded samples)")
+    return a, b
+
+
+def ipopt_sweep(mpc, calls, a: int, b: int):
+    """do-mpc + IPOPT with each of :func:`ipopt_sweep_settings` on samples ``a:b``, started
+    there (do-mpc's initial guess at sample ``a``, then its own warm start), interleaved with
+    mcttool's default (run from sample 0, so its reference shaping is the recorded run's);
+    the first moves are compared with mcttool's."""
+    ref, shaper = McttoolController(mpc), Shaper(mpc)
+    for x_hat, u_prev, reference, w in calls[:a]:
+        ref.step(x_hat, u_prev, reference, shaper(reference, x_hat), w)
+    ctrls = {"mcttool proxsuite (default)": ref}
+    for label, opts in ipopt_sweep_settings().items():
+        ctrls[label] = DoMPCController(mpc, "ipopt", ipopt_options=opts)
+    names = list(ctrls)
+    rec = {n: {"u": [], "solve": [], "bad": []} for n in names}
+    for k, (x_hat, u_prev, reference, w) in enumerate(calls[a:b]):
+        shaped = shaper(reference, x_hat)
+        for name in names[k % len(names):] + names[:k % len(names)]:
+            c = ctrls[name]
+            u, solve, ok = c.step(x_hat, u_prev, reference, shaped, w)
+            rec[name]["u"].append(u)
+            rec[name]["solve"].append(solve)
+            if not ok:
+                rec[name]["bad"].append((a + k, getattr(c, "last_status", "")))
+    lim = mpc.limits
+    base_u = np.array(rec[names[0]]["u"])
+    out = {}
+    for name in names[1:]:
+        r = rec[name]
+        du = np.max(np.abs(np.array(r["u"]) - base_u) / (lim.u_max - lim.u_min), axis=1)
+        statuses = sorted({st for _, st in r["bad"]})
+        out[name] = {"options": ipopt_sweep_settings()[name],
+                     "max_first_move_diff_rel_range": float(np.max(du)),
+                     "sample_of_max_diff": a + int(np.argmax(du)),
+                     "samples_gt_1e-5": int(np.sum(du > 1e-5)),
+                     "median_first_move_diff_rel_range": float(np.median(du)),
+                     "not_successful": len(r["bad"]), "statuses": statuses,
+                     "first_unsuccessful_sample": r["bad"][0][0] if r["bad"] else None,
+                     "solver_median_ms": float(np.median(r["solve"])) * 1e3}
+    return out
+
+
+def print_ipopt_sweep(results, a, b, load0, load1):
+    print(f"do-mpc + IPOPT against mcttool's default on samples {a}:{b} "
+          f"(IPOPT started at sample {a})")
+    print(f"{'IPOPT settings (acceptable exit at tol)':58s} {'max du/range':>12s} "
+          f"{'(sample)':>8s} {'n > 1e-5':>8s} {'median':>9s} {'not ok':>6s} "
+          f"{'IPOPT ms':>8s}  statuses")
+    for label, r in results.items():
+        print(f"{label:58s} {r['max_first_move_diff_rel_range']:12.2e} "
+              f"{r['sample_of_max_diff']:8d} {r['samples_gt_1e-5']:8d} "
+              f"{r['median_first_move_diff_rel_range']:9.1e} {r['not_successful']:6d} "
+              f"{r['solver_median_ms']:8.1f}  {', '.join(r['statuses'])}"
+              + (f" (first at {r['first_unsuccessful_sample']})"
+                 if r["first_unsuccessful_sample"] is not None else ""))
+    print(f"load average before {load0[0]:.2f}, after {load1[0]:.2f}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600, help="closed-loop samples to record")
@@ -311,6 +405,10 @@ def main(argv=None) -> int:
     ap.add_argument("--qpsol", default="",
                     help="comma-separated CasADi QP plugins for do-mpc's NLP, e.g. qpoases,osqp")
     ap.add_argument("--ipopt-tol", type=float, default=1e-12, help="IPOPT's tol")
+    ap.add_argument("--ipopt-sweep", action="store_true",
+                    help="compare IPOPT settings (do-mpc) with mcttool's moves on --samples")
+    ap.add_argument("--samples", default="0:260",
+                    help="sample range A:B of --ipopt-sweep (IPOPT started at A)")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     if not 20 <= args.steps <= 20000:
@@ -324,6 +422,17 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore", category=FutureWarning)   # do-mpc's numpy notices
     load0 = os.getloadavg()
     mpc, calls, source = record_states(args.steps)
+    if args.ipopt_sweep:
+        a, b = parse_samples(args.samples, len(calls))
+        results = ipopt_sweep(mpc, calls, a, b)
+        load1 = os.getloadavg()
+        if args.json:
+            json.dump({"ipopt_sweep": results, "samples": [a, b], "source": source,
+                       "load_average_before": load0, "load_average_after": load1}, sys.stdout)
+            sys.stdout.write("\n")
+        else:
+            print_ipopt_sweep(results, a, b, load0, load1)
+        return 0
     ctrls = build_controllers(mpc, args)
     todo = calls if args.replay is None else calls[:args.replay]
     print(f"replaying {len(todo)} samples on {len(ctrls)} controllers, interleaved ...",
