@@ -344,6 +344,8 @@ def ipopt_sweep(mpc, calls, a: int, b: int):
     there (do-mpc's initial guess at sample ``a``, then its own warm start), interleaved with
     mcttool's default (run from sample 0, so its reference shaping is the recorded run's);
     the first moves are compared with mcttool's."""
+    from mcttool.states import INPUT_NAMES
+
     ref, shaper = McttoolController(mpc), Shaper(mpc)
     for x_hat, u_prev, reference, w in calls[:a]:
         ref.step(x_hat, u_prev, reference, shaper(reference, x_hat), w)
@@ -366,11 +368,13 @@ def ipopt_sweep(mpc, calls, a: int, b: int):
     out = {}
     for name in names[1:]:
         r = rec[name]
-        du = np.max(np.abs(np.array(r["u"]) - base_u) / (lim.u_max - lim.u_min), axis=1)
+        du_all = np.abs(np.array(r["u"]) - base_u) / (lim.u_max - lim.u_min)
+        du = np.max(du_all, axis=1)
         statuses = sorted({st for _, st in r["bad"]})
         out[name] = {"options": ipopt_sweep_settings()[name],
                      "max_first_move_diff_rel_range": float(np.max(du)),
                      "sample_of_max_diff": a + int(np.argmax(du)),
+                     "input_of_max_diff": INPUT_NAMES[int(np.argmax(du_all[np.argmax(du)]))],
                      "samples_gt_1e-5": int(np.sum(du > 1e-5)),
                      "median_first_move_diff_rel_range": float(np.median(du)),
                      "not_successful": len(r["bad"]), "statuses": statuses,
@@ -383,11 +387,12 @@ def print_ipopt_sweep(results, a, b, load0, load1):
     print(f"do-mpc + IPOPT against mcttool's default on samples {a}:{b} "
           f"(IPOPT started at sample {a})")
     print(f"{'IPOPT settings (acceptable exit at tol)':58s} {'max du/range':>12s} "
-          f"{'(sample)':>8s} {'n > 1e-5':>8s} {'median':>9s} {'not ok':>6s} "
+          f"{'(sample)':>8s} {'input':>7s} {'n > 1e-5':>8s} {'median':>9s} {'not ok':>6s} "
           f"{'IPOPT ms':>8s}  statuses")
     for label, r in results.items():
         print(f"{label:58s} {r['max_first_move_diff_rel_range']:12.2e} "
-              f"{r['sample_of_max_diff']:8d} {r['samples_gt_1e-5']:8d} "
+              f"{r['sample_of_max_diff']:8d} {r['input_of_max_diff']:>7s} "
+              f"{r['samples_gt_1e-5']:8d} "
               f"{r['median_first_move_diff_rel_range']:9.1e} {r['not_successful']:6d} "
               f"{r['solver_median_ms']:8.1f}  {', '.join(r['statuses'])}"
               + (f" (first at {r['first_unsuccessful_sample']})"
