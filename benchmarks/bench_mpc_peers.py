@@ -24,6 +24,7 @@ input's range ``u_max - u_min``.
 
     PYTHONPATH=. python benchmarks/bench_mpc_peers.py [--steps 600] [--json] [--only NAMES]
     PYTHONPATH=. python benchmarks/bench_mpc_peers.py --ipopt-sweep [--samples 0:260] [--json]
+    PYTHONPATH=. python benchmarks/bench_mpc_peers.py --move-sensitivity 122
 
 ``--ipopt-sweep`` runs do-mpc + IPOPT with a list of IPOPT settings (``ipopt_sweep_settings``)
 on the samples A:B, interleaved with mcttool's default, and prints per setting the largest and
@@ -383,6 +384,36 @@ def ipopt_sweep(mpc, calls, a: int, b: int):
     return out
 
 
+def move_sensitivity(mpc, calls, k: int, rel: float = 1e-5):
+    """How flat the QP of sample ``k`` is along each first move: the optimal objective with
+    that input's first move fixed ``rel`` of its range away from the optimum (the other
+    variables re-optimised, quadprog), minus the optimum. Returns ``{input: dJ}`` and J."""
+    from mcttool.control.qp_solvers import QuadprogSolver
+    from mcttool.states import INPUT_NAMES
+
+    ref = McttoolController(mpc)
+    for x_hat, u_prev, reference, w in calls[:k + 1]:
+        ref.mpc.make_step(x_hat, u_prev, reference, disturbance=w)
+    sv, qp = ref.mpc.solver, ref.mpc.qp
+    g, l, u = sv.g.copy(), sv.l.copy(), sv.u.copy()
+    v_opt = QuadprogSolver(qp.H, qp.C, qp.lb, qp.ub).update_solve(g, l, u)[0]
+    J_opt = qp.objective(v_opt, g)
+    lim = mpc.limits
+    out = {}
+    for i, name in enumerate(INPUT_NAMES):
+        # QP move variable i -> input: u = u_prev + v_i * move_to_input_i * su_i
+        vi = v_opt[i] + rel * (lim.u_max[i] - lim.u_min[i]) / (mpc._move_to_input[i]
+                                                               * mpc._su[i])
+        r = np.setdiff1d(np.arange(qp.n), [i])
+        sub = QuadprogSolver(qp.H[np.ix_(r, r)], qp.C[:, r], qp.lb[r], qp.ub[r])
+        w_r = sub.update_solve(g[r] + qp.H[r, i] * vi, l - qp.C[:, i] * vi,
+                               u - qp.C[:, i] * vi)[0]
+        v = np.empty(qp.n)
+        v[r], v[i] = w_r, vi
+        out[name] = qp.objective(v, g) - J_opt
+    return out, J_opt
+
+
 def print_ipopt_sweep(results, a, b, load0, load1):
     print(f"do-mpc + IPOPT against mcttool's default on samples {a}:{b} "
           f"(IPOPT started at sample {a})")
@@ -414,6 +445,9 @@ def main(argv=None) -> int:
                     help="compare IPOPT settings (do-mpc) with mcttool's moves on --samples")
     ap.add_argument("--samples", default="0:260",
                     help="sample range A:B of --ipopt-sweep (IPOPT started at A)")
+    ap.add_argument("--move-sensitivity", type=int, default=None, metavar="K",
+                    help="print how much each first move moved by 1e-5 of its range raises "
+                         "the optimal objective of sample K's QP, and exit")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     if not 20 <= args.steps <= 20000:
@@ -427,6 +461,14 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore", category=FutureWarning)   # do-mpc's numpy notices
     load0 = os.getloadavg()
     mpc, calls, source = record_states(args.steps)
+    if args.move_sensitivity is not None:
+        k = args.move_sensitivity
+        if not 0 <= k < len(calls):
+            raise SystemExit(f"--move-sensitivity {k} is outside [0, {len(calls) - 1}]")
+        dJ, J = move_sensitivity(mpc, calls, k)
+        print(f"sample {k}: optimal J = {J:.6g}; first move fixed 1e-5 of its range away, "
+              "the rest re-optimised: " + ", ".join(f"{n} dJ = {d:.2e}" for n, d in dJ.items()))
+        return 0
     if args.ipopt_sweep:
         a, b = parse_samples(args.samples, len(calls))
         results = ipopt_sweep(mpc, calls, a, b)
