@@ -26,6 +26,7 @@ set (polished and certified) before proxsuite.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Callable
@@ -34,7 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from mcttool.control.kernels import Certificate, Polisher
-from mcttool.control.qp_solvers import BIG, ProxsuiteSolver
+from mcttool.control.qp_solvers import BIG, ProxsuiteSolver, SolveInfo
 
 INF = 1.0e20            # "no bound" (magnitude >= BIG), as in mcttool.control.condensed
 
@@ -197,9 +198,6 @@ class ActiveSetGuess:
 
     def update_solve(self, g, l, u):
         """Solve for new ``g, l, u``; returns ``(v, z_in, z_box, info)``."""
-        from mcttool.control.qp_solvers import SolveInfo
-        import time
-
         s = self.solver
         t0 = time.perf_counter()
         s.g[:], s.l[:], s.u[:] = g, l, u
