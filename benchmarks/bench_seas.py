@@ -1,9 +1,9 @@
 """Cost of the sea in a study hour: the same closed-loop run with and without waves.
 
-    python benchmarks/bench_seas.py [--hours H] [--profile low] [--json FILE]
+    python benchmarks/bench_seas.py [--hours H] [--profile winter] [--json FILE]
 
 One :func:`mcttool.sim.run.run_one` run (``fixed_50m`` planner, persistence forecaster, the
-study's ocean: raw current, turbulence, supervisor) per sea state: ``calm``, the default
+study's ocean: raw current, supervisor, profile environment) per sea state: ``calm``, the default
 ``series`` and ``irma`` (H_s 5 m). Prints the wall time per simulated hour and the ratio to calm
 (target: <= 2 with waves), and the run's safety figures.
 """
@@ -42,7 +42,7 @@ def run_case(sea: str, hours: float, profile: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0)
-    ap.add_argument("--profile", default="low")
+    ap.add_argument("--profile", default="winter")
     ap.add_argument("--json", default=None, metavar="FILE")
     args = ap.parse_args(argv)
     rows = [run_case(c, args.hours, args.profile) for c in CASES]
