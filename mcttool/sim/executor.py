@@ -10,6 +10,9 @@ cluster needs no shared file system.
 from __future__ import annotations
 
 import os
+import signal
+import sys
+import threading
 from typing import Callable, Iterable
 
 __all__ = ["default_workers", "open_client", "client_info", "single_threaded", "map_tasks"]
@@ -113,9 +116,25 @@ def map_tasks(fn: Callable, args: Iterable[tuple], *, jobs: int = 1, scheduler: 
                 on_result(i, results[i])
         return results
     finally:
+        _close(client, cluster, interrupted=sys.exc_info()[0] is not None)
+
+
+def _close(client, cluster, interrupted: bool) -> None:
+    """Close the client and the local cluster. A Ctrl-C during the close is held until both are
+    closed and then raised (unless an exception is already on its way): an interrupted close
+    leaves the worker processes to Dask's exit handlers, which wait about 10 s for them."""
+    held = []
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: held.append(1)) if main else None
+    try:
         client.close()
         if cluster is not None:
             cluster.close()
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+    if held and not interrupted:
+        raise KeyboardInterrupt
 
 
 def _call(fn, a):
