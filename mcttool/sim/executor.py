@@ -122,10 +122,17 @@ def map_tasks(fn: Callable, args: Iterable[tuple], *, jobs: int = 1, scheduler: 
 def _close(client, cluster, interrupted: bool) -> None:
     """Close the client and the local cluster. A Ctrl-C during the close is held until both are
     closed and then raised (unless an exception is already on its way): an interrupted close
-    leaves the worker processes to Dask's exit handlers, which wait about 10 s for them."""
+    leaves the worker processes to Dask's exit handlers, which wait about 10 s for them. A
+    second Ctrl-C interrupts the close itself."""
     held = []
+
+    def hold(*_):
+        held.append(1)
+        if len(held) > 1:
+            raise KeyboardInterrupt
+
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, lambda *_: held.append(1)) if main else None
+    previous = signal.signal(signal.SIGINT, hold) if main else None
     try:
         client.close()
         if cluster is not None:
