@@ -74,7 +74,7 @@ class FieldEnvironment:
         z_hi = min(depth_m + SHEAR_STEP_M, float(f.depths[-1]))
         rows = f.rows_at(t) if hasattr(f, "rows_at") else None
         if rows is not None:
-            _check_depths(f, z_lo, z_hi)
+            _check_depths(f, min(z_lo, depth_m), max(z_hi, depth_m))
             speeds = depth_interp(f.depths, rows[0], [z_lo, depth_m, z_hi])
         else:
             speeds = f.speed_at([t], [z_lo, depth_m, z_hi])[0]

@@ -75,6 +75,8 @@ def test_the_cached_time_rows_give_the_field_protocol_values_bit_for_bit():
         assert np.array_equal(fast.mean_e(t, depth), plain.mean_e(t, depth))
     with pytest.raises(ValueError, match="outside the field"):
         fast.at(field.times_s[-1] + 600.0, _state(50.0))
+    with pytest.raises(ValueError, match="outside the field"):
+        fast.mean_e(field.times_s[3], float(field.depths[-1]) + 10.0)
 
 
 def test_the_sea_state_scenario_adds_the_studys_turbulence_about_the_turbine():
