@@ -5,8 +5,11 @@
 
 One :func:`mcttool.sim.run.run_one` run per plant sub-step (``fixed_50m`` planner, persistence
 forecaster, the study's ocean: raw current, ``series`` sea, supervisor, profile environment),
-after a warm-up run (compilation, trims). Prints the loop's CPU time (``cpu_s``) and wall time
-per simulated hour and the machine's load.
+after a warm-up run (compilation, trims). Prints per simulated hour the CPU time of ``run_one``
+(its set-up included), the loop's own (``cpu_s``, where the checkout records it), the wall time
+and the machine's load. ``--substep none`` runs a checkout's own sub-step, so the script also
+measures an older commit: ``git worktree add /tmp/old COMMIT`` and
+``PYTHONPATH=/tmp/old python benchmarks/bench_loop_cpu.py --substep none``.
 """
 
 from __future__ import annotations
@@ -18,34 +21,54 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def run_case(substep: float, hours: float, profile: str) -> dict:
+def run_case(substep: float | None, hours: float, profile: str) -> dict:
+    import dataclasses
+    import time
+
     from mcttool.sim.run import run_one
     from mcttool.sim.study import StudyConfig
 
+    kw = {}
+    if substep is not None:       # a checkout without the setting runs its own sub-step
+        if "plant_substep_s" not in {f.name for f in dataclasses.fields(StudyConfig)}:
+            raise SystemExit("this mcttool has no plant_substep_s: give --substep none")
+        kw["plant_substep_s"] = substep
     config = StudyConfig(hours=hours, profiles=(profile,), planners=("fixed_50m",),
-                         forecaster="persistence", plant_substep_s=substep)
+                         forecaster="persistence", **kw)
     run_one(config, profile, "fixed_50m")
+    cpu0 = time.process_time()
     ds = run_one(config, profile, "fixed_50m")
-    return {"substep_s": substep, "cpu_s_per_hour": float(ds.attrs["cpu_s"]) / hours,
+    run_cpu = time.process_time() - cpu0
+    loop_cpu = ds.attrs.get("cpu_s")
+    return {"substep_s": substep, "run_one_cpu_s_per_hour": run_cpu / hours,
+            "cpu_s_per_hour": None if loop_cpu is None else float(loop_cpu) / hours,
             "wall_s_per_hour": float(ds.attrs["wall_s"]) / hours,
             "load_avg_1min": os.getloadavg()[0]}
+
+
+def _substep(text: str) -> float | None:
+    return None if text == "none" else float(text)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--profile", default="winter")
-    ap.add_argument("--substep", type=float, nargs="+", default=[0.1, 0.05])
+    ap.add_argument("--substep", type=_substep, nargs="+", default=[0.1, 0.05],
+                    help="plant sub-steps, s ('none': the checkout's own, for older versions)")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     args = ap.parse_args(argv)
     rows = [run_case(h, args.hours, args.profile) for h in args.substep]
     if args.json:
         print(json.dumps({"hours": args.hours, "profile": args.profile, "cases": rows}, indent=1))
         return 0
-    print(f"{'sub-step s':>10s} {'CPU s/h':>8s} {'wall s/h':>9s} {'load':>5s}")
+    print(f"{'sub-step s':>10s} {'run CPU s/h':>11s} {'loop CPU s/h':>12s} {'wall s/h':>9s} "
+          f"{'load':>5s}")
     for r in rows:
-        print(f"{r['substep_s']:10.3f} {r['cpu_s_per_hour']:8.2f} {r['wall_s_per_hour']:9.2f} "
-              f"{r['load_avg_1min']:5.1f}")
+        sub = "default" if r["substep_s"] is None else f"{r['substep_s']:.3f}"
+        loop = "-" if r["cpu_s_per_hour"] is None else f"{r['cpu_s_per_hour']:.2f}"
+        print(f"{sub:>10s} {r['run_one_cpu_s_per_hour']:11.2f} {loop:>12s} "
+              f"{r['wall_s_per_hour']:9.2f} {r['load_avg_1min']:5.1f}")
     return 0
 
 
