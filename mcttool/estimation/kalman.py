@@ -241,23 +241,36 @@ class KalmanEstimator:
         present = np.isfinite(y)
         missing = scheduled & ~present
         in_range = (y >= self.sensors.lo) & (y <= self.sensors.hi)
-        out = present & ~in_range
         innov = (y - self.y_eq) - self.kf.H @ self.kf.x
         gated = present & in_range & (np.abs(innov) > self.sensors.innovation_limit)
         use = present & in_range & ~gated
+        if use.all():                 # every reading delivered and used: nothing to count
+            self.kf.update(y - self.y_eq)
+            return self.x_hat
+        out = present & ~in_range
         for mask, key in ((missing, "missing"), (out, "out_of_range"), (gated, "gated")):
-            for i in np.flatnonzero(mask):
-                c.by_channel[self.sensors.names[i]][key] += 1
-        c.missing += int(missing.sum())
-        c.out_of_range += int(out.sum())
-        c.gated += int(gated.sum())
+            if mask.any():
+                for i in np.flatnonzero(mask):
+                    c.by_channel[self.sensors.names[i]][key] += 1
+                setattr(c, key, getattr(c, key) + int(mask.sum()))
         if not np.any(use):
             c.predict_only += 1
             self.kf.update(None)
         else:
-            H = self.kf.H[use]
-            self.kf.update((y - self.y_eq)[use], R=self.kf.R[np.ix_(use, use)], H=H)
+            H, R = self._rows_of(use)
+            self.kf.update((y - self.y_eq)[use], R=R, H=H)
         return self.x_hat
+
+    def _rows_of(self, use: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The filter's H rows and R block of the channels ``use`` (kept per channel pattern
+        and per H, R: a slower sensor repeats a few patterns)."""
+        kf = self.kf
+        key = (use.tobytes(), id(kf.H), id(kf.R))
+        cache = self.__dict__.setdefault("_row_cache", {})
+        hit = cache.get(key)
+        if hit is None or hit[0] is not kf.H or hit[1] is not kf.R:
+            hit = cache[key] = (kf.H, kf.R, kf.H[use], kf.R[np.ix_(use, use)])
+        return hit[2], hit[3]
 
     # -- outputs ---------------------------------------------------------------------------
     @property

@@ -201,8 +201,12 @@ def depth_interp(depths: np.ndarray, row: np.ndarray, z) -> np.ndarray:
     them), the depth step of :meth:`SpeedField.speed_at`."""
     zs = np.atleast_1d(np.asarray(z, dtype=float))
     out = np.empty(zs.size)
-    for m, zm in enumerate(zs.tolist()):     # a few depths: scalar arithmetic, same rounding
-        j, w = _bracket_scalar(depths, zm)
+    last = depths.size - 2
+    left = (np.searchsorted(depths, zs, side="right") - 1).tolist()
+    for m, (zm, i) in enumerate(zip(zs.tolist(), left)):   # a few depths: scalar arithmetic,
+        j = min(max(i, 0), last)                            # the rounding of _bracket
+        lo, hi = float(depths[j]), float(depths[j + 1])
+        w = min(max((zm - lo) / (hi - lo), 0.0), 1.0)
         out[m] = row[j] * (1.0 - w) + row[j + 1] * w
     return out
 

@@ -33,6 +33,8 @@ The current's ``direction`` is where it flows *toward*, clockwise from north, in
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from functools import lru_cache
 from math import factorial, pi
@@ -252,6 +254,15 @@ def _as_table(name: str, values, n: int) -> np.ndarray:
     return arr
 
 
+def _check_depths(z: np.ndarray) -> None:
+    """Raise the ValueError naming what is wrong with a profile's depth table."""
+    if z.size < 1 or not np.isfinite(z).all():
+        raise ValueError(f"profile depths {z.tolist()} must be a non-empty finite array")
+    if z[0] < 0.0 or np.any(np.diff(z) <= 0.0):
+        raise ValueError(f"profile depths [{z[0]:g} .. {z[-1]:g}] m must be >= 0 and "
+                         "strictly increasing")
+
+
 @dataclass(frozen=True, eq=False)
 class ProfileEnvironment:
     """The current over depth (and optionally a sea state) for the plant.
@@ -279,20 +290,25 @@ class ProfileEnvironment:
 
     def __post_init__(self) -> None:
         z = np.asarray(self.depths, dtype=float).reshape(-1)
-        if z.size < 1 or not np.isfinite(z).all():
-            raise ValueError(f"profile depths {z.tolist()} must be a non-empty finite array")
-        if z[0] < 0.0 or np.any(np.diff(z) <= 0.0):
-            raise ValueError(f"profile depths [{z[0]:g} .. {z[-1]:g}] m must be >= 0 and "
-                             "strictly increasing")
+        # one combined test per table (NaN fails every comparison); the messages on failure
+        if not (z.size >= 1 and np.isfinite(z).all() and z[0] >= 0.0
+                and (z[1:] > z[:-1]).all()):
+            _check_depths(z)
         n = z.size
-        speed = _as_table("profile speed", self.speed, n)
-        bad = np.flatnonzero(np.abs(speed) > SPEED_MAX)
-        if bad.size:
+        speed = np.asarray(self.speed, dtype=float).reshape(-1)
+        if not (speed.shape == (n,) and np.abs(speed).max() <= SPEED_MAX):
+            speed = _as_table("profile speed", speed, n)
+            bad = np.flatnonzero(np.abs(speed) > SPEED_MAX)
             raise ValueError(f"profile speed {speed[bad[0]]:g} m/s at {z[bad[0]]:g} m is outside "
                              f"[-{SPEED_MAX:g}, {SPEED_MAX:g}] m/s")
-        direction = np.broadcast_to(np.asarray(self.direction, dtype=float), (n,)).copy()
-        direction = _as_table("profile direction", direction, n)
-        vel = np.column_stack([speed * np.cos(direction), speed * np.sin(direction), np.zeros(n)])
+        direction = np.asarray(self.direction, dtype=float)
+        direction = (direction.reshape(-1).copy() if direction.size == n and direction.ndim == 1
+                     else np.broadcast_to(direction, (n,)).copy())
+        if not np.isfinite(direction).all():
+            direction = _as_table("profile direction", direction, n)
+        vel = np.zeros((n, 3))
+        vel[:, 0] = speed * np.cos(direction)
+        vel[:, 1] = speed * np.sin(direction)
         if self.turbulence is not None:
             turb = np.asarray(self.turbulence, dtype=float)
             if turb.shape != (n, 3) or not np.isfinite(turb).all():
@@ -348,13 +364,27 @@ class ProfileEnvironment:
         flow. Unlike the local slope of :meth:`equivalent_e` (one 5 m bin of a measured
         profile), the chord does not extrapolate a local shear down the whole cable, which
         would give the lower cable a reversed current (the ROS2 Jacobian of the lumped plant)."""
-        e = self.equivalent_e(depth)
         if z_bottom <= depth:
-            return e
-        v = self.velocity_at(z_bottom)
-        along = float(v[0] * np.cos(e[2]) + v[1] * np.sin(e[2]))
-        e[1] = (along - e[0]) / (z_bottom - depth)
-        return e
+            return self.equivalent_e(depth)
+        v = self._velocity_scalar(float(depth))
+        speed = math.hypot(v[0], v[1])
+        chi = math.atan2(v[1], v[0]) if speed > 0 else 0.0
+        b = self._velocity_scalar(float(z_bottom))
+        along = b[0] * math.cos(chi) + b[1] * math.sin(chi)
+        return np.array([speed, (along - speed) / (z_bottom - depth), chi])
+
+    def _velocity_scalar(self, depth: float) -> tuple[float, float, float]:
+        """:meth:`velocity_at` of one depth, with the driver's arithmetic (``profile_at``)."""
+        z, V = self.depths, self.velocity
+        n = z.size
+        if n == 1 or depth <= z[0]:
+            return tuple(V[0].tolist())
+        if depth >= z[-1]:
+            return tuple(V[-1].tolist())
+        i = int(np.searchsorted(z, depth, side="right")) - 1
+        lo, hi = V[i].tolist(), V[i + 1].tolist()
+        f = (depth - float(z[i])) / (float(z[i + 1]) - float(z[i]))
+        return tuple(a + f * (c - a) for a, c in zip(lo, hi))
 
     def pack(self, g: float = 9.81, h: float = 320.0, deep_water: bool = True,
              waves_on_cable: bool = False, accelerations: bool = False) -> np.ndarray:

@@ -27,6 +27,7 @@ with a sea state), evaluated at every load point and integrator stage by the com
 from __future__ import annotations
 
 import ctypes
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -147,11 +148,16 @@ class Plant:
 
     def _check_cable_reach(self, x) -> None:
         P = self.params
-        phi, theta, psi = x[10:13]
-        from mcttool.kinematics import Rzyx
-
-        cap = x[7:10] + Rzyx(phi, theta, psi) @ np.array([P.x_cap, 0.0, P.z_cap])
-        dist = float(np.linalg.norm(cap - np.array([0.0, 0.0, P.z_anchor])))
+        phi, theta, psi = (float(v) for v in x[10:13])
+        # the attachment point r + Rzyx(phi, theta, psi) [x_cap, 0, z_cap]: the first and third
+        # columns of the rotation (mcttool.kinematics.Rzyx), in scalars (once per sample)
+        cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        xc, zc = P.x_cap, P.z_cap
+        cap = (float(x[7]) + cpsi * cth * xc + (spsi * sphi + cpsi * cphi * sth) * zc,
+               float(x[8]) + spsi * cth * xc + (-cpsi * sphi + sth * spsi * cphi) * zc,
+               float(x[9]) - sth * xc + cth * cphi * zc)
+        dist = math.hypot(cap[0], cap[1], cap[2] - P.z_anchor)
         reach = P.L_cable * (1 + MAX_CABLE_STRAIN)
         if dist > reach:
             raise ValueError(f"the cable ({P.L_cable:.1f} m, at most {MAX_CABLE_STRAIN:.0%} "
@@ -303,6 +309,22 @@ class Plant:
         self._packed_last = (env, P, packed)
         return packed
 
+    def _packed(self, env: ProfileEnvironment):
+        """``(pack_environment(env), its address)``; the address is kept with the array."""
+        packed = self.pack_environment(env)
+        memo = self.__dict__.get("_packed_address")
+        if memo is None or memo[0] is not packed:
+            packed = np.ascontiguousarray(packed, dtype=float)
+            memo = self._packed_address = (packed, ctypes.c_void_p(packed.ctypes.data))
+        return memo
+
+    def _buffers(self) -> "_NativeBuffers":
+        buf = self.__dict__.get("_native_buffers")
+        if buf is None or buf.p_source is not self.p:
+            buf = self._native_buffers = _NativeBuffers(self.nx, len(manifest()["outputs"]),
+                                                        self.p)
+        return buf
+
     def check_sea(self, env: ProfileEnvironment, dt: float,
                   settings: IntegratorSettings | None = None) -> None:
         """Raise ValueError if the integrator's sub-step cannot resolve the sea's shortest wave."""
@@ -392,7 +414,14 @@ class Plant:
         if not isinstance(self.backend, CBackend):
             raise ValueError("a ProfileEnvironment needs the compiled backend ('c')")
         x, u = self.validate_state(x), self.validate_input(u)
-        packed = self.pack_environment(env)
+        packed, packed_ptr = self._packed(env)
+        if self.cable == "lumped" and what == "outputs_env":
+            b = self._buffers()
+            b.x[:], b.u[:] = x, u
+            rc = self.backend.lib.mct_lumped_outputs_env(b.x_ptr, b.u_ptr, packed_ptr, b.p_ptr,
+                                                         ctypes.c_double(t), b.y_ptr)
+            CBackend._ok(rc, what)
+            return b.y.copy()
         out = np.empty(n_out)
         args = (_ptr(u), _ptr(packed), _ptr(self.p), ctypes.c_double(t))
         if self.cable == "lumped":
@@ -500,7 +529,7 @@ class Plant:
                              f"'ros2' or 'rk4' (got {self.backend.name!r}, {s.method!r})")
         self.check_sea(env, dt, s)
         nsub = max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
-        packed = self.pack_environment(env)
+        packed = self._packed(env)
         xn = np.array(x, dtype=float)
         rc = self._step_native_env(xn, u, env, packed, t, dt, nsub, s.method)
         if rc != 0 and s.method == "ros2":
@@ -519,14 +548,22 @@ class Plant:
         return xn
 
     def _step_native_env(self, x, u, env, packed, t, dt, nsub, method) -> int:
+        """One compiled step of ``x`` (in place) in the environment; ``packed`` is
+        :meth:`_packed`'s (array, address). Returns the driver's code."""
         lib = self.backend.lib
+        packed, packed_ptr = packed
         ct, cdt, cn = ctypes.c_double(t), ctypes.c_double(dt), ctypes.c_int(nsub)
         if self.cable == "lumped":
+            b = self._buffers()
+            b.x[:], b.u[:] = x, u
             if method == "rk4":
-                return lib.mct_lumped_rk4_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(self.p), ct, cdt, cn)
-            e_jac = env.chord_e(float(x[STATE_NAMES.index("z")]), self.params.z_anchor)
-            return lib.mct_lumped_ros2_w(_ptr(x), _ptr(u), _ptr(packed), _ptr(e_jac), _ptr(self.p),
-                                         ct, cdt, cn)
+                rc = lib.mct_lumped_rk4_w(b.x_ptr, b.u_ptr, packed_ptr, b.p_ptr, ct, cdt, cn)
+            else:
+                b.e[:] = env.chord_e(float(x[STATE_NAMES.index("z")]), self.params.z_anchor)
+                rc = lib.mct_lumped_ros2_w(b.x_ptr, b.u_ptr, packed_ptr, b.e_ptr, b.p_ptr,
+                                           ct, cdt, cn)
+            x[:] = b.x
+            return rc
         if method != "rk4":
             raise ValueError(f"method {method!r} for the quasi-static plant must be 'rk4'")
         n = self._solve_nodes_env(x, env, t=t, packed=packed)
@@ -712,3 +749,15 @@ def _params_for_variant(params: Params | None, physics: str, cable: str) -> tupl
 
 def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+class _NativeBuffers:
+    """Argument arrays of the lumped plant's per-sample driver calls, kept with their
+    addresses: a ctypes pointer made per call costs microseconds, a fair part of a sample."""
+
+    def __init__(self, nx: int, ny: int, p: np.ndarray):
+        self.p_source = p
+        self.p = np.ascontiguousarray(p, dtype=float)
+        self.x, self.u, self.e, self.y = np.empty(nx), np.empty(3), np.empty(3), np.empty(ny)
+        for name in ("p", "x", "u", "e", "y"):
+            setattr(self, f"{name}_ptr", ctypes.c_void_p(getattr(self, name).ctypes.data))

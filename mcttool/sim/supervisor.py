@@ -54,6 +54,8 @@ controller's (the tanks lie on the hull's axis); they are reported, not supervis
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Callable
 
@@ -284,6 +286,7 @@ class Supervisor:
     def reset(self, trim) -> None:
         """Reset the inner controller and the supervisor's state at ``trim``."""
         self.inner.reset(trim)
+        self._hold_limits = None
         self.log = []
         self._mode = "none"
         self._z_prev, self._rate = None, 0.0
@@ -351,7 +354,7 @@ class Supervisor:
     def _update_mode(self, z: float, theta: float, t: float) -> None:
         s = self.settings
         if self._z_prev is not None:
-            a = np.exp(-self.Ts / s.rate_tau_s) if s.rate_tau_s > 0 else 0.0
+            a = math.exp(-self.Ts / s.rate_tau_s) if s.rate_tau_s > 0 else 0.0
             self._rate = a * self._rate + (1 - a) * (z - self._z_prev) / self.Ts
         self._z_prev = z
         z_pred = z + self._rate * s.lookahead_s
@@ -368,7 +371,7 @@ class Supervisor:
         if mode == "none":
             start = s.euler_limit_deg - s.euler_guard_deg
             # hysteresis of 0.5 deg: the action ends half a degree inside where it started
-            if np.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
+            if math.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
                 mode = "pitch"
         if self._anticipating():
             # a descent or ascent already moves the tanks at the slew limit: no new action
@@ -525,7 +528,9 @@ class Supervisor:
                 and self._due(z_pred, times, t, a.direction, self.settings.hysteresis_m))
 
     def _hold(self, u: np.ndarray) -> np.ndarray:
-        lim = self.limits
+        lim = self.__dict__.get("_hold_limits")
+        if lim is None:            # fixed from the reset on (the trim's torque and inputs)
+            lim = self._hold_limits = self.limits
         du = lim.du_max
         u = np.clip(u, self._u_prev - du, self._u_prev + du)
         u = np.clip(u, lim.u_min, lim.u_max)
