@@ -113,27 +113,65 @@ static int all_finite(const double *v, int n) {
 #define ENV_HDR 8
 #define WAVE_TOL 1e-7
 
-/* sin and cos of one argument: Cody-Waite reduction by pi/2 (two-part constant, exact for
-   |x| < 1e9) and the fdlibm kernel polynomials on [-pi/4, pi/4] (error below 2 ulp); inlined,
-   it is several times cheaper than two libm calls, and the wave sums need ~2000 per stage. */
-static inline void sincos_fast(double x, double *s, double *c) {
-    static const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+/* The wave sums run over contiguous arrays of components in GCC/Clang vector types of VW
+   doubles, one SSE2 register at the x86-64 baseline. The operations are the scalar ones lane
+   by lane, so a component's terms round as in scalar code; only the order of the sums over
+   components depends on VW. */
+#define VW 2
+typedef double vd __attribute__((vector_size(8 * VW)));
+typedef unsigned long long vu __attribute__((vector_size(8 * VW)));
+#define VLOAD(p) (*(const vd *)(p))
+
+static inline double vsum(const vd *v) {
+    double s = (*v)[0];
+    for (int l = 1; l < VW; ++l) s += (*v)[l];
+    return s;
+}
+
+/* x^n for n >= 0 by repeated squaring */
+static inline double powi(double x, int n) {
+    double r = 1.0;
+    for (; n; n >>= 1, x *= x) if (n & 1) r *= x;
+    return r;
+}
+
+/* the fdlibm kernel polynomials: sin r and cos r for |r| <= pi/4 (error below 1 ulp) */
+static inline void sincos_kernel(vd r, vd *sr, vd *cr) {
     static const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
         S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
         S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
     static const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
         C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
         C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-    double n = floor(x * 0.63661977236758134308 + 0.5);
-    double r = (x - n * pio2_1) - n * pio2_1t;
-    double z = r * r;
-    double sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    double cr = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    long q = (long)n & 3;
-    if (q == 0) { *s = sr; *c = cr; }
-    else if (q == 1) { *s = cr; *c = -sr; }
-    else if (q == 2) { *s = -sr; *c = -cr; }
-    else { *s = -cr; *c = sr; }
+    vd z = r * r;
+    *sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    *cr = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+}
+
+/* sin and cos of the VW arguments at px: Cody-Waite reduction by pi/2 (two-part constant,
+   exact for |x| < 1e9) and the fdlibm kernel polynomials on [-pi/4, pi/4] (error below 2 ulp);
+   the wave sums need ~1000 per sub-step. The multiple n of pi/2 is x 2/pi rounded to nearest
+   by adding and subtracting 1.5 2^52 (the sum's low mantissa bits are n in two's complement,
+   so its two lowest bits are the quadrant n mod 4), and the quadrant picks and negates the
+   kernels by bit masks, without branches: (s, c) = (sr, cr), (cr, -sr), (-sr, -cr), (-cr, sr)
+   in quadrants 0..3. */
+static inline void sincos_vec(const double *px, vd *s, vd *c) {
+    static const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    const double shift = 6755399441055744.0;                 /* 1.5 2^52 */
+    vd x = VLOAD(px), sr, cr;
+    vd big = x * 0.63661977236758134308 + shift;
+    vd n = big - shift;
+    sincos_kernel((x - n * pio2_1) - n * pio2_1t, &sr, &cr);
+    vu q = (vu)big, bs = (vu)sr, bc = (vu)cr;
+    vu swap = -(q & 1);                                      /* all ones in quadrants 1, 3 */
+    vu ns = (q & 2) << 62, nc = ((q + 1) & 2) << 62;   /* sign bits: s in 2, 3; c in 1, 2 */
+    *s = (vd)(((bs & ~swap) | (bc & swap)) ^ ns);
+    *c = (vd)(((bc & ~swap) | (bs & swap)) ^ nc);
+}
+
+/* the same for arguments |x| <= pi/4, where the reduction is the identity (n = 0) */
+static inline void sincos_small_vec(const double *px, vd *s, vd *c) {
+    sincos_kernel(VLOAD(px), s, c);
 }
 
 typedef struct {
@@ -170,17 +208,84 @@ static void profile_at(const env_t *E, double Z, double *v, double *dvdz) {
 }
 
 /* Wave velocity (and acceleration, and for one point the vertical gradient) added at the npts
-   points P0 + m dP, m = 0..npts-1 (a straight, equally spaced line: the phase of point m is
-   point 0's plus m times the step's, so one sin/cos pair of each gives all points by rotation;
-   the depth factor likewise). Per frequency the directions are summed first, as independent
-   rotations the processor overlaps. vel/acc: 3 per point. */
-#define WAVE_MAX_DIR 64
+   points P0 + m dP, m = 0..npts-1 (a straight, equally spaced line, npts <= NLP). The phase of
+   point m is point 0's plus m times the step's, so one sin/cos pair of each gives all points by
+   rotation, z_{m+1} = z_m (cos + i sin)(step); the depth factors likewise, E_{m+1} = E_m dE and
+   (q/E)_{m+1} = (q/E)_m / dE. The kept components of all frequencies are gathered into
+   contiguous arrays of up to WAVE_CHUNK (their phases, amplitudes and depth factors at point
+   0); then, VW components at a time, their sin/cos pairs are computed and the components
+   followed along the line in registers, adding into one VW-lane sum per point and quantity.
+   vel/acc: 3 per point. */
+#define WAVE_CHUNK 256
+typedef struct {
+    double psi[WAVE_CHUNK], dpsi[WAVE_CHUNK];     /* phase at point 0, its step along the line */
+    double a[WAVE_CHUNK], ac[WAVE_CHUNK], as[WAVE_CHUNK];   /* a, a cos theta, a sin theta */
+    double e[WAVE_CHUNK], de[WAVE_CHUNK];         /* E at point 0, its factor per step */
+    double w[WAVE_CHUNK], dw[WAVE_CHUNK];         /* q / E at point 0, 1 / dE */
+    double om[WAVE_CHUNK], k[WAVE_CHUNK];
+    double dpsi_max;                              /* the largest |dpsi| */
+} __attribute__((aligned(8 * VW))) wave_chunk;
+
+/* The sums of a chunk's n components at the npts points, added to vel (acc, grad if given):
+   with_acc, with_grad are constants at each call, so each case compiles to its own loop. */
+static inline __attribute__((always_inline)) void
+chunk_sums(wave_chunk *B, int n, int npts, double *vel, double *acc, double *grad,
+           const int with_acc, const int with_grad) {
+    enum { NS = 9 };
+    vd S[NS * NLP];         /* per point: V_N V_E V_D, the three of dV/dt, the three of dV/dZ */
+    for (; n % VW; ++n) {   /* pad with components of zero amplitude */
+        B->psi[n] = B->dpsi[n] = B->a[n] = B->ac[n] = B->as[n] = B->w[n] = 0.0;
+        B->om[n] = B->k[n] = 0.0;
+        B->e[n] = B->de[n] = B->dw[n] = 1.0;
+    }
+    for (int i = 0; i < NS * npts; ++i) S[i] = (vd){0.0};
+    for (int j = 0; j < n; j += VW) {
+        vd sn, cs, rs, rc;
+        sincos_vec(B->psi + j, &sn, &cs);
+        if (npts > 1 && B->dpsi_max <= 0.785) sincos_small_vec(B->dpsi + j, &rs, &rc);
+        else if (npts > 1) sincos_vec(B->dpsi + j, &rs, &rc);
+        else { rs = (vd){0.0}; rc = rs + 1.0; }
+        vd a = VLOAD(B->a + j), ac = VLOAD(B->ac + j), as = VLOAD(B->as + j);
+        vd e = VLOAD(B->e + j), de = VLOAD(B->de + j), w = VLOAD(B->w + j), dw = VLOAD(B->dw + j);
+        for (int m = 0; m < npts; ++m) {
+            vd *s = S + NS * m;
+            vd Ch = e + w, Sh = e - w, Cs = Ch * sn, Sc = Sh * cs;
+            s[0] += ac * Cs; s[1] += as * Cs; s[2] += a * Sc;
+            if (with_acc) {
+                vd om = VLOAD(B->om + j), Cc = om * (Ch * cs), Ss = om * (Sh * sn);
+                s[3] += ac * Cc; s[4] += as * Cc; s[5] += a * Ss;
+            }
+            if (with_grad) {
+                vd k = VLOAD(B->k + j), Ss = k * (Sh * sn), Cc = k * (Ch * cs);
+                s[6] += ac * Ss; s[7] += as * Ss; s[8] += a * Cc;
+            }
+            vd t = sn * rc + cs * rs;
+            cs = cs * rc - sn * rs; sn = t;
+            e *= de; w *= dw;
+        }
+    }
+    for (int m = 0; m < npts; ++m) {
+        const vd *s = S + NS * m;
+        for (int c = 0; c < 3; ++c) vel[3 * m + c] += vsum(s + c);
+        if (with_acc) {
+            acc[3 * m] -= vsum(s + 3); acc[3 * m + 1] -= vsum(s + 4); acc[3 * m + 2] += vsum(s + 5);
+        }
+        if (with_grad) for (int c = 0; c < 3; ++c) grad[c] -= vsum(s + 6 + c);
+    }
+}
+
+static void wave_chunk_sums(wave_chunk *B, int n, int npts, double *vel, double *acc,
+                            double *grad) {
+    if (grad && acc) chunk_sums(B, n, npts, vel, acc, grad, 1, 1);
+    else if (grad) chunk_sums(B, n, npts, vel, acc, grad, 0, 1);
+    else if (acc) chunk_sums(B, n, npts, vel, acc, grad, 1, 0);
+    else chunk_sums(B, n, npts, vel, acc, grad, 0, 0);
+}
+
 static void waves_line(const env_t *E, double t, const double *P0, const double *dP, int npts,
                        double *vel, double *acc, double *grad) {
-    double zs[WAVE_MAX_DIR], zc[WAVE_MAX_DIR], rs[WAVE_MAX_DIR], rc[WAVE_MAX_DIR];
-    double act[WAVE_MAX_DIR], ast[WAVE_MAX_DIR], aa[WAVE_MAX_DIR];
+    wave_chunk B;
     double Zl = P0[2] + (npts - 1) * dP[2];
-    int nd, second = (acc != NULL) || (grad != NULL);
     if (npts > 1 && (P0[2] < 0.0 || P0[2] > E->h || Zl < 0.0 || Zl > E->h)) {
         for (int m = 0; m < npts; ++m) {        /* clamping breaks the line: point by point */
             double Pm[3] = {P0[0] + m * dP[0], P0[1] + m * dP[1], P0[2] + m * dP[2]};
@@ -189,53 +294,33 @@ static void waves_line(const env_t *E, double t, const double *P0, const double 
         return;
     }
     double Z0 = fmin(fmax(P0[2], 0.0), E->h);
+    int n = 0, nd = E->nd;
+    B.dpsi_max = 0.0;
     for (int i = 0; i < E->nf; ++i) {
         const double *f = E->fr + 4 * i;
         double k = f[0], om = f[1], q = f[2];
-        nd = E->nd;
         double E0 = exp(-k * Z0), dE = (npts > 1) ? exp(-k * dP[2]) : 1.0;
-        double El = E0 * pow(dE, npts - 1);
-        double Emax = (E0 > El ? E0 : El) + q / (E0 < El ? E0 : El);
+        double w0 = q / E0, dw = (npts > 1) ? 1.0 / dE : 1.0;
+        double El = E0 * powi(dE, npts - 1), wl = w0 * powi(dw, npts - 1);    /* E, q/E at the end */
+        double Emax = E0 > El ? E0 + wl : El + w0;
         if (f[3] * Emax < WAVE_TOL) continue;
-        const double *c0 = E->cp + 4 * i * nd;
-        int nk = 0;                                  /* the components kept on this line */
-        for (int jj = 0; jj < nd; ++jj) {
-            const double *c = c0 + 4 * jj;
+        double omt = om * t;
+        const double *c = E->cp + 4 * i * nd;
+        for (int j = 0; j < nd; ++j, c += 4) {    /* the components kept on this line */
             if (c[0] * Emax < WAVE_TOL) continue;
-            int j = nk++;
-            aa[j] = c[0]; act[j] = c[0] * c[1]; ast[j] = c[0] * c[2];
-            sincos_fast(k * (P0[0] * c[1] + P0[1] * c[2]) - om * t + c[3], &zs[j], &zc[j]);
-            if (npts > 1) sincos_fast(k * (dP[0] * c[1] + dP[1] * c[2]), &rs[j], &rc[j]);
-            else { rs[j] = 0.0; rc[j] = 1.0; }
-        }
-        nd = nk;
-        double e = E0;
-        for (int m = 0; m < npts; ++m) {
-            double hx = 0.0, hy = 0.0, vz = 0.0, cx = 0.0, cy = 0.0, sz = 0.0;
-            if (second) {
-                for (int j = 0; j < nd; ++j) {
-                    double sn = zs[j], cs = zc[j];
-                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
-                    cx += act[j] * cs; cy += ast[j] * cs; sz += aa[j] * sn;
-                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
-                }
-            } else {
-                for (int j = 0; j < nd; ++j) {
-                    double sn = zs[j], cs = zc[j];
-                    hx += act[j] * sn; hy += ast[j] * sn; vz += aa[j] * cs;
-                    zs[j] = sn * rc[j] + cs * rs[j]; zc[j] = cs * rc[j] - sn * rs[j];
-                }
+            B.psi[n] = k * (P0[0] * c[1] + P0[1] * c[2]) - omt + c[3];
+            B.dpsi[n] = k * (dP[0] * c[1] + dP[1] * c[2]);
+            if (fabs(B.dpsi[n]) > B.dpsi_max) B.dpsi_max = fabs(B.dpsi[n]);
+            B.a[n] = c[0]; B.ac[n] = c[0] * c[1]; B.as[n] = c[0] * c[2];
+            B.e[n] = E0; B.de[n] = dE; B.w[n] = w0; B.dw[n] = dw;
+            B.om[n] = om; B.k[n] = k;
+            if (++n == WAVE_CHUNK) {
+                wave_chunk_sums(&B, n, npts, vel, acc, grad);
+                n = 0; B.dpsi_max = 0.0;
             }
-            double qe = q / e, Ch = e + qe, Sh = e - qe;
-            vel[3 * m] += Ch * hx; vel[3 * m + 1] += Ch * hy; vel[3 * m + 2] += Sh * vz;
-            if (acc) {
-                acc[3 * m] -= om * Ch * cx; acc[3 * m + 1] -= om * Ch * cy;
-                acc[3 * m + 2] += om * Sh * sz;
-            }
-            if (grad) { grad[0] -= k * Sh * hx; grad[1] -= k * Sh * hy; grad[2] -= k * Ch * vz; }
-            e *= dE;
         }
     }
+    if (n) wave_chunk_sums(&B, n, npts, vel, acc, grad);
 }
 
 /* The wave part of w at time t and load points P: velocities at the rotor and the stations

@@ -50,7 +50,7 @@ HS_MAX = 20.0
 SUBSTEPS_PER_PERIOD = 10
 #: Largest current speed in a profile, m/s (the plant's environment range).
 SPEED_MAX = 4.0
-#: Most directions the driver sums (mct_driver.c, WAVE_MAX_DIR).
+#: Most directions of a sea state (a bound on its size; the driver's sums take any number).
 MAX_DIRECTIONS = 64
 #: Header length of the packed environment (mcttool/_native/mct_driver.c, ENV_HDR).
 ENV_HDR = 8

@@ -74,6 +74,75 @@ def test_driver_waves_equal_numpy(trim, name, deep):
     assert np.abs(ref["velocity"]).max() > 0.1
 
 
+def _driver_waves_line(plant, env, t, P0, dP, n):
+    packed = plant.pack_environment(env)
+    P0, dP = np.array(P0, dtype=float), np.array(dP, dtype=float)
+    vel, acc = np.empty(3 * n), np.empty(3 * n)
+    rc = plant.backend.lib.mct_env_waves_line(_ptr(packed), ctypes.c_double(t), _ptr(P0),
+                                              _ptr(dP), ctypes.c_int(n), _ptr(vel), _ptr(acc))
+    assert rc == 0
+    return vel.reshape(n, 3), acc.reshape(n, 3)
+
+
+class _Kept:
+    """A sea state with only some of its components (the rest at zero amplitude)."""
+
+    def __init__(self, sea, keep):
+        self.sea, self.keep = sea, keep
+
+    def components(self, g, h, deep):
+        c = dict(self.sea.components(g, h, deep))
+        c["amplitude"] = np.where(self.keep, c["amplitude"], 0.0)
+        return c
+
+
+def _kept_on_line(sea, Z0, Zl, g, h, deep):
+    """The driver's components kept on a line from depth Z0 to Zl: a max(E + q/E) >= WAVE_TOL."""
+    c = sea.components(g, h, deep)
+    k, q = c["k"], np.exp(-2.0 * c["k"] * h)
+    a = c["amplitude"] * (g * k / c["omega"] / (1.0 + q))[:, None]
+    E0, El = np.exp(-k * Z0), np.exp(-k * Zl)
+    return a * (np.maximum(E0, El) + q / np.minimum(E0, El))[:, None] >= WAVE_TOL
+
+
+@pytest.mark.parametrize("deep", [True, False])
+@pytest.mark.parametrize("P0, dP, n", [
+    ((310.0, -40.0, 3.0), (-5.2, 2.2, 1.0), 28),     # steps up to 2.3 rad (k 0.41): reduced
+    ((-75.0, 20.0, 40.0), (0.4, 0.05, -1.3), 11),    # small steps, rising, odd count
+])
+def test_driver_line_recurrence_equals_numpy(trim, deep, P0, dP, n):
+    # the equally-spaced line (the stations): phases and depth factors by recurrence along the
+    # line, over a sea of 990 components of which several hundred are kept (more than two
+    # blocks of the driver's sums, and a partial one), against NumPy point by point with the
+    # components the line keeps; a 120 m sea floor, so that the bottom's term q / E of the
+    # depth factors matters
+    P = trim.params.replace(sw_wave_deep_water_k=float(deep), h_wave=120.0)
+    plant = Plant(P, cable="lumped")
+    sea = SeaState(3.0, 75.0, seed=3, n_freq=110, n_dir=9)
+    env = ProfileEnvironment.linear(trim.e_eq, 50.0, sea=sea)
+    pts = np.asarray(P0) + np.arange(n)[:, None] * np.asarray(dP)
+    keep = _kept_on_line(sea, pts[0, 2], pts[-1, 2], P.g, P.h_wave, deep)
+    assert keep.sum() > 2 * 256 and not keep.all()
+    for t in np.random.default_rng(5).uniform(0, 5000, 3):
+        vel, acc = _driver_waves_line(plant, env, t, P0, dP, n)
+        ref = wave_kinematics(_Kept(sea, keep), pts, t, P.g, P.h_wave, deep)
+        np.testing.assert_allclose(vel, ref["velocity"], rtol=0, atol=1e-11)
+        np.testing.assert_allclose(acc, ref["acceleration"], rtol=0, atol=1e-11)
+    assert np.abs(ref["velocity"]).max() > 0.1
+
+
+def test_driver_line_across_the_surface_is_point_by_point(lumped):
+    # a line the depth clamp breaks (from 4 m up through the surface) is summed point by point
+    env = ProfileEnvironment.linear(np.array([1.6, 0.0, 0.0]), 50.0, sea=SEA_STATES["irma"])
+    P0, dP, n = (0.0, 0.0, 4.0), (1.0, 0.5, -0.9), 9
+    pts = np.asarray(P0) + np.arange(n)[:, None] * np.asarray(dP)
+    vel, acc = _driver_waves_line(lumped, env, 77.0, P0, dP, n)
+    pv, pa, _ = _driver_waves(lumped, env, 77.0, pts)
+    np.testing.assert_allclose(vel, pv, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(acc, pa, rtol=1e-14, atol=1e-15)
+    assert np.abs(vel).max() > 0.5
+
+
 def test_driver_water_at_the_load_points(lumped, trim):
     # the plant's water vector: profile + waves at the generated load points (the stations use
     # the equally-spaced-line recurrence), rotor gradient = profile slope + wave gradient
