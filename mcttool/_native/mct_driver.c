@@ -299,6 +299,9 @@ static void waves_line(const env_t *E, double t, const double *P0, const double 
     for (int i = 0; i < E->nf; ++i) {
         const double *f = E->fr + 4 * i;
         double k = f[0], om = f[1], q = f[2];
+        /* E <= 1 and q/E = exp(-k (2h - Z)) <= 1 on [0, h], so E + q/E <= 2: a frequency
+           whose amplitudes sum below WAVE_TOL / 4 fails the test below at every depth */
+        if (4.0 * f[3] < WAVE_TOL) continue;
         double E0 = exp(-k * Z0), dE = (npts > 1) ? exp(-k * dP[2]) : 1.0;
         double w0 = q / E0, dw = (npts > 1) ? 1.0 / dE : 1.0;
         double El = E0 * powi(dE, npts - 1), wl = w0 * powi(dw, npts - 1);    /* E, q/E at the end */
