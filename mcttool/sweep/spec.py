@@ -43,6 +43,7 @@ When neither ``[grid]`` nor ``[random]`` names ``profile`` (or ``planner``), a s
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -255,7 +256,8 @@ class RunPoint:
     Attributes
     ----------
     run_id : str
-        Stable hash of ``kind`` and ``parameters`` (the file name of its results).
+        Stable hash of ``kind``, ``parameters`` and the contents of the files the run reads
+        (:func:`run_id`; the file name of its results).
     index : tuple of int
         Position on the sweep's dimensions (:attr:`SweepSpec.dims`).
     coords : dict
@@ -287,11 +289,43 @@ def study_config(parameters: dict):
                        mpc=mpc or None)
 
 
-def run_id(kind: str, parameters: dict) -> str:
-    """Stable 16-hex-digit ID of a run: SHA-256 of its kind and parameters (sorted JSON)."""
-    text = json.dumps({"kind": kind, "parameters": parameters}, sort_keys=True,
-                      separators=(",", ":"), default=list)
+def run_id(kind: str, parameters: dict, files: dict | None = None) -> str:
+    """Stable 16-hex-digit ID of a run: SHA-256 of its kind, parameters and the contents of the
+    files it reads (sorted JSON; ``files`` from :func:`input_files`, left out when empty, so a
+    run that reads no file keeps the ID of its parameters alone)."""
+    key = {"kind": kind, "parameters": parameters}
+    if files:
+        key["files"] = files
+    text = json.dumps(key, sort_keys=True, separators=(",", ":"), default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def input_files(parameters: dict) -> dict[str, str]:
+    """SHA-256 of the files a run reads besides the package: its profile's data file and, for
+    the DQN, its model. A file changed on disk thus gives the run a new ID, and the sweep runs
+    it again instead of resuming the result of the old file."""
+    files = {}
+    data = (parameters.get("data") or {}).get(parameters.get("profile"))
+    if data:
+        files["data"] = _digest(str(data))
+    if parameters.get("planner") == "dqn":
+        from mcttool.planning.dqn import DEFAULT_MODEL
+
+        files["model"] = _digest(str(parameters.get("model") or DEFAULT_MODEL))
+    return files
+
+
+def _digest(path: str) -> str:
+    """:func:`mcttool.sim.outdir.file_digest`, read once per file version (path, size, mtime)."""
+    st = Path(path).stat()
+    return _digest_of(str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=64)
+def _digest_of(path: str, size: int, mtime_ns: int) -> str:
+    from mcttool.sim.outdir import file_digest
+
+    return file_digest(path)
 
 
 @dataclass(frozen=True)
@@ -398,7 +432,8 @@ class SweepSpec:
                     raise ValueError(f"run {where}: hours = {steps} must be a whole number of "
                                      "1 h planning steps")
             full = tuple(gidx) + ((s,) if s is not None else ())
-            runs.append(RunPoint(run_id(self.kind, params), full, coords, params))
+            runs.append(RunPoint(run_id(self.kind, params, input_files(params)), full, coords,
+                                 params))
         ids = [r.run_id for r in runs]
         if len(set(ids)) != len(ids):
             raise ValueError("two points of the design are the same run (same parameters); "

@@ -125,6 +125,29 @@ def test_resume_skips_finished_runs(tmp_path):
     assert run_sweep(reordered, out, serial=True)["n_executed"] == 0
 
 
+def test_a_changed_model_or_data_file_gives_the_run_a_new_id(tmp_path):
+    """A run is resumed only if the files it reads are unchanged: the DQN model and the data
+    file are part of its ID; a planner that reads neither keeps its ID."""
+    from mcttool.planning.dqn import DEFAULT_MODEL
+
+    model = tmp_path / "model.zip"
+    model.write_bytes(Path(DEFAULT_MODEL).read_bytes())
+
+    def ids():
+        spec = spec_from_dict({"kind": "planner",
+                               "base": {"forecaster": "noisy_truth", "profiles": ["summer"],
+                                        "hours": 6, "model": str(model)},
+                               "grid": {"planner": ["dqn", "fixed_50m"]}})
+        return {r.parameters["planner"]: r.run_id for r in spec.runs}
+
+    before = ids()
+    assert ids() == before                              # stable for the same contents
+    model.write_bytes(model.read_bytes() + b"\0")       # the model retrained in place
+    after = ids()
+    assert after["dqn"] != before["dqn"]
+    assert after["fixed_50m"] == before["fixed_50m"]
+
+
 # -- failures ----------------------------------------------------------------------------------
 FAILING_SPEC = """
 kind = "planner"
