@@ -34,7 +34,6 @@ The current's ``direction`` is where it flows *toward*, clockwise from north, in
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 from functools import lru_cache
 from math import factorial, pi
@@ -290,7 +289,8 @@ class ProfileEnvironment:
 
     def __post_init__(self) -> None:
         z = np.asarray(self.depths, dtype=float).reshape(-1)
-        # one combined test per table (NaN fails every comparison); the messages on failure
+        # one combined test per array (NaN fails every comparison); on failure
+        # _check_depths and _as_table name what is wrong
         if not (z.size >= 1 and np.isfinite(z).all() and z[0] >= 0.0
                 and (z[1:] > z[:-1]).all()):
             _check_depths(z)

@@ -55,7 +55,6 @@ controller's (the tanks lie on the hull's axis); they are reported, not supervis
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from typing import Callable
 
@@ -281,6 +280,7 @@ class Supervisor:
         self._u_prev = None
         self._tau_ref = None
         self._u_eq = None
+        self._hold_limits = None
 
     # -- the protocol ------------------------------------------------------------------------
     def reset(self, trim) -> None:
@@ -528,7 +528,7 @@ class Supervisor:
                 and self._due(z_pred, times, t, a.direction, self.settings.hysteresis_m))
 
     def _hold(self, u: np.ndarray) -> np.ndarray:
-        lim = self.__dict__.get("_hold_limits")
+        lim = self._hold_limits
         if lim is None:            # fixed from the reset on (the trim's torque and inputs)
             lim = self._hold_limits = self.limits
         du = lim.du_max
