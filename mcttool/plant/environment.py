@@ -302,8 +302,10 @@ class ProfileEnvironment:
             raise ValueError(f"profile speed {speed[bad[0]]:g} m/s at {z[bad[0]]:g} m is outside "
                              f"[-{SPEED_MAX:g}, {SPEED_MAX:g}] m/s")
         direction = np.asarray(self.direction, dtype=float)
-        direction = (direction.reshape(-1).copy() if direction.size == n and direction.ndim == 1
-                     else np.broadcast_to(direction, (n,)).copy())
+        if direction.size not in (1, n):
+            raise ValueError(f"profile direction has {direction.size} entries, expected {n} "
+                             "(one per depth) or one")
+        direction = np.broadcast_to(direction.reshape(-1), (n,)).copy()
         if not np.isfinite(direction).all():
             direction = _as_table("profile direction", direction, n)
         vel = np.zeros((n, 3))

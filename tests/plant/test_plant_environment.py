@@ -260,6 +260,14 @@ def test_consistent_waves_add_inertia(trim):
     (lambda: SeaState(1.0, 400.0), r"wave direction 400.0 deg is outside \[0, 360\) deg"),
     (lambda: ProfileEnvironment([0, 100], [1.0, 5.0], 0.0), r"speed 5 m/s at 100 m is outside"),
     (lambda: ProfileEnvironment([0, 0], [1.0, 1.0], 0.0), "strictly increasing"),
+    (lambda: ProfileEnvironment([-1, 10], [1.0, 1.0], 0.0), r"\[-1 .. 10\] m must be >= 0"),
+    (lambda: ProfileEnvironment([0, np.nan], [1.0, 1.0], 0.0), "non-empty finite array"),
+    (lambda: ProfileEnvironment([0, 10], [1.0, np.nan], 0.0), "speed has non-finite entries"),
+    (lambda: ProfileEnvironment([0, 10], [1.0, 2.0, 3.0], 0.0), "3 entries, expected 2"),
+    (lambda: ProfileEnvironment([0, 10], [1.0, 2.0], [0.0, np.inf]),
+     "direction has non-finite entries"),
+    (lambda: ProfileEnvironment([0, 10], [1.0, 2.0], [0.0, 1.0, 2.0]),
+     r"direction has 3 entries, expected 2 \(one per depth\) or one"),
 ])
 def test_bad_environment_values(make, text):
     with pytest.raises(ValueError, match=text):
