@@ -15,6 +15,8 @@ $(STAMP): pyproject.toml
 	# torch first, pinned: it takes the local CPU build; a looser requirement pulls CUDA wheels.
 	$(VPIP) install -q torch==2.13.0
 	$(VPIP) install -q -e ".[dev]"
+	# the compiled plant libraries and MPC kernels, once per machine (the cache in ~/.cache/mcttool)
+	$(VENV)/bin/mcttool build
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -13,11 +13,8 @@ the numpy twins run instead (same conditions, same order of operations, tested t
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import hashlib
 import os
-import subprocess
-import tempfile
 import warnings
 from functools import lru_cache
 from importlib import resources
@@ -49,20 +46,14 @@ def _library_path(cc: str) -> tuple[Path, Path]:
 def _compile(cc: str) -> Path:
     lib, src = _library_path(cc)
     return build_shared_library(lib, [cc, *CFLAGS, str(src), "-o"], "the MPC kernels")
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    with open(lib.parent / ".lock_mpc_kernels", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)        # one compilation at a time (pytest-xdist)
-        if lib.is_file():
-            return lib
-        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-            out = Path(tmp) / lib.name
-            cmd = [cc, *CFLAGS, str(src), "-o", str(out), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling the MPC kernels failed:\n{' '.join(cmd)}\n"
-                                   f"{proc.stderr[-4000:]}")
-            os.replace(out, lib)
-    return lib
+
+
+def library_file() -> Path | None:
+    """The compiled kernels' file (compiled if needed), or None when :func:`native_library`
+    uses the numpy twins."""
+    if native_library() is None:
+        return None
+    return _library_path(c_compiler())[0]
 
 
 @lru_cache(maxsize=1)

@@ -61,8 +61,59 @@ def _cmd_regen(args) -> int:
     return rc
 
 
+#: What ``mcttool build`` compiles by default: the study's lumped plant, the quasi-static plant
+#: of trims and linearisations (``study design-point``), and the MPC kernels.
+BUILD_DEFAULT = ("lumped", "quasi_static")
+
+
+def build_libraries(cables=BUILD_DEFAULT) -> list[dict]:
+    """Compile (or find already compiled) the plant libraries of ``cables`` and the MPC
+    kernels into the cache, the compilers running side by side; one record per library."""
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mcttool.control.kernels import library_file
+    from mcttool.plant.backends import compile_library, variants
+
+    def one(name):
+        t0 = time.perf_counter()
+        if name == "mpc_kernels":
+            lib = library_file()
+            path = None if lib is None else str(lib)
+        else:
+            path = str(compile_library(name))
+        return {"name": name, "path": path, "seconds": round(time.perf_counter() - t0, 2)}
+
+    known = variants()
+    for name in cables:
+        if name not in known:
+            raise ValueError(f"--cable {name!r} must be one of {', '.join(known)}")
+    names = list(dict.fromkeys(cables)) + ["mpc_kernels"]
+    with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
+        return list(pool.map(one, names))
+
+
+def _cmd_build(args) -> int:
+    records = build_libraries(tuple(args.cable) if args.cable else BUILD_DEFAULT)
+    if args.json:
+        emit_json({"libraries": records})
+    else:
+        for r in records:
+            where = r["path"] or "not compiled (no C compiler: the numpy twins are used)"
+            print(f"{r['name']}: {where} ({r['seconds']:.1f} s)")
+    return 0
+
+
 def register(sub) -> None:
     """Add the plant sub-commands."""
+    p = sub.add_parser("build", help="compile the plant's C libraries and the MPC kernels into "
+                                     "the cache (make install runs it; later runs reuse them)")
+    p.add_argument("--cable", action="append", default=None, metavar="VARIANT",
+                   help="a generated cable variant to compile (repeatable; default: "
+                        f"{', '.join(BUILD_DEFAULT)})")
+    add_json_flag(p)
+    p.set_defaults(func=_cmd_build)
+
     p = sub.add_parser("regen", help="regenerate CasADi and C code from the SymPy derivation")
     p.add_argument("--check", action="store_true",
                    help="exit non-zero naming the stale files instead of writing")

@@ -134,6 +134,7 @@ CASES = [
     ("arg-float", ["trim", "--current", "abc"], [], ["--current", "'abc'"]),
     ("arg-exclusive", ["trim", "--depth", "50", "--fill", "0.5"], [], ["--fill", "--depth"]),
     ("arg-choice", ["simulate", "--cable", "rope"], [], ["'rope'"]),
+    ("build-cable", ["build", "--cable", "rope"], [], ["'rope'", "lumped, quasi_static"]),
     ("arg-int", ["study", "paper", "--jobs", "x"], [], ["--jobs", "'x'"]),
     ("arg-command", ["fly"], [], ["'fly'"]),
     ("arg-unknown", ["trim", "--bogus"], [], ["--bogus"]),

@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -45,3 +46,24 @@ def test_wheel_ships_generated_code_and_derivation(tmp_path):
                    "mcttool/derivation/model.py", "mcttool/derivation/codegen.py",
                    "mcttool/_native/mct_driver.c", "mcttool/data/rotor_curves.json"):
         assert needed in names, needed
+
+
+def test_build_compiles_into_the_cache_and_reuses_it(capsys):
+    """``mcttool build`` leaves the libraries the plant and the MPC load in the cache; a second
+    build finds them and rewrites nothing."""
+    import json
+
+    from mcttool.cli import main
+    from mcttool.control import kernels
+
+    assert main(["build", "--json"]) == 0
+    first = {r["name"]: r for r in json.loads(capsys.readouterr().out)["libraries"]}
+    assert set(first) == {"lumped", "quasi_static", "mpc_kernels"}
+    for cable in ("lumped", "quasi_static"):
+        path = backends.library_path(cable, backends.c_compiler())[0]
+        assert first[cable]["path"] == str(path)
+    assert first["mpc_kernels"]["path"] == str(kernels.library_file())
+    stamps = {n: Path(r["path"]).stat().st_mtime_ns for n, r in first.items()}
+    assert main(["build", "--json"]) == 0
+    again = {r["name"]: r for r in json.loads(capsys.readouterr().out)["libraries"]}
+    assert {n: Path(r["path"]).stat().st_mtime_ns for n, r in again.items()} == stamps
