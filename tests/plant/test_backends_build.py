@@ -67,3 +67,12 @@ def test_build_compiles_into_the_cache_and_reuses_it(capsys):
     assert main(["build", "--json"]) == 0
     again = {r["name"]: r for r in json.loads(capsys.readouterr().out)["libraries"]}
     assert {n: Path(r["path"]).stat().st_mtime_ns for n, r in again.items()} == stamps
+
+
+def test_build_without_a_compiler_says_so_in_one_line(monkeypatch, capsys):
+    from mcttool.cli import main
+
+    monkeypatch.setattr(backends, "c_compiler", lambda: None)
+    assert main(["build", "--cable", "quasi_static"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no C compiler found" in err[0]
