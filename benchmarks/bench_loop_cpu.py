@@ -1,7 +1,7 @@
 """CPU time of one study hour: the closed loop's own cost, far less load-dependent than wall time.
 
     python benchmarks/bench_loop_cpu.py [--hours 1] [--profile winter] [--substep 0.1 0.05]
-                                        [--json]
+                                        [--json] [--cprofile N]
 
 One :func:`mcttool.sim.run.run_one` run per plant sub-step (``fixed_50m`` planner, persistence
 forecaster, the study's ocean: raw current, ``series`` sea, supervisor, profile environment),
@@ -9,7 +9,9 @@ after a warm-up run (compilation, trims). Prints per simulated hour the CPU time
 (its set-up included), the loop's own (``cpu_s``, where the checkout records it), the wall time
 and the machine's load. ``--substep none`` runs a checkout's own sub-step, so the script also
 measures an older commit: ``git worktree add /tmp/old COMMIT`` and
-``PYTHONPATH=/tmp/old python benchmarks/bench_loop_cpu.py --substep none``.
+``PYTHONPATH=/tmp/old python benchmarks/bench_loop_cpu.py --substep none``. ``--cprofile N``
+runs the first sub-step's hour once more under cProfile and prints its N largest entries by
+cumulative time (where the hour's time goes; the profiler's own cost inflates the total).
 """
 
 from __future__ import annotations
@@ -46,6 +48,22 @@ def run_case(substep: float | None, hours: float, profile: str) -> dict:
             "load_avg_1min": os.getloadavg()[0]}
 
 
+def print_profile(substep: float | None, hours: float, profile: str, top: int) -> None:
+    """One more ``run_one`` under cProfile: its ``top`` entries by cumulative time."""
+    import cProfile
+    import pstats
+
+    from mcttool.sim.run import run_one
+    from mcttool.sim.study import StudyConfig
+
+    kw = {} if substep is None else {"plant_substep_s": substep}
+    config = StudyConfig(hours=hours, profiles=(profile,), planners=("fixed_50m",),
+                         forecaster="persistence", **kw)
+    prof = cProfile.Profile()
+    prof.runcall(run_one, config, profile, "fixed_50m")
+    pstats.Stats(prof).sort_stats("cumulative").print_stats(top)
+
+
 def _substep(text: str) -> float | None:
     return None if text == "none" else float(text)
 
@@ -57,8 +75,12 @@ def main(argv=None) -> int:
     ap.add_argument("--substep", type=_substep, nargs="+", default=[0.1, 0.05],
                     help="plant sub-steps, s ('none': the checkout's own, for older versions)")
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ap.add_argument("--cprofile", type=int, default=None, metavar="N",
+                    help="also print the N largest cProfile entries of one more hour")
     args = ap.parse_args(argv)
     rows = [run_case(h, args.hours, args.profile) for h in args.substep]
+    if args.cprofile:
+        print_profile(args.substep[0], args.hours, args.profile, args.cprofile)
     if args.json:
         print(json.dumps({"hours": args.hours, "profile": args.profile, "cases": rows}, indent=1))
         return 0
