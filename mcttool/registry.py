@@ -138,15 +138,26 @@ PLANNERS.register("greedy", _planner_class("mcttool.planning.planners", "GreedyP
 PLANNERS.register("sample_dp", _planner_class("mcttool.planning.planners", "SampledDPPlanner"))
 
 
+def _train_days(field, day: int | None) -> tuple[float, float]:
+    """The field's training days, and never the day the run forecasts."""
+    from mcttool.planning.data import split_days
+
+    first, last = split_days(field)[0]
+    return first, last if day is None else min(last, day)
+
+
 @FORECASTERS.register("gp")
 def _gp(field, *, seed: int = 0, day: int | None = None, **_):
-    from mcttool.planning.data import split_days
     from mcttool.planning.gp_adapter import gp_forecaster_factory
 
-    # the field's training days, and never the day the run forecasts
-    first, last = split_days(field)[0]
-    train = (first, last if day is None else min(last, day))
-    return gp_forecaster_factory(seed, train_days=train)(field)
+    return gp_forecaster_factory(seed, train_days=_train_days(field, day))(field)
+
+
+@FORECASTERS.register("gp_uv")
+def _gp_uv(field, *, seed: int = 0, day: int | None = None, **_):
+    from mcttool.planning.gp_adapter import component_gp_forecaster_factory
+
+    return component_gp_forecaster_factory(seed, train_days=_train_days(field, day))(field)
 
 
 @FORECASTERS.register("noisy_truth")

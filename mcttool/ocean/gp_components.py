@@ -194,6 +194,25 @@ class ComponentGP:
                                  t0_s=fe.t0_s, n_conditioning=fe.n_conditioning
                                  + fn.n_conditioning, std_exact=fe.std_exact and fn.std_exact)
 
+    def sample_speeds(self, t0_s, horizon_s, depths, n, seed, dt_s=None,
+                      observed=None) -> np.ndarray:
+        """``n`` posterior draws of the speed from ``t0_s``, (n, n_t, n_z) m/s.
+
+        One joint draw of each component (:meth:`SpatioTemporalGP.sample_fields`, Matheron's
+        rule; seeds ``seed`` and ``seed + 1``), combined as ``sqrt(east^2 + north^2)``. The
+        components are independent in this model, so these are exact draws of its speed
+        (measurement noise and turbulence excluded). Arguments as :meth:`forecast`.
+        """
+        self._require_fit()
+        parts = []
+        for i, name in enumerate(COMPONENTS):
+            offset, scale = self.maps[name]
+            obs = None if observed is None else _component_field(observed, name, offset, scale)
+            y = self.gps[name].sample_fields(t0_s, horizon_s, depths, n, int(seed) + i,
+                                             dt_s=dt_s, observed=obs)
+            parts.append(y / scale + offset)
+        return np.hypot(parts[0], parts[1])
+
     def hyperparameters(self) -> dict:
         """``{"east": {...}, "north": {...}}``."""
         self._require_fit()

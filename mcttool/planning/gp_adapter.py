@@ -1,4 +1,6 @@
-"""The ocean GP (:class:`mcttool.ocean.gp.SpatioTemporalGP`) as a planner forecaster.
+"""The ocean GPs as planner forecasters: the speed GP (:class:`mcttool.ocean.gp.SpatioTemporalGP`,
+registered as ``"gp"``) and the two-component GP (:class:`mcttool.ocean.gp_components.ComponentGP`,
+``"gp_uv"``: one GP per velocity component, for a flow whose direction turns or reverses).
 
 For each field the GP is fitted on the training days only (the field's split,
 :func:`mcttool.planning.data.split_days`) and
@@ -20,14 +22,22 @@ SECONDS_PER_DAY = 86400.0
 GP_DEPTH_RANGE_M = (0.0, 250.0)
 
 
-def current_field_of(speed_field: SpeedField):
-    """A :class:`mcttool.ocean.CurrentField` holding a SpeedField's speeds."""
+def current_field_of(speed_field: SpeedField, components: bool = False):
+    """A :class:`mcttool.ocean.CurrentField` holding a SpeedField's speeds (and, with
+    ``components``, its east and north velocities, m/s, from the speed and direction)."""
     from mcttool.ocean import CurrentField
 
     start = np.datetime64(speed_field.attrs.get("start_time", "2017-09-07T00:00:00"), "s")
     times = start + (np.round(speed_field.times_s).astype("int64")).astype("timedelta64[s]")
-    return CurrentField.from_arrays(times, speed_field.depths, speed_field.speed,
-                                    attrs={"name": speed_field.name})
+    east = north = None
+    if components:
+        if speed_field.direction is None:
+            raise ValueError(f"field {speed_field.name!r} has no direction; the two-component "
+                             "GP forecaster ('gp_uv') needs the current's direction (use 'gp')")
+        east = speed_field.speed * np.sin(speed_field.direction)
+        north = speed_field.speed * np.cos(speed_field.direction)
+    return CurrentField.from_arrays(times, speed_field.depths, speed_field.speed, east=east,
+                                    north=north, attrs={"name": speed_field.name})
 
 
 class GPForecaster:
@@ -62,14 +72,43 @@ class GPForecaster:
                                      observed=self.observed)
 
 
+class ComponentGPForecaster:
+    """Forecasts of a fitted two-component GP conditioned on one field's past: the speed's mean
+    and std (and the components', in the returned
+    :class:`mcttool.ocean.gp_components.ComponentForecast`) as :class:`GPForecaster` gives them.
+
+    Parameters
+    ----------
+    gp : mcttool.ocean.gp_components.ComponentGP
+        Fitted on a field with ``east`` and ``north``.
+    observed : CurrentField
+        The field (with ``east`` and ``north``) whose data with t <= t0 condition each forecast.
+    """
+
+    name = "gp_uv"
+
+    def __init__(self, gp, observed):
+        self.gp = gp
+        self.observed = observed
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
+        """Speed mean and std from ``t0_s`` (see ``ComponentGP.forecast``)."""
+        return self.gp.forecast(t0_s, horizon_s, depths, dt_s=dt_s,
+                                observed=self.observed if observed is None else observed)
+
+    def sample(self, t0_s, horizon_s, depths, n, seed, dt_s=None):
+        """``n`` posterior draws of the speed from ``t0_s`` (``ComponentGP.sample_speeds``),
+        (n, n_t, n_z) m/s, conditioned on the field's data with t <= t0."""
+        return self.gp.sample_speeds(t0_s, horizon_s, depths, int(n), int(seed), dt_s=dt_s,
+                                     observed=self.observed)
+
+
 def fit_gp(speed_field: SpeedField, train_days=(0, 21)):
     """Fit the ocean GP on the training days of a field; returns (gp, observed CurrentField)."""
     from mcttool.ocean.gp import SpatioTemporalGP
 
     full = current_field_of(speed_field).sel_depth(*GP_DEPTH_RANGE_M)
-    a, b = train_days
-    train = full.sel_time(a * SECONDS_PER_DAY, b * SECONDS_PER_DAY - 1.0)
-    return SpatioTemporalGP().fit(train), full
+    return SpatioTemporalGP().fit(_training_days(full, train_days)), full
 
 
 def gp_forecaster_factory(seed: int = 0, train_days=None):
@@ -83,4 +122,31 @@ def gp_forecaster_factory(seed: int = 0, train_days=None):
         days = split_days(speed_field)[0] if train_days is None else train_days
         gp, observed = fit_gp(speed_field, days)
         return CachedForecaster(GPForecaster(gp, observed))
+    return make
+
+
+def fit_component_gp(speed_field: SpeedField, train_days=(0, 21), seed: int = 0):
+    """Fit the two-component GP on the training days of a field with a direction; returns
+    (gp, observed CurrentField with east and north). ``seed`` seeds the speed/direction
+    combination's draws (the fit does not depend on it)."""
+    from mcttool.ocean.gp_components import ComponentGP
+
+    full = current_field_of(speed_field, components=True).sel_depth(*GP_DEPTH_RANGE_M)
+    return ComponentGP(seed=seed).fit(_training_days(full, train_days)), full
+
+
+def _training_days(full, train_days):
+    """The days [first, last) of ``full`` (a CurrentField starting at day 0)."""
+    a, b = train_days
+    return full.sel_time(a * SECONDS_PER_DAY, b * SECONDS_PER_DAY - 1.0)
+
+
+def component_gp_forecaster_factory(seed: int = 0, train_days=None):
+    """Factory ``field -> cached ComponentGPForecaster`` (as :func:`gp_forecaster_factory`)."""
+    def make(speed_field: SpeedField):
+        from mcttool.planning.data import split_days
+
+        days = split_days(speed_field)[0] if train_days is None else train_days
+        gp, observed = fit_component_gp(speed_field, days, seed)
+        return CachedForecaster(ComponentGPForecaster(gp, observed))
     return make

@@ -71,8 +71,8 @@ class StudyConfig:
         ``fixed_40m``, ``oracle``, ``rh_dp``, ``greedy``) or ``"package.module:attr"``;
         ``fixed_50m`` is the baseline the gains are relative to, ``oracle`` the upper bound.
     forecaster : str
-        A registered forecaster (``"gp"``, fitted on the training days, ``"noisy_truth"``,
-        ``"persistence"``) or ``"package.module:attr"``.
+        A registered forecaster (``"gp"``, fitted on the training days, ``"gp_uv"``, one GP per
+        velocity component, ``"noisy_truth"``, ``"persistence"``) or ``"package.module:attr"``.
     noise_fraction : float
         Error of the noisy-truth forecaster.
     seed : int
