@@ -19,8 +19,9 @@ a twentieth of them; with a reference the two builds take turns round by round):
                    the cable nodes, station accelerations).
 
 With a reference build (``--reference-rev REV``: ``mct_driver.c`` of the git revision REV,
-compiled with the generated code and the flags of REV's ``backends.py`` into a temporary
-folder; or ``--reference-lib``: a compiled lumped library) the same table for it, and the
+compiled with the generated code and the ``CFLAGS`` of REV's ``backends.py``, the baseline
+instruction set, into a temporary folder: ``--reference-rev HEAD`` is this build without
+AVX2; or ``--reference-lib``: a compiled lumped library) the same table for it, and the
 largest differences of the results: wave velocities, accelerations and gradients at the load
 points at 200 times (relative to the largest magnitude), and the state after the 2 s steps
 (relative per state, against max(|x|, 1e-3)).

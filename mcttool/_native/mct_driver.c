@@ -114,10 +114,15 @@ static int all_finite(const double *v, int n) {
 #define WAVE_TOL 1e-7
 
 /* The wave sums run over contiguous arrays of components in GCC/Clang vector types of VW
-   doubles, one SSE2 register at the x86-64 baseline. The operations are the scalar ones lane
-   by lane, so a component's terms round as in scalar code; only the order of the sums over
+   doubles: one register, SSE2 at the x86-64 baseline (VW 2), AVX2 when the library is built
+   for it (VW 4, mcttool.plant.backends.cflags). The operations are the scalar ones lane by
+   lane, so a component's terms round as in scalar code; only the order of the sums over
    components depends on VW. */
+#ifdef __AVX2__
+#define VW 4
+#else
 #define VW 2
+#endif
 typedef double vd __attribute__((vector_size(8 * VW)));
 typedef unsigned long long vu __attribute__((vector_size(8 * VW)));
 #define VLOAD(p) (*(const vd *)(p))

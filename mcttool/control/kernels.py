@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mcttool.control.condensed import INF as INF_BOUND
-from mcttool.plant.backends import CFLAGS, build_shared_library, c_compiler, cache_root
+from mcttool.plant.backends import build_shared_library, c_compiler, cache_root, cflags
 
 # A bound of this magnitude or more is absent (the QP's 1e20 stand-in for infinity).
 ABSENT = 1.0e18
@@ -39,13 +39,13 @@ _p = ctypes.c_void_p
 def _library_path(cc: str) -> tuple[Path, Path]:
     src = Path(str(resources.files("mcttool").joinpath(_SOURCE)))
     h = hashlib.sha256(src.read_bytes())
-    h.update(" ".join((cc, *CFLAGS)).encode())
+    h.update(" ".join((cc, *cflags())).encode())
     return cache_root() / f"libmpc_kernels_{h.hexdigest()[:16]}.so", src
 
 
 def _compile(cc: str) -> Path:
     lib, src = _library_path(cc)
-    return build_shared_library(lib, [cc, *CFLAGS, str(src), "-o"], "the MPC kernels")
+    return build_shared_library(lib, [cc, *cflags(), str(src), "-o"], "the MPC kernels")
 
 
 def library_file() -> Path | None:

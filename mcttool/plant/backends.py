@@ -26,6 +26,7 @@ import hashlib
 import importlib
 import json
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -39,7 +40,14 @@ import numpy as np
 #: Cable kinds; every generated variant is one of them at some number of elements.
 CABLES = ("lumped", "quasi_static")
 BACKENDS = ("c", "casadi", "lambdify")
+#: Flags of every compiled library (the plant drivers and the MPC kernels); :func:`cflags` adds
+#: the instruction set. ``-std=c99`` keeps ``a * b + c`` unfused (no FMA contraction), so a
+#: wider instruction set changes no operation's rounding.
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99")
+#: ``MCTTOOL_SIMD``: ``auto`` (default) compiles for AVX2 on an x86-64 CPU that has it (the
+#: wave sums then take four components per register instead of two); ``baseline`` for the
+#: compiler's default target (SSE2 on x86-64).
+SIMD_CHOICES = ("auto", "baseline")
 REGEN_HINT = "run `mcttool regen` to regenerate it from derivation/"
 
 
@@ -187,6 +195,36 @@ def c_compiler() -> str | None:
     return None
 
 
+def cflags() -> tuple[str, ...]:
+    """:data:`CFLAGS` and the instruction-set flags :data:`SIMD_CHOICES` selects. They are
+    part of every library's cache key, so a machine without AVX2 sharing the cache builds its
+    own baseline library.
+
+    Raises
+    ------
+    ValueError
+        ``MCTTOOL_SIMD`` is not one of :data:`SIMD_CHOICES`.
+    """
+    choice = os.environ.get("MCTTOOL_SIMD", "auto")
+    if choice not in SIMD_CHOICES:
+        raise ValueError(f"MCTTOOL_SIMD={choice!r} must be one of {', '.join(SIMD_CHOICES)}")
+    return CFLAGS + (("-mavx2",) if choice == "auto" and cpu_has_avx2() else ())
+
+
+@lru_cache(maxsize=1)
+def cpu_has_avx2() -> bool:
+    """Whether this is an x86-64 CPU with AVX2 (Linux: the ``flags`` of ``/proc/cpuinfo``;
+    elsewhere False, the baseline)."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return any("avx2" in line.partition(":")[2].split()
+               for line in text.splitlines() if line.startswith("flags"))
+
+
 def build_shared_library(lib: Path, cmd: list[str], what: str) -> Path:
     """Run the compiler command ``cmd`` (ending in ``-o``; the output path is appended) into
     ``lib`` once.
@@ -223,7 +261,7 @@ def library_path(cable: str, cc: str = "cc"):
     h = hashlib.sha256()
     for f in (src, hdr, drv):
         h.update(f.read_bytes())
-    h.update(" ".join((cc, macro, *CFLAGS)).encode())
+    h.update(" ".join((cc, macro, *cflags())).encode())
     return cache_root() / f"libmct_{cable}_{h.hexdigest()[:16]}.so", (src, drv), macro
 
 
@@ -241,7 +279,7 @@ def compile_library(cable: str) -> Path:
         raise RuntimeError("no C compiler found (set CC, or install gcc); "
                            "use backend='casadi' instead")
     lib, (src, drv), macro = library_path(cable, cc)
-    cmd = [cc, *CFLAGS, macro, f"-I{src.parent}", str(src), str(drv), "-o"]
+    cmd = [cc, *cflags(), macro, f"-I{src.parent}", str(src), str(drv), "-o"]
     return build_shared_library(lib, cmd, f"the {cable} plant")
 
 

@@ -94,13 +94,17 @@ def build_libraries(cables=BUILD_DEFAULT) -> list[dict]:
 
 
 def _cmd_build(args) -> int:
+    from mcttool.plant.backends import cflags
+
+    flags = list(cflags())
     records = build_libraries(tuple(args.cable) if args.cable else BUILD_DEFAULT)
     if args.json:
-        emit_json({"libraries": records})
+        emit_json({"libraries": records, "cflags": flags})
     else:
         for r in records:
             where = r["path"] or "not compiled (no C compiler: the numpy twins are used)"
             print(f"{r['name']}: {where} ({r['seconds']:.1f} s)")
+        print(f"flags: {' '.join(flags)}")
     return 0
 
 

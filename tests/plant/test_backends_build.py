@@ -76,3 +76,68 @@ def test_build_without_a_compiler_says_so_in_one_line(monkeypatch, capsys):
     assert main(["build", "--cable", "quasi_static"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no C compiler found" in err[0]
+
+
+def test_instruction_set_flags_follow_mcttool_simd_and_key_the_cache(monkeypatch, capsys):
+    """``MCTTOOL_SIMD=baseline`` compiles for the compiler's default target; ``auto`` adds AVX2
+    only where the CPU has it; the flags are part of every library's name, so the two builds
+    never share a cache file; a bad value is one line naming the allowed ones."""
+    from mcttool.cli import main
+    from mcttool.control import kernels
+
+    monkeypatch.setenv("MCTTOOL_SIMD", "baseline")
+    assert backends.cflags() == backends.CFLAGS
+    base = backends.library_path("lumped")[0], kernels._library_path("cc")[0]
+    monkeypatch.setattr(backends, "cpu_has_avx2", lambda: True)
+    assert backends.cflags() == backends.CFLAGS
+    monkeypatch.setenv("MCTTOOL_SIMD", "auto")
+    assert backends.cflags() == backends.CFLAGS + ("-mavx2",)
+    wide = backends.library_path("lumped")[0], kernels._library_path("cc")[0]
+    assert wide[0] != base[0] and wide[1] != base[1]
+    monkeypatch.setattr(backends, "cpu_has_avx2", lambda: False)
+    assert backends.cflags() == backends.CFLAGS
+    monkeypatch.setenv("MCTTOOL_SIMD", "avx512")
+    with pytest.raises(ValueError, match=r"^MCTTOOL_SIMD='avx512' must be one of auto, baseline$"):
+        backends.cflags()
+    assert main(["build", "--cable", "quasi_static"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "MCTTOOL_SIMD='avx512'" in err[0]
+
+
+@pytest.mark.slow
+def test_the_avx2_driver_gives_the_baseline_results_to_round_off(monkeypatch):
+    """The driver built for AVX2 (four wave components per register) and for the baseline (two)
+    differ only in the order of the sums over components: 2 s steps of the lumped plant in the
+    study's sea agree to round-off (one step: over many the plant's dynamics amplify the last
+bits), and calm water's exactly."""
+    if not backends.cpu_has_avx2() or backends.c_compiler() is None:
+        pytest.skip("needs an x86-64 CPU with AVX2 and a C compiler")
+    import numpy as np
+
+    from mcttool.plant import Plant
+    from mcttool.plant.environment import ProfileEnvironment
+    from mcttool.plant.trim import trim_point
+    from mcttool.sim.sea_states import sea_schedule
+
+    trim = trim_point(1.6, depth=50.0)
+    sea = sea_schedule("series", seed=0).at(0.0)
+    envs = {"sea": ProfileEnvironment.linear(trim.e_eq, 50.0, sea=sea),
+            "calm": ProfileEnvironment.linear(trim.e_eq, 50.0)}
+    got = {}
+    for simd in ("baseline", "auto"):
+        monkeypatch.setenv("MCTTOOL_SIMD", simd)
+        backends.get_backend.cache_clear()
+        try:
+            plant = Plant(trim.params, cable="lumped", backend="c")
+        finally:
+            backends.get_backend.cache_clear()
+        got[simd] = plant.backend.lib._name
+        for name, env in envs.items():
+            x = plant.expand_state(trim.x_eq, trim.e_eq)
+            got[simd, name] = plant.step(x, trim.u_eq, env, 2.0, t=200.0)
+    assert got["baseline"] != got["auto"]                                  # two libraries
+    scale = np.maximum(np.abs(got["baseline", "sea"]), 1e-3)
+    diff = np.abs(got["auto", "sea"] - got["baseline", "sea"]) / scale
+    assert diff.max() < 1e-12, diff.max()
+    np.testing.assert_array_equal(got["auto", "calm"], got["baseline", "calm"])
+    assert np.linalg.norm(got["auto", "sea"] - got["auto", "calm"]) > 1e-3   # the sea acts
