@@ -7,7 +7,10 @@ MPC + the hourly planner), the outputs (figures, scene, report) and the whole st
 time per closed-loop sample.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_study.py [--hours 24] [--solver daqp]
-[--jobs 2] [--json]``. With ``--json`` one JSON object is printed on stdout.
+[--jobs 2] [--no-fit-cache] [--json]``. With ``--json`` one JSON object is printed on stdout.
+The GP's hyperparameter search is reused from the per-machine cache when an earlier study,
+training or evaluation made it (``GPSettings.fit_cache``); ``--no-fit-cache`` measures the
+first study on a machine.
 """
 
 from __future__ import annotations
@@ -27,12 +30,16 @@ def main(argv=None) -> int:
     ap.add_argument("--solver", default=None, help="MPC QP solver (default: the study's)")
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", default=None, help="keep the study folder here")
+    ap.add_argument("--no-fit-cache", action="store_true",
+                    help="search the GP's hyperparameters afresh (the first study on a machine)"
+                         " instead of reusing the per-machine cache")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
     from mcttool.sim.study import load_config, run_study
 
-    config = load_config(hours=args.hours, solver=args.solver, jobs=args.jobs)
+    options = {"gp": {"fit_cache": False}} if args.no_fit_cache else None
+    config = load_config(hours=args.hours, solver=args.solver, jobs=args.jobs, options=options)
     out = args.out or tempfile.mkdtemp(prefix="mct-bench-study-")
     t0 = time.perf_counter()
     try:
@@ -50,6 +57,7 @@ def main(argv=None) -> int:
         "hours": args.hours, "solver": config.solver, "jobs": config.jobs or os.cpu_count(),
         "cpu_count": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
         "forecaster_fit_s": summary.get("forecaster_wall_s", {}),
+        "fit_cache": not args.no_fit_cache,
         "run_wall_s": runs,
         "run_cpu_s": cpu,
         "per_sample_ms": {k: 1e3 * v / samples for k, v in runs.items()},

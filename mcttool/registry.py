@@ -147,17 +147,19 @@ def _train_days(field, day: int | None) -> tuple[float, float]:
 
 
 @FORECASTERS.register("gp")
-def _gp(field, *, seed: int = 0, day: int | None = None, **_):
+def _gp(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True, **_):
     from mcttool.planning.gp_adapter import gp_forecaster_factory
 
-    return gp_forecaster_factory(seed, train_days=_train_days(field, day))(field)
+    return gp_forecaster_factory(seed, train_days=_train_days(field, day),
+                                 fit_cache=fit_cache)(field)
 
 
 @FORECASTERS.register("gp_uv")
-def _gp_uv(field, *, seed: int = 0, day: int | None = None, **_):
+def _gp_uv(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True, **_):
     from mcttool.planning.gp_adapter import component_gp_forecaster_factory
 
-    return component_gp_forecaster_factory(seed, train_days=_train_days(field, day))(field)
+    return component_gp_forecaster_factory(seed, train_days=_train_days(field, day),
+                                           fit_cache=fit_cache)(field)
 
 
 @FORECASTERS.register("noisy_truth")

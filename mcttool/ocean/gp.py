@@ -76,12 +76,14 @@ import functools
 import hashlib
 import time as _time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 from scipy.linalg import cholesky, solve_triangular
 from scipy.optimize import minimize, minimize_scalar
 
+from mcttool.cache import cache_root, read_json, write_json
 from mcttool.ocean.field import CurrentField
 from mcttool.ocean.synthetic import TIDES, inertial_period_s
 
@@ -119,6 +121,45 @@ def training_fingerprint(field: CurrentField, speed: np.ndarray, depths: np.ndar
     return {"start": str(np.datetime_as_string(field.t0)), "sha256": digest.hexdigest(),
             "t_s": field.times_s[it].tolist(), "depth_m": depths[iz].tolist(),
             "speed_m_s": speed[it, iz].tolist()}
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> bytes:
+    """What a hyperparameter search depends on besides its inputs: this module's source and the
+    versions of the libraries that compute it."""
+    import scipy
+
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    h.update(f"numpy {np.__version__} scipy {scipy.__version__} torch {torch.__version__}"
+             .encode())
+    return h.digest()
+
+
+def _fit_cache_file(gp: "SpatioTemporalGP", ys: np.ndarray, windows) -> Path:
+    """The cache file of a search: a hash of the standardised training cells (NaN = missing),
+    the grid, the windows, the starting point, the settings that change a search and
+    :func:`_code_digest`."""
+    h = hashlib.sha256(_code_digest())
+    h.update(np.ascontiguousarray(np.nan_to_num(ys, nan=np.inf)).tobytes())
+    h.update(np.asarray([gp._dt, gp._inertial_s, *gp._z], dtype=float).tobytes())
+    h.update(repr(windows).encode())
+    h.update(np.ascontiguousarray(gp.log_theta, dtype=float).tobytes())
+    settings = {k: v for k, v in gp.settings.__dict__.items() if k != "fit_cache"}
+    h.update(repr(sorted(settings.items())).encode())
+    return cache_root() / "gp" / f"fit_{h.hexdigest()[:24]}.json"
+
+
+def _read_fit(path: Path, n_hyper: int) -> dict | None:
+    """A stored search with ``n_hyper`` finite hyperparameters, else None (searched again)."""
+    obj = read_json(path)
+    try:
+        theta = np.asarray(obj["log_theta"], dtype=float)
+        ok = theta.shape == (n_hyper,) and np.all(np.isfinite(theta))
+        obj["nll"], obj["iterations"] = float(obj["nll"]), int(obj["iterations"])
+        obj["status"] = str(obj["status"])
+    except (TypeError, KeyError, ValueError):
+        return None
+    return obj if ok else None
 
 
 def _check_same_record(fingerprint, field: CurrentField, speed_bins: np.ndarray, bins):
@@ -178,6 +219,14 @@ class GPSettings:
         ``"separable"``: ``K_t (x) K_z + I (x) Omega``. ``"two_scale"`` adds a local signal that
         shares the turbulence's depth covariance and has its own Matérn-3/2 time scale
         (eddy passages, wind bursts): ``K_t (x) K_z + (I + K_local) (x) Omega``.
+    fit_cache : bool
+        Reuse the hyperparameter search of an earlier fit from the per-machine cache
+        (:func:`mcttool.cache.cache_root`, ``gp/``) when its training cells, settings, starting
+        point, this module's source and the numerical libraries' versions are the same, and
+        store a new search there. The search is deterministic, so a reused fit has the
+        hyperparameters a new search would find on the machine that made it
+        (``fit_info["cache"]``: ``"reused"``, ``"stored"`` or ``"off"``). Off by default; the
+        planners' and the study's GP turn it on.
     adapt_signal_scale : bool
         Scale the coherent signal term ``K_t (x) K_z`` of each forecast by the factor the
         conditioning window's data support (:meth:`SpatioTemporalGP.signal_scale`): a variance
@@ -199,6 +248,7 @@ class GPSettings:
     blas_threads: int | None = 1
     kernel: str = "separable"
     adapt_signal_scale: bool = False
+    fit_cache: bool = False
 
 
 @functools.lru_cache(maxsize=1)
@@ -688,7 +738,12 @@ class SpatioTemporalGP:
         self._n_eval = 0
         self._cg_iters = 0
         self._alpha_cache = {}
-        if self.settings.optimize:
+        cache_file = _fit_cache_file(self, ys, windows) if self.settings.fit_cache else None
+        stored = None if cache_file is None else _read_fit(cache_file, self.log_theta.size)
+        if self.settings.optimize and stored is not None:
+            self.log_theta = np.array(stored["log_theta"], dtype=float)
+            nll, status, iters = stored["nll"], stored["status"], stored["iterations"]
+        elif self.settings.optimize:
             res = minimize(lambda p: self._nll_and_grad(p, ys, windows), self.log_theta,
                            jac=True, method="L-BFGS-B", bounds=bounds,
                            options={"maxiter": self.settings.max_iter,
@@ -697,6 +752,9 @@ class SpatioTemporalGP:
                 raise RuntimeError(f"hyperparameter search returned non-finite values: {res.x}")
             self.log_theta = res.x
             nll, status, iters = float(res.fun), str(res.message), int(res.nit)
+            if cache_file is not None:
+                write_json(cache_file, {"log_theta": res.x.tolist(), "nll": nll,
+                                        "status": status, "iterations": iters})
         else:
             nll = float(self._nll_and_grad(self.log_theta, ys, windows)[0])
             status, iters = "not optimised", 0
@@ -710,6 +768,8 @@ class SpatioTemporalGP:
             "dropped_depths_m": self._dropped_depths.tolist(),
             "hyperparameters": self.hyperparameters(),
             "training_sha256": self._fingerprint["sha256"],
+            "cache": ("off" if cache_file is None or not self.settings.optimize
+                      else "reused" if stored is not None else "stored"),
         }
         return self
 

@@ -103,36 +103,47 @@ class ComponentGPForecaster:
                                      observed=self.observed)
 
 
-def fit_gp(speed_field: SpeedField, train_days=(0, 21)):
-    """Fit the ocean GP on the training days of a field; returns (gp, observed CurrentField)."""
+def fit_gp(speed_field: SpeedField, train_days=(0, 21), fit_cache: bool = True):
+    """Fit the ocean GP on the training days of a field; returns (gp, observed CurrentField).
+
+    ``fit_cache`` reuses the hyperparameter search of an earlier fit on the same data from the
+    per-machine cache (``GPSettings.fit_cache``): a study, a training and an evaluation on the
+    embedded fields search once per machine.
+    """
     from mcttool.ocean.gp import SpatioTemporalGP
 
     full = current_field_of(speed_field).sel_depth(*GP_DEPTH_RANGE_M)
-    return SpatioTemporalGP().fit(_training_days(full, train_days)), full
+    gp = SpatioTemporalGP(fit_cache=fit_cache)
+    return gp.fit(_training_days(full, train_days)), full
 
 
-def gp_forecaster_factory(seed: int = 0, train_days=None):
+def gp_forecaster_factory(seed: int = 0, train_days=None, fit_cache: bool = True):
     """Factory ``field -> cached GPForecaster`` (the GP fit is deterministic; ``seed`` is unused).
 
     ``train_days`` ([first, last) day) is the fit's span; None takes each field's training days.
+    ``fit_cache`` as in :func:`fit_gp` (a study's ``[options.gp] fit_cache = false`` turns it
+    off).
     """
     def make(speed_field: SpeedField):
         from mcttool.planning.data import split_days
 
         days = split_days(speed_field)[0] if train_days is None else train_days
-        gp, observed = fit_gp(speed_field, days)
+        gp, observed = fit_gp(speed_field, days, fit_cache)
         return CachedForecaster(GPForecaster(gp, observed))
     return make
 
 
-def fit_component_gp(speed_field: SpeedField, train_days=(0, 21), seed: int = 0):
+def fit_component_gp(speed_field: SpeedField, train_days=(0, 21), seed: int = 0,
+                     fit_cache: bool = True):
     """Fit the two-component GP on the training days of a field with a direction; returns
     (gp, observed CurrentField with east and north). ``seed`` seeds the speed/direction
-    combination's draws (the fit does not depend on it)."""
+    combination's draws (the fit does not depend on it); ``fit_cache`` as in :func:`fit_gp`."""
+    from mcttool.ocean.gp import GPSettings
     from mcttool.ocean.gp_components import ComponentGP
 
     full = current_field_of(speed_field, components=True).sel_depth(*GP_DEPTH_RANGE_M)
-    return ComponentGP(seed=seed).fit(_training_days(full, train_days)), full
+    gp = ComponentGP(GPSettings(fit_cache=fit_cache), seed=seed)
+    return gp.fit(_training_days(full, train_days)), full
 
 
 def _training_days(full, train_days):
@@ -141,12 +152,12 @@ def _training_days(full, train_days):
     return full.sel_time(a * SECONDS_PER_DAY, b * SECONDS_PER_DAY - 1.0)
 
 
-def component_gp_forecaster_factory(seed: int = 0, train_days=None):
+def component_gp_forecaster_factory(seed: int = 0, train_days=None, fit_cache: bool = True):
     """Factory ``field -> cached ComponentGPForecaster`` (as :func:`gp_forecaster_factory`)."""
     def make(speed_field: SpeedField):
         from mcttool.planning.data import split_days
 
         days = split_days(speed_field)[0] if train_days is None else train_days
-        gp, observed = fit_component_gp(speed_field, days, seed)
+        gp, observed = fit_component_gp(speed_field, days, seed, fit_cache)
         return CachedForecaster(ComponentGPForecaster(gp, observed))
     return make

@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mcttool.cache import cache_root  # noqa: F401  (the compiled libraries' folder)
+
 #: Cable kinds; every generated variant is one of them at some number of elements.
 CABLES = ("lumped", "quasi_static")
 BACKENDS = ("c", "casadi", "lambdify")
@@ -181,12 +183,6 @@ class Backend:
 
 
 # ---------------------------------------------------------------------------------------------
-def cache_root() -> Path:
-    """Folder of the compiled libraries (``$MCTTOOL_CACHE``, else ``~/.cache/mcttool``)."""
-    root = os.environ.get("MCTTOOL_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "mcttool"
-
-
 def c_compiler() -> str | None:
     """The C compiler to use (``$CC``, cc, gcc or clang), or None when there is none."""
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
