@@ -7,7 +7,7 @@ MPC + the hourly planner), the outputs (figures, scene, report) and the whole st
 time per closed-loop sample.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_study.py [--hours 24] [--solver daqp]
-[--jobs 2] [--no-fit-cache] [--json]``. With ``--json`` one JSON object is printed on stdout.
+[--jobs 2] [--scenario FILE] [--no-fit-cache] [--json]``. With ``--json`` one JSON object is printed on stdout.
 The GP's hyperparameter search is reused from the per-machine cache when an earlier study,
 training or evaluation made it (``GPSettings.fit_cache``); ``--no-fit-cache`` measures the
 first study on a machine.
@@ -16,6 +16,7 @@ first study on a machine.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -26,10 +27,13 @@ import time
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--hours", type=float, default=24.0)
+    ap.add_argument("--hours", type=float, default=None, help="run length, h (default 24)")
     ap.add_argument("--solver", default=None, help="MPC QP solver (default: the study's)")
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", default=None, help="keep the study folder here")
+    ap.add_argument("--scenario", default=None,
+                    help="a scenario file (TOML, as `mcttool study paper --scenario`) instead "
+                         "of the default study; the options above override it")
     ap.add_argument("--no-fit-cache", action="store_true",
                     help="search the GP's hyperparameters afresh (the first study on a machine)"
                          " instead of reusing the per-machine cache")
@@ -38,8 +42,11 @@ def main(argv=None) -> int:
 
     from mcttool.sim.study import load_config, run_study
 
-    options = {"gp": {"fit_cache": False}} if args.no_fit_cache else None
-    config = load_config(hours=args.hours, solver=args.solver, jobs=args.jobs, options=options)
+    config = load_config(args.scenario, hours=args.hours, solver=args.solver, jobs=args.jobs)
+    if args.no_fit_cache:
+        options = {**(config.options or {}),
+                   config.forecaster: {**config.options_for(config.forecaster), "fit_cache": False}}
+        config = dataclasses.replace(config, options=options)
     out = args.out or tempfile.mkdtemp(prefix="mct-bench-study-")
     t0 = time.perf_counter()
     try:
@@ -52,9 +59,9 @@ def main(argv=None) -> int:
             for n, r in rows.items() if "wall_s" in r}
     cpu = {f"{p}/{n}": r.get("cpu_s") for p, rows in summary["profiles"].items()
            for n, r in rows.items() if "wall_s" in r}
-    samples = int(round(args.hours * 3600.0 / 2.0))
+    samples = int(round(config.hours * 3600.0 / 2.0))
     result = {
-        "hours": args.hours, "solver": config.solver, "jobs": config.jobs or os.cpu_count(),
+        "hours": config.hours, "scenario": args.scenario, "solver": config.solver, "jobs": config.jobs or os.cpu_count(),
         "cpu_count": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
         "forecaster_fit_s": summary.get("forecaster_wall_s", {}),
         "fit_cache": not args.no_fit_cache,
@@ -69,7 +76,7 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    print(f"study: {args.hours:g} h x {len(runs)} runs, solver {config.solver}, "
+    print(f"study: {config.hours:g} h x {len(runs)} runs, solver {config.solver}, "
           f"{result['jobs']} worker(s), load {result['load_avg_1min']:.2f}")
     for profile, s in result["forecaster_fit_s"].items():
         print(f"  GP fit {profile:<5} {s:8.1f} s")
