@@ -20,9 +20,28 @@
 lobes, 3 % of ensembles lost); the truth stays complete. ``--kernel`` picks the GP kernel,
 ``--adapt-signal-scale`` turns on ``GPSettings.adapt_signal_scale``.
 
+``--kernel components`` (section fields only) scores the two-component GP instead, the planner
+forecaster ``"gp_uv"`` (:class:`mcttool.ocean.gp_components.ComponentGP`, default settings, one
+:class:`~mcttool.ocean.gp.SpatioTemporalGP` per velocity component, each with the default
+kernel) fitted on the record's ``east`` and ``north`` over the same training days, on the same
+origins, depths and speed truth as the speed GP:
+
+* its speed forecast is the forecast's ``mean``, the mean speed of ``ComponentGP.n_samples``
+  (400) seeded draws (seed ``ComponentGP.seed``, 0) per cell from the two components'
+  predictive Gaussians, noise included, as the forecaster returns it;
+* its 95 % speed interval is the 2.5 % and 97.5 % empirical quantiles of those same 400 draws
+  per cell (redrawn with the same seed, so the interval and the mean come from one sample).
+  Per-cell draws are draws from the speed's exact predictive marginal under the model
+  (components independent), and the score is per cell. ``ComponentGP.sample_speeds`` is not used: its joint
+  draws exclude the measurement noise and turbulence that the measured truth contains.
+  ``coverage95_mean_std`` also reports the Gaussian reading, mean +- 1.96 std;
+* ``forecast_ms`` times the forecast and the interval together; ``forecast_only_ms`` and
+  ``interval_ms`` split it;
+* ``fit_s`` is both components' fits, and scikit-learn (on speed, as above) gets that wall time.
+
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|summer|winter]
-[--kernel separable|two_scale] [--adapt-signal-scale] [--gaps] [--json]``. With ``--json`` one JSON object is printed
-on stdout; progress goes to stderr.
+[--kernel separable|two_scale|components] [--adapt-signal-scale] [--gaps] [--json]``. With
+``--json`` one JSON object is printed on stdout; progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -117,14 +136,22 @@ def _sklearn_forecast(kernel, field, mu, sd, t0, t_new, n, seed):
     return mu + sd * pred.reshape(tt.shape)
 
 
-def _with_adcp_gaps(field, seed):
-    """The paper's data-loss pattern: the top 50 m lost to side lobes, 3 % of ensembles lost."""
+def _with_adcp_gaps(field, seed, components=False):
+    """The paper's data-loss pattern: the top 50 m lost to side lobes, 3 % of ensembles lost.
+
+    With ``components`` the ``east`` and ``north`` velocities lose the same cells.
+    """
     from mcttool.ocean import CurrentField
     rng = np.random.default_rng(seed)
     sp = field.speed.copy()
     sp[:, field.depths <= 50.0] = np.nan
     sp[rng.random(sp.shape[0]) < 0.03] = np.nan
-    return CurrentField.from_arrays(field.times, field.depths, sp, attrs=field.ds.attrs)
+    if not components:
+        return CurrentField.from_arrays(field.times, field.depths, sp, attrs=field.ds.attrs)
+    lost = np.isnan(sp)
+    east, north = (np.where(lost, np.nan, field.ds[c].values) for c in ("east", "north"))
+    return CurrentField.from_arrays(field.times, field.depths, sp, east=east, north=north,
+                                    attrs=field.ds.attrs)
 
 
 SEPARABLE_FIELDS = ("low", "high")
@@ -241,6 +268,147 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     }
 
 
+def _speed_interval(fc, n_draws, seed):
+    """2.5 % and 97.5 % quantiles of ``n_draws`` per-cell speed draws, (n_t, n_z) m/s each.
+
+    The draws are those of :func:`mcttool.ocean.gp_components.combine_components` with the
+    same ``n_draws`` and ``seed`` (same generator, same order), so the interval comes from the
+    sample whose mean is ``fc.mean``.
+    """
+    rng = np.random.default_rng(seed)
+    draws = rng.standard_normal((2, n_draws) + fc.east_mean.shape)
+    speed = np.hypot(fc.east_mean + fc.east_std * draws[0],
+                     fc.north_mean + fc.north_std * draws[1])
+    # Quantiles along the last axis, one cell's draws per row: about twice as fast as axis 0.
+    lo, hi = np.quantile(speed.reshape(n_draws, -1).T, [0.025, 0.975], axis=1)
+    return lo.reshape(fc.east_mean.shape), hi.reshape(fc.east_mean.shape)
+
+
+def run_components(field="summer", quick=False, gaps=False, adapt_signal_scale=False):
+    """The two-component GP's speed forecasts, scored as :func:`run` scores the speed GP's."""
+    from mcttool.ocean.gp_components import COMPONENTS, ComponentGP
+
+    if field not in SECTION_FIELDS:
+        raise ValueError(f"--kernel components needs a section field ({', '.join(SECTION_FIELDS)}),"
+                         f" got {field!r}")
+    train, held, first_s, last_s, _ = _fields(field, 4242, 12.0, quick)
+    truth_field = held
+    if gaps:                      # the training days are part of the record: the same gaps
+        offset_s = float((train.t0 - held.t0) / np.timedelta64(1, "s"))
+        held = _with_adcp_gaps(held, seed=2, components=True)
+        train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
+    _log(f"fitting the two-component GP on {train} ...")
+    gp = ComponentGP(adapt_signal_scale=bool(adapt_signal_scale))
+    start, cpu0 = time.perf_counter(), time.process_time()
+    gp.fit(train)
+    fit_s = time.perf_counter() - start
+    fit_cpu_s = time.process_time() - cpu0
+    info = gp.fit_info
+    _log(f"  fit {fit_s:.1f} s, iterations " + ", ".join(
+        f"{c} {info[c]['iterations']}" for c in COMPONENTS))
+    z0 = float(gp.gps["east"]._z[0])
+    if gaps:
+        held = held.sel_depth(z0, float(held.depths[-1]))
+        truth_field = truth_field.sel_depth(z0, float(truth_field.depths[-1]))
+        train = train.sel_depth(z0, float(train.depths[-1]))
+    origins = np.arange(first_s, last_s + 1e-6, 6 * 3600.0)
+    _log(f"held-out: {held}, {origins.size} origins")
+
+    # scikit-learn models the speed, standardised per bin as the speed GP would (its mu, sd).
+    mu = np.nanmean(train.speed, axis=0)
+    sd = np.nanstd(train.speed, axis=0)
+    sd = np.where(sd > 1e-6, sd, 1e-6)
+    _log("sizing scikit-learn to the same fit wall time ...")
+    gpr, sk_fit_s, sk_n = _largest_sklearn(train, mu, sd, fit_s, seed=1)
+    kernel = gpr.kernel_
+
+    gp.forecast(origins[0], 86400.0, held.depths, observed=held)    # builds the cached systems
+    times_ms, fc_ms, int_ms, cpu_ms = [], [], [], []
+    sq_gp = sq_vec = sq_p = sq_sk = 0.0
+    inside = inside_gauss = count = 0
+    sum_std = sum_width = 0.0
+    comp = {c: {"sq": 0.0, "inside": 0} for c in COMPONENTS}
+    for k, t0 in enumerate(origins):
+        t, c = time.perf_counter(), time.process_time()
+        fc = gp.forecast(t0, 86400.0, held.depths, observed=held)
+        t_mid = time.perf_counter()
+        lo, hi = _speed_interval(fc, gp.n_samples, gp.seed)
+        t_end = time.perf_counter()
+        times_ms.append((t_end - t) * 1e3)
+        fc_ms.append((t_mid - t) * 1e3)
+        int_ms.append((t_end - t_mid) * 1e3)
+        cpu_ms.append((time.process_time() - c) * 1e3)
+        t_new = fc.times_s[1:]
+        truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
+        mean, std, lo, hi = fc.mean[1:], fc.std[1:], lo[1:], hi[1:]
+        sq_gp += np.sum((truth - mean) ** 2)
+        sq_vec += np.sum((truth - np.hypot(fc.east_mean[1:], fc.north_mean[1:])) ** 2)
+        last = held.speed[np.flatnonzero(np.isfinite(held.speed[:, 0])
+                                         & (held.times_s <= t0 + 1e-6))[-1]]
+        sq_p += np.sum((truth - last) ** 2)
+        sk = _sklearn_forecast(kernel, held, mu, sd, t0, t_new, sk_n, seed=100 + k)
+        sq_sk += np.sum((truth - sk) ** 2)
+        inside += int(np.sum((truth >= lo) & (truth <= hi)))
+        inside_gauss += int(np.sum(np.abs(truth - mean) <= 1.96 * std))
+        sum_std += float(np.sum(std))
+        sum_width += float(np.sum(hi - lo))
+        for name in COMPONENTS:
+            c_truth = np.stack([truth_field.profile_at(tt, var=name) for tt in t_new])
+            c_mean, c_std = getattr(fc, name + "_mean")[1:], getattr(fc, name + "_std")[1:]
+            comp[name]["sq"] += np.sum((c_truth - c_mean) ** 2)
+            comp[name]["inside"] += int(np.sum(np.abs(c_truth - c_mean) <= 1.96 * c_std))
+        count += truth.size
+    rmse = {"gp": float(np.sqrt(sq_gp / count)), "persistence": float(np.sqrt(sq_p / count)),
+            "sklearn": float(np.sqrt(sq_sk / count))}
+    return {
+        "fit_s": fit_s, "forecast_ms": float(np.median(times_ms)),
+        "forecast_only_ms": float(np.median(fc_ms)), "interval_ms": float(np.median(int_ms)),
+        "mean_std_m_s": sum_std / count, "mean_interval_width_m_s": sum_width / count,
+        "adapt_signal_scale": bool(adapt_signal_scale),
+        "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count,
+        "coverage95_mean_std": inside_gauss / count, "rmse": rmse,
+        "rmse_mean_vector_speed": float(np.sqrt(sq_vec / count)),
+        "components": {name: {"rmse": float(np.sqrt(v["sq"] / count)),
+                              "coverage95": v["inside"] / count} for name, v in comp.items()},
+        "speed_draws": gp.n_samples, "draw_seed": gp.seed, "scored_cells": int(count),
+        "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
+        "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(np.isfinite(train.speed).sum()),
+        "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": None, "field": field,
+        "kind": "section", "kernel": "components",
+        "component_kernel": gp.gps["east"].settings.kernel,
+        "gp_hyperparameters": gp.hyperparameters(),
+        "gp_train_days": float(train.times_s[-1] + train.dt_s) / 86400.0,
+        "gp_iterations": {c: info[c]["iterations"] for c in COMPONENTS},
+        "gp_evaluations": {c: info[c]["evaluations"] for c in COMPONENTS},
+        "gp_status": {c: info[c]["status"] for c in COMPONENTS},
+        "gp_nll_per_obs": {c: info[c]["nll_per_obs"] for c in COMPONENTS},
+        "quick": bool(quick), "gaps": bool(gaps),
+        "gp_missing_cells": {c: info[c]["n_missing"] for c in COMPONENTS},
+        "gp_bins": int(gp.gps["east"]._z.size), "fit_cpu_s": fit_cpu_s,
+        "forecast_cpu_ms": float(np.median(cpu_ms)), "load_average_1min": os.getloadavg()[0],
+    }
+
+
+def _print_components(res):
+    size = f"{res['gp_train_days']:.0f} d x {res['gp_bins']} bins"
+    print(f"{'quantity (field ' + res['field'] + ', two-component GP)':40s} {'value':>10s}  target")
+    print(f"{'fit, both components (' + size + ') s':40s} {res['fit_s']:10.1f}  <= 60")
+    print(f"{'24 h forecast + interval, median ms':40s} {res['forecast_ms']:10.1f}  <= 100")
+    print(f"{'  of which forecast / interval, ms':40s} {res['forecast_only_ms']:10.1f} "
+          f"/ {res['interval_ms']:.1f}")
+    print(f"{'24 h forecast + interval, max ms':40s} {res['forecast_ms_max']:10.1f}")
+    print(f"{'fit / forecast CPU time, s / ms':40s} {res['fit_cpu_s']:10.1f} "
+          f"/ {res['forecast_cpu_ms']:.1f}  (load average {res['load_average_1min']:.1f})")
+    print(f"{'95 % interval coverage (draw quantiles)':40s} {res['coverage95']:10.3f}  0.90..0.98")
+    print(f"{'95 % coverage, mean +- 1.96 std':40s} {res['coverage95_mean_std']:10.3f}")
+    print(f"{'mean predicted std m/s':40s} {res['mean_std_m_s']:10.4f}")
+    for k, v in res["rmse"].items():
+        print(f"{'RMSE ' + k + ' m/s':40s} {v:10.4f}")
+    print(f"{'sklearn points (same fit time)':40s} {res['sklearn_points']:10d}")
+    its = ", ".join(f"{c} {n}" for c, n in res["gp_iterations"].items())
+    print(f"GP optimiser iterations: {its}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--field", choices=SEPARABLE_FIELDS + SECTION_FIELDS, default=None,
@@ -249,8 +417,9 @@ def main(argv=None):
                     help="old separable fields or the Florida Current sections")
     ap.add_argument("--shear", choices=SEPARABLE_FIELDS, default=None,
                     help="separable field by its shear (same as --field low|high)")
-    ap.add_argument("--kernel", choices=("separable", "two_scale"), default=None,
-                    help="GP kernel (default: GPSettings' default)")
+    ap.add_argument("--kernel", choices=("separable", "two_scale", "components"), default=None,
+                    help="GP kernel (default: GPSettings' default); components: the "
+                         "two-component GP ('gp_uv'), section fields only")
     ap.add_argument("--adapt-signal-scale", action="store_true",
                     help="scale the signal variance per forecast window (GPSettings)")
     ap.add_argument("--heldout-seed", type=int, default=4242,
@@ -261,6 +430,18 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
+    if args.kernel == "components":
+        if name not in SECTION_FIELDS:
+            print(f"bench_gp: --kernel components needs a section field "
+                  f"({', '.join(SECTION_FIELDS)}), got {name!r}", file=sys.stderr)
+            return 1
+        res = run_components(name, quick=args.quick, gaps=args.gaps,
+                             adapt_signal_scale=args.adapt_signal_scale)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            _print_components(res)
+        return 0
     res = run(name, args.heldout_seed, quick=args.quick, gaps=args.gaps, kernel=args.kernel,
               adapt_signal_scale=args.adapt_signal_scale)
     if args.json:
