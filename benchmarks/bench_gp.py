@@ -277,8 +277,9 @@ def _speed_interval(fc, n_draws, seed):
     """
     rng = np.random.default_rng(seed)
     draws = rng.standard_normal((2, n_draws) + fc.east_mean.shape)
-    speed = np.hypot(fc.east_mean + fc.east_std * draws[0],
-                     fc.north_mean + fc.north_std * draws[1])
+    u = fc.east_mean + fc.east_std * draws[0]
+    v = fc.north_mean + fc.north_std * draws[1]
+    speed = np.sqrt(u * u + v * v)
     # Quantiles along the last axis, one cell's draws per row: about twice as fast as axis 0.
     lo, hi = np.quantile(speed.reshape(n_draws, -1).T, [0.025, 0.975], axis=1)
     return lo.reshape(fc.east_mean.shape), hi.reshape(fc.east_mean.shape)

@@ -100,9 +100,14 @@ def combine_components(east_mean, east_std, north_mean, north_std, n_samples: in
     draws = rng.standard_normal((2, n_samples) + shape)
     u = np.asarray(east_mean) + np.asarray(east_std) * draws[0]
     v = np.asarray(north_mean) + np.asarray(north_std) * draws[1]
-    speed = np.hypot(u, v)
-    theta = np.arctan2(u, v)
-    r = np.hypot(np.mean(np.sin(theta), axis=0), np.mean(np.cos(theta), axis=0))
+    speed = np.sqrt(u * u + v * v)       # hypot's overflow guard is not needed for m/s
+    # the unit vector of each draw's direction theta = atan2(u, v): (sin, cos) = (u, v) / speed,
+    # without the trigonometry (theta = 0 for a draw of zero speed, as atan2(0, 0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zero = speed == 0.0
+        sin_t = np.where(zero, 0.0, u / speed)
+        cos_t = np.where(zero, 1.0, v / speed)
+    r = np.hypot(np.mean(sin_t, axis=0), np.mean(cos_t, axis=0))
     circ = np.degrees(np.sqrt(-2.0 * np.log(np.clip(r, 1e-12, 1.0))))
     direction = np.degrees(np.arctan2(east_mean, north_mean)) % 360.0
     return speed.mean(axis=0), speed.std(axis=0), direction, circ
