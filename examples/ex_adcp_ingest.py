@@ -53,8 +53,9 @@ def run(argv: list[str], expect: int = 0) -> dict | None:
 
 
 def qc_step(raw: Path, out: Path) -> CurrentField:
+    # --force: a rerun replaces this example's own outputs in its --out folder
     rep = run(["ocean", "qc", str(raw), "--out", str(out / "clean.nc"), "--plot-dir",
-               str(out / "figs"), "--json"])
+               str(out / "figs"), "--force", "--json"])
     inst = rep["instrument"]
     print(f"  {inst['instrument']} looking {inst['orientation']} ({inst['orientation_source']}),"
           f" transducer {inst['instrument_depth_m']:.2f} m ({inst['instrument_depth_source']}),"
@@ -90,13 +91,13 @@ def grids(clean: CurrentField, out: Path) -> tuple[Path, Path]:
 def gp_steps(gp_file: Path, out: Path) -> None:
     info = run(["ocean", "fit", str(gp_file), "--train-days", "2", "--window-days", "1",
                 "--max-iter", "25", "--depth-range", *map(str, DEPTH_RANGE_M), "--save",
-                str(out / "gp.json"), "--json"])
+                str(out / "gp.json"), "--force", "--json"])
     print(f"  fit {info['fit_s']:.1f} s, {info['iterations']} iterations, "
           f"{info['n_obs']} cells; bins left out (too little data): "
           f"{len(info['dropped_depths_m'])}")
     fc = run(["ocean", "forecast", str(gp_file), "--model", str(out / "gp.json"),
               "--t0-hours", "48", "--horizon-hours", "12", "--out", str(out / "forecast.nc"),
-              "--plot-dir", str(out / "figs"), "--json"])
+              "--plot-dir", str(out / "figs"), "--force", "--json"])
     print(f"  forecast {fc['n_times']} x {fc['n_depths']}: mean "
           f"{fc['mean_speed_range_m_s'][0]:.2f}..{fc['mean_speed_range_m_s'][1]:.2f} m/s, std "
           f"{fc['std_range_m_s'][0]:.2f}..{fc['std_range_m_s'][1]:.2f} m/s")

@@ -114,6 +114,49 @@ def check_out_file(path, option: str = "--out") -> Path:
     return path
 
 
+def add_force_flag(parser, what: str = "an existing --out file") -> None:
+    """Add ``--force``: without it a command refuses to replace what a user already has."""
+    parser.add_argument("--force", action="store_true", help=f"replace {what}")
+
+
+def check_new_file(path, option: str = "--out", force: bool = False) -> Path:
+    """:func:`check_out_file`, and an existing file there is replaced only with ``force``."""
+    path = check_out_file(path, option)
+    if path.exists() and not force:
+        raise InputError(f"{option} {path} exists; pass --force to replace it")
+    return path
+
+
+def check_free_dir(path, names, option: str = "--out", force: bool = False) -> Path:
+    """:func:`check_out_dir`, and files ``names`` already in it are replaced only with ``force``.
+
+    ``names`` are the files the command writes into the folder (other files are left alone).
+    """
+    path = check_out_dir(path, option)
+    taken = sorted(n for n in names if (path / n).exists())
+    if taken and not force:
+        raise InputError(f"{option} {path} already holds {', '.join(taken)}; pass --force to "
+                         f"replace {'them' if len(taken) > 1 else 'it'}")
+    return path
+
+
+def check_in_file(path, what: str) -> Path:
+    """``path`` as a file to read: it exists and is not a folder (``what`` names it)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} {path} is a folder; give a file")
+    if not path.exists():
+        raise InputError(f"{what} {path} does not exist")
+    return path
+
+
+def check_seed(option: str, seed: int) -> int:
+    """``seed`` if numpy's generators take it: an integer in [0, 2**32 - 1]."""
+    if not 0 <= seed <= 2 ** 32 - 1:
+        raise InputError(f"{option} {seed} is outside the allowed range [0, 2**32 - 1]")
+    return seed
+
+
 def check_out_dir(path, option: str = "--out") -> Path:
     """``path`` as a folder to write into: not an existing file, no file among its parents."""
     path = Path(path)

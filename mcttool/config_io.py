@@ -14,14 +14,19 @@ def read_toml(path: str | Path, what: str) -> dict:
     Raises
     ------
     FileNotFoundError, ValueError
-        Missing file, invalid TOML.
+        Missing file; a folder, text that is not UTF-8 (TOML's only encoding) or invalid TOML.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{what} {path} is a folder; give a TOML file")
     if not path.is_file():
         raise FileNotFoundError(f"{what} {path} does not exist")
     with path.open("rb") as fh:
         try:
             return tomllib.load(fh)
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{what} {path} is not UTF-8 text (byte {exc.start}); is it a TOML "
+                             "file?") from exc
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{what} {path} is not valid TOML: {exc}") from exc
 

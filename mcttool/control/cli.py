@@ -6,7 +6,15 @@ import json
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, add_params_flag, emit_json
+from mcttool.cli_util import (InputError, add_json_flag, add_params_flag, check_free_dir,
+                              check_new_file, check_range, check_seed, emit_json)
+
+#: What ``track --out DIR`` writes (results, summary, :func:`tracking_figures`' figures).
+OUT_FILES = ("results.nc", "summary.json", "depth.png", "euler.png", "inputs.png", "qp_time.png")
+#: (option, attribute) of the sea-state scenario alone: refused when set on another scenario,
+#: which would ignore them.
+_SEA_STATE_OPTIONS = (("--sea", "sea"), ("--hs", "hs"), ("--wave-dir", "wave_dir"),
+                      ("--no-supervisor", "no_supervisor"), ("--turbulence", "turbulence"))
 
 
 def register(subparsers) -> None:
@@ -47,7 +55,8 @@ def register(subparsers) -> None:
                    help="write results.nc, summary.json and the figures into DIR (with "
                         "--response-table: the JSON file)")
     p.add_argument("--force", action="store_true",
-                   help="--response-table: replace an existing --out file")
+                   help="replace an existing --out file (--response-table) or the files of an "
+                        "earlier run in --out")
     add_json_flag(p)
     add_params_flag(p)
     p.set_defaults(func=_run)
@@ -56,6 +65,7 @@ def register(subparsers) -> None:
 def _run(args) -> int:
     from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
+    check_seed("--seed", args.seed)
     if args.response_table:
         return _response_table(args)
     if args.scenario is None:
@@ -65,11 +75,9 @@ def _run(args) -> int:
     if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
         raise ValueError(f"duration {args.duration} s is outside [200, 20000] s")
     if args.out:
-        from mcttool.cli_util import check_out_dir
-        check_out_dir(args.out)
+        check_free_dir(args.out, OUT_FILES, force=args.force)
     _check_turbulence(args.turbulence)
-    if args.turbulence is not None and args.scenario != "sea-state":
-        raise ValueError(f"--turbulence applies to the sea-state scenario, not {args.scenario!r}")
+    _check_sea_state_options(args)
     from mcttool.params import load_params
 
     params = load_params(args.params, physics=args.physics)
@@ -118,8 +126,7 @@ def _response_table(args) -> int:
 
     if not args.out:
         raise ValueError("--response-table needs --out FILE (a .json path)")
-    if Path(args.out).exists() and not args.force:
-        raise ValueError(f"{args.out} exists; give --force to replace it")
+    check_new_file(args.out, force=args.force)
     if args.duration is not None and not 200.0 <= args.duration <= 86400.0:
         raise ValueError(f"duration {args.duration} s is outside [200, 86400] s")
     _check_turbulence(args.turbulence)
@@ -133,6 +140,23 @@ def _response_table(args) -> int:
     if args.json:
         emit_json(table)
     return 0
+
+
+def _check_sea_state_options(args) -> None:
+    """The sea-state options: refused on another scenario (they would be ignored), in range."""
+    if args.scenario != "sea-state":
+        for option, name in _SEA_STATE_OPTIONS:
+            if getattr(args, name) not in (None, False):
+                raise InputError(f"{option} applies to the sea-state scenario, not "
+                                 f"{args.scenario!r}")
+        return
+    if args.hs is not None:
+        check_range("--hs", args.hs, 0.0, 20.0, "m")
+    if args.wave_dir is not None:
+        if args.hs is None:   # a named sea state carries its own direction
+            raise InputError(f"--wave-dir {args.wave_dir:g} deg applies with --hs; a named "
+                             "--sea has its own direction")
+        check_range("--wave-dir", args.wave_dir, 0.0, 360.0, "deg", high_open=True)
 
 
 def _check_turbulence(ti) -> None:

@@ -23,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mcttool.cli_util import (InputError, add_json_flag, check_out_dir, check_out_file,
-                              check_range, emit_json, reading)
+from mcttool.cli_util import (InputError, add_force_flag, add_json_flag, check_free_dir,
+                              check_in_file, check_new_file, check_range, check_seed, emit_json,
+                              reading)
 
 #: Above this a numeric CSV time cannot be seconds since 1970 (year 5138): milliseconds.
 _EPOCH_S_MAX = 1e11
@@ -66,9 +67,7 @@ def _read_field(path, units: str | None = None, **options):
     """
     from mcttool.ocean.readers import read_any
 
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"input file {path} does not exist")
+    path = check_in_file(path, "input file")
     csv = path.suffix.lower() == ".csv"
     if csv:
         _check_csv(path, units)
@@ -126,6 +125,28 @@ def _synth_field(args):
             args.shear)
 
 
+def _check_synth_args(args) -> None:
+    """The generators' own bounds (:mod:`mcttool.ocean.synthetic`,
+    :mod:`mcttool.ocean.florida_current`) named as options, before anything is synthesised;
+    ``--days`` is capped at a year here (the generators take ten)."""
+    section = args.kind == "section"
+    check_range("--days", args.days, 0.1, 366.0, "days")
+    check_range("--dt", args.dt, 1.0, 3600.0 if section else 21600.0, "s")
+    zmax = (325.0 if section else 400.0) if args.zmax is None else args.zmax
+    if section:
+        check_range("--zmax", zmax, 10.0, 1000.0, "m")
+    else:
+        check_range("--zmax", zmax, 1.0, 11000.0, "m")
+    check_range("--dz", args.dz, 0.5, zmax, "m")
+    check_seed("--seed", args.seed)
+    if section:
+        try:
+            np.datetime64(args.start)
+        except ValueError:
+            raise InputError(f"--start {args.start!r} is not a time; give ISO 8601 "
+                             "(e.g. 2017-09-07T00:00:00)") from None
+
+
 def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
     result = {}
@@ -139,14 +160,11 @@ def _cmd_synth(args) -> int:
         names = tuple(SECTION_DEFAULTS) if section else ("low", "high")
         result["stats"] = {s: _field_stats(load_default_field(s)) for s in names}
     else:
-        check_range("--days", args.days, 0.0, 366.0, "days", low_open=True)
-        check_range("--dt", args.dt, 1.0, 86400.0, "s")
-        if args.zmax is not None:
-            check_range("--zmax", args.zmax, 1.0, 11000.0, "m")
-        check_range("--dz", args.dz, 0.1, 1000.0, "m")
-        check_out_file(args.out)
+        _check_synth_args(args)
+        check_new_file(args.out, force=args.force)
         if args.plot_dir:
-            check_out_dir(args.plot_dir, "--plot-dir")
+            check_free_dir(args.plot_dir, ("profile.png", "time_depth.png"), "--plot-dir",
+                           args.force)
         from mcttool.ocean.default_data import write_velocity_only
         field, label = _synth_field(args)
         path = (write_velocity_only(field, args.out) if args.kind == "section"
@@ -224,6 +242,10 @@ def _print_qc(path, report, result) -> None:
 
 
 def _cmd_qc(args) -> int:
+    if args.site_latitude is not None:
+        check_range("--site-latitude", args.site_latitude, -90.0, 90.0, "deg")
+    if args.instrument_depth is not None:
+        check_range("--instrument-depth", args.instrument_depth, 0.0, 11000.0, "m")
     for option, value, high in (("--min-instrument-depth", args.min_instrument_depth, 11000.0),
                                 ("--min-bin-depth", args.min_bin_depth, 11000.0)):
         if value is not None:
@@ -233,9 +255,10 @@ def _cmd_qc(args) -> int:
                     low_open=True)
     if args.min_kept_fraction is not None:
         check_range("--min-kept-fraction", args.min_kept_fraction, 0.0, 1.0)
-    check_out_file(args.out)
+    check_new_file(args.out, force=args.force)
     if args.plot_dir:
-        check_out_dir(args.plot_dir, "--plot-dir")
+        check_free_dir(args.plot_dir, ("qc_profile.png", "qc_time_depth.png"), "--plot-dir",
+                       args.force)
     from mcttool.ocean.field import CurrentField
     from mcttool.ocean.qc import quality_control
     raw, ingest_warnings = _read_raw(args)
@@ -270,8 +293,7 @@ def _fit_field(args):
         raise ValueError(f"{args.input} is a raw instrument record; clean it first with "
                          "`mcttool ocean qc` and fit the file it writes")
     if getattr(args, "site_latitude", None) is not None:
-        if not -90 <= args.site_latitude <= 90:
-            raise ValueError(f"--site-latitude {args.site_latitude} must be within -90..90°")
+        check_range("--site-latitude", args.site_latitude, -90.0, 90.0, "deg")
         field.ds.attrs["site_latitude"] = float(args.site_latitude)
     if args.dt is not None:
         field = field.resample(args.dt, max_gap_s=args.max_gap)
@@ -296,7 +318,14 @@ def _cmd_fit(args) -> int:
     check_range("--window-days", args.window_days, 0.0, 366.0, "days", low_open=True)
     if args.max_iter < 1:
         raise InputError(f"--max-iter {args.max_iter} must be >= 1")
-    check_out_file(args.save, "--save")
+    if args.dt is not None:
+        check_range("--dt", args.dt, 0.0, None, "s", low_open=True)
+    if args.max_gap is not None:
+        if args.dt is None:
+            raise InputError(f"--max-gap {args.max_gap:g} s applies to resampling; give --dt "
+                             "too")
+        check_range("--max-gap", args.max_gap, 0.0, None, "s", low_open=True)
+    check_new_file(args.save, "--save", args.force)
     field = _fit_field(args)
     _log(f"fitting the {args.model} GP on {field} ...")
     if args.model == "uv":
@@ -360,10 +389,12 @@ def _cmd_forecast(args) -> int:
     check_range("--horizon-hours", args.horizon_hours, 0.0, 24.0 * 30, "h", low_open=True)
     if args.dt is not None:
         check_range("--dt", args.dt, 1.0, args.horizon_hours * 3600.0, "s")
-    check_out_file(args.out)
+    check_new_file(args.out, force=args.force)
     if args.plot_dir:
-        check_out_dir(args.plot_dir, "--plot-dir")
+        check_free_dir(args.plot_dir, ("forecast.png",), "--plot-dir", args.force)
     field = _load_input(args)
+    if args.t0_hours is not None:   # the GP conditions on the data up to t0
+        check_range("--t0-hours", args.t0_hours, 0.0, float(field.times_s[-1]) / 3600.0, "h")
     gp = _load_model(path, field)
     t0 = args.t0_hours * 3600.0 if args.t0_hours is not None else float(field.times_s[-1])
     for msg in coverage.gp_time_scale_warnings(field, None, args.horizon_hours * 3600.0):
@@ -403,7 +434,7 @@ def _cmd_forecast(args) -> int:
 def _add_reader_options(p) -> None:
     p.add_argument("--instrument-depth", type=float, default=None,
                    help="transducer depth, m positive down (default: the record's, from pressure)")
-    p.add_argument("--units", default=None,
+    p.add_argument("--units", choices=("m/s", "cm/s", "mm/s", "kn", "ft/s"), default=None,
                    help="velocity units of a CSV: m/s, cm/s, mm/s, kn, ft/s (default: header, m/s)")
     p.add_argument("--depth-units", choices=("m", "ft"), default=None,
                    help="depth units of a CSV (default: header, m)")
@@ -458,6 +489,7 @@ def _register_synth(sub) -> None:
     p.add_argument("--write-default", action="store_true",
                    help="regenerate the shipped defaults of --kind in mcttool/data/ocean/")
     p.add_argument("--plot-dir", default=None, help="write profile and time-depth PNGs here")
+    add_force_flag(p, "an existing --out file or figures in --plot-dir")
     add_json_flag(p)
     p.set_defaults(func=_cmd_synth)
 
@@ -481,6 +513,7 @@ def _register_qc(sub) -> None:
                    help="refuse (exit 1) a QC keeping less than this share of cells (default 0.1)")
     _add_reader_options(p)
     p.add_argument("--plot-dir", default=None)
+    add_force_flag(p, "an existing --out file or figures in --plot-dir")
     add_json_flag(p)
     p.set_defaults(func=_cmd_qc)
 
@@ -504,6 +537,7 @@ def _register_fit(sub) -> None:
     p.add_argument("--kernel", choices=("separable", "two_scale"), default="separable",
                    help="GP kernel (mcttool.ocean.gp.GPSettings.kernel)")
     p.add_argument("--save", default="ocean_gp.json", help="fitted model (JSON)")
+    add_force_flag(p, "an existing --save file")
     add_json_flag(p)
     p.set_defaults(func=_cmd_fit)
 
@@ -518,5 +552,6 @@ def _register_forecast(sub) -> None:
     p.add_argument("--dt", type=float, default=None, help="output step, s")
     p.add_argument("--out", default="ocean_forecast.nc")
     p.add_argument("--plot-dir", default=None)
+    add_force_flag(p, "an existing --out file or figures in --plot-dir")
     add_json_flag(p)
     p.set_defaults(func=_cmd_forecast)

@@ -156,7 +156,7 @@ def describe_field(field: CurrentField, name: str = "field",
 # ---------------------------------------------------------------- command line
 def _cmd_describe(args) -> int:
     from mcttool.cli_util import emit_json
-    from mcttool.ocean.readers import read_any
+    from mcttool.ocean.cli import _read_field   # a folder or unreadable file named in one line
     if args.default:
         from mcttool.ocean.default_data import default_path
         path = default_path(args.default)
@@ -164,7 +164,7 @@ def _cmd_describe(args) -> int:
         path = args.input
     else:
         raise ValueError("give a field file or --default NAME")
-    result = {"input": str(path), **describe_field(read_any(path), name=str(path))}
+    result = {"input": str(path), **describe_field(_read_field(path), name=str(path))}
     if args.json:
         emit_json(result)
         return 0

@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import InputError, add_json_flag, check_out_dir, check_out_file, emit_json
+from mcttool.cli_util import (InputError, add_force_flag, add_json_flag, check_free_dir,
+                              check_out_file, check_seed, emit_json)
 
 
 def register(subparsers) -> None:
@@ -20,7 +21,8 @@ def register(subparsers) -> None:
     train.add_argument("--out", type=Path, required=True,
                        help="model zip to write (metadata JSON beside it)")
     train.add_argument("--force", action="store_true",
-                       help=f"allow --out to replace the shipped model {DEFAULT_MODEL}")
+                       help="replace an existing --out model and its metadata JSON (the "
+                            f"shipped model {DEFAULT_MODEL} included)")
     train.add_argument("--timesteps", type=int, default=d.total_timesteps, help="training steps (1 h each)")
     train.add_argument("--seed", type=int, default=d.seed, help="seed of data sampling, network and exploration")
     train.add_argument("--reward-mode", choices=("energy", "paper"), default=d.reward_mode,
@@ -54,6 +56,7 @@ def register(subparsers) -> None:
                     help="comma-separated run lengths, h (must include 24; default 24,200)")
     ev.add_argument("--out", type=Path, default=None,
                     help="folder for evaluation.json, paths.nc and the depth-path figures")
+    add_force_flag(ev, "an earlier evaluation's files in --out")
     add_json_flag(ev)
     ev.set_defaults(func=_evaluate)
 
@@ -68,6 +71,7 @@ def _train(args) -> int:
         raise ValueError(f"--timesteps {args.timesteps} must be >= 1")
     if not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    check_seed("--seed", args.seed)
     _check_train_out(args.out, args.force)
     dqn = DQNSettings(total_timesteps=args.timesteps, seed=args.seed, reward_mode=args.reward_mode,
                       forecaster=args.forecaster, noise_fraction=args.noise, observation=args.observation)
@@ -91,7 +95,8 @@ def _train(args) -> int:
 
 
 def _check_train_out(out: Path, force: bool) -> None:
-    """Refuse a ``--out`` that is the shipped model (unless ``force``) or not a writable file."""
+    """Refuse a ``--out`` that is the shipped model or an existing model (unless ``force``), or
+    not a writable file."""
     from mcttool.planning.dqn import DEFAULT_MODEL
 
     check_out_file(out)
@@ -101,6 +106,12 @@ def _check_train_out(out: Path, force: bool) -> None:
     shipped = Path(DEFAULT_MODEL).resolve()
     if out.resolve() in (shipped, shipped.with_suffix(".json")) and not force:
         raise InputError(f"--out {out} is the shipped model; write elsewhere or pass --force "
+                         "to replace it")
+    if out.exists() and not force:
+        raise InputError(f"--out {out} exists; pass --force to replace it")
+    meta = out.with_suffix(".json")
+    if meta.exists() and not force:
+        raise InputError(f"{meta} exists (where the metadata of --out {out} goes); pass --force "
                          "to replace it")
 
 
@@ -147,7 +158,9 @@ def _evaluate(args) -> int:
     if not Path(args.model).is_file():
         raise InputError(f"--model {args.model} does not exist (a DQN model zip)")
     if args.out is not None:
-        check_out_dir(args.out)
+        # evaluation.json, and paths*.nc and their figures (named by horizon and profile)
+        taken = [p.name for p in args.out.glob("paths*")] if args.out.is_dir() else []
+        check_free_dir(args.out, ["evaluation.json", *taken], force=args.force)
     result = evaluate_default(args.model, days=days, forecaster=args.forecaster, noise_fraction=args.noise,
                               out_dir=args.out, power_model=args.power_model, horizons=horizons,
                               progress=lambda msg: print(msg, file=sys.stderr))

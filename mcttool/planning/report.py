@@ -225,8 +225,9 @@ def evaluate_default(model_path=DEFAULT_MODEL, days=None, forecaster: str | None
     say = progress or (lambda _msg: None)
     days = None if days is None else list(days)
     fields = fields or load_default_speed_fields()
-    for field in fields.values():   # the days are checked before any forecaster is fitted
-        run_starts(field, SUMMARY_HOURS, days)
+    for field in fields.values():   # days and horizons are checked before any forecaster is fitted
+        for hours in horizons:
+            run_starts(field, hours, days)
     setup = prepare(load_planner(model_path, power_model), forecaster, noise_fraction, fields, say)
     say(f"evaluating on days {days or 'held out'} of {list(setup.fields)}, forecaster {setup.forecaster}, "
         f"horizons {list(horizons)} h")

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, emit_json
+from mcttool.cli_util import add_json_flag, check_out_dir, emit_json
 
 
 def run_regen(out_dir: Path | None = None, check: bool = False) -> tuple[int, dict]:
@@ -42,6 +42,8 @@ def run_regen(out_dir: Path | None = None, check: bool = False) -> tuple[int, di
 
 
 def _cmd_regen(args) -> int:
+    if args.out is not None:
+        check_out_dir(args.out)
     rc, report = run_regen(args.out, check=args.check)
     trees = f"{report['generated']} against {report['derivation']}"
     if args.json:

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 
-from mcttool.cli_util import (InputError, add_json_flag, add_params_flag, check_out_dir,
-                              check_out_file, check_range, emit_json)
+from mcttool.cli_util import (InputError, add_force_flag, add_json_flag, add_params_flag,
+                              check_new_file, check_out_dir, check_range, emit_json)
 from mcttool.states import STATE_NAMES
 
 #: Longest ``simulate --duration``: one day, s (a choice: longer runs belong in ``study``).
@@ -129,7 +129,7 @@ def _cmd_simulate(args) -> int:
         raise InputError(f"--duration {args.duration:g} s must be a whole number of --dt "
                          f"{args.dt:g} s steps")
     if args.out:
-        check_out_file(args.out)
+        check_new_file(args.out, force=args.force)
     if args.cable not in variants():
         raise InputError(f"--cable {args.cable!r} must be one of {', '.join(variants())}")
     args.n_cable = variant_info(args.cable)["n_cable"]   # the variant sets the discretisation
@@ -215,6 +215,7 @@ def register(sub) -> None:
     p.add_argument("--dt", type=float, default=2.0, help="sample time, s")
     p.add_argument("--fill-step", type=float, default=0.05, help="step on both fills")
     p.add_argument("--out", type=Path, default=None, help="write the run as NetCDF")
+    add_force_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_simulate)
 
@@ -243,7 +244,7 @@ def _cmd_calibrate(args) -> int:
     names = args.names.split(",") if args.names else None
     if args.max_nfev < 1:
         raise InputError(f"--max-nfev {args.max_nfev} must be >= 1")
-    check_out_file(args.out)
+    check_new_file(args.out, force=args.force)
     res = calibrate(_params(args), names=names, max_nfev=args.max_nfev)
     meta = {"about": "mcttool calibrate: uncertain parameters fitted to the paper's eigenvalues",
             "current_m_s": res["current_m_s"], "shear_1_s": res["shear_1_s"],
@@ -286,6 +287,7 @@ def register_calibrate(sub) -> None:
     p.add_argument("--names", default=None,
                    help="comma-separated subset of the declared uncertain parameters")
     p.add_argument("--max-nfev", type=int, default=200, help="least-squares budget")
+    add_force_flag(p)
     add_params_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_cmd_calibrate)

@@ -231,7 +231,7 @@ def test_cli_synth_section_writes_the_field(tmp_path, capsys):
     assert np.max(np.abs(f.speed - g.speed)) <= 0.0005 * np.sqrt(2) + 1e-9   # 1 mm/s east, north
     rc = main(["ocean", "synth", "--kind", "section", "--days", "1", "--zmax", "2", "--json"])
     _, err = capsys.readouterr()
-    assert rc == 1 and "zmax 2.0 m must be within 10..1000 m" in err
+    assert rc == 1 and "--zmax 2 m is outside the allowed range [10, 1000] m" in err
 
 
 @pytest.mark.parametrize("name", ["summer", "winter"])

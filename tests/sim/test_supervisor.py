@@ -96,8 +96,9 @@ def test_track_sea_state_json_contract(capsys):
 
 
 @pytest.mark.parametrize("args, msg", [
-    (["--hs", "-1"], "H_s = -1.0 m is outside [0, 20] m"),
-    (["--hs", "2", "--wave-dir", "400"], "wave direction 400.0 deg is outside [0, 360) deg"),
+    (["--hs", "-1"], "--hs -1 m is outside the allowed range [0, 20] m"),
+    (["--hs", "2", "--wave-dir", "400"],
+     "--wave-dir 400 deg is outside the allowed range [0, 360) deg"),
     (["--sea", "storm"], "sea state 'storm' is not one of"),
     (["--hs", "2", "--depth", "20"], "depth 20.0 m is outside [35, 205] m"),
 ])
