@@ -126,6 +126,8 @@ FILES = {
     "gp_bad.json": "{not json",
     "gp_stub.json": GP_STUB,
     "model.txt": "not a model\n",
+    "binary.toml": b"\x89HDF\r\n\x1a\n",
+    "field.nc": _field_nc,
 }
 
 # (id, argv, files the case needs, substrings of the message)
@@ -306,7 +308,7 @@ CASES = [
      ["--max-error-velocity 0"]),
     ("qc-out-dir", ["ocean", "qc", "ms.csv", "--out", "dir"], ["ms.csv", "dir/"],
      ["--out dir", "folder"]),
-    ("synth-days", ["ocean", "synth", "--days", "0"], [], ["--days 0", "(0, 366]"]),
+    ("synth-days", ["ocean", "synth", "--days", "0"], [], ["--days 0", "[0.1, 366]"]),
     ("synth-dt", ["ocean", "synth", "--dt", "0"], [], ["--dt 0 s"]),
     ("synth-out-dir", ["ocean", "synth", "--days", "1", "--out", "dir"], ["dir/"],
      ["--out dir", "folder"]),
@@ -357,6 +359,100 @@ CASES = [
      ["table.json exists", "--force"]),
     ("track-table-duration", ["track", "--response-table", "--out", "t.json", "--duration",
                               "5"], [], ["duration 5", "[200, 86400]"]),
+    ("track-table-dir", ["track", "--response-table", "--out", "dir", "--force"], ["dir/"],
+     ["--out dir is a folder"]),
+    ("track-seed", ["track", "--scenario", "step-down", "--seed", "-1"], [],
+     ["--seed -1", "[0, 2**32 - 1]"]),
+    ("track-hs-scenario", ["track", "--scenario", "step-down", "--hs", "2"], [],
+     ["--hs", "sea-state scenario", "'step-down'"]),
+    ("track-supervisor-scenario", ["track", "--scenario", "ramp", "--no-supervisor"], [],
+     ["--no-supervisor", "sea-state scenario"]),
+    ("track-wave-dir-sea", ["track", "--scenario", "sea-state", "--wave-dir", "30"], [],
+     ["--wave-dir 30", "--hs"]),
+    ("track-wave-dir-range", ["track", "--scenario", "sea-state", "--hs", "1", "--wave-dir",
+                              "1000"], [], ["--wave-dir 1000 deg", "[0, 360)"]),
+    # -- outputs already on disk: replaced only with --force ----------------------------------
+    ("sim-out-exists", ["simulate", "--out", "mine.nc"], ["mine.nc"],
+     ["--out mine.nc exists", "--force"]),
+    ("calibrate-out-exists", ["calibrate", "--out", "mine.toml"], ["mine.toml"],
+     ["--out mine.toml exists", "--force"]),
+    ("calibrate-default-exists", ["calibrate"], ["calibrated.toml"],
+     ["--out calibrated.toml exists", "--force"]),
+    ("synth-out-exists", ["ocean", "synth", "--days", "1", "--out", "mine.nc"], ["mine.nc"],
+     ["--out mine.nc exists", "--force"]),
+    ("synth-plot-dir-taken", ["ocean", "synth", "--days", "1", "--out", "new.nc", "--plot-dir",
+                              "figs"], ["figs/profile.png"],
+     ["--plot-dir figs already holds profile.png", "--force"]),
+    ("qc-out-exists", ["ocean", "qc", "field.nc", "--out", "mine.nc"], ["field.nc", "mine.nc"],
+     ["--out mine.nc exists", "--force"]),
+    ("qc-default-out-exists", ["ocean", "qc", "field.nc"], ["field.nc", "ocean_qc.nc"],
+     ["--out ocean_qc.nc exists", "--force"]),
+    ("qc-plot-dir-taken", ["ocean", "qc", "field.nc", "--out", "new.nc", "--plot-dir", "figs"],
+     ["field.nc", "figs/qc_time_depth.png"], ["qc_time_depth.png", "--force"]),
+    ("fit-save-exists", ["ocean", "fit", "--default", "low", "--save", "mine.json"],
+     ["mine.json"], ["--save mine.json exists", "--force"]),
+    ("forecast-out-exists", ["ocean", "forecast", "--default", "low", "--model", "gp_stub.json",
+                             "--out", "mine.nc"], ["gp_stub.json", "mine.nc"],
+     ["--out mine.nc exists", "--force"]),
+    ("forecast-plot-dir-taken", ["ocean", "forecast", "--default", "low", "--model",
+                                 "gp_stub.json", "--out", "new.nc", "--plot-dir", "figs"],
+     ["gp_stub.json", "figs/forecast.png"], ["--plot-dir figs already holds forecast.png"]),
+    ("train-out-exists", ["plan", "train", "--out", "mine.zip"], ["mine.zip"],
+     ["--out mine.zip exists", "--force"]),
+    ("train-metadata-exists", ["plan", "train", "--out", "mine.zip"], ["mine.json"],
+     ["mine.json exists", "--force"]),
+    ("evaluate-out-taken", ["plan", "evaluate", "--out", "ev"], ["ev/evaluation.json"],
+     ["--out ev already holds evaluation.json", "--force"]),
+    ("track-out-taken", ["track", "--scenario", "step-down", "--out", "run"],
+     ["run/results.nc", "run/depth.png"],
+     ["--out run already holds depth.png, results.nc", "--force"]),
+    # -- folders and binary files where a file is expected ------------------------------------
+    ("regen-out-file", ["regen", "--out", "afile.txt"], ["afile.txt"],
+     ["--out afile.txt is a file"]),
+    ("regen-out-under-file", ["regen", "--check", "--out", "afile.txt/gen"], ["afile.txt"],
+     ["afile.txt", "is a file, not a folder"]),
+    ("params-dir", ["trim", "--params", "dir"], ["dir/"], ["parameter file dir is a folder"]),
+    ("params-binary", ["trim", "--params", "binary.toml"], ["binary.toml"],
+     ["parameter file binary.toml", "not UTF-8"]),
+    ("study-scenario-dir", ["study", "--scenario", "dir"], ["dir/"],
+     ["scenario file dir is a folder"]),
+    ("sweep-binary", ["sweep", "binary.toml"], ["binary.toml"],
+     ["sweep spec binary.toml", "not UTF-8"]),
+    ("qc-input-dir", ["ocean", "qc", "dir"], ["dir/"], ["input file dir is a folder"]),
+    ("describe-input-dir", ["ocean", "describe", "dir"], ["dir/"], ["dir is a folder"]),
+    # -- ocean options checked before any reading or fitting ----------------------------------
+    ("qc-units", ["ocean", "qc", "ms.csv", "--units", "furlongs"], ["ms.csv"],
+     ["'furlongs'", "'ft/s'"]),
+    ("qc-latitude", ["ocean", "qc", "cms.csv", "--site-latitude", "100"], ["cms.csv"],
+     ["--site-latitude 100 deg", "[-90, 90]"]),
+    ("qc-instrument-depth", ["ocean", "qc", "cms.csv", "--instrument-depth", "-5"],
+     ["cms.csv"], ["--instrument-depth -5 m", "[0, 11000]"]),
+    ("synth-days-short", ["ocean", "synth", "--days", "0.05"], [], ["--days 0.05",
+                                                                    "[0.1, 366]"]),
+    ("synth-dt-separable", ["ocean", "synth", "--days", "1", "--dt", "30000"], [],
+     ["--dt 30000 s", "[1, 21600]"]),
+    ("synth-dt-section", ["ocean", "synth", "--kind", "section", "--days", "1", "--dt", "5000"],
+     [], ["--dt 5000 s", "[1, 3600]"]),
+    ("synth-zmax-section", ["ocean", "synth", "--kind", "section", "--days", "1", "--zmax",
+                            "5"], [], ["--zmax 5 m", "[10, 1000]"]),
+    ("synth-dz-zmax", ["ocean", "synth", "--days", "1", "--dz", "10", "--zmax", "5"], [],
+     ["--dz 10 m", "[0.5, 5]"]),
+    ("synth-seed", ["ocean", "synth", "--days", "1", "--seed", "-1"], [],
+     ["--seed -1", "[0, 2**32 - 1]"]),
+    ("synth-start", ["ocean", "synth", "--kind", "section", "--days", "1", "--start",
+                     "notadate"], [], ["--start 'notadate'"]),
+    ("fit-dt", ["ocean", "fit", "--default", "low", "--dt", "0"], [], ["--dt 0 s", "(0, inf)"]),
+    ("fit-max-gap-alone", ["ocean", "fit", "--default", "low", "--max-gap", "-1"], [],
+     ["--max-gap -1 s", "--dt"]),
+    ("fit-max-gap", ["ocean", "fit", "--default", "low", "--dt", "600", "--max-gap", "nan"],
+     [], ["--max-gap nan s", "(0, inf)"]),
+    ("forecast-t0", ["ocean", "forecast", "--default", "low", "--model", "gp_stub.json",
+                     "--t0-hours", "-1"], ["gp_stub.json"], ["--t0-hours -1 h", "range [0, "]),
+    # -- planner: checked before the fields are loaded or a forecaster fitted -----------------
+    ("train-seed", ["plan", "train", "--out", "m.zip", "--seed", "-1"], [],
+     ["--seed -1", "[0, 2**32 - 1]"]),
+    ("evaluate-horizon-long", ["plan", "evaluate", "--horizons", "24,100000"], [],
+     ["a 100000 h run needs 100000 h"]),
 ]
 
 
@@ -482,3 +578,17 @@ def test_argument_errors_exit_1_in_a_subprocess(tmp_path):
     assert proc.stderr.strip().splitlines() == [
         "mcttool trim: error: argument --current: invalid float value: 'abc'"]
     assert json.dumps(list(tmp_path.iterdir())) == "[]"
+
+
+def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
+    """The refused outputs are written with --force (the refusal is not a dead end)."""
+    monkeypatch.chdir(tmp_path)
+    Path("mine.nc").write_text("a user's file\n")
+    (tmp_path / "figs").mkdir()
+    Path("figs/profile.png").write_text("a user's figure\n")
+    argv = ["ocean", "synth", "--days", "0.1", "--zmax", "50", "--out", "mine.nc",
+            "--plot-dir", "figs"]
+    assert main(argv) == 1
+    assert main([*argv, "--force"]) == 0
+    assert Path("mine.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")      # NetCDF now
+    assert Path("figs/profile.png").read_bytes()[:4] == b"\x89PNG"
