@@ -1,0 +1,181 @@
+"""The figures of merit of a run (mcttool.sim.metrics) on small hand-made records whose values
+are known: the Euler and yaw references, the depth band, the energy sums, the shaped
+reference's one-sample lag, the violation counts, the settling time and the tracking figures."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mcttool.sim.metrics import (DEPTH_BAND_M, count_violations, energy_metrics,
+                                 euler_deviation_deg, safety_metrics, settling_time,
+                                 tracking_metrics, yaw_to_inflow_deg)
+
+TS = 2.0
+
+
+def _record(n=50, **series):
+    """A run's dataset with level attitude, the trim's heading and the given series."""
+    psi_eq = np.pi
+    base = {"phi": np.zeros(n), "theta": np.zeros(n), "psi": np.full(n, psi_eq),
+            "z": np.full(n, 50.0)}
+    base.update(series)
+    return xr.Dataset({k: ("time", np.asarray(v, dtype=float)) for k, v in base.items()},
+                      coords={"time": TS * np.arange(n)},
+                      attrs={"psi_eq": psi_eq, "Ts": TS, "wall_s": 1.0})
+
+
+def test_a_heading_that_follows_a_turning_current_has_no_yaw_deviation():
+    # the current already points 0.3 rad off the mooring axis at the start (the trim's heading
+    # faces it) and turns by another 0.2 rad; the turbine follows exactly
+    n = 50
+    chi = 0.3 + 0.2 * np.linspace(0.0, 1.0, n)
+    ds = _record(n, chi_c=chi, psi=np.pi + chi - chi[0])
+    np.testing.assert_allclose(euler_deviation_deg(ds), 0.0, atol=1e-12)
+    # a heading that stays put is off by the turn since the start, not by the absolute angle
+    still = _record(n, chi_c=chi)
+    assert euler_deviation_deg(still)[2, -1] == pytest.approx(np.degrees(0.2))
+    assert euler_deviation_deg(still)[2, 0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_heading_that_wraps_through_pi_is_measured_by_how_far_it_turned():
+    # psi swings +-3 deg about pi (starting just below it), stored wrapped to (-pi, pi]: the
+    # deviation is 3 deg, not 357
+    n = 40
+    swing = -np.radians(3.0) * np.sin(np.linspace(0.2, 0.2 + 2 * np.pi, n))
+    wrapped = np.angle(np.exp(1j * (np.pi + swing)))
+    assert (wrapped < 0).any() and (wrapped > 0).any()
+    ds = _record(n, psi=wrapped, phi=np.radians(1.0) * np.ones(n),
+                 theta=-np.radians(2.0) * np.ones(n))
+    dev = euler_deviation_deg(ds)
+    assert dev[2].max() == pytest.approx(3.0, rel=1e-3)
+    np.testing.assert_allclose(dev[0], 1.0)
+    np.testing.assert_allclose(dev[1], 2.0)
+
+
+def test_yaw_to_inflow_is_measured_from_the_start_direction_and_unwrapped():
+    # the inflow at the turbine is the mean current (0.4 rad at the start) plus turbulence, and
+    # crosses +-pi on the way; a heading that follows it has no yaw to the inflow
+    n = 60
+    t = np.arange(n)
+    chi_c = np.full(n, 0.4)
+    inflow_true = 0.4 + np.radians(5.0) * np.sin(2 * np.pi * t / 20.0)
+    psi = np.pi + inflow_true - 0.4
+    ds = _record(n, chi_c=chi_c, chi_inflow=inflow_true, psi=psi)
+    np.testing.assert_allclose(yaw_to_inflow_deg(ds), 0.0, atol=1e-12)
+    assert safety_metrics(ds)["max_abs_yaw_to_inflow_deg"] == pytest.approx(0.0, abs=1e-12)
+    # the same inflow stored wrapped, turned so that it starts just below pi and crosses +-pi
+    shift = np.pi - 0.45
+    wrapped = np.angle(np.exp(1j * (inflow_true + shift)))
+    assert (np.abs(np.diff(wrapped)) > np.pi).any()
+    ds2 = _record(n, chi_c=chi_c + shift, chi_inflow=wrapped, psi=psi)
+    np.testing.assert_allclose(yaw_to_inflow_deg(ds2), 0.0, atol=1e-9)
+
+
+def test_safety_metrics_count_both_sides_of_the_band_in_seconds_and_tension_in_kn():
+    lo, hi = DEPTH_BAND_M
+    z = np.full(20, 100.0)
+    z[2:5] = lo - 1.0             # 3 samples above the band (too shallow)
+    z[10:12] = hi + 0.5           # 2 samples below it (too deep)
+    z[15] = lo                    # on the bound is inside
+    tension = np.full(20, 2.0e5)
+    tension[7] = 3.5e5
+    tension[8] = np.nan
+    ds = _record(20, z=z, cable_tension=tension)
+    ds.attrs["supervisor_interventions"] = 4
+    m = safety_metrics(ds)
+    assert m["time_outside_band_s"] == pytest.approx(5 * TS)
+    assert m["max_cable_tension_kN"] == pytest.approx(350.0)
+    assert m["supervisor_interventions"] == 4
+
+
+def test_energy_metrics_integrate_the_power_series_and_lag_the_shaped_reference():
+    n = 1800                                   # 1 h at Ts = 2 s
+    p_gen = np.full(n, 500e3)                  # 500 kW for an hour: 500 kWh
+    p_pump = np.zeros(n)
+    p_pump[:90] = 40e3                         # 40 kW for 180 s: 2 kWh
+    shaped = 50.0 + 0.01 * np.arange(n)        # a ramp the turbine follows one sample late
+    z = np.concatenate([[50.0], shaped[:-1]])
+    ds = _record(n, P_gen=p_gen, P_pump=p_pump, z=z, z_ref=np.full(n, 50.0), z_ref_shaped=shaped)
+    m = energy_metrics(ds)
+    assert m["generated_kwh"] == pytest.approx(500.0)
+    assert m["pump_kwh"] == pytest.approx(2.0)
+    assert m["energy_kwh"] == pytest.approx(498.0)
+    # z_{k+1} is the target the controller was given at k: no error to the shaped reference
+    assert m["rms_error_to_shaped_reference_m"] == pytest.approx(0.0, abs=1e-12)
+    err = z - 50.0
+    assert m["rms_tracking_error_m"] == pytest.approx(np.sqrt(np.mean(err**2)))
+    assert m["min_depth_m"] == 50.0 and m["max_depth_m"] == pytest.approx(shaped[-2])
+
+
+def _limits():
+    from mcttool.control.mpc import InputLimits
+
+    # tanks 0-1 with a slew of 0.1 per sample, torque -2 .. -1 (units of the test)
+    return InputLimits(np.array([0.0, 0.0, -2.0]), np.array([1.0, 1.0, -1.0]),
+                       np.array([0.1, 0.1, 1.0]))
+
+
+def test_a_falling_slew_and_the_first_step_from_the_input_before_are_violations():
+    U = np.array([[0.3, 0.5, -1.5],     # B_f 0.2 below the input before the run: a slew
+                  [0.3, 0.35, -1.5],    # B_a falls by 0.15: a slew
+                  [0.3, 0.35, -2.0],    # the torque on its lower bound: inside
+                  [0.0, 0.35, -2.0]])   # B_f falls 0.3 to its range's bottom: a slew, no fill
+    v = count_violations(U, [0.5, 0.5, -1.5], _limits())
+    assert v == {"level": 0, "fill": 0, "slew": 3, "nonfinite": 0, "total": 3}
+    # the same path from where it starts: the first sample is no slew
+    assert count_violations(U, U[0], _limits())["slew"] == 2
+    below = U.copy()
+    below[2, 2] = -2.1
+    assert count_violations(below, U[0], _limits())["level"] == 1
+    # a NaN torque breaks no comparison, but it is a violation of its own and in the total
+    broken = U.copy()
+    broken[1, 2] = np.nan
+    assert count_violations(broken, U[0], _limits()) == {"level": 0, "fill": 0, "slew": 2,
+                                                         "nonfinite": 1, "total": 3}
+
+
+def test_settling_counts_an_error_on_the_band_as_inside():
+    # |z - ref| <= band is settled: the sample 0.5 m off with a 0.5 m band is inside
+    t = np.arange(8.0)
+    z = np.array([0.0, 0.0, 5.0, 9.0, 10.5, 10.25, 10.0, 10.0])
+    assert settling_time(t, z, np.full(8, 10.0), 2.0, 0.5) == 2.0
+    assert settling_time(t, z, np.full(8, 10.0), 2.0, 0.4) == 3.0
+
+
+def _tracking_record(n=400):
+    """A step of the reference at 100 s, followed within 20 s, then +-0.2 m about it."""
+    t = TS * np.arange(n)
+    ref = np.where(t >= 100.0, 44.0, 50.0)
+    z = np.where(t >= 120.0, 44.0, 50.0) + np.where(t >= 120.0, 0.2, 0.0) * (-1.0) ** np.arange(n)
+    ds = _record(n, z=z, z_ref=ref, B_f=np.full(n, 0.5), B_a=np.full(n, 0.5),
+                 tau_em=np.full(n, -1.5), qp_solve_time=np.full(n, 1e-3),
+                 psi=np.pi + np.radians(4.0) * np.ones(n), phi=np.radians(1.0) * np.ones(n))
+    ds.attrs.update(u_prev0=[0.5, 0.5, -1.5], u_min=[0.0, 0.0, -2.0], u_max=[1.0, 1.0, -1.0],
+                    du_max=[0.1, 0.1, 1.0], change_time_s=100.0)
+    return ds
+
+
+def test_tracking_metrics_of_a_step_followed_with_a_small_oscillation():
+    ds = _tracking_record()
+    m = tracking_metrics(ds, band_m=0.5, steady_window_s=200.0)
+    # the last 200 s are +-0.2 m about the reference: the mean *absolute* error, not the mean
+    assert m["steady_error_m"] == pytest.approx(0.2)
+    assert m["max_depth_error_m"] == pytest.approx(6.0)
+    assert m["settling_s"] == pytest.approx(20.0)          # inside the band from t = 120 s
+    assert m["duration_s"] == pytest.approx(400 * TS)      # n samples of Ts each
+    # the yaw (4 deg) is the largest angle; roll and pitch report roll's 1 deg alone
+    assert m["max_abs_euler_deg"] == pytest.approx(4.0)
+    assert m["max_abs_roll_pitch_deg"] == pytest.approx(1.0)
+    assert m["max_abs_yaw_dev_deg"] == pytest.approx(4.0)
+    assert m["violations"] == 0 and m["qp_solve_median_us"] == pytest.approx(1000.0)
+
+
+def test_energy_metrics_keep_the_yaw_out_of_roll_and_pitch():
+    n = 30
+    ds = _record(n, P_gen=np.zeros(n), P_pump=np.zeros(n), z_ref=np.full(n, 50.0),
+                 z_ref_shaped=np.full(n, 50.0), psi=np.pi + np.radians(5.0) * np.ones(n),
+                 theta=np.radians(-2.0) * np.ones(n))
+    m = energy_metrics(ds)
+    assert m["max_abs_euler_deg"] == pytest.approx(5.0)
+    assert m["max_abs_yaw_dev_deg"] == pytest.approx(5.0)
+    assert m["max_abs_roll_pitch_deg"] == pytest.approx(2.0)
