@@ -128,3 +128,64 @@ def test_bad_pump_settings_are_named():
         PumpSettings(db_dz=0.01)
     with pytest.raises(ValueError, match="t_p_h"):
         PumpPowerModel(t_p_h=float("nan"))
+
+
+def test_the_change_depth_interval_scales_only_the_change_depth_term():
+    # eq. (15) divides by dt2, eq. (14) by dt1: dt2 = T_p / 2 doubles the rise's power only
+    base = PaperPowerModel(PowerSettings(t_p_h=1.0))
+    half = PaperPowerModel(PowerSettings(t_p_h=1.0, dt2_h=0.5))
+    rise, hold = (1.6, 1.6, 50.0, 40.0), (1.5, 1.6, 50.0, 50.0)
+    assert float(half.pump_power_kw(*rise)) == pytest.approx(2 * 0.0365 * 10)
+    assert float(half.pump_power_kw(*hold)) == pytest.approx(float(base.pump_power_kw(*hold)))
+
+
+@pytest.mark.parametrize("t_p_h", [0.25, 2.0])
+def test_step_energy_is_power_times_the_step(t_p_h):
+    # with dt1 = dt2 = T_p the pumping energy of a step is zeta1 dv + |zeta2| |dz| kWh whatever
+    # T_p (module docstring); the generated energy is P_G T_p
+    model = PaperPowerModel(PowerSettings(t_p_h=t_p_h))
+    e = model.step_energy(275.0, 1.5, 1.6, 50.0, 40.0)
+    assert float(e.pump_kwh) == pytest.approx(9.113 * 0.1 + 0.0365 * 10)
+    assert float(e.generated_kwh) == pytest.approx(275.0 * t_p_h)
+    assert float(model.pump_power_kw(1.5, 1.6, 50.0, 40.0)) == pytest.approx(
+        (9.113 * 0.1 + 0.0365 * 10) / t_p_h)
+
+
+def test_pump_physics_charges_nothing_for_flooding_and_pumps_both_ways_alike():
+    model = PumpPowerModel(PumpSettings(), t_p_h=1.0)
+    # a descent at a constant current, a drop of the current at a constant depth: less air is
+    # needed, the tanks flood, and flooding is free (fact sheet §11.1)
+    assert float(model.step_energy(0.0, 1.6, 1.6, 50.0, 60.0).pump_kwh) == 0.0
+    assert float(model.step_energy(0.0, 1.6, 1.5, 50.0, 50.0).pump_kwh) == 0.0
+    # but the pumps take as long to move the water in as out: 10 m down as long as 10 m up
+    up = float(model.pump_time_s(1.6, 1.6, 50.0, 40.0))
+    assert float(model.pump_time_s(1.6, 1.6, 50.0, 60.0)) == pytest.approx(up)
+    assert float(model.pump_time_s(1.6, 1.5, 50.0, 50.0)) == pytest.approx(
+        0.1 * 9.113 / 14.02 / 7.45e-4)
+
+
+@pytest.fixture(scope="module")
+def design_trim():
+    from mcttool.params import Params
+    from mcttool.plant.trim import trim_point
+
+    return trim_point(1.6, depth=50.0, params=Params().replace(generator_law=1.0))
+
+
+def test_the_generator_law_is_the_one_in_the_equations_of_motion(design_trim):
+    """The loop's P_gen (mcttool.sim.loop) is built from these two laws: the torque the trim
+    solved with the generated equations of motion, and an electrical power that is positive
+    while the generator brakes the spinning rotor, 98 % of the shaft power."""
+    from mcttool.power import electrical_power_w, generator_torque
+    from mcttool.states import IDX
+
+    p = design_trim.params
+    p_r = float(design_trim.x_eq[IDX["p_r"]])
+    tau = float(generator_torque(p_r, design_trim.u_eq[2], p))
+    assert tau == pytest.approx(design_trim.outputs["generator_torque"], rel=1e-9)
+    assert tau < 0 < p_r
+    assert float(generator_torque(p_r, -5.0e4, p.replace(generator_law=0.0))) == -5.0e4
+    power = float(electrical_power_w(p_r, tau, p))
+    assert power == pytest.approx(0.98 * abs(tau) * p_r)
+    # the design point of a 700 kW turbine at 1.6 m/s: a few hundred kW
+    assert 100e3 < power < 700e3
