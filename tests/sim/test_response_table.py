@@ -102,3 +102,43 @@ def test_shipped_tables_roll_and_pitch_hold_and_turbulence_lowers_the_floor():
     assert np.min(calm["min_depth_m"]) > calm["band_m"][0]
     assert all(depth_floor(h, calm) == 40.0 for h in calm["hs_m"])
     assert all(depth_floor(h, turb) > 40.0 for h in turb["hs_m"])
+
+
+def test_a_run_on_the_limits_held():
+    """Within 6 deg and inside the band include the bounds: a 6.0 deg cell and a run whose
+    shallowest depth was the band's 35 m both held."""
+    table = {"hs_m": [0.0, 2.0], "depth_m": [40.0, 50.0],
+             "max_abs_euler_deg": [[6.0, 1.0], [1.0, 1.0]],
+             "min_depth_m": [[39.0, 49.0], [35.0, 45.0]], "band_m": [35.0, 205.0]}
+    assert depth_floor(0.0, table) == 40.0
+    assert depth_floor(2.0, table) == 40.0
+    assert depth_floor(0.0, table, euler_limit_deg=5.9) == 50.0
+
+
+def test_the_floor_keeps_the_tables_own_band():
+    # a table made with the band's top at 45 m: the 40 m run that rose to 44 m left it
+    table = dict(TABLE, band_m=[45.0, 205.0])
+    assert depth_floor(0.0, table) == 50.0
+    assert depth_floor(0.0, TABLE) == 40.0
+
+
+def test_the_floor_is_the_shallowest_depth_whatever_the_tables_order():
+    order = [2, 0, 1]                                  # depths 75, 40, 50
+    table = dict(TABLE, depth_m=[TABLE["depth_m"][i] for i in order],
+                 max_abs_euler_deg=[[row[i] for i in order] for row in TABLE["max_abs_euler_deg"]],
+                 min_depth_m=[[row[i] for i in order] for row in TABLE["min_depth_m"]])
+    for hs in (0.0, 0.5, 2.0, 3.0, 5.0, 8.0):
+        assert depth_floor(hs, table) == depth_floor(hs, TABLE)
+
+
+def test_a_sea_above_the_table_takes_the_deepest_depth_even_if_the_top_row_held():
+    table = dict(TABLE, max_abs_euler_deg=[[1.0, 1.0, 1.0]] * 3,
+                 min_depth_m=[[39.0, 49.0, 74.0]] * 3)
+    assert depth_floor(5.0, table) == 40.0
+    assert depth_floor(5.5, table) == 75.0             # beyond what was tabulated
+
+
+@pytest.mark.parametrize("hs", [float("nan"), float("inf")])
+def test_floor_rejects_a_wave_height_that_is_no_number(hs):
+    with pytest.raises(ValueError, match="outside"):
+        depth_floor(hs, TABLE)
