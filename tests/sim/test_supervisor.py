@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mcttool.sim.supervisor import Supervisor, SupervisorSettings
+from mcttool.states import IDX
 
 
 def _drop_scenario(drop_to: float):
@@ -105,3 +106,188 @@ def test_track_sea_state_bad_input(capsys, args, msg):
     rc, _out, err = _track(capsys, "--scenario", "sea-state", *args)
     assert rc == 1
     assert msg in err
+
+
+# -- the decisions on a known state ------------------------------------------------------------
+class _KnownState:
+    """A controller that holds the trim's inputs and whose estimate of the depth and pitch is
+    set by the test (the Controller protocol, :mod:`mcttool.sim.controller`): what the
+    supervisor decides then depends on nothing but its rule."""
+
+    Ts = 2.0
+
+    def __init__(self, trim):
+        from mcttool.control.mpc import InputLimits
+
+        self.trim = trim
+        self.z, self.theta = float(trim.x_eq[IDX["z"]]), 0.0
+        rate = trim.params.fill_rate_max * self.Ts
+        tau = abs(trim.outputs["generator_torque"])
+        self.limits = InputLimits(np.array([0.0, 0.0, -0.2 * tau]), np.array([1.0, 1.0, 0.2 * tau]),
+                                  np.array([rate, rate, 0.1 * tau]))
+
+    def reset(self, trim):
+        pass
+
+    def step(self, measurement, t, reference):
+        return np.array(self.trim.u_eq, dtype=float)
+
+    def diagnostics(self):
+        x = np.array(self.trim.x_eq, dtype=float)
+        x[IDX["z"]], x[IDX["theta"]] = self.z, self.theta
+        return {"step": {"x_hat": x}, "counters": {}}
+
+
+
+@pytest.fixture(scope="module")
+def design_trim():
+    from mcttool.params import Params
+    from mcttool.plant.trim import trim_point
+
+    return trim_point(1.6, depth=50.0, params=Params().replace(generator_law=1.0))
+
+
+def _supervised(trim):
+    inner = _KnownState(trim)
+    sup = Supervisor(inner)
+    sup.reset(trim)
+    return sup, inner
+
+
+def _steps(sup, inner, states, t0=0.0):
+    """Step through ``(z, theta_deg)`` pairs; the inputs and the mode after each."""
+    out = []
+    for k, (z, theta) in enumerate(states):
+        inner.z, inner.theta = z, np.radians(theta)
+        u = sup.step(None, t0 + inner.Ts * k, None)
+        out.append((u, sup.diagnostics()["step"]["supervisor_mode"]))
+    return out
+
+
+def test_near_the_top_of_the_band_the_supervisor_floods_until_hysteresis_inside(design_trim):
+    """z_min 35 m, guard 2 m, hysteresis 1 m: at 36.5 m (at rest) it descends, at 37.5 m it
+    keeps descending (back inside the guard band, but not yet by the hysteresis), at 38.5 m it
+    lets go; one intervention for the whole action."""
+    sup, inner = _supervised(design_trim)
+    u_eq = np.asarray(design_trim.u_eq, dtype=float)
+    du = inner.limits.du_max[:2]
+    tau = abs(design_trim.outputs["generator_torque"])
+    (u0, m0), (u1, m1), (_u2, m2) = _steps(sup, inner, [(36.5, 0.0), (37.5, 0.0), (38.5, 0.0)])
+    assert (m0, m1, m2) == (1.0, 1.0, 0.0)
+    # both tanks flood at the slew limit; the torque offset goes to +0.5 |tau_eq| (less braking)
+    np.testing.assert_allclose(u0[:2], u_eq[:2] - du)
+    np.testing.assert_allclose(u1[:2], u_eq[:2] - 2 * du)
+    assert u0[2] == pytest.approx(u_eq[2] + 0.5 * tau)
+    assert sup.log == [(0.0, "descend")]
+    # at rest inside the guard band nothing happens
+    sup, inner = _supervised(design_trim)
+    assert [m for _, m in _steps(sup, inner, [(37.5, 0.0)] * 3)] == [0.0] * 3
+    assert sup.log == []
+
+
+def test_a_rising_turbine_is_caught_by_the_lookahead(design_trim):
+    """Rising at 0.5 m/s from 50 m: the filtered rate after k samples is -0.5 (1 - a^k) m/s
+    (a = exp(-Ts / 60 s)), so z + 180 s * rate first falls below 37 m at k = 4 (z = 46 m), long
+    before the depth itself reaches the guard band."""
+    sup, inner = _supervised(design_trim)
+    modes = [m for _, m in _steps(sup, inner, [(50.0 - k, 0.0) for k in range(8)])]
+    assert modes[:4] == [0.0] * 4 and modes[4] == 1.0
+    assert sup.log == [(8.0, "descend")]
+
+
+def test_near_the_bottom_of_the_band_the_supervisor_blows(design_trim):
+    sup, inner = _supervised(design_trim)
+    u_eq = np.asarray(design_trim.u_eq, dtype=float)
+    du = inner.limits.du_max[:2]
+    tau = abs(design_trim.outputs["generator_torque"])
+    (u0, m0), = _steps(sup, inner, [(203.5, 0.0)])        # below z_max - guard = 203 m
+    assert m0 == 2.0 and sup.log == [(0.0, "ascend")]
+    np.testing.assert_allclose(u0[:2], u_eq[:2] + du)
+    assert u0[2] == pytest.approx(u_eq[2] - 0.5 * tau)    # more braking
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_pitch_near_its_limit_moves_the_tanks_apart(design_trim, sign):
+    """Beyond 6 - 1.5 = 4.5 deg either way the tanks move apart at the slew limit (theta > 0:
+    more air aft, which lowers the bow, test_action_directions_on_the_plant); the action ends
+    0.5 deg inside where it started."""
+    sup, inner = _supervised(design_trim)
+    u_eq = np.asarray(design_trim.u_eq, dtype=float)
+    du = inner.limits.du_max[:2]
+    steps = _steps(sup, inner, [(50.0, sign * 5.0), (50.0, sign * 4.2), (50.0, sign * 3.9)])
+    assert [m for _, m in steps] == [3.0, 3.0, 0.0]
+    u0 = steps[0][0]
+    np.testing.assert_allclose(u0[:2], u_eq[:2] + sign * np.array([-du[0], du[1]]))
+    assert u0[2] == pytest.approx(u_eq[2])                # the torque stays the inner one's
+    assert sup.log == [(0.0, "pitch")]
+    sup, inner = _supervised(design_trim)
+    assert _steps(sup, inner, [(50.0, sign * 4.2)])[0][1] == 0.0
+
+
+@pytest.fixture(scope="module")
+def fast_trim():
+    """The trim holding 40 m in a 1.9 m/s current: 0.73 air fill, more to flood than to blow."""
+    from mcttool.params import Params
+    from mcttool.plant.trim import trim_point
+
+    return trim_point(1.9, depth=40.0, params=Params().replace(generator_law=1.0))
+
+
+@pytest.fixture(scope="module")
+def design_gains(design_trim):
+    from mcttool.sim.supervisor import DepthGains
+
+    return DepthGains.from_trim(design_trim)
+
+
+DROP_S = 1000.0
+
+
+def _anticipating(trim, gains, speed, until_s):
+    """The supervisor over a turbine estimated at 40 m, level, from t = 0 to ``until_s``, with
+    the forecast ``speed(t)`` (m/s) given every 2 s and the depth gains ``gains`` (the rule's
+    inputs, fixed here); times and modes of every sample."""
+    inner = _KnownState(trim)
+    sup = Supervisor(inner)
+    sup.gains = gains
+
+    def forecast(t_s, depth_m, horizon_s):
+        times = t_s + np.arange(0.0, horizon_s + 2.0, 2.0)
+        return times, speed(times)
+
+    sup.use_forecast(forecast)
+    sup.reset(trim)
+    t = inner.Ts * np.arange(int(until_s / inner.Ts) + 1)
+    modes = np.array([m for _, m in _steps(sup, inner, [(40.0, 0.0)] * t.size)])
+    return t, modes, sup
+
+
+def test_anticipation_starts_half_its_pumping_time_ahead_of_a_drop(fast_trim, design_gains):
+    """A forecast drop 1.9 -> 1.4 m/s would lift the turbine from 40 m by dz/dU * 0.5 m: the
+    fill that brings that depth hysteresis_m inside the guard band, at the pumps' rate,
+    is the pumping time; the action starts half of it (anticipation_lead) before the drop.
+    The fill needed (0.30) is within the 0.73 the tanks can flood (but beyond the 0.27 they
+    could blow)."""
+    t, modes, sup = _anticipating(fast_trim, design_gains,
+                                  lambda t: np.where(t < DROP_S, 1.9, 1.4), DROP_S)
+    s = sup.settings
+    beyond = s.z_min_m + s.guard_m - (40.0 + design_gains.excursion(1.4 - 1.9))
+    fill = (beyond + s.hysteresis_m) / abs(design_gains.dz_dfill.sum())
+    assert 0.27 < fill < float(fast_trim.u_eq[0])
+    pumping_s = fill / fast_trim.params.fill_rate_max
+    start = t[np.argmax(modes == 4.0)]
+    assert DROP_S - 0.5 * pumping_s <= start < DROP_S - 0.5 * pumping_s + 2.0
+    assert (modes[t < start] == 0.0).all() and (modes[t >= start] == 4.0).all()
+    assert sup.log == [(start, "anticipate")]
+
+
+def test_anticipation_ends_a_lag_after_the_change_has_arrived(fast_trim, design_gains):
+    """After the drop the forecast keeps falling, by 0.0025 m/s over the 30 min horizon: 0.6 m
+    of depth, less than hysteresis_m, so the change has arrived at the drop and the action
+    ends anticipation_lag_s (300 s) later."""
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.4 - 0.0025 * (t - DROP_S) / 1800.0)
+
+    t, modes, _ = _anticipating(fast_trim, design_gains, speed, DROP_S + 400.0)
+    assert modes[t == DROP_S + 298.0] == 4.0
+    assert (modes[t >= DROP_S + 300.0] == 0.0).all()
