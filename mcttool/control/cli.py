@@ -72,8 +72,8 @@ def _run(args) -> int:
         raise ValueError("--scenario is required (or --response-table)")
     if args.scenario not in SCENARIO_NAMES:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
-    if args.duration is not None and not 200.0 <= args.duration <= 20000.0:
-        raise ValueError(f"duration {args.duration} s is outside [200, 20000] s")
+    if args.duration is not None:
+        check_range("--duration", args.duration, 200.0, 20000.0, "s")
     if args.out:
         check_free_dir(args.out, OUT_FILES, force=args.force)
     _check_turbulence(args.turbulence)
@@ -127,8 +127,8 @@ def _response_table(args) -> int:
     if not args.out:
         raise ValueError("--response-table needs --out FILE (a .json path)")
     check_new_file(args.out, force=args.force)
-    if args.duration is not None and not 200.0 <= args.duration <= 86400.0:
-        raise ValueError(f"duration {args.duration} s is outside [200, 86400] s")
+    if args.duration is not None:
+        check_range("--duration", args.duration, 200.0, 86400.0, "s")
     _check_turbulence(args.turbulence)
     table = make_response_table(duration_s=args.duration, seed=args.seed,
                                 turbulence_ti=args.turbulence,

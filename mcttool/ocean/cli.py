@@ -246,6 +246,8 @@ def _cmd_qc(args) -> int:
         check_range("--site-latitude", args.site_latitude, -90.0, 90.0, "deg")
     if args.instrument_depth is not None:
         check_range("--instrument-depth", args.instrument_depth, 0.0, 11000.0, "m")
+    if args.bin_depth is not None:
+        check_range("--bin-depth", args.bin_depth, 0.0, 11000.0, "m")
     for option, value, high in (("--min-instrument-depth", args.min_instrument_depth, 11000.0),
                                 ("--min-bin-depth", args.min_bin_depth, 11000.0)):
         if value is not None:
@@ -298,8 +300,7 @@ def _fit_field(args):
     if args.dt is not None:
         field = field.resample(args.dt, max_gap_s=args.max_gap)
     if args.train_days is not None:
-        if not 0 < args.train_days:
-            raise ValueError(f"--train-days {args.train_days} must be > 0")
+        check_range("--train-days", args.train_days, 0.0, None, "days", low_open=True)
         coverage.check_training_days(field, 0.0, args.train_days)
         field = field.sel_time(0.0, args.train_days * 86400.0 - 1e-3)
     coverage.check_not_degenerate(field)

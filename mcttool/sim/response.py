@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from mcttool.ocean.florida_current import PARAMETERS as SECTION_PARAMETERS
+from mcttool.plant.environment import HS_MAX
 
 __all__ = ["RESPONSE_HS_M", "RESPONSE_DEPTHS_M", "TURBULENCE_TABLE_TI", "make_response_table",
            "load_response_table", "depth_floor", "DepthFloor"]
@@ -127,8 +128,8 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     pitch within ``euler_limit_deg`` (all three angles for a table without
     ``max_abs_roll_pitch_deg``) and the shallowest depth inside the band.
     """
-    if not (np.isfinite(hs) and hs >= 0):
-        raise ValueError(f"significant wave height H_s = {hs} m is outside [0, 20] m")
+    if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
+        raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
     h = np.asarray(table["hs_m"], dtype=float)
     d = np.asarray(table["depth_m"], dtype=float)
     row = int(np.searchsorted(h, hs - 1e-9))

@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from mcttool.plant.environment import HS_MAX
 from mcttool.sim.environment import SampleLog, inflow_direction, turbulence_profile
 from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
 from mcttool.sim.metrics import tracking_metrics
@@ -180,7 +181,7 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         state = named_sea_state(sea, seed)
     else:
         if not np.isfinite(hs):
-            raise ValueError(f"significant wave height H_s = {hs} m is outside [0, 20] m")
+            raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
         d = float(direction_for_hs(hs)) if direction_deg is None else float(direction_deg)
         state = SeaState(float(hs), d, seed=seed)
     controller = TrackingController.from_params(params, design_depth=depth_m)

@@ -138,7 +138,8 @@ def test_a_sea_above_the_table_takes_the_deepest_depth_even_if_the_top_row_held(
     assert depth_floor(5.5, table) == 75.0             # beyond what was tabulated
 
 
-@pytest.mark.parametrize("hs", [float("nan"), float("inf")])
-def test_floor_rejects_a_wave_height_that_is_no_number(hs):
-    with pytest.raises(ValueError, match="outside"):
+@pytest.mark.parametrize("hs", [float("nan"), float("inf"), 20.5])
+def test_floor_rejects_a_wave_height_that_is_no_number_or_beyond_the_sea_states(hs):
+    with pytest.raises(ValueError, match=r"outside \[0, 20\] m"):
         depth_floor(hs, TABLE)
+    assert depth_floor(20.0, TABLE) == max(TABLE["depth_m"])   # the last allowed sea: deepest
