@@ -158,6 +158,7 @@ class ComponentGP:
 
     def fit(self, field: CurrentField) -> "ComponentGP":
         """Fit both components on ``field`` (regular time grid, ``east`` and ``north``)."""
+        self._observed = {}                 # the maps below change what it holds
         for name in COMPONENTS:
             if name not in field.ds:
                 raise ValueError(f"field has no {name!r} component (has "
@@ -186,7 +187,7 @@ class ComponentGP:
         parts = {}
         for name in COMPONENTS:
             offset, scale = self.maps[name]
-            obs = None if observed is None else _component_field(observed, name, offset, scale)
+            obs = self._observed_component(observed, name)
             fc = self.gps[name].forecast(t0_s, horizon_s, depths, dt_s=dt_s, observed=obs,
                                          include_noise=include_noise)
             parts[name] = (fc, fc.mean / scale + offset, fc.std / scale)
@@ -212,11 +213,23 @@ class ComponentGP:
         parts = []
         for i, name in enumerate(COMPONENTS):
             offset, scale = self.maps[name]
-            obs = None if observed is None else _component_field(observed, name, offset, scale)
+            obs = self._observed_component(observed, name)
             y = self.gps[name].sample_fields(t0_s, horizon_s, depths, n, int(seed) + i,
                                              dt_s=dt_s, observed=obs)
             parts.append(y / scale + offset)
         return np.hypot(parts[0], parts[1])
+
+    def _observed_component(self, observed: CurrentField | None, name: str):
+        """The component ``name`` of ``observed`` as its GP's field, made once per observed
+        field: a planner forecasts from the same record every hour."""
+        if observed is None:
+            return None
+        offset, scale = self.maps[name]
+        kept = self.__dict__.setdefault("_observed", {})
+        hit = kept.get(name)
+        if hit is None or hit[0] is not observed:
+            hit = kept[name] = (observed, _component_field(observed, name, offset, scale))
+        return hit[1]
 
     def hyperparameters(self) -> dict:
         """``{"east": {...}, "north": {...}}``."""
