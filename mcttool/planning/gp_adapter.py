@@ -72,10 +72,11 @@ class GPForecaster:
                                      observed=self.observed)
 
 
-class ComponentGPForecaster:
+class ComponentGPForecaster(GPForecaster):
     """Forecasts of a fitted two-component GP conditioned on one field's past: the speed's mean
     and std (and the components', in the returned
-    :class:`mcttool.ocean.gp_components.ComponentForecast`) as :class:`GPForecaster` gives them.
+    :class:`mcttool.ocean.gp_components.ComponentForecast`) as :class:`GPForecaster` gives them
+    (``ComponentGP.forecast``).
 
     Parameters
     ----------
@@ -86,15 +87,6 @@ class ComponentGPForecaster:
     """
 
     name = "gp_uv"
-
-    def __init__(self, gp, observed):
-        self.gp = gp
-        self.observed = observed
-
-    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
-        """Speed mean and std from ``t0_s`` (see ``ComponentGP.forecast``)."""
-        return self.gp.forecast(t0_s, horizon_s, depths, dt_s=dt_s,
-                                observed=self.observed if observed is None else observed)
 
     def sample(self, t0_s, horizon_s, depths, n, seed, dt_s=None):
         """``n`` posterior draws of the speed from ``t0_s`` (``ComponentGP.sample_speeds``),
