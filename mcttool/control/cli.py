@@ -151,7 +151,9 @@ def _check_sea_state_options(args) -> None:
                                  f"{args.scenario!r}")
         return
     if args.hs is not None:
-        check_range("--hs", args.hs, 0.0, 20.0, "m")
+        from mcttool.plant.environment import HS_MAX
+
+        check_range("--hs", args.hs, 0.0, HS_MAX, "m")
     if args.wave_dir is not None:
         if args.hs is None:   # a named sea state carries its own direction
             raise InputError(f"--wave-dir {args.wave_dir:g} deg applies with --hs; a named "

@@ -738,9 +738,10 @@ class SpatioTemporalGP:
         self._n_eval = 0
         self._cg_iters = 0
         self._alpha_cache = {}
-        cache_file = _fit_cache_file(self, ys, windows) if self.settings.fit_cache else None
+        cache_file = (_fit_cache_file(self, ys, windows)
+                      if self.settings.fit_cache and self.settings.optimize else None)
         stored = None if cache_file is None else _read_fit(cache_file, self.log_theta.size)
-        if self.settings.optimize and stored is not None:
+        if stored is not None:
             self.log_theta = np.array(stored["log_theta"], dtype=float)
             nll, status, iters = stored["nll"], stored["status"], stored["iterations"]
         elif self.settings.optimize:
@@ -768,7 +769,7 @@ class SpatioTemporalGP:
             "dropped_depths_m": self._dropped_depths.tolist(),
             "hyperparameters": self.hyperparameters(),
             "training_sha256": self._fingerprint["sha256"],
-            "cache": ("off" if cache_file is None or not self.settings.optimize
+            "cache": ("off" if cache_file is None
                       else "reused" if stored is not None else "stored"),
         }
         return self

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcttool.cache import cache_root  # noqa: F401  (the compiled libraries' folder)
+from mcttool.cache import cache_root
 
 #: Cable kinds; every generated variant is one of them at some number of elements.
 CABLES = ("lumped", "quasi_static")
