@@ -29,6 +29,7 @@ slow depth changes, well below its noise).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -97,13 +98,21 @@ class SensorSuite:
         self.lo = np.array([s.valid_range[0] for s in self.sensors], dtype=float)
         self.hi = np.array([s.valid_range[1] for s in self.sensors], dtype=float)
         self.innovation_limit = np.array([s.innovation_limit for s in self.sensors], dtype=float)
+        self._cycle = math.lcm(*(int(s.period) for s in self.sensors))
 
     def __len__(self) -> int:
         return len(self.sensors)
 
     def scheduled(self, k: int) -> np.ndarray:
-        """Boolean mask of the channels delivered at sample ``k``."""
-        return np.array([k % s.period == 0 for s in self.sensors])
+        """Boolean mask of the channels delivered at sample ``k`` (read-only: the pattern
+        repeats with the periods' least common multiple and is kept per phase)."""
+        masks = self.__dict__.setdefault("_scheduled", {})
+        phase = k % self._cycle
+        mask = masks.get(phase)
+        if mask is None:
+            mask = masks[phase] = np.array([phase % s.period == 0 for s in self.sensors])
+            mask.setflags(write=False)
+        return mask
 
     def h(self, x) -> np.ndarray:
         """Noise-free readings of absolute state ``x`` (all channels)."""

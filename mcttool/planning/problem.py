@@ -211,8 +211,8 @@ def depth_interp(depths: np.ndarray, row: np.ndarray, z) -> np.ndarray:
     return out
 
 
-def _bracket_scalar(grid: np.ndarray, x: float) -> tuple[int, float]:
-    """:func:`_bracket` of one value."""
+def bracket_scalar(grid: np.ndarray, x: float) -> tuple[int, float]:
+    """:func:`_bracket` of one value ``x`` (inside ``grid``): ``(left index, weight)``."""
     i = min(max(int(np.searchsorted(grid, x, side="right")) - 1, 0), grid.size - 2)
     lo, hi = float(grid[i]), float(grid[i + 1])
     return i, min(max((x - lo) / (hi - lo), 0.0), 1.0)
@@ -363,7 +363,7 @@ class SpeedField:
         if not self.times_s[0] - tol <= t <= self.times_s[-1] + tol:
             raise ValueError(f"time {t:.0f} s is outside the field "
                              f"[{self.times_s[0]:.0f}, {self.times_s[-1]:.0f}] s")
-        i, w = _bracket_scalar(self.times_s, t)
+        i, w = bracket_scalar(self.times_s, t)
 
         def row(values):
             return values[i] * (1.0 - w) + values[i + 1] * w

@@ -326,6 +326,35 @@ class ProfileEnvironment:
 
     # -----------------------------------------------------------------------------------------
     @classmethod
+    def of_checked_depths(cls, depths: np.ndarray, speed: np.ndarray, direction: np.ndarray,
+                          turbulence: np.ndarray | None = None, sea: SeaState | None = None):
+        """The profile of a field's rows on its own (already checked) depth table.
+
+        The closed loop makes one per sample from a field whose depths were checked when it
+        was loaded; this skips the depth table's checks and the array conversions. ``depths``
+        must be a float array that is strictly increasing and >= 0, ``speed`` and
+        ``direction`` float arrays of its length. Speeds beyond +-``SPEED_MAX`` (or NaN), a
+        non-finite direction and turbulence or a sea state are left to the constructor, which
+        checks and names them.
+        """
+        n = depths.shape[0]
+        if (turbulence is not None or (sea is not None and not isinstance(sea, SeaState))
+                or speed.shape != (n,) or direction.shape != (n,)
+                or not np.abs(speed).max() <= SPEED_MAX or not np.isfinite(direction).all()):
+            return cls(depths, speed, direction, turbulence, sea)
+        vel = np.zeros((n, 3))
+        vel[:, 0] = speed * np.cos(direction)
+        vel[:, 1] = speed * np.sin(direction)
+        env = object.__new__(cls)
+        for name, val in (("depths", depths), ("speed", speed), ("direction", direction),
+                          ("velocity", vel), ("turbulence", None), ("sea", sea)):
+            if val is not None and name != "sea":
+                val.setflags(write=False)
+            object.__setattr__(env, name, val)
+        return env
+
+    # -----------------------------------------------------------------------------------------
+    @classmethod
     def linear(cls, e, z: float, z_max: float = 325.0, sea: SeaState | None = None):
         """The linear profile of ``e = [U_c, dU_dz, chi_c]`` about the depth ``z`` (m), on the
         table ``[0, z_max]`` (exact: the driver interpolates linearly)."""

@@ -9,9 +9,11 @@ field's direction over its record in the planning depth range.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mcttool.planning.problem import depth_interp
+from mcttool.planning.problem import bracket_scalar
 
 __all__ = ["FieldEnvironment", "OceanEnvironment", "SampleLog", "Turbulence", "inflow_direction",
            "mooring_axis", "turbulence_profile"]
@@ -73,23 +75,33 @@ class FieldEnvironment:
         z_lo = max(depth_m - SHEAR_STEP_M, float(f.depths[0]))
         z_hi = min(depth_m + SHEAR_STEP_M, float(f.depths[-1]))
         rows = f.rows_at(t) if hasattr(f, "rows_at") else None
-        if rows is not None:
-            _check_depths(f, min(z_lo, depth_m), max(z_hi, depth_m))
-            speeds = depth_interp(f.depths, rows[0], [z_lo, depth_m, z_hi])
-        else:
+        if rows is None:
             speeds = f.speed_at([t], [z_lo, depth_m, z_hi])[0]
-        u_c = float(speeds[1])
-        shear = float((speeds[2] - speeds[0]) / (z_hi - z_lo))
+            u_lo, u_c, u_hi = (float(v) for v in speeds)
+        else:
+            _check_depths(f, min(z_lo, depth_m), max(z_hi, depth_m))
+            # once per sample: the brackets of depth_interp in scalars
+            at = bracket_scalar(f.depths, depth_m)
+            u_lo, u_c, u_hi = (_at_bracket(rows[0], b) for b in
+                               (bracket_scalar(f.depths, z_lo), at,
+                                bracket_scalar(f.depths, z_hi)))
+        shear = (u_hi - u_lo) / (z_hi - z_lo)
         shear = max(shear, -0.8 * u_c / max(self.z_anchor - depth_m, 1.0))
         chi = 0.0
         if self._has_direction:
             if rows is not None:
-                d = float(np.arctan2(depth_interp(f.depths, rows[1], depth_m)[0],
-                                     depth_interp(f.depths, rows[2], depth_m)[0]))
+                d = math.atan2(_at_bracket(rows[1], at), _at_bracket(rows[2], at))
             else:
                 d = float(f.direction_at([t], [depth_m])[0, 0])
-            chi = float(np.angle(np.exp(1j * (d - self.axis))))     # wrapped to (-pi, pi]
+            a = d - self.axis
+            chi = math.atan2(math.sin(a), math.cos(a))       # wrapped to (-pi, pi]
         return np.array([u_c, shear, chi])
+
+
+def _at_bracket(row: np.ndarray, bracket: tuple[int, float]) -> float:
+    """``row`` interpolated at a bracket of :func:`bracket_scalar` (depth_interp's arithmetic)."""
+    j, w = bracket
+    return float(row[j] * (1.0 - w) + row[j + 1] * w)
 
 
 def _check_depths(field, z_lo: float, z_hi: float) -> None:
@@ -249,6 +261,8 @@ class OceanEnvironment:
         keep = z <= z_anchor
         keep[min(np.count_nonzero(keep), z.size - 1)] = True        # one depth at or below it
         self.depths = z[keep]
+        from mcttool.plant.environment import ProfileEnvironment
+        ProfileEnvironment(self.depths, np.zeros(self.depths.size), 0.0)   # checks the table once
         self.sea = sea
         self.turbulence = turbulence
         self._log = SampleLog()
@@ -285,7 +299,7 @@ class OceanEnvironment:
             inflow = inflow_direction(self.depths, speed, d, turb, depth)
         sea = None if self.sea is None else self.sea.at(t, self.axis)
         self._log.add(sea, inflow)
-        return ProfileEnvironment(self.depths, speed, d, turbulence=turb, sea=sea)
+        return ProfileEnvironment.of_checked_depths(self.depths, speed, d, turb, sea)
 
     def record(self) -> dict:
         """Per sample the loop asked for: H_s and, with turbulence, the inflow direction."""

@@ -346,7 +346,7 @@ def _record(rec: _Recorder, k: int, plant, x, u, u_prev, e, environment, diag, r
 
 def _pump_power_w(u_prev, u, depth_tanks_m: float, params, Ts: float) -> float:
     """Mean pumping power of one sample, W: each tank's rise of air fill costs, flooding is free."""
-    rise = np.clip(np.asarray(u[:2]) - np.asarray(u_prev[:2]), 0.0, None).sum()
+    rise = max(float(u[0]) - float(u_prev[0]), 0.0) + max(float(u[1]) - float(u_prev[1]), 0.0)
     return float(pump_energy_j(rise, depth_tanks_m, params)) / Ts
 
 

@@ -28,6 +28,7 @@ frame, whose X axis is the mooring axis.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -119,20 +120,26 @@ class SeaSchedule:
         """The sea state (compass directions) at time ``t`` (s)."""
         if len(self.states) == 1:
             return self.states[0]
-        i = int(np.clip((t - self.t0_s) // self.block_s, 0, len(self.states) - 1))
+        i = int(min(max((t - self.t0_s) // self.block_s, 0), len(self.states) - 1))
         return self.states[i]
 
     def at(self, t: float, axis_rad: float = 0.0) -> SeaState:
         """The sea state at ``t`` in the plant's frame (X along the mooring axis ``axis_rad``,
         a compass direction in rad)."""
-        s = self.state_at(t)
-        if s.calm or axis_rad == 0.0:
-            return s
-        rel = float(np.mod(s.direction_deg - np.degrees(axis_rad), 360.0))
-        return SeaState(s.hs, 0.0 if rel >= 360.0 else rel, seed=s.seed)
+        return _in_plant_frame(self.state_at(t), float(axis_rad))
 
     def hs_at(self, t: float) -> float:
         return float(self.state_at(t).hs)
+
+
+@lru_cache(maxsize=256)
+def _in_plant_frame(s: SeaState, axis_rad: float) -> SeaState:
+    """``s`` with its direction from the mooring axis ``axis_rad`` (rad); one object per state
+    and axis, so that the plant packs each state's waves once."""
+    if s.calm or axis_rad == 0.0:
+        return s
+    rel = float(np.mod(s.direction_deg - np.degrees(axis_rad), 360.0))
+    return SeaState(s.hs, 0.0 if rel >= 360.0 else rel, seed=s.seed)
 
 
 def sea_schedule(name: str, *, seed: int = 0, t0_s: float = 0.0,

@@ -417,6 +417,7 @@ class Supervisor:
             old = self._window
             out = self.forecast(t, z, s.anticipation_horizon_s + s.forecast_period_s)
             self._window = (t, *_checked_window(out, t))
+            self._window_range = (float(self._window[2].min()), float(self._window[2].max()))
             if old is not None:
                 # a revised forecast of the present is no change of the current: the
                 # followed speed moves with the revision
@@ -436,9 +437,11 @@ class Supervisor:
         """Whether any speed of the forecast window could take the predicted depth beyond the
         guard band (a bound that spares the per-sample prediction on most samples)."""
         s = self.settings
-        speeds = self._window[2]
-        dz = self.gains.excursion(np.array([speeds.min(), speeds.max()]) - self._speed_followed)
-        return bool(z + dz.min() < s.z_min_m + s.guard_m or z + dz.max() > s.z_max_m - s.guard_m)
+        lo, hi = self._window_range
+        # the excursion is linear in the speed: its extremes lie at the window's extremes
+        dz = (self.gains.dz_dU * (lo - self._speed_followed),
+              self.gains.dz_dU * (hi - self._speed_followed))
+        return bool(z + min(dz) < s.z_min_m + s.guard_m or z + max(dz) > s.z_max_m - s.guard_m)
 
     def _follow(self, speed_now: float) -> None:
         """Low-pass the forecast speed of the present over the surge-heave lag (first order):
@@ -446,7 +449,7 @@ class Supervisor:
         if self._speed_followed is None:
             self._speed_followed = speed_now
         lag = self.settings.anticipation_lag_s
-        a = np.exp(-self.Ts / lag) if lag > 0 else 0.0
+        a = math.exp(-self.Ts / lag) if lag > 0 else 0.0
         self._speed_followed = a * self._speed_followed + (1.0 - a) * speed_now
 
     def _predicted_depths(self, z: float, speed_from: float, speed: np.ndarray) -> np.ndarray:
@@ -532,8 +535,9 @@ class Supervisor:
         if lim is None:            # fixed from the reset on (the trim's torque and inputs)
             lim = self._hold_limits = self.limits
         du = lim.du_max
-        u = np.clip(u, self._u_prev - du, self._u_prev + du)
-        u = np.clip(u, lim.u_min, lim.u_max)
+        # np.clip's arithmetic (bounds in order) without its dispatch, twice per sample
+        u = np.minimum(np.maximum(u, self._u_prev - du), self._u_prev + du)
+        u = np.minimum(np.maximum(u, lim.u_min), lim.u_max)
         self._u_prev = u
         return u
 

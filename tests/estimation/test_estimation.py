@@ -113,3 +113,14 @@ def test_default_disturbance_model_is_square_on_the_steady_channels(model, sysd)
     d = mct_disturbance_model(np.asarray(sysd.B))
     assert d.n == 7
     assert "pressure_depth" not in d.output_channels
+
+
+def test_schedule_repeats_over_the_periods_cycle():
+    suite = SensorSuite([state_sensor("a", "z", "m", 1.0, period=1),
+                         state_sensor("b", "z", "m", 1.0, period=3),
+                         state_sensor("c", "z", "m", 1.0, period=5)])
+    for k in range(0, 61):
+        expected = np.array([True, k % 3 == 0, k % 5 == 0])
+        mask = suite.scheduled(k)
+        assert np.array_equal(mask, expected), k
+        assert not mask.flags.writeable        # the kept pattern cannot be changed by a caller

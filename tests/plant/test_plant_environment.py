@@ -283,3 +283,28 @@ def test_unresolvable_sea_state(lumped, trim):
     env = ProfileEnvironment.linear(trim.e_eq, 50.0, sea=SEA_STATES["normal"])
     with pytest.raises(ValueError, match=r"needs integrator sub-steps <= 0.314 s \(period / 10\); the step uses 0.5 s"):
         lumped.step(x, trim.u_eq, env, 2.0, settings=coarse)
+
+
+def test_profile_of_checked_depths_equals_the_constructor():
+    z = np.arange(0.0, 330.0, 5.0)
+    speed = np.linspace(2.1, -0.3, z.size)           # a deep reversal
+    direction = np.linspace(0.4, -2.9, z.size)
+    sea = SEA_STATES["irma"]
+    full = ProfileEnvironment(z, speed, direction, sea=sea)
+    fast = ProfileEnvironment.of_checked_depths(z.copy(), speed.copy(), direction.copy(), sea=sea)
+    for name in ("depths", "speed", "direction", "velocity"):
+        assert np.array_equal(getattr(fast, name), getattr(full, name)), name
+        assert not getattr(fast, name).flags.writeable
+    assert fast.sea is sea and fast.turbulence is None
+    assert np.array_equal(fast.pack(), full.pack())
+
+
+@pytest.mark.parametrize("speed, direction, text", [
+    ([1.0, 5.0], [0.0, 0.0], r"speed 5 m/s at 100 m is outside"),
+    ([1.0, np.nan], [0.0, 0.0], "speed has non-finite entries"),
+    ([1.0, 2.0], [0.0, np.inf], "direction has non-finite entries"),
+])
+def test_profile_of_checked_depths_still_names_bad_values(speed, direction, text):
+    with pytest.raises(ValueError, match=text):
+        ProfileEnvironment.of_checked_depths(np.array([0.0, 100.0]), np.array(speed),
+                                             np.array(direction))
