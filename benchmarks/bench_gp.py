@@ -20,11 +20,12 @@
 lobes, 3 % of ensembles lost); the truth stays complete. ``--kernel`` picks the GP kernel,
 ``--adapt-signal-scale`` turns on ``GPSettings.adapt_signal_scale``.
 
-``--kernel components`` (section fields only) scores the two-component GP instead, the planner
-forecaster ``"gp_uv"`` (:class:`mcttool.ocean.gp_components.ComponentGP`, default settings, one
+``--kernel components`` scores the two-component GP instead, the planner forecaster
+``"gp_uv"`` (:class:`mcttool.ocean.gp_components.ComponentGP`, default settings, one
 :class:`~mcttool.ocean.gp.SpatioTemporalGP` per velocity component, each with the default
-kernel) fitted on the record's ``east`` and ``north`` over the same training days, on the same
-origins, depths and speed truth as the speed GP:
+kernel) fitted on the training field's ``east`` and ``north``, on the same origins, depths and
+speed truth as the speed GP. On a separable field it is conditioned on the same independent
+realisation (``--heldout-seed``), deliberately another record (``allow_other_field=True``):
 
 * its speed forecast is the forecast's ``mean``, the mean speed of ``ComponentGP.n_samples``
   (400) seeded draws (seed ``ComponentGP.seed``, 0) per cell from the two components'
@@ -285,19 +286,25 @@ def _speed_interval(fc, n_draws, seed):
     return lo.reshape(fc.east_mean.shape), hi.reshape(fc.east_mean.shape)
 
 
-def run_components(field="summer", quick=False, gaps=False, adapt_signal_scale=False):
+def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=False,
+                   gaps=False, adapt_signal_scale=False):
     """The two-component GP's speed forecasts, scored as :func:`run` scores the speed GP's."""
     from mcttool.ocean.gp_components import COMPONENTS, ComponentGP
 
-    if field not in SECTION_FIELDS:
-        raise ValueError(f"--kernel components needs a section field ({', '.join(SECTION_FIELDS)}),"
-                         f" got {field!r}")
-    train, held, first_s, last_s, _ = _fields(field, 4242, 12.0, quick)
+    if field not in SEPARABLE_FIELDS + SECTION_FIELDS:
+        raise ValueError(f"field {field!r} is not one of "
+                         f"{', '.join(SEPARABLE_FIELDS + SECTION_FIELDS)}")
+    train, held, first_s, last_s, other_record = _fields(field, heldout_seed, heldout_days,
+                                                         quick)
     truth_field = held
-    if gaps:                      # the training days are part of the record: the same gaps
-        offset_s = float((train.t0 - held.t0) / np.timedelta64(1, "s"))
-        held = _with_adcp_gaps(held, seed=2, components=True)
-        train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
+    if gaps:
+        if other_record:
+            train = _with_adcp_gaps(train, seed=1, components=True)
+            held = _with_adcp_gaps(held, seed=2, components=True)
+        else:                     # the training days are part of the record: the same gaps
+            offset_s = float((train.t0 - held.t0) / np.timedelta64(1, "s"))
+            held = _with_adcp_gaps(held, seed=2, components=True)
+            train = held.sel_time(offset_s, offset_s + float(train.times_s[-1]))
     _log(f"fitting the two-component GP on {train} ...")
     gp = ComponentGP(adapt_signal_scale=bool(adapt_signal_scale))
     start, cpu0 = time.perf_counter(), time.process_time()
@@ -323,7 +330,9 @@ def run_components(field="summer", quick=False, gaps=False, adapt_signal_scale=F
     gpr, sk_fit_s, sk_n = _largest_sklearn(train, mu, sd, fit_s, seed=1)
     kernel = gpr.kernel_
 
-    gp.forecast(origins[0], 86400.0, held.depths, observed=held)    # builds the cached systems
+    # An independent realisation on the training dates is another record by design.
+    gp.forecast(origins[0], 86400.0, held.depths, observed=held,
+                allow_other_field=other_record)                 # builds the cached systems
     times_ms, fc_ms, int_ms, cpu_ms = [], [], [], []
     sq_gp = sq_vec = sq_p = sq_sk = 0.0
     inside = inside_gauss = count = 0
@@ -331,7 +340,8 @@ def run_components(field="summer", quick=False, gaps=False, adapt_signal_scale=F
     comp = {c: {"sq": 0.0, "inside": 0} for c in COMPONENTS}
     for k, t0 in enumerate(origins):
         t, c = time.perf_counter(), time.process_time()
-        fc = gp.forecast(t0, 86400.0, held.depths, observed=held)
+        fc = gp.forecast(t0, 86400.0, held.depths, observed=held,
+                         allow_other_field=other_record)
         t_mid = time.perf_counter()
         lo, hi = _speed_interval(fc, gp.n_samples, gp.seed)
         t_end = time.perf_counter()
@@ -374,11 +384,13 @@ def run_components(field="summer", quick=False, gaps=False, adapt_signal_scale=F
         "speed_draws": gp.n_samples, "draw_seed": gp.seed, "scored_cells": int(count),
         "sklearn_points": int(sk_n), "sklearn_fit_s": sk_fit_s,
         "sklearn_time_ratio": sk_fit_s / fit_s, "gp_cells": int(np.isfinite(train.speed).sum()),
-        "n_origins": int(origins.size), "horizon_s": 86400.0, "shear": None, "field": field,
-        "kind": "section", "kernel": "components",
+        "n_origins": int(origins.size), "horizon_s": 86400.0,
+        "shear": field if field in SEPARABLE_FIELDS else None, "field": field,
+        "kind": "separable" if field in SEPARABLE_FIELDS else "section", "kernel": "components",
         "component_kernel": gp.gps["east"].settings.kernel,
         "gp_hyperparameters": gp.hyperparameters(),
         "gp_train_days": float(train.times_s[-1] + train.dt_s) / 86400.0,
+        "heldout_seed": heldout_seed if other_record else None,
         "gp_iterations": {c: info[c]["iterations"] for c in COMPONENTS},
         "gp_evaluations": {c: info[c]["evaluations"] for c in COMPONENTS},
         "gp_status": {c: info[c]["status"] for c in COMPONENTS},
@@ -420,11 +432,11 @@ def main(argv=None):
                     help="separable field by its shear (same as --field low|high)")
     ap.add_argument("--kernel", choices=("separable", "two_scale", "components"), default=None,
                     help="GP kernel (default: GPSettings' default); components: the "
-                         "two-component GP ('gp_uv'), section fields only")
+                         "two-component GP ('gp_uv')")
     ap.add_argument("--adapt-signal-scale", action="store_true",
                     help="scale the signal variance per forecast window (GPSettings)")
     ap.add_argument("--heldout-seed", type=int, default=4242,
-                    help="seed of the held-out realisation (separable fields)")
+                    help="seed of the held-out realisation (separable fields, both GPs)")
     ap.add_argument("--quick", action="store_true", help="8 training days (smoke run)")
     ap.add_argument("--gaps", action="store_true",
                     help="ADCP-like data loss: top 50 m and 3 %% of ensembles missing")
@@ -432,11 +444,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
     if args.kernel == "components":
-        if name not in SECTION_FIELDS:
-            print(f"bench_gp: --kernel components needs a section field "
-                  f"({', '.join(SECTION_FIELDS)}), got {name!r}", file=sys.stderr)
-            return 1
-        res = run_components(name, quick=args.quick, gaps=args.gaps,
+        res = run_components(name, args.heldout_seed, quick=args.quick, gaps=args.gaps,
                              adapt_signal_scale=args.adapt_signal_scale)
         if args.json:
             print(json.dumps(res))

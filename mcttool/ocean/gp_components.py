@@ -180,16 +180,35 @@ class ComponentGP:
             raise RuntimeError("ComponentGP.fit(field) must run before forecasting")
 
     def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None,
-                 include_noise=True) -> ComponentForecast:
-        """Forecast both components and combine them (arguments as
-        :meth:`SpatioTemporalGP.forecast`)."""
+                 include_noise=True, allow_other_field=False) -> ComponentForecast:
+        """Forecast both components and combine them into speed and direction.
+
+        Parameters
+        ----------
+        t0_s, horizon_s, depths, dt_s, include_noise
+            As in :meth:`SpatioTemporalGP.forecast` (s, s, m, s).
+        observed : CurrentField, optional
+            Conditioning data with ``east`` and ``north`` (same bins and step as the training
+            field); default the training field. Where it covers the training period each
+            component must hold the training data (the fingerprint each component GP stored at
+            fit), else ValueError.
+        allow_other_field : bool
+            Condition on a record other than the training one (e.g. an independent held-out
+            realisation on the same grid and dates) without the fingerprint check; passed to
+            both component GPs.
+
+        Returns
+        -------
+        ComponentForecast
+        """
         self._require_fit()
         parts = {}
         for name in COMPONENTS:
             offset, scale = self.maps[name]
             obs = self._observed_component(observed, name)
             fc = self.gps[name].forecast(t0_s, horizon_s, depths, dt_s=dt_s, observed=obs,
-                                         include_noise=include_noise)
+                                         include_noise=include_noise,
+                                         allow_other_field=allow_other_field)
             parts[name] = (fc, fc.mean / scale + offset, fc.std / scale)
         (fe, me, se), (fn, mn, sn) = parts["east"], parts["north"]
         speed, speed_std, direction, dir_std = combine_components(me, se, mn, sn,
@@ -201,13 +220,24 @@ class ComponentGP:
                                  + fn.n_conditioning, std_exact=fe.std_exact and fn.std_exact)
 
     def sample_speeds(self, t0_s, horizon_s, depths, n, seed, dt_s=None,
-                      observed=None) -> np.ndarray:
-        """``n`` posterior draws of the speed from ``t0_s``, (n, n_t, n_z) m/s.
+                      observed=None, allow_other_field=False) -> np.ndarray:
+        """``n`` posterior draws of the speed from ``t0_s``.
 
         One joint draw of each component (:meth:`SpatioTemporalGP.sample_fields`, Matheron's
         rule; seeds ``seed`` and ``seed + 1``), combined as ``sqrt(east^2 + north^2)``. The
         components are independent in this model, so these are exact draws of its speed
-        (measurement noise and turbulence excluded). Arguments as :meth:`forecast`.
+        (measurement noise and turbulence excluded).
+
+        Parameters
+        ----------
+        t0_s, horizon_s, depths, dt_s, observed, allow_other_field
+            As in :meth:`forecast`.
+        n : int, >= 1
+        seed : int
+
+        Returns
+        -------
+        ndarray (n, n_t, n_z), m/s
         """
         self._require_fit()
         parts = []
@@ -215,7 +245,8 @@ class ComponentGP:
             offset, scale = self.maps[name]
             obs = self._observed_component(observed, name)
             y = self.gps[name].sample_fields(t0_s, horizon_s, depths, n, int(seed) + i,
-                                             dt_s=dt_s, observed=obs)
+                                             dt_s=dt_s, observed=obs,
+                                             allow_other_field=allow_other_field)
             parts.append(y / scale + offset)
         return np.hypot(parts[0], parts[1])
 

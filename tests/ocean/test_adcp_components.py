@@ -107,3 +107,34 @@ def test_synthetic_instrument_file_reads_back_with_its_geometry(tmp_path):
     assert rep.preset == "generic"
     assert rep.removed["instrument_depth"] == 3 * f.depths.size      # the deck ensembles
     assert rep.removed["side_lobe"] > 0 and rep.removed["spike"] >= 4
+
+
+def test_component_gp_refuses_another_record_unless_allowed():
+    field = _reversing_tide()
+    train = field.sel_time(0.0, 3 * 86400.0)
+    gp = ComponentGP(window_days=1.0, max_iter=40).fit(train)
+    # Another realisation on the same grid and dates: a weaker tide, other noise.
+    rng = np.random.default_rng(7)
+    east = 0.6 * field.ds["east"].values + 0.03 * rng.standard_normal(field.speed.shape)
+    north = 0.6 * field.ds["north"].values + 0.03 * rng.standard_normal(field.speed.shape)
+    other = CurrentField.from_arrays(field.times, field.depths, np.hypot(east, north), east,
+                                     north, attrs=field.ds.attrs)
+    t0, horizon = 2.5 * 86400.0, 6 * 3600.0
+    refusal = ("is not the record this GP was fitted on: .* of .* fingerprint cells differ by "
+               "more than 0.001 m/s")
+    with pytest.raises(ValueError, match=refusal):
+        gp.forecast(t0, horizon, field.depths, observed=other)
+    with pytest.raises(ValueError, match=refusal):
+        gp.sample_speeds(t0, horizon, field.depths, 3, seed=0, observed=other)
+    own = gp.forecast(t0, horizon, field.depths, observed=field)
+    fc = gp.forecast(t0, horizon, field.depths, observed=other, allow_other_field=True)
+    assert np.all(np.isfinite(fc.mean)) and np.all(fc.std > 0)
+    # Conditioned on the weaker tide, the forecast follows it, not the training record: at the
+    # origin the component means are those of each record's last measured profile.
+    np.testing.assert_allclose(fc.north_mean[0], other.ds["north"].values[120], atol=0.1)
+    assert np.max(np.abs(fc.north_mean[0] - own.north_mean[0])) > 0.2
+    draws = gp.sample_speeds(t0, horizon, field.depths, 3, seed=0, observed=other,
+                             allow_other_field=True)
+    own_draws = gp.sample_speeds(t0, horizon, field.depths, 3, seed=0, observed=field)
+    assert draws.shape == own_draws.shape == (3, fc.times_s.size, field.depths.size)
+    assert np.max(np.abs(draws - own_draws)) > 0.1

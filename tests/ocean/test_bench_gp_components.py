@@ -35,11 +35,24 @@ def test_speed_interval_is_far_from_zero_for_a_strong_flow():
     np.testing.assert_allclose([lo[0, 0], hi[0, 0]], [2.0 - 0.196, 2.0 + 0.196], atol=0.01)
 
 
-def test_components_refuse_a_separable_field(capsys):
-    assert bench_gp.main(["--field", "low", "--kernel", "components"]) == 1
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1
-    assert "--kernel components needs a section field (summer, winter), got 'low'" in err
+def test_components_refuse_an_unknown_field():
+    with pytest.raises(ValueError, match="field 'spring' is not one of low, high, summer, winter"):
+        bench_gp.run_components("spring", quick=True)
+
+
+@pytest.mark.slow   # two quick benchmark runs with their scikit-learn sizing: minutes
+def test_quick_components_run_on_a_separable_field_conditions_on_the_heldout_realisation():
+    # The held-out realisation (seed 4242) covers the training dates with other data: the
+    # component GPs forecast from it, as the speed GP does, instead of refusing it.
+    speed = bench_gp.run("low", quick=True)
+    comp = bench_gp.run_components("low", quick=True)
+    assert comp["kind"] == speed["kind"] == "separable" and comp["heldout_seed"] == 4242
+    assert comp["n_origins"] == speed["n_origins"] and comp["gp_bins"] == speed["gp_bins"]
+    assert comp["scored_cells"] == speed["n_origins"] * 144 * speed["gp_bins"]
+    # The same held-out truth and conditioning record: persistence scores the same.
+    assert comp["rmse"]["persistence"] == speed["rmse"]["persistence"]
+    assert all(np.isfinite(v) and v > 0 for v in comp["rmse"].values())
+    assert 0.0 < comp["coverage95"] <= 1.0
 
 
 @pytest.mark.slow   # two quick benchmark runs with their scikit-learn sizing: minutes
