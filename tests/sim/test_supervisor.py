@@ -292,3 +292,70 @@ def test_anticipation_ends_a_lag_after_the_change_has_arrived(fast_trim, design_
     t, modes, _ = _anticipating(fast_trim, design_gains, speed, DROP_S + 400.0)
     assert modes[t == DROP_S + 298.0] == 4.0
     assert (modes[t >= DROP_S + 300.0] == 0.0).all()
+
+
+def _anticipating_along(trim, gains, speed, depth, until_s):
+    """As :func:`_anticipating`, with the estimated depth ``depth(t)`` (m); the inputs, modes
+    and the supervisor."""
+    inner = _KnownState(trim)
+    sup = Supervisor(inner)
+    sup.gains = gains
+
+    def forecast(t_s, depth_m, horizon_s):
+        times = t_s + np.arange(0.0, horizon_s + 2.0, 2.0)
+        return times, speed(times)
+
+    sup.use_forecast(forecast)
+    sup.reset(trim)
+    t = inner.Ts * np.arange(int(until_s / inner.Ts) + 1)
+    steps = _steps(sup, inner, [(depth(tk), 0.0) for tk in t])
+    return t, np.array([u for u, _ in steps]), np.array([m for _, m in steps]), sup
+
+
+@pytest.mark.parametrize("bound", ["top", "bottom"])
+def test_no_anticipation_starts_during_a_descent_or_an_ascent(fast_trim, design_gains, bound):
+    """A forecast change of 0.05 m/s at DROP_S moves the quasi-static depth by dz/dU * 0.05
+    = 12 m: from 40 m (a drop) or 200 m (a rise) beyond the guard band, due about 20 s
+    before the change (half its pumping time). A descent (ascent) runs from 900 s: one sample
+    beyond the guard band, then 0.5 m inside it, where the hysteresis keeps it on while the
+    change becomes due; at 1100 s the depth is 20 m further inside, where the change no
+    longer takes it beyond the band. No anticipation starts during the action (module
+    docstring, docs/user_guide/seas.md), and after it the change is no reason for one: the
+    log holds the one action, and the inputs after it are the inner controller's."""
+    s = SupervisorSettings()
+    sign = 1.0 if bound == "top" else -1.0           # top: a drop lifts; bottom: a rise sinks
+    edge = s.z_min_m + s.guard_m if bound == "top" else s.z_max_m - s.guard_m
+    start = 40.0 if bound == "top" else 200.0
+    kind, code = ("descend", 1.0) if bound == "top" else ("ascend", 2.0)
+
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.9 - sign * 0.05)
+
+    # Held at the start depth, the change is acted on shortly before it arrives.
+    t, _, modes, sup = _anticipating_along(fast_trim, design_gains, speed, lambda tk: start,
+                                           1100.0)
+    started = t[np.argmax(modes == 4.0)]
+    assert DROP_S - 60.0 < started < DROP_S and sup.log == [(started, "anticipate")]
+
+    def depth(tk):
+        if tk < 900.0:
+            return start
+        if tk < 902.0:
+            return edge - sign * 0.5                 # beyond the guard band: the action starts
+        if tk < 1100.0:
+            return edge + sign * 0.5                 # inside, within hysteresis_m: it goes on
+        return edge + sign * 20.0
+
+    t, u, modes, sup = _anticipating_along(fast_trim, design_gains, speed, depth, 1400.0)
+    during = (t >= 900.0) & (t < 1100.0)
+    assert (modes[during] == code).all() and (modes[~during] == 0.0).all()
+    assert sup.log == [(900.0, kind)]
+    assert sup.diagnostics()["counters"]["supervisor_anticipate"] == 0
+    # After the action the tanks return toward the trim's fill at the slew limit (the inner
+    # controller's inputs), not held or moved on by an anticipation.
+    du = fast_trim.params.fill_rate_max * 2.0
+    after = t >= 1100.0
+    back = np.abs(np.diff(u[after, 0]))
+    moving = np.abs(u[after, 0][1:] - fast_trim.u_eq[0]) > 1e-12
+    assert moving.sum() > 50
+    np.testing.assert_allclose(back[moving], du, rtol=1e-9)
