@@ -9,7 +9,8 @@
   cleaned field; a QC keeping too little exits 1 naming the rule that removed most;
 * ``fit``: check the record's coverage, fit the spatio-temporal GP (speed, or one per velocity
   component with ``--model uv``), save it as JSON;
-* ``forecast``: forecast from a saved GP, write mean/std (and direction for ``uv``) as NetCDF.
+* ``forecast``: forecast from a saved GP (on a record at another step than the fit's, resampled
+  to it first, as ``fit --dt`` did), write mean/std (and direction for ``uv``) as NetCDF.
 
 With ``--json`` each prints one JSON object on stdout; progress goes to stderr.
 """
@@ -397,6 +398,14 @@ def _cmd_forecast(args) -> int:
     if args.t0_hours is not None:   # the GP conditions on the data up to t0
         check_range("--t0-hours", args.t0_hours, 0.0, float(field.times_s[-1]) / 3600.0, "h")
     gp = _load_model(path, field)
+    step = (gp.gps["east"] if hasattr(gp, "gps") else gp)._dt
+    if field.times_s.size > 1 and abs(field.dt_s - step) > 0.01 * step:
+        # `ocean fit --dt` fitted the GP on the record resampled to its step; the observations
+        # it conditions on are put on the same grid the same way.
+        _log(f"resampling the record from its {field.dt_s:g} s step to the model's fitted "
+             f"step {step:g} s")
+        field = field.resample(step)
+        gp = _load_model(path, field)
     t0 = args.t0_hours * 3600.0 if args.t0_hours is not None else float(field.times_s[-1])
     for msg in coverage.gp_time_scale_warnings(field, None, args.horizon_hours * 3600.0):
         _log(f"warning: {msg}")

@@ -23,3 +23,22 @@ def test_forecast_with_a_gp_of_another_record_exits_1(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert out == "" and "is not the record this GP was fitted on" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_forecast_resamples_the_record_to_the_step_the_fit_resampled_to(tmp_path, capsys):
+    # `ocean fit FILE --dt 1800` then `ocean forecast FILE` (docs/user_guide/ocean.md): the
+    # 10-minute record is put on the model's 30-minute grid before conditioning.
+    field = tmp_path / "s.nc"
+    assert main(["ocean", "synth", "--days", "2", "--dz", "50", "--seed", "3",
+                 "--out", str(field), "--json"]) == 0
+    model = tmp_path / "gp.json"
+    assert main(["ocean", "fit", str(field), "--dt", "1800", "--window-days", "0.5",
+                 "--max-iter", "3", "--save", str(model), "--json"]) == 0
+    capsys.readouterr()
+    assert main(["ocean", "forecast", str(field), "--model", str(model), "--t0-hours", "30",
+                 "--horizon-hours", "2", "--out", str(tmp_path / "f.nc"), "--json"]) == 0
+    out, err = capsys.readouterr()
+    result = json.loads(out)
+    assert result["t0_s"] == 30 * 3600.0
+    assert result["n_times"] == 5   # t0 .. t0 + 2 h every 1800 s, the fitted step
+    assert "from its 600 s step to the model's fitted step 1800 s" in err
