@@ -1,6 +1,6 @@
 """The README's overview figure, drawn from a 24 h study folder.
 
-Left: the true current over time and depth for one shear profile, with the depth path of the
+Left: the true current over time and depth for one profile of the study, with the depth path of the
 shipped DQN planner and of the fixed 50 m baseline (each closed on the nonlinear plant by the
 Kalman filter and the MPC). Right: the cumulative net energy of the two runs, with the gain from
 the study's ``summary.json``.
@@ -11,7 +11,7 @@ the study's ``summary.json``.
 
 Usage::
 
-    python examples/make_readme_figure.py --from study-out [--profile high]
+    python examples/make_readme_figure.py --from study-out [--profile summer]
     python examples/make_readme_figure.py            # runs the 24 h study first
 """
 
@@ -32,14 +32,20 @@ ENERGY_COLORS = {"dqn": "C0", "fixed_50m": "C1"}
 LABELS = {"dqn": "DQN planner", "fixed_50m": "fixed 50 m"}
 
 
-def draw(study: Path, out: Path, profile: str = "high") -> Path:
-    """Draw the overview of ``profile`` from the study folder ``study`` into ``out``."""
+def draw(study: Path, out: Path, profile: str | None = None) -> Path:
+    """Draw the overview of ``profile`` (default: the study's first) from ``study`` into ``out``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     summary = json.loads((study / "summary.json").read_text())
-    ds = xr.open_dataset(study / "results.nc").sel(profile=profile)
+    ds = xr.open_dataset(study / "results.nc")
+    profiles = [str(p) for p in ds["profile"].values]
+    profile = profiles[0] if profile is None else profile
+    if profile not in profiles:
+        raise SystemExit(f"{study}: profile {profile!r} is not in the study; it has "
+                         f"{', '.join(profiles)}")
+    ds = ds.sel(profile=profile)
     t0 = float(ds.attrs.get("t0_s", ds["time"].values[0]))
     hours = (ds["time"].values - t0) / 3600.0
     Ts = float(ds.attrs["Ts"])
@@ -61,7 +67,8 @@ def draw(study: Path, out: Path, profile: str = "high") -> Path:
                     label=label)
     ax_map.invert_yaxis()
     ax_map.set(xlim=(0, hours[-1]), xlabel="time [h]", ylabel="depth [m]",
-               title=f"{profile} shear: current and turbine depth")
+               title=f"{profile}{' shear' if profile in ('low', 'high') else ''}: current and "
+                     "turbine depth")
     ax_map.legend(loc="lower right", fontsize=8, facecolor="0.85")
 
     for name, label in LABELS.items():
@@ -86,7 +93,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="an existing study folder (else the 24 h study runs first)")
     parser.add_argument("--study-out", type=Path, default=Path("study-out"),
                         help="where the study is written when --from is not given")
-    parser.add_argument("--profile", default="high", help="shear profile shown (high)")
+    parser.add_argument("--profile", default=None,
+                        help="profile shown (default: the study's first, summer in the default "
+                             "study)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="the PNG written")
     args = parser.parse_args(argv)
 
