@@ -163,11 +163,14 @@ def energy_metrics(ds: xr.Dataset) -> dict:
     err = (ds["z"] - ds["z_ref"]).values
     # the shaped reference of sample k is the target of k+1: compare z_{k+1} with it
     err_shaped = ds["z"].values[1:] - ds["z_ref_shaped"].values[:-1]
+    # a controller without a shaped reference (a user's PI) records it as NaN: NaN, no warning
+    err_shaped = err_shaped[np.isfinite(err_shaped)]
     z = ds["z"].values
     euler = euler_deviation_deg(ds)
     return {"energy_kwh": gen - pump, "generated_kwh": gen, "pump_kwh": pump,
             "rms_tracking_error_m": float(np.sqrt(np.mean(err**2))),
-            "rms_error_to_shaped_reference_m": float(np.sqrt(np.nanmean(err_shaped**2))),
+            "rms_error_to_shaped_reference_m": (float(np.sqrt(np.mean(err_shaped**2)))
+                                                if err_shaped.size else float("nan")),
             "max_abs_euler_deg": float(euler.max()),
             "max_abs_roll_pitch_deg": float(euler[:2].max()),
             "max_abs_yaw_dev_deg": float(euler[2].max()),

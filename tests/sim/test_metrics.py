@@ -179,3 +179,18 @@ def test_energy_metrics_keep_the_yaw_out_of_roll_and_pitch():
     assert m["max_abs_euler_deg"] == pytest.approx(5.0)
     assert m["max_abs_yaw_dev_deg"] == pytest.approx(5.0)
     assert m["max_abs_roll_pitch_deg"] == pytest.approx(2.0)
+
+
+def test_a_run_without_a_shaped_reference_has_nan_error_to_it_and_no_warning():
+    # a controller that records no shaped reference (examples/user_parts.py's PI): the figure is
+    # NaN, and the study's stderr gets no "Mean of empty slice" RuntimeWarning
+    import warnings
+
+    n = 30
+    ds = _record(n, P_gen=np.zeros(n), P_pump=np.zeros(n), z_ref=np.full(n, 50.0),
+                 z_ref_shaped=np.full(n, np.nan))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = energy_metrics(ds)
+    assert np.isnan(m["rms_error_to_shaped_reference_m"])
+    assert m["rms_tracking_error_m"] == 0.0
