@@ -20,6 +20,8 @@ from pathlib import Path
 from mcttool.viz.tracking_figures import tracking_figures
 from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
+#: The four tracking scenarios (``sea-state`` holds a depth in waves: run_sea_state, not these).
+STEP_SCENARIOS = tuple(name for name in SCENARIO_NAMES if name != "sea-state")
 FIELDS = ("violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
           "qp_cold_retries",
           "steady_error_m", "settling_s", "qp_failures", "max_depth_error_m")
@@ -37,7 +39,7 @@ def main(argv=None) -> int:
     rows = {}
     for factor in factors:
         params = perturbed_params(factor=factor) if factor is not None else None
-        for name in SCENARIO_NAMES:
+        for name in STEP_SCENARIOS:
             key = name if factor is None else f"{name}_x{factor}"
             print(f"running {key} ...", file=sys.stderr, flush=True)
             ds, m = run_scenario(name, plant_params=params, seed=args.seed)
