@@ -8,7 +8,7 @@ truth; ``generated/`` is written only by ``mcttool regen``. This example
 3. compares the hash of the derivation sources with the one recorded in
    ``generated/manifest.json``: a cheap staleness test;
 4. with ``--check``, runs ``mcttool regen --check``, which regenerates in memory and compares
-   every file byte for byte (about 40 s, so the documentation build leaves it out).
+   every file byte for byte (about a minute, so the documentation build leaves it out).
 
 Regenerating for real (``mcttool regen``) rewrites ``generated/``; to try the generator without
 touching it, render into a scratch folder: ``mcttool regen --out /tmp/mct-generated``.
@@ -70,7 +70,7 @@ def hash_check() -> bool:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true",
-                        help="also run the full `mcttool regen --check` (about 40 s)")
+                        help="also run the full `mcttool regen --check` (about a minute)")
     args = parser.parse_args(argv)
     describe_models()
     show_pieces()

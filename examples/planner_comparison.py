@@ -29,7 +29,7 @@ from mcttool.planning.report import evaluate_default
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="compare depth planners on held-out days")
     parser.add_argument("--out", type=Path, default=Path("results/planner_comparison"))
-    parser.add_argument("--days", type=str, default=None, help="comma-separated held-out days (40..55)")
+    parser.add_argument("--days", type=str, default=None, help="comma-separated held-out days of the 24 h runs (40..54)")
     parser.add_argument("--forecaster", choices=("gp", "noisy_truth", "persistence"), default=None)
     args = parser.parse_args(argv)
     days = [int(d) for d in args.days.split(",")] if args.days else None

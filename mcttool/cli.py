@@ -20,8 +20,8 @@ from mcttool.cli_util import InputError
 
 # Modules that contribute sub-commands, in help order. Each defines ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
-    "mcttool.plant.cli",      # regen, trim, linearize, simulate, study (plant part)
-    "mcttool.ocean.cli",      # ocean synth|qc|fit|forecast
+    "mcttool.plant.cli",      # build, regen, trim, linearize, simulate, calibrate, study
+    "mcttool.ocean.cli",      # ocean synth|describe|qc|fit|forecast
     "mcttool.planning.cli",   # plan train|evaluate
     "mcttool.control.cli",    # track
     "mcttool.sweep.cli",      # sweep SPEC.toml (Dask)
