@@ -14,7 +14,10 @@ OUT_FILES = ("results.nc", "summary.json", "depth.png", "euler.png", "inputs.png
 #: (option, attribute) of the sea-state scenario alone: refused when set on another scenario,
 #: which would ignore them.
 _SEA_STATE_OPTIONS = (("--sea", "sea"), ("--hs", "hs"), ("--wave-dir", "wave_dir"),
-                      ("--no-supervisor", "no_supervisor"), ("--turbulence", "turbulence"))
+                      ("--no-supervisor", "no_supervisor"), ("--turbulence", "turbulence"),
+                      ("--depth", "depth"))
+#: The depth the sea-state scenario holds without --depth, m (the design depth).
+SEA_STATE_DEPTH_M = 50.0
 
 
 def register(subparsers) -> None:
@@ -35,7 +38,8 @@ def register(subparsers) -> None:
     p.add_argument("--wave-dir", type=float, default=None,
                    help="sea-state: direction the waves come from, deg from the mooring axis "
                         "(default: the record's for that H_s)")
-    p.add_argument("--depth", type=float, default=50.0, help="sea-state: depth held, m")
+    p.add_argument("--depth", type=float, default=None,
+                   help=f"sea-state: depth held, m (default {SEA_STATE_DEPTH_M:g})")
     p.add_argument("--response-table", action="store_true",
                    help="run the sea-state scenario over the H_s x depth grid of "
                         "mcttool.sim.response and write the response table (JSON) to --out "
@@ -93,7 +97,8 @@ def _run(args) -> int:
         if args.sea is None and args.hs is None:
             args.sea = "normal"
         ds, metrics = run_sea_state(args.sea, hs=args.hs, direction_deg=args.wave_dir,
-                                    depth_m=args.depth, duration_s=args.duration,
+                                    depth_m=SEA_STATE_DEPTH_M if args.depth is None
+                                    else args.depth, duration_s=args.duration,
                                     seed=args.seed, params=params,
                                     supervisor=not args.no_supervisor,
                                     turbulence_ti=args.turbulence, progress=progress)

@@ -398,7 +398,7 @@ def _cmd_forecast(args) -> int:
     if args.t0_hours is not None:   # the GP conditions on the data up to t0
         check_range("--t0-hours", args.t0_hours, 0.0, float(field.times_s[-1]) / 3600.0, "h")
     gp = _load_model(path, field)
-    step = (gp.gps["east"] if hasattr(gp, "gps") else gp)._dt
+    step = gp.step_s
     if field.times_s.size > 1 and abs(field.dt_s - step) > 0.01 * step:
         # `ocean fit --dt` fitted the GP on the record resampled to its step; the observations
         # it conditions on are put on the same grid the same way.

@@ -585,6 +585,12 @@ class SpatioTemporalGP:
         self._fingerprint = None
         self.fit_info: dict = {}
 
+    @property
+    def step_s(self) -> float:
+        """Time step of the record the GP was fitted on, s (its forecasts' default step)."""
+        self._require_fit()
+        return float(self._dt)
+
     # ---------------------------------------------------------------- kernels
     def hyperparameters(self) -> dict:
         """Current hyperparameters by name (amplitudes standardised, times s, depth m)."""

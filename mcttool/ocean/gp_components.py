@@ -262,6 +262,12 @@ class ComponentGP:
             hit = kept[name] = (observed, _component_field(observed, name, offset, scale))
         return hit[1]
 
+    @property
+    def step_s(self) -> float:
+        """Time step of the record both components were fitted on, s."""
+        self._require_fit()
+        return self.gps["east"].step_s
+
     def hyperparameters(self) -> dict:
         """``{"east": {...}, "north": {...}}``."""
         self._require_fit()

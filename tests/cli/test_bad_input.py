@@ -365,6 +365,8 @@ CASES = [
      ["--seed -1", "[0, 2**32 - 1]"]),
     ("track-hs-scenario", ["track", "--scenario", "step-down", "--hs", "2"], [],
      ["--hs", "sea-state scenario", "'step-down'"]),
+    ("track-depth-scenario", ["track", "--scenario", "step-up", "--depth", "60"], [],
+     ["--depth", "sea-state scenario", "'step-up'"]),
     ("track-supervisor-scenario", ["track", "--scenario", "ramp", "--no-supervisor"], [],
      ["--no-supervisor", "sea-state scenario"]),
     ("track-wave-dir-sea", ["track", "--scenario", "sea-state", "--wave-dir", "30"], [],
