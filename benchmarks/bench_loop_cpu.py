@@ -22,6 +22,8 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import numpy as np  # noqa: E402  (after the thread setting, before numpy's BLAS starts)
+
 
 def run_case(substep: float | None, hours: float, profile: str) -> dict:
     import dataclasses
@@ -42,10 +44,17 @@ def run_case(substep: float | None, hours: float, profile: str) -> dict:
     ds = run_one(config, profile, "fixed_50m")
     run_cpu = time.process_time() - cpu0
     loop_cpu = ds.attrs.get("cpu_s")
-    return {"substep_s": substep, "run_one_cpu_s_per_hour": run_cpu / hours,
-            "cpu_s_per_hour": None if loop_cpu is None else float(loop_cpu) / hours,
-            "wall_s_per_hour": float(ds.attrs["wall_s"]) / hours,
-            "load_avg_1min": os.getloadavg()[0]}
+    out = {"substep_s": substep, "run_one_cpu_s_per_hour": run_cpu / hours,
+           "cpu_s_per_hour": None if loop_cpu is None else float(loop_cpu) / hours,
+           "wall_s_per_hour": float(ds.attrs["wall_s"]) / hours,
+           "load_avg_1min": os.getloadavg()[0]}
+    # the MPC's whole step and its solver in the closed loop, as the run recorded them
+    for name, key in (("step_time", "make_step"), ("qp_solve_time", "qp_solve")):
+        if name in ds:
+            us = ds[name].values * 1e6
+            out[f"{key}_median_us"] = float(np.nanmedian(us))
+            out[f"{key}_p99_us"] = float(np.nanpercentile(us, 99))
+    return out
 
 
 def print_profile(substep: float | None, hours: float, profile: str, top: int) -> None:
@@ -85,12 +94,16 @@ def main(argv=None) -> int:
         print(json.dumps({"hours": args.hours, "profile": args.profile, "cases": rows}, indent=1))
         return 0
     print(f"{'sub-step s':>10s} {'run CPU s/h':>11s} {'loop CPU s/h':>12s} {'wall s/h':>9s} "
-          f"{'load':>5s}")
+          f"{'load':>5s} {'make_step us med/p99':>21s} {'QP us med/p99':>14s}")
     for r in rows:
         sub = "default" if r["substep_s"] is None else f"{r['substep_s']:.3f}"
         loop = "-" if r["cpu_s_per_hour"] is None else f"{r['cpu_s_per_hour']:.2f}"
+        step = (f"{r['make_step_median_us']:.0f}/{r['make_step_p99_us']:.0f}"
+                if "make_step_median_us" in r else "-")
+        qp = (f"{r['qp_solve_median_us']:.0f}/{r['qp_solve_p99_us']:.0f}"
+              if "qp_solve_median_us" in r else "-")
         print(f"{sub:>10s} {r['run_one_cpu_s_per_hour']:11.2f} {loop:>12s} "
-              f"{r['wall_s_per_hour']:9.2f} {r['load_avg_1min']:5.1f}")
+              f"{r['wall_s_per_hour']:9.2f} {r['load_avg_1min']:5.1f} {step:>21s} {qp:>14s}")
     return 0
 
 

@@ -9,8 +9,13 @@ dual active set, exact up to round-off): objective difference relative to max(1,
 KKT residuals of the solver's own multipliers where it returns them.
 
     python benchmarks/bench_mpc.py [--steps 600] [--json]
+    python benchmarks/bench_mpc.py --source study --steps 1800 [--only proxsuite,daqp]
     python benchmarks/bench_mpc.py --sweep proxsuite-options [--json]
     python benchmarks/bench_mpc.py --sweep reformulations [--json]
+
+``--source study`` records instead the QPs the default study's closed loop solves (one winter
+hour at fixed 40 m: the depth bounds at 35 / 205 m, rarely active), the QPs that set the
+study's MPC time.
 
 ``--sweep`` replays the same QPs on a named set of proxsuite variants (proxsuite's settings,
 warm starts and initialisation; or reformulations of the QP, ``benchmarks/_mpc_variants.py``)
@@ -53,6 +58,29 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
 
     TrackingMPC.make_step = recording
     try:
+        if source == "study":
+            from mcttool.sim.run import run_one
+            from mcttool.sim.study import StudyConfig
+
+            # whole planning hours covering the samples asked for; the QPs past them dropped
+            hours = max(1, int(np.ceil(steps * 2.0 / 3600.0)))
+            config = StudyConfig(hours=hours, profiles=("winter",), planners=("fixed_40m",),
+                                 forecaster="persistence")
+            mpcs = []
+            orig_reset = TrackingMPC.reset
+
+            def keep(self):
+                mpcs.append(self)
+                return orig_reset(self)
+
+            TrackingMPC.reset = keep
+            try:
+                run_one(config, "winter", "fixed_40m")
+            finally:
+                TrackingMPC.reset = orig_reset
+            del seq[steps:]
+            return mpcs[-1], seq, ("study's closed loop (winter, fixed 40 m, persistence "
+                                   "forecaster, the study's ocean)")
         if source in ("auto", "nonlinear"):
             try:
                 ctrl = TrackingController.from_params(mpc={"z_min": z_min})
@@ -346,7 +374,11 @@ def print_sweep(name, results, extra, n_qps):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600, help="closed-loop samples to record")
-    ap.add_argument("--source", choices=("auto", "nonlinear", "linear"), default="auto")
+    ap.add_argument("--source", choices=("auto", "nonlinear", "linear", "study"), default="auto",
+                    help="where the QPs come from: the 50 -> 40 m step with the depth bound "
+                         "active (auto: the nonlinear plant if built, else the linear test "
+                         "plant), or 'study': the QPs of the default study's closed loop "
+                         "(winter, fixed 40 m, its raw current, waves and supervisor)")
     ap.add_argument("--only", default=None,
                     help="comma-separated solver names to replay (alone), e.g. daqp")
     ap.add_argument("--sweep", choices=SWEEPS, default=None,
