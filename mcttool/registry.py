@@ -23,11 +23,14 @@ table):
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import sys
+from pathlib import Path
 from typing import Callable
 
 __all__ = ["Registry", "PLANNERS", "FORECASTERS", "CONTROLLERS", "FIELDS", "resolve",
-           "is_import_path"]
+           "is_import_path", "check_part", "part_sources"]
 
 
 def is_import_path(name: str) -> bool:
@@ -43,22 +46,43 @@ class Registry:
     ----------
     kind : str
         What the registry holds (used in error messages).
+    needs : tuple of str
+        Attributes every part of this kind has (its protocol); :meth:`build` refuses a part
+        without one of them.
+    protocol : str
+        The protocol in words, for the message of a part that lacks an attribute.
     """
 
-    def __init__(self, kind: str):
+    def __init__(self, kind: str, needs: tuple[str, ...] = (), protocol: str = ""):
         self.kind = kind
+        self.needs = tuple(needs)
+        self.protocol = protocol
         self._factories: dict[str, Callable] = {}
 
-    def register(self, name: str, factory: Callable | None = None):
-        """Register ``factory`` under ``name`` (usable as a decorator)."""
+    def register(self, name: str, factory: Callable | None = None, *, replace: bool = False):
+        """Register ``factory`` under ``name`` (usable as a decorator).
+
+        A name already registered (a shipped part's included) is refused unless ``replace``:
+        a study that names ``"dqn"`` should not silently run something else.
+        """
         if is_import_path(name):
             raise ValueError(f"{self.kind} name {name!r} must not contain ':' "
                              "(that form is an import path)")
+        if name in self._factories and not replace:
+            raise ValueError(f"{self.kind} name {name!r} is already registered; choose another "
+                             "name (or pass replace=True to replace it)")
 
         def add(f):
             self._factories[name] = f
             return f
         return add(factory) if factory is not None else add
+
+    def build(self, name: str, *args, **kwargs):
+        """The part ``name``'s factory called with ``args`` and ``kwargs``, checked against the
+        protocol (a missing attribute is a ValueError naming the part and the attribute)."""
+        part = self.get(name)(*args, **kwargs)
+        check_part(part, self, name)
+        return part
 
     def names(self) -> tuple[str, ...]:
         """The registered names."""
@@ -99,10 +123,41 @@ def resolve(path: str, kind: str = "part") -> Callable:
     return obj
 
 
-PLANNERS = Registry("planner")
-FORECASTERS = Registry("forecaster")
-CONTROLLERS = Registry("controller")
-FIELDS = Registry("field")
+def check_part(part, registry: Registry, name: str) -> None:
+    """Raise ValueError if ``part`` (made by ``name``) lacks an attribute of its protocol."""
+    missing = [a for a in registry.needs if not hasattr(part, a)]
+    if missing:
+        raise ValueError(f"{registry.kind} {name!r} made a {type(part).__name__} without "
+                         f"{', '.join(missing)}; a {registry.kind} needs {registry.protocol}")
+
+
+def part_sources(names) -> dict[str, str]:
+    """SHA-256 of the module file of each ``"package.module:attr"`` among ``names`` (hex).
+
+    A study or sweep puts these into the hash of a run, so a run of a user's part is computed
+    again when the file defining it changes, instead of being resumed. Only that file counts,
+    not the modules it imports. Registered names are left out (their code is mcttool's,
+    covered by its version).
+    """
+    out = {}
+    for name in names:
+        if not is_import_path(name):
+            continue
+        resolve(name)                       # a ValueError naming the part if it cannot import
+        path = getattr(sys.modules[str(name).partition(":")[0]], "__file__", None)
+        if path:
+            out[str(name)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return out
+
+
+PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth")
+FORECASTERS = Registry("forecaster", ("forecast",),
+                       "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast")
+CONTROLLERS = Registry("controller", ("Ts", "reset", "step", "diagnostics", "trim", "sensors"),
+                       "Ts, reset(trim), step(measurement, t, reference), diagnostics(), trim "
+                       "and sensors")
+FIELDS = Registry("field", ("times_s", "depths", "speed_at", "direction_at"),
+                  "times_s, depths, speed_at(t, z) and direction_at(t, z)")
 
 
 # -- the shipped parts ---------------------------------------------------------------------------

@@ -112,10 +112,21 @@ class PlannerReference:
         ``depth_floor(t) -> m``: the shallowest depth tracking can hold at ``t`` (e.g.
         :class:`mcttool.sim.response.DepthFloor`, from the response table and the sea state);
         a planned target above it is lowered to the first planning depth at or below it.
+    names : tuple of str, optional
+        Names of the planner and the forecaster in error messages (default: their classes).
+
+    Raises
+    ------
+    ValueError
+        From :meth:`update`: a forecast that is not finite, of the wrong shape, with a negative
+        std or not covering the planning depths, or a planned depth that is not finite, outside
+        the planning range or off its grid; each named with the time of the plan.
     """
 
     def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float,
-                 depth_floor: Callable[[float], float] | None = None):
+                 depth_floor: Callable[[float], float] | None = None,
+                 names: tuple[str, str] | None = None):
+        self.names = names or (type(planner).__name__, type(forecaster).__name__)
         self.depth_floor = depth_floor
         self.planner = planner
         self.forecaster = forecaster
@@ -140,8 +151,8 @@ class PlannerReference:
 
         grid = self.planning.depths
         from_depth = float(grid[np.argmin(np.abs(grid - depth_m))])   # nearest grid depth
-        fc = request_forecast(self.forecaster, t, self.planning)
-        self.target = float(self.planner.plan(float(t), from_depth, fc))
+        fc = self._checked_forecast(request_forecast(self.forecaster, t, self.planning), t)
+        self.target = self._checked_target(self.planner.plan(float(t), from_depth, fc), t)
         floor = float(self.planning.z_min_m)
         if self.depth_floor is not None:
             floor = float(self.depth_floor(float(t)))
@@ -158,6 +169,34 @@ class PlannerReference:
         r["plan_forecast_time"].append(float(fc.times_s[0]))
         r["plan_forecast_mean"].append(np.interp(grid, fc.depths, fc.mean[0]))
         r["plan_forecast_std"].append(np.interp(grid, fc.depths, fc.std[0]))
+
+    def _checked_forecast(self, fc, t: float):
+        """The forecast as a validated :class:`~mcttool.planning.forecast.Forecast` covering the
+        planning depths, or a ValueError naming the forecaster and the fault."""
+        from mcttool.planning.forecast import validate_forecast
+
+        what = f"forecaster {self.names[1]!r} at t = {t:.0f} s: forecast"
+        fc = validate_forecast(fc, what)
+        lo, hi = float(self.planning.z_min_m), float(self.planning.z_max_m)
+        if fc.depths[0] > lo + 1e-6 or fc.depths[-1] < hi - 1e-6:
+            raise ValueError(f"{what}.depths span {fc.depths[0]:g}..{fc.depths[-1]:g} m; the "
+                             f"planners need {lo:g}..{hi:g} m")
+        return fc
+
+    def _checked_target(self, target, t: float) -> float:
+        """The planned depth as a float on the planning grid, or a ValueError naming it."""
+        from mcttool.planning.problem import depth_index
+
+        what = f"planner {self.names[0]!r} at t = {t:.0f} s: returned {target!r}"
+        try:
+            z = float(target)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what}, not a depth in m") from None
+        try:
+            depth_index(z, self.planning)
+        except ValueError as exc:
+            raise ValueError(f"{what}; {exc}") from None
+        return z
 
     def __call__(self, times):
         return np.full(np.shape(times), self.target)

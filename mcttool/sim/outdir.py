@@ -64,11 +64,13 @@ def run_config_hash(config, profile: str, planner: str, params=None) -> str:
 
     The study settings except the lists of profiles and planners and the number of workers (a
     run does not depend on which other runs share the study, nor on where it runs), the run's
-    profile and planner, the contents of its data file and of the DQN model it loads, the plant
-    parameters and the mcttool version.
+    profile and planner, the contents of its data file and of the DQN model it loads, the module
+    file of each user's part it names as ``"package.module:attr"``
+    (:func:`mcttool.registry.part_sources`), the plant parameters and the mcttool version.
     """
     import mcttool
     from mcttool.params import Params
+    from mcttool.registry import part_sources
 
     settings = dataclasses.asdict(config)
     for key in ("profiles", "planners", "jobs", "data", "model"):
@@ -79,11 +81,14 @@ def run_config_hash(config, profile: str, planner: str, params=None) -> str:
         from mcttool.planning.dqn import DEFAULT_MODEL
 
         model = file_digest(config.model or DEFAULT_MODEL)
-    text = json.dumps({"settings": settings, "profile": profile, "planner": planner,
-                       "data": file_digest(data) if data else None, "model": model,
-                       "params": (params or Params.preset()).to_dict(),
-                       "version": getattr(mcttool, "__version__", "")},
-                      sort_keys=True, default=str)
+    key = {"settings": settings, "profile": profile, "planner": planner,
+           "data": file_digest(data) if data else None, "model": model,
+           "params": (params or Params.preset()).to_dict(),
+           "version": getattr(mcttool, "__version__", "")}
+    parts = part_sources((profile, planner, config.forecaster, config.controller))
+    if parts:       # left out without user parts: the hashes of earlier studies stay valid
+        key["parts"] = parts
+    text = json.dumps(key, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -22,15 +22,18 @@ COLUMNS = (("energy_kwh", "net energy [kWh]", "{:.1f}"),
 def summary_table_text(summary: dict) -> str:
     """The summary as a plain-text table (one row per profile and planner)."""
     nan = float("nan")
-    lines = [f"{'profile':<8}{'planner':<11}{'net kWh':>10}{'gain %':>8}{'plan. %':>8}"
+    # the name columns widen for a user's part ("package.module:attr") so the figures line up
+    pw = max([8] + [len(p) + 1 for p in summary["profiles"]])
+    nw = max([11] + [len(n) + 1 for rows in summary["profiles"].values() for n in rows])
+    lines = [f"{'profile':<{pw}}{'planner':<{nw}}{'net kWh':>10}{'gain %':>8}{'plan. %':>8}"
              f"{'oracle fr.':>11}{'rms err m':>10}{'max Euler':>10}{'viol.':>6}{'QP fail':>8}"]
     for profile, rows in summary["profiles"].items():
         for name, r in rows.items():
             if "error" in r:
-                lines.append(f"{profile:<8}{name:<11}FAILED: {r['error']}")
+                lines.append(f"{profile:<{pw}}{name:<{nw}}FAILED: {r['error']}")
                 continue
             frac = r.get("oracle_fraction")
-            lines.append(f"{profile:<8}{name:<11}{r['energy_kwh']:>10.1f}"
+            lines.append(f"{profile:<{pw}}{name:<{nw}}{r['energy_kwh']:>10.1f}"
                          f"{r.get('energy_gain_percent', nan):>8.2f}"
                          f"{r.get('planning_model_gain_percent', nan):>8.2f}"
                          f"{(frac if frac is not None else nan):>11.2f}"

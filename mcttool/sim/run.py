@@ -20,7 +20,7 @@ from mcttool import registry
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
 __all__ = ["RunParts", "run_one", "planning_model_kwh", "check_record",
-           "ocean_environment"]
+           "ocean_environment", "as_speed_field", "check_field_covers"]
 
 #: Depth margin beyond the planning range that a record driving the plant must cover, m (the
 #: supervisor's 35-205 m band about the planners' 40-200 m).
@@ -54,7 +54,10 @@ class RunParts:
         A data file is checked first (:mod:`mcttool.ocean.coverage`): every cell of the
         depths the turbine may reach (the planning range widened by 5 m, the supervisor's
         band) finite, the training days before the run's day for a GP, the run's length and
-        smoothing window, and the site's latitude for a GP; what is missing is named.
+        smoothing window, and the site's latitude for a GP; what is missing is named. A
+        registered field or a user's factory must have the field protocol; one that is not a
+        :class:`~mcttool.planning.problem.SpeedField` is sampled on its own ``times_s`` x
+        ``depths`` into one, and it must cover the depths the turbine may reach and the run.
         """
         if profile not in self._fields:
             self._fields[profile] = _load_field(self.config, profile, self._reach())
@@ -79,9 +82,9 @@ class RunParts:
         if profile not in self._forecasters:
             c = self.config
             t = time.perf_counter()
-            make = registry.FORECASTERS.get(c.forecaster)
-            self._forecasters[profile] = make(self.field(profile), seed=c.seed, day=c.day,
-                                              **c.options_for(c.forecaster))
+            self._forecasters[profile] = registry.FORECASTERS.build(
+                c.forecaster, self.field(profile), seed=c.seed, day=c.day,
+                **c.options_for(c.forecaster))
             self.forecaster_wall_s[profile] = time.perf_counter() - t
         return self._forecasters[profile]
 
@@ -89,9 +92,9 @@ class RunParts:
         """The controller (reset by the loop at the start of every run)."""
         if self._controller is None:
             c = self.config
-            make = registry.CONTROLLERS.get(c.controller)
-            self._controller = make(self.params, mpc={**(c.mpc or {}), "solver": c.solver},
-                                    **c.options_for(c.controller))
+            self._controller = registry.CONTROLLERS.build(
+                c.controller, self.params, mpc={**(c.mpc or {}), "solver": c.solver},
+                **c.options_for(c.controller))
             if c.supervisor:
                 from mcttool.sim.supervisor import Supervisor, SupervisorSettings
 
@@ -119,7 +122,7 @@ class RunParts:
 
     def planner(self, name: str, settings):
         """A new planner ``name`` for the planning ``settings``."""
-        return registry.PLANNERS.get(name)(settings, **self.config.planner_options(name))
+        return registry.PLANNERS.build(name, settings, **self.config.planner_options(name))
 
 
 def _load_field(config, profile: str, reach: tuple[float, float]):
@@ -131,7 +134,42 @@ def _load_field(config, profile: str, reach: tuple[float, float]):
         cf = CurrentField.from_netcdf(config.data[profile])
         check_record(cf, config, reach)
         return speed_field_from_current_field(cf, name=profile)
-    return registry.FIELDS.get(profile)(**config.options_for(profile))
+    field = as_speed_field(registry.FIELDS.build(profile, **config.options_for(profile)), profile)
+    check_field_covers(field, profile, config, reach)
+    return field
+
+
+def as_speed_field(field, name: str):
+    """``field`` as a :class:`~mcttool.planning.problem.SpeedField`: itself if it is one, else
+    its ``speed_at`` and ``direction_at`` sampled on its own ``times_s`` x ``depths`` (what the
+    planners' step tables, the oracle and the plant's profile read)."""
+    from mcttool.planning.problem import SpeedField
+
+    if isinstance(field, SpeedField):
+        return field
+    t = np.asarray(field.times_s, dtype=float)
+    z = np.asarray(field.depths, dtype=float)
+    try:
+        return SpeedField(t, z, np.asarray(field.speed_at(t, z), dtype=float), name=name,
+                          direction=np.asarray(field.direction_at(t, z), dtype=float))
+    except ValueError as exc:
+        raise ValueError(f"field {name!r}: {exc}") from None
+
+
+def check_field_covers(field, name: str, config, reach: tuple[float, float]) -> None:
+    """Raise ValueError unless ``field`` covers the depths ``reach`` (m) and the run's times."""
+    z0, z1 = float(field.depths[0]), float(field.depths[-1])
+    if z0 > reach[0] + 1e-6 or z1 < reach[1] - 1e-6:
+        raise ValueError(f"field {name!r} covers depths {z0:g}..{z1:g} m; a run needs "
+                         f"{reach[0]:g}..{reach[1]:g} m (the planning range and the "
+                         f"supervisor's {BAND_MARGIN_M:g} m margin)")
+    t0_s = config.day * 86400.0 + config.start_hour * 3600.0
+    end_s = t0_s + config.hours * 3600.0
+    if t0_s < field.times_s[0] - 1e-6 or end_s > field.times_s[-1] + 1e-6:
+        raise ValueError(f"field {name!r} covers {field.times_s[0] / 3600:.4g}.."
+                         f"{field.times_s[-1] / 3600:.4g} h; a {config.hours:g} h run from day "
+                         f"{config.day} hour {config.start_hour:g} needs {t0_s / 3600:.4g}.."
+                         f"{end_s / 3600:.4g} h")
 
 
 def check_record(cf, config, reach: tuple[float, float]) -> None:
@@ -206,7 +244,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
         ti = turbulence_options(config)["intensity"] if config.turbulence else None
         floor = DepthFloor.for_ocean(env.sea, ti, config.options_for("depth_floor").get("table"))
     reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
-                                 steps_per_plan, config.start_depth_m, depth_floor=floor)
+                                 steps_per_plan, config.start_depth_m, depth_floor=floor,
+                                 names=(planner, config.forecaster))
     reference.reset(truth, t0_s)
     run = LoopRun(duration_s, t0_s, config.seed, f"{profile}/{planner}")
     ds = run_loop(plant, controller, x0, start, run, env, reference, on_step=on_step,

@@ -358,7 +358,13 @@ def run_profile(config: StudyConfig, profile: str, params=None, report=None,
     say = report or (lambda *_a: None)
     parts = RunParts(config, params)
     say("msg", f"{profile}: fitting the {config.forecaster} forecaster")
-    parts.forecaster(profile)
+    try:
+        parts.forecaster(profile)
+    except (RuntimeError, ValueError) as exc:
+        # the profile's field or forecaster is wrong: every run of it fails with that message
+        say("msg", f"{profile}: FAILED: {exc}")
+        return {"forecaster_wall_s": float("nan"),
+                **{name: {"error": str(exc)} for name in config.planners}}
     out: dict = {"forecaster_wall_s": parts.forecaster_wall_s[profile]}
     say("msg", f"{profile}: forecaster ready ({out['forecaster_wall_s']:.0f} s)")
     for name in config.planners:

@@ -301,10 +301,15 @@ def run_id(kind: str, parameters: dict, files: dict | None = None) -> str:
 
 
 def input_files(parameters: dict) -> dict[str, str]:
-    """SHA-256 of the files a run reads besides the package: its profile's data file and, for
-    the DQN, its model. A file changed on disk thus gives the run a new ID, and the sweep runs
-    it again instead of resuming the result of the old file."""
-    files = {}
+    """SHA-256 of the files a run reads besides the package: its profile's data file, for
+    the DQN its model, and the module file of each user's part (``"package.module:attr"``,
+    :func:`mcttool.registry.part_sources`). A file changed on disk thus gives the run a new ID,
+    and the sweep runs it again instead of resuming the result of the old file."""
+    from mcttool.registry import part_sources
+
+    files = {f"part {name}": digest for name, digest in part_sources(
+        parameters.get(key) for key in ("profile", "planner", "forecaster", "controller")
+        if parameters.get(key)).items()}
     data = (parameters.get("data") or {}).get(parameters.get("profile"))
     if data:
         files["data"] = _digest(str(data))

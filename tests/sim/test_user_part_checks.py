@@ -1,0 +1,223 @@
+"""A user's parts that break their protocol are refused in one line naming the part, the value
+and what is allowed; a user's field that has only the field protocol runs in a study.
+
+The parts below are written as a user would write them (named by the import path
+``"<this module>:attr"``); the bad ones return what the docs forbid.
+"""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from mcttool import registry
+from mcttool.planning.forecast import Forecast
+from mcttool.planning.problem import PlanningSettings, SpeedField
+from mcttool.sim.loop import PlannerReference
+from mcttool.sim.run import RunParts, as_speed_field
+from mcttool.sim.study import load_config, run_study
+
+HERE = __name__
+
+
+class HoldPlanner:
+    """Returns ``depth`` whatever the forecast (a user's planner)."""
+
+    def __init__(self, settings=None, depth=50.0, **_):
+        self.depth = depth
+
+    def plan(self, t_s, depth_m, forecast):
+        return self.depth
+
+
+class NoPlanPlanner:
+    def __init__(self, settings, **_):
+        pass
+
+
+class FlatForecaster:
+    """A user's forecaster: 1.5 m/s everywhere; ``spoil`` breaks the forecast on purpose."""
+
+    def __init__(self, field=None, *, seed=0, day=None, spoil=None, **_):
+        self.spoil = spoil
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None):
+        t = t0_s + np.arange(0.0, horizon_s + 1e-9, dt_s)
+        z = np.asarray(depths, dtype=float)
+        mean, std = np.full((t.size, z.size), 1.5), np.full((t.size, z.size), 0.1)
+        if self.spoil == "shape":
+            mean = mean[:, :-1]
+        elif self.spoil == "negative_std":
+            std = -std
+        elif self.spoil == "nan":
+            mean[0, 2] = np.nan
+        elif self.spoil == "shallow":
+            z, mean, std = z[:5], mean[:, :5], std[:, :5]
+        return Forecast(t, z, mean, std)
+
+
+class SheetField:
+    """A user's field with the field protocol only: ``times_s``, ``depths``, ``speed_at``,
+    ``direction_at`` (speed falling with depth, flowing north)."""
+
+    def __init__(self, days=3.0, z_max=300.0):
+        self.times_s = np.arange(0.0, days * 86400.0 + 1.0, 600.0)
+        self.depths = np.arange(0.0, z_max + 1.0, 10.0)
+
+    def speed_at(self, t, z):
+        t, z = np.atleast_1d(t), np.atleast_1d(z)
+        return np.broadcast_to(1.8 - 0.002 * z[None, :], (t.size, z.size)).copy()
+
+    def direction_at(self, t, z):
+        return np.zeros((np.atleast_1d(t).size, np.atleast_1d(z).size))
+
+
+def sheet_field(**options):
+    return SheetField(**options)
+
+
+def shallow_field(**options):
+    return SheetField(z_max=100.0)
+
+
+def short_field(**options):
+    return SheetField(days=1.0)
+
+
+@pytest.fixture
+def settings():
+    from mcttool.params import Params
+
+    return PlanningSettings.from_params(Params())
+
+
+def _plan_once(planner, forecaster, settings, t=86400.0):
+    ref = PlannerReference(planner, forecaster, settings, 1, 50.0, names=("mine", "my_fc"))
+    ref.update(0, t, 50.0)
+    return ref
+
+
+def test_a_registered_name_is_never_silently_replaced():
+    with pytest.raises(ValueError, match="planner name 'fixed_50m' is already registered"):
+        registry.PLANNERS.register("fixed_50m", HoldPlanner)
+    assert registry.PLANNERS.get("fixed_50m") is not HoldPlanner
+    mine = registry.Registry("planner")
+    mine.register("hold", HoldPlanner)
+    mine.register("hold", NoPlanPlanner, replace=True)
+    assert mine.get("hold") is NoPlanPlanner
+
+
+@pytest.mark.parametrize("kind, name, args, missing", [
+    (registry.PLANNERS, "NoPlanPlanner", (None,), r"without plan; a planner needs plan\(t_s"),
+    (registry.FORECASTERS, "HoldPlanner", (None,), "without forecast; a forecaster needs"),
+    (registry.CONTROLLERS, "HoldPlanner", (None,), "without Ts, reset, step, diagnostics, trim"),
+    (registry.FIELDS, "HoldPlanner", (), "without times_s, depths, speed_at, direction_at"),
+])
+def test_a_part_without_its_protocol_is_refused_when_built(kind, name, args, missing):
+    with pytest.raises(ValueError, match=rf"{kind.kind} '{HERE}:{name}' made a \w+ {missing}"):
+        kind.build(f"{HERE}:{name}", *args)
+
+
+@pytest.mark.parametrize("depth, message", [
+    (250.0, r"returned 250.0; depth 250.0 m is outside the depth limits \[40.0, 200.0\] m"),
+    (float("nan"), r"returned nan; depth nan m is outside the depth limits"),
+    (52.3, r"returned 52.3; depth 52.3 m is not on the 5.0 m planning grid"),
+    ("deep", r"returned 'deep', not a depth in m"),
+])
+def test_a_planned_depth_outside_the_range_or_grid_is_refused(settings, depth, message):
+    with pytest.raises(ValueError, match=r"planner 'mine' at t = 86400 s: " + message):
+        _plan_once(HoldPlanner(depth=depth), FlatForecaster(), settings)
+
+
+def test_a_good_plan_is_kept(settings):
+    ref = _plan_once(HoldPlanner(depth=55.0), FlatForecaster(), settings)
+    assert ref.now(86400.0) == 55.0
+    assert ref.record()["plan_forecast_std"][1].min() == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("spoil, message", [
+    ("shape", r"forecast.mean has shape \(\d+, 32\), expected \(n_t, n_z\) = \(\d+, 33\)"),
+    ("negative_std", r"forecast.std has negative values \(min -0.1 m/s\)"),
+    ("nan", r"forecast.mean has 1 NaN/inf values"),
+    ("shallow", r"forecast.depths span 40..60 m; the planners need 40..200 m"),
+])
+def test_a_broken_forecast_is_refused_before_the_planner_sees_it(settings, spoil, message):
+    with pytest.raises(ValueError, match=r"forecaster 'my_fc' at t = 86400 s: " + message):
+        _plan_once(HoldPlanner(), FlatForecaster(spoil=spoil), settings)
+
+
+def test_a_protocol_field_is_sampled_into_a_speed_field():
+    user = SheetField()
+    field = as_speed_field(user, "sheet")
+    assert isinstance(field, SpeedField)
+    np.testing.assert_allclose(field.speed_at([3600.0], [50.0, 150.0]), [[1.7, 1.5]])
+    assert as_speed_field(field, "again") is field
+
+
+@pytest.mark.parametrize("factory, message", [
+    ("shallow_field", r"covers depths 0..100 m; a run needs 35..205 m"),
+    ("short_field", r"covers 0..24 h; a 1 h run from day 1 hour 0 needs 24..25 h"),
+])
+def test_a_field_without_the_depths_or_hours_of_the_run_is_refused(factory, message):
+    config = load_config(profiles=[f"{HERE}:{factory}"], planners=["fixed_50m"],
+                         forecaster="noisy_truth", hours=1, jobs=1)
+    with pytest.raises(ValueError, match=rf"field '{HERE}:{factory}' " + message):
+        RunParts(config).field(config.profiles[0])
+
+
+@pytest.mark.slow
+def test_a_protocol_field_and_a_user_forecaster_run_in_a_study(tmp_path):
+    profile = f"{HERE}:sheet_field"
+    config = load_config(profiles=[profile], planners=["fixed_50m", f"{HERE}:HoldPlanner"],
+                         forecaster=f"{HERE}:FlatForecaster", hours=1, jobs=1,
+                         options={f"{HERE}:HoldPlanner": {"depth": 55.0}})
+    summary = run_study(config, tmp_path / "out")
+    assert summary["failed_runs"] == 0
+    ds = xr.open_dataset(tmp_path / "out" / "results.nc")
+    run = ds.sel(profile=profile, planner=f"{HERE}:HoldPlanner")
+    assert run["plan_target_m"].values.tolist() == [55.0]
+    # the plant met the user's field: 1.8 - 0.002 z m/s at the turbine's depth
+    np.testing.assert_allclose(run["U_c"].values, 1.8 - 0.002 * run["z"].values, atol=0.02)
+
+
+def test_editing_a_user_part_gives_its_runs_a_new_hash(tmp_path, monkeypatch):
+    from mcttool.sim.outdir import run_config_hash
+    from mcttool.sweep.spec import input_files
+
+    module = tmp_path / "edited_parts.py"
+    module.write_text("class Deep:\n    def __init__(self, settings, **_): pass\n"
+                      "    def plan(self, t, z, fc): return 60.0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    config = load_config(profiles=["low"], planners=["edited_parts:Deep", "fixed_50m"],
+                         forecaster="noisy_truth", hours=1)
+    before = run_config_hash(config, "low", "edited_parts:Deep")
+    builtin = run_config_hash(config, "low", "fixed_50m")
+    sweep_before = input_files({"profile": "low", "planner": "edited_parts:Deep"})
+    module.write_text(module.read_text().replace("60.0", "70.0"))
+    assert run_config_hash(config, "low", "edited_parts:Deep") != before
+    assert run_config_hash(config, "low", "fixed_50m") == builtin
+    sweep_after = input_files({"profile": "low", "planner": "edited_parts:Deep"})
+    assert set(sweep_after) == {"part edited_parts:Deep"}
+    assert sweep_after != sweep_before
+
+
+def test_a_bad_field_fails_its_profile_runs_with_its_own_message():
+    from mcttool.sim.study import run_profile
+
+    config = load_config(profiles=[f"{HERE}:shallow_field"], planners=["fixed_50m", "greedy"],
+                         forecaster="noisy_truth", hours=1, jobs=1)
+    out = run_profile(config, config.profiles[0])
+    for name in ("fixed_50m", "greedy"):
+        assert out[name]["error"].startswith(f"field '{HERE}:shallow_field' covers depths")
+
+
+def test_the_summary_table_lines_up_long_part_names():
+    from mcttool.sim.report import summary_table_text
+
+    row = {"energy_kwh": 310.7, "rms_tracking_error_m": 0.04, "max_abs_euler_deg": 1.49,
+           "constraint_violations": 0, "qp_failures": 0}
+    text = summary_table_text({"profiles": {"myparts:uniform_field": {
+        "fixed_50m": row, "myparts:Deep60Planner": row}}})
+    head, *rows = text.splitlines()
+    end = head.index("net kWh") + len("net kWh")
+    assert all(r[:end].endswith("310.7") for r in rows)
+    assert all(r.split()[0] == "myparts:uniform_field" for r in rows)
