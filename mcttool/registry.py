@@ -18,7 +18,13 @@ table):
   :class:`~mcttool.sim.controller.Controller` with ``trim`` and ``sensors``;
 * fields: ``factory(**options)``; returns a field with ``times_s``, ``depths``, ``speed_at``
   and ``direction_at`` (``summer``, ``winter``: the Florida Current sections; ``low``,
-  ``high``: the separable fields).
+  ``high``: the separable fields); a run samples one that is not a
+  :class:`~mcttool.planning.problem.SpeedField` on its own grid into one.
+
+:meth:`Registry.build` checks the part a factory made against its protocol;
+:meth:`Registry.register` refuses a name already taken. A registered name exists only in the
+process that registered it (a study at ``jobs = 1``); the command line and Dask workers reach
+a user's part by its import path.
 """
 
 from __future__ import annotations

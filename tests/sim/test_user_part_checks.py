@@ -5,6 +5,8 @@ The parts below are written as a user would write them (named by the import path
 ``"<this module>:attr"``); the bad ones return what the docs forbid.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -17,6 +19,7 @@ from mcttool.sim.run import RunParts, as_speed_field
 from mcttool.sim.study import load_config, run_study
 
 HERE = __name__
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 class HoldPlanner:
@@ -69,10 +72,6 @@ class SheetField:
 
     def direction_at(self, t, z):
         return np.zeros((np.atleast_1d(t).size, np.atleast_1d(z).size))
-
-
-def sheet_field(**options):
-    return SheetField(**options)
 
 
 def shallow_field(**options):
@@ -165,18 +164,27 @@ def test_a_field_without_the_depths_or_hours_of_the_run_is_refused(factory, mess
 
 
 @pytest.mark.slow
-def test_a_protocol_field_and_a_user_forecaster_run_in_a_study(tmp_path):
-    profile = f"{HERE}:sheet_field"
-    config = load_config(profiles=[profile], planners=["fixed_50m", f"{HERE}:HoldPlanner"],
-                         forecaster=f"{HERE}:FlatForecaster", hours=1, jobs=1,
-                         options={f"{HERE}:HoldPlanner": {"depth": 55.0}})
+def test_the_examples_field_and_forecaster_run_in_a_study(tmp_path, monkeypatch):
+    """examples/user_parts.py's protocol-only field and forecaster, as docs/user_guide/study.md
+    names them, with the shipped planners and controller."""
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    profile = "user_parts:tidal_field"
+    config = load_config(profiles=[profile], planners=["fixed_50m", "greedy"],
+                         forecaster="user_parts:LastProfileForecaster", hours=1, jobs=1)
     summary = run_study(config, tmp_path / "out")
     assert summary["failed_runs"] == 0
     ds = xr.open_dataset(tmp_path / "out" / "results.nc")
-    run = ds.sel(profile=profile, planner=f"{HERE}:HoldPlanner")
-    assert run["plan_target_m"].values.tolist() == [55.0]
-    # the plant met the user's field: 1.8 - 0.002 z m/s at the turbine's depth
-    np.testing.assert_allclose(run["U_c"].values, 1.8 - 0.002 * run["z"].values, atol=0.02)
+    run = ds.sel(profile=profile, planner="greedy")
+    import user_parts
+
+    field = user_parts.TidalField()
+    # the plant met the user's field at the turbine, and the planner saw the user's forecast
+    truth = np.array([field.speed_at([t], [z])[0, 0]
+                      for t, z in zip(run["time"].values, run["z"].values)])
+    np.testing.assert_allclose(run["U_c"].values, truth, atol=0.02)
+    t0 = float(run["plan_time"].values[0])
+    np.testing.assert_allclose(run["plan_forecast_mean"].values[0],
+                               field.speed_at([t0], run["plan_depth"].values)[0], rtol=1e-9)
 
 
 def test_editing_a_user_part_gives_its_runs_a_new_hash(tmp_path, monkeypatch):
