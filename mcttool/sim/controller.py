@@ -33,7 +33,7 @@ import numpy as np
 
 from mcttool.states import IDX
 
-__all__ = ["Controller", "TrackingSettings", "TrackingController"]
+__all__ = ["Controller", "TrackingSettings", "TrackingController", "checked_inputs"]
 
 #: ``reference(times) -> depths``: the depth the controller should hold at future times, m.
 Reference = Callable[[np.ndarray], np.ndarray]
@@ -61,6 +61,23 @@ class Controller(Protocol):
         """``{"step": {...}, "counters": {...}}``: per-step values of the last step (recorded
         every sample when their names are known to the loop, e.g. ``x_hat``, ``qp_solve_time``)
         and run totals (integers, stored with the run: ``qp_failures``, ...)."""
+
+
+def checked_inputs(u, controller, t: float) -> np.ndarray:
+    """A controller's ``step`` output as 3 finite floats, or a ValueError naming the
+    controller, the time and the value (a NaN input must stop the run, not reach the plant)."""
+    from mcttool.states import INPUT_NAMES
+
+    try:
+        arr = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != (len(INPUT_NAMES),) or not np.isfinite(arr).all():
+        shown = arr.tolist() if arr is not None else repr(u)
+        raise ValueError(f"controller {type(controller).__name__} at t = {t:.0f} s returned "
+                         f"{shown}; it must return {len(INPUT_NAMES)} finite inputs "
+                         f"[{', '.join(INPUT_NAMES)}]")
+    return arr
 
 
 @dataclass(frozen=True)

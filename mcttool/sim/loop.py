@@ -31,6 +31,7 @@ import xarray as xr
 
 from mcttool.plant.environment import is_environment
 from mcttool.power import electrical_power_w, generator_torque, pump_energy_j
+from mcttool.sim.controller import checked_inputs
 from mcttool.sim.metrics import count_violations
 from mcttool.states import IDX, INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
 
@@ -339,7 +340,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
     for k in range(n):
         y = sensors.measure(x[:N_STATES], k, rng)
         reference.update(k, float(t[k]), depth_estimate)
-        u = np.asarray(controller.step(y, float(t[k]), reference), dtype=float)
+        u = checked_inputs(controller.step(y, float(t[k]), reference), controller, float(t[k]))
         _check_in_water(x, float(t[k]), run, reference, P)
         e = environment.at(float(t[k]), x)
         diag = controller.diagnostics()["step"]

@@ -308,7 +308,9 @@ class Supervisor:
 
     def step(self, measurement, t: float, reference) -> np.ndarray:
         """The inner controller's inputs, overridden while an action is on."""
-        u = np.asarray(self.inner.step(measurement, t, reference), dtype=float)
+        from mcttool.sim.controller import checked_inputs
+
+        u = checked_inputs(self.inner.step(measurement, t, reference), self.inner, t)
         x_hat = self.inner.diagnostics()["step"].get("x_hat")
         if x_hat is None:
             return self._hold(u)

@@ -229,3 +229,53 @@ def test_the_summary_table_lines_up_long_part_names():
     end = head.index("net kWh") + len("net kWh")
     assert all(r[:end].endswith("310.7") for r in rows)
     assert all(r.split()[0] == "myparts:uniform_field" for r in rows)
+
+
+class NaNAfterAMinute:
+    """The example's PI controller (examples/user_parts.py), returning NaN after 60 s."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.Ts, self.trim, self.sensors = inner.Ts, inner.trim, inner.sensors
+        self.t0 = None
+
+    def reset(self, trim):
+        self.inner.reset(trim)
+        self.t0 = None
+
+    def step(self, measurement, t, reference):
+        self.t0 = t if self.t0 is None else self.t0
+        u = self.inner.step(measurement, t, reference)
+        return u * np.nan if t - self.t0 > 60.0 else u
+
+    def diagnostics(self):
+        return self.inner.diagnostics()
+
+
+def nan_controller(params, *, mpc=None):
+    import user_parts
+
+    return NaNAfterAMinute(user_parts.pi_depth_controller(params))
+
+
+@pytest.mark.parametrize("supervisor", [True, False])
+def test_a_controller_returning_nan_stops_the_run_naming_it(monkeypatch, supervisor):
+    from mcttool.sim.run import run_one
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    config = load_config(profiles=["low"], planners=["fixed_50m"], forecaster="noisy_truth",
+                         controller=f"{HERE}:nan_controller", hours=1, supervisor=supervisor)
+    with pytest.raises(ValueError, match=r"controller NaNAfterAMinute at t = \d+ s returned "
+                                         r"\[nan, nan, nan\]; it must return 3 finite inputs "
+                                         r"\[B_f, B_a, tau_em\]"):
+        run_one(config, "low", "fixed_50m")
+
+
+@pytest.mark.parametrize("u", [[0.5, 0.5], [0.5, 0.5, np.inf], "full", None])
+def test_controller_inputs_must_be_three_finite_numbers(u):
+    from mcttool.sim.controller import checked_inputs
+
+    with pytest.raises(ValueError, match=r"controller HoldPlanner at t = 12 s returned .*; it "
+                                         r"must return 3 finite inputs"):
+        checked_inputs(u, HoldPlanner(), 12.0)
+    assert checked_inputs((0.5, 0.5, -1e5), HoldPlanner(), 12.0).tolist() == [0.5, 0.5, -1e5]
