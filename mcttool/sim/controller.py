@@ -4,8 +4,10 @@ A controller follows do-mpc's lifecycle: it is built once (from a model and froz
 ``reset(trim)`` starts a run at an equilibrium, ``step(measurement, t, reference)`` turns one
 sample of sensor readings into the plant inputs, and ``diagnostics()`` reports what the last
 step did and what happened so far. :func:`mcttool.sim.loop.run_loop` runs any object with this
-shape, so a user's controller runs in ``mcttool track``, ``mcttool study`` and ``mcttool sweep``
-(named in a scenario file as ``"package.module:attr"``, see :mod:`mcttool.registry`).
+shape, so a user's controller runs in ``mcttool study`` and ``mcttool sweep`` (named in a
+scenario file as ``"package.module:attr"``, see :mod:`mcttool.registry`) and in the tracking
+scenarios through :func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)``
+(``mcttool track`` runs the paper's controller only).
 
 :class:`TrackingController` is the paper's: a filterpy Kalman filter with disturbance states
 (:class:`mcttool.estimation.kalman.KalmanEstimator`) feeding the condensed tracking MPC

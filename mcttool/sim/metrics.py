@@ -85,25 +85,35 @@ def settling_time(t, z, ref, t_change, band) -> float:
     return float(t[last + 1] - t_change)
 
 
+def _nan_stat(stat, values, *args) -> float:
+    """``stat`` over the finite values, NaN (without numpy's all-NaN warning) when there are
+    none, e.g. the QP times of a controller that solves no QP."""
+    return float(stat(values, *args)) if np.isfinite(values).any() else float("nan")
+
+
 def tracking_metrics(ds: xr.Dataset, *, band_m: float = 0.5, steady_window_s: float = 200.0,
                      euler_limit_deg: float = 6.0) -> dict:
     """The ``mcttool track --json`` fields of a closed-loop result.
 
     ``max_abs_euler_deg`` is the largest of :func:`euler_deviation_deg`. ``steady_error_m`` is
     the mean absolute depth error over the last ``steady_window_s``; ``settling_s`` is measured
-    from the change (attribute ``change_time_s``) with a ``band_m`` band.
+    from the change (attribute ``change_time_s``) with a ``band_m`` band. ``violations`` and
+    ``violations_by_kind`` are None for a controller that states no input limits (attributes
+    ``u_min``, ``u_max``, ``du_max`` from its ``describe()``, as a user's controller may not).
     """
     t = ds["time"].values
     z = ds["z"].values
     ref = ds["z_ref"].values
     U = np.column_stack([ds[n].values for n in INPUT_NAMES])
-    viol = count_violations(U, ds.attrs["u_prev0"], _limits(ds))
+    viol = None
+    if all(k in ds.attrs for k in ("u_min", "u_max", "du_max")):
+        viol = count_violations(U, ds.attrs["u_prev0"], _limits(ds))
     euler = euler_deviation_deg(ds)
     steady = t >= t[-1] - steady_window_s
     solve = ds["qp_solve_time"].values * 1e6
     return {
         "scenario": ds.attrs.get("scenario", ds.attrs.get("label")),
-        "violations": viol["total"],
+        "violations": None if viol is None else viol["total"],
         "violations_by_kind": viol,
         "max_abs_euler_deg": float(np.max(euler)),
         "euler_within_limit": bool(np.max(euler) <= euler_limit_deg),
@@ -116,8 +126,8 @@ def tracking_metrics(ds: xr.Dataset, *, band_m: float = 0.5, steady_window_s: fl
         "max_depth_error_m": float(np.max(np.abs(z - ref))),
         "min_depth_m": float(np.min(z)),
         "max_depth_m": float(np.max(z)),
-        "qp_solve_median_us": float(np.nanmedian(solve)),
-        "qp_solve_p99_us": float(np.nanpercentile(solve, 99)),
+        "qp_solve_median_us": _nan_stat(np.nanmedian, solve),
+        "qp_solve_p99_us": _nan_stat(np.nanpercentile, solve, 99),
         "estimator": {k: int(ds.attrs.get(f"est_{k}", 0))
                       for k in ("predict_only", "missing", "out_of_range", "gated")},
         "duration_s": float(t[-1] - t[0] + ds.attrs["Ts"]),

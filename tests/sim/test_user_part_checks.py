@@ -279,3 +279,19 @@ def test_controller_inputs_must_be_three_finite_numbers(u):
                                          r"must return 3 finite inputs"):
         checked_inputs(u, HoldPlanner(), 12.0)
     assert checked_inputs((0.5, 0.5, -1e5), HoldPlanner(), 12.0).tolist() == [0.5, 0.5, -1e5]
+
+
+def test_the_examples_controller_runs_a_tracking_scenario(monkeypatch):
+    """run_scenario(name, controller=...) with a controller that states no input limits: the
+    violations are not counted (None), the rest of the metrics are the run's."""
+    from mcttool.params import Params
+    from mcttool.sim.scenarios import run_scenario
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    import user_parts
+
+    ds, metrics = run_scenario("step-down", controller=user_parts.pi_depth_controller(Params()),
+                               duration_s=120.0)
+    assert metrics["violations"] is None and metrics["violations_by_kind"] is None
+    assert metrics["min_depth_m"] == pytest.approx(float(ds["z"].min()))
+    assert metrics["duration_s"] == pytest.approx(120.0)
