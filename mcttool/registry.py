@@ -120,6 +120,9 @@ def resolve(path: str, kind: str = "part") -> Callable:
         obj = importlib.import_module(module_name)
     except ImportError as exc:
         raise ValueError(f"{kind} {path!r}: cannot import module {module_name!r} ({exc})") from None
+    except Exception as exc:    # the user's module is broken: say whose, not "a bug in mcttool"
+        raise ValueError(f"{kind} {path!r}: importing module {module_name!r} raised "
+                         f"{type(exc).__name__}: {exc}") from exc
     for part in attr.split("."):
         try:
             obj = getattr(obj, part)

@@ -295,3 +295,31 @@ def test_the_examples_controller_runs_a_tracking_scenario(monkeypatch):
     assert metrics["violations"] is None and metrics["violations_by_kind"] is None
     assert metrics["min_depth_m"] == pytest.approx(float(ds["z"].min()))
     assert metrics["duration_s"] == pytest.approx(120.0)
+
+
+@pytest.mark.parametrize("source, message", [
+    ("class P:\n    def plan(self, t, z, f) return 50.0\n",
+     r"importing module 'broken_part' raised SyntaxError: expected ':'"),
+    ("raise RuntimeError('no licence')\n",
+     r"importing module 'broken_part' raised RuntimeError: no licence"),
+])
+def test_a_user_module_that_fails_to_import_is_named_as_the_users(tmp_path, monkeypatch, source,
+                                                                  message):
+    (tmp_path / "broken_part.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ValueError, match=r"planner 'broken_part:P': " + message):
+        load_config(planners=["broken_part:P"])
+
+
+def test_a_registered_planner_runs_in_this_process(monkeypatch):
+    """The Python route: a name given to PLANNERS.register reaches run_one (jobs = 1)."""
+    from mcttool.sim.run import run_one
+
+    # monkeypatch removes the name again after the test (the registry is process-wide)
+    monkeypatch.setitem(registry.PLANNERS._factories, "hold_55", None)
+    registry.PLANNERS.register("hold_55", lambda settings, **o: HoldPlanner(settings, 55.0),
+                               replace=True)
+    config = load_config(profiles=["low"], planners=["hold_55"], forecaster="noisy_truth",
+                         hours=1, jobs=1)
+    ds = run_one(config, "low", "hold_55")
+    assert ds["plan_target_m"].values.tolist() == [55.0]
