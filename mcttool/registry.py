@@ -59,12 +59,16 @@ class Registry:
         without one of them.
     protocol : str
         The protocol in words, for the message of a part that lacks an attribute.
+    call : str
+        How a factory is called, for the message of a factory that cannot take the call.
     """
 
-    def __init__(self, kind: str, needs: tuple[str, ...] = (), protocol: str = ""):
+    def __init__(self, kind: str, needs: tuple[str, ...] = (), protocol: str = "",
+                 call: str = ""):
         self.kind = kind
         self.needs = tuple(needs)
         self.protocol = protocol
+        self.call = call
         self._factories: dict[str, Callable] = {}
 
     def register(self, name: str, factory: Callable | None = None, *, replace: bool = False):
@@ -88,7 +92,13 @@ class Registry:
     def build(self, name: str, *args, **kwargs):
         """The part ``name``'s factory called with ``args`` and ``kwargs``, checked against the
         protocol (a missing attribute is a ValueError naming the part and the attribute)."""
-        part = self.get(name)(*args, **kwargs)
+        factory = self.get(name)
+        try:
+            part = factory(*args, **kwargs)
+        except TypeError as exc:
+            # most often a signature that cannot take the call (an option it does not know)
+            raise ValueError(f"{self.kind} {name!r}: its factory raised TypeError: {exc} (a "
+                             f"{self.kind} factory is called as {self.call})") from exc
         check_part(part, self, name)
         return part
 
@@ -161,14 +171,17 @@ def part_sources(names) -> dict[str, str]:
     return out
 
 
-PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth")
+PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth",
+                    "factory(settings, **options)")
 FORECASTERS = Registry("forecaster", ("forecast",),
-                       "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast")
+                       "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast",
+                       "factory(field, *, seed, day, **options)")
 CONTROLLERS = Registry("controller", ("Ts", "reset", "step", "diagnostics", "trim", "sensors"),
                        "Ts, reset(trim), step(measurement, t, reference), diagnostics(), trim "
-                       "and sensors")
+                       "and sensors", "factory(params, *, mpc, **options)")
 FIELDS = Registry("field", ("times_s", "depths", "speed_at", "direction_at"),
-                  "times_s, depths, speed_at(t, z) and direction_at(t, z)")
+                  "times_s, depths, speed_at(t, z) and direction_at(t, z)",
+                  "factory(**options)")
 
 
 # -- the shipped parts ---------------------------------------------------------------------------

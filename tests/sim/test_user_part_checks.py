@@ -323,3 +323,18 @@ def test_a_registered_planner_runs_in_this_process(monkeypatch):
                          hours=1, jobs=1)
     ds = run_one(config, "low", "hold_55")
     assert ds["plan_target_m"].values.tolist() == [55.0]
+
+
+def test_a_factory_that_cannot_take_the_call_is_named():
+    with pytest.raises(ValueError, match=rf"planner '{HERE}:NoOptions': its factory raised "
+                                         r"TypeError: .*'depth'.* \(a planner factory is called "
+                                         r"as factory\(settings, \*\*options\)\)"):
+        registry.PLANNERS.build(f"{HERE}:NoOptions", None, depth=60.0)
+
+
+class NoOptions:
+    def __init__(self, settings):
+        self.settings = settings
+
+    def plan(self, t_s, depth_m, forecast):
+        return depth_m
