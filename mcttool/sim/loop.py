@@ -143,7 +143,11 @@ class PlannerReference:
         from mcttool.planning.env import Episode
 
         if hasattr(self.planner, "reset"):
-            self.planner.reset(Episode(field, t0_s, self.forecaster, "online"))
+            try:
+                self.planner.reset(Episode(field, t0_s, self.forecaster, "online"))
+            except ValueError as exc:   # e.g. the oracle's episode beyond the field's end
+                raise ValueError(f"planner {self.names[0]!r} reset at t = {t0_s:.0f} s: "
+                                 f"{exc}") from exc
 
     def update(self, k: int, t: float, depth_m: float) -> None:
         if k % self.steps_per_plan:

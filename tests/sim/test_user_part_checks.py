@@ -338,3 +338,14 @@ class NoOptions:
 
     def plan(self, t_s, depth_m, forecast):
         return depth_m
+
+
+def test_a_planner_reset_beyond_the_field_names_the_planner(settings):
+    from mcttool.planning.planners import OraclePlanner
+
+    field = as_speed_field(SheetField(days=1.0), "sheet")
+    ref = PlannerReference(OraclePlanner(settings), FlatForecaster(), settings, 1, 50.0,
+                           names=("oracle", "my_fc"))
+    with pytest.raises(ValueError, match=r"planner 'oracle' reset at t = 3600 s: time "
+                                         r"3600..90000 s is outside the field \[0, 86400\] s"):
+        ref.reset(field, 3600.0)
