@@ -156,8 +156,11 @@ class PlannerReference:
 
         grid = self.planning.depths
         from_depth = float(grid[np.argmin(np.abs(grid - depth_m))])   # nearest grid depth
-        fc = self._checked_forecast(request_forecast(self.forecaster, t, self.planning), t)
-        self.target = self._checked_target(self.planner.plan(float(t), from_depth, fc), t)
+        raw = request_forecast(self.forecaster, t, self.planning)
+        fc = self._checked_forecast(raw, t)
+        # the planner gets the forecaster's own object (a user's may carry more than the four
+        # arrays); the checked copy is what is recorded
+        self.target = self._checked_target(self.planner.plan(float(t), from_depth, raw), t)
         floor = float(self.planning.z_min_m)
         if self.depth_floor is not None:
             floor = float(self.depth_floor(float(t)))

@@ -349,3 +349,17 @@ def test_a_planner_reset_beyond_the_field_names_the_planner(settings):
     with pytest.raises(ValueError, match=r"planner 'oracle' reset at t = 3600 s: time "
                                          r"3600..90000 s is outside the field \[0, 86400\] s"):
         ref.reset(field, 3600.0)
+
+
+def test_the_planner_gets_the_forecasters_own_forecast(settings):
+    """A user's forecast may carry more than times_s, depths, mean and std."""
+    class Rich(FlatForecaster):
+        def forecast(self, *args, **kwargs):
+            fc = super().forecast(*args, **kwargs)
+            return type("RichForecast", (), {**vars(fc), "hint": 65.0})()
+
+    class UsesHint:
+        def plan(self, t_s, depth_m, forecast):
+            return forecast.hint
+
+    assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 65.0
