@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Callable
 
 __all__ = ["Registry", "PLANNERS", "FORECASTERS", "CONTROLLERS", "FIELDS", "resolve",
-           "is_import_path", "check_part", "part_sources"]
+           "is_import_path", "check_part", "part_sources", "check_reachable"]
 
 
 def is_import_path(name: str) -> bool:
@@ -70,6 +70,7 @@ class Registry:
         self.protocol = protocol
         self.call = call
         self._factories: dict[str, Callable] = {}
+        self._shipped: frozenset = frozenset()     # set once mcttool's own parts are in
 
     def register(self, name: str, factory: Callable | None = None, *, replace: bool = False):
         """Register ``factory`` under ``name`` (usable as a decorator).
@@ -105,6 +106,11 @@ class Registry:
     def names(self) -> tuple[str, ...]:
         """The registered names."""
         return tuple(self._factories)
+
+    def process_local(self, name: str) -> bool:
+        """True for a name registered in this process beyond mcttool's own parts (worker
+        processes, which import mcttool afresh, do not know it)."""
+        return name in self._factories and name not in self._shipped
 
     def __contains__(self, name: str) -> bool:
         return name in self._factories or is_import_path(name)
@@ -150,6 +156,19 @@ def check_part(part, registry: Registry, name: str) -> None:
     if missing:
         raise ValueError(f"{registry.kind} {name!r} made a {type(part).__name__} without "
                          f"{', '.join(missing)}; a {registry.kind} needs {registry.protocol}")
+
+
+def check_reachable(parts, where: str) -> None:
+    """Raise ValueError if a ``(registry, name)`` of ``parts`` exists only in this process.
+
+    ``where`` names the other processes (``"Dask workers (jobs = 2)"``): they import mcttool
+    afresh and know mcttool's own names and import paths, not names registered here.
+    """
+    for reg, name in parts:
+        if reg.process_local(name):
+            raise ValueError(f"{reg.kind} {name!r} was registered in this Python process; "
+                             f"{where} do not know it: run serially (jobs = 1) or name it by "
+                             "its import path 'package.module:attr'")
 
 
 def part_sources(names) -> dict[str, str]:
@@ -273,3 +292,6 @@ def _default_field(name: str):
 
 for _name in ("summer", "winter", "low", "high"):   # mcttool.ocean.default_data.DEFAULT_NAMES
     FIELDS.register(_name, _default_field(_name))
+
+for _registry in (PLANNERS, FORECASTERS, CONTROLLERS, FIELDS):
+    _registry._shipped = frozenset(_registry._factories)

@@ -422,6 +422,9 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     """
     from mcttool.sim.outdir import StudyOutput, run_config_hash
 
+    jobs = min(config.jobs or os.cpu_count() or 1, len(config.profiles))
+    if jobs > 1:        # before anything is staged
+        registry.check_reachable(_named_parts(config), f"Dask workers (jobs = {jobs})")
     wall0 = time.perf_counter()
     hashes = {f"{p}/{n}": run_config_hash(config, p, n, params)
               for p in config.profiles for n in config.planners}
@@ -599,6 +602,13 @@ def _execute(config: StudyConfig, params, report: _Progress, on_run=None) -> dic
     finally:
         report.close()
     return {p: _profile_result(config, r) for p, r in zip(profiles, results)}
+
+
+def _named_parts(config: StudyConfig) -> list:
+    """Every ``(registry, name)`` the configuration names."""
+    return ([(registry.PLANNERS, n) for n in config.planners]
+            + [(registry.FIELDS, p) for p in config.profiles if p not in (config.data or {})]
+            + [(registry.FORECASTERS, config.forecaster), (registry.CONTROLLERS, config.controller)])
 
 
 def _profile_result(config: StudyConfig, result) -> dict:

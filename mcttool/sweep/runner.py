@@ -340,6 +340,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
     if serial and (client is not None or scheduler is not None or workers or threads_per_worker):
         raise ValueError("serial runs use no cluster: drop --scheduler, --workers and "
                          "--threads-per-worker (or --serial)")
+    if not serial:      # before anything is written
+        _check_reachable(spec)
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _e: None)
@@ -387,6 +389,17 @@ def _resume(out: Path, runs: list[RunPoint]) -> tuple[dict, list[RunPoint]]:
         else:
             records[run.run_id] = {"status": "done", "metrics": metrics, "resumed": True}
     return records, pending
+
+
+def _check_reachable(spec: SweepSpec) -> None:
+    """Refuse a part registered only in this process (the Dask workers would not know it)."""
+    from mcttool import registry
+
+    kinds = (("planner", registry.PLANNERS), ("profile", registry.FIELDS),
+             ("forecaster", registry.FORECASTERS), ("controller", registry.CONTROLLERS))
+    registry.check_reachable([(reg, r.parameters[key]) for r in spec.runs for key, reg in kinds
+                              if isinstance(r.parameters.get(key), str)],
+                             "the sweep's Dask workers")
 
 
 def _run_serial(spec: SweepSpec, pending: list[RunPoint], finish) -> tuple[dict, float]:

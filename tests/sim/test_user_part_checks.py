@@ -363,3 +363,24 @@ def test_the_planner_gets_the_forecasters_own_forecast(settings):
             return forecast.hint
 
     assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 65.0
+
+
+def test_a_name_registered_here_is_refused_for_dask_workers(monkeypatch, tmp_path):
+    """Worker processes import mcttool afresh: a name registered here would fail in each run."""
+    from mcttool.sweep.runner import run_sweep
+    from mcttool.sweep.spec import load_spec
+
+    monkeypatch.setitem(registry.PLANNERS._factories, "hold_55", None)
+    registry.PLANNERS.register("hold_55", HoldPlanner, replace=True)
+    config = load_config(profiles=["low", "high"], planners=["hold_55"], hours=1, jobs=2)
+    with pytest.raises(ValueError, match=r"planner 'hold_55' was registered in this Python "
+                                         r"process; Dask workers \(jobs = 2\) do not know it"):
+        run_study(config, tmp_path / "study")
+    assert not (tmp_path / "study").exists() and not (tmp_path / "study.partial").exists()
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('name = "x"\nkind = "closed_loop"\n[base]\nhours = 1\n'
+                    'profiles = ["low"]\n[grid]\nplanner = ["hold_55"]\n')
+    with pytest.raises(ValueError, match=r"the sweep's Dask workers do not know it"):
+        run_sweep(load_spec(spec), tmp_path / "sweep")
+    assert not (tmp_path / "sweep").exists()
+    assert not registry.PLANNERS.process_local("fixed_50m")
