@@ -2,8 +2,10 @@
 
 Wherever a scenario file, a sweep or the command line names a part, the name is looked up here:
 either a registered name (``"dqn"``, ``"gp"``, ``"tracking"``, ``"low"``) or an import path
-``"package.module:attr"`` to a user's own factory, so a user's part runs in ``mcttool study``,
-``mcttool track`` and ``mcttool sweep`` without editing mcttool.
+``"package.module:attr"`` to a user's own factory, so a user's part runs in ``mcttool study``
+and ``mcttool sweep`` without editing mcttool (``mcttool track`` runs the paper's controller;
+a user's runs the tracking scenarios through
+:func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)``).
 
 The factories' signatures (``**options`` come from the scenario file's ``[options.NAME]``
 table):
@@ -18,16 +20,25 @@ table):
   :class:`~mcttool.sim.controller.Controller` with ``trim`` and ``sensors``;
 * fields: ``factory(**options)``; returns a field with ``times_s``, ``depths``, ``speed_at``
   and ``direction_at`` (``summer``, ``winter``: the Florida Current sections; ``low``,
-  ``high``: the separable fields).
+  ``high``: the separable fields); a run samples one that is not a
+  :class:`~mcttool.planning.problem.SpeedField` on its own grid into one.
+
+:meth:`Registry.build` checks the part a factory made against its protocol;
+:meth:`Registry.register` refuses a name already taken. A registered name exists only in the
+process that registered it (a study at ``jobs = 1``); the command line and Dask workers reach
+a user's part by its import path.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import sys
+from pathlib import Path
 from typing import Callable
 
 __all__ = ["Registry", "PLANNERS", "FORECASTERS", "CONTROLLERS", "FIELDS", "resolve",
-           "is_import_path"]
+           "is_import_path", "check_part", "part_sources", "check_reachable"]
 
 
 def is_import_path(name: str) -> bool:
@@ -43,26 +54,63 @@ class Registry:
     ----------
     kind : str
         What the registry holds (used in error messages).
+    needs : tuple of str
+        Attributes every part of this kind has (its protocol); :meth:`build` refuses a part
+        without one of them.
+    protocol : str
+        The protocol in words, for the message of a part that lacks an attribute.
+    call : str
+        How a factory is called, for the message of a factory that cannot take the call.
     """
 
-    def __init__(self, kind: str):
+    def __init__(self, kind: str, needs: tuple[str, ...] = (), protocol: str = "",
+                 call: str = ""):
         self.kind = kind
+        self.needs = tuple(needs)
+        self.protocol = protocol
+        self.call = call
         self._factories: dict[str, Callable] = {}
+        self._shipped: frozenset = frozenset()     # set once mcttool's own parts are in
 
-    def register(self, name: str, factory: Callable | None = None):
-        """Register ``factory`` under ``name`` (usable as a decorator)."""
+    def register(self, name: str, factory: Callable | None = None, *, replace: bool = False):
+        """Register ``factory`` under ``name`` (usable as a decorator).
+
+        A name already registered (a shipped part's included) is refused unless ``replace``:
+        a study that names ``"dqn"`` should not silently run something else.
+        """
         if is_import_path(name):
             raise ValueError(f"{self.kind} name {name!r} must not contain ':' "
                              "(that form is an import path)")
+        if name in self._factories and not replace:
+            raise ValueError(f"{self.kind} name {name!r} is already registered; choose another "
+                             "name (or pass replace=True to replace it)")
 
         def add(f):
             self._factories[name] = f
             return f
         return add(factory) if factory is not None else add
 
+    def build(self, name: str, *args, **kwargs):
+        """The part ``name``'s factory called with ``args`` and ``kwargs``, checked against the
+        protocol (a missing attribute is a ValueError naming the part and the attribute)."""
+        factory = self.get(name)
+        try:
+            part = factory(*args, **kwargs)
+        except TypeError as exc:
+            # most often a signature that cannot take the call (an option it does not know)
+            raise ValueError(f"{self.kind} {name!r}: its factory raised TypeError: {exc} (a "
+                             f"{self.kind} factory is called as {self.call})") from exc
+        check_part(part, self, name)
+        return part
+
     def names(self) -> tuple[str, ...]:
         """The registered names."""
         return tuple(self._factories)
+
+    def process_local(self, name: str) -> bool:
+        """True for a name registered in this process beyond mcttool's own parts (worker
+        processes, which import mcttool afresh, do not know it)."""
+        return name in self._factories and name not in self._shipped
 
     def __contains__(self, name: str) -> bool:
         return name in self._factories or is_import_path(name)
@@ -88,6 +136,9 @@ def resolve(path: str, kind: str = "part") -> Callable:
         obj = importlib.import_module(module_name)
     except ImportError as exc:
         raise ValueError(f"{kind} {path!r}: cannot import module {module_name!r} ({exc})") from None
+    except Exception as exc:    # the user's module is broken: say whose, not "a bug in mcttool"
+        raise ValueError(f"{kind} {path!r}: importing module {module_name!r} raised "
+                         f"{type(exc).__name__}: {exc}") from exc
     for part in attr.split("."):
         try:
             obj = getattr(obj, part)
@@ -99,10 +150,57 @@ def resolve(path: str, kind: str = "part") -> Callable:
     return obj
 
 
-PLANNERS = Registry("planner")
-FORECASTERS = Registry("forecaster")
-CONTROLLERS = Registry("controller")
-FIELDS = Registry("field")
+def check_part(part, registry: Registry, name: str) -> None:
+    """Raise ValueError if ``part`` (made by ``name``) lacks an attribute of its protocol."""
+    missing = [a for a in registry.needs if not hasattr(part, a)]
+    if missing:
+        raise ValueError(f"{registry.kind} {name!r} made a {type(part).__name__} without "
+                         f"{', '.join(missing)}; a {registry.kind} needs {registry.protocol}")
+
+
+def check_reachable(parts, where: str) -> None:
+    """Raise ValueError if a ``(registry, name)`` of ``parts`` exists only in this process.
+
+    ``where`` names the other processes (``"Dask workers (jobs = 2)"``): they import mcttool
+    afresh and know mcttool's own names and import paths, not names registered here.
+    """
+    for reg, name in parts:
+        if reg.process_local(name):
+            raise ValueError(f"{reg.kind} {name!r} was registered in this Python process; "
+                             f"{where} do not know it: run serially (jobs = 1) or name it by "
+                             "its import path 'package.module:attr'")
+
+
+def part_sources(names) -> dict[str, str]:
+    """SHA-256 of the module file of each ``"package.module:attr"`` among ``names`` (hex).
+
+    A study or sweep puts these into the hash of a run, so a run of a user's part is computed
+    again when the file defining it changes, instead of being resumed. Only that file counts,
+    not the modules it imports. Registered names are left out (their code is mcttool's,
+    covered by its version).
+    """
+    out = {}
+    for name in names:
+        if not is_import_path(name):
+            continue
+        resolve(name)                       # a ValueError naming the part if it cannot import
+        path = getattr(sys.modules[str(name).partition(":")[0]], "__file__", None)
+        if path:
+            out[str(name)] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return out
+
+
+PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth",
+                    "factory(settings, **options)")
+FORECASTERS = Registry("forecaster", ("forecast",),
+                       "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast",
+                       "factory(field, *, seed, day, **options)")
+CONTROLLERS = Registry("controller", ("Ts", "reset", "step", "diagnostics", "trim", "sensors"),
+                       "Ts, reset(trim), step(measurement, t, reference), diagnostics(), trim "
+                       "and sensors", "factory(params, *, mpc, **options)")
+FIELDS = Registry("field", ("times_s", "depths", "speed_at", "direction_at"),
+                  "times_s, depths, speed_at(t, z) and direction_at(t, z)",
+                  "factory(**options)")
 
 
 # -- the shipped parts ---------------------------------------------------------------------------
@@ -194,3 +292,6 @@ def _default_field(name: str):
 
 for _name in ("summer", "winter", "low", "high"):   # mcttool.ocean.default_data.DEFAULT_NAMES
     FIELDS.register(_name, _default_field(_name))
+
+for _registry in (PLANNERS, FORECASTERS, CONTROLLERS, FIELDS):
+    _registry._shipped = frozenset(_registry._factories)

@@ -4,8 +4,10 @@ A controller follows do-mpc's lifecycle: it is built once (from a model and froz
 ``reset(trim)`` starts a run at an equilibrium, ``step(measurement, t, reference)`` turns one
 sample of sensor readings into the plant inputs, and ``diagnostics()`` reports what the last
 step did and what happened so far. :func:`mcttool.sim.loop.run_loop` runs any object with this
-shape, so a user's controller runs in ``mcttool track``, ``mcttool study`` and ``mcttool sweep``
-(named in a scenario file as ``"package.module:attr"``, see :mod:`mcttool.registry`).
+shape, so a user's controller runs in ``mcttool study`` and ``mcttool sweep`` (named in a
+scenario file as ``"package.module:attr"``, see :mod:`mcttool.registry`) and in the tracking
+scenarios through :func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)``
+(``mcttool track`` runs the paper's controller only).
 
 :class:`TrackingController` is the paper's: a filterpy Kalman filter with disturbance states
 (:class:`mcttool.estimation.kalman.KalmanEstimator`) feeding the condensed tracking MPC
@@ -33,7 +35,7 @@ import numpy as np
 
 from mcttool.states import IDX
 
-__all__ = ["Controller", "TrackingSettings", "TrackingController"]
+__all__ = ["Controller", "TrackingSettings", "TrackingController", "checked_inputs"]
 
 #: ``reference(times) -> depths``: the depth the controller should hold at future times, m.
 Reference = Callable[[np.ndarray], np.ndarray]
@@ -61,6 +63,23 @@ class Controller(Protocol):
         """``{"step": {...}, "counters": {...}}``: per-step values of the last step (recorded
         every sample when their names are known to the loop, e.g. ``x_hat``, ``qp_solve_time``)
         and run totals (integers, stored with the run: ``qp_failures``, ...)."""
+
+
+def checked_inputs(u, controller, t: float) -> np.ndarray:
+    """A controller's ``step`` output as 3 finite floats, or a ValueError naming the
+    controller, the time and the value (a NaN input must stop the run, not reach the plant)."""
+    from mcttool.states import INPUT_NAMES
+
+    try:
+        arr = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != (len(INPUT_NAMES),) or not np.isfinite(arr).all():
+        shown = arr.tolist() if arr is not None else repr(u)
+        raise ValueError(f"controller {type(controller).__name__} at t = {t:.0f} s returned "
+                         f"{shown}; it must return {len(INPUT_NAMES)} finite inputs "
+                         f"[{', '.join(INPUT_NAMES)}]")
+    return arr
 
 
 @dataclass(frozen=True)
