@@ -248,18 +248,7 @@ def _anticipating(trim, gains, speed, until_s):
     """The supervisor over a turbine estimated at 40 m, level, from t = 0 to ``until_s``, with
     the forecast ``speed(t)`` (m/s) given every 2 s and the depth gains ``gains`` (the rule's
     inputs, fixed here); times and modes of every sample."""
-    inner = _KnownState(trim)
-    sup = Supervisor(inner)
-    sup.gains = gains
-
-    def forecast(t_s, depth_m, horizon_s):
-        times = t_s + np.arange(0.0, horizon_s + 2.0, 2.0)
-        return times, speed(times)
-
-    sup.use_forecast(forecast)
-    sup.reset(trim)
-    t = inner.Ts * np.arange(int(until_s / inner.Ts) + 1)
-    modes = np.array([m for _, m in _steps(sup, inner, [(40.0, 0.0)] * t.size)])
+    t, _, modes, sup = _anticipating_along(trim, gains, speed, lambda t: 40.0, until_s)
     return t, modes, sup
 
 
