@@ -48,12 +48,14 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
     sc = Scenario("bench", steps * 2.0, lambda t: np.where(np.asarray(t) >= 40.0, 40.0, 50.0),
                   lambda t: env0, 40.0)
     seq = []
+    solved_by = []          # the MPC that made the last step (the study builds its own)
     orig = TrackingMPC.make_step
 
     def recording(self, *args, **kwargs):
         # the QP make_step really solved (after the reference shaping), from the solver's data
         u = orig(self, *args, **kwargs)
         seq.append((self.solver.g.copy(), self.solver.l.copy(), self.solver.u.copy()))
+        solved_by[:] = [self]
         return u
 
     TrackingMPC.make_step = recording
@@ -66,20 +68,9 @@ def record_sequence(steps: int, z_min: float = 42.0, source: str = "auto"):
             hours = max(1, int(np.ceil(steps * 2.0 / 3600.0)))
             config = StudyConfig(hours=hours, profiles=("winter",), planners=("fixed_40m",),
                                  forecaster="persistence")
-            mpcs = []
-            orig_reset = TrackingMPC.reset
-
-            def keep(self):
-                mpcs.append(self)
-                return orig_reset(self)
-
-            TrackingMPC.reset = keep
-            try:
-                run_one(config, "winter", "fixed_40m")
-            finally:
-                TrackingMPC.reset = orig_reset
+            run_one(config, "winter", "fixed_40m")
             del seq[steps:]
-            return mpcs[-1], seq, ("study's closed loop (winter, fixed 40 m, persistence "
+            return solved_by[0], seq, ("study's closed loop (winter, fixed 40 m, persistence "
                                    "forecaster, the study's ocean)")
         if source in ("auto", "nonlinear"):
             try:

@@ -262,6 +262,14 @@ def _check_depths(z: np.ndarray) -> None:
                          "strictly increasing")
 
 
+def _horizontal_velocity(speed: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """NED velocity (n, 3) of a current ``speed`` (m/s) flowing toward ``direction`` (rad)."""
+    vel = np.zeros((speed.shape[0], 3))
+    vel[:, 0] = speed * np.cos(direction)
+    vel[:, 1] = speed * np.sin(direction)
+    return vel
+
+
 @dataclass(frozen=True, eq=False)
 class ProfileEnvironment:
     """The current over depth (and optionally a sea state) for the plant.
@@ -308,9 +316,7 @@ class ProfileEnvironment:
         direction = np.broadcast_to(direction.reshape(-1), (n,)).copy()
         if not np.isfinite(direction).all():
             direction = _as_table("profile direction", direction, n)
-        vel = np.zeros((n, 3))
-        vel[:, 0] = speed * np.cos(direction)
-        vel[:, 1] = speed * np.sin(direction)
+        vel = _horizontal_velocity(speed, direction)
         if self.turbulence is not None:
             turb = np.asarray(self.turbulence, dtype=float)
             if turb.shape != (n, 3) or not np.isfinite(turb).all():
@@ -342,9 +348,7 @@ class ProfileEnvironment:
                 or speed.shape != (n,) or direction.shape != (n,)
                 or not np.abs(speed).max() <= SPEED_MAX or not np.isfinite(direction).all()):
             return cls(depths, speed, direction, turbulence, sea)
-        vel = np.zeros((n, 3))
-        vel[:, 0] = speed * np.cos(direction)
-        vel[:, 1] = speed * np.sin(direction)
+        vel = _horizontal_velocity(speed, direction)
         env = object.__new__(cls)
         for name, val in (("depths", depths), ("speed", speed), ("direction", direction),
                           ("velocity", vel), ("turbulence", None), ("sea", sea)):
