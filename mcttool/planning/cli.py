@@ -12,6 +12,7 @@ from mcttool.cli_util import (InputError, add_force_flag, add_json_flag, check_f
 def register(subparsers) -> None:
     """Add ``plan train`` and ``plan evaluate`` to the top-level parser."""
     from mcttool.planning.dqn import DEFAULT_MODEL, DQNSettings
+    from mcttool.planning.problem import REWARD_MODES
 
     d = DQNSettings()
     plan = subparsers.add_parser("plan", help="depth planner: train the DQN, evaluate planners")
@@ -25,8 +26,10 @@ def register(subparsers) -> None:
                             f"shipped model {DEFAULT_MODEL} included)")
     train.add_argument("--timesteps", type=int, default=d.total_timesteps, help="training steps (1 h each)")
     train.add_argument("--seed", type=int, default=d.seed, help="seed of data sampling, network and exploration")
-    train.add_argument("--reward-mode", choices=("energy", "paper"), default=d.reward_mode,
-                       help="energy: net kWh of the step; paper: eq. (11), 1 if the move raises P")
+    train.add_argument("--reward-mode", choices=REWARD_MODES, default=d.reward_mode,
+                       help="energy: net kWh of the step; regret: that less the best kWh of "
+                            "holding any depth over the step; paper: eq. (11), 1 if the move "
+                            "raises P")
     train.add_argument("--forecaster", choices=("noisy_truth", "persistence", "gp"), default=d.forecaster,
                        help="forecast the planner observes in training")
     train.add_argument("--noise", type=float, default=d.noise_fraction,

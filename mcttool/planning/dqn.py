@@ -71,9 +71,9 @@ class DQNSettings:
     train_freq : int
         Environment steps per gradient step.
     reward_mode : str
-        ``"energy"`` or ``"paper"``.
+        ``"energy"``, ``"regret"`` or ``"paper"`` (:class:`mcttool.planning.env.DepthPlanningEnv`).
     reward_scale_kwh : float
-        Divisor of the energy reward, kWh.
+        Divisor of the energy and regret rewards, kWh.
     forecaster : str
         Forecaster the planner sees in training (``"noisy_truth"``, ``"persistence"``, ``"gp"``).
     noise_fraction : float

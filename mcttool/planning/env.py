@@ -25,8 +25,18 @@ layout in :func:`observation_names`) is normalised and comes in three kinds
 Episodes are drawn by an episode source: :class:`HistoricalEpisodes` (windows of real or synthetic
 fields, random start times on the field's own sampling grid) or :class:`GPSampleEpisodes` (fields
 sampled from a fitted GP). Rewards: ``"energy"`` (net energy of the step, divided by
-``reward_scale_kwh``) or ``"paper"`` (eq. (11): 1 if the step's net power at the chosen depth
-exceeds the net power of holding the depth, else 0).
+``reward_scale_kwh``), ``"regret"`` (that energy less the largest net energy of holding any
+planning depth over the same step, divided by ``reward_scale_kwh``; about <= 0, a move can
+save a little of the hold's pumping) or ``"paper"`` (eq.
+(11): 1 if the step's net power at the chosen depth exceeds the net power of holding the depth,
+else 0).
+
+The regret's baseline ``b_k = max_j E_hold(k, j)`` depends on the episode's data and the step
+only, not on the turbine's depth or actions, so every policy's return changes by the same
+``sum_k gamma^k b_k`` and the optimal policy is the energy reward's. What it removes from the
+learning targets is the hour-to-hour swing of the whole water column's energy (the cube of a
+current that varies by tens of percent over a day), which the energy reward's Q-values must
+carry although no action changes it; the depth decisions differ by a few percent of that.
 """
 
 from __future__ import annotations
@@ -329,6 +339,10 @@ class DepthPlanningEnv(gym.Env):
         s = self.settings
         self._episode = episode
         self._tables = step_tables(episode.field, episode.t0_s, s.episode_steps, s)
+        if self.reward_mode == "regret":
+            tab = self._tables
+            hold = self.power.step_energy(tab.gen_kw, tab.v_start, tab.v_end, tab.depths, tab.depths)
+            self._best_hold_kwh = np.max(np.asarray(hold.net_kwh, dtype=float), axis=1)
         if "depth_m" in options:
             self._idx = depth_index(options["depth_m"], s)
         elif self.random_start_depth:
@@ -351,6 +365,8 @@ class DepthPlanningEnv(gym.Env):
         energy = self._step_energy(k, i_from, i_to)
         if self.reward_mode == "energy":
             reward = float(energy.net_kwh) / self.reward_scale_kwh
+        elif self.reward_mode == "regret":
+            reward = (float(energy.net_kwh) - float(self._best_hold_kwh[k])) / self.reward_scale_kwh
         else:
             hold = self._step_energy(k, i_from, int(next_index(i_from, HOLD, self.settings)))
             reward = 1.0 if float(energy.net_kwh) > float(hold.net_kwh) + 1e-12 else 0.0  # eq. (11)

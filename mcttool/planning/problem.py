@@ -152,8 +152,10 @@ class PlanningSettings:
         return make_power_model(self.power_model, self.t_p_h, self.turbine)
 
 
-# Rewards of the environment: net energy of the step, or the paper's eq. (11) indicator.
-REWARD_MODES = ("energy", "paper")
+# Rewards of the environment: net energy of the step, that energy less the best energy any
+# depth held over the step could have earned (its regret, an action-independent baseline), or
+# the paper's eq. (11) indicator.
+REWARD_MODES = ("energy", "regret", "paper")
 
 # Actions of the environment and of every planner: Discrete(3), starting at 0 (STYLE §7).
 RISE, HOLD, SINK = 0, 1, 2

@@ -95,6 +95,38 @@ def test_energy_reward_is_the_step_net_energy():
     assert info["net_kwh"] == pytest.approx(expected)
 
 
+def test_regret_reward_is_the_energy_reward_less_one_baseline_per_step():
+    """The regret's baseline is the best hold of the step: the same for every depth and action
+    (so the optimal policy is the energy reward's); holding the best depth has regret 0."""
+    opts = {"t0_s": 86400.0}
+    energy = small_env(reward_mode="energy", reward_scale_kwh=1.0, random_start_depth=False)
+    regret = small_env(reward_mode="regret", reward_scale_kwh=1.0, random_start_depth=False)
+    tab = step_tables(regret.episodes.episode(0, 86400.0).field, 86400.0, SMALL.episode_steps,
+                      SMALL)
+    power = SMALL.power()
+    hold = power.step_energy(tab.gen_kw, tab.v_start, tab.v_end, tab.depths, tab.depths).net_kwh
+    best = int(np.argmax(hold[0]))
+    baselines = []
+    for depth in (40.0, 60.0, 100.0):
+        for action in (0, 1, 2):
+            energy.reset(seed=0, options={**opts, "depth_m": depth})
+            regret.reset(seed=0, options={**opts, "depth_m": depth})
+            r_e = energy.step(action)[1]
+            r_r = regret.step(action)[1]
+            baselines.append(r_e - r_r)
+    np.testing.assert_allclose(baselines, hold[0].max(), rtol=1e-12)
+    regret.reset(seed=0, options={**opts, "depth_m": float(tab.depths[best])})
+    assert regret.step(1)[1] == pytest.approx(0.0, abs=1e-9)   # holding the best depth: no regret
+    # over an episode the two rewards' returns differ by the same sum whatever the actions
+    totals = []
+    for actions in ([1] * 6, [2, 2, 0, 1, 2, 0]):
+        energy.reset(seed=0, options={**opts, "depth_m": 60.0})
+        regret.reset(seed=0, options={**opts, "depth_m": 60.0})
+        totals.append(sum(energy.step(a)[1] - regret.step(a)[1] for a in actions))
+    assert totals[0] == pytest.approx(totals[1], rel=1e-12)
+    assert totals[0] == pytest.approx(hold.max(axis=1).sum(), rel=1e-12)
+
+
 def test_paper_reward_is_one_only_when_the_move_beats_holding():
     env = small_env(reward_mode="paper", random_start_depth=False)
     env.reset(seed=0, options={"t0_s": 86400.0, "depth_m": 60.0})
