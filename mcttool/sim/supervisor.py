@@ -41,15 +41,24 @@ no change of the current). A predicted depth is due when it lies beyond the guar
 the fill the tanks have left): the fill ramp keeps pace with the forecast. Buoyancy and drag
 act on the hull at once, so a ramp centred on a step of the current (lead 0.5) keeps the net
 vertical force, and the depth's excursion, smallest. An action starts only while the present
-depth is inside the guard band (beyond it is the descent's or ascent's to act on). The
-current's change with depth is left out (the Gulf Stream is faster near the surface, so a
-rising turbine meets a faster current: the prediction overstates a rise).
+depth is inside the guard band (beyond it is the descent's or ascent's to act on), and not
+during a descent or an ascent: they already move both tanks at the slew limit, and the depth,
+lagging the fill they have moved, is no quasi-static start for the prediction. It may start
+during the pitch action: that action moves the tanks apart and keeps their mean fill (the
+depth changes by ``|g_B[1] - g_B[0]|`` per unit fill moved apart, a small part of the
+``|g_B[0] + g_B[1]|`` of both tanks together), and it outranks the anticipation sample by
+sample, so the two never set the tanks at once. The started action waits, counting the fill
+moved from its start, then moves both tanks alike, keeping the difference the pitch action
+set. The current's change with depth is left out (the Gulf Stream is faster near the surface,
+so a rising turbine meets a faster current: the prediction overstates a rise).
 
 Each start of an action is an intervention, logged with its time and kind (``log``,
-``diagnostics()["counters"]["supervisor_interventions"]``). The inputs the inner controller is
-told were applied are those it could have chosen (clipped to its limits), so its estimator and
-MPC stay consistent with their model. Roll and yaw have no actuator beyond the inner
-controller's (the tanks lie on the hull's axis); they are reported, not supervised.
+``diagnostics()["counters"]["supervisor_interventions"]``). An anticipation that a descent,
+ascent or pitch action interrupted is the same action when it takes the tanks back: it is
+logged as :data:`RESUMED` (``anticipate_resumed``), no new intervention. The inputs the inner
+controller is told were applied are those it could have chosen (clipped to its limits), so
+its estimator and MPC stay consistent with their model. Roll and yaw have no actuator beyond
+the inner controller's (the tanks lie on the hull's axis); they are reported, not supervised.
 """
 
 from __future__ import annotations
@@ -62,10 +71,15 @@ import numpy as np
 
 from mcttool.states import IDX
 
-__all__ = ["SupervisorSettings", "Supervisor", "MODES", "DepthGains", "forecast_at_depth"]
+__all__ = ["SupervisorSettings", "Supervisor", "MODES", "RESUMED", "DepthGains",
+           "forecast_at_depth"]
 
 #: Action codes recorded per sample (``supervisor_mode``).
 MODES = {"none": 0, "descend": 1, "ascend": 2, "pitch": 3, "anticipate": 4}
+
+#: Log kind of an anticipation taking the tanks back after a descent, ascent or pitch action
+#: interrupted it: the same action (``supervisor_mode`` 4 again), no new intervention.
+RESUMED = "anticipate_resumed"
 
 #: ``forecast(t_s, depth_m, horizon_s) -> (times_s, speed_m_s)``: the current speed forecast at
 #: a depth from ``t_s`` over ``horizon_s`` (times increasing, the first at or before ``t_s``).
@@ -190,13 +204,15 @@ class DepthGains:
 
 @dataclass
 class _Anticipation:
-    """An anticipation action under way: its direction (+1 flood, -1 blow) and its start."""
+    """An anticipation action under way: its direction (+1 flood, -1 blow) and its start;
+    ``logged`` once it has taken the tanks (a later log entry of it is a resumption)."""
 
     direction: int
     z0: float
     speed0: float
     fill0: np.ndarray
     arrived_s: float | None = None
+    logged: bool = False
 
 
 def forecast_at_depth(forecaster, dt_s: float = 600.0,
@@ -326,7 +342,7 @@ class Supervisor:
         step = dict(d.get("step", {}))
         step["supervisor_mode"] = float(MODES[self._mode])
         counters = dict(d.get("counters", {}))
-        counters["supervisor_interventions"] = len(self.log)
+        counters["supervisor_interventions"] = sum(k != RESUMED for _, k in self.log)
         for kind in ("descend", "ascend", "pitch", "anticipate"):
             counters[f"supervisor_{kind}"] = sum(k == kind for _, k in self.log)
         return {"step": step, "counters": counters}
@@ -376,12 +392,18 @@ class Supervisor:
             if math.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
                 mode = "pitch"
         if self._anticipating():
-            # a descent or ascent already moves the tanks at the slew limit: no new action
+            # a descent or ascent already moves both tanks at the slew limit: no new action;
+            # the pitch action keeps their mean fill and outranks it (module docstring)
             self._anticipation_update(z, t, may_start=mode not in ("descend", "ascend"))
             if mode == "none" and self._ant is not None:
                 mode = "anticipate"
         if mode != self._mode and mode != "none":
-            self.log.append((float(t), mode))
+            kind = mode
+            if mode == "anticipate":
+                # the same action after an interruption: logged, but not a new intervention
+                kind = RESUMED if self._ant.logged else mode
+                self._ant.logged = True
+            self.log.append((float(t), kind))
         self._mode = mode
 
     def _action(self, u: np.ndarray, theta: float) -> np.ndarray:

@@ -283,9 +283,9 @@ def test_anticipation_ends_a_lag_after_the_change_has_arrived(fast_trim, design_
     assert (modes[t >= DROP_S + 300.0] == 0.0).all()
 
 
-def _anticipating_along(trim, gains, speed, depth, until_s):
-    """As :func:`_anticipating`, with the estimated depth ``depth(t)`` (m); the inputs, modes
-    and the supervisor."""
+def _anticipating_along(trim, gains, speed, depth, until_s, pitch_deg=lambda t: 0.0):
+    """As :func:`_anticipating`, with the estimated depth ``depth(t)`` (m) and pitch
+    ``pitch_deg(t)`` (deg); the inputs, modes and the supervisor."""
     inner = _KnownState(trim)
     sup = Supervisor(inner)
     sup.gains = gains
@@ -297,7 +297,7 @@ def _anticipating_along(trim, gains, speed, depth, until_s):
     sup.use_forecast(forecast)
     sup.reset(trim)
     t = inner.Ts * np.arange(int(until_s / inner.Ts) + 1)
-    steps = _steps(sup, inner, [(depth(tk), 0.0) for tk in t])
+    steps = _steps(sup, inner, [(depth(tk), pitch_deg(tk)) for tk in t])
     return t, np.array([u for u, _ in steps]), np.array([m for _, m in steps]), sup
 
 
@@ -348,3 +348,68 @@ def test_no_anticipation_starts_during_a_descent_or_an_ascent(fast_trim, design_
     moving = np.abs(u[after, 0][1:] - fast_trim.u_eq[0]) > 1e-12
     assert moving.sum() > 50
     np.testing.assert_allclose(back[moving], du, rtol=1e-9)
+
+
+@pytest.mark.parametrize("interruption", ["descend", "pitch"])
+def test_an_interrupted_anticipation_resumes_as_one_intervention(fast_trim, design_gains,
+                                                                 interruption):
+    """The forecast drop 1.9 -> 1.4 m/s of the start test: the action starts about 200 s
+    before it. At 900 s the estimated depth is 36.5 m for one sample (beyond the guard band:
+    a descent) or the pitch 5 deg (beyond 4.5 deg: the pitch action); the next sample is back
+    at 40 m and level, the interrupting action ends and the anticipation takes the tanks back.
+    The log shows the resumption, the intervention count holds one anticipation."""
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.4)
+
+    def depth(tk):
+        return 36.5 if interruption == "descend" and 900.0 <= tk < 902.0 else 40.0
+
+    def pitch(tk):
+        return 5.0 if interruption == "pitch" and 900.0 <= tk < 902.0 else 0.0
+
+    t, _, modes, sup = _anticipating_along(fast_trim, design_gains, speed, depth,
+                                           DROP_S + 100.0, pitch)
+    started = t[np.argmax(modes == 4.0)]
+    assert DROP_S - 250.0 < started < 900.0
+    code = {"descend": 1.0, "pitch": 3.0}[interruption]
+    assert (modes[(t >= started) & (t < 900.0)] == 4.0).all() and modes[t == 900.0] == code
+    assert (modes[t >= 902.0] == 4.0).all()
+    assert sup.log == [(started, "anticipate"), (900.0, interruption),
+                       (902.0, "anticipate_resumed")]
+    counters = sup.diagnostics()["counters"]
+    assert counters["supervisor_interventions"] == 2
+    assert counters["supervisor_anticipate"] == 1 and counters[f"supervisor_{interruption}"] == 1
+    assert sup.describe()["supervisor_log"].split(";")[-1] == "902:anticipate_resumed"
+
+
+def test_an_anticipation_may_start_during_the_pitch_action(fast_trim, design_gains):
+    """The 0.05 m/s drop at DROP_S of the descent test: from 40 m the action is due about
+    17 s before it. The pitch is 5 deg from 960 s to 990 s, so the pitch action is on when it
+    becomes due. The anticipation starts then (the pitch action keeps the mean fill, which is
+    what moves the depth, and outranks it): it takes the tanks when the pitch action ends.
+    From 990 s the estimated depth is 60 m, where the change would not take the turbine
+    beyond the guard band: an anticipation barred during the pitch would have had to start
+    then, from 60 m, and would not; the one started at 40 m predicts from its start and goes
+    on. It moves both tanks together, so the fore-aft difference the pitch action set is
+    kept."""
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.85)
+
+    def depth(tk):
+        return 40.0 if tk < 990.0 else 60.0
+
+    def pitch(tk):
+        return 5.0 if 960.0 <= tk < 990.0 else 0.0
+
+    t, u, modes, sup = _anticipating_along(fast_trim, design_gains, speed, depth, 1200.0,
+                                           pitch)
+    assert (modes[t < 960.0] == 0.0).all() and (modes[(t >= 960.0) & (t < 990.0)] == 3.0).all()
+    assert (modes[(t >= 990.0) & (t <= 1200.0)] == 4.0).all()
+    assert sup.log == [(960.0, "pitch"), (990.0, "anticipate")]
+    assert sup.diagnostics()["counters"]["supervisor_interventions"] == 2
+    after = t >= 990.0
+    apart = u[after, 1] - u[after, 0]
+    assert apart[0] > 0.02                     # the pitch action's 15 samples at the slew limit
+    np.testing.assert_allclose(apart, apart[0], atol=1e-12)
+    assert u[after, 0][-1] < u[after, 0][0]    # and the anticipation flooded both
+

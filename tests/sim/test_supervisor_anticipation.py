@@ -58,6 +58,11 @@ def test_anticipation_floods_before_the_drop_and_keeps_the_turbine_deeper():
     # it acts before the drop, and not before a full tank stroke (1 / fill_rate_max) ahead
     assert DROP_AT_S - 1342.0 < first[0] < DROP_AT_S
     assert ds_ant.attrs["supervisor_anticipate"] >= 1
+    # the forecast's 60 s grid spreads the step over 60 s, so a short descent still starts
+    # and interrupts the action, which then resumes: one anticipation, one intervention
+    kinds = [kind for _, kind in _log(ds_ant)]
+    assert kinds.count("anticipate") == 1 and "anticipate_resumed" in kinds, kinds
+    assert m_ant["supervisor_interventions"] == len(kinds) - kinds.count("anticipate_resumed")
     assert m_ant["min_depth_m"] > m_plain["min_depth_m"]
     assert m_ant["min_depth_m"] >= 35.0 > m_plain["min_depth_m"]
     for m in (m_plain, m_ant):
