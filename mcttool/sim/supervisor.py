@@ -83,6 +83,7 @@ RESUMED = "anticipate_resumed"
 
 #: ``forecast(t_s, depth_m, horizon_s) -> (times_s, speed_m_s)``: the current speed forecast at
 #: a depth from ``t_s`` over ``horizon_s`` (times increasing, the first at or before ``t_s``).
+#: Its ``name`` attribute, else its ``__name__``, names it in the supervisor's errors.
 ForecastSource = Callable[[float, float, float], tuple]
 
 
@@ -216,31 +217,74 @@ class _Anticipation:
 
 
 def forecast_at_depth(forecaster, dt_s: float = 600.0,
-                      depth_range: tuple[float, float] | None = None) -> ForecastSource:
+                      depth_range: tuple[float, float] | None = None,
+                      name: str | None = None) -> ForecastSource:
     """A :data:`ForecastSource` from a forecaster's ``forecast(t0_s, horizon_s, depths, dt_s)``:
     its mean speed at the turbine's depth (clipped to ``depth_range``, m), every ``dt_s`` s
-    (default: the record's 10-minute ensembles)."""
+    (default: the record's 10-minute ensembles). ``name`` (its registry name; default its
+    class) names the forecaster in the errors of its forecasts."""
     if not (np.isfinite(dt_s) and dt_s > 0):
         raise ValueError(f"forecast dt_s = {dt_s} s must be finite and > 0")
-
-    def forecast(t_s: float, depth_m: float, horizon_s: float):
-        z = float(depth_m if depth_range is None else np.clip(depth_m, *depth_range))
-        fc = forecaster.forecast(float(t_s), float(horizon_s), np.array([z]), dt_s=dt_s)
-        return np.asarray(fc.times_s, dtype=float), np.asarray(fc.mean, dtype=float)[:, 0]
-    return forecast
+    return _AtDepth(forecaster, float(dt_s), depth_range,
+                    name if name is not None else type(forecaster).__name__)
 
 
-def _checked_window(out, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """The forecast source's answer as two float arrays, or a ValueError naming the fault."""
-    times, speed = (np.asarray(a, dtype=float) for a in out)
+@dataclass(frozen=True, eq=False)
+class _AtDepth:
+    """A forecaster read at one depth (:func:`forecast_at_depth`)."""
+
+    forecaster: object
+    dt_s: float
+    depth_range: tuple[float, float] | None
+    name: str
+
+    def __call__(self, t_s: float, depth_m: float, horizon_s: float):
+        from mcttool.planning.forecast import validate_forecast
+
+        z = float(depth_m if self.depth_range is None else np.clip(depth_m, *self.depth_range))
+        fc = self.forecaster.forecast(float(t_s), float(horizon_s), np.array([z]),
+                                      dt_s=self.dt_s)
+        # the planners' check of a forecast, with the loop's naming of the forecaster
+        fc = validate_forecast(fc, f"forecaster {self.name!r} at t = {float(t_s):.0f} s: "
+                                   "forecast")
+        return fc.times_s, fc.mean[:, 0]
+
+
+def _source_name(source) -> str:
+    """How a :data:`ForecastSource` is named in errors."""
+    return str(getattr(source, "name", None) or getattr(source, "__name__", None)
+               or type(source).__name__)
+
+
+def _checked_window(out, t: float, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The forecast source's answer at ``t`` (s) as two float arrays, or a one-line
+    ValueError naming the source ``name``, the time, the bad value and what is allowed."""
+    what = f"forecaster {name!r} at t = {t:.0f} s: forecast"
+    try:
+        times, speed = (np.asarray(a, dtype=float) for a in out)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} is not a pair (times_s, speed_m_s) of float arrays: "
+                         f"{exc}") from None
     if times.ndim != 1 or times.shape != speed.shape or times.size < 1:
-        raise ValueError(f"forecast times {times.shape} and speeds {speed.shape} must be 1-D of "
-                         "one length >= 1")
-    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(speed))) or np.any(speed < 0):
-        raise ValueError("forecast speeds must be finite and >= 0 m/s, times finite")
-    if np.any(np.diff(times) <= 0) or times[0] > t + 1.0:
-        raise ValueError(f"forecast times must increase from at most t = {t:.0f} s, got "
-                         f"{times[0]:.0f} s first")
+        raise ValueError(f"{what} times have shape {times.shape} and speeds {speed.shape}; "
+                         "both must be 1-D of one length >= 1")
+    bad = ~np.isfinite(times)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{what} time {times[i]} s (entry {i}) is not finite")
+    bad = ~(np.isfinite(speed) & (speed >= 0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{what} speed {speed[i]:g} m/s at {times[i]:.0f} s is outside the "
+                         "allowed range [0, inf) m/s")
+    step = np.diff(times) <= 0
+    if step.any():
+        i = int(np.argmax(step))
+        raise ValueError(f"{what} times must increase, got {times[i + 1]:.0f} s after "
+                         f"{times[i]:.0f} s (entries {i}, {i + 1})")
+    if times[0] > t + 1.0:
+        raise ValueError(f"{what} starts at {times[0]:.0f} s; it must start at or before "
+                         f"t = {t:.0f} s (1 s tolerance)")
     return times, speed
 
 
@@ -274,6 +318,14 @@ class Supervisor:
         The current speed forecast the ``anticipate`` action reads (:func:`forecast_at_depth`
         turns a forecaster into one); without it the supervisor acts on the depth and pitch
         only. The gains come from the inner controller's ``trim``.
+
+    Raises
+    ------
+    ValueError
+        From :meth:`step`: a forecast that is not a pair of 1-D arrays of one length, with a
+        time that is not finite, a speed that is negative or not finite, times that do not
+        increase or start after the request; one line naming the source, the time of the
+        request, the value and what is allowed.
     """
 
     def __init__(self, inner, settings: SupervisorSettings | None = None,
@@ -440,7 +492,7 @@ class Supervisor:
         if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
             old = self._window
             out = self.forecast(t, z, s.anticipation_horizon_s + s.forecast_period_s)
-            self._window = (t, *_checked_window(out, t))
+            self._window = (t, *_checked_window(out, t, _source_name(self.forecast)))
             self._window_range = (float(self._window[2].min()), float(self._window[2].max()))
             if old is not None:
                 # a revised forecast of the present is no change of the current: the

@@ -2,6 +2,7 @@
 what it did, and its actions move the turbine the way its docstring says."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -413,3 +414,69 @@ def test_an_anticipation_may_start_during_the_pitch_action(fast_trim, design_gai
     np.testing.assert_allclose(apart, apart[0], atol=1e-12)
     assert u[after, 0][-1] < u[after, 0][0]    # and the anticipation flooded both
 
+
+class _DipBelowZero:
+    """A forecaster (the ``forecast(t0_s, horizon_s, depths, dt_s)`` protocol) whose mean
+    speed falls below zero 600 s ahead, or whose mean has no depth axis."""
+
+    def __init__(self, flat_mean=False):
+        self.flat_mean = flat_mean
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=600.0):
+        from mcttool.planning.forecast import Forecast
+
+        times = t0_s + np.arange(0.0, horizon_s + dt_s, dt_s)
+        mean = np.where(times < t0_s + 600.0, 1.6, -0.2)[:, None] * np.ones(len(depths))
+        return Forecast(times, np.asarray(depths, dtype=float),
+                        mean[:, 0] if self.flat_mean else mean, np.full(mean.shape, 0.1))
+
+
+def _first_step(trim, gains, forecast, t0=3600.0):
+    inner = _KnownState(trim)
+    sup = Supervisor(inner, forecast=forecast)
+    sup.gains = gains
+    sup.reset(trim)
+    inner.z = 40.0
+    sup.step(None, t0, None)
+
+
+@pytest.mark.parametrize("name, shown", [(None, "_DipBelowZero"), ("gp", "gp")])
+def test_a_bad_forecast_names_the_forecaster_time_value_and_range(fast_trim, design_gains,
+                                                                  name, shown):
+    """The supervisor's check of the forecast it reads names the forecaster (its registry
+    name, else its class), the time of the request, the bad value and the allowed range, in
+    one line, as the loop's check of the planner's forecast does."""
+    from mcttool.sim.supervisor import forecast_at_depth
+
+    with pytest.raises(ValueError) as err:
+        _first_step(fast_trim, design_gains, forecast_at_depth(_DipBelowZero(), name=name))
+    msg = str(err.value)
+    assert msg == (f"forecaster {shown!r} at t = 3600 s: forecast speed -0.2 m/s at 4200 s "
+                   "is outside the allowed range [0, inf) m/s")
+    # a forecast of the wrong shape (the 2400 s read, 1800 s horizon and 600 s period, at
+    # 600 s steps): the planners' check, with the same naming
+    with pytest.raises(ValueError, match=re.escape(
+            f"forecaster {shown!r} at t = 3600 s: forecast.mean has shape (5,), expected "
+            "(n_t, n_z) = (5, 1)")):
+        _first_step(fast_trim, design_gains,
+                    forecast_at_depth(_DipBelowZero(flat_mean=True), name=name))
+
+
+@pytest.mark.parametrize("times, speed, fault", [
+    ([3600.0, 3600.0, 4200.0], [1.6, 1.6, 1.5],
+     "times must increase, got 3600 s after 3600 s (entries 0, 1)"),
+    ([3700.0, 4200.0], [1.6, 1.5], "starts at 3700 s; it must start at or before t = 3600 s"),
+    ([3600.0, 4200.0], [1.6, float("nan")],
+     "speed nan m/s at 4200 s is outside the allowed range [0, inf) m/s"),
+    ([3600.0, 4200.0], [1.6], "times have shape (2,) and speeds (1,); both must be 1-D"),
+])
+def test_a_bad_forecast_source_is_named_by_its_name(fast_trim, design_gains, times, speed,
+                                                    fault):
+    """A plain forecast source (a function) is named by its ``__name__``."""
+    def scripted(t_s, depth_m, horizon_s):
+        return np.array(times), np.array(speed)
+
+    with pytest.raises(ValueError) as err:
+        _first_step(fast_trim, design_gains, scripted)
+    assert str(err.value).startswith("forecaster 'scripted' at t = 3600 s: forecast ")
+    assert fault in str(err.value) and "\n" not in str(err.value)
