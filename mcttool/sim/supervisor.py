@@ -41,15 +41,24 @@ no change of the current). A predicted depth is due when it lies beyond the guar
 the fill the tanks have left): the fill ramp keeps pace with the forecast. Buoyancy and drag
 act on the hull at once, so a ramp centred on a step of the current (lead 0.5) keeps the net
 vertical force, and the depth's excursion, smallest. An action starts only while the present
-depth is inside the guard band (beyond it is the descent's or ascent's to act on). The
-current's change with depth is left out (the Gulf Stream is faster near the surface, so a
-rising turbine meets a faster current: the prediction overstates a rise).
+depth is inside the guard band (beyond it is the descent's or ascent's to act on), and not
+during a descent or an ascent: they already move both tanks at the slew limit, and the depth,
+lagging the fill they have moved, is no quasi-static start for the prediction. It may start
+during the pitch action: that action moves the tanks apart and keeps their mean fill (the
+depth changes by ``|g_B[1] - g_B[0]|`` per unit fill moved apart, a small part of the
+``|g_B[0] + g_B[1]|`` of both tanks together), and it outranks the anticipation sample by
+sample, so the two never set the tanks at once. The started action waits, counting the fill
+moved from its start, then moves both tanks alike, keeping the difference the pitch action
+set. The current's change with depth is left out (the Gulf Stream is faster near the surface,
+so a rising turbine meets a faster current: the prediction overstates a rise).
 
 Each start of an action is an intervention, logged with its time and kind (``log``,
-``diagnostics()["counters"]["supervisor_interventions"]``). The inputs the inner controller is
-told were applied are those it could have chosen (clipped to its limits), so its estimator and
-MPC stay consistent with their model. Roll and yaw have no actuator beyond the inner
-controller's (the tanks lie on the hull's axis); they are reported, not supervised.
+``diagnostics()["counters"]["supervisor_interventions"]``). An anticipation that a descent,
+ascent or pitch action interrupted is the same action when it takes the tanks back: it is
+logged as :data:`RESUMED` (``anticipate_resumed``), no new intervention. The inputs the inner
+controller is told were applied are those it could have chosen (clipped to its limits), so
+its estimator and MPC stay consistent with their model. Roll and yaw have no actuator beyond
+the inner controller's (the tanks lie on the hull's axis); they are reported, not supervised.
 """
 
 from __future__ import annotations
@@ -62,13 +71,19 @@ import numpy as np
 
 from mcttool.states import IDX
 
-__all__ = ["SupervisorSettings", "Supervisor", "MODES", "DepthGains", "forecast_at_depth"]
+__all__ = ["SupervisorSettings", "Supervisor", "MODES", "RESUMED", "DepthGains",
+           "forecast_at_depth"]
 
 #: Action codes recorded per sample (``supervisor_mode``).
 MODES = {"none": 0, "descend": 1, "ascend": 2, "pitch": 3, "anticipate": 4}
 
+#: Log kind of an anticipation taking the tanks back after a descent, ascent or pitch action
+#: interrupted it: the same action (``supervisor_mode`` 4 again), no new intervention.
+RESUMED = "anticipate_resumed"
+
 #: ``forecast(t_s, depth_m, horizon_s) -> (times_s, speed_m_s)``: the current speed forecast at
 #: a depth from ``t_s`` over ``horizon_s`` (times increasing, the first at or before ``t_s``).
+#: Its ``name`` attribute, else its ``__name__``, names it in the supervisor's errors.
 ForecastSource = Callable[[float, float, float], tuple]
 
 
@@ -190,41 +205,86 @@ class DepthGains:
 
 @dataclass
 class _Anticipation:
-    """An anticipation action under way: its direction (+1 flood, -1 blow) and its start."""
+    """An anticipation action under way: its direction (+1 flood, -1 blow) and its start;
+    ``logged`` once it has taken the tanks (a later log entry of it is a resumption)."""
 
     direction: int
     z0: float
     speed0: float
     fill0: np.ndarray
     arrived_s: float | None = None
+    logged: bool = False
 
 
 def forecast_at_depth(forecaster, dt_s: float = 600.0,
-                      depth_range: tuple[float, float] | None = None) -> ForecastSource:
+                      depth_range: tuple[float, float] | None = None,
+                      name: str | None = None) -> ForecastSource:
     """A :data:`ForecastSource` from a forecaster's ``forecast(t0_s, horizon_s, depths, dt_s)``:
     its mean speed at the turbine's depth (clipped to ``depth_range``, m), every ``dt_s`` s
-    (default: the record's 10-minute ensembles)."""
+    (default: the record's 10-minute ensembles). ``name`` (its registry name; default its
+    class) names the forecaster in the errors of its forecasts."""
     if not (np.isfinite(dt_s) and dt_s > 0):
         raise ValueError(f"forecast dt_s = {dt_s} s must be finite and > 0")
-
-    def forecast(t_s: float, depth_m: float, horizon_s: float):
-        z = float(depth_m if depth_range is None else np.clip(depth_m, *depth_range))
-        fc = forecaster.forecast(float(t_s), float(horizon_s), np.array([z]), dt_s=dt_s)
-        return np.asarray(fc.times_s, dtype=float), np.asarray(fc.mean, dtype=float)[:, 0]
-    return forecast
+    return _AtDepth(forecaster, float(dt_s), depth_range,
+                    name if name is not None else type(forecaster).__name__)
 
 
-def _checked_window(out, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """The forecast source's answer as two float arrays, or a ValueError naming the fault."""
-    times, speed = (np.asarray(a, dtype=float) for a in out)
+@dataclass(frozen=True, eq=False)
+class _AtDepth:
+    """A forecaster read at one depth (:func:`forecast_at_depth`)."""
+
+    forecaster: object
+    dt_s: float
+    depth_range: tuple[float, float] | None
+    name: str
+
+    def __call__(self, t_s: float, depth_m: float, horizon_s: float):
+        from mcttool.planning.forecast import validate_forecast
+
+        z = float(depth_m if self.depth_range is None else np.clip(depth_m, *self.depth_range))
+        fc = self.forecaster.forecast(float(t_s), float(horizon_s), np.array([z]),
+                                      dt_s=self.dt_s)
+        # the planners' check of a forecast, with the loop's naming of the forecaster
+        fc = validate_forecast(fc, f"forecaster {self.name!r} at t = {float(t_s):.0f} s: "
+                                   "forecast")
+        return fc.times_s, fc.mean[:, 0]
+
+
+def _source_name(source) -> str:
+    """How a :data:`ForecastSource` is named in errors."""
+    return str(getattr(source, "name", None) or getattr(source, "__name__", None)
+               or type(source).__name__)
+
+
+def _checked_window(out, t: float, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The forecast source's answer at ``t`` (s) as two float arrays, or a one-line
+    ValueError naming the source ``name``, the time, the bad value and what is allowed."""
+    what = f"forecaster {name!r} at t = {t:.0f} s: forecast"
+    try:
+        times, speed = (np.asarray(a, dtype=float) for a in out)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} is not a pair (times_s, speed_m_s) of float arrays: "
+                         f"{exc}") from None
     if times.ndim != 1 or times.shape != speed.shape or times.size < 1:
-        raise ValueError(f"forecast times {times.shape} and speeds {speed.shape} must be 1-D of "
-                         "one length >= 1")
-    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(speed))) or np.any(speed < 0):
-        raise ValueError("forecast speeds must be finite and >= 0 m/s, times finite")
-    if np.any(np.diff(times) <= 0) or times[0] > t + 1.0:
-        raise ValueError(f"forecast times must increase from at most t = {t:.0f} s, got "
-                         f"{times[0]:.0f} s first")
+        raise ValueError(f"{what} times have shape {times.shape} and speeds {speed.shape}; "
+                         "both must be 1-D of one length >= 1")
+    bad = ~np.isfinite(times)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{what} time {times[i]} s (entry {i}) is not finite")
+    bad = ~(np.isfinite(speed) & (speed >= 0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{what} speed {speed[i]:g} m/s at {times[i]:.0f} s is outside the "
+                         "allowed range [0, inf) m/s")
+    step = np.diff(times) <= 0
+    if step.any():
+        i = int(np.argmax(step))
+        raise ValueError(f"{what} times must increase, got {times[i + 1]:.0f} s after "
+                         f"{times[i]:.0f} s (entries {i}, {i + 1})")
+    if times[0] > t + 1.0:
+        raise ValueError(f"{what} starts at {times[0]:.0f} s; it must start at or before "
+                         f"t = {t:.0f} s (1 s tolerance)")
     return times, speed
 
 
@@ -258,6 +318,14 @@ class Supervisor:
         The current speed forecast the ``anticipate`` action reads (:func:`forecast_at_depth`
         turns a forecaster into one); without it the supervisor acts on the depth and pitch
         only. The gains come from the inner controller's ``trim``.
+
+    Raises
+    ------
+    ValueError
+        From :meth:`step`: a forecast that is not a pair of 1-D arrays of one length, with a
+        time that is not finite, a speed that is negative or not finite, times that do not
+        increase or start after the request; one line naming the source, the time of the
+        request, the value and what is allowed.
     """
 
     def __init__(self, inner, settings: SupervisorSettings | None = None,
@@ -326,7 +394,7 @@ class Supervisor:
         step = dict(d.get("step", {}))
         step["supervisor_mode"] = float(MODES[self._mode])
         counters = dict(d.get("counters", {}))
-        counters["supervisor_interventions"] = len(self.log)
+        counters["supervisor_interventions"] = sum(k != RESUMED for _, k in self.log)
         for kind in ("descend", "ascend", "pitch", "anticipate"):
             counters[f"supervisor_{kind}"] = sum(k == kind for _, k in self.log)
         return {"step": step, "counters": counters}
@@ -376,12 +444,18 @@ class Supervisor:
             if math.degrees(abs(theta)) > (start - 0.5 if self._mode == "pitch" else start):
                 mode = "pitch"
         if self._anticipating():
-            # a descent or ascent already moves the tanks at the slew limit: no new action
+            # a descent or ascent already moves both tanks at the slew limit: no new action;
+            # the pitch action keeps their mean fill and outranks it (module docstring)
             self._anticipation_update(z, t, may_start=mode not in ("descend", "ascend"))
             if mode == "none" and self._ant is not None:
                 mode = "anticipate"
         if mode != self._mode and mode != "none":
-            self.log.append((float(t), mode))
+            kind = mode
+            if mode == "anticipate":
+                # the same action after an interruption: logged, but not a new intervention
+                kind = RESUMED if self._ant.logged else mode
+                self._ant.logged = True
+            self.log.append((float(t), kind))
         self._mode = mode
 
     def _action(self, u: np.ndarray, theta: float) -> np.ndarray:
@@ -418,7 +492,7 @@ class Supervisor:
         if self._window is None or t - self._window[0] >= s.forecast_period_s - 1e-9:
             old = self._window
             out = self.forecast(t, z, s.anticipation_horizon_s + s.forecast_period_s)
-            self._window = (t, *_checked_window(out, t))
+            self._window = (t, *_checked_window(out, t, _source_name(self.forecast)))
             self._window_range = (float(self._window[2].min()), float(self._window[2].max()))
             if old is not None:
                 # a revised forecast of the present is no change of the current: the

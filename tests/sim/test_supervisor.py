@@ -2,6 +2,7 @@
 what it did, and its actions move the turbine the way its docstring says."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -283,9 +284,9 @@ def test_anticipation_ends_a_lag_after_the_change_has_arrived(fast_trim, design_
     assert (modes[t >= DROP_S + 300.0] == 0.0).all()
 
 
-def _anticipating_along(trim, gains, speed, depth, until_s):
-    """As :func:`_anticipating`, with the estimated depth ``depth(t)`` (m); the inputs, modes
-    and the supervisor."""
+def _anticipating_along(trim, gains, speed, depth, until_s, pitch_deg=lambda t: 0.0):
+    """As :func:`_anticipating`, with the estimated depth ``depth(t)`` (m) and pitch
+    ``pitch_deg(t)`` (deg); the inputs, modes and the supervisor."""
     inner = _KnownState(trim)
     sup = Supervisor(inner)
     sup.gains = gains
@@ -297,7 +298,7 @@ def _anticipating_along(trim, gains, speed, depth, until_s):
     sup.use_forecast(forecast)
     sup.reset(trim)
     t = inner.Ts * np.arange(int(until_s / inner.Ts) + 1)
-    steps = _steps(sup, inner, [(depth(tk), 0.0) for tk in t])
+    steps = _steps(sup, inner, [(depth(tk), pitch_deg(tk)) for tk in t])
     return t, np.array([u for u, _ in steps]), np.array([m for _, m in steps]), sup
 
 
@@ -348,3 +349,134 @@ def test_no_anticipation_starts_during_a_descent_or_an_ascent(fast_trim, design_
     moving = np.abs(u[after, 0][1:] - fast_trim.u_eq[0]) > 1e-12
     assert moving.sum() > 50
     np.testing.assert_allclose(back[moving], du, rtol=1e-9)
+
+
+@pytest.mark.parametrize("interruption", ["descend", "pitch"])
+def test_an_interrupted_anticipation_resumes_as_one_intervention(fast_trim, design_gains,
+                                                                 interruption):
+    """The forecast drop 1.9 -> 1.4 m/s of the start test: the action starts about 200 s
+    before it. At 900 s the estimated depth is 36.5 m for one sample (beyond the guard band:
+    a descent) or the pitch 5 deg (beyond 4.5 deg: the pitch action); the next sample is back
+    at 40 m and level, the interrupting action ends and the anticipation takes the tanks back.
+    The log shows the resumption, the intervention count holds one anticipation."""
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.4)
+
+    def depth(tk):
+        return 36.5 if interruption == "descend" and 900.0 <= tk < 902.0 else 40.0
+
+    def pitch(tk):
+        return 5.0 if interruption == "pitch" and 900.0 <= tk < 902.0 else 0.0
+
+    t, _, modes, sup = _anticipating_along(fast_trim, design_gains, speed, depth,
+                                           DROP_S + 100.0, pitch)
+    started = t[np.argmax(modes == 4.0)]
+    assert DROP_S - 250.0 < started < 900.0
+    code = {"descend": 1.0, "pitch": 3.0}[interruption]
+    assert (modes[(t >= started) & (t < 900.0)] == 4.0).all() and modes[t == 900.0] == code
+    assert (modes[t >= 902.0] == 4.0).all()
+    assert sup.log == [(started, "anticipate"), (900.0, interruption),
+                       (902.0, "anticipate_resumed")]
+    counters = sup.diagnostics()["counters"]
+    assert counters["supervisor_interventions"] == 2
+    assert counters["supervisor_anticipate"] == 1 and counters[f"supervisor_{interruption}"] == 1
+    assert sup.describe()["supervisor_log"].split(";")[-1] == "902:anticipate_resumed"
+
+
+def test_an_anticipation_may_start_during_the_pitch_action(fast_trim, design_gains):
+    """The 0.05 m/s drop at DROP_S of the descent test: from 40 m the action is due about
+    17 s before it. The pitch is 5 deg from 960 s to 990 s, so the pitch action is on when it
+    becomes due. The anticipation starts then (the pitch action keeps the mean fill, which is
+    what moves the depth, and outranks it): it takes the tanks when the pitch action ends.
+    From 990 s the estimated depth is 60 m, where the change would not take the turbine
+    beyond the guard band: an anticipation barred during the pitch would have had to start
+    then, from 60 m, and would not; the one started at 40 m predicts from its start and goes
+    on. It moves both tanks together, so the fore-aft difference the pitch action set is
+    kept."""
+    def speed(t):
+        return np.where(t < DROP_S, 1.9, 1.85)
+
+    def depth(tk):
+        return 40.0 if tk < 990.0 else 60.0
+
+    def pitch(tk):
+        return 5.0 if 960.0 <= tk < 990.0 else 0.0
+
+    t, u, modes, sup = _anticipating_along(fast_trim, design_gains, speed, depth, 1200.0,
+                                           pitch)
+    assert (modes[t < 960.0] == 0.0).all() and (modes[(t >= 960.0) & (t < 990.0)] == 3.0).all()
+    assert (modes[(t >= 990.0) & (t <= 1200.0)] == 4.0).all()
+    assert sup.log == [(960.0, "pitch"), (990.0, "anticipate")]
+    assert sup.diagnostics()["counters"]["supervisor_interventions"] == 2
+    after = t >= 990.0
+    apart = u[after, 1] - u[after, 0]
+    assert apart[0] > 0.02                     # the pitch action's 15 samples at the slew limit
+    np.testing.assert_allclose(apart, apart[0], atol=1e-12)
+    assert u[after, 0][-1] < u[after, 0][0]    # and the anticipation flooded both
+
+
+class _DipBelowZero:
+    """A forecaster (the ``forecast(t0_s, horizon_s, depths, dt_s)`` protocol) whose mean
+    speed falls below zero 600 s ahead, or whose mean has no depth axis."""
+
+    def __init__(self, flat_mean=False):
+        self.flat_mean = flat_mean
+
+    def forecast(self, t0_s, horizon_s, depths, dt_s=600.0):
+        from mcttool.planning.forecast import Forecast
+
+        times = t0_s + np.arange(0.0, horizon_s + dt_s, dt_s)
+        mean = np.where(times < t0_s + 600.0, 1.6, -0.2)[:, None] * np.ones(len(depths))
+        return Forecast(times, np.asarray(depths, dtype=float),
+                        mean[:, 0] if self.flat_mean else mean, np.full(mean.shape, 0.1))
+
+
+def _first_step(trim, gains, forecast, t0=3600.0):
+    inner = _KnownState(trim)
+    sup = Supervisor(inner, forecast=forecast)
+    sup.gains = gains
+    sup.reset(trim)
+    inner.z = 40.0
+    sup.step(None, t0, None)
+
+
+@pytest.mark.parametrize("name, shown", [(None, "_DipBelowZero"), ("gp", "gp")])
+def test_a_bad_forecast_names_the_forecaster_time_value_and_range(fast_trim, design_gains,
+                                                                  name, shown):
+    """The supervisor's check of the forecast it reads names the forecaster (its registry
+    name, else its class), the time of the request, the bad value and the allowed range, in
+    one line, as the loop's check of the planner's forecast does."""
+    from mcttool.sim.supervisor import forecast_at_depth
+
+    with pytest.raises(ValueError) as err:
+        _first_step(fast_trim, design_gains, forecast_at_depth(_DipBelowZero(), name=name))
+    msg = str(err.value)
+    assert msg == (f"forecaster {shown!r} at t = 3600 s: forecast speed -0.2 m/s at 4200 s "
+                   "is outside the allowed range [0, inf) m/s")
+    # a forecast of the wrong shape (the 2400 s read, 1800 s horizon and 600 s period, at
+    # 600 s steps): the planners' check, with the same naming
+    with pytest.raises(ValueError, match=re.escape(
+            f"forecaster {shown!r} at t = 3600 s: forecast.mean has shape (5,), expected "
+            "(n_t, n_z) = (5, 1)")):
+        _first_step(fast_trim, design_gains,
+                    forecast_at_depth(_DipBelowZero(flat_mean=True), name=name))
+
+
+@pytest.mark.parametrize("times, speed, fault", [
+    ([3600.0, 3600.0, 4200.0], [1.6, 1.6, 1.5],
+     "times must increase, got 3600 s after 3600 s (entries 0, 1)"),
+    ([3700.0, 4200.0], [1.6, 1.5], "starts at 3700 s; it must start at or before t = 3600 s"),
+    ([3600.0, 4200.0], [1.6, float("nan")],
+     "speed nan m/s at 4200 s is outside the allowed range [0, inf) m/s"),
+    ([3600.0, 4200.0], [1.6], "times have shape (2,) and speeds (1,); both must be 1-D"),
+])
+def test_a_bad_forecast_source_is_named_by_its_name(fast_trim, design_gains, times, speed,
+                                                    fault):
+    """A plain forecast source (a function) is named by its ``__name__``."""
+    def scripted(t_s, depth_m, horizon_s):
+        return np.array(times), np.array(speed)
+
+    with pytest.raises(ValueError) as err:
+        _first_step(fast_trim, design_gains, scripted)
+    assert str(err.value).startswith("forecaster 'scripted' at t = 3600 s: forecast ")
+    assert fault in str(err.value) and "\n" not in str(err.value)
