@@ -248,10 +248,30 @@ class OraclePlanner:
         self._t0 = 0.0
 
     def reset(self, episode) -> None:
-        """Solve the DP on the true field of ``episode`` (has ``field`` and ``t0_s``)."""
+        """Solve the DP on the true field of ``episode`` (has ``field`` and ``t0_s``).
+
+        Raises
+        ------
+        ValueError
+            The field does not cover the episode, ``episode_steps`` x ``t_p_s`` from ``t0_s``
+            (named with the hours the field has and the hours the episode needs).
+        """
+        self._check_covers(episode.field, float(episode.t0_s))
         tab = step_tables(episode.field, episode.t0_s, self.settings.episode_steps, self.settings)
         self._sol = solve_dp(tab, self.power, self.settings)
         self._t0 = float(episode.t0_s)
+
+    def _check_covers(self, field, t0_s: float) -> None:
+        """Refuse a field shorter than the episode before the DP reads beyond its end."""
+        s = self.settings
+        end_s = t0_s + s.episode_steps * s.t_p_s
+        first, last = float(field.times_s[0]), float(field.times_s[-1])
+        if t0_s < first - 1e-6 or end_s > last + 1e-6:
+            name = getattr(field, "name", "field")
+            raise ValueError(f"field {name!r} covers {first / 3600:.4g}..{last / 3600:.4g} h; "
+                             f"the oracle's episode of {s.episode_steps} steps of {s.t_p_h:g} h "
+                             f"from {t0_s / 3600:.4g} h needs {t0_s / 3600:.4g}.."
+                             f"{end_s / 3600:.4g} h")
 
     def plan(self, t_s: float, depth_m: float, forecast) -> float:
         """Optimal move at (t, depth); ignores the forecast (it knows the truth)."""

@@ -346,9 +346,26 @@ def test_a_planner_reset_beyond_the_field_names_the_planner(settings):
     field = as_speed_field(SheetField(days=1.0), "sheet")
     ref = PlannerReference(OraclePlanner(settings), FlatForecaster(), settings, 1, 50.0,
                            names=("oracle", "my_fc"))
-    with pytest.raises(ValueError, match=r"planner 'oracle' reset at t = 3600 s: time "
-                                         r"3600..90000 s is outside the field \[0, 86400\] s"):
+    with pytest.raises(ValueError, match=r"^planner 'oracle' reset at t = 3600 s: field "
+                                         r"'sheet' covers 0..24 h; the oracle's episode of 24 "
+                                         r"steps of 1 h from 1 h needs 1..25 h$"):
         ref.reset(field, 3600.0)
+
+
+def test_the_oracle_takes_a_field_that_just_covers_its_episode(settings):
+    """The check is the episode's end, not a margin: 0..25 h holds a 24 h episode from 1 h,
+    one field sample less does not (and the DP is never solved on the shorter one)."""
+    from mcttool.planning.env import Episode
+    from mcttool.planning.planners import OraclePlanner
+
+    exact = as_speed_field(SheetField(days=25.0 / 24.0), "sheet")
+    oracle = OraclePlanner(settings)
+    oracle.reset(Episode(exact, 3600.0, FlatForecaster()))
+    assert oracle.plan(3600.0 + 23 * 3600.0, 50.0, None) in (40.0, 50.0, 60.0)
+    short = SpeedField(exact.times_s[:-1], exact.depths, exact.speed[:-1], name="short")
+    with pytest.raises(ValueError, match=r"field 'short' covers 0..24.83 h; the oracle's "
+                                         r"episode of 24 steps of 1 h from 1 h needs 1..25 h"):
+        OraclePlanner(settings).reset(Episode(short, 3600.0, FlatForecaster()))
 
 
 def test_the_planner_gets_the_forecasters_own_forecast(settings):
