@@ -11,6 +11,7 @@ forecasters, the controller and the plant) so a profile's planners reuse one GP 
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -20,7 +21,7 @@ from mcttool import registry
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
 __all__ = ["RunParts", "run_one", "planning_model_kwh", "check_record",
-           "ocean_environment", "as_speed_field", "check_field_covers"]
+           "ocean_environment", "as_speed_field", "check_field_covers", "check_fields"]
 
 #: Depth margin beyond the planning range that a record driving the plant must cover, m (the
 #: supervisor's 35-205 m band about the planners' 40-200 m).
@@ -64,10 +65,7 @@ class RunParts:
         return self._fields[profile]
 
     def _reach(self) -> tuple[float, float]:
-        from mcttool.planning.problem import PlanningSettings
-
-        s = PlanningSettings.from_params(self.params)
-        return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
+        return _reach_of(self.params)
 
     def truth(self, profile: str):
         """The field that drives the plant (and that the oracle knows)."""
@@ -125,18 +123,78 @@ class RunParts:
         return registry.PLANNERS.build(name, settings, **self.config.planner_options(name))
 
 
-def _load_field(config, profile: str, reach: tuple[float, float]):
-    from mcttool.planning.data import speed_field_from_current_field
+def check_fields(config, params=None, built: dict | None = None) -> None:
+    """Build every profile's field of ``config`` here and check it covers the runs.
 
+    The checks are the runs' own (:meth:`RunParts.field`: :func:`check_record` for a data
+    file, :func:`check_field_covers` for a registered or a user's field), made in the calling
+    process before any run starts, so a field without the depths or the hours of its runs is
+    refused at once instead of failing its runs after the other profiles' runs.
+
+    Parameters
+    ----------
+    config : mcttool.sim.study.StudyConfig
+    params : mcttool.params.Params, optional
+        The turbine (its depth range sets the depths a field must cover; default ``Params()``).
+    built : dict, optional
+        Fields already built by an earlier call, filled in by this one: the configurations of
+        a sweep share it, so a field is built once and checked for each run's hours.
+
+    Raises
+    ------
+    ValueError
+        The first profile whose field is short of its runs, named with what it covers and
+        what the runs need.
+    """
+    reach = _reach_of(params)
+    built = {} if built is None else built
+    for profile in config.profiles:
+        key = json.dumps([profile, (config.data or {}).get(profile), config.options_for(profile)],
+                         sort_keys=True, default=str)
+        if key not in built:
+            built[key] = _field_source(config, profile)
+        _check_source(built[key], profile, config, reach)
+
+
+def _reach_of(params) -> tuple[float, float]:
+    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
+    from mcttool.params import Params
+    from mcttool.planning.problem import PlanningSettings
+
+    s = PlanningSettings.from_params(params if params is not None else Params())
+    return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
+
+
+def _field_source(config, profile: str):
+    """``("record", CurrentField)`` of a profile's data file, or ``("field", SpeedField)`` of a
+    registered or a user's field (unchecked)."""
     if config.data and profile in config.data:
         from mcttool.ocean import CurrentField
 
-        cf = CurrentField.from_netcdf(config.data[profile])
-        check_record(cf, config, reach)
-        return speed_field_from_current_field(cf, name=profile)
-    field = as_speed_field(registry.FIELDS.build(profile, **config.options_for(profile)), profile)
-    check_field_covers(field, profile, config, reach)
-    return field
+        return "record", CurrentField.from_netcdf(config.data[profile])
+    return "field", as_speed_field(registry.FIELDS.build(profile, **config.options_for(profile)),
+                                   profile)
+
+
+def _check_source(source, profile: str, config, reach: tuple[float, float]) -> None:
+    kind, obj = source
+    if kind == "field":
+        check_field_covers(obj, profile, config, reach)
+        return
+    try:
+        check_record(obj, config, reach)
+    except ValueError as exc:   # the record's own words; say whose record it is
+        raise ValueError(f"data file {config.data[profile]} of profile {profile!r}: "
+                         f"{exc}") from None
+
+
+def _load_field(config, profile: str, reach: tuple[float, float]):
+    from mcttool.planning.data import speed_field_from_current_field
+
+    source = _field_source(config, profile)
+    _check_source(source, profile, config, reach)
+    kind, obj = source
+    return speed_field_from_current_field(obj, name=profile) if kind == "record" else obj
 
 
 def as_speed_field(field, name: str):

@@ -419,12 +419,20 @@ def run_study(config: StudyConfig, out_dir: str | Path, progress=None, params=No
     ------
     mcttool.sim.outdir.OutputFolderError
         ``out_dir`` is a file, or a non-empty folder that is not a study (without ``force``).
+    ValueError
+        Before anything is written: a profile's field that does not cover the depths or the
+        hours of its runs (:func:`mcttool.sim.run.check_fields`), or a part registered in this
+        process only when the profiles run on Dask workers.
     """
     from mcttool.sim.outdir import StudyOutput, run_config_hash
+    from mcttool.sim.run import check_fields
 
     jobs = min(config.jobs or os.cpu_count() or 1, len(config.profiles))
     if jobs > 1:        # before anything is staged
         registry.check_reachable(_named_parts(config), f"Dask workers (jobs = {jobs})")
+    # every profile's field here, before anything is staged: a field short of its runs'
+    # depths or hours fails in a second, not in a worker after the other profiles' runs
+    check_fields(config, params)
     wall0 = time.perf_counter()
     hashes = {f"{p}/{n}": run_config_hash(config, p, n, params)
               for p in config.profiles for n in config.planners}

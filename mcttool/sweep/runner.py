@@ -336,12 +336,20 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
     -------
     dict
         The summary (also ``sweep_summary.json``).
+
+    Raises
+    ------
+    ValueError
+        Before anything is written: a run's field that does not cover the run's depths or
+        hours (named with the run's axis values), or, off ``serial``, a part registered in
+        this process only.
     """
     if serial and (client is not None or scheduler is not None or workers or threads_per_worker):
         raise ValueError("serial runs use no cluster: drop --scheduler, --workers and "
                          "--threads-per-worker (or --serial)")
     if not serial:      # before anything is written
         _check_reachable(spec)
+    _check_fields(spec)
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _e: None)
@@ -400,6 +408,22 @@ def _check_reachable(spec: SweepSpec) -> None:
     registry.check_reachable([(reg, r.parameters[key]) for r in spec.runs for key, reg in kinds
                               if isinstance(r.parameters.get(key), str)],
                              "the sweep's Dask workers")
+
+
+def _check_fields(spec: SweepSpec) -> None:
+    """Refuse, before anything is written, a field that does not cover the depths and hours
+    of a run (:func:`mcttool.sim.run.check_fields`, the run's own checks), naming the run by
+    its axis values; each field is built once."""
+    from mcttool.sim.run import check_fields
+
+    built: dict = {}
+    for run in spec.runs:
+        p = run.parameters
+        try:
+            check_fields(study_config(p), _params(p), built)
+        except ValueError as exc:
+            where = ", ".join(f"{k} = {v!r}" for k, v in run.coords.items()) or "the base scenario"
+            raise ValueError(f"run {where}: {exc}") from None
 
 
 def _run_serial(spec: SweepSpec, pending: list[RunPoint], finish) -> tuple[dict, float]:

@@ -598,3 +598,94 @@ def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
     assert main([*argv, "--force"]) == 0
     assert Path("mine.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")      # NetCDF now
     assert Path("figs/profile.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# ---- a profile's field short of its runs: refused before any run starts ---------------------
+#: A user's field module (the field protocol only): ``hours`` from t = 0, 0..``z_max`` m.
+USER_FIELD = '''
+import numpy as np
+
+
+class Field:
+    def __init__(self, hours=48.0, z_max=300.0):
+        self.times_s = np.arange(0.0, hours * 3600.0 + 1.0, 600.0)
+        self.depths = np.arange(0.0, z_max + 1.0, 10.0)
+
+    def speed_at(self, t, z):
+        return np.full((np.atleast_1d(t).size, np.atleast_1d(z).size), 1.6)
+
+    def direction_at(self, t, z):
+        return np.zeros((np.atleast_1d(t).size, np.atleast_1d(z).size))
+
+
+def field(**options):
+    return Field(**options)
+'''
+
+
+def _shallow_record(path: Path) -> None:
+    """22 days of a current field measured down to 100 m only (day 21 fits; 205 m does not)."""
+    from mcttool.ocean.field import CurrentField
+
+    times = np.datetime64("2020-01-01") + np.arange(22 * 144 + 1) * np.timedelta64(10, "m")
+    depths = np.arange(0.0, 101.0, 10.0)
+    CurrentField.from_arrays(times, depths, np.full((times.size, depths.size), 1.5)).to_netcdf(
+        path)
+
+
+# "low" runs first: were the fields checked in its worker, its run would be staged first
+STUDY = 'profiles = ["low", "{bad}"]\nplanners = ["fixed_50m"]\nforecaster = "noisy_truth"\n' \
+        'jobs = 1\nhours = 1\n'
+
+
+@pytest.mark.parametrize("extra, bad, message", [
+    ("", "user_field:field",
+     "field 'user_field:field' covers 0..48 h; a 1 h run from day 21 hour 0 needs 504..505 h"),
+    ('[options."user_field:field"]\nhours = 600.0\nz_max = 100.0\n', "user_field:field",
+     "field 'user_field:field' covers depths 0..100 m; a run needs 35..205 m (the planning "
+     "range and the supervisor's 5 m margin)"),
+    ('data = { site = "shallow.nc" }\n', "site",
+     "data file shallow.nc of profile 'site': record's valid bins span 0..100 m; the depth "
+     "range 35..205 m is missing 100..205 m"),
+])
+def test_a_study_refuses_a_field_short_of_its_runs_before_any_run(extra, bad, message, tmp_path,
+                                                                  monkeypatch, capsys):
+    parts, work = tmp_path / "parts", tmp_path / "work"
+    parts.mkdir()
+    work.mkdir()
+    (parts / "user_field.py").write_text(USER_FIELD)
+    monkeypatch.syspath_prepend(str(parts))
+    monkeypatch.chdir(work)
+    _shallow_record(work / "shallow.nc")
+    Path("s.toml").write_text(STUDY.format(bad=bad) + extra)
+    before = _snapshot(work)
+    rc = main(["study", "--scenario", "s.toml", "--out", "out", "--quiet"])
+    out, err = capsys.readouterr()
+    assert rc == 1 and out == ""
+    assert err.strip().splitlines() == [f"mcttool study: error: {message}"]
+    # no staging folder, no run of "low": the study stopped before its first run
+    assert _snapshot(work) == before
+
+
+def test_a_sweep_refuses_a_field_short_of_a_run_before_any_run(tmp_path, monkeypatch, capsys):
+    parts, work = tmp_path / "parts", tmp_path / "work"
+    parts.mkdir()
+    work.mkdir()
+    (parts / "user_field.py").write_text(USER_FIELD)
+    monkeypatch.syspath_prepend(str(parts))
+    monkeypatch.chdir(work)
+    # the 48 h field holds the runs of day 1 from hour 0 and the 1 h run from hour 20, not the
+    # 5 h run from hour 20 (the last run of the design: every run is checked)
+    Path("sw.toml").write_text('name = "x"\nkind = "closed_loop"\n[base]\nforecaster = '
+                               '"noisy_truth"\nprofiles = ["user_field:field"]\n'
+                               'planner = "fixed_50m"\nday = 1\n'
+                               '[grid]\nhours = [1, 5]\nstart_hour = [0.0, 20.0]\n')
+    before = _snapshot(work)
+    rc = main(["sweep", "sw.toml", "--out", "sw", "--serial"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    assert err.strip().splitlines()[-1] == (
+        "mcttool sweep: error: run hours = 5.0, start_hour = 20.0, profile = 'user_field:field', "
+        "planner = 'fixed_50m': field 'user_field:field' covers 0..48 h; a 5 h run from day 1 "
+        "hour 20 needs 44..49 h")
+    assert _snapshot(work) == before
