@@ -121,7 +121,8 @@ class PlannerReference:
     ValueError
         From :meth:`update`: a forecast that is not finite, of the wrong shape, with a negative
         std or not covering the planning depths, or a planned depth that is not finite, outside
-        the planning range or off its grid; each named with the time of the plan.
+        the planning range, off its grid or more than one ``dz_m`` from the depth the planner
+        was given; each named with the time of the plan.
     """
 
     def __init__(self, planner, forecaster, planning, steps_per_plan: int, start_depth_m: float,
@@ -160,7 +161,8 @@ class PlannerReference:
         fc = self._checked_forecast(raw, t)
         # the planner gets the forecaster's own object (a user's may carry more than the four
         # arrays); the checked copy is what is recorded
-        self.target = self._checked_target(self.planner.plan(float(t), from_depth, raw), t)
+        self.target = self._checked_target(self.planner.plan(float(t), from_depth, raw), t,
+                                           from_depth)
         floor = float(self.planning.z_min_m)
         if self.depth_floor is not None:
             floor = float(self.depth_floor(float(t)))
@@ -191,8 +193,16 @@ class PlannerReference:
                              f"planners need {lo:g}..{hi:g} m")
         return fc
 
-    def _checked_target(self, target, t: float) -> float:
-        """The planned depth as a float on the planning grid, or a ValueError naming it."""
+    def _checked_target(self, target, t: float, from_depth: float) -> float:
+        """The planned depth as a float on the planning grid at most one ``dz_m`` from
+        ``from_depth`` (the depth the planner was given), or a ValueError naming it.
+
+        The step is measured from the depth handed to ``plan``, as the planner protocol
+        states it (a target of ``depth - dz``, ``depth`` or ``depth + dz``), not from the
+        previous plan: the depth floor, the supervisor or a lagging turbine can put the
+        turbine a step or more from the previous target (and a start depth off the grid or
+        above 40 m is snapped into it), and the shipped planners then move from where it is.
+        """
         from mcttool.planning.problem import depth_index
 
         what = f"planner {self.names[0]!r} at t = {t:.0f} s: returned {target!r}"
@@ -204,6 +214,12 @@ class PlannerReference:
             depth_index(z, self.planning)
         except ValueError as exc:
             raise ValueError(f"{what}; {exc}") from None
+        dz = float(self.planning.dz_m)
+        if abs(z - from_depth) > dz + 1e-6:
+            lo = max(from_depth - dz, float(self.planning.z_min_m))
+            hi = min(from_depth + dz, float(self.planning.z_max_m))
+            raise ValueError(f"{what} m from {from_depth:g} m; a plan moves at most dz_m = "
+                             f"{dz:g} m per planning step: allowed [{lo:g}, {hi:g}] m")
         return z
 
     def __call__(self, times):

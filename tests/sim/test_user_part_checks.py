@@ -127,6 +127,47 @@ def test_a_planned_depth_outside_the_range_or_grid_is_refused(settings, depth, m
         _plan_once(HoldPlanner(depth=depth), FlatForecaster(), settings)
 
 
+class TwoSteps:
+    """A user's planner that sinks two ``dz_m`` steps at once (the protocol allows one)."""
+
+    def __init__(self, settings, **_):
+        self.settings = settings
+
+    def plan(self, t_s, depth_m, forecast):
+        return depth_m + 2 * self.settings.dz_m
+
+
+@pytest.mark.parametrize("start, estimate, message", [
+    (50.0, 50.0, r"returned 70.0 m from 50 m; a plan moves at most dz_m = 10 m per planning "
+                 r"step: allowed \[40, 60\] m$"),
+    # at the top of the range the allowed interval stops at the limit
+    (40.0, 41.0, r"returned 60.0 m from 40 m; .* allowed \[40, 50\] m$"),
+])
+def test_a_plan_of_more_than_one_step_is_refused(settings, start, estimate, message):
+    ref = PlannerReference(TwoSteps(settings), FlatForecaster(), settings, 1, start,
+                           names=("mine", "my_fc"))
+    with pytest.raises(ValueError, match=r"^planner 'mine' at t = 86400 s: " + message):
+        ref.update(0, 86400.0, estimate)
+
+
+def test_a_step_is_counted_from_the_depth_the_planner_was_given(settings):
+    """Not from the previous plan or the start depth: a 30 m start is given to the planner as
+    40 m (the grid's top), and the shipped fixed planner's one step down to 50 m is kept; a
+    turbine still 10 m short of its target is planned from where it is."""
+    from mcttool.planning.planners import FixedDepthPlanner
+
+    ref = PlannerReference(FixedDepthPlanner(50.0, settings), FlatForecaster(), settings, 1,
+                           30.0, names=("fixed_50m", "my_fc"))
+    ref.update(0, 86400.0, 30.0)
+    assert ref.now(86400.0) == 50.0
+    deep = PlannerReference(FixedDepthPlanner(40.0, settings), FlatForecaster(), settings, 1,
+                            70.0, names=("fixed_40m", "my_fc"))
+    deep.update(0, 86400.0, 70.0)          # planned 60 m
+    deep.update(1, 90000.0, 69.0)          # still at 70 m: one step up from there is 60 m
+    deep.update(2, 93600.0, 61.0)          # at 60 m: 50 m
+    assert deep.record()["plan_target_m"][1].tolist() == [60.0, 60.0, 50.0]
+
+
 def test_a_good_plan_is_kept(settings):
     ref = _plan_once(HoldPlanner(depth=55.0), FlatForecaster(), settings)
     assert ref.now(86400.0) == 55.0
@@ -373,13 +414,13 @@ def test_the_planner_gets_the_forecasters_own_forecast(settings):
     class Rich(FlatForecaster):
         def forecast(self, *args, **kwargs):
             fc = super().forecast(*args, **kwargs)
-            return type("RichForecast", (), {**vars(fc), "hint": 65.0})()
+            return type("RichForecast", (), {**vars(fc), "hint": 55.0})()
 
     class UsesHint:
         def plan(self, t_s, depth_m, forecast):
             return forecast.hint
 
-    assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 65.0
+    assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 55.0
 
 
 def test_a_name_registered_here_is_refused_for_dask_workers(monkeypatch, tmp_path):
