@@ -3,8 +3,8 @@
 Wherever a scenario file, a sweep or the command line names a part, the name is looked up here:
 either a registered name (``"dqn"``, ``"gp"``, ``"tracking"``, ``"low"``) or an import path
 ``"package.module:attr"`` to a user's own factory, so a user's part runs in ``mcttool study``
-and ``mcttool sweep`` without editing mcttool (``mcttool track`` runs the paper's controller;
-a user's runs the tracking scenarios through
+and ``mcttool sweep`` without editing mcttool, and a controller in ``mcttool track
+--controller NAME`` (the step and ramp scenarios and the current change) or
 :func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)``).
 
 The factories' signatures (``**options`` come from the scenario file's ``[options.NAME]``

@@ -18,6 +18,8 @@ _SEA_STATE_OPTIONS = (("--sea", "sea"), ("--hs", "hs"), ("--wave-dir", "wave_dir
                       ("--depth", "depth"))
 #: The depth the sea-state scenario holds without --depth, m (the design depth).
 SEA_STATE_DEPTH_M = 50.0
+#: The controller of ``track`` without --controller (the paper's Kalman + MPC).
+DEFAULT_CONTROLLER = "tracking"
 
 
 def register(subparsers) -> None:
@@ -50,6 +52,11 @@ def register(subparsers) -> None:
                         "is 0.135)")
     p.add_argument("--no-supervisor", action="store_true",
                    help="sea-state: the controller alone, without the supervisory layer")
+    p.add_argument("--controller", default=DEFAULT_CONTROLLER, metavar="NAME",
+                   help="step-down, step-up, ramp and current-change: a registered controller "
+                        f"(mcttool.registry.CONTROLLERS; default {DEFAULT_CONTROLLER!r}, the "
+                        "Kalman estimator + MPC) or a user's factory 'package.module:attr' "
+                        "called as factory(params, mpc=None) (its module on PYTHONPATH)")
     p.add_argument("--duration", type=float, default=None, help="length of the run, s")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     p.add_argument("--perturb", type=float, default=None, metavar="FACTOR",
@@ -70,6 +77,7 @@ def _run(args) -> int:
     from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
 
     check_seed("--seed", args.seed)
+    _check_controller(args)
     if args.response_table:
         return _response_table(args)
     if args.scenario is None:
@@ -103,8 +111,13 @@ def _run(args) -> int:
                                     supervisor=not args.no_supervisor,
                                     turbulence_ti=args.turbulence, progress=progress)
     else:
-        ds, metrics = run_scenario(args.scenario, params=params, plant_params=plant_params,
-                                   seed=args.seed, duration_s=args.duration, progress=progress)
+        from mcttool import registry
+
+        controller = registry.CONTROLLERS.build(args.controller, params, mpc=None)
+        ds, metrics = run_scenario(args.scenario, plant_params=plant_params, seed=args.seed,
+                                   duration_s=args.duration, controller=controller,
+                                   progress=progress)
+    metrics["controller"] = args.controller
     metrics["perturbation_factor"] = args.perturb
     if args.out:
         from mcttool.viz.tracking_figures import tracking_figures
@@ -118,8 +131,9 @@ def _run(args) -> int:
     if args.json:
         emit_json(metrics)
     else:
-        for key in ("scenario", "violations", "max_abs_euler_deg", "max_abs_roll_pitch_deg",
-                    "max_abs_yaw_dev_deg", "steady_error_m", "settling_s", "qp_failures",
+        for key in ("scenario", "controller", "violations", "max_abs_euler_deg",
+                    "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg", "steady_error_m",
+                    "settling_s", "qp_failures",
                     "max_depth_error_m", "min_depth_m", "supervisor_interventions",
                     "max_cable_tension_kN", "qp_solve_median_us", "qp_solve_p99_us"):
             print(f"{key:24s} {metrics[key]}")
@@ -145,6 +159,25 @@ def _response_table(args) -> int:
     if args.json:
         emit_json(table)
     return 0
+
+
+def _check_controller(args) -> None:
+    """``--controller``: a registered name or an import path, and only where it is used (the
+    sea-state scenario and the response table linearise the tracking controller at each
+    depth they hold, which a controller factory's ``(params, mpc)`` call cannot ask for)."""
+    from mcttool import registry
+
+    if args.controller == DEFAULT_CONTROLLER:
+        return
+    if args.response_table or args.scenario == "sea-state":
+        what = "--response-table" if args.response_table else "the sea-state scenario"
+        raise InputError(f"--controller {args.controller!r} applies to step-down, step-up, "
+                         f"ramp and current-change; {what} runs {DEFAULT_CONTROLLER!r}, "
+                         "linearised at each depth it holds")
+    try:
+        registry.CONTROLLERS.check(args.controller)
+    except ValueError as exc:
+        raise InputError(f"--controller: {exc}") from None
 
 
 def _check_sea_state_options(args) -> None:

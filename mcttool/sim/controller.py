@@ -6,8 +6,8 @@ sample of sensor readings into the plant inputs, and ``diagnostics()`` reports w
 step did and what happened so far. :func:`mcttool.sim.loop.run_loop` runs any object with this
 shape, so a user's controller runs in ``mcttool study`` and ``mcttool sweep`` (named in a
 scenario file as ``"package.module:attr"``, see :mod:`mcttool.registry`) and in the tracking
-scenarios through :func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)``
-(``mcttool track`` runs the paper's controller only).
+scenarios through :func:`mcttool.sim.scenarios.run_scenario` ``(name, controller=...)`` or
+``mcttool track --controller NAME`` (the sea-state scenario runs the paper's controller only).
 
 :class:`TrackingController` is the paper's: a filterpy Kalman filter with disturbance states
 (:class:`mcttool.estimation.kalman.KalmanEstimator`) feeding the condensed tracking MPC

@@ -338,6 +338,35 @@ def test_the_examples_controller_runs_a_tracking_scenario(monkeypatch):
     assert metrics["duration_s"] == pytest.approx(120.0)
 
 
+def test_track_runs_the_controller_it_is_named(monkeypatch, capsys):
+    """``mcttool track --controller`` with the examples' PI controller: the run is that
+    controller's (the same metrics as run_scenario with it), and --json has the fields of the
+    default controller's run."""
+    import json
+
+    from mcttool.cli import main
+    from mcttool.params import Params
+    from mcttool.sim.scenarios import run_scenario
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    import user_parts
+
+    argv = ["track", "--scenario", "step-down", "--duration", "200", "--json"]
+    assert main([*argv, "--controller", "user_parts:pi_depth_controller"]) == 0
+    mine = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert set(mine) == set(default)
+    assert (mine["controller"], default["controller"]) == ("user_parts:pi_depth_controller",
+                                                          "tracking")
+    _, direct = run_scenario("step-down", controller=user_parts.pi_depth_controller(Params()),
+                             duration_s=200.0)
+    assert mine["max_depth_error_m"] == pytest.approx(direct["max_depth_error_m"], rel=1e-12)
+    # the PI loop solves no QP and states no input limits; the MPC does both
+    assert mine["qp_solve_median_us"] is None and mine["violations"] is None
+    assert default["qp_solve_median_us"] > 0 and default["violations"] == 0
+
+
 @pytest.mark.parametrize("source, message", [
     ("class P:\n    def plan(self, t, z, f) return 50.0\n",
      r"importing module 'broken_part' raised SyntaxError: expected ':'"),
