@@ -127,6 +127,47 @@ def test_a_planned_depth_outside_the_range_or_grid_is_refused(settings, depth, m
         _plan_once(HoldPlanner(depth=depth), FlatForecaster(), settings)
 
 
+class TwoSteps:
+    """A user's planner that sinks two ``dz_m`` steps at once (the protocol allows one)."""
+
+    def __init__(self, settings, **_):
+        self.settings = settings
+
+    def plan(self, t_s, depth_m, forecast):
+        return depth_m + 2 * self.settings.dz_m
+
+
+@pytest.mark.parametrize("start, estimate, message", [
+    (50.0, 50.0, r"returned 70.0 m from 50 m; a plan moves at most dz_m = 10 m per planning "
+                 r"step: allowed \[40, 60\] m$"),
+    # at the top of the range the allowed interval stops at the limit
+    (40.0, 41.0, r"returned 60.0 m from 40 m; .* allowed \[40, 50\] m$"),
+])
+def test_a_plan_of_more_than_one_step_is_refused(settings, start, estimate, message):
+    ref = PlannerReference(TwoSteps(settings), FlatForecaster(), settings, 1, start,
+                           names=("mine", "my_fc"))
+    with pytest.raises(ValueError, match=r"^planner 'mine' at t = 86400 s: " + message):
+        ref.update(0, 86400.0, estimate)
+
+
+def test_a_step_is_counted_from_the_depth_the_planner_was_given(settings):
+    """Not from the previous plan or the start depth: a 30 m start is given to the planner as
+    40 m (the grid's top), and the shipped fixed planner's one step down to 50 m is kept; a
+    turbine still 10 m short of its target is planned from where it is."""
+    from mcttool.planning.planners import FixedDepthPlanner
+
+    ref = PlannerReference(FixedDepthPlanner(50.0, settings), FlatForecaster(), settings, 1,
+                           30.0, names=("fixed_50m", "my_fc"))
+    ref.update(0, 86400.0, 30.0)
+    assert ref.now(86400.0) == 50.0
+    deep = PlannerReference(FixedDepthPlanner(40.0, settings), FlatForecaster(), settings, 1,
+                            70.0, names=("fixed_40m", "my_fc"))
+    deep.update(0, 86400.0, 70.0)          # planned 60 m
+    deep.update(1, 90000.0, 69.0)          # still at 70 m: one step up from there is 60 m
+    deep.update(2, 93600.0, 61.0)          # at 60 m: 50 m
+    assert deep.record()["plan_target_m"][1].tolist() == [60.0, 60.0, 50.0]
+
+
 def test_a_good_plan_is_kept(settings):
     ref = _plan_once(HoldPlanner(depth=55.0), FlatForecaster(), settings)
     assert ref.now(86400.0) == 55.0
@@ -297,6 +338,35 @@ def test_the_examples_controller_runs_a_tracking_scenario(monkeypatch):
     assert metrics["duration_s"] == pytest.approx(120.0)
 
 
+def test_track_runs_the_controller_it_is_named(monkeypatch, capsys):
+    """``mcttool track --controller`` with the examples' PI controller: the run is that
+    controller's (the same metrics as run_scenario with it), and --json has the fields of the
+    default controller's run."""
+    import json
+
+    from mcttool.cli import main
+    from mcttool.params import Params
+    from mcttool.sim.scenarios import run_scenario
+
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    import user_parts
+
+    argv = ["track", "--scenario", "step-down", "--duration", "200", "--json"]
+    assert main([*argv, "--controller", "user_parts:pi_depth_controller"]) == 0
+    mine = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert set(mine) == set(default)
+    assert (mine["controller"], default["controller"]) == ("user_parts:pi_depth_controller",
+                                                          "tracking")
+    _, direct = run_scenario("step-down", controller=user_parts.pi_depth_controller(Params()),
+                             duration_s=200.0)
+    assert mine["max_depth_error_m"] == pytest.approx(direct["max_depth_error_m"], rel=1e-12)
+    # the PI loop solves no QP and states no input limits; the MPC does both
+    assert mine["qp_solve_median_us"] is None and mine["violations"] is None
+    assert default["qp_solve_median_us"] > 0 and default["violations"] == 0
+
+
 @pytest.mark.parametrize("source, message", [
     ("class P:\n    def plan(self, t, z, f) return 50.0\n",
      r"importing module 'broken_part' raised SyntaxError: expected ':'"),
@@ -346,9 +416,26 @@ def test_a_planner_reset_beyond_the_field_names_the_planner(settings):
     field = as_speed_field(SheetField(days=1.0), "sheet")
     ref = PlannerReference(OraclePlanner(settings), FlatForecaster(), settings, 1, 50.0,
                            names=("oracle", "my_fc"))
-    with pytest.raises(ValueError, match=r"planner 'oracle' reset at t = 3600 s: time "
-                                         r"3600..90000 s is outside the field \[0, 86400\] s"):
+    with pytest.raises(ValueError, match=r"^planner 'oracle' reset at t = 3600 s: field "
+                                         r"'sheet' covers 0..24 h; the oracle's episode of 24 "
+                                         r"steps of 1 h from 1 h needs 1..25 h$"):
         ref.reset(field, 3600.0)
+
+
+def test_the_oracle_takes_a_field_that_just_covers_its_episode(settings):
+    """The check is the episode's end, not a margin: 0..25 h holds a 24 h episode from 1 h,
+    one field sample less does not (and the DP is never solved on the shorter one)."""
+    from mcttool.planning.env import Episode
+    from mcttool.planning.planners import OraclePlanner
+
+    exact = as_speed_field(SheetField(days=25.0 / 24.0), "sheet")
+    oracle = OraclePlanner(settings)
+    oracle.reset(Episode(exact, 3600.0, FlatForecaster()))
+    assert oracle.plan(3600.0 + 23 * 3600.0, 50.0, None) in (40.0, 50.0, 60.0)
+    short = SpeedField(exact.times_s[:-1], exact.depths, exact.speed[:-1], name="short")
+    with pytest.raises(ValueError, match=r"field 'short' covers 0..24.83 h; the oracle's "
+                                         r"episode of 24 steps of 1 h from 1 h needs 1..25 h"):
+        OraclePlanner(settings).reset(Episode(short, 3600.0, FlatForecaster()))
 
 
 def test_the_planner_gets_the_forecasters_own_forecast(settings):
@@ -356,13 +443,13 @@ def test_the_planner_gets_the_forecasters_own_forecast(settings):
     class Rich(FlatForecaster):
         def forecast(self, *args, **kwargs):
             fc = super().forecast(*args, **kwargs)
-            return type("RichForecast", (), {**vars(fc), "hint": 65.0})()
+            return type("RichForecast", (), {**vars(fc), "hint": 55.0})()
 
     class UsesHint:
         def plan(self, t_s, depth_m, forecast):
             return forecast.hint
 
-    assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 65.0
+    assert _plan_once(UsesHint(), Rich(), settings).now(86400.0) == 55.0
 
 
 def test_a_name_registered_here_is_refused_for_dask_workers(monkeypatch, tmp_path):
