@@ -98,7 +98,7 @@ class DQNSettings:
     target_update_interval: int = 500
     learning_starts: int = 1000
     train_freq: int = 4
-    reward_mode: str = "energy"
+    reward_mode: str = "regret"
     reward_scale_kwh: float = 100.0
     forecaster: str = "gp"
     noise_fraction: float = 0.05

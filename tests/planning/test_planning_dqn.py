@@ -135,6 +135,7 @@ def test_shipped_default_model_and_its_metadata():
     shipped = {f.name: (field_fingerprint(f), list(split_days(f)[0])) for f in fields}
     assert {d["name"]: (d["sha256"], d["train_days"]) for d in meta["data"]["fields"]} == shipped
     assert meta["observation"] == DQNSettings().observation
+    assert meta["dqn_settings"]["reward_mode"] == DQNSettings().reward_mode
     # Paper network: two hidden layers.
     linear = [m for m in planner.model.q_net.q_net if m.__class__.__name__ == "Linear"]
     assert len(linear) == 3
