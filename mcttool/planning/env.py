@@ -290,7 +290,7 @@ class DepthPlanningEnv(gym.Env):
     reward_mode : str
         ``"energy"`` or ``"paper"``.
     reward_scale_kwh : float
-        Divisor of the energy reward, kWh.
+        Divisor of the energy and regret rewards, kWh.
     random_start_depth : bool
         Start episodes at a random grid depth (training) instead of ``settings.start_depth_m``.
     observation : str
