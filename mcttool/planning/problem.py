@@ -27,6 +27,7 @@ Why T_p = 1 h and dz = 10 m (the defaults):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -60,7 +61,8 @@ class PlanningSettings:
     horizon_steps : int
         Planning horizon in steps, for the forecast seen by the planners (2, P2's T = 2 dt2).
     episode_steps : int
-        Steps of an episode (24: the 24 h of the paper's comparison).
+        Steps of an episode (24: the 24 h of the paper's comparison; a study or sweep run sets
+        its own length with :meth:`for_hours`).
     start_depth_m : float
         Start depth of evaluation runs, m (50, the design depth).
     power_model : str
@@ -92,6 +94,17 @@ class PlanningSettings:
         reach = z_min + grid * math.floor((params.max_depth - z_min) / grid + 1e-9)
         overrides.setdefault("z_max_m", min(paper.PLANNING_DEPTH_MAX_M, reach))
         return cls(params=params, **overrides)
+
+    def for_hours(self, hours: float) -> "PlanningSettings":
+        """These settings with ``episode_steps`` the steps of a run of ``hours`` h
+        (:func:`run_steps`): what the oracle solves its DP over and how far it may plan.
+
+        Raises
+        ------
+        ValueError
+            ``hours`` is not a positive whole number of planning steps.
+        """
+        return dataclasses.replace(self, episode_steps=run_steps(hours, self.t_p_s))
 
     @property
     def turbine(self):
@@ -161,6 +174,22 @@ REWARD_MODES = ("energy", "regret", "paper")
 RISE, HOLD, SINK = 0, 1, 2
 ACTION_NAMES = ("rise", "hold", "sink")
 ACTION_SIGN = np.array([-1, 0, 1])  # z positive down: rising lowers z
+
+
+def run_steps(hours: float, t_p_s: float) -> int:
+    """Planning steps of ``t_p_s`` s in a run of ``hours`` h.
+
+    Raises
+    ------
+    ValueError
+        ``hours`` is not a positive whole number of planning steps.
+    """
+    steps = hours * SECONDS_PER_HOUR / t_p_s
+    n = int(round(steps))
+    if n < 1 or abs(steps - n) > 1e-9:
+        raise ValueError(f"hours = {hours:g} must be a positive whole number of planning steps "
+                         f"of {t_p_s / SECONDS_PER_HOUR:g} h")
+    return n
 
 
 def check_depth(depth_m: float, settings: PlanningSettings) -> float:

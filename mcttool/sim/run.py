@@ -143,9 +143,13 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
     Raises
     ------
     ValueError
-        The first profile whose field is short of its runs, named with what it covers and
-        what the runs need.
+        The run's hours are not whole planning steps, or the first profile whose field is
+        short of its runs, named with what it covers and what the runs need.
     """
+    # the planners plan over the run's hours (run_one: PlanningSettings.for_hours), so the
+    # oracle's DP reads the field from the start to the end of the run and no further: the
+    # hours the checks below ask for
+    _planning_settings(params).for_hours(config.hours)
     reach = _reach_of(params)
     built = {} if built is None else built
     for profile in config.profiles:
@@ -156,12 +160,17 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
         _check_source(built[key], profile, config, reach)
 
 
-def _reach_of(params) -> tuple[float, float]:
-    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
+def _planning_settings(params):
+    """The planning settings of the turbine ``params`` (None: ``Params()``)."""
     from mcttool.params import Params
     from mcttool.planning.problem import PlanningSettings
 
-    s = PlanningSettings.from_params(params if params is not None else Params())
+    return PlanningSettings.from_params(params if params is not None else Params())
+
+
+def _reach_of(params) -> tuple[float, float]:
+    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
+    s = _planning_settings(params)
     return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
 
 
@@ -280,7 +289,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
                                 else None)
     plant = parts.plant()
     turbine = controller.trim.params
-    settings = PlanningSettings.from_params(turbine)
+    # the run's own length: the oracle solves its DP over episode_steps and plans no further
+    settings = PlanningSettings.from_params(turbine).for_hours(config.hours)
     chosen = parts.planner(planner, settings)
     plan_settings = getattr(chosen, "settings", settings)
     if plan_settings.z_max_m > turbine.max_depth:
@@ -341,11 +351,10 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
 
 
 def _whole_plans(hours: float, settings) -> float:
-    n = int(round(hours * 3600.0 / settings.t_p_s))
-    if n < 1 or abs(n * settings.t_p_s - hours * 3600.0) > 1e-6:
-        raise ValueError(f"hours = {hours} must be a positive multiple of the planning step "
-                         f"{settings.t_p_h} h")
-    return n * settings.t_p_s
+    """Length of a run of ``hours`` of whole planning steps of ``settings``, s."""
+    from mcttool.planning.problem import run_steps
+
+    return run_steps(hours, settings.t_p_s) * settings.t_p_s
 
 
 def _with_field_window(ds: xr.Dataset, truth, t0_s: float, hours: float) -> xr.Dataset:

@@ -86,11 +86,7 @@ def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
     config = study_config(p)
     parts = _parts(config, _params(p))
     base = PlanningSettings.from_params(parts.params, **_namespace(p, "planning"))
-    steps = config.hours * 3600.0 / base.t_p_s
-    if abs(steps - round(steps)) > 1e-9:
-        raise ValueError(f"hours = {config.hours} is not a whole number of planning steps "
-                         f"({base.t_p_s} s)")
-    settings = dataclasses.replace(base, episode_steps=int(round(steps)),
+    settings = dataclasses.replace(base.for_hours(config.hours),
                                    start_depth_m=config.start_depth_m)
     profile = config.profiles[0]
     truth = parts.truth(profile)
