@@ -20,12 +20,23 @@ import xarray as xr
 from mcttool import registry
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
-__all__ = ["RunParts", "run_one", "planning_model_kwh", "check_record",
+__all__ = ["RunParts", "RUN_ONLY_FIELDS", "run_one", "planning_model_kwh", "check_record",
            "ocean_environment", "as_speed_field", "check_field_covers", "check_fields"]
 
 #: Depth margin beyond the planning range that a record driving the plant must cover, m (the
 #: supervisor's 35-205 m band about the planners' 40-200 m).
 BAND_MARGIN_M = 5.0
+
+
+#: :class:`~mcttool.sim.study.StudyConfig` fields the parts of :class:`RunParts` do not depend
+#: on, so runs that differ only in them may share one ``RunParts`` (and one GP fit): the run's
+#: length, start and sea, read by :func:`run_one` from the run's own configuration. ``hours``
+#: and ``start_hour`` are also read by :meth:`RunParts.field`, for its coverage check only,
+#: which :func:`check_fields` makes for every run's configuration before a study or a sweep
+#: starts. Every other field is in :meth:`RunParts.key`, so a field added to StudyConfig is
+#: in the key unless it is named here.
+RUN_ONLY_FIELDS = frozenset({"hours", "start_hour", "start_depth_m", "planners", "jobs",
+                             "sea_state", "turbulence", "depth_floor", "anticipate"})
 
 
 class RunParts:
@@ -37,6 +48,17 @@ class RunParts:
     params : mcttool.params.Params, optional
         The turbine of the plant and of the controller's model (default ``Params()``).
     """
+
+    @staticmethod
+    def key(config, params=None) -> str:
+        """Key under which runs of ``config`` and ``params`` may share their parts: every
+        StudyConfig field but :data:`RUN_ONLY_FIELDS`, and the turbine (JSON text)."""
+        import dataclasses
+
+        fields = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)
+                  if f.name not in RUN_ONLY_FIELDS}
+        return json.dumps([fields, None if params is None else params.to_dict()],
+                          sort_keys=True, default=str)
 
     def __init__(self, config, params=None):
         from mcttool.params import Params

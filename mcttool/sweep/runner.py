@@ -43,7 +43,7 @@ from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
 TIMING_METRICS = ("wall_s", "cpu_s")
 
 # Per-process parts that do not change between runs (the workers keep them): the fields, the
-# fitted forecasters (a GP fit takes 10-35 s) and the shipped DQN, per configuration.
+# fitted forecasters (a GP fit takes 10-35 s), the controller and the plant, per RunParts.key.
 _PARTS: dict = {}
 
 
@@ -60,14 +60,11 @@ def _params(p: dict):
 
 
 def _parts(config, params=None):
-    """Shared :class:`~mcttool.sim.run.RunParts` of runs with the same fields and forecaster."""
+    """Shared :class:`~mcttool.sim.run.RunParts` of runs whose configurations differ only in
+    fields the parts do not read (:meth:`~mcttool.sim.run.RunParts.key`)."""
     from mcttool.sim.run import RunParts
 
-    key = json.dumps([config.profiles[0], config.data or {}, config.forecaster, config.seed,
-                      config.day, config.noise_fraction, config.options or {},
-                      config.mpc or {}, config.solver, config.controller,
-                      None if params is None else params.to_dict()],
-                     sort_keys=True, default=str)
+    key = RunParts.key(config, params)
     if key not in _PARTS:
         if len(_PARTS) >= 32:      # a long sweep over many configurations: keep memory bounded
             _PARTS.clear()
