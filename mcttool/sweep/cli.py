@@ -55,13 +55,21 @@ def _sweep(args) -> int:
     n = len(spec.runs)
     where = ("serially" if args.serial else f"on {args.scheduler}" if args.scheduler
              else "on a LocalCluster")
-    print(f"sweep {spec.name!r}: {n} {spec.kind} runs on "
-          + " x ".join(f"{d} ({len(v)})" for d, v in spec.dims) + f", {where}; output {out}",
-          file=sys.stderr)
+    show = progress_printer()
+
+    def progress(event: dict) -> None:
+        # the runner reports the resumed runs first, once its checks passed: a refused sweep
+        # prints its error alone
+        if "resumed" in event:
+            print(f"sweep {spec.name!r}: {n} {spec.kind} runs on "
+                  + " x ".join(f"{d} ({len(v)})" for d, v in spec.dims)
+                  + f", {where}; output {out}", file=sys.stderr, flush=True)
+        show(event)
+
     with _Interruptible(out):
         summary = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
                             threads_per_worker=args.threads_per_worker, serial=args.serial,
-                            progress=progress_printer())
+                            progress=progress)
     rate = summary["runs_per_minute"]
     print(f"{summary['n_done']}/{summary['n_runs']} runs done ({summary['n_resumed']} from disk, "
           f"{summary['n_executed']} run now"

@@ -322,8 +322,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         Runs per Dask task (default :func:`default_batch_size`).
     progress : callable, optional
         Receives ``{"done": n, "total": n, "run_id", "coords", "status", "error",
-        "metrics"}`` after every run (resumed runs are reported once, at the start, as
-        ``{"resumed": n, "total": n}``; a cluster, when one is used, as ``{"cluster": {...}}``).
+        "metrics"}`` after every run (resumed runs are reported once, first, after the checks
+        below passed, as ``{"resumed": n, "total": n}``; a cluster, when one is used, as
+        ``{"cluster": {...}}``).
 
     Returns
     -------

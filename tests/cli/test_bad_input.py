@@ -689,9 +689,25 @@ def test_a_sweep_refuses_a_field_short_of_a_run_before_any_run(tmp_path, monkeyp
     before = _snapshot(work)
     rc = main(["sweep", "sw.toml", "--out", "sw", "--serial"])
     err = capsys.readouterr().err
-    assert rc == 1 and "Traceback" not in err
-    assert err.strip().splitlines()[-1] == (
+    assert rc == 1
+    assert err.splitlines() == [     # the refusal alone: no line about the sweep before it
         "mcttool sweep: error: run hours = 5.0, start_hour = 20.0, profile = 'user_field:field', "
         "planner = 'fixed_50m': field 'user_field:field' covers 0..48 h; a 5 h run from day 1 "
-        "hour 20 needs 44..49 h")
+        "hour 20 needs 44..49 h"]
     assert _snapshot(work) == before
+
+
+def test_a_sweep_refused_by_the_runner_says_one_line(tmp_path, monkeypatch, capsys):
+    """A sweep the runner refuses (--serial with a cluster's option) prints the refusal alone,
+    and the line about the sweep only when it starts."""
+    monkeypatch.chdir(tmp_path)
+    Path("sw.toml").write_text(PLANNER_SWEEP + '[grid]\nseed = [1, 2]\nplanner = ["fixed_50m"]\n')
+    rc = main(["sweep", "sw.toml", "--out", "sw", "--serial", "--workers", "2"])
+    assert rc == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "mcttool sweep: error: serial runs use no cluster: drop --scheduler, --workers and "
+        "--threads-per-worker (or --serial)"]
+    assert not Path("sw").exists()
+    assert main(["sweep", "sw.toml", "--out", "sw", "--serial"]) == 0
+    assert capsys.readouterr().err.splitlines()[0] == (
+        "sweep 'sw': 2 planner runs on seed (2) x planner (1) x profile (1), serially; output sw")
