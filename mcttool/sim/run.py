@@ -127,7 +127,8 @@ class RunParts:
         turbine's depth (within the depths the record covers)."""
         from mcttool.sim.supervisor import forecast_at_depth
 
-        return forecast_at_depth(self.forecaster(profile), depth_range=self._reach())
+        return forecast_at_depth(self.forecaster(profile), depth_range=self._reach(),
+                                 name=self.config.forecaster)
 
     def plant(self):
         """The lumped-cable plant of the controller's turbine (its control structure)."""

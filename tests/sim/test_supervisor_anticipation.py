@@ -185,6 +185,7 @@ def test_the_run_forecast_is_the_forecaster_at_the_turbine_depth():
                          forecaster="persistence")
     parts = RunParts(config)
     source = parts.anticipation_forecast("winter")
+    assert source.name == "persistence"     # the registry's name, in its errors
     t0 = config.day * 86400.0
     times, speed = source(t0, 60.0, 1800.0)
     fc = parts.forecaster("winter").forecast(t0, 1800.0, np.array([60.0]), dt_s=600.0)

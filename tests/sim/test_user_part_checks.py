@@ -185,6 +185,19 @@ def test_a_broken_forecast_is_refused_before_the_planner_sees_it(settings, spoil
         _plan_once(HoldPlanner(), FlatForecaster(spoil=spoil), settings)
 
 
+def test_the_supervisors_forecast_names_the_forecaster_by_its_scenario_name():
+    """The study's supervisor reads the run's forecaster at the turbine's depth; a broken
+    forecast there is named as the scenario names the forecaster, not by its class."""
+    name = f"{HERE}:FlatForecaster"
+    config = load_config(profiles=["low"], planners=["fixed_50m"], forecaster=name,
+                         options={name: {"spoil": "negative_std"}}, hours=1, jobs=1)
+    source = RunParts(config).anticipation_forecast("low")
+    t0 = config.day * 86400.0
+    with pytest.raises(ValueError, match=rf"^forecaster '{name}' at t = {t0:.0f} s: forecast"
+                                         r"\.std has negative values"):
+        source(t0, 50.0, 1800.0)
+
+
 def test_a_protocol_field_is_sampled_into_a_speed_field():
     user = SheetField()
     field = as_speed_field(user, "sheet")
