@@ -104,7 +104,7 @@ class RunParts:
             t = time.perf_counter()
             self._forecasters[profile] = registry.FORECASTERS.build(
                 c.forecaster, self.field(profile), seed=c.seed, day=c.day,
-                **c.options_for(c.forecaster))
+                **c.forecaster_options())
             self.forecaster_wall_s[profile] = time.perf_counter() - t
         return self._forecasters[profile]
 

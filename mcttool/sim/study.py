@@ -165,6 +165,13 @@ class StudyConfig:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
         return dict((self.options or {}).get(name, {}))
 
+    def forecaster_options(self) -> dict:
+        """Options of the forecaster (the noisy-truth one also gets ``noise_fraction``)."""
+        opts = self.options_for(self.forecaster)
+        if self.forecaster == "noisy_truth":
+            opts.setdefault("noise_fraction", self.noise_fraction)
+        return opts
+
     def planner_options(self, name: str) -> dict:
         """Options of planner ``name`` (the DQN also gets the configured ``model``)."""
         opts = self.options_for(name)

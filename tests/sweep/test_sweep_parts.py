@@ -77,6 +77,22 @@ def test_runs_that_differ_in_a_part_setting_get_their_own_parts(changes, differs
     assert differs(_parts(other)) and not differs(_parts(base))
 
 
+def test_a_noise_sweep_gives_every_run_its_noise():
+    """``noise_fraction`` (the spec's own example axis) reaches the noisy-truth forecaster:
+    the forecast's std is proportional to it."""
+    spec = spec_from_dict({"kind": "planner", "base": {**BASE, "forecaster": "noisy_truth"},
+                           "grid": {"planner": ["rh_dp"], "noise_fraction": [0.1, 0.2]}})
+    t0_s = study_config(spec.runs[0].parameters).day * 86400.0
+    std = {}
+    for run in spec.runs:
+        config = study_config(run.parameters)
+        fc = _parts(config).forecaster("low").forecast(t0_s, 7200.0, np.array([50.0, 100.0]),
+                                                       dt_s=600.0)
+        std[config.noise_fraction] = fc.std[1:]
+    assert np.all(std[0.1] > 0)
+    np.testing.assert_allclose(std[0.2], 2.0 * std[0.1], rtol=1e-12)
+
+
 def test_runs_that_differ_only_in_run_settings_share_their_parts():
     """The GP fit of a configuration is reused by runs of other lengths, starts and seas."""
     base = _config()
