@@ -20,12 +20,23 @@ import xarray as xr
 from mcttool import registry
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
-__all__ = ["RunParts", "run_one", "planning_model_kwh", "check_record",
+__all__ = ["RunParts", "RUN_ONLY_FIELDS", "run_one", "planning_model_kwh", "check_record",
            "ocean_environment", "as_speed_field", "check_field_covers", "check_fields"]
 
 #: Depth margin beyond the planning range that a record driving the plant must cover, m (the
 #: supervisor's 35-205 m band about the planners' 40-200 m).
 BAND_MARGIN_M = 5.0
+
+
+#: :class:`~mcttool.sim.study.StudyConfig` fields the parts of :class:`RunParts` do not depend
+#: on, so runs that differ only in them may share one ``RunParts`` (and one GP fit): the run's
+#: length, start and sea, read by :func:`run_one` from the run's own configuration. ``hours``
+#: and ``start_hour`` are also read by :meth:`RunParts.field`, for its coverage check only,
+#: which :func:`check_fields` makes for every run's configuration before a study or a sweep
+#: starts. Every other field is in :meth:`RunParts.key`, so a field added to StudyConfig is
+#: in the key unless it is named here.
+RUN_ONLY_FIELDS = frozenset({"hours", "start_hour", "start_depth_m", "planners", "jobs",
+                             "sea_state", "turbulence", "depth_floor", "anticipate"})
 
 
 class RunParts:
@@ -37,6 +48,17 @@ class RunParts:
     params : mcttool.params.Params, optional
         The turbine of the plant and of the controller's model (default ``Params()``).
     """
+
+    @staticmethod
+    def key(config, params=None) -> str:
+        """Key under which runs of ``config`` and ``params`` may share their parts: every
+        StudyConfig field but :data:`RUN_ONLY_FIELDS`, and the turbine (JSON text)."""
+        import dataclasses
+
+        fields = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)
+                  if f.name not in RUN_ONLY_FIELDS}
+        return json.dumps([fields, None if params is None else params.to_dict()],
+                          sort_keys=True, default=str)
 
     def __init__(self, config, params=None):
         from mcttool.params import Params
@@ -82,7 +104,7 @@ class RunParts:
             t = time.perf_counter()
             self._forecasters[profile] = registry.FORECASTERS.build(
                 c.forecaster, self.field(profile), seed=c.seed, day=c.day,
-                **c.options_for(c.forecaster))
+                **c.forecaster_options())
             self.forecaster_wall_s[profile] = time.perf_counter() - t
         return self._forecasters[profile]
 
@@ -105,7 +127,8 @@ class RunParts:
         turbine's depth (within the depths the record covers)."""
         from mcttool.sim.supervisor import forecast_at_depth
 
-        return forecast_at_depth(self.forecaster(profile), depth_range=self._reach())
+        return forecast_at_depth(self.forecaster(profile), depth_range=self._reach(),
+                                 name=self.config.forecaster)
 
     def plant(self):
         """The lumped-cable plant of the controller's turbine (its control structure)."""
@@ -143,9 +166,13 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
     Raises
     ------
     ValueError
-        The first profile whose field is short of its runs, named with what it covers and
-        what the runs need.
+        The run's hours are not whole planning steps, or the first profile whose field is
+        short of its runs, named with what it covers and what the runs need.
     """
+    # the planners plan over the run's hours (run_one: PlanningSettings.for_hours), so the
+    # oracle's DP reads the field from the start to the end of the run and no further: the
+    # hours the checks below ask for
+    _planning_settings(params).for_hours(config.hours)
     reach = _reach_of(params)
     built = {} if built is None else built
     for profile in config.profiles:
@@ -156,12 +183,17 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
         _check_source(built[key], profile, config, reach)
 
 
-def _reach_of(params) -> tuple[float, float]:
-    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
+def _planning_settings(params):
+    """The planning settings of the turbine ``params`` (None: ``Params()``)."""
     from mcttool.params import Params
     from mcttool.planning.problem import PlanningSettings
 
-    s = PlanningSettings.from_params(params if params is not None else Params())
+    return PlanningSettings.from_params(params if params is not None else Params())
+
+
+def _reach_of(params) -> tuple[float, float]:
+    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
+    s = _planning_settings(params)
     return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
 
 
@@ -280,7 +312,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
                                 else None)
     plant = parts.plant()
     turbine = controller.trim.params
-    settings = PlanningSettings.from_params(turbine)
+    # the run's own length: the oracle solves its DP over episode_steps and plans no further
+    settings = PlanningSettings.from_params(turbine).for_hours(config.hours)
     chosen = parts.planner(planner, settings)
     plan_settings = getattr(chosen, "settings", settings)
     if plan_settings.z_max_m > turbine.max_depth:
@@ -341,11 +374,10 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
 
 
 def _whole_plans(hours: float, settings) -> float:
-    n = int(round(hours * 3600.0 / settings.t_p_s))
-    if n < 1 or abs(n * settings.t_p_s - hours * 3600.0) > 1e-6:
-        raise ValueError(f"hours = {hours} must be a positive multiple of the planning step "
-                         f"{settings.t_p_h} h")
-    return n * settings.t_p_s
+    """Length of a run of ``hours`` of whole planning steps of ``settings``, s."""
+    from mcttool.planning.problem import run_steps
+
+    return run_steps(hours, settings.t_p_s) * settings.t_p_s
 
 
 def _with_field_window(ds: xr.Dataset, truth, t0_s: float, hours: float) -> xr.Dataset:

@@ -43,7 +43,7 @@ from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
 TIMING_METRICS = ("wall_s", "cpu_s")
 
 # Per-process parts that do not change between runs (the workers keep them): the fields, the
-# fitted forecasters (a GP fit takes 10-35 s) and the shipped DQN, per configuration.
+# fitted forecasters (a GP fit takes 10-35 s), the controller and the plant, per RunParts.key.
 _PARTS: dict = {}
 
 
@@ -60,14 +60,11 @@ def _params(p: dict):
 
 
 def _parts(config, params=None):
-    """Shared :class:`~mcttool.sim.run.RunParts` of runs with the same fields and forecaster."""
+    """Shared :class:`~mcttool.sim.run.RunParts` of runs whose configurations differ only in
+    fields the parts do not read (:meth:`~mcttool.sim.run.RunParts.key`)."""
     from mcttool.sim.run import RunParts
 
-    key = json.dumps([config.profiles[0], config.data or {}, config.forecaster, config.seed,
-                      config.day, config.noise_fraction, config.options or {},
-                      config.mpc or {}, config.solver, config.controller,
-                      None if params is None else params.to_dict()],
-                     sort_keys=True, default=str)
+    key = RunParts.key(config, params)
     if key not in _PARTS:
         if len(_PARTS) >= 32:      # a long sweep over many configurations: keep memory bounded
             _PARTS.clear()
@@ -86,11 +83,7 @@ def _planner_run(p: dict) -> tuple[xr.Dataset, dict]:
     config = study_config(p)
     parts = _parts(config, _params(p))
     base = PlanningSettings.from_params(parts.params, **_namespace(p, "planning"))
-    steps = config.hours * 3600.0 / base.t_p_s
-    if abs(steps - round(steps)) > 1e-9:
-        raise ValueError(f"hours = {config.hours} is not a whole number of planning steps "
-                         f"({base.t_p_s} s)")
-    settings = dataclasses.replace(base, episode_steps=int(round(steps)),
+    settings = dataclasses.replace(base.for_hours(config.hours),
                                    start_depth_m=config.start_depth_m)
     profile = config.profiles[0]
     truth = parts.truth(profile)
@@ -329,8 +322,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         Runs per Dask task (default :func:`default_batch_size`).
     progress : callable, optional
         Receives ``{"done": n, "total": n, "run_id", "coords", "status", "error",
-        "metrics"}`` after every run (resumed runs are reported once, at the start, as
-        ``{"resumed": n, "total": n}``; a cluster, when one is used, as ``{"cluster": {...}}``).
+        "metrics"}`` after every run (resumed runs are reported once, first, after the checks
+        below passed, as ``{"resumed": n, "total": n}``; a cluster, when one is used, as
+        ``{"cluster": {...}}``).
 
     Returns
     -------
