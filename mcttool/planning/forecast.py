@@ -73,11 +73,15 @@ def validate_forecast(forecast, name: str = "forecast") -> Forecast:
     for label, arr in (("mean", mean), ("std", std)):
         if arr.shape != (t.size, z.size):
             raise ValueError(f"{name}.{label} has shape {arr.shape}, expected (n_t, n_z) = {(t.size, z.size)}")
-        n_bad = int((~np.isfinite(arr)).sum())
-        if n_bad:
-            raise ValueError(f"{name}.{label} has {n_bad} NaN/inf values")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            i, j = np.unravel_index(int(np.argmax(bad)), bad.shape)
+            raise ValueError(f"{name}.{label} has {int(bad.sum())} NaN/inf values, the first "
+                             f"{arr[i, j]} at {t[i]:.0f} s, {z[j]:g} m (finite m/s needed)")
     if (std < 0).any():
-        raise ValueError(f"{name}.std has negative values (min {std.min():.3g} m/s)")
+        i, j = np.unravel_index(int(np.argmin(std)), std.shape)
+        raise ValueError(f"{name}.std has negative values (min {std[i, j]:.3g} m/s at "
+                         f"{t[i]:.0f} s, {z[j]:g} m; allowed [0, inf) m/s)")
     return Forecast(t, z, mean, std)
 
 

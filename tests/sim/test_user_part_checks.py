@@ -176,8 +176,10 @@ def test_a_good_plan_is_kept(settings):
 
 @pytest.mark.parametrize("spoil, message", [
     ("shape", r"forecast.mean has shape \(\d+, 32\), expected \(n_t, n_z\) = \(\d+, 33\)"),
-    ("negative_std", r"forecast.std has negative values \(min -0.1 m/s\)"),
-    ("nan", r"forecast.mean has 1 NaN/inf values"),
+    ("negative_std", r"forecast.std has negative values \(min -0.1 m/s at 86400 s, 40 m; "
+                     r"allowed \[0, inf\) m/s\)"),
+    ("nan", r"forecast.mean has 1 NaN/inf values, the first nan at 86400 s, 50 m "
+            r"\(finite m/s needed\)"),
     ("shallow", r"forecast.depths span 40..60 m; the planners need 40..200 m"),
 ])
 def test_a_broken_forecast_is_refused_before_the_planner_sees_it(settings, spoil, message):
