@@ -18,17 +18,49 @@ standardises per bin, so the affine map changes nothing in the model:
 
 **Speed and direction from two Gaussians.** With ``u ~ N(m_u, s_u^2)`` and ``v ~ N(m_v, s_v^2)``
 per cell, taken independent (the components are fitted separately, so their cross-covariance is
-not modelled), the speed ``sqrt(u^2 + v^2)`` is Rice-distributed when ``s_u = s_v`` and has no
-closed form otherwise. The linearisation ``E|U| ~ |m|`` fails exactly where a reversing flow
-matters, at slack water (``|m| -> 0``, where the mean speed stays near ``s sqrt(pi/2)``). So the
-combination is sampled: ``n_samples`` seeded draws per cell give the speed mean and std and the
-circular spread of the direction; the direction itself is that of the mean vector, in degrees
-clockwise from north, toward which the water flows. With 400 draws the Monte Carlo error of
-the mean speed is ``std / 20``.
+not modelled), the speed ``S = sqrt(u^2 + v^2)`` is Rice-distributed when ``s_u = s_v`` and has
+no closed form otherwise. The linearisation ``E S ~ |m|`` fails exactly where a reversing flow
+matters, at slack water (``|m| -> 0``, where the mean speed stays near ``s sqrt(pi/2)``).
+:func:`combine_components` computes the speed's mean and std and the direction's circular
+std ``sqrt(-2 ln R)``, ``R = |E[(u, v) / S]|``, deterministically; the direction itself is that
+of the mean vector, in degrees clockwise from north, toward which the water flows.
+
+* The second moment is exact: ``E S^2 = q = m_u^2 + s_u^2 + m_v^2 + s_v^2``.
+* ``S = (4 pi)^(-1/2) int_0^inf (1 - exp(-t S^2)) t^(-3/2) dt`` and
+  ``1 / S = pi^(-1/2) int_0^inf exp(-t S^2) t^(-1/2) dt``, with the Gaussian's
+  ``E exp(-t u^2) = (1 + 2 t s_u^2)^(-1/2) exp(-t m_u^2 / (1 + 2 t s_u^2))`` and
+  ``E u exp(-t u^2) = E exp(-t u^2) m_u / (1 + 2 t s_u^2)``, make ``E S`` and ``E[(u, v) / S]``
+  one-dimensional integrals of smooth functions: the kink of ``|(u, v)|`` at the origin, which
+  makes a product rule in ``(u, v)`` converge slowly at slack water, does not enter them.
+* In ``tau = q t``, with ``a_u = s_u^2 / q``, ``b_u = m_u^2 / q`` (and ``a_v``, ``b_v``) and
+  ``M(tau) = E exp(-tau S^2 / q)``, both need the one function
+  ``exp(-tau) expm1(D)``, ``D = ln M + tau >= 0``:
+  ``E S = sqrt(q) (1 - J)`` and ``var S = q J (2 - J)`` with
+  ``J = (4 pi)^(-1/2) int exp(-tau) expm1(D) tau^(-3/2) d tau``, whose integrand is ``>= 0``,
+  so a small speed std is not the difference of two nearly equal numbers; and
+  ``E[u / S] = m_u q^(-1/2) (1 - K_u)`` with
+  ``K_u = -pi^(-1/2) int exp(-tau) (expm1(D) - 2 tau a_u) / (1 + 2 tau a_u) tau^(-1/2) d tau``,
+  and ``1 - R^2 = a_u + a_v + b_u K_u (2 - K_u) + b_v K_v (2 - K_v)``, so a small direction
+  spread is not ``1 - R`` of an ``R`` near 1 either.
+* The integrals use the trapezoidal rule under the double-exponential substitution
+  ``tau = exp(1/2 + sinh(y))`` (:class:`_LaplaceRule`): 46 nodes, step 0.16 in ``y``, shared by
+  all cells. The step is the largest of 0.24, 0.22, 0.2, 0.18, 0.16 and 0.14 that keeps the
+  speed mean and std within 1e-6 of the speed std and the circular std within 1e-3 of itself
+  for ``s_v / s_u`` down to 1/100 (the tighter of the two), on a grid of 900 cases
+  (``s_v / s_u`` from 1 to 0, ``|m| / s_u`` from 0 to 10^4, five mean directions) against a
+  converged rule (221 nodes, step 0.04), itself within 1e-10 of 40-digit mpmath values. Its
+  worst errors there: 5.0e-8 of the speed std in the mean, 6.6e-8 in the std, and in the
+  circular std 2.1e-5 of itself for ``s_v / s_u >= 1/20``, 5.4e-4 at 1/100 and 0.06 degrees
+  anywhere (at slack water with one std zero, where the spread is ~200 degrees). The spread's
+  error grows for a strong flow whose cross-flow std is much smaller than its along-flow std:
+  the integrands of ``K`` carry the along-flow variance, which cancels only in the integral.
+  ``tests/ocean/test_gp_components_combination.py`` checks all of this, the Rice distribution
+  for ``s_u = s_v`` and 200 000 seeded draws at and away from slack water.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,11 +86,12 @@ class ComponentForecast:
     ----------
     times_s, depths : arrays, s and m
     mean, std : (n_t, n_z), m/s
-        Speed mean and standard deviation (sampled, see the module docstring).
+        Speed mean and standard deviation (see the module docstring).
     east_mean, east_std, north_mean, north_std : (n_t, n_z), m/s
     direction_deg : (n_t, n_z), degrees clockwise from north (toward)
     direction_std_deg : (n_t, n_z), degrees
-        Circular standard deviation ``sqrt(-2 ln R)`` of the sampled directions.
+        Circular standard deviation ``sqrt(-2 ln R)`` of the direction, ``R`` the length of
+        the mean unit vector.
     t0_s : float, s
     n_conditioning : int
         Observed cells conditioned on (both components).
@@ -81,36 +114,125 @@ class ComponentForecast:
     std_exact: bool
 
 
+@dataclass(frozen=True)
+class _LaplaceRule:
+    """A quadrature rule for the combination's integrals over ``tau`` in ``(0, inf)``.
+
+    The trapezoidal rule in ``y`` under the double-exponential (exp-sinh) substitution
+    ``tau = exp(shift + sinh(y))``, on ``y = y_min, y_min + step, ..., y_max``. An integrand
+    analytic near the positive axis and decaying algebraically at both ends then decays
+    double-exponentially in ``y``, and the rule's error falls like ``exp(-const / step)``
+    (Takahasi and Mori) until the truncation at ``y_min``, ``y_max`` dominates. The
+    integrands here fall like ``tau^(3/2)`` towards 0 and like ``tau^-1`` to ``tau^-2``
+    towards infinity (in ``ln tau``), hence the asymmetric ends.
+    """
+
+    step: float
+    y_min: float
+    y_max: float
+    shift: float = 0.5
+
+    def nodes(self):
+        """(tau, weight) with the substitution's Jacobian in the weight."""
+        n = int(round((self.y_max - self.y_min) / self.step)) + 1
+        y = self.y_min + self.step * np.arange(n)
+        tau = np.exp(self.shift + np.sinh(y))
+        return tau, self.step * np.cosh(y) * tau
+
+
+# The combination's rule, chosen by the accuracy study of the module docstring.
+_RULE = _LaplaceRule(step=0.16, y_min=-3.3, y_max=3.9)
+_TAU_BIG = 700.0          # exp(-tau) > 1e-304 below it, and every exponent below stays finite
+_CHUNK = 256              # cells per pass: (n, 256) temporaries stay in the CPU cache
+
+
+def _combine_chunk(a_u, a_v, b_u, b_v, tau, w_speed, w_unit):
+    """``(J, -K_u, -K_v)`` of 1-D arrays of cells (the notation of the module docstring), from
+    the nodes ``tau`` (all ``<= 700`` or all ``> 700``) with the weights of ``J`` and ``K``."""
+    t = tau[:, None]
+    e = np.exp(-t)
+    x_u, x_v = (2.0 * t) * a_u, (2.0 * t) * a_v
+    l_sum = np.log1p(x_u + x_v + x_u * x_v)            # ln((1 + x_u) (1 + x_v))
+    p_u, p_v = 1.0 / (1.0 + x_u), 1.0 / (1.0 + x_v)
+    if tau[0] <= _TAU_BIG:
+        # D = ln M + tau = tau (b_u x_u / (1 + x_u) + b_v x_v / (1 + x_v)) + (x_u + x_v
+        # - l_sum) / 2, each term >= 0 and the sum <= tau <= 700
+        d = t * (b_u * (x_u * p_u) + b_v * (x_v * p_v)) + 0.5 * ((x_u + x_v) - l_sum)
+        em = e * np.expm1(d)
+    else:
+        # exp(-tau) < 1e-304, so the difference cancels nothing; ln M is formed directly (as
+        # D - tau it would be lost in rounding against tau)
+        em = np.exp(-0.5 * l_sum - t * (b_u * p_u + b_v * p_v)) - e
+    # exp(-tau) expm1(D - ln(1 + x)) = exp(-tau) (expm1(D) - x) / (1 + x)
+    return (w_speed @ em, w_unit @ ((em - e * x_u) * p_u), w_unit @ ((em - e * x_v) * p_v))
+
+
+@functools.lru_cache(maxsize=8)
+def _node_groups(rule: _LaplaceRule):
+    """The rule's nodes split at ``tau = 700``, each group with the weights of ``J`` and
+    ``K``."""
+    tau, w = rule.nodes()
+    return [(tau[sel], w[sel] * tau[sel] ** -1.5 / (2.0 * np.sqrt(np.pi)),
+             w[sel] * tau[sel] ** -0.5 / np.sqrt(np.pi))
+            for sel in (tau <= _TAU_BIG, tau > _TAU_BIG) if np.any(sel)]
+
+
+def _combine(mu, su, mv, sv, rule: _LaplaceRule | None = None):
+    """Speed mean, speed std and circular std (degrees) of 1-D arrays of cells (``rule``
+    default ``_RULE``)."""
+    groups = _node_groups(rule or _RULE)
+    q = mu * mu + su * su + mv * mv + sv * sv
+    still = q == 0.0                   # u = v = 0 surely: speed 0, the direction atan2(0, 0)
+    q_safe = np.where(still, 1.0, q)
+    a_u, a_v, b_u, b_v = (x * x / q_safe for x in (su, sv, mu, mv))
+    j, k_u, k_v = (np.zeros(mu.size) for _ in range(3))
+    for lo in range(0, mu.size, _CHUNK):
+        part = slice(lo, lo + _CHUNK)
+        for g in groups:
+            dj, du, dv = _combine_chunk(a_u[part], a_v[part], b_u[part], b_v[part], *g)
+            j[part] += dj
+            k_u[part] -= du
+            k_v[part] -= dv
+    j = np.where(still, 0.0, j)
+    speed = np.sqrt(q) * (1.0 - j)
+    std = np.sqrt(q * np.clip(j * (2.0 - j), 0.0, None))
+    # -2 ln R = -ln R^2, R^2 = b_u (1 - K_u)^2 + b_v (1 - K_v)^2; near R = 1 through
+    # 1 - R^2 = a_u + a_v + b_u K_u (2 - K_u) + b_v K_v (2 - K_v), which does not form 1 - R
+    r2 = b_u * (1.0 - k_u) ** 2 + b_v * (1.0 - k_v) ** 2
+    one_minus_r2 = a_u + a_v + b_u * k_u * (2.0 - k_u) + b_v * k_v * (2.0 - k_v)
+    near_one = one_minus_r2 < 0.5
+    minus_log_r2 = np.where(near_one, -np.log1p(-np.where(near_one, one_minus_r2, 0.0)),
+                            -np.log(np.maximum(r2, 1e-24)))
+    circ = np.where(still, 0.0, np.degrees(np.sqrt(np.maximum(minus_log_r2, 0.0))))
+    return speed, std, circ
+
+
 def combine_components(east_mean, east_std, north_mean, north_std, n_samples: int = 400,
                        seed: int = 0):
     """Speed mean/std, direction and its circular std from independent Gaussian components.
 
+    Deterministic: a quadrature of the exact integrals (module docstring), vectorised over
+    cells in chunks so that its temporaries stay small.
+
     Parameters
     ----------
-    east_mean, east_std, north_mean, north_std : arrays of one shape, m/s
-    n_samples : int
-    seed : int
+    east_mean, east_std, north_mean, north_std : arrays that broadcast together, m/s
+    n_samples, seed : int
+        Ignored (the combination does not sample); accepted for callers that pass them.
 
     Returns
     -------
     (speed_mean, speed_std, direction_deg, direction_std_deg)
+        Arrays of the broadcast shape: the speed's mean and standard deviation (m/s), the
+        direction of the mean vector (degrees clockwise from north, toward) and the circular
+        standard deviation ``sqrt(-2 ln R)`` of the direction (degrees), ``R`` the length of
+        the mean unit vector ``E[(u, v) / |(u, v)|]``, floored at 1e-12.
     """
-    rng = np.random.default_rng(seed)
-    shape = np.shape(east_mean)
-    draws = rng.standard_normal((2, n_samples) + shape)
-    u = np.asarray(east_mean) + np.asarray(east_std) * draws[0]
-    v = np.asarray(north_mean) + np.asarray(north_std) * draws[1]
-    speed = np.sqrt(u * u + v * v)       # hypot's overflow guard is not needed for m/s
-    # the unit vector of each draw's direction theta = atan2(u, v): (sin, cos) = (u, v) / speed,
-    # without the trigonometry (theta = 0 for a draw of zero speed, as atan2(0, 0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        zero = speed == 0.0
-        sin_t = np.where(zero, 0.0, u / speed)
-        cos_t = np.where(zero, 1.0, v / speed)
-    r = np.hypot(np.mean(sin_t, axis=0), np.mean(cos_t, axis=0))
-    circ = np.degrees(np.sqrt(-2.0 * np.log(np.clip(r, 1e-12, 1.0))))
-    direction = np.degrees(np.arctan2(east_mean, north_mean)) % 360.0
-    return speed.mean(axis=0), speed.std(axis=0), direction, circ
+    mu, su, mv, sv = (np.asarray(a, float) for a in np.broadcast_arrays(
+        east_mean, east_std, north_mean, north_std))
+    speed, std, circ = _combine(*(a.ravel() for a in (mu, su, mv, sv)))
+    direction = np.degrees(np.arctan2(mu, mv)) % 360.0
+    return speed.reshape(mu.shape), std.reshape(mu.shape), direction, circ.reshape(mu.shape)
 
 
 def _component_field(field: CurrentField, name: str, offset: float, scale: float):
@@ -136,10 +258,12 @@ class ComponentGP:
     ----------
     settings : GPSettings, optional
         Shared by both components.
-    n_samples : int
-        Draws per cell of the speed/direction combination.
+    n_samples : int, 10..100000
+        Draws per cell for a caller that samples each cell's speed from the forecast's
+        component Gaussians (e.g. an empirical interval); the forecast itself does not sample.
+        Saved with the model.
     seed : int
-        Seed of those draws (forecasts are deterministic).
+        Seed for such draws; saved with the model.
     **overrides
         Fields of :class:`GPSettings`.
     """
@@ -211,8 +335,7 @@ class ComponentGP:
                                          allow_other_field=allow_other_field)
             parts[name] = (fc, fc.mean / scale + offset, fc.std / scale)
         (fe, me, se), (fn, mn, sn) = parts["east"], parts["north"]
-        speed, speed_std, direction, dir_std = combine_components(me, se, mn, sn,
-                                                                  self.n_samples, self.seed)
+        speed, speed_std, direction, dir_std = combine_components(me, se, mn, sn)
         return ComponentForecast(times_s=fe.times_s, depths=fe.depths, mean=speed, std=speed_std,
                                  east_mean=me, east_std=se, north_mean=mn, north_std=sn,
                                  direction_deg=direction, direction_std_deg=dir_std,

@@ -15,11 +15,12 @@ M2_S = 12.4206012 * 3600.0
 
 def test_combination_matches_the_rayleigh_and_far_from_zero_limits():
     sigma = np.full(4, 0.2)
+    # n_samples and seed are accepted and ignored: the combination does not sample
     mean, std, _, _ = combine_components(np.zeros(4), sigma, np.zeros(4), sigma,
                                          n_samples=20000, seed=1)
     # |N(0, s^2 I_2)| is Rayleigh: mean s sqrt(pi/2), std s sqrt(2 - pi/2).
-    np.testing.assert_allclose(mean, 0.2 * np.sqrt(np.pi / 2), rtol=0.02)
-    np.testing.assert_allclose(std, 0.2 * np.sqrt(2 - np.pi / 2), rtol=0.03)
+    np.testing.assert_allclose(mean, 0.2 * np.sqrt(np.pi / 2), rtol=1e-7)
+    np.testing.assert_allclose(std, 0.2 * np.sqrt(2 - np.pi / 2), rtol=1e-7)
     mean, std, direction, spread = combine_components(np.array([2.0]), np.array([0.05]),
                                                       np.array([0.0]), np.array([0.05]),
                                                       n_samples=20000, seed=1)
@@ -59,6 +60,32 @@ def test_component_gp_forecasts_a_reversing_tide_and_round_trips():
     fc2 = again.forecast(3 * 86400.0, 12 * 3600.0, field.depths)
     np.testing.assert_allclose(fc2.mean, fc.mean, atol=1e-9)
     np.testing.assert_allclose(fc2.east_std, fc.east_std, atol=1e-9)
+
+
+def test_component_gp_forecast_is_the_speed_its_component_forecasts_imply():
+    field = _reversing_tide()
+    gp = ComponentGP(window_days=1.0, max_iter=30).fit(field.sel_time(0.0, 3 * 86400.0))
+    fc = gp.forecast(3 * 86400.0, 12 * 3600.0, field.depths, dt_s=600.0, observed=field)
+    me, se, mn, sn = fc.east_mean, fc.east_std, fc.north_mean, fc.north_std
+    # the tide turns within the 12 h: some cells are at slack water, |E (u, v)| < std
+    assert np.any(np.hypot(me, mn) < np.hypot(se, sn)) and np.any(np.hypot(me, mn) > 1.0)
+    # the exact second moment E S^2 = m_u^2 + s_u^2 + m_v^2 + s_v^2, cell by cell
+    np.testing.assert_allclose(fc.mean ** 2 + fc.std ** 2, me ** 2 + se ** 2 + mn ** 2 + sn ** 2,
+                               rtol=1e-12)
+    # and the speed of draws from the two predictive Gaussians, cell by cell
+    n = 10_000
+    rng = np.random.default_rng(11)
+    u = me + se * rng.standard_normal((n,) + me.shape)
+    v = mn + sn * rng.standard_normal((n,) + me.shape)
+    speed = np.sqrt(u * u + v * v)
+    assert np.all(np.abs(fc.mean - speed.mean(axis=0)) < 5 * speed.std(axis=0) / np.sqrt(n))
+    se_std = np.std((speed - speed.mean(axis=0)) ** 2, axis=0) / (2 * speed.std(axis=0)
+                                                                  * np.sqrt(n))
+    assert np.all(np.abs(fc.std - speed.std(axis=0)) < 5 * se_std)
+    r = np.hypot((u / speed).mean(axis=0), (v / speed).mean(axis=0))
+    spread = np.degrees(np.sqrt(-2 * np.log(r)))
+    np.testing.assert_allclose(fc.direction_std_deg, spread, rtol=0.05)
+    np.testing.assert_allclose(fc.direction_deg, np.degrees(np.arctan2(me, mn)) % 360.0)
 
 
 def test_component_gp_needs_both_components():
