@@ -27,17 +27,20 @@ kernel) fitted on the training field's ``east`` and ``north``, on the same origi
 speed truth as the speed GP. On a separable field it is conditioned on the same independent
 realisation (``--heldout-seed``), deliberately another record (``allow_other_field=True``):
 
-* its speed forecast is the forecast's ``mean``, the mean speed of ``ComponentGP.n_samples``
-  (400) seeded draws (seed ``ComponentGP.seed``, 0) per cell from the two components'
-  predictive Gaussians, noise included, as the forecaster returns it;
-* its 95 % speed interval is the 2.5 % and 97.5 % empirical quantiles of those same 400 draws
-  per cell (redrawn with the same seed, so the interval and the mean come from one sample).
-  Per-cell draws are draws from the speed's exact predictive marginal under the model
-  (components independent), and the score is per cell. ``ComponentGP.sample_speeds`` is not used: its joint
-  draws exclude the measurement noise and turbulence that the measured truth contains.
-  ``coverage95_mean_std`` also reports the Gaussian reading, mean +- 1.96 std;
+* its speed forecast is the forecast's ``mean``, the mean speed under the two components'
+  predictive Gaussians, noise included, as the forecaster returns it (computed, not sampled:
+  :func:`mcttool.ocean.gp_components.combine_components`);
+* its 95 % speed interval is the 2.5 % and 97.5 % empirical quantiles of
+  ``ComponentGP.n_samples`` (400) seeded draws (seed ``ComponentGP.seed``, 0) per cell from
+  those Gaussians. Per-cell draws are draws from the speed's exact predictive marginal under
+  the model (components independent), and the score is per cell.
+  ``ComponentGP.sample_speeds`` is not used: its joint draws exclude the measurement noise and
+  turbulence that the measured truth contains. ``coverage95_mean_std`` also reports the
+  Gaussian reading, mean +- 1.96 std;
 * ``forecast_ms`` times the forecast and the interval together; ``forecast_only_ms`` and
-  ``interval_ms`` split it;
+  ``interval_ms`` split it. ``combine_ms`` (and ``combine_cpu_ms``) times the forecast's
+  speed/direction combination alone, ``combine_components`` rerun on the forecast's component
+  means and stds after the timed forecast (it is part of ``forecast_only_ms``);
 * ``fit_s`` is both components' fits, and scikit-learn (on speed, as above) gets that wall time.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|summer|winter]
@@ -272,9 +275,9 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
 def _speed_interval(fc, n_draws, seed):
     """2.5 % and 97.5 % quantiles of ``n_draws`` per-cell speed draws, (n_t, n_z) m/s each.
 
-    The draws are those of :func:`mcttool.ocean.gp_components.combine_components` with the
-    same ``n_draws`` and ``seed`` (same generator, same order), so the interval comes from the
-    sample whose mean is ``fc.mean``.
+    The draws are seeded (``seed``) draws of ``|(u, v)|`` with ``u``, ``v`` from each cell's
+    two component Gaussians (``fc.east_mean``, ``fc.east_std``, ``fc.north_mean``,
+    ``fc.north_std``).
     """
     rng = np.random.default_rng(seed)
     draws = rng.standard_normal((2, n_draws) + fc.east_mean.shape)
@@ -289,7 +292,7 @@ def _speed_interval(fc, n_draws, seed):
 def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=False,
                    gaps=False, adapt_signal_scale=False):
     """The two-component GP's speed forecasts, scored as :func:`run` scores the speed GP's."""
-    from mcttool.ocean.gp_components import COMPONENTS, ComponentGP
+    from mcttool.ocean.gp_components import COMPONENTS, ComponentGP, combine_components
 
     if field not in SEPARABLE_FIELDS + SECTION_FIELDS:
         raise ValueError(f"field {field!r} is not one of "
@@ -333,7 +336,7 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
     # An independent realisation on the training dates is another record by design.
     gp.forecast(origins[0], 86400.0, held.depths, observed=held,
                 allow_other_field=other_record)                 # builds the cached systems
-    times_ms, fc_ms, int_ms, cpu_ms = [], [], [], []
+    times_ms, fc_ms, int_ms, cpu_ms, comb_ms, comb_cpu_ms = [], [], [], [], [], []
     sq_gp = sq_vec = sq_p = sq_sk = 0.0
     inside = inside_gauss = count = 0
     sum_std = sum_width = 0.0
@@ -349,6 +352,10 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
         fc_ms.append((t_mid - t) * 1e3)
         int_ms.append((t_end - t_mid) * 1e3)
         cpu_ms.append((time.process_time() - c) * 1e3)
+        t, c = time.perf_counter(), time.process_time()
+        combine_components(fc.east_mean, fc.east_std, fc.north_mean, fc.north_std)
+        comb_ms.append((time.perf_counter() - t) * 1e3)
+        comb_cpu_ms.append((time.process_time() - c) * 1e3)
         t_new = fc.times_s[1:]
         truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
         mean, std, lo, hi = fc.mean[1:], fc.std[1:], lo[1:], hi[1:]
@@ -374,6 +381,7 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
     return {
         "fit_s": fit_s, "forecast_ms": float(np.median(times_ms)),
         "forecast_only_ms": float(np.median(fc_ms)), "interval_ms": float(np.median(int_ms)),
+        "combine_ms": float(np.median(comb_ms)), "combine_cpu_ms": float(np.median(comb_cpu_ms)),
         "mean_std_m_s": sum_std / count, "mean_interval_width_m_s": sum_width / count,
         "adapt_signal_scale": bool(adapt_signal_scale),
         "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count,
@@ -409,6 +417,8 @@ def _print_components(res):
     print(f"{'24 h forecast + interval, median ms':40s} {res['forecast_ms']:10.1f}  <= 100")
     print(f"{'  of which forecast / interval, ms':40s} {res['forecast_only_ms']:10.1f} "
           f"/ {res['interval_ms']:.1f}")
+    print(f"{'  speed/direction combination, ms':40s} {res['combine_ms']:10.1f} "
+          f"(CPU {res['combine_cpu_ms']:.1f})")
     print(f"{'24 h forecast + interval, max ms':40s} {res['forecast_ms_max']:10.1f}")
     print(f"{'fit / forecast CPU time, s / ms':40s} {res['fit_cpu_s']:10.1f} "
           f"/ {res['forecast_cpu_ms']:.1f}  (load average {res['load_average_1min']:.1f})")
