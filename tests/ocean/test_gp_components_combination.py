@@ -15,14 +15,14 @@ FINE = _LaplaceRule(step=0.04, y_min=-4.4, y_max=4.4)
 
 # 40-digit values of E S, std S and the circular std (rad) for (m_u, s_u, m_v, s_v), made by
 # _mpmath_values (test_mpmath_values_reproduce): near slack water with very unequal stds, a
-# moderate and a strong flow along the better-known component, a strong flow across it (the
-# hardest direction spread) and a very strong one.
+# moderate and a strong flow along the better-known component, a strong flow along the less
+# certain one (a small cross-flow std: the hardest direction spread) and a very strong flow.
 MPMATH = {
     (0.0, 1.0, 0.01, 0.001): (0.7981199345569975, 0.602582417651506, 2.5114156493313318),
     (0.0, 1.0, 1.0, 0.05): (1.3548122713955548, 0.40863640228939196, 0.6880675359508386),
     (0.0, 1.0, 30.0, 0.05): (30.016652862238573, 0.05523538598546054, 0.03329658414933708),
     (30.0, 1.0, 0.0, 0.05): (30.00004171303076, 0.9999986082062579, 0.0016694529844724802),
-    (0.0, 1.0, 1e4, 0.3): (10000.00005, 0.30000000683333305, 9.999999913500003e-05),
+    (0.0, 1.0, 1e4, 0.3): (10000.00005, 0.3000000068333594, 9.999999913500082e-05),
 }
 
 
