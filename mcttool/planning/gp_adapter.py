@@ -128,8 +128,9 @@ def gp_forecaster_factory(seed: int = 0, train_days=None, fit_cache: bool = True
 def fit_component_gp(speed_field: SpeedField, train_days=(0, 21), seed: int = 0,
                      fit_cache: bool = True):
     """Fit the two-component GP on the training days of a field with a direction; returns
-    (gp, observed CurrentField with east and north). ``seed`` seeds the speed/direction
-    combination's draws (the fit does not depend on it); ``fit_cache`` as in :func:`fit_gp`."""
+    (gp, observed CurrentField with east and north). ``seed`` is the model's seed for a
+    caller's draws of each cell's speed (:class:`mcttool.ocean.gp_components.ComponentGP`; the
+    fit and the forecast do not depend on it); ``fit_cache`` as in :func:`fit_gp`."""
     from mcttool.ocean.gp import GPSettings
     from mcttool.ocean.gp_components import ComponentGP
 
