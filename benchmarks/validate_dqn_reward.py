@@ -1,13 +1,14 @@
 """Choose the DQN's reward on validation days inside the training period, never on held-out days.
 
     python benchmarks/validate_dqn_reward.py [--modes energy,regret] [--timesteps 60000]
-                                             [--out DIR] [--json]
+                                             [--out DIR] [--force] [--json]
 
 Each reward mode (:data:`mcttool.planning.problem.REWARD_MODES`) trains the default DQN (every
 other setting the shipped default, GP forecasts) on days 0-32 of the shipped Florida Current
 sections and is scored on 24 h runs from 00:00 of days 32-38 (the last training days; the
 fields are cut at day 40 so nothing of the held-out days 40-56 is read, not even by the GP).
-The planners compared are the ones of ``mcttool plan evaluate``.
+The planners compared are the ones of ``mcttool plan evaluate``. Each mode's model is written to
+``DIR/dqn_MODE.zip`` (and its JSON); models already there are replaced only with ``--force``.
 
 The rule, fixed before the first run: the mode with the larger total net energy over the
 validation runs is the one to ship; a difference under 0.01 % of it keeps ``energy`` (the
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -84,10 +86,24 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", default="energy,regret")
     ap.add_argument("--timesteps", type=int, default=60_000)
     ap.add_argument("--out", type=Path, default=Path("validate_dqn_reward_out"))
+    ap.add_argument("--force", action="store_true", help="replace models already in --out")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    from mcttool.cli_util import InputError, check_free_dir
+    from mcttool.planning.problem import REWARD_MODES
+
+    modes = args.modes.split(",")
+    try:
+        for m in modes:
+            if m not in REWARD_MODES:
+                raise InputError(f"--modes: {m!r} is not one of {', '.join(REWARD_MODES)}")
+        check_free_dir(args.out, [f"dqn_{m}{ext}" for m in modes for ext in (".zip", ".json")],
+                       force=args.force)
+    except InputError as exc:
+        print(f"validate_dqn_reward.py: error: {exc}", file=sys.stderr)
+        return 1
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [run_mode(m, args.timesteps, args.out) for m in args.modes.split(",")]
+    rows = [run_mode(m, args.timesteps, args.out) for m in modes]
     print("reward  | DQN kWh (sum) | gain over 50 m % | gain over 40 m % | oracle fraction | "
           "pump kWh | runs where planning pays / DQN share | train s")
     for r in rows:

@@ -639,6 +639,19 @@ def _shallow_record(path: Path) -> None:
         path)
 
 
+@pytest.fixture
+def user_field_work(tmp_path, monkeypatch) -> Path:
+    """An empty working folder (the current directory) with :data:`USER_FIELD` importable as
+    ``user_field``."""
+    parts, work = tmp_path / "parts", tmp_path / "work"
+    parts.mkdir()
+    work.mkdir()
+    (parts / "user_field.py").write_text(USER_FIELD)
+    monkeypatch.syspath_prepend(str(parts))
+    monkeypatch.chdir(work)
+    return work
+
+
 # "low" runs first: were the fields checked in its worker, its run would be staged first
 STUDY = 'profiles = ["low", "{bad}"]\nplanners = ["fixed_50m"]\nforecaster = "noisy_truth"\n' \
         'jobs = 1\nhours = 1\n'
@@ -654,14 +667,9 @@ STUDY = 'profiles = ["low", "{bad}"]\nplanners = ["fixed_50m"]\nforecaster = "no
      "data file shallow.nc of profile 'site': record's valid bins span 0..100 m; the depth "
      "range 35..205 m is missing 100..205 m"),
 ])
-def test_a_study_refuses_a_field_short_of_its_runs_before_any_run(extra, bad, message, tmp_path,
-                                                                  monkeypatch, capsys):
-    parts, work = tmp_path / "parts", tmp_path / "work"
-    parts.mkdir()
-    work.mkdir()
-    (parts / "user_field.py").write_text(USER_FIELD)
-    monkeypatch.syspath_prepend(str(parts))
-    monkeypatch.chdir(work)
+def test_a_study_refuses_a_field_short_of_its_runs_before_any_run(extra, bad, message,
+                                                                  user_field_work, capsys):
+    work = user_field_work
     _shallow_record(work / "shallow.nc")
     Path("s.toml").write_text(STUDY.format(bad=bad) + extra)
     before = _snapshot(work)
@@ -673,13 +681,8 @@ def test_a_study_refuses_a_field_short_of_its_runs_before_any_run(extra, bad, me
     assert _snapshot(work) == before
 
 
-def test_a_sweep_refuses_a_field_short_of_a_run_before_any_run(tmp_path, monkeypatch, capsys):
-    parts, work = tmp_path / "parts", tmp_path / "work"
-    parts.mkdir()
-    work.mkdir()
-    (parts / "user_field.py").write_text(USER_FIELD)
-    monkeypatch.syspath_prepend(str(parts))
-    monkeypatch.chdir(work)
+def test_a_sweep_refuses_a_field_short_of_a_run_before_any_run(user_field_work, capsys):
+    work = user_field_work
     # the 48 h field holds the runs of day 1 from hour 0 and the 1 h run from hour 20, not the
     # 5 h run from hour 20 (the last run of the design: every run is checked)
     Path("sw.toml").write_text('name = "x"\nkind = "closed_loop"\n[base]\nforecaster = '
