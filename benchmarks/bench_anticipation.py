@@ -79,7 +79,8 @@ def scripted_case(ramp_s: float, anticipate: bool) -> dict:
     ds, m = run_tracking(scenario, sup)
     return {"ramp_s": ramp_s, "anticipate": anticipate, "wall_s": time.perf_counter() - t,
             "time_outside_band_s": m["time_outside_band_s"],
-            **{k: m[k] for k in ("min_depth_m", "max_depth_m", "violations", "qp_failures",
+            **{k: m[k] for k in ("min_depth_m", "max_depth_m", "max_abs_euler_deg",
+                                 "max_abs_roll_pitch_deg", "violations", "qp_failures",
                                  "supervisor_interventions")},
             "supervisor_log": ds.attrs.get("supervisor_log", "")}
 
@@ -87,10 +88,11 @@ def scripted_case(ramp_s: float, anticipate: bool) -> dict:
 def main_scripted(json_path) -> int:
     rows = [scripted_case(r, a) for r in (0.0, 120.0, 600.0) for a in (False, True)]
     print(f"{'ramp s':>6s} {'anticipate':10s} {'min z':>6s} {'max z':>6s} {'out s':>6s} "
-          f"{'viol':>4s} {'qpf':>4s} {'sup':>4s}  log")
+          f"{'r/p':>5s} {'|Eul|':>5s} {'viol':>4s} {'qpf':>4s} {'sup':>4s}  log")
     for r in rows:
         print(f"{r['ramp_s']:6.0f} {str(r['anticipate']):10s} {r['min_depth_m']:6.1f} "
-              f"{r['max_depth_m']:6.1f} {r['time_outside_band_s']:6.0f} {r['violations']:4d} "
+              f"{r['max_depth_m']:6.1f} {r['time_outside_band_s']:6.0f} "
+              f"{r['max_abs_roll_pitch_deg']:5.2f} {r['max_abs_euler_deg']:5.2f} {r['violations']:4d} "
               f"{r['qp_failures']:4d} {r['supervisor_interventions']:4d}  "
               f"{r['supervisor_log'] or '-'}")
     if json_path:
