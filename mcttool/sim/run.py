@@ -146,7 +146,8 @@ class RunParts:
         return registry.PLANNERS.build(name, settings, **self.config.planner_options(name))
 
 
-def check_fields(config, params=None, built: dict | None = None) -> None:
+def check_fields(config, params=None, built: dict | None = None,
+                 planning: dict | None = None) -> None:
     """Build every profile's field of ``config`` here and check it covers the runs.
 
     The checks are the runs' own (:meth:`RunParts.field`: :func:`check_record` for a data
@@ -162,6 +163,9 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
     built : dict, optional
         Fields already built by an earlier call, filled in by this one: the configurations of
         a sweep share it, so a field is built once and checked for each run's hours.
+    planning : dict, optional
+        Overrides of the run's :class:`~mcttool.planning.problem.PlanningSettings` (a planner
+        sweep's ``planning.NAME``): its planning step and depth range set what is checked.
 
     Raises
     ------
@@ -172,8 +176,8 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
     # the planners plan over the run's hours (run_one: PlanningSettings.for_hours), so the
     # oracle's DP reads the field from the start to the end of the run and no further: the
     # hours the checks below ask for
-    _planning_settings(params).for_hours(config.hours)
-    reach = _reach_of(params)
+    _planning_settings(params, planning).for_hours(config.hours)
+    reach = _reach_of(params, planning)
     built = {} if built is None else built
     for profile in config.profiles:
         key = json.dumps([profile, (config.data or {}).get(profile), config.options_for(profile)],
@@ -183,17 +187,20 @@ def check_fields(config, params=None, built: dict | None = None) -> None:
         _check_source(built[key], profile, config, reach)
 
 
-def _planning_settings(params):
-    """The planning settings of the turbine ``params`` (None: ``Params()``)."""
+def _planning_settings(params, planning: dict | None = None):
+    """The planning settings of the turbine ``params`` (None: ``Params()``) with the
+    ``planning`` overrides."""
     from mcttool.params import Params
     from mcttool.planning.problem import PlanningSettings
 
-    return PlanningSettings.from_params(params if params is not None else Params())
+    return PlanningSettings.from_params(params if params is not None else Params(),
+                                        **(planning or {}))
 
 
-def _reach_of(params) -> tuple[float, float]:
-    """Depths a field must cover for the turbine ``params`` (None: ``Params()``), m."""
-    s = _planning_settings(params)
+def _reach_of(params, planning: dict | None = None) -> tuple[float, float]:
+    """Depths a field must cover for the turbine ``params`` (None: ``Params()``) and the
+    ``planning`` overrides, m."""
+    s = _planning_settings(params, planning)
     return s.z_min_m - BAND_MARGIN_M, s.z_max_m + BAND_MARGIN_M
 
 

@@ -414,7 +414,8 @@ def _check_fields(spec: SweepSpec) -> None:
     for run in spec.runs:
         p = run.parameters
         try:
-            check_fields(study_config(p), _params(p), built)
+            check_fields(study_config(p), _params(p), built,
+                         planning=_namespace(p, "planning") if spec.kind == "planner" else None)
         except ValueError as exc:
             where = ", ".join(f"{k} = {v!r}" for k, v in run.coords.items()) or "the base scenario"
             raise ValueError(f"run {where}: {exc}") from None

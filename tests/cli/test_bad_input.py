@@ -113,6 +113,7 @@ FILES = {
     "sw_no_profiles.toml": PLANNER_SWEEP.replace('profiles = ["low"]', "profiles = []"),
     "sw_noise_bool.toml": PLANNER_SWEEP + "[grid]\nnoise_fraction = [true, false]\n",
     "sw_planning_str.toml": PLANNER_SWEEP + '[grid.planning]\ndz_m = ["ten", "five"]\n',
+    "sw_planning_tp.toml": PLANNER_SWEEP + '[grid.planning]\nt_p_s = [3600.0, 14400.0]\n',
     "sw_mpc_planner.toml": PLANNER_SWEEP + "[grid.mpc]\nN = [10, 20]\n",
     "empty.000": b"",
     "noise.000": bytes(range(256)) * 2,
@@ -281,6 +282,9 @@ CASES = [
      ["noise_fraction = True", "number"]),
     ("sweep-planning-str", ["sweep", "sw_planning_str.toml", "--serial"],
      ["sw_planning_str.toml"], ["planning.dz_m = 'ten'"]),
+    # the run's own planning step, not the default one, decides whether its hours are whole
+    ("sweep-planning-step", ["sweep", "sw_planning_tp.toml", "--serial"],
+     ["sw_planning_tp.toml"], ["planning.t_p_s = 14400.0", "hours = 6", "planning steps of 4 h"]),
     ("sweep-mpc-on-planner", ["sweep", "sw_mpc_planner.toml", "--serial"],
      ["sw_mpc_planner.toml"], ["[mpc]", "'planner'"]),
     ("sweep-missing", ["sweep", "nothere.toml"], [], ["nothere.toml", "does not exist"]),
