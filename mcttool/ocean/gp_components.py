@@ -56,12 +56,53 @@ of the mean vector, in degrees clockwise from north, toward which the water flow
   the integrands of ``K`` carry the along-flow variance, which cancels only in the integral.
   ``tests/ocean/test_gp_components_combination.py`` checks all of this, the Rice distribution
   for ``s_u = s_v`` and 200 000 seeded draws at and away from slack water.
+
+**Speed quantiles.** :func:`speed_quantiles` (and :meth:`ComponentForecast.speed_interval`)
+inverts ``F(s) = P(S <= s)`` per cell, deterministically:
+
+* Of the two components, the *outer* one ``x ~ N(m_o, s_o^2)`` is the one with the smaller
+  ``s sqrt(m^2 + (2.5 s)^2)``; the other, ``y ~ N(m_i, s_i^2)``, enters through
+  ``G(r) = P(|y| <= r)``, a difference of two normal CDFs, so that
+  ``F(s) = E_x[G(sqrt(s^2 - x^2))]`` (``G = 0`` off the disc) and ``F'(s)``, ``F''(s)`` are
+  one-dimensional integrals too. The choice keeps ``G`` smooth on the scale of the outer
+  Gaussian: in a strong flow with equal stds the outer component is the cross-flow one, and
+  where the cross-flow std is much larger than the along-flow one it is the along-flow one. A
+  zero std is always outer, which makes ``F`` exact (one node); both zero give ``S = |m|``.
+* Two rules, chosen per evaluation. Where the disc's edge ``|x| = s``, at which
+  ``G(sqrt(s^2 - x^2))`` has a square-root kink, lies beyond 7 outer stds of ``m_o``, or
+  beyond 2 with the point ``(s, 0)`` beyond 6 stds of ``(m_o, m_i)`` (``G`` is then ~0 at the
+  kink), 14 Gauss-Hermite nodes of the outer Gaussian ("far"). Elsewhere ("near", at and
+  around slack water) ``x = s sin(theta)``, ``r = s cos(theta)``, which removes the kink, and
+  24 Gauss-Legendre nodes on the window of ``theta`` where ``|x - m_o| <= 5 s_o``.
+* Start: the Jensen-Solomon normal approximation of ``(S^2)^h`` (from the first three
+  cumulants of ``S^2``); then Halley steps, safeguarded by a bisection bracket (and a doubling
+  reach while the bracket is open), until the Newton estimate of the distance to the root is
+  below 1e-3 of the delta-method std ``sqrt(var(S^2) / (4 E S^2))`` (1e-13 where ``F`` is
+  exact); the Halley step from there is the answer.
+* Accuracy criterion, set before the study: the 2.5 %, 50 % and 97.5 % quantiles within 1e-4
+  of the speed std over 952 cells (``s_v / s_u`` from 1 to 1/100, ``|m| / s_u`` from 0 to
+  1000, seven mean directions) against a converged reference (200 nodes over +- 12 stds,
+  unchanged to 2e-11 of the speed std with 320 over +- 14, its ``F`` within 4e-13 of 30-digit
+  mpmath values). Worst errors of the shipped rules: 7.3e-6 (2.5 %), 4.6e-6 (50 %) and
+  1.5e-5 (97.5 %) of the speed std; 8.2e-5 at 0.1 % and 3.8e-4 at 99.9 %, where the window's
+  truncation at 5 stds shows. 10 or 12 Gauss-Hermite nodes give 1.4e-4 and 6.4e-5 at 97.5 %,
+  20 Gauss-Legendre nodes 6.3e-4 (``benchmarks/speed_quantile_accuracy.py --sweep``).
+* The kernel is C (``mcttool/_native/speed_quantiles.c``, compiled into the plant's cache
+  folder like the MPC kernels, see :mod:`mcttool.control.kernels`), one root at a time;
+  without a compiler, or with ``MCTTOOL_SPEED_KERNEL=numpy``, its numpy twin runs the same
+  algorithm vectorised over the roots. ``tests/ocean/test_speed_quantiles.py`` checks both.
 """
 
 from __future__ import annotations
 
+import ctypes
 import functools
+import hashlib
+import os
+import warnings
 from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -112,6 +153,22 @@ class ComponentForecast:
     t0_s: float
     n_conditioning: int
     std_exact: bool
+
+    def speed_interval(self, probs=(0.025, 0.975)) -> np.ndarray:
+        """Quantiles of the speed under the two component Gaussians, per cell.
+
+        Parameters
+        ----------
+        probs : sequence of float, each within (0, 1)
+
+        Returns
+        -------
+        ndarray (len(probs), n_t, n_z), m/s
+            See :func:`speed_quantiles`; ``lo, hi = fc.speed_interval()`` is the central 95 %
+            interval.
+        """
+        return speed_quantiles(self.east_mean, self.east_std, self.north_mean,
+                               self.north_std, probs)
 
 
 @dataclass(frozen=True)
@@ -233,6 +290,239 @@ def combine_components(east_mean, east_std, north_mean, north_std, n_samples: in
     speed, std, circ = _combine(*(a.ravel() for a in (mu, su, mv, sv)))
     direction = np.degrees(np.arctan2(mu, mv)) % 360.0
     return speed.reshape(mu.shape), std.reshape(mu.shape), direction, circ.reshape(mu.shape)
+
+
+# The speed quantiles' rules and iteration, chosen by the accuracy study of the module docstring.
+_GH_NODES = 14            # Gauss-Hermite nodes of the "far" rule
+_GL_NODES = 24            # Gauss-Legendre nodes of the "near" rule
+_WINDOW = 5.0             # the near rule spans the outer mean +- _WINDOW outer stds
+_FAR = 7.0                # the far rule when |x| = s lies >= _FAR outer stds beyond its mean,
+_KINK = 2.0               # or >= _KINK with the point (s, 0) >= _POINT stds from the mean
+_POINT = 6.0
+_OUTER_C = 2.5            # outer component: the smaller std sqrt(mean^2 + (_OUTER_C std)^2)
+_STEP_TOL = 1e-3          # stop when the root is within _STEP_TOL delta-method stds of the speed
+_EXACT_TOL = 1e-13        # ... and where F is exact (a known outer component), to rounding
+_MAX_EVALS = 60
+_QUANTILE_SOURCE = "_native/speed_quantiles.c"
+
+
+@functools.lru_cache(maxsize=4)
+def _quantile_rules(n_gh: int, n_gl: int):
+    """(Gauss-Hermite nodes, weights summing to 1) of the standard normal and Gauss-Legendre
+    (nodes, weights) on [-1, 1], as contiguous float64 arrays."""
+    t_h, w_h = np.polynomial.hermite_e.hermegauss(n_gh)
+    t_l, w_l = np.polynomial.legendre.leggauss(n_gl)
+    return tuple(np.ascontiguousarray(a, float)
+                 for a in (t_h, w_h / w_h.sum(), t_l, w_l))
+
+
+def _quantile_library_path(cc: str):
+    from mcttool.plant.backends import cache_root, cflags
+    src = Path(str(resources.files("mcttool").joinpath(_QUANTILE_SOURCE)))
+    h = hashlib.sha256(src.read_bytes())
+    h.update(" ".join((cc, *cflags())).encode())
+    return cache_root() / f"libspeed_quantiles_{h.hexdigest()[:16]}.so", src
+
+
+@functools.lru_cache(maxsize=1)
+def quantile_library():
+    """The compiled speed-quantile kernel (ctypes library), or None when there is no C
+    compiler, the compilation fails (with a warning) or ``MCTTOOL_SPEED_KERNEL=numpy`` asks for
+    the numpy twin (:func:`speed_quantiles` then runs the same algorithm in numpy)."""
+    from mcttool.plant.backends import build_shared_library, c_compiler, cflags
+    if os.environ.get("MCTTOOL_SPEED_KERNEL", "") == "numpy":
+        return None
+    cc = c_compiler()
+    if cc is None:
+        return None
+    lib_path, src = _quantile_library_path(cc)
+    try:
+        lib = ctypes.CDLL(str(build_shared_library(lib_path, [cc, *cflags(), str(src), "-o"],
+                                                   "the speed-quantile kernel")))
+    except (RuntimeError, OSError) as exc:     # a broken toolchain: the numpy twin still works
+        warnings.warn(f"speed-quantile kernel not compiled ({exc}); using its numpy twin",
+                      RuntimeWarning, stacklevel=2)
+        return None
+    d, i, ptr = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+    lib.speed_quantiles.argtypes = ([i] + [ptr] * 8 + [i, ptr, ptr, i, ptr, ptr]
+                                    + [d] * 6 + [i])
+    lib.speed_quantiles.restype = None
+    return lib
+
+
+def _quantile_setup(mu, su, mv, sv, z):
+    """Per root: the outer/inner means (>= 0) and stds and the start (Jensen-Solomon) and
+    scale (delta-method std) of the iteration, as the C kernel forms them."""
+    au, av = np.abs(mu), np.abs(mv)
+    ku, kv = su * np.hypot(au, _OUTER_C * su), sv * np.hypot(av, _OUTER_C * sv)
+    u_out = ku <= kv
+    mo, so = np.where(u_out, au, av), np.where(u_out, su, sv)
+    mi, si = np.where(u_out, av, au), np.where(u_out, sv, su)
+    # the first three cumulants of S^2 over 2^(j-1) (j-1)!
+    u2, v2, mu2, mv2 = su * su, sv * sv, au * au, av * av
+    th0 = u2 + mu2 + v2 + mv2
+    th1 = u2 * (u2 + 2.0 * mu2) + v2 * (v2 + 2.0 * mv2)
+    th2 = u2 * u2 * (u2 + 3.0 * mu2) + v2 * v2 * (v2 + 3.0 * mv2)
+    h = np.clip(1.0 - 2.0 * th0 * th2 / (3.0 * th1 * th1), 0.1, 1.0)
+    base = np.maximum(1.0 + th1 * h * (h - 1.0) / (th0 * th0)
+                      + z * h * np.sqrt(2.0 * th1) / th0, 1e-3)
+    scale = np.sqrt(th1 / (2.0 * th0))
+    start = np.maximum(np.sqrt(th0 * base ** (1.0 / h)), 0.01 * scale)
+    return mo, so, mi, si, start, scale
+
+
+def _inner(r, mi, si):
+    """``G(r) = P(|y| <= r)``, ``G'``, ``G''`` for ``y ~ N(mi, si^2)`` (numpy)."""
+    from scipy.special import erfc
+    a, b = (r - mi) / si, (r + mi) / si
+    pa = np.exp(-0.5 * a * a) / np.sqrt(2.0 * np.pi)
+    pb = np.exp(-0.5 * b * b) / np.sqrt(2.0 * np.pi)
+    g = 0.5 * erfc(-a * np.sqrt(0.5)) - 0.5 * erfc(b * np.sqrt(0.5))
+    return g, (pa + pb) / si, -(pa * a + pb * b) / (si * si)
+
+
+def _eval_far(s, mo, so, mi, si, t, w):
+    """(F, f, f') of the far rule (numpy twin of ``eval_far``), roots along the last axis."""
+    x = mo + so * t[:, None]
+    r2 = s * s - x * x
+    inside = r2 > 0.0
+    r = np.sqrt(np.where(inside, r2, 1.0))
+    g, gp, gpp = _inner(r, mi, si)
+    sr = s / r
+    w = np.where(inside, w[:, None], 0.0)
+    return (np.sum(w * g, 0), np.sum(w * gp * sr, 0),
+            np.sum(w * (gpp * sr * sr - gp * x * x / (r * r * r)), 0))
+
+
+def _eval_near(s, mo, so, mi, si, t, w):
+    """(F, f, f') of the near rule (numpy twin of ``eval_near``)."""
+    ta = np.arcsin(np.clip((mo - _WINDOW * so) / s, -1.0, 1.0))
+    tb = np.arcsin(np.clip((mo + _WINDOW * so) / s, -1.0, 1.0))
+    c, h = 0.5 * (ta + tb), 0.5 * (tb - ta)
+    th = c + h * t[:, None]
+    sn, cs = np.sin(th), np.cos(th)
+    x, r = s * sn, s * cs
+    zo = (x - mo) / so
+    po = np.exp(-0.5 * zo * zo) / (np.sqrt(2.0 * np.pi) * so)
+    g, gp, gpp = _inner(r, mi, si)
+    wk = h * w[:, None]
+    return (np.sum(wk * po * g * r, 0), np.sum(wk * po * gp * s, 0),
+            np.sum(wk * po * ((-zo / so) * sn * gp * s + gpp * cs * s + gp), 0))
+
+
+def _quantiles_numpy(mu, su, mv, sv, p, z, rules=None):
+    """The numpy twin of the C kernel ``speed_quantiles``: 1-D arrays of roots in, (quantiles,
+    evaluations per root) out."""
+    gh_t, gh_w, gl_t, gl_w = rules or _quantile_rules(_GH_NODES, _GL_NODES)
+    out = np.hypot(mu, mv)
+    evals = np.zeros(mu.size, int)
+    todo = np.flatnonzero((su != 0.0) | (sv != 0.0))
+    mo, so, mi, si, s, scale = _quantile_setup(mu[todo], su[todo], mv[todo], sv[todo],
+                                               np.broadcast_to(z, mu.shape)[todo])
+    p = p[todo]
+    tol = np.where(so == 0.0, _EXACT_TOL, _STEP_TOL) * scale
+    lo, hi = np.zeros(todo.size), np.full(todo.size, np.inf)
+    last, reach = np.full(todo.size, np.inf), scale.copy()
+    act = np.arange(todo.size)
+    for it in range(_MAX_EVALS):
+        if act.size == 0:
+            break
+        ss = s[act]
+        F, f, fp = (np.empty(act.size) for _ in range(3))
+        # The far rule where the kink of G at |x| = s carries no weight (as in the C kernel).
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lin = (ss - mo[act]) / so[act]
+        far = ((so[act] == 0.0) | (lin >= _FAR)
+               | ((lin >= _KINK) & (np.hypot(lin, mi[act] / si[act]) >= _POINT)))
+        for sel, fun, t, w in ((far, _eval_far, gh_t, gh_w), (~far, _eval_near, gl_t, gl_w)):
+            if np.any(sel):
+                k = act[sel]
+                F[sel], f[sel], fp[sel] = fun(ss[sel], mo[k], so[k], mi[k], si[k], t, w)
+        evals[todo[act]] = it + 1
+        g = F - p[act]
+        below = g < 0.0
+        lo[act] = np.where(below, ss, lo[act])
+        hi[act] = np.where(below, hi[act], ss)
+        den = 2.0 * f * f - g * fp
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(f > 0.0, np.where(den > 0.0, -2.0 * g * f / den, -g / f), np.nan)
+        new = ss + step
+        l, h, r = lo[act], hi[act], reach[act]
+        inside = (new > l) & (new < h)
+        # Converged when the Newton estimate of the distance to the root, or the bracket, is
+        # below the tolerance: the Halley step from there is taken (a small Halley step alone
+        # is not convergence: in a flat tail it is bounded by the curvature, not by the
+        # distance).
+        done = ((f > 0.0) & (np.abs(g) <= tol[act] * f)) | (h - l <= tol[act])
+        # Outside the bracket, or not half the last step (a tail, where F is flat): widen by
+        # a doubling reach while one side is open, else bisect.
+        ok = inside & (done | (np.abs(step) <= 0.5 * last[act]))
+        new = np.where(ok, new, np.where(np.isinf(h), ss + r, np.where(
+            l == 0.0, np.maximum(0.5 * h, h - r), 0.5 * (l + h))))
+        reach[act] = np.where(ok, r, 2.0 * r)
+        last[act] = np.abs(new - ss)
+        s[act] = new
+        act = act[~(done & (inside | (h - l <= tol[act])))]
+    out[todo] = s
+    return out, evals
+
+
+def _solve_quantiles(mu, su, mv, sv, p, z, n_gh=_GH_NODES, n_gl=_GL_NODES, native=True):
+    """Quantiles and evaluations per root of contiguous 1-D float64 roots (``z`` the standard
+    normal quantile of ``p``), in the C kernel when ``native`` and it is available."""
+    rules = _quantile_rules(n_gh, n_gl)
+    lib = quantile_library() if native else None
+    if lib is None:
+        return _quantiles_numpy(mu, su, mv, sv, p, z, rules)
+    out = np.empty(p.size)
+    evals = np.empty(p.size, np.intc)
+    gh_t, gh_w, gl_t, gl_w = rules
+    lib.speed_quantiles(p.size, *(a.ctypes.data for a in (mu, su, mv, sv, p, z, out, evals)),
+                        n_gh, gh_t.ctypes.data, gh_w.ctypes.data, n_gl, gl_t.ctypes.data,
+                        gl_w.ctypes.data, _WINDOW, _FAR, _KINK, _POINT, _OUTER_C, _STEP_TOL,
+                        _MAX_EVALS)
+    return out, evals
+
+
+def speed_quantiles(east_mean, east_std, north_mean, north_std, probs=(0.025, 0.975)):
+    """Quantiles of the speed ``|(u, v)|`` of independent Gaussian components, deterministic.
+
+    ``P(S <= s)`` is a one-dimensional integral over one component with the other's normal
+    CDF in closed form, solved for ``s`` by a safeguarded Halley iteration (module
+    docstring). Runs in the compiled kernel ``mcttool/_native/speed_quantiles.c`` when a C
+    compiler is available, else in its numpy twin (the same algorithm).
+
+    Parameters
+    ----------
+    east_mean, east_std, north_mean, north_std : arrays that broadcast together, m/s
+        Each cell's component Gaussians ``u ~ N(east_mean, east_std^2)``,
+        ``v ~ N(north_mean, north_std^2)``; stds >= 0 (a zero std is a known component).
+    probs : float or sequence of float, each within (0, 1)
+
+    Returns
+    -------
+    ndarray (len(probs),) + broadcast shape, m/s
+        The quantile for each probability (``lo, hi = speed_quantiles(...)`` for two).
+    """
+    from scipy.special import ndtri
+    probs = np.atleast_1d(np.asarray(probs, float))
+    if probs.ndim != 1 or probs.size == 0:
+        raise ValueError(f"probs {probs.tolist()} must be a non-empty sequence of floats")
+    bad = probs[~((probs > 0.0) & (probs < 1.0))]
+    if bad.size:
+        raise ValueError(f"probability {bad[0]:g} must be within (0, 1) exclusive")
+    mu, su, mv, sv = (np.asarray(a, float) for a in np.broadcast_arrays(
+        east_mean, east_std, north_mean, north_std))
+    for name, a in (("east_std", su), ("north_std", sv)):
+        wrong = ~(a >= 0.0) | ~np.isfinite(a)
+        if np.any(wrong):
+            raise ValueError(f"{name} {a[wrong].flat[0]:g} m/s must be finite and >= 0")
+    shape, n = mu.shape, mu.size
+    # One root per (probability, cell), probabilities outermost.
+    roots = [np.ascontiguousarray(np.tile(a.ravel(), probs.size)) for a in (mu, su, mv, sv)]
+    p = np.ascontiguousarray(np.repeat(probs, n))
+    out = _solve_quantiles(*roots, p, np.ascontiguousarray(ndtri(p)))[0]
+    return out.reshape((probs.size,) + shape)
 
 
 def _component_field(field: CurrentField, name: str, offset: float, scale: float):
