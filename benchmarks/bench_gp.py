@@ -30,13 +30,17 @@ realisation (``--heldout-seed``), deliberately another record (``allow_other_fie
 * its speed forecast is the forecast's ``mean``, the mean speed under the two components'
   predictive Gaussians, noise included, as the forecaster returns it (computed, not sampled:
   :func:`mcttool.ocean.gp_components.combine_components`);
-* its 95 % speed interval is the 2.5 % and 97.5 % empirical quantiles of
-  ``ComponentGP.n_samples`` (400) seeded draws (seed ``ComponentGP.seed``, 0) per cell from
-  those Gaussians. Per-cell draws are draws from the speed's exact predictive marginal under
-  the model (components independent), and the score is per cell.
-  ``ComponentGP.sample_speeds`` is not used: its joint draws exclude the measurement noise and
-  turbulence that the measured truth contains. ``coverage95_mean_std`` also reports the
-  Gaussian reading, mean +- 1.96 std;
+* its 95 % speed interval (``--interval``, JSON ``interval_method``) is by default the
+  deterministic 2.5 % and 97.5 % quantiles of the speed under those Gaussians
+  (``ComponentForecast.speed_interval``,
+  :func:`mcttool.ocean.gp_components.speed_quantiles`); ``--interval draws`` takes instead the
+  empirical quantiles of ``ComponentGP.n_samples`` (400) seeded draws (seed
+  ``ComponentGP.seed``, 0) per cell from those Gaussians. Both read the speed's exact
+  predictive marginal under the model (components independent), and the score is per cell;
+  ``coverage95_by_method`` reports the coverage of both (the other one computed outside the
+  timing). ``ComponentGP.sample_speeds`` is not used: its joint draws exclude the measurement
+  noise and turbulence that the measured truth contains. ``coverage95_mean_std`` also reports
+  the Gaussian reading, mean +- 1.96 std;
 * ``forecast_ms`` times the forecast and the interval together; ``forecast_only_ms`` and
   ``interval_ms`` split it. ``combine_ms`` (and ``combine_cpu_ms``) times the forecast's
   speed/direction combination alone, ``combine_components`` rerun on the forecast's component
@@ -44,7 +48,8 @@ realisation (``--heldout-seed``), deliberately another record (``allow_other_fie
 * ``fit_s`` is both components' fits, and scikit-learn (on speed, as above) gets that wall time.
 
 Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|summer|winter]
-[--kernel separable|two_scale|components] [--adapt-signal-scale] [--gaps] [--json]``. With
+[--kernel separable|two_scale|components] [--interval quantiles|draws] [--adapt-signal-scale]
+[--gaps] [--json]``. With
 ``--json`` one JSON object is printed on stdout; progress goes to stderr.
 """
 
@@ -272,8 +277,12 @@ def run(field="low", heldout_seed=4242, heldout_days=12.0, quick=False, gaps=Fal
     }
 
 
+INTERVAL_METHODS = ("quantiles", "draws")
+
+
 def _speed_interval(fc, n_draws, seed):
-    """2.5 % and 97.5 % quantiles of ``n_draws`` per-cell speed draws, (n_t, n_z) m/s each.
+    """2.5 % and 97.5 % quantiles of ``n_draws`` per-cell speed draws, (n_t, n_z) m/s each
+    (``--interval draws``).
 
     The draws are seeded (``seed``) draws of ``|(u, v)|`` with ``u``, ``v`` from each cell's
     two component Gaussians (``fc.east_mean``, ``fc.east_std``, ``fc.north_mean``,
@@ -289,14 +298,26 @@ def _speed_interval(fc, n_draws, seed):
     return lo.reshape(fc.east_mean.shape), hi.reshape(fc.east_mean.shape)
 
 
+def _interval(fc, method, gp):
+    """The 95 % speed interval ``(lo, hi)`` of a ComponentForecast by ``method``."""
+    if method == "draws":
+        return _speed_interval(fc, gp.n_samples, gp.seed)
+    return tuple(fc.speed_interval((0.025, 0.975)))
+
+
 def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=False,
-                   gaps=False, adapt_signal_scale=False):
-    """The two-component GP's speed forecasts, scored as :func:`run` scores the speed GP's."""
+                   gaps=False, adapt_signal_scale=False, interval="quantiles"):
+    """The two-component GP's speed forecasts, scored as :func:`run` scores the speed GP's;
+    ``interval`` is how the timed 95 % speed interval is made (one of
+    :data:`INTERVAL_METHODS`)."""
     from mcttool.ocean.gp_components import COMPONENTS, ComponentGP, combine_components
 
     if field not in SEPARABLE_FIELDS + SECTION_FIELDS:
         raise ValueError(f"field {field!r} is not one of "
                          f"{', '.join(SEPARABLE_FIELDS + SECTION_FIELDS)}")
+    if interval not in INTERVAL_METHODS:
+        raise ValueError(f"interval {interval!r} is not one of {', '.join(INTERVAL_METHODS)}")
+    other = INTERVAL_METHODS[1 - INTERVAL_METHODS.index(interval)]
     train, held, first_s, last_s, other_record = _fields(field, heldout_seed, heldout_days,
                                                          quick)
     truth_field = held
@@ -334,11 +355,12 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
     kernel = gpr.kernel_
 
     # An independent realisation on the training dates is another record by design.
-    gp.forecast(origins[0], 86400.0, held.depths, observed=held,
-                allow_other_field=other_record)                 # builds the cached systems
+    first = gp.forecast(origins[0], 86400.0, held.depths, observed=held,
+                        allow_other_field=other_record)         # builds the cached systems
+    _interval(first, interval, gp)            # compiles (once per machine) and loads a kernel
     times_ms, fc_ms, int_ms, cpu_ms, comb_ms, comb_cpu_ms = [], [], [], [], [], []
     sq_gp = sq_vec = sq_p = sq_sk = 0.0
-    inside = inside_gauss = count = 0
+    inside = inside_other = inside_gauss = count = 0
     sum_std = sum_width = 0.0
     comp = {c: {"sq": 0.0, "inside": 0} for c in COMPONENTS}
     for k, t0 in enumerate(origins):
@@ -346,7 +368,7 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
         fc = gp.forecast(t0, 86400.0, held.depths, observed=held,
                          allow_other_field=other_record)
         t_mid = time.perf_counter()
-        lo, hi = _speed_interval(fc, gp.n_samples, gp.seed)
+        lo, hi = _interval(fc, interval, gp)
         t_end = time.perf_counter()
         times_ms.append((t_end - t) * 1e3)
         fc_ms.append((t_mid - t) * 1e3)
@@ -356,6 +378,7 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
         combine_components(fc.east_mean, fc.east_std, fc.north_mean, fc.north_std)
         comb_ms.append((time.perf_counter() - t) * 1e3)
         comb_cpu_ms.append((time.process_time() - c) * 1e3)
+        lo_other, hi_other = (a[1:] for a in _interval(fc, other, gp))       # not timed
         t_new = fc.times_s[1:]
         truth = np.stack([truth_field.profile_at(tt) for tt in t_new])
         mean, std, lo, hi = fc.mean[1:], fc.std[1:], lo[1:], hi[1:]
@@ -367,6 +390,7 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
         sk = _sklearn_forecast(kernel, held, mu, sd, t0, t_new, sk_n, seed=100 + k)
         sq_sk += np.sum((truth - sk) ** 2)
         inside += int(np.sum((truth >= lo) & (truth <= hi)))
+        inside_other += int(np.sum((truth >= lo_other) & (truth <= hi_other)))
         inside_gauss += int(np.sum(np.abs(truth - mean) <= 1.96 * std))
         sum_std += float(np.sum(std))
         sum_width += float(np.sum(hi - lo))
@@ -385,7 +409,8 @@ def run_components(field="summer", heldout_seed=4242, heldout_days=12.0, quick=F
         "mean_std_m_s": sum_std / count, "mean_interval_width_m_s": sum_width / count,
         "adapt_signal_scale": bool(adapt_signal_scale),
         "forecast_ms_max": float(np.max(times_ms)), "coverage95": inside / count,
-        "coverage95_mean_std": inside_gauss / count, "rmse": rmse,
+        "coverage95_mean_std": inside_gauss / count, "rmse": rmse, "interval_method": interval,
+        "coverage95_by_method": {interval: inside / count, other: inside_other / count},
         "rmse_mean_vector_speed": float(np.sqrt(sq_vec / count)),
         "components": {name: {"rmse": float(np.sqrt(v["sq"] / count)),
                               "coverage95": v["inside"] / count} for name, v in comp.items()},
@@ -422,7 +447,11 @@ def _print_components(res):
     print(f"{'24 h forecast + interval, max ms':40s} {res['forecast_ms_max']:10.1f}")
     print(f"{'fit / forecast CPU time, s / ms':40s} {res['fit_cpu_s']:10.1f} "
           f"/ {res['forecast_cpu_ms']:.1f}  (load average {res['load_average_1min']:.1f})")
-    print(f"{'95 % interval coverage (draw quantiles)':40s} {res['coverage95']:10.3f}  0.90..0.98")
+    label = f"95 % interval coverage ({res['interval_method']})"
+    print(f"{label:40s} {res['coverage95']:10.3f}  0.90..0.98")
+    for method, cov in res["coverage95_by_method"].items():
+        if method != res["interval_method"]:
+            print(f"{'  with the ' + method + ' interval (untimed)':40s} {cov:10.3f}")
     print(f"{'95 % coverage, mean +- 1.96 std':40s} {res['coverage95_mean_std']:10.3f}")
     print(f"{'mean predicted std m/s':40s} {res['mean_std_m_s']:10.4f}")
     for k, v in res["rmse"].items():
@@ -443,6 +472,9 @@ def main(argv=None):
     ap.add_argument("--kernel", choices=("separable", "two_scale", "components"), default=None,
                     help="GP kernel (default: GPSettings' default); components: the "
                          "two-component GP ('gp_uv')")
+    ap.add_argument("--interval", choices=INTERVAL_METHODS, default="quantiles",
+                    help="components: the timed 95 %% speed interval from the deterministic "
+                         "quantiles (default) or from 400 seeded draws per cell")
     ap.add_argument("--adapt-signal-scale", action="store_true",
                     help="scale the signal variance per forecast window (GPSettings)")
     ap.add_argument("--heldout-seed", type=int, default=4242,
@@ -455,7 +487,7 @@ def main(argv=None):
     name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
     if args.kernel == "components":
         res = run_components(name, args.heldout_seed, quick=args.quick, gaps=args.gaps,
-                             adapt_signal_scale=args.adapt_signal_scale)
+                             adapt_signal_scale=args.adapt_signal_scale, interval=args.interval)
         if args.json:
             print(json.dumps(res))
         else:

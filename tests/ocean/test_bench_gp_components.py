@@ -1,5 +1,6 @@
 """benchmarks/bench_gp.py --kernel components: the two-component GP ('gp_uv') scored on the
-speed GP's held-out origins, cells and truth, with a speed interval from per-cell draws."""
+speed GP's held-out origins, cells and truth, with a speed interval from the deterministic
+quantiles or from per-cell draws."""
 
 import math
 import sys
@@ -33,6 +34,36 @@ def test_speed_interval_is_far_from_zero_for_a_strong_flow():
                          east_std=np.full(shape, 0.1), north_std=np.full(shape, 0.1))
     lo, hi = bench_gp._speed_interval(fc, 40000, seed=0)
     np.testing.assert_allclose([lo[0, 0], hi[0, 0]], [2.0 - 0.196, 2.0 + 0.196], atol=0.01)
+
+
+def _forecast(em, es, nm, ns):
+    from mcttool.ocean.gp_components import ComponentForecast, combine_components
+    speed, std, direction, spread = combine_components(em, es, nm, ns)
+    return ComponentForecast(times_s=np.arange(em.shape[0], dtype=float),
+                             depths=np.arange(em.shape[1], dtype=float), mean=speed, std=std,
+                             east_mean=em, east_std=es, north_mean=nm, north_std=ns,
+                             direction_deg=direction, direction_std_deg=spread, t0_s=0.0,
+                             n_conditioning=0, std_exact=True)
+
+
+def test_deterministic_interval_is_the_rayleigh_quantiles_and_close_to_the_draws():
+    sigma = 0.3
+    shape = (3, 2)
+    fc = _forecast(np.zeros(shape), np.full(shape, sigma), np.zeros(shape),
+                   np.full(shape, sigma))
+    gp = SimpleNamespace(n_samples=40000, seed=3)
+    lo, hi = bench_gp._interval(fc, "quantiles", gp)
+    assert lo.shape == hi.shape == shape
+    np.testing.assert_allclose(lo, sigma * math.sqrt(-2 * math.log(0.975)), rtol=1e-6)
+    np.testing.assert_allclose(hi, sigma * math.sqrt(-2 * math.log(0.025)), rtol=1e-6)
+    d_lo, d_hi = bench_gp._interval(fc, "draws", gp)
+    np.testing.assert_allclose(d_lo, lo, rtol=0.05)
+    np.testing.assert_allclose(d_hi, hi, rtol=0.02)
+
+
+def test_components_refuse_an_unknown_interval_method():
+    with pytest.raises(ValueError, match="interval 'bootstrap' is not one of quantiles, draws"):
+        bench_gp.run_components("summer", quick=True, interval="bootstrap")
 
 
 def test_components_refuse_an_unknown_field():
