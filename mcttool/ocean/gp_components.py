@@ -502,7 +502,8 @@ def speed_quantiles(east_mean, east_std, north_mean, north_std, probs=(0.025, 0.
     Returns
     -------
     ndarray (len(probs),) + broadcast shape, m/s
-        The quantile for each probability (``lo, hi = speed_quantiles(...)`` for two).
+        The quantile for each probability (``lo, hi = speed_quantiles(...)`` for two); NaN
+        where a mean is not finite.
     """
     from scipy.special import ndtri
     probs = np.atleast_1d(np.asarray(probs, float))
@@ -518,11 +519,16 @@ def speed_quantiles(east_mean, east_std, north_mean, north_std, probs=(0.025, 0.
         if np.any(wrong):
             raise ValueError(f"{name} {a[wrong].flat[0]:g} m/s must be finite and >= 0")
     shape, n = mu.shape, mu.size
+    unknown = ~(np.isfinite(mu) & np.isfinite(mv))           # e.g. a cell without data
+    if np.any(unknown):
+        mu, mv = np.where(unknown, 0.0, mu), np.where(unknown, 0.0, mv)
     # One root per (probability, cell), probabilities outermost.
     roots = [np.ascontiguousarray(np.tile(a.ravel(), probs.size)) for a in (mu, su, mv, sv)]
     p = np.ascontiguousarray(np.repeat(probs, n))
     out = _solve_quantiles(*roots, p, np.ascontiguousarray(ndtri(p)))[0]
-    return out.reshape((probs.size,) + shape)
+    out = out.reshape((probs.size,) + shape)
+    out[:, unknown] = np.nan
+    return out
 
 
 def _component_field(field: CurrentField, name: str, offset: float, scale: float):

@@ -59,6 +59,12 @@ def test_one_known_component_gives_the_folded_normal_exactly(m, sigma, c):
     np.testing.assert_allclose(speed_quantiles(c, 0.0, m, sigma, PROBS), expected, rtol=1e-12)
 
 
+def test_a_cell_without_a_mean_gives_nan_and_leaves_the_others_alone():
+    q = speed_quantiles([0.0, np.nan, 1.0], 0.2, [0.0, 0.0, np.inf], 0.2)
+    assert np.all(np.isnan(q[:, 1:])) and np.all(np.isfinite(q[:, 0]))
+    np.testing.assert_array_equal(q[:, 0], speed_quantiles(0.0, 0.2, 0.0, 0.2))
+
+
 def test_known_velocity_gives_its_speed():
     q = speed_quantiles([0.0, 3.0, -0.5], 0.0, [0.0, 4.0, 0.0], 0.0, (0.001, 0.5, 0.999))
     np.testing.assert_array_equal(q, [[0.0, 5.0, 0.5]] * 3)
