@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	# torch first, pinned: it takes the local CPU build; a looser requirement pulls CUDA wheels.
 	$(VPIP) install -q torch==2.13.0
 	$(VPIP) install -q -e ".[dev]"
-	# the compiled plant libraries and MPC kernels, once per machine (the cache in ~/.cache/mcttool);
+	# the compiled plant libraries, MPC kernels and speed-quantile kernel, once per machine (the cache in ~/.cache/mcttool);
 	# without a C compiler mcttool runs on CasADi and numpy, so the install goes on
 	$(VENV)/bin/mcttool build || echo "note: mcttool build failed (above); the plant falls back to CasADi"
 	touch $(STAMP)

@@ -13,17 +13,13 @@ the numpy twins run instead (same conditions, same order of operations, tested t
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import warnings
 from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from mcttool.control.condensed import INF as INF_BOUND
-from mcttool.plant.backends import build_shared_library, c_compiler, cache_root, cflags
+from mcttool.plant.backends import c_compiler, kernel_library_path, load_kernel
 
 # A bound of this magnitude or more is absent (the QP's 1e20 stand-in for infinity).
 ABSENT = 1.0e18
@@ -36,24 +32,12 @@ _i = ctypes.c_int
 _p = ctypes.c_void_p
 
 
-def _library_path(cc: str) -> tuple[Path, Path]:
-    src = Path(str(resources.files("mcttool").joinpath(_SOURCE)))
-    h = hashlib.sha256(src.read_bytes())
-    h.update(" ".join((cc, *cflags())).encode())
-    return cache_root() / f"libmpc_kernels_{h.hexdigest()[:16]}.so", src
-
-
-def _compile(cc: str) -> Path:
-    lib, src = _library_path(cc)
-    return build_shared_library(lib, [cc, *cflags(), str(src), "-o"], "the MPC kernels")
-
-
 def library_file() -> Path | None:
     """The compiled kernels' file (compiled if needed), or None when :func:`native_library`
     uses the numpy twins."""
     if native_library() is None:
         return None
-    return _library_path(c_compiler())[0]
+    return kernel_library_path(_SOURCE, "mpc_kernels", c_compiler())[0]
 
 
 @lru_cache(maxsize=1)
@@ -61,16 +45,8 @@ def native_library():
     """The compiled kernels (ctypes library with argument types set), or None when there is no
     C compiler, the compilation fails (with a warning) or ``MCTTOOL_MPC_KERNELS=numpy`` asks
     for the numpy twins."""
-    if os.environ.get("MCTTOOL_MPC_KERNELS", "") == "numpy":
-        return None
-    cc = c_compiler()
-    if cc is None:
-        return None
-    try:
-        lib = ctypes.CDLL(str(_compile(cc)))
-    except (RuntimeError, OSError) as exc:     # a broken toolchain: the numpy twins still work
-        warnings.warn(f"MPC kernels not compiled ({exc}); using their numpy twins",
-                      RuntimeWarning, stacklevel=2)
+    lib = load_kernel(_SOURCE, "mpc_kernels", "the MPC kernels", "MCTTOOL_MPC_KERNELS")
+    if lib is None:
         return None
     lib.mpc_prepare.argtypes = [_i, _i, _i] + [_p] * 9 + [_d, _d, _d, _d, _p, _p]
     lib.mpc_prepare.restype = _i

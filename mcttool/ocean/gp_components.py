@@ -97,12 +97,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import warnings
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
@@ -316,12 +311,13 @@ def _quantile_rules(n_gh: int, n_gl: int):
                  for a in (t_h, w_h / w_h.sum(), t_l, w_l))
 
 
-def _quantile_library_path(cc: str):
-    from mcttool.plant.backends import cache_root, cflags
-    src = Path(str(resources.files("mcttool").joinpath(_QUANTILE_SOURCE)))
-    h = hashlib.sha256(src.read_bytes())
-    h.update(" ".join((cc, *cflags())).encode())
-    return cache_root() / f"libspeed_quantiles_{h.hexdigest()[:16]}.so", src
+def quantile_library_file():
+    """The compiled speed-quantile kernel's file (compiled if needed), or None when
+    :func:`quantile_library` uses the numpy twin."""
+    from mcttool.plant.backends import c_compiler, kernel_library_path
+    if quantile_library() is None:
+        return None
+    return kernel_library_path(_QUANTILE_SOURCE, "speed_quantiles", c_compiler())[0]
 
 
 @functools.lru_cache(maxsize=1)
@@ -329,19 +325,10 @@ def quantile_library():
     """The compiled speed-quantile kernel (ctypes library), or None when there is no C
     compiler, the compilation fails (with a warning) or ``MCTTOOL_SPEED_KERNEL=numpy`` asks for
     the numpy twin (:func:`speed_quantiles` then runs the same algorithm in numpy)."""
-    from mcttool.plant.backends import build_shared_library, c_compiler, cflags
-    if os.environ.get("MCTTOOL_SPEED_KERNEL", "") == "numpy":
-        return None
-    cc = c_compiler()
-    if cc is None:
-        return None
-    lib_path, src = _quantile_library_path(cc)
-    try:
-        lib = ctypes.CDLL(str(build_shared_library(lib_path, [cc, *cflags(), str(src), "-o"],
-                                                   "the speed-quantile kernel")))
-    except (RuntimeError, OSError) as exc:     # a broken toolchain: the numpy twin still works
-        warnings.warn(f"speed-quantile kernel not compiled ({exc}); using its numpy twin",
-                      RuntimeWarning, stacklevel=2)
+    from mcttool.plant.backends import load_kernel
+    lib = load_kernel(_QUANTILE_SOURCE, "speed_quantiles", "the speed-quantile kernel",
+                      "MCTTOOL_SPEED_KERNEL")
+    if lib is None:
         return None
     d, i, ptr = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
     lib.speed_quantiles.argtypes = ([i] + [ptr] * 8 + [i, ptr, ptr, i, ptr, ptr]

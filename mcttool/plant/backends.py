@@ -245,6 +245,35 @@ def build_shared_library(lib: Path, cmd: list[str], what: str) -> Path:
     return lib
 
 
+def kernel_library_path(source: str, stem: str, cc: str) -> tuple[Path, Path]:
+    """(cache path, source path) of a hand-written kernel ``mcttool/<source>`` compiled by
+    ``cc``: named ``lib<stem>_<hash>.so`` by a hash of the source and the flags."""
+    src = Path(str(resources.files("mcttool").joinpath(source)))
+    h = hashlib.sha256(src.read_bytes())
+    h.update(" ".join((cc, *cflags())).encode())
+    return cache_root() / f"lib{stem}_{h.hexdigest()[:16]}.so", src
+
+
+def load_kernel(source: str, stem: str, what: str, env_var: str):
+    """The compiled kernel ``mcttool/<source>`` (a ``ctypes.CDLL``, compiled into the cache if
+    needed), or None when there is no C compiler, the compilation fails (with a warning) or
+    the environment variable ``env_var`` is ``numpy`` (the caller's numpy twin then runs)."""
+    import warnings
+
+    if os.environ.get(env_var, "") == "numpy":
+        return None
+    cc = c_compiler()
+    if cc is None:
+        return None
+    lib, src = kernel_library_path(source, stem, cc)
+    try:
+        return ctypes.CDLL(str(build_shared_library(lib, [cc, *cflags(), str(src), "-o"], what)))
+    except (RuntimeError, OSError) as exc:     # a broken toolchain: the numpy twin still works
+        warnings.warn(f"{what} not compiled ({exc}); using the numpy twin", RuntimeWarning,
+                      stacklevel=3)
+        return None
+
+
 def library_path(cable: str, cc: str = "cc"):
     """Cache path of the compiled library: named by a hash of every source and the flags, so a
     changed source (a regeneration) builds a new library instead of reusing a stale one."""

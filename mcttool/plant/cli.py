@@ -69,18 +69,22 @@ BUILD_DEFAULT = ("lumped", "quasi_static")
 
 
 def build_libraries(cables=BUILD_DEFAULT) -> list[dict]:
-    """Compile (or find already compiled) the plant libraries of ``cables`` and the MPC
-    kernels into the cache, the compilers running side by side; one record per library."""
+    """Compile (or find already compiled) the plant libraries of ``cables``, the MPC kernels and
+    the speed-quantile kernel into the cache, the compilers running side by side; one record
+    per library."""
     import time
     from concurrent.futures import ThreadPoolExecutor
 
     from mcttool.control.kernels import library_file
+    from mcttool.ocean.gp_components import quantile_library_file
     from mcttool.plant.backends import compile_library, variants
+
+    kernels = {"mpc_kernels": library_file, "speed_quantiles": quantile_library_file}
 
     def one(name):
         t0 = time.perf_counter()
-        if name == "mpc_kernels":
-            lib = library_file()
+        if name in kernels:
+            lib = kernels[name]()
             path = None if lib is None else str(lib)
         else:
             path = str(compile_library(name))
@@ -90,7 +94,7 @@ def build_libraries(cables=BUILD_DEFAULT) -> list[dict]:
     for name in cables:
         if name not in known:
             raise ValueError(f"--cable {name!r} must be one of {', '.join(known)}")
-    names = list(dict.fromkeys(cables)) + ["mpc_kernels"]
+    names = list(dict.fromkeys(cables)) + list(kernels)
     with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
         return list(pool.map(one, names))
 

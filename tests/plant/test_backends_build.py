@@ -55,14 +55,16 @@ def test_build_compiles_into_the_cache_and_reuses_it(capsys):
 
     from mcttool.cli import main
     from mcttool.control import kernels
+    from mcttool.ocean import gp_components
 
     assert main(["build", "--json"]) == 0
     first = {r["name"]: r for r in json.loads(capsys.readouterr().out)["libraries"]}
-    assert set(first) == {"lumped", "quasi_static", "mpc_kernels"}
+    assert set(first) == {"lumped", "quasi_static", "mpc_kernels", "speed_quantiles"}
     for cable in ("lumped", "quasi_static"):
         path = backends.library_path(cable, backends.c_compiler())[0]
         assert first[cable]["path"] == str(path)
     assert first["mpc_kernels"]["path"] == str(kernels.library_file())
+    assert first["speed_quantiles"]["path"] == str(gp_components.quantile_library_file())
     stamps = {n: Path(r["path"]).stat().st_mtime_ns for n, r in first.items()}
     assert main(["build", "--json"]) == 0
     again = {r["name"]: r for r in json.loads(capsys.readouterr().out)["libraries"]}
@@ -87,12 +89,16 @@ def test_instruction_set_flags_follow_mcttool_simd_and_key_the_cache(monkeypatch
 
     monkeypatch.setenv("MCTTOOL_SIMD", "baseline")
     assert backends.cflags() == backends.CFLAGS
-    base = backends.library_path("lumped")[0], kernels._library_path("cc")[0]
+    def paths():
+        return (backends.library_path("lumped")[0],
+                backends.kernel_library_path(kernels._SOURCE, "mpc_kernels", "cc")[0])
+
+    base = paths()
     monkeypatch.setattr(backends, "cpu_has_avx2", lambda: True)
     assert backends.cflags() == backends.CFLAGS
     monkeypatch.setenv("MCTTOOL_SIMD", "auto")
     assert backends.cflags() == backends.CFLAGS + ("-mavx2",)
-    wide = backends.library_path("lumped")[0], kernels._library_path("cc")[0]
+    wide = paths()
     assert wide[0] != base[0] and wide[1] != base[1]
     monkeypatch.setattr(backends, "cpu_has_avx2", lambda: False)
     assert backends.cflags() == backends.CFLAGS
