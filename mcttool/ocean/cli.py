@@ -380,6 +380,10 @@ def _forecast_dataset(fc, times, path):
         data["direction"] = (dims, fc.direction_deg, {
             "units": "degree", "long_name": "direction toward, clockwise from north"})
         data["direction_std"] = (dims, fc.direction_std_deg, {"units": "degree"})
+        lo, hi = fc.speed_interval((0.025, 0.975))
+        data["speed_q025"] = (dims, lo, {"units": "m s-1", "long_name": "2.5 % quantile of speed"})
+        data["speed_q975"] = (dims, hi, {"units": "m s-1",
+                                         "long_name": "97.5 % quantile of speed"})
     return xr.Dataset(data, coords={"time": times, "depth": ("depth", fc.depths, {
         "units": "m", "positive": "down"})}, attrs={"t0": str(times[0]), "model": str(path),
                                                    "std_exact": int(fc.std_exact)})

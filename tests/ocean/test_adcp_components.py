@@ -110,6 +110,12 @@ def test_cli_fit_model_uv_and_forecast_direction(tmp_path, capsys):
     import xarray as xr
     ds = xr.open_dataset(tmp_path / "f.nc")
     assert {"direction", "east_mean", "north_std"} <= set(ds.data_vars)
+    # the speed's 95 % interval brackets its mean and is the forecast's own computed one
+    assert np.all(ds.speed_q025 <= ds["mean"]) and np.all(ds["mean"] <= ds.speed_q975)
+    from mcttool.ocean.gp_components import speed_quantiles
+    lo, hi = speed_quantiles(ds.east_mean, ds.east_std, ds.north_mean, ds.north_std)
+    np.testing.assert_allclose(ds.speed_q025, lo, rtol=1e-12)
+    np.testing.assert_allclose(ds.speed_q975, hi, rtol=1e-12)
 
 
 def test_synthetic_instrument_file_reads_back_with_its_geometry(tmp_path):
