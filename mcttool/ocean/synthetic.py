@@ -1,8 +1,8 @@
 """A synthetic Gulf Stream (Florida Current at 26° N) over time and depth.
 
 The field is the sum of physically distinct parts, each with its own statistics stated below and
-pinned by ``tests/test_ocean_synthetic.py``. None of the numbers is tuned to make a planner look
-good; each is taken from the fact sheet or from standard Gulf Stream knowledge as cited:
+pinned by ``tests/ocean/test_ocean_synthetic.py``. None of the numbers is tuned to make a planner
+look good; each is taken from the fact sheet or from standard Gulf Stream knowledge as cited:
 
 * **Mean profile** (along-stream), ``U(z) = U_b + (U_0 - U_b) exp(-z / H)``. ``H`` is solved so
   that ``U(50 m) = 1.6 m/s``, the site mean flow and design speed (fact sheet §9.5). The low-shear

@@ -6,8 +6,8 @@ two orders above the hull's), so ``n = n*(x, e)`` solves the node balance and, b
 implicit-function theorem, ``dn/dx = -r_n^-1 r_x``. This is exactly the quasi-static cable's
 Jacobian, and both cables share their statics, so the linear model is the same whichever cable
 the plant carries. Dropping the node velocities also drops the damping their drag adds in
-transients (see ``tests/test_plant.py``): the condensed model is the one the paper describes
-("cable node states removed").
+transients (see ``tests/plant/test_plant.py``): the condensed model is the one the paper
+describes ("cable node states removed").
 
 The rotor loads are azimuth-averaged by construction (:mod:`mcttool.derivation.rotor`).
 """

@@ -99,3 +99,49 @@ def test_invalid_rest_is_detected_and_sphinx_roles_are_not_errors():
     bad = "Two lines\nof a paragraph\n    then an indented line.\n"
     assert mct_docs.rest_problems(bad)
     assert mct_docs.rest_problems("A :class:`Plant` with *emphasis* and ``code``.\n") == []
+
+
+ROOT = Path(__file__).resolve().parents[2]
+#: The prose a reader follows: the README and every page of docs/.
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def test_every_test_file_the_docs_name_exists():
+    """A page that cites a test by its path names a file that is there (the tests moved into
+    topic folders once and left the pages pointing at tests/test_*.py)."""
+    import re
+
+    missing = []
+    for page in PAGES:
+        for path in re.findall(r"tests/[\w/*]+\.py", page.read_text()):
+            if not list(ROOT.glob(path)):
+                missing.append(f"{page.relative_to(ROOT)}: {path}")
+    assert missing == []
+
+
+def test_every_option_the_docs_show_is_an_option_of_its_command():
+    """``mcttool CMD ... --opt`` in a page: CMD is a sub-command and --opt one of its options."""
+    import argparse
+    import re
+
+    from mcttool.cli import build_parser
+
+    def find(parser, words):
+        for act in parser._actions:
+            if isinstance(act, argparse._SubParsersAction) and words and words[0] in act.choices:
+                return find(act.choices[words[0]], words[1:])
+        return parser
+
+    top = build_parser()
+    unknown = []
+    for page in PAGES:
+        for line in page.read_text().splitlines():
+            for m in re.finditer(r"mcttool ([a-z][a-z-]*(?: [a-z][a-z-]*)?)([^`|\n#]*)", line):
+                parser = find(top, m.group(1).split())
+                if parser is top:           # prose ("mcttool is a toolbox"), not a command
+                    continue
+                options = {s for act in parser._actions for s in act.option_strings}
+                for opt in re.findall(r"(?<![\w-])(--[a-z][a-z0-9-]*)", m.group(2)):
+                    if opt not in options:
+                        unknown.append(f"{page.relative_to(ROOT)}: {parser.prog} {opt}")
+    assert unknown == []
