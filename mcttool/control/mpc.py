@@ -28,6 +28,7 @@ certificate) is certified here.
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import dataclass, field
 
@@ -206,6 +207,14 @@ class MPCSettings:
                                                    and self.tau_reference != 0):
             raise ValueError(f"tau_reference = {self.tau_reference} N m must be finite and "
                              "non-zero (or None)")
+        for name in ("r_delta", "r_input"):
+            # the QP is built only at setup(): a wrong length would otherwise fail every run
+            r = getattr(self, name)
+            if (len(r) != N_INPUTS or not all(isinstance(v, numbers.Real) and not
+                                             isinstance(v, bool) and np.isfinite(v) and v >= 0
+                                             for v in r)):
+                raise ValueError(f"{name} = {list(r)} must be {N_INPUTS} finite numbers >= 0 "
+                                 "(B_f, B_a, tau_em)")
         steady = tuple(self.steady_inputs)
         if len(steady) != N_INPUTS or any(v not in (0.0, 1.0) for v in steady) or not any(steady):
             raise ValueError(f"steady_inputs = {self.steady_inputs} must be {N_INPUTS} zeros/ones, "

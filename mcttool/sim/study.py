@@ -49,6 +49,8 @@ DEFAULT_PLANNERS = ("dqn", "fixed_50m", "oracle")
 #: profiles, held out from day 40) and the separable low/high-shear fields (from day 21).
 PROFILES = ("summer", "winter")
 EMBEDDED = ("summer", "winter", "low", "high")
+#: ``[options.NAME]`` tables of the run itself rather than of a named part (mcttool.sim.run).
+RUN_OPTIONS = ("supervisor", "turbulence", "depth_floor")
 
 
 @dataclass(frozen=True)
@@ -105,7 +107,10 @@ class StudyConfig:
         A registered controller (``"tracking"``: Kalman + MPC) or ``"package.module:attr"``.
     options : dict or None
         ``{name: {key: value}}``: keyword options of a named planner, forecaster, controller
-        or field factory (:mod:`mcttool.registry`).
+        or field factory (:mod:`mcttool.registry`), or of the run's ``supervisor``
+        (:class:`~mcttool.sim.supervisor.SupervisorSettings` fields), ``turbulence``
+        (``intensity``) or ``depth_floor`` (``table``, a response-table file). A name that
+        is none of these is refused, as is a key those three do not take.
     current_direction : bool
         The field's direction reaches the plant (True), or the current flows along the
         mooring axis at every time and depth (False).
@@ -227,6 +232,7 @@ class StudyConfig:
                                                 for v in self.options.values()):
             raise ValueError(f"options must be a table of tables {{name: {{key: value}}}}, got "
                              f"{self.options!r}")
+        self._check_options(data)
         if self.truth_lowpass_s == 0:   # TOML has no null: 0 asks for the raw ensembles
             object.__setattr__(self, "truth_lowpass_s", None)
         if self.truth_lowpass_s is not None and not 0 < self.truth_lowpass_s <= 6 * 3600:
@@ -248,6 +254,41 @@ class StudyConfig:
                              f"{', '.join(SEA_STATE_NAMES)}")
         for profile, path in data.items():
             _check_data_record(path, profile, self)
+
+    def _check_options(self, data: dict) -> None:
+        """Every ``[options.NAME]`` table names a part or one of :data:`RUN_OPTIONS`, and those
+        hold what the run takes (a misspelt name would be ignored, a wrong key fail every run).
+
+        Names are checked against every registered part, not only this study's: a sweep's base
+        scenario configures the parts of all its runs, each run naming one planner.
+        """
+        from mcttool.config_io import check_types, check_value
+        from mcttool.sim.environment import Turbulence
+        from mcttool.sim.supervisor import SupervisorSettings
+
+        known = {*RUN_OPTIONS, *data, *registry.PLANNERS.names(), *registry.FORECASTERS.names(),
+                 *registry.CONTROLLERS.names(), *registry.FIELDS.names()}
+        for name in self.options or {}:
+            if name not in known and not registry.is_import_path(name):
+                raise ValueError(f"[options.{name}] names no part: not one of {sorted(known)} "
+                                 "and not an import path 'package.module:attr'")
+        keys = {"supervisor": [f.name for f in dataclasses.fields(SupervisorSettings)],
+                "turbulence": ["intensity"], "depth_floor": ["table"]}
+        for name, allowed in keys.items():
+            unknown = sorted(set(self.options_for(name)) - set(allowed))
+            if unknown:
+                raise ValueError(f"[options.{name}] key(s) {unknown} not among {allowed}")
+        supervisor = self.options_for("supervisor")
+        SupervisorSettings(**check_types(supervisor, SupervisorSettings, "[options.supervisor]"))
+        turbulence = self.options_for("turbulence")
+        if "intensity" in turbulence:
+            ti = turbulence["intensity"]
+            Turbulence(0, 0.25, check_value(ti, "float", f"[options.turbulence]: intensity = "
+                                                        f"{ti!r}"))      # 0.25 Hz: Ts = 2 s
+        table = self.options_for("depth_floor").get("table")
+        if table is not None and not (isinstance(table, str) and Path(table).is_file()):
+            raise ValueError(f"[options.depth_floor]: table = {table!r}: no such response-table "
+                             "file")
 
     def _check_ranges(self) -> None:
         """Ranges of the settings the checks above leave open (before any work starts)."""
@@ -310,6 +351,7 @@ def _held_out_days(profile: str, hours: float) -> tuple[int, ...]:
 
 def _check_mpc_overrides(mpc: dict) -> None:
     """Validate MPC overrides now (a wrong key or value names itself before any run)."""
+    from mcttool.config_io import check_types
     from mcttool.control.mpc import MPCSettings
 
     fixed = {"u_eq", "x_eq", "tau_reference", "solver"}
@@ -317,6 +359,7 @@ def _check_mpc_overrides(mpc: dict) -> None:
     for key in mpc:
         if key not in allowed:
             raise ValueError(f"mpc setting {key!r} is not one of {sorted(allowed)}")
+    check_types(mpc, MPCSettings, "mpc")
     try:
         MPCSettings(u_eq=(0.5, 0.5, -2.0e5), **mpc)
     except (TypeError, ValueError) as exc:
