@@ -10,7 +10,7 @@ import sys
 import threading
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, check_out_dir, emit_json
+from mcttool.cli_util import InputError, add_force_flag, add_json_flag, check_out_dir, emit_json
 
 #: After Ctrl-C the sweep gets this long to close its cluster before the process ends hard, s
 #: (a choice: under the 10 s a user waits for Ctrl-C to take effect).
@@ -38,6 +38,8 @@ def register(subparsers) -> None:
                    help="threads per LocalCluster worker (default 1)")
     p.add_argument("--serial", action="store_true",
                    help="run in this process, one run after another (no Dask)")
+    add_force_flag(p, "sweep.nc and sweep_summary.json in an --out folder that is not an earlier "
+                      "sweep's (its other files are left alone)")
     add_json_flag(p)
     p.set_defaults(func=_sweep)
 
@@ -51,7 +53,7 @@ def _sweep(args) -> int:
         if v is not None and v < 1:
             raise ValueError(f"--{name.replace('_', '-')} {v} must be >= 1")
     spec = load_spec(args.spec)
-    out = check_out_dir(args.out or Path(f"sweep-{spec.name}"))
+    out = _check_sweep_out(check_out_dir(args.out or Path(f"sweep-{spec.name}")), args.force)
     n = len(spec.runs)
     where = ("serially" if args.serial else f"on {args.scheduler}" if args.scheduler
              else "on a LocalCluster")
@@ -81,6 +83,37 @@ def _sweep(args) -> int:
         emit_json({k: v for k, v in summary.items() if k != "runs"}
                   | {"summary_file": str(out / "sweep_summary.json")})
     return 1 if summary["n_failed"] else 0
+
+
+#: The files a sweep writes at the top of its folder (its runs go into ``runs/``).
+SWEEP_FILES = ("sweep.nc", "sweep_summary.json")
+
+
+def _check_sweep_out(out: Path, force: bool) -> Path:
+    """``out`` if a sweep may write there: new, an earlier sweep's folder (the same command
+    resumes it) or one whose :data:`SWEEP_FILES` are absent; a study's folder or files of those
+    names that no sweep wrote are replaced only with ``force``."""
+    if force or not out.is_dir():
+        return out
+    if (out / "mcttool-study.json").exists():
+        raise InputError(f"--out {out} holds an mcttool study (mcttool-study.json); give another "
+                         "folder, or pass --force to write the sweep beside it")
+    taken = [n for n in SWEEP_FILES if (out / n).exists()]
+    if taken and not _is_sweep_summary(out / "sweep_summary.json"):
+        raise InputError(f"--out {out} already holds {', '.join(taken)}, not an mcttool sweep's; "
+                         f"pass --force to replace {'them' if len(taken) > 1 else 'it'}")
+    return out
+
+
+def _is_sweep_summary(path: Path) -> bool:
+    """True for a ``sweep_summary.json`` a sweep wrote (:func:`mcttool.sweep.runner.run_sweep`)."""
+    import json
+
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(summary, dict) and {"kind", "n_runs", "runs", "axes"} <= summary.keys()
 
 
 class _Interruptible:

@@ -527,8 +527,9 @@ def spec_from_dict(data: dict, source: str | Path | None = None) -> SweepSpec:
     rnd = dict(data.get("random", {}))
     n_random = rnd.pop("n", 0)
     random_seed = rnd.pop("design_seed", 0)
-    if not isinstance(random_seed, int) or isinstance(random_seed, bool):
-        raise ValueError(f"{label}: [random] design_seed = {random_seed!r} must be an integer")
+    if not isinstance(random_seed, int) or isinstance(random_seed, bool) or random_seed < 0:
+        raise ValueError(f"{label}: [random] design_seed = {random_seed!r} must be an integer "
+                         ">= 0")
     dists = []
     for key, value in _flatten(rnd, "[random]", kind).items():
         if not (isinstance(value, dict) and len(value) == 1):

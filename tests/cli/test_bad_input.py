@@ -121,6 +121,8 @@ FILES = {
     "sw_noise_bool.toml": PLANNER_SWEEP + "[grid]\nnoise_fraction = [true, false]\n",
     "sw_planning_str.toml": PLANNER_SWEEP + '[grid.planning]\ndz_m = ["ten", "five"]\n',
     "sw_mpc_planner.toml": PLANNER_SWEEP + "[grid.mpc]\nN = [10, 20]\n",
+    "sw_design_seed.toml": PLANNER_SWEEP + "[random]\nn = 2\ndesign_seed = -1\n"
+                           "noise_fraction = {uniform = [0, 0.1]}\n",
     "empty.000": b"",
     "noise.000": bytes(range(256)) * 2,
     "empty.nc": b"",
@@ -308,6 +310,12 @@ CASES = [
     ("sweep-missing", ["sweep", "nothere.toml"], [], ["nothere.toml", "does not exist"]),
     ("sweep-out-file", ["sweep", "sw_ok.toml", "--out", "afile.txt", "--serial"],
      ["sw_ok.toml", "afile.txt"], ["--out afile.txt", "is a file"]),
+    ("sweep-design-seed", ["sweep", "sw_design_seed.toml", "--serial"], ["sw_design_seed.toml"],
+     ["design_seed = -1", "integer >= 0"]),
+    ("sweep-out-user", ["sweep", "sw_ok.toml", "--out", "o", "--serial"],
+     ["sw_ok.toml", "o/sweep.nc"], ["--out o already holds sweep.nc", "--force"]),
+    ("sweep-out-study", ["sweep", "sw_ok.toml", "--out", "o", "--serial"],
+     ["sw_ok.toml", "o/mcttool-study.json"], ["--out o holds an mcttool study", "--force"]),
     ("sweep-workers", ["sweep", "sw_seed.toml", "--workers", "0"], ["sw_seed.toml"],
      ["--workers 0"]),
     # -- ocean files ----------------------------------------------------------------------------
@@ -626,6 +634,25 @@ def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
     assert main([*argv, "--force"]) == 0
     assert Path("mine.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")      # NetCDF now
     assert Path("figs/profile.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_sweep_replaces_a_users_files_only_with_force_and_resumes_its_own(tmp_path,
+                                                                           monkeypatch):
+    """A sweep resumes in its own folder without --force; a user's sweep.nc is replaced only
+    with it, and the user's other files stay."""
+    monkeypatch.chdir(tmp_path)
+    Path("sw.toml").write_text(FILES["sw_ok.toml"] + 'planner = ["fixed_50m"]\n')
+    Path("o").mkdir()
+    Path("o/sweep.nc").write_text("a user's file\n")
+    Path("o/notes.txt").write_text("a user's notes\n")
+    argv = ["sweep", "sw.toml", "--out", "o", "--serial"]
+    assert main(argv) == 1
+    assert Path("o/sweep.nc").read_text() == "a user's file\n"
+    assert main([*argv, "--force"]) == 0
+    assert Path("o/sweep.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")
+    assert main(argv) == 0                                 # its own folder: resumed
+    assert json.loads(Path("o/sweep_summary.json").read_text())["n_resumed"] == 2
+    assert Path("o/notes.txt").read_text() == "a user's notes\n"
 
 
 # ---- a profile's field short of its runs: refused before any run starts ---------------------
