@@ -32,6 +32,8 @@ from mcttool.cli_util import (InputError, add_force_flag, add_json_flag, check_f
 _EPOCH_S_MAX = 1e11
 #: Plausible ocean current speeds, m/s (the readers' own bound); cm/s data reach 100x that.
 _MAX_SPEED_M_S = 5.0
+#: First time of a synthesised section without --start (florida_current_section's default).
+SECTION_START = "2017-09-07T00:00:00"
 
 
 def _log(msg: str) -> None:
@@ -54,6 +56,9 @@ def _field_stats(field) -> dict:
 def _load_input(args):
     from mcttool.ocean import load_default_field
     if getattr(args, "default", None):
+        if args.input:
+            raise InputError(f"give an input file ({args.input}) or --default {args.default}, "
+                             "not both")
         return load_default_field(args.default)
     if not args.input:
         raise ValueError("give an input file or --default low|high")
@@ -150,6 +155,13 @@ def _check_synth_args(args) -> None:
 
 def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
+    # an option of the other kind would be ignored: the user meant a field it does not make
+    if args.kind == "section" and args.shear is not None:
+        raise InputError(f"--shear {args.shear} applies to --kind separable only")
+    if args.kind == "separable" and args.start is not None:
+        raise InputError(f"--start {args.start!r} applies to --kind section only")
+    args.shear = args.shear or "low"
+    args.start = args.start or SECTION_START
     result = {}
     if args.write_default:
         from mcttool.ocean import load_default_field
@@ -491,9 +503,11 @@ def _register_synth(sub) -> None:
     p.add_argument("--kind", choices=("separable", "section"), default="separable",
                    help="separable: one profile times one series; section: the Florida Current "
                    "section at the mooring (mcttool.ocean.florida_current)")
-    p.add_argument("--shear", choices=("low", "high"), default="low", help="separable only")
-    p.add_argument("--start", default="2017-09-07T00:00:00",
-                   help="section only: first time (UTC); sets the annual phase and wind season")
+    p.add_argument("--shear", choices=("low", "high"), default=None,
+                   help="separable only (default low)")
+    p.add_argument("--start", default=None,
+                   help=f"section only: first time (UTC, default {SECTION_START}); sets the "
+                   "annual phase and wind season")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="ocean_synth.nc", help="output NetCDF")
     p.add_argument("--write-default", action="store_true",
