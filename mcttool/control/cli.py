@@ -143,6 +143,15 @@ def _run(args) -> int:
 def _response_table(args) -> int:
     from mcttool.sim.response import make_response_table
 
+    given = [o for o, v in (("--scenario", args.scenario), ("--sea", args.sea), ("--hs", args.hs),
+                            ("--wave-dir", args.wave_dir), ("--depth", args.depth),
+                            ("--perturb", args.perturb), ("--params", args.params),
+                            ("--physics", None if args.physics == "as_coded" else args.physics),
+                            ("--no-supervisor", args.no_supervisor or None)) if v is not None]
+    if given:   # they would be ignored: the table runs its own grid on the shipped turbine
+        raise InputError(f"{', '.join(given)}: --response-table runs its own H_s x depth grid "
+                         "on the shipped turbine (mcttool.sim.response); it takes --turbulence, "
+                         "--duration, --seed, --out and --force")
     if not args.out:
         raise ValueError("--response-table needs --out FILE (a .json path)")
     check_new_file(args.out, force=args.force)

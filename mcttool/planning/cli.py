@@ -128,6 +128,9 @@ def _parse_days(text: str | None):
         raise ValueError(f"--days {text!r} must be comma-separated integers") from exc
     if not days:
         raise ValueError("--days lists no day")
+    twice = sorted({d for d in days if days.count(d) > 1})
+    if twice:       # a day listed twice would count twice in every mean
+        raise ValueError(f"--days {text!r} lists day(s) {twice} more than once")
     return days
 
 

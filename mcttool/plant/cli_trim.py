@@ -13,6 +13,8 @@ from mcttool.states import STATE_NAMES
 
 #: Longest ``simulate --duration``: one day, s (a choice: longer runs belong in ``study``).
 MAX_DURATION_S = 86400.0
+#: Where ``mcttool study paper`` writes without --out.
+DEFAULT_STUDY_OUT = Path("study-out")
 
 
 def _params(args):
@@ -102,13 +104,21 @@ def _cmd_trim(args) -> int:
     return 0
 
 
-def _cmd_linearize(args) -> int:
-    from mcttool.plant.linearize import eigen_report, eigen_table, linearize
+def _linear_report(tr) -> dict:
+    """The eigenvalue report of the linear model about ``tr``, with the operating point."""
+    from mcttool.plant.linearize import eigen_report, linearize
 
-    tr = _trim_from_args(args)
     report = eigen_report(linearize(tr))
     report["x_eq"] = tr.x_eq.tolist()
     report["u_eq"] = tr.u_eq.tolist()
+    return report
+
+
+def _cmd_linearize(args) -> int:
+    from mcttool.plant.linearize import eigen_table
+
+    tr = _trim_from_args(args)
+    report = _linear_report(tr)
     if args.json:
         emit_json(report)
         return 0
@@ -161,15 +171,31 @@ def _cmd_simulate(args) -> int:
 def _cmd_study(args) -> int:
     """``study design-point``: trim and linearize at 1.6 m/s, 50 m; ``study paper``: the study."""
     if args.which == "design-point":
+        # the study's options would be ignored here: say so rather than run something else
+        given = [o for o, v in (("--hours", args.hours), ("--scenario", args.scenario),
+                                ("--out", args.out), ("--jobs", args.jobs),
+                                ("--force", args.force or None)) if v is not None]
+        if given:
+            verb = "apply" if len(given) > 1 else "applies"
+            raise InputError(f"{', '.join(given)} {verb} to study paper, not design-point "
+                             "(which takes --params, --physics and --json)")
         args.current, args.shear, args.direction = 1.6, 0.0, 0.0
         args.depth, args.fill, args.paper = 50.0, None, False
         tr = _trim_from_args(args)
+        if args.json:           # one object, as every --json
+            emit_json({"trim": tr.to_dict(), "linearize": _linear_report(tr)})
+            return 0
         _print_trim(tr)
         print()
         return _cmd_linearize(args)
     from mcttool.sim.study import load_config, run_study
 
-    check_out_dir(args.out)
+    args.out = check_out_dir(args.out or DEFAULT_STUDY_OUT)
+    here = Path.cwd()
+    if args.out.resolve() == here or args.out.resolve() in here.parents:
+        # the study is staged beside --out and moved into its place when it finishes
+        raise InputError(f"--out {args.out} is the current folder or one above it; give a "
+                         f"folder of its own, e.g. --out {DEFAULT_STUDY_OUT}")
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs} must be >= 1")
     if args.hours is not None:
@@ -225,7 +251,8 @@ def register(sub) -> None:
     p.add_argument("which", nargs="?", default="paper", choices=("paper", "design-point"))
     p.add_argument("--hours", type=float, default=None, help="length of each run, h (24)")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML overriding defaults")
-    p.add_argument("--out", type=Path, default=Path("study-out"), help="output folder")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"output folder (default {DEFAULT_STUDY_OUT})")
     p.add_argument("--jobs", type=int, default=None,
                    help="worker processes, one profile each (default: the cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or messages")

@@ -276,6 +276,12 @@ CASES = [
      ["sweep-out", "not an mcttool study", "--force"]),
     ("study-out-user", ["study", "--out", "dir", "--scenario", "quick.toml", "--hours", "1"],
      ["dir/", "dir/notes.txt", "quick.toml"], ["--out dir", "not an mcttool study"]),
+    ("study-out-here", ["study", "--out", ".", "--scenario", "quick.toml", "--hours", "1"],
+     ["quick.toml"], ["--out . is the current folder", "--out study-out"]),
+    ("study-out-above", ["study", "--out", "..", "--scenario", "quick.toml", "--hours", "1"],
+     ["quick.toml"], ["--out .. is the current folder or one above it"]),
+    ("design-point-options", ["study", "design-point", "--hours", "2", "--out", "dp"], [],
+     ["--hours, --out apply to study paper, not design-point"]),
     ("study-hours-zero", ["study", "--hours", "0"], [], ["--hours 0 h", "(0, 48]"]),
     ("study-hours-big", ["study", "--hours", "100"], [], ["--hours 100 h", "(0, 48]"]),
     ("study-jobs-zero", ["study", "--jobs", "0"], [], ["--jobs 0"]),
@@ -366,6 +372,8 @@ CASES = [
     ("train-noise", ["plan", "train", "--out", "m.zip", "--noise", "1.5"], [],
      ["--noise 1.5", "[0, 1)"]),
     ("evaluate-day", ["plan", "evaluate", "--days", "5"], [], ["day 5", "held-out"]),
+    ("evaluate-days-twice", ["plan", "evaluate", "--days", "40,41,40"], [],
+     ["--days '40,41,40' lists day(s) [40] more than once"]),
     ("evaluate-days-text", ["plan", "evaluate", "--days", "a,b"], [], ["'a,b'"]),
     ("evaluate-model", ["plan", "evaluate", "--model", "missing.zip"], [], ["missing.zip"]),
     ("evaluate-noise", ["plan", "evaluate", "--noise", "-1"], [], ["--noise -1"]),
@@ -387,6 +395,11 @@ CASES = [
      [], ["sea-state scenario", "'step-down'"]),
     ("track-table-exists", ["track", "--response-table", "--out", "table.json"], ["table.json"],
      ["table.json exists", "--force"]),
+    ("track-table-scenario", ["track", "--response-table", "--out", "t.json", "--scenario",
+                              "step-down", "--hs", "2"], [],
+     ["--scenario, --hs: --response-table runs its own H_s x depth grid"]),
+    ("track-table-params", ["track", "--response-table", "--out", "t.json", "--params",
+                            "bool.toml"], ["bool.toml"], ["--params: --response-table"]),
     ("track-table-duration", ["track", "--response-table", "--out", "t.json", "--duration",
                               "5"], [], ["--duration 5 s", "[200, 86400]"]),
     ("track-table-dir", ["track", "--response-table", "--out", "dir", "--force"], ["dir/"],
@@ -578,6 +591,15 @@ def test_a_truncated_rdi_file_names_the_file(tmp_path, monkeypatch, capsys):
     assert "Traceback" not in err
     assert "cut.000" in err.splitlines()[-1] and "could not be read" in err
     assert _snapshot(tmp_path) == before
+
+
+def test_design_point_json_is_one_object(tmp_path, monkeypatch, capsys):
+    """``study design-point --json``: the trim and the linear model in one JSON object."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["study", "design-point", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["trim"]["x_eq"][9] == pytest.approx(50.0)
+    assert result["linearize"]["omega_n_max"] == pytest.approx(1.29, abs=0.02)
 
 
 def test_debug_shows_the_traceback(tmp_path, monkeypatch):
