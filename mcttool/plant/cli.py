@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from mcttool.cli_util import add_json_flag, check_out_dir, emit_json
+from mcttool.cli_util import InputError, add_force_flag, add_json_flag, check_out_dir, emit_json
 
 
 def run_regen(out_dir: Path | None = None, check: bool = False) -> tuple[int, dict]:
@@ -41,9 +41,26 @@ def run_regen(out_dir: Path | None = None, check: bool = False) -> tuple[int, di
     return proc.returncode, report
 
 
+def _check_regen_target(out: Path, force: bool) -> None:
+    """A folder ``regen --out`` may write into: new, empty or an earlier regen's (its
+    ``manifest.json`` is the generator's); another non-empty folder only with ``force``."""
+    if force or not out.is_dir() or not any(out.iterdir()):
+        return
+    try:
+        manifest = json.loads((out / "manifest.json").read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        manifest = None
+    if not (isinstance(manifest, dict) and {"generator_version", "file_sha256"} <= manifest.keys()):
+        raise InputError(f"--out {out} holds files but no manifest.json of mcttool regen; give a "
+                         "new or empty folder, or pass --force to write the generated files "
+                         "into it")
+
+
 def _cmd_regen(args) -> int:
     if args.out is not None:
         check_out_dir(args.out)
+        if not args.check:
+            _check_regen_target(args.out, args.force)
     rc, report = run_regen(args.out, check=args.check)
     trees = f"{report['generated']} against {report['derivation']}"
     if args.json:
@@ -124,6 +141,8 @@ def register(sub) -> None:
     p.add_argument("--check", action="store_true",
                    help="exit non-zero naming the stale files instead of writing")
     p.add_argument("--out", type=Path, default=None, help="target folder (default: generated/)")
+    add_force_flag(p, "files of the generated names in a non-empty --out folder that holds no "
+                      "earlier regen")
     add_json_flag(p)
     p.set_defaults(func=_cmd_regen)
 

@@ -460,6 +460,8 @@ CASES = [
     # -- folders and binary files where a file is expected ------------------------------------
     ("regen-out-file", ["regen", "--out", "afile.txt"], ["afile.txt"],
      ["--out afile.txt is a file"]),
+    ("regen-out-user", ["regen", "--out", "mine"], ["mine/manifest.json"],
+     ["--out mine holds files but no manifest.json of mcttool regen", "--force"]),
     ("regen-out-under-file", ["regen", "--check", "--out", "afile.txt/gen"], ["afile.txt"],
      ["afile.txt", "is a file, not a folder"]),
     ("params-dir", ["trim", "--params", "dir"], ["dir/"], ["parameter file dir is a folder"]),
@@ -591,6 +593,22 @@ def test_a_truncated_rdi_file_names_the_file(tmp_path, monkeypatch, capsys):
     assert "Traceback" not in err
     assert "cut.000" in err.splitlines()[-1] and "could not be read" in err
     assert _snapshot(tmp_path) == before
+
+
+def test_regen_writes_into_an_earlier_regen_or_with_force(tmp_path):
+    """``regen --out``: the shipped generated/ (an earlier regen) is a target; a folder of a
+    user's files only with --force."""
+    from mcttool.cli_util import InputError
+    from mcttool.plant.backends import generated_dir
+    from mcttool.plant.cli import _check_regen_target
+
+    _check_regen_target(Path(generated_dir()), force=False)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("a user's notes\n")
+    with pytest.raises(InputError, match="no manifest.json of mcttool regen"):
+        _check_regen_target(mine, force=False)
+    _check_regen_target(mine, force=True)
 
 
 def test_design_point_json_is_one_object(tmp_path, monkeypatch, capsys):
