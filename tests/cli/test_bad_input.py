@@ -660,14 +660,20 @@ def test_train_may_replace_the_shipped_model_only_with_force(monkeypatch, tmp_pa
 
 def test_argument_errors_exit_1_in_a_subprocess(tmp_path):
     """The console entry point itself: an argument error is exit 1 (argparse's own is 2)."""
+    import os
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "mcttool.cli", "trim", "--current", "abc"],
-                          cwd=tmp_path, capture_output=True, text=True)
-    assert proc.returncode == 1
-    assert proc.stderr.strip().splitlines() == [
-        "mcttool trim: error: argument --current: invalid float value: 'abc'"]
+    # this tree's mcttool, whichever tree the environment installed
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get(
+        "PYTHONPATH")])))
+    for entry in ("mcttool", "mcttool.cli"):        # python -m mcttool, and the module itself
+        proc = subprocess.run([sys.executable, "-m", entry, "trim", "--current", "abc"],
+                              cwd=tmp_path, capture_output=True, text=True, env=env)
+        assert proc.returncode == 1
+        assert proc.stderr.strip().splitlines() == [
+            "mcttool trim: error: argument --current: invalid float value: 'abc'"]
     assert json.dumps(list(tmp_path.iterdir())) == "[]"
 
 
