@@ -98,6 +98,13 @@ FILES = {
     "planners_twice.toml": 'planners = ["dqn", "dqn"]\n',
     "start_hour.toml": "start_hour = 25.0\n",
     "jobs_str.toml": 'jobs = "all"\n',
+    "opt_name.toml": "[options.supervisr]\nz_min_m = 30.0\n",
+    "opt_key.toml": "[options.supervisor]\nz_min = 30.0\n",
+    "opt_type.toml": '[options.supervisor]\nz_min_m = "shallow"\n',
+    "opt_ti.toml": "[options.turbulence]\nintensity = 2.0\n",
+    "opt_table.toml": '[options.depth_floor]\ntable = "mine.json"\n',
+    "mpc_len.toml": "mpc = { r_delta = [1.0] }\n",
+    "mpc_type.toml": 'mpc = { depth_rate_max = "fast" }\n',
     "quick.toml": QUICK,
     "sw_ok.toml": PLANNER_SWEEP + "[grid]\nseed = [1, 2]\n",
     "sw_seed.toml": PLANNER_SWEEP + "[grid]\nseed = [1.5, 2.5]\n",
@@ -115,6 +122,8 @@ FILES = {
     "sw_planning_str.toml": PLANNER_SWEEP + '[grid.planning]\ndz_m = ["ten", "five"]\n',
     "sw_planning_tp.toml": PLANNER_SWEEP + '[grid.planning]\nt_p_s = [3600.0, 14400.0]\n',
     "sw_mpc_planner.toml": PLANNER_SWEEP + "[grid.mpc]\nN = [10, 20]\n",
+    "sw_design_seed.toml": PLANNER_SWEEP + "[random]\nn = 2\ndesign_seed = -1\n"
+                           "noise_fraction = {uniform = [0, 0.1]}\n",
     "empty.000": b"",
     "noise.000": bytes(range(256)) * 2,
     "empty.nc": b"",
@@ -245,6 +254,21 @@ CASES = [
      ["start_hour = 25", "[0, 24)"]),
     ("study-jobs-str", ["study", "--scenario", "jobs_str.toml"], ["jobs_str.toml"],
      ["jobs = 'all'", "integer"]),
+    # an [options.NAME] table is checked before any run: misspelt, it would be ignored
+    ("study-options-name", ["study", "--scenario", "opt_name.toml"], ["opt_name.toml"],
+     ["[options.supervisr] names no part", "'supervisor'"]),
+    ("study-options-key", ["study", "--scenario", "opt_key.toml"], ["opt_key.toml"],
+     ["[options.supervisor] key(s) ['z_min']", "'z_min_m'"]),
+    ("study-options-type", ["study", "--scenario", "opt_type.toml"], ["opt_type.toml"],
+     ["z_min_m = 'shallow'", "number"]),
+    ("study-options-ti", ["study", "--scenario", "opt_ti.toml"], ["opt_ti.toml"],
+     ["intensity 2.0", "[0, 1]"]),
+    ("study-options-table", ["study", "--scenario", "opt_table.toml"], ["opt_table.toml"],
+     ["table = 'mine.json'", "no such response-table file"]),
+    ("study-mpc-length", ["study", "--scenario", "mpc_len.toml"], ["mpc_len.toml"],
+     ["r_delta = [1.0]", "3 finite numbers >= 0"]),
+    ("study-mpc-type", ["study", "--scenario", "mpc_type.toml"], ["mpc_type.toml"],
+     ["depth_rate_max = 'fast'", "number"]),
     ("study-scenario-missing", ["study", "--scenario", "nothere.toml"], [], ["nothere.toml"]),
     ("study-out-file", ["study", "--out", "afile.txt", "--scenario", "quick.toml"],
      ["afile.txt", "quick.toml"], ["--out afile.txt", "is a file"]),
@@ -253,6 +277,12 @@ CASES = [
      ["sweep-out", "not an mcttool study", "--force"]),
     ("study-out-user", ["study", "--out", "dir", "--scenario", "quick.toml", "--hours", "1"],
      ["dir/", "dir/notes.txt", "quick.toml"], ["--out dir", "not an mcttool study"]),
+    ("study-out-here", ["study", "--out", ".", "--scenario", "quick.toml", "--hours", "1"],
+     ["quick.toml"], ["--out . is the current folder", "--out study-out"]),
+    ("study-out-above", ["study", "--out", "..", "--scenario", "quick.toml", "--hours", "1"],
+     ["quick.toml"], ["--out .. is the current folder or one above it"]),
+    ("design-point-options", ["study", "design-point", "--hours", "2", "--out", "dp"], [],
+     ["--hours, --out apply to study paper, not design-point"]),
     ("study-hours-zero", ["study", "--hours", "0"], [], ["--hours 0 h", "(0, 48]"]),
     ("study-hours-big", ["study", "--hours", "100"], [], ["--hours 100 h", "(0, 48]"]),
     ("study-jobs-zero", ["study", "--jobs", "0"], [], ["--jobs 0"]),
@@ -290,6 +320,12 @@ CASES = [
     ("sweep-missing", ["sweep", "nothere.toml"], [], ["nothere.toml", "does not exist"]),
     ("sweep-out-file", ["sweep", "sw_ok.toml", "--out", "afile.txt", "--serial"],
      ["sw_ok.toml", "afile.txt"], ["--out afile.txt", "is a file"]),
+    ("sweep-design-seed", ["sweep", "sw_design_seed.toml", "--serial"], ["sw_design_seed.toml"],
+     ["design_seed = -1", "integer >= 0"]),
+    ("sweep-out-user", ["sweep", "sw_ok.toml", "--out", "o", "--serial"],
+     ["sw_ok.toml", "o/sweep.nc"], ["--out o already holds sweep.nc", "--force"]),
+    ("sweep-out-study", ["sweep", "sw_ok.toml", "--out", "o", "--serial"],
+     ["sw_ok.toml", "o/mcttool-study.json"], ["--out o holds an mcttool study", "--force"]),
     ("sweep-workers", ["sweep", "sw_seed.toml", "--workers", "0"], ["sw_seed.toml"],
      ["--workers 0"]),
     # -- ocean files ----------------------------------------------------------------------------
@@ -340,6 +376,8 @@ CASES = [
     ("train-noise", ["plan", "train", "--out", "m.zip", "--noise", "1.5"], [],
      ["--noise 1.5", "[0, 1)"]),
     ("evaluate-day", ["plan", "evaluate", "--days", "5"], [], ["day 5", "held-out"]),
+    ("evaluate-days-twice", ["plan", "evaluate", "--days", "40,41,40"], [],
+     ["--days '40,41,40' lists day(s) [40] more than once"]),
     ("evaluate-days-text", ["plan", "evaluate", "--days", "a,b"], [], ["'a,b'"]),
     ("evaluate-model", ["plan", "evaluate", "--model", "missing.zip"], [], ["missing.zip"]),
     ("evaluate-noise", ["plan", "evaluate", "--noise", "-1"], [], ["--noise -1"]),
@@ -361,6 +399,11 @@ CASES = [
      [], ["sea-state scenario", "'step-down'"]),
     ("track-table-exists", ["track", "--response-table", "--out", "table.json"], ["table.json"],
      ["table.json exists", "--force"]),
+    ("track-table-scenario", ["track", "--response-table", "--out", "t.json", "--scenario",
+                              "step-down", "--hs", "2"], [],
+     ["--scenario, --hs: --response-table runs its own H_s x depth grid"]),
+    ("track-table-params", ["track", "--response-table", "--out", "t.json", "--params",
+                            "bool.toml"], ["bool.toml"], ["--params: --response-table"]),
     ("track-table-duration", ["track", "--response-table", "--out", "t.json", "--duration",
                               "5"], [], ["--duration 5 s", "[200, 86400]"]),
     ("track-table-dir", ["track", "--response-table", "--out", "dir", "--force"], ["dir/"],
@@ -421,6 +464,8 @@ CASES = [
     # -- folders and binary files where a file is expected ------------------------------------
     ("regen-out-file", ["regen", "--out", "afile.txt"], ["afile.txt"],
      ["--out afile.txt is a file"]),
+    ("regen-out-user", ["regen", "--out", "mine"], ["mine/manifest.json"],
+     ["--out mine holds files but no manifest.json of mcttool regen", "--force"]),
     ("regen-out-under-file", ["regen", "--check", "--out", "afile.txt/gen"], ["afile.txt"],
      ["afile.txt", "is a file, not a folder"]),
     ("params-dir", ["trim", "--params", "dir"], ["dir/"], ["parameter file dir is a folder"]),
@@ -457,6 +502,15 @@ CASES = [
      ["--seed -1", "[0, 2**32 - 1]"]),
     ("synth-start", ["ocean", "synth", "--kind", "section", "--days", "1", "--start",
                      "notadate"], [], ["--start 'notadate'"]),
+    ("synth-start-separable", ["ocean", "synth", "--days", "1", "--start", "2020-01-01"], [],
+     ["--start '2020-01-01'", "--kind section only"]),
+    ("synth-shear-section", ["ocean", "synth", "--kind", "section", "--days", "1", "--shear",
+                             "high"], [], ["--shear high", "--kind separable only"]),
+    ("fit-file-and-default", ["ocean", "fit", "field.nc", "--default", "low"], ["field.nc"],
+     ["input file (field.nc) or --default low, not both"]),
+    ("forecast-file-and-default", ["ocean", "forecast", "field.nc", "--default", "low",
+                                   "--model", "gp_stub.json"], ["field.nc", "gp_stub.json"],
+     ["input file (field.nc) or --default low, not both"]),
     ("fit-dt", ["ocean", "fit", "--default", "low", "--dt", "0"], [], ["--dt 0 s", "(0, inf)"]),
     ("fit-max-gap-alone", ["ocean", "fit", "--default", "low", "--max-gap", "-1"], [],
      ["--max-gap -1 s", "--dt"]),
@@ -545,6 +599,31 @@ def test_a_truncated_rdi_file_names_the_file(tmp_path, monkeypatch, capsys):
     assert _snapshot(tmp_path) == before
 
 
+def test_regen_writes_into_an_earlier_regen_or_with_force(tmp_path):
+    """``regen --out``: the shipped generated/ (an earlier regen) is a target; a folder of a
+    user's files only with --force."""
+    from mcttool.cli_util import InputError
+    from mcttool.plant.backends import generated_dir
+    from mcttool.plant.cli import _check_regen_target
+
+    _check_regen_target(Path(generated_dir()), force=False)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("a user's notes\n")
+    with pytest.raises(InputError, match="no manifest.json of mcttool regen"):
+        _check_regen_target(mine, force=False)
+    _check_regen_target(mine, force=True)
+
+
+def test_design_point_json_is_one_object(tmp_path, monkeypatch, capsys):
+    """``study design-point --json``: the trim and the linear model in one JSON object."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["study", "design-point", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["trim"]["x_eq"][9] == pytest.approx(50.0)
+    assert result["linearize"]["omega_n_max"] == pytest.approx(1.29, abs=0.02)
+
+
 def test_debug_shows_the_traceback(tmp_path, monkeypatch):
     from mcttool.cli_util import InputError
 
@@ -585,14 +664,20 @@ def test_train_may_replace_the_shipped_model_only_with_force(monkeypatch, tmp_pa
 
 def test_argument_errors_exit_1_in_a_subprocess(tmp_path):
     """The console entry point itself: an argument error is exit 1 (argparse's own is 2)."""
+    import os
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "mcttool.cli", "trim", "--current", "abc"],
-                          cwd=tmp_path, capture_output=True, text=True)
-    assert proc.returncode == 1
-    assert proc.stderr.strip().splitlines() == [
-        "mcttool trim: error: argument --current: invalid float value: 'abc'"]
+    # this tree's mcttool, whichever tree the environment installed
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get(
+        "PYTHONPATH")])))
+    for entry in ("mcttool", "mcttool.cli"):        # python -m mcttool, and the module itself
+        proc = subprocess.run([sys.executable, "-m", entry, "trim", "--current", "abc"],
+                              cwd=tmp_path, capture_output=True, text=True, env=env)
+        assert proc.returncode == 1
+        assert proc.stderr.strip().splitlines() == [
+            "mcttool trim: error: argument --current: invalid float value: 'abc'"]
     assert json.dumps(list(tmp_path.iterdir())) == "[]"
 
 
@@ -608,6 +693,25 @@ def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
     assert main([*argv, "--force"]) == 0
     assert Path("mine.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")      # NetCDF now
     assert Path("figs/profile.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_sweep_replaces_a_users_files_only_with_force_and_resumes_its_own(tmp_path,
+                                                                           monkeypatch):
+    """A sweep resumes in its own folder without --force; a user's sweep.nc is replaced only
+    with it, and the user's other files stay."""
+    monkeypatch.chdir(tmp_path)
+    Path("sw.toml").write_text(FILES["sw_ok.toml"] + 'planner = ["fixed_50m"]\n')
+    Path("o").mkdir()
+    Path("o/sweep.nc").write_text("a user's file\n")
+    Path("o/notes.txt").write_text("a user's notes\n")
+    argv = ["sweep", "sw.toml", "--out", "o", "--serial"]
+    assert main(argv) == 1
+    assert Path("o/sweep.nc").read_text() == "a user's file\n"
+    assert main([*argv, "--force"]) == 0
+    assert Path("o/sweep.nc").read_bytes()[:3] in (b"CDF", b"\x89HD")
+    assert main(argv) == 0                                 # its own folder: resumed
+    assert json.loads(Path("o/sweep_summary.json").read_text())["n_resumed"] == 2
+    assert Path("o/notes.txt").read_text() == "a user's notes\n"
 
 
 # ---- a profile's field short of its runs: refused before any run starts ---------------------
