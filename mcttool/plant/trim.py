@@ -146,11 +146,18 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     sol = damped_newton(problem.residual_and_jacobian, problem.start(), tol=RESIDUAL_TOL,
                         max_iter=MAX_ITER)
     xs, u, n = problem.unpack(sol.v)
+    fills_out = not (0.0 <= u[0] <= 1.0 and 0.0 <= u[1] <= 1.0)
+    if not sol.converged and depth is not None and fills_out:
+        # too weak a current to pull the turbine down to the depth: Newton heads for fills
+        # below 0 (more water than the tanks hold) and stalls there
+        raise ValueError(f"holding {depth:g} m at {current:g} m/s needs fills outside [0, 1]: "
+                         f"the trim did not converge (residual {sol.residual:.3g}) and its "
+                         f"last iterate has B_f = {u[0]:.4f}, B_a = {u[1]:.4f}")
     if not sol.converged:
         raise RuntimeError(f"trim did not converge: residual {sol.residual:.3g} after "
                            f"{sol.iterations} iterations at x = {np.round(xs, 5).tolist()}, "
                            f"u = {np.round(u, 5).tolist()}")
-    if depth is not None and not (0.0 <= u[0] <= 1.0 and 0.0 <= u[1] <= 1.0):
+    if depth is not None and fills_out:
         raise ValueError(f"holding {depth:g} m at {current:g} m/s needs fills "
                          f"B_f = {u[0]:.4f}, B_a = {u[1]:.4f}, outside [0, 1]")
     z = xs[STATE_NAMES.index("z")]

@@ -160,6 +160,9 @@ CASES = [
     ("trim-depth-params", ["trim", "--depth", "3", "--params", "small_rotor.toml"],
      ["small_rotor.toml"], ["--depth 3 m", "[4, 325]"]),
     ("trim-direction", ["trim", "--direction", "1000"], [], ["--direction 1000", "[0, 360)"]),
+    # too weak a current to hold the depth: Newton stalls at fills below 0, said as such
+    ("trim-weak-current", ["trim", "--current", "0.2", "--depth", "50"], [],
+     ["holding 50 m at 0.2 m/s", "outside [0, 1]", "B_f = -0.0"]),
     ("trim-direction-neg", ["trim", "--direction", "-10"], [], ["--direction -10", "[0, 360)"]),
     ("trim-direction-360", ["trim", "--direction", "360"], [], ["--direction 360", "[0, 360)"]),
     ("trim-current-neg", ["trim", "--current", "-1"], [], ["--current -1", "[0, 4]"]),
