@@ -5,4 +5,5 @@ import sys
 
 from mcttool.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":      # importing the module (Sphinx, pydoc) runs nothing
+    sys.exit(main())

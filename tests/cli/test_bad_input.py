@@ -684,6 +684,18 @@ def test_argument_errors_exit_1_in_a_subprocess(tmp_path):
     assert json.dumps(list(tmp_path.iterdir())) == "[]"
 
 
+def test_importing_the_module_entry_point_runs_nothing(monkeypatch, capsys):
+    """Sphinx's autodoc and pydoc import ``mcttool.__main__``: that must not run the command
+    line on their own arguments (it would exit)."""
+    import importlib
+    import sys
+
+    monkeypatch.setattr(sys, "argv", ["sphinx-build", "-b", "html", "docs", "out"])
+    sys.modules.pop("mcttool.__main__", None)
+    importlib.import_module("mcttool.__main__")
+    assert capsys.readouterr().err == ""
+
+
 def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
     """The refused outputs are written with --force (the refusal is not a dead end)."""
     monkeypatch.chdir(tmp_path)
