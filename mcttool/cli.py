@@ -6,14 +6,17 @@ exactly one JSON object on stdout (progress and log lines go to stderr).
 
 One error path: bad input and unreadable or unwritable files end as one line
 ``mcttool CMD: error: ...`` on stderr and exit code 1, argument errors included; Ctrl-C ends as
-one line and exit code 130; anything else is a bug and ends as one line naming the exception,
-exit code 3. ``--debug`` re-raises instead, with the traceback.
+one line and exit code 130; a reader that closes the pipe early (``mcttool ... | head``) ends it
+silently with 141 (128 + SIGPIPE, as a shell reports a tool killed by the signal); anything else
+is a bug and ends as one line naming the exception, exit code 3. ``--debug`` re-raises instead,
+with the traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from mcttool.cli_util import InputError
@@ -28,7 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 #: Exit codes (documented in docs/cli.md).
-EXIT_OK, EXIT_INPUT, EXIT_BUG, EXIT_INTERRUPTED = 0, 1, 3, 130
+EXIT_OK, EXIT_INPUT, EXIT_BUG, EXIT_INTERRUPTED, EXIT_PIPE = 0, 1, 3, 130, 141
 
 #: What bad input and I/O raise once it reaches the command line: a value out of range, a missing
 #: or unreadable file (the readers turn a file's own parsing errors into ``ValueError`` naming
@@ -89,6 +92,20 @@ def _command_name(args: argparse.Namespace) -> str:
     return " ".join(w for w in words if w)
 
 
+def _silence_stdout() -> None:
+    """Point stdout at the null device, so that the interpreter's final flush of what is still
+    buffered for a closed pipe does not fail a second time."""
+    try:
+        sys.stdout.flush()
+    except (BrokenPipeError, OSError, ValueError):
+        pass
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass    # a stdout without a file descriptor (a test's capture) needs nothing
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mcttool`` command; returns the process exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -110,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
         detail = f": {_one_line(exc)}" if str(exc) else ""
         print(f"{name}: interrupted{detail}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_PIPE
     except INPUT_ERRORS as exc:
         print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INPUT

@@ -696,6 +696,23 @@ def test_importing_the_module_entry_point_runs_nothing(monkeypatch, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_a_closed_pipe_ends_the_command_silently_with_141(monkeypatch, capsys):
+    """``mcttool ... --json | head``: the reader closing the pipe is not bad input; nothing is
+    printed and the exit code is the shell's 128 + SIGPIPE."""
+    import sys
+
+    class ClosedPipe:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["build", "--json"]) == 141
+    assert capsys.readouterr().err == ""
+
+
 def test_force_replaces_what_the_refusal_protects(tmp_path, monkeypatch):
     """The refused outputs are written with --force (the refusal is not a dead end)."""
     monkeypatch.chdir(tmp_path)
