@@ -40,6 +40,11 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+#: Velocity units a CSV input may be in (``--units``), and the shipped fields ``--default`` names.
+VELOCITY_UNITS = ("m/s", "cm/s", "mm/s", "kn", "ft/s")
+DEFAULT_FIELDS = ("summer", "winter", "low", "high")
+
+
 def _field_stats(field) -> dict:
     z = field.depths
     sp = field.speed
@@ -61,7 +66,7 @@ def _load_input(args):
                              "not both")
         return load_default_field(args.default)
     if not args.input:
-        raise ValueError("give an input file or --default low|high")
+        raise ValueError(f"give an input file or --default {'|'.join(DEFAULT_FIELDS)}")
     return _read_field(args.input, getattr(args, "units", None))
 
 
@@ -460,7 +465,7 @@ def _cmd_forecast(args) -> int:
 def _add_reader_options(p) -> None:
     p.add_argument("--instrument-depth", type=float, default=None,
                    help="transducer depth, m positive down (default: the record's, from pressure)")
-    p.add_argument("--units", choices=("m/s", "cm/s", "mm/s", "kn", "ft/s"), default=None,
+    p.add_argument("--units", choices=VELOCITY_UNITS, default=None,
                    help="velocity units of a CSV: m/s, cm/s, mm/s, kn, ft/s (default: header, m/s)")
     p.add_argument("--depth-units", choices=("m", "ft"), default=None,
                    help="depth units of a CSV (default: header, m)")
@@ -474,14 +479,12 @@ def _add_reader_options(p) -> None:
 
 def _add_input(p) -> None:
     p.add_argument("input", nargs="?", help="field file (.nc, .csv, .mat, ADCP instrument file)")
-    p.add_argument("--default", choices=("low", "high"), default=None,
-                   help="use the shipped synthetic default of this shear instead of a file")
-    _add_units(p)
-
-
-def _add_units(p) -> None:
-    p.add_argument("--units", choices=("m/s", "cm/s", "mm/s"), default="m/s",
-                   help="units of the velocities of a CSV input (other formats carry theirs)")
+    p.add_argument("--default", choices=DEFAULT_FIELDS, default=None,
+                   help="use a shipped field instead of a file: the Florida Current sections "
+                        "summer, winter or the separable low, high")
+    p.add_argument("--units", choices=VELOCITY_UNITS, default=None,
+                   help="velocity units of a CSV input: m/s, cm/s, mm/s, kn, ft/s (default: "
+                        "header, m/s; other formats carry theirs)")
 
 
 def register(subparsers) -> None:

@@ -515,6 +515,11 @@ CASES = [
                                    "--model", "gp_stub.json"], ["field.nc", "gp_stub.json"],
      ["input file (field.nc) or --default low, not both"]),
     ("fit-dt", ["ocean", "fit", "--default", "low", "--dt", "0"], [], ["--dt 0 s", "(0, inf)"]),
+    # fit and forecast take the units and the shipped fields that qc and describe take
+    ("fit-units-nc", ["ocean", "fit", "field.nc", "--units", "kn"], ["field.nc"],
+     ["--units kn", "CSV input only"]),
+    ("fit-dt-winter", ["ocean", "fit", "--default", "winter", "--dt", "0"], [],
+     ["--dt 0 s", "(0, inf)"]),
     ("fit-max-gap-alone", ["ocean", "fit", "--default", "low", "--max-gap", "-1"], [],
      ["--max-gap -1 s", "--dt"]),
     ("fit-max-gap", ["ocean", "fit", "--default", "low", "--dt", "600", "--max-gap", "nan"],
