@@ -268,7 +268,13 @@ def _cmd_calibrate(args) -> int:
     from mcttool.plant.calibrate import calibrate
     from mcttool.params import save_params
 
-    names = args.names.split(",") if args.names else None
+    names = None
+    if args.names is not None:
+        names = [n.strip() for n in args.names.split(",") if n.strip()]
+        if not names:
+            from mcttool.plant.calibrate import UNCERTAIN
+            raise InputError(f"--names {args.names!r} names no parameter; give a comma-separated "
+                             f"subset of {[u.name for u in UNCERTAIN]} (or omit it for all)")
     if args.max_nfev < 1:
         raise InputError(f"--max-nfev {args.max_nfev} must be >= 1")
     check_new_file(args.out, force=args.force)

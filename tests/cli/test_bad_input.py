@@ -185,6 +185,8 @@ CASES = [
     ("sim-out-under-file", ["simulate", "--out", "afile.txt/run.nc"], ["afile.txt"],
      ["afile.txt", "is a file, not a folder"]),
     ("calibrate-nfev", ["calibrate", "--max-nfev", "0"], [], ["--max-nfev 0"]),
+    ("calibrate-names-empty", ["calibrate", "--names", ""], [], ["--names ''", "J_spin"]),
+    ("calibrate-names-commas", ["calibrate", "--names", " , "], [], ["--names ' , '"]),
     ("calibrate-out-dir", ["calibrate", "--out", "dir"], ["dir/"], ["--out dir", "folder"]),
     # -- parameter files --------------------------------------------------------------------
     ("params-both", ["trim", "--params", "both.toml"], ["both.toml"],
