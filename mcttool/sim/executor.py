@@ -9,6 +9,7 @@ cluster needs no shared file system.
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import sys
@@ -78,11 +79,14 @@ def in_dask_worker() -> bool:
 
 
 def single_threaded() -> None:
-    """One torch thread in a Dask worker (the workers already fill the cores)."""
+    """One torch thread in a Dask worker (the workers already fill the cores), and the worker's
+    state machine quiet about the tasks a Ctrl-C cancels (one WARNING per cancelled task, which
+    would follow the command's one line)."""
     if in_dask_worker():
         import torch
 
         torch.set_num_threads(1)
+        logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
 
 
 def map_tasks(fn: Callable, args: Iterable[tuple], *, jobs: int = 1, scheduler: str | None = None,
@@ -119,6 +123,11 @@ def map_tasks(fn: Callable, args: Iterable[tuple], *, jobs: int = 1, scheduler: 
         _close(client, cluster, interrupted=sys.exc_info()[0] is not None)
 
 
+#: How long closing the Dask client, and then the local cluster, may take, s (a close that hangs
+#: must not keep a finished or interrupted command alive).
+CLOSE_TIMEOUT_S = 10.0
+
+
 def _close(client, cluster, interrupted: bool) -> None:
     """Close the client and the local cluster. A Ctrl-C during the close is held until both are
     closed and then raised (unless an exception is already on its way): an interrupted close
@@ -133,11 +142,23 @@ def _close(client, cluster, interrupted: bool) -> None:
 
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, hold) if main else None
+    # closing kills a worker still inside an interrupted run after 4 s, and the nanny (in this
+    # process) says so at WARNING: what the close is for, not news
+    nanny = logging.getLogger("distributed.nanny")
+    nanny_level = nanny.level
+    nanny.setLevel(logging.ERROR)
     try:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        for part in (client, cluster):
+            if part is None:
+                continue
+            try:
+                part.close(timeout=CLOSE_TIMEOUT_S)
+            except TimeoutError:     # asyncio's and distributed's TimeoutError are this one
+                print(f"warning: the Dask {type(part).__name__} did not close within "
+                      f"{CLOSE_TIMEOUT_S:g} s; its workers end with this process",
+                      file=sys.stderr)
     finally:
+        nanny.setLevel(nanny_level)
         if main:
             signal.signal(signal.SIGINT, previous)
     if held and not interrupted:

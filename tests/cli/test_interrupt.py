@@ -136,7 +136,9 @@ def test_ctrl_c_on_a_study_on_dask_workers_ends_in_one_line(tmp_path):
     scenario.write_text('profiles = ["low", "high"]\nplanners = ["fixed_50m", "oracle"]\n'
                         'forecaster = "noisy_truth"\nsolver = "daqp"\njobs = 2\n')
     target = tmp_path / "study"
-    proc = _start(["study", "paper", "--hours", "1", "--out", str(target), "--scenario",
+    # 4 h runs, two per worker: about 30 s of runs, so the Ctrl-C at 15 s comes while the
+    # workers are inside them (with 1 h runs a fast machine had finished them by then)
+    proc = _start(["study", "paper", "--hours", "4", "--out", str(target), "--scenario",
                    str(scenario)], tmp_path)
     time.sleep(15.0)                          # the cluster is up and the workers are running
     assert proc.poll() is None, proc.stderr.read()
@@ -144,8 +146,9 @@ def test_ctrl_c_on_a_study_on_dask_workers_ends_in_one_line(tmp_path):
     assert rc == 130, err
     assert took < INTERRUPT_LIMIT_S
     assert "Traceback" not in err
-    last = err.strip().splitlines()[-1]
-    assert last.startswith("mcttool study: interrupted"), err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    # interrupted inside the runs (no profile done), and the command's one line is all it says
+    assert len(lines) == 1 and lines[0].startswith("mcttool study: interrupted"), err
     assert not target.exists()                # nothing moved into place
     staged = tmp_path / "study.partial"
     if staged.exists():                       # marked, not left looking complete
