@@ -8,6 +8,7 @@ from scipy import stats
 from scipy.special import ive
 
 from mcttool.ocean.gp_components import _LaplaceRule, _combine, combine_components
+from speed_cases import SLACK_TO_STRONG
 
 # A rule with four times the shipped one's step density over a wider range (tau from 1e-18 to
 # 1e18): converged to ~1e-10 of the speed std (checked against the 40-digit values below).
@@ -120,13 +121,7 @@ def test_shipped_rule_is_converged_over_the_grid():
     assert np.max(error) < 0.1
 
 
-@pytest.mark.parametrize("case", [
-    (0.0, 0.3, 0.0, 0.1),           # slack water, unequal stds
-    (0.02, 0.3, -0.01, 0.1),        # near slack: |m| << s, where |(u, v)| has its kink
-    (0.3, 0.3, 0.2, 0.02),          # |m| ~ s, very unequal stds
-    (2.0, 0.05, 0.0, 0.02),         # far from slack: a strong flow
-    (-1.2, 0.01, 1.6, 0.2),         # far from slack, the uncertain component across the flow
-])
+@pytest.mark.parametrize("case", SLACK_TO_STRONG)
 def test_agrees_with_many_seeded_draws(case):
     n = 200_000
     mu, su, mv, sv = case

@@ -14,6 +14,7 @@ from scipy.special import ndtri
 
 from mcttool.ocean import gp_components as gc
 from mcttool.ocean.gp_components import ComponentForecast, combine_components, speed_quantiles
+from speed_cases import SLACK_TO_STRONG
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import speed_quantile_accuracy as study  # noqa: E402
@@ -71,11 +72,7 @@ def test_known_velocity_gives_its_speed():
 
 
 @pytest.mark.parametrize("case", [
-    (0.0, 0.3, 0.0, 0.1),           # slack water, unequal stds
-    (0.02, 0.3, -0.01, 0.1),        # near slack: |m| << s, where |(u, v)| has its kink
-    (0.3, 0.3, 0.2, 0.02),          # |m| ~ s, very unequal stds
-    (2.0, 0.05, 0.0, 0.02),         # far from slack: a strong flow
-    (-1.2, 0.01, 1.6, 0.2),         # far from slack, the uncertain component across the flow
+    *SLACK_TO_STRONG,
     (0.0, 0.3, 1.0, 0.01),          # the along-flow std 1/30 of the cross-flow one
 ])
 def test_agrees_with_many_seeded_draws(case):
