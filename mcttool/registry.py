@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import inspect
 import sys
 from pathlib import Path
 from typing import Callable
@@ -61,14 +62,21 @@ class Registry:
         The protocol in words, for the message of a part that lacks an attribute.
     call : str
         How a factory is called, for the message of a factory that cannot take the call.
+    given : tuple of str
+        The factory arguments the caller sets (``settings``, ``seed``, ...), which an
+        ``[options.NAME]`` table cannot.
+    positional : int
+        How many leading positional arguments the caller passes (whatever their names).
     """
 
     def __init__(self, kind: str, needs: tuple[str, ...] = (), protocol: str = "",
-                 call: str = ""):
+                 call: str = "", given: tuple[str, ...] = (), positional: int = 0):
         self.kind = kind
         self.needs = tuple(needs)
         self.protocol = protocol
         self.call = call
+        self.given = tuple(given)
+        self.positional = positional
         self._factories: dict[str, Callable] = {}
         self._shipped: frozenset = frozenset()     # set once mcttool's own parts are in
 
@@ -127,6 +135,39 @@ class Registry:
     def check(self, name: str) -> None:
         """Raise ValueError now if ``name`` cannot be resolved (before any work starts)."""
         self.get(name)
+
+    def option_names(self, name: str) -> tuple[str, ...] | None:
+        """The option keys the factory of ``name`` takes (an ``[options.NAME]`` table's), or
+        None when it takes any (``**options``) or its signature cannot be read.
+
+        A factory that forwards its options to a class names it in an ``options_of``
+        attribute (a callable returning the class or function), whose signature is read.
+        """
+        factory = self.get(name)
+        target = getattr(factory, "options_of", None)
+        try:
+            params = list(inspect.signature(target() if target else factory).parameters.values())
+        except (TypeError, ValueError):     # a builtin or C extension: nothing to read
+            return None
+        if any(p.kind is p.VAR_KEYWORD for p in params):
+            return None
+        named = [p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        passed = {p.name for p in named[:self.positional] if p.kind is p.POSITIONAL_OR_KEYWORD}
+        return tuple(p.name for p in named if p.name not in self.given and p.name not in passed)
+
+    def check_options(self, name: str, options: dict) -> None:
+        """Raise ValueError if ``options`` holds a key the factory of ``name`` does not take
+        (one the caller sets included), naming the keys it does take."""
+        allowed = self.option_names(name)
+        bad = sorted(set(options) & set(self.given))
+        if allowed is not None:
+            bad = sorted(set(bad) | (set(options) - set(allowed)))
+        if not bad:
+            return
+        takes = ("takes no options" if allowed == () else "takes any option but those"
+                 if allowed is None else f"takes {sorted(allowed)}")
+        given = f"; {sorted(self.given)} are set by the run" if set(bad) & set(self.given) else ""
+        raise ValueError(f"[options.{name}] key(s) {bad}: the {self.kind} {name!r} {takes}{given}")
 
 
 def resolve(path: str, kind: str = "part") -> Callable:
@@ -191,20 +232,21 @@ def part_sources(names) -> dict[str, str]:
 
 
 PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth",
-                    "factory(settings, **options)")
+                    "factory(settings, **options)", given=("settings",), positional=1)
 FORECASTERS = Registry("forecaster", ("forecast",),
                        "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast",
-                       "factory(field, *, seed, day, **options)")
+                       "factory(field, *, seed, day, **options)", given=("field", "seed", "day"), positional=1)
 CONTROLLERS = Registry("controller", ("Ts", "reset", "step", "diagnostics", "trim", "sensors"),
                        "Ts, reset(trim), step(measurement, t, reference), diagnostics(), trim "
-                       "and sensors", "factory(params, *, mpc, **options)")
+                       "and sensors", "factory(params, *, mpc, **options)",
+                       given=("params", "mpc"), positional=1)
 FIELDS = Registry("field", ("times_s", "depths", "speed_at", "direction_at"),
                   "times_s, depths, speed_at(t, z) and direction_at(t, z)",
                   "factory(**options)")
 
 
 # -- the shipped parts ---------------------------------------------------------------------------
-def _dqn(settings, model: str | None = None, **_):
+def _dqn(settings, model: str | None = None):
     from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
 
     planner = DQNPlanner.load(model or DEFAULT_MODEL)
@@ -213,7 +255,7 @@ def _dqn(settings, model: str | None = None, **_):
 
 
 def _fixed(depth_m: float):
-    def make(settings, **_):
+    def make(settings):
         from mcttool.planning.planners import FixedDepthPlanner
 
         return FixedDepthPlanner(depth_m, settings)
@@ -221,8 +263,12 @@ def _fixed(depth_m: float):
 
 
 def _planner_class(module: str, cls: str):
+    def target():
+        return getattr(importlib.import_module(module), cls)
+
     def make(settings, **options):
-        return getattr(importlib.import_module(module), cls)(settings, **options)
+        return target()(settings, **options)
+    make.options_of = target
     return make
 
 
@@ -245,7 +291,7 @@ def _train_days(field, day: int | None) -> tuple[float, float]:
 
 
 @FORECASTERS.register("gp")
-def _gp(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True, **_):
+def _gp(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True):
     from mcttool.planning.gp_adapter import gp_forecaster_factory
 
     return gp_forecaster_factory(seed, train_days=_train_days(field, day),
@@ -253,7 +299,7 @@ def _gp(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True,
 
 
 @FORECASTERS.register("gp_uv")
-def _gp_uv(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True, **_):
+def _gp_uv(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = True):
     from mcttool.planning.gp_adapter import component_gp_forecaster_factory
 
     return component_gp_forecaster_factory(seed, train_days=_train_days(field, day),
@@ -261,8 +307,8 @@ def _gp_uv(field, *, seed: int = 0, day: int | None = None, fit_cache: bool = Tr
 
 
 @FORECASTERS.register("noisy_truth")
-def _noisy_truth(field, *, seed: int = 0, day: int | None = None, noise_fraction: float = 0.05,
-                 **_):
+def _noisy_truth(field, *, seed: int = 0, day: int | None = None,
+                 noise_fraction: float = 0.05):
     from mcttool.planning.env import noisy_truth_factory
 
     return noisy_truth_factory(noise_fraction, seed)(field)
@@ -275,6 +321,10 @@ def _persistence(field, *, seed: int = 0, day: int | None = None, **options):
     return PersistenceForecaster(field, **options)
 
 
+_persistence.options_of = lambda: importlib.import_module(
+    "mcttool.planning.forecast").PersistenceForecaster
+
+
 @CONTROLLERS.register("tracking")
 def _tracking(params, *, mpc: dict | None = None, **options):
     from mcttool.sim.controller import TrackingController
@@ -282,8 +332,12 @@ def _tracking(params, *, mpc: dict | None = None, **options):
     return TrackingController.from_params(params, mpc=mpc, **options)
 
 
+_tracking.options_of = lambda: importlib.import_module(
+    "mcttool.sim.controller").TrackingController.from_params
+
+
 def _default_field(name: str):
-    def make(**_):
+    def make():
         from mcttool.planning.data import load_default_speed_fields
 
         return load_default_speed_fields((name,))[name]

@@ -248,7 +248,8 @@ def register(sub) -> None:
     register_calibrate(sub)
 
     p = sub.add_parser("study", help="the paper's study (or the design-point trim/linearization)")
-    p.add_argument("which", nargs="?", default="paper", choices=("paper", "design-point"))
+    p.add_argument("which", nargs="?", default="paper", choices=("paper", "design-point"),
+                   metavar="STUDY", help="paper (default: the paper's study) or design-point")
     p.add_argument("--hours", type=float, default=None, help="length of each run, h (24)")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML overriding defaults")
     p.add_argument("--out", type=Path, default=None,

@@ -272,6 +272,8 @@ class StudyConfig:
             if name not in known and not registry.is_import_path(name):
                 raise ValueError(f"[options.{name}] names no part: not one of {sorted(known)} "
                                  "and not an import path 'package.module:attr'")
+            for reg in self._registries_of(name, data):
+                reg.check_options(name, self.options_for(name))
         keys = {"supervisor": [f.name for f in dataclasses.fields(SupervisorSettings)],
                 "turbulence": ["intensity"], "depth_floor": ["table"]}
         for name, allowed in keys.items():
@@ -289,6 +291,20 @@ class StudyConfig:
         if table is not None and not (isinstance(table, str) and Path(table).is_file()):
             raise ValueError(f"[options.depth_floor]: table = {table!r}: no such response-table "
                              "file")
+
+    def _registries_of(self, name: str, data: dict) -> list:
+        """The registries whose part ``name`` is: a registered name in each that has it, an
+        import path in the roles this study gives it (a data profile in none)."""
+        if name in data:
+            return []
+        if not registry.is_import_path(name):
+            return [r for r in (registry.PLANNERS, registry.FORECASTERS, registry.CONTROLLERS,
+                                registry.FIELDS) if name in r.names()]
+        roles = ((registry.PLANNERS, name in self.planners),
+                 (registry.FORECASTERS, name == self.forecaster),
+                 (registry.CONTROLLERS, name == self.controller),
+                 (registry.FIELDS, name in self.profiles))
+        return [r for r, used in roles if used]
 
     def _check_ranges(self) -> None:
         """Ranges of the settings the checks above leave open (before any work starts)."""

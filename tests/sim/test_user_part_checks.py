@@ -486,3 +486,47 @@ def test_a_name_registered_here_is_refused_for_dask_workers(monkeypatch, tmp_pat
         run_sweep(load_spec(spec), tmp_path / "sweep")
     assert not (tmp_path / "sweep").exists()
     assert not registry.PLANNERS.process_local("fixed_50m")
+
+
+class StrictPlanner:
+    """A user's planner whose options are named (no ``**kwargs``)."""
+
+    def __init__(self, settings, depth_m=50.0):
+        self.depth_m = depth_m
+
+    def plan(self, t_s, depth_m, forecast):
+        return self.depth_m
+
+
+def test_the_shipped_parts_state_their_options():
+    """What an ``[options.NAME]`` table may hold is read from each factory's signature; the
+    arguments a run sets itself are not among them."""
+    assert registry.FORECASTERS.option_names("gp") == ("fit_cache",)
+    assert registry.FORECASTERS.option_names("persistence") == ("min_history_s", "min_std",
+                                                                "smooth_s")
+    assert registry.PLANNERS.option_names("dqn") == ("model",)
+    assert registry.PLANNERS.option_names("fixed_50m") == ()
+    assert "horizon_steps" in registry.PLANNERS.option_names("rh_dp")
+    assert "design_depth" in registry.CONTROLLERS.option_names("tracking")
+    assert registry.FIELDS.option_names("winter") == ()
+    # a factory that takes **options states nothing to check against
+    assert registry.PLANNERS.option_names(f"{HERE}:HoldPlanner") is None
+
+
+def test_an_options_table_is_checked_against_the_part_that_uses_it():
+    """A misspelt key of a shipped or a user's part is refused before any run; a user's
+    factory that takes ``**options`` gets whatever its table holds."""
+    from mcttool.sim.study import StudyConfig
+
+    strict = f"{HERE}:StrictPlanner"
+    StudyConfig(hours=1.0, profiles=("winter",), planners=(strict,),
+                options={strict: {"depth_m": 45.0}})
+    with pytest.raises(ValueError, match=r"\['dpeth_m'\]: the planner '.*StrictPlanner' takes "
+                                         r"\['depth_m'\]"):
+        StudyConfig(hours=1.0, profiles=("winter",), planners=(strict,),
+                    options={strict: {"dpeth_m": 45.0}})
+    loose = f"{HERE}:HoldPlanner"
+    StudyConfig(hours=1.0, profiles=("winter",), planners=(loose,),
+                options={loose: {"anything": 1}})
+    with pytest.raises(ValueError, match=r"\[options.tracking\] key\(s\) \['mpc'\]"):
+        StudyConfig(hours=1.0, profiles=("winter",), options={"tracking": {"mpc": {}}})
