@@ -336,7 +336,7 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     x0 = plant.expand_state(start.x_eq, start.e_eq, nodes_guess=start.nodes[1:-1].ravel())
     steps_per_plan = int(round(plan_settings.t_p_s / controller.Ts))
     floor = None
-    if config.depth_floor and env.sea is not None:
+    if config.depth_floor and getattr(env, "sea", None) is not None:
         from mcttool.sim.response import DepthFloor
 
         ti = turbulence_options(config)["intensity"] if config.turbulence else None
@@ -367,10 +367,13 @@ def turbulence_options(config) -> dict:
 def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: float, Ts: float,
                       plant):
     """The plant's ocean of a run: the true field's profile, the configured turbulence
-    (resolved to the loop's Nyquist frequency ``1 / (2 Ts)``) and sea state."""
-    from mcttool.sim.environment import OceanEnvironment, Turbulence
+    (resolved to the loop's Nyquist frequency ``1 / (2 Ts)``) and sea state; or, with
+    ``plant_environment = "linear"``, the 3-vector at the turbine."""
+    from mcttool.sim.environment import FieldEnvironment, OceanEnvironment, Turbulence
     from mcttool.sim.sea_states import check_resolvable, sea_schedule
 
+    if config.plant_environment == "linear":    # StudyConfig: calm and without turbulence
+        return FieldEnvironment(truth, z_anchor)
     sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)

@@ -51,6 +51,8 @@ PROFILES = ("summer", "winter")
 EMBEDDED = ("summer", "winter", "low", "high")
 #: ``[options.NAME]`` tables of the run itself rather than of a named part (mcttool.sim.run).
 RUN_OPTIONS = ("supervisor", "turbulence", "depth_floor")
+#: What the plant may be given of the current (StudyConfig.plant_environment).
+PLANT_ENVIRONMENTS = ("profile", "linear")
 
 
 @dataclass(frozen=True)
@@ -139,6 +141,12 @@ class StudyConfig:
         The supervisor reads the run's forecaster (the planner's) at the turbine's depth and
         moves the tanks ahead of a forecast change of the current (its ``anticipate``
         action); off: it acts on the depth and pitch only.
+    plant_environment : str
+        What the plant is given of the current: ``"profile"`` (default) the field's speed and
+        direction at every load point's depth, with the waves and turbulence; ``"linear"``
+        the paper's ``[U_c, dU_dz, chi_c]`` at the turbine, a line through the profile there
+        (:class:`mcttool.sim.environment.FieldEnvironment`), which carries neither, so it
+        needs ``sea_state = "calm"`` and no turbulence.
     """
 
     hours: float = 24.0
@@ -165,6 +173,7 @@ class StudyConfig:
     depth_floor: bool = True
     plant_substep_s: float = 0.1
     anticipate: bool = True
+    plant_environment: str = "profile"
 
     def options_for(self, name: str) -> dict:
         """Keyword options of the part ``name`` (the ``[options.NAME]`` table)."""
@@ -252,6 +261,13 @@ class StudyConfig:
         if self.sea_state not in SEA_STATE_NAMES:
             raise ValueError(f"sea_state {self.sea_state!r} is not one of "
                              f"{', '.join(SEA_STATE_NAMES)}")
+        if self.plant_environment not in PLANT_ENVIRONMENTS:
+            raise ValueError(f"plant_environment {self.plant_environment!r} is not one of "
+                             f"{', '.join(PLANT_ENVIRONMENTS)}")
+        if self.plant_environment == "linear" and (self.sea_state != "calm" or self.turbulence):
+            raise ValueError(f"plant_environment 'linear' carries no waves or turbulence: it "
+                             f"needs sea_state = 'calm' (got {self.sea_state!r}) and turbulence "
+                             f"= false (got {str(self.turbulence).lower()})")
         for profile, path in data.items():
             _check_data_record(path, profile, self)
 
