@@ -176,7 +176,9 @@ def check_fields(config, params=None, built: dict | None = None,
     # the planners plan over the run's hours (run_one: PlanningSettings.for_hours), so the
     # oracle's DP reads the field from the start to the end of the run and no further: the
     # hours the checks below ask for
-    _planning_settings(params, planning).for_hours(config.hours)
+    settings = _planning_settings(params, planning).for_hours(config.hours)
+    if "Ts" in (config.mpc or {}):
+        samples_per_plan(config.mpc["Ts"], settings.t_p_s, "mpc.Ts")
     reach = _reach_of(params, planning)
     built = {} if built is None else built
     for profile in config.profiles:
@@ -334,7 +336,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     start = trim_point(e0[0], depth=config.start_depth_m, shear=e0[1], direction=e0[2],
                        params=turbine)
     x0 = plant.expand_state(start.x_eq, start.e_eq, nodes_guess=start.nodes[1:-1].ravel())
-    steps_per_plan = int(round(plan_settings.t_p_s / controller.Ts))
+    steps_per_plan = samples_per_plan(controller.Ts, plan_settings.t_p_s,
+                                      f"controller {config.controller!r} sample time Ts")
     floor = None
     if config.depth_floor and env.sea is not None:
         from mcttool.sim.response import DepthFloor
@@ -378,6 +381,22 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)
+
+
+def samples_per_plan(Ts: float, t_p_s: float, what: str = "Ts") -> int:
+    """Controller samples of ``Ts`` s in one planning step of ``t_p_s`` s.
+
+    Raises
+    ------
+    ValueError
+        ``Ts`` does not divide ``t_p_s``: the planner would be asked at instants drifting away
+        from its planning grid (``round(t_p_s / Ts) * Ts`` instead of ``t_p_s``).
+    """
+    n = int(round(t_p_s / Ts)) if np.isfinite(Ts) and Ts > 0 else 0
+    if n < 1 or abs(n * Ts - t_p_s) > 1e-6 * t_p_s:
+        raise ValueError(f"{what} = {Ts:g} s must divide the planning step of {t_p_s:g} s "
+                         f"into whole samples (allowed: {t_p_s:g} s / n, e.g. 2 s)")
+    return n
 
 
 def _whole_plans(hours: float, settings) -> float:

@@ -105,6 +105,7 @@ FILES = {
     "opt_table.toml": '[options.depth_floor]\ntable = "mine.json"\n',
     "mpc_len.toml": "mpc = { r_delta = [1.0] }\n",
     "mpc_type.toml": 'mpc = { depth_rate_max = "fast" }\n',
+    "mpc_ts.toml": QUICK + "mpc = { Ts = 7.0 }\n",
     "quick.toml": QUICK,
     "sw_ok.toml": PLANNER_SWEEP + "[grid]\nseed = [1, 2]\n",
     "sw_seed.toml": PLANNER_SWEEP + "[grid]\nseed = [1.5, 2.5]\n",
@@ -274,6 +275,9 @@ CASES = [
      ["r_delta = [1.0]", "3 finite numbers >= 0"]),
     ("study-mpc-type", ["study", "--scenario", "mpc_type.toml"], ["mpc_type.toml"],
      ["depth_rate_max = 'fast'", "number"]),
+    # a sample time that does not divide the 1 h planning step would replan every 514 x 7 s
+    ("study-mpc-ts", ["study", "--scenario", "mpc_ts.toml", "--hours", "7"], ["mpc_ts.toml"],
+     ["mpc.Ts = 7 s", "must divide the planning step of 3600 s"]),
     ("study-scenario-missing", ["study", "--scenario", "nothere.toml"], [], ["nothere.toml"]),
     ("study-out-file", ["study", "--out", "afile.txt", "--scenario", "quick.toml"],
      ["afile.txt", "quick.toml"], ["--out afile.txt", "is a file"]),
