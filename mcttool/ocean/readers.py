@@ -394,10 +394,13 @@ def read_winadcp_mat(path, utc_offset_h: float = WINADCP_UTC_OFFSET_H, repair: b
     east = np.asarray(m["SerEmmpersec"], float) / 1000.0
     north = np.asarray(m["SerNmmpersec"], float) / 1000.0
     n_bins = east.shape[1]
-    speed = (np.asarray(m["SerMagmmpersec"], float) / 1000.0 if "SerMagmmpersec" in m
-             else np.hypot(east, north))
-    for arr in (east, north, speed):       # WinADCP writes -32768 for bad values
+    for arr in (east, north):              # WinADCP writes -32768 for bad values
         arr[np.isclose(arr, -32.768)] = np.nan
+    if "SerMagmmpersec" in m:
+        speed = np.asarray(m["SerMagmmpersec"], float) / 1000.0
+        speed[np.isclose(speed, -32.768)] = np.nan
+    else:                                  # after the markers: no magnitude of a marker
+        speed = np.hypot(east, north)
     inst_depth = np.asarray(m["AnDepthmm"], float).reshape(-1) / 1000.0
     k = np.arange(1, n_bins + 1)
     bin1 = float(np.asarray(m["RDIBin1Mid"]).reshape(-1)[0])

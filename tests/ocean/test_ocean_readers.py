@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
-from scipy.io import savemat
+from scipy.io import loadmat, savemat
 
 from mcttool.ocean import CurrentField
 from mcttool.ocean.qc import QCSettings, quality_control
@@ -139,6 +139,25 @@ def test_winadcp_mat_units_depths_and_utc(tmp_path):
     j = int(np.argmin(np.abs(f.depths - 392.0)))
     assert f.speed[0, j] == pytest.approx(1.508, abs=1e-9)  # mm/s -> m/s
     assert f.ds["bin"].values[j] == 1
+
+
+def test_winadcp_bad_value_marker_is_missing_speed_without_a_magnitude_field(tmp_path):
+    # an export without SerMagmmpersec: the speed is |(E, N)|, and a cell whose E or N is
+    # WinADCP's -32768 mm/s marker has no speed (not |(-32.768, N)| ~ 33 m/s)
+    path, depth = _winadcp(tmp_path)
+    m = loadmat(path)
+    m = {k: v for k, v in m.items() if not k.startswith("__") and k != "SerMagmmpersec"}
+    m["SerEmmpersec"][3, 7] = -32768.0
+    m["SerNmmpersec"][4, 9] = -32768.0
+    savemat(path, m)
+    f = read_winadcp_mat(path)
+    for i, b in ((3, 7), (4, 9)):
+        j = int(np.argmin(np.abs(f.depths - depth[b])))
+        assert np.isnan(f.ds["east"].values[i, j]) or np.isnan(f.ds["north"].values[i, j])
+        assert np.isnan(f.speed[i, j])
+    assert np.nanmax(f.speed) < 3.0
+    j = int(np.argmin(np.abs(f.depths - 392.0)))
+    assert f.speed[0, j] == pytest.approx(1.508, abs=1e-9)   # the magnitude of (E, N)
 
 
 def test_qc_rules_count_exactly_what_was_planted(tmp_path):
