@@ -27,6 +27,7 @@ frame, whose X axis is the mooring axis.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -139,7 +140,8 @@ def _in_plant_frame(s: SeaState, axis_rad: float) -> SeaState:
     if s.calm or axis_rad == 0.0:
         return s
     rel = float(np.mod(s.direction_deg - np.degrees(axis_rad), 360.0))
-    return SeaState(s.hs, 0.0 if rel >= 360.0 else rel, seed=s.seed)
+    # only the direction turns: the spectrum, the spreading and the phases are the state's
+    return dataclasses.replace(s, direction_deg=0.0 if rel >= 360.0 else rel)
 
 
 def sea_schedule(name: str, *, seed: int = 0, t0_s: float = 0.0,

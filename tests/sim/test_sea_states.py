@@ -55,6 +55,15 @@ def test_mooring_frame_turns_the_direction():
     assert sched.at(0.0, axis_rad=np.radians(100.0)).direction_deg == pytest.approx(350.0)
 
 
+def test_mooring_frame_keeps_the_spectrum_and_spreading_of_the_state():
+    state = SeaState(2.0, 80.0, seed=7, n_freq=20, omega_min=0.3, omega_max=1.5, n_dir=3,
+                     spread_deg=45.0, s=10.0)
+    rel = ss.SeaSchedule((state,)).at(0.0, axis_rad=np.radians(30.0))
+    assert rel.direction_deg == pytest.approx(50.0)
+    for name in ("hs", "seed", "n_freq", "omega_min", "omega_max", "n_dir", "spread_deg", "s"):
+        assert getattr(rel, name) == getattr(state, name), name
+
+
 def test_turbulence_level_is_the_reference_spectrum_in_the_band():
     turb = Turbulence(seed=4, f_high_hz=0.25)
     lo, hi = TURBULENCE_BAND_HZ
