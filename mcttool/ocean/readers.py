@@ -65,12 +65,28 @@ def _to_m_s(values: np.ndarray, units: str | None, name: str) -> np.ndarray:
     raise ValueError(f"{name} has units {units!r}; expected m/s, cm/s or mm/s")
 
 
+#: Depth units of a NetCDF depth coordinate, m per unit (no ``units`` attribute: m).
+_NETCDF_DEPTH_UNITS = {"m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
+                       "ft": 0.3048, "feet": 0.3048, "foot": 0.3048}
+
+
+def _depth_scale(units, name: str, path) -> float:
+    """m per unit of a depth coordinate's ``units`` attribute (None: m)."""
+    if units is None:
+        return 1.0
+    scale = _NETCDF_DEPTH_UNITS.get(str(units).strip().lower())
+    if scale is None:
+        raise ValueError(f"{path}: depth coordinate {name!r} has units {units!r}; expected "
+                         f"one of {sorted(_NETCDF_DEPTH_UNITS)}")
+    return scale
+
+
 def read_netcdf(path, repair: bool = False, site_latitude: float | None = None) -> CurrentField:
     """Read a CF-style NetCDF with dims (time, depth).
 
     Variables are found by name or CF ``standard_name`` (``sea_water_speed``, eastward/northward
     velocity). Speed is computed from east/north when absent. A ``depth`` coordinate with
-    ``positive = "up"`` (height) is converted to depth positive down.
+    ``positive = "up"`` (height) is converted to depth positive down, one in ``ft`` to m.
 
     Parameters
     ----------
@@ -113,7 +129,8 @@ def read_netcdf(path, repair: bool = False, site_latitude: float | None = None) 
     speed = grab(sname) if sname is not None else np.hypot(east, north)
     qc = (np.asarray(ds["qc_mask"].transpose(tname, zname).values) if "qc_mask" in ds else None)
     times = np.asarray(ds[tname].values)
-    depths = np.asarray(ds[zname].values, float)
+    depths = np.asarray(ds[zname].values, float) * _depth_scale(ds[zname].attrs.get("units"),
+                                                                 zname, path)
     if ds[zname].attrs.get("positive", "down") == "up":
         warnings.warn(f"{path}: {zname!r} is height (positive up); converted {depths.size} "
                       "values to depth positive down", stacklevel=2)

@@ -92,6 +92,19 @@ def test_netcdf_height_is_converted_with_warning_and_fake_nc_rejected(tmp_path):
         read_any(tmp_path / "x.txt")
 
 
+def test_netcdf_depth_in_feet_is_converted_and_other_units_refused(tmp_path):
+    f = _small_field()
+    ds = f.ds.assign_coords(depth=f.ds["depth"].values / 0.3048)
+    ds["depth"].attrs = {"units": "ft", "positive": "down"}
+    ds.to_netcdf(tmp_path / "ft.nc")
+    g = read_netcdf(tmp_path / "ft.nc")
+    np.testing.assert_allclose(g.depths, f.depths)          # 164 ft read as 50 m, not 164 m
+    ds["depth"].attrs = {"units": "fathoms", "positive": "down"}
+    ds.to_netcdf(tmp_path / "fathoms.nc")
+    with pytest.raises(ValueError, match="depth coordinate 'depth' has units 'fathoms'"):
+        read_netcdf(tmp_path / "fathoms.nc")
+
+
 # ------------------------------------------------------------------------------ WinADCP .mat
 N_ENS, N_BINS = 40, 78
 
