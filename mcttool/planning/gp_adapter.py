@@ -24,7 +24,8 @@ GP_DEPTH_RANGE_M = (0.0, 250.0)
 
 def current_field_of(speed_field: SpeedField, components: bool = False):
     """A :class:`mcttool.ocean.CurrentField` holding a SpeedField's speeds (and, with
-    ``components``, its east and north velocities, m/s, from the speed and direction)."""
+    ``components``, its east and north velocities, m/s, from the speed and direction), at the
+    SpeedField's site (its ``site_latitude`` sets the GP's inertial period)."""
     from mcttool.ocean import CurrentField
 
     start = np.datetime64(speed_field.attrs.get("start_time", "2017-09-07T00:00:00"), "s")
@@ -36,8 +37,10 @@ def current_field_of(speed_field: SpeedField, components: bool = False):
                              "GP forecaster ('gp_uv') needs the current's direction (use 'gp')")
         east = speed_field.speed * np.sin(speed_field.direction)
         north = speed_field.speed * np.cos(speed_field.direction)
+    site = {k: speed_field.attrs[k] for k in ("site_latitude", "site_longitude")
+            if k in speed_field.attrs}
     return CurrentField.from_arrays(times, speed_field.depths, speed_field.speed, east=east,
-                                    north=north, attrs={"name": speed_field.name})
+                                    north=north, attrs={"name": speed_field.name, **site})
 
 
 class GPForecaster:

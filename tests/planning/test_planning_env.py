@@ -253,6 +253,21 @@ def test_gp_sample_episodes_are_seeded_and_pass_the_checker():
     assert env.episode.field.speed.shape[1] == SMALL.depths.size
 
 
+def test_the_gp_forecasters_field_is_at_the_records_site():
+    # a record's site latitude sets the GP's inertial period: the field the GP forecasters fit
+    # keeps it (was: the Florida mooring's 26.094 N for every record)
+    from mcttool.planning.gp_adapter import current_field_of
+
+    f = shear_field(days=1.0, seed=2)
+    at_45n = SpeedField(f.times_s, f.depths, f.speed, attrs={"site_latitude": 45.0,
+                                                              "site_longitude": -60.0},
+                        direction=np.full(f.speed.shape, 0.3))
+    for components in (False, True):
+        cf = current_field_of(at_45n, components=components)
+        assert cf.latitude == 45.0
+        assert cf.ds.attrs["site_longitude"] == -60.0
+
+
 def test_gp_forecaster_is_fitted_on_training_days_and_causal():
     pytest.importorskip("mcttool.ocean.gp")
     from mcttool.planning.gp_adapter import fit_gp, GPForecaster, current_field_of
