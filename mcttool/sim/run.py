@@ -278,7 +278,7 @@ def check_record(cf, config, reach: tuple[float, float]) -> None:
     coverage.check_complete(cf, *reach)
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
     coverage.check_run_length(cf, t0_s, config.hours, config.truth_lowpass_s)
-    if config.forecaster == "gp":
+    if config.forecaster in ("gp", "gp_uv"):    # both fit on the days before, at the site
         coverage.check_training_days(cf, 0.0, float(config.day))
         coverage.check_site_latitude(cf)
         coverage.warn_gp_time_scales(cf, float(config.day), horizon_s=config.hours * 3600.0)

@@ -33,6 +33,17 @@ def _field_nc(path: Path, seconds: float = 3 * 86400.0) -> None:
     CurrentField(ds).to_netcdf(path)
 
 
+def _no_latitude_nc(path: Path) -> None:
+    """A field whose record does not say where it was taken (site_latitude NaN)."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds.attrs["site_latitude"] = float("nan")
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -92,6 +103,8 @@ FILES = {
     "data_missing.toml": 'profiles = ["site"]\ndata = { site = "missing.nc" }\n',
     "data_short.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "short.nc" }\n',
     "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
+    "data_nolat_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
+                          'planners = ["fixed_50m"]\ndata = { site = "nolat.nc" }\n',
     "model_missing.toml": 'model = "missing.zip"\n',
     "forecaster.toml": 'forecaster = "crystal ball"\n',
     "lowpass_bool.toml": "truth_lowpass_s = true\n",
@@ -130,6 +143,7 @@ FILES = {
     "empty.nc": b"",
     "text.nc": "hello\n",
     "trunc.nc": _truncated_nc,
+    "nolat.nc": _no_latitude_nc,
     "short.nc": _ten_second_nc,
     "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
     "cms.csv": "time,depth,speed\n2020-01-01T00:00,10,120\n2020-01-01T00:10,10,130\n",
@@ -248,6 +262,9 @@ CASES = [
      ["data_short.toml", "short.nc"], ["short.nc", "record spans 0..0.1667 h", "needs up to 48 h"]),
     ("study-data-trunc", ["study", "--scenario", "data_trunc.toml"],
      ["data_trunc.toml", "trunc.nc"], ["trunc.nc", "could not be read"]),
+    # the two-component GP, like the speed GP, needs the site's latitude (inertial period)
+    ("study-data-latitude-uv", ["study", "--scenario", "data_nolat_uv.toml"],
+     ["data_nolat_uv.toml", "nolat.nc"], ["nolat.nc", "site latitude is unknown"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
      ["missing.zip"]),
     ("study-forecaster", ["study", "--scenario", "forecaster.toml"], ["forecaster.toml"],
