@@ -269,6 +269,16 @@ def check_field_covers(field, name: str, config, reach: tuple[float, float]) -> 
                          f"{field.times_s[-1] / 3600:.4g} h; a {config.hours:g} h run from day "
                          f"{config.day} hour {config.start_hour:g} needs {t0_s / 3600:.4g}.."
                          f"{end_s / 3600:.4g} h")
+    _check_direction(getattr(field, "direction", None) is not None, config)
+
+
+def _check_direction(has_direction: bool, config) -> None:
+    """The two-component GP fits the east and north velocities: refuse a field without them
+    before any run (its fit would fail in every run of the profile)."""
+    if config.forecaster == "gp_uv" and not has_direction:
+        raise ValueError("the field has no direction (finite east and north velocities at "
+                         "every cell); the two-component GP forecaster 'gp_uv' needs it (use "
+                         "'gp')")
 
 
 def check_record(cf, config, reach: tuple[float, float]) -> None:
@@ -282,6 +292,9 @@ def check_record(cf, config, reach: tuple[float, float]) -> None:
         coverage.check_training_days(cf, 0.0, float(config.day))
         coverage.check_site_latitude(cf)
         coverage.warn_gp_time_scales(cf, float(config.day), horizon_s=config.hours * 3600.0)
+    ds = cf.ds      # the direction SpeedField.from_current_field gives the runs
+    _check_direction("east" in ds and "north" in ds and bool(np.isfinite(ds["east"].values).all()
+                     and np.isfinite(ds["north"].values).all()), config)
 
 
 def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts | None = None,

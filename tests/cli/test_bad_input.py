@@ -103,6 +103,8 @@ FILES = {
     "data_missing.toml": 'profiles = ["site"]\ndata = { site = "missing.nc" }\n',
     "data_short.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "short.nc" }\n',
     "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
+    "data_speed_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
+                          'planners = ["fixed_50m"]\ndata = { site = "field.nc" }\n',
     "data_nolat_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
                           'planners = ["fixed_50m"]\ndata = { site = "nolat.nc" }\n',
     "model_missing.toml": 'model = "missing.zip"\n',
@@ -265,6 +267,8 @@ CASES = [
     # the two-component GP, like the speed GP, needs the site's latitude (inertial period)
     ("study-data-latitude-uv", ["study", "--scenario", "data_nolat_uv.toml"],
      ["data_nolat_uv.toml", "nolat.nc"], ["nolat.nc", "site latitude is unknown"]),
+    ("study-data-direction-uv", ["study", "--scenario", "data_speed_uv.toml"],
+     ["data_speed_uv.toml", "field.nc"], ["field.nc", "has no direction", "'gp_uv'"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
      ["missing.zip"]),
     ("study-forecaster", ["study", "--scenario", "forecaster.toml"], ["forecaster.toml"],
