@@ -191,6 +191,10 @@ def _check_controller(args) -> None:
 
 def _check_sea_state_options(args) -> None:
     """The sea-state options: refused on another scenario (they would be ignored), in range."""
+    if args.scenario == "sea-state" and args.perturb is not None:
+        # run_sea_state builds its plant from the nominal trim: the factor would be ignored
+        raise InputError(f"--perturb {args.perturb:g} applies to step-down, step-up, ramp and "
+                         "current-change; the sea-state scenario runs the nominal plant")
     if args.scenario != "sea-state":
         for option, name in _SEA_STATE_OPTIONS:
             if getattr(args, name) not in (None, False):

@@ -446,6 +446,8 @@ CASES = [
      ["--controller 'x:y' applies to step-down", "the sea-state scenario runs 'tracking'"]),
     ("track-seed", ["track", "--scenario", "step-down", "--seed", "-1"], [],
      ["--seed -1", "[0, 2**32 - 1]"]),
+    ("track-perturb-sea", ["track", "--scenario", "sea-state", "--perturb", "1.2",
+                           "--duration", "200"], [], ["--perturb 1.2", "sea-state scenario"]),
     ("track-hs-scenario", ["track", "--scenario", "step-down", "--hs", "2"], [],
      ["--hs", "sea-state scenario", "'step-down'"]),
     ("track-depth-scenario", ["track", "--scenario", "step-up", "--depth", "60"], [],
