@@ -81,6 +81,12 @@ def prepare(dqn: DQNPlanner, forecaster: str | None, noise_fraction: float | Non
     """Forecasters on every field (the model's training forecaster unless one is named)."""
     meta = dqn.metadata.get("dqn_settings", {})
     kind = forecaster or meta.get("forecaster", "noisy_truth")
+    if noise_fraction is not None and kind != "noisy_truth":
+        # only the noisy-truth forecaster has a noise fraction: it would be ignored
+        raise ValueError(f"--noise {noise_fraction:g} applies to the noisy_truth forecaster; "
+                         f"this evaluation's forecaster is {kind!r}"
+                         + ("" if forecaster else " (the model's; --forecaster noisy_truth "
+                            "to use it)"))
     noise = meta.get("noise_fraction", 0.05) if noise_fraction is None else noise_fraction
     seed = int(dqn.metadata.get("seed", 0))
     fields = fields or load_default_speed_fields()

@@ -411,6 +411,11 @@ CASES = [
     ("evaluate-days-text", ["plan", "evaluate", "--days", "a,b"], [], ["'a,b'"]),
     ("evaluate-model", ["plan", "evaluate", "--model", "missing.zip"], [], ["missing.zip"]),
     ("evaluate-noise", ["plan", "evaluate", "--noise", "-1"], [], ["--noise -1"]),
+    # the shipped model's forecaster is the GP, which has no noise fraction
+    ("evaluate-noise-gp", ["plan", "evaluate", "--noise", "0.1"], [],
+     ["--noise 0.1 applies to the noisy_truth forecaster", "'gp' (the model's"]),
+    ("evaluate-noise-persistence", ["plan", "evaluate", "--forecaster", "persistence",
+                                    "--noise", "0.1"], [], ["--noise 0.1", "'persistence'"]),
     ("evaluate-out-file", ["plan", "evaluate", "--out", "afile.txt"], ["afile.txt"],
      ["--out afile.txt", "is a file"]),
     # -- tracking -----------------------------------------------------------------------------
