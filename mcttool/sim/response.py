@@ -113,7 +113,12 @@ def load_response_table(path: str | Path | None = None, turbulence_ti: float | N
         text = resources.files("mcttool.data").joinpath(TABLE_FILES[turbulence_ti]).read_text()
     else:
         text = Path(path).read_text()
-    table = json.loads(text)
+    try:
+        table = json.loads(text)
+    except ValueError as exc:      # not JSON (a UnicodeDecodeError is one too)
+        raise ValueError(f"response table {path}: not a JSON file ({exc})") from None
+    if not isinstance(table, dict):
+        raise ValueError(f"response table {path or 'shipped'} is not a JSON object")
     for k in ("hs_m", "depth_m", "max_abs_euler_deg", "min_depth_m"):
         if k not in table:
             raise ValueError(f"response table {path or 'shipped'} lacks {k!r}")

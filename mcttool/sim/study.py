@@ -123,7 +123,9 @@ class StudyConfig:
         the sections' ensembles (TI 0.135, :func:`mcttool.sim.run.turbulence_options`); the
         depth floor then comes from the turbulent response table. Default off: in it the
         heading swings beyond +-6 deg, which no actuator can stop (docs/performance.md). ``[options.turbulence] intensity = 0.37`` sets another total
-        intensity over 1/3600-10 Hz (0.37: the reference's simulation setting).
+        intensity over 1/3600-10 Hz (0.37: the reference's simulation setting); with
+        ``depth_floor`` in a sea that level needs a response table made at it
+        (``[options.depth_floor] table``), as only the 0.135 one ships.
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor` (depth 35-205 m,
         pitch +-6 deg).
@@ -289,6 +291,16 @@ class StudyConfig:
         if table is not None and not (isinstance(table, str) and Path(table).is_file()):
             raise ValueError(f"[options.depth_floor]: table = {table!r}: no such response-table "
                              "file")
+        if self.depth_floor and self.sea_state != "calm":
+            # the table every run's depth floor reads (run_one: DepthFloor.for_ocean): read it
+            # now, so that a missing or wrong one fails here rather than in every run
+            from mcttool.sim.response import DepthFloor, TURBULENCE_TABLE_TI
+
+            ti = turbulence.get("intensity", TURBULENCE_TABLE_TI) if self.turbulence else None
+            try:
+                DepthFloor.for_ocean(None, ti, table)
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"depth_floor: {exc}") from None
 
     def _check_ranges(self) -> None:
         """Ranges of the settings the checks above leave open (before any work starts)."""

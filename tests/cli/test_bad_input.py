@@ -118,6 +118,8 @@ FILES = {
     "opt_type.toml": '[options.supervisor]\nz_min_m = "shallow"\n',
     "opt_ti.toml": "[options.turbulence]\nintensity = 2.0\n",
     "opt_table.toml": '[options.depth_floor]\ntable = "mine.json"\n',
+    "turb_037.toml": QUICK + "turbulence = true\n[options.turbulence]\nintensity = 0.37\n",
+    "table_text.toml": QUICK + '[options.depth_floor]\ntable = "afile.txt"\n',
     "mpc_len.toml": "mpc = { r_delta = [1.0] }\n",
     "mpc_type.toml": 'mpc = { depth_rate_max = "fast" }\n',
     "mpc_ts.toml": QUICK + "mpc = { Ts = 7.0 }\n",
@@ -292,6 +294,12 @@ CASES = [
      ["intensity 2.0", "[0, 1]"]),
     ("study-options-table", ["study", "--scenario", "opt_table.toml"], ["opt_table.toml"],
      ["table = 'mine.json'", "no such response-table file"]),
+    # the depth floor's table is read before any run: without one made at TI 0.37 every run
+    # failed after the output was staged
+    ("study-turbulence-table", ["study", "--scenario", "turb_037.toml", "--hours", "1"],
+     ["turb_037.toml"], ["depth_floor: no response table ships for turbulence intensity 0.37"]),
+    ("study-table-not-json", ["study", "--scenario", "table_text.toml", "--hours", "1"],
+     ["table_text.toml", "afile.txt"], ["response table afile.txt: not a JSON file"]),
     ("study-mpc-length", ["study", "--scenario", "mpc_len.toml"], ["mpc_len.toml"],
      ["r_delta = [1.0]", "3 finite numbers >= 0"]),
     ("study-mpc-type", ["study", "--scenario", "mpc_type.toml"], ["mpc_type.toml"],
