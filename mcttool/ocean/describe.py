@@ -132,6 +132,12 @@ def describe_field(field: CurrentField, name: str = "field",
     in_hours = hour >= 0
     resid = speed[in_hours] - hourly_all[hour[in_hours]]
     hourly = hourly_all[np.all(np.isfinite(hourly_all), axis=1)]
+    if hourly.shape[0] == 0:       # every statistic below is over hours with a full profile
+        empty = z[np.all(~np.isfinite(hourly_all), axis=0)]
+        raise ValueError(f"field {name}: no complete hour has a mean speed at every depth of "
+                         f"{z[0]:g}..{z[-1]:g} m" + (f" (no valid sample at {empty.tolist()} m)"
+                                                   if empty.size else "")
+                         + "; describe needs complete hourly profiles")
     best = z[np.argmax(hourly, axis=1)]
     rises = np.diff(hourly, axis=1) > monotone_tolerance_m_s
     corr = {f"{s:g}": residual_depth_correlation(z, resid, s) for s in CORRELATION_SEPARATIONS_M}

@@ -44,6 +44,17 @@ def _no_latitude_nc(path: Path) -> None:
     field.to_netcdf(path)
 
 
+def _hole_nc(path: Path) -> None:
+    """A 3-day field whose 100 m bin holds no valid sample."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[:, list(field.depths).index(100.0)] = np.nan
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -147,6 +158,7 @@ FILES = {
     "empty.nc": b"",
     "text.nc": "hello\n",
     "trunc.nc": _truncated_nc,
+    "hole.nc": _hole_nc,
     "nolat.nc": _no_latitude_nc,
     "short.nc": _ten_second_nc,
     "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
@@ -522,6 +534,8 @@ CASES = [
      ["sweep spec binary.toml", "not UTF-8"]),
     ("qc-input-dir", ["ocean", "qc", "dir"], ["dir/"], ["input file dir is a folder"]),
     ("describe-input-dir", ["ocean", "describe", "dir"], ["dir/"], ["dir is a folder"]),
+    ("describe-empty-bin", ["ocean", "describe", "hole.nc"], ["hole.nc"],
+     ["hole.nc", "no valid sample at [100.0] m", "complete hourly profiles"]),
     # -- ocean options checked before any reading or fitting ----------------------------------
     ("qc-units", ["ocean", "qc", "ms.csv", "--units", "furlongs"], ["ms.csv"],
      ["'furlongs'", "'ft/s'"]),
