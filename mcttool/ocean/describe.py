@@ -125,6 +125,11 @@ def describe_field(field: CurrentField, name: str = "field",
         If the field lacks the depths, the hours or the sub-hourly samples needed.
     """
     _check_coverage(field, name, depth_range)
+    from mcttool.ocean.coverage import check_not_degenerate
+    try:    # all zeros (what the reference fill makes of an empty record): every ratio 0 / 0
+        check_not_degenerate(field)
+    except ValueError as exc:
+        raise ValueError(f"field {name}: {exc}") from None
     sel = (field.depths >= depth_range[0]) & (field.depths <= depth_range[1])
     z = field.depths[sel]
     speed = np.asarray(field.speed, float)[:, sel]

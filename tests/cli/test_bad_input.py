@@ -55,6 +55,17 @@ def _hole_nc(path: Path) -> None:
     field.to_netcdf(path)
 
 
+def _zeros_nc(path: Path) -> None:
+    """A 3-day field whose every speed is 0 (the reference fill of a record QC emptied)."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[:] = 0.0
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -159,6 +170,7 @@ FILES = {
     "text.nc": "hello\n",
     "trunc.nc": _truncated_nc,
     "hole.nc": _hole_nc,
+    "zeros.nc": _zeros_nc,
     "nolat.nc": _no_latitude_nc,
     "short.nc": _ten_second_nc,
     "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
@@ -536,6 +548,8 @@ CASES = [
     ("describe-input-dir", ["ocean", "describe", "dir"], ["dir/"], ["dir is a folder"]),
     ("describe-empty-bin", ["ocean", "describe", "hole.nc"], ["hole.nc"],
      ["hole.nc", "no valid sample at [100.0] m", "complete hourly profiles"]),
+    ("describe-zeros", ["ocean", "describe", "zeros.nc"], ["zeros.nc"],
+     ["zeros.nc", "every valid speed of the field is 0 m/s"]),
     # -- ocean options checked before any reading or fitting ----------------------------------
     ("qc-units", ["ocean", "qc", "ms.csv", "--units", "furlongs"], ["ms.csv"],
      ["'furlongs'", "'ft/s'"]),
