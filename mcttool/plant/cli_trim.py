@@ -62,7 +62,7 @@ def _check_trim_args(args, params, depth: float | None) -> None:
     check_range("--direction", args.direction, 0.0, 360.0, "deg", high_open=True)
     if depth is not None:
         # the rotor disc stays in the water: hub at least one rotor radius deep, above the seabed
-        check_range("--depth", depth, params.R_rotor, params.z_anchor, "m")
+        check_range("--depth", depth, params.R_rotor, params.z_anchor - params.R_rotor, "m")
     if args.fill is not None:
         check_range("--fill", args.fill, 0.0, 1.0)
 

@@ -198,10 +198,13 @@ CASES = [
     ("arg-sweep-no-spec", ["sweep"], [], ["SPEC.toml"]),
     ("arg-track-no-scenario", ["track"], [], ["--scenario"]),
     # -- operating point and simulation ---------------------------------------------------------
-    ("trim-depth-shallow", ["trim", "--depth", "0.5"], [], ["--depth 0.5 m", "[10, 325]"]),
-    ("trim-depth-seabed", ["trim", "--depth", "400"], [], ["--depth 400 m", "[10, 325]"]),
+    ("trim-depth-shallow", ["trim", "--depth", "0.5"], [], ["--depth 0.5 m", "[10, 315]"]),
+    ("trim-depth-seabed", ["trim", "--depth", "400"], [], ["--depth 400 m", "[10, 315]"]),
     ("trim-depth-params", ["trim", "--depth", "3", "--params", "small_rotor.toml"],
-     ["small_rotor.toml"], ["--depth 3 m", "[4, 325]"]),
+     ["small_rotor.toml"], ["--depth 3 m", "[4, 321]"]),
+    # the rotor disc stays above the seabed: a hub 0.1 m above it was accepted and trimmed
+    ("trim-depth-rotor-seabed", ["trim", "--current", "3", "--depth", "324.9"], [],
+     ["--depth 324.9 m", "[10, 315]"]),
     ("trim-direction", ["trim", "--direction", "1000"], [], ["--direction 1000", "[0, 360)"]),
     # too weak a current to hold the depth: Newton stalls at fills below 0, said as such
     ("trim-weak-current", ["trim", "--current", "0.2", "--depth", "50"], [],
@@ -214,7 +217,7 @@ CASES = [
     ("trim-current-inf", ["trim", "--current", "inf"], [], ["--current inf"]),
     ("trim-shear", ["trim", "--shear", "0.5"], [], ["--shear 0.5", "[-0.1, 0.1]"]),
     ("trim-fill", ["trim", "--fill", "1.5"], [], ["--fill 1.5", "[0, 1]"]),
-    ("linearize-depth", ["linearize", "--depth", "1000"], [], ["--depth 1000", "[10, 325]"]),
+    ("linearize-depth", ["linearize", "--depth", "1000"], [], ["--depth 1000", "[10, 315]"]),
     ("sim-dt-zero", ["simulate", "--dt", "0"], [], ["--dt 0 s", "(0, 600]"]),
     ("sim-dt-neg", ["simulate", "--dt", "-2"], [], ["--dt -2 s"]),
     ("sim-duration-zero", ["simulate", "--duration", "0"], [], ["--duration 0 s", "(0, 86400]"]),
