@@ -286,6 +286,9 @@ def check_record(cf, config, reach: tuple[float, float]) -> None:
     from mcttool.ocean import coverage
 
     coverage.check_complete(cf, *reach)
+    # the runs take every cell of the record (their SpeedField refuses a missing one), not only
+    # the planning depths: a cell missing above or below them fails here, named
+    coverage.check_complete(cf, float(cf.depths[0]), float(cf.depths[-1]))
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
     coverage.check_run_length(cf, t0_s, config.hours, config.truth_lowpass_s)
     if config.forecaster in ("gp", "gp_uv"):    # both fit on the days before, at the site

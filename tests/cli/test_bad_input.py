@@ -66,6 +66,17 @@ def _zeros_nc(path: Path) -> None:
     field.to_netcdf(path)
 
 
+def _surface_gap_nc(path: Path) -> None:
+    """A 3-day field with one missing cell at 0 m, above the planning depths."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[5, 0] = np.nan
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -127,6 +138,8 @@ FILES = {
     "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
     "data_speed_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
                           'planners = ["fixed_50m"]\ndata = { site = "field.nc" }\n',
+    "data_gap.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "noisy_truth"\n'
+                      'planners = ["fixed_50m"]\ndata = { site = "surface_gap.nc" }\n',
     "data_nolat_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
                           'planners = ["fixed_50m"]\ndata = { site = "nolat.nc" }\n',
     "model_missing.toml": 'model = "missing.zip"\n',
@@ -171,6 +184,7 @@ FILES = {
     "trunc.nc": _truncated_nc,
     "hole.nc": _hole_nc,
     "zeros.nc": _zeros_nc,
+    "surface_gap.nc": _surface_gap_nc,
     "nolat.nc": _no_latitude_nc,
     "short.nc": _ten_second_nc,
     "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
@@ -296,6 +310,9 @@ CASES = [
     # the two-component GP, like the speed GP, needs the site's latitude (inertial period)
     ("study-data-latitude-uv", ["study", "--scenario", "data_nolat_uv.toml"],
      ["data_nolat_uv.toml", "nolat.nc"], ["nolat.nc", "site latitude is unknown"]),
+    ("study-data-surface-gap", ["study", "--scenario", "data_gap.toml"],
+     ["data_gap.toml", "surface_gap.nc"], ["surface_gap.nc", "1 cell(s) missing in 0..300 m",
+                                           "0.8333 h, 0 m"]),
     ("study-data-direction-uv", ["study", "--scenario", "data_speed_uv.toml"],
      ["data_speed_uv.toml", "field.nc"], ["field.nc", "has no direction", "'gp_uv'"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
