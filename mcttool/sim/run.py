@@ -176,7 +176,9 @@ def check_fields(config, params=None, built: dict | None = None,
     # the planners plan over the run's hours (run_one: PlanningSettings.for_hours), so the
     # oracle's DP reads the field from the start to the end of the run and no further: the
     # hours the checks below ask for
-    _planning_settings(params, planning).for_hours(config.hours)
+    settings = _planning_settings(params, planning).for_hours(config.hours)
+    if "Ts" in (config.mpc or {}):
+        samples_per_plan(config.mpc["Ts"], settings.t_p_s, "mpc.Ts")
     reach = _reach_of(params, planning)
     built = {} if built is None else built
     for profile in config.profiles:
@@ -267,6 +269,16 @@ def check_field_covers(field, name: str, config, reach: tuple[float, float]) -> 
                          f"{field.times_s[-1] / 3600:.4g} h; a {config.hours:g} h run from day "
                          f"{config.day} hour {config.start_hour:g} needs {t0_s / 3600:.4g}.."
                          f"{end_s / 3600:.4g} h")
+    _check_direction(getattr(field, "direction", None) is not None, config)
+
+
+def _check_direction(has_direction: bool, config) -> None:
+    """The two-component GP fits the east and north velocities: refuse a field without them
+    before any run (its fit would fail in every run of the profile)."""
+    if config.forecaster == "gp_uv" and not has_direction:
+        raise ValueError("the field has no direction (finite east and north velocities at "
+                         "every cell); the two-component GP forecaster 'gp_uv' needs it (use "
+                         "'gp')")
 
 
 def check_record(cf, config, reach: tuple[float, float]) -> None:
@@ -274,12 +286,18 @@ def check_record(cf, config, reach: tuple[float, float]) -> None:
     from mcttool.ocean import coverage
 
     coverage.check_complete(cf, *reach)
+    # the runs take every cell of the record (their SpeedField refuses a missing one), not only
+    # the planning depths: a cell missing above or below them fails here, named
+    coverage.check_complete(cf, float(cf.depths[0]), float(cf.depths[-1]))
     t0_s = config.day * 86400.0 + config.start_hour * 3600.0
     coverage.check_run_length(cf, t0_s, config.hours, config.truth_lowpass_s)
-    if config.forecaster == "gp":
+    if config.forecaster in ("gp", "gp_uv"):    # both fit on the days before, at the site
         coverage.check_training_days(cf, 0.0, float(config.day))
         coverage.check_site_latitude(cf)
         coverage.warn_gp_time_scales(cf, float(config.day), horizon_s=config.hours * 3600.0)
+    ds = cf.ds      # the direction SpeedField.from_current_field gives the runs
+    _check_direction("east" in ds and "north" in ds and bool(np.isfinite(ds["east"].values).all()
+                     and np.isfinite(ds["north"].values).all()), config)
 
 
 def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts | None = None,
@@ -334,7 +352,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
     start = trim_point(e0[0], depth=config.start_depth_m, shear=e0[1], direction=e0[2],
                        params=turbine)
     x0 = plant.expand_state(start.x_eq, start.e_eq, nodes_guess=start.nodes[1:-1].ravel())
-    steps_per_plan = int(round(plan_settings.t_p_s / controller.Ts))
+    steps_per_plan = samples_per_plan(controller.Ts, plan_settings.t_p_s,
+                                      f"controller {config.controller!r} sample time Ts")
     floor = None
     if config.depth_floor and getattr(env, "sea", None) is not None:
         from mcttool.sim.response import DepthFloor
@@ -381,6 +400,22 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)
+
+
+def samples_per_plan(Ts: float, t_p_s: float, what: str = "Ts") -> int:
+    """Controller samples of ``Ts`` s in one planning step of ``t_p_s`` s.
+
+    Raises
+    ------
+    ValueError
+        ``Ts`` does not divide ``t_p_s``: the planner would be asked at instants drifting away
+        from its planning grid (``round(t_p_s / Ts) * Ts`` instead of ``t_p_s``).
+    """
+    n = int(round(t_p_s / Ts)) if np.isfinite(Ts) and Ts > 0 else 0
+    if n < 1 or abs(n * Ts - t_p_s) > 1e-6 * t_p_s:
+        raise ValueError(f"{what} = {Ts:g} s must divide the planning step of {t_p_s:g} s "
+                         f"into whole samples (allowed: {t_p_s:g} s / n, e.g. 2 s)")
+    return n
 
 
 def _whole_plans(hours: float, settings) -> float:

@@ -33,6 +33,50 @@ def _field_nc(path: Path, seconds: float = 3 * 86400.0) -> None:
     CurrentField(ds).to_netcdf(path)
 
 
+def _no_latitude_nc(path: Path) -> None:
+    """A field whose record does not say where it was taken (site_latitude NaN)."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds.attrs["site_latitude"] = float("nan")
+    path.unlink()
+    field.to_netcdf(path)
+
+
+def _hole_nc(path: Path) -> None:
+    """A 3-day field whose 100 m bin holds no valid sample."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[:, list(field.depths).index(100.0)] = np.nan
+    path.unlink()
+    field.to_netcdf(path)
+
+
+def _zeros_nc(path: Path) -> None:
+    """A 3-day field whose every speed is 0 (the reference fill of a record QC emptied)."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[:] = 0.0
+    path.unlink()
+    field.to_netcdf(path)
+
+
+def _surface_gap_nc(path: Path) -> None:
+    """A 3-day field with one missing cell at 0 m, above the planning depths."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    field.ds["speed"].values[5, 0] = np.nan
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -92,6 +136,12 @@ FILES = {
     "data_missing.toml": 'profiles = ["site"]\ndata = { site = "missing.nc" }\n',
     "data_short.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "short.nc" }\n',
     "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
+    "data_speed_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
+                          'planners = ["fixed_50m"]\ndata = { site = "field.nc" }\n',
+    "data_gap.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "noisy_truth"\n'
+                      'planners = ["fixed_50m"]\ndata = { site = "surface_gap.nc" }\n',
+    "data_nolat_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
+                          'planners = ["fixed_50m"]\ndata = { site = "nolat.nc" }\n',
     "model_missing.toml": 'model = "missing.zip"\n',
     "forecaster.toml": 'forecaster = "crystal ball"\n',
     "lowpass_bool.toml": "truth_lowpass_s = true\n",
@@ -106,8 +156,11 @@ FILES = {
     "opt_type.toml": '[options.supervisor]\nz_min_m = "shallow"\n',
     "opt_ti.toml": "[options.turbulence]\nintensity = 2.0\n",
     "opt_table.toml": '[options.depth_floor]\ntable = "mine.json"\n',
+    "turb_037.toml": QUICK + "turbulence = true\n[options.turbulence]\nintensity = 0.37\n",
+    "table_text.toml": QUICK + '[options.depth_floor]\ntable = "afile.txt"\n',
     "mpc_len.toml": "mpc = { r_delta = [1.0] }\n",
     "mpc_type.toml": 'mpc = { depth_rate_max = "fast" }\n',
+    "mpc_ts.toml": QUICK + "mpc = { Ts = 7.0 }\n",
     "quick.toml": QUICK,
     "sw_ok.toml": PLANNER_SWEEP + "[grid]\nseed = [1, 2]\n",
     "sw_seed.toml": PLANNER_SWEEP + "[grid]\nseed = [1.5, 2.5]\n",
@@ -132,6 +185,10 @@ FILES = {
     "empty.nc": b"",
     "text.nc": "hello\n",
     "trunc.nc": _truncated_nc,
+    "hole.nc": _hole_nc,
+    "zeros.nc": _zeros_nc,
+    "surface_gap.nc": _surface_gap_nc,
+    "nolat.nc": _no_latitude_nc,
     "short.nc": _ten_second_nc,
     "ms.csv": "time,depth,speed\n1700000000000,10,1.2\n1700000600000,10,1.3\n",
     "cms.csv": "time,depth,speed\n2020-01-01T00:00,10,120\n2020-01-01T00:10,10,130\n",
@@ -158,10 +215,13 @@ CASES = [
     ("arg-sweep-no-spec", ["sweep"], [], ["SPEC.toml"]),
     ("arg-track-no-scenario", ["track"], [], ["--scenario"]),
     # -- operating point and simulation ---------------------------------------------------------
-    ("trim-depth-shallow", ["trim", "--depth", "0.5"], [], ["--depth 0.5 m", "[10, 325]"]),
-    ("trim-depth-seabed", ["trim", "--depth", "400"], [], ["--depth 400 m", "[10, 325]"]),
+    ("trim-depth-shallow", ["trim", "--depth", "0.5"], [], ["--depth 0.5 m", "[10, 315]"]),
+    ("trim-depth-seabed", ["trim", "--depth", "400"], [], ["--depth 400 m", "[10, 315]"]),
     ("trim-depth-params", ["trim", "--depth", "3", "--params", "small_rotor.toml"],
-     ["small_rotor.toml"], ["--depth 3 m", "[4, 325]"]),
+     ["small_rotor.toml"], ["--depth 3 m", "[4, 321]"]),
+    # the rotor disc stays above the seabed: a hub 0.1 m above it was accepted and trimmed
+    ("trim-depth-rotor-seabed", ["trim", "--current", "3", "--depth", "324.9"], [],
+     ["--depth 324.9 m", "[10, 315]"]),
     ("trim-direction", ["trim", "--direction", "1000"], [], ["--direction 1000", "[0, 360)"]),
     # too weak a current to hold the depth: Newton stalls at fills below 0, said as such
     ("trim-weak-current", ["trim", "--current", "0.2", "--depth", "50"], [],
@@ -174,7 +234,7 @@ CASES = [
     ("trim-current-inf", ["trim", "--current", "inf"], [], ["--current inf"]),
     ("trim-shear", ["trim", "--shear", "0.5"], [], ["--shear 0.5", "[-0.1, 0.1]"]),
     ("trim-fill", ["trim", "--fill", "1.5"], [], ["--fill 1.5", "[0, 1]"]),
-    ("linearize-depth", ["linearize", "--depth", "1000"], [], ["--depth 1000", "[10, 325]"]),
+    ("linearize-depth", ["linearize", "--depth", "1000"], [], ["--depth 1000", "[10, 315]"]),
     ("sim-dt-zero", ["simulate", "--dt", "0"], [], ["--dt 0 s", "(0, 600]"]),
     ("sim-dt-neg", ["simulate", "--dt", "-2"], [], ["--dt -2 s"]),
     ("sim-duration-zero", ["simulate", "--duration", "0"], [], ["--duration 0 s", "(0, 86400]"]),
@@ -250,6 +310,14 @@ CASES = [
      ["data_short.toml", "short.nc"], ["short.nc", "record spans 0..0.1667 h", "needs up to 48 h"]),
     ("study-data-trunc", ["study", "--scenario", "data_trunc.toml"],
      ["data_trunc.toml", "trunc.nc"], ["trunc.nc", "could not be read"]),
+    # the two-component GP, like the speed GP, needs the site's latitude (inertial period)
+    ("study-data-latitude-uv", ["study", "--scenario", "data_nolat_uv.toml"],
+     ["data_nolat_uv.toml", "nolat.nc"], ["nolat.nc", "site latitude is unknown"]),
+    ("study-data-surface-gap", ["study", "--scenario", "data_gap.toml"],
+     ["data_gap.toml", "surface_gap.nc"], ["surface_gap.nc", "1 cell(s) missing in 0..300 m",
+                                           "0.8333 h, 0 m"]),
+    ("study-data-direction-uv", ["study", "--scenario", "data_speed_uv.toml"],
+     ["data_speed_uv.toml", "field.nc"], ["field.nc", "has no direction", "'gp_uv'"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
      ["missing.zip"]),
     ("study-forecaster", ["study", "--scenario", "forecaster.toml"], ["forecaster.toml"],
@@ -280,10 +348,19 @@ CASES = [
      ["intensity 2.0", "[0, 1]"]),
     ("study-options-table", ["study", "--scenario", "opt_table.toml"], ["opt_table.toml"],
      ["table = 'mine.json'", "no such response-table file"]),
+    # the depth floor's table is read before any run: without one made at TI 0.37 every run
+    # failed after the output was staged
+    ("study-turbulence-table", ["study", "--scenario", "turb_037.toml", "--hours", "1"],
+     ["turb_037.toml"], ["depth_floor: no response table ships for turbulence intensity 0.37"]),
+    ("study-table-not-json", ["study", "--scenario", "table_text.toml", "--hours", "1"],
+     ["table_text.toml", "afile.txt"], ["response table afile.txt: not a JSON file"]),
     ("study-mpc-length", ["study", "--scenario", "mpc_len.toml"], ["mpc_len.toml"],
      ["r_delta = [1.0]", "3 finite numbers >= 0"]),
     ("study-mpc-type", ["study", "--scenario", "mpc_type.toml"], ["mpc_type.toml"],
      ["depth_rate_max = 'fast'", "number"]),
+    # a sample time that does not divide the 1 h planning step would replan every 514 x 7 s
+    ("study-mpc-ts", ["study", "--scenario", "mpc_ts.toml", "--hours", "7"], ["mpc_ts.toml"],
+     ["mpc.Ts = 7 s", "must divide the planning step of 3600 s"]),
     ("study-scenario-missing", ["study", "--scenario", "nothere.toml"], [], ["nothere.toml"]),
     ("study-out-file", ["study", "--out", "afile.txt", "--scenario", "quick.toml"],
      ["afile.txt", "quick.toml"], ["--out afile.txt", "is a file"]),
@@ -398,6 +475,11 @@ CASES = [
     ("evaluate-days-text", ["plan", "evaluate", "--days", "a,b"], [], ["'a,b'"]),
     ("evaluate-model", ["plan", "evaluate", "--model", "missing.zip"], [], ["missing.zip"]),
     ("evaluate-noise", ["plan", "evaluate", "--noise", "-1"], [], ["--noise -1"]),
+    # the shipped model's forecaster is the GP, which has no noise fraction
+    ("evaluate-noise-gp", ["plan", "evaluate", "--noise", "0.1"], [],
+     ["--noise 0.1 applies to the noisy_truth forecaster", "'gp' (the model's"]),
+    ("evaluate-noise-persistence", ["plan", "evaluate", "--forecaster", "persistence",
+                                    "--noise", "0.1"], [], ["--noise 0.1", "'persistence'"]),
     ("evaluate-out-file", ["plan", "evaluate", "--out", "afile.txt"], ["afile.txt"],
      ["--out afile.txt", "is a file"]),
     # -- tracking -----------------------------------------------------------------------------
@@ -433,6 +515,8 @@ CASES = [
      ["--controller 'x:y' applies to step-down", "the sea-state scenario runs 'tracking'"]),
     ("track-seed", ["track", "--scenario", "step-down", "--seed", "-1"], [],
      ["--seed -1", "[0, 2**32 - 1]"]),
+    ("track-perturb-sea", ["track", "--scenario", "sea-state", "--perturb", "1.2",
+                           "--duration", "200"], [], ["--perturb 1.2", "sea-state scenario"]),
     ("track-hs-scenario", ["track", "--scenario", "step-down", "--hs", "2"], [],
      ["--hs", "sea-state scenario", "'step-down'"]),
     ("track-depth-scenario", ["track", "--scenario", "step-up", "--depth", "60"], [],
@@ -494,6 +578,10 @@ CASES = [
      ["sweep spec binary.toml", "not UTF-8"]),
     ("qc-input-dir", ["ocean", "qc", "dir"], ["dir/"], ["input file dir is a folder"]),
     ("describe-input-dir", ["ocean", "describe", "dir"], ["dir/"], ["dir is a folder"]),
+    ("describe-empty-bin", ["ocean", "describe", "hole.nc"], ["hole.nc"],
+     ["hole.nc", "no valid sample at [100.0] m", "complete hourly profiles"]),
+    ("describe-zeros", ["ocean", "describe", "zeros.nc"], ["zeros.nc"],
+     ["zeros.nc", "every valid speed of the field is 0 m/s"]),
     # -- ocean options checked before any reading or fitting ----------------------------------
     ("qc-units", ["ocean", "qc", "ms.csv", "--units", "furlongs"], ["ms.csv"],
      ["'furlongs'", "'ft/s'"]),

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
-from scipy.io import savemat
+from scipy.io import loadmat, savemat
 
 from mcttool.ocean import CurrentField
 from mcttool.ocean.qc import QCSettings, quality_control
@@ -92,6 +92,19 @@ def test_netcdf_height_is_converted_with_warning_and_fake_nc_rejected(tmp_path):
         read_any(tmp_path / "x.txt")
 
 
+def test_netcdf_depth_in_feet_is_converted_and_other_units_refused(tmp_path):
+    f = _small_field()
+    ds = f.ds.assign_coords(depth=f.ds["depth"].values / 0.3048)
+    ds["depth"].attrs = {"units": "ft", "positive": "down"}
+    ds.to_netcdf(tmp_path / "ft.nc")
+    g = read_netcdf(tmp_path / "ft.nc")
+    np.testing.assert_allclose(g.depths, f.depths)          # 164 ft read as 50 m, not 164 m
+    ds["depth"].attrs = {"units": "fathoms", "positive": "down"}
+    ds.to_netcdf(tmp_path / "fathoms.nc")
+    with pytest.raises(ValueError, match="depth coordinate 'depth' has units 'fathoms'"):
+        read_netcdf(tmp_path / "fathoms.nc")
+
+
 # ------------------------------------------------------------------------------ WinADCP .mat
 N_ENS, N_BINS = 40, 78
 
@@ -139,6 +152,25 @@ def test_winadcp_mat_units_depths_and_utc(tmp_path):
     j = int(np.argmin(np.abs(f.depths - 392.0)))
     assert f.speed[0, j] == pytest.approx(1.508, abs=1e-9)  # mm/s -> m/s
     assert f.ds["bin"].values[j] == 1
+
+
+def test_winadcp_bad_value_marker_is_missing_speed_without_a_magnitude_field(tmp_path):
+    # an export without SerMagmmpersec: the speed is |(E, N)|, and a cell whose E or N is
+    # WinADCP's -32768 mm/s marker has no speed (not |(-32.768, N)| ~ 33 m/s)
+    path, depth = _winadcp(tmp_path)
+    m = loadmat(path)
+    m = {k: v for k, v in m.items() if not k.startswith("__") and k != "SerMagmmpersec"}
+    m["SerEmmpersec"][3, 7] = -32768.0
+    m["SerNmmpersec"][4, 9] = -32768.0
+    savemat(path, m)
+    f = read_winadcp_mat(path)
+    for i, b in ((3, 7), (4, 9)):
+        j = int(np.argmin(np.abs(f.depths - depth[b])))
+        assert np.isnan(f.ds["east"].values[i, j]) or np.isnan(f.ds["north"].values[i, j])
+        assert np.isnan(f.speed[i, j])
+    assert np.nanmax(f.speed) < 3.0
+    j = int(np.argmin(np.abs(f.depths - 392.0)))
+    assert f.speed[0, j] == pytest.approx(1.508, abs=1e-9)   # the magnitude of (E, N)
 
 
 def test_qc_rules_count_exactly_what_was_planted(tmp_path):
