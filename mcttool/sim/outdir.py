@@ -9,8 +9,10 @@ A study never writes into its target folder directly. It writes into a staging f
 * the swap is two renames (old target aside, staging in), so the target always holds the old
   complete study, the new complete one or -- for an instant -- nothing, never a mix; a swap cut
   short is undone the next time (the old study is renamed back);
-* files are deleted only if the manifest of a study lists them (this module wrote them); files
-  someone else put into a study folder are moved into the new one;
+* files are deleted only if the manifest of a study lists them (this module wrote them) and
+  they still have the digest it recorded; files someone else put into a study folder, or
+  edited there, are moved into the new one (under ``kept-files/`` where the new study wrote a
+  file of that name);
 * a study that fails or is interrupted leaves the target untouched and the staging folder with
   what finished, marked in its manifest (``state``: ``"failed"`` or ``"interrupted"``);
 * every run is recorded with the hash of the configuration that produced it
@@ -266,6 +268,7 @@ class StudyOutput:
                 "runs": self.runs}
         if files is not None:
             data["files"] = files
+            data["digests"] = getattr(self, "_digests", {})
         tmp = self.staging / (MANIFEST + ".tmp")
         tmp.write_text(json.dumps(data, indent=1) + "\n")
         os.replace(tmp, self.staging / MANIFEST)
@@ -284,6 +287,9 @@ class StudyOutput:
                 (self.staging / self.runs.pop(key)["file"]).unlink(missing_ok=True)
         files = sorted(p.relative_to(self.staging).as_posix() for p in self.staging.rglob("*")
                        if p.is_file() and p.name != MANIFEST)
+        run_files = {r["file"] for r in self.runs.values()}
+        # the digests tell a later swap which outputs someone edited since (those are kept)
+        self._digests = {f: file_digest(self.staging / f) for f in files if f not in run_files}
         self._write_manifest("complete", files)
         t = self.target
         if t.is_dir() and not any(t.iterdir()):
@@ -301,23 +307,28 @@ class StudyOutput:
 
     def _swap(self) -> None:
         """Old target aside, staging in, then the old folder's files that are not ours moved
-        into the new one and its own files deleted."""
+        into the new one and its own files deleted.
+
+        A file is ours if the old manifest lists it and, where it recorded a digest, the file
+        still has it: an output someone edited since is kept like a foreign file.
+        """
         t, aside = self.target, self._aside()
         old_manifest = read_manifest(t) or {}
         ours = set(old_manifest.get("files", [])) | {MANIFEST}
         ours |= {r["file"] for r in old_manifest.get("runs", {}).values()}
+        digests = old_manifest.get("digests", {})
         os.rename(t, aside)
         os.rename(self.staging, t)
         for path in sorted(aside.rglob("*"), key=lambda p: len(p.parts)):
             if not path.exists() or not path.is_file():
                 continue
             rel = path.relative_to(aside).as_posix()
-            if rel in ours:
+            if rel in ours and (rel not in digests or file_digest(path) == digests[rel]):
                 path.unlink()
                 continue
             dst = t / rel
             if dst.exists():  # a foreign file with the name of a study output: keep it aside
-                dst = t / "kept-files" / rel
+                dst = t / "kept-files" / rel    # shallower first: a kept one is never replaced
             dst.parent.mkdir(parents=True, exist_ok=True)
             os.rename(path, dst)
         for path in sorted(aside.rglob("*"), reverse=True):

@@ -175,3 +175,18 @@ def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypat
     staged = json.loads((tmp_path / "study.partial" / "summary.json").read_text())
     assert "left the water column" in staged["profiles"]["low"]["fixed_50m"]["error"]
     assert json.loads((tmp_path / "study.partial" / MANIFEST).read_text())["state"] == "failed"
+
+
+def test_an_output_edited_since_its_study_is_kept_on_a_rerun(tmp_path):
+    """The manifest's digests tell an output someone annotated from one the study wrote: a
+    rerun replaces the untouched ones and keeps the edited one under kept-files/."""
+    target = tmp_path / "study"
+    _study(target, {"low/dqn": "h1"}, extra={"summary.json": "{}", "report.md": "# r"})
+    assert set(json.loads((target / MANIFEST).read_text())["digests"]) == {"summary.json",
+                                                                           "report.md"}
+    (target / "summary.json").write_text('{"note": "mine"}')
+    _study(target, {"low/dqn": "h1"}, extra={"summary.json": "{\"new\": 1}", "report.md": "# s"})
+    after = _tree(target)
+    assert after["summary.json"] == b'{"new": 1}' and after["report.md"] == b"# s"
+    assert after["kept-files/summary.json"] == b'{"note": "mine"}'
+    assert "kept-files/report.md" not in after
