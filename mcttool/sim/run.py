@@ -296,8 +296,18 @@ def check_record(cf, config, reach: tuple[float, float]) -> None:
         coverage.check_site_latitude(cf)
         coverage.warn_gp_time_scales(cf, float(config.day), horizon_s=config.hours * 3600.0)
     ds = cf.ds      # the direction SpeedField.from_current_field gives the runs
-    _check_direction("east" in ds and "north" in ds and bool(np.isfinite(ds["east"].values).all()
-                     and np.isfinite(ds["north"].values).all()), config)
+    has_components = "east" in ds and "north" in ds
+    missing = (int(np.count_nonzero(~(np.isfinite(ds["east"].values)
+                                      & np.isfinite(ds["north"].values))))
+               if has_components else 0)
+    if missing and config.current_direction:
+        # SpeedField.from_current_field keeps a direction only where every cell has one: the
+        # runs would drive the plant along the mooring axis without saying so
+        raise ValueError(f"the record's east and north velocities are missing at {missing} of "
+                         f"{ds['east'].size} cells (its speed is complete), so the runs would "
+                         "have no current direction; fill them, or set current_direction = "
+                         "false for a current along the mooring axis")
+    _check_direction(has_components and not missing, config)
 
 
 def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts | None = None,

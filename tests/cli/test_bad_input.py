@@ -77,6 +77,20 @@ def _surface_gap_nc(path: Path) -> None:
     field.to_netcdf(path)
 
 
+def _partial_direction_nc(path: Path) -> None:
+    """A 3-day field with complete speeds whose east and north miss one cell."""
+    from mcttool.ocean.field import CurrentField
+
+    _field_nc(path)
+    field = CurrentField.from_netcdf(path)
+    east = np.zeros(field.ds["speed"].shape)
+    east[7, 3] = np.nan
+    field.ds["east"] = (("time", "depth"), east, {"units": "m s-1"})
+    field.ds["north"] = (("time", "depth"), field.ds["speed"].values.copy(), {"units": "m s-1"})
+    path.unlink()
+    field.to_netcdf(path)
+
+
 def _truncated_nc(path: Path) -> None:
     _field_nc(path)
     data = path.read_bytes()
@@ -136,6 +150,9 @@ FILES = {
     "data_missing.toml": 'profiles = ["site"]\ndata = { site = "missing.nc" }\n',
     "data_short.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "short.nc" }\n',
     "data_trunc.toml": 'profiles = ["site"]\nday = 1\ndata = { site = "trunc.nc" }\n',
+    "data_partial_direction.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = '
+                                   '"persistence"\nplanners = ["fixed_50m"]\n'
+                                   'data = { site = "partial_direction.nc" }\n',
     "data_speed_uv.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "gp_uv"\n'
                           'planners = ["fixed_50m"]\ndata = { site = "field.nc" }\n',
     "data_gap.toml": 'profiles = ["site"]\nday = 1\nhours = 1\nforecaster = "noisy_truth"\n'
@@ -198,6 +215,7 @@ FILES = {
     "model.txt": "not a model\n",
     "binary.toml": b"\x89HDF\r\n\x1a\n",
     "field.nc": _field_nc,
+    "partial_direction.nc": _partial_direction_nc,
 }
 
 # (id, argv, files the case needs, substrings of the message)
@@ -316,6 +334,9 @@ CASES = [
     ("study-data-surface-gap", ["study", "--scenario", "data_gap.toml"],
      ["data_gap.toml", "surface_gap.nc"], ["surface_gap.nc", "1 cell(s) missing in 0..300 m",
                                            "0.8333 h, 0 m"]),
+    ("study-data-partial-direction", ["study", "--scenario", "data_partial_direction.toml"],
+     ["data_partial_direction.toml", "partial_direction.nc"],
+     ["partial_direction.nc", "missing at 1 of", "current_direction = false"]),
     ("study-data-direction-uv", ["study", "--scenario", "data_speed_uv.toml"],
      ["data_speed_uv.toml", "field.nc"], ["field.nc", "has no direction", "'gp_uv'"]),
     ("study-model", ["study", "--scenario", "model_missing.toml"], ["model_missing.toml"],
