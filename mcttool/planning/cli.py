@@ -32,8 +32,9 @@ def register(subparsers) -> None:
                             "raises P")
     train.add_argument("--forecaster", choices=("noisy_truth", "persistence", "gp"), default=d.forecaster,
                        help="forecast the planner observes in training")
-    train.add_argument("--noise", type=float, default=d.noise_fraction,
-                       help="relative error of the noisy-truth forecaster at 1 h lead")
+    train.add_argument("--noise", type=float, default=None,
+                       help="relative error of the noisy-truth forecaster at 1 h lead (default "
+                            f"{d.noise_fraction}; only with --forecaster noisy_truth)")
     train.add_argument("--observation", choices=("paper", "local", "profile"), default=d.observation,
                        help="what the DQN observes: the paper's [depth, current now], the forecast on the "
                             "depths reachable within the horizon, or the forecast profile and its std on "
@@ -72,20 +73,25 @@ def _train(args) -> int:
 
     if args.timesteps < 1:
         raise ValueError(f"--timesteps {args.timesteps} must be >= 1")
-    if not 0.0 <= args.noise < 1.0:
-        raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    if args.noise is not None and args.forecaster != "noisy_truth":
+        raise ValueError(f"--noise {args.noise:g} applies to --forecaster noisy_truth; this "
+                         f"training's forecaster is {args.forecaster!r}")
+    noise = DQNSettings().noise_fraction if args.noise is None else args.noise
+    if not 0.0 <= noise < 1.0:
+        raise ValueError(f"--noise {noise} must be in [0, 1)")
     check_seed("--seed", args.seed)
     _check_train_out(args.out, args.force)
     dqn = DQNSettings(total_timesteps=args.timesteps, seed=args.seed, reward_mode=args.reward_mode,
-                      forecaster=args.forecaster, noise_fraction=args.noise, observation=args.observation)
+                      forecaster=args.forecaster, noise_fraction=noise, observation=args.observation)
     print(f"training DQN planner: {dqn.total_timesteps} steps, seed {dqn.seed}, reward {dqn.reward_mode}, "
           f"forecaster {dqn.forecaster}", file=sys.stderr)
     planner = train_dqn(PlanningSettings(), dqn, progress=not args.no_progress)
     # The command that reproduces this model, with every training option spelled out.
     planner.metadata["command"] = (
         f"mcttool plan train --timesteps {dqn.total_timesteps} --seed {dqn.seed} "
-        f"--reward-mode {dqn.reward_mode} --forecaster {dqn.forecaster} --noise {dqn.noise_fraction} "
-        f"--observation {dqn.observation}"
+        f"--reward-mode {dqn.reward_mode} --forecaster {dqn.forecaster} "
+        + (f"--noise {dqn.noise_fraction} " if dqn.forecaster == "noisy_truth" else "")
+        + f"--observation {dqn.observation}"
     )
     path = planner.save(args.out)
     meta = planner.metadata

@@ -60,7 +60,8 @@ def test_train_writes_a_loadable_model_with_metadata(capsys, tmp_path):
     assert res["model"] == str(path) and res["seed"] == 4
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["seed"] == 4 and meta["dqn_settings"]["total_timesteps"] == 300
-    assert meta["command"].startswith("mcttool plan train")
+    # the command that reproduces it spells out the noise of its noisy-truth forecaster
+    assert meta["command"].startswith("mcttool plan train") and "--noise 0.05" in meta["command"]
     DQNPlanner.load(path)
 
 
