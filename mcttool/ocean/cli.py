@@ -433,7 +433,8 @@ def _cmd_forecast(args) -> int:
     depths = gp.gps["east"]._z if hasattr(gp, "gps") else gp._z
     start = time.perf_counter()
     fc = gp.forecast(t0, args.horizon_hours * 3600.0, depths,
-                     dt_s=None if args.dt is None else args.dt)
+                     dt_s=None if args.dt is None else args.dt,
+                     allow_other_field=args.other_record)
     ms = (time.perf_counter() - start) * 1e3
     times = field.t0 + (fc.times_s * 1e9).astype("int64").astype("timedelta64[ns]")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -583,6 +584,9 @@ def _register_forecast(sub) -> None:
     p.add_argument("--dt", type=float, default=None, help="output step, s")
     p.add_argument("--out", default="ocean_forecast.nc")
     p.add_argument("--plot-dir", default=None)
+    p.add_argument("--other-record", action="store_true",
+                   help="condition on a record other than the one the GP was fitted on (its "
+                        "hyperparameters applied to a new record on the same grid)")
     add_force_flag(p, "an existing --out file or figures in --plot-dir")
     add_json_flag(p)
     p.set_defaults(func=_cmd_forecast)

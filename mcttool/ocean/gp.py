@@ -179,8 +179,9 @@ def _check_same_record(fingerprint, field: CurrentField, speed_bins: np.ndarray,
         name = field.ds.attrs.get("name", "observed field")
         raise ValueError(f"{name!r} is not the record this GP was fitted on: {n_diff} of "
                          f"{diff.size} fingerprint cells differ by more than "
-                         f"{FINGERPRINT_TOL_M_S:g} m/s (fit the GP on it, or pass "
-                         "allow_other_field=True to condition on another record)")
+                         f"{FINGERPRINT_TOL_M_S:g} m/s (fit the GP on it, or condition on "
+                         "another record with allow_other_field=True, `mcttool ocean forecast "
+                         "--other-record`)")
 
 
 @dataclass(frozen=True)

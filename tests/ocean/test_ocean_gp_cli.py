@@ -22,7 +22,15 @@ def test_forecast_with_a_gp_of_another_record_exits_1(tmp_path, capsys):
     assert main(["ocean", "forecast", str(fields[4]), *base, "--out", str(tmp_path / "b.nc")]) == 1
     out, err = capsys.readouterr()
     assert out == "" and "is not the record this GP was fitted on" in err
+    assert "--other-record" in err
     assert len(err.strip().splitlines()) == 1
+    # asked for, the fitted hyperparameters condition on the other record: its own forecast
+    assert main(["ocean", "forecast", str(fields[4]), *base, "--other-record",
+                 "--out", str(tmp_path / "b.nc")]) == 0
+    other = json.loads(capsys.readouterr().out)
+    assert main(["ocean", "forecast", str(fields[3]), *base, "--out", str(tmp_path / "c.nc")]) == 0
+    own = json.loads(capsys.readouterr().out)
+    assert other["mean_speed_range_m_s"] != own["mean_speed_range_m_s"]
 
 
 def test_forecast_resamples_the_record_to_the_step_the_fit_resampled_to(tmp_path, capsys):
