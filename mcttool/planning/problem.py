@@ -413,8 +413,10 @@ class SpeedField:
     def mean_speed(self, t_s, depths_m, window_s: float, centred: bool = True) -> np.ndarray:
         """Time-mean speed over a window around (``centred``) or ending at each time, m/s.
 
-        The window is clipped to the field's span; the mean is the trapezoid of the bilinear
-        interpolant on the field's own sampling interval. Shape (len(t_s), len(depths_m)).
+        The mean is the trapezoid of the bilinear interpolant on the field's own sampling
+        interval; where the window reaches beyond the field's span the edge sample is held
+        (a window ending at the first sample averages that sample), so near either end the
+        mean leans towards the edge value. Shape (len(t_s), len(depths_m)).
         """
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         if window_s <= 0:
