@@ -194,3 +194,82 @@ def test_a_run_without_a_shaped_reference_has_nan_error_to_it_and_no_warning():
         m = energy_metrics(ds)
     assert np.isnan(m["rms_error_to_shaped_reference_m"])
     assert m["rms_tracking_error_m"] == 0.0
+
+
+def test_an_input_on_its_upper_level_or_within_the_tolerance_is_inside_and_fill_is_its_own():
+    """An input on its upper level bound, or within 1e-6 of the bound's range above it (the QP's
+    solution on a bound), breaks no level; a tank outside 0..1 breaks the fill range on either
+    tank and either side, and a tank inside it but below a narrower level breaks the level only."""
+    from mcttool.control.mpc import InputLimits
+
+    # B_f's level 0.1-0.9 is narrower than its fill range; its tolerance is 1e-6 * 0.8 = 8e-7
+    lim = InputLimits(np.array([0.1, 0.0, -2.0]), np.array([0.9, 1.0, -1.0]),
+                      np.array([0.1, 0.1, 1.0]))
+
+    def counts(u):
+        U = np.array([u], dtype=float)
+        return count_violations(U, U[0], lim)     # one sample, no slew
+
+    assert counts([0.9, 0.5, -1.5])["level"] == 0             # on the upper bound
+    assert counts([0.9 + 5e-7, 0.5, -1.5])["level"] == 0      # within the 8e-7 tolerance
+    assert counts([0.9 + 2e-6, 0.5, -1.5])["level"] == 1      # past it
+    assert counts([0.05, 0.5, -1.5]) == {"level": 1, "fill": 0, "slew": 0, "nonfinite": 0,
+                                         "total": 1}
+    # B_a below empty and above full: each one level and one fill violation
+    assert counts([0.5, -0.05, -1.5]) == {"level": 1, "fill": 1, "slew": 0, "nonfinite": 0,
+                                          "total": 2}
+    assert counts([0.5, 1.05, -1.5]) == {"level": 1, "fill": 1, "slew": 0, "nonfinite": 0,
+                                         "total": 2}
+
+
+def test_settling_starts_at_the_change_and_a_run_that_never_leaves_the_band_is_settled_at_once():
+    """A turbine off the new reference at the very sample of the change has not settled until
+    the next sample it is back (1 s later here); one that never leaves the band settles in 0 s,
+    a figure, not NaN (NaN is for a run that ends outside)."""
+    t = np.arange(8.0)
+    ref = np.full(8, 10.0)
+    z = np.full(8, 10.0)
+    z[2] = 0.0                                    # off by 10 m at the change, t = 2 s, only
+    assert settling_time(t, z, ref, 2.0, 0.5) == 1.0
+    assert settling_time(t, ref, ref, 2.0, 0.5) == 0.0
+
+
+def test_tracking_metrics_of_a_descent_with_pitch_and_a_few_slow_or_missing_solves():
+    """A 6 m descent the turbine starts 20 s late (it is 6 m *shallower* than the reference then)
+    with a 3 deg pitch and a -1 deg roll; 8 of 398 QPs take 5 ms, the rest 1 ms, and 2 samples
+    record no QP time: the median is 1 ms, the 99th percentile 5 ms (ranked 393.03 of 0..397
+    among the finite times, all 5 ms from 390 on), both over the finite times only."""
+    n = 400
+    t = TS * np.arange(n)
+    ref = np.where(t >= 100.0, 56.0, 50.0)
+    z = np.where(t >= 120.0, 56.0, 50.0)
+    solve = np.full(n, 1e-3)
+    solve[[30, 60, 90, 150, 200, 250, 300, 350]] = 5e-3
+    solve[[0, 399]] = np.nan
+    ds = _record(n, z=z, z_ref=ref, B_f=np.full(n, 0.5), B_a=np.full(n, 0.5),
+                 tau_em=np.full(n, -1.5), qp_solve_time=solve,
+                 theta=np.radians(3.0) * np.ones(n), phi=-np.radians(1.0) * np.ones(n))
+    ds.attrs.update(u_prev0=[0.5, 0.5, -1.5], u_min=[0.0, 0.0, -2.0], u_max=[1.0, 1.0, -1.0],
+                    du_max=[0.1, 0.1, 1.0], change_time_s=100.0)
+    m = tracking_metrics(ds, band_m=0.5, euler_limit_deg=6.0)
+    assert m["max_depth_error_m"] == pytest.approx(6.0)    # |z - ref|, the error is negative
+    assert m["min_depth_m"] == 50.0 and m["max_depth_m"] == 56.0
+    assert m["settling_s"] == pytest.approx(20.0)
+    assert m["max_abs_roll_pitch_deg"] == pytest.approx(3.0)   # the pitch, larger than the roll
+    assert m["max_abs_euler_deg"] == pytest.approx(3.0) and m["euler_within_limit"]
+    assert not tracking_metrics(ds, euler_limit_deg=2.9)["euler_within_limit"]
+    # a largest angle on the limit is within it
+    assert tracking_metrics(ds, euler_limit_deg=m["max_abs_euler_deg"])["euler_within_limit"]
+    assert m["qp_solve_median_us"] == pytest.approx(1000.0)
+    assert m["qp_solve_p99_us"] == pytest.approx(5000.0)
+
+
+def test_yaw_to_inflow_of_a_heading_stored_wrapped_through_pi_is_how_far_it_turned():
+    """The heading is stored wrapped to (-pi, pi]: a turbine swinging +-5 deg about pi with the
+    turbulent inflow that it follows has no yaw to the inflow, not 360 deg at every crossing."""
+    n = 60
+    inflow = 0.4 + np.radians(5.0) * np.sin(2 * np.pi * np.arange(n) / 20.0)
+    psi = np.angle(np.exp(1j * (np.pi + inflow - 0.4)))
+    assert (psi < 0).any() and (psi > 0).any()
+    ds = _record(n, chi_c=np.full(n, 0.4), chi_inflow=inflow, psi=psi)
+    np.testing.assert_allclose(yaw_to_inflow_deg(ds), 0.0, atol=1e-9)
