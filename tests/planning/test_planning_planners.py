@@ -87,6 +87,44 @@ def test_oracle_bounds_every_planner_and_fixed_stays():
     assert res["planners"]["rh_dp"]["oracle_fraction"] > 0.3
 
 
+def test_summary_gains_are_per_run_means_and_fractions_are_ratios_of_summed_gains():
+    """Over fixed 50 m runs of 100, 200 and 400 kWh, the oracle's 110, 230, 420 and a planner's
+    110, 200, 410: its mean energy is 240 kWh (the mean, not the median 200), its gain the mean
+    of 10, 0 and 2.5 %, and its share of the oracle's gain 20 / 60 kWh = 1/3 (not the mean of
+    the per-run shares, 1/2); over fixed 40 m (104, 206, 400) the share is 10 / 50 = 0.2."""
+    from mcttool.planning.evaluate import summarise
+
+    e = {"fixed_50m": np.array([100.0, 200.0, 400.0]), "oracle": np.array([110.0, 230.0, 420.0]),
+         "fixed_40m": np.array([104.0, 206.0, 400.0]), "dqn": np.array([110.0, 200.0, 410.0])}
+    s = summarise(e, {n: np.zeros(3) for n in e})
+    d = s["dqn"]
+    assert d["energy_kwh"] == pytest.approx(240.0)
+    assert d["gain_percent"] == pytest.approx((10.0 + 0.0 + 2.5) / 3)
+    assert d["oracle_fraction"] == pytest.approx(1 / 3)
+    assert d["gain_over_fixed_40m_percent"] == pytest.approx(
+        100.0 * (6.0 / 104.0 - 6.0 / 206.0 + 10.0 / 400.0) / 3)
+    assert d["oracle_fraction_over_fixed_40m"] == pytest.approx(0.2)
+    assert s["fixed_40m"]["oracle_fraction_over_fixed_40m"] == 0.0
+    assert s["oracle"]["oracle_fraction"] == pytest.approx(1.0)
+
+
+def test_each_runs_gain_is_over_fixed_50m_and_the_summary_is_their_mean():
+    """A run's ``gain_percent`` is 100 (E - E_50m) / E_50m of that run, and the summary's is the
+    mean of the runs'."""
+    s = PlanningSettings(episode_steps=12)
+    planners = {"fixed_50m": FixedDepthPlanner(50.0, s), "oracle": OraclePlanner(s),
+                "fixed_40m": FixedDepthPlanner(40.0, s)}
+    res = evaluate(planners, _episodes(s), s)
+    for name in planners:
+        gains = []
+        for day in res["days"]:
+            e, e50 = day["planners"][name]["energy_kwh"], day["planners"]["fixed_50m"]["energy_kwh"]
+            assert day["planners"][name]["gain_percent"] == pytest.approx(100.0 * (e - e50) / e50)
+            gains.append(100.0 * (e - e50) / e50)
+        assert res["planners"][name]["gain_percent"] == pytest.approx(np.mean(gains))
+    assert res["planners"]["oracle"]["gain_percent"] > 0.0     # the runs do reward planning
+
+
 def test_greedy_with_exact_forecast_climbs_a_steady_shear():
     # Steady profile falling 0.02 m/s per 10 m: the best step is always up; greedy reaches 40 m.
     t = np.arange(0.0, 2 * 86400.0 + 1.0, 600.0)
