@@ -94,7 +94,8 @@ def test_hourly_means_are_of_the_finite_samples_of_complete_hours_only():
     np.testing.assert_array_equal(hour, [0] * 6 + [1] * 6 + [2] * 6 + [3] * 6 + [-1] * 3)
     # hour 1 holds samples 6..11, of which 6, 8, 10, 11 are left: 1.0 + 0.1 * mean(6, 8, 10, 11)
     assert means[1, 0] == pytest.approx(1.0 + 0.1 * (6 + 8 + 10 + 11) / 4)
-    assert means[0, 0] == pytest.approx(1.0 + 0.1 * 2.5) and means[3, 0] == pytest.approx(1.0 + 0.1 * 20.5)
+    assert means[0, 0] == pytest.approx(1.0 + 0.1 * 2.5)
+    assert means[3, 0] == pytest.approx(1.0 + 0.1 * 20.5)
     np.testing.assert_allclose(means[:, 1], 2.0)
 
 
