@@ -107,12 +107,18 @@ def check_complete(field: CurrentField, zmin_m: float, zmax_m: float) -> None:
                          "with a longer max_gap_s or shorten the record")
 
 
+def record_span_s(field: CurrentField) -> float:
+    """How long the record is, s: its first sample to the end of its last sample's interval
+    (a day of 144 ten-minute samples spans 86 400 s)."""
+    return float(field.times_s[-1]) + (field.dt_s if np.isfinite(field.dt_s) else 0.0)
+
+
 def check_training_days(field: CurrentField, start_day: float, stop_day: float) -> None:
     """Raise unless the record covers days ``start_day..stop_day`` (days since its start)."""
     if not stop_day > start_day >= 0:
         raise ValueError(f"training days {start_day:g}..{stop_day:g} must satisfy "
                          "0 <= start < stop")
-    have = float(field.times_s[-1]) / _DAY
+    have = record_span_s(field) / _DAY
     if have + 1e-9 < stop_day:
         raise ValueError(f"record spans {have:.3g} days; training on days {start_day:g}.."
                          f"{stop_day:g} needs {stop_day - have:.3g} day(s) more")
@@ -142,7 +148,7 @@ def check_run_length(field: CurrentField, t0_s: float, hours: float,
 
 def check_smoothing_window(field: CurrentField, window_s: float) -> None:
     """Raise unless the record is at least one smoothing window long."""
-    length = float(field.times_s[-1]) + (field.dt_s if np.isfinite(field.dt_s) else 0.0)
+    length = record_span_s(field)
     if window_s > length + 1e-6:
         raise ValueError(f"record of {length / 3600:.4g} h is shorter than the "
                          f"{window_s / 3600:.4g} h smoothing window")
@@ -167,7 +173,7 @@ def gp_time_scale_warnings(field: CurrentField, window_days: float | None,
 
     With ``horizon_s`` (forecasting): a horizon longer than the record.
     """
-    days = float(field.times_s[-1]) / _DAY
+    days = record_span_s(field) / _DAY
     out = []
     if window_days is not None and days < window_days:
         out.append(f"record of {days:.3g} days is shorter than the GP's {window_days:g}-day "
@@ -177,7 +183,7 @@ def gp_time_scale_warnings(field: CurrentField, window_days: float | None,
         if days < need:
             out.append(f"record of {days:.3g} days cannot separate the {a} and {b} tides "
                        f"(needs {need:.3g} days): their amplitudes are not identifiable")
-    if horizon_s is not None and horizon_s > float(field.times_s[-1]):
+    if horizon_s is not None and horizon_s > days * _DAY:
         out.append(f"forecast horizon {horizon_s / 3600:.4g} h is beyond the record's "
                    f"{days * 24:.4g} h")
     return out

@@ -81,14 +81,15 @@ def test_a_complete_record_holds_every_cell_of_the_bins_bracketing_the_range():
 
 
 def test_training_days_are_counted_from_the_start_and_the_shortfall_is_stated():
-    """A record whose last sample is 3 days after its first covers training days 0..3; for
-    0..3.5 it is half a day short; a negative start is no day of the record."""
+    """A record whose last sample is 3 days after its first (hourly) spans 3 days and 1 h with
+    that sample's interval: it covers training days 0..3, and for 0..3.5 it is 11 h short; a
+    negative start is no day of the record."""
     f = _field([50.0, 55.0], n_t=3 * 24 + 1, dt_s=3600.0)
     coverage.check_training_days(f, 0.0, 3.0)
     with pytest.raises(ValueError, match=r"training on days 0..3.5 needs") as exc:
         coverage.check_training_days(f, 0.0, 3.5)
     short = float(re.search(r"needs ([0-9.]+) day\(s\) more", str(exc.value)).group(1))
-    assert short == pytest.approx(0.5, abs=0.01)
+    assert short == pytest.approx(0.5 - 1 / 24, abs=0.001)
     with pytest.raises(ValueError, match=r"training days -1..2 must satisfy 0 <= start < stop"):
         coverage.check_training_days(f, -1.0, 2.0)
 
@@ -120,10 +121,23 @@ def test_the_tides_a_record_cannot_separate_follow_the_rayleigh_periods(days, pa
 
 
 def test_a_record_shorter_than_the_window_or_the_horizon_is_warned_about():
-    """A 3-day record is shorter than a 4-day likelihood window, and a 4.5-day forecast
-    horizon is beyond it; a 2-day horizon is not."""
-    f = _field([50.0, 55.0], n_t=3 * 24 + 1, dt_s=3600.0)
+    """A 3-day record (72 hourly samples) is shorter than a 4-day likelihood window, and a
+    4.5-day forecast horizon is beyond it; a 2-day horizon is not."""
+    f = _field([50.0, 55.0], n_t=3 * 24, dt_s=3600.0)
     msgs = coverage.gp_time_scale_warnings(f, window_days=4.0, horizon_s=4.5 * 86400.0)
     assert any("record of 3 days is shorter than the GP's 4-day window" in m for m in msgs)
     assert any("forecast horizon 108 h is beyond the record's 72 h" in m for m in msgs)
     assert coverage.gp_time_scale_warnings(f, None, horizon_s=2 * 86400.0) == []
+
+
+def test_a_whole_record_of_days_trains_on_those_days():
+    """Two days of ten-minute samples (288, the last at 1 d 23 h 50 min) span two whole days
+    with the last sample's interval: training on days 0..2 is allowed, 0..2.01 is not, and the
+    GP's 2-day window is not said to be longer than the record."""
+    f = _field([50.0, 55.0], n_t=288, dt_s=600.0)
+    assert coverage.record_span_s(f) == 2 * 86400.0
+    coverage.check_training_days(f, 0.0, 2.0)
+    with pytest.raises(ValueError, match=r"record spans 2 days; training on days 0..2.01"):
+        coverage.check_training_days(f, 0.0, 2.01)
+    assert not any("shorter than the GP's 2-day window" in m
+                   for m in coverage.gp_time_scale_warnings(f, 2.0))
