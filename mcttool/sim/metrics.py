@@ -24,6 +24,9 @@ LIMIT_RTOL = 1e-6
 def count_violations(U: np.ndarray, u_prev0, lim) -> dict[str, int]:
     """Count samples breaking an input level, fill range or slew limit (per channel and sample).
 
+    The slew limits counted are the tanks' (the paper's slew-rate constraints are on the two
+    fills only); the torque's ``du_max`` is not a constraint of the paper and is not counted.
+
     Parameters
     ----------
     U : ndarray (n, 3)
@@ -50,14 +53,22 @@ def euler_deviation_deg(ds: xr.Dataset) -> np.ndarray:
     """``|phi|``, ``|theta|`` and the heading's deviation from facing the current, deg, (3, n).
 
     The heading that faces the current is the trim's (``psi_eq``, near pi) turned by the change
-    of the current's direction since the start (``chi_c``); the heading is unwrapped first, so
-    a turbine that yaws through +-pi is measured by how far it turned.
+    of the current's direction since the start (``chi_c``). Both angles are stored wrapped to
+    (-pi, pi]; both are unwrapped first, the heading about ``psi_eq``, so a turbine (or a
+    current) that turns through +-pi is measured by how far it turned.
     """
     chi = ds["chi_c"].values if "chi_c" in ds else np.zeros(ds.sizes["time"])
-    chi = np.nan_to_num(chi - chi[0])
-    psi_ref = ds.attrs["psi_eq"] + chi
-    return np.degrees(np.abs(np.stack([ds["phi"].values, ds["theta"].values,
-                                       np.unwrap(ds["psi"].values) - psi_ref])))
+    chi = np.unwrap(np.nan_to_num(chi))
+    psi_ref = ds.attrs["psi_eq"] + chi - chi[0]
+    psi = unwrapped_about(ds["psi"].values, psi_ref[0])
+    return np.degrees(np.abs(np.stack([ds["phi"].values, ds["theta"].values, psi - psi_ref])))
+
+
+def unwrapped_about(angle, start: float) -> np.ndarray:
+    """``angle`` (rad) unwrapped, shifted by whole turns so that its first sample lies within
+    pi of ``start`` (rad): a series stored wrapped read as the turning it records."""
+    a = np.unwrap(np.asarray(angle, dtype=float))
+    return a + 2.0 * np.pi * np.round((start - a[0]) / (2.0 * np.pi))
 
 
 def _limits(ds: xr.Dataset):
@@ -160,9 +171,9 @@ def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
     """The heading's deviation from facing the flow at the turbine *with* its turbulence
     (``chi_inflow``), deg: what is left of the yaw deviation of :func:`euler_deviation_deg`
     once the flow's own turning is taken out (the turbine weathervanes, with a lag)."""
-    chi0 = ds["chi_c"].values[0] if "chi_c" in ds else 0.0
-    psi_ref = ds.attrs["psi_eq"] + np.unwrap(ds["chi_inflow"].values) - chi0
-    return np.degrees(np.abs(np.unwrap(ds["psi"].values) - psi_ref))
+    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
+    psi_ref = ds.attrs["psi_eq"] + unwrapped_about(ds["chi_inflow"].values, chi0) - chi0
+    return np.degrees(np.abs(unwrapped_about(ds["psi"].values, psi_ref[0]) - psi_ref))
 
 
 def energy_metrics(ds: xr.Dataset) -> dict:

@@ -273,3 +273,20 @@ def test_yaw_to_inflow_of_a_heading_stored_wrapped_through_pi_is_how_far_it_turn
     assert (psi < 0).any() and (psi > 0).any()
     ds = _record(n, chi_c=np.full(n, 0.4), chi_inflow=inflow, psi=psi)
     np.testing.assert_allclose(yaw_to_inflow_deg(ds), 0.0, atol=1e-9)
+
+
+def test_a_current_and_a_heading_turning_through_pi_are_measured_by_how_far_they_turned():
+    """``chi_c`` is stored wrapped to (-pi, pi] (FieldEnvironment): a current turning from
+    170 deg to 190 deg off the mooring axis, followed exactly by the turbine, is no yaw
+    deviation, not 360 deg after the crossing; nor is a heading whose first stored sample
+    is wrapped to the other side of pi from the trim's."""
+    n = 40
+    turn = np.radians(170.0 + 20.0 * np.linspace(0.0, 1.0, n))
+    chi = np.angle(np.exp(1j * turn))
+    assert chi[0] > 0 > chi[-1]
+    psi = np.angle(np.exp(1j * (np.pi + turn - turn[0])))
+    ds = _record(n, chi_c=chi, psi=psi)
+    np.testing.assert_allclose(euler_deviation_deg(ds)[2], 0.0, atol=1e-9)
+    # a heading 2 deg past pi, stored as -178 deg, is 2 deg off the trim's pi
+    start_wrapped = _record(n, psi=np.full(n, np.radians(-178.0)))
+    np.testing.assert_allclose(euler_deviation_deg(start_wrapped)[2], 2.0, atol=1e-9)
