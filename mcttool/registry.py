@@ -155,10 +155,28 @@ class Registry:
         passed = {p.name for p in named[:self.positional] if p.kind is p.POSITIONAL_OR_KEYWORD}
         return tuple(p.name for p in named if p.name not in self.given and p.name not in passed)
 
+    def _check_option_types(self, name: str, options: dict) -> None:
+        from mcttool.config_io import check_value
+
+        factory = self.get(name)
+        target = getattr(factory, "options_of", None)
+        try:
+            params = inspect.signature(target() if target else factory).parameters
+        except (TypeError, ValueError):
+            return
+        for key, value in options.items():
+            annotation = getattr(params.get(key), "annotation", None)
+            if isinstance(annotation, str) and annotation.replace(" ", "").removesuffix(
+                    "|None") in ("float", "int", "str", "bool"):
+                check_value(value, annotation, f"[options.{name}]: {key} = {value!r}")
+
     def check_options(self, name: str, options: dict) -> None:
         """Raise ValueError if ``options`` holds a key the factory of ``name`` does not take
-        (one the caller sets included), naming the keys it does take."""
+        (one the caller sets included), naming the keys it does take, or a value whose type is
+        not the one the factory's annotation names (``float``, ``int``, ``str``, ``bool``, each
+        optionally ``| None``; other annotations are left to the factory)."""
         allowed = self.option_names(name)
+        self._check_option_types(name, options)
         bad = sorted(set(options) & set(self.given))
         if allowed is not None:
             bad = sorted(set(bad) | (set(options) - set(allowed)))
