@@ -152,8 +152,9 @@ def catenary_nodes(anchor, top, L: float, w: float, EA: float, n_elements: int,
     still-water equilibrium (:func:`lumped_catenary`) between ``anchor`` (on the seabed) and
     ``top``.
 
-    Falls back to a cable hanging straight down from ``top`` and lying on the seabed toward the
-    anchor when no catenary spans the ends (a cable so slack that it would fold on the seabed),
+    Falls back to a cable lying on the seabed toward the top and rising straight up to it when
+    no catenary spans the ends (a cable so slack that it would fold on the seabed, or one
+    stretched beyond what its ``EA`` allows, for which the shape is only a starting guess),
     and to the straight line for a cable without submerged weight (``w <= 0``).
     """
     anchor, top = np.asarray(anchor, float), np.asarray(top, float)
