@@ -331,6 +331,14 @@ static void waves_line(const env_t *E, double t, const double *P0, const double 
     if (n) wave_chunk_sums(&B, n, npts, vel, acc, grad);
 }
 
+/* The cable nodes' share of wave_part: their wave velocities, if the environment puts waves on
+   the cable (added to wv). */
+static void wave_part_cable(const env_t *E, const double *P, double t, double *wv) {
+    double zero[3] = {0.0, 0.0, 0.0};
+    if (E->on_cable)
+        for (int k = LP_CABLE; k < NLP; ++k) waves_line(E, t, P + 3 * k, zero, 1, wv + 3 * k, NULL, NULL);
+}
+
 /* The wave part of w at time t and load points P: velocities at the rotor and the stations
    (and the cable nodes if the environment says so), dV/dZ at the rotor, station accelerations. */
 static void wave_part(const env_t *E, const double *P, double t, double *wv) {
@@ -345,8 +353,7 @@ static void wave_part(const env_t *E, const double *P, double t, double *wv) {
         waves_line(E, t, P0, dP, NSTRIP, wv + 3 * first,
                    E->accel ? wv + W_ACC + 3 * NSTRIP * b : NULL, NULL);
     }
-    if (E->on_cable)
-        for (int k = LP_CABLE; k < NLP; ++k) waves_line(E, t, P + 3 * k, zero, 1, wv + 3 * k, NULL, NULL);
+    wave_part_cable(E, P, t, wv);
 }
 
 /* w = the profile at the load points' depths (all points, or the cable nodes only) plus the
@@ -658,6 +665,23 @@ int mct_lumped_outputs_env(const double *x, const double *u, const double *env, 
     double w[NW];
     env_unpack(env, &E);
     lumped_water(x, &E, p, t, NULL, w);
+    return mct_lumped_outputs_w(x, u, w, p, y) ? -4 : 0;
+}
+
+/* The outputs in the water of mct_lumped_outputs_env with the hull's load points (rotor and
+   stations) at rest and the cable's as there: exact for the cable's outputs (the tension at the
+   attachment point and its components, the top element's force, see no water but the cable's),
+   not for the rotor's. The loop records the tension every sample; this leaves out the wave sums
+   over the hull, most of an outputs_env call. */
+int mct_lumped_cable_outputs_env(const double *x, const double *u, const double *env,
+                                 const double *p, double t, double *y) {
+    env_t E;
+    double P[3 * NLP], wv[NW], w[NW];
+    env_unpack(env, &E);
+    mct_lumped_load_points(x, p, P);
+    for (int k = 0; k < NW; ++k) wv[k] = w[k] = 0.0;
+    if (E.nf) wave_part_cable(&E, P, t, wv);
+    profile_part(&E, P, wv, w, 1);
     return mct_lumped_outputs_w(x, u, w, p, y) ? -4 : 0;
 }
 

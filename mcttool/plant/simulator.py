@@ -462,6 +462,35 @@ class Plant:
         y = self.backend.outputs(x, u, e, self.p, n=n)
         return dict(zip(manifest()["outputs"], map(float, y)))
 
+    def cable_tension(self, x, e, t: float = 0.0) -> float:
+        """The cable tension at the attachment point, N: ``outputs(x, u, e, t)["cable_tension"]``,
+        which no input ``u`` changes (the cable's pull depends on the state and the water).
+
+        The compiled lumped plant in a :class:`~mcttool.plant.environment.ProfileEnvironment`
+        evaluates it with the water at the cable's load points only (the top element's force
+        sees no other), which leaves out the wave sums over the hull that ``outputs`` does;
+        every other plant takes it from ``outputs``.
+
+        Parameters
+        ----------
+        x : array
+            Full state.
+        e : array (3,) or ProfileEnvironment
+            The environment, as for :meth:`outputs`.
+        t : float
+            Absolute time of the wave phases, s.
+        """
+        if not (self.kind == "lumped" and is_environment(e) and isinstance(self.backend, CBackend)):
+            return self.outputs(x, _NO_INPUT, e, t)["cable_tension"]
+        x = self.validate_state(x)
+        _, packed_ptr = self._packed(e)
+        b = self._buffers()
+        b.x[:] = x
+        rc = self.backend.lib.mct_lumped_cable_outputs_env(b.x_ptr, b.u0_ptr, packed_ptr, b.p_ptr,
+                                                           ctypes.c_double(t), b.y_ptr)
+        CBackend._ok(rc, "cable_outputs_env")
+        return float(b.y[manifest()["outputs"].index("cable_tension")])
+
     def node_positions(self, x, e, t: float = 0.0) -> np.ndarray:
         """All cable node positions, anchor to attachment point, shape (N+1, 3), m."""
         from mcttool.kinematics import Rzyx
@@ -747,6 +776,10 @@ def _params_for_variant(params: Params | None, physics: str, cable: str) -> tupl
                      "with params.n_cable elements)")
 
 
+#: The input :meth:`Plant.cable_tension` evaluates the outputs with (the tension ignores it).
+_NO_INPUT = np.zeros(3)
+
+
 def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
@@ -759,5 +792,6 @@ class _NativeBuffers:
         self.p_source = p
         self.p = np.ascontiguousarray(p, dtype=float)
         self.x, self.u, self.e, self.y = np.empty(nx), np.empty(3), np.empty(3), np.empty(ny)
-        for name in ("p", "x", "u", "e", "y"):
+        self.u0 = np.zeros(3)           # the input of the cable's outputs, which ignore it
+        for name in ("p", "x", "u", "u0", "e", "y"):
             setattr(self, f"{name}_ptr", ctypes.c_void_p(getattr(self, name).ctypes.data))

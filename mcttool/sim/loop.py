@@ -318,7 +318,8 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
     Parameters
     ----------
     plant : object with ``step(x, u, e, dt, t=...)``, ``params``, ``nx``, ``state_names``
-        The simulated plant (:class:`mcttool.plant.Plant`, lumped cable for the study).
+        The simulated plant (:class:`mcttool.plant.Plant`, lumped cable for the study); with
+        ``cable_tension(x, e, t)`` (N) the tension is recorded every sample.
     controller : mcttool.sim.controller.Controller
         Reset with ``trim`` at the start.
     x0 : array_like
@@ -399,8 +400,8 @@ def _record(rec: _Recorder, k: int, plant, x, u, u_prev, e, environment, diag, r
         e_rec = environment.mean_e(t, depth)
     else:
         e_rec = e.equivalent_e(depth) if is_environment(e) else e
-    if hasattr(plant, "outputs"):     # a linear test plant has no cable to report
-        rec.series["cable_tension"][k] = plant.outputs(x, u, e, t)["cable_tension"]
+    if hasattr(plant, "cable_tension"):     # a linear test plant has no cable to report
+        rec.series["cable_tension"][k] = plant.cable_tension(x, e, t)
     tau = float(generator_torque(x[IDX["p_r"]], u[2], P))
     rec.sample(k, x, u, e_rec, diag, reference.now(t), tau,
                float(electrical_power_w(x[IDX["p_r"]], tau, P)),

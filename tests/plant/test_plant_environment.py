@@ -167,6 +167,47 @@ def test_driver_water_at_the_load_points(lumped, trim):
     np.testing.assert_array_equal(w[lay["acceleration"]:], 0.0)   # as coded: no inertia
 
 
+@pytest.fixture(scope="module")
+def trim30():
+    return trim_point(1.6, depth=30.0)
+
+
+@pytest.mark.parametrize("coded", [1.0, 0.0])
+def test_cable_tension_is_the_outputs_tension_bit_for_bit(trim30, coded):
+    # the loop records cable_tension every sample: the compiled path leaves the hull's water at
+    # rest and must still give outputs' value exactly, with the waves on the cable too
+    # (sw_waves_as_coded = 0) and the turbine shallow enough for them to reach its top element
+    plant = Plant(trim30.params.replace(sw_waves_as_coded=coded), cable="lumped")
+    env = ProfileEnvironment([0, 60, 120, 325], [1.9, 1.5, 1.7, 0.3], [0.2, 0.1, 0.0, -0.3],
+                             sea=SEA_STATES["irma"])
+    x0 = plant.expand_state(trim30.x_eq, trim30.e_eq)
+    u = trim30.u_eq + np.array([0.03, -0.02, 0.0])
+    rng = np.random.default_rng(3)
+    for t in (0.0, 321.0, 1234.5):
+        x = x0 + np.r_[rng.normal(0.0, 0.05, 7), np.zeros(plant.nx - 7)]
+        tension = plant.cable_tension(x, env, t)
+        assert tension == plant.outputs(x, u, env, t)["cable_tension"]
+    calm = plant.cable_tension(x, env.with_sea(None), t)
+    if coded:
+        assert tension == calm                    # as coded: no waves on the cable
+    else:
+        assert abs(tension - calm) > 500.0        # the cable's waves do enter (N)
+
+
+@pytest.mark.parametrize("cable", ["lumped", "quasi_static"])
+def test_cable_tension_takes_no_input(trim30, cable):
+    # cable_tension has no u: the outputs' tension is the same for any input, in the profile and
+    # the 3-vector, while the rotor's outputs do change
+    plant = Plant(trim30.params, cable=cable)
+    x = plant.expand_state(trim30.x_eq, trim30.e_eq)
+    env = ProfileEnvironment.linear(trim30.e_eq, x[9], sea=SEA_STATES["irma"])
+    u_a, u_b = trim30.u_eq, np.array([0.9, 0.1, -2.0e5])
+    for e in (env, trim30.e_eq):
+        ya, yb = plant.outputs(x, u_a, e, 5.0), plant.outputs(x, u_b, e, 5.0)
+        assert ya["cable_tension"] == yb["cable_tension"] == plant.cable_tension(x, e, 5.0)
+        assert ya["generator_torque"] != yb["generator_torque"]
+
+
 def _load_points(plant, x):
     out = np.empty(3 * manifest()["variants"]["lumped"]["water"]["n_points"])
     plant.backend.lib.mct_lumped_load_points(_ptr(x), _ptr(plant.p), _ptr(out))
