@@ -132,6 +132,11 @@ class Plant:
         if x.shape != (self.nx,):
             raise ValueError(f"state has shape {x.shape}, expected ({self.nx},) for the "
                              f"{self.cable} plant ({', '.join(self.state_names[:13])}, ...)")
+        # the loop records the cable tension and then steps the same state: checked once
+        key = (x.tobytes(), self.params)
+        last = self.__dict__.get("_valid_state")
+        if last is not None and last[0] == key[0] and last[1] is key[1]:
+            return x
         bad = ~np.isfinite(x)
         if bad.any():
             names = [self.state_names[i] for i in np.flatnonzero(bad)]
@@ -144,6 +149,7 @@ class Plant:
             raise ValueError(f"depth z = {depth:g} m is below the seabed at "
                              f"{self.params.z_anchor:g} m")
         self._check_cable_reach(x)
+        self._valid_state = key
         return x
 
     def _check_cable_reach(self, x) -> None:

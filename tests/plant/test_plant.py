@@ -81,6 +81,21 @@ def test_bad_state_raises(plants, bad, message):
         plant.rhs(bad(X_REF.copy()), U_REF, E_REF)
 
 
+def test_a_checked_state_changed_in_place_is_checked_again(plants):
+    # validate_state passes the state it checked last without checking it again (the loop
+    # records the tension and steps the same state); a change in place is a new state
+    plant = plants["quasi_static"]
+    x = X_REF.copy()
+    plant.validate_state(x)
+    plant.validate_state(x)
+    x[9] = -3.0
+    with pytest.raises(ValueError, match="above the surface"):
+        plant.validate_state(x)
+    x[9], x[12] = X_REF[9], np.nan
+    with pytest.raises(ValueError, match=r"\['psi'\] are not finite"):
+        plant.validate_state(x)
+
+
 @pytest.mark.parametrize("u, message", [
     ([1.2, 0.5, -2e5], "B_f = 1.2 is outside \\[0, 1\\]"),
     ([0.5, -0.1, -2e5], "B_a = -0.1 is outside"),
