@@ -137,6 +137,10 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
                          f"{params.z_anchor:g}) m")
     if fill is not None and not 0.0 <= fill <= 1.0:
         raise ValueError(f"fill {fill:g} is outside [0, 1]")
+    if fill is not None and fill_split is not None and not all(
+            0.0 <= float(b) <= 1.0 for b in fill_split):
+        raise ValueError(f"fill_split {tuple(float(b) for b in fill_split)} (B_f, B_a) is "
+                         "outside [0, 1]")
     plant = Plant(params, cable="quasi_static")
     e = plant.validate_env([current, shear, direction])
     x, b0 = _guess(params, e, depth if depth is not None else 50.0, fill)

@@ -52,6 +52,9 @@ def test_impossible_requests_name_the_limit():
         trim_point(1.6, depth=400.0)
     with pytest.raises(ValueError, match="outside \\[0, 1\\]"):
         trim_point(2.5, depth=1.0)
+    # explicit fills are fills: a tank holds between no air and all air
+    with pytest.raises(ValueError, match=r"fill_split \(1.2, 0.3\) \(B_f, B_a\) is outside"):
+        trim_point(1.6, fill=0.5, fill_split=(1.2, 0.3))
 
 
 def test_linear_model_has_the_papers_fastest_mode(design_trim):
