@@ -143,27 +143,28 @@ class Registry:
         A factory that forwards its options to a class names it in an ``options_of``
         attribute (a callable returning the class or function), whose signature is read.
         """
+        params = self._parameters(name)
+        if params is None or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            return None
+        named = [p for p in params.values()
+                 if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        passed = {p.name for p in named[:self.positional] if p.kind is p.POSITIONAL_OR_KEYWORD}
+        return tuple(p.name for p in named if p.name not in self.given and p.name not in passed)
+
+    def _parameters(self, name: str):
+        """The parameters of the factory of ``name`` (or of its ``options_of`` target), None
+        for a signature that cannot be read (a builtin or C extension)."""
         factory = self.get(name)
         target = getattr(factory, "options_of", None)
         try:
-            params = list(inspect.signature(target() if target else factory).parameters.values())
-        except (TypeError, ValueError):     # a builtin or C extension: nothing to read
+            return inspect.signature(target() if target else factory).parameters
+        except (TypeError, ValueError):
             return None
-        if any(p.kind is p.VAR_KEYWORD for p in params):
-            return None
-        named = [p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-        passed = {p.name for p in named[:self.positional] if p.kind is p.POSITIONAL_OR_KEYWORD}
-        return tuple(p.name for p in named if p.name not in self.given and p.name not in passed)
 
     def _check_option_types(self, name: str, options: dict) -> None:
         from mcttool.config_io import check_value
 
-        factory = self.get(name)
-        target = getattr(factory, "options_of", None)
-        try:
-            params = inspect.signature(target() if target else factory).parameters
-        except (TypeError, ValueError):
-            return
+        params = self._parameters(name) or {}
         for key, value in options.items():
             annotation = getattr(params.get(key), "annotation", None)
             if isinstance(annotation, str) and annotation.replace(" ", "").removesuffix(
@@ -253,7 +254,8 @@ PLANNERS = Registry("planner", ("plan",), "plan(t_s, depth_m, forecast) -> depth
                     "factory(settings, **options)", given=("settings",), positional=1)
 FORECASTERS = Registry("forecaster", ("forecast",),
                        "forecast(t0_s, horizon_s, depths, dt_s) -> Forecast",
-                       "factory(field, *, seed, day, **options)", given=("field", "seed", "day"), positional=1)
+                       "factory(field, *, seed, day, **options)",
+                       given=("field", "seed", "day"), positional=1)
 CONTROLLERS = Registry("controller", ("Ts", "reset", "step", "diagnostics", "trim", "sensors"),
                        "Ts, reset(trim), step(measurement, t, reference), diagnostics(), trim "
                        "and sensors", "factory(params, *, mpc, **options)",
