@@ -124,8 +124,9 @@ class StudyConfig:
         (:class:`mcttool.sim.environment.Turbulence`) to the field's profile, at the level of
         the sections' ensembles (TI 0.135, :func:`mcttool.sim.run.turbulence_options`); the
         depth floor then comes from the turbulent response table. Default off: in it the
-        heading swings beyond +-6 deg, which no actuator can stop (docs/performance.md). ``[options.turbulence] intensity = 0.37`` sets another total
-        intensity over 1/3600-10 Hz (0.37: the reference's simulation setting); with
+        heading swings beyond +-6 deg, which no actuator can stop (docs/performance.md).
+        ``[options.turbulence] intensity = 0.37`` sets another total intensity over
+        1/3600-10 Hz (0.37: the reference's simulation setting); with
         ``depth_floor`` in a sea that level needs a response table made at it
         (``[options.depth_floor] table``), as only the 0.135 one ships.
     supervisor : bool
