@@ -122,6 +122,7 @@ class Plant:
         self.integrator = integrator or DEFAULT_INTEGRATOR[self.kind]
         self._nodes: np.ndarray | None = None      # warm start of the quasi-static node solve
         self._qs_backend = None                    # node solver for expand_state
+        self._valid_state = None                   # (bytes, params) validate_state last passed
 
     # -----------------------------------------------------------------------------------------
     # validation
@@ -134,7 +135,7 @@ class Plant:
                              f"{self.cable} plant ({', '.join(self.state_names[:13])}, ...)")
         # the loop records the cable tension and then steps the same state: checked once
         key = (x.tobytes(), self.params)
-        last = self.__dict__.get("_valid_state")
+        last = self._valid_state
         if last is not None and last[0] == key[0] and last[1] is key[1]:
             return x
         bad = ~np.isfinite(x)

@@ -260,7 +260,8 @@ class StudyOutput:
                 del self.runs[key]
 
     # ---- manifest and swap ----------------------------------------------------------------
-    def _write_manifest(self, state: str, files: list[str] | None = None) -> None:
+    def _write_manifest(self, state: str, files: list[str] | None = None,
+                        digests: dict[str, str] | None = None) -> None:
         data = {"format": FORMAT, "tool": "mcttool study", "state": state,
                 "config_hash": self.config_hash,
                 "written": datetime.datetime.now(datetime.timezone.utc).isoformat(
@@ -268,7 +269,7 @@ class StudyOutput:
                 "runs": self.runs}
         if files is not None:
             data["files"] = files
-            data["digests"] = getattr(self, "_digests", {})
+            data["digests"] = digests or {}
         tmp = self.staging / (MANIFEST + ".tmp")
         tmp.write_text(json.dumps(data, indent=1) + "\n")
         os.replace(tmp, self.staging / MANIFEST)
@@ -289,8 +290,8 @@ class StudyOutput:
                        if p.is_file() and p.name != MANIFEST)
         run_files = {r["file"] for r in self.runs.values()}
         # the digests tell a later swap which outputs someone edited since (those are kept)
-        self._digests = {f: file_digest(self.staging / f) for f in files if f not in run_files}
-        self._write_manifest("complete", files)
+        digests = {f: file_digest(self.staging / f) for f in files if f not in run_files}
+        self._write_manifest("complete", files, digests)
         t = self.target
         if t.is_dir() and not any(t.iterdir()):
             t.rmdir()
