@@ -1,7 +1,8 @@
 """CPU time of one study hour: the closed loop's own cost, far less load-dependent than wall time.
 
     python benchmarks/bench_loop_cpu.py [--hours 1] [--profile winter] [--substep 0.1 0.05]
-                                        [--json] [--cprofile N]
+                                        [--json] [--cprofile N] [--scenario FILE.toml]
+                                        [--plant-environment profile|linear]
 
 One :func:`mcttool.sim.run.run_one` run per plant sub-step (``fixed_50m`` planner, persistence
 forecaster, the study's ocean: raw current, ``series`` sea, supervisor, profile environment),
@@ -12,6 +13,8 @@ measures an older commit: ``git worktree add /tmp/old COMMIT`` and
 ``PYTHONPATH=/tmp/old python benchmarks/bench_loop_cpu.py --substep none``. ``--cprofile N``
 runs the first sub-step's hour once more under cProfile and prints its N largest entries by
 cumulative time (where the hour's time goes; the profiler's own cost inflates the total).
+``--scenario FILE.toml`` takes the ocean and settings of a scenario file (its profile, planner
+and forecaster replaced by the benchmark's), ``--plant-environment`` what the plant is given.
 """
 
 from __future__ import annotations
@@ -25,26 +28,42 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402  (after the thread setting, before numpy's BLAS starts)
 
 
-def run_case(substep: float | None, hours: float, profile: str) -> dict:
+def study_config(substep: float | None, hours: float, profile: str, scenario=None,
+                 plant_environment: str | None = None):
+    """The hour's configuration: the study's, or a scenario file's, with this benchmark's
+    profile, planner and forecaster (and the sub-step and plant environment when given)."""
     import dataclasses
+
+    from mcttool.sim.study import StudyConfig, load_config
+
+    kw = {}
+    names = {f.name for f in dataclasses.fields(StudyConfig)}
+    for key, value in (("plant_substep_s", substep), ("plant_environment", plant_environment)):
+        if value is not None:     # a checkout without the setting runs its own
+            if key not in names:
+                raise SystemExit(f"this mcttool has no {key}: leave its option out")
+            kw[key] = value
+    if scenario is not None:
+        return load_config(scenario, hours=hours, profiles=[profile], planners=["fixed_50m"],
+                           forecaster="persistence", **kw)
+    return StudyConfig(hours=hours, profiles=(profile,), planners=("fixed_50m",),
+                       forecaster="persistence", **kw)
+
+
+def run_case(config) -> dict:
     import time
 
     from mcttool.sim.run import run_one
-    from mcttool.sim.study import StudyConfig
 
-    kw = {}
-    if substep is not None:       # a checkout without the setting runs its own sub-step
-        if "plant_substep_s" not in {f.name for f in dataclasses.fields(StudyConfig)}:
-            raise SystemExit("this mcttool has no plant_substep_s: give --substep none")
-        kw["plant_substep_s"] = substep
-    config = StudyConfig(hours=hours, profiles=(profile,), planners=("fixed_50m",),
-                         forecaster="persistence", **kw)
+    profile, hours = config.profiles[0], config.hours
+    substep = getattr(config, "plant_substep_s", None)
     run_one(config, profile, "fixed_50m")
     cpu0 = time.process_time()
     ds = run_one(config, profile, "fixed_50m")
     run_cpu = time.process_time() - cpu0
     loop_cpu = ds.attrs.get("cpu_s")
-    out = {"substep_s": substep, "run_one_cpu_s_per_hour": run_cpu / hours,
+    out = {"substep_s": substep, "plant_environment": getattr(config, "plant_environment", None),
+           "run_one_cpu_s_per_hour": run_cpu / hours,
            "cpu_s_per_hour": None if loop_cpu is None else float(loop_cpu) / hours,
            "wall_s_per_hour": float(ds.attrs["wall_s"]) / hours,
            "load_avg_1min": os.getloadavg()[0]}
@@ -57,19 +76,15 @@ def run_case(substep: float | None, hours: float, profile: str) -> dict:
     return out
 
 
-def print_profile(substep: float | None, hours: float, profile: str, top: int) -> None:
+def print_profile(config, top: int) -> None:
     """One more ``run_one`` under cProfile: its ``top`` entries by cumulative time."""
     import cProfile
     import pstats
 
     from mcttool.sim.run import run_one
-    from mcttool.sim.study import StudyConfig
 
-    kw = {} if substep is None else {"plant_substep_s": substep}
-    config = StudyConfig(hours=hours, profiles=(profile,), planners=("fixed_50m",),
-                         forecaster="persistence", **kw)
     prof = cProfile.Profile()
-    prof.runcall(run_one, config, profile, "fixed_50m")
+    prof.runcall(run_one, config, config.profiles[0], "fixed_50m")
     pstats.Stats(prof).sort_stats("cumulative").print_stats(top)
 
 
@@ -86,10 +101,16 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ap.add_argument("--cprofile", type=int, default=None, metavar="N",
                     help="also print the N largest cProfile entries of one more hour")
+    ap.add_argument("--scenario", default=None, metavar="FILE.toml",
+                    help="the ocean and settings of a scenario file instead of the study's")
+    ap.add_argument("--plant-environment", choices=("profile", "linear"), default=None,
+                    help="what the plant is given of the current (default: the scenario's)")
     args = ap.parse_args(argv)
-    rows = [run_case(h, args.hours, args.profile) for h in args.substep]
+    configs = [study_config(h, args.hours, args.profile, args.scenario, args.plant_environment)
+               for h in args.substep]
+    rows = [run_case(c) for c in configs]
     if args.cprofile:
-        print_profile(args.substep[0], args.hours, args.profile, args.cprofile)
+        print_profile(configs[0], args.cprofile)
     if args.json:
         print(json.dumps({"hours": args.hours, "profile": args.profile, "cases": rows}, indent=1))
         return 0
