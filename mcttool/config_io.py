@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from pathlib import Path
 
@@ -110,6 +111,13 @@ def check_types(values: dict, cls, where: str) -> dict:
 
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def is_finite_number(value) -> bool:
+    """``value`` is a finite real number: an int or float (numpy's included), not a bool or a
+    string. What a range check of an option's value may compare."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value))
 
 
 def check_value(value, annotation: str, label: str):

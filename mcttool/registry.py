@@ -24,7 +24,11 @@ table):
   :class:`~mcttool.planning.problem.SpeedField` on its own grid into one.
 
 :meth:`Registry.build` checks the part a factory made against its protocol;
-:meth:`Registry.register` refuses a name already taken. A registered name exists only in the
+:meth:`Registry.register` refuses a name already taken. :meth:`Registry.check_options` checks an
+``[options.NAME]`` table before any run: its keys against the factory's signature, its values'
+types against the annotations, and its values' ranges through the part's own
+``check_values(**options)`` where the factory (or the class its ``options_of`` names) has one,
+the function its constructor calls, so that a value it would refuse fails before any work. A registered name exists only in the
 process that registered it (a study at ``jobs = 1``); the command line and Dask workers reach
 a user's part by its import path.
 """
@@ -173,20 +177,37 @@ class Registry:
 
     def check_options(self, name: str, options: dict) -> None:
         """Raise ValueError if ``options`` holds a key the factory of ``name`` does not take
-        (one the caller sets included), naming the keys it does take, or a value whose type is
+        (one the caller sets included), naming the keys it does take, a value whose type is
         not the one the factory's annotation names (``float``, ``int``, ``str``, ``bool``, each
-        optionally ``| None``; other annotations are left to the factory)."""
+        optionally ``| None``; other annotations are left to the factory), or a value the
+        part's ``check_values`` refuses (see the module docstring)."""
         allowed = self.option_names(name)
         self._check_option_types(name, options)
         bad = sorted(set(options) & set(self.given))
         if allowed is not None:
             bad = sorted(set(bad) | (set(options) - set(allowed)))
-        if not bad:
-            return
-        takes = ("takes no options" if allowed == () else "takes any option but those"
-                 if allowed is None else f"takes {sorted(allowed)}")
-        given = f"; {sorted(self.given)} are set by the run" if set(bad) & set(self.given) else ""
-        raise ValueError(f"[options.{name}] key(s) {bad}: the {self.kind} {name!r} {takes}{given}")
+        if bad:
+            takes = ("takes no options" if allowed == () else "takes any option but those"
+                     if allowed is None else f"takes {sorted(allowed)}")
+            given = (f"; {sorted(self.given)} are set by the run"
+                     if set(bad) & set(self.given) else "")
+            raise ValueError(f"[options.{name}] key(s) {bad}: the {self.kind} {name!r} "
+                             f"{takes}{given}")
+        checker = self._value_checker(name)
+        if checker is not None:
+            try:
+                checker(**options)
+            except ValueError as exc:
+                raise ValueError(f"[options.{name}]: {exc}") from None
+
+    def _value_checker(self, name: str) -> Callable | None:
+        """The ``check_values`` of the factory of ``name``, else of its ``options_of`` target."""
+        factory = self.get(name)
+        checker = getattr(factory, "check_values", None)
+        target = getattr(factory, "options_of", None)
+        if checker is None and target is not None:
+            checker = getattr(target(), "check_values", None)
+        return checker if callable(checker) else None
 
 
 def resolve(path: str, kind: str = "part") -> Callable:
@@ -274,6 +295,19 @@ def _dqn(settings, model: str | None = None):
     return planner
 
 
+def _dqn_values(model: str | None = None) -> None:
+    from mcttool.planning.dqn import check_model_files
+
+    if model is not None:
+        try:
+            check_model_files(model)
+        except FileNotFoundError as exc:
+            raise ValueError(f"model = {model!r}: {exc}") from None
+
+
+_dqn.check_values = _dqn_values
+
+
 def _fixed(depth_m: float):
     def make(settings):
         from mcttool.planning.planners import FixedDepthPlanner
@@ -334,6 +368,10 @@ def _noisy_truth(field, *, seed: int = 0, day: int | None = None,
     return noisy_truth_factory(noise_fraction, seed)(field)
 
 
+_noisy_truth.check_values = lambda noise_fraction=0.05: importlib.import_module(
+    "mcttool.planning.forecast").NoisyTruthForecaster.check_values(noise_fraction=noise_fraction)
+
+
 @FORECASTERS.register("persistence")
 def _persistence(field, *, seed: int = 0, day: int | None = None, **options):
     from mcttool.planning.forecast import PersistenceForecaster
@@ -354,6 +392,8 @@ def _tracking(params, *, mpc: dict | None = None, **options):
 
 _tracking.options_of = lambda: importlib.import_module(
     "mcttool.sim.controller").TrackingController.from_params
+_tracking.check_values = lambda **options: importlib.import_module(
+    "mcttool.sim.controller").TrackingController.check_values(**options)
 
 
 def _default_field(name: str):

@@ -154,6 +154,15 @@ def metadata_path(model_path: Path) -> Path:
     return Path(model_path).with_suffix(".json")
 
 
+def check_model_files(path) -> None:
+    """Raise FileNotFoundError unless the model zip ``path`` and its metadata JSON exist."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"DQN model {path} does not exist (train one with `mcttool plan train`)")
+    if not metadata_path(path).is_file():
+        raise FileNotFoundError(f"DQN model {path} has no metadata file {metadata_path(path)}")
+
+
 class DQNPlanner:
     """A trained DQN as a :class:`mcttool.planning.planners.Planner`.
 
@@ -246,10 +255,7 @@ class DQNPlanner:
 
         path = Path(path)
         meta_file = metadata_path(path)
-        if not path.exists():
-            raise FileNotFoundError(f"DQN model {path} does not exist (train one with `mcttool plan train`)")
-        if not meta_file.exists():
-            raise FileNotFoundError(f"DQN model {path} has no metadata file {meta_file}")
+        check_model_files(path)
         try:
             meta = json.loads(meta_file.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:

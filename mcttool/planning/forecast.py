@@ -21,6 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
+from mcttool.config_io import is_finite_number
 from mcttool.planning.problem import SpeedField
 
 
@@ -127,6 +128,13 @@ def _lead_times(t0_s: float, horizon_s: float, dt_s: float | None, default_dt: f
     return t0_s + step * np.arange(0, n + 1)
 
 
+def _check_positive(name: str, value, unit: str, allow_zero: bool = False) -> None:
+    """Raise ValueError unless ``value`` is a finite number > 0 (>= 0 with ``allow_zero``)."""
+    if not (is_finite_number(value) and (value >= 0 if allow_zero else value > 0)):
+        raise ValueError(f"{name} = {value!r} {unit} must be finite and "
+                         f"{'>= 0' if allow_zero else '> 0'}")
+
+
 class PersistenceForecaster:
     """Persistence: the profile observed at t0 holds over the horizon.
 
@@ -153,11 +161,20 @@ class PersistenceForecaster:
 
     def __init__(self, speed_field: SpeedField, min_history_s: float = 86400.0, min_std: float = 0.01,
                  smooth_s: float = 3600.0):
+        self.check_values(min_history_s=min_history_s, min_std=min_std, smooth_s=smooth_s)
         self.field = speed_field
         self.smooth_s = float(smooth_s)
         self.min_history_s = float(min_history_s)
         self.min_std = float(min_std)
         self._dt = float(np.median(np.diff(speed_field.times_s)))
+
+    @staticmethod
+    def check_values(min_history_s: float = 86400.0, min_std: float = 0.01,
+                     smooth_s: float = 3600.0) -> None:
+        """Raise ValueError for an option the constructor refuses (before any run)."""
+        _check_positive("min_history_s", min_history_s, "s", allow_zero=True)
+        _check_positive("min_std", min_std, "m/s", allow_zero=True)
+        _check_positive("smooth_s", smooth_s, "s")
 
     def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None) -> Forecast:
         """Forecast from ``t0_s`` over ``horizon_s`` at ``depths`` (see the class docstring)."""
@@ -212,17 +229,25 @@ class NoisyTruthForecaster:
 
     def __init__(self, speed_field: SpeedField, noise_fraction: float = 0.05, seed: int = 0,
                  t_ref_s: float = 3600.0, depth_corr_m: float = 50.0, smooth_s: float = 3600.0):
-        if not (math.isfinite(depth_corr_m) and depth_corr_m > 0):
-            raise ValueError(f"depth_corr_m {depth_corr_m!r} m must be finite and > 0")
+        self.check_values(noise_fraction=noise_fraction, t_ref_s=t_ref_s,
+                          depth_corr_m=depth_corr_m, smooth_s=smooth_s)
         self.depth_corr_m = float(depth_corr_m)
         self.smooth_s = float(smooth_s)
-        if not (math.isfinite(noise_fraction) and 0 <= noise_fraction < 1):
-            raise ValueError(f"noise_fraction {noise_fraction!r} must be in [0, 1)")
         self.field = speed_field
         self.noise_fraction = float(noise_fraction)
         self.seed = int(seed)
         self.t_ref_s = float(t_ref_s)
         self._dt = float(np.median(np.diff(speed_field.times_s)))
+
+    @staticmethod
+    def check_values(noise_fraction: float = 0.05, seed: int = 0, t_ref_s: float = 3600.0,
+                     depth_corr_m: float = 50.0, smooth_s: float = 3600.0) -> None:
+        """Raise ValueError for an option the constructor refuses (before any run)."""
+        if not (is_finite_number(noise_fraction) and 0 <= noise_fraction < 1):
+            raise ValueError(f"noise_fraction = {noise_fraction!r} must be in [0, 1)")
+        _check_positive("t_ref_s", t_ref_s, "s")
+        _check_positive("depth_corr_m", depth_corr_m, "m")
+        _check_positive("smooth_s", smooth_s, "s")
 
     def forecast(self, t0_s, horizon_s, depths, dt_s=None, observed=None) -> Forecast:
         """Forecast from ``t0_s`` over ``horizon_s`` at ``depths`` (see the class docstring)."""

@@ -23,6 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
+from mcttool.config_io import is_finite_number
 from mcttool.planning.forecast import forecast_on, sample_forecast
 from mcttool.planning.problem import (
     ACTION_SIGN,
@@ -153,6 +154,14 @@ def expected_transition_energy(samples: np.ndarray, power: NetPowerModel, settin
     return q.reshape(n, n_edges - 1, n_z, -1).mean(axis=0)
 
 
+def _check_horizon(horizon_steps) -> None:
+    """A receding horizon given as an option: None (the settings') or an integer >= 1."""
+    if horizon_steps is not None and (isinstance(horizon_steps, bool) or not isinstance(
+            horizon_steps, (int, np.integer)) or horizon_steps < 1):
+        raise ValueError(f"horizon_steps = {horizon_steps!r} must be an integer >= 1 (or absent: "
+                         "the planning settings' horizon)")
+
+
 def _target(depth_m: float, action: int, settings: PlanningSettings) -> float:
     return float(settings.depths[int(next_index(depth_index(depth_m, settings), action, settings))])
 
@@ -217,12 +226,16 @@ class RecedingHorizonDPPlanner:
 
     def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
                  name: str = "rh_dp"):
+        self.check_values(horizon_steps=horizon_steps)
         self.settings = settings
-        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
-        if self.horizon_steps < 1:
-            raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
+        self.horizon_steps = int(settings.horizon_steps if horizon_steps is None else horizon_steps)
         self.power = settings.power()
         self.name = name
+
+    @staticmethod
+    def check_values(horizon_steps: int | None = None, name: str = "rh_dp") -> None:
+        """Raise ValueError for an option the constructor refuses (before any run)."""
+        _check_horizon(horizon_steps)
 
     def plan(self, t_s: float, depth_m: float, forecast) -> float:
         """First move of the DP-optimal path over the forecast horizon."""
@@ -325,14 +338,10 @@ class SampledDPPlanner:
     def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
                  n_samples: int = 64, seed: int = 0, sampler: str = "forecast",
                  depth_corr_m: float = 50.0, name: str = "sample_dp"):
+        self.check_values(horizon_steps=horizon_steps, n_samples=n_samples, sampler=sampler,
+                          depth_corr_m=depth_corr_m)
         self.settings = settings
-        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
-        if self.horizon_steps < 1:
-            raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
-        if int(n_samples) < 1:
-            raise ValueError(f"n_samples {n_samples} must be >= 1")
-        if sampler not in SAMPLERS:
-            raise ValueError(f"sampler {sampler!r} is not one of {SAMPLERS}")
+        self.horizon_steps = int(settings.horizon_steps if horizon_steps is None else horizon_steps)
         self.n_samples = int(n_samples)
         self.seed = int(seed)
         self.sampler = sampler
@@ -340,6 +349,20 @@ class SampledDPPlanner:
         self.power = settings.power()
         self.name = name
         self._joint = None
+
+    @staticmethod
+    def check_values(horizon_steps: int | None = None, n_samples: int = 64, seed: int = 0,
+                     sampler: str = "forecast", depth_corr_m: float = 50.0,
+                     name: str = "sample_dp") -> None:
+        """Raise ValueError for an option the constructor refuses (before any run)."""
+        _check_horizon(horizon_steps)
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
+                or n_samples < 1:
+            raise ValueError(f"n_samples = {n_samples!r} must be an integer >= 1")
+        if sampler not in SAMPLERS:
+            raise ValueError(f"sampler = {sampler!r} is not one of {SAMPLERS}")
+        if not (is_finite_number(depth_corr_m) and depth_corr_m > 0):
+            raise ValueError(f"depth_corr_m = {depth_corr_m!r} m must be finite and > 0")
 
     def reset(self, episode) -> None:
         """Take the episode forecaster's joint sampler, if it has one and ``sampler`` allows it."""

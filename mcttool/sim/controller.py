@@ -239,6 +239,7 @@ class TrackingController:
         from mcttool.params import Params
         from mcttool.plant.trim import trim_point
 
+        cls.check_values(generator_law, design_current, design_depth, frame_tau_s, params)
         p = (params if params is not None else Params()).replace(
             generator_law=1.0 if generator_law else 0.0)
         trim = trim_point(design_current, depth=design_depth, params=p)
@@ -246,6 +247,28 @@ class TrackingController:
         s = MPCSettings(u_eq=tuple(trim.u_eq), x_eq=tuple(trim.x_eq), tau_reference=tau_ref,
                         **(mpc or {}))
         return cls.from_trim(trim, s, settings=TrackingSettings(frame_tau_s))
+
+    @staticmethod
+    def check_values(generator_law: bool = True, design_current: float = 1.6,
+                     design_depth: float = 50.0, frame_tau_s: float = TrackingSettings.frame_tau_s,
+                     params=None) -> None:
+        """Raise ValueError for a :meth:`from_params` option it refuses, before any trim: a
+        design current that is not a positive speed, a design depth outside the water column
+        (of ``params``, default the reference turbine's), a negative ``frame_tau_s``."""
+        from mcttool.config_io import is_finite_number
+        from mcttool.params import Params
+
+        if not isinstance(generator_law, bool):
+            raise ValueError(f"generator_law = {generator_law!r} must be true or false")
+        if not (is_finite_number(design_current) and design_current > 0):
+            raise ValueError(f"design_current = {design_current!r} m/s must be finite and > 0")
+        z_anchor = (params if params is not None else Params()).z_anchor
+        if not (is_finite_number(design_depth) and 0 < design_depth < z_anchor):
+            raise ValueError(f"design_depth = {design_depth!r} m is outside the water column "
+                             f"(0, {z_anchor:g}) m")
+        if not is_finite_number(frame_tau_s):
+            raise ValueError(f"frame_tau_s = {frame_tau_s!r} s must be a finite number >= 0")
+        TrackingSettings(frame_tau_s)
 
     # -- the protocol ------------------------------------------------------------------------
     def reset(self, trim) -> None:

@@ -110,7 +110,7 @@ def test_registry_builds_every_planner_from_settings():
         planner = make(S)
         assert hasattr(planner, "plan"), name
     assert PLANNERS["fixed"](S, depth_m=70.0).depth_m == 70.0
-    with pytest.raises(ValueError, match="sampler 'magic'"):
+    with pytest.raises(ValueError, match="sampler = 'magic'"):
         SampledDPPlanner(S, sampler="magic")
 
 

@@ -498,6 +498,52 @@ class StrictPlanner:
         return self.depth_m
 
 
+class CheckedPlanner(StrictPlanner):
+    """A user's planner that states the range of its option in ``check_values``."""
+
+    def __init__(self, settings, depth_m=50.0):
+        self.check_values(depth_m)
+        super().__init__(settings, depth_m)
+
+    @staticmethod
+    def check_values(depth_m=50.0):
+        if not 40.0 <= depth_m <= 200.0:
+            raise ValueError(f"depth_m = {depth_m} m is outside [40, 200] m")
+
+
+def test_an_options_value_is_checked_by_the_parts_own_check_values():
+    """A value the part would refuse when built is refused when the study is configured, in
+    the part's own words, for a user's part and a shipped one."""
+    from mcttool.sim.study import StudyConfig
+
+    checked = f"{HERE}:CheckedPlanner"
+    StudyConfig(hours=1.0, profiles=("winter",), planners=(checked,),
+                options={checked: {"depth_m": 45.0}})
+    with pytest.raises(ValueError, match=r"\[options\..*CheckedPlanner\]: depth_m = 20.0 m "
+                                         r"is outside \[40, 200\]"):
+        StudyConfig(hours=1.0, profiles=("winter",), planners=(checked,),
+                    options={checked: {"depth_m": 20.0}})
+    with pytest.raises(ValueError, match=r"\[options.sample_dp\]: sampler = 'gp'"):
+        StudyConfig(hours=1.0, profiles=("winter",), planners=("sample_dp",),
+                    options={"sample_dp": {"sampler": "gp"}})
+
+
+@pytest.mark.parametrize("cls, options", [
+    ("RecedingHorizonDPPlanner", {"horizon_steps": 0}),
+    ("SampledDPPlanner", {"n_samples": 0}),
+    ("SampledDPPlanner", {"depth_corr_m": -5.0}),
+])
+def test_a_planner_refuses_when_built_what_its_check_refuses(cls, options):
+    """The constructor runs the same check (a horizon of 0 used to fall back to the settings'
+    horizon silently)."""
+    from mcttool.planning import planners
+
+    with pytest.raises(ValueError, match=next(iter(options))):
+        getattr(planners, cls)(PlanningSettings(), **options)
+    with pytest.raises(ValueError, match=next(iter(options))):
+        getattr(planners, cls).check_values(**options)
+
+
 def test_the_shipped_parts_state_their_options():
     """What an ``[options.NAME]`` table may hold is read from each factory's signature; the
     arguments a run sets itself are not among them."""
