@@ -23,7 +23,9 @@ over depth. Definitions (``z`` the bins within the planner's range, ``h`` the co
     range; ``turbulence_depth_correlation`` gives the same at 10, 25 and 50 m.
 ``power_gain_best_over_shallowest_percent``
     mean over the hours of ``100 (s_best^3 / s_shallowest^3 - 1)``: the hydrodynamic power the
-    best bin offers over the shallowest (before any pumping cost), %.
+    best bin offers over the shallowest (before any pumping cost), %. An hour whose shallowest
+    mean speed is 0 has no finite ratio: it is left out of the mean and counted in
+    ``n_hours_still_at_shallowest`` (NaN, null in JSON, if every hour is such an hour).
 ``mean_speed_m_s``
     mean of all finite speed samples per bin of the range, with ``depths_m``.
 """
@@ -153,8 +155,8 @@ def describe_field(field: CurrentField, name: str = "field",
         "depth_of_max_speed_m": {**{f"p{p}": float(np.percentile(best, p)) for p in pct},
                                  "mean": float(np.mean(best))},
         "fraction_hours_best_depth_not_shallowest": float(np.mean(best > z[0])),
-        "power_gain_best_over_shallowest_percent": float(
-            100.0 * np.mean((hourly.max(axis=1) / hourly[:, 0]) ** 3 - 1.0)),
+        "power_gain_best_over_shallowest_percent": _power_gain_percent(hourly),
+        "n_hours_still_at_shallowest": int(np.sum(hourly[:, 0] <= 0.0)),
         "fraction_hours_profile_monotone": float(np.mean(~np.any(rises, axis=1))),
         "monotone_tolerance_m_s": float(monotone_tolerance_m_s),
         "turbulence_depth_correlation_25m": corr["25"],
@@ -162,6 +164,15 @@ def describe_field(field: CurrentField, name: str = "field",
         "depths_m": z.tolist(),
         "mean_speed_m_s": np.nanmean(speed, axis=0).tolist(),
     }
+
+
+def _power_gain_percent(hourly: np.ndarray) -> float:
+    """Mean over the hours with flow at the shallowest bin of ``100 (s_best^3 / s_0^3 - 1)``."""
+    moving = hourly[:, 0] > 0.0
+    if not np.any(moving):
+        return float("nan")
+    h = hourly[moving]
+    return float(100.0 * np.mean((h.max(axis=1) / h[:, 0]) ** 3 - 1.0))
 
 
 # ---------------------------------------------------------------- command line
@@ -184,8 +195,10 @@ def _cmd_describe(args) -> int:
           f"{result['depth_range_m'][1]:g} m")
     print(f"  depth of max speed p5/p50/p95  {d['p5']:g} / {d['p50']:g} / {d['p95']:g} m")
     print(f"  best depth not shallowest      {result['fraction_hours_best_depth_not_shallowest']:.3f}")
+    still = result["n_hours_still_at_shallowest"]
     print(f"  power gain best vs shallowest  "
-          f"{result['power_gain_best_over_shallowest_percent']:.2f} %")
+          f"{result['power_gain_best_over_shallowest_percent']:.2f} %"
+          + (f" (over the hours with flow there; {still} h still)" if still else ""))
     print(f"  profile monotone               {result['fraction_hours_profile_monotone']:.3f}")
     print(f"  turbulence corr. at 25 m       {result['turbulence_depth_correlation_25m']:.3f}")
     return 0

@@ -179,3 +179,19 @@ def test_a_day_of_half_hourly_samples_is_enough():
     at the coarsest step it takes."""
     d = describe_field(_field(np.tile(1.8 - 0.004 * Z, (48, 1)), dt=1800.0), "day")
     assert d["n_hours"] == 24
+
+
+def test_hours_still_at_the_shallowest_bin_are_counted_not_averaged():
+    """An hour with no flow at 40 m has no finite power ratio (it read inf %): the gain is
+    the mean over the other hours and the still hours are counted; with every hour still at
+    40 m the gain is NaN (null in JSON)."""
+    hourly = np.tile(1.8 - 0.004 * Z, (48, 1))     # best at 40 m: gain 0 in those hours
+    hourly[:6] = np.where(Z <= 60.0, 0.0, 0.5)     # six hours: still at 40-60 m, 0.5 m/s below
+    d = describe_field(_field(np.repeat(hourly, 6, axis=0)), "still")
+    assert d["n_hours_still_at_shallowest"] == 6
+    assert d["power_gain_best_over_shallowest_percent"] == pytest.approx(0.0, abs=1e-9)
+    assert d["fraction_hours_best_depth_not_shallowest"] == pytest.approx(6 / 48)
+    hourly[:] = np.where(Z <= 60.0, 0.0, 0.5)
+    d = describe_field(_field(np.repeat(hourly, 6, axis=0)), "still")
+    assert d["n_hours_still_at_shallowest"] == 48
+    assert np.isnan(d["power_gain_best_over_shallowest_percent"])
