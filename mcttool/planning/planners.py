@@ -120,7 +120,7 @@ def forecast_tables(t_s: float, forecast, settings: PlanningSettings, n_steps: i
     """
     leads = t_s + settings.t_p_s * np.arange(n_steps + 1)
     mean, _ = forecast_on(forecast, leads, settings.depths)
-    p = generated_power_kw(mean)
+    p = generated_power_kw(mean, settings.generation)
     return StepTables(float(t_s), 0.5 * (p[:-1] + p[1:]), mean[:-1], mean[1:], settings.depths)
 
 
@@ -145,7 +145,7 @@ def expected_transition_energy(samples: np.ndarray, power: NetPowerModel, settin
     """
     v = np.asarray(samples, dtype=float)
     n, n_edges, n_z = v.shape
-    p = generated_power_kw(v)
+    p = generated_power_kw(v, settings.generation)
     # All draws stacked along the step axis: one vectorised pricing, then the mean over draws.
     tab = StepTables(float(t_s), (0.5 * (p[:, :-1] + p[:, 1:])).reshape(-1, n_z),
                      v[:, :-1].reshape(-1, n_z), v[:, 1:].reshape(-1, n_z), settings.depths)

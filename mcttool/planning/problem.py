@@ -164,6 +164,16 @@ class PlanningSettings:
         """The step pricing model of these settings."""
         return make_power_model(self.power_model, self.t_p_h, self.turbine)
 
+    @property
+    def generation(self) -> PowerSettings:
+        """rho, A, c_p of P_G (paper eq. (13)) for this turbine: its rotor area pi R^2.
+
+        Every table the planners and the evaluation price (:func:`step_tables`, the forecast
+        tables of :mod:`mcttool.planning.planners`) takes P_G from here, so a turbine with
+        another rotor is priced with its own area everywhere.
+        """
+        return PowerSettings.from_params(self.turbine, t_p_h=self.t_p_h)
+
 
 # Rewards of the environment: net energy of the step, that energy less the best energy any
 # depth held over the step could have earned (its regret, an action-independent baseline), or
@@ -470,7 +480,7 @@ class StepTables:
 
 
 def step_tables(speed_field: SpeedField, t0_s: float, n_steps: int, settings: PlanningSettings,
-                sub_samples: int | None = None, power: PowerSettings = PowerSettings()) -> StepTables:
+                sub_samples: int | None = None, power: PowerSettings | None = None) -> StepTables:
     """Price-ready tables of ``n_steps`` planning steps from ``t0_s`` on a field.
 
     Parameters
@@ -485,9 +495,11 @@ def step_tables(speed_field: SpeedField, t0_s: float, n_steps: int, settings: Pl
         Depth grid and step.
     sub_samples : int or None
         Sub-intervals per step for the generation mean; None uses the field's own sampling interval.
-    power : PowerSettings
-        rho, A, c_p of P_G.
+    power : PowerSettings or None
+        rho, A, c_p of P_G; None takes the turbine's (:attr:`PlanningSettings.generation`).
     """
+    if power is None:
+        power = settings.generation
     if n_steps < 1:
         raise ValueError(f"n_steps = {n_steps} must be >= 1")
     if sub_samples is None:
