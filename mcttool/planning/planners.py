@@ -218,7 +218,8 @@ class RecedingHorizonDPPlanner:
     def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
                  name: str = "rh_dp"):
         self.settings = settings
-        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
+        # None (not 0, which is refused below) takes the settings' horizon
+        self.horizon_steps = int(settings.horizon_steps if horizon_steps is None else horizon_steps)
         if self.horizon_steps < 1:
             raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
         self.power = settings.power()
@@ -326,7 +327,8 @@ class SampledDPPlanner:
                  n_samples: int = 64, seed: int = 0, sampler: str = "forecast",
                  depth_corr_m: float = 50.0, name: str = "sample_dp"):
         self.settings = settings
-        self.horizon_steps = int(horizon_steps or settings.horizon_steps)
+        # None (not 0, which is refused below) takes the settings' horizon
+        self.horizon_steps = int(settings.horizon_steps if horizon_steps is None else horizon_steps)
         if self.horizon_steps < 1:
             raise ValueError(f"horizon_steps {self.horizon_steps} must be >= 1")
         if int(n_samples) < 1:

@@ -15,6 +15,8 @@ from mcttool.planning.forecast import Forecast
 from mcttool.planning.planners import (
     FixedDepthPlanner,
     OraclePlanner,
+    RecedingHorizonDPPlanner,
+    SampledDPPlanner,
     expected_transition_energy,
     forecast_tables,
     solve_dp,
@@ -199,3 +201,14 @@ def test_a_larger_rotor_is_priced_with_its_own_area_everywhere():
     run = run_planner(FixedDepthPlanner(50.0, big), Episode(f, t0, Exact(f)), big)
     hand = [hour_mean_p_g_kw(50.0, t0 + 3600.0 * k) * 1.44 for k in range(3)]
     np.testing.assert_allclose(run.generated_kwh, hand, rtol=5e-5)
+
+
+@pytest.mark.parametrize("cls", [RecedingHorizonDPPlanner, SampledDPPlanner])
+def test_a_horizon_of_zero_steps_is_refused_not_replaced_by_the_settings(cls):
+    """horizon_steps = 0 is bad input (a DP over no step plans nothing): it is named, not
+    silently taken as the settings' 2 steps; None still means the settings' horizon."""
+    s = PlanningSettings()
+    with pytest.raises(ValueError, match="horizon_steps 0 must be >= 1"):
+        cls(s, horizon_steps=0)
+    assert cls(s).horizon_steps == s.horizon_steps == 2
+    assert cls(s, horizon_steps=5).horizon_steps == 5
