@@ -111,7 +111,7 @@ def test_a_runs_energy_is_the_papers_eqs_12_to_15_by_hand():
     for k in range(3):
         t_k = t0 + 3600.0 * k
         z_from, z_to = path[k], path[k + 1]
-        gen.append(hour_mean_p_g_kw(z_to, t_k) * 1.0)   # kW over T_p = 1 h
+        gen.append(hour_mean_p_g_kw(z_to, t_k) * 1.0)   # kW times T_p = 1 h: kWh
         pump.append(pump_kwh(v_mean(z_from, t_k - 1800.0), v_mean(z_to, t_k + 1800.0), z_from, z_to))
     # the hand numbers: rise of 0.05 + 0.036 m/s and 10 m; then 0.036 m/s; then a free descent
     assert pump == pytest.approx([9.113 * 0.086 + 0.365, 9.113 * 0.036, 0.0], abs=1e-12)
