@@ -152,12 +152,15 @@ def build_observation(t_s: float, depth_m: float, forecast, settings: PlanningSe
 
 @dataclass(frozen=True)
 class Episode:
-    """One episode: the true field, its start, the forecaster and a label."""
+    """One episode: the true field, its start, the forecaster, a label and, in the closed
+    loop, the depth floor ``depth_floor(t) -> m`` the loop lowers shallower targets to (None:
+    the planning range's own top)."""
 
     field: SpeedField
     t0_s: float
     forecaster: object
     label: str = ""
+    depth_floor: Callable[[float], float] | None = None
 
 
 def noisy_truth_factory(noise_fraction: float = 0.05, seed: int = 0) -> Callable:

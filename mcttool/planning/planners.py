@@ -52,17 +52,43 @@ class Planner(Protocol):
         ...
 
 
-def transition_energy(tables: StepTables, power: NetPowerModel, settings: PlanningSettings):
-    """Net energy of every (step, from-depth, action), kWh: shape (n_steps, n_z, 3)."""
+def transition_energy(tables: StepTables, power: NetPowerModel, settings: PlanningSettings,
+                      floor_idx=None):
+    """Net energy of every (step, from-depth, action), kWh: shape (n_steps, n_z, 3).
+
+    ``floor_idx`` (n_steps,), optional: per step the shallowest depth index the move may end
+    at (:func:`floor_indices`); a move that would end shallower ends there, as the closed loop
+    lowers a target above the depth floor.
+    """
     n_z = len(tables.depths)
     i_from = np.arange(n_z)
+    steps = np.arange(tables.n_steps)[:, None]
     out = np.empty((tables.n_steps, n_z, len(ACTION_SIGN)))
     for a in range(len(ACTION_SIGN)):
-        i_to = next_index(i_from, a, settings)
-        e = power.step_energy(tables.gen_kw[:, i_to], tables.v_start[:, i_from], tables.v_end[:, i_to],
-                              tables.depths[i_from][None, :], tables.depths[i_to][None, :])
+        i_to = floored_next_index(i_from, a, settings, floor_idx, tables.n_steps)
+        e = power.step_energy(tables.gen_kw[steps, i_to], tables.v_start[:, i_from],
+                              tables.v_end[steps, i_to], tables.depths[i_from][None, :],
+                              tables.depths[i_to])
         out[:, :, a] = e.net_kwh
     return out
+
+
+def floored_next_index(idx, action, settings: PlanningSettings, floor_idx, n_steps: int):
+    """:func:`next_index` of every step (n_steps, len(idx)), raised to ``floor_idx[k]`` (None:
+    no floor)."""
+    to = np.broadcast_to(next_index(idx, action, settings), (n_steps, np.size(idx)))
+    return to if floor_idx is None else np.maximum(to, np.asarray(floor_idx)[:, None])
+
+
+def floor_indices(depth_floor, t0_s: float, n_steps: int, settings: PlanningSettings):
+    """Per planning step k, the first grid index at or below ``depth_floor(t0 + k T_p)`` (the
+    grid's last where the floor lies below it): the closed loop's rule
+    (:class:`mcttool.sim.loop.PlannerReference`), or None without a floor."""
+    if depth_floor is None:
+        return None
+    grid = settings.depths
+    floors = np.array([float(depth_floor(t0_s + k * settings.t_p_s)) for k in range(n_steps)])
+    return np.minimum(np.searchsorted(grid, floors - 1e-9, side="left"), grid.size - 1)
 
 
 @dataclass(frozen=True)
@@ -80,33 +106,40 @@ class DPSolution:
     value: np.ndarray
     policy: np.ndarray
 
-    def path(self, start_idx: int, settings: PlanningSettings) -> np.ndarray:
-        """Depth indices of the optimal path from ``start_idx`` (length n_steps + 1)."""
+    def path(self, start_idx: int, settings: PlanningSettings, floor_idx=None) -> np.ndarray:
+        """Depth indices of the optimal path from ``start_idx`` (length n_steps + 1), with the
+        floor the DP was solved with."""
         idx = [int(start_idx)]
         for k in range(self.policy.shape[0]):
-            idx.append(int(next_index(idx[-1], self.policy[k, idx[-1]], settings)))
+            nxt = int(next_index(idx[-1], self.policy[k, idx[-1]], settings))
+            idx.append(nxt if floor_idx is None else max(nxt, int(floor_idx[k])))
         return np.array(idx)
 
 
-def solve_dp(tables: StepTables, power: NetPowerModel, settings: PlanningSettings) -> DPSolution:
-    """Backward DP over the depth grid: the exact optimum of the planning problem on ``tables``."""
-    return solve_dp_energy(transition_energy(tables, power, settings), settings)
+def solve_dp(tables: StepTables, power: NetPowerModel, settings: PlanningSettings,
+             floor_idx=None) -> DPSolution:
+    """Backward DP over the depth grid: the exact optimum of the planning problem on ``tables``
+    (with moves ending no shallower than ``floor_idx[k]``, see :func:`transition_energy`)."""
+    return solve_dp_energy(transition_energy(tables, power, settings, floor_idx), settings,
+                           floor_idx)
 
 
-def solve_dp_energy(q_all: np.ndarray, settings: PlanningSettings) -> DPSolution:
+def solve_dp_energy(q_all: np.ndarray, settings: PlanningSettings, floor_idx=None) -> DPSolution:
     """Backward DP on a table of transition energies (n_steps, n_z, 3), kWh.
 
     The value of a path is the sum of its transitions' entries, so a table of *expected*
-    transition energies gives the path of the largest expected net energy.
+    transition energies gives the path of the largest expected net energy. ``floor_idx`` is
+    the floor the table was priced with (:func:`transition_energy`).
     """
     q_all = np.asarray(q_all, dtype=float)
     n_steps, n_z, _ = q_all.shape
     value = np.zeros((n_steps + 1, n_z))
     policy = np.zeros((n_steps, n_z), dtype=int)
     i_from = np.arange(n_z)
-    targets = [next_index(i_from, a, settings) for a in range(len(ACTION_SIGN))]
+    targets = [floored_next_index(i_from, a, settings, floor_idx, n_steps)
+               for a in range(len(ACTION_SIGN))]
     for k in range(n_steps - 1, -1, -1):
-        q = np.stack([q_all[k, :, a] + value[k + 1, targets[a]] for a in ACTION_ORDER], axis=1)
+        q = np.stack([q_all[k, :, a] + value[k + 1, targets[a][k]] for a in ACTION_ORDER], axis=1)
         best = np.argmax(q, axis=1)  # first maximum: the tie-break order
         policy[k] = np.asarray(ACTION_ORDER)[best]
         value[k] = q[i_from, best]
@@ -249,7 +282,10 @@ class OraclePlanner:
     """Exact DP on the true current of the run: the upper bound of every planner.
 
     ``reset(episode)`` solves the DP on the episode's true field over ``settings.episode_steps``;
-    ``plan`` then returns the optimal move from any (time, depth) of the run.
+    ``plan`` then returns the optimal move from any (time, depth) of the run. An episode with a
+    ``depth_floor`` (the closed loop's, from the sea state) is solved with it: the DP knows
+    that a move ending above the floor ends at it, so the oracle stays the upper bound of the
+    planners whose targets the loop lowers.
     """
 
     name = "oracle"
@@ -270,8 +306,11 @@ class OraclePlanner:
             (named with the hours the field has and the hours the episode needs).
         """
         self._check_covers(episode.field, float(episode.t0_s))
-        tab = step_tables(episode.field, episode.t0_s, self.settings.episode_steps, self.settings)
-        self._sol = solve_dp(tab, self.power, self.settings)
+        n = self.settings.episode_steps
+        tab = step_tables(episode.field, episode.t0_s, n, self.settings)
+        floor_idx = floor_indices(getattr(episode, "depth_floor", None), float(episode.t0_s), n,
+                                  self.settings)
+        self._sol = solve_dp(tab, self.power, self.settings, floor_idx)
         self._t0 = float(episode.t0_s)
 
     def _check_covers(self, field, t0_s: float) -> None:

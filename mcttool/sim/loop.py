@@ -145,7 +145,8 @@ class PlannerReference:
 
         if hasattr(self.planner, "reset"):
             try:
-                self.planner.reset(Episode(field, t0_s, self.forecaster, "online"))
+                self.planner.reset(Episode(field, t0_s, self.forecaster, "online",
+                                           self.depth_floor))
             except ValueError as exc:   # e.g. the oracle's episode beyond the field's end
                 raise ValueError(f"planner {self.names[0]!r} reset at t = {t0_s:.0f} s: "
                                  f"{exc}") from exc

@@ -212,3 +212,87 @@ def test_a_horizon_of_zero_steps_is_refused_not_replaced_by_the_settings(cls):
         cls(s, horizon_steps=0)
     assert cls(s).horizon_steps == s.horizon_steps == 2
     assert cls(s, horizon_steps=5).horizon_steps == 5
+
+
+def _floored_run(planner, f, t0, s, floor_m):
+    """The closed loop's planning rule by hand: plan from the depth reached, then lower a
+    target above the floor to the first grid depth at or below it; the path's indices."""
+    grid = s.depths
+    planner.reset(Episode(f, t0, Exact(f), depth_floor=lambda t: floor_m[int(round(
+        (t - t0) / s.t_p_s))]))
+    path, depth = [int(np.argmin(np.abs(grid - s.start_depth_m)))], s.start_depth_m
+    for k in range(s.episode_steps):
+        target = planner.plan(t0 + k * s.t_p_s, depth, None)
+        depth = max(target, float(grid[grid >= floor_m[k] - 1e-9][0]))
+        path.append(int(np.argmin(np.abs(grid - depth))))
+    return path
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_oracle_under_a_depth_floor_is_the_brute_force_optimum_with_that_floor(seed):
+    """With a floor that moves from 40 to 62 m and back (the loop lowers a target above it
+    to the next grid depth below: 70 m), every action sequence from 50 m priced by hand under
+    that rule: the floor-aware DP's value is the largest, and the oracle's run earns it."""
+    s = PlanningSettings(z_min_m=40.0, z_max_m=80.0, grid_m=10.0, dz_m=10.0, episode_steps=4)
+    floor_m = [40.0, 62.0, 62.0, 45.0]
+    floor_idx = np.array([0, 3, 3, 1])
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 8 * 3600.0 + 1.0, 600.0)
+    z = np.arange(0.0, 121.0, 5.0)
+    knots = 1.2 + 0.5 * rng.random((9, z.size))
+    v = np.stack([np.interp(t, 3600.0 * np.arange(9), knots[:, j]) for j in range(z.size)], axis=1)
+    f = SpeedField(t, z, v, name=f"floored {seed}")
+    t0 = 3600.0
+    tab = step_tables(f, t0, 4, s)
+    best = -np.inf
+    for actions in itertools.product((-1, 0, 1), repeat=4):
+        path = [1]
+        for k, a in enumerate(actions):
+            path.append(max(min(max(path[-1] + a, 0), 4), int(floor_idx[k])))
+        best = max(best, _by_hand_value(tab, path))
+    sol = solve_dp(tab, s.power(), s, floor_idx)
+    assert sol.value[0, 1] == pytest.approx(best, rel=1e-12)
+    path = _floored_run(OraclePlanner(s), f, t0, s, floor_m)
+    assert _by_hand_value(tab, path) == pytest.approx(best, rel=1e-12)
+    np.testing.assert_array_equal(path, sol.path(1, s, floor_idx))
+
+
+def test_an_oracle_that_knows_the_floor_earns_more_than_one_whose_targets_are_lowered():
+    """Best at 40 m, a second maximum at 80 m, the floor at 60 m all day: the oracle that
+    ignores the floor keeps asking for 50 m and is held at 60 m; the one that knows it goes to
+    80 m."""
+    s = PlanningSettings(z_min_m=40.0, z_max_m=80.0, grid_m=10.0, dz_m=10.0, episode_steps=6)
+    t = np.arange(0.0, 10 * 3600.0 + 1.0, 600.0)
+    z = np.arange(0.0, 121.0, 5.0)
+    profile = 2.0 - 0.01 * (z - 40.0) + 0.3 * np.exp(-0.5 * ((z - 80.0) / 8.0) ** 2)
+    f = SpeedField(t, z, np.tile(profile, (t.size, 1)), name="two maxima")
+    floor_m = [60.0] * 6
+    tab = step_tables(f, 0.0, 6, s)
+    aware = _floored_run(OraclePlanner(s), f, 0.0, s, floor_m)
+
+    class Unaware(OraclePlanner):
+        def reset(self, episode):
+            super().reset(Episode(episode.field, episode.t0_s, episode.forecaster))
+
+    unaware = _floored_run(Unaware(s), f, 0.0, s, floor_m)
+    assert s.depths[unaware].tolist() == [50.0] + [60.0] * 6
+    assert s.depths[aware][-1] == 80.0
+    assert _by_hand_value(tab, aware) > _by_hand_value(tab, unaware) + 1.0
+
+
+def test_the_closed_loop_gives_its_planner_the_depth_floor_it_lowers_targets_to():
+    """PlannerReference hands the planner's reset the floor it applies after each plan."""
+    from mcttool.sim.loop import PlannerReference
+
+    class Keeps(FixedDepthPlanner):
+        def reset(self, episode):
+            self.episode = episode
+
+    s = _tiny_settings()
+    f = linear_field()
+    floor = lambda t: 55.0   # noqa: E731
+    planner = Keeps(60.0, s)
+    ref = PlannerReference(planner, Exact(f), s, steps_per_plan=1800, start_depth_m=50.0,
+                           depth_floor=floor)
+    ref.reset(f, 0.0)
+    assert planner.episode.depth_floor is floor and planner.episode.t0_s == 0.0
