@@ -31,9 +31,16 @@ def _jsonable(obj: Any) -> Any:
 
 def emit_json(result: dict) -> None:
     """Print ``result`` as one JSON object on stdout (NaN/inf become null)."""
-    json.dump(_jsonable(result), sys.stdout)
+    json.dump(_jsonable(result), sys.stdout, allow_nan=False)
     sys.stdout.write("\n")
     sys.stdout.flush()
+
+
+def json_text(obj: Any, indent: int | None = 1, default=None) -> str:
+    """``obj`` as strict JSON text with a final newline: numpy values as Python ones and NaN/inf
+    as null (Python's ``json`` writes them as ``NaN``, which JSON does not have and strict
+    readers refuse), for the JSON files the commands write."""
+    return json.dumps(_jsonable(obj), indent=indent, allow_nan=False, default=default) + "\n"
 
 
 def add_json_flag(parser) -> None:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from mcttool.cli_util import (InputError, add_json_flag, add_params_flag, check_free_dir,
-                              check_new_file, check_range, check_seed, emit_json)
+                              check_new_file, check_range, check_seed, emit_json, json_text)
 
 #: What ``track --out DIR`` writes (results, summary, :func:`tracking_figures`' figures).
 OUT_FILES = ("results.nc", "summary.json", "depth.png", "euler.png", "inputs.png", "qp_time.png")
@@ -125,7 +125,7 @@ def _run(args) -> int:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         ds.to_netcdf(out / "results.nc")
-        (out / "summary.json").write_text(json.dumps(metrics, indent=2, default=float))
+        (out / "summary.json").write_text(json_text(metrics, indent=2, default=float))
         tracking_figures(out / "results.nc", out)
         print(f"wrote {out}/results.nc, summary.json and figures", file=sys.stderr)
     if args.json:

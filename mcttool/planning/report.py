@@ -17,13 +17,13 @@ planner's depth path of every 24 h run), ``paths_200h.nc`` and figures drawn fro
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from mcttool.cli_util import json_text
 from mcttool.planning.data import (SECONDS_PER_DAY, describe_forecasters, forecaster_mismatch, held_out_days,
                                    load_default_speed_fields, make_forecaster_factory, split_days)
 from mcttool.planning.dqn import DEFAULT_MODEL, DQNPlanner
@@ -269,7 +269,7 @@ def _assemble(setup: EvaluationSetup, results: dict, model_path) -> dict:
 
 def _write_outputs(out_dir: Path, out: dict, material: dict, say) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "evaluation.json").write_text(json.dumps(out, indent=2) + "\n")
+    (out_dir / "evaluation.json").write_text(json_text(out, indent=2))
     written = []
     for hours, m in material.items():
         suffix = "" if hours == SUMMARY_HOURS else f"_{hours}h"

@@ -42,6 +42,7 @@ import numpy as np
 import xarray as xr
 
 from mcttool import registry
+from mcttool.cli_util import json_text
 from mcttool.sim.metrics import energy_metrics
 
 DEFAULT_PLANNERS = ("dqn", "fixed_50m", "oracle")
@@ -621,7 +622,7 @@ def _write_outputs(config: StudyConfig, out: Path, results: dict, progress, wall
 
 
 def _write_summary(out: Path, summary: dict) -> None:
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    (out / "summary.json").write_text(json_text(summary, default=float))
 
 
 def _outputs(out: Path, combined: xr.Dataset, summary: dict, progress) -> None:

@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 import xarray as xr
 
+from mcttool.cli_util import json_text
 from mcttool.sim.executor import client_info, open_client, single_threaded
 from mcttool.sweep.spec import SAMPLE_DIM, RunPoint, SweepSpec, study_config
 
@@ -376,7 +377,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
     os.replace(part, out / "sweep.nc")
     summary = _summary(spec, out, records, len(pending), workers_info,
                        time.perf_counter() - t_start, runs_wall)
-    (out / "sweep_summary.json").write_text(json.dumps(_jsonable(summary), indent=1) + "\n")
+    (out / "sweep_summary.json").write_text(json_text(summary))
     return summary
 
 
@@ -478,12 +479,6 @@ def _summary(spec: SweepSpec, out: Path, records: dict, n_pending: int, workers_
                      if records[r.run_id]["status"] == "failed" else {})}
                  for r in runs],
     }
-
-
-def _jsonable(obj):
-    from mcttool.cli_util import _jsonable as conv
-
-    return conv(obj)
 
 
 def default_batch_size(kind: str, n_pending: int, n_threads: int) -> int:

@@ -147,6 +147,24 @@ def test_the_run_hash_follows_what_the_run_depends_on():
                            Params.preset("consistent")) != h
 
 
+def _not_json(name):
+    raise ValueError(f"{name} is not JSON")
+
+
+def test_the_json_files_are_strict_json_with_null_for_what_is_not_a_number():
+    """Python's json writes NaN and Infinity, which JSON has not (a browser's or jq's parser
+    refuses the file): the commands' files write null, and numpy values as numbers."""
+    import numpy as np
+
+    from mcttool.cli_util import json_text
+
+    text = json_text({"a": float("nan"), "b": [np.float64(np.inf), np.int64(3)],
+                      "c": {"d": np.array([1.5, np.nan])}})
+    assert json.loads(text, parse_constant=_not_json) == {"a": None, "b": [None, 3],
+                                                          "c": {"d": [1.5, None]}}
+    assert text.endswith("\n")
+
+
 def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypatch, capsys):
     """run_study end to end with a run that raises (as a turbine leaving the water column does):
     the earlier study in the target is untouched, the summary goes to the staging folder, the
@@ -163,17 +181,28 @@ def test_a_study_whose_runs_fail_leaves_the_target_as_it_was(tmp_path, monkeypat
         raise RuntimeError("depth -3.2 m: the turbine left the water column")
 
     monkeypatch.setattr(run, "run_one", leaves_the_water)
+    # a second profile whose forecaster fails: its time is not a number, null in the file
+    real_forecaster = run.RunParts.forecaster
+
+    def fails_on_high(self, profile):
+        if profile == "high":
+            raise ValueError("the record of 'high' ends before its forecast starts")
+        return real_forecaster(self, profile)
+
+    monkeypatch.setattr(run.RunParts, "forecaster", fails_on_high)
     scenario = tmp_path / "s.toml"
-    scenario.write_text('profiles = ["low"]\nplanners = ["fixed_50m"]\n'
+    scenario.write_text('profiles = ["low", "high"]\nplanners = ["fixed_50m"]\n'
                         'forecaster = "noisy_truth"\nsolver = "daqp"\njobs = 1\n')
     rc = main(["study", "paper", "--hours", "1", "--scenario", str(scenario), "--out",
                str(target), "--quiet", "--json"])
     assert rc == 1
     summary = json.loads(capsys.readouterr().out)
-    assert summary["failed_runs"] == 1 and summary["output"] == str(tmp_path / "study.partial")
+    assert summary["failed_runs"] == 2 and summary["output"] == str(tmp_path / "study.partial")
     assert _tree(target) == before
-    staged = json.loads((tmp_path / "study.partial" / "summary.json").read_text())
+    staged = json.loads((tmp_path / "study.partial" / "summary.json").read_text(),
+                        parse_constant=_not_json)
     assert "left the water column" in staged["profiles"]["low"]["fixed_50m"]["error"]
+    assert staged["forecaster_wall_s"]["high"] is None
     assert json.loads((tmp_path / "study.partial" / MANIFEST).read_text())["state"] == "failed"
 
 
