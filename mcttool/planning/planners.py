@@ -150,10 +150,13 @@ def forecast_tables(t_s: float, forecast, settings: PlanningSettings, n_steps: i
     """Step tables built from a forecast mean at the planning instants t, t + T_p, ...
 
     The generation of a step is the trapezoid of P_G at its two ends (a forecast at T_p spacing
-    carries no finer information).
+    carries no finer information). The mean is a speed: a forecast mean below 0 (a GP's where
+    the flow nearly stops) is priced as still water, as the sampled DP clips its draws, not as
+    a negative P_G ~ v^3.
     """
     leads = t_s + settings.t_p_s * np.arange(n_steps + 1)
     mean, _ = forecast_on(forecast, leads, settings.depths)
+    mean = np.maximum(mean, 0.0)
     p = generated_power_kw(mean, settings.generation)
     return StepTables(float(t_s), 0.5 * (p[:-1] + p[1:]), mean[:-1], mean[1:], settings.depths)
 

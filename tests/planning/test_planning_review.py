@@ -296,3 +296,15 @@ def test_the_closed_loop_gives_its_planner_the_depth_floor_it_lowers_targets_to(
                            depth_floor=floor)
     ref.reset(f, 0.0)
     assert planner.episode.depth_floor is floor and planner.episode.t0_s == 0.0
+
+
+def test_a_forecast_mean_below_zero_is_priced_as_still_water():
+    """A speed forecast dipping below 0 at one depth: its generation is 0 there, not the
+    negative v^3, and its hold-depth cost is that of a rise from 0 m/s."""
+    s = _tiny_settings(steps=2)
+    t = np.array([0.0, 3600.0, 7200.0])
+    z = s.depths
+    mean = np.tile(np.array([1.5, 1.2, -0.3]), (3, 1))
+    tab = forecast_tables(0.0, Forecast(t, z, mean, np.full_like(mean, 0.1)), s, 2)
+    assert tab.gen_kw[0, 2] == 0.0 and tab.v_start[0, 2] == 0.0
+    assert tab.gen_kw[0, 0] == pytest.approx(p_g_kw(1.5), rel=1e-9)
