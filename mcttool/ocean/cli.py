@@ -34,6 +34,13 @@ _EPOCH_S_MAX = 1e11
 _MAX_SPEED_M_S = 5.0
 #: First time of a synthesised section without --start (florida_current_section's default).
 SECTION_START = "2017-09-07T00:00:00"
+#: Most time x depth cells ``ocean synth`` makes (a choice: the generators hold about ten
+#: arrays of that size at once, 1.6 GB at this bound; the shipped fields have 0.35 to 0.53
+#: million).
+MAX_SYNTH_CELLS = 20_000_000
+#: Most time samples ``ocean fit --dt`` resamples a record to (a choice: 12 to 23 times the
+#: shipped fields' 4 320 to 8 064 at 600 s; a finer grid only interpolates and outgrows memory).
+MAX_RESAMPLED_TIMES = 100_000
 
 
 def _log(msg: str) -> None:
@@ -64,6 +71,9 @@ def _load_input(args):
         if args.input:
             raise InputError(f"give an input file ({args.input}) or --default {args.default}, "
                              "not both")
+        if getattr(args, "units", None) is not None:   # the shipped fields carry their units
+            raise InputError(f"--units {args.units} applies to a CSV input file, not --default "
+                             f"{args.default}")
         return load_default_field(args.default)
     if not args.input:
         raise ValueError(f"give an input file or --default {'|'.join(DEFAULT_FIELDS)}")
@@ -149,6 +159,13 @@ def _check_synth_args(args) -> None:
     else:
         check_range("--zmax", zmax, 1.0, 11000.0, "m")
     check_range("--dz", args.dz, 0.5, zmax, "m")
+    n_times = int(round(args.days * 86400.0 / args.dt))
+    n_depths = int(zmax / args.dz + 0.5) + 1
+    if n_times * n_depths > MAX_SYNTH_CELLS:    # each in range, together too large to hold
+        raise InputError(f"--days {args.days:g}, --dt {args.dt:g} s, --dz {args.dz:g} m and "
+                         f"--zmax {zmax:g} m make {n_times} times x {n_depths} depths "
+                         f"({n_times * n_depths:.3g} cells); at most {MAX_SYNTH_CELLS:.0e}: "
+                         "a longer --dt or --dz, or fewer --days")
     check_seed("--seed", args.seed)
     if section:
         try:
@@ -158,8 +175,21 @@ def _check_synth_args(args) -> None:
                              "(e.g. 2017-09-07T00:00:00)") from None
 
 
+#: Defaults of the ``ocean synth`` options that shape the field it writes (None: unset).
+SYNTH_DEFAULTS = {"days": 30.0, "dt": 600.0, "dz": 5.0, "zmax": None, "shear": None,
+                  "start": None, "seed": 0, "out": "ocean_synth.nc", "plot_dir": None}
+
+
 def _cmd_synth(args) -> int:
     from mcttool.ocean.default_data import write_default_fields
+    if args.write_default:
+        # the shipped defaults have fixed settings: an option given with it would be ignored
+        given = [f"--{k.replace('_', '-')}" for k, v in SYNTH_DEFAULTS.items()
+                 if getattr(args, k) != v]
+        if given:
+            raise InputError(f"{', '.join(given)}: --write-default regenerates the shipped "
+                             f"{args.kind} fields with their fixed settings; it takes --kind "
+                             "(and --json) only")
     # an option of the other kind would be ignored: the user meant a field it does not make
     if args.kind == "section" and args.shear is not None:
         raise InputError(f"--shear {args.shear} applies to --kind separable only")
@@ -316,6 +346,10 @@ def _fit_field(args):
         check_range("--site-latitude", args.site_latitude, -90.0, 90.0, "deg")
         field.ds.attrs["site_latitude"] = float(args.site_latitude)
     if args.dt is not None:
+        # the resampled grid: at least the GP's 8 samples, at most MAX_RESAMPLED_TIMES
+        span = float(field.times_s[-1] - field.times_s[0])
+        check_range("--dt", args.dt, span / (MAX_RESAMPLED_TIMES - 1), max(span / 7.0, 0.0),
+                    "s")
         field = field.resample(args.dt, max_gap_s=args.max_gap)
     if args.train_days is not None:
         check_range("--train-days", args.train_days, 0.0, None, "days", low_open=True)
@@ -378,6 +412,9 @@ def _load_model(path: Path, field):
         raise FileNotFoundError(f"no such GP model file: {path} (write one with mcttool ocean fit)")
     with reading(path, "GP model file"):
         state = json.loads(path.read_text())
+    if not isinstance(state, dict):     # valid JSON, but not the object `ocean fit` saves
+        raise InputError(f"GP model file {path} holds a JSON {type(state).__name__}, not a "
+                         "saved GP (an object); write one with mcttool ocean fit")
     try:
         if state.get("format") == FORMAT:
             return component_gp_from_dict(state, field)
@@ -503,9 +540,10 @@ def register(subparsers) -> None:
 
 def _register_synth(sub) -> None:
     p = sub.add_parser("synth", help="write a synthetic Gulf Stream field")
-    p.add_argument("--days", type=float, default=30.0, help="record length, days")
-    p.add_argument("--dt", type=float, default=600.0, help="time step, s")
-    p.add_argument("--dz", type=float, default=5.0, help="bin size, m")
+    p.add_argument("--days", type=float, default=SYNTH_DEFAULTS["days"],
+                   help="record length, days")
+    p.add_argument("--dt", type=float, default=SYNTH_DEFAULTS["dt"], help="time step, s")
+    p.add_argument("--dz", type=float, default=SYNTH_DEFAULTS["dz"], help="bin size, m")
     p.add_argument("--zmax", type=float, default=None,
                    help="deepest bin, m (default 400 separable, 325 section: the seabed)")
     p.add_argument("--kind", choices=("separable", "section"), default="separable",
@@ -516,8 +554,8 @@ def _register_synth(sub) -> None:
     p.add_argument("--start", default=None,
                    help=f"section only: first time (UTC, default {SECTION_START}); sets the "
                    "annual phase and wind season")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="ocean_synth.nc", help="output NetCDF")
+    p.add_argument("--seed", type=int, default=SYNTH_DEFAULTS["seed"])
+    p.add_argument("--out", default=SYNTH_DEFAULTS["out"], help="output NetCDF")
     p.add_argument("--write-default", action="store_true",
                    help="regenerate the shipped defaults of --kind in mcttool/data/ocean/")
     p.add_argument("--plot-dir", default=None, help="write profile and time-depth PNGs here")
