@@ -49,6 +49,11 @@ BOUND_BACKOFF = 1e-7
 CLIP_TOL = 1e-6
 
 
+#: Longest prediction horizon ``MPCSettings.N``, samples (a choice: 25 times the paper's 40;
+#: the condensed prediction matrices hold 13 N (N + 30) floats, about 0.1 GB at 1000).
+MAX_HORIZON = 1000
+
+
 @dataclass(frozen=True)
 class MPCSettings:
     """Settings of :class:`TrackingMPC` (paper values by default).
@@ -189,6 +194,13 @@ class MPCSettings:
             raise ValueError(f"Ts = {self.Ts} s; must be > 0")
         if not (1 <= self.Nc <= self.N):
             raise ValueError(f"horizons N = {self.N}, Nc = {self.Nc}: need 1 <= Nc <= N")
+        if self.N > MAX_HORIZON:
+            raise ValueError(f"horizon N = {self.N} samples is outside the allowed range "
+                             f"[Nc, {MAX_HORIZON}] = [{self.Nc}, {MAX_HORIZON}] (the condensed "
+                             f"prediction matrices grow as N^2: about 0.1 GB at {MAX_HORIZON})")
+        if not (np.isfinite(self.output_scale) and self.output_scale > 0):
+            # the QP divides its depth rows by it (setup() would fail in every run)
+            raise ValueError(f"output_scale = {self.output_scale} m must be finite and > 0")
         if not self.z_min < self.z_max:
             raise ValueError(f"depth bounds [{self.z_min}, {self.z_max}] m: need z_min < z_max")
         if self.fill_slew_max <= 0 or self.fill_deviation_max <= 0 or self.torque_fraction <= 0:
