@@ -52,7 +52,15 @@ def _sweep(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise ValueError(f"--{name.replace('_', '-')} {v} must be >= 1")
+    if args.scheduler is not None:
+        _check_scheduler(args.scheduler)
     spec = load_spec(args.spec)
+    if args.out is None and Path(spec.name).name != spec.name:
+        # the default folder is named after the spec: a name with a folder in it would put
+        # the sweep elsewhere
+        raise InputError(f"sweep name {spec.name!r} is not a folder name (it holds a path "
+                         "separator or is '.' or '..'); pass --out DIR, or name the sweep "
+                         "without one")
     out = _check_sweep_out(check_out_dir(args.out or Path(f"sweep-{spec.name}")), args.force)
     n = len(spec.runs)
     where = ("serially" if args.serial else f"on {args.scheduler}" if args.scheduler
@@ -89,10 +97,33 @@ def _sweep(args) -> int:
 SWEEP_FILES = ("sweep.nc", "sweep_summary.json")
 
 
+def _check_scheduler(address: str) -> None:
+    """``--scheduler`` as Dask reads an address (a known scheme; host and port where the
+    scheme has them), before the spec is read or anything is written."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import backends
+
+    scheme, location = parse_address(address)
+    try:
+        if scheme not in backends:
+            raise ValueError(f"unknown scheme {scheme!r}; known: {', '.join(sorted(backends))}")
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            _, port = parse_host_port(location)
+            if not 1 <= port <= 65535:
+                raise ValueError(f"port {port} is outside [1, 65535]")
+    except ValueError as exc:
+        raise InputError(f"--scheduler {address!r} is not a Dask scheduler address ({exc}); "
+                         "give SCHEME://HOST:PORT, e.g. tcp://10.0.0.5:8786") from None
+
+
 def _check_sweep_out(out: Path, force: bool) -> Path:
     """``out`` if a sweep may write there: new, an earlier sweep's folder (the same command
     resumes it) or one whose :data:`SWEEP_FILES` are absent; a study's folder or files of those
     names that no sweep wrote are replaced only with ``force``."""
+    runs = out / "runs"
+    if runs.exists() and not runs.is_dir():     # where the runs go: not replaced even with force
+        raise InputError(f"--out {out}: {runs} is a file; the sweep writes its runs into a "
+                         "folder of that name: move it, or give another --out")
     if force or not out.is_dir():
         return out
     if (out / "mcttool-study.json").exists():

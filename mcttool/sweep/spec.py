@@ -58,6 +58,10 @@ KINDS = ("planner", "closed_loop")
 #: Namespaces of overrides beside the scenario fields, and the run kinds that accept them.
 NAMESPACES = {"params": ("planner", "closed_loop"), "mpc": ("closed_loop",), "planning": ("planner",)}
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers", "choice")
+#: Most runs one sweep expands into (a choice: 40 times the planning paper's 2 400-run table;
+#: every run is built and checked before the first starts, so a larger design would spend
+#: minutes and gigabytes on that alone).
+MAX_RUNS = 100_000
 SPEC_KEYS = ("kind", "name", "scenario", "base", "grid", "random")
 #: Scenario fields that are not run parameters (``profiles``/``planners`` become the scalar
 #: ``profile``/``planner``; ``jobs`` is how a study runs, not what it computes).
@@ -171,13 +175,17 @@ def _axis_values(name: str, value, where: str) -> list:
                     and all(isinstance(a, int) and not isinstance(a, bool) for a in args)):
                 raise ValueError(f"{where}: {name} = {{range = {args!r}}} must hold 1-3 integers "
                                  "[stop] / [start, stop] / [start, stop, step]")
+            if len(args) == 3 and args[2] == 0:
+                raise ValueError(f"{where}: {name} = {{range = {args!r}}}: step 0 must be non-zero")
+            _check_axis_length(name, len(range(*args)), where)   # before the list is made
             values = list(range(*args))
         elif set(value) == {"linspace"}:
             args = value["linspace"]
             if not (isinstance(args, list) and len(args) == 3 and isinstance(args[2], int)
-                    and args[2] >= 1):
+                    and args[2] >= 1 and all(_is_finite_number(a) for a in args[:2])):
                 raise ValueError(f"{where}: {name} = {{linspace = {args!r}}} must be "
-                                 "[first, last, count] with count >= 1")
+                                 "[first, last, count]: two finite numbers and a count >= 1")
+            _check_axis_length(name, args[2], where)
             values = [float(v) for v in np.linspace(float(args[0]), float(args[1]), args[2])]
         else:
             raise ValueError(f"{where}: {name} must be a list, {{range = [...]}} or "
@@ -192,6 +200,17 @@ def _axis_values(name: str, value, where: str) -> list:
     if len({json.dumps(v) for v in values}) != len(values):
         raise ValueError(f"{where}: axis {name} repeats a value: {values}")
     return values
+
+
+def _is_finite_number(value) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _check_axis_length(name: str, n: int, where: str) -> None:
+    if n > MAX_RUNS:
+        raise ValueError(f"{where}: axis {name} has {n} values; a sweep has at most {MAX_RUNS} "
+                         "runs")
 
 
 @dataclass(frozen=True)
@@ -376,6 +395,16 @@ class SweepSpec:
             raise ValueError(f"[random] n = {self.n_random!r} must be an integer >= 0")
         if self.random and self.n_random < 1:
             raise ValueError("[random] names distributions but n is missing or 0")
+        if self.n_random > 1 and not self.random:
+            raise ValueError(f"[random] n = {self.n_random} names no distribution: its samples "
+                             "would all be the same run; add one, e.g. noise_fraction = "
+                             "{uniform = [0.0, 0.1]}")
+        n_runs = math.prod(len(v) for v in self.grid.values()) * max(1, self.n_random)
+        if n_runs > MAX_RUNS:       # before the runs are built
+            sizes = [f"{k} ({len(v)})" for k, v in self.grid.items()]
+            sizes += [f"[random] n = {self.n_random}"] if self.n_random else []
+            raise ValueError(f"the design has {n_runs} runs ({' x '.join(sizes)}); a sweep has "
+                             f"at most {MAX_RUNS}")
         clash = sorted(set(self.grid) & {d.name for d in self.random})
         if clash:
             raise ValueError(f"{clash} are both a [grid] axis and a [random] parameter")
