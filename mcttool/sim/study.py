@@ -207,6 +207,9 @@ class StudyConfig:
         for profile, path in data.items():
             if not isinstance(path, (str, Path)):
                 raise ValueError(f"scenario: data.{profile} = {path!r} must be a file name")
+            if Path(path).is_dir():
+                raise ValueError(f"data file {path!r} of profile {profile!r} is a folder; give "
+                                 "a current-field NetCDF file")
             if not Path(path).is_file():
                 raise ValueError(f"data file {path!r} of profile {profile!r} does not exist")
         if not self.profiles:
