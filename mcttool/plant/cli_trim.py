@@ -276,6 +276,9 @@ def _cmd_calibrate(args) -> int:
             from mcttool.plant.calibrate import UNCERTAIN
             raise InputError(f"--names {args.names!r} names no parameter; give a comma-separated "
                              f"subset of {[u.name for u in UNCERTAIN]} (or omit it for all)")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:       # one parameter cannot be two unknowns of the fit
+            raise InputError(f"--names {args.names!r} lists {twice} more than once")
     if args.max_nfev < 1:
         raise InputError(f"--max-nfev {args.max_nfev} must be >= 1")
     check_new_file(args.out, force=args.force)
