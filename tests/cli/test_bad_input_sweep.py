@@ -1,0 +1,174 @@
+"""A second sweep of bad input on the command line, against the same standard as
+``test_bad_input.py``: exit code 1, one line naming the value and what is allowed, no
+traceback, nothing written or changed. Each case here was answered otherwise before its fix (an
+internal error, a value ignored, a design expanded for hours, a run failing after the output
+was staged).
+
+The cases run ``mcttool.cli.main`` in-process in a fresh folder, like those of
+``test_bad_input.py``, whose helpers they use.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mcttool.cli import main
+from test_bad_input import (CLOSED_SWEEP, GP_STUB, PLANNER_SWEEP, QUICK, _field_nc, _make,
+                            _snapshot)
+
+#: Files of these cases (name -> text, or a function writing the file); other names go to
+#: ``test_bad_input._make``.
+FILES = {
+    "gp_list.json": "[1, 2]\n",
+    "gp_stub.json": GP_STUB,
+    "field.nc": _field_nc,
+    "mpc_n.toml": QUICK + "mpc = { N = 100000 }\n",
+    "mpc_scale.toml": QUICK + "mpc = { output_scale = 0.0 }\n",
+    "data_dir.toml": QUICK.replace('["low"]', '["site"]') + 'data = { site = "dir" }\n',
+    "sw_mpc_n.toml": CLOSED_SWEEP + 'planner = "fixed_50m"\n[grid.mpc]\nN = [40, 100000]\n',
+    "sw_range.toml": PLANNER_SWEEP + "[grid]\nseed = {range = [0, 100001]}\n",
+    "sw_product.toml": PLANNER_SWEEP + 'planner = "fixed_50m"\n[grid]\n'
+                                       "seed = {range = [0, 1000]}\n"
+                                       "noise_fraction = {linspace = [0.0, 0.5, 101]}\n",
+    "sw_random_n.toml": PLANNER_SWEEP + 'planner = "fixed_50m"\n[random]\nn = 100001\n'
+                                        "noise_fraction = {uniform = [0.0, 0.1]}\n",
+    "sw_step0.toml": PLANNER_SWEEP + "[grid]\nseed = {range = [0, 10, 0]}\n",
+    "sw_linspace_str.toml": PLANNER_SWEEP + '[grid]\nnoise_fraction = {linspace = ["a", 0.1, 3]}\n',
+    "sw_n_alone.toml": PLANNER_SWEEP + "[random]\nn = 2\n",
+    "sw_ok.toml": PLANNER_SWEEP + '[grid]\nseed = [1, 2]\nplanner = ["fixed_50m"]\n',
+    "sw_name.toml": 'name = "../elsewhere"\n' + PLANNER_SWEEP + 'planner = "fixed_50m"\n',
+}
+
+# (id, argv, files the case needs, substrings of the message)
+CASES = [
+    # -- ocean: a saved GP that is JSON but not an object was an internal error (exit 3) -------
+    ("forecast-model-list", ["ocean", "forecast", "--default", "low", "--model", "gp_list.json"],
+     ["gp_list.json"], ["GP model file gp_list.json holds a JSON list", "mcttool ocean fit"]),
+    # -- ocean: --units on a shipped field was ignored --------------------------------------
+    ("fit-units-default", ["ocean", "fit", "--default", "low", "--units", "kn", "--train-days",
+                           "1e6"], [], ["--units kn applies to a CSV input file",
+                                        "not --default low"]),
+    ("forecast-units-default", ["ocean", "forecast", "--default", "summer", "--units", "cm/s",
+                                "--model", "gp_stub.json"], ["gp_stub.json"],
+     ["--units cm/s applies to a CSV input file", "not --default summer"]),
+    # -- ocean: --write-default ignored the options that shape a field ------------------------
+    ("synth-write-default-days", ["ocean", "synth", "--write-default", "--days", "nan"], [],
+     ["--days: --write-default regenerates the shipped separable fields", "--kind"]),
+    ("synth-write-default-out", ["ocean", "synth", "--write-default", "--kind", "section",
+                                 "--seed", "3", "--out", "mine.nc"], ["mine.nc"],
+     ["--seed, --out: --write-default regenerates the shipped section fields"]),
+    # -- ocean: options each in range, together a field of terabytes (MemoryError, exit 3) ---
+    ("synth-cells", ["ocean", "synth", "--days", "366", "--dt", "1", "--dz", "0.5", "--zmax",
+                     "11000"], [],
+     ["--days 366, --dt 1 s, --dz 0.5 m and --zmax 11000 m", "31622400 times x 22001 depths",
+      "at most 2e+07"]),
+    # -- ocean: fit --dt resampled to a grid the GP cannot fit (one sample; or 10^5 and more) --
+    ("fit-dt-coarse", ["ocean", "fit", "--default", "low", "--dt", "1e9"], [],
+     ["--dt 1e+09 s", "allowed range [25.9143, 370200] s"]),
+    ("fit-dt-fine", ["ocean", "fit", "--default", "low", "--dt", "20", "--window-days", "0.1",
+                     "--max-iter", "1"], [], ["--dt 20 s", "allowed range [25.9143, 370200] s"]),
+    # -- calibrate fitted one parameter in two columns ----------------------------------------
+    ("calibrate-names-twice", ["calibrate", "--names", "J_spin, x_cap,J_spin", "--max-nfev", "1",
+                               "--out", "c.toml"], [],
+     ["--names 'J_spin, x_cap,J_spin' lists ['J_spin'] more than once"]),
+    # -- MPC settings a study's runs failed on after staging the output ----------------------
+    ("study-mpc-horizon", ["study", "--scenario", "mpc_n.toml", "--hours", "1", "--out", "o",
+                           "--quiet"], ["mpc_n.toml"],
+     ["mpc_n.toml", "horizon N = 100000 samples", "[20, 1000]"]),
+    ("study-mpc-output-scale", ["study", "--scenario", "mpc_scale.toml", "--hours", "1", "--out",
+                                "o", "--quiet"], ["mpc_scale.toml"],
+     ["mpc_scale.toml", "output_scale = 0.0 m must be finite and > 0"]),
+    ("study-data-dir", ["study", "--scenario", "data_dir.toml", "--hours", "1"],
+     ["data_dir.toml", "dir/"], ["data file 'dir' of profile 'site' is a folder"]),
+    ("sweep-mpc-horizon", ["sweep", "sw_mpc_n.toml", "--serial", "--out", "o"],
+     ["sw_mpc_n.toml"], ["run mpc.N = 100000", "horizon N = 100000 samples", "[20, 1000]"]),
+    # -- sweep designs too large to expand (the expansion ran for minutes to hours) ----------
+    ("sweep-axis-long", ["sweep", "sw_range.toml", "--serial", "--out", "o"], ["sw_range.toml"],
+     ["axis seed has 100001 values", "at most 100000 runs"]),
+    ("sweep-design-large", ["sweep", "sw_product.toml", "--serial", "--out", "o"],
+     ["sw_product.toml"], ["the design has 101000 runs", "seed (1000) x noise_fraction (101)",
+                           "at most 100000"]),
+    ("sweep-random-n-large", ["sweep", "sw_random_n.toml", "--serial", "--out", "o"],
+     ["sw_random_n.toml"], ["the design has 100001 runs", "[random] n = 100001",
+                            "at most 100000"]),
+    # -- sweep axes and designs whose message named nothing -------------------------------
+    ("sweep-range-step-0", ["sweep", "sw_step0.toml", "--serial", "--out", "o"],
+     ["sw_step0.toml"], ["seed = {range = [0, 10, 0]}", "step 0"]),
+    ("sweep-linspace-text", ["sweep", "sw_linspace_str.toml", "--serial", "--out", "o"],
+     ["sw_linspace_str.toml"], ["noise_fraction = {linspace = ['a', 0.1, 3]}",
+                                "two finite numbers"]),
+    ("sweep-random-n-alone", ["sweep", "sw_n_alone.toml", "--serial", "--out", "o"],
+     ["sw_n_alone.toml"], ["[random] n = 2 names no distribution"]),
+    # -- sweep: the scheduler address and the output folder, before anything is written -------
+    ("sweep-scheduler-no-port", ["sweep", "sw_ok.toml", "--out", "o", "--scheduler",
+                                 "notanaddress"], ["sw_ok.toml"],
+     ["--scheduler 'notanaddress' is not a Dask scheduler address", "missing port",
+      "tcp://10.0.0.5:8786"]),
+    ("sweep-scheduler-port", ["sweep", "sw_ok.toml", "--out", "o", "--scheduler",
+                              "tcp://10.0.0.5:99999"], ["sw_ok.toml"],
+     ["port 99999 is outside [1, 65535]"]),
+    ("sweep-scheduler-scheme", ["sweep", "sw_ok.toml", "--out", "o", "--scheduler",
+                                "http://10.0.0.5:8786"], ["sw_ok.toml"],
+     ["unknown scheme 'http'", "tcp"]),
+    ("sweep-runs-file", ["sweep", "sw_ok.toml", "--serial", "--out", "o", "--force"],
+     ["sw_ok.toml", "o/runs"], ["--out o: o/runs is a file"]),
+    ("sweep-name-path", ["sweep", "sw_name.toml", "--serial"], ["sw_name.toml"],
+     ["sweep name '../elsewhere' is not a folder name", "--out"]),
+]
+
+
+def _make_files(folder: Path, names: list[str]) -> None:
+    for name in names:
+        content = FILES.get(name)
+        if content is None:
+            _make(folder, [name])
+        elif callable(content):
+            content(folder / name)
+        else:
+            (folder / name).write_text(content)
+
+
+def _shipped_fields() -> Path:
+    from mcttool.ocean.default_data import DATA_DIR
+
+    return Path(DATA_DIR)
+
+
+@pytest.mark.parametrize("argv, needs, expected", [c[1:] for c in CASES],
+                         ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_exit_1_and_writes_nothing(argv, needs, expected, tmp_path,
+                                                         monkeypatch, capsys):
+    work = tmp_path / "work"
+    work.mkdir()
+    _make_files(work, needs)
+    monkeypatch.chdir(work)
+    shipped = _shipped_fields()         # --write-default would rewrite these
+    before = _snapshot(work, shipped)
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    assert rc == 1, err
+    assert "Traceback" not in err and "Traceback" not in out
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err         # the refusal alone: nothing ran before it
+    assert lines[0].startswith(f"mcttool {argv[0]}") and "error:" in lines[0], err
+    for text in expected:
+        assert text in lines[0], f"{text!r} not in {lines[0]!r}"
+    assert _snapshot(work, shipped) == before       # nothing written or changed
+
+
+def test_the_limits_admit_what_the_project_runs():
+    """The new bounds leave room for the shipped examples and the paper's settings: the MPC's
+    40-sample horizon, the 2 400-run noise sweep and a year of the default synthetic field."""
+    from mcttool.control.mpc import MAX_HORIZON, MPCSettings
+    from mcttool.ocean.cli import MAX_SYNTH_CELLS, SYNTH_DEFAULTS
+    from mcttool.sweep.spec import MAX_RUNS, load_spec
+
+    assert MPCSettings(u_eq=(0.5, 0.5, -2.0e5), N=MAX_HORIZON).N == MAX_HORIZON
+    with pytest.raises(ValueError, match="output_scale = -1.0 m"):
+        MPCSettings(u_eq=(0.5, 0.5, -2.0e5), output_scale=-1.0)
+    root = Path(__file__).resolve().parents[2]
+    assert len(load_spec(root / "examples" / "sweep_noise.toml").runs) <= MAX_RUNS
+    year = round(366 * 86400 / SYNTH_DEFAULTS["dt"]) * (400 / SYNTH_DEFAULTS["dz"] + 1)
+    assert year <= MAX_SYNTH_CELLS
