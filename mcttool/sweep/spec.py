@@ -54,6 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mcttool.config_io import is_finite_number
+
 KINDS = ("planner", "closed_loop")
 #: Namespaces of overrides beside the scenario fields, and the run kinds that accept them.
 NAMESPACES = {"params": ("planner", "closed_loop"), "mpc": ("closed_loop",), "planning": ("planner",)}
@@ -182,7 +184,7 @@ def _axis_values(name: str, value, where: str) -> list:
         elif set(value) == {"linspace"}:
             args = value["linspace"]
             if not (isinstance(args, list) and len(args) == 3 and isinstance(args[2], int)
-                    and args[2] >= 1 and all(_is_finite_number(a) for a in args[:2])):
+                    and args[2] >= 1 and all(is_finite_number(a) for a in args[:2])):
                 raise ValueError(f"{where}: {name} = {{linspace = {args!r}}} must be "
                                  "[first, last, count]: two finite numbers and a count >= 1")
             _check_axis_length(name, args[2], where)
@@ -200,11 +202,6 @@ def _axis_values(name: str, value, where: str) -> list:
     if len({json.dumps(v) for v in values}) != len(values):
         raise ValueError(f"{where}: axis {name} repeats a value: {values}")
     return values
-
-
-def _is_finite_number(value) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value))
 
 
 def _check_axis_length(name: str, n: int, where: str) -> None:
