@@ -80,12 +80,30 @@ def _load_input(args):
     return _read_field(args.input, getattr(args, "units", None))
 
 
-def _read_field(path, units: str | None = None, **options):
-    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file.
+def _read_field(path, units: str | None = None, warned: list | None = None, **options):
+    """A field file read by :func:`mcttool.ocean.readers.read_any`, its errors naming the file
+    and its ingest warnings on stderr as one ``warning: ...`` line each (appended to
+    ``warned`` if given).
 
     ``units`` (velocity units of a CSV file, default its header's or m/s) and ``options`` go
     to the reader.
     """
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        field = _read_field_quietly(path, units, **options)
+    for w in caught:
+        if issubclass(w.category, UserWarning):
+            _log(f"warning: {w.message}")
+            if warned is not None:
+                warned.append(str(w.message))
+        else:   # not an ingest warning: as Python would show it
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return field
+
+
+def _read_field_quietly(path, units: str | None = None, **options):
     from mcttool.ocean.readers import read_any
 
     path = check_in_file(path, "input file")
@@ -251,15 +269,9 @@ def _read_kwargs(args) -> dict:
 
 def _read_raw(args):
     """Read the qc input, collecting the ingest warnings for the report."""
-    import warnings
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", UserWarning)
-        kwargs = _read_kwargs(args)
-        raw = _read_field(args.input, kwargs.pop("units"), **kwargs)
-    msgs = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
-    for m in msgs:
-        _log(f"warning: {m}")
+    kwargs = _read_kwargs(args)
+    msgs: list[str] = []
+    raw = _read_field(args.input, kwargs.pop("units"), warned=msgs, **kwargs)
     return raw, msgs
 
 

@@ -50,6 +50,9 @@ def _check_coverage(field: CurrentField, name: str, depth_range) -> None:
     if z[0] > lo or z[-1] < hi:
         raise ValueError(f"field {name} has depths {z[0]:g}..{z[-1]:g} m; describe needs "
                          f"{lo:g}..{hi:g} m")
+    if field.times_s.size < 2:     # no time step, no span
+        raise ValueError(f"field {name} has {field.times_s.size} time sample(s); describe "
+                         f"needs >= {MIN_HOURS} h of samples <= {MAX_DT_S:g} s apart")
     span_h = (field.times_s[-1] - field.times_s[0] + field.dt_s) / HOUR_S if z.size else 0.0
     if not span_h >= MIN_HOURS:
         raise ValueError(f"field {name} spans {span_h:.3g} h; describe needs >= {MIN_HOURS} h")
@@ -179,6 +182,8 @@ def _power_gain_percent(hourly: np.ndarray) -> float:
 def _cmd_describe(args) -> int:
     from mcttool.cli_util import emit_json
     from mcttool.ocean.cli import _read_field   # a folder or unreadable file named in one line
+    if args.default and args.input:
+        raise ValueError(f"give a field file ({args.input}) or --default {args.default}, not both")
     if args.default:
         from mcttool.ocean.default_data import default_path
         path = default_path(args.default)

@@ -167,6 +167,8 @@ def _evaluate(args) -> int:
     horizons = _parse_horizons(args.horizons)
     if args.noise is not None and not 0.0 <= args.noise < 1.0:
         raise ValueError(f"--noise {args.noise} must be in [0, 1)")
+    if Path(args.model).is_dir():
+        raise InputError(f"--model {args.model} is a folder; give a DQN model zip")
     if not Path(args.model).is_file():
         raise InputError(f"--model {args.model} does not exist (a DQN model zip)")
     if args.out is not None:

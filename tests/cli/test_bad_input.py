@@ -44,6 +44,18 @@ def _no_latitude_nc(path: Path) -> None:
     field.to_netcdf(path)
 
 
+def _one_sample_nc(path: Path) -> None:
+    """A field of one time sample (no time step, no span)."""
+    from mcttool.ocean.field import CurrentField
+
+    depths = np.arange(0.0, 301.0, 10.0)
+    ds = xr.Dataset({"speed": (("time", "depth"), np.linspace(1.8, 0.2, depths.size)[None, :],
+                               {"units": "m s-1"})},
+                    coords={"time": [np.datetime64("2020-01-01T00:00:00", "ns")],
+                            "depth": ("depth", depths, {"units": "m"})})
+    CurrentField(ds).to_netcdf(path)
+
+
 def _hole_nc(path: Path) -> None:
     """A 3-day field whose 100 m bin holds no valid sample."""
     from mcttool.ocean.field import CurrentField
@@ -210,6 +222,7 @@ FILES = {
     "text.nc": "hello\n",
     "trunc.nc": _truncated_nc,
     "hole.nc": _hole_nc,
+    "one.nc": _one_sample_nc,
     "zeros.nc": _zeros_nc,
     "surface_gap.nc": _surface_gap_nc,
     "nolat.nc": _no_latitude_nc,
@@ -629,6 +642,13 @@ CASES = [
      ["hole.nc", "no valid sample at [100.0] m", "complete hourly profiles"]),
     ("describe-zeros", ["ocean", "describe", "zeros.nc"], ["zeros.nc"],
      ["zeros.nc", "every valid speed of the field is 0 m/s"]),
+    ("describe-one-sample", ["ocean", "describe", "one.nc"], ["one.nc"],
+     ["one.nc has 1 time sample(s)", ">= 24 h"]),
+    # the file would be silently ignored for the shipped field
+    ("describe-file-and-default", ["ocean", "describe", "one.nc", "--default", "low"],
+     ["one.nc"], ["give a field file (one.nc) or --default low, not both"]),
+    ("evaluate-model-dir", ["plan", "evaluate", "--model", "dir"], ["dir/"],
+     ["--model dir is a folder"]),
     # -- ocean options checked before any reading or fitting ----------------------------------
     ("qc-units", ["ocean", "qc", "ms.csv", "--units", "furlongs"], ["ms.csv"],
      ["'furlongs'", "'ft/s'"]),

@@ -195,3 +195,16 @@ def test_hours_still_at_the_shallowest_bin_are_counted_not_averaged():
     d = describe_field(_field(np.repeat(hourly, 6, axis=0)), "still")
     assert d["n_hours_still_at_shallowest"] == 48
     assert np.isnan(d["power_gain_best_over_shallowest_percent"])
+
+
+def test_an_ingest_warning_is_one_line_on_stderr(tmp_path, capsys):
+    """A record without a site latitude is read with a warning: one ``warning:`` line of the
+    command, not Python's two-line form with the source line."""
+    hourly = np.tile(1.8 - 0.004 * Z, (30, 1))
+    field = _field(np.repeat(hourly, 6, axis=0))
+    field.ds.attrs["site_latitude"] = float("nan")
+    path = tmp_path / "nolat.nc"
+    field.to_netcdf(path)
+    assert main(["ocean", "describe", str(path), "--json"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("warning: ") and "no site latitude" in err[0]
