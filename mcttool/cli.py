@@ -119,6 +119,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     name = f"mcttool {_command_name(args)}"
+    empty = _empty_argument(argv)
+    if empty is not None:
+        print(f"{name}: error: {empty}", file=sys.stderr)
+        return EXIT_INPUT
     if args.debug:
         return int(args.func(args) or 0)
     try:
@@ -138,6 +142,21 @@ def main(argv: list[str] | None = None) -> int:
               "(a bug; rerun with --debug for the traceback)", file=sys.stderr)
         return EXIT_BUG
     return int(rc or 0)
+
+
+def _empty_argument(argv: list[str]) -> str | None:
+    """The message for an empty argument (``--out ""``), None if there is none: a path read
+    from it would be ``.``, the current folder, which nobody means."""
+    for i, arg in enumerate(argv):
+        if not arg.strip():
+            option = argv[i - 1] if i and argv[i - 1].startswith("-") else None
+            if option and "=" not in option:
+                return f"{option} is given an empty value {arg!r}; give a value or leave it out"
+            return f"argument {i + 1} is empty ({arg!r}); give a value or leave it out"
+    for arg in argv:        # --out= (the same, in one word)
+        if arg.startswith("--") and arg.endswith("=") and len(arg) > 3:
+            return f"{arg[:-1]} is given an empty value; give a value or leave it out"
+    return None
 
 
 def _one_line(exc: BaseException) -> str:

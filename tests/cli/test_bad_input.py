@@ -286,7 +286,12 @@ CASES = [
     ("sim-out-under-file", ["simulate", "--out", "afile.txt/run.nc"], ["afile.txt"],
      ["afile.txt", "is a file, not a folder"]),
     ("calibrate-nfev", ["calibrate", "--max-nfev", "0"], [], ["--max-nfev 0"]),
-    ("calibrate-names-empty", ["calibrate", "--names", ""], [], ["--names ''", "J_spin"]),
+    ("calibrate-names-empty", ["calibrate", "--names", ""], [],
+     ["--names is given an empty value ''"]),
+    # an empty path would be read as ".", the current folder
+    ("regen-out-empty", ["regen", "--check", "--out", ""], [], ["--out is given an empty value"]),
+    ("describe-empty", ["ocean", "describe", ""], [], ["argument 3 is empty"]),
+    ("study-out-equals-empty", ["study", "--out="], [], ["--out is given an empty value"]),
     ("calibrate-names-commas", ["calibrate", "--names", " , "], [], ["--names ' , '"]),
     ("calibrate-out-dir", ["calibrate", "--out", "dir"], ["dir/"], ["--out dir", "folder"]),
     # -- parameter files --------------------------------------------------------------------
