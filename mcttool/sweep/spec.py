@@ -453,8 +453,29 @@ class SweepSpec:
                            "distributions": {d.name: {d.law: list(d.args)} for d in self.random}}}
 
 
-def _base_parameters(kind: str, scenario: str | Path | None, base: dict) -> dict:
-    """Every run parameter's base value: StudyConfig defaults < scenario file < ``[base]``."""
+def _run_profiles(data: dict) -> tuple[str, ...] | None:
+    """The profiles the spec's runs use when it names them (a ``[grid]`` list, a ``[random]``
+    choice or a scalar ``[base] profile``), else None (the base scenario's ``profiles``)."""
+    values = data.get("grid", {}).get("profile")
+    drawn = data.get("random", {}).get("profile")
+    if isinstance(drawn, dict):
+        values = drawn.get("choice")
+    base = data.get("base", {}).get("profile")
+    if values is None and isinstance(base, str):
+        values = [base]
+    if isinstance(values, list) and values and all(isinstance(v, str) for v in values):
+        return tuple(dict.fromkeys(values))
+    return None   # malformed axes are reported where they are parsed
+
+
+def _base_parameters(kind: str, scenario: str | Path | None, base: dict,
+                     run_profiles: tuple[str, ...] | None = None) -> dict:
+    """Every run parameter's base value: StudyConfig defaults < scenario file < ``[base]``.
+
+    The values are checked as a study of each profile the runs use (``run_profiles``, else the
+    base scenario's ``profiles``): a held-out ``day`` depends on the field, so a ``[base] day``
+    is checked against the runs' fields, not against profiles no run uses.
+    """
     from mcttool.sim.study import StudyConfig
 
     values = {n: _default_of(f) for n, f in _study_fields().items()}
@@ -472,9 +493,13 @@ def _base_parameters(kind: str, scenario: str | Path | None, base: dict) -> dict
     base.pop("jobs", None)  # how a study runs, not what a run computes
     flat = _flatten(base, "[base]", kind)
     values.update({k: _coerce(k, v, "[base]") for k, v in flat.items()})
+    study = {k: v for k, v in values.items() if k in _study_fields() and k != "profiles"}
+    mpc = {k[4:]: v for k, v in values.items() if k.startswith("mpc.")} or None
+    # one study per profile: profiles of different fields have different first held-out days
+    groups = [(p,) for p in run_profiles] if run_profiles else [values["profiles"]]
     try:
-        StudyConfig(**{k: v for k, v in values.items() if k in _study_fields()},
-                    mpc={k[4:]: v for k, v in values.items() if k.startswith("mpc.")} or None)
+        for profiles in groups:
+            StudyConfig(**study, profiles=profiles, mpc=mpc)
     except (ValueError, TypeError) as exc:
         raise ValueError(f"[base]: {exc}") from exc
     return values
@@ -517,7 +542,7 @@ def spec_from_dict(data: dict, source: str | Path | None = None) -> SweepSpec:
     scenario = data.get("scenario")
     if scenario is not None and source is not None and not Path(scenario).is_absolute():
         scenario = Path(source).parent / scenario
-    base = _base_parameters(kind, scenario, data.get("base", {}))
+    base = _base_parameters(kind, scenario, data.get("base", {}), _run_profiles(data))
     profiles, planners = base.pop("profiles"), base.pop("planners")
     base.pop("jobs", None)
 
