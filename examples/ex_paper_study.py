@@ -1,17 +1,18 @@
 """The paper's integrated study: depth planner + Kalman filter + MPC on the nonlinear plant.
 
-:func:`mcttool.sim.study.run_study` runs every (shear profile, planner) pair of a
+:func:`mcttool.sim.study.run_study` runs every (profile, planner) pair of a
 :class:`~mcttool.sim.study.StudyConfig`: each hour the planner picks the next depth from a forecast
 of the current; every 2 s the Kalman filter reads the sensors and the MPC moves the turbine there
 with its two buoyancy tanks, on the nonlinear plant with the lumped-mass cable, driven by the true
 current. It writes the study folder (``results.nc``, ``summary.json``, five figures,
 ``scene.html``, ``report.html``).
 
-The default here is the documentation's small setting: **1 h** per run, both profiles, the
-shipped DQN, the fixed 50 m baseline and the oracle, with the **noisy-truth forecaster** (the
-true current with 5 % error) in place of the Gaussian process, whose fit takes 10-35 s per profile,
-and the DAQP QP solver. It takes well under a minute on 2 cores. In one hour the planners have
-made a single decision, so its gains say little; ``--full`` runs the real study, the defaults of
+The default here is the documentation's small setting: **1 h** per run, both profiles of the
+default study (the Florida Current sections ``summer`` and ``winter``), the shipped DQN, the
+fixed 50 m baseline and the oracle, with the **noisy-truth forecaster** (the true current with
+5 % error) in place of the Gaussian process, whose fit takes 10-35 s per profile, and the DAQP
+QP solver. It takes well under a minute on 2 cores. In one hour the planners have made a single
+decision, so its gains say little; ``--full`` runs the real study, the defaults of
 ``mcttool study paper`` (24 h, GP forecast; about 3-5 min on 2 cores).
 
 Usage::
@@ -30,8 +31,8 @@ from mcttool.sim.report import summary_table_text
 from mcttool.sim.study import load_config, run_study
 
 #: The documentation's setting (see the module docstring); ``--full`` uses no overrides.
-DOCS_SETTING = dict(hours=1, profiles=["low", "high"], planners=["dqn", "fixed_50m", "oracle"],
-                    forecaster="noisy_truth", solver="daqp")
+DOCS_SETTING = dict(hours=1, planners=["dqn", "fixed_50m", "oracle"], forecaster="noisy_truth",
+                    solver="daqp")
 
 
 def main(argv: list[str] | None = None) -> int:
