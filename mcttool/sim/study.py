@@ -64,15 +64,17 @@ class StudyConfig:
     hours : float
         Length of each run, h (multiple of the planning step, 1 h).
     day : int or None
-        Held-out day of the fields the runs start on (00:00): days 40-55 of the Florida Current
-        sections, 21-28 of the separable fields. None (default): the first held-out day of the
-        embedded profiles (day 1 for data files only: their GP trains on day 0).
+        Held-out day of the fields the runs start on (00:00): for 24 h runs days 40-54 of the
+        Florida Current sections and 21-28 of the separable fields (a shorter run may also start
+        on day 55 or 29, the last day of its record). None (default): the first held-out day of
+        the embedded profiles (day 1 for data files only: their GP trains on day 0).
     profiles : tuple of str
         Embedded fields (``"summer"``, ``"winter"``: the Florida Current sections; ``"low"``,
         ``"high"``: the separable fields), a registered field, or a profile of ``data``.
     planners : tuple of str
         Registered planners (:data:`mcttool.registry.PLANNERS`: ``dqn``, ``fixed_50m``,
-        ``fixed_40m``, ``oracle``, ``rh_dp``, ``greedy``) or ``"package.module:attr"``;
+        ``fixed_40m``, ``oracle``, ``rh_dp``, ``greedy``, ``sample_dp``) or
+        ``"package.module:attr"``;
         ``fixed_50m`` is the baseline the gains are relative to, ``oracle`` the upper bound.
     forecaster : str
         A registered forecaster (``"gp"``, fitted on the training days, ``"gp_uv"``, one GP per
