@@ -4,8 +4,9 @@ A docs-sized version of ``mcttool plan train`` + ``mcttool plan evaluate``:
 
 1. train a DQN (seeded) for a few thousand planning steps on the training days of the two
    embedded Florida Current fields, with the noisy-truth forecaster (no GP fit, so it is fast);
-2. evaluate it, the shipped default DQN, fixed 50 m, greedy, receding-horizon DP and the DP
-   oracle on two held-out days of each field, 24 h each, priced by the paper's net-power model.
+2. evaluate it, the shipped default DQN, fixed 50 m and 40 m, greedy, receding-horizon DP,
+   sampled DP and the DP oracle on two held-out days of each field, 24 h each, priced by the
+   paper's net-power model.
 
 The shipped model was trained for 60 000 steps with GP forecasts; this short run shows the
 workflow, not the trained result (see the planner section of the performance page for that).
