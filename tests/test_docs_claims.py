@@ -41,8 +41,8 @@ def test_a_drawn_profile_sets_the_fields_a_base_day_is_checked_on():
 
 def test_a_base_day_is_still_refused_for_a_field_whose_runs_cannot_start_on_it():
     # day 24 is held out on "low" (21-28) but not on "summer" (40-54): the summer runs would fail
-    with pytest.raises(ValueError, match=r"\[base\]: day 24 is not a held-out day of the "
-                                         r"embedded field 'summer'"):
+    with pytest.raises(ValueError, match=r"\[base\] with profile = 'summer': day 24 is not a "
+                                         r"held-out day of the embedded field 'summer'"):
         spec_from_dict(_planner_spec({"day": 24}, {"profile": ["low", "summer"],
                                                    "planner": ["fixed_50m"]}))
 

@@ -496,12 +496,13 @@ def _base_parameters(kind: str, scenario: str | Path | None, base: dict,
     study = {k: v for k, v in values.items() if k in _study_fields() and k != "profiles"}
     mpc = {k[4:]: v for k, v in values.items() if k.startswith("mpc.")} or None
     # one study per profile: profiles of different fields have different first held-out days
-    groups = [(p,) for p in run_profiles] if run_profiles else [values["profiles"]]
-    try:
-        for profiles in groups:
+    groups = ([((p,), f"[base] with profile = {p!r}") for p in run_profiles] if run_profiles
+              else [(values["profiles"], "[base]")])
+    for profiles, where in groups:
+        try:
             StudyConfig(**study, profiles=profiles, mpc=mpc)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"[base]: {exc}") from exc
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{where}: {exc}") from exc
     return values
 
 
