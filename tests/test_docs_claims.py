@@ -53,3 +53,20 @@ def test_profiles_of_different_first_days_need_no_base_day():
                                              "planner": ["fixed_50m"]}))
     assert {r.parameters["profile"]: r.parameters["day"] for r in spec.runs} == {
         "low": None, "summer": None}
+
+
+# docs/cli.md: "nothing is written when the input is refused". Sizes for an existing cluster are
+# refused input; the sweep used to create its output folder before the cluster options were read.
+def test_a_sweep_refused_for_sizing_an_existing_cluster_writes_nothing(tmp_path, capsys):
+    from mcttool.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('kind = "planner"\n[base]\nforecaster = "noisy_truth"\n'
+                    '[grid]\nplanner = ["fixed_50m"]\nprofile = ["low"]\n')
+    out = tmp_path / "out"
+    # an address nothing listens on: the refusal must come before any connection is tried
+    rc = main(["sweep", str(spec), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
+               "--workers", "2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "existing cluster (tcp://127.0.0.1:9) is used as it is" in err
+    assert not out.exists()

@@ -16,12 +16,27 @@ import sys
 import threading
 from typing import Callable, Iterable
 
-__all__ = ["default_workers", "open_client", "client_info", "single_threaded", "map_tasks"]
+__all__ = ["default_workers", "check_cluster_options", "open_client", "client_info",
+           "single_threaded", "map_tasks"]
 
 
 def default_workers() -> int:
     """Workers of the default LocalCluster: one single-threaded process per core."""
     return max(1, os.cpu_count() or 1)
+
+
+def check_cluster_options(scheduler: str | None = None, workers: int | None = None,
+                          threads_per_worker: int | None = None) -> None:
+    """Refuse a combination :func:`open_client` cannot honour (a caller checks it before it
+    writes anything): sizes for an existing cluster, or sizes below 1."""
+    if scheduler is not None:
+        if workers is not None or threads_per_worker is not None:
+            raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
+                             f"existing cluster ({scheduler}) is used as it is")
+        return
+    for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
+        if v is not None and not (isinstance(v, int) and v >= 1):
+            raise ValueError(f"{name} = {v!r} must be an integer >= 1")
 
 
 def open_client(scheduler: str | None = None, workers: int | None = None,
@@ -44,14 +59,9 @@ def open_client(scheduler: str | None = None, workers: int | None = None,
     """
     from distributed import Client, LocalCluster
 
+    check_cluster_options(scheduler, workers, threads_per_worker)
     if scheduler is not None:
-        if workers is not None or threads_per_worker is not None:
-            raise ValueError("--workers / --threads-per-worker size a new LocalCluster; an "
-                             f"existing cluster ({scheduler}) is used as it is")
         return Client(scheduler, set_as_default=False), None
-    for name, v in (("workers", workers), ("threads_per_worker", threads_per_worker)):
-        if v is not None and not (isinstance(v, int) and v >= 1):
-            raise ValueError(f"{name} = {v!r} must be an integer >= 1")
     cluster = LocalCluster(n_workers=workers or default_workers(),
                            threads_per_worker=threads_per_worker or 1, processes=True,
                            dashboard_address=":0")   # any free port: no clash with others'

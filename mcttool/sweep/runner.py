@@ -342,6 +342,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         raise ValueError("serial runs use no cluster: drop --scheduler, --workers and "
                          "--threads-per-worker (or --serial)")
     if not serial:      # before anything is written
+        if client is None:
+            from mcttool.sim.executor import check_cluster_options
+
+            check_cluster_options(scheduler, workers, threads_per_worker)
         _check_reachable(spec)
     _check_fields(spec)
     out = Path(out_dir)
