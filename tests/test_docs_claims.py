@@ -9,6 +9,9 @@ the separable fields uses.
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
 import pytest
 
 from mcttool.sweep import spec_from_dict
@@ -70,3 +73,46 @@ def test_a_sweep_refused_for_sizing_an_existing_cluster_writes_nothing(tmp_path,
     err = capsys.readouterr().err
     assert rc == 1 and "existing cluster (tcp://127.0.0.1:9) is used as it is" in err
     assert not out.exists()
+
+
+# docs/user_guide/ocean.md: CSV units are "declared by --units ... and --depth-units ... or in
+# the header (depth [ft], speed (cm/s)); a header and an option that disagree are an error". A
+# header and an option that agree were refused: the unit check took "depth [ft]" for a speed.
+def _csv_in_cm_s_and_ft(path, speed_header="speed (cm/s)"):
+    rows = [f"time,depth [ft],{speed_header}"]
+    for k in range(6 * 24):                              # one day of 10-minute ensembles
+        for depth_ft in range(0, 700, 20):               # 0..680 ft, up to 207 m
+            speed_cm_s = 160.0 + 20.0 * np.sin(k / 50.0) - 0.05 * depth_ft
+            rows.append(f"{1.5e9 + 600.0 * k},{depth_ft},{speed_cm_s:.2f}")
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_csv_units_in_the_header_and_the_same_options_are_read(tmp_path, capsys):
+    from mcttool.cli import main
+
+    csv = _csv_in_cm_s_and_ft(tmp_path / "currents.csv")
+    out = tmp_path / "clean.nc"
+    rc = main(["ocean", "qc", str(csv), "--units", "cm/s", "--depth-units", "ft",
+               "--site-latitude", "48.5", "--out", str(out), "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out.is_file()
+    assert report["depth_max_m"] == pytest.approx(680 * 0.3048)      # feet read as feet
+
+
+def test_csv_units_an_option_contradicting_the_header_is_refused(tmp_path, capsys):
+    from mcttool.cli import main
+
+    csv = _csv_in_cm_s_and_ft(tmp_path / "currents.csv")
+    out = tmp_path / "clean.nc"
+    assert main(["ocean", "qc", str(csv), "--units", "m/s", "--out", str(out)]) == 1
+    assert "velocity units 'm/s' contradict the column header's 'cm/s'" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_csv_speed_header_without_its_unit_is_still_checked_for_cm_s(tmp_path, capsys):
+    from mcttool.cli import main
+
+    csv = _csv_in_cm_s_and_ft(tmp_path / "currents.csv", speed_header="speed")
+    assert main(["ocean", "qc", str(csv), "--out", str(tmp_path / "clean.nc")]) == 1
+    assert "if the file is in cm/s, pass --units cm/s" in capsys.readouterr().err

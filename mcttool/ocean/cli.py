@@ -104,11 +104,18 @@ def _check_csv(path: Path, units: str | None) -> None:
             raise InputError(f"{path}: {time_col} {big:.6g} is not seconds since 1970 (at most "
                              f"{_EPOCH_S_MAX:g}); it looks like epoch milliseconds: divide by "
                              "1000, or write ISO 8601 times")
-    speed_cols = [c for c in ("speed", "east", "north") if c in table.columns]
+    from mcttool.ocean.readers import _header_unit
+
+    # a long table's velocity columns by name, with or without a unit ("speed (cm/s)")
+    parsed = {c: _header_unit(str(c)) for c in table.columns}
+    speed_cols = [c for c, (name, _) in parsed.items() if name in ("speed", "east", "north")]
+    if any(parsed[c][1] for c in speed_cols):
+        return   # the header declares the velocity units: the reader converts them (and
+                 # refuses a --units that contradicts them)
     if not speed_cols and time_col is not None:
+        if units is None and any(unit for _, unit in parsed.values()):
+            return   # a wide table whose header declares its units: the reader converts them
         speed_cols = [c for c in table.columns if c != time_col]
-    if units is None and any(ch in str(c) for c in table.columns for ch in "(["):
-        return   # the header declares its units: the reader converts them
     units = units or "m/s"
     values = table[speed_cols].apply(pd.to_numeric, errors="coerce").abs().max().max()
     factor = {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001, "kn": 0.514444, "ft/s": 0.3048}[units]
