@@ -35,6 +35,7 @@ a user's part by its import path.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import inspect
@@ -398,10 +399,23 @@ _tracking.check_values = lambda **options: importlib.import_module(
 
 def _default_field(name: str):
     def make():
-        from mcttool.planning.data import load_default_speed_fields
-
-        return load_default_speed_fields((name,))[name]
+        return _shipped_field(name)
     return make
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped_field(name: str):
+    """A shipped field, read once per process (a sweep's runs each ask for it; reading and
+    checking the NetCDF file cost more than a planner-only run). Its arrays are made
+    read-only, so that no run can change the copy the next run gets."""
+    from mcttool.planning.data import load_default_speed_fields
+
+    f = load_default_speed_fields((name,))[name]
+    arrays = [f.times_s, f.depths, f.speed, f.direction, *getattr(f, "_components", ())]
+    for a in arrays:
+        if a is not None:
+            a.flags.writeable = False
+    return f
 
 
 for _name in ("summer", "winter", "low", "high"):   # mcttool.ocean.default_data.DEFAULT_NAMES

@@ -576,3 +576,15 @@ def test_an_options_table_is_checked_against_the_part_that_uses_it():
                 options={loose: {"anything": 1}})
     with pytest.raises(ValueError, match=r"\[options.tracking\] key\(s\) \['mpc'\]"):
         StudyConfig(hours=1.0, profiles=("winter",), options={"tracking": {"mpc": {}}})
+
+
+def test_a_shipped_field_is_read_once_per_process_and_cannot_be_changed():
+    """Every run of a sweep asks for its field: the shipped ones are read once, and their
+    arrays are read-only, so that a run that wrote into them could not change the next run's
+    ocean."""
+    a = registry.FIELDS.build("low")
+    assert registry.FIELDS.build("low") is a
+    with pytest.raises(ValueError, match="read-only"):
+        a.speed[0, 0] = 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        registry.FIELDS.build("winter").direction[0, 0] = 0.0
