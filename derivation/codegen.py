@@ -624,25 +624,49 @@ def _variant_info(name: str, model: PlantModel, blocks: list[Block], files: dict
     }
 
 
+def render_variant(name: str) -> tuple[dict[str, str], dict]:
+    """The generated files of one variant of :data:`VARIANTS` and its manifest entry."""
+    from .current import water_layout
+
+    kind, n_cable = VARIANTS[name]
+    model = build_model(kind, n_cable)
+    blocks = prepare(model)
+    water = build_model(kind, n_cable, water=True)
+    water_blocks = prepare_water(water)
+    paths = variant_files(name, kind)
+    files = {}
+    files[paths["c"]], files[paths["h"]] = c_source(model, blocks, water, water_blocks)
+    files[paths["casadi"]] = casadi_source(model, blocks)
+    info = _variant_info(name, model, [*blocks, *water_blocks], paths)
+    info["water"] = water_layout(model.S.n_strips, model.S.n_cable)
+    return files, info
+
+
+def _render_variants() -> dict[str, tuple[dict[str, str], dict]]:
+    """:func:`render_variant` of every variant, in forked processes side by side where the
+    machine has more than one core (each variant is an independent SymPy derivation; a forked
+    child keeps the parent's ``PYTHONHASHSEED``, so its output is the serial one)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    names = list(VARIANTS)
+    jobs = min(len(names), os.cpu_count() or 1)
+    if jobs < 2 or "fork" not in mp.get_all_start_methods():
+        return {n: render_variant(n) for n in names}
+    with ProcessPoolExecutor(jobs, mp_context=mp.get_context("fork")) as pool:
+        return dict(zip(names, pool.map(render_variant, names)))
+
+
 def render_all() -> dict[str, str]:
     """Every generated file name -> its content; the manifest holds each file's SHA-256."""
     from mcttool.params import param_names
     from mcttool.states import ENV_NAMES, INPUT_NAMES
 
-    from .current import water_layout
-
     files: dict[str, str] = {"__init__.py": f'"""{BANNER}"""\n'}
     variants = {}
-    for name, (kind, n_cable) in VARIANTS.items():
-        model = build_model(kind, n_cable)
-        blocks = prepare(model)
-        water = build_model(kind, n_cable, water=True)
-        water_blocks = prepare_water(water)
-        paths = variant_files(name, kind)
-        files[paths["c"]], files[paths["h"]] = c_source(model, blocks, water, water_blocks)
-        files[paths["casadi"]] = casadi_source(model, blocks)
-        variants[name] = _variant_info(name, model, [*blocks, *water_blocks], paths)
-        variants[name]["water"] = water_layout(model.S.n_strips, model.S.n_cable)
+    for name, (variant_files_, info) in _render_variants().items():
+        files.update(variant_files_)
+        variants[name] = info
     manifest = {
         "_banner": BANNER,
         "generator_version": GENERATOR_VERSION,
