@@ -758,15 +758,22 @@ def test_bad_input_is_one_line_exit_1_and_writes_nothing(argv, needs, expected, 
     argv = [str(shipped) if a == "SHIPPED" else a for a in argv]
     before = _snapshot(work, shipped.parent)
     rc = main(argv)
-    out, err = capsys.readouterr()
+    assert_refused(rc, *capsys.readouterr(), expected)
+    assert _snapshot(work, shipped.parent) == before       # nothing written or changed
+
+
+def assert_refused(rc: int, out: str, err: str, expected, command: str | None = None) -> None:
+    """Exit code 1, no traceback, and a last stderr line ``mcttool ...: error: ...`` holding
+    every text of ``expected``; with ``command``, that line is the only one and names it."""
     assert rc == 1, err
     assert "Traceback" not in err and "Traceback" not in out
     lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert lines and lines[-1].startswith("mcttool"), err
+    assert lines and lines[-1].startswith(f"mcttool {command}" if command else "mcttool"), err
     assert "error:" in lines[-1], err
+    if command is not None:
+        assert len(lines) == 1, err         # the refusal alone: nothing ran before it
     for text in expected:
         assert text in lines[-1], f"{text!r} not in {lines[-1]!r}"
-    assert _snapshot(work, shipped.parent) == before       # nothing written or changed
 
 
 @pytest.mark.skipif(not SHARED_RDI.exists(), reason="/work/shared not present")

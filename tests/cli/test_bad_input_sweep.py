@@ -16,7 +16,7 @@ import pytest
 
 from mcttool.cli import main
 from test_bad_input import (CLOSED_SWEEP, GP_STUB, PLANNER_SWEEP, QUICK, _field_nc, _make,
-                            _snapshot)
+                            _snapshot, assert_refused)
 
 #: Files of these cases (name -> text, or a function writing the file); other names go to
 #: ``test_bad_input._make``.
@@ -147,14 +147,7 @@ def test_bad_input_is_one_line_exit_1_and_writes_nothing(argv, needs, expected, 
     shipped = _shipped_fields()         # --write-default would rewrite these
     before = _snapshot(work, shipped)
     rc = main(argv)
-    out, err = capsys.readouterr()
-    assert rc == 1, err
-    assert "Traceback" not in err and "Traceback" not in out
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1, err         # the refusal alone: nothing ran before it
-    assert lines[0].startswith(f"mcttool {argv[0]}") and "error:" in lines[0], err
-    for text in expected:
-        assert text in lines[0], f"{text!r} not in {lines[0]!r}"
+    assert_refused(rc, *capsys.readouterr(), expected, command=argv[0])
     assert _snapshot(work, shipped) == before       # nothing written or changed
 
 

@@ -127,6 +127,17 @@ def _tiny_settings(steps=3):
                             episode_steps=steps)
 
 
+def _random_field(seed: int, z_max_m: float, name: str) -> SpeedField:
+    """8 h of hour-scale random speeds per depth (1.2-1.7 m/s), interpolated to 10-min samples,
+    on 0..z_max_m every 5 m."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 8 * 3600.0 + 1.0, 600.0)
+    z = np.arange(0.0, z_max_m + 1.0, 5.0)
+    knots = 1.2 + 0.5 * rng.random((9, z.size))
+    v = np.stack([np.interp(t, 3600.0 * np.arange(9), knots[:, j]) for j in range(z.size)], axis=1)
+    return SpeedField(t, z, v, name=name)
+
+
 def _by_hand_value(tab, path):
     """Net energy of a path on step tables, priced with this module's eqs. (12)-(15), kWh."""
     total = 0.0
@@ -143,13 +154,7 @@ def test_the_oracle_is_the_brute_force_optimum_of_a_3_hour_3_depth_run(seed):
     value is the largest, the oracle's run through run_planner earns it, and no scripted
     sequence earns more."""
     s = _tiny_settings()
-    rng = np.random.default_rng(seed)
-    t = np.arange(0.0, 8 * 3600.0 + 1.0, 600.0)
-    z = np.arange(0.0, 101.0, 5.0)
-    # hour-scale random speeds per depth, interpolated to the 10-min samples
-    knots = 1.2 + 0.5 * rng.random((9, z.size))
-    v = np.stack([np.interp(t, 3600.0 * np.arange(9), knots[:, j]) for j in range(z.size)], axis=1)
-    f = SpeedField(t, z, v, name=f"tiny {seed}")
+    f = _random_field(seed, 100.0, f"tiny {seed}")
     t0 = 3600.0
     tab = step_tables(f, t0, 3, s)
     start = 1   # 50 m
@@ -236,12 +241,7 @@ def test_the_oracle_under_a_depth_floor_is_the_brute_force_optimum_with_that_flo
     s = PlanningSettings(z_min_m=40.0, z_max_m=80.0, grid_m=10.0, dz_m=10.0, episode_steps=4)
     floor_m = [40.0, 62.0, 62.0, 45.0]
     floor_idx = np.array([0, 3, 3, 1])
-    rng = np.random.default_rng(seed)
-    t = np.arange(0.0, 8 * 3600.0 + 1.0, 600.0)
-    z = np.arange(0.0, 121.0, 5.0)
-    knots = 1.2 + 0.5 * rng.random((9, z.size))
-    v = np.stack([np.interp(t, 3600.0 * np.arange(9), knots[:, j]) for j in range(z.size)], axis=1)
-    f = SpeedField(t, z, v, name=f"floored {seed}")
+    f = _random_field(seed, 120.0, f"floored {seed}")
     t0 = 3600.0
     tab = step_tables(f, t0, 4, s)
     best = -np.inf
