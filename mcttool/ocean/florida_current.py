@@ -31,7 +31,7 @@ Parts (along-stream ``u``, cross-stream ``v``):
   baroclinic mode with its zero crossing at 150 m and a summer-minus-winter difference of
   0.15 m/s at the surface (Beal et al.).
 * **Deep southward flow**: intermittent events (no seasonal cycle, Soloviev et al. 2017) that
-  turn the lower half of the column southward by up to 0.30 m/s (Düing and Johnson 1971).
+  turn the lower half of the column southward, at up to 0.30 m/s (Düing and Johnson 1971).
 * **Tides**: barotropic, rotary, M2/S2/K1/O1 (the amplitudes of
   :data:`mcttool.ocean.synthetic.TIDES`, a choice).
 * **Turbulence**: the fact sheet's §9.2 spectrum shape, the part 10-minute ensembles resolve,
@@ -308,8 +308,9 @@ class Processes:
     annual : (n_t,), cos of the annual phase (1 at the transport maximum)
     deep_weight : (n_t,), 0..1 envelope of the deep events
     deep_speed : (n_t,), m/s, southward speed of the current event
-    eddies : (n_e, 4) rows ``(t_centre_s, x_km, swirl_m_s, _)``: time the centre crosses the
-        mooring's latitude, cross-stream position, peak swirl
+    eddies : (n_e, 3) rows ``(t_centre_s, offset_km, swirl_m_s)``: time the centre crosses the
+        mooring's latitude (s), offset of the centre from ``x_c - width_inshore`` (km), peak
+        swirl (m/s)
     deep_events : (n_d, 3) rows ``(start_s, duration_s, speed_m_s)``
     """
 
