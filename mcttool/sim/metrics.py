@@ -154,13 +154,17 @@ DEPTH_BAND_M = (35.0, 205.0)
 def safety_metrics(ds: xr.Dataset, band_m=DEPTH_BAND_M) -> dict:
     """Depth band, cable and supervisor figures of a run: ``time_outside_band_s`` (samples
     outside ``band_m`` times Ts), ``max_cable_tension_kN``, ``supervisor_interventions``; with
-    turbulence also ``max_abs_yaw_to_inflow_deg`` (:func:`yaw_to_inflow_deg`)."""
+    turbulence also ``max_abs_yaw_to_inflow_deg`` (:func:`yaw_to_inflow_deg`). The first two
+    are NaN when a sample lacks its depth or tension (a plant without a cable: always)."""
     z = ds["z"].values
     outside = (z < band_m[0]) | (z > band_m[1])
+    # a sample without a depth (NaN) is not known to be inside: the time is NaN, as the
+    # depth extremes are; a tension missing at a sample (or everywhere: a plant without a
+    # cable) makes the maximum NaN rather than the maximum of the samples left
     tension = ds["cable_tension"].values if "cable_tension" in ds else np.array([np.nan])
-    out = {"time_outside_band_s": float(np.count_nonzero(outside) * ds.attrs["Ts"]),
-           "max_cable_tension_kN": float(np.nanmax(tension) / 1e3) if np.isfinite(
-               tension).any() else float("nan"),
+    out = {"time_outside_band_s": (float(np.count_nonzero(outside) * ds.attrs["Ts"])
+                                   if np.isfinite(z).all() else float("nan")),
+           "max_cable_tension_kN": float(np.max(tension) / 1e3),
            "supervisor_interventions": int(ds.attrs.get("supervisor_interventions", 0))}
     if "chi_inflow" in ds:
         out["max_abs_yaw_to_inflow_deg"] = float(np.max(yaw_to_inflow_deg(ds)))
@@ -177,10 +181,13 @@ def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
 
 
 def energy_metrics(ds: xr.Dataset) -> dict:
-    """Energy and tracking figures of one run of the study (kWh, m, deg)."""
+    """Energy and tracking figures of one run of the study (kWh, m, deg); a NaN power sample
+    makes the energies NaN."""
     Ts = ds.attrs["Ts"]
-    gen = float(ds["P_gen"].sum()) * Ts / 3.6e6
-    pump = float(ds["P_pump"].sum()) * Ts / 3.6e6
+    # numpy's sum, not xarray's (which skips NaN): a sample without its power makes the energy
+    # NaN instead of leaving that sample out
+    gen = float(np.sum(ds["P_gen"].values)) * Ts / 3.6e6
+    pump = float(np.sum(ds["P_pump"].values)) * Ts / 3.6e6
     err = (ds["z"] - ds["z_ref"]).values
     # the shaped reference of sample k is the target of k+1: compare z_{k+1} with it
     err_shaped = ds["z"].values[1:] - ds["z_ref_shaped"].values[:-1]

@@ -79,7 +79,6 @@ def test_safety_metrics_count_both_sides_of_the_band_in_seconds_and_tension_in_k
     z[15] = lo                    # on the bound is inside
     tension = np.full(20, 2.0e5)
     tension[7] = 3.5e5
-    tension[8] = np.nan
     ds = _record(20, z=z, cable_tension=tension)
     ds.attrs["supervisor_interventions"] = 4
     m = safety_metrics(ds)
