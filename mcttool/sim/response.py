@@ -7,8 +7,8 @@ records the largest |Euler| deviation and the shallowest depth of every run.
 (``mcttool/data/response_table.json``, :func:`load_response_table`).
 
 :func:`depth_floor` reads it for the planners: the shallowest depth of the table whose run, in
-the smallest tabulated sea at least as high as the current one, kept roll and pitch within
-6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference` raises each planned target
+the smallest tabulated sea at least as high as the current one and in every calmer one, kept
+roll and pitch within 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference` raises each planned target
 to this floor (``depth_floor``), so a planner that does not know the sea does not send the
 turbine into the surface layer in a storm. The floor asks only what depth changes: the waves'
 forcing and the surface's nearness decay with depth; the heading's swing in turbulence is
@@ -126,29 +126,31 @@ def load_response_table(path: str | Path | None = None, turbulence_ti: float | N
 
 
 def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG) -> float:
-    """The shallowest tabulated depth whose run stayed within the bands in the sea ``hs`` (m).
+    """The shallowest tabulated depth whose run stayed within the bands in the sea ``hs`` (m)
+    and in every calmer tabulated sea.
 
     The sea is rounded up to the next tabulated H_s (conservative); above the table's highest,
     or when no depth of the row held, the deepest tabulated depth is returned. Held = roll and
     pitch within ``euler_limit_deg`` (all three angles for a table without
-    ``max_abs_roll_pitch_deg``) and the shallowest depth inside the band.
+    ``max_abs_roll_pitch_deg``) and the shallowest depth inside the band. The floor is the
+    deepest of the rows' up to that sea, so that it never rises with H_s: a table of one seed
+    per cell may hold a depth in a higher sea that a calmer one did not.
     """
     if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
         raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
     h = np.asarray(table["hs_m"], dtype=float)
     d = np.asarray(table["depth_m"], dtype=float)
-    row = int(np.searchsorted(h, hs - 1e-9))
+    rows = np.argsort(h, kind="stable")            # searchsorted needs the seas in order
+    row = int(np.searchsorted(h[rows], hs - 1e-9))
     if row >= h.size:
         return float(d.max())
     euler = np.asarray(table.get("max_abs_roll_pitch_deg", table["max_abs_euler_deg"]),
-                       dtype=float)[row]
-    zmin = np.asarray(table["min_depth_m"], dtype=float)[row]
+                       dtype=float)[rows[:row + 1]]
+    zmin = np.asarray(table["min_depth_m"], dtype=float)[rows[:row + 1]]
     ok = (euler <= euler_limit_deg) & (zmin >= table.get("band_m", BAND_M)[0])
     order = np.argsort(d)
-    for i in order:
-        if ok[i]:
-            return float(d[i])
-    return float(d.max())
+    floors = [next((float(d[i]) for i in order if held[i]), float(d.max())) for held in ok]
+    return max(floors)
 
 
 class DepthFloor:

@@ -1,5 +1,6 @@
 """Faults found in a review of the closed-loop layer, each pinned by a case that failed before
-its fix: a NaN sample read as a fine one by the run's figures."""
+its fix: a NaN sample read as a fine one by the run's figures, and a depth floor that rose with
+the sea."""
 
 import warnings
 
@@ -8,6 +9,7 @@ import pytest
 import xarray as xr
 
 from mcttool.sim.metrics import DEPTH_BAND_M, energy_metrics, safety_metrics
+from mcttool.sim.response import depth_floor
 
 TS = 2.0
 
@@ -63,3 +65,34 @@ def test_a_tension_missing_at_one_sample_makes_the_maximum_nan():
         warnings.simplefilter("error")
         none = safety_metrics(_run(cable_tension=np.full(10, np.nan)))
     assert np.isnan(none["max_cable_tension_kN"])
+
+
+# H_s 0.8 m: the 40 m run rose past the band's 35 m; H_s 2.0 m (another seed's luck): the
+# 40 m run held. The floor of the 2 m sea must not be shallower than that of the 0.8 m sea.
+NOISY = {"hs_m": [0.0, 0.8, 2.0, 5.0], "depth_m": [40.0, 50.0, 75.0],
+         "max_abs_roll_pitch_deg": [[1.0, 1.0, 1.0], [1.2, 1.1, 1.0], [1.5, 1.3, 1.1],
+                                    [7.0, 5.0, 2.0]],
+         "max_abs_euler_deg": [[1.0, 1.0, 1.0], [1.2, 1.1, 1.0], [1.5, 1.3, 1.1],
+                               [7.0, 5.0, 2.0]],
+         "min_depth_m": [[39.0, 49.0, 74.0], [34.0, 49.0, 74.0], [36.0, 48.0, 74.0],
+                         [38.0, 47.0, 74.0]],
+         "band_m": [35.0, 205.0]}
+
+
+def test_the_depth_floor_never_rises_with_the_sea():
+    assert depth_floor(0.0, NOISY) == 40.0
+    assert depth_floor(0.5, NOISY) == 50.0        # rounded up to the 0.8 m row
+    assert depth_floor(1.5, NOISY) == 50.0        # the 2 m row alone said 40 m
+    assert depth_floor(2.0, NOISY) == 50.0
+    assert depth_floor(4.0, NOISY) == 50.0        # the 5 m row: 50 m for pitch
+    floors = [depth_floor(h, NOISY) for h in np.linspace(0.0, 6.0, 61)]
+    assert np.all(np.diff(floors) >= 0.0)
+
+
+def test_the_depth_floor_reads_a_table_whose_seas_are_out_of_order():
+    order = [2, 0, 3, 1]
+    shuffled = dict(NOISY, hs_m=[NOISY["hs_m"][i] for i in order],
+                    **{k: [NOISY[k][i] for i in order]
+                       for k in ("max_abs_roll_pitch_deg", "max_abs_euler_deg", "min_depth_m")})
+    for hs in (0.0, 0.5, 0.8, 1.5, 2.0, 4.0, 5.0, 6.0):
+        assert depth_floor(hs, shuffled) == depth_floor(hs, NOISY)
