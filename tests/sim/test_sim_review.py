@@ -1,9 +1,11 @@
 """Faults found in a review of the closed-loop layer, each pinned by a case that failed before
-its fix: a NaN sample read as a fine one by the run's figures, and a depth floor that rose with
-the sea."""
+its fix: a NaN sample read as a fine one by the run's figures, a depth floor that rose with the
+sea, and estimator counts carried from one run into the next by a shared controller."""
 
 import warnings
+from types import SimpleNamespace
 
+import control
 import numpy as np
 import pytest
 import xarray as xr
@@ -96,3 +98,45 @@ def test_the_depth_floor_reads_a_table_whose_seas_are_out_of_order():
                        for k in ("max_abs_roll_pitch_deg", "max_abs_euler_deg", "min_depth_m")})
     for hs in (0.0, 0.5, 0.8, 1.5, 2.0, 4.0, 5.0, 6.0):
         assert depth_floor(hs, shuffled) == depth_floor(hs, NOISY)
+
+
+class _DropDepth:
+    """The controller's sensors with the pressure depth lost on every third sample."""
+
+    def __init__(self, sensors):
+        self.sensors = sensors
+        self.i = sensors.names.index("pressure_depth")
+
+    def measure(self, x, k, rng):
+        y = self.sensors.measure(x, k, rng)
+        if k % 3 == 0:
+            y[self.i] = np.nan
+        return y
+
+
+def test_a_controller_shared_by_two_runs_counts_each_runs_missing_readings_once():
+    """A study's planners of one profile share one controller: the second run's estimator
+    counts were the first run's plus its own (est_missing 14, then 28, for 14 each)."""
+    from mcttool.control.linear_plant import LinearPlant, paper_like_model
+    from mcttool.control.mpc import MPCSettings
+    from mcttool.sim.controller import TrackingController, TrackingSettings
+    from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
+
+    m = paper_like_model(seed=0)
+    ctrl = TrackingController(control.c2d(m.sys, TS, "zoh"),
+                              MPCSettings(u_eq=tuple(m.u_eq), x_eq=tuple(m.x_eq)),
+                              settings=TrackingSettings(frame_tau_s=0.0))
+    plant = LinearPlant.from_model(m)
+    start = SimpleNamespace(x_eq=m.x_eq, u_eq=m.u_eq)
+    sensors = _DropDepth(ctrl.sensors)
+
+    def run():
+        return run_loop(plant, ctrl, m.x_eq, start, LoopRun(40 * TS),
+                        FunctionEnvironment(lambda t: np.array([1.6, 0.0, 0.0])),
+                        ScheduleReference(lambda t: np.full(np.shape(t), 50.0)),
+                        sensors=sensors)
+
+    first, second = run(), run()
+    assert first.attrs["est_missing"] == 14          # samples 0, 3, ..., 39
+    assert second.attrs["est_missing"] == 14
+    np.testing.assert_array_equal(first["z_hat"].values, second["z_hat"].values)
