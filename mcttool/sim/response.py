@@ -8,9 +8,9 @@ records the largest |Euler| deviation and the shallowest depth of every run.
 
 :func:`depth_floor` reads it for the planners: the shallowest depth of the table whose run, in
 the smallest tabulated sea at least as high as the current one and in every calmer one, kept
-roll and pitch within 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference` raises each planned target
-to this floor (``depth_floor``), so a planner that does not know the sea does not send the
-turbine into the surface layer in a storm. The floor asks only what depth changes: the waves'
+roll and pitch within 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference`
+lowers each planned target above this floor to it (``depth_floor``), so a planner that does not
+know the sea does not send the turbine into the surface layer in a storm. The floor asks only what depth changes: the waves'
 forcing and the surface's nearness decay with depth; the heading's swing in turbulence is
 nearly as large at 100 m as at 40 m (the shipped turbulent table), and nothing steers the yaw,
 so a yaw excursion would only send the planner to the deepest row for nothing.
