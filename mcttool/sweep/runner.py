@@ -349,7 +349,24 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
             check_cluster_options(scheduler, workers, threads_per_worker)
         _check_reachable(spec)
     _check_fields(spec)
-    out = Path(out_dir)
+    if serial or client is not None or scheduler is None:
+        return _sweep_into(Path(out_dir), spec, client, workers, threads_per_worker, serial,
+                           batch_size, progress)
+    # an existing cluster is reached before anything is written: an address where no
+    # scheduler listens fails (Dask's connect timeout) with the output folder untouched
+    from mcttool.sim.executor import open_client
+
+    client, _ = open_client(scheduler)
+    try:
+        return _sweep_into(Path(out_dir), spec, client, None, None, False, batch_size, progress)
+    finally:
+        client.close()
+
+
+def _sweep_into(out: Path, spec: SweepSpec, client, workers, threads_per_worker, serial: bool,
+                batch_size, progress) -> dict:
+    """:func:`run_sweep` once its checks passed: the runs not on disk in ``out``, the files
+    and the summary (``client`` None off ``serial``: a new LocalCluster)."""
     (out / "runs").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _e: None)
     t_start = time.perf_counter()
@@ -372,7 +389,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client=None, scheduler: s
         workers_info, runs_wall = _run_serial(spec, pending, finish)
     else:
         workers_info, runs_wall = _run_on_cluster(spec, pending, finish, say, client=client,
-                                                  scheduler=scheduler, workers=workers,
+                                                  workers=workers,
                                                   threads_per_worker=threads_per_worker,
                                                   batch_size=batch_size)
     ds = aggregate(spec, records)
@@ -435,12 +452,12 @@ def _run_serial(spec: SweepSpec, pending: list[RunPoint], finish) -> tuple[dict,
 
 
 def _run_on_cluster(spec: SweepSpec, pending: list[RunPoint], finish, say, *, client,
-                    scheduler, workers, threads_per_worker, batch_size) -> tuple[dict, float]:
-    """Every pending run on Dask (a given client, a scheduler, or a new LocalCluster, closed
-    after); (workers info, wall time of the runs without the cluster's start and stop, s)."""
+                    workers, threads_per_worker, batch_size) -> tuple[dict, float]:
+    """Every pending run on Dask (a given client, or a new LocalCluster, closed after);
+    (workers info, wall time of the runs without the cluster's start and stop, s)."""
     own_client = cluster = None
     if client is None and pending:
-        own_client, cluster = open_client(scheduler, workers, threads_per_worker)
+        own_client, cluster = open_client(None, workers, threads_per_worker)
         client = own_client
     info = client_info(client) if client is not None else {"scheduler": None, "n_workers": 0,
                                                            "threads": 0}

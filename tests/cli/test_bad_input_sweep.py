@@ -165,3 +165,16 @@ def test_the_limits_admit_what_the_project_runs():
     assert len(load_spec(root / "examples" / "sweep_noise.toml").runs) <= MAX_RUNS
     year = round(366 * 86400 / SYNTH_DEFAULTS["dt"]) * (400 / SYNTH_DEFAULTS["dz"] + 1)
     assert year <= MAX_SYNTH_CELLS
+
+
+def test_a_sweep_on_an_unreachable_scheduler_writes_nothing(tmp_path, monkeypatch, capsys):
+    """The cluster named by --scheduler is reached before the output folder is made: where no
+    scheduler listens the sweep fails on Dask's connect timeout with nothing written."""
+    import dask
+
+    (tmp_path / "s.toml").write_text(PLANNER_SWEEP + '[grid]\nplanner = ["fixed_50m"]\n')
+    monkeypatch.chdir(tmp_path)
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        rc = main(["sweep", "s.toml", "--out", "o", "--scheduler", "tcp://127.0.0.1:1"])
+    assert_refused(rc, *capsys.readouterr(), ["Timed out trying to connect"], command="sweep")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
