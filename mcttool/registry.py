@@ -200,6 +200,10 @@ class Registry:
                 checker(**options)
             except ValueError as exc:
                 raise ValueError(f"[options.{name}]: {exc}") from None
+            except TypeError as exc:    # e.g. an instance method, or other parameter names
+                raise ValueError(f"the {self.kind} {name!r}: its check_values must be callable "
+                                 f"as check_values(**options) with the table's keys ({exc})") \
+                    from None
 
     def _value_checker(self, name: str) -> Callable | None:
         """The ``check_values`` of the factory of ``name``, else of its ``options_of`` target."""

@@ -528,6 +528,23 @@ def test_an_options_value_is_checked_by_the_parts_own_check_values():
                     options={"sample_dp": {"sampler": "gp"}})
 
 
+class WrongCheckPlanner(StrictPlanner):
+    """A user's planner whose check_values needs an instance (not callable on the class)."""
+
+    def check_values(self, depth_m=50.0):
+        pass
+
+
+def test_a_check_values_that_cannot_take_the_options_is_named():
+    from mcttool.sim.study import StudyConfig
+
+    wrong = f"{HERE}:WrongCheckPlanner"
+    with pytest.raises(ValueError, match=r"its check_values must be callable as "
+                                         r"check_values\(\*\*options\)"):
+        StudyConfig(hours=1.0, profiles=("winter",), planners=(wrong,),
+                    options={wrong: {"depth_m": 45.0}})
+
+
 @pytest.mark.parametrize("cls, options", [
     ("RecedingHorizonDPPlanner", {"horizon_steps": 0}),
     ("SampledDPPlanner", {"n_samples": 0}),
