@@ -24,12 +24,12 @@ table):
   :class:`~mcttool.planning.problem.SpeedField` on its own grid into one.
 
 :meth:`Registry.build` checks the part a factory made against its protocol;
-:meth:`Registry.register` refuses a name already taken. :meth:`Registry.check_options` checks an
-``[options.NAME]`` table before any run: its keys against the factory's signature, its values'
-types against the annotations, and its values' ranges through the part's own
+:meth:`Registry.register` refuses a name already taken. :meth:`Registry.check_options` checks
+an ``[options.NAME]`` table before any run: its keys against the factory's signature, its
+values' types against the annotations, and its values' ranges through the part's own
 ``check_values(**options)`` where the factory (or the class its ``options_of`` names) has one,
-the function its constructor calls, so that a value it would refuse fails before any work. A registered name exists only in the
-process that registered it (a study at ``jobs = 1``); the command line and Dask workers reach
+the function its constructor calls, so that a value it would refuse fails before any work. A
+registered name exists only in the process that registered it (a study at ``jobs = 1``); the command line and Dask workers reach
 a user's part by its import path.
 """
 
@@ -373,8 +373,8 @@ def _noisy_truth(field, *, seed: int = 0, day: int | None = None,
     return noisy_truth_factory(noise_fraction, seed)(field)
 
 
-_noisy_truth.check_values = lambda noise_fraction=0.05: importlib.import_module(
-    "mcttool.planning.forecast").NoisyTruthForecaster.check_values(noise_fraction=noise_fraction)
+_noisy_truth.check_values = lambda **options: importlib.import_module(
+    "mcttool.planning.forecast").NoisyTruthForecaster.check_values(**options)
 
 
 @FORECASTERS.register("persistence")

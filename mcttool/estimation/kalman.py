@@ -160,12 +160,16 @@ class KalmanEstimator:
             f"x{i}" for i in range(self.nx))
         self.state_scale = default_state_scale(names)
         self.kf: KalmanFilter | None = None
-        self.counters = EstimatorCounters(by_channel={n: {"missing": 0, "out_of_range": 0,
-                                                          "gated": 0} for n in sensors.names})
+        self.counters = self._new_counters()
         self._k = 0
 
+    def _new_counters(self) -> EstimatorCounters:
+        return EstimatorCounters(by_channel={n: {"missing": 0, "out_of_range": 0, "gated": 0}
+                                             for n in self.sensors.names})
+
     def setup(self, x0=None) -> "KalmanEstimator":
-        """Build the augmented filter; ``x0`` is the initial absolute state (default ``x_eq``)."""
+        """Build the augmented filter; ``x0`` is the initial absolute state (default ``x_eq``).
+        The counters start again: a run's counts are its own."""
         nx, dist, s = self.nx, self.dist, self.settings
         nd = dist.n
         n_in = len(dist.input_directions)
@@ -201,6 +205,7 @@ class KalmanEstimator:
         kf.x = np.concatenate([x0 - self.x_eq, np.zeros(nd)])
         self.kf = kf
         self._k = 0
+        self.counters = self._new_counters()
         return self
 
     @staticmethod

@@ -275,15 +275,8 @@ class TrackingController:
         """Start a run at the equilibrium ``trim`` (``x_eq``, ``u_eq``, optionally ``e_eq``):
         the frame at its current's direction, the estimator at its state seen in that frame
         with its counters at zero, the MPC without shaped reference or warm start."""
-        from mcttool.estimation.kalman import EstimatorCounters
-
         self._frame = self._bearing_frame(trim)
         self.estimator.setup(self._frame.state_to_model_frame(trim.x_eq))
-        # a run's counts are its own (a study's planners of one profile share this controller;
-        # the MPC's counters restart in its reset)
-        by_channel = self.estimator.counters.by_channel
-        self.estimator.counters = EstimatorCounters(
-            by_channel={name: dict.fromkeys(kinds, 0) for name, kinds in by_channel.items()})
         self.mpc.reset()
         self._u_prev = np.asarray(trim.u_eq, dtype=float)
         self._first = True
