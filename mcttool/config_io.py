@@ -109,10 +109,6 @@ def check_types(values: dict, cls, where: str) -> dict:
     return out
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def is_finite_number(value) -> bool:
     """``value`` is a finite real number: an int or float (numpy's included), not a bool or a
     string. What a range check of an option's value may compare."""
@@ -130,7 +126,7 @@ def check_value(value, annotation: str, label: str):
             return None
         raise ValueError(f"{label} must be set")
     if kind == "float":
-        if not _is_number(value) or not math.isfinite(value):
+        if not is_finite_number(value):
             raise ValueError(f"{label} must be a finite number, got {type(value).__name__}")
         return float(value)
     if kind == "int":
@@ -149,7 +145,7 @@ def check_value(value, annotation: str, label: str):
         return value
     if kind.startswith("tuple[float"):
         if not (isinstance(value, (list, tuple))
-                and all(_is_number(v) and math.isfinite(v) for v in value)):
+                and all(is_finite_number(v) for v in value)):
             raise ValueError(f"{label} must be a list of numbers")
         return tuple(float(v) for v in value)
     if kind == "tuple":

@@ -10,10 +10,11 @@ records the largest |Euler| deviation and the shallowest depth of every run.
 the smallest tabulated sea at least as high as the current one and in every calmer one, kept
 roll and pitch within 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference`
 lowers each planned target above this floor to it (``depth_floor``), so a planner that does not
-know the sea does not send the turbine into the surface layer in a storm. The floor asks only what depth changes: the waves'
-forcing and the surface's nearness decay with depth; the heading's swing in turbulence is
-nearly as large at 100 m as at 40 m (the shipped turbulent table), and nothing steers the yaw,
-so a yaw excursion would only send the planner to the deepest row for nothing.
+know the sea does not send the turbine into the surface layer in a storm. The floor asks only
+what depth changes: the waves' forcing and the surface's nearness decay with depth; the
+heading's swing in turbulence is nearly as large at 100 m as at 40 m (the shipped turbulent
+table), and nothing steers the yaw, so a yaw excursion would only send the planner to the
+deepest row for nothing.
 
 Two tables ship: ``response_table.json`` in the uniform design current, and
 ``response_table_turbulence.json`` with the sub-10-minute turbulence of
