@@ -14,9 +14,12 @@ Parts (along-stream ``u``, cross-stream ``v``):
 * **Jet** ``u = A(t) V(z) G(x - x_c(t) + s z)``: a lateral profile ``G`` (Gaussian, steeper on
   the inshore side) whose core moves laterally (``x_c``, "lateral meandering of the inshore
   front at several days", Lee 1975), tilts inshore with depth (``s``, choice), and whose
-  strength ``A = T(t) / T_0`` follows the transport ``T``: mean 31.0 Sv, an annual cycle of
-  4.7 Sv peak to peak (maximum in July, minimum in January) and a continuum with spectral slope
-  −1.5 from weeks to seasons (Beal et al. 2008; Lee et al. 1985). ``V(z)`` is solved so that the
+  strength ``A = (T(t) - T_a(t)) / T_0`` follows the transport ``T`` without its annual line
+  ``T_a``: mean 31.0 Sv, an annual cycle of 4.7 Sv peak to peak (maximum in July, minimum in
+  January) and a continuum with spectral slope −1.5 from weeks to seasons (Beal et al. 2008;
+  Lee et al. 1985). The annual cycle reaches the mooring as the seasonal baroclinic mode below,
+  the summer-minus-winter difference Beal et al. measured across the section; scaling the jet
+  by ``T_a`` as well would count it twice (0.36 m/s at the surface, zero near 220 m). ``V(z)`` is solved so that the
   time-mean speed at the mooring is the climatological profile :func:`mean_profile` (1.70 m/s
   at the surface at 79.8° W, Beal et al.). A moving core turns the path: the streamline angle
   ``-(dx_c/dt) / c`` (meanders carried north at the eddies' speed ``c``) gives ``v``.
@@ -99,8 +102,11 @@ PARAMETERS: dict[str, tuple[float, str, str]] = {
     "transport_mean": (31.0, "Sv", "Beal et al. 2008, 26° N, 2001–2006"),
     "transport_std": (4.0, "Sv", "Beal et al. 2008 (31.0 ± 4.0 Sv), all periods"),
     "annual_cycle_pp": (4.7, "Sv", "Beal et al. 2008, peak to peak"),
-    "annual_max_day": (182.6, "day of year", "Beal et al. 2008: max May–July, min January "
-                       "(a sinusoid peaking 2 July has its minimum on 1 January)"),
+    "annual_max_day": (197.7, "day of year", "Beal et al. 2008: max May–July, min January; "
+                       "choice within those: a sinusoid cannot centre both windows (16 June "
+                       "and 16 January are 214 days apart), so its maximum (16 July, 1-based "
+                       "day 197.7) sits mid-way in the days that put both in theirs, and its "
+                       "minimum falls on 15 January"),
     "core_speed_surface": (1.70, "m/s", "Beal et al. 2008, climatological core at 79.8° W"),
     "speed_50m": (1.60, "m/s", "fact sheet §9.5, site mean flow / design speed at 50 m"),
     "deep_speed": (0.20, "m/s", "choice; P2's week spans 0.2–2 m/s over 0–350 m (§9.5)"),
@@ -333,7 +339,12 @@ def _draw_transport(rng, t_s, days, start_doy):
     # Periodic over n dt >= 4 longest periods: the record sees a segment, not a wrap.
     cont = np.interp(t_s, grid, spectral_series(rng, n, dt, transport_psd))
     annual = np.cos(2 * np.pi * (start_doy + t_s / DAY_S - _p("annual_max_day")) / YEAR_DAYS)
-    return _p("transport_mean") + 0.5 * _p("annual_cycle_pp") * annual + cont, annual
+    return _p("transport_mean") + annual_transport(annual) + cont, annual
+
+
+def annual_transport(annual) -> np.ndarray:
+    """The transport's annual line, Sv, from the cosine of the annual phase."""
+    return 0.5 * _p("annual_cycle_pp") * np.asarray(annual, float)
 
 
 def _draw_meander(rng, t_s, days):
@@ -460,7 +471,8 @@ def _core_amplitude(z) -> np.ndarray:
 def jet(proc: Processes, x_km: float, z) -> tuple[np.ndarray, np.ndarray]:
     """Along- and cross-stream velocity of the meandering jet at ``x_km``, each (n_t, n_z)."""
     z = np.asarray(z, float)
-    a = proc.transport_sv / _p("transport_mean")
+    # the annual line is the baroclinic term's (seasonal_baroclinic), not the jet's
+    a = (proc.transport_sv - annual_transport(proc.annual)) / _p("transport_mean")
     dx = x_km - proc.core_km[:, None] + core_offset_km(z)[None, :]
     u = a[:, None] * _core_amplitude(z)[None, :] * lateral_shape(dx)
     angle = -proc.core_rate / _p("meander_phase_speed")

@@ -5,9 +5,8 @@ sheet section 9) as a literal number, never through ``PARAMETERS``, so that a co
 away from its source fails here. Where the statistic is random, the tolerance is derived from
 the record's sample size in the test; where it is deterministic, from the grid step.
 
-Tests marked ``xfail(strict=True)`` check a fact the shipped generator does not meet (the
-constants cannot change: the shipped default fields were written with them). They fail as
-long as the discrepancy stands and turn into an error (XPASS) once it is fixed.
+A test marked ``xfail(strict=True)`` checks a fact the generator does not meet. It fails as
+long as the discrepancy stands and turns into an error (XPASS) once it is fixed.
 """
 
 import dataclasses
@@ -64,20 +63,11 @@ def test_annual_transport_maximum_falls_in_may_june_july(four_years):
     assert np.datetime64("2015-05-01") <= t_max < np.datetime64("2015-08-01"), t_max
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "florida_current.py:102 annual_max_day = 182.6 on the 1-based day of year of line 415 is "
-    "1 July 14:24 (common year); its sinusoid's minimum falls on 31 December 05:24 (30 Dec in "
-    "leap years), about 1 day before January (Beal et al. 2008: minimum in January)"))
 def test_annual_transport_minimum_falls_in_january(four_years):
     _, t_min = _transport_extreme_dates(four_years)
     assert np.datetime64("2016-01-01") <= t_min < np.datetime64("2016-02-01"), t_min
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "the annual transport cycle scales the whole jet (florida_current.py:336, 463-465) on top "
-    "of the baroclinic term (497-501): at the mooring the total summer-minus-winter along-"
-    "stream difference is 0.36 m/s at the surface (0.22 of it the jet's) and crosses zero near "
-    "220 m (Beal et al. 2008: first baroclinic mode, zero at 150 m, ~0.15 m/s at the surface)"))
 def test_summer_minus_winter_structure_at_the_mooring_is_the_first_baroclinic_mode():
     # Beal et al. (2008): "The difference between the summer and winter current structure
     # appears as a first baroclinic mode with zero crossing at 150 m. The maximum difference is
