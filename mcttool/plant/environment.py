@@ -16,7 +16,10 @@ The sea follows the reference model (fact sheet §9.3): a Pierson-Moskowitz spec
 ``S(w) = 0.0081 g^2 w^-5 exp(-3.11 / (H_s^2 w^4))`` on 50 frequencies in 0.2-2 rad/s, the
 spreading ``D(theta) ~ cos^2s((theta - theta_0)/2)`` with ``s = 25`` on 7 directions
 ``theta_0 + [-90, 90] deg``, amplitudes ``A = sqrt(2 S dw D dtheta)``, seeded uniform phases and
-linear kinematics with the depth functions of ``h = 320 m``. Two choices are explicit:
+linear kinematics with the depth functions of ``h = 320 m``. The phases come from the seed's
+own stream (:data:`mcttool.random_streams.WAVE_PHASES`): the waves are independent of the run's
+sensor noise and turbulence, so they must not share their draws for the same seed. Two choices
+are explicit:
 
 * the discrete spreading weights are ``D(theta_j) / sum_j D(theta_j)`` (they sum to 1, so the
   sea keeps the spectrum's variance; the reference's normalisation constant ``N_s`` applied on
@@ -39,6 +42,8 @@ from functools import lru_cache
 from math import factorial, pi
 
 import numpy as np
+
+from mcttool.random_streams import WAVE_PHASES, stream_rng
 
 #: Pierson-Moskowitz constants of fact sheet §9.3: S = ALPHA g^2 w^-5 exp(-BETA / (H_s^2 w^4)).
 PM_ALPHA = 0.0081
@@ -108,7 +113,8 @@ class SeaState:
     direction_deg : float
         Direction the waves come from, clockwise from north, degrees in [0, 360).
     seed : int
-        Seed of the component phases.
+        Seed of the component phases (drawn from its
+        :data:`~mcttool.random_streams.WAVE_PHASES` stream), >= 0.
     n_freq, omega_min, omega_max : int, float, float
         Frequencies ``linspace(omega_min, omega_max, n_freq)``, rad/s, with ``d_omega`` their
         spacing.
@@ -186,7 +192,7 @@ def _components(sea: SeaState, g: float, h: float, deep_water: bool) -> dict:
     weights = spreading_weights(theta_rel, sea.s)
     S = pm_spectrum(omega, sea.hs, g)
     amp = np.sqrt(2.0 * S[:, None] * d_omega * weights[None, :])
-    phase = np.random.default_rng(sea.seed).uniform(0.0, 2.0 * pi, size=(sea.n_freq, sea.n_dir))
+    phase = stream_rng(sea.seed, WAVE_PHASES).uniform(0.0, 2.0 * pi, size=(sea.n_freq, sea.n_dir))
     k = wavenumber(omega, g, h, deep_water)
     out = {"omega": omega, "k": k, "theta": theta, "amplitude": amp, "phase": phase,
            "weights": weights, "d_omega": d_omega}

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from mcttool.planning.problem import bracket_scalar
+from mcttool.random_streams import TURBULENCE, stream_rng
 
 __all__ = ["FieldEnvironment", "OceanEnvironment", "SampleLog", "Turbulence", "inflow_direction",
            "mooring_axis", "turbulence_profile"]
@@ -141,9 +142,14 @@ class Turbulence:
     amplitude includes). Of the 37 % total over the whole band, the synthesised band carries
     ``sqrt(0.30)``, the "20 % over 10 min" P1 quotes.
 
+    The phases come from the seed's :data:`~mcttool.random_streams.TURBULENCE` stream: a run
+    seeds its sea state and sensor noise with the same seed, and the turbulence must not repeat
+    their draws.
+
     Parameters
     ----------
     seed : int
+        >= 0.
     f_high_hz : float
         Highest frequency, Hz (the loop holds the environment for a sample: ``1 / (2 Ts)``).
     intensity : float
@@ -163,7 +169,7 @@ class Turbulence:
         f = np.sqrt(edges[:-1] * edges[1:])
         # exact band variance per bin: integral of A f^(-5/3) over the bin
         share = (edges[:-1] ** (-2 / 3) - edges[1:] ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
-        rng = np.random.default_rng(seed)
+        rng = stream_rng(seed, TURBULENCE)
         self.f_hz = f
         self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))

@@ -9,7 +9,10 @@ and a reference source, and returns one ``xarray.Dataset`` with the same variabl
 Sample k at time t_k: the sensors read the plant state x_k; the reference source is updated
 (a planner plans every T_p from the depth the controller estimated at the previous sample,
 snapped to its grid); the controller turns the readings into u_k; the environment gives the
-current at the turbine; the plant integrates over [t_k, t_k + Ts] with u_k held.
+current at the turbine; the plant integrates over [t_k, t_k + Ts] with u_k held. The sensor
+noise is drawn from the :data:`~mcttool.random_streams.SENSOR_NOISE` stream of the run's seed,
+not from a generator seeded with it: the sea state and the turbulence of a run take the same
+seed, and the noise must not repeat their draws (:mod:`mcttool.random_streams`).
 
 Power bookkeeping per sample (SI inside, :mod:`mcttool.power` holds each law):
 
@@ -31,6 +34,7 @@ import xarray as xr
 
 from mcttool.plant.environment import is_environment
 from mcttool.power import electrical_power_w, generator_torque, pump_energy_j
+from mcttool.random_streams import SENSOR_NOISE, stream_rng
 from mcttool.sim.controller import checked_inputs
 from mcttool.sim.metrics import count_violations
 from mcttool.states import IDX, INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
@@ -299,7 +303,7 @@ class LoopRun:
     t0_s : float
         Start time, s (field time for a field environment).
     seed : int
-        Seed of the sensor noise.
+        Seed of the sensor noise (its :data:`~mcttool.random_streams.SENSOR_NOISE` stream), >= 0.
     label : str
         Name of the run (scenario or planner) in progress lines and attributes.
     """
@@ -356,7 +360,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
     t = run.t0_s + Ts * np.arange(n)
     rec = _Recorder(n, plant.nx)
     controller.reset(trim)
-    rng = np.random.default_rng(run.seed)
+    rng = stream_rng(run.seed, SENSOR_NOISE)   # its own stream: mcttool.random_streams
     x = np.array(x0, dtype=float)
     u_prev = np.asarray(trim.u_eq if u0 is None else u0, dtype=float)
     u_start = u_prev.copy()

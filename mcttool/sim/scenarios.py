@@ -160,7 +160,8 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     duration_s : float, optional
         Default :data:`SEA_STATE_DURATION`.
     seed : int
-        Seed of the sensor noise and of the wave phases.
+        Seed of the sensor noise, the wave phases and the turbulence (each its own stream of
+        it, :mod:`mcttool.random_streams`).
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
     turbulence_ti : float, optional

@@ -17,12 +17,18 @@ choices (the fact sheets give the record's three values, no climatology):
   builds and decays);
 * clipped to the record's range :data:`SERIES_BOUNDS_M` = 0.8-5.0 m;
 * one sea state per :data:`SERIES_BLOCK_S` = 30 min (the usual stationarity window of a
-  spectral sea-state estimate), each with its own phase seed;
+  spectral sea-state estimate), each with its own phase seed (``seed * 100003 + i`` for the
+  block ``i``);
 * the direction is interpolated in H_s through the record's three states (60 deg at 0.8 m,
   80 deg at 2.0 m, 90 deg at 5.0 m): the larger seas of the record came from further east.
 
 Directions are compass "from" directions; :meth:`SeaSchedule.at` turns them into the plant's
 frame, whose X axis is the mooring axis.
+
+A run gives its one seed to the series, to the sensor noise and to the turbulence. The series'
+H_s draws come from the seed's :data:`~mcttool.random_streams.HS_SERIES` stream and each
+state's phases from :data:`~mcttool.random_streams.WAVE_PHASES`, so the sea shares no draws
+with the run's other processes: they are physically independent (:mod:`mcttool.random_streams`).
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from mcttool.plant.environment import SEA_STATES, SUBSTEPS_PER_PERIOD, SeaState
+from mcttool.random_streams import HS_SERIES, stream_rng
 
 __all__ = ["SEA_STATE_NAMES", "SeaSchedule", "hs_series", "named_sea_state", "sea_schedule",
            "check_resolvable", "SERIES_MEDIAN_HS_M", "SERIES_SIGMA_LN", "SERIES_TAU_S",
@@ -72,7 +79,7 @@ def hs_series(n_blocks: int, seed: int, *, median_m: float = SERIES_MEDIAN_HS_M,
             and np.isfinite(tau_s) and tau_s > 0):
         raise ValueError(f"series statistics median {median_m} m, sigma_ln {sigma_ln}, tau "
                          f"{tau_s} s must be > 0 (sigma_ln >= 0)")
-    rng = np.random.default_rng(seed)
+    rng = stream_rng(seed, HS_SERIES)
     a = np.exp(-block_s / tau_s)
     g = np.empty(n_blocks)
     g[0] = rng.standard_normal()

@@ -183,15 +183,18 @@ def test_cable_tension_is_the_outputs_tension_bit_for_bit(trim30, coded):
     x0 = plant.expand_state(trim30.x_eq, trim30.e_eq)
     u = trim30.u_eq + np.array([0.03, -0.02, 0.0])
     rng = np.random.default_rng(3)
+    wave_part = []
     for t in (0.0, 321.0, 1234.5):
         x = x0 + np.r_[rng.normal(0.0, 0.05, 7), np.zeros(plant.nx - 7)]
         tension = plant.cable_tension(x, env, t)
         assert tension == plant.outputs(x, u, env, t)["cable_tension"]
-    calm = plant.cable_tension(x, env.with_sea(None), t)
+        wave_part.append(abs(tension - plant.cable_tension(x, env.with_sea(None), t)))
     if coded:
-        assert tension == calm                    # as coded: no waves on the cable
+        assert max(wave_part) == 0.0              # as coded: no waves on the cable
     else:
-        assert abs(tension - calm) > 500.0        # the cable's waves do enter (N)
+        # the cable's waves do enter: a few hundred N at some instant (the value at any one
+        # instant depends on the sea's phases)
+        assert max(wave_part) > 100.0
 
 
 @pytest.mark.parametrize("cable", ["lumped", "quasi_static"])
