@@ -17,9 +17,10 @@ A restarted sweep reads what is on disk: a run whose file exists, opens and carr
 is not run again; failed runs are tried again (a failure is not a result).
 
 Every run is :func:`execute_run` ``(kind, parameters)``: a pure function of its parameters
-(the sensor noise, the forecast errors and the random design are all seeded from them), so its
-numbers do not depend on the worker or the order. The workers return the run's dataset and
-metrics; the client writes the files, so a remote cluster needs no shared file system.
+(the sensor noise, the sea, the turbulence, the forecast errors and the random design are all
+seeded from them), so its numbers do not depend on the worker or the order. The workers return
+the run's dataset and metrics; the client writes the files, so a remote cluster needs no shared
+file system.
 """
 
 from __future__ import annotations
