@@ -59,7 +59,6 @@ def stream_rng(seed: int, stream: int) -> np.random.Generator:
     if stream not in STREAMS.values():
         raise ValueError(f"random stream {stream!r} is not one of {sorted(STREAMS.values())} "
                          f"({', '.join(STREAMS)})")
-    seed = int(seed)
-    if seed < 0:
-        raise ValueError(f"seed {seed} must be an integer >= 0")
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(stream),)))
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed {seed!r} must be an integer >= 0")
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(stream),)))

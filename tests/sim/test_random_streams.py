@@ -108,8 +108,9 @@ def test_the_streams_are_the_seeds_own():
         assert _shared(a, stream_rng(8, stream).random(8)) == 0
     with pytest.raises(ValueError, match="random stream 9 is not one of"):
         stream_rng(0, 9)
-    with pytest.raises(ValueError, match="seed -1 must be an integer >= 0"):
-        stream_rng(-1, 0)
+    for bad in (-1, 1.5):
+        with pytest.raises(ValueError, match=f"seed {bad} must be an integer >= 0"):
+            stream_rng(bad, 0)
 
 
 @pytest.mark.slow
