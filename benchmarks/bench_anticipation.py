@@ -24,7 +24,6 @@ true 10-minute ensembles, and the quasi-static depth change they mean at the des
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -96,8 +95,9 @@ def main_scripted(json_path) -> int:
               f"{r['qp_failures']:4d} {r['supervisor_interventions']:4d}  "
               f"{r['supervisor_log'] or '-'}")
     if json_path:
+        from mcttool.cli_util import json_text
         with open(json_path, "w") as f:
-            json.dump({"scripted": rows}, f, indent=1)
+            f.write(json_text({"scripted": rows}))
     return 0
 
 
@@ -140,8 +140,9 @@ def main_forecast_change(profile: str, depth_m: float, json_path) -> int:
         print(f"  {who:8s} largest drop {d:.3f} m/s ({d * r['dz_dU']:.1f} m), "
               f"largest rise {u:.3f} m/s ({u * r['dz_dU']:.1f} m)")
     if json_path:
+        from mcttool.cli_util import json_text
         with open(json_path, "w") as f:
-            json.dump(r, f, indent=1)
+            f.write(json_text(r))
     return 0
 
 
@@ -179,9 +180,10 @@ def main(argv=None) -> int:
     for r in rows:
         print(f"anticipate={r['anticipate']}: log {r['supervisor_log'] or '-'}")
     if args.json:
+        from mcttool.cli_util import json_text
         with open(args.json, "w") as f:
-            json.dump({"hours": args.hours, "profile": args.profile, "planner": args.planner,
-                       "cases": rows}, f, indent=1)
+            f.write(json_text({"hours": args.hours, "profile": args.profile,
+                               "planner": args.planner, "cases": rows}))
     return 0
 
 

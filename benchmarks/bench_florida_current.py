@@ -9,7 +9,7 @@ outside the timing) and reports the best of ``--repeat`` wall times.
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
 
 
@@ -41,7 +41,8 @@ def main(argv=None) -> int:
         result["rows"].append({"kind": kind, "depths": depths,
                                "wall_s": _best_time(fn, args.repeat)})
     if args.json:
-        print(json.dumps(result))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(result, indent=None))
         return 0
     print(f"{args.days:g} days at 10-minute steps, 5 m bins (best of {args.repeat})")
     print(f"{'kind':12s}{'depths':>10s}{'wall [s]':>10s}")

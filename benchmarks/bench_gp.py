@@ -56,7 +56,6 @@ Run: ``PYTHONPATH=. .venv/bin/python benchmarks/bench_gp.py [--field low|high|su
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -484,19 +483,21 @@ def main(argv=None):
                     help="ADCP-like data loss: top 50 m and 3 %% of ensembles missing")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    from mcttool.cli_util import json_text
+
     name = args.field or args.shear or ("summer" if args.kind == "section" else "low")
     if args.kernel == "components":
         res = run_components(name, args.heldout_seed, quick=args.quick, gaps=args.gaps,
                              adapt_signal_scale=args.adapt_signal_scale, interval=args.interval)
         if args.json:
-            print(json.dumps(res))
+            sys.stdout.write(json_text(res, indent=None))
         else:
             _print_components(res)
         return 0
     res = run(name, args.heldout_seed, quick=args.quick, gaps=args.gaps, kernel=args.kernel,
               adapt_signal_scale=args.adapt_signal_scale)
     if args.json:
-        print(json.dumps(res))
+        sys.stdout.write(json_text(res, indent=None))
         return 0
     size = f"{res['gp_train_days']:.0f} d x {res['gp_bins']} bins"
     print(f"{'quantity (field ' + res['field'] + ', kernel ' + res['kernel'] + ')':40s} "

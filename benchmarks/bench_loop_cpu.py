@@ -20,8 +20,8 @@ and forecaster replaced by the benchmark's), ``--plant-environment`` what the pl
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -112,7 +112,9 @@ def main(argv=None) -> int:
     if args.cprofile:
         print_profile(configs[0], args.cprofile)
     if args.json:
-        print(json.dumps({"hours": args.hours, "profile": args.profile, "cases": rows}, indent=1))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text({"hours": args.hours, "profile": args.profile, "cases": rows},
+                                   indent=1))
         return 0
     print(f"{'sub-step s':>10s} {'run CPU s/h':>11s} {'loop CPU s/h':>12s} {'wall s/h':>9s} "
           f"{'load':>5s} {'make_step us med/p99':>21s} {'QP us med/p99':>14s}")

@@ -26,7 +26,6 @@ time, time per inner iteration, accuracy against quadprog, fallbacks and failure
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -379,6 +378,7 @@ def main(argv=None) -> int:
     if not 20 <= args.steps <= 20000:
         raise SystemExit(f"--steps {args.steps} is outside [20, 20000]")
 
+    from mcttool.cli_util import json_text
     from mcttool.control.qp_solvers import (DaqpSolver, OSQPSolver, ProxsuiteSolver,
                                             QuadprogSolver)
 
@@ -403,8 +403,7 @@ def main(argv=None) -> int:
         out = {"sweep": args.sweep, "variants": results, "n_qps": len(seq),
                "n_with_output_constraint_active": n_active, "source": source, **extra}
         if args.json:
-            json.dump(out, sys.stdout)
-            sys.stdout.write("\n")
+            sys.stdout.write(json_text(out, indent=None))
         else:
             print_sweep(args.sweep, results, extra, len(seq))
         return 0
@@ -468,8 +467,7 @@ def main(argv=None) -> int:
            "verify_gap": s.verify_gap,
            "rho": s.rho}
     if args.json:
-        json.dump(out, sys.stdout)
-        sys.stdout.write("\n")
+        sys.stdout.write(json_text(out, indent=None))
     else:
         print(f"{len(seq)} QPs ({n_active} with the depth constraint active), source: {source}")
         print(f"{'solver':30s} {'median us':>10s} {'p99 us':>10s} {'ratio':>7s} "

@@ -37,7 +37,6 @@ Exits 0 with a message (and without do-mpc rows) when do-mpc is not installed.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -459,6 +458,7 @@ def main(argv=None) -> int:
               "comparison", file=sys.stderr)
         return 0
     warnings.filterwarnings("ignore", category=FutureWarning)   # do-mpc's numpy notices
+    from mcttool.cli_util import json_text
     load0 = os.getloadavg()
     mpc, calls, source = record_states(args.steps)
     if args.move_sensitivity is not None:
@@ -474,9 +474,9 @@ def main(argv=None) -> int:
         results = ipopt_sweep(mpc, calls, a, b)
         load1 = os.getloadavg()
         if args.json:
-            json.dump({"ipopt_sweep": results, "samples": [a, b], "source": source,
-                       "load_average_before": load0, "load_average_after": load1}, sys.stdout)
-            sys.stdout.write("\n")
+            sys.stdout.write(json_text({"ipopt_sweep": results, "samples": [a, b], "source": source,
+                                        "load_average_before": load0,
+                                        "load_average_after": load1}, indent=None))
         else:
             print_ipopt_sweep(results, a, b, load0, load1)
         return 0
@@ -492,8 +492,7 @@ def main(argv=None) -> int:
            "source": source, "load_average_before": load0, "load_average_after": os.getloadavg(),
            "ipopt_tol": args.ipopt_tol}
     if args.json:
-        json.dump(out, sys.stdout)
-        sys.stdout.write("\n")
+        sys.stdout.write(json_text(out, indent=None))
     else:
         print_table(results, len(todo), len(calls), source)
         print(f"load average before {load0[0]:.2f}, after {os.getloadavg()[0]:.2f}")

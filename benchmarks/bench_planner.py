@@ -15,7 +15,6 @@ includes fitting the two GPs and every forecast the episodes need.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -74,8 +73,8 @@ def main(argv=None) -> int:
                                      for h in ev["horizons"]]
 
     if args.json:
-        json.dump(out, sys.stdout)
-        sys.stdout.write("\n")
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(out, indent=None))
         return 0
     if "training" in out:
         t = out["training"]

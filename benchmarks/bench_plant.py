@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import json
+import sys
 import time
 
 import numpy as np
 
+from mcttool.cli_util import json_text
 from mcttool.plant.backends import get_backend
 from mcttool.plant import Plant
 from mcttool.plant.simulator import NODE_MAXIT, NODE_TOL_N
@@ -77,7 +78,7 @@ def main(argv=None) -> int:
     trim = trim_point(1.6, depth=50.0)
     res = {"rhs_us": bench_rhs(trim), "wall_s_per_sim_hour": bench_sim(trim, args.hours)}
     if args.json:
-        print(json.dumps(res))
+        sys.stdout.write(json_text(res, indent=None))
         return 0
     print(f"{'RHS (13-state)':<28}{'us/call':>10}")
     for k, v in res["rhs_us"].items():

@@ -16,8 +16,8 @@ benchmarks/bench_record_tension.py``, interleaved with the same under ``PYTHONPA
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -89,7 +89,8 @@ def main(argv=None) -> int:
            "median_s_per_hour": float(np.median(us)) * SAMPLES_PER_HOUR * 1e-6,
            "load_avg_1min": os.getloadavg()[0]}
     if args.json:
-        print(json.dumps(row))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(row, indent=None))
         return 0
     print(f"recorded tension + the step's checks and packing: min {row['min_us']:.1f} us, "
           f"median {row['median_us']:.1f} us per sample ({row['min_s_per_hour']:.3f} / "

@@ -11,7 +11,6 @@ study's ocean: raw current, supervisor, profile environment) per sea state: ``ca
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 
@@ -56,8 +55,9 @@ def main(argv=None) -> int:
               f"{r['constraint_violations']:4d} {r['qp_failures']:4d} "
               f"{r['supervisor_interventions']:4d} {r['max_cable_tension_kN']:6.0f}")
     if args.json:
+        from mcttool.cli_util import json_text
         with open(args.json, "w") as f:
-            json.dump({"hours": args.hours, "profile": args.profile, "cases": rows}, f, indent=1)
+            f.write(json_text({"hours": args.hours, "profile": args.profile, "cases": rows}))
     return 0
 
 

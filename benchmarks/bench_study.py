@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import shutil
 import sys
@@ -74,7 +73,8 @@ def main(argv=None) -> int:
         "out": args.out,
     }
     if args.json:
-        print(json.dumps(result, indent=1))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(result, indent=1))
         return 0
     print(f"study: {config.hours:g} h x {len(runs)} runs, solver {config.solver}, "
           f"{result['jobs']} worker(s), load {result['load_avg_1min']:.2f}")

@@ -22,7 +22,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import sys
@@ -37,6 +36,7 @@ import xarray as xr
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from mcttool.cli_util import json_text  # noqa: E402
 from mcttool.sweep import run_sweep, spec_from_dict  # noqa: E402
 
 
@@ -147,8 +147,7 @@ def main(argv=None) -> int:
                          f"--closed-loop-runs {args.closed_loop_runs} "
                          f"--planner-samples {args.planner_samples}"}
     if args.json:
-        json.dump(result, sys.stdout)
-        sys.stdout.write("\n")
+        sys.stdout.write(json_text(result, indent=None))
         return 0
     print(f"{result['command']}  ({result['cpu_count']} cores, load average before "
           f"{load_before[0]:.2f}, after {result['loadavg_after'][0]:.2f})")

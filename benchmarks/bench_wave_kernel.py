@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import ast
 import ctypes
-import json
 import os
 import subprocess
 import sys
@@ -243,7 +242,8 @@ def main(argv=None) -> int:
             res["reference"] = args.reference_rev or str(lib)
             res["max_relative_difference"] = differences(kernels["reference"], kernels["this"])
     if args.json:
-        print(json.dumps(res, indent=1))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(res, indent=1))
         return 0
     print(f"load average {res['load_avg_1min']:.2f}; sea of {res['components']} components, "
           f"t = {t:.0f} s")

@@ -13,12 +13,13 @@ per simulated hour, with its ratio to the calm 3-vector loop (target: <= 2 with 
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import time
 
 import numpy as np
 
+from mcttool.cli_util import json_text
 from mcttool.plant import Plant
 from mcttool.plant.environment import SEA_STATES, ProfileEnvironment
 from mcttool.plant.trim import trim_point
@@ -100,7 +101,7 @@ def main(argv=None) -> int:
            "plant_ratio_to_calm": {k: v / plant["three_vector"] for k, v in plant.items()},
            "closed_loop": bench_closed_loop(args.hours) if args.hours > 0 else {}}
     if args.json:
-        print(json.dumps(res, indent=1))
+        sys.stdout.write(json_text(res, indent=1))
         return 0
     print(f"load average {res['load_avg_1min']:.1f} on {res['cpu_count']} cores")
     print(f"{'case':<16}{'plant ms/step':>15}{'ratio':>8}{'loop s/h':>10}{'ratio':>8}")

@@ -30,7 +30,6 @@ Run: ``PYTHONPATH=. .venv/bin/python benchmarks/diag_gp_coverage.py --field wint
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -234,7 +233,8 @@ def main(argv=None):
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
     res = run(args.field, args.validate, seeds)
     if args.json:
-        print(json.dumps(res))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text(res, indent=None))
     else:
         _print_table(res)
     return 0

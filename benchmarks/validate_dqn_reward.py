@@ -19,7 +19,6 @@ object with both and ``choice``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -116,9 +115,10 @@ def main(argv=None) -> int:
     choice = choose(rows)
     print(f"choice by the rule: {choice}")
     if args.json:
-        print(json.dumps({"rows": rows, "choice": choice, "train_days": TRAIN_DAYS,
-                          "validation_days": VALIDATION_DAYS, "tie_percent": TIE_PERCENT},
-                         default=float))
+        from mcttool.cli_util import json_text
+        sys.stdout.write(json_text({"rows": rows, "choice": choice, "train_days": TRAIN_DAYS,
+                                    "validation_days": VALIDATION_DAYS,
+                                    "tie_percent": TIE_PERCENT}, indent=None, default=float))
     return 0
 
 
