@@ -192,7 +192,7 @@ def test_deep_events_follow_the_declared_choices():
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "the column maximum is always in the top 200 m (deepest 165 m in 60-day records from "
-    "three starts): the mean profile (florida_current.py:174-184) falls from 1.70 m/s at the "
+    "three starts): the mean profile (florida_current.py, mean_profile) falls from 1.70 m/s at the "
     "surface to 0.70 m/s at 200 m, more than the upper parts' variability undoes (fact: "
     "maximum currents 'nearly always', not always, in the top 200 m)"))
 def test_column_maximum_is_not_always_in_the_top_200m():
