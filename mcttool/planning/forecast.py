@@ -291,6 +291,19 @@ class CachedForecaster:
         return hit
 
 
+def time_key(t_s: float) -> int:
+    """A 32-bit key of a time (s, to the millisecond) that, with a seed, picks the draws asked at
+    that time: ``[seed, time_key(t)]`` seeds differ for every distinct pair, where ``seed + t``
+    would give seed 0 at 3600 s the draws of seed 3600 at 0 s."""
+    return zlib.crc32(np.float64(round(float(t_s), 3)).tobytes())
+
+
+def instant_seed(seed: int, t_s: float) -> int:
+    """One integer seed for the draws of planning instant ``t_s`` (s) under ``seed``, for a
+    sampler that takes an ``int``: the first word of ``SeedSequence([seed, time_key(t_s)])``."""
+    return int(np.random.SeedSequence([int(seed), time_key(t_s)]).generate_state(1)[0])
+
+
 def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: float = 50.0) -> np.ndarray:
     """``n`` joint draws of the speed on ``times_s`` x ``depths`` from a forecast's mean and std.
 
@@ -326,7 +339,6 @@ def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: 
     z = np.asarray(depths, dtype=float)
     dz = z[:, None] - z[None, :]
     corr = np.exp(-0.5 * (dz / depth_corr_m) ** 2) + 1e-9 * np.eye(z.size)
-    key = zlib.crc32(np.float64(round(float(np.min(times_s)), 3)).tobytes())
-    rng = np.random.default_rng([int(seed), key])
+    rng = np.random.default_rng([int(seed), time_key(np.min(times_s))])
     eps = rng.standard_normal((int(n), z.size)) @ np.linalg.cholesky(corr).T
     return np.maximum(mean[None] + std[None] * eps[:, None, :], 0.0)

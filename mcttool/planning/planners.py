@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from mcttool.config_io import is_finite_number
-from mcttool.planning.forecast import forecast_on, sample_forecast
+from mcttool.planning.forecast import forecast_on, instant_seed, sample_forecast
 from mcttool.planning.problem import (
     ACTION_SIGN,
     HOLD,
@@ -418,7 +418,7 @@ class SampledDPPlanner:
         leads = t_s + s.t_p_s * np.arange(self.horizon_steps + 1)
         if self._joint is not None:
             v = np.asarray(self._joint(t_s, self.horizon_steps * s.t_p_s, s.depths, self.n_samples,
-                                       self.seed + int(round(t_s)), dt_s=s.t_p_s), dtype=float)
+                                       instant_seed(self.seed, t_s), dt_s=s.t_p_s), dtype=float)
             if v.shape != (self.n_samples, leads.size, s.depths.size):
                 raise ValueError(f"forecaster sampler returned shape {v.shape}, expected "
                                  f"{(self.n_samples, leads.size, s.depths.size)}")

@@ -136,3 +136,18 @@ def test_sampled_dp_draws_from_the_gp_posterior_when_asked():
     # Posterior draws scatter about the forecast mean by about its std (noise excluded, so less).
     assert np.all(np.abs(draws.mean(axis=0) - forecast.mean) < 4.0 * forecast.std + 1e-6)
     assert planner.plan(t0, 60.0, forecast) in (50.0, 60.0, 70.0)
+
+
+def test_instant_seeds_differ_for_every_seed_and_time_pair():
+    # seed + t (the sum) gave seed 0 at 3600 s the draws of seed 3600 at 0 s, and seed 1 at
+    # 0 s those of seed 0 at 1 s; each (seed, instant) pair must pick its own draws.
+    from mcttool.planning.forecast import instant_seed
+
+    pairs = [(0, 3600.0), (3600, 0.0), (1, 0.0), (0, 1.0), (0, 0.0), (7, 86400.0),
+             (86407, 0.0)]
+    seeds = [instant_seed(s, t) for s, t in pairs]
+    assert len(set(seeds)) == len(pairs), seeds
+    assert instant_seed(0, 3600.0) == instant_seed(0, 3600.0)      # the same question
+    # a time given to within a millisecond is the same instant (planning times are floats)
+    assert instant_seed(2, 7200.0) == instant_seed(2, 7200.0 + 1e-7)
+    assert all(0 <= s < 2**32 for s in seeds)
