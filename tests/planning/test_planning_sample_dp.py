@@ -151,3 +151,32 @@ def test_instant_seeds_differ_for_every_seed_and_time_pair():
     # a time given to within a millisecond is the same instant (planning times are floats)
     assert instant_seed(2, 7200.0) == instant_seed(2, 7200.0 + 1e-7)
     assert all(0 <= s < 2**32 for s in seeds)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "NoisyTruthForecaster.forecast (forecast.py, default_rng([seed, key(t0)])) and "
+    "sample_forecast (default_rng([seed, time_key(t0)])) seed one generator alike: with the "
+    "same seed (plan evaluate gives both the model's seed; a study's default seed 0 and "
+    "sample_dp's default 0) the first of sample_dp's draws is the forecast's own error again, "
+    "the truth pushed twice the error away. Separating them changes the documented noisy-truth "
+    "sample_dp figures (performance.md), so it is left to a rerun"))
+def test_sampled_dp_draws_do_not_repeat_the_noisy_truth_forecast_error():
+    from mcttool.planning.forecast import NoisyTruthForecaster
+
+    # A field whose speed varies in time and depth, so the truth and the error are not trivial.
+    t = np.arange(0.0, 2 * 86400.0 + 1, 600.0)
+    speed = 1.2 + 0.3 * np.sin(2 * np.pi * t[:, None] / 86400.0) * np.exp(-S.depths[None, :] / 80.0)
+    field = SpeedField(t, S.depths, speed)
+    forecaster = NoisyTruthForecaster(field, 0.05, seed=0)
+    planner = SampledDPPlanner(S, horizon_steps=4, n_samples=16, seed=0)
+    t0 = 6 * 3600.0
+    forecast = forecaster.forecast(t0, 4 * S.t_p_s, S.depths, dt_s=S.t_p_s)
+    draws = planner.draws(t0, forecast)
+    lead = 2
+    truth = field.mean_speed(forecast.times_s[lead:lead + 1], S.depths, forecaster.smooth_s,
+                             centred=True)[0]
+    error = (forecast.mean[lead] - truth) / forecast.std[lead]          # the forecast's own
+    drawn = (draws[:, lead] - forecast.mean[lead]) / forecast.std[lead]  # each draw's
+    # Independent standard-normal profiles (n_z = 13 bins) never agree to 1e-6 in every bin.
+    repeats = [i for i in range(drawn.shape[0]) if np.allclose(drawn[i], error, atol=1e-6)]
+    assert repeats == [], repeats
