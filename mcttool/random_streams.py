@@ -17,6 +17,8 @@ SENSOR_NOISE  0   the sensors' Gaussian noise, every sample (:func:`mcttool.sim.
 HS_SERIES     1   the AR(1) process of ln H_s (:func:`mcttool.sim.sea_states.hs_series`)
 WAVE_PHASES   2   a sea state's component phases (:class:`mcttool.plant.environment.SeaState`)
 TURBULENCE    3   the turbulence's phases (:class:`mcttool.sim.environment.Turbulence`)
+ADCP_ERRORS   4   a synthetic ADCP record's instrument errors
+                  (:func:`mcttool.ocean.synthetic_adcp.synthetic_adcp_dataset`)
 ============  ==  =============================================================================
 
 A child's entropy is its seed padded to 128 bits followed by its id, so no two (seed, stream)
@@ -30,15 +32,17 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "STREAMS", "stream_rng"]
+__all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "ADCP_ERRORS", "STREAMS",
+           "stream_rng"]
 
 SENSOR_NOISE = 0
 HS_SERIES = 1
 WAVE_PHASES = 2
 TURBULENCE = 3
+ADCP_ERRORS = 4
 #: Every stream by name (the table of the module docstring).
 STREAMS = {"sensor_noise": SENSOR_NOISE, "hs_series": HS_SERIES, "wave_phases": WAVE_PHASES,
-           "turbulence": TURBULENCE}
+           "turbulence": TURBULENCE, "adcp_errors": ADCP_ERRORS}
 
 
 def stream_rng(seed: int, stream: int) -> np.random.Generator:

@@ -14,6 +14,11 @@ artefacts real records carry, each planted where the QC rules should find it:
 The velocities are in earth coordinates (``coord_sys = "earth"``, directions E, N, U, err),
 correlation in RDI counts, echo in counts, as dolfyn reads an RDI file recorded in earth
 coordinates.
+
+The current comes from ``synthetic_gulf_stream(seed=seed)``'s own generator and the instrument's
+errors from the seed's :data:`~mcttool.random_streams.ADCP_ERRORS` stream: the two are
+independent processes, and a generator seeded alike would make the side-lobe noise the
+current's meander phases again.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import numpy as np
 import xarray as xr
 
 from mcttool.ocean.synthetic import synthetic_gulf_stream
+from mcttool.random_streams import ADCP_ERRORS, stream_rng
 
 BEAM_ANGLE_DEG = 20.0          # RDI Workhorse Long Ranger (75 kHz) beam angle
 GOOD_CORRELATION = 120.0       # counts, well above the 64-count threshold
@@ -62,10 +68,11 @@ def synthetic_adcp_dataset(days: float = 2.5, dt_s: float = 600.0, depth_m: floa
         the transducer.
     n_in_air, n_spikes : int
     seed : int
+        >= 0: the current's seed, and through its ADCP_ERRORS stream the instrument errors'.
     latlon : (float, float), degrees
         Mooring position (default the paper's site, fact sheet §9.5).
     """
-    rng = np.random.default_rng(seed)
+    rng = stream_rng(seed, ADCP_ERRORS)    # not the current's draws (module docstring)
     field = synthetic_gulf_stream(days=days + dt_s / 86400.0, dt=dt_s, dz=cell_m,
                                   zmax=depth_m, seed=seed)
     n_t = int(round(days * 86400.0 / dt_s))
