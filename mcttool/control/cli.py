@@ -58,7 +58,9 @@ def register(subparsers) -> None:
                         "Kalman estimator + MPC) or a user's factory 'package.module:attr' "
                         "called as factory(params, mpc=None) (its module on PYTHONPATH)")
     p.add_argument("--duration", type=float, default=None, help="length of the run, s")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the sensor noise and, in sea-state, of the wave phases and the "
+                        "turbulence (each its own stream of it), >= 0")
     p.add_argument("--perturb", type=float, default=None, metavar="FACTOR",
                    help="scale the plant's drag, thrust and (virtual) mass by FACTOR "
                         "(e.g. 1.2 or 0.8); the controller keeps the nominal model")

@@ -83,7 +83,9 @@ class StudyConfig:
     noise_fraction : float
         Error of the noisy-truth forecaster.
     seed : int
-        Seed of the sensor noise (and of the noisy-truth forecaster).
+        Seed of the sensor noise, the sea-state series and its waves, the turbulence (each
+        its own stream of it, :mod:`mcttool.random_streams`) and the noisy-truth forecaster,
+        >= 0. ``sample_dp`` takes its own ``[options.sample_dp] seed`` (default 0).
     start_depth_m : float
         Start depth, m.
     model : str or None

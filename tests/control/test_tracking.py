@@ -128,3 +128,14 @@ def test_a_controller_reused_for_a_second_run_starts_afresh():
     np.testing.assert_array_equal(runs[0]["B_f"].values, runs[1]["B_f"].values)
     assert runs[1]["z_ref_shaped"].values[0] == pytest.approx(50.0, abs=0.2)
     assert ctrl.mpc.n_steps == 100
+
+
+def test_track_seed_help_names_every_process_it_seeds(capsys):
+    # In the sea-state scenario --seed seeds the waves and the turbulence as well as the sensor
+    # noise (mcttool.sim.scenarios.run_sea_state); the help must not say the noise alone.
+    from mcttool.cli import main
+    with pytest.raises(SystemExit):
+        main(["track", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    seed_help = text[text.rindex("--seed SEED"):]            # the option list, not the usage
+    assert "wave phases" in seed_help[:200] and "turbulence" in seed_help[:200], seed_help[:200]
