@@ -366,7 +366,7 @@ class SampledDPPlanner:
         Draws per planning instant (64: the Monte-Carlo error of a 1 h expected energy is then
         ~1/8 of the forecast spread of that energy).
     seed : int
-        Seed of the draws (with the planning instant: the same question, the same draws).
+        Seed of the draws (with the planning instant: the same question, the same draws), >= 0.
     sampler : {"forecast", "forecaster"}
         ``"forecast"``: draws from the forecast's mean and std (fast); ``"forecaster"``: the
         forecaster's own joint sampler when it has one (the GP's posterior; one conditioning
@@ -380,8 +380,8 @@ class SampledDPPlanner:
     def __init__(self, settings: PlanningSettings = PlanningSettings(), horizon_steps: int | None = None,
                  n_samples: int = 64, seed: int = 0, sampler: str = "forecast",
                  depth_corr_m: float = 50.0, name: str = "sample_dp"):
-        self.check_values(horizon_steps=horizon_steps, n_samples=n_samples, sampler=sampler,
-                          depth_corr_m=depth_corr_m)
+        self.check_values(horizon_steps=horizon_steps, n_samples=n_samples, seed=seed,
+                          sampler=sampler, depth_corr_m=depth_corr_m)
         self.settings = settings
         self.horizon_steps = int(settings.horizon_steps if horizon_steps is None else horizon_steps)
         self.n_samples = int(n_samples)
@@ -401,6 +401,10 @@ class SampledDPPlanner:
         if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
                 or n_samples < 1:
             raise ValueError(f"n_samples = {n_samples!r} must be an integer >= 1")
+        # numpy's SeedSequence, which the draws are seeded from, refuses a negative entropy; say
+        # so before a run rather than at its first planning instant
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed = {seed!r} must be an integer >= 0")
         if sampler not in SAMPLERS:
             raise ValueError(f"sampler = {sampler!r} is not one of {SAMPLERS}")
         if not (is_finite_number(depth_corr_m) and depth_corr_m > 0):

@@ -180,3 +180,19 @@ def test_sampled_dp_draws_do_not_repeat_the_noisy_truth_forecast_error():
     # Independent standard-normal profiles (n_z = 13 bins) never agree to 1e-6 in every bin.
     repeats = [i for i in range(drawn.shape[0]) if np.allclose(drawn[i], error, atol=1e-6)]
     assert repeats == [], repeats
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True])
+def test_sampled_dp_refuses_a_seed_its_draws_cannot_take_before_any_run(bad):
+    # A negative seed reached numpy's SeedSequence only at the first planning instant (after a
+    # study had fitted its forecaster); a float was truncated. The registry checks a scenario's
+    # [options.sample_dp] through check_values, so both must refuse it.
+    with pytest.raises(ValueError, match=f"seed = {bad!r} must be an integer >= 0"):
+        SampledDPPlanner.check_values(seed=bad)
+    with pytest.raises(ValueError, match=f"seed = {bad!r} must be an integer >= 0"):
+        SampledDPPlanner(S, seed=bad)
+    SampledDPPlanner.check_values(seed=np.int64(3))               # numpy integers are integers
+    from mcttool.sim.study import StudyConfig
+    with pytest.raises(ValueError, match=rf"\[options.sample_dp\]: seed = {bad!r} must be an integer"):
+        StudyConfig(hours=1.0, profiles=("winter",), planners=("sample_dp",),
+                    options={"sample_dp": {"seed": bad}})
