@@ -19,10 +19,11 @@ Parts (along-stream ``u``, cross-stream ``v``):
   January) and a continuum with spectral slope −1.5 from weeks to seasons (Beal et al. 2008;
   Lee et al. 1985). The annual cycle reaches the mooring as the seasonal baroclinic mode below,
   the summer-minus-winter difference Beal et al. measured across the section; scaling the jet
-  by ``T_a`` as well would count it twice (0.36 m/s at the surface, zero near 220 m). ``V(z)`` is solved so that the
-  time-mean speed at the mooring is the climatological profile :func:`mean_profile` (1.70 m/s
-  at the surface at 79.8° W, Beal et al.). A moving core turns the path: the streamline angle
-  ``-(dx_c/dt) / c`` (meanders carried north at the eddies' speed ``c``) gives ``v``.
+  by ``T_a`` as well would count it twice (0.36 m/s at the surface, zero near 220 m).
+  ``V(z)`` is solved so that the time-mean speed at the mooring is the climatological profile
+  :func:`mean_profile` (1.70 m/s at the surface at 79.8° W, Beal et al.). A moving core turns
+  the path: the streamline angle ``-(dx_c/dt) / c`` (meanders carried north at the eddies'
+  speed ``c``) gives ``v``.
 * **Frontal eddies**: cyclonic elliptic Gaussian vortices (10 km east–west, 2.5× longer
   north–south) on the inshore (cyclonic-shear) side of the core, carried north at 0.25 m/s,
   one passage every 1–2 days (Lee 1975), confined to the upper layer.
