@@ -6,8 +6,9 @@ Two kinds, never edited by hand:
   :func:`mcttool.ocean.florida_current.florida_current_section`, 56 days each, days 0–40 for
   training and days 40–56 held out (stated in the files' ``train_days`` / ``held_out_days``
   attributes). The two differ by season, which sets the wind-stress periods (10/15 days in
-  summer, 5/40 days in winter), the phase of the annual transport cycle and the sign of the
-  baroclinic mode: summer starts 2015-07-01 (its held-out days contain the planning paper's
+  summer, 5/40 days in winter) and the phase of the annual cycle, which reaches the field as
+  the sign of the seasonal baroclinic mode only (the jet follows the transport without its
+  annual line): summer starts 2015-07-01 (its held-out days contain the planning paper's
   week, Aug 10–16, 2015), winter 2017-12-01 (the annual transport minimum is in January).
   Stored as ``east``/``north`` only (the reader recomputes ``speed``), int16 at 1 mm/s, zlib 9.
   Written by :func:`write_section_defaults` (``mcttool ocean synth --kind section
