@@ -148,6 +148,9 @@ class SeaState:
             raise ValueError(f"spread_deg = {self.spread_deg} is outside [0, 180] deg")
         if not (self.s >= 1 and float(self.s).is_integer()):
             raise ValueError(f"spreading exponent s = {self.s} must be an integer >= 1")
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"wave phase seed {seed!r} must be an integer >= 0")
 
     @property
     def calm(self) -> bool:

@@ -302,6 +302,9 @@ def test_consistent_waves_add_inertia(trim):
 @pytest.mark.parametrize("make, text", [
     (lambda: SeaState(-0.5, 10.0), r"H_s = -0.5 m is outside \[0, 20\] m"),
     (lambda: SeaState(1.0, 400.0), r"wave direction 400.0 deg is outside \[0, 360\) deg"),
+    # the phases' stream refuses these only when the components are first asked for
+    (lambda: SeaState(1.0, 10.0, seed=-1), r"wave phase seed -1 must be an integer >= 0"),
+    (lambda: SeaState(1.0, 10.0, seed=2.5), r"wave phase seed 2.5 must be an integer >= 0"),
     (lambda: ProfileEnvironment([0, 100], [1.0, 5.0], 0.0), r"speed 5 m/s at 100 m is outside"),
     (lambda: ProfileEnvironment([0, 0], [1.0, 1.0], 0.0), "strictly increasing"),
     (lambda: ProfileEnvironment([-1, 10], [1.0, 1.0], 0.0), r"\[-1 .. 10\] m must be >= 0"),
