@@ -21,11 +21,13 @@ ADCP_ERRORS   4   a synthetic ADCP record's instrument errors
                   (:func:`mcttool.ocean.synthetic_adcp.synthetic_adcp_dataset`)
 ============  ==  =============================================================================
 
-A child's entropy is its seed padded to 128 bits followed by its id, so no two (seed, stream)
-pairs start from the same state, nor from that of a generator seeded with a plain integer below
-2**128 or with the forecasts' two numbers ``[seed, key]``. A run stays reproducible from its
-seed alone. A new process takes the next id; an id is never reused or renumbered, as that would
-change what every earlier seed gave.
+A child's entropy is its seed's 32-bit words, padded with zeros to four (128 bits), followed
+by its id, so no two (seed, stream) pairs start from the same state, nor from that of a
+generator seeded with a plain integer below 2**128 or with the forecasts' two numbers
+``[seed, key]`` for a seed below 2**96 (a larger one fills the four words itself, and a key
+equal to an id would then repeat that stream; the command line takes seeds below 2**32). A
+run stays reproducible from its seed alone. A new process takes the next id; an id is never
+reused or renumbered, as that would change what every earlier seed gave.
 """
 
 from __future__ import annotations

@@ -135,3 +135,17 @@ def test_a_run_with_waves_and_turbulence_is_its_seeds_bit_for_bit():
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
     assert not np.array_equal(a["z"].values, c["z"].values)
     assert not np.array_equal(a["chi_inflow"].values, c["chi_inflow"].values)
+
+
+def test_the_streams_bound_where_the_docstring_says():
+    """mcttool.random_streams: a stream never starts where a plain-integer generator (< 2**128)
+    or a forecast's ``[seed, key]`` one (seed < 2**96) does; above 2**96 ``[seed, id]`` is it."""
+    from mcttool.random_streams import STREAMS, stream_rng
+
+    for seed in (0, 5, 2**32 + 1, 2**96 - 1):
+        for stream in STREAMS.values():
+            a = stream_rng(seed, stream).random(4)
+            assert not np.array_equal(a, np.random.default_rng(seed).random(4))
+            assert not np.array_equal(a, np.random.default_rng([seed, stream]).random(4))
+    big = 2**100
+    assert np.array_equal(stream_rng(big, 2).random(4), np.random.default_rng([big, 2]).random(4))
