@@ -293,8 +293,13 @@ class CachedForecaster:
 
 def time_key(t_s: float) -> int:
     """A 32-bit key of a time (s, to the millisecond) that, with a seed, picks the draws asked at
-    that time: ``[seed, time_key(t)]`` seeds differ for every distinct pair, where ``seed + t``
-    would give seed 0 at 3600 s the draws of seed 3600 at 0 s."""
+    that time: ``[seed, time_key(t)]`` keeps the seed and the time apart, where ``seed + t``
+    would give seed 0 at 3600 s the draws of seed 3600 at 0 s.
+
+    The key is the CRC-32 of the rounded time's float64 bytes, a hash: two times may share it
+    (e.g. 40887523.539 s and 115156344.373 s), about one pair in 2**32 of arbitrary times. On
+    whole-minute times over 56 days and whole-hour times over ten years no two keys agree.
+    """
     return zlib.crc32(np.float64(round(float(t_s), 3)).tobytes())
 
 

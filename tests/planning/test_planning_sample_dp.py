@@ -196,3 +196,25 @@ def test_sampled_dp_refuses_a_seed_its_draws_cannot_take_before_any_run(bad):
     with pytest.raises(ValueError, match=rf"\[options.sample_dp\]: seed = {bad!r} must be an integer"):
         StudyConfig(hours=1.0, profiles=("winter",), planners=("sample_dp",),
                     options={"sample_dp": {"seed": bad}})
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "forecast.py time_key is the CRC-32 of the time's bytes, a 32-bit hash: distinct instants "
+    "can share a key and so the draws (sample_forecast, NoisyTruthForecaster, instant_seed); an "
+    "injective key changes the documented noisy-truth figures"))
+def test_distinct_planning_instants_never_share_draws():
+    from mcttool.planning.forecast import instant_seed, time_key
+
+    a, b = 40887523.539, 115156344.373                           # found by a birthday search
+    assert time_key(a) != time_key(b)
+    assert instant_seed(0, a) != instant_seed(0, b)
+
+
+def test_planning_grids_have_distinct_time_keys():
+    # What time_key's docstring states: no two whole-minute times in 56 days, nor whole-hour
+    # times in ten years, share a key (the planners' instants lie on such grids).
+    from mcttool.planning.forecast import time_key
+
+    for step, days in ((60.0, 56), (3600.0, 3650)):
+        t = np.arange(0.0, days * 86400.0, step)
+        assert len({time_key(x) for x in t}) == t.size, (step, days)
