@@ -257,8 +257,7 @@ class NoisyTruthForecaster:
         truth = self.field.mean_speed(times_in, z, self.smooth_s, centred=True)
         truth[0] = self.field.mean_speed(times_in[:1], z, self.smooth_s, centred=False)[0]
         scale = self.noise_fraction * np.sqrt(np.maximum(times - t0_s, 0.0) / self.t_ref_s)
-        key = zlib.crc32(np.float64(round(float(t0_s), 3)).tobytes())
-        rng = np.random.default_rng([self.seed, key])
+        rng = np.random.default_rng([self.seed, time_key(t0_s)])
         dz = z[:, None] - z[None, :]
         corr = np.exp(-0.5 * (dz / self.depth_corr_m) ** 2) + 1e-9 * np.eye(z.size)
         eps = np.linalg.cholesky(corr) @ rng.standard_normal(z.size)
@@ -289,6 +288,12 @@ class CachedForecaster:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[key] = hit
         return hit
+
+
+#: Third word of the seed of :func:`sample_forecast`'s draws. A noisy-truth forecast draws its
+#: error from ``[seed, time_key(t0)]``; the planner's draws from the same seed at the same
+#: instant must not repeat it (the first draw would be the truth pushed twice the error away).
+SAMPLE_DRAWS_WORD = 1
 
 
 def time_key(t_s: float) -> int:
@@ -328,7 +333,8 @@ def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: 
         Number of draws, >= 1.
     seed : int
         Seed; the draws depend on (seed, first time) only, so the same question gets the same
-        answer whatever was asked before.
+        answer whatever was asked before, and never repeat a noisy-truth forecast's error drawn
+        with the same seed at the same time (:data:`SAMPLE_DRAWS_WORD`).
     depth_corr_m : float
         Correlation length in depth, m.
 
@@ -344,6 +350,6 @@ def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: 
     z = np.asarray(depths, dtype=float)
     dz = z[:, None] - z[None, :]
     corr = np.exp(-0.5 * (dz / depth_corr_m) ** 2) + 1e-9 * np.eye(z.size)
-    rng = np.random.default_rng([int(seed), time_key(np.min(times_s))])
+    rng = np.random.default_rng([int(seed), time_key(np.min(times_s)), SAMPLE_DRAWS_WORD])
     eps = rng.standard_normal((int(n), z.size)) @ np.linalg.cholesky(corr).T
     return np.maximum(mean[None] + std[None] * eps[:, None, :], 0.0)

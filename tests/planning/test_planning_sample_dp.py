@@ -153,13 +153,6 @@ def test_instant_seeds_differ_for_every_seed_and_time_pair():
     assert all(0 <= s < 2**32 for s in seeds)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "NoisyTruthForecaster.forecast (forecast.py, default_rng([seed, key(t0)])) and "
-    "sample_forecast (default_rng([seed, time_key(t0)])) seed one generator alike: with the "
-    "same seed (plan evaluate gives both the model's seed; a study's default seed 0 and "
-    "sample_dp's default 0) the first of sample_dp's draws is the forecast's own error again, "
-    "the truth pushed twice the error away. Separating them changes the documented noisy-truth "
-    "sample_dp figures (performance.md), so it is left to a rerun"))
 def test_sampled_dp_draws_do_not_repeat_the_noisy_truth_forecast_error():
     from mcttool.planning.forecast import NoisyTruthForecaster
 
