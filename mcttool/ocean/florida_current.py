@@ -19,7 +19,7 @@ Parts (along-stream ``u``, cross-stream ``v``):
   January) and a continuum with spectral slope −1.5 from weeks to seasons (Beal et al. 2008;
   Lee et al. 1985). The annual cycle reaches the mooring as the seasonal baroclinic mode below,
   the summer-minus-winter difference Beal et al. measured across the section; scaling the jet
-  by ``T_a`` as well would count it twice (0.36 m/s at the surface, zero near 220 m).
+  by ``T_a`` as well would count it twice (over 0.3 m/s at the surface, zero below 200 m).
   ``V(z)`` is solved so that the time-mean speed at the mooring is the climatological profile
   :func:`mean_profile` (1.70 m/s at the surface at 79.8° W, Beal et al.). A moving core turns
   the path: the streamline angle ``-(dx_c/dt) / c`` (meanders carried north at the eddies'
@@ -106,8 +106,8 @@ PARAMETERS: dict[str, tuple[float, str, str]] = {
     "annual_max_day": (197.7, "day of year", "Beal et al. 2008: max May–July, min January; "
                        "choice within those: a sinusoid cannot centre both windows (16 June "
                        "and 16 January are 214 days apart), so its maximum (16 July, 1-based "
-                       "day 197.7) sits mid-way in the days that put both in theirs, and its "
-                       "minimum falls on 15 January"),
+                       "day 197.7) lies near the middle (day 198.2) of the days that put both "
+                       "in theirs (183.4-213), and its minimum falls on 15 January"),
     "core_speed_surface": (1.70, "m/s", "Beal et al. 2008, climatological core at 79.8° W"),
     "speed_50m": (1.60, "m/s", "fact sheet §9.5, site mean flow / design speed at 50 m"),
     "deep_speed": (0.20, "m/s", "choice; P2's week spans 0.2–2 m/s over 0–350 m (§9.5)"),
