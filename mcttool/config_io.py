@@ -116,6 +116,13 @@ def is_finite_number(value) -> bool:
             and math.isfinite(value))
 
 
+def is_seed(value) -> bool:
+    """``value`` is a seed numpy's ``SeedSequence`` takes: an integer >= 0 (numpy's included),
+    not a bool (which is an int to Python) or a float (which would be truncated)."""
+    return (isinstance(value, numbers.Integral) and not isinstance(value, bool)
+            and value >= 0)
+
+
 def check_value(value, annotation: str, label: str):
     """``value`` coerced to the type ``annotation`` names (see :func:`check_types`)."""
     kind = annotation.replace(" ", "")

@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcttool.config_io import is_seed
+
 __all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "ADCP_ERRORS", "STREAMS",
            "stream_rng"]
 
@@ -65,6 +67,6 @@ def stream_rng(seed: int, stream: int) -> np.random.Generator:
     if stream not in STREAMS.values():
         raise ValueError(f"random stream {stream!r} is not one of {sorted(STREAMS.values())} "
                          f"({', '.join(STREAMS)})")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_seed(seed):
         raise ValueError(f"seed {seed!r} must be an integer >= 0")
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(stream),)))

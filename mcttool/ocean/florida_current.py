@@ -20,8 +20,10 @@ Parts (along-stream ``u``, cross-stream ``v``):
   Lee et al. 1985). The annual cycle reaches the mooring as the seasonal baroclinic mode below,
   the summer-minus-winter difference Beal et al. measured across the section; scaling the jet
   by ``T_a`` as well would count it twice (over 0.3 m/s at the surface, zero below 200 m).
-  ``V(z)`` is solved so that the time-mean speed at the mooring is the climatological profile
-  :func:`mean_profile` (1.70 m/s at the surface at 79.8° W, Beal et al.). A moving core turns
+  ``V(z)`` is solved so that the time mean of the jet and the eddies at the mooring is the
+  climatological profile :func:`mean_profile` (1.70 m/s at the surface at 79.8° W, Beal et
+  al.); the deep events below mid-depth are not compensated, so the record's mean there is
+  lower by theirs. A moving core turns
   the path: the streamline angle ``-(dx_c/dt) / c`` (meanders carried north at the eddies'
   speed ``c``) gives ``v``.
 * **Frontal eddies**: cyclonic elliptic Gaussian vortices (10 km east–west, 2.5× longer

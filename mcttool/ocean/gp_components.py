@@ -534,6 +534,13 @@ def _component_field(field: CurrentField, name: str, offset: float, scale: float
     return CurrentField.from_arrays(field.times, field.depths, y, attrs=field.ds.attrs)
 
 
+def component_seed(seed: int, i: int) -> int:
+    """The seed of component ``i``'s posterior draws under ``seed``: the first word of
+    ``SeedSequence([seed, i])``, distinct for every pair (``seed + i`` gave the north draws of
+    seed 0 the east draws of seed 1)."""
+    return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1)[0])
+
+
 class ComponentGP:
     """One :class:`SpatioTemporalGP` per velocity component, combined into speed and direction.
 
@@ -630,7 +637,9 @@ class ComponentGP:
         """``n`` posterior draws of the speed from ``t0_s``.
 
         One joint draw of each component (:meth:`SpatioTemporalGP.sample_fields`, Matheron's
-        rule; seeds ``seed`` and ``seed + 1``), combined as ``sqrt(east^2 + north^2)``. The
+        rule; each component's seed the first word of ``SeedSequence([seed, i])``, so that no two
+        seeds share a component's draws, as ``seed`` and ``seed + 1`` would: the north draws of
+        seed 0 were the east draws of seed 1), combined as ``sqrt(east^2 + north^2)``. The
         components are independent in this model, so these are exact draws of its speed
         (measurement noise and turbulence excluded).
 
@@ -650,7 +659,7 @@ class ComponentGP:
         for i, name in enumerate(COMPONENTS):
             offset, scale = self.maps[name]
             obs = self._observed_component(observed, name)
-            y = self.gps[name].sample_fields(t0_s, horizon_s, depths, n, int(seed) + i,
+            y = self.gps[name].sample_fields(t0_s, horizon_s, depths, n, component_seed(seed, i),
                                              dt_s=dt_s, observed=obs,
                                              allow_other_field=allow_other_field)
             parts.append(y / scale + offset)

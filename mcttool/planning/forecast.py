@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mcttool.config_io import is_finite_number
+from mcttool.config_io import is_finite_number, is_seed
 from mcttool.planning.problem import SpeedField
 
 
@@ -229,7 +229,7 @@ class NoisyTruthForecaster:
 
     def __init__(self, speed_field: SpeedField, noise_fraction: float = 0.05, seed: int = 0,
                  t_ref_s: float = 3600.0, depth_corr_m: float = 50.0, smooth_s: float = 3600.0):
-        self.check_values(noise_fraction=noise_fraction, t_ref_s=t_ref_s,
+        self.check_values(noise_fraction=noise_fraction, seed=seed, t_ref_s=t_ref_s,
                           depth_corr_m=depth_corr_m, smooth_s=smooth_s)
         self.depth_corr_m = float(depth_corr_m)
         self.smooth_s = float(smooth_s)
@@ -245,6 +245,8 @@ class NoisyTruthForecaster:
         """Raise ValueError for an option the constructor refuses (before any run)."""
         if not (is_finite_number(noise_fraction) and 0 <= noise_fraction < 1):
             raise ValueError(f"noise_fraction = {noise_fraction!r} must be in [0, 1)")
+        if not is_seed(seed):
+            raise ValueError(f"seed = {seed!r} must be an integer >= 0")
         _check_positive("t_ref_s", t_ref_s, "s")
         _check_positive("depth_corr_m", depth_corr_m, "m")
         _check_positive("smooth_s", smooth_s, "s")

@@ -23,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mcttool.config_io import is_finite_number
+from mcttool.config_io import is_finite_number, is_seed
 from mcttool.planning.forecast import forecast_on, instant_seed, sample_forecast
 from mcttool.planning.problem import (
     ACTION_SIGN,
@@ -403,7 +403,7 @@ class SampledDPPlanner:
             raise ValueError(f"n_samples = {n_samples!r} must be an integer >= 1")
         # numpy's SeedSequence, which the draws are seeded from, refuses a negative entropy; say
         # so before a run rather than at its first planning instant
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        if not is_seed(seed):
             raise ValueError(f"seed = {seed!r} must be an integer >= 0")
         if sampler not in SAMPLERS:
             raise ValueError(f"sampler = {sampler!r} is not one of {SAMPLERS}")

@@ -43,6 +43,7 @@ from math import factorial, pi
 
 import numpy as np
 
+from mcttool.config_io import is_seed
 from mcttool.random_streams import WAVE_PHASES, stream_rng
 
 #: Pierson-Moskowitz constants of fact sheet §9.3: S = ALPHA g^2 w^-5 exp(-BETA / (H_s^2 w^4)).
@@ -149,7 +150,7 @@ class SeaState:
         if not (self.s >= 1 and float(self.s).is_integer()):
             raise ValueError(f"spreading exponent s = {self.s} must be an integer >= 1")
         seed = self.seed
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        if not is_seed(seed):
             raise ValueError(f"wave phase seed {seed!r} must be an integer >= 0")
 
     @property

@@ -171,3 +171,12 @@ def test_component_gp_refuses_another_record_unless_allowed():
     own_draws = gp.sample_speeds(t0, horizon, field.depths, 3, seed=0, observed=field)
     assert draws.shape == own_draws.shape == (3, fc.times_s.size, field.depths.size)
     assert np.max(np.abs(draws - own_draws)) > 0.1
+
+
+def test_component_seeds_differ_for_every_seed_and_component():
+    # seed + i gave component 1 (north) of seed 0 the draws of component 0 (east) of seed 1
+    from mcttool.ocean.gp_components import component_seed
+
+    seeds = {(s, i): component_seed(s, i) for s in range(50) for i in range(2)}
+    assert len(set(seeds.values())) == len(seeds)
+    assert component_seed(0, 1) == component_seed(0, 1)

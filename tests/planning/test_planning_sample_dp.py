@@ -211,3 +211,18 @@ def test_planning_grids_have_distinct_time_keys():
     for step, days in ((60.0, 56), (3600.0, 3650)):
         t = np.arange(0.0, days * 86400.0, step)
         assert len({time_key(x) for x in t}) == t.size, (step, days)
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "0"])
+def test_noisy_truth_refuses_a_seed_its_errors_cannot_take(bad):
+    # check_values took the seed but did not check it: a negative one failed in numpy at the
+    # first forecast, a float was truncated
+    from mcttool.planning.forecast import NoisyTruthForecaster
+
+    with pytest.raises(ValueError, match=f"seed = {bad!r} must be an integer >= 0"):
+        NoisyTruthForecaster.check_values(seed=bad)
+    t = np.arange(0.0, 86400.0 + 1, 600.0)
+    field = SpeedField(t, S.depths, np.full((t.size, S.depths.size), 1.5))
+    with pytest.raises(ValueError, match=f"seed = {bad!r} must be an integer >= 0"):
+        NoisyTruthForecaster(field, 0.05, seed=bad)
+    NoisyTruthForecaster(field, 0.05, seed=np.int64(3))          # numpy's integers are seeds
