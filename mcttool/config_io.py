@@ -116,11 +116,16 @@ def is_finite_number(value) -> bool:
             and math.isfinite(value))
 
 
-def is_seed(value) -> bool:
-    """``value`` is a seed numpy's ``SeedSequence`` takes: an integer >= 0 (numpy's included),
-    not a bool (which is an int to Python) or a float (which would be truncated)."""
+def is_integer_at_least(value, minimum: int) -> bool:
+    """``value`` is an integer >= ``minimum`` (numpy's included), not a bool (which is an int to
+    Python) or a float (which would be truncated). What a count or an index option may take."""
     return (isinstance(value, numbers.Integral) and not isinstance(value, bool)
-            and value >= 0)
+            and value >= minimum)
+
+
+def is_seed(value) -> bool:
+    """``value`` is a seed numpy's ``SeedSequence`` takes: an integer >= 0."""
+    return is_integer_at_least(value, 0)
 
 
 def check_value(value, annotation: str, label: str):

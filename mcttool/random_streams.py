@@ -37,7 +37,7 @@ import numpy as np
 from mcttool.config_io import is_seed
 
 __all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "ADCP_ERRORS", "STREAMS",
-           "stream_rng"]
+           "stream_rng", "derived_seed"]
 
 SENSOR_NOISE = 0
 HS_SERIES = 1
@@ -70,3 +70,10 @@ def stream_rng(seed: int, stream: int) -> np.random.Generator:
     if not is_seed(seed):
         raise ValueError(f"seed {seed!r} must be an integer >= 0")
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(stream),)))
+
+
+def derived_seed(*words: int) -> int:
+    """One 32-bit integer seed from several (a seed and a key: a time, a component), for a
+    sampler that takes an ``int``: the first word of ``SeedSequence(words)``. Distinct word
+    lists give unrelated seeds, where a sum (``seed + key``) would give one pair another's."""
+    return int(np.random.SeedSequence([int(w) for w in words]).generate_state(1)[0])

@@ -103,6 +103,7 @@ import numpy as np
 
 from mcttool.ocean.field import CurrentField
 from mcttool.ocean.gp import GPSettings, SpatioTemporalGP, gp_from_dict, gp_to_dict
+from mcttool.random_streams import derived_seed
 
 COMPONENTS = ("east", "north")
 # A component's training range is mapped onto at most [1, 2] m/s (scale min(1, 1 / range)),
@@ -535,10 +536,10 @@ def _component_field(field: CurrentField, name: str, offset: float, scale: float
 
 
 def component_seed(seed: int, i: int) -> int:
-    """The seed of component ``i``'s posterior draws under ``seed``: the first word of
-    ``SeedSequence([seed, i])``, distinct for every pair (``seed + i`` gave the north draws of
-    seed 0 the east draws of seed 1)."""
-    return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1)[0])
+    """The seed of component ``i``'s posterior draws under ``seed``:
+    :func:`~mcttool.random_streams.derived_seed` of the two, distinct for every pair (``seed +
+    i`` gave the north draws of seed 0 the east draws of seed 1)."""
+    return derived_seed(seed, i)
 
 
 class ComponentGP:
@@ -637,9 +638,8 @@ class ComponentGP:
         """``n`` posterior draws of the speed from ``t0_s``.
 
         One joint draw of each component (:meth:`SpatioTemporalGP.sample_fields`, Matheron's
-        rule; each component's seed the first word of ``SeedSequence([seed, i])``, so that no two
-        seeds share a component's draws, as ``seed`` and ``seed + 1`` would: the north draws of
-        seed 0 were the east draws of seed 1), combined as ``sqrt(east^2 + north^2)``. The
+        rule; component ``i`` seeded by :func:`component_seed`, so that no two seeds share a
+        component's draws), combined as ``sqrt(east^2 + north^2)``. The
         components are independent in this model, so these are exact draws of its speed
         (measurement noise and turbulence excluded).
 

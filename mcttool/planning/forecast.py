@@ -23,6 +23,7 @@ import numpy as np
 
 from mcttool.config_io import is_finite_number, is_seed
 from mcttool.planning.problem import SpeedField
+from mcttool.random_streams import derived_seed
 
 
 @dataclass(frozen=True)
@@ -312,8 +313,9 @@ def time_key(t_s: float) -> int:
 
 def instant_seed(seed: int, t_s: float) -> int:
     """One integer seed for the draws of planning instant ``t_s`` (s) under ``seed``, for a
-    sampler that takes an ``int``: the first word of ``SeedSequence([seed, time_key(t_s)])``."""
-    return int(np.random.SeedSequence([int(seed), time_key(t_s)]).generate_state(1)[0])
+    sampler that takes an ``int``: :func:`~mcttool.random_streams.derived_seed` of ``seed`` and
+    ``time_key(t_s)``."""
+    return derived_seed(seed, time_key(t_s))
 
 
 def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: float = 50.0) -> np.ndarray:

@@ -23,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mcttool.config_io import is_finite_number, is_seed
+from mcttool.config_io import is_finite_number, is_integer_at_least, is_seed
 from mcttool.planning.forecast import forecast_on, instant_seed, sample_forecast
 from mcttool.planning.problem import (
     ACTION_SIGN,
@@ -192,8 +192,7 @@ def expected_transition_energy(samples: np.ndarray, power: NetPowerModel, settin
 
 def _check_horizon(horizon_steps) -> None:
     """A receding horizon given as an option: None (the settings') or an integer >= 1."""
-    if horizon_steps is not None and (isinstance(horizon_steps, bool) or not isinstance(
-            horizon_steps, (int, np.integer)) or horizon_steps < 1):
+    if horizon_steps is not None and not is_integer_at_least(horizon_steps, 1):
         raise ValueError(f"horizon_steps = {horizon_steps!r} must be an integer >= 1 (or absent: "
                          "the planning settings' horizon)")
 
@@ -398,8 +397,7 @@ class SampledDPPlanner:
                      name: str = "sample_dp") -> None:
         """Raise ValueError for an option the constructor refuses (before any run)."""
         _check_horizon(horizon_steps)
-        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
-                or n_samples < 1:
+        if not is_integer_at_least(n_samples, 1):
             raise ValueError(f"n_samples = {n_samples!r} must be an integer >= 1")
         # numpy's SeedSequence, which the draws are seeded from, refuses a negative entropy; say
         # so before a run rather than at its first planning instant

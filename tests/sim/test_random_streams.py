@@ -149,3 +149,12 @@ def test_the_streams_bound_where_the_docstring_says():
             assert not np.array_equal(a, np.random.default_rng([seed, stream]).random(4))
     big = 2**100
     assert np.array_equal(stream_rng(big, 2).random(4), np.random.default_rng([big, 2]).random(4))
+
+
+def test_derived_seeds_are_the_seed_sequence_word_and_never_a_sum():
+    from mcttool.random_streams import derived_seed
+
+    assert derived_seed(3, 7) == int(np.random.SeedSequence([3, 7]).generate_state(1)[0])
+    # a sum would make (0, 1) and (1, 0) one seed
+    assert derived_seed(0, 1) != derived_seed(1, 0)
+    assert 0 <= derived_seed(2**40, 5) < 2**32
