@@ -101,9 +101,14 @@ class ScheduleReference:
 class PlannerReference:
     """The depth a planner chose, re-planned every T_p (paper Fig. 2, online phase).
 
-    At each planning instant the planner receives the estimated depth snapped to its grid (the
-    tracking error goes back to the planner) and the forecaster's forecast conditioned on the
-    data so far, and returns the target depth of the next step; the controller tracks it.
+    At each planning instant the planner receives the depth the turbine is at on its grid and
+    the forecaster's forecast conditioned on the data so far, and returns the target depth of
+    the next step; the controller tracks it. The turbine is at its previous target while the
+    estimated depth is less than half an action (``dz_m / 2``) from it: the sub-10-minute
+    swings about a held depth are not a move, and snapping them to the nearest grid depth
+    would have a planner that holds 50 m on a 5 m grid with 10 m actions rise from 55 to 45.
+    Beyond that the estimate snapped to the grid is passed on (a tracking error, the floor or
+    the supervisor goes back to the planner).
 
     Parameters
     ----------
@@ -161,7 +166,7 @@ class PlannerReference:
         from mcttool.planning.env import request_forecast
 
         grid = self.planning.depths
-        from_depth = float(grid[np.argmin(np.abs(grid - depth_m))])   # nearest grid depth
+        from_depth = self._from_depth(grid, depth_m)
         raw = request_forecast(self.forecaster, t, self.planning)
         fc = self._checked_forecast(raw, t)
         # the planner gets the forecaster's own object (a user's may carry more than the four
@@ -184,6 +189,15 @@ class PlannerReference:
         r["plan_forecast_time"].append(float(fc.times_s[0]))
         r["plan_forecast_mean"].append(np.interp(grid, fc.depths, fc.mean[0]))
         r["plan_forecast_std"].append(np.interp(grid, fc.depths, fc.std[0]))
+
+    def _from_depth(self, grid: np.ndarray, depth_m: float) -> float:
+        """The grid depth the turbine is at: its previous target while ``depth_m`` is less
+        than ``dz_m / 2`` from it (and the target is on the grid), else the nearest."""
+        prev = self.target
+        if (abs(depth_m - prev) < 0.5 * self.planning.dz_m
+                and np.min(np.abs(grid - prev)) < 1e-9):
+            return float(prev)
+        return float(grid[np.argmin(np.abs(grid - depth_m))])
 
     def _checked_forecast(self, fc, t: float):
         """The forecast as a validated :class:`~mcttool.planning.forecast.Forecast` covering the

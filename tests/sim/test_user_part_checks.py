@@ -168,6 +168,21 @@ def test_a_step_is_counted_from_the_depth_the_planner_was_given(settings):
     assert deep.record()["plan_target_m"][1].tolist() == [60.0, 60.0, 50.0]
 
 
+def test_a_swing_about_the_held_depth_is_not_a_move(settings):
+    """Less than half an action (5 m) from its target the turbine is at it: the fixed 50 m
+    planner holds 50 m through a swing to 53 or 46 m instead of rising from a snapped 55 m to
+    45 m; 6 m away it is planned from where it is (55 m, one action up to 45 m)."""
+    from mcttool.planning.planners import FixedDepthPlanner
+
+    ref = PlannerReference(FixedDepthPlanner(50.0, settings), FlatForecaster(), settings, 1,
+                           50.0, names=("fixed_50m", "my_fc"))
+    for k, depth in enumerate((53.0, 46.0, 54.9, 56.0)):
+        ref.update(k, 86400.0 + 3600.0 * k, depth)
+    rec = ref.record()
+    assert rec["plan_from_m"][1].tolist() == [50.0, 50.0, 50.0, 55.0]
+    assert rec["plan_target_m"][1].tolist() == [50.0, 50.0, 50.0, 45.0]
+
+
 def test_a_good_plan_is_kept(settings):
     ref = _plan_once(HoldPlanner(depth=55.0), FlatForecaster(), settings)
     assert ref.now(86400.0) == 55.0
