@@ -19,6 +19,8 @@ WAVE_PHASES   2   a sea state's component phases (:class:`mcttool.plant.environm
 TURBULENCE    3   the turbulence's phases (:class:`mcttool.sim.environment.Turbulence`)
 ADCP_ERRORS   4   a synthetic ADCP record's instrument errors
                   (:func:`mcttool.ocean.synthetic_adcp.synthetic_adcp_dataset`)
+ENSEMBLE_TB   5   the phases of the turbulence a field's 10-minute ensembles would hold, in a
+                  steady current (:func:`mcttool.sim.environment.ensemble_turbulence`)
 ============  ==  =============================================================================
 
 A child's entropy is its seed's 32-bit words, padded with zeros to four (128 bits), followed
@@ -36,17 +38,19 @@ import numpy as np
 
 from mcttool.config_io import is_seed
 
-__all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "ADCP_ERRORS", "STREAMS",
-           "stream_rng", "derived_seed"]
+__all__ = ["SENSOR_NOISE", "HS_SERIES", "WAVE_PHASES", "TURBULENCE", "ADCP_ERRORS",
+           "ENSEMBLE_TURBULENCE", "STREAMS", "stream_rng", "derived_seed"]
 
 SENSOR_NOISE = 0
 HS_SERIES = 1
 WAVE_PHASES = 2
 TURBULENCE = 3
 ADCP_ERRORS = 4
+ENSEMBLE_TURBULENCE = 5
 #: Every stream by name (the table of the module docstring).
 STREAMS = {"sensor_noise": SENSOR_NOISE, "hs_series": HS_SERIES, "wave_phases": WAVE_PHASES,
-           "turbulence": TURBULENCE, "adcp_errors": ADCP_ERRORS}
+           "turbulence": TURBULENCE, "adcp_errors": ADCP_ERRORS,
+           "ensemble_turbulence": ENSEMBLE_TURBULENCE}
 
 
 def stream_rng(seed: int, stream: int) -> np.random.Generator:

@@ -93,9 +93,13 @@ static int all_finite(const double *v, int n) {
 /* ---- ocean environment: current profile + linear directional waves ---------------------- */
 /* The environment is one flat array, written by mcttool.plant.environment (pack()):
  *   [0] nz  [1] nf  [2] nd  [3] h  [4] waves on the cable nodes (0/1)  [5] accelerations (0/1)
+ *   [6] turbulence at the hull's load points (0/1)
  *   [ENV_HDR ..]  depth[nz] vN[nz] vE[nz] vD[nz]      profile table, depth increasing (m, m/s)
  *   then per frequency i: k, omega, q = exp(-2 k h), sum_j a_ij       (1/m, rad/s, 1, m/s)
  *   then per component (i, j), frequency-major: a, cos(theta), sin(theta), phase
+ *   then, if [6], the turbulence (NED, m/s) added at the rotor, at the main body's stations and
+ *   at the chamber's stations: 3 x 3 values (fact sheet §9.2: the rotor sees its disc, the body
+ *   the rotor-centre point, the chamber its own point; the cable nodes see the current only)
  * a = A g k / (omega (1 + q)), so that with E = exp(-k Z) (Z the depth, clamped to [0, h])
  *   cosh k(h-Z) / cosh kh * A g k / omega = a (E + q / E),   sinh k(h-Z) / cosh kh * ... = a (E - q / E);
  * with psi = k (X cos theta + Y sin theta) - omega t + phase (surface elevation A sin psi):
@@ -183,6 +187,7 @@ typedef struct {
     int nz, nf, nd, on_cable, accel;
     double h;
     const double *z, *vn, *ve, *vd, *fr, *cp;
+    const double *tp;           /* turbulence at the rotor, main body, chamber (or NULL) */
 } env_t;
 
 static void env_unpack(const double *env, env_t *E) {
@@ -190,6 +195,7 @@ static void env_unpack(const double *env, env_t *E) {
     E->h = env[3]; E->on_cable = env[4] != 0.0; E->accel = env[5] != 0.0;
     E->z = env + ENV_HDR; E->vn = E->z + E->nz; E->ve = E->vn + E->nz; E->vd = E->ve + E->nz;
     E->fr = E->vd + E->nz; E->cp = E->fr + 4 * E->nf;
+    E->tp = env[6] != 0.0 ? E->cp + 4 * E->nf * E->nd : NULL;
 }
 
 /* Current (NED) at depth Z and its vertical gradient (zero outside the table). */
@@ -363,6 +369,11 @@ static void profile_part(const env_t *E, const double *P, const double *wv, doub
     int k0 = cable_only ? LP_CABLE : 0;
     for (int k = k0; k < NLP; ++k) profile_at(E, P[3 * k + 2], w + 3 * k, k == 0 ? w + W_GRAD : NULL);
     if (!cable_only) for (int k = W_ACC; k < NW; ++k) w[k] = 0.0;
+    if (!cable_only && E->tp)
+        for (int k = 0; k < LP_CABLE; ++k) {
+            const double *tb = E->tp + 3 * (k < LP_MAIN ? 0 : k < LP_VBC ? 1 : 2);
+            for (int c = 0; c < 3; ++c) w[3 * k + c] += tb[c];
+        }
     if (!wv) return;
     for (int k = 3 * k0; k < 3 * NLP; ++k) w[k] += wv[k];
     if (!cable_only) for (int k = W_GRAD; k < NW; ++k) w[k] += wv[k];

@@ -15,7 +15,7 @@ OUT_FILES = ("results.nc", "summary.json", "depth.png", "euler.png", "inputs.png
 #: which would ignore them.
 _SEA_STATE_OPTIONS = (("--sea", "sea"), ("--hs", "hs"), ("--wave-dir", "wave_dir"),
                       ("--no-supervisor", "no_supervisor"), ("--turbulence", "turbulence"),
-                      ("--depth", "depth"))
+                      ("--depth", "depth"), ("--current", "current"))
 #: The depth the sea-state scenario holds without --depth, m (the design depth).
 SEA_STATE_DEPTH_M = 50.0
 #: The controller of ``track`` without --controller (the paper's Kalman + MPC).
@@ -42,10 +42,15 @@ def register(subparsers) -> None:
                         "(default: the record's for that H_s)")
     p.add_argument("--depth", type=float, default=None,
                    help=f"sea-state: depth held, m (default {SEA_STATE_DEPTH_M:g})")
+    p.add_argument("--current", type=float, default=None,
+                   help="sea-state: uniform current speed, m/s, in (0, 4] (default the design "
+                        "1.6 m/s; the controller is trimmed there)")
     p.add_argument("--response-table", action="store_true",
-                   help="run the sea-state scenario over the H_s x depth grid of "
+                   help="run the sea-state scenario over the H_s x depth x current grid of "
                         "mcttool.sim.response and write the response table (JSON) to --out "
                         "(the shipped one is mcttool/data/response_table.json)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="--response-table: runs at once (> 1: a local Dask cluster), >= 1")
     p.add_argument("--turbulence", type=float, default=None, metavar="TI",
                    help="sea-state and --response-table: add the sub-10-minute turbulence of "
                         "total intensity TI in [0, 1] at the turbine (the study's default level "
@@ -76,9 +81,12 @@ def register(subparsers) -> None:
 
 
 def _run(args) -> int:
-    from mcttool.sim.scenarios import SCENARIO_NAMES, perturbed_params, run_scenario
+    from mcttool.sim.scenarios import (DESIGN_CURRENT, SCENARIO_NAMES, perturbed_params,
+                                       run_scenario)
 
     check_seed("--seed", args.seed)
+    if args.jobs != 1 and not args.response_table:
+        raise InputError(f"--jobs {args.jobs} applies to --response-table (a scenario is one run)")
     _check_controller(args)
     if args.response_table:
         return _response_table(args)
@@ -87,7 +95,7 @@ def _run(args) -> int:
     if args.scenario not in SCENARIO_NAMES:
         raise ValueError(f"scenario {args.scenario!r} is not one of {', '.join(SCENARIO_NAMES)}")
     if args.duration is not None:
-        check_range("--duration", args.duration, 200.0, 20000.0, "s")
+        check_range("--duration", args.duration, 200.0, 86400.0, "s")
     if args.out:
         check_free_dir(args.out, OUT_FILES, force=args.force)
     _check_turbulence(args.turbulence)
@@ -111,7 +119,9 @@ def _run(args) -> int:
                                     else args.depth, duration_s=args.duration,
                                     seed=args.seed, params=params,
                                     supervisor=not args.no_supervisor,
-                                    turbulence_ti=args.turbulence, progress=progress)
+                                    turbulence_ti=args.turbulence, progress=progress,
+                                    speed_m_s=DESIGN_CURRENT if args.current is None
+                                    else args.current)
     else:
         from mcttool import registry
 
@@ -147,21 +157,24 @@ def _response_table(args) -> int:
 
     given = [o for o, v in (("--scenario", args.scenario), ("--sea", args.sea), ("--hs", args.hs),
                             ("--wave-dir", args.wave_dir), ("--depth", args.depth),
+                            ("--current", args.current),
                             ("--perturb", args.perturb), ("--params", args.params),
                             ("--physics", None if args.physics == "as_coded" else args.physics),
                             ("--no-supervisor", args.no_supervisor or None)) if v is not None]
     if given:   # they would be ignored: the table runs its own grid on the shipped turbine
-        raise InputError(f"{', '.join(given)}: --response-table runs its own H_s x depth grid "
-                         "on the shipped turbine (mcttool.sim.response); it takes --turbulence, "
-                         "--duration, --seed, --out and --force")
+        raise InputError(f"{', '.join(given)}: --response-table runs its own H_s x depth x "
+                         "current grid on the shipped turbine (mcttool.sim.response); it takes "
+                         "--turbulence, --duration, --seed, --out and --force")
     if not args.out:
         raise ValueError("--response-table needs --out FILE (a .json path)")
     check_new_file(args.out, force=args.force)
     if args.duration is not None:
         check_range("--duration", args.duration, 200.0, 86400.0, "s")
+    if not args.jobs >= 1:
+        raise InputError(f"--jobs {args.jobs} is outside [1, inf)")
     _check_turbulence(args.turbulence)
     table = make_response_table(duration_s=args.duration, seed=args.seed,
-                                turbulence_ti=args.turbulence,
+                                turbulence_ti=args.turbulence, jobs=args.jobs,
                                 progress=lambda m: print(m, file=sys.stderr, flush=True))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -212,6 +225,8 @@ def _check_sea_state_options(args) -> None:
             raise InputError(f"--wave-dir {args.wave_dir:g} deg applies with --hs; a named "
                              "--sea has its own direction")
         check_range("--wave-dir", args.wave_dir, 0.0, 360.0, "deg", high_open=True)
+    if args.current is not None:
+        check_range("--current", args.current, 0.0, 4.0, "m/s", low_open=True)
 
 
 def _check_turbulence(ti) -> None:

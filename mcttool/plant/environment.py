@@ -8,7 +8,8 @@
 :class:`ProfileEnvironment` is a table of the current over depth (speed, direction and an
 optional turbulence vector per depth); the compiled driver interpolates it, per NED component,
 at the depth of every load point (rotor, hull and chamber drag stations, cable nodes) at every
-integrator stage, and adds the wave kinematics of a :class:`SeaState` there. The 3-vector
+integrator stage, adds the wave kinematics of a :class:`SeaState` there and, if given, the
+turbulence of the rotor, the main body and the chamber at their load points. The 3-vector
 ``e = [U_c, dU_dz, chi_c]`` of :mod:`mcttool.states` is the special case
 :meth:`ProfileEnvironment.linear`.
 
@@ -61,6 +62,8 @@ SPEED_MAX = 4.0
 MAX_DIRECTIONS = 64
 #: Header length of the packed environment (mcttool/_native/mct_driver.c, ENV_HDR).
 ENV_HDR = 8
+#: The rows of :attr:`ProfileEnvironment.point_turbulence`: the load points each applies to.
+POINT_TURBULENCE_ROWS = ("rotor", "main body", "chamber")
 
 
 def pm_spectrum(omega, hs: float, g: float = 9.81) -> np.ndarray:
@@ -296,6 +299,11 @@ class ProfileEnvironment:
     turbulence : array (nz, 3), optional
         NED velocity added at each depth, m/s (held over the step the environment is used for).
     sea : SeaState, optional
+    point_turbulence : array (3, 3), optional
+        NED velocity added at the hull's load points, m/s, one row each for the rotor, the main
+        body's drag stations and the chamber's (:data:`POINT_TURBULENCE_ROWS`); the cable nodes
+        get none (fact sheet §9.2 and §6: they see the current only). Unlike ``turbulence`` it
+        is not part of :attr:`velocity`, the profile.
     """
 
     depths: np.ndarray
@@ -303,6 +311,7 @@ class ProfileEnvironment:
     direction: np.ndarray
     turbulence: np.ndarray | None = None
     sea: SeaState | None = None
+    point_turbulence: np.ndarray | None = None
     velocity: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -335,6 +344,13 @@ class ProfileEnvironment:
             vel = vel + turb
         if self.sea is not None and not isinstance(self.sea, SeaState):
             raise ValueError(f"sea must be a SeaState, got {type(self.sea).__name__}")
+        if self.point_turbulence is not None:
+            tp = np.array(self.point_turbulence, dtype=float)
+            if tp.shape != (3, 3) or not np.isfinite(tp).all():
+                raise ValueError(f"point turbulence has shape {tp.shape}, expected (3, 3) finite "
+                                 "NED velocities (rotor, main body, chamber)")
+            tp.setflags(write=False)
+            object.__setattr__(self, "point_turbulence", tp)
         for name, val in (("depths", z), ("speed", speed), ("direction", direction),
                           ("velocity", vel)):
             val.setflags(write=False)
@@ -343,25 +359,28 @@ class ProfileEnvironment:
     # -----------------------------------------------------------------------------------------
     @classmethod
     def of_checked_depths(cls, depths: np.ndarray, speed: np.ndarray, direction: np.ndarray,
-                          turbulence: np.ndarray | None = None, sea: SeaState | None = None):
+                          turbulence: np.ndarray | None = None, sea: SeaState | None = None,
+                          point_turbulence: np.ndarray | None = None):
         """The profile of a field's rows on its own (already checked) depth table.
 
         The closed loop makes one per sample from a field whose depths were checked when it
         was loaded; this skips the depth table's checks and the array conversions. ``depths``
         must be a float array that is strictly increasing and >= 0, ``speed`` and
         ``direction`` float arrays of its length. Speeds beyond +-``SPEED_MAX`` (or NaN), a
-        non-finite direction and turbulence or a sea state are left to the constructor, which
-        checks and names them.
+        non-finite direction, turbulence (table or points) or a sea state are left to the
+        constructor, which checks and names them.
         """
         n = depths.shape[0]
-        if (turbulence is not None or (sea is not None and not isinstance(sea, SeaState))
+        if (turbulence is not None or point_turbulence is not None
+                or (sea is not None and not isinstance(sea, SeaState))
                 or speed.shape != (n,) or direction.shape != (n,)
                 or not np.abs(speed).max() <= SPEED_MAX or not np.isfinite(direction).all()):
-            return cls(depths, speed, direction, turbulence, sea)
+            return cls(depths, speed, direction, turbulence, sea, point_turbulence)
         vel = _horizontal_velocity(speed, direction)
         env = object.__new__(cls)
         for name, val in (("depths", depths), ("speed", speed), ("direction", direction),
-                          ("velocity", vel), ("turbulence", None), ("sea", sea)):
+                          ("velocity", vel), ("turbulence", None), ("sea", sea),
+                          ("point_turbulence", None)):
             if val is not None and name != "sea":
                 val.setflags(write=False)
             object.__setattr__(env, name, val)
@@ -369,16 +388,19 @@ class ProfileEnvironment:
 
     # -----------------------------------------------------------------------------------------
     @classmethod
-    def linear(cls, e, z: float, z_max: float = 325.0, sea: SeaState | None = None):
+    def linear(cls, e, z: float, z_max: float = 325.0, sea: SeaState | None = None,
+               point_turbulence: np.ndarray | None = None):
         """The linear profile of ``e = [U_c, dU_dz, chi_c]`` about the depth ``z`` (m), on the
         table ``[0, z_max]`` (exact: the driver interpolates linearly)."""
         U_c, dU_dz, chi = (float(v) for v in np.asarray(e, dtype=float).reshape(3))
         depths = np.array([0.0, z_max])
-        return cls(depths, U_c + dU_dz * (depths - z), chi, sea=sea)
+        return cls(depths, U_c + dU_dz * (depths - z), chi, sea=sea,
+                   point_turbulence=point_turbulence)
 
     def with_sea(self, sea: SeaState | None) -> "ProfileEnvironment":
-        """The same current with another sea state."""
-        return ProfileEnvironment(self.depths, self.speed, self.direction, self.turbulence, sea)
+        """The same current (and turbulence) with another sea state."""
+        return ProfileEnvironment(self.depths, self.speed, self.direction, self.turbulence, sea,
+                                  self.point_turbulence)
 
     def velocity_at(self, depth) -> np.ndarray:
         """Current (NED, m/s) at ``depth`` (m), interpolated as the driver does; shape (..., 3)."""
@@ -440,9 +462,12 @@ class ProfileEnvironment:
             waves = np.zeros(0)
         else:
             nf, nd, waves = _packed_waves(self.sea, float(g), float(h), bool(deep_water))
+        tp = self.point_turbulence
         hdr = np.zeros(ENV_HDR)
-        hdr[:6] = [z.size, nf, nd, h, float(waves_on_cable), float(accelerations)]
-        return np.concatenate([hdr, z, v[:, 0], v[:, 1], v[:, 2], waves])
+        hdr[:7] = [z.size, nf, nd, h, float(waves_on_cable), float(accelerations),
+                   float(tp is not None)]
+        tail = [] if tp is None else [tp.ravel()]
+        return np.concatenate([hdr, z, v[:, 0], v[:, 1], v[:, 2], waves, *tail])
 
 
 @lru_cache(maxsize=64)

@@ -31,6 +31,10 @@ RESIDUAL_TOL = 1e-9
 MAX_ITER = 60
 
 
+class TrimInfeasible(ValueError):
+    """No fill of the tanks in [0, 1] holds the depth asked for in that current."""
+
+
 @dataclass
 class TrimResult:
     """An equilibrium of the plant.
@@ -154,7 +158,7 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     if not sol.converged and depth is not None and fills_out:
         # too weak a current to pull the turbine down to the depth: Newton heads for fills
         # below 0 (more water than the tanks hold) and stalls there
-        raise ValueError(f"holding {depth:g} m at {current:g} m/s needs fills outside [0, 1]: "
+        raise TrimInfeasible(f"holding {depth:g} m at {current:g} m/s needs fills outside [0, 1]: "
                          f"the trim did not converge (residual {sol.residual:.3g}) and its "
                          f"last iterate has B_f = {u[0]:.4f}, B_a = {u[1]:.4f}")
     if not sol.converged:
@@ -162,8 +166,8 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
                            f"{sol.iterations} iterations at x = {np.round(xs, 5).tolist()}, "
                            f"u = {np.round(u, 5).tolist()}")
     if depth is not None and fills_out:
-        raise ValueError(f"holding {depth:g} m at {current:g} m/s needs fills "
-                         f"B_f = {u[0]:.4f}, B_a = {u[1]:.4f}, outside [0, 1]")
+        raise TrimInfeasible(f"holding {depth:g} m at {current:g} m/s needs fills "
+                             f"B_f = {u[0]:.4f}, B_a = {u[1]:.4f}, outside [0, 1]")
     z = xs[STATE_NAMES.index("z")]
     if not 0.0 < z < params.z_anchor:
         raise ValueError(f"with fills {u[:2].round(4).tolist()} the turbine would settle at "

@@ -10,14 +10,16 @@ field's direction over its record in the planning depth range.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from mcttool.planning.problem import bracket_scalar
 from mcttool.random_streams import TURBULENCE, stream_rng
 
-__all__ = ["FieldEnvironment", "OceanEnvironment", "SampleLog", "Turbulence", "inflow_direction",
-           "mooring_axis", "turbulence_profile"]
+__all__ = ["FieldEnvironment", "OceanEnvironment", "SampleLog", "Turbulence",
+           "ensemble_turbulence", "inflow_direction", "mooring_axis", "point_coherence",
+           "turbulence_points"]
 
 SHEAR_STEP_M = 2.5          # half-width of the central difference for dU/dz, m
 
@@ -124,23 +126,105 @@ TURBULENCE_F_LOW_HZ = 1.0 / 600.0
 #: f^(-5/3) spectrum its share, unlike the reference's linear bins, whose lowest bin carries two
 #: thirds of the realised variance, §9.2).
 TURBULENCE_N_FREQ = 200
-#: Half-width of the depth band about the turbine the turbulence is applied in, m (choice: the
-#: hull, rotor and chamber lie within 20 m of the rotor centre; the cable below sees the mean
-#: profile).
-TURBULENCE_DEPTH_BAND_M = 30.0
+#: Spatial coherence of the reference model (fact sheet §9.2): ``exp(-C r f / U)`` between two
+#: points a distance ``r`` apart in the plane across the flow, with C = 27.
+TURBULENCE_COHERENCE_C = 27.0
+#: Mean speed in the coherence, m/s (a choice: the site's design speed, fact sheet §9.5; the
+#: coherence is fixed per run while the amplitudes follow the current at the turbine).
+TURBULENCE_COHERENCE_SPEED = 1.6
+#: The points the turbulence is synthesised at (fact sheet §9.2): the rotor centre, whose
+#: series the main body takes; the mean over the rotor disc, which the rotor's single inflow
+#: point takes (its blades integrate the disc); and the chamber's centre.
+TURBULENCE_POINTS = ("hull", "rotor", "chamber")
+#: Rings and azimuths of the equal-area mesh on which the disc mean is taken (a choice; the
+#: reference's own mesh is 25 radii by N_m azimuths).
+DISC_MESH = (16, 32)
+
+
+def _disc_mesh(radius: float) -> np.ndarray:
+    """Points (y, z) of an equal-area mesh on the disc of ``radius`` (m): ring centres at
+    ``R sqrt((i + 1/2) / n_r)``, ``n_theta`` azimuths each, shape (n_r n_theta, 2)."""
+    n_r, n_t = DISC_MESH
+    r = radius * np.sqrt((np.arange(n_r) + 0.5) / n_r)
+    a = 2.0 * np.pi * (np.arange(n_t) + 0.5) / n_t
+    return np.column_stack([np.outer(r, np.cos(a)).ravel(), np.outer(r, np.sin(a)).ravel()])
+
+
+def point_coherence(f_hz, rotor_radius_m: float, chamber_offset_m: float,
+                    speed: float = TURBULENCE_COHERENCE_SPEED,
+                    c: float = TURBULENCE_COHERENCE_C) -> np.ndarray:
+    """Coherence matrices of :data:`TURBULENCE_POINTS` at each frequency, shape (n, 3, 3).
+
+    Entries are means of ``exp(-c r f / speed)`` over the point pairs: 1 between a point and
+    itself; for the disc mean the mean over the disc (with itself, with the centre and with the
+    chamber's centre ``chamber_offset_m`` above the rotor's). The matrices are covariances of
+    averages of one field with that coherence, so they are positive semi-definite.
+    """
+    f = np.asarray(f_hz, dtype=float)
+    mesh = _disc_mesh(rotor_radius_m)
+    pair = np.linalg.norm(mesh[:, None, :] - mesh[None, :, :], axis=-1).ravel()
+    # the disc's pair distances, binned (1 cm) so that each frequency sums over the bins only
+    counts, edges = np.histogram(pair, bins=int(np.ceil(pair.max() / 0.01)) + 1)
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    w = counts / counts.sum()
+    to_centre = np.hypot(mesh[:, 0], mesh[:, 1])
+    to_chamber = np.hypot(mesh[:, 0], mesh[:, 1] + chamber_offset_m)
+    a = c * f / speed
+    out = np.empty((f.size, 3, 3))
+    out[:, 0, 0] = out[:, 1, 1] = out[:, 2, 2] = 1.0
+    out[:, 1, 1] = np.exp(-np.outer(a, mid)) @ w
+    out[:, 0, 1] = out[:, 1, 0] = np.exp(-np.outer(a, to_centre)).mean(axis=1)
+    out[:, 0, 2] = out[:, 2, 0] = np.exp(-a * chamber_offset_m)
+    out[:, 1, 2] = out[:, 2, 1] = np.exp(-np.outer(a, to_chamber)).mean(axis=1)
+    return out
+
+
+def _cholesky_psd(m: np.ndarray) -> np.ndarray:
+    """Lower factors ``L L^T = m`` of a stack of semi-definite matrices (n, k, k); a pivot that
+    round-off takes below zero is set to zero (the coherence of near points is ~1 at low f)."""
+    n, k, _ = m.shape
+    L = np.zeros_like(m)
+    for j in range(k):
+        d = m[:, j, j] - np.sum(L[:, j, :j] ** 2, axis=1)
+        L[:, j, j] = np.sqrt(np.maximum(d, 0.0))
+        for i in range(j + 1, k):
+            num = m[:, i, j] - np.sum(L[:, i, :j] * L[:, j, :j], axis=1)
+            ok = L[:, j, j] > 1e-12
+            L[:, i, j] = np.where(ok, num / np.where(ok, L[:, j, j], 1.0), 0.0)
+    return L
+
+
+@lru_cache(maxsize=16)
+def _coherence_factor(f_low_hz: float, f_high_hz: float, radius: float, offset: float):
+    """``(coherence, lower factor)`` of :class:`Turbulence`'s frequencies (read-only arrays):
+    the same for every seed, so a sweep of runs computes them once."""
+    edges = np.geomspace(f_low_hz, f_high_hz, TURBULENCE_N_FREQ + 1)
+    coh = point_coherence(np.sqrt(edges[:-1] * edges[1:]), radius, offset)
+    factor = _cholesky_psd(coh)
+    coh.setflags(write=False)
+    factor.setflags(write=False)
+    return coh, factor
 
 
 class Turbulence:
     """Seeded turbulence at the turbine: longitudinal, lateral and vertical velocity per unit
-    mean speed, the part of the §9.2 spectrum between the 10-minute ensembles and the loop's
-    Nyquist frequency.
+    mean speed at the rotor centre, over the rotor disc and at the chamber, the part of the
+    §9.2 spectrum between the 10-minute ensembles and the loop's Nyquist frequency.
 
-    Each component is ``sum_k sqrt(2 S(f_k) df_k) sin(2 pi f_k t + phi_k)`` on log-spaced
-    ``f_k`` in ``[1/600 Hz, f_high]``, with the one-sided ``S(f) = A f^(-5/3)`` whose integral
-    over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity ``TI_c`` (the reference's level;
-    its 4/3 factor compensated the sinusoids' half variance, which the ``sqrt(2 S df)``
-    amplitude includes). Of the 37 % total over the whole band, the synthesised band carries
-    ``sqrt(0.30)``, the "20 % over 10 min" P1 quotes.
+    Each component at the rotor centre is ``sum_k sqrt(2 S(f_k) df_k) sin(2 pi f_k t + phi_k)``
+    on log-spaced ``f_k`` in ``[f_low, f_high]`` (``f_low`` 1/600 Hz by default), with the one-sided ``S(f) = A f^(-5/3)``
+    whose integral over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity ``TI_c`` (the
+    reference's level; its 4/3 factor compensated the sinusoids' half variance, which the
+    ``sqrt(2 S df)`` amplitude includes). Of the 37 % total over the whole band, the
+    synthesised band carries ``sqrt(0.30)``, the "20 % over 10 min" P1 quotes.
+
+    The three points of :data:`TURBULENCE_POINTS` are correlated as in the reference's
+    Veers-type synthesis (§9.2): per frequency the lower Cholesky factor ``L`` of their
+    coherence matrix (:func:`point_coherence`) weighs one independent phase per point,
+    ``u_j = sum_k sum_m L_jm(f_k) sqrt(2 S df_k) sin(2 pi f_k t + phi_mk)``. ``L_00 = 1``, so
+    the rotor centre's series is the single-point series of the same seed. The disc mean is the
+    average of the disc's turbulence: its variance at ``f`` is the disc's mean coherence, which
+    falls below 1/2 above about 0.005 Hz (periods under 200 s) on a 10 m rotor.
 
     The phases come from the seed's :data:`~mcttool.random_streams.TURBULENCE` stream: a run
     seeds its sea state and sensor noise with the same seed, and the turbulence must not repeat
@@ -154,61 +238,123 @@ class Turbulence:
         Highest frequency, Hz (the loop holds the environment for a sample: ``1 / (2 Ts)``).
     intensity : float
         Total three-component intensity over 1/3600-10 Hz (default the reference's 0.37).
+    rotor_radius_m, chamber_offset_m : float, optional
+        Rotor tip radius and the chamber centre's height above the shaft axis, m (default the
+        shipped turbine's ``R_rotor`` and ``-zc_vbc``, :class:`mcttool.params.Params`).
+    f_low_hz : float, optional
+        Lowest frequency, Hz, in [1/3600, f_high) (default 1/600: a field's 10-minute
+        ensembles hold the slower part; :func:`ensemble_turbulence` stands in for it in a
+        steady current).
+    stream : int, optional
+        The seed's stream of the phases (default :data:`~mcttool.random_streams.TURBULENCE`).
     """
 
-    def __init__(self, seed: int, f_high_hz: float, intensity: float = TURBULENCE_TI):
+    def __init__(self, seed: int, f_high_hz: float, intensity: float = TURBULENCE_TI,
+                 rotor_radius_m: float | None = None, chamber_offset_m: float | None = None,
+                 f_low_hz: float = TURBULENCE_F_LOW_HZ, stream: int = TURBULENCE):
+        from mcttool.params import Params
+
         if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
             raise ValueError(f"turbulence intensity {intensity} is outside [0, 1]")
-        if not (np.isfinite(f_high_hz) and f_high_hz > TURBULENCE_F_LOW_HZ):
+        lowest = TURBULENCE_BAND_HZ[0]
+        if not (np.isfinite(f_low_hz) and lowest - 1e-15 <= f_low_hz):
+            raise ValueError(f"turbulence f_low = {f_low_hz} Hz is below the spectrum's "
+                             f"{lowest:.4g} Hz")
+        if not (np.isfinite(f_high_hz) and f_high_hz > f_low_hz):
             raise ValueError(f"turbulence f_high = {f_high_hz} Hz must exceed "
-                             f"{TURBULENCE_F_LOW_HZ:.4g} Hz")
+                             f"{f_low_hz:.4g} Hz")
+        P = Params()
+        radius = P.R_rotor if rotor_radius_m is None else float(rotor_radius_m)
+        offset = -P.zc_vbc if chamber_offset_m is None else float(chamber_offset_m)
+        for name, val in (("rotor radius", radius), ("chamber offset", offset)):
+            if not (np.isfinite(val) and 0.0 < val <= 100.0):
+                raise ValueError(f"turbulence {name} {val} m is outside (0, 100] m")
         a, b = TURBULENCE_RATIOS[1:]
         ti_c = intensity / np.sqrt(1 + a * a + b * b) * np.array(TURBULENCE_RATIOS)
         lo, hi = TURBULENCE_BAND_HZ
-        edges = np.geomspace(TURBULENCE_F_LOW_HZ, f_high_hz, TURBULENCE_N_FREQ + 1)
+        edges = np.geomspace(f_low_hz, f_high_hz, TURBULENCE_N_FREQ + 1)
         f = np.sqrt(edges[:-1] * edges[1:])
         # exact band variance per bin: integral of A f^(-5/3) over the bin
         share = (edges[:-1] ** (-2 / 3) - edges[1:] ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
-        rng = stream_rng(seed, TURBULENCE)
+        rng = stream_rng(seed, stream)
         self.f_hz = f
         self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
+        # the rotor centre's phases first (the single-point series), then the other points'
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))
+        self._phases = np.concatenate(
+            [self.phase[:, None, :], rng.uniform(0.0, 2.0 * np.pi, size=(3, 2, f.size))], axis=1)
+        self.coherence, self.factor = _coherence_factor(float(f_low_hz), float(f_high_hz),
+                                                        radius, offset)
+        self._omega = 2.0 * np.pi * f
 
     def at(self, t: float) -> np.ndarray:
-        """``[u_long, u_lat, w_down]`` per unit mean speed at time ``t`` (s)."""
+        """``[u_long, u_lat, w_down]`` per unit mean speed at the rotor centre at time ``t`` (s)."""
         return np.sum(self.amplitude * np.sin(2.0 * np.pi * self.f_hz * t + self.phase), axis=1)
+
+    def at_points(self, t: float) -> np.ndarray:
+        """``[u_long, u_lat, w_down]`` per unit mean speed at each of :data:`TURBULENCE_POINTS`
+        at time ``t`` (s), shape (3 points, 3 components)."""
+        waves = self.amplitude[:, None, :] * np.sin(self._omega * t + self._phases)
+        return np.einsum("kjm,cmk->jc", self.factor, waves)
 
     @property
     def std(self) -> np.ndarray:
-        """Standard deviation of each component per unit mean speed."""
+        """Standard deviation of each component per unit mean speed (at every point but the
+        disc mean, whose variance the disc's coherence lowers: :attr:`std_points`)."""
         return np.sqrt(0.5 * np.sum(self.amplitude**2, axis=1))
 
+    @property
+    def std_points(self) -> np.ndarray:
+        """Standard deviation per point and component per unit mean speed, (3, 3): the
+        expectation over the phases."""
+        var = 0.5 * np.einsum("kjm,ck->jc", self.factor**2, self.amplitude**2)
+        return np.sqrt(var)
 
-def turbulence_profile(turbulence: Turbulence, t: float, depths, speed, direction,
-                       depth_m: float) -> np.ndarray:
-    """The NED turbulence velocity on a profile table at time ``t``, m/s, shape (nz, 3).
 
-    :meth:`Turbulence.at` scaled by the current at the table depth nearest the turbine
-    (``depth_m``), its longitudinal and lateral parts turned into each depth's flow
-    ``direction`` (rad), tapered linearly to zero :data:`TURBULENCE_DEPTH_BAND_M` above and
-    below the turbine.
+def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0) -> Turbulence:
+    """The turbulence a field's ``ensemble_s`` ensembles hold, for a steady current that has
+    none (the sea-state scenario and its response table).
+
+    The same spectrum and points as :class:`Turbulence`, from 1/3600 Hz to the ensembles'
+    Nyquist frequency, weighted by their boxcar average (amplitude ``|sinc(f dt)|``) and
+    horizontal only: what :func:`mcttool.ocean.florida_current.turbulence` puts into a section's
+    10-minute record. Its phases come from the seed's own stream
+    (:data:`~mcttool.random_streams.ENSEMBLE_TURBULENCE`).
     """
-    depths = np.asarray(depths, dtype=float)
-    i = int(np.argmin(np.abs(depths - depth_m)))
-    u_l, u_t, w = turbulence.at(t) * abs(float(speed[i]))
-    taper = np.clip(1.0 - np.abs(depths - depth_m) / TURBULENCE_DEPTH_BAND_M, 0, 1)
-    c, s = np.cos(direction), np.sin(direction)
-    return taper[:, None] * np.column_stack([u_l * c - u_t * s, u_l * s + u_t * c,
-                                             np.full_like(c, w)])
+    from mcttool.random_streams import ENSEMBLE_TURBULENCE
+
+    if not (np.isfinite(ensemble_s) and 2.0 <= ensemble_s <= 1200.0):
+        raise ValueError(f"ensemble length {ensemble_s} s is outside [2, 1200] s")
+    turb = Turbulence(seed, 0.5 / ensemble_s, intensity, f_low_hz=TURBULENCE_BAND_HZ[0],
+                      stream=ENSEMBLE_TURBULENCE)
+    turb.amplitude = turb.amplitude * np.abs(np.sinc(turb.f_hz * ensemble_s))[None, :]
+    turb.amplitude[2] = 0.0
+    return turb
 
 
-def inflow_direction(depths, speed, direction, turbulence_ned, depth_m: float) -> float:
-    """Direction of the flow at the table depth nearest the turbine with its turbulence, rad
-    from the mooring axis: what a weathervaning turbine turns towards."""
-    i = int(np.argmin(np.abs(np.asarray(depths) - depth_m)))
-    north = speed[i] * np.cos(direction[i]) + turbulence_ned[i, 0]
-    east = speed[i] * np.sin(direction[i]) + turbulence_ned[i, 1]
-    return float(np.arctan2(east, north))
+def turbulence_points(turbulence, t: float, speed: float, direction: float) -> np.ndarray:
+    """The NED turbulence velocity of the plant's rotor, main body and chamber at ``t``, m/s,
+    shape (3, 3) (rows :data:`mcttool.plant.environment.POINT_TURBULENCE_ROWS`).
+
+    :meth:`Turbulence.at_points` (summed over a sequence of them, e.g. two bands) scaled by the
+    current's ``speed`` (m/s) at the turbine, its longitudinal and lateral parts turned into
+    the flow ``direction`` there (rad): the rotor takes the disc mean, the main body the rotor
+    centre's series, the chamber its own.
+    """
+    parts = turbulence if isinstance(turbulence, (tuple, list)) else (turbulence,)
+    hull, rotor, chamber = sum(p.at_points(t) for p in parts) * abs(float(speed))
+    u = np.stack([rotor, hull, chamber])
+    c, s = math.cos(direction), math.sin(direction)
+    return np.column_stack([u[:, 0] * c - u[:, 1] * s, u[:, 0] * s + u[:, 1] * c, u[:, 2]])
+
+
+def inflow_direction(speed: float, direction: float, turbulence_ned: np.ndarray) -> float:
+    """Direction of the flow at the turbine with the main body's turbulence (row 1 of
+    :func:`turbulence_points`), rad from the mooring axis: what a weathervaning turbine turns
+    towards."""
+    north = speed * math.cos(direction) + float(turbulence_ned[1, 0])
+    east = speed * math.sin(direction) + float(turbulence_ned[1, 1])
+    return math.atan2(east, north)
 
 
 class SampleLog:
@@ -241,9 +387,9 @@ class OceanEnvironment:
 
     :meth:`at` returns a :class:`mcttool.plant.environment.ProfileEnvironment` (what
     ``Plant.step`` accepts): the field's speed and direction relative to the mooring axis at
-    every field depth down to the anchor, the :class:`Turbulence` at the turbine applied
-    with a linear taper to zero :data:`TURBULENCE_DEPTH_BAND_M` above and below it (scaled by
-    the current there), and the sea state of a :class:`mcttool.sim.sea_states.SeaSchedule`
+    every field depth down to the anchor, the :class:`Turbulence` at the rotor, main body and
+    chamber (:func:`turbulence_points`, scaled by the current at the field depth nearest the
+    turbine), and the sea state of a :class:`mcttool.sim.sea_states.SeaSchedule`
     turned into the mooring frame. ``record()`` gives the loop the H_s of every sample.
 
     Parameters
@@ -300,12 +446,12 @@ class OceanEnvironment:
                 d = np.zeros_like(speed)
         turb = inflow = None
         if self.turbulence is not None:
-            depth = float(x[IDX["z"]])
-            turb = turbulence_profile(self.turbulence, t, self.depths, speed, d, depth)
-            inflow = inflow_direction(self.depths, speed, d, turb, depth)
+            i = int(np.argmin(np.abs(self.depths - float(x[IDX["z"]]))))
+            turb = turbulence_points(self.turbulence, t, float(speed[i]), float(d[i]))
+            inflow = inflow_direction(float(speed[i]), float(d[i]), turb)
         sea = None if self.sea is None else self.sea.at(t, self.axis)
         self._log.add(sea, inflow)
-        return ProfileEnvironment.of_checked_depths(self.depths, speed, d, turb, sea)
+        return ProfileEnvironment.of_checked_depths(self.depths, speed, d, None, sea, turb)
 
     def record(self) -> dict:
         """Per sample the loop asked for: H_s and, with turbulence, the inflow direction."""

@@ -1,14 +1,18 @@
 """The response table: what tracking can hold in a sea state, for the planners.
 
 :func:`make_response_table` runs the ``sea-state`` tracking scenario
-(:func:`mcttool.sim.scenarios.run_sea_state`, supervisor on) on a grid of H_s x depth and
-records the largest |Euler| deviation and the shallowest depth of every run.
+(:func:`mcttool.sim.scenarios.run_sea_state`, supervisor on) on a grid of H_s x depth x current
+speed and records the largest |Euler| deviation and the shallowest depth of every run. The
+speed matters near the top: in a strong current the tanks hold a shallow depth with little air
+to spare, and a lull lifts the turbine faster than they can flood (above about 2.25 m/s no fill
+holds 40 m at all).
 ``mcttool track --response-table --out FILE`` writes it; the package ships one
 (``mcttool/data/response_table.json``, :func:`load_response_table`).
 
 :func:`depth_floor` reads it for the planners: the shallowest depth of the table whose run, in
-the smallest tabulated sea at least as high as the current one and in every calmer one, kept
-roll and pitch within 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference`
+the smallest tabulated sea at least as high as the current one and in every calmer one, and at
+the smallest tabulated speed at least the current's at that depth, kept roll and pitch within
+6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference`
 lowers each planned target above this floor to it (``depth_floor``), so a planner that does not
 know the sea does not send the turbine into the surface layer in a storm. The floor asks only
 what depth changes: the waves' forcing and the surface's nearness decay with depth; the
@@ -16,10 +20,10 @@ heading's swing in turbulence is nearly as large at 100 m as at 40 m (the shippe
 table), and nothing steers the yaw, so a yaw excursion would only send the planner to the
 deepest row for nothing.
 
-Two tables ship: ``response_table.json`` in the uniform design current, and
-``response_table_turbulence.json`` with the sub-10-minute turbulence of
-:data:`TURBULENCE_TABLE_TI` added at the turbine (longer runs: its slowest synthesised period
-is 10 min). :func:`table_for` picks the one a run's ocean needs.
+Two tables ship: ``response_table.json`` in uniform currents, and
+``response_table_turbulence.json`` with the turbulence of :data:`TURBULENCE_TABLE_TI` added at
+the turbine from 1/3600 Hz (longer runs: its slowest synthesised period is 1 h).
+:meth:`DepthFloor.for_ocean` picks the one a run's ocean needs.
 """
 
 from __future__ import annotations
@@ -40,11 +44,18 @@ __all__ = ["RESPONSE_HS_M", "RESPONSE_DEPTHS_M", "TURBULENCE_TABLE_TI", "make_re
 RESPONSE_HS_M = (0.0, 0.8, 2.0, 5.0)
 #: Depths of the table, m: the planner's upper limit and below.
 RESPONSE_DEPTHS_M = (40.0, 50.0, 75.0, 100.0)
+#: Current speeds of the table, m/s (a choice: the shipped sections' speeds at 40-100 m lie
+#: within 1.15-2.17 m/s from their 5th to 95th percentiles; 1.6 m/s is the design speed; above
+#: about 2.25 m/s no fill holds 40 m).
+RESPONSE_SPEEDS_M_S = (1.2, 1.6, 2.0, 2.2)
+#: The metrics of a table cell (each an array n_h x n_d, or n_h x n_d x n_u with speeds).
+CELL_KEYS = ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
+             "min_depth_m", "max_cable_tension_kN", "supervisor_interventions", "qp_failures")
 #: Length of each run, s (a choice: 100 peak periods of the 5 m sea, past the start transient).
 RESPONSE_DURATION_S = 1200.0
-#: Length of each run with turbulence, s (a choice: 18 periods of the slowest synthesised
-#: turbulence, 600 s).
-RESPONSE_TURBULENT_DURATION_S = 10800.0
+#: Length of each run with turbulence, s (a choice: 6 periods of the slowest synthesised
+#: turbulence, 1 h: the sea-state scenario carries the band a field's ensembles would).
+RESPONSE_TURBULENT_DURATION_S = 21600.0
 #: Intensity of the shipped turbulent table: the level the Florida Current sections carry in
 #: their ensembles (the §9.2 spectrum bounded by the record's normal day,
 #: :data:`mcttool.ocean.florida_current.PARAMETERS` ``turbulence_ti``), continued above 1/600 Hz.
@@ -56,7 +67,8 @@ BAND_M = (35.0, 205.0)
 
 def make_response_table(hs_m=RESPONSE_HS_M, depths_m=RESPONSE_DEPTHS_M,
                         duration_s: float | None = None, seed: int = 0,
-                        turbulence_ti: float | None = None, progress=None) -> dict:
+                        turbulence_ti: float | None = None, progress=None,
+                        speeds_m_s=RESPONSE_SPEEDS_M_S, jobs: int = 1) -> dict:
     """Run the grid and return the table (JSON-ready).
 
     Parameters
@@ -66,40 +78,61 @@ def make_response_table(hs_m=RESPONSE_HS_M, depths_m=RESPONSE_DEPTHS_M,
         :data:`RESPONSE_TURBULENT_DURATION_S` with turbulence).
     turbulence_ti : float, optional
         Sub-10-minute turbulence intensity added at the turbine (None: none).
+    speeds_m_s : sequence of float
+        Uniform current speeds, m/s (each run trims and linearises the controller there).
+    jobs : int
+        Runs at once (> 1: a local Dask cluster, :func:`mcttool.sim.executor.map_tasks`); the
+        table is the same.
 
     Returns
     -------
     dict
-        ``hs_m`` (n_h,), ``depth_m`` (n_d,), ``max_abs_euler_deg``,
-        ``max_abs_roll_pitch_deg``, ``max_abs_yaw_dev_deg``, ``min_depth_m``,
-        ``max_cable_tension_kN``, ``supervisor_interventions`` (n_h x n_d), and how it was
-        made (``turbulence_ti`` None without turbulence).
+        ``hs_m`` (n_h,), ``depth_m`` (n_d,), ``current_m_s`` (n_u,), the :data:`CELL_KEYS`
+        metrics (n_h x n_d x n_u; None where no fill holds the depth in that current, the
+        cell's ``trim_failed`` entry then true), and how it was made (``turbulence_ti`` None
+        without turbulence).
     """
-    from mcttool.sim.scenarios import run_sea_state
+    from mcttool.sim.executor import map_tasks
 
     if duration_s is None:
         duration_s = RESPONSE_DURATION_S if turbulence_ti is None else RESPONSE_TURBULENT_DURATION_S
-    keys = ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
-            "min_depth_m", "max_cable_tension_kN", "supervisor_interventions", "qp_failures")
-    out = {k: [] for k in keys}
-    for hs in hs_m:
-        rows = {k: [] for k in keys}
-        for depth in depths_m:
-            _ds, m = run_sea_state(hs=float(hs), depth_m=float(depth), duration_s=duration_s,
-                                   seed=seed, turbulence_ti=turbulence_ti)
-            for k in keys:
-                rows[k].append(float(m[k]))
-            if progress:
-                progress(f"H_s {hs:g} m at {depth:g} m: |Euler| {m['max_abs_euler_deg']:.2f} "
-                         f"deg, min depth {m['min_depth_m']:.1f} m")
-        for k in keys:
-            out[k].append(rows[k])
+    grid = [(float(h), float(d), float(u)) for h in hs_m for d in depths_m for u in speeds_m_s]
+
+    def report(i, m):
+        if progress and isinstance(m, dict):
+            hs, depth, speed = grid[i]
+            progress(f"H_s {hs:g} m at {depth:g} m in {speed:g} m/s: " + (
+                "no fill holds the depth" if m["trim_failed"] else
+                f"|Euler| {m['max_abs_euler_deg']:.2f} deg, min depth {m['min_depth_m']:.1f} m"))
+
+    cells = map_tasks(_cell, [(*g, duration_s, seed, turbulence_ti) for g in grid], jobs=jobs,
+                      on_result=report)
+    for c in cells:
+        if isinstance(c, Exception):
+            raise c
+    n_d, n_u = len(depths_m), len(speeds_m_s)
+    out = {k: [[[cells[(i * n_d + j) * n_u + k_u][k] for k_u in range(n_u)] for j in range(n_d)]
+               for i in range(len(hs_m))] for k in (*CELL_KEYS, "trim_failed")}
     command = "mcttool track --response-table --out FILE" + (
         f" --turbulence {turbulence_ti:g}" if turbulence_ti is not None else "")
-    return {"hs_m": list(map(float, hs_m)), "depth_m": list(map(float, depths_m)), **out,
+    return {"hs_m": list(map(float, hs_m)), "depth_m": list(map(float, depths_m)),
+            "current_m_s": list(map(float, speeds_m_s)), **out,
             "duration_s": duration_s, "seed": seed, "euler_limit_deg": EULER_LIMIT_DEG,
             "band_m": list(BAND_M), "turbulence_ti": turbulence_ti,
             "made_by": f"{command} (mcttool.sim.response)"}
+
+
+def _cell(hs, depth, speed, duration_s, seed, turbulence_ti) -> dict:
+    """One run's metrics, or None for each where the trim finds no fill for the depth."""
+    from mcttool.plant.trim import TrimInfeasible
+    from mcttool.sim.scenarios import run_sea_state
+
+    try:
+        _ds, m = run_sea_state(hs=hs, depth_m=depth, duration_s=duration_s, seed=seed,
+                               turbulence_ti=turbulence_ti, speed_m_s=speed)
+    except TrimInfeasible:
+        return {**{k: None for k in CELL_KEYS}, "trim_failed": True}
+    return {**{k: float(m[k]) for k in CELL_KEYS}, "trim_failed": False}
 
 
 def load_response_table(path: str | Path | None = None, turbulence_ti: float | None = None) -> dict:
@@ -126,7 +159,8 @@ def load_response_table(path: str | Path | None = None, turbulence_ti: float | N
     return table
 
 
-def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG) -> float:
+def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG,
+                speed=None) -> float:
     """The shallowest tabulated depth whose run stayed within the bands in the sea ``hs`` (m)
     and in every calmer tabulated sea.
 
@@ -136,6 +170,11 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     ``max_abs_roll_pitch_deg``) and the shallowest depth inside the band. The floor is the
     deepest of the rows' up to that sea, so that it never rises with H_s: a table of one seed
     per cell may hold a depth in a higher sea that a calmer one did not.
+
+    A table with ``current_m_s`` is read at each depth in the column of the smallest tabulated
+    speed at least ``speed(depth)`` (m/s; the highest column above the table), rounded up like
+    the sea; without ``speed`` a depth holds only if it held at every tabulated speed. A cell
+    where no fill held the depth (None) did not hold.
     """
     if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
         raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
@@ -145,31 +184,69 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     row = int(np.searchsorted(h[rows], hs - 1e-9))
     if row >= h.size:
         return float(d.max())
-    euler = np.asarray(table.get("max_abs_roll_pitch_deg", table["max_abs_euler_deg"]),
-                       dtype=float)[rows[:row + 1]]
-    zmin = np.asarray(table["min_depth_m"], dtype=float)[rows[:row + 1]]
-    ok = (euler <= euler_limit_deg) & (zmin >= table.get("band_m", BAND_M)[0])
+    held = _held(table, euler_limit_deg)[rows[:row + 1]]          # (rows, n_d[, n_u])
+    if held.ndim == 3:
+        held = _at_speed(held, np.asarray(table["current_m_s"], dtype=float), d, speed)
     order = np.argsort(d)
-    floors = [next((float(d[i]) for i in order if held[i]), float(d.max())) for held in ok]
+    floors = [next((float(d[i]) for i in order if ok[i]), float(d.max())) for ok in held]
     return max(floors)
 
 
+def _held(table: dict, euler_limit_deg: float) -> np.ndarray:
+    """Per cell: the run kept roll and pitch (or all angles) within the limit and the depth
+    inside the band; a missing (None) cell did not."""
+    def cells(key):
+        return np.array(table[key], dtype=object)
+
+    euler = cells("max_abs_roll_pitch_deg" if "max_abs_roll_pitch_deg" in table
+                  else "max_abs_euler_deg")
+    zmin = cells("min_depth_m")
+    missing = np.vectorize(lambda v: v is None, otypes=[bool])
+    bad = missing(euler) | missing(zmin)
+    e = np.where(bad, np.inf, euler).astype(float)
+    z = np.where(bad, -np.inf, zmin).astype(float)
+    return (e <= euler_limit_deg) & (z >= table.get("band_m", BAND_M)[0])
+
+
+def _at_speed(held: np.ndarray, speeds: np.ndarray, depths: np.ndarray, speed) -> np.ndarray:
+    """``held`` (rows, n_d, n_u) read at each depth's speed column (rows, n_d); every column
+    must hold when no speed is given."""
+    if speed is None:
+        return held.all(axis=2)
+    order = np.argsort(speeds)
+    cols = []
+    for z in depths:
+        u = float(speed(float(z)))
+        if not np.isfinite(u):
+            raise ValueError(f"current speed {u} m/s at {z:g} m for the depth floor is not finite")
+        k = min(int(np.searchsorted(speeds[order], abs(u) - 1e-9)), speeds.size - 1)
+        cols.append(order[k])
+    return held[:, np.arange(depths.size), np.array(cols)]
+
+
 class DepthFloor:
-    """``floor(t)``: the depth floor of the response table for the sea state at ``t`` (s).
+    """``floor(t)``: the depth floor of the response table for the sea state at ``t`` (s) and,
+    for a table with speeds, the current at each tabulated depth then.
+
+    The speeds are the ``field``'s at ``t``, what a profiler on the turbine measures at the
+    planning instant (as the H_s is the sea state's then); without a field every tabulated
+    speed must hold.
 
     Parameters
     ----------
     sea : mcttool.sim.sea_states.SeaSchedule
     table : dict, optional
         Default: the shipped table.
+    field : object with ``speed_at(times, depths)``, optional
     """
 
-    def __init__(self, sea, table: dict | None = None):
+    def __init__(self, sea, table: dict | None = None, field=None):
         self.sea = sea
         self.table = table if table is not None else load_response_table()
+        self.field = field
 
     @classmethod
-    def for_ocean(cls, sea, turbulence_ti: float | None, path: str | None = None):
+    def for_ocean(cls, sea, turbulence_ti: float | None, path: str | None = None, field=None):
         """The floor of a run's ocean: the table at ``path``, else the shipped one made with
         the run's turbulence intensity (None: no turbulence)."""
         table = load_response_table(path, None if path else turbulence_ti)
@@ -177,7 +254,12 @@ class DepthFloor:
         if path and made != turbulence_ti:
             raise ValueError(f"response table {path} was made with turbulence_ti = {made}, "
                              f"the run has {turbulence_ti}")
-        return cls(sea, table)
+        return cls(sea, table, field)
 
     def __call__(self, t: float) -> float:
-        return depth_floor(self.sea.hs_at(t), self.table)
+        speed = None
+        if self.field is not None and "current_m_s" in self.table:
+            depths = np.asarray(self.table["depth_m"], dtype=float)
+            row = np.abs(np.asarray(self.field.speed_at([t], depths), dtype=float)[0])
+            speed = dict(zip(depths.tolist(), row.tolist())).__getitem__
+        return depth_floor(self.sea.hs_at(t), self.table, speed=speed)

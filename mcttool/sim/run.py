@@ -369,7 +369,8 @@ def run_one(config, profile: str, planner: str, *, params=None, parts: RunParts 
         from mcttool.sim.response import DepthFloor
 
         ti = turbulence_options(config)["intensity"] if config.turbulence else None
-        floor = DepthFloor.for_ocean(env.sea, ti, config.options_for("depth_floor").get("table"))
+        floor = DepthFloor.for_ocean(env.sea, ti, config.options_for("depth_floor").get("table"),
+                                     field=getattr(env, "field", None))
     reference = PlannerReference(chosen, parts.forecaster(profile), plan_settings,
                                  steps_per_plan, config.start_depth_m, depth_floor=floor,
                                  names=(planner, config.forecaster))

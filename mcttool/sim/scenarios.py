@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from mcttool.plant.environment import HS_MAX
-from mcttool.sim.environment import SampleLog, inflow_direction, turbulence_profile
+from mcttool.sim.environment import SampleLog, inflow_direction, turbulence_points
 from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
 from mcttool.sim.metrics import tracking_metrics
 
@@ -88,10 +88,6 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
     raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
 
 
-#: Depth spacing of the profile table when turbulence is added, m (the fields' bin size).
-TURBULENT_TABLE_DZ_M = 5.0
-
-
 class SeaStateEnvironment:
     """A uniform current along the mooring axis under a sea state (loop environment),
     optionally with the sub-10-minute turbulence at the turbine.
@@ -104,9 +100,10 @@ class SeaStateEnvironment:
     sea : mcttool.sim.sea_states.SeaSchedule
     z_max : float
         Deepest depth of the profile table, m (the anchor's or below).
-    turbulence : mcttool.sim.environment.Turbulence, optional
-        Added about the turbine as in the study (:func:`~mcttool.sim.environment.
-        turbulence_profile`), on a table every :data:`TURBULENT_TABLE_DZ_M`.
+    turbulence : mcttool.sim.environment.Turbulence or a tuple of them, optional
+        Added at the rotor, main body and chamber as in the study
+        (:func:`~mcttool.sim.environment.turbulence_points`, scaled by the current at the
+        turbine).
     """
 
     def __init__(self, e, depth_m: float, sea, z_max: float = 330.0, turbulence=None):
@@ -123,17 +120,16 @@ class SeaStateEnvironment:
 
         sea = self.sea.at(t)
         sea = None if sea.calm else sea
-        if self.turbulence is None:
+        turb = None
+        if self.turbulence is not None:
+            U_c, dU_dz, chi = (float(v) for v in self.e)
+            speed = U_c + dU_dz * (float(x[IDX["z"]]) - self.depth_m)     # at the turbine
+            turb = turbulence_points(self.turbulence, t, speed, chi)
+            self._log.add(sea, inflow_direction(speed, chi, turb))
+        else:
             self._log.add(sea)
-            return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max, sea=sea)
-        depths = np.append(np.arange(0.0, self.z_max, TURBULENT_TABLE_DZ_M), self.z_max)
-        U_c, dU_dz, chi = self.e
-        speed = U_c + dU_dz * (depths - self.depth_m)
-        direction = np.full(depths.size, chi)
-        depth = float(x[IDX["z"]])
-        turb = turbulence_profile(self.turbulence, t, depths, speed, direction, depth)
-        self._log.add(sea, inflow_direction(depths, speed, direction, turb, depth))
-        return ProfileEnvironment(depths, speed, direction, turbulence=turb, sea=sea)
+        return ProfileEnvironment.linear(self.e, self.depth_m, self.z_max, sea=sea,
+                                         point_turbulence=turb)
 
     def record(self) -> dict:
         """Per sample: H_s and, with turbulence, the inflow direction at the turbine."""
@@ -143,8 +139,9 @@ class SeaStateEnvironment:
 def run_sea_state(sea: str | None = None, *, hs: float | None = None,
                   direction_deg: float | None = None, depth_m: float = DESIGN_DEPTH,
                   duration_s: float | None = None, seed: int = 0, params=None,
-                  supervisor: bool = True, turbulence_ti: float | None = None, progress=None):
-    """Hold ``depth_m`` in the design current under a sea state; returns ``(dataset, metrics)``.
+                  supervisor: bool = True, turbulence_ti: float | None = None, progress=None,
+                  speed_m_s: float = DESIGN_CURRENT):
+    """Hold ``depth_m`` in a uniform current under a sea state; returns ``(dataset, metrics)``.
 
     Parameters
     ----------
@@ -165,8 +162,14 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     supervisor : bool
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
     turbulence_ti : float, optional
-        Add the sub-10-minute :class:`~mcttool.sim.environment.Turbulence` of this total
-        intensity (over 1/3600-10 Hz, in [0, 1]) at the turbine, seeded with ``seed``.
+        Add turbulence of this total intensity (over 1/3600-10 Hz, in [0, 1]) at the turbine,
+        seeded with ``seed``: the sub-10-minute :class:`~mcttool.sim.environment.Turbulence` the
+        study's plant gets, and the band a field's 10-minute ensembles would hold
+        (:func:`~mcttool.sim.environment.ensemble_turbulence`), which the steady current lacks.
+    speed_m_s : float
+        Current speed, m/s, in (0, 4] (default the design 1.6 m/s); the controller is trimmed
+        and linearised at it and ``depth_m``. No fill holding the depth in it raises
+        :class:`mcttool.plant.trim.TrimInfeasible`.
     """
     from mcttool.plant import Plant
     from mcttool.plant.environment import SeaState
@@ -185,7 +188,10 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
             raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
         d = float(direction_for_hs(hs)) if direction_deg is None else float(direction_deg)
         state = SeaState(float(hs), d, seed=seed)
-    controller = TrackingController.from_params(params, design_depth=depth_m)
+    if not (np.isfinite(speed_m_s) and 0.0 < speed_m_s <= 4.0):
+        raise ValueError(f"current speed {speed_m_s} m/s is outside (0, 4] m/s")
+    controller = TrackingController.from_params(params, design_current=float(speed_m_s),
+                                                design_depth=depth_m)
     if supervisor:
         from mcttool.sim.supervisor import Supervisor
         controller = Supervisor(controller)
@@ -194,9 +200,12 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     check_resolvable(state, plant.integrator.max_substep)
     turb = None
     if turbulence_ti is not None:
-        from mcttool.sim.environment import Turbulence
+        from mcttool.sim.environment import Turbulence, ensemble_turbulence
 
-        turb = Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti)
+        # the steady current carries none of the band a field's 10-minute ensembles hold, so
+        # the scenario adds it to the sub-10-minute turbulence the study's plant gets
+        turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti),
+                ensemble_turbulence(seed, turbulence_ti))
     env = SeaStateEnvironment(trim.e_eq, depth_m, SeaSchedule((state,), name=sea or "hs"),
                               z_max=trim.params.z_anchor + 5.0, turbulence=turb)
     name = f"sea-state {sea or f'H_s {hs:g} m'} at {depth_m:g} m"
@@ -204,13 +213,14 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
                   LoopRun(duration_s or SEA_STATE_DURATION, seed=seed, label=name), env,
                   ScheduleReference(lambda t: np.full(np.shape(t), depth_m)), progress=progress)
     ds.attrs.update({"scenario": "sea-state", "change_time_s": 0.0, "H_s": state.hs,
-                     "wave_direction_deg": state.direction_deg, "depth_m": depth_m})
+                     "wave_direction_deg": state.direction_deg, "depth_m": depth_m,
+                     "current_m_s": float(speed_m_s)})
     if turbulence_ti is not None:
         ds.attrs["turbulence_ti"] = float(turbulence_ti)
     m = tracking_metrics(ds)
     m.update({"sea_state": sea or "custom", "H_s_m": state.hs,
               "wave_direction_deg": state.direction_deg, "depth_m": depth_m,
-              "turbulence_ti": turbulence_ti})
+              "turbulence_ti": turbulence_ti, "current_m_s": float(speed_m_s)})
     return ds, m
 
 

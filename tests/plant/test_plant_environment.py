@@ -167,6 +167,42 @@ def test_driver_water_at_the_load_points(lumped, trim):
     np.testing.assert_array_equal(w[lay["acceleration"]:], 0.0)   # as coded: no inertia
 
 
+@pytest.mark.parametrize("cable", ["lumped", "quasi_static"])
+def test_point_turbulence_reaches_its_load_points_only(trim, cable, lumped, qs):
+    # rows rotor, main body, chamber: each added at its own load points, none on the cable
+    plant = {"lumped": lumped, "quasi_static": qs}[cable]
+    base = ProfileEnvironment([0, 60, 120, 325], [1.9, 1.5, 1.7, 0.3], [0.2, 0.1, 0.0, -0.3],
+                              sea=SEA_STATES["normal"])
+    tp = np.array([[0.11, -0.07, 0.03], [-0.05, 0.13, -0.02], [0.08, 0.04, 0.09]])
+    turbulent = ProfileEnvironment(base.depths, base.speed, base.direction, sea=base.sea,
+                                   point_turbulence=tp)
+    x = plant.expand_state(trim.x_eq, trim.e_eq) if cable == "lumped" else trim.x_eq
+    lay = manifest()["variants"][cable]["water"]
+    w0, w1 = plant.water(x, base, 40.0), plant.water(x, turbulent, 40.0)
+    n = lay["n_points"]
+    diff = (w1 - w0)[:3 * n].reshape(n, 3)
+    groups = lay["groups"]
+    expect = np.zeros((n, 3))
+    expect[0] = tp[0]
+    expect[groups["main"][0]:groups["main"][1]] = tp[1]
+    expect[groups["vbc"][0]:groups["vbc"][1]] = tp[2]
+    np.testing.assert_allclose(diff, expect, rtol=0, atol=1e-12)
+    assert groups["cable"][1] > groups["cable"][0]          # there are cable points to check
+    np.testing.assert_array_equal(w1[3 * n:], w0[3 * n:])  # gradient, accelerations unchanged
+    # and it moves the plant: the same step with and without it differs
+    u = trim.u_eq
+    x1 = plant.step(x, u, base, 2.0, t=40.0)
+    x2 = plant.step(x, u, turbulent, 2.0, t=40.0)
+    assert np.abs(x1 - x2).max() > 1e-6
+
+
+def test_point_turbulence_is_refused_with_the_wrong_shape():
+    with pytest.raises(ValueError, match=r"point turbulence has shape \(3,\), expected \(3, 3\)"):
+        ProfileEnvironment([0, 10], [1.0, 1.0], 0.0, point_turbulence=[0.1, 0.0, 0.0])
+    with pytest.raises(ValueError, match="finite NED velocities"):
+        ProfileEnvironment([0, 10], [1.0, 1.0], 0.0, point_turbulence=np.full((3, 3), np.nan))
+
+
 @pytest.fixture(scope="module")
 def trim30():
     return trim_point(1.6, depth=30.0)

@@ -1,11 +1,11 @@
-"""The study's ocean for the plant: the field's profile in the mooring frame, the turbulence
-band about the turbine, the sea state turned into that frame."""
+"""The study's ocean for the plant: the field's profile in the mooring frame, the turbulence at
+the rotor, main body and chamber, the sea state turned into that frame."""
 
 import numpy as np
 import pytest
 
 from mcttool.plant.environment import ProfileEnvironment
-from mcttool.sim.environment import TURBULENCE_DEPTH_BAND_M, OceanEnvironment, Turbulence
+from mcttool.sim.environment import OceanEnvironment, Turbulence, turbulence_points
 from mcttool.sim.sea_states import sea_schedule
 from mcttool.states import IDX, N_STATES
 
@@ -36,14 +36,17 @@ def test_profile_is_the_field_in_the_mooring_frame(field):
     assert pe.turbulence is None and pe.sea is None
 
 
-def test_turbulence_only_about_the_turbine_and_sea_in_mooring_frame(field):
+def test_turbulence_at_the_hull_points_and_sea_in_mooring_frame(field):
     sea = sea_schedule("irma")
     env = OceanEnvironment(field, 325.0, sea=sea, turbulence=Turbulence(1, 0.25))
     t = 21 * 86400.0
     pe = env.at(t, _state(100.0))
-    far = np.abs(pe.depths - 100.0) >= TURBULENCE_DEPTH_BAND_M
-    assert np.all(pe.turbulence[far] == 0.0)
-    assert np.any(pe.turbulence[~far] != 0.0)
+    # the profile is the field's alone; the turbulence rides on the three hull groups
+    assert pe.turbulence is None
+    i = int(np.argmin(np.abs(pe.depths - 100.0)))
+    np.testing.assert_array_equal(pe.point_turbulence, turbulence_points(
+        env.turbulence, t, pe.speed[i], pe.direction[i]))
+    assert np.all(np.abs(pe.point_turbulence) > 0)
     assert pe.sea.hs == 5.0
     assert pe.sea.direction_deg == pytest.approx((90.0 - np.degrees(env.axis)) % 360.0)
     assert env.record()["H_s"][1].tolist() == [5.0]
@@ -79,19 +82,18 @@ def test_the_cached_time_rows_give_the_field_protocol_values_bit_for_bit():
         fast.mean_e(field.times_s[3], float(field.depths[-1]) + 10.0)
 
 
-def test_the_sea_state_scenario_adds_the_studys_turbulence_about_the_turbine():
-    from mcttool.sim.environment import turbulence_profile
+def test_the_sea_state_scenario_adds_the_studys_turbulence_at_the_hull_points():
     from mcttool.sim.scenarios import SeaStateEnvironment
 
     turb = Turbulence(seed=1, f_high_hz=0.25, intensity=0.135)
     env = SeaStateEnvironment([1.6, 0.0, 0.0], 50.0, sea_schedule("calm"), turbulence=turb)
     pe = env.at(300.0, _state(50.0))
-    assert np.allclose(pe.speed, 1.6) and pe.turbulence is not None
-    np.testing.assert_array_equal(pe.turbulence, turbulence_profile(turb, 300.0, pe.depths,
-                                                                    pe.speed, pe.direction, 50.0))
-    far = np.abs(pe.depths - 50.0) >= TURBULENCE_DEPTH_BAND_M
-    assert not pe.turbulence[far].any() and np.abs(pe.turbulence[pe.depths == 50.0]).max() > 0
-    np.testing.assert_allclose(pe.turbulence[pe.depths == 50.0][0], turb.at(300.0) * 1.6)
+    assert np.allclose(pe.speed, 1.6) and pe.turbulence is None
+    # rows rotor, main body, chamber; the body takes the rotor centre's series
+    np.testing.assert_allclose(pe.point_turbulence[1], turb.at(300.0) * 1.6, rtol=1e-12)
+    hull, rotor, chamber = turb.at_points(300.0) * 1.6
+    np.testing.assert_allclose(pe.point_turbulence[0], rotor, rtol=1e-12)
+    np.testing.assert_allclose(pe.point_turbulence[2], chamber, rtol=1e-12)
 
 
 def test_with_turbulence_the_record_holds_the_inflow_direction_at_the_turbine(field):
@@ -104,9 +106,9 @@ def test_with_turbulence_the_record_holds_the_inflow_direction_at_the_turbine(fi
     rec = env.record()
     assert rec["H_s"][1].tolist() == [0.0]
     chi = rec["chi_inflow"][1][0]
-    assert chi == inflow_direction(pe.depths, pe.speed, pe.direction, pe.turbulence, 60.0)
     i = int(np.argmin(np.abs(pe.depths - 60.0)))
-    v = pe.velocity[i]                                   # mean flow + turbulence, NED
+    assert chi == inflow_direction(pe.speed[i], pe.direction[i], pe.point_turbulence)
+    v = pe.velocity[i] + pe.point_turbulence[1]          # mean flow + the body's turbulence, NED
     assert chi == pytest.approx(np.arctan2(v[1], v[0]), abs=1e-12)
     assert chi != pytest.approx(pe.direction[i], abs=1e-4)   # the turbulence turns it
     assert "chi_inflow" not in OceanEnvironment(field, 325.0).record()

@@ -47,11 +47,67 @@ def test_planner_reference_lowers_targets_to_the_floor():
 
 
 def test_shipped_table_layout():
-    t = load_response_table()
-    shape = (len(t["hs_m"]), len(t["depth_m"]))
-    for key in ("max_abs_euler_deg", "min_depth_m", "max_cable_tension_kN"):
-        assert np.shape(t[key]) == shape
-    assert depth_floor(0.0, t) in t["depth_m"]
+    for t in (load_response_table(), load_response_table(turbulence_ti=0.135)):
+        shape = (len(t["hs_m"]), len(t["depth_m"]), len(t["current_m_s"]))
+        for key in ("max_abs_euler_deg", "min_depth_m", "max_cable_tension_kN", "trim_failed"):
+            assert np.shape(t[key]) == shape
+        assert depth_floor(0.0, t) in t["depth_m"]
+        assert depth_floor(0.0, t, speed=lambda z: 1.6) in t["depth_m"]
+
+
+# one sea, three depths, speeds 1.6 / 2.0 / 2.4 m/s: 40 m holds up to 1.6 m/s, 50 m up to
+# 2.0 m/s, no fill holds 40 m at 2.4 m/s (None)
+SPEED_TABLE = {"hs_m": [0.0], "depth_m": [40.0, 50.0, 75.0], "current_m_s": [1.6, 2.0, 2.4],
+               "max_abs_roll_pitch_deg": [[[1.0, 1.0, None], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]]],
+               "max_abs_euler_deg": [[[3.0, 3.0, None], [3.0, 3.0, 3.0], [3.0, 3.0, 3.0]]],
+               "min_depth_m": [[[37.0, 31.0, None], [47.0, 44.0, 34.0], [72.0, 70.0, 69.0]]],
+               "band_m": [35.0, 205.0]}
+
+
+@pytest.mark.parametrize("speeds, floor", [
+    ({40.0: 1.5, 50.0: 1.5, 75.0: 1.4}, 40.0),
+    ({40.0: 1.7, 50.0: 1.6, 75.0: 1.5}, 50.0),     # 1.7 m/s at 40 m reads the 2.0 column
+    ({40.0: 1.9, 50.0: 1.8, 75.0: 1.7}, 50.0),
+    ({40.0: 2.3, 50.0: 2.2, 75.0: 2.0}, 75.0),     # 2.2 m/s at 50 m: the 2.4 column
+    ({40.0: 2.6, 50.0: 2.5, 75.0: 2.5}, 75.0),     # above the table: its highest column
+])
+def test_the_floor_reads_each_depth_at_its_current(speeds, floor):
+    assert depth_floor(0.0, SPEED_TABLE, speed=speeds.__getitem__) == floor
+
+
+def test_without_a_speed_every_tabulated_current_must_hold():
+    assert depth_floor(0.0, SPEED_TABLE) == 75.0
+    with pytest.raises(ValueError, match=r"current speed nan m/s at 40 m"):
+        depth_floor(0.0, SPEED_TABLE, speed=lambda z: float("nan"))
+
+
+def test_the_run_floor_takes_the_fields_current_at_the_planning_instant():
+    from mcttool.sim.response import DepthFloor
+
+    class Sea:
+        def hs_at(self, t):
+            return 0.0
+
+    class Field:                      # 1.5 m/s at 40 m until t = 3600 s, then 1.9 m/s
+        def speed_at(self, times, depths):
+            u = 1.5 if times[0] < 3600.0 else 1.9
+            return np.array([[u - 0.001 * (z - 40.0) for z in depths]])
+
+    floor = DepthFloor(Sea(), SPEED_TABLE, Field())
+    assert floor(0.0) == 40.0 and floor(7200.0) == 50.0
+    assert DepthFloor(Sea(), SPEED_TABLE)(0.0) == 75.0            # no field: every speed
+
+
+def test_a_depth_no_fill_holds_is_a_missing_cell_not_a_run():
+    from mcttool.sim.response import make_response_table
+
+    t = make_response_table(hs_m=(0.0,), depths_m=(40.0,), speeds_m_s=(2.4,), duration_s=200.0)
+    assert t["trim_failed"] == [[[True]]] and t["min_depth_m"] == [[[None]]]
+    assert t["max_abs_roll_pitch_deg"] == [[[None]]]
+    # such a cell does not hold: beside a held 50 m the floor is 50 m
+    two = dict(t, depth_m=[40.0, 50.0], min_depth_m=[[[None], [45.0]]],
+               max_abs_roll_pitch_deg=[[[None], [1.0]]], max_abs_euler_deg=[[[None], [3.0]]])
+    assert depth_floor(0.0, two, speed=lambda z: 2.4) == 50.0
 
 
 def test_the_floor_asks_what_depth_changes_roll_and_pitch_not_the_heading():
@@ -89,19 +145,21 @@ def test_a_user_table_must_match_the_runs_turbulence(tmp_path):
         DepthFloor.for_ocean(None, 0.3, str(path))
 
 
-def test_shipped_tables_roll_and_pitch_hold_and_turbulence_lowers_the_floor():
-    """Roll and pitch stay far inside 6 deg in both shipped tables; without turbulence every
-    cell keeps the depth band (floor 40 m), with it the depth swings past 35 m at 40 m, so the
-    floor is deeper."""
+def test_shipped_tables_roll_and_pitch_hold_and_turbulence_swings_the_depth():
+    """Roll and pitch stay far inside 6 deg in both shipped tables and every cell keeps the
+    depth band, so the floor is the planner's 40 m in both; the turbulence swings the depth
+    further from the held one in every cell (at 40 m by more than 2 m)."""
     from mcttool.sim.response import TURBULENCE_TABLE_TI
 
     calm, turb = load_response_table(), load_response_table(turbulence_ti=TURBULENCE_TABLE_TI)
     for t in (calm, turb):
         assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]))
         assert np.max(t["max_abs_roll_pitch_deg"]) < 3.0
-    assert np.min(calm["min_depth_m"]) > calm["band_m"][0]
-    assert all(depth_floor(h, calm) == 40.0 for h in calm["hs_m"])
-    assert all(depth_floor(h, turb) > 40.0 for h in turb["hs_m"])
+        assert np.min(t["min_depth_m"]) > t["band_m"][0]
+        assert all(depth_floor(h, t) == 40.0 for h in t["hs_m"])
+    held = np.asarray(calm["depth_m"])[None, :]
+    assert np.all(held - np.asarray(turb["min_depth_m"]) > held - np.asarray(calm["min_depth_m"]))
+    assert np.min(np.asarray(turb["min_depth_m"])[:, 0]) < 38.0
 
 
 def test_a_run_on_the_limits_held():
@@ -143,3 +201,13 @@ def test_floor_rejects_a_wave_height_that_is_no_number_or_beyond_the_sea_states(
     with pytest.raises(ValueError, match=r"outside \[0, 20\] m"):
         depth_floor(hs, TABLE)
     assert depth_floor(20.0, TABLE) == max(TABLE["depth_m"])   # the last allowed sea: deepest
+
+
+@pytest.mark.slow
+def test_the_table_is_the_same_run_on_two_workers():
+    from mcttool.sim.response import make_response_table
+
+    kw = dict(hs_m=(0.0, 2.0), depths_m=(40.0,), speeds_m_s=(1.6, 2.4), duration_s=200.0)
+    serial, parallel = make_response_table(**kw), make_response_table(**kw, jobs=2)
+    assert serial == parallel
+    assert serial["trim_failed"] == [[[False, True]], [[False, True]]]
