@@ -38,7 +38,7 @@ from mcttool.ocean.florida_current import PARAMETERS as SECTION_PARAMETERS
 from mcttool.plant.environment import HS_MAX
 
 __all__ = ["RESPONSE_HS_M", "RESPONSE_DEPTHS_M", "TURBULENCE_TABLE_TI", "make_response_table",
-           "load_response_table", "depth_floor", "DepthFloor"]
+           "load_response_table", "check_table_layout", "depth_floor", "DepthFloor"]
 
 #: H_s of the table, m: calm and the record's three (fact sheet §9.5).
 RESPONSE_HS_M = (0.0, 0.8, 2.0, 5.0)
@@ -156,7 +156,41 @@ def load_response_table(path: str | Path | None = None, turbulence_ti: float | N
     for k in ("hs_m", "depth_m", "max_abs_euler_deg", "min_depth_m"):
         if k not in table:
             raise ValueError(f"response table {path or 'shipped'} lacks {k!r}")
+    check_table_layout(table, str(path or "shipped"))
     return table
+
+
+def check_table_layout(table: dict, name: str) -> None:
+    """Raise ValueError unless the table's axes (``hs_m``, ``depth_m`` and, if given,
+    ``current_m_s``) are lists of finite numbers and each cell metric :func:`depth_floor` reads
+    has their shape, a number or None (no fill held the depth) per cell."""
+    axes = [k for k in ("hs_m", "depth_m", "current_m_s") if k in table]
+    shape = []
+    for k in axes:
+        try:
+            a = np.asarray(table[k], dtype=float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.ndim != 1 or a.size == 0 or not np.isfinite(a).all():
+            raise ValueError(f"response table {name}: {k} = {table[k]!r} is not a list of "
+                             "finite numbers")
+        shape.append(a.size)
+    for k in ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "min_depth_m"):
+        if k not in table:
+            continue
+        try:
+            cells = np.array(table[k], dtype=object)
+        except ValueError:          # ragged below the top level
+            cells = None
+        if cells is None or cells.shape != tuple(shape):
+            raise ValueError(f"response table {name}: {k} has shape "
+                             f"{'ragged' if cells is None else cells.shape}, expected "
+                             f"{tuple(shape)} ({' x '.join(axes)})")
+        bad = next((v for v in cells.ravel() if v is not None and (
+            isinstance(v, bool) or not isinstance(v, (int, float)))), None)
+        if bad is not None:
+            raise ValueError(f"response table {name}: {k} has the cell {bad!r}; each is a "
+                             "number or null")
 
 
 def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG,
@@ -178,6 +212,7 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     """
     if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
         raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
+    check_table_layout(table, "given")
     h = np.asarray(table["hs_m"], dtype=float)
     d = np.asarray(table["depth_m"], dtype=float)
     rows = np.argsort(h, kind="stable")            # searchsorted needs the seas in order
@@ -242,6 +277,8 @@ class DepthFloor:
 
     def __init__(self, sea, table: dict | None = None, field=None):
         self.sea = sea
+        if table is not None:
+            check_table_layout(table, "given")
         self.table = table if table is not None else load_response_table()
         self.field = field
 

@@ -146,18 +146,22 @@ def test_a_user_table_must_match_the_runs_turbulence(tmp_path):
 
 
 def test_shipped_tables_roll_and_pitch_hold_and_turbulence_swings_the_depth():
-    """Roll and pitch stay far inside 6 deg in both shipped tables and every cell keeps the
-    depth band, so the floor is the planner's 40 m in both; the turbulence swings the depth
-    further from the held one in every cell (at 40 m by more than 2 m)."""
+    """Roll and pitch stay far inside 6 deg in both shipped tables and every cell (sea x
+    depth x current) keeps the depth band, so the floor is the planner's 40 m in both at every
+    tabulated current; the turbulence swings the depth further from the held one in every cell
+    (at 40 m by more than 2 m)."""
     from mcttool.sim.response import TURBULENCE_TABLE_TI
 
     calm, turb = load_response_table(), load_response_table(turbulence_ti=TURBULENCE_TABLE_TI)
     for t in (calm, turb):
-        assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]))
-        assert np.max(t["max_abs_roll_pitch_deg"]) < 3.0
+        assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]),
+                                                          len(t["current_m_s"]))
+        assert not np.any(t["trim_failed"])
+        assert np.max(t["max_abs_roll_pitch_deg"]) < 3.2
         assert np.min(t["min_depth_m"]) > t["band_m"][0]
-        assert all(depth_floor(h, t) == 40.0 for h in t["hs_m"])
-    held = np.asarray(calm["depth_m"])[None, :]
+        assert all(depth_floor(h, t, speed=lambda z, u=u: u) == 40.0
+                   for h in t["hs_m"] for u in t["current_m_s"])
+    held = np.asarray(calm["depth_m"])[None, :, None]
     assert np.all(held - np.asarray(turb["min_depth_m"]) > held - np.asarray(calm["min_depth_m"]))
     assert np.min(np.asarray(turb["min_depth_m"])[:, 0]) < 38.0
 
@@ -211,3 +215,32 @@ def test_the_table_is_the_same_run_on_two_workers():
     serial, parallel = make_response_table(**kw), make_response_table(**kw, jobs=2)
     assert serial == parallel
     assert serial["trim_failed"] == [[[False, True]], [[False, True]]]
+
+
+@pytest.mark.parametrize("change, text", [
+    ({"current_m_s": [1.6, 2.0]}, r"max_abs_euler_deg has shape \(1, 3, 3\), expected \(1, 3, 2\) "
+                                  r"\(hs_m x depth_m x current_m_s\)"),
+    ({"current_m_s": None}, r"has shape \(1, 3, 3\), expected \(1, 3\) \(hs_m x depth_m\)"),
+    ({"depth_m": [40.0, 50.0]}, r"expected \(1, 2, 3\)"),
+    ({"min_depth_m": [[[37.0, 31.0], [47.0, 44.0, 34.0], [72.0, 70.0, 69.0]]]},
+     r"min_depth_m has shape"),
+    ({"min_depth_m": [[["37", 31.0, None], [47.0, 44.0, 34.0], [72.0, 70.0, 69.0]]]},
+     r"min_depth_m has the cell '37'; each is a number or null"),
+    ({"current_m_s": [1.6, "fast", 2.4]}, r"current_m_s = \[1.6, 'fast', 2.4\] is not a list"),
+])
+def test_a_user_table_of_the_wrong_layout_is_refused_by_name(tmp_path, change, text):
+    """A table whose cells do not have the shape of its axes (a speed axis too short or too
+    long, none for 3-D cells, ragged rows) or hold no number is one ValueError naming the
+    key and both shapes, when loaded and when read, not an IndexError or KeyError mid-run."""
+    import json
+
+    from mcttool.sim.response import DepthFloor
+
+    table = {k: v for k, v in {**SPEED_TABLE, **change}.items() if v is not None}
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(table))
+    with pytest.raises(ValueError, match=text):
+        DepthFloor.for_ocean(None, None, str(path))
+    with pytest.raises(ValueError, match=text):
+        depth_floor(0.0, table, speed=lambda z: 2.5)
+    assert depth_floor(0.0, SPEED_TABLE, speed=lambda z: 2.5) == 75.0     # the good one reads
