@@ -311,7 +311,9 @@ class Turbulence:
         return np.sqrt(var)
 
 
-def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0) -> Turbulence:
+def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0,
+                        rotor_radius_m: float | None = None,
+                        chamber_offset_m: float | None = None) -> Turbulence:
     """The turbulence a field's ``ensemble_s`` ensembles hold, for a steady current that has
     none (the sea-state scenario and its response table).
 
@@ -319,14 +321,15 @@ def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0) 
     Nyquist frequency, weighted by their boxcar average (amplitude ``|sinc(f dt)|``) and
     horizontal only: what :func:`mcttool.ocean.florida_current.turbulence` puts into a section's
     10-minute record. Its phases come from the seed's own stream
-    (:data:`~mcttool.random_streams.ENSEMBLE_TURBULENCE`).
+    (:data:`~mcttool.random_streams.ENSEMBLE_TURBULENCE`). ``rotor_radius_m`` and
+    ``chamber_offset_m`` as for :class:`Turbulence`.
     """
     from mcttool.random_streams import ENSEMBLE_TURBULENCE
 
     if not (np.isfinite(ensemble_s) and 2.0 <= ensemble_s <= 1200.0):
         raise ValueError(f"ensemble length {ensemble_s} s is outside [2, 1200] s")
-    turb = Turbulence(seed, 0.5 / ensemble_s, intensity, f_low_hz=TURBULENCE_BAND_HZ[0],
-                      stream=ENSEMBLE_TURBULENCE)
+    turb = Turbulence(seed, 0.5 / ensemble_s, intensity, rotor_radius_m, chamber_offset_m,
+                      f_low_hz=TURBULENCE_BAND_HZ[0], stream=ENSEMBLE_TURBULENCE)
     turb.amplitude = turb.amplitude * np.abs(np.sinc(turb.f_hz * ensemble_s))[None, :]
     turb.amplitude[2] = 0.0
     return turb

@@ -407,7 +407,9 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)
-    turb = (Turbulence(config.seed, 0.5 / Ts, **turbulence_options(config))
+    # at the points of the plant's own rotor disc and chamber (a --params file may move them)
+    turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
+                       chamber_offset_m=-plant.params.zc_vbc, **turbulence_options(config))
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)

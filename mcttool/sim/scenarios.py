@@ -204,8 +204,10 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
 
         # the steady current carries none of the band a field's 10-minute ensembles hold, so
         # the scenario adds it to the sub-10-minute turbulence the study's plant gets
-        turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti),
-                ensemble_turbulence(seed, turbulence_ti))
+        # at the points of this turbine's rotor disc and chamber (a --params file may move them)
+        at = {"rotor_radius_m": trim.params.R_rotor, "chamber_offset_m": -trim.params.zc_vbc}
+        turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti, **at),
+                ensemble_turbulence(seed, turbulence_ti, **at))
     env = SeaStateEnvironment(trim.e_eq, depth_m, SeaSchedule((state,), name=sea or "hs"),
                               z_max=trim.params.z_anchor + 5.0, turbulence=turb)
     name = f"sea-state {sea or f'H_s {hs:g} m'} at {depth_m:g} m"

@@ -104,3 +104,25 @@ def test_the_ensemble_band_has_the_level_a_sections_10_minute_record_holds():
     assert band.f_hz.max() < 1.0 / 1200.0 and band.f_hz.min() >= 1.0 / 3600.0
     # its own stream: not the sub-10-minute band's phases for the same seed
     assert not np.allclose(band.phase, Turbulence(0, 0.25).phase[:, :band.phase.shape[1]])
+
+
+def test_a_runs_turbulence_is_correlated_over_its_own_turbines_disc_and_chamber():
+    """A turbine with another rotor radius and chamber height (a --params file) gets the
+    coherence of its own points in a study run's ocean."""
+    import dataclasses
+
+    from mcttool.params import Params
+    from mcttool.plant import Plant
+    from mcttool.sim.run import RunParts, ocean_environment
+    from mcttool.sim.study import load_config
+
+    config = load_config(profiles=["low"], planners=["fixed_50m"], forecaster="persistence",
+                         sea_state="calm", supervisor=False, depth_floor=False,
+                         anticipate=False, turbulence=True, hours=1, day=21, jobs=1)
+    plant = Plant(dataclasses.replace(Params(), R_rotor=7.0, zc_vbc=-11.0), cable="lumped")
+    env = ocean_environment(config, RunParts(config).truth("low"), 325.0, 21 * 86400.0,
+                            3600.0, 2.0, plant)
+    turb = env.turbulence
+    np.testing.assert_allclose(turb.coherence, point_coherence(turb.f_hz, 7.0, 11.0),
+                               rtol=0, atol=1e-12)
+    assert np.abs(turb.coherence - point_coherence(turb.f_hz, R, H)).max() > 0.05
