@@ -367,20 +367,24 @@ class ProfileEnvironment:
         was loaded; this skips the depth table's checks and the array conversions. ``depths``
         must be a float array that is strictly increasing and >= 0, ``speed`` and
         ``direction`` float arrays of its length. Speeds beyond +-``SPEED_MAX`` (or NaN), a
-        non-finite direction, turbulence (table or points) or a sea state are left to the
-        constructor, which checks and names them.
+        non-finite direction, a turbulence table, point turbulence that is not a finite (3, 3)
+        float array or a sea state that is not one are left to the constructor, which checks
+        and names them.
         """
         n = depths.shape[0]
-        if (turbulence is not None or point_turbulence is not None
-                or (sea is not None and not isinstance(sea, SeaState))
+        if (turbulence is not None or (sea is not None and not isinstance(sea, SeaState))
                 or speed.shape != (n,) or direction.shape != (n,)
-                or not np.abs(speed).max() <= SPEED_MAX or not np.isfinite(direction).all()):
+                or not np.abs(speed).max() <= SPEED_MAX or not np.isfinite(direction).all()
+                or (point_turbulence is not None and not (
+                    isinstance(point_turbulence, np.ndarray) and point_turbulence.dtype == float
+                    and point_turbulence.shape == (3, 3)
+                    and np.isfinite(point_turbulence).all()))):
             return cls(depths, speed, direction, turbulence, sea, point_turbulence)
         vel = _horizontal_velocity(speed, direction)
         env = object.__new__(cls)
         for name, val in (("depths", depths), ("speed", speed), ("direction", direction),
                           ("velocity", vel), ("turbulence", None), ("sea", sea),
-                          ("point_turbulence", None)):
+                          ("point_turbulence", point_turbulence)):
             if val is not None and name != "sea":
                 val.setflags(write=False)
             object.__setattr__(env, name, val)

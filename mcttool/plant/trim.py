@@ -158,9 +158,9 @@ def trim_point(current: float = 1.6, depth: float | None = None, fill: float | N
     if not sol.converged and depth is not None and fills_out:
         # too weak a current to pull the turbine down to the depth: Newton heads for fills
         # below 0 (more water than the tanks hold) and stalls there
-        raise TrimInfeasible(f"holding {depth:g} m at {current:g} m/s needs fills outside [0, 1]: "
-                         f"the trim did not converge (residual {sol.residual:.3g}) and its "
-                         f"last iterate has B_f = {u[0]:.4f}, B_a = {u[1]:.4f}")
+        raise TrimInfeasible(f"holding {depth:g} m at {current:g} m/s needs fills outside "
+                             f"[0, 1]: the trim did not converge (residual {sol.residual:.3g}) "
+                             f"and its last iterate has B_f = {u[0]:.4f}, B_a = {u[1]:.4f}")
     if not sol.converged:
         raise RuntimeError(f"trim did not converge: residual {sol.residual:.3g} after "
                            f"{sol.iterations} iterations at x = {np.round(xs, 5).tolist()}, "

@@ -171,7 +171,7 @@ def point_coherence(f_hz, rotor_radius_m: float, chamber_offset_m: float,
     to_chamber = np.hypot(mesh[:, 0], mesh[:, 1] + chamber_offset_m)
     a = c * f / speed
     out = np.empty((f.size, 3, 3))
-    out[:, 0, 0] = out[:, 1, 1] = out[:, 2, 2] = 1.0
+    out[:, 0, 0] = out[:, 2, 2] = 1.0
     out[:, 1, 1] = np.exp(-np.outer(a, mid)) @ w
     out[:, 0, 1] = out[:, 1, 0] = np.exp(-np.outer(a, to_centre)).mean(axis=1)
     out[:, 0, 2] = out[:, 2, 0] = np.exp(-a * chamber_offset_m)

@@ -210,16 +210,21 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     the sea; without ``speed`` a depth holds only if it held at every tabulated speed. A cell
     where no fill held the depth (None) did not hold.
     """
+    check_table_layout(table, "given")
+    return _floor(hs, table, _held(table, euler_limit_deg), speed)
+
+
+def _floor(hs: float, table: dict, held_cells: np.ndarray, speed) -> float:
+    """:func:`depth_floor` of a checked table whose cells' :func:`_held` is ``held_cells``."""
     if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
         raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
-    check_table_layout(table, "given")
     h = np.asarray(table["hs_m"], dtype=float)
     d = np.asarray(table["depth_m"], dtype=float)
     rows = np.argsort(h, kind="stable")            # searchsorted needs the seas in order
     row = int(np.searchsorted(h[rows], hs - 1e-9))
     if row >= h.size:
         return float(d.max())
-    held = _held(table, euler_limit_deg)[rows[:row + 1]]          # (rows, n_d[, n_u])
+    held = held_cells[rows[:row + 1]]                              # (rows, n_d[, n_u])
     if held.ndim == 3:
         held = _at_speed(held, np.asarray(table["current_m_s"], dtype=float), d, speed)
     order = np.argsort(d)
@@ -281,6 +286,8 @@ class DepthFloor:
             check_table_layout(table, "given")
         self.table = table if table is not None else load_response_table()
         self.field = field
+        # what every cell held, once: the floor is asked at every planning step
+        self._held = _held(self.table, EULER_LIMIT_DEG)
 
     @classmethod
     def for_ocean(cls, sea, turbulence_ti: float | None, path: str | None = None, field=None):
@@ -299,4 +306,4 @@ class DepthFloor:
             depths = np.asarray(self.table["depth_m"], dtype=float)
             row = np.abs(np.asarray(self.field.speed_at([t], depths), dtype=float)[0])
             speed = dict(zip(depths.tolist(), row.tolist())).__getitem__
-        return depth_floor(self.sea.hs_at(t), self.table, speed=speed)
+        return _floor(self.sea.hs_at(t), self.table, self._held, speed)

@@ -380,6 +380,13 @@ def test_profile_of_checked_depths_equals_the_constructor():
         assert not getattr(fast, name).flags.writeable
     assert fast.sea is sea and fast.turbulence is None
     assert np.array_equal(fast.pack(), full.pack())
+    # the closed loop's point turbulence stays on the fast path, packed as the constructor does
+    tp = np.arange(9.0).reshape(3, 3) * 0.01
+    full = ProfileEnvironment(z, speed, direction, sea=sea, point_turbulence=tp)
+    fast = ProfileEnvironment.of_checked_depths(z.copy(), speed.copy(), direction.copy(), sea=sea,
+                                                point_turbulence=tp.copy())
+    assert np.array_equal(fast.point_turbulence, tp) and not fast.point_turbulence.flags.writeable
+    assert np.array_equal(fast.pack(), full.pack())
 
 
 @pytest.mark.parametrize("speed, direction, text", [
@@ -391,3 +398,14 @@ def test_profile_of_checked_depths_still_names_bad_values(speed, direction, text
     with pytest.raises(ValueError, match=text):
         ProfileEnvironment.of_checked_depths(np.array([0.0, 100.0]), np.array(speed),
                                              np.array(direction))
+
+
+@pytest.mark.parametrize("tp", [np.zeros(3), np.full((3, 3), np.nan), [[0.0] * 3] * 3])
+def test_profile_of_checked_depths_leaves_odd_point_turbulence_to_the_constructor(tp):
+    z, u, d = np.array([0.0, 100.0]), np.array([1.0, 1.0]), np.array([0.0, 0.0])
+    if np.shape(tp) == (3, 3) and np.isfinite(tp).all():          # a list: converted, kept
+        env = ProfileEnvironment.of_checked_depths(z, u, d, point_turbulence=tp)
+        assert isinstance(env.point_turbulence, np.ndarray)
+        return
+    with pytest.raises(ValueError, match="point turbulence has shape"):
+        ProfileEnvironment.of_checked_depths(z, u, d, point_turbulence=tp)
