@@ -11,7 +11,7 @@ holds 40 m at all).
 
 :func:`depth_floor` reads it for the planners: the shallowest depth of the table whose run, in
 the smallest tabulated sea at least as high as the current one and in every calmer one, and at
-the smallest tabulated speed at least the current's at that depth, kept roll and pitch within
+both tabulated speeds that bracket the current's at that depth, kept roll and pitch within
 6 deg and the depth band. :class:`mcttool.sim.loop.PlannerReference`
 lowers each planned target above this floor to it (``depth_floor``), so a planner that does not
 know the sea does not send the turbine into the surface layer in a storm. The floor asks only
@@ -22,7 +22,8 @@ deepest row for nothing.
 
 Two tables ship: ``response_table.json`` in uniform currents, and
 ``response_table_turbulence.json`` with the turbulence of :data:`TURBULENCE_TABLE_TI` added at
-the turbine from 1/3600 Hz (longer runs: its slowest synthesised period is 1 h).
+the turbine from 1/3600 Hz (runs as long as a study's, 24 h, so that a cell meets as many of
+its lulls as a study run does).
 :meth:`DepthFloor.for_ocean` picks the one a run's ocean needs.
 """
 
@@ -53,12 +54,13 @@ CELL_KEYS = ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg
              "min_depth_m", "max_cable_tension_kN", "supervisor_interventions", "qp_failures")
 #: Length of each run, s (a choice: 100 peak periods of the 5 m sea, past the start transient).
 RESPONSE_DURATION_S = 1200.0
-#: Length of each run with turbulence, s (a choice: 6 periods of the slowest synthesised
-#: turbulence, 1 h: the sea-state scenario carries the band a field's ensembles would).
-RESPONSE_TURBULENT_DURATION_S = 21600.0
+#: Length of each run with turbulence, s: a study run's 24 h, so that a cell meets as many of
+#: the turbulence's lulls as one run of the study does (the sea-state scenario carries the band
+#: a field's ensembles would, periods up to 1 h).
+RESPONSE_TURBULENT_DURATION_S = 86400.0
 #: Intensity of the shipped turbulent table: the level the Florida Current sections carry in
 #: their ensembles (the §9.2 spectrum bounded by the record's normal day,
-#: :data:`mcttool.ocean.florida_current.PARAMETERS` ``turbulence_ti``), continued above 1/600 Hz.
+#: :data:`mcttool.ocean.florida_current.PARAMETERS` ``turbulence_ti``), continued into what they average out.
 TURBULENCE_TABLE_TI = float(SECTION_PARAMETERS["turbulence_ti"][0])
 TABLE_FILES = {None: "response_table.json", TURBULENCE_TABLE_TI: "response_table_turbulence.json"}
 EULER_LIMIT_DEG = 6.0
@@ -205,10 +207,13 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     deepest of the rows' up to that sea, so that it never rises with H_s: a table of one seed
     per cell may hold a depth in a higher sea that a calmer one did not.
 
-    A table with ``current_m_s`` is read at each depth in the column of the smallest tabulated
-    speed at least ``speed(depth)`` (m/s; the highest column above the table), rounded up like
-    the sea; without ``speed`` a depth holds only if it held at every tabulated speed. A cell
-    where no fill held the depth (None) did not hold.
+    A table with ``current_m_s`` is read at each depth at ``speed(depth)`` (m/s): a depth holds
+    there if it held in both tabulated columns that bracket that speed (the one column of a
+    tabulated speed; the lowest column below the table, the highest above it). Both, not the
+    faster one only: each cell is one realisation of the turbulence, so what the table reads
+    need not grow worse with the speed from one column to the next. Without ``speed`` a depth
+    holds only if it held at every tabulated speed. A cell where no fill held the depth (None)
+    did not hold.
     """
     check_table_layout(table, "given")
     return _floor(hs, table, _held(table, euler_limit_deg), speed)
@@ -254,14 +259,20 @@ def _at_speed(held: np.ndarray, speeds: np.ndarray, depths: np.ndarray, speed) -
     if speed is None:
         return held.all(axis=2)
     order = np.argsort(speeds)
-    cols = []
+    sorted_u = speeds[order]
+    lo, hi = [], []
     for z in depths:
         u = float(speed(float(z)))
         if not np.isfinite(u):
             raise ValueError(f"current speed {u} m/s at {z:g} m for the depth floor is not finite")
-        k = min(int(np.searchsorted(speeds[order], abs(u) - 1e-9)), speeds.size - 1)
-        cols.append(order[k])
-    return held[:, np.arange(depths.size), np.array(cols)]
+        u = abs(u)
+        above = min(int(np.searchsorted(sorted_u, u - 1e-9)), speeds.size - 1)
+        below = max(int(np.searchsorted(sorted_u, u + 1e-9, side="right")) - 1, 0)
+        # one column on a tabulated speed and outside the table; else both neighbours
+        hi.append(order[above])
+        lo.append(order[min(below, above)])
+    j = np.arange(depths.size)
+    return held[:, j, np.array(lo)] & held[:, j, np.array(hi)]
 
 
 class DepthFloor:

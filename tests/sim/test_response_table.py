@@ -75,6 +75,21 @@ def test_the_floor_reads_each_depth_at_its_current(speeds, floor):
     assert depth_floor(0.0, SPEED_TABLE, speed=speeds.__getitem__) == floor
 
 
+def test_between_two_tabulated_speeds_both_columns_must_hold():
+    """40 m held at 1.6 and 2.4 m/s but not at 2.0 m/s (one realisation per cell): a current of
+    2.2 m/s reads both the 2.0 and the 2.4 column, so 40 m does not hold there; on a tabulated
+    speed only its own column counts, above the table only the highest."""
+    table = dict(SPEED_TABLE, max_abs_roll_pitch_deg=[[[1.0] * 3] * 3],
+                 max_abs_euler_deg=[[[3.0] * 3] * 3],
+                 min_depth_m=[[[37.0, 31.0, 36.0], [47.0, 44.0, 46.0], [72.0, 70.0, 69.0]]])
+    assert depth_floor(0.0, table, speed=lambda z: 2.2) == 50.0
+    assert depth_floor(0.0, table, speed=lambda z: 1.8) == 50.0
+    assert depth_floor(0.0, table, speed=lambda z: 2.4) == 40.0
+    assert depth_floor(0.0, table, speed=lambda z: 3.0) == 40.0
+    assert depth_floor(0.0, table, speed=lambda z: 1.6) == 40.0
+    assert depth_floor(0.0, table, speed=lambda z: -1.0) == 40.0     # below: the lowest column
+
+
 def test_without_a_speed_every_tabulated_current_must_hold():
     assert depth_floor(0.0, SPEED_TABLE) == 75.0
     with pytest.raises(ValueError, match=r"current speed nan m/s at 40 m"):
