@@ -52,9 +52,9 @@ def register(subparsers) -> None:
     p.add_argument("--jobs", type=int, default=1,
                    help="--response-table: runs at once (> 1: a local Dask cluster), >= 1")
     p.add_argument("--turbulence", type=float, default=None, metavar="TI",
-                   help="sea-state and --response-table: add the sub-10-minute turbulence of "
-                        "total intensity TI in [0, 1] at the turbine (the study's default level "
-                        "is 0.135)")
+                   help="sea-state and --response-table: add turbulence of total intensity "
+                        "TI in [0, 1] at the turbine, what 10-minute ensembles average out and "
+                        "the band they hold (the study's default level is 0.135)")
     p.add_argument("--no-supervisor", action="store_true",
                    help="sea-state: the controller alone, without the supervisory layer")
     p.add_argument("--controller", default=DEFAULT_CONTROLLER, metavar="NAME",

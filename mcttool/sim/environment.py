@@ -120,8 +120,9 @@ def _check_depths(field, z_lo: float, z_hi: float) -> None:
 TURBULENCE_TI = 0.37
 TURBULENCE_BAND_HZ = (1.0 / 3600.0, 10.0)
 TURBULENCE_RATIOS = (1.0, 1.0, 1.0)
-#: Lowest frequency synthesised, Hz: the 10-minute ensembles of a field hold the slower part.
-TURBULENCE_F_LOW_HZ = 1.0 / 600.0
+#: Length of a field's ensembles, s (the 10-minute averages of a record, fact sheet §9.4): the
+#: plant's turbulence is what their boxcar average leaves of the spectrum.
+TURBULENCE_ENSEMBLE_S = 600.0
 #: Log-spaced frequencies of the synthesis (a choice: log spacing gives each decade of the
 #: f^(-5/3) spectrum its share, unlike the reference's linear bins, whose lowest bin carries two
 #: thirds of the realised variance, §9.2).
@@ -209,14 +210,19 @@ def _coherence_factor(f_low_hz: float, f_high_hz: float, radius: float, offset: 
 class Turbulence:
     """Seeded turbulence at the turbine: longitudinal, lateral and vertical velocity per unit
     mean speed at the rotor centre, over the rotor disc and at the chamber, the part of the
-    §9.2 spectrum between the 10-minute ensembles and the loop's Nyquist frequency.
+    §9.2 spectrum that a field's ensembles do not hold, up to the loop's Nyquist frequency.
 
-    Each component at the rotor centre is ``sum_k sqrt(2 S(f_k) df_k) sin(2 pi f_k t + phi_k)``
-    on log-spaced ``f_k`` in ``[f_low, f_high]`` (``f_low`` 1/600 Hz by default), with the one-sided ``S(f) = A f^(-5/3)``
-    whose integral over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity ``TI_c`` (the
-    reference's level; its 4/3 factor compensated the sinusoids' half variance, which the
-    ``sqrt(2 S df)`` amplitude includes). Of the 37 % total over the whole band, the
-    synthesised band carries ``sqrt(0.30)``, the "20 % over 10 min" P1 quotes.
+    Each component at the rotor centre is ``sum_k sqrt(2 S(f_k) W(f_k) df_k) sin(2 pi f_k t +
+    phi_k)`` on log-spaced ``f_k`` in ``[f_low, f_high]``, with the one-sided ``S(f) = A
+    f^(-5/3)`` whose integral over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity
+    ``TI_c`` (the reference's level; its 4/3 factor compensated the sinusoids' half variance,
+    which the ``sqrt(2 S df)`` amplitude includes). ``W(f) = 1 - sinc^2(f T)`` is what the
+    boxcar average of a field's ``T``-second ensembles (``ensemble_s``) leaves of each
+    frequency's variance: the ensembles carry ``S sinc^2`` (as a section's record does,
+    :func:`ensemble_turbulence`), so the flow the plant meets, ensembles plus this, carries the
+    whole spectrum. With ``ensemble_s=None``, ``W = 1``: the sharp band from ``f_low``; from
+    1/600 Hz that band holds ``sqrt(0.30)`` of the 37 % total, the "20 % over 10 min" P1
+    quotes.
 
     The three points of :data:`TURBULENCE_POINTS` are correlated as in the reference's
     Veers-type synthesis (§9.2): per frequency the lower Cholesky factor ``L`` of their
@@ -242,16 +248,19 @@ class Turbulence:
         Rotor tip radius and the chamber centre's height above the shaft axis, m (default the
         shipped turbine's ``R_rotor`` and ``-zc_vbc``, :class:`mcttool.params.Params`).
     f_low_hz : float, optional
-        Lowest frequency, Hz, in [1/3600, f_high) (default 1/600: a field's 10-minute
-        ensembles hold the slower part; :func:`ensemble_turbulence` stands in for it in a
-        steady current).
+        Lowest frequency, Hz, in [1/3600, f_high) (default the spectrum's 1/3600 Hz).
     stream : int, optional
         The seed's stream of the phases (default :data:`~mcttool.random_streams.TURBULENCE`).
+    ensemble_s : float or None, optional
+        Length of the ensembles whose averages the flow's record already holds, s, in
+        [2, 3600] (default :data:`TURBULENCE_ENSEMBLE_S`); None: the whole spectrum from
+        ``f_low`` (a steady current without :func:`ensemble_turbulence`, or the sharp band).
     """
 
     def __init__(self, seed: int, f_high_hz: float, intensity: float = TURBULENCE_TI,
                  rotor_radius_m: float | None = None, chamber_offset_m: float | None = None,
-                 f_low_hz: float = TURBULENCE_F_LOW_HZ, stream: int = TURBULENCE):
+                 f_low_hz: float = TURBULENCE_BAND_HZ[0], stream: int = TURBULENCE,
+                 ensemble_s: float | None = TURBULENCE_ENSEMBLE_S):
         from mcttool.params import Params
 
         if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
@@ -263,6 +272,9 @@ class Turbulence:
         if not (np.isfinite(f_high_hz) and f_high_hz > f_low_hz):
             raise ValueError(f"turbulence f_high = {f_high_hz} Hz must exceed "
                              f"{f_low_hz:.4g} Hz")
+        if ensemble_s is not None and not (np.isfinite(ensemble_s) and
+                                           2.0 <= ensemble_s <= 3600.0):
+            raise ValueError(f"turbulence ensemble length {ensemble_s} s is outside [2, 3600] s")
         P = Params()
         radius = P.R_rotor if rotor_radius_m is None else float(rotor_radius_m)
         offset = -P.zc_vbc if chamber_offset_m is None else float(chamber_offset_m)
@@ -278,6 +290,8 @@ class Turbulence:
         share = (edges[:-1] ** (-2 / 3) - edges[1:] ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
         rng = stream_rng(seed, stream)
         self.f_hz = f
+        if ensemble_s is not None:      # what the ensembles' boxcar average leaves
+            share = share * (1.0 - np.sinc(f * float(ensemble_s)) ** 2)
         self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
         # the rotor centre's phases first (the single-point series), then the other points'
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))
@@ -329,7 +343,7 @@ def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0,
     if not (np.isfinite(ensemble_s) and 2.0 <= ensemble_s <= 1200.0):
         raise ValueError(f"ensemble length {ensemble_s} s is outside [2, 1200] s")
     turb = Turbulence(seed, 0.5 / ensemble_s, intensity, rotor_radius_m, chamber_offset_m,
-                      f_low_hz=TURBULENCE_BAND_HZ[0], stream=ENSEMBLE_TURBULENCE)
+                      stream=ENSEMBLE_TURBULENCE, ensemble_s=None)
     turb.amplitude = turb.amplitude * np.abs(np.sinc(turb.f_hz * ensemble_s))[None, :]
     turb.amplitude[2] = 0.0
     return turb

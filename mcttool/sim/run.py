@@ -388,7 +388,7 @@ def turbulence_options(config) -> dict:
     """Keyword options of the run's :class:`~mcttool.sim.environment.Turbulence`: the
     ``[options.turbulence]`` table, its ``intensity`` by default the level of the Florida
     Current sections' ensembles (:data:`mcttool.sim.response.TURBULENCE_TABLE_TI`), so that one
-    spectrum runs on across the ensembles' 1/600 Hz."""
+    spectrum runs on from the ensembles into the plant's turbulence."""
     from mcttool.sim.response import TURBULENCE_TABLE_TI
 
     return {"intensity": TURBULENCE_TABLE_TI, **config.options_for("turbulence")}
@@ -407,12 +407,25 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     sea = sea_schedule(config.sea_state, seed=config.seed, t0_s=t0_s, duration_s=duration_s)
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)
-    # at the points of the plant's own rotor disc and chamber (a --params file may move them)
+    # at the points of the plant's own rotor disc and chamber (a --params file may move them),
+    # the part of the spectrum the truth's ensembles (or its running mean) do not hold
     turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
-                       chamber_offset_m=-plant.params.zc_vbc, **turbulence_options(config))
+                       chamber_offset_m=-plant.params.zc_vbc,
+                       ensemble_s=held_window_s(truth.times_s, config.truth_lowpass_s),
+                       **turbulence_options(config))
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)
+
+
+def held_window_s(times_s, lowpass_s: float | None) -> float:
+    """The averaging window a truth's samples hold, s, for :class:`~mcttool.sim.environment.
+    Turbulence`'s ``ensemble_s``: its ensembles' (median) interval from its ``times_s``, or its
+    running mean's if longer; at most 3600 s (past an hour the average holds none of the
+    spectrum), at least 2 s."""
+    dt = float(np.median(np.diff(np.asarray(times_s, dtype=float))))
+    window = max(dt, float(lowpass_s or 0.0))
+    return float(min(max(window, 2.0), 3600.0))
 
 
 def samples_per_plan(Ts: float, t_p_s: float, what: str = "Ts") -> int:

@@ -90,7 +90,7 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
 
 class SeaStateEnvironment:
     """A uniform current along the mooring axis under a sea state (loop environment),
-    optionally with the sub-10-minute turbulence at the turbine.
+    optionally with turbulence at the turbine.
 
     Parameters
     ----------
@@ -163,8 +163,8 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
     turbulence_ti : float, optional
         Add turbulence of this total intensity (over 1/3600-10 Hz, in [0, 1]) at the turbine,
-        seeded with ``seed``: the sub-10-minute :class:`~mcttool.sim.environment.Turbulence` the
-        study's plant gets, and the band a field's 10-minute ensembles would hold
+        seeded with ``seed``: the :class:`~mcttool.sim.environment.Turbulence` the study's
+        plant gets (what 10-minute ensembles average out), and the band a field's 10-minute ensembles would hold
         (:func:`~mcttool.sim.environment.ensemble_turbulence`), which the steady current lacks.
     speed_m_s : float
         Current speed, m/s, in (0, 4] (default the design 1.6 m/s); the controller is trimmed
@@ -203,7 +203,7 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         from mcttool.sim.environment import Turbulence, ensemble_turbulence
 
         # the steady current carries none of the band a field's 10-minute ensembles hold, so
-        # the scenario adds it to the sub-10-minute turbulence the study's plant gets
+        # the scenario adds it to the turbulence the study's plant gets
         # at the points of this turbine's rotor disc and chamber (a --params file may move them)
         at = {"rotor_radius_m": trim.params.R_rotor, "chamber_offset_m": -trim.params.zc_vbc}
         turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti, **at),

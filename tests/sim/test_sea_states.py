@@ -6,7 +6,7 @@ import pytest
 
 from mcttool.plant.environment import SeaState
 from mcttool.sim import sea_states as ss
-from mcttool.sim.environment import (TURBULENCE_BAND_HZ, TURBULENCE_F_LOW_HZ, TURBULENCE_TI,
+from mcttool.sim.environment import (TURBULENCE_BAND_HZ, TURBULENCE_TI,
                                      Turbulence)
 
 
@@ -64,18 +64,51 @@ def test_mooring_frame_keeps_the_spectrum_and_spreading_of_the_state():
         assert getattr(rel, name) == getattr(state, name), name
 
 
-def test_turbulence_level_is_the_reference_spectrum_in_the_band():
-    turb = Turbulence(seed=4, f_high_hz=0.25)
+def _band_integral(weight, f_lo, f_hi, n=400001):
+    """Integral of f^(-5/3) weight(f) over [f_lo, f_hi] (trapezoid on a log grid), over the
+    same integral of the whole 1/3600-10 Hz band without weight."""
+    f = np.geomspace(f_lo, f_hi, n)
     lo, hi = TURBULENCE_BAND_HZ
-    share = ((TURBULENCE_F_LOW_HZ ** (-2 / 3) - 0.25 ** (-2 / 3))
-             / (lo ** (-2 / 3) - hi ** (-2 / 3)))
-    expected = TURBULENCE_TI / np.sqrt(3.0) * np.sqrt(share)
-    assert turb.std == pytest.approx(np.full(3, expected), rel=1e-9)
-    # P1: 37 % over 1 h - 0.1 s "equals 20 % over 10 min - 0.1 s" (three components together)
-    assert np.sqrt(np.sum(turb.std**2)) == pytest.approx(0.20, abs=0.01)
-    t = np.arange(0.0, 12 * 3600.0, 1.0)
-    series = np.array([turb.at(tk) for tk in t[::4]])
+    return np.trapezoid(f ** (-5 / 3) * weight(f), f) / (1.5 * (lo ** (-2 / 3) - hi ** (-2 / 3)))
+
+
+def test_turbulence_level_is_the_reference_spectrum_in_the_band():
+    # P1: 37 % over 1 h - 0.1 s "equals 20 % over 10 min - 0.1 s": the sharp band from 1/600 Hz
+    sharp = Turbulence(seed=4, f_high_hz=0.25, f_low_hz=1.0 / 600.0, ensemble_s=None)
+    lo, hi = TURBULENCE_BAND_HZ
+    share = (600.0 ** (2 / 3) - 0.25 ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
+    assert sharp.std == pytest.approx(np.full(3, TURBULENCE_TI / np.sqrt(3.0) * np.sqrt(share)),
+                                      rel=1e-9)
+    assert np.sqrt(np.sum(sharp.std**2)) == pytest.approx(0.20, abs=0.01)
+    # the default: what the 10-minute ensembles' boxcar average leaves, 1 - sinc^2(f 600 s),
+    # against a quadrature of the spectrum with that weight
+    turb = Turbulence(seed=4, f_high_hz=0.25)
+    expected = _band_integral(lambda f: 1.0 - np.sinc(600.0 * f) ** 2, lo, 0.25)
+    assert np.sum(turb.std**2) / TURBULENCE_TI**2 == pytest.approx(expected, rel=0.02)
+    t = np.arange(0.0, 48 * 3600.0, 4.0)
+    series = np.array([turb.at(tk) for tk in t])
     assert np.std(series, axis=0) == pytest.approx(turb.std, rel=0.15)
+
+
+def test_the_ensembles_and_the_plants_turbulence_carry_the_whole_spectrum():
+    """A section's 10-minute ensembles hold S sinc^2 up to their Nyquist frequency, the plant's
+    turbulence the rest, S (1 - sinc^2): together the spectrum up to the loop's 0.25 Hz, less
+    only the ensembles' share above their Nyquist frequency, which no 10-minute record holds
+    as such. Without the weight (a sharp cut at 1/600 Hz) a sixth of the band went missing."""
+    from mcttool.sim.environment import ensemble_turbulence
+
+    lo = TURBULENCE_BAND_HZ[0]
+    ti = 0.135
+    total = (np.sum(ensemble_turbulence(0, ti).std**2)
+             + np.sum(Turbulence(0, 0.25, intensity=ti).std**2)) / ti**2
+    whole = _band_integral(np.ones_like, lo, 0.25)
+    above_nyquist = _band_integral(lambda f: np.sinc(600.0 * f) ** 2, 1.0 / 1200.0, 0.25)
+    # the ensembles' band is horizontal: its vertical third is the plant's turbulence's alone
+    vertical_ens = _band_integral(lambda f: np.sinc(600.0 * f) ** 2, lo, 1.0 / 1200.0) / 3.0
+    assert total == pytest.approx(whole - above_nyquist - vertical_ens, rel=0.03)
+    sharp = (np.sum(ensemble_turbulence(0, ti).std**2) + np.sum(
+        Turbulence(0, 0.25, intensity=ti, f_low_hz=1.0 / 600.0, ensemble_s=None).std**2)) / ti**2
+    assert sharp < 0.8 * total
 
 
 @pytest.mark.parametrize("hs, msg", [(-1.0, "-1.0 m is outside"), (np.nan, "nan m is outside")])

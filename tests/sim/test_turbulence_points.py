@@ -62,7 +62,7 @@ def test_seeded_point_series_have_the_coherence_they_are_built_from():
     assert var_ratio == pytest.approx(expect_dd, abs=4 * np.sqrt(2.0 / n) * expect_dd + 0.02)
     rho = np.mean(hull * chamber) / np.sqrt(np.mean(hull**2) * np.mean(chamber**2))
     assert rho == pytest.approx(expect_cv, abs=4 * (1 - expect_cv**2) / np.sqrt(n) + 0.01)
-    assert expect_dd < 0.6 and expect_cv < 0.5         # the points are far from coherent
+    assert expect_dd < 0.7 and expect_cv < 0.6         # the points are far from coherent
     np.testing.assert_allclose(T.std_points[1] ** 2 / T.std**2, expect_dd, rtol=1e-12)
 
 
@@ -126,3 +126,18 @@ def test_a_runs_turbulence_is_correlated_over_its_own_turbines_disc_and_chamber(
     np.testing.assert_allclose(turb.coherence, point_coherence(turb.f_hz, 7.0, 11.0),
                                rtol=0, atol=1e-12)
     assert np.abs(turb.coherence - point_coherence(turb.f_hz, R, H)).max() > 0.05
+    # the truth's 10-minute ensembles: the plant's turbulence is what their average leaves
+    from mcttool.sim.run import turbulence_options
+
+    mine = Turbulence(config.seed, 0.25, rotor_radius_m=7.0, chamber_offset_m=11.0,
+                      ensemble_s=600.0, **turbulence_options(config))
+    np.testing.assert_allclose(turb.amplitude, mine.amplitude, rtol=1e-12)
+
+
+@pytest.mark.parametrize("dt, lowpass, window", [(600.0, None, 600.0), (600.0, 3600.0, 3600.0),
+                                                 (600.0, 21600.0, 3600.0), (1.0, None, 2.0),
+                                                 (1200.0, 0.0, 1200.0)])
+def test_the_window_a_truth_holds_is_its_interval_or_its_running_mean(dt, lowpass, window):
+    from mcttool.sim.run import held_window_s
+
+    assert held_window_s(dt * np.arange(10), lowpass) == window
