@@ -224,6 +224,15 @@ class Turbulence:
     1/600 Hz that band holds ``sqrt(0.30)`` of the 37 % total, the "20 % over 10 min" P1
     quotes.
 
+    A study's plant meets the record itself, its samples ``dt`` apart (``interval_s``)
+    interpolated linearly in time (:meth:`mcttool.planning.problem.SpeedField.rows_at`). The
+    interpolation is a triangle of half-width ``dt``, whose power transfer is
+    ``sinc^4(f dt)``, and a section's record holds its ensembles' band only up to its Nyquist
+    frequency (:func:`mcttool.ocean.florida_current.turbulence`); so with ``interval_s``,
+    ``W(f) = 1 - sinc^2(f T) sinc^4(f dt)`` below ``1 / (2 dt)`` and 1 above it. Without the
+    interpolation's share the plant would meet a third less of the ensembles' variance than
+    the record holds.
+
     The three points of :data:`TURBULENCE_POINTS` are correlated as in the reference's
     Veers-type synthesis (§9.2): per frequency the lower Cholesky factor ``L`` of their
     coherence matrix (:func:`point_coherence`) weighs one independent phase per point,
@@ -255,12 +264,17 @@ class Turbulence:
         Length of the ensembles whose averages the flow's record already holds, s, in
         [2, 3600] (default :data:`TURBULENCE_ENSEMBLE_S`); None: the whole spectrum from
         ``f_low`` (a steady current without :func:`ensemble_turbulence`, or the sharp band).
+    interval_s : float or None, optional
+        Interval of the record's samples, s, in [2, 3600], when the plant meets them
+        interpolated linearly in time (a study's truth); None (default): the ensembles' band
+        as a continuous flow (:func:`ensemble_turbulence`). Needs ``ensemble_s``.
     """
 
     def __init__(self, seed: int, f_high_hz: float, intensity: float = TURBULENCE_TI,
                  rotor_radius_m: float | None = None, chamber_offset_m: float | None = None,
                  f_low_hz: float = TURBULENCE_BAND_HZ[0], stream: int = TURBULENCE,
-                 ensemble_s: float | None = TURBULENCE_ENSEMBLE_S):
+                 ensemble_s: float | None = TURBULENCE_ENSEMBLE_S,
+                 interval_s: float | None = None):
         from mcttool.params import Params
 
         if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
@@ -275,6 +289,11 @@ class Turbulence:
         if ensemble_s is not None and not (np.isfinite(ensemble_s) and
                                            2.0 <= ensemble_s <= 3600.0):
             raise ValueError(f"turbulence ensemble length {ensemble_s} s is outside [2, 3600] s")
+        if interval_s is not None and not (ensemble_s is not None and np.isfinite(interval_s)
+                                           and 2.0 <= interval_s <= 3600.0):
+            raise ValueError(f"turbulence sample interval {interval_s} s is outside [2, 3600] s"
+                             if ensemble_s is not None else
+                             f"turbulence sample interval {interval_s} s needs an ensemble_s")
         P = Params()
         radius = P.R_rotor if rotor_radius_m is None else float(rotor_radius_m)
         offset = -P.zc_vbc if chamber_offset_m is None else float(chamber_offset_m)
@@ -291,7 +310,11 @@ class Turbulence:
         rng = stream_rng(seed, stream)
         self.f_hz = f
         if ensemble_s is not None:      # what the ensembles' boxcar average leaves
-            share = share * (1.0 - np.sinc(f * float(ensemble_s)) ** 2)
+            held = np.sinc(f * float(ensemble_s)) ** 2
+            if interval_s is not None:  # of which the interpolated record keeps this much
+                dt = float(interval_s)
+                held = np.where(f < 0.5 / dt, held * np.sinc(f * dt) ** 4, 0.0)
+            share = share * (1.0 - held)
         self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
         # the rotor centre's phases first (the single-point series), then the other points'
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))

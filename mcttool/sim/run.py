@@ -412,10 +412,18 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
                        chamber_offset_m=-plant.params.zc_vbc,
                        ensemble_s=held_window_s(truth.times_s, config.truth_lowpass_s),
+                       interval_s=sample_interval_s(truth.times_s),
                        **turbulence_options(config))
             if config.turbulence else None)
     return OceanEnvironment(truth, z_anchor, sea=None if config.sea_state == "calm" else sea,
                             turbulence=turb)
+
+
+def sample_interval_s(times_s) -> float:
+    """The (median) interval of a truth's samples, s, for :class:`~mcttool.sim.environment.
+    Turbulence`'s ``interval_s`` (the plant meets the samples interpolated linearly), within
+    [2, 3600] s."""
+    return float(min(max(np.median(np.diff(np.asarray(times_s, dtype=float))), 2.0), 3600.0))
 
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:

@@ -94,7 +94,8 @@ def test_the_ensembles_and_the_plants_turbulence_carry_the_whole_spectrum():
     """A section's 10-minute ensembles hold S sinc^2 up to their Nyquist frequency, the plant's
     turbulence the rest, S (1 - sinc^2): together the spectrum up to the loop's 0.25 Hz, less
     only the ensembles' share above their Nyquist frequency, which no 10-minute record holds
-    as such. Without the weight (a sharp cut at 1/600 Hz) a sixth of the band went missing."""
+    as such (the sea-state scenario's steady current, which gets the ensembles' band as a
+    continuous flow). Without the weight (a sharp cut at 1/600 Hz) a third went missing."""
     from mcttool.sim.environment import ensemble_turbulence
 
     lo = TURBULENCE_BAND_HZ[0]
@@ -109,6 +110,42 @@ def test_the_ensembles_and_the_plants_turbulence_carry_the_whole_spectrum():
     sharp = (np.sum(ensemble_turbulence(0, ti).std**2) + np.sum(
         Turbulence(0, 0.25, intensity=ti, f_low_hz=1.0 / 600.0, ensemble_s=None).std**2)) / ti**2
     assert sharp < 0.8 * total
+
+
+def test_a_studys_plant_meets_the_whole_spectrum_from_its_interpolated_record():
+    """A study's plant meets a section's 10-minute record interpolated linearly between its
+    samples, which keeps sinc^4(f 600 s) of what the samples hold (about two thirds of their
+    turbulence's variance): the record's turbulence (the section generator's own, sampled as
+    the plant's ocean samples the truth) and the run's turbulence together carry the along-
+    stream spectrum up to 0.25 Hz (plus the interpolation's images above the record's Nyquist
+    frequency, about 1 % of it); without ``interval_s`` a sixth of it went missing."""
+    from mcttool.ocean.florida_current import turbulence
+    from mcttool.planning.problem import SpeedField
+
+    dt, n, ti = 600.0, 200 * 144, 0.135
+    depths = np.array([40.0, 60.0])
+    u = turbulence(np.random.default_rng(3), n, dt, depths, np.ones(2), ti=ti)[0]
+    record = SpeedField(dt * np.arange(n), depths, 1.0 + u)
+    met = record.speed_at(np.arange(0.0, (n - 1) * dt, 47.0), [40.0])[:, 0]    # rows_at's arithmetic
+    lo, hi = TURBULENCE_BAND_HZ
+    whole = (ti**2 / 3.0) * (lo ** (-2 / 3) - 0.25 ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
+    turb = Turbulence(0, 0.25, intensity=ti, interval_s=dt)
+    assert (np.var(met) + turb.std[0] ** 2) / whole == pytest.approx(1.01, abs=0.04)
+    assert (np.var(met) + Turbulence(0, 0.25, intensity=ti).std[0] ** 2) / whole < 0.86
+    # above the record's Nyquist frequency the run's turbulence is the whole spectrum
+    above = turb.f_hz >= 0.5 / dt
+    np.testing.assert_allclose(turb.amplitude[:, above], Turbulence(
+        0, 0.25, intensity=ti, ensemble_s=None).amplitude[:, above], rtol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, msg", [
+    ({"interval_s": 1.0}, r"sample interval 1.0 s is outside \[2, 3600\] s"),
+    ({"interval_s": np.nan}, r"sample interval nan s is outside \[2, 3600\] s"),
+    ({"interval_s": 600.0, "ensemble_s": None}, r"sample interval 600.0 s needs an ensemble_s"),
+    ({"ensemble_s": 7200.0}, r"ensemble length 7200.0 s is outside \[2, 3600\] s")])
+def test_bad_turbulence_windows(kwargs, msg):
+    with pytest.raises(ValueError, match=msg):
+        Turbulence(0, 0.25, **kwargs)
 
 
 @pytest.mark.parametrize("hs, msg", [(-1.0, "-1.0 m is outside"), (np.nan, "nan m is outside")])

@@ -126,11 +126,12 @@ def test_a_runs_turbulence_is_correlated_over_its_own_turbines_disc_and_chamber(
     np.testing.assert_allclose(turb.coherence, point_coherence(turb.f_hz, 7.0, 11.0),
                                rtol=0, atol=1e-12)
     assert np.abs(turb.coherence - point_coherence(turb.f_hz, R, H)).max() > 0.05
-    # the truth's 10-minute ensembles: the plant's turbulence is what their average leaves
+    # the truth's 10-minute ensembles, interpolated between their samples: the plant's
+    # turbulence is what the interpolated average leaves
     from mcttool.sim.run import turbulence_options
 
     mine = Turbulence(config.seed, 0.25, rotor_radius_m=7.0, chamber_offset_m=11.0,
-                      ensemble_s=600.0, **turbulence_options(config))
+                      ensemble_s=600.0, interval_s=600.0, **turbulence_options(config))
     np.testing.assert_allclose(turb.amplitude, mine.amplitude, rtol=1e-12)
 
 
