@@ -428,12 +428,14 @@ def sample_interval_s(times_s) -> float:
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:
     """The averaging window a truth's samples hold, s, for :class:`~mcttool.sim.environment.
-    Turbulence`'s ``ensemble_s``: its ensembles' (median) interval from its ``times_s``, or its
-    running mean's if longer; at most 3600 s (past an hour the average holds none of the
-    spectrum), at least 2 s."""
+    Turbulence`'s ``ensemble_s``: its ensembles' (median) interval ``dt`` from its ``times_s``,
+    or with ``lowpass_s`` its running mean's, which averages ``round(lowpass_s / dt)`` whole
+    samples (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's
+    average keeps at most 5 % of any frequency from 1/3600 Hz), at least 2 s."""
     dt = float(np.median(np.diff(np.asarray(times_s, dtype=float))))
-    window = max(dt, float(lowpass_s or 0.0))
-    return float(min(max(window, 2.0), 3600.0))
+    # the samples the running mean takes, as mcttool.ocean.synthetic.running_mean counts them
+    n = max(1, int(round(float(lowpass_s or 0.0) / dt)))
+    return float(min(max(n * dt, 2.0), 3600.0))
 
 
 def samples_per_plan(Ts: float, t_p_s: float, what: str = "Ts") -> int:

@@ -137,8 +137,16 @@ def test_a_runs_turbulence_is_correlated_over_its_own_turbines_disc_and_chamber(
 
 @pytest.mark.parametrize("dt, lowpass, window", [(600.0, None, 600.0), (600.0, 3600.0, 3600.0),
                                                  (600.0, 21600.0, 3600.0), (1.0, None, 2.0),
-                                                 (1200.0, 0.0, 1200.0)])
+                                                 (1200.0, 0.0, 1200.0), (600.0, 900.0, 1200.0),
+                                                 (600.0, 1700.0, 1800.0), (600.0, 200.0, 600.0)])
 def test_the_window_a_truth_holds_is_its_interval_or_its_running_mean(dt, lowpass, window):
     from mcttool.sim.run import held_window_s
 
     assert held_window_s(dt * np.arange(10), lowpass) == window
+    if lowpass and lowpass < 3600.0:    # the width the field's own running mean averages
+        from mcttool.planning.problem import SpeedField
+
+        step = np.zeros((40, 2))
+        step[20:] = 1.0                 # a step: the running mean ramps over its width
+        f = SpeedField(dt * np.arange(40), np.array([0.0, 1.0]), step).lowpassed(lowpass)
+        assert np.count_nonzero((f.speed[:, 0] > 0) & (f.speed[:, 0] < 1)) * dt == window - dt
