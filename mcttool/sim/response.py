@@ -212,7 +212,8 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     tabulated speed; the lowest column below the table, the highest above it). Both, not the
     faster one only: each cell is one realisation of the turbulence, so what the table reads
     need not grow worse with the speed from one column to the next. Without ``speed`` a depth
-    holds only if it held at every tabulated speed. A cell where no fill held the depth (None)
+    holds only if it held at every tabulated speed. A speed the table repeats (several seeds)
+    holds only if it held in each of its columns. A cell where no fill held the depth (None)
     did not hold.
     """
     check_table_layout(table, "given")
@@ -258,21 +259,19 @@ def _at_speed(held: np.ndarray, speeds: np.ndarray, depths: np.ndarray, speed) -
     must hold when no speed is given."""
     if speed is None:
         return held.all(axis=2)
-    order = np.argsort(speeds)
-    sorted_u = speeds[order]
-    lo, hi = [], []
-    for z in depths:
+    sorted_u = np.sort(speeds)
+    use = np.empty((depths.size, speeds.size), dtype=bool)
+    for j, z in enumerate(depths):
         u = float(speed(float(z)))
         if not np.isfinite(u):
             raise ValueError(f"current speed {u} m/s at {z:g} m for the depth floor is not finite")
         u = abs(u)
-        above = min(int(np.searchsorted(sorted_u, u - 1e-9)), speeds.size - 1)
-        below = max(int(np.searchsorted(sorted_u, u + 1e-9, side="right")) - 1, 0)
-        # one column on a tabulated speed and outside the table; else both neighbours
-        hi.append(order[above])
-        lo.append(order[min(below, above)])
-    j = np.arange(depths.size)
-    return held[:, j, np.array(lo)] & held[:, j, np.array(hi)]
+        above = sorted_u[min(int(np.searchsorted(sorted_u, u - 1e-9)), speeds.size - 1)]
+        below = sorted_u[max(int(np.searchsorted(sorted_u, u + 1e-9, side="right")) - 1, 0)]
+        # the columns of the bracketing speeds: one speed on a tabulated one and outside the
+        # table, else both neighbours; every column of a speed the table repeats (its seeds)
+        use[j] = (speeds >= min(below, above) - 1e-9) & (speeds <= above + 1e-9)
+    return (held | ~use[None]).all(axis=2)
 
 
 class DepthFloor:

@@ -90,6 +90,18 @@ def test_between_two_tabulated_speeds_both_columns_must_hold():
     assert depth_floor(0.0, table, speed=lambda z: -1.0) == 40.0     # below: the lowest column
 
 
+def test_a_repeated_tabulated_speed_holds_only_in_all_its_columns():
+    """A user's table with two seeds at 2.0 m/s, in no order: 40 m failed in the second 2.0
+    column only, so it does not hold at 2.0 m/s nor between 2.0 and a neighbour."""
+    table = dict(SPEED_TABLE, current_m_s=[2.4, 2.0, 1.6, 2.0],
+                 max_abs_roll_pitch_deg=[[[1.0] * 4] * 3], max_abs_euler_deg=[[[3.0] * 4] * 3],
+                 min_depth_m=[[[37.0, 37.0, 36.0, 31.0], [47.0] * 4, [72.0] * 4]])
+    for u in (2.0, 2.0 + 5e-10, 1.8, 2.2):
+        assert depth_floor(0.0, table, speed=lambda z: u) == 50.0, u
+    for u in (1.6, 1.0, 2.4, 3.0):
+        assert depth_floor(0.0, table, speed=lambda z: u) == 40.0, u
+
+
 def test_without_a_speed_every_tabulated_current_must_hold():
     assert depth_floor(0.0, SPEED_TABLE) == 75.0
     with pytest.raises(ValueError, match=r"current speed nan m/s at 40 m"):
