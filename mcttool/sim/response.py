@@ -60,7 +60,8 @@ RESPONSE_DURATION_S = 1200.0
 RESPONSE_TURBULENT_DURATION_S = 86400.0
 #: Intensity of the shipped turbulent table: the level the Florida Current sections carry in
 #: their ensembles (the §9.2 spectrum bounded by the record's normal day,
-#: :data:`mcttool.ocean.florida_current.PARAMETERS` ``turbulence_ti``), continued into what they average out.
+#: :data:`mcttool.ocean.florida_current.PARAMETERS` ``turbulence_ti``), continued into what
+#: they average out.
 TURBULENCE_TABLE_TI = float(SECTION_PARAMETERS["turbulence_ti"][0])
 TABLE_FILES = {None: "response_table.json", TURBULENCE_TABLE_TI: "response_table_turbulence.json"}
 EULER_LIMIT_DEG = 6.0
@@ -79,7 +80,8 @@ def make_response_table(hs_m=RESPONSE_HS_M, depths_m=RESPONSE_DEPTHS_M,
         Length of each run, s (default :data:`RESPONSE_DURATION_S`, or
         :data:`RESPONSE_TURBULENT_DURATION_S` with turbulence).
     turbulence_ti : float, optional
-        Sub-10-minute turbulence intensity added at the turbine (None: none).
+        Intensity of the turbulence added at the turbine, in [0, 1] (None: none): the
+        sea-state scenario's, what 10-minute ensembles average out and the band they hold.
     speeds_m_s : sequence of float
         Uniform current speeds, m/s (each run trims and linearises the controller there).
     jobs : int

@@ -408,7 +408,8 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     for state in sea.states:
         check_resolvable(state, plant.integrator.max_substep)
     # at the points of the plant's own rotor disc and chamber (a --params file may move them),
-    # the part of the spectrum the truth's ensembles (or its running mean) do not hold
+    # the part of the spectrum the truth's ensembles (or its running mean) do not hold as the
+    # plant meets them, interpolated between their samples
     turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
                        chamber_offset_m=-plant.params.zc_vbc,
                        ensemble_s=held_window_s(truth.times_s, config.truth_lowpass_s),

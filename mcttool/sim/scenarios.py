@@ -163,9 +163,11 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         Wrap the controller in :class:`mcttool.sim.supervisor.Supervisor`.
     turbulence_ti : float, optional
         Add turbulence of this total intensity (over 1/3600-10 Hz, in [0, 1]) at the turbine,
-        seeded with ``seed``: the :class:`~mcttool.sim.environment.Turbulence` the study's
-        plant gets (what 10-minute ensembles average out), and the band a field's 10-minute ensembles would hold
-        (:func:`~mcttool.sim.environment.ensemble_turbulence`), which the steady current lacks.
+        seeded with ``seed``: the :class:`~mcttool.sim.environment.Turbulence` of what
+        10-minute ensembles average out (the study's plant also gets what its record's
+        interpolation between samples loses), and the band a field's 10-minute ensembles would
+        hold (:func:`~mcttool.sim.environment.ensemble_turbulence`), which the steady current
+        lacks.
     speed_m_s : float
         Current speed, m/s, in (0, 4] (default the design 1.6 m/s); the controller is trimmed
         and linearised at it and ``depth_m``. No fill holding the depth in it raises

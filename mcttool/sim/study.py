@@ -126,7 +126,8 @@ class StudyConfig:
         in the record's 0.8-5.0 m), ``"calm"``, ``"normal"``, ``"low_current"``, ``"irma"``.
     turbulence : bool
         Add the turbulence of the reference's spectrum that the field's ensembles average out
-        at the turbine (:class:`mcttool.sim.environment.Turbulence`) to the field's profile, at the level of
+        (and their interpolation between samples) at the turbine
+        (:class:`mcttool.sim.environment.Turbulence`) to the field's profile, at the level of
         the sections' ensembles (TI 0.135, :func:`mcttool.sim.run.turbulence_options`); the
         depth floor then comes from the turbulent response table. Default off: in it the
         heading swings beyond +-6 deg, which no actuator can stop (docs/performance.md).

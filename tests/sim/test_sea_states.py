@@ -126,7 +126,8 @@ def test_a_studys_plant_meets_the_whole_spectrum_from_its_interpolated_record():
     depths = np.array([40.0, 60.0])
     u = turbulence(np.random.default_rng(3), n, dt, depths, np.ones(2), ti=ti)[0]
     record = SpeedField(dt * np.arange(n), depths, 1.0 + u)
-    met = record.speed_at(np.arange(0.0, (n - 1) * dt, 47.0), [40.0])[:, 0]    # rows_at's arithmetic
+    # the plant's ocean reads rows_at, the same arithmetic as speed_at
+    met = record.speed_at(np.arange(0.0, (n - 1) * dt, 47.0), [40.0])[:, 0]
     lo, hi = TURBULENCE_BAND_HZ
     whole = (ti**2 / 3.0) * (lo ** (-2 / 3) - 0.25 ** (-2 / 3)) / (lo ** (-2 / 3) - hi ** (-2 / 3))
     turb = Turbulence(0, 0.25, intensity=ti, interval_s=dt)

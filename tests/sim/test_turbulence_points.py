@@ -102,7 +102,7 @@ def test_the_ensemble_band_has_the_level_a_sections_10_minute_record_holds():
         assert band.std[comp] == pytest.approx(np.std(rec[comp][:, 0]), rel=0.05)
     assert band.std[2] == 0.0                            # the ensembles are horizontal
     assert band.f_hz.max() < 1.0 / 1200.0 and band.f_hz.min() >= 1.0 / 3600.0
-    # its own stream: not the sub-10-minute band's phases for the same seed
+    # its own stream: not the phases of the plant's turbulence for the same seed
     assert not np.allclose(band.phase, Turbulence(0, 0.25).phase[:, :band.phase.shape[1]])
 
 
