@@ -229,9 +229,8 @@ class Turbulence:
     interpolation is a triangle of half-width ``dt``, whose power transfer is
     ``sinc^4(f dt)``, and a section's record holds its ensembles' band only up to its Nyquist
     frequency (:func:`mcttool.ocean.florida_current.turbulence`); so with ``interval_s``,
-    ``W(f) = 1 - sinc^2(f T) sinc^4(f dt)`` below ``1 / (2 dt)`` and 1 above it. Without the
-    interpolation's share the plant would meet a third less of the ensembles' variance than
-    the record holds.
+    ``W(f) = 1 - sinc^2(f T) sinc^4(f dt)`` below ``1 / (2 dt)`` and 1 above it (the
+    interpolated record gives the plant about two thirds of its samples' turbulence variance).
 
     The three points of :data:`TURBULENCE_POINTS` are correlated as in the reference's
     Veers-type synthesis (§9.2): per frequency the lower Cholesky factor ``L`` of their
