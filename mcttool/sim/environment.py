@@ -216,9 +216,10 @@ class Turbulence:
     phi_k)`` on log-spaced ``f_k`` in ``[f_low, f_high]``, with the one-sided ``S(f) = A
     f^(-5/3)`` whose integral over 1/3600-10 Hz is ``(TI_c U)^2`` for component intensity
     ``TI_c`` (the reference's level; its 4/3 factor compensated the sinusoids' half variance,
-    which the ``sqrt(2 S df)`` amplitude includes). ``W(f) = 1 - sinc^2(f T)`` is what the
-    boxcar average of a field's ``T``-second ensembles (``ensemble_s``) leaves of each
-    frequency's variance: the ensembles carry ``S sinc^2`` (as a section's record does,
+    which the ``sqrt(2 S df)`` amplitude includes). ``W(f) = 1 - sinc^2(f T)`` below the
+    ensembles' Nyquist frequency ``1 / (2 T)`` and 1 above it is what the boxcar average of a
+    field's ``T``-second ensembles (``ensemble_s``) leaves of each frequency's variance: the
+    ensembles carry ``S sinc^2`` up to that frequency (as a section's record does, and
     :func:`ensemble_turbulence`), so the flow the plant meets, ensembles plus this, carries the
     whole spectrum. With ``ensemble_s=None``, ``W = 1``: the sharp band from ``f_low``; from
     1/600 Hz that band holds ``sqrt(0.30)`` of the 37 % total, the "20 % over 10 min" P1
@@ -310,10 +311,11 @@ class Turbulence:
         self.f_hz = f
         if ensemble_s is not None:      # what the ensembles' boxcar average leaves
             held = np.sinc(f * float(ensemble_s)) ** 2
+            # a record holds its band up to its Nyquist frequency (ensemble_turbulence too)
+            dt = float(ensemble_s if interval_s is None else interval_s)
             if interval_s is not None:  # of which the interpolated record keeps this much
-                dt = float(interval_s)
-                held = np.where(f < 0.5 / dt, held * np.sinc(f * dt) ** 4, 0.0)
-            share = share * (1.0 - held)
+                held = held * np.sinc(f * dt) ** 4
+            share = share * (1.0 - np.where(f < 0.5 / dt, held, 0.0))
         self.amplitude = np.sqrt(2.0 * share)[None, :] * ti_c[:, None]      # (3, n) per unit U
         # the rotor centre's phases first (the single-point series), then the other points'
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, f.size))

@@ -80,10 +80,11 @@ def test_turbulence_level_is_the_reference_spectrum_in_the_band():
     assert sharp.std == pytest.approx(np.full(3, TURBULENCE_TI / np.sqrt(3.0) * np.sqrt(share)),
                                       rel=1e-9)
     assert np.sqrt(np.sum(sharp.std**2)) == pytest.approx(0.20, abs=0.01)
-    # the default: what the 10-minute ensembles' boxcar average leaves, 1 - sinc^2(f 600 s),
-    # against a quadrature of the spectrum with that weight
+    # the default: what the 10-minute ensembles' boxcar average leaves, 1 - sinc^2(f 600 s)
+    # below their Nyquist frequency and all above it, against a quadrature with that weight
     turb = Turbulence(seed=4, f_high_hz=0.25)
-    expected = _band_integral(lambda f: 1.0 - np.sinc(600.0 * f) ** 2, lo, 0.25)
+    expected = _band_integral(lambda f: np.where(f < 1.0 / 1200.0,
+                                                 1.0 - np.sinc(600.0 * f) ** 2, 1.0), lo, 0.25)
     assert np.sum(turb.std**2) / TURBULENCE_TI**2 == pytest.approx(expected, rel=0.02)
     t = np.arange(0.0, 48 * 3600.0, 4.0)
     series = np.array([turb.at(tk) for tk in t])
@@ -92,10 +93,9 @@ def test_turbulence_level_is_the_reference_spectrum_in_the_band():
 
 def test_the_ensembles_and_the_plants_turbulence_carry_the_whole_spectrum():
     """A section's 10-minute ensembles hold S sinc^2 up to their Nyquist frequency, the plant's
-    turbulence the rest, S (1 - sinc^2): together the spectrum up to the loop's 0.25 Hz, less
-    only the ensembles' share above their Nyquist frequency, which no 10-minute record holds
-    as such (the sea-state scenario's steady current, which gets the ensembles' band as a
-    continuous flow). Without the weight (a sharp cut at 1/600 Hz) a third went missing."""
+    turbulence the rest, S (1 - sinc^2) below it and S above: together the spectrum up to the
+    loop's 0.25 Hz (the sea-state scenario's steady current, which gets the ensembles' band as
+    a continuous flow). Without the weight (a sharp cut at 1/600 Hz) a third went missing."""
     from mcttool.sim.environment import ensemble_turbulence
 
     lo = TURBULENCE_BAND_HZ[0]
@@ -103,10 +103,9 @@ def test_the_ensembles_and_the_plants_turbulence_carry_the_whole_spectrum():
     total = (np.sum(ensemble_turbulence(0, ti).std**2)
              + np.sum(Turbulence(0, 0.25, intensity=ti).std**2)) / ti**2
     whole = _band_integral(np.ones_like, lo, 0.25)
-    above_nyquist = _band_integral(lambda f: np.sinc(600.0 * f) ** 2, 1.0 / 1200.0, 0.25)
     # the ensembles' band is horizontal: its vertical third is the plant's turbulence's alone
     vertical_ens = _band_integral(lambda f: np.sinc(600.0 * f) ** 2, lo, 1.0 / 1200.0) / 3.0
-    assert total == pytest.approx(whole - above_nyquist - vertical_ens, rel=0.03)
+    assert total == pytest.approx(whole - vertical_ens, rel=0.02)
     sharp = (np.sum(ensemble_turbulence(0, ti).std**2) + np.sum(
         Turbulence(0, 0.25, intensity=ti, f_low_hz=1.0 / 600.0, ensemble_s=None).std**2)) / ti**2
     assert sharp < 0.8 * total
