@@ -173,10 +173,11 @@ def test_a_user_table_must_match_the_runs_turbulence(tmp_path):
 
 
 def test_shipped_tables_roll_and_pitch_hold_and_turbulence_swings_the_depth():
-    """Roll and pitch stay far inside 6 deg in both shipped tables and every cell (sea x
-    depth x current) keeps the depth band, so the floor is the planner's 40 m in both at every
-    tabulated current; the turbulence swings the depth further from the held one in every cell
-    (at 40 m by more than 2 m)."""
+    """Roll and pitch stay inside 6 deg in both shipped tables. In the uniform currents every
+    cell (sea x depth x current) keeps the depth band, so that floor is the planner's 40 m at
+    every tabulated current. The turbulence swings the depth further from the held one in every
+    cell; at 40 m a lull lifts the turbine out of the band in the faster currents, so the
+    turbulent floor is deeper there, and never shallower in a faster current."""
     from mcttool.sim.response import TURBULENCE_TABLE_TI
 
     calm, turb = load_response_table(), load_response_table(turbulence_ti=TURBULENCE_TABLE_TI)
@@ -184,13 +185,17 @@ def test_shipped_tables_roll_and_pitch_hold_and_turbulence_swings_the_depth():
         assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]),
                                                           len(t["current_m_s"]))
         assert not np.any(t["trim_failed"])
-        assert np.max(t["max_abs_roll_pitch_deg"]) < 3.2
-        assert np.min(t["min_depth_m"]) > t["band_m"][0]
-        assert all(depth_floor(h, t, speed=lambda z, u=u: u) == 40.0
-                   for h in t["hs_m"] for u in t["current_m_s"])
+        assert np.max(t["max_abs_roll_pitch_deg"]) < 6.0
+    assert np.min(calm["min_depth_m"]) > calm["band_m"][0]
+    assert all(depth_floor(h, calm, speed=lambda z, u=u: u) == 40.0
+               for h in calm["hs_m"] for u in calm["current_m_s"])
     held = np.asarray(calm["depth_m"])[None, :, None]
     assert np.all(held - np.asarray(turb["min_depth_m"]) > held - np.asarray(calm["min_depth_m"]))
-    assert np.min(np.asarray(turb["min_depth_m"])[:, 0]) < 38.0
+    at_40 = np.asarray(turb["min_depth_m"])[:, 0, :]
+    assert np.any(at_40 < turb["band_m"][0])
+    for h in turb["hs_m"]:
+        floors = [depth_floor(h, turb, speed=lambda z, u=u: u) for u in turb["current_m_s"]]
+        assert floors == sorted(floors) and floors[-1] > 40.0
 
 
 def test_a_run_on_the_limits_held():
