@@ -421,18 +421,23 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
 
 
 def sample_interval_s(times_s) -> float:
-    """The (median) interval of a truth's samples, s, for :class:`~mcttool.sim.environment.
-    Turbulence`'s ``interval_s`` (the plant meets the samples interpolated linearly), within
-    [2, 3600] s."""
+    """The (median) interval of a truth's samples, s, within [2, 3600] s.
+
+    :class:`~mcttool.sim.environment.Turbulence` takes it as ``interval_s``: the plant meets
+    the samples interpolated linearly.
+    """
     return float(min(max(np.median(np.diff(np.asarray(times_s, dtype=float))), 2.0), 3600.0))
 
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:
-    """The averaging window a truth's samples hold, s, for :class:`~mcttool.sim.environment.
-    Turbulence`'s ``ensemble_s``: its ensembles' (median) interval ``dt`` from its ``times_s``,
-    or with ``lowpass_s`` its running mean's, which averages ``round(lowpass_s / dt)`` whole
-    samples (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's
-    average keeps at most 5 % of any frequency from 1/3600 Hz), at least 2 s."""
+    """The averaging window a truth's samples hold, s, within [2, 3600] s.
+
+    :class:`~mcttool.sim.environment.Turbulence` takes it as ``ensemble_s``: the ensembles'
+    (median) interval ``dt`` from ``times_s``, or with ``lowpass_s`` the running mean's, which
+    averages ``round(lowpass_s / dt)`` whole samples
+    (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's average
+    keeps at most 5 % of any frequency from 1/3600 Hz).
+    """
     dt = float(np.median(np.diff(np.asarray(times_s, dtype=float))))
     # the samples the running mean takes, as mcttool.ocean.synthetic.running_mean counts them
     n = max(1, int(round(float(lowpass_s or 0.0) / dt)))
