@@ -349,7 +349,7 @@ class Turbulence:
         return np.sqrt(var)
 
 
-def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = 600.0,
+def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = TURBULENCE_ENSEMBLE_S,
                         rotor_radius_m: float | None = None,
                         chamber_offset_m: float | None = None) -> Turbulence:
     """The turbulence a field's ``ensemble_s`` ensembles hold, for a steady current that has

@@ -104,7 +104,7 @@ class PlannerReference:
     At each planning instant the planner receives the depth the turbine is at on its grid and
     the forecaster's forecast conditioned on the data so far, and returns the target depth of
     the next step; the controller tracks it. The turbine is at its previous target while the
-    estimated depth is less than half an action (``dz_m / 2``) from it: the sub-10-minute
+    estimated depth is less than half an action (``dz_m / 2``) from it: the turbulent
     swings about a held depth are not a move, and snapping them to the nearest grid depth
     would have a planner that holds 50 m on a 5 m grid with 10 m actions rise from 55 to 45.
     Beyond that the estimate snapped to the grid is passed on (a tracking error, the floor or

@@ -426,7 +426,12 @@ def sample_interval_s(times_s) -> float:
     :class:`~mcttool.sim.environment.Turbulence` takes it as ``interval_s``: the plant meets
     the samples interpolated linearly.
     """
-    return float(min(max(np.median(np.diff(np.asarray(times_s, dtype=float))), 2.0), 3600.0))
+    return float(min(max(_median_interval(times_s), 2.0), 3600.0))
+
+
+def _median_interval(times_s) -> float:
+    """Median interval of the time stamps ``times_s`` (s), s."""
+    return float(np.median(np.diff(np.asarray(times_s, dtype=float))))
 
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:
@@ -438,7 +443,7 @@ def held_window_s(times_s, lowpass_s: float | None) -> float:
     (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's average
     keeps at most 5 % of any frequency from 1/3600 Hz).
     """
-    dt = float(np.median(np.diff(np.asarray(times_s, dtype=float))))
+    dt = _median_interval(times_s)
     # the samples the running mean takes, as mcttool.ocean.synthetic.running_mean counts them
     n = max(1, int(round(float(lowpass_s or 0.0) / dt)))
     return float(min(max(n * dt, 2.0), 3600.0))

@@ -205,8 +205,8 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
         from mcttool.sim.environment import Turbulence, ensemble_turbulence
 
         # the steady current carries none of the band a field's 10-minute ensembles hold, so
-        # the scenario adds it to the turbulence the study's plant gets
-        # at the points of this turbine's rotor disc and chamber (a --params file may move them)
+        # the scenario adds it to the turbulence the study's plant gets, both at the points of
+        # this turbine's rotor disc and chamber (a --params file may move them)
         at = {"rotor_radius_m": trim.params.R_rotor, "chamber_offset_m": -trim.params.zc_vbc}
         turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti, **at),
                 ensemble_turbulence(seed, turbulence_ti, **at))
