@@ -100,3 +100,16 @@ def test_dqn_reward_fraction_without_qualifying_runs_is_null():
     frac = res["rows"][0]["where_oracle_gains_over_fixed_40m"]["fraction"]
     assert frac == {"oracle": None, "fixed_40m": None, "dqn": None}
     assert res["train_days"] == [0.0, 32.0]
+
+
+def test_turbulence_band_json(tmp_path):
+    """The shares of the spectrum the plant meets: the sharp band from 1/600 Hz leaves a share
+    out in both settings, the toolbox's weight none (to the quadrature's accuracy)."""
+    res = strict_loads(run_benchmark("diag_turbulence_band.py", cwd=tmp_path))
+    rows = res["rows"]
+    assert [r["turbulence"].startswith("sharp") for r in rows] == [True, False, True, False]
+    for r in rows:
+        assert set(r) == {"plant", "turbulence", "record_share", "turbulence_share",
+                          "missing_share"}
+        assert r["missing_share"] > 0.25 if r["turbulence"].startswith("sharp") else (
+            abs(r["missing_share"]) < 0.01)
