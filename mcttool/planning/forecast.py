@@ -15,7 +15,6 @@ need no fitted model:
 from __future__ import annotations
 
 import math
-import zlib
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -23,7 +22,6 @@ import numpy as np
 
 from mcttool.config_io import is_finite_number, is_seed
 from mcttool.planning.problem import SpeedField
-from mcttool.random_streams import derived_seed
 
 
 @dataclass(frozen=True)
@@ -300,22 +298,35 @@ SAMPLE_DRAWS_WORD = 1
 
 
 def time_key(t_s: float) -> int:
-    """A 32-bit key of a time (s, to the millisecond) that, with a seed, picks the draws asked at
-    that time: ``[seed, time_key(t)]`` keeps the seed and the time apart, where ``seed + t``
+    """An integer key of a time (s, to the millisecond) that, with a seed, picks the draws asked
+    at that time: ``[seed, time_key(t)]`` keeps the seed and the time apart, where ``seed + t``
     would give seed 0 at 3600 s the draws of seed 3600 at 0 s.
 
-    The key is the CRC-32 of the rounded time's float64 bytes, a hash: two times may share it
-    (e.g. 40887523.539 s and 115156344.373 s), about one pair in 2**32 of arbitrary times. On
-    whole-minute times over 56 days and whole-hour times over ten years no two keys agree.
+    The key is the time in whole milliseconds folded onto the non-negative integers (0, -1, 1,
+    -2, ... to 0, 1, 2, 3, ...; numpy's ``SeedSequence`` takes no negative word), so distinct
+    milliseconds never share a key and times within half a millisecond always do.
+
+    Raises
+    ------
+    ValueError
+        For a time that is not finite.
     """
-    return zlib.crc32(np.float64(round(float(t_s), 3)).tobytes())
+    t = float(t_s)
+    if not np.isfinite(t):
+        raise ValueError(f"t_s = {t_s!r} s: a planning time must be finite")
+    ms = int(round(t * 1000.0))
+    return 2 * ms if ms >= 0 else -2 * ms - 1
 
 
 def instant_seed(seed: int, t_s: float) -> int:
-    """One integer seed for the draws of planning instant ``t_s`` (s) under ``seed``, for a
-    sampler that takes an ``int``: :func:`~mcttool.random_streams.derived_seed` of ``seed`` and
-    ``time_key(t_s)``."""
-    return derived_seed(seed, time_key(t_s))
+    """One integer seed for the draws of planning instant ``t_s`` (s) under ``seed`` (>= 0), for
+    a sampler that takes an ``int`` (numpy's ``default_rng`` takes any non-negative one):
+    ``seed`` and :func:`time_key` side by side in one integer, ``seed * 2**64 + time_key``, so
+    no two (seed, instant) pairs share it for instants within 2**63 ms (2.9e8 years) of 0."""
+    key = time_key(t_s)
+    if key >= 2**64:
+        raise ValueError(f"t_s = {t_s!r} s is outside the +-9.2e15 s a planning instant may take")
+    return (int(seed) << 64) | key
 
 
 def sample_forecast(forecast, times_s, depths, n: int, seed: int, depth_corr_m: float = 50.0) -> np.ndarray:

@@ -150,7 +150,8 @@ def test_instant_seeds_differ_for_every_seed_and_time_pair():
     assert instant_seed(0, 3600.0) == instant_seed(0, 3600.0)      # the same question
     # a time given to within a millisecond is the same instant (planning times are floats)
     assert instant_seed(2, 7200.0) == instant_seed(2, 7200.0 + 1e-7)
-    assert all(0 <= s < 2**32 for s in seeds)
+    assert all(s >= 0 for s in seeds)
+    assert len({instant_seed(0, t) for t in (-0.001, 0.0, 0.001)}) == 3   # negative times fold
 
 
 def test_sampled_dp_draws_do_not_repeat_the_noisy_truth_forecast_error():
@@ -191,21 +192,29 @@ def test_sampled_dp_refuses_a_seed_its_draws_cannot_take_before_any_run(bad):
                     options={"sample_dp": {"seed": bad}})
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "forecast.py time_key is the CRC-32 of the time's bytes, a 32-bit hash: distinct instants "
-    "can share a key and so the draws (sample_forecast, NoisyTruthForecaster, instant_seed); an "
-    "injective key changes the documented noisy-truth figures"))
 def test_distinct_planning_instants_never_share_draws():
     from mcttool.planning.forecast import instant_seed, time_key
 
-    a, b = 40887523.539, 115156344.373                           # found by a birthday search
+    # the CRC-32 key gave these two instants (found by a birthday search) the same draws
+    a, b = 40887523.539, 115156344.373
     assert time_key(a) != time_key(b)
     assert instant_seed(0, a) != instant_seed(0, b)
+    # one millisecond apart is another instant, and every seed its own draws at it
+    assert time_key(a) != time_key(a + 1e-3)
+    assert instant_seed(1, 0.0) != instant_seed(0, 0.0)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 1e17])
+def test_time_key_refuses_a_time_it_cannot_key(bad):
+    from mcttool.planning.forecast import instant_seed
+
+    with pytest.raises(ValueError, match="t_s = "):
+        instant_seed(0, bad)
 
 
 def test_planning_grids_have_distinct_time_keys():
-    # What time_key's docstring states: no two whole-minute times in 56 days, nor whole-hour
-    # times in ten years, share a key (the planners' instants lie on such grids).
+    # The planners' instants lie on such grids: no two whole-minute times in 56 days, nor
+    # whole-hour times in ten years, may share a key.
     from mcttool.planning.forecast import time_key
 
     for step, days in ((60.0, 56), (3600.0, 3650)):
