@@ -113,3 +113,40 @@ def test_turbulence_band_json(tmp_path):
                           "missing_share"}
         assert r["missing_share"] > 0.25 if r["turbulence"].startswith("sharp") else (
             abs(r["missing_share"]) < 0.01)
+
+
+def test_heading_response_json(tmp_path):
+    """A heading that follows the inflow through a 300 s lag: the deviations are ordered as the
+    lag makes them (the fast turbulence is what it cannot follow) and the gain falls with the
+    period; a run without turbulence is refused in one line."""
+    import numpy as np
+    import xarray as xr
+    from scipy import signal
+
+    n, ts = 43200, 2.0
+    rng = np.random.default_rng(5)
+    b, a = np.exp(-ts / 1000.0), np.exp(-ts / 300.0)
+    slow = signal.lfilter([1 - b], [1, -b], rng.standard_normal(n)) * 0.5
+    inflow = 0.2 + slow + 0.02 * rng.standard_normal(n)          # + white "turbulence"
+    psi = np.pi + signal.lfilter([1 - a], [1, -a], inflow - 0.2)
+    c = np.exp(-ts / 900.0)                                       # the hull swings round slower
+    azimuth = 0.2 + signal.lfilter([1 - c], [1, -c], inflow - 0.2)
+    ds = xr.Dataset({"psi": ("time", psi), "chi_inflow": ("time", inflow),
+                     "x": ("time", 550.0 * np.cos(azimuth)), "y": ("time", 550.0 * np.sin(azimuth)),
+                     "chi_c": ("time", np.full(n, 0.2)), "phi": ("time", np.zeros(n)),
+                     "theta": ("time", np.zeros(n))},
+                    coords={"time": ts * np.arange(n)}, attrs={"Ts": ts, "psi_eq": np.pi})
+    ds.to_netcdf(tmp_path / "run.nc")
+    res = strict_loads(run_benchmark("diag_heading_response.py", "run.nc", cwd=tmp_path))
+    (run,) = res["runs"]
+    assert run["max_abs_yaw_to_inflow_deg"] > run["max_abs_yaw_to_10min_inflow_deg"]
+    gains = [band["gain"] for band in run["bands"]]
+    assert gains == sorted(gains, reverse=True) and 0.8 < gains[0] < 1.0, gains
+    assert all(sw["gain"] < g for sw, g in zip(run["azimuth_bands"], gains))
+    assert 0 < run["max_abs_yaw_to_azimuth_deg"] < run["max_abs_yaw_to_inflow_deg"]
+    ds.drop_vars("chi_inflow").to_netcdf(tmp_path / "calm.nc")
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / "diag_heading_response.py"),
+                           "calm.nc"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == "error: calm.nc has no chi_inflow: a run with turbulence is needed"

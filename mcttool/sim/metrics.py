@@ -14,7 +14,7 @@ from mcttool.states import INPUT_NAMES
 
 __all__ = ["LIMIT_RTOL", "DEPTH_BAND_M", "count_violations", "euler_deviation_deg",
            "settling_time", "tracking_metrics", "energy_metrics", "safety_metrics",
-           "yaw_to_inflow_deg"]
+           "yaw_to_inflow_deg", "heading_response", "transfer_bands", "HEADING_BANDS_S"]
 
 # Relative tolerance of the limit checks: a solution within 1e-6 of a bound's size counts as on
 # it (the QP is solved to 1e-9 in scaled units, i.e. ~1e-12 fill).
@@ -178,6 +178,70 @@ def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
     chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
     psi_ref = ds.attrs["psi_eq"] + unwrapped_about(ds["chi_inflow"].values, chi0) - chi0
     return np.degrees(np.abs(unwrapped_about(ds["psi"].values, psi_ref[0]) - psi_ref))
+
+
+#: Period bands of :func:`heading_response`, s: octaves from 64 s to about 68 min. Its Welch
+#: segments span twice the longest period: the bin of one cycle per segment is biased by the
+#: window, the next ones are not.
+HEADING_BANDS_S = ((2048.0, 4096.0), (1024.0, 2048.0), (512.0, 1024.0), (256.0, 512.0),
+                   (128.0, 256.0), (64.0, 128.0))
+
+
+def heading_response(ds: xr.Dataset, bands_s=HEADING_BANDS_S, segment_s: float = 8192.0) -> list[dict]:
+    """How the heading follows the flow's direction at the turbine, per period band.
+
+    The transfer function from the inflow direction (``chi_inflow``: the current with its
+    turbulence at the rotor centre) to the heading, ``H = sum P_xy / sum P_xx`` over the Welch
+    cross- and auto-spectra (Hann segments of ``segment_s``, half overlapping) inside each
+    band, and the mean over the band of the coherence ``|P_xy|^2 / (P_xx P_yy)``: how much of
+    the heading's swing at those periods the inflow's explains. A turbine that faced the flow
+    at once would show gain 1, phase 0 and coherence 1 in every band.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run with ``psi``, ``chi_inflow`` (rad) and the attributes ``Ts`` (s) and ``psi_eq``.
+    bands_s : sequence of (float, float)
+        Period bands (shortest, longest), s.
+    segment_s : float
+        Welch segment length, s; at most the run's length.
+
+    Returns
+    -------
+    list of dict
+        Per band: ``period_s`` (the band's bounds), ``gain``, ``phase_deg`` (negative: the
+        heading lags), ``coherence``.
+    """
+    Ts = float(ds.attrs["Ts"])
+    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
+    x = unwrapped_about(ds["chi_inflow"].values, chi0)
+    y = unwrapped_about(ds["psi"].values, ds.attrs["psi_eq"])
+    return transfer_bands(x, y, Ts, bands_s, segment_s)
+
+
+def transfer_bands(x, y, Ts: float, bands_s=HEADING_BANDS_S, segment_s: float = 8192.0) -> list[dict]:
+    """Gain, phase (deg) and mean coherence from series ``x`` to ``y`` (sampled every ``Ts``
+    s) in each period band of ``bands_s`` (s), as :func:`heading_response` describes."""
+    from scipy import signal
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    n = int(round(segment_s / Ts))
+    if not 2 <= n <= x.size:
+        raise ValueError(f"segment_s = {segment_s!r} s must span 2..{x.size} samples of "
+                         f"{Ts:g} s (the run)")
+    kw = {"fs": 1.0 / Ts, "nperseg": n, "detrend": "linear"}
+    f, pxy = signal.csd(x, y, **kw)
+    _, pxx = signal.welch(x, **kw)
+    _, pyy = signal.welch(y, **kw)
+    rows = []
+    for lo, hi in bands_s:
+        band = (f >= 1.0 / hi) & (f < 1.0 / lo)
+        h = pxy[band].sum() / pxx[band].sum()
+        coherence = np.abs(pxy[band]) ** 2 / (pxx[band] * pyy[band])
+        rows.append({"period_s": [float(lo), float(hi)], "gain": float(abs(h)),
+                     "phase_deg": float(np.degrees(np.angle(h))),
+                     "coherence": float(np.mean(coherence))})
+    return rows
 
 
 def energy_metrics(ds: xr.Dataset) -> dict:

@@ -289,3 +289,55 @@ def test_a_current_and_a_heading_turning_through_pi_are_measured_by_how_far_they
     # a heading 2 deg past pi, stored as -178 deg, is 2 deg off the trim's pi
     start_wrapped = _record(n, psi=np.full(n, np.radians(-178.0)))
     np.testing.assert_allclose(euler_deviation_deg(start_wrapped)[2], 2.0, atol=1e-9)
+
+
+def _lagged_heading(tau_s: float, n: int = 43200, seed: int = 3):
+    """A run whose heading follows a random inflow direction through a first-order lag of
+    ``tau_s`` (exact discrete filter at Ts), about a current 0.3 rad off the mooring axis."""
+    from scipy import signal
+
+    rng = np.random.default_rng(seed)
+    # a red inflow (AR(1), 1000 s correlation) whose spectrum is flat below the lowest band,
+    # so the segments' leakage does not bias it
+    b = np.exp(-TS / 1000.0)
+    chi = 0.3 + signal.lfilter([1 - b], [1, -b], rng.standard_normal(n)) * 0.5
+    a = np.exp(-TS / tau_s)
+    lagged = signal.lfilter([1 - a], [1, -a], chi - chi[0]) + chi[0]
+    ds = _record(n, chi_c=np.full(n, 0.3), chi_inflow=chi, psi=np.pi + lagged - 0.3)
+    return ds, a
+
+
+def test_heading_response_recovers_a_first_order_lag():
+    # H(f) = (1 - a) / (1 - a e^{-i w Ts}): averaged over each band with the input spectrum
+    # as weight (what sum P_xy / sum P_xx estimates); coherence near 1 (no other input)
+    from mcttool.sim.metrics import heading_response
+
+    tau = 300.0
+    ds, a = _lagged_heading(tau)
+    rows = heading_response(ds)
+    assert [r["period_s"] for r in rows] == [[2048.0, 4096.0], [1024.0, 2048.0], [512.0, 1024.0],
+                                             [256.0, 512.0], [128.0, 256.0], [64.0, 128.0]]
+    gains = [r["gain"] for r in rows]
+    from scipy import signal
+    f, pxx = signal.welch(ds["chi_inflow"].values, fs=1 / TS, nperseg=4096, detrend="linear")
+    h = (1 - a) / (1 - a * np.exp(-2j * np.pi * f * TS))
+    for r in rows:
+        lo, hi = r["period_s"]
+        band = (f >= 1 / hi) & (f < 1 / lo)
+        expected = np.sum(h[band] * pxx[band]) / np.sum(pxx[band])
+        assert r["gain"] == pytest.approx(abs(expected), rel=0.05), r
+        assert r["phase_deg"] == pytest.approx(np.degrees(np.angle(expected)), abs=2.0), r
+        assert r["coherence"] > 0.98, r
+    assert gains == sorted(gains, reverse=True)                # a lag passes the slow turns
+    # a turbine that faces the flow at once: gain 1, phase 0
+    follow = ds.assign(psi=("time", np.pi + ds["chi_inflow"].values - 0.3))
+    for r in heading_response(follow):
+        assert r["gain"] == pytest.approx(1.0, abs=1e-9) and abs(r["phase_deg"]) < 1e-6
+
+
+def test_heading_response_refuses_a_segment_longer_than_the_run():
+    from mcttool.sim.metrics import heading_response
+
+    ds, _ = _lagged_heading(300.0, n=1000)
+    with pytest.raises(ValueError, match=r"segment_s = 8192.0 s must span 2..1000 samples"):
+        heading_response(ds)
