@@ -313,8 +313,9 @@ def default_episodes(settings: PlanningSettings, dqn: DQNSettings):
 def build_model(env, dqn: DQNSettings):
     """The SB3 DQN of ``dqn``'s settings on ``env`` (hard target updates, Algorithm 1)."""
     from stable_baselines3 import DQN
+    from stable_baselines3.common.logger import Logger
 
-    return DQN(
+    model = DQN(
         "MlpPolicy", env,
         learning_rate=dqn.learning_rate,
         buffer_size=min(dqn.buffer_size, max(dqn.total_timesteps, 1)),
@@ -331,6 +332,10 @@ def build_model(env, dqn: DQNSettings):
         device="cpu",
         verbose=0,
     )
+    # Without a logger of its own SB3 configures one at learn() that makes an empty
+    # SB3-<date> folder in the temporary directory on every training; this one writes nothing.
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def training_metadata(settings: PlanningSettings, dqn: DQNSettings, data_description: dict | None,

@@ -163,3 +163,15 @@ def test_a_dqn_refuses_a_run_on_another_depth_grid():
     assert make(PlanningSettings.from_params(Params())).settings.z_max_m == 200.0
     with pytest.raises(ValueError, match=r"z_max_m = 175.0 \(trained for 200.0\)"):
         make(PlanningSettings.from_params(Params(z_anchor=200.0)))
+
+
+def test_training_leaves_nothing_in_the_temporary_directory(tmp_path, monkeypatch):
+    # SB3's default logger made an empty SB3-<date> folder in the temporary directory per run
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    quick = DQNSettings(total_timesteps=64, learning_starts=16, eps_decay=0.02,
+                        target_update_interval=16, seed=1, train_freq=2)
+    train_dqn(TINY, quick, episodes=tiny_episodes(), progress=False)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3")] == []
