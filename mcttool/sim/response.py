@@ -46,9 +46,11 @@ RESPONSE_HS_M = (0.0, 0.8, 2.0, 5.0)
 #: Depths of the table, m: the planner's upper limit and below.
 RESPONSE_DEPTHS_M = (40.0, 50.0, 75.0, 100.0)
 #: Current speeds of the table, m/s (a choice: the shipped sections' speeds at 40-100 m lie
-#: within 1.15-2.17 m/s from their 5th to 95th percentiles; 1.6 m/s is the design speed; above
-#: about 2.25 m/s no fill holds 40 m).
-RESPONSE_SPEEDS_M_S = (1.2, 1.6, 2.0, 2.2)
+#: within 1.15-2.17 m/s from their 5th to 95th percentiles and reach 2.54 m/s at 40 m, where
+#: 2-4 % of their samples exceed 2.2 m/s; 1.6 m/s is the design speed; above about 2.25 m/s
+#: no fill holds 40 m). :func:`depth_floor` reads a depth whose current exceeds the table's
+#: fastest column as not held, so the table covers the sections' currents.
+RESPONSE_SPEEDS_M_S = (1.2, 1.6, 2.0, 2.2, 2.4, 2.6)
 #: The metrics of a table cell (each an array n_h x n_d, or n_h x n_d x n_u with speeds).
 CELL_KEYS = ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "max_abs_yaw_dev_deg",
              "min_depth_m", "max_cable_tension_kN", "supervisor_interventions", "qp_failures")
@@ -211,8 +213,10 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
 
     A table with ``current_m_s`` is read at each depth at ``speed(depth)`` (m/s): a depth holds
     there if it held in both tabulated columns that bracket that speed (the one column of a
-    tabulated speed; the lowest column below the table, the highest above it). Both, not the
-    faster one only: each cell is one realisation of the turbulence, so what the table reads
+    tabulated speed; the lowest column below the table, where the current pushes less). Above
+    the table's fastest column a depth does not hold: the table does not say it would, and a
+    faster current lifts the turbine more (above about 2.25 m/s no fill holds 40 m). Both
+    columns, not the faster one only: each cell is one realisation of the turbulence, so what the table reads
     need not grow worse with the speed from one column to the next. Without ``speed`` a depth
     holds only if it held at every tabulated speed. A speed the table repeats (several seeds)
     holds only if it held in each of its columns. A cell where no fill held the depth (None)
@@ -263,17 +267,22 @@ def _at_speed(held: np.ndarray, speeds: np.ndarray, depths: np.ndarray, speed) -
         return held.all(axis=2)
     sorted_u = np.sort(speeds)
     use = np.empty((depths.size, speeds.size), dtype=bool)
+    beyond = np.zeros(depths.size, dtype=bool)
     for j, z in enumerate(depths):
         u = float(speed(float(z)))
         if not np.isfinite(u):
             raise ValueError(f"current speed {u} m/s at {z:g} m for the depth floor is not finite")
         u = abs(u)
-        above = sorted_u[min(int(np.searchsorted(sorted_u, u - 1e-9)), speeds.size - 1)]
+        i_above = int(np.searchsorted(sorted_u, u - 1e-9))
+        if i_above == speeds.size:           # faster than every column: not known to hold
+            beyond[j], use[j] = True, False
+            continue
+        above = sorted_u[i_above]
         below = sorted_u[max(int(np.searchsorted(sorted_u, u + 1e-9, side="right")) - 1, 0)]
-        # the columns of the bracketing speeds: one speed on a tabulated one and outside the
+        # the columns of the bracketing speeds: one speed on a tabulated one or below the
         # table, else both neighbours; every column of a speed the table repeats (its seeds)
         use[j] = (speeds >= min(below, above) - 1e-9) & (speeds <= above + 1e-9)
-    return (held | ~use[None]).all(axis=2)
+    return (held | ~use[None]).all(axis=2) & ~beyond[None]
 
 
 class DepthFloor:

@@ -69,7 +69,8 @@ SPEED_TABLE = {"hs_m": [0.0], "depth_m": [40.0, 50.0, 75.0], "current_m_s": [1.6
     ({40.0: 1.7, 50.0: 1.6, 75.0: 1.5}, 50.0),     # 1.7 m/s at 40 m reads the 2.0 column
     ({40.0: 1.9, 50.0: 1.8, 75.0: 1.7}, 50.0),
     ({40.0: 2.3, 50.0: 2.2, 75.0: 2.0}, 75.0),     # 2.2 m/s at 50 m: the 2.4 column
-    ({40.0: 2.6, 50.0: 2.5, 75.0: 2.5}, 75.0),     # above the table: its highest column
+    ({40.0: 2.6, 50.0: 2.5, 75.0: 2.5}, 75.0),     # above the table: no depth holds
+    ({40.0: 2.6, 50.0: 1.9, 75.0: 1.8}, 50.0),     # faster than the table at 40 m only
 ])
 def test_the_floor_reads_each_depth_at_its_current(speeds, floor):
     assert depth_floor(0.0, SPEED_TABLE, speed=speeds.__getitem__) == floor
@@ -78,14 +79,15 @@ def test_the_floor_reads_each_depth_at_its_current(speeds, floor):
 def test_between_two_tabulated_speeds_both_columns_must_hold():
     """40 m held at 1.6 and 2.4 m/s but not at 2.0 m/s (one realisation per cell): a current of
     2.2 m/s reads both the 2.0 and the 2.4 column, so 40 m does not hold there; on a tabulated
-    speed only its own column counts, above the table only the highest."""
+    speed only its own column counts; above the table no depth holds (it does not say)."""
     table = dict(SPEED_TABLE, max_abs_roll_pitch_deg=[[[1.0] * 3] * 3],
                  max_abs_euler_deg=[[[3.0] * 3] * 3],
                  min_depth_m=[[[37.0, 31.0, 36.0], [47.0, 44.0, 46.0], [72.0, 70.0, 69.0]]])
     assert depth_floor(0.0, table, speed=lambda z: 2.2) == 50.0
     assert depth_floor(0.0, table, speed=lambda z: 1.8) == 50.0
     assert depth_floor(0.0, table, speed=lambda z: 2.4) == 40.0
-    assert depth_floor(0.0, table, speed=lambda z: 3.0) == 40.0
+    assert depth_floor(0.0, table, speed=lambda z: 3.0) == 75.0     # above: the deepest
+    assert depth_floor(0.0, table, speed=lambda z: 2.4 + 1e-10) == 40.0   # on it, to 1e-9
     assert depth_floor(0.0, table, speed=lambda z: 1.6) == 40.0
     assert depth_floor(0.0, table, speed=lambda z: -1.0) == 40.0     # below: the lowest column
 
@@ -98,8 +100,9 @@ def test_a_repeated_tabulated_speed_holds_only_in_all_its_columns():
                  min_depth_m=[[[37.0, 37.0, 36.0, 31.0], [47.0] * 4, [72.0] * 4]])
     for u in (2.0, 2.0 + 5e-10, 1.8, 2.2):
         assert depth_floor(0.0, table, speed=lambda z: u) == 50.0, u
-    for u in (1.6, 1.0, 2.4, 3.0):
+    for u in (1.6, 1.0, 2.4):
         assert depth_floor(0.0, table, speed=lambda z: u) == 40.0, u
+    assert depth_floor(0.0, table, speed=lambda z: 3.0) == 75.0
 
 
 def test_without_a_speed_every_tabulated_current_must_hold():
@@ -173,29 +176,39 @@ def test_a_user_table_must_match_the_runs_turbulence(tmp_path):
 
 
 def test_shipped_tables_roll_and_pitch_hold_and_turbulence_swings_the_depth():
-    """Roll and pitch stay inside 6 deg in both shipped tables. In the uniform currents every
-    cell (sea x depth x current) keeps the depth band, so that floor is the planner's 40 m at
-    every tabulated current. The turbulence swings the depth further from the held one in every
-    cell; at 40 m a lull lifts the turbine out of the band in the faster currents, so the
-    turbulent floor is deeper there, and never shallower in a faster current."""
+    """Roll and pitch stay inside 6 deg in every cell of both shipped tables that trims. In the
+    uniform currents every cell up to 2.2 m/s keeps the depth band, so that floor is the
+    planner's 40 m there; faster, no fill holds 40 m (nor 50 m at 2.4 m/s) and the floor goes
+    deeper. The turbulence swings the depth further from the held one in every cell; at 40 m a
+    lull lifts the turbine out of the band in the faster currents, so the turbulent floor is
+    deeper there. Neither floor is ever shallower in a faster current."""
     from mcttool.sim.response import TURBULENCE_TABLE_TI
 
     calm, turb = load_response_table(), load_response_table(turbulence_ti=TURBULENCE_TABLE_TI)
     for t in (calm, turb):
         assert np.shape(t["max_abs_roll_pitch_deg"]) == (len(t["hs_m"]), len(t["depth_m"]),
                                                           len(t["current_m_s"]))
-        assert not np.any(t["trim_failed"])
-        assert np.max(t["max_abs_roll_pitch_deg"]) < 6.0
-    assert np.min(calm["min_depth_m"]) > calm["band_m"][0]
-    assert all(depth_floor(h, calm, speed=lambda z, u=u: u) == 40.0
-               for h in calm["hs_m"] for u in calm["current_m_s"])
+        failed = np.asarray(t["trim_failed"])
+        roll_pitch = np.asarray(t["max_abs_roll_pitch_deg"], dtype=object)[~failed]
+        assert np.max(roll_pitch.astype(float)) < 6.0
+        for h in t["hs_m"]:
+            floors = [depth_floor(h, t, speed=lambda z, u=u: u) for u in t["current_m_s"]]
+            assert floors == sorted(floors), (h, floors)
+    u = np.asarray(calm["current_m_s"])
+    slow = u <= 2.2
+    failed = np.asarray(calm["trim_failed"])
+    assert not failed[:, :, slow].any() and failed[:, 0, ~slow].all()
+    calm_min = np.asarray(calm["min_depth_m"], dtype=object)[:, :, slow].astype(float)
+    assert np.min(calm_min) > calm["band_m"][0]
+    for h in calm["hs_m"]:
+        floors = np.array([depth_floor(h, calm, speed=lambda z, v=v: v) for v in u])
+        assert np.all(floors[slow] == 40.0) and np.all(floors[~slow] > 40.0), floors
+    assert not np.any(turb["trim_failed"]) and turb["current_m_s"] == calm["current_m_s"][:4]
     held = np.asarray(calm["depth_m"])[None, :, None]
-    assert np.all(held - np.asarray(turb["min_depth_m"]) > held - np.asarray(calm["min_depth_m"]))
+    assert np.all(held - np.asarray(turb["min_depth_m"]) > held - calm_min)
     at_40 = np.asarray(turb["min_depth_m"])[:, 0, :]
     assert np.any(at_40 < turb["band_m"][0])
-    for h in turb["hs_m"]:
-        floors = [depth_floor(h, turb, speed=lambda z, u=u: u) for u in turb["current_m_s"]]
-        assert floors == sorted(floors) and floors[-1] > 40.0
+    assert all(depth_floor(h, turb, speed=lambda z: 2.2) > 40.0 for h in turb["hs_m"])
 
 
 def test_a_run_on_the_limits_held():
