@@ -116,6 +116,15 @@ def is_finite_number(value) -> bool:
             and math.isfinite(value))
 
 
+def check_real(value, what: str):
+    """``value`` if it is a real number (an int or float, numpy's included; not a bool or a
+    string), else TypeError naming ``what`` and the value: the range checks that follow may
+    then compare it."""
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        raise TypeError(f"{what} {value!r} is not a number")
+    return value
+
+
 def is_integer_at_least(value, minimum: int) -> bool:
     """``value`` is an integer >= ``minimum`` (numpy's included), not a bool (which is an int to
     Python) or a float (which would be truncated). What a count or an index option may take."""

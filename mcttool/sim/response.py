@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mcttool.config_io import check_real
 from mcttool.ocean.florida_current import PARAMETERS as SECTION_PARAMETERS
 from mcttool.plant.environment import HS_MAX
 
@@ -164,10 +165,27 @@ def load_response_table(path: str | Path | None = None, turbulence_ti: float | N
     return table
 
 
+#: What each axis of a table allows: its lowest value, whether that value is allowed, and
+#: whether a value may repeat (a speed may: several seeds per speed; a repeated sea or depth
+#: would be read in one of its rows only).
+AXIS_RANGES = {"hs_m": (0.0, True, False), "depth_m": (0.0, False, False),
+               "current_m_s": (0.0, False, True)}
+
+
 def check_table_layout(table: dict, name: str) -> None:
-    """Raise ValueError unless the table's axes (``hs_m``, ``depth_m`` and, if given,
-    ``current_m_s``) are lists of finite numbers and each cell metric :func:`depth_floor` reads
-    has their shape, a number or None (no fill held the depth) per cell."""
+    """Raise ValueError unless ``table`` is a dict with the keys :func:`depth_floor` reads, its
+    axes (``hs_m`` >= 0 m, ``depth_m`` > 0 m and, if given, ``current_m_s`` > 0 m/s) are lists
+    of finite numbers, distinct but for the speeds (:data:`AXIS_RANGES`), its ``band_m`` (if
+    given) is ``[top, bottom]`` in m with top < bottom, and each cell metric :func:`depth_floor`
+    reads has the axes' shape, a number or None (no fill held the depth) per cell."""
+    if not isinstance(table, dict):
+        raise ValueError(f"response table {name} is a {type(table).__name__}, not a JSON "
+                         "object (dict)")
+    euler = ("max_abs_roll_pitch_deg", "max_abs_euler_deg")
+    for k in ("hs_m", "depth_m", "min_depth_m", euler):
+        if not (k in table if isinstance(k, str) else any(e in table for e in k)):
+            what = repr(k) if isinstance(k, str) else f"{k[0]!r} or {k[1]!r}"
+            raise ValueError(f"response table {name} lacks {what}")
     axes = [k for k in ("hs_m", "depth_m", "current_m_s") if k in table]
     shape = []
     for k in axes:
@@ -178,7 +196,26 @@ def check_table_layout(table: dict, name: str) -> None:
         if a is None or a.ndim != 1 or a.size == 0 or not np.isfinite(a).all():
             raise ValueError(f"response table {name}: {k} = {table[k]!r} is not a list of "
                              "finite numbers")
+        low, closed, repeats = AXIS_RANGES[k]
+        outside = a[(a < low) if closed else (a <= low)]
+        if outside.size:
+            raise ValueError(f"response table {name}: {k} holds {outside[0]:g}, outside "
+                             f"{'[' if closed else '('}{low:g}, inf)")
+        values, counts = np.unique(a, return_counts=True)
+        if not repeats and (counts > 1).any():
+            raise ValueError(f"response table {name}: {k} repeats {values[counts > 1][0]:g}; "
+                             "each sea and depth is one row (only current_m_s may repeat a "
+                             "value: several seeds per speed)")
         shape.append(a.size)
+    if "band_m" in table:
+        band = table["band_m"]
+        try:
+            top, bottom = (float(v) for v in band)
+        except (TypeError, ValueError):
+            top = bottom = float("nan")
+        if isinstance(band, str) or not (np.isfinite([top, bottom]).all() and top < bottom):
+            raise ValueError(f"response table {name}: band_m = {band!r} is not [top, bottom] "
+                             "in m, two finite numbers with top < bottom")
     for k in ("max_abs_euler_deg", "max_abs_roll_pitch_deg", "min_depth_m"):
         if k not in table:
             continue
@@ -219,11 +256,19 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     did not hold.
     """
     check_table_layout(table, "given")
+    check_real(euler_limit_deg, "roll and pitch limit euler_limit_deg")
+    if not (np.isfinite(euler_limit_deg) and 0.0 < euler_limit_deg <= 90.0):
+        raise ValueError(f"roll and pitch limit euler_limit_deg = {euler_limit_deg} deg is "
+                         "outside (0, 90] deg")
+    if speed is not None and not callable(speed):
+        raise TypeError(f"speed = {speed!r} is not a function of the depth (m) giving the "
+                        "current speed there (m/s); e.g. lambda z: 1.6")
     return _floor(hs, table, _held(table, euler_limit_deg), speed)
 
 
 def _floor(hs: float, table: dict, held_cells: np.ndarray, speed) -> float:
     """:func:`depth_floor` of a checked table whose cells' :func:`_held` is ``held_cells``."""
+    check_real(hs, "significant wave height H_s")
     if not (np.isfinite(hs) and 0.0 <= hs <= HS_MAX):
         raise ValueError(f"significant wave height H_s = {hs} m is outside [0, {HS_MAX:g}] m")
     h = np.asarray(table["hs_m"], dtype=float)
@@ -264,7 +309,12 @@ def _at_speed(held: np.ndarray, speeds: np.ndarray, depths: np.ndarray, speed) -
     sorted_u = np.sort(speeds)
     use = np.empty((depths.size, speeds.size), dtype=bool)
     for j, z in enumerate(depths):
-        u = float(speed(float(z)))
+        value = speed(float(z))
+        try:
+            u = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"current speed {value!r} at {z:g} m for the depth floor is not a "
+                            "number (m/s)") from None
         if not np.isfinite(u):
             raise ValueError(f"current speed {u} m/s at {z:g} m for the depth floor is not finite")
         u = abs(u)

@@ -1,0 +1,142 @@
+"""A ninth sweep of bad input into the newest Python surfaces (the response table and its
+depth floor, the turbulence, the truth's sample windows): a ValueError or TypeError whose
+message names the value and what is allowed, where each case was answered otherwise before its
+fix (an IndexError, KeyError or numpy's own message, or a value read silently).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from mcttool.sim.response import DepthFloor, check_table_layout, depth_floor, load_response_table
+
+NAN, INF = math.nan, math.inf
+
+TABLE = {"hs_m": [0.0, 2.0, 5.0], "depth_m": [40.0, 50.0, 75.0],
+         "max_abs_euler_deg": [[1.0, 1.0, 1.0], [7.0, 5.0, 2.0], [9.0, 8.0, 6.5]],
+         "min_depth_m": [[39.0, 49.0, 74.0], [38.0, 48.0, 74.0], [30.0, 45.0, 73.0]],
+         "band_m": [35.0, 205.0]}
+
+
+def _with_speeds(table: dict, speeds) -> dict:
+    """``table`` with a speed axis, every speed's column the same."""
+    n = len(speeds)
+    return dict(table, current_m_s=list(speeds),
+                **{k: [[[v] * n for v in row] for row in table[k]]
+                   for k in ("max_abs_euler_deg", "min_depth_m")})
+
+
+SPEED_TABLE = _with_speeds(TABLE, [1.6, 2.0])
+
+
+# ---- the response table's layout ----------------------------------------------------------------
+# (id, change to TABLE (None: drop the key), message)
+LAYOUT_CASES = [
+    # band_m was read as table["band_m"][0]: an IndexError, a TypeError, numpy's str-float error
+    ("band-empty", {"band_m": []}, r"band_m = \[\] is not \[top, bottom\] in m"),
+    ("band-number", {"band_m": 35}, r"band_m = 35 is not \[top, bottom\] in m"),
+    ("band-text", {"band_m": "35"}, r"band_m = '35' is not \[top, bottom\]"),
+    # ... or silently: a NaN or reversed band held no depth, so the floor was always the deepest
+    ("band-nan", {"band_m": [NAN, 205.0]}, r"band_m = \[nan, 205.0\] is not \[top, bottom\] in "
+                                           r"m, two finite numbers with top < bottom"),
+    ("band-reversed", {"band_m": [205.0, 35.0]}, r"band_m = \[205.0, 35.0\]"),
+    # axes out of their range were read as if they made sense
+    ("hs-negative", {"hs_m": [-1.0, 2.0, 5.0]}, r"hs_m holds -1, outside \[0, inf\)"),
+    ("depth-negative", {"depth_m": [-40.0, 50.0, 75.0]}, r"depth_m holds -40, outside \(0, inf\)"),
+    ("depth-zero", {"depth_m": [0.0, 50.0, 75.0]}, r"depth_m holds 0, outside \(0, inf\)"),
+    # a repeated sea was read in its first row only, a repeated depth in either of its columns
+    ("hs-repeated", {"hs_m": [0.0, 2.0, 2.0]}, r"hs_m repeats 2; each sea and depth is one row"),
+    ("depth-repeated", {"depth_m": [40.0, 50.0, 50.0]}, r"depth_m repeats 50"),
+    # a missing key was a KeyError (depth_floor) or a shape message about another key
+    ("no-min-depth", {"min_depth_m": None}, r"lacks 'min_depth_m'"),
+    ("no-hs", {"hs_m": None}, r"lacks 'hs_m'"),
+    ("no-euler", {"max_abs_euler_deg": None},
+     r"lacks 'max_abs_roll_pitch_deg' or 'max_abs_euler_deg'"),
+]
+
+
+def _changed(change: dict, base: dict = TABLE) -> dict:
+    return {k: v for k, v in {**base, **change}.items() if v is not None}
+
+
+@pytest.mark.parametrize("change, message", [c[1:] for c in LAYOUT_CASES],
+                         ids=[c[0] for c in LAYOUT_CASES])
+def test_a_table_of_a_bad_layout_is_refused_by_name_when_read_and_loaded(change, message,
+                                                                         tmp_path):
+    table = _changed(change)
+    with pytest.raises(ValueError, match=message):
+        depth_floor(0.0, table)
+    with pytest.raises(ValueError, match=message):
+        DepthFloor(None, table)
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(table))
+    with pytest.raises(ValueError, match=rf"response table {path}"):
+        load_response_table(str(path))
+
+
+@pytest.mark.parametrize("speeds, message", [
+    ([-1.6, 2.0], r"current_m_s holds -1.6, outside \(0, inf\)"),
+    ([0.0, 2.0], r"current_m_s holds 0, outside \(0, inf\)"),
+])
+def test_a_table_speed_must_be_positive(speeds, message):
+    with pytest.raises(ValueError, match=message):
+        depth_floor(0.0, _with_speeds(TABLE, speeds), speed=lambda z: 1.8)
+
+
+def test_a_repeated_speed_and_unsorted_axes_are_allowed():
+    """Several seeds per speed repeat it, on purpose; the floor sorts the axes it reads."""
+    assert depth_floor(2.0, _with_speeds(TABLE, [2.0, 2.0]), speed=lambda z: 1.8) == 50.0
+    order = [2, 0, 1]
+    shuffled = dict(TABLE, hs_m=[TABLE["hs_m"][i] for i in order],
+                    max_abs_euler_deg=[TABLE["max_abs_euler_deg"][i] for i in order],
+                    min_depth_m=[TABLE["min_depth_m"][i] for i in order])
+    assert [depth_floor(h, shuffled) for h in (0.0, 1.0, 3.0)] == [40.0, 50.0, 75.0]
+
+
+def test_a_table_that_is_no_dict_is_refused():
+    with pytest.raises(ValueError, match=r"response table mine is a list, not a JSON object"):
+        check_table_layout([TABLE], "mine")
+    with pytest.raises(ValueError, match=r"response table given is a list"):
+        depth_floor(0.0, [TABLE])
+
+
+def test_the_shipped_tables_pass_the_layout_check():
+    from mcttool.sim.response import TURBULENCE_TABLE_TI
+
+    for ti in (None, TURBULENCE_TABLE_TI):
+        check_table_layout(load_response_table(turbulence_ti=ti), "shipped")
+
+
+# ---- depth_floor's other arguments --------------------------------------------------------------
+@pytest.mark.parametrize("limit", [NAN, -1.0, 0.0, INF, 91.0])
+def test_the_floor_refuses_a_roll_and_pitch_limit_out_of_range(limit):
+    # NaN, 0 and negative limits held no run (the deepest depth, silently), inf every run
+    with pytest.raises(ValueError, match=rf"euler_limit_deg = {limit} deg is outside \(0, 90\]"):
+        depth_floor(0.0, TABLE, euler_limit_deg=limit)
+    assert depth_floor(0.0, TABLE, euler_limit_deg=90.0) == 40.0
+
+
+@pytest.mark.parametrize("hs", ["2", None, [2.0]])
+def test_the_floor_refuses_a_wave_height_that_is_no_number(hs):
+    message = re.escape(f"significant wave height H_s {hs!r} is not a number")
+    with pytest.raises(TypeError, match=message):
+        depth_floor(hs, TABLE)
+
+
+def test_the_floor_refuses_a_limit_that_is_no_number():
+    with pytest.raises(TypeError, match=r"euler_limit_deg '6' is not a number"):
+        depth_floor(0.0, TABLE, euler_limit_deg="6")
+
+
+def test_the_floor_refuses_a_speed_that_is_no_function():
+    with pytest.raises(TypeError, match=r"speed = 1.6 is not a function of the depth"):
+        depth_floor(0.0, SPEED_TABLE, speed=1.6)
+    with pytest.raises(TypeError, match=r"current speed None at 40 m for the depth floor is not "
+                                        r"a number"):
+        depth_floor(0.0, SPEED_TABLE, speed=lambda z: None)
+    assert depth_floor(0.0, SPEED_TABLE, speed=lambda z: 1.8) == 40.0
