@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from mcttool import registry
+from mcttool.config_io import check_real
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
 __all__ = ["RunParts", "RUN_ONLY_FIELDS", "run_one", "planning_model_kwh", "check_record",
@@ -424,14 +425,26 @@ def sample_interval_s(times_s) -> float:
     """The (median) interval of a truth's samples, s, within [2, 3600] s.
 
     :class:`~mcttool.sim.environment.Turbulence` takes it as ``interval_s``: the plant meets
-    the samples interpolated linearly.
+    the samples interpolated linearly. ``times_s`` must be two or more finite, increasing times
+    (ValueError).
     """
     return float(min(max(_median_interval(times_s), 2.0), 3600.0))
 
 
 def _median_interval(times_s) -> float:
-    """Median interval of the time stamps ``times_s`` (s), s."""
-    return float(np.median(np.diff(np.asarray(times_s, dtype=float))))
+    """Median interval of the time stamps ``times_s`` (s), s.
+
+    Raises
+    ------
+    ValueError
+        ``times_s`` is not a list of two or more finite, increasing times.
+    """
+    t = np.asarray(times_s, dtype=float)
+    if t.ndim != 1 or t.size < 2 or not np.isfinite(t).all() or not (np.diff(t) > 0).all():
+        shown = t.tolist() if t.size <= 6 else f"({t.size} from {t.flat[0]:g} to {t.flat[-1]:g} s)"
+        raise ValueError(f"sample times {shown} are not two or more finite, increasing times, "
+                         "s")
+    return float(np.median(np.diff(t)))
 
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:
@@ -441,8 +454,14 @@ def held_window_s(times_s, lowpass_s: float | None) -> float:
     (median) interval ``dt`` from ``times_s``, or with ``lowpass_s`` the running mean's, which
     averages ``round(lowpass_s / dt)`` whole samples
     (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's average
-    keeps at most 5 % of any frequency from 1/3600 Hz).
+    keeps at most 5 % of any frequency from 1/3600 Hz). ``times_s`` as for
+    :func:`sample_interval_s`; ``lowpass_s`` in [0, inf) s, 0 or None for the samples themselves
+    (ValueError).
     """
+    if lowpass_s is not None and not (np.isfinite(check_real(lowpass_s, "running mean lowpass_s"))
+                                      and lowpass_s >= 0.0):
+        raise ValueError(f"running mean lowpass_s = {lowpass_s} s is outside [0, inf) s "
+                         "(0 or None: the samples themselves)")
     dt = _median_interval(times_s)
     # the samples the running mean takes, as mcttool.ocean.synthetic.running_mean counts them
     n = max(1, int(round(float(lowpass_s or 0.0) / dt)))

@@ -140,3 +140,54 @@ def test_the_floor_refuses_a_speed_that_is_no_function():
                                         r"a number"):
         depth_floor(0.0, SPEED_TABLE, speed=lambda z: None)
     assert depth_floor(0.0, SPEED_TABLE, speed=lambda z: 1.8) == 40.0
+
+
+# ---- the truth's sample windows (the turbulence's interval_s and ensemble_s) --------------------
+TIMES = np.arange(0.0, 7200.1, 600.0)
+
+
+@pytest.mark.parametrize("times", [
+    [0.0],                              # one sample: the median of no interval was NaN
+    [],
+    TIMES[::-1],                        # decreasing: a negative median, clipped to 2 s silently
+    [0.0, 600.0, 300.0, 900.0],         # not monotone: read as 600 s silently
+    [0.0, 0.0, 0.0, 600.0],             # a median interval of 0: held_window_s divided by it
+    [0.0, math.nan, 1200.0],            # a NaN median: int(round(nan)) in held_window_s
+    [0.0, 600.0, math.inf],
+    [[0.0, 600.0], [1200.0, 1800.0]],   # not one axis
+], ids=["single", "empty", "decreasing", "non-monotone", "repeated", "nan", "inf", "2-d"])
+def test_sample_windows_refuse_times_that_are_not_increasing(times):
+    from mcttool.sim.run import held_window_s, sample_interval_s
+
+    message = r"sample times .* are not two or more finite, increasing times, s"
+    with pytest.raises(ValueError, match=message):
+        sample_interval_s(times)
+    with pytest.raises(ValueError, match=message):
+        held_window_s(times, None)
+    with pytest.raises(ValueError, match=message):
+        held_window_s(times, 900.0)
+
+
+@pytest.mark.parametrize("lowpass", [math.nan, -900.0, math.inf])
+def test_held_window_refuses_a_running_mean_out_of_range(lowpass):
+    # NaN and inf were int(round(...)) errors naming no option, a negative one read as none
+    from mcttool.sim.run import held_window_s
+
+    with pytest.raises(ValueError, match=rf"lowpass_s = {lowpass} s is outside \[0, inf\) s"):
+        held_window_s(TIMES, lowpass)
+
+
+def test_held_window_refuses_a_running_mean_that_is_no_number():
+    from mcttool.sim.run import held_window_s
+
+    with pytest.raises(TypeError, match=r"running mean lowpass_s '900' is not a number"):
+        held_window_s(TIMES, "900")
+
+
+def test_sample_windows_of_good_times():
+    from mcttool.sim.run import held_window_s, sample_interval_s
+
+    assert sample_interval_s(TIMES) == 600.0
+    assert held_window_s(TIMES, None) == held_window_s(TIMES, 0.0) == 600.0
+    assert held_window_s(TIMES, 900.0) == 1200.0        # round(1.5) = 2 samples
+    assert sample_interval_s([0.0, 1.0]) == 2.0         # within [2, 3600] s
