@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from mcttool.config_io import check_real
 from mcttool.planning.problem import bracket_scalar
 from mcttool.random_streams import TURBULENCE, stream_rng
 
@@ -277,6 +278,12 @@ class Turbulence:
                  interval_s: float | None = None):
         from mcttool.params import Params
 
+        # a number first: numpy's isfinite of a string or None names neither the value nor it
+        for name, val in (("intensity", intensity), ("f_low_hz", f_low_hz),
+                          ("f_high_hz", f_high_hz), ("ensemble_s", ensemble_s),
+                          ("interval_s", interval_s)):
+            if val is not None or name in ("intensity", "f_low_hz", "f_high_hz"):
+                check_real(val, f"turbulence {name}")
         if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
             raise ValueError(f"turbulence intensity {intensity} is outside [0, 1]")
         lowest = TURBULENCE_BAND_HZ[0]
@@ -364,7 +371,8 @@ def ensemble_turbulence(seed: int, intensity: float, ensemble_s: float = TURBULE
     """
     from mcttool.random_streams import ENSEMBLE_TURBULENCE
 
-    if not (np.isfinite(ensemble_s) and 2.0 <= ensemble_s <= 1200.0):
+    if not (np.isfinite(check_real(ensemble_s, "ensemble length ensemble_s"))
+            and 2.0 <= ensemble_s <= 1200.0):
         raise ValueError(f"ensemble length {ensemble_s} s is outside [2, 1200] s")
     turb = Turbulence(seed, 0.5 / ensemble_s, intensity, rotor_radius_m, chamber_offset_m,
                       stream=ENSEMBLE_TURBULENCE, ensemble_s=None)

@@ -191,3 +191,30 @@ def test_sample_windows_of_good_times():
     assert held_window_s(TIMES, None) == held_window_s(TIMES, 0.0) == 600.0
     assert held_window_s(TIMES, 900.0) == 1200.0        # round(1.5) = 2 samples
     assert sample_interval_s([0.0, 1.0]) == 2.0         # within [2, 3600] s
+
+
+# ---- the turbulence's arguments -----------------------------------------------------------------
+@pytest.mark.parametrize("name, value", [
+    ("intensity", "0.3"), ("intensity", None),
+    ("intensity", True),                # was read as 1.0, the largest intensity allowed
+    ("ensemble_s", "600"), ("interval_s", "600"), ("f_low_hz", "x"), ("f_high_hz", None)])
+def test_turbulence_refuses_an_argument_that_is_no_number_by_name(name, value):
+    # numpy's isfinite answered: "ufunc 'isfinite' not supported for the input types"
+    from mcttool.sim.environment import Turbulence
+
+    kwargs = {"seed": 0, "f_high_hz": 0.25, name: value}
+    with pytest.raises(TypeError, match=re.escape(f"turbulence {name} {value!r} is not a "
+                                                  "number")):
+        Turbulence(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"intensity": None}, "turbulence intensity None is not a number"),
+    ({"intensity": 0.1, "ensemble_s": "600"}, "ensemble length ensemble_s '600' is not a number"),
+])
+def test_ensemble_turbulence_refuses_an_argument_that_is_no_number(kwargs, message):
+    from mcttool.sim.environment import ensemble_turbulence
+
+    with pytest.raises(TypeError, match=re.escape(message)):
+        ensemble_turbulence(0, **kwargs)
+    assert ensemble_turbulence(0, 0.1, ensemble_s=600).std[2] == 0.0    # horizontal only
