@@ -83,6 +83,34 @@ DEFAULT_INTEGRATOR = {
 }
 
 
+#: Most sub-steps of one step: the compiled drivers count them in a C int, which a larger count
+#: would wrap (``ctypes.c_int`` keeps the low 32 bits: 2e300 sub-steps became 0, no step at all).
+MAX_SUBSTEPS = 2**31 - 1
+
+
+def _substeps(dt: float, max_substep: float) -> int:
+    """Sub-steps of a step of ``dt`` s with sub-steps of at most ``max_substep`` s.
+
+    Raises
+    ------
+    ValueError
+        ``max_substep`` is not a finite number > 0, or the count exceeds :data:`MAX_SUBSTEPS`.
+    """
+    try:
+        ok = math.isfinite(max_substep) and max_substep > 0
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ValueError(f"IntegratorSettings.max_substep = {max_substep!r} s must be a finite "
+                         "number > 0")
+    n = max(1, math.ceil(dt / max_substep - 1e-9))
+    if n > MAX_SUBSTEPS:
+        raise ValueError(f"IntegratorSettings.max_substep = {max_substep:g} s cuts a {dt:g} s "
+                         f"step into {n:.3g} sub-steps, more than the {MAX_SUBSTEPS} the compiled "
+                         f"driver counts (allowed: >= {dt / MAX_SUBSTEPS:.3g} s)")
+    return n
+
+
 class Plant:
     """The nonlinear turbine plant.
 
@@ -530,7 +558,7 @@ class Plant:
         x, u, e = self.validate_state(x), self.validate_input(u), self.validate_env(e)
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f"time step dt = {dt} s must be positive")
-        nsub = max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
+        nsub = _substeps(dt, s.max_substep)
         xn = np.array(x, dtype=float)
         if s.method in ("radau", "bdf"):
             xn = self._step_scipy(xn, u, e, dt, s, t)
@@ -564,7 +592,7 @@ class Plant:
             raise ValueError(f"a ProfileEnvironment needs the compiled backend ('c') and method "
                              f"'ros2' or 'rk4' (got {self.backend.name!r}, {s.method!r})")
         self.check_sea(env, dt, s)
-        nsub = max(1, int(np.ceil(dt / s.max_substep - 1e-9)))
+        nsub = _substeps(dt, s.max_substep)
         packed = self._packed(env)
         xn = np.array(x, dtype=float)
         rc = self._step_native_env(xn, u, env, packed, t, dt, nsub, s.method)

@@ -52,6 +52,10 @@ PROFILES = ("summer", "winter")
 EMBEDDED = ("summer", "winter", "low", "high")
 #: ``[options.NAME]`` tables of the run itself rather than of a named part (mcttool.sim.run).
 RUN_OPTIONS = ("supervisor", "turbulence", "depth_floor")
+#: Sub-steps the study's plant may take, s (StudyConfig.plant_substep_s): at most 0.25 s, and
+#: at least 1 ms (a choice: 2000 sub-steps per 2 s sample, six times finer than the 0.0125 s
+#: reference solution; a smaller one, e.g. a slip for 1e-3, would make a 24 h run last weeks).
+PLANT_SUBSTEP_RANGE_S = (0.001, 0.25)
 #: What the plant may be given of the current (StudyConfig.plant_environment).
 PLANT_ENVIRONMENTS = ("profile", "linear")
 
@@ -142,9 +146,10 @@ class StudyConfig:
         Planned targets are lowered to the depth floor the shipped response table gives for the
         sea state at each planning step (:mod:`mcttool.sim.response`).
     plant_substep_s : float
-        Sub-step of the lumped-cable plant's ROS2 integrator, s, in (0, 0.25] (default 0.1:
-        in the 5 m sea at 40 m its depth differs from a 0.0125 s solution by < 1 cm and its
-        pitch by < 0.01 deg over 10 min, below the depth sensor's 5 cm noise;
+        Sub-step of the lumped-cable plant's ROS2 integrator, s, in [0.001, 0.25]
+        (:data:`PLANT_SUBSTEP_RANGE_S`; default 0.1: in the 5 m sea at 40 m its depth differs
+        from a 0.0125 s solution by < 1 cm and its pitch by < 0.01 deg over 10 min, below the
+        depth sensor's 5 cm noise;
         docs/performance.md; the plant's own default is 0.05 s).
     anticipate : bool
         The supervisor reads the run's forecaster (the planner's) at the turbine's depth and
@@ -265,8 +270,9 @@ class StudyConfig:
             raise ValueError(f"solver {self.solver!r} must be 'proxsuite' or 'daqp'")
         if not 0 < self.hours <= 48:
             raise ValueError(f"hours = {self.hours} must be in (0, 48]")
-        if not 0 < self.plant_substep_s <= 0.25:
-            raise ValueError(f"plant_substep_s = {self.plant_substep_s} s must be in (0, 0.25] s")
+        if not PLANT_SUBSTEP_RANGE_S[0] <= self.plant_substep_s <= PLANT_SUBSTEP_RANGE_S[1]:
+            raise ValueError(f"plant_substep_s = {self.plant_substep_s} s must be in "
+                             f"[{PLANT_SUBSTEP_RANGE_S[0]:g}, {PLANT_SUBSTEP_RANGE_S[1]:g}] s")
         self._check_ranges()
         from mcttool.sim.sea_states import SEA_STATE_NAMES
 
