@@ -50,6 +50,10 @@ def _check_coverage(field: CurrentField, name: str, depth_range) -> None:
     if z[0] > lo or z[-1] < hi:
         raise ValueError(f"field {name} has depths {z[0]:g}..{z[-1]:g} m; describe needs "
                          f"{lo:g}..{hi:g} m")
+    if not np.any((z >= lo) & (z <= hi)):      # spanned, but no bin inside: nothing to describe
+        raise ValueError(f"field {name} has no depth bin within {lo:g}..{hi:g} m (the nearest "
+                         f"are at {z[z < lo].max():g} and {z[z > hi].min():g} m); describe "
+                         "needs at least one")
     if field.times_s.size < 2:     # no time step, no span
         raise ValueError(f"field {name} has {field.times_s.size} time sample(s); describe "
                          f"needs >= {MIN_HOURS} h of samples <= {MAX_DT_S:g} s apart")
