@@ -365,7 +365,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         limits and counters. Raises RuntimeError if the turbine leaves the water column.
     """
     Ts = float(controller.Ts)
-    n = int(round(run.duration_s / Ts))
+    n = int(round(run.duration_s / Ts)) if np.isfinite(run.duration_s) else 0
     if n < 1 or abs(n * Ts - run.duration_s) > 1e-6 * max(1.0, run.duration_s):
         raise ValueError(f"duration {run.duration_s} s must be a positive multiple of the "
                          f"controller's sample time {Ts} s")

@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from mcttool.config_io import check_real
 from mcttool.plant.environment import HS_MAX
 from mcttool.sim.environment import SampleLog, inflow_direction, turbulence_points
 from mcttool.sim.loop import FunctionEnvironment, LoopRun, ScheduleReference, run_loop
@@ -59,6 +60,12 @@ class Scenario:
     change_time_s: float
 
 
+def _length(duration_s: float | None, default: float) -> float:
+    """``duration_s``, or ``default`` when it is None (a 0 s run is refused by the loop, not
+    read as the default)."""
+    return default if duration_s is None else duration_s
+
+
 def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
     """Return the scenario ``name`` (one of :data:`SCENARIO_NAMES`)."""
     env0 = np.array([DESIGN_CURRENT, 0.0, 0.0])
@@ -70,19 +77,19 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
         return env0
 
     if name == "step-down":
-        return Scenario(name, duration_s or 2400.0, step_ref(40.0), const_env, CHANGE_TIME)
+        return Scenario(name, _length(duration_s, 2400.0), step_ref(40.0), const_env, CHANGE_TIME)
     if name == "step-up":
-        return Scenario(name, duration_s or 2400.0, step_ref(70.0), const_env, CHANGE_TIME)
+        return Scenario(name, _length(duration_s, 2400.0), step_ref(70.0), const_env, CHANGE_TIME)
     if name == "ramp":
         rate = 1.0 / 60.0  # m/s
 
         def ramp(t):
             return DESIGN_DEPTH + np.clip((np.asarray(t) - CHANGE_TIME) * rate, 0.0, 20.0)
-        return Scenario(name, duration_s or 3000.0, ramp, const_env, CHANGE_TIME + 20.0 / rate)
+        return Scenario(name, _length(duration_s, 3000.0), ramp, const_env, CHANGE_TIME + 20.0 / rate)
     if name == "current-change":
         def env(t):
             return np.array([1.9 if t >= CHANGE_TIME else DESIGN_CURRENT, 0.0, 0.0])
-        return Scenario(name, duration_s or 3000.0, step_ref(DESIGN_DEPTH), env, CHANGE_TIME)
+        return Scenario(name, _length(duration_s, 3000.0), step_ref(DESIGN_DEPTH), env, CHANGE_TIME)
     if name == "sea-state":
         raise ValueError("scenario 'sea-state' runs through run_sea_state (it needs a sea state)")
     raise ValueError(f"scenario {name!r} is not one of {SCENARIO_NAMES}")
@@ -180,7 +187,12 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
                                         named_sea_state)
 
     if (sea is None) == (hs is None):
-        raise ValueError("give a named sea state or hs (one of them)")
+        raise ValueError(f"give a named sea state or hs, one of them (got sea = {sea!r}, hs = "
+                         f"{hs!r})")
+    for what, value in (("depth_m", depth_m), ("speed_m_s", speed_m_s), ("hs", hs),
+                        ("direction_deg", direction_deg)):
+        if value is not None or what in ("depth_m", "speed_m_s"):
+            check_real(value, f"sea-state scenario {what}")
     if not (np.isfinite(depth_m) and 35.0 <= depth_m <= 205.0):
         raise ValueError(f"depth {depth_m} m is outside [35, 205] m")
     if sea is not None:
@@ -214,7 +226,7 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
                               z_max=trim.params.z_anchor + 5.0, turbulence=turb)
     name = f"sea-state {sea or f'H_s {hs:g} m'} at {depth_m:g} m"
     ds = run_loop(plant, controller, initial_state(plant, trim), trim,
-                  LoopRun(duration_s or SEA_STATE_DURATION, seed=seed, label=name), env,
+                  LoopRun(_length(duration_s, SEA_STATE_DURATION), seed=seed, label=name), env,
                   ScheduleReference(lambda t: np.full(np.shape(t), depth_m)), progress=progress)
     ds.attrs.update({"scenario": "sea-state", "change_time_s": 0.0, "H_s": state.hs,
                      "wave_direction_deg": state.direction_deg, "depth_m": depth_m,

@@ -218,3 +218,37 @@ def test_ensemble_turbulence_refuses_an_argument_that_is_no_number(kwargs, messa
     with pytest.raises(TypeError, match=re.escape(message)):
         ensemble_turbulence(0, **kwargs)
     assert ensemble_turbulence(0, 0.1, ensemble_s=600).std[2] == 0.0    # horizontal only
+
+
+# ---- the sea-state scenario ---------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, message", [
+    ({"hs": "2"}, "sea-state scenario hs '2' is not a number"),
+    ({"hs": 1.0, "depth_m": "50"}, "sea-state scenario depth_m '50' is not a number"),
+    ({"hs": 1.0, "speed_m_s": "1.6"}, "sea-state scenario speed_m_s '1.6' is not a number"),
+    ({"hs": 1.0, "direction_deg": "x"}, "sea-state scenario direction_deg 'x' is not a number"),
+])
+def test_the_sea_state_scenario_refuses_an_argument_that_is_no_number(kwargs, message):
+    # numpy's isfinite (or float()) answered without naming the argument
+    from mcttool.sim.scenarios import run_sea_state
+
+    with pytest.raises(TypeError, match=re.escape(message)):
+        run_sea_state(**kwargs)
+
+
+def test_the_sea_state_scenario_names_both_when_given_a_sea_and_hs():
+    from mcttool.sim.scenarios import run_sea_state
+
+    with pytest.raises(ValueError, match=re.escape("one of them (got sea = 'normal', hs = 1.0)")):
+        run_sea_state("normal", hs=1.0)
+
+
+@pytest.mark.parametrize("duration", [0.0, math.nan, math.inf])
+def test_a_scenario_run_of_no_length_is_refused(duration):
+    # 0 s ran the scenario's default length (duration_s or default), NaN was int(round(nan))
+    from mcttool.sim.scenarios import run_scenario, run_sea_state
+
+    message = rf"duration {duration} s must be a positive multiple of the controller's sample"
+    with pytest.raises(ValueError, match=message):
+        run_sea_state(hs=1.0, duration_s=duration)
+    with pytest.raises(ValueError, match=message):
+        run_scenario("step-down", duration_s=duration)
