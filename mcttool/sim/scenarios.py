@@ -85,7 +85,8 @@ def make_scenario(name: str, duration_s: float | None = None) -> Scenario:
 
         def ramp(t):
             return DESIGN_DEPTH + np.clip((np.asarray(t) - CHANGE_TIME) * rate, 0.0, 20.0)
-        return Scenario(name, _length(duration_s, 3000.0), ramp, const_env, CHANGE_TIME + 20.0 / rate)
+        return Scenario(name, _length(duration_s, 3000.0), ramp, const_env,
+                        CHANGE_TIME + 20.0 / rate)
     if name == "current-change":
         def env(t):
             return np.array([1.9 if t >= CHANGE_TIME else DESIGN_CURRENT, 0.0, 0.0])
