@@ -251,7 +251,8 @@ class Turbulence:
     seed : int
         >= 0.
     f_high_hz : float
-        Highest frequency, Hz (the loop holds the environment for a sample: ``1 / (2 Ts)``).
+        Highest frequency, Hz, in (f_low, 10] (the loop holds the environment for a sample:
+        ``1 / (2 Ts)``, at most the spectrum's 10 Hz).
     intensity : float
         Total three-component intensity over 1/3600-10 Hz (default the reference's 0.37).
     rotor_radius_m, chamber_offset_m : float, optional
@@ -290,9 +291,13 @@ class Turbulence:
         if not (np.isfinite(f_low_hz) and lowest - 1e-15 <= f_low_hz):
             raise ValueError(f"turbulence f_low = {f_low_hz} Hz is below the spectrum's "
                              f"{lowest:.4g} Hz")
-        if not (np.isfinite(f_high_hz) and f_high_hz > f_low_hz):
-            raise ValueError(f"turbulence f_high = {f_high_hz} Hz must exceed "
-                             f"{f_low_hz:.4g} Hz")
+        highest = TURBULENCE_BAND_HZ[1]
+        if not (np.isfinite(f_high_hz) and f_low_hz < f_high_hz <= highest + 1e-12):
+            # above the spectrum's top it would be extrapolated (more than (TI U)^2 in all),
+            # and 2 pi f t overflows for a huge f (sin(inf): NaN turbulence)
+            raise ValueError(f"turbulence f_high = {f_high_hz} Hz is outside "
+                             f"({f_low_hz:.4g}, {highest:g}] Hz (above f_low, up to the "
+                             "spectrum's top)")
         if ensemble_s is not None and not (np.isfinite(ensemble_s) and
                                            2.0 <= ensemble_s <= 3600.0):
             raise ValueError(f"turbulence ensemble length {ensemble_s} s is outside [2, 3600] s")

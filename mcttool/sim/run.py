@@ -400,7 +400,8 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     """The plant's ocean of a run: the true field's profile, the configured turbulence
     (resolved to the loop's Nyquist frequency ``1 / (2 Ts)``) and sea state; or, with
     ``plant_environment = "linear"``, the 3-vector at the turbine."""
-    from mcttool.sim.environment import FieldEnvironment, OceanEnvironment, Turbulence
+    from mcttool.sim.environment import (TURBULENCE_BAND_HZ, FieldEnvironment, OceanEnvironment,
+                                         Turbulence)
     from mcttool.sim.sea_states import check_resolvable, sea_schedule
 
     if config.plant_environment == "linear":    # StudyConfig: calm and without turbulence
@@ -410,9 +411,10 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
         check_resolvable(state, plant.integrator.max_substep)
     # at the points of the plant's own rotor disc and chamber (a --params file may move them),
     # the part of the spectrum the truth's ensembles (or its running mean) do not hold as the
-    # plant meets them, interpolated between their samples
-    turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
-                       chamber_offset_m=-plant.params.zc_vbc,
+    # plant meets them, interpolated between their samples; up to the loop's Nyquist frequency
+    # or the spectrum's top, the lower
+    turb = (Turbulence(config.seed, min(0.5 / Ts, TURBULENCE_BAND_HZ[1]),
+                       rotor_radius_m=plant.params.R_rotor, chamber_offset_m=-plant.params.zc_vbc,
                        ensemble_s=held_window_s(truth.times_s, config.truth_lowpass_s),
                        interval_s=sample_interval_s(truth.times_s),
                        **turbulence_options(config))

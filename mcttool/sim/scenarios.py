@@ -215,13 +215,15 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     check_resolvable(state, plant.integrator.max_substep)
     turb = None
     if turbulence_ti is not None:
-        from mcttool.sim.environment import Turbulence, ensemble_turbulence
+        from mcttool.sim.environment import (TURBULENCE_BAND_HZ, Turbulence,
+                                             ensemble_turbulence)
 
         # the steady current carries none of the band a field's 10-minute ensembles hold, so
         # the scenario adds it to the turbulence the study's plant gets, both at the points of
         # this turbine's rotor disc and chamber (a --params file may move them)
         at = {"rotor_radius_m": trim.params.R_rotor, "chamber_offset_m": -trim.params.zc_vbc}
-        turb = (Turbulence(seed, 0.5 / controller.Ts, intensity=turbulence_ti, **at),
+        f_high = min(0.5 / controller.Ts, TURBULENCE_BAND_HZ[1])      # nor above the spectrum
+        turb = (Turbulence(seed, f_high, intensity=turbulence_ti, **at),
                 ensemble_turbulence(seed, turbulence_ti, **at))
     env = SeaStateEnvironment(trim.e_eq, depth_m, SeaSchedule((state,), name=sea or "hs"),
                               z_max=trim.params.z_anchor + 5.0, turbulence=turb)

@@ -252,3 +252,14 @@ def test_a_scenario_run_of_no_length_is_refused(duration):
         run_sea_state(hs=1.0, duration_s=duration)
     with pytest.raises(ValueError, match=message):
         run_scenario("step-down", duration_s=duration)
+
+
+@pytest.mark.parametrize("f_high", [10.5, 1e6, 1e300])
+def test_turbulence_refuses_a_highest_frequency_above_the_spectrum(f_high):
+    # it extrapolated the f^(-5/3) spectrum above its 10 Hz top, and 1e300 Hz gave NaN turbulence
+    from mcttool.sim.environment import Turbulence
+
+    with pytest.raises(ValueError, match=re.escape(f"f_high = {f_high} Hz is outside "
+                                                   "(0.0002778, 10] Hz")):
+        Turbulence(0, f_high)
+    assert np.all(np.isfinite(Turbulence(0, 10.0).at(86400.0)))     # the spectrum's top
