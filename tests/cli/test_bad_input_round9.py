@@ -98,6 +98,60 @@ CASES = [
 ]
 
 
+# The rest of the sweep, answered right before this round (kept as guards, not tests of a fix):
+# the sea-state scenario's values and a scenario's turbulence, sea and plant settings.
+SEA = ["track", "--scenario", "sea-state", "--duration", "200", "--json"]
+GUARD_TOML = {
+    "g_ti_nan.toml": "turbulence = true\n[options.turbulence]\nintensity = nan\n",
+    "g_ti_neg.toml": "turbulence = true\n[options.turbulence]\nintensity = -0.1\n",
+    "g_ti_str.toml": 'turbulence = true\n[options.turbulence]\nintensity = "high"\n',
+    "g_ti_bool.toml": "turbulence = true\n[options.turbulence]\nintensity = true\n",
+    "g_turb_num.toml": "turbulence = 0.5\n",
+    "g_sea_name.toml": 'sea_state = "storm"\n',
+    "g_sea_num.toml": "sea_state = 3\n",
+    "g_lowpass_nan.toml": "truth_lowpass_s = nan\n",
+    "g_lowpass_neg.toml": "truth_lowpass_s = -5\n",
+    "g_lowpass_inf.toml": "truth_lowpass_s = inf\n",
+    "g_substep_nan.toml": "plant_substep_s = nan\n",
+    "g_substep_zero.toml": "plant_substep_s = 0\n",
+    "g_substep_big.toml": "plant_substep_s = 0.5\n",
+}
+FILES.update({name: QUICK + text for name, text in GUARD_TOML.items()})
+GUARDS = [
+    *[(f"sea-depth-{v}", [*SEA, "--hs", "1", "--depth", v], [],
+       [f"depth {w} m is outside [35, 205] m"])
+      for v, w in (("nan", "nan"), ("inf", "inf"), ("-5", "-5.0"), ("1e308", "1e+308"))],
+    *[(f"sea-hs-{v}", [*SEA, "--hs", v], [],
+       [f"--hs {w} m is outside the allowed range [0, 20] m"])
+      for v, w in (("nan", "nan"), ("inf", "inf"), ("-1", "-1"), ("1e308", "1e+308"))],
+    *[(f"sea-turbulence-{v}", [*SEA, "--turbulence", v], [],
+       [f"--turbulence {w} is outside [0, 1]"])
+      for v, w in (("nan", "nan"), ("inf", "inf"), ("-0.1", "-0.1"), ("1e308", "1e+308"))],
+    *[(f"sea-duration-{v}", [*SEA, "--duration", v], [],
+       [f"--duration {w} s is outside the allowed range [200, 86400] s"])
+      for v, w in (("nan", "nan"), ("inf", "inf"), ("1e308", "1e+308"), ("199", "199"))],
+    ("sea-and-hs", [*SEA, "--sea", "normal", "--hs", "1"], [],
+     ["one of them (got sea = 'normal', hs = 1.0)"]),
+    ("table-exists", ["track", "--response-table", "--out", "band_nan.json"], ["band_nan.json"],
+     ["--out band_nan.json exists; pass --force to replace it"]),
+    *[(f"study-{name[2:-5]}", [*STUDY, "--scenario", name], [name], [name, text])
+      for name, text in (("g_ti_nan.toml", "intensity = nan must be a finite number"),
+                         ("g_ti_neg.toml", "turbulence intensity -0.1 is outside [0, 1]"),
+                         ("g_ti_str.toml", "intensity = 'high' must be a finite number"),
+                         ("g_ti_bool.toml", "intensity = True must be a finite number"),
+                         ("g_turb_num.toml", "turbulence = 0.5 must be true or false"),
+                         ("g_sea_name.toml", "sea_state 'storm' is not one of calm, normal"),
+                         ("g_sea_num.toml", "sea_state = 3 must be a string"),
+                         ("g_lowpass_nan.toml", "truth_lowpass_s = nan must be a finite number"),
+                         ("g_lowpass_neg.toml", "truth_lowpass_s = -5.0 s must be in (0, 21600]"),
+                         ("g_lowpass_inf.toml", "truth_lowpass_s = inf must be a finite number"),
+                         ("g_substep_nan.toml", "plant_substep_s = nan must be a finite number"),
+                         ("g_substep_zero.toml", "plant_substep_s = 0.0 s must be in [0.001"),
+                         ("g_substep_big.toml", "plant_substep_s = 0.5 s must be in [0.001, "
+                                                "0.25] s"))],
+]
+
+
 def _make_files(folder: Path, names: list[str]) -> None:
     for name in names:
         content = FILES[name]
@@ -108,8 +162,8 @@ def _make_files(folder: Path, names: list[str]) -> None:
             path.write_text(content() if callable(content) else content)
 
 
-@pytest.mark.parametrize("argv, needs, expected", [c[1:] for c in CASES],
-                         ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("argv, needs, expected", [c[1:] for c in CASES + GUARDS],
+                         ids=[c[0] for c in CASES + GUARDS])
 def test_bad_input_is_one_line_exit_1_and_writes_nothing(argv, needs, expected, tmp_path,
                                                          monkeypatch, capsys):
     work = tmp_path / "work"
