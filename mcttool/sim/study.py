@@ -53,8 +53,10 @@ EMBEDDED = ("summer", "winter", "low", "high")
 #: ``[options.NAME]`` tables of the run itself rather than of a named part (mcttool.sim.run).
 RUN_OPTIONS = ("supervisor", "turbulence", "depth_floor")
 #: Sub-steps the study's plant may take, s (StudyConfig.plant_substep_s): at most 0.25 s, and
-#: at least 1 ms (a choice: 2000 sub-steps per 2 s sample, six times finer than the 0.0125 s
-#: reference solution; a smaller one, e.g. a slip for 1e-3, would make a 24 h run last weeks).
+#: at least 1 ms (a choice: 2000 sub-steps per 2 s sample, 12.5 times finer than the 0.0125 s
+#: reference solution; a slip of the exponent below it, e.g. 1e-4 s, would give the plant a
+#: thousand times the sub-steps of the default 0.1 s; below 1e-9 s the compiled driver could
+#: not count them, MAX_SUBSTEPS in mcttool.plant.simulator).
 PLANT_SUBSTEP_RANGE_S = (0.001, 0.25)
 #: What the plant may be given of the current (StudyConfig.plant_environment).
 PLANT_ENVIRONMENTS = ("profile", "linear")
