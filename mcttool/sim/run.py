@@ -18,6 +18,7 @@ import numpy as np
 import xarray as xr
 
 from mcttool import registry
+from mcttool.config_io import check_real
 from mcttool.sim.loop import LoopRun, PlannerReference, run_loop
 
 __all__ = ["RunParts", "RUN_ONLY_FIELDS", "run_one", "planning_model_kwh", "check_record",
@@ -399,7 +400,8 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
     """The plant's ocean of a run: the true field's profile, the configured turbulence
     (resolved to the loop's Nyquist frequency ``1 / (2 Ts)``) and sea state; or, with
     ``plant_environment = "linear"``, the 3-vector at the turbine."""
-    from mcttool.sim.environment import FieldEnvironment, OceanEnvironment, Turbulence
+    from mcttool.sim.environment import (TURBULENCE_BAND_HZ, FieldEnvironment, OceanEnvironment,
+                                         Turbulence)
     from mcttool.sim.sea_states import check_resolvable, sea_schedule
 
     if config.plant_environment == "linear":    # StudyConfig: calm and without turbulence
@@ -409,9 +411,10 @@ def ocean_environment(config, truth, z_anchor: float, t0_s: float, duration_s: f
         check_resolvable(state, plant.integrator.max_substep)
     # at the points of the plant's own rotor disc and chamber (a --params file may move them),
     # the part of the spectrum the truth's ensembles (or its running mean) do not hold as the
-    # plant meets them, interpolated between their samples
-    turb = (Turbulence(config.seed, 0.5 / Ts, rotor_radius_m=plant.params.R_rotor,
-                       chamber_offset_m=-plant.params.zc_vbc,
+    # plant meets them, interpolated between their samples; up to the loop's Nyquist frequency
+    # or the spectrum's top, the lower
+    turb = (Turbulence(config.seed, min(0.5 / Ts, TURBULENCE_BAND_HZ[1]),
+                       rotor_radius_m=plant.params.R_rotor, chamber_offset_m=-plant.params.zc_vbc,
                        ensemble_s=held_window_s(truth.times_s, config.truth_lowpass_s),
                        interval_s=sample_interval_s(truth.times_s),
                        **turbulence_options(config))
@@ -424,14 +427,26 @@ def sample_interval_s(times_s) -> float:
     """The (median) interval of a truth's samples, s, within [2, 3600] s.
 
     :class:`~mcttool.sim.environment.Turbulence` takes it as ``interval_s``: the plant meets
-    the samples interpolated linearly.
+    the samples interpolated linearly. ``times_s`` must be two or more finite, increasing times
+    (ValueError).
     """
     return float(min(max(_median_interval(times_s), 2.0), 3600.0))
 
 
 def _median_interval(times_s) -> float:
-    """Median interval of the time stamps ``times_s`` (s), s."""
-    return float(np.median(np.diff(np.asarray(times_s, dtype=float))))
+    """Median interval of the time stamps ``times_s`` (s), s.
+
+    Raises
+    ------
+    ValueError
+        ``times_s`` is not a list of two or more finite, increasing times.
+    """
+    t = np.asarray(times_s, dtype=float)
+    if t.ndim != 1 or t.size < 2 or not np.isfinite(t).all() or not (np.diff(t) > 0).all():
+        shown = t.tolist() if t.size <= 6 else f"({t.size} from {t.flat[0]:g} to {t.flat[-1]:g} s)"
+        raise ValueError(f"sample times {shown} are not two or more finite, increasing times, "
+                         "s")
+    return float(np.median(np.diff(t)))
 
 
 def held_window_s(times_s, lowpass_s: float | None) -> float:
@@ -441,8 +456,14 @@ def held_window_s(times_s, lowpass_s: float | None) -> float:
     (median) interval ``dt`` from ``times_s``, or with ``lowpass_s`` the running mean's, which
     averages ``round(lowpass_s / dt)`` whole samples
     (:meth:`mcttool.planning.problem.SpeedField.lowpassed`); at most 3600 s (an hour's average
-    keeps at most 5 % of any frequency from 1/3600 Hz).
+    keeps at most 5 % of any frequency from 1/3600 Hz). ``times_s`` as for
+    :func:`sample_interval_s`; ``lowpass_s`` in [0, inf) s, 0 or None for the samples themselves
+    (ValueError).
     """
+    if lowpass_s is not None and not (np.isfinite(check_real(lowpass_s, "running mean lowpass_s"))
+                                      and lowpass_s >= 0.0):
+        raise ValueError(f"running mean lowpass_s = {lowpass_s} s is outside [0, inf) s "
+                         "(0 or None: the samples themselves)")
     dt = _median_interval(times_s)
     # the samples the running mean takes, as mcttool.ocean.synthetic.running_mean counts them
     n = max(1, int(round(float(lowpass_s or 0.0) / dt)))
