@@ -27,6 +27,7 @@ no usable channel is predict-only, counted.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -206,6 +207,8 @@ class KalmanEstimator:
         self.kf = kf
         self._k = 0
         self.counters = self._new_counters()
+        sn = self.sensors
+        self._screens = tuple(zip(sn.lo.tolist(), sn.hi.tolist(), sn.innovation_limit.tolist()))
         return self
 
     @staticmethod
@@ -243,39 +246,57 @@ class KalmanEstimator:
         c.samples += 1
         scheduled = self.sensors.scheduled(self._k)
         self._k += 1
-        present = np.isfinite(y)
-        missing = scheduled & ~present
-        in_range = (y >= self.sensors.lo) & (y <= self.sensors.hi)
         innov = (y - self.y_eq) - self.kf.H @ self.kf.x
-        gated = present & in_range & (np.abs(innov) > self.sensors.innovation_limit)
-        use = present & in_range & ~gated
-        if use.all():                 # every reading delivered and used: nothing to count
+        use, faults = self._screen(y, innov, scheduled)
+        if all(use):                    # every reading delivered and used: nothing to count
             self.kf.update(y - self.y_eq)
             return self.x_hat
-        out = present & ~in_range
-        for mask, key in ((missing, "missing"), (out, "out_of_range"), (gated, "gated")):
-            if mask.any():
-                for i in np.flatnonzero(mask):
-                    c.by_channel[self.sensors.names[i]][key] += 1
-                setattr(c, key, getattr(c, key) + int(mask.sum()))
-        if not np.any(use):
+        for i, key in faults:
+            c.by_channel[self.sensors.names[i]][key] += 1
+            setattr(c, key, getattr(c, key) + 1)
+        if not any(use):
             c.predict_only += 1
             self.kf.update(None)
         else:
-            H, R = self._rows_of(use)
-            self.kf.update((y - self.y_eq)[use], R=R, H=H)
+            mask, H, R = self._rows_of(use)
+            self.kf.update((y - self.y_eq)[mask], R=R, H=H)
         return self.x_hat
 
-    def _rows_of(self, use: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The filter's H rows and R block of the channels ``use`` (kept per channel pattern
-        and per H, R: a slower sensor repeats a few patterns)."""
+    def _screen(self, y: np.ndarray, innov: np.ndarray, scheduled: np.ndarray):
+        """``(use, faults)``: per channel whether its reading is used (delivered, finite,
+        within the sensor's range, innovation within its limit), and ``(channel, reason)`` of
+        each one not used for a reason counted: ``missing`` (scheduled, not finite),
+        ``out_of_range`` or ``gated``. In scalars: on a dozen channels numpy's cost per call
+        was most of the estimator's Python (the same comparisons, so the same decisions)."""
+        use, faults = [], []
+        for i, (value, dev, due, (lo, hi, limit)) in enumerate(zip(
+                y.tolist(), innov.tolist(), scheduled.tolist(), self._screens)):
+            if not math.isfinite(value):
+                use.append(False)
+                if due:
+                    faults.append((i, "missing"))
+            elif not lo <= value <= hi:
+                use.append(False)
+                faults.append((i, "out_of_range"))
+            elif abs(dev) > limit:          # a NaN innovation is not gated, as in numpy
+                use.append(False)
+                faults.append((i, "gated"))
+            else:
+                use.append(True)
+        return tuple(use), faults
+
+    def _rows_of(self, use: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The channel mask of ``use`` (a bool per channel), the filter's H rows and R block
+        of those channels (kept per channel pattern and per H, R: a slower sensor repeats a few
+        patterns)."""
         kf = self.kf
-        key = (use.tobytes(), id(kf.H), id(kf.R))
+        key = (use, id(kf.H), id(kf.R))
         cache = self.__dict__.setdefault("_row_cache", {})
         hit = cache.get(key)
         if hit is None or hit[0] is not kf.H or hit[1] is not kf.R:
-            hit = cache[key] = (kf.H, kf.R, kf.H[use], kf.R[np.ix_(use, use)])
-        return hit[2], hit[3]
+            mask = np.array(use, dtype=bool)
+            hit = cache[key] = (kf.H, kf.R, mask, kf.H[mask], kf.R[np.ix_(mask, mask)])
+        return hit[2], hit[3], hit[4]
 
     # -- outputs ---------------------------------------------------------------------------
     @property

@@ -124,3 +124,65 @@ def test_schedule_repeats_over_the_periods_cycle():
         mask = suite.scheduled(k)
         assert np.array_equal(mask, expected), k
         assert not mask.flags.writeable        # the kept pattern cannot be changed by a caller
+
+
+def test_the_channel_screen_decides_as_the_array_rules(model, sysd):
+    """The per-channel screen in scalars uses, misses, rejects and gates exactly the channels
+    the array rules do: NaN and inf readings (scheduled or not), readings at and just beyond a
+    valid range, innovations at and just beyond a gate, and NaN innovations (not gated)."""
+    est = make_est(model, sysd)
+    s = est.sensors
+    n = len(s)
+    rng = np.random.default_rng(7)
+    y0 = s.h(model.x_eq)
+    lo, hi, lim = s.lo, s.hi, s.innovation_limit
+    seen = set()
+    for k in range(600):
+        y = y0 + s.sigma * rng.standard_normal(n)
+        innov = 0.1 * lim * rng.standard_normal(n)
+        for i in range(n):
+            case = rng.integers(0, 9)
+            if case == 1:
+                y[i] = np.nan
+            elif case == 2:
+                y[i] = rng.choice([np.inf, -np.inf])
+            elif case == 3 and np.isfinite(lo[i]):
+                y[i] = lo[i] if rng.random() < 0.5 else np.nextafter(lo[i], -np.inf)
+            elif case == 4 and np.isfinite(hi[i]):
+                y[i] = hi[i] if rng.random() < 0.5 else np.nextafter(hi[i], np.inf)
+            elif case == 5:
+                innov[i] = rng.choice([-1, 1]) * lim[i]
+            elif case == 6:
+                innov[i] = rng.choice([-1, 1]) * np.nextafter(lim[i], np.inf)
+            elif case == 7:
+                innov[i] = np.nan
+        due = s.scheduled(k)
+        use, faults = est._screen(y, innov, due)
+        present = np.isfinite(y)
+        in_range = (y >= lo) & (y <= hi)
+        gated = present & in_range & (np.abs(innov) > lim)
+        expected = {(int(i), key) for mask, key in ((due & ~present, "missing"),
+                                                    (present & ~in_range, "out_of_range"),
+                                                    (gated, "gated"))
+                    for i in np.flatnonzero(mask)}
+        assert use == tuple((present & in_range & ~gated).tolist()), k
+        assert sorted(faults) == sorted(expected), k
+        seen.update(key for _, key in faults)
+    assert seen == {"missing", "out_of_range", "gated"}     # every fault met
+
+
+def test_a_pattern_of_channels_keeps_its_own_rows(model, sysd):
+    """The rows kept per channel pattern are those of the pattern (two patterns, two blocks),
+    and a new H or R gives new rows."""
+    est = make_est(model, sysd)
+    n = len(est.sensors)
+    a = tuple(i % 2 == 0 for i in range(n))
+    b = tuple(i % 3 != 0 for i in range(n))
+    for use in (a, b, a):
+        mask, H, R = est._rows_of(use)
+        np.testing.assert_array_equal(mask, np.array(use))
+        np.testing.assert_array_equal(H, est.kf.H[np.array(use)])
+        np.testing.assert_array_equal(R, est.kf.R[np.ix_(np.array(use), np.array(use))])
+    est.kf.H = 2.0 * est.kf.H
+    _, H, _ = est._rows_of(a)
+    np.testing.assert_array_equal(H, est.kf.H[np.array(a)])
