@@ -28,14 +28,16 @@ Body-frame readings (rates, accelerations, depth, rotor speed) do not depend on 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from mcttool.states import IDX
+from mcttool.states import IDX, INPUT_NAMES
 
-__all__ = ["Controller", "TrackingSettings", "TrackingController", "checked_inputs"]
+__all__ = ["Controller", "TrackingSettings", "TrackingController", "checked_inputs",
+           "step_diagnostics"]
 
 #: ``reference(times) -> depths``: the depth the controller should hold at future times, m.
 Reference = Callable[[np.ndarray], np.ndarray]
@@ -62,14 +64,25 @@ class Controller(Protocol):
     def diagnostics(self) -> dict:
         """``{"step": {...}, "counters": {...}}``: per-step values of the last step (recorded
         every sample when their names are known to the loop, e.g. ``x_hat``, ``qp_solve_time``)
-        and run totals (integers, stored with the run: ``qp_failures``, ...)."""
+        and run totals (integers, stored with the run: ``qp_failures``, ...). A controller may
+        also have ``step_diagnostics()``, the ``"step"`` part alone (:func:`step_diagnostics`)."""
+
+
+def step_diagnostics(controller) -> dict:
+    """``controller.diagnostics()["step"]``, from its ``step_diagnostics()`` where it has one.
+
+    The loop (and a supervisor) read the per-step values every sample and the run totals only
+    at the end; the totals cost a fair part of a sample's Python when built every time."""
+    own = getattr(controller, "step_diagnostics", None)
+    return own() if own is not None else controller.diagnostics()["step"]
 
 
 def checked_inputs(u, controller, t: float) -> np.ndarray:
     """A controller's ``step`` output as 3 finite floats, or a ValueError naming the
     controller, the time and the value (a NaN input must stop the run, not reach the plant)."""
-    from mcttool.states import INPUT_NAMES
-
+    if (type(u) is np.ndarray and u.dtype == np.float64 and u.shape == (len(INPUT_NAMES),)
+            and math.isfinite(u[0]) and math.isfinite(u[1]) and math.isfinite(u[2])):
+        return u        # what np.asarray returns for it; the checks below in scalars
     try:
         arr = np.asarray(u, dtype=float)
     except (TypeError, ValueError):
@@ -296,16 +309,21 @@ class TrackingController:
         estimator's next prediction and the MPC's slew limits start from them."""
         self._u_prev = np.asarray(u, dtype=float)
 
-    def diagnostics(self) -> dict:
+    def step_diagnostics(self) -> dict:
         """Per-step: ``x_hat`` (13 states, model frame), ``frame_angle`` (rad) and the QP
-        figures; counters: QP failures, clipped inputs, cold retries and the estimator's."""
+        figures."""
         last = self.mpc.last
+        return {"x_hat": self.estimator.x_hat, "qp_solve_time": last.solve_time_s,
+                "qp_iterations": last.iterations, "qp_ok": float(last.ok),
+                "slack": last.slack_m, "z_ref_shaped": last.reference_m,
+                "step_time": last.step_time_s, "frame_angle": self._frame.angle}
+
+    def diagnostics(self) -> dict:
+        """``step``: :meth:`step_diagnostics`; counters: QP failures, clipped inputs, cold
+        retries and the estimator's."""
         c = self.estimator.counters
         return {
-            "step": {"x_hat": self.estimator.x_hat, "qp_solve_time": last.solve_time_s,
-                     "qp_iterations": last.iterations, "qp_ok": float(last.ok),
-                     "slack": last.slack_m, "z_ref_shaped": last.reference_m,
-                     "step_time": last.step_time_s, "frame_angle": self._frame.angle},
+            "step": self.step_diagnostics(),
             "counters": {"qp_failures": int(self.mpc.n_failures),
                          "inputs_clipped": int(self.mpc.n_clipped),
                          "qp_cold_retries": int(self.mpc.solver.n_retries),

@@ -35,7 +35,7 @@ import xarray as xr
 from mcttool.plant.environment import is_environment
 from mcttool.power import electrical_power_w, generator_torque, pump_energy_j
 from mcttool.random_streams import SENSOR_NOISE, stream_rng
-from mcttool.sim.controller import checked_inputs
+from mcttool.sim.controller import checked_inputs, step_diagnostics
 from mcttool.sim.metrics import count_violations
 from mcttool.states import IDX, INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
 
@@ -386,7 +386,7 @@ def run_loop(plant, controller, x0, trim, run: LoopRun, environment: Environment
         u = checked_inputs(controller.step(y, float(t[k]), reference), controller, float(t[k]))
         _check_in_water(x, float(t[k]), run, reference, P)
         e = environment.at(float(t[k]), x)
-        diag = controller.diagnostics()["step"]
+        diag = step_diagnostics(controller)
         _record(rec, k, plant, x, u, u_prev, e, environment, diag, reference, float(t[k]), Ts)
         if diag.get("x_hat") is not None:
             depth_estimate = float(diag["x_hat"][IDX["z"]])

@@ -376,10 +376,10 @@ class Supervisor:
 
     def step(self, measurement, t: float, reference) -> np.ndarray:
         """The inner controller's inputs, overridden while an action is on."""
-        from mcttool.sim.controller import checked_inputs
+        from mcttool.sim.controller import checked_inputs, step_diagnostics
 
         u = checked_inputs(self.inner.step(measurement, t, reference), self.inner, t)
-        x_hat = self.inner.diagnostics()["step"].get("x_hat")
+        x_hat = step_diagnostics(self.inner).get("x_hat")
         if x_hat is None:
             return self._hold(u)
         self._update_mode(float(x_hat[IDX["z"]]), float(x_hat[IDX["theta"]]), t)
@@ -389,10 +389,17 @@ class Supervisor:
                 self.inner.applied(np.clip(u, self.inner.limits.u_min, self.inner.limits.u_max))
         return self._hold(u)
 
+    def step_diagnostics(self) -> dict:
+        """The inner controller's per-step values (its ``step_diagnostics()`` where it has
+        one) and ``supervisor_mode``."""
+        own = getattr(self.inner, "step_diagnostics", None)
+        step = dict(own() if own is not None else self.inner.diagnostics().get("step", {}))
+        step["supervisor_mode"] = float(MODES[self._mode])
+        return step
+
     def diagnostics(self) -> dict:
         d = self.inner.diagnostics()
-        step = dict(d.get("step", {}))
-        step["supervisor_mode"] = float(MODES[self._mode])
+        step = self.step_diagnostics()
         counters = dict(d.get("counters", {}))
         counters["supervisor_interventions"] = sum(k != RESUMED for _, k in self.log)
         for kind in ("descend", "ascend", "pitch", "anticipate"):

@@ -480,3 +480,26 @@ def test_a_bad_forecast_source_is_named_by_its_name(fast_trim, design_gains, tim
         _first_step(fast_trim, design_gains, scripted)
     assert str(err.value).startswith("forecaster 'scripted' at t = 3600 s: forecast ")
     assert fault in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_per_step_diagnostics_are_the_step_part_of_the_diagnostics(design_trim):
+    """step_diagnostics (what the loop reads every sample) gives the values of
+    diagnostics()["step"], for the paper's controller, a supervisor over it and a controller
+    that has only diagnostics()."""
+    from mcttool.sim.controller import TrackingController, step_diagnostics
+
+    inner = TrackingController.from_params()
+    sup = Supervisor(inner)
+    sup.reset(inner.trim)
+    y = inner.sensors.h(inner.trim.x_eq)
+    for k in range(3):
+        sup.step(y, inner.Ts * k, lambda t: np.full(np.shape(t), 50.0))
+        for ctrl in (inner, sup):
+            fast, full = step_diagnostics(ctrl), ctrl.diagnostics()["step"]
+            assert fast.keys() == full.keys()
+            for key in full:
+                np.testing.assert_array_equal(fast[key], full[key])
+    assert "supervisor_mode" in step_diagnostics(sup)
+    plain = _KnownState(design_trim)
+    plain.z = 41.0
+    assert step_diagnostics(plain)["x_hat"][IDX["z"]] == 41.0

@@ -342,7 +342,10 @@ def test_a_controller_returning_nan_stops_the_run_naming_it(monkeypatch, supervi
         run_one(config, "low", "fixed_50m")
 
 
-@pytest.mark.parametrize("u", [[0.5, 0.5], [0.5, 0.5, np.inf], "full", None])
+@pytest.mark.parametrize("u", [[0.5, 0.5], [0.5, 0.5, np.inf], "full", None,
+                               np.array([0.5, np.nan, -1e5]), np.array([0.5, 0.5, -np.inf]),
+                               np.zeros(4), np.zeros((1, 3)), np.array([0.5, 0.5, np.nan],
+                                                                       dtype=np.float32)])
 def test_controller_inputs_must_be_three_finite_numbers(u):
     from mcttool.sim.controller import checked_inputs
 
@@ -350,6 +353,10 @@ def test_controller_inputs_must_be_three_finite_numbers(u):
                                          r"must return 3 finite inputs"):
         checked_inputs(u, HoldPlanner(), 12.0)
     assert checked_inputs((0.5, 0.5, -1e5), HoldPlanner(), 12.0).tolist() == [0.5, 0.5, -1e5]
+    good = np.array([0.5, 0.5, -1e5])
+    assert checked_inputs(good, HoldPlanner(), 12.0) is good     # a float array as it is
+    single = checked_inputs(good.astype(np.float32), HoldPlanner(), 12.0)
+    assert single.dtype == np.float64 and single.tolist() == [0.5, 0.5, -1e5]
 
 
 def test_the_examples_controller_runs_a_tracking_scenario(monkeypatch):
