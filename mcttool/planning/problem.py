@@ -27,6 +27,7 @@ Why T_p = 1 h and dz = 10 m (the defaults):
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -254,7 +255,10 @@ def depth_interp(depths: np.ndarray, row: np.ndarray, z) -> np.ndarray:
 
 def bracket_scalar(grid: np.ndarray, x: float) -> tuple[int, float]:
     """:func:`_bracket` of one value ``x`` (inside ``grid``): ``(left index, weight)``."""
-    i = min(max(int(np.searchsorted(grid, x, side="right")) - 1, 0), grid.size - 2)
+    # bisect_right is searchsorted(side="right") on a sorted grid (NaN too: past the end),
+    # without numpy's dispatch, which costs more than the search on a scalar (several calls
+    # per closed-loop sample)
+    i = min(max(bisect.bisect_right(grid, x) - 1, 0), grid.size - 2)
     lo, hi = float(grid[i]), float(grid[i + 1])
     return i, min(max((x - lo) / (hi - lo), 0.0), 1.0)
 

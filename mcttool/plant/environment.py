@@ -37,6 +37,7 @@ The current's ``direction`` is where it flows *toward*, clockwise from north, in
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -452,7 +453,7 @@ class ProfileEnvironment:
             return tuple(V[0].tolist())
         if depth >= z[-1]:
             return tuple(V[-1].tolist())
-        i = int(np.searchsorted(z, depth, side="right")) - 1
+        i = bisect.bisect_right(z, depth) - 1      # searchsorted(side="right"), no dispatch
         lo, hi = V[i].tolist(), V[i + 1].tolist()
         f = (depth - float(z[i])) / (float(z[i + 1]) - float(z[i]))
         return tuple(a + f * (c - a) for a, c in zip(lo, hi))

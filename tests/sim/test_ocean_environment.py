@@ -128,3 +128,32 @@ def test_a_heading_that_follows_the_inflow_has_no_yaw_to_inflow():
                     attrs={"psi_eq": psi_eq})
     np.testing.assert_allclose(yaw_to_inflow_deg(ds), 0.0, atol=1e-12)
     assert euler_deviation_deg(ds)[2].max() == pytest.approx(5.0, rel=1e-3)
+
+
+def test_the_scalar_bracket_is_the_array_bracket():
+    """bracket_scalar (a bisection) brackets as _bracket (numpy's searchsorted) does: inside,
+    on every grid point, at and beyond both ends, and NaN."""
+    from mcttool.planning.problem import _bracket, bracket_scalar
+
+    grid = np.array([0.0, 5.0, 10.0, 17.5, 20.0, 325.0])
+    rng = np.random.default_rng(5)
+    values = np.concatenate([rng.uniform(-10.0, 340.0, 200), grid, [np.nextafter(5.0, 0.0),
+                             np.nextafter(5.0, 10.0), -np.inf, np.inf, np.nan]])
+    for x in values:
+        i, w = _bracket(grid, np.array([x]))
+        j, v = bracket_scalar(grid, float(x))
+        assert j == int(i[0]), x
+        assert v == float(w[0]) or (np.isnan(v) and np.isnan(w[0])), x
+
+
+def test_the_chord_speeds_are_the_profile_interpolated_on_and_between_its_depths():
+    """chord_e's scalar velocity (a bisection for the segment) gives velocity_at's values on
+    every tabulated depth, between them and beyond the table."""
+    from mcttool.plant.environment import ProfileEnvironment
+
+    z = np.array([0.0, 5.0, 10.0, 40.0, 325.0])
+    env = ProfileEnvironment(z, np.array([2.0, 1.9, 1.7, 1.2, 0.3]),
+                             np.array([0.1, 0.05, 0.0, -0.1, -0.3]))
+    for depth in [*z, 2.5, 7.0, 39.999, 200.0, 400.0, -1.0]:
+        np.testing.assert_allclose(env._velocity_scalar(float(depth)), env.velocity_at(depth),
+                                   rtol=1e-14, atol=1e-15)
