@@ -267,7 +267,7 @@ class KalmanEstimator:
         within the sensor's range, innovation within its limit), and ``(channel, reason)`` of
         each one not used for a reason counted: ``missing`` (scheduled, not finite),
         ``out_of_range`` or ``gated``. In scalars: on a dozen channels numpy's cost per call
-        was most of the estimator's Python (the same comparisons, so the same decisions)."""
+        would be most of the estimator's own work (the same comparisons, the same decisions)."""
         use, faults = [], []
         for i, (value, dev, due, (lo, hi, limit)) in enumerate(zip(
                 y.tolist(), innov.tolist(), scheduled.tolist(), self._screens)):
