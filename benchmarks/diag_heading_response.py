@@ -21,8 +21,8 @@ import sys
 import numpy as np
 
 from mcttool.cli_util import json_text
-from mcttool.sim.metrics import (euler_deviation_deg, heading_response, transfer_bands,
-                                 unwrapped_about, yaw_to_inflow_deg)
+from mcttool.sim.metrics import (euler_deviation_deg, heading_response, inflow_turn,
+                                 transfer_bands, unwrapped_about, yaw_to_inflow_deg)
 
 MEAN_WINDOW_S = 600.0     # a 10-minute ensemble, the records' averaging window
 
@@ -30,10 +30,8 @@ MEAN_WINDOW_S = 600.0     # a 10-minute ensemble, the records' averaging window
 def yaw_to_mean_inflow_deg(ds, window_s: float = MEAN_WINDOW_S) -> np.ndarray:
     """The heading's deviation from the inflow direction's centred running mean over
     ``window_s`` (an odd number of samples), deg, where the window lies inside the run."""
-    Ts = float(ds.attrs["Ts"])
-    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
-    inflow = unwrapped_about(ds["chi_inflow"].values, chi0)
-    n = int(round(window_s / Ts)) | 1
+    inflow, chi0 = inflow_turn(ds)
+    n = int(round(window_s / float(ds.attrs["Ts"]))) | 1
     if n > inflow.size:
         raise ValueError(f"the run ({inflow.size} samples) is shorter than the {window_s:g} s "
                          "mean window")
@@ -63,8 +61,7 @@ def describe(path: str) -> dict:
         ds = ds.load()
     if "chi_inflow" not in ds:
         raise ValueError(f"{path} has no chi_inflow: a run with turbulence is needed")
-    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
-    inflow = unwrapped_about(ds["chi_inflow"].values, chi0)
+    inflow, _ = inflow_turn(ds)
     azimuth = azimuth_turn(ds)
     return {"run": path,
             "max_abs_yaw_dev_deg": float(np.max(euler_deviation_deg(ds)[2])),

@@ -281,9 +281,10 @@ class Turbulence:
 
         # a number first: numpy's isfinite of a string or None names neither the value nor it
         for name, val in (("intensity", intensity), ("f_low_hz", f_low_hz),
-                          ("f_high_hz", f_high_hz), ("ensemble_s", ensemble_s),
-                          ("interval_s", interval_s)):
-            if val is not None or name in ("intensity", "f_low_hz", "f_high_hz"):
+                          ("f_high_hz", f_high_hz)):
+            check_real(val, f"turbulence {name}")
+        for name, val in (("ensemble_s", ensemble_s), ("interval_s", interval_s)):
+            if val is not None:
                 check_real(val, f"turbulence {name}")
         if not (np.isfinite(intensity) and 0.0 <= intensity <= 1.0):
             raise ValueError(f"turbulence intensity {intensity} is outside [0, 1]")

@@ -14,7 +14,8 @@ from mcttool.states import INPUT_NAMES
 
 __all__ = ["LIMIT_RTOL", "DEPTH_BAND_M", "count_violations", "euler_deviation_deg",
            "settling_time", "tracking_metrics", "energy_metrics", "safety_metrics",
-           "yaw_to_inflow_deg", "heading_response", "transfer_bands", "HEADING_BANDS_S"]
+           "yaw_to_inflow_deg", "inflow_turn", "heading_response", "transfer_bands",
+           "HEADING_BANDS_S", "HEADING_SEGMENT_S"]
 
 # Relative tolerance of the limit checks: a solution within 1e-6 of a bound's size counts as on
 # it (the QP is solved to 1e-9 in scaled units, i.e. ~1e-12 fill).
@@ -171,12 +172,20 @@ def safety_metrics(ds: xr.Dataset, band_m=DEPTH_BAND_M) -> dict:
     return out
 
 
+def inflow_turn(ds: xr.Dataset) -> tuple[np.ndarray, float]:
+    """``(inflow, chi0)``: the flow's direction at the turbine with its turbulence
+    (``chi_inflow``) unwrapped about the mean current's at the start (``chi0``, 0 without
+    ``chi_c``), rad."""
+    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
+    return unwrapped_about(ds["chi_inflow"].values, chi0), chi0
+
+
 def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
     """The heading's deviation from facing the flow at the turbine *with* its turbulence
     (``chi_inflow``), deg: what is left of the yaw deviation of :func:`euler_deviation_deg`
     once the flow's own turning is taken out (the turbine weathervanes, with a lag)."""
-    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
-    psi_ref = ds.attrs["psi_eq"] + unwrapped_about(ds["chi_inflow"].values, chi0) - chi0
+    inflow, chi0 = inflow_turn(ds)
+    psi_ref = ds.attrs["psi_eq"] + inflow - chi0
     return np.degrees(np.abs(unwrapped_about(ds["psi"].values, psi_ref[0]) - psi_ref))
 
 
@@ -185,9 +194,13 @@ def yaw_to_inflow_deg(ds: xr.Dataset) -> np.ndarray:
 #: window, the next ones are not.
 HEADING_BANDS_S = ((2048.0, 4096.0), (1024.0, 2048.0), (512.0, 1024.0), (256.0, 512.0),
                    (128.0, 256.0), (64.0, 128.0))
+#: Welch segment of :func:`heading_response` and :func:`transfer_bands`, s: twice the longest
+#: period of :data:`HEADING_BANDS_S`.
+HEADING_SEGMENT_S = 8192.0
 
 
-def heading_response(ds: xr.Dataset, bands_s=HEADING_BANDS_S, segment_s: float = 8192.0) -> list[dict]:
+def heading_response(ds: xr.Dataset, bands_s=HEADING_BANDS_S,
+                     segment_s: float = HEADING_SEGMENT_S) -> list[dict]:
     """How the heading follows the flow's direction at the turbine, per period band.
 
     The transfer function from the inflow direction (``chi_inflow``: the current with its
@@ -212,14 +225,13 @@ def heading_response(ds: xr.Dataset, bands_s=HEADING_BANDS_S, segment_s: float =
         Per band: ``period_s`` (the band's bounds), ``gain``, ``phase_deg`` (negative: the
         heading lags), ``coherence``.
     """
-    Ts = float(ds.attrs["Ts"])
-    chi0 = float(np.nan_to_num(ds["chi_c"].values[0])) if "chi_c" in ds else 0.0
-    x = unwrapped_about(ds["chi_inflow"].values, chi0)
-    y = unwrapped_about(ds["psi"].values, ds.attrs["psi_eq"])
-    return transfer_bands(x, y, Ts, bands_s, segment_s)
+    inflow, _ = inflow_turn(ds)
+    heading = unwrapped_about(ds["psi"].values, ds.attrs["psi_eq"])
+    return transfer_bands(inflow, heading, float(ds.attrs["Ts"]), bands_s, segment_s)
 
 
-def transfer_bands(x, y, Ts: float, bands_s=HEADING_BANDS_S, segment_s: float = 8192.0) -> list[dict]:
+def transfer_bands(x, y, Ts: float, bands_s=HEADING_BANDS_S,
+                   segment_s: float = HEADING_SEGMENT_S) -> list[dict]:
     """Gain, phase (deg) and mean coherence from series ``x`` to ``y`` (sampled every ``Ts``
     s) in each period band of ``bands_s`` (s), as :func:`heading_response` describes."""
     from scipy import signal

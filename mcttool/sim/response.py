@@ -183,11 +183,12 @@ def check_table_layout(table: dict, name: str) -> None:
     if not isinstance(table, dict):
         raise ValueError(f"response table {name} is a {type(table).__name__}, not a JSON "
                          "object (dict)")
-    euler = ("max_abs_roll_pitch_deg", "max_abs_euler_deg")
-    for k in ("hs_m", "depth_m", "min_depth_m", euler):
-        if not (k in table if isinstance(k, str) else any(e in table for e in k)):
-            what = repr(k) if isinstance(k, str) else f"{k[0]!r} or {k[1]!r}"
-            raise ValueError(f"response table {name} lacks {what}")
+    for k in ("hs_m", "depth_m", "min_depth_m"):
+        if k not in table:
+            raise ValueError(f"response table {name} lacks {k!r}")
+    if "max_abs_roll_pitch_deg" not in table and "max_abs_euler_deg" not in table:
+        raise ValueError(f"response table {name} lacks 'max_abs_roll_pitch_deg' or "
+                         "'max_abs_euler_deg'")
     axes = [k for k in ("hs_m", "depth_m", "current_m_s") if k in table]
     shape = []
     for k in axes:
@@ -253,8 +254,9 @@ def depth_floor(hs: float, table: dict, euler_limit_deg: float = EULER_LIMIT_DEG
     tabulated speed; the lowest column below the table, where the current pushes less). Above
     the table's fastest column a depth does not hold: the table does not say it would, and a
     faster current lifts the turbine more (above about 2.25 m/s no fill holds 40 m). Both
-    columns, not the faster one only: each cell is one realisation of the turbulence, so what the table reads
-    need not grow worse with the speed from one column to the next. Without ``speed`` a depth
+    columns, not the faster one only: each cell is one realisation of the turbulence, so what
+    the table reads need not grow worse with the speed from one column to the next. Without
+    ``speed`` a depth
     holds only if it held at every tabulated speed. A speed the table repeats (several seeds)
     holds only if it held in each of its columns. A cell where no fill held the depth (None)
     did not hold.

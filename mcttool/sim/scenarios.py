@@ -190,9 +190,10 @@ def run_sea_state(sea: str | None = None, *, hs: float | None = None,
     if (sea is None) == (hs is None):
         raise ValueError(f"give a named sea state or hs, one of them (got sea = {sea!r}, hs = "
                          f"{hs!r})")
-    for what, value in (("depth_m", depth_m), ("speed_m_s", speed_m_s), ("hs", hs),
-                        ("direction_deg", direction_deg)):
-        if value is not None or what in ("depth_m", "speed_m_s"):
+    check_real(depth_m, "sea-state scenario depth_m")
+    check_real(speed_m_s, "sea-state scenario speed_m_s")
+    for what, value in (("hs", hs), ("direction_deg", direction_deg)):
+        if value is not None:
             check_real(value, f"sea-state scenario {what}")
     if not (np.isfinite(depth_m) and 35.0 <= depth_m <= 205.0):
         raise ValueError(f"depth {depth_m} m is outside [35, 205] m")

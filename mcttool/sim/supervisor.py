@@ -390,10 +390,11 @@ class Supervisor:
         return self._hold(u)
 
     def step_diagnostics(self) -> dict:
-        """The inner controller's per-step values (its ``step_diagnostics()`` where it has
-        one) and ``supervisor_mode``."""
-        own = getattr(self.inner, "step_diagnostics", None)
-        step = dict(own() if own is not None else self.inner.diagnostics().get("step", {}))
+        """The inner controller's per-step values
+        (:func:`mcttool.sim.controller.step_diagnostics`) and ``supervisor_mode``."""
+        from mcttool.sim.controller import step_diagnostics
+
+        step = dict(step_diagnostics(self.inner))
         step["supervisor_mode"] = float(MODES[self._mode])
         return step
 
