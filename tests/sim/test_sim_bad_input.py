@@ -1,7 +1,7 @@
-"""A ninth sweep of bad input into the newest Python surfaces (the response table and its
-depth floor, the turbulence, the truth's sample windows): a ValueError or TypeError whose
-message names the value and what is allowed, where each case was answered otherwise before its
-fix (an IndexError, KeyError or numpy's own message, or a value read silently).
+"""Bad input into the simulation's Python surfaces (the response table and its depth floor,
+the turbulence, the truth's sample windows, the sea-state scenario): a ValueError or TypeError
+whose message names the value and what is allowed, never an IndexError, KeyError, numpy's own
+message or a value read silently.
 """
 
 from __future__ import annotations
