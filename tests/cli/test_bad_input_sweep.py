@@ -1,5 +1,5 @@
-"""The second and ninth sweeps of bad input on the command line, against the same standard as
-``test_bad_input.py``: exit code 1, one line naming the value and what is allowed, no
+"""Sweeps of bad input on the command line beyond those of ``test_bad_input.py``, against its
+standard: exit code 1, one line naming the value and what is allowed, no
 traceback, nothing written or changed. Each case here was answered otherwise before its fix (an
 internal error, a value ignored, a design expanded for hours, a run failing after the output
 was staged).
@@ -121,7 +121,7 @@ CASES = [
 ]
 
 
-# -- The ninth sweep: the sea-state scenario's turbulence, the response table a scenario names,
+# -- The sea-state scenario's turbulence, the response table a scenario names,
 #    the study's plant sub-step, ``ocean describe``; each answered otherwise before its fix: an
 #    internal error (exit 3), a run failing after the output was staged, or a study that ran.
 
